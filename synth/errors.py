@@ -1,0 +1,40 @@
+"""Exceptions raised by ``synth``.
+
+Every message names where the problem is (a key path such as
+``base.scenarios[0].modes[0].mass``), what is wrong and how to fix it, on one line.
+"""
+
+from __future__ import annotations
+
+__all__ = ["SynthError", "ProblemError", "DesignError"]
+
+
+class SynthError(Exception):
+    """Base class of the errors ``synth`` raises on purpose."""
+
+
+class ProblemError(SynthError, ValueError):
+    """A problem file or dictionary that cannot be used as it stands.
+
+    Parameters
+    ----------
+    path : str
+        Key path of the offending entry, e.g. ``servo.alpha.min``; empty for the
+        whole document.
+    what : str
+        What is wrong, including the value found where useful.
+    fix : str
+        How to make it right.
+    """
+
+    def __init__(self, path: str, what: str, fix: str = ""):
+        self.path = path
+        self.what = what
+        self.fix = fix
+        where = f"{path}: " if path else ""
+        tail = f"; {fix}" if fix else ""
+        super().__init__(f"{where}{what}{tail}")
+
+
+class DesignError(SynthError, ValueError):
+    """A controller file or design that is malformed or does not fit its problem."""

@@ -1,0 +1,329 @@
+"""The one-DOF contact model of a manipulator on a flexible base (MATH.md sections 1-4).
+
+Notation (the seed's): ``m`` manipulator mass, ``Z_d = m_d s^2 + K``,
+``K = b_d s + k_d``, ``G_d = 1/Z_d``, base compliance ``G_b = sum 1/(m_i s^2 + b_i s + k_i)``,
+servo ``G_s = kd s + kp``, filter ``Q``. The contact admittance is
+
+    T = X/F_e = (1/(m s^2)) (1 + delta)/(c + delta),   c = A Q,
+    delta = B A Q G_b (position scheme) or K Q G_b (force scheme).
+
+Frequencies are in rad/s; arrays of frequency responses are shaped
+``(scenario, frequency)``. The frequency-response functions take the Laplace
+variable as a :class:`synth.cplx.Cplx`, so the same equations run on NumPy
+arrays and on CasADi expressions.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from synth.cplx import Cplx, jw
+from synth.problem import Problem, Scenario
+
+__all__ = [
+    "Design",
+    "Plant",
+    "plant_of",
+    "poly_eval",
+    "filter_response",
+    "base_response",
+    "c_and_delta",
+    "admittance",
+    "admittance_from_blocks",
+    "phase_radius",
+    "ratio",
+    "frequency_data",
+    "admittance_polys",
+    "filter_polys",
+    "prefilter_polys",
+]
+
+
+@dataclass(frozen=True)
+class Plant:
+    """Numeric parameters of a problem, SI units.
+
+    ``modes`` holds, per scenario, an ``(n_modes, 3)`` array of (mass, damping, stiffness).
+    """
+
+    scheme: str
+    m: float
+    md: float
+    bd: float
+    kd: float
+    modes: tuple[np.ndarray, ...]
+    gamma: float
+
+    @property
+    def first_mode(self) -> float:
+        """Lowest undamped natural frequency over all scenarios [rad/s]."""
+        return float(min(np.min(np.sqrt(mo[:, 2] / mo[:, 0])) for mo in self.modes))
+
+
+def plant_of(problem: Problem) -> Plant:
+    """Extract the numeric plant of ``problem``."""
+    modes = tuple(
+        np.array([[mo.mass, mo.damping, mo.stiffness] for mo in sc.modes], dtype=float)
+        for sc in problem.base.scenarios
+    )
+    d = problem.desired
+    return Plant(problem.scheme, problem.manipulator.mass, d.mass, d.damping, d.stiffness, modes, problem.base.uncertainty_factor)
+
+
+@dataclass(frozen=True)
+class Design:
+    """A controller: servo gains and the filter Q as a cascade of sections.
+
+    Parameters
+    ----------
+    scheme : {"position", "force"}
+    kp, kd : float
+        Servo ``G_s = kd s + kp`` [N/m, N s/m]; zero for the force scheme.
+    sections : tuple of (num, den)
+        Each section of Q as polynomial coefficients in descending powers of s,
+        e.g. ``((tau1, 1.0), (tau2, 1.0))`` for a lag. Empty means ``Q = 1``.
+    alpha : float or None
+        The servo scale of eq. 3.57 when the servo is of that form.
+    structure : str
+        Name of the filter structure the sections came from.
+    """
+
+    scheme: str
+    kp: float = 0.0
+    kd: float = 0.0
+    sections: tuple[tuple[tuple[float, ...], tuple[float, ...]], ...] = ()
+    alpha: float | None = None
+    structure: str = "lag"
+    params: dict = field(default_factory=dict, compare=False)
+
+    @staticmethod
+    def lag(scheme: str, taus, *, kp: float = 0.0, kd: float = 0.0, alpha: float | None = None) -> "Design":
+        """Design with Q a cascade of ``(tau1 s + 1)/(tau2 s + 1)`` for each ``(tau1, tau2)`` in ``taus``."""
+        secs = tuple(((float(t1), 1.0), (float(t2), 1.0)) for t1, t2 in taus)
+        return Design(scheme, float(kp), float(kd), secs, alpha, "lag")
+
+    @staticmethod
+    def from_alpha(plant: Plant, alpha: float, taus=(), structure: str = "lag") -> "Design":
+        """Position-scheme design with the servo of eq. 3.57 at scale ``alpha``."""
+        kp, kd = servo_gains(plant, alpha)
+        return Design.lag("position", taus, kp=kp, kd=kd, alpha=float(alpha))
+
+
+def servo_gains(plant: Plant, alpha):
+    """Servo gains ``(kp, kd)`` of eq. 3.57, ``G_s = alpha (m/m_d) (b_d s + k_d)``."""
+    scale = alpha * plant.m / plant.md
+    return scale * plant.kd, scale * plant.bd
+
+
+def poly_eval(coeffs, s: Cplx) -> Cplx:
+    """Evaluate a polynomial (descending coefficients, numbers or CasADi) at ``s`` by Horner's rule."""
+    out = Cplx.lift(coeffs[0]) * 1.0
+    for c in coeffs[1:]:
+        out = out * s + c
+    return out
+
+
+def filter_response(sections, s: Cplx) -> Cplx:
+    """Frequency response of a cascade of sections ``(num, den)`` at ``s``."""
+    out = Cplx(1.0 + 0.0 * s.im, 0.0 * s.im)
+    for num, den in sections:
+        out = out * (poly_eval(num, s) / poly_eval(den, s))
+    return out
+
+
+def base_response(modes: np.ndarray, s: Cplx) -> Cplx:
+    """Base compliance ``G_b(s) = sum_i 1/(m_i s^2 + b_i s + k_i)`` [m/N]."""
+    out = Cplx(0.0 * s.im, 0.0 * s.im)
+    for mb, bb, kb in modes:
+        out = out + 1.0 / poly_eval((mb, bb, kb), s)
+    return out
+
+
+def c_and_delta(plant: Plant, modes: np.ndarray, s: Cplx, q: Cplx, kp, kd) -> tuple[Cplx, Cplx]:
+    """The pair ``(c, delta)`` of MATH.md section 2 at ``s`` for one scenario.
+
+    ``q`` is ``Q(s)``; ``kp``, ``kd`` are the servo gains (ignored by the force scheme).
+    """
+    s2 = s * s
+    k = plant.bd * s + plant.kd
+    zd = plant.md * s2 + k
+    a = zd / (plant.m * s2)
+    c = a * q
+    gb = base_response(modes, s)
+    if plant.scheme == "position":
+        gs = kd * s + kp
+        ba = gs * zd / (plant.m * s2 + gs)
+        delta = ba * q * gb
+    else:
+        delta = k * q * gb
+    return c, delta
+
+
+def admittance(plant: Plant, s: Cplx, c: Cplx, delta: Cplx) -> Cplx:
+    """Contact admittance ``T = (1/(m s^2)) (1 + delta)/(c + delta)`` [m/N] (eq. 3.59)."""
+    return (1.0 + delta) / (plant.m * s * s * (c + delta))
+
+
+def admittance_from_blocks(plant: Plant, modes: np.ndarray, design: Design, w: np.ndarray) -> np.ndarray:
+    """``T(j w)`` solved from the block diagram of the chosen scheme (eq. 3.44 or the force law).
+
+    An independent route to :func:`admittance`: it writes the loop equations
+    ``m s^2 X = F + F_e``, ``X_b = -G_b F`` and the control law with the actual
+    blocks (``G_f`` or the force feed-forward) and solves them at each frequency.
+    """
+    s = 1j * np.asarray(w, dtype=float)
+    q = filter_response(design.sections, Cplx(0.0 * w, w)).to_complex()
+    gb = base_response(modes, Cplx(0.0 * w, w)).to_complex()
+    k = plant.bd * s + plant.kd
+    gd = 1.0 / (plant.md * s**2 + k)
+    gm = 1.0 / (plant.m * s**2)
+    out = np.empty_like(s)
+    for i in range(s.size):
+        # unknowns (X, X_b, F) for F_e = 1
+        if plant.scheme == "position":
+            gs = design.kd * s[i] + design.kp
+            gf = (1 + gs * gm[i]) / (gs * gm[i]) * gd[i] / q[i] - 1 / gs
+            law = [gs, -gs, 1.0]          # F + G_s X - G_s X_b = G_s G_f F_e
+            rhs_law = gs * gf
+        else:
+            gain = plant.m / plant.md * k[i]
+            law = [gain, -gain, 1.0]       # F + (m/m_d) K (X - X_b) = ((m/m_d)/Q - 1) F_e
+            rhs_law = plant.m / plant.md / q[i] - 1.0
+        mat = np.array([[1.0 / gm[i], 0.0, -1.0], [0.0, 1.0, gb[i]], law], dtype=complex)
+        rhs = np.array([1.0, 0.0, rhs_law], dtype=complex)
+        out[i] = np.linalg.solve(mat, rhs)[0]
+    return out
+
+
+def phase_radius(c):
+    """Largest admissible ``|delta|`` at each frequency for (3.55), ``d(c)`` of MATH.md section 4.
+
+    ``(c + delta)/(1 + delta)`` is a positive real number exactly when ``-delta``
+    lies on the line through 1 and c outside the segment between them; ``d`` is
+    the distance from the origin to that set. ``c`` is a complex NumPy array.
+    """
+    c = np.asarray(c, dtype=complex)
+
+    def ray_distance(p, v):
+        vv = np.abs(v) ** 2
+        t = np.maximum(0.0, -np.real(p * np.conj(v)) / np.where(vv > 0, vv, 1.0))
+        return np.abs(p + t * v)
+
+    return np.minimum(ray_distance(np.ones_like(c), 1.0 - c), ray_distance(c, c - 1.0))
+
+
+@dataclass(frozen=True)
+class FrequencyData:
+    """Frequency responses of a design on a grid ``w`` [rad/s], arrays shaped (scenario, frequency)."""
+
+    w: np.ndarray
+    c: np.ndarray
+    delta: np.ndarray
+    T: np.ndarray
+    Gd: np.ndarray
+    ratio: np.ndarray
+
+    @property
+    def worst_ratio(self) -> np.ndarray:
+        """(3.55) ratio ``gamma max_i |delta_i| / d(c)`` over scenarios, per frequency."""
+        return self.ratio.max(axis=0)
+
+
+def frequency_data(plant: Plant, design: Design, w) -> FrequencyData:
+    """Evaluate ``c``, ``delta``, ``T``, ``G_d`` and the (3.55) ratio of ``design`` at ``w`` [rad/s]."""
+    w = np.asarray(w, dtype=float)
+    s = jw(w)
+    q = filter_response(design.sections, s)
+    cs, ds, ts = [], [], []
+    for modes in plant.modes:
+        c, d = c_and_delta(plant, modes, s, q, design.kp, design.kd)
+        cs.append(c.to_complex())
+        ds.append(d.to_complex())
+        ts.append(admittance(plant, s, c, d).to_complex())
+    c = np.array(cs)
+    delta = np.array(ds)
+    gd = 1.0 / (plant.md * (1j * w) ** 2 + plant.bd * 1j * w + plant.kd)
+    rad = phase_radius(c[0])
+    # g is the largest scenario |delta| scaled by gamma; report it against each scenario's c (c is scenario-free)
+    ratio_ = plant.gamma * np.abs(delta) / np.where(rad > 0, rad, np.finfo(float).tiny)
+    return FrequencyData(w, c, delta, np.array(ts), gd, ratio_)
+
+
+def ratio(plant: Plant, design: Design, w) -> np.ndarray:
+    """Worst (3.55) ratio over scenarios at each frequency ``w`` [rad/s]; below 1 is robust."""
+    return frequency_data(plant, design, w).worst_ratio
+
+
+# ---- polynomial forms (descending powers of s), for the exact tests -------------------------
+
+def _pmul(*polys):
+    out = np.array([1.0])
+    for p in polys:
+        out = np.polymul(out, np.asarray(p, dtype=float))
+    return out
+
+
+def _padd(*polys):
+    out = np.array([0.0])
+    for p in polys:
+        out = np.polyadd(out, np.asarray(p, dtype=float))
+    return out
+
+
+def filter_polys(design: Design) -> tuple[np.ndarray, np.ndarray]:
+    """Numerator and denominator of Q (descending powers of s)."""
+    num = _pmul(*[n for n, _ in design.sections]) if design.sections else np.array([1.0])
+    den = _pmul(*[d for _, d in design.sections]) if design.sections else np.array([1.0])
+    return num, den
+
+
+def base_polys(modes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Numerator and denominator of ``G_b`` for one scenario."""
+    dens = [np.array([mb, bb, kb]) for mb, bb, kb in modes]
+    num = _padd(*[_pmul(*[d for j, d in enumerate(dens) if j != i]) for i in range(len(dens))])
+    return num, _pmul(*dens)
+
+
+def admittance_polys(plant: Plant, modes: np.ndarray, design: Design) -> tuple[np.ndarray, np.ndarray]:
+    """``T = N/D`` for one scenario as polynomials (descending powers of s), not reduced.
+
+    Position: ``N = P dq db + G_s Z_d nq nb``, ``D = Z_d nq (P db + m s^2 G_s nb)``
+    with ``P = m s^2 + G_s``; force: ``N = dq db + K nq nb``,
+    ``D = nq (Z_d db + m s^2 K nb)``.
+    """
+    nq, dq = filter_polys(design)
+    nb, db = base_polys(modes)
+    zd = np.array([plant.md, plant.bd, plant.kd])
+    ms2 = np.array([plant.m, 0.0, 0.0])
+    if plant.scheme == "position":
+        gs = np.array([design.kd, design.kp])
+        p = _padd(ms2, gs)
+        num = _padd(_pmul(p, dq, db), _pmul(gs, zd, nq, nb))
+        den = _pmul(zd, nq, _padd(_pmul(p, db), _pmul(ms2, gs, nb)))
+    else:
+        k = np.array([plant.bd, plant.kd])
+        num = _padd(_pmul(dq, db), _pmul(k, nq, nb))
+        den = _pmul(nq, _padd(_pmul(zd, db), _pmul(ms2, k, nb)))
+    return np.trim_zeros(num, "f"), np.trim_zeros(den, "f")
+
+
+def prefilter_polys(plant: Plant, design: Design) -> tuple[np.ndarray, np.ndarray]:
+    """The force-path block as polynomials (descending powers of s).
+
+    Position scheme: ``G_f = (1 + G_s G_m)/(G_s G_m) G_d Q^-1 - G_s^-1``
+    = ``[(m s^2 + G_s) dq - Z_d nq] / (G_s Z_d nq)``.
+    Force scheme: the feed-forward ``(m/m_d) Q^-1 - 1`` = ``[(m/m_d) dq - nq] / nq``.
+    """
+    nq, dq = filter_polys(design)
+    if plant.scheme == "position":
+        gs = np.array([design.kd, design.kp])
+        zd = np.array([plant.md, plant.bd, plant.kd])
+        num = _padd(_pmul(_padd([plant.m, 0.0, 0.0], gs), dq), -_pmul(zd, nq))
+        den = _pmul(gs, zd, nq)
+    else:
+        num = _padd(plant.m / plant.md * dq, -nq)
+        den = nq
+    num = np.trim_zeros(np.where(np.abs(num) <= 1e-14 * np.max(np.abs(num)), 0.0, num), "f")
+    return (num if num.size else np.array([0.0])), den

@@ -1,0 +1,368 @@
+"""The validated, immutable problem: what the user asks ``synth`` to design.
+
+A problem is read from YAML (:func:`load_problem`) or built from a dictionary
+with the same keys. Units are SI throughout: masses in kg, damping in N s/m,
+stiffness in N/m, time constants and sample times in s, frequencies in rad/s.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationError, model_validator
+
+from synth.errors import ProblemError
+
+__all__ = [
+    "Problem",
+    "Mode",
+    "Scenario",
+    "Base",
+    "Servo",
+    "FilterSpec",
+    "Grid",
+    "Objective",
+    "Robustness",
+    "Runtime",
+    "Range",
+    "load_problem",
+    "safe_name",
+]
+
+
+def _real(value: Any) -> Any:
+    """Accept ints, floats and numeric strings such as ``"1e-3"`` (YAML 1.1 reads them as text)."""
+    if isinstance(value, bool):
+        raise ValueError("must be a number, not a boolean")
+    if isinstance(value, str):
+        try:
+            value = float(value.strip())
+        except ValueError:
+            raise ValueError(f"must be a number (got {value!r})") from None
+    if isinstance(value, (int, float)) and not math.isfinite(float(value)):
+        raise ValueError(f"must be a finite number (got {value!r})")
+    return value
+
+
+Real = Annotated[float, BeforeValidator(_real)]
+Positive = Annotated[float, BeforeValidator(_real), Field(gt=0.0)]
+NonNegative = Annotated[float, BeforeValidator(_real), Field(ge=0.0)]
+
+
+class _Frozen(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class Range(_Frozen):
+    """A closed interval ``[min, max]`` of a positive quantity; ``min == max`` fixes it.
+
+    A bare number given where a range is expected fixes the quantity at that value.
+    """
+
+    min: Positive
+    max: Positive
+
+    @model_validator(mode="before")
+    @classmethod
+    def _number_fixes(cls, value: Any) -> Any:
+        if isinstance(value, (int, float, str)) and not isinstance(value, bool):
+            return {"min": value, "max": value}
+        return value
+
+    @model_validator(mode="after")
+    def _ordered(self) -> "Range":
+        if self.min > self.max:
+            raise ProblemError("min", f"is above max ({self.min:g} > {self.max:g})", "swap them or widen the range")
+        return self
+
+    @property
+    def fixed(self) -> bool:
+        """True when the interval is a single value."""
+        return self.min == self.max
+
+
+class Mode(_Frozen):
+    """One base mode with compliance ``1/(mass s^2 + damping s + stiffness)``."""
+
+    mass: Positive = Field(description="modal mass [kg]")
+    damping: NonNegative = Field(description="modal damping [N s/m]")
+    stiffness: Positive = Field(description="modal stiffness [N/m]")
+
+    @property
+    def natural_frequency(self) -> float:
+        """Undamped natural frequency [rad/s]."""
+        return math.sqrt(self.stiffness / self.mass)
+
+
+class Scenario(_Frozen):
+    """One base model: the compliance ``G_b`` is the sum of its modes."""
+
+    name: str | None = None
+    modes: tuple[Mode, ...] = Field(min_length=1)
+
+
+class Base(_Frozen):
+    """The flexible base: one or more scenarios and the uncertainty factor gamma >= 1."""
+
+    scenarios: tuple[Scenario, ...] = Field(min_length=1)
+    uncertainty_factor: Annotated[float, BeforeValidator(_real), Field(ge=1.0)] = 1.0
+
+
+class Manipulator(_Frozen):
+    """The manipulator as a mass along the contact normal."""
+
+    mass: Positive = Field(description="effective mass m [kg]")
+
+
+class Desired(_Frozen):
+    """Desired impedance ``Z_d = mass s^2 + damping s + stiffness``."""
+
+    mass: Positive = Field(description="m_d [kg]")
+    damping: Positive = Field(description="b_d [N s/m]")
+    stiffness: Positive = Field(description="k_d [N/m]")
+
+
+class Servo(_Frozen):
+    """Position servo ``G_s(s) = kd s + kp`` of the position-based scheme.
+
+    Either ``alpha`` (the seed's eq. 3.57, ``G_s = alpha (m/m_d)(b_d s + k_d)``),
+    a number or a range to optimise over, or ``kp`` [N/m] and ``kd`` [N s/m] fixed.
+    """
+
+    alpha: Range | None = None
+    kp: Positive | None = None
+    kd: Positive | None = None
+
+    @model_validator(mode="after")
+    def _one_form(self) -> "Servo":
+        gains = (self.kp is not None, self.kd is not None)
+        if self.alpha is not None and any(gains):
+            raise ProblemError("", "gives both alpha and kp/kd", "give either alpha or kp and kd")
+        if self.alpha is None and gains != (True, True):
+            missing = "kd" if gains[0] else "kp" if gains[1] else "alpha"
+            raise ProblemError(missing, "missing key", "give servo.alpha, or both servo.kp and servo.kd")
+        return self
+
+
+class FilterSpec(_Frozen):
+    """Structure and bounds of the filter ``Q(s)``.
+
+    ``lag``: ``sections`` first-order sections ``(tau1 s + 1)/(tau2 s + 1)`` in
+    cascade with ``tau1 <= tau2`` in each; every time constant within ``tau`` [s].
+    """
+
+    structure: Literal["lag", "lead_lag", "none"] = "lag"
+    sections: Annotated[int, Field(ge=1, le=6)] = 1
+    tau: Range = Range(min=1e-3, max=10.0)
+
+
+class Grid(_Frozen):
+    """Log-spaced design grid of ``points`` frequencies from ``w_min`` to ``w_max`` [rad/s]."""
+
+    w_min: Positive
+    w_max: Positive
+    points: Annotated[int, Field(ge=10, le=200_000)] = 2000
+
+    @model_validator(mode="after")
+    def _ordered(self) -> "Grid":
+        if self.w_min >= self.w_max:
+            raise ProblemError("w_min", f"is not below w_max ({self.w_min:g} >= {self.w_max:g})", "make w_min < w_max")
+        return self
+
+
+class Objective(_Frozen):
+    """The band [rad/s] over which ``T`` should follow ``G_d``."""
+
+    type: Literal["band_l2"] = "band_l2"
+    band: tuple[Positive, Positive]
+
+    @model_validator(mode="after")
+    def _ordered(self) -> "Objective":
+        if self.band[0] >= self.band[1]:
+            raise ProblemError("band", f"lower edge is not below upper edge ({self.band[0]:g} >= {self.band[1]:g})", "give [low, high] in rad/s")
+        return self
+
+
+class Robustness(_Frozen):
+    """Robustness requirement.
+
+    ``max_ratio``: the design target for the (3.55) ratio ``g/d``; the certificate
+    requires the true worst ratio over all frequencies to stay below 1.
+    """
+
+    phase: Literal["unknown"] = "unknown"
+    max_ratio: Annotated[float, BeforeValidator(_real), Field(gt=0.0, lt=1.0)] = 0.99
+
+
+class Runtime(_Frozen):
+    """The sampled controller: sample time [s], computation delay [samples], walls [N/m]."""
+
+    sample_time: Positive = 1e-3
+    delay_samples: Annotated[int, Field(ge=0, le=10)] = 1
+    wall_range: tuple[Positive, Positive] = (1e2, 1e7)
+    wall_stiffness: tuple[Positive, Positive] | None = None
+
+
+class Problem(_Frozen):
+    """A complete, validated design problem (immutable).
+
+    Build it with :func:`load_problem`; see the README for every key.
+    """
+
+    name: str = Field(min_length=1)
+    scheme: Literal["position", "force"]
+    manipulator: Manipulator
+    desired: Desired
+    base: Base
+    servo: Servo | None = None
+    filter: FilterSpec = FilterSpec()
+    grid: Grid
+    objective: Objective
+    robustness: Robustness = Robustness()
+    runtime: Runtime = Runtime()
+
+    @model_validator(mode="after")
+    def _consistent(self) -> "Problem":
+        if self.scheme == "force" and self.servo is not None:
+            raise ProblemError("servo", "is given for a force-based problem", "remove the servo block or set scheme: position")
+        if self.scheme == "position" and self.servo is None:
+            raise ProblemError("servo", "missing key", "a position-based problem needs servo.alpha, or servo.kp and servo.kd")
+        lo, hi = self.objective.band
+        if lo < self.grid.w_min * (1 - 1e-12) or hi > self.grid.w_max * (1 + 1e-12):
+            raise ProblemError(
+                "objective.band",
+                f"[{lo:g}, {hi:g}] rad/s is outside the grid [{self.grid.w_min:g}, {self.grid.w_max:g}] rad/s",
+                "narrow the band or widen the grid",
+            )
+        return self
+
+    @property
+    def file_stem(self) -> str:
+        """The problem name made safe for a file or folder name."""
+        return safe_name(self.name)
+
+
+def safe_name(name: str) -> str:
+    """Return ``name`` reduced to ``[A-Za-z0-9._-]``, never empty, never a hidden or parent path."""
+    cleaned = re.sub(r"[^A-Za-z0-9._-]+", "_", name).strip("._-")
+    return cleaned[:80] or "problem"
+
+
+_ERROR_FIXES = {
+    "missing": ("missing key", "add it"),
+    "extra_forbidden": ("unknown key", "remove it or check its spelling"),
+}
+
+
+def _key_path(loc: tuple) -> str:
+    out = ""
+    for part in loc:
+        if isinstance(part, int):
+            out += f"[{part}]"
+        else:
+            out += ("." if out else "") + str(part)
+    return out
+
+
+def _from_validation_error(err: ValidationError) -> ProblemError:
+    first = err.errors(include_url=False)[0]
+    path = _key_path(first["loc"])
+    kind = first["type"]
+    ctx = first.get("ctx") or {}
+    inner = ctx.get("error")
+    if isinstance(inner, ProblemError):
+        sub = inner.path
+        full = f"{path}.{sub}" if path and sub else path or sub
+        return ProblemError(full, inner.what, inner.fix)
+    if kind in _ERROR_FIXES:
+        what, fix = _ERROR_FIXES[kind]
+        return ProblemError(path, what, fix)
+    got = first.get("input")
+    shown = f" (got {got!r})" if not isinstance(got, (dict, list)) else ""
+    msg = first["msg"].removeprefix("Value error, ")
+    if kind in ("greater_than", "greater_than_equal", "less_than", "less_than_equal"):
+        return ProblemError(path, f"{msg}{shown}", "use a value in that range (SI units)")
+    if kind in ("model_type", "model_attributes_type", "dict_type"):
+        return ProblemError(path, f"must be a mapping of keys{shown}", "see the README for its keys")
+    if kind in ("tuple_type", "list_type", "too_short", "too_long"):
+        return ProblemError(path, f"{msg}{shown}", "give a list, e.g. [0.1, 10.0]")
+    if kind == "literal_error":
+        return ProblemError(path, f"{msg}{shown}", "use one of the listed values")
+    return ProblemError(path, f"{msg}{shown}".replace("\n", " "), "see the README for the expected form")
+
+
+def _yaml_loader():
+    import yaml
+
+    class Loader(yaml.SafeLoader):
+        """SafeLoader that reads YAML 1.2 floats such as ``1e-3`` as numbers."""
+
+    Loader.add_implicit_resolver(
+        "tag:yaml.org,2002:float",
+        re.compile(
+            r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
+            |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
+            |\.[0-9_]+(?:[eE][-+]?[0-9]+)?
+            |[-+]?\.(?:inf|Inf|INF)
+            |\.(?:nan|NaN|NAN))$""",
+            re.X,
+        ),
+        list("-+0123456789."),
+    )
+    return Loader
+
+
+def read_yaml(path: str | Path) -> Any:
+    """Read a YAML document, raising :class:`ProblemError` for a missing or malformed file."""
+    import yaml
+
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ProblemError(str(p), "no such file", "check the path") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ProblemError(str(p), f"cannot be read ({exc.__class__.__name__})", "give a readable UTF-8 YAML file") from None
+    try:
+        return yaml.load(text, Loader=_yaml_loader())  # noqa: S506 - SafeLoader subclass
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        raise ProblemError(str(p), f"is not valid YAML{where}", "fix the YAML syntax") from None
+
+
+def load_problem(source: str | Path | dict | Problem) -> Problem:
+    """Validate a problem given as a YAML file path, a dictionary, or a ``Problem``.
+
+    Parameters
+    ----------
+    source : str, pathlib.Path, dict or Problem
+        Path of a YAML problem file, or its content as a dictionary.
+
+    Returns
+    -------
+    Problem
+        The validated, immutable problem.
+
+    Raises
+    ------
+    ProblemError
+        With a one-line message naming the key path, what is wrong and how to fix it.
+    """
+    if isinstance(source, Problem):
+        return source
+    data = read_yaml(source) if isinstance(source, (str, Path)) else source
+    if not isinstance(data, dict):
+        raise ProblemError("", f"the problem must be a mapping of keys, not {type(data).__name__}", "start the file with 'name:', 'scheme:', ...")
+    bad = [k for k in data if not isinstance(k, str)]
+    if bad:
+        raise ProblemError(str(bad[0]), "key is not text", "write keys as names")
+    try:
+        return Problem.model_validate(data)
+    except ValidationError as err:
+        raise _from_validation_error(err) from None
+    except ProblemError:
+        raise
