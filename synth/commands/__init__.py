@@ -1,0 +1,1 @@
+"""One module per ``synth`` sub-command; each has ``add_arguments(parser)`` and ``run(args) -> int``."""
