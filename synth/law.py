@@ -15,11 +15,13 @@ Polynomials are in descending powers of s (continuous) or of z (discrete).
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from synth.model import Design, Plant, filter_polys
 
-__all__ = ["force_path", "feedback_gains", "discretise"]
+__all__ = ["force_path", "feedback_gains", "discretise", "DiscreteLaw", "discrete_law"]
 
 
 def force_path(plant: Plant, design: Design) -> tuple[np.ndarray, np.ndarray]:
@@ -67,3 +69,42 @@ def discretise(num, den, sample_time: float, *, method: str = "tustin", prewarp:
     dz = np.asarray(sys_d.den[0][0], dtype=float)
     nz = np.concatenate([np.zeros(dz.size - nz.size), nz]) if nz.size < dz.size else nz
     return nz / dz[0], dz / dz[0]
+
+
+@dataclass(frozen=True)
+class DiscreteLaw:
+    """The sampled controller exactly as it runs.
+
+    ``F[k] = H(z) F_e[k] + kp (X_0[k] - X_r[k]) - kd V_r[k]``, applied
+    ``delay_samples`` samples later through a zero-order hold. ``num``/``den``
+    are ``H(z)`` in descending powers of z with ``den[0] == 1``.
+    """
+
+    sample_time: float
+    delay_samples: int
+    method: str
+    prewarp: float | None
+    num: np.ndarray
+    den: np.ndarray
+    kp: float
+    kd: float
+
+
+def discrete_law(plant: Plant, design: Design, *, sample_time: float, delay_samples: int = 1, method: str = "tustin", prewarp: float | None = None) -> DiscreteLaw:
+    """Discretise the force path of ``design`` (Tustin prewarped at the first base mode by default).
+
+    Parameters
+    ----------
+    sample_time : float
+        [s].
+    prewarp : float, optional
+        [rad/s]; None means the first base mode for Tustin, ignored for ZOH.
+    """
+    if method == "tustin" and prewarp is None:
+        prewarp = plant.first_mode
+    if method != "tustin":
+        prewarp = None
+    num, den = force_path(plant, design)
+    nz, dz = discretise(num, den, sample_time, method=method, prewarp=prewarp)
+    kp, kd = feedback_gains(plant, design)
+    return DiscreteLaw(float(sample_time), int(delay_samples), method, None if prewarp is None else float(prewarp), nz, dz, kp, kd)

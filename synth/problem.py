@@ -198,10 +198,19 @@ class Robustness(_Frozen):
 
 
 class Runtime(_Frozen):
-    """The sampled controller: sample time [s], computation delay [samples], walls [N/m]."""
+    """The sampled controller.
+
+    ``sample_time`` [s]; ``delay_samples`` of computation delay; ``method`` and
+    ``prewarp`` [rad/s] of the discretisation of the force path (default prewarp:
+    the first base mode); ``wall_range`` [N/m] the walls the sampled loop is
+    checked against; ``wall_stiffness`` [N/m], when given, a range the sampled
+    loop must hold for the design to count as verified.
+    """
 
     sample_time: Positive = 1e-3
     delay_samples: Annotated[int, Field(ge=0, le=10)] = 1
+    method: Literal["tustin", "zoh"] = "tustin"
+    prewarp: Positive | None = None
     wall_range: tuple[Positive, Positive] = (1e2, 1e7)
     wall_stiffness: tuple[Positive, Positive] | None = None
 
