@@ -106,7 +106,7 @@ def no_filter_bound(problem: Problem, plant: Plant) -> BoundReport:
     if problem.scheme == "force":
         candidates = [(None, 0.0, 0.0)]
     elif sv.alpha is None:
-        candidates = [(None, sv.kp, sv.kd)]
+        candidates = [(None, sv.kp.min, sv.kd.min)]
     else:
         alphas = list(np.unique(np.geomspace(sv.alpha.min, sv.alpha.max, 12 if not sv.alpha.fixed else 1)))
         candidates = [(a, *servo_gains(plant, a)) for a in alphas]

@@ -62,14 +62,60 @@ class Plant:
         return float(min(np.min(np.sqrt(mo[:, 2] / mo[:, 0])) for mo in self.modes))
 
 
-def plant_of(problem: Problem) -> Plant:
-    """Extract the numeric plant of ``problem``."""
-    modes = tuple(
-        np.array([[mo.mass, mo.damping, mo.stiffness] for mo in sc.modes], dtype=float)
-        for sc in problem.base.scenarios
-    )
+def plant_of(problem: Problem, *, box_points: int | None = None) -> Plant:
+    """Extract the numeric plant of ``problem``.
+
+    With ``base.scenarios`` each scenario is one model. With ``base.ranges`` the
+    models are the centre (geometric mean) of the box and its corners (or, when
+    there are more than 16 corners, the two ends of every interval around the
+    centre); ``box_points`` instead asks for a full log-spaced grid of that many
+    points per uncertain parameter (capped at 4096 models), for worst-case checks.
+    """
     d = problem.desired
+    if problem.base.scenarios is not None:
+        modes = tuple(
+            np.array([[mo.mass, mo.damping, mo.stiffness] for mo in sc.modes], dtype=float)
+            for sc in problem.base.scenarios
+        )
+    else:
+        modes = box_models(problem, box_points)
     return Plant(problem.scheme, problem.manipulator.mass, d.mass, d.damping, d.stiffness, modes, problem.base.uncertainty_factor)
+
+
+def box_models(problem: Problem, points: int | None = None) -> tuple[np.ndarray, ...]:
+    """Base models drawn from ``base.ranges``: centre and corners, or a grid (see :func:`plant_of`)."""
+    import itertools
+
+    lo = np.array([[r.mass.min, r.damping.min, r.stiffness.min] for r in problem.base.ranges], dtype=float)
+    hi = np.array([[r.mass.max, r.damping.max, r.stiffness.max] for r in problem.base.ranges], dtype=float)
+    centre = np.sqrt(lo * hi)
+    free = [idx for idx in np.ndindex(lo.shape) if hi[idx] > lo[idx]]
+    if points is not None:
+        per = max(2, int(points))
+        while per > 2 and per ** len(free) > 4096:
+            per -= 1
+        axes = [np.geomspace(lo[i], hi[i], per) for i in free]
+        out = []
+        for combo in itertools.product(*axes):
+            m = centre.copy()
+            for i, v in zip(free, combo):
+                m[i] = v
+            out.append(m)
+        return tuple(out) if out else (centre,)
+    out = [centre]
+    if 2 ** len(free) <= 16:
+        for combo in itertools.product((0, 1), repeat=len(free)):
+            m = centre.copy()
+            for i, c in zip(free, combo):
+                m[i] = (lo, hi)[c][i]
+            out.append(m)
+    else:
+        for i in free:
+            for edge in (lo, hi):
+                m = centre.copy()
+                m[i] = edge[i]
+                out.append(m)
+    return tuple(out)
 
 
 @dataclass(frozen=True)

@@ -104,11 +104,32 @@ class Scenario(_Frozen):
     modes: tuple[Mode, ...] = Field(min_length=1)
 
 
-class Base(_Frozen):
-    """The flexible base: one or more scenarios and the uncertainty factor gamma >= 1."""
+class ModeRange(_Frozen):
+    """Intervals of one base mode's mass [kg], damping [N s/m] and stiffness [N/m]."""
 
-    scenarios: tuple[Scenario, ...] = Field(min_length=1)
+    mass: Range
+    damping: Range
+    stiffness: Range
+
+
+class Base(_Frozen):
+    """The flexible base and its uncertainty.
+
+    ``scenarios``: one or more base models; or ``ranges``: one entry of intervals
+    per mode (the box of all base models within them). ``uncertainty_factor``
+    gamma >= 1 scales the bound on the base's contribution (MATH.md section 4).
+    """
+
+    scenarios: tuple[Scenario, ...] | None = Field(default=None, min_length=1)
+    ranges: tuple[ModeRange, ...] | None = Field(default=None, min_length=1)
     uncertainty_factor: Annotated[float, BeforeValidator(_real), Field(ge=1.0)] = 1.0
+
+    @model_validator(mode="after")
+    def _one_form(self) -> "Base":
+        if (self.scenarios is None) == (self.ranges is None):
+            what = "gives both scenarios and ranges" if self.scenarios is not None else "missing key"
+            raise ProblemError("scenarios", what, "give base.scenarios (a list of mode lists) or base.ranges (intervals per mode)")
+        return self
 
 
 class Manipulator(_Frozen):
@@ -129,12 +150,13 @@ class Servo(_Frozen):
     """Position servo ``G_s(s) = kd s + kp`` of the position-based scheme.
 
     Either ``alpha`` (the seed's eq. 3.57, ``G_s = alpha (m/m_d)(b_d s + k_d)``),
-    a number or a range to optimise over, or ``kp`` [N/m] and ``kd`` [N s/m] fixed.
+    or ``kp`` [N/m] and ``kd`` [N s/m]; each a number (fixed) or a range to
+    optimise over.
     """
 
     alpha: Range | None = None
-    kp: Positive | None = None
-    kd: Positive | None = None
+    kp: Range | None = None
+    kd: Range | None = None
 
     @model_validator(mode="after")
     def _one_form(self) -> "Servo":
@@ -148,15 +170,21 @@ class Servo(_Frozen):
 
 
 class FilterSpec(_Frozen):
-    """Structure and bounds of the filter ``Q(s)``.
+    """Structure and bounds of the filter ``Q(s)`` (see :mod:`synth.filters`).
 
-    ``lag``: ``sections`` first-order sections ``(tau1 s + 1)/(tau2 s + 1)`` in
-    cascade with ``tau1 <= tau2`` in each; every time constant within ``tau`` [s].
+    ``structure``: ``lag`` (``sections`` of ``(tau1 s + 1)/(tau2 s + 1)``,
+    ``tau1 <= tau2``), ``lead_lag`` (the same, unordered), ``notch`` (``sections``
+    second-order notches), ``rational`` (numerator and denominator of degree
+    ``order``) or ``none`` (``Q = 1``). Every time constant lies in ``tau`` [s],
+    every natural frequency in ``[1/tau.max, 1/tau.min]`` [rad/s], every damping
+    ratio in ``damping``.
     """
 
-    structure: Literal["lag", "lead_lag", "none"] = "lag"
+    structure: Literal["lag", "lead_lag", "notch", "rational", "none"] = "lag"
     sections: Annotated[int, Field(ge=1, le=6)] = 1
+    order: Annotated[int, Field(ge=1, le=8)] = 2
     tau: Range = Range(min=1e-3, max=10.0)
+    damping: Range = Range(min=0.01, max=50.0)
 
 
 class Grid(_Frozen):
@@ -174,9 +202,16 @@ class Grid(_Frozen):
 
 
 class Objective(_Frozen):
-    """The band [rad/s] over which ``T`` should follow ``G_d``."""
+    """How closely ``T`` should follow ``G_d``, over ``band`` [rad/s].
 
-    type: Literal["band_l2"] = "band_l2"
+    ``band_l2`` (default): ``J`` = mean over band grid points of ``|T/G_d - 1|^2``;
+    ``band_max``: ``J`` = the largest ``|T/G_d - 1|`` on the band grid points;
+    ``step``: ``J`` = integral squared error [m^2 s/N^2] between the unit-force
+    step responses of ``T`` and ``G_d`` (Parseval, over the band).
+    Each is the worst over the base models.
+    """
+
+    type: Literal["band_l2", "band_max", "step"] = "band_l2"
     band: tuple[Positive, Positive]
 
     @model_validator(mode="after")
@@ -189,11 +224,15 @@ class Objective(_Frozen):
 class Robustness(_Frozen):
     """Robustness requirement.
 
-    ``max_ratio``: the design target for the (3.55) ratio ``g/d``; the certificate
-    requires the true worst ratio over all frequencies to stay below 1.
+    ``phase: unknown`` (default): the seed's (3.55), robust to any base phase
+    within the magnitude bound; ``phase: known``: the base model is trusted, and
+    only stability and no crossing of the negative real axis are required for
+    each base model (exact, less conservative). ``max_ratio``: the design target
+    for the (3.55) ratio ``g/d``; the certificate requires the true worst ratio
+    over all frequencies to stay below 1.
     """
 
-    phase: Literal["unknown"] = "unknown"
+    phase: Literal["unknown", "known"] = "unknown"
     max_ratio: Annotated[float, BeforeValidator(_real), Field(gt=0.0, lt=1.0)] = 0.99
 
 

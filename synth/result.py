@@ -72,9 +72,15 @@ class Result:
         return Result(INFEASIBLE, problem, None, None, None, bound, (bound.message(),), 0)
 
     @staticmethod
-    def from_design(problem: Problem, design: Design, objective: float, cert: Certificate, bound: BoundReport, *, iterations: int) -> "Result":
-        status = VERIFIED if cert.holds else UNVERIFIED
-        return Result(status, problem, design, float(objective), cert, bound, tuple(cert.failures()), iterations)
+    def from_design(
+        problem: Problem, design: Design, objective: float, cert: Certificate, bound: BoundReport, *, iterations: int, holds: bool | None = None
+    ) -> "Result":
+        """Result of a design; ``holds`` (default ``cert.holds``) says whether the problem's criterion is proven."""
+        holds = cert.holds if holds is None else holds
+        failures = cert.failures()
+        if problem.robustness.phase == "known":
+            failures = [f for f in failures if not f.startswith("(3.55)")]
+        return Result(VERIFIED if holds else UNVERIFIED, problem, design, float(objective), cert, bound, tuple(failures), iterations)
 
     @property
     def margins(self) -> dict:
@@ -114,7 +120,7 @@ class Result:
             "structure": d.structure,
             "num": _list(nq),
             "den": _list(dq),
-            "sections": [{"tau1": _num(n[0]), "tau2": _num(de[0])} for n, de in d.sections],
+            "sections": d.params.get("sections") or [{"tau1": _num(n[0]), "tau2": _num(de[0])} for n, de in d.sections],
         }
         out["prefilter"] = {
             "kind": "G_f" if d.scheme == "position" else "force_feedforward",

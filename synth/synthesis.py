@@ -1,18 +1,19 @@
-"""Optimal robust filter and servo scale by IPOPT (CasADi, exact derivatives).
+"""Optimal robust filter and servo by optimisation, verified over all frequencies.
 
 Stages: the bound no filter can beat (:mod:`synth.bounds`) -> a vectorised NumPy
-scan of deterministic quasi-random candidates -> for the best few, IPOPT on
-log coordinates with the (3.55) constraint at a small set of frequencies ->
-the dense certificate, whose worst frequencies join the set -> solve again,
-until the certificate holds. The solver is built once per problem structure
-and reused (all numbers enter as parameters).
+scan of deterministic quasi-random candidates -> for the best few, a local solve
+(:mod:`synth.backends`, IPOPT by default) in log coordinates with the robustness
+constraint at a small set of frequencies -> the certificate
+(:mod:`synth.certify`), whose worst frequencies join the set -> solve again,
+until the certificate holds. With ``base.ranges`` the worst base model of a fine
+grid over the box joins the design models after each round.
 
 Frequencies are in rad/s; time constants in s.
 """
 
 from __future__ import annotations
 
-import functools
+import importlib
 import math
 from dataclasses import dataclass
 
@@ -22,15 +23,15 @@ from synth.bounds import no_filter_bound
 from synth.certify import Certificate, certify
 from synth.cplx import Cplx, jw
 from synth.filters import FilterStructure, structure_of
-from synth.model import Design, Plant, c_and_delta, filter_response, plant_of, servo_gains
+from synth.model import Design, Plant, c_and_delta, filter_response, phase_radius, plant_of, ratio, servo_gains
 from synth.problem import Problem, load_problem
 from synth.result import Result
 
-__all__ = ["synthesize", "grid_of", "band_of", "objective_value", "design_from_x", "Layout"]
+__all__ = ["synthesize", "grid_of", "band_of", "objective_value", "score", "design_from_x", "layout_of", "Layout", "Context"]
 
-_SLOTS = 16          # constraint frequencies per scenario in one NLP
 _MAX_EXCHANGES = 8
 _SCAN_POINTS = 256
+_BOX_ROUNDS = 4
 
 
 def grid_of(problem: Problem) -> np.ndarray:
@@ -45,363 +46,328 @@ def band_of(problem: Problem) -> np.ndarray:
     lo, hi = problem.objective.band
     inside = w[(w >= lo * (1 - 1e-12)) & (w <= hi * (1 + 1e-12))]
     if inside.size < 2:
-        inside = w[np.argsort(np.abs(np.log(w) - 0.5 * math.log(lo * hi)))[:2]]
-        inside.sort()
+        inside = np.sort(w[np.argsort(np.abs(np.log(w) - 0.5 * math.log(lo * hi)))[:2]])
     return inside
 
 
-def objective_value(plant: Plant, design: Design, band: np.ndarray) -> float:
-    """``J = max over scenarios of mean over band of |T/G_d - 1|^2`` (MATH.md section 5)."""
-    s = jw(band)
-    q = filter_response(design.sections, s)
-    worst = 0.0
-    for modes in plant.modes:
-        c, d = c_and_delta(plant, modes, s, q, design.kp, design.kd)
-        e = _fidelity_error(plant, s, c, d)
-        worst = max(worst, float(np.mean(e.abs2())))
-    return worst
-
-
 def _fidelity_error(plant: Plant, s: Cplx, c: Cplx, d: Cplx) -> Cplx:
-    # T/G_d - 1 = A (1 + delta) / (c + delta) - 1, with A = Z_d/(m s^2)
+    # T/G_d - 1 = A (1 + delta)/(c + delta) - 1, with A = Z_d/(m s^2)
     s2 = s * s
     a = (plant.md * s2 + plant.bd * s + plant.kd) / (plant.m * s2)
     return a * (1.0 + d) / (c + d) - 1.0
 
 
+def objective_weights(problem: Problem, plant: Plant) -> tuple[np.ndarray, np.ndarray, str]:
+    """Frequencies [rad/s], weights and kind (``sum`` or ``max``) of the objective.
+
+    ``J = sum_i weight_i |T/G_d - 1|^2(w_i)`` (kind ``sum``) or ``max_i |T/G_d - 1|``
+    (kind ``max``), worst over base models.
+    """
+    band = band_of(problem)
+    kind = problem.objective.type
+    if kind == "band_l2":
+        return band, np.full(band.size, 1.0 / band.size), "sum"
+    if kind == "band_max":
+        return band, np.ones(band.size), "max"
+    # step: ISE = (1/pi) int |T - G_d|^2 / w^2 dw = (1/pi) int |G_d|^2 |e|^2 / w^2 dw (trapezoid in w)
+    gd2 = 1.0 / np.abs(plant.md * (1j * band) ** 2 + plant.bd * 1j * band + plant.kd) ** 2
+    dw = np.diff(band)
+    trap = np.zeros(band.size)
+    trap[:-1] += dw / 2
+    trap[1:] += dw / 2
+    return band, trap * gd2 / band**2 / math.pi, "sum"
+
+
+def objective_value(plant: Plant, design: Design, w: np.ndarray, weights: np.ndarray | None = None, kind: str = "sum") -> float:
+    """``J`` of ``design`` at frequencies ``w`` [rad/s], worst over base models.
+
+    With no ``weights`` this is the default objective, the mean of
+    ``|T/G_d - 1|^2`` over ``w`` (MATH.md section 5).
+    """
+    w = np.asarray(w, dtype=float)
+    weights = np.full(w.size, 1.0 / w.size) if weights is None else weights
+    s = jw(w)
+    q = filter_response(design.sections, s)
+    worst = 0.0
+    for modes in plant.modes:
+        c, d = c_and_delta(plant, modes, s, q, design.kp, design.kd)
+        e2 = _fidelity_error(plant, s, c, d).abs2()
+        worst = max(worst, float(np.sqrt(np.max(e2))) if kind == "max" else float(np.dot(weights, e2)))
+    return worst
+
+
+def score(problem: Problem, design: Design, plant: Plant | None = None) -> float:
+    """``J`` of ``design`` for the problem's objective (``objective.type``)."""
+    plant = plant or plant_of(problem)
+    return objective_value(plant, design, *objective_weights(problem, plant))
+
+
 @dataclass(frozen=True)
 class Layout:
-    """Where each quantity sits in the optimiser's variable vector (log coordinates)."""
+    """The optimiser's variables (log coordinates): servo part, then filter parameters.
 
-    alpha_free: bool
-    alpha_bounds: tuple[float, float] | None
-    fixed_gains: tuple[float, float]
+    ``servo`` is ``none`` (force scheme), ``alpha`` (log alpha) or ``gains``
+    (log kp, log kd); a fixed quantity has equal bounds.
+    """
+
+    servo: str
+    servo_lb: tuple[float, ...]
+    servo_ub: tuple[float, ...]
     filt: FilterStructure
 
     @property
+    def n_servo(self) -> int:
+        return len(self.servo_lb)
+
+    @property
     def n(self) -> int:
-        return int(self.alpha_free) + self.filt.n_params
+        return self.n_servo + self.filt.n_params
 
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         lb, ub = self.filt.bounds()
-        if self.alpha_free:
-            a0, a1 = self.alpha_bounds
-            lb, ub = np.r_[math.log(a0), lb], np.r_[math.log(a1), ub]
-        return lb, ub
+        return np.r_[self.servo_lb, lb], np.r_[self.servo_ub, ub]
 
-    def split(self, x):
-        """(log alpha or None, filter parameters)."""
-        if self.alpha_free:
-            return x[0], x[1:]
-        return None, x
+    def gains(self, plant: Plant, x):
+        """``(kp, kd, alpha)`` at ``x`` (rows of NumPy arrays allowed)."""
+        if self.servo == "alpha":
+            a = np.exp(x[0])
+            kp, kd = servo_gains(plant, a)
+            return kp, kd, a
+        if self.servo == "gains":
+            return np.exp(x[0]), np.exp(x[1]), None
+        return 0.0, 0.0, None
 
 
-def layout_of(problem: Problem, plant: Plant) -> Layout:
+def layout_of(problem: Problem, plant: Plant | None = None) -> Layout:
+    """The variable layout of ``problem``."""
     filt = structure_of(problem.filter)
-    if problem.scheme == "force":
-        return Layout(False, None, (0.0, 0.0), filt)
     sv = problem.servo
-    if sv.alpha is None:
-        return Layout(False, None, (sv.kp, sv.kd), filt)
-    if sv.alpha.fixed:
-        return Layout(False, None, servo_gains(plant, sv.alpha.min), filt)
-    return Layout(True, (sv.alpha.min, sv.alpha.max), (0.0, 0.0), filt)
+    if problem.scheme == "force":
+        return Layout("none", (), (), filt)
+    if sv.alpha is not None:
+        return Layout("alpha", (math.log(sv.alpha.min),), (math.log(sv.alpha.max),), filt)
+    return Layout("gains", (math.log(sv.kp.min), math.log(sv.kd.min)), (math.log(sv.kp.max), math.log(sv.kd.max)), filt)
 
 
 def design_from_x(problem: Problem, plant: Plant, layout: Layout, x: np.ndarray) -> Design:
     """The :class:`Design` at optimiser point ``x`` (log coordinates)."""
-    la, xf = layout.split(np.asarray(x, dtype=float))
-    taus = [(d["tau1"], d["tau2"]) for d in layout.filt.describe(xf)]
-    if problem.scheme == "force":
-        d = Design.lag("force", taus)
-    elif la is not None:
-        d = Design.from_alpha(plant, float(np.exp(la)), taus)
-    else:
-        alpha = problem.servo.alpha.min if problem.servo.alpha is not None else None
-        kp, kd = layout.fixed_gains
-        d = Design.lag("position", taus, kp=kp, kd=kd, alpha=alpha)
-    return Design(d.scheme, d.kp, d.kd, d.sections, d.alpha, layout.filt.name)
-
-
-# ---- the NLP, built once per structure -----------------------------------------------------
-
-def _gains_expr(plant_sym, layout: Layout, x, fixed):
-    la, _ = layout.split(x)
-    if la is None:
-        return fixed[0], fixed[1]
-    import casadi as ca
-
-    m, md, bd, kd = plant_sym[:4]
-    scale = ca.exp(la) * m / md
-    return scale * kd, scale * bd
-
-
-class _Plant:
-    """Plant whose numbers are CasADi symbols (same attribute names as :class:`Plant`)."""
-
-    def __init__(self, scheme, m, md, bd, kd):
-        self.scheme, self.m, self.md, self.bd, self.kd = scheme, m, md, bd, kd
-
-
-@functools.lru_cache(maxsize=16)
-def _solver(scheme: str, alpha_free: bool, filt_key: tuple, modes_per_scenario: tuple[int, ...], n_band: int):
-    """Build the IPOPT solver for one problem structure; numbers are parameters."""
-    import casadi as ca
-
-    from synth.problem import FilterSpec, Range
-
-    filt = FilterStructure(FilterSpec(structure=filt_key[0], sections=max(filt_key[1], 1), tau=Range(min=1.0, max=1.0)))
-    filt.n_sections = filt_key[1]
-    layout = Layout(alpha_free, (1.0, 1.0) if alpha_free else None, (0.0, 0.0), filt)
-    n_scen = len(modes_per_scenario)
-    x = ca.SX.sym("x", layout.n + (1 if n_scen > 1 else 0))
-    xs = x[: layout.n]
-    # parameters: m, md, bd, kd, gamma, rho, kp_fixed, kd_fixed, modes..., band w, slot w
-    n_modes = sum(modes_per_scenario)
-    n_p = 8 + 3 * n_modes + n_band + _SLOTS
-    p = ca.SX.sym("p", n_p)
-    m, md, bd, kd, gamma, rho, kp_f, kd_f = (p[i] for i in range(8))
-    plant = _Plant(scheme, m, md, bd, kd)
-    kp, kdv = _gains_expr((m, md, bd, kd), layout, xs, (kp_f, kd_f))
-    _, xf = layout.split(xs)
-    sections = filt.sections(xf)
-    mode_p = p[8 : 8 + 3 * n_modes]
-    band_w = p[8 + 3 * n_modes : 8 + 3 * n_modes + n_band]
-    slot_w = p[8 + 3 * n_modes + n_band :]
-
-    # per-frequency functions, mapped over the band and the slots
-    wsym = ca.SX.sym("w")
-    s = Cplx(0.0, wsym)
-    q = filter_response(sections, s)
-    objs, cons = [], []
-    offset = 0
-    for n_m in modes_per_scenario:
-        modes = [[mode_p[3 * (offset + i) + j] for j in range(3)] for i in range(n_m)]
-        offset += n_m
-        c, d = c_and_delta(plant, modes, s, q, kp, kdv)
-        e = _fidelity_error(plant, s, c, d)
-        f_obj = ca.Function("e2", [xs, p, wsym], [e.abs2()])
-        objs.append(ca.sum2(f_obj.map(n_band)(xs, p, band_w.T)) / n_band)
-        # (3.55) as g^2 < rho^2 d^2 with d^2 = (Im c^2 + min(0, u)^2)/|1-c|^2, u in {Re c - 1, Re c - |c|^2}
-        g2 = gamma * gamma * d.abs2()
-        one_c = (1.0 - c).abs2()
-        hs = []
-        for u in (c.re - 1.0, c.re - c.abs2()):
-            d2 = (c.im * c.im + ca.fmin(0.0, u) ** 2) / one_c
-            hs.append((g2 - rho * rho * d2) / (g2 + rho * rho * d2))
-        f_con = ca.Function("h", [xs, p, wsym], [ca.vertcat(*hs)])
-        cons.append(ca.vec(f_con.map(_SLOTS)(xs, p, slot_w.T)))
-    lin = filt.linear_constraints()
-    g_lin = []
-    if lin.size:
-        a = np.zeros((lin.shape[0], layout.n))
-        a[:, int(alpha_free):] = lin
-        g_lin = [ca.mtimes(ca.DM(a), xs)]
-    if n_scen > 1:
-        t = x[-1]
-        f = t
-        g_obj = [ca.vertcat(*objs) - t]
-    else:
-        f = objs[0]
-        g_obj = []
-    g = ca.vertcat(*g_lin, *g_obj, *cons)
-    opts = {
-        "ipopt.print_level": 0,
-        "print_time": False,
-        "ipopt.sb": "yes",
-        "ipopt.tol": 1e-10,
-        "ipopt.acceptable_tol": 1e-7,
-        "ipopt.max_iter": 300,
-        "ipopt.mu_strategy": "adaptive",
-    }
-    solver = ca.nlpsol("synth", "ipopt", {"x": x, "p": p, "f": f, "g": g}, opts)
-    sizes = (len(g_lin) and lin.shape[0], len(g_obj) and n_scen, 2 * _SLOTS * n_scen)
-    return solver, sizes
-
-
-def _params(plant: Plant, problem: Problem, layout: Layout, band: np.ndarray, slots: np.ndarray) -> np.ndarray:
-    modes = np.concatenate([mo.ravel() for mo in plant.modes])
-    return np.concatenate(
-        [
-            [plant.m, plant.md, plant.bd, plant.kd, plant.gamma, problem.robustness.max_ratio, *layout.fixed_gains],
-            modes,
-            band,
-            slots,
-        ]
+    x = np.asarray(x, dtype=float)
+    kp, kd, alpha = layout.gains(plant, x)
+    xf = x[layout.n_servo :]
+    return Design(
+        problem.scheme,
+        float(kp),
+        float(kd),
+        layout.filt.numeric_sections(xf),
+        None if alpha is None else float(alpha),
+        layout.filt.name,
+        {"sections": layout.filt.describe(xf)},
     )
+
+
+@dataclass
+class Context:
+    """Everything a backend needs for one synthesis (rebuilt when the base models change)."""
+
+    problem: Problem
+    plant: Plant
+    layout: Layout
+    w_obj: np.ndarray
+    scale_obj: np.ndarray
+    obj_kind: str
+
+    def design(self, x) -> Design:
+        return design_from_x(self.problem, self.plant, self.layout, x)
+
+    def objective_of_x(self, x) -> float:
+        return objective_value(self.plant, self.design(x), self.w_obj, self.scale_obj, self.obj_kind)
+
+
+def _context(problem: Problem, plant: Plant) -> Context:
+    w, scale, kind = objective_weights(problem, plant)
+    return Context(problem, plant, layout_of(problem, plant), w, scale, kind)
 
 
 # ---- scan ------------------------------------------------------------------------------------
 
-def _scan(problem: Problem, plant: Plant, layout: Layout, band: np.ndarray, grid: np.ndarray):
-    """Evaluate J and the worst (3.55) ratio for quasi-random candidates at once (NumPy)."""
+def _crossing_measure(c: Cplx, d: Cplx):
+    """``min(Re w, Im w)/|w|`` for ``w = (c + delta)/(1 + delta)``: positive where ``T`` may reach the negative real axis."""
+    wv = ((c + d) / (1.0 + d)).to_complex()
+    return np.minimum(wv.real, wv.imag) / np.maximum(np.abs(wv), 1e-300)
+
+
+def _scan(ctx: Context, grid: np.ndarray):
+    """J and constraint violation for quasi-random candidates, all at once (NumPy)."""
     from scipy.stats import qmc
 
-    lb, ub = layout.bounds()
-    n = layout.n
-    if n == 0:
-        return np.zeros((1, 0)), np.zeros(1), np.zeros(1)
+    lb, ub = ctx.layout.bounds()
+    n = ctx.layout.n
     unit = qmc.Sobol(d=n, scramble=False).random(_SCAN_POINTS)
     x = lb + unit * (ub - lb)
-    x = _project_linear(layout, x)
-    wb = band[:: max(1, band.size // 150)]
-    wr = grid[:: max(1, grid.size // 600)]
+    x[:, ctx.layout.n_servo :] = ctx.layout.filt.project(x[:, ctx.layout.n_servo :])
     cols = [x[:, i : i + 1] for i in range(n)]
-    la, xf = layout.split(cols)
-    if problem.scheme == "force":
-        kp = kd = 0.0
-    elif la is not None:
-        kp, kd = servo_gains(plant, np.exp(la))
-    else:
-        kp, kd = layout.fixed_gains
-    sections = layout.filt.sections(xf)
+    kp, kd, _ = ctx.layout.gains(ctx.plant, cols)
+    sections = ctx.layout.filt.sections(cols[ctx.layout.n_servo :])
+    pick = np.unique(np.linspace(0, ctx.w_obj.size - 1, min(ctx.w_obj.size, 150)).astype(int))
+    wb, sb = ctx.w_obj[pick], ctx.scale_obj[pick] * (ctx.w_obj.size / pick.size)
+    wr = grid[:: max(1, grid.size // 600)]
     j = np.zeros(len(x))
-    r = np.zeros(len(x))
-    from synth.model import phase_radius
+    viol = np.zeros(len(x))
+    pl = ctx.plant
+    sb_s, wr_s = jw(wb[None, :]), jw(wr[None, :])
+    qb, qr = filter_response(sections, sb_s), filter_response(sections, wr_s)
+    for modes in pl.modes:
+        c, d = c_and_delta(pl, modes, sb_s, qb, kp, kd)
+        e2 = _fidelity_error(pl, sb_s, c, d).abs2()
+        j = np.maximum(j, np.sqrt(e2.max(axis=1)) if ctx.obj_kind == "max" else e2 @ sb)
+        c, d = c_and_delta(pl, modes, wr_s, qr, kp, kd)
+        if ctx.problem.robustness.phase == "unknown":
+            v = pl.gamma * np.sqrt(d.abs2()) / np.maximum(phase_radius(c.to_complex()), 1e-300) - ctx.problem.robustness.max_ratio
+        else:
+            v = _crossing_measure(c, d)
+        viol = np.maximum(viol, v.max(axis=1))
+    return x, j, viol
 
-    for w, which in ((wb, "obj"), (wr, "ratio")):
-        s = jw(w[None, :])
-        q = filter_response(sections, s)
-        for modes in plant.modes:
-            c, d = c_and_delta(plant, modes, s, q, kp, kd)
-            if which == "obj":
-                j = np.maximum(j, np.mean(_fidelity_error(plant, s, c, d).abs2(), axis=1))
-            else:
-                rad = phase_radius(c.to_complex())
-                rr = plant.gamma * np.sqrt(d.abs2()) / np.maximum(rad, 1e-300)
-                r = np.maximum(r, rr.max(axis=1))
-    return x, j, r
+
+# ---- exchange --------------------------------------------------------------------------------
+
+def _local_peaks(w: np.ndarray, v: np.ndarray, above: float, keep: int) -> np.ndarray:
+    idx = np.flatnonzero((v[1:-1] >= v[:-2]) & (v[1:-1] >= v[2:]) & (v[1:-1] > above)) + 1
+    return w[idx[np.argsort(-v[idx])][:keep]]
 
 
-def _project_linear(layout: Layout, x: np.ndarray) -> np.ndarray:
-    """Make scan points meet the filter's ordering constraints (sort pairs, sort sections)."""
-    if layout.filt.n_sections == 0:
-        return x
-    off = int(layout.alpha_free)
-    out = x.copy()
-    k = layout.filt.n_sections
-    pairs = out[:, off : off + 2 * k].reshape(len(x), k, 2)
-    if layout.filt.name == "lag":
-        pairs = np.sort(pairs, axis=2)
-    order = np.argsort(pairs[:, :, 1], axis=1, kind="stable")
-    pairs = np.take_along_axis(pairs, order[:, :, None], axis=1)
-    out[:, off : off + 2 * k] = pairs.reshape(len(x), 2 * k)
+def _measure(ctx: Context, design: Design, w: np.ndarray) -> np.ndarray:
+    """The criterion's violation measure on ``w``: ratio - target, or the crossing measure."""
+    if ctx.problem.robustness.phase == "unknown":
+        return ratio(ctx.plant, design, w) - ctx.problem.robustness.max_ratio
+    s = jw(w)
+    q = filter_response(design.sections, s)
+    out = np.full(w.size, -np.inf)
+    for modes in ctx.plant.modes:
+        c, d = c_and_delta(ctx.plant, modes, s, q, design.kp, design.kd)
+        out = np.maximum(out, _crossing_measure(c, d))
     return out
 
 
-# ---- the loop --------------------------------------------------------------------------------
-
-def _initial_slots(plant: Plant, grid: np.ndarray, ratio_fn) -> np.ndarray:
-    """Starting constraint frequencies: base natural frequencies and the worst points of the start."""
-    nat = np.concatenate([np.sqrt(mo[:, 2] / mo[:, 0]) for mo in plant.modes])
-    r = ratio_fn(grid)
-    peaks = np.flatnonzero((r[1:-1] >= r[:-2]) & (r[1:-1] >= r[2:])) + 1
-    peaks = peaks[np.argsort(-r[peaks])][: _SLOTS // 2]
-    return np.unique(np.concatenate([nat, grid[peaks], [grid[-1]]]))
+def _initial_slots(ctx: Context, design: Design, grid: np.ndarray) -> np.ndarray:
+    nat = np.concatenate([np.sqrt(mo[:, 2] / mo[:, 0]) for mo in ctx.plant.modes])
+    v = _measure(ctx, design, grid)
+    return np.unique(np.concatenate([nat, _local_peaks(grid, v, -np.inf, 6), [grid[-1]]]))
 
 
-def synthesize(problem: Problem | dict | str, *, starts: int = 3) -> Result:
+def _violations(ctx: Context, design: Design, cert: Certificate) -> np.ndarray:
+    """Frequencies to add to the constraint set after a solve."""
+    lo, hi = cert.ratio.checked_range
+    w = np.logspace(np.log10(lo), np.log10(hi), cert.ratio.points)
+    out = list(_local_peaks(w, _measure(ctx, design, w), 0.0, 6))
+    if ctx.problem.robustness.phase == "unknown":
+        if cert.ratio.max_ratio > ctx.problem.robustness.max_ratio:
+            out.append(cert.ratio.at_frequency)
+    out += [cr.w for sc in cert.scenarios for cr in sc.crossings]
+    return np.unique(np.array(out, dtype=float))
+
+
+def criterion_holds(problem: Problem, cert: Certificate) -> bool:
+    """Whether ``cert`` proves the problem's criterion: (3.55) or, with ``phase: known``, no crossing."""
+    if problem.robustness.phase == "known":
+        return cert.stable and cert.no_crossing
+    return cert.holds
+
+
+def _refine(ctx: Context, x0: np.ndarray, grid: np.ndarray, backend) -> tuple[np.ndarray, Design, Certificate, int]:
+    rng = dict(w_min=ctx.problem.grid.w_min, w_max=ctx.problem.grid.w_max)
+    design = ctx.design(x0)
+    slots = _initial_slots(ctx, design, grid)
+    x = x0
+    rho = ctx.problem.robustness.max_ratio
+    it = 0
+    for it in range(1, _MAX_EXCHANGES + 1):
+        x = backend.solve(ctx, x, slots)
+        design = ctx.design(x)
+        cert = certify(ctx.plant, design, **rng)
+        done = criterion_holds(ctx.problem, cert)
+        if done and ctx.problem.robustness.phase == "unknown":
+            done = cert.ratio.max_ratio <= rho + 2e-3
+        if done:
+            break
+        new = _violations(ctx, design, cert)
+        if new.size == 0:
+            break
+        slots = np.concatenate([slots[~np.isin(slots, new)], new])
+    return x, design, cert, it
+
+
+def synthesize(problem: Problem | dict | str, *, starts: int = 3, backend: str = "ipopt") -> Result:
     """Design the optimal robust controller of ``problem``.
 
     Parameters
     ----------
     problem : Problem, dict or path
-        The problem; anything :func:`synth.load_problem` accepts.
+        Anything :func:`synth.load_problem` accepts.
     starts : int
-        How many of the best scan candidates IPOPT starts from (deterministic).
+        How many of the best scan candidates the local solver starts from.
+    backend : str
+        A module of :mod:`synth.backends` (default ``ipopt``).
 
     Returns
     -------
     Result
-        ``status`` is ``verified`` when the design's certificate holds over all
-        frequencies, ``infeasible`` when the bound no filter can beat rules the
-        problem out, ``unverified`` otherwise; ``diagnosis`` says why.
+        ``verified`` when the design's certificate holds over all frequencies
+        (and, with ``base.ranges``, over a fine grid of the box), ``infeasible``
+        when the bound no filter can beat rules the problem out, ``unverified``
+        otherwise; ``diagnosis`` says why.
     """
-    import casadi as ca
-
     problem = load_problem(problem)
     plant = plant_of(problem)
     grid = grid_of(problem)
-    band = band_of(problem)
-    layout = layout_of(problem, plant)
-    cert_range = dict(w_min=problem.grid.w_min, w_max=problem.grid.w_max)
-
     bound = no_filter_bound(problem, plant)
-    if not bound.feasible:
+    if not bound.feasible and problem.robustness.phase == "unknown":
         return Result.infeasible(problem, bound)
+    solver = importlib.import_module(f"synth.backends.{backend}")
+    box = plant_of(problem, box_points=5) if problem.base.ranges is not None else None
+    ctx = _context(problem, plant)
+    best = None
+    for _round in range(_BOX_ROUNDS if box is not None else 1):
+        best = _best_of_starts(ctx, grid, solver, starts)
+        if box is None:
+            break
+        design = best[1]
+        worst = _worst_model(ctx, design, box)
+        if worst is None:
+            break
+        plant = Plant(plant.scheme, plant.m, plant.md, plant.bd, plant.kd, (*plant.modes, worst), plant.gamma)
+        ctx = _context(problem, plant)
+    x, design, cert, iters = best
+    if box is not None:
+        cert = certify(box, design, w_min=problem.grid.w_min, w_max=problem.grid.w_max)
+    j = objective_value(ctx.plant if box is None else box, design, ctx.w_obj, ctx.scale_obj, ctx.obj_kind)
+    return Result.from_design(problem, design, j, cert, bound, iterations=iters, holds=criterion_holds(problem, cert))
 
-    x_scan, j_scan, r_scan = _scan(problem, plant, layout, band, grid)
-    rho = problem.robustness.max_ratio
-    feasible = r_scan <= rho
-    order = np.lexsort((j_scan, ~feasible)) if feasible.any() else np.argsort(r_scan)
-    picks = order[: max(1, starts)]
 
-    if layout.n == 0:
-        design = design_from_x(problem, plant, layout, np.zeros(0))
-        cert = certify(plant, design, **cert_range)
-        return Result.from_design(problem, design, objective_value(plant, design, band), cert, bound, iterations=0)
-
-    lb, ub = layout.bounds()
-    n_scen = len(plant.modes)
-    solver, (n_lin, n_obj, n_con) = _solver(
-        problem.scheme,
-        layout.alpha_free,
-        (layout.filt.name, layout.filt.n_sections),
-        tuple(len(mo) for mo in plant.modes),
-        band.size,
-    )
-    extra = 1 if n_scen > 1 else 0
-    best: tuple | None = None
-    for k in picks:
-        x0 = x_scan[k]
-        design = design_from_x(problem, plant, layout, x0)
-        from synth.model import ratio as ratio_at
-
-        slots = _initial_slots(plant, grid, lambda w: ratio_at(plant, design, w))
-        x = x0
-        cert: Certificate | None = None
-        for it in range(_MAX_EXCHANGES):
-            active = slots[-_SLOTS:]
-            slot_w = np.concatenate([active, np.full(_SLOTS - active.size, active[-1])])
-            ubg_con = np.where(np.arange(_SLOTS) < active.size, 0.0, np.inf)
-            ubg = np.concatenate([np.zeros(n_lin), np.zeros(n_obj), np.tile(np.repeat(ubg_con, 2), n_scen)])
-            xx0 = np.r_[x, j_scan[k] * 1.1] if extra else x
-            sol = solver(
-                x0=xx0,
-                p=_params(plant, problem, layout, band, slot_w),
-                lbx=np.r_[lb, -np.inf] if extra else lb,
-                ubx=np.r_[ub, np.inf] if extra else ub,
-                lbg=-np.inf,
-                ubg=ubg,
-            )
-            x = np.clip(np.asarray(sol["x"]).ravel()[: layout.n], lb, ub)
-            design = design_from_x(problem, plant, layout, x)
-            cert = certify(plant, design, **cert_range)
-            worst = cert.ratio.max_ratio
-            if cert.ratio.holds and worst <= rho + 2e-3:
-                break
-            new = _violating(plant, design, cert, rho)
-            if new.size == 0:
-                break
-            slots = np.concatenate([slots[~np.isin(slots, new)], new])
-        j = objective_value(plant, design, band)
-        key = (not cert.holds, j)
+def _best_of_starts(ctx: Context, grid: np.ndarray, backend, starts: int):
+    x_scan, j_scan, viol = _scan(ctx, grid)
+    feasible = viol <= 0.0
+    order = np.lexsort((j_scan, ~feasible)) if feasible.any() else np.argsort(viol)
+    best = None
+    for k in order[: max(1, starts)]:
+        x, design, cert, iters = _refine(ctx, x_scan[k], grid, backend)
+        j = ctx.objective_of_x(x)
+        key = (not criterion_holds(ctx.problem, cert), j)
         if best is None or key < best[0]:
-            best = (key, design, j, cert, it + 1)
-    del ca
-    _, design, j, cert, iters = best
-    return Result.from_design(problem, design, j, cert, bound, iterations=iters)
+            best = (key, (x, design, cert, iters))
+    return best[1]
 
 
-def _violating(plant: Plant, design: Design, cert: Certificate, rho: float) -> np.ndarray:
-    """Frequencies to add to the constraint set: the certificate's worst point and local peaks above ``rho``."""
-    from synth.model import ratio as ratio_at
+def _worst_model(ctx: Context, design: Design, box: Plant) -> np.ndarray | None:
+    """The base model of the box grid where the criterion is worst, if it fails there; else None."""
+    rng = dict(w_min=ctx.problem.grid.w_min, w_max=ctx.problem.grid.w_max)
+    cert = certify(box, design, **rng)
+    if criterion_holds(ctx.problem, cert) and (ctx.problem.robustness.phase == "known" or cert.ratio.max_ratio <= ctx.problem.robustness.max_ratio + 2e-3):
+        return None
+    if ctx.problem.robustness.phase == "known":
+        bad = [i for i, sc in enumerate(cert.scenarios) if not sc.stable or sc.crossings]
+        return box.modes[bad[0]] if bad else None
+    from synth.model import frequency_data
 
-    lo, hi = cert.ratio.checked_range
-    w = np.logspace(np.log10(lo), np.log10(hi), cert.ratio.points)
-    r = ratio_at(plant, design, w)
-    peaks = np.flatnonzero((r[1:-1] >= r[:-2]) & (r[1:-1] >= r[2:]) & (r[1:-1] > rho)) + 1
-    out = list(w[peaks])
-    if cert.ratio.max_ratio > rho:
-        out.append(cert.ratio.at_frequency)
-    return np.unique(np.array(out, dtype=float))
+    fd = frequency_data(box, design, np.array([cert.ratio.at_frequency]))
+    return box.modes[int(np.argmax(fd.ratio[:, 0]))]

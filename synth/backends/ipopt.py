@@ -1,0 +1,154 @@
+"""IPOPT through CasADi with exact derivatives, built once per problem structure.
+
+All numbers (plant, frequencies, weights, constraint frequencies) are NLP
+parameters, so one compiled solver serves every problem of the same structure.
+Constraint frequencies occupy a fixed number of slots; unused slots get an
+infinite upper bound.
+"""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+
+from synth.cplx import Cplx
+from synth.filters import FilterStructure
+from synth.model import c_and_delta, filter_response
+
+__all__ = ["solve", "SLOTS"]
+
+SLOTS = 16
+
+
+class _SymPlant:
+    """Plant whose numbers are CasADi symbols (attribute names of :class:`synth.model.Plant`)."""
+
+    def __init__(self, scheme, m, md, bd, kd):
+        self.scheme, self.m, self.md, self.bd, self.kd = scheme, m, md, bd, kd
+
+
+def _fidelity(plant, s, c, d):
+    s2 = s * s
+    a = (plant.md * s2 + plant.bd * s + plant.kd) / (plant.m * s2)
+    return a * (1.0 + d) / (c + d) - 1.0
+
+
+@functools.lru_cache(maxsize=32)
+def _build(scheme: str, servo: str, filt_key: tuple, modes_per_scenario: tuple[int, ...], n_obj: int, obj_kind: str, phase: str):
+    import casadi as ca
+
+    filt = FilterStructure.from_key(filt_key)
+    n_servo = {"none": 0, "alpha": 1, "gains": 2}[servo]
+    n_dec = n_servo + filt.n_params
+    n_scen = len(modes_per_scenario)
+    epigraph = n_scen > 1 or obj_kind == "max"
+    x = ca.SX.sym("x", n_dec + int(epigraph))
+    xs = x[:n_dec]
+    n_modes = sum(modes_per_scenario)
+    p = ca.SX.sym("p", 6 + 3 * n_modes + 2 * n_obj + SLOTS)
+    m, md, bd, kd, gamma, rho = (p[i] for i in range(6))
+    plant = _SymPlant(scheme, m, md, bd, kd)
+    if servo == "alpha":
+        scale = ca.exp(xs[0]) * m / md
+        kp, kdv = scale * kd, scale * bd
+    elif servo == "gains":
+        kp, kdv = ca.exp(xs[0]), ca.exp(xs[1])
+    else:
+        kp = kdv = 0.0
+    sections = filt.sections(xs[n_servo:])
+    off = 6 + 3 * n_modes
+    w_obj, scale_obj, slot_w = p[off : off + n_obj], p[off + n_obj : off + 2 * n_obj], p[off + 2 * n_obj :]
+
+    wsym = ca.SX.sym("w")
+    s = Cplx(0.0, wsym)
+    q = filter_response(sections, s)
+    objs, epi, cons = [], [], []
+    k = 0
+    for n_m in modes_per_scenario:
+        modes = [[p[6 + 3 * (k + i) + j] for j in range(3)] for i in range(n_m)]
+        k += n_m
+        c, d = c_and_delta(plant, modes, s, q, kp, kdv)
+        e2 = _fidelity(plant, s, c, d).abs2()
+        f_e2 = ca.Function("e2", [xs, p, wsym], [e2]).map(n_obj)
+        vals = f_e2(xs, p, w_obj.T).T
+        if obj_kind == "max":
+            epi.append(vals - x[-1])
+        else:
+            objs.append(ca.dot(scale_obj, vals))
+        if phase == "unknown":
+            # (3.55): g^2 < rho^2 d^2, d^2 = (Im c^2 + min(0, u)^2)/|1-c|^2 for u in {Re c - 1, Re c - |c|^2}
+            g2 = gamma * gamma * d.abs2()
+            hs = []
+            for u in (c.re - 1.0, c.re - c.abs2()):
+                d2 = (c.im * c.im + ca.fmin(0.0, u) ** 2) / (1.0 - c).abs2()
+                hs.append((g2 - rho * rho * d2) / (g2 + rho * rho * d2))
+        else:
+            # no crossing: w = (c + delta)/(1 + delta) stays off the closed first quadrant
+            wv = (c + d) / (1.0 + d)
+            hs = [ca.fmin(wv.re, wv.im) / ca.sqrt(wv.abs2())]
+        f_h = ca.Function("h", [xs, p, wsym], [ca.vertcat(*hs)]).map(SLOTS)
+        cons.append(ca.vec(f_h(xs, p, slot_w.T)))
+    if epigraph and obj_kind != "max":
+        epi = [ca.vertcat(*objs) - x[-1]]
+    f = x[-1] if epigraph else objs[0]
+    lin = filt.linear_constraints()
+    g_lin = []
+    if lin.size:
+        a = np.zeros((lin.shape[0], n_dec))
+        a[:, n_servo:] = lin
+        g_lin = [ca.mtimes(ca.DM(a), xs)]
+    g = ca.vertcat(*g_lin, *epi, *cons)
+    opts = {
+        "ipopt.print_level": 0,
+        "print_time": False,
+        "ipopt.sb": "yes",
+        "ipopt.tol": 1e-10,
+        "ipopt.acceptable_tol": 1e-7,
+        "ipopt.max_iter": 300,
+        "ipopt.mu_strategy": "adaptive",
+    }
+    solver = ca.nlpsol("synth", "ipopt", {"x": x, "p": p, "f": f, "g": g}, opts)
+    n_lin = lin.shape[0] if lin.size else 0
+    n_epi = int(sum(e.numel() for e in epi))
+    per_slot = 2 if phase == "unknown" else 1
+    return solver, n_lin, n_epi, per_slot, epigraph
+
+
+def solve(ctx, x0: np.ndarray, slots: np.ndarray) -> np.ndarray:
+    """One IPOPT solve from ``x0`` with the robustness constraint at ``slots`` [rad/s].
+
+    ``ctx`` is the synthesis context (:class:`synth.synthesis.Context`).
+    """
+    solver, n_lin, n_epi, per_slot, epigraph = _build(
+        ctx.problem.scheme,
+        ctx.layout.servo,
+        ctx.layout.filt.key,
+        tuple(len(mo) for mo in ctx.plant.modes),
+        ctx.w_obj.size,
+        ctx.obj_kind,
+        ctx.problem.robustness.phase,
+    )
+    active = np.asarray(slots, dtype=float)[-SLOTS:]
+    slot_w = np.concatenate([active, np.full(SLOTS - active.size, active[-1])])
+    open_ = np.where(np.arange(SLOTS) < active.size, 0.0, np.inf)
+    n_scen = len(ctx.plant.modes)
+    ubg = np.concatenate([np.zeros(n_lin), np.zeros(n_epi), np.tile(np.repeat(open_, per_slot), n_scen)])
+    pl = ctx.plant
+    p = np.concatenate(
+        [
+            [pl.m, pl.md, pl.bd, pl.kd, pl.gamma, ctx.problem.robustness.max_ratio],
+            np.concatenate([mo.ravel() for mo in pl.modes]),
+            ctx.w_obj,
+            ctx.scale_obj,
+            slot_w,
+        ]
+    )
+    lb, ub = ctx.layout.bounds()
+    x0 = np.clip(np.asarray(x0, dtype=float), lb, ub)
+    if epigraph:
+        j0 = ctx.objective_of_x(x0)
+        x0 = np.r_[x0, j0 if ctx.obj_kind != "max" else j0**2]
+        lb, ub = np.r_[lb, -np.inf], np.r_[ub, np.inf]
+    sol = solver(x0=x0, p=p, lbx=lb, ubx=ub, lbg=-np.inf, ubg=ubg)
+    return np.clip(np.asarray(sol["x"]).ravel()[: ctx.layout.n], ctx.layout.bounds()[0], ctx.layout.bounds()[1])
