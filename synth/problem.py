@@ -329,8 +329,8 @@ def _from_validation_error(err: ValidationError) -> ProblemError:
         what, fix = _ERROR_FIXES[kind]
         return ProblemError(path, what, fix)
     got = first.get("input")
-    shown = f" (got {got!r})" if not isinstance(got, (dict, list)) else ""
     msg = first["msg"].removeprefix("Value error, ")
+    shown = f" (got {got!r})" if not isinstance(got, (dict, list)) and "(got " not in msg else ""
     if kind in ("greater_than", "greater_than_equal", "less_than", "less_than_equal"):
         return ProblemError(path, f"{msg}{shown}", "use a value in that range (SI units)")
     if kind in ("model_type", "model_attributes_type", "dict_type"):
@@ -403,6 +403,8 @@ def load_problem(source: str | Path | dict | Problem) -> Problem:
     if isinstance(source, Problem):
         return source
     data = read_yaml(source) if isinstance(source, (str, Path)) else source
+    if data is None and isinstance(source, (str, Path)):
+        raise ProblemError(str(source), "is empty", "write the problem's keys (name:, scheme:, ...)")
     if not isinstance(data, dict):
         raise ProblemError("", f"the problem must be a mapping of keys, not {type(data).__name__}", "start the file with 'name:', 'scheme:', ...")
     bad = [k for k in data if not isinstance(k, str)]
