@@ -316,3 +316,100 @@ def force_result():
     from synth import load_problem, synthesize
 
     return synthesize(load_problem(SEED_FORCE))
+
+
+# ---- bad inputs (issue 2 section 2) -------------------------------------------------------------
+
+def _set(path: str, value):
+    """Mutation setting ``path`` (dots and [i]) of the seed dictionary to ``value``."""
+    import re
+
+    parts = [int(p) if p.isdigit() else p for p in re.findall(r"[^.\[\]]+", path)]
+
+    def mutate(d):
+        for p in parts[:-1]:
+            d = d[p]
+        d[parts[-1]] = value
+
+    return mutate
+
+
+def _pop(path: str):
+    import re
+
+    parts = [int(p) if p.isdigit() else p for p in re.findall(r"[^.\[\]]+", path)]
+
+    def mutate(d):
+        for p in parts[:-1]:
+            d = d[p]
+        del d[parts[-1]]
+
+    return mutate
+
+
+def _both(*fs):
+    def mutate(d):
+        for f in fs:
+            f(d)
+
+    return mutate
+
+
+_MODE = "base.scenarios[0].modes[0]"
+_MODE_RE = r"base\.scenarios\[0\]\.modes\[0\]"
+
+#: (id, mutation of the seed dict or raw file text, regex of "path: what", regex of the fix)
+BAD_INPUTS = [
+    ("unknown-key", _set("colour", "red"), r"^colour: unknown key", r"remove it or check its spelling"),
+    ("unknown-nested-key", _set(f"{_MODE}.stifness", 1.0), rf"{_MODE_RE}\.stifness: unknown key", r"check its spelling"),
+    ("unknown-grid-key", _set("grid.pionts", 10), r"grid\.pionts: unknown key", r"remove it"),
+    ("missing-key", _pop("grid"), r"^grid: missing key", r"add it"),
+    ("missing-nested-key", _pop("desired.damping"), r"desired\.damping: missing key", r"add it"),
+    ("missing-mode-stiffness", _pop(f"{_MODE}.stiffness"), rf"{_MODE_RE}\.stiffness: missing key", r"add it"),
+    ("missing-servo", _pop("servo"), r"servo: missing key", r"servo\.alpha"),
+    ("zero-mass", _set("manipulator.mass", 0), r"manipulator\.mass: .*greater than 0 \(got 0\)", r"use a value in that range"),
+    ("negative-desired-mass", _set("desired.mass", -1.0), r"desired\.mass: .*greater than 0 \(got -1\.0\)", r"use a value in that range"),
+    ("zero-mode-mass", _set(f"{_MODE}.mass", 0.0), rf"{_MODE_RE}\.mass: .*greater than 0", r"use a value in that range"),
+    ("negative-mode-stiffness", _set(f"{_MODE}.stiffness", -37500.0), rf"{_MODE_RE}\.stiffness: .*greater than 0", r"use a value in that range"),
+    ("zero-desired-stiffness", _set("desired.stiffness", 0), r"desired\.stiffness: .*greater than 0", r"use a value in that range"),
+    ("zero-tau-bound", _set("filter.tau.min", 0.0), r"filter\.tau\.min: .*greater than 0", r"use a value in that range"),
+    ("negative-alpha-bound", _set("servo.alpha.min", -5), r"servo\.alpha\.min: .*greater than 0", r"use a value in that range"),
+    ("zero-grid-bound", _set("grid.w_min", 0), r"grid\.w_min: .*greater than 0", r"use a value in that range"),
+    ("zero-band-edge", _set("objective.band", [0, 10.0]), r"objective\.band\[0\]: .*greater than 0", r"use a value in that range"),
+    ("gamma-below-one", _set("base.uncertainty_factor", 0.5), r"base\.uncertainty_factor: .*greater than or equal to 1", r"use a value in that range"),
+    ("alpha-min-above-max", _set("servo.alpha", {"min": 100.0, "max": 20.0}), r"servo\.alpha\.min: is above max \(100 > 20\)", r"swap them or widen the range"),
+    ("tau-min-above-max", _set("filter.tau", {"min": 1.0, "max": 0.01}), r"filter\.tau\.min: is above max", r"swap them"),
+    ("grid-min-above-max", _set("grid", {"w_min": 2000.0, "w_max": 1000.0, "points": 100}), r"grid\.w_min: is not below w_max", r"make w_min < w_max"),
+    ("band-reversed", _set("objective.band", [10.0, 0.1]), r"objective\.band: lower edge is not below upper edge", r"give \[low, high\]"),
+    ("band-below-grid", _set("objective.band", [0.01, 10.0]), r"objective\.band: \[0\.01, 10\] rad/s is outside the grid \[0\.1, 1000\]", r"narrow the band or widen the grid"),
+    ("band-above-grid", _set("objective.band", [1.0, 1.0e4]), r"objective\.band: \[1, 10000\] rad/s is outside the grid", r"narrow the band or widen the grid"),
+    ("servo-in-force-problem", _set("scheme", "force"), r"servo: is given for a force-based problem", r"remove the servo block or set scheme: position"),
+    ("alpha-and-gains", _set("servo.kp", 100.0), r"servo: gives both alpha and kp/kd", r"give either alpha or kp and kd"),
+    ("mass-not-a-number", _set("manipulator.mass", "heavy"), r"manipulator\.mass: must be a number \(got 'heavy'\)", r"see the README"),
+    ("mass-boolean", _set("manipulator.mass", True), r"manipulator\.mass: must be a number, not a boolean", r"see the README"),
+    ("mass-nan", _set("manipulator.mass", float("nan")), r"manipulator\.mass: must be a finite number", r"see the README"),
+    ("points-not-integer", _set("grid.points", "many"), r"grid\.points: .*valid integer", r"see the README"),
+    ("points-fractional", _set("grid.points", 2.5), r"grid\.points: .*valid integer", r"see the README"),
+    ("block-not-mapping", _set("manipulator", 5), r"manipulator: must be a mapping of keys \(got 5\)", r"see the README for its keys"),
+    ("mode-not-mapping", _both(_set("base.scenarios[0].modes", ["x"])), rf"{_MODE_RE}: must be a mapping of keys", r"see the README"),
+    ("scheme-unknown", _set("scheme", "hybrid"), r"scheme: Input should be 'position' or 'force' \(got 'hybrid'\)", r"use one of the listed values"),
+    ("scenarios-not-list", _set("base.scenarios", "x"), r"base\.scenarios: .*valid tuple", r"give a list"),
+    ("no-modes", _set("base.scenarios[0].modes", []), r"base\.scenarios\[0\]\.modes: .*at least 1 item", r"give a list"),
+    ("band-one-edge", _set("objective.band", [1.0]), r"objective\.band\[1\]: missing key", r"add it"),
+    ("name-not-text", _set("name", 5), r"name: Input should be a valid string", r"see the README"),
+    ("not-yaml", "name: [unclosed\nscheme: position\n", r"problem\.yaml: is not valid YAML at line \d+, column \d+", r"fix the YAML syntax"),
+    ("not-yaml-tab", "name: x\n\tscheme: position\n", r"problem\.yaml: is not valid YAML", r"fix the YAML syntax"),
+    ("not-a-mapping-list", "- name\n- scheme\n", r"the problem must be a mapping of keys, not list", r"start the file with 'name:'"),
+    ("not-a-mapping-scalar", "42\n", r"the problem must be a mapping of keys, not int", r"start the file with 'name:'"),
+    ("empty-file", "", r"problem\.yaml: is empty", r"write the problem's keys"),
+]
+
+
+def bad_input_text(case) -> str:
+    """The file text of a BAD_INPUTS entry."""
+    _, how, _, _ = case
+    if isinstance(how, str):
+        return how
+    d = seed_dict()
+    how(d)
+    return yaml.safe_dump(d, sort_keys=False)
