@@ -11,6 +11,7 @@ Frequencies in rad/s.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -50,7 +51,9 @@ class BoundReport:
             + (f", alpha = {self.alpha:.4g})" if self.alpha is not None else ")")
         )
         if self.alpha_below is not None:
-            msg += f"; with alpha <= {self.alpha_below:.4g} the bound drops below 1"
+            # rounded down: the printed alpha must itself keep the bound below 1
+            step = 10.0 ** (math.floor(math.log10(self.alpha_below)) - 3)
+            msg += f"; with alpha <= {math.floor(self.alpha_below / step) * step:.4g} the bound drops below 1"
         elif self.alpha is not None:
             msg += "; no alpha > 0 brings it below 1"
         else:
