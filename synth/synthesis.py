@@ -252,7 +252,8 @@ def _measure(ctx: Context, design: Design, w: np.ndarray) -> np.ndarray:
 def _initial_slots(ctx: Context, design: Design, grid: np.ndarray) -> np.ndarray:
     nat = np.concatenate([np.sqrt(mo[:, 2] / mo[:, 0]) for mo in ctx.plant.modes])
     v = _measure(ctx, design, grid)
-    return np.unique(np.concatenate([nat, _local_peaks(grid, v, -np.inf, 6), [grid[-1]]]))
+    tail = [grid[-1]] if ctx.problem.robustness.phase == "unknown" else []
+    return np.unique(np.concatenate([nat, _local_peaks(grid, v, -np.inf, 6), tail]))
 
 
 def _violations(ctx: Context, design: Design, cert: Certificate) -> np.ndarray:

@@ -16,9 +16,11 @@ from synth.cplx import Cplx
 from synth.filters import FilterStructure
 from synth.model import c_and_delta, filter_response
 
-__all__ = ["solve", "SLOTS"]
+__all__ = ["solve", "SLOTS", "CROSSING_MARGIN"]
 
 SLOTS = 16
+#: with ``phase: known``, where Re w > 0 the optimiser keeps Im w <= -CROSSING_MARGIN |w|
+CROSSING_MARGIN = 1e-3
 
 
 class _SymPlant:
@@ -46,8 +48,8 @@ def _build(scheme: str, servo: str, filt_key: tuple, modes_per_scenario: tuple[i
     x = ca.SX.sym("x", n_dec + int(epigraph))
     xs = x[:n_dec]
     n_modes = sum(modes_per_scenario)
-    p = ca.SX.sym("p", 6 + 3 * n_modes + 2 * n_obj + SLOTS)
-    m, md, bd, kd, gamma, rho = (p[i] for i in range(6))
+    p = ca.SX.sym("p", 7 + 3 * n_modes + 2 * n_obj + SLOTS)
+    m, md, bd, kd, gamma, rho, eps = (p[i] for i in range(7))
     plant = _SymPlant(scheme, m, md, bd, kd)
     if servo == "alpha":
         scale = ca.exp(xs[0]) * m / md
@@ -57,7 +59,7 @@ def _build(scheme: str, servo: str, filt_key: tuple, modes_per_scenario: tuple[i
     else:
         kp = kdv = 0.0
     sections = filt.sections(xs[n_servo:])
-    off = 6 + 3 * n_modes
+    off = 7 + 3 * n_modes
     w_obj, scale_obj, slot_w = p[off : off + n_obj], p[off + n_obj : off + 2 * n_obj], p[off + 2 * n_obj :]
 
     wsym = ca.SX.sym("w")
@@ -66,7 +68,7 @@ def _build(scheme: str, servo: str, filt_key: tuple, modes_per_scenario: tuple[i
     objs, epi, cons = [], [], []
     k = 0
     for n_m in modes_per_scenario:
-        modes = [[p[6 + 3 * (k + i) + j] for j in range(3)] for i in range(n_m)]
+        modes = [[p[7 + 3 * (k + i) + j] for j in range(3)] for i in range(n_m)]
         k += n_m
         c, d = c_and_delta(plant, modes, s, q, kp, kdv)
         e2 = _fidelity(plant, s, c, d).abs2()
@@ -84,9 +86,10 @@ def _build(scheme: str, servo: str, filt_key: tuple, modes_per_scenario: tuple[i
                 d2 = (c.im * c.im + ca.fmin(0.0, u) ** 2) / (1.0 - c).abs2()
                 hs.append((g2 - rho * rho * d2) / (g2 + rho * rho * d2))
         else:
-            # no crossing: w = (c + delta)/(1 + delta) stays off the closed first quadrant
+            # no crossing: w = (c + delta)/(1 + delta) stays off the first quadrant, by eps |w| below its edge
             wv = (c + d) / (1.0 + d)
-            hs = [ca.fmin(wv.re, wv.im) / ca.sqrt(wv.abs2())]
+            mag = ca.sqrt(wv.abs2())
+            hs = [ca.fmin(wv.re, wv.im + eps * mag) / mag]
         f_h = ca.Function("h", [xs, p, wsym], [ca.vertcat(*hs)]).map(SLOTS)
         cons.append(ca.vec(f_h(xs, p, slot_w.T)))
     if epigraph and obj_kind != "max":
@@ -137,7 +140,7 @@ def solve(ctx, x0: np.ndarray, slots: np.ndarray) -> np.ndarray:
     pl = ctx.plant
     p = np.concatenate(
         [
-            [pl.m, pl.md, pl.bd, pl.kd, pl.gamma, ctx.problem.robustness.max_ratio],
+            [pl.m, pl.md, pl.bd, pl.kd, pl.gamma, ctx.problem.robustness.max_ratio, CROSSING_MARGIN],
             np.concatenate([mo.ravel() for mo in pl.modes]),
             ctx.w_obj,
             ctx.scale_obj,
