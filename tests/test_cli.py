@@ -228,3 +228,13 @@ def test_default_out_dir_is_results_name(tmp_path, monkeypatch):
     q = ref_q([((sec["tau1"], 1.0), (sec["tau2"], 1.0)) for sec in data["filter"]["sections"]], s)
     ff = np.polyval(data["prefilter"]["num"], s) / np.polyval(data["prefilter"]["den"], s)
     assert_close(ff, 10.0 / 1.0 / q - 1.0, rtol=1e-9, what="force feed-forward")
+
+
+def test_unwritable_out_dir_exit_2_one_line(tmp_path):
+    blocker = tmp_path / "file.txt"
+    blocker.write_text("not a folder", encoding="utf-8")
+    code, stdout, stderr = run_cli("run", SEED_FORCE, "--out", blocker / "out")
+    assert code == 2
+    assert_one_line_error(stderr, r"file\.txt/out/controller\.json: cannot be written", r"choose a writable --out folder")
+    assert blocker.read_text(encoding="utf-8") == "not a folder"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["file.txt"]

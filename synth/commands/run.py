@@ -56,7 +56,12 @@ def run(args) -> int:
     problem = load_problem(args.problem)
     out = Path(args.out) if args.out else Path("results") / problem.file_stem
     result = synthesize(problem, starts=max(1, args.starts))
-    path = result.to_json(out / "controller.json")
+    target = out / "controller.json"
+    try:
+        path = result.to_json(target)
+    except OSError as exc:  # unwritable folder, disk full: one line, any earlier result left intact
+        print(f"synth: error: {target}: cannot be written ({exc.strerror or exc}); choose a writable --out folder", file=sys.stderr)
+        return 2
     print(summary_table(result, time.perf_counter() - t0))
     print(f"wrote {path}")
     sys.stdout.flush()
