@@ -5,7 +5,11 @@
   polynomial, no grid), and the wall-stiffness intervals that are unstable;
 - the (3.55) ratio over all ``w``: a dense log grid reaching three decades past
   every pole and zero of the model, a bounded refinement around every peak, and
-  the limits ``w -> 0`` and ``w -> inf`` from leading coefficients.
+  the limits ``w -> 0`` and ``w -> inf`` from leading coefficients;
+- realisability of the controller's blocks from their poles: ``Q`` stable and
+  biproper, ``Q^-1`` stable (Q minimum-phase), ``G_f`` (position scheme) or the
+  force feed-forward ``(m/m_d)/Q - 1`` (force scheme) stable, and the force path
+  ``H`` as it runs (:mod:`synth.law`) stable.
 
 This module shares the model equations with the optimiser but none of its
 constraint code.
@@ -17,9 +21,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from synth.model import Design, Plant, admittance_polys, base_polys, filter_polys, frequency_data, ratio
+from synth.model import Design, Plant, admittance_polys, base_polys, filter_polys, frequency_data, prefilter_polys, ratio
 
 __all__ = [
+    "BlockCheck",
+    "block_checks",
     "Crossing",
     "ScenarioCertificate",
     "RatioCertificate",
@@ -89,12 +95,33 @@ class RatioCertificate:
 
 
 @dataclass(frozen=True)
+class BlockCheck:
+    """Stability of one block of the controller from the roots of its denominator.
+
+    ``name`` is ``Q``, ``Q^-1``, ``G_f``, ``force feed-forward`` or ``H``;
+    ``max_pole_real`` [1/s] is the largest real part of its poles (``-inf``
+    for a static block); ``proper`` says the numerator degree does not exceed
+    the denominator's (for ``Q``: both degrees are equal, Q biproper).
+    """
+
+    name: str
+    stable: bool
+    max_pole_real: float
+    proper: bool
+
+    @property
+    def holds(self) -> bool:
+        return self.stable and self.proper
+
+
+@dataclass(frozen=True)
 class Certificate:
     """Everything proven about a design on a problem."""
 
     scenarios: tuple[ScenarioCertificate, ...]
     ratio: RatioCertificate
     notes: tuple[str, ...] = field(default=())
+    blocks: tuple[BlockCheck, ...] = field(default=())
 
     @property
     def stable(self) -> bool:
@@ -105,13 +132,62 @@ class Certificate:
         return all(not s.crossings for s in self.scenarios)
 
     @property
+    def realisable(self) -> bool:
+        """Every controller block is stable and proper (``Q`` biproper)."""
+        return all(b.holds for b in self.blocks)
+
+    @property
     def holds(self) -> bool:
-        """Stable, no crossing in any scenario, and (3.55) over all frequencies."""
-        return self.stable and self.no_crossing and self.ratio.holds
+        """Stable, no crossing in any scenario, realisable blocks, and (3.55) over all frequencies."""
+        return self.stable and self.no_crossing and self.realisable and self.ratio.holds
+
+    def statement(self, *, phase: str = "unknown") -> list[str]:
+        """Plain statement of what was proven and how, one line per claim.
+
+        ``phase="known"`` states the (3.55) result as information only.
+        """
+        out = []
+        n = len(self.scenarios)
+        for i, sc in enumerate(self.scenarios):
+            who = f"scenario {i}" if n > 1 else "the base model"
+            if sc.stable:
+                out.append(f"{who}: T is stable (largest pole real part {sc.max_pole_real:.4g} 1/s, roots of its unreduced denominator)")
+            else:
+                out.append(f"{who}: T is NOT stable (a pole with real part {sc.max_pole_real:.4g} 1/s)")
+            if not sc.stable:
+                continue
+            if not sc.crossings:
+                out.append(
+                    f"{who}: T(jw) never crosses the negative real axis for w > 0 (exact: no positive real root of "
+                    f"Im N(jw)D(-jw) with Re T < 0), so contact is stable against every wall k_e > 0"
+                )
+            else:
+                xs = ", ".join(f"{c.w:.4g} rad/s (T = {c.value:.4g} m/N)" for c in sc.crossings)
+                walls = ", ".join(f"[{lo:.4g}, {'inf' if not np.isfinite(hi) else f'{hi:.4g}'}]" for lo, hi in sc.unstable_walls) or "none"
+                out.append(f"{who}: T(jw) crosses the negative real axis at {xs}; contact is unstable for walls {walls} N/m (roots of D + k_e N) and stable otherwise")
+        for b in self.blocks:
+            what = "stable" if b.stable else f"NOT stable (pole real part {b.max_pole_real:.4g} 1/s)"
+            if b.name == "Q":
+                extra = ", biproper" if b.proper else ", NOT biproper"
+            else:
+                extra = "" if b.proper else ", NOT proper"
+            out.append(f"block {b.name}: {what}{extra}")
+        r = self.ratio
+        tag = " (information only: phase known)" if phase == "known" else ""
+        if r.holds:
+            out.append(f"(3.55) holds for every w > 0{tag}: worst ratio {r.max_ratio:.6g} at {r.at_frequency:.6g} rad/s; {r.method}")
+        else:
+            out.append(f"(3.55) is NOT proven{tag}: worst ratio {r.max_ratio:.6g} at {r.at_frequency:.6g} rad/s; {r.method}")
+        return out
 
     def failures(self) -> list[str]:
         """One line per condition that fails, naming the frequency band."""
         out = []
+        for b in self.blocks:
+            if not b.stable:
+                out.append(f"realisability: block {b.name} has a pole with real part {b.max_pole_real:.3g} 1/s")
+            if not b.proper:
+                out.append(f"realisability: block {b.name} is not {'biproper' if b.name == 'Q' else 'proper'}")
         for i, sc in enumerate(self.scenarios):
             if not sc.stable:
                 out.append(f"stability: T of scenario {i} has a pole with real part {sc.max_pole_real:.3g} 1/s")
@@ -325,6 +401,23 @@ def ratio_certificate(plant: Plant, design: Design, *, w_min: float, w_max: floa
     return RatioCertificate(best_r, best_w, lim_lo, lim_hi, (float(lo), float(hi)), n, peaks, bool(settled), tuple(viol))
 
 
+def block_checks(plant: Plant, design: Design) -> tuple[BlockCheck, ...]:
+    """Stability (and properness) of ``Q``, ``Q^-1``, ``G_f`` or the force feed-forward, and ``H``."""
+    from synth.law import force_path
+
+    nq, dq = filter_polys(design)
+    nq, dq = np.trim_zeros(nq, "f"), np.trim_zeros(dq, "f")
+    out = [
+        BlockCheck("Q", *is_stable(dq), nq.size == dq.size),
+        BlockCheck("Q^-1", *is_stable(nq), nq.size == dq.size),
+    ]
+    pn, pd = prefilter_polys(plant, design)
+    out.append(BlockCheck("G_f" if design.scheme == "position" else "force feed-forward", *is_stable(pd), np.trim_zeros(pn, "f").size <= np.trim_zeros(pd, "f").size))
+    hn, hd = force_path(plant, design)
+    out.append(BlockCheck("H", *is_stable(hd), np.trim_zeros(hn, "f").size <= np.trim_zeros(hd, "f").size))
+    return tuple(out)
+
+
 def certify(plant: Plant, design: Design, *, w_min: float, w_max: float, points_per_decade: int = 400) -> Certificate:
     """Run every exact and dense check on ``design``; see the module docstring."""
     scen = []
@@ -335,4 +428,4 @@ def certify(plant: Plant, design: Design, *, w_min: float, w_max: float, points_
         walls = unstable_walls(plant, modes, design, cr) if stable else ((0.0, float("inf")),)
         scen.append(ScenarioCertificate(stable, worst, cr, walls))
     rc = ratio_certificate(plant, design, w_min=w_min, w_max=w_max, points_per_decade=points_per_decade)
-    return Certificate(tuple(scen), rc)
+    return Certificate(tuple(scen), rc, blocks=block_checks(plant, design))

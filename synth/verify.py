@@ -1,0 +1,363 @@
+"""Independent verification of a controller: the full certificate and the sampled loop.
+
+:func:`verify` takes a ``controller.json`` (a path or its content as a
+dictionary) or a ``(problem, design)`` pair, rebuilds the design from the
+servo gains and the filter sections, and runs
+
+- the continuous certificate of :func:`synth.certify.certify` for every base
+  model: stability of ``T``, the exact crossing test and the unstable wall
+  intervals, the (3.55) ratio over all ``w > 0`` [rad/s] with its tails, and the
+  stability of ``Q``, ``Q^-1``, ``G_f`` (or the force feed-forward) and ``H``;
+- the sampled loop of :func:`synth.sampled.check_sampled` against the walls of
+  ``runtime.wall_range`` [N/m].
+
+:func:`assess` is the one place the status is decided, for ``synth run`` and
+``synth verify`` alike: ``verified`` needs the continuous criterion (with
+``robustness.phase: unknown`` the whole certificate, with ``phase: known``
+stability, no crossing and realisable blocks) and, when the problem sets
+``runtime.wall_stiffness``, a sampled loop stable over that whole range.
+It shares the model code with the optimiser but none of its constraint code.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from synth.certify import Certificate, certify
+from synth.errors import DesignError
+from synth.model import Design, filter_polys, plant_of, prefilter_polys
+from synth.problem import Problem, load_problem
+from synth.result import UNVERIFIED, VERIFIED
+from synth.sampled import SampledReport, check_sampled
+
+__all__ = [
+    "Verification",
+    "assess",
+    "verify",
+    "continuous_holds",
+    "certificate_plant",
+    "load_controller",
+    "design_from_controller",
+]
+
+
+def continuous_holds(problem: Problem, cert: Certificate) -> bool:
+    """Whether ``cert`` proves the problem's continuous criterion.
+
+    ``robustness.phase: unknown``: stability, no crossing, realisable blocks and
+    (3.55) over all frequencies; ``phase: known``: the same without (3.55).
+    """
+    if problem.robustness.phase == "known":
+        return cert.stable and cert.no_crossing and cert.realisable
+    return cert.holds
+
+
+def certificate_plant(problem: Problem):
+    """The base models the continuous certificate covers: the scenarios, or a grid of 5 points per uncertain parameter of ``base.ranges``."""
+    return plant_of(problem, box_points=5) if problem.base.ranges is not None else plant_of(problem)
+
+
+@dataclass(frozen=True)
+class Verification:
+    """The outcome of :func:`assess`: certificate, sampled loop, status and why.
+
+    Attributes
+    ----------
+    status : {"verified", "unverified"}
+    continuous : bool
+        Whether the continuous criterion is proven.
+    sampled : SampledReport
+    diagnosis : tuple of str
+        One line per failing condition.
+    claimed_status : str or None
+        The status a controller file claimed, when verifying a file.
+    """
+
+    problem: Problem
+    design: Design
+    certificate: Certificate
+    continuous: bool
+    sampled: SampledReport
+    status: str
+    diagnosis: tuple[str, ...]
+    claimed_status: str | None = None
+
+    @property
+    def holds(self) -> bool:
+        return self.status == VERIFIED
+
+    def statement(self) -> list[str]:
+        """Plain statement of what was proven and how."""
+        lines = self.certificate.statement(phase=self.problem.robustness.phase)
+        lines.append(self.sampled.statement())
+        req = self.problem.runtime.wall_stiffness
+        if req is None:
+            lines.append("status needs the continuous certificate only (runtime.wall_stiffness is not set; the sampled loop is reported beside it)")
+        else:
+            lines.append(f"status needs the continuous certificate and a sampled loop stable for every wall in [{req[0]:.4g}, {req[1]:.4g}] N/m")
+        return lines
+
+    def report(self) -> str:
+        """The text ``synth verify`` prints."""
+        p, d = self.problem, self.design
+        n_models = len(self.certificate.scenarios)
+        rows = [
+            ("problem", f"{p.name} ({p.scheme} scheme, {n_models} base model{'s' if n_models != 1 else ''}, phase {p.robustness.phase})"),
+            ("design", _describe(d)),
+        ]
+        if self.claimed_status is not None:
+            rows.append(("claimed status", self.claimed_status))
+        rows.append(("status", self.status))
+        r = self.certificate.ratio
+        rows.append(("worst (3.55) ratio", f"{r.max_ratio:.6g} at {r.at_frequency:.6g} rad/s   (limits {r.limit_low:.3g} at w->0, {r.limit_high:.3g} at w->inf)"))
+        walls = [f"[{lo:.4g}, {'inf' if not math.isfinite(hi) else f'{hi:.4g}'}]" for sc in self.certificate.scenarios for lo, hi in sc.unstable_walls]
+        rows.append(("continuous contact", "stable against every wall" if not walls else "unstable for walls " + ", ".join(walls) + " N/m"))
+        rows.append(("sampled loop", self.sampled.summary()))
+        width = max(len(k) for k, _ in rows)
+        out = [f"{k:<{width}}  {v}" for k, v in rows]
+        out.append("proven:")
+        out += [f"  - {line}" for line in self.statement()]
+        out += [f"diagnosis: {line}" for line in self.diagnosis]
+        if self.claimed_status is not None and self.claimed_status != self.status:
+            out.append(f"note: the controller file claims status '{self.claimed_status}' but verification finds '{self.status}'")
+        return "\n".join(out)
+
+
+def _describe(d: Design) -> str:
+    parts = []
+    if d.scheme == "position":
+        if d.alpha is not None:
+            parts.append(f"alpha {d.alpha:.6g}")
+        parts.append(f"kp {d.kp:.6g} N/m, kd {d.kd:.6g} N s/m")
+    if not d.sections:
+        parts.append("Q = 1")
+    else:
+        parts.append("Q = " + " ".join(f"({_poly_text(n)})/({_poly_text(de)})" for n, de in d.sections))
+    return ", ".join(parts)
+
+
+def _poly_text(p) -> str:
+    """``0.001 s + 1`` for ``(0.001, 1)`` (descending powers of s)."""
+    terms = []
+    deg = len(p) - 1
+    for i, c in enumerate(p):
+        k = deg - i
+        power = f" s^{k}" if k > 1 else " s" if k == 1 else ""
+        terms.append(f"{float(c):.6g}{power}")
+    return " + ".join(terms).replace("+ -", "- ")
+
+
+def assess(problem: Problem, design: Design, *, certificate: Certificate | None = None, continuous: bool | None = None, claimed_status: str | None = None) -> Verification:
+    """Decide the status of ``design`` on ``problem`` (the shared function of ``run`` and ``verify``).
+
+    Parameters
+    ----------
+    problem : Problem
+    design : Design
+    certificate : Certificate, optional
+        An already computed certificate over :func:`certificate_plant`; computed when omitted.
+    continuous : bool, optional
+        Whether the continuous criterion holds; :func:`continuous_holds` when omitted.
+    claimed_status : str, optional
+        Carried into the result (the status a controller file claimed).
+
+    Returns
+    -------
+    Verification
+    """
+    if design.scheme != problem.scheme:
+        raise DesignError(f"design is for the {design.scheme} scheme but the problem is {problem.scheme}-based; use a design of the problem's scheme")
+    cert = certificate
+    if cert is None:
+        cert = certify(certificate_plant(problem), design, w_min=problem.grid.w_min, w_max=problem.grid.w_max)
+    cont = continuous_holds(problem, cert) if continuous is None else bool(continuous)
+    sampled = check_sampled(plant_of(problem), design, problem.runtime)
+    failures = cert.failures()
+    if problem.robustness.phase == "known":
+        failures = [f for f in failures if not f.startswith("(3.55)")]
+    failures += sampled.failures()
+    ok = cont and sampled.required_holds is not False
+    return Verification(problem, design, cert, cont, sampled, VERIFIED if ok else UNVERIFIED, tuple(failures), claimed_status)
+
+
+def verify(source, *, problem: Problem | dict | str | Path | None = None) -> Verification:
+    """Verify a controller.
+
+    Parameters
+    ----------
+    source : str, pathlib.Path, dict or (Problem, Design)
+        A ``controller.json`` path, its content, or a problem and a design.
+    problem : Problem, dict or path, optional
+        Verify against this problem instead of the one stored in the file
+        (e.g. other base models, walls or sample time).
+
+    Returns
+    -------
+    Verification
+
+    Raises
+    ------
+    DesignError
+        A malformed controller file (one line: where, what, how to fix).
+    ProblemError
+        A problem that cannot be used.
+    """
+    if isinstance(source, tuple):
+        if len(source) != 2 or not isinstance(source[1], Design):
+            raise DesignError("verify: give a controller.json path or dictionary, or a (problem, Design) pair")
+        prob = load_problem(problem if problem is not None else source[0])
+        return assess(prob, source[1])
+    data = load_controller(source) if isinstance(source, (str, Path)) else source
+    if not isinstance(data, dict):
+        raise DesignError(f"controller: must be a JSON object, not {type(data).__name__}; give the controller.json that synth run wrote")
+    if problem is not None:
+        prob = load_problem(problem)
+    else:
+        if not isinstance(data.get("problem"), dict):
+            raise DesignError("controller: key 'problem' is missing or not an object; give --problem PROBLEM.yaml or use a controller.json written by synth run")
+        prob = load_problem(data["problem"])
+    claimed = data.get("status") if isinstance(data.get("status"), str) else None
+    design = design_from_controller(data, prob, check_prefilter=problem is None)
+    return assess(prob, design, claimed_status=claimed)
+
+
+def load_controller(path: str | Path) -> dict:
+    """Read a ``controller.json``; :class:`DesignError` when it is missing or not JSON."""
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise DesignError(f"{p}: no such file; check the path") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise DesignError(f"{p}: cannot be read ({exc.__class__.__name__}); give a readable UTF-8 JSON file") from None
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise DesignError(f"{p}: is not valid JSON (line {exc.lineno}, column {exc.colno}); give the controller.json that synth run wrote") from None
+    if not isinstance(data, dict):
+        raise DesignError(f"{p}: must hold a JSON object, not {type(data).__name__}; give the controller.json that synth run wrote")
+    return data
+
+
+def _number(value, where: str, *, positive: bool = False, allow_zero: bool = True) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(float(value)):
+        raise DesignError(f"controller: {where} must be a finite number (got {value!r}); fix it or rewrite the file with synth run")
+    v = float(value)
+    if positive and (v < 0 or (v == 0 and not allow_zero)):
+        raise DesignError(f"controller: {where} must be positive (got {v:g}); fix it or rewrite the file with synth run")
+    return v
+
+
+def _poly(value, where: str) -> np.ndarray:
+    if not isinstance(value, list) or not value:
+        raise DesignError(f"controller: {where} must be a non-empty list of coefficients (descending powers of s); fix it or rewrite the file with synth run")
+    out = np.array([_number(v, f"{where}[{i}]") for i, v in enumerate(value)])
+    out = np.trim_zeros(out, "f")
+    if out.size == 0:
+        raise DesignError(f"controller: {where} is all zeros; give its coefficients in descending powers of s")
+    return out
+
+
+def _section(sec, i: int) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    where = f"filter.sections[{i}]"
+    if not isinstance(sec, dict):
+        raise DesignError(f"controller: {where} must be an object; fix it or rewrite the file with synth run")
+    kind = sec.get("type", "first_order" if "tau1" in sec else None)
+    pos = lambda key: _number(sec.get(key), f"{where}.{key}", positive=True, allow_zero=False)  # noqa: E731
+
+    def second(w, z):
+        return (1.0 / w**2, 2.0 * z / w, 1.0)
+
+    if kind == "first_order":
+        return ((pos("tau1"), 1.0), (pos("tau2"), 1.0))
+    if kind == "notch":
+        w = pos("w")
+        return (second(w, pos("zeta_num")), second(w, pos("zeta_den")))
+    if kind == "second_order":
+        return (second(pos("w_num"), pos("zeta_num")), second(pos("w_den"), pos("zeta_den")))
+    if "num" in sec and "den" in sec:
+        return (tuple(_poly(sec["num"], f"{where}.num")), tuple(_poly(sec["den"], f"{where}.den")))
+    raise DesignError(
+        f"controller: {where} has unknown type {kind!r}; use first_order (tau1, tau2), notch (w, zeta_num, zeta_den), "
+        "second_order (w_num, zeta_num, w_den, zeta_den) or give num and den"
+    )
+
+
+def _same_poly(a: np.ndarray, b: np.ndarray) -> bool:
+    a, b = np.trim_zeros(np.asarray(a, float), "f"), np.trim_zeros(np.asarray(b, float), "f")
+    if a.size != b.size:
+        return False
+    return bool(np.allclose(a / a[0], b / b[0], rtol=1e-9, atol=1e-12 * max(np.max(np.abs(a / a[0])), 1.0)))
+
+
+def design_from_controller(data: dict, problem: Problem, *, check_prefilter: bool = True) -> Design:
+    """Rebuild the :class:`Design` a ``controller.json`` describes, checked against its own polynomials.
+
+    The servo comes from ``servo.kp``/``servo.kd`` [N/m, N s/m] (and ``alpha``),
+    the filter from ``filter.sections`` (first-order, notch, second-order, or
+    explicit ``num``/``den``), or from ``filter.num``/``filter.den`` when there
+    are no sections. The product of the sections must equal ``filter.num/den``
+    and, when present and ``check_prefilter`` (the file's own problem), the
+    ``prefilter`` must be the block the servo and filter give.
+
+    Raises
+    ------
+    DesignError
+        Naming the key that is missing or wrong.
+    """
+    scheme = problem.scheme
+    servo = data.get("servo")
+    filt = data.get("filter")
+    if servo is None and filt is None and data.get("status") == "infeasible":
+        raise DesignError("controller: holds no design (status infeasible: the bound rules the problem out); there is nothing to verify")
+    if scheme == "position":
+        if not isinstance(servo, dict):
+            raise DesignError("controller: servo must be an object with kp [N/m] and kd [N s/m] for a position-based problem; fix it or rewrite the file with synth run")
+        kp = _number(servo.get("kp"), "servo.kp", positive=True, allow_zero=False)
+        kd = _number(servo.get("kd"), "servo.kd", positive=True, allow_zero=False)
+        alpha = servo.get("alpha")
+        alpha = None if alpha is None else _number(alpha, "servo.alpha", positive=True, allow_zero=False)
+    else:
+        if servo is not None:
+            raise DesignError("controller: servo is given but the problem is force-based; remove it or verify against a position-based problem")
+        kp = kd = 0.0
+        alpha = None
+    if not isinstance(filt, dict):
+        raise DesignError("controller: filter must be an object with num, den and sections; fix it or rewrite the file with synth run")
+    structure = filt.get("structure", "rational")
+    if not isinstance(structure, str):
+        raise DesignError("controller: filter.structure must be text; fix it or rewrite the file with synth run")
+    secs_json = filt.get("sections", [])
+    if not isinstance(secs_json, list):
+        raise DesignError("controller: filter.sections must be a list; fix it or rewrite the file with synth run")
+    sections = tuple(_section(s, i) for i, s in enumerate(secs_json))
+    num = _poly(filt["num"], "filter.num") if "num" in filt else None
+    den = _poly(filt["den"], "filter.den") if "den" in filt else None
+    if (num is None) != (den is None):
+        raise DesignError("controller: filter gives only one of num and den; give both or neither")
+    if not sections and num is not None and not (num.size == 1 and den.size == 1 and num[0] == den[0]):
+        sections = ((tuple(num), tuple(den)),)
+    design = Design(scheme, kp, kd, sections, alpha, structure, params={"sections": secs_json} if secs_json else {})
+    nq, dq = filter_polys(design)
+    if num is not None and not (_same_poly(nq, num) and _same_poly(dq, den)):
+        raise DesignError("controller: filter.sections do not multiply to filter.num/filter.den; make them agree or rewrite the file with synth run")
+    pre = data.get("prefilter")
+    if check_prefilter and isinstance(pre, dict) and "num" in pre and "den" in pre:
+        pn, pd = prefilter_polys(plant_of(problem), design)
+        zero = not np.any(pn)
+        stored = pre["num"]
+        if zero:
+            same = isinstance(stored, list) and all(isinstance(v, (int, float)) and v == 0 for v in stored)
+        else:
+            same = _same_poly(pn, _poly(stored, "prefilter.num")) and _same_poly(pd, _poly(pre["den"], "prefilter.den"))
+        if not same:
+            raise DesignError(
+                "controller: prefilter is not the block the servo and filter give for this problem; "
+                "rewrite the file with synth run (or drop prefilter and it is derived)"
+            )
+    return design
