@@ -45,11 +45,12 @@ def _build(scheme: str, servo: str, filt_key: tuple, modes_per_scenario: tuple[i
     n_dec = n_servo + filt.n_params
     n_scen = len(modes_per_scenario)
     epigraph = n_scen > 1 or obj_kind == "max"
-    x = ca.SX.sym("x", n_dec + int(epigraph))
-    xs = x[:n_dec]
     n_modes = sum(modes_per_scenario)
-    p = ca.SX.sym("p", 7 + 3 * n_modes + 2 * n_obj + SLOTS)
-    m, md, bd, kd, gamma, rho, eps = (p[i] for i in range(7))
+    n_p = 7 + 3 * n_modes + 2 * n_obj + SLOTS
+
+    # one frequency of one scenario as SX functions of (decision variables, parameters, w, mode parameters)
+    xs, ps, wsym = ca.SX.sym("xs", n_dec), ca.SX.sym("p", 7), ca.SX.sym("w")
+    m, md, bd, kd, gamma, rho, eps = (ps[i] for i in range(7))
     plant = _SymPlant(scheme, m, md, bd, kd)
     if servo == "alpha":
         scale = ca.exp(xs[0]) * m / md
@@ -58,26 +59,14 @@ def _build(scheme: str, servo: str, filt_key: tuple, modes_per_scenario: tuple[i
         kp, kdv = ca.exp(xs[0]), ca.exp(xs[1])
     else:
         kp = kdv = 0.0
-    sections = filt.sections(xs[n_servo:])
-    off = 7 + 3 * n_modes
-    w_obj, scale_obj, slot_w = p[off : off + n_obj], p[off + n_obj : off + 2 * n_obj], p[off + 2 * n_obj :]
-
-    wsym = ca.SX.sym("w")
     s = Cplx(0.0, wsym)
-    q = filter_response(sections, s)
-    objs, epi, cons = [], [], []
-    k = 0
-    for n_m in modes_per_scenario:
-        modes = [[p[7 + 3 * (k + i) + j] for j in range(3)] for i in range(n_m)]
-        k += n_m
+    q = filter_response(filt.sections(xs[n_servo:]), s)
+    per_scenario = {}
+    for n_m in sorted(set(modes_per_scenario)):
+        mp = ca.SX.sym("modes", 3 * n_m)
+        modes = [[mp[3 * i + j] for j in range(3)] for i in range(n_m)]
         c, d = c_and_delta(plant, modes, s, q, kp, kdv)
         e2 = _fidelity(plant, s, c, d).abs2()
-        f_e2 = ca.Function("e2", [xs, p, wsym], [e2]).map(n_obj)
-        vals = f_e2(xs, p, w_obj.T).T
-        if obj_kind == "max":
-            epi.append(vals - x[-1])
-        else:
-            objs.append(ca.dot(scale_obj, vals))
         if phase == "unknown":
             # (3.55): g^2 < rho^2 d^2, d^2 = (Im c^2 + min(0, u)^2)/|1-c|^2 for u in {Re c - 1, Re c - |c|^2}
             g2 = gamma * gamma * d.abs2()
@@ -90,8 +79,30 @@ def _build(scheme: str, servo: str, filt_key: tuple, modes_per_scenario: tuple[i
             wv = (c + d) / (1.0 + d)
             mag = ca.sqrt(wv.abs2())
             hs = [ca.fmin(wv.re, wv.im + eps * mag) / mag]
-        f_h = ca.Function("h", [xs, p, wsym], [ca.vertcat(*hs)]).map(SLOTS)
-        cons.append(ca.vec(f_h(xs, p, slot_w.T)))
+        f_e2 = ca.Function("e2", [xs, ps, wsym, mp], [e2])
+        f_h = ca.Function("h", [xs, ps, wsym, mp], [ca.vertcat(*hs)])
+        per_scenario[n_m] = (f_e2.map(n_obj), f_h.map(SLOTS))
+
+    # the NLP: an SX graph evaluates several times faster; an MX graph of the mapped
+    # functions builds far faster when there are many scenarios
+    sym = ca.SX.sym if n_scen <= 2 else ca.MX.sym
+    x = sym("x", n_dec + int(epigraph))
+    p = sym("p", n_p)
+    xd, head = x[:n_dec], p[:7]
+    off = 7 + 3 * n_modes
+    w_obj, scale_obj, slot_w = p[off : off + n_obj], p[off + n_obj : off + 2 * n_obj], p[off + 2 * n_obj :]
+    objs, epi, cons = [], [], []
+    k = 0
+    for n_m in modes_per_scenario:
+        f_e2, f_h = per_scenario[n_m]
+        mp = p[7 + 3 * k : 7 + 3 * (k + n_m)]
+        k += n_m
+        vals = f_e2(xd, head, w_obj.T, mp).T
+        if obj_kind == "max":
+            epi.append(vals - x[-1])
+        else:
+            objs.append(ca.dot(scale_obj, vals))
+        cons.append(ca.vec(f_h(xd, head, slot_w.T, mp)))
     if epigraph and obj_kind != "max":
         epi = [ca.vertcat(*objs) - x[-1]]
     f = x[-1] if epigraph else objs[0]
@@ -100,7 +111,7 @@ def _build(scheme: str, servo: str, filt_key: tuple, modes_per_scenario: tuple[i
     if lin.size:
         a = np.zeros((lin.shape[0], n_dec))
         a[:, n_servo:] = lin
-        g_lin = [ca.mtimes(ca.DM(a), xs)]
+        g_lin = [ca.mtimes(ca.DM(a), xd)]
     g = ca.vertcat(*g_lin, *epi, *cons)
     opts = {
         "ipopt.print_level": 0,
