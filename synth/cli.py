@@ -15,6 +15,7 @@ __all__ = ["main", "COMMANDS"]
 #: sub-command name -> module in ``synth.commands`` with ``add_arguments(parser)`` and ``run(args) -> int``
 COMMANDS = {
     "run": "Design the controller of a problem file and write controller.json.",
+    "verify": "Prove a controller.json: continuous certificate and sampled loop (exit 0 verified, 3 not).",
 }
 
 EXIT_OK, EXIT_INTERNAL, EXIT_INPUT, EXIT_INFEASIBLE = 0, 1, 2, 3

@@ -56,6 +56,8 @@ class Result:
         Why the status is not ``verified``; each line names the condition and band.
     iterations : int
         Exchange rounds of the chosen start.
+    sampled : SampledReport or None
+        The sampled loop against walls (:mod:`synth.sampled`); None when infeasible.
     """
 
     status: str
@@ -66,6 +68,7 @@ class Result:
     bound: BoundReport
     diagnosis: tuple[str, ...] = field(default=())
     iterations: int = 0
+    sampled: object | None = None
 
     @staticmethod
     def infeasible(problem: Problem, bound: BoundReport) -> "Result":
@@ -75,12 +78,11 @@ class Result:
     def from_design(
         problem: Problem, design: Design, objective: float, cert: Certificate, bound: BoundReport, *, iterations: int, holds: bool | None = None
     ) -> "Result":
-        """Result of a design; ``holds`` (default ``cert.holds``) says whether the problem's criterion is proven."""
-        holds = cert.holds if holds is None else holds
-        failures = cert.failures()
-        if problem.robustness.phase == "known":
-            failures = [f for f in failures if not f.startswith("(3.55)")]
-        return Result(VERIFIED if holds else UNVERIFIED, problem, design, float(objective), cert, bound, tuple(failures), iterations)
+        """Result of a design; the status comes from :func:`synth.verify.assess` (``holds``: the continuous criterion, if already known)."""
+        from synth.verify import assess
+
+        v = assess(problem, design, certificate=cert, continuous=holds)
+        return Result(v.status, problem, design, float(objective), cert, bound, v.diagnosis, iterations, v.sampled)
 
     @property
     def margins(self) -> dict:
@@ -106,6 +108,7 @@ class Result:
                 "alpha_below": None if self.bound.alpha_below is None else _num(self.bound.alpha_below),
             },
         }
+        out["sampled"] = None if self.sampled is None else self.sampled.to_dict()
         if self.design is None:
             out.update(servo=None, filter=None, prefilter=None, objective=None, robustness=None, stability=None, nyquist=[], contact=None)
             return out

@@ -114,6 +114,7 @@ class Layout:
     servo_lb: tuple[float, ...]
     servo_ub: tuple[float, ...]
     filt: FilterStructure
+    servo_fixed: tuple[float | None, ...] = ()
 
     @property
     def n_servo(self) -> int:
@@ -129,12 +130,12 @@ class Layout:
 
     def gains(self, plant: Plant, x):
         """``(kp, kd, alpha)`` at ``x`` (rows of NumPy arrays allowed)."""
+        v = [np.exp(x[i]) if fixed is None else fixed for i, fixed in enumerate(self.servo_fixed)]
         if self.servo == "alpha":
-            a = np.exp(x[0])
-            kp, kd = servo_gains(plant, a)
-            return kp, kd, a
+            kp, kd = servo_gains(plant, v[0])
+            return kp, kd, v[0]
         if self.servo == "gains":
-            return np.exp(x[0]), np.exp(x[1]), None
+            return v[0], v[1], None
         return 0.0, 0.0, None
 
 
@@ -144,9 +145,14 @@ def layout_of(problem: Problem, plant: Plant | None = None) -> Layout:
     sv = problem.servo
     if problem.scheme == "force":
         return Layout("none", (), (), filt)
-    if sv.alpha is not None:
-        return Layout("alpha", (math.log(sv.alpha.min),), (math.log(sv.alpha.max),), filt)
-    return Layout("gains", (math.log(sv.kp.min), math.log(sv.kd.min)), (math.log(sv.kp.max), math.log(sv.kd.max)), filt)
+    ranges = (sv.alpha,) if sv.alpha is not None else (sv.kp, sv.kd)
+    return Layout(
+        "alpha" if sv.alpha is not None else "gains",
+        tuple(math.log(r.min) for r in ranges),
+        tuple(math.log(r.max) for r in ranges),
+        filt,
+        tuple(r.min if r.fixed else None for r in ranges),
+    )
 
 
 def design_from_x(problem: Problem, plant: Plant, layout: Layout, x: np.ndarray) -> Design:
@@ -269,10 +275,10 @@ def _violations(ctx: Context, design: Design, cert: Certificate) -> np.ndarray:
 
 
 def criterion_holds(problem: Problem, cert: Certificate) -> bool:
-    """Whether ``cert`` proves the problem's criterion: (3.55) or, with ``phase: known``, no crossing."""
-    if problem.robustness.phase == "known":
-        return cert.stable and cert.no_crossing
-    return cert.holds
+    """Whether ``cert`` proves the problem's criterion: (3.55) or, with ``phase: known``, no crossing (:func:`synth.verify.continuous_holds`)."""
+    from synth.verify import continuous_holds
+
+    return continuous_holds(problem, cert)
 
 
 def _refine(ctx: Context, x0: np.ndarray, grid: np.ndarray, backend) -> tuple[np.ndarray, Design, Certificate, int]:

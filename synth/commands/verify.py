@@ -1,0 +1,27 @@
+"""``synth verify CONTROLLER.json [--problem PROBLEM.yaml]``: prove what a controller claims, or say what fails."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+__all__ = ["add_arguments", "run"]
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("controller", help="controller.json written by synth run")
+    p.add_argument("--problem", metavar="PROBLEM.yaml", help="verify against this problem instead of the one stored in the controller file")
+
+
+def run(args) -> int:
+    from synth.verify import load_controller, verify
+
+    data = load_controller(args.controller)
+    if data.get("status") == "infeasible" and data.get("servo") is None and data.get("filter") is None:
+        print(f"synth: {args.controller}: holds no design (status infeasible: the bound rules the problem out); nothing to verify", file=sys.stderr)
+        return 3
+    result = verify(data, problem=args.problem)
+    print(f"controller          {args.controller}")
+    print(result.report())
+    sys.stdout.flush()
+    return 0 if result.holds else 3
