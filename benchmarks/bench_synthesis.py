@@ -64,6 +64,8 @@ STAGES = (
     ("synth.synthesis", "_initial_slots", "exchange bookkeeping"),
     ("synth.synthesis", "_violations", "exchange bookkeeping"),
     ("synth.synthesis", "_violating", "exchange bookkeeping"),
+    ("synth.verify", "assess", "final status (synth.verify.assess)"),
+    ("synth.verify", "check_sampled", "sampled-loop check (synth.sampled)"),
 )
 IMPORTS = "imports (lazy, inside the call)"
 
@@ -103,8 +105,12 @@ class Profiler:
                 self._stack[-1] += dt
 
     def install(self):
+        """Wrap the stages. Their modules are imported here if they are not yet (small
+        modules of ``synth`` whose heavy dependencies are imported lazily); the time
+        that takes is kept in :attr:`preimport` and reported."""
         import importlib
 
+        t0, before = clock(), set(sys.modules)
         for mod_name, attr, label in STAGES:
             try:
                 mod = importlib.import_module(mod_name)
@@ -132,6 +138,7 @@ class Profiler:
                     self.loaded.append((name + ("." + ",".join(fromlist) if fromlist else ""), clock() - t0))
 
         builtins.__import__ = hook
+        self.preimport = (clock() - t0, sorted(m for m in set(sys.modules) - before if m.startswith("synth")))
         return self
 
     def _wrap(self, label, fn, record_start=False):
@@ -349,10 +356,12 @@ def main(argv=None) -> int:
     same = all(r.objective == first.objective and r.design == first.design for r in results)
 
     # ---- the SLSQP baseline
+    control_loaded = "control" in sys.modules
     t0 = clock()
     import control
 
     t_import_control = clock() - t0
+    control_txt = "control was already imported by synth" if control_loaded else f"import control {t_import_control:.3f} s, not part of any call"
     base = SlsqpBaseline(problem)
     if args.start == "scan" and start is not None:
         d0 = start[0].design(start[1])
@@ -393,7 +402,8 @@ def main(argv=None) -> int:
         f"python {sys.version.split()[0]}, numpy {np.__version__}, scipy {scipy.__version__}, casadi {casadi.__version__}, "
         f"control {control.__version__}; {os.cpu_count()} CPUs",
         "",
-        f"import synth: {t_import_synth:.3f} s (before, not part of, the first call)",
+        f"import synth: {t_import_synth:.3f} s (before, not part of, the first call); the timers imported "
+        f"{', '.join(prof.preimport[1]) or 'nothing'} beforehand ({prof.preimport[0]:.3f} s, not in the first call)",
         f"synth: alpha = {d.alpha:.6g}, tau1 = {d.sections[0][0][0]:.6g} s, tau2 = {d.sections[0][1][0]:.6g} s; status {first.status}; "
         f"worst (3.55) ratio {rc.max_ratio:.6g} at {rc.at_frequency:.5g} rad/s; exchange rounds {first.iterations}",
         f"synth: {len(times)} later calls (3 starts each, the default), all identical to the first: {same}; "
@@ -402,7 +412,7 @@ def main(argv=None) -> int:
         f"SLSQP: alpha = {alpha_s:.6g}, tau1 = {t1_s:.6g} s, tau2 = {t2_s:.6g} s; success {sol.success} ({sol.message}); "
         f"{sol.nit} iterations, {sl_nfev} objective evaluations",
         f"SLSQP: worst ratio on the design grid {sl_grid_ratio:.6g}; certificate: worst ratio {sl_cert.ratio.max_ratio:.6g} "
-        f"at {sl_cert.ratio.at_frequency:.5g} rad/s; {len(sl_times)} later solves; import control {t_import_control:.3f} s (not part of any call)",
+        f"at {sl_cert.ratio.at_frequency:.5g} rad/s; {len(sl_times)} later solves ({control_txt})",
         "",
     ]
     hdr = f"{'method':<34} {'first call [s]':>14} {'median [s]':>11} {'J':>12} {'certified':>10}"
