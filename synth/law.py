@@ -77,7 +77,11 @@ class DiscreteLaw:
 
     ``F[k] = H(z) F_e[k] + kp (X_0[k] - X_r[k]) - kd V_r[k]``, applied
     ``delay_samples`` samples later through a zero-order hold. ``num``/``den``
-    are ``H(z)`` in descending powers of z with ``den[0] == 1``.
+    are ``H(z)`` in descending powers of z with ``den[0] == 1``. ``sos`` is the
+    same ``H(z)`` as second-order sections ``[b0 b1 b2 1 a1 a2]`` factored from the
+    continuous poles and zeros (:func:`synth.export.discrete.to_sos`), not from
+    ``num``/``den``, whose roots lose digits as they crowd around ``z = 1``; it is
+    the realisation the exported runtimes run.
     """
 
     sample_time: float
@@ -88,6 +92,7 @@ class DiscreteLaw:
     den: np.ndarray
     kp: float
     kd: float
+    sos: np.ndarray | None = None
 
 
 def discrete_law(plant: Plant, design: Design, *, sample_time: float, delay_samples: int = 1, method: str = "tustin", prewarp: float | None = None) -> DiscreteLaw:
@@ -106,5 +111,8 @@ def discrete_law(plant: Plant, design: Design, *, sample_time: float, delay_samp
         prewarp = None
     num, den = force_path(plant, design)
     nz, dz = discretise(num, den, sample_time, method=method, prewarp=prewarp)
+    from synth.export.discrete import to_sos
+
+    sos = to_sos(num, den, sample_time, method=method, prewarp=prewarp)
     kp, kd = feedback_gains(plant, design)
-    return DiscreteLaw(float(sample_time), int(delay_samples), method, None if prewarp is None else float(prewarp), nz, dz, kp, kd)
+    return DiscreteLaw(float(sample_time), int(delay_samples), method, None if prewarp is None else float(prewarp), nz, dz, kp, kd, sos)

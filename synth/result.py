@@ -26,7 +26,7 @@ __all__ = ["Result", "VERIFIED", "INFEASIBLE", "UNVERIFIED", "SCHEMA_VERSION"]
 VERIFIED = "verified"
 INFEASIBLE = "infeasible"
 UNVERIFIED = "unverified"
-SCHEMA_VERSION = "1.0"
+SCHEMA_VERSION = "1.1"
 
 
 def _num(x):
@@ -36,6 +36,17 @@ def _num(x):
 
 def _list(a):
     return [_num(v) for v in np.asarray(a, dtype=float).ravel()]
+
+
+def _discrete(problem: Problem, design: Design, plant) -> dict | None:
+    """The ``discrete`` section (:mod:`synth.export.json_out`) at the problem's runtime settings; None if they cannot be used."""
+    from synth.errors import DesignError
+    from synth.export.json_out import discrete_for, discrete_section
+
+    try:
+        return discrete_section(discrete_for(problem, design, plant=plant))
+    except DesignError:  # e.g. a prewarp at or above the Nyquist frequency; synth export says why
+        return None
 
 
 @dataclass(frozen=True)
@@ -110,7 +121,7 @@ class Result:
         }
         out["sampled"] = None if self.sampled is None else self.sampled.to_dict()
         if self.design is None:
-            out.update(servo=None, filter=None, prefilter=None, objective=None, robustness=None, stability=None, nyquist=[], contact=None)
+            out.update(servo=None, filter=None, prefilter=None, objective=None, robustness=None, stability=None, nyquist=[], contact=None, discrete=None)
             return out
         d = self.design
         plant = plant_of(self.problem)
@@ -154,6 +165,7 @@ class Result:
             "method": "exact: positive real roots of Im N(jw)D(-jw); wall intervals from roots of D + k_e N",
             "unstable_walls": [{"scenario": i, "min": _num(lo), "max": _num(hi)} for i, s in enumerate(cert.scenarios) for lo, hi in s.unstable_walls],
         }
+        out["discrete"] = _discrete(self.problem, d, plant)
         return out
 
     def to_json(self, path: str | Path) -> Path:

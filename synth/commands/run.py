@@ -66,5 +66,9 @@ def run(args) -> int:
         return 2
     print(summary_table(result, time.perf_counter() - t0))
     print(f"wrote {path}")
+    from synth.export import exports_after_run
+
+    for line in exports_after_run(path):  # the C controller and the ROS 2 parameters, next to controller.json
+        print(line)
     sys.stdout.flush()
     return 0 if result.status == "verified" else 3

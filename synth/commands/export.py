@@ -1,0 +1,91 @@
+"""``synth export CONTROLLER.json [--format json,c,ros2] [--sample-time TS] [--method tustin|zoh] [--prewarp W] [--out DIR]``.
+
+Discretises the design of a ``controller.json`` (defaults: the problem's
+``runtime`` block, i.e. 1 kHz Tustin prewarped at the first base mode) and writes
+``controller.json`` with its ``discrete`` section, the C99 controller
+``<name>_controller.h``/``.c`` and the ROS 2 parameter file ``<name>_ros2.yaml``
+into ``DIR`` (default: the folder of ``CONTROLLER.json``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+__all__ = ["add_arguments", "run", "export_summary"]
+
+
+def _formats(text: str) -> tuple[str, ...]:
+    from synth.export import FORMATS
+
+    out = tuple(f.strip() for f in text.split(",") if f.strip())
+    bad = [f for f in out if f not in FORMATS]
+    if bad or not out:
+        raise argparse.ArgumentTypeError(f"unknown format {bad[0] if bad else text!r}; use json, c, ros2 or a comma-separated list of them")
+    return out
+
+
+def _positive(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not (v > 0 and v < float("inf")):
+        raise argparse.ArgumentTypeError(f"{text!r} must be a positive number")
+    return v
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("controller", help="controller.json written by synth run")
+    p.add_argument("--format", type=_formats, default=("json", "c", "ros2"), metavar="FORMATS",
+                   help="json, c, ros2, or a comma-separated list (default: all three)")
+    p.add_argument("--sample-time", type=_positive, metavar="TS", help="sample time [s] (default: the problem's runtime.sample_time)")
+    p.add_argument("--method", choices=("tustin", "zoh"), help="discretisation (default: the problem's runtime.method)")
+    p.add_argument("--prewarp", type=_positive, metavar="W", help="Tustin prewarp frequency [rad/s] (default: runtime.prewarp, else the first base mode)")
+    p.add_argument("--axis", choices=("x", "y", "z"), default="z", help="contact-normal axis in the ROS 2 file (default z)")
+    p.add_argument("--out", metavar="DIR", help="output folder (default: the folder of CONTROLLER.json)")
+
+
+def _row(values) -> str:
+    return "[" + ", ".join(f"{float(v): .17g}" for v in values) + "]"
+
+
+def export_summary(data: dict) -> list[str]:
+    """Lines describing the ``discrete`` section of ``controller.json`` content."""
+    from synth.export import settings_line
+
+    disc = data["discrete"]
+    h = disc["force_path"]
+    lines = [
+        f"controller   {data['problem']['name']} ({data['problem']['scheme']} scheme, status {data.get('status')})",
+        f"sampled      {settings_line(disc)}",
+        f"law          {disc['law']}",
+        f"servo        kp = {disc['servo']['kp']:.17g} N/m, kd = {disc['servo']['kd']:.17g} N s/m",
+        f"H(z) num     {_row(h['num'])}",
+        f"H(z) den     {_row(h['den'])}",
+        "H(z) sos     [b0 b1 b2 a0 a1 a2], run in cascade:",
+    ]
+    lines += [f"             {_row(row)}" for row in h["sos"]]
+    return lines
+
+
+def run(args) -> int:
+    from synth.export import rediscretise, write_exports
+
+    src = Path(args.controller)
+    out = Path(args.out) if args.out else src.parent
+    data, notes = rediscretise(src, sample_time=args.sample_time, method=args.method, prewarp=args.prewarp)
+    try:
+        report = write_exports(data, out, formats=args.format, axis=args.axis)
+    except OSError as exc:
+        print(f"synth: error: {out}: cannot be written ({exc.strerror or exc}); choose a writable --out folder", file=sys.stderr)
+        return 2
+    for line in export_summary(data):
+        print(line)
+    for line in notes + report.notes:
+        print(line)
+    for path in report.paths:
+        print(f"wrote {path}")
+    sys.stdout.flush()
+    return 0

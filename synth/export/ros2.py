@@ -1,0 +1,203 @@
+"""ROS 2 parameter file: ros2_control's ``admittance_controller`` and the exported filters.
+
+``admittance_controller`` renders a target impedance ``M a + D v + K x = F`` per
+Cartesian axis from ``admittance.mass`` [kg], ``admittance.damping_ratio``
+(``zeta = D / (2 sqrt(M K))``) and ``admittance.stiffness`` [N/m]. The design's
+desired impedance ``m_d s^2 + b_d s + k_d`` maps onto the contact axis exactly; the
+filter ``Q`` does not: where ``Q != 1`` (so ``G_f`` or the force feed-forward is of
+higher order than the admittance the controller renders) the file says so, in a
+comment and in the key ``synth_controller.expressible_as_admittance``, and gives the
+sampled blocks as ``filters/TransferFunctionFilterDouble`` parameter blocks (``a``
+denominator, ``b`` numerator, ascending powers of ``z^-1``; one filter per
+second-order section, chained) for a custom controller that runs the exported law.
+
+Floats are written with a decimal point (``1.0``, ``1.0e-05``), as ROS 2 parameter
+files need for ``double`` parameters; ``update_rate`` [Hz] is an integer.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from synth.atomic import write_text_atomic
+from synth.errors import DesignError
+
+__all__ = ["AXES", "Ros2Export", "ros2_float", "ros2_parameters", "write_ros2", "expressible"]
+
+#: Cartesian axes of admittance_controller, in its order.
+AXES = ("x", "y", "z", "rx", "ry", "rz")
+
+
+def ros2_float(x: float) -> str:
+    """``x`` as a YAML float with a decimal point that reads back exactly (``1.0``, ``2.5e-05``)."""
+    x = float(x)
+    if not math.isfinite(x):
+        raise DesignError(f"value {x!r} is not finite; it cannot be a ROS 2 parameter")
+    text = repr(x)
+    if "e" in text:
+        mant, exp = text.split("e")
+        if "." not in mant:
+            mant += ".0"
+        if exp[0] not in "+-":
+            exp = "+" + exp
+        return f"{mant}e{exp}"
+    return text if "." in text else text + ".0"
+
+
+def _floats(values) -> str:
+    return "[" + ", ".join(ros2_float(v) for v in values) + "]"
+
+
+def _comment(text: str) -> str:
+    return re.sub(r"[^\x20-\x7e]", "_", str(text))
+
+
+def _string(text: str) -> str:
+    return json.dumps(str(text))  # a JSON string is a YAML double-quoted scalar
+
+
+@dataclass(frozen=True)
+class Ros2Export:
+    """What :func:`write_ros2` wrote: the path, whether the design fits admittance_controller, and why not."""
+
+    path: Path
+    expressible: bool
+    reasons: tuple[str, ...]
+    update_rate: int
+    rate_exact: bool
+
+
+def expressible(data: dict) -> tuple[bool, tuple[str, ...]]:
+    """Whether admittance_controller can render the design of ``controller.json`` content, and why not."""
+    filt = data.get("filter") or {}
+    num, den = list(filt.get("num", [1.0])), list(filt.get("den", [1.0]))
+    reasons = []
+    if not (len(num) == len(den) and np.allclose(num, den, rtol=1e-12, atol=0.0)):
+        kind = "G_f" if data["problem"]["scheme"] == "position" else "the force feed-forward (m/m_d)/Q - 1"
+        reasons.append(
+            f"the filter Q(s) is not 1 (numerator degree {len(num) - 1}, denominator degree {len(den) - 1}), "
+            f"so {kind} is of higher order than the admittance M s^2 + D s + K that admittance_controller renders"
+        )
+    return (not reasons), tuple(reasons)
+
+
+def _chain(prefix: str, sos, indent: str) -> list[str]:
+    out = []
+    for i, row in enumerate(sos, start=1):
+        b0, b1, b2, a0, a1, a2 = (float(v) for v in row)
+        out += [
+            f"{indent}filter{i}:",
+            f"{indent}  name: {prefix}_section_{i}",
+            f"{indent}  type: filters/TransferFunctionFilterDouble",
+            f"{indent}  params:",
+            f"{indent}    a: {_floats([a0, a1, a2])}",
+            f"{indent}    b: {_floats([b0, b1, b2])}",
+        ]
+    return out
+
+
+def ros2_parameters(data: dict, *, axis: str = "z") -> tuple[str, bool, tuple[str, ...], int, bool]:
+    """The parameter file text for ``controller.json`` content with a ``discrete`` section.
+
+    Parameters
+    ----------
+    data : dict
+        ``controller.json`` content.
+    axis : {"x", "y", "z"}
+        The Cartesian axis of the contact normal.
+
+    Returns
+    -------
+    (text, expressible, reasons, update_rate, rate_exact)
+    """
+    if axis not in AXES[:3]:
+        raise DesignError(f"contact axis {axis!r} is not one of x, y, z; give --axis x, y or z")
+    disc = data.get("discrete")
+    if not disc:
+        raise DesignError("the controller has no discrete section; write it with synth run or synth export --format json")
+    prob = data["problem"]
+    des = prob["desired"]
+    md, bd, kd = float(des["mass"]), float(des["damping"]), float(des["stiffness"])
+    zeta = bd / (2.0 * math.sqrt(md * kd))
+    ts = float(disc["sample_time"])
+    rate = 1.0 / ts
+    update_rate = max(1, int(round(rate)))
+    rate_exact = abs(update_rate - rate) <= 1e-9 * rate
+    ok, reasons = expressible(data)
+    i = AXES.index(axis)
+    sel = ", ".join("true" if j == i else "false" for j in range(6))
+    name = str(prob.get("name", ""))
+    lines = [
+        f"# ROS 2 parameters exported by synth for problem: {_comment(name)} (status {_comment(data.get('status', ''))})",
+        "#",
+    ]
+    if ok:
+        lines += [
+            "# admittance_controller below renders the design's desired impedance",
+            f"# m_d s^2 + b_d s + k_d = {md:g} s^2 + {bd:g} s + {kd:g} on the contact axis; the design has Q = 1.",
+        ]
+    else:
+        lines += ["# NOT EXPRESSIBLE as ros2_control's admittance_controller:"]
+        lines += [f"#   {_comment(r)}." for r in reasons]
+        lines += [
+            "# The admittance_controller block below renders only the desired impedance",
+            f"# m_d s^2 + b_d s + k_d = {md:g} s^2 + {bd:g} s + {kd:g}, without Q: the robustness certificate",
+            "# of controller.json does not hold for it. To run the design, use a custom controller",
+            "# with the filter chains under synth_controller (filters/TransferFunctionFilterDouble).",
+        ]
+    lines += [
+        "# admittance_controller closes its own position loop through the robot; the designed servo",
+        "# (kp, kd under synth_controller) and the flexible base are not part of its parameters.",
+        f"# Contact axis: {axis} (index {i}), the only selected axis; the other axes carry the",
+        "# contact-axis values, set them for your task.",
+        f"# update_rate [Hz] = 1/sample_time = {rate:.12g}"
+        + ("" if rate_exact else f", rounded to {update_rate}: the exported filters assume {ts!r} s"),
+        "admittance_controller:",
+        "  ros__parameters:",
+        f"    update_rate: {update_rate}",
+        "    admittance:",
+        f"      selected_axes: [{sel}]",
+        f"      mass: {_floats([md] * 6)}",
+        f"      damping_ratio: {_floats([zeta] * 6)}",
+        f"      stiffness: {_floats([kd] * 6)}",
+        "",
+        "# The exported sampled law, for a custom controller (SI units):",
+        f"#   {disc['law']}",
+        "# with each chain a cascade of filters/TransferFunctionFilterDouble sections:",
+        "#   force_path: H(z), the block that runs; filter: Q(z); prefilter: "
+        + ("G_f(z)." if prob["scheme"] == "position" else "the force feed-forward (m/m_d)/Q(z) - 1."),
+        "synth_controller:",
+        "  ros__parameters:",
+        f"    expressible_as_admittance: {'true' if ok else 'false'}",
+        f"    not_expressible_because: {_string('; '.join(reasons))}",
+        f"    problem: {_string(name)}",
+        f"    status: {_string(data.get('status', ''))}",
+        f"    sample_time: {ros2_float(ts)}",
+        f"    method: {_string(disc['method'])}",
+        *([f"    prewarp: {ros2_float(disc['prewarp'])}"] if disc["prewarp"] is not None else []),
+        f"    delay_samples: {int(disc['delay_samples'])}",
+        f"    contact_axis: {_string(axis)}",
+        f"    kp: {ros2_float(disc['servo']['kp'])}",
+        f"    kd: {ros2_float(disc['servo']['kd'])}",
+        f"    velocity: {_string(disc['servo']['velocity'])}",
+        "    force_path:",
+        *_chain("force_path", disc["force_path"]["sos"], "      "),
+        "    filter:",
+        *_chain("filter", disc["filter"]["sos"], "      "),
+        "    prefilter:",
+        *_chain("prefilter", disc["prefilter"]["sos"], "      "),
+    ]
+    return "\n".join(lines) + "\n", ok, reasons, update_rate, rate_exact
+
+
+def write_ros2(data: dict, out_dir: str | Path, *, ident: str, axis: str = "z") -> Ros2Export:
+    """Write ``<ident>_ros2.yaml`` into ``out_dir`` atomically."""
+    text, ok, reasons, rate, exact = ros2_parameters(data, axis=axis)
+    path = write_text_atomic(Path(out_dir) / f"{ident}_ros2.yaml", text)
+    return Ros2Export(path, ok, reasons, rate, exact)
