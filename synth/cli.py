@@ -16,6 +16,7 @@ __all__ = ["main", "COMMANDS"]
 COMMANDS = {
     "run": "Design the controller of a problem file and write controller.json.",
     "verify": "Prove a controller.json: continuous certificate and sampled loop (exit 0 verified, 3 not).",
+    "simulate": "Run the contact test of a controller.json in the time domain (timeseries.csv, contact.png, summary.json).",
     "export": "Discretise a controller.json and write it for runtimes: JSON, C99, ROS 2 parameters.",
 }
 

@@ -27,6 +27,7 @@ __all__ = [
     "Objective",
     "Robustness",
     "Runtime",
+    "Experiment",
     "Range",
     "load_problem",
     "safe_name",
@@ -254,6 +255,33 @@ class Runtime(_Frozen):
     wall_stiffness: tuple[Positive, Positive] | None = None
 
 
+class Experiment(_Frozen):
+    """The contact test ``synth simulate`` runs (the seed's section 4.1.3).
+
+    The wall surface is at ``X = 0`` and the wall fills ``X > 0``; it pushes
+    with ``wall_stiffness`` [N/m] times the penetration plus ``wall_damping``
+    [N s/m] times its rate, and never pulls. The set-point starts
+    ``initial_penetration`` [m] inside the wall (the run starts at rest in the
+    static equilibrium) and moves ``step`` [m] further in at ``step_time`` [s];
+    the run lasts ``duration`` [s]. ``q_on_time`` [s], when given, runs the
+    controller without Q until then and with Q after (None: Q from the start).
+    """
+
+    wall_stiffness: Positive = Field(1e3, description="wall stiffness [N/m]")
+    wall_damping: NonNegative = Field(0.0, description="wall damping [N s/m]")
+    initial_penetration: Positive = Field(0.01, description="set-point inside the wall at the start [m]")
+    step: Real = Field(0.01, description="set-point step further into the wall [m]")
+    step_time: NonNegative = Field(1.0, description="time of the step [s]")
+    duration: Positive = Field(10.0, description="length of the run [s]")
+    q_on_time: NonNegative | None = Field(None, description="time Q is switched on [s]; None: from the start")
+
+    @model_validator(mode="after")
+    def _inside(self) -> "Experiment":
+        if self.step_time >= self.duration:
+            raise ProblemError("step_time", f"is not before the end of the run ({self.step_time:g} >= {self.duration:g} s)", "make step_time < duration")
+        return self
+
+
 class Problem(_Frozen):
     """A complete, validated design problem (immutable).
 
@@ -271,6 +299,7 @@ class Problem(_Frozen):
     objective: Objective
     robustness: Robustness = Robustness()
     runtime: Runtime = Runtime()
+    experiment: Experiment = Experiment()
 
     @model_validator(mode="after")
     def _consistent(self) -> "Problem":

@@ -42,6 +42,7 @@ __all__ = [
     "continuous_holds",
     "certificate_plant",
     "load_controller",
+    "read_controller",
     "design_from_controller",
 ]
 
@@ -212,6 +213,22 @@ def verify(source, *, problem: Problem | dict | str | Path | None = None) -> Ver
             raise DesignError("verify: give a controller.json path or dictionary, or a (problem, Design) pair")
         prob = load_problem(problem if problem is not None else source[0])
         return assess(prob, source[1])
+    prob, design, claimed = read_controller(source, problem=problem)
+    return assess(prob, design, claimed_status=claimed)
+
+
+def read_controller(source, *, problem: Problem | dict | str | Path | None = None) -> tuple[Problem, Design, str | None]:
+    """The problem, the design and the claimed status of a ``controller.json`` (a path or its content).
+
+    ``problem``, when given, replaces the problem stored in the file.
+
+    Raises
+    ------
+    DesignError
+        A malformed controller file.
+    ProblemError
+        A problem that cannot be used.
+    """
     data = load_controller(source) if isinstance(source, (str, Path)) else source
     if not isinstance(data, dict):
         raise DesignError(f"controller: must be a JSON object, not {type(data).__name__}; give the controller.json that synth run wrote")
@@ -222,8 +239,7 @@ def verify(source, *, problem: Problem | dict | str | Path | None = None) -> Ver
             raise DesignError("controller: key 'problem' is missing or not an object; give --problem PROBLEM.yaml or use a controller.json written by synth run")
         prob = load_problem(data["problem"])
     claimed = data.get("status") if isinstance(data.get("status"), str) else None
-    design = design_from_controller(data, prob, check_prefilter=problem is None)
-    return assess(prob, design, claimed_status=claimed)
+    return prob, design_from_controller(data, prob, check_prefilter=problem is None), claimed
 
 
 def load_controller(path: str | Path) -> dict:

@@ -1,0 +1,65 @@
+"""``synth simulate CONTROLLER.json [--out DIR]``: the seed's contact test in the time domain."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+__all__ = ["add_arguments", "run"]
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("controller", help="controller.json written by synth run")
+    p.add_argument("--out", metavar="DIR", help="output folder (default: a 'simulation' folder beside the controller file)")
+    p.add_argument("--problem", metavar="PROBLEM.yaml", help="use this problem (base, runtime, experiment) instead of the one stored in the controller file")
+    q = p.add_mutually_exclusive_group()
+    q.add_argument("--no-q", action="store_true", help="run without the filter Q (Q = 1) throughout")
+    q.add_argument("--q-on", type=float, metavar="T", help="run without Q until T [s], with Q after (default: experiment.q_on_time)")
+    p.add_argument("--sampled", action="store_true", help="run the sampled controller of runtime (sample time, delay, discretisation)")
+    p.add_argument("--wall-stiffness", type=float, metavar="K", help="wall stiffness [N/m] (default: experiment.wall_stiffness)")
+    p.add_argument("--duration", type=float, metavar="T", help="length of the run [s] (default: experiment.duration)")
+    p.add_argument("--scenario", type=int, default=0, metavar="I", help="base scenario to simulate (default 0)")
+
+
+def run(args) -> int:
+    from synth.errors import ProblemError
+    from synth.problem import load_problem
+    from synth.simulate import simulate
+    from synth.verify import load_controller, read_controller
+
+    data = load_controller(args.controller)
+    problem, design, _ = read_controller(data, problem=args.problem)
+    updates = {k: v for k, v in (("wall_stiffness", args.wall_stiffness), ("duration", args.duration)) if v is not None}
+    if updates:
+        raw = problem.model_dump(mode="json")
+        raw["experiment"] = {**raw["experiment"], **updates}
+        problem = load_problem(raw)
+    n_models = len(problem.base.scenarios) if problem.base.scenarios is not None else None
+    if args.scenario < 0 or (n_models is not None and args.scenario >= n_models):
+        raise ProblemError("--scenario", f"{args.scenario} does not exist (the problem has {n_models} base scenario(s))", f"give 0 to {(n_models or 1) - 1}")
+    if args.q_on is not None and args.q_on < 0:
+        raise ProblemError("--q-on", f"is negative ({args.q_on:g} s)", "give a time in [0, duration] s")
+    out = Path(args.out) if args.out else Path(args.controller).resolve().parent / "simulation"
+    sim = simulate(problem, design, use_q=not args.no_q, q_on_time=args.q_on, sampled=args.sampled, scenario=args.scenario)
+    try:
+        paths = sim.write(out)
+    except OSError as exc:
+        print(f"synth: error: {out}: cannot be written ({exc.strerror or exc}); choose a writable --out folder", file=sys.stderr)
+        return 2
+    s = sim.summary
+    rows = [
+        ("controller", s["controller"] + (f" (Ts = {s['sample_time']:g} s, {s['delay_samples']} sample delay)" if s["controller"] == "sampled" else "")),
+        ("Q", s["q"]),
+        ("wall", f"{problem.experiment.wall_stiffness:g} N/m, {problem.experiment.wall_damping:g} N s/m"),
+        ("force step", f"{s['initial_force']:.6g} N -> {s['expected_steady_force']:.6g} N at {problem.experiment.step_time:g} s"),
+        ("settled", f"{s['settled']}   (last-second p2p {s['force_p2p_last_s']:.4g} N, tolerance {s['settle_tolerance']:.4g} N)"),
+        ("steady force", f"{s['steady_force']:.6g} N (mean over the last second)"),
+        ("contact losses", f"{s['contact_losses']}   ({s['time_out_of_contact']:.3g} s out of contact)"),
+    ]
+    width = max(len(k) for k, _ in rows)
+    print("\n".join(f"{k:<{width}}  {v}" for k, v in rows))
+    for p in paths:
+        print(f"wrote {p}")
+    sys.stdout.flush()
+    return 0
