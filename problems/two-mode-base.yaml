@@ -1,6 +1,7 @@
-# The seed's arm on a base with two modes: the seed's 50 rad/s mode and a
-# lightly damped second mode at 150 rad/s (damping ratio 0.05). A single lag
-# must flatten both; a second-order rational Q can shape them separately.
+# The seed's arm on a base with two lightly damped modes: 50 rad/s (damping
+# ratio 0.06) and 150 rad/s (damping ratio 0.05). A single lag must flatten
+# both; a second-order rational Q can shape them separately. Servo scales from
+# alpha = 5 are allowed (at alpha = 20 the first mode's bound rules out every Q).
 name: two-mode-base
 scheme: position
 manipulator: {mass: 10.0}
@@ -8,10 +9,10 @@ desired: {mass: 1.0, damping: 1.4, stiffness: 1.0}
 base:
   scenarios:
     - modes:
-        - {mass: 15.0, damping: 300.0, stiffness: 37500.0}
+        - {mass: 15.0, damping: 90.0, stiffness: 37500.0}
         - {mass: 30.0, damping: 450.0, stiffness: 675000.0}
 servo:
-  alpha: {min: 20.0, max: 100.0}
+  alpha: {min: 5.0, max: 100.0}
 filter:
   structure: rational
   order: 2
