@@ -1,0 +1,249 @@
+"""``synth verify``: the full certificate of a controller, rebuilt from controller.json.
+
+It must accept the optimised seed design, reject designs that violate (3.55)
+only between the points of their design grid or only beyond ``w_max``, report
+the unstable wall band of the seed example without Q, and reject a malformed
+controller file with one line and exit status 2.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+from conftest import HAND_ALPHA, HAND_TAUS, RULED_OUT, assert_one_line_error, read_json, run_cli, seed_dict
+
+from synth import analyze, load_problem
+from synth.model import Design, admittance_polys, plant_of, ratio
+from synth.verify import assess, design_from_controller, verify
+
+
+@pytest.fixture(scope="module")
+def optimised_json(seed_result, tmp_path_factory):
+    path = tmp_path_factory.mktemp("optimised") / "controller.json"
+    seed_result.to_json(path)
+    return path
+
+
+def controller_of(problem, design, path):
+    """controller.json of any design (written by the same code as ``synth run``)."""
+    analyze(problem, design).to_json(path)
+    return path
+
+
+# ---- acceptance ---------------------------------------------------------------------------
+
+def test_accepts_the_optimised_design(optimised_json, seed_result):
+    code, out, err = run_cli("verify", optimised_json)
+    assert code == 0, out + err
+    assert re_line(out, "status") == "verified"
+    v = verify(optimised_json)
+    assert v.holds and v.continuous and v.certificate.holds
+    assert v.certificate.realisable and all(b.stable for b in v.certificate.blocks)
+    assert {b.name for b in v.certificate.blocks} == {"Q", "Q^-1", "G_f", "H"}
+    # the design rebuilt from the file is the one synthesised
+    d0, d1 = seed_result.design, v.design
+    assert (d1.kp, d1.kd, d1.alpha) == pytest.approx((d0.kp, d0.kd, d0.alpha), rel=1e-15)
+    assert np.allclose(np.array(d1.sections, dtype=float), np.array(d0.sections, dtype=float), rtol=1e-15)
+    # synth run's status comes from the same assessment
+    assert seed_result.status == v.status
+    assert seed_result.to_dict()["sampled"]["stable_wall_range"] == v.sampled.to_dict()["stable_wall_range"]
+    # the plain statement says what was proven, for all w
+    text = "\n".join(v.statement())
+    assert "never crosses the negative real axis" in text and "(3.55) holds for every w > 0" in text
+    assert "sampled loop" in text
+
+
+def re_line(out: str, key: str) -> str:
+    for line in out.splitlines():
+        if line.startswith(key + " "):
+            return line[len(key):].strip()
+    raise AssertionError(f"no line {key!r} in {out!r}")
+
+
+# ---- the seed example without Q: the unstable wall band ---------------------------------------
+
+def test_reports_the_unstable_band_without_q(seed_problem, seed_plant, tmp_path):
+    design = Design.from_alpha(seed_plant, 20.0, [])
+    path = controller_of(seed_problem, design, tmp_path / "controller.json")
+    code, out, err = run_cli("verify", path)
+    assert code == 3, out + err
+    assert re_line(out, "status") == "unverified"
+    v = verify(path)
+    (walls,) = [sc.unstable_walls for sc in v.certificate.scenarios]
+    assert len(walls) == 1
+    lo, hi = walls[0]
+    assert lo == pytest.approx(368.0, rel=3e-3) and hi == pytest.approx(4860.0, rel=3e-3)
+    assert "unstable for walls [367.6, 4858] N/m" in out
+    # the band is where D + k_e N has right-half-plane roots: just inside and just outside it
+    num, den = admittance_polys(seed_plant, seed_plant.modes[0], design)
+    rhp = lambda k: float(np.max(np.roots(np.polyadd(den, k * num)).real))  # noqa: E731
+    assert rhp(0.99 * lo) < 0 < rhp(1.01 * lo) and rhp(0.99 * hi) > 0 > rhp(1.01 * hi)
+    assert rhp(1e3) == pytest.approx(2.7, abs=0.05)  # MATH.md section 6
+    assert any(line.startswith("no-crossing") for line in v.diagnosis)
+
+
+# ---- (3.55) violated only where the design grid does not look -------------------------------
+
+def _problem_with_grid(**grid):
+    d = seed_dict()
+    d["grid"].update(grid)
+    return load_problem(d)
+
+
+def test_rejects_violation_between_grid_points():
+    problem = _problem_with_grid(points=10)
+    plant = plant_of(problem)
+    hand = Design.from_alpha(plant, HAND_ALPHA, HAND_TAUS)
+    g = problem.grid
+    grid = np.logspace(math.log10(g.w_min), math.log10(g.w_max), g.points)
+    on_grid = ratio(plant, hand, grid)
+    assert np.all(on_grid < 1.0), on_grid  # the design passes on its own grid ...
+    v = assess(problem, hand)
+    assert v.status == "unverified"  # ... but not over all w
+    r = v.certificate.ratio
+    assert r.max_ratio > 1.0
+    i = np.searchsorted(grid, r.at_frequency)
+    assert grid[i - 1] < r.at_frequency < grid[i]
+    bad = [line for line in v.diagnosis if line.startswith("(3.55)")]
+    assert bad and all(grid[i - 1] < lo <= hi < grid[i] for lo, hi in r.violations)
+    assert ratio(plant, hand, np.array([r.at_frequency]))[0] == pytest.approx(r.max_ratio, rel=1e-9)
+
+
+def test_rejects_violation_beyond_w_max():
+    problem = _problem_with_grid(w_max=40.0)
+    plant = plant_of(problem)
+    hand = Design.from_alpha(plant, HAND_ALPHA, HAND_TAUS)
+    dense = np.logspace(math.log10(problem.grid.w_min), math.log10(problem.grid.w_max), 40_000)
+    assert np.max(ratio(plant, hand, dense)) < 1.0  # fine everywhere up to w_max
+    v = assess(problem, hand)
+    assert v.status == "unverified"
+    assert v.certificate.ratio.at_frequency > problem.grid.w_max
+    assert v.certificate.ratio.max_ratio == pytest.approx(1.007, abs=1e-3)  # MATH.md section 6
+    assert all(lo > problem.grid.w_max for lo, _ in v.certificate.ratio.violations)
+
+
+# ---- realisability of the blocks -----------------------------------------------------------------
+
+@pytest.mark.parametrize(
+    "num, den, block",
+    [([0.001, 1.0], [-0.03, 1.0], "Q"), ([-0.001, 1.0], [0.03, 1.0], "Q^-1")],
+    ids=["unstable-Q", "non-minimum-phase-Q"],
+)
+def test_rejects_unrealisable_filter(optimised_json, num, den, block):
+    data = read_json(optimised_json)
+    data["filter"] = {"structure": "rational", "num": num, "den": den, "sections": [{"num": num, "den": den}]}
+    data.pop("prefilter")
+    v = verify(data)
+    assert v.status == "unverified"
+    (chk,) = [b for b in v.certificate.blocks if b.name == block]
+    assert not chk.stable and chk.max_pole_real > 0
+    assert any(line.startswith(f"realisability: block {block} ") for line in v.diagnosis)
+
+
+# ---- malformed controller files: one line, exit 2 --------------------------------------------------
+
+def _mutations():
+    def kp_text(d):
+        d["servo"]["kp"] = "stiff"
+
+    def kp_negative(d):
+        d["servo"]["kp"] = -200.0
+
+    def no_servo(d):
+        d["servo"] = None
+
+    def sections_disagree(d):
+        d["filter"]["sections"][0]["tau2"] = 0.05
+
+    def unknown_section(d):
+        d["filter"]["sections"][0] = {"type": "wavelet", "scale": 1.0}
+
+    def tampered_kp(d):
+        d["servo"]["kp"] = 250.0
+
+    def no_problem(d):
+        del d["problem"]
+
+    def bad_problem(d):
+        d["problem"]["manipulator"]["mass"] = 0.0
+
+    def no_filter(d):
+        d["filter"] = None
+
+    return [
+        ("kp-not-number", kp_text, r"servo\.kp must be a finite number \(got 'stiff'\)"),
+        ("kp-negative", kp_negative, r"servo\.kp must be positive"),
+        ("servo-missing", no_servo, r"servo must be an object with kp"),
+        ("sections-vs-polynomials", sections_disagree, r"filter\.sections do not multiply to filter\.num/filter\.den"),
+        ("unknown-section", unknown_section, r"filter\.sections\[0\] has unknown type 'wavelet'"),
+        ("prefilter-mismatch", tampered_kp, r"prefilter is not the block the servo and filter give"),
+        ("problem-missing", no_problem, r"key 'problem' is missing"),
+        ("problem-invalid", bad_problem, r"manipulator\.mass: .*greater than 0"),
+        ("filter-missing", no_filter, r"filter must be an object"),
+    ]
+
+
+@pytest.mark.parametrize("case", _mutations(), ids=lambda c: c[0])
+def test_malformed_controller_is_one_line_exit_2(optimised_json, tmp_path, case):
+    _, mutate, pattern = case
+    data = read_json(optimised_json)
+    mutate(data)
+    path = tmp_path / "controller.json"
+    path.write_text(json.dumps(data), encoding="utf-8")
+    code, out, err = run_cli("verify", path)
+    assert code == 2, out + err
+    assert out == ""
+    assert_one_line_error(err, pattern)
+
+
+def test_not_json_is_one_line_exit_2(tmp_path):
+    path = tmp_path / "controller.json"
+    path.write_text('{"status": "verified",', encoding="utf-8")
+    code, _, err = run_cli("verify", path)
+    assert code == 2
+    assert_one_line_error(err, r"is not valid JSON \(line 1, column \d+\)")
+    code, _, err = run_cli("verify", tmp_path / "missing.json")
+    assert code == 2
+    assert_one_line_error(err, r"no such file")
+
+
+def test_infeasible_controller_has_nothing_to_verify(tmp_path):
+    code, _, _ = run_cli("run", RULED_OUT, "--out", tmp_path)
+    assert code == 3
+    code, out, err = run_cli("verify", tmp_path / "controller.json")
+    assert code == 3 and out == ""
+    assert "holds no design (status infeasible" in err
+
+
+def test_problem_override_changes_what_is_checked(optimised_json, tmp_path):
+    """--problem replaces the stored problem: here a 10 ms sample time that must hold walls to 1e4 N/m."""
+    import yaml
+
+    d = read_json(optimised_json)["problem"]
+    d["runtime"].update(sample_time=0.01, wall_stiffness=[1.0e2, 1.0e4])
+    path = tmp_path / "coarse.yaml"
+    path.write_text(yaml.safe_dump(d), encoding="utf-8")
+    code, out, err = run_cli("verify", optimised_json, "--problem", path)
+    assert code == 3, out + err
+    assert "diagnosis: sampled loop: unstable against walls" in out
+    assert "claims status 'verified' but verification finds 'unverified'" in out
+
+
+def test_design_rebuilt_from_notch_sections(seed_problem):
+    """Sections of other structures are rebuilt from their parameters and checked against num/den."""
+    w, zn, zd = 50.0, 0.1, 0.7
+    sec = ((1 / w**2, 2 * zn / w, 1.0), (1 / w**2, 2 * zd / w, 1.0))
+    data = {
+        "servo": {"alpha": 20.0, "kp": 200.0, "kd": 280.0},
+        "filter": {"structure": "notch", "num": list(sec[0]), "den": list(sec[1]), "sections": [{"type": "notch", "w": w, "zeta_num": zn, "zeta_den": zd}]},
+    }
+    d = design_from_controller(data, seed_problem)
+    assert np.allclose(np.array(d.sections), np.array((sec,)), rtol=1e-15)
+    data["filter"]["sections"][0]["zeta_den"] = 0.6
+    from synth.errors import DesignError
+
+    with pytest.raises(DesignError, match=r"do not multiply"):
+        design_from_controller(data, seed_problem)
