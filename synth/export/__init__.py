@@ -90,7 +90,6 @@ def write_exports(data: dict, out_dir: str | Path, *, formats=FORMATS, axis: str
     not fit admittance_controller).
     """
     from synth.export.c_code import c_identifier, write_c
-    from synth.export.json_out import validate_controller
     from synth.export.ros2 import write_ros2
     from synth.runtime import Controller
 
@@ -104,7 +103,6 @@ def write_exports(data: dict, out_dir: str | Path, *, formats=FORMATS, axis: str
     name = str(data["problem"]["name"])
     ident = c_identifier(name)
     if "json" in formats:
-        validate_controller(data)
         text = json.dumps(data, indent=2, allow_nan=False) + "\n"
         report.paths.append(write_text_atomic(out / "controller.json", text))
     if "c" in formats:

@@ -200,11 +200,11 @@ def validate_controller(data: dict) -> None:
         Naming the first offending key path and what is wrong.
     """
     import jsonschema
+    from jsonschema.exceptions import best_match
 
     schema = json.loads(schema_path().read_text(encoding="utf-8"))
-    validator = jsonschema.Draft202012Validator(schema)
-    errors = sorted(validator.iter_errors(data), key=lambda e: list(e.absolute_path))
-    if errors:
-        e = errors[0]
+    e = best_match(jsonschema.Draft202012Validator(schema).iter_errors(data))
+    if e is not None:
         where = "/".join(str(p) for p in e.absolute_path) or "(top level)"
-        raise DesignError(f"controller.json {where}: {e.message} (schema {schema_path().name})")
+        msg = e.message if len(e.message) <= 200 else e.message[:200] + "..."
+        raise DesignError(f"controller.json {where}: {msg} (schema {schema_path().name})")
