@@ -4,7 +4,8 @@ The controller is exactly the one :func:`synth.law.discrete_law` gives:
 
     F[k] = H(z) F_e[k] + kp (X_0 - X_r[k]) - kd V_r[k],
 
-sampled every ``Ts`` seconds, with ``X_r = X - X_b`` the measured relative
+sampled every ``Ts`` seconds (``H(z)`` as the second-order sections the
+exported runtimes run), with ``X_r = X - X_b`` the measured relative
 position [m] and ``V_r`` its measured velocity [m/s] (both sampled, the velocity
 is measured, not differenced), applied ``delay_samples`` samples after it was
 computed through a zero-order hold. The plant is the manipulator mass ``m``
@@ -15,12 +16,13 @@ closed-loop matrix lies inside the unit circle; it is judged in the
 continuous-time equivalent ``sigma = ln|z| / Ts`` [1/s], with a tolerance tied
 to ``Ts`` (MATH.md section 7): stable when ``sigma < -tol``, ``tol = 1e-7 / Ts``.
 
-:func:`check_sampled` scans a log grid of wall stiffnesses [N/m], refines every
-local extreme of the worst ``sigma`` between grid points (to find narrow windows
-the grid would miss) and bisects every change of verdict to a relative width of
+:func:`check_sampled` scans a log grid of wall stiffnesses [N/m], refines the
+local extremes of the worst ``sigma`` nearest the stability boundary between
+grid points (to find narrow windows the grid would miss) and bisects every change of verdict to a relative width of
 ``1e-7``. A stable window narrower than 0.1 % of its wall stiffness (one the
-loop can only hold without any margin on ``k_e``) is not counted as stable. The force-path filter ``H(z)`` is realised as a cascade of second-order
-sections, which keeps the eigenvalues accurate when ``Ts`` is small.
+loop can only hold without any margin on ``k_e``) is not counted as stable.
+Realising ``H(z)`` as a cascade of sections (not from its expanded polynomials)
+keeps the eigenvalues accurate when ``Ts`` is small.
 """
 
 from __future__ import annotations
@@ -49,6 +51,7 @@ __all__ = [
 _Z_TOL = 1e-7        # |ln|z|| below this counts as on the unit circle (not asymptotically stable)
 _EDGE_RTOL = 1e-7    # relative width to which the edges of stable intervals are bisected
 _MIN_WIDTH = 1e-3    # stable windows narrower than this (relative) are not counted: no margin on k_e
+_REFINE = 6          # local extremes of the worst sigma refined between grid points, per kind and scenario
 
 
 def sigma_tolerance(sample_time: float) -> float:
@@ -57,38 +60,31 @@ def sigma_tolerance(sample_time: float) -> float:
 
 
 def law_realisation(law: DiscreteLaw) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """State-space ``(A, B, C, D)`` of ``H(z) = law.num / law.den`` as a cascade of second-order sections.
+    """State-space ``(A, B, C, D)`` of ``H(z)`` as the runtime runs it: a cascade of second-order sections.
 
     ``x[k+1] = A x[k] + B F_e[k]``, ``y[k] = C x[k] + D F_e[k]``; shapes
-    ``(n, n)``, ``(n, 1)``, ``(1, n)``, ``(1, 1)``. A static ``H`` has ``n = 0``.
+    ``(n, n)``, ``(n, 1)``, ``(1, n)``, ``(1, 1)``; a static ``H`` has ``n = 0``.
+    The sections are ``law.sos`` (factored from the continuous poles and zeros,
+    :func:`synth.export.discrete.to_sos`) in direct form II transposed
+    (:func:`synth.export.discrete.sos_state_space`); a law built without them is
+    factored from ``law.num``/``law.den``.
     """
     import scipy.signal as sg
 
-    num = np.trim_zeros(np.asarray(law.num, dtype=float), "f")
-    den = np.trim_zeros(np.asarray(law.den, dtype=float), "f")
-    if num.size == 0:
-        num = np.array([0.0])
-    if num.size > den.size:
-        raise ValueError("H(z) is improper: its numerator has a higher degree than its denominator")
-    if den.size == 1:
-        return np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), np.array([[num[0] / den[0]]])
-    num = np.concatenate([np.zeros(den.size - num.size), num])
-    a = np.zeros((0, 0))
-    b = np.zeros((0, 1))
-    c = np.zeros((1, 0))
-    d = np.ones((1, 1))
-    for row in sg.tf2sos(num, den):
-        bs, as_ = row[:3], row[3:]
-        if as_[2] == 0.0 and bs[2] == 0.0:
-            bs, as_ = bs[:2], as_[:2]
-        sa, sb, sc, sd = sg.tf2ss(bs, as_)
-        n1, n2 = a.shape[0], sa.shape[0]
-        an = np.zeros((n1 + n2, n1 + n2))
-        an[:n1, :n1] = a
-        an[n1:, :n1] = sb @ c
-        an[n1:, n1:] = sa
-        a, b, c, d = an, np.vstack([b, sb @ d]), np.hstack([sd @ c, sc]), sd @ d
-    return a, b, c, d
+    from synth.export.discrete import sos_state_space
+
+    sos = getattr(law, "sos", None)
+    if sos is None:
+        num = np.trim_zeros(np.asarray(law.num, dtype=float), "f")
+        den = np.trim_zeros(np.asarray(law.den, dtype=float), "f")
+        num = num if num.size else np.array([0.0])
+        if num.size > den.size:
+            raise ValueError("H(z) is improper: its numerator has a higher degree than its denominator")
+        if den.size == 1:
+            sos = np.array([[num[0] / den[0], 0.0, 0.0, 1.0, 0.0, 0.0]])
+        else:
+            sos = sg.tf2sos(np.concatenate([np.zeros(den.size - num.size), num]), den)
+    return sos_state_space(sos)
 
 
 def plant_state_space(plant: Plant, modes: np.ndarray, wall_stiffness: float, wall_damping: float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -122,10 +118,10 @@ def plant_state_space(plant: Plant, modes: np.ndarray, wall_stiffness: float, wa
 
 
 def discretise_plant(a: np.ndarray, b: np.ndarray, sample_time: float) -> tuple[np.ndarray, np.ndarray]:
-    """Zero-order-hold discretisation ``(Ad, Bd)`` of ``x' = A x + B F`` at ``sample_time`` [s]."""
+    """Zero-order-hold discretisation ``(Ad, Bd)`` of ``x' = A x + B F`` at ``sample_time`` [s] (:func:`scipy.signal.cont2discrete`)."""
     import scipy.signal as sg
 
-    ad, bd, *_ = sg.cont2discrete((a, b, np.zeros((1, a.shape[0])), np.zeros((1, 1))), sample_time, method="zoh")
+    ad, bd, *_ = sg.cont2discrete((a, b, np.zeros((1, a.shape[0])), np.zeros((1, b.shape[1]))), sample_time, method="zoh")
     return ad, bd
 
 
@@ -265,7 +261,7 @@ class SampledReport:
             f"sampled loop, {self.summary()}. How: the plant and a linear wall discretised exactly with a zero-order hold, "
             f"the controller as it runs (sampled F_e, X - X_b and its measured velocity, {self.delay_samples} sample "
             f"computation delay); closed-loop eigenvalues on a log grid of {self.points} walls over [{lo:.4g}, {hi:.4g}] N/m, "
-            f"{self.refined} local extremes of the worst ln|z|/Ts refined between grid points, edges bisected to "
+            f"the {self.refined} local extremes of the worst ln|z|/Ts nearest the boundary refined between grid points, edges bisected to "
             f"{_EDGE_RTOL:g} relative; stable means ln|z|/Ts < -{self.tolerance:.3g} 1/s for every eigenvalue, and stable "
             f"windows narrower than {100 * _MIN_WIDTH:g} % are not counted"
         )
@@ -309,28 +305,30 @@ def _complement(intervals, lo: float, hi: float) -> tuple[tuple[float, float], .
 
 
 def _scan_scenario(f, grid: np.ndarray, tol: float) -> tuple[list[tuple[float, bool]], int, float]:
-    """Verdicts on ``grid`` plus refined points between grid points; returns (points, refined count, worst sigma)."""
+    """Verdicts on ``grid`` plus refined points between grid points; returns (points, refined count, worst sigma).
+
+    Refined: the :data:`_REFINE` local maxima of the worst ``sigma`` nearest the
+    stability boundary where the grid says stable (a narrow unstable window may
+    hide between grid points), and as many local minima where it says unstable.
+    """
     from scipy.optimize import minimize_scalar
 
     sig = np.array([f(k) for k in grid])
     pts = [(float(k), bool(s < -tol)) for k, s in zip(grid, sig)]
-    refined = 0
     lg = np.log(grid)
     worst = float(np.max(sig))
-    for j in range(1, grid.size - 1):
-        is_max = sig[j] >= sig[j - 1] and sig[j] >= sig[j + 1]
-        is_min = sig[j] <= sig[j - 1] and sig[j] <= sig[j + 1]
-        if not (is_max and sig[j] < -tol) and not (is_min and sig[j] >= -tol):
-            continue
-        refined += 1
-        sign = -1.0 if is_max else 1.0
-        res = minimize_scalar(lambda x: sign * f(math.exp(x)), bounds=(lg[j - 1], lg[j + 1]), method="bounded", options={"xatol": 1e-6})
+    inner = np.arange(1, grid.size - 1)
+    peaks = [j for j in inner if sig[j] >= sig[j - 1] and sig[j] >= sig[j + 1] and sig[j] < -tol]
+    dips = [j for j in inner if sig[j] <= sig[j - 1] and sig[j] <= sig[j + 1] and sig[j] >= -tol]
+    picks = [(j, -1.0) for j in sorted(peaks, key=lambda j: -sig[j])[:_REFINE]] + [(j, 1.0) for j in sorted(dips, key=lambda j: sig[j])[:_REFINE]]
+    for j, sign in picks:
+        res = minimize_scalar(lambda x: sign * f(math.exp(x)), bounds=(lg[j - 1], lg[j + 1]), method="bounded", options={"xatol": 1e-4})
         val = sign * float(res.fun)
         worst = max(worst, val)
         if (val < -tol) != (sig[j] < -tol):
             pts.append((math.exp(float(res.x)), bool(val < -tol)))
     pts.sort()
-    return pts, refined, worst
+    return pts, len(picks), worst
 
 
 def _bisect(f, a: float, b: float, stable_a: bool, tol: float) -> float:
