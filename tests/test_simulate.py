@@ -1,0 +1,160 @@
+"""``synth simulate``: the seed's contact test (section 4.1.3) in the time domain.
+
+The seed example at alpha = 20 against a 1e3 N/m wall (inside the band where
+that loop is unstable without Q, MATH.md section 6) must keep oscillating
+without Q and settle with the seed's Q and with the optimised Q; walls just
+below and just above the lower edge of the band ``verify`` reports must decay
+and grow.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+
+import numpy as np
+import pytest
+from conftest import HAND_ALPHA, HAND_TAUS, assert_one_line_error, run_cli
+
+from synth.model import Design
+from synth.problem import Experiment
+from synth.simulate import COLUMNS, equilibrium, simulate
+from synth.verify import assess
+
+
+@pytest.fixture(scope="module")
+def designs(seed_plant, seed_result):
+    return {
+        "none": Design.from_alpha(seed_plant, 20.0, []),
+        "hand": Design.from_alpha(seed_plant, HAND_ALPHA, HAND_TAUS),
+        "optimised": seed_result.design,
+    }
+
+
+@pytest.fixture(scope="module")
+def runs(seed_problem, designs):
+    """The default contact test (wall 1e3 N/m, step at 1 s, 10 s) of each design, continuous controller."""
+    return {k: simulate(seed_problem, d) for k, d in designs.items()}
+
+
+def test_without_q_the_oscillation_does_not_decay(runs, seed_problem):
+    assert seed_problem.experiment.wall_stiffness == 1e3
+    s = runs["none"].summary
+    assert not s["settled"]
+    assert s["force_p2p_last_s"] > abs(s["force_step"])  # larger than the step itself, after 9 s
+    p2p = [w["p2p"] for w in s["force_p2p_windows"]]
+    assert p2p[-1] > 0.5 * p2p[0]
+    assert s["contact_losses"] > 5 and s["time_out_of_contact"] > 1.0
+
+
+@pytest.mark.parametrize("which", ["hand", "optimised"])
+def test_with_q_it_settles(runs, which):
+    s = runs[which].summary
+    assert s["settled"]
+    assert s["force_p2p_last_s"] < 0.01 * abs(s["force_step"])
+    assert s["steady_force"] == pytest.approx(s["expected_steady_force"], rel=0.01)
+    assert s["force_step"] > 0 and s["initial_force"] > 0
+
+
+def test_switching_q_on_stops_the_oscillation(seed_problem, designs):
+    """The seed's Figure 4.8: unstable contact after the step, Q switched on at 6.2 s."""
+    sim = simulate(seed_problem, designs["hand"], q_on_time=6.2)
+    s = sim.summary
+    t, q, fw = sim.series["t"], sim.series["q_active"], sim.series["contact_force"]
+    assert np.all(q[t < 6.2] == 0) and np.all(q[t >= 6.2 + 1e-9] == 1)
+    before = (t > 5.0) & (t < 6.2)
+    assert np.ptp(fw[before]) > abs(s["force_step"])  # oscillating when Q comes on
+    assert s["settled"] and s["contact_losses"] > 0 and s["q"] == "switched on at 6.2 s"
+
+
+def test_contact_transitions_are_consistent(runs):
+    """Events at every transition: force only while penetrating, none outside the wall."""
+    series = runs["none"].series
+    inside = series["in_contact"] > 0.5
+    x, fw = series["x"], series["contact_force"]
+    assert np.any(~inside) and np.any(inside)
+    assert np.all(fw[~inside] == 0.0) and np.all(x[~inside] <= 1e-12)
+    assert np.all(x[inside] >= -1e-12) and np.all(fw >= 0.0)
+    assert np.allclose(fw[inside], 1e3 * x[inside], rtol=1e-12, atol=0.0)
+
+
+def test_band_edges_decay_and_grow(seed_problem, designs):
+    """Walls at 0.8x and 1.25x the lower edge of the band verify reports, small step: decay and growth."""
+    v = assess(seed_problem, designs["none"])
+    lo = v.certificate.scenarios[0].unstable_walls[0][0]
+    assert lo == pytest.approx(368.0, rel=3e-3)
+    out = {}
+    for factor in (0.8, 1.25):
+        exp = Experiment(wall_stiffness=factor * lo, step=1e-4, step_time=0.5, duration=4.5)
+        s = simulate(seed_problem, designs["none"], experiment=exp).summary
+        assert s["contact_losses"] == 0  # linear regime: the rates are the loop's
+        out[factor] = [w["p2p"] for w in s["force_p2p_windows"]]
+    assert out[0.8][-1] < 0.6 * out[0.8][0] and all(np.diff(out[0.8]) < 0)
+    assert out[1.25][-1] > 2.0 * out[1.25][0] and all(np.diff(out[1.25]) > 0)
+
+
+def test_wall_damping_never_pulls(seed_problem, designs):
+    exp = Experiment(wall_stiffness=1e3, wall_damping=20.0, duration=3.0)
+    sim = simulate(seed_problem, designs["none"], experiment=exp)
+    s = sim.summary
+    assert s["min_force"] >= 0.0 and s["contact_losses"] > 0
+    inside = sim.series["in_contact"] > 0.5
+    assert np.all(sim.series["contact_force"][~inside] == 0.0)
+    # with damping the wall lets go before the end-effector leaves it: free while still penetrating
+    assert np.any(~inside & (sim.series["x"] > 0.0))
+
+
+def test_equilibrium_is_the_static_solution(seed_problem, seed_plant, designs):
+    """At rest in contact: m X'' = 0 = F + F_e, the base deflected by F, the law at s = 0."""
+    d = designs["optimised"]
+    x, f = equilibrium(seed_plant, seed_plant.modes[0], d, 0.01, 1e3)
+    kb = seed_plant.modes[0][0, 2]
+    xb = -f / kb
+    # position scheme at s = 0: F = (kp/k_d - 1) F_e + kp (X_0 - X + X_b), F_e = -f, F = f
+    assert f == pytest.approx((d.kp / seed_plant.kd - 1.0) * (-f) + d.kp * (0.01 - x + xb), rel=1e-12)
+    assert f == pytest.approx(1e3 * x, rel=1e-15)
+    # the run starts there: nothing moves before the step
+    sim = simulate(seed_problem, d, experiment=Experiment(duration=1.5))
+    before = sim.series["t"] < 1.0
+    assert np.ptp(sim.series["contact_force"][before]) < 1e-9 * f
+
+
+def test_cli_writes_the_three_files(seed_result, tmp_path):
+    ctrl = tmp_path / "controller.json"
+    seed_result.to_json(ctrl)
+    out = tmp_path / "sim"
+    code, stdout, err = run_cli("simulate", ctrl, "--out", out, "--duration", "2.5", "--no-q")
+    assert code == 0, stdout + err
+    assert {p.name for p in out.iterdir()} == {"timeseries.csv", "contact.png", "summary.json"}
+    summary = json.loads((out / "summary.json").read_text(encoding="utf-8"))
+    for key in ("settled", "force_p2p_last_s", "contact_losses", "steady_force"):
+        assert key in summary
+    assert summary["q"] == "none" and summary["controller"] == "continuous" and summary["experiment"]["duration"] == 2.5
+    with (out / "timeseries.csv").open(encoding="utf-8") as fh:
+        rows = list(csv.reader(fh))
+    assert tuple(rows[0]) == COLUMNS
+    assert len(rows) - 1 == 2501 and float(rows[-1][0]) == pytest.approx(2.5)
+    assert (out / "contact.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert "settled" in stdout and "wrote" in stdout
+    # the sampled controller, briefly
+    code, stdout, err = run_cli("simulate", ctrl, "--out", tmp_path / "sampled", "--duration", "1.2", "--sampled")
+    assert code == 0, stdout + err
+    summary = json.loads((tmp_path / "sampled" / "summary.json").read_text(encoding="utf-8"))
+    assert summary["controller"] == "sampled" and summary["sample_time"] == 1e-3 and summary["delay_samples"] == 1
+
+
+@pytest.mark.parametrize(
+    "args, pattern",
+    [
+        (["--scenario", "3"], r"--scenario: 3 does not exist"),
+        (["--duration", "0.5"], r"experiment\.step_time: is not before the end of the run"),
+        (["--q-on", "-1"], r"--q-on: is negative"),
+    ],
+)
+def test_cli_bad_arguments_one_line_exit_2(seed_result, tmp_path, args, pattern):
+    ctrl = tmp_path / "controller.json"
+    seed_result.to_json(ctrl)
+    code, out, err = run_cli("simulate", ctrl, "--out", tmp_path / "sim", *args)
+    assert code == 2 and out == ""
+    assert_one_line_error(err, pattern)
+    assert not (tmp_path / "sim").exists()
