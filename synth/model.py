@@ -30,6 +30,10 @@ __all__ = [
     "filter_response",
     "base_response",
     "c_and_delta",
+    "Terms",
+    "terms",
+    "combine",
+    "fidelity_error",
     "admittance",
     "admittance_from_blocks",
     "phase_radius",
@@ -187,24 +191,53 @@ def base_response(modes: np.ndarray, s: Cplx) -> Cplx:
     return out
 
 
+@dataclass(frozen=True)
+class Terms:
+    """The design-independent factors of the model at ``s = j w`` for one base model.
+
+    ``s`` the Laplace variable, ``k = K(s)``, ``zd = Z_d(s)``, ``ms2 = m s^2``,
+    ``a = A(s) = Z_d/(m s^2)``, ``gb = G_b(s)``; all :class:`Cplx`.
+    """
+
+    s: Cplx
+    k: Cplx
+    zd: Cplx
+    ms2: Cplx
+    a: Cplx
+    gb: Cplx
+
+
+def terms(plant: Plant, modes, s: Cplx) -> Terms:
+    """Evaluate the design-independent factors at ``s`` (see :class:`Terms`)."""
+    s2 = s * s
+    k = plant.bd * s + plant.kd
+    zd = plant.md * s2 + k
+    ms2 = plant.m * s2
+    return Terms(s, k, zd, ms2, zd / ms2, base_response(modes, s))
+
+
+def combine(scheme: str, t: Terms, q: Cplx, kp, kd) -> tuple[Cplx, Cplx]:
+    """``(c, delta)`` from the factors ``t``, the filter response ``q`` and the servo gains."""
+    c = t.a * q
+    if scheme == "position":
+        gs = kd * t.s + kp
+        delta = gs * t.zd / (t.ms2 + gs) * q * t.gb
+    else:
+        delta = t.k * q * t.gb
+    return c, delta
+
+
+def fidelity_error(t: Terms, c: Cplx, delta: Cplx) -> Cplx:
+    """``T/G_d - 1 = A (1 + delta)/(c + delta) - 1``: the relative deviation from the desired admittance."""
+    return t.a * (1.0 + delta) / (c + delta) - 1.0
+
+
 def c_and_delta(plant: Plant, modes: np.ndarray, s: Cplx, q: Cplx, kp, kd) -> tuple[Cplx, Cplx]:
     """The pair ``(c, delta)`` of MATH.md section 2 at ``s`` for one scenario.
 
     ``q`` is ``Q(s)``; ``kp``, ``kd`` are the servo gains (ignored by the force scheme).
     """
-    s2 = s * s
-    k = plant.bd * s + plant.kd
-    zd = plant.md * s2 + k
-    a = zd / (plant.m * s2)
-    c = a * q
-    gb = base_response(modes, s)
-    if plant.scheme == "position":
-        gs = kd * s + kp
-        ba = gs * zd / (plant.m * s2 + gs)
-        delta = ba * q * gb
-    else:
-        delta = k * q * gb
-    return c, delta
+    return combine(plant.scheme, terms(plant, modes, s), q, kp, kd)
 
 
 def admittance(plant: Plant, s: Cplx, c: Cplx, delta: Cplx) -> Cplx:

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import importlib
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -23,7 +23,7 @@ from synth.bounds import no_filter_bound
 from synth.certify import Certificate, certify
 from synth.cplx import Cplx, jw
 from synth.filters import FilterStructure, structure_of
-from synth.model import Design, Plant, c_and_delta, filter_response, phase_radius, plant_of, ratio, servo_gains
+from synth.model import Design, Plant, c_and_delta, combine, fidelity_error, filter_response, phase_radius, plant_of, ratio, servo_gains, terms
 from synth.problem import Problem, load_problem
 from synth.result import Result
 
@@ -48,13 +48,6 @@ def band_of(problem: Problem) -> np.ndarray:
     if inside.size < 2:
         inside = np.sort(w[np.argsort(np.abs(np.log(w) - 0.5 * math.log(lo * hi)))[:2]])
     return inside
-
-
-def _fidelity_error(plant: Plant, s: Cplx, c: Cplx, d: Cplx) -> Cplx:
-    # T/G_d - 1 = A (1 + delta)/(c + delta) - 1, with A = Z_d/(m s^2)
-    s2 = s * s
-    a = (plant.md * s2 + plant.bd * s + plant.kd) / (plant.m * s2)
-    return a * (1.0 + d) / (c + d) - 1.0
 
 
 def objective_weights(problem: Problem, plant: Plant) -> tuple[np.ndarray, np.ndarray, str]:
@@ -90,8 +83,9 @@ def objective_value(plant: Plant, design: Design, w: np.ndarray, weights: np.nda
     q = filter_response(design.sections, s)
     worst = 0.0
     for modes in plant.modes:
-        c, d = c_and_delta(plant, modes, s, q, design.kp, design.kd)
-        e2 = _fidelity_error(plant, s, c, d).abs2()
+        t = terms(plant, modes, s)
+        c, d = combine(plant.scheme, t, q, design.kp, design.kd)
+        e2 = fidelity_error(t, c, d).abs2()
         worst = max(worst, float(np.sqrt(np.max(e2))) if kind == "max" else float(np.dot(weights, e2)))
     return worst
 
@@ -181,6 +175,13 @@ class Context:
     w_obj: np.ndarray
     scale_obj: np.ndarray
     obj_kind: str
+    store: dict = field(default_factory=dict)
+
+    def cache(self, key, make):
+        """``make()`` computed once per context (backends keep per-problem data here)."""
+        if key not in self.store:
+            self.store[key] = make()
+        return self.store[key]
 
     def design(self, x) -> Design:
         return design_from_x(self.problem, self.plant, self.layout, x)
@@ -223,8 +224,9 @@ def _scan(ctx: Context, grid: np.ndarray):
     sb_s, wr_s = jw(wb[None, :]), jw(wr[None, :])
     qb, qr = filter_response(sections, sb_s), filter_response(sections, wr_s)
     for modes in pl.modes:
-        c, d = c_and_delta(pl, modes, sb_s, qb, kp, kd)
-        e2 = _fidelity_error(pl, sb_s, c, d).abs2()
+        t = terms(pl, modes, sb_s)
+        c, d = combine(pl.scheme, t, qb, kp, kd)
+        e2 = fidelity_error(t, c, d).abs2()
         j = np.maximum(j, np.sqrt(e2.max(axis=1)) if ctx.obj_kind == "max" else e2 @ sb)
         c, d = c_and_delta(pl, modes, wr_s, qr, kp, kd)
         if ctx.problem.robustness.phase == "unknown":

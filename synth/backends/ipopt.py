@@ -12,9 +12,9 @@ import functools
 
 import numpy as np
 
-from synth.cplx import Cplx
+from synth.cplx import Cplx, jw
 from synth.filters import FilterStructure
-from synth.model import c_and_delta, filter_response
+from synth.model import Terms, combine, fidelity_error, filter_response, terms
 
 __all__ = ["solve", "SLOTS", "CROSSING_MARGIN"]
 
@@ -23,35 +23,32 @@ SLOTS = 16
 CROSSING_MARGIN = 1e-3
 
 
-class _SymPlant:
-    """Plant whose numbers are CasADi symbols (attribute names of :class:`synth.model.Plant`)."""
-
-    def __init__(self, scheme, m, md, bd, kd):
-        self.scheme, self.m, self.md, self.bd, self.kd = scheme, m, md, bd, kd
+_N_TERMS = 10  # per frequency: w, K, Z_d, m s^2 (real), A, G_b (complex ones as two reals)
 
 
-def _fidelity(plant, s, c, d):
-    s2 = s * s
-    a = (plant.md * s2 + plant.bd * s + plant.kd) / (plant.m * s2)
-    return a * (1.0 + d) / (c + d) - 1.0
+def _pack(plant, modes, w: np.ndarray) -> np.ndarray:
+    """The design-independent factors at ``w`` [rad/s] as a (10, n) real array (see :func:`_unpack`)."""
+    t = terms(plant, modes, jw(np.asarray(w, dtype=float)))
+    return np.vstack([w, t.k.re, t.k.im, t.zd.re, t.zd.im, t.ms2.re, t.a.re, t.a.im, t.gb.re, t.gb.im])
+
+
+def _unpack(v) -> Terms:
+    return Terms(Cplx(0.0, v[0]), Cplx(v[1], v[2]), Cplx(v[3], v[4]), Cplx(v[5], 0.0), Cplx(v[6], v[7]), Cplx(v[8], v[9]))
 
 
 @functools.lru_cache(maxsize=32)
-def _build(scheme: str, servo: str, filt_key: tuple, modes_per_scenario: tuple[int, ...], n_obj: int, obj_kind: str, phase: str):
+def _build(scheme: str, servo: str, filt_key: tuple, n_scen: int, n_obj: int, obj_kind: str, phase: str):
     import casadi as ca
 
     filt = FilterStructure.from_key(filt_key)
     n_servo = {"none": 0, "alpha": 1, "gains": 2}[servo]
     n_dec = n_servo + filt.n_params
-    n_scen = len(modes_per_scenario)
     epigraph = n_scen > 1 or obj_kind == "max"
-    n_modes = sum(modes_per_scenario)
-    n_p = 7 + 3 * n_modes + 2 * n_obj + SLOTS
+    n_p = 7 + n_scen * _N_TERMS * (n_obj + SLOTS) + n_obj
 
-    # one frequency of one scenario as SX functions of (decision variables, parameters, w, mode parameters)
-    xs, ps, wsym = ca.SX.sym("xs", n_dec), ca.SX.sym("p", 7), ca.SX.sym("w")
-    m, md, bd, kd, gamma, rho, eps = (ps[i] for i in range(7))
-    plant = _SymPlant(scheme, m, md, bd, kd)
+    # one frequency as SX functions of (decision variables, scalars, that frequency's factors)
+    xs, hs_, tv = ca.SX.sym("xs", n_dec), ca.SX.sym("head", 7), ca.SX.sym("terms", _N_TERMS)
+    m, md, bd, kd, gamma, rho, eps = (hs_[i] for i in range(7))
     if servo == "alpha":
         scale = ca.exp(xs[0]) * m / md
         kp, kdv = scale * kd, scale * bd
@@ -59,29 +56,24 @@ def _build(scheme: str, servo: str, filt_key: tuple, modes_per_scenario: tuple[i
         kp, kdv = ca.exp(xs[0]), ca.exp(xs[1])
     else:
         kp = kdv = 0.0
-    s = Cplx(0.0, wsym)
-    q = filter_response(filt.sections(xs[n_servo:]), s)
-    per_scenario = {}
-    for n_m in sorted(set(modes_per_scenario)):
-        mp = ca.SX.sym("modes", 3 * n_m)
-        modes = [[mp[3 * i + j] for j in range(3)] for i in range(n_m)]
-        c, d = c_and_delta(plant, modes, s, q, kp, kdv)
-        e2 = _fidelity(plant, s, c, d).abs2()
-        if phase == "unknown":
-            # (3.55): g^2 < rho^2 d^2, d^2 = (Im c^2 + min(0, u)^2)/|1-c|^2 for u in {Re c - 1, Re c - |c|^2}
-            g2 = gamma * gamma * d.abs2()
-            hs = []
-            for u in (c.re - 1.0, c.re - c.abs2()):
-                d2 = (c.im * c.im + ca.fmin(0.0, u) ** 2) / (1.0 - c).abs2()
-                hs.append((g2 - rho * rho * d2) / (g2 + rho * rho * d2))
-        else:
-            # no crossing: w = (c + delta)/(1 + delta) stays off the first quadrant, by eps |w| below its edge
-            wv = (c + d) / (1.0 + d)
-            mag = ca.sqrt(wv.abs2())
-            hs = [ca.fmin(wv.re, wv.im + eps * mag) / mag]
-        f_e2 = ca.Function("e2", [xs, ps, wsym, mp], [e2])
-        f_h = ca.Function("h", [xs, ps, wsym, mp], [ca.vertcat(*hs)])
-        per_scenario[n_m] = (f_e2.map(n_obj), f_h.map(SLOTS))
+    t = _unpack(tv)
+    q = filter_response(filt.sections(xs[n_servo:]), t.s)
+    c, d = combine(scheme, t, q, kp, kdv)
+    e2 = fidelity_error(t, c, d).abs2()
+    if phase == "unknown":
+        # (3.55): g^2 < rho^2 d^2, d^2 = (Im c^2 + min(0, u)^2)/|1-c|^2 for u in {Re c - 1, Re c - |c|^2}
+        g2 = gamma * gamma * d.abs2()
+        h = []
+        for u in (c.re - 1.0, c.re - c.abs2()):
+            d2 = (c.im * c.im + ca.fmin(0.0, u) ** 2) / (1.0 - c).abs2()
+            h.append((g2 - rho * rho * d2) / (g2 + rho * rho * d2))
+    else:
+        # no crossing: w = (c + delta)/(1 + delta) stays off the first quadrant, by eps |w| below its edge
+        wv = (c + d) / (1.0 + d)
+        mag = ca.sqrt(wv.abs2())
+        h = [ca.fmin(wv.re, wv.im + eps * mag) / mag]
+    f_e2 = ca.Function("e2", [xs, hs_, tv], [e2]).map(n_obj)
+    f_h = ca.Function("h", [xs, hs_, tv], [ca.vertcat(*h)]).map(SLOTS)
 
     # the NLP: an SX graph evaluates several times faster; an MX graph of the mapped
     # functions builds far faster when there are many scenarios
@@ -89,20 +81,20 @@ def _build(scheme: str, servo: str, filt_key: tuple, modes_per_scenario: tuple[i
     x = sym("x", n_dec + int(epigraph))
     p = sym("p", n_p)
     xd, head = x[:n_dec], p[:7]
-    off = 7 + 3 * n_modes
-    w_obj, scale_obj, slot_w = p[off : off + n_obj], p[off + n_obj : off + 2 * n_obj], p[off + 2 * n_obj :]
+    scale_obj = p[n_p - n_obj :]
     objs, epi, cons = [], [], []
-    k = 0
-    for n_m in modes_per_scenario:
-        f_e2, f_h = per_scenario[n_m]
-        mp = p[7 + 3 * k : 7 + 3 * (k + n_m)]
-        k += n_m
-        vals = f_e2(xd, head, w_obj.T, mp).T
+    off = 7
+    for _ in range(n_scen):
+        t_obj = ca.reshape(p[off : off + _N_TERMS * n_obj], _N_TERMS, n_obj)
+        off += _N_TERMS * n_obj
+        t_slot = ca.reshape(p[off : off + _N_TERMS * SLOTS], _N_TERMS, SLOTS)
+        off += _N_TERMS * SLOTS
+        vals = f_e2(xd, head, t_obj).T
         if obj_kind == "max":
             epi.append(vals - x[-1])
         else:
             objs.append(ca.dot(scale_obj, vals))
-        cons.append(ca.vec(f_h(xd, head, slot_w.T, mp)))
+        cons.append(ca.vec(f_h(xd, head, t_slot)))
     if epigraph and obj_kind != "max":
         epi = [ca.vertcat(*objs) - x[-1]]
     f = x[-1] if epigraph else objs[0]
@@ -138,7 +130,7 @@ def solve(ctx, x0: np.ndarray, slots: np.ndarray) -> np.ndarray:
         ctx.problem.scheme,
         ctx.layout.servo,
         ctx.layout.filt.key,
-        tuple(len(mo) for mo in ctx.plant.modes),
+        len(ctx.plant.modes),
         ctx.w_obj.size,
         ctx.obj_kind,
         ctx.problem.robustness.phase,
@@ -149,15 +141,12 @@ def solve(ctx, x0: np.ndarray, slots: np.ndarray) -> np.ndarray:
     n_scen = len(ctx.plant.modes)
     ubg = np.concatenate([np.zeros(n_lin), np.zeros(n_epi), np.tile(np.repeat(open_, per_slot), n_scen)])
     pl = ctx.plant
-    p = np.concatenate(
-        [
-            [pl.m, pl.md, pl.bd, pl.kd, pl.gamma, ctx.problem.robustness.max_ratio, CROSSING_MARGIN],
-            np.concatenate([mo.ravel() for mo in pl.modes]),
-            ctx.w_obj,
-            ctx.scale_obj,
-            slot_w,
-        ]
-    )
+    parts = [[pl.m, pl.md, pl.bd, pl.kd, pl.gamma, ctx.problem.robustness.max_ratio, CROSSING_MARGIN]]
+    for mo in pl.modes:
+        parts.append(ctx.cache(("ipopt-terms", id(mo)), lambda mo=mo: _pack(pl, mo, ctx.w_obj).ravel(order="F")))
+        parts.append(_pack(pl, mo, slot_w).ravel(order="F"))
+    parts.append(ctx.scale_obj)
+    p = np.concatenate(parts)
     lb, ub = ctx.layout.bounds()
     x0 = np.clip(np.asarray(x0, dtype=float), lb, ub)
     if epigraph:
