@@ -12,6 +12,7 @@ import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -20,6 +21,9 @@ from synth.bounds import BoundReport
 from synth.certify import Certificate
 from synth.model import Design, filter_polys, plant_of, prefilter_polys
 from synth.problem import Problem
+
+if TYPE_CHECKING:
+    from synth.sampled import SampledReport
 
 __all__ = ["Result", "VERIFIED", "INFEASIBLE", "UNVERIFIED", "SCHEMA_VERSION"]
 
@@ -79,7 +83,7 @@ class Result:
     bound: BoundReport
     diagnosis: tuple[str, ...] = field(default=())
     iterations: int = 0
-    sampled: object | None = None
+    sampled: SampledReport | None = None
 
     @staticmethod
     def infeasible(problem: Problem, bound: BoundReport) -> "Result":

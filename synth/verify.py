@@ -16,7 +16,9 @@ servo gains and the filter sections, and runs
 ``robustness.phase: unknown`` the whole certificate, with ``phase: known``
 stability, no crossing and realisable blocks) and, when the problem sets
 ``runtime.wall_stiffness``, a sampled loop stable over that whole range.
-It shares the model code with the optimiser but none of its constraint code.
+The certificate covers the base scenarios, or with ``base.ranges`` a grid of
+the box (:func:`certificate_plant`); the sampled loop is checked for the
+scenarios, or the box's centre and corners. It shares the model code with the optimiser but none of its constraint code.
 """
 
 from __future__ import annotations

@@ -146,7 +146,7 @@ def test_cli_writes_the_three_files(seed_result, tmp_path):
 @pytest.mark.parametrize(
     "args, pattern",
     [
-        (["--scenario", "3"], r"--scenario: 3 does not exist"),
+        (["--scenario", "3"], r"--scenario: 3 does not exist \(the problem has 1 base model"),
         (["--duration", "0.5"], r"experiment\.step_time: is not before the end of the run"),
         (["--q-on", "-1"], r"--q-on: is negative"),
     ],

@@ -35,9 +35,11 @@ def run(args) -> int:
         raw = problem.model_dump(mode="json")
         raw["experiment"] = {**raw["experiment"], **updates}
         problem = load_problem(raw)
-    n_models = len(problem.base.scenarios) if problem.base.scenarios is not None else None
-    if args.scenario < 0 or (n_models is not None and args.scenario >= n_models):
-        raise ProblemError("--scenario", f"{args.scenario} does not exist (the problem has {n_models} base scenario(s))", f"give 0 to {(n_models or 1) - 1}")
+    from synth.model import plant_of
+
+    n_models = len(plant_of(problem).modes)
+    if not 0 <= args.scenario < n_models:
+        raise ProblemError("--scenario", f"{args.scenario} does not exist (the problem has {n_models} base model(s))", f"give 0 to {n_models - 1}")
     if args.q_on is not None and args.q_on < 0:
         raise ProblemError("--q-on", f"is negative ({args.q_on:g} s)", "give a time in [0, duration] s")
     out = Path(args.out) if args.out else Path(args.controller).resolve().parent / "simulation"
