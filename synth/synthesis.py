@@ -292,6 +292,8 @@ def _refine(ctx: Context, x0: np.ndarray, grid: np.ndarray, backend) -> tuple[np
     it = 0
     for it in range(1, _MAX_EXCHANGES + 1):
         x = backend.solve(ctx, x, slots)
+        # the solver meets the order conditions (tau1 <= tau2, ...) only to its tolerance: put x exactly on them
+        x = np.r_[x[: ctx.layout.n_servo], ctx.layout.filt.project(x[None, ctx.layout.n_servo :])[0]]
         design = ctx.design(x)
         cert = certify(ctx.plant, design, **rng)
         done = criterion_holds(ctx.problem, cert)
