@@ -13,12 +13,12 @@ Frequencies are in rad/s; time constants in s.
 
 from __future__ import annotations
 
-import importlib
 import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from synth.backends import load as load_backend
 from synth.bounds import no_filter_bound
 from synth.certify import Certificate, certify
 from synth.cplx import Cplx, jw
@@ -318,7 +318,7 @@ def synthesize(problem: Problem | dict | str, *, starts: int = 3, backend: str =
     starts : int
         How many of the best scan candidates the local solver starts from.
     backend : str
-        A module of :mod:`synth.backends` (default ``ipopt``).
+        One of :data:`synth.backends.BACKENDS` (default ``ipopt``).
 
     Returns
     -------
@@ -334,7 +334,7 @@ def synthesize(problem: Problem | dict | str, *, starts: int = 3, backend: str =
     bound = no_filter_bound(problem, plant)
     if not bound.feasible and problem.robustness.phase == "unknown":
         return Result.infeasible(problem, bound)
-    solver = importlib.import_module(f"synth.backends.{backend}")
+    solver = load_backend(backend)
     box = plant_of(problem, box_points=5) if problem.base.ranges is not None else None
     ctx = _context(problem, plant)
     best = None

@@ -1,6 +1,47 @@
 """Local solvers for the synthesis NLP. Each backend module has ``solve(ctx, x0, slots) -> ndarray``.
 
+``ctx`` is the :class:`synth.synthesis.Context`, ``x0`` a start in the layout's
+log coordinates and ``slots`` the frequencies [rad/s] where the robustness
+constraint must hold; ``solve`` returns the new point. The exchange loop of
+:mod:`synth.synthesis` calls it again with more frequencies until the
+certificate holds.
+
 - ``ipopt``: IPOPT through CasADi, exact derivatives (default).
+- ``scipy``: differential evolution over the whole box (once per synthesis),
+  then an SLSQP polish with the constraint at the slots and the design grid.
+- ``cvxpy``: sequential convex programming: each step a second-order cone
+  program in one section's denominator (exact there) with the other variables
+  linearised, and a convex inner approximation of (3.55) around the iterate.
 """
 
-BACKENDS = ("ipopt",)
+from __future__ import annotations
+
+import importlib
+
+__all__ = ["BACKENDS", "MODULES", "load"]
+
+BACKENDS = ("ipopt", "scipy", "cvxpy")
+
+#: backend name -> module implementing it
+MODULES = {
+    "ipopt": "synth.backends.ipopt",
+    "scipy": "synth.backends.scipy_de",
+    "cvxpy": "synth.backends.cvxpy_scp",
+}
+
+
+def load(name: str):
+    """The module of backend ``name`` (one of :data:`BACKENDS`).
+
+    Raises
+    ------
+    synth.errors.ProblemError
+        (a ``ValueError``) for an unknown name, listing the known ones.
+    """
+    try:
+        module = MODULES[name]
+    except (KeyError, TypeError):
+        from synth.errors import ProblemError
+
+        raise ProblemError("backend", f"is not a known backend (got {name!r})", f"use one of {', '.join(BACKENDS)}") from None
+    return importlib.import_module(module)
