@@ -74,6 +74,8 @@ class Controller:
         self.delay_samples = int(delay_samples)
         self.name = str(name)
         self._w = [[0.0, 0.0] for _ in rows]
+        # states per section: 2, 1 for a first-order section (w1 stays 0), 0 for a gain (both stay 0)
+        self._orders = tuple(2 if (r[2] != 0.0 or r[5] != 0.0) else (1 if (r[1] != 0.0 or r[4] != 0.0) else 0) for r in rows)
 
     @classmethod
     def from_dict(cls, data: dict) -> "Controller":
@@ -120,8 +122,31 @@ class Controller:
 
     @property
     def state(self) -> tuple[float, ...]:
-        """The filter states, section by section (``w0, w1``; ``w1`` of a first-order section stays 0)."""
-        return tuple(v for w in self._w for v in w)
+        """The filter states in the order of :func:`synth.export.discrete.sos_state_space`.
+
+        Section by section ``w0, w1``; a first-order section has only ``w0``, a gain none.
+        """
+        out = []
+        for order, w in zip(self._orders, self._w):
+            out += w[:order]
+        return tuple(out)
+
+    def set_state(self, values) -> None:
+        """Set the filter states (the order of :attr:`state`), e.g. to an equilibrium.
+
+        Raises
+        ------
+        DesignError
+            When ``values`` has not one entry per state or holds a non-finite number.
+        """
+        vals = [float(v) for v in values]
+        if len(vals) != sum(self._orders) or not all(math.isfinite(v) for v in vals):
+            raise DesignError(f"give {sum(self._orders)} finite state values (got {len(vals)}); see Controller.state for their order")
+        i = 0
+        for order, w in zip(self._orders, self._w):
+            w[0] = vals[i] if order >= 1 else 0.0
+            w[1] = vals[i + 1] if order == 2 else 0.0
+            i += order
 
     def reset(self) -> None:
         """Zero every filter state."""

@@ -226,6 +226,7 @@ def simulate(
     use_q: bool = True,
     q_on_time: float | None = None,
     sampled: bool = False,
+    runtime: bool = False,
     scenario: int = 0,
     experiment: Experiment | None = None,
     output_step: float = 1e-3,
@@ -242,6 +243,10 @@ def simulate(
         [s] Switch Q on at this time (default ``experiment.q_on_time``; ignored when ``use_q`` is False).
     sampled : bool
         Run the sampled controller of ``problem.runtime`` instead of the continuous one.
+    runtime : bool
+        With ``sampled``: compute the force command with :class:`synth.runtime.Controller`,
+        the exported reference runtime (the arithmetic of the exported C code), from the
+        same sections ``H(z)`` and gains.
     scenario : int
         Which base scenario of the problem to use.
     experiment : Experiment, optional
@@ -264,6 +269,8 @@ def simulate(
 
     exp = experiment if experiment is not None else problem.experiment
     plant = plant_of(problem)
+    if runtime and not sampled:
+        raise ValueError("runtime=True computes the sampled controller's commands; pass sampled=True as well")
     if not 0 <= scenario < len(plant.modes):
         raise ValueError(f"scenario {scenario} does not exist; the problem has {len(plant.modes)} base model(s) (0 to {len(plant.modes) - 1})")
     modes = plant.modes[scenario]
@@ -349,6 +356,13 @@ def simulate(
         for a, b, c, dd in reals:
             n = a.shape[0]
             states.append(np.linalg.solve(np.eye(n) - a, b[:, 0] * (-f0)) if n else np.zeros(0))
+        ctrls = None
+        if runtime:
+            from synth.runtime import Controller
+
+            ctrls = [Controller(law.sos, law.kp, law.kd, sample_time=ts, delay_samples=delay) for law in law_of]
+            for ctrl, st in zip(ctrls, states):
+                ctrl.set_state(st)
         buffer = [force0] * delay
         tol = np.full(loop.n_plant, 1e-10 * scale)
         tol[1::2] = 1e-10 * scale * 1e3
@@ -372,9 +386,12 @@ def simulate(
             fe = -loop.wall(y[0], y[1], contact)
             xr, vr, _ = loop.measured(y)
             held["x0"], held["i"] = setpoint(tk + 1e-9 * ts), active(tk + 1e-9 * ts)
-            outs = [((c @ st)[0] if st.size else 0.0) + dd[0, 0] * fe for (a, b, c, dd), st in zip(reals, states)]
-            force_k = outs[held["i"]] + kp * (held["x0"] - xr) - kd * vr
-            states = [a @ st + b[:, 0] * fe if st.size else st for (a, b, c, dd), st in zip(reals, states)]
+            if ctrls is not None:
+                force_k = [ctrl.step(fe, xr, vr, held["x0"]) for ctrl in ctrls][held["i"]]
+            else:
+                outs = [((c @ st)[0] if st.size else 0.0) + dd[0, 0] * fe for (a, b, c, dd), st in zip(reals, states)]
+                force_k = outs[held["i"]] + kp * (held["x0"] - xr) - kd * vr
+                states = [a @ st + b[:, 0] * fe if st.size else st for (a, b, c, dd), st in zip(reals, states)]
             if delay:
                 buffer.append(force_k)
                 held["F"] = buffer.pop(0)

@@ -145,3 +145,42 @@ def test_from_json_reads_the_file_written_by_run(seed_file):
     c = Controller.from_json(seed_file)
     assert [list(r) for r in c.sos] == data["discrete"]["force_path"]["sos"]
     assert c.kp == data["discrete"]["servo"]["kp"] and c.kd == data["discrete"]["servo"]["kd"]
+
+
+def test_simulator_runs_the_design_through_the_reference_runtime(seed_problem, seed_plant):
+    """``simulate(..., sampled=True, runtime=True)``: the same contact test through :class:`Controller`.
+
+    The two runs differ only in the order of the floating-point operations of ``H(z)``
+    (state-space matrices against the sections one by one), so their time series agree
+    to the integration tolerance.
+    """
+    from synth.problem import Experiment
+    from synth.simulate import simulate
+
+    design = Design.from_alpha(seed_plant, 20.0, [(0.001, 0.0278854)])
+    exp = Experiment(duration=1.5, step_time=0.5, q_on_time=0.8)
+    ref = simulate(seed_problem, design, sampled=True, experiment=exp)
+    run = simulate(seed_problem, design, sampled=True, runtime=True, experiment=exp)
+    for key in ("contact_force", "x", "x_r", "command"):
+        a, b = ref.series[key], run.series[key]
+        assert a.shape == b.shape
+        assert_close(b, a, rtol=0.0, atol=1e-7 * np.max(np.abs(a)), what=key)
+    with pytest.raises(ValueError, match=r"runtime=True computes the sampled controller's commands; pass sampled=True as well"):
+        simulate(seed_problem, design, runtime=True, experiment=exp)
+
+
+def test_state_follows_the_state_space_order(seed_plant):
+    from synth.export.discrete import discretise_design
+
+    design = Design.lag("position", [(1.02, 0.0228), (0.001, 0.31)], kp=200.0, kd=280.0)
+    blk = discretise_design(seed_plant, design, sample_time=TS).force_path
+    c = Controller(blk.sos, 0.0, 0.0, sample_time=TS)
+    x = np.linspace(0.1, 0.4, blk.A.shape[0])
+    c.set_state(x)
+    assert c.state == tuple(x)
+    # one step from that state: y = C x + D u, x' = A x + B u
+    y = c.step(2.0, 0.0, 0.0)
+    assert_close(y, (blk.C @ x)[0] + blk.D[0, 0] * 2.0, rtol=1e-12, what="output")
+    assert_close(np.array(c.state), blk.A @ x + blk.B[:, 0] * 2.0, rtol=1e-12, atol=1e-15, what="next state")
+    with pytest.raises(DesignError, match=rf"give {x.size} finite state values \(got 1\)"):
+        c.set_state([1.0])
