@@ -264,3 +264,10 @@ def test_violation_beyond_the_grid_is_rejected(seed_plant):
     assert not res.certificate.no_crossing
     assert any("as w -> inf" in line for line in res.diagnosis)
     assert any(line.startswith("no-crossing") for line in res.diagnosis)
+
+
+@pytest.mark.parametrize(("taus", "fails_on"), [(HAND_TAUS, r"\(3\.55\) ratio 1\.00\d+ >= 1"), ((), r"\(3\.55\) ratio 2\d\.\d+ >= 1")])
+def test_dense_recheck_rejects_non_robust_designs(seed_problem, seed_plant, taus, fails_on):
+    """The re-check used above is itself able to fail: the hand design and no Q do not pass it."""
+    with pytest.raises(AssertionError, match=fails_on):
+        dense_recheck(seed_problem, Design.from_alpha(seed_plant, HAND_ALPHA, taus))
