@@ -6,6 +6,8 @@ Tolerances, stated once (``w`` up to a tenth of the Nyquist frequency ``pi/Ts``,
 - Tustin: ``|B(z)/B(jw) - 1| <= 1e-3 + (w Ts)^2 / 8`` (frequency warping is second
   order in ``w Ts``; 1e-3 covers the warp of the low band by a prewarp at the base mode);
   at the prewarp frequency itself ``|B(z)/B(jw) - 1| <= 1e-9``;
+  and at the warped frequency ``(w0/tan(w0 Ts/2)) tan(w Ts/2)`` equal to 1e-8 up to 0.9 Nyquist,
+  second-order filters included;
 - zero-order hold: ``|B(z) - B(jw)| <= w Ts |B(jw) - D| + 1e-9 |B(jw)|`` (the hold acts as
   half a sample of delay on the dynamic part; twice that), and step invariance exactly:
   the sampled step response equals the continuous one at the samples to 1e-9.
@@ -47,7 +49,16 @@ def _designs():
     ]
 
 
+def _second(w, z):
+    return (1.0 / w**2, 2.0 * z / w, 1.0)
+
+
 DESIGNS = _designs()
+#: second-order filters: a light notch at the base mode, and a rational Q of order 8 with corners up to 324 rad/s
+EXACT_DESIGNS = DESIGNS + [
+    ("notch", SEED, lambda pl: Design("position", 200.0, 280.0, ((_second(50.0, 0.05), _second(50.0, 0.7)),), 20.0, "notch")),
+    ("rational-8", SEED, lambda pl: Design("position", 200.0, 280.0, tuple((_second(10.0 * 3**i, 0.3), _second(12.0 * 3**i, 0.9)) for i in range(4)), 20.0, "rational")),
+]
 BLOCKS = ("force_path", "filter", "prefilter")
 
 
@@ -65,7 +76,7 @@ def _resp(num, den, w):
 
 
 def _case(case_id):
-    _, path, make = next(d for d in DESIGNS if d[0] == case_id)
+    _, path, make = next(d for d in EXACT_DESIGNS if d[0] == case_id)
     problem = load_problem(path)
     plant = plant_of(problem)
     return problem, plant, make(plant)
@@ -103,6 +114,24 @@ def test_tustin_block_is_exact_at_the_prewarp_frequency(case_id, block, prewarp)
     assert_close(hd, hc, rtol=1e-9, what=f"{block} at the prewarp frequency {w0:g} rad/s")
 
 
+# python-control's route to num/den (companion form) is ill-conditioned for the order-8 filter and says so;
+# the sections under test do not go through it
+_QUIET = pytest.mark.filterwarnings("ignore::scipy.linalg.LinAlgWarning")
+
+
+@_QUIET
+@pytest.mark.parametrize("block", BLOCKS)
+@pytest.mark.parametrize("case_id", [d[0] for d in EXACT_DESIGNS])
+def test_tustin_block_is_the_continuous_block_at_the_warped_frequency(case_id, block):
+    """Tustin prewarped at ``w0`` maps ``z = exp(j w Ts)`` to ``s = j (w0 / tan(w0 Ts/2)) tan(w Ts/2)``: exact up to Nyquist."""
+    _, plant, design = _case(case_id)
+    d = discretise_design(plant, design, sample_time=TS, method="tustin")
+    w = np.logspace(-1, math.log10(0.9 * math.pi / TS), 300)
+    warped = d.prewarp / math.tan(d.prewarp * TS / 2) * np.tan(w * TS / 2)
+    hc = _resp(*_continuous(plant, design, block), warped)
+    assert_close(sos_response(getattr(d, block).sos, w, TS), hc, rtol=1e-8, what=f"{block} at the warped frequencies")
+
+
 def test_a_wrong_prewarp_is_detected():
     """The exactness test can fail: sections prewarped at 5 rad/s are not exact at the base mode."""
     _, plant, design = _case("seed-lag")
@@ -130,8 +159,9 @@ def test_zoh_block_matches_continuous_within_the_hold_delay(case_id, block):
     assert np.all(err <= tol), f"{block}: |B(z) - B(jw)| = {err[worst]:.3e} > {tol[worst]:.3e} at {w[worst]:.4g} rad/s"
 
 
+@_QUIET
 @pytest.mark.parametrize("block", BLOCKS)
-@pytest.mark.parametrize("case_id", ["seed-lag", "two-sections", "force-lag"])
+@pytest.mark.parametrize("case_id", ["seed-lag", "two-sections", "force-lag", "notch", "rational-8"])
 def test_zoh_block_is_step_invariant(case_id, block):
     import scipy.signal as sig
 
