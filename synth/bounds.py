@@ -39,9 +39,15 @@ class BoundReport:
     band: tuple[float, float] | None
     alpha: float | None
     alpha_below: float | None
+    low_limit: float = 0.0
 
     def message(self) -> str:
         """One-paragraph diagnosis."""
+        if self.low_limit >= 1.0:
+            return (
+                f"no filter Q can meet (3.55): as w -> 0, gamma|delta| tends to gamma k_d sum(1/k_b) = {self.low_limit:.4g} >= 1 "
+                "whatever Q is (Q(0) = 1 keeps the static stiffness); stiffen the base, lower k_d or lower gamma"
+            )
         if self.feasible:
             return f"bound gamma|delta/c| peaks at {self.peak:.4g} < 1 (at {self.at_frequency:.4g} rad/s): a filter may exist"
         lo, hi = self.band
@@ -100,8 +106,13 @@ def _peak(plant: Plant, kp: float, kd: float, lo: float, hi: float, nat: np.ndar
 
 
 def no_filter_bound(problem: Problem, plant: Plant) -> BoundReport:
-    """Check ``gamma |delta/c| < 1`` over all frequencies before any optimisation."""
+    """Check the limits no filter can beat before any optimisation.
+
+    ``gamma |delta/c| < 1`` over all frequencies, and ``gamma |delta(0)| < 1``:
+    since ``d <= 1`` and ``Q(0) = 1``, ``delta(0) = k_d G_b(0)`` in both schemes.
+    """
     nat = np.concatenate([np.sqrt(mo[:, 2] / mo[:, 0]) for mo in plant.modes])
+    low = plant.gamma * max(plant.kd * float(np.sum(1.0 / mo[:, 2])) for mo in plant.modes)
     lo = min(problem.grid.w_min, nat.min()) / 1e3
     hi = max(problem.grid.w_max, nat.max()) * 1e3
     alphas: list[float | None]
@@ -118,15 +129,19 @@ def no_filter_bound(problem: Problem, plant: Plant) -> BoundReport:
         peak, at, w, b = _peak(plant, kp, kd, lo, hi, nat)
         if best is None or peak < best[1]:
             best = (alpha, peak, at, w, b)
+        if peak < 1.0:
+            break  # one servo for which a filter may exist is enough
     alpha, peak, at, w, b = best
+    if low >= 1.0:
+        return BoundReport(False, peak, at, (0.0, float(w[0])), alpha, None, low)
     if peak < 1.0:
-        return BoundReport(True, peak, at, None, alpha, None)
+        return BoundReport(True, peak, at, None, alpha, None, low)
     over = np.flatnonzero(b >= 1.0)
     band = (float(w[over[0]]), float(w[over[-1]]))
     below = None
     if alpha is not None:
         below = _alpha_below(plant, lo, hi, nat, min(a for a, _, _ in candidates))
-    return BoundReport(False, peak, at, band, alpha, below)
+    return BoundReport(False, peak, at, band, alpha, below, low)
 
 
 def _alpha_below(plant: Plant, lo: float, hi: float, nat: np.ndarray, alpha_hi: float) -> float | None:

@@ -121,6 +121,7 @@ class Result:
                 "band": None if self.bound.band is None else _list(self.bound.band),
                 "alpha": None if self.bound.alpha is None else _num(self.bound.alpha),
                 "alpha_below": None if self.bound.alpha_below is None else _num(self.bound.alpha_below),
+                "low_limit": _num(self.bound.low_limit),
             },
         }
         out["sampled"] = None if self.sampled is None else self.sampled.to_dict()
