@@ -197,3 +197,16 @@ def test_lab_rig_is_ruled_out_by_355_but_designed_exactly_with_known_phase(tmp_p
     bare = Design.lag("position", (), kp=25148.0, kd=560.3)
     cert = certify(plant, bare, w_min=0.1, w_max=1000.0)
     assert cert.scenarios[0].crossings and cert.scenarios[0].unstable_walls
+
+
+def test_soft_base_against_stiff_desired_impedance_is_ruled_out_at_low_frequency(tmp_path):
+    # gamma k_d / k_b >= 1: (3.55) fails as w -> 0 whatever Q is, since Q(0) = 1
+    d = _dict("seed-fig3-13.yaml")
+    d["desired"]["stiffness"] = 40000.0
+    path = tmp_path / "soft.yaml"
+    path.write_text(yaml.safe_dump(d))
+    code, out, _ = run_cli("run", path, "--out", tmp_path / "o")
+    assert code == 3
+    assert "as w -> 0" in out and "1.067" in out
+    r = ratio(plant_of(load_problem(d)), Design.from_alpha(plant_of(load_problem(d)), 20.0, [(0.001, 0.03)]), np.array([1e-6]))
+    assert r[0] == pytest.approx(40000.0 / 37500.0, rel=1e-6)
