@@ -261,8 +261,8 @@ class SampledReport:
             f"sampled loop, {self.summary()}. How: the plant and a linear wall discretised exactly with a zero-order hold, "
             f"the controller as it runs (sampled F_e, X - X_b and its measured velocity, {self.delay_samples} sample "
             f"computation delay); closed-loop eigenvalues on a log grid of {self.points} walls over [{lo:.4g}, {hi:.4g}] N/m, "
-            f"the {self.refined} local extremes of the worst ln|z|/Ts nearest the boundary refined between grid points, edges bisected to "
-            f"{_EDGE_RTOL:g} relative; stable means ln|z|/Ts < -{self.tolerance:.3g} 1/s for every eigenvalue, and stable "
+            + (f"the {self.refined} local extremes of the worst ln|z|/Ts nearest the boundary refined between grid points, " if self.refined else "no local extreme of the worst ln|z|/Ts to refine between grid points, ")
+            + f"edges bisected to {_EDGE_RTOL:g} relative; stable means ln|z|/Ts < -{self.tolerance:.3g} 1/s for every eigenvalue, and stable "
             f"windows narrower than {100 * _MIN_WIDTH:g} % are not counted"
         )
 
