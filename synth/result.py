@@ -72,7 +72,10 @@ class Result:
     iterations : int
         Exchange rounds of the chosen start.
     sampled : SampledReport or None
-        The sampled loop against walls (:mod:`synth.sampled`); None when infeasible.
+        The sampled loop against walls (:mod:`synth.sampled`); None when
+        infeasible. :func:`synth.synthesize` runs that check only when
+        ``runtime.wall_stiffness`` requires it; :meth:`sampled_report` (and so
+        ``to_dict``/``to_json``) runs it on first use otherwise.
     """
 
     status: str
@@ -96,8 +99,17 @@ class Result:
         """Result of a design; the status comes from :func:`synth.verify.assess` (``holds``: the continuous criterion, if already known)."""
         from synth.verify import assess
 
-        v = assess(problem, design, certificate=cert, continuous=holds)
+        v = assess(problem, design, certificate=cert, continuous=holds, sampled=False)
         return Result(v.status, problem, design, float(objective), cert, bound, v.diagnosis, iterations, v.sampled)
+
+    def sampled_report(self):
+        """The sampled-loop report, computed on first use when synthesis did not need it."""
+        if self.sampled is None and self.design is not None:
+            from synth.model import plant_of
+            from synth.sampled import check_sampled
+
+            object.__setattr__(self, "sampled", check_sampled(plant_of(self.problem), self.design, self.problem.runtime))
+        return self.sampled
 
     @property
     def margins(self) -> dict:
@@ -124,7 +136,8 @@ class Result:
                 "low_limit": _num(self.bound.low_limit),
             },
         }
-        out["sampled"] = None if self.sampled is None else self.sampled.to_dict()
+        report = self.sampled_report()
+        out["sampled"] = None if report is None else report.to_dict()
         if self.design is None:
             out.update(servo=None, filter=None, prefilter=None, objective=None, robustness=None, stability=None, nyquist=[], contact=None, discrete=None)
             return out

@@ -45,6 +45,7 @@ __all__ = [
     "discretise_plant",
     "closed_loop_matrix",
     "decay_rate",
+    "decay_rates",
     "sigma_tolerance",
 ]
 
@@ -133,6 +134,36 @@ def closed_loop_matrix(plant: Plant, modes: np.ndarray, law: DiscreteLaw, wall_s
     """
     a, b, c = plant_state_space(plant, modes, wall_stiffness, wall_damping)
     ad, bd = discretise_plant(a, b, law.sample_time)
+    return _loop_from_discrete(ad, bd, c, law, realisation)
+
+
+def decay_rates(plant: Plant, modes: np.ndarray, law: DiscreteLaw, walls: np.ndarray, *, realisation=None) -> np.ndarray:
+    """:func:`decay_rate` for many walls [N/m] at once: one stacked matrix exponential, one stacked eigenvalue call.
+
+    The zero-order hold is ``expm([[A, B], [0, 0]] Ts)``, the same discretisation
+    :func:`discretise_plant` obtains from :func:`scipy.signal.cont2discrete`.
+    """
+    from scipy.linalg import expm
+
+    walls = np.asarray(walls, dtype=float)
+    mats, cs = [], []
+    for k in walls:
+        a, b, c = plant_state_space(plant, modes, float(k), 0.0)
+        n, nb = a.shape[0], b.shape[1]
+        em = np.zeros((n + nb, n + nb))
+        em[:n, :n], em[:n, n:] = a, b
+        mats.append(em * law.sample_time)
+        cs.append(c)
+    phi = expm(np.stack(mats))
+    real = realisation if realisation is not None else law_realisation(law)
+    n = mats[0].shape[0] - 1
+    loops = np.stack([_loop_from_discrete(ph[:n, :n], ph[:n, n:], c, law, real) for ph, c in zip(phi, cs)])
+    mag = np.abs(np.linalg.eigvals(loops))
+    with np.errstate(divide="ignore"):
+        return np.max(np.log(mag), axis=1) / law.sample_time
+
+
+def _loop_from_discrete(ad: np.ndarray, bd: np.ndarray, c: np.ndarray, law: DiscreteLaw, realisation) -> np.ndarray:
     ah, bh, ch, dh = realisation if realisation is not None else law_realisation(law)
     n_p, n_h, n_d = ad.shape[0], ah.shape[0], int(law.delay_samples)
     n = n_p + n_h + n_d
@@ -304,7 +335,7 @@ def _complement(intervals, lo: float, hi: float) -> tuple[tuple[float, float], .
     return tuple(out)
 
 
-def _scan_scenario(f, grid: np.ndarray, tol: float) -> tuple[list[tuple[float, bool]], int, float]:
+def _scan_scenario(f, grid: np.ndarray, tol: float, sig: np.ndarray | None = None) -> tuple[list[tuple[float, bool]], int, float]:
     """Verdicts on ``grid`` plus refined points between grid points; returns (points, refined count, worst sigma).
 
     Refined: the :data:`_REFINE` local maxima of the worst ``sigma`` nearest the
@@ -313,7 +344,7 @@ def _scan_scenario(f, grid: np.ndarray, tol: float) -> tuple[list[tuple[float, b
     """
     from scipy.optimize import minimize_scalar
 
-    sig = np.array([f(k) for k in grid])
+    sig = np.array([f(k) for k in grid]) if sig is None else sig
     pts = [(float(k), bool(s < -tol)) for k, s in zip(grid, sig)]
     lg = np.log(grid)
     worst = float(np.max(sig))
@@ -375,7 +406,7 @@ def check_sampled(plant: Plant, design: Design, runtime: Runtime, *, points_per_
     refined_total = 0
     for i, modes in enumerate(plant.modes):
         f = lambda k, modes=modes: decay_rate(plant, modes, law, k, realisation=real)  # noqa: E731
-        pts, refined, worst = _scan_scenario(f, grid, tol)
+        pts, refined, worst = _scan_scenario(f, grid, tol, decay_rates(plant, modes, law, grid, realisation=real))
         refined_total += refined
         # walk the verdicts, bisecting each change
         stable_iv, unstable_iv = [], []

@@ -155,7 +155,15 @@ def _poly_text(p) -> str:
     return " + ".join(terms).replace("+ -", "- ")
 
 
-def assess(problem: Problem, design: Design, *, certificate: Certificate | None = None, continuous: bool | None = None, claimed_status: str | None = None) -> Verification:
+def assess(
+    problem: Problem,
+    design: Design,
+    *,
+    certificate: Certificate | None = None,
+    continuous: bool | None = None,
+    claimed_status: str | None = None,
+    sampled: bool = True,
+) -> Verification:
     """Decide the status of ``design`` on ``problem`` (the shared function of ``run`` and ``verify``).
 
     Parameters
@@ -168,6 +176,9 @@ def assess(problem: Problem, design: Design, *, certificate: Certificate | None 
         Whether the continuous criterion holds; :func:`continuous_holds` when omitted.
     claimed_status : str, optional
         Carried into the result (the status a controller file claimed).
+    sampled : bool
+        Check the sampled loop even when ``runtime.wall_stiffness`` does not
+        require it (it always runs when required).
 
     Returns
     -------
@@ -179,13 +190,14 @@ def assess(problem: Problem, design: Design, *, certificate: Certificate | None 
     if cert is None:
         cert = certify(certificate_plant(problem), design, w_min=problem.grid.w_min, w_max=problem.grid.w_max)
     cont = continuous_holds(problem, cert) if continuous is None else bool(continuous)
-    sampled = check_sampled(plant_of(problem), design, problem.runtime)
+    report = check_sampled(plant_of(problem), design, problem.runtime) if (sampled or problem.runtime.wall_stiffness is not None) else None
     failures = cert.failures()
     if problem.robustness.phase == "known":
         failures = [f for f in failures if not f.startswith("(3.55)")]
-    failures += sampled.failures()
-    ok = cont and sampled.required_holds is not False
-    return Verification(problem, design, cert, cont, sampled, VERIFIED if ok else UNVERIFIED, tuple(failures), claimed_status)
+    if report is not None:
+        failures += report.failures()
+    ok = cont and (report is None or report.required_holds is not False)
+    return Verification(problem, design, cert, cont, report, VERIFIED if ok else UNVERIFIED, tuple(failures), claimed_status)
 
 
 def verify(source, *, problem: Problem | dict | str | Path | None = None) -> Verification:

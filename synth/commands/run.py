@@ -36,8 +36,8 @@ def summary_table(result, seconds: float | None = None) -> str:
         rows.append(("worst (3.55) ratio", f"{m['max_ratio']:.6g} at {m['at_frequency']:.6g} rad/s   (limits {m['limit_low']:.3g} at w->0, {m['limit_high']:.3g} at w->inf)"))
         cr = sum(len(s.crossings) for s in result.certificate.scenarios)
         rows.append(("nyquist crossings", "none" if cr == 0 else str(cr)))
-        if result.sampled is not None:
-            rows.append(("sampled loop", result.sampled.summary()))
+        if result.sampled_report() is not None:
+            rows.append(("sampled loop", result.sampled_report().summary()))
     else:
         b = result.bound
         rows.append(("bound gamma|delta/c|", f"{b.peak:.6g} at {b.at_frequency:.6g} rad/s"))
