@@ -15,10 +15,12 @@ Polynomials are in descending powers of s (continuous) or of z (discrete).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
+from synth.errors import ProblemError
 from synth.model import Design, Plant, filter_polys
 
 __all__ = ["force_path", "feedback_gains", "discretise", "DiscreteLaw", "discrete_law"]
@@ -103,10 +105,21 @@ def discrete_law(plant: Plant, design: Design, *, sample_time: float, delay_samp
     sample_time : float
         [s].
     prewarp : float, optional
-        [rad/s]; None means the first base mode for Tustin, ignored for ZOH.
+        [rad/s]; None means the first base mode for Tustin (or no prewarp when
+        that mode is above half the Nyquist frequency), ignored for ZOH.
+
+    Raises
+    ------
+    ProblemError
+        When an explicit ``prewarp`` is not below the Nyquist frequency ``pi/Ts``.
     """
+    nyquist = math.pi / sample_time
     if method == "tustin" and prewarp is None:
-        prewarp = plant.first_mode
+        prewarp = plant.first_mode if plant.first_mode < 0.5 * nyquist else None
+    elif method == "tustin" and prewarp >= nyquist:
+        raise ProblemError(
+            "runtime.prewarp", f"{prewarp:g} rad/s is not below the Nyquist frequency pi/Ts = {nyquist:.6g} rad/s", "give a lower prewarp frequency or a shorter sample_time"
+        )
     if method != "tustin":
         prewarp = None
     num, den = force_path(plant, design)

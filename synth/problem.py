@@ -254,6 +254,20 @@ class Runtime(_Frozen):
     wall_range: tuple[Positive, Positive] = (1e2, 1e7)
     wall_stiffness: tuple[Positive, Positive] | None = None
 
+    @model_validator(mode="after")
+    def _prewarp_below_nyquist(self) -> "Runtime":
+        if self.prewarp is not None and self.prewarp >= math.pi / self.sample_time:
+            raise ProblemError(
+                "prewarp",
+                f"{self.prewarp:g} rad/s is not below the Nyquist frequency pi/sample_time = {math.pi / self.sample_time:.6g} rad/s",
+                "give a lower prewarp frequency or a shorter sample_time",
+            )
+        for key in ("wall_range", "wall_stiffness"):
+            pair = getattr(self, key)
+            if pair is not None and pair[0] > pair[1]:
+                raise ProblemError(key, f"min is above max ({pair[0]:g} > {pair[1]:g})", "give [min, max] in N/m")
+        return self
+
 
 class Experiment(_Frozen):
     """The contact test ``synth simulate`` runs (the seed's section 4.1.3).
