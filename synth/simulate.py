@@ -304,7 +304,11 @@ def simulate(
 
         blocks = []
         for d in variants:
-            a, b, c, dd = sg.tf2ss(*force_path(plant, d))
+            num, den = force_path(plant, d)
+            if np.trim_zeros(np.asarray(den, dtype=float), "f").size == 1:  # a static gain (force scheme, Q = 1): no state
+                blocks.append((np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), float(_static_gain(num, den))))
+                continue
+            a, b, c, dd = sg.tf2ss(num, den)
             blocks.append((np.atleast_2d(a), np.atleast_2d(b), np.atleast_2d(c), float(np.atleast_2d(dd)[0, 0])))
         n_h = [blk[0].shape[0] for blk in blocks]
         offs = np.cumsum([loop.n_plant, *n_h])
