@@ -1,4 +1,4 @@
-"""``synth run PROBLEM.yaml [--out DIR]``: design, certify, write ``DIR/controller.json``."""
+"""``synth run PROBLEM.yaml [--out DIR] [--backend NAME]``: design, certify, write ``DIR/controller.json``."""
 
 from __future__ import annotations
 
@@ -14,6 +14,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("problem", help="problem file (YAML)")
     p.add_argument("--out", metavar="DIR", help="output folder (default: results/<name>/)")
     p.add_argument("--starts", type=int, default=3, help="number of optimiser starts from the scan (default 3)")
+    from synth.backends import BACKENDS
+
+    p.add_argument("--backend", choices=BACKENDS, default="ipopt", help="local solver: ipopt (default), scipy (global search then SLSQP) or cvxpy (sequential convex programming)")
 
 
 def summary_table(result, seconds: float | None = None) -> str:
@@ -57,7 +60,7 @@ def run(args) -> int:
     t0 = time.perf_counter()
     problem = load_problem(args.problem)
     out = Path(args.out) if args.out else Path("results") / problem.file_stem
-    result = synthesize(problem, starts=max(1, args.starts))
+    result = synthesize(problem, starts=max(1, args.starts), backend=args.backend)
     target = out / "controller.json"
     try:
         path = result.to_json(target)
