@@ -308,7 +308,7 @@ def _refine(ctx: Context, x0: np.ndarray, grid: np.ndarray, backend) -> tuple[np
     return x, design, cert, it
 
 
-def synthesize(problem: Problem | dict | str, *, starts: int = 3, backend: str = "ipopt") -> Result:
+def synthesize(problem: Problem | dict | str, *, starts: int = 3, backend: str = "ipopt", progress=None) -> Result:
     """Design the optimal robust controller of ``problem``.
 
     Parameters
@@ -319,6 +319,8 @@ def synthesize(problem: Problem | dict | str, *, starts: int = 3, backend: str =
         How many of the best scan candidates the local solver starts from.
     backend : str
         One of :data:`synth.backends.BACKENDS` (default ``ipopt``).
+    progress : callable, optional
+        Called as ``progress(done, total, note)`` after each start is refined (:mod:`synth.progress`).
 
     Returns
     -------
@@ -339,7 +341,7 @@ def synthesize(problem: Problem | dict | str, *, starts: int = 3, backend: str =
     ctx = _context(problem, plant)
     best = None
     for _round in range(_BOX_ROUNDS if box is not None else 1):
-        best = _best_of_starts(ctx, grid, solver, starts)
+        best = _best_of_starts(ctx, grid, solver, starts, progress)
         if box is None:
             break
         design = best[1]
@@ -355,13 +357,15 @@ def synthesize(problem: Problem | dict | str, *, starts: int = 3, backend: str =
     return Result.from_design(problem, design, j, cert, bound, iterations=iters, holds=criterion_holds(problem, cert))
 
 
-def _best_of_starts(ctx: Context, grid: np.ndarray, backend, starts: int):
+def _best_of_starts(ctx: Context, grid: np.ndarray, backend, starts: int, progress=None):
     x_scan, j_scan, viol = _scan(ctx, grid)
     feasible = viol <= 0.0
     order = np.lexsort((j_scan, ~feasible)) if feasible.any() else np.argsort(viol)
     best = None
-    for k in order[: max(1, starts)]:
+    for n, k in enumerate(order[: max(1, starts)]):
         x, design, cert, iters = _refine(ctx, x_scan[k], grid, backend)
+        if progress is not None:
+            progress(n + 1, min(max(1, starts), order.size), "starts refined")
         j = ctx.objective_of_x(x)
         key = (not criterion_holds(ctx.problem, cert), j)
         if best is None or key < best[0]:
