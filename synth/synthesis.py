@@ -208,10 +208,16 @@ def _scan(ctx: Context, grid: np.ndarray):
     from scipy.stats import qmc
 
     lb, ub = ctx.layout.bounds()
-    n = ctx.layout.n
-    unit = qmc.Sobol(d=n, scramble=False).random(_SCAN_POINTS)
+    unit = qmc.Sobol(d=ctx.layout.n, scramble=False).random(_SCAN_POINTS)
     x = lb + unit * (ub - lb)
     x[:, ctx.layout.n_servo :] = ctx.layout.filt.project(x[:, ctx.layout.n_servo :])
+    j, viol = _evaluate(ctx, x, grid)
+    return x, j, viol
+
+
+def _evaluate(ctx: Context, x: np.ndarray, grid: np.ndarray):
+    """J (on a subsample of the objective points) and the criterion's violation (on a subsample of ``grid``) for rows ``x``."""
+    n = ctx.layout.n
     cols = [x[:, i : i + 1] for i in range(n)]
     kp, kd, _ = ctx.layout.gains(ctx.plant, cols)
     sections = ctx.layout.filt.sections(cols[ctx.layout.n_servo :])
@@ -234,7 +240,7 @@ def _scan(ctx: Context, grid: np.ndarray):
         else:
             v = _crossing_measure(c, d)
         viol = np.maximum(viol, v.max(axis=1))
-    return x, j, viol
+    return j, viol
 
 
 # ---- exchange --------------------------------------------------------------------------------
@@ -258,7 +264,9 @@ def _measure(ctx: Context, design: Design, w: np.ndarray) -> np.ndarray:
 
 
 def _initial_slots(ctx: Context, design: Design, grid: np.ndarray) -> np.ndarray:
+    """First constraint frequencies: the grid points nearest each base mode and the start's worst grid points."""
     nat = np.concatenate([np.sqrt(mo[:, 2] / mo[:, 0]) for mo in ctx.plant.modes])
+    nat = grid[np.unique(np.abs(np.log(grid)[None, :] - np.log(nat)[:, None]).argmin(axis=1))]
     v = _measure(ctx, design, grid)
     tail = [grid[-1]] if ctx.problem.robustness.phase == "unknown" else []
     return np.unique(np.concatenate([nat, _local_peaks(grid, v, -np.inf, 6), tail]))
@@ -357,19 +365,55 @@ def synthesize(problem: Problem | dict | str, *, starts: int = 3, backend: str =
     return Result.from_design(problem, design, j, cert, bound, iterations=iters, holds=criterion_holds(problem, cert))
 
 
+_HILL_POINTS = (1 / 6, 2 / 6, 3 / 6, 4 / 6, 5 / 6)
+_CANDIDATES = 32
+
+
+def _merit(j: np.ndarray, viol: np.ndarray) -> np.ndarray:
+    """Scan merit: J, with any violation of the criterion ranked far above it."""
+    return j + 1e3 * np.maximum(viol, 0.0) * (1.0 + j)
+
+
+def _basin_mates(ctx: Context, grid: np.ndarray, cands: np.ndarray, m_cands: np.ndarray, xf: np.ndarray) -> np.ndarray:
+    """Hill-valley test of every candidate against the optimum ``xf``, in one evaluation.
+
+    True where no point on the segment from the candidate to ``xf`` has a higher
+    scan merit than both ends: the candidate is taken to lead to ``xf``.
+    """
+    t = np.array(_HILL_POINTS)
+    pts = cands[:, None, :] + t[None, :, None] * (xf - cands)[:, None, :]
+    m = _merit(*_evaluate(ctx, np.vstack([xf[None, :], pts.reshape(-1, cands.shape[1])]), grid))
+    m_end = np.maximum(m_cands, m[0])
+    return np.all(m[1:].reshape(len(cands), t.size) <= m_end[:, None] * (1 + 1e-9), axis=1)
+
+
 def _best_of_starts(ctx: Context, grid: np.ndarray, backend, starts: int, progress=None):
+    """Refine the best scan candidates that lie in distinct basins (at most ``starts`` of them).
+
+    A candidate whose segment to an already refined optimum shows no hill in the
+    scan merit (hill-valley test) is taken to lead to that optimum and skipped.
+    """
     x_scan, j_scan, viol = _scan(ctx, grid)
-    feasible = viol <= 0.0
-    order = np.lexsort((j_scan, ~feasible)) if feasible.any() else np.argsort(viol)
+    merit = _merit(j_scan, viol)
+    order = np.argsort(merit, kind="stable")[:_CANDIDATES]
+    open_ = np.ones(order.size, dtype=bool)
     best = None
-    for n, k in enumerate(order[: max(1, starts)]):
-        x, design, cert, iters = _refine(ctx, x_scan[k], grid, backend)
+    starts = max(1, starts)
+    for refined in range(1, starts + 1):
+        if not open_.any():
+            break
+        i = int(np.flatnonzero(open_)[0])
+        open_[i] = False
+        x, design, cert, iters = _refine(ctx, x_scan[order[i]], grid, backend)
         if progress is not None:
-            progress(n + 1, min(max(1, starts), order.size), "starts refined")
+            progress(refined, starts, "starts refined")
         j = ctx.objective_of_x(x)
         key = (not criterion_holds(ctx.problem, cert), j)
         if best is None or key < best[0]:
             best = (key, (x, design, cert, iters))
+        rest = np.flatnonzero(open_)
+        if rest.size and refined < starts:
+            open_[rest[_basin_mates(ctx, grid, x_scan[order[rest]], merit[order[rest]], x)]] = False
     return best[1]
 
 
