@@ -33,7 +33,7 @@ import numpy as np
 
 from synth.atomic import write_bytes_atomic, write_text_atomic
 
-__all__ = ["reproduce", "SEED_EXAMPLE", "RIG", "RIG_WALL", "HAND_Q", "FIGURES", "rig_problem", "round_numbers"]
+__all__ = ["reproduce", "hand_design", "SEED_EXAMPLE", "RIG", "RIG_WALL", "HAND_Q", "FIGURES", "rig_problem", "round_numbers"]
 
 #: the seed's hand-designed lag ``Q = (tau1 s + 1)/(tau2 s + 1)`` [s]
 HAND_Q = (0.01, 0.1)
@@ -177,7 +177,12 @@ def _first_above(w, ratio):
     return float(w[i] + (1.0 - ratio[i]) * (w[i + 1] - w[i]) / (ratio[i + 1] - ratio[i]))
 
 
-def _hand_design(plant, problem):
+def hand_design(plant, problem):
+    """The seed's hand design for ``problem``: ``Q = (0.01 s + 1)/(0.1 s + 1)`` with the servo at its lowest setting.
+
+    Position scheme: ``alpha`` at its minimum, or the given ``kp`` [N/m] and
+    ``kd`` [N s/m] at theirs; force scheme: the filter alone.
+    """
     from synth.model import Design
 
     if plant.scheme == "force":
@@ -545,7 +550,7 @@ def reproduce(out: str | Path = "results/seed", *, progress=None) -> dict:
     # chapter 3: the seed's example
     seed = load_problem(SEED_EXAMPLE)
     plant = plant_of(seed)
-    hand = _hand_design(plant, seed)
+    hand = hand_design(plant, seed)
     w = np.geomspace(0.1, 1000.0, 4001)
     files["fig3_11.png"], files["fig3_12.png"], numbers["fig3_11"], numbers["fig3_12"] = _fig3_11_12(plant, w)
     tick("figures 3.11-3.12")
@@ -564,7 +569,7 @@ def reproduce(out: str | Path = "results/seed", *, progress=None) -> dict:
     best_of = {}
     for key, prob in cases:
         pl = plant_of(prob)
-        h = _hand_design(pl, prob)
+        h = hand_design(pl, prob)
         res = synthesize(prob)
         best_of[key] = res.design
         designs[key] = {
@@ -586,7 +591,7 @@ def reproduce(out: str | Path = "results/seed", *, progress=None) -> dict:
     contact = {}
     fp = rig["force"]
     fpl = plant_of(fp)
-    fh = _hand_design(fpl, fp)
+    fh = hand_design(fpl, fp)
     e = fp.experiment
     s5, contact["fig4_5"] = _contact_run(fp, fh, use_q=False, windows=((e.step_time, e.duration - 1.0), (e.duration - 1.0, e.duration)))
     files["fig4_5.png"] = _contact_figure([("no Q", s5)], "Fig. 4.5 analogue: " + _rig_text(fp))
@@ -604,7 +609,7 @@ def reproduce(out: str | Path = "results/seed", *, progress=None) -> dict:
     tick("figure 4.7")
     pp = rig["position"]
     ppl = plant_of(pp)
-    ph = _hand_design(ppl, pp)
+    ph = hand_design(ppl, pp)
     s8, contact["fig4_8"] = _contact_run(pp, ph, q_on_time=6.2, windows=((0.0, 1.0), (1.0, 6.2), (9.0, 10.0)))
     files["fig4_8.png"] = _contact_figure([("no Q until 6.2 s; step at 1 s", s8)], "Fig. 4.8 analogue: " + _rig_text(pp))
     tick("figure 4.8")
@@ -664,7 +669,7 @@ def _designs_figure(cases, best_of) -> bytes:
     fig, axes = plt.subplots(len(cases), 2, figsize=(11, 3.0 * len(cases)), constrained_layout=True)
     for row, (key, prob) in enumerate(cases):
         pl = plant_of(prob)
-        h = _hand_design(pl, prob)
+        h = hand_design(pl, prob)
         ax_r, ax_t = axes[row]
         for label, d, style in (("no Q", _no_q(h), ":"), ("hand Q", h, "-."), ("synth", best_of[key], "-")):
             fd = frequency_data(pl, d, w)

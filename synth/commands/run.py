@@ -7,7 +7,7 @@ import sys
 import time
 from pathlib import Path
 
-__all__ = ["add_arguments", "run", "summary_table"]
+__all__ = ["add_arguments", "run", "summary_table", "summary_json"]
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -16,6 +16,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--starts", type=int, default=3, help="number of optimiser starts from the scan (default 3)")
     from synth.backends import BACKENDS
 
+    p.add_argument("--report", action="store_true", help="also write report.html and report.md (figures, certificates, sampled loop, contact test) beside controller.json")
+    p.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    p.add_argument("--json", action="store_true", help="print the run summary as JSON on standard output (no table, no progress bar)")
     p.add_argument("--backend", choices=BACKENDS, default="ipopt", help="local solver: ipopt (default), scipy (global search then SLSQP) or cvxpy (sequential convex programming)")
 
 
@@ -53,6 +56,22 @@ def summary_table(result, seconds: float | None = None) -> str:
     return "\n".join(lines)
 
 
+def summary_json(result, seconds: float, files: list[str]) -> dict:
+    """The run summary for scripts: status, design, J, margins, sampled loop, files written, seconds."""
+    out = {"status": result.status, "problem": result.problem.name, "diagnosis": list(result.diagnosis), "seconds": round(seconds, 3), "files": files}
+    d = result.design
+    if d is not None:
+        out["design"] = {"scheme": d.scheme, "alpha": d.alpha, "kp": d.kp, "kd": d.kd, "filter_sections": [{"num": list(map(float, n)), "den": list(map(float, de))} for n, de in d.sections]}
+        out["objective"] = result.objective
+        out["margins"] = result.margins
+        out["crossings"] = sum(len(sc.crossings) for sc in result.certificate.scenarios)
+        rep = result.sampled_report()
+        out["sampled"] = None if rep is None else {"summary": rep.summary(), "stable_walls": [list(p) for p in rep.stable_walls]}
+    else:
+        out["bound"] = {"peak": result.bound.peak, "at_frequency": result.bound.at_frequency}
+    return out
+
+
 def run(args) -> int:
     from synth.problem import load_problem
     from synth.synthesis import synthesize
@@ -60,18 +79,33 @@ def run(args) -> int:
     t0 = time.perf_counter()
     problem = load_problem(args.problem)
     out = Path(args.out) if args.out else Path("results") / problem.file_stem
-    result = synthesize(problem, starts=max(1, args.starts), backend=args.backend)
+    from synth.progress import bar, callback
+
+    quiet = getattr(args, "quiet", False) or getattr(args, "json", False)
+    with bar(max(1, args.starts), "synthesis", quiet=quiet) as prog:
+        result = synthesize(problem, starts=max(1, args.starts), backend=args.backend, progress=callback(prog))
     target = out / "controller.json"
     try:
         path = result.to_json(target)
     except OSError as exc:  # unwritable folder, disk full: one line, any earlier result left intact
         print(f"synth: error: {target}: cannot be written ({exc.strerror or exc}); choose a writable --out folder", file=sys.stderr)
         return 2
-    print(summary_table(result, time.perf_counter() - t0))
-    print(f"wrote {path}")
     from synth.export import exports_after_run
 
-    for line in exports_after_run(path):  # the C controller and the ROS 2 parameters, next to controller.json
-        print(line)
+    lines = [f"wrote {path}", *exports_after_run(path)]  # the C controller and the ROS 2 parameters, next to controller.json
+    if getattr(args, "report", False) and result.design is not None:
+        from synth.commands.report import write_with_progress
+
+        lines += [f"wrote {p}" for p in write_with_progress(path, path.parent, quiet=quiet)]
+    seconds = time.perf_counter() - t0
+    if getattr(args, "json", False):
+        import json
+
+        summary = summary_json(result, seconds, [ln[len("wrote "):] for ln in lines if ln.startswith("wrote ")])
+        summary["notes"] = [ln for ln in lines if not ln.startswith("wrote ")]
+        print(json.dumps(summary, indent=2, allow_nan=False, default=float))
+    elif not getattr(args, "quiet", False):
+        print(summary_table(result, seconds))
+        print("\n".join(lines))
     sys.stdout.flush()
     return 0 if result.status == "verified" else 3
