@@ -60,9 +60,12 @@ class Responses:
 
 def responses(ctx, X: np.ndarray, w: np.ndarray) -> Responses:
     """Evaluate candidates ``X`` (rows, log coordinates) of context ``ctx`` at ``w`` [rad/s]."""
-    X = np.atleast_2d(np.asarray(X, dtype=float))
+    X = np.asarray(X, dtype=float).reshape(-1, ctx.layout.n)
     w = np.asarray(w, dtype=float)
     lay, pl = ctx.layout, ctx.plant
+    if X.shape[0] == 0:
+        empty = np.zeros((0, w.size), dtype=complex)
+        return Responses(w, _a_of(pl, w), np.zeros((len(pl.modes), 0, w.size), dtype=complex), empty)
     cols = [X[:, i : i + 1] for i in range(lay.n)]
     kp, kd, _ = lay.gains(pl, cols)
     s = jw(w[None, :])
@@ -78,6 +81,11 @@ def responses(ctx, X: np.ndarray, w: np.ndarray) -> Responses:
     return Responses(w, a, np.array(betas), 1.0 / q)
 
 
+def _a_of(plant, w: np.ndarray) -> np.ndarray:
+    s = 1j * w
+    return (plant.md * s**2 + plant.bd * s + plant.kd) / (plant.m * s**2)
+
+
 def objective_rows(ctx, X: np.ndarray) -> np.ndarray:
     """``J`` of every candidate (shape ``(S,)``): the problem's objective, worst over base models."""
     r = responses(ctx, X, ctx.w_obj)
@@ -87,7 +95,7 @@ def objective_rows(ctx, X: np.ndarray) -> np.ndarray:
         per = np.sqrt(e2.max(axis=2))
     else:
         per = e2 @ ctx.scale_obj
-    return per.max(axis=0)
+    return per.max(axis=0) if per.shape[1] else np.zeros(0)
 
 
 def ratio_rows(ctx, X: np.ndarray, w: np.ndarray) -> np.ndarray:
@@ -95,7 +103,7 @@ def ratio_rows(ctx, X: np.ndarray, w: np.ndarray) -> np.ndarray:
     r = responses(ctx, X, w)
     rad = phase_radius(r.c)
     g = ctx.plant.gamma * np.abs(r.delta).max(axis=0)
-    return g / np.maximum(rad, np.finfo(float).tiny)
+    return g / np.maximum(rad, np.finfo(float).tiny) if g.size else np.zeros((0, w.size))
 
 
 def crossing_rows(ctx, X: np.ndarray, w: np.ndarray) -> np.ndarray:

@@ -50,8 +50,9 @@ the other sections), which enters through a first-order expansion:
 - (3.55) rows at every constraint frequency (the slots plus every point of the
   design grid; rows that no step inside the trust region can reach are left
   out, which is exact for the ``zeta`` part since ``|n . dP| <= |dP|``);
-- the structure's bounds and order conditions, written exactly where they are
-  convex (``-log`` terms) and by their tangent (conservative) where concave;
+- the structure's bounds and order conditions as linear rows that imply them
+  (:func:`_structure_linear`: exact where only the block's coefficient enters,
+  else tangents and chords);
 - a trust region: ``|zeta| <= 1/2`` (keeps every coefficient positive, so every
   denominator stays Hurwitz: first-order sections and second-order ones with
   positive coefficients) and ``|dtheta| <= r_theta``, adapted.
@@ -99,7 +100,8 @@ _MAX_ITER = 80
 _TOL = 1e-7  # relative improvement of J that ends the iteration
 _FEAS_TOL = 1e-7  # relative tolerance of the constraint in the acceptance test
 _MARGIN = 1e-6  # rows ask for this relative clearance, so the solver's tolerance cannot break them
-_PENALTY = 1e4  # weight of the restoration slack (a fraction of the current violation) against J/J_k
+_PENALTY = 1e2  # weight of the restoration slack against J/J_k
+_SLACK_FLOOR = 1e-3  # the slack variable spans at least this relative violation
 _ROW_BLOCK = 256  # row capacity of a compiled problem: this times a power of two
 
 
@@ -283,17 +285,17 @@ def _structure_rows(ctx, block: _Block | None) -> _Rows:
 
 
 @functools.lru_cache(maxsize=64)
-def _program(n_d: int, n: int, n_scen: int, kind: str, n_band: int, cap: int, gamma_key: tuple):
+def _program(n_d: int, n: int, n_scen: int, kind: str, n_band: int, cap: int, n_struct: int):
     """The parametrised cvxpy problem of one block structure (DPP: compiled once, re-solved with new data).
 
     The variable is ``v`` in the unit box, ``z = (zeta, dtheta) = mid + half * v``
     (so a pinned entry has ``half = 0`` and no box degenerates), and the slack is
-    ``cap * t`` with ``t`` in ``[0, 1]``; every datum is a parameter.
+    ``cap * t`` with ``t`` in ``[0, 1]``; every datum is a parameter. All
+    constraints are linear but the objective's second-order cones (exponential
+    cones, which an exact ``log`` would need, stall CLARABEL).
     """
     import cvxpy as cp
 
-    gamma = np.array(gamma_key, dtype=float).reshape(-1, n_d) if n_d else np.zeros((len(gamma_key), 0))
-    n_struct = gamma.shape[0]
     nz = n_d + n
     v = cp.Variable(nz)
     t = cp.Variable()
@@ -307,15 +309,7 @@ def _program(n_d: int, n: int, n_scen: int, kind: str, n_band: int, cap: int, ga
     if n_struct:
         par["A_s"] = cp.Parameter((n_struct, nz))
         par["b_s"] = cp.Parameter(n_struct)
-        if np.any(gamma < 0):
-            par["zmid"] = cp.Parameter(n_d)
-            par["zhalf"] = cp.Parameter(n_d, nonneg=True)
-        for r in range(n_struct):
-            expr = par["A_s"][r] @ v  # linear part, tangents included (built numerically)
-            for k in range(n_d):
-                if gamma[r, k] < 0:  # convex part: exact
-                    expr = expr + gamma[r, k] * cp.log(1.0 + par["zmid"][k] + par["zhalf"][k] * v[k])
-            cons.append(expr <= par["b_s"][r])
+        cons.append(par["A_s"] @ v <= par["b_s"])
     if kind == "max":
         par["Er"] = cp.Parameter((n_scen * n_band, nz))
         par["Ei"] = cp.Parameter((n_scen * n_band, nz))
@@ -388,7 +382,9 @@ class _Eval:
             scale = np.abs(Y)[:, :, None, :]
             impossible = np.zeros(h.shape, dtype=bool)
         else:
-            R = gamma * np.abs(r.beta) / self.rho  # (scen, S, nw)
+            # the sets S grow with R, and the scenario of largest |beta| is the same for every
+            # candidate (|beta| = |B A| |G_b| or |K| |G_b|), so that scenario alone decides
+            R = (gamma * np.abs(r.beta).max(axis=0) / self.rho)[None]  # (1, S, nw)
             Aa = np.abs(r.A)[None, None, :]
             impossible = np.broadcast_to((R >= Aa * (1.0 - 1e-12))[:, :, None, :], R.shape[:2] + (2,) + R.shape[2:])
             h, n = bad_set(r.P[None], r.A[None, None, :], np.minimum(R, Aa * (1.0 - 1e-12)))
@@ -516,8 +512,10 @@ def _linear_model(ev: _Eval, x: np.ndarray, block: _Block | None, free: np.ndarr
     reach = np.abs(gz).sum(axis=-1) * _R_ZETA + 2.0 * np.abs(dh).sum(axis=-1) * r_theta  # first-order part doubled
     keep = ((hn <= reach + 10.0 * _MARGIN) | keep_w[None, None, :]) & ~imp0
     G = np.concatenate([gz[keep], dh[keep]], axis=1)
-    rhs = _MARGIN - hn[keep]
-    mask = (rhs > 0).astype(float)
+    hk = hn[keep]
+    # clearance _MARGIN where there is room; rows already inside it may not get worse; violated rows get the slack
+    rhs = np.where((hk >= 0.0) & (hk < _MARGIN), 0.0, _MARGIN - hk)
+    mask = (hk < 0.0).astype(float)
     # objective: e = e0 + E_zeta zeta + E_theta dtheta, per base model
     e, dedp = ev.errors(X)
     e0 = e[0]
@@ -536,6 +534,61 @@ def _linear_model(ev: _Eval, x: np.ndarray, block: _Block | None, free: np.ndarr
     return G, rhs, mask, e0, np.concatenate([ez, et], axis=-1), n_d
 
 
+def _structure_linear(rows: _Rows, x: np.ndarray, n_d: int, reach: np.ndarray):
+    """Linear rows ``A z <= b`` (three per structure row) that imply the structure rows near ``x``.
+
+    A row ``sum_k gamma_k log(1 + zeta_k) + a_theta . dtheta <= b - a . x`` gets
+    the tangent ``log(1 + zeta) <= zeta`` for ``gamma_k > 0``. A term with
+    ``gamma_k < 0`` is written ``1 + zeta_k >= exp(y)`` with ``y`` linear in the
+    other variables; ``exp`` is bounded by its chord over ``|y - y0| <= delta``
+    (``y0`` the value at ``z = 0``), where ``delta`` is what the trust region
+    allows (``reach`` = largest ``|z_i|``) or, if smaller, what keeps ``z = 0``
+    feasible, the latter then imposed by two more rows. Further negative terms
+    take their chord over the trust interval. With nothing but ``zeta_k`` in the
+    row this is exact. Units: log coordinates.
+    """
+    nz = n_d + rows.a_theta.shape[1]
+    out_a, out_b = [], []
+    for g, at, a, b in zip(rows.gamma, rows.a_theta, rows.a_full, rows.b):
+        room = max(float(b - a @ x), 0.0)
+        c = np.zeros(nz)
+        c[n_d:] = at
+        const = 0.0
+        neg = [k for k in range(n_d) if g[k] < 0]
+        for k in range(n_d):
+            if g[k] > 0:
+                c[k] += g[k]
+        for k in neg[1:]:  # chord of -|g| log(1 + zeta) over [-r, r]
+            r = min(float(reach[k]), 0.9)
+            fl, fr = -abs(g[k]) * math.log(1 - r), -abs(g[k]) * math.log(1 + r)
+            const += 0.5 * (fl + fr)
+            c[k] += (fr - fl) / (2 * r) if r > 0 else -abs(g[k])
+        zero = (np.zeros(nz), 1.0)
+        if not neg:
+            out_a += [c, zero[0], zero[0]]
+            out_b += [room - const, 1.0, 1.0]
+            continue
+        k = neg[0]
+        ga = abs(g[k])
+        y0 = (const - room) / ga
+        lin = c / ga  # y - y0 = lin . z
+        d_tr = float(np.abs(lin) @ reach)
+        d_ok = math.acosh(math.exp(-y0)) if y0 < 0 else 0.0
+        d = min(d_tr, d_ok)
+        sinhc = math.sinh(d) / d if d > 0 else 1.0
+        main = math.exp(y0) * sinhc * lin
+        main[k] -= 1.0
+        out_a.append(main)
+        out_b.append(1.0 - math.exp(y0) * math.cosh(d))
+        if d < d_tr:
+            out_a += [lin, -lin]
+            out_b += [d, d]
+        else:
+            out_a += [zero[0], zero[0]]
+            out_b += [1.0, 1.0]
+    return np.array(out_a).reshape(-1, nz), np.array(out_b)
+
+
 def _fill(par, ctx, G, rhs, mask, e0, Ez, J0, rows: _Rows, x, lo, hi, cap, n_d):
     """Set the parameters of :func:`_program` for a step with ``lo <= z <= hi``."""
     mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
@@ -545,19 +598,16 @@ def _fill(par, ctx, G, rhs, mask, e0, Ez, J0, rows: _Rows, x, lo, hi, cap, n_d):
     Gp[:m] = G * half
     rp = np.full(cap, -1.0)
     rp[:m] = rhs - G @ mid
-    slack = float(max(0.0, rhs[mask > 0].max())) if mask.any() else 0.0  # what z = 0 needs
+    # z = 0 needs the slack at the largest violation; a floor on its scale keeps the program well conditioned
+    slack = max(float(rhs[mask > 0].max()), _SLACK_FLOOR) if mask.any() else 0.0
     mp = np.zeros(cap)
     mp[:m] = mask * slack
     par["G"].value, par["rhs"].value, par["mcap"].value = Gp, rp, mp
-    par["pen"].value = _PENALTY
+    par["pen"].value = _PENALTY if slack > 0 else 1.0  # a large weight on an idle slack stalls the interior point (CLARABEL)
     if rows.gamma.shape[0]:
-        # tangent of the concave log terms: log(1 + zeta) <= zeta
-        tang = np.where(rows.gamma > 0, rows.gamma, 0.0)
-        A_lin = np.concatenate([tang, rows.a_theta], axis=1)
+        A_lin, b_lin = _structure_linear(rows, x, n_d, np.maximum(np.abs(lo), np.abs(hi)))
         par["A_s"].value = A_lin * half
-        par["b_s"].value = np.maximum(rows.b - rows.a_full @ x, 0.0) - A_lin @ mid
-        if "zmid" in par:
-            par["zmid"].value, par["zhalf"].value = mid[:n_d], half[:n_d]
+        par["b_s"].value = b_lin - A_lin @ mid
     scale = max(J0, 1e-300)
     if ctx.obj_kind == "max":
         Er = Ez.reshape(-1, nz) / scale
@@ -601,7 +651,7 @@ class _Stepper:
         G, rhs, mask, e0, Ez, n_d = _linear_model(self.ev, x, block, free, r_theta, self.keep_w)
         cap = _ROW_BLOCK * 2 ** max(0, math.ceil(math.log2(max(1.0, G.shape[0] / _ROW_BLOCK))))
         n_scen = len(ctx.plant.modes)
-        prob, v, fit, par = _program(n_d, n, n_scen, ctx.obj_kind, ctx.w_obj.size, cap, tuple(rows.gamma.ravel()))
+        prob, v, fit, par = _program(n_d, n, n_scen, ctx.obj_kind, ctx.w_obj.size, cap, 3 * rows.gamma.shape[0])
         lo = np.concatenate([np.full(n_d, -_R_ZETA), np.where(free, np.minimum(0.0, np.maximum(lb - x, -r_theta)), 0.0)])
         hi = np.concatenate([np.full(n_d, _R_ZETA), np.where(free, np.maximum(0.0, np.minimum(ub - x, r_theta)), 0.0)])
         _fill(par, ctx, G, rhs, mask, e0, Ez, J, rows, x, lo, hi, cap, n_d)
