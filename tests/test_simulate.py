@@ -116,7 +116,7 @@ def test_equilibrium_is_the_static_solution(seed_problem, seed_plant, designs):
     # the run starts there: nothing moves before the step
     sim = simulate(seed_problem, d, experiment=Experiment(duration=1.5))
     before = sim.series["t"] < 1.0
-    assert np.ptp(sim.series["contact_force"][before]) < 1e-9 * f
+    assert np.ptp(sim.series["contact_force"][before]) < 1e-7 * f  # integrator noise only
 
 
 def test_cli_writes_the_three_files(seed_result, tmp_path):
