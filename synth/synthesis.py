@@ -8,6 +8,12 @@ constraint at a small set of frequencies -> the certificate
 until the certificate holds. With ``base.ranges`` the worst base model of a fine
 grid over the box joins the design models after each round.
 
+With ``runtime.wall_stiffness`` [N/m] the sampled contact loop is a constraint
+too (:mod:`synth.backends.sampled_scipy`): its decay rate against a small set of
+walls, chosen by exchange like the frequencies (the ends of the range, one wall
+per decade, then after each solve the worst walls of the sampled check's fine
+scan), until :func:`synth.sampled.check_sampled` finds the range held.
+
 Frequencies are in rad/s; time constants in s.
 """
 
@@ -27,11 +33,15 @@ from synth.model import Design, Plant, c_and_delta, combine, fidelity_error, fil
 from synth.problem import Problem, load_problem
 from synth.result import Result
 
-__all__ = ["synthesize", "grid_of", "band_of", "objective_value", "score", "design_from_x", "layout_of", "Layout", "Context"]
+__all__ = ["synthesize", "grid_of", "band_of", "objective_value", "score", "design_from_x", "layout_of", "Layout", "Context", "initial_walls", "SAMPLED_BACKEND"]
 
 _MAX_EXCHANGES = 8
 _SCAN_POINTS = 256
 _BOX_ROUNDS = 4
+#: the backend that imposes the sampled loop (used when ``runtime.wall_stiffness`` is set)
+SAMPLED_BACKEND = "sampled"
+_WALL_SCAN_PER_DECADE = 40
+_NEW_WALLS = 4
 
 
 def grid_of(problem: Problem) -> np.ndarray:
@@ -176,6 +186,8 @@ class Context:
     scale_obj: np.ndarray
     obj_kind: str
     store: dict = field(default_factory=dict)
+    #: walls [N/m] where the sampled loop is constrained (None: no sampled constraint); set by the exchange
+    walls: np.ndarray | None = None
 
     def cache(self, key, make):
         """``make()`` computed once per context (backends keep per-problem data here)."""
@@ -291,10 +303,45 @@ def criterion_holds(problem: Problem, cert: Certificate) -> bool:
     return continuous_holds(problem, cert)
 
 
+def initial_walls(problem: Problem) -> np.ndarray:
+    """First walls [N/m] of the sampled constraint: the ends of ``runtime.wall_stiffness`` and one wall per decade between."""
+    lo, hi = problem.runtime.wall_stiffness
+    n = max(2, int(math.ceil(math.log10(hi / lo))) + 1)
+    return np.unique(np.r_[np.logspace(math.log10(lo), math.log10(hi), n), lo, hi])
+
+
+def _wall_scan(problem: Problem) -> np.ndarray:
+    lo, hi = problem.runtime.wall_stiffness
+    n = max(2, int(math.ceil(math.log10(hi / lo) * _WALL_SCAN_PER_DECADE)) + 1)
+    return np.logspace(math.log10(lo), math.log10(hi), n)
+
+
+def _worst_walls(ctx: Context, design: Design, keep: int = _NEW_WALLS) -> np.ndarray:
+    """The walls [N/m] of a fine scan of the required range where the sampled loop decays slowest (local maxima of sigma above the margin)."""
+    from synth.backends.sampled_scipy import SIGMA_MARGIN, sampled_sigma
+
+    k = _wall_scan(ctx.problem)
+    sig = sampled_sigma(ctx, design, k)
+    padded = np.r_[-np.inf, sig, -np.inf]
+    idx = np.flatnonzero((padded[1:-1] >= padded[:-2]) & (padded[1:-1] >= padded[2:]) & (sig > -2.0 * SIGMA_MARGIN))
+    return k[idx[np.argsort(-sig[idx])][:keep]]
+
+
+def _sampled_check(ctx: Context, design: Design):
+    """The sampled certificate on the required range only (what the status needs)."""
+    from synth.sampled import check_sampled
+
+    rt = ctx.problem.runtime
+    return check_sampled(ctx.plant, design, rt.model_copy(update={"wall_range": tuple(rt.wall_stiffness)}))
+
+
 def _refine(ctx: Context, x0: np.ndarray, grid: np.ndarray, backend) -> tuple[np.ndarray, Design, Certificate, int]:
     rng = dict(w_min=ctx.problem.grid.w_min, w_max=ctx.problem.grid.w_max)
     design = ctx.design(x0)
     slots = _initial_slots(ctx, design, grid)
+    sampled = ctx.problem.runtime.wall_stiffness is not None
+    if sampled:
+        ctx.walls = np.unique(np.r_[initial_walls(ctx.problem), _worst_walls(ctx, design)])
     x = x0
     rho = ctx.problem.robustness.max_ratio
     it = 0
@@ -307,10 +354,18 @@ def _refine(ctx: Context, x0: np.ndarray, grid: np.ndarray, backend) -> tuple[np
         done = criterion_holds(ctx.problem, cert)
         if done and ctx.problem.robustness.phase == "unknown":
             done = cert.ratio.max_ratio <= rho + 2e-3
+        walls_new = np.zeros(0)
+        if sampled:
+            walls_held = bool(_sampled_check(ctx, design).required_holds)
+            if not walls_held:
+                walls_new = _worst_walls(ctx, design)
+                walls_new = walls_new[~np.isin(walls_new, ctx.walls)]
+                ctx.walls = np.unique(np.r_[ctx.walls, walls_new])
+            done = done and walls_held
         if done:
             break
         new = _violations(ctx, design, cert)
-        if new.size == 0:
+        if new.size == 0 and walls_new.size == 0:
             break
         slots = np.concatenate([slots[~np.isin(slots, new)], new])
     return x, design, cert, it
@@ -326,7 +381,10 @@ def synthesize(problem: Problem | dict | str, *, starts: int = 3, backend: str =
     starts : int
         How many of the best scan candidates the local solver starts from.
     backend : str
-        One of :data:`synth.backends.BACKENDS` (default ``ipopt``).
+        One of :data:`synth.backends.BACKENDS` (default ``ipopt``), or
+        :data:`SAMPLED_BACKEND`; with ``runtime.wall_stiffness`` set, the
+        default ``ipopt`` is replaced by :data:`SAMPLED_BACKEND`, which imposes
+        the sampled loop.
     progress : callable, optional
         Called as ``progress(done, total, note)`` after each start is refined (:mod:`synth.progress`).
 
@@ -344,7 +402,14 @@ def synthesize(problem: Problem | dict | str, *, starts: int = 3, backend: str =
     bound = no_filter_bound(problem, plant)
     if not bound.feasible and problem.robustness.phase == "unknown":
         return Result.infeasible(problem, bound)
-    solver = load_backend(backend)
+    if problem.runtime.wall_stiffness is not None and backend == "ipopt":
+        backend = SAMPLED_BACKEND
+    if backend == SAMPLED_BACKEND:
+        import importlib
+
+        solver = importlib.import_module("synth.backends.sampled_scipy")
+    else:
+        solver = load_backend(backend)
     box = plant_of(problem, box_points=5) if problem.base.ranges is not None else None
     ctx = _context(problem, plant)
     best = None
