@@ -40,7 +40,7 @@ of ``P + beta`` is a convex cone with apex 0 (:func:`crossing_set`), one piece.
 The steps
 ---------
 Each step picks one section's denominator as the exact block (cycling over
-sections) and solves, with cvxpy (CLARABEL, then ECOS, then SCS), a convex
+sections) and solves, with cvxpy (CLARABEL, else ECOS if installed, else SCS), a convex
 problem in the relative change ``zeta`` of those coefficients and, unless
 ``hold``, a step ``dtheta`` of every other variable (servo, numerator zeros,
 the other sections), which enters through a first-order expansion:
@@ -61,12 +61,19 @@ A step is accepted only after an exact evaluation: at every constraint
 frequency the ratio stays ``<= rho`` (to a relative ``1e-7``) and ``J`` does
 not increase. With ``dtheta = 0`` the model is exact in the objective and an
 inner approximation in the constraint, so a pure block step is feasible by
-construction; steps that also move the other variables fall back to it when
-rejected. Hence every accepted iterate is feasible at the constraint
-frequencies once one is. An infeasible start (an exchange round adds the
-frequencies where the previous design failed) is first restored: a slack on the
-violated rows, penalised, with the violation decreasing at every accepted step.
-Stops when a step improves ``J`` by less than a relative ``1e-7`` (on every block).
+construction. A step that also moves the other variables and lands outside the
+constraint is corrected by up to three pure block steps at its new values; if it
+is still outside, or not better, it is rejected and ``r_theta`` shrinks (to 0,
+which leaves the pure block step). Hence every accepted iterate is feasible at
+the constraint frequencies once one is. An infeasible start (an exchange round
+adds the frequencies where the previous design failed) is first restored: a
+penalised slack on the violated rows, the largest violation decreasing at every
+accepted step. The iteration stops when the model predicts, or a step achieves,
+a relative improvement of ``J`` below ``1e-7`` (on every block in turn).
+
+With ``phase: unknown`` the sets ``S`` grow with ``R``, so at each frequency
+only the base model with the largest ``|beta|`` matters (the same one for every
+design, since the servo and Q scale all models alike): two rows per frequency.
 
 Mapping back: the coefficients are those of the structure's own sections
 (``tau s + 1``; ``s^2/w^2 + 2 zeta s/w + 1``), so every accepted point is a point
@@ -86,7 +93,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from synth.backends._common import responses, structure_rows
+from synth.backends._common import CROSSING_MARGIN, objective_rows, responses, structure_rows, violation_rows
+from synth.cplx import jw
+from synth.model import poly_eval
 
 __all__ = ["solve", "scp", "ScpRun", "ScpStep", "bad_set", "crossing_set", "SOLVERS"]
 
@@ -96,6 +105,7 @@ SOLVERS = ("CLARABEL", "ECOS", "SCS")
 _FD = 1e-5  # central-difference step in log coordinates
 _R_ZETA = 0.5  # trust region on the relative change of the free coefficients
 _R_THETA0, _R_THETA_MIN, _R_THETA_MAX = 0.5, 1e-4, 2.0  # trust region on the other variables (log units)
+_R_THETA_STATIONARY = 1e-2  # no predicted decrease within this radius (or with hold) ends the iteration
 _MAX_ITER = 80
 _TOL = 1e-7  # relative improvement of J that ends the iteration
 _FEAS_TOL = 1e-7  # relative tolerance of the constraint in the acceptance test
@@ -373,13 +383,11 @@ class _Eval:
         r = responses(self.ctx, X, self.w_con)
         gamma = self.ctx.plant.gamma
         if self.known:
-            from synth.backends._common import CROSSING_MARGIN
-
             Y = r.P[None] + r.beta
             AB = r.A[None, None, :] + r.beta
             h, n = crossing_set(Y, AB, CROSSING_MARGIN)
             h, n = np.moveaxis(h, 0, 2), np.moveaxis(n, 0, 2)  # (scen, S, 1, nw)
-            scale = np.abs(Y)[:, :, None, :]
+            scale = np.maximum(np.abs(Y), np.finfo(float).tiny)[:, :, None, :]
             impossible = np.zeros(h.shape, dtype=bool)
         else:
             # the sets S grow with R, and the scenario of largest |beta| is the same for every
@@ -394,8 +402,6 @@ class _Eval:
 
     def violation(self, X) -> np.ndarray:
         """Largest relative violation at the constraint frequencies (<= 0 holds), per candidate."""
-        from synth.backends._common import violation_rows
-
         v = violation_rows(self.ctx, X, self.w_con)
         if not self.known:
             v = v / self.rho
@@ -410,15 +416,11 @@ class _Eval:
         return dedp * (r.P[:, None, :] + beta) - 1.0, dedp
 
     def objective(self, X) -> np.ndarray:
-        from synth.backends._common import objective_rows
-
         return objective_rows(self.ctx, X)
 
 
 def _section_den(ctx, x: np.ndarray, section: int, w: np.ndarray) -> np.ndarray:
-    from synth.cplx import jw
-    from synth.model import poly_eval
-
+    """Denominator of section ``section`` of Q at ``x``, evaluated at ``j w``."""
     secs = ctx.layout.filt.numeric_sections(x[ctx.layout.n_servo :])
     return poly_eval(secs[section][1], jw(w)).to_complex()
 
@@ -427,8 +429,24 @@ def _section_den(ctx, x: np.ndarray, section: int, w: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True)
 class ScpStep:
-    """One accepted iterate: ``x`` (log coordinates), ``J``, the largest relative violation of the
-    constraint at the constraint frequencies (``<= 0`` holds), and which block moved."""
+    """One accepted iterate of :func:`scp`.
+
+    Attributes
+    ----------
+    x : tuple of float
+        The point (log coordinates).
+    J : float
+        Its objective.
+    violation : float
+        Largest relative violation of the criterion at the constraint frequencies
+        (``ratio/rho - 1``, or the crossing measure); ``<= 1e-7`` counts as met.
+    block : int or None
+        The section whose denominator was the exact block of the step (None for the start).
+    r_theta : float
+        Trust radius of the other variables after the step [log units].
+    restoring : bool
+        Whether the step was taken from a point that did not meet the criterion.
+    """
 
     x: tuple[float, ...]
     J: float
@@ -725,8 +743,13 @@ def scp(ctx, x0: np.ndarray, slots: np.ndarray, *, hold: bool = False, max_iter:
         accepted = False
         if trial is not None:
             x_new, predicted, moved = trial
-            if viol <= _FEAS_TOL and J - predicted <= _TOL * J and (hold or r_theta > 0 or block is None):
-                break  # stationary: the model sees no decrease inside the trust region
+            if viol <= _FEAS_TOL and J - predicted <= _TOL * J and (hold or r_theta >= _R_THETA_STATIONARY or block is None):
+                # stationary: the model sees no decrease inside the trust region; try the next block
+                quiet += 1
+                bi += 1
+                if quiet >= max(1, len(blocks)):
+                    break
+                continue
             J_new, v_new = measure(x_new)
             if viol <= _FEAS_TOL and v_new > _FEAS_TOL and moved > 0 and block is not None:
                 for _c in range(3):  # correction along the exact block at the new held values
