@@ -6,6 +6,9 @@
 - the (3.55) ratio over all ``w``: a dense log grid reaching three decades past
   every pole and zero of the model, a bounded refinement around every peak, and
   the limits ``w -> 0`` and ``w -> inf`` from leading coefficients;
+- passivity of the contact (contact stable with any passive environment):
+  ``Im T(jw) <= 0`` for every ``w > 0``, from the sign of the odd polynomial
+  ``Im N(jw) D(-jw)`` between its positive real roots (no grid);
 - realisability of the controller's blocks from their poles: ``Q`` stable and
   biproper, ``Q^-1`` stable (Q minimum-phase), ``G_f`` (position scheme) or the
   force feed-forward ``(m/m_d)/Q - 1`` (force scheme) stable, and the force path
@@ -35,6 +38,8 @@ __all__ = [
     "unstable_walls",
     "ratio_certificate",
     "is_stable",
+    "PassivityCheck",
+    "passivity",
 ]
 
 _STABILITY_TOL = 1e-9
@@ -54,13 +59,35 @@ class Crossing:
 
 
 @dataclass(frozen=True)
+class PassivityCheck:
+    """Where ``Im T(jw) > 0`` for one base model, found exactly (no grid).
+
+    ``violations`` are the frequency intervals [rad/s] on which ``Im T > 0``
+    (an upper end ``inf`` when it stays positive); ``worst`` the largest
+    ``Im T/|T|`` found at the test points (one per interval between roots) and
+    ``at_frequency`` [rad/s] where.
+    """
+
+    violations: tuple[tuple[float, float], ...]
+    worst: float
+    at_frequency: float
+    roots: int
+
+    @property
+    def passive(self) -> bool:
+        """``Im T(jw) <= 0`` for every ``w > 0``."""
+        return not self.violations
+
+
+@dataclass(frozen=True)
 class ScenarioCertificate:
-    """Exact results for one base scenario."""
+    """Exact results for one base scenario (``passivity``: the passive-environment test)."""
 
     stable: bool
     max_pole_real: float
     crossings: tuple[Crossing, ...]
     unstable_walls: tuple[tuple[float, float], ...]
+    passivity: PassivityCheck | None = None
 
 
 @dataclass(frozen=True)
@@ -132,6 +159,11 @@ class Certificate:
         return all(not s.crossings for s in self.scenarios)
 
     @property
+    def passive(self) -> bool:
+        """``T`` stable and ``Im T(jw) <= 0`` for all ``w > 0`` in every scenario: contact stable with any passive environment."""
+        return self.stable and all(s.passivity is not None and s.passivity.passive for s in self.scenarios)
+
+    @property
     def realisable(self) -> bool:
         """Every controller block is stable and proper (``Q`` biproper)."""
         return all(b.holds for b in self.blocks)
@@ -165,6 +197,15 @@ class Certificate:
                 xs = ", ".join(f"{c.w:.4g} rad/s (T = {c.value:.4g} m/N)" for c in sc.crossings)
                 walls = ", ".join(f"[{lo:.4g}, {'inf' if not np.isfinite(hi) else f'{hi:.4g}'}]" for lo, hi in sc.unstable_walls) or "none"
                 out.append(f"{who}: T(jw) crosses the negative real axis at {xs}; contact is unstable for walls {walls} N/m (roots of D + k_e N) and stable otherwise")
+        for i, sc in enumerate(self.scenarios):
+            pv = sc.passivity
+            if pv is None or not sc.stable:
+                continue
+            who = f"scenario {i}" if n > 1 else "the base model"
+            if pv.passive:
+                out.append(f"{who}: Im T(jw) <= 0 for every w > 0 (exact: the sign of Im N(jw)D(-jw) on each of the intervals between its {pv.roots} positive real roots), so contact is stable with any passive environment")
+            else:
+                out.append(f"{who}: Im T(jw) > 0 on " + ", ".join(f"[{lo:.4g}, {hi:.4g}]" for lo, hi in pv.violations) + " rad/s: some passive environment destabilises the contact")
         for b in self.blocks:
             what = "stable" if b.stable else f"NOT stable (pole real part {b.max_pole_real:.4g} 1/s)"
             if b.name == "Q":
@@ -196,6 +237,10 @@ class Certificate:
                     f"no-crossing: T of scenario {i} crosses the negative real axis at {cr.w:.4g} rad/s "
                     f"(T = {cr.value:.3g} m/N, wall {cr.wall_stiffness:.3g} N/m)"
                 )
+            pv = sc.passivity
+            if pv is not None and not pv.passive:
+                where = ", ".join(f"[{lo:.4g}, {'inf' if not np.isfinite(hi) else f'{hi:.4g}'}]" for lo, hi in pv.violations)
+                out.append(f"passivity: Im T of scenario {i} > 0 on {where} rad/s (largest Im T/|T| {pv.worst:.3g} at {pv.at_frequency:.4g} rad/s): not stable with every passive environment")
         r = self.ratio
         for lo, hi in r.violations:
             out.append(f"(3.55): ratio >= 1 on [{lo:.4g}, {hi:.4g}] rad/s (worst {r.max_ratio:.4g} at {r.at_frequency:.4g} rad/s)")
@@ -283,6 +328,55 @@ def crossings(plant: Plant, modes: np.ndarray, design: Design) -> tuple[Crossing
         if t.real < 0:
             out.append(Crossing(float(xr * w0), float(t.real)))
     return tuple(out)
+
+
+def _im_polynomial(plant: Plant, modes: np.ndarray, design: Design) -> tuple[np.ndarray, float]:
+    """``Im N(jx w0) D(-jx w0) / x`` as a polynomial in scaled frequency ``x = w/w0`` (descending), and ``w0`` [rad/s]."""
+    num, den = admittance_polys(plant, modes, design)
+    w0 = plant.first_mode
+    ns, ds = _scaled(num, w0), _scaled(den, w0)
+    dm = ds * (-1.0) ** (np.arange(ds.size - 1, -1, -1))
+    m = np.polymul(ns, dm)
+    powers = np.arange(m.size - 1, -1, -1)
+    im_poly = np.where(powers % 2 == 1, m * (-1.0) ** ((powers - 1) // 2), 0.0)
+    return np.trim_zeros(im_poly[:-1], "f"), w0
+
+
+def passivity(plant: Plant, modes: np.ndarray, design: Design) -> PassivityCheck:
+    """Where ``Im T(jw) > 0`` for ``w > 0`` [rad/s], exactly: no grid.
+
+    ``Im T(jw) = Im(N(jw) D(-jw)) / |D(jw)|^2`` has the sign of the odd
+    polynomial ``Im N(jw) D(-jw)``, so its sign is constant between consecutive
+    positive real roots of that polynomial. Every positive real part of a root
+    (real or nearly real: extra split points cost nothing and guard against a
+    double root split into a complex pair) splits ``(0, inf)``; on each piece the
+    sign is read at its geometric midpoint (beyond the ends: a decade out) from
+    the closed-form ``T``. Pieces with ``Im T > 0`` are reported, adjacent ones merged.
+    """
+    im_poly, w0 = _im_polynomial(plant, modes, design)
+    if im_poly.size <= 1:
+        splits = np.zeros(0)
+    else:
+        r = np.roots(im_poly)
+        splits = np.unique(np.concatenate([r.real[r.real > 0], np.abs(r[(r.real > 0) & (np.abs(r.imag) <= 1e-3 * np.abs(r))])]))
+        splits = splits[splits > 1e-9]  # roots at w = 0 (Im T vanishes there) split nothing
+    edges = np.r_[0.0, splits, np.inf]
+    if splits.size:
+        tests = np.r_[splits[0] / 10.0, np.sqrt(splits[:-1] * splits[1:]), splits[-1] * 10.0]
+    else:
+        tests = np.array([1.0])
+    t = _t_at(plant, modes, design, tests * w0)
+    rel = t.imag / np.maximum(np.abs(t), np.finfo(float).tiny)
+    bad = []
+    for lo, hi, v in zip(edges[:-1], edges[1:], rel):
+        if v > 0.0:
+            if bad and bad[-1][1] == lo * w0:
+                bad[-1] = (bad[-1][0], float(hi * w0))
+            else:
+                bad.append((float(lo * w0), float(hi * w0)))
+    k = int(np.argmax(rel))
+    n_real = int(np.sum((np.abs(np.roots(im_poly).imag) <= 1e-6 * np.abs(np.roots(im_poly))) & (np.roots(im_poly).real > 0))) if im_poly.size > 1 else 0
+    return PassivityCheck(tuple(bad), float(rel[k]), float(tests[k] * w0), n_real)
 
 
 def _t_at(plant: Plant, modes: np.ndarray, design: Design, w: np.ndarray) -> np.ndarray:
@@ -426,6 +520,6 @@ def certify(plant: Plant, design: Design, *, w_min: float, w_max: float, points_
         stable, worst = is_stable(den)
         cr = crossings(plant, modes, design)
         walls = unstable_walls(plant, modes, design, cr) if stable else ((0.0, float("inf")),)
-        scen.append(ScenarioCertificate(stable, worst, cr, walls))
+        scen.append(ScenarioCertificate(stable, worst, cr, walls, passivity(plant, modes, design)))
     rc = ratio_certificate(plant, design, w_min=w_min, w_max=w_max, points_per_decade=points_per_decade)
     return Certificate(tuple(scen), rc, blocks=block_checks(plant, design))

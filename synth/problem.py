@@ -230,11 +230,16 @@ class Robustness(_Frozen):
     only stability and no crossing of the negative real axis are required for
     each base model (exact, less conservative). ``max_ratio``: the design target
     for the (3.55) ratio ``g/d``; the certificate requires the true worst ratio
-    over all frequencies to stay below 1.
+    over all frequencies to stay below 1. ``environment: passive`` adds contact
+    stability with every passive environment (``Im T(jw) <= 0`` for all
+    ``w > 0`` [rad/s], proven from the roots of a polynomial).
     """
 
     phase: Literal["unknown", "known"] = "unknown"
     max_ratio: Annotated[float, BeforeValidator(_real), Field(gt=0.0, lt=1.0)] = 0.99
+    #: ``rigid`` (default): walls ``F_e = -k_e X``; ``passive``: contact stable with any passive
+    #: environment, i.e. ``Im T(jw) <= 0`` for every ``w > 0`` (with ``T`` stable), also required
+    environment: Literal["rigid", "passive"] = "rigid"
 
 
 class Runtime(_Frozen):

@@ -29,11 +29,11 @@ from synth.bounds import no_filter_bound
 from synth.certify import Certificate, certify
 from synth.cplx import Cplx, jw
 from synth.filters import FilterStructure, structure_of
-from synth.model import Design, Plant, c_and_delta, combine, fidelity_error, filter_response, phase_radius, plant_of, ratio, servo_gains, terms
+from synth.model import Design, Plant, admittance, c_and_delta, combine, fidelity_error, filter_response, phase_radius, plant_of, ratio, servo_gains, terms
 from synth.problem import Problem, load_problem
 from synth.result import Result
 
-__all__ = ["synthesize", "grid_of", "band_of", "objective_value", "score", "design_from_x", "layout_of", "Layout", "Context", "initial_walls", "SAMPLED_BACKEND"]
+__all__ = ["synthesize", "grid_of", "band_of", "objective_value", "score", "design_from_x", "layout_of", "Layout", "Context", "initial_walls", "SAMPLED_BACKEND", "x_of_design"]
 
 _MAX_EXCHANGES = 8
 _SCAN_POINTS = 256
@@ -215,6 +215,12 @@ def _crossing_measure(c: Cplx, d: Cplx):
     return np.minimum(wv.real, wv.imag) / np.maximum(np.abs(wv), 1e-300)
 
 
+def _passive_measure(plant: Plant, s: Cplx, c: Cplx, d: Cplx):
+    """``Im T/|T|``: positive where ``T`` is not passive (``environment: passive``)."""
+    t = admittance(plant, s, c, d).to_complex()
+    return t.imag / np.maximum(np.abs(t), 1e-300)
+
+
 def _scan(ctx: Context, grid: np.ndarray):
     """J and constraint violation for quasi-random candidates, all at once (NumPy)."""
     from scipy.stats import qmc
@@ -251,6 +257,8 @@ def _evaluate(ctx: Context, x: np.ndarray, grid: np.ndarray):
             v = pl.gamma * np.sqrt(d.abs2()) / np.maximum(phase_radius(c.to_complex()), 1e-300) - ctx.problem.robustness.max_ratio
         else:
             v = _crossing_measure(c, d)
+        if ctx.problem.robustness.environment == "passive":
+            v = np.maximum(v, _passive_measure(pl, wr_s, c, d))
         viol = np.maximum(viol, v.max(axis=1))
     return j, viol
 
@@ -264,14 +272,18 @@ def _local_peaks(w: np.ndarray, v: np.ndarray, above: float, keep: int) -> np.nd
 
 def _measure(ctx: Context, design: Design, w: np.ndarray) -> np.ndarray:
     """The criterion's violation measure on ``w``: ratio - target, or the crossing measure."""
-    if ctx.problem.robustness.phase == "unknown":
+    passive = ctx.problem.robustness.environment == "passive"
+    if ctx.problem.robustness.phase == "unknown" and not passive:
         return ratio(ctx.plant, design, w) - ctx.problem.robustness.max_ratio
     s = jw(w)
     q = filter_response(design.sections, s)
-    out = np.full(w.size, -np.inf)
+    out = ratio(ctx.plant, design, w) - ctx.problem.robustness.max_ratio if ctx.problem.robustness.phase == "unknown" else np.full(w.size, -np.inf)
     for modes in ctx.plant.modes:
         c, d = c_and_delta(ctx.plant, modes, s, q, design.kp, design.kd)
-        out = np.maximum(out, _crossing_measure(c, d))
+        if ctx.problem.robustness.phase == "known":
+            out = np.maximum(out, _crossing_measure(c, d))
+        if passive:
+            out = np.maximum(out, _passive_measure(ctx.plant, s, c, d))
     return out
 
 
@@ -293,6 +305,13 @@ def _violations(ctx: Context, design: Design, cert: Certificate) -> np.ndarray:
         if cert.ratio.max_ratio > ctx.problem.robustness.max_ratio:
             out.append(cert.ratio.at_frequency)
     out += [cr.w for sc in cert.scenarios for cr in sc.crossings]
+    if ctx.problem.robustness.environment == "passive":
+        # the exact test's violation intervals: their worst test point and the ends of finite ones
+        for sc in cert.scenarios:
+            pv = sc.passivity
+            if pv is not None and not pv.passive:
+                out.append(pv.at_frequency)
+                out += [math.sqrt(lo * hi) for lo, hi in pv.violations if lo > 0 and math.isfinite(hi)]
     return np.unique(np.array(out, dtype=float))
 
 
@@ -371,7 +390,36 @@ def _refine(ctx: Context, x0: np.ndarray, grid: np.ndarray, backend) -> tuple[np
     return x, design, cert, it
 
 
-def synthesize(problem: Problem | dict | str, *, starts: int = 3, backend: str = "ipopt", progress=None) -> Result:
+def x_of_design(layout: Layout, plant: Plant, design: Design) -> np.ndarray:
+    """The optimiser point (log coordinates) of ``design``, a design of ``layout``'s structure (inverse of :func:`design_from_x`).
+
+    Raises
+    ------
+    synth.errors.DesignError
+        When the design's filter is not of the layout's structure.
+    """
+    from synth.errors import DesignError
+
+    secs = design.params.get("sections") or [{"type": "first_order", "tau1": n[0], "tau2": d[0]} for n, d in design.sections]
+    keys = {"first": ("first_order", ("tau1", "tau2")), "notch": ("notch", ("w", "zeta_num", "zeta_den")), "second": ("second_order", ("w_num", "zeta_num", "w_den", "zeta_den"))}
+    if len(secs) != len(layout.filt.groups):
+        raise DesignError(f"design has {len(secs)} filter sections but the structure {layout.filt.name} has {len(layout.filt.groups)}; give a design of the problem's structure")
+    xf = []
+    for g, sec in zip(layout.filt.groups, secs):
+        kind, names = keys[g]
+        if sec.get("type", "first_order") != kind:
+            raise DesignError(f"design section {sec.get('type')!r} does not fit the structure {layout.filt.name} (expects {kind}); give a design of the problem's structure")
+        xf += [math.log(float(sec[k])) for k in names]
+    if layout.servo == "alpha":
+        xs = [math.log(design.alpha if design.alpha is not None else design.kp / (plant.m / plant.md * plant.kd))]
+    elif layout.servo == "gains":
+        xs = [math.log(design.kp), math.log(design.kd)]
+    else:
+        xs = []
+    return np.array(xs + xf)
+
+
+def synthesize(problem: Problem | dict | str, *, starts: int = 3, backend: str = "ipopt", progress=None, start: Design | None = None) -> Result:
     """Design the optimal robust controller of ``problem``.
 
     Parameters
@@ -387,6 +435,9 @@ def synthesize(problem: Problem | dict | str, *, starts: int = 3, backend: str =
         the sampled loop.
     progress : callable, optional
         Called as ``progress(done, total, note)`` after each start is refined (:mod:`synth.progress`).
+    start : Design, optional
+        Refine from this design of the problem's structure only, instead of the
+        scan and its multi-start (a continuation, e.g. along a trade-off curve).
 
     Returns
     -------
@@ -414,7 +465,10 @@ def synthesize(problem: Problem | dict | str, *, starts: int = 3, backend: str =
     ctx = _context(problem, plant)
     best = None
     for _round in range(_BOX_ROUNDS if box is not None else 1):
-        best = _best_of_starts(ctx, grid, solver, starts, progress)
+        if start is not None:
+            best = _refine(ctx, np.clip(x_of_design(ctx.layout, plant, start), *ctx.layout.bounds()), grid, solver)
+        else:
+            best = _best_of_starts(ctx, grid, solver, starts, progress)
         if box is None:
             break
         design = best[1]

@@ -54,10 +54,16 @@ def continuous_holds(problem: Problem, cert: Certificate) -> bool:
 
     ``robustness.phase: unknown``: stability, no crossing, realisable blocks and
     (3.55) over all frequencies; ``phase: known``: the same without (3.55).
+    ``robustness.environment: passive`` also needs ``Im T(jw) <= 0`` for all
+    ``w > 0`` in every base model (:func:`synth.certify.passivity`).
     """
     if problem.robustness.phase == "known":
-        return cert.stable and cert.no_crossing and cert.realisable
-    return cert.holds
+        ok = cert.stable and cert.no_crossing and cert.realisable
+    else:
+        ok = cert.holds
+    if problem.robustness.environment == "passive":
+        ok = ok and cert.passive
+    return ok
 
 
 def certificate_plant(problem: Problem):
@@ -194,6 +200,8 @@ def assess(
     failures = cert.failures()
     if problem.robustness.phase == "known":
         failures = [f for f in failures if not f.startswith("(3.55)")]
+    if problem.robustness.environment != "passive":
+        failures = [f for f in failures if not f.startswith("passivity:")]
     if report is not None:
         failures += report.failures()
     ok = cont and (report is None or report.required_holds is not False)

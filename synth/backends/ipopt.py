@@ -16,11 +16,13 @@ from synth.cplx import Cplx, jw
 from synth.filters import FilterStructure
 from synth.model import Terms, combine, fidelity_error, filter_response, terms
 
-__all__ = ["solve", "SLOTS", "CROSSING_MARGIN"]
+__all__ = ["solve", "SLOTS", "CROSSING_MARGIN", "PASSIVE_MARGIN"]
 
 SLOTS = 16
 #: with ``phase: known``, where Re w > 0 the optimiser keeps Im w <= -CROSSING_MARGIN |w|
 CROSSING_MARGIN = 1e-3
+#: with ``environment: passive``, at every slot the optimiser keeps Im T <= -PASSIVE_MARGIN |T|
+PASSIVE_MARGIN = 1e-3
 
 
 _N_TERMS = 10  # per frequency: w, K, Z_d, m s^2 (real), A, G_b (complex ones as two reals)
@@ -37,7 +39,7 @@ def _unpack(v) -> Terms:
 
 
 @functools.lru_cache(maxsize=32)
-def _build(scheme: str, servo: str, filt_key: tuple, n_scen: int, n_obj: int, obj_kind: str, phase: str):
+def _build(scheme: str, servo: str, filt_key: tuple, n_scen: int, n_obj: int, obj_kind: str, phase: str, environment: str = "rigid"):
     import casadi as ca
 
     filt = FilterStructure.from_key(filt_key)
@@ -72,6 +74,10 @@ def _build(scheme: str, servo: str, filt_key: tuple, n_scen: int, n_obj: int, ob
         wv = (c + d) / (1.0 + d)
         mag = ca.sqrt(wv.abs2())
         h = [ca.fmin(wv.re, wv.im + eps * mag) / mag]
+    if environment == "passive":
+        # passive environments: Im T <= -eps |T|, T = (1 + delta)/(m s^2 (c + delta)); m s^2 < 0 on the jw axis
+        tv_ = (1.0 + d) / (t.ms2 * (c + d))
+        h.append((tv_.im + PASSIVE_MARGIN * ca.sqrt(tv_.abs2())) / ca.sqrt(tv_.abs2()))
     f_e2 = ca.Function("e2", [xs, hs_, tv], [e2]).map(n_obj)
     f_h = ca.Function("h", [xs, hs_, tv], [ca.vertcat(*h)]).map(SLOTS)
 
@@ -117,7 +123,7 @@ def _build(scheme: str, servo: str, filt_key: tuple, n_scen: int, n_obj: int, ob
     solver = ca.nlpsol("synth", "ipopt", {"x": x, "p": p, "f": f, "g": g}, opts)
     n_lin = lin.shape[0] if lin.size else 0
     n_epi = int(sum(e.numel() for e in epi))
-    per_slot = 2 if phase == "unknown" else 1
+    per_slot = (2 if phase == "unknown" else 1) + int(environment == "passive")
     return solver, n_lin, n_epi, per_slot, epigraph
 
 
@@ -134,6 +140,7 @@ def solve(ctx, x0: np.ndarray, slots: np.ndarray) -> np.ndarray:
         ctx.w_obj.size,
         ctx.obj_kind,
         ctx.problem.robustness.phase,
+        ctx.problem.robustness.environment,
     )
     active = np.asarray(slots, dtype=float)[-SLOTS:]
     slot_w = np.concatenate([active, np.full(SLOTS - active.size, active[-1])])

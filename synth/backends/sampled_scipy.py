@@ -150,7 +150,7 @@ def solve(ctx, x0: np.ndarray, slots: np.ndarray) -> np.ndarray:
             method="SLSQP",
             bounds=[*bounds, (None, _SURPLUS)],
             constraints=[{"type": "ineq", "fun": lambda v: g(v[:-1]) - v[-1], "jac": lambda v: np.c_[fd(g, v[:-1], g(v[:-1])), -np.ones(n_c)]}],
-            options={"maxiter": 100, "ftol": 1e-10},
+            options={"maxiter": 60, "ftol": 1e-10},
         )
         z_feas = np.clip(res1.x[:-1], lb[free], ub[free])
     # phase 2: minimise J from the most nearly feasible point
@@ -161,7 +161,7 @@ def solve(ctx, x0: np.ndarray, slots: np.ndarray) -> np.ndarray:
         method="SLSQP",
         bounds=bounds,
         constraints=[{"type": "ineq", "fun": g, "jac": lambda z: fd(g, z, g(z))}],
-        options={"maxiter": 200, "ftol": 1e-10},
+        options={"maxiter": 100, "ftol": 1e-10},
     )
     cands = [z0, z_feas, np.clip(res.x, lb[free], ub[free])]
     keyed = []
