@@ -69,7 +69,7 @@ the constraint frequencies once one is. An infeasible start (an exchange round
 adds the frequencies where the previous design failed) is first restored: a
 penalised slack on the violated rows, the largest violation decreasing at every
 accepted step. The iteration stops when the model predicts, or a step achieves,
-a relative improvement of ``J`` below ``1e-7`` (on every block in turn).
+a relative improvement of ``J`` below ``1e-6`` (on every block in turn).
 
 With ``phase: unknown`` the sets ``S`` grow with ``R``, so at each frequency
 only the base model with the largest ``|beta|`` matters (the same one for every
@@ -107,7 +107,7 @@ _R_ZETA = 0.5  # trust region on the relative change of the free coefficients
 _R_THETA0, _R_THETA_MIN, _R_THETA_MAX = 0.5, 1e-4, 2.0  # trust region on the other variables (log units)
 _R_THETA_STATIONARY = 1e-2  # no predicted decrease within this radius (or with hold) ends the iteration
 _MAX_ITER = 80
-_TOL = 1e-7  # relative improvement of J that ends the iteration
+_TOL = 1e-6  # relative improvement of J that ends the iteration
 _FEAS_TOL = 1e-7  # relative tolerance of the constraint in the acceptance test
 _MARGIN = 1e-6  # rows ask for this relative clearance, so the solver's tolerance cannot break them
 _PENALTY = 1e2  # weight of the restoration slack against J/J_k
