@@ -158,6 +158,7 @@ def polish(ctx, x0: np.ndarray, slots: np.ndarray) -> np.ndarray:
         return X
 
     steps = np.concatenate([np.zeros((1, nf)), _FD * np.eye(nf), -_FD * np.eye(nf)])
+    j_scale = max(float(objective_rows(ctx, x0[None])[0]), 1e-300)  # SLSQP's ftol is absolute: work on J/J(x0)
 
     memo = {}
 
@@ -166,7 +167,7 @@ def polish(ctx, x0: np.ndarray, slots: np.ndarray) -> np.ndarray:
         if key not in memo:
             Z = np.clip(z[None, :] + steps, lb[free], ub[free])
             X = full(Z)
-            J = objective_rows(ctx, X)
+            J = objective_rows(ctx, X) / j_scale
             H = _smooth_constraint(ctx, X, w)
             h = np.diag(Z[1 : 1 + nf]) - np.diag(Z[1 + nf :])  # actual central widths (the bounds clip)
             memo.clear()
