@@ -1,0 +1,64 @@
+"""``synth tradeoff PROBLEM.yaml --wall-max LO:HI [--sample-times TS,...] [--points N] [--out DIR]``: what stiffer walls cost."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+__all__ = ["add_arguments", "run", "parse_range", "parse_times"]
+
+
+def parse_range(text: str) -> tuple[float, float]:
+    """``"1e3:1e6"`` -> ``(1e3, 1e6)`` [N/m]; a single number gives one point."""
+    from synth.errors import ProblemError
+
+    try:
+        parts = [float(v) for v in text.split(":")]
+    except ValueError:
+        raise ProblemError("--wall-max", f"is not a number or LO:HI range (got {text!r})", "give e.g. 1e3:1e6 (N/m)") from None
+    if len(parts) == 1:
+        parts = parts * 2
+    if len(parts) != 2 or not all(v > 0 for v in parts) or parts[0] > parts[1]:
+        raise ProblemError("--wall-max", f"must be LO:HI with 0 < LO <= HI (got {text!r})", "give e.g. 1e3:1e6 (N/m)")
+    return parts[0], parts[1]
+
+
+def parse_times(text: str) -> tuple[float, ...]:
+    """``"1e-3,5e-4"`` -> ``(1e-3, 5e-4)`` [s]."""
+    from synth.errors import ProblemError
+
+    try:
+        out = tuple(float(v) for v in text.split(",") if v.strip())
+    except ValueError:
+        raise ProblemError("--sample-times", f"is not a comma-separated list of numbers (got {text!r})", "give e.g. 1e-3,5e-4,2.5e-4 (s)") from None
+    if not out or not all(v > 0 for v in out):
+        raise ProblemError("--sample-times", f"must be positive sample times (got {text!r})", "give e.g. 1e-3,5e-4,2.5e-4 (s)")
+    return out
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("problem", help="problem file (YAML); its filter structure is kept")
+    p.add_argument("--wall-max", required=True, metavar="LO:HI", help="range of the stiffest wall required [N/m], e.g. 1e3:1e6")
+    p.add_argument("--sample-times", default="1e-3,5e-4,2.5e-4", metavar="TS,...", help="sample times [s] (default 1e-3,5e-4,2.5e-4)")
+    p.add_argument("--points", type=int, default=4, help="stiffest walls per sample time, log-spaced (default 4)")
+    p.add_argument("--out", metavar="DIR", help="output folder (default results/tradeoff/)")
+
+
+def run(args) -> int:
+    from synth.tradeoff import tradeoff
+
+    out = Path(args.out) if args.out else Path("results") / "tradeoff"
+    res = tradeoff(args.problem, wall_max=parse_range(args.wall_max), sample_times=parse_times(args.sample_times), points=max(1, args.points), out=out)
+    text = res.table()
+    print(text)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "tradeoff.txt").write_text(text + "\n", encoding="utf-8")
+    rows = ["sample_time_s,wall_max_N_per_m,J,status,seconds,controller"]
+    for p in res.points:
+        rows.append(f"{p.sample_time:g},{p.wall_max:g},{'' if p.objective is None else f'{p.objective:.6g}'},{p.result.status if p.result is not None else 'none'},{p.seconds:.2f},{'' if p.path is None else p.path.relative_to(out).as_posix()}")
+    (out / "tradeoff.csv").write_text("\n".join(rows) + "\n", encoding="utf-8")
+    png = res.plot(out / "tradeoff.png")
+    print(f"wrote {out / 'tradeoff.txt'}, {out / 'tradeoff.csv'}, {png} and {sum(p.verified for p in res.points)} controller.json")
+    sys.stdout.flush()
+    return 0 if any(p.verified for p in res.points) else 3
