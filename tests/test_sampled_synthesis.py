@@ -1,0 +1,76 @@
+"""The sampled loop as a synthesis constraint, on the seed example at 1 ms held to 1e5 N/m (MATH.md section 7)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from synth.law import discrete_law
+from synth.model import Design, plant_of, servo_gains
+from synth.problem import load_problem
+from synth.sampled import closed_loop_matrix, sigma_tolerance
+
+from conftest import PROBLEMS
+
+SEED_1E5 = PROBLEMS / "seed-sampled-1e5.yaml"
+
+
+def _reference(pl) -> Design:
+    """MATH.md section 7: Q = (1.02 s + 1)(0.001 s + 1)/((0.0228 s + 1)(0.31 s + 1)) at alpha = 20, as the rational structure."""
+    kp, kd = servo_gains(pl, 20.0)
+    wn, wd = 1 / math.sqrt(1.02 * 0.001), 1 / math.sqrt(0.0228 * 0.31)
+    sec = {"type": "second_order", "w_num": wn, "zeta_num": 1.021 * wn / 2, "w_den": wd, "zeta_den": 0.3328 * wd / 2}
+    num, den = np.polymul([1.02, 1], [0.001, 1]), np.polymul([0.0228, 1], [0.31, 1])
+    return Design("position", kp, kd, ((tuple(num), tuple(den)),), 20.0, "rational", {"sections": [sec]})
+
+
+@pytest.fixture(scope="module")
+def seed_result():
+    from synth.synthesis import synthesize
+
+    prob = load_problem(SEED_1E5)
+    return synthesize(prob, start=_reference(plant_of(prob)))
+
+
+def test_seed_1e5_is_verified_with_small_j(seed_result):
+    r = seed_result
+    assert r.status == "verified", r.diagnosis
+    assert r.objective <= 0.24
+    assert r.certificate.holds and r.certificate.ratio.max_ratio < 1.0
+    assert r.sampled.required_holds
+    assert r.design.alpha >= 20.0 * (1 - 1e-9)
+
+
+def test_seed_1e5_sampled_loop_stable_on_denser_walls(seed_result):
+    """Independent of the check it was made with: one eigenvalue problem per wall, 200 walls per decade."""
+    prob = seed_result.problem
+    pl = plant_of(prob)
+    rt = prob.runtime
+    law = discrete_law(pl, seed_result.design, sample_time=rt.sample_time, delay_samples=rt.delay_samples, method=rt.method, prewarp=rt.prewarp)
+    walls = np.logspace(2, 5, 601)
+    tol = sigma_tolerance(rt.sample_time)
+    worst = max(float(np.max(np.log(np.abs(np.linalg.eigvals(closed_loop_matrix(pl, pl.modes[0], law, k)))))) / rt.sample_time for k in walls)
+    assert worst < -tol
+
+
+def test_reference_design_fails_the_requirement_that_the_synthesis_meets():
+    """The reference design of MATH.md section 7 stops just short of 1e5 N/m with Tustin prewarped: the constraint is not a formality."""
+    from synth.verify import assess
+
+    prob = load_problem(SEED_1E5)
+    v = assess(prob, _reference(plant_of(prob)))
+    assert not v.sampled.required_holds
+    assert v.sampled.stable_wall_range[1] > 9e4
+
+
+def test_without_the_constraint_the_continuous_optimum_fails_at_1e5():
+    from synth.synthesis import synthesize
+
+    data = load_problem(SEED_1E5).model_dump(mode="python")
+    data["runtime"]["wall_stiffness"] = None
+    r = synthesize(data, starts=1)
+    assert r.status == "verified"
+    rep = r.sampled_report()
+    assert rep.stable_wall_range is None or rep.stable_wall_range[1] < 1e5

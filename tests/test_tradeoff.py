@@ -1,0 +1,53 @@
+"""synth tradeoff on a small range: verified controllers, J non-decreasing with the wall range, the CLI's files."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from synth.tradeoff import point_dir, tradeoff
+from synth.verify import verify
+
+from conftest import PROBLEMS, run_cli
+
+SEED_1E5 = PROBLEMS / "seed-sampled-1e5.yaml"
+
+
+@pytest.fixture(scope="module")
+def small(tmp_path_factory):
+    out = tmp_path_factory.mktemp("tradeoff")
+    return out, tradeoff(SEED_1E5, wall_max=(1e3, 1e4), sample_times=(1e-3,), points=2, out=out)
+
+
+def test_points_are_verified_controllers_with_j_non_decreasing(small):
+    out, res = small
+    assert len(res.points) == 2 and all(p.verified for p in res.points)
+    js = [p.objective for p in sorted(res.points, key=lambda p: p.wall_max)]
+    assert js[0] <= js[1] * (1 + 1e-9)
+    for p in res.points:
+        path = point_dir(out, p.sample_time, p.wall_max) / "controller.json"
+        assert path == p.path and path.exists()
+        v = verify(path)
+        assert v.status == "verified"
+        assert v.sampled.required == (1e2, p.wall_max) and v.sampled.required_holds
+        assert json.loads(path.read_text())["problem"]["runtime"]["sample_time"] == pytest.approx(1e-3)
+
+
+def test_table_names_every_point_and_the_continuous_optimum(small):
+    _, res = small
+    text = res.table()
+    assert "1e+03" in text and "1e+04" in text and "continuous optimum" in text
+
+
+def test_cli_rejects_a_bad_range():
+    code, _, err = run_cli("tradeoff", str(SEED_1E5), "--wall-max", "1e5:1e3")
+    assert code == 2 and "--wall-max" in err and "LO:HI" in err
+
+
+def test_suggestion_names_higher_order_shorter_sample_time_and_alpha():
+    from synth.problem import load_problem
+    from synth.tradeoff import _suggestions
+
+    text = _suggestions(load_problem(SEED_1E5), 1e-3, 1e6)
+    assert "order: 3" in text and "shorter sample time" in text and "servo.alpha below 20" in text
