@@ -301,7 +301,10 @@ def test_blocks_map_coefficients_both_ways(filt):
 
 @pytest.mark.parametrize("filt", STRUCTURES, ids=lambda f: f["structure"])
 def test_linear_structure_rows_imply_the_exact_ones(filt):
-    """Every z the linear rows admit inside the trust region keeps the layout's bounds and order conditions."""
+    """Every z the linear rows admit inside the trust region keeps the layout's bounds and the order within sections.
+
+    (The order between sections only breaks the cascade's symmetry; the backend sorts its result instead.)
+    """
     from synth.backends._common import structure_rows
 
     problem = _problem_with(filt)
@@ -309,7 +312,10 @@ def test_linear_structure_rows_imply_the_exact_ones(filt):
     lb, ub = ctx.layout.bounds()
     lay = ctx.layout
     rng = np.random.default_rng(9)
-    rows_full = structure_rows(ctx)
+    sec = cvxpy_scp._section_of(lay)
+    rows_full = np.array([r for r in structure_rows(ctx) if np.unique(sec[r != 0]).size == 1]).reshape(-1, lay.n)
+    if filt["structure"] in ("lag", "notch"):
+        assert rows_full.shape[0] == filt["sections"]  # tau1 <= tau2, or zeta_num <= zeta_den, per section
     x = np.r_[lb[: lay.n_servo], lay.filt.project((lb + rng.random(lb.size) * (ub - lb))[None, lay.n_servo :])[0]]
     x = np.clip(x, lb, ub)
     for block in cvxpy_scp._blocks(lay):
@@ -330,6 +336,18 @@ def test_linear_structure_rows_imply_the_exact_ones(filt):
             assert np.all(xn >= lb - 1e-9) and np.all(xn <= ub + 1e-9)
             if rows_full.size:
                 assert np.all(rows_full @ xn <= np.maximum(rows_full @ x, 0.0) + 1e-9)
+
+
+def test_cvxpy_solve_returns_the_layouts_section_order():
+    problem = _problem_with({"structure": "lag", "sections": 2})
+    ctx = _context(problem)
+    x0 = np.log([20.0, 0.002, 0.05, 0.001, 0.02])  # sections in the wrong order (tau2 falling)
+    w = grid_of(problem)
+    slots = np.array([w[np.argmax(ratio(ctx.plant, ctx.design(x0), w))]])
+    x = cvxpy_scp.solve(ctx, x0, slots)
+    assert np.all(ctx.layout.filt.linear_constraints() @ x[1:] <= 1e-12)
+    run = cvxpy_scp.scp(ctx, x0, slots)
+    assert ctx.objective_of_x(x) == pytest.approx(run.J, rel=1e-12)  # the same Q, its sections sorted
 
 
 # ---- the scipy backend --------------------------------------------------------------------------

@@ -263,10 +263,27 @@ class _Rows:
     b: np.ndarray  # (n_rows,) right-hand sides on x
 
 
+def _section_of(layout) -> np.ndarray:
+    """Section index of every layout entry (-1 for the servo)."""
+    out = [-1] * layout.n_servo
+    for sec, wdt in enumerate(layout.filt.widths):
+        out += [sec] * wdt
+    return np.array(out)
+
+
 def _structure_rows(ctx, block: _Block | None) -> _Rows:
+    """The structure rows a step must keep, in the block's terms.
+
+    The order conditions within a section (``tau1 <= tau2`` of a lag,
+    ``zeta_num <= zeta_den`` of a notch) and the bounds of the block's entries.
+    The order between sections only breaks the symmetry of the cascade (Q is the
+    same in any order); it is left out, so tied sections can pass each other,
+    and :func:`solve` sorts the sections of its result.
+    """
     n = ctx.layout.n
     lb, ub = ctx.layout.bounds()
-    rows = [(r, 0.0) for r in structure_rows(ctx)]
+    sec = _section_of(ctx.layout)
+    rows = [(r, 0.0) for r in structure_rows(ctx) if np.unique(sec[r != 0]).size <= 1]
     if block is not None:
         for j in block.idx:  # the block's own bounds become rows
             e = np.zeros(n)
@@ -790,6 +807,8 @@ def solve(ctx, x0: np.ndarray, slots: np.ndarray) -> np.ndarray:
     """One SCP solve from ``x0`` with the constraint at ``slots`` [rad/s] and every design-grid point.
 
     ``ctx`` is the synthesis context (:class:`synth.synthesis.Context`). Returns
-    the last accepted iterate (log coordinates).
+    the last accepted iterate (log coordinates), its sections in the layout's order.
     """
-    return scp(ctx, x0, slots).x
+    x = scp(ctx, x0, slots).x
+    lay = ctx.layout
+    return np.r_[x[: lay.n_servo], lay.filt.project(x[None, lay.n_servo :])[0]]
