@@ -27,6 +27,7 @@ __all__ = [
     "Plant",
     "plant_of",
     "poly_eval",
+    "poly_text",
     "filter_response",
     "base_response",
     "c_and_delta",
@@ -173,6 +174,17 @@ def poly_eval(coeffs, s: Cplx) -> Cplx:
     for c in coeffs[1:]:
         out = out * s + c
     return out
+
+
+def poly_text(p) -> str:
+    """``0.001 s + 1`` for ``(0.001, 1)``: a polynomial in descending powers of s, 6 significant digits."""
+    out = []
+    deg = len(p) - 1
+    for i, c in enumerate(p):
+        k = deg - i
+        power = f" s^{k}" if k > 1 else " s" if k == 1 else ""
+        out.append(f"{float(c):.6g}{power}")
+    return " + ".join(out).replace("+ -", "- ")
 
 
 def filter_response(sections, s: Cplx) -> Cplx:

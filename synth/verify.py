@@ -32,7 +32,7 @@ import numpy as np
 
 from synth.certify import Certificate, certify
 from synth.errors import DesignError
-from synth.model import Design, filter_polys, plant_of, prefilter_polys
+from synth.model import Design, filter_polys, plant_of, poly_text, prefilter_polys
 from synth.problem import Problem, load_problem
 from synth.result import UNVERIFIED, VERIFIED
 from synth.sampled import SampledReport, check_sampled
@@ -146,19 +146,8 @@ def _describe(d: Design) -> str:
     if not d.sections:
         parts.append("Q = 1")
     else:
-        parts.append("Q = " + " ".join(f"({_poly_text(n)})/({_poly_text(de)})" for n, de in d.sections))
+        parts.append("Q = " + " ".join(f"({poly_text(n)})/({poly_text(de)})" for n, de in d.sections))
     return ", ".join(parts)
-
-
-def _poly_text(p) -> str:
-    """``0.001 s + 1`` for ``(0.001, 1)`` (descending powers of s)."""
-    terms = []
-    deg = len(p) - 1
-    for i, c in enumerate(p):
-        k = deg - i
-        power = f" s^{k}" if k > 1 else " s" if k == 1 else ""
-        terms.append(f"{float(c):.6g}{power}")
-    return " + ".join(terms).replace("+ -", "- ")
 
 
 def assess(

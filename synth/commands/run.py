@@ -32,8 +32,10 @@ def summary_table(result, seconds: float | None = None) -> str:
                 rows.append(("alpha", f"{d.alpha:.6g}"))
             rows.append(("kp [N/m]", f"{d.kp:.6g}"))
             rows.append(("kd [N s/m]", f"{d.kd:.6g}"))
+        from synth.model import poly_text
+
         for i, (num, den) in enumerate(d.sections):
-            rows.append((f"Q section {i + 1}", f"({num[0]:.6g} s + 1)/({den[0]:.6g} s + 1)   tau1={num[0]:.6g} s, tau2={den[0]:.6g} s"))
+            rows.append((f"Q section {i + 1}", f"({poly_text(num)})/({poly_text(den)})"))
         if not d.sections:
             rows.append(("Q", "1"))
         lo, hi = result.problem.objective.band
