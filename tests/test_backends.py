@@ -187,6 +187,34 @@ def test_crossing_set_matches_the_crossing_measure():
     assert np.allclose(np.abs(n), 1.0)
 
 
+def test_passive_set_matches_the_passivity_measure():
+    """Im T <= -eps |T| iff P + beta lies on the passive side of both lines (T = -(P + beta)/(m w^2 (A + beta)))."""
+    from synth.backends._common import PASSIVE_MARGIN
+    from synth.backends.ipopt import PASSIVE_MARGIN as IPOPT_MARGIN
+
+    assert PASSIVE_MARGIN == IPOPT_MARGIN
+    rng = np.random.default_rng(13)
+    a, beta, p = _random_points(rng, 50_000)
+    w = rng.uniform(0.1, 100.0, a.size)
+    t = (1.0 + beta / p) / (-10.0 * w**2 * (a / p + beta / p))  # (1 + delta)/(m s^2 (c + delta)), m = 10
+    meas = (t.imag + PASSIVE_MARGIN * np.abs(t)) / np.abs(t)
+    h, n = cvxpy_scp.passive_set(p + beta, a + beta, PASSIVE_MARGIN)
+    sel = np.abs(meas) > 1e-9
+    assert 0.2 < (meas <= 0).mean() < 0.8
+    np.testing.assert_array_equal((h.min(axis=0) >= 0)[sel], (meas <= 0)[sel])
+    np.testing.assert_allclose(h, np.real(np.conj(n) * (p + beta)), rtol=1e-12)  # linear in P: each row exact
+
+
+def test_backends_refuse_the_sampled_loop_constraint():
+    from conftest import PROBLEMS
+
+    problem = load_problem(PROBLEMS / "seed-sampled-1e5.yaml")
+    assert problem.runtime.wall_stiffness is not None
+    for name in ("scipy", "cvxpy"):
+        with pytest.raises(ProblemError, match=rf"^runtime\.wall_stiffness: is a sampled-loop constraint the {name} backend does not impose; use the default backend"):
+            synthesize(problem, backend=name)
+
+
 # ---- the iterates of the cvxpy backend ----------------------------------------------------------
 
 def _scan_start(ctx):

@@ -19,14 +19,19 @@ __all__ = [
     "objective_rows",
     "ratio_rows",
     "crossing_rows",
+    "passive_rows",
     "violation_rows",
     "structure_rows",
+    "require_continuous",
     "CROSSING_MARGIN",
+    "PASSIVE_MARGIN",
 ]
 
 #: with ``phase: known``, where ``Re w > 0`` the design keeps ``Im w <= -CROSSING_MARGIN |w|``
 #: (the margin the IPOPT backend uses), ``w = (c + delta)/(1 + delta)``
 CROSSING_MARGIN = 1e-3
+#: with ``environment: passive`` the design keeps ``Im T <= -PASSIVE_MARGIN |T|`` (as the IPOPT backend)
+PASSIVE_MARGIN = 1e-3
 
 
 class Responses:
@@ -117,15 +122,32 @@ def crossing_rows(ctx, X: np.ndarray, w: np.ndarray) -> np.ndarray:
     return (np.minimum(v.real, v.imag + CROSSING_MARGIN * mag) / mag).max(axis=0)
 
 
-def violation_rows(ctx, X: np.ndarray, w: np.ndarray) -> np.ndarray:
-    """The criterion's violation at ``w`` (<= 0 holds), shape (S, nw).
+def passive_rows(ctx, X: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """``(Im T + eps |T|)/|T|`` (``eps`` = :data:`PASSIVE_MARGIN`), worst over base models, shape (S, nw).
 
-    ``phase: unknown``: ratio minus ``robustness.max_ratio``; ``phase: known``:
-    :func:`crossing_rows`.
+    Positive where ``T`` is not passive with that margin. With ``s = jw``,
+    ``T = (1 + delta)/(m s^2 (c + delta)) = -(P + beta)/(m w^2 (A + beta))``.
+    """
+    r = responses(ctx, X, w)
+    v = (r.P[None] + r.beta) / (r.A[None, None, :] + r.beta)  # T times -m w^2 > 0
+    mag = np.maximum(np.abs(v), np.finfo(float).tiny)
+    return (PASSIVE_MARGIN - v.imag / mag).max(axis=0)
+
+
+def violation_rows(ctx, X: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """The criterion's relative violation at ``w`` (<= 0 holds), shape (S, nw).
+
+    ``phase: unknown``: ``ratio/max_ratio - 1``; ``phase: known``:
+    :func:`crossing_rows`; with ``environment: passive`` the larger of that and
+    :func:`passive_rows`.
     """
     if ctx.problem.robustness.phase == "unknown":
-        return ratio_rows(ctx, X, w) - ctx.problem.robustness.max_ratio
-    return crossing_rows(ctx, X, w)
+        v = ratio_rows(ctx, X, w) / ctx.problem.robustness.max_ratio - 1.0
+    else:
+        v = crossing_rows(ctx, X, w)
+    if getattr(ctx.problem.robustness, "environment", "rigid") == "passive":
+        v = np.maximum(v, passive_rows(ctx, X, w))
+    return v
 
 
 def structure_rows(ctx) -> np.ndarray:
@@ -135,3 +157,21 @@ def structure_rows(ctx) -> np.ndarray:
     if lin.size:
         out[:, ctx.layout.n_servo :] = lin
     return out
+
+
+def require_continuous(ctx, backend: str) -> None:
+    """Refuse a problem whose sampled-loop constraint (``runtime.wall_stiffness``) ``backend`` does not impose.
+
+    Raises
+    ------
+    synth.errors.ProblemError
+        Naming the key and the backends that impose it.
+    """
+    if getattr(ctx.problem.runtime, "wall_stiffness", None) is not None:
+        from synth.errors import ProblemError
+
+        raise ProblemError(
+            "runtime.wall_stiffness",
+            f"is a sampled-loop constraint the {backend} backend does not impose",
+            "use the default backend (it switches to the sampled one), or remove runtime.wall_stiffness",
+        )

@@ -36,6 +36,8 @@ stay counted as violated.
 
 With ``phase: known`` the criterion is no crossing per base model: the bad set
 of ``P + beta`` is a convex cone with apex 0 (:func:`crossing_set`), one piece.
+With ``environment: passive``, ``Im T <= -eps |T|`` confines ``P + beta`` to a
+convex cone per base model (:func:`passive_set`): two exact linear rows.
 
 The steps
 ---------
@@ -93,11 +95,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from synth.backends._common import CROSSING_MARGIN, objective_rows, responses, structure_rows, violation_rows
+from synth.backends._common import CROSSING_MARGIN, PASSIVE_MARGIN, objective_rows, require_continuous, responses, structure_rows, violation_rows
 from synth.cplx import jw
 from synth.model import poly_eval
 
-__all__ = ["solve", "scp", "ScpRun", "ScpStep", "bad_set", "crossing_set", "SOLVERS"]
+__all__ = ["solve", "scp", "ScpRun", "ScpStep", "bad_set", "crossing_set", "passive_set", "SOLVERS"]
 
 #: solvers tried in order (those that ship with cvxpy)
 SOLVERS = ("CLARABEL", "ECOS", "SCS")
@@ -206,6 +208,29 @@ def crossing_set(Y, A_plus_beta, margin: float):
     n = np.where(apex, (x + 1j * yy) / np.where(mag > 0, mag, 1.0), n_edge)
     n = np.conj(rot) * (n.real + 1j * sy * n.imag)
     return h[None], n[None]
+
+
+def passive_set(Y, A_plus_beta, margin: float):
+    """Signed distances from ``Y = P + beta`` to the two half-planes where ``T`` is not passive.
+
+    With ``s = jw``, ``T = -(P + beta)/(m w^2 (A + beta))``, so
+    ``Im T <= -margin |T|`` exactly when ``arg(Y/(A + beta))`` lies in
+    ``[asin(margin), pi - asin(margin)]``: a convex cone with apex 0, the
+    intersection of two half-planes. The constraint is linear in ``P``; each row
+    is exact.
+
+    Returns
+    -------
+    h : ndarray, shape (2, ...)
+        Signed distance to each boundary line (positive on the passive side).
+    n : complex ndarray, shape (2, ...)
+        Unit normals pointing to the passive side.
+    """
+    Y, AB = np.broadcast_arrays(np.asarray(Y, dtype=complex), np.asarray(A_plus_beta, dtype=complex))
+    e = math.asin(margin)
+    base = np.angle(AB)
+    n = np.array([np.exp(1j * (base + e + 0.5 * math.pi)), np.exp(1j * (base + math.pi - e - 0.5 * math.pi))])
+    return np.real(np.conj(n) * Y[None]), n
 
 
 # ---- the exact block -----------------------------------------------------------------------
@@ -394,35 +419,41 @@ class _Eval:
         self.w_con = w_con
         self.rho = ctx.problem.robustness.max_ratio
         self.known = ctx.problem.robustness.phase == "known"
+        self.passive = ctx.problem.robustness.environment == "passive"
 
     def rows(self, X):
-        """Signed distances (S, scen, pieces, nw), normals, scales, impossible mask, and the responses."""
+        """Signed distances, unit normals, scales and the mask of frequencies no Q can meet,
+        each shaped (S, K, nw) with K constraint rows per frequency; and the responses."""
         r = responses(self.ctx, X, self.w_con)
-        gamma = self.ctx.plant.gamma
+        tiny = np.finfo(float).tiny
+        hs, ns, scs, imps = [], [], [], []
+
+        def add(h, n, scale, impossible=None):
+            for k in range(h.shape[0]):
+                hs.append(h[k])
+                ns.append(n[k])
+                scs.append(scale)
+                imps.append(np.zeros(h[k].shape, dtype=bool) if impossible is None else impossible)
+
         if self.known:
-            Y = r.P[None] + r.beta
-            AB = r.A[None, None, :] + r.beta
-            h, n = crossing_set(Y, AB, CROSSING_MARGIN)
-            h, n = np.moveaxis(h, 0, 2), np.moveaxis(n, 0, 2)  # (scen, S, 1, nw)
-            scale = np.maximum(np.abs(Y), np.finfo(float).tiny)[:, :, None, :]
-            impossible = np.zeros(h.shape, dtype=bool)
+            for b in r.beta:  # one cone per base model
+                Y = r.P + b
+                add(*crossing_set(Y, r.A[None, :] + b, CROSSING_MARGIN), np.maximum(np.abs(Y), tiny))
         else:
-            # the sets S grow with R, and the scenario of largest |beta| is the same for every
-            # candidate (|beta| = |B A| |G_b| or |K| |G_b|), so that scenario alone decides
-            R = (gamma * np.abs(r.beta).max(axis=0) / self.rho)[None]  # (1, S, nw)
-            Aa = np.abs(r.A)[None, None, :]
-            impossible = np.broadcast_to((R >= Aa * (1.0 - 1e-12))[:, :, None, :], R.shape[:2] + (2,) + R.shape[2:])
-            h, n = bad_set(r.P[None], r.A[None, None, :], np.minimum(R, Aa * (1.0 - 1e-12)))
-            h, n = np.moveaxis(h, 0, 2), np.moveaxis(n, 0, 2)
-            scale = np.maximum(np.abs(r.P)[None], R)[:, :, None, :]
-        return np.swapaxes(h, 0, 1), np.swapaxes(n, 0, 1), np.swapaxes(scale, 0, 1), np.swapaxes(impossible, 0, 1), r
+            # the sets S grow with R, and the base model of largest |beta| is the same for every
+            # candidate (|beta| = |B A| |G_b| or |K| |G_b|), so that model alone decides
+            R = self.ctx.plant.gamma * np.abs(r.beta).max(axis=0) / self.rho  # (S, nw)
+            Aa = np.abs(r.A)[None, :]
+            impossible = R >= Aa * (1.0 - 1e-12)
+            add(*bad_set(r.P, r.A[None, :], np.minimum(R, Aa * (1.0 - 1e-12))), np.maximum(np.abs(r.P), R), impossible)
+        if self.passive:
+            for b in r.beta:
+                add(*passive_set(r.P + b, r.A[None, :] + b, PASSIVE_MARGIN), np.abs(r.P) + np.abs(b))
+        return np.stack(hs, axis=1), np.stack(ns, axis=1), np.stack(scs, axis=1), np.stack(imps, axis=1), r
 
     def violation(self, X) -> np.ndarray:
         """Largest relative violation at the constraint frequencies (<= 0 holds), per candidate."""
-        v = violation_rows(self.ctx, X, self.w_con)
-        if not self.known:
-            v = v / self.rho
-        return v.max(axis=1)
+        return violation_rows(self.ctx, X, self.w_con).max(axis=1)
 
     def errors(self, X):
         """``T/G_d - 1`` at the objective frequencies, (S, scen, nb), and ``de/dP`` (S, scen, nb)."""
@@ -539,13 +570,13 @@ def _linear_model(ev: _Eval, x: np.ndarray, block: _Block | None, free: np.ndarr
         w = ev.w_con
         rest = resp.P[0] / _section_den(ctx, x, block.section, w)
         dP = np.array([rest * d[k] * (1j * w) ** p for k, p in enumerate(block.powers)])  # (n_d, nw)
-        gz = np.real(np.conj(n0)[..., None, :] * dP[None, None]) / sc0[..., None, :]  # (scen, pieces, n_d, nw)
-        gz = np.moveaxis(gz, 2, -1)
+        gz = np.real(np.conj(n0)[:, None, :] * dP[None]) / sc0[:, None, :]  # (K, n_d, nw)
+        gz = np.moveaxis(gz, 1, -1)
     else:
         gz = np.zeros(h0.shape + (0,))
     # rows that a step inside the trust region may reach (exact for the zeta part), and the slots
     reach = np.abs(gz).sum(axis=-1) * _R_ZETA + 2.0 * np.abs(dh).sum(axis=-1) * r_theta  # first-order part doubled
-    keep = ((hn <= reach + 10.0 * _MARGIN) | keep_w[None, None, :]) & ~imp0
+    keep = ((hn <= reach + 10.0 * _MARGIN) | keep_w[None, :]) & ~imp0
     G = np.concatenate([gz[keep], dh[keep]], axis=1)
     hk = hn[keep]
     # clearance _MARGIN where there is room; rows already inside it may not get worse; violated rows get the slack
@@ -809,6 +840,7 @@ def solve(ctx, x0: np.ndarray, slots: np.ndarray) -> np.ndarray:
     ``ctx`` is the synthesis context (:class:`synth.synthesis.Context`). Returns
     the last accepted iterate (log coordinates), its sections in the layout's order.
     """
+    require_continuous(ctx, "cvxpy")
     x = scp(ctx, x0, slots).x
     lay = ctx.layout
     return np.r_[x[: lay.n_servo], lay.filt.project(x[None, lay.n_servo :])[0]]

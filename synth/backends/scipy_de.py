@@ -6,8 +6,9 @@ layout's log coordinates (:class:`synth.synthesis.Layout`).
 1. Global search, once per synthesis context (cached on it):
    :func:`scipy.optimize.differential_evolution` over the layout's box on the
    objective ``J``, with the criterion as a vectorised ``NonlinearConstraint``
-   (its largest violation on every fourth design-grid point: the (3.55) ratio minus
-   ``robustness.max_ratio``, or with ``phase: known`` the crossing measure) and
+   (its largest violation on every fourth design-grid point: the (3.55) ratio
+   over ``robustness.max_ratio`` minus one, or with ``phase: known`` the crossing
+   measure; with ``environment: passive`` also the passivity measure) and
    the structure's order conditions as a ``LinearConstraint``. Fixed ``seed``,
    ``polish=False``, ``workers=1``, the whole population evaluated in one NumPy
    call: deterministic.
@@ -26,7 +27,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from synth.backends._common import CROSSING_MARGIN, objective_rows, responses, structure_rows, violation_rows
+from synth.backends._common import CROSSING_MARGIN, PASSIVE_MARGIN, objective_rows, require_continuous, responses, structure_rows, violation_rows
 
 __all__ = ["solve", "global_search", "polish", "SEED", "POPSIZE", "MAXITER"]
 
@@ -119,26 +120,29 @@ def _smooth_constraint(ctx, X: np.ndarray, w: np.ndarray) -> np.ndarray:
     ``phase: unknown``: for each ray of MATH.md section 4,
     ``(g^2 - rho^2 d^2)/(g^2 + rho^2 d^2)`` with
     ``d^2 = (Im c^2 + min(0, u)^2)/|1 - c|^2``, ``u`` in ``{Re c - 1, Re c - |c|^2}``
-    (the form the IPOPT backend imposes); ``phase: known``: the crossing measure.
+    (the form the IPOPT backend imposes); ``phase: known``: the crossing measure;
+    with ``environment: passive`` also ``(Im T + eps |T|)/|T|`` per base model.
     """
     r = responses(ctx, X, w)
-    if ctx.problem.robustness.phase == "known":
-        c = r.c[None]
-        d = r.delta
-        v = (c + d) / (1.0 + d)
-        mag = np.maximum(np.abs(v), np.finfo(float).tiny)
-        out = np.minimum(v.real, v.imag + CROSSING_MARGIN * mag) / mag
-        return np.moveaxis(out, 0, 1).reshape(X.shape[0], -1)
-    rho = ctx.problem.robustness.max_ratio
+    S = X.shape[0]
     c = r.c
-    g2 = ctx.plant.gamma**2 * np.abs(r.delta) ** 2  # (scen, S, nw)
-    one_c = np.maximum(np.abs(1.0 - c) ** 2, np.finfo(float).tiny)
     parts = []
-    for u in (c.real - 1.0, c.real - np.abs(c) ** 2):
-        d2 = (c.imag**2 + np.minimum(0.0, u) ** 2) / one_c
-        parts.append((g2 - rho * rho * d2[None]) / (g2 + rho * rho * d2[None]))
-    out = np.stack(parts, axis=1)  # (scen, 2, S, nw)
-    return np.moveaxis(out, 2, 0).reshape(X.shape[0], -1)
+    if ctx.problem.robustness.phase == "known":
+        d = r.delta
+        v = (c[None] + d) / (1.0 + d)
+        mag = np.maximum(np.abs(v), np.finfo(float).tiny)
+        parts.append(np.minimum(v.real, v.imag + CROSSING_MARGIN * mag) / mag)  # (scen, S, nw)
+    else:
+        rho = ctx.problem.robustness.max_ratio
+        g2 = ctx.plant.gamma**2 * np.abs(r.delta) ** 2  # (scen, S, nw)
+        one_c = np.maximum(np.abs(1.0 - c) ** 2, np.finfo(float).tiny)
+        for u in (c.real - 1.0, c.real - np.abs(c) ** 2):
+            d2 = (c.imag**2 + np.minimum(0.0, u) ** 2) / one_c
+            parts.append((g2 - rho * rho * d2[None]) / (g2 + rho * rho * d2[None]))
+    if ctx.problem.robustness.environment == "passive":
+        v = (r.P[None] + r.beta) / (r.A[None, None, :] + r.beta)  # T times -m w^2 > 0
+        parts.append(PASSIVE_MARGIN - v.imag / np.maximum(np.abs(v), np.finfo(float).tiny))
+    return np.concatenate([np.moveaxis(p, 1, 0).reshape(S, -1) for p in parts], axis=1)
 
 
 def polish(ctx, x0: np.ndarray, slots: np.ndarray) -> np.ndarray:
@@ -199,8 +203,6 @@ def polish(ctx, x0: np.ndarray, slots: np.ndarray) -> np.ndarray:
 def _key(ctx, x: np.ndarray, w: np.ndarray) -> tuple[bool, float]:
     """Sort key: meeting the criterion at ``w`` first, then lower ``J``."""
     v = float(violation_rows(ctx, x[None], w).max())
-    if ctx.problem.robustness.phase == "unknown":
-        v /= ctx.problem.robustness.max_ratio
     return (v > _FEAS_TOL, v if v > _FEAS_TOL else float(objective_rows(ctx, x[None])[0]))
 
 
@@ -210,6 +212,7 @@ def solve(ctx, x0: np.ndarray, slots: np.ndarray) -> np.ndarray:
     ``ctx`` is the synthesis context (:class:`synth.synthesis.Context`). Returns
     the new point (log coordinates).
     """
+    require_continuous(ctx, "scipy")
     lb, ub, _ = _free(ctx)
     x0 = np.clip(np.asarray(x0, dtype=float), lb, ub)
     mine = getattr(ctx, "_scipy_returned", [])
