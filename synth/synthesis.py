@@ -241,7 +241,7 @@ def _evaluate(ctx: Context, x: np.ndarray, grid: np.ndarray):
     sections = ctx.layout.filt.sections(cols[ctx.layout.n_servo :])
     pick = np.unique(np.linspace(0, ctx.w_obj.size - 1, min(ctx.w_obj.size, 150)).astype(int))
     wb, sb = ctx.w_obj[pick], ctx.scale_obj[pick] * (ctx.w_obj.size / pick.size)
-    wr = grid[:: max(1, grid.size // 600)]
+    wr = grid[:: max(1, grid.size // 300)]
     j = np.zeros(len(x))
     viol = np.zeros(len(x))
     pl = ctx.plant
@@ -485,7 +485,7 @@ def synthesize(problem: Problem | dict | str, *, starts: int = 3, backend: str =
 
 
 _HILL_POINTS = (1 / 6, 2 / 6, 3 / 6, 4 / 6, 5 / 6)
-_CANDIDATES = 32
+_CANDIDATES = 16
 
 
 def _merit(j: np.ndarray, viol: np.ndarray) -> np.ndarray:
