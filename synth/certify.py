@@ -412,8 +412,6 @@ def unstable_walls(plant: Plant, modes: np.ndarray, design: Design, cross: tuple
 def _tail_limits(plant: Plant, design: Design) -> tuple[float, float]:
     """Limits of the (3.55) ratio as ``w -> 0`` and ``w -> inf`` from leading coefficients."""
     nq, dq = filter_polys(design)
-    q_inf = nq[0] / dq[0] if nq.size == dq.size else 0.0
-    q0 = nq[-1] / dq[-1]
     # c = A Q = (m_d s^2 + b_d s + k_d) nq / (m s^2 dq) = c0 + c1/s + ...
     cn = np.polymul([plant.md, plant.bd, plant.kd], nq)
     cd = np.polymul([plant.m, 0.0, 0.0], dq)
@@ -443,7 +441,6 @@ def _tail_limits(plant: Plant, design: Design) -> tuple[float, float]:
         lim_hi = max(lim_hi, lim)
         delta0 = abs(dn[-1] / dd[-1]) if dd[-1] != 0 else np.inf
         lim_lo = max(lim_lo, plant.gamma * delta0)
-    del q_inf, q0
     return float(lim_lo), float(lim_hi)
 
 
