@@ -455,12 +455,7 @@ def synthesize(problem: Problem | dict | str, *, starts: int = 3, backend: str =
         return Result.infeasible(problem, bound)
     if problem.runtime.wall_stiffness is not None and backend == "ipopt":
         backend = SAMPLED_BACKEND
-    if backend == SAMPLED_BACKEND:
-        import importlib
-
-        solver = importlib.import_module("synth.backends.sampled_scipy")
-    else:
-        solver = load_backend(backend)
+    solver = load_backend(backend)
     box = plant_of(problem, box_points=5) if problem.base.ranges is not None else None
     ctx = _context(problem, plant)
     best = None

@@ -12,6 +12,9 @@ certificate holds.
 - ``cvxpy``: sequential convex programming: each step a second-order cone
   program in one section's denominator (exact there) with the other variables
   linearised, and a convex inner approximation of (3.55) around the iterate.
+- ``sampled``: SLSQP with the sampled contact loop's decay rate at walls chosen
+  by exchange; :func:`synth.synthesize` takes it in place of ``ipopt`` when
+  ``runtime.wall_stiffness`` is set.
 """
 
 from __future__ import annotations
@@ -27,11 +30,12 @@ MODULES = {
     "ipopt": "synth.backends.ipopt",
     "scipy": "synth.backends.scipy_de",
     "cvxpy": "synth.backends.cvxpy_scp",
+    "sampled": "synth.backends.sampled_scipy",
 }
 
 
 def load(name: str):
-    """The module of backend ``name`` (one of :data:`BACKENDS`).
+    """The module of backend ``name`` (one of :data:`BACKENDS`, or ``sampled``).
 
     Raises
     ------
