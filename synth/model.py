@@ -35,6 +35,8 @@ __all__ = [
     "terms",
     "combine",
     "fidelity_error",
+    "error_factors",
+    "fidelity_error_abs2",
     "admittance",
     "admittance_from_blocks",
     "phase_radius",
@@ -242,6 +244,38 @@ def combine(scheme: str, t: Terms, q: Cplx, kp, kd) -> tuple[Cplx, Cplx]:
 def fidelity_error(t: Terms, c: Cplx, delta: Cplx) -> Cplx:
     """``T/G_d - 1 = A (1 + delta)/(c + delta) - 1``: the relative deviation from the desired admittance."""
     return t.a * (1.0 + delta) / (c + delta) - 1.0
+
+
+def error_factors(scheme: str, t: Terms) -> tuple[Cplx | None, Cplx, Cplx, Cplx]:
+    """The design-independent factors ``(X, A, R, S)`` of :func:`fidelity_error_abs2`.
+
+    With ``P = Z_d G_b`` and ``X = Z_d`` (position scheme), or ``P = K G_b`` and no
+    ``X`` (force scheme, returned as ``None``): ``R = (A - 1) P`` and ``S = A + P``.
+    """
+    if scheme == "position":
+        x, p = t.zd, t.zd * t.gb
+    else:
+        x, p = None, t.k * t.gb
+    return x, t.a, (t.a - 1.0) * p, t.a + p
+
+
+def fidelity_error_abs2(factors, n: Cplx, d: Cplx, gs: Cplx | None):
+    """``|T/G_d - 1|^2`` from :func:`error_factors`, ``Q = n/d`` and ``G_s = gs``, without a complex division.
+
+    Clearing the denominators of :func:`fidelity_error` gives, with ``g = G_s``
+    (position scheme) or ``g = 1`` and ``X = 0`` (force scheme),
+
+        ``T/G_d - 1 = ((d - n)(X + A g) + R g n) / (n (X + S g))``.
+
+    The same value as ``fidelity_error(...).abs2()`` in fewer operations, which is
+    what the optimiser's exact Hessian is evaluated from.
+    """
+    x, a, r, s = factors
+    if x is None:
+        top, bottom = (d - n) * a + r * n, s
+    else:
+        top, bottom = (d - n) * (x + a * gs) + r * gs * n, x + s * gs
+    return top.abs2() / (n.abs2() * bottom.abs2())
 
 
 def c_and_delta(plant: Plant, modes: np.ndarray, s: Cplx, q: Cplx, kp, kd) -> tuple[Cplx, Cplx]:

@@ -233,6 +233,25 @@ def test_three_routes_to_T_agree(scheme, scenario, design_name):
         assert_close(ref_closed_form(ref, ref.scenarios[i], design, w)[2], closed[i], rtol=1e-10, what="reference closed form")
 
 
+@pytest.mark.parametrize(("scheme", "scenario", "design_name"), CASES)
+def test_factored_error_is_the_deviation_from_g_d(scheme, scenario, design_name):
+    """The division-free form the optimiser differentiates equals ``|T/G_d - 1|^2`` of the reference closed form."""
+    plant = seed_plant_of(scheme, SCENARIOS[scenario])
+    design = designs_for(plant)[design_name]
+    w = np.logspace(-2, 4.5, 261)
+    s = jw(w)
+    n = d = 1.0 + 0.0 * s
+    for num, den in design.sections:
+        n, d = n * model.poly_eval(num, s), d * model.poly_eval(den, s)
+    gs = design.kd * s + design.kp if scheme == "position" else None
+    ref = ref_of(plant)
+    gd = 1.0 / (plant.md * (1j * w) ** 2 + plant.bd * 1j * w + plant.kd)
+    for i, modes in enumerate(plant.modes):
+        got = model.fidelity_error_abs2(model.error_factors(scheme, model.terms(plant, modes, s)), n, d, gs)
+        want = np.abs(ref_closed_form(ref, ref.scenarios[i], design, w)[2] / gd - 1.0) ** 2
+        assert_close(got, want, rtol=1e-8, what=f"factored |T/G_d - 1|^2, scenario {i}")
+
+
 @pytest.mark.parametrize("scheme", ["position", "force"])
 @pytest.mark.parametrize("taus", [(), HAND_TAUS, ((0.3, 0.002),)])
 def test_rigid_base_gives_gd_over_q(scheme, taus):

@@ -14,7 +14,7 @@ import numpy as np
 
 from synth.cplx import Cplx, jw
 from synth.filters import FilterStructure
-from synth.model import Terms, combine, fidelity_error, filter_response, terms
+from synth.model import Terms, combine, error_factors, fidelity_error_abs2, filter_response, poly_eval, terms
 
 __all__ = ["solve", "SLOTS", "CROSSING_MARGIN", "PASSIVE_MARGIN"]
 
@@ -38,6 +38,56 @@ def _unpack(v) -> Terms:
     return Terms(Cplx(0.0, v[0]), Cplx(v[1], v[2]), Cplx(v[3], v[4]), Cplx(v[5], 0.0), Cplx(v[6], v[7]), Cplx(v[8], v[9]))
 
 
+def _n_obj_terms(scheme: str) -> int:
+    """Reals per objective frequency: ``w`` and the factors of :func:`synth.model.error_factors`."""
+    return 9 if scheme == "position" else 7
+
+
+def _pack_objective(plant, modes, w: np.ndarray) -> np.ndarray:
+    """``w`` [rad/s] and the factors ``(X, A, R, S)`` at ``w`` as a (9, n) real array ((7, n) without ``X``)."""
+    w = np.asarray(w, dtype=float)
+    x, a, r, s = error_factors(plant.scheme, terms(plant, modes, jw(w)))
+    rows = [w] + ([x.re, x.im] if x is not None else []) + [a.re, a.im, r.re, r.im, s.re, s.im]
+    return np.vstack(rows)
+
+
+def _unpack_objective(v):
+    s = Cplx(0.0, v[0])
+    c = [Cplx(v[i], v[i + 1]) for i in range(1, v.numel(), 2)]
+    return s, (None, *c) if len(c) == 3 else tuple(c)
+
+
+def _objective_functions(ca, scheme: str, sections, kp, kd, xs, head, n_ot: int):
+    """``(e2(u, v), u(x, head))``: ``|T/G_d - 1|^2`` at one objective frequency, and its design values.
+
+    ``u`` holds the servo gains and the symbolic filter coefficients, computed once
+    per evaluation rather than at every frequency; constant coefficients stay numbers
+    so that ``d - n`` cancels what it can. ``v`` is one column of :func:`_pack_objective`.
+    Together they give a shorter exact Hessian than the closed form of
+    :func:`synth.model.fidelity_error`.
+    """
+    values, syms = [], []
+
+    def slot(c):
+        if not isinstance(c, ca.SX) or c.is_constant():
+            return float(c)
+        syms.append(ca.SX.sym(f"u{len(syms)}"))
+        values.append(c)
+        return syms[-1]
+
+    secs = tuple((tuple(slot(c) for c in num), tuple(slot(c) for c in den)) for num, den in sections)
+    gains = (slot(kp), slot(kd)) if scheme == "position" else None
+    v = ca.SX.sym("v", n_ot)
+    s, factors = _unpack_objective(v)
+    n = d = Cplx(1.0, 0.0)
+    for num, den in secs:
+        n, d = n * poly_eval(num, s), d * poly_eval(den, s)
+    gs = None if gains is None else gains[1] * s + gains[0]
+    e2 = fidelity_error_abs2(factors, n, d, gs)
+    u = ca.vertcat(*syms)
+    return ca.Function("e2", [u, v], [e2]), ca.Function("u", [xs, head], [ca.vertcat(*values)])
+
+
 @functools.lru_cache(maxsize=32)
 def _build(scheme: str, servo: str, filt_key: tuple, n_scen: int, n_obj: int, obj_kind: str, phase: str, environment: str = "rigid"):
     import casadi as ca
@@ -46,7 +96,8 @@ def _build(scheme: str, servo: str, filt_key: tuple, n_scen: int, n_obj: int, ob
     n_servo = {"none": 0, "alpha": 1, "gains": 2}[servo]
     n_dec = n_servo + filt.n_params
     epigraph = n_scen > 1 or obj_kind == "max"
-    n_p = 7 + n_scen * _N_TERMS * (n_obj + SLOTS) + n_obj
+    n_ot = _n_obj_terms(scheme)
+    n_p = 7 + n_scen * (n_ot * n_obj + _N_TERMS * SLOTS) + n_obj
 
     # one frequency as SX functions of (decision variables, scalars, that frequency's factors)
     xs, hs_, tv = ca.SX.sym("xs", n_dec), ca.SX.sym("head", 7), ca.SX.sym("terms", _N_TERMS)
@@ -59,9 +110,9 @@ def _build(scheme: str, servo: str, filt_key: tuple, n_scen: int, n_obj: int, ob
     else:
         kp = kdv = 0.0
     t = _unpack(tv)
-    q = filter_response(filt.sections(xs[n_servo:]), t.s)
+    sections = filt.sections(xs[n_servo:])
+    q = filter_response(sections, t.s)
     c, d = combine(scheme, t, q, kp, kdv)
-    e2 = fidelity_error(t, c, d).abs2()
     if phase == "unknown":
         # (3.55): g^2 < rho^2 d^2, d^2 = (Im c^2 + min(0, u)^2)/|1-c|^2 for u in {Re c - 1, Re c - |c|^2}
         g2 = gamma * gamma * d.abs2()
@@ -78,7 +129,8 @@ def _build(scheme: str, servo: str, filt_key: tuple, n_scen: int, n_obj: int, ob
         # passive environments: Im T <= -eps |T|, T = (1 + delta)/(m s^2 (c + delta)); m s^2 < 0 on the jw axis
         tv_ = (1.0 + d) / (t.ms2 * (c + d))
         h.append((tv_.im + PASSIVE_MARGIN * ca.sqrt(tv_.abs2())) / ca.sqrt(tv_.abs2()))
-    f_e2 = ca.Function("e2", [xs, hs_, tv], [e2]).map(n_obj)
+    f_e2, f_u = _objective_functions(ca, scheme, sections, kp, kdv, xs, hs_, n_ot)
+    f_e2 = f_e2.map(n_obj)
     f_h = ca.Function("h", [xs, hs_, tv], [ca.vertcat(*h)]).map(SLOTS)
 
     # the NLP: an SX graph evaluates several times faster; an MX graph of the mapped
@@ -89,13 +141,14 @@ def _build(scheme: str, servo: str, filt_key: tuple, n_scen: int, n_obj: int, ob
     xd, head = x[:n_dec], p[:7]
     scale_obj = p[n_p - n_obj :]
     objs, epi, cons = [], [], []
+    u_x = f_u(xd, head)
     off = 7
     for _ in range(n_scen):
-        t_obj = ca.reshape(p[off : off + _N_TERMS * n_obj], _N_TERMS, n_obj)
-        off += _N_TERMS * n_obj
+        t_obj = ca.reshape(p[off : off + n_ot * n_obj], n_ot, n_obj)
+        off += n_ot * n_obj
         t_slot = ca.reshape(p[off : off + _N_TERMS * SLOTS], _N_TERMS, SLOTS)
         off += _N_TERMS * SLOTS
-        vals = f_e2(xd, head, t_obj).T
+        vals = f_e2(u_x, t_obj).T
         if obj_kind == "max":
             epi.append(vals - x[-1])
         else:
@@ -150,7 +203,7 @@ def solve(ctx, x0: np.ndarray, slots: np.ndarray) -> np.ndarray:
     pl = ctx.plant
     parts = [[pl.m, pl.md, pl.bd, pl.kd, pl.gamma, ctx.problem.robustness.max_ratio, CROSSING_MARGIN]]
     for mo in pl.modes:
-        parts.append(ctx.cache(("ipopt-terms", id(mo)), lambda mo=mo: _pack(pl, mo, ctx.w_obj).ravel(order="F")))
+        parts.append(ctx.cache(("ipopt-terms", id(mo)), lambda mo=mo: _pack_objective(pl, mo, ctx.w_obj).ravel(order="F")))
         parts.append(_pack(pl, mo, slot_w).ravel(order="F"))
     parts.append(ctx.scale_obj)
     p = np.concatenate(parts)
