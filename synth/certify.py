@@ -294,16 +294,7 @@ def crossings(plant: Plant, modes: np.ndarray, design: Design) -> tuple[Crossing
     Each root is polished on the closed-form ``T``; those with ``Re T < 0`` and a
     sign change of ``Im T`` are crossings.
     """
-    num, den = admittance_polys(plant, modes, design)
-    w0 = plant.first_mode
-    ns, ds = _scaled(num, w0), _scaled(den, w0)
-    dm = ds * (-1.0) ** (np.arange(ds.size - 1, -1, -1))  # D(-x)
-    m = np.polymul(ns, dm)  # M(x) = N(x) D(-x), descending
-    deg = m.size - 1
-    powers = np.arange(deg, -1, -1)
-    # Im M(j w) = sum over odd k of M_k w^k (-1)^((k-1)/2); as a polynomial in w (descending)
-    im_poly = np.where(powers % 2 == 1, m * (-1.0) ** ((powers - 1) // 2), 0.0)
-    im_poly = np.trim_zeros(im_poly[:-1], "f")  # divide by w (its constant term is zero)
+    im_poly, w0 = _im_polynomial(plant, modes, design)
     if im_poly.size <= 1:
         return ()
     roots = np.roots(im_poly)
@@ -335,11 +326,12 @@ def _im_polynomial(plant: Plant, modes: np.ndarray, design: Design) -> tuple[np.
     num, den = admittance_polys(plant, modes, design)
     w0 = plant.first_mode
     ns, ds = _scaled(num, w0), _scaled(den, w0)
-    dm = ds * (-1.0) ** (np.arange(ds.size - 1, -1, -1))
-    m = np.polymul(ns, dm)
+    dm = ds * (-1.0) ** (np.arange(ds.size - 1, -1, -1))  # D(-x)
+    m = np.polymul(ns, dm)  # M(x) = N(x) D(-x), descending
     powers = np.arange(m.size - 1, -1, -1)
+    # Im M(j w) = sum over odd k of M_k w^k (-1)^((k-1)/2); as a polynomial in w (descending)
     im_poly = np.where(powers % 2 == 1, m * (-1.0) ** ((powers - 1) // 2), 0.0)
-    return np.trim_zeros(im_poly[:-1], "f"), w0
+    return np.trim_zeros(im_poly[:-1], "f"), w0  # divided by w (its constant term is zero)
 
 
 def passivity(plant: Plant, modes: np.ndarray, design: Design) -> PassivityCheck:

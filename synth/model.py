@@ -275,7 +275,12 @@ def fidelity_error_abs2(factors, n: Cplx, d: Cplx, gs: Cplx | None):
         top, bottom = (d - n) * a + r * n, s
     else:
         top, bottom = (d - n) * (x + a * gs) + r * gs * n, x + s * gs
-    return top.abs2() / (n.abs2() * bottom.abs2())
+    return _abs2(top) / (_abs2(n) * _abs2(bottom))
+
+
+def _abs2(z):
+    """``|z|^2`` of a :class:`Cplx` or a complex NumPy array."""
+    return z.abs2() if isinstance(z, Cplx) else z.real * z.real + z.imag * z.imag
 
 
 def c_and_delta(plant: Plant, modes: np.ndarray, s: Cplx, q: Cplx, kp, kd) -> tuple[Cplx, Cplx]:
@@ -328,15 +333,20 @@ def phase_radius(c):
     ``(c + delta)/(1 + delta)`` is a positive real number exactly when ``-delta``
     lies on the line through 1 and c outside the segment between them; ``d`` is
     the distance from the origin to that set. ``c`` is a complex NumPy array.
+
+    The set is two rays, from 1 away from c and from c away from 1. The distance to
+    the first is ``|Im c|/|1 - c|`` (the perpendicular) where ``Re c >= 1`` and 1
+    otherwise; to the second, the same perpendicular where ``Re c >= |c|^2`` and
+    ``|c|`` otherwise. At ``c = 1`` every ``delta`` is bad and ``d = 0``.
     """
     c = np.asarray(c, dtype=complex)
-
-    def ray_distance(p, v):
-        vv = np.abs(v) ** 2
-        t = np.maximum(0.0, -np.real(p * np.conj(v)) / np.where(vv > 0, vv, 1.0))
-        return np.abs(p + t * v)
-
-    return np.minimum(ray_distance(np.ones_like(c), 1.0 - c), ray_distance(c, c - 1.0))
+    re, im = c.real, c.imag
+    mag2 = re * re + im * im
+    gap2 = (1.0 - re) ** 2 + im * im
+    perp = np.abs(im) / np.sqrt(np.where(gap2 > 0, gap2, 1.0))
+    from_one = np.where(re >= 1.0, perp, 1.0)
+    from_c = np.where(re >= mag2, perp, np.sqrt(mag2))
+    return np.minimum(from_one, from_c)
 
 
 @dataclass(frozen=True)
@@ -383,10 +393,16 @@ def ratio(plant: Plant, design: Design, w) -> np.ndarray:
 
 # ---- polynomial forms (descending powers of s), for the exact tests -------------------------
 
+def _lead_trimmed(p: np.ndarray) -> np.ndarray:
+    nz = np.flatnonzero(p)
+    return p[nz[0] :] if nz.size else np.zeros(1)
+
+
 def _pmul(*polys):
+    """Product of polynomials; the same numbers as chained ``np.polymul`` (which trims leading zeros), without its ``poly1d`` objects."""
     out = np.array([1.0])
     for p in polys:
-        out = np.polymul(out, np.asarray(p, dtype=float))
+        out = np.convolve(_lead_trimmed(out), _lead_trimmed(np.asarray(p, dtype=float)))
     return out
 
 

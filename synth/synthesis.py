@@ -19,6 +19,7 @@ Frequencies are in rad/s; time constants in s.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -29,7 +30,7 @@ from synth.bounds import no_filter_bound
 from synth.certify import Certificate, certify
 from synth.cplx import Cplx, jw
 from synth.filters import FilterStructure, structure_of
-from synth.model import Design, Plant, admittance, c_and_delta, combine, fidelity_error, filter_response, phase_radius, plant_of, ratio, servo_gains, terms
+from synth.model import Design, Plant, c_and_delta, combine, error_factors, fidelity_error, fidelity_error_abs2, filter_response, phase_radius, plant_of, ratio, servo_gains, terms
 from synth.problem import Problem, load_problem
 from synth.result import Result
 
@@ -209,56 +210,114 @@ def _context(problem: Problem, plant: Plant) -> Context:
 
 # ---- scan ------------------------------------------------------------------------------------
 
-def _crossing_measure(c: Cplx, d: Cplx):
-    """``min(Re w, Im w)/|w|`` for ``w = (c + delta)/(1 + delta)``: positive where ``T`` may reach the negative real axis."""
-    wv = ((c + d) / (1.0 + d)).to_complex()
+def _crossing_measure(c: np.ndarray, d: np.ndarray):
+    """``min(Re w, Im w)/|w|`` for ``w = (c + delta)/(1 + delta)`` (complex arrays): positive where ``T`` may reach the negative real axis."""
+    wv = (c + d) / (1.0 + d)
     return np.minimum(wv.real, wv.imag) / np.maximum(np.abs(wv), 1e-300)
 
 
-def _passive_measure(plant: Plant, s: Cplx, c: Cplx, d: Cplx):
-    """``Im T/|T|``: positive where ``T`` is not passive (``environment: passive``)."""
-    t = admittance(plant, s, c, d).to_complex()
+def _passive_measure(ms2: np.ndarray, c: np.ndarray, d: np.ndarray):
+    """``Im T/|T|`` for ``T = (1 + delta)/(m s^2 (c + delta))`` (complex arrays): positive where ``T`` is not passive (``environment: passive``)."""
+    t = (1.0 + d) / (ms2 * (c + d))
     return t.imag / np.maximum(np.abs(t), 1e-300)
+
+
+@functools.lru_cache(maxsize=16)
+def _sobol(d: int, n: int) -> np.ndarray:
+    """The first ``n`` points of the unscrambled ``d``-dimensional Sobol sequence (read-only)."""
+    from scipy.stats import qmc
+
+    out = qmc.Sobol(d=d, scramble=False).random(n)
+    out.flags.writeable = False
+    return out
 
 
 def _scan(ctx: Context, grid: np.ndarray):
     """J and constraint violation for quasi-random candidates, all at once (NumPy)."""
-    from scipy.stats import qmc
-
     lb, ub = ctx.layout.bounds()
-    unit = qmc.Sobol(d=ctx.layout.n, scramble=False).random(_SCAN_POINTS)
-    x = lb + unit * (ub - lb)
+    x = lb + _sobol(ctx.layout.n, _SCAN_POINTS) * (ub - lb)
     x[:, ctx.layout.n_servo :] = ctx.layout.filt.project(x[:, ctx.layout.n_servo :])
     j, viol = _evaluate(ctx, x, grid)
     return x, j, viol
 
 
+@dataclass(frozen=True)
+class _ScanData:
+    """What :func:`_evaluate` needs that no design changes: subsampled frequencies [rad/s] and, per base model, complex factors."""
+
+    wb: np.ndarray
+    weights: np.ndarray
+    wr: np.ndarray
+    #: per base model: the factors of :func:`synth.model.error_factors` at ``wb``
+    factors: tuple
+    #: per base model: ``(A, B0, m s^2, K G_b)`` at ``wr``, ``B0 = Z_d G_b`` (position) or ``None``
+    blocks: tuple
+
+
+def _scan_data(ctx: Context, grid: np.ndarray) -> _ScanData:
+    pick = np.unique(np.linspace(0, ctx.w_obj.size - 1, min(ctx.w_obj.size, 150)).astype(int))
+    wb, weights = ctx.w_obj[pick], ctx.scale_obj[pick] * (ctx.w_obj.size / pick.size)
+    wr = grid[:: max(1, grid.size // 300)]
+    pl = ctx.plant
+    factors, blocks = [], []
+    for modes in pl.modes:
+        fb = error_factors(pl.scheme, terms(pl, modes, jw(wb)))
+        factors.append(tuple(None if f is None else f.to_complex()[None, :] for f in fb))
+        t = terms(pl, modes, jw(wr))
+        zg = (t.zd * t.gb).to_complex() if pl.scheme == "position" else None
+        blocks.append(tuple(None if v is None else v[None, :] for v in (t.a.to_complex(), zg, t.ms2.to_complex(), (t.k * t.gb).to_complex())))
+    return _ScanData(wb, weights, wr, tuple(factors), tuple(blocks))
+
+
+def _num_den(sections, s: np.ndarray):
+    """Numerator and denominator values of the cascade ``sections`` at complex ``s`` (Horner, broadcasting)."""
+    def horner(coeffs):
+        out = coeffs[0] * s
+        for c in coeffs[1:-1]:
+            out = (out + c) * s
+        return out + coeffs[-1]
+
+    n = d = None
+    for num, den in sections:
+        pn, pd = horner(num), horner(den)
+        n, d = (pn, pd) if n is None else (n * pn, d * pd)
+    if n is None:
+        n = d = np.ones(np.shape(s), dtype=complex)
+    return n, d
+
+
 def _evaluate(ctx: Context, x: np.ndarray, grid: np.ndarray):
-    """J (on a subsample of the objective points) and the criterion's violation (on a subsample of ``grid``) for rows ``x``."""
+    """J (on a subsample of the objective points) and the criterion's violation (on a subsample of ``grid``) for rows ``x``.
+
+    Complex NumPy arithmetic throughout; the objective uses the division-free form of
+    :func:`synth.model.fidelity_error_abs2`.
+    """
+    data = ctx.cache(("scan-data", grid.size, float(grid[0]), float(grid[-1])), lambda: _scan_data(ctx, grid))
     n = ctx.layout.n
     cols = [x[:, i : i + 1] for i in range(n)]
     kp, kd, _ = ctx.layout.gains(ctx.plant, cols)
     sections = ctx.layout.filt.sections(cols[ctx.layout.n_servo :])
-    pick = np.unique(np.linspace(0, ctx.w_obj.size - 1, min(ctx.w_obj.size, 150)).astype(int))
-    wb, sb = ctx.w_obj[pick], ctx.scale_obj[pick] * (ctx.w_obj.size / pick.size)
-    wr = grid[:: max(1, grid.size // 300)]
+    pl = ctx.plant
+    position = pl.scheme == "position"
+    sb, sr = 1j * data.wb[None, :], 1j * data.wr[None, :]
+    nb, db = _num_den(sections, sb)
+    nr, dr = _num_den(sections, sr)
+    qr = nr / dr
+    gsb, gsr = (kd * sb + kp, kd * sr + kp) if position else (None, None)
+    rob = ctx.problem.robustness
     j = np.zeros(len(x))
     viol = np.zeros(len(x))
-    pl = ctx.plant
-    sb_s, wr_s = jw(wb[None, :]), jw(wr[None, :])
-    qb, qr = filter_response(sections, sb_s), filter_response(sections, wr_s)
-    for modes in pl.modes:
-        t = terms(pl, modes, sb_s)
-        c, d = combine(pl.scheme, t, qb, kp, kd)
-        e2 = fidelity_error(t, c, d).abs2()
-        j = np.maximum(j, np.sqrt(e2.max(axis=1)) if ctx.obj_kind == "max" else e2 @ sb)
-        c, d = c_and_delta(pl, modes, wr_s, qr, kp, kd)
-        if ctx.problem.robustness.phase == "unknown":
-            v = pl.gamma * np.sqrt(d.abs2()) / np.maximum(phase_radius(c.to_complex()), 1e-300) - ctx.problem.robustness.max_ratio
+    for fac, (a, zg, ms2, kg) in zip(data.factors, data.blocks):
+        e2 = fidelity_error_abs2(fac, nb, db, gsb)
+        j = np.maximum(j, np.sqrt(e2.max(axis=1)) if ctx.obj_kind == "max" else e2 @ data.weights)
+        c = a * qr
+        d = qr * (gsr * zg / (ms2 + gsr) if position else kg)
+        if rob.phase == "unknown":
+            v = pl.gamma * np.abs(d) / np.maximum(phase_radius(c), 1e-300) - rob.max_ratio
         else:
             v = _crossing_measure(c, d)
-        if ctx.problem.robustness.environment == "passive":
-            v = np.maximum(v, _passive_measure(pl, wr_s, c, d))
+        if rob.environment == "passive":
+            v = np.maximum(v, _passive_measure(ms2, c, d))
         viol = np.maximum(viol, v.max(axis=1))
     return j, viol
 
@@ -280,10 +339,11 @@ def _measure(ctx: Context, design: Design, w: np.ndarray) -> np.ndarray:
     out = ratio(ctx.plant, design, w) - ctx.problem.robustness.max_ratio if ctx.problem.robustness.phase == "unknown" else np.full(w.size, -np.inf)
     for modes in ctx.plant.modes:
         c, d = c_and_delta(ctx.plant, modes, s, q, design.kp, design.kd)
+        c, d = c.to_complex(), d.to_complex()
         if ctx.problem.robustness.phase == "known":
             out = np.maximum(out, _crossing_measure(c, d))
         if passive:
-            out = np.maximum(out, _passive_measure(ctx.plant, s, c, d))
+            out = np.maximum(out, _passive_measure(ctx.plant.m * (1j * w) ** 2, c, d))
     return out
 
 
