@@ -334,19 +334,17 @@ def phase_radius(c):
     lies on the line through 1 and c outside the segment between them; ``d`` is
     the distance from the origin to that set. ``c`` is a complex NumPy array.
 
-    The set is two rays, from 1 away from c and from c away from 1. The distance to
-    the first is ``|Im c|/|1 - c|`` (the perpendicular) where ``Re c >= 1`` and 1
-    otherwise; to the second, the same perpendicular where ``Re c >= |c|^2`` and
-    ``|c|`` otherwise. At ``c = 1`` every ``delta`` is bad and ``d = 0``.
+    The set is two rays, from 1 away from c and from c away from 1; ``d`` is the
+    smaller distance from the origin to them.
     """
     c = np.asarray(c, dtype=complex)
-    re, im = c.real, c.imag
-    mag2 = re * re + im * im
-    gap2 = (1.0 - re) ** 2 + im * im
-    perp = np.abs(im) / np.sqrt(np.where(gap2 > 0, gap2, 1.0))
-    from_one = np.where(re >= 1.0, perp, 1.0)
-    from_c = np.where(re >= mag2, perp, np.sqrt(mag2))
-    return np.minimum(from_one, from_c)
+
+    def ray_distance(p, v):
+        vv = np.abs(v) ** 2
+        t = np.maximum(0.0, -np.real(p * np.conj(v)) / np.where(vv > 0, vv, 1.0))
+        return np.abs(p + t * v)
+
+    return np.minimum(ray_distance(np.ones_like(c), 1.0 - c), ray_distance(c, c - 1.0))
 
 
 @dataclass(frozen=True)

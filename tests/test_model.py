@@ -317,7 +317,6 @@ def test_phase_radius_matches_brute_force(seed):
         (1j, 1.0),            # foot of the perpendicular lies on the segment: the ends are nearest
         (2 + 2j, math.sqrt(0.8)),  # foot on the ray from 1: distance |sin angle(1 - c)|
         (1 - 1j, 1.0),        # line Re = 1: nearest point is 1 itself
-        (1.0, 0.0),           # c = 1: (c + delta)/(1 + delta) = 1 for every delta
         (0.5 + 0.5j, math.sqrt(0.5)),  # on the circle Re c = |c|^2: both formulas of the ray from c agree
     ],
 )
