@@ -42,6 +42,8 @@ _BOX_ROUNDS = 4
 #: the backend that imposes the sampled loop (used when ``runtime.wall_stiffness`` is set)
 SAMPLED_BACKEND = "sampled"
 _WALL_SCAN_PER_DECADE = 40
+#: stages per decade of the wall continuation (:func:`_wall_continuation`)
+_CONTINUATION_PER_DECADE = 8
 _NEW_WALLS = 4
 
 
@@ -450,6 +452,47 @@ def _refine(ctx: Context, x0: np.ndarray, grid: np.ndarray, backend) -> tuple[np
     return x, design, cert, it
 
 
+def _holds(ctx: Context, design: Design, cert: Certificate) -> bool:
+    """The problem's criterion, and with ``runtime.wall_stiffness`` the sampled loop over that range."""
+    if not criterion_holds(ctx.problem, cert):
+        return False
+    return ctx.problem.runtime.wall_stiffness is None or bool(_sampled_check(ctx, design).required_holds)
+
+
+def _wall_continuation(problem: Problem, plant: Plant, grid: np.ndarray, backend, starts: int):
+    """The sampled design reached by raising the required wall stiffness step by step.
+
+    Starts from the continuous optimum (the problem without ``runtime.wall_stiffness``,
+    IPOPT) and refines it with the sampled constraint over ``[lo, k]`` for ``k``
+    log-spaced (``_CONTINUATION_PER_DECADE`` per decade) from the lowest wall it is
+    unstable against up to the required ``hi`` [N/m], each stage starting where the
+    previous one ended. Every stage is a small step from a point that holds the
+    previous range, which a local solver takes reliably; a start far from the
+    sampled-feasible set (as the scan's can be) need not lead there.
+
+    Returns ``(x, design, cert, iterations)`` of the last stage, or None when the
+    continuous problem has no verified design to start from.
+    """
+    free = problem.model_copy(update={"runtime": problem.runtime.model_copy(update={"wall_stiffness": None})})
+    ctx0 = _context(free, plant)
+    x, design, cert, iters = _best_of_starts(ctx0, grid, load_backend("ipopt"), starts)
+    if not criterion_holds(free, cert):
+        return None
+    lo, hi = problem.runtime.wall_stiffness
+    report = _sampled_check(_context(problem, plant), design)
+    if report.required_holds:
+        return x, design, cert, iters
+    first_bad = min(a for a, b in report.unstable_walls if b >= lo and a <= hi)
+    k0 = max(lo, first_bad)
+    n = max(1, int(math.ceil(math.log10(hi / k0) * _CONTINUATION_PER_DECADE)))
+    out = (x, design, cert, iters)
+    for k in np.logspace(math.log10(k0), math.log10(hi), n + 1)[1:] if hi > k0 else [hi]:
+        k = hi if k >= hi * (1 - 1e-12) else float(k)
+        stage = problem.model_copy(update={"runtime": problem.runtime.model_copy(update={"wall_stiffness": (lo, k)})})
+        out = _refine(_context(stage, plant), out[0], grid, backend)
+    return out
+
+
 def x_of_design(layout: Layout, plant: Plant, design: Design) -> np.ndarray:
     """The optimiser point (log coordinates) of ``design``, a design of ``layout``'s structure (inverse of :func:`design_from_x`).
 
@@ -524,6 +567,8 @@ def synthesize(problem: Problem | dict | str, *, starts: int = 3, backend: str =
             best = _refine(ctx, np.clip(x_of_design(ctx.layout, plant, start), *ctx.layout.bounds()), grid, solver)
         else:
             best = _best_of_starts(ctx, grid, solver, starts, progress)
+            if problem.runtime.wall_stiffness is not None and box is None:
+                best = _better(ctx, best, _wall_continuation(problem, plant, grid, solver, starts))
         if box is None:
             break
         design = best[1]
@@ -582,13 +627,21 @@ def _best_of_starts(ctx: Context, grid: np.ndarray, backend, starts: int, progre
         if progress is not None:
             progress(refined, starts, "starts refined")
         j = ctx.objective_of_x(x)
-        key = (not criterion_holds(ctx.problem, cert), j)
+        key = (not _holds(ctx, design, cert), j)
         if best is None or key < best[0]:
             best = (key, (x, design, cert, iters))
         rest = np.flatnonzero(open_)
         if rest.size and refined < starts:
             open_[rest[_basin_mates(ctx, grid, x_scan[order[rest]], merit[order[rest]], x)]] = False
     return best[1]
+
+
+def _better(ctx: Context, best, other):
+    """Of two refined results ``(x, design, cert, iterations)`` (``other`` may be None), the one that holds, then the lower J."""
+    if other is None:
+        return best
+    key = lambda r: (not _holds(ctx, r[1], r[2]), ctx.objective_of_x(r[0]))  # noqa: E731
+    return other if key(other) < key(best) else best
 
 
 def _worst_model(ctx: Context, design: Design, box: Plant) -> np.ndarray | None:
