@@ -74,3 +74,32 @@ def test_without_the_constraint_the_continuous_optimum_fails_at_1e5():
     assert r.status == "verified"
     rep = r.sampled_report()
     assert rep.stable_wall_range is None or rep.stable_wall_range[1] < 1e5
+
+
+def test_wall_continuation_reaches_a_verified_design():
+    """From the continuous optimum, raising the required wall step by step ends on a design that holds (checked on denser walls)."""
+    from synth.backends import load
+    from synth.synthesis import _context, _holds, _wall_continuation, grid_of
+
+    data = load_problem(SEED_1E5).model_dump(mode="python")
+    data["runtime"]["wall_stiffness"] = (1e2, 5e4)
+    prob = load_problem(data)
+    pl = plant_of(prob)
+    out = _wall_continuation(prob, pl, grid_of(prob), load("sampled"), 3)
+    assert out is not None
+    x, design, cert, _ = out
+    ctx = _context(prob, pl)
+    assert _holds(ctx, design, cert)
+    assert cert.ratio.max_ratio < 1.0 and not any(sc.crossings for sc in cert.scenarios)
+    rt = prob.runtime
+    law = discrete_law(pl, design, sample_time=rt.sample_time, delay_samples=rt.delay_samples, method=rt.method, prewarp=rt.prewarp)
+    tol = sigma_tolerance(rt.sample_time)
+    worst = max(float(np.max(np.log(np.abs(np.linalg.eigvals(closed_loop_matrix(pl, pl.modes[0], law, k)))))) / rt.sample_time for k in np.logspace(2, math.log10(5e4), 541))
+    assert worst < -tol
+    # the continuous optimum it started from does not hold these walls: the continuation did the work
+    data["runtime"]["wall_stiffness"] = None
+    from synth.synthesis import synthesize
+
+    free = synthesize(data, starts=3)
+    rep = free.sampled_report()
+    assert rep.stable_wall_range is None or rep.stable_wall_range[1] < 5e4
