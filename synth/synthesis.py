@@ -459,7 +459,7 @@ def _holds(ctx: Context, design: Design, cert: Certificate) -> bool:
     return ctx.problem.runtime.wall_stiffness is None or bool(_sampled_check(ctx, design).required_holds)
 
 
-def _wall_continuation(problem: Problem, plant: Plant, grid: np.ndarray, backend, starts: int):
+def _wall_continuation(problem: Problem, plant: Plant, grid: np.ndarray, backend, starts: int, progress=None):
     """The sampled design reached by raising the required wall stiffness step by step.
 
     Starts from the continuous optimum (the problem without ``runtime.wall_stiffness``,
@@ -486,10 +486,13 @@ def _wall_continuation(problem: Problem, plant: Plant, grid: np.ndarray, backend
     k0 = max(lo, first_bad)
     n = max(1, int(math.ceil(math.log10(hi / k0) * _CONTINUATION_PER_DECADE)))
     out = (x, design, cert, iters)
-    for k in np.logspace(math.log10(k0), math.log10(hi), n + 1)[1:] if hi > k0 else [hi]:
+    stages = np.logspace(math.log10(k0), math.log10(hi), n + 1)[1:] if hi > k0 else np.array([hi])
+    for i, k in enumerate(stages, 1):
         k = hi if k >= hi * (1 - 1e-12) else float(k)
         stage = problem.model_copy(update={"runtime": problem.runtime.model_copy(update={"wall_stiffness": (lo, k)})})
         out = _refine(_context(stage, plant), out[0], grid, backend)
+        if progress is not None:
+            progress(i, stages.size, f"wall continuation to {k:.3g} N/m")
     return out
 
 
@@ -568,7 +571,7 @@ def synthesize(problem: Problem | dict | str, *, starts: int = 3, backend: str =
         else:
             best = _best_of_starts(ctx, grid, solver, starts, progress)
             if problem.runtime.wall_stiffness is not None and box is None:
-                best = _better(ctx, best, _wall_continuation(problem, plant, grid, solver, starts))
+                best = _better(ctx, best, _wall_continuation(problem, plant, grid, solver, starts, progress))
         if box is None:
             break
         design = best[1]
