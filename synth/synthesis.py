@@ -271,21 +271,61 @@ def _scan_data(ctx: Context, grid: np.ndarray) -> _ScanData:
     return _ScanData(wb, weights, wr, tuple(factors), tuple(blocks))
 
 
-def _num_den(sections, s: np.ndarray):
-    """Numerator and denominator values of the cascade ``sections`` at complex ``s`` (Horner, broadcasting)."""
-    def horner(coeffs):
-        out = coeffs[0] * s
-        for c in coeffs[1:-1]:
-            out = (out + c) * s
-        return out + coeffs[-1]
+def _poly_jw(coeffs, w: np.ndarray, powers: list) -> np.ndarray:
+    """A real polynomial (descending coefficients, columns allowed) at ``s = j w``, from real arithmetic.
 
+    ``powers[k]`` is ``w**k``; even powers give the real part, odd ones the
+    imaginary part, with the signs of ``j**k``.
+    """
+    deg = len(coeffs) - 1
+    re = im = 0.0
+    for i, c in enumerate(coeffs):
+        k = deg - i
+        term = c * powers[k] if k else c
+        sign = -1.0 if k % 4 in (2, 3) else 1.0
+        if k % 2:
+            im = im + sign * term
+        else:
+            re = re + sign * term
+    out = np.empty(np.broadcast_shapes(np.shape(re), np.shape(im), np.shape(w)), dtype=complex)
+    out.real, out.imag = re, im
+    return out
+
+
+def _num_den(sections, w: np.ndarray):
+    """Numerator and denominator values of the cascade ``sections`` at ``s = j w`` (broadcasting)."""
+    deg = max((max(len(num), len(den)) for num, den in sections), default=1)
+    powers = [None, w]
+    for _ in range(2, deg):
+        powers.append(powers[-1] * w)
     n = d = None
     for num, den in sections:
-        pn, pd = horner(num), horner(den)
+        pn, pd = _poly_jw(num, w, powers), _poly_jw(den, w, powers)
         n, d = (pn, pd) if n is None else (n * pn, d * pd)
     if n is None:
-        n = d = np.ones(np.shape(s), dtype=complex)
+        n = d = np.ones(np.shape(w), dtype=complex)
     return n, d
+
+
+def _servo_jw(kp, kd, w: np.ndarray) -> np.ndarray:
+    """``G_s(j w) = kp + j kd w`` [N/m] for columns of gains."""
+    out = np.empty(np.broadcast_shapes(np.shape(kp), np.shape(w)), dtype=complex)
+    out.real, out.imag = kp, kd * w
+    return out
+
+
+def _phase_radius_fast(c: np.ndarray) -> np.ndarray:
+    """:func:`synth.model.phase_radius` in real arithmetic, for the scan.
+
+    The perpendicular ``|Im c|/|1 - c|`` to the ray from 1 where ``Re c >= 1``
+    (else 1), to the ray from c where ``Re c >= |c|^2`` (else ``|c|``); the same
+    numbers to rounding (the certificate keeps the ray form).
+    """
+    re, im = c.real, c.imag
+    mag2 = re * re + im * im
+    gap2 = (1.0 - re) ** 2 + im * im
+    perp = np.abs(im) / np.sqrt(np.where(gap2 > 0, gap2, 1.0))
+    return np.minimum(np.where(re >= 1.0, perp, 1.0), np.where(re >= mag2, perp, np.sqrt(mag2)))
 
 
 def _evaluate(ctx: Context, x: np.ndarray, grid: np.ndarray):
@@ -301,11 +341,11 @@ def _evaluate(ctx: Context, x: np.ndarray, grid: np.ndarray):
     sections = ctx.layout.filt.sections(cols[ctx.layout.n_servo :])
     pl = ctx.plant
     position = pl.scheme == "position"
-    sb, sr = 1j * data.wb[None, :], 1j * data.wr[None, :]
-    nb, db = _num_den(sections, sb)
-    nr, dr = _num_den(sections, sr)
+    wb, wr = data.wb[None, :], data.wr[None, :]
+    nb, db = _num_den(sections, wb)
+    nr, dr = _num_den(sections, wr)
     qr = nr / dr
-    gsb, gsr = (kd * sb + kp, kd * sr + kp) if position else (None, None)
+    gsb, gsr = (_servo_jw(kp, kd, wb), _servo_jw(kp, kd, wr)) if position else (None, None)
     rob = ctx.problem.robustness
     j = np.zeros(len(x))
     viol = np.zeros(len(x))
@@ -315,7 +355,7 @@ def _evaluate(ctx: Context, x: np.ndarray, grid: np.ndarray):
         c = a * qr
         d = qr * (gsr * zg / (ms2 + gsr) if position else kg)
         if rob.phase == "unknown":
-            v = pl.gamma * np.abs(d) / np.maximum(phase_radius(c), 1e-300) - rob.max_ratio
+            v = pl.gamma * np.abs(d) / np.maximum(_phase_radius_fast(c), 1e-300) - rob.max_ratio
         else:
             v = _crossing_measure(c, d)
         if rob.environment == "passive":
