@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from synth.cplx import Cplx, jw
-from synth.problem import Problem, Scenario
+from synth.problem import Problem
 
 __all__ = [
     "Design",

@@ -28,9 +28,9 @@ import numpy as np
 from synth.backends import load as load_backend
 from synth.bounds import no_filter_bound
 from synth.certify import Certificate, certify
-from synth.cplx import Cplx, jw
+from synth.cplx import jw
 from synth.filters import FilterStructure, structure_of
-from synth.model import Design, Plant, c_and_delta, combine, error_factors, fidelity_error, fidelity_error_abs2, filter_response, phase_radius, plant_of, ratio, servo_gains, terms
+from synth.model import Design, Plant, c_and_delta, combine, error_factors, fidelity_error, fidelity_error_abs2, filter_response, plant_of, ratio, servo_gains, terms
 from synth.problem import Problem, load_problem
 from synth.result import Result
 

@@ -125,7 +125,7 @@ def c_sources(ctrl, *, problem_name: str, status: str = "", settings: str = "") 
         + f"}} {p};\n\n"
         + f"/* Load the coefficients and zero the state. */\nvoid {p}_init({p} *c);\n"
         + f"/* Zero the state, keep the coefficients. */\nvoid {p}_reset({p} *c);\n"
-        + f"/* One sample: returns the force command F[k] [N]. */\n"
+        + "/* One sample: returns the force command F[k] [N]. */\n"
         + f"double {p}_step({p} *c, double f_e, double x_rel, double v_rel, double x_set);\n\n"
         + f"#endif /* {P}_H */\n"
     )
