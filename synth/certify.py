@@ -270,6 +270,34 @@ def _scaled(p: np.ndarray, w0: float) -> np.ndarray:
     return q / np.max(np.abs(q))
 
 
+def _c_axis_frequencies(plant: Plant, design: Design) -> np.ndarray:
+    """Frequencies [rad/s] where ``c(jw) = A Q`` meets the real axis, or passes near it.
+
+    ``d(c)`` vanishes where ``c`` is real and positive, so the (3.55) ratio has a
+    spike there that a grid can step over. ``Im c(jw)`` has the sign of
+    ``Im N_c(jw) N_d(-jw)`` (``c = N_c/N_d``); the positive real roots of that
+    polynomial are where ``c`` is real, and its complex roots near the positive real
+    axis are near misses. Returned: the real parts of the roots with positive real
+    part and an imaginary part below 5 % of their magnitude.
+    """
+    nq, dq = filter_polys(design)
+    cn = np.polymul([plant.md, plant.bd, plant.kd], nq)
+    cd = np.polymul([plant.m, 0.0, 0.0], dq)
+    w0 = plant.first_mode
+    ns, ds = _scaled(np.trim_zeros(cn, "f"), w0), _scaled(np.trim_zeros(cd, "f"), w0)
+    dm = ds * (-1.0) ** (np.arange(ds.size - 1, -1, -1))
+    m = np.polymul(ns, dm)
+    powers = np.arange(m.size - 1, -1, -1)
+    im_poly = np.trim_zeros(np.where(powers % 2 == 1, m * (-1.0) ** ((powers - 1) // 2), 0.0), "f")
+    nz = np.flatnonzero(im_poly)
+    im_poly = im_poly[: nz[-1] + 1] if nz.size else im_poly  # divide out the roots at w = 0
+    if im_poly.size <= 1:
+        return np.zeros(0)
+    r = np.roots(im_poly)
+    near = (r.real > 0) & (np.abs(r.imag) <= 0.05 * np.abs(r))
+    return np.unique(r.real[near] * w0)
+
+
 def _characteristic_frequencies(plant: Plant, design: Design) -> np.ndarray:
     mags = []
     for modes in plant.modes:
@@ -471,6 +499,20 @@ def ratio_certificate(plant: Plant, design: Design, *, w_min: float, w_max: floa
         val = -float(res.fun)
         if val > best_r:
             best_r, best_w = val, float(np.exp(res.x))
+    # d(c) = 0 where c is real and positive: spikes of the ratio narrower than any grid
+    spikes = []
+    for wc in _c_axis_frequencies(plant, design):
+        if not lo <= wc <= hi:
+            continue
+        wl = np.exp(np.log(wc) + np.linspace(-1e-3, 1e-3, 201))
+        rl = ratio(plant, design, np.r_[wc, wl])
+        k = int(np.argmax(rl))
+        val, at = float(rl[k]), float(np.r_[wc, wl][k])
+        peaks += 1
+        if val >= 1.0:
+            spikes.append((at, at))
+        if val > best_r:
+            best_r, best_w = val, at
     lim_lo, lim_hi = _tail_limits(plant, design)
     settle = lambda v, lim: abs(v - lim) <= 1e-2 * max(lim, 1e-3) + 1e-6  # noqa: E731
     settled = settle(r[-1], lim_hi) and settle(r[0], lim_lo)
@@ -479,8 +521,14 @@ def ratio_certificate(plant: Plant, design: Design, *, w_min: float, w_max: floa
     if bad.any():
         edges = np.flatnonzero(np.diff(np.concatenate(([0], bad.astype(int), [0]))))
         viol = [(float(w[a]), float(w[b - 1])) for a, b in zip(edges[::2], edges[1::2])]
-    elif best_r >= 1.0:
+    elif best_r >= 1.0 and not spikes:
         viol = [(best_w, best_w)]
+    for sp, _ in sorted(spikes):
+        if any(a * (1 - 1e-2) <= sp <= b * (1 + 1e-2) for a, b in viol):
+            viol = [(min(a, sp), max(b, sp)) if a * (1 - 1e-2) <= sp <= b * (1 + 1e-2) else (a, b) for a, b in viol]
+        else:
+            viol.append((sp, sp))
+    viol = sorted(viol)
     return RatioCertificate(best_r, best_w, lim_lo, lim_hi, (float(lo), float(hi)), n, peaks, bool(settled), tuple(viol))
 
 

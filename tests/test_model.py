@@ -356,3 +356,22 @@ def test_ratio_is_gamma_times_delta_over_radius():
     assert_close(fd.worst_ratio, r, rtol=1e-9, what="worst ratio vs reference")
     for i in local_peaks(r, 3):
         assert_close(g[i] / brute_radius(c[i]), r[i], rtol=1e-8, what="brute-force ratio")
+
+
+def test_ratio_certificate_finds_the_spike_where_c_is_positive_real():
+    """A notch high up makes ``c = A Q`` cross the positive real axis, where ``d(c) = 0``:
+    a spike of the (3.55) ratio narrower than the dense grid. The certificate must
+    report it, as the exact no-crossing test does (ratio < 1 everywhere implies no crossing)."""
+    plant = Plant("position", 10.34231, 8.594487, 1.921131, 0.1952592, (np.array([[5.488122, 304.4248, 395849.1]]),), 1.5)
+    kp, kd = model.servo_gains(plant, 1.0755)
+    sec = ((5.23857e-06, 4.88427e-05, 1.0), (5.23857e-06, 8.46467e-05, 1.0))
+    design = Design("position", kp, kd, (sec,), 1.0755, "notch")
+    cert = certify.certify(plant, design, w_min=0.01, w_max=1e4)
+    crossings = [cr.w for sc in cert.scenarios for cr in sc.crossings]
+    assert crossings, "the exact test finds the crossing"
+    w = np.logspace(-2, 4, 2401)  # a grid alone steps over the spike
+    assert model.ratio(plant, design, w).max() < 1.0
+    r = cert.ratio
+    assert not r.holds and r.max_ratio > 1e3
+    assert any(a * 0.99 <= crossings[0] <= b * 1.01 for a, b in r.violations)
+    assert abs(math.log(r.at_frequency / crossings[0])) < 1e-2
