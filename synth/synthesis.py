@@ -466,8 +466,11 @@ def _refine(ctx: Context, x0: np.ndarray, grid: np.ndarray, backend) -> tuple[np
     x = x0
     rho = ctx.problem.robustness.max_ratio
     it = 0
+    infeasible_rounds = 0
     for it in range(1, _MAX_EXCHANGES + 1):
         x = backend.solve(ctx, x, slots)
+        # a solver that finds its constraint set locally infeasible twice running will not be helped by more of it
+        infeasible_rounds = infeasible_rounds + 1 if ctx.store.pop("local_infeasible", False) else 0
         # the solver meets the order conditions (tau1 <= tau2, ...) only to its tolerance: put x exactly on them
         x = np.r_[x[: ctx.layout.n_servo], ctx.layout.filt.project(x[None, ctx.layout.n_servo :])[0]]
         design = ctx.design(x)
@@ -483,7 +486,7 @@ def _refine(ctx: Context, x0: np.ndarray, grid: np.ndarray, backend) -> tuple[np
                 walls_new = walls_new[~np.isin(walls_new, ctx.walls)]
                 ctx.walls = np.unique(np.r_[ctx.walls, walls_new])
             done = done and walls_held
-        if done:
+        if done or infeasible_rounds >= 2:
             break
         new = _violations(ctx, design, cert)
         if new.size == 0 and walls_new.size == 0:

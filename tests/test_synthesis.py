@@ -271,3 +271,28 @@ def test_dense_recheck_rejects_non_robust_designs(seed_problem, seed_plant, taus
     """The re-check used above is itself able to fail: the hand design and no Q do not pass it."""
     with pytest.raises(AssertionError, match=fails_on):
         dense_recheck(seed_problem, Design.from_alpha(seed_plant, HAND_ALPHA, taus))
+
+
+def test_exchange_stops_when_ipopt_finds_the_constraints_locally_infeasible():
+    """max_ratio 0.1 is out of a lag's reach on the seed problem: IPOPT says so, and two such rounds end the exchange (not eight)."""
+    from synth import synthesize
+    from synth.backends import ipopt
+
+    data = load_problem(SEED).model_dump(mode="python")
+    data["robustness"]["max_ratio"] = 0.1
+    seen = []
+    orig = ipopt.solve
+
+    def spy(ctx, x0, slots):
+        out = orig(ctx, x0, slots)
+        seen.append(ctx.store.get("local_infeasible"))
+        return out
+
+    ipopt.solve = spy
+    try:
+        r = synthesize(data, starts=1)
+    finally:
+        ipopt.solve = orig
+    assert seen[:2] == [True, True]
+    assert r.iterations == 2
+    assert r.certificate.ratio.max_ratio > 0.1

@@ -214,4 +214,5 @@ def solve(ctx, x0: np.ndarray, slots: np.ndarray) -> np.ndarray:
         x0 = np.r_[x0, j0 if ctx.obj_kind != "max" else j0**2]
         lb, ub = np.r_[lb, -np.inf], np.r_[ub, np.inf]
     sol = solver(x0=x0, p=p, lbx=lb, ubx=ub, lbg=-np.inf, ubg=ubg)
+    ctx.store["local_infeasible"] = solver.stats().get("return_status") == "Infeasible_Problem_Detected"
     return np.clip(np.asarray(sol["x"]).ravel()[: ctx.layout.n], ctx.layout.bounds()[0], ctx.layout.bounds()[1])
