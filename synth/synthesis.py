@@ -609,7 +609,7 @@ def synthesize(problem: Problem | dict | str, *, starts: int = 3, backend: str =
     ctx = _context(problem, plant)
     best = None
     for _round in range(_BOX_ROUNDS if box is not None else 1):
-        if start is not None:
+        if start is not None and ctx.layout.n > 0:
             best = _refine(ctx, np.clip(x_of_design(ctx.layout, plant, start), *ctx.layout.bounds()), grid, solver)
         else:
             best = _best_of_starts(ctx, grid, solver, starts, progress)
@@ -658,6 +658,11 @@ def _best_of_starts(ctx: Context, grid: np.ndarray, backend, starts: int, progre
     A candidate whose segment to an already refined optimum shows no hill in the
     scan merit (hill-valley test) is taken to lead to that optimum and skipped.
     """
+    if ctx.layout.n == 0:
+        # nothing to choose (force scheme, no filter): the one design, certified
+        x = np.zeros(0)
+        design = ctx.design(x)
+        return x, design, certify(ctx.plant, design, w_min=ctx.problem.grid.w_min, w_max=ctx.problem.grid.w_max), 0
     x_scan, j_scan, viol = _scan(ctx, grid)
     merit = _merit(j_scan, viol)
     order = np.argsort(merit, kind="stable")[:_CANDIDATES]

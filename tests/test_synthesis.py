@@ -296,3 +296,22 @@ def test_exchange_stops_when_ipopt_finds_the_constraints_locally_infeasible():
     assert seen[:2] == [True, True]
     assert r.iterations == 2
     assert r.certificate.ratio.max_ratio > 0.1
+
+
+def test_force_scheme_without_a_filter_has_nothing_to_choose(tmp_path):
+    """Zero decision variables: the one design (Q = 1) is certified and reported, exit 3 with the (3.55) band, no traceback."""
+    import yaml
+
+    from synth import synthesize
+
+    data = load_problem(SEED_FORCE).model_dump(mode="python")
+    data["filter"] = {"structure": "none"}
+    r = synthesize(data)
+    assert r.design.sections == ()
+    assert r.status == "unverified" and r.certificate.ratio.max_ratio > 1.0
+    assert any(line.startswith("(3.55)") for line in r.diagnosis)
+    path = tmp_path / "force-none.yaml"
+    path.write_text(yaml.safe_dump(data))
+    code, out, err = run_cli("run", path, "--out", tmp_path / "out")
+    assert code == 3, err
+    assert "Traceback" not in err and "(3.55)" in out
