@@ -281,16 +281,12 @@ def _c_axis_frequencies(plant: Plant, design: Design) -> np.ndarray:
     part and an imaginary part below 5 % of their magnitude.
     """
     nq, dq = filter_polys(design)
-    cn = np.polymul([plant.md, plant.bd, plant.kd], nq)
-    cd = np.polymul([plant.m, 0.0, 0.0], dq)
+    cn = np.trim_zeros(np.polymul([plant.md, plant.bd, plant.kd], nq), "f")
+    cd = np.trim_zeros(np.polymul([plant.m, 0.0, 0.0], dq), "f")
     w0 = plant.first_mode
-    ns, ds = _scaled(np.trim_zeros(cn, "f"), w0), _scaled(np.trim_zeros(cd, "f"), w0)
-    dm = ds * (-1.0) ** (np.arange(ds.size - 1, -1, -1))
-    m = np.polymul(ns, dm)
-    powers = np.arange(m.size - 1, -1, -1)
-    im_poly = np.trim_zeros(np.where(powers % 2 == 1, m * (-1.0) ** ((powers - 1) // 2), 0.0), "f")
+    im_poly = _im_of_product(cn, cd, w0)
     nz = np.flatnonzero(im_poly)
-    im_poly = im_poly[: nz[-1] + 1] if nz.size else im_poly  # divide out the roots at w = 0
+    im_poly = im_poly[: nz[-1] + 1] if nz.size else im_poly  # divide out the remaining roots at w = 0
     if im_poly.size <= 1:
         return np.zeros(0)
     r = np.roots(im_poly)
@@ -353,13 +349,21 @@ def _im_polynomial(plant: Plant, modes: np.ndarray, design: Design) -> tuple[np.
     """``Im N(jx w0) D(-jx w0) / x`` as a polynomial in scaled frequency ``x = w/w0`` (descending), and ``w0`` [rad/s]."""
     num, den = admittance_polys(plant, modes, design)
     w0 = plant.first_mode
+    return _im_of_product(num, den, w0), w0
+
+
+def _im_of_product(num: np.ndarray, den: np.ndarray, w0: float) -> np.ndarray:
+    """``Im N(jx w0) D(-jx w0) / x`` as a polynomial in scaled frequency ``x = w/w0`` (descending).
+
+    Its sign is that of ``Im N(jw)/D(jw)``; its positive real roots are where that ratio is real.
+    """
     ns, ds = _scaled(num, w0), _scaled(den, w0)
     dm = ds * (-1.0) ** (np.arange(ds.size - 1, -1, -1))  # D(-x)
     m = np.polymul(ns, dm)  # M(x) = N(x) D(-x), descending
     powers = np.arange(m.size - 1, -1, -1)
     # Im M(j w) = sum over odd k of M_k w^k (-1)^((k-1)/2); as a polynomial in w (descending)
     im_poly = np.where(powers % 2 == 1, m * (-1.0) ** ((powers - 1) // 2), 0.0)
-    return np.trim_zeros(im_poly[:-1], "f"), w0  # divided by w (its constant term is zero)
+    return np.trim_zeros(im_poly[:-1], "f")  # divided by w (its constant term is zero)
 
 
 def passivity(plant: Plant, modes: np.ndarray, design: Design) -> PassivityCheck:

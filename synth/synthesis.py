@@ -449,11 +449,12 @@ def _worst_walls(ctx: Context, design: Design, keep: int = _NEW_WALLS) -> np.nda
 
 
 def _sampled_check(ctx: Context, design: Design):
-    """The sampled certificate on the required range only (what the status needs)."""
+    """The sampled certificate on the required range only (what the status needs), once per design and context."""
     from synth.sampled import check_sampled
 
     rt = ctx.problem.runtime
-    return check_sampled(ctx.plant, design, rt.model_copy(update={"wall_range": tuple(rt.wall_stiffness)}))
+    key = ("sampled-check", float(design.kp), float(design.kd), design.sections)
+    return ctx.cache(key, lambda: check_sampled(ctx.plant, design, rt.model_copy(update={"wall_range": tuple(rt.wall_stiffness)})))
 
 
 def _refine(ctx: Context, x0: np.ndarray, grid: np.ndarray, backend) -> tuple[np.ndarray, Design, Certificate, int]:
