@@ -27,6 +27,7 @@ __all__ = [
     "Objective",
     "Robustness",
     "Runtime",
+    "ForceFilter",
     "Experiment",
     "Range",
     "load_problem",
@@ -242,6 +243,20 @@ class Robustness(_Frozen):
     environment: Literal["rigid", "passive"] = "rigid"
 
 
+class ForceFilter(_Frozen):
+    """Exponential smoothing of the measured contact force, as the runtime applies it.
+
+    ``f[k] = f[k-1] + coefficient (F_e[k] - f[k-1])``: the discrete filter
+    ``c z / (z - (1 - c))``, exactly ros2_control admittance_controller's
+    ``ft_sensor.filter_coefficient``. ``coefficient = 1`` passes the force through.
+    Its continuous equivalent is ``1/(tau s + 1)``, ``tau = -Ts / ln(1 - c)`` [s].
+    """
+
+    coefficient: Annotated[float, BeforeValidator(_real), Field(gt=0.0, le=1.0)] = Field(
+        description="smoothing coefficient c in (0, 1] [-]"
+    )
+
+
 class Runtime(_Frozen):
     """The sampled controller.
 
@@ -249,7 +264,10 @@ class Runtime(_Frozen):
     ``prewarp`` [rad/s] of the discretisation of the force path (default prewarp:
     the first base mode); ``wall_range`` [N/m] the walls the sampled loop is
     checked against; ``wall_stiffness`` [N/m], when given, a range the sampled
-    loop must hold for the design to count as verified.
+    loop must hold for the design to count as verified; ``force_filter`` the
+    runtime's smoothing of the measured force (none by default);
+    ``output_limit`` [N] and ``rate_limit`` [N/s] bounds the runtime puts on
+    the force command (none by default).
     """
 
     sample_time: Positive = 1e-3
@@ -258,6 +276,9 @@ class Runtime(_Frozen):
     prewarp: Positive | None = None
     wall_range: tuple[Positive, Positive] = (1e2, 1e7)
     wall_stiffness: tuple[Positive, Positive] | None = None
+    force_filter: ForceFilter | None = None
+    output_limit: Positive | None = Field(None, description="largest |force command| [N]")
+    rate_limit: Positive | None = Field(None, description="largest |change of the force command| per second [N/s]")
 
     @model_validator(mode="after")
     def _prewarp_below_nyquist(self) -> "Runtime":
