@@ -32,7 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from synth.law import DiscreteLaw, discrete_law
+from synth.law import DiscreteLaw, runtime_law
 from synth.model import Design, Plant
 from synth.problem import Runtime
 
@@ -47,6 +47,10 @@ __all__ = [
     "decay_rate",
     "decay_rates",
     "sigma_tolerance",
+    "smoothing_realisation",
+    "discrete_responses",
+    "discretised_walls",
+    "loop_responses",
 ]
 
 _Z_TOL = 1e-7        # |ln|z|| below this counts as on the unit circle (not asymptotically stable)
@@ -61,31 +65,55 @@ def sigma_tolerance(sample_time: float) -> float:
 
 
 def law_realisation(law: DiscreteLaw) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """State-space ``(A, B, C, D)`` of ``H(z)`` as the runtime runs it: a cascade of second-order sections.
+    """State-space ``(A, B, C, D)`` of the force path as the runtime runs it: the sensor's smoothing, then ``H(z)`` as a cascade of second-order sections.
 
     ``x[k+1] = A x[k] + B F_e[k]``, ``y[k] = C x[k] + D F_e[k]``; shapes
-    ``(n, n)``, ``(n, 1)``, ``(1, n)``, ``(1, 1)``; a static ``H`` has ``n = 0``.
-    The sections are ``law.sos`` (factored from the continuous poles and zeros,
-    :func:`synth.export.discrete.to_sos`) in direct form II transposed
-    (:func:`synth.export.discrete.sos_state_space`); a law built without them is
-    factored from ``law.num``/``law.den``.
+    ``(n, n)``, ``(n, 1)``, ``(1, n)``, ``(1, 1)``; a static ``H`` with no
+    smoothing has ``n = 0``. The sections are ``law.sos`` (factored from the
+    continuous poles and zeros, :func:`synth.export.discrete.to_sos`) in direct
+    form II transposed (:func:`synth.export.discrete.sos_state_space`); a law
+    built without them is factored from ``law.num``/``law.den``. With
+    ``law.force_filter`` the smoothing (:func:`smoothing_realisation`) comes
+    first, its state ``f[k-1]`` ahead of the sections' states.
     """
-    import scipy.signal as sg
-
     from synth.export.discrete import sos_state_space
 
     sos = getattr(law, "sos", None)
-    if sos is None:
-        num = np.trim_zeros(np.asarray(law.num, dtype=float), "f")
-        den = np.trim_zeros(np.asarray(law.den, dtype=float), "f")
-        num = num if num.size else np.array([0.0])
-        if num.size > den.size:
-            raise ValueError("H(z) is improper: its numerator has a higher degree than its denominator")
-        if den.size == 1:
-            sos = np.array([[num[0] / den[0], 0.0, 0.0, 1.0, 0.0, 0.0]])
-        else:
-            sos = sg.tf2sos(np.concatenate([np.zeros(den.size - num.size), num]), den)
-    return sos_state_space(sos)
+    real = sos_state_space(_sos_of_polys(law) if sos is None else sos)
+    c = getattr(law, "force_filter", None)
+    return real if c is None else _series(smoothing_realisation(c), real)
+
+
+def smoothing_realisation(coefficient: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """State space of the force sensor's smoothing ``f[k] = f[k-1] + c (F_e[k] - f[k-1])``: ``c z/(z - (1 - c))``, state ``f[k-1]``."""
+    c = float(coefficient)
+    return np.array([[1.0 - c]]), np.array([[c]]), np.array([[1.0 - c]]), np.array([[c]])
+
+
+def _series(first, second):
+    """``second`` fed by the output of ``first`` (discrete state spaces ``(A, B, C, D)``), states of ``first`` first."""
+    a1, b1, c1, d1 = first
+    a2, b2, c2, d2 = second
+    n1, n2 = a1.shape[0], a2.shape[0]
+    a = np.zeros((n1 + n2, n1 + n2))
+    a[:n1, :n1], a[n1:, :n1], a[n1:, n1:] = a1, b2 @ c1, a2
+    b = np.vstack([b1, b2 @ d1])
+    c = np.hstack([d2 @ c1, c2])
+    return a, b, c, d2 @ d1
+
+
+def _sos_of_polys(law: DiscreteLaw) -> np.ndarray:
+    """Sections of ``law.num/law.den`` (SciPy ``tf2sos``), for a law built without its own."""
+    import scipy.signal as sg
+
+    num = np.trim_zeros(np.asarray(law.num, dtype=float), "f")
+    den = np.trim_zeros(np.asarray(law.den, dtype=float), "f")
+    num = num if num.size else np.array([0.0])
+    if num.size > den.size:
+        raise ValueError("H(z) is improper: its numerator has a higher degree than its denominator")
+    if den.size == 1:
+        return np.array([[num[0] / den[0], 0.0, 0.0, 1.0, 0.0, 0.0]])
+    return sg.tf2sos(np.concatenate([np.zeros(den.size - num.size), num]), den)
 
 
 def plant_state_space(plant: Plant, modes: np.ndarray, wall_stiffness: float, wall_damping: float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -137,30 +165,57 @@ def closed_loop_matrix(plant: Plant, modes: np.ndarray, law: DiscreteLaw, wall_s
     return _loop_from_discrete(ad, bd, c, law, realisation)
 
 
-def decay_rates(plant: Plant, modes: np.ndarray, law: DiscreteLaw, walls: np.ndarray, *, realisation=None) -> np.ndarray:
-    """:func:`decay_rate` for many walls [N/m] at once: one stacked matrix exponential, one stacked eigenvalue call.
+def discretised_walls(plant: Plant, modes: np.ndarray, walls: np.ndarray, sample_time: float) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """``(Phi, Gamma, C)`` of the plant against each wall [N/m], zero-order hold at ``sample_time`` [s] (:func:`plant_state_space`).
 
-    The zero-order hold is ``expm([[A, B], [0, 0]] Ts)``, the same discretisation
-    :func:`discretise_plant` obtains from :func:`scipy.signal.cont2discrete`.
+    The matrix exponential ``expm([[A, B], [0, 0]] Ts)``: the same
+    discretisation :func:`discretise_plant` obtains from :func:`scipy.signal.cont2discrete`.
     """
     from scipy.linalg import expm
 
-    walls = np.asarray(walls, dtype=float)
-    mats, cs = [], []
-    for k in walls:
+    out = []
+    for k in np.asarray(walls, dtype=float):
         a, b, c = plant_state_space(plant, modes, float(k), 0.0)
         n, nb = a.shape[0], b.shape[1]
         em = np.zeros((n + nb, n + nb))
         em[:n, :n], em[:n, n:] = a, b
-        mats.append(em * law.sample_time)
-        cs.append(c)
-    phi = expm(np.stack(mats))
+        # one small exponential per wall: SciPy's stacked expm spends its time in threaded BLAS calls on tiny matrices
+        ph = expm(em * sample_time)
+        out.append((ph[:n, :n], ph[:n, n:], c))
+    return out
+
+
+def decay_rates(plant: Plant, modes: np.ndarray, law: DiscreteLaw, walls: np.ndarray, *, realisation=None) -> np.ndarray:
+    """:func:`decay_rate` for many walls [N/m] at once: the discretisations of :func:`discretised_walls`, one stacked eigenvalue call."""
     real = realisation if realisation is not None else law_realisation(law)
-    n = mats[0].shape[0] - 1
-    loops = np.stack([_loop_from_discrete(ph[:n, :n], ph[:n, n:], c, law, real) for ph, c in zip(phi, cs)])
+    loops = np.stack([_loop_from_discrete(ad, bd, c, law, real) for ad, bd, c in discretised_walls(plant, modes, walls, law.sample_time)])
     mag = np.abs(np.linalg.eigvals(loops))
     with np.errstate(divide="ignore"):
         return np.max(np.log(mag), axis=1) / law.sample_time
+
+
+def discrete_responses(phi: np.ndarray, gamma: np.ndarray, c: np.ndarray, z: np.ndarray) -> np.ndarray:
+    """``C (z I - Phi)^-1 Gamma`` at the complex points ``z``: shape ``(outputs, len(z))``."""
+    z = np.asarray(z, dtype=complex)
+    n = phi.shape[0]
+    lhs = z[:, None, None] * np.eye(n)[None] - phi[None]
+    x = np.linalg.solve(lhs, np.broadcast_to(gamma.astype(complex), (z.size, n, gamma.shape[1])))
+    return np.einsum("on,znb->oz", c, x)
+
+
+def loop_responses(phi: np.ndarray, gamma: np.ndarray, c: np.ndarray, z: np.ndarray, force_filter: float | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(P_x, P_v, P_f)`` at ``z``: from the held force to the sampled ``X - X_b``, ``V - V_b`` and the force ``H`` reads.
+
+    ``(phi, gamma, c)`` one entry of :func:`discretised_walls`; ``P_f`` is the
+    contact force's response times the sensor's smoothing ``c z/(z - (1 - c))``
+    when ``force_filter`` (its coefficient) is given. Design-independent: these
+    enter the characteristic value of :func:`synth.law.characteristic_value`.
+    """
+    px, pv, pf = discrete_responses(phi, gamma, c, z)
+    if force_filter is not None and force_filter < 1.0:
+        z = np.asarray(z, dtype=complex)
+        pf = pf * force_filter * z / (z - (1.0 - force_filter))
+    return px, pv, pf
 
 
 def _loop_from_discrete(ad: np.ndarray, bd: np.ndarray, c: np.ndarray, law: DiscreteLaw, realisation) -> np.ndarray:
@@ -187,7 +242,11 @@ def _loop_from_discrete(ad: np.ndarray, bd: np.ndarray, c: np.ndarray, law: Disc
 
 def decay_rate(plant: Plant, modes: np.ndarray, law: DiscreteLaw, wall_stiffness: float, wall_damping: float = 0.0, *, realisation=None) -> float:
     """Worst ``sigma = ln|z| / Ts`` [1/s] over the closed-loop eigenvalues (negative: stable)."""
-    ev = np.linalg.eigvals(closed_loop_matrix(plant, modes, law, wall_stiffness, wall_damping, realisation=realisation))
+    if wall_damping == 0.0:
+        ad, bd, c = discretised_walls(plant, modes, np.array([wall_stiffness]), law.sample_time)[0]
+        ev = np.linalg.eigvals(_loop_from_discrete(ad, bd, c, law, realisation))
+    else:
+        ev = np.linalg.eigvals(closed_loop_matrix(plant, modes, law, wall_stiffness, wall_damping, realisation=realisation))
     mag = np.abs(ev)
     mag = mag[mag > 0.0]
     return float(np.max(np.log(mag)) / law.sample_time) if mag.size else -math.inf
@@ -393,7 +452,7 @@ def check_sampled(plant: Plant, design: Design, runtime: Runtime, *, points_per_
     -------
     SampledReport
     """
-    law = discrete_law(plant, design, sample_time=runtime.sample_time, delay_samples=runtime.delay_samples, method=runtime.method, prewarp=runtime.prewarp)
+    law = runtime_law(plant, design, runtime)
     real = law_realisation(law)
     lo, hi = runtime.wall_range
     if runtime.wall_stiffness is not None:

@@ -438,13 +438,13 @@ def _wall_scan(problem: Problem) -> np.ndarray:
 
 
 def _worst_walls(ctx: Context, design: Design, keep: int = _NEW_WALLS) -> np.ndarray:
-    """The walls [N/m] of a fine scan of the required range where the sampled loop decays slowest (local maxima of sigma above the margin)."""
-    from synth.backends.sampled_scipy import SIGMA_MARGIN, sampled_sigma
+    """The walls [N/m] of a fine scan of the required range where the sampled loop decays slowest (local maxima of sigma above twice the margin)."""
+    from synth.backends._sampled import SIGMA_MIN, decay_on_walls
 
     k = _wall_scan(ctx.problem)
-    sig = sampled_sigma(ctx, design, k)
+    sig = decay_on_walls(ctx, design, k)
     padded = np.r_[-np.inf, sig, -np.inf]
-    idx = np.flatnonzero((padded[1:-1] >= padded[:-2]) & (padded[1:-1] >= padded[2:]) & (sig > -2.0 * SIGMA_MARGIN))
+    idx = np.flatnonzero((padded[1:-1] >= padded[:-2]) & (padded[1:-1] >= padded[2:]) & (sig > 2.0 * SIGMA_MIN))
     return k[idx[np.argsort(-sig[idx])][:keep]]
 
 
@@ -458,16 +458,24 @@ def _sampled_check(ctx: Context, design: Design):
 
 
 def _refine(ctx: Context, x0: np.ndarray, grid: np.ndarray, backend) -> tuple[np.ndarray, Design, Certificate, int]:
+    """Solve and exchange from ``x0`` until the certificate (and the sampled check) holds; the best design that holds is kept, the start included."""
     rng = dict(w_min=ctx.problem.grid.w_min, w_max=ctx.problem.grid.w_max)
     design = ctx.design(x0)
     slots = _initial_slots(ctx, design, grid)
     sampled = ctx.problem.runtime.wall_stiffness is not None
     if sampled:
         ctx.walls = np.unique(np.r_[initial_walls(ctx.problem), _worst_walls(ctx, design)])
+        ctx.store.pop("sampled-angles", None)
     x = x0
     rho = ctx.problem.robustness.max_ratio
     it = 0
     infeasible_rounds = 0
+    best = None
+    if ctx.layout.n:
+        cert0 = certify(ctx.plant, design, **rng)
+        if _holds(ctx, design, cert0) and _on_target(ctx, cert0):
+            best = (ctx.objective_of_x(x0), (x0, design, cert0, 0))
+    out = None
     for it in range(1, _MAX_EXCHANGES + 1):
         x = backend.solve(ctx, x, slots)
         # a solver that finds its constraint set locally infeasible twice running will not be helped by more of it
@@ -476,24 +484,40 @@ def _refine(ctx: Context, x0: np.ndarray, grid: np.ndarray, backend) -> tuple[np
         x = np.r_[x[: ctx.layout.n_servo], ctx.layout.filt.project(x[None, ctx.layout.n_servo :])[0]]
         design = ctx.design(x)
         cert = certify(ctx.plant, design, **rng)
-        done = criterion_holds(ctx.problem, cert)
-        if done and ctx.problem.robustness.phase == "unknown":
-            done = cert.ratio.max_ratio <= rho + 2e-3
+        done = criterion_holds(ctx.problem, cert) and _on_target(ctx, cert)
         walls_new = np.zeros(0)
         if sampled:
+            from synth.backends._sampled import remember_angles
+
+            remember_angles(ctx, x)
             walls_held = bool(_sampled_check(ctx, design).required_holds)
             if not walls_held:
                 walls_new = _worst_walls(ctx, design)
                 walls_new = walls_new[~np.isin(walls_new, ctx.walls)]
                 ctx.walls = np.unique(np.r_[ctx.walls, walls_new])
             done = done and walls_held
+        out = (x, design, cert, it)
+        import os
+        if os.environ.get("SYNTH_DEBUG"):
+            print("round", it, "J", ctx.objective_of_x(x), "cert", criterion_holds(ctx.problem, cert), cert.ratio.max_ratio, "walls", None if not sampled else (walls_held, walls_new, len(ctx.walls)))
+        if done:
+            j = ctx.objective_of_x(x)
+            if best is None or j <= best[0]:
+                best = (j, out)
         if done or infeasible_rounds >= 2:
             break
         new = _violations(ctx, design, cert)
-        if new.size == 0 and walls_new.size == 0:
+        if new.size == 0 and walls_new.size == 0 and not sampled:
             break
         slots = np.concatenate([slots[~np.isin(slots, new)], new])
-    return x, design, cert, it
+    if best is not None:
+        return best[1][0], best[1][1], best[1][2], it
+    return out
+
+
+def _on_target(ctx: Context, cert: Certificate) -> bool:
+    """With ``phase: unknown``, the worst (3.55) ratio within the design target (plus the exchange's slack)."""
+    return ctx.problem.robustness.phase != "unknown" or cert.ratio.max_ratio <= ctx.problem.robustness.max_ratio + 2e-3
 
 
 def _holds(ctx: Context, design: Design, cert: Certificate) -> bool:
@@ -529,15 +553,41 @@ def _wall_continuation(problem: Problem, plant: Plant, grid: np.ndarray, backend
     first_bad = min(a for a, b in report.unstable_walls if b >= lo and a <= hi)
     k0 = max(lo, first_bad)
     n = max(1, int(math.ceil(math.log10(hi / k0) * _CONTINUATION_PER_DECADE)))
-    out = (x, design, cert, iters)
     stages = np.logspace(math.log10(k0), math.log10(hi), n + 1)[1:] if hi > k0 else np.array([hi])
-    for i, k in enumerate(stages, 1):
-        k = hi if k >= hi * (1 - 1e-12) else float(k)
-        stage = problem.model_copy(update={"runtime": problem.runtime.model_copy(update={"wall_stiffness": (lo, k)})})
-        out = _refine(_context(stage, plant), out[0], grid, backend)
+    for i, k in enumerate(stages[:-1], 1):
+        x = _stage_step(problem, plant, float(k), x, grid, backend)
         if progress is not None:
             progress(i, stages.size, f"wall continuation to {k:.3g} N/m")
+    out = _refine(_context(problem, plant), x, grid, backend)
+    if progress is not None:
+        progress(stages.size, stages.size, f"wall continuation to {hi:.3g} N/m")
     return out
+
+
+def _stage_step(problem: Problem, plant: Plant, wall_max: float, x: np.ndarray, grid: np.ndarray, backend) -> np.ndarray:
+    """One intermediate stage of :func:`_wall_continuation`: the walls up to ``wall_max`` [N/m], at most two solves, no certificate.
+
+    Only a warm start for the next stage; the last stage is refined and certified in full.
+    """
+    from synth.backends._sampled import SIGMA_MIN, decay_on_walls
+
+    stage = problem.model_copy(update={"runtime": problem.runtime.model_copy(update={"wall_stiffness": (problem.runtime.wall_stiffness[0], wall_max)})})
+    ctx = _context(stage, plant)
+    slots = _initial_slots(ctx, ctx.design(x), grid)
+    ctx.walls = np.unique(np.r_[initial_walls(stage), _worst_walls(ctx, ctx.design(x))])
+    for _ in range(2):
+        x_new = backend.solve(ctx, x, slots)
+        x_new = np.r_[x_new[: ctx.layout.n_servo], ctx.layout.filt.project(x_new[None, ctx.layout.n_servo :])[0]]
+        design = ctx.design(x_new)
+        if ctx.store.pop("local_infeasible", False):
+            return x_new
+        x = x_new
+        if float(np.max(decay_on_walls(ctx, design, _wall_scan(stage)))) < SIGMA_MIN * 0.5:
+            break
+        new = _worst_walls(ctx, design)
+        ctx.walls = np.unique(np.r_[ctx.walls, new])
+        slots = np.unique(np.r_[slots, _local_peaks(grid, _measure(ctx, design, grid), 0.0, 6)])
+    return x
 
 
 def x_of_design(layout: Layout, plant: Plant, design: Design) -> np.ndarray:
@@ -603,8 +653,6 @@ def synthesize(problem: Problem | dict | str, *, starts: int = 3, backend: str =
     bound = no_filter_bound(problem, plant)
     if not bound.feasible and problem.robustness.phase == "unknown":
         return Result.infeasible(problem, bound)
-    if problem.runtime.wall_stiffness is not None and backend == "ipopt":
-        backend = SAMPLED_BACKEND
     solver = load_backend(backend)
     box = plant_of(problem, box_points=5) if problem.base.ranges is not None else None
     ctx = _context(problem, plant)
@@ -613,9 +661,12 @@ def synthesize(problem: Problem | dict | str, *, starts: int = 3, backend: str =
         if start is not None and ctx.layout.n > 0:
             best = _refine(ctx, np.clip(x_of_design(ctx.layout, plant, start), *ctx.layout.bounds()), grid, solver)
         else:
-            best = _best_of_starts(ctx, grid, solver, starts, progress)
+            best = None
             if problem.runtime.wall_stiffness is not None and box is None:
-                best = _better(ctx, best, _wall_continuation(problem, plant, grid, solver, starts, progress))
+                best = _wall_continuation(problem, plant, grid, solver, starts, progress)
+            if best is None or not _holds(ctx, best[1], best[2]):
+                # no continuation, or one that ended outside the feasible set: the scan's starts
+                best = _better(ctx, _best_of_starts(ctx, grid, solver, starts, progress), best)
         if box is None:
             break
         design = best[1]

@@ -88,8 +88,22 @@ def _objective_functions(ca, scheme: str, sections, kp, kd, xs, head, n_ot: int)
     return ca.Function("e2", [u, v], [e2]), ca.Function("u", [xs, head], [ca.vertcat(*values)])
 
 
+def _sampled_function(ca, scheme: str, sections, kp, kdv, xs, hs_):
+    """``Re{a(z)/c(z)}`` at one sampled slot as an SX function of (design, scalars, that slot's parameters) (:mod:`synth.backends._sampled`)."""
+    from synth.law import characteristic_value
+    from synth.model import Plant
+
+    from synth.backends._sampled import N_PARAMS
+
+    sv = ca.SX.sym("samp", N_PARAMS)
+    pair = [Cplx(sv[i], sv[i + 1]) for i in range(0, N_PARAMS, 2)]
+    law_plant = Plant(scheme, hs_[0], hs_[1], hs_[2], hs_[3], (), 1.0)
+    a = characteristic_value(law_plant, scheme, sections, kp, kdv, pair[0], pair[1], tuple(pair[2:5]))
+    return ca.Function("sampled", [xs, hs_, sv], [(a * pair[5]).re])
+
+
 @functools.lru_cache(maxsize=32)
-def _build(scheme: str, servo: str, filt_key: tuple, n_scen: int, n_obj: int, obj_kind: str, phase: str, environment: str = "rigid"):
+def _build(scheme: str, servo: str, filt_key: tuple, n_scen: int, n_obj: int, obj_kind: str, phase: str, environment: str = "rigid", n_sampled: int = 0):
     import casadi as ca
 
     filt = FilterStructure.from_key(filt_key)
@@ -97,7 +111,7 @@ def _build(scheme: str, servo: str, filt_key: tuple, n_scen: int, n_obj: int, ob
     n_dec = n_servo + filt.n_params
     epigraph = n_scen > 1 or obj_kind == "max"
     n_ot = _n_obj_terms(scheme)
-    n_p = 7 + n_scen * (n_ot * n_obj + _N_TERMS * SLOTS) + n_obj
+    n_p = 7 + n_scen * (n_ot * n_obj + _N_TERMS * SLOTS) + n_obj + n_sampled * _n_sampled_params()
 
     # one frequency as SX functions of (decision variables, scalars, that frequency's factors)
     xs, hs_, tv = ca.SX.sym("xs", n_dec), ca.SX.sym("head", 7), ca.SX.sym("terms", _N_TERMS)
@@ -132,6 +146,7 @@ def _build(scheme: str, servo: str, filt_key: tuple, n_scen: int, n_obj: int, ob
     f_e2, f_u = _objective_functions(ca, scheme, sections, kp, kdv, xs, hs_, n_ot)
     f_e2 = f_e2.map(n_obj)
     f_h = ca.Function("h", [xs, hs_, tv], [ca.vertcat(*h)]).map(SLOTS)
+    f_s = _sampled_function(ca, scheme, sections, kp, kdv, xs, hs_).map(n_sampled) if n_sampled else None
 
     # the NLP: an SX graph evaluates several times faster; an MX graph of the mapped
     # functions builds far faster when there are many scenarios
@@ -139,7 +154,8 @@ def _build(scheme: str, servo: str, filt_key: tuple, n_scen: int, n_obj: int, ob
     x = sym("x", n_dec + int(epigraph))
     p = sym("p", n_p)
     xd, head = x[:n_dec], p[:7]
-    scale_obj = p[n_p - n_obj :]
+    n_sp = n_sampled * _n_sampled_params()
+    scale_obj = p[n_p - n_sp - n_obj : n_p - n_sp]
     objs, epi, cons = [], [], []
     u_x = f_u(xd, head)
     off = 7
@@ -163,6 +179,8 @@ def _build(scheme: str, servo: str, filt_key: tuple, n_scen: int, n_obj: int, ob
         a = np.zeros((lin.shape[0], n_dec))
         a[:, n_servo:] = lin
         g_lin = [ca.mtimes(ca.DM(a), xd)]
+    if f_s is not None:
+        cons.append(ca.vec(f_s(xd, head, ca.reshape(p[n_p - n_sp :], _n_sampled_params(), n_sampled))))
     g = ca.vertcat(*g_lin, *epi, *cons)
     opts = {
         "ipopt.print_level": 0,
@@ -180,11 +198,24 @@ def _build(scheme: str, servo: str, filt_key: tuple, n_scen: int, n_obj: int, ob
     return solver, n_lin, n_epi, per_slot, epigraph
 
 
+def _n_sampled_params() -> int:
+    from synth.backends._sampled import N_PARAMS
+
+    return N_PARAMS
+
+
 def solve(ctx, x0: np.ndarray, slots: np.ndarray) -> np.ndarray:
     """One IPOPT solve from ``x0`` with the robustness constraint at ``slots`` [rad/s].
 
-    ``ctx`` is the synthesis context (:class:`synth.synthesis.Context`).
+    ``ctx`` is the synthesis context (:class:`synth.synthesis.Context`). With
+    ``ctx.walls`` set (``runtime.wall_stiffness``), the sampled loop is
+    constrained against those walls [N/m] too (:mod:`synth.backends._sampled`),
+    its central polynomial taken at ``x0``.
     """
+    from synth.backends import _sampled
+
+    sampled = getattr(ctx, "walls", None) is not None and len(ctx.walls) > 0
+    n_sampled = _sampled.SLOTS if sampled else 0
     solver, n_lin, n_epi, per_slot, epigraph = _build(
         ctx.problem.scheme,
         ctx.layout.servo,
@@ -194,25 +225,40 @@ def solve(ctx, x0: np.ndarray, slots: np.ndarray) -> np.ndarray:
         ctx.obj_kind,
         ctx.problem.robustness.phase,
         ctx.problem.robustness.environment,
+        n_sampled,
     )
     active = np.asarray(slots, dtype=float)[-SLOTS:]
     slot_w = np.concatenate([active, np.full(SLOTS - active.size, active[-1])])
     open_ = np.where(np.arange(SLOTS) < active.size, 0.0, np.inf)
     n_scen = len(ctx.plant.modes)
     ubg = np.concatenate([np.zeros(n_lin), np.zeros(n_epi), np.tile(np.repeat(open_, per_slot), n_scen)])
+    lbg = np.full(ubg.size, -np.inf)
     pl = ctx.plant
     parts = [[pl.m, pl.md, pl.bd, pl.kd, pl.gamma, ctx.problem.robustness.max_ratio, CROSSING_MARGIN]]
     for mo in pl.modes:
         parts.append(ctx.cache(("ipopt-terms", id(mo)), lambda mo=mo: _pack_objective(pl, mo, ctx.w_obj).ravel(order="F")))
         parts.append(_pack(pl, mo, slot_w).ravel(order="F"))
     parts.append(ctx.scale_obj)
-    p = np.concatenate(parts)
     lb, ub = ctx.layout.bounds()
     x0 = np.clip(np.asarray(x0, dtype=float), lb, ub)
+    import time as _t
+    _t0 = _t.perf_counter()
+    if sampled:
+        rows, used = _sampled.slot_parameters(ctx, x0)
+        parts.append(rows.T.ravel(order="F"))
+        lbg = np.r_[lbg, np.where(np.arange(n_sampled) < used, _sampled.FLOOR, -np.inf)]
+        ubg = np.r_[ubg, np.full(n_sampled, np.inf)]
+    p = np.concatenate(parts)
     if epigraph:
         j0 = ctx.objective_of_x(x0)
         x0 = np.r_[x0, j0 if ctx.obj_kind != "max" else j0**2]
         lb, ub = np.r_[lb, -np.inf], np.r_[ub, np.inf]
-    sol = solver(x0=x0, p=p, lbx=lb, ubx=ub, lbg=-np.inf, ubg=ubg)
-    ctx.store["local_infeasible"] = solver.stats().get("return_status") == "Infeasible_Problem_Detected"
+    _t1 = _t.perf_counter()
+    sol = solver(x0=x0, p=p, lbx=lb, ubx=ub, lbg=lbg, ubg=ubg)
+    _t2 = _t.perf_counter()
+    st = solver.stats()
+    ctx.store["local_infeasible"] = st.get("return_status") == "Infeasible_Problem_Detected"
+    import os
+    if os.environ.get("SYNTH_DEBUG"):
+        print("ipopt", n_sampled, st.get("return_status"), st.get("iter_count"), "prep %.3f solve %.3f" % (_t1 - _t0, _t2 - _t1), ctx.objective_of_x(np.asarray(sol["x"]).ravel()[: ctx.layout.n]))
     return np.clip(np.asarray(sol["x"]).ravel()[: ctx.layout.n], ctx.layout.bounds()[0], ctx.layout.bounds()[1])
