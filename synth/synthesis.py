@@ -45,6 +45,9 @@ _WALL_SCAN_PER_DECADE = 40
 #: stages per decade of the wall continuation (:func:`_wall_continuation`)
 _CONTINUATION_PER_DECADE = 8
 _NEW_WALLS = 4
+#: with the sampled constraint, a design that holds is re-centred and solved again (at most this often) while J falls by more than _POLISH_RTOL
+_POLISH_ROUNDS = 4
+_POLISH_RTOL = 1e-3
 
 
 def grid_of(problem: Problem) -> np.ndarray:
@@ -471,12 +474,13 @@ def _refine(ctx: Context, x0: np.ndarray, grid: np.ndarray, backend) -> tuple[np
     it = 0
     infeasible_rounds = 0
     best = None
+    polish = 0
     if ctx.layout.n:
         cert0 = certify(ctx.plant, design, **rng)
         if _holds(ctx, design, cert0) and _on_target(ctx, cert0):
             best = (ctx.objective_of_x(x0), (x0, design, cert0, 0))
     out = None
-    for it in range(1, _MAX_EXCHANGES + 1):
+    for it in range(1, _MAX_EXCHANGES + _POLISH_ROUNDS + 1):
         x = backend.solve(ctx, x, slots)
         # a solver that finds its constraint set locally infeasible twice running will not be helped by more of it
         infeasible_rounds = infeasible_rounds + 1 if ctx.store.pop("local_infeasible", False) else 0
@@ -497,14 +501,17 @@ def _refine(ctx: Context, x0: np.ndarray, grid: np.ndarray, backend) -> tuple[np
                 ctx.walls = np.unique(np.r_[ctx.walls, walls_new])
             done = done and walls_held
         out = (x, design, cert, it)
-        import os
-        if os.environ.get("SYNTH_DEBUG"):
-            print("round", it, "J", ctx.objective_of_x(x), "cert", criterion_holds(ctx.problem, cert), cert.ratio.max_ratio, "walls", None if not sampled else (walls_held, walls_new, len(ctx.walls)))
         if done:
             j = ctx.objective_of_x(x)
+            improved = best is None or j < best[0] * (1.0 - _POLISH_RTOL)
             if best is None or j <= best[0]:
                 best = (j, out)
-        if done or infeasible_rounds >= 2:
+            # the sampled constraint is centred at the start of each solve: a new centre may allow a lower J
+            if not (sampled and improved and polish < _POLISH_ROUNDS):
+                break
+            polish += 1
+            continue
+        if infeasible_rounds >= 2:
             break
         new = _violations(ctx, design, cert)
         if new.size == 0 and walls_new.size == 0 and not sampled:
@@ -543,6 +550,7 @@ def _wall_continuation(problem: Problem, plant: Plant, grid: np.ndarray, backend
     """
     free = problem.model_copy(update={"runtime": problem.runtime.model_copy(update={"wall_stiffness": None})})
     ctx0 = _context(free, plant)
+    ctx0.walls = np.zeros(0)
     x, design, cert, iters = _best_of_starts(ctx0, grid, load_backend("ipopt"), starts)
     if not criterion_holds(free, cert):
         return None

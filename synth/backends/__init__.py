@@ -23,7 +23,7 @@ import importlib
 
 __all__ = ["BACKENDS", "MODULES", "load"]
 
-BACKENDS = ("ipopt", "scipy", "cvxpy")
+BACKENDS = ("ipopt", "scipy", "cvxpy", "sampled")
 
 #: backend name -> module implementing it
 MODULES = {

@@ -34,7 +34,7 @@ import numpy as np
 
 from synth.cplx import Cplx
 
-__all__ = ["SIGMA_MIN", "FLOOR", "SLOTS", "N_PARAMS", "slot_parameters", "models_of", "remember_angles", "decay_on_walls"]
+__all__ = ["SIGMA_MIN", "FLOOR", "SLOTS", "N_PARAMS", "slot_parameters", "models_of", "remember_angles", "decay_on_walls", "open_slots"]
 
 #: the decay rate the constraint imposes on the sampled loop against every constrained wall [1/s]
 SIGMA_MIN = -0.05
@@ -113,17 +113,17 @@ def slot_parameters(ctx, x: np.ndarray) -> tuple[np.ndarray, int]:
             inv = 1.0 / central
             rows.append(np.column_stack([s.real, s.imag, zd.real, zd.imag, px.real, px.imag, pv.real, pv.imag, pf.real, pf.imag, inv.real, inv.imag]))
     out = np.vstack(rows) if rows else np.zeros((0, N_PARAMS))
-    import os
-    if os.environ.get("SYNTH_DEBUG"):
-        print("sampled slots", out.shape[0])
     if out.shape[0] > SLOTS:
         out = out[:SLOTS]
     used = out.shape[0]
-    if used < SLOTS:
-        fill = np.zeros((SLOTS - used, N_PARAMS))
-        fill[:, 2] = fill[:, 10] = 1.0
-        out = np.vstack([out, fill])
-    return out, used
+    return np.vstack([out, open_slots()[0][used:]]), used
+
+
+def open_slots() -> tuple[np.ndarray, int]:
+    """Parameters of ``SLOTS`` unused slots (finite values; their bounds are open) and 0 used."""
+    fill = np.zeros((SLOTS, N_PARAMS))
+    fill[:, 2] = fill[:, 10] = 1.0
+    return fill, 0
 
 
 def _reflection(z: np.ndarray, ev: np.ndarray, r: float, sample_time: float) -> np.ndarray:

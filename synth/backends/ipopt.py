@@ -188,7 +188,7 @@ def _build(scheme: str, servo: str, filt_key: tuple, n_scen: int, n_obj: int, ob
         "ipopt.sb": "yes",
         "ipopt.tol": 1e-10,
         "ipopt.acceptable_tol": 1e-7,
-        "ipopt.max_iter": 300,
+        "ipopt.max_iter": 150 if n_sampled else 300,
         "ipopt.mu_strategy": "adaptive",
     }
     solver = ca.nlpsol("synth", "ipopt", {"x": x, "p": p, "f": f, "g": g}, opts)
@@ -214,7 +214,8 @@ def solve(ctx, x0: np.ndarray, slots: np.ndarray) -> np.ndarray:
     """
     from synth.backends import _sampled
 
-    sampled = getattr(ctx, "walls", None) is not None and len(ctx.walls) > 0
+    # an empty wall set still uses the sampled build (all its slots open): one compiled solver for a wall continuation
+    sampled = getattr(ctx, "walls", None) is not None
     n_sampled = _sampled.SLOTS if sampled else 0
     solver, n_lin, n_epi, per_slot, epigraph = _build(
         ctx.problem.scheme,
@@ -241,10 +242,8 @@ def solve(ctx, x0: np.ndarray, slots: np.ndarray) -> np.ndarray:
     parts.append(ctx.scale_obj)
     lb, ub = ctx.layout.bounds()
     x0 = np.clip(np.asarray(x0, dtype=float), lb, ub)
-    import time as _t
-    _t0 = _t.perf_counter()
     if sampled:
-        rows, used = _sampled.slot_parameters(ctx, x0)
+        rows, used = _sampled.slot_parameters(ctx, x0) if len(ctx.walls) else _sampled.open_slots()
         parts.append(rows.T.ravel(order="F"))
         lbg = np.r_[lbg, np.where(np.arange(n_sampled) < used, _sampled.FLOOR, -np.inf)]
         ubg = np.r_[ubg, np.full(n_sampled, np.inf)]
@@ -253,12 +252,7 @@ def solve(ctx, x0: np.ndarray, slots: np.ndarray) -> np.ndarray:
         j0 = ctx.objective_of_x(x0)
         x0 = np.r_[x0, j0 if ctx.obj_kind != "max" else j0**2]
         lb, ub = np.r_[lb, -np.inf], np.r_[ub, np.inf]
-    _t1 = _t.perf_counter()
     sol = solver(x0=x0, p=p, lbx=lb, ubx=ub, lbg=lbg, ubg=ubg)
-    _t2 = _t.perf_counter()
     st = solver.stats()
     ctx.store["local_infeasible"] = st.get("return_status") == "Infeasible_Problem_Detected"
-    import os
-    if os.environ.get("SYNTH_DEBUG"):
-        print("ipopt", n_sampled, st.get("return_status"), st.get("iter_count"), "prep %.3f solve %.3f" % (_t1 - _t0, _t2 - _t1), ctx.objective_of_x(np.asarray(sol["x"]).ravel()[: ctx.layout.n]))
     return np.clip(np.asarray(sol["x"]).ravel()[: ctx.layout.n], ctx.layout.bounds()[0], ctx.layout.bounds()[1])

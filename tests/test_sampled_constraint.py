@@ -1,0 +1,221 @@
+"""The sampled loop as an exact-derivative constraint (MATH.md section 7), the force sensor's smoothing in the loop.
+
+The characteristic value the optimiser constrains is checked against the
+closed-loop eigenvalues of :mod:`synth.sampled`; designs are checked by a closed
+loop built here, independently of :mod:`synth.sampled` (SciPy's ``cont2discrete``,
+the law's sections realised one by one).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from synth.cplx import Cplx
+from synth.law import characteristic_value, force_path, prewarp_rule, runtime_law, tustin_gain
+from synth.model import Design, plant_of, servo_gains
+from synth.problem import ForceFilter, load_problem
+from synth.sampled import _loop_from_discrete, discretised_walls, law_realisation, loop_responses
+
+from conftest import PROBLEMS
+
+SEED_1E5 = PROBLEMS / "seed-sampled-1e5.yaml"
+SIGMA_MIN = -0.05
+
+
+def _reference(pl) -> Design:
+    """MATH.md section 7's two-section design at alpha = 20, as one rational section."""
+    kp, kd = servo_gains(pl, 20.0)
+    num, den = np.polymul([1.02, 1], [0.001, 1]), np.polymul([0.0228, 1], [0.31, 1])
+    return Design("position", kp, kd, ((tuple(num), tuple(den)),), 20.0, "rational")
+
+
+def _c(v) -> Cplx:
+    return Cplx(np.real(v), np.imag(v))
+
+
+@pytest.mark.parametrize("coefficient", [None, 0.05])
+@pytest.mark.parametrize("scheme", ["position", "force"])
+def test_characteristic_value_is_the_loop_polynomial(scheme, coefficient):
+    """``value * (z + 1)^n * A(z) * (z - 1 + c)`` is ``det(z I - M)`` times one constant, at arbitrary complex z."""
+    data = load_problem(SEED_1E5).model_dump(mode="python")
+    if scheme == "force":
+        data["scheme"] = "force"
+        data.pop("servo")
+    if coefficient is not None:
+        data["runtime"]["force_filter"] = {"coefficient": coefficient}
+    prob = load_problem(data)
+    pl = plant_of(prob)
+    ref = _reference(pl)
+    design = ref if scheme == "position" else Design("force", 0.0, 0.0, ref.sections, None, "rational")
+    law = runtime_law(pl, design, prob.runtime)
+    ts = prob.runtime.sample_time
+    phi, gamma, c = discretised_walls(pl, pl.modes[0], np.array([3e4]), ts)[0]
+    ev = np.linalg.eigvals(_loop_from_discrete(phi, gamma, c, law, law_realisation(law)))
+    z = np.array([0.3 + 0.2j, 0.99 * np.exp(0.3j), -0.5 + 0.1j, 1.2j, 0.9999 * np.exp(2.9j)])
+    resp = loop_responses(phi, gamma, c, z, coefficient)
+    k = tustin_gain(ts, prewarp_rule(pl, ts, "tustin", None))
+    value = characteristic_value(pl, scheme, design.sections, design.kp, design.kd, _c(k * (z - 1) / (z + 1)), _c(z), tuple(_c(v) for v in resp)).to_complex()
+    n = len(force_path(pl, design)[1]) - 1
+    full = value * (z + 1) ** n * np.array([np.prod(zi - np.linalg.eigvals(phi)) for zi in z])
+    if coefficient is not None:
+        full = full * (z - (1 - coefficient))
+    ratio = full / np.array([np.prod(zi - ev) for zi in z])
+    np.testing.assert_allclose(ratio, ratio[0].real, rtol=1e-7)
+    assert ratio[0].real > 0
+
+
+def test_tustin_gain_is_the_prewarp_of_the_exported_sections():
+    """H(z) of the law's sections at z equals the continuous H at s = k (z - 1)/(z + 1): the same map the certified H(z) uses."""
+    import scipy.signal as sg
+
+    prob = load_problem(SEED_1E5)
+    pl = plant_of(prob)
+    law = runtime_law(pl, _reference(pl), prob.runtime)
+    k = tustin_gain(law.sample_time, law.prewarp)
+    z = np.exp(1j * np.array([0.01, 0.3, 2.0]))
+    _, hz = sg.sosfreqz(law.sos, worN=np.angle(z))
+    num, den = force_path(pl, _reference(pl))
+    s = k * (z - 1) / (z + 1)
+    np.testing.assert_allclose(hz, np.polyval(num, s) / np.polyval(den, s), rtol=1e-8)
+
+
+# ---- an independent closed loop -------------------------------------------------------------
+
+def independent_sigma(problem, design, walls, *, plant_mass: float | None = None, coefficient: float | None = None) -> np.ndarray:
+    """Worst ``ln|z|/Ts`` [1/s] per wall, from a loop assembled here.
+
+    Plant ``m X'' = F + F_e``, each base mode ``m_i x'' + b_i x' + k_i x = -F``,
+    ``F_e = -k_e X``, discretised by :func:`scipy.signal.cont2discrete`; the
+    controller's sections realised one by one with :func:`scipy.signal.tf2ss`;
+    smoothing ``f[k] = f[k-1] + c (F_e[k] - f[k-1])`` ahead of them; one sample of delay.
+    """
+    import scipy.signal as sg
+
+    pl = plant_of(problem)
+    rt = problem.runtime
+    law = runtime_law(pl, design, rt)
+    m = pl.m if plant_mass is None else plant_mass
+    modes = pl.modes[0]
+    out = []
+    for ke in walls:
+        n = 2 + 2 * len(modes)
+        a = np.zeros((n, n))
+        b = np.zeros((n, 1))
+        a[0, 1], a[1, 0], b[1, 0] = 1.0, -ke / m, 1.0 / m
+        rel_x, rel_v = np.zeros(n), np.zeros(n)
+        rel_x[0] = rel_v[1] = 1.0
+        for i, (mb, bb, kb) in enumerate(modes):
+            j = 2 + 2 * i
+            a[j, j + 1], a[j + 1, j], a[j + 1, j + 1], b[j + 1, 0] = 1.0, -kb / mb, -bb / mb, -1.0 / mb
+            rel_x[j] = rel_v[j + 1] = -1.0
+        ad, bd, *_ = sg.cont2discrete((a, b, np.eye(n), np.zeros((n, 1))), rt.sample_time, method="zoh")
+        fe = np.zeros(n)
+        fe[0] = -ke
+        # controller states: smoothing (optional), then each section; input F_e row over the plant state
+        blocks = [sg.tf2ss(row[:3], row[3:]) for row in law.sos]
+        if coefficient is not None:
+            blocks.insert(0, (np.array([[1 - coefficient]]), np.array([[coefficient]]), np.array([[1 - coefficient]]), np.array([[coefficient]])))
+        nc = sum(blk[0].shape[0] for blk in blocks)
+        size = n + nc + 1
+        big = np.zeros((size, size))
+        big[:n, :n] = ad
+        big[:n, -1] = bd[:, 0]  # the force computed one sample ago
+        sig_in = np.zeros(size)
+        sig_in[:n] = fe
+        off = n
+        for ab, bb_, cb, db in blocks:
+            k_ = ab.shape[0]
+            big[off : off + k_, :] += bb_ @ sig_in[None, :]
+            big[off : off + k_, off : off + k_] += ab
+            nxt = db[0, 0] * sig_in
+            nxt[off : off + k_] += cb[0]
+            sig_in, off = nxt, off + k_
+        force = sig_in.copy()
+        force[:n] -= law.kp * rel_x + law.kd * rel_v
+        big[-1, :] = force
+        out.append(float(np.max(np.log(np.abs(np.linalg.eigvals(big))))) / rt.sample_time)
+    return np.array(out)
+
+
+def test_independent_loop_agrees_with_the_judge():
+    """The loop built here and :func:`synth.sampled.decay_rates` give the same decay rates (with and without smoothing)."""
+    from synth.sampled import decay_rates
+
+    prob = load_problem(SEED_1E5)
+    pl = plant_of(prob)
+    walls = np.array([1e2, 3e3, 2e4, 1e5])
+    for c in (None, 0.05):
+        rt = prob.runtime.model_copy(update={"force_filter": None if c is None else ForceFilter(coefficient=c)})
+        p2 = prob.model_copy(update={"runtime": rt})
+        law = runtime_law(pl, _reference(pl), rt)
+        np.testing.assert_allclose(independent_sigma(p2, _reference(pl), walls, coefficient=c), decay_rates(pl, pl.modes[0], law, walls), rtol=1e-6, atol=1e-6)
+
+
+# ---- synthesis with the constraint ----------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def tight():
+    """The shipped problem from MATH.md's reference design, refined with the exact-derivative constraint."""
+    from synth.synthesis import synthesize
+
+    prob = load_problem(SEED_1E5)
+    return synthesize(prob, start=_reference(plant_of(prob)))
+
+
+def _relaxed(prob, **changes):
+    data = prob.model_dump(mode="python")
+    for path, value in changes.items():
+        head, key = path.split("__")
+        data[head][key] = value
+    return load_problem(data)
+
+
+def test_tight_design_holds_on_an_independent_loop(tight):
+    assert tight.status == "verified", tight.diagnosis
+    assert tight.objective <= 0.1365069  # the SLSQP backend's design on this problem
+    walls = np.logspace(2, 5, 301)
+    assert np.max(independent_sigma(tight.problem, tight.design, walls)) < SIGMA_MIN * 0.5
+
+
+@pytest.mark.parametrize(
+    "change",
+    [{"runtime__wall_stiffness": (1e2, 5e4)}, {"robustness__max_ratio": 0.9999}],
+    ids=["walls 1e2-5e4", "max_ratio 0.9999"],
+)
+def test_relaxing_a_requirement_never_raises_j(tight, change):
+    from synth.synthesis import synthesize
+
+    relaxed = synthesize(_relaxed(tight.problem, **change), start=tight.design)
+    assert relaxed.status == "verified", relaxed.diagnosis
+    assert relaxed.objective <= tight.objective * (1 + 1e-12)
+
+
+def test_relaxing_gamma_never_raises_j(tight):
+    from synth.synthesis import synthesize
+
+    strict = synthesize(_relaxed(tight.problem, base__uncertainty_factor=1.2), start=tight.design)
+    assert strict.status == "verified", strict.diagnosis
+    loose = synthesize(_relaxed(tight.problem, base__uncertainty_factor=1.0), start=strict.design)
+    assert loose.status == "verified"
+    assert loose.objective <= strict.objective * (1 + 1e-12)
+    assert loose.objective <= tight.objective * (1 + 1e-3) or loose.objective <= strict.objective
+
+
+def test_force_filter_is_held_by_an_independent_loop(tight):
+    """c = 0.05 (19.5 ms of smoothing at 1 kHz): the design the synthesis returns holds the walls on a loop that applies the smoothing."""
+    from synth.synthesis import synthesize
+
+    prob = _relaxed(tight.problem, runtime__wall_stiffness=(1e2, 1e4))
+    data = prob.model_dump(mode="python")
+    data["runtime"]["force_filter"] = {"coefficient": 0.05}
+    prob = load_problem(data)
+    res = synthesize(prob, start=tight.design)
+    assert res.status == "verified", res.diagnosis
+    walls = np.logspace(2, 4, 201)
+    assert np.max(independent_sigma(prob, res.design, walls, coefficient=0.05)) < 0.0
+    # the smoothing matters: the same design without it in the loop is judged differently
+    free = independent_sigma(prob, res.design, walls)
+    assert not np.allclose(free, independent_sigma(prob, res.design, walls, coefficient=0.05))
