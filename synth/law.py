@@ -22,7 +22,7 @@ import numpy as np
 
 from synth.errors import ProblemError
 from synth.cplx import Cplx
-from synth.model import Design, Plant, filter_polys, poly_eval
+from synth.model import Design, Plant, force_path_polys, poly_eval
 
 __all__ = [
     "force_path",
@@ -40,17 +40,8 @@ __all__ = [
 
 
 def force_path(plant: Plant, design: Design) -> tuple[np.ndarray, np.ndarray]:
-    """Numerator and denominator of the biproper force-path block ``H(s)``."""
-    nq, dq = filter_polys(design)
-    if design.scheme == "position":
-        gs = np.array([design.kd, design.kp])
-        zd = np.array([plant.md, plant.bd, plant.kd])
-        num = np.polysub(np.polymul(np.polyadd([plant.m, 0.0, 0.0], gs), dq), np.polymul(zd, nq))
-        den = np.polymul(zd, nq)
-    else:
-        num = np.polysub(plant.m / plant.md * dq, nq)
-        den = np.asarray(nq, dtype=float)
-    return np.asarray(num, dtype=float), np.asarray(den, dtype=float)
+    """Numerator and denominator of the biproper force-path block ``H(s)`` (:func:`synth.model.force_path_polys`)."""
+    return force_path_polys(plant, design)
 
 
 def force_path_values(plant: Plant, scheme: str, sections, kp, kd, s: Cplx) -> tuple[Cplx, Cplx]:

@@ -15,7 +15,7 @@ arrays and on CasADi expressions.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -45,6 +45,9 @@ __all__ = [
     "admittance_polys",
     "filter_polys",
     "prefilter_polys",
+    "force_path_polys",
+    "feedback_polys",
+    "general_polys",
 ]
 
 
@@ -62,6 +65,33 @@ class Plant:
     kd: float
     modes: tuple[np.ndarray, ...]
     gamma: float
+    #: time constant [s] of the force sensor's smoothing in continuous time, ``1/(tau_f s + 1)`` ahead of H (0: none)
+    tau_f: float = 0.0
+    #: the plant's mass [kg] when it differs from ``m``, the mass the law is built with (MATH.md section 9); None: the same
+    m_plant: float | None = None
+    #: ``(min, max)`` of the plant's mass [kg] when only a range is known (``manipulator.mass: {min, max}``); None: the plant is ``mp``
+    mass_range: tuple[float, float] | None = None
+
+    @property
+    def general(self) -> bool:
+        """True when the loop needs the general form of ``(c, delta)``: a force filter, or a plant mass other than the law's."""
+        return self.tau_f > 0.0 or (self.m_plant is not None and self.m_plant != self.m)
+
+    @property
+    def mp(self) -> float:
+        """The plant's mass [kg] (``m_plant``, else ``m``)."""
+        return self.m if self.m_plant is None else float(self.m_plant)
+
+    def with_plant_mass(self, mass: float) -> "Plant":
+        """The same law and base models against a plant of mass ``mass`` [kg]."""
+        return replace(self, m_plant=None if mass == self.m else float(mass))
+
+    def plant_masses(self, points: int = 2) -> tuple[float, ...]:
+        """Plant masses [kg] the criteria are checked at: ``mp``, or ``points`` log-spaced masses across ``mass_range`` (its ends included)."""
+        if self.mass_range is None or self.mass_range[0] == self.mass_range[1]:
+            return (self.mp,)
+        lo, hi = self.mass_range
+        return tuple(float(v) for v in np.geomspace(lo, hi, max(2, points)))
 
     @property
     def first_mode(self) -> float:
@@ -86,7 +116,23 @@ def plant_of(problem: Problem, *, box_points: int | None = None) -> Plant:
         )
     else:
         modes = box_models(problem, box_points)
-    return Plant(problem.scheme, problem.manipulator.mass, d.mass, d.damping, d.stiffness, modes, problem.base.uncertainty_factor)
+    rt = problem.runtime
+    ff = rt.force_filter
+    tau_f = 0.0 if ff is None else _filter_tau(ff.coefficient, rt.sample_time)
+    man = problem.manipulator
+    lo, hi = man.mass_range
+    m_law = man.law_mass_value
+    return Plant(
+        problem.scheme, m_law, d.mass, d.damping, d.stiffness, modes, problem.base.uncertainty_factor, tau_f,
+        None if lo == hi == m_law else (lo if lo == hi else None), None if lo == hi else (lo, hi),
+    )
+
+
+def _filter_tau(coefficient: float, sample_time: float) -> float:
+    """``tau = -Ts/ln(1 - c)`` [s] (see :func:`synth.law.filter_time_constant`); 0 for ``c = 1``."""
+    import math
+
+    return 0.0 if coefficient >= 1.0 else -sample_time / math.log1p(-coefficient)
 
 
 def box_models(problem: Problem, points: int | None = None) -> tuple[np.ndarray, ...]:
@@ -219,19 +265,41 @@ class Terms:
     ms2: Cplx
     a: Cplx
     gb: Cplx
+    #: the general loop (:attr:`Plant.general`): the force filter's ``L(s)``, the plant's ``m_p s^2`` and ``m/m_d`` of the law; None in the nominal loop
+    lag: Cplx | None = None
+    ms2p: Cplx | None = None
+    ratio: object = None
 
 
 def terms(plant: Plant, modes, s: Cplx) -> Terms:
-    """Evaluate the design-independent factors at ``s`` (see :class:`Terms`)."""
+    """Evaluate the design-independent factors at ``s`` (see :class:`Terms`).
+
+    ``ms2`` is the law's ``m s^2``; ``a = Z_d/(m_p s^2)`` uses the plant's mass.
+    """
     s2 = s * s
     k = plant.bd * s + plant.kd
     zd = plant.md * s2 + k
     ms2 = plant.m * s2
-    return Terms(s, k, zd, ms2, zd / ms2, base_response(modes, s))
+    if not plant.general:
+        return Terms(s, k, zd, ms2, zd / ms2, base_response(modes, s))
+    ms2p = plant.mp * s2
+    lag = 1.0 / (plant.tau_f * s + 1.0)
+    return Terms(s, k, zd, ms2, zd / ms2p, base_response(modes, s), lag, ms2p, plant.m / plant.md)
 
 
 def combine(scheme: str, t: Terms, q: Cplx, kp, kd) -> tuple[Cplx, Cplx]:
-    """``(c, delta)`` from the factors ``t``, the filter response ``q`` and the servo gains."""
+    """``(c, delta)`` from the factors ``t``, the filter response ``q`` and the servo gains.
+
+    The general loop (a force filter ``L``, a plant mass ``m_p`` other than the
+    law's ``m``): with ``H`` the law's force path and ``G_s`` its feedback
+    (``kd s + kp``, or ``(m/m_d) K`` for the force scheme),
+
+        ``c = (1 + G_s/(m_p s^2))/(1 + H L)``,  ``delta = G_s G_b/(1 + H L)``,
+
+    which are ``A Q`` and ``B A Q G_b`` (or ``K Q G_b``) when ``L = 1``, ``m_p = m``.
+    """
+    if t.lag is not None:
+        return _combine_general(scheme, t, q, kp, kd)
     c = t.a * q
     if scheme == "position":
         gs = kd * t.s + kp
@@ -239,6 +307,17 @@ def combine(scheme: str, t: Terms, q: Cplx, kp, kd) -> tuple[Cplx, Cplx]:
     else:
         delta = t.k * q * t.gb
     return c, delta
+
+
+def _combine_general(scheme: str, t: Terms, q: Cplx, kp, kd) -> tuple[Cplx, Cplx]:
+    if scheme == "position":
+        gs = kd * t.s + kp
+        one_h = (t.ms2 + gs) / (t.zd * q)  # 1 + H
+    else:
+        gs = t.ratio * t.k
+        one_h = t.ratio / q
+    a = 1.0 + (one_h - 1.0) * t.lag
+    return (1.0 + gs / t.ms2p) / a, gs * t.gb / a
 
 
 def fidelity_error(t: Terms, c: Cplx, delta: Cplx) -> Cplx:
@@ -292,8 +371,8 @@ def c_and_delta(plant: Plant, modes: np.ndarray, s: Cplx, q: Cplx, kp, kd) -> tu
 
 
 def admittance(plant: Plant, s: Cplx, c: Cplx, delta: Cplx) -> Cplx:
-    """Contact admittance ``T = (1/(m s^2)) (1 + delta)/(c + delta)`` [m/N] (eq. 3.59)."""
-    return (1.0 + delta) / (plant.m * s * s * (c + delta))
+    """Contact admittance ``T = (1/(m_p s^2)) (1 + delta)/(c + delta)`` [m/N] (eq. 3.59; ``m_p`` the plant's mass)."""
+    return (1.0 + delta) / (plant.mp * s * s * (c + delta))
 
 
 def admittance_from_blocks(plant: Plant, modes: np.ndarray, design: Design, w: np.ndarray) -> np.ndarray:
@@ -308,20 +387,22 @@ def admittance_from_blocks(plant: Plant, modes: np.ndarray, design: Design, w: n
     gb = base_response(modes, Cplx(0.0 * w, w)).to_complex()
     k = plant.bd * s + plant.kd
     gd = 1.0 / (plant.md * s**2 + k)
-    gm = 1.0 / (plant.m * s**2)
+    gm = 1.0 / (plant.m * s**2)       # what the law believes
+    gm_p = 1.0 / (plant.mp * s**2)    # the plant
+    lag = 1.0 / (plant.tau_f * s + 1.0)  # the force sensor's smoothing
     out = np.empty_like(s)
     for i in range(s.size):
         # unknowns (X, X_b, F) for F_e = 1
         if plant.scheme == "position":
             gs = design.kd * s[i] + design.kp
             gf = (1 + gs * gm[i]) / (gs * gm[i]) * gd[i] / q[i] - 1 / gs
-            law = [gs, -gs, 1.0]          # F + G_s X - G_s X_b = G_s G_f F_e
-            rhs_law = gs * gf
+            law = [gs, -gs, 1.0]          # F + G_s X - G_s X_b = G_s G_f L F_e
+            rhs_law = gs * gf * lag[i]
         else:
             gain = plant.m / plant.md * k[i]
-            law = [gain, -gain, 1.0]       # F + (m/m_d) K (X - X_b) = ((m/m_d)/Q - 1) F_e
-            rhs_law = plant.m / plant.md / q[i] - 1.0
-        mat = np.array([[1.0 / gm[i], 0.0, -1.0], [0.0, 1.0, gb[i]], law], dtype=complex)
+            law = [gain, -gain, 1.0]       # F + (m/m_d) K (X - X_b) = ((m/m_d)/Q - 1) L F_e
+            rhs_law = (plant.m / plant.md / q[i] - 1.0) * lag[i]
+        mat = np.array([[1.0 / gm_p[i], 0.0, -1.0], [0.0, 1.0, gb[i]], law], dtype=complex)
         rhs = np.array([1.0, 0.0, rhs_law], dtype=complex)
         out[i] = np.linalg.solve(mat, rhs)[0]
     return out
@@ -425,6 +506,54 @@ def base_polys(modes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return num, _pmul(*dens)
 
 
+def force_path_polys(plant: Plant, design: Design) -> tuple[np.ndarray, np.ndarray]:
+    """Numerator and denominator of the law's biproper force-path block ``H(s)`` (built with the law's mass ``m``).
+
+    Position: ``H = G_s G_f = [(m s^2 + G_s) dq - Z_d nq]/(Z_d nq)``; force: ``H = [(m/m_d) dq - nq]/nq``.
+    """
+    nq, dq = filter_polys(design)
+    if design.scheme == "position":
+        gs = np.array([design.kd, design.kp])
+        zd = np.array([plant.md, plant.bd, plant.kd])
+        num = np.polysub(np.polymul(np.polyadd([plant.m, 0.0, 0.0], gs), dq), np.polymul(zd, nq))
+        den = np.polymul(zd, nq)
+    else:
+        num = np.polysub(plant.m / plant.md * dq, nq)
+        den = np.asarray(nq, dtype=float)
+    return np.asarray(num, dtype=float), np.asarray(den, dtype=float)
+
+
+def feedback_polys(plant: Plant, design: Design) -> np.ndarray:
+    """``G_s`` of the loop as a polynomial: ``kd s + kp`` (position), ``(m/m_d)(b_d s + k_d)`` (force)."""
+    if design.scheme == "position":
+        return np.array([design.kd, design.kp], dtype=float)
+    return plant.m / plant.md * np.array([plant.bd, plant.kd])
+
+
+def general_polys(plant: Plant, modes: np.ndarray, design: Design) -> dict:
+    """Polynomials of the general loop (a force filter, a plant mass ``m_p``; MATH.md section 9).
+
+    With ``H = N_H/D_H`` (:func:`force_path_polys`), ``L = 1/(tau_f s + 1)``,
+    ``G_s`` (:func:`feedback_polys`), ``G_b = nb/db`` and ``E = D_H (tau_f s + 1)``:
+    ``T = [(E + N_H) db + G_s nb E] / ([m_p s^2 (db + G_s nb) + G_s db] E)``,
+    ``c = (m_p s^2 + G_s) E/(m_p s^2 (E + N_H))``, ``delta = G_s nb E/(db (E + N_H))``.
+    Keys ``T``, ``c``, ``delta``: ``(num, den)`` pairs, descending powers of s.
+    """
+    hn, hd = force_path_polys(plant, design)
+    gs = feedback_polys(plant, design)
+    nb, db = base_polys(modes)
+    e = _pmul(hd, [plant.tau_f, 1.0]) if plant.tau_f > 0 else _lead_trimmed(hd)
+    ms2 = np.array([plant.mp, 0.0, 0.0])
+    a = _padd(e, hn)
+    t_num = _padd(_pmul(a, db), _pmul(gs, nb, e))
+    t_den = _pmul(_padd(_pmul(ms2, _padd(db, _pmul(gs, nb))), _pmul(gs, db)), e)
+    return {
+        "T": (np.trim_zeros(t_num, "f"), np.trim_zeros(t_den, "f")),
+        "c": (_pmul(_padd(ms2, gs), e), _pmul(ms2, a)),
+        "delta": (_pmul(gs, nb, e), _pmul(db, a)),
+    }
+
+
 def admittance_polys(plant: Plant, modes: np.ndarray, design: Design) -> tuple[np.ndarray, np.ndarray]:
     """``T = N/D`` for one scenario as polynomials (descending powers of s), not reduced.
 
@@ -432,6 +561,8 @@ def admittance_polys(plant: Plant, modes: np.ndarray, design: Design) -> tuple[n
     with ``P = m s^2 + G_s``; force: ``N = dq db + K nq nb``,
     ``D = nq (Z_d db + m s^2 K nb)``.
     """
+    if plant.general:
+        return general_polys(plant, modes, design)["T"]
     nq, dq = filter_polys(design)
     nb, db = base_polys(modes)
     zd = np.array([plant.md, plant.bd, plant.kd])

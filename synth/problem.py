@@ -30,6 +30,7 @@ __all__ = [
     "ForceFilter",
     "Experiment",
     "Range",
+    "Manipulator",
     "load_problem",
     "safe_name",
 ]
@@ -134,10 +135,44 @@ class Base(_Frozen):
         return self
 
 
-class Manipulator(_Frozen):
-    """The manipulator as a mass along the contact normal."""
+def _mass(value: Any) -> Any:
+    """A positive number, or ``{min, max}`` (a :class:`Range`) of the arm's effective mass."""
+    if isinstance(value, dict):
+        return Range.model_validate(value)
+    value = _real(value)
+    if isinstance(value, (int, float)) and float(value) <= 0.0:
+        raise ProblemError("", f"Input should be greater than 0 (got {value!r})", "use a value in that range (SI units)")
+    return value
 
-    mass: Positive = Field(description="effective mass m [kg]")
+
+class Manipulator(_Frozen):
+    """The manipulator as a mass along the contact normal.
+
+    ``mass`` [kg] is a number, or ``{min, max}`` when the arm's effective mass
+    along the normal is only known to lie in a range (MATH.md section 10); the law
+    is then built with ``law_mass`` [kg] (default: the geometric mean of the
+    range), and the criteria must hold for every plant mass in the range
+    (MATH.md section 9).
+    """
+
+    mass: Annotated[float | Range, BeforeValidator(_mass)] = Field(description="effective mass m [kg], or {min, max}")
+    law_mass: Positive | None = Field(None, description="the mass the law is built with [kg] (default: mass, or the geometric mean of its range)")
+
+    @property
+    def law_mass_value(self) -> float:
+        """The mass [kg] the law is built with."""
+        if self.law_mass is not None:
+            return float(self.law_mass)
+        if isinstance(self.mass, Range):
+            return math.sqrt(self.mass.min * self.mass.max)
+        return float(self.mass)
+
+    @property
+    def mass_range(self) -> tuple[float, float]:
+        """``(min, max)`` of the plant's mass [kg] (equal ends for a single mass)."""
+        if isinstance(self.mass, Range):
+            return float(self.mass.min), float(self.mass.max)
+        return float(self.mass), float(self.mass)
 
 
 class Desired(_Frozen):

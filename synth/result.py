@@ -100,7 +100,14 @@ class Result:
         from synth.verify import assess
 
         v = assess(problem, design, certificate=cert, continuous=holds, sampled=False)
-        return Result(v.status, problem, design, float(objective), cert, bound, v.diagnosis, iterations, v.sampled)
+        report = v.sampled
+        if report is not None and report.required_holds:
+            import dataclasses
+
+            from synth.sampled import sampled_margins
+
+            report = dataclasses.replace(report, margins=sampled_margins(plant_of(problem), design, problem.runtime))
+        return Result(v.status, problem, design, float(objective), cert, bound, v.diagnosis, iterations, report)
 
     def sampled_report(self):
         """The sampled-loop report, computed on first use when synthesis did not need it."""

@@ -51,6 +51,9 @@ __all__ = [
     "discrete_responses",
     "discretised_walls",
     "loop_responses",
+    "loop_models",
+    "MASS_POINTS",
+    "sampled_margins",
 ]
 
 _Z_TOL = 1e-7        # |ln|z|| below this counts as on the unit circle (not asymptotically stable)
@@ -121,17 +124,18 @@ def plant_state_space(plant: Plant, modes: np.ndarray, wall_stiffness: float, wa
 
     State ``(X, V, x_b1, v_b1, ...)`` [m, m/s]: end-effector position and
     velocity, then each base mode's displacement and velocity, with
-    ``m X'' = F + F_e``, ``m_i x_bi'' + b_i x_bi' + k_i x_bi = -F``, ``X_b = sum x_bi``.
+    ``m_p X'' = F + F_e`` (``m_p = plant.mp``, the plant's mass), ``m_i x_bi'' + b_i x_bi' + k_i x_bi = -F``, ``X_b = sum x_bi``.
     Outputs ``y = (X_r, V_r, F_e)``: measured relative position [m] and
     velocity [m/s], and the contact force ``F_e = -k_e X - b_e V`` [N].
     """
     n = 2 + 2 * len(modes)
     a = np.zeros((n, n))
     b = np.zeros((n, 1))
+    m = plant.mp
     a[0, 1] = 1.0
-    a[1, 0] = -wall_stiffness / plant.m
-    a[1, 1] = -wall_damping / plant.m
-    b[1, 0] = 1.0 / plant.m
+    a[1, 0] = -wall_stiffness / m
+    a[1, 1] = -wall_damping / m
+    b[1, 0] = 1.0 / m
     c = np.zeros((3, n))
     c[0, 0] = c[1, 1] = 1.0
     c[2, 0], c[2, 1] = -wall_stiffness, -wall_damping
@@ -287,6 +291,8 @@ class SampledReport:
     scenarios: tuple[SampledScenario, ...]
     stable_walls: tuple[tuple[float, float], ...]
     required: tuple[float, float] | None = None
+    #: :func:`sampled_margins` of the design (None until computed)
+    margins: dict | None = None
 
     @property
     def unstable_walls(self) -> tuple[tuple[float, float], ...]:
@@ -342,6 +348,10 @@ class SampledReport:
             ) + f" N/m (checked [{lo:.4g}, {hi:.4g}])"
         if self.required is not None:
             body += f"; required [{self.required[0]:.4g}, {self.required[1]:.4g}] N/m: {'held' if self.required_holds else 'NOT held'}"
+        if self.margins is not None:
+            body += "; held for relative changes of " + ", ".join(
+                f"{key.replace('_', ' ')} -{100 * v['decrease']:.3g} %/+{100 * v['increase']:.3g} %" for key, v in self.margins["changes"].items()
+            )
         return f"{head}: {body}"
 
     def statement(self) -> str:
@@ -378,6 +388,7 @@ class SampledReport:
             ],
             "holds_everywhere": self.holds_everywhere,
             "required": None if self.required is None else {"min": self.required[0], "max": self.required[1], "holds": bool(self.required_holds)},
+            "margins": self.margins,
             "statement": self.statement(),
         }
 
@@ -432,13 +443,23 @@ def _bisect(f, a: float, b: float, stable_a: bool, tol: float) -> float:
     return math.sqrt(a * b)
 
 
+#: plant masses checked across ``manipulator.mass: {min, max}`` (log-spaced, ends included)
+MASS_POINTS = 5
+
+
+def loop_models(plant: Plant, mass_points: int = MASS_POINTS) -> list[tuple[Plant, np.ndarray]]:
+    """The plants the sampled loop is judged against: every base scenario at each plant mass of :meth:`synth.model.Plant.plant_masses`."""
+    return [(plant.with_plant_mass(mp), modes) for mp in plant.plant_masses(mass_points) for modes in plant.modes]
+
+
 def check_sampled(plant: Plant, design: Design, runtime: Runtime, *, points_per_decade: int = 40) -> SampledReport:
     """Check the sampled loop of ``design`` against walls over ``runtime.wall_range`` [N/m].
 
     Parameters
     ----------
     plant : Plant
-        Every scenario in ``plant.modes`` is checked.
+        Every scenario in ``plant.modes`` is checked, at every plant mass of
+        :func:`loop_models` (a range of the arm's mass: its ends and points between).
     design : Design
     runtime : Runtime
         ``sample_time`` [s], ``delay_samples``, ``method`` and ``prewarp``
@@ -463,9 +484,9 @@ def check_sampled(plant: Plant, design: Design, runtime: Runtime, *, points_per_
     scen = []
     stable_sets = []
     refined_total = 0
-    for i, modes in enumerate(plant.modes):
-        f = lambda k, modes=modes: decay_rate(plant, modes, law, k, realisation=real)  # noqa: E731
-        pts, refined, worst = _scan_scenario(f, grid, tol, decay_rates(plant, modes, law, grid, realisation=real))
+    for i, (loop, modes) in enumerate(loop_models(plant)):
+        f = lambda k, loop=loop, modes=modes: decay_rate(loop, modes, law, k, realisation=real)  # noqa: E731
+        pts, refined, worst = _scan_scenario(f, grid, tol, decay_rates(loop, modes, law, grid, realisation=real))
         refined_total += refined
         # walk the verdicts, bisecting each change
         stable_iv, unstable_iv = [], []
@@ -496,3 +517,68 @@ def check_sampled(plant: Plant, design: Design, runtime: Runtime, *, points_per_
         tuple(sorted(common)),
         None if runtime.wall_stiffness is None else (float(runtime.wall_stiffness[0]), float(runtime.wall_stiffness[1])),
     )
+
+
+#: largest relative change :func:`sampled_margins` looks for, and the width it bisects to
+_MARGIN_CAP = 0.5
+_MARGIN_TOL = 1e-3
+
+
+def sampled_margins(plant: Plant, design: Design, runtime: Runtime, *, points_per_decade: int = 40) -> dict:
+    """The largest relative changes of arm mass, base mass and base stiffness for which the required walls still hold.
+
+    For each quantity and direction, bisection (to ``1e-3``, capped at 50 %) on
+    the change ``e``: the arm's mass times ``1 - e`` (from the low end of a mass
+    range) or ``1 + e`` (from its high end), every base mode's mass or stiffness
+    times ``1 -/+ e``, the law unchanged; a change holds when the loop decays
+    (``ln|z|/Ts < -tol``) against every wall of a log grid of ``points_per_decade``
+    walls per decade over ``runtime.wall_stiffness`` [N/m], for every base scenario.
+
+    Returns
+    -------
+    dict
+        ``{"changes": {"arm_mass" | "base_mass" | "base_stiffness": {"decrease", "increase"}}, "cap", "tolerance", "method"}``,
+        changes as fractions.
+    """
+    lo, hi = runtime.wall_stiffness
+    n = max(2, int(math.ceil(math.log10(hi / lo) * points_per_decade)) + 1) if hi > lo else 1
+    walls = np.logspace(math.log10(lo), math.log10(hi), n)
+    law = runtime_law(plant, design, runtime)
+    real = law_realisation(law)
+    tol = sigma_tolerance(runtime.sample_time)
+    m_lo, m_hi = plant.mass_range if plant.mass_range is not None else (plant.mp, plant.mp)
+
+    def holds(kind: str, factor: float) -> bool:
+        for modes in plant.modes:
+            mo = np.array(modes, dtype=float)
+            loop = plant.with_plant_mass((m_lo if factor < 1 else m_hi) * factor) if kind == "arm_mass" else plant.with_plant_mass(plant.mp)
+            if kind == "base_mass":
+                mo[:, 0] *= factor
+            elif kind == "base_stiffness":
+                mo[:, 2] *= factor
+            if np.max(decay_rates(loop, mo, law, walls, realisation=real)) >= -tol:
+                return False
+        return True
+
+    out = {}
+    for kind in ("arm_mass", "base_mass", "base_stiffness"):
+        out[kind] = {"decrease": _largest_change(lambda e: holds(kind, 1.0 - e)), "increase": _largest_change(lambda e: holds(kind, 1.0 + e))}
+    return {
+        "changes": out,
+        "cap": _MARGIN_CAP,
+        "tolerance": _MARGIN_TOL,
+        "method": f"bisection on closed-loop eigenvalues against {n} log-spaced walls over [{lo:.4g}, {hi:.4g}] N/m, law unchanged",
+    }
+
+
+def _largest_change(holds) -> float:
+    """Largest ``e`` in ``[0, cap]`` with ``holds(e)`` (assuming it holds below it), to :data:`_MARGIN_TOL`; 0 when ``holds(0)`` fails."""
+    if not holds(0.0):
+        return 0.0
+    if holds(_MARGIN_CAP):
+        return _MARGIN_CAP
+    a, b = 0.0, _MARGIN_CAP
+    while b - a > _MARGIN_TOL:
+        mid = 0.5 * (a + b)
+        a, b = (mid, b) if holds(mid) else (a, mid)
+    return a

@@ -337,6 +337,8 @@ def _evaluate(ctx: Context, x: np.ndarray, grid: np.ndarray):
     Complex NumPy arithmetic throughout; the objective uses the division-free form of
     :func:`synth.model.fidelity_error_abs2`.
     """
+    if ctx.plant.general:
+        return _evaluate_general(ctx, x, grid)
     data = ctx.cache(("scan-data", grid.size, float(grid[0]), float(grid[-1])), lambda: _scan_data(ctx, grid))
     n = ctx.layout.n
     cols = [x[:, i : i + 1] for i in range(n)]
@@ -367,6 +369,35 @@ def _evaluate(ctx: Context, x: np.ndarray, grid: np.ndarray):
     return j, viol
 
 
+def _evaluate_general(ctx: Context, x: np.ndarray, grid: np.ndarray):
+    """:func:`_evaluate` for the general loop (a force filter, a plant mass other than the law's): :func:`synth.model.combine` on columns of candidates."""
+    n = ctx.layout.n
+    cols = [x[:, i : i + 1] for i in range(n)]
+    kp, kd, _ = ctx.layout.gains(ctx.plant, cols)
+    sections = ctx.layout.filt.sections(cols[ctx.layout.n_servo :])
+    pick = np.unique(np.linspace(0, ctx.w_obj.size - 1, min(ctx.w_obj.size, 150)).astype(int))
+    wb, weights = ctx.w_obj[pick], ctx.scale_obj[pick] * (ctx.w_obj.size / pick.size)
+    wr = grid[:: max(1, grid.size // 300)]
+    rob, pl = ctx.problem.robustness, ctx.plant
+    j = np.zeros(len(x))
+    viol = np.zeros(len(x))
+    for modes in pl.modes:
+        tb, tr = terms(pl, modes, jw(wb[None, :])), terms(pl, modes, jw(wr[None, :]))
+        cb, db_ = combine(pl.scheme, tb, filter_response(sections, tb.s), kp, kd)
+        e2 = fidelity_error(tb, cb, db_).abs2()
+        j = np.maximum(j, np.sqrt(e2.max(axis=1)) if ctx.obj_kind == "max" else e2 @ weights)
+        c, d = (v.to_complex() for v in combine(pl.scheme, tr, filter_response(sections, tr.s), kp, kd))
+        c = np.broadcast_to(c, (len(x), wr.size))
+        if rob.phase == "unknown":
+            v = pl.gamma * np.abs(d) / np.maximum(_phase_radius_fast(c), 1e-300) - rob.max_ratio
+        else:
+            v = _crossing_measure(c, d)
+        if rob.environment == "passive":
+            v = np.maximum(v, _passive_measure(pl.mp * (1j * wr[None, :]) ** 2, c, d))
+        viol = np.maximum(viol, v.max(axis=1))
+    return j, viol
+
+
 # ---- exchange --------------------------------------------------------------------------------
 
 def _local_peaks(w: np.ndarray, v: np.ndarray, above: float, keep: int) -> np.ndarray:
@@ -388,7 +419,7 @@ def _measure(ctx: Context, design: Design, w: np.ndarray) -> np.ndarray:
         if ctx.problem.robustness.phase == "known":
             out = np.maximum(out, _crossing_measure(c, d))
         if passive:
-            out = np.maximum(out, _passive_measure(ctx.plant.m * (1j * w) ** 2, c, d))
+            out = np.maximum(out, _passive_measure(ctx.plant.mp * (1j * w) ** 2, c, d))
     return out
 
 

@@ -28,8 +28,10 @@ SIGMA_MIN = -0.05
 def _reference(pl) -> Design:
     """MATH.md section 7's two-section design at alpha = 20, as one rational section."""
     kp, kd = servo_gains(pl, 20.0)
+    wn, wd = 1 / math.sqrt(1.02 * 0.001), 1 / math.sqrt(0.0228 * 0.31)
+    sec = {"type": "second_order", "w_num": wn, "zeta_num": 1.021 * wn / 2, "w_den": wd, "zeta_den": 0.3328 * wd / 2}
     num, den = np.polymul([1.02, 1], [0.001, 1]), np.polymul([0.0228, 1], [0.31, 1])
-    return Design("position", kp, kd, ((tuple(num), tuple(den)),), 20.0, "rational")
+    return Design("position", kp, kd, ((tuple(num), tuple(den)),), 20.0, "rational", {"sections": [sec]})
 
 
 def _c(v) -> Cplx:

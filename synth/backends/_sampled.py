@@ -50,9 +50,14 @@ _EIGEN_ANGLES = 6
 
 
 def models_of(ctx):
-    """The plant models the sampled constraint covers: ``(law plant, plant for the loop, base modes)`` per model."""
+    """The plant models the sampled constraint covers: ``(law plant, plant for the loop, base modes)`` per model.
+
+    Every base model at the plant's mass, or at both ends and the middle of a mass range (the
+    judge, :func:`synth.sampled.check_sampled`, also checks points between; one
+    that fails there joins through the wall exchange).
+    """
     pl = ctx.plant
-    return [(pl, pl, modes) for modes in pl.modes]
+    return [(pl, pl.with_plant_mass(mp), modes) for mp in pl.plant_masses(3) for modes in pl.modes]
 
 
 def _grid_angles(sample_time: float) -> np.ndarray:
@@ -64,7 +69,7 @@ def _grid_angles(sample_time: float) -> np.ndarray:
 def _discrete(ctx, loop_plant, modes, wall: float):
     from synth.sampled import discretised_walls
 
-    key = ("sampled-zoh", loop_plant.m, modes.tobytes(), float(wall), ctx.problem.runtime.sample_time)
+    key = ("sampled-zoh", loop_plant.mp, modes.tobytes(), float(wall), ctx.problem.runtime.sample_time)
     return ctx.cache(key, lambda: discretised_walls(loop_plant, modes, np.array([wall]), ctx.problem.runtime.sample_time)[0])
 
 
@@ -77,7 +82,7 @@ def _points(ctx, design, law, real, loop_plant, modes, wall):
     ev = np.linalg.eigvals(_loop_from_discrete(phi, gamma, c, law, real))
     upper = ev[ev.imag >= 0.0]
     slow = upper[np.argsort(-np.abs(upper))][:_EIGEN_ANGLES]
-    extra = ctx.store.get("sampled-angles", {}).get((loop_plant.m, modes.tobytes(), float(wall)), ())
+    extra = ctx.store.get("sampled-angles", {}).get((loop_plant.mp, modes.tobytes(), float(wall)), ())
     theta = np.unique(np.r_[_grid_angles(rt.sample_time), np.abs(np.angle(slow)), list(extra)])
     return theta, ev, (phi, gamma, c)
 
@@ -159,7 +164,7 @@ def remember_angles(ctx, x: np.ndarray) -> None:
             _, ev, _ = _points(ctx, design, law, real, loop_plant, modes, wall)
             bad = np.abs(np.angle(ev[np.abs(ev) >= r]))
             if bad.size:
-                key = (loop_plant.m, modes.tobytes(), float(wall))
+                key = (loop_plant.mp, modes.tobytes(), float(wall))
                 store[key] = tuple(np.unique(np.r_[store.get(key, ()), bad]))[-8:]
 
 

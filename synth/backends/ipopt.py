@@ -14,7 +14,7 @@ import numpy as np
 
 from synth.cplx import Cplx, jw
 from synth.filters import FilterStructure
-from synth.model import Terms, combine, error_factors, fidelity_error_abs2, filter_response, poly_eval, terms
+from synth.model import Terms, combine, error_factors, fidelity_error, fidelity_error_abs2, filter_response, poly_eval, terms
 
 __all__ = ["solve", "SLOTS", "CROSSING_MARGIN", "PASSIVE_MARGIN"]
 
@@ -28,14 +28,25 @@ PASSIVE_MARGIN = 1e-3
 _N_TERMS = 10  # per frequency: w, K, Z_d, m s^2 (real), A, G_b (complex ones as two reals)
 
 
+_N_GENERAL = 3  # the general loop adds L (complex) and m_p s^2 (real)
+
+
+def _n_terms(general: bool) -> int:
+    return _N_TERMS + (_N_GENERAL if general else 0)
+
+
 def _pack(plant, modes, w: np.ndarray) -> np.ndarray:
-    """The design-independent factors at ``w`` [rad/s] as a (10, n) real array (see :func:`_unpack`)."""
+    """The design-independent factors at ``w`` [rad/s] as a (10, n) real array, (13, n) in the general loop (see :func:`_unpack`)."""
     t = terms(plant, modes, jw(np.asarray(w, dtype=float)))
-    return np.vstack([w, t.k.re, t.k.im, t.zd.re, t.zd.im, t.ms2.re, t.a.re, t.a.im, t.gb.re, t.gb.im])
+    rows = [w, t.k.re, t.k.im, t.zd.re, t.zd.im, t.ms2.re, t.a.re, t.a.im, t.gb.re, t.gb.im]
+    if t.lag is not None:
+        rows += [t.lag.re, t.lag.im, t.ms2p.re]
+    return np.vstack(rows)
 
 
-def _unpack(v) -> Terms:
-    return Terms(Cplx(0.0, v[0]), Cplx(v[1], v[2]), Cplx(v[3], v[4]), Cplx(v[5], 0.0), Cplx(v[6], v[7]), Cplx(v[8], v[9]))
+def _unpack(v, ratio=None) -> Terms:
+    general = () if v.numel() == _N_TERMS else (Cplx(v[10], v[11]), Cplx(v[12], 0.0), ratio)
+    return Terms(Cplx(0.0, v[0]), Cplx(v[1], v[2]), Cplx(v[3], v[4]), Cplx(v[5], 0.0), Cplx(v[6], v[7]), Cplx(v[8], v[9]), *general)
 
 
 def _n_obj_terms(scheme: str) -> int:
@@ -102,19 +113,29 @@ def _sampled_function(ca, scheme: str, sections, kp, kdv, xs, hs_):
     return ca.Function("sampled", [xs, hs_, sv], [(a * pair[5]).re])
 
 
+def _general_objective(ca, scheme: str, sections, kp, kdv, xs, hs_, tv):
+    """``|T/G_d - 1|^2`` at one frequency of the general loop, from :func:`synth.model.combine` and :func:`synth.model.fidelity_error` (``tv`` one column of :func:`_pack`)."""
+    t = _unpack(tv, hs_[0] / hs_[1])
+    c, d = combine(scheme, t, filter_response(sections, t.s), kp, kdv)
+    return ca.Function("e2", [xs, hs_, tv], [fidelity_error(t, c, d).abs2()])
+
+
 @functools.lru_cache(maxsize=32)
-def _build(scheme: str, servo: str, filt_key: tuple, n_scen: int, n_obj: int, obj_kind: str, phase: str, environment: str = "rigid", n_sampled: int = 0):
+def _build(
+    scheme: str, servo: str, filt_key: tuple, n_scen: int, n_obj: int, obj_kind: str, phase: str, environment: str = "rigid", n_sampled: int = 0, general: bool = False
+):
     import casadi as ca
 
     filt = FilterStructure.from_key(filt_key)
     n_servo = {"none": 0, "alpha": 1, "gains": 2}[servo]
     n_dec = n_servo + filt.n_params
     epigraph = n_scen > 1 or obj_kind == "max"
-    n_ot = _n_obj_terms(scheme)
-    n_p = 7 + n_scen * (n_ot * n_obj + _N_TERMS * SLOTS) + n_obj + n_sampled * _n_sampled_params()
+    n_t = _n_terms(general)
+    n_ot = n_t if general else _n_obj_terms(scheme)
+    n_p = 7 + n_scen * (n_ot * n_obj + n_t * SLOTS) + n_obj + n_sampled * _n_sampled_params()
 
     # one frequency as SX functions of (decision variables, scalars, that frequency's factors)
-    xs, hs_, tv = ca.SX.sym("xs", n_dec), ca.SX.sym("head", 7), ca.SX.sym("terms", _N_TERMS)
+    xs, hs_, tv = ca.SX.sym("xs", n_dec), ca.SX.sym("head", 7), ca.SX.sym("terms", n_t)
     m, md, bd, kd, gamma, rho, eps = (hs_[i] for i in range(7))
     if servo == "alpha":
         scale = ca.exp(xs[0]) * m / md
@@ -123,7 +144,7 @@ def _build(scheme: str, servo: str, filt_key: tuple, n_scen: int, n_obj: int, ob
         kp, kdv = ca.exp(xs[0]), ca.exp(xs[1])
     else:
         kp = kdv = 0.0
-    t = _unpack(tv)
+    t = _unpack(tv, m / md)
     sections = filt.sections(xs[n_servo:])
     q = filter_response(sections, t.s)
     c, d = combine(scheme, t, q, kp, kdv)
@@ -141,9 +162,12 @@ def _build(scheme: str, servo: str, filt_key: tuple, n_scen: int, n_obj: int, ob
         h = [ca.fmin(wv.re, wv.im + eps * mag) / mag]
     if environment == "passive":
         # passive environments: Im T <= -eps |T|, T = (1 + delta)/(m s^2 (c + delta)); m s^2 < 0 on the jw axis
-        tv_ = (1.0 + d) / (t.ms2 * (c + d))
+        tv_ = (1.0 + d) / ((t.ms2 if t.ms2p is None else t.ms2p) * (c + d))
         h.append((tv_.im + PASSIVE_MARGIN * ca.sqrt(tv_.abs2())) / ca.sqrt(tv_.abs2()))
-    f_e2, f_u = _objective_functions(ca, scheme, sections, kp, kdv, xs, hs_, n_ot)
+    if general:
+        f_e2, f_u = _general_objective(ca, scheme, sections, kp, kdv, xs, hs_, ca.SX.sym("v", n_ot)), None
+    else:
+        f_e2, f_u = _objective_functions(ca, scheme, sections, kp, kdv, xs, hs_, n_ot)
     f_e2 = f_e2.map(n_obj)
     f_h = ca.Function("h", [xs, hs_, tv], [ca.vertcat(*h)]).map(SLOTS)
     f_s = _sampled_function(ca, scheme, sections, kp, kdv, xs, hs_).map(n_sampled) if n_sampled else None
@@ -157,14 +181,14 @@ def _build(scheme: str, servo: str, filt_key: tuple, n_scen: int, n_obj: int, ob
     n_sp = n_sampled * _n_sampled_params()
     scale_obj = p[n_p - n_sp - n_obj : n_p - n_sp]
     objs, epi, cons = [], [], []
-    u_x = f_u(xd, head)
+    u_x = None if f_u is None else f_u(xd, head)
     off = 7
     for _ in range(n_scen):
         t_obj = ca.reshape(p[off : off + n_ot * n_obj], n_ot, n_obj)
         off += n_ot * n_obj
-        t_slot = ca.reshape(p[off : off + _N_TERMS * SLOTS], _N_TERMS, SLOTS)
-        off += _N_TERMS * SLOTS
-        vals = f_e2(u_x, t_obj).T
+        t_slot = ca.reshape(p[off : off + n_t * SLOTS], n_t, SLOTS)
+        off += n_t * SLOTS
+        vals = (f_e2(xd, head, t_obj) if general else f_e2(u_x, t_obj)).T
         if obj_kind == "max":
             epi.append(vals - x[-1])
         else:
@@ -227,6 +251,7 @@ def solve(ctx, x0: np.ndarray, slots: np.ndarray) -> np.ndarray:
         ctx.problem.robustness.phase,
         ctx.problem.robustness.environment,
         n_sampled,
+        ctx.plant.general,
     )
     active = np.asarray(slots, dtype=float)[-SLOTS:]
     slot_w = np.concatenate([active, np.full(SLOTS - active.size, active[-1])])
@@ -237,7 +262,8 @@ def solve(ctx, x0: np.ndarray, slots: np.ndarray) -> np.ndarray:
     pl = ctx.plant
     parts = [[pl.m, pl.md, pl.bd, pl.kd, pl.gamma, ctx.problem.robustness.max_ratio, CROSSING_MARGIN]]
     for mo in pl.modes:
-        parts.append(ctx.cache(("ipopt-terms", id(mo)), lambda mo=mo: _pack_objective(pl, mo, ctx.w_obj).ravel(order="F")))
+        pack = _pack if pl.general else _pack_objective
+        parts.append(ctx.cache(("ipopt-terms", id(mo)), lambda mo=mo, pack=pack: pack(pl, mo, ctx.w_obj).ravel(order="F")))
         parts.append(_pack(pl, mo, slot_w).ravel(order="F"))
     parts.append(ctx.scale_obj)
     lb, ub = ctx.layout.bounds()
