@@ -304,7 +304,7 @@ def build_report(problem, design, *, status: str | None = None, progress=None, s
     d = problem.desired
     rows = [
         ("scheme", problem.scheme),
-        ("manipulator mass m", f"{problem.manipulator.mass:g} kg"),
+        ("manipulator mass m", _mass_text(problem.manipulator)),
         ("desired impedance", f"m_d = {d.mass:g} kg, b_d = {d.damping:g} N s/m, k_d = {d.stiffness:g} N/m"),
     ]
     for j, modes in enumerate(plant.modes):
@@ -409,3 +409,10 @@ def write_report(source, out: str | Path | None = None, *, progress=None, simula
     for name, png, _ in rep.figures():
         paths.append(write_bytes_atomic(folder / f"report-{name}.png", png))
     return paths
+
+
+def _mass_text(man) -> str:
+    """``10 kg``, or the range and the law's mass when the arm's mass is a range."""
+    lo, hi = man.mass_range
+    text = f"{lo:g} kg" if lo == hi else f"{lo:g}-{hi:g} kg"
+    return text if man.law_mass is None and lo == hi else f"{text} (law built with {man.law_mass_value:.6g} kg)"

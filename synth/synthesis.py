@@ -9,10 +9,17 @@ until the certificate holds. With ``base.ranges`` the worst base model of a fine
 grid over the box joins the design models after each round.
 
 With ``runtime.wall_stiffness`` [N/m] the sampled contact loop is a constraint
-too (:mod:`synth.backends.sampled_scipy`): its decay rate against a small set of
-walls, chosen by exchange like the frequencies (the ends of the range, one wall
-per decade, then after each solve the worst walls of the sampled check's fine
-scan), until :func:`synth.sampled.check_sampled` finds the range held.
+too, inside the same IPOPT problem with exact derivatives
+(:mod:`synth.backends._sampled`: the central-polynomial condition on the circle
+``|z| = exp(-0.05 Ts)`` against a small set of walls, chosen by exchange like the
+frequencies: the ends of the range, one wall per decade, then after each solve
+the worst walls of a fine scan), until :func:`synth.sampled.check_sampled`
+finds the range held. The condition is centred at each solve's start, so a
+design that holds is solved again from its own centre while J keeps falling.
+The start is a continuation from the continuous optimum (the required top wall
+raised step by step); the scan's starts follow only when it ends outside the
+feasible set. ``backend="sampled"`` (SLSQP with finite-difference eigenvalue
+gradients, :mod:`synth.backends.sampled_scipy`) remains for comparison.
 
 Frequencies are in rad/s; time constants in s.
 """
@@ -39,7 +46,7 @@ __all__ = ["synthesize", "grid_of", "band_of", "objective_value", "score", "desi
 _MAX_EXCHANGES = 8
 _SCAN_POINTS = 256
 _BOX_ROUNDS = 4
-#: the backend that imposes the sampled loop (used when ``runtime.wall_stiffness`` is set)
+#: the SLSQP backend of the sampled loop (finite-difference gradients), for comparison with ``ipopt``
 SAMPLED_BACKEND = "sampled"
 _WALL_SCAN_PER_DECADE = 40
 #: stages per decade of the wall continuation (:func:`_wall_continuation`)
@@ -492,7 +499,7 @@ def _sampled_check(ctx: Context, design: Design):
 
 
 def _refine(ctx: Context, x0: np.ndarray, grid: np.ndarray, backend) -> tuple[np.ndarray, Design, Certificate, int]:
-    """Solve and exchange from ``x0`` until the certificate (and the sampled check) holds; the best design that holds is kept, the start included."""
+    """Solve and exchange from ``x0`` until the certificate (and the sampled check) holds; the best design that holds is kept (with a wall requirement, the start included)."""
     rng = dict(w_min=ctx.problem.grid.w_min, w_max=ctx.problem.grid.w_max)
     design = ctx.design(x0)
     slots = _initial_slots(ctx, design, grid)
@@ -506,7 +513,8 @@ def _refine(ctx: Context, x0: np.ndarray, grid: np.ndarray, backend) -> tuple[np
     infeasible_rounds = 0
     best = None
     polish = 0
-    if ctx.layout.n:
+    if sampled and ctx.layout.n:
+        # a start that already holds is never given up for a worse design (relaxing a requirement never raises J)
         cert0 = certify(ctx.plant, design, **rng)
         if _holds(ctx, design, cert0) and _on_target(ctx, cert0):
             best = (ctx.objective_of_x(x0), (x0, design, cert0, 0))
@@ -668,10 +676,9 @@ def synthesize(problem: Problem | dict | str, *, starts: int = 3, backend: str =
     starts : int
         How many of the best scan candidates the local solver starts from.
     backend : str
-        One of :data:`synth.backends.BACKENDS` (default ``ipopt``), or
-        :data:`SAMPLED_BACKEND`; with ``runtime.wall_stiffness`` set, the
-        default ``ipopt`` is replaced by :data:`SAMPLED_BACKEND`, which imposes
-        the sampled loop.
+        One of :data:`synth.backends.BACKENDS` (default ``ipopt``, which also
+        imposes ``runtime.wall_stiffness`` with exact derivatives);
+        :data:`SAMPLED_BACKEND` is the SLSQP one, kept for comparison.
     progress : callable, optional
         Called as ``progress(done, total, note)`` after each start is refined (:mod:`synth.progress`).
     start : Design, optional
@@ -692,6 +699,9 @@ def synthesize(problem: Problem | dict | str, *, starts: int = 3, backend: str =
     bound = no_filter_bound(problem, plant)
     if not bound.feasible and problem.robustness.phase == "unknown":
         return Result.infeasible(problem, bound)
+    if problem.runtime.wall_stiffness is not None and problem.runtime.method != "tustin" and backend == "ipopt":
+        # the exact constraint writes H(z) as H(s) at the Tustin point of z; a zero-order hold on H is no such substitution
+        backend = SAMPLED_BACKEND
     solver = load_backend(backend)
     box = plant_of(problem, box_points=5) if problem.base.ranges is not None else None
     ctx = _context(problem, plant)

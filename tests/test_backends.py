@@ -48,7 +48,7 @@ def backend_results(seed_problem, seed_result):
 
 # ---- the three backends on the seed problem ---------------------------------------------------
 
-@pytest.mark.parametrize("name", BACKENDS)
+@pytest.mark.parametrize("name", [b for b in BACKENDS if b != "sampled"])  # "sampled" is for wall_stiffness problems
 def test_backend_design_is_verified_on_a_denser_grid(name, backend_results, seed_problem):
     result = backend_results[name]
     assert result.status == "verified", result.diagnosis

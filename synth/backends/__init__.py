@@ -6,15 +6,17 @@ constraint must hold; ``solve`` returns the new point. The exchange loop of
 :mod:`synth.synthesis` calls it again with more frequencies until the
 certificate holds.
 
-- ``ipopt``: IPOPT through CasADi, exact derivatives (default).
+- ``ipopt``: IPOPT through CasADi, exact derivatives (default); with
+  ``runtime.wall_stiffness`` the sampled loop is a constraint of the same NLP
+  (:mod:`synth.backends._sampled`).
 - ``scipy``: differential evolution over the whole box (once per synthesis),
   then an SLSQP polish with the constraint at the slots and the design grid.
 - ``cvxpy``: sequential convex programming: each step a second-order cone
   program in one section's denominator (exact there) with the other variables
   linearised, and a convex inner approximation of (3.55) around the iterate.
 - ``sampled``: SLSQP with the sampled contact loop's decay rate at walls chosen
-  by exchange; :func:`synth.synthesize` takes it in place of ``ipopt`` when
-  ``runtime.wall_stiffness`` is set.
+  by exchange and finite-difference gradients; for comparison with ``ipopt``
+  on ``runtime.wall_stiffness`` problems (``--backend sampled``).
 """
 
 from __future__ import annotations

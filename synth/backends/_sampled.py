@@ -34,14 +34,14 @@ import numpy as np
 
 from synth.cplx import Cplx
 
-__all__ = ["SIGMA_MIN", "FLOOR", "SLOTS", "N_PARAMS", "slot_parameters", "models_of", "remember_angles", "decay_on_walls", "open_slots"]
+__all__ = ["SIGMA_MIN", "FLOOR", "SLOTS", "N_PARAMS", "slot_parameters", "models_of", "remember_angles", "decay_on_walls", "open_slots", "slot_count"]
 
 #: the decay rate the constraint imposes on the sampled loop against every constrained wall [1/s]
 SIGMA_MIN = -0.05
 #: lower bound of ``Re{a/c}`` at every slot (1 at the iterate)
 FLOOR = 0.02
-#: fixed number of sampled slots in the compiled NLP (unused ones are open)
-SLOTS = 160
+#: sampled slots per plant model in the compiled NLP (unused ones are open)
+SLOTS = 80
 #: reals per slot: s, z^d, P_x, P_v, P_f, 1/c (complex pairs)
 N_PARAMS = 12
 
@@ -87,12 +87,17 @@ def _points(ctx, design, law, real, loop_plant, modes, wall):
     return theta, ev, (phi, gamma, c)
 
 
+def slot_count(ctx) -> int:
+    """Sampled slots of the compiled NLP: :data:`SLOTS` per model of :func:`models_of`."""
+    return SLOTS * len(models_of(ctx))
+
+
 def slot_parameters(ctx, x: np.ndarray) -> tuple[np.ndarray, int]:
-    """The ``(SLOTS, N_PARAMS)`` parameters of the sampled slots at iterate ``x`` and how many are used.
+    """The ``(slot_count, N_PARAMS)`` parameters of the sampled slots at iterate ``x`` and how many are used.
 
     Walls are ``ctx.walls`` [N/m]; every model of :func:`models_of` is constrained
-    against each. When more slots are needed than there are, the grid angles of
-    the walls that decay fastest are dropped first (never the eigenvalue angles).
+    against each. When more slots are needed than there are, the last walls'
+    are dropped (the judge then finds them, and the exchange starts afresh).
     """
     from synth.law import characteristic_value, prewarp_rule, runtime_law, tustin_gain
     from synth.sampled import law_realisation, loop_responses
@@ -118,15 +123,15 @@ def slot_parameters(ctx, x: np.ndarray) -> tuple[np.ndarray, int]:
             inv = 1.0 / central
             rows.append(np.column_stack([s.real, s.imag, zd.real, zd.imag, px.real, px.imag, pv.real, pv.imag, pf.real, pf.imag, inv.real, inv.imag]))
     out = np.vstack(rows) if rows else np.zeros((0, N_PARAMS))
-    if out.shape[0] > SLOTS:
-        out = out[:SLOTS]
+    n = slot_count(ctx)
+    out = out[:n]
     used = out.shape[0]
-    return np.vstack([out, open_slots()[0][used:]]), used
+    return np.vstack([out, open_slots(n)[0][used:]]), used
 
 
-def open_slots() -> tuple[np.ndarray, int]:
-    """Parameters of ``SLOTS`` unused slots (finite values; their bounds are open) and 0 used."""
-    fill = np.zeros((SLOTS, N_PARAMS))
+def open_slots(n: int) -> tuple[np.ndarray, int]:
+    """Parameters of ``n`` unused slots (finite values; their bounds are open) and 0 used."""
+    fill = np.zeros((n, N_PARAMS))
     fill[:, 2] = fill[:, 10] = 1.0
     return fill, 0
 

@@ -240,7 +240,7 @@ def solve(ctx, x0: np.ndarray, slots: np.ndarray) -> np.ndarray:
 
     # an empty wall set still uses the sampled build (all its slots open): one compiled solver for a wall continuation
     sampled = getattr(ctx, "walls", None) is not None
-    n_sampled = _sampled.SLOTS if sampled else 0
+    n_sampled = _sampled.slot_count(ctx) if sampled else 0
     solver, n_lin, n_epi, per_slot, epigraph = _build(
         ctx.problem.scheme,
         ctx.layout.servo,
@@ -269,7 +269,7 @@ def solve(ctx, x0: np.ndarray, slots: np.ndarray) -> np.ndarray:
     lb, ub = ctx.layout.bounds()
     x0 = np.clip(np.asarray(x0, dtype=float), lb, ub)
     if sampled:
-        rows, used = _sampled.slot_parameters(ctx, x0) if len(ctx.walls) else _sampled.open_slots()
+        rows, used = _sampled.slot_parameters(ctx, x0) if len(ctx.walls) else _sampled.open_slots(n_sampled)
         parts.append(rows.T.ravel(order="F"))
         lbg = np.r_[lbg, np.where(np.arange(n_sampled) < used, _sampled.FLOOR, -np.inf)]
         ubg = np.r_[ubg, np.full(n_sampled, np.inf)]

@@ -1,7 +1,8 @@
 """SLSQP with the sampled contact loop as a constraint (SciPy), for ``runtime.wall_stiffness``.
 
-Backend name ``sampled``; :func:`synth.synthesize` uses it whenever the problem
-sets ``runtime.wall_stiffness`` (and the default ``ipopt`` was asked for).
+Backend name ``sampled``, kept for comparison (``--backend sampled``): the
+default ``ipopt`` imposes ``runtime.wall_stiffness`` with exact derivatives
+(:mod:`synth.backends._sampled`).
 Frequencies are in rad/s, wall stiffnesses in N/m, rates in 1/s; the variables
 are the layout's log coordinates (:class:`synth.synthesis.Layout`).
 
@@ -48,17 +49,9 @@ _FEAS_TOL = 1e-6
 
 def sampled_sigma(ctx, design, walls: np.ndarray) -> np.ndarray:
     """Worst ``sigma = ln|z|/Ts`` [1/s] of the sampled loop against each wall [N/m], worst over base models."""
-    from synth.law import discrete_law
-    from synth.sampled import decay_rates, law_realisation
+    from synth.backends._sampled import decay_on_walls
 
-    rt = ctx.problem.runtime
-    law = discrete_law(ctx.plant, design, sample_time=rt.sample_time, delay_samples=rt.delay_samples, method=rt.method, prewarp=rt.prewarp)
-    real = law_realisation(law)
-    walls = np.asarray(walls, dtype=float)
-    out = np.full(walls.size, -np.inf)
-    for modes in ctx.plant.modes:
-        out = np.maximum(out, decay_rates(ctx.plant, modes, law, walls, realisation=real))
-    return np.where(np.isfinite(out), out, 1e6)
+    return decay_on_walls(ctx, design, walls)
 
 
 def _continuous(ctx, design, w: np.ndarray) -> np.ndarray:
