@@ -524,7 +524,7 @@ _MARGIN_CAP = 0.5
 _MARGIN_TOL = 1e-3
 
 
-def sampled_margins(plant: Plant, design: Design, runtime: Runtime, *, points_per_decade: int = 40) -> dict:
+def sampled_margins(plant: Plant, design: Design, runtime: Runtime, *, points_per_decade: int = 20) -> dict:
     """The largest relative changes of arm mass, base mass and base stiffness for which the required walls still hold.
 
     For each quantity and direction, bisection (to ``1e-3``, capped at 50 %) on

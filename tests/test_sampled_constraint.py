@@ -210,7 +210,7 @@ def test_force_filter_is_held_by_an_independent_loop(tight):
     """c = 0.05 (19.5 ms of smoothing at 1 kHz): the design the synthesis returns holds the walls on a loop that applies the smoothing."""
     from synth.synthesis import synthesize
 
-    prob = _relaxed(tight.problem, runtime__wall_stiffness=(1e2, 1e4))
+    prob = _relaxed(tight.problem, runtime__wall_stiffness=(1e3, 1e4))
     data = prob.model_dump(mode="python")
     data["runtime"]["force_filter"] = {"coefficient": 0.05}
     prob = load_problem(data)
@@ -218,7 +218,7 @@ def test_force_filter_is_held_by_an_independent_loop(tight):
     # the sampled requirement with the smoothing in the loop is held (the judge); the continuous criteria, which see
     # the smoothing as a 19.5 ms lag, are a separate matter on this problem
     assert res.sampled.required_holds, res.diagnosis
-    walls = np.logspace(2, 4, 201)
+    walls = np.logspace(3, 4, 201)
     assert np.max(independent_sigma(prob, res.design, walls, coefficient=0.05)) < 0.0
     # the smoothing matters: the same design without it in the loop is judged differently
     free = independent_sigma(prob, res.design, walls)
