@@ -3,9 +3,10 @@
 For the problem's filter structure and each sample time ``Ts`` [s], the walls
 required are ``[runtime.wall_range[0], k_max]`` [N/m] for ``k_max`` on a log grid;
 each point is a synthesis with ``runtime.wall_stiffness`` set
-(:mod:`synth.backends.sampled_scipy`), continued from the point before it
+(the exact-derivative constraint of :mod:`synth.backends._sampled`), continued from the point before it
 (the first from the continuous optimum; when that fails, from the continuous
-optimum, then from the full scan and multi-start), and every verified point is written as
+optimum, then from the full scan and multi-start, and last with the SLSQP
+backend :mod:`synth.backends.sampled_scipy`), and every verified point is written as
 a ``controller.json``. A design that holds a wider range also holds every
 narrower one, so the curve is made monotone: where the next point's verified
 design is better, it is re-verified on the narrower range and taken.
@@ -165,7 +166,7 @@ def tradeoff(
     import time
 
     from synth.analysis import analyze
-    from synth.synthesis import synthesize
+    from synth.synthesis import SAMPLED_BACKEND, synthesize
 
     problem = load_problem(problem)
     walls = np.logspace(math.log10(wall_max[0]), math.log10(wall_max[1]), max(1, int(points)))
@@ -189,6 +190,10 @@ def tradeoff(
             if res.status != "verified":
                 # neither start led to a verified design: the full scan and multi-start
                 alt = synthesize(prob, starts=3)
+                res = alt if alt.status == "verified" else res
+            if res.status != "verified":
+                # the exact-derivative constraint found nothing: the SLSQP backend's eigenvalue search, as a last resort
+                alt = synthesize(prob, starts=3, backend=SAMPLED_BACKEND)
                 res = alt if alt.status == "verified" else res
             if res.status == "verified":
                 start = res.design
