@@ -81,7 +81,7 @@ def test_backends_find_the_same_design(backend_results):
 
 
 def test_unknown_backend_is_rejected_with_the_known_names(seed_problem):
-    with pytest.raises(ProblemError, match=r"^backend: is not a known backend \(got 'simplex'\); use one of ipopt, scipy, cvxpy$"):
+    with pytest.raises(ProblemError, match=r"^backend: is not a known backend \(got 'simplex'\); use one of ipopt, scipy, cvxpy, sampled$"):
         synthesize(seed_problem, backend="simplex")
     assert load("cvxpy") is cvxpy_scp and load("scipy") is scipy_de
 
