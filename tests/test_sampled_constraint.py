@@ -198,7 +198,10 @@ def test_relaxing_a_requirement_never_raises_j(tight, change):
 def test_relaxing_gamma_never_raises_j(tight):
     from synth.synthesis import synthesize
 
-    strict = synthesize(_relaxed(tight.problem, base__uncertainty_factor=1.2), start=tight.design)
+    strict_problem = _relaxed(tight.problem, base__uncertainty_factor=1.2)
+    strict = synthesize(strict_problem, start=tight.design)
+    if strict.status != "verified":  # the gamma = 1 design is no start for gamma = 1.2: the full synthesis
+        strict = synthesize(strict_problem)
     assert strict.status == "verified", strict.diagnosis
     loose = synthesize(_relaxed(tight.problem, base__uncertainty_factor=1.0), start=strict.design)
     assert loose.status == "verified"
