@@ -30,7 +30,7 @@ __all__ = ["Result", "VERIFIED", "INFEASIBLE", "UNVERIFIED", "SCHEMA_VERSION"]
 VERIFIED = "verified"
 INFEASIBLE = "infeasible"
 UNVERIFIED = "unverified"
-SCHEMA_VERSION = "1.1"
+SCHEMA_VERSION = "1.2"
 
 
 def _num(x):

@@ -25,7 +25,8 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import dataclass
+import re
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -46,6 +47,10 @@ __all__ = [
     "load_controller",
     "read_controller",
     "design_from_controller",
+    "headline",
+    "check_schema",
+    "file_differences",
+    "limits_assumption",
 ]
 
 
@@ -64,6 +69,51 @@ def continuous_holds(problem: Problem, cert: Certificate) -> bool:
     if problem.robustness.environment == "passive":
         ok = ok and cert.passive
     return ok
+
+
+def _n(x: float) -> str:
+    """A positive number as ``1e2``, ``2.5e4`` (three significant digits)."""
+    e = int(math.floor(math.log10(x)))
+    m = round(x / 10.0**e, 2)
+    if m >= 10.0:
+        m, e = m / 10.0, e + 1
+    return f"{m:g}e{e}"
+
+
+def _criteria(problem: Problem) -> str:
+    names = ["stability", "no crossing"] + (["(3.55)"] if problem.robustness.phase != "known" else []) + ["realisable blocks"]
+    if problem.robustness.environment == "passive":
+        names.append("passivity")
+    return ", ".join(names)
+
+
+def limits_assumption(problem: Problem) -> str | None:
+    """What the (linear) sampled check assumes about the runtime's limits; None when the problem sets none."""
+    rt = problem.runtime
+    parts = [f"output_limit {rt.output_limit:g} N" for _ in [0] if rt.output_limit is not None]
+    parts += [f"rate_limit {rt.rate_limit:g} N/s" for _ in [0] if rt.rate_limit is not None]
+    if not parts:
+        return None
+    return "the sampled check is linear: it assumes the command never reaches the runtime's " + " and ".join(parts)
+
+
+def headline(problem: Problem, status: str, continuous: bool, sampled: SampledReport | None) -> str:
+    """One line naming what was proven, e.g. ``verified: continuous criteria (...); sampled loop at 1 ms holds walls 1e2-2.5e4 N/m (not required)``."""
+    cont = f"continuous criteria ({_criteria(problem)})" + ("" if continuous else " NOT proven")
+    if sampled is None:
+        samp = "sampled loop not checked"
+    else:
+        rng = sampled.stable_wall_range
+        holds = f"holds walls {_n(rng[0])}-{_n(rng[1])} N/m" if rng is not None else f"unstable already at {_n(sampled.wall_range[0])} N/m"
+        if sampled.required is None:
+            tail = " (not required)"
+        else:
+            r0, r1 = sampled.required
+            tail = f" (required {_n(r0)}-{_n(r1)} N/m: {'held' if sampled.required_holds else 'NOT held'})"
+        samp = f"sampled loop at {sampled.sample_time * 1e3:g} ms {holds}{tail}"
+        if limits_assumption(problem) is not None:
+            samp += ", if the output and rate limits are not reached"
+    return f"{status}: {cont}; {samp}"
 
 
 def certificate_plant(problem: Problem):
@@ -100,10 +150,17 @@ class Verification:
     def holds(self) -> bool:
         return self.status == VERIFIED
 
+    @property
+    def headline(self) -> str:
+        """The status and what it covers, on one line (:func:`headline`)."""
+        return headline(self.problem, self.status, self.continuous, self.sampled)
+
     def statement(self) -> list[str]:
         """Plain statement of what was proven and how."""
         lines = self.certificate.statement(phase=self.problem.robustness.phase)
         lines.append(self.sampled.statement())
+        if limits_assumption(self.problem) is not None:
+            lines.append(limits_assumption(self.problem))
         req = self.problem.runtime.wall_stiffness
         if req is None:
             lines.append("status needs the continuous certificate only (runtime.wall_stiffness is not set; the sampled loop is reported beside it)")
@@ -121,7 +178,7 @@ class Verification:
         ]
         if self.claimed_status is not None:
             rows.append(("claimed status", self.claimed_status))
-        rows.append(("status", self.status))
+        rows.append(("status", self.headline))
         r = self.certificate.ratio
         rows.append(("worst (3.55) ratio", f"{r.max_ratio:.6g} at {r.at_frequency:.6g} rad/s   (limits {r.limit_low:.3g} at w->0, {r.limit_high:.3g} at w->inf)"))
         walls = [f"[{lo:.4g}, {'inf' if not math.isfinite(hi) else f'{hi:.4g}'}]" for sc in self.certificate.scenarios for lo, hi in sc.unstable_walls]
@@ -224,8 +281,36 @@ def verify(source, *, problem: Problem | dict | str | Path | None = None) -> Ver
             raise DesignError("verify: give a controller.json path or dictionary, or a (problem, Design) pair")
         prob = load_problem(problem if problem is not None else source[0])
         return assess(prob, source[1])
-    prob, design, claimed = read_controller(source, problem=problem)
-    return assess(prob, design, claimed_status=claimed)
+    data = load_controller(source) if isinstance(source, (str, Path)) else source
+    prob, design, claimed = read_controller(data, problem=problem)
+    v = assess(prob, design, claimed_status=claimed)
+    own = prob if problem is None else load_problem(data["problem"])
+    wrong = file_differences(data, own, design)
+    if wrong:
+        v = replace(v, status=UNVERIFIED, diagnosis=v.diagnosis + tuple(wrong))
+    return v
+
+
+def file_differences(data: dict, problem: Problem, design: Design) -> list[str]:
+    """What in a controller file is not what its design gives: the servo's alpha against kp and kd, the ``discrete`` section block by block."""
+    from synth.export.json_out import discrete_differences, servo_differences
+
+    return servo_differences(data, plant_of(problem)) + discrete_differences(data, problem, design)
+
+
+def check_schema(data: dict) -> None:
+    """Raise :class:`DesignError` unless ``data`` has a ``schema_version`` this version reads and validates against the shipped schema."""
+    from synth.export.json_out import validate_controller
+    from synth.result import SCHEMA_VERSION
+
+    v = data.get("schema_version")
+    major, minor = SCHEMA_VERSION.split(".")
+    m = re.fullmatch(r"([0-9]+)\.([0-9]+)", v) if isinstance(v, str) else None
+    if m is None or m.group(1) != major or int(m.group(2)) > int(minor):
+        raise DesignError(
+            f"controller: schema_version {v!r} is not one this synth reads ({major}.0 to {SCHEMA_VERSION}, a string); write the file again with synth run"
+        )
+    validate_controller(data)
 
 
 def read_controller(source, *, problem: Problem | dict | str | Path | None = None) -> tuple[Problem, Design, str | None]:
@@ -243,6 +328,7 @@ def read_controller(source, *, problem: Problem | dict | str | Path | None = Non
     data = load_controller(source) if isinstance(source, (str, Path)) else source
     if not isinstance(data, dict):
         raise DesignError(f"controller: must be a JSON object, not {type(data).__name__}; give the controller.json that synth run wrote")
+    check_schema(data)
     if problem is not None:
         prob = load_problem(problem)
     else:

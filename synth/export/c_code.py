@@ -27,7 +27,7 @@ from pathlib import Path
 from synth.atomic import write_text_atomic
 from synth.errors import DesignError
 
-__all__ = ["c_identifier", "comment_text", "c_double", "c_sources", "write_c"]
+__all__ = ["c_identifier", "comment_text", "c_double", "c_sources", "write_c", "ctrl_macro", "SIGN_TEXT", "SIGN_CHECK"]
 
 _C_KEYWORDS = frozenset(
     "auto break case char const continue default do double else enum extern float for goto if inline int long "
@@ -75,19 +75,159 @@ def c_double(x: float) -> str:
     return text
 
 
-def c_sources(ctrl, *, problem_name: str, status: str = "", settings: str = "") -> tuple[str, str, str]:
+SIGN_TEXT = (
+    "f_e is the force the environment exerts on the arm along the contact normal X, X pointing from the robot into the "
+    "environment (m s^2 X = F + f_e): a wall the tool presses into pushes back, f_e < 0."
+)
+#: The one-line check a user runs on the robot before closing the loop.
+SIGN_CHECK = "Check on the robot: push the tool back toward the robot by hand; f_e on the contact axis must read negative (if positive, negate it)."
+
+
+def _wrap(text: str, width: int = 88) -> list[str]:
+    words, lines, line = comment_text(text, max_length=2000).split(), [], ""
+    for w in words:
+        if line and len(line) + 1 + len(w) > width:
+            lines.append(line)
+            line = w
+        else:
+            line = f"{line} {w}" if line else w
+    return lines + ([line] if line else [])
+
+
+def _about(ctrl, problem_name: str, status: str, reason: str, settings: str) -> list[str]:
+    verified = status == "verified"
+    head = [f"Sampled impedance controller exported by synth for problem: {comment_text(problem_name)}"]
+    if status:
+        head += [f"Certificate status: {comment_text(status)}" if verified else "Certificate status: NOT VERIFIED"]
+    if status and not verified:
+        head += _wrap("NOT VERIFIED: " + (reason or "the design does not meet its problem's criteria") + ". Building this file needs -D"
+                      + ctrl_macro(problem_name) + "_ALLOW_UNVERIFIED.")
+    elif reason:
+        head += _wrap(reason)
+    limit = "none (runtime.output_limit not set)" if ctrl.output_limit is None else f"{ctrl.output_limit!r} N"
+    rate = "none (runtime.rate_limit not set)" if ctrl.rate_limit is None else f"{ctrl.rate_limit!r} N/s"
+    filt = "none (f = f_e)" if ctrl.force_filter is None else f"f[k] = f[k-1] + c (f_e[k] - f[k-1]), c = {ctrl.force_filter!r}"
+    return head + ([comment_text(settings)] if settings else []) + [
+        "Law, per sample k (SI units: N, m, m/s):",
+        "  f[k] = force filter of f_e[k]: " + comment_text(filt),
+        "  F[k] = H(z) f[k] + kp (x_set[k] - x_rel[k]) - kd v_rel[k]",
+        "  then |F[k]| <= output limit " + comment_text(limit) + ",",
+        "  |F[k] - F[k-1]| <= rate limit " + comment_text(rate) + " times the sample time.",
+        *_wrap(SIGN_TEXT),
+        *_wrap(SIGN_CHECK),
+        "x_rel = x - x_b measured relative position, v_rel measured relative velocity,",
+        "x_set set-point. H(z) runs as second-order sections [b0 b1 b2 a0 a1 a2] (a0 = 1)",
+        "in direct form II transposed.",
+        "Fail-safe: if an input is NaN or infinite, or a state or the command would not be",
+        "finite, _step changes nothing, sets fault (FAULT_INPUT, FAULT_NUMERIC bits) and",
+        "returns the last good command; it keeps doing so until _reset. Read c.fault every",
+        "sample; c.limited says whether the last command was cut by a limit.",
+        f"Apply F[k] {ctrl.delay_samples} sample(s) later through a zero-order hold, as the design assumes.",
+        "Compile without -ffast-math so the arithmetic is that of the reference runtime.",
+    ]
+
+
+def ctrl_macro(problem_name: str) -> str:
+    """The upper-case macro prefix of the generated code, ``<IDENT>_CONTROLLER``."""
+    return f"{c_identifier(problem_name)}_controller".upper()
+
+
+def _header(ctrl, p: str, P: str, about: str, verified: bool) -> str:
+    n = len(ctrl.sos)
+    guard = "" if verified else f"#ifndef {P}_ALLOW_UNVERIFIED\n#error NOT VERIFIED design: see the comment above. Define {P}_ALLOW_UNVERIFIED to build it anyway.\n#endif\n\n"
+    limits = "".join([
+        f"/* force filter coefficient c */\n#define {P}_FORCE_FILTER {c_double(ctrl.force_filter)}\n" if ctrl.force_filter is not None else "",
+        f"/* largest |command| [N] */\n#define {P}_OUTPUT_LIMIT {c_double(ctrl.output_limit)}\n" if ctrl.output_limit is not None else "",
+        f"/* largest change of the command per sample [N]: rate limit [N/s] times the sample time */\n#define {P}_RATE_STEP {c_double(ctrl.rate_limit * ctrl.sample_time)}\n" if ctrl.rate_limit is not None else "",
+    ])
+    return (
+        about + f"#ifndef {P}_H\n#define {P}_H\n\n" + guard
+        + f"/* 1 when the exported design was verified, 0 when it was exported with --force */\n#define {P}_VERIFIED {1 if verified else 0}\n"
+        + f"/* number of second-order sections of H(z) */\n#define {P}_SECTIONS {n}\n"
+        + f"/* sample time [s] */\n#define {P}_SAMPLE_TIME {c_double(ctrl.sample_time)}\n"
+        + f"/* computation delay the design assumes [samples] */\n#define {P}_DELAY_SAMPLES {int(ctrl.delay_samples)}\n"
+        + limits
+        + f"/* fault bits: an input was NaN or infinite; a state or the command would not be finite */\n#define {P}_FAULT_INPUT 1\n#define {P}_FAULT_NUMERIC 2\n"
+        + f"/* limited bits: the last command was cut to the output limit; to the rate limit */\n#define {P}_LIMITED_OUTPUT 1\n#define {P}_LIMITED_RATE 2\n\n"
+        + "typedef struct {\n"
+        + f"    double sos[{P}_SECTIONS][6];   /* H(z) sections: b0 b1 b2 a0 a1 a2 */\n"
+        + "    double kp;                       /* [N/m] */\n"
+        + "    double kd;                       /* [N s/m] */\n"
+        + f"    double state[{P}_SECTIONS][2];  /* direct form II transposed states */\n"
+        + "    double filtered_force;           /* force filter state f[k-1] [N] */\n"
+        + "    double last_output;              /* last good command [N] */\n"
+        + "    int fault;                       /* 0, or fault bits: the command is held until reset */\n"
+        + "    int limited;                     /* limited bits of the last command */\n"
+        + f"}} {p};\n\n"
+        + f"/* Load the coefficients and zero the state. */\nvoid {p}_init({p} *c);\n"
+        + f"/* Zero the state, the force filter, the last command and the fault; keep the coefficients. */\nvoid {p}_reset({p} *c);\n"
+        + "/* One sample: returns the force command F[k] [N] (the last good one while c->fault is set). */\n"
+        + f"double {p}_step({p} *c, double f_e, double x_rel, double v_rel, double x_set);\n\n"
+        + f"#endif /* {P}_H */\n"
+    )
+
+
+def _limit_code(ctrl, P: str) -> str:
+    out = "    c->limited = 0;\n"
+    if ctrl.output_limit is not None:
+        out += (f"    if (u > {P}_OUTPUT_LIMIT) {{\n        u = {P}_OUTPUT_LIMIT;\n        c->limited |= {P}_LIMITED_OUTPUT;\n"
+                f"    }} else if (u < -{P}_OUTPUT_LIMIT) {{\n        u = -{P}_OUTPUT_LIMIT;\n        c->limited |= {P}_LIMITED_OUTPUT;\n    }}\n")
+    if ctrl.rate_limit is not None:
+        out += (f"    hi = c->last_output + {P}_RATE_STEP;\n    lo = c->last_output - {P}_RATE_STEP;\n"
+                f"    if (u > hi) {{\n        u = hi;\n        c->limited |= {P}_LIMITED_RATE;\n"
+                f"    }} else if (u < lo) {{\n        u = lo;\n        c->limited |= {P}_LIMITED_RATE;\n    }}\n")
+    return out
+
+
+def _step_code(ctrl, p: str, P: str) -> str:
+    filt = "f_e" if ctrl.force_filter is None else f"c->filtered_force + {P}_FORCE_FILTER * (f_e - c->filtered_force)"
+    return (
+        f"double {p}_step({p} *c, double f_e, double x_rel, double v_rel, double x_set)\n{{\n"
+        + f"    double nw[{P}_SECTIONS][2];\n    double x, y, u, filtered;\n"
+        + ("    double hi, lo;\n" if ctrl.rate_limit is not None else "")
+        + "    int i;\n"
+        + "    if (c->fault) {\n        return c->last_output;\n    }\n"
+        + "    if (!(isfinite(f_e) && isfinite(x_rel) && isfinite(v_rel) && isfinite(x_set))) {\n"
+        + f"        c->fault |= {P}_FAULT_INPUT;\n        return c->last_output;\n    }}\n"
+        + f"    x = {filt};\n    filtered = x;\n"
+        + f"    for (i = 0; i < {P}_SECTIONS; ++i) {{\n"
+        + "        const double *s = c->sos[i];\n"
+        + "        const double *w = c->state[i];\n"
+        + "        y = s[0] * x + w[0];\n"
+        + "        nw[i][0] = s[1] * x - s[4] * y + w[1];\n"
+        + "        nw[i][1] = s[2] * x - s[5] * y;\n"
+        + "        x = y;\n    }\n"
+        + "    u = x + c->kp * (x_set - x_rel) - c->kd * v_rel;\n"
+        + "    if (!(isfinite(u) && isfinite(filtered))) {\n"
+        + f"        c->fault |= {P}_FAULT_NUMERIC;\n        return c->last_output;\n    }}\n"
+        + f"    for (i = 0; i < {P}_SECTIONS; ++i) {{\n"
+        + "        if (!(isfinite(nw[i][0]) && isfinite(nw[i][1]))) {\n"
+        + f"            c->fault |= {P}_FAULT_NUMERIC;\n            return c->last_output;\n        }}\n    }}\n"
+        + f"    for (i = 0; i < {P}_SECTIONS; ++i) {{\n"
+        + "        c->state[i][0] = nw[i][0];\n        c->state[i][1] = nw[i][1];\n    }\n"
+        + "    c->filtered_force = filtered;\n"
+        + _limit_code(ctrl, P)
+        + "    c->last_output = u;\n    return u;\n}\n"
+    )
+
+
+def c_sources(ctrl, *, problem_name: str, status: str = "", settings: str = "", reason: str = "") -> tuple[str, str, str]:
     """The header and source text of ``ctrl``.
 
     Parameters
     ----------
     ctrl : synth.runtime.Controller
-        The runtime whose numbers are written (sections as it runs them).
+        The runtime whose numbers are written (sections, force filter and limits as it runs them).
     problem_name : str
         Free text; sanitised.
     status : str
-        Certificate status, for the header comment.
+        The status :func:`synth.verify.assess` gave the design. Anything but
+        ``verified`` stamps both files NOT VERIFIED with ``reason``, and the header
+        then stops the build unless ``<IDENT>_CONTROLLER_ALLOW_UNVERIFIED`` is defined.
     settings : str
         One line on the discretisation, for the header comment.
+    reason : str
+        Why the design is not verified, or what ``verified`` covers.
 
     Returns
     -------
@@ -97,41 +237,13 @@ def c_sources(ctrl, *, problem_name: str, status: str = "", settings: str = "") 
     ident = c_identifier(problem_name)
     p = f"{ident}_controller"
     P = p.upper()
-    n = len(ctrl.sos)
-    about = [
-        f"Sampled impedance controller exported by synth for problem: {comment_text(problem_name)}",
-        f"Certificate status: {comment_text(status)}" if status else "",
-        comment_text(settings) if settings else "",
-        "Law, per sample k (SI units: N, m, m/s):",
-        "  F[k] = H(z) f_e[k] + kp (x_set[k] - x_rel[k]) - kd v_rel[k]",
-        "f_e measured contact force, x_rel = x - x_b measured relative position,",
-        "v_rel measured relative velocity, x_set set-point. H(z) runs as second-order",
-        "sections [b0 b1 b2 a0 a1 a2] (a0 = 1) in direct form II transposed.",
-        f"Apply F[k] {ctrl.delay_samples} sample(s) later through a zero-order hold, as the design assumes.",
-        "Compile without -ffast-math so the arithmetic is that of the reference runtime.",
-    ]
-    head_comment = "/*\n" + "".join(f" * {line}\n" if line else "" for line in about) + " */\n"
-    header = (
-        head_comment
-        + f"#ifndef {P}_H\n#define {P}_H\n\n"
-        + f"/* number of second-order sections of H(z) */\n#define {P}_SECTIONS {n}\n"
-        + f"/* sample time [s] */\n#define {P}_SAMPLE_TIME {c_double(ctrl.sample_time)}\n"
-        + f"/* computation delay the design assumes [samples] */\n#define {P}_DELAY_SAMPLES {int(ctrl.delay_samples)}\n\n"
-        + "typedef struct {\n"
-        + f"    double sos[{P}_SECTIONS][6];   /* H(z) sections: b0 b1 b2 a0 a1 a2 */\n"
-        + "    double kp;                       /* [N/m] */\n"
-        + "    double kd;                       /* [N s/m] */\n"
-        + f"    double state[{P}_SECTIONS][2];  /* direct form II transposed states */\n"
-        + f"}} {p};\n\n"
-        + f"/* Load the coefficients and zero the state. */\nvoid {p}_init({p} *c);\n"
-        + f"/* Zero the state, keep the coefficients. */\nvoid {p}_reset({p} *c);\n"
-        + "/* One sample: returns the force command F[k] [N]. */\n"
-        + f"double {p}_step({p} *c, double f_e, double x_rel, double v_rel, double x_set);\n\n"
-        + f"#endif /* {P}_H */\n"
-    )
+    verified = status == "verified" or not status
+    about = "/*\n" + "".join(f" * {line}\n" for line in _about(ctrl, problem_name, status, reason, settings)) + " */\n"
+    header = _header(ctrl, p, P, about, verified)
     rows = ",\n".join("    {" + ", ".join(c_double(v) for v in row) + "}" for row in ctrl.sos)
     source = (
-        head_comment
+        about
+        + "#include <math.h>\n"
         + f'#include "{p}.h"\n\n'
         + f"static const double {p}_sos[{P}_SECTIONS][6] = {{\n{rows}\n}};\n"
         + f"static const double {p}_kp = {c_double(ctrl.kp)};\n"
@@ -139,7 +251,8 @@ def c_sources(ctrl, *, problem_name: str, status: str = "", settings: str = "") 
         + f"void {p}_reset({p} *c)\n{{\n"
         + "    int i;\n"
         + f"    for (i = 0; i < {P}_SECTIONS; ++i) {{\n"
-        + "        c->state[i][0] = 0.0;\n        c->state[i][1] = 0.0;\n    }\n}\n\n"
+        + "        c->state[i][0] = 0.0;\n        c->state[i][1] = 0.0;\n    }\n"
+        + "    c->filtered_force = 0.0;\n    c->last_output = 0.0;\n    c->fault = 0;\n    c->limited = 0;\n}\n\n"
         + f"void {p}_init({p} *c)\n{{\n"
         + "    int i, j;\n"
         + f"    for (i = 0; i < {P}_SECTIONS; ++i) {{\n"
@@ -148,23 +261,14 @@ def c_sources(ctrl, *, problem_name: str, status: str = "", settings: str = "") 
         + "        }\n    }\n"
         + f"    c->kp = {p}_kp;\n    c->kd = {p}_kd;\n"
         + f"    {p}_reset(c);\n}}\n\n"
-        + f"double {p}_step({p} *c, double f_e, double x_rel, double v_rel, double x_set)\n{{\n"
-        + "    double x = f_e;\n    double y;\n    int i;\n"
-        + f"    for (i = 0; i < {P}_SECTIONS; ++i) {{\n"
-        + "        const double *s = c->sos[i];\n"
-        + "        double *w = c->state[i];\n"
-        + "        y = s[0] * x + w[0];\n"
-        + "        w[0] = s[1] * x - s[4] * y + w[1];\n"
-        + "        w[1] = s[2] * x - s[5] * y;\n"
-        + "        x = y;\n    }\n"
-        + "    return x + c->kp * (x_set - x_rel) - c->kd * v_rel;\n}\n"
+        + _step_code(ctrl, p, P)
     )
     return ident, header, source
 
 
-def write_c(ctrl, out_dir: str | Path, *, problem_name: str, status: str = "", settings: str = "") -> tuple[Path, Path]:
+def write_c(ctrl, out_dir: str | Path, *, problem_name: str, status: str = "", settings: str = "", reason: str = "") -> tuple[Path, Path]:
     """Write ``<ident>_controller.h`` and ``.c`` into ``out_dir`` atomically; returns both paths."""
-    ident, header, source = c_sources(ctrl, problem_name=problem_name, status=status, settings=settings)
+    ident, header, source = c_sources(ctrl, problem_name=problem_name, status=status, settings=settings, reason=reason)
     out = Path(out_dir)
     h = write_text_atomic(out / f"{ident}_controller.h", header)
     c = write_text_atomic(out / f"{ident}_controller.c", source)

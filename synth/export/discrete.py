@@ -105,6 +105,9 @@ class DiscreteController:
     force_path: DiscreteBlock
     law: DiscreteLaw
     velocity: str = VELOCITY
+    force_filter: float | None = None
+    output_limit: float | None = None
+    rate_limit: float | None = None
 
 
 def check_settings(sample_time: float, method: str, prewarp: float | None) -> None:
@@ -318,6 +321,9 @@ def discretise_design(
     method: str = "tustin",
     prewarp: float | None = None,
     delay_samples: int = 1,
+    force_filter: float | None = None,
+    output_limit: float | None = None,
+    rate_limit: float | None = None,
 ) -> DiscreteController:
     """Discretise every block of ``design`` with the same settings.
 
@@ -334,6 +340,9 @@ def discretise_design(
         Ignored for ZOH.
     delay_samples : int
         Samples of computation delay between measurement and command, recorded for the runtime.
+    force_filter, output_limit, rate_limit : float, optional
+        The runtime's force filter coefficient, command bound [N] and rate bound [N/s]
+        (``problem.runtime``), recorded for the runtime; None: none.
 
     Raises
     ------
@@ -354,4 +363,8 @@ def discretise_design(
     q = discretise_block(*filter_polys(design), sample_time, **kw)
     pf = discretise_block(*prefilter_polys(plant, design), sample_time, **kw)
     kp, kd = feedback_gains(plant, design)
-    return DiscreteController(float(sample_time), method, None if prewarp is None else float(prewarp), int(delay_samples), design.scheme, kp, kd, q, pf, h, law)
+    opt = lambda v: None if v is None else float(v)  # noqa: E731
+    return DiscreteController(
+        float(sample_time), method, opt(prewarp), int(delay_samples), design.scheme, kp, kd, q, pf, h, law,
+        force_filter=opt(force_filter), output_limit=opt(output_limit), rate_limit=opt(rate_limit),
+    )

@@ -31,6 +31,7 @@ from synth.problem import Problem, load_problem
 
 __all__ = [
     "LAW",
+    "SIGN",
     "REALISATION",
     "ControllerFile",
     "discrete_section",
@@ -38,10 +39,14 @@ __all__ = [
     "load_controller",
     "validate_controller",
     "schema_path",
+    "discrete_differences",
+    "servo_differences",
 ]
 
 #: The sampled law every exported runtime implements.
-LAW = "F[k] = H(z) F_e[k] + kp (x_set[k] - x_rel[k]) - kd v_rel[k]"
+LAW = "F[k] = H(z) f[k] + kp (x_set[k] - x_rel[k]) - kd v_rel[k], f[k] = f[k-1] + c (F_e[k] - f[k-1]) (f = F_e without force_filter), then |F[k]| <= output_limit and |F[k] - F[k-1]| <= rate_limit sample_time"
+#: The sign of the measured force every runtime expects.
+SIGN = "F_e is the force the environment exerts on the arm along the contact normal X, X pointing from the robot into the environment (m s^2 X = F + F_e): a wall the tool presses into pushes back, F_e < 0"
 #: How the runtimes realise ``H(z)``.
 REALISATION = "force_path.sos in cascade, each section in direct form II transposed"
 
@@ -85,7 +90,12 @@ def discrete_section(ctrl: DiscreteController) -> dict:
         "delay_samples": int(ctrl.delay_samples),
         "law": LAW,
         "realisation": REALISATION,
-        "units": {"F": "N", "F_e": "N", "x_rel": "m", "v_rel": "m/s", "x_set": "m"},
+        "units": {"F": "N", "F_e": "N", "x_rel": "m", "v_rel": "m/s", "x_set": "m", "output_limit": "N", "rate_limit": "N/s"},
+        "f_e_sign": SIGN,
+        "force_filter": None if ctrl.force_filter is None else {"coefficient": _f(ctrl.force_filter)},
+        "output_limit": None if ctrl.output_limit is None else _f(ctrl.output_limit),
+        "rate_limit": None if ctrl.rate_limit is None else _f(ctrl.rate_limit),
+        "fault": "a non-finite input, state or command holds the last good command and sets the fault flag until reset",
         "filter": _block(ctrl.filter),
         "prefilter": pre,
         "servo": {
@@ -122,6 +132,9 @@ def discrete_for(problem: Problem, design: Design, *, plant: Plant | None = None
         method=method,
         prewarp=prewarp if method == "tustin" else None,
         delay_samples=rt.delay_samples,
+        force_filter=None if rt.force_filter is None else rt.force_filter.coefficient,
+        output_limit=rt.output_limit,
+        rate_limit=rt.rate_limit,
     )
 
 
@@ -208,3 +221,93 @@ def validate_controller(data: dict) -> None:
         where = "/".join(str(p) for p in e.absolute_path) or "(top level)"
         msg = e.message if len(e.message) <= 200 else e.message[:200] + "..."
         raise DesignError(f"controller.json {where}: {msg} (schema {schema_path().name})")
+
+
+def _leaf_differs(got, want, rtol: float) -> bool:
+    if isinstance(want, (int, float)) and not isinstance(want, bool):
+        if isinstance(got, bool) or not isinstance(got, (int, float)):
+            return True
+        return not math.isclose(float(got), float(want), rel_tol=rtol, abs_tol=1e-300)
+    return got != want
+
+
+def _first_difference(got, want, where: str, rtol: float) -> str | None:
+    """Path and values of the first entry of ``got`` that differs from ``want`` beyond ``rtol`` (numbers scaled by their array)."""
+    if isinstance(want, dict):
+        if not isinstance(got, dict):
+            return f"{where}: is {type(got).__name__}, the design gives an object"
+        for key in sorted(set(want) | set(got)):
+            if key not in got or key not in want:
+                return f"{where}.{key}: {'missing' if key not in got else 'not part of the design'}"
+            d = _first_difference(got[key], want[key], f"{where}.{key}", rtol)
+            if d:
+                return d
+        return None
+    if isinstance(want, list):
+        if not isinstance(got, list) or len(got) != len(want):
+            return f"{where}: has {len(got) if isinstance(got, list) else 'no'} entries, the design gives {len(want)}"
+        try:
+            w = np.asarray(want, dtype=float)
+            g = np.asarray(got, dtype=float)
+        except (TypeError, ValueError):
+            w = g = None
+        if w is not None and g is not None and g.shape == w.shape and w.size:
+            scale = float(np.max(np.abs(w))) or 1.0
+            bad = np.argwhere(~(np.abs(g - w) <= rtol * scale))
+            if bad.size:
+                i = tuple(int(v) for v in bad[0])
+                return f"{where}{''.join(f'[{v}]' for v in i)}: {g[i]!r} in the file, {w[i]!r} from the design"
+            return None
+        for i, (a, b) in enumerate(zip(got, want)):
+            d = _first_difference(a, b, f"{where}[{i}]", rtol)
+            if d:
+                return d
+        return None
+    return f"{where}: {got!r} in the file, {want!r} from the design" if _leaf_differs(got, want, rtol) else None
+
+
+def discrete_differences(data: dict, problem: Problem, design: Design, *, rtol: float = 1e-9) -> list[str]:
+    """Where the file's ``discrete`` section differs from the one the design gives by the one discretisation rule.
+
+    The section is recomputed with :func:`discrete_for` at the problem's runtime
+    settings and compared block by block (``filter``, ``prefilter``, ``force_path``,
+    ``servo`` and the settings); numbers may differ by ``rtol`` of the largest
+    entry of their array (rounding). Returns one line per differing block; empty
+    when the file has no ``discrete`` section (nothing in it runs).
+    """
+    disc = data.get("discrete")
+    if disc is None:
+        return []
+    try:
+        want = discrete_section(discrete_for(problem, design))
+    except DesignError as exc:
+        return [f"discrete: the design cannot be discretised at the problem's runtime settings ({exc})"]
+    if not isinstance(disc, dict):
+        return ["discrete: is not an object"]
+    out = []
+    for key in want:
+        d = _first_difference(disc.get(key), want[key], f"discrete.{key}", rtol) if key in disc else f"discrete.{key}: missing"
+        if d:
+            block = key if isinstance(want[key], dict) else "settings"
+            out.append(f"discrete {block}: {d}; the runtimes would run a controller that is not the design (export it again with synth export)")
+    extra = sorted(set(disc) - set(want))
+    if extra:
+        out.append(f"discrete: keys {', '.join(extra)} are not part of the design's sampled controller; export it again with synth export")
+    return out
+
+
+def servo_differences(data: dict, plant: Plant, *, rtol: float = 1e-9) -> list[str]:
+    """Where ``servo.kp``/``servo.kd`` are not the gains its ``alpha`` gives (eq. 3.57), or ``discrete.servo`` not ``servo``."""
+    from synth.model import servo_gains
+
+    servo = data.get("servo")
+    if not isinstance(servo, dict):
+        return []
+    out = []
+    alpha = servo.get("alpha")
+    if alpha is not None:
+        kp, kd = servo_gains(plant, float(alpha))
+        for key, want in (("kp", kp), ("kd", kd)):
+            if _leaf_differs(servo.get(key), want, rtol):
+                out.append(f"servo: {key} = {servo.get(key)!r} is not the gain alpha = {alpha!r} gives ({want!r}); the servo's alpha, kp and kd must agree")
+    return out
