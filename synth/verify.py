@@ -328,7 +328,6 @@ def read_controller(source, *, problem: Problem | dict | str | Path | None = Non
     data = load_controller(source) if isinstance(source, (str, Path)) else source
     if not isinstance(data, dict):
         raise DesignError(f"controller: must be a JSON object, not {type(data).__name__}; give the controller.json that synth run wrote")
-    check_schema(data)
     if problem is not None:
         prob = load_problem(problem)
     else:
@@ -336,7 +335,9 @@ def read_controller(source, *, problem: Problem | dict | str | Path | None = Non
             raise DesignError("controller: key 'problem' is missing or not an object; give --problem PROBLEM.yaml or use a controller.json written by synth run")
         prob = load_problem(data["problem"])
     claimed = data.get("status") if isinstance(data.get("status"), str) else None
-    return prob, design_from_controller(data, prob, check_prefilter=problem is None), claimed
+    design = design_from_controller(data, prob, check_prefilter=problem is None)
+    check_schema(data)
+    return prob, design, claimed
 
 
 def load_controller(path: str | Path) -> dict:

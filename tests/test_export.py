@@ -26,7 +26,8 @@ import pytest
 from conftest import RULED_OUT, SEED, SEED_FORCE, assert_close, read_json, run_cli, seed_dict, write_yaml
 
 from synth.errors import DesignError
-from synth.export import exports_after_run, rediscretise, write_exports
+from synth.commands.run import write_run_set
+from synth.export import rediscretise, write_exports
 from synth.export.discrete import check_settings, discretise_design, sos_response, sos_state_space
 from synth.export.json_out import load_controller, validate_controller
 from synth.law import discrete_law, force_path
@@ -333,7 +334,9 @@ def test_export_command_settings(seed_json, tmp_path, args, expect):
     data = read_json(tmp_path / "controller.json")
     validate_controller(data)
     assert {k: data["discrete"][k] for k in expect} == expect
-    assert "differ from the problem's runtime block" in stdout
+    assert "problem.runtime in the written controller.json has these settings" in stdout
+    assert {k: data["problem"]["runtime"][k] for k in expect} == expect, "the status is for the settings written"
+    assert data["sampled"]["sample_time"] == expect["sample_time"]
     assert [p.name for p in tmp_path.iterdir()] == ["controller.json"]
 
 
@@ -345,7 +348,7 @@ def test_export_command_errors_are_one_line(seed_json, tmp_path):
     assert_one_line_error(err, r"missing\.json: no such file")
     code, out, err = run_cli("export", seed_json, "--prewarp", "1e4", "--out", tmp_path / "x")
     assert code == 2
-    assert_one_line_error(err, r"prewarp frequency 10000 rad/s is not between 0 and the Nyquist frequency")
+    assert_one_line_error(err, r"prewarp: 10000 rad/s is not below the Nyquist frequency")
     assert not (tmp_path / "x").exists()
     code, out, err = run_cli("export", seed_json, "--format", "pdf")
     assert code == 2 and "unknown format 'pdf'" in err
@@ -358,7 +361,7 @@ def test_export_command_errors_are_one_line(seed_json, tmp_path):
     assert_one_line_error(err, r"holds no design \(status infeasible\); nothing to export")
 
 
-def test_run_writes_the_default_export_set(tmp_path):
+def test_run_of_an_unverified_design_writes_no_runtime_file_and_force_stamps_them(tmp_path):
     d = seed_dict()
     d["name"] = "q-one"
     d["servo"] = {"alpha": 20.0}
@@ -368,32 +371,45 @@ def test_run_writes_the_default_export_set(tmp_path):
     problem = write_yaml(tmp_path / "q.yaml", d)
     out = tmp_path / "res"
     code, stdout, stderr = run_cli("run", problem, "--out", out)
-    assert code in (0, 3), stderr
-    assert sorted(p.name for p in out.iterdir()) == ["controller.json", "q_one_controller.c", "q_one_controller.h", "q_one_ros2.yaml"]
+    assert code == 3, stderr  # without Q the seed loop crosses the negative real axis
+    assert sorted(p.name for p in out.iterdir()) == ["controller.json"]
+    assert "runtime files not written: the design is not verified; synth export --force" in stdout
     data = read_json(out / "controller.json")
     validate_controller(data)
     assert data["discrete"]["filter"]["sos"] == [[1.0, 0.0, 0.0, 1.0, 0.0, 0.0]]
-    for name in ("q_one_controller.h", "q_one_controller.c", "q_one_ros2.yaml"):
+    assert data["manifest"] == {"files": [], "forced": False}
+    code, stdout, stderr = run_cli("export", out / "controller.json")
+    assert code == 3 and "no runtime file was written" in stderr and "unverified: continuous criteria" in stderr
+    assert sorted(p.name for p in out.iterdir()) == ["controller.json"]
+    code, stdout, stderr = run_cli("export", out / "controller.json", "--force")
+    assert code == 3, stderr
+    names = ["q_one_controller.c", "q_one_controller.h", "q_one_ros2.yaml"]
+    assert sorted(p.name for p in out.iterdir()) == ["controller.json", *names]
+    for name in names:
         assert f"wrote {out / name}" in stdout
-    assert "NOT expressible" not in stdout
+        assert "NOT VERIFIED" in (out / name).read_text(encoding="utf-8")
+    forced = read_json(out / "controller.json")
+    assert forced["status"] == "unverified" and forced["manifest"]["forced"] is True
+    assert forced["manifest"]["stamp"].startswith("NOT VERIFIED (unverified): ")
 
 
-def test_run_hook_on_an_infeasible_result_writes_nothing(tmp_path):
+def test_run_set_of_an_infeasible_result_is_controller_json_alone(tmp_path):
     from synth import synthesize
 
-    path = synthesize(load_problem(RULED_OUT)).to_json(tmp_path / "controller.json")
-    assert exports_after_run(path) == []
+    lines = write_run_set(synthesize(load_problem(RULED_OUT)), tmp_path)
+    assert lines == [f"wrote {tmp_path / 'controller.json'}"]
     assert [p.name for p in tmp_path.iterdir()] == ["controller.json"]
 
 
-def test_run_hook_explains_a_controller_it_cannot_discretise(seed_json, tmp_path):
-    data = read_json(seed_json)
-    data["problem"]["runtime"]["sample_time"] = 0.1  # base mode 50 rad/s above the Nyquist frequency 31.4 rad/s
-    data["discrete"] = None
-    path = tmp_path / "controller.json"
-    path.write_text(json.dumps(data), encoding="utf-8")
-    lines = exports_after_run(path)
-    assert len(lines) == 1 and lines[0].startswith("export skipped: prewarp frequency 50 rad/s"), lines
+def test_run_set_explains_a_controller_it_cannot_discretise(seed_result, tmp_path):
+    import dataclasses
+
+    raw = seed_result.problem.model_dump(mode="json")
+    raw["runtime"]["sample_time"] = 0.1  # base mode 50 rad/s above the Nyquist frequency 31.4 rad/s
+    res = dataclasses.replace(seed_result, problem=load_problem(raw), sampled=seed_result.sampled_report())
+    lines = write_run_set(res, tmp_path)
+    assert any(ln.startswith("runtime files not written: prewarp frequency 50 rad/s") for ln in lines), lines
+    assert [p.name for p in tmp_path.iterdir()] == ["controller.json"]
 
 
 def test_write_exports_refuses_unknown_formats_and_missing_discrete(seed_json, tmp_path):

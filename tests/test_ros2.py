@@ -41,7 +41,9 @@ def _params(text):
 def _check_types(adm):
     assert isinstance(adm["update_rate"], int) and not isinstance(adm["update_rate"], bool)
     a = adm["admittance"]
-    assert set(a) == {"selected_axes", "mass", "damping_ratio", "stiffness"}
+    assert set(a) == {"selected_axes", "mass", "damping_ratio", "stiffness", "joint_damping"}
+    assert type(a["joint_damping"]) is float and a["joint_damping"] == 0.0
+    assert type(adm["ft_sensor"]["filter_coefficient"]) is float
     assert len(a["selected_axes"]) == 6 and all(isinstance(v, bool) for v in a["selected_axes"])
     for key in ("mass", "damping_ratio", "stiffness"):
         assert len(a[key]) == 6 and all(type(v) is float for v in a[key]), key
@@ -63,7 +65,7 @@ def test_seed_file_loads_with_the_expected_keys_and_types(tmp_path, seed_data, s
     assert a["damping_ratio"][2] == pytest.approx(0.7)
     # every double parameter in the file has a decimal point
     for line in text.splitlines():
-        if re.match(r"\s*(mass|damping_ratio|stiffness|a|b|kp|kd|sample_time|prewarp):", line):
+        if re.match(r"\s*(mass|damping_ratio|stiffness|a|b|kp|kd|sample_time|prewarp|joint_damping|filter_coefficient):", line):
             for tok in re.findall(r"[-+0-9.eE]+", line.split(":", 1)[1]):
                 assert "." in tok, f"float without a decimal point in {line!r}"
 

@@ -38,7 +38,8 @@ def controller_of(problem, design, path):
 def test_accepts_the_optimised_design(optimised_json, seed_result):
     code, out, err = run_cli("verify", optimised_json)
     assert code == 0, out + err
-    assert re_line(out, "status") == "verified"
+    # the status names what was proven: the seed example has no wall requirement, its sampled loop holds up to 2.5e4 N/m
+    assert re_line(out, "status") == "verified: continuous criteria (stability, no crossing, (3.55), realisable blocks); sampled loop at 1 ms holds walls 1e2-2.5e4 N/m (not required)"
     v = verify(optimised_json)
     assert v.holds and v.continuous and v.certificate.holds
     assert v.certificate.realisable and all(b.stable for b in v.certificate.blocks)
@@ -70,7 +71,7 @@ def test_reports_the_unstable_band_without_q(seed_problem, seed_plant, tmp_path)
     path = controller_of(seed_problem, design, tmp_path / "controller.json")
     code, out, err = run_cli("verify", path)
     assert code == 3, out + err
-    assert re_line(out, "status") == "unverified"
+    assert re_line(out, "status").startswith("unverified: continuous criteria (stability, no crossing, (3.55), realisable blocks) NOT proven; sampled loop at 1 ms")
     v = verify(path)
     (walls,) = [sc.unstable_walls for sc in v.certificate.scenarios]
     assert len(walls) == 1
@@ -135,7 +136,7 @@ def test_rejects_violation_beyond_w_max():
 def test_rejects_unrealisable_filter(optimised_json, num, den, block):
     data = read_json(optimised_json)
     data["filter"] = {"structure": "rational", "num": num, "den": den, "sections": [{"num": num, "den": den}]}
-    data.pop("prefilter")
+    data["prefilter"] = None  # derived from the design
     v = verify(data)
     assert v.status == "unverified"
     (chk,) = [b for b in v.certificate.blocks if b.name == block]

@@ -1,10 +1,13 @@
-"""``synth export CONTROLLER.json [--format json,c,ros2] [--sample-time TS] [--method tustin|zoh] [--prewarp W] [--out DIR]``.
+"""``synth export CONTROLLER.json [--format json,c,ros2] [--sample-time TS] [--method tustin|zoh] [--prewarp W] [--out DIR] [--force]``.
 
 Discretises the design of a ``controller.json`` (defaults: the problem's
-``runtime`` block, i.e. 1 kHz Tustin prewarped at the first base mode) and writes
-``controller.json`` with its ``discrete`` section, the C99 controller
-``<name>_controller.h``/``.c`` and the ROS 2 parameter file ``<name>_ros2.yaml``
-into ``DIR`` (default: the folder of ``CONTROLLER.json``).
+``runtime`` block, i.e. 1 kHz Tustin prewarped at the first base mode), decides
+its status again with :func:`synth.verify.assess` for the controller as written,
+and writes ``controller.json`` with its ``discrete`` section and manifest, the C99
+controller ``<name>_controller.h``/``.c`` and the ROS 2 parameter file
+``<name>_ros2.yaml`` into ``DIR`` (default: the folder of ``CONTROLLER.json``) as
+one set. A design that is not verified gets no runtime file (exit 3) unless
+``--force``, which writes them stamped NOT VERIFIED (exit 3 too).
 """
 
 from __future__ import annotations
@@ -45,6 +48,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--prewarp", type=_positive, metavar="W", help="Tustin prewarp frequency [rad/s] (default: runtime.prewarp, else the first base mode)")
     p.add_argument("--axis", choices=("x", "y", "z"), default="z", help="contact-normal axis in the ROS 2 file (default z)")
     p.add_argument("--out", metavar="DIR", help="output folder (default: the folder of CONTROLLER.json)")
+    p.add_argument("--force", action="store_true", help="write the runtime files of a design that is not verified, stamped NOT VERIFIED with the reason")
 
 
 def _row(values) -> str:
@@ -71,21 +75,30 @@ def export_summary(data: dict) -> list[str]:
 
 
 def run(args) -> int:
-    from synth.export import rediscretise, write_exports
+    from synth.export import NotVerified, reassess, write_exports
 
     src = Path(args.controller)
     out = Path(args.out) if args.out else src.parent
-    data, notes = rediscretise(src, sample_time=args.sample_time, method=args.method, prewarp=args.prewarp)
+    data, verification, notes = reassess(src, sample_time=args.sample_time, method=args.method, prewarp=args.prewarp)
     try:
-        report = write_exports(data, out, formats=args.format, axis=args.axis)
+        report = write_exports(data, out, formats=args.format, axis=args.axis, force=args.force)
+    except NotVerified as exc:
+        print(f"status       {verification.headline}", file=sys.stderr)
+        print(f"synth: error: {exc}", file=sys.stderr)
+        return 3
     except OSError as exc:
-        print(f"synth: error: {out}: cannot be written ({exc.strerror or exc}); choose a writable --out folder", file=sys.stderr)
+        print(f"synth: error: {out}: cannot be written ({exc.strerror or exc}); nothing of the new set was written; choose a writable --out folder", file=sys.stderr)
         return 2
     for line in export_summary(data):
         print(line)
+    print(f"status       {verification.headline}")
     for line in notes + report.notes:
         print(line)
+    for name in report.removed:
+        print(f"removed {out / name} (of the earlier set)")
     for path in report.paths:
         print(f"wrote {path}")
+    if not verification.holds:
+        print("warning: written with --force: the design is NOT VERIFIED; every file says so")
     sys.stdout.flush()
-    return 0
+    return 0 if verification.holds else 3

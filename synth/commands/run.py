@@ -24,7 +24,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def summary_table(result, seconds: float | None = None) -> str:
     """A short human-readable table of a :class:`synth.Result`."""
-    rows = [("status", result.status)]
+    from synth.verify import continuous_holds, headline
+
+    cont = result.certificate is not None and continuous_holds(result.problem, result.certificate)
+    rows = [("status", headline(result.problem, result.status, cont, result.sampled_report()) if result.design is not None else result.status)]
     d = result.design
     if d is not None:
         if d.scheme == "position":
@@ -60,7 +63,7 @@ def summary_table(result, seconds: float | None = None) -> str:
 
 def summary_json(result, seconds: float, files: list[str]) -> dict:
     """The run summary for scripts: status, design, J, margins, sampled loop, files written, seconds."""
-    out = {"status": result.status, "problem": result.problem.name, "diagnosis": list(result.diagnosis), "seconds": round(seconds, 3), "files": files}
+    out = {"status": result.status, "headline": summary_table(result).splitlines()[0].split("  ", 1)[-1].strip(), "problem": result.problem.name, "diagnosis": list(result.diagnosis), "seconds": round(seconds, 3), "files": files}
     d = result.design
     if d is not None:
         out["design"] = {"scheme": d.scheme, "alpha": d.alpha, "kp": d.kp, "kd": d.kd, "filter_sections": [{"num": list(map(float, n)), "den": list(map(float, de))} for n, de in d.sections]}
@@ -72,6 +75,32 @@ def summary_json(result, seconds: float, files: list[str]) -> dict:
     else:
         out["bound"] = {"peak": result.bound.peak, "at_frequency": result.bound.at_frequency}
     return out
+
+
+def write_run_set(result, out: Path) -> list[str]:
+    """Write ``controller.json`` and, for a verified design, the C and ROS 2 files into ``out`` as one set; the lines to print."""
+    from synth.export import RUN_FORMATS, write_exports
+
+    data = result.to_dict()
+    notes = []
+    formats: tuple[str, ...] = ()
+    if result.design is not None and data.get("discrete") is None:
+        from synth.errors import DesignError
+        from synth.export.json_out import discrete_for
+
+        try:
+            discrete_for(result.problem, result.design)
+            notes.append("runtime files not written: the controller could not be discretised")
+        except DesignError as exc:
+            notes.append(f"runtime files not written: {exc}")
+    elif result.design is not None and result.status != "verified":
+        notes.append("runtime files not written: the design is not verified; synth export --force writes them stamped NOT VERIFIED")
+    elif result.design is not None:
+        formats = RUN_FORMATS
+    report = write_exports(data, out, formats=formats)
+    return [f"wrote {p}" for p in report.paths if p.name == "controller.json"] + notes + report.notes + [f"removed {out / n} (of the earlier set)" for n in report.removed] + [
+        f"wrote {p}" for p in report.paths if p.name != "controller.json"
+    ]
 
 
 def run(args) -> int:
@@ -88,13 +117,11 @@ def run(args) -> int:
         result = synthesize(problem, starts=max(1, args.starts), backend=args.backend, progress=callback(prog))
     target = out / "controller.json"
     try:
-        path = result.to_json(target)
-    except OSError as exc:  # unwritable folder, disk full: one line, any earlier result left intact
-        print(f"synth: error: {target}: cannot be written ({exc.strerror or exc}); choose a writable --out folder", file=sys.stderr)
+        lines = write_run_set(result, out)
+    except OSError as exc:  # unwritable folder, disk full: one line, the earlier set left intact
+        print(f"synth: error: {target}: cannot be written ({exc.strerror or exc}); nothing was written; choose a writable --out folder", file=sys.stderr)
         return 2
-    from synth.export import exports_after_run
-
-    lines = [f"wrote {path}", *exports_after_run(path)]  # the C controller and the ROS 2 parameters, next to controller.json
+    path = target
     if getattr(args, "report", False) and result.design is not None:
         from synth.commands.report import write_with_progress
 

@@ -3,25 +3,51 @@
 Peers: :mod:`synth.export.discrete` (per-block discretisation), :mod:`synth.export.json_out`
 (the ``discrete`` section of ``controller.json``), :mod:`synth.export.c_code` (C99 source),
 :mod:`synth.export.ros2` (ros2_control ``admittance_controller`` parameters). This module
-ties them together for the command line: :func:`rediscretise` recomputes the ``discrete``
-section of a controller file, :func:`write_exports` writes the requested files from it.
+ties them together for the command line:
+
+- :func:`reassess` rebuilds a controller file for the given discretisation settings,
+  with its status computed again by :func:`synth.verify.assess` for the controller
+  as it will be written (nothing is copied from the file but the design);
+- :func:`write_exports` writes ``controller.json`` and the runtime files as one set
+  (:func:`synth.atomic.write_set_atomic`): ``controller.json`` lists the other files
+  with their SHA-256 (``manifest``), the files of the earlier set in the folder that
+  the new one does not write are removed, and runtime files of a design that is not
+  verified are written only when forced, stamped NOT VERIFIED with the reason;
+- :func:`check_export_set` finds what in a folder does not belong to its set.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from synth.atomic import write_text_atomic
 from synth.errors import DesignError
 
-__all__ = ["FORMATS", "RUN_FORMATS", "ExportReport", "rediscretise", "write_exports", "settings_line", "exports_after_run"]
+__all__ = [
+    "FORMATS",
+    "RUN_FORMATS",
+    "ExportReport",
+    "NotVerified",
+    "reassess",
+    "rediscretise",
+    "write_exports",
+    "settings_line",
+    "check_export_set",
+    "previous_set",
+]
 
 #: Output formats: ``json`` controller.json with ``discrete``; ``c`` the C99 header and source; ``ros2`` the parameter file.
 FORMATS = ("json", "c", "ros2")
 #: What ``synth run`` writes next to ``controller.json`` (which carries ``discrete`` itself).
 RUN_FORMATS = ("c", "ros2")
+_RUNTIME_FILE = re.compile(r".+(_controller\.[ch]|_ros2\.yaml)$")
+
+
+class NotVerified(DesignError):
+    """Runtime files were asked for a design whose status is not ``verified`` (exit status 3)."""
 
 
 @dataclass
@@ -31,6 +57,7 @@ class ExportReport:
     paths: list[Path] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
     ros2: object | None = None
+    removed: list[str] = field(default_factory=list)
 
 
 def settings_line(disc: dict) -> str:
@@ -42,102 +69,202 @@ def settings_line(disc: dict) -> str:
     return f"Ts = {ts:.6g} s ({1.0 / ts:.6g} Hz), {how}, delay {disc['delay_samples']} sample(s), velocity {disc['servo']['velocity']}"
 
 
-def rediscretise(source, *, sample_time: float | None = None, method: str | None = None, prewarp: float | None = None) -> tuple[dict, list[str]]:
-    """``controller.json`` content with its ``discrete`` section computed for the given settings.
+def _with_runtime(problem, sample_time, method, prewarp):
+    from synth.problem import load_problem
 
-    Parameters
-    ----------
-    source : path, dict or synth.export.json_out.ControllerFile
-    sample_time, method, prewarp
-        Overrides of the problem's ``runtime`` settings ([s], tustin|zoh, [rad/s]).
+    updates = {k: v for k, v in (("sample_time", sample_time), ("method", method), ("prewarp", prewarp)) if v is not None}
+    if method == "zoh":
+        updates["prewarp"] = None
+    if not updates:
+        return problem
+    raw = problem.model_dump(mode="json")
+    raw["runtime"] = {**raw["runtime"], **updates}
+    return load_problem(raw)
+
+
+def reassess(source, *, sample_time: float | None = None, method: str | None = None, prewarp: float | None = None):
+    """``controller.json`` content for the given settings, every verdict in it computed again.
+
+    The design is read from ``source`` (path, dict or
+    :class:`synth.export.json_out.ControllerFile`); the problem's ``runtime`` gets the
+    overrides; :func:`synth.verify.assess` decides the status of the design as it
+    will run, and the content is written by :meth:`synth.result.Result.to_dict`
+    exactly as ``synth run`` writes it.
 
     Returns
     -------
-    (data, notes)
-        The new content (the input is not modified) and notes for the user.
+    (data, verification, notes)
 
     Raises
     ------
     DesignError
         When the file holds no design, or the settings cannot be used.
     """
-    from synth.export.json_out import ControllerFile, discrete_for, discrete_section, load_controller
+    from synth.bounds import no_filter_bound
+    from synth.export.json_out import ControllerFile, discrete_for, load_controller
+    from synth.model import Design, plant_of
+    from synth.result import Result
+    from synth.verify import assess
 
     cf = source if isinstance(source, ControllerFile) else load_controller(source)
     if cf.design is None:
         raise DesignError(f"controller {cf.problem.name!r} holds no design (status {cf.status}); nothing to export")
-    ctrl = discrete_for(cf.problem, cf.design, plant=cf.plant, sample_time=sample_time, method=method, prewarp=prewarp)
-    data = json.loads(json.dumps(cf.data))
-    data["discrete"] = discrete_section(ctrl)
+    problem = _with_runtime(cf.problem, sample_time, method, prewarp)
+    plant = plant_of(problem)
+    d = cf.design
+    design = Design(d.scheme, d.kp, d.kd, d.sections, d.alpha, d.structure, params={"sections": cf.data["filter"].get("sections") or []})
+    discrete_for(problem, design, plant=plant)  # unusable settings: the reason, before any analysis
+    v = assess(problem, design)
+    objective = (cf.data.get("objective") or {}).get("value")
+    result = Result(v.status, problem, design, objective, v.certificate, no_filter_bound(problem, plant), v.diagnosis, 0, v.sampled)
+    data = result.to_dict()
     notes = []
-    if cf.status != "verified":
-        notes.append(f"warning: the design's status is {cf.status}: " + ("; ".join(cf.data.get("diagnosis") or []) or "see controller.json"))
-    rt = cf.problem.runtime
-    if (ctrl.sample_time, ctrl.method) != (rt.sample_time, rt.method) or (ctrl.method == "tustin" and rt.prewarp is not None and ctrl.prewarp != rt.prewarp):
-        notes.append(
-            "note: these settings differ from the problem's runtime block "
-            f"(sample_time {rt.sample_time:g} s, {rt.method}); analyses made at those settings do not cover this export"
-        )
+    if problem is not cf.problem:
+        notes.append("note: problem.runtime in the written controller.json has these settings; status and sampled loop are for them")
+    return data, v, notes
+
+
+def rediscretise(source, *, sample_time: float | None = None, method: str | None = None, prewarp: float | None = None) -> tuple[dict, list[str]]:
+    """:func:`reassess` without the verification: ``(data, notes)``."""
+    data, _, notes = reassess(source, sample_time=sample_time, method=method, prewarp=prewarp)
     return data, notes
 
 
-def write_exports(data: dict, out_dir: str | Path, *, formats=FORMATS, axis: str = "z") -> ExportReport:
-    """Write the requested files for ``controller.json`` content that has a ``discrete`` section.
+def _sha256(data: bytes) -> str:
+    return hashlib.sha256(data).hexdigest()
 
-    ``json``: ``controller.json``; ``c``: ``<ident>_controller.h`` and ``.c``; ``ros2``:
-    ``<ident>_ros2.yaml`` (``ident`` the problem name as a C identifier). Files are
-    written atomically; returns the paths and the notes (e.g. that the design does
-    not fit admittance_controller).
-    """
-    from synth.export.c_code import c_identifier, write_c
-    from synth.export.ros2 import write_ros2
+
+def previous_set(folder: str | Path) -> list[str]:
+    """Names of the files of the export set in ``folder``: its manifest, or for a file without one the names its problem gives."""
+    from synth.export.c_code import c_identifier
+
+    path = Path(folder) / "controller.json"
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return []
+    if not isinstance(data, dict):
+        return []
+    man = data.get("manifest")
+    if isinstance(man, dict) and isinstance(man.get("files"), list):
+        names = [f.get("name") for f in man["files"] if isinstance(f, dict)]
+        return [n for n in names if isinstance(n, str) and n and Path(n).name == n and n not in (".", "..")]
+    name = (data.get("problem") or {}).get("name") if isinstance(data.get("problem"), dict) else None
+    if not isinstance(name, str):
+        return []
+    ident = c_identifier(name)
+    return [f"{ident}_controller.h", f"{ident}_controller.c", f"{ident}_ros2.yaml"]
+
+
+def _stamp(data: dict) -> str:
+    if data.get("status") == "verified":
+        return ""
+    why = "; ".join(data.get("diagnosis") or []) or "the design does not meet its problem's criteria"
+    return f"NOT VERIFIED ({data.get('status')}): {why}"
+
+
+def _runtime_files(data: dict, formats, axis: str, report: ExportReport) -> dict[str, bytes]:
+    from synth.export.c_code import c_identifier, c_sources
+    from synth.export.ros2 import ros2_parameters
     from synth.runtime import Controller
+
+    files: dict[str, bytes] = {}
+    name = str(data["problem"]["name"])
+    ident = c_identifier(name)
+    status, stamp = str(data.get("status", "")), _stamp(data)
+    if "c" in formats:
+        _, header, source = c_sources(Controller.from_dict(data), problem_name=name, status=status, settings=settings_line(data["discrete"]), reason=stamp)
+        files[f"{ident}_controller.h"] = header.encode("utf-8")
+        files[f"{ident}_controller.c"] = source.encode("utf-8")
+    if "ros2" in formats:
+        text, ok, reasons, rate, exact = ros2_parameters(data, axis=axis, stamp=stamp)
+        files[f"{ident}_ros2.yaml"] = text.encode("utf-8")
+        report.ros2 = (ok, reasons, rate, exact)
+        if not ok:
+            report.notes.append("ros2: the design is NOT expressible as admittance_controller parameters: " + "; ".join(reasons)
+                                + f"; {ident}_ros2.yaml gives the desired impedance for it and the filters as TransferFunctionFilter chains for a custom controller")
+        if not exact:
+            report.notes.append(f"ros2: update_rate rounded to {rate} Hz; the filters assume {data['discrete']['sample_time']!r} s")
+    return files
+
+
+def write_exports(data: dict, out_dir: str | Path, *, formats=FORMATS, axis: str = "z", force: bool = False) -> ExportReport:
+    """Write ``controller.json`` and the requested runtime files into ``out_dir`` as one set.
+
+    ``c``: ``<ident>_controller.h`` and ``.c``; ``ros2``: ``<ident>_ros2.yaml``
+    (``ident`` the problem name as a C identifier); ``controller.json`` is always
+    written, with ``manifest`` listing the others and their SHA-256. Files of the
+    earlier set in the folder that this one does not write are removed.
+
+    Raises
+    ------
+    NotVerified
+        Runtime files asked for a design whose status is not ``verified``, without
+        ``force``; nothing is written.
+    DesignError
+        Unknown formats, or runtime files asked for content without a ``discrete`` section.
+    OSError
+        When a file cannot be written; the folder then holds the earlier set.
+    """
+    from synth.atomic import write_set_atomic
 
     unknown = [f for f in formats if f not in FORMATS]
     if unknown:
         raise DesignError(f"unknown export format {unknown[0]!r}; use json, c or ros2")
-    if not data.get("discrete"):
+    runtime = [f for f in formats if f != "json"]
+    if runtime and not data.get("discrete"):
         raise DesignError("the controller has no discrete section (no design to export)")
-    out = Path(out_dir)
+    if runtime and data.get("status") != "verified" and not force:
+        raise NotVerified(
+            f"the design is not verified ({'; '.join(data.get('diagnosis') or []) or data.get('status')}); "
+            "no runtime file was written; fix the design, or give --force to write them stamped NOT VERIFIED"
+        )
     report = ExportReport()
-    name = str(data["problem"]["name"])
-    ident = c_identifier(name)
-    if "json" in formats:
-        text = json.dumps(data, indent=2, allow_nan=False) + "\n"
-        report.paths.append(write_text_atomic(out / "controller.json", text))
-    if "c" in formats:
-        ctrl = Controller.from_dict(data)
-        report.paths += list(write_c(ctrl, out, problem_name=name, status=str(data.get("status", "")), settings=settings_line(data["discrete"])))
-    if "ros2" in formats:
-        r = write_ros2(data, out, ident=ident, axis=axis)
-        report.ros2 = r
-        report.paths.append(r.path)
-        if not r.expressible:
-            report.notes.append("ros2: the design is NOT expressible as admittance_controller parameters: " + "; ".join(r.reasons)
-                                + f"; {r.path.name} gives the desired impedance for it and the filters as TransferFunctionFilter chains for a custom controller")
-        if not r.rate_exact:
-            report.notes.append(f"ros2: update_rate rounded to {r.update_rate} Hz; the filters assume {data['discrete']['sample_time']!r} s")
+    files = _runtime_files(data, runtime, axis, report) if runtime else {}
+    data = dict(data)
+    data["manifest"] = {"files": [{"name": n, "sha256": _sha256(b)} for n, b in files.items()], "forced": bool(files) and data.get("status") != "verified"}
+    if files and _stamp(data):
+        data["manifest"]["stamp"] = _stamp(data)
+    files["controller.json"] = (json.dumps(data, indent=2, allow_nan=False) + "\n").encode("utf-8")
+    old = previous_set(out_dir)
+    report.removed = [n for n in old if n not in files and (Path(out_dir) / n).exists()]
+    report.paths = write_set_atomic(out_dir, files, remove=old, last="controller.json")
     return report
 
 
-def exports_after_run(controller_json: str | Path, *, axis: str = "z") -> list[str]:
-    """Write the default export set next to a ``controller.json`` ``synth run`` just wrote.
+def check_export_set(controller_json: str | Path) -> list[str]:
+    """What in the folder of ``controller_json`` does not belong to its export set (empty: one set, whole).
 
-    Returns the lines to print: the files written and the notes, or why nothing was
-    exported (no design; settings that cannot be discretised; an unwritable folder).
+    Each file of the ``manifest`` must be there with its SHA-256; no other runtime
+    file (``*_controller.h``/``.c``, ``*_ros2.yaml``) and no temporary folder of an
+    interrupted write may be beside it.
     """
+    from synth.atomic import TMP_PREFIX
+
     path = Path(controller_json)
-    data = json.loads(path.read_text(encoding="utf-8"))
-    if data.get("filter") is None:
-        return []
-    if not data.get("discrete"):
-        try:
-            rediscretise(data)
-        except DesignError as exc:
-            return [f"export skipped: {exc}"]
-        return ["export skipped: the controller could not be discretised"]
+    folder = path.parent
     try:
-        report = write_exports(data, path.parent, formats=RUN_FORMATS, axis=axis)
-    except (OSError, DesignError) as exc:
-        return [f"export skipped: {exc}"]
-    return report.notes + [f"wrote {p}" for p in report.paths]
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as exc:
+        return [f"{path}: cannot be read ({exc.__class__.__name__})"]
+    man = data.get("manifest") if isinstance(data, dict) else None
+    if not isinstance(man, dict):
+        return []
+    out = []
+    listed = set()
+    for entry in man.get("files") or []:
+        name = entry.get("name")
+        listed.add(name)
+        try:
+            got = _sha256((folder / name).read_bytes())
+        except OSError:
+            out.append(f"export set: {name} is listed in controller.json but missing")
+            continue
+        if got != entry.get("sha256"):
+            out.append(f"export set: {name} is not the file written with controller.json (SHA-256 differs)")
+    for p in sorted(folder.iterdir()):
+        if p.is_file() and _RUNTIME_FILE.match(p.name) and p.name not in listed:
+            out.append(f"export set: {p.name} is not part of the set controller.json lists")
+        if p.name.startswith(TMP_PREFIX):
+            out.append(f"export set: {p.name} is the temporary folder of an interrupted write")
+    return out

@@ -196,7 +196,11 @@ def load_controller(source: str | Path | dict) -> ControllerFile:
         problem = load_problem(data["problem"])
     except ProblemError as exc:
         raise DesignError(f"{where}: its problem section is not valid ({exc}); write it again with synth run") from None
-    return ControllerFile(path, data, problem, plant_of(problem), _design_of(data, problem))
+    design = _design_of(data, problem)
+    from synth.verify import check_schema
+
+    check_schema(data)
+    return ControllerFile(path, data, problem, plant_of(problem), design)
 
 
 def schema_path() -> Path:
@@ -220,7 +224,7 @@ def validate_controller(data: dict) -> None:
     if e is not None:
         where = "/".join(str(p) for p in e.absolute_path) or "(top level)"
         msg = e.message if len(e.message) <= 200 else e.message[:200] + "..."
-        raise DesignError(f"controller.json {where}: {msg} (schema {schema_path().name})")
+        raise DesignError(f"controller.json {where}: {msg} (schema {schema_path().name}); write the file again with synth run")
 
 
 def _leaf_differs(got, want, rtol: float) -> bool:

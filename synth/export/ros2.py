@@ -27,6 +27,7 @@ import numpy as np
 
 from synth.atomic import write_text_atomic
 from synth.errors import DesignError
+from synth.export.c_code import SIGN_CHECK, SIGN_TEXT
 
 __all__ = ["AXES", "Ros2Export", "ros2_float", "ros2_parameters", "write_ros2", "expressible"]
 
@@ -102,7 +103,7 @@ def _chain(prefix: str, sos, indent: str) -> list[str]:
     return out
 
 
-def ros2_parameters(data: dict, *, axis: str = "z") -> tuple[str, bool, tuple[str, ...], int, bool]:
+def ros2_parameters(data: dict, *, axis: str = "z", stamp: str = "") -> tuple[str, bool, tuple[str, ...], int, bool]:
     """The parameter file text for ``controller.json`` content with a ``discrete`` section.
 
     Parameters
@@ -111,6 +112,8 @@ def ros2_parameters(data: dict, *, axis: str = "z") -> tuple[str, bool, tuple[st
         ``controller.json`` content.
     axis : {"x", "y", "z"}
         The Cartesian axis of the contact normal.
+    stamp : str
+        For a design that is not verified: the NOT VERIFIED line, written at the top.
 
     Returns
     -------
@@ -130,11 +133,16 @@ def ros2_parameters(data: dict, *, axis: str = "z") -> tuple[str, bool, tuple[st
     update_rate = max(1, int(round(rate)))
     rate_exact = abs(update_rate - rate) <= 1e-9 * rate
     ok, reasons = expressible(data)
+    coeff = float((disc.get("force_filter") or {}).get("coefficient", 1.0))
     i = AXES.index(axis)
     sel = ", ".join("true" if j == i else "false" for j in range(6))
     name = str(prob.get("name", ""))
     lines = [
         f"# ROS 2 parameters exported by synth for problem: {_comment(name)} (status {_comment(data.get('status', ''))})",
+        *([f"# {_comment(stamp)}", "# Do not run this on a robot: the design does not meet its problem's criteria."] if stamp else []),
+        "#",
+        f"# Sign of the measured force: {_comment(SIGN_TEXT)}",
+        f"# {_comment(SIGN_CHECK)}",
         "#",
     ]
     if ok:
@@ -161,7 +169,14 @@ def ros2_parameters(data: dict, *, axis: str = "z") -> tuple[str, bool, tuple[st
         "admittance_controller:",
         "  ros__parameters:",
         f"    update_rate: {update_rate}",
+        "    ft_sensor:",
+        "      # exponential smoothing of the wrench, f[k] = f[k-1] + c (F_e[k] - f[k-1]): "
+        + (f"runtime.force_filter of the problem, c = {coeff!r}, which the design accounts for" if coeff != 1.0
+           else "1.0 passes the force through, as the design assumes (its problem sets no runtime.force_filter; the default 0.05 would add a lag the design does not know)"),
+        f"      filter_coefficient: {ros2_float(coeff)}",
         "    admittance:",
+        "      # no joint damping: the design's impedance holds all the damping it assumes (the default 5.0 would add damping outside the model)",
+        "      joint_damping: 0.0",
         f"      selected_axes: [{sel}]",
         f"      mass: {_floats([md] * 6)}",
         f"      damping_ratio: {_floats([zeta] * 6)}",
@@ -178,6 +193,11 @@ def ros2_parameters(data: dict, *, axis: str = "z") -> tuple[str, bool, tuple[st
         f"    not_expressible_because: {_string('; '.join(reasons))}",
         f"    problem: {_string(name)}",
         f"    status: {_string(data.get('status', ''))}",
+        f"    verified: {'true' if data.get('status') == 'verified' else 'false'}",
+        *([f"    stamp: {_string(stamp)}"] if stamp else []),
+        f"    force_filter_coefficient: {ros2_float(coeff)}",
+        *([f"    output_limit: {ros2_float(disc['output_limit'])}"] if disc.get("output_limit") is not None else []),
+        *([f"    rate_limit: {ros2_float(disc['rate_limit'])}"] if disc.get("rate_limit") is not None else []),
         f"    sample_time: {ros2_float(ts)}",
         f"    method: {_string(disc['method'])}",
         *([f"    prewarp: {ros2_float(disc['prewarp'])}"] if disc["prewarp"] is not None else []),
@@ -196,8 +216,8 @@ def ros2_parameters(data: dict, *, axis: str = "z") -> tuple[str, bool, tuple[st
     return "\n".join(lines) + "\n", ok, reasons, update_rate, rate_exact
 
 
-def write_ros2(data: dict, out_dir: str | Path, *, ident: str, axis: str = "z") -> Ros2Export:
+def write_ros2(data: dict, out_dir: str | Path, *, ident: str, axis: str = "z", stamp: str = "") -> Ros2Export:
     """Write ``<ident>_ros2.yaml`` into ``out_dir`` atomically."""
-    text, ok, reasons, rate, exact = ros2_parameters(data, axis=axis)
+    text, ok, reasons, rate, exact = ros2_parameters(data, axis=axis, stamp=stamp)
     path = write_text_atomic(Path(out_dir) / f"{ident}_ros2.yaml", text)
     return Ros2Export(path, ok, reasons, rate, exact)
