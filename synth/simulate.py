@@ -242,7 +242,8 @@ def simulate(
     q_on_time : float, optional
         [s] Switch Q on at this time (default ``experiment.q_on_time``; ignored when ``use_q`` is False).
     sampled : bool
-        Run the sampled controller of ``problem.runtime`` instead of the continuous one.
+        Run the sampled controller of ``problem.runtime`` instead of the continuous one,
+        with the runtime's ``output_limit`` [N] and ``rate_limit`` [N/s] on its command.
     runtime : bool
         With ``sampled``: compute the force command with :class:`synth.runtime.Controller`,
         the exported reference runtime (the arithmetic of the exported C code), from the
@@ -364,9 +365,11 @@ def simulate(
         if runtime:
             from synth.runtime import Controller
 
-            ctrls = [Controller(law.sos, law.kp, law.kd, sample_time=ts, delay_samples=delay) for law in law_of]
+            rt = problem.runtime
+            coeff = None if rt.force_filter is None else rt.force_filter.coefficient
+            ctrls = [Controller(law.sos, law.kp, law.kd, sample_time=ts, delay_samples=delay, force_filter=coeff, output_limit=rt.output_limit, rate_limit=rt.rate_limit) for law in law_of]
             for ctrl, st in zip(ctrls, states):
-                ctrl.set_state(st)
+                ctrl.set_state(st, output=force0, filtered_force=-f0)
         buffer = [force0] * delay
         tol = np.full(loop.n_plant, 1e-10 * scale)
         tol[1::2] = 1e-10 * scale * 1e3
@@ -374,6 +377,10 @@ def simulate(
         y = y_plant
         contact, losses = True, 0
         held = {"F": force0, "x0": setpoint(0.0), "i": active(0.0)}  # zero-order hold of the applied force
+        from synth.runtime import limit_command
+
+        rate_step = None if problem.runtime.rate_limit is None else problem.runtime.rate_limit * ts
+        last = {"F": limit_command(force0, 0.0, problem.runtime.output_limit, None)[0]}  # the previous command, for the rate limit
 
         def rhs(t, yy, contact):
             return loop.plant_rhs(yy, held["F"], loop.wall(yy[0], yy[1], contact))
@@ -396,6 +403,8 @@ def simulate(
                 outs = [((c @ st)[0] if st.size else 0.0) + dd[0, 0] * fe for (a, b, c, dd), st in zip(reals, states)]
                 force_k = outs[held["i"]] + kp * (held["x0"] - xr) - kd * vr
                 states = [a @ st + b[:, 0] * fe if st.size else st for (a, b, c, dd), st in zip(reals, states)]
+                force_k, _ = limit_command(float(force_k), last["F"], problem.runtime.output_limit, rate_step)
+                last["F"] = force_k
             if delay:
                 buffer.append(force_k)
                 held["F"] = buffer.pop(0)
@@ -457,6 +466,10 @@ def _finish(rows, exp: Experiment, problem: Problem, design: Design, use_q, q_ti
         "sample_time": problem.runtime.sample_time if sampled else None,
         "delay_samples": problem.runtime.delay_samples if sampled else None,
         "q": q_mode,
+        "limits": (
+            {"output_limit": problem.runtime.output_limit, "rate_limit": problem.runtime.rate_limit} if sampled
+            else "not applied: the continuous law (runtime.output_limit and rate_limit act on the sampled controller, --sampled)"
+        ),
         "scenario": int(scenario),
         "experiment": exp.model_dump(mode="json"),
         "design": {
