@@ -21,7 +21,14 @@ def run(args) -> int:
         print(f"synth: {args.controller}: holds no design (status infeasible: the bound rules the problem out); nothing to verify", file=sys.stderr)
         return 3
     result = verify(data, problem=args.problem)
+    from synth.export import check_export_set
+
+    beside = check_export_set(args.controller)
     print(f"controller          {args.controller}")
     print(result.report())
+    for line in beside:
+        print(f"diagnosis: {line}")
+    if not beside and data.get("manifest"):
+        print(f"export set          whole: every file of the manifest beside it with its SHA-256 ({len(data['manifest']['files'])} runtime files)")
     sys.stdout.flush()
-    return 0 if result.holds else 3
+    return 0 if result.holds and not beside else 3
