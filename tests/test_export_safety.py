@@ -241,9 +241,9 @@ def test_a_write_that_fails_half_way_is_an_error_and_leaves_the_earlier_set(fold
     sizes = sorted(len(b) for b in before.values())
     limit = (sizes[-2] + sizes[-1]) // 2  # the runtime files fit, controller.json (written last) does not
     proc = subprocess.run([sys.executable, "-m", "synth", "export", str(src), "--out", str(folder)], capture_output=True, text=True, preexec_fn=_limited(limit), timeout=120)
+    assert {p.name: p.read_bytes() for p in folder.iterdir()} == before
     assert proc.returncode == 2, proc.stdout + proc.stderr
     assert_one_line_error(proc.stderr, r"cannot be written \(File too large\); nothing of the new set was written")
-    assert {p.name: p.read_bytes() for p in folder.iterdir()} == before
 
 
 DRIVER = """
@@ -255,11 +255,11 @@ a = json.loads(Path(sys.argv[1]).read_text(encoding="utf-8"))
 b = json.loads(json.dumps(a))
 b["problem"]["name"] = "other arm"
 folder = Path(sys.argv[2])
-write_exports(a, folder, formats=("c", "ros2"))
+write_exports(a, folder, formats=("json", "c", "ros2"))
 print("ready", flush=True)
 i = 0
 while True:
-    write_exports(b if i % 2 == 0 else a, folder, formats=("c", "ros2"))
+    write_exports(b if i % 2 == 0 else a, folder, formats=("json", "c", "ros2"))
     i += 1
 """
 

@@ -63,6 +63,8 @@ def test_seed_file_loads_with_the_expected_keys_and_types(tmp_path, seed_data, s
     assert a["mass"][2] == d.mass and a["stiffness"][2] == d.stiffness
     assert_close(a["damping_ratio"][2], d.damping / (2 * math.sqrt(d.mass * d.stiffness)), rtol=1e-15, what="damping ratio")
     assert a["damping_ratio"][2] == pytest.approx(0.7)
+    assert adm["ft_sensor"]["filter_coefficient"] == 1.0, "no runtime.force_filter: the wrench passes unsmoothed, as the design assumes"
+    assert "# no joint damping: the design's impedance holds all the damping it assumes" in text
     # every double parameter in the file has a decimal point
     for line in text.splitlines():
         if re.match(r"\s*(mass|damping_ratio|stiffness|a|b|kp|kd|sample_time|prewarp|joint_damping|filter_coefficient):", line):

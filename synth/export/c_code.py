@@ -77,7 +77,7 @@ def c_double(x: float) -> str:
 
 SIGN_TEXT = (
     "f_e is the force the environment exerts on the arm along the contact normal X, X pointing from the robot into the "
-    "environment (m s^2 X = F + f_e): a wall the tool presses into pushes back, f_e < 0."
+    "environment (m s^2 X = F + f_e): a wall the tool presses into pushes back, so f_e is negative."
 )
 #: The one-line check a user runs on the robot before closing the loop.
 SIGN_CHECK = "Check on the robot: push the tool back toward the robot by hand; f_e on the contact axis must read negative (if positive, negate it)."
