@@ -323,7 +323,7 @@ def build_report(problem, design, *, status: str | None = None, progress=None, s
 
     # 2. the design beside the hand design
     cands = [("design", design, "-"), ("hand design", hand, "-."), ("no Q", plain, ":")]
-    ver = {label: assess(problem, d_, sampled=False) for label, d_, _ in cands}
+    ver = {label: assess(problem, d_, sampled=label == "design") for label, d_, _ in cands}
     from synth.synthesis import band_of, objective_value
 
     rows = []
@@ -333,7 +333,7 @@ def build_report(problem, design, *, status: str | None = None, progress=None, s
         cr = sum(len(sc.crossings) for sc in cert.scenarios)
         walls = "; ".join(f"[{a:.4g}, {b:.4g}]" for sc in cert.scenarios for a, b in sc.unstable_walls) or "none"
         rows.append((label, _describe(d_), f"{objective_value(plant, d_, band_of(problem)):.4g}", f"{cert.ratio.max_ratio:.4g} at {cert.ratio.at_frequency:.4g} rad/s", str(cr), walls, v.status))
-    text = "The hand design is the seed's rule: Q = (0.01 s + 1)/(0.1 s + 1) with the servo at its lowest setting."
+    text = f"Status: {ver['design'].headline}. The hand design is the seed's rule: Q = (0.01 s + 1)/(0.1 s + 1) with the servo at its lowest setting."
     if status is not None:
         text += f" The controller file claims status '{status}'; checked here: '{ver['design'].status}'."
     sections.append(("Design", [("p", text), ("table", (("", "controller", "J", "worst (3.55) ratio", "crossings", "unstable walls (continuous) [N/m]", "status"), rows))]))
