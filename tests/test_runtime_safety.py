@@ -19,7 +19,13 @@ from conftest import SEED, read_json, run_cli, seed_dict, write_yaml
 
 from synth.model import Design, plant_of
 from synth.problem import load_problem
-from synth.runtime import FAULT_INPUT, FAULT_NUMERIC, LIMITED_OUTPUT, LIMITED_RATE, Controller
+from synth.runtime import (
+    FAULT_INPUT,
+    FAULT_NUMERIC,
+    LIMITED_OUTPUT,
+    LIMITED_RATE,
+    Controller,
+)
 
 GCC = shutil.which("gcc")
 TS = 1e-3

@@ -7,7 +7,7 @@ import sys
 import time
 from pathlib import Path
 
-__all__ = ["add_arguments", "run", "summary_table", "summary_json"]
+__all__ = ["add_arguments", "run", "summary_table", "summary_json", "status_line", "write_run_set"]
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -22,12 +22,18 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--backend", choices=BACKENDS, default="ipopt", help="local solver: ipopt (default), scipy (global search then SLSQP) or cvxpy (sequential convex programming)")
 
 
-def summary_table(result, seconds: float | None = None) -> str:
-    """A short human-readable table of a :class:`synth.Result`."""
+def status_line(result) -> str:
+    """The status and what it covers (:func:`synth.verify.headline`); the bare status when there is no design."""
     from synth.verify import continuous_holds, headline
 
-    cont = result.certificate is not None and continuous_holds(result.problem, result.certificate)
-    rows = [("status", headline(result.problem, result.status, cont, result.sampled_report()) if result.design is not None else result.status)]
+    if result.design is None:
+        return result.status
+    return headline(result.problem, result.status, continuous_holds(result.problem, result.certificate), result.sampled_report())
+
+
+def summary_table(result, seconds: float | None = None) -> str:
+    """A short human-readable table of a :class:`synth.Result`."""
+    rows = [("status", status_line(result))]
     d = result.design
     if d is not None:
         if d.scheme == "position":
@@ -63,7 +69,7 @@ def summary_table(result, seconds: float | None = None) -> str:
 
 def summary_json(result, seconds: float, files: list[str]) -> dict:
     """The run summary for scripts: status, design, J, margins, sampled loop, files written, seconds."""
-    out = {"status": result.status, "headline": summary_table(result).splitlines()[0].split("  ", 1)[-1].strip(), "problem": result.problem.name, "diagnosis": list(result.diagnosis), "seconds": round(seconds, 3), "files": files}
+    out = {"status": result.status, "headline": status_line(result), "problem": result.problem.name, "diagnosis": list(result.diagnosis), "seconds": round(seconds, 3), "files": files}
     d = result.design
     if d is not None:
         out["design"] = {"scheme": d.scheme, "alpha": d.alpha, "kp": d.kp, "kd": d.kd, "filter_sections": [{"num": list(map(float, n)), "den": list(map(float, de))} for n, de in d.sections]}
