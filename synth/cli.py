@@ -1,7 +1,8 @@
 """Command-line interface: ``synth run|...``.
 
-Exit status: 0 success (design verified), 2 bad input, 3 infeasible or not
-verified (with a diagnosis), 1 an internal error.
+Exit status: 0 success (design verified), 2 bad input, 3 infeasible, not
+verified or a numerical failure (with a diagnosis), 1 an internal error; every
+failure is one line on standard error, never a traceback.
 """
 
 from __future__ import annotations
@@ -10,7 +11,7 @@ import argparse
 import importlib
 import sys
 
-__all__ = ["main", "COMMANDS"]
+__all__ = ["COMMANDS", "main"]
 
 #: sub-command name -> module in ``synth.commands`` with ``add_arguments(parser)`` and ``run(args) -> int``
 COMMANDS = {
@@ -43,13 +44,49 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _check_options(args) -> None:
+    """Every float option finite, ``--out`` not empty: a :class:`ProblemError` naming the option otherwise."""
+    import math
+
+    from synth.errors import ProblemError
+
+    for dest, value in vars(args).items():
+        if isinstance(value, float) and not math.isfinite(value):
+            raise ProblemError(f"--{dest.replace('_', '-')}", f"must be a finite number (got {value!r})", "give a finite number (SI units)")
+    out = getattr(args, "out", None)
+    if out is not None and not str(out).strip():
+        raise ProblemError("--out", "is empty", "give a folder name, or leave --out out for the default folder")
+
+
+def _numeric_failure(exc: BaseException) -> tuple[int, str]:
+    """Exit status and one-line message for a failure of the numerics (never a traceback)."""
+    kind = type(exc).__name__
+    detail = str(exc).splitlines()[0][:200] if str(exc) else "no detail"
+    if isinstance(exc, (RecursionError, MemoryError)):
+        return EXIT_INPUT, f"synth: error: the input is too large or too deeply nested to compute with ({kind}); keep it within the limits of the README's 'Problem limits'"
+    return EXIT_INFEASIBLE, (
+        f"synth: error: numerical failure ({kind}: {detail}); no result of this run can be trusted; "
+        "bring the problem's values within the README's 'Problem limits' or rescale it"
+    )
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of the ``synth`` console script; returns the exit status."""
+    """Entry point of the ``synth`` console script; returns the exit status.
+
+    0 success, 2 bad input, 3 infeasible, unverified or a numerical failure
+    (one line, never a traceback), 1 an internal error (one line; set
+    ``SYNTH_TRACEBACK=1`` to see the traceback), 130 interrupted.
+    """
+    import os
+
+    import numpy as np
+
     from synth.errors import DesignError, ProblemError
 
     args = build_parser().parse_args(argv)
     module = importlib.import_module(f"synth.commands.{args.command}")
     try:
+        _check_options(args)
         return module.run(args)
     except (ProblemError, DesignError) as exc:
         print(f"synth: error: {exc}", file=sys.stderr)
@@ -57,6 +94,17 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("synth: interrupted; no partial result was written", file=sys.stderr)
         return 130
+    except (ArithmeticError, RecursionError, MemoryError, ValueError, np.linalg.LinAlgError) as exc:
+        if os.environ.get("SYNTH_TRACEBACK"):
+            raise
+        code, message = _numeric_failure(exc)
+        print(message, file=sys.stderr)
+        return code
+    except Exception as exc:  # a defect of synth: one line, the traceback on request
+        if os.environ.get("SYNTH_TRACEBACK"):
+            raise
+        print(f"synth: internal error: {type(exc).__name__}: {str(exc)[:200]}; please report it with the input (SYNTH_TRACEBACK=1 shows the traceback)", file=sys.stderr)
+        return EXIT_INTERNAL
 
 
 if __name__ == "__main__":  # pragma: no cover

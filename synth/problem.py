@@ -12,8 +12,9 @@ import re
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationError, model_validator
+from pydantic import AfterValidator, BaseModel, BeforeValidator, ConfigDict, Field, ValidationError, model_validator
 
+from synth import limits
 from synth.errors import ProblemError
 
 __all__ = [
@@ -44,14 +45,30 @@ def _real(value: Any) -> Any:
             value = float(value.strip())
         except ValueError:
             raise ValueError(f"must be a number (got {value!r})") from None
+    if isinstance(value, int) and abs(value) > limits.MAX_INT:
+        raise ValueError(f"is an integer of {len(str(abs(value)))} digits, out of range; write it as a float such as 1e30")
     if isinstance(value, (int, float)) and not math.isfinite(float(value)):
         raise ValueError(f"must be a finite number (got {value!r})")
     return value
 
 
-Real = Annotated[float, BeforeValidator(_real)]
-Positive = Annotated[float, BeforeValidator(_real), Field(gt=0.0)]
-NonNegative = Annotated[float, BeforeValidator(_real), Field(ge=0.0)]
+def _physical(value: float) -> float:
+    """Refuse magnitudes outside :data:`synth.limits.VALUE_RANGE` (zero allowed where the field allows it)."""
+    lo, hi = limits.VALUE_RANGE
+    if value != 0.0 and not lo <= abs(value) <= hi:
+        raise ValueError(f"{value:g} is outside the magnitudes synth computes with, [{lo:g}, {hi:g}] (SI units)")
+    return value
+
+
+Real = Annotated[float, BeforeValidator(_real), AfterValidator(_physical)]
+Positive = Annotated[float, BeforeValidator(_real), Field(gt=0.0), AfterValidator(_physical)]
+NonNegative = Annotated[float, BeforeValidator(_real), Field(ge=0.0), AfterValidator(_physical)]
+
+
+def _within(value: float, bounds: tuple[float, float], key: str, unit: str) -> None:
+    """Raise :class:`ProblemError` at ``key`` when ``value`` is outside ``bounds`` [unit]."""
+    if not bounds[0] <= value <= bounds[1]:
+        raise ProblemError(key, f"{value:g} {unit} is outside the allowed [{bounds[0]:g}, {bounds[1]:g}] {unit}", "see the README's 'Problem limits'")
 
 
 class _Frozen(BaseModel):
@@ -103,7 +120,7 @@ class Scenario(_Frozen):
     """One base model: the compliance ``G_b`` is the sum of its modes."""
 
     name: str | None = None
-    modes: tuple[Mode, ...] = Field(min_length=1)
+    modes: tuple[Mode, ...] = Field(min_length=1, max_length=limits.MAX_MODES)
 
 
 class ModeRange(_Frozen):
@@ -122,8 +139,8 @@ class Base(_Frozen):
     gamma >= 1 scales the bound on the base's contribution (MATH.md section 4).
     """
 
-    scenarios: tuple[Scenario, ...] | None = Field(default=None, min_length=1)
-    ranges: tuple[ModeRange, ...] | None = Field(default=None, min_length=1)
+    scenarios: tuple[Scenario, ...] | None = Field(default=None, min_length=1, max_length=limits.MAX_SCENARIOS)
+    ranges: tuple[ModeRange, ...] | None = Field(default=None, min_length=1, max_length=limits.MAX_MODES)
     uncertainty_factor: Annotated[float, BeforeValidator(_real), Field(ge=1.0)] = 1.0
 
     @model_validator(mode="after")
@@ -131,7 +148,18 @@ class Base(_Frozen):
         if (self.scenarios is None) == (self.ranges is None):
             what = "gives both scenarios and ranges" if self.scenarios is not None else "missing key"
             raise ProblemError("scenarios", what, "give base.scenarios (a list of mode lists) or base.ranges (intervals per mode)")
+        free = self.free_parameters
+        if free > limits.MAX_FREE_PARAMETERS:
+            raise ProblemError(
+                "ranges", f"has {free} uncertain parameters (min < max); at most {limits.MAX_FREE_PARAMETERS} are allowed",
+                "fix the parameters that matter least (min = max) or give scenarios",
+            )
         return self
+
+    @property
+    def free_parameters(self) -> int:
+        """Parameters of ``ranges`` with ``min < max`` (0 with scenarios)."""
+        return sum(not getattr(r, key).fixed for r in self.ranges or () for key in ("mass", "damping", "stiffness"))
 
 
 class Manipulator(_Frozen):
@@ -183,10 +211,18 @@ class FilterSpec(_Frozen):
     """
 
     structure: Literal["lag", "lead_lag", "notch", "rational", "none"] = "lag"
-    sections: Annotated[int, Field(ge=1, le=6)] = 1
-    order: Annotated[int, Field(ge=1, le=8)] = 2
+    sections: Annotated[int, Field(ge=1, le=limits.MAX_SECTIONS)] = 1
+    order: Annotated[int, Field(ge=1, le=limits.MAX_ORDER)] = 2
     tau: Range = Range(min=1e-3, max=10.0)
     damping: Range = Range(min=0.01, max=50.0)
+
+    @model_validator(mode="after")
+    def _bounded(self) -> "FilterSpec":
+        for end in ("min", "max"):
+            _within(getattr(self.tau, end), limits.TIME_CONSTANT_RANGE, f"tau.{end}", "s")
+        _within(self.damping.min, (1e-6, 1e6), "damping.min", "")
+        _within(self.damping.max, (1e-6, 1e6), "damping.max", "")
+        return self
 
 
 class Grid(_Frozen):
@@ -194,12 +230,16 @@ class Grid(_Frozen):
 
     w_min: Positive
     w_max: Positive
-    points: Annotated[int, Field(ge=10, le=200_000)] = 2000
+    points: Annotated[int, Field(ge=10, le=limits.MAX_GRID_POINTS)] = 2000
 
     @model_validator(mode="after")
     def _ordered(self) -> "Grid":
+        _within(self.w_min, limits.FREQUENCY_RANGE, "w_min", "rad/s")
+        _within(self.w_max, limits.FREQUENCY_RANGE, "w_max", "rad/s")
         if self.w_min >= self.w_max:
             raise ProblemError("w_min", f"is not below w_max ({self.w_min:g} >= {self.w_max:g})", "make w_min < w_max")
+        if self.w_max > self.w_min * 10.0**limits.MAX_GRID_DECADES:
+            raise ProblemError("w_max", f"is more than {limits.MAX_GRID_DECADES} decades above w_min ({self.w_min:g} to {self.w_max:g} rad/s)", "narrow the grid")
         return self
 
 
@@ -282,6 +322,9 @@ class Runtime(_Frozen):
 
     @model_validator(mode="after")
     def _prewarp_below_nyquist(self) -> "Runtime":
+        _within(self.sample_time, limits.SAMPLE_TIME_RANGE, "sample_time", "s")
+        if self.prewarp is not None:
+            _within(self.prewarp, limits.FREQUENCY_RANGE, "prewarp", "rad/s")
         if self.prewarp is not None and self.prewarp >= math.pi / self.sample_time:
             raise ProblemError(
                 "prewarp",
@@ -319,6 +362,7 @@ class Experiment(_Frozen):
     def _inside(self) -> "Experiment":
         if self.step_time >= self.duration:
             raise ProblemError("step_time", f"is not before the end of the run ({self.step_time:g} >= {self.duration:g} s)", "make step_time < duration")
+        _within(self.duration, (0.0, limits.MAX_DURATION), "duration", "s")
         return self
 
 
@@ -411,44 +455,11 @@ def _from_validation_error(err: ValidationError) -> ProblemError:
     return ProblemError(path, f"{msg}{shown}".replace("\n", " "), "see the README for the expected form")
 
 
-def _yaml_loader():
-    import yaml
-
-    class Loader(yaml.SafeLoader):
-        """SafeLoader that reads YAML 1.2 floats such as ``1e-3`` as numbers."""
-
-    Loader.add_implicit_resolver(
-        "tag:yaml.org,2002:float",
-        re.compile(
-            r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
-            |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
-            |\.[0-9_]+(?:[eE][-+]?[0-9]+)?
-            |[-+]?\.(?:inf|Inf|INF)
-            |\.(?:nan|NaN|NAN))$""",
-            re.X,
-        ),
-        list("-+0123456789."),
-    )
-    return Loader
-
-
 def read_yaml(path: str | Path) -> Any:
-    """Read a YAML document, raising :class:`ProblemError` for a missing or malformed file."""
-    import yaml
+    """Read a YAML problem file strictly (:func:`synth.yaml_reader.read_yaml`), raising :class:`ProblemError`."""
+    from synth.yaml_reader import read_yaml as strict
 
-    p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ProblemError(str(p), "no such file", "check the path") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ProblemError(str(p), f"cannot be read ({exc.__class__.__name__})", "give a readable UTF-8 YAML file") from None
-    try:
-        return yaml.load(text, Loader=_yaml_loader())  # noqa: S506 - SafeLoader subclass
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        raise ProblemError(str(p), f"is not valid YAML{where}", "fix the YAML syntax") from None
+    return strict(path)
 
 
 def load_problem(source: str | Path | dict | Problem) -> Problem:

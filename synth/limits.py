@@ -1,0 +1,74 @@
+"""The limits on every size ``synth`` accepts, in one place.
+
+Each bound is chosen so that the largest problem it allows finishes on a
+2-core machine within 10 minutes and 4 GB (the figures are in the README,
+section "Problem limits"), and so that no input can make the numerics
+overflow: values outside these ranges are refused when the problem or the
+controller file is read (exit status 2), before anything is computed.
+"""
+
+from __future__ import annotations
+
+__all__ = [
+    "FREQUENCY_RANGE",
+    "MAX_BASE_MODELS",
+    "MAX_CONTROLLER_BYTES",
+    "MAX_DURATION",
+    "MAX_FREE_PARAMETERS",
+    "MAX_GRID_DECADES",
+    "MAX_GRID_POINTS",
+    "MAX_INT",
+    "MAX_MODES",
+    "MAX_NESTING",
+    "MAX_NODES",
+    "MAX_ORDER",
+    "MAX_POLY_DEGREE",
+    "MAX_PROBLEM_BYTES",
+    "MAX_SCENARIOS",
+    "MAX_SECTIONS",
+    "MAX_SIM_SAMPLES",
+    "SAMPLE_TIME_RANGE",
+    "TIME_CONSTANT_RANGE",
+    "VALUE_RANGE",
+]
+
+#: size of a problem file [bytes], checked before it is parsed
+MAX_PROBLEM_BYTES = 1 << 20
+#: size of a controller file [bytes], checked before it is parsed
+MAX_CONTROLLER_BYTES = 8 << 20
+#: levels of nested mappings and lists in a problem or controller file
+MAX_NESTING = 32
+#: values (scalars, lists, mappings) a problem file may expand to, aliases counted at each use
+MAX_NODES = 200_000
+#: largest magnitude of an integer literal (int64)
+MAX_INT = 2**63 - 1
+#: points of the design grid
+MAX_GRID_POINTS = 20_000
+#: base scenarios
+MAX_SCENARIOS = 32
+#: modes per scenario (and entries of base.ranges)
+MAX_MODES = 8
+#: points per grid of the design grid times base models times modes per model (the cost of one evaluation)
+MAX_BASE_MODELS = 4096
+#: parameters of base.ranges with min < max (the box's grid keeps 2 points per parameter at least)
+MAX_FREE_PARAMETERS = 12
+#: filter sections (lag, lead_lag, notch) and in a controller file
+MAX_SECTIONS = 6
+#: degree of a rational filter
+MAX_ORDER = 8
+#: degree of a filter polynomial in a controller file
+MAX_POLY_DEGREE = 2 * MAX_SECTIONS
+#: output rows or controller samples of one simulation
+MAX_SIM_SAMPLES = 200_000
+#: longest contact test [s]: MAX_SIM_SAMPLES rows of its 1 ms output grid
+MAX_DURATION = MAX_SIM_SAMPLES * 1e-3
+#: frequencies [rad/s]: grid ends, prewarp
+FREQUENCY_RANGE = (1e-6, 1e9)
+#: decades from grid.w_min to grid.w_max
+MAX_GRID_DECADES = 10
+#: filter time constants [s]
+TIME_CONSTANT_RANGE = (1e-9, 1e6)
+#: runtime.sample_time [s]
+SAMPLE_TIME_RANGE = (1e-7, 1.0)
+#: every other physical value (masses, damping, stiffness, forces, walls, times) [SI]
+VALUE_RANGE = (1e-12, 1e12)
