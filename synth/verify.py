@@ -23,7 +23,6 @@ scenarios, or the box's centre and corners. It shares the model code with the op
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -255,17 +254,10 @@ def read_controller(source, *, problem: Problem | dict | str | Path | None = Non
 
 def load_controller(path: str | Path) -> dict:
     """Read a ``controller.json``; :class:`DesignError` when it is missing or not JSON."""
+    from synth.controller_limits import read_bounded_json
+
     p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise DesignError(f"{p}: no such file; check the path") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise DesignError(f"{p}: cannot be read ({exc.__class__.__name__}); give a readable UTF-8 JSON file") from None
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise DesignError(f"{p}: is not valid JSON (line {exc.lineno}, column {exc.colno}); give the controller.json that synth run wrote") from None
+    data = read_bounded_json(p)  # size, nesting, integers and duplicate keys bounded before use
     if not isinstance(data, dict):
         raise DesignError(f"{p}: must hold a JSON object, not {type(data).__name__}; give the controller.json that synth run wrote")
     return data
@@ -337,6 +329,9 @@ def design_from_controller(data: dict, problem: Problem, *, check_prefilter: boo
     DesignError
         Naming the key that is missing or wrong.
     """
+    from synth.controller_limits import check_controller
+
+    check_controller(data)
     scheme = problem.scheme
     servo = data.get("servo")
     filt = data.get("filter")

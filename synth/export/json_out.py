@@ -154,6 +154,8 @@ def _design_of(data: dict, problem: Problem) -> Design | None:
     if data.get("filter") is None and data.get("servo") is None:
         return None
     checked = design_from_controller(data, problem)
+    if "num" not in data["filter"]:  # sections only: Q is their product
+        return checked
     nq = tuple(float(v) for v in data["filter"]["num"])
     dq = tuple(float(v) for v in data["filter"]["den"])
     sections = () if nq == (1.0,) and dq == (1.0,) else ((nq, dq),)
