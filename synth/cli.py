@@ -48,11 +48,15 @@ def _check_options(args) -> None:
     """Every float option finite, ``--out`` not empty: a :class:`ProblemError` naming the option otherwise."""
     import math
 
+    from synth import limits
     from synth.errors import ProblemError
 
     for dest, value in vars(args).items():
         if isinstance(value, float) and not math.isfinite(value):
             raise ProblemError(f"--{dest.replace('_', '-')}", f"must be a finite number (got {value!r})", "give a finite number (SI units)")
+    starts = getattr(args, "starts", None)
+    if starts is not None and not 1 <= starts <= limits.MAX_STARTS:
+        raise ProblemError("--starts", f"must be 1 to {limits.MAX_STARTS} (got {starts})", "give fewer optimiser starts")
     out = getattr(args, "out", None)
     if out is not None and not str(out).strip():
         raise ProblemError("--out", "is empty", "give a folder name, or leave --out out for the default folder")

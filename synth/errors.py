@@ -10,7 +10,17 @@ __all__ = ["SynthError", "ProblemError", "DesignError"]
 
 
 class SynthError(Exception):
-    """Base class of the errors ``synth`` raises on purpose."""
+    """Base class of the errors ``synth`` raises on purpose; the message is kept on one printable line."""
+
+    def __init__(self, message: str = "", *rest):
+        super().__init__(_one_line(str(message)), *rest)
+
+
+def _one_line(text: str) -> str:
+    """``text`` with line breaks and other unprintable characters (e.g. from a key of the input) escaped."""
+    if text.isprintable():
+        return text
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
 
 
 class ProblemError(SynthError, ValueError):

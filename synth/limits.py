@@ -11,7 +11,9 @@ from __future__ import annotations
 
 __all__ = [
     "FREQUENCY_RANGE",
-    "MAX_BASE_MODELS",
+    "MAX_TOTAL_MODES",
+    "MAX_DESIGN_COST",
+    "MAX_BOX_MODE_MODELS",
     "MAX_CONTROLLER_BYTES",
     "MAX_DURATION",
     "MAX_FREE_PARAMETERS",
@@ -26,6 +28,7 @@ __all__ = [
     "MAX_PROBLEM_BYTES",
     "MAX_SCENARIOS",
     "MAX_SECTIONS",
+    "MAX_STARTS",
     "MAX_SIM_SAMPLES",
     "SAMPLE_TIME_RANGE",
     "TIME_CONSTANT_RANGE",
@@ -48,16 +51,23 @@ MAX_GRID_POINTS = 20_000
 MAX_SCENARIOS = 32
 #: modes per scenario (and entries of base.ranges)
 MAX_MODES = 8
-#: points per grid of the design grid times base models times modes per model (the cost of one evaluation)
-MAX_BASE_MODELS = 4096
-#: parameters of base.ranges with min < max (the box's grid keeps 2 points per parameter at least)
-MAX_FREE_PARAMETERS = 12
+#: modes summed over all scenarios
+MAX_TOTAL_MODES = 64
+#: the design's cost: grid points times modes summed over its base models times the square of
+#: the filter's size (sections; half the order of a rational filter, rounded up; 1 without a filter)
+MAX_DESIGN_COST = 160_000
+#: parameters of base.ranges with min < max (the certificate checks a grid of 5 points per parameter)
+MAX_FREE_PARAMETERS = 4
+#: models of that certificate grid (5 ** free parameters) times the entries of base.ranges
+MAX_BOX_MODE_MODELS = 1250
 #: filter sections (lag, lead_lag, notch) and in a controller file
 MAX_SECTIONS = 6
 #: degree of a rational filter
 MAX_ORDER = 8
 #: degree of a filter polynomial in a controller file
 MAX_POLY_DEGREE = 2 * MAX_SECTIONS
+#: optimiser starts of synth run --starts
+MAX_STARTS = 16
 #: output rows or controller samples of one simulation
 MAX_SIM_SAMPLES = 200_000
 #: longest contact test [s]: MAX_SIM_SAMPLES rows of its 1 ms output grid

@@ -148,13 +148,30 @@ class Base(_Frozen):
         if (self.scenarios is None) == (self.ranges is None):
             what = "gives both scenarios and ranges" if self.scenarios is not None else "missing key"
             raise ProblemError("scenarios", what, "give base.scenarios (a list of mode lists) or base.ranges (intervals per mode)")
-        free = self.free_parameters
-        if free > limits.MAX_FREE_PARAMETERS:
-            raise ProblemError(
-                "ranges", f"has {free} uncertain parameters (min < max); at most {limits.MAX_FREE_PARAMETERS} are allowed",
-                "fix the parameters that matter least (min = max) or give scenarios",
-            )
+        self._bounded_size()
         return self
+
+    def _bounded_size(self) -> None:
+        free = self.free_parameters
+        fix = "fix the parameters that matter least (min = max) or give scenarios"
+        if free > limits.MAX_FREE_PARAMETERS:
+            raise ProblemError("ranges", f"has {free} uncertain parameters (min < max); at most {limits.MAX_FREE_PARAMETERS} are allowed", fix)
+        if self.ranges is not None and len(self.ranges) * 5**free > limits.MAX_BOX_MODE_MODELS:
+            raise ProblemError(
+                "ranges", f"{len(self.ranges)} modes with {free} uncertain parameters make {len(self.ranges) * 5**free} mode models "
+                f"to certify (5 points per parameter), more than {limits.MAX_BOX_MODE_MODELS}", fix,
+            )
+        total = sum(len(sc.modes) for sc in self.scenarios or ())
+        if total > limits.MAX_TOTAL_MODES:
+            raise ProblemError("scenarios", f"have {total} modes in all, more than {limits.MAX_TOTAL_MODES}", "give fewer scenarios or fewer modes per scenario")
+
+    @property
+    def design_modes(self) -> int:
+        """Modes summed over the base models the design evaluates (the scenarios, or the box's centre and corners or edges)."""
+        if self.scenarios is not None:
+            return sum(len(sc.modes) for sc in self.scenarios)
+        free = self.free_parameters
+        return len(self.ranges) * (1 + (2**free if 2**free <= 16 else 2 * free))
 
     @property
     def free_parameters(self) -> int:
@@ -215,6 +232,13 @@ class FilterSpec(_Frozen):
     order: Annotated[int, Field(ge=1, le=limits.MAX_ORDER)] = 2
     tau: Range = Range(min=1e-3, max=10.0)
     damping: Range = Range(min=0.01, max=50.0)
+
+    @property
+    def size(self) -> int:
+        """Sections in cascade (half the order of a rational filter, rounded up; 1 for ``none``): the cost measure of the limits."""
+        if self.structure == "rational":
+            return (self.order + 1) // 2
+        return 1 if self.structure == "none" else self.sections
 
     @model_validator(mode="after")
     def _bounded(self) -> "FilterSpec":
@@ -363,6 +387,8 @@ class Experiment(_Frozen):
         if self.step_time >= self.duration:
             raise ProblemError("step_time", f"is not before the end of the run ({self.step_time:g} >= {self.duration:g} s)", "make step_time < duration")
         _within(self.duration, (0.0, limits.MAX_DURATION), "duration", "s")
+        if self.q_on_time is not None and self.q_on_time > self.duration:
+            raise ProblemError("q_on_time", f"is after the end of the run ({self.q_on_time:g} > {self.duration:g} s)", "give a time in [0, duration] s")
         return self
 
 
@@ -391,6 +417,13 @@ class Problem(_Frozen):
             raise ProblemError("servo", "is given for a force-based problem", "remove the servo block or set scheme: position")
         if self.scheme == "position" and self.servo is None:
             raise ProblemError("servo", "missing key", "a position-based problem needs servo.alpha, or servo.kp and servo.kd")
+        per_point = self.base.design_modes * self.filter.size**2
+        if self.grid.points * per_point > limits.MAX_DESIGN_COST:
+            raise ProblemError(
+                "grid.points", f"{self.grid.points} points times {self.base.design_modes} base modes times {self.filter.size}^2 for the filter's size "
+                f"is {self.grid.points * per_point}, more than {limits.MAX_DESIGN_COST}",
+                f"use at most {limits.MAX_DESIGN_COST // per_point} points, fewer base models or a smaller filter",
+            )
         lo, hi = self.objective.band
         if lo < self.grid.w_min * (1 - 1e-12) or hi > self.grid.w_max * (1 + 1e-12):
             raise ProblemError(

@@ -22,26 +22,56 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--scenario", type=int, default=0, metavar="I", help="base scenario to simulate (default 0)")
 
 
-def run(args) -> int:
+_OPTIONS = (("wall_stiffness", "--wall-stiffness"), ("duration", "--duration"), ("q_on", "--q-on"))
+
+
+def _with_options(problem, args):
+    """``problem`` with the experiment options applied, validated like the problem file (a ProblemError names the option)."""
     from synth.errors import ProblemError
     from synth.problem import load_problem
+
+    updates = {("q_on_time" if k == "q_on" else k): getattr(args, k) for k, _ in _OPTIONS if getattr(args, k) is not None}
+    if not updates:
+        return problem
+    raw = problem.model_dump(mode="json")
+    raw["experiment"] = {**raw["experiment"], **updates}
+    try:
+        return load_problem(raw)
+    except ProblemError as err:
+        names = {("q_on_time" if k == "q_on" else k): flag for k, flag in _OPTIONS if getattr(args, k) is not None}
+        flag = next((f for key, f in names.items() if key in err.path), None)
+        raise ProblemError(flag or err.path, err.what, err.fix) from None
+
+
+def _check_samples(problem, args) -> None:
+    """Refuse a run of more than :data:`synth.limits.MAX_SIM_SAMPLES` controller samples before anything is allocated."""
+    from synth import limits
+    from synth.errors import ProblemError
+
+    if args.sampled:
+        samples = problem.experiment.duration / problem.runtime.sample_time
+        if samples > limits.MAX_SIM_SAMPLES:
+            raise ProblemError(
+                "--duration" if args.duration is not None else "experiment.duration",
+                f"{problem.experiment.duration:g} s at runtime.sample_time {problem.runtime.sample_time:g} s is {samples:.3g} controller samples, more than {limits.MAX_SIM_SAMPLES}",
+                "shorten the run",
+            )
+
+
+def run(args) -> int:
+    from synth.errors import ProblemError
     from synth.simulate import simulate
     from synth.verify import load_controller, read_controller
 
     data = load_controller(args.controller)
     problem, design, _ = read_controller(data, problem=args.problem)
-    updates = {k: v for k, v in (("wall_stiffness", args.wall_stiffness), ("duration", args.duration)) if v is not None}
-    if updates:
-        raw = problem.model_dump(mode="json")
-        raw["experiment"] = {**raw["experiment"], **updates}
-        problem = load_problem(raw)
+    problem = _with_options(problem, args)
     from synth.model import plant_of
 
     n_models = len(plant_of(problem).modes)
     if not 0 <= args.scenario < n_models:
         raise ProblemError("--scenario", f"{args.scenario} does not exist (the problem has {n_models} base model(s))", f"give 0 to {n_models - 1}")
-    if args.q_on is not None and args.q_on < 0:
-        raise ProblemError("--q-on", f"is negative ({args.q_on:g} s)", "give a time in [0, duration] s")
+    _check_samples(problem, args)
     out = Path(args.out) if args.out else Path(args.controller).resolve().parent / "simulation"
     sim = simulate(problem, design, use_q=not args.no_q, q_on_time=args.q_on, sampled=args.sampled, scenario=args.scenario)
     try:

@@ -6,7 +6,12 @@ import argparse
 import sys
 from pathlib import Path
 
-__all__ = ["add_arguments", "run", "parse_range", "parse_times"]
+from synth import limits
+
+__all__ = ["add_arguments", "run", "parse_range", "parse_times", "check_points", "MAX_POINTS", "MAX_SAMPLE_TIMES"]
+
+#: stiffest walls per sample time, and sample times, of one trade-off (each point is a synthesis)
+MAX_POINTS, MAX_SAMPLE_TIMES = 8, 4
 
 
 def parse_range(text: str) -> tuple[float, float]:
@@ -19,8 +24,9 @@ def parse_range(text: str) -> tuple[float, float]:
         raise ProblemError("--wall-max", f"is not a number or LO:HI range (got {text!r})", "give e.g. 1e3:1e6 (N/m)") from None
     if len(parts) == 1:
         parts = parts * 2
-    if len(parts) != 2 or not all(v > 0 for v in parts) or parts[0] > parts[1]:
-        raise ProblemError("--wall-max", f"must be LO:HI with 0 < LO <= HI (got {text!r})", "give e.g. 1e3:1e6 (N/m)")
+    lo, hi = limits.VALUE_RANGE
+    if len(parts) != 2 or not all(lo <= v <= hi for v in parts) or parts[0] > parts[1]:
+        raise ProblemError("--wall-max", f"must be LO:HI with {lo:g} <= LO <= HI <= {hi:g} (got {text!r})", "give e.g. 1e3:1e6 (N/m)")
     return parts[0], parts[1]
 
 
@@ -32,9 +38,21 @@ def parse_times(text: str) -> tuple[float, ...]:
         out = tuple(float(v) for v in text.split(",") if v.strip())
     except ValueError:
         raise ProblemError("--sample-times", f"is not a comma-separated list of numbers (got {text!r})", "give e.g. 1e-3,5e-4,2.5e-4 (s)") from None
-    if not out or not all(v > 0 for v in out):
-        raise ProblemError("--sample-times", f"must be positive sample times (got {text!r})", "give e.g. 1e-3,5e-4,2.5e-4 (s)")
+    lo, hi = limits.SAMPLE_TIME_RANGE
+    if not out or not all(lo <= v <= hi for v in out):
+        raise ProblemError("--sample-times", f"must be sample times in [{lo:g}, {hi:g}] s (got {text!r})", "give e.g. 1e-3,5e-4,2.5e-4 (s)")
+    if len(out) > MAX_SAMPLE_TIMES:
+        raise ProblemError("--sample-times", f"gives {len(out)} sample times, more than {MAX_SAMPLE_TIMES}", "give fewer")
     return out
+
+
+def check_points(points: int) -> int:
+    """``--points`` within 1 to :data:`MAX_POINTS`."""
+    from synth.errors import ProblemError
+
+    if not 1 <= points <= MAX_POINTS:
+        raise ProblemError("--points", f"must be 1 to {MAX_POINTS} (got {points})", "give fewer stiffest walls per sample time")
+    return points
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -49,7 +67,7 @@ def run(args) -> int:
     from synth.tradeoff import tradeoff
 
     out = Path(args.out) if args.out else Path("results") / "tradeoff"
-    res = tradeoff(args.problem, wall_max=parse_range(args.wall_max), sample_times=parse_times(args.sample_times), points=max(1, args.points), out=out)
+    res = tradeoff(args.problem, wall_max=parse_range(args.wall_max), sample_times=parse_times(args.sample_times), points=check_points(args.points), out=out)
     text = res.table()
     print(text)
     out.mkdir(parents=True, exist_ok=True)
