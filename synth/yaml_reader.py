@@ -74,11 +74,11 @@ def _scalar(event, path: str) -> Any:
     low = text.lower().lstrip("+-")
     if low in _SPECIAL:
         return -math.inf if text.startswith("-") and low == ".inf" else _SPECIAL[low]
-    if _INT.match(text) or _FLOAT.match(text):
-        return _number(text, path, event)
-    for pattern, what in _ODD:
+    for pattern, what in _ODD:  # before the decimals: 010 is 8 in YAML 1.1
         if pattern.match(text):
             raise ProblemError(path, f"{text!r} {what}{_line(event)}", "write a decimal number such as 90 or 16.0 (or quote it if text is meant)")
+    if _INT.match(text) or _FLOAT.match(text):
+        return _number(text, path, event)
     return text
 
 
