@@ -54,6 +54,10 @@ def _check_options(args) -> None:
     for dest, value in vars(args).items():
         if isinstance(value, float) and not math.isfinite(value):
             raise ProblemError(f"--{dest.replace('_', '-')}", f"must be a finite number (got {value!r})", "give a finite number (SI units)")
+    for dest, (bounds, unit) in {"sample_time": (limits.SAMPLE_TIME_RANGE, "s"), "prewarp": (limits.FREQUENCY_RANGE, "rad/s")}.items():
+        value = getattr(args, dest, None)
+        if isinstance(value, float) and not bounds[0] <= value <= bounds[1]:
+            raise ProblemError(f"--{dest.replace('_', '-')}", f"{value:g} {unit} is outside the allowed [{bounds[0]:g}, {bounds[1]:g}] {unit}", "see the README's 'Problem limits'")
     starts = getattr(args, "starts", None)
     if starts is not None and not 1 <= starts <= limits.MAX_STARTS:
         raise ProblemError("--starts", f"must be 1 to {limits.MAX_STARTS} (got {starts})", "give fewer optimiser starts")

@@ -184,6 +184,17 @@ def test_tradeoff_options_checked(tmp_path, argv, where):
     assert_one_line_error(err, where)
 
 
+@pytest.mark.parametrize("argv, where", [
+    (["--sample-time", "1e-300"], r"--sample-time: 1e-300 s is outside"),
+    (["--prewarp", "1e300"], r"--prewarp: 1e\+300 rad/s is outside"),
+])
+def test_export_options_bounded(controller, tmp_path, argv, where):
+    code, _, err = run_cli("export", controller, *argv, "--out", tmp_path / "x")
+    assert code == 2, err
+    assert_one_line_error(err, where)
+    assert not (tmp_path / "x").exists()
+
+
 def test_run_starts_bounded(tmp_path):
     code, _, err = run_cli("run", SEED, "--starts", "100000", "--out", tmp_path / "o")
     assert code == 2
