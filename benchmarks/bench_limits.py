@@ -54,7 +54,7 @@ def largest() -> dict[str, dict]:
                            {"mass": _range(5.0), "damping": 2000.0, "stiffness": _range(4e6)}]
     out["ranges-4-uncertain"] = d
     d = _seed("seed-sampled-1e5.yaml")
-    d["grid"]["points"] = 10_000
+    d["grid"]["points"] = 1000
     d["filter"] = {"structure": "rational", "order": 8, "tau": {"min": 0.001, "max": 10.0}, "damping": {"min": 0.01, "max": 50.0}}
     out["rational-8-sampled"] = d
     return out

@@ -13,6 +13,7 @@ __all__ = [
     "FREQUENCY_RANGE",
     "MAX_TOTAL_MODES",
     "MAX_DESIGN_COST",
+    "MAX_SAMPLED_DESIGN_COST",
     "MAX_BOX_MODE_MODELS",
     "MAX_CONTROLLER_BYTES",
     "MAX_DURATION",
@@ -56,6 +57,9 @@ MAX_TOTAL_MODES = 64
 #: the design's cost: grid points times modes summed over its base models times the square of
 #: the filter's size (sections; half the order of a rational filter, rounded up; 1 without a filter)
 MAX_DESIGN_COST = 160_000
+#: the same cost when runtime.wall_stiffness makes the sampled loop a constraint of the design
+#: (forward differences of closed-loop eigenvalues: far slower per point)
+MAX_SAMPLED_DESIGN_COST = 16_000
 #: parameters of base.ranges with min < max (the certificate checks a grid of 5 points per parameter)
 MAX_FREE_PARAMETERS = 4
 #: models of that certificate grid (5 ** free parameters) times the entries of base.ranges

@@ -417,13 +417,7 @@ class Problem(_Frozen):
             raise ProblemError("servo", "is given for a force-based problem", "remove the servo block or set scheme: position")
         if self.scheme == "position" and self.servo is None:
             raise ProblemError("servo", "missing key", "a position-based problem needs servo.alpha, or servo.kp and servo.kd")
-        per_point = self.base.design_modes * self.filter.size**2
-        if self.grid.points * per_point > limits.MAX_DESIGN_COST:
-            raise ProblemError(
-                "grid.points", f"{self.grid.points} points times {self.base.design_modes} base modes times {self.filter.size}^2 for the filter's size "
-                f"is {self.grid.points * per_point}, more than {limits.MAX_DESIGN_COST}",
-                f"use at most {limits.MAX_DESIGN_COST // per_point} points, fewer base models or a smaller filter",
-            )
+        self._bounded_cost()
         lo, hi = self.objective.band
         if lo < self.grid.w_min * (1 - 1e-12) or hi > self.grid.w_max * (1 + 1e-12):
             raise ProblemError(
@@ -432,6 +426,17 @@ class Problem(_Frozen):
                 "narrow the band or widen the grid",
             )
         return self
+
+    def _bounded_cost(self) -> None:
+        per_point = self.base.design_modes * self.filter.size**2
+        sampled = self.runtime.wall_stiffness is not None
+        budget = limits.MAX_SAMPLED_DESIGN_COST if sampled else limits.MAX_DESIGN_COST
+        if self.grid.points * per_point > budget:
+            raise ProblemError(
+                "grid.points", f"{self.grid.points} points times {self.base.design_modes} base modes times {self.filter.size}^2 for the filter's size "
+                f"is {self.grid.points * per_point}, more than {budget}" + (" (the limit with runtime.wall_stiffness)" if sampled else ""),
+                f"use at most {budget // per_point} points, fewer base models or a smaller filter",
+            )
 
     @property
     def file_stem(self) -> str:

@@ -93,6 +93,7 @@ def test_alias_expansion_bounded(tmp_path):
     (lambda d: d["grid"].update(points=200_000), r"grid\.points: .*less than or equal to 20000"),
     (lambda d: d["grid"].update(points=20_000) or d["base"].update(scenarios=d["base"]["scenarios"] * 9), r"grid\.points: 20000 points times 9 base modes"),
     (lambda d: d["filter"].update(sections=6) or d["grid"].update(points=5000), r"grid\.points: .*6\^2.*at most 4444 points"),
+    (lambda d: d.update(runtime={"wall_stiffness": [1e2, 1e4]}) or d["grid"].update(points=20_000), r"grid\.points: .*more than 16000 \(the limit with runtime\.wall_stiffness\)"),
     (lambda d: d.update(experiment={"duration": 1e9}), r"experiment\.duration: 1e\+09 s is outside"),
 ])
 def test_sizes_and_magnitudes_refused(tmp_path, change, where):
