@@ -74,7 +74,7 @@ def main(argv=None) -> int:
             print(f"wrote {path}")
             continue
         proc = subprocess.run(["/usr/bin/time", "-f", "%e s %M kB", str(synth), "run", str(path), "--out", str(args.out / name), "--quiet"],
-                              capture_output=True, text=True)
+                              capture_output=True, text=True, check=False)
         print(f"{name:24s} exit {proc.returncode}  {proc.stderr.strip().splitlines()[-1]}", flush=True)
     return 0
 

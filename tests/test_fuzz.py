@@ -20,10 +20,9 @@ from pathlib import Path
 
 import pytest
 import yaml
+from conftest import PROBLEMS, run_cli, seed_dict
 from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
-
-from conftest import PROBLEMS, run_cli, seed_dict
 
 #: hypothesis cases per test of this module (their sum is the cases the default run tries)
 CASES = {"problem_files": 1300, "controller_files": 700, "end_to_end_runs": 10}
@@ -31,7 +30,7 @@ CASES = {"problem_files": 1300, "controller_files": 700, "end_to_end_runs": 10}
 FULL_VERIFY_BUDGET = 30
 
 #: deterministic, no deadline; no shrinking (a failing case is reported as found: shrinking deep values takes minutes)
-FUZZ = dict(derandomize=True, deadline=None, database=None, suppress_health_check=list(HealthCheck), phases=(Phase.explicit, Phase.generate))
+FUZZ = {"derandomize": True, "deadline": None, "database": None, "suppress_health_check": list(HealthCheck), "phases": (Phase.explicit, Phase.generate)}
 SHIPPED = [yaml.safe_load(p.read_text(encoding="utf-8")) for p in sorted(PROBLEMS.glob("*.yaml"))]
 _serial = itertools.count()
 

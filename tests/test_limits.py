@@ -11,7 +11,6 @@ import json
 import numpy as np
 import pytest
 import yaml
-
 from conftest import SEED, assert_one_line_error, run_cli, seed_dict, write_yaml
 
 SEED_TEXT = SEED.read_text(encoding="utf-8")
@@ -23,7 +22,7 @@ def _refused(tmp_path, text_or_data, *patterns):
         path.write_text(text_or_data, encoding="utf-8")
     else:
         write_yaml(path, text_or_data)
-    code, out, err = run_cli("run", path, "--out", tmp_path / "out", "--quiet")
+    code, _, err = run_cli("run", path, "--out", tmp_path / "out", "--quiet")
     assert code == 2, err
     assert not (tmp_path / "out").exists()
     return assert_one_line_error(err, *patterns)
@@ -250,6 +249,7 @@ def test_export_of_filter_given_by_sections_only(controller, tmp_path):
     assert code in (0, 3), err
     assert "Traceback" not in err
     code_ref, _, _ = run_cli("export", controller, "--format", "json", "--out", tmp_path / "b")
+    assert code_ref == code
     got = json.loads((tmp_path / "a" / "controller.json").read_text())["discrete"]["force_path"]["sos"]
     ref = json.loads((tmp_path / "b" / "controller.json").read_text())["discrete"]["force_path"]["sos"]
     np.testing.assert_allclose(got, ref, rtol=1e-9, atol=1e-12)
@@ -270,7 +270,7 @@ def test_numerical_failure_is_one_line(controller, monkeypatch, exc, code, patte
         raise exc
 
     monkeypatch.setattr(command, "run", fail)
-    got, out, err = run_cli("verify", controller)
+    got, _, err = run_cli("verify", controller)
     assert got == code
     assert_one_line_error(err, pattern)
 
