@@ -20,7 +20,7 @@ from synth.errors import DesignError
 
 __all__ = ["check_controller", "read_bounded_json"]
 
-_STRING = re.compile(rb'"(?:[^"\\]|\\.)*"', re.S)
+_STRING = re.compile(rb'"(?:[^"\\]|\\.)*"', re.DOTALL)
 _FIX = "give the controller.json that synth run wrote"
 
 

@@ -147,7 +147,7 @@ def controller(tmp_path_factory):
 
 @pytest.mark.parametrize("argv, where", [
     (["--q-on", "nan"], r"--q-on: must be a finite number \(got nan\)"),
-    (["--q-on", "-1"], r"--q-on: .*greater than or equal to 0"),
+    (["--q-on", "-1"], r"--q-on: is negative"),
     (["--q-on", "50"], r"--q-on: is after the end of the run"),
     (["--wall-stiffness", "inf"], r"--wall-stiffness: must be a finite number"),
     (["--duration", "1e9"], r"--duration: 1e\+09 s is outside the allowed \[0, 200\] s"),

@@ -30,6 +30,8 @@ def _with_options(problem, args):
     from synth.errors import ProblemError
     from synth.problem import load_problem
 
+    if args.q_on is not None and args.q_on < 0:
+        raise ProblemError("--q-on", f"is negative ({args.q_on:g} s)", "give a time in [0, duration] s")
     updates = {("q_on_time" if k == "q_on" else k): getattr(args, k) for k, _ in _OPTIONS if getattr(args, k) is not None}
     if not updates:
         return problem

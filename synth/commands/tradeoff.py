@@ -8,7 +8,7 @@ from pathlib import Path
 
 from synth import limits
 
-__all__ = ["add_arguments", "run", "parse_range", "parse_times", "check_points", "MAX_POINTS", "MAX_SAMPLE_TIMES"]
+__all__ = ["MAX_POINTS", "MAX_SAMPLE_TIMES", "add_arguments", "check_points", "parse_range", "parse_times", "run"]
 
 #: stiffest walls per sample time, and sample times, of one trade-off (each point is a synthesis)
 MAX_POINTS, MAX_SAMPLE_TIMES = 8, 4
