@@ -1,0 +1,173 @@
+"""The arm along the contact normal: closed form against Pinocchio, MATH.md §10, errors."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from synth.arm import (
+    Link,
+    PlanarArm,
+    PoseBox,
+    SingularPoseError,
+    UrdfArm,
+    effective_mass,
+    load_arm,
+    pose_array,
+)
+from synth.errors import ProblemError
+
+#: the seed's Table 4.1 arm
+SEED = PlanarArm((Link(6.97, 0.2262, 0.202, 0.0524), Link(2.76, 0.0098, 0.1625, 0.1288)))
+THREE = PlanarArm((Link(3.0, 0.05, 0.4, 0.15), Link(2.0, 0.02, 0.3, 0.12), Link(0.8, 0.004, 0.15, 0.09)))
+
+
+def planar_urdf(arm: PlanarArm, path) -> str:
+    """A URDF of ``arm``: joints about Z, each link along its X axis, a massless tip frame."""
+    parts = ['<robot name="planar">', '<link name="base"/>']
+    parent = "base"
+    offset = 0.0
+    for i, link in enumerate(arm.links):
+        # the transverse inertias only have to be physical; rotation about Z never sees them
+        inertia = f'ixx="{link.inertia}" iyy="{link.inertia}" izz="{link.inertia}" ixy="0" ixz="0" iyz="0"'
+        parts += [
+            f'<link name="link{i}"><inertial><origin xyz="{link.com!r} 0 0"/><mass value="{link.mass!r}"/><inertia {inertia}/></inertial></link>',
+            f'<joint name="q{i}" type="revolute"><parent link="{parent}"/><child link="link{i}"/>'
+            f'<origin xyz="{offset!r} 0 0"/><axis xyz="0 0 1"/><limit lower="-6.3" upper="6.3" effort="100" velocity="10"/></joint>',
+        ]
+        parent, offset = f"link{i}", link.length
+    parts += ['<link name="tool"/>', f'<joint name="tool_fixed" type="fixed"><parent link="{parent}"/><child link="tool"/><origin xyz="{offset!r} 0 0"/></joint>', "</robot>"]
+    path.write_text("\n".join(parts))
+    return str(path)
+
+
+def random_poses(arm, count, seed):
+    rng = np.random.default_rng(seed)
+    poses = rng.uniform(-math.pi, math.pi, size=(count, arm.dof))
+    # keep every elbow at least 0.3 rad from straight or folded
+    poses[:, 1:] = np.sign(poses[:, 1:]) * rng.uniform(0.3, math.pi - 0.3, size=(count, arm.dof - 1))
+    return poses
+
+
+@pytest.mark.parametrize("arm", [SEED, THREE], ids=["table-4.1", "three-link"])
+def test_closed_form_equals_pinocchio(arm, tmp_path):
+    pytest.importorskip("pinocchio")
+    urdf = UrdfArm(planar_urdf(arm, tmp_path / "arm.urdf"), "tool")
+    assert urdf.dof == arm.dof
+    rng = np.random.default_rng(7)
+    for q in random_poses(arm, 25, seed=3):
+        np.testing.assert_allclose(arm.mass_matrix(q), urdf.mass_matrix(q), rtol=1e-9, atol=1e-12)
+        jac = urdf.jacobian(q)
+        np.testing.assert_allclose(jac[:2], arm.jacobian(q), rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(jac[2], 0.0, atol=1e-12)
+        angle = rng.uniform(0, 2 * math.pi)
+        normal = [math.cos(angle), math.sin(angle)]
+        for tangential in ("free", "held"):
+            planar = effective_mass(arm, q, normal, tangential=tangential)
+            assert planar == pytest.approx(effective_mass(urdf, q, normal + [0.0], tangential=tangential), rel=1e-9)
+    # and against Λ formed here from Pinocchio's M and J, without synth.arm's algebra
+    for q in random_poses(arm, 10, seed=4):
+        jac, mass = urdf.jacobian(q)[:2], urdf.mass_matrix(q)
+        lam = np.linalg.inv(jac @ np.linalg.solve(mass, jac.T))
+        n = np.array([0.6, -0.8])
+        assert effective_mass(arm, q, n, tangential="held") == pytest.approx(n @ lam @ n, rel=1e-9)
+        assert effective_mass(arm, q, n) == pytest.approx(1 / (n @ np.linalg.inv(lam) @ n), rel=1e-9)
+
+
+def test_two_links_equal_the_formulas_of_math_10():
+    (m1, i1, l1, c1), (m2, i2, l2, c2) = ((k.mass, k.inertia, k.length, k.com) for k in SEED.links)
+    for q1, q2 in random_poses(SEED, 20, seed=5):
+        m11 = i1 + m1 * c1**2 + i2 + m2 * (l1**2 + c2**2 + 2 * l1 * c2 * math.cos(q2))
+        m12 = i2 + m2 * (c2**2 + l1 * c2 * math.cos(q2))
+        m22 = i2 + m2 * c2**2
+        s1, s12, k1, k12 = math.sin(q1), math.sin(q1 + q2), math.cos(q1), math.cos(q1 + q2)
+        jac = [[-l1 * s1 - l2 * s12, -l2 * s12], [l1 * k1 + l2 * k12, l2 * k12]]
+        np.testing.assert_allclose(SEED.mass_matrix([q1, q2]), [[m11, m12], [m12, m22]], rtol=1e-12)
+        np.testing.assert_allclose(SEED.jacobian([q1, q2]), jac, rtol=1e-12, atol=1e-15)
+        np.testing.assert_allclose(SEED.tip_position([q1, q2]), [l1 * k1 + l2 * k12, l1 * s1 + l2 * s12], rtol=1e-12, atol=1e-15)
+
+
+def test_seed_arm_along_x_spans_a_factor_of_about_three():
+    poses = [(0.0, math.pi / 2), (0.3, 1.2), (math.pi / 4, math.pi / 2), (1.2, 1.2), (1.64, 0.98)]
+    free = effective_mass(SEED, poses, [1.0, 0.0])
+    held = effective_mass(SEED, poses, [1.0, 0.0], tangential="held")
+    assert free.shape == held.shape == (5,)
+    assert free.min() == pytest.approx(2.1, abs=0.05)
+    assert free.max() == pytest.approx(5.6, abs=0.1)
+    assert held.max() == pytest.approx(9.3, abs=0.1)
+    assert np.all(held >= free * (1 - 1e-12))
+    assert (held / free).max() == pytest.approx(1.7, abs=0.05)
+
+
+def test_held_is_at_least_free_and_equal_along_an_eigendirection():
+    for q in random_poses(SEED, 20, seed=6):
+        jac = SEED.jacobian(q)
+        mobility = jac @ np.linalg.solve(SEED.mass_matrix(q), jac.T)
+        values, vectors = np.linalg.eigh(mobility)
+        n = vectors[:, 0]
+        assert effective_mass(SEED, q, n, tangential="held") == pytest.approx(1 / values[0], rel=1e-10)
+        assert effective_mass(SEED, q, n) == pytest.approx(1 / values[0], rel=1e-10)
+        assert effective_mass(SEED, q, [1, 1], tangential="held") > effective_mass(SEED, q, [1, 1])
+
+
+@pytest.mark.parametrize("tangential", ["free", "held"])
+@pytest.mark.parametrize("q2", [0.0, 1e-3, math.pi])
+def test_singular_pose_is_refused_naming_the_pose(tangential, q2):
+    with pytest.raises(SingularPoseError, match=r"joints: pose \[0\.3, [0-9.e-]+\] rad .*singular.*; move the pose away"):
+        effective_mass(SEED, [0.3, q2], [1.0, 0.0], tangential=tangential)
+    assert issubclass(SingularPoseError, ValueError)
+
+
+def test_single_link_free_but_not_held():
+    arm = PlanarArm((Link(1.0, 0.01, 0.5, 0.25),))
+    # along the tangent of the circle the tip moves on: m c² + I over l²
+    assert effective_mass(arm, [0.0], [0.0, 1.0]) == pytest.approx((1.0 * 0.25**2 + 0.01) / 0.25, rel=1e-12)
+    with pytest.raises(SingularPoseError, match="cannot move its tip along the normal"):
+        effective_mass(arm, [0.0], [1.0, 0.0])
+    with pytest.raises(SingularPoseError, match="no tangential impedance can hold it; use tangential='free'"):
+        effective_mass(arm, [0.0], [0.0, 1.0], tangential="held")
+
+
+def test_poses_from_one_a_list_or_a_box():
+    assert pose_array([0.3, 1.2]).shape == (1, 2)
+    assert pose_array([[0.3, 1.2], [0.5, 1.0], [0.1, 2.0]]).shape == (3, 2)
+    box = pose_array({"min": [0.0, 0.5], "max": [1.0, 1.5], "points": [3, 2]})
+    np.testing.assert_array_equal(box, [[0, 0.5], [0, 1.5], [0.5, 0.5], [0.5, 1.5], [1, 0.5], [1, 1.5]])
+    np.testing.assert_array_equal(PoseBox((0.0, 1.0), (0.0, 2.0), 1).poses(), [[0.0, 1.5]])
+    masses = effective_mass(SEED, {"min": [0.0, 0.5], "max": [1.0, 1.5], "points": 4}, [1.0, 0.0])
+    assert masses.shape == (16,)
+    point = [np.linspace(0.0, 1.0, 4)[1], np.linspace(0.5, 1.5, 4)[1]]
+    assert masses[5] == effective_mass(SEED, point, [1.0, 0.0])
+
+
+@pytest.mark.parametrize(
+    ("call", "match"),
+    [
+        (lambda: effective_mass(SEED, [0.3], [1, 0]), r"joints: pose \[0\.3\] has shape \(1,\); give 2 finite joint angles"),
+        (lambda: effective_mass(SEED, [0.3, 1.2], [0, 0]), r"normal: \[0, 0\] is not a direction.*give 2 numbers"),
+        (lambda: effective_mass(SEED, [0.3, 1.2], [1, 0, 0]), r"normal: .*give 2 numbers"),
+        (lambda: effective_mass(SEED, [0.3, 1.2], [1, 0], tangential="stiff"), r"tangential: is 'stiff'; use 'free' or 'held'"),
+        (lambda: pose_array({"min": [0, 0], "max": [1]}), r"joints: box has keys \['max', 'min'\]; give exactly min, max and points"),
+        (lambda: pose_array({"min": [1, 0], "max": [0, 1], "points": 2}), r"joints: box min .* need min <= max"),
+        (lambda: Link(-1.0, 0.1, 0.2, 0.1), r"link\.mass: is -1\.0; give a finite number > 0 kg"),
+        (lambda: load_arm({"links": [{"mass": 1.0}]}), r"arm\.links: entry not understood"),
+        (lambda: load_arm({"mass": 6.0}), r"arm: has keys \['mass'\]; give either links"),
+        (lambda: UrdfArm("/nonexistent/robot.urdf", "tool"), r"arm\.urdf: file '/nonexistent/robot\.urdf' not found"),
+    ],
+)
+def test_bad_input_says_what_and_how_to_fix(call, match):
+    with pytest.raises(ProblemError, match=match):
+        call()
+
+
+def test_urdf_unknown_tip_lists_the_frames(tmp_path):
+    pytest.importorskip("pinocchio")
+    path = planar_urdf(SEED, tmp_path / "arm.urdf")
+    with pytest.raises(ProblemError, match=r"arm\.tip: 'flange' is not a frame of arm\.urdf; use one of: .*tool"):
+        UrdfArm(path, "flange")
+    arm = load_arm({"urdf": "arm.urdf", "tip": "tool", "joints": [0.3, 1.2]}, base_dir=tmp_path)
+    assert effective_mass(arm, [0.3, 1.2], [1, 0, 0]) == pytest.approx(effective_mass(SEED, [0.3, 1.2], [1, 0]), rel=1e-9)
+    with pytest.raises(ProblemError, match=r"normal: \[0\.6, 0\.0, 0\.8\] points partly where the tip can never move"):
+        effective_mass(arm, [0.3, 1.2], [0.6, 0, 0.8])
