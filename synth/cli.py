@@ -18,6 +18,7 @@ COMMANDS = {
     "verify": "Prove a controller.json: continuous certificate and sampled loop (exit 0 verified, 3 not).",
     "simulate": "Run the contact test of a controller.json in the time domain (timeseries.csv, contact.png, summary.json).",
     "export": "Discretise a controller.json and write it for runtimes: JSON, C99, ROS 2 parameters.",
+    "sweep": "One synthesis per point of a grid of problem keys, on Dask (sweep.csv, sweep.png, controllers).",
     "tradeoff": "The best J against the stiffest wall the sampled loop holds, per sample time (table, plot, controllers).",
     "report": "Write report.html and report.md for a controller.json: figures, certificates, sampled loop, contact test.",
     "reproduce": "Regenerate the seed's figures 3.11-3.16 and 4.5-4.9 and numbers.json (default results/seed).",

@@ -1,0 +1,56 @@
+"""``synth sweep PROBLEM.yaml --set KEY=LO:HI:N [--set KEY=log:LO:HI:N ...] [--out DIR] [--workers N | --scheduler ADDRESS]``."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+__all__ = ["add_arguments", "run"]
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("problem", help="problem file (YAML)")
+    p.add_argument("--set", dest="axes", action="append", required=True, metavar="KEY=[log:]LO:HI:N", help="a dotted problem key and its N values, evenly or log-spaced (repeat for a product grid), e.g. servo.alpha=20:100:5, filter.tau.max=log:0.1:10:4")
+    p.add_argument("--out", metavar="DIR", help="output folder (default results/<name>-sweep/); points already there are kept")
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=int, default=2, metavar="N", help="worker processes of a local Dask cluster (default 2)")
+    where.add_argument("--scheduler", metavar="ADDRESS", help="address of a running Dask scheduler instead, e.g. tcp://host:8786")
+    p.add_argument("--starts", type=int, default=3, help="optimiser starts per point, as for synth run (default 3)")
+    from synth.backends import BACKENDS
+
+    p.add_argument("--backend", choices=BACKENDS, default="ipopt", help="local solver, as for synth run (default ipopt)")
+    p.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    p.add_argument("--json", action="store_true", help="print the sweep summary as JSON on standard output (no table, no progress bar)")
+
+
+def run(args) -> int:
+    from synth.errors import ProblemError
+    from synth.problem import load_problem, safe_name
+    from synth.progress import bar, callback
+    from synth.sweep import parse_axis, sweep
+
+    t0 = time.perf_counter()
+    axes = tuple(parse_axis(text) for text in args.axes)
+    problem = load_problem(args.problem)
+    if args.workers < 1:
+        raise ProblemError("--workers", f"is {args.workers}", "give at least 1 worker process")
+    out = Path(args.out) if args.out else Path("results") / f"{safe_name(problem.name)}-sweep"
+    total = 1
+    for axis in axes:
+        total *= len(axis.values)
+    quiet = args.quiet or args.json
+    with bar(total, "sweep", quiet=quiet) as prog:
+        res = sweep(args.problem, axes, out, workers=args.workers, scheduler=args.scheduler, starts=args.starts, backend=args.backend, progress=callback(prog))
+    counts = {s: res.count(s) for s in ("verified", "unverified", "infeasible", "error")}
+    seconds = time.perf_counter() - t0
+    if args.json:
+        import json
+
+        print(json.dumps({"points": len(res.rows), "skipped": res.skipped, **counts, "seconds": round(seconds, 3), "files": [str(res.csv), str(res.png)]}, indent=2))
+    elif not args.quiet:
+        print(f"{len(res.rows)} points ({res.skipped} already done): " + ", ".join(f"{n} {s}" for s, n in counts.items()) + f"; {seconds:.1f} s")
+        print(f"wrote {res.csv}, {res.png} and {len(res.rows) - counts['error']} controller.json under {out}")
+    sys.stdout.flush()
+    return 0 if counts["verified"] else 3
