@@ -1,0 +1,129 @@
+"""The rig as an MJCF model for MuJoCo.
+
+What is in the model (SI units, angles in rad):
+
+- **Base**: one body per base mode on a slide joint along the normal, each mode's body
+  carried by the previous one (modes in series). The base compliance of MATH.md §1 is a
+  sum ``G_b = Σ 1/(m_i s² + b_i s + k_i)``: the displacements of the modes add and each
+  carries the same force, which is exactly springs in series. Each joint has the mode's
+  ``stiffness`` and ``damping``, and the mode's mass as its ``armature`` (a diagonal
+  joint-space inertia) on a body of negligible mass, so that with several modes the
+  chain's inertia is ``diag(m_i)`` and not the coupled inertia of stacked bodies; with one
+  mode this is the same as a body of mass ``m_1``. The last mode carries the ``plate``,
+  on which the arm stands. Without modes the plate is fixed to the world (base locked).
+- **Arm**: one body per link on a hinge about Z, its frame at the joint with X along the
+  link, mass, centre of mass and moment of inertia from :class:`synth.arm.PlanarArm`,
+  a motor (gear 1, unlimited) per joint.
+- **Tip**: a body of negligible mass at the end of the last link with the site ``tip``,
+  where a MuJoCo ``force`` sensor measures what the arm feels.
+- **Wall**: not a MuJoCo contact. Contacts are disabled; the wall is the force
+  ``max(0, k_e X + b_e X')`` for ``X > 0`` along ``-normal``, applied to the tip body
+  (``xfrc_applied``) at every physics step from the tip's penetration by
+  :mod:`synth.engine.run`. A MuJoCo contact with a negative ``solref`` sets stiffness and
+  damping of its reference acceleration, but the force it produces is scaled by the
+  constraint impedance and regularised through the effective mass at the pose, so it
+  would need calibrating pose by pose; the applied force is the one-DOF simulator's wall
+  exactly, and being a Cartesian force on the tip body it is what the tip's force sensor
+  measures. The wall geom in the model is drawn only.
+- **Gravity** is zero: the arm and the base move in the horizontal plane, so gravity
+  (along −Z) does no work on any joint.
+- **Integrator**: semi-implicit ``Euler`` (the wall force is set between ``mj_step1`` and
+  ``mj_step2``, which only this integrator supports), time step ``timestep`` [s].
+
+Sensors: ``tip_force`` (force, in the tip site's frame), ``tip_rel`` (tip position in
+the plate's frame), ``tip_vel`` and ``plate_vel`` (world linear velocities),
+``plate_pos`` (world) and ``base_acc`` (accelerometer on the plate).
+"""
+
+from __future__ import annotations
+
+from xml.sax.saxutils import quoteattr
+
+import numpy as np
+
+from synth.engine.rig import Rig
+
+__all__ = ["rig_mjcf", "build_model", "TINY_MASS"]
+
+#: [kg] mass of the bodies that carry only joints or sites (mode chain, plate, tip)
+TINY_MASS = 1e-6
+
+
+def _v(values) -> str:
+    return " ".join(repr(float(v)) for v in values)
+
+
+def _tiny() -> str:
+    return f'<inertial pos="0 0 0" mass="{TINY_MASS!r}" diaginertia="{_v([TINY_MASS * 1e-3] * 3)}"/>'
+
+
+def _arm_xml(rig: Rig) -> list[str]:
+    lines, close = [], []
+    offset = 0.0
+    for i, link in enumerate(rig.arm.links, start=1):
+        lines += [
+            f'<body name="link{i}" pos="{_v([offset, 0, 0])}">',
+            f'<joint name="q{i}" type="hinge" axis="0 0 1"/>',
+            f'<inertial pos="{_v([link.com, 0, 0])}" mass="{link.mass!r}" diaginertia="{_v([link.inertia] * 3)}"/>',
+            f'<geom type="capsule" fromto="{_v([0, 0, 0, link.length, 0, 0])}" size="0.012" rgba="0.3 0.5 0.8 1"/>',
+        ]
+        close.append("</body>")
+        offset = link.length
+    lines += [f'<body name="sensor" pos="{_v([offset, 0, 0])}">', _tiny(), '<site name="tip" size="0.008" rgba="0.9 0.2 0.2 1"/>', "</body>"]
+    return lines + close
+
+
+def _wall_geom(rig: Rig) -> str:
+    n = np.array([*rig.normal, 0.0])
+    centre = n * (rig.surface + 0.01)
+    angle = float(np.arctan2(n[1], n[0]))
+    return f'<geom name="wall" type="box" pos="{_v(centre)}" euler="0 0 {angle!r}" size="0.01 0.3 0.05" rgba="0.6 0.6 0.6 0.5"/>'
+
+
+def rig_mjcf(rig: Rig, *, timestep: float) -> str:
+    """The MJCF text of ``rig`` with physics time step ``timestep`` [s]."""
+    axis = _v([*rig.normal, 0.0])
+    body, close = [], []
+    for i, (mass, damping, stiffness) in enumerate(rig.modes, start=1):
+        body += [f'<body name="base_mode{i}">', f'<joint name="base{i}" type="slide" axis="{axis}" stiffness="{stiffness!r}" damping="{damping!r}" armature="{mass!r}"/>', _tiny()]
+        close.append("</body>")
+    body += ['<body name="plate">', _tiny(), '<site name="plate" size="0.01"/>', '<geom type="box" size="0.15 0.15 0.005" pos="0 0 -0.02" rgba="0.5 0.5 0.5 1"/>']
+    body += _arm_xml(rig) + ["</body>"] + close[::-1]
+    motors = [f'<motor name="tau{i}" joint="q{i}" gear="1"/>' for i in range(1, rig.arm.dof + 1)]
+    return "\n".join(
+        [
+            f"<mujoco model={quoteattr('synth-rig')}>",
+            '<compiler angle="radian" inertiafromgeom="false" autolimits="true"/>',
+            f'<option timestep="{float(timestep)!r}" integrator="Euler" gravity="0 0 0">',
+            '<flag contact="disable"/>',
+            "</option>",
+            '<visual><global offwidth="800" offheight="600"/></visual>',
+            "<worldbody>",
+            '<light pos="0 0 2" dir="0 0 -1"/>',
+            '<camera name="top" pos="0.1 0 1.0" xyaxes="1 0 0 0 1 0"/>',
+            _wall_geom(rig),
+            *body,
+            "</worldbody>",
+            "<actuator>",
+            *motors,
+            "</actuator>",
+            "<sensor>",
+            '<force name="tip_force" site="tip"/>',
+            '<framepos name="tip_rel" objtype="site" objname="tip" reftype="site" refname="plate"/>',
+            '<framelinvel name="tip_vel" objtype="site" objname="tip"/>',
+            '<framelinvel name="plate_vel" objtype="site" objname="plate"/>',
+            '<framepos name="plate_pos" objtype="site" objname="plate"/>',
+            '<accelerometer name="base_acc" site="plate"/>',
+            "</sensor>",
+            "</mujoco>",
+            "",
+        ]
+    )
+
+
+def build_model(rig: Rig, *, timestep: float):
+    """``(xml, mujoco.MjModel)`` of ``rig``."""
+    import mujoco
+
+    xml = rig_mjcf(rig, timestep=timestep)
+    return xml, mujoco.MjModel.from_xml_string(xml)

@@ -1,0 +1,148 @@
+"""The rig a physics engine runs: a planar arm on a compliant base against a wall.
+
+Frames: the base frame's X and Y span the plane the arm moves in (the seed's arm is
+horizontal, §4.1.1), joints turn about Z. ``normal`` is the unit direction, in the base
+frame, from the tip into the wall; ``tangent`` is ``normal`` turned by +90° about Z. At
+rest the base frame coincides with the world frame and the tip at the contact pose
+``pose`` touches the wall: the wall surface is the line ``normal · p = surface`` with
+``surface = normal · tip(pose)`` [m]. Along the normal the one-DOF quantities of
+:mod:`synth.simulate` are then ``X = normal · p_tip − surface`` (penetration when > 0),
+``X_b = normal · p_base`` and ``X_r = X − X_b``.
+
+The base is ``modes``: each ``(m_i, b_i, k_i)`` [kg, N s/m, N/m] a compliance
+``1/(m_i s² + b_i s + k_i)`` along the normal; their sum is the base compliance ``G_b``
+of MATH.md §1 (no modes: the base is locked).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+from synth.arm import PlanarArm, effective_mass, load_arm
+from synth.errors import ProblemError
+
+__all__ = ["Rig", "load_rig"]
+
+
+@dataclass(frozen=True)
+class Rig:
+    """A planar arm at a contact pose on a compliant base, and the wall it pushes.
+
+    Parameters
+    ----------
+    arm : PlanarArm
+        The arm (:mod:`synth.arm`).
+    pose : tuple of float
+        Contact pose [rad]: the tip touches the wall there with the base at rest.
+    normal : tuple of float
+        Direction into the wall in the base frame (2 entries; normalised here).
+    modes : tuple of (mass, damping, stiffness)
+        Base modes along the normal [kg, N s/m, N/m]; empty: the base is locked.
+    wall_stiffness : float
+        ``k_e`` [N/m].
+    wall_damping : float
+        ``b_e`` [N s/m].
+    tangential_frequency : float
+        [rad/s] natural frequency of the PD that holds the tip along the tangent.
+    tangential_damping_ratio : float
+        Damping ratio of that PD.
+    """
+
+    arm: PlanarArm
+    pose: tuple[float, ...]
+    normal: tuple[float, float] = (1.0, 0.0)
+    modes: tuple[tuple[float, float, float], ...] = ()
+    wall_stiffness: float = 1e3
+    wall_damping: float = 0.0
+    tangential_frequency: float = 100.0
+    tangential_damping_ratio: float = 0.7
+
+    def __post_init__(self):
+        if not isinstance(self.arm, PlanarArm):
+            raise ProblemError("rig.arm", f"is a {type(self.arm).__name__}", "give a planar arm as links: [{mass, inertia, length, com}, ...]")
+        pose = tuple(float(v) for v in np.ravel(self.pose))
+        if len(pose) != self.arm.dof or not all(math.isfinite(v) for v in pose):
+            raise ProblemError("rig.pose", f"{list(pose)} has {len(pose)} angles for {self.arm.dof} joints", f"give {self.arm.dof} finite joint angles [rad]")
+        n = np.asarray(self.normal, dtype=float).ravel()
+        size = float(np.linalg.norm(n)) if n.shape == (2,) else 0.0
+        if not (math.isfinite(size) and size > 0):
+            raise ProblemError("rig.normal", f"{np.asarray(self.normal).tolist()} is not a direction in the plane", "give two numbers, not both zero, e.g. [1, 0]")
+        modes = tuple(tuple(float(v) for v in mode) for mode in self.modes)
+        if any(len(m) != 3 or not all(math.isfinite(v) and v > 0 for v in m[::2]) or m[1] < 0 for m in modes):
+            raise ProblemError("rig.modes", f"{list(modes)} are not (mass > 0, damping >= 0, stiffness > 0)", "give each base mode as (kg, N s/m, N/m)")
+        for name, value, ok in (("wall_stiffness", self.wall_stiffness, self.wall_stiffness > 0), ("wall_damping", self.wall_damping, self.wall_damping >= 0),
+                                ("tangential_frequency", self.tangential_frequency, self.tangential_frequency > 0),
+                                ("tangential_damping_ratio", self.tangential_damping_ratio, self.tangential_damping_ratio >= 0)):
+            if not (math.isfinite(float(value)) and ok):
+                raise ProblemError(f"rig.{name}", f"is {value!r}", "give a finite number (positive, or >= 0 for damping)")
+        object.__setattr__(self, "pose", pose)
+        object.__setattr__(self, "normal", tuple(float(v) for v in n / size))
+        object.__setattr__(self, "modes", modes)
+        effective_mass(self.arm, pose, self.normal)  # refuses a singular pose, naming it
+
+    @property
+    def tangent(self) -> np.ndarray:
+        """Unit tangent: the normal turned by +90° about Z."""
+        return np.array([-self.normal[1], self.normal[0]])
+
+    @property
+    def surface(self) -> float:
+        """[m] ``normal · tip(pose)``: where the wall surface lies along the normal."""
+        return float(np.asarray(self.normal) @ self.arm.tip_position(self.pose))
+
+    def normal_mass(self, tangential: str = "held") -> float:
+        """[kg] the mass the wall sees at the contact pose (:func:`synth.arm.effective_mass`)."""
+        return effective_mass(self.arm, self.pose, self.normal, tangential=tangential)
+
+    def tangential_gains(self) -> tuple[float, float]:
+        """``(k_t, d_t)`` [N/m, N s/m] of the tangential PD: ``m_t ω_t²`` and ``2 ζ_t m_t ω_t``."""
+        m_t = effective_mass(self.arm, self.pose, self.tangent, tangential="held")
+        w = self.tangential_frequency
+        return m_t * w * w, 2.0 * self.tangential_damping_ratio * m_t * w
+
+    def with_wall(self, stiffness: float, damping: float | None = None) -> "Rig":
+        """The same rig against another wall [N/m, N s/m]."""
+        return replace(self, wall_stiffness=float(stiffness), wall_damping=self.wall_damping if damping is None else float(damping))
+
+    def joint_angles(self, along_normal: float) -> np.ndarray:
+        """[rad] the pose whose tip, relative to the base, is ``along_normal`` [m] further along the normal than at ``pose``.
+
+        Newton's method on :meth:`synth.arm.PlanarArm.tip_position` from the contact pose.
+        """
+        q = np.array(self.pose)
+        target = self.arm.tip_position(q) + along_normal * np.asarray(self.normal)
+        for _ in range(50):
+            err = target - self.arm.tip_position(q)
+            if float(np.max(np.abs(err))) < 1e-15:
+                break
+            q = q + np.linalg.lstsq(self.arm.jacobian(q), err, rcond=None)[0]
+        return q
+
+
+def load_rig(spec: dict, *, modes, wall_stiffness: float, wall_damping: float = 0.0, base_dir: Path | None = None) -> Rig:
+    """A :class:`Rig` from its file form, the base and the wall.
+
+    ``spec`` is ``{arm: {links: [...]}, pose: [q1, ...], normal: [nx, ny]}`` (a problem's
+    ``rig:`` block) or an arm mapping with its ``links``, ``joints`` (the contact pose)
+    and optionally ``normal``; ``tangential_frequency`` and ``tangential_damping_ratio``
+    are optional in both.
+    """
+    if not isinstance(spec, dict):
+        raise ProblemError("rig", f"is {type(spec).__name__}", "give a mapping with arm, pose and normal")
+    arm_spec = spec.get("arm", spec)
+    pose = spec.get("pose", arm_spec.get("joints") if isinstance(arm_spec, dict) else None)
+    if pose is None:
+        raise ProblemError("rig.pose", "is missing", "give the contact pose [rad], e.g. pose: [-1.2042, 1.2]")
+    known = {"arm", "pose", "normal", "tangential_frequency", "tangential_damping_ratio"} if "arm" in spec else {"links", "urdf", "tip", "joints", "normal", "tangential_frequency", "tangential_damping_ratio"}
+    unknown = sorted(set(spec) - known)
+    if unknown:
+        raise ProblemError(f"rig.{unknown[0]}", "unknown key", f"use {', '.join(sorted(known))}")
+    if not isinstance(arm_spec, dict) or "links" not in arm_spec:
+        raise ProblemError("rig.arm", "is not a planar arm", "give links: [{mass, inertia, length, com}, ...] (a URDF arm does not run in the MuJoCo rig)")
+    arm = load_arm({"links": arm_spec["links"]}, base_dir=base_dir)
+    extra = {k: float(spec[k]) for k in ("tangential_frequency", "tangential_damping_ratio") if k in spec}
+    return Rig(arm, tuple(pose), tuple(spec.get("normal", (1.0, 0.0))), tuple(tuple(m) for m in modes), float(wall_stiffness), float(wall_damping), **extra)

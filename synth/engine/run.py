@@ -1,0 +1,284 @@
+"""The exported controller running the rig in MuJoCo: the seed's contact test (§4.1.3) in the engine.
+
+Every ``Ts`` (the controller's sample time) the loop reads MuJoCo's sensors — the tip's
+force sensor (its component along the normal is the wall's push ``f_w``), the tip's
+position relative to the plate and the velocities of tip and plate — and steps the
+controller :class:`synth.runtime.Controller` with ``f_e = -f_w``, ``x_rel = X_r``,
+``v_rel = V_r`` and the set-point. The force command ``F`` along the normal and the
+tangential PD's ``F_t = -k_t (x_t - x_t0) - d_t v_t`` become the joint torques
+``τ = Jᵀ (F n + F_t t)`` (``J`` at the sampled pose), applied ``delay_samples`` samples
+later and held (zero-order hold) over the next ``Ts``. Between samples MuJoCo integrates
+``substeps`` physics steps; at each the wall force is set from the tip's penetration
+(see :mod:`synth.engine.mujoco_rig`).
+
+The run starts at rest in the static equilibrium of the one-DOF model (which is also the
+rig's: the wall's push ``f_0`` balances ``τ = Jᵀ f_0 n`` and compresses each base mode by
+``f_0/k_i``); each controller is brought to that equilibrium by stepping it on the
+constant measurements. With Q switched on late, the controllers without and with Q run
+side by side on the same measurements, as in :func:`synth.simulate.simulate`. Times in s,
+forces in N, positions in m.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+from synth.engine.mujoco_rig import build_model
+from synth.engine.rig import Rig
+from synth.model import Design, plant_of
+from synth.problem import Experiment, Problem
+from synth.simulate import Simulation, _finish, _without_q, equilibrium
+
+__all__ = ["EngineRun", "controllers", "engine_run", "SUBSTEPS"]
+
+#: physics steps per controller sample (``timestep = Ts / SUBSTEPS``)
+SUBSTEPS = 10
+
+_WARMUP_MAX = 400_000
+
+
+@dataclass(frozen=True)
+class EngineRun:
+    """A contact test run in MuJoCo: the one-DOF simulator's :class:`~synth.simulate.Simulation` and the model."""
+
+    simulation: Simulation
+    model_xml: str
+
+    @property
+    def summary(self) -> dict:
+        return self.simulation.summary
+
+    @property
+    def series(self) -> dict:
+        return self.simulation.series
+
+
+def controllers(problem: Problem, design: Design, data: dict | None = None):
+    """``(without Q, with Q, discrete section)``: runtimes of the design without and with Q.
+
+    With ``data`` (a ``controller.json``) holding a ``discrete`` section, the design's
+    runtime is built from it and the one without Q with its settings (sample time,
+    method, prewarp); otherwise both from the problem's ``runtime``.
+    """
+    from synth.export.json_out import discrete_for, discrete_section
+    from synth.runtime import Controller
+
+    given = (data or {}).get("discrete")
+    keys = {} if not given else {"sample_time": given["sample_time"], "method": given["method"], "prewarp": given.get("prewarp")}
+
+    def of(d: Design) -> dict:
+        return {"problem": {"name": problem.name}, "discrete": discrete_section(discrete_for(problem, d, **keys))}
+
+    section = given if given else of(design)["discrete"]
+    with_q = Controller.from_dict(data if given else {"problem": {"name": problem.name}, "discrete": section})
+    return Controller.from_dict(of(_without_q(design))), with_q, section
+
+
+def _warm_up(ctrl, f_e: float, x_rel: float, x_set: float) -> float:
+    """Step ``ctrl`` on constant measurements until its output stops changing; returns it [N]."""
+    last = ctrl.step(f_e, x_rel, 0.0, x_set)
+    still = 0
+    for _ in range(_WARMUP_MAX):
+        out = ctrl.step(f_e, x_rel, 0.0, x_set)
+        still = still + 1 if abs(out - last) <= 1e-13 * max(1.0, abs(out)) else 0
+        last = out
+        if still >= 50:
+            break
+    return last
+
+
+class _Rig:
+    """MuJoCo model and data of a rig, with the few ids and readings the loop needs."""
+
+    def __init__(self, rig: Rig, timestep: float):
+        import mujoco
+
+        self.mj = mujoco
+        self.rig = rig
+        self.xml, self.model = build_model(rig, timestep=timestep)
+        self.data = mujoco.MjData(self.model)
+        self.n = np.array([*rig.normal, 0.0])
+        self.t = np.array([*rig.tangent, 0.0])
+        self.nb = len(rig.modes)
+        self.tip = self.model.site("tip").id
+        self.body = self.model.body("sensor").id
+        self.sensor = {name: self.model.sensor(name).adr[0] for name in ("tip_force", "tip_rel", "tip_vel", "plate_vel", "plate_pos", "base_acc")}
+        self.k, self.b, self.s = rig.wall_stiffness, rig.wall_damping, rig.surface
+        self._vel = np.zeros(6)
+
+    def wall(self) -> float:
+        """Set the wall's force on the tip from the current kinematics; returns its push [N]."""
+        d = self.data
+        x = float(self.n @ d.site_xpos[self.tip]) - self.s
+        push = 0.0
+        if x > 0.0:
+            v = 0.0
+            if self.b:
+                self.mj.mj_objectVelocity(self.model, d, self.mj.mjtObj.mjOBJ_SITE, self.tip, self._vel, 0)
+                v = float(self.n @ self._vel[3:])
+            push = max(0.0, self.k * x + self.b * v)
+        d.xfrc_applied[self.body, :3] = -push * self.n
+        return push
+
+    def read(self, name: str, size: int = 3) -> np.ndarray:
+        adr = self.sensor[name]
+        return self.data.sensordata[adr : adr + size]
+
+    def measure(self) -> dict:
+        """Sensor readings at the current state (after ``mj_forward``), projected on normal and tangent."""
+        d = self.data
+        force = d.site_xmat[self.tip].reshape(3, 3) @ self.read("tip_force")
+        rel, vrel = self.read("tip_rel"), self.read("tip_vel") - self.read("plate_vel")
+        x_b = float(self.n @ self.read("plate_pos"))
+        x_r = float(self.n @ rel) - self.s
+        return {"f_w": float(self.n @ force), "x_r": x_r, "v_r": float(self.n @ vrel), "x_t": float(self.t @ rel), "v_t": float(self.t @ vrel),
+                "x_b": x_b, "x": x_r + x_b, "acc": float(self.n @ self.read("base_acc"))}
+
+    def settle_at(self, f0: float, x_r: float) -> None:
+        """Put the rig at rest in the static equilibrium with the wall's push ``f0`` [N] and relative position ``x_r`` [m]."""
+        d = self.data
+        for i, (_, _, k) in enumerate(self.rig.modes):
+            d.qpos[i] = -f0 / k
+        d.qpos[self.nb :] = self.rig.joint_angles(x_r)
+        d.qvel[:] = 0.0
+        self.mj.mj_kinematics(self.model, d)
+        self.wall()
+        self.mj.mj_forward(self.model, d)
+
+    def torques(self, force: float, tangential: float) -> np.ndarray:
+        q = self.data.qpos[self.nb :]
+        return self.rig.arm.jacobian(q).T @ (force * self.n[:2] + tangential * self.t[:2])
+
+
+def _variants(design: Design, plain, with_q, use_q: bool, q_time):
+    if not use_q:
+        return [_without_q(design)], [plain]
+    if q_time is None:
+        return [design], [with_q]
+    return [_without_q(design), design], [plain, with_q]
+
+
+def engine_run(
+    rig: Rig,
+    problem: Problem,
+    design: Design,
+    *,
+    controller_data: dict | None = None,
+    use_q: bool = True,
+    q_on_time: float | None = None,
+    experiment: Experiment | None = None,
+    substeps: int = SUBSTEPS,
+) -> EngineRun:
+    """Run the contact test of ``experiment`` (default ``problem.experiment``) on ``rig`` in MuJoCo.
+
+    Parameters
+    ----------
+    rig : Rig
+        Arm, pose, normal, base modes and the wall (its stiffness and damping replace
+        the experiment's).
+    problem : Problem
+        Its ``runtime`` (sample time, delay, discretisation) unless ``controller_data`` has one.
+    design : Design
+        The design; its version without Q runs for ``use_q=False`` or before ``q_on_time``.
+    controller_data : dict, optional
+        ``controller.json`` content whose ``discrete`` section the design's runtime runs.
+    use_q, q_on_time
+        As :func:`synth.simulate.simulate`.
+    substeps : int
+        Physics steps per controller sample.
+
+    Returns
+    -------
+    EngineRun
+        ``summary`` has the keys of :func:`synth.simulate.simulate` and ``engine``.
+    """
+    import mujoco
+
+    exp = experiment if experiment is not None else problem.experiment
+    exp = exp.model_copy(update={"wall_stiffness": rig.wall_stiffness, "wall_damping": rig.wall_damping})
+    plant = plant_of(problem)
+    modes = np.array(rig.modes, dtype=float).reshape(-1, 3)
+    q_time = None if not use_q else (q_on_time if q_on_time is not None else exp.q_on_time)
+    plain, with_q, section = controllers(problem, design, controller_data)
+    designs, ctrls = _variants(design, plain, with_q, use_q, q_time)
+    ts, delay = float(section["sample_time"]), int(section["delay_samples"])
+
+    def setpoint(t):
+        return exp.initial_penetration + (exp.step if t >= exp.step_time - 1e-9 * ts else 0.0)
+
+    def active(t):
+        return 1 if (len(ctrls) == 2 and t >= q_time - 1e-9 * ts) else 0
+
+    x0, f0 = equilibrium(plant, modes, designs[0], exp.initial_penetration, rig.wall_stiffness)
+    _, f1 = equilibrium(plant, modes, designs[active(exp.duration)], exp.initial_penetration + exp.step, rig.wall_stiffness)
+    x_r0 = x0 + f0 * float(np.sum(1.0 / modes[:, 2])) if len(modes) else x0
+    for ctrl in ctrls:
+        _warm_up(ctrl, -f0, x_r0, setpoint(0.0))
+    r = _Rig(rig, ts / substeps)
+    r.settle_at(f0, x_r0)
+    model, data = r.model, r.data
+    k_t, d_t = rig.tangential_gains()
+    x_t0 = r.measure()["x_t"]
+    held = (r.torques(f0, 0.0), f0)
+    buffer = [held] * delay
+    rows, losses, contact = [], 0, True
+    n_samples = int(round(exp.duration / ts))
+    for k in range(n_samples + 1):
+        tk = k * ts
+        m = r.measure()
+        x_set, i = setpoint(tk), active(tk)
+        if k < n_samples:
+            outs = [c.step(-m["f_w"], m["x_r"], m["v_r"], x_set) for c in ctrls]
+            command = (r.torques(outs[i], -k_t * (m["x_t"] - x_t0) - d_t * m["v_t"]), outs[i])
+            if delay:
+                buffer.append(command)
+                held = buffer.pop(0)
+            else:
+                held = command
+        rows.append((tk, m["f_w"], m["acc"], m["x"], m["x_b"], m["x_r"], x_set, held[1], i, contact))
+        if k == n_samples:
+            break
+        data.ctrl[:] = held[0]
+        for _ in range(substeps):
+            mujoco.mj_step1(model, data)
+            now = r.wall() > 0.0
+            losses += contact and not now
+            contact = now
+            mujoco.mj_step2(model, data)
+        mujoco.mj_kinematics(model, data)
+        now = r.wall() > 0.0
+        losses += contact and not now
+        contact = now
+        mujoco.mj_forward(model, data)
+    sim = _finish(rows, exp, problem, design, use_q, q_time, True, 0, losses, f0, f1, None)
+    return EngineRun(_engine_summary(sim, rig, problem, ts, delay, substeps, (k_t, d_t)), r.xml)
+
+
+def _engine_summary(sim: Simulation, rig: Rig, problem: Problem, ts: float, delay: int, substeps: int, tangential) -> Simulation:
+    import mujoco
+
+    summary = dict(sim.summary)
+    summary["sample_time"], summary["delay_samples"] = ts, delay
+    summary["controller"] = "sampled (synth.runtime.Controller)"
+    summary["engine"] = {
+        "name": "mujoco",
+        "version": mujoco.__version__,
+        "integrator": "Euler",
+        "timestep": ts / substeps,
+        "substeps": int(substeps),
+        "pose": list(rig.pose),
+        "normal": list(rig.normal),
+        "normal_mass_held": rig.normal_mass("held"),
+        "normal_mass_free": rig.normal_mass("free"),
+        "problem_mass": float(plant_of(problem).m),
+        "base_modes": [list(m) for m in rig.modes],
+        "tangential_pd": {"kp": tangential[0], "kd": tangential[1]},
+        "wall": "applied force max(0, k_e X + b_e X') for X > 0 on the tip body, set every physics step",
+        "gravity": "off (the arm moves in the horizontal plane)",
+    }
+    title = sim.title.split(":", 1)[-1].replace("sampled controller", f"MuJoCo rig at pose {np.round(rig.pose, 4).tolist()} rad")
+    return replace(sim, summary=summary, title=f"{problem.name}:{title}")
