@@ -20,6 +20,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--wall-stiffness", type=float, metavar="K", help="wall stiffness [N/m] (default: experiment.wall_stiffness)")
     p.add_argument("--duration", type=float, metavar="T", help="length of the run [s] (default: experiment.duration)")
     p.add_argument("--scenario", type=int, default=0, metavar="I", help="base scenario to simulate (default 0)")
+    p.add_argument("--engine", choices=("one-dof", "mujoco"), default="one-dof", help="one-dof: synth's model along the normal (default); mujoco: the arm on its base in MuJoCo (synth.engine)")
+    p.add_argument("--rig", metavar="RIG.yaml", help="with --engine mujoco: the rig (a rig: block with arm, pose, normal) when the problem has no manipulator.arm")
+    p.add_argument("--pose", metavar="Q1,Q2", help="with --engine mujoco: the contact pose [rad] instead of the rig's")
 
 
 def run(args) -> int:
@@ -42,7 +45,11 @@ def run(args) -> int:
         raise ProblemError("--scenario", f"{args.scenario} does not exist (the problem has {n_models} base model(s))", f"give 0 to {n_models - 1}")
     if args.q_on is not None and args.q_on < 0:
         raise ProblemError("--q-on", f"is negative ({args.q_on:g} s)", "give a time in [0, duration] s")
-    out = Path(args.out) if args.out else Path(args.controller).resolve().parent / "simulation"
+    out = Path(args.out) if args.out else Path(args.controller).resolve().parent / ("simulation" if args.engine == "one-dof" else "simulation-mujoco")
+    if args.engine == "mujoco":
+        from synth.engine.command import run_engine
+
+        return run_engine(args, data, problem, design, out)
     sim = simulate(problem, design, use_q=not args.no_q, q_on_time=args.q_on, sampled=args.sampled, scenario=args.scenario)
     try:
         paths = sim.write(out)

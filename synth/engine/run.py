@@ -33,7 +33,7 @@ from synth.model import Design, plant_of
 from synth.problem import Experiment, Problem
 from synth.simulate import Simulation, _finish, _without_q, equilibrium
 
-__all__ = ["EngineRun", "controllers", "engine_run", "SUBSTEPS"]
+__all__ = ["EngineRun", "controllers", "engine_run", "static_push", "SUBSTEPS"]
 
 #: physics steps per controller sample (``timestep = Ts / SUBSTEPS``)
 SUBSTEPS = 10
@@ -109,19 +109,24 @@ class _Rig:
         self.sensor = {name: self.model.sensor(name).adr[0] for name in ("tip_force", "tip_rel", "tip_vel", "plate_vel", "plate_pos", "base_acc")}
         self.k, self.b, self.s = rig.wall_stiffness, rig.wall_damping, rig.surface
         self._vel = np.zeros(6)
+        self._jac = np.zeros((3, self.model.nv))
+        # views into MuJoCo's arrays (fixed memory), read and written in plain floats for speed
+        self._pos = self.data.site_xpos[self.tip]
+        self._force = self.data.xfrc_applied[self.body]
 
     def wall(self) -> float:
         """Set the wall's force on the tip from the current kinematics; returns its push [N]."""
-        d = self.data
-        x = float(self.n @ d.site_xpos[self.tip]) - self.s
+        (nx, ny), pos = self.rig.normal, self._pos
+        x = nx * pos[0] + ny * pos[1] - self.s
         push = 0.0
         if x > 0.0:
             v = 0.0
             if self.b:
-                self.mj.mj_objectVelocity(self.model, d, self.mj.mjtObj.mjOBJ_SITE, self.tip, self._vel, 0)
-                v = float(self.n @ self._vel[3:])
+                self.mj.mj_objectVelocity(self.model, self.data, self.mj.mjtObj.mjOBJ_SITE, self.tip, self._vel, 0)
+                v = nx * self._vel[3] + ny * self._vel[4]
             push = max(0.0, self.k * x + self.b * v)
-        d.xfrc_applied[self.body, :3] = -push * self.n
+        self._force[0] = -push * nx
+        self._force[1] = -push * ny
         return push
 
     def read(self, name: str, size: int = 3) -> np.ndarray:
@@ -145,13 +150,15 @@ class _Rig:
             d.qpos[i] = -f0 / k
         d.qpos[self.nb :] = self.rig.joint_angles(x_r)
         d.qvel[:] = 0.0
-        self.mj.mj_kinematics(self.model, d)
+        self.mj.mj_forward(self.model, d)  # kinematics and Jacobians at the new pose
         self.wall()
+        d.ctrl[:] = self.torques(f0, 0.0)
         self.mj.mj_forward(self.model, d)
 
     def torques(self, force: float, tangential: float) -> np.ndarray:
-        q = self.data.qpos[self.nb :]
-        return self.rig.arm.jacobian(q).T @ (force * self.n[:2] + tangential * self.t[:2])
+        """Joint torques [N m] ``Jᵀ (force n + tangential t)``, ``J`` MuJoCo's tip Jacobian at the current pose."""
+        self.mj.mj_jacSite(self.model, self.data, self._jac, None, self.tip)
+        return self._jac[:, self.nb :].T @ (force * self.n + tangential * self.t)
 
 
 def _variants(design: Design, plain, with_q, use_q: bool, q_time):
@@ -282,3 +289,31 @@ def _engine_summary(sim: Simulation, rig: Rig, problem: Problem, ts: float, dela
     }
     title = sim.title.split(":", 1)[-1].replace("sampled controller", f"MuJoCo rig at pose {np.round(rig.pose, 4).tolist()} rad")
     return replace(sim, summary=summary, title=f"{problem.name}:{title}")
+
+
+def static_push(rig: Rig, force: float, *, duration: float = 2.0, sample_time: float = 1e-3, substeps: int = SUBSTEPS) -> dict:
+    """Push the tip into the wall with a constant ``force`` [N] along the normal and read the sensors at the end.
+
+    From rest touching the wall, the torques ``Jᵀ (force n + F_t t)`` (the tangential PD
+    holding the tip) are updated every ``sample_time`` [s] for ``duration`` [s]. Returns the
+    last readings: ``force`` (the tip force sensor along the normal, N), ``penetration``
+    ``X`` [m], ``base`` ``X_b`` [m] and ``stiffness`` = force / penetration [N/m].
+    """
+    import mujoco
+
+    r = _Rig(rig, sample_time / substeps)
+    r.settle_at(0.0, 0.0)
+    k_t, d_t = rig.tangential_gains()
+    x_t0 = r.measure()["x_t"]
+    for _ in range(int(round(duration / sample_time))):
+        m = r.measure()
+        r.data.ctrl[:] = r.torques(force, -k_t * (m["x_t"] - x_t0) - d_t * m["v_t"])
+        for _ in range(substeps):
+            mujoco.mj_step1(r.model, r.data)
+            r.wall()
+            mujoco.mj_step2(r.model, r.data)
+        mujoco.mj_forward(r.model, r.data)
+        r.wall()
+        mujoco.mj_forward(r.model, r.data)
+    m = r.measure()
+    return {"force": m["f_w"], "penetration": m["x"], "base": m["x_b"], "stiffness": m["f_w"] / m["x"] if m["x"] > 0 else 0.0}

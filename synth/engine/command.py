@@ -1,0 +1,77 @@
+"""``synth simulate CONTROLLER.json --engine mujoco``: the contact test on the rig in MuJoCo.
+
+The rig comes from ``--rig RIG.yaml`` (a file with a ``rig:`` block, e.g.
+``problems/rigs/table-4.1.yaml``) or from the controller's ``manipulator.arm`` when the
+problem has one; ``--pose Q1,Q2`` replaces its contact pose. The base is the problem's
+scenario, the wall the experiment's (after ``--wall-stiffness``). Beside the MuJoCo run
+the one-DOF sampled simulation of the same controller runs for ``compare.png``.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+__all__ = ["rig_for", "run_engine"]
+
+
+def _pose(text: str) -> tuple[float, ...]:
+    from synth.errors import ProblemError
+
+    try:
+        return tuple(float(v) for v in text.split(","))
+    except ValueError:
+        raise ProblemError("--pose", f"{text!r} is not a list of angles", "give the joint angles [rad] separated by commas, e.g. --pose -1.2042,1.2") from None
+
+
+def rig_for(args, data: dict, problem, modes):
+    """The :class:`~synth.engine.rig.Rig` the command runs (see the module docstring)."""
+    from synth.errors import ProblemError
+    from synth.problem import read_yaml
+    from synth.engine.rig import load_rig
+
+    base_dir = None
+    if getattr(args, "rig", None):
+        raw = read_yaml(args.rig)
+        if not isinstance(raw, dict) or "rig" not in raw:
+            raise ProblemError("--rig", f"{args.rig} has no rig: block", "give a file like problems/rigs/table-4.1.yaml")
+        spec, base_dir = dict(raw["rig"]), Path(args.rig).resolve().parent
+    else:
+        spec = ((data.get("problem") or {}).get("manipulator") or {}).get("arm")
+        if not isinstance(spec, dict):
+            raise ProblemError("--rig", "is needed: the controller's problem has no manipulator.arm", "give --rig RIG.yaml with a rig: block (e.g. problems/rigs/table-4.1.yaml)")
+        spec = dict(spec)
+    if getattr(args, "pose", None):
+        spec["pose" if "arm" in spec else "joints"] = list(_pose(args.pose))
+    exp = problem.experiment
+    return load_rig(spec, modes=modes, wall_stiffness=exp.wall_stiffness, wall_damping=exp.wall_damping, base_dir=base_dir)
+
+
+def run_engine(args, data: dict, problem, design, out: Path) -> int:
+    """Run, write and print; the ``--engine mujoco`` branch of ``synth simulate``."""
+    from synth.engine.report import KEYS, write_engine_run
+    from synth.engine.run import engine_run
+    from synth.model import plant_of
+    from synth.simulate import simulate
+
+    rig = rig_for(args, data, problem, plant_of(problem).modes[args.scenario])
+    kw = {"use_q": not args.no_q, "q_on_time": args.q_on}
+    run = engine_run(rig, problem, design, controller_data=data, **kw)
+    one_dof = simulate(problem, design, sampled=True, runtime=True, scenario=args.scenario, **kw)
+    try:
+        paths, note = write_engine_run(out, run, one_dof, picture=True)
+    except OSError as exc:
+        print(f"synth: error: {out}: cannot be written ({exc.strerror or exc}); choose a writable --out folder", file=sys.stderr)
+        return 2
+    s, e = run.summary, run.summary["engine"]
+    print(f"MuJoCo {e['version']} rig at pose {[round(q, 6) for q in e['pose']]} rad, normal {e['normal']}, mass along it {e['normal_mass_held']:.4g} kg (problem: {e['problem_mass']:.4g} kg)")
+    print(f"{'':16}{'MuJoCo':>14}{'one-DOF':>14}")
+    for key in KEYS:
+        a, b = s[key], one_dof.summary[key]
+        print(f"{key:16}{a:>14.6g}{b:>14.6g}" if not isinstance(a, bool) else f"{key:16}{a!s:>14}{b!s:>14}")
+    if note:
+        print(note)
+    for p in paths:
+        print(f"wrote {p}")
+    sys.stdout.flush()
+    return 0

@@ -1,0 +1,116 @@
+"""The seed's §4.2 experiments and the wall limits on the rig in MuJoCo: ``python -m synth.engine.seed_runs [OUT]``.
+
+Runs, on ``problems/rigs/table-4.1.yaml`` with the base of ``problems/rig-*.yaml``, the
+seed's hand design (``Q = (0.01 s + 1)/(0.1 s + 1)``), the same without Q and the
+design ``synth run`` wrote for each problem (``OUT/rig-*/controller.json``):
+
+- force-based: Figure 4.5 (no Q), 4.6 (Q switched on at 1 s), 4.7 (Q from the start, a
+  set-point step of 2 mm at 1 s); position-based: no Q, Figure 4.8 (Q switched on at
+  6.2 s), 4.9 (Q from the start); each ``synth`` design from the start;
+- for every design, the stiffest wall at which the MuJoCo run settles (bisection,
+  :func:`synth.engine.wall_limit.measured_limit`) against the sampled loop's
+  ``stable_wall_range``.
+
+Each run writes ``OUT/<run>/`` (:func:`synth.engine.report.write_engine_run`);
+``OUT/engine.json`` holds every number and ``OUT/engine.md`` the table.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+from synth.atomic import write_text_atomic
+
+__all__ = ["seed_runs", "RIG_FILE", "RUNS"]
+
+ROOT = Path(__file__).resolve().parents[2]
+RIG_FILE = ROOT / "problems" / "rigs" / "table-4.1.yaml"
+
+#: run name -> (scheme, design, q: "none" | "on at T" | "start", experiment overrides)
+RUNS = {
+    "fig4_5": ("force", "hand", "none", {}),
+    "fig4_6": ("force", "hand", 1.0, {}),
+    "fig4_7": ("force", "hand", "start", {"step": 0.002, "step_time": 1.0}),
+    "force_synth": ("force", "synth", "start", {}),
+    "position_no_q": ("position", "hand", "none", {}),
+    "fig4_8": ("position", "hand", 6.2, {}),
+    "fig4_9": ("position", "hand", "start", {}),
+    "position_synth": ("position", "synth", "start", {}),
+}
+
+
+def _designs(out: Path):
+    from synth.model import plant_of
+    from synth.problem import load_problem
+    from synth.reproduce import hand_design
+    from synth.simulate import _without_q
+    from synth.verify import read_controller
+
+    designs = {}
+    for scheme in ("force", "position"):
+        problem = load_problem(ROOT / "problems" / f"rig-{scheme}.yaml")
+        hand = hand_design(plant_of(problem), problem)
+        data = json.loads((out / f"rig-{scheme}" / "controller.json").read_text())
+        _, synth_design, _ = read_controller(data)
+        designs[scheme] = {"problem": problem, "hand": (hand, None), "no_q": (_without_q(hand), None), "synth": (synth_design, data)}
+    return designs
+
+
+def _rig(problem, wall):
+    import yaml
+
+    from synth.engine.rig import load_rig
+    from synth.model import plant_of
+
+    spec = yaml.safe_load(RIG_FILE.read_text())["rig"]
+    return load_rig(spec, modes=plant_of(problem).modes[0], wall_stiffness=wall)
+
+
+def _experiments(designs, out: Path, note) -> dict:
+    from synth.engine.report import KEYS, write_engine_run
+    from synth.engine.run import engine_run
+    from synth.simulate import simulate
+
+    rows = {}
+    for name, (scheme, which, q, changes) in RUNS.items():
+        problem = designs[scheme]["problem"]
+        design, data = designs[scheme][which]
+        exp = problem.experiment.model_copy(update=changes)
+        kw = {"use_q": q != "none", "q_on_time": q if isinstance(q, float) else None}
+        run = engine_run(_rig(problem, exp.wall_stiffness), problem, design, controller_data=data, experiment=exp, **kw)
+        one = simulate(problem, design, sampled=True, runtime=True, experiment=exp, **kw)
+        _, picture = write_engine_run(out / name, run, one, picture=name == "fig4_9")
+        rows[name] = {"mujoco": {k: run.summary[k] for k in KEYS}, "one_dof": {k: one.summary[k] for k in KEYS}, "scheme": scheme, "design": which, "q": q}
+        note(f"{name}: MuJoCo settled {run.summary['settled']}, one-DOF settled {one.summary['settled']}" + (f"; {picture}" if picture else ""))
+    return rows
+
+
+def _limits(designs, note) -> dict:
+    from synth.engine.wall_limit import measured_limit, predicted_limit
+
+    rows = {}
+    for scheme in ("force", "position"):
+        problem = designs[scheme]["problem"]
+        exp = problem.experiment.model_copy(update={"duration": problem.experiment.step_time + 3.0})
+        for which in ("hand", "no_q", "synth"):
+            design, data = designs[scheme][which]
+            pred = predicted_limit(problem, design, problem.runtime.wall_range[0])
+            lim = measured_limit(_rig(problem, pred), problem, design, guess=pred, experiment=exp, controller_data=data)
+            rows[f"{scheme}_{which}"] = {"predicted": pred, "settles": lim.settles, "fails": lim.fails, "estimate": lim.estimate, "ratio": lim.estimate / pred, "runs": [list(r) for r in lim.runs]}
+            note(f"{scheme} {which}: predicted {pred:.4g} N/m, MuJoCo settles at {lim.settles:.4g}, not at {lim.fails:.4g} N/m")
+    return rows
+
+
+def seed_runs(out: str | Path = "results/engine", *, note=print) -> dict:
+    """Run everything (see the module docstring) into ``out``; returns the numbers."""
+    out = Path(out)
+    designs = _designs(out)
+    numbers = {"experiments": _experiments(designs, out, note), "wall_limits": _limits(designs, note)}
+    write_text_atomic(out / "engine.json", json.dumps(numbers, indent=2) + "\n")
+    return numbers
+
+
+if __name__ == "__main__":
+    seed_runs(sys.argv[1] if len(sys.argv) > 1 else "results/engine")

@@ -1,0 +1,100 @@
+"""The stiffest wall the rig holds in MuJoCo, against the sampled loop's prediction.
+
+:func:`predicted_limit` reads :func:`synth.sampled.check_sampled`: the top of the stable
+interval of walls [N/m] that contains a given wall. :func:`measured_limit` bisects the wall
+stiffness in log coordinates between a wall at which the MuJoCo run settles (``settled`` of
+:func:`synth.engine.run.engine_run`) and one at which it does not, from a bracket around
+a starting guess, in a fixed number of runs.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from synth.engine.rig import Rig
+from synth.engine.run import engine_run
+from synth.model import Design, plant_of
+from synth.problem import Experiment, Problem
+
+__all__ = ["WallLimit", "predicted_limit", "measured_limit"]
+
+
+def predicted_limit(problem: Problem, design: Design, wall: float) -> float | None:
+    """[N/m] top of the sampled loop's stable interval that contains ``wall`` [N/m]; None when ``wall`` is unstable."""
+    from synth.sampled import check_sampled
+
+    rt = problem.runtime.model_copy(update={"wall_range": (min(problem.runtime.wall_range[0], wall), max(problem.runtime.wall_range[1], 100 * wall))})
+    report = check_sampled(plant_of(problem), design, rt)
+    for lo, hi in report.stable_walls:
+        if lo <= wall <= hi:
+            return float(hi)
+    return None
+
+
+@dataclass(frozen=True)
+class WallLimit:
+    """Result of the bisection: walls [N/m].
+
+    Attributes
+    ----------
+    settles : float
+        The stiffest wall at which a run settled.
+    fails : float
+        The softest wall above it at which a run did not.
+    runs : tuple of (wall, settled)
+        Every run, in order.
+    """
+
+    settles: float
+    fails: float
+    runs: tuple[tuple[float, bool], ...]
+
+    @property
+    def estimate(self) -> float:
+        """[N/m] geometric mean of the bracket."""
+        return math.sqrt(self.settles * self.fails)
+
+
+def measured_limit(rig: Rig, problem: Problem, design: Design, *, guess: float, experiment: Experiment | None = None, bisections: int = 4, expand: int = 3, controller_data: dict | None = None) -> WallLimit:
+    """Bisect the wall stiffness at which the MuJoCo run of ``design`` stops settling.
+
+    Parameters
+    ----------
+    guess : float
+        [N/m] start: the bracket is ``[guess/2, 2 guess]``, widened by factors of 4 (at most
+        ``expand`` times a side) until its ends settle and fail.
+    bisections : int
+        Halvings of the bracket in log coordinates after that (4: a factor of 4^(1/16) ≈ 1.09).
+
+    Raises
+    ------
+    ValueError
+        When the bracket cannot be found (the rig settles or fails at every wall tried).
+    """
+    runs: list[tuple[float, bool]] = []
+    known: dict[float, bool] = {}
+
+    def settles(k: float) -> bool:
+        if k not in known:
+            known[k] = bool(engine_run(rig.with_wall(k), problem, design, experiment=experiment, controller_data=controller_data).summary["settled"])
+            runs.append((k, known[k]))
+        return known[k]
+
+    lo, hi = guess / 2.0, guess * 2.0
+    for _ in range(expand + 1):
+        if settles(lo):
+            break
+        lo, hi = lo / 4.0, lo
+    else:
+        raise ValueError(f"the MuJoCo run settles at no wall down to {lo * 4.0:.4g} N/m; give a softer guess")
+    for _ in range(expand + 1):
+        if not settles(hi):
+            break
+        lo, hi = hi, hi * 4.0
+    else:
+        raise ValueError(f"the MuJoCo run settles at every wall up to {hi / 4.0:.4g} N/m; give a stiffer guess")
+    for _ in range(bisections):
+        mid = math.sqrt(lo * hi)
+        lo, hi = (mid, hi) if settles(mid) else (lo, mid)
+    return WallLimit(lo, hi, tuple(runs))

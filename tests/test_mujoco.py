@@ -1,0 +1,175 @@
+"""The seed's rig in MuJoCo (synth.engine): the model, the wall, the loop against the one-DOF model.
+
+MuJoCo runs are kept to a few seconds of simulated time each.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import xml.etree.ElementTree as ET
+
+import numpy as np
+import pytest
+
+mujoco = pytest.importorskip("mujoco")
+
+from conftest import PROBLEMS, ROOT  # noqa: E402
+
+from synth.arm import Link, PlanarArm, effective_mass  # noqa: E402
+from synth.engine.mujoco_rig import TINY_MASS, rig_mjcf  # noqa: E402
+from synth.engine.rig import Rig, load_rig  # noqa: E402
+from synth.engine.run import engine_run, static_push  # noqa: E402
+from synth.errors import ProblemError  # noqa: E402
+from synth.model import plant_of  # noqa: E402
+from synth.problem import load_problem  # noqa: E402
+from synth.reproduce import hand_design  # noqa: E402
+from synth.simulate import _without_q, simulate  # noqa: E402
+
+TABLE_4_1 = PlanarArm((Link(6.97, 0.2262, 0.202, 0.0524), Link(2.76, 0.0098, 0.1625, 0.1288)))
+POSE = (-1.2042, 1.2)
+BASE = ((11.97, 52.65, 23155.0),)
+
+
+def rig_problem(name="rig-position", **experiment):
+    raw = load_problem(PROBLEMS / f"{name}.yaml").model_dump(mode="json")
+    raw["experiment"] = {**raw["experiment"], **experiment}
+    return load_problem(raw)
+
+
+def test_problem_mass_is_the_arms_mass_along_the_normal_at_the_rig_pose():
+    import yaml
+
+    spec = yaml.safe_load((PROBLEMS / "rigs" / "table-4.1.yaml").read_text())["rig"]
+    rig = load_rig(spec, modes=BASE, wall_stiffness=4e4)
+    assert rig.arm == TABLE_4_1 and rig.pose == POSE
+    for name in ("rig-position", "rig-force"):
+        assert load_problem(PROBLEMS / f"{name}.yaml").manipulator.mass == pytest.approx(effective_mass(TABLE_4_1, POSE, (1.0, 0.0)), rel=1e-5)
+    # at this pose the normal is a principal direction: free and held tangent agree
+    assert rig.normal_mass("free") == pytest.approx(rig.normal_mass("held"), rel=1e-6)
+
+
+def test_mjcf_carries_the_arm_the_base_modes_in_series_and_the_sensor():
+    rig = Rig(TABLE_4_1, POSE, (1.0, 0.0), ((11.97, 52.65, 23155.0), (3.0, 10.0, 9.0e4)), 4e4)
+    root = ET.fromstring(rig_mjcf(rig, timestep=1e-4))
+    assert root.find("option").get("gravity") == "0 0 0"
+    slides = root.findall(".//joint[@type='slide']")
+    assert [(float(j.get("armature")), float(j.get("damping")), float(j.get("stiffness"))) for j in slides] == list(rig.modes)
+    # in series: the second mode's body is inside the first's, the plate inside the second's
+    first = root.find(".//body[@name='base_mode1']")
+    assert first.find("body[@name='base_mode2']/body[@name='plate']") is not None
+    model = mujoco.MjModel.from_xml_string(rig_mjcf(rig, timestep=1e-4))
+    data = mujoco.MjData(model)
+    data.qpos[2:] = POSE
+    mujoco.mj_forward(model, data)
+    # MuJoCo's joint-space inertia of the arm equals synth.arm's M(q); the base chain's is diag(m_i)
+    full = np.zeros((model.nv, model.nv))
+    mujoco.mj_fullM(model, data, full)
+    np.testing.assert_allclose(full[2:, 2:], TABLE_4_1.mass_matrix(np.array(POSE)), rtol=1e-6)
+    arm_mass = sum(link.mass for link in TABLE_4_1.links)
+    np.testing.assert_allclose(full[:2, :2], np.diag([11.97, 3.0]) + arm_mass + 3 * TINY_MASS, rtol=1e-9, atol=1e-5)
+    np.testing.assert_allclose(data.site("tip").xpos[:2], TABLE_4_1.tip_position(np.array(POSE)), atol=1e-12)
+    assert model.sensor("tip_force").type == mujoco.mjtSensor.mjSENS_FORCE
+
+
+@pytest.mark.parametrize("wall, base", [(4e4, BASE), (1e6, ())], ids=["4e4-on-base", "1e6-locked"])
+def test_static_push_measures_the_wall_stiffness(wall, base):
+    # critically damped wall so that the push comes to rest; the base mode (zeta 0.05) needs ~4 s
+    rig = Rig(TABLE_4_1, POSE, (1.0, 0.0), base, wall, 2.0 * math.sqrt(wall * 9.76))
+    push = static_push(rig, 20.0, duration=4.0 if base else 1.0)
+    assert push["force"] == pytest.approx(20.0, rel=1e-3)
+    assert push["stiffness"] == pytest.approx(wall, rel=1e-2)
+    assert push["base"] == pytest.approx(-20.0 / BASE[0][2] if base else 0.0, rel=1e-2, abs=1e-12)
+
+
+def test_rig_refuses_bad_input_naming_the_field():
+    with pytest.raises(ProblemError, match=r"rig\.pose"):
+        Rig(TABLE_4_1, (0.1,), (1.0, 0.0))
+    with pytest.raises(ProblemError, match=r"rig\.normal"):
+        Rig(TABLE_4_1, POSE, (0.0, 0.0))
+    with pytest.raises(ProblemError, match="singular"):
+        Rig(TABLE_4_1, (0.3, 0.0), (1.0, 0.0))
+    with pytest.raises(ProblemError, match=r"rig\.modes"):
+        Rig(TABLE_4_1, POSE, (1.0, 0.0), ((11.97, 52.65, -1.0),))
+    with pytest.raises(ProblemError, match=r"rig\.colour"):
+        load_rig({"arm": {"links": [vars(link) for link in TABLE_4_1.links]}, "pose": list(POSE), "colour": 1}, modes=(), wall_stiffness=1e3)
+
+
+def test_locked_base_soft_wall_matches_the_one_dof_model():
+    """Base locked (MuJoCo: no base joint; one-DOF: a 1e9 kg base mode), a 2e3 N/m wall.
+
+    Tolerance: the contact force traces agree within 2 % of the force step at every sample.
+    """
+    raw = rig_problem(wall_stiffness=2e3, step_time=0.5, duration=2.5).model_dump(mode="json")
+    raw["base"]["scenarios"][0]["modes"] = [{"mass": 1e9, "damping": 52.65 / 11.97 * 1e9, "stiffness": 23155.0 / 11.97 * 1e9}]
+    problem = load_problem(raw)
+    design = hand_design(plant_of(problem), problem)
+    rig = Rig(TABLE_4_1, POSE, (1.0, 0.0), (), 2e3)
+    run = engine_run(rig, problem, design)
+    one = simulate(problem, design, sampled=True, runtime=True)
+    a, b = run.series["contact_force"], one.series["contact_force"]
+    assert a.shape == b.shape
+    step = abs(one.summary["force_step"])
+    assert np.max(np.abs(a - b)) < 0.02 * step
+    assert run.summary["steady_force"] == pytest.approx(one.summary["steady_force"], rel=1e-3)
+    # and the trace does move: the step is a real test of the dynamics
+    assert np.ptp(a[run.series["t"] > 0.5]) > 0.5 * step
+
+
+@pytest.fixture(scope="module")
+def position_synth():
+    from synth.synthesis import synthesize
+
+    result = synthesize(rig_problem())
+    assert result.status == "verified"
+    return result
+
+
+def test_no_q_rig_design_vibrates_and_the_synth_design_settles(position_synth):
+    design = position_synth.design
+    problem = rig_problem(step_time=0.5, duration=3.0)
+    rig = Rig(TABLE_4_1, POSE, (1.0, 0.0), BASE, problem.experiment.wall_stiffness)
+    no_q = engine_run(rig, problem, _without_q(hand_design(plant_of(problem), problem)), use_q=False)
+    assert not no_q.summary["settled"] and no_q.summary["contact_losses"] > 0
+    assert no_q.summary["force_p2p_last_s"] > 10 * abs(no_q.summary["force_step"])
+    tuned = engine_run(rig, problem, design)
+    assert tuned.summary["settled"]
+    assert tuned.summary["steady_force"] == pytest.approx(tuned.summary["expected_steady_force"], rel=1e-3)
+
+
+def test_half_the_predicted_wall_limit_settles_and_twice_it_does_not():
+    from synth.engine.wall_limit import predicted_limit
+
+    problem = rig_problem(step_time=0.3, duration=2.5)
+    design = _without_q(hand_design(plant_of(problem), problem))
+    limit = predicted_limit(problem, design, 1e2)
+    assert 1e4 < limit < 1e5
+    rig = Rig(TABLE_4_1, POSE, (1.0, 0.0), BASE, limit)
+    assert engine_run(rig.with_wall(limit / 2), problem, design).summary["settled"]
+    assert not engine_run(rig.with_wall(limit * 2), problem, design).summary["settled"]
+
+
+def test_cli_writes_the_model_beside_both_traces(position_synth, tmp_path, capsys):
+    from synth.cli import main
+
+    path = position_synth.to_json(tmp_path / "controller.json")
+    args = ["simulate", str(path), "--engine", "mujoco", "--rig", str(PROBLEMS / "rigs" / "table-4.1.yaml"), "--duration", "1.3", "--out", str(tmp_path / "out")]
+    assert main(args) == 0, capsys.readouterr().err
+    for name in ("model.xml", "timeseries.csv", "contact.png", "summary.json", "compare.png"):
+        assert (tmp_path / "out" / name).is_file()
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert summary["engine"]["name"] == "mujoco" and set(summary["one_dof"]) == {"settled", "force_p2p_last_s", "contact_losses", "steady_force"}
+    assert summary["experiment"]["duration"] == 1.3
+    mujoco.MjModel.from_xml_path(str(tmp_path / "out" / "model.xml"))
+    # a pose the arm cannot take is refused before anything is written
+    assert main([*args[:-1], str(tmp_path / "bad"), "--pose", "0.3,0"]) == 2
+    assert "singular" in capsys.readouterr().err and not (tmp_path / "bad").exists()
+
+
+def test_cli_without_a_rig_says_how_to_give_one(position_synth, tmp_path, capsys):
+    from synth.cli import main
+
+    path = position_synth.to_json(tmp_path / "controller.json")
+    assert main(["simulate", str(path), "--engine", "mujoco", "--out", str(tmp_path / "out")]) == 2
+    assert "--rig" in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()
