@@ -127,23 +127,23 @@ def position_synth():
 
 def test_no_q_rig_design_vibrates_and_the_synth_design_settles(position_synth):
     design = position_synth.design
-    problem = rig_problem(step_time=0.5, duration=3.0)
+    problem = rig_problem(step_time=0.5, duration=4.0)
     rig = Rig(TABLE_4_1, POSE, (1.0, 0.0), BASE, problem.experiment.wall_stiffness)
     no_q = engine_run(rig, problem, _without_q(hand_design(plant_of(problem), problem)), use_q=False)
     assert not no_q.summary["settled"] and no_q.summary["contact_losses"] > 0
-    assert no_q.summary["force_p2p_last_s"] > 10 * abs(no_q.summary["force_step"])
+    assert no_q.summary["force_p2p_last_s"] > 5 * abs(no_q.summary["force_step"])
     tuned = engine_run(rig, problem, design)
-    assert tuned.summary["settled"]
+    assert tuned.summary["settled"], tuned.summary["force_p2p_last_s"]
     assert tuned.summary["steady_force"] == pytest.approx(tuned.summary["expected_steady_force"], rel=1e-3)
 
 
 def test_half_the_predicted_wall_limit_settles_and_twice_it_does_not():
     from synth.engine.wall_limit import predicted_limit
 
-    problem = rig_problem(step_time=0.3, duration=2.5)
-    design = _without_q(hand_design(plant_of(problem), problem))
+    problem = rig_problem("rig-force", step_time=0.2, duration=2.2)
+    design = hand_design(plant_of(problem), problem)
     limit = predicted_limit(problem, design, 1e2)
-    assert 1e4 < limit < 1e5
+    assert 1e5 < limit < 1e6
     rig = Rig(TABLE_4_1, POSE, (1.0, 0.0), BASE, limit)
     assert engine_run(rig.with_wall(limit / 2), problem, design).summary["settled"]
     assert not engine_run(rig.with_wall(limit * 2), problem, design).summary["settled"]

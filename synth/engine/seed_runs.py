@@ -12,7 +12,8 @@ design ``synth run`` wrote for each problem (``OUT/rig-*/controller.json``):
   ``stable_wall_range``.
 
 Each run writes ``OUT/<run>/`` (:func:`synth.engine.report.write_engine_run`);
-``OUT/engine.json`` holds every number and ``OUT/engine.md`` the table.
+``OUT/engine-experiments.json`` and ``OUT/engine-limits.json`` hold every number
+(``python -m synth.engine.seed_runs OUT experiments`` or ``... OUT limits`` runs one part).
 """
 
 from __future__ import annotations
@@ -97,20 +98,24 @@ def _limits(designs, note) -> dict:
         for which in ("hand", "no_q", "synth"):
             design, data = designs[scheme][which]
             pred = predicted_limit(problem, design, problem.runtime.wall_range[0])
+            at_wall = predicted_limit(problem, design, problem.experiment.wall_stiffness)
             lim = measured_limit(_rig(problem, pred), problem, design, guess=pred, experiment=exp, controller_data=data)
-            rows[f"{scheme}_{which}"] = {"predicted": pred, "settles": lim.settles, "fails": lim.fails, "estimate": lim.estimate, "ratio": lim.estimate / pred, "runs": [list(r) for r in lim.runs]}
+            rows[f"{scheme}_{which}"] = {"predicted": pred, "settles": lim.settles, "fails": lim.fails, "estimate": lim.estimate, "ratio": lim.estimate / pred, "stable_interval_top_at_experiment_wall": at_wall, "runs": [list(r) for r in lim.runs]}
             note(f"{scheme} {which}: predicted {pred:.4g} N/m, MuJoCo settles at {lim.settles:.4g}, not at {lim.fails:.4g} N/m")
     return rows
 
 
-def seed_runs(out: str | Path = "results/engine", *, note=print) -> dict:
-    """Run everything (see the module docstring) into ``out``; returns the numbers."""
+def seed_runs(out: str | Path = "results/engine", *, parts=("experiments", "limits"), note=print) -> dict:
+    """Run ``parts`` (see the module docstring) into ``out``; returns the numbers."""
     out = Path(out)
     designs = _designs(out)
-    numbers = {"experiments": _experiments(designs, out, note), "wall_limits": _limits(designs, note)}
-    write_text_atomic(out / "engine.json", json.dumps(numbers, indent=2) + "\n")
+    numbers = {}
+    for part, run in (("experiments", _experiments), ("limits", _limits)):
+        if part in parts:
+            numbers[part] = run(designs, out, note) if part == "experiments" else run(designs, note)
+            write_text_atomic(out / f"engine-{part}.json", json.dumps(numbers[part], indent=2) + "\n")
     return numbers
 
 
 if __name__ == "__main__":
-    seed_runs(sys.argv[1] if len(sys.argv) > 1 else "results/engine")
+    seed_runs(sys.argv[1] if len(sys.argv) > 1 else "results/engine", parts=tuple(sys.argv[2:]) or ("experiments", "limits"))

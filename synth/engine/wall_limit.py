@@ -17,7 +17,13 @@ from synth.engine.run import engine_run
 from synth.model import Design, plant_of
 from synth.problem import Experiment, Problem
 
-__all__ = ["WallLimit", "predicted_limit", "measured_limit"]
+__all__ = ["WallLimit", "holds", "predicted_limit", "measured_limit"]
+
+
+def holds(summary: dict) -> bool:
+    """Whether a run's ``summary`` shows the wall held: settled, or its oscillation halving by the last second."""
+    windows = summary["force_p2p_windows"]
+    return bool(summary["settled"] or (len(windows) > 1 and summary["force_p2p_last_s"] < 0.5 * windows[0]["p2p"]))
 
 
 def predicted_limit(problem: Problem, design: Design, wall: float) -> float | None:
@@ -39,9 +45,9 @@ class WallLimit:
     Attributes
     ----------
     settles : float
-        The stiffest wall at which a run settled.
+        The stiffest wall a run held (:func:`holds`).
     fails : float
-        The softest wall above it at which a run did not.
+        The softest wall above it that a run did not hold.
     runs : tuple of (wall, settled)
         Every run, in order.
     """
@@ -57,13 +63,13 @@ class WallLimit:
 
 
 def measured_limit(rig: Rig, problem: Problem, design: Design, *, guess: float, experiment: Experiment | None = None, bisections: int = 4, expand: int = 3, controller_data: dict | None = None) -> WallLimit:
-    """Bisect the wall stiffness at which the MuJoCo run of ``design`` stops settling.
+    """Bisect the wall stiffness at which the MuJoCo run of ``design`` stops holding the wall (:func:`holds`).
 
     Parameters
     ----------
     guess : float
         [N/m] start: the bracket is ``[guess/2, 2 guess]``, widened by factors of 4 (at most
-        ``expand`` times a side) until its ends settle and fail.
+        ``expand`` times a side) until one end holds and the other does not.
     bisections : int
         Halvings of the bracket in log coordinates after that (4: a factor of 4^(1/16) ≈ 1.09).
 
@@ -77,7 +83,7 @@ def measured_limit(rig: Rig, problem: Problem, design: Design, *, guess: float, 
 
     def settles(k: float) -> bool:
         if k not in known:
-            known[k] = bool(engine_run(rig.with_wall(k), problem, design, experiment=experiment, controller_data=controller_data).summary["settled"])
+            known[k] = holds(engine_run(rig.with_wall(k), problem, design, experiment=experiment, controller_data=controller_data).summary)
             runs.append((k, known[k]))
         return known[k]
 
