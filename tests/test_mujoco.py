@@ -173,3 +173,39 @@ def test_cli_without_a_rig_says_how_to_give_one(position_synth, tmp_path, capsys
     assert main(["simulate", str(path), "--engine", "mujoco", "--out", str(tmp_path / "out")]) == 2
     assert "--rig" in capsys.readouterr().err
     assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("name, use_q", [("rig-position", True), ("rig-force", False)])
+def test_linearised_rig_with_locked_base_is_the_one_dof_sampled_loop(name, use_q):
+    """An independent route: MuJoCo's M(q) and J(q) at the pose, no base, against synth.sampled."""
+    from synth.engine.linear import multibody_decay_rate
+    from synth.law import discrete_law
+    from synth.sampled import decay_rate
+
+    problem = rig_problem(name)
+    plant = plant_of(problem)
+    design = hand_design(plant, problem) if use_q else _without_q(hand_design(plant, problem))
+    law = discrete_law(plant, design, sample_time=1e-3, delay_samples=1)
+    rig = Rig(TABLE_4_1, POSE, (1.0, 0.0), (), 1e3)
+    for wall in (3e3, 3e4, 3e5):
+        assert multibody_decay_rate(rig, problem, design, wall) == pytest.approx(decay_rate(plant, np.zeros((0, 3)), law, wall), rel=1e-3, abs=1e-3)
+
+
+def test_where_the_base_carries_the_arm_the_engine_follows_the_linearised_rig():
+    """Force scheme without Q against 4e4 N/m: the one-DOF sampled loop is unstable, the
+    linearised rig (the arm's inertia on the base) is stable, and the MuJoCo run's oscillation dies away."""
+    from synth.engine.linear import multibody_decay_rate
+    from synth.law import discrete_law
+    from synth.sampled import decay_rate
+
+    problem = rig_problem("rig-force", step_time=0.2, duration=2.5)
+    plant = plant_of(problem)
+    design = _without_q(hand_design(plant, problem))
+    law = discrete_law(plant, design, sample_time=1e-3, delay_samples=1)
+    assert decay_rate(plant, plant.modes[0], law, 4e4) > 0
+    rig = Rig(TABLE_4_1, POSE, (1.0, 0.0), BASE, 4e4)
+    assert multibody_decay_rate(rig, problem, design, 4e4) < -1.0
+    from synth.engine.wall_limit import holds
+
+    run = engine_run(rig, problem, design, use_q=False)
+    assert holds(run.summary) and run.summary["contact_losses"] == 0

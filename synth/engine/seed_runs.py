@@ -89,6 +89,7 @@ def _experiments(designs, out: Path, note) -> dict:
 
 
 def _limits(designs, note) -> dict:
+    from synth.engine.linear import multibody_limit
     from synth.engine.wall_limit import measured_limit, predicted_limit
 
     rows = {}
@@ -98,10 +99,16 @@ def _limits(designs, note) -> dict:
         for which in ("hand", "no_q", "synth"):
             design, data = designs[scheme][which]
             pred = predicted_limit(problem, design, problem.runtime.wall_range[0])
-            at_wall = predicted_limit(problem, design, problem.experiment.wall_stiffness)
-            lim = measured_limit(_rig(problem, pred), problem, design, guess=pred, experiment=exp, controller_data=data)
-            rows[f"{scheme}_{which}"] = {"predicted": pred, "settles": lim.settles, "fails": lim.fails, "estimate": lim.estimate, "ratio": lim.estimate / pred, "stable_interval_top_at_experiment_wall": at_wall, "runs": [list(r) for r in lim.runs]}
-            note(f"{scheme} {which}: predicted {pred:.4g} N/m, MuJoCo settles at {lim.settles:.4g}, not at {lim.fails:.4g} N/m")
+            rig = _rig(problem, pred)
+            row = {"predicted": pred, "multibody_linear": multibody_limit(rig, problem, design), "stable_interval_top_at_experiment_wall": predicted_limit(problem, design, problem.experiment.wall_stiffness)}
+            try:
+                lim = measured_limit(rig, problem, design, guess=pred, experiment=exp, controller_data=data, expand=4)
+                row.update(settles=lim.settles, fails=lim.fails, estimate=lim.estimate, ratio=lim.estimate / pred, runs=[list(r) for r in lim.runs])
+                note(f"{scheme} {which}: predicted {pred:.4g} N/m, linearised rig {row['multibody_linear']:.4g}, MuJoCo holds {lim.settles:.4g}, not {lim.fails:.4g} N/m")
+            except ValueError as exc:
+                row.update(settles=None, fails=None, estimate=None, ratio=None, note=str(exc))
+                note(f"{scheme} {which}: predicted {pred:.4g} N/m, linearised rig {row['multibody_linear']:.4g}; {exc}")
+            rows[f"{scheme}_{which}"] = row
     return rows
 
 

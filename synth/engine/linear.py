@@ -1,0 +1,124 @@
+"""The rig's sampled loop linearised in MuJoCo: the multibody counterpart of :mod:`synth.sampled`.
+
+At the contact pose (base at rest) MuJoCo gives the joint-space inertia ``M`` and the tip
+Jacobian ``J`` (all joints, base slides included). In contact with a linear wall the
+linearised rig is ``M δq'' + D δq' + K δq = B_F F + B_t F_t`` with ``K`` the base springs
+plus ``k_e jₙᵀ jₙ`` (``jₙ = nᵀ J``), ``D`` the base dampers plus ``b_e jₙᵀ jₙ``, and
+``B_F = J_armᵀ n``, ``B_t = J_armᵀ t`` on the arm's joints. It is discretised exactly with
+a zero-order hold at ``Ts`` and closed with the controller as it runs: ``H(z)`` as its
+sections (:func:`synth.sampled.law_realisation`), ``F = H F_e − kp X_r − kd V_r``, the
+tangential PD, both applied ``delay_samples`` later. Stability is judged as in
+:mod:`synth.sampled`: ``σ = max ln|z| / Ts`` [1/s] below ``−1e−7/Ts``.
+
+The preload's geometric stiffness (``∂(Jᵀ f_0)/∂q``) is left out: the wall's push and the
+commanded ``Jᵀ f_0 n`` carry it with opposite signs at the equilibrium.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from synth.engine.mujoco_rig import build_model
+from synth.engine.rig import Rig
+from synth.model import Design, plant_of
+from synth.problem import Problem
+
+__all__ = ["multibody_decay_rate", "multibody_limit"]
+
+
+def _linear_rig(rig: Rig):
+    import mujoco
+
+    _, model = build_model(rig, timestep=1e-4)
+    data = mujoco.MjData(model)
+    nb = len(rig.modes)
+    data.qpos[nb:] = rig.pose
+    mujoco.mj_forward(model, data)
+    mass = np.zeros((model.nv, model.nv))
+    mujoco.mj_fullM(model, data, mass)
+    jac = np.zeros((3, model.nv))
+    mujoco.mj_jacSite(model, data, jac, None, model.site("tip").id)
+    n, t = np.array([*rig.normal, 0.0]), np.array([*rig.tangent, 0.0])
+    arm = np.zeros(model.nv)
+    arm[nb:] = 1.0
+    return mass, n @ jac, (n @ jac) * arm, (t @ jac) * arm, nb
+
+
+def _plant(rig: Rig, wall: float, ts: float):
+    from scipy.linalg import expm
+
+    mass, jn, jr, jt, nb = _linear_rig(rig)
+    nv = mass.shape[0]
+    stiff, damp = np.zeros((nv, nv)), np.zeros((nv, nv))
+    for i, (_, b, k) in enumerate(rig.modes):
+        stiff[i, i], damp[i, i] = k, b
+    stiff += wall * np.outer(jn, jn)
+    damp += rig.wall_damping * np.outer(jn, jn)
+    minv = np.linalg.inv(mass)
+    a = np.block([[np.zeros((nv, nv)), np.eye(nv)], [-minv @ stiff, -minv @ damp]])
+    b = np.vstack([np.zeros((nv, 2)), minv @ np.column_stack([jr, jt])])  # inputs F, F_t; jr, jt are Jᵀ n, Jᵀ t on the arm
+    em = np.zeros((2 * nv + 2, 2 * nv + 2))
+    em[: 2 * nv, : 2 * nv], em[: 2 * nv, 2 * nv :] = a, b
+    phi = expm(em * ts)
+    z = np.zeros(nv)
+    outputs = {  # rows over the plant state (δq, δq')
+        "f_e": np.concatenate([-wall * jn, -rig.wall_damping * jn]),
+        "x_r": np.concatenate([jr, z]),
+        "v_r": np.concatenate([z, jr]),
+        "x_t": np.concatenate([jt, z]),
+        "v_t": np.concatenate([z, jt]),
+    }
+    return phi[: 2 * nv, : 2 * nv], phi[: 2 * nv, 2 * nv :], outputs
+
+
+def multibody_decay_rate(rig: Rig, problem: Problem, design: Design, wall: float) -> float:
+    """Worst ``σ`` [1/s] of the linearised rig's sampled loop against a wall ``wall`` [N/m] (negative: stable)."""
+    from synth.law import discrete_law
+    from synth.sampled import law_realisation
+
+    rt = problem.runtime
+    law = discrete_law(plant_of(problem), design, sample_time=rt.sample_time, delay_samples=rt.delay_samples, method=rt.method, prewarp=rt.prewarp)
+    ah, bh, ch, dh = law_realisation(law)
+    ad, bd, y = _plant(rig, wall, law.sample_time)
+    k_t, d_t = rig.tangential_gains()
+    n_p, n_h, delay = ad.shape[0], ah.shape[0], int(law.delay_samples)
+    n = n_p + n_h + 2 * delay
+    force = np.zeros(n)
+    force[:n_p] = dh[0, 0] * y["f_e"] - law.kp * y["x_r"] - law.kd * y["v_r"]
+    force[n_p : n_p + n_h] = ch[0]
+    tangential = np.zeros(n)
+    tangential[:n_p] = -k_t * y["x_t"] - d_t * y["v_t"]
+    loop = np.zeros((n, n))
+    loop[:n_p, :n_p] = ad
+    loop[n_p : n_p + n_h, :n_p] = np.outer(bh[:, 0], y["f_e"])
+    loop[n_p : n_p + n_h, n_p : n_p + n_h] = ah
+    commands = np.vstack([force, tangential])
+    if delay == 0:
+        loop[:n_p, :] += bd @ commands
+    else:
+        first = n_p + n_h  # buffer: (F, F_t) pairs, newest first
+        loop[:n_p, first + 2 * (delay - 1) : first + 2 * delay] = bd
+        loop[first : first + 2, :] = commands
+        for i in range(1, delay):
+            loop[first + 2 * i : first + 2 * i + 2, first + 2 * (i - 1) : first + 2 * i] = np.eye(2)
+    mag = np.abs(np.linalg.eigvals(loop))
+    return float(np.max(np.log(mag[mag > 0])) / law.sample_time)
+
+
+def multibody_limit(rig: Rig, problem: Problem, design: Design, *, lo: float = 1e2, hi: float = 1e7, per_decade: int = 40) -> float | None:
+    """[N/m] top of the linearised rig's stable wall interval that starts at ``lo``, on a log grid refined by bisection; None when ``lo`` is unstable."""
+    tol = -1e-7 / problem.runtime.sample_time
+    walls = np.logspace(math.log10(lo), math.log10(hi), int(math.log10(hi / lo) * per_decade) + 1)
+    stable = [multibody_decay_rate(rig, problem, design, k) < tol for k in walls]
+    if not stable[0]:
+        return None
+    if all(stable):
+        return float(hi)
+    i = stable.index(False)
+    a, b = walls[i - 1], walls[i]
+    while b / a > 1 + 1e-4:
+        mid = math.sqrt(a * b)
+        a, b = (mid, b) if multibody_decay_rate(rig, problem, design, mid) < tol else (a, mid)
+    return float(a)
