@@ -208,4 +208,4 @@ def test_where_the_base_carries_the_arm_the_engine_follows_the_linearised_rig():
     from synth.engine.wall_limit import holds
 
     run = engine_run(rig, problem, design, use_q=False)
-    assert holds(run.summary) and run.summary["contact_losses"] == 0
+    assert holds(run.series, run.summary) and run.summary["contact_losses"] == 0

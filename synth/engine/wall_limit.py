@@ -12,6 +12,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 from synth.engine.rig import Rig
 from synth.engine.run import engine_run
 from synth.model import Design, plant_of
@@ -20,10 +22,18 @@ from synth.problem import Experiment, Problem
 __all__ = ["WallLimit", "holds", "predicted_limit", "measured_limit"]
 
 
-def holds(summary: dict) -> bool:
-    """Whether a run's ``summary`` shows the wall held: settled, or its oscillation halving by the last second."""
-    windows = summary["force_p2p_windows"]
-    return bool(summary["settled"] or (len(windows) > 1 and summary["force_p2p_last_s"] < 0.5 * windows[0]["p2p"]))
+def holds(series: dict, summary: dict) -> bool:
+    """Whether a run held the wall: it settled, or over its last two seconds contact held and
+    the peak-to-peak contact force of the last second is below 3/4 of the second before
+    (a decay rate below about -0.29 1/s)."""
+    if summary["settled"]:
+        return True
+    t, force, inside = series["t"], series["contact_force"], series["in_contact"]
+    end = t[-1]
+    last, before = t >= end - 1.0, (t >= end - 2.0) & (t < end - 1.0)
+    if not np.any(before) or not np.all(inside[t >= end - 2.0] > 0.5):
+        return False
+    return bool(np.ptp(force[last]) < 0.75 * np.ptp(force[before]))
 
 
 def predicted_limit(problem: Problem, design: Design, wall: float) -> float | None:
@@ -83,7 +93,8 @@ def measured_limit(rig: Rig, problem: Problem, design: Design, *, guess: float, 
 
     def settles(k: float) -> bool:
         if k not in known:
-            known[k] = holds(engine_run(rig.with_wall(k), problem, design, experiment=experiment, controller_data=controller_data).summary)
+            run = engine_run(rig.with_wall(k), problem, design, experiment=experiment, controller_data=controller_data)
+            known[k] = holds(run.series, run.summary)
             runs.append((k, known[k]))
         return known[k]
 
