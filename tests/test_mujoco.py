@@ -14,17 +14,17 @@ import pytest
 
 mujoco = pytest.importorskip("mujoco")
 
-from conftest import PROBLEMS, ROOT  # noqa: E402
+from conftest import PROBLEMS
 
-from synth.arm import Link, PlanarArm, effective_mass  # noqa: E402
-from synth.engine.mujoco_rig import TINY_MASS, rig_mjcf  # noqa: E402
-from synth.engine.rig import Rig, load_rig  # noqa: E402
-from synth.engine.run import engine_run, static_push  # noqa: E402
-from synth.errors import ProblemError  # noqa: E402
-from synth.model import plant_of  # noqa: E402
-from synth.problem import load_problem  # noqa: E402
-from synth.reproduce import hand_design  # noqa: E402
-from synth.simulate import _without_q, simulate  # noqa: E402
+from synth.arm import Link, PlanarArm, effective_mass
+from synth.engine.mujoco_rig import TINY_MASS, rig_mjcf
+from synth.engine.rig import Rig, load_rig
+from synth.engine.run import engine_run, static_push
+from synth.errors import ProblemError
+from synth.model import plant_of
+from synth.problem import load_problem
+from synth.reproduce import hand_design
+from synth.simulate import _without_q, simulate
 
 TABLE_4_1 = PlanarArm((Link(6.97, 0.2262, 0.202, 0.0524), Link(2.76, 0.0098, 0.1625, 0.1288)))
 POSE = (-1.2042, 1.2)

@@ -26,9 +26,9 @@ def _pose(text: str) -> tuple[float, ...]:
 
 def rig_for(args, data: dict, problem, modes):
     """The :class:`~synth.engine.rig.Rig` the command runs (see the module docstring)."""
+    from synth.engine.rig import load_rig
     from synth.errors import ProblemError
     from synth.problem import read_yaml
-    from synth.engine.rig import load_rig
 
     base_dir = None
     if getattr(args, "rig", None):

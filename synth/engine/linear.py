@@ -49,7 +49,7 @@ def _linear_rig(rig: Rig):
 def _plant(rig: Rig, wall: float, ts: float):
     from scipy.linalg import expm
 
-    mass, jn, jr, jt, nb = _linear_rig(rig)
+    mass, jn, jr, jt, _ = _linear_rig(rig)
     nv = mass.shape[0]
     stiff, damp = np.zeros((nv, nv)), np.zeros((nv, nv))
     for i, (_, b, k) in enumerate(rig.modes):

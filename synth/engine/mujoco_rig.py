@@ -43,7 +43,7 @@ import numpy as np
 
 from synth.engine.rig import Rig
 
-__all__ = ["rig_mjcf", "build_model", "TINY_MASS"]
+__all__ = ["TINY_MASS", "build_model", "rig_mjcf"]
 
 #: [kg] mass of the bodies that carry only joints or sites (mode chain, plate, tip)
 TINY_MASS = 1e-6

@@ -22,7 +22,7 @@ from synth.atomic import write_bytes_atomic, write_text_atomic
 from synth.engine.run import EngineRun
 from synth.simulate import Simulation
 
-__all__ = ["KEYS", "comparison", "compare_figure", "render_rig", "write_engine_run"]
+__all__ = ["KEYS", "compare_figure", "comparison", "render_rig", "write_engine_run"]
 
 #: the summary keys both simulators report and the comparison covers
 KEYS = ("settled", "force_p2p_last_s", "contact_losses", "steady_force")
@@ -91,7 +91,7 @@ def render_rig(run: EngineRun, *, width: int = 640, height: int = 480) -> tuple[
         with mujoco.Renderer(model, height, width) as renderer:
             renderer.update_scene(data, camera="top")
             pixels = renderer.render()
-    except Exception as exc:  # no GL library, no display, no device: the picture is optional
+    except Exception as exc:  # noqa: BLE001 - no GL library, display or device (PyOpenGL, GLFW and MuJoCo raise their own types): the picture is optional
         return None, f"no rig picture: MuJoCo could not open an OpenGL context with MUJOCO_GL={backend} ({type(exc).__name__})"
     import matplotlib
 

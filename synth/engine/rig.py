@@ -104,7 +104,7 @@ class Rig:
         w = self.tangential_frequency
         return m_t * w * w, 2.0 * self.tangential_damping_ratio * m_t * w
 
-    def with_wall(self, stiffness: float, damping: float | None = None) -> "Rig":
+    def with_wall(self, stiffness: float, damping: float | None = None) -> Rig:
         """The same rig against another wall [N/m, N s/m]."""
         return replace(self, wall_stiffness=float(stiffness), wall_damping=self.wall_damping if damping is None else float(damping))
 

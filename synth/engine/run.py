@@ -21,9 +21,7 @@ forces in N, positions in m.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, replace
-from pathlib import Path
 
 import numpy as np
 
@@ -33,7 +31,7 @@ from synth.model import Design, plant_of
 from synth.problem import Experiment, Problem
 from synth.simulate import Simulation, _finish, _without_q, equilibrium
 
-__all__ = ["EngineRun", "controllers", "engine_run", "static_push", "SUBSTEPS"]
+__all__ = ["SUBSTEPS", "EngineRun", "controllers", "engine_run", "static_push"]
 
 #: physics steps per controller sample (``timestep = Ts / SUBSTEPS``)
 SUBSTEPS = 10
@@ -233,7 +231,7 @@ def engine_run(
     held = (r.torques(f0, 0.0), f0)
     buffer = [held] * delay
     rows, losses, contact = [], 0, True
-    n_samples = int(round(exp.duration / ts))
+    n_samples = round(exp.duration / ts)
     for k in range(n_samples + 1):
         tk = k * ts
         m = r.measure()
@@ -305,7 +303,7 @@ def static_push(rig: Rig, force: float, *, duration: float = 2.0, sample_time: f
     r.settle_at(0.0, 0.0)
     k_t, d_t = rig.tangential_gains()
     x_t0 = r.measure()["x_t"]
-    for _ in range(int(round(duration / sample_time))):
+    for _ in range(round(duration / sample_time)):
         m = r.measure()
         r.data.ctrl[:] = r.torques(force, -k_t * (m["x_t"] - x_t0) - d_t * m["v_t"])
         for _ in range(substeps):

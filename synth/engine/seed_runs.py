@@ -24,7 +24,7 @@ from pathlib import Path
 
 from synth.atomic import write_text_atomic
 
-__all__ = ["seed_runs", "RIG_FILE", "RUNS"]
+__all__ = ["RIG_FILE", "RUNS", "seed_runs"]
 
 ROOT = Path(__file__).resolve().parents[2]
 RIG_FILE = ROOT / "problems" / "rigs" / "table-4.1.yaml"

@@ -19,7 +19,7 @@ from synth.engine.run import engine_run
 from synth.model import Design, plant_of
 from synth.problem import Experiment, Problem
 
-__all__ = ["WallLimit", "holds", "predicted_limit", "measured_limit"]
+__all__ = ["WallLimit", "holds", "measured_limit", "predicted_limit"]
 
 
 def holds(series: dict, summary: dict) -> bool:
