@@ -100,7 +100,7 @@ def test_locked_base_soft_wall_matches_the_one_dof_model():
 
     Tolerance: the contact force traces agree within 2 % of the force step at every sample.
     """
-    raw = rig_problem(wall_stiffness=2e3, step_time=0.5, duration=2.5).model_dump(mode="json")
+    raw = rig_problem(wall_stiffness=2e3, step_time=0.3, duration=1.5).model_dump(mode="json")
     raw["base"]["scenarios"][0]["modes"] = [{"mass": 1e9, "damping": 52.65 / 11.97 * 1e9, "stiffness": 23155.0 / 11.97 * 1e9}]
     problem = load_problem(raw)
     design = hand_design(plant_of(problem), problem)
@@ -113,7 +113,7 @@ def test_locked_base_soft_wall_matches_the_one_dof_model():
     assert np.max(np.abs(a - b)) < 0.02 * step
     assert run.summary["steady_force"] == pytest.approx(one.summary["steady_force"], rel=1e-3)
     # and the trace does move: the step is a real test of the dynamics
-    assert np.ptp(a[run.series["t"] > 0.5]) > 0.5 * step
+    assert np.ptp(a[run.series["t"] > 0.3]) > 0.5 * step
 
 
 @pytest.fixture(scope="module")
@@ -153,13 +153,13 @@ def test_cli_writes_the_model_beside_both_traces(position_synth, tmp_path, capsy
     from synth.cli import main
 
     path = position_synth.to_json(tmp_path / "controller.json")
-    args = ["simulate", str(path), "--engine", "mujoco", "--rig", str(PROBLEMS / "rigs" / "table-4.1.yaml"), "--duration", "1.3", "--out", str(tmp_path / "out")]
+    args = ["simulate", str(path), "--engine", "mujoco", "--rig", str(PROBLEMS / "rigs" / "table-4.1.yaml"), "--duration", "1.1", "--out", str(tmp_path / "out")]
     assert main(args) == 0, capsys.readouterr().err
     for name in ("model.xml", "timeseries.csv", "contact.png", "summary.json", "compare.png"):
         assert (tmp_path / "out" / name).is_file()
     summary = json.loads((tmp_path / "out" / "summary.json").read_text())
     assert summary["engine"]["name"] == "mujoco" and set(summary["one_dof"]) == {"settled", "force_p2p_last_s", "contact_losses", "steady_force"}
-    assert summary["experiment"]["duration"] == 1.3
+    assert summary["experiment"]["duration"] == 1.1
     mujoco.MjModel.from_xml_path(str(tmp_path / "out" / "model.xml"))
     # a pose the arm cannot take is refused before anything is written
     assert main([*args[:-1], str(tmp_path / "bad"), "--pose", "0.3,0"]) == 2

@@ -1,0 +1,61 @@
+# ROS 2 parameters exported by synth for problem: rig-force (status verified)
+#
+# NOT EXPRESSIBLE as ros2_control's admittance_controller:
+#   the filter Q(s) is not 1 (numerator degree 1, denominator degree 1), so the force feed-forward (m/m_d)/Q - 1 is of higher order than the admittance M s^2 + D s + K that admittance_controller renders.
+# The admittance_controller block below renders only the desired impedance
+# m_d s^2 + b_d s + k_d = 50 s^2 + 439.8 s + 1974, without Q: the robustness certificate
+# of controller.json does not hold for it. To run the design, use a custom controller
+# with the filter chains under synth_controller (filters/TransferFunctionFilterDouble).
+# admittance_controller closes its own position loop through the robot; the designed servo
+# (kp, kd under synth_controller) and the flexible base are not part of its parameters.
+# Contact axis: z (index 2), the only selected axis; the other axes carry the
+# contact-axis values, set them for your task.
+# update_rate [Hz] = 1/sample_time = 1000
+admittance_controller:
+  ros__parameters:
+    update_rate: 1000
+    admittance:
+      selected_axes: [false, false, true, false, false, false]
+      mass: [50.0, 50.0, 50.0, 50.0, 50.0, 50.0]
+      damping_ratio: [0.6999494119801137, 0.6999494119801137, 0.6999494119801137, 0.6999494119801137, 0.6999494119801137, 0.6999494119801137]
+      stiffness: [1974.0, 1974.0, 1974.0, 1974.0, 1974.0, 1974.0]
+
+# The exported sampled law, for a custom controller (SI units):
+#   F[k] = H(z) F_e[k] + kp (x_set[k] - x_rel[k]) - kd v_rel[k]
+# with each chain a cascade of filters/TransferFunctionFilterDouble sections:
+#   force_path: H(z), the block that runs; filter: Q(z); prefilter: the force feed-forward (m/m_d)/Q(z) - 1.
+synth_controller:
+  ros__parameters:
+    expressible_as_admittance: false
+    not_expressible_because: "the filter Q(s) is not 1 (numerator degree 1, denominator degree 1), so the force feed-forward (m/m_d)/Q - 1 is of higher order than the admittance M s^2 + D s + K that admittance_controller renders"
+    problem: "rig-force"
+    status: "verified"
+    sample_time: 0.001
+    method: "tustin"
+    prewarp: 43.98203476179567
+    delay_samples: 1
+    contact_axis: "z"
+    kp: 385.15108799999996
+    kd: 85.8102576
+    velocity: "measured"
+    force_path:
+      filter1:
+        name: force_path_section_1
+        type: filters/TransferFunctionFilterDouble
+        params:
+          a: [1.0, -0.8521449572881977, 0.0]
+          b: [0.2229215767774901, -0.34192832639570725, 0.0]
+    filter:
+      filter1:
+        name: filter_section_1
+        type: filters/TransferFunctionFilterDouble
+        params:
+          a: [1.0, -0.9764103490841964, 0.0]
+          b: [0.15954579893351617, -0.13595614801771252, 0.0]
+    prefilter:
+      filter1:
+        name: prefilter_section_1
+        type: filters/TransferFunctionFilterDouble
+        params:
+          a: [1.0, -0.8521449572881977, 0.0]
+          b: [0.2229215767774901, -0.34192832639570725, 0.0]

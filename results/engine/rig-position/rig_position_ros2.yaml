@@ -1,0 +1,73 @@
+# ROS 2 parameters exported by synth for problem: rig-position (status verified)
+#
+# NOT EXPRESSIBLE as ros2_control's admittance_controller:
+#   the filter Q(s) is not 1 (numerator degree 1, denominator degree 1), so G_f is of higher order than the admittance M s^2 + D s + K that admittance_controller renders.
+# The admittance_controller block below renders only the desired impedance
+# m_d s^2 + b_d s + k_d = 25 s^2 + 439.82 s + 3947.8, without Q: the robustness certificate
+# of controller.json does not hold for it. To run the design, use a custom controller
+# with the filter chains under synth_controller (filters/TransferFunctionFilterDouble).
+# admittance_controller closes its own position loop through the robot; the designed servo
+# (kp, kd under synth_controller) and the flexible base are not part of its parameters.
+# Contact axis: z (index 2), the only selected axis; the other axes carry the
+# contact-axis values, set them for your task.
+# update_rate [Hz] = 1/sample_time = 1000
+admittance_controller:
+  ros__parameters:
+    update_rate: 1000
+    admittance:
+      selected_axes: [false, false, true, false, false, false]
+      mass: [25.0, 25.0, 25.0, 25.0, 25.0, 25.0]
+      damping_ratio: [0.6999989730258148, 0.6999989730258148, 0.6999989730258148, 0.6999989730258148, 0.6999989730258148, 0.6999989730258148]
+      stiffness: [3947.8, 3947.8, 3947.8, 3947.8, 3947.8, 3947.8]
+
+# The exported sampled law, for a custom controller (SI units):
+#   F[k] = H(z) F_e[k] + kp (x_set[k] - x_rel[k]) - kd v_rel[k]
+# with each chain a cascade of filters/TransferFunctionFilterDouble sections:
+#   force_path: H(z), the block that runs; filter: Q(z); prefilter: G_f(z).
+synth_controller:
+  ros__parameters:
+    expressible_as_admittance: false
+    not_expressible_because: "the filter Q(s) is not 1 (numerator degree 1, denominator degree 1), so G_f is of higher order than the admittance M s^2 + D s + K that admittance_controller renders"
+    problem: "rig-position"
+    status: "verified"
+    sample_time: 0.001
+    method: "tustin"
+    prewarp: 43.98203476179567
+    delay_samples: 1
+    contact_axis: "z"
+    kp: 25148.0
+    kd: 560.3
+    velocity: "measured"
+    force_path:
+      filter1:
+        name: force_path_section_1
+        type: filters/TransferFunctionFilterDouble
+        params:
+          a: [1.0, -0.853882869484864, 0.0]
+          b: [0.07945214335670159, -0.11352335890209987, 0.0]
+      filter2:
+        name: force_path_section_2
+        type: filters/TransferFunctionFilterDouble
+        params:
+          a: [1.0, -1.9824019202071528, 0.9825584993937919]
+          b: [1.0, -2.10727547323286, 1.1036694181616624]
+    filter:
+      filter1:
+        name: filter_section_1
+        type: filters/TransferFunctionFilterDouble
+        params:
+          a: [1.0, -0.9461035132573995, 0.0]
+          b: [0.3688580972852984, -0.3149616105426977, 0.0]
+    prefilter:
+      filter1:
+        name: prefilter_section_1
+        type: filters/TransferFunctionFilterDouble
+        params:
+          a: [1.0, -1.8099779869585417, 0.8163932424088921]
+          b: [6.935615199102325e-08, -2.974178296583662e-08, -9.909793495685987e-08]
+      filter2:
+        name: prefilter_section_2
+        type: filters/TransferFunctionFilterDouble
+        params:
+          a: [1.0, -1.9824019202071528, 0.9825584993937919]
+          b: [1.0, -2.10727547323286, 1.1036694181616624]
