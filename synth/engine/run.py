@@ -111,6 +111,7 @@ class _Rig:
         # views into MuJoCo's arrays (fixed memory), read and written in plain floats for speed
         self._pos = self.data.site_xpos[self.tip]
         self._force = self.data.xfrc_applied[self.body]
+        self.contact, self.losses = True, 0  # contact transitions from contact to free, per physics step
 
     def wall(self) -> float:
         """Set the wall's force on the tip from the current kinematics; returns its push [N]."""
@@ -126,6 +127,21 @@ class _Rig:
         self._force[0] = -push * nx
         self._force[1] = -push * ny
         return push
+
+    def _touch(self, now: bool) -> None:
+        self.losses += self.contact and not now
+        self.contact = now
+
+    def advance(self, substeps: int) -> None:
+        """``substeps`` physics steps, the wall set before each; then every derived quantity (sensors) at the new state."""
+        mj, model, d = self.mj, self.model, self.data
+        for _ in range(substeps):
+            mj.mj_step1(model, d)
+            self._touch(self.wall() > 0.0)
+            mj.mj_step2(model, d)
+        mj.mj_kinematics(model, d)
+        self._touch(self.wall() > 0.0)
+        mj.mj_forward(model, d)
 
     def read(self, name: str, size: int = 3) -> np.ndarray:
         adr = self.sensor[name]
@@ -201,7 +217,6 @@ def engine_run(
     EngineRun
         ``summary`` has the keys of :func:`synth.simulate.simulate` and ``engine``.
     """
-    import mujoco
 
     exp = experiment if experiment is not None else problem.experiment
     exp = exp.model_copy(update={"wall_stiffness": rig.wall_stiffness, "wall_damping": rig.wall_damping})
@@ -225,12 +240,11 @@ def engine_run(
         _warm_up(ctrl, -f0, x_r0, setpoint(0.0))
     r = _Rig(rig, ts / substeps)
     r.settle_at(f0, x_r0)
-    model, data = r.model, r.data
     k_t, d_t = rig.tangential_gains()
     x_t0 = r.measure()["x_t"]
     held = (r.torques(f0, 0.0), f0)
     buffer = [held] * delay
-    rows, losses, contact = [], 0, True
+    rows = []
     n_samples = round(exp.duration / ts)
     for k in range(n_samples + 1):
         tk = k * ts
@@ -244,22 +258,12 @@ def engine_run(
                 held = buffer.pop(0)
             else:
                 held = command
-        rows.append((tk, m["f_w"], m["acc"], m["x"], m["x_b"], m["x_r"], x_set, held[1], i, contact))
+        rows.append((tk, m["f_w"], m["acc"], m["x"], m["x_b"], m["x_r"], x_set, held[1], i, r.contact))
         if k == n_samples:
             break
-        data.ctrl[:] = held[0]
-        for _ in range(substeps):
-            mujoco.mj_step1(model, data)
-            now = r.wall() > 0.0
-            losses += contact and not now
-            contact = now
-            mujoco.mj_step2(model, data)
-        mujoco.mj_kinematics(model, data)
-        now = r.wall() > 0.0
-        losses += contact and not now
-        contact = now
-        mujoco.mj_forward(model, data)
-    sim = _finish(rows, exp, problem, design, use_q, q_time, True, 0, losses, f0, f1, None)
+        r.data.ctrl[:] = held[0]
+        r.advance(substeps)
+    sim = _finish(rows, exp, problem, design, use_q, q_time, True, 0, r.losses, f0, f1, None)
     return EngineRun(_engine_summary(sim, rig, problem, ts, delay, substeps, (k_t, d_t)), r.xml)
 
 
@@ -297,8 +301,6 @@ def static_push(rig: Rig, force: float, *, duration: float = 2.0, sample_time: f
     last readings: ``force`` (the tip force sensor along the normal, N), ``penetration``
     ``X`` [m], ``base`` ``X_b`` [m] and ``stiffness`` = force / penetration [N/m].
     """
-    import mujoco
-
     r = _Rig(rig, sample_time / substeps)
     r.settle_at(0.0, 0.0)
     k_t, d_t = rig.tangential_gains()
@@ -306,12 +308,6 @@ def static_push(rig: Rig, force: float, *, duration: float = 2.0, sample_time: f
     for _ in range(round(duration / sample_time)):
         m = r.measure()
         r.data.ctrl[:] = r.torques(force, -k_t * (m["x_t"] - x_t0) - d_t * m["v_t"])
-        for _ in range(substeps):
-            mujoco.mj_step1(r.model, r.data)
-            r.wall()
-            mujoco.mj_step2(r.model, r.data)
-        mujoco.mj_forward(r.model, r.data)
-        r.wall()
-        mujoco.mj_forward(r.model, r.data)
+        r.advance(substeps)
     m = r.measure()
     return {"force": m["f_w"], "penetration": m["x"], "base": m["x_b"], "stiffness": m["f_w"] / m["x"] if m["x"] > 0 else 0.0}
