@@ -96,12 +96,12 @@ def test_rig_refuses_bad_input_naming_the_field():
 
 
 def test_locked_base_soft_wall_matches_the_one_dof_model():
-    """Base locked (MuJoCo: no base joint; one-DOF: a 1e9 kg base mode), a 2e3 N/m wall.
+    """Base locked (MuJoCo: no base joint; one-DOF: a 1e6 kg base mode at the plate's natural frequency), a 2e3 N/m wall.
 
     Tolerance: the contact force traces agree within 2 % of the force step at every sample.
     """
     raw = rig_problem(wall_stiffness=2e3, step_time=0.3, duration=1.5).model_dump(mode="json")
-    raw["base"]["scenarios"][0]["modes"] = [{"mass": 1e9, "damping": 52.65 / 11.97 * 1e9, "stiffness": 23155.0 / 11.97 * 1e9}]
+    raw["base"]["scenarios"][0]["modes"] = [{"mass": 1e6, "damping": 52.65 / 11.97 * 1e6, "stiffness": 23155.0 / 11.97 * 1e6}]
     problem = load_problem(raw)
     design = hand_design(plant_of(problem), problem)
     rig = Rig(TABLE_4_1, POSE, (1.0, 0.0), (), 2e3)
