@@ -33,7 +33,7 @@ from synth.atomic import write_bytes_atomic, write_text_atomic
 from synth.errors import ProblemError
 from synth.problem import load_problem, read_yaml
 
-__all__ = ["Axis", "Row", "SweepResult", "parse_axis", "grid", "point_problem", "run_point", "sweep", "COLUMNS"]
+__all__ = ["Axis", "Row", "SweepResult", "COLUMNS", "parse_axis", "grid", "plot", "point_dir", "point_problem", "run_point", "sweep", "write_csv"]
 
 #: columns of sweep.csv after the swept keys
 COLUMNS = ("status", "J", "ratio", "wall_max", "seconds", "error")
@@ -404,7 +404,8 @@ def plot(path: Path, axes: tuple[Axis, ...], rows) -> Path:
 
     j, wall = _grid_of(axes, rows, "objective"), _grid_of(axes, rows, "wall_max")
     fig, panels = plt.subplots(1, 2, figsize=(10, 4.2))
-    titles = ("J (verified points)", "stiffest wall held [N/m]")
+    titles = ("J", "stiffest wall held [N/m]")
+    fig.suptitle("verified points" + ("" if len(axes) == 1 else "; grey: none") + ("" if len(axes) < 3 else f"; best over {', '.join(a.key for a in axes[2:])}"))
     x = np.array(axes[0].values)
     for ax, data, title in zip(panels, (j, wall), titles):
         if len(axes) == 1:
@@ -413,16 +414,18 @@ def plot(path: Path, axes: tuple[Axis, ...], rows) -> Path:
             ax.set_xscale("log" if axes[0].log else "linear")
             ax.set_xlabel(axes[0].key)
         else:
-            y = np.array(axes[1].values)
-            with np.errstate(divide="ignore", invalid="ignore"):
-                mesh = ax.pcolormesh(y, x, np.log10(data), shading="nearest")
-            fig.colorbar(mesh, ax=ax, label="log10")
-            ax.set_xscale("log" if axes[1].log else "linear")
-            ax.set_yscale("log" if axes[0].log else "linear")
-            ax.set_xlabel(axes[1].key)
-            ax.set_ylabel(axes[0].key)
+            # cells by index, labelled with the values: linear or log keys alike
+            mesh = ax.imshow(np.log10(data), origin="lower", aspect="auto", interpolation="nearest")
+            fig.colorbar(mesh, ax=ax, label="log10", format="%.4g")
+            ax.set_facecolor("0.85")  # grey: no verified design
+            for axis, set_ticks, set_labels, label in ((axes[1], ax.set_xticks, ax.set_xticklabels, ax.set_xlabel), (axes[0], ax.set_yticks, ax.set_yticklabels, ax.set_ylabel)):
+                ticks = np.unique(np.linspace(0, len(axis.values) - 1, min(8, len(axis.values))).round().astype(int))
+                set_ticks(ticks)
+                set_labels([f"{axis.values[t]:.3g}" for t in ticks])
+                label(axis.key)
         ax.set_title(title)
-        ax.grid(True, alpha=0.3)
+        if len(axes) == 1:
+            ax.grid(True, alpha=0.3)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     import io

@@ -1,0 +1,145 @@
+"""``synth sweep``: grid keys, one row a point equal to the single run, resume after SIGKILL, bad keys."""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+import yaml
+
+from conftest import SEED, run_cli
+from synth.errors import ProblemError
+from synth.problem import read_yaml
+from synth.sweep import grid, parse_axis, point_dir, point_problem, run_point
+
+pytest.importorskip("distributed")
+
+#: 8 points; alpha = 15 and 20 hold, the stiffer servos are ruled out by the bound
+SET = ("--set", "servo.alpha=15:30:4", "--set", "filter.tau.max=log:1:10:2")
+N_POINTS = 8
+
+
+def rows_without_seconds(path):
+    with open(path, newline="", encoding="utf-8") as fh:
+        rows = list(csv.reader(fh))
+    col = rows[0].index("seconds")
+    return [r[:col] + r[col + 1 :] for r in rows]
+
+
+@pytest.fixture(scope="module")
+def full_sweep(tmp_path_factory):
+    out = tmp_path_factory.mktemp("sweep") / "full"
+    code, stdout, stderr = run_cli("sweep", SEED, *SET, "--out", out, "--workers", "2", "--json")
+    assert code == 0, stderr
+    return out, json.loads(stdout)
+
+
+def test_axes_linear_and_log():
+    a = parse_axis("base.scenarios[0].modes[0].stiffness=log:1e3:1e5:3")
+    assert a.path == ("base", "scenarios", 0, "modes", 0, "stiffness")
+    np.testing.assert_allclose(a.values, [1e3, 1e4, 1e5], rtol=1e-15)
+    assert parse_axis("servo.alpha=20:100:5").values == (20.0, 40.0, 60.0, 80.0, 100.0)
+    assert parse_axis("runtime.sample_time=1e-3:1e-3:1").values == (1e-3,)
+    axes = (parse_axis("servo.alpha=1:2:2"), parse_axis("filter.tau.max=3:5:3"))
+    assert grid(axes) == [(1, 3), (1, 4), (1, 5), (2, 3), (2, 4), (2, 5)]
+    data = point_problem(read_yaml(SEED), (a, parse_axis("runtime.sample_time=1e-4:1e-4:1")), (2e4, 1e-4))
+    assert data["base"]["scenarios"][0]["modes"][0]["stiffness"] == 2e4
+    assert data["runtime"] == {"sample_time": 1e-4}
+    assert read_yaml(SEED)["base"]["scenarios"][0]["modes"][0]["stiffness"] == 37500.0
+
+
+@pytest.mark.parametrize(
+    ("spec", "match"),
+    [
+        ("servo.alpha", r"--set: 'servo.alpha' has no KEY="),
+        ("servo.alpha=1:2", r"--set servo.alpha: '1:2' is not LO:HI:N"),
+        ("servo.alpha=log:0:2:3", r"needs finite LO, HI \(> 0 with log\)"),
+        ("servo.alpha=1:2:0", r"N >= 1"),
+        ("servo..alpha=1:2:2", r"'' is not a key name"),
+    ],
+)
+def test_bad_axis_specs(spec, match):
+    with pytest.raises(ProblemError, match=match):
+        parse_axis(spec)
+
+
+@pytest.mark.parametrize(
+    ("spec", "match"),
+    [
+        ("servo.alfa=1:2:2", r"servo\.alfa.*unknown key|alfa"),
+        ("base.scenarios[3].modes[0].stiffness=1:2:2", r"base\.scenarios\[3\] does not exist \(base\.scenarios has 1 entries\)"),
+        ("name.first=1:2:2", r"name is a str, not a mapping"),
+        ("filter.tau.max=log:1e-9:1:2", r"at filter\.tau\.max=1e-09: filter\.tau"),
+        ("servo.alpha=1:2", r"is not LO:HI:N"),
+    ],
+)
+def test_bad_keys_exit_2_one_line_nothing_written(spec, match, tmp_path):
+    out = tmp_path / "out"
+    code, stdout, stderr = run_cli("sweep", SEED, "--set", spec, "--out", out)
+    assert code == 2
+    assert stderr.startswith("synth: error: --set") and stderr.count("\n") == 1
+    assert __import__("re").search(match, stderr), stderr
+    assert not out.exists()
+
+
+def test_a_failed_point_is_a_row_with_its_error():
+    outcome = run_point({"name": "broken", "scheme": "position"})
+    assert outcome["status"] == "error" and outcome["controller"] is None
+    assert outcome["error"].startswith("ProblemError: ")
+
+
+def test_sweep_rows_equal_single_runs_bit_for_bit(full_sweep, tmp_path):
+    out, summary = full_sweep
+    assert summary["points"] == N_POINTS and summary["skipped"] == 0 and summary["error"] == 0
+    assert summary["verified"] >= 2 and summary["infeasible"] >= 2
+    rows = rows_without_seconds(out / "sweep.csv")
+    assert rows[0] == ["servo.alpha", "filter.tau.max", "status", "J", "ratio", "wall_max", "error"]
+    axes = (parse_axis(SET[1]), parse_axis(SET[3]))
+    assert [tuple(float(v) for v in r[:2]) for r in rows[1:]] == grid(axes)
+    base = read_yaml(SEED)
+    for index in (0, 3, 5):  # alpha 15 (tau 1 s), alpha 20 (tau 10 s), a ruled-out one
+        values = grid(axes)[index]
+        problem = tmp_path / f"point{index}.yaml"
+        problem.write_text(yaml.safe_dump(point_problem(base, axes, values)))
+        code, _, stderr = run_cli("run", problem, "--out", tmp_path / f"run{index}", "--quiet")
+        single = (tmp_path / f"run{index}" / "controller.json").read_bytes()
+        swept = (point_dir(out, index, N_POINTS) / "controller.json").read_bytes()
+        assert single == swept
+        data = json.loads(single)
+        assert rows[index + 1][2] == data["status"] == ("verified" if code == 0 else "infeasible")
+        if data["objective"] is not None:
+            assert float(rows[index + 1][3]) == data["objective"]["value"]
+            assert float(rows[index + 1][4]) == data["robustness"]["max_ratio"]
+    assert (out / "sweep.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_sweep_killed_half_way_resumes_to_the_same_csv(full_sweep, tmp_path):
+    out = tmp_path / "killed"
+    cmd = [sys.executable, "-m", "synth", "sweep", str(SEED), *SET, "--out", str(out), "--workers", "1", "--quiet"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True)
+    deadline = time.monotonic() + 240
+    try:
+        while not list(out.glob("point-*/point.json")) and proc.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.02)
+    finally:
+        os.killpg(proc.pid, signal.SIGKILL)  # the sweep and its workers, without warning
+        proc.wait()
+    done_before = sorted(p.parent.name for p in out.glob("point-*/point.json"))
+    assert proc.returncode == -signal.SIGKILL
+    assert 1 <= len(done_before) < N_POINTS
+    stamps = {name: (out / name / "point.json").stat().st_mtime_ns for name in done_before}
+    code, stdout, stderr = run_cli("sweep", SEED, *SET, "--out", out, "--workers", "1", "--json")
+    assert code == 0, stderr
+    assert json.loads(stdout)["skipped"] == len(done_before)
+    assert {name: (out / name / "point.json").stat().st_mtime_ns for name in done_before} == stamps
+    assert rows_without_seconds(out / "sweep.csv") == rows_without_seconds(full_sweep[0] / "sweep.csv")
+    for index in range(N_POINTS):
+        folder = point_dir(out, index, N_POINTS)
+        assert (folder / "controller.json").read_bytes() == (point_dir(full_sweep[0], index, N_POINTS) / "controller.json").read_bytes()
