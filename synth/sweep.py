@@ -144,7 +144,7 @@ def _validated(base: dict, axes: tuple[Axis, ...], points) -> list[dict]:
             load_problem(data)
         except ProblemError as exc:
             at = ", ".join(f"{a.key}={v:g}" for a, v in zip(axes, values))
-            raise ProblemError("--set", f"at {at}: {exc}", "sweep keys the problem schema has, over values it accepts") from None
+            raise ProblemError("--set", f"at {at}: {exc}") from None
         out.append(data)
     return out
 
