@@ -336,9 +336,11 @@ def sweep(
     csv_path = out / "sweep.csv"
     if progress is not None:
         progress(skipped, len(points), f"{skipped} already done" if skipped else "")
-    if todo:
-        _run_todo(problems, points, folders, digests, rows, todo, csv_path, axes, workers=workers, scheduler=scheduler, starts=starts, backend=backend, progress=progress)
-    write_csv(csv_path, axes, rows)
+    try:
+        if todo:
+            _run_todo(problems, points, folders, digests, rows, todo, csv_path, axes, workers=workers, scheduler=scheduler, starts=starts, backend=backend, progress=progress)
+    finally:  # interrupted too: the rows done so far, in grid order
+        write_csv(csv_path, axes, rows)
     png = plot(out / "sweep.png", axes, rows)
     return SweepResult(axes, tuple(rows), skipped, csv_path, png)
 

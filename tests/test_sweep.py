@@ -143,3 +143,22 @@ def test_sweep_killed_half_way_resumes_to_the_same_csv(full_sweep, tmp_path):
     for index in range(N_POINTS):
         folder = point_dir(out, index, N_POINTS)
         assert (folder / "controller.json").read_bytes() == (point_dir(full_sweep[0], index, N_POINTS) / "controller.json").read_bytes()
+
+
+def test_sweep_on_an_existing_scheduler(full_sweep, tmp_path):
+    from distributed import LocalCluster
+
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        out = tmp_path / "remote"
+        code, stdout, stderr = run_cli("sweep", SEED, "--set", "servo.alpha=15:20:2", "--set", "filter.tau.max=log:1:10:1", "--out", out, "--scheduler", cluster.scheduler_address, "--json")
+    assert code == 0, stderr
+    assert json.loads(stdout)["verified"] == 2
+    rows = rows_without_seconds(out / "sweep.csv")
+    reference = rows_without_seconds(full_sweep[0] / "sweep.csv")
+    assert [r[1:] for r in rows[1:]] == [r[1:] for r in reference[1:] if r[0] in ("15.0", "20.0") and r[1] == "1.0"]
+
+
+def test_unreachable_scheduler_exit_2(tmp_path):
+    code, _, stderr = run_cli("sweep", SEED, "--set", "servo.alpha=15:20:2", "--out", tmp_path / "x", "--scheduler", "tcp://127.0.0.1:9")
+    assert code == 2
+    assert stderr.startswith("synth: error: --scheduler: cannot reach 'tcp://127.0.0.1:9'")

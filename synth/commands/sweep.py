@@ -41,8 +41,12 @@ def run(args) -> int:
     for axis in axes:
         total *= len(axis.values)
     quiet = args.quiet or args.json
-    with bar(total, "sweep", quiet=quiet) as prog:
-        res = sweep(args.problem, axes, out, workers=args.workers, scheduler=args.scheduler, starts=args.starts, backend=args.backend, progress=callback(prog))
+    try:
+        with bar(total, "sweep", quiet=quiet) as prog:
+            res = sweep(args.problem, axes, out, workers=args.workers, scheduler=args.scheduler, starts=args.starts, backend=args.backend, progress=callback(prog))
+    except KeyboardInterrupt:
+        print(f"synth: interrupted; the points done are in {out / 'sweep.csv'}; run the same command again to resume", file=sys.stderr)
+        return 130
     counts = {s: res.count(s) for s in ("verified", "unverified", "infeasible", "error")}
     seconds = time.perf_counter() - t0
     if args.json:
