@@ -39,8 +39,8 @@ __all__ = [
 Tangential = Literal["free", "held"]
 
 #: a pose is near-singular when the tip Jacobian's smallest singular value is below this
-#: fraction of its largest (for the two-link arm of Table 4.1: an elbow within about 2°
-#: of straight)
+#: fraction of its largest (for the two-link arm of Table 4.1: an elbow within 2.8° of
+#: straight or 0.5° of folded)
 RCOND = 1e-2
 
 
