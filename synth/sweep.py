@@ -224,7 +224,9 @@ class SweepResult:
 
 
 def _digest(data: dict, starts: int, backend: str) -> str:
-    text = json.dumps({"problem": data, "starts": starts, "backend": backend}, sort_keys=True, default=repr)
+    from synth import __version__
+
+    text = json.dumps({"problem": data, "starts": starts, "backend": backend, "synth": __version__}, sort_keys=True, default=repr)
     return hashlib.sha256(text.encode()).hexdigest()
 
 
@@ -278,7 +280,7 @@ def _client(workers: int, scheduler: str | None):
             return Client(scheduler, timeout="10s")
         except (OSError, TimeoutError, ValueError) as exc:
             raise ProblemError("--scheduler", f"cannot reach {scheduler!r} ({exc})", "give the address of a running dask scheduler, e.g. tcp://host:8786") from None
-    cluster = LocalCluster(n_workers=max(1, int(workers)), threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=logging.ERROR)
+    cluster = LocalCluster(n_workers=max(1, int(workers)), threads_per_worker=1, processes=True, dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR)
     return Client(cluster)
 
 

@@ -44,6 +44,9 @@ def run(args) -> int:
     try:
         with bar(total, "sweep", quiet=quiet) as prog:
             res = sweep(args.problem, axes, out, workers=args.workers, scheduler=args.scheduler, starts=args.starts, backend=args.backend, progress=callback(prog))
+    except OSError as exc:  # an unwritable folder, a full disk: one line; the points done are kept
+        print(f"synth: error: {out}: cannot be written ({exc.strerror or exc}); choose a writable --out folder", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         print(f"synth: interrupted; the points done are in {out / 'sweep.csv'}; run the same command again to resume", file=sys.stderr)
         return 130
