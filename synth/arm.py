@@ -18,7 +18,7 @@ from __future__ import annotations
 import itertools
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Literal, Protocol
+from typing import Any, Literal, Protocol
 
 import numpy as np
 
@@ -188,7 +188,7 @@ class UrdfArm:
 
     urdf: Path
     tip: str
-    _model: object = field(init=False, repr=False, compare=False)
+    _model: Any = field(init=False, repr=False, compare=False)
     _frame: int = field(init=False, repr=False, compare=False)
     _basis: np.ndarray = field(init=False, repr=False, compare=False)
 

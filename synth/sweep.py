@@ -33,7 +33,7 @@ from synth.atomic import write_bytes_atomic, write_text_atomic
 from synth.errors import ProblemError
 from synth.problem import load_problem, read_yaml
 
-__all__ = ["Axis", "Row", "SweepResult", "COLUMNS", "parse_axis", "grid", "plot", "point_dir", "point_problem", "run_point", "sweep", "write_csv"]
+__all__ = ["COLUMNS", "Axis", "Row", "SweepResult", "grid", "parse_axis", "plot", "point_dir", "point_problem", "run_point", "sweep", "write_csv"]
 
 #: columns of sweep.csv after the swept keys
 COLUMNS = ("status", "J", "ratio", "wall_max", "seconds", "error")
@@ -199,7 +199,7 @@ def run_point(data: dict, *, starts: int = 3, backend: str = "ipopt") -> dict:
         held = None if result.design is None else result.sampled_report().stable_wall_range
         ratio = result.margins.get("max_ratio")
         fields = {"status": result.status, "objective": result.objective, "ratio": ratio, "wall_max": None if held is None else held[1], "error": ""}
-    except Exception as exc:  # a failed point is a row with its error; the sweep goes on
+    except Exception as exc:  # noqa: BLE001 - a failed point is a row with its error; the sweep goes on
         controller = None
         fields = {"status": "error", "objective": None, "ratio": None, "wall_max": None, "error": f"{type(exc).__name__}: {exc}".splitlines()[0]}
     return {**fields, "seconds": time.perf_counter() - t0, "controller": controller}
@@ -358,7 +358,7 @@ def _run_todo(problems, points, folders, digests, rows, todo, csv_path, axes, *,
             i = futures[future]
             try:
                 outcome = future.result()
-            except Exception as exc:  # the worker itself was lost: a row now, run again on resume
+            except Exception as exc:  # noqa: BLE001 - the worker was lost: a row now, run again on resume
                 rows[i] = Row(points[i], "error", None, None, None, 0.0, f"{type(exc).__name__}: {exc}".splitlines()[0])
             else:
                 rows[i] = _store(folders[i], digests[i], points[i], outcome)

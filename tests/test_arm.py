@@ -34,8 +34,10 @@ def planar_urdf(arm: PlanarArm, path) -> str:
         inertia = f'ixx="{link.inertia}" iyy="{link.inertia}" izz="{link.inertia}" ixy="0" ixz="0" iyz="0"'
         parts += [
             f'<link name="link{i}"><inertial><origin xyz="{link.com!r} 0 0"/><mass value="{link.mass!r}"/><inertia {inertia}/></inertial></link>',
-            f'<joint name="q{i}" type="revolute"><parent link="{parent}"/><child link="link{i}"/>'
-            f'<origin xyz="{offset!r} 0 0"/><axis xyz="0 0 1"/><limit lower="-6.3" upper="6.3" effort="100" velocity="10"/></joint>',
+            (
+                f'<joint name="q{i}" type="revolute"><parent link="{parent}"/><child link="link{i}"/>'
+                f'<origin xyz="{offset!r} 0 0"/><axis xyz="0 0 1"/><limit lower="-6.3" upper="6.3" effort="100" velocity="10"/></joint>'
+            ),
         ]
         parent, offset = f"link{i}", link.length
     parts += ['<link name="tool"/>', f'<joint name="tool_fixed" type="fixed"><parent link="{parent}"/><child link="tool"/><origin xyz="{offset!r} 0 0"/></joint>', "</robot>"]

@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -13,15 +14,15 @@ import time
 import numpy as np
 import pytest
 import yaml
-
 from conftest import SEED, run_cli
+
 from synth.errors import ProblemError
 from synth.problem import read_yaml
 from synth.sweep import grid, parse_axis, point_dir, point_problem, run_point
 
 pytest.importorskip("distributed")
 
-#: 8 points; alpha = 15 and 20 hold, the stiffer servos are ruled out by the bound
+#: 8 points; alpha = 15, 20 and 25 hold, alpha = 30 is ruled out by the bound
 SET = ("--set", "servo.alpha=15:30:4", "--set", "filter.tau.max=log:1:10:2")
 N_POINTS = 8
 
@@ -82,10 +83,10 @@ def test_bad_axis_specs(spec, match):
 )
 def test_bad_keys_exit_2_one_line_nothing_written(spec, match, tmp_path):
     out = tmp_path / "out"
-    code, stdout, stderr = run_cli("sweep", SEED, "--set", spec, "--out", out)
+    code, _, stderr = run_cli("sweep", SEED, "--set", spec, "--out", out)
     assert code == 2
     assert stderr.startswith("synth: error: --set") and stderr.count("\n") == 1
-    assert __import__("re").search(match, stderr), stderr
+    assert re.search(match, stderr), stderr
     assert not out.exists()
 
 
@@ -104,11 +105,11 @@ def test_sweep_rows_equal_single_runs_bit_for_bit(full_sweep, tmp_path):
     axes = (parse_axis(SET[1]), parse_axis(SET[3]))
     assert [tuple(float(v) for v in r[:2]) for r in rows[1:]] == grid(axes)
     base = read_yaml(SEED)
-    for index in (0, 3, 5):  # alpha 15 (tau 1 s), alpha 20 (tau 10 s), a ruled-out one
+    for index in (0, 3, 6):  # alpha 15 (tau max 1 s), alpha 20 (10 s), alpha 30 (ruled out)
         values = grid(axes)[index]
         problem = tmp_path / f"point{index}.yaml"
         problem.write_text(yaml.safe_dump(point_problem(base, axes, values)))
-        code, _, stderr = run_cli("run", problem, "--out", tmp_path / f"run{index}", "--quiet")
+        code, _, _ = run_cli("run", problem, "--out", tmp_path / f"run{index}", "--quiet")
         single = (tmp_path / f"run{index}" / "controller.json").read_bytes()
         swept = (point_dir(out, index, N_POINTS) / "controller.json").read_bytes()
         assert single == swept
@@ -162,3 +163,14 @@ def test_unreachable_scheduler_exit_2(tmp_path):
     code, _, stderr = run_cli("sweep", SEED, "--set", "servo.alpha=15:20:2", "--out", tmp_path / "x", "--scheduler", "tcp://127.0.0.1:9")
     assert code == 2
     assert stderr.startswith("synth: error: --scheduler: cannot reach 'tcp://127.0.0.1:9'")
+
+
+@pytest.mark.parametrize("keys", [1, 2, 3])
+def test_plot_for_one_two_or_more_keys(keys, tmp_path):
+    from synth.sweep import Row, plot
+
+    axes = tuple(parse_axis(spec) for spec in ("servo.alpha=10:20:3", "filter.tau.max=log:1:10:2", "runtime.sample_time=1e-3:2e-3:2")[:keys])
+    points = grid(axes)
+    rows = [Row(v, "verified" if i % 3 else "infeasible", 1e-3 * (i + 1), 0.9, 1e4 * (i + 1), 0.5) if i != 1 else None for i, v in enumerate(points)]
+    path = plot(tmp_path / "sweep.png", axes, rows)
+    assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
