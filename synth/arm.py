@@ -241,6 +241,14 @@ class UrdfArm:
         upper = np.array(pin.crba(self._model, data, _pose(self, q)))
         return np.triu(upper) + np.triu(upper, 1).T
 
+    def tip_position(self, q) -> np.ndarray:
+        """Position [m] of the tip frame's origin in the base frame, shape (3,)."""
+        import pinocchio as pin
+
+        data = self._model.createData()
+        pin.framesForwardKinematics(self._model, data, _pose(self, q))
+        return np.array(data.oMf[self._frame].translation)
+
     def jacobian(self, q) -> np.ndarray:
         """Translational Jacobian [m/rad] of the tip frame's origin in base axes, shape (3, dof)."""
         import pinocchio as pin

@@ -64,6 +64,7 @@ def test_closed_form_equals_pinocchio(arm, tmp_path):
         jac = urdf.jacobian(q)
         np.testing.assert_allclose(jac[:2], arm.jacobian(q), rtol=1e-9, atol=1e-12)
         np.testing.assert_allclose(jac[2], 0.0, atol=1e-12)
+        np.testing.assert_allclose(urdf.tip_position(q), [*arm.tip_position(q), 0.0], rtol=1e-9, atol=1e-12)
         angle = rng.uniform(0, 2 * math.pi)
         normal = [math.cos(angle), math.sin(angle)]
         for tangential in ("free", "held"):
