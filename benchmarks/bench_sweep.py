@@ -15,7 +15,8 @@ In one process it
    grid, one after the other, and extrapolates their mean to every point;
 3. prints wall times (cluster start-up and the workers' first solver builds
    included), points per second, the steady rate (from the first point done to
-   the last), the speed-up of N workers over 1 and over the sequential processes,
+   the last), the workers' CPU seconds per point (what the rate would be with a
+   free core per worker), the speed-up of N workers over 1 and over the sequential processes,
    whether the two sweeps wrote the same CSV (the ``seconds`` column aside), and the
    load average before and after each phase (the machine may be shared).
 
@@ -53,18 +54,31 @@ def axes_for(points: int):
     return (parse_axis(f"servo.alpha=log:5:25:{n_alpha}"), parse_axis(f"filter.tau.max=log:0.3:30:{n_tau}"))
 
 
+def worker_cpu(client) -> float:
+    """CPU seconds used so far by the worker processes of ``client``'s cluster."""
+    return sum(client.run(time.process_time).values())
+
+
 def timed_sweep(problem: Path, axes, out: Path, workers: int) -> dict:
+    import logging
+
+    from distributed import Client, LocalCluster
+
     from synth.sweep import sweep
 
     stamps: list[float] = []
     before = load()
     t0 = time.perf_counter()
-    res = sweep(problem, axes, out, workers=workers, progress=lambda done, total, note="": stamps.append(time.perf_counter()))
+    # the cluster the sweep would start, started here so that its workers' CPU time can be read
+    with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
+        cpu0 = worker_cpu(client)
+        res = sweep(problem, axes, out, scheduler=cluster.scheduler_address, progress=lambda done, total, note="": stamps.append(time.perf_counter()))
+        cpu = worker_cpu(client) - cpu0
     wall = time.perf_counter() - t0
     done = [t for t in stamps[1:]]  # the first call reports the points already there (none)
     steady = (len(done) - 1) / (done[-1] - done[0]) if len(done) > 1 and done[-1] > done[0] else float("nan")
     statuses = {s: res.count(s) for s in ("verified", "unverified", "infeasible", "error")}
-    return {"wall": wall, "points": len(res.rows), "rate": len(res.rows) / wall, "steady": steady, "first": done[0] - t0 if done else float("nan"), "statuses": statuses, "csv": res.csv, "load": (before, load())}
+    return {"wall": wall, "cpu": cpu / max(1, len(res.rows)), "points": len(res.rows), "rate": len(res.rows) / wall, "steady": steady, "first": done[0] - t0 if done else float("nan"), "statuses": statuses, "csv": res.csv, "load": (before, load())}
 
 
 def csv_without_seconds(path: Path):
@@ -111,9 +125,9 @@ def main(argv=None) -> int:
         one = timed_sweep(args.problem, axes, tmp / "w1", 1)
         same = csv_without_seconds(many["csv"]) == csv_without_seconds(one["csv"])
         cli = sequential_runs(args.problem, axes, args.cli_runs, tmp) if args.cli_runs > 0 else None
-    print(f"{'run':<28}{'wall [s]':>10}{'points/s':>10}{'steady/s':>10}{'first [s]':>11}  load before -> after")
+    print(f"{'run':<28}{'wall [s]':>10}{'points/s':>10}{'steady/s':>10}{'first [s]':>11}{'CPU/point':>11}  load before -> after")
     for label, r in ((f"sweep, {args.workers} workers", many), ("sweep, 1 worker", one)):
-        print(f"{label:<28}{r['wall']:>10.1f}{r['rate']:>10.2f}{r['steady']:>10.2f}{r['first']:>11.1f}  {r['load'][0]} -> {r['load'][1]}")
+        print(f"{label:<28}{r['wall']:>10.1f}{r['rate']:>10.2f}{r['steady']:>10.2f}{r['first']:>11.1f}{r['cpu']:>11.3f}  {r['load'][0]} -> {r['load'][1]}")
     if cli is not None:
         total = cli["mean"] * n
         print(f"{f'{n} x synth run (from {args.cli_runs})':<28}{total:>10.1f}{n / total:>10.2f}{'':>10}{cli['mean']:>11.2f}  {cli['load'][0]} -> {cli['load'][1]}")
@@ -121,6 +135,7 @@ def main(argv=None) -> int:
     print(f"speed-up, {args.workers} workers over 1: {one['wall'] / many['wall']:.2f}x wall, {many['steady'] / one['steady']:.2f}x steady (target >= 1.7x)")
     if cli is not None:
         print(f"speed-up over sequential synth run processes: {cli['mean'] * n / many['wall']:.1f}x ({args.workers} workers), {cli['mean'] * n / one['wall']:.1f}x (1 worker)")
+    print(f"worker CPU per point: {many['cpu']:.3f} s ({args.workers} workers), {one['cpu']:.3f} s (1 worker): with a core per worker the rate scales by {args.workers * one['cpu'] / many['cpu']:.2f}x (each worker's imports and solver build included: meaningful for many points)")
     print(f"same sweep.csv with {args.workers} workers and 1 (seconds aside): {same}")
     return 0
 
