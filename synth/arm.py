@@ -18,7 +18,7 @@ from __future__ import annotations
 import itertools
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Literal, Protocol
+from typing import Any, Literal, Protocol
 
 import numpy as np
 
@@ -39,8 +39,8 @@ __all__ = [
 Tangential = Literal["free", "held"]
 
 #: a pose is near-singular when the tip Jacobian's smallest singular value is below this
-#: fraction of its largest (for the two-link arm of Table 4.1: an elbow within about 2°
-#: of straight)
+#: fraction of its largest (for the two-link arm of Table 4.1: an elbow within 2.8° of
+#: straight or 0.5° of folded)
 RCOND = 1e-2
 
 
@@ -188,7 +188,7 @@ class UrdfArm:
 
     urdf: Path
     tip: str
-    _model: object = field(init=False, repr=False, compare=False)
+    _model: Any = field(init=False, repr=False, compare=False)
     _frame: int = field(init=False, repr=False, compare=False)
     _basis: np.ndarray = field(init=False, repr=False, compare=False)
 
@@ -240,6 +240,14 @@ class UrdfArm:
         data = self._model.createData()
         upper = np.array(pin.crba(self._model, data, _pose(self, q)))
         return np.triu(upper) + np.triu(upper, 1).T
+
+    def tip_position(self, q) -> np.ndarray:
+        """Position [m] of the tip frame's origin in the base frame, shape (3,)."""
+        import pinocchio as pin
+
+        data = self._model.createData()
+        pin.framesForwardKinematics(self._model, data, _pose(self, q))
+        return np.array(data.oMf[self._frame].translation)
 
     def jacobian(self, q) -> np.ndarray:
         """Translational Jacobian [m/rad] of the tip frame's origin in base axes, shape (3, dof)."""

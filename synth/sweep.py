@@ -33,7 +33,7 @@ from synth.atomic import write_bytes_atomic, write_text_atomic
 from synth.errors import ProblemError
 from synth.problem import load_problem, read_yaml
 
-__all__ = ["Axis", "Row", "SweepResult", "parse_axis", "grid", "point_problem", "run_point", "sweep", "COLUMNS"]
+__all__ = ["COLUMNS", "Axis", "Row", "SweepResult", "grid", "parse_axis", "plot", "point_dir", "point_problem", "run_point", "sweep", "write_csv"]
 
 #: columns of sweep.csv after the swept keys
 COLUMNS = ("status", "J", "ratio", "wall_max", "seconds", "error")
@@ -144,7 +144,7 @@ def _validated(base: dict, axes: tuple[Axis, ...], points) -> list[dict]:
             load_problem(data)
         except ProblemError as exc:
             at = ", ".join(f"{a.key}={v:g}" for a, v in zip(axes, values))
-            raise ProblemError("--set", f"at {at}: {exc}", "sweep keys the problem schema has, over values it accepts") from None
+            raise ProblemError("--set", f"at {at}: {exc}") from None
         out.append(data)
     return out
 
@@ -199,7 +199,7 @@ def run_point(data: dict, *, starts: int = 3, backend: str = "ipopt") -> dict:
         held = None if result.design is None else result.sampled_report().stable_wall_range
         ratio = result.margins.get("max_ratio")
         fields = {"status": result.status, "objective": result.objective, "ratio": ratio, "wall_max": None if held is None else held[1], "error": ""}
-    except Exception as exc:  # a failed point is a row with its error; the sweep goes on
+    except Exception as exc:  # noqa: BLE001 - a failed point is a row with its error; the sweep goes on
         controller = None
         fields = {"status": "error", "objective": None, "ratio": None, "wall_max": None, "error": f"{type(exc).__name__}: {exc}".splitlines()[0]}
     return {**fields, "seconds": time.perf_counter() - t0, "controller": controller}
@@ -224,7 +224,9 @@ class SweepResult:
 
 
 def _digest(data: dict, starts: int, backend: str) -> str:
-    text = json.dumps({"problem": data, "starts": starts, "backend": backend}, sort_keys=True, default=repr)
+    from synth import __version__
+
+    text = json.dumps({"problem": data, "starts": starts, "backend": backend, "synth": __version__}, sort_keys=True, default=repr)
     return hashlib.sha256(text.encode()).hexdigest()
 
 
@@ -278,7 +280,7 @@ def _client(workers: int, scheduler: str | None):
             return Client(scheduler, timeout="10s")
         except (OSError, TimeoutError, ValueError) as exc:
             raise ProblemError("--scheduler", f"cannot reach {scheduler!r} ({exc})", "give the address of a running dask scheduler, e.g. tcp://host:8786") from None
-    cluster = LocalCluster(n_workers=max(1, int(workers)), threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=logging.ERROR)
+    cluster = LocalCluster(n_workers=max(1, int(workers)), threads_per_worker=1, processes=True, dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR)
     return Client(cluster)
 
 
@@ -336,9 +338,11 @@ def sweep(
     csv_path = out / "sweep.csv"
     if progress is not None:
         progress(skipped, len(points), f"{skipped} already done" if skipped else "")
-    if todo:
-        _run_todo(problems, points, folders, digests, rows, todo, csv_path, axes, workers=workers, scheduler=scheduler, starts=starts, backend=backend, progress=progress)
-    write_csv(csv_path, axes, rows)
+    try:
+        if todo:
+            _run_todo(problems, points, folders, digests, rows, todo, csv_path, axes, workers=workers, scheduler=scheduler, starts=starts, backend=backend, progress=progress)
+    finally:  # interrupted too: the rows done so far, in grid order
+        write_csv(csv_path, axes, rows)
     png = plot(out / "sweep.png", axes, rows)
     return SweepResult(axes, tuple(rows), skipped, csv_path, png)
 
@@ -354,7 +358,7 @@ def _run_todo(problems, points, folders, digests, rows, todo, csv_path, axes, *,
             i = futures[future]
             try:
                 outcome = future.result()
-            except Exception as exc:  # the worker itself was lost: a row now, run again on resume
+            except Exception as exc:  # noqa: BLE001 - the worker was lost: a row now, run again on resume
                 rows[i] = Row(points[i], "error", None, None, None, 0.0, f"{type(exc).__name__}: {exc}".splitlines()[0])
             else:
                 rows[i] = _store(folders[i], digests[i], points[i], outcome)
@@ -404,7 +408,8 @@ def plot(path: Path, axes: tuple[Axis, ...], rows) -> Path:
 
     j, wall = _grid_of(axes, rows, "objective"), _grid_of(axes, rows, "wall_max")
     fig, panels = plt.subplots(1, 2, figsize=(10, 4.2))
-    titles = ("J (verified points)", "stiffest wall held [N/m]")
+    titles = ("J", "stiffest wall held [N/m]")
+    fig.suptitle("verified points" + ("" if len(axes) == 1 else "; grey: none") + ("" if len(axes) < 3 else f"; best over {', '.join(a.key for a in axes[2:])}"))
     x = np.array(axes[0].values)
     for ax, data, title in zip(panels, (j, wall), titles):
         if len(axes) == 1:
@@ -413,16 +418,18 @@ def plot(path: Path, axes: tuple[Axis, ...], rows) -> Path:
             ax.set_xscale("log" if axes[0].log else "linear")
             ax.set_xlabel(axes[0].key)
         else:
-            y = np.array(axes[1].values)
-            with np.errstate(divide="ignore", invalid="ignore"):
-                mesh = ax.pcolormesh(y, x, np.log10(data), shading="nearest")
-            fig.colorbar(mesh, ax=ax, label="log10")
-            ax.set_xscale("log" if axes[1].log else "linear")
-            ax.set_yscale("log" if axes[0].log else "linear")
-            ax.set_xlabel(axes[1].key)
-            ax.set_ylabel(axes[0].key)
+            # cells by index, labelled with the values: linear or log keys alike
+            mesh = ax.imshow(np.log10(data), origin="lower", aspect="auto", interpolation="nearest")
+            fig.colorbar(mesh, ax=ax, label="log10", format="%.4g")
+            ax.set_facecolor("0.85")  # grey: no verified design
+            for axis, set_ticks, set_labels, label in ((axes[1], ax.set_xticks, ax.set_xticklabels, ax.set_xlabel), (axes[0], ax.set_yticks, ax.set_yticklabels, ax.set_ylabel)):
+                ticks = np.unique(np.linspace(0, len(axis.values) - 1, min(8, len(axis.values))).round().astype(int))
+                set_ticks(ticks)
+                set_labels([f"{axis.values[t]:.3g}" for t in ticks])
+                label(axis.key)
         ax.set_title(title)
-        ax.grid(True, alpha=0.3)
+        if len(axes) == 1:
+            ax.grid(True, alpha=0.3)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     import io

@@ -34,8 +34,10 @@ def planar_urdf(arm: PlanarArm, path) -> str:
         inertia = f'ixx="{link.inertia}" iyy="{link.inertia}" izz="{link.inertia}" ixy="0" ixz="0" iyz="0"'
         parts += [
             f'<link name="link{i}"><inertial><origin xyz="{link.com!r} 0 0"/><mass value="{link.mass!r}"/><inertia {inertia}/></inertial></link>',
-            f'<joint name="q{i}" type="revolute"><parent link="{parent}"/><child link="link{i}"/>'
-            f'<origin xyz="{offset!r} 0 0"/><axis xyz="0 0 1"/><limit lower="-6.3" upper="6.3" effort="100" velocity="10"/></joint>',
+            (
+                f'<joint name="q{i}" type="revolute"><parent link="{parent}"/><child link="link{i}"/>'
+                f'<origin xyz="{offset!r} 0 0"/><axis xyz="0 0 1"/><limit lower="-6.3" upper="6.3" effort="100" velocity="10"/></joint>'
+            ),
         ]
         parent, offset = f"link{i}", link.length
     parts += ['<link name="tool"/>', f'<joint name="tool_fixed" type="fixed"><parent link="{parent}"/><child link="tool"/><origin xyz="{offset!r} 0 0"/></joint>', "</robot>"]
@@ -62,6 +64,7 @@ def test_closed_form_equals_pinocchio(arm, tmp_path):
         jac = urdf.jacobian(q)
         np.testing.assert_allclose(jac[:2], arm.jacobian(q), rtol=1e-9, atol=1e-12)
         np.testing.assert_allclose(jac[2], 0.0, atol=1e-12)
+        np.testing.assert_allclose(urdf.tip_position(q), [*arm.tip_position(q), 0.0], rtol=1e-9, atol=1e-12)
         angle = rng.uniform(0, 2 * math.pi)
         normal = [math.cos(angle), math.sin(angle)]
         for tangential in ("free", "held"):
