@@ -201,6 +201,17 @@ def test_manifest_lists_every_file_with_its_sha256(folder):
     assert code == 3 and "diagnosis: export set: seed_fig3_13_controller.c is not the file written with controller.json" in out
 
 
+def test_a_controller_file_alone_verifies_and_a_partial_set_does_not(folder, tmp_path):
+    alone = tmp_path / "alone"
+    alone.mkdir()
+    shutil.copy(folder / "controller.json", alone / "controller.json")
+    code, out, _ = run_cli("verify", alone / "controller.json")
+    assert code == 0 and "export set          not beside it: none of the 3 runtime files" in out
+    (folder / "seed_fig3_13_ros2.yaml").unlink()
+    code, out, _ = run_cli("verify", folder / "controller.json")
+    assert code == 3 and "diagnosis: export set: seed_fig3_13_ros2.yaml is listed in controller.json but missing" in out
+
+
 def test_infeasible_run_in_a_verified_folder_leaves_no_verified_c_file(folder):
     code, out, err = run_cli("run", RULED_OUT, "--out", folder)
     assert code == 3, err

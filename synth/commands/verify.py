@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
 __all__ = ["add_arguments", "run"]
 
@@ -28,7 +29,11 @@ def run(args) -> int:
     print(result.report())
     for line in beside:
         print(f"diagnosis: {line}")
-    if not beside and data.get("manifest"):
-        print(f"export set          whole: every file of the manifest beside it with its SHA-256 ({len(data['manifest']['files'])} runtime files)")
+    files = (data.get("manifest") or {}).get("files") or []
+    if not beside and files:
+        if any((Path(args.controller).parent / str(f.get("name"))).exists() for f in files):
+            print(f"export set          whole: every file of the manifest beside it with its SHA-256 ({len(files)} runtime files)")
+        else:
+            print(f"export set          not beside it: none of the {len(files)} runtime files of the manifest (controller.json alone)")
     sys.stdout.flush()
     return 0 if result.holds and not beside else 3

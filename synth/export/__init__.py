@@ -237,7 +237,8 @@ def check_export_set(controller_json: str | Path) -> list[str]:
 
     Each file of the ``manifest`` must be there with its SHA-256; no other runtime
     file (``*_controller.h``/``.c``, ``*_ros2.yaml``) and no temporary folder of an
-    interrupted write may be beside it.
+    interrupted write may be beside it. A ``controller.json`` with none of its
+    runtime files beside it (copied on its own) is no mixed set: nothing is reported.
     """
     from synth.atomic import TMP_PREFIX
 
@@ -251,6 +252,7 @@ def check_export_set(controller_json: str | Path) -> list[str]:
     if not isinstance(man, dict):
         return []
     out = []
+    missing = []
     listed = set()
     for entry in man.get("files") or []:
         name = entry.get("name")
@@ -258,10 +260,12 @@ def check_export_set(controller_json: str | Path) -> list[str]:
         try:
             got = _sha256((folder / name).read_bytes())
         except OSError:
-            out.append(f"export set: {name} is listed in controller.json but missing")
+            missing.append(f"export set: {name} is listed in controller.json but missing")
             continue
         if got != entry.get("sha256"):
             out.append(f"export set: {name} is not the file written with controller.json (SHA-256 differs)")
+    if len(missing) < len(listed):
+        out = missing + out
     for p in sorted(folder.iterdir()):
         if p.is_file() and _RUNTIME_FILE.match(p.name) and p.name not in listed:
             out.append(f"export set: {p.name} is not part of the set controller.json lists")
