@@ -3,6 +3,9 @@
 Units are SI throughout; frequencies are in rad/s.
 """
 
+#: the one version string; pyproject.toml reads it (``[tool.setuptools.dynamic]``)
+__version__ = "0.1.0"
+
 from synth.analysis import analyze as analyze
 from synth.errors import DesignError as DesignError
 from synth.errors import ProblemError as ProblemError
@@ -18,4 +21,3 @@ __all__ = ["analyze", "Design", "DesignError", "Problem", "ProblemError", "Resul
 import logging as _logging
 
 _logging.getLogger("synth").addHandler(_logging.NullHandler())
-__version__ = "0.1.0"
