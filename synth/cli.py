@@ -54,6 +54,14 @@ def main(argv: list[str] | None = None) -> int:
     except (ProblemError, DesignError) as exc:
         print(f"synth: error: {exc}", file=sys.stderr)
         return EXIT_INPUT
+    except ImportError as exc:  # an optional dependency that is not installed: name the extra
+        from synth.extras import missing_extra
+
+        message = missing_extra(exc)
+        if message is None:
+            raise
+        print(f"synth: error: {message}", file=sys.stderr)
+        return EXIT_INPUT
     except KeyboardInterrupt:
         print("synth: interrupted; no partial result was written", file=sys.stderr)
         return 130
