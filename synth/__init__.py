@@ -10,13 +10,33 @@ from synth.analysis import analyze as analyze
 from synth.errors import DesignError as DesignError
 from synth.errors import ProblemError as ProblemError
 from synth.errors import SynthError as SynthError
+from synth.interop import ControlBlocks as ControlBlocks
+from synth.interop import load_controller as load_controller
+from synth.interop import mode_from_control as mode_from_control
+from synth.interop import to_control as to_control
+from synth.interop import with_base as with_base
 from synth.model import Design as Design
 from synth.problem import Problem as Problem
 from synth.problem import load_problem as load_problem
 from synth.result import Result as Result
 from synth.synthesis import synthesize as synthesize
 
-__all__ = ["analyze", "Design", "DesignError", "Problem", "ProblemError", "Result", "SynthError", "load_problem", "synthesize"]
+__all__ = [
+    "analyze",
+    "ControlBlocks",
+    "Design",
+    "DesignError",
+    "Problem",
+    "ProblemError",
+    "Result",
+    "SynthError",
+    "load_controller",
+    "load_problem",
+    "mode_from_control",
+    "synthesize",
+    "to_control",
+    "with_base",
+]
 
 import logging as _logging
 
