@@ -111,7 +111,10 @@ def _without_q(design: Design) -> Design:
 
 
 def _static_gain(num, den) -> float:
-    return float(np.polyval(num, 0.0) / np.polyval(den, 0.0))
+    """``num(0)/den(0)`` of a block with no pole at the origin (python-control ``dcgain``)."""
+    import control
+
+    return float(control.dcgain(control.tf(np.asarray(num, dtype=float), np.asarray(den, dtype=float))))
 
 
 def equilibrium(plant: Plant, modes: np.ndarray, design: Design, setpoint: float, wall_stiffness: float) -> tuple[float, float]:

@@ -278,12 +278,11 @@ def sos_state_space(sos) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray
 
 
 def sos_response(sos, w, sample_time: float) -> np.ndarray:
-    """Frequency response of sections at ``w`` [rad/s], ``z = exp(j w Ts)``, section by section."""
-    z = np.exp(-1j * np.asarray(w, dtype=float) * sample_time)  # z**-1
-    out = np.ones_like(z)
-    for b0, b1, b2, a0, a1, a2 in np.atleast_2d(sos):
-        out = out * (b0 + b1 * z + b2 * z * z) / (a0 + a1 * z + a2 * z * z)
-    return out
+    """Frequency response of sections at ``w`` [rad/s], ``z = exp(j w Ts)`` (``scipy.signal.sosfreqz``)."""
+    import scipy.signal as sig
+
+    w = np.asarray(w, dtype=float)
+    return sig.sosfreqz(np.atleast_2d(np.asarray(sos, dtype=float)), worN=np.atleast_1d(w * sample_time))[1].reshape(w.shape)
 
 
 def discretise_block(num, den, sample_time: float, *, method: str = "tustin", prewarp: float | None = None, sos=None) -> DiscreteBlock:
