@@ -11,9 +11,11 @@ writes, into one folder,
 
 Sections: the problem; the design next to the seed's hand design
 (:func:`synth.reproduce.hand_design`) and the loop without Q; Bode plots of
-``T`` against ``G_d`` for every base scenario; the Nyquist plot with the
-negative real axis and its crossings; the (3.55) ratio over frequency with the
-bound no filter can beat; the step response; the sampled loop's wall ranges;
+``T`` against ``G_d`` for every base scenario; Bode plots of ``Q`` and of
+``H(s)`` against the ``H(z)`` that runs at the runtime's ``Ts``; the Nyquist plot
+with frequency marks, arrows along increasing frequency, the negative real axis,
+its crossings and ``-1/k_e`` of the walls the sampled loop loses; the (3.55) ratio over frequency with the
+bound no filter can beat; the step response; the sampled loop's wall ranges (log axis);
 the contact simulation. Frequencies in rad/s, walls in N/m, forces in N.
 """
 
@@ -29,7 +31,7 @@ import numpy as np
 
 from synth.atomic import write_bytes_atomic, write_text_atomic
 
-__all__ = ["Report", "build_report", "write_report", "STEPS"]
+__all__ = ["Report", "build_report", "write_report", "wall_marks", "STEPS"]
 
 #: steps :func:`build_report` reports to its progress callback
 STEPS = 7
@@ -171,7 +173,19 @@ def _bode(plant, designs, w) -> bytes:
     return _png(fig)
 
 
-def _nyquist(plant, design, w) -> tuple[bytes, list]:
+def wall_marks(report) -> list[tuple[float, float]]:
+    """``(k_e, -1/k_e)`` [N/m, m/N] at the edges of every wall interval the sampled loop loses (``report``: a :class:`synth.sampled.SampledReport`)."""
+    edges = sorted({float(k) for pair in report.unstable_walls for k in pair})
+    return [(k, -1.0 / k) for k in edges]
+
+
+def _decade_marks(w: np.ndarray) -> np.ndarray:
+    """Indices of ``w`` nearest each power of ten inside it."""
+    decades = 10.0 ** np.arange(np.ceil(np.log10(w[0])), np.floor(np.log10(w[-1])) + 1)
+    return np.unique([int(np.argmin(np.abs(np.log(w / d)))) for d in decades])
+
+
+def _nyquist(plant, design, w, sampled) -> tuple[bytes, list]:
     from synth.certify import crossings
     from synth.model import frequency_data
 
@@ -184,13 +198,24 @@ def _nyquist(plant, design, w) -> tuple[bytes, list]:
         t = fd.T[j]
         hf = t[w >= 0.5 * plant.first_mode]
         span = max(span, float(np.max(np.abs(hf))))
-        ax.plot(t.real, t.imag, lw=1, label=f"T(jw), scenario {j}")
+        (line,) = ax.plot(t.real, t.imag, lw=1, label=f"T(jw), scenario {j}")
+        for i in np.linspace(0, w.size - 2, 7).astype(int)[1:-1]:  # the direction of increasing w
+            ax.annotate("", xy=(t[i + 1].real, t[i + 1].imag), xytext=(t[i].real, t[i].imag), arrowprops={"arrowstyle": "-|>", "color": line.get_color(), "lw": 1})
+        if j == 0:
+            for i in _decade_marks(w):
+                ax.plot([t[i].real], [t[i].imag], ".", color=line.get_color(), ms=6)
+                ax.annotate(f"{w[i]:.3g} rad/s", (t[i].real, t[i].imag), xytext=(4, -10), textcoords="offset points", fontsize=6, color=line.get_color())
         for c in crossings(plant, modes, design):
             found.append((j, c))
             ax.plot([c.value], [0.0], "ko", ms=5)
             ax.annotate(f"{c.w:.4g} rad/s, k_e = {c.wall_stiffness:.4g} N/m", (c.value, 0.0), xytext=(5, 12), textcoords="offset points", fontsize=7)
+    marks = wall_marks(sampled)
+    if marks:
+        ax.plot([m[1] for m in marks], [0.0] * len(marks), "rx", ms=8, mew=2, label="-1/k_e at the edges of walls the sampled loop loses")
+        for k, x in marks:
+            ax.annotate(f"k_e = {k:.3g} N/m", (x, 0.0), xytext=(-10, -14), textcoords="offset points", fontsize=6, color="r")
     lim = 1.2 * max([span] + [abs(c.value) for _, c in found])
-    ax.plot([-lim, 0.0], [0.0, 0.0], "r-", lw=2, label="negative real axis")
+    ax.plot([-lim, 0.0], [0.0, 0.0], "r-", lw=2, alpha=0.5, label="negative real axis")
     ax.axvline(0.0, color="0.5", lw=0.5)
     ax.set_xlim(-lim, lim)
     ax.set_ylim(-lim, lim)
@@ -198,8 +223,33 @@ def _nyquist(plant, design, w) -> tuple[bytes, list]:
     ax.set_ylabel("Im T [m/N]")
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=7)
-    ax.set_title(f"Nyquist of T from {0.5 * plant.first_mode:.3g} rad/s up: {len(found)} crossing(s) of the negative real axis", fontsize=9)
+    ax.set_title(f"Nyquist of T from {0.5 * plant.first_mode:.3g} rad/s up: {len(found)} crossing(s) of the negative real axis; arrows: increasing w", fontsize=9)
     return _png(fig), found
+
+
+def _block_bode(name: str, cont, disc, w, sample_time: float) -> bytes:
+    """Bode of a continuous block ``cont`` (control.TransferFunction) against its sections ``disc`` run at ``sample_time``."""
+    from synth.export.discrete import sos_response
+
+    plt = _plt()
+    nyquist = np.pi / sample_time
+    wd = w[w < nyquist]
+    hs = np.asarray(cont(1j * w)).ravel()
+    hz = sos_response(disc, wd, sample_time)
+    fig, (ax_m, ax_p) = plt.subplots(2, 1, figsize=(8, 5.5), sharex=True, constrained_layout=True)
+    ax_m.loglog(w, np.abs(hs), "-", lw=1.5, label=f"{name}(s)")
+    ax_m.loglog(wd, np.abs(hz), "--", lw=1, label=f"{name}(z), z = exp(j w Ts)")
+    ax_p.semilogx(w, np.degrees(np.unwrap(np.angle(hs))), "-", lw=1.5, label=f"{name}(s)")
+    ax_p.semilogx(wd, np.degrees(np.unwrap(np.angle(hz))), "--", lw=1, label=f"{name}(z)")
+    for ax in (ax_m, ax_p):
+        ax.axvline(nyquist, color="0.4", lw=0.8, ls=":", label=f"Nyquist pi/Ts = {nyquist:.4g} rad/s")
+        ax.grid(True, which="both", alpha=0.3)
+    ax_m.set_ylabel(f"|{name}|")
+    ax_p.set_ylabel("phase [deg]")
+    ax_p.set_xlabel("frequency [rad/s]")
+    ax_m.legend(fontsize=7)
+    ax_m.set_title(f"{name}: continuous and sampled at Ts = {sample_time:g} s", fontsize=9)
+    return _png(fig)
 
 
 def _ratio(plant, designs, w, kp, kd) -> bytes:
@@ -246,20 +296,26 @@ def _step(plant, designs) -> tuple[bytes, list]:
     return _png(fig), rows
 
 
-def _walls(reports, wall_range) -> bytes:
+def _walls_figure(reports, wall_range):
     plt = _plt()
     fig, ax = plt.subplots(figsize=(8, 0.8 + 0.6 * len(reports)), constrained_layout=True)
     for i, (label, rep) in enumerate(reports):
         for a, b in rep.stable_walls:
-            ax.barh(i, np.log10(b) - np.log10(a), left=np.log10(a), color="tab:green", height=0.5)
+            ax.barh(i, b - a, left=a, color="tab:green", height=0.5)
         for a, b in rep.unstable_walls:
-            ax.barh(i, np.log10(b) - np.log10(a), left=np.log10(a), color="tab:red", height=0.5)
+            ax.barh(i, b - a, left=a, color="tab:red", height=0.5)
+    ax.set_xscale("log")
     ax.set_yticks(range(len(reports)), [r[0] for r in reports], fontsize=8)
-    ax.set_xlim(np.log10(wall_range[0]), np.log10(wall_range[1]))
-    ax.set_xlabel("log10 wall stiffness [N/m]  (green stable, red unstable)")
+    ax.set_xlim(wall_range[0], wall_range[1])
+    ax.set_xlabel("wall stiffness k_e [N/m]  (green stable, red unstable)")
+    ax.grid(True, which="both", axis="x", alpha=0.3)
     rep0 = reports[0][1]
     ax.set_title(f"sampled loop at Ts = {rep0.sample_time:g} s, {rep0.delay_samples} sample delay, H(z) by {rep0.method}", fontsize=9)
-    return _png(fig)
+    return fig
+
+
+def _walls(reports, wall_range) -> bytes:
+    return _png(_walls_figure(reports, wall_range))
 
 
 # ---- the report --------------------------------------------------------------------------------
@@ -341,11 +397,27 @@ def build_report(problem, design, *, status: str | None = None, progress=None, s
 
     # 3-6. frequency and step responses
     sections.append(("Bode: T against G_d", [("figure", ("bode", _bode(plant, cands[:2], w), "Magnitude and phase of T for the design and the hand design against G_d, per base scenario"))]))
-    ny, found = _nyquist(plant, design, w)
+    from synth.export.json_out import discrete_for
+    from synth.interop import to_control
+
+    blocks = to_control(problem, design)
+    ctrl = discrete_for(problem, design, plant=plant)
+    ts = ctrl.sample_time
+    how = f"{ctrl.method}" + (f" prewarped at {ctrl.prewarp:.4g} rad/s" if ctrl.prewarp is not None else "")
+    sections.append(("Bode: Q, and H(s) against H(z)", [
+        ("figure", ("bode-q", _block_bode("Q", blocks.Q, ctrl.filter.sos, w, ts), f"The filter Q(s), and Q(z) at Ts = {ts:g} s ({how})")),
+        ("figure", ("bode-h", _block_bode("H", blocks.H, ctrl.force_path.sos, w, ts), f"The force path H(s) and the H(z) that runs at Ts = {ts:g} s ({how}), up to the Nyquist frequency")),
+    ]))
+    sampled = check_sampled(plant, design, problem.runtime)
+    ny, found = _nyquist(plant, design, w, sampled)
     txt = "No crossing of the negative real axis: contact is stable against every wall (continuous time)." if not found else "Crossings: " + "; ".join(
         f"scenario {j} at {c.w:.4g} rad/s (T = {c.value:.4g} m/N, wall {c.wall_stiffness:.4g} N/m)" for j, c in found
     )
-    sections.append(("Nyquist", [("figure", ("nyquist", ny, "Nyquist plot of the design's T with the negative real axis and its crossings")), ("p", txt)]))
+    marks = wall_marks(sampled)
+    if marks:
+        txt += " Marked -1/k_e at the edges of the walls the sampled loop loses: " + ", ".join(f"k_e = {k:.4g} N/m" for k, _ in marks) + "."
+    caption = "Nyquist plot of the design's T: frequency marks at each decade, arrows along increasing frequency, the negative real axis, its crossings and -1/k_e of the walls the sampled loop loses"
+    sections.append(("Nyquist", [("figure", ("nyquist", ny, caption)), ("p", txt)]))
     tick("frequency responses")
     sections.append(("Robust phase condition (3.55)", [("figure", ("ratio", _ratio(plant, cands, w, design.kp, design.kd), "(3.55) ratio over frequency; below 1 is robust; the dashed bound holds for every filter")), ("p", ver["design"].certificate.ratio.method)]))
     png, rows = _step(plant, cands[:2])
@@ -353,7 +425,7 @@ def build_report(problem, design, *, status: str | None = None, progress=None, s
     tick("step response")
 
     # 7. sampled loop
-    reps = [(label, check_sampled(plant, d_, problem.runtime)) for label, d_, _ in cands]
+    reps = [(label, sampled if d_ is design else check_sampled(plant, d_, problem.runtime)) for label, d_, _ in cands]
     tick("sampled loop")
     rows = [(label, rep.summary()) for label, rep in reps]
     sections.append(("Sampled loop", [("figure", ("walls", _walls(reps, problem.runtime.wall_range), "Walls the sampled loop holds against")), ("table", (("", "sampled loop"), rows)), ("p", reps[0][1].statement())]))

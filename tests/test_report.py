@@ -18,8 +18,8 @@ import pytest
 
 from conftest import SEED_FORCE, read_json, run_cli
 
-SECTIONS = ("Problem", "Design", "Bode: T against G_d", "Nyquist", "Robust phase condition (3.55)", "Step response", "Sampled loop", "Contact simulation")
-FIGURES = ("bode", "nyquist", "ratio", "step", "walls", "contact")
+SECTIONS = ("Problem", "Design", "Bode: T against G_d", "Bode: Q, and H(s) against H(z)", "Nyquist", "Robust phase condition (3.55)", "Step response", "Sampled loop", "Contact simulation")
+FIGURES = ("bode", "bode-q", "bode-h", "nyquist", "ratio", "step", "walls", "contact")
 
 
 @pytest.fixture(scope="module")
@@ -98,7 +98,7 @@ def test_html_is_self_contained_with_every_section(run_dir):
 def test_markdown_references_the_png_files(run_dir):
     out, _ = run_dir
     md = (out / "report.md").read_text()
-    refs = re.findall(r"!\[[^\]]*\]\((report-[a-z]+\.png)\)", md)
+    refs = re.findall(r"!\[[^\]]*\]\((report-[a-z-]+\.png)\)", md)
     assert refs == [f"report-{f}.png" for f in FIGURES]
     assert all((out / r).exists() for r in refs)
     assert [h[3:] for h in md.splitlines() if h.startswith("## ")] == list(SECTIONS)
@@ -174,3 +174,33 @@ def test_chromium_check_detects_a_broken_page(run_dir, chromium, tmp_path):
     images, errors, console = _dom_state(chromium, tmp_path, broken.resolve().as_uri())
     assert images == f"{len(FIGURES) - 1}/{len(FIGURES)}"
     assert errors and "undefinedFunction" in errors
+
+
+def test_walls_axis_is_logarithmic_and_nyquist_marks_the_lost_walls(seed_problem, seed_result):
+    from synth.model import plant_of
+    from synth.report import _walls_figure, wall_marks
+    from synth.sampled import check_sampled
+
+    rep = check_sampled(plant_of(seed_problem), seed_result.design, seed_problem.runtime)
+    fig = _walls_figure([("design", rep)], seed_problem.runtime.wall_range)
+    ax = fig.axes[0]
+    assert ax.get_xscale() == "log"
+    assert ax.get_xlim() == pytest.approx(seed_problem.runtime.wall_range, rel=1e-12)
+    assert "log10" not in ax.get_xlabel()
+    marks = wall_marks(rep)
+    edges = sorted({k for pair in rep.unstable_walls for k in pair})
+    assert [k for k, _ in marks] == edges
+    assert all(x == -1.0 / k for k, x in marks)
+    assert rep.unstable_walls, "the seed design at 1 ms loses stiff walls; the marks must show them"
+
+
+def test_report_text_names_the_marked_walls(run_dir):
+    out, _ = run_dir
+    md = (out / "report.md").read_text(encoding="utf-8")
+    data = read_json(out / "controller.json")
+    lost = data["sampled"]["unstable_walls"]
+    if lost:
+        assert "Marked -1/k_e at the edges of the walls the sampled loop loses" in md
+        assert f"k_e = {lost[0]['min']:.4g} N/m" in md
+    else:
+        assert "Marked -1/k_e" not in md
