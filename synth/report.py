@@ -211,9 +211,9 @@ def _nyquist(plant, design, w, sampled) -> tuple[bytes, list]:
             ax.annotate(f"{c.w:.4g} rad/s, k_e = {c.wall_stiffness:.4g} N/m", (c.value, 0.0), xytext=(5, 12), textcoords="offset points", fontsize=7)
     marks = wall_marks(sampled)
     if marks:
-        ax.plot([m[1] for m in marks], [0.0] * len(marks), "rx", ms=8, mew=2, label="-1/k_e at the edges of walls the sampled loop loses")
-        for k, x in marks:
-            ax.annotate(f"k_e = {k:.3g} N/m", (x, 0.0), xytext=(-10, -14), textcoords="offset points", fontsize=6, color="r")
+        label = "-1/k_e, sampled loop lost: k_e = " + ", ".join(f"{k:.3g}" for k, _ in marks) + " N/m"
+        ax.plot([m[1] for m in marks], [0.0] * len(marks), "rx", ms=8, mew=2, label=label)
+        _wall_inset(ax, fd.T, marks)
     lim = 1.2 * max([span] + [abs(c.value) for _, c in found])
     ax.plot([-lim, 0.0], [0.0, 0.0], "r-", lw=2, alpha=0.5, label="negative real axis")
     ax.axvline(0.0, color="0.5", lw=0.5)
@@ -227,12 +227,31 @@ def _nyquist(plant, design, w, sampled) -> tuple[bytes, list]:
     return _png(fig), found
 
 
+def _wall_inset(ax, T, marks) -> None:
+    """A zoom on the origin of the Nyquist plot, where ``-1/k_e`` of stiff walls lie."""
+    r = 2.0 * max(abs(x) for _, x in marks)
+    ins = ax.inset_axes([0.6, 0.06, 0.36, 0.36])
+    for t in T:
+        ins.plot(t.real, t.imag, lw=1)
+    ins.plot([-r, 0.0], [0.0, 0.0], "r-", lw=2, alpha=0.5)
+    for k, x in marks:
+        ins.plot([x], [0.0], "rx", ms=7, mew=2)
+        ins.annotate(f"{k:.3g}", (x, 0.0), xytext=(0, 5), textcoords="offset points", fontsize=6, color="r", ha="center")
+    ins.set_xlim(-r, r)
+    ins.set_ylim(-r, r)
+    ins.tick_params(labelsize=6)
+    ins.set_title("near the origin (k_e in N/m)", fontsize=6)
+    ins.grid(True, alpha=0.3)
+
+
 def _block_bode(name: str, cont, disc, w, sample_time: float) -> bytes:
     """Bode of a continuous block ``cont`` (control.TransferFunction) against its sections ``disc`` run at ``sample_time``."""
     from synth.export.discrete import sos_response
 
     plt = _plt()
     nyquist = np.pi / sample_time
+    if w[-1] < nyquist:  # up to the Nyquist frequency, where H(z) and H(s) part
+        w = np.geomspace(w[0], 0.999 * nyquist, w.size)
     wd = w[w < nyquist]
     hs = np.asarray(cont(1j * w)).ravel()
     hz = sos_response(disc, wd, sample_time)
