@@ -35,10 +35,10 @@ def test_mode_follows_umask(tmp_path, umask, mask, mode):
 
 
 def test_controller_file_readable_by_others_under_022(tmp_path, umask):
+    from conftest import SEED
+
     import synth
     from synth.model import Design, plant_of
-
-    from conftest import SEED
 
     umask(0o022)
     problem = synth.load_problem(SEED)

@@ -32,7 +32,7 @@ sys.exit(main(sys.argv[2:]))
 
 
 def _synth_without(modules, *args, cwd):
-    return subprocess.run([sys.executable, "-c", _RUNNER, ",".join(modules), *map(str, args)], cwd=cwd, capture_output=True, text=True, timeout=600)
+    return subprocess.run([sys.executable, "-c", _RUNNER, ",".join(modules), *map(str, args)], cwd=cwd, capture_output=True, text=True, timeout=600, check=False)
 
 
 def test_cvxpy_backend_without_cvxpy_names_the_extra(tmp_path):
@@ -82,7 +82,7 @@ def test_every_extra_is_declared_and_test_installs_all():
     import re
 
     text = (ROOT / "pyproject.toml").read_text(encoding="utf-8")
-    declared = set(re.findall(r"^(\w+) = \[", text.split("[project.optional-dependencies]")[1].split("\n[")[0], re.M))
+    declared = set(re.findall(r"^(\w+) = \[", text.split("[project.optional-dependencies]")[1].split("\n[")[0], re.MULTILINE))
     assert set(EXTRAS.values()) | {"all", "test"} <= declared
     assert f'"{DISTRIBUTION}[all]"' in text
     assert f'name = "{DISTRIBUTION}"' in text
