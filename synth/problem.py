@@ -187,7 +187,7 @@ def _mass(value: Any) -> Any:
     value = _real(value)
     if isinstance(value, (int, float)) and float(value) <= 0.0:
         raise ProblemError("", f"Input should be greater than 0 (got {value!r})", "use a value in that range (SI units)")
-    return value
+    return _physical(float(value))
 
 
 class Manipulator(_Frozen):

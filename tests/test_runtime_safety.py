@@ -245,23 +245,31 @@ def test_exports_carry_the_limits_and_the_filter(limited_set):
 
 
 def test_filter_coefficient_is_written_into_every_export(tmp_path):
+    """The smoothing coefficient reaches controller.json, the C header and the ROS 2 file.
+
+    With the smoothing's lag in the force path the seed's continuous loop crosses the
+    negative real axis at high frequency (unstable against stiff walls) for every
+    design, so the set is written with ``--force``, stamped NOT VERIFIED.
+    """
     import yaml
 
     from synth import synthesize
-    from synth.commands.run import write_run_set
 
     d = seed_dict()
     d["name"] = "filtered"
     d["grid"]["points"] = 400
     d["runtime"] = {"force_filter": {"coefficient": 0.5}, "wall_range": [1.0e2, 1.0e3]}
     result = synthesize(load_problem(d))
-    write_run_set(result, tmp_path)
-    data = read_json(tmp_path / "controller.json")
+    assert result.status == "unverified" and any("crosses the negative real axis" in line for line in result.diagnosis)
+    result.to_json(tmp_path / "in" / "controller.json")
+    code, _, err = run_cli("export", tmp_path / "in" / "controller.json", "--force", "--out", tmp_path / "out")
+    assert code == 3, err
+    data = read_json(tmp_path / "out" / "controller.json")
     assert data["discrete"]["force_filter"] == {"coefficient": 0.5}
-    assert result.status == "verified", result.diagnosis
-    ros = yaml.safe_load((tmp_path / "filtered_ros2.yaml").read_text(encoding="utf-8"))
+    ros = yaml.safe_load((tmp_path / "out" / "filtered_ros2.yaml").read_text(encoding="utf-8"))
     assert ros["admittance_controller"]["ros__parameters"]["ft_sensor"]["filter_coefficient"] == 0.5
-    assert "c = 0.5" in (tmp_path / "filtered_controller.h").read_text(encoding="utf-8")
+    header = (tmp_path / "out" / "filtered_controller.h").read_text(encoding="utf-8")
+    assert "c = 0.5" in header and "NOT VERIFIED" in header
 
 
 def test_simulate_applies_the_limits(plant):
