@@ -112,8 +112,12 @@ def test_sweep_rows_equal_single_runs_bit_for_bit(full_sweep, tmp_path):
         code, _, _ = run_cli("run", problem, "--out", tmp_path / f"run{index}", "--quiet")
         single = (tmp_path / f"run{index}" / "controller.json").read_bytes()
         swept = (point_dir(out, index, N_POINTS) / "controller.json").read_bytes()
-        assert single == swept
         data = json.loads(single)
+        # synth run also writes the runtime files of a verified design and lists them in a
+        # manifest; the sweep writes the design file alone. Everything else is the same bytes.
+        data.pop("manifest", None)
+        assert json.dumps(data, indent=2) == json.dumps(json.loads(swept), indent=2)
+        assert json.loads(swept).get("manifest") is None
         assert rows[index + 1][2] == data["status"] == ("verified" if code == 0 else "infeasible")
         if data["objective"] is not None:
             assert float(rows[index + 1][3]) == data["objective"]["value"]
