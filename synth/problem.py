@@ -185,9 +185,11 @@ def _mass(value: Any) -> Any:
     if isinstance(value, dict):
         return Range.model_validate(value)
     value = _real(value)
-    if isinstance(value, (int, float)) and float(value) <= 0.0:
-        raise ProblemError("", f"Input should be greater than 0 (got {value!r})", "use a value in that range (SI units)")
-    return _physical(float(value))
+    if isinstance(value, (int, float)):
+        if float(value) <= 0.0:
+            raise ProblemError("", f"Input should be greater than 0 (got {value!r})", "use a value in that range (SI units)")
+        return _physical(float(value))
+    return value
 
 
 class Manipulator(_Frozen):
