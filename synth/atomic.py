@@ -105,8 +105,10 @@ def write_bytes_atomic(path: str | Path, data: bytes) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     state: dict = {}
     with _signals(state):
-        fd, tmp = _create_temp(path)
+        tmp = None
         try:
+            with _held(state):  # a signal between creating the file and noting its name would leave it
+                fd, tmp = _create_temp(path)
             with os.fdopen(fd, "wb") as fh:
                 fh.write(data)
                 fh.flush()
@@ -114,8 +116,9 @@ def write_bytes_atomic(path: str | Path, data: bytes) -> Path:
             with _held(state):
                 os.replace(tmp, path)
         except BaseException:
-            with contextlib.suppress(FileNotFoundError):
-                os.unlink(tmp)
+            if tmp is not None:
+                with contextlib.suppress(FileNotFoundError):
+                    os.unlink(tmp)
             raise
     return path
 
@@ -157,8 +160,10 @@ def write_set_atomic(folder: str | Path, files: dict[str, bytes], *, remove=(), 
     order = [n for n in files if n != last] + ([last] if last in files else [])
     state: dict = {}
     with _signals(state):
-        tmp = Path(tempfile.mkdtemp(prefix=TMP_PREFIX, dir=folder))
+        tmp = None
         try:
+            with _held(state):  # a signal between creating the folder and noting its name would leave it
+                tmp = Path(tempfile.mkdtemp(prefix=TMP_PREFIX, dir=folder))
             for name in order:
                 _write_synced(tmp / name, files[name])
             with _held(state):
@@ -171,6 +176,7 @@ def write_set_atomic(folder: str | Path, files: dict[str, bytes], *, remove=(), 
                 _sync_folder(folder)
                 tmp.rmdir()
         except BaseException:
-            shutil.rmtree(tmp, ignore_errors=True)
+            if tmp is not None:
+                shutil.rmtree(tmp, ignore_errors=True)
             raise
     return [folder / n for n in files]
