@@ -22,9 +22,9 @@ import yaml
 
 from synth.engine.rig import load_rig
 from synth.engine.run import engine_run
-from synth.model import plant_of
-from synth.problem import load_problem
-from synth.reproduce import hand_design
+from synth.model.loop import plant_of
+from synth.problem.spec import load_problem
+from synth.seed.reproduce import hand_design
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -30,7 +30,7 @@ def _range(v: float, f: float = 0.05) -> dict:
 
 
 def largest() -> dict[str, dict]:
-    """The largest allowed problem of each dimension (see synth.limits)."""
+    """The largest allowed problem of each dimension (see synth.problem.limits)."""
     seed = _seed("seed-fig3-13.yaml")
     stiff = [{"mass": 5.0, "damping": 2000.0 * (i + 1), "stiffness": 4e6 * (i + 1) ** 2} for i in range(7)]
     out = {}

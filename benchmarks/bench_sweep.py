@@ -47,7 +47,7 @@ def load() -> str:
 
 def axes_for(points: int):
     """``servo.alpha`` x ``filter.tau.max`` with about ``points`` points (40 x 25 for 1000)."""
-    from synth.sweep import parse_axis
+    from synth.studies.sweep import parse_axis
 
     n_alpha = max(1, round(math.sqrt(points * 1.6)))
     n_tau = max(1, points // n_alpha)
@@ -64,7 +64,7 @@ def timed_sweep(problem: Path, axes, out: Path, workers: int) -> dict:
 
     from distributed import Client, LocalCluster
 
-    from synth.sweep import sweep
+    from synth.studies.sweep import sweep
 
     stamps: list[float] = []
     before = load()
@@ -91,8 +91,8 @@ def csv_without_seconds(path: Path):
 def sequential_runs(problem: Path, axes, runs: int, tmp: Path) -> dict:
     import yaml
 
-    from synth.problem import read_yaml
-    from synth.sweep import grid, point_problem
+    from synth.problem.spec import read_yaml
+    from synth.studies.sweep import grid, point_problem
 
     base = read_yaml(problem)
     points = grid(axes)

@@ -20,7 +20,7 @@ In one process it
    evaluated from python-control transfer functions built by ``control.tf``
    arithmetic. It starts from the point the synthesis scan picks first (``--start
    scan``, default) or from the seed's hand design alpha = 20, Q = (0.01 s + 1)/(0.1 s + 1)
-   (``--start hand``), and its design is checked by :func:`synth.certify.certify`;
+   (``--start hand``), and its design is checked by :func:`synth.criteria.certify.certify`;
 3. prints the table method / first call / median / J / certified, the speed ratio,
    the targets, and the end-to-end time of ``synth run`` as a subprocess.
 
@@ -54,18 +54,18 @@ clock = time.perf_counter
 #: (module, attribute, label) of the stages of a synthesis; missing ones are skipped,
 #: so the benchmark keeps working while the internals move
 STAGES = (
-    ("synth.synthesis", "no_filter_bound", "bound check (synth.bounds)"),
-    ("synth.synthesis", "_scan", "Sobol scan (NumPy)"),
-    ("synth.backends.ipopt", "_build", "IPOPT solver build (CasADi, cached)"),
-    ("synth.synthesis", "_solver", "IPOPT solver build (CasADi, cached)"),
-    ("synth.backends.ipopt", "solve", "IPOPT solves"),
-    ("synth.synthesis", "certify", "certificates"),
-    ("synth.synthesis", "objective_value", "objective evaluations"),
-    ("synth.synthesis", "_initial_slots", "exchange bookkeeping"),
-    ("synth.synthesis", "_violations", "exchange bookkeeping"),
-    ("synth.synthesis", "_violating", "exchange bookkeeping"),
+    ("synth.synthesis.core", "no_filter_bound", "bound check (synth.criteria.bounds)"),
+    ("synth.synthesis.core", "_scan", "Sobol scan (NumPy)"),
+    ("synth.synthesis.backends.ipopt", "_build", "IPOPT solver build (CasADi, cached)"),
+    ("synth.synthesis.core", "_solver", "IPOPT solver build (CasADi, cached)"),
+    ("synth.synthesis.backends.ipopt", "solve", "IPOPT solves"),
+    ("synth.synthesis.core", "certify", "certificates"),
+    ("synth.synthesis.core", "objective_value", "objective evaluations"),
+    ("synth.synthesis.core", "_initial_slots", "exchange bookkeeping"),
+    ("synth.synthesis.core", "_violations", "exchange bookkeeping"),
+    ("synth.synthesis.core", "_violating", "exchange bookkeeping"),
     ("synth.verify", "assess", "final status (synth.verify.assess)"),
-    ("synth.verify", "check_sampled", "sampled-loop check (synth.sampled)"),
+    ("synth.verify", "check_sampled", "sampled-loop check (synth.criteria.sampled)"),
 )
 IMPORTS = "imports (lazy, inside the call)"
 
@@ -202,8 +202,8 @@ class SlsqpBaseline:
         import control
         import numpy as np
 
-        from synth.model import phase_radius, plant_of
-        from synth.synthesis import band_of, grid_of
+        from synth.model.loop import phase_radius, plant_of
+        from synth.synthesis.core import band_of, grid_of
 
         if problem.scheme != "position" or problem.servo.alpha is None or problem.servo.alpha.fixed:
             raise SystemExit("the SLSQP baseline covers the position scheme with a free alpha only")
@@ -330,10 +330,10 @@ def main(argv=None) -> int:
     t_import_synth = clock() - t0
     import numpy as np
 
-    from synth.certify import certify
-    from synth.model import Design, plant_of
-    from synth.problem import load_problem
-    from synth.synthesis import band_of, objective_value
+    from synth.criteria.certify import certify
+    from synth.model.loop import Design, plant_of
+    from synth.problem.spec import load_problem
+    from synth.synthesis.core import band_of, objective_value
 
     problem = load_problem(args.problem)
     plant = plant_of(problem)

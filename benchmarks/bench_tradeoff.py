@@ -5,7 +5,7 @@
 1. ``synthesize`` on ``problems/seed-sampled-1e5.yaml`` (1 ms, walls 1e2-1e5 N/m,
    second-order rational Q): the full scan and multi-start, and a run started
    from the reference design of MATH.md section 7.
-2. ``synth.tradeoff.tradeoff`` at 1 ms over stiffest walls 1e3-1e5 N/m (3 points):
+2. ``synth.studies.tradeoff.tradeoff`` at 1 ms over stiffest walls 1e3-1e5 N/m (3 points):
    seconds per point.
 """
 
@@ -24,10 +24,10 @@ def main() -> None:
     sys.path.insert(0, str(ROOT / "tests"))
     from test_sampled_synthesis import _reference
 
-    from synth.model import plant_of
-    from synth.problem import load_problem
-    from synth.synthesis import synthesize
-    from synth.tradeoff import tradeoff
+    from synth.model.loop import plant_of
+    from synth.problem.spec import load_problem
+    from synth.synthesis.core import synthesize
+    from synth.studies.tradeoff import tradeoff
 
     prob = load_problem(PROBLEM)
     t0 = time.perf_counter()

@@ -2,7 +2,7 @@
 # problems/rigs/table-4.1.yaml, force-based as in §4.2.1:
 # desired impedance m_d = 50, b_d = 439.8, k_d = 1974 (Figures 4.5-4.7).
 # manipulator.mass is the Table 4.1 arm's mass along the wall normal (base X) at that pose,
-# synth.arm.effective_mass(arm, pose, [1, 0]) = 9.7556 kg; free and held tangent agree
+# synth.model.arm.effective_mass(arm, pose, [1, 0]) = 9.7556 kg; free and held tangent agree
 # there to 1e-9 (the normal is a principal direction of the arm's mobility at the pose).
 # Base: 11.97 kg (Table 4.1) with its first mode at 7 Hz and damping ratio 0.05 (as
 # problems/lab-rig.yaml). (3.55) rules out every Q on this rig, so phase: known.

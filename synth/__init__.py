@@ -6,7 +6,7 @@ Units are SI throughout; frequencies are in rad/s.
 #: the one version string; pyproject.toml reads it (``[tool.setuptools.dynamic]``)
 __version__ = "0.1.0"
 
-from synth.analysis import analyze as analyze
+from synth.synthesis.analysis import analyze as analyze
 from synth.errors import DesignError as DesignError
 from synth.errors import ProblemError as ProblemError
 from synth.errors import SynthError as SynthError
@@ -15,11 +15,11 @@ from synth.interop import load_controller as load_controller
 from synth.interop import mode_from_control as mode_from_control
 from synth.interop import to_control as to_control
 from synth.interop import with_base as with_base
-from synth.model import Design as Design
-from synth.problem import Problem as Problem
-from synth.problem import load_problem as load_problem
+from synth.model.loop import Design as Design
+from synth.problem.spec import Problem as Problem
+from synth.problem.spec import load_problem as load_problem
 from synth.result import Result as Result
-from synth.synthesis import synthesize as synthesize
+from synth.synthesis.core import synthesize as synthesize
 
 __all__ = [
     "analyze",

@@ -49,7 +49,7 @@ def _check_options(args) -> None:
     """Every float option finite, ``--out`` not empty: a :class:`ProblemError` naming the option otherwise."""
     import math
 
-    from synth import limits
+    from synth.problem import limits
     from synth.errors import ProblemError
 
     for dest, value in vars(args).items():

@@ -3,12 +3,12 @@
 Out: :func:`to_control` returns, for a design on its problem,
 
 - ``T``: the contact admittance ``X/F_e`` [m/N] per base scenario (continuous,
-  :func:`synth.model.admittance_polys`, not reduced);
+  :func:`synth.model.loop.admittance_polys`, not reduced);
 - ``Q``: the filter; ``prefilter``: ``G_f`` (position scheme) or the force
-  feed-forward ``(m/m_d)/Q - 1`` (force scheme), :func:`synth.model.prefilter_polys`;
-- ``H``: the force path that runs, :func:`synth.law.force_path`;
+  feed-forward ``(m/m_d)/Q - 1`` (force scheme), :func:`synth.model.loop.prefilter_polys`;
+- ``H``: the force path that runs, :func:`synth.model.law.force_path`;
 - ``Q_d``, ``prefilter_d``, ``H_d``: the same blocks sampled at the runtime's
-  ``sample_time`` [s] by :func:`synth.export.json_out.discrete_for` (Tustin
+  ``sample_time`` [s] by :func:`synth.controller.file.discrete_for` (Tustin
   prewarped at the first base mode, or the problem's ``runtime`` settings), so
   ``H_d`` has exactly the ``num``/``den`` that ``controller.json`` records.
 
@@ -39,7 +39,7 @@ class ControlBlocks:
     Attributes
     ----------
     T : tuple of TransferFunction
-        Contact admittance [m/N], one per base scenario of :func:`synth.model.plant_of`.
+        Contact admittance [m/N], one per base scenario of :func:`synth.model.loop.plant_of`.
     Q, prefilter, H : TransferFunction
         Continuous filter, prefilter (``prefilter_kind``) and force path.
     Q_d, prefilter_d, H_d : TransferFunction
@@ -72,11 +72,11 @@ class ControlBlocks:
 def load_controller(path: str | Path):
     """Read a ``controller.json`` and rebuild its problem and design.
 
-    The one loader of controller files (:func:`synth.export.json_out.load_controller`).
+    The one loader of controller files (:func:`synth.controller.file.load_controller`).
 
     Returns
     -------
-    synth.export.json_out.ControllerFile
+    synth.controller.file.ControllerFile
         ``.data`` the file's content, ``.problem``, ``.plant``, ``.design`` (None when infeasible), ``.status``.
 
     Raises
@@ -84,14 +84,14 @@ def load_controller(path: str | Path):
     DesignError
         When the file is missing, is not JSON, or does not describe a controller.
     """
-    from synth.export.json_out import load_controller as read
+    from synth.controller.file import load_controller as read
 
     return read(path)
 
 
 def _problem_and_design(source, design):
     """``(problem, design)`` of a Result, a ControllerFile, a controller path, or a problem with a design."""
-    from synth.problem import load_problem
+    from synth.problem.spec import load_problem
 
     if design is not None:
         return load_problem(source), design
@@ -131,9 +131,9 @@ def to_control(source, design=None, *, sample_time: float | None = None, method:
     """
     import control
 
-    from synth.export.json_out import discrete_for
-    from synth.law import force_path
-    from synth.model import admittance_polys, filter_polys, plant_of, prefilter_polys
+    from synth.controller.file import discrete_for
+    from synth.model.law import force_path
+    from synth.model.loop import admittance_polys, filter_polys, plant_of, prefilter_polys
 
     problem, design = _problem_and_design(source, design)
     plant = plant_of(problem)
@@ -211,7 +211,7 @@ def with_base(problem, scenarios):
     Problem
         Validated as any problem; ``base.ranges`` is dropped, ``uncertainty_factor`` kept.
     """
-    from synth.problem import load_problem
+    from synth.problem.spec import load_problem
 
     data = load_problem(problem).model_dump(mode="json")
     if isinstance(scenarios, (str, bytes)) or not hasattr(scenarios, "__iter__"):

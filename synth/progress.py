@@ -125,7 +125,7 @@ def bar(total: int, label: str, *, quiet: bool = False, stream=None) -> Progress
 def callback(progress: Progress | None):
     """A ``progress(done, total, note)`` function driving ``progress``; None for None.
 
-    :func:`synth.synthesize` and :func:`synth.reproduce.reproduce` call such a
+    :func:`synth.synthesize` and :func:`synth.seed.reproduce.reproduce` call such a
     function after each step they finish.
     """
     if progress is None:

@@ -17,13 +17,13 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from synth.atomic import write_text_atomic
-from synth.bounds import BoundReport
-from synth.certify import Certificate
-from synth.model import Design, filter_polys, plant_of, prefilter_polys
-from synth.problem import Problem
+from synth.criteria.bounds import BoundReport
+from synth.criteria.certify import Certificate
+from synth.model.loop import Design, filter_polys, plant_of, prefilter_polys
+from synth.problem.spec import Problem
 
 if TYPE_CHECKING:
-    from synth.sampled import SampledReport
+    from synth.criteria.sampled import SampledReport
 
 __all__ = ["Result", "VERIFIED", "INFEASIBLE", "UNVERIFIED", "SCHEMA_VERSION"]
 
@@ -43,9 +43,9 @@ def _list(a):
 
 
 def _discrete(problem: Problem, design: Design, plant) -> dict | None:
-    """The ``discrete`` section (:mod:`synth.export.json_out`) at the problem's runtime settings; None if they cannot be used."""
+    """The ``discrete`` section (:mod:`synth.controller.file`) at the problem's runtime settings; None if they cannot be used."""
     from synth.errors import DesignError
-    from synth.export.json_out import discrete_for, discrete_section
+    from synth.controller.file import discrete_for, discrete_section
 
     try:
         return discrete_section(discrete_for(problem, design, plant=plant))
@@ -72,7 +72,7 @@ class Result:
     iterations : int
         Exchange rounds of the chosen start.
     sampled : SampledReport or None
-        The sampled loop against walls (:mod:`synth.sampled`); None when
+        The sampled loop against walls (:mod:`synth.criteria.sampled`); None when
         infeasible. :func:`synth.synthesize` runs that check only when
         ``runtime.wall_stiffness`` requires it; :meth:`sampled_report` (and so
         ``to_dict``/``to_json``) runs it on first use otherwise.
@@ -104,7 +104,7 @@ class Result:
         if report is not None and report.required_holds:
             import dataclasses
 
-            from synth.sampled import sampled_margins
+            from synth.criteria.sampled import sampled_margins
 
             report = dataclasses.replace(report, margins=sampled_margins(plant_of(problem), design, problem.runtime))
         return Result(v.status, problem, design, float(objective), cert, bound, v.diagnosis, iterations, report)
@@ -112,8 +112,8 @@ class Result:
     def sampled_report(self):
         """The sampled-loop report, computed on first use when synthesis did not need it."""
         if self.sampled is None and self.design is not None:
-            from synth.model import plant_of
-            from synth.sampled import check_sampled
+            from synth.model.loop import plant_of
+            from synth.criteria.sampled import check_sampled
 
             object.__setattr__(self, "sampled", check_sampled(plant_of(self.problem), self.design, self.problem.runtime))
         return self.sampled

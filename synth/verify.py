@@ -4,11 +4,11 @@
 dictionary) or a ``(problem, design)`` pair, rebuilds the design from the
 servo gains and the filter sections, and runs
 
-- the continuous certificate of :func:`synth.certify.certify` for every base
+- the continuous certificate of :func:`synth.criteria.certify.certify` for every base
   model: stability of ``T``, the exact crossing test and the unstable wall
   intervals, the (3.55) ratio over all ``w > 0`` [rad/s] with its tails, and the
   stability of ``Q``, ``Q^-1``, ``G_f`` (or the force feed-forward) and ``H``;
-- the sampled loop of :func:`synth.sampled.check_sampled` against the walls of
+- the sampled loop of :func:`synth.criteria.sampled.check_sampled` against the walls of
   ``runtime.wall_range`` [N/m].
 
 :func:`assess` is the one place the status is decided, for ``synth run`` and
@@ -30,12 +30,12 @@ from pathlib import Path
 
 import numpy as np
 
-from synth.certify import Certificate, certify
+from synth.criteria.certify import Certificate, certify
 from synth.errors import DesignError
-from synth.model import Design, filter_polys, plant_of, poly_text, prefilter_polys
-from synth.problem import Problem, load_problem
+from synth.model.loop import Design, filter_polys, plant_of, poly_text, prefilter_polys
+from synth.problem.spec import Problem, load_problem
 from synth.result import UNVERIFIED, VERIFIED
-from synth.sampled import SampledReport, check_sampled
+from synth.criteria.sampled import SampledReport, check_sampled
 
 __all__ = [
     "Verification",
@@ -59,7 +59,7 @@ def continuous_holds(problem: Problem, cert: Certificate) -> bool:
     ``robustness.phase: unknown``: stability, no crossing, realisable blocks and
     (3.55) over all frequencies; ``phase: known``: the same without (3.55).
     ``robustness.environment: passive`` also needs ``Im T(jw) <= 0`` for all
-    ``w > 0`` in every base model (:func:`synth.certify.passivity`).
+    ``w > 0`` in every base model (:func:`synth.criteria.certify.passivity`).
     """
     if problem.robustness.phase == "known":
         ok = cert.stable and cert.no_crossing and cert.realisable
@@ -292,14 +292,14 @@ def verify(source, *, problem: Problem | dict | str | Path | None = None) -> Ver
 
 def file_differences(data: dict, problem: Problem, design: Design) -> list[str]:
     """What in a controller file is not what its design gives: the servo's alpha against kp and kd, the ``discrete`` section block by block."""
-    from synth.export.json_out import discrete_differences, servo_differences
+    from synth.controller.file import discrete_differences, servo_differences
 
     return servo_differences(data, plant_of(problem)) + discrete_differences(data, problem, design)
 
 
 def check_schema(data: dict) -> None:
     """Raise :class:`DesignError` unless ``data`` has a ``schema_version`` this version reads and validates against the shipped schema."""
-    from synth.export.json_out import validate_controller
+    from synth.controller.file import validate_controller
     from synth.result import SCHEMA_VERSION
 
     v = data.get("schema_version")
@@ -341,7 +341,7 @@ def read_controller(source, *, problem: Problem | dict | str | Path | None = Non
 
 def load_controller(path: str | Path) -> dict:
     """Read a ``controller.json``; :class:`DesignError` when it is missing or not JSON."""
-    from synth.controller_limits import read_bounded_json
+    from synth.controller.limits import read_bounded_json
 
     p = Path(path)
     data = read_bounded_json(p)  # size, nesting, integers and duplicate keys bounded before use
@@ -416,7 +416,7 @@ def design_from_controller(data: dict, problem: Problem, *, check_prefilter: boo
     DesignError
         Naming the key that is missing or wrong.
     """
-    from synth.controller_limits import check_controller
+    from synth.controller.limits import check_controller
 
     check_controller(data)
     scheme = problem.scheme

@@ -3,7 +3,7 @@
 - ``assert_close``: element-wise closeness with stated ``rtol``/``atol`` that reports
   the worst entry (works for complex frequency responses).
 - A reference model written directly from MATH.md sections 1-2 with plain NumPy
-  complex arithmetic, independent of ``synth.model``: the closed form ``(c, delta, T)``
+  complex arithmetic, independent of ``synth.model.loop``: the closed form ``(c, delta, T)``
   and the block-diagram solution of the loop equations.
 - A brute-force ``d(c)`` (MATH.md section 4) by sampling the bad set.
 - ``dense_recheck``: the re-check of a design on a grid denser than the problem's,
@@ -168,7 +168,7 @@ def ref_block_diagram(p: RefPlant, modes, design, w):
 
 def ref_ratio(p: RefPlant, design, w):
     """(3.55) ratio ``gamma max_i |delta_i| / d(c)`` from the reference closed form (``d`` by ``phase_radius``)."""
-    from synth.model import phase_radius
+    from synth.model.loop import phase_radius
 
     cs, gs = [], []
     for modes in p.scenarios:
@@ -225,12 +225,12 @@ def dense_recheck(problem, design, *, factor: int = 10, brute_points: int = 3) -
     """Re-check ``design`` on ``problem`` without the certificate code; raise AssertionError if it fails.
 
     - (3.55) ratio < 1 on a log grid ``factor`` times denser than the problem grid, by
-      ``synth.model.ratio`` and by the reference closed form (the two agree);
+      ``synth.model.loop.ratio`` and by the reference closed form (the two agree);
     - at the worst few points, the ratio again with a brute-force ``d(c)``;
     - stability of ``T`` from the roots of its denominator polynomial;
     - no sign change of ``Im T`` with ``Re T < 0`` on the dense grid, in any scenario.
     """
-    from synth import model
+    from synth.model import loop as model
 
     g = problem.grid
     w = np.logspace(math.log10(g.w_min), math.log10(g.w_max), g.points * factor)
@@ -259,8 +259,8 @@ def dense_recheck(problem, design, *, factor: int = 10, brute_points: int = 3) -
 
 
 def design_from_json(data: dict):
-    """Rebuild the :class:`synth.model.Design` a ``controller.json`` describes."""
-    from synth.model import Design
+    """Rebuild the :class:`synth.model.loop.Design` a ``controller.json`` describes."""
+    from synth.model.loop import Design
 
     taus = [(s["tau1"], s["tau2"]) for s in data["filter"]["sections"]]
     if data["problem"]["scheme"] == "force":
@@ -299,7 +299,7 @@ def seed_problem():
 
 @pytest.fixture(scope="session")
 def seed_plant(seed_problem):
-    from synth.model import plant_of
+    from synth.model.loop import plant_of
 
     return plant_of(seed_problem)
 

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from synth.arm import (
+from synth.model.arm import (
     Link,
     PlanarArm,
     PoseBox,
@@ -70,7 +70,7 @@ def test_closed_form_equals_pinocchio(arm, tmp_path):
         for tangential in ("free", "held"):
             planar = effective_mass(arm, q, normal, tangential=tangential)
             assert planar == pytest.approx(effective_mass(urdf, q, normal + [0.0], tangential=tangential), rel=1e-9)
-    # and against Λ formed here from Pinocchio's M and J, without synth.arm's algebra
+    # and against Λ formed here from Pinocchio's M and J, without synth.model.arm's algebra
     for q in random_poses(arm, 10, seed=4):
         jac, mass = urdf.jacobian(q)[:2], urdf.mass_matrix(q)
         lam = np.linalg.inv(jac @ np.linalg.solve(mass, jac.T))

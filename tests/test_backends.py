@@ -5,7 +5,7 @@
 - the geometry behind the cvxpy backend: ``P = 1/Q`` lies in ``S(w)`` exactly when the
   (3.55) ratio reaches the target, and each supporting half-plane misses its piece;
 - every accepted cvxpy iterate meets the constraint at the constraint frequencies,
-  checked here with ``synth.model.ratio``, also from an infeasible start;
+  checked here with ``synth.model.loop.ratio``, also from an infeasible start;
 - the layout <-> coefficient maps and the linear structure rows of every filter structure;
 - the scipy global search is deterministic; ``--backend`` reaches ``synthesize``.
 
@@ -21,11 +21,11 @@ import pytest
 from conftest import SEED, dense_recheck, run_cli, seed_dict
 
 from synth import load_problem, synthesize
-from synth.backends import BACKENDS, cvxpy_scp, load, scipy_de
-from synth.certify import certify
+from synth.synthesis.backends import BACKENDS, cvxpy_scp, load, scipy_de
+from synth.criteria.certify import certify
 from synth.errors import ProblemError
-from synth.model import phase_radius, plant_of, ratio
-from synth.synthesis import Context, grid_of, layout_of, objective_weights, score
+from synth.model.loop import phase_radius, plant_of, ratio
+from synth.synthesis.core import Context, grid_of, layout_of, objective_weights, score
 
 #: J of every backend must be within this fraction of IPOPT's
 J_RTOL = 0.01
@@ -87,7 +87,7 @@ def test_unknown_backend_is_rejected_with_the_known_names(seed_problem):
 
 
 def test_cli_passes_the_backend(monkeypatch, tmp_path, backend_results):
-    import synth.synthesis
+    import synth.synthesis.core
 
     seen = []
 
@@ -95,7 +95,7 @@ def test_cli_passes_the_backend(monkeypatch, tmp_path, backend_results):
         seen.append(backend)
         return backend_results[backend]
 
-    monkeypatch.setattr(synth.synthesis, "synthesize", fake)
+    monkeypatch.setattr(synth.synthesis.core, "synthesize", fake)
     code, _, stderr = run_cli("run", SEED, "--out", tmp_path / "out", "--backend", "cvxpy")
     assert code == 0, stderr
     assert seen == ["cvxpy"]
@@ -139,7 +139,7 @@ def test_bad_set_on_the_seed_model(seed_problem, seed_plant):
     ctx = _context(seed_problem)
     x = np.log([20.0, 0.01, 0.1])
     w = grid_of(seed_problem)
-    from synth.backends._common import responses
+    from synth.synthesis.backends._common import responses
 
     resp = responses(ctx, x[None], w)
     r = ratio(seed_plant, ctx.design(x), w)
@@ -175,7 +175,7 @@ def test_supporting_half_planes_miss_their_piece():
 
 
 def test_crossing_set_matches_the_crossing_measure():
-    from synth.backends._common import CROSSING_MARGIN
+    from synth.synthesis.backends._common import CROSSING_MARGIN
 
     rng = np.random.default_rng(11)
     a, beta, p = _random_points(rng, 50_000)
@@ -189,8 +189,8 @@ def test_crossing_set_matches_the_crossing_measure():
 
 def test_passive_set_matches_the_passivity_measure():
     """Im T <= -eps |T| iff P + beta lies on the passive side of both lines (T = -(P + beta)/(m w^2 (A + beta)))."""
-    from synth.backends._common import PASSIVE_MARGIN
-    from synth.backends.ipopt import PASSIVE_MARGIN as IPOPT_MARGIN
+    from synth.synthesis.backends._common import PASSIVE_MARGIN
+    from synth.synthesis.backends.ipopt import PASSIVE_MARGIN as IPOPT_MARGIN
 
     assert PASSIVE_MARGIN == IPOPT_MARGIN
     rng = np.random.default_rng(13)
@@ -218,7 +218,7 @@ def test_backends_refuse_the_sampled_loop_constraint():
 # ---- the iterates of the cvxpy backend ----------------------------------------------------------
 
 def _scan_start(ctx):
-    from synth.synthesis import _initial_slots, _scan
+    from synth.synthesis.core import _initial_slots, _scan
 
     grid = grid_of(ctx.problem)
     x, j, v = _scan(ctx, grid)
@@ -299,8 +299,8 @@ def _problem_with(filt):
 
 @pytest.mark.parametrize("filt", STRUCTURES, ids=lambda f: f["structure"])
 def test_blocks_map_coefficients_both_ways(filt):
-    from synth.cplx import jw
-    from synth.model import poly_eval
+    from synth.model.cplx import jw
+    from synth.model.loop import poly_eval
 
     problem = _problem_with(filt)
     ctx = _context(problem)
@@ -333,7 +333,7 @@ def test_linear_structure_rows_imply_the_exact_ones(filt):
 
     (The order between sections only breaks the cascade's symmetry; the backend sorts its result instead.)
     """
-    from synth.backends._common import structure_rows
+    from synth.synthesis.backends._common import structure_rows
 
     problem = _problem_with(filt)
     ctx = _context(problem)

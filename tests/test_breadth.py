@@ -18,10 +18,10 @@ import yaml
 from conftest import PROBLEMS, assert_close, run_cli
 
 from synth import load_problem, synthesize
-from synth.certify import certify, crossings, is_stable
-from synth.filters import structure_of
-from synth.model import Design, admittance_polys, filter_polys, frequency_data, plant_of, ratio
-from synth.problem import FilterSpec, Range
+from synth.criteria.certify import certify, crossings, is_stable
+from synth.model.filters import structure_of
+from synth.model.loop import Design, admittance_polys, filter_polys, frequency_data, plant_of, ratio
+from synth.problem.spec import FilterSpec, Range
 
 
 def _dict(name: str) -> dict:
@@ -136,7 +136,7 @@ def test_band_max_objective_is_the_worst_relative_error_on_the_band():
     d["objective"] = {"type": "band_max", "band": [0.1, 10.0]}
     res = synthesize(d)
     assert res.status == "verified"
-    from synth.synthesis import band_of
+    from synth.synthesis.core import band_of
 
     band = band_of(res.problem)
     fd = frequency_data(plant_of(res.problem), res.design, band)

@@ -176,7 +176,7 @@ def test_verify_validates_the_file_against_the_shipped_schema(folder):
     code, out, err = run_cli("verify", path)
     assert code == 2 and out == ""
     assert_one_line_error(err, r"controller\.json discrete/force_filter/coefficient: 2\.0 is greater than the maximum of 1")
-    from synth.runtime import Controller
+    from synth.export.runtime import Controller
 
     with pytest.raises(DesignError, match=r"discrete/force_filter/coefficient"):
         Controller.from_json(path)

@@ -179,7 +179,7 @@ def check_written(out: Path, code: int) -> None:
 @given(base=st.sampled_from(SHIPPED), mutations=st.lists(_mutation(YAML_TOKENS), min_size=1, max_size=3))
 def test_mutated_problem_files_load_or_fail_in_one_line(workdir, base, mutations):
     from synth.errors import ProblemError
-    from synth.problem import Problem, load_problem
+    from synth.problem.spec import Problem, load_problem
 
     path = workdir / f"p{next(_serial)}.yaml"
     path.write_text(_render_yaml(*_mutate(base, mutations)), encoding="utf-8")
@@ -224,7 +224,7 @@ test_mutated_controller_files_read_or_fail_in_one_line.full_runs = 0
 def _cheap(data) -> bool:
     """Whether a valid mutated problem is small enough to design in a test (one base model, small filter)."""
     from synth.errors import ProblemError
-    from synth.problem import load_problem
+    from synth.problem.spec import load_problem
 
     try:
         p = load_problem(data)

@@ -1,8 +1,8 @@
 """python-control in and out: the blocks of a design as TransferFunctions, base modes from them.
 
-The continuous responses are checked against ``synth.model``'s own evaluation (the
+The continuous responses are checked against ``synth.model.loop``'s own evaluation (the
 closed form over ``Cplx``), to 1e-12 relative; the discrete blocks must carry exactly
-the coefficients of the project's discretisation (:func:`synth.export.json_out.discrete_for`).
+the coefficients of the project's discretisation (:func:`synth.controller.file.discrete_for`).
 """
 
 from __future__ import annotations
@@ -13,14 +13,14 @@ import pytest
 from conftest import SEED, assert_close
 
 import synth
-from synth.cplx import jw
-from synth.export.json_out import discrete_for
+from synth.model.cplx import jw
+from synth.controller.file import discrete_for
 from synth.interop import mode_from_control, to_control, with_base
-from synth.model import filter_response, frequency_data, plant_of
+from synth.model.loop import filter_response, frequency_data, plant_of
 
 
 def _synth_blocks(plant, design, w):
-    """Q, the prefilter and H at ``j w`` from synth.model's Q and the definitions of MATH.md section 7."""
+    """Q, the prefilter and H at ``j w`` from synth.model.loop's Q and the definitions of MATH.md section 7."""
     s = 1j * w
     q = filter_response(design.sections, jw(w)).to_complex()
     zd = plant.md * s**2 + plant.bd * s + plant.kd

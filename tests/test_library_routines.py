@@ -1,8 +1,8 @@
 """Routines that call a library instead of hand-written code give the numbers the hand-written code gave.
 
-- :func:`synth.export.discrete.sos_response` is ``scipy.signal.sosfreqz``: checked against
+- :func:`synth.model.discretise.sos_response` is ``scipy.signal.sosfreqz``: checked against
   the section-by-section product in extended precision and in plain float64;
-- :func:`synth.simulate._static_gain` is ``control.dcgain``: checked against ``num(0)/den(0)``.
+- :func:`synth.simulate.contact._static_gain` is ``control.dcgain``: checked against ``num(0)/den(0)``.
 """
 
 from __future__ import annotations
@@ -10,11 +10,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from synth.export.discrete import sos_response
-from synth.export.json_out import discrete_for
-from synth.law import force_path
-from synth.model import filter_polys, plant_of, prefilter_polys
-from synth.simulate import _static_gain
+from synth.model.discretise import sos_response
+from synth.controller.file import discrete_for
+from synth.model.law import force_path
+from synth.model.loop import filter_polys, plant_of, prefilter_polys
+from synth.simulate.contact import _static_gain
 
 
 def _product(sos, w, ts, dtype=complex):

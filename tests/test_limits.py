@@ -162,7 +162,7 @@ def test_simulate_options_checked(controller, tmp_path, argv, where):
 
 
 def test_sampled_simulation_samples_bounded(controller, tmp_path, monkeypatch):
-    from synth import limits
+    from synth.problem import limits
 
     monkeypatch.setattr(limits, "MAX_SIM_SAMPLES", 10_000)
     code, _, err = run_cli("simulate", controller, "--sampled", "--duration", "20", "--out", tmp_path / "sim")

@@ -24,9 +24,10 @@ from conftest import (
     sampled_crossings,
 )
 
-from synth import certify, model
-from synth.cplx import jw
-from synth.model import Design, Plant
+from synth.criteria import certify
+from synth.model import loop as model
+from synth.model.cplx import jw
+from synth.model.loop import Design, Plant
 
 SEED_MODE = np.array([[15.0, 300.0, 37500.0]])
 

@@ -16,15 +16,15 @@ mujoco = pytest.importorskip("mujoco")
 
 from conftest import PROBLEMS
 
-from synth.arm import Link, PlanarArm, effective_mass
+from synth.model.arm import Link, PlanarArm, effective_mass
 from synth.engine.mujoco_rig import TINY_MASS, rig_mjcf
 from synth.engine.rig import Rig, load_rig
 from synth.engine.run import engine_run, static_push
 from synth.errors import ProblemError
-from synth.model import plant_of
-from synth.problem import load_problem
-from synth.reproduce import hand_design
-from synth.simulate import _without_q, simulate
+from synth.model.loop import plant_of
+from synth.problem.spec import load_problem
+from synth.seed.reproduce import hand_design
+from synth.simulate.contact import _without_q, simulate
 
 TABLE_4_1 = PlanarArm((Link(6.97, 0.2262, 0.202, 0.0524), Link(2.76, 0.0098, 0.1625, 0.1288)))
 POSE = (-1.2042, 1.2)
@@ -62,7 +62,7 @@ def test_mjcf_carries_the_arm_the_base_modes_in_series_and_the_sensor():
     data = mujoco.MjData(model)
     data.qpos[2:] = POSE
     mujoco.mj_forward(model, data)
-    # MuJoCo's joint-space inertia of the arm equals synth.arm's M(q); the base chain's is diag(m_i)
+    # MuJoCo's joint-space inertia of the arm equals synth.model.arm's M(q); the base chain's is diag(m_i)
     full = np.zeros((model.nv, model.nv))
     mujoco.mj_fullM(model, data, full)
     np.testing.assert_allclose(full[2:, 2:], TABLE_4_1.mass_matrix(np.array(POSE)), rtol=1e-6)
@@ -118,7 +118,7 @@ def test_locked_base_soft_wall_matches_the_one_dof_model():
 
 @pytest.fixture(scope="module")
 def position_synth():
-    from synth.synthesis import synthesize
+    from synth.synthesis.core import synthesize
 
     result = synthesize(rig_problem())
     assert result.status == "verified"
@@ -177,10 +177,10 @@ def test_cli_without_a_rig_says_how_to_give_one(position_synth, tmp_path, capsys
 
 @pytest.mark.parametrize("name, use_q", [("rig-position", True), ("rig-force", False)])
 def test_linearised_rig_with_locked_base_is_the_one_dof_sampled_loop(name, use_q):
-    """An independent route: MuJoCo's M(q) and J(q) at the pose, no base, against synth.sampled."""
+    """An independent route: MuJoCo's M(q) and J(q) at the pose, no base, against synth.criteria.sampled."""
     from synth.engine.linear import multibody_decay_rate
-    from synth.law import discrete_law
-    from synth.sampled import decay_rate
+    from synth.model.law import discrete_law
+    from synth.criteria.sampled import decay_rate
 
     problem = rig_problem(name)
     plant = plant_of(problem)
@@ -195,8 +195,8 @@ def test_where_the_base_carries_the_arm_the_engine_follows_the_linearised_rig():
     """Force scheme without Q against 4e4 N/m: the one-DOF sampled loop is unstable, the
     linearised rig (the arm's inertia on the base) is stable, and the MuJoCo run's oscillation dies away."""
     from synth.engine.linear import multibody_decay_rate
-    from synth.law import discrete_law
-    from synth.sampled import decay_rate
+    from synth.model.law import discrete_law
+    from synth.criteria.sampled import decay_rate
 
     problem = rig_problem("rig-force", step_time=0.2, duration=2.5)
     plant = plant_of(problem)

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 import yaml
 
-from synth.certify import certify, passivity
-from synth.model import Design, frequency_data, plant_of, servo_gains
-from synth.problem import load_problem
+from synth.criteria.certify import certify, passivity
+from synth.model.loop import Design, frequency_data, plant_of, servo_gains
+from synth.problem.spec import load_problem
 from synth.verify import assess
 
 from conftest import SEED
@@ -71,7 +71,7 @@ def test_narrow_band_between_grid_points_is_rejected():
 
 
 def test_synthesis_with_passive_environment_is_passive():
-    from synth.synthesis import synthesize
+    from synth.synthesis.core import synthesize
 
     prob = _problem()
     r = synthesize(prob, starts=1)

@@ -12,7 +12,7 @@ import yaml
 from conftest import BAD_INPUTS, PROBLEMS, SEED, bad_input_text, seed_dict
 
 from synth import ProblemError, load_problem
-from synth.problem import Problem, safe_name
+from synth.problem.spec import Problem, safe_name
 
 
 @pytest.mark.parametrize("case", BAD_INPUTS, ids=[c[0] for c in BAD_INPUTS])

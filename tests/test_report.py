@@ -119,8 +119,8 @@ def test_design_table_carries_the_certified_numbers(run_dir):
 
 
 def test_sampled_section_states_the_wall_range(run_dir):
-    from synth.model import plant_of
-    from synth.sampled import check_sampled
+    from synth.model.loop import plant_of
+    from synth.criteria.sampled import check_sampled
     from synth.verify import read_controller
 
     out, _ = run_dir
@@ -177,9 +177,9 @@ def test_chromium_check_detects_a_broken_page(run_dir, chromium, tmp_path):
 
 
 def test_walls_axis_is_logarithmic_and_nyquist_marks_the_lost_walls(seed_problem, seed_result):
-    from synth.model import plant_of
-    from synth.report import _walls_figure, wall_marks
-    from synth.sampled import check_sampled
+    from synth.model.loop import plant_of
+    from synth.report.document import _walls_figure, wall_marks
+    from synth.criteria.sampled import check_sampled
 
     rep = check_sampled(plant_of(seed_problem), seed_result.design, seed_problem.runtime)
     fig = _walls_figure([("design", rep)], seed_problem.runtime.wall_range)

@@ -73,7 +73,7 @@ def _equal_numbers(a, b, rtol=1e-5, where="numbers"):
 # ---- the files ---------------------------------------------------------------------------------
 
 def test_every_listed_figure_is_a_png_with_the_json_summary(regenerated):
-    from synth.reproduce import FIGURES
+    from synth.seed.reproduce import FIGURES
 
     out, summary, numbers = regenerated
     assert set(numbers["figures"]) == set(FIGURES)
@@ -84,7 +84,7 @@ def test_every_listed_figure_is_a_png_with_the_json_summary(regenerated):
 
 
 def test_committed_set_equals_a_fresh_regeneration(numbers):
-    from synth.reproduce import FIGURES
+    from synth.seed.reproduce import FIGURES
 
     committed = json.loads((COMMITTED / "numbers.json").read_text())
     _equal_numbers(committed, numbers)
@@ -94,9 +94,9 @@ def test_committed_set_equals_a_fresh_regeneration(numbers):
 
 def test_regeneration_is_deterministic(tmp_path, numbers):
     """A second run of the numbers gives the same file content (only the fast chapter-3 part is rerun)."""
-    from synth.model import plant_of
-    from synth.problem import load_problem
-    from synth.reproduce import SEED_EXAMPLE, _fig3_11_12, round_numbers
+    from synth.model.loop import plant_of
+    from synth.problem.spec import load_problem
+    from synth.seed.reproduce import SEED_EXAMPLE, _fig3_11_12, round_numbers
 
     plant = plant_of(load_problem(SEED_EXAMPLE))
     again = round_numbers(_fig3_11_12(plant, np.geomspace(0.1, 1000.0, 4001))[2])
@@ -106,8 +106,8 @@ def test_regeneration_is_deterministic(tmp_path, numbers):
 def test_seed_example_matches_the_shipped_problem():
     import yaml
 
-    from synth.problem import load_problem
-    from synth.reproduce import SEED_EXAMPLE
+    from synth.problem.spec import load_problem
+    from synth.seed.reproduce import SEED_EXAMPLE
 
     assert load_problem(SEED_EXAMPLE) == load_problem(yaml.safe_load(SEED.read_text()))
 
@@ -115,7 +115,7 @@ def test_seed_example_matches_the_shipped_problem():
 def test_rig_matches_the_shipped_lab_rig():
     import yaml
 
-    from synth.reproduce import RIG, rig_problem
+    from synth.seed.reproduce import RIG, rig_problem
 
     shipped = yaml.safe_load((ROOT / "problems" / "lab-rig.yaml").read_text())
     ours = rig_problem("position")
@@ -244,11 +244,11 @@ def test_optimised_designs_beside_the_hand_designs(numbers):
 
 def test_sampled_wall_ranges_at_1ms(numbers):
     """The reported ranges agree with single evaluations of the sampled loop inside and outside them."""
-    from synth.law import discrete_law
-    from synth.model import Design, plant_of
-    from synth.problem import load_problem
-    from synth.reproduce import SEED_EXAMPLE
-    from synth.sampled import decay_rate, sigma_tolerance
+    from synth.model.law import discrete_law
+    from synth.model.loop import Design, plant_of
+    from synth.problem.spec import load_problem
+    from synth.seed.reproduce import SEED_EXAMPLE
+    from synth.criteria.sampled import decay_rate, sigma_tolerance
 
     problem = load_problem(SEED_EXAMPLE)
     plant = plant_of(problem)
@@ -284,8 +284,8 @@ def test_rig_parameters(numbers):
 
 def _ref_wall_crossing(scheme):
     """Wall stiffness where the no-Q rig's T crosses the negative axis, from the block diagram."""
-    from synth.problem import load_problem
-    from synth.reproduce import rig_problem
+    from synth.problem.spec import load_problem
+    from synth.seed.reproduce import rig_problem
 
     p = RefPlant.of(load_problem(rig_problem(scheme)))
     d = _D(kp=25148.0, kd=560.3) if scheme == "position" else _D()
@@ -298,7 +298,7 @@ def _ref_wall_crossing(scheme):
 
 
 def test_rig_wall_is_beyond_the_no_q_limit(numbers):
-    from synth.reproduce import RIG_WALL
+    from synth.seed.reproduce import RIG_WALL
 
     for scheme in ("force", "position"):
         k = _ref_wall_crossing(scheme)

@@ -12,10 +12,10 @@ import yaml
 from conftest import assert_close, read_json
 
 from synth.errors import DesignError
-from synth.export.discrete import sos_response
-from synth.export.json_out import discrete_for, discrete_section
+from synth.model.discretise import sos_response
+from synth.controller.file import discrete_for, discrete_section
 from synth.export.ros2 import ros2_float, ros2_parameters, write_ros2
-from synth.model import Design
+from synth.model.loop import Design
 
 
 @pytest.fixture(scope="module")

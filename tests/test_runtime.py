@@ -2,7 +2,7 @@
 
 Checked against the continuous force path (a slow sinusoid through ``H(z)`` has the
 gain and phase of ``H(jw)``), against the discrete law the sampled-loop check
-analyses (``synth.law.discrete_law``, its transfer function run by SciPy), and for
+analyses (``synth.model.law.discrete_law``, its transfer function run by SciPy), and for
 its own contract (reset, the PD part, errors). Frequencies in rad/s, times in s.
 """
 
@@ -15,10 +15,10 @@ import pytest
 from conftest import SEED_FORCE, assert_close, read_json
 
 from synth.errors import DesignError
-from synth.law import discrete_law, force_path
-from synth.model import Design, plant_of
-from synth.problem import load_problem
-from synth.runtime import Controller
+from synth.model.law import discrete_law, force_path
+from synth.model.loop import Design, plant_of
+from synth.problem.spec import load_problem
+from synth.export.runtime import Controller
 
 TS = 1e-3
 
@@ -154,8 +154,8 @@ def test_simulator_runs_the_design_through_the_reference_runtime(seed_problem, s
     (state-space matrices against the sections one by one), so their time series agree
     to the integration tolerance.
     """
-    from synth.problem import Experiment
-    from synth.simulate import simulate
+    from synth.problem.spec import Experiment
+    from synth.simulate.contact import simulate
 
     design = Design.from_alpha(seed_plant, 20.0, [(0.001, 0.0278854)])
     exp = Experiment(duration=1.5, step_time=0.5, q_on_time=0.8)
@@ -170,7 +170,7 @@ def test_simulator_runs_the_design_through_the_reference_runtime(seed_problem, s
 
 
 def test_state_follows_the_state_space_order(seed_plant):
-    from synth.export.discrete import discretise_design
+    from synth.model.discretise import discretise_design
 
     design = Design.lag("position", [(1.02, 0.0228), (0.001, 0.31)], kp=200.0, kd=280.0)
     blk = discretise_design(seed_plant, design, sample_time=TS).force_path

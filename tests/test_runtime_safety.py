@@ -17,9 +17,9 @@ import numpy as np
 import pytest
 from conftest import SEED, read_json, run_cli, seed_dict, write_yaml
 
-from synth.model import Design, plant_of
-from synth.problem import load_problem
-from synth.runtime import (
+from synth.model.loop import Design, plant_of
+from synth.problem.spec import load_problem
+from synth.export.runtime import (
     FAULT_INPUT,
     FAULT_NUMERIC,
     LIMITED_OUTPUT,
@@ -273,8 +273,8 @@ def test_filter_coefficient_is_written_into_every_export(tmp_path):
 
 
 def test_simulate_applies_the_limits(plant):
-    from synth.problem import Experiment
-    from synth.simulate import simulate
+    from synth.problem.spec import Experiment
+    from synth.simulate.contact import simulate
 
     d = seed_dict()
     d["runtime"] = {"output_limit": 5.0, "rate_limit": 500.0}

@@ -13,11 +13,11 @@ import pytest
 from conftest import HAND_ALPHA, HAND_TAUS, seed_dict
 
 from synth import load_problem
-from synth.certify import certify
-from synth.model import Design, plant_of
-from synth.problem import Experiment, Runtime
-from synth.sampled import check_sampled, sigma_tolerance
-from synth.simulate import simulate
+from synth.criteria.certify import certify
+from synth.model.loop import Design, plant_of
+from synth.problem.spec import Experiment, Runtime
+from synth.criteria.sampled import check_sampled, sigma_tolerance
+from synth.simulate.contact import simulate
 from synth.verify import assess
 
 

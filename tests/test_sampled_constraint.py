@@ -1,8 +1,8 @@
 """The sampled loop as an exact-derivative constraint (MATH.md section 7), the force sensor's smoothing in the loop.
 
 The characteristic value the optimiser constrains is checked against the
-closed-loop eigenvalues of :mod:`synth.sampled`; designs are checked by a closed
-loop built here, independently of :mod:`synth.sampled` (SciPy's ``cont2discrete``,
+closed-loop eigenvalues of :mod:`synth.criteria.sampled`; designs are checked by a closed
+loop built here, independently of :mod:`synth.criteria.sampled` (SciPy's ``cont2discrete``,
 the law's sections realised one by one).
 """
 
@@ -13,11 +13,11 @@ import math
 import numpy as np
 import pytest
 
-from synth.cplx import Cplx
-from synth.law import characteristic_value, force_path, prewarp_rule, runtime_law, tustin_gain
-from synth.model import Design, plant_of, servo_gains
-from synth.problem import ForceFilter, load_problem
-from synth.sampled import _loop_from_discrete, discretised_walls, law_realisation, loop_responses
+from synth.model.cplx import Cplx
+from synth.model.law import characteristic_value, force_path, prewarp_rule, runtime_law, tustin_gain
+from synth.model.loop import Design, plant_of, servo_gains
+from synth.problem.spec import ForceFilter, load_problem
+from synth.criteria.sampled import _loop_from_discrete, discretised_walls, law_realisation, loop_responses
 
 from conftest import PROBLEMS
 
@@ -143,8 +143,8 @@ def independent_sigma(problem, design, walls, *, plant_mass: float | None = None
 
 
 def test_independent_loop_agrees_with_the_judge():
-    """The loop built here and :func:`synth.sampled.decay_rates` give the same decay rates (with and without smoothing)."""
-    from synth.sampled import decay_rates
+    """The loop built here and :func:`synth.criteria.sampled.decay_rates` give the same decay rates (with and without smoothing)."""
+    from synth.criteria.sampled import decay_rates
 
     prob = load_problem(SEED_1E5)
     pl = plant_of(prob)
@@ -161,7 +161,7 @@ def test_independent_loop_agrees_with_the_judge():
 @pytest.fixture(scope="module")
 def tight():
     """The shipped problem from MATH.md's reference design, refined with the exact-derivative constraint."""
-    from synth.synthesis import synthesize
+    from synth.synthesis.core import synthesize
 
     prob = load_problem(SEED_1E5)
     return synthesize(prob, start=_reference(plant_of(prob)))
@@ -188,7 +188,7 @@ def test_tight_design_holds_on_an_independent_loop(tight):
     ids=["walls 1e2-5e4", "max_ratio 0.9999"],
 )
 def test_relaxing_a_requirement_never_raises_j(tight, change):
-    from synth.synthesis import synthesize
+    from synth.synthesis.core import synthesize
 
     relaxed = synthesize(_relaxed(tight.problem, **change), start=tight.design)
     assert relaxed.status == "verified", relaxed.diagnosis
@@ -196,7 +196,7 @@ def test_relaxing_a_requirement_never_raises_j(tight, change):
 
 
 def test_relaxing_gamma_never_raises_j(tight):
-    from synth.synthesis import synthesize
+    from synth.synthesis.core import synthesize
 
     # walls up to 1e4 N/m: against 1e5 N/m no design of this structure was found with gamma = 1.2
     narrow = _relaxed(tight.problem, runtime__wall_stiffness=(1e2, 1e4))
@@ -214,7 +214,7 @@ def test_force_filter_walls_agree_with_an_independent_loop(tight):
     3 rad/s for every design tried (the continuous criteria then fail), so the
     check is of the sampled loop only.
     """
-    from synth.synthesis import synthesize
+    from synth.synthesis.core import synthesize
 
     data = _relaxed(tight.problem, runtime__wall_stiffness=(1e3, 1e4)).model_dump(mode="python")
     data["runtime"]["force_filter"] = {"coefficient": 0.05}
@@ -257,7 +257,7 @@ def test_mass_range_problem_schema():
 @pytest.mark.parametrize("case", ["filter", "mass"])
 def test_general_loop_closed_form_equals_block_diagram(scheme, case):
     """``T`` from the general (c, delta), from the loop equations with the actual blocks, and from its polynomials agree."""
-    from synth.model import admittance_from_blocks, admittance_polys, frequency_data
+    from synth.model.loop import admittance_from_blocks, admittance_polys, frequency_data
 
     data = load_problem(SEED_1E5).model_dump(mode="python")
     if scheme == "force":
@@ -285,7 +285,7 @@ def test_general_loop_closed_form_equals_block_diagram(scheme, case):
 
 def test_mass_range_is_held_at_its_ends_and_centre(tight):
     """+-5 % of arm mass: the design holds walls 1e2-1e5 N/m on the independent loop at 9.5, 10.5 kg and the law's mass."""
-    from synth.synthesis import synthesize
+    from synth.synthesis.core import synthesize
 
     data = tight.problem.model_dump(mode="python")
     data["manipulator"] = {"mass": {"min": 9.5, "max": 10.5}}

@@ -7,10 +7,10 @@ import math
 import numpy as np
 import pytest
 
-from synth.law import discrete_law
-from synth.model import Design, plant_of, servo_gains
-from synth.problem import load_problem
-from synth.sampled import closed_loop_matrix, sigma_tolerance
+from synth.model.law import discrete_law
+from synth.model.loop import Design, plant_of, servo_gains
+from synth.problem.spec import load_problem
+from synth.criteria.sampled import closed_loop_matrix, sigma_tolerance
 
 from conftest import PROBLEMS
 
@@ -28,7 +28,7 @@ def _reference(pl) -> Design:
 
 @pytest.fixture(scope="module")
 def seed_result():
-    from synth.synthesis import synthesize
+    from synth.synthesis.core import synthesize
 
     prob = load_problem(SEED_1E5)
     return synthesize(prob, start=_reference(plant_of(prob)))
@@ -66,7 +66,7 @@ def test_reference_design_fails_the_requirement_that_the_synthesis_meets():
 
 
 def test_without_the_constraint_the_continuous_optimum_fails_at_1e5():
-    from synth.synthesis import synthesize
+    from synth.synthesis.core import synthesize
 
     data = load_problem(SEED_1E5).model_dump(mode="python")
     data["runtime"]["wall_stiffness"] = None
@@ -78,8 +78,8 @@ def test_without_the_constraint_the_continuous_optimum_fails_at_1e5():
 
 def test_wall_continuation_reaches_a_verified_design():
     """From the continuous optimum, raising the required wall step by step ends on a design that holds (checked on denser walls)."""
-    from synth.backends import load
-    from synth.synthesis import _context, _holds, _wall_continuation, grid_of
+    from synth.synthesis.backends import load
+    from synth.synthesis.core import _context, _holds, _wall_continuation, grid_of
 
     data = load_problem(SEED_1E5).model_dump(mode="python")
     data["runtime"]["wall_stiffness"] = (1e2, 5e4)
@@ -98,7 +98,7 @@ def test_wall_continuation_reaches_a_verified_design():
     assert worst < -tol
     # the continuous optimum it started from does not hold these walls: the continuation did the work
     data["runtime"]["wall_stiffness"] = None
-    from synth.synthesis import synthesize
+    from synth.synthesis.core import synthesize
 
     free = synthesize(data, starts=3)
     rep = free.sampled_report()

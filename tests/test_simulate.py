@@ -16,9 +16,9 @@ import numpy as np
 import pytest
 from conftest import HAND_ALPHA, HAND_TAUS, assert_one_line_error, run_cli
 
-from synth.model import Design
-from synth.problem import Experiment
-from synth.simulate import COLUMNS, equilibrium, simulate
+from synth.model.loop import Design
+from synth.problem.spec import Experiment
+from synth.simulate.contact import COLUMNS, equilibrium, simulate
 from synth.verify import assess
 
 

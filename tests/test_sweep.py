@@ -17,8 +17,8 @@ import yaml
 from conftest import SEED, run_cli
 
 from synth.errors import ProblemError
-from synth.problem import read_yaml
-from synth.sweep import grid, parse_axis, point_dir, point_problem, run_point
+from synth.problem.spec import read_yaml
+from synth.studies.sweep import grid, parse_axis, point_dir, point_problem, run_point
 
 pytest.importorskip("distributed")
 
@@ -171,7 +171,7 @@ def test_unreachable_scheduler_exit_2(tmp_path):
 
 @pytest.mark.parametrize("keys", [1, 2, 3])
 def test_plot_for_one_two_or_more_keys(keys, tmp_path):
-    from synth.sweep import Row, plot
+    from synth.studies.sweep import Row, plot
 
     axes = tuple(parse_axis(spec) for spec in ("servo.alpha=10:20:3", "filter.tau.max=log:1:10:2", "runtime.sample_time=1e-3:2e-3:2")[:keys])
     points = grid(axes)

@@ -27,10 +27,11 @@ from conftest import (
     seed_dict,
 )
 
-from synth import analyze, load_problem, model
-from synth.certify import certify
-from synth.model import Design
-from synth.synthesis import band_of, grid_of, objective_value
+from synth import analyze, load_problem
+from synth.model import loop as model
+from synth.criteria.certify import certify
+from synth.model.loop import Design
+from synth.synthesis.core import band_of, grid_of, objective_value
 
 
 def ref_objective(problem, design) -> float:
@@ -276,7 +277,7 @@ def test_dense_recheck_rejects_non_robust_designs(seed_problem, seed_plant, taus
 def test_exchange_stops_when_ipopt_finds_the_constraints_locally_infeasible():
     """max_ratio 0.1 is out of a lag's reach on the seed problem: IPOPT says so, and two such rounds end the exchange (not eight)."""
     from synth import synthesize
-    from synth.backends import ipopt
+    from synth.synthesis.backends import ipopt
 
     data = load_problem(SEED).model_dump(mode="python")
     data["robustness"]["max_ratio"] = 0.1

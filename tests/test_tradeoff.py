@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from synth.tradeoff import point_dir, tradeoff
+from synth.studies.tradeoff import point_dir, tradeoff
 from synth.verify import verify
 
 from conftest import PROBLEMS, run_cli
@@ -46,8 +46,8 @@ def test_cli_rejects_a_bad_range():
 
 
 def test_suggestion_names_higher_order_shorter_sample_time_and_alpha():
-    from synth.problem import load_problem
-    from synth.tradeoff import _suggestions
+    from synth.problem.spec import load_problem
+    from synth.studies.tradeoff import _suggestions
 
     text = _suggestions(load_problem(SEED_1E5), 1e-3, 1e6)
     assert "order: 3" in text and "shorter sample time" in text and "servo.alpha below 20" in text

@@ -16,7 +16,7 @@ import pytest
 from conftest import HAND_ALPHA, HAND_TAUS, RULED_OUT, assert_one_line_error, read_json, run_cli, seed_dict
 
 from synth import analyze, load_problem
-from synth.model import Design, admittance_polys, plant_of, ratio
+from synth.model.loop import Design, admittance_polys, plant_of, ratio
 from synth.verify import assess, design_from_controller, verify
 
 

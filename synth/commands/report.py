@@ -20,7 +20,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def write_with_progress(controller, out, *, quiet: bool) -> list[Path]:
     """Write the report of ``controller`` into ``out`` with a progress bar on a terminal (unless ``quiet``)."""
     from synth.progress import bar, callback
-    from synth.report import STEPS, write_report
+    from synth.report.document import STEPS, write_report
 
     with bar(STEPS, "report", quiet=quiet) as prog:
         return write_report(controller, out, progress=callback(prog))

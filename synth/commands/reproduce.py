@@ -19,7 +19,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args) -> int:
     from synth.progress import bar, callback
-    from synth.reproduce import FIGURES, reproduce
+    from synth.seed.reproduce import FIGURES, reproduce
 
     t0 = time.perf_counter()
     out = Path(args.out)

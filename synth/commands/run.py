@@ -14,7 +14,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("problem", help="problem file (YAML)")
     p.add_argument("--out", metavar="DIR", help="output folder (default: results/<name>/)")
     p.add_argument("--starts", type=int, default=3, help="number of optimiser starts from the scan (default 3)")
-    from synth.backends import BACKENDS
+    from synth.synthesis.backends import BACKENDS
 
     p.add_argument("--report", action="store_true", help="also write report.html and report.md (figures, certificates, sampled loop, contact test) beside controller.json")
     p.add_argument("--quiet", action="store_true", help="print nothing but errors")
@@ -41,7 +41,7 @@ def summary_table(result, seconds: float | None = None) -> str:
                 rows.append(("alpha", f"{d.alpha:.6g}"))
             rows.append(("kp [N/m]", f"{d.kp:.6g}"))
             rows.append(("kd [N s/m]", f"{d.kd:.6g}"))
-        from synth.model import poly_text
+        from synth.model.loop import poly_text
 
         for i, (num, den) in enumerate(d.sections):
             rows.append((f"Q section {i + 1}", f"({poly_text(num)})/({poly_text(den)})"))
@@ -92,7 +92,7 @@ def write_run_set(result, out: Path) -> list[str]:
     formats: tuple[str, ...] = ()
     if result.design is not None and data.get("discrete") is None:
         from synth.errors import DesignError
-        from synth.export.json_out import discrete_for
+        from synth.controller.file import discrete_for
 
         try:
             discrete_for(result.problem, result.design)
@@ -110,8 +110,8 @@ def write_run_set(result, out: Path) -> list[str]:
 
 
 def run(args) -> int:
-    from synth.problem import load_problem
-    from synth.synthesis import synthesize
+    from synth.problem.spec import load_problem
+    from synth.synthesis.core import synthesize
 
     t0 = time.perf_counter()
     problem = load_problem(args.problem)

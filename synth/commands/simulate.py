@@ -31,7 +31,7 @@ _OPTIONS = (("wall_stiffness", "--wall-stiffness"), ("duration", "--duration"), 
 def _with_options(problem, args):
     """``problem`` with the experiment options applied, validated like the problem file (a ProblemError names the option)."""
     from synth.errors import ProblemError
-    from synth.problem import load_problem
+    from synth.problem.spec import load_problem
 
     if args.q_on is not None and args.q_on < 0:
         raise ProblemError("--q-on", f"is negative ({args.q_on:g} s)", "give a time in [0, duration] s")
@@ -49,8 +49,8 @@ def _with_options(problem, args):
 
 
 def _check_samples(problem, args) -> None:
-    """Refuse a run of more than :data:`synth.limits.MAX_SIM_SAMPLES` controller samples before anything is allocated."""
-    from synth import limits
+    """Refuse a run of more than :data:`synth.problem.limits.MAX_SIM_SAMPLES` controller samples before anything is allocated."""
+    from synth.problem import limits
     from synth.errors import ProblemError
 
     if args.sampled:
@@ -65,13 +65,13 @@ def _check_samples(problem, args) -> None:
 
 def run(args) -> int:
     from synth.errors import ProblemError
-    from synth.simulate import simulate
+    from synth.simulate.contact import simulate
     from synth.verify import load_controller, read_controller
 
     data = load_controller(args.controller)
     problem, design, _ = read_controller(data, problem=args.problem)
     problem = _with_options(problem, args)
-    from synth.model import plant_of
+    from synth.model.loop import plant_of
 
     n_models = len(plant_of(problem).modes)
     if not 0 <= args.scenario < n_models:

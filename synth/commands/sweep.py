@@ -18,7 +18,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     where.add_argument("--workers", type=int, default=2, metavar="N", help="worker processes of a local Dask cluster (default 2)")
     where.add_argument("--scheduler", metavar="ADDRESS", help="address of a running Dask scheduler instead, e.g. tcp://host:8786")
     p.add_argument("--starts", type=int, default=3, help="optimiser starts per point, as for synth run (default 3)")
-    from synth.backends import BACKENDS
+    from synth.synthesis.backends import BACKENDS
 
     p.add_argument("--backend", choices=BACKENDS, default="ipopt", help="local solver, as for synth run (default ipopt)")
     p.add_argument("--quiet", action="store_true", help="print nothing but errors")
@@ -27,9 +27,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args) -> int:
     from synth.errors import ProblemError
-    from synth.problem import load_problem, safe_name
+    from synth.problem.spec import load_problem, safe_name
     from synth.progress import bar, callback
-    from synth.sweep import parse_axis, sweep
+    from synth.studies.sweep import parse_axis, sweep
 
     t0 = time.perf_counter()
     axes = tuple(parse_axis(text) for text in args.axes)

@@ -6,7 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from synth import limits
+from synth.problem import limits
 
 __all__ = ["MAX_POINTS", "MAX_SAMPLE_TIMES", "add_arguments", "check_points", "parse_range", "parse_times", "run"]
 
@@ -64,7 +64,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args) -> int:
-    from synth.tradeoff import tradeoff
+    from synth.studies.tradeoff import tradeoff
 
     out = Path(args.out) if args.out else Path("results") / "tradeoff"
     res = tradeoff(args.problem, wall_max=parse_range(args.wall_max), sample_times=parse_times(args.sample_times), points=check_points(args.points), out=out)

@@ -28,7 +28,7 @@ def rig_for(args, data: dict, problem, modes):
     """The :class:`~synth.engine.rig.Rig` the command runs (see the module docstring)."""
     from synth.engine.rig import load_rig
     from synth.errors import ProblemError
-    from synth.problem import read_yaml
+    from synth.problem.spec import read_yaml
 
     base_dir = None
     if getattr(args, "rig", None):
@@ -51,8 +51,8 @@ def run_engine(args, data: dict, problem, design, out: Path) -> int:
     """Run, write and print; the ``--engine mujoco`` branch of ``synth simulate``."""
     from synth.engine.report import KEYS, write_engine_run
     from synth.engine.run import engine_run
-    from synth.model import plant_of
-    from synth.simulate import simulate
+    from synth.model.loop import plant_of
+    from synth.simulate.contact import simulate
 
     rig = rig_for(args, data, problem, plant_of(problem).modes[args.scenario])
     kw = {"use_q": not args.no_q, "q_on_time": args.q_on}

@@ -12,7 +12,7 @@ What is in the model (SI units, angles in rad):
   mode this is the same as a body of mass ``m_1``. The last mode carries the ``plate``,
   on which the arm stands. Without modes the plate is fixed to the world (base locked).
 - **Arm**: one body per link on a hinge about Z, its frame at the joint with X along the
-  link, mass, centre of mass and moment of inertia from :class:`synth.arm.PlanarArm`,
+  link, mass, centre of mass and moment of inertia from :class:`synth.model.arm.PlanarArm`,
   a motor (gear 1, unlimited) per joint.
 - **Tip**: a body of negligible mass at the end of the last link with the site ``tip``,
   where a MuJoCo ``force`` sensor measures what the arm feels.

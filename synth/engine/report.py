@@ -1,7 +1,7 @@
 """Files of a MuJoCo run: the one-DOF simulator's three, the model, both traces, a picture.
 
 ``DIR/timeseries.csv``, ``DIR/contact.png`` and ``DIR/summary.json`` as
-:meth:`synth.simulate.Simulation.write` writes them, ``DIR/model.xml`` (the MJCF that
+:meth:`synth.simulate.contact.Simulation.write` writes them, ``DIR/model.xml`` (the MJCF that
 ran), ``DIR/compare.png`` (contact force and base acceleration of the MuJoCo run beside
 the one-DOF sampled simulation of the same controller) and, when MuJoCo can open an
 OpenGL context (``MUJOCO_GL=egl`` or ``osmesa``), ``DIR/rig.png``: the rig at the
@@ -20,7 +20,7 @@ import numpy as np
 
 from synth.atomic import write_bytes_atomic, write_text_atomic
 from synth.engine.run import EngineRun
-from synth.simulate import Simulation
+from synth.simulate.contact import Simulation
 
 __all__ = ["KEYS", "compare_figure", "comparison", "render_rig", "write_engine_run"]
 

@@ -6,7 +6,7 @@ frame, from the tip into the wall; ``tangent`` is ``normal`` turned by +90° abo
 rest the base frame coincides with the world frame and the tip at the contact pose
 ``pose`` touches the wall: the wall surface is the line ``normal · p = surface`` with
 ``surface = normal · tip(pose)`` [m]. Along the normal the one-DOF quantities of
-:mod:`synth.simulate` are then ``X = normal · p_tip − surface`` (penetration when > 0),
+:mod:`synth.simulate.contact` are then ``X = normal · p_tip − surface`` (penetration when > 0),
 ``X_b = normal · p_base`` and ``X_r = X − X_b``.
 
 The base is ``modes``: each ``(m_i, b_i, k_i)`` [kg, N s/m, N/m] a compliance
@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from synth.arm import PlanarArm, effective_mass, load_arm
+from synth.model.arm import PlanarArm, effective_mass, load_arm
 from synth.errors import ProblemError
 
 __all__ = ["Rig", "load_rig"]
@@ -35,7 +35,7 @@ class Rig:
     Parameters
     ----------
     arm : PlanarArm
-        The arm (:mod:`synth.arm`).
+        The arm (:mod:`synth.model.arm`).
     pose : tuple of float
         Contact pose [rad]: the tip touches the wall there with the base at rest.
     normal : tuple of float
@@ -95,7 +95,7 @@ class Rig:
         return float(np.asarray(self.normal) @ self.arm.tip_position(self.pose))
 
     def normal_mass(self, tangential: str = "held") -> float:
-        """[kg] the mass the wall sees at the contact pose (:func:`synth.arm.effective_mass`)."""
+        """[kg] the mass the wall sees at the contact pose (:func:`synth.model.arm.effective_mass`)."""
         return effective_mass(self.arm, self.pose, self.normal, tangential=tangential)
 
     def tangential_gains(self) -> tuple[float, float]:
@@ -111,7 +111,7 @@ class Rig:
     def joint_angles(self, along_normal: float) -> np.ndarray:
         """[rad] the pose whose tip, relative to the base, is ``along_normal`` [m] further along the normal than at ``pose``.
 
-        Newton's method on :meth:`synth.arm.PlanarArm.tip_position` from the contact pose.
+        Newton's method on :meth:`synth.model.arm.PlanarArm.tip_position` from the contact pose.
         """
         q = np.array(self.pose)
         target = self.arm.tip_position(q) + along_normal * np.asarray(self.normal)

@@ -3,7 +3,7 @@
 Every ``Ts`` (the controller's sample time) the loop reads MuJoCo's sensors — the tip's
 force sensor (its component along the normal is the wall's push ``f_w``), the tip's
 position relative to the plate and the velocities of tip and plate — and steps the
-controller :class:`synth.runtime.Controller` with ``f_e = -f_w``, ``x_rel = X_r``,
+controller :class:`synth.export.runtime.Controller` with ``f_e = -f_w``, ``x_rel = X_r``,
 ``v_rel = V_r`` and the set-point. The force command ``F`` along the normal and the
 tangential PD's ``F_t = -k_t (x_t - x_t0) - d_t v_t`` become the joint torques
 ``τ = Jᵀ (F n + F_t t)`` (``J`` at the sampled pose), applied ``delay_samples`` samples
@@ -15,7 +15,7 @@ The run starts at rest in the static equilibrium of the one-DOF model (which is 
 rig's: the wall's push ``f_0`` balances ``τ = Jᵀ f_0 n`` and compresses each base mode by
 ``f_0/k_i``); each controller is brought to that equilibrium by stepping it on the
 constant measurements. With Q switched on late, the controllers without and with Q run
-side by side on the same measurements, as in :func:`synth.simulate.simulate`. Times in s,
+side by side on the same measurements, as in :func:`synth.simulate.contact.simulate`. Times in s,
 forces in N, positions in m.
 """
 
@@ -27,9 +27,9 @@ import numpy as np
 
 from synth.engine.mujoco_rig import build_model
 from synth.engine.rig import Rig
-from synth.model import Design, plant_of
-from synth.problem import Experiment, Problem
-from synth.simulate import Simulation, _finish, _without_q, equilibrium
+from synth.model.loop import Design, plant_of
+from synth.problem.spec import Experiment, Problem
+from synth.simulate.contact import Simulation, _finish, _without_q, equilibrium
 
 __all__ = ["SUBSTEPS", "EngineRun", "controllers", "engine_run", "static_push"]
 
@@ -41,7 +41,7 @@ _WARMUP_MAX = 400_000
 
 @dataclass(frozen=True)
 class EngineRun:
-    """A contact test run in MuJoCo: the one-DOF simulator's :class:`~synth.simulate.Simulation` and the model."""
+    """A contact test run in MuJoCo: the one-DOF simulator's :class:`~synth.simulate.contact.Simulation` and the model."""
 
     simulation: Simulation
     model_xml: str
@@ -62,8 +62,8 @@ def controllers(problem: Problem, design: Design, data: dict | None = None):
     runtime is built from it and the one without Q with its settings (sample time,
     method, prewarp); otherwise both from the problem's ``runtime``.
     """
-    from synth.export.json_out import discrete_for, discrete_section
-    from synth.runtime import Controller
+    from synth.controller.file import discrete_for, discrete_section
+    from synth.export.runtime import Controller
 
     given = (data or {}).get("discrete")
     keys = {} if not given else {"sample_time": given["sample_time"], "method": given["method"], "prewarp": given.get("prewarp")}
@@ -208,14 +208,14 @@ def engine_run(
     controller_data : dict, optional
         ``controller.json`` content whose ``discrete`` section the design's runtime runs.
     use_q, q_on_time
-        As :func:`synth.simulate.simulate`.
+        As :func:`synth.simulate.contact.simulate`.
     substeps : int
         Physics steps per controller sample.
 
     Returns
     -------
     EngineRun
-        ``summary`` has the keys of :func:`synth.simulate.simulate` and ``engine``.
+        ``summary`` has the keys of :func:`synth.simulate.contact.simulate` and ``engine``.
     """
 
     exp = experiment if experiment is not None else problem.experiment
@@ -272,7 +272,7 @@ def _engine_summary(sim: Simulation, rig: Rig, problem: Problem, ts: float, dela
 
     summary = dict(sim.summary)
     summary["sample_time"], summary["delay_samples"] = ts, delay
-    summary["controller"] = "sampled (synth.runtime.Controller)"
+    summary["controller"] = "sampled (synth.export.runtime.Controller)"
     summary["engine"] = {
         "name": "mujoco",
         "version": mujoco.__version__,

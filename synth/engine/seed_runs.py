@@ -43,10 +43,10 @@ RUNS = {
 
 
 def _designs(out: Path):
-    from synth.model import plant_of
-    from synth.problem import load_problem
-    from synth.reproduce import hand_design
-    from synth.simulate import _without_q
+    from synth.model.loop import plant_of
+    from synth.problem.spec import load_problem
+    from synth.seed.reproduce import hand_design
+    from synth.simulate.contact import _without_q
     from synth.verify import read_controller
 
     designs = {}
@@ -63,7 +63,7 @@ def _rig(problem, wall):
     import yaml
 
     from synth.engine.rig import load_rig
-    from synth.model import plant_of
+    from synth.model.loop import plant_of
 
     spec = yaml.safe_load(RIG_FILE.read_text())["rig"]
     return load_rig(spec, modes=plant_of(problem).modes[0], wall_stiffness=wall)
@@ -72,7 +72,7 @@ def _rig(problem, wall):
 def _experiments(designs, out: Path, note) -> dict:
     from synth.engine.report import KEYS, write_engine_run
     from synth.engine.run import engine_run
-    from synth.simulate import simulate
+    from synth.simulate.contact import simulate
 
     rows = {}
     for name, (scheme, which, q, changes) in RUNS.items():

@@ -1,6 +1,6 @@
 """The stiffest wall the rig holds in MuJoCo, against the sampled loop's prediction.
 
-:func:`predicted_limit` reads :func:`synth.sampled.check_sampled`: the top of the stable
+:func:`predicted_limit` reads :func:`synth.criteria.sampled.check_sampled`: the top of the stable
 interval of walls [N/m] that contains a given wall. :func:`measured_limit` bisects the wall
 stiffness in log coordinates between a wall at which the MuJoCo run settles (``settled`` of
 :func:`synth.engine.run.engine_run`) and one at which it does not, from a bracket around
@@ -16,8 +16,8 @@ import numpy as np
 
 from synth.engine.rig import Rig
 from synth.engine.run import engine_run
-from synth.model import Design, plant_of
-from synth.problem import Experiment, Problem
+from synth.model.loop import Design, plant_of
+from synth.problem.spec import Experiment, Problem
 
 __all__ = ["WallLimit", "holds", "measured_limit", "predicted_limit"]
 
@@ -38,7 +38,7 @@ def holds(series: dict, summary: dict) -> bool:
 
 def predicted_limit(problem: Problem, design: Design, wall: float) -> float | None:
     """[N/m] top of the sampled loop's stable interval that contains ``wall`` [N/m]; None when ``wall`` is unstable."""
-    from synth.sampled import check_sampled
+    from synth.criteria.sampled import check_sampled
 
     rt = problem.runtime.model_copy(update={"wall_range": (min(problem.runtime.wall_range[0], wall), max(problem.runtime.wall_range[1], 100 * wall))})
     report = check_sampled(plant_of(problem), design, rt)

@@ -1,6 +1,6 @@
 """Export a design to controller runtimes: discretised blocks, JSON, C99, ROS 2 parameters.
 
-Peers: :mod:`synth.export.discrete` (per-block discretisation), :mod:`synth.export.json_out`
+Peers: :mod:`synth.model.discretise` (per-block discretisation), :mod:`synth.controller.file`
 (the ``discrete`` section of ``controller.json``), :mod:`synth.export.c_code` (C99 source),
 :mod:`synth.export.ros2` (ros2_control ``admittance_controller`` parameters). This module
 ties them together for the command line:
@@ -70,7 +70,7 @@ def settings_line(disc: dict) -> str:
 
 
 def _with_runtime(problem, sample_time, method, prewarp):
-    from synth.problem import load_problem
+    from synth.problem.spec import load_problem
 
     updates = {k: v for k, v in (("sample_time", sample_time), ("method", method), ("prewarp", prewarp)) if v is not None}
     if method == "zoh":
@@ -86,7 +86,7 @@ def reassess(source, *, sample_time: float | None = None, method: str | None = N
     """``controller.json`` content for the given settings, every verdict in it computed again.
 
     The design is read from ``source`` (path, dict or
-    :class:`synth.export.json_out.ControllerFile`); the problem's ``runtime`` gets the
+    :class:`synth.controller.file.ControllerFile`); the problem's ``runtime`` gets the
     overrides; :func:`synth.verify.assess` decides the status of the design as it
     will run, and the content is written by :meth:`synth.result.Result.to_dict`
     exactly as ``synth run`` writes it.
@@ -100,9 +100,9 @@ def reassess(source, *, sample_time: float | None = None, method: str | None = N
     DesignError
         When the file holds no design, or the settings cannot be used.
     """
-    from synth.bounds import no_filter_bound
-    from synth.export.json_out import ControllerFile, discrete_for, load_controller
-    from synth.model import Design, plant_of
+    from synth.criteria.bounds import no_filter_bound
+    from synth.controller.file import ControllerFile, discrete_for, load_controller
+    from synth.model.loop import Design, plant_of
     from synth.result import Result
     from synth.verify import assess
 
@@ -166,7 +166,7 @@ def _stamp(data: dict) -> str:
 def _runtime_files(data: dict, formats, axis: str, report: ExportReport) -> dict[str, bytes]:
     from synth.export.c_code import c_identifier, c_sources
     from synth.export.ros2 import ros2_parameters
-    from synth.runtime import Controller
+    from synth.export.runtime import Controller
 
     files: dict[str, bytes] = {}
     name = str(data["problem"]["name"])

@@ -7,7 +7,7 @@ allocates nothing. ``_step`` computes, per sample,
     F[k] = H(z) f_e[k] + kp (x_set[k] - x_rel[k]) - kd v_rel[k]        [N]
 
 with ``H(z)`` as second-order sections in direct form II transposed, in the same
-order of operations as :meth:`synth.runtime.Controller.step`. (Build without
+order of operations as :meth:`synth.export.runtime.Controller.step`. (Build without
 ``-ffast-math`` or FMA contraction to keep that order.) Coefficients are printed
 with :func:`repr`, which round-trips every double.
 
@@ -216,7 +216,7 @@ def c_sources(ctrl, *, problem_name: str, status: str = "", settings: str = "", 
 
     Parameters
     ----------
-    ctrl : synth.runtime.Controller
+    ctrl : synth.export.runtime.Controller
         The runtime whose numbers are written (sections, force filter and limits as it runs them).
     problem_name : str
         Free text; sanitised.

@@ -1,0 +1,584 @@
+"""The sampled contact loop: the controller as it runs against a wall, in discrete time.
+
+The controller is exactly the one :func:`synth.model.law.discrete_law` gives:
+
+    F[k] = H(z) F_e[k] + kp (X_0 - X_r[k]) - kd V_r[k],
+
+sampled every ``Ts`` seconds (``H(z)`` as the second-order sections the
+exported runtimes run), with ``X_r = X - X_b`` the measured relative
+position [m] and ``V_r`` its measured velocity [m/s] (both sampled, the velocity
+is measured, not differenced), applied ``delay_samples`` samples after it was
+computed through a zero-order hold. The plant is the manipulator mass ``m``
+[kg] on the base modes of one scenario, in contact with a linear wall
+``F_e = -k_e X - b_e V`` [N], discretised exactly with a zero-order hold on
+``F``. The loop is stable against the wall when every eigenvalue ``z`` of the
+closed-loop matrix lies inside the unit circle; it is judged in the
+continuous-time equivalent ``sigma = ln|z| / Ts`` [1/s], with a tolerance tied
+to ``Ts`` (MATH.md section 7): stable when ``sigma < -tol``, ``tol = 1e-7 / Ts``.
+
+:func:`check_sampled` scans a log grid of wall stiffnesses [N/m], refines the
+local extremes of the worst ``sigma`` nearest the stability boundary between
+grid points (to find narrow windows the grid would miss) and bisects every change of verdict to a relative width of
+``1e-7``. A stable window narrower than 0.1 % of its wall stiffness (one the
+loop can only hold without any margin on ``k_e``) is not counted as stable.
+Realising ``H(z)`` as a cascade of sections (not from its expanded polynomials)
+keeps the eigenvalues accurate when ``Ts`` is small.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from synth.model.law import DiscreteLaw, runtime_law
+from synth.model.loop import Design, Plant
+from synth.problem.spec import Runtime
+
+__all__ = [
+    "SampledReport",
+    "SampledScenario",
+    "check_sampled",
+    "law_realisation",
+    "plant_state_space",
+    "discretise_plant",
+    "closed_loop_matrix",
+    "decay_rate",
+    "decay_rates",
+    "sigma_tolerance",
+    "smoothing_realisation",
+    "discrete_responses",
+    "discretised_walls",
+    "loop_responses",
+    "loop_models",
+    "MASS_POINTS",
+    "sampled_margins",
+]
+
+_Z_TOL = 1e-7        # |ln|z|| below this counts as on the unit circle (not asymptotically stable)
+_EDGE_RTOL = 1e-7    # relative width to which the edges of stable intervals are bisected
+_MIN_WIDTH = 1e-3    # stable windows narrower than this (relative) are not counted: no margin on k_e
+_REFINE = 6          # local extremes of the worst sigma refined between grid points, per kind and scenario
+
+
+def sigma_tolerance(sample_time: float) -> float:
+    """Tolerance [1/s] on ``sigma = ln|z|/Ts``: a loop is stable when its worst ``sigma < -tol``."""
+    return _Z_TOL / float(sample_time)
+
+
+def law_realisation(law: DiscreteLaw) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """State-space ``(A, B, C, D)`` of the force path as the runtime runs it: the sensor's smoothing, then ``H(z)`` as a cascade of second-order sections.
+
+    ``x[k+1] = A x[k] + B F_e[k]``, ``y[k] = C x[k] + D F_e[k]``; shapes
+    ``(n, n)``, ``(n, 1)``, ``(1, n)``, ``(1, 1)``; a static ``H`` with no
+    smoothing has ``n = 0``. The sections are ``law.sos`` (factored from the
+    continuous poles and zeros, :func:`synth.model.discretise.to_sos`) in direct
+    form II transposed (:func:`synth.model.discretise.sos_state_space`); a law
+    built without them is factored from ``law.num``/``law.den``. With
+    ``law.force_filter`` the smoothing (:func:`smoothing_realisation`) comes
+    first, its state ``f[k-1]`` ahead of the sections' states.
+    """
+    from synth.model.discretise import sos_state_space
+
+    sos = getattr(law, "sos", None)
+    real = sos_state_space(_sos_of_polys(law) if sos is None else sos)
+    c = getattr(law, "force_filter", None)
+    return real if c is None else _series(smoothing_realisation(c), real)
+
+
+def smoothing_realisation(coefficient: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """State space of the force sensor's smoothing ``f[k] = f[k-1] + c (F_e[k] - f[k-1])``: ``c z/(z - (1 - c))``, state ``f[k-1]``."""
+    c = float(coefficient)
+    return np.array([[1.0 - c]]), np.array([[c]]), np.array([[1.0 - c]]), np.array([[c]])
+
+
+def _series(first, second):
+    """``second`` fed by the output of ``first`` (discrete state spaces ``(A, B, C, D)``), states of ``first`` first."""
+    a1, b1, c1, d1 = first
+    a2, b2, c2, d2 = second
+    n1, n2 = a1.shape[0], a2.shape[0]
+    a = np.zeros((n1 + n2, n1 + n2))
+    a[:n1, :n1], a[n1:, :n1], a[n1:, n1:] = a1, b2 @ c1, a2
+    b = np.vstack([b1, b2 @ d1])
+    c = np.hstack([d2 @ c1, c2])
+    return a, b, c, d2 @ d1
+
+
+def _sos_of_polys(law: DiscreteLaw) -> np.ndarray:
+    """Sections of ``law.num/law.den`` (SciPy ``tf2sos``), for a law built without its own."""
+    import scipy.signal as sg
+
+    num = np.trim_zeros(np.asarray(law.num, dtype=float), "f")
+    den = np.trim_zeros(np.asarray(law.den, dtype=float), "f")
+    num = num if num.size else np.array([0.0])
+    if num.size > den.size:
+        raise ValueError("H(z) is improper: its numerator has a higher degree than its denominator")
+    if den.size == 1:
+        return np.array([[num[0] / den[0], 0.0, 0.0, 1.0, 0.0, 0.0]])
+    return sg.tf2sos(np.concatenate([np.zeros(den.size - num.size), num]), den)
+
+
+def plant_state_space(plant: Plant, modes: np.ndarray, wall_stiffness: float, wall_damping: float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Continuous plant in contact with a linear wall, ``x' = A x + B F``, ``y = C x``.
+
+    State ``(X, V, x_b1, v_b1, ...)`` [m, m/s]: end-effector position and
+    velocity, then each base mode's displacement and velocity, with
+    ``m_p X'' = F + F_e`` (``m_p = plant.mp``, the plant's mass), ``m_i x_bi'' + b_i x_bi' + k_i x_bi = -F``, ``X_b = sum x_bi``.
+    Outputs ``y = (X_r, V_r, F_e)``: measured relative position [m] and
+    velocity [m/s], and the contact force ``F_e = -k_e X - b_e V`` [N].
+    """
+    n = 2 + 2 * len(modes)
+    a = np.zeros((n, n))
+    b = np.zeros((n, 1))
+    m = plant.mp
+    a[0, 1] = 1.0
+    a[1, 0] = -wall_stiffness / m
+    a[1, 1] = -wall_damping / m
+    b[1, 0] = 1.0 / m
+    c = np.zeros((3, n))
+    c[0, 0] = c[1, 1] = 1.0
+    c[2, 0], c[2, 1] = -wall_stiffness, -wall_damping
+    for i, (mb, bb, kb) in enumerate(modes):
+        j = 2 + 2 * i
+        a[j, j + 1] = 1.0
+        a[j + 1, j] = -kb / mb
+        a[j + 1, j + 1] = -bb / mb
+        b[j + 1, 0] = -1.0 / mb
+        c[0, j] = -1.0
+        c[1, j + 1] = -1.0
+    return a, b, c
+
+
+def discretise_plant(a: np.ndarray, b: np.ndarray, sample_time: float) -> tuple[np.ndarray, np.ndarray]:
+    """Zero-order-hold discretisation ``(Ad, Bd)`` of ``x' = A x + B F`` at ``sample_time`` [s] (:func:`scipy.signal.cont2discrete`)."""
+    import scipy.signal as sg
+
+    ad, bd, *_ = sg.cont2discrete((a, b, np.zeros((1, a.shape[0])), np.zeros((1, b.shape[1]))), sample_time, method="zoh")
+    return ad, bd
+
+
+def closed_loop_matrix(plant: Plant, modes: np.ndarray, law: DiscreteLaw, wall_stiffness: float, wall_damping: float = 0.0, *, realisation=None) -> np.ndarray:
+    """The sampled closed loop ``xi[k+1] = M xi[k]`` against a wall ``k_e`` [N/m], ``b_e`` [N s/m].
+
+    ``xi`` stacks the plant state at the sampling instants, the state of
+    ``H(z)`` and the ``delay_samples`` forces computed but not yet applied.
+    """
+    a, b, c = plant_state_space(plant, modes, wall_stiffness, wall_damping)
+    ad, bd = discretise_plant(a, b, law.sample_time)
+    return _loop_from_discrete(ad, bd, c, law, realisation)
+
+
+def discretised_walls(plant: Plant, modes: np.ndarray, walls: np.ndarray, sample_time: float) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """``(Phi, Gamma, C)`` of the plant against each wall [N/m], zero-order hold at ``sample_time`` [s] (:func:`plant_state_space`).
+
+    The matrix exponential ``expm([[A, B], [0, 0]] Ts)``: the same
+    discretisation :func:`discretise_plant` obtains from :func:`scipy.signal.cont2discrete`.
+    """
+    from scipy.linalg import expm
+
+    out = []
+    for k in np.asarray(walls, dtype=float):
+        a, b, c = plant_state_space(plant, modes, float(k), 0.0)
+        n, nb = a.shape[0], b.shape[1]
+        em = np.zeros((n + nb, n + nb))
+        em[:n, :n], em[:n, n:] = a, b
+        # one small exponential per wall: SciPy's stacked expm spends its time in threaded BLAS calls on tiny matrices
+        ph = expm(em * sample_time)
+        out.append((ph[:n, :n], ph[:n, n:], c))
+    return out
+
+
+def decay_rates(plant: Plant, modes: np.ndarray, law: DiscreteLaw, walls: np.ndarray, *, realisation=None) -> np.ndarray:
+    """:func:`decay_rate` for many walls [N/m] at once: the discretisations of :func:`discretised_walls`, one stacked eigenvalue call."""
+    real = realisation if realisation is not None else law_realisation(law)
+    loops = np.stack([_loop_from_discrete(ad, bd, c, law, real) for ad, bd, c in discretised_walls(plant, modes, walls, law.sample_time)])
+    mag = np.abs(np.linalg.eigvals(loops))
+    with np.errstate(divide="ignore"):
+        return np.max(np.log(mag), axis=1) / law.sample_time
+
+
+def discrete_responses(phi: np.ndarray, gamma: np.ndarray, c: np.ndarray, z: np.ndarray) -> np.ndarray:
+    """``C (z I - Phi)^-1 Gamma`` at the complex points ``z``: shape ``(outputs, len(z))``."""
+    z = np.asarray(z, dtype=complex)
+    n = phi.shape[0]
+    lhs = z[:, None, None] * np.eye(n)[None] - phi[None]
+    x = np.linalg.solve(lhs, np.broadcast_to(gamma.astype(complex), (z.size, n, gamma.shape[1])))
+    return np.einsum("on,znb->oz", c, x)
+
+
+def loop_responses(phi: np.ndarray, gamma: np.ndarray, c: np.ndarray, z: np.ndarray, force_filter: float | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(P_x, P_v, P_f)`` at ``z``: from the held force to the sampled ``X - X_b``, ``V - V_b`` and the force ``H`` reads.
+
+    ``(phi, gamma, c)`` one entry of :func:`discretised_walls`; ``P_f`` is the
+    contact force's response times the sensor's smoothing ``c z/(z - (1 - c))``
+    when ``force_filter`` (its coefficient) is given. Design-independent: these
+    enter the characteristic value of :func:`synth.model.law.characteristic_value`.
+    """
+    px, pv, pf = discrete_responses(phi, gamma, c, z)
+    if force_filter is not None and force_filter < 1.0:
+        z = np.asarray(z, dtype=complex)
+        pf = pf * force_filter * z / (z - (1.0 - force_filter))
+    return px, pv, pf
+
+
+def _loop_from_discrete(ad: np.ndarray, bd: np.ndarray, c: np.ndarray, law: DiscreteLaw, realisation) -> np.ndarray:
+    ah, bh, ch, dh = realisation if realisation is not None else law_realisation(law)
+    n_p, n_h, n_d = ad.shape[0], ah.shape[0], int(law.delay_samples)
+    n = n_p + n_h + n_d
+    force = np.zeros(n)  # F[k] as a row over xi[k]
+    force[:n_p] = dh[0, 0] * c[2] - law.kp * c[0] - law.kd * c[1]
+    force[n_p : n_p + n_h] = ch[0]
+    m = np.zeros((n, n))
+    m[:n_p, :n_p] = ad
+    m[n_p : n_p + n_h, :n_p] = bh @ c[2][None, :]
+    m[n_p : n_p + n_h, n_p : n_p + n_h] = ah
+    if n_d == 0:
+        m[:n_p, :] += bd @ force[None, :]
+    else:
+        first = n_p + n_h
+        m[:n_p, first + n_d - 1] = bd[:, 0]   # the oldest stored force is applied now
+        m[first, :] = force                   # the force computed now is stored
+        for i in range(1, n_d):
+            m[first + i, first + i - 1] = 1.0
+    return m
+
+
+def decay_rate(plant: Plant, modes: np.ndarray, law: DiscreteLaw, wall_stiffness: float, wall_damping: float = 0.0, *, realisation=None) -> float:
+    """Worst ``sigma = ln|z| / Ts`` [1/s] over the closed-loop eigenvalues (negative: stable)."""
+    if wall_damping == 0.0:
+        ad, bd, c = discretised_walls(plant, modes, np.array([wall_stiffness]), law.sample_time)[0]
+        ev = np.linalg.eigvals(_loop_from_discrete(ad, bd, c, law, realisation))
+    else:
+        ev = np.linalg.eigvals(closed_loop_matrix(plant, modes, law, wall_stiffness, wall_damping, realisation=realisation))
+    mag = np.abs(ev)
+    mag = mag[mag > 0.0]
+    return float(np.max(np.log(mag)) / law.sample_time) if mag.size else -math.inf
+
+
+@dataclass(frozen=True)
+class SampledScenario:
+    """Sampled-loop result for one base scenario: walls [N/m] where the loop is unstable."""
+
+    index: int
+    unstable_walls: tuple[tuple[float, float], ...]
+    worst_sigma: float
+
+
+@dataclass(frozen=True)
+class SampledReport:
+    """What the sampled-loop check established (walls in N/m, times in s, rates in 1/s).
+
+    Attributes
+    ----------
+    stable_walls : tuple of (min, max)
+        Intervals of the checked range where the loop is stable in every scenario.
+    stable_wall_range : (min, max) or None
+        The stable interval that starts at the softest wall checked; None when
+        the loop is unstable already there.
+    required : (min, max) or None
+        ``runtime.wall_stiffness``, when the problem sets it.
+    """
+
+    sample_time: float
+    delay_samples: int
+    method: str
+    prewarp: float | None
+    wall_range: tuple[float, float]
+    points: int
+    refined: int
+    tolerance: float
+    scenarios: tuple[SampledScenario, ...]
+    stable_walls: tuple[tuple[float, float], ...]
+    required: tuple[float, float] | None = None
+    #: :func:`sampled_margins` of the design (None until computed)
+    margins: dict | None = None
+
+    @property
+    def unstable_walls(self) -> tuple[tuple[float, float], ...]:
+        """Union over scenarios of the unstable intervals [N/m]."""
+        lo, hi = self.wall_range
+        return _complement(self.stable_walls, lo, hi)
+
+    @property
+    def holds_everywhere(self) -> bool:
+        """True when the loop is stable against every wall in the checked range."""
+        return not self.unstable_walls
+
+    @property
+    def stable_wall_range(self) -> tuple[float, float] | None:
+        lo = self.wall_range[0]
+        for a, b in self.stable_walls:
+            if a <= lo * (1 + 1e-12):
+                return (a, b)
+        return None
+
+    @property
+    def required_holds(self) -> bool | None:
+        """Whether ``required`` lies inside one stable interval; None without a requirement."""
+        if self.required is None:
+            return None
+        r0, r1 = self.required
+        return any(a <= r0 * (1 + 1e-12) and b >= r1 * (1 - 1e-12) for a, b in self.stable_walls)
+
+    def failures(self) -> list[str]:
+        """One line when the required wall range is not held, else nothing."""
+        if not self.required_holds and self.required is not None:
+            bad = [(a, b) for a, b in self.unstable_walls if b >= self.required[0] and a <= self.required[1]]
+            where = ", ".join(f"[{a:.4g}, {b:.4g}]" for a, b in bad)
+            return [
+                f"sampled loop: unstable against walls {where} N/m inside the required runtime.wall_stiffness "
+                f"[{self.required[0]:.4g}, {self.required[1]:.4g}] N/m (Ts = {self.sample_time:g} s, {self.delay_samples} sample delay)"
+            ]
+        return []
+
+    def summary(self) -> str:
+        """One line: the walls the sampled loop holds against."""
+        lo, hi = self.wall_range
+        head = f"Ts = {self.sample_time:g} s, {self.delay_samples} sample delay, H(z) by {self.method}" + (
+            f" prewarped at {self.prewarp:.4g} rad/s" if self.prewarp is not None else ""
+        )
+        if self.holds_everywhere:
+            body = f"stable against every wall in [{lo:.4g}, {hi:.4g}] N/m"
+        elif not self.stable_walls:
+            body = f"unstable against every wall in [{lo:.4g}, {hi:.4g}] N/m"
+        else:
+            body = "stable for walls " + ", ".join(f"[{a:.4g}, {b:.4g}]" for a, b in self.stable_walls) + " N/m; unstable " + ", ".join(
+                f"[{a:.4g}, {b:.4g}]" for a, b in self.unstable_walls
+            ) + f" N/m (checked [{lo:.4g}, {hi:.4g}])"
+        if self.required is not None:
+            body += f"; required [{self.required[0]:.4g}, {self.required[1]:.4g}] N/m: {'held' if self.required_holds else 'NOT held'}"
+        if self.margins is not None:
+            body += "; held for relative changes of " + ", ".join(
+                f"{key.replace('_', ' ')} -{100 * v['decrease']:.3g} %/+{100 * v['increase']:.3g} %" for key, v in self.margins["changes"].items()
+            )
+        return f"{head}: {body}"
+
+    def statement(self) -> str:
+        """Plain statement of what was checked and how."""
+        lo, hi = self.wall_range
+        return (
+            f"sampled loop, {self.summary()}. How: the plant and a linear wall discretised exactly with a zero-order hold, "
+            f"the controller as it runs (sampled F_e, X - X_b and its measured velocity, {self.delay_samples} sample "
+            f"computation delay); closed-loop eigenvalues on a log grid of {self.points} walls over [{lo:.4g}, {hi:.4g}] N/m, "
+            + (f"the {self.refined} local extremes of the worst ln|z|/Ts nearest the boundary refined between grid points, " if self.refined else "no local extreme of the worst ln|z|/Ts to refine between grid points, ")
+            + f"edges bisected to {_EDGE_RTOL:g} relative; stable means ln|z|/Ts < -{self.tolerance:.3g} 1/s for every eigenvalue, and stable "
+            f"windows narrower than {100 * _MIN_WIDTH:g} % are not counted"
+        )
+
+    def to_dict(self) -> dict:
+        """The ``sampled`` block of ``controller.json`` (infinite values never occur: the range is finite)."""
+        iv = lambda pairs: [{"min": float(a), "max": float(b)} for a, b in pairs]  # noqa: E731
+        swr = self.stable_wall_range
+        return {
+            "sample_time": self.sample_time,
+            "delay_samples": self.delay_samples,
+            "method": self.method,
+            "prewarp": self.prewarp,
+            "hold": "zero-order",
+            "measurements": "sampled F_e, X - X_b and its measured velocity",
+            "wall_model": "linear spring k_e on X (no wall damping)",
+            "wall_grid": {"min": self.wall_range[0], "max": self.wall_range[1], "points": self.points, "spacing": "log", "refined_extremes": self.refined, "edge_rtol": _EDGE_RTOL},
+            "sigma_tolerance": self.tolerance,
+            "stable_wall_range": None if swr is None else {"min": float(swr[0]), "max": float(swr[1])},
+            "stable_walls": iv(self.stable_walls),
+            "unstable_walls": iv(self.unstable_walls),
+            "scenarios": [
+                {"scenario": s.index, "unstable_walls": iv(s.unstable_walls), "worst_sigma": float(s.worst_sigma)} for s in self.scenarios
+            ],
+            "holds_everywhere": self.holds_everywhere,
+            "required": None if self.required is None else {"min": self.required[0], "max": self.required[1], "holds": bool(self.required_holds)},
+            "margins": self.margins,
+            "statement": self.statement(),
+        }
+
+
+def _complement(intervals, lo: float, hi: float) -> tuple[tuple[float, float], ...]:
+    out = []
+    cur = lo
+    for a, b in sorted(intervals):
+        if a > cur * (1 + 1e-12):
+            out.append((cur, a))
+        cur = max(cur, b)
+    if cur < hi * (1 - 1e-12):
+        out.append((cur, hi))
+    return tuple(out)
+
+
+def _scan_scenario(f, grid: np.ndarray, tol: float, sig: np.ndarray | None = None) -> tuple[list[tuple[float, bool]], int, float]:
+    """Verdicts on ``grid`` plus refined points between grid points; returns (points, refined count, worst sigma).
+
+    Refined: the :data:`_REFINE` local maxima of the worst ``sigma`` nearest the
+    stability boundary where the grid says stable (a narrow unstable window may
+    hide between grid points), and as many local minima where it says unstable.
+    """
+    from scipy.optimize import minimize_scalar
+
+    sig = np.array([f(k) for k in grid]) if sig is None else sig
+    pts = [(float(k), bool(s < -tol)) for k, s in zip(grid, sig)]
+    lg = np.log(grid)
+    worst = float(np.max(sig))
+    inner = np.arange(1, grid.size - 1)
+    peaks = [j for j in inner if sig[j] >= sig[j - 1] and sig[j] >= sig[j + 1] and sig[j] < -tol]
+    dips = [j for j in inner if sig[j] <= sig[j - 1] and sig[j] <= sig[j + 1] and sig[j] >= -tol]
+    picks = [(j, -1.0) for j in sorted(peaks, key=lambda j: -sig[j])[:_REFINE]] + [(j, 1.0) for j in sorted(dips, key=lambda j: sig[j])[:_REFINE]]
+    for j, sign in picks:
+        res = minimize_scalar(lambda x: sign * f(math.exp(x)), bounds=(lg[j - 1], lg[j + 1]), method="bounded", options={"xatol": 1e-4})
+        val = sign * float(res.fun)
+        worst = max(worst, val)
+        if (val < -tol) != (sig[j] < -tol):
+            pts.append((math.exp(float(res.x)), bool(val < -tol)))
+    pts.sort()
+    return pts, len(picks), worst
+
+
+def _bisect(f, a: float, b: float, stable_a: bool, tol: float) -> float:
+    """Edge between ``a`` (verdict ``stable_a``) and ``b`` (the other verdict) [N/m]."""
+    while b / a - 1.0 > _EDGE_RTOL:
+        mid = math.sqrt(a * b)
+        if (f(mid) < -tol) == stable_a:
+            a = mid
+        else:
+            b = mid
+    return math.sqrt(a * b)
+
+
+#: plant masses checked across ``manipulator.mass: {min, max}`` (log-spaced, ends included)
+MASS_POINTS = 5
+
+
+def loop_models(plant: Plant, mass_points: int = MASS_POINTS) -> list[tuple[Plant, np.ndarray]]:
+    """The plants the sampled loop is judged against: every base scenario at each plant mass of :meth:`synth.model.loop.Plant.plant_masses`."""
+    return [(plant.with_plant_mass(mp), modes) for mp in plant.plant_masses(mass_points) for modes in plant.modes]
+
+
+def check_sampled(plant: Plant, design: Design, runtime: Runtime, *, points_per_decade: int = 40) -> SampledReport:
+    """Check the sampled loop of ``design`` against walls over ``runtime.wall_range`` [N/m].
+
+    Parameters
+    ----------
+    plant : Plant
+        Every scenario in ``plant.modes`` is checked, at every plant mass of
+        :func:`loop_models` (a range of the arm's mass: its ends and points between).
+    design : Design
+    runtime : Runtime
+        ``sample_time`` [s], ``delay_samples``, ``method`` and ``prewarp``
+        [rad/s] of the force path (as :func:`synth.model.law.discrete_law`),
+        ``wall_range`` [N/m]; ``wall_stiffness`` [N/m], when set, is required to
+        lie in one stable interval (the checked range is widened to contain it).
+    points_per_decade : int
+        Density of the log grid of walls before refinement.
+
+    Returns
+    -------
+    SampledReport
+    """
+    law = runtime_law(plant, design, runtime)
+    real = law_realisation(law)
+    lo, hi = runtime.wall_range
+    if runtime.wall_stiffness is not None:
+        lo, hi = min(lo, runtime.wall_stiffness[0]), max(hi, runtime.wall_stiffness[1])
+    n = max(2, int(math.ceil(math.log10(hi / lo) * points_per_decade)) + 1) if hi > lo else 1
+    grid = np.logspace(math.log10(lo), math.log10(hi), n)
+    tol = sigma_tolerance(law.sample_time)
+    scen = []
+    stable_sets = []
+    refined_total = 0
+    for i, (loop, modes) in enumerate(loop_models(plant)):
+        f = lambda k, loop=loop, modes=modes: decay_rate(loop, modes, law, k, realisation=real)  # noqa: E731
+        pts, refined, worst = _scan_scenario(f, grid, tol, decay_rates(loop, modes, law, grid, realisation=real))
+        refined_total += refined
+        # walk the verdicts, bisecting each change
+        stable_iv, unstable_iv = [], []
+        start, verdict = pts[0]
+        for (ka, va), (kb, vb) in zip(pts[:-1], pts[1:]):
+            if va != vb:
+                edge = _bisect(f, ka, kb, va, tol)
+                (stable_iv if verdict else unstable_iv).append((start, edge))
+                start, verdict = edge, vb
+        (stable_iv if verdict else unstable_iv).append((start, float(grid[-1])))
+        scen.append(SampledScenario(i, tuple(unstable_iv), worst))
+        stable_sets.append(stable_iv)
+    # intersection of the scenarios' stable sets, without windows too narrow to rely on
+    common = stable_sets[0]
+    for other in stable_sets[1:]:
+        common = [(max(a, c), min(b, d)) for a, b in common for c, d in other if min(b, d) > max(a, c)]
+    common = [(a, b) for a, b in common if b > a * (1 + _MIN_WIDTH)]
+    return SampledReport(
+        float(law.sample_time),
+        int(law.delay_samples),
+        law.method,
+        law.prewarp,
+        (float(lo), float(hi)),
+        int(n),
+        refined_total,
+        tol,
+        tuple(scen),
+        tuple(sorted(common)),
+        None if runtime.wall_stiffness is None else (float(runtime.wall_stiffness[0]), float(runtime.wall_stiffness[1])),
+    )
+
+
+#: largest relative change :func:`sampled_margins` looks for, and the width it bisects to
+_MARGIN_CAP = 0.5
+_MARGIN_TOL = 1e-3
+
+
+def sampled_margins(plant: Plant, design: Design, runtime: Runtime, *, points_per_decade: int = 20) -> dict:
+    """The largest relative changes of arm mass, base mass and base stiffness for which the required walls still hold.
+
+    For each quantity and direction, bisection (to ``1e-3``, capped at 50 %) on
+    the change ``e``: the arm's mass times ``1 - e`` (from the low end of a mass
+    range) or ``1 + e`` (from its high end), every base mode's mass or stiffness
+    times ``1 -/+ e``, the law unchanged; a change holds when the loop decays
+    (``ln|z|/Ts < -tol``) against every wall of a log grid of ``points_per_decade``
+    walls per decade over ``runtime.wall_stiffness`` [N/m], for every base scenario.
+
+    Returns
+    -------
+    dict
+        ``{"changes": {"arm_mass" | "base_mass" | "base_stiffness": {"decrease", "increase"}}, "cap", "tolerance", "method"}``,
+        changes as fractions.
+    """
+    lo, hi = runtime.wall_stiffness
+    n = max(2, int(math.ceil(math.log10(hi / lo) * points_per_decade)) + 1) if hi > lo else 1
+    walls = np.logspace(math.log10(lo), math.log10(hi), n)
+    law = runtime_law(plant, design, runtime)
+    real = law_realisation(law)
+    tol = sigma_tolerance(runtime.sample_time)
+    m_lo, m_hi = plant.mass_range if plant.mass_range is not None else (plant.mp, plant.mp)
+
+    def holds(kind: str, factor: float) -> bool:
+        for modes in plant.modes:
+            mo = np.array(modes, dtype=float)
+            loop = plant.with_plant_mass((m_lo if factor < 1 else m_hi) * factor) if kind == "arm_mass" else plant.with_plant_mass(plant.mp)
+            if kind == "base_mass":
+                mo[:, 0] *= factor
+            elif kind == "base_stiffness":
+                mo[:, 2] *= factor
+            if np.max(decay_rates(loop, mo, law, walls, realisation=real)) >= -tol:
+                return False
+        return True
+
+    out = {}
+    for kind in ("arm_mass", "base_mass", "base_stiffness"):
+        out[kind] = {"decrease": _largest_change(lambda e: holds(kind, 1.0 - e)), "increase": _largest_change(lambda e: holds(kind, 1.0 + e))}
+    return {
+        "changes": out,
+        "cap": _MARGIN_CAP,
+        "tolerance": _MARGIN_TOL,
+        "method": f"bisection on closed-loop eigenvalues against {n} log-spaced walls over [{lo:.4g}, {hi:.4g}] N/m, law unchanged",
+    }
+
+
+def _largest_change(holds) -> float:
+    """Largest ``e`` in ``[0, cap]`` with ``holds(e)`` (assuming it holds below it), to :data:`_MARGIN_TOL`; 0 when ``holds(0)`` fails."""
+    if not holds(0.0):
+        return 0.0
+    if holds(_MARGIN_CAP):
+        return _MARGIN_CAP
+    a, b = 0.0, _MARGIN_CAP
+    while b - a > _MARGIN_TOL:
+        mid = 0.5 * (a + b)
+        a, b = (mid, b) if holds(mid) else (a, mid)
+    return a

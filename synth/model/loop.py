@@ -1,0 +1,599 @@
+"""The one-DOF contact model of a manipulator on a flexible base (MATH.md sections 1-4).
+
+Notation (the seed's): ``m`` manipulator mass, ``Z_d = m_d s^2 + K``,
+``K = b_d s + k_d``, ``G_d = 1/Z_d``, base compliance ``G_b = sum 1/(m_i s^2 + b_i s + k_i)``,
+servo ``G_s = kd s + kp``, filter ``Q``. The contact admittance is
+
+    T = X/F_e = (1/(m s^2)) (1 + delta)/(c + delta),   c = A Q,
+    delta = B A Q G_b (position scheme) or K Q G_b (force scheme).
+
+Frequencies are in rad/s; arrays of frequency responses are shaped
+``(scenario, frequency)``. The frequency-response functions take the Laplace
+variable as a :class:`synth.model.cplx.Cplx`, so the same equations run on NumPy
+arrays and on CasADi expressions.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from synth.model.cplx import Cplx, jw
+from synth.problem.spec import Problem
+
+__all__ = [
+    "Design",
+    "Plant",
+    "plant_of",
+    "poly_eval",
+    "poly_text",
+    "filter_response",
+    "base_response",
+    "c_and_delta",
+    "Terms",
+    "terms",
+    "combine",
+    "fidelity_error",
+    "error_factors",
+    "fidelity_error_abs2",
+    "admittance",
+    "admittance_from_blocks",
+    "phase_radius",
+    "ratio",
+    "frequency_data",
+    "admittance_polys",
+    "filter_polys",
+    "prefilter_polys",
+    "force_path_polys",
+    "feedback_polys",
+    "general_polys",
+]
+
+
+@dataclass(frozen=True)
+class Plant:
+    """Numeric parameters of a problem, SI units.
+
+    ``modes`` holds, per scenario, an ``(n_modes, 3)`` array of (mass, damping, stiffness).
+    """
+
+    scheme: str
+    m: float
+    md: float
+    bd: float
+    kd: float
+    modes: tuple[np.ndarray, ...]
+    gamma: float
+    #: time constant [s] of the force sensor's smoothing in continuous time, ``1/(tau_f s + 1)`` ahead of H (0: none)
+    tau_f: float = 0.0
+    #: the plant's mass [kg] when it differs from ``m``, the mass the law is built with (MATH.md section 9); None: the same
+    m_plant: float | None = None
+    #: ``(min, max)`` of the plant's mass [kg] when only a range is known (``manipulator.mass: {min, max}``); None: the plant is ``mp``
+    mass_range: tuple[float, float] | None = None
+
+    @property
+    def general(self) -> bool:
+        """True when the loop needs the general form of ``(c, delta)``: a force filter, or a plant mass other than the law's."""
+        return self.tau_f > 0.0 or (self.m_plant is not None and self.m_plant != self.m)
+
+    @property
+    def mp(self) -> float:
+        """The plant's mass [kg] (``m_plant``, else ``m``)."""
+        return self.m if self.m_plant is None else float(self.m_plant)
+
+    def with_plant_mass(self, mass: float) -> "Plant":
+        """The same law and base models against a plant of mass ``mass`` [kg]."""
+        return replace(self, m_plant=None if mass == self.m else float(mass))
+
+    def plant_masses(self, points: int = 2) -> tuple[float, ...]:
+        """Plant masses [kg] the criteria are checked at: ``mp``, or ``points`` log-spaced masses across ``mass_range`` (its ends included)."""
+        if self.mass_range is None or self.mass_range[0] == self.mass_range[1]:
+            return (self.mp,)
+        lo, hi = self.mass_range
+        return tuple(float(v) for v in np.geomspace(lo, hi, max(2, points)))
+
+    @property
+    def first_mode(self) -> float:
+        """Lowest undamped natural frequency over all scenarios [rad/s]."""
+        return float(min(np.min(np.sqrt(mo[:, 2] / mo[:, 0])) for mo in self.modes))
+
+
+def plant_of(problem: Problem, *, box_points: int | None = None) -> Plant:
+    """Extract the numeric plant of ``problem``.
+
+    With ``base.scenarios`` each scenario is one model. With ``base.ranges`` the
+    models are the centre (geometric mean) of the box and its corners (or, when
+    there are more than 16 corners, the two ends of every interval around the
+    centre); ``box_points`` instead asks for a full log-spaced grid of that many
+    points per uncertain parameter (capped at 4096 models), for worst-case checks.
+    """
+    d = problem.desired
+    if problem.base.scenarios is not None:
+        modes = tuple(
+            np.array([[mo.mass, mo.damping, mo.stiffness] for mo in sc.modes], dtype=float)
+            for sc in problem.base.scenarios
+        )
+    else:
+        modes = box_models(problem, box_points)
+    rt = problem.runtime
+    ff = rt.force_filter
+    tau_f = 0.0 if ff is None else _filter_tau(ff.coefficient, rt.sample_time)
+    man = problem.manipulator
+    lo, hi = man.mass_range
+    m_law = man.law_mass_value
+    return Plant(
+        problem.scheme, m_law, d.mass, d.damping, d.stiffness, modes, problem.base.uncertainty_factor, tau_f,
+        None if lo == hi == m_law else (lo if lo == hi else None), None if lo == hi else (lo, hi),
+    )
+
+
+def _filter_tau(coefficient: float, sample_time: float) -> float:
+    """``tau = -Ts/ln(1 - c)`` [s] (see :func:`synth.model.law.filter_time_constant`); 0 for ``c = 1``."""
+    import math
+
+    return 0.0 if coefficient >= 1.0 else -sample_time / math.log1p(-coefficient)
+
+
+def box_models(problem: Problem, points: int | None = None) -> tuple[np.ndarray, ...]:
+    """Base models drawn from ``base.ranges``: centre and corners, or a grid (see :func:`plant_of`)."""
+    import itertools
+
+    lo = np.array([[r.mass.min, r.damping.min, r.stiffness.min] for r in problem.base.ranges], dtype=float)
+    hi = np.array([[r.mass.max, r.damping.max, r.stiffness.max] for r in problem.base.ranges], dtype=float)
+    centre = np.sqrt(lo * hi)
+    free = [idx for idx in np.ndindex(lo.shape) if hi[idx] > lo[idx]]
+    if points is not None:
+        per = max(2, int(points))
+        while per > 2 and per ** len(free) > 4096:
+            per -= 1
+        axes = [np.geomspace(lo[i], hi[i], per) for i in free]
+        out = []
+        for combo in itertools.product(*axes):
+            m = centre.copy()
+            for i, v in zip(free, combo):
+                m[i] = v
+            out.append(m)
+        return tuple(out) if out else (centre,)
+    out = [centre]
+    if 2 ** len(free) <= 16:
+        for combo in itertools.product((0, 1), repeat=len(free)):
+            m = centre.copy()
+            for i, c in zip(free, combo):
+                m[i] = (lo, hi)[c][i]
+            out.append(m)
+    else:
+        for i in free:
+            for edge in (lo, hi):
+                m = centre.copy()
+                m[i] = edge[i]
+                out.append(m)
+    return tuple(out)
+
+
+@dataclass(frozen=True)
+class Design:
+    """A controller: servo gains and the filter Q as a cascade of sections.
+
+    Parameters
+    ----------
+    scheme : {"position", "force"}
+    kp, kd : float
+        Servo ``G_s = kd s + kp`` [N/m, N s/m]; zero for the force scheme.
+    sections : tuple of (num, den)
+        Each section of Q as polynomial coefficients in descending powers of s,
+        e.g. ``((tau1, 1.0), (tau2, 1.0))`` for a lag. Empty means ``Q = 1``.
+    alpha : float or None
+        The servo scale of eq. 3.57 when the servo is of that form.
+    structure : str
+        Name of the filter structure the sections came from.
+    """
+
+    scheme: str
+    kp: float = 0.0
+    kd: float = 0.0
+    sections: tuple[tuple[tuple[float, ...], tuple[float, ...]], ...] = ()
+    alpha: float | None = None
+    structure: str = "lag"
+    params: dict = field(default_factory=dict, compare=False)
+
+    @staticmethod
+    def lag(scheme: str, taus, *, kp: float = 0.0, kd: float = 0.0, alpha: float | None = None) -> "Design":
+        """Design with Q a cascade of ``(tau1 s + 1)/(tau2 s + 1)`` for each ``(tau1, tau2)`` in ``taus``."""
+        secs = tuple(((float(t1), 1.0), (float(t2), 1.0)) for t1, t2 in taus)
+        return Design(scheme, float(kp), float(kd), secs, alpha, "lag")
+
+    @staticmethod
+    def from_alpha(plant: Plant, alpha: float, taus=(), structure: str = "lag") -> "Design":
+        """Position-scheme design with the servo of eq. 3.57 at scale ``alpha``."""
+        kp, kd = servo_gains(plant, alpha)
+        return Design.lag("position", taus, kp=kp, kd=kd, alpha=float(alpha))
+
+
+def servo_gains(plant: Plant, alpha):
+    """Servo gains ``(kp, kd)`` of eq. 3.57, ``G_s = alpha (m/m_d) (b_d s + k_d)``."""
+    scale = alpha * plant.m / plant.md
+    return scale * plant.kd, scale * plant.bd
+
+
+def poly_eval(coeffs, s: Cplx) -> Cplx:
+    """Evaluate a polynomial (descending coefficients, numbers or CasADi) at ``s`` by Horner's rule."""
+    out = Cplx.lift(coeffs[0]) * 1.0
+    for c in coeffs[1:]:
+        out = out * s + c
+    return out
+
+
+def poly_text(p) -> str:
+    """``0.001 s + 1`` for ``(0.001, 1)``: a polynomial in descending powers of s, 6 significant digits."""
+    out = []
+    deg = len(p) - 1
+    for i, c in enumerate(p):
+        k = deg - i
+        power = f" s^{k}" if k > 1 else " s" if k == 1 else ""
+        out.append(f"{float(c):.6g}{power}")
+    return " + ".join(out).replace("+ -", "- ")
+
+
+def filter_response(sections, s: Cplx) -> Cplx:
+    """Frequency response of a cascade of sections ``(num, den)`` at ``s``."""
+    out = Cplx(1.0 + 0.0 * s.im, 0.0 * s.im)
+    for num, den in sections:
+        out = out * (poly_eval(num, s) / poly_eval(den, s))
+    return out
+
+
+def base_response(modes: np.ndarray, s: Cplx) -> Cplx:
+    """Base compliance ``G_b(s) = sum_i 1/(m_i s^2 + b_i s + k_i)`` [m/N]."""
+    out = Cplx(0.0 * s.im, 0.0 * s.im)
+    for mb, bb, kb in modes:
+        out = out + 1.0 / poly_eval((mb, bb, kb), s)
+    return out
+
+
+@dataclass(frozen=True)
+class Terms:
+    """The design-independent factors of the model at ``s = j w`` for one base model.
+
+    ``s`` the Laplace variable, ``k = K(s)``, ``zd = Z_d(s)``, ``ms2 = m s^2``,
+    ``a = A(s) = Z_d/(m s^2)``, ``gb = G_b(s)``; all :class:`Cplx`.
+    """
+
+    s: Cplx
+    k: Cplx
+    zd: Cplx
+    ms2: Cplx
+    a: Cplx
+    gb: Cplx
+    #: the general loop (:attr:`Plant.general`): the force filter's ``L(s)``, the plant's ``m_p s^2`` and ``m/m_d`` of the law; None in the nominal loop
+    lag: Cplx | None = None
+    ms2p: Cplx | None = None
+    ratio: object = None
+
+
+def terms(plant: Plant, modes, s: Cplx) -> Terms:
+    """Evaluate the design-independent factors at ``s`` (see :class:`Terms`).
+
+    ``ms2`` is the law's ``m s^2``; ``a = Z_d/(m_p s^2)`` uses the plant's mass.
+    """
+    s2 = s * s
+    k = plant.bd * s + plant.kd
+    zd = plant.md * s2 + k
+    ms2 = plant.m * s2
+    if not plant.general:
+        return Terms(s, k, zd, ms2, zd / ms2, base_response(modes, s))
+    ms2p = plant.mp * s2
+    lag = 1.0 / (plant.tau_f * s + 1.0)
+    return Terms(s, k, zd, ms2, zd / ms2p, base_response(modes, s), lag, ms2p, plant.m / plant.md)
+
+
+def combine(scheme: str, t: Terms, q: Cplx, kp, kd) -> tuple[Cplx, Cplx]:
+    """``(c, delta)`` from the factors ``t``, the filter response ``q`` and the servo gains.
+
+    The general loop (a force filter ``L``, a plant mass ``m_p`` other than the
+    law's ``m``): with ``H`` the law's force path and ``G_s`` its feedback
+    (``kd s + kp``, or ``(m/m_d) K`` for the force scheme),
+
+        ``c = (1 + G_s/(m_p s^2))/(1 + H L)``,  ``delta = G_s G_b/(1 + H L)``,
+
+    which are ``A Q`` and ``B A Q G_b`` (or ``K Q G_b``) when ``L = 1``, ``m_p = m``.
+    """
+    if t.lag is not None:
+        return _combine_general(scheme, t, q, kp, kd)
+    c = t.a * q
+    if scheme == "position":
+        gs = kd * t.s + kp
+        delta = gs * t.zd / (t.ms2 + gs) * q * t.gb
+    else:
+        delta = t.k * q * t.gb
+    return c, delta
+
+
+def _combine_general(scheme: str, t: Terms, q: Cplx, kp, kd) -> tuple[Cplx, Cplx]:
+    if scheme == "position":
+        gs = kd * t.s + kp
+        one_h = (t.ms2 + gs) / (t.zd * q)  # 1 + H
+    else:
+        gs = t.ratio * t.k
+        one_h = t.ratio / q
+    a = 1.0 + (one_h - 1.0) * t.lag
+    return (1.0 + gs / t.ms2p) / a, gs * t.gb / a
+
+
+def fidelity_error(t: Terms, c: Cplx, delta: Cplx) -> Cplx:
+    """``T/G_d - 1 = A (1 + delta)/(c + delta) - 1``: the relative deviation from the desired admittance."""
+    return t.a * (1.0 + delta) / (c + delta) - 1.0
+
+
+def error_factors(scheme: str, t: Terms) -> tuple[Cplx | None, Cplx, Cplx, Cplx]:
+    """The design-independent factors ``(X, A, R, S)`` of :func:`fidelity_error_abs2`.
+
+    With ``P = Z_d G_b`` and ``X = Z_d`` (position scheme), or ``P = K G_b`` and no
+    ``X`` (force scheme, returned as ``None``): ``R = (A - 1) P`` and ``S = A + P``.
+    """
+    if scheme == "position":
+        x, p = t.zd, t.zd * t.gb
+    else:
+        x, p = None, t.k * t.gb
+    return x, t.a, (t.a - 1.0) * p, t.a + p
+
+
+def fidelity_error_abs2(factors, n: Cplx, d: Cplx, gs: Cplx | None):
+    """``|T/G_d - 1|^2`` from :func:`error_factors`, ``Q = n/d`` and ``G_s = gs``, without a complex division.
+
+    Clearing the denominators of :func:`fidelity_error` gives, with ``g = G_s``
+    (position scheme) or ``g = 1`` and ``X = 0`` (force scheme),
+
+        ``T/G_d - 1 = ((d - n)(X + A g) + R g n) / (n (X + S g))``.
+
+    The same value as ``fidelity_error(...).abs2()`` in fewer operations, which is
+    what the optimiser's exact Hessian is evaluated from.
+    """
+    x, a, r, s = factors
+    if x is None:
+        top, bottom = (d - n) * a + r * n, s
+    else:
+        top, bottom = (d - n) * (x + a * gs) + r * gs * n, x + s * gs
+    return _abs2(top) / (_abs2(n) * _abs2(bottom))
+
+
+def _abs2(z):
+    """``|z|^2`` of a :class:`Cplx` or a complex NumPy array."""
+    return z.abs2() if isinstance(z, Cplx) else z.real * z.real + z.imag * z.imag
+
+
+def c_and_delta(plant: Plant, modes: np.ndarray, s: Cplx, q: Cplx, kp, kd) -> tuple[Cplx, Cplx]:
+    """The pair ``(c, delta)`` of MATH.md section 2 at ``s`` for one scenario.
+
+    ``q`` is ``Q(s)``; ``kp``, ``kd`` are the servo gains (ignored by the force scheme).
+    """
+    return combine(plant.scheme, terms(plant, modes, s), q, kp, kd)
+
+
+def admittance(plant: Plant, s: Cplx, c: Cplx, delta: Cplx) -> Cplx:
+    """Contact admittance ``T = (1/(m_p s^2)) (1 + delta)/(c + delta)`` [m/N] (eq. 3.59; ``m_p`` the plant's mass)."""
+    return (1.0 + delta) / (plant.mp * s * s * (c + delta))
+
+
+def admittance_from_blocks(plant: Plant, modes: np.ndarray, design: Design, w: np.ndarray) -> np.ndarray:
+    """``T(j w)`` solved from the block diagram of the chosen scheme (eq. 3.44 or the force law).
+
+    An independent route to :func:`admittance`: it writes the loop equations
+    ``m s^2 X = F + F_e``, ``X_b = -G_b F`` and the control law with the actual
+    blocks (``G_f`` or the force feed-forward) and solves them at each frequency.
+    """
+    s = 1j * np.asarray(w, dtype=float)
+    q = filter_response(design.sections, Cplx(0.0 * w, w)).to_complex()
+    gb = base_response(modes, Cplx(0.0 * w, w)).to_complex()
+    k = plant.bd * s + plant.kd
+    gd = 1.0 / (plant.md * s**2 + k)
+    gm = 1.0 / (plant.m * s**2)       # what the law believes
+    gm_p = 1.0 / (plant.mp * s**2)    # the plant
+    lag = 1.0 / (plant.tau_f * s + 1.0)  # the force sensor's smoothing
+    out = np.empty_like(s)
+    for i in range(s.size):
+        # unknowns (X, X_b, F) for F_e = 1
+        if plant.scheme == "position":
+            gs = design.kd * s[i] + design.kp
+            gf = (1 + gs * gm[i]) / (gs * gm[i]) * gd[i] / q[i] - 1 / gs
+            law = [gs, -gs, 1.0]          # F + G_s X - G_s X_b = G_s G_f L F_e
+            rhs_law = gs * gf * lag[i]
+        else:
+            gain = plant.m / plant.md * k[i]
+            law = [gain, -gain, 1.0]       # F + (m/m_d) K (X - X_b) = ((m/m_d)/Q - 1) L F_e
+            rhs_law = (plant.m / plant.md / q[i] - 1.0) * lag[i]
+        mat = np.array([[1.0 / gm_p[i], 0.0, -1.0], [0.0, 1.0, gb[i]], law], dtype=complex)
+        rhs = np.array([1.0, 0.0, rhs_law], dtype=complex)
+        out[i] = np.linalg.solve(mat, rhs)[0]
+    return out
+
+
+def phase_radius(c):
+    """Largest admissible ``|delta|`` at each frequency for (3.55), ``d(c)`` of MATH.md section 4.
+
+    ``(c + delta)/(1 + delta)`` is a positive real number exactly when ``-delta``
+    lies on the line through 1 and c outside the segment between them; ``d`` is
+    the distance from the origin to that set. ``c`` is a complex NumPy array.
+
+    The set is two rays, from 1 away from c and from c away from 1; ``d`` is the
+    smaller distance from the origin to them.
+    """
+    c = np.asarray(c, dtype=complex)
+
+    def ray_distance(p, v):
+        vv = np.abs(v) ** 2
+        t = np.maximum(0.0, -np.real(p * np.conj(v)) / np.where(vv > 0, vv, 1.0))
+        return np.abs(p + t * v)
+
+    return np.minimum(ray_distance(np.ones_like(c), 1.0 - c), ray_distance(c, c - 1.0))
+
+
+@dataclass(frozen=True)
+class FrequencyData:
+    """Frequency responses of a design on a grid ``w`` [rad/s], arrays shaped (scenario, frequency)."""
+
+    w: np.ndarray
+    c: np.ndarray
+    delta: np.ndarray
+    T: np.ndarray
+    Gd: np.ndarray
+    ratio: np.ndarray
+
+    @property
+    def worst_ratio(self) -> np.ndarray:
+        """(3.55) ratio ``gamma max_i |delta_i| / d(c)`` over scenarios, per frequency."""
+        return self.ratio.max(axis=0)
+
+
+def frequency_data(plant: Plant, design: Design, w) -> FrequencyData:
+    """Evaluate ``c``, ``delta``, ``T``, ``G_d`` and the (3.55) ratio of ``design`` at ``w`` [rad/s]."""
+    w = np.asarray(w, dtype=float)
+    s = jw(w)
+    q = filter_response(design.sections, s)
+    cs, ds, ts = [], [], []
+    for modes in plant.modes:
+        c, d = c_and_delta(plant, modes, s, q, design.kp, design.kd)
+        cs.append(c.to_complex())
+        ds.append(d.to_complex())
+        ts.append(admittance(plant, s, c, d).to_complex())
+    c = np.array(cs)
+    delta = np.array(ds)
+    gd = 1.0 / (plant.md * (1j * w) ** 2 + plant.bd * 1j * w + plant.kd)
+    rad = phase_radius(c[0])
+    # g is the largest scenario |delta| scaled by gamma; report it against each scenario's c (c is scenario-free)
+    ratio_ = plant.gamma * np.abs(delta) / np.where(rad > 0, rad, np.finfo(float).tiny)
+    return FrequencyData(w, c, delta, np.array(ts), gd, ratio_)
+
+
+def ratio(plant: Plant, design: Design, w) -> np.ndarray:
+    """Worst (3.55) ratio over scenarios at each frequency ``w`` [rad/s]; below 1 is robust."""
+    return frequency_data(plant, design, w).worst_ratio
+
+
+# ---- polynomial forms (descending powers of s), for the exact tests -------------------------
+
+def _lead_trimmed(p: np.ndarray) -> np.ndarray:
+    nz = np.flatnonzero(p)
+    return p[nz[0] :] if nz.size else np.zeros(1)
+
+
+def _pmul(*polys):
+    """Product of polynomials; the same numbers as chained ``np.polymul`` (which trims leading zeros), without its ``poly1d`` objects."""
+    out = np.array([1.0])
+    for p in polys:
+        out = np.convolve(_lead_trimmed(out), _lead_trimmed(np.asarray(p, dtype=float)))
+    return out
+
+
+def _padd(*polys):
+    out = np.array([0.0])
+    for p in polys:
+        out = np.polyadd(out, np.asarray(p, dtype=float))
+    return out
+
+
+def filter_polys(design: Design) -> tuple[np.ndarray, np.ndarray]:
+    """Numerator and denominator of Q (descending powers of s)."""
+    num = _pmul(*[n for n, _ in design.sections]) if design.sections else np.array([1.0])
+    den = _pmul(*[d for _, d in design.sections]) if design.sections else np.array([1.0])
+    return num, den
+
+
+def base_polys(modes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Numerator and denominator of ``G_b`` for one scenario."""
+    dens = [np.array([mb, bb, kb]) for mb, bb, kb in modes]
+    num = _padd(*[_pmul(*[d for j, d in enumerate(dens) if j != i]) for i in range(len(dens))])
+    return num, _pmul(*dens)
+
+
+def force_path_polys(plant: Plant, design: Design) -> tuple[np.ndarray, np.ndarray]:
+    """Numerator and denominator of the law's biproper force-path block ``H(s)`` (built with the law's mass ``m``).
+
+    Position: ``H = G_s G_f = [(m s^2 + G_s) dq - Z_d nq]/(Z_d nq)``; force: ``H = [(m/m_d) dq - nq]/nq``.
+    """
+    nq, dq = filter_polys(design)
+    if design.scheme == "position":
+        gs = np.array([design.kd, design.kp])
+        zd = np.array([plant.md, plant.bd, plant.kd])
+        num = np.polysub(np.polymul(np.polyadd([plant.m, 0.0, 0.0], gs), dq), np.polymul(zd, nq))
+        den = np.polymul(zd, nq)
+    else:
+        num = np.polysub(plant.m / plant.md * dq, nq)
+        den = np.asarray(nq, dtype=float)
+    return np.asarray(num, dtype=float), np.asarray(den, dtype=float)
+
+
+def feedback_polys(plant: Plant, design: Design) -> np.ndarray:
+    """``G_s`` of the loop as a polynomial: ``kd s + kp`` (position), ``(m/m_d)(b_d s + k_d)`` (force)."""
+    if design.scheme == "position":
+        return np.array([design.kd, design.kp], dtype=float)
+    return plant.m / plant.md * np.array([plant.bd, plant.kd])
+
+
+def general_polys(plant: Plant, modes: np.ndarray, design: Design) -> dict:
+    """Polynomials of the general loop (a force filter, a plant mass ``m_p``; MATH.md section 9).
+
+    With ``H = N_H/D_H`` (:func:`force_path_polys`), ``L = 1/(tau_f s + 1)``,
+    ``G_s`` (:func:`feedback_polys`), ``G_b = nb/db`` and ``E = D_H (tau_f s + 1)``:
+    ``T = [(E + N_H) db + G_s nb E] / ([m_p s^2 (db + G_s nb) + G_s db] E)``,
+    ``c = (m_p s^2 + G_s) E/(m_p s^2 (E + N_H))``, ``delta = G_s nb E/(db (E + N_H))``.
+    Keys ``T``, ``c``, ``delta``: ``(num, den)`` pairs, descending powers of s.
+    """
+    hn, hd = force_path_polys(plant, design)
+    gs = feedback_polys(plant, design)
+    nb, db = base_polys(modes)
+    e = _pmul(hd, [plant.tau_f, 1.0]) if plant.tau_f > 0 else _lead_trimmed(hd)
+    ms2 = np.array([plant.mp, 0.0, 0.0])
+    a = _padd(e, hn)
+    t_num = _padd(_pmul(a, db), _pmul(gs, nb, e))
+    t_den = _pmul(_padd(_pmul(ms2, _padd(db, _pmul(gs, nb))), _pmul(gs, db)), e)
+    return {
+        "T": (np.trim_zeros(t_num, "f"), np.trim_zeros(t_den, "f")),
+        "c": (_pmul(_padd(ms2, gs), e), _pmul(ms2, a)),
+        "delta": (_pmul(gs, nb, e), _pmul(db, a)),
+    }
+
+
+def admittance_polys(plant: Plant, modes: np.ndarray, design: Design) -> tuple[np.ndarray, np.ndarray]:
+    """``T = N/D`` for one scenario as polynomials (descending powers of s), not reduced.
+
+    Position: ``N = P dq db + G_s Z_d nq nb``, ``D = Z_d nq (P db + m s^2 G_s nb)``
+    with ``P = m s^2 + G_s``; force: ``N = dq db + K nq nb``,
+    ``D = nq (Z_d db + m s^2 K nb)``.
+    """
+    if plant.general:
+        return general_polys(plant, modes, design)["T"]
+    nq, dq = filter_polys(design)
+    nb, db = base_polys(modes)
+    zd = np.array([plant.md, plant.bd, plant.kd])
+    ms2 = np.array([plant.m, 0.0, 0.0])
+    if plant.scheme == "position":
+        gs = np.array([design.kd, design.kp])
+        p = _padd(ms2, gs)
+        num = _padd(_pmul(p, dq, db), _pmul(gs, zd, nq, nb))
+        den = _pmul(zd, nq, _padd(_pmul(p, db), _pmul(ms2, gs, nb)))
+    else:
+        k = np.array([plant.bd, plant.kd])
+        num = _padd(_pmul(dq, db), _pmul(k, nq, nb))
+        den = _pmul(nq, _padd(_pmul(zd, db), _pmul(ms2, k, nb)))
+    return np.trim_zeros(num, "f"), np.trim_zeros(den, "f")
+
+
+def prefilter_polys(plant: Plant, design: Design) -> tuple[np.ndarray, np.ndarray]:
+    """The force-path block as polynomials (descending powers of s).
+
+    Position scheme: ``G_f = (1 + G_s G_m)/(G_s G_m) G_d Q^-1 - G_s^-1``
+    = ``[(m s^2 + G_s) dq - Z_d nq] / (G_s Z_d nq)``.
+    Force scheme: the feed-forward ``(m/m_d) Q^-1 - 1`` = ``[(m/m_d) dq - nq] / nq``.
+    """
+    nq, dq = filter_polys(design)
+    if plant.scheme == "position":
+        gs = np.array([design.kd, design.kp])
+        zd = np.array([plant.md, plant.bd, plant.kd])
+        num = _padd(_pmul(_padd([plant.m, 0.0, 0.0], gs), dq), -_pmul(zd, nq))
+        den = _pmul(gs, zd, nq)
+    else:
+        num = _padd(plant.m / plant.md * dq, -nq)
+        den = nq
+    num = np.trim_zeros(np.where(np.abs(num) <= 1e-14 * np.max(np.abs(num)), 0.0, num), "f")
+    return (num if num.size else np.array([0.0])), den

@@ -1,0 +1,573 @@
+"""The validated, immutable problem: what the user asks ``synth`` to design.
+
+A problem is read from YAML (:func:`load_problem`) or built from a dictionary
+with the same keys. Units are SI throughout: masses in kg, damping in N s/m,
+stiffness in N/m, time constants and sample times in s, frequencies in rad/s.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+from pydantic import AfterValidator, BaseModel, BeforeValidator, ConfigDict, Field, ValidationError, model_validator
+
+from synth.problem import limits
+from synth.errors import ProblemError
+
+__all__ = [
+    "Problem",
+    "Mode",
+    "Scenario",
+    "Base",
+    "Servo",
+    "FilterSpec",
+    "Grid",
+    "Objective",
+    "Robustness",
+    "Runtime",
+    "ForceFilter",
+    "Experiment",
+    "Range",
+    "Manipulator",
+    "load_problem",
+    "safe_name",
+]
+
+
+def _real(value: Any) -> Any:
+    """Accept ints, floats and numeric strings such as ``"1e-3"`` (YAML 1.1 reads them as text)."""
+    if isinstance(value, bool):
+        raise ValueError("must be a number, not a boolean")
+    if isinstance(value, str):
+        try:
+            value = float(value.strip())
+        except ValueError:
+            raise ValueError(f"must be a number (got {value!r})") from None
+    if isinstance(value, int) and abs(value) > limits.MAX_INT:
+        raise ValueError(f"is an integer of {len(str(abs(value)))} digits, out of range; write it as a float such as 1e30")
+    if isinstance(value, (int, float)) and not math.isfinite(float(value)):
+        raise ValueError(f"must be a finite number (got {value!r})")
+    return value
+
+
+def _physical(value: float) -> float:
+    """Refuse magnitudes outside :data:`synth.problem.limits.VALUE_RANGE` (zero allowed where the field allows it)."""
+    lo, hi = limits.VALUE_RANGE
+    if value != 0.0 and not lo <= abs(value) <= hi:
+        raise ValueError(f"{value:g} is outside the magnitudes synth computes with, [{lo:g}, {hi:g}] (SI units)")
+    return value
+
+
+Real = Annotated[float, BeforeValidator(_real), AfterValidator(_physical)]
+Positive = Annotated[float, BeforeValidator(_real), Field(gt=0.0), AfterValidator(_physical)]
+NonNegative = Annotated[float, BeforeValidator(_real), Field(ge=0.0), AfterValidator(_physical)]
+
+
+def _within(value: float, bounds: tuple[float, float], key: str, unit: str) -> None:
+    """Raise :class:`ProblemError` at ``key`` when ``value`` is outside ``bounds`` [unit]."""
+    if not bounds[0] <= value <= bounds[1]:
+        raise ProblemError(key, f"{value:g} {unit} is outside the allowed [{bounds[0]:g}, {bounds[1]:g}] {unit}", "see the README's 'Problem limits'")
+
+
+class _Frozen(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class Range(_Frozen):
+    """A closed interval ``[min, max]`` of a positive quantity; ``min == max`` fixes it.
+
+    A bare number given where a range is expected fixes the quantity at that value.
+    """
+
+    min: Positive
+    max: Positive
+
+    @model_validator(mode="before")
+    @classmethod
+    def _number_fixes(cls, value: Any) -> Any:
+        if isinstance(value, (int, float, str)) and not isinstance(value, bool):
+            return {"min": value, "max": value}
+        return value
+
+    @model_validator(mode="after")
+    def _ordered(self) -> "Range":
+        if self.min > self.max:
+            raise ProblemError("min", f"is above max ({self.min:g} > {self.max:g})", "swap them or widen the range")
+        return self
+
+    @property
+    def fixed(self) -> bool:
+        """True when the interval is a single value."""
+        return self.min == self.max
+
+
+class Mode(_Frozen):
+    """One base mode with compliance ``1/(mass s^2 + damping s + stiffness)``."""
+
+    mass: Positive = Field(description="modal mass [kg]")
+    damping: NonNegative = Field(description="modal damping [N s/m]")
+    stiffness: Positive = Field(description="modal stiffness [N/m]")
+
+    @property
+    def natural_frequency(self) -> float:
+        """Undamped natural frequency [rad/s]."""
+        return math.sqrt(self.stiffness / self.mass)
+
+
+class Scenario(_Frozen):
+    """One base model: the compliance ``G_b`` is the sum of its modes."""
+
+    name: str | None = None
+    modes: tuple[Mode, ...] = Field(min_length=1, max_length=limits.MAX_MODES)
+
+
+class ModeRange(_Frozen):
+    """Intervals of one base mode's mass [kg], damping [N s/m] and stiffness [N/m]."""
+
+    mass: Range
+    damping: Range
+    stiffness: Range
+
+
+class Base(_Frozen):
+    """The flexible base and its uncertainty.
+
+    ``scenarios``: one or more base models; or ``ranges``: one entry of intervals
+    per mode (the box of all base models within them). ``uncertainty_factor``
+    gamma >= 1 scales the bound on the base's contribution (MATH.md section 4).
+    """
+
+    scenarios: tuple[Scenario, ...] | None = Field(default=None, min_length=1, max_length=limits.MAX_SCENARIOS)
+    ranges: tuple[ModeRange, ...] | None = Field(default=None, min_length=1, max_length=limits.MAX_MODES)
+    uncertainty_factor: Annotated[float, BeforeValidator(_real), Field(ge=1.0)] = 1.0
+
+    @model_validator(mode="after")
+    def _one_form(self) -> "Base":
+        if (self.scenarios is None) == (self.ranges is None):
+            what = "gives both scenarios and ranges" if self.scenarios is not None else "missing key"
+            raise ProblemError("scenarios", what, "give base.scenarios (a list of mode lists) or base.ranges (intervals per mode)")
+        self._bounded_size()
+        return self
+
+    def _bounded_size(self) -> None:
+        free = self.free_parameters
+        fix = "fix the parameters that matter least (min = max) or give scenarios"
+        if free > limits.MAX_FREE_PARAMETERS:
+            raise ProblemError("ranges", f"has {free} uncertain parameters (min < max); at most {limits.MAX_FREE_PARAMETERS} are allowed", fix)
+        if self.ranges is not None and len(self.ranges) * 5**free > limits.MAX_BOX_MODE_MODELS:
+            raise ProblemError(
+                "ranges", f"{len(self.ranges)} modes with {free} uncertain parameters make {len(self.ranges) * 5**free} mode models "
+                f"to certify (5 points per parameter), more than {limits.MAX_BOX_MODE_MODELS}", fix,
+            )
+        total = sum(len(sc.modes) for sc in self.scenarios or ())
+        if total > limits.MAX_TOTAL_MODES:
+            raise ProblemError("scenarios", f"have {total} modes in all, more than {limits.MAX_TOTAL_MODES}", "give fewer scenarios or fewer modes per scenario")
+
+    @property
+    def design_modes(self) -> int:
+        """Modes summed over the base models the design evaluates (the scenarios, or the box's centre and corners or edges)."""
+        if self.scenarios is not None:
+            return sum(len(sc.modes) for sc in self.scenarios)
+        free = self.free_parameters
+        return len(self.ranges) * (1 + (2**free if 2**free <= 16 else 2 * free))
+
+    @property
+    def free_parameters(self) -> int:
+        """Parameters of ``ranges`` with ``min < max`` (0 with scenarios)."""
+        return sum(not getattr(r, key).fixed for r in self.ranges or () for key in ("mass", "damping", "stiffness"))
+
+
+def _mass(value: Any) -> Any:
+    """A positive number, or ``{min, max}`` (a :class:`Range`) of the arm's effective mass."""
+    if isinstance(value, dict):
+        return Range.model_validate(value)
+    value = _real(value)
+    if isinstance(value, (int, float)):
+        if float(value) <= 0.0:
+            raise ProblemError("", f"Input should be greater than 0 (got {value!r})", "use a value in that range (SI units)")
+        return _physical(float(value))
+    return value
+
+
+class Manipulator(_Frozen):
+    """The manipulator as a mass along the contact normal.
+
+    ``mass`` [kg] is a number, or ``{min, max}`` when the arm's effective mass
+    along the normal is only known to lie in a range (MATH.md section 10); the law
+    is then built with ``law_mass`` [kg] (default: the geometric mean of the
+    range), and the criteria must hold for every plant mass in the range
+    (MATH.md section 9).
+    """
+
+    mass: Annotated[float | Range, BeforeValidator(_mass)] = Field(description="effective mass m [kg], or {min, max}")
+    law_mass: Positive | None = Field(None, description="the mass the law is built with [kg] (default: mass, or the geometric mean of its range)")
+
+    @property
+    def law_mass_value(self) -> float:
+        """The mass [kg] the law is built with."""
+        if self.law_mass is not None:
+            return float(self.law_mass)
+        if isinstance(self.mass, Range):
+            return math.sqrt(self.mass.min * self.mass.max)
+        return float(self.mass)
+
+    @property
+    def mass_range(self) -> tuple[float, float]:
+        """``(min, max)`` of the plant's mass [kg] (equal ends for a single mass)."""
+        if isinstance(self.mass, Range):
+            return float(self.mass.min), float(self.mass.max)
+        return float(self.mass), float(self.mass)
+
+
+class Desired(_Frozen):
+    """Desired impedance ``Z_d = mass s^2 + damping s + stiffness``."""
+
+    mass: Positive = Field(description="m_d [kg]")
+    damping: Positive = Field(description="b_d [N s/m]")
+    stiffness: Positive = Field(description="k_d [N/m]")
+
+
+class Servo(_Frozen):
+    """Position servo ``G_s(s) = kd s + kp`` of the position-based scheme.
+
+    Either ``alpha`` (the seed's eq. 3.57, ``G_s = alpha (m/m_d)(b_d s + k_d)``),
+    or ``kp`` [N/m] and ``kd`` [N s/m]; each a number (fixed) or a range to
+    optimise over.
+    """
+
+    alpha: Range | None = None
+    kp: Range | None = None
+    kd: Range | None = None
+
+    @model_validator(mode="after")
+    def _one_form(self) -> "Servo":
+        gains = (self.kp is not None, self.kd is not None)
+        if self.alpha is not None and any(gains):
+            raise ProblemError("", "gives both alpha and kp/kd", "give either alpha or kp and kd")
+        if self.alpha is None and gains != (True, True):
+            missing = "kd" if gains[0] else "kp" if gains[1] else "alpha"
+            raise ProblemError(missing, "missing key", "give servo.alpha, or both servo.kp and servo.kd")
+        return self
+
+
+class FilterSpec(_Frozen):
+    """Structure and bounds of the filter ``Q(s)`` (see :mod:`synth.model.filters`).
+
+    ``structure``: ``lag`` (``sections`` of ``(tau1 s + 1)/(tau2 s + 1)``,
+    ``tau1 <= tau2``), ``lead_lag`` (the same, unordered), ``notch`` (``sections``
+    second-order notches), ``rational`` (numerator and denominator of degree
+    ``order``) or ``none`` (``Q = 1``). Every time constant lies in ``tau`` [s],
+    every natural frequency in ``[1/tau.max, 1/tau.min]`` [rad/s], every damping
+    ratio in ``damping``.
+    """
+
+    structure: Literal["lag", "lead_lag", "notch", "rational", "none"] = "lag"
+    sections: Annotated[int, Field(ge=1, le=limits.MAX_SECTIONS)] = 1
+    order: Annotated[int, Field(ge=1, le=limits.MAX_ORDER)] = 2
+    tau: Range = Range(min=1e-3, max=10.0)
+    damping: Range = Range(min=0.01, max=50.0)
+
+    @property
+    def size(self) -> int:
+        """Sections in cascade (half the order of a rational filter, rounded up; 1 for ``none``): the cost measure of the limits."""
+        if self.structure == "rational":
+            return (self.order + 1) // 2
+        return 1 if self.structure == "none" else self.sections
+
+    @model_validator(mode="after")
+    def _bounded(self) -> "FilterSpec":
+        for end in ("min", "max"):
+            _within(getattr(self.tau, end), limits.TIME_CONSTANT_RANGE, f"tau.{end}", "s")
+        _within(self.damping.min, (1e-6, 1e6), "damping.min", "")
+        _within(self.damping.max, (1e-6, 1e6), "damping.max", "")
+        return self
+
+
+class Grid(_Frozen):
+    """Log-spaced design grid of ``points`` frequencies from ``w_min`` to ``w_max`` [rad/s]."""
+
+    w_min: Positive
+    w_max: Positive
+    points: Annotated[int, Field(ge=10, le=limits.MAX_GRID_POINTS)] = 2000
+
+    @model_validator(mode="after")
+    def _ordered(self) -> "Grid":
+        _within(self.w_min, limits.FREQUENCY_RANGE, "w_min", "rad/s")
+        _within(self.w_max, limits.FREQUENCY_RANGE, "w_max", "rad/s")
+        if self.w_min >= self.w_max:
+            raise ProblemError("w_min", f"is not below w_max ({self.w_min:g} >= {self.w_max:g})", "make w_min < w_max")
+        if self.w_max > self.w_min * 10.0**limits.MAX_GRID_DECADES:
+            raise ProblemError("w_max", f"is more than {limits.MAX_GRID_DECADES} decades above w_min ({self.w_min:g} to {self.w_max:g} rad/s)", "narrow the grid")
+        return self
+
+
+class Objective(_Frozen):
+    """How closely ``T`` should follow ``G_d``, over ``band`` [rad/s].
+
+    ``band_l2`` (default): ``J`` = mean over band grid points of ``|T/G_d - 1|^2``;
+    ``band_max``: ``J`` = the largest ``|T/G_d - 1|`` on the band grid points;
+    ``step``: ``J`` = integral squared error [m^2 s/N^2] between the unit-force
+    step responses of ``T`` and ``G_d`` (Parseval, over the band).
+    Each is the worst over the base models.
+    """
+
+    type: Literal["band_l2", "band_max", "step"] = "band_l2"
+    band: tuple[Positive, Positive]
+
+    @model_validator(mode="after")
+    def _ordered(self) -> "Objective":
+        if self.band[0] >= self.band[1]:
+            raise ProblemError("band", f"lower edge is not below upper edge ({self.band[0]:g} >= {self.band[1]:g})", "give [low, high] in rad/s")
+        return self
+
+
+class Robustness(_Frozen):
+    """Robustness requirement.
+
+    ``phase: unknown`` (default): the seed's (3.55), robust to any base phase
+    within the magnitude bound; ``phase: known``: the base model is trusted, and
+    only stability and no crossing of the negative real axis are required for
+    each base model (exact, less conservative). ``max_ratio``: the design target
+    for the (3.55) ratio ``g/d``; the certificate requires the true worst ratio
+    over all frequencies to stay below 1. ``environment: passive`` adds contact
+    stability with every passive environment (``Im T(jw) <= 0`` for all
+    ``w > 0`` [rad/s], proven from the roots of a polynomial).
+    """
+
+    phase: Literal["unknown", "known"] = "unknown"
+    max_ratio: Annotated[float, BeforeValidator(_real), Field(gt=0.0, lt=1.0)] = 0.99
+    #: ``rigid`` (default): walls ``F_e = -k_e X``; ``passive``: contact stable with any passive
+    #: environment, i.e. ``Im T(jw) <= 0`` for every ``w > 0`` (with ``T`` stable), also required
+    environment: Literal["rigid", "passive"] = "rigid"
+
+
+class ForceFilter(_Frozen):
+    """Exponential smoothing of the measured contact force, as the runtime applies it.
+
+    ``f[k] = f[k-1] + coefficient (F_e[k] - f[k-1])``: the discrete filter
+    ``c z / (z - (1 - c))``, exactly ros2_control admittance_controller's
+    ``ft_sensor.filter_coefficient``. ``coefficient = 1`` passes the force through.
+    Its continuous equivalent is ``1/(tau s + 1)``, ``tau = -Ts / ln(1 - c)`` [s].
+    """
+
+    coefficient: Annotated[float, BeforeValidator(_real), Field(gt=0.0, le=1.0)] = Field(
+        description="smoothing coefficient c in (0, 1] [-]"
+    )
+
+
+class Runtime(_Frozen):
+    """The sampled controller.
+
+    ``sample_time`` [s]; ``delay_samples`` of computation delay; ``method`` and
+    ``prewarp`` [rad/s] of the discretisation of the force path (default prewarp:
+    the first base mode); ``wall_range`` [N/m] the walls the sampled loop is
+    checked against; ``wall_stiffness`` [N/m], when given, a range the sampled
+    loop must hold for the design to count as verified; ``force_filter`` the
+    runtime's smoothing of the measured force (none by default);
+    ``output_limit`` [N] and ``rate_limit`` [N/s] bounds the runtime puts on
+    the force command (none by default).
+    """
+
+    sample_time: Positive = 1e-3
+    delay_samples: Annotated[int, Field(ge=0, le=10)] = 1
+    method: Literal["tustin", "zoh"] = "tustin"
+    prewarp: Positive | None = None
+    wall_range: tuple[Positive, Positive] = (1e2, 1e7)
+    wall_stiffness: tuple[Positive, Positive] | None = None
+    force_filter: ForceFilter | None = None
+    output_limit: Positive | None = Field(None, description="largest |force command| [N]")
+    rate_limit: Positive | None = Field(None, description="largest |change of the force command| per second [N/s]")
+
+    @model_validator(mode="after")
+    def _prewarp_below_nyquist(self) -> "Runtime":
+        _within(self.sample_time, limits.SAMPLE_TIME_RANGE, "sample_time", "s")
+        if self.prewarp is not None:
+            _within(self.prewarp, limits.FREQUENCY_RANGE, "prewarp", "rad/s")
+        if self.prewarp is not None and self.prewarp >= math.pi / self.sample_time:
+            raise ProblemError(
+                "prewarp",
+                f"{self.prewarp:g} rad/s is not below the Nyquist frequency pi/sample_time = {math.pi / self.sample_time:.6g} rad/s",
+                "give a lower prewarp frequency or a shorter sample_time",
+            )
+        for key in ("wall_range", "wall_stiffness"):
+            pair = getattr(self, key)
+            if pair is not None and pair[0] > pair[1]:
+                raise ProblemError(key, f"min is above max ({pair[0]:g} > {pair[1]:g})", "give [min, max] in N/m")
+        return self
+
+
+class Experiment(_Frozen):
+    """The contact test ``synth simulate`` runs (the seed's section 4.1.3).
+
+    The wall surface is at ``X = 0`` and the wall fills ``X > 0``; it pushes
+    with ``wall_stiffness`` [N/m] times the penetration plus ``wall_damping``
+    [N s/m] times its rate, and never pulls. The set-point starts
+    ``initial_penetration`` [m] inside the wall (the run starts at rest in the
+    static equilibrium) and moves ``step`` [m] further in at ``step_time`` [s];
+    the run lasts ``duration`` [s]. ``q_on_time`` [s], when given, runs the
+    controller without Q until then and with Q after (None: Q from the start).
+    """
+
+    wall_stiffness: Positive = Field(1e3, description="wall stiffness [N/m]")
+    wall_damping: NonNegative = Field(0.0, description="wall damping [N s/m]")
+    initial_penetration: Positive = Field(0.01, description="set-point inside the wall at the start [m]")
+    step: Real = Field(0.01, description="set-point step further into the wall [m]")
+    step_time: NonNegative = Field(1.0, description="time of the step [s]")
+    duration: Positive = Field(10.0, description="length of the run [s]")
+    q_on_time: NonNegative | None = Field(None, description="time Q is switched on [s]; None: from the start")
+
+    @model_validator(mode="after")
+    def _inside(self) -> "Experiment":
+        if self.step_time >= self.duration:
+            raise ProblemError("step_time", f"is not before the end of the run ({self.step_time:g} >= {self.duration:g} s)", "make step_time < duration")
+        _within(self.duration, (0.0, limits.MAX_DURATION), "duration", "s")
+        if self.q_on_time is not None and self.q_on_time > self.duration:
+            raise ProblemError("q_on_time", f"is after the end of the run ({self.q_on_time:g} > {self.duration:g} s)", "give a time in [0, duration] s")
+        return self
+
+
+class Problem(_Frozen):
+    """A complete, validated design problem (immutable).
+
+    Build it with :func:`load_problem`; see the README for every key.
+    """
+
+    name: str = Field(min_length=1)
+    scheme: Literal["position", "force"]
+    manipulator: Manipulator
+    desired: Desired
+    base: Base
+    servo: Servo | None = None
+    filter: FilterSpec = FilterSpec()
+    grid: Grid
+    objective: Objective
+    robustness: Robustness = Robustness()
+    runtime: Runtime = Runtime()
+    experiment: Experiment = Experiment()
+
+    @model_validator(mode="after")
+    def _consistent(self) -> "Problem":
+        if self.scheme == "force" and self.servo is not None:
+            raise ProblemError("servo", "is given for a force-based problem", "remove the servo block or set scheme: position")
+        if self.scheme == "position" and self.servo is None:
+            raise ProblemError("servo", "missing key", "a position-based problem needs servo.alpha, or servo.kp and servo.kd")
+        self._bounded_cost()
+        lo, hi = self.objective.band
+        if lo < self.grid.w_min * (1 - 1e-12) or hi > self.grid.w_max * (1 + 1e-12):
+            raise ProblemError(
+                "objective.band",
+                f"[{lo:g}, {hi:g}] rad/s is outside the grid [{self.grid.w_min:g}, {self.grid.w_max:g}] rad/s",
+                "narrow the band or widen the grid",
+            )
+        return self
+
+    def _bounded_cost(self) -> None:
+        per_point = self.base.design_modes * self.filter.size**2
+        sampled = self.runtime.wall_stiffness is not None
+        budget = limits.MAX_SAMPLED_DESIGN_COST if sampled else limits.MAX_DESIGN_COST
+        if self.grid.points * per_point > budget:
+            raise ProblemError(
+                "grid.points", f"{self.grid.points} points times {self.base.design_modes} base modes times {self.filter.size}^2 for the filter's size "
+                f"is {self.grid.points * per_point}, more than {budget}" + (" (the limit with runtime.wall_stiffness)" if sampled else ""),
+                f"use at most {budget // per_point} points, fewer base models or a smaller filter",
+            )
+
+    @property
+    def file_stem(self) -> str:
+        """The problem name made safe for a file or folder name."""
+        return safe_name(self.name)
+
+
+def safe_name(name: str) -> str:
+    """Return ``name`` reduced to ``[A-Za-z0-9._-]``, never empty, never a hidden or parent path."""
+    cleaned = re.sub(r"[^A-Za-z0-9._-]+", "_", name).strip("._-")
+    return cleaned[:80] or "problem"
+
+
+_ERROR_FIXES = {
+    "missing": ("missing key", "add it"),
+    "extra_forbidden": ("unknown key", "remove it or check its spelling"),
+}
+
+
+def _key_path(loc: tuple) -> str:
+    out = ""
+    for part in loc:
+        if isinstance(part, int):
+            out += f"[{part}]"
+        else:
+            out += ("." if out else "") + str(part)
+    return out
+
+
+def _from_validation_error(err: ValidationError) -> ProblemError:
+    first = err.errors(include_url=False)[0]
+    path = _key_path(first["loc"])
+    kind = first["type"]
+    ctx = first.get("ctx") or {}
+    inner = ctx.get("error")
+    if isinstance(inner, ProblemError):
+        sub = inner.path
+        full = f"{path}.{sub}" if path and sub else path or sub
+        return ProblemError(full, inner.what, inner.fix)
+    if kind in _ERROR_FIXES:
+        what, fix = _ERROR_FIXES[kind]
+        return ProblemError(path, what, fix)
+    got = first.get("input")
+    msg = first["msg"].removeprefix("Value error, ")
+    shown = f" (got {got!r})" if not isinstance(got, (dict, list)) and "(got " not in msg else ""
+    if kind in ("greater_than", "greater_than_equal", "less_than", "less_than_equal"):
+        return ProblemError(path, f"{msg}{shown}", "use a value in that range (SI units)")
+    if kind in ("model_type", "model_attributes_type", "dict_type"):
+        return ProblemError(path, f"must be a mapping of keys{shown}", "see the README for its keys")
+    if kind in ("tuple_type", "list_type", "too_short", "too_long"):
+        return ProblemError(path, f"{msg}{shown}", "give a list, e.g. [0.1, 10.0]")
+    if kind == "literal_error":
+        return ProblemError(path, f"{msg}{shown}", "use one of the listed values")
+    return ProblemError(path, f"{msg}{shown}".replace("\n", " "), "see the README for the expected form")
+
+
+def read_yaml(path: str | Path) -> Any:
+    """Read a YAML problem file strictly (:func:`synth.problem.yaml_reader.read_yaml`), raising :class:`ProblemError`."""
+    from synth.problem.yaml_reader import read_yaml as strict
+
+    return strict(path)
+
+
+def load_problem(source: str | Path | dict | Problem) -> Problem:
+    """Validate a problem given as a YAML file path, a dictionary, or a ``Problem``.
+
+    Parameters
+    ----------
+    source : str, pathlib.Path, dict or Problem
+        Path of a YAML problem file, or its content as a dictionary.
+
+    Returns
+    -------
+    Problem
+        The validated, immutable problem.
+
+    Raises
+    ------
+    ProblemError
+        With a one-line message naming the key path, what is wrong and how to fix it.
+    """
+    if isinstance(source, Problem):
+        return source
+    data = read_yaml(source) if isinstance(source, (str, Path)) else source
+    if data is None and isinstance(source, (str, Path)):
+        raise ProblemError(str(source), "is empty", "write the problem's keys (name:, scheme:, ...)")
+    if not isinstance(data, dict):
+        raise ProblemError("", f"the problem must be a mapping of keys, not {type(data).__name__}", "start the file with 'name:', 'scheme:', ...")
+    bad = [k for k in data if not isinstance(k, str)]
+    if bad:
+        raise ProblemError(str(bad[0]), "key is not text", "write keys as names")
+    try:
+        return Problem.model_validate(data)
+    except ValidationError as err:
+        raise _from_validation_error(err) from None
+    except ProblemError:
+        raise

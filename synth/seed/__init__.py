@@ -1,0 +1,1 @@
+"""The seed report's rig, experiments and figures, reproduced."""

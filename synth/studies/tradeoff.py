@@ -1,0 +1,224 @@
+"""The price of stiff walls: the best ``J`` against the stiffest wall the sampled loop holds.
+
+For the problem's filter structure and each sample time ``Ts`` [s], the walls
+required are ``[runtime.wall_range[0], k_max]`` [N/m] for ``k_max`` on a log grid;
+each point is a synthesis with ``runtime.wall_stiffness`` set
+(the exact-derivative constraint of :mod:`synth.synthesis.backends._sampled`), continued from the point before it
+(the first from the continuous optimum; when that fails, from the continuous
+optimum, then from the full scan and multi-start, and last with the SLSQP
+backend :mod:`synth.synthesis.backends.sampled_scipy`), and every verified point is written as
+a ``controller.json``. A design that holds a wider range also holds every
+narrower one, so the curve is made monotone: where the next point's verified
+design is better, it is re-verified on the narrower range and taken.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from synth.problem.spec import Problem, load_problem
+
+__all__ = ["TradeoffPoint", "Tradeoff", "tradeoff", "point_dir"]
+
+
+@dataclass(frozen=True)
+class TradeoffPoint:
+    """One point: sample time [s], stiffest wall required [N/m], and the best verified design found (or None)."""
+
+    sample_time: float
+    wall_max: float
+    result: object | None
+    seconds: float
+    path: Path | None = None
+
+    @property
+    def verified(self) -> bool:
+        return self.result is not None and self.result.status == "verified"
+
+    @property
+    def objective(self) -> float | None:
+        return float(self.result.objective) if self.verified else None
+
+
+@dataclass(frozen=True)
+class Tradeoff:
+    """All points, per sample time, and the continuous optimum beside them."""
+
+    problem: Problem
+    points: tuple[TradeoffPoint, ...]
+    continuous: object
+    notes: tuple[str, ...] = field(default=())
+
+    def table(self) -> str:
+        """The table ``synth tradeoff`` prints: ``J`` per sample time (columns) and stiffest wall (rows)."""
+        ts = sorted({p.sample_time for p in self.points}, reverse=True)
+        walls = sorted({p.wall_max for p in self.points})
+        head = ["wall max [N/m]"] + [f"J at Ts={t:g} s" for t in ts]
+        rows = [head]
+        for k in walls:
+            row = [f"{k:.3g}"]
+            for t in ts:
+                p = next(q for q in self.points if q.sample_time == t and q.wall_max == k)
+                row.append(f"{p.objective:.4g}" if p.verified else "not held")
+            rows.append(row)
+        width = [max(len(r[i]) for r in rows) for i in range(len(head))]
+        out = ["  ".join(c.rjust(w) for c, w in zip(r, width)) for r in rows]
+        c = self.continuous
+        if c is not None and c.design is not None:
+            rep = c.sampled_report()
+            held = rep.stable_wall_range
+            out.append(
+                f"continuous optimum (no sampled constraint): J = {c.objective:.4g}, status {c.status}; its sampled loop at "
+                f"Ts = {rep.sample_time:g} s holds walls " + ("none from the softest" if held is None else f"[{held[0]:.3g}, {held[1]:.3g}] N/m")
+            )
+        out += list(self.notes)
+        return "\n".join(out)
+
+    def plot(self, path: str | Path) -> Path:
+        """Write the curve (J against the stiffest wall held, one line per sample time) as a PNG."""
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        fig, ax = plt.subplots(figsize=(6.4, 4.2))
+        for t in sorted({p.sample_time for p in self.points}, reverse=True):
+            pts = [p for p in self.points if p.sample_time == t and p.verified]
+            if pts:
+                ax.plot([p.wall_max for p in pts], [p.objective for p in pts], "o-", label=f"Ts = {t * 1e3:g} ms")
+        c = self.continuous
+        if c is not None and c.design is not None:
+            ax.axhline(c.objective, color="k", ls="--", lw=0.8, label="continuous optimum")
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel("stiffest wall held by the sampled loop [N/m]")
+        ax.set_ylabel("J (mean |T/G_d - 1|^2 over the band)" if self.problem.objective.type == "band_l2" else "J")
+        ax.set_title(f"{self.problem.name}: {self.problem.filter.structure} Q, {self.problem.runtime.delay_samples} sample delay")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend()
+        fig.tight_layout()
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fig.savefig(path, dpi=120)
+        plt.close(fig)
+        return path
+
+
+def point_dir(out: str | Path, sample_time: float, wall_max: float) -> Path:
+    """``out/Ts_<Ts>/wall_<k_max>``: where the controller of one point is written."""
+    return Path(out) / f"Ts_{sample_time:.3e}" / f"wall_{wall_max:.3e}"
+
+
+def _at(problem: Problem, sample_time: float, wall_max: float) -> Problem:
+    data = problem.model_dump(mode="python")
+    lo = problem.runtime.wall_range[0]
+    data["runtime"] = {**data["runtime"], "sample_time": sample_time, "wall_stiffness": [lo, wall_max]}
+    if data["runtime"].get("prewarp") is not None and data["runtime"]["prewarp"] >= math.pi / sample_time:
+        data["runtime"]["prewarp"] = None
+    return load_problem(data)
+
+
+def _suggestions(problem: Problem, sample_time: float, wall_max: float) -> str:
+    f = problem.filter
+    higher = f"order: {f.order + 1}" if f.structure == "rational" else f"sections: {f.sections + 1}" if f.structure in ("lag", "lead_lag", "notch") else "structure: rational"
+    alpha = ""
+    if problem.servo is not None and problem.servo.alpha is not None:
+        alpha = f", or a lower servo scale (servo.alpha below {problem.servo.alpha.min:g})"
+    return (
+        f"no {f.structure} design held walls up to {wall_max:.3g} N/m at Ts = {sample_time:g} s; try a higher-order filter ({higher}), "
+        f"a shorter sample time (below {sample_time:g} s){alpha}"
+    )
+
+
+def tradeoff(
+    problem: Problem | dict | str,
+    *,
+    wall_max: tuple[float, float],
+    sample_times=(1e-3, 5e-4, 2.5e-4),
+    points: int = 4,
+    out: str | Path | None = None,
+    progress=None,
+) -> Tradeoff:
+    """Best ``J`` against the stiffest wall held, for each sample time.
+
+    Parameters
+    ----------
+    problem : Problem, dict or path
+        Its filter structure, servo and objective are kept; ``runtime.wall_range[0]``
+        is the softest wall required [N/m].
+    wall_max : (float, float)
+        Range [N/m] of the stiffest wall required, ``points`` log-spaced values.
+    sample_times : sequence of float
+        [s].
+    out : path, optional
+        Write every verified point to ``point_dir(out, Ts, k_max)/controller.json``.
+    progress : callable, optional
+        ``progress(done, total, note)`` after each point.
+
+    Returns
+    -------
+    Tradeoff
+    """
+    import time
+
+    from synth.synthesis.analysis import analyze
+    from synth.synthesis.core import SAMPLED_BACKEND, synthesize
+
+    problem = load_problem(problem)
+    walls = np.logspace(math.log10(wall_max[0]), math.log10(wall_max[1]), max(1, int(points)))
+    base = problem.model_dump(mode="python")
+    base["runtime"] = {**base["runtime"], "wall_stiffness": None}
+    continuous = synthesize(load_problem(base))
+    pts: list[TradeoffPoint] = []
+    notes: list[str] = []
+    total = len(sample_times) * walls.size
+    for ts in sample_times:
+        row: list[TradeoffPoint] = []
+        start = continuous.design if continuous.design is not None else None
+        for k in walls:
+            t0 = time.perf_counter()
+            prob = _at(problem, float(ts), float(k))
+            res = synthesize(prob, start=start, starts=1) if start is not None else synthesize(prob, starts=1)
+            if res.status != "verified" and start is not continuous.design and continuous.design is not None:
+                # the continuation lost its way: start again from the continuous optimum
+                alt = synthesize(prob, start=continuous.design)
+                res = alt if alt.status == "verified" else res
+            if res.status != "verified":
+                # neither start led to a verified design: the full scan and multi-start
+                alt = synthesize(prob, starts=3)
+                res = alt if alt.status == "verified" else res
+            if res.status != "verified":
+                # the exact-derivative constraint found nothing: the SLSQP backend's eigenvalue search, as a last resort
+                alt = synthesize(prob, starts=3, backend=SAMPLED_BACKEND)
+                res = alt if alt.status == "verified" else res
+            if res.status == "verified":
+                start = res.design
+            row.append(TradeoffPoint(float(ts), float(k), res, time.perf_counter() - t0))
+            if progress is not None:
+                progress(len(pts) + len(row), total, "trade-off points")
+        # monotone: a design holding the wider range holds the narrower one too
+        for i in range(len(row) - 2, -1, -1):
+            nxt = row[i + 1]
+            if nxt.verified and (not row[i].verified or nxt.objective < row[i].objective - 1e-12):
+                alt = analyze(_at(problem, row[i].sample_time, row[i].wall_max), nxt.result.design)
+                if alt.status == "verified":
+                    row[i] = TradeoffPoint(row[i].sample_time, row[i].wall_max, alt, row[i].seconds)
+        held = [p for p in row if p.verified]
+        if len(held) < len(row):
+            first_bad = next(p for p in row if not p.verified)
+            notes.append(_suggestions(problem, float(ts), first_bad.wall_max))
+        pts += row
+    if out is not None:
+        written = []
+        for p in pts:
+            if p.verified:
+                path = p.result.to_json(point_dir(out, p.sample_time, p.wall_max) / "controller.json")
+                written.append(TradeoffPoint(p.sample_time, p.wall_max, p.result, p.seconds, path))
+            else:
+                written.append(p)
+        pts = written
+    return Tradeoff(problem, tuple(pts), continuous, tuple(notes))

@@ -1,0 +1,186 @@
+"""The sampled loop as smooth constraints with exact derivatives (MATH.md section 7), for the IPOPT backend.
+
+For a plant model and a wall ``k_e`` [N/m] the zero-order-hold discretisation of
+plant and wall does not depend on the design (:func:`synth.criteria.sampled.discretised_walls`,
+computed once per model and wall). At a point ``z`` of the circle
+``|z| = r = exp(SIGMA_MIN Ts)`` the closed-loop characteristic polynomial
+``a(z)`` is, up to the design-independent factor ``(z + 1)^n A(z)`` and a
+positive constant, the value :func:`synth.model.law.characteristic_value`: the
+continuous ``H`` polynomials at the Tustin point ``s = k (z - 1)/(z + 1)`` (the
+same map and prewarp as the certified ``H(z)``, :func:`synth.model.law.tustin_gain`,
+:func:`synth.model.law.prewarp_rule`) and the plant's responses at ``z``
+(:func:`synth.criteria.sampled.loop_responses`, the sensor's smoothing included).
+
+The constraint at each slot ``(model, wall, theta)`` is
+
+    Re{ a(z) / c(z) } >= FLOOR,     z = r e^{j theta},
+
+with ``c`` the central polynomial: the current iterate's ``a`` with the roots
+that lie outside ``|z| < r`` reflected inside (so ``c`` is Schur in that disc).
+With ``c`` Schur, ``Re{a conj(c)} > 0`` on the whole circle implies every root of
+``a`` lies inside it (Henrion, Sebek, Kucera 2003): the loop decays faster than
+``SIGMA_MIN``. Dividing by ``c`` instead of multiplying by ``conj(c)`` keeps each
+constraint O(1) (it is 1 at the iterate). The angles are a fixed log grid of
+``theta = w Ts`` (``w`` in rad/s, ``0`` and ``pi`` included) and the angles of the
+iterate's slowest closed-loop eigenvalues; walls are exchanged by
+:mod:`synth.synthesis.core`. The eigenvalue check of :mod:`synth.criteria.sampled` stays the judge.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from synth.model.cplx import Cplx
+
+__all__ = ["SIGMA_MIN", "FLOOR", "SLOTS", "N_PARAMS", "slot_parameters", "models_of", "remember_angles", "decay_on_walls", "open_slots", "slot_count"]
+
+#: the decay rate the constraint imposes on the sampled loop against every constrained wall [1/s]
+SIGMA_MIN = -0.05
+#: lower bound of ``Re{a/c}`` at every slot (1 at the iterate)
+FLOOR = 0.02
+#: sampled slots per plant model in the compiled NLP (unused ones are open)
+SLOTS = 80
+#: reals per slot: s, z^d, P_x, P_v, P_f, 1/c (complex pairs)
+N_PARAMS = 12
+
+_GRID_ANGLES = 8
+_EIGEN_ANGLES = 6
+
+
+def models_of(ctx):
+    """The plant models the sampled constraint covers: ``(law plant, plant for the loop, base modes)`` per model.
+
+    Every base model at the plant's mass, or at both ends and the middle of a mass range (the
+    judge, :func:`synth.criteria.sampled.check_sampled`, also checks points between; one
+    that fails there joins through the wall exchange).
+    """
+    pl = ctx.plant
+    return [(pl, pl.with_plant_mass(mp), modes) for mp in pl.plant_masses(3) for modes in pl.modes]
+
+
+def _grid_angles(sample_time: float) -> np.ndarray:
+    """``theta = w Ts`` for ``w`` log-spaced from 0.1 rad/s to the Nyquist frequency, with 0 and pi."""
+    w = np.logspace(-1.0, math.log10(math.pi / sample_time), _GRID_ANGLES - 1)
+    return np.unique(np.r_[0.0, w * sample_time, math.pi].clip(0.0, math.pi))
+
+
+def _discrete(ctx, loop_plant, modes, wall: float):
+    from synth.criteria.sampled import discretised_walls
+
+    key = ("sampled-zoh", loop_plant.mp, modes.tobytes(), float(wall), ctx.problem.runtime.sample_time)
+    return ctx.cache(key, lambda: discretised_walls(loop_plant, modes, np.array([wall]), ctx.problem.runtime.sample_time)[0])
+
+
+def _points(ctx, design, law, real, loop_plant, modes, wall):
+    """Angles of one (model, wall) pair and the iterate's eigenvalues of that loop."""
+    from synth.criteria.sampled import _loop_from_discrete
+
+    rt = ctx.problem.runtime
+    phi, gamma, c = _discrete(ctx, loop_plant, modes, wall)
+    ev = np.linalg.eigvals(_loop_from_discrete(phi, gamma, c, law, real))
+    upper = ev[ev.imag >= 0.0]
+    slow = upper[np.argsort(-np.abs(upper))][:_EIGEN_ANGLES]
+    extra = ctx.store.get("sampled-angles", {}).get((loop_plant.mp, modes.tobytes(), float(wall)), ())
+    theta = np.unique(np.r_[_grid_angles(rt.sample_time), np.abs(np.angle(slow)), list(extra)])
+    return theta, ev, (phi, gamma, c)
+
+
+def slot_count(ctx) -> int:
+    """Sampled slots of the compiled NLP: :data:`SLOTS` per model of :func:`models_of`."""
+    return SLOTS * len(models_of(ctx))
+
+
+def slot_parameters(ctx, x: np.ndarray) -> tuple[np.ndarray, int]:
+    """The ``(slot_count, N_PARAMS)`` parameters of the sampled slots at iterate ``x`` and how many are used.
+
+    Walls are ``ctx.walls`` [N/m]; every model of :func:`models_of` is constrained
+    against each. When more slots are needed than there are, the last walls'
+    are dropped (the judge then finds them, and the exchange starts afresh).
+    """
+    from synth.model.law import characteristic_value, prewarp_rule, runtime_law, tustin_gain
+    from synth.criteria.sampled import law_realisation, loop_responses
+
+    rt = ctx.problem.runtime
+    ts = rt.sample_time
+    design = ctx.design(x)
+    r = math.exp(SIGMA_MIN * ts)
+    ff = None if rt.force_filter is None else rt.force_filter.coefficient
+    rows = []
+    for law_plant, loop_plant, modes in models_of(ctx):
+        law = runtime_law(law_plant, design, rt)
+        real = law_realisation(law)
+        k_t = tustin_gain(ts, prewarp_rule(law_plant, ts, rt.method, rt.prewarp))
+        for wall in np.asarray(ctx.walls, dtype=float):
+            theta, ev, disc = _points(ctx, design, law, real, loop_plant, modes, wall)
+            z = r * np.exp(1j * theta)
+            px, pv, pf = loop_responses(*disc, z, ff)
+            s = k_t * (z - 1.0) / (z + 1.0)
+            zd = z ** rt.delay_samples
+            cur = characteristic_value(law_plant, design.scheme, design.sections, design.kp, design.kd, _c(s), _c(zd), (_c(px), _c(pv), _c(pf))).to_complex()
+            central = cur * _reflection(z, ev, r, ts)
+            inv = 1.0 / central
+            rows.append(np.column_stack([s.real, s.imag, zd.real, zd.imag, px.real, px.imag, pv.real, pv.imag, pf.real, pf.imag, inv.real, inv.imag]))
+    out = np.vstack(rows) if rows else np.zeros((0, N_PARAMS))
+    n = slot_count(ctx)
+    out = out[:n]
+    used = out.shape[0]
+    return np.vstack([out, open_slots(n)[0][used:]]), used
+
+
+def open_slots(n: int) -> tuple[np.ndarray, int]:
+    """Parameters of ``n`` unused slots (finite values; their bounds are open) and 0 used."""
+    fill = np.zeros((n, N_PARAMS))
+    fill[:, 2] = fill[:, 10] = 1.0
+    return fill, 0
+
+
+def _reflection(z: np.ndarray, ev: np.ndarray, r: float, sample_time: float) -> np.ndarray:
+    """``prod (z - p')/(z - p)`` over the eigenvalues ``p`` not inside ``|z| < r``, each ``p'`` its reflection inside.
+
+    ``p' = (r^2/|p|) exp(SIGMA_MIN Ts) e^{j arg p}``: the central polynomial is the
+    iterate's with those roots moved inside, so it is Schur in the disc.
+    """
+    out = np.ones(z.size, dtype=complex)
+    for p in ev[np.abs(ev) >= r]:
+        q = (r * r / abs(p)) * math.exp(SIGMA_MIN * sample_time) * np.exp(1j * np.angle(p))
+        out *= (z - q) / (z - p)
+    return out
+
+
+def _c(v: np.ndarray) -> Cplx:
+    return Cplx(np.real(v), np.imag(v))
+
+
+def remember_angles(ctx, x: np.ndarray) -> None:
+    """After a solve: the angles of eigenvalues outside ``|z| < r`` at the constrained walls join those walls' slots."""
+    from synth.model.law import runtime_law
+    from synth.criteria.sampled import law_realisation
+
+    rt = ctx.problem.runtime
+    design = ctx.design(x)
+    r = math.exp(SIGMA_MIN * rt.sample_time)
+    store = ctx.store.setdefault("sampled-angles", {})
+    for law_plant, loop_plant, modes in models_of(ctx):
+        law = runtime_law(law_plant, design, rt)
+        real = law_realisation(law)
+        for wall in np.asarray(ctx.walls, dtype=float):
+            _, ev, _ = _points(ctx, design, law, real, loop_plant, modes, wall)
+            bad = np.abs(np.angle(ev[np.abs(ev) >= r]))
+            if bad.size:
+                key = (loop_plant.mp, modes.tobytes(), float(wall))
+                store[key] = tuple(np.unique(np.r_[store.get(key, ()), bad]))[-8:]
+
+
+def decay_on_walls(ctx, design, walls: np.ndarray) -> np.ndarray:
+    """Worst ``sigma = ln|z|/Ts`` [1/s] of the sampled loop against each wall [N/m], worst over the models of :func:`models_of` (the judge's eigenvalues)."""
+    from synth.model.law import runtime_law
+    from synth.criteria.sampled import decay_rates, law_realisation
+
+    walls = np.asarray(walls, dtype=float)
+    out = np.full(walls.size, -np.inf)
+    for law_plant, loop_plant, modes in models_of(ctx):
+        law = runtime_law(law_plant, design, ctx.problem.runtime)
+        out = np.maximum(out, decay_rates(loop_plant, modes, law, walls, realisation=law_realisation(law)))
+    return np.where(np.isfinite(out), out, 1e6)

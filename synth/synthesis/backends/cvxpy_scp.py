@@ -1,0 +1,846 @@
+"""Sequential convex programming with cvxpy: each step a second-order cone program.
+
+Backend name ``cvxpy``. Frequencies are in rad/s; the variables are the
+layout's log coordinates (:class:`synth.synthesis.core.Layout`).
+
+The convex structure (MATH.md sections 2 and 4)
+-----------------------------------------------
+Write ``P = 1/Q`` and ``beta = delta/Q`` (``B A G_b`` for the position scheme,
+``K G_b`` for the force scheme; ``beta`` depends on the servo, not on Q). Then
+``T/G_d = A (1 + delta)/(c + delta) = A (P + beta)/(A + beta)``, which is
+*affine* in ``P``. For a section ``i`` of Q's cascade,
+``P = D_i(s) * [prod_{j != i} D_j(s) / N(s)]`` is linear in the coefficients of
+that section's denominator ``D_i`` when everything else is held. So with the
+servo, the numerator (the zeros) and the other sections held, the objective
+``sum_k w_k |T/G_d - 1|^2`` is a convex quadratic in those coefficients, exactly.
+
+(3.55) in P-coordinates: with ``R = gamma |beta| / rho`` (``rho`` the target
+``robustness.max_ratio``), the ratio is ``>= rho`` at ``w`` exactly when ``P``
+lies in
+
+    S(w) = union over u >= 0 of the closed disks centred u A with radius R |1 - u|.
+
+(From ``d(c)``: the ratio is ``>= rho`` iff some ``p`` on the line through 1 and
+``c = A/P`` outside the open segment, ``p = 1 + t (c - 1)`` with ``t <= 0`` or
+``t >= 1``, has ``|p| <= gamma |beta| / (rho |P|)``; multiplying by ``P`` gives
+``|(1 - t) P + t A| <= R``, i.e. ``|P - u A| <= R |1 - u|`` with ``u = t/(t - 1)``.)
+``S`` is the union of two convex pieces: ``u in [0, 1]`` (the convex hull of the
+disk ``|P| <= R`` and the point ``A``) and ``u >= 1`` (a cone with apex ``A``
+and half-angle ``asin(R/|A|)``); :func:`bad_set` gives the signed distance to
+each and an outward normal. A convex inner approximation of the complement
+around the current ``P_k`` is the intersection of two half-planes, each
+bounded by the supporting line of one piece at the point nearest ``P_k``.
+Where ``R >= |A|`` the set is the whole plane: no Q reaches ``rho`` there
+(the bound of MATH.md section 4); those frequencies get no constraint rows and
+stay counted as violated.
+
+With ``phase: known`` the criterion is no crossing per base model: the bad set
+of ``P + beta`` is a convex cone with apex 0 (:func:`crossing_set`), one piece.
+With ``environment: passive``, ``Im T <= -eps |T|`` confines ``P + beta`` to a
+convex cone per base model (:func:`passive_set`): two exact linear rows.
+
+The steps
+---------
+Each step picks one section's denominator as the exact block (cycling over
+sections) and solves, with cvxpy (CLARABEL, else ECOS if installed, else SCS), a convex
+problem in the relative change ``zeta`` of those coefficients and, unless
+``hold``, a step ``dtheta`` of every other variable (servo, numerator zeros,
+the other sections), which enters through a first-order expansion:
+
+- objective: ``sum_k w_k |e_k + E_zeta zeta + E_theta dtheta|^2`` (``cp.sum_squares``
+  on its QR factor), or an epigraph over base models / for ``band_max``;
+- (3.55) rows at every constraint frequency (the slots plus every point of the
+  design grid; rows that no step inside the trust region can reach are left
+  out, which is exact for the ``zeta`` part since ``|n . dP| <= |dP|``);
+- the structure's bounds and order conditions as linear rows that imply them
+  (:func:`_structure_linear`: exact where only the block's coefficient enters,
+  else tangents and chords);
+- a trust region: ``|zeta| <= 1/2`` (keeps every coefficient positive, so every
+  denominator stays Hurwitz: first-order sections and second-order ones with
+  positive coefficients) and ``|dtheta| <= r_theta``, adapted.
+
+A step is accepted only after an exact evaluation: at every constraint
+frequency the ratio stays ``<= rho`` (to a relative ``1e-7``) and ``J`` does
+not increase. With ``dtheta = 0`` the model is exact in the objective and an
+inner approximation in the constraint, so a pure block step is feasible by
+construction. A step that also moves the other variables and lands outside the
+constraint is corrected by up to three pure block steps at its new values; if it
+is still outside, or not better, it is rejected and ``r_theta`` shrinks (to 0,
+which leaves the pure block step). Hence every accepted iterate is feasible at
+the constraint frequencies once one is. An infeasible start (an exchange round
+adds the frequencies where the previous design failed) is first restored: a
+penalised slack on the violated rows, the largest violation decreasing at every
+accepted step. The iteration stops when the model predicts, or a step achieves,
+a relative improvement of ``J`` below ``1e-6`` (on every block in turn).
+
+With ``phase: unknown`` the sets ``S`` grow with ``R``, so at each frequency
+only the base model with the largest ``|beta|`` matters (the same one for every
+design, since the servo and Q scale all models alike): two rows per frequency.
+
+Mapping back: the coefficients are those of the structure's own sections
+(``tau s + 1``; ``s^2/w^2 + 2 zeta s/w + 1``), so every accepted point is a point
+of the layout: a ``lag`` keeps real roots section by section, and its bounds and
+``tau1 <= tau2`` hold by the constraints above. Nothing needs re-fitting.
+
+With ``hold=True`` (:func:`scp`) only the denominators move: the fixed-numerator,
+fixed-servo programme, every iterate feasible by construction.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from synth.synthesis.backends._common import CROSSING_MARGIN, PASSIVE_MARGIN, objective_rows, require_continuous, responses, structure_rows, violation_rows
+from synth.model.cplx import jw
+from synth.model.loop import poly_eval
+
+__all__ = ["solve", "scp", "ScpRun", "ScpStep", "bad_set", "crossing_set", "passive_set", "SOLVERS"]
+
+#: solvers tried in order (those that ship with cvxpy)
+SOLVERS = ("CLARABEL", "ECOS", "SCS")
+
+_FD = 1e-5  # central-difference step in log coordinates
+_R_ZETA = 0.5  # trust region on the relative change of the free coefficients
+_R_THETA0, _R_THETA_MIN, _R_THETA_MAX = 0.5, 1e-4, 2.0  # trust region on the other variables (log units)
+_R_THETA_STATIONARY = 1e-2  # no predicted decrease within this radius (or with hold) ends the iteration
+_MAX_ITER = 80
+_TOL = 1e-6  # relative improvement of J that ends the iteration
+_FEAS_TOL = 1e-7  # relative tolerance of the constraint in the acceptance test
+_MARGIN = 1e-6  # rows ask for this relative clearance, so the solver's tolerance cannot break them
+_PENALTY = 1e2  # weight of the restoration slack against J/J_k
+_SLACK_FLOOR = 1e-3  # the slack variable spans at least this relative violation
+_ROW_BLOCK = 256  # row capacity of a compiled problem: this times a power of two
+
+
+# ---- geometry -------------------------------------------------------------------------------
+
+def bad_set(P, A, R):
+    """Signed distance from ``P`` to the two convex pieces of ``S`` and their outward normals.
+
+    ``S = union_{u >= 0} disk(u A, R |1 - u|)`` is where the (3.55) ratio is
+    ``>= rho`` when ``R = gamma |beta| / rho`` (module docstring). Piece 0:
+    ``u in [0, 1]``, piece 1: ``u >= 1``.
+
+    Parameters
+    ----------
+    P, A : complex array_like
+        ``1/Q(jw)`` and ``A(jw)`` (broadcast together).
+    R : float array_like
+        Radius scale ``gamma |beta| / rho``; needs ``R < |A|`` (else ``S`` is the plane).
+
+    Returns
+    -------
+    h : ndarray, shape (2, ...)
+        Signed distance, positive outside the piece (for points inside, minus the
+        distance to its boundary).
+    n : complex ndarray, shape (2, ...)
+        Unit outward normal at the boundary point ``q = P - h n``: the half-plane
+        ``Re(conj(n) (X - q)) >= 0`` does not meet the piece.
+    """
+    P, A, R = np.broadcast_arrays(np.asarray(P, dtype=complex), np.asarray(A, dtype=complex), np.asarray(R, dtype=float))
+    a = np.abs(A)
+    rot = np.conj(A) / a
+    pr = P * rot  # A on the positive real axis
+    x, yy = pr.real, np.abs(pr.imag)
+    sy = np.where(pr.imag < 0, -1.0, 1.0)
+    k = np.minimum(R / a, 1.0 - 1e-15)
+    s1 = np.sqrt(1.0 - k * k)
+    pp = x + 1j * yy
+    hs, ns = [], []
+    for piece in (0, 1):
+        # nearest disk of the family: minimise |P - u A| - R |1 - u| over u (convex), closed form
+        if piece == 0:
+            u = np.clip((x - k * yy / s1) / a, 0.0, 1.0)
+            rad = R * (1.0 - u)
+            psi = np.arctan2(yy, x)
+            arc = psi >= np.arccos(k)  # nearest boundary on the circle |P| = R, else on the tangent from A
+            n_in = np.where(arc, np.exp(1j * psi), k + 1j * s1)
+            h_in = np.where(arc, np.abs(pp) - R, x * k + yy * s1 - R)
+        else:
+            u = np.maximum((x + k * yy / s1) / a, 1.0)
+            rad = R * (u - 1.0)
+            n_in = (-k + 1j * s1) + 0.0 * x  # the cone's upper edge
+            h_in = -(x - a) * k + yy * s1
+        dv = pp - u * a
+        dist = np.abs(dv)
+        h_out = dist - rad
+        out = h_out > 0
+        n = np.where(out, dv / np.where(dist > 0, dist, 1.0), n_in)
+        hs.append(np.where(out, h_out, h_in))
+        ns.append(np.conj(rot) * (n.real + 1j * sy * n.imag))
+    return np.array(hs), np.array(ns)
+
+
+def crossing_set(Y, A_plus_beta, margin: float):
+    """Signed distance from ``Y = P + beta`` to the cone where ``T`` may cross the negative real axis.
+
+    ``v = (c + delta)/(1 + delta) = (A + beta)/(P + beta)``; the IPOPT backend's
+    criterion asks ``min(Re v, Im v + margin |v|) <= 0``, so the bad set of ``Y``
+    is the cone of angles ``(arg(A + beta) - pi/2, arg(A + beta) + asin(margin))``.
+
+    Returns
+    -------
+    h : ndarray, shape (1, ...)
+        Signed distance (positive outside).
+    n : complex ndarray, shape (1, ...)
+        Unit outward normal at ``Y - h n``.
+    """
+    Y, AB = np.broadcast_arrays(np.asarray(Y, dtype=complex), np.asarray(A_plus_beta, dtype=complex))
+    half = 0.5 * (0.5 * math.pi + math.asin(margin))
+    mid = np.angle(AB) + math.asin(margin) - half
+    rot = np.exp(-1j * mid)
+    yr = Y * rot
+    x, yy = yr.real, np.abs(yr.imag)
+    sy = np.where(yr.imag < 0, -1.0, 1.0)
+    edge = np.exp(1j * half)
+    n_edge = 1j * edge  # outward normal of the upper edge
+    along = x * edge.real + yy * edge.imag
+    across = -x * edge.imag + yy * edge.real  # = Re(conj(n_edge) Y')
+    inside = np.arctan2(yy, x) <= half
+    apex = (~inside) & (along < 0)
+    mag = np.abs(x + 1j * yy)
+    h = np.where(apex, mag, across)
+    n = np.where(apex, (x + 1j * yy) / np.where(mag > 0, mag, 1.0), n_edge)
+    n = np.conj(rot) * (n.real + 1j * sy * n.imag)
+    return h[None], n[None]
+
+
+def passive_set(Y, A_plus_beta, margin: float):
+    """Signed distances from ``Y = P + beta`` to the two half-planes where ``T`` is not passive.
+
+    With ``s = jw``, ``T = -(P + beta)/(m w^2 (A + beta))``, so
+    ``Im T <= -margin |T|`` exactly when ``arg(Y/(A + beta))`` lies in
+    ``[asin(margin), pi - asin(margin)]``: a convex cone with apex 0, the
+    intersection of two half-planes. The constraint is linear in ``P``; each row
+    is exact.
+
+    Returns
+    -------
+    h : ndarray, shape (2, ...)
+        Signed distance to each boundary line (positive on the passive side).
+    n : complex ndarray, shape (2, ...)
+        Unit normals pointing to the passive side.
+    """
+    Y, AB = np.broadcast_arrays(np.asarray(Y, dtype=complex), np.asarray(A_plus_beta, dtype=complex))
+    e = math.asin(margin)
+    base = np.angle(AB)
+    n = np.array([np.exp(1j * (base + e + 0.5 * math.pi)), np.exp(1j * (base + math.pi - e - 0.5 * math.pi))])
+    return np.real(np.conj(n) * Y[None]), n
+
+
+# ---- the exact block -----------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class _Block:
+    """One section's denominator as free coefficients ``d`` (descending powers ``powers``).
+
+    The layout entries ``idx`` are ``L @ log d + E @ x + const`` (``E`` couples a
+    notch's shared natural frequency).
+    """
+
+    section: int
+    idx: tuple[int, ...]
+    powers: tuple[int, ...]
+    L: tuple[tuple[float, ...], ...]
+    E: tuple[tuple[tuple[int, float], ...], ...]
+    const: tuple[float, ...]
+
+    def coeffs(self, x: np.ndarray) -> np.ndarray:
+        lx = np.array([x[j] for j in self.idx]) - np.array(self.const) - np.array([sum(v * x[i] for i, v in e) for e in self.E])
+        return np.exp(np.linalg.solve(np.array(self.L), lx))
+
+    def x_of(self, x: np.ndarray, d: np.ndarray) -> np.ndarray:
+        out = np.array(x, dtype=float, copy=True)
+        ld = np.log(d)
+        for r, j in enumerate(self.idx):
+            out[j] = float(np.dot(self.L[r], ld)) + self.const[r] + sum(v * x[i] for i, v in self.E[r])
+        return out
+
+
+def _blocks(layout) -> list[_Block]:
+    out = []
+    off = layout.n_servo
+    for sec, (g, wdt) in enumerate(zip(layout.filt.groups, layout.filt.widths)):
+        if g == "first":  # (tau2 s + 1): d = tau2
+            out.append(_Block(sec, (off + 1,), (1,), ((1.0,),), ((),), (0.0,)))
+        elif g == "second":  # (a2 s^2 + a1 s + 1), a2 = 1/w^2, a1 = 2 zeta/w
+            out.append(_Block(sec, (off + 2, off + 3), (2, 1), ((-0.5, 0.0), (-0.5, 1.0)), ((), ()), (0.0, -math.log(2.0))))
+        else:  # notch: (s^2/w^2 + a1 s + 1) with w shared with the numerator, a1 = 2 zeta_den/w
+            out.append(_Block(sec, (off + 2,), (1,), ((1.0,),), (((off, 1.0),),), (-math.log(2.0),)))
+        off += wdt
+    return out
+
+
+# ---- the convex model ------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class _Rows:
+    """Structure rows of a block: ``sum_k gamma_k log(1 + zeta_k) + a_theta . dtheta <= rhs``."""
+
+    gamma: np.ndarray  # (n_rows, n_d), constant for the block
+    a_theta: np.ndarray  # (n_rows, n)
+    a_full: np.ndarray  # (n_rows, n) the original rows on x
+    b: np.ndarray  # (n_rows,) right-hand sides on x
+
+
+def _section_of(layout) -> np.ndarray:
+    """Section index of every layout entry (-1 for the servo)."""
+    out = [-1] * layout.n_servo
+    for sec, wdt in enumerate(layout.filt.widths):
+        out += [sec] * wdt
+    return np.array(out)
+
+
+def _structure_rows(ctx, block: _Block | None) -> _Rows:
+    """The structure rows a step must keep, in the block's terms.
+
+    The order conditions within a section (``tau1 <= tau2`` of a lag,
+    ``zeta_num <= zeta_den`` of a notch) and the bounds of the block's entries.
+    The order between sections only breaks the symmetry of the cascade (Q is the
+    same in any order); it is left out, so tied sections can pass each other,
+    and :func:`solve` sorts the sections of its result.
+    """
+    n = ctx.layout.n
+    lb, ub = ctx.layout.bounds()
+    sec = _section_of(ctx.layout)
+    rows = [(r, 0.0) for r in structure_rows(ctx) if np.unique(sec[r != 0]).size <= 1]
+    if block is not None:
+        for j in block.idx:  # the block's own bounds become rows
+            e = np.zeros(n)
+            e[j] = 1.0
+            rows += [(e, ub[j]), (-e, -lb[j])]
+    n_d = len(block.powers) if block is not None else 0
+    gam, ath, afull, b = [], [], [], []
+    for a, rhs in rows:
+        a = np.asarray(a, dtype=float)
+        g = np.zeros(n_d)
+        at = a.copy()
+        if block is not None:
+            for r, j in enumerate(block.idx):
+                g += a[j] * np.array(block.L[r])
+                at[j] = 0.0
+                for i, v in block.E[r]:
+                    at[i] += a[j] * v
+        if not np.any(g) and not np.any(at):
+            continue
+        gam.append(g)
+        ath.append(at)
+        afull.append(a)
+        b.append(rhs)
+    shape = (len(gam), n)
+    return _Rows(np.array(gam).reshape(len(gam), n_d), np.array(ath).reshape(shape), np.array(afull).reshape(shape), np.array(b))
+
+
+@functools.lru_cache(maxsize=64)
+def _program(n_d: int, n: int, n_scen: int, kind: str, n_band: int, cap: int, n_struct: int):
+    """The parametrised cvxpy problem of one block structure (DPP: compiled once, re-solved with new data).
+
+    The variable is ``v`` in the unit box, ``z = (zeta, dtheta) = mid + half * v``
+    (so a pinned entry has ``half = 0`` and no box degenerates), and the slack is
+    ``cap * t`` with ``t`` in ``[0, 1]``; every datum is a parameter. All
+    constraints are linear but the objective's second-order cones (exponential
+    cones, which an exact ``log`` would need, stall CLARABEL).
+    """
+    import cvxpy as cp
+
+    nz = n_d + n
+    v = cp.Variable(nz)
+    t = cp.Variable()
+    par = {
+        "G": cp.Parameter((cap, nz)),
+        "rhs": cp.Parameter(cap),
+        "mcap": cp.Parameter(cap, nonneg=True),
+        "pen": cp.Parameter(nonneg=True),
+    }
+    cons = [par["G"] @ v + cp.multiply(par["mcap"], t) >= par["rhs"], v >= -1.0, v <= 1.0, t >= 0.0, t <= 1.0]
+    if n_struct:
+        par["A_s"] = cp.Parameter((n_struct, nz))
+        par["b_s"] = cp.Parameter(n_struct)
+        cons.append(par["A_s"] @ v <= par["b_s"])
+    if kind == "max":
+        par["Er"] = cp.Parameter((n_scen * n_band, nz))
+        par["Ei"] = cp.Parameter((n_scen * n_band, nz))
+        par["er"] = cp.Parameter(n_scen * n_band)
+        par["ei"] = cp.Parameter(n_scen * n_band)
+        tau = cp.Variable()
+        cons.append(cp.norm(cp.vstack([par["Er"] @ v + par["er"], par["Ei"] @ v + par["ei"]]), 2, axis=0) <= tau)
+        fit = tau
+    else:
+        quads = []
+        for sc in range(n_scen):
+            par[f"R{sc}"] = cp.Parameter((nz, nz))
+            par[f"r{sc}"] = cp.Parameter(nz)
+            par[f"c{sc}"] = cp.Parameter()
+            quads.append(cp.sum_squares(par[f"R{sc}"] @ v + par[f"r{sc}"]) + par[f"c{sc}"])
+        if n_scen == 1:
+            fit = quads[0]
+        else:
+            tau = cp.Variable()
+            cons += [q <= tau for q in quads]
+            fit = tau
+    prob = cp.Problem(cp.Minimize(fit + par["pen"] * t), cons)
+    return prob, v, fit, par
+
+
+@functools.lru_cache(maxsize=1)
+def _installed() -> tuple[str, ...]:
+    import cvxpy as cp
+
+    have = cp.installed_solvers()
+    return tuple(s for s in SOLVERS if s in have)
+
+
+def _solve_program(prob, solver: str | None):
+    import cvxpy as cp
+
+    names = (solver,) if solver else _installed()
+    for name in names:
+        try:
+            prob.solve(solver=name)
+        except cp.error.SolverError:
+            continue
+        if prob.status in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE):
+            return name
+    return None
+
+
+# ---- evaluation ------------------------------------------------------------------------------
+
+class _Eval:
+    """Exact evaluation of candidates at the constraint frequencies and the band."""
+
+    def __init__(self, ctx, w_con: np.ndarray):
+        self.ctx = ctx
+        self.w_con = w_con
+        self.rho = ctx.problem.robustness.max_ratio
+        self.known = ctx.problem.robustness.phase == "known"
+        self.passive = ctx.problem.robustness.environment == "passive"
+
+    def rows(self, X):
+        """Signed distances, unit normals, scales and the mask of frequencies no Q can meet,
+        each shaped (S, K, nw) with K constraint rows per frequency; and the responses."""
+        r = responses(self.ctx, X, self.w_con)
+        tiny = np.finfo(float).tiny
+        hs, ns, scs, imps = [], [], [], []
+
+        def add(h, n, scale, impossible=None):
+            for k in range(h.shape[0]):
+                hs.append(h[k])
+                ns.append(n[k])
+                scs.append(scale)
+                imps.append(np.zeros(h[k].shape, dtype=bool) if impossible is None else impossible)
+
+        if self.known:
+            for b in r.beta:  # one cone per base model
+                Y = r.P + b
+                add(*crossing_set(Y, r.A[None, :] + b, CROSSING_MARGIN), np.maximum(np.abs(Y), tiny))
+        else:
+            # the sets S grow with R, and the base model of largest |beta| is the same for every
+            # candidate (|beta| = |B A| |G_b| or |K| |G_b|), so that model alone decides
+            R = self.ctx.plant.gamma * np.abs(r.beta).max(axis=0) / self.rho  # (S, nw)
+            Aa = np.abs(r.A)[None, :]
+            impossible = R >= Aa * (1.0 - 1e-12)
+            add(*bad_set(r.P, r.A[None, :], np.minimum(R, Aa * (1.0 - 1e-12))), np.maximum(np.abs(r.P), R), impossible)
+        if self.passive:
+            for b in r.beta:
+                add(*passive_set(r.P + b, r.A[None, :] + b, PASSIVE_MARGIN), np.abs(r.P) + np.abs(b))
+        return np.stack(hs, axis=1), np.stack(ns, axis=1), np.stack(scs, axis=1), np.stack(imps, axis=1), r
+
+    def violation(self, X) -> np.ndarray:
+        """Largest relative violation at the constraint frequencies (<= 0 holds), per candidate."""
+        return violation_rows(self.ctx, X, self.w_con).max(axis=1)
+
+    def errors(self, X):
+        """``T/G_d - 1`` at the objective frequencies, (S, scen, nb), and ``de/dP`` (S, scen, nb)."""
+        r = responses(self.ctx, X, self.ctx.w_obj)
+        A = r.A[None, None, :]
+        beta = np.swapaxes(r.beta, 0, 1)
+        dedp = A / (A + beta)
+        return dedp * (r.P[:, None, :] + beta) - 1.0, dedp
+
+    def objective(self, X) -> np.ndarray:
+        return objective_rows(self.ctx, X)
+
+
+def _section_den(ctx, x: np.ndarray, section: int, w: np.ndarray) -> np.ndarray:
+    """Denominator of section ``section`` of Q at ``x``, evaluated at ``j w``."""
+    secs = ctx.layout.filt.numeric_sections(x[ctx.layout.n_servo :])
+    return poly_eval(secs[section][1], jw(w)).to_complex()
+
+
+# ---- the iteration ----------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class ScpStep:
+    """One accepted iterate of :func:`scp`.
+
+    Attributes
+    ----------
+    x : tuple of float
+        The point (log coordinates).
+    J : float
+        Its objective.
+    violation : float
+        Largest relative violation of the criterion at the constraint frequencies
+        (``ratio/rho - 1``, or the crossing measure); ``<= 1e-7`` counts as met.
+    block : int or None
+        The section whose denominator was the exact block of the step (None for the start).
+    r_theta : float
+        Trust radius of the other variables after the step [log units].
+    restoring : bool
+        Whether the step was taken from a point that did not meet the criterion.
+    """
+
+    x: tuple[float, ...]
+    J: float
+    violation: float
+    block: int | None
+    r_theta: float
+    restoring: bool
+
+
+@dataclass(frozen=True)
+class ScpRun:
+    """What :func:`scp` did.
+
+    Attributes
+    ----------
+    x : ndarray
+        The last accepted iterate (log coordinates).
+    steps : tuple of ScpStep
+        Every accepted iterate, the start first.
+    w_con : ndarray
+        The constraint frequencies [rad/s] (slots and design grid).
+    rejected : int
+        Steps whose exact evaluation failed the acceptance test.
+    solves : int
+        Convex programs solved.
+    seconds : float
+        Wall time.
+    solver : str or None
+        The last solver that succeeded.
+    """
+
+    x: np.ndarray
+    steps: tuple[ScpStep, ...]
+    w_con: np.ndarray
+    rejected: int
+    solves: int
+    seconds: float
+    solver: str | None
+
+    @property
+    def J(self) -> float:
+        return self.steps[-1].J
+
+    @property
+    def feasible(self) -> bool:
+        """Whether the last iterate meets the constraint at every constraint frequency."""
+        return self.steps[-1].violation <= _FEAS_TOL
+
+
+def _linear_model(ev: _Eval, x: np.ndarray, block: _Block | None, free: np.ndarray, r_theta: float, keep_w: np.ndarray):
+    """Rows and objective of the convex step at ``x`` (see the module docstring)."""
+    ctx = ev.ctx
+    n = ctx.layout.n
+    n_d = len(block.powers) if block is not None else 0
+    dirs = np.flatnonzero(free) if r_theta > 0 else np.array([], dtype=int)
+    # candidates: x, then x +/- FD along each free direction (the block's coefficients held)
+    X = [x]
+    for i in dirs:
+        for sgn in (1.0, -1.0):
+            xt = x.copy()
+            xt[i] += sgn * _FD
+            X.append(block.x_of(xt, block.coeffs(x)) if block is not None else xt)
+    X = np.array(X)
+    h, nrm, scale, impossible, resp = ev.rows(X)
+    h0, n0, sc0, imp0 = h[0], nrm[0], scale[0], impossible[0]
+    hn = h0 / sc0
+    dh = np.zeros(h0.shape + (n,))
+    for m, i in enumerate(dirs):
+        dh[..., i] = (h[1 + 2 * m] - h[2 + 2 * m]) / (2 * _FD) / sc0
+    # the exact part: dP = rest * sum_k d_k zeta_k (jw)^p_k
+    if block is not None:
+        d = block.coeffs(x)
+        w = ev.w_con
+        rest = resp.P[0] / _section_den(ctx, x, block.section, w)
+        dP = np.array([rest * d[k] * (1j * w) ** p for k, p in enumerate(block.powers)])  # (n_d, nw)
+        gz = np.real(np.conj(n0)[:, None, :] * dP[None]) / sc0[:, None, :]  # (K, n_d, nw)
+        gz = np.moveaxis(gz, 1, -1)
+    else:
+        gz = np.zeros(h0.shape + (0,))
+    # rows that a step inside the trust region may reach (exact for the zeta part), and the slots
+    reach = np.abs(gz).sum(axis=-1) * _R_ZETA + 2.0 * np.abs(dh).sum(axis=-1) * r_theta  # first-order part doubled
+    keep = ((hn <= reach + 10.0 * _MARGIN) | keep_w[None, :]) & ~imp0
+    G = np.concatenate([gz[keep], dh[keep]], axis=1)
+    hk = hn[keep]
+    # clearance _MARGIN where there is room; rows already inside it may not get worse; violated rows get the slack
+    rhs = np.where((hk >= 0.0) & (hk < _MARGIN), 0.0, _MARGIN - hk)
+    mask = (hk < 0.0).astype(float)
+    # objective: e = e0 + E_zeta zeta + E_theta dtheta, per base model
+    e, dedp = ev.errors(X)
+    e0 = e[0]
+    if block is not None:
+        wb = ctx.w_obj
+        resp_b = responses(ctx, x[None], wb)
+        rest_b = resp_b.P[0] / _section_den(ctx, x, block.section, wb)
+        dPb = np.array([rest_b * d[k] * (1j * wb) ** p for k, p in enumerate(block.powers)])
+        ez = dedp[0][:, None, :] * dPb[None]  # (scen, n_d, nb)
+        ez = np.moveaxis(ez, 1, -1)
+    else:
+        ez = np.zeros(e0.shape + (0,))
+    et = np.zeros(e0.shape + (n,), dtype=complex)
+    for m, i in enumerate(dirs):
+        et[..., i] = (e[1 + 2 * m] - e[2 + 2 * m]) / (2 * _FD)
+    return G, rhs, mask, e0, np.concatenate([ez, et], axis=-1), n_d
+
+
+def _structure_linear(rows: _Rows, x: np.ndarray, n_d: int, reach: np.ndarray):
+    """Linear rows ``A z <= b`` (three per structure row) that imply the structure rows near ``x``.
+
+    A row ``sum_k gamma_k log(1 + zeta_k) + a_theta . dtheta <= b - a . x`` gets
+    the tangent ``log(1 + zeta) <= zeta`` for ``gamma_k > 0``. A term with
+    ``gamma_k < 0`` is written ``1 + zeta_k >= exp(y)`` with ``y`` linear in the
+    other variables; ``exp`` is bounded by its chord over ``|y - y0| <= delta``
+    (``y0`` the value at ``z = 0``), where ``delta`` is what the trust region
+    allows (``reach`` = largest ``|z_i|``) or, if smaller, what keeps ``z = 0``
+    feasible, the latter then imposed by two more rows. Further negative terms
+    take their chord over the trust interval. With nothing but ``zeta_k`` in the
+    row this is exact. Units: log coordinates.
+    """
+    nz = n_d + rows.a_theta.shape[1]
+    out_a, out_b = [], []
+    for g, at, a, b in zip(rows.gamma, rows.a_theta, rows.a_full, rows.b):
+        room = max(float(b - a @ x), 0.0)
+        c = np.zeros(nz)
+        c[n_d:] = at
+        const = 0.0
+        neg = [k for k in range(n_d) if g[k] < 0]
+        for k in range(n_d):
+            if g[k] > 0:
+                c[k] += g[k]
+        for k in neg[1:]:  # chord of -|g| log(1 + zeta) over [-r, r]
+            r = min(float(reach[k]), 0.9)
+            fl, fr = -abs(g[k]) * math.log(1 - r), -abs(g[k]) * math.log(1 + r)
+            const += 0.5 * (fl + fr)
+            c[k] += (fr - fl) / (2 * r) if r > 0 else -abs(g[k])
+        zero = (np.zeros(nz), 1.0)
+        if not neg:
+            out_a += [c, zero[0], zero[0]]
+            out_b += [room - const, 1.0, 1.0]
+            continue
+        k = neg[0]
+        ga = abs(g[k])
+        y0 = (const - room) / ga
+        lin = c / ga  # y - y0 = lin . z
+        d_tr = float(np.abs(lin) @ reach)
+        d_ok = math.acosh(math.exp(-y0)) if y0 < 0 else 0.0
+        d = min(d_tr, d_ok)
+        sinhc = math.sinh(d) / d if d > 0 else 1.0
+        main = math.exp(y0) * sinhc * lin
+        main[k] -= 1.0
+        out_a.append(main)
+        out_b.append(1.0 - math.exp(y0) * math.cosh(d))
+        if d < d_tr:
+            out_a += [lin, -lin]
+            out_b += [d, d]
+        else:
+            out_a += [zero[0], zero[0]]
+            out_b += [1.0, 1.0]
+    return np.array(out_a).reshape(-1, nz), np.array(out_b)
+
+
+def _fill(par, ctx, G, rhs, mask, e0, Ez, J0, rows: _Rows, x, lo, hi, cap, n_d):
+    """Set the parameters of :func:`_program` for a step with ``lo <= z <= hi``."""
+    mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
+    nz = mid.size
+    m = G.shape[0]
+    Gp = np.zeros((cap, nz))
+    Gp[:m] = G * half
+    rp = np.full(cap, -1.0)
+    rp[:m] = rhs - G @ mid
+    # z = 0 needs the slack at the largest violation; a floor on its scale keeps the program well conditioned
+    slack = max(float(rhs[mask > 0].max()), _SLACK_FLOOR) if mask.any() else 0.0
+    mp = np.zeros(cap)
+    mp[:m] = mask * slack
+    par["G"].value, par["rhs"].value, par["mcap"].value = Gp, rp, mp
+    par["pen"].value = _PENALTY if slack > 0 else 1.0  # a large weight on an idle slack stalls the interior point (CLARABEL)
+    if rows.gamma.shape[0]:
+        A_lin, b_lin = _structure_linear(rows, x, n_d, np.maximum(np.abs(lo), np.abs(hi)))
+        par["A_s"].value = A_lin * half
+        par["b_s"].value = b_lin - A_lin @ mid
+    scale = max(J0, 1e-300)
+    if ctx.obj_kind == "max":
+        Er = Ez.reshape(-1, nz) / scale
+        er = e0.reshape(-1) / scale + Er @ mid
+        Er = Er * half
+        par["Er"].value, par["Ei"].value = Er.real, Er.imag
+        par["er"].value, par["ei"].value = er.real, er.imag
+    else:
+        sw = np.sqrt(ctx.scale_obj)[:, None] / math.sqrt(scale)
+        for sc in range(e0.shape[0]):
+            M = np.concatenate([(Ez[sc] * sw).real, (Ez[sc] * sw).imag])
+            m0 = np.concatenate([(e0[sc] * sw[:, 0]).real, (e0[sc] * sw[:, 0]).imag]) + M @ mid
+            q, r = np.linalg.qr(M * half)
+            qt = q.T @ m0
+            par[f"R{sc}"].value = r
+            par[f"r{sc}"].value = qt
+            par[f"c{sc}"].value = float(max(m0 @ m0 - qt @ qt, 0.0))
+
+
+class _Stepper:
+    """Builds and solves the convex step of one block at a point (module docstring)."""
+
+    def __init__(self, ctx, ev: _Eval, keep_w: np.ndarray, solver: str | None):
+        self.ctx, self.ev, self.keep_w, self.solver = ctx, ev, keep_w, solver
+        self.lb, self.ub = ctx.layout.bounds()
+        self.rows: dict[int, _Rows] = {}
+        self.solves = 0
+        self.used: str | None = None
+
+    def __call__(self, x: np.ndarray, J: float, block: _Block | None, r_theta: float):
+        """``(x_new, predicted J, largest |dtheta|)`` of one convex step, or None when no solver succeeds."""
+        ctx, lb, ub = self.ctx, self.lb, self.ub
+        n = ctx.layout.n
+        key = block.section if block is not None else -1
+        if key not in self.rows:
+            self.rows[key] = _structure_rows(ctx, block)
+        rows = self.rows[key]
+        free = ub > lb
+        if block is not None:
+            free[list(block.idx)] = False
+        G, rhs, mask, e0, Ez, n_d = _linear_model(self.ev, x, block, free, r_theta, self.keep_w)
+        cap = _ROW_BLOCK * 2 ** max(0, math.ceil(math.log2(max(1.0, G.shape[0] / _ROW_BLOCK))))
+        n_scen = len(ctx.plant.modes)
+        prob, v, fit, par = _program(n_d, n, n_scen, ctx.obj_kind, ctx.w_obj.size, cap, 3 * rows.gamma.shape[0])
+        lo = np.concatenate([np.full(n_d, -_R_ZETA), np.where(free, np.minimum(0.0, np.maximum(lb - x, -r_theta)), 0.0)])
+        hi = np.concatenate([np.full(n_d, _R_ZETA), np.where(free, np.maximum(0.0, np.minimum(ub - x, r_theta)), 0.0)])
+        _fill(par, ctx, G, rhs, mask, e0, Ez, J, rows, x, lo, hi, cap, n_d)
+        self.solves += 1
+        name = _solve_program(prob, self.solver)
+        if name is None:
+            return None
+        self.used = name
+        zv = 0.5 * (lo + hi) + 0.5 * (hi - lo) * np.clip(np.asarray(v.value, dtype=float), -1.0, 1.0)
+        zeta, dth = np.clip(zv[:n_d], -_R_ZETA, _R_ZETA), np.where(free, zv[n_d:], 0.0)
+        xt = np.clip(x + dth, lb, ub)
+        x_new = block.x_of(xt, block.coeffs(x) * (1.0 + zeta)) if block is not None else xt
+        return np.clip(x_new, lb, ub), float(fit.value) * J, float(np.max(np.abs(dth))) if dth.size else 0.0
+
+
+def scp(ctx, x0: np.ndarray, slots: np.ndarray, *, hold: bool = False, max_iter: int = _MAX_ITER, solver: str | None = None) -> ScpRun:
+    """Sequential convex programming from ``x0`` with the constraint at ``slots`` and the design grid.
+
+    A step that moves the held variables and lands outside the constraint is
+    corrected by up to three pure block steps at its new held values (each
+    restores feasibility along the exact block), then accepted only if feasible
+    with a lower ``J``; otherwise the trust region of the held variables shrinks.
+
+    Parameters
+    ----------
+    ctx : synth.synthesis.core.Context
+        The synthesis context.
+    x0 : ndarray
+        Start (log coordinates); clipped to the layout's bounds.
+    slots : ndarray
+        Frequencies [rad/s] where the constraint must hold besides every design-grid point.
+    hold : bool
+        Keep the servo and Q's numerator (and, while one section moves, the others)
+        at ``x0``: only the denominators move, each step exact in the objective and
+        feasible by construction.
+    max_iter : int
+        Largest number of steps.
+    solver : str, optional
+        One cvxpy solver; default: the first of :data:`SOLVERS` that succeeds.
+
+    Returns
+    -------
+    ScpRun
+        The iterates (accepted ones) and the last point.
+    """
+    from synth.synthesis.core import grid_of
+
+    t0 = time.perf_counter()
+    lay = ctx.layout
+    lb, ub = lay.bounds()
+    x = np.clip(np.asarray(x0, dtype=float), lb, ub)
+    slots = np.asarray(slots, dtype=float).ravel()
+    w_con = np.unique(np.concatenate([grid_of(ctx.problem), slots]))
+    ev = _Eval(ctx, w_con)
+    step = _Stepper(ctx, ev, np.isin(w_con, slots), solver)
+    blocks = _blocks(lay)
+    J = float(ev.objective(x[None])[0])
+    viol = float(ev.violation(x[None])[0])
+    steps = [ScpStep(tuple(x), J, viol, None, 0.0, viol > _FEAS_TOL)]
+    r_theta = 0.0 if hold else _R_THETA0
+    rejected = quiet = bi = 0
+    if hold and not blocks:
+        return ScpRun(x, tuple(steps), w_con, 0, 0, time.perf_counter() - t0, None)
+
+    def measure(xc):
+        return float(ev.objective(xc[None])[0]), float(ev.violation(xc[None])[0])
+
+    for _ in range(max_iter):
+        block = blocks[bi % len(blocks)] if blocks else None
+        trial = step(x, J, block, r_theta)
+        accepted = False
+        if trial is not None:
+            x_new, predicted, moved = trial
+            if viol <= _FEAS_TOL and J - predicted <= _TOL * J and (hold or r_theta >= _R_THETA_STATIONARY or block is None):
+                # stationary: the model sees no decrease inside the trust region; try the next block
+                quiet += 1
+                bi += 1
+                if quiet >= max(1, len(blocks)):
+                    break
+                continue
+            J_new, v_new = measure(x_new)
+            if viol <= _FEAS_TOL and v_new > _FEAS_TOL and moved > 0 and block is not None:
+                for _c in range(3):  # correction along the exact block at the new held values
+                    corr = step(x_new, J_new, block, 0.0)
+                    if corr is None:
+                        break
+                    x_new = corr[0]
+                    J_new, v_new = measure(x_new)
+                    if v_new <= _FEAS_TOL:
+                        break
+            if viol <= _FEAS_TOL:
+                accepted = v_new <= _FEAS_TOL and J_new <= J
+            else:
+                accepted = v_new < viol - 1e-12 or v_new <= _FEAS_TOL
+        if accepted:
+            gain = (J - J_new) / max(J, 1e-300)
+            was_feasible = viol <= _FEAS_TOL
+            if r_theta > 0 and J - predicted > 0 and (J - J_new) >= 0.75 * (J - predicted) and moved >= 0.9 * r_theta:
+                r_theta = min(2.0 * r_theta, _R_THETA_MAX)
+            elif r_theta == 0.0 and not hold:
+                r_theta = 4.0 * _R_THETA_MIN
+            x, J, viol = x_new, J_new, v_new
+            steps.append(ScpStep(tuple(x), J, viol, None if block is None else block.section, r_theta, not was_feasible))
+            bi += 1
+            quiet = quiet + 1 if (was_feasible and gain <= _TOL) else 0
+            if quiet >= max(1, len(blocks)):
+                break
+        else:
+            rejected += 1
+            if r_theta > 0:
+                r_theta = r_theta / 4.0 if r_theta / 4.0 >= _R_THETA_MIN else 0.0
+            else:
+                break
+    return ScpRun(x, tuple(steps), w_con, rejected, step.solves, time.perf_counter() - t0, step.used)
+
+
+def solve(ctx, x0: np.ndarray, slots: np.ndarray) -> np.ndarray:
+    """One SCP solve from ``x0`` with the constraint at ``slots`` [rad/s] and every design-grid point.
+
+    ``ctx`` is the synthesis context (:class:`synth.synthesis.core.Context`). Returns
+    the last accepted iterate (log coordinates), its sections in the layout's order.
+    """
+    require_continuous(ctx, "cvxpy")
+    x = scp(ctx, x0, slots).x
+    lay = ctx.layout
+    return np.r_[x[: lay.n_servo], lay.filt.project(x[None, lay.n_servo :])[0]]
