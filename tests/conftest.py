@@ -413,3 +413,41 @@ def bad_input_text(case) -> str:
     d = seed_dict()
     how(d)
     return yaml.safe_dump(d, sort_keys=False)
+
+
+# ---- the synthesis with the sampled-loop constraint (seed-sampled-1e5, MATH.md section 7) ----------
+
+SEED_1E5 = PROBLEMS / "seed-sampled-1e5.yaml"
+
+
+def math7_reference(pl):
+    """MATH.md section 7: Q = (1.02 s + 1)(0.001 s + 1)/((0.0228 s + 1)(0.31 s + 1)) at alpha = 20, as one rational section."""
+    from synth.model.loop import Design, servo_gains
+
+    kp, kd = servo_gains(pl, 20.0)
+    wn, wd = 1 / math.sqrt(1.02 * 0.001), 1 / math.sqrt(0.0228 * 0.31)
+    sec = {"type": "second_order", "w_num": wn, "zeta_num": 1.021 * wn / 2, "w_den": wd, "zeta_den": 0.3328 * wd / 2}
+    num, den = np.polymul([1.02, 1], [0.001, 1]), np.polymul([0.0228, 1], [0.31, 1])
+    return Design("position", kp, kd, ((tuple(num), tuple(den)),), 20.0, "rational", {"sections": [sec]})
+
+
+@pytest.fixture(scope="session")
+def sampled_1e5_result():
+    """The shipped problem refined from :func:`math7_reference` with the exact-derivative sampled constraint."""
+    from synth import load_problem, synthesize
+    from synth.model.loop import plant_of
+
+    prob = load_problem(SEED_1E5)
+    return synthesize(prob, start=math7_reference(plant_of(prob)))
+
+
+def ref_objective(problem, design) -> float:
+    """J = max over scenarios of mean over band grid points of ``|T/G_d - 1|^2``, from the reference model (``objective.type: band_l2``)."""
+    g = problem.grid
+    w = np.logspace(math.log10(g.w_min), math.log10(g.w_max), g.points)
+    lo, hi = problem.objective.band
+    w = w[(w >= lo * (1 - 1e-12)) & (w <= hi * (1 + 1e-12))]
+    ref = RefPlant.of(problem)
+    s = 1j * w
+    gd = 1.0 / (ref.md * s**2 + ref.bd * s + ref.kd)
+    return max(float(np.mean(np.abs(ref_closed_form(ref, modes, design, w)[2] / gd - 1.0) ** 2)) for modes in ref.scenarios)

@@ -18,14 +18,20 @@ import math
 
 import numpy as np
 import pytest
-from conftest import SEED, dense_recheck, run_cli, seed_dict
+from conftest import SEED, dense_recheck, ref_objective, ref_q, run_cli, seed_dict
 
 from synth import load_problem, synthesize
-from synth.synthesis.backends import BACKENDS, cvxpy_scp, load, scipy_de
 from synth.criteria.certify import certify
+from synth.criteria.crossing import CROSSING_MARGIN, crossing_measure, crossing_point
+from synth.criteria.passivity import PASSIVE_MARGIN, passivity_measure
 from synth.errors import ProblemError
 from synth.model.loop import phase_radius, plant_of, ratio
-from synth.synthesis.core import Context, grid_of, layout_of, objective_weights, score
+from synth.synthesis.backends import BACKENDS, cvxpy_scp, load, scipy_de
+from synth.synthesis.backends.base import SampledSlots, SolveResult
+from synth.synthesis.context import Context, context_of
+from synth.synthesis.exchange import initial_slots
+from synth.synthesis.objective import grid_of
+from synth.synthesis.search import scan
 
 #: J of every backend must be within this fraction of IPOPT's
 J_RTOL = 0.01
@@ -34,8 +40,7 @@ TARGET_SLACK = 2e-3
 
 
 def _context(problem) -> Context:
-    plant = plant_of(problem)
-    return Context(problem, plant, layout_of(problem, plant), *objective_weights(problem, plant))
+    return context_of(problem, plant_of(problem))
 
 
 @pytest.fixture(scope="module")
@@ -48,6 +53,7 @@ def backend_results(seed_problem, seed_result):
 
 # ---- the three backends on the seed problem ---------------------------------------------------
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", [b for b in BACKENDS if b != "sampled"])  # "sampled" is for wall_stiffness problems
 def test_backend_design_is_verified_on_a_denser_grid(name, backend_results, seed_problem):
     result = backend_results[name]
@@ -60,10 +66,11 @@ def test_backend_design_is_verified_on_a_denser_grid(name, backend_results, seed
     cert = certify(plant_of(seed_problem), design, w_min=seed_problem.grid.w_min, w_max=seed_problem.grid.w_max, points_per_decade=2000)
     assert cert.holds, cert.failures()
     assert cert.ratio.max_ratio <= seed_problem.robustness.max_ratio + TARGET_SLACK
-    # the reported J is the design's J
-    assert math.isclose(score(seed_problem, design), result.objective, rel_tol=1e-12)
+    # the reported J is the design's J, by the reference model of conftest
+    assert math.isclose(ref_objective(seed_problem, design), result.objective, rel_tol=1e-9)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ("scipy", "cvxpy"))
 def test_backends_agree_with_ipopt_within_one_percent(name, backend_results):
     j_ref = backend_results["ipopt"].objective
@@ -71,6 +78,7 @@ def test_backends_agree_with_ipopt_within_one_percent(name, backend_results):
     assert abs(j - j_ref) <= J_RTOL * j_ref, f"{name}: J = {j:.6g}, ipopt J = {j_ref:.6g}"
 
 
+@pytest.mark.slow
 def test_backends_find_the_same_design(backend_results):
     # alpha and tau1 at their lower bounds, tau2 where (3.55) becomes active (about 27.9 ms)
     x = {k: (r.design.alpha, r.design.sections[0][0][0], r.design.sections[0][1][0]) for k, r in backend_results.items()}
@@ -83,9 +91,10 @@ def test_backends_find_the_same_design(backend_results):
 def test_unknown_backend_is_rejected_with_the_known_names(seed_problem):
     with pytest.raises(ProblemError, match=r"^backend: is not a known backend \(got 'simplex'\); use one of ipopt, scipy, cvxpy, sampled$"):
         synthesize(seed_problem, backend="simplex")
-    assert load("cvxpy") is cvxpy_scp and load("scipy") is scipy_de
+    assert isinstance(load("cvxpy"), cvxpy_scp.CvxpyBackend) and isinstance(load("scipy"), scipy_de.ScipyBackend)
 
 
+@pytest.mark.slow
 def test_cli_passes_the_backend(monkeypatch, tmp_path, backend_results):
     import synth.synthesis.core
 
@@ -175,12 +184,13 @@ def test_supporting_half_planes_miss_their_piece():
 
 
 def test_crossing_set_matches_the_crossing_measure():
-    from synth.synthesis.backends._common import CROSSING_MARGIN
-
     rng = np.random.default_rng(11)
     a, beta, p = _random_points(rng, 50_000)
     v = (a + beta) / (p + beta)  # (c + delta)/(1 + delta) with c = A/P, delta = beta/P
-    meas = np.minimum(v.real, v.imag + CROSSING_MARGIN * np.abs(v)) / np.abs(v)
+    meas = crossing_measure(v, CROSSING_MARGIN)
+    # the measure is min(Re v, Im v + eps |v|)/|v|, and v the crossing point of c = A/P, delta = beta/P
+    np.testing.assert_allclose(meas, np.minimum(v.real, v.imag + CROSSING_MARGIN * np.abs(v)) / np.abs(v), rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(crossing_point(a / p, beta / p), v, rtol=1e-12)
     h, n = cvxpy_scp.crossing_set(p + beta, a + beta, CROSSING_MARGIN)
     sel = np.abs(meas) > 1e-9
     np.testing.assert_array_equal((h[0] > 0)[sel], (meas <= 0)[sel])
@@ -189,15 +199,12 @@ def test_crossing_set_matches_the_crossing_measure():
 
 def test_passive_set_matches_the_passivity_measure():
     """Im T <= -eps |T| iff P + beta lies on the passive side of both lines (T = -(P + beta)/(m w^2 (A + beta)))."""
-    from synth.synthesis.backends._common import PASSIVE_MARGIN
-    from synth.synthesis.backends.ipopt import PASSIVE_MARGIN as IPOPT_MARGIN
-
-    assert PASSIVE_MARGIN == IPOPT_MARGIN
     rng = np.random.default_rng(13)
     a, beta, p = _random_points(rng, 50_000)
     w = rng.uniform(0.1, 100.0, a.size)
     t = (1.0 + beta / p) / (-10.0 * w**2 * (a / p + beta / p))  # (1 + delta)/(m s^2 (c + delta)), m = 10
-    meas = (t.imag + PASSIVE_MARGIN * np.abs(t)) / np.abs(t)
+    meas = passivity_measure(t, PASSIVE_MARGIN)
+    np.testing.assert_allclose(meas, (t.imag + PASSIVE_MARGIN * np.abs(t)) / np.abs(t), rtol=1e-12, atol=1e-15)
     h, n = cvxpy_scp.passive_set(p + beta, a + beta, PASSIVE_MARGIN)
     sel = np.abs(meas) > 1e-9
     assert 0.2 < (meas <= 0).mean() < 0.8
@@ -205,6 +212,7 @@ def test_passive_set_matches_the_passivity_measure():
     np.testing.assert_allclose(h, np.real(np.conj(n) * (p + beta)), rtol=1e-12)  # linear in P: each row exact
 
 
+@pytest.mark.slow
 def test_backends_refuse_the_sampled_loop_constraint():
     from conftest import PROBLEMS
 
@@ -218,12 +226,10 @@ def test_backends_refuse_the_sampled_loop_constraint():
 # ---- the iterates of the cvxpy backend ----------------------------------------------------------
 
 def _scan_start(ctx):
-    from synth.synthesis.core import _initial_slots, _scan
-
     grid = grid_of(ctx.problem)
-    x, j, v = _scan(ctx, grid)
+    x, j, v = scan(ctx, grid)
     k = int(np.lexsort((j, v > 0))[0])
-    return x[k], _initial_slots(ctx, ctx.design(x[k]), grid)
+    return x[k], initial_slots(ctx, ctx.design(x[k]), grid)
 
 
 def _check_iterates(ctx, run, *, from_step: int = 0):
@@ -372,14 +378,17 @@ def test_cvxpy_solve_returns_the_layouts_section_order():
     x0 = np.log([20.0, 0.002, 0.05, 0.001, 0.02])  # sections in the wrong order (tau2 falling)
     w = grid_of(problem)
     slots = np.array([w[np.argmax(ratio(ctx.plant, ctx.design(x0), w))]])
-    x = cvxpy_scp.solve(ctx, x0, slots)
+    x = cvxpy_scp.CvxpyBackend().solve(ctx, x0, slots).x
     assert np.all(ctx.layout.filt.linear_constraints() @ x[1:] <= 1e-12)
     run = cvxpy_scp.scp(ctx, x0, slots)
-    assert ctx.objective_of_x(x) == pytest.approx(run.J, rel=1e-12)  # the same Q, its sections sorted
+    # the same Q (its sections sorted): equal responses, by the reference Q of conftest
+    s = 1j * w
+    np.testing.assert_allclose(ref_q(ctx.design(x).sections, s), ref_q(ctx.design(run.x).sections, s), rtol=1e-12)
 
 
 # ---- the scipy backend --------------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_scipy_global_search_is_deterministic_and_cached(seed_problem, seed_result):
     a, b = _context(seed_problem), _context(seed_problem)
     xa = scipy_de.global_search(a)
@@ -389,5 +398,25 @@ def test_scipy_global_search_is_deterministic_and_cached(seed_problem, seed_resu
     assert np.all(xa >= lb) and np.all(xa <= ub)
     # near the optimum already (the polish only finishes it)
     assert a.objective_of_x(xa) <= 1.05 * seed_result.objective
-    a._scipy_global[:] = 0.0  # the cache is what a second call returns
-    np.testing.assert_array_equal(scipy_de.global_search(a), np.zeros_like(xa))
+    # a second call returns the same point, and what a caller does with its copy changes nothing
+    xa[:] = 0.0
+    np.testing.assert_array_equal(scipy_de.global_search(a), xb)
+
+
+@pytest.mark.parametrize("name", [b for b in BACKENDS if b != "sampled"])
+def test_a_solve_answers_through_its_result_and_changes_nothing_it_was_given(name, seed_problem):
+    """The backend interface: a :class:`SolveResult` inside the bounds, the start, slots and context left as they were."""
+    ctx = _context(seed_problem)
+    x0, slots = _scan_start(ctx)
+    x0_before, slots_before = x0.copy(), slots.copy()
+    out = load(name).solve(ctx, x0, slots)
+    assert isinstance(out, SolveResult) and out.status and out.iterations >= 0 and not out.infeasible
+    lb, ub = ctx.layout.bounds()
+    assert np.all(out.x >= lb) and np.all(out.x <= ub)
+    np.testing.assert_array_equal(x0, x0_before)
+    np.testing.assert_array_equal(slots, slots_before)
+    assert ctx.objective_of_x(out.x) < ctx.objective_of_x(x0) or ratio(ctx.plant, ctx.design(x0), grid_of(seed_problem)).max() > 0.99
+    with pytest.raises(AttributeError):
+        ctx.plant = None  # the context is frozen
+    with pytest.raises(AttributeError):
+        SampledSlots(np.zeros(0)).walls = np.ones(1)

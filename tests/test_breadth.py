@@ -99,6 +99,7 @@ def two_mode_results():
     return out
 
 
+@pytest.mark.slow
 def test_higher_order_q_beats_the_best_single_lag_on_two_modes(two_mode_results):
     lag, rat = two_mode_results["lag"], two_mode_results["rational"]
     assert lag.status == rat.status == "verified"
@@ -113,6 +114,7 @@ def test_higher_order_q_beats_the_best_single_lag_on_two_modes(two_mode_results)
 
 # ---- servo gains ---------------------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_bounded_servo_gains_stay_within_their_bounds_and_verify():
     d = _dict("seed-fig3-13.yaml")
     d["servo"] = {"kp": {"min": 150.0, "max": 400.0}, "kd": {"min": 200.0, "max": 600.0}}
@@ -124,6 +126,7 @@ def test_bounded_servo_gains_stay_within_their_bounds_and_verify():
     assert _dense_ratio(res.problem, res.design) < 1.0
 
 
+@pytest.mark.slow
 def test_fixed_experimental_servo_is_used_as_given():
     res = synthesize(PROBLEMS / "lab-rig.yaml")
     assert (res.design.kp, res.design.kd) == (25148.0, 560.3)
@@ -131,6 +134,7 @@ def test_fixed_experimental_servo_is_used_as_given():
 
 # ---- objectives ----------------------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_band_max_objective_is_the_worst_relative_error_on_the_band():
     d = _dict("seed-fig3-13.yaml")
     d["objective"] = {"type": "band_max", "band": [0.1, 10.0]}
@@ -143,6 +147,7 @@ def test_band_max_objective_is_the_worst_relative_error_on_the_band():
     assert res.objective == pytest.approx(float(np.max(np.abs(fd.T[0] / fd.Gd - 1))), rel=1e-9)
 
 
+@pytest.mark.slow
 def test_step_objective_equals_the_time_domain_integral_squared_error():
     import control
 
@@ -162,6 +167,7 @@ def test_step_objective_equals_the_time_domain_integral_squared_error():
 
 # ---- uncertainty box -----------------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_box_design_holds_on_a_denser_parameter_grid_than_it_was_checked_on():
     res = synthesize(PROBLEMS / "seed-uncertain-base.yaml")
     assert res.status == "verified"
@@ -179,6 +185,7 @@ def test_box_design_holds_on_a_denser_parameter_grid_than_it_was_checked_on():
 
 # ---- known phase -----------------------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_lab_rig_is_ruled_out_by_355_but_designed_exactly_with_known_phase(tmp_path):
     unknown = _dict("lab-rig.yaml")
     unknown["robustness"] = {"phase": "unknown"}
@@ -199,6 +206,7 @@ def test_lab_rig_is_ruled_out_by_355_but_designed_exactly_with_known_phase(tmp_p
     assert cert.scenarios[0].crossings and cert.scenarios[0].unstable_walls
 
 
+@pytest.mark.slow
 def test_soft_base_against_stiff_desired_impedance_is_ruled_out_at_low_frequency(tmp_path):
     # gamma k_d / k_b >= 1: (3.55) fails as w -> 0 whatever Q is, since Q(0) = 1
     d = _dict("seed-fig3-13.yaml")

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import yaml
 
-from synth.criteria.certify import certify, passivity
+from synth.criteria.certify import passivity
 from synth.model.loop import Design, frequency_data, plant_of, servo_gains
 from synth.problem.spec import load_problem
 from synth.verify import assess
@@ -70,6 +70,7 @@ def test_narrow_band_between_grid_points_is_rejected():
     assert not any(line.startswith("passivity:") for line in assess(_problem("rigid"), d, sampled=False).diagnosis)
 
 
+@pytest.mark.slow
 def test_synthesis_with_passive_environment_is_passive():
     from synth.synthesis.core import synthesize
 

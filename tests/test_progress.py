@@ -55,6 +55,7 @@ def test_line_counts_and_clamps():
     assert callback(None) is None
 
 
+@pytest.mark.slow
 def test_synthesize_reports_every_start():
     from synth import load_problem, synthesize
 
@@ -75,6 +76,7 @@ def force_runs(tmp_path_factory):
     }
 
 
+@pytest.mark.slow
 def test_piped_run_shows_no_bar(force_runs):
     code, stdout, stderr = force_runs["plain"]
     assert code == 0
@@ -82,6 +84,7 @@ def test_piped_run_shows_no_bar(force_runs):
     assert "status" in stdout and "wrote" in stdout
 
 
+@pytest.mark.slow
 def test_quiet_run_prints_nothing(force_runs):
     code, stdout, stderr = force_runs["quiet"]
     assert code == 0 and stdout == "" and stderr == ""
@@ -93,6 +96,7 @@ def test_quiet_still_reports_errors(tmp_path):
     assert code == 2 and stdout == "" and stderr.startswith("synth: error:")
 
 
+@pytest.mark.slow
 def test_json_run_summary(force_runs):
     from synth.verify import read_controller
 

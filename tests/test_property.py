@@ -16,6 +16,7 @@ import math
 import tempfile
 from pathlib import Path
 
+import pytest
 import yaml
 from conftest import PROBLEMS, assert_one_line_error, dense_recheck, design_from_json, read_json, run_cli
 from hypothesis import HealthCheck, event, example, given, settings
@@ -218,6 +219,7 @@ def _shipped(name: str) -> dict:
     return yaml.safe_load((PROBLEMS / name).read_text(encoding="utf-8"))
 
 
+@pytest.mark.slow
 @SETTINGS
 @given(problem=valid_problems(), as_json=st.booleans())
 @example(problem=_shipped("seed-fig3-13.yaml"), as_json=False)

@@ -15,23 +15,15 @@ import pytest
 
 from synth.model.cplx import Cplx
 from synth.model.law import characteristic_value, force_path, prewarp_rule, runtime_law, tustin_gain
-from synth.model.loop import Design, plant_of, servo_gains
+from synth.model.loop import Design, plant_of
 from synth.problem.spec import ForceFilter, load_problem
 from synth.criteria.sampled import _loop_from_discrete, discretised_walls, law_realisation, loop_responses
 
-from conftest import PROBLEMS
-
-SEED_1E5 = PROBLEMS / "seed-sampled-1e5.yaml"
+from conftest import SEED_1E5, math7_reference
 SIGMA_MIN = -0.05
 
 
-def _reference(pl) -> Design:
-    """MATH.md section 7's two-section design at alpha = 20, as one rational section."""
-    kp, kd = servo_gains(pl, 20.0)
-    wn, wd = 1 / math.sqrt(1.02 * 0.001), 1 / math.sqrt(0.0228 * 0.31)
-    sec = {"type": "second_order", "w_num": wn, "zeta_num": 1.021 * wn / 2, "w_den": wd, "zeta_den": 0.3328 * wd / 2}
-    num, den = np.polymul([1.02, 1], [0.001, 1]), np.polymul([0.0228, 1], [0.31, 1])
-    return Design("position", kp, kd, ((tuple(num), tuple(den)),), 20.0, "rational", {"sections": [sec]})
+_reference = math7_reference
 
 
 def _c(v) -> Cplx:
@@ -159,12 +151,9 @@ def test_independent_loop_agrees_with_the_judge():
 # ---- synthesis with the constraint ----------------------------------------------------------
 
 @pytest.fixture(scope="module")
-def tight():
+def tight(sampled_1e5_result):
     """The shipped problem from MATH.md's reference design, refined with the exact-derivative constraint."""
-    from synth.synthesis.core import synthesize
-
-    prob = load_problem(SEED_1E5)
-    return synthesize(prob, start=_reference(plant_of(prob)))
+    return sampled_1e5_result
 
 
 def _relaxed(prob, **changes):
@@ -175,6 +164,7 @@ def _relaxed(prob, **changes):
     return load_problem(data)
 
 
+@pytest.mark.slow
 def test_tight_design_holds_on_an_independent_loop(tight):
     assert tight.status == "verified", tight.diagnosis
     assert tight.objective <= 0.1365069  # the SLSQP backend's design on this problem
@@ -182,6 +172,7 @@ def test_tight_design_holds_on_an_independent_loop(tight):
     assert np.max(independent_sigma(tight.problem, tight.design, walls)) < SIGMA_MIN * 0.5
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "change",
     [{"runtime__wall_stiffness": (1e2, 5e4)}, {"robustness__max_ratio": 0.9999}],
@@ -195,6 +186,7 @@ def test_relaxing_a_requirement_never_raises_j(tight, change):
     assert relaxed.objective <= tight.objective * (1 + 1e-12)
 
 
+@pytest.mark.slow
 def test_relaxing_gamma_never_raises_j(tight):
     from synth.synthesis.core import synthesize
 
@@ -207,6 +199,7 @@ def test_relaxing_gamma_never_raises_j(tight):
     assert loose.objective <= strict.objective * (1 + 1e-12)
 
 
+@pytest.mark.slow
 def test_force_filter_walls_agree_with_an_independent_loop(tight):
     """c = 0.05 (19.5 ms of smoothing at 1 kHz): the walls the judge says the synthesised design holds are held, and the others are not, on a loop that applies the smoothing.
 
@@ -283,6 +276,7 @@ def test_general_loop_closed_form_equals_block_diagram(scheme, case):
         assert np.max(np.abs(closed / nominal - 1)) > 1e-3
 
 
+@pytest.mark.slow
 def test_mass_range_is_held_at_its_ends_and_centre(tight):
     """+-5 % of arm mass: the design holds walls 1e2-1e5 N/m on the independent loop at 9.5, 10.5 kg and the law's mass."""
     from synth.synthesis.core import synthesize
@@ -299,6 +293,7 @@ def test_mass_range_is_held_at_its_ends_and_centre(tight):
     assert np.max(independent_sigma(prob, tight.design, walls, plant_mass=9.5)) >= 0.0 or np.max(independent_sigma(prob, tight.design, walls, plant_mass=10.5)) >= 0.0
 
 
+@pytest.mark.slow
 def test_margins_are_the_edges_of_the_held_walls(tight):
     """The recorded arm-mass margins: just inside holds on the independent loop, just outside does not (unless at the cap)."""
     m = tight.sampled.margins

@@ -8,32 +8,23 @@ import numpy as np
 import pytest
 
 from synth.model.law import discrete_law
-from synth.model.loop import Design, plant_of, servo_gains
+from synth.model.loop import plant_of
 from synth.problem.spec import load_problem
 from synth.criteria.sampled import closed_loop_matrix, sigma_tolerance
 
-from conftest import PROBLEMS
-
-SEED_1E5 = PROBLEMS / "seed-sampled-1e5.yaml"
+from conftest import SEED_1E5, math7_reference
 
 
-def _reference(pl) -> Design:
-    """MATH.md section 7: Q = (1.02 s + 1)(0.001 s + 1)/((0.0228 s + 1)(0.31 s + 1)) at alpha = 20, as the rational structure."""
-    kp, kd = servo_gains(pl, 20.0)
-    wn, wd = 1 / math.sqrt(1.02 * 0.001), 1 / math.sqrt(0.0228 * 0.31)
-    sec = {"type": "second_order", "w_num": wn, "zeta_num": 1.021 * wn / 2, "w_den": wd, "zeta_den": 0.3328 * wd / 2}
-    num, den = np.polymul([1.02, 1], [0.001, 1]), np.polymul([0.0228, 1], [0.31, 1])
-    return Design("position", kp, kd, ((tuple(num), tuple(den)),), 20.0, "rational", {"sections": [sec]})
+#: the reference design of MATH.md section 7 (kept under this name for the benchmarks that import it)
+_reference = math7_reference
 
 
 @pytest.fixture(scope="module")
-def seed_result():
-    from synth.synthesis.core import synthesize
-
-    prob = load_problem(SEED_1E5)
-    return synthesize(prob, start=_reference(plant_of(prob)))
+def seed_result(sampled_1e5_result):
+    return sampled_1e5_result
 
 
+@pytest.mark.slow
 def test_seed_1e5_is_verified_with_small_j(seed_result):
     r = seed_result
     assert r.status == "verified", r.diagnosis
@@ -43,6 +34,7 @@ def test_seed_1e5_is_verified_with_small_j(seed_result):
     assert r.design.alpha >= 20.0 * (1 - 1e-9)
 
 
+@pytest.mark.slow
 def test_seed_1e5_sampled_loop_stable_on_denser_walls(seed_result):
     """Independent of the check it was made with: one eigenvalue problem per wall, 200 walls per decade."""
     prob = seed_result.problem
@@ -65,6 +57,7 @@ def test_reference_design_fails_the_requirement_that_the_synthesis_meets():
     assert v.sampled.stable_wall_range[1] > 9e4
 
 
+@pytest.mark.slow
 def test_without_the_constraint_the_continuous_optimum_fails_at_1e5():
     from synth.synthesis.core import synthesize
 
@@ -76,20 +69,24 @@ def test_without_the_constraint_the_continuous_optimum_fails_at_1e5():
     assert rep.stable_wall_range is None or rep.stable_wall_range[1] < 1e5
 
 
+@pytest.mark.slow
 def test_wall_continuation_reaches_a_verified_design():
     """From the continuous optimum, raising the required wall step by step ends on a design that holds (checked on denser walls)."""
     from synth.synthesis.backends import load
-    from synth.synthesis.core import _context, _holds, _wall_continuation, grid_of
+    from synth.synthesis.context import context_of
+    from synth.synthesis.continuation import wall_continuation
+    from synth.synthesis.exchange import holds
+    from synth.synthesis.objective import grid_of
 
     data = load_problem(SEED_1E5).model_dump(mode="python")
     data["runtime"]["wall_stiffness"] = (1e2, 5e4)
     prob = load_problem(data)
     pl = plant_of(prob)
-    out = _wall_continuation(prob, pl, grid_of(prob), load("sampled"), 3)
+    out = wall_continuation(prob, pl, grid_of(prob), load("sampled"), 3)
     assert out is not None
     x, design, cert, _ = out
-    ctx = _context(prob, pl)
-    assert _holds(ctx, design, cert)
+    ctx = context_of(prob, pl)
+    assert holds(ctx, design, cert)
     assert cert.ratio.max_ratio < 1.0 and not any(sc.crossings for sc in cert.scenarios)
     rt = prob.runtime
     law = discrete_law(pl, design, sample_time=rt.sample_time, delay_samples=rt.delay_samples, method=rt.method, prewarp=rt.prewarp)

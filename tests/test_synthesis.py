@@ -21,7 +21,7 @@ from conftest import (
     brute_radius,
     dense_recheck,
     read_json,
-    ref_closed_form,
+    ref_objective,
     ref_ratio,
     run_cli,
     seed_dict,
@@ -31,19 +31,7 @@ from synth import analyze, load_problem
 from synth.model import loop as model
 from synth.criteria.certify import certify
 from synth.model.loop import Design
-from synth.synthesis.core import band_of, grid_of, objective_value
-
-
-def ref_objective(problem, design) -> float:
-    """J = max over scenarios of mean over band grid points of |T/G_d - 1|^2, from the reference model."""
-    g = problem.grid
-    w = np.logspace(math.log10(g.w_min), math.log10(g.w_max), g.points)
-    lo, hi = problem.objective.band
-    w = w[(w >= lo * (1 - 1e-12)) & (w <= hi * (1 + 1e-12))]
-    ref = RefPlant.of(problem)
-    s = 1j * w
-    gd = 1.0 / (ref.md * s**2 + ref.bd * s + ref.kd)
-    return max(float(np.mean(np.abs(ref_closed_form(ref, modes, design, w)[2] / gd - 1.0) ** 2)) for modes in ref.scenarios)
+from synth.synthesis.objective import grid_of
 
 
 def within_bounds(problem, design) -> None:
@@ -62,6 +50,7 @@ def within_bounds(problem, design) -> None:
 
 # ---- the seed ------------------------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_seed_is_verified_and_beats_the_hand_design(seed_problem, seed_result):
     assert seed_result.status == "verified", seed_result.diagnosis
     assert seed_result.certificate.holds and not seed_result.diagnosis
@@ -76,6 +65,7 @@ def test_seed_is_verified_and_beats_the_hand_design(seed_problem, seed_result):
     within_bounds(seed_problem, seed_result.design)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("which", ["seed", "force"])
 def test_design_passes_dense_recheck(which, seed_problem, seed_result, force_result):
     problem, result = (seed_problem, seed_result) if which == "seed" else (load_problem(SEED_FORCE), force_result)
@@ -101,9 +91,9 @@ def test_design_passes_dense_recheck(which, seed_problem, seed_result, force_res
     assert_close(result.objective, ref_objective(problem, result.design), rtol=1e-9, what="J")
 
 
+@pytest.mark.slow
 def test_force_design_is_near_gd():
     problem = load_problem(SEED_FORCE)
-    plant = model.plant_of(problem)
     from synth import synthesize
 
     res = synthesize(problem)
@@ -112,11 +102,13 @@ def test_force_design_is_near_gd():
     # without Q the force scheme already tracks G_d but is not robust: Q must restore (3.55)
     assert not no_q.certificate.ratio.holds
     assert res.objective < 1e-3
-    assert objective_value(plant, res.design, band_of(problem)) == res.objective
+    # the reported J is the design's J, by the reference model of conftest
+    assert_close(res.objective, ref_objective(problem, res.design), rtol=1e-9, what="J of the force design")
 
 
 # ---- determinism and atomic output -----------------------------------------------------------
 
+@pytest.mark.slow
 def test_same_problem_twice_gives_identical_bytes(tmp_path):
     outs = [tmp_path / "a", tmp_path / "b"]
     for out in outs:
@@ -139,6 +131,7 @@ def _only_the_result(out):
     assert sorted(p.name for p in out.iterdir()) == ["controller.json"], "temporary files left behind"
 
 
+@pytest.mark.slow
 def test_interrupt_at_rename_keeps_earlier_result(earlier, monkeypatch):
     out, before = earlier
     import synth.atomic
@@ -176,6 +169,7 @@ class _HalfWriter:
         return getattr(self.fh, name)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("exc", [KeyboardInterrupt(), OSError(28, "No space left on device")], ids=["interrupt", "disk-full"])
 def test_failure_mid_write_keeps_earlier_result(earlier, monkeypatch, exc, seed_result):
     out, before = earlier
@@ -195,6 +189,7 @@ def test_failure_mid_write_keeps_earlier_result(earlier, monkeypatch, exc, seed_
     _only_the_result(out)
 
 
+@pytest.mark.slow
 def test_encoder_failure_keeps_earlier_result(earlier, monkeypatch, seed_result):
     out, before = earlier
     import synth.result
@@ -274,31 +269,46 @@ def test_dense_recheck_rejects_non_robust_designs(seed_problem, seed_plant, taus
         dense_recheck(seed_problem, Design.from_alpha(seed_plant, HAND_ALPHA, taus))
 
 
+class _Recording:
+    """A backend (the interface of :mod:`synth.synthesis.backends.base`) that passes every solve to IPOPT and keeps its answers."""
+
+    name = "ipopt"
+
+    def __init__(self):
+        from synth.synthesis.backends.ipopt import IpoptBackend
+
+        self.inner, self.results = IpoptBackend(), []
+
+    def solve(self, ctx, x0, slots, **kw):
+        out = self.inner.solve(ctx, x0, slots, **kw)
+        self.results.append(out)
+        return out
+
+
+@pytest.mark.slow
 def test_exchange_stops_when_ipopt_finds_the_constraints_locally_infeasible():
-    """max_ratio 0.1 is out of a lag's reach on the seed problem: IPOPT says so, and two such rounds end the exchange (not eight)."""
-    from synth import synthesize
-    from synth.synthesis.backends import ipopt
+    """max_ratio 0.1 is out of a lag's reach on the seed problem: IPOPT says so, and the exchange ends at the second such answer in a row."""
+    from synth.synthesis.context import context_of
+    from synth.synthesis.exchange import criterion_holds, refine
+    from synth.synthesis.search import scan
 
     data = load_problem(SEED).model_dump(mode="python")
     data["robustness"]["max_ratio"] = 0.1
-    seen = []
-    orig = ipopt.solve
-
-    def spy(ctx, x0, slots):
-        out = orig(ctx, x0, slots)
-        seen.append(ctx.store.get("local_infeasible"))
-        return out
-
-    ipopt.solve = spy
-    try:
-        r = synthesize(data, starts=1)
-    finally:
-        ipopt.solve = orig
-    assert seen[:2] == [True, True]
-    assert r.iterations == 2
-    assert r.certificate.ratio.max_ratio > 0.1
+    problem = load_problem(data)
+    ctx = context_of(problem, model.plant_of(problem))
+    grid = grid_of(problem)
+    x, j, v = scan(ctx, grid)
+    backend = _Recording()
+    out = refine(ctx, x[int(np.argmin(j + 1e3 * np.maximum(v, 0)))], grid, backend)
+    flags = [r.infeasible for r in backend.results]
+    assert all(r.status == "Infeasible_Problem_Detected" for r in backend.results if r.infeasible)
+    # the exchange stopped right after the first two infeasible answers in a row
+    first_pair = next(i for i in range(1, len(flags)) if flags[i - 1] and flags[i])
+    assert len(flags) == first_pair + 1 == out.iterations
+    assert out.cert.ratio.max_ratio > 0.1 and not criterion_holds(problem, out.cert)
 
 
+@pytest.mark.slow
 def test_force_scheme_without_a_filter_has_nothing_to_choose(tmp_path):
     """Zero decision variables: the one design (Q = 1) is certified and reported, exit 3 with the (3.55) band, no traceback."""
     import yaml

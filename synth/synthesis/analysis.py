@@ -4,9 +4,11 @@ from __future__ import annotations
 
 from synth.criteria.bounds import no_filter_bound
 from synth.criteria.certify import certify
+from synth.errors import DesignError
 from synth.model.loop import Design, plant_of
 from synth.problem.spec import Problem, load_problem
 from synth.result import Result
+from synth.synthesis.objective import band_of, objective_value
 
 __all__ = ["analyze"]
 
@@ -25,12 +27,8 @@ def analyze(problem: Problem | dict | str, design: Design) -> Result:
     Result
         ``verified`` when stability, no crossing and (3.55) hold over all frequencies.
     """
-    from synth.synthesis.core import band_of, objective_value
-
     problem = load_problem(problem)
     if design.scheme != problem.scheme:
-        from synth.errors import DesignError
-
         raise DesignError(f"design is for the {design.scheme} scheme but the problem is {problem.scheme}-based; use a design of the problem's scheme")
     plant = plant_of(problem)
     cert = certify(plant, design, w_min=problem.grid.w_min, w_max=problem.grid.w_max)

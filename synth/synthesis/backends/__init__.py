@@ -1,10 +1,12 @@
-"""Local solvers for the synthesis NLP. Each backend module has ``solve(ctx, x0, slots) -> ndarray``.
+"""Local solvers for the synthesis NLP, each implementing :class:`synth.synthesis.backends.base.Backend`.
 
-``ctx`` is the :class:`synth.synthesis.core.Context`, ``x0`` a start in the layout's
-log coordinates and ``slots`` the frequencies [rad/s] where the robustness
-constraint must hold; ``solve`` returns the new point. The exchange loop of
-:mod:`synth.synthesis.core` calls it again with more frequencies until the
-certificate holds.
+``solve(ctx, x0, slots, *, sampled, continues)`` takes the context
+(:class:`synth.synthesis.context.Context`), a start in the layout's log
+coordinates, the frequencies [rad/s] where the robustness constraint must hold
+and, with ``runtime.wall_stiffness``, the walls and circle points of the sampled
+constraint; it returns a :class:`synth.synthesis.backends.base.SolveResult`. The
+exchange of :mod:`synth.synthesis.exchange` calls it again with more
+frequencies (and walls) until the certificate holds.
 
 - ``ipopt``: IPOPT through CasADi, exact derivatives (default); with
   ``runtime.wall_stiffness`` the sampled loop is a constraint of the same NLP
@@ -21,23 +23,23 @@ certificate holds.
 
 from __future__ import annotations
 
-import importlib
+from synth.errors import ProblemError
+from synth.synthesis.backends.base import Backend
+from synth.synthesis.backends.cvxpy_scp import CvxpyBackend
+from synth.synthesis.backends.ipopt import IpoptBackend
+from synth.synthesis.backends.sampled_scipy import SampledBackend
+from synth.synthesis.backends.scipy_de import ScipyBackend
 
-__all__ = ["BACKENDS", "MODULES", "load"]
+__all__ = ["BACKENDS", "CLASSES", "load"]
 
 BACKENDS = ("ipopt", "scipy", "cvxpy", "sampled")
 
-#: backend name -> module implementing it
-MODULES = {
-    "ipopt": "synth.synthesis.backends.ipopt",
-    "scipy": "synth.synthesis.backends.scipy_de",
-    "cvxpy": "synth.synthesis.backends.cvxpy_scp",
-    "sampled": "synth.synthesis.backends.sampled_scipy",
-}
+#: backend name -> the class implementing it (casadi and cvxpy are imported only when a backend solves)
+CLASSES: dict[str, type] = {"ipopt": IpoptBackend, "scipy": ScipyBackend, "cvxpy": CvxpyBackend, "sampled": SampledBackend}
 
 
-def load(name: str):
-    """The module of backend ``name`` (one of :data:`BACKENDS`, or ``sampled``).
+def load(name: str) -> Backend:
+    """A new instance of backend ``name`` (one of :data:`BACKENDS`).
 
     Raises
     ------
@@ -45,9 +47,7 @@ def load(name: str):
         (a ``ValueError``) for an unknown name, listing the known ones.
     """
     try:
-        module = MODULES[name]
+        cls = CLASSES[name]
     except (KeyError, TypeError):
-        from synth.errors import ProblemError
-
         raise ProblemError("backend", f"is not a known backend (got {name!r})", f"use one of {', '.join(BACKENDS)}") from None
-    return importlib.import_module(module)
+    return cls()

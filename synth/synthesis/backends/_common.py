@@ -1,7 +1,7 @@
 """Vectorised NumPy evaluation shared by the ``scipy`` and ``cvxpy`` backends.
 
 Candidates are rows of a matrix ``X`` shaped ``(S, n)`` in the layout's log
-coordinates (:class:`synth.synthesis.core.Layout`); frequencies ``w`` are in rad/s.
+coordinates (:class:`synth.synthesis.layout.Layout`); frequencies ``w`` are in rad/s.
 Responses come back shaped ``(scenario, S, frequency)``, computed with the very
 functions of :mod:`synth.model.loop` the certificate uses.
 """
@@ -10,6 +10,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from synth.criteria.crossing import CROSSING_MARGIN, crossing_measure, crossing_point
+from synth.criteria.passivity import PASSIVE_MARGIN, passivity_measure
+from synth.errors import ProblemError
 from synth.model.cplx import Cplx, jw
 from synth.model.loop import c_and_delta, filter_response, phase_radius
 
@@ -23,15 +26,7 @@ __all__ = [
     "violation_rows",
     "structure_rows",
     "require_continuous",
-    "CROSSING_MARGIN",
-    "PASSIVE_MARGIN",
 ]
-
-#: with ``phase: known``, where ``Re w > 0`` the design keeps ``Im w <= -CROSSING_MARGIN |w|``
-#: (the margin the IPOPT backend uses), ``w = (c + delta)/(1 + delta)``
-CROSSING_MARGIN = 1e-3
-#: with ``environment: passive`` the design keeps ``Im T <= -PASSIVE_MARGIN |T|`` (as the IPOPT backend)
-PASSIVE_MARGIN = 1e-3
 
 
 class Responses:
@@ -112,26 +107,28 @@ def ratio_rows(ctx, X: np.ndarray, w: np.ndarray) -> np.ndarray:
 
 
 def crossing_rows(ctx, X: np.ndarray, w: np.ndarray) -> np.ndarray:
-    """``min(Re v, Im v + eps |v|)/|v|`` for ``v = (c + delta)/(1 + delta)``, worst over base models, shape (S, nw).
+    """:func:`synth.criteria.crossing.crossing_measure` with :data:`~synth.criteria.crossing.CROSSING_MARGIN`, worst over base models, shape (S, nw).
 
-    Positive where ``T`` may reach the negative real axis (``eps`` is :data:`CROSSING_MARGIN`).
+    Positive where ``T`` may reach the negative real axis.
     """
     r = responses(ctx, X, w)
-    v = (r.c[None] + r.delta) / (1.0 + r.delta)
-    mag = np.maximum(np.abs(v), np.finfo(float).tiny)
-    return (np.minimum(v.real, v.imag + CROSSING_MARGIN * mag) / mag).max(axis=0)
+    return crossing_measure(crossing_point(r.c[None], r.delta), CROSSING_MARGIN).max(axis=0)
 
 
 def passive_rows(ctx, X: np.ndarray, w: np.ndarray) -> np.ndarray:
-    """``(Im T + eps |T|)/|T|`` (``eps`` = :data:`PASSIVE_MARGIN`), worst over base models, shape (S, nw).
+    """:func:`synth.criteria.passivity.passivity_measure` with :data:`~synth.criteria.passivity.PASSIVE_MARGIN`, worst over base models, shape (S, nw).
 
     Positive where ``T`` is not passive with that margin. With ``s = jw``,
-    ``T = (1 + delta)/(m s^2 (c + delta)) = -(P + beta)/(m w^2 (A + beta))``.
+    ``T = (1 + delta)/(m s^2 (c + delta)) = -(P + beta)/(m w^2 (A + beta))``,
+    a positive multiple of ``(P + beta)/(A + beta)`` with the sign changed.
     """
+    return passivity_measure(-admittance_scaled(ctx, X, w), PASSIVE_MARGIN).max(axis=0)
+
+
+def admittance_scaled(ctx, X: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """``-m w^2 T = (P + beta)/(A + beta)`` of every candidate at ``w``, shape (n_scen, S, nw)."""
     r = responses(ctx, X, w)
-    v = (r.P[None] + r.beta) / (r.A[None, None, :] + r.beta)  # T times -m w^2 > 0
-    mag = np.maximum(np.abs(v), np.finfo(float).tiny)
-    return (PASSIVE_MARGIN - v.imag / mag).max(axis=0)
+    return (r.P[None] + r.beta) / (r.A[None, None, :] + r.beta)
 
 
 def violation_rows(ctx, X: np.ndarray, w: np.ndarray) -> np.ndarray:
@@ -145,7 +142,7 @@ def violation_rows(ctx, X: np.ndarray, w: np.ndarray) -> np.ndarray:
         v = ratio_rows(ctx, X, w) / ctx.problem.robustness.max_ratio - 1.0
     else:
         v = crossing_rows(ctx, X, w)
-    if getattr(ctx.problem.robustness, "environment", "rigid") == "passive":
+    if ctx.problem.robustness.environment == "passive":
         v = np.maximum(v, passive_rows(ctx, X, w))
     return v
 
@@ -167,9 +164,7 @@ def require_continuous(ctx, backend: str) -> None:
     synth.errors.ProblemError
         Naming the key and the backends that impose it.
     """
-    if getattr(ctx.problem.runtime, "wall_stiffness", None) is not None:
-        from synth.errors import ProblemError
-
+    if ctx.problem.runtime.wall_stiffness is not None:
         raise ProblemError(
             "runtime.wall_stiffness",
             f"is a sampled-loop constraint the {backend} backend does not impose",

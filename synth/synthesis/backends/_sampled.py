@@ -22,8 +22,9 @@ With ``c`` Schur, ``Re{a conj(c)} > 0`` on the whole circle implies every root o
 ``SIGMA_MIN``. Dividing by ``c`` instead of multiplying by ``conj(c)`` keeps each
 constraint O(1) (it is 1 at the iterate). The angles are a fixed log grid of
 ``theta = w Ts`` (``w`` in rad/s, ``0`` and ``pi`` included) and the angles of the
-iterate's slowest closed-loop eigenvalues; walls are exchanged by
-:mod:`synth.synthesis.core`. The eigenvalue check of :mod:`synth.criteria.sampled` stays the judge.
+iterate's slowest closed-loop eigenvalues and those the exchange passes in
+(:class:`synth.synthesis.backends.base.SampledSlots`); walls are exchanged by
+:mod:`synth.synthesis.exchange`. The eigenvalue check of :mod:`synth.criteria.sampled` stays the judge.
 """
 
 from __future__ import annotations
@@ -32,7 +33,9 @@ import math
 
 import numpy as np
 
+from synth.criteria.sampled import _loop_from_discrete, decay_rates, discretised_walls, law_realisation, loop_responses
 from synth.model.cplx import Cplx
+from synth.model.law import characteristic_value, prewarp_rule, runtime_law, tustin_gain
 
 __all__ = ["SIGMA_MIN", "FLOOR", "SLOTS", "N_PARAMS", "slot_parameters", "models_of", "remember_angles", "decay_on_walls", "open_slots", "slot_count"]
 
@@ -67,22 +70,18 @@ def _grid_angles(sample_time: float) -> np.ndarray:
 
 
 def _discrete(ctx, loop_plant, modes, wall: float):
-    from synth.criteria.sampled import discretised_walls
-
     key = ("sampled-zoh", loop_plant.mp, modes.tobytes(), float(wall), ctx.problem.runtime.sample_time)
     return ctx.cache(key, lambda: discretised_walls(loop_plant, modes, np.array([wall]), ctx.problem.runtime.sample_time)[0])
 
 
-def _points(ctx, design, law, real, loop_plant, modes, wall):
-    """Angles of one (model, wall) pair and the iterate's eigenvalues of that loop."""
-    from synth.criteria.sampled import _loop_from_discrete
-
+def _points(ctx, law, real, loop_plant, modes, wall, angles):
+    """Angles of one (model, wall) pair (with the exchange's ``angles``) and the iterate's eigenvalues of that loop."""
     rt = ctx.problem.runtime
     phi, gamma, c = _discrete(ctx, loop_plant, modes, wall)
     ev = np.linalg.eigvals(_loop_from_discrete(phi, gamma, c, law, real))
     upper = ev[ev.imag >= 0.0]
     slow = upper[np.argsort(-np.abs(upper))][:_EIGEN_ANGLES]
-    extra = ctx.store.get("sampled-angles", {}).get((loop_plant.mp, modes.tobytes(), float(wall)), ())
+    extra = angles.get(_angle_key(loop_plant, modes, wall), ())
     theta = np.unique(np.r_[_grid_angles(rt.sample_time), np.abs(np.angle(slow)), list(extra)])
     return theta, ev, (phi, gamma, c)
 
@@ -92,16 +91,19 @@ def slot_count(ctx) -> int:
     return SLOTS * len(models_of(ctx))
 
 
-def slot_parameters(ctx, x: np.ndarray) -> tuple[np.ndarray, int]:
+def _angle_key(loop_plant, modes, wall) -> tuple:
+    return (loop_plant.mp, modes.tobytes(), float(wall))
+
+
+def slot_parameters(ctx, x: np.ndarray, walls: np.ndarray, angles) -> tuple[np.ndarray, int]:
     """The ``(slot_count, N_PARAMS)`` parameters of the sampled slots at iterate ``x`` and how many are used.
 
-    Walls are ``ctx.walls`` [N/m]; every model of :func:`models_of` is constrained
-    against each. When more slots are needed than there are, the last walls'
-    are dropped (the judge then finds them, and the exchange starts afresh).
+    Every model of :func:`models_of` is constrained against each of ``walls``
+    [N/m], at the fixed angles, the iterate's slowest eigenvalues' and the
+    exchange's ``angles`` (:class:`synth.synthesis.backends.base.SampledSlots`).
+    When more slots are needed than there are, the last walls' are dropped (the
+    judge then finds them, and the exchange starts afresh).
     """
-    from synth.model.law import characteristic_value, prewarp_rule, runtime_law, tustin_gain
-    from synth.criteria.sampled import law_realisation, loop_responses
-
     rt = ctx.problem.runtime
     ts = rt.sample_time
     design = ctx.design(x)
@@ -112,8 +114,8 @@ def slot_parameters(ctx, x: np.ndarray) -> tuple[np.ndarray, int]:
         law = runtime_law(law_plant, design, rt)
         real = law_realisation(law)
         k_t = tustin_gain(ts, prewarp_rule(law_plant, ts, rt.method, rt.prewarp))
-        for wall in np.asarray(ctx.walls, dtype=float):
-            theta, ev, disc = _points(ctx, design, law, real, loop_plant, modes, wall)
+        for wall in np.asarray(walls, dtype=float):
+            theta, ev, disc = _points(ctx, law, real, loop_plant, modes, wall, angles)
             z = r * np.exp(1j * theta)
             px, pv, pf = loop_responses(*disc, z, ff)
             s = k_t * (z - 1.0) / (z + 1.0)
@@ -153,31 +155,29 @@ def _c(v: np.ndarray) -> Cplx:
     return Cplx(np.real(v), np.imag(v))
 
 
-def remember_angles(ctx, x: np.ndarray) -> None:
-    """After a solve: the angles of eigenvalues outside ``|z| < r`` at the constrained walls join those walls' slots."""
-    from synth.model.law import runtime_law
-    from synth.criteria.sampled import law_realisation
+def remember_angles(ctx, x: np.ndarray, walls: np.ndarray, angles) -> dict:
+    """After a solve: ``angles`` with those of the eigenvalues outside ``|z| < r`` at ``walls`` [N/m] joined to those walls' (at most 8 a wall).
 
+    Returns a new mapping; ``angles`` is not changed.
+    """
     rt = ctx.problem.runtime
     design = ctx.design(x)
     r = math.exp(SIGMA_MIN * rt.sample_time)
-    store = ctx.store.setdefault("sampled-angles", {})
+    out = dict(angles)
     for law_plant, loop_plant, modes in models_of(ctx):
         law = runtime_law(law_plant, design, rt)
         real = law_realisation(law)
-        for wall in np.asarray(ctx.walls, dtype=float):
-            _, ev, _ = _points(ctx, design, law, real, loop_plant, modes, wall)
+        for wall in np.asarray(walls, dtype=float):
+            _, ev, _ = _points(ctx, law, real, loop_plant, modes, wall, out)
             bad = np.abs(np.angle(ev[np.abs(ev) >= r]))
             if bad.size:
-                key = (loop_plant.mp, modes.tobytes(), float(wall))
-                store[key] = tuple(np.unique(np.r_[store.get(key, ()), bad]))[-8:]
+                key = _angle_key(loop_plant, modes, wall)
+                out[key] = tuple(np.unique(np.r_[out.get(key, ()), bad]))[-8:]
+    return out
 
 
 def decay_on_walls(ctx, design, walls: np.ndarray) -> np.ndarray:
     """Worst ``sigma = ln|z|/Ts`` [1/s] of the sampled loop against each wall [N/m], worst over the models of :func:`models_of` (the judge's eigenvalues)."""
-    from synth.model.law import runtime_law
-    from synth.criteria.sampled import decay_rates, law_realisation
-
     walls = np.asarray(walls, dtype=float)
     out = np.full(walls.size, -np.inf)
     for law_plant, loop_plant, modes in models_of(ctx):

@@ -1,7 +1,7 @@
 """Sequential convex programming with cvxpy: each step a second-order cone program.
 
 Backend name ``cvxpy``. Frequencies are in rad/s; the variables are the
-layout's log coordinates (:class:`synth.synthesis.core.Layout`).
+layout's log coordinates (:class:`synth.synthesis.layout.Layout`).
 
 The convex structure (MATH.md sections 2 and 4)
 -----------------------------------------------
@@ -95,11 +95,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from synth.synthesis.backends._common import CROSSING_MARGIN, PASSIVE_MARGIN, objective_rows, require_continuous, responses, structure_rows, violation_rows
+from synth.criteria.crossing import CROSSING_MARGIN
+from synth.criteria.passivity import PASSIVE_MARGIN
 from synth.model.cplx import jw
 from synth.model.loop import poly_eval
+from synth.synthesis.backends._common import objective_rows, require_continuous, responses, structure_rows, violation_rows
+from synth.synthesis.backends.base import SampledSlots, SolveResult
+from synth.synthesis.context import Context
+from synth.synthesis.objective import grid_of
 
-__all__ = ["solve", "scp", "ScpRun", "ScpStep", "bad_set", "crossing_set", "passive_set", "SOLVERS"]
+__all__ = ["CvxpyBackend", "scp", "ScpRun", "ScpStep", "bad_set", "crossing_set", "passive_set", "SOLVERS"]
 
 #: solvers tried in order (those that ship with cvxpy)
 SOLVERS = ("CLARABEL", "ECOS", "SCS")
@@ -346,7 +351,7 @@ def _program(n_d: int, n: int, n_scen: int, kind: str, n_band: int, cap: int, n_
     constraints are linear but the objective's second-order cones (exponential
     cones, which an exact ``log`` would need, stall CLARABEL).
     """
-    import cvxpy as cp
+    import cvxpy as cp  # heavy optional library: imported where the program is built
 
     nz = n_d + n
     v = cp.Variable(nz)
@@ -389,14 +394,14 @@ def _program(n_d: int, n: int, n_scen: int, kind: str, n_band: int, cap: int, n_
 
 @functools.lru_cache(maxsize=1)
 def _installed() -> tuple[str, ...]:
-    import cvxpy as cp
+    import cvxpy as cp  # heavy optional library
 
     have = cp.installed_solvers()
     return tuple(s for s in SOLVERS if s in have)
 
 
 def _solve_program(prob, solver: str | None):
-    import cvxpy as cp
+    import cvxpy as cp  # heavy optional library
 
     names = (solver,) if solver else _installed()
     for name in names:
@@ -733,7 +738,60 @@ class _Stepper:
         return np.clip(x_new, lb, ub), float(fit.value) * J, float(np.max(np.abs(dth))) if dth.size else 0.0
 
 
-def scp(ctx, x0: np.ndarray, slots: np.ndarray, *, hold: bool = False, max_iter: int = _MAX_ITER, solver: str | None = None) -> ScpRun:
+@dataclass
+class _Iterate:
+    """The state of :func:`scp` between steps."""
+
+    x: np.ndarray
+    J: float
+    viol: float
+    r_theta: float
+    bi: int = 0
+    quiet: int = 0
+    rejected: int = 0
+
+
+def _trial(it: _Iterate, step: _Stepper, measure, block: _Block | None, hold: bool):
+    """One convex step from ``it`` (corrected along the exact block when it leaves the constraint).
+
+    Returns ``(x_new, J_new, v_new, predicted, moved)``, ``"stationary"`` when the
+    model sees no decrease inside the trust region, or None when no solver succeeds.
+    """
+    trial = step(it.x, it.J, block, it.r_theta)
+    if trial is None:
+        return None
+    x_new, predicted, moved = trial
+    if it.viol <= _FEAS_TOL and it.J - predicted <= _TOL * it.J and (hold or it.r_theta >= _R_THETA_STATIONARY or block is None):
+        return "stationary"
+    J_new, v_new = measure(x_new)
+    if it.viol <= _FEAS_TOL and v_new > _FEAS_TOL and moved > 0 and block is not None:
+        for _c in range(3):  # correction along the exact block at the new held values
+            corr = step(x_new, J_new, block, 0.0)
+            if corr is None:
+                break
+            x_new = corr[0]
+            J_new, v_new = measure(x_new)
+            if v_new <= _FEAS_TOL:
+                break
+    return x_new, J_new, v_new, predicted, moved
+
+
+def _accept(it: _Iterate, trial, block: _Block | None, hold: bool, steps: list) -> None:
+    """Move ``it`` to an accepted trial, adapting the trust radius."""
+    x_new, J_new, v_new, predicted, moved = trial
+    gain = (it.J - J_new) / max(it.J, 1e-300)
+    was_feasible = it.viol <= _FEAS_TOL
+    if it.r_theta > 0 and it.J - predicted > 0 and (it.J - J_new) >= 0.75 * (it.J - predicted) and moved >= 0.9 * it.r_theta:
+        it.r_theta = min(2.0 * it.r_theta, _R_THETA_MAX)
+    elif it.r_theta == 0.0 and not hold:
+        it.r_theta = 4.0 * _R_THETA_MIN
+    it.x, it.J, it.viol = x_new, J_new, v_new
+    steps.append(ScpStep(tuple(it.x), it.J, it.viol, None if block is None else block.section, it.r_theta, not was_feasible))
+    it.bi += 1
+    it.quiet = it.quiet + 1 if (was_feasible and gain <= _TOL) else 0
+
+
+def scp(ctx: Context, x0: np.ndarray, slots: np.ndarray, *, hold: bool = False, max_iter: int = _MAX_ITER, solver: str | None = None) -> ScpRun:
     """Sequential convex programming from ``x0`` with the constraint at ``slots`` and the design grid.
 
     A step that moves the held variables and lands outside the constraint is
@@ -743,7 +801,7 @@ def scp(ctx, x0: np.ndarray, slots: np.ndarray, *, hold: bool = False, max_iter:
 
     Parameters
     ----------
-    ctx : synth.synthesis.core.Context
+    ctx : synth.synthesis.context.Context
         The synthesis context.
     x0 : ndarray
         Start (log coordinates); clipped to the layout's bounds.
@@ -763,84 +821,57 @@ def scp(ctx, x0: np.ndarray, slots: np.ndarray, *, hold: bool = False, max_iter:
     ScpRun
         The iterates (accepted ones) and the last point.
     """
-    from synth.synthesis.core import grid_of
-
     t0 = time.perf_counter()
-    lay = ctx.layout
-    lb, ub = lay.bounds()
+    lb, ub = ctx.layout.bounds()
     x = np.clip(np.asarray(x0, dtype=float), lb, ub)
     slots = np.asarray(slots, dtype=float).ravel()
     w_con = np.unique(np.concatenate([grid_of(ctx.problem), slots]))
     ev = _Eval(ctx, w_con)
     step = _Stepper(ctx, ev, np.isin(w_con, slots), solver)
-    blocks = _blocks(lay)
-    J = float(ev.objective(x[None])[0])
-    viol = float(ev.violation(x[None])[0])
-    steps = [ScpStep(tuple(x), J, viol, None, 0.0, viol > _FEAS_TOL)]
-    r_theta = 0.0 if hold else _R_THETA0
-    rejected = quiet = bi = 0
-    if hold and not blocks:
-        return ScpRun(x, tuple(steps), w_con, 0, 0, time.perf_counter() - t0, None)
+    blocks = _blocks(ctx.layout)
 
     def measure(xc):
         return float(ev.objective(xc[None])[0]), float(ev.violation(xc[None])[0])
 
+    it = _Iterate(x, *measure(x), 0.0 if hold else _R_THETA0)
+    steps = [ScpStep(tuple(x), it.J, it.viol, None, 0.0, it.viol > _FEAS_TOL)]
+    if hold and not blocks:
+        return ScpRun(x, tuple(steps), w_con, 0, 0, time.perf_counter() - t0, None)
     for _ in range(max_iter):
-        block = blocks[bi % len(blocks)] if blocks else None
-        trial = step(x, J, block, r_theta)
-        accepted = False
-        if trial is not None:
-            x_new, predicted, moved = trial
-            if viol <= _FEAS_TOL and J - predicted <= _TOL * J and (hold or r_theta >= _R_THETA_STATIONARY or block is None):
-                # stationary: the model sees no decrease inside the trust region; try the next block
-                quiet += 1
-                bi += 1
-                if quiet >= max(1, len(blocks)):
-                    break
-                continue
-            J_new, v_new = measure(x_new)
-            if viol <= _FEAS_TOL and v_new > _FEAS_TOL and moved > 0 and block is not None:
-                for _c in range(3):  # correction along the exact block at the new held values
-                    corr = step(x_new, J_new, block, 0.0)
-                    if corr is None:
-                        break
-                    x_new = corr[0]
-                    J_new, v_new = measure(x_new)
-                    if v_new <= _FEAS_TOL:
-                        break
-            if viol <= _FEAS_TOL:
-                accepted = v_new <= _FEAS_TOL and J_new <= J
-            else:
-                accepted = v_new < viol - 1e-12 or v_new <= _FEAS_TOL
+        block = blocks[it.bi % len(blocks)] if blocks else None
+        trial = _trial(it, step, measure, block, hold)
+        if isinstance(trial, str):
+            # stationary: the model sees no decrease inside the trust region; try the next block
+            it.quiet += 1
+            it.bi += 1
+            if it.quiet >= max(1, len(blocks)):
+                break
+            continue
+        accepted = trial is not None and ((trial[2] <= _FEAS_TOL and trial[1] <= it.J) if it.viol <= _FEAS_TOL else (trial[2] < it.viol - 1e-12 or trial[2] <= _FEAS_TOL))
         if accepted:
-            gain = (J - J_new) / max(J, 1e-300)
-            was_feasible = viol <= _FEAS_TOL
-            if r_theta > 0 and J - predicted > 0 and (J - J_new) >= 0.75 * (J - predicted) and moved >= 0.9 * r_theta:
-                r_theta = min(2.0 * r_theta, _R_THETA_MAX)
-            elif r_theta == 0.0 and not hold:
-                r_theta = 4.0 * _R_THETA_MIN
-            x, J, viol = x_new, J_new, v_new
-            steps.append(ScpStep(tuple(x), J, viol, None if block is None else block.section, r_theta, not was_feasible))
-            bi += 1
-            quiet = quiet + 1 if (was_feasible and gain <= _TOL) else 0
-            if quiet >= max(1, len(blocks)):
+            _accept(it, trial, block, hold, steps)
+            if it.quiet >= max(1, len(blocks)):
                 break
         else:
-            rejected += 1
-            if r_theta > 0:
-                r_theta = r_theta / 4.0 if r_theta / 4.0 >= _R_THETA_MIN else 0.0
-            else:
+            it.rejected += 1
+            if it.r_theta <= 0:
                 break
-    return ScpRun(x, tuple(steps), w_con, rejected, step.solves, time.perf_counter() - t0, step.used)
+            it.r_theta = it.r_theta / 4.0 if it.r_theta / 4.0 >= _R_THETA_MIN else 0.0
+    return ScpRun(it.x, tuple(steps), w_con, it.rejected, step.solves, time.perf_counter() - t0, step.used)
 
 
-def solve(ctx, x0: np.ndarray, slots: np.ndarray) -> np.ndarray:
-    """One SCP solve from ``x0`` with the constraint at ``slots`` [rad/s] and every design-grid point.
+class CvxpyBackend:
+    """Sequential convex programming with cvxpy (second-order cone steps)."""
 
-    ``ctx`` is the synthesis context (:class:`synth.synthesis.core.Context`). Returns
-    the last accepted iterate (log coordinates), its sections in the layout's order.
-    """
-    require_continuous(ctx, "cvxpy")
-    x = scp(ctx, x0, slots).x
-    lay = ctx.layout
-    return np.r_[x[: lay.n_servo], lay.filt.project(x[None, lay.n_servo :])[0]]
+    name = "cvxpy"
+
+    def solve(self, ctx: Context, x0: np.ndarray, slots: np.ndarray, *, sampled: SampledSlots | None = None, continues: bool = False) -> SolveResult:
+        """One SCP solve from ``x0`` with the constraint at ``slots`` [rad/s] and every design-grid point.
+
+        Returns the last accepted iterate (log coordinates), its sections in the layout's order.
+        """
+        require_continuous(ctx, "cvxpy")
+        run = scp(ctx, x0, slots)
+        lay = ctx.layout
+        x = np.r_[run.x[: lay.n_servo], lay.filt.project(run.x[None, lay.n_servo :])[0]]
+        return SolveResult(x, "feasible" if run.feasible else "infeasible at the constraint frequencies", len(run.steps) - 1)

@@ -9,20 +9,24 @@ infinite upper bound.
 from __future__ import annotations
 
 import functools
+from dataclasses import dataclass
 
 import numpy as np
 
+from synth.criteria.crossing import CROSSING_MARGIN, crossing_measure, crossing_point
+from synth.criteria.passivity import PASSIVE_MARGIN, passivity_measure
 from synth.model.cplx import Cplx, jw
 from synth.model.filters import FilterStructure
-from synth.model.loop import Terms, combine, error_factors, fidelity_error, fidelity_error_abs2, filter_response, poly_eval, terms
+from synth.model.law import characteristic_value
+from synth.model.loop import Plant, Terms, combine, error_factors, fidelity_error, fidelity_error_abs2, filter_response, poly_eval, terms
+from synth.synthesis.backends._sampled import FLOOR, N_PARAMS, open_slots, slot_count, slot_parameters
+from synth.synthesis.backends.base import SampledSlots, SolveResult
+from synth.synthesis.context import Context
 
-__all__ = ["solve", "SLOTS", "CROSSING_MARGIN", "PASSIVE_MARGIN"]
+__all__ = ["IpoptBackend", "SLOTS"]
 
+#: constraint frequencies of the compiled NLP (unused ones get an infinite upper bound)
 SLOTS = 16
-#: with ``phase: known``, where Re w > 0 the optimiser keeps Im w <= -CROSSING_MARGIN |w|
-CROSSING_MARGIN = 1e-3
-#: with ``environment: passive``, at every slot the optimiser keeps Im T <= -PASSIVE_MARGIN |T|
-PASSIVE_MARGIN = 1e-3
 
 
 _N_TERMS = 10  # per frequency: w, K, Z_d, m s^2 (real), A, G_b (complex ones as two reals)
@@ -101,11 +105,6 @@ def _objective_functions(ca, scheme: str, sections, kp, kd, xs, head, n_ot: int)
 
 def _sampled_function(ca, scheme: str, sections, kp, kdv, xs, hs_):
     """``Re{a(z)/c(z)}`` at one sampled slot as an SX function of (design, scalars, that slot's parameters) (:mod:`synth.synthesis.backends._sampled`)."""
-    from synth.model.law import characteristic_value
-    from synth.model.loop import Plant
-
-    from synth.synthesis.backends._sampled import N_PARAMS
-
     sv = ca.SX.sym("samp", N_PARAMS)
     pair = [Cplx(sv[i], sv[i + 1]) for i in range(0, N_PARAMS, 2)]
     law_plant = Plant(scheme, hs_[0], hs_[1], hs_[2], hs_[3], (), 1.0)
@@ -120,34 +119,20 @@ def _general_objective(ca, scheme: str, sections, kp, kdv, xs, hs_, tv):
     return ca.Function("e2", [xs, hs_, tv], [fidelity_error(t, c, d).abs2()])
 
 
-@functools.lru_cache(maxsize=32)
-def _build(
-    scheme: str, servo: str, filt_key: tuple, n_scen: int, n_obj: int, obj_kind: str, phase: str, environment: str = "rigid", n_sampled: int = 0, general: bool = False
-):
-    import casadi as ca
-
-    filt = FilterStructure.from_key(filt_key)
-    n_servo = {"none": 0, "alpha": 1, "gains": 2}[servo]
-    n_dec = n_servo + filt.n_params
-    epigraph = n_scen > 1 or obj_kind == "max"
-    n_t = _n_terms(general)
-    n_ot = n_t if general else _n_obj_terms(scheme)
-    n_p = 7 + n_scen * (n_ot * n_obj + n_t * SLOTS) + n_obj + n_sampled * _n_sampled_params()
-
-    # one frequency as SX functions of (decision variables, scalars, that frequency's factors)
-    xs, hs_, tv = ca.SX.sym("xs", n_dec), ca.SX.sym("head", 7), ca.SX.sym("terms", n_t)
-    m, md, bd, kd, gamma, rho, eps = (hs_[i] for i in range(7))
+def _servo_of(ca, servo: str, xs, hs_):
+    """``(kp, kd)`` [N/m, N s/m] of the layout's servo part at ``xs`` (log coordinates)."""
+    m, md, bd, kd = (hs_[i] for i in range(4))
     if servo == "alpha":
         scale = ca.exp(xs[0]) * m / md
-        kp, kdv = scale * kd, scale * bd
-    elif servo == "gains":
-        kp, kdv = ca.exp(xs[0]), ca.exp(xs[1])
-    else:
-        kp = kdv = 0.0
-    t = _unpack(tv, m / md)
-    sections = filt.sections(xs[n_servo:])
-    q = filter_response(sections, t.s)
-    c, d = combine(scheme, t, q, kp, kdv)
+        return scale * kd, scale * bd
+    if servo == "gains":
+        return ca.exp(xs[0]), ca.exp(xs[1])
+    return 0.0, 0.0
+
+
+def _criterion_rows(ca, t: Terms, c: Cplx, d: Cplx, hs_, phase: str, environment: str) -> list:
+    """The criterion at one slot frequency as rows ``<= 0``: (3.55) by its two rays, or no crossing; and passivity."""
+    gamma, rho, eps = hs_[4], hs_[5], hs_[6]
     if phase == "unknown":
         # (3.55): g^2 < rho^2 d^2, d^2 = (Im c^2 + min(0, u)^2)/|1-c|^2 for u in {Re c - 1, Re c - |c|^2}
         g2 = gamma * gamma * d.abs2()
@@ -156,109 +141,136 @@ def _build(
             d2 = (c.im * c.im + ca.fmin(0.0, u) ** 2) / (1.0 - c).abs2()
             h.append((g2 - rho * rho * d2) / (g2 + rho * rho * d2))
     else:
-        # no crossing: w = (c + delta)/(1 + delta) stays off the first quadrant, by eps |w| below its edge
-        wv = (c + d) / (1.0 + d)
-        mag = ca.sqrt(wv.abs2())
-        h = [ca.fmin(wv.re, wv.im + eps * mag) / mag]
+        # no crossing: v = (c + delta)/(1 + delta) stays off the first quadrant, by eps |v| below its edge
+        h = [crossing_measure(crossing_point(c, d), eps, fmin=ca.fmin, sqrt=ca.sqrt)]
     if environment == "passive":
-        # passive environments: Im T <= -eps |T|, T = (1 + delta)/(m s^2 (c + delta)); m s^2 < 0 on the jw axis
-        tv_ = (1.0 + d) / ((t.ms2 if t.ms2p is None else t.ms2p) * (c + d))
-        h.append((tv_.im + PASSIVE_MARGIN * ca.sqrt(tv_.abs2())) / ca.sqrt(tv_.abs2()))
-    if general:
-        f_e2, f_u = _general_objective(ca, scheme, sections, kp, kdv, xs, hs_, ca.SX.sym("v", n_ot)), None
-    else:
-        f_e2, f_u = _objective_functions(ca, scheme, sections, kp, kdv, xs, hs_, n_ot)
-    f_e2 = f_e2.map(n_obj)
-    f_h = ca.Function("h", [xs, hs_, tv], [ca.vertcat(*h)]).map(SLOTS)
-    f_s = _sampled_function(ca, scheme, sections, kp, kdv, xs, hs_).map(n_sampled) if n_sampled else None
+        # T = (1 + delta)/(m s^2 (c + delta)); m s^2 < 0 on the jw axis
+        h.append(passivity_measure((1.0 + d) / ((t.ms2 if t.ms2p is None else t.ms2p) * (c + d)), PASSIVE_MARGIN, sqrt=ca.sqrt))
+    return h
 
-    # the NLP: an SX graph evaluates several times faster; an MX graph of the mapped
-    # functions builds far faster when there are many scenarios
-    sym = ca.SX.sym if n_scen <= 2 else ca.MX.sym
-    x = sym("x", n_dec + int(epigraph))
-    p = sym("p", n_p)
-    xd, head = x[:n_dec], p[:7]
-    n_sp = n_sampled * _n_sampled_params()
-    scale_obj = p[n_p - n_sp - n_obj : n_p - n_sp]
+
+@dataclass(frozen=True)
+class _Shape:
+    """What fixes the compiled NLP: the problem's structure and sizes, no numbers."""
+
+    scheme: str
+    servo: str
+    filt_key: tuple
+    n_scen: int
+    n_obj: int
+    obj_kind: str
+    phase: str
+    environment: str = "rigid"
+    n_sampled: int = 0
+    general: bool = False
+
+    @property
+    def n_dec(self) -> int:
+        return {"none": 0, "alpha": 1, "gains": 2}[self.servo] + FilterStructure.from_key(self.filt_key).n_params
+
+    @property
+    def epigraph(self) -> bool:
+        return self.n_scen > 1 or self.obj_kind == "max"
+
+    @property
+    def n_ot(self) -> int:
+        return _n_terms(self.general) if self.general else _n_obj_terms(self.scheme)
+
+    @property
+    def n_params(self) -> int:
+        return 7 + self.n_scen * (self.n_ot * self.n_obj + _n_terms(self.general) * SLOTS) + self.n_obj + self.n_sampled * N_PARAMS
+
+
+def _point_functions(ca, sh: _Shape):
+    """One frequency as SX functions of (decision variables, scalars, that frequency's factors): ``(e2, u, h, sampled)``."""
+    filt = FilterStructure.from_key(sh.filt_key)
+    n_servo = sh.n_dec - filt.n_params
+    xs, hs_, tv = ca.SX.sym("xs", sh.n_dec), ca.SX.sym("head", 7), ca.SX.sym("terms", _n_terms(sh.general))
+    kp, kdv = _servo_of(ca, sh.servo, xs, hs_)
+    t = _unpack(tv, hs_[0] / hs_[1])
+    sections = filt.sections(xs[n_servo:])
+    c, d = combine(sh.scheme, t, filter_response(sections, t.s), kp, kdv)
+    h = _criterion_rows(ca, t, c, d, hs_, sh.phase, sh.environment)
+    if sh.general:
+        f_e2, f_u = _general_objective(ca, sh.scheme, sections, kp, kdv, xs, hs_, ca.SX.sym("v", sh.n_ot)), None
+    else:
+        f_e2, f_u = _objective_functions(ca, sh.scheme, sections, kp, kdv, xs, hs_, sh.n_ot)
+    f_h = ca.Function("h", [xs, hs_, tv], [ca.vertcat(*h)]).map(SLOTS)
+    f_s = _sampled_function(ca, sh.scheme, sections, kp, kdv, xs, hs_).map(sh.n_sampled) if sh.n_sampled else None
+    return f_e2.map(sh.n_obj), f_u, f_h, f_s
+
+
+def _nlp_rows(ca, sh: _Shape, x, p, fns):
+    """Objective terms, epigraph rows and criterion rows of every base model."""
+    f_e2, f_u, f_h, _ = fns
+    n_t = _n_terms(sh.general)
+    xd, head = x[: sh.n_dec], p[:7]
+    n_sp = sh.n_sampled * N_PARAMS
+    scale_obj = p[sh.n_params - n_sp - sh.n_obj : sh.n_params - n_sp]
     objs, epi, cons = [], [], []
     u_x = None if f_u is None else f_u(xd, head)
     off = 7
-    for _ in range(n_scen):
-        t_obj = ca.reshape(p[off : off + n_ot * n_obj], n_ot, n_obj)
-        off += n_ot * n_obj
+    for _ in range(sh.n_scen):
+        t_obj = ca.reshape(p[off : off + sh.n_ot * sh.n_obj], sh.n_ot, sh.n_obj)
+        off += sh.n_ot * sh.n_obj
         t_slot = ca.reshape(p[off : off + n_t * SLOTS], n_t, SLOTS)
         off += n_t * SLOTS
-        vals = (f_e2(xd, head, t_obj) if general else f_e2(u_x, t_obj)).T
-        if obj_kind == "max":
+        vals = (f_e2(xd, head, t_obj) if sh.general else f_e2(u_x, t_obj)).T
+        if sh.obj_kind == "max":
             epi.append(vals - x[-1])
         else:
             objs.append(ca.dot(scale_obj, vals))
         cons.append(ca.vec(f_h(xd, head, t_slot)))
-    if epigraph and obj_kind != "max":
+    if sh.epigraph and sh.obj_kind != "max":
         epi = [ca.vertcat(*objs) - x[-1]]
-    f = x[-1] if epigraph else objs[0]
+    return objs, epi, cons
+
+
+_IPOPT_OPTIONS = {
+    "ipopt.print_level": 0,
+    "print_time": False,
+    "ipopt.sb": "yes",
+    "ipopt.tol": 1e-10,
+    "ipopt.acceptable_tol": 1e-7,
+    "ipopt.mu_strategy": "adaptive",
+}
+
+
+@functools.lru_cache(maxsize=32)
+def _build(sh: _Shape):
+    """The compiled IPOPT solver of one NLP shape and the sizes of its constraint blocks."""
+    import casadi as ca  # heavy optional library: imported where the NLP is built
+
+    filt = FilterStructure.from_key(sh.filt_key)
+    n_servo = sh.n_dec - filt.n_params
+    fns = _point_functions(ca, sh)
+    # the NLP: an SX graph evaluates several times faster; an MX graph of the mapped
+    # functions builds far faster when there are many scenarios
+    sym = ca.SX.sym if sh.n_scen <= 2 else ca.MX.sym
+    x = sym("x", sh.n_dec + int(sh.epigraph))
+    p = sym("p", sh.n_params)
+    objs, epi, cons = _nlp_rows(ca, sh, x, p, fns)
+    f = x[-1] if sh.epigraph else objs[0]
     lin = filt.linear_constraints()
     g_lin = []
     if lin.size:
-        a = np.zeros((lin.shape[0], n_dec))
+        a = np.zeros((lin.shape[0], sh.n_dec))
         a[:, n_servo:] = lin
-        g_lin = [ca.mtimes(ca.DM(a), xd)]
-    if f_s is not None:
-        cons.append(ca.vec(f_s(xd, head, ca.reshape(p[n_p - n_sp :], _n_sampled_params(), n_sampled))))
+        g_lin = [ca.mtimes(ca.DM(a), x[: sh.n_dec])]
+    if fns[3] is not None:
+        n_sp = sh.n_sampled * N_PARAMS
+        cons.append(ca.vec(fns[3](x[: sh.n_dec], p[:7], ca.reshape(p[sh.n_params - n_sp :], N_PARAMS, sh.n_sampled))))
     g = ca.vertcat(*g_lin, *epi, *cons)
-    opts = {
-        "ipopt.print_level": 0,
-        "print_time": False,
-        "ipopt.sb": "yes",
-        "ipopt.tol": 1e-10,
-        "ipopt.acceptable_tol": 1e-7,
-        "ipopt.max_iter": 150 if n_sampled else 300,
-        "ipopt.mu_strategy": "adaptive",
-    }
+    opts = {**_IPOPT_OPTIONS, "ipopt.max_iter": 150 if sh.n_sampled else 300}
     solver = ca.nlpsol("synth", "ipopt", {"x": x, "p": p, "f": f, "g": g}, opts)
     n_lin = lin.shape[0] if lin.size else 0
     n_epi = int(sum(e.numel() for e in epi))
-    per_slot = (2 if phase == "unknown" else 1) + int(environment == "passive")
-    return solver, n_lin, n_epi, per_slot, epigraph
+    per_slot = (2 if sh.phase == "unknown" else 1) + int(sh.environment == "passive")
+    return solver, n_lin, n_epi, per_slot
 
 
-def _n_sampled_params() -> int:
-    from synth.synthesis.backends._sampled import N_PARAMS
-
-    return N_PARAMS
-
-
-def solve(ctx, x0: np.ndarray, slots: np.ndarray) -> np.ndarray:
-    """One IPOPT solve from ``x0`` with the robustness constraint at ``slots`` [rad/s].
-
-    ``ctx`` is the synthesis context (:class:`synth.synthesis.core.Context`). With
-    ``ctx.walls`` set (``runtime.wall_stiffness``), the sampled loop is
-    constrained against those walls [N/m] too (:mod:`synth.synthesis.backends._sampled`),
-    its central polynomial taken at ``x0``.
-    """
-    from synth.synthesis.backends import _sampled
-
-    # an empty wall set still uses the sampled build (all its slots open): one compiled solver for a wall continuation
-    sampled = getattr(ctx, "walls", None) is not None
-    n_sampled = _sampled.slot_count(ctx) if sampled else 0
-    solver, n_lin, n_epi, per_slot, epigraph = _build(
-        ctx.problem.scheme,
-        ctx.layout.servo,
-        ctx.layout.filt.key,
-        len(ctx.plant.modes),
-        ctx.w_obj.size,
-        ctx.obj_kind,
-        ctx.problem.robustness.phase,
-        ctx.problem.robustness.environment,
-        n_sampled,
-        ctx.plant.general,
-    )
-    active = np.asarray(slots, dtype=float)[-SLOTS:]
-    slot_w = np.concatenate([active, np.full(SLOTS - active.size, active[-1])])
-    open_ = np.where(np.arange(SLOTS) < active.size, 0.0, np.inf)
-    n_scen = len(ctx.plant.modes)
-    ubg = np.concatenate([np.zeros(n_lin), np.zeros(n_epi), np.tile(np.repeat(open_, per_slot), n_scen)])
-    lbg = np.full(ubg.size, -np.inf)
+def _parameters(ctx: Context, slot_w: np.ndarray) -> list:
+    """Scalars, then per base model the objective factors and the slot factors, then the objective weights."""
     pl = ctx.plant
     parts = [[pl.m, pl.md, pl.bd, pl.kd, pl.gamma, ctx.problem.robustness.max_ratio, CROSSING_MARGIN]]
     for mo in pl.modes:
@@ -266,19 +278,45 @@ def solve(ctx, x0: np.ndarray, slots: np.ndarray) -> np.ndarray:
         parts.append(ctx.cache(("ipopt-terms", id(mo)), lambda mo=mo, pack=pack: pack(pl, mo, ctx.w_obj).ravel(order="F")))
         parts.append(_pack(pl, mo, slot_w).ravel(order="F"))
     parts.append(ctx.scale_obj)
-    lb, ub = ctx.layout.bounds()
-    x0 = np.clip(np.asarray(x0, dtype=float), lb, ub)
-    if sampled:
-        rows, used = _sampled.slot_parameters(ctx, x0) if len(ctx.walls) else _sampled.open_slots(n_sampled)
-        parts.append(rows.T.ravel(order="F"))
-        lbg = np.r_[lbg, np.where(np.arange(n_sampled) < used, _sampled.FLOOR, -np.inf)]
-        ubg = np.r_[ubg, np.full(n_sampled, np.inf)]
-    p = np.concatenate(parts)
-    if epigraph:
-        j0 = ctx.objective_of_x(x0)
-        x0 = np.r_[x0, j0 if ctx.obj_kind != "max" else j0**2]
-        lb, ub = np.r_[lb, -np.inf], np.r_[ub, np.inf]
-    sol = solver(x0=x0, p=p, lbx=lb, ubx=ub, lbg=lbg, ubg=ubg)
-    st = solver.stats()
-    ctx.store["local_infeasible"] = st.get("return_status") == "Infeasible_Problem_Detected"
-    return np.clip(np.asarray(sol["x"]).ravel()[: ctx.layout.n], ctx.layout.bounds()[0], ctx.layout.bounds()[1])
+    return parts
+
+
+class IpoptBackend:
+    """IPOPT through CasADi with exact derivatives (the default backend)."""
+
+    name = "ipopt"
+
+    def solve(self, ctx: Context, x0: np.ndarray, slots: np.ndarray, *, sampled: SampledSlots | None = None, continues: bool = False) -> SolveResult:
+        """One IPOPT solve from ``x0`` with the robustness constraint at ``slots`` [rad/s].
+
+        With ``sampled`` (``runtime.wall_stiffness``) the sampled loop is constrained
+        against its walls [N/m] too (:mod:`synth.synthesis.backends._sampled`), its
+        central polynomial taken at ``x0``; an empty wall set still uses that build
+        (all its slots open), one compiled solver for a whole wall continuation.
+        """
+        n_sampled = slot_count(ctx) if sampled is not None else 0
+        rob = ctx.problem.robustness
+        shape = _Shape(ctx.problem.scheme, ctx.layout.servo, ctx.layout.filt.key, len(ctx.plant.modes), ctx.w_obj.size, ctx.obj_kind, rob.phase, rob.environment, n_sampled, ctx.plant.general)
+        solver, n_lin, n_epi, per_slot = _build(shape)
+        active = np.asarray(slots, dtype=float)[-SLOTS:]
+        slot_w = np.concatenate([active, np.full(SLOTS - active.size, active[-1])])
+        open_ = np.where(np.arange(SLOTS) < active.size, 0.0, np.inf)
+        ubg = np.concatenate([np.zeros(n_lin), np.zeros(n_epi), np.tile(np.repeat(open_, per_slot), len(ctx.plant.modes))])
+        lbg = np.full(ubg.size, -np.inf)
+        parts = _parameters(ctx, slot_w)
+        lb, ub = ctx.layout.bounds()
+        x0 = np.clip(np.asarray(x0, dtype=float), lb, ub)
+        if sampled is not None:
+            rows, used = slot_parameters(ctx, x0, sampled.walls, sampled.angles) if len(sampled.walls) else open_slots(n_sampled)
+            parts.append(rows.T.ravel(order="F"))
+            lbg = np.r_[lbg, np.where(np.arange(n_sampled) < used, FLOOR, -np.inf)]
+            ubg = np.r_[ubg, np.full(n_sampled, np.inf)]
+        if shape.epigraph:
+            j0 = ctx.objective_of_x(x0)
+            x0 = np.r_[x0, j0 if ctx.obj_kind != "max" else j0**2]
+            lb, ub = np.r_[lb, -np.inf], np.r_[ub, np.inf]
+        sol = solver(x0=x0, p=np.concatenate(parts), lbx=lb, ubx=ub, lbg=lbg, ubg=ubg)
+        st = solver.stats()
+        status = str(st.get("return_status", ""))
+        x = np.clip(np.asarray(sol["x"]).ravel()[: ctx.layout.n], ctx.layout.bounds()[0], ctx.layout.bounds()[1])
+        return SolveResult(x, status, int(st.get("iter_count", 0)), status == "Infeasible_Problem_Detected")

@@ -1,9 +1,9 @@
 """Differential evolution over the whole box, then an SLSQP polish (SciPy).
 
 Backend name ``scipy``. Frequencies are in rad/s; the variables are the
-layout's log coordinates (:class:`synth.synthesis.core.Layout`).
+layout's log coordinates (:class:`synth.synthesis.layout.Layout`).
 
-1. Global search, once per synthesis context (cached on it):
+1. Global search, once per synthesis context (in its memo):
    :func:`scipy.optimize.differential_evolution` over the layout's box on the
    objective ``J``, with the criterion as a vectorised ``NonlinearConstraint``
    (its largest violation on every fourth design-grid point: the (3.55) ratio
@@ -17,9 +17,9 @@ layout's log coordinates (:class:`synth.synthesis.core.Layout`).
    in the smooth form the IPOPT backend uses, the order conditions and the
    bounds; gradients by central differences, all perturbed points in one call.
 
-A fresh start (a scan point from :mod:`synth.synthesis.core`) is replaced by the
-global optimum of step 1; a start this backend returned itself (an exchange
-round) is polished from where it is. The better of the start and the polished
+A fresh start (a scan point from :mod:`synth.synthesis.search`) is replaced by the
+global optimum of step 1; a start where this backend's previous solve ended (an
+exchange round, ``continues=True``) is polished from where it is. The better of the start and the polished
 point is returned, a point meeting the constraint first.
 """
 
@@ -27,9 +27,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from synth.synthesis.backends._common import CROSSING_MARGIN, PASSIVE_MARGIN, objective_rows, require_continuous, responses, structure_rows, violation_rows
+from synth.criteria.crossing import CROSSING_MARGIN, crossing_measure, crossing_point
+from synth.criteria.passivity import PASSIVE_MARGIN, passivity_measure
+from synth.synthesis.backends._common import admittance_scaled, objective_rows, require_continuous, responses, structure_rows, violation_rows
+from synth.synthesis.backends.base import SampledSlots, SolveResult
+from synth.synthesis.context import Context
+from synth.synthesis.objective import grid_of
 
-__all__ = ["solve", "global_search", "polish", "SEED", "POPSIZE", "MAXITER"]
+__all__ = ["ScipyBackend", "global_search", "polish", "SEED", "POPSIZE", "MAXITER"]
 
 #: seed of the differential evolution
 SEED = 20240531
@@ -39,7 +44,6 @@ POPSIZE = 15
 MAXITER = 300
 
 _FD = 1e-6  # central-difference step in log coordinates
-_SAME = 1e-6  # a start within this (log units) of a returned point continues it
 _FEAS_TOL = 1e-7
 #: the global search checks the criterion on every this-many-th design-grid point (it only has to find
 #: the basin; the polish imposes the criterion on every point)
@@ -47,8 +51,6 @@ _DE_STRIDE = 4
 
 
 def _grid(ctx) -> np.ndarray:
-    from synth.synthesis.core import grid_of
-
     return grid_of(ctx.problem)
 
 
@@ -57,14 +59,15 @@ def _free(ctx):
     return lb, ub, ub > lb
 
 
-def global_search(ctx) -> np.ndarray:
-    """The differential-evolution optimum over the whole box (log coordinates), cached on ``ctx``.
+def global_search(ctx: Context) -> np.ndarray:
+    """The differential-evolution optimum over the whole box (log coordinates), computed once per context.
 
     The search varies the free variables only (a fixed quantity has equal bounds).
     """
-    cached = getattr(ctx, "_scipy_global", None)
-    if cached is not None:
-        return cached.copy()
+    return ctx.cache(("scipy-global",), lambda: _global_search(ctx)).copy()
+
+
+def _global_search(ctx: Context) -> np.ndarray:
     from scipy.optimize import Bounds, LinearConstraint, NonlinearConstraint, differential_evolution
 
     lb, ub, free = _free(ctx)
@@ -110,8 +113,8 @@ def global_search(ctx) -> np.ndarray:
             init="latinhypercube",
         )
         x[free] = res.x
-    ctx._scipy_global = x
-    return x.copy()
+    x.flags.writeable = False
+    return x
 
 
 def _smooth_constraint(ctx, X: np.ndarray, w: np.ndarray) -> np.ndarray:
@@ -128,10 +131,7 @@ def _smooth_constraint(ctx, X: np.ndarray, w: np.ndarray) -> np.ndarray:
     c = r.c
     parts = []
     if ctx.problem.robustness.phase == "known":
-        d = r.delta
-        v = (c[None] + d) / (1.0 + d)
-        mag = np.maximum(np.abs(v), np.finfo(float).tiny)
-        parts.append(np.minimum(v.real, v.imag + CROSSING_MARGIN * mag) / mag)  # (scen, S, nw)
+        parts.append(crossing_measure(crossing_point(c[None], r.delta), CROSSING_MARGIN))  # (scen, S, nw)
     else:
         rho = ctx.problem.robustness.max_ratio
         g2 = ctx.plant.gamma**2 * np.abs(r.delta) ** 2  # (scen, S, nw)
@@ -140,13 +140,12 @@ def _smooth_constraint(ctx, X: np.ndarray, w: np.ndarray) -> np.ndarray:
             d2 = (c.imag**2 + np.minimum(0.0, u) ** 2) / one_c
             parts.append((g2 - rho * rho * d2[None]) / (g2 + rho * rho * d2[None]))
     if ctx.problem.robustness.environment == "passive":
-        v = (r.P[None] + r.beta) / (r.A[None, None, :] + r.beta)  # T times -m w^2 > 0
-        parts.append(PASSIVE_MARGIN - v.imag / np.maximum(np.abs(v), np.finfo(float).tiny))
+        parts.append(passivity_measure(-admittance_scaled(ctx, X, w), PASSIVE_MARGIN))
     return np.concatenate([np.moveaxis(p, 1, 0).reshape(S, -1) for p in parts], axis=1)
 
 
-def polish(ctx, x0: np.ndarray, slots: np.ndarray) -> np.ndarray:
-    """SLSQP from ``x0`` with the criterion at ``slots`` [rad/s] and every design-grid point (log coordinates)."""
+def polish(ctx: Context, x0: np.ndarray, slots: np.ndarray) -> tuple[np.ndarray, str, int]:
+    """SLSQP from ``x0`` with the criterion at ``slots`` [rad/s] and every design-grid point: the point (log coordinates), SciPy's message and its iterations."""
     from scipy.optimize import minimize
 
     lb, ub, free = _free(ctx)
@@ -154,7 +153,7 @@ def polish(ctx, x0: np.ndarray, slots: np.ndarray) -> np.ndarray:
     nf = int(free.sum())
     x0 = np.clip(np.asarray(x0, dtype=float), lb, ub)
     if nf == 0:
-        return x0
+        return x0, "no free variable", 0
 
     def full(z):
         X = np.tile(x0, (z.shape[0], 1))
@@ -197,7 +196,7 @@ def polish(ctx, x0: np.ndarray, slots: np.ndarray) -> np.ndarray:
     )
     x = x0.copy()
     x[free] = np.clip(res.x, lb[free], ub[free])
-    return x
+    return x, str(res.message), int(res.nit)
 
 
 def _key(ctx, x: np.ndarray, w: np.ndarray) -> tuple[bool, float]:
@@ -206,20 +205,21 @@ def _key(ctx, x: np.ndarray, w: np.ndarray) -> tuple[bool, float]:
     return (v > _FEAS_TOL, v if v > _FEAS_TOL else float(objective_rows(ctx, x[None])[0]))
 
 
-def solve(ctx, x0: np.ndarray, slots: np.ndarray) -> np.ndarray:
-    """Global search (once per context) and an SLSQP polish with the criterion at ``slots`` [rad/s].
+class ScipyBackend:
+    """Differential evolution (once per context) and an SLSQP polish."""
 
-    ``ctx`` is the synthesis context (:class:`synth.synthesis.core.Context`). Returns
-    the new point (log coordinates).
-    """
-    require_continuous(ctx, "scipy")
-    lb, ub, _ = _free(ctx)
-    x0 = np.clip(np.asarray(x0, dtype=float), lb, ub)
-    mine = getattr(ctx, "_scipy_returned", [])
-    ours = any(np.max(np.abs(x0 - p)) <= _SAME for p in mine)
-    start = x0 if ours else global_search(ctx)
-    x = polish(ctx, start, slots)
-    w = np.unique(np.concatenate([_grid(ctx), np.asarray(slots, dtype=float).ravel()]))
-    best = min((x, start), key=lambda p: _key(ctx, p, w))
-    ctx._scipy_returned = [*mine, best.copy()]
-    return best
+    name = "scipy"
+
+    def solve(self, ctx: Context, x0: np.ndarray, slots: np.ndarray, *, sampled: SampledSlots | None = None, continues: bool = False) -> SolveResult:
+        """Global search (unless ``continues``) and an SLSQP polish with the criterion at ``slots`` [rad/s].
+
+        Returns the better of the start and the polished point (log coordinates), one meeting the criterion first.
+        """
+        require_continuous(ctx, "scipy")
+        lb, ub, _ = _free(ctx)
+        x0 = np.clip(np.asarray(x0, dtype=float), lb, ub)
+        start = x0 if continues else global_search(ctx)
+        x, status, nit = polish(ctx, start, slots)
+        w = np.unique(np.concatenate([_grid(ctx), np.asarray(slots, dtype=float).ravel()]))
+        best = min((x, start), key=lambda p: _key(ctx, p, w))
+        return SolveResult(best.copy(), status, nit)

@@ -1,0 +1,87 @@
+"""The wall continuation: the sampled design reached by raising the required wall stiffness step by step.
+
+With ``runtime.wall_stiffness`` [N/m] the synthesis starts from the continuous
+optimum (the problem without the wall requirement) and refines it with the
+sampled constraint over ``[lo, k]`` for ``k`` log-spaced from the lowest wall it
+is unstable against up to the required top wall, each stage starting where the
+previous one ended. Every stage is a small step from a point that holds the
+previous range, which a local solver takes reliably; a start far from the
+sampled-feasible set (as the scan's can be) need not lead there.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from synth.model.loop import Plant
+from synth.problem.spec import Problem
+from synth.synthesis.backends._sampled import SIGMA_MIN, decay_on_walls
+from synth.synthesis.backends.base import Backend, SampledSlots
+from synth.synthesis.backends.ipopt import IpoptBackend
+from synth.synthesis.context import context_of
+from synth.synthesis.exchange import Refined, criterion_holds, initial_slots, initial_walls, local_peaks, refine, sampled_check, violation_measure, wall_scan, worst_walls
+from synth.synthesis.layout import snap_to_structure
+from synth.synthesis.search import best_of_starts
+
+__all__ = ["wall_continuation"]
+
+#: stages per decade of the wall continuation
+_CONTINUATION_PER_DECADE = 8
+
+
+def _with_walls(problem: Problem, walls) -> Problem:
+    return problem.model_copy(update={"runtime": problem.runtime.model_copy(update={"wall_stiffness": walls})})
+
+
+def wall_continuation(problem: Problem, plant: Plant, grid: np.ndarray, backend: Backend, starts: int, progress=None) -> Refined | None:
+    """The sampled design reached by raising the required wall stiffness step by step (module docstring).
+
+    The continuous optimum is found with IPOPT, ``_CONTINUATION_PER_DECADE``
+    stages per decade. Returns the last stage's :class:`~synth.synthesis.exchange.Refined`,
+    or None when the continuous problem has no verified design to start from.
+    """
+    free = _with_walls(problem, None)
+    x, design, cert, iters = best_of_starts(context_of(free, plant), grid, IpoptBackend(), starts, open_sampled=True)
+    if not criterion_holds(free, cert):
+        return None
+    lo, hi = problem.runtime.wall_stiffness
+    report = sampled_check(context_of(problem, plant), design)
+    if report.required_holds:
+        return Refined(x, design, cert, iters)
+    first_bad = min(a for a, b in report.unstable_walls if b >= lo and a <= hi)
+    k0 = max(lo, first_bad)
+    n = max(1, int(math.ceil(math.log10(hi / k0) * _CONTINUATION_PER_DECADE)))
+    stages = np.logspace(math.log10(k0), math.log10(hi), n + 1)[1:] if hi > k0 else np.array([hi])
+    for i, k in enumerate(stages[:-1], 1):
+        x = _stage_step(problem, plant, float(k), x, grid, backend)
+        if progress is not None:
+            progress(i, stages.size, f"wall continuation to {k:.3g} N/m")
+    out = refine(context_of(problem, plant), x, grid, backend)
+    if progress is not None:
+        progress(stages.size, stages.size, f"wall continuation to {hi:.3g} N/m")
+    return out
+
+
+def _stage_step(problem: Problem, plant: Plant, wall_max: float, x: np.ndarray, grid: np.ndarray, backend: Backend) -> np.ndarray:
+    """One intermediate stage: the walls up to ``wall_max`` [N/m], at most two solves, no certificate.
+
+    Only a warm start for the next stage; the last stage is refined and certified in full.
+    """
+    stage = _with_walls(problem, (problem.runtime.wall_stiffness[0], wall_max))
+    ctx = context_of(stage, plant)
+    slots = initial_slots(ctx, ctx.design(x), grid)
+    walls = np.unique(np.r_[initial_walls(stage), worst_walls(ctx, ctx.design(x))])
+    for round_ in range(2):
+        solved = backend.solve(ctx, x, slots, sampled=SampledSlots(walls), continues=round_ > 0)
+        x_new = snap_to_structure(ctx.layout, solved.x)
+        if solved.infeasible:
+            return x_new
+        x = x_new
+        design = ctx.design(x)
+        if float(np.max(decay_on_walls(ctx, design, wall_scan(stage)))) < SIGMA_MIN * 0.5:
+            break
+        walls = np.unique(np.r_[walls, worst_walls(ctx, design)])
+        slots = np.unique(np.r_[slots, local_peaks(grid, violation_measure(ctx, design, grid), 0.0, 6)])
+    return x

@@ -1,0 +1,221 @@
+"""The exchange: solve, certify, add the frequencies (and walls) where the certificate fails, solve again.
+
+A local solve imposes the robustness criterion at a small set of frequencies
+(the slots) and, with ``runtime.wall_stiffness``, the sampled loop against a
+small set of walls. After each solve the exact certificate
+(:func:`synth.criteria.certify.certify`) and the sampled judge
+(:func:`synth.criteria.sampled.check_sampled`) look at every frequency and the
+whole wall range; their worst frequencies and walls join the sets, until both
+hold. The sampled constraint is centred at each solve's start, so a design
+that holds is solved again from its own centre while ``J`` keeps falling.
+Frequencies are in rad/s, walls in N/m.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from synth.criteria.certify import Certificate, certify
+from synth.criteria.crossing import crossing_violation
+from synth.criteria.passivity import passivity_measure
+from synth.criteria.sampled import SampledReport, check_sampled
+from synth.model.cplx import jw
+from synth.model.loop import Design, admittance, c_and_delta, filter_response, ratio
+from synth.problem.spec import Problem
+from synth.synthesis.backends._sampled import SIGMA_MIN, decay_on_walls, remember_angles
+from synth.synthesis.backends.base import NO_WALLS, Backend, SampledSlots
+from synth.synthesis.context import Context
+from synth.synthesis.layout import snap_to_structure
+from synth.verify import continuous_holds
+
+__all__ = ["Refined", "refine", "criterion_holds", "holds", "initial_slots", "initial_walls", "worst_walls", "wall_scan", "violation_measure", "local_peaks", "sampled_check"]
+
+_MAX_EXCHANGES = 8
+_WALL_SCAN_PER_DECADE = 40
+_NEW_WALLS = 4
+#: with the sampled constraint, a design that holds is re-centred and solved again (at most this often) while J falls by more than _POLISH_RTOL
+_POLISH_ROUNDS = 4
+_POLISH_RTOL = 1e-3
+#: slack of the exchange on the (3.55) target with ``phase: unknown``
+_TARGET_SLACK = 2e-3
+
+
+class Refined(NamedTuple):
+    """The outcome of :func:`refine`: the point (log coordinates), its design and certificate, and the exchange rounds taken."""
+
+    x: np.ndarray
+    design: Design
+    cert: Certificate
+    iterations: int
+
+
+def local_peaks(w: np.ndarray, v: np.ndarray, above: float, keep: int) -> np.ndarray:
+    """The ``keep`` highest interior local maxima of ``v`` above ``above``, as frequencies of ``w``."""
+    idx = np.flatnonzero((v[1:-1] >= v[:-2]) & (v[1:-1] >= v[2:]) & (v[1:-1] > above)) + 1
+    return w[idx[np.argsort(-v[idx])][:keep]]
+
+
+def violation_measure(ctx: Context, design: Design, w: np.ndarray) -> np.ndarray:
+    """The criterion's violation on ``w`` (positive fails): ratio - target, or the crossing measure; with passivity the larger."""
+    rob = ctx.problem.robustness
+    passive = rob.environment == "passive"
+    if rob.phase == "unknown" and not passive:
+        return ratio(ctx.plant, design, w) - rob.max_ratio
+    s = jw(w)
+    q = filter_response(design.sections, s)
+    out = ratio(ctx.plant, design, w) - rob.max_ratio if rob.phase == "unknown" else np.full(w.size, -np.inf)
+    for modes in ctx.plant.modes:
+        c, d = c_and_delta(ctx.plant, modes, s, q, design.kp, design.kd)
+        if rob.phase == "known":
+            out = np.maximum(out, crossing_violation(c.to_complex(), d.to_complex()))
+        if passive:
+            out = np.maximum(out, passivity_measure(admittance(ctx.plant, s, c, d).to_complex()))
+    return out
+
+
+def initial_slots(ctx: Context, design: Design, grid: np.ndarray) -> np.ndarray:
+    """First constraint frequencies: the grid points nearest each base mode and the start's worst grid points."""
+    nat = np.concatenate([np.sqrt(mo[:, 2] / mo[:, 0]) for mo in ctx.plant.modes])
+    nat = grid[np.unique(np.abs(np.log(grid)[None, :] - np.log(nat)[:, None]).argmin(axis=1))]
+    v = violation_measure(ctx, design, grid)
+    tail = [grid[-1]] if ctx.problem.robustness.phase == "unknown" else []
+    return np.unique(np.concatenate([nat, local_peaks(grid, v, -np.inf, 6), tail]))
+
+
+def _new_frequencies(ctx: Context, design: Design, cert: Certificate) -> np.ndarray:
+    """Frequencies to add to the constraint set after a solve."""
+    lo, hi = cert.ratio.checked_range
+    w = np.logspace(np.log10(lo), np.log10(hi), cert.ratio.points)
+    out = list(local_peaks(w, violation_measure(ctx, design, w), 0.0, 6))
+    if ctx.problem.robustness.phase == "unknown":
+        if cert.ratio.max_ratio > ctx.problem.robustness.max_ratio:
+            out.append(cert.ratio.at_frequency)
+    out += [cr.w for sc in cert.scenarios for cr in sc.crossings]
+    if ctx.problem.robustness.environment == "passive":
+        # the exact test's violation intervals: their worst test point and the ends of finite ones
+        for sc in cert.scenarios:
+            pv = sc.passivity
+            if pv is not None and not pv.passive:
+                out.append(pv.at_frequency)
+                out += [math.sqrt(a * b) for a, b in pv.violations if a > 0 and math.isfinite(b)]
+    return np.unique(np.array(out, dtype=float))
+
+
+def criterion_holds(problem: Problem, cert: Certificate) -> bool:
+    """Whether ``cert`` proves the problem's criterion: (3.55) or, with ``phase: known``, no crossing (:func:`synth.verify.continuous_holds`)."""
+    return continuous_holds(problem, cert)
+
+
+def on_target(problem: Problem, cert: Certificate) -> bool:
+    """With ``phase: unknown``, the worst (3.55) ratio within the design target (plus the exchange's slack)."""
+    return problem.robustness.phase != "unknown" or cert.ratio.max_ratio <= problem.robustness.max_ratio + _TARGET_SLACK
+
+
+def holds(ctx: Context, design: Design, cert: Certificate) -> bool:
+    """The problem's criterion, and with ``runtime.wall_stiffness`` the sampled loop over that range."""
+    if not criterion_holds(ctx.problem, cert):
+        return False
+    return ctx.problem.runtime.wall_stiffness is None or bool(sampled_check(ctx, design).required_holds)
+
+
+def initial_walls(problem: Problem) -> np.ndarray:
+    """First walls [N/m] of the sampled constraint: the ends of ``runtime.wall_stiffness`` and one wall per decade between."""
+    lo, hi = problem.runtime.wall_stiffness
+    n = max(2, int(math.ceil(math.log10(hi / lo))) + 1)
+    return np.unique(np.r_[np.logspace(math.log10(lo), math.log10(hi), n), lo, hi])
+
+
+def wall_scan(problem: Problem) -> np.ndarray:
+    """The fine scan [N/m] of ``runtime.wall_stiffness`` that picks new walls."""
+    lo, hi = problem.runtime.wall_stiffness
+    n = max(2, int(math.ceil(math.log10(hi / lo) * _WALL_SCAN_PER_DECADE)) + 1)
+    return np.logspace(math.log10(lo), math.log10(hi), n)
+
+
+def worst_walls(ctx: Context, design: Design, keep: int = _NEW_WALLS) -> np.ndarray:
+    """The walls [N/m] of a fine scan of the required range where the sampled loop decays slowest (local maxima of sigma above twice the margin)."""
+    k = wall_scan(ctx.problem)
+    sig = decay_on_walls(ctx, design, k)
+    padded = np.r_[-np.inf, sig, -np.inf]
+    idx = np.flatnonzero((padded[1:-1] >= padded[:-2]) & (padded[1:-1] >= padded[2:]) & (sig > 2.0 * SIGMA_MIN))
+    return k[idx[np.argsort(-sig[idx])][:keep]]
+
+
+def sampled_check(ctx: Context, design: Design) -> SampledReport:
+    """The sampled certificate on the required range only (what the status needs), once per design and context."""
+    rt = ctx.problem.runtime
+    key = ("sampled-check", float(design.kp), float(design.kd), design.sections)
+    return ctx.cache(key, lambda: check_sampled(ctx.plant, design, rt.model_copy(update={"wall_range": tuple(rt.wall_stiffness)})))
+
+
+def _start_holds(ctx: Context, x0: np.ndarray, rng: dict):
+    """With a wall requirement: ``(J, Refined)`` of a start that already holds (never given up for a worse design), else None."""
+    design = ctx.design(x0)
+    cert0 = certify(ctx.plant, design, **rng)
+    if holds(ctx, design, cert0) and on_target(ctx.problem, cert0):
+        return ctx.objective_of_x(x0), Refined(x0, design, cert0, 0)
+    return None
+
+
+def refine(ctx: Context, x0: np.ndarray, grid: np.ndarray, backend: Backend, *, open_sampled: bool = False) -> Refined:
+    """Solve and exchange from ``x0`` until the certificate (and the sampled check) holds.
+
+    The best design that holds is kept (with a wall requirement, the start
+    included: relaxing a requirement never raises ``J``). ``open_sampled`` solves
+    with the sampled constraint's build, every slot open (the continuous problem of
+    a wall continuation: one compiled solver for all its stages).
+    """
+    rng = dict(w_min=ctx.problem.grid.w_min, w_max=ctx.problem.grid.w_max)
+    slots = initial_slots(ctx, ctx.design(x0), grid)
+    wall_required = ctx.problem.runtime.wall_stiffness is not None
+    sampled = NO_WALLS if open_sampled else None
+    if wall_required:
+        sampled = SampledSlots(np.unique(np.r_[initial_walls(ctx.problem), worst_walls(ctx, ctx.design(x0))]))
+    best = _start_holds(ctx, x0, rng) if wall_required and ctx.layout.n else None
+    x, out, infeasible_rounds, polish = x0, None, 0, 0
+    for it in range(1, _MAX_EXCHANGES + _POLISH_ROUNDS + 1):
+        solved = backend.solve(ctx, x, slots, sampled=sampled, continues=it > 1)
+        # a solver that finds its constraint set locally infeasible twice running will not be helped by more of it
+        infeasible_rounds = infeasible_rounds + 1 if solved.infeasible else 0
+        x = snap_to_structure(ctx.layout, solved.x)
+        design = ctx.design(x)
+        cert = certify(ctx.plant, design, **rng)
+        done = criterion_holds(ctx.problem, cert) and on_target(ctx.problem, cert)
+        walls_new = np.zeros(0)
+        if wall_required:
+            sampled, walls_new, walls_held = _exchange_walls(ctx, x, design, sampled)
+            done = done and walls_held
+        out = Refined(x, design, cert, it)
+        if done:
+            j = ctx.objective_of_x(x)
+            improved = best is None or j < best[0] * (1.0 - _POLISH_RTOL)
+            if best is None or j <= best[0]:
+                best = (j, out)
+            # the sampled constraint is centred at the start of each solve: a new centre may allow a lower J
+            if not (wall_required and improved and polish < _POLISH_ROUNDS):
+                break
+            polish += 1
+            continue
+        if infeasible_rounds >= 2:
+            break
+        new = _new_frequencies(ctx, design, cert)
+        if new.size == 0 and walls_new.size == 0 and not wall_required:
+            break
+        slots = np.concatenate([slots[~np.isin(slots, new)], new])
+    # the rounds taken are those of the whole exchange, also when an earlier design is kept
+    return out if best is None else best[1]._replace(iterations=it)
+
+
+def _exchange_walls(ctx: Context, x: np.ndarray, design: Design, sampled: SampledSlots) -> tuple[SampledSlots, np.ndarray, bool]:
+    """After a solve: the circle points it left outside join, and unless the judge finds the range held, the worst walls join."""
+    angles = remember_angles(ctx, x, sampled.walls, sampled.angles)
+    walls_held = bool(sampled_check(ctx, design).required_holds)
+    walls, walls_new = sampled.walls, np.zeros(0)
+    if not walls_held:
+        walls_new = worst_walls(ctx, design)
+        walls_new = walls_new[~np.isin(walls_new, walls)]
+        walls = np.unique(np.r_[walls, walls_new])
+    return SampledSlots(walls, angles), walls_new, walls_held

@@ -1,0 +1,188 @@
+"""The search for starts: a quasi-random scan of the box and a multistart over distinct basins.
+
+The scan evaluates ``J`` (on a subsample of the objective frequencies) and the
+criterion's violation (on a subsample of the design grid) for 256 points of an
+unscrambled Sobol sequence at once, with the model's own functions
+(:mod:`synth.model.loop`) on columns of candidates. The best candidates are
+refined (:func:`synth.synthesis.exchange.refine`) one by one, skipping those
+that a hill-valley test places in the basin of an optimum already found.
+Frequencies are in rad/s; points in the layout's log coordinates.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+
+import numpy as np
+
+from synth.criteria.certify import certify
+from synth.criteria.crossing import crossing_violation
+from synth.criteria.passivity import passivity_measure
+from synth.model.cplx import Cplx, jw
+from synth.model.loop import Terms, admittance, combine, error_factors, fidelity_error, fidelity_error_abs2, filter_response, phase_radius, poly_eval, terms
+from synth.synthesis.backends.base import Backend
+from synth.synthesis.context import Context
+from synth.synthesis.exchange import Refined, holds, refine
+
+__all__ = ["scan", "evaluate", "best_of_starts", "better"]
+
+_SCAN_POINTS = 256
+_HILL_POINTS = (1 / 6, 2 / 6, 3 / 6, 4 / 6, 5 / 6)
+_CANDIDATES = 16
+_TINY = 1e-300
+
+
+@functools.lru_cache(maxsize=16)
+def _sobol(d: int, n: int) -> np.ndarray:
+    """The first ``n`` points of the unscrambled ``d``-dimensional Sobol sequence (read-only)."""
+    from scipy.stats import qmc
+
+    out = qmc.Sobol(d=d, scramble=False).random(n)
+    out.flags.writeable = False
+    return out
+
+
+def scan(ctx: Context, grid: np.ndarray):
+    """Quasi-random candidates of the box (rows, log coordinates), their J and their constraint violation."""
+    lb, ub = ctx.layout.bounds()
+    x = lb + _sobol(ctx.layout.n, _SCAN_POINTS) * (ub - lb)
+    x[:, ctx.layout.n_servo :] = ctx.layout.filt.project(x[:, ctx.layout.n_servo :])
+    j, viol = evaluate(ctx, x, grid)
+    return x, j, viol
+
+
+@dataclass(frozen=True)
+class _ScanData:
+    """What :func:`evaluate` needs that no design changes: subsampled frequencies [rad/s] and, per base model, the model's factors."""
+
+    wb: np.ndarray
+    weights: np.ndarray
+    wr: np.ndarray
+    #: per base model: :func:`synth.model.loop.terms` at ``wb`` and at ``wr`` (rows broadcast over candidates)
+    terms_b: tuple[Terms, ...]
+    terms_r: tuple[Terms, ...]
+    #: per base model: :func:`synth.model.loop.error_factors` at ``wb`` (None in the general loop)
+    factors: tuple
+
+
+def _scan_data(ctx: Context, grid: np.ndarray) -> _ScanData:
+    pick = np.unique(np.linspace(0, ctx.w_obj.size - 1, min(ctx.w_obj.size, 150)).astype(int))
+    wb, weights = ctx.w_obj[pick], ctx.scale_obj[pick] * (ctx.w_obj.size / pick.size)
+    wr = grid[:: max(1, grid.size // 300)]
+    pl = ctx.plant
+    tb = tuple(terms(pl, modes, jw(wb[None, :])) for modes in pl.modes)
+    tr = tuple(terms(pl, modes, jw(wr[None, :])) for modes in pl.modes)
+    factors = tuple(None if pl.general else error_factors(pl.scheme, t) for t in tb)
+    return _ScanData(wb, weights, wr, tb, tr, factors)
+
+
+def _cascade(sections, s: Cplx) -> tuple[Cplx, Cplx]:
+    """Numerator and denominator of the cascade ``sections`` at ``s`` (broadcasting over candidate columns)."""
+    n = d = Cplx(1.0, 0.0)
+    for num, den in sections:
+        n, d = n * poly_eval(num, s), d * poly_eval(den, s)
+    return n, d
+
+
+def _violation(ctx: Context, s: Cplx, c: Cplx, d: Cplx) -> np.ndarray:
+    """The criterion's violation of one base model at ``s``: (3.55) ratio - target, or the crossing measure; with passivity the larger."""
+    rob, pl = ctx.problem.robustness, ctx.plant
+    cc, dc = c.to_complex(), d.to_complex()
+    if rob.phase == "unknown":
+        v = pl.gamma * np.abs(dc) / np.maximum(phase_radius(cc), _TINY) - rob.max_ratio
+    else:
+        v = crossing_violation(cc, dc)
+    if rob.environment == "passive":
+        v = np.maximum(v, passivity_measure(admittance(pl, s, c, d).to_complex()))
+    return v
+
+
+def evaluate(ctx: Context, x: np.ndarray, grid: np.ndarray):
+    """J (on a subsample of the objective points) and the criterion's violation (on a subsample of ``grid``) for rows ``x``.
+
+    The objective uses the division-free form :func:`synth.model.loop.fidelity_error_abs2`
+    (the closed form :func:`synth.model.loop.fidelity_error` in the general loop).
+    """
+    data = ctx.cache(("scan-data", grid.size, float(grid[0]), float(grid[-1])), lambda: _scan_data(ctx, grid))
+    cols = [x[:, i : i + 1] for i in range(ctx.layout.n)]
+    kp, kd, _ = ctx.layout.gains(ctx.plant, cols)
+    sections = ctx.layout.filt.sections(cols[ctx.layout.n_servo :])
+    pl = ctx.plant
+    s_b = jw(data.wb[None, :])
+    nb, db = _cascade(sections, s_b)
+    gsb = kd * s_b + kp if pl.scheme == "position" else None
+    j = np.zeros(len(x))
+    viol = np.zeros(len(x))
+    for tb, tr, fac in zip(data.terms_b, data.terms_r, data.factors):
+        if fac is None:
+            e2 = fidelity_error(tb, *combine(pl.scheme, tb, filter_response(sections, tb.s), kp, kd)).abs2()
+        else:
+            e2 = fidelity_error_abs2(fac, nb, db, gsb)
+        e2 = np.broadcast_to(e2, (len(x), data.wb.size))
+        j = np.maximum(j, np.sqrt(e2.max(axis=1)) if ctx.obj_kind == "max" else e2 @ data.weights)
+        c, d = combine(pl.scheme, tr, filter_response(sections, tr.s), kp, kd)
+        v = np.broadcast_to(_violation(ctx, tr.s, c, d), (len(x), data.wr.size))
+        viol = np.maximum(viol, v.max(axis=1))
+    return j, viol
+
+
+def _merit(j: np.ndarray, viol: np.ndarray) -> np.ndarray:
+    """Scan merit: J, with any violation of the criterion ranked far above it."""
+    return j + 1e3 * np.maximum(viol, 0.0) * (1.0 + j)
+
+
+def _basin_mates(ctx: Context, grid: np.ndarray, cands: np.ndarray, m_cands: np.ndarray, xf: np.ndarray) -> np.ndarray:
+    """Hill-valley test of every candidate against the optimum ``xf``, in one evaluation.
+
+    True where no point on the segment from the candidate to ``xf`` has a higher
+    scan merit than both ends: the candidate is taken to lead to ``xf``.
+    """
+    t = np.array(_HILL_POINTS)
+    pts = cands[:, None, :] + t[None, :, None] * (xf - cands)[:, None, :]
+    m = _merit(*evaluate(ctx, np.vstack([xf[None, :], pts.reshape(-1, cands.shape[1])]), grid))
+    m_end = np.maximum(m_cands, m[0])
+    return np.all(m[1:].reshape(len(cands), t.size) <= m_end[:, None] * (1 + 1e-9), axis=1)
+
+
+def best_of_starts(ctx: Context, grid: np.ndarray, backend: Backend, starts: int, progress=None, *, open_sampled: bool = False) -> Refined:
+    """Refine the best scan candidates that lie in distinct basins (at most ``starts`` of them).
+
+    A candidate whose segment to an already refined optimum shows no hill in the
+    scan merit (hill-valley test) is taken to lead to that optimum and skipped.
+    ``open_sampled`` is passed to :func:`synth.synthesis.exchange.refine`.
+    """
+    if ctx.layout.n == 0:
+        # nothing to choose (force scheme, no filter): the one design, certified
+        x = np.zeros(0)
+        design = ctx.design(x)
+        return Refined(x, design, certify(ctx.plant, design, w_min=ctx.problem.grid.w_min, w_max=ctx.problem.grid.w_max), 0)
+    x_scan, j_scan, viol = scan(ctx, grid)
+    merit = _merit(j_scan, viol)
+    order = np.argsort(merit, kind="stable")[:_CANDIDATES]
+    open_ = np.ones(order.size, dtype=bool)
+    best = None
+    starts = max(1, starts)
+    for refined in range(1, starts + 1):
+        if not open_.any():
+            break
+        i = int(np.flatnonzero(open_)[0])
+        open_[i] = False
+        out = refine(ctx, x_scan[order[i]], grid, backend, open_sampled=open_sampled)
+        if progress is not None:
+            progress(refined, starts, "starts refined")
+        key = (not holds(ctx, out.design, out.cert), ctx.objective_of_x(out.x))
+        if best is None or key < best[0]:
+            best = (key, out)
+        rest = np.flatnonzero(open_)
+        if rest.size and refined < starts:
+            open_[rest[_basin_mates(ctx, grid, x_scan[order[rest]], merit[order[rest]], out.x)]] = False
+    return best[1]
+
+
+def better(ctx: Context, best: Refined, other: Refined | None) -> Refined:
+    """Of two refined results (``other`` may be None), the one that holds, then the lower J."""
+    if other is None:
+        return best
+    key = lambda r: (not holds(ctx, r.design, r.cert), ctx.objective_of_x(r.x))  # noqa: E731
+    return other if key(other) < key(best) else best
