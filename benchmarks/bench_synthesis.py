@@ -51,19 +51,27 @@ clock = time.perf_counter
 
 # ---- where the time goes ---------------------------------------------------------------------
 
-#: (module, attribute, label) of the stages of a synthesis; missing ones are skipped,
-#: so the benchmark keeps working while the internals move
+#: (module, attribute, label) of the stages of a synthesis; an attribute may be ``Class.method``;
+#: missing ones are skipped, so the benchmark keeps working while the internals move (the
+#: names of the earlier single-module synthesis are kept, to compare with it)
 STAGES = (
     ("synth.synthesis.core", "no_filter_bound", "bound check (synth.criteria.bounds)"),
     ("synth.synthesis.core", "_scan", "Sobol scan (NumPy)"),
+    ("synth.synthesis.search", "scan", "Sobol scan (NumPy)"),
     ("synth.synthesis.backends.ipopt", "_build", "IPOPT solver build (CasADi, cached)"),
     ("synth.synthesis.core", "_solver", "IPOPT solver build (CasADi, cached)"),
     ("synth.synthesis.backends.ipopt", "solve", "IPOPT solves"),
+    ("synth.synthesis.backends.ipopt", "IpoptBackend.solve", "IPOPT solves"),
     ("synth.synthesis.core", "certify", "certificates"),
+    ("synth.synthesis.exchange", "certify", "certificates"),
+    ("synth.synthesis.search", "certify", "certificates"),
     ("synth.synthesis.core", "objective_value", "objective evaluations"),
+    ("synth.synthesis.context", "objective_value", "objective evaluations"),
     ("synth.synthesis.core", "_initial_slots", "exchange bookkeeping"),
     ("synth.synthesis.core", "_violations", "exchange bookkeeping"),
     ("synth.synthesis.core", "_violating", "exchange bookkeeping"),
+    ("synth.synthesis.exchange", "initial_slots", "exchange bookkeeping"),
+    ("synth.synthesis.exchange", "_new_frequencies", "exchange bookkeeping"),
     ("synth.verify", "assess", "final status (synth.verify.assess)"),
     ("synth.verify", "check_sampled", "sampled-loop check (synth.criteria.sampled)"),
 )
@@ -116,11 +124,15 @@ class Profiler:
                 mod = importlib.import_module(mod_name)
             except ImportError:
                 continue
-            fn = getattr(mod, attr, None)
+            *path, name = attr.split(".")
+            owner = mod
+            for part in path:
+                owner = getattr(owner, part, None)
+            fn = getattr(owner, name, None) if owner is not None else None
             if fn is None:
                 continue
-            self._orig.append((mod, attr, fn))
-            setattr(mod, attr, self._wrap(label, fn, record_start=(attr == "solve")))
+            self._orig.append((owner, name, fn))
+            setattr(owner, name, self._wrap(label, fn, record_start=(name == "solve"), method=bool(path)))
 
         orig = self._import
 
@@ -141,10 +153,11 @@ class Profiler:
         self.preimport = (clock() - t0, sorted(m for m in set(sys.modules) - before if m.startswith("synth")))
         return self
 
-    def _wrap(self, label, fn, record_start=False):
+    def _wrap(self, label, fn, record_start=False, method=False):
         def wrapper(*a, **k):
-            if record_start and self.first_solve is None and len(a) >= 2:
-                self.first_solve = (a[0], a[1])
+            args = a[1:] if method else a  # a method's first argument is the backend
+            if record_start and self.first_solve is None and len(args) >= 2:
+                self.first_solve = (args[0], args[1])
             return self._run(label, fn, *a, **k)
 
         wrapper.__wrapped__ = fn

@@ -36,7 +36,7 @@ _TINY = 1e-300
 @functools.lru_cache(maxsize=16)
 def _sobol(d: int, n: int) -> np.ndarray:
     """The first ``n`` points of the unscrambled ``d``-dimensional Sobol sequence (read-only)."""
-    from scipy.stats import qmc
+    from scipy.stats import qmc  # imported at the first scan, so that import synth stays fast
 
     out = qmc.Sobol(d=d, scramble=False).random(n)
     out.flags.writeable = False

@@ -100,7 +100,7 @@ def _forward_differences(fun, z, f0):
 
 def _phase1(g, z0, bounds, lb, ub):
     """From an infeasible start: maximise the smallest constraint (epigraph ``t``), up to a small surplus."""
-    from scipy.optimize import minimize
+    from scipy.optimize import minimize  # imported when a backend solves, so that import synth stays fast
 
     n_c = g(z0).size
     res1 = minimize(
@@ -122,7 +122,7 @@ class SampledBackend:
 
     def solve(self, ctx: Context, x0: np.ndarray, slots: np.ndarray, *, sampled: SampledSlots | None = None, continues: bool = False) -> SolveResult:
         """One SLSQP solve from ``x0`` with the continuous criterion at ``slots`` [rad/s] and the sampled loop at ``sampled.walls`` [N/m]."""
-        from scipy.optimize import minimize
+        from scipy.optimize import minimize  # imported when a backend solves, so that import synth stays fast
 
         lb, ub = ctx.layout.bounds()
         free = ub > lb

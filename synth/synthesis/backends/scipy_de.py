@@ -68,7 +68,7 @@ def global_search(ctx: Context) -> np.ndarray:
 
 
 def _global_search(ctx: Context) -> np.ndarray:
-    from scipy.optimize import Bounds, LinearConstraint, NonlinearConstraint, differential_evolution
+    from scipy.optimize import Bounds, LinearConstraint, NonlinearConstraint, differential_evolution  # imported when a backend solves, so that import synth stays fast
 
     lb, ub, free = _free(ctx)
     grid = _grid(ctx)
@@ -146,7 +146,7 @@ def _smooth_constraint(ctx, X: np.ndarray, w: np.ndarray) -> np.ndarray:
 
 def polish(ctx: Context, x0: np.ndarray, slots: np.ndarray) -> tuple[np.ndarray, str, int]:
     """SLSQP from ``x0`` with the criterion at ``slots`` [rad/s] and every design-grid point: the point (log coordinates), SciPy's message and its iterations."""
-    from scipy.optimize import minimize
+    from scipy.optimize import minimize  # imported when a backend solves, so that import synth stays fast
 
     lb, ub, free = _free(ctx)
     w = np.unique(np.concatenate([_grid(ctx), np.asarray(slots, dtype=float).ravel()]))
