@@ -14,7 +14,6 @@ import math
 import numpy as np
 import pytest
 import yaml
-
 from conftest import PROBLEMS, assert_close, run_cli
 
 from synth import load_problem, synthesize
@@ -22,6 +21,7 @@ from synth.criteria.certify import certify, crossings, is_stable
 from synth.model.filters import structure_of
 from synth.model.loop import Design, admittance_polys, filter_polys, frequency_data, plant_of, ratio
 from synth.problem.spec import FilterSpec, Range
+from synth.synthesis.objective import band_of
 
 
 def _dict(name: str) -> dict:
@@ -140,7 +140,6 @@ def test_band_max_objective_is_the_worst_relative_error_on_the_band():
     d["objective"] = {"type": "band_max", "band": [0.1, 10.0]}
     res = synthesize(d)
     assert res.status == "verified"
-    from synth.synthesis.core import band_of
 
     band = band_of(res.problem)
     fd = frequency_data(plant_of(res.problem), res.design, band)

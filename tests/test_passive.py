@@ -7,13 +7,14 @@ import copy
 import numpy as np
 import pytest
 import yaml
+from conftest import SEED
 
 from synth.criteria.certify import passivity
+from synth.errors import ProblemError
 from synth.model.loop import Design, frequency_data, plant_of, servo_gains
 from synth.problem.spec import load_problem
+from synth.synthesis.core import synthesize
 from synth.verify import assess
-
-from conftest import SEED
 
 
 def _problem(environment="passive"):
@@ -72,8 +73,6 @@ def test_narrow_band_between_grid_points_is_rejected():
 
 @pytest.mark.slow
 def test_synthesis_with_passive_environment_is_passive():
-    from synth.synthesis.core import synthesize
-
     prob = _problem()
     r = synthesize(prob, starts=1)
     assert r.status == "verified"
@@ -85,7 +84,6 @@ def test_synthesis_with_passive_environment_is_passive():
 def test_environment_is_validated():
     data = yaml.safe_load(SEED.read_text())
     data["robustness"] = {"environment": "soft"}
-    from synth.errors import ProblemError
 
     with pytest.raises(ProblemError, match="robustness.environment"):
         load_problem(copy.deepcopy(data))

@@ -6,8 +6,11 @@ import io
 import json
 
 import pytest
-
 from conftest import SEED_FORCE, run_cli
+
+from synth import load_problem, synthesize
+from synth.progress import Progress, callback, enabled
+from synth.verify import read_controller
 
 
 class _Tty(io.StringIO):
@@ -16,8 +19,6 @@ class _Tty(io.StringIO):
 
 
 def test_bar_draws_on_a_terminal_and_clears_its_line():
-    from synth.progress import Progress
-
     tty = _Tty()
     with Progress(4, "work", stream=tty) as p:
         for i in range(4):
@@ -29,8 +30,6 @@ def test_bar_draws_on_a_terminal_and_clears_its_line():
 
 
 def test_bar_draws_nothing_when_piped_or_quiet():
-    from synth.progress import Progress, enabled
-
     pipe = io.StringIO()
     with Progress(3, "work", stream=pipe) as p:
         p.advance(3)
@@ -43,8 +42,6 @@ def test_bar_draws_nothing_when_piped_or_quiet():
 
 
 def test_line_counts_and_clamps():
-    from synth.progress import Progress, callback
-
     p = Progress(10, "x", stream=io.StringIO())
     p.advance(15)
     assert p.done == 10 and p.line().startswith("x [" + "#" * 24 + "] 10/10")
@@ -57,8 +54,6 @@ def test_line_counts_and_clamps():
 
 @pytest.mark.slow
 def test_synthesize_reports_every_start():
-    from synth import load_problem, synthesize
-
     calls = []
     result = synthesize(load_problem(SEED_FORCE), starts=2, progress=lambda d, t, n: calls.append((d, t)))
     assert result.status == "verified"
@@ -98,8 +93,6 @@ def test_quiet_still_reports_errors(tmp_path):
 
 @pytest.mark.slow
 def test_json_run_summary(force_runs):
-    from synth.verify import read_controller
-
     code, stdout, stderr = force_runs["json"]
     assert code == 0 and stderr == ""
     summary = json.loads(stdout)

@@ -12,14 +12,16 @@ import math
 
 import numpy as np
 import pytest
+from conftest import SEED_1E5, math7_reference
 
+from synth.criteria.sampled import _loop_from_discrete, decay_rates, discretised_walls, law_realisation, loop_responses
+from synth.errors import ProblemError
 from synth.model.cplx import Cplx
 from synth.model.law import characteristic_value, force_path, prewarp_rule, runtime_law, tustin_gain
-from synth.model.loop import Design, plant_of
+from synth.model.loop import Design, admittance_from_blocks, admittance_polys, frequency_data, plant_of
 from synth.problem.spec import ForceFilter, load_problem
-from synth.criteria.sampled import _loop_from_discrete, discretised_walls, law_realisation, loop_responses
+from synth.synthesis.core import synthesize
 
-from conftest import SEED_1E5, math7_reference
 SIGMA_MIN = -0.05
 
 
@@ -136,8 +138,6 @@ def independent_sigma(problem, design, walls, *, plant_mass: float | None = None
 
 def test_independent_loop_agrees_with_the_judge():
     """The loop built here and :func:`synth.criteria.sampled.decay_rates` give the same decay rates (with and without smoothing)."""
-    from synth.criteria.sampled import decay_rates
-
     prob = load_problem(SEED_1E5)
     pl = plant_of(prob)
     walls = np.array([1e2, 3e3, 2e4, 1e5])
@@ -179,8 +179,6 @@ def test_tight_design_holds_on_an_independent_loop(tight):
     ids=["walls 1e2-5e4", "max_ratio 0.9999"],
 )
 def test_relaxing_a_requirement_never_raises_j(tight, change):
-    from synth.synthesis.core import synthesize
-
     relaxed = synthesize(_relaxed(tight.problem, **change), start=tight.design)
     assert relaxed.status == "verified", relaxed.diagnosis
     assert relaxed.objective <= tight.objective * (1 + 1e-12)
@@ -188,8 +186,6 @@ def test_relaxing_a_requirement_never_raises_j(tight, change):
 
 @pytest.mark.slow
 def test_relaxing_gamma_never_raises_j(tight):
-    from synth.synthesis.core import synthesize
-
     # walls up to 1e4 N/m: against 1e5 N/m no design of this structure was found with gamma = 1.2
     narrow = _relaxed(tight.problem, runtime__wall_stiffness=(1e2, 1e4))
     strict = synthesize(_relaxed(narrow, base__uncertainty_factor=1.2))
@@ -207,7 +203,6 @@ def test_force_filter_walls_agree_with_an_independent_loop(tight):
     3 rad/s for every design tried (the continuous criteria then fail), so the
     check is of the sampled loop only.
     """
-    from synth.synthesis.core import synthesize
 
     data = _relaxed(tight.problem, runtime__wall_stiffness=(1e3, 1e4)).model_dump(mode="python")
     data["runtime"]["force_filter"] = {"coefficient": 0.05}
@@ -240,7 +235,6 @@ def test_mass_range_problem_schema():
     pl = plant_of(load_problem(data))
     assert pl.m == 9.0 and pl.mp == 10.0 and pl.general
     data["manipulator"] = {"mass": {"min": 11.0, "max": 9.0}}
-    from synth.errors import ProblemError
 
     with pytest.raises(ProblemError, match=r"manipulator\.mass\.min: is above max"):
         load_problem(data)
@@ -250,8 +244,6 @@ def test_mass_range_problem_schema():
 @pytest.mark.parametrize("case", ["filter", "mass"])
 def test_general_loop_closed_form_equals_block_diagram(scheme, case):
     """``T`` from the general (c, delta), from the loop equations with the actual blocks, and from its polynomials agree."""
-    from synth.model.loop import admittance_from_blocks, admittance_polys, frequency_data
-
     data = load_problem(SEED_1E5).model_dump(mode="python")
     if scheme == "force":
         data["scheme"] = "force"
@@ -279,8 +271,6 @@ def test_general_loop_closed_form_equals_block_diagram(scheme, case):
 @pytest.mark.slow
 def test_mass_range_is_held_at_its_ends_and_centre(tight):
     """+-5 % of arm mass: the design holds walls 1e2-1e5 N/m on the independent loop at 9.5, 10.5 kg and the law's mass."""
-    from synth.synthesis.core import synthesize
-
     data = tight.problem.model_dump(mode="python")
     data["manipulator"] = {"mass": {"min": 9.5, "max": 10.5}}
     prob = load_problem(data)

@@ -6,14 +6,19 @@ import math
 
 import numpy as np
 import pytest
+from conftest import SEED_1E5, math7_reference
 
+from synth.criteria.sampled import closed_loop_matrix, sigma_tolerance
 from synth.model.law import discrete_law
 from synth.model.loop import plant_of
 from synth.problem.spec import load_problem
-from synth.criteria.sampled import closed_loop_matrix, sigma_tolerance
-
-from conftest import SEED_1E5, math7_reference
-
+from synth.synthesis.backends import load
+from synth.synthesis.context import context_of
+from synth.synthesis.continuation import wall_continuation
+from synth.synthesis.core import synthesize
+from synth.synthesis.exchange import holds
+from synth.synthesis.objective import grid_of
+from synth.verify import assess
 
 #: the reference design of MATH.md section 7 (kept under this name for the benchmarks that import it)
 _reference = math7_reference
@@ -49,8 +54,6 @@ def test_seed_1e5_sampled_loop_stable_on_denser_walls(seed_result):
 
 def test_reference_design_fails_the_requirement_that_the_synthesis_meets():
     """The reference design of MATH.md section 7 stops just short of 1e5 N/m with Tustin prewarped: the constraint is not a formality."""
-    from synth.verify import assess
-
     prob = load_problem(SEED_1E5)
     v = assess(prob, _reference(plant_of(prob)))
     assert not v.sampled.required_holds
@@ -59,8 +62,6 @@ def test_reference_design_fails_the_requirement_that_the_synthesis_meets():
 
 @pytest.mark.slow
 def test_without_the_constraint_the_continuous_optimum_fails_at_1e5():
-    from synth.synthesis.core import synthesize
-
     data = load_problem(SEED_1E5).model_dump(mode="python")
     data["runtime"]["wall_stiffness"] = None
     r = synthesize(data, starts=1)
@@ -72,12 +73,6 @@ def test_without_the_constraint_the_continuous_optimum_fails_at_1e5():
 @pytest.mark.slow
 def test_wall_continuation_reaches_a_verified_design():
     """From the continuous optimum, raising the required wall step by step ends on a design that holds (checked on denser walls)."""
-    from synth.synthesis.backends import load
-    from synth.synthesis.context import context_of
-    from synth.synthesis.continuation import wall_continuation
-    from synth.synthesis.exchange import holds
-    from synth.synthesis.objective import grid_of
-
     data = load_problem(SEED_1E5).model_dump(mode="python")
     data["runtime"]["wall_stiffness"] = (1e2, 5e4)
     prob = load_problem(data)
@@ -95,7 +90,6 @@ def test_wall_continuation_reaches_a_verified_design():
     assert worst < -tol
     # the continuous optimum it started from does not hold these walls: the continuation did the work
     data["runtime"]["wall_stiffness"] = None
-    from synth.synthesis.core import synthesize
 
     free = synthesize(data, starts=3)
     rep = free.sampled_report()

@@ -27,11 +27,17 @@ from conftest import (
     seed_dict,
 )
 
-from synth import analyze, load_problem
-from synth.model import loop as model
+import synth.atomic
+import synth.result
+from synth import analyze, load_problem, synthesize
 from synth.criteria.certify import certify
+from synth.model import loop as model
 from synth.model.loop import Design
+from synth.synthesis.backends.ipopt import IpoptBackend
+from synth.synthesis.context import context_of
+from synth.synthesis.exchange import criterion_holds, refine
 from synth.synthesis.objective import grid_of
+from synth.synthesis.search import scan
 
 
 def within_bounds(problem, design) -> None:
@@ -94,7 +100,6 @@ def test_design_passes_dense_recheck(which, seed_problem, seed_result, force_res
 @pytest.mark.slow
 def test_force_design_is_near_gd():
     problem = load_problem(SEED_FORCE)
-    from synth import synthesize
 
     res = synthesize(problem)
     assert res.status == "verified"
@@ -134,7 +139,6 @@ def _only_the_result(out):
 @pytest.mark.slow
 def test_interrupt_at_rename_keeps_earlier_result(earlier, monkeypatch):
     out, before = earlier
-    import synth.atomic
 
     def interrupted(src, dst):
         raise KeyboardInterrupt
@@ -173,7 +177,6 @@ class _HalfWriter:
 @pytest.mark.parametrize("exc", [KeyboardInterrupt(), OSError(28, "No space left on device")], ids=["interrupt", "disk-full"])
 def test_failure_mid_write_keeps_earlier_result(earlier, monkeypatch, exc, seed_result):
     out, before = earlier
-    import synth.atomic
 
     real_fdopen = os.fdopen
     monkeypatch.setattr(synth.atomic.os, "fdopen", lambda fd, *a, **k: _HalfWriter(real_fdopen(fd, *a, **k), exc))
@@ -192,7 +195,6 @@ def test_failure_mid_write_keeps_earlier_result(earlier, monkeypatch, exc, seed_
 @pytest.mark.slow
 def test_encoder_failure_keeps_earlier_result(earlier, monkeypatch, seed_result):
     out, before = earlier
-    import synth.result
 
     def broken(*a, **k):
         raise KeyboardInterrupt
@@ -275,7 +277,6 @@ class _Recording:
     name = "ipopt"
 
     def __init__(self):
-        from synth.synthesis.backends.ipopt import IpoptBackend
 
         self.inner, self.results = IpoptBackend(), []
 
@@ -288,10 +289,6 @@ class _Recording:
 @pytest.mark.slow
 def test_exchange_stops_when_ipopt_finds_the_constraints_locally_infeasible():
     """max_ratio 0.1 is out of a lag's reach on the seed problem: IPOPT says so, and the exchange ends at the second such answer in a row."""
-    from synth.synthesis.context import context_of
-    from synth.synthesis.exchange import criterion_holds, refine
-    from synth.synthesis.search import scan
-
     data = load_problem(SEED).model_dump(mode="python")
     data["robustness"]["max_ratio"] = 0.1
     problem = load_problem(data)
@@ -313,7 +310,6 @@ def test_force_scheme_without_a_filter_has_nothing_to_choose(tmp_path):
     """Zero decision variables: the one design (Q = 1) is certified and reported, exit 3 with the (3.55) band, no traceback."""
     import yaml
 
-    from synth import synthesize
 
     data = load_problem(SEED_FORCE).model_dump(mode="python")
     data["filter"] = {"structure": "none"}

@@ -26,6 +26,7 @@ __all__ = [
     "violation_rows",
     "structure_rows",
     "require_continuous",
+    "ratio_smooth",
 ]
 
 
@@ -145,6 +146,25 @@ def violation_rows(ctx, X: np.ndarray, w: np.ndarray) -> np.ndarray:
     if ctx.problem.robustness.environment == "passive":
         v = np.maximum(v, passive_rows(ctx, X, w))
     return v
+
+
+def ratio_smooth(c: Cplx, g2, rho, *, fmin=np.minimum) -> list:
+    """(3.55) as two rows ``<= 0`` that are smooth where the ratio's closed form is not (MATH.md section 4).
+
+    For each ray of the bad set, ``(g^2 - rho^2 d^2)/(g^2 + rho^2 d^2)`` with
+    ``d^2 = (Im c^2 + min(0, u)^2)/|1 - c|^2``, ``u`` in ``{Re c - 1, Re c - |c|^2}``;
+    ``g^2 = gamma^2 |delta|^2`` and ``rho`` the target ``robustness.max_ratio``.
+    ``c`` a :class:`Cplx` of NumPy arrays (``|1 - c|^2`` floored at the smallest
+    normal float) or of CasADi expressions (with ``fmin=casadi.fmin``).
+    """
+    one_c = (1.0 - c).abs2()
+    if isinstance(one_c, np.ndarray):
+        one_c = np.maximum(one_c, np.finfo(float).tiny)
+    rows = []
+    for u in (c.re - 1.0, c.re - c.abs2()):
+        d2 = (c.im * c.im + fmin(0.0, u) ** 2) / one_c
+        rows.append((g2 - rho * rho * d2) / (g2 + rho * rho * d2))
+    return rows
 
 
 def structure_rows(ctx) -> np.ndarray:

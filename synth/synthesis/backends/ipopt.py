@@ -19,6 +19,7 @@ from synth.model.cplx import Cplx, jw
 from synth.model.filters import FilterStructure
 from synth.model.law import characteristic_value
 from synth.model.loop import Plant, Terms, combine, error_factors, fidelity_error, fidelity_error_abs2, filter_response, poly_eval, terms
+from synth.synthesis.backends._common import ratio_smooth
 from synth.synthesis.backends._sampled import FLOOR, N_PARAMS, open_slots, slot_count, slot_parameters
 from synth.synthesis.backends.base import SampledSlots, SolveResult
 from synth.synthesis.context import Context
@@ -134,12 +135,7 @@ def _criterion_rows(ca, t: Terms, c: Cplx, d: Cplx, hs_, phase: str, environment
     """The criterion at one slot frequency as rows ``<= 0``: (3.55) by its two rays, or no crossing; and passivity."""
     gamma, rho, eps = hs_[4], hs_[5], hs_[6]
     if phase == "unknown":
-        # (3.55): g^2 < rho^2 d^2, d^2 = (Im c^2 + min(0, u)^2)/|1-c|^2 for u in {Re c - 1, Re c - |c|^2}
-        g2 = gamma * gamma * d.abs2()
-        h = []
-        for u in (c.re - 1.0, c.re - c.abs2()):
-            d2 = (c.im * c.im + ca.fmin(0.0, u) ** 2) / (1.0 - c).abs2()
-            h.append((g2 - rho * rho * d2) / (g2 + rho * rho * d2))
+        h = ratio_smooth(c, gamma * gamma * d.abs2(), rho, fmin=ca.fmin)
     else:
         # no crossing: v = (c + delta)/(1 + delta) stays off the first quadrant, by eps |v| below its edge
         h = [crossing_measure(crossing_point(c, d), eps, fmin=ca.fmin, sqrt=ca.sqrt)]

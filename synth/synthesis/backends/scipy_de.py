@@ -29,7 +29,8 @@ import numpy as np
 
 from synth.criteria.crossing import CROSSING_MARGIN, crossing_measure, crossing_point
 from synth.criteria.passivity import PASSIVE_MARGIN, passivity_measure
-from synth.synthesis.backends._common import admittance_scaled, objective_rows, require_continuous, responses, structure_rows, violation_rows
+from synth.model.cplx import Cplx
+from synth.synthesis.backends._common import admittance_scaled, ratio_smooth, objective_rows, require_continuous, responses, structure_rows, violation_rows
 from synth.synthesis.backends.base import SampledSlots, SolveResult
 from synth.synthesis.context import Context
 from synth.synthesis.objective import grid_of
@@ -120,9 +121,7 @@ def _global_search(ctx: Context) -> np.ndarray:
 def _smooth_constraint(ctx, X: np.ndarray, w: np.ndarray) -> np.ndarray:
     """Criterion rows ``<= 0`` holds, shape (S, m), smooth where the ratio's closed form is not.
 
-    ``phase: unknown``: for each ray of MATH.md section 4,
-    ``(g^2 - rho^2 d^2)/(g^2 + rho^2 d^2)`` with
-    ``d^2 = (Im c^2 + min(0, u)^2)/|1 - c|^2``, ``u`` in ``{Re c - 1, Re c - |c|^2}``
+    ``phase: unknown``: :func:`synth.synthesis.backends._common.ratio_smooth`
     (the form the IPOPT backend imposes); ``phase: known``: the crossing measure;
     with ``environment: passive`` also ``(Im T + eps |T|)/|T|`` per base model.
     """
@@ -133,12 +132,8 @@ def _smooth_constraint(ctx, X: np.ndarray, w: np.ndarray) -> np.ndarray:
     if ctx.problem.robustness.phase == "known":
         parts.append(crossing_measure(crossing_point(c[None], r.delta), CROSSING_MARGIN))  # (scen, S, nw)
     else:
-        rho = ctx.problem.robustness.max_ratio
         g2 = ctx.plant.gamma**2 * np.abs(r.delta) ** 2  # (scen, S, nw)
-        one_c = np.maximum(np.abs(1.0 - c) ** 2, np.finfo(float).tiny)
-        for u in (c.real - 1.0, c.real - np.abs(c) ** 2):
-            d2 = (c.imag**2 + np.minimum(0.0, u) ** 2) / one_c
-            parts.append((g2 - rho * rho * d2[None]) / (g2 + rho * rho * d2[None]))
+        parts += ratio_smooth(Cplx(c.real, c.imag), g2, ctx.problem.robustness.max_ratio)
     if ctx.problem.robustness.environment == "passive":
         parts.append(passivity_measure(-admittance_scaled(ctx, X, w), PASSIVE_MARGIN))
     return np.concatenate([np.moveaxis(p, 1, 0).reshape(S, -1) for p in parts], axis=1)
