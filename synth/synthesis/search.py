@@ -12,7 +12,7 @@ Frequencies are in rad/s; points in the layout's log coordinates.
 from __future__ import annotations
 
 import functools
-from dataclasses import dataclass
+from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
@@ -20,7 +20,7 @@ from synth.criteria.certify import certify
 from synth.criteria.crossing import crossing_violation
 from synth.criteria.passivity import passivity_measure
 from synth.model.cplx import Cplx, jw
-from synth.model.loop import Terms, admittance, combine, error_factors, fidelity_error, fidelity_error_abs2, filter_response, phase_radius, poly_eval, terms
+from synth.model.loop import Terms, admittance, combine, error_factors, fidelity_error, fidelity_error_abs2, phase_radius, terms
 from synth.synthesis.backends.base import Backend
 from synth.synthesis.context import Context
 from synth.synthesis.exchange import Refined, holds, refine
@@ -54,16 +54,26 @@ def scan(ctx: Context, grid: np.ndarray):
 
 @dataclass(frozen=True)
 class _ScanData:
-    """What :func:`evaluate` needs that no design changes: subsampled frequencies [rad/s] and, per base model, the model's factors."""
+    """What :func:`evaluate` needs that no design changes: subsampled frequencies [rad/s] and, per base model, the model's factors.
+
+    The factors are :func:`synth.model.loop.terms` as complex NumPy rows (one
+    frequency a column), so that the model's functions run in NumPy's complex
+    arithmetic over all candidates at once.
+    """
 
     wb: np.ndarray
     weights: np.ndarray
     wr: np.ndarray
-    #: per base model: :func:`synth.model.loop.terms` at ``wb`` and at ``wr`` (rows broadcast over candidates)
+    #: per base model: the terms at ``wb`` and at ``wr``
     terms_b: tuple[Terms, ...]
     terms_r: tuple[Terms, ...]
     #: per base model: :func:`synth.model.loop.error_factors` at ``wb`` (None in the general loop)
     factors: tuple
+
+
+def _complex_terms(t: Terms) -> Terms:
+    """``t`` with every :class:`Cplx` field as a complex NumPy array."""
+    return replace(t, **{f.name: getattr(t, f.name).to_complex() for f in fields(t) if isinstance(getattr(t, f.name), Cplx)})
 
 
 def _scan_data(ctx: Context, grid: np.ndarray) -> _ScanData:
@@ -71,58 +81,79 @@ def _scan_data(ctx: Context, grid: np.ndarray) -> _ScanData:
     wb, weights = ctx.w_obj[pick], ctx.scale_obj[pick] * (ctx.w_obj.size / pick.size)
     wr = grid[:: max(1, grid.size // 300)]
     pl = ctx.plant
-    tb = tuple(terms(pl, modes, jw(wb[None, :])) for modes in pl.modes)
-    tr = tuple(terms(pl, modes, jw(wr[None, :])) for modes in pl.modes)
+    tb = tuple(_complex_terms(terms(pl, modes, jw(wb[None, :]))) for modes in pl.modes)
+    tr = tuple(_complex_terms(terms(pl, modes, jw(wr[None, :]))) for modes in pl.modes)
     factors = tuple(None if pl.general else error_factors(pl.scheme, t) for t in tb)
     return _ScanData(wb, weights, wr, tb, tr, factors)
 
 
-def _cascade(sections, s: Cplx) -> tuple[Cplx, Cplx]:
-    """Numerator and denominator of the cascade ``sections`` at ``s`` (broadcasting over candidate columns)."""
-    n = d = Cplx(1.0, 0.0)
+def _cascade(sections, w: np.ndarray, rows: int) -> tuple[np.ndarray, np.ndarray]:
+    """Numerator and denominator of the cascade ``sections`` (coefficient columns of ``rows`` candidates) at ``s = j w``, complex arrays (candidate, frequency)."""
+    s = 1j * w[None, :]
+    n = d = None
     for num, den in sections:
-        n, d = n * poly_eval(num, s), d * poly_eval(den, s)
-    return n, d
+        pn, pd = _horner(num, s), _horner(den, s)
+        n, d = (pn, pd) if n is None else (n * pn, d * pd)
+    if n is None:
+        n = d = np.ones((rows, w.size), dtype=complex)
+    return np.broadcast_to(n, (rows, w.size)), np.broadcast_to(d, (rows, w.size))
 
 
-def _violation(ctx: Context, s: Cplx, c: Cplx, d: Cplx) -> np.ndarray:
-    """The criterion's violation of one base model at ``s``: (3.55) ratio - target, or the crossing measure; with passivity the larger."""
+def _horner(coeffs, s: np.ndarray) -> np.ndarray:
+    """A polynomial (descending coefficients, numbers or candidate columns) at complex ``s`` by Horner's rule.
+
+    The NumPy complex form of :func:`synth.model.loop.poly_eval` (which works on
+    :class:`~synth.model.cplx.Cplx` pairs for CasADi): a dozen times faster over
+    all candidates than the pair form or :func:`numpy.polyval` on stacked columns.
+    """
+    if len(coeffs) == 1:
+        return coeffs[0] + 0.0 * s
+    out = coeffs[0] * s + coeffs[1]
+    for c in coeffs[2:]:
+        out = out * s + c
+    return out
+
+
+def _violation(ctx: Context, t: Terms, c: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """The criterion's violation of one base model (complex arrays): (3.55) ratio - target, or the crossing measure; with passivity the larger."""
     rob, pl = ctx.problem.robustness, ctx.plant
-    cc, dc = c.to_complex(), d.to_complex()
     if rob.phase == "unknown":
-        v = pl.gamma * np.abs(dc) / np.maximum(phase_radius(cc), _TINY) - rob.max_ratio
+        v = pl.gamma * np.abs(d) / np.maximum(phase_radius(c), _TINY) - rob.max_ratio
     else:
-        v = crossing_violation(cc, dc)
+        v = crossing_violation(c, d)
     if rob.environment == "passive":
-        v = np.maximum(v, passivity_measure(admittance(pl, s, c, d).to_complex()))
+        v = np.maximum(v, passivity_measure(admittance(pl, t.s, c, d)))
     return v
 
 
 def evaluate(ctx: Context, x: np.ndarray, grid: np.ndarray):
     """J (on a subsample of the objective points) and the criterion's violation (on a subsample of ``grid``) for rows ``x``.
 
-    The objective uses the division-free form :func:`synth.model.loop.fidelity_error_abs2`
-    (the closed form :func:`synth.model.loop.fidelity_error` in the general loop).
+    The model's own functions (:func:`synth.model.loop.combine`,
+    :func:`synth.model.loop.error_factors`) on complex NumPy arrays shaped
+    (candidate, frequency); the objective uses the division-free form
+    :func:`synth.model.loop.fidelity_error_abs2` (the closed form
+    :func:`synth.model.loop.fidelity_error` in the general loop).
     """
     data = ctx.cache(("scan-data", grid.size, float(grid[0]), float(grid[-1])), lambda: _scan_data(ctx, grid))
     cols = [x[:, i : i + 1] for i in range(ctx.layout.n)]
     kp, kd, _ = ctx.layout.gains(ctx.plant, cols)
     sections = ctx.layout.filt.sections(cols[ctx.layout.n_servo :])
     pl = ctx.plant
-    s_b = jw(data.wb[None, :])
-    nb, db = _cascade(sections, s_b)
-    gsb = kd * s_b + kp if pl.scheme == "position" else None
+    nb, db = _cascade(sections, data.wb, len(x))
+    nr, dr = _cascade(sections, data.wr, len(x))
+    qr = nr / dr
     j = np.zeros(len(x))
     viol = np.zeros(len(x))
     for tb, tr, fac in zip(data.terms_b, data.terms_r, data.factors):
         if fac is None:
-            e2 = fidelity_error(tb, *combine(pl.scheme, tb, filter_response(sections, tb.s), kp, kd)).abs2()
+            e2 = np.abs(fidelity_error(tb, *combine(pl.scheme, tb, nb / db, kp, kd))) ** 2
         else:
-            e2 = fidelity_error_abs2(fac, nb, db, gsb)
+            e2 = fidelity_error_abs2(fac, nb, db, kd * tb.s + kp if pl.scheme == "position" else None)
         e2 = np.broadcast_to(e2, (len(x), data.wb.size))
         j = np.maximum(j, np.sqrt(e2.max(axis=1)) if ctx.obj_kind == "max" else e2 @ data.weights)
-        c, d = combine(pl.scheme, tr, filter_response(sections, tr.s), kp, kd)
-        v = np.broadcast_to(_violation(ctx, tr.s, c, d), (len(x), data.wr.size))
+        c, d = combine(pl.scheme, tr, qr, kp, kd)
+        v = np.broadcast_to(_violation(ctx, tr, c, d), (len(x), data.wr.size))
         viol = np.maximum(viol, v.max(axis=1))
     return j, viol
 
