@@ -28,7 +28,7 @@ from synth.criteria.passivity import PASSIVE_MARGIN, passivity_measure
 from synth.errors import ProblemError
 from synth.model.cplx import jw
 from synth.model.loop import phase_radius, plant_of, poly_eval, ratio
-from synth.synthesis.backends import BACKENDS, cvxpy_scp, load, scipy_de
+from synth.synthesis.backends import BACKENDS, cvxpy_scp, load, scipy_de, scp_geometry, scp_structure
 from synth.synthesis.backends._common import responses, structure_rows
 from synth.synthesis.backends.base import SampledSlots, SolveResult
 from synth.synthesis.context import Context, context_of
@@ -133,14 +133,14 @@ def test_p_in_bad_set_iff_ratio_reaches_target(rho):
     r = gamma * np.abs(beta / p) / phase_radius(a / p)  # delta = beta/P, c = A/P
     R = gamma * np.abs(beta) / rho
     ok = (R < np.abs(a) * (1 - 1e-9)) & (np.abs(r / rho - 1) > 1e-9)
-    h, _ = cvxpy_scp.bad_set(p[ok], a[ok], R[ok])
+    h, _ = scp_geometry.bad_set(p[ok], a[ok], R[ok])
     inside = h.min(axis=0) <= 0.0
     assert 0.05 < inside.mean() < 0.95  # both sides sampled
     np.testing.assert_array_equal(inside, r[ok] >= rho)
     # on the boundary ratio == rho the signed distance vanishes
     R_b = gamma * np.abs(beta) / r
     on = R_b < np.abs(a) * (1 - 1e-6)
-    h_b, _ = cvxpy_scp.bad_set(p[on], a[on], R_b[on])
+    h_b, _ = scp_geometry.bad_set(p[on], a[on], R_b[on])
     assert np.max(np.abs(h_b.min(axis=0)) / np.abs(p[on])) < 1e-9
 
 
@@ -154,7 +154,7 @@ def test_bad_set_on_the_seed_model(seed_problem, seed_plant):
     r = ratio(seed_plant, ctx.design(x), w)
     for rho in (0.5, 0.99, 1.0):
         R = seed_plant.gamma * np.abs(resp.beta[0, 0]) / rho
-        h, _ = cvxpy_scp.bad_set(resp.P[0], resp.A, R)
+        h, _ = scp_geometry.bad_set(resp.P[0], resp.A, R)
         sel = np.abs(r / rho - 1) > 1e-9
         np.testing.assert_array_equal((h.min(axis=0) <= 0)[sel], (r >= rho)[sel])
     assert (r >= 1.0).any() and (r < 0.99).any()  # the hand design crosses the target (peak about 1.007)
@@ -169,7 +169,7 @@ def test_supporting_half_planes_miss_their_piece():
     pts = (u[:, None, None] * A + R * np.abs(1 - u)[:, None, None] * ang[None, :, None] * fill[None, None, :]).ravel()
     piece = np.repeat(np.where(u <= 1.0, 0, 1), ang.size * fill.size)
     P = (rng.normal(size=400) + 1j * rng.normal(size=400)) * 4.0
-    h, n = cvxpy_scp.bad_set(P, A, R)
+    h, n = scp_geometry.bad_set(P, A, R)
     for k in (0, 1):
         q = P - h[k] * n[k]  # boundary points
         mine = pts[piece == k]
@@ -191,7 +191,7 @@ def test_crossing_set_matches_the_crossing_measure():
     # the measure is min(Re v, Im v + eps |v|)/|v|, and v the crossing point of c = A/P, delta = beta/P
     np.testing.assert_allclose(meas, np.minimum(v.real, v.imag + CROSSING_MARGIN * np.abs(v)) / np.abs(v), rtol=1e-12, atol=1e-15)
     np.testing.assert_allclose(crossing_point(a / p, beta / p), v, rtol=1e-12)
-    h, n = cvxpy_scp.crossing_set(p + beta, a + beta, CROSSING_MARGIN)
+    h, n = scp_geometry.crossing_set(p + beta, a + beta, CROSSING_MARGIN)
     sel = np.abs(meas) > 1e-9
     np.testing.assert_array_equal((h[0] > 0)[sel], (meas <= 0)[sel])
     assert np.allclose(np.abs(n), 1.0)
@@ -205,7 +205,7 @@ def test_passive_set_matches_the_passivity_measure():
     t = (1.0 + beta / p) / (-10.0 * w**2 * (a / p + beta / p))  # (1 + delta)/(m s^2 (c + delta)), m = 10
     meas = passivity_measure(t, PASSIVE_MARGIN)
     np.testing.assert_allclose(meas, (t.imag + PASSIVE_MARGIN * np.abs(t)) / np.abs(t), rtol=1e-12, atol=1e-15)
-    h, n = cvxpy_scp.passive_set(p + beta, a + beta, PASSIVE_MARGIN)
+    h, n = scp_geometry.passive_set(p + beta, a + beta, PASSIVE_MARGIN)
     sel = np.abs(meas) > 1e-9
     assert 0.2 < (meas <= 0).mean() < 0.8
     np.testing.assert_array_equal((h.min(axis=0) >= 0)[sel], (meas <= 0)[sel])
@@ -312,7 +312,7 @@ def test_blocks_map_coefficients_both_ways(filt):
     x = lb + rng.random(lb.size) * (ub - lb)
     w = np.geomspace(0.1, 1e3, 50)
     secs = ctx.layout.filt.numeric_sections(x[ctx.layout.n_servo :])
-    for block in cvxpy_scp._blocks(ctx.layout):
+    for block in scp_structure.blocks_of(ctx.layout):
         d = block.coeffs(x)
         np.testing.assert_allclose(block.x_of(x, d), x, rtol=0, atol=1e-12)
         # the section's denominator is 1 + sum d_k s^p_k (+ the s^2 term a notch shares with its numerator)
@@ -342,20 +342,20 @@ def test_linear_structure_rows_imply_the_exact_ones(filt):
     lb, ub = ctx.layout.bounds()
     lay = ctx.layout
     rng = np.random.default_rng(9)
-    sec = cvxpy_scp._section_of(lay)
+    sec = scp_structure.section_of(lay)
     rows_full = np.array([r for r in structure_rows(ctx) if np.unique(sec[r != 0]).size == 1]).reshape(-1, lay.n)
     if filt["structure"] in ("lag", "notch"):
         assert rows_full.shape[0] == filt["sections"]  # tau1 <= tau2, or zeta_num <= zeta_den, per section
     x = np.r_[lb[: lay.n_servo], lay.filt.project((lb + rng.random(lb.size) * (ub - lb))[None, lay.n_servo :])[0]]
     x = np.clip(x, lb, ub)
-    for block in cvxpy_scp._blocks(lay):
-        rows = cvxpy_scp._structure_rows(ctx, block)
+    for block in scp_structure.blocks_of(lay):
+        rows = scp_structure.block_structure_rows(ctx, block)
         n_d = len(block.powers)
         free = ub > lb
         free[list(block.idx)] = False
         r_theta = 0.3
         reach = np.r_[np.full(n_d, cvxpy_scp._R_ZETA), np.where(free, r_theta, 0.0)]
-        A, b = cvxpy_scp._structure_linear(rows, x, n_d, reach)
+        A, b = scp_structure.structure_linear(rows, x, n_d, reach)
         assert np.all(b >= -1e-12)  # z = 0 is admitted
         lo_t, hi_t = np.maximum(lb - x, -r_theta), np.minimum(ub - x, r_theta)
         z = np.concatenate([rng.uniform(-cvxpy_scp._R_ZETA, cvxpy_scp._R_ZETA, (20000, n_d)), rng.uniform(lo_t, hi_t, (20000, lb.size)) * free], axis=1)

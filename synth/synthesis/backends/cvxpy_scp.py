@@ -26,7 +26,7 @@ lies in
 ``|(1 - t) P + t A| <= R``, i.e. ``|P - u A| <= R |1 - u|`` with ``u = t/(t - 1)``.)
 ``S`` is the union of two convex pieces: ``u in [0, 1]`` (the convex hull of the
 disk ``|P| <= R`` and the point ``A``) and ``u >= 1`` (a cone with apex ``A``
-and half-angle ``asin(R/|A|)``); :func:`bad_set` gives the signed distance to
+and half-angle ``asin(R/|A|)``); :func:`~synth.synthesis.backends.scp_geometry.bad_set` gives the signed distance to
 each and an outward normal. A convex inner approximation of the complement
 around the current ``P_k`` is the intersection of two half-planes, each
 bounded by the supporting line of one piece at the point nearest ``P_k``.
@@ -35,9 +35,9 @@ Where ``R >= |A|`` the set is the whole plane: no Q reaches ``rho`` there
 stay counted as violated.
 
 With ``phase: known`` the criterion is no crossing per base model: the bad set
-of ``P + beta`` is a convex cone with apex 0 (:func:`crossing_set`), one piece.
+of ``P + beta`` is a convex cone with apex 0 (:func:`~synth.synthesis.backends.scp_geometry.crossing_set`), one piece.
 With ``environment: passive``, ``Im T <= -eps |T|`` confines ``P + beta`` to a
-convex cone per base model (:func:`passive_set`): two exact linear rows.
+convex cone per base model (:func:`~synth.synthesis.backends.scp_geometry.passive_set`): two exact linear rows.
 
 The steps
 ---------
@@ -53,7 +53,7 @@ the other sections), which enters through a first-order expansion:
   design grid; rows that no step inside the trust region can reach are left
   out, which is exact for the ``zeta`` part since ``|n . dP| <= |dP|``);
 - the structure's bounds and order conditions as linear rows that imply them
-  (:func:`_structure_linear`: exact where only the block's coefficient enters,
+  (:func:`~synth.synthesis.backends.scp_structure.structure_linear`: exact where only the block's coefficient enters,
   else tangents and chords);
 - a trust region: ``|zeta| <= 1/2`` (keeps every coefficient positive, so every
   denominator stays Hurwitz: first-order sections and second-order ones with
@@ -99,7 +99,9 @@ from synth.criteria.crossing import CROSSING_MARGIN
 from synth.criteria.passivity import PASSIVE_MARGIN
 from synth.model.cplx import jw
 from synth.model.loop import poly_eval
-from synth.synthesis.backends._common import objective_rows, require_continuous, responses, structure_rows, violation_rows
+from synth.synthesis.backends._common import objective_rows, require_continuous, responses, violation_rows
+from synth.synthesis.backends.scp_geometry import bad_set, crossing_set, passive_set
+from synth.synthesis.backends.scp_structure import Block, StructureRows, block_structure_rows, blocks_of, structure_linear
 from synth.synthesis.backends.base import SampledSlots, SolveResult
 from synth.synthesis.context import Context
 from synth.synthesis.objective import grid_of
@@ -120,225 +122,6 @@ _MARGIN = 1e-6  # rows ask for this relative clearance, so the solver's toleranc
 _PENALTY = 1e2  # weight of the restoration slack against J/J_k
 _SLACK_FLOOR = 1e-3  # the slack variable spans at least this relative violation
 _ROW_BLOCK = 256  # row capacity of a compiled problem: this times a power of two
-
-
-# ---- geometry -------------------------------------------------------------------------------
-
-def bad_set(P, A, R):
-    """Signed distance from ``P`` to the two convex pieces of ``S`` and their outward normals.
-
-    ``S = union_{u >= 0} disk(u A, R |1 - u|)`` is where the (3.55) ratio is
-    ``>= rho`` when ``R = gamma |beta| / rho`` (module docstring). Piece 0:
-    ``u in [0, 1]``, piece 1: ``u >= 1``.
-
-    Parameters
-    ----------
-    P, A : complex array_like
-        ``1/Q(jw)`` and ``A(jw)`` (broadcast together).
-    R : float array_like
-        Radius scale ``gamma |beta| / rho``; needs ``R < |A|`` (else ``S`` is the plane).
-
-    Returns
-    -------
-    h : ndarray, shape (2, ...)
-        Signed distance, positive outside the piece (for points inside, minus the
-        distance to its boundary).
-    n : complex ndarray, shape (2, ...)
-        Unit outward normal at the boundary point ``q = P - h n``: the half-plane
-        ``Re(conj(n) (X - q)) >= 0`` does not meet the piece.
-    """
-    P, A, R = np.broadcast_arrays(np.asarray(P, dtype=complex), np.asarray(A, dtype=complex), np.asarray(R, dtype=float))
-    a = np.abs(A)
-    rot = np.conj(A) / a
-    pr = P * rot  # A on the positive real axis
-    x, yy = pr.real, np.abs(pr.imag)
-    sy = np.where(pr.imag < 0, -1.0, 1.0)
-    k = np.minimum(R / a, 1.0 - 1e-15)
-    s1 = np.sqrt(1.0 - k * k)
-    pp = x + 1j * yy
-    hs, ns = [], []
-    for piece in (0, 1):
-        # nearest disk of the family: minimise |P - u A| - R |1 - u| over u (convex), closed form
-        if piece == 0:
-            u = np.clip((x - k * yy / s1) / a, 0.0, 1.0)
-            rad = R * (1.0 - u)
-            psi = np.arctan2(yy, x)
-            arc = psi >= np.arccos(k)  # nearest boundary on the circle |P| = R, else on the tangent from A
-            n_in = np.where(arc, np.exp(1j * psi), k + 1j * s1)
-            h_in = np.where(arc, np.abs(pp) - R, x * k + yy * s1 - R)
-        else:
-            u = np.maximum((x + k * yy / s1) / a, 1.0)
-            rad = R * (u - 1.0)
-            n_in = (-k + 1j * s1) + 0.0 * x  # the cone's upper edge
-            h_in = -(x - a) * k + yy * s1
-        dv = pp - u * a
-        dist = np.abs(dv)
-        h_out = dist - rad
-        out = h_out > 0
-        n = np.where(out, dv / np.where(dist > 0, dist, 1.0), n_in)
-        hs.append(np.where(out, h_out, h_in))
-        ns.append(np.conj(rot) * (n.real + 1j * sy * n.imag))
-    return np.array(hs), np.array(ns)
-
-
-def crossing_set(Y, A_plus_beta, margin: float):
-    """Signed distance from ``Y = P + beta`` to the cone where ``T`` may cross the negative real axis.
-
-    ``v = (c + delta)/(1 + delta) = (A + beta)/(P + beta)``; the IPOPT backend's
-    criterion asks ``min(Re v, Im v + margin |v|) <= 0``, so the bad set of ``Y``
-    is the cone of angles ``(arg(A + beta) - pi/2, arg(A + beta) + asin(margin))``.
-
-    Returns
-    -------
-    h : ndarray, shape (1, ...)
-        Signed distance (positive outside).
-    n : complex ndarray, shape (1, ...)
-        Unit outward normal at ``Y - h n``.
-    """
-    Y, AB = np.broadcast_arrays(np.asarray(Y, dtype=complex), np.asarray(A_plus_beta, dtype=complex))
-    half = 0.5 * (0.5 * math.pi + math.asin(margin))
-    mid = np.angle(AB) + math.asin(margin) - half
-    rot = np.exp(-1j * mid)
-    yr = Y * rot
-    x, yy = yr.real, np.abs(yr.imag)
-    sy = np.where(yr.imag < 0, -1.0, 1.0)
-    edge = np.exp(1j * half)
-    n_edge = 1j * edge  # outward normal of the upper edge
-    along = x * edge.real + yy * edge.imag
-    across = -x * edge.imag + yy * edge.real  # = Re(conj(n_edge) Y')
-    inside = np.arctan2(yy, x) <= half
-    apex = (~inside) & (along < 0)
-    mag = np.abs(x + 1j * yy)
-    h = np.where(apex, mag, across)
-    n = np.where(apex, (x + 1j * yy) / np.where(mag > 0, mag, 1.0), n_edge)
-    n = np.conj(rot) * (n.real + 1j * sy * n.imag)
-    return h[None], n[None]
-
-
-def passive_set(Y, A_plus_beta, margin: float):
-    """Signed distances from ``Y = P + beta`` to the two half-planes where ``T`` is not passive.
-
-    With ``s = jw``, ``T = -(P + beta)/(m w^2 (A + beta))``, so
-    ``Im T <= -margin |T|`` exactly when ``arg(Y/(A + beta))`` lies in
-    ``[asin(margin), pi - asin(margin)]``: a convex cone with apex 0, the
-    intersection of two half-planes. The constraint is linear in ``P``; each row
-    is exact.
-
-    Returns
-    -------
-    h : ndarray, shape (2, ...)
-        Signed distance to each boundary line (positive on the passive side).
-    n : complex ndarray, shape (2, ...)
-        Unit normals pointing to the passive side.
-    """
-    Y, AB = np.broadcast_arrays(np.asarray(Y, dtype=complex), np.asarray(A_plus_beta, dtype=complex))
-    e = math.asin(margin)
-    base = np.angle(AB)
-    n = np.array([np.exp(1j * (base + e + 0.5 * math.pi)), np.exp(1j * (base + math.pi - e - 0.5 * math.pi))])
-    return np.real(np.conj(n) * Y[None]), n
-
-
-# ---- the exact block -----------------------------------------------------------------------
-
-@dataclass(frozen=True)
-class _Block:
-    """One section's denominator as free coefficients ``d`` (descending powers ``powers``).
-
-    The layout entries ``idx`` are ``L @ log d + E @ x + const`` (``E`` couples a
-    notch's shared natural frequency).
-    """
-
-    section: int
-    idx: tuple[int, ...]
-    powers: tuple[int, ...]
-    L: tuple[tuple[float, ...], ...]
-    E: tuple[tuple[tuple[int, float], ...], ...]
-    const: tuple[float, ...]
-
-    def coeffs(self, x: np.ndarray) -> np.ndarray:
-        lx = np.array([x[j] for j in self.idx]) - np.array(self.const) - np.array([sum(v * x[i] for i, v in e) for e in self.E])
-        return np.exp(np.linalg.solve(np.array(self.L), lx))
-
-    def x_of(self, x: np.ndarray, d: np.ndarray) -> np.ndarray:
-        out = np.array(x, dtype=float, copy=True)
-        ld = np.log(d)
-        for r, j in enumerate(self.idx):
-            out[j] = float(np.dot(self.L[r], ld)) + self.const[r] + sum(v * x[i] for i, v in self.E[r])
-        return out
-
-
-def _blocks(layout) -> list[_Block]:
-    out = []
-    off = layout.n_servo
-    for sec, (g, wdt) in enumerate(zip(layout.filt.groups, layout.filt.widths)):
-        if g == "first":  # (tau2 s + 1): d = tau2
-            out.append(_Block(sec, (off + 1,), (1,), ((1.0,),), ((),), (0.0,)))
-        elif g == "second":  # (a2 s^2 + a1 s + 1), a2 = 1/w^2, a1 = 2 zeta/w
-            out.append(_Block(sec, (off + 2, off + 3), (2, 1), ((-0.5, 0.0), (-0.5, 1.0)), ((), ()), (0.0, -math.log(2.0))))
-        else:  # notch: (s^2/w^2 + a1 s + 1) with w shared with the numerator, a1 = 2 zeta_den/w
-            out.append(_Block(sec, (off + 2,), (1,), ((1.0,),), (((off, 1.0),),), (-math.log(2.0),)))
-        off += wdt
-    return out
-
-
-# ---- the convex model ------------------------------------------------------------------------
-
-@dataclass(frozen=True)
-class _Rows:
-    """Structure rows of a block: ``sum_k gamma_k log(1 + zeta_k) + a_theta . dtheta <= rhs``."""
-
-    gamma: np.ndarray  # (n_rows, n_d), constant for the block
-    a_theta: np.ndarray  # (n_rows, n)
-    a_full: np.ndarray  # (n_rows, n) the original rows on x
-    b: np.ndarray  # (n_rows,) right-hand sides on x
-
-
-def _section_of(layout) -> np.ndarray:
-    """Section index of every layout entry (-1 for the servo)."""
-    out = [-1] * layout.n_servo
-    for sec, wdt in enumerate(layout.filt.widths):
-        out += [sec] * wdt
-    return np.array(out)
-
-
-def _structure_rows(ctx, block: _Block | None) -> _Rows:
-    """The structure rows a step must keep, in the block's terms.
-
-    The order conditions within a section (``tau1 <= tau2`` of a lag,
-    ``zeta_num <= zeta_den`` of a notch) and the bounds of the block's entries.
-    The order between sections only breaks the symmetry of the cascade (Q is the
-    same in any order); it is left out, so tied sections can pass each other,
-    and :func:`solve` sorts the sections of its result.
-    """
-    n = ctx.layout.n
-    lb, ub = ctx.layout.bounds()
-    sec = _section_of(ctx.layout)
-    rows = [(r, 0.0) for r in structure_rows(ctx) if np.unique(sec[r != 0]).size <= 1]
-    if block is not None:
-        for j in block.idx:  # the block's own bounds become rows
-            e = np.zeros(n)
-            e[j] = 1.0
-            rows += [(e, ub[j]), (-e, -lb[j])]
-    n_d = len(block.powers) if block is not None else 0
-    gam, ath, afull, b = [], [], [], []
-    for a, rhs in rows:
-        a = np.asarray(a, dtype=float)
-        g = np.zeros(n_d)
-        at = a.copy()
-        if block is not None:
-            for r, j in enumerate(block.idx):
-                g += a[j] * np.array(block.L[r])
-                at[j] = 0.0
-                for i, v in block.E[r]:
-                    at[i] += a[j] * v
-        if not np.any(g) and not np.any(at):
-            continue
-        gam.append(g)
-        ath.append(at)
-        afull.append(a)
-        b.append(rhs)
-    shape = (len(gam), n)
-    return _Rows(np.array(gam).reshape(len(gam), n_d), np.array(ath).reshape(shape), np.array(afull).reshape(shape), np.array(b))
 
 
 @functools.lru_cache(maxsize=64)
@@ -549,7 +332,7 @@ class ScpRun:
         return self.steps[-1].violation <= _FEAS_TOL
 
 
-def _linear_model(ev: _Eval, x: np.ndarray, block: _Block | None, free: np.ndarray, r_theta: float, keep_w: np.ndarray):
+def _linear_model(ev: _Eval, x: np.ndarray, block: Block | None, free: np.ndarray, r_theta: float, keep_w: np.ndarray):
     """Rows and objective of the convex step at ``x`` (see the module docstring)."""
     ctx = ev.ctx
     n = ctx.layout.n
@@ -605,62 +388,7 @@ def _linear_model(ev: _Eval, x: np.ndarray, block: _Block | None, free: np.ndarr
     return G, rhs, mask, e0, np.concatenate([ez, et], axis=-1), n_d
 
 
-def _structure_linear(rows: _Rows, x: np.ndarray, n_d: int, reach: np.ndarray):
-    """Linear rows ``A z <= b`` (three per structure row) that imply the structure rows near ``x``.
-
-    A row ``sum_k gamma_k log(1 + zeta_k) + a_theta . dtheta <= b - a . x`` gets
-    the tangent ``log(1 + zeta) <= zeta`` for ``gamma_k > 0``. A term with
-    ``gamma_k < 0`` is written ``1 + zeta_k >= exp(y)`` with ``y`` linear in the
-    other variables; ``exp`` is bounded by its chord over ``|y - y0| <= delta``
-    (``y0`` the value at ``z = 0``), where ``delta`` is what the trust region
-    allows (``reach`` = largest ``|z_i|``) or, if smaller, what keeps ``z = 0``
-    feasible, the latter then imposed by two more rows. Further negative terms
-    take their chord over the trust interval. With nothing but ``zeta_k`` in the
-    row this is exact. Units: log coordinates.
-    """
-    nz = n_d + rows.a_theta.shape[1]
-    out_a, out_b = [], []
-    for g, at, a, b in zip(rows.gamma, rows.a_theta, rows.a_full, rows.b):
-        room = max(float(b - a @ x), 0.0)
-        c = np.zeros(nz)
-        c[n_d:] = at
-        const = 0.0
-        neg = [k for k in range(n_d) if g[k] < 0]
-        for k in range(n_d):
-            if g[k] > 0:
-                c[k] += g[k]
-        for k in neg[1:]:  # chord of -|g| log(1 + zeta) over [-r, r]
-            r = min(float(reach[k]), 0.9)
-            fl, fr = -abs(g[k]) * math.log(1 - r), -abs(g[k]) * math.log(1 + r)
-            const += 0.5 * (fl + fr)
-            c[k] += (fr - fl) / (2 * r) if r > 0 else -abs(g[k])
-        zero = (np.zeros(nz), 1.0)
-        if not neg:
-            out_a += [c, zero[0], zero[0]]
-            out_b += [room - const, 1.0, 1.0]
-            continue
-        k = neg[0]
-        ga = abs(g[k])
-        y0 = (const - room) / ga
-        lin = c / ga  # y - y0 = lin . z
-        d_tr = float(np.abs(lin) @ reach)
-        d_ok = math.acosh(math.exp(-y0)) if y0 < 0 else 0.0
-        d = min(d_tr, d_ok)
-        sinhc = math.sinh(d) / d if d > 0 else 1.0
-        main = math.exp(y0) * sinhc * lin
-        main[k] -= 1.0
-        out_a.append(main)
-        out_b.append(1.0 - math.exp(y0) * math.cosh(d))
-        if d < d_tr:
-            out_a += [lin, -lin]
-            out_b += [d, d]
-        else:
-            out_a += [zero[0], zero[0]]
-            out_b += [1.0, 1.0]
-    return np.array(out_a).reshape(-1, nz), np.array(out_b)
-
-
-def _fill(par, ctx, G, rhs, mask, e0, Ez, J0, rows: _Rows, x, lo, hi, cap, n_d):
+def _fill(par, ctx, G, rhs, mask, e0, Ez, J0, rows: StructureRows, x, lo, hi, cap, n_d):
     """Set the parameters of :func:`_program` for a step with ``lo <= z <= hi``."""
     mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
     nz = mid.size
@@ -676,7 +404,7 @@ def _fill(par, ctx, G, rhs, mask, e0, Ez, J0, rows: _Rows, x, lo, hi, cap, n_d):
     par["G"].value, par["rhs"].value, par["mcap"].value = Gp, rp, mp
     par["pen"].value = _PENALTY if slack > 0 else 1.0  # a large weight on an idle slack stalls the interior point (CLARABEL)
     if rows.gamma.shape[0]:
-        A_lin, b_lin = _structure_linear(rows, x, n_d, np.maximum(np.abs(lo), np.abs(hi)))
+        A_lin, b_lin = structure_linear(rows, x, n_d, np.maximum(np.abs(lo), np.abs(hi)))
         par["A_s"].value = A_lin * half
         par["b_s"].value = b_lin - A_lin @ mid
     scale = max(J0, 1e-300)
@@ -704,17 +432,17 @@ class _Stepper:
     def __init__(self, ctx, ev: _Eval, keep_w: np.ndarray, solver: str | None):
         self.ctx, self.ev, self.keep_w, self.solver = ctx, ev, keep_w, solver
         self.lb, self.ub = ctx.layout.bounds()
-        self.rows: dict[int, _Rows] = {}
+        self.rows: dict[int, StructureRows] = {}
         self.solves = 0
         self.used: str | None = None
 
-    def __call__(self, x: np.ndarray, J: float, block: _Block | None, r_theta: float):
+    def __call__(self, x: np.ndarray, J: float, block: Block | None, r_theta: float):
         """``(x_new, predicted J, largest |dtheta|)`` of one convex step, or None when no solver succeeds."""
         ctx, lb, ub = self.ctx, self.lb, self.ub
         n = ctx.layout.n
         key = block.section if block is not None else -1
         if key not in self.rows:
-            self.rows[key] = _structure_rows(ctx, block)
+            self.rows[key] = block_structure_rows(ctx, block)
         rows = self.rows[key]
         free = ub > lb
         if block is not None:
@@ -751,7 +479,7 @@ class _Iterate:
     rejected: int = 0
 
 
-def _trial(it: _Iterate, step: _Stepper, measure, block: _Block | None, hold: bool):
+def _trial(it: _Iterate, step: _Stepper, measure, block: Block | None, hold: bool):
     """One convex step from ``it`` (corrected along the exact block when it leaves the constraint).
 
     Returns ``(x_new, J_new, v_new, predicted, moved)``, ``"stationary"`` when the
@@ -776,7 +504,7 @@ def _trial(it: _Iterate, step: _Stepper, measure, block: _Block | None, hold: bo
     return x_new, J_new, v_new, predicted, moved
 
 
-def _accept(it: _Iterate, trial, block: _Block | None, hold: bool, steps: list) -> None:
+def _accept(it: _Iterate, trial, block: Block | None, hold: bool, steps: list) -> None:
     """Move ``it`` to an accepted trial, adapting the trust radius."""
     x_new, J_new, v_new, predicted, moved = trial
     gain = (it.J - J_new) / max(it.J, 1e-300)
@@ -828,7 +556,7 @@ def scp(ctx: Context, x0: np.ndarray, slots: np.ndarray, *, hold: bool = False, 
     w_con = np.unique(np.concatenate([grid_of(ctx.problem), slots]))
     ev = _Eval(ctx, w_con)
     step = _Stepper(ctx, ev, np.isin(w_con, slots), solver)
-    blocks = _blocks(ctx.layout)
+    blocks = blocks_of(ctx.layout)
 
     def measure(xc):
         return float(ev.objective(xc[None])[0]), float(ev.violation(xc[None])[0])
