@@ -157,14 +157,17 @@ def ratio_smooth(c: Cplx, g2, rho, *, fmin=np.minimum) -> list:
     ``c`` a :class:`Cplx` of NumPy arrays (``|1 - c|^2`` floored at the smallest
     normal float) or of CasADi expressions (with ``fmin=casadi.fmin``).
     """
-    one_c = (1.0 - c).abs2()
-    if isinstance(one_c, np.ndarray):
-        one_c = np.maximum(one_c, np.finfo(float).tiny)
     rows = []
     for u in (c.re - 1.0, c.re - c.abs2()):
-        d2 = (c.im * c.im + fmin(0.0, u) ** 2) / one_c
+        # |1 - c|^2 formed anew for each ray, as the IPOPT graph always had it: one shared node changes the rounding of its exact derivatives (and the last digits of designs)
+        d2 = (c.im * c.im + fmin(0.0, u) ** 2) / _floored((1.0 - c).abs2())
         rows.append((g2 - rho * rho * d2) / (g2 + rho * rho * d2))
     return rows
+
+
+def _floored(v):
+    """``v`` floored at the smallest normal float when it is a NumPy array (a CasADi expression as it is)."""
+    return np.maximum(v, np.finfo(float).tiny) if isinstance(v, np.ndarray) else v
 
 
 def structure_rows(ctx) -> np.ndarray:
