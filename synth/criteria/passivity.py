@@ -40,9 +40,11 @@ def passivity_measure(t, margin=0.0, *, sqrt=np.sqrt):
         Relative margin (dimensionless); 0 for the bare measure.
     """
     if isinstance(t, Cplx):
-        im, mag = t.im, sqrt(t.abs2())
-    else:
-        im, mag = t.imag, np.maximum(np.abs(t), _TINY)
+        # each |T| formed on its own, as the optimiser's graph has always had it: one shared node
+        # changes the rounding of its exact derivatives (and so the last digits of designs)
+        top = t.im if margin == 0.0 else t.im + margin * sqrt(t.abs2())
+        return top / sqrt(t.abs2())
+    im, mag = t.imag, np.maximum(np.abs(t), _TINY)
     if margin != 0.0:
         im = im + margin * mag
     return im / mag
