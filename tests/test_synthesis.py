@@ -35,7 +35,7 @@ from synth.model import loop as model
 from synth.model.loop import Design
 from synth.synthesis.backends.ipopt import IpoptBackend
 from synth.synthesis.context import context_of
-from synth.synthesis.exchange import criterion_holds, refine
+from synth.synthesis.exchange import on_target, refine
 from synth.synthesis.objective import grid_of
 from synth.synthesis.search import scan
 
@@ -302,7 +302,8 @@ def test_exchange_stops_when_ipopt_finds_the_constraints_locally_infeasible():
     # the exchange stopped right after the first two infeasible answers in a row
     first_pair = next(i for i in range(1, len(flags)) if flags[i - 1] and flags[i])
     assert len(flags) == first_pair + 1 == out.iterations
-    assert out.cert.ratio.max_ratio > 0.1 and not criterion_holds(problem, out.cert)
+    # the target is out of reach: the design returned misses it
+    assert out.cert.ratio.max_ratio > 0.1 and not on_target(problem, out.cert)
 
 
 @pytest.mark.slow

@@ -31,7 +31,7 @@ from synth.synthesis.context import Context
 from synth.synthesis.layout import snap_to_structure
 from synth.verify import continuous_holds
 
-__all__ = ["Refined", "refine", "criterion_holds", "holds", "initial_slots", "initial_walls", "worst_walls", "wall_scan", "violation_measure", "local_peaks", "sampled_check"]
+__all__ = ["Refined", "refine", "criterion_holds", "on_target", "holds", "initial_slots", "initial_walls", "worst_walls", "wall_scan", "violation_measure", "local_peaks", "sampled_check"]
 
 _MAX_EXCHANGES = 8
 _WALL_SCAN_PER_DECADE = 40
