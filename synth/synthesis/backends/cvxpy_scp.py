@@ -561,7 +561,8 @@ def scp(ctx: Context, x0: np.ndarray, slots: np.ndarray, *, hold: bool = False, 
     def measure(xc):
         return float(ev.objective(xc[None])[0]), float(ev.violation(xc[None])[0])
 
-    it = _Iterate(x, *measure(x), 0.0 if hold else _R_THETA0)
+    j0, v0 = measure(x)
+    it = _Iterate(x, j0, v0, 0.0 if hold else _R_THETA0)
     steps = [ScpStep(tuple(x), it.J, it.viol, None, 0.0, it.viol > _FEAS_TOL)]
     if hold and not blocks:
         return ScpRun(x, tuple(steps), w_con, 0, 0, time.perf_counter() - t0, None)
