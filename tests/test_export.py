@@ -414,7 +414,7 @@ def test_run_set_explains_a_controller_it_cannot_discretise(seed_result, tmp_pat
 
 def test_write_exports_refuses_unknown_formats_and_missing_discrete(seed_json, tmp_path):
     data = read_json(seed_json)
-    with pytest.raises(DesignError, match=r"unknown export format 'pdf'; use json, c or ros2"):
+    with pytest.raises(DesignError, match=r"unknown export format 'pdf'; use json, c, cpp or ros2"):
         write_exports(data, tmp_path, formats=("pdf",))
     empty = copy.deepcopy(data)
     empty["discrete"] = None

@@ -1,10 +1,11 @@
-"""``synth export CONTROLLER.json [--format json,c,ros2] [--sample-time TS] [--method tustin|zoh] [--prewarp W] [--out DIR] [--force]``.
+"""``synth export CONTROLLER.json [--format json,c,cpp,ros2] [--sample-time TS] [--method tustin|zoh] [--prewarp W] [--out DIR] [--force]``.
 
 Discretises the design of a ``controller.json`` (defaults: the problem's
 ``runtime`` block, i.e. 1 kHz Tustin prewarped at the first base mode), decides
 its status again with :func:`synth.verify.assess` for the controller as written,
 and writes ``controller.json`` with its ``discrete`` section and manifest, the C99
-controller ``<name>_controller.h``/``.c`` and the ROS 2 parameter file
+controller ``<name>_controller.h``/``.c`` (with ``cpp`` also the C++17 class
+``<name>_controller.hpp``/``.cpp`` around it) and the ROS 2 parameter file
 ``<name>_ros2.yaml`` into ``DIR`` (default: the folder of ``CONTROLLER.json``) as
 one set. A design that is not verified gets no runtime file (exit 3) unless
 ``--force``, which writes them stamped NOT VERIFIED (exit 3 too).
@@ -25,7 +26,7 @@ def _formats(text: str) -> tuple[str, ...]:
     out = tuple(f.strip() for f in text.split(",") if f.strip())
     bad = [f for f in out if f not in FORMATS]
     if bad or not out:
-        raise argparse.ArgumentTypeError(f"unknown format {bad[0] if bad else text!r}; use json, c, ros2 or a comma-separated list of them")
+        raise argparse.ArgumentTypeError(f"unknown format {bad[0] if bad else text!r}; use json, c, cpp, ros2 or a comma-separated list of them")
     return out
 
 
@@ -42,7 +43,7 @@ def _positive(text: str) -> float:
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("controller", help="controller.json written by synth run")
     p.add_argument("--format", type=_formats, default=("json", "c", "ros2"), metavar="FORMATS",
-                   help="json, c, ros2, or a comma-separated list (default: all three)")
+                   help="json, c, cpp (the C code and a C++17 class around it), ros2, or a comma-separated list (default: json,c,ros2)")
     p.add_argument("--sample-time", type=_positive, metavar="TS", help="sample time [s] (default: the problem's runtime.sample_time)")
     p.add_argument("--method", choices=("tustin", "zoh"), help="discretisation (default: the problem's runtime.method)")
     p.add_argument("--prewarp", type=_positive, metavar="W", help="Tustin prewarp frequency [rad/s] (default: runtime.prewarp, else the first base mode)")

@@ -28,6 +28,7 @@ from synth.errors import DesignError
 
 __all__ = [
     "FORMATS",
+    "DEFAULT_FORMATS",
     "RUN_FORMATS",
     "ExportReport",
     "NotVerified",
@@ -39,11 +40,14 @@ __all__ = [
     "previous_set",
 ]
 
-#: Output formats: ``json`` controller.json with ``discrete``; ``c`` the C99 header and source; ``ros2`` the parameter file.
-FORMATS = ("json", "c", "ros2")
+#: Output formats: ``json`` controller.json with ``discrete``; ``c`` the C99 header and source; ``cpp`` those and the
+#: C++17 class around them (:mod:`synth.export.cpp_code`); ``ros2`` the parameter file.
+FORMATS = ("json", "c", "cpp", "ros2")
+#: What ``synth export`` writes when no ``--format`` is given.
+DEFAULT_FORMATS = ("json", "c", "ros2")
 #: What ``synth run`` writes next to ``controller.json`` (which carries ``discrete`` itself).
 RUN_FORMATS = ("c", "ros2")
-_RUNTIME_FILE = re.compile(r".+(_controller\.[ch]|_ros2\.yaml)$")
+_RUNTIME_FILE = re.compile(r".+(_controller\.(h|c|hpp|cpp)|_ros2\.yaml)$")
 
 
 class NotVerified(DesignError):
@@ -153,7 +157,7 @@ def previous_set(folder: str | Path) -> list[str]:
     if not isinstance(name, str):
         return []
     ident = c_identifier(name)
-    return [f"{ident}_controller.h", f"{ident}_controller.c", f"{ident}_ros2.yaml"]
+    return [f"{ident}_controller.{ext}" for ext in ("h", "c", "hpp", "cpp")] + [f"{ident}_ros2.yaml"]
 
 
 def _stamp(data: dict) -> str:
@@ -165,6 +169,7 @@ def _stamp(data: dict) -> str:
 
 def _runtime_files(data: dict, formats, axis: str, report: ExportReport) -> dict[str, bytes]:
     from synth.export.c_code import c_identifier, c_sources
+    from synth.export.cpp_code import cpp_sources
     from synth.export.ros2 import ros2_parameters
     from synth.export.runtime import Controller
 
@@ -172,10 +177,14 @@ def _runtime_files(data: dict, formats, axis: str, report: ExportReport) -> dict
     name = str(data["problem"]["name"])
     ident = c_identifier(name)
     status, stamp = str(data.get("status", "")), _stamp(data)
-    if "c" in formats:
+    if "c" in formats or "cpp" in formats:
         _, header, source = c_sources(Controller.from_dict(data), problem_name=name, status=status, settings=settings_line(data["discrete"]), reason=stamp)
         files[f"{ident}_controller.h"] = header.encode("utf-8")
         files[f"{ident}_controller.c"] = source.encode("utf-8")
+    if "cpp" in formats:
+        _, header, source = cpp_sources(problem_name=name, status=status, reason=stamp)
+        files[f"{ident}_controller.hpp"] = header.encode("utf-8")
+        files[f"{ident}_controller.cpp"] = source.encode("utf-8")
     if "ros2" in formats:
         text, ok, reasons, rate, exact = ros2_parameters(data, axis=axis, stamp=stamp)
         files[f"{ident}_ros2.yaml"] = text.encode("utf-8")
@@ -188,10 +197,11 @@ def _runtime_files(data: dict, formats, axis: str, report: ExportReport) -> dict
     return files
 
 
-def write_exports(data: dict, out_dir: str | Path, *, formats=FORMATS, axis: str = "z", force: bool = False) -> ExportReport:
+def write_exports(data: dict, out_dir: str | Path, *, formats=DEFAULT_FORMATS, axis: str = "z", force: bool = False) -> ExportReport:
     """Write ``controller.json`` and the requested runtime files into ``out_dir`` as one set.
 
-    ``c``: ``<ident>_controller.h`` and ``.c``; ``ros2``: ``<ident>_ros2.yaml``
+    ``c``: ``<ident>_controller.h`` and ``.c``; ``cpp``: those and ``<ident>_controller.hpp``
+    and ``.cpp``; ``ros2``: ``<ident>_ros2.yaml``
     (``ident`` the problem name as a C identifier); ``controller.json`` is always
     written, with ``manifest`` listing the others and their SHA-256. Files of the
     earlier set in the folder that this one does not write are removed.
@@ -210,7 +220,7 @@ def write_exports(data: dict, out_dir: str | Path, *, formats=FORMATS, axis: str
 
     unknown = [f for f in formats if f not in FORMATS]
     if unknown:
-        raise DesignError(f"unknown export format {unknown[0]!r}; use json, c or ros2")
+        raise DesignError(f"unknown export format {unknown[0]!r}; use json, c, cpp or ros2")
     runtime = [f for f in formats if f != "json"]
     if runtime and not data.get("discrete"):
         raise DesignError("the controller has no discrete section (no design to export)")
@@ -236,7 +246,7 @@ def check_export_set(controller_json: str | Path) -> list[str]:
     """What in the folder of ``controller_json`` does not belong to its export set (empty: one set, whole).
 
     Each file of the ``manifest`` must be there with its SHA-256; no other runtime
-    file (``*_controller.h``/``.c``, ``*_ros2.yaml``) and no temporary folder of an
+    file (``*_controller.h``/``.c``/``.hpp``/``.cpp``, ``*_ros2.yaml``) and no temporary folder of an
     interrupted write may be beside it. A ``controller.json`` with none of its
     runtime files beside it (copied on its own) is no mixed set: nothing is reported.
     """
