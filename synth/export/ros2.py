@@ -29,7 +29,7 @@ from synth.atomic import write_text_atomic
 from synth.errors import DesignError
 from synth.export.c_code import SIGN_CHECK, SIGN_TEXT
 
-__all__ = ["AXES", "Ros2Export", "ros2_float", "ros2_parameters", "write_ros2", "expressible"]
+__all__ = ["AXES", "Ros2Export", "ros2_float", "ros2_parameters", "write_ros2", "expressible", "merge_into"]
 
 #: Cartesian axes of admittance_controller, in its order.
 AXES = ("x", "y", "z", "rx", "ry", "rz")
@@ -221,3 +221,49 @@ def write_ros2(data: dict, out_dir: str | Path, *, ident: str, axis: str = "z", 
     text, ok, reasons, rate, exact = ros2_parameters(data, axis=axis, stamp=stamp)
     path = write_text_atomic(Path(out_dir) / f"{ident}_ros2.yaml", text)
     return Ros2Export(path, ok, reasons, rate, exact)
+
+
+def _merged(base: dict, extra: dict) -> dict:
+    out = dict(base)
+    for key, value in extra.items():
+        out[key] = _merged(out[key], value) if isinstance(value, dict) and isinstance(out.get(key), dict) else value
+    return out
+
+
+def merge_into(example: dict, fragment: dict, *, controller: str = "admittance_controller") -> dict:
+    """A ros2_control parameter file with the generated fragment merged in (neither argument is changed).
+
+    Parameters
+    ----------
+    example : dict
+        A full parameter file, as loaded by ``yaml.safe_load`` (e.g.
+        ``examples/ros2/admittance_controller.yaml``): the ``controller_manager`` entry
+        and the controller's required keys (joints, interfaces, kinematics, frames).
+    fragment : dict
+        ``<name>_ros2.yaml`` as loaded by ``yaml.safe_load``.
+    controller : str
+        The controller's name in ``example``; the fragment's ``admittance_controller``
+        block goes there.
+
+    Returns
+    -------
+    dict
+        ``example`` with the fragment's ``admittance_controller`` keys merged into
+        ``controller`` (mappings merged, lists and values replaced), its other blocks
+        (``synth_controller``) merged in as they are, and
+        ``controller_manager.ros__parameters.update_rate`` [Hz] set to the fragment's
+        ``update_rate``, the rate the design's filters assume.
+
+    Raises
+    ------
+    DesignError
+        When ``fragment`` is not a parameter file written by synth, or ``example`` is not a mapping.
+    """
+    params = (fragment.get("admittance_controller") or {}).get("ros__parameters") if isinstance(fragment, dict) else None
+    if not isinstance(params, dict) or "update_rate" not in params:
+        raise DesignError("the fragment has no admittance_controller.ros__parameters.update_rate; give the <name>_ros2.yaml synth wrote")
+    if not isinstance(example, dict):
+        raise DesignError("the example parameter file is not a YAML mapping; give a ros2_control parameter file")
+    blocks = {(controller if name == "admittance_controller" else name): block for name, block in fragment.items()}
+    manager = {"controller_manager": {"ros__parameters": {"update_rate": params["update_rate"]}}}
+    return _merged(_merged(example, blocks), manager)
