@@ -2,7 +2,9 @@
 
 Exit status: 0 success (design verified), 2 bad input, 3 infeasible, not
 verified or a numerical failure (with a diagnosis), 1 an internal error; every
-failure is one line on standard error, never a traceback.
+failure is one line on standard error, never a traceback. Results go to standard
+output, warnings and progress to standard error; every command takes ``--quiet`` and
+``--json`` (:mod:`synth.commands.output`).
 """
 
 from __future__ import annotations
@@ -49,8 +51,8 @@ def _check_options(args) -> None:
     """Every float option finite, ``--out`` not empty: a :class:`ProblemError` naming the option otherwise."""
     import math
 
-    from synth.problem import limits
     from synth.errors import ProblemError
+    from synth.problem import limits
 
     for dest, value in vars(args).items():
         if isinstance(value, float) and not math.isfinite(value):

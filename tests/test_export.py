@@ -316,7 +316,7 @@ def test_export_command_writes_every_format(seed_json, tmp_path):
     validate_controller(data)
     for row in data["discrete"]["force_path"]["sos"]:
         assert "[" + ", ".join(f"{v: .17g}" for v in row) + "]" in stdout
-    assert "NOT expressible as admittance_controller" in stdout
+    assert "NOT expressible as admittance_controller" in stderr and "NOT expressible" not in stdout
     for p in out.iterdir():
         assert f"wrote {p}" in stdout
 
@@ -334,7 +334,7 @@ def test_export_command_settings(seed_json, tmp_path, args, expect):
     data = read_json(tmp_path / "controller.json")
     validate_controller(data)
     assert {k: data["discrete"][k] for k in expect} == expect
-    assert "problem.runtime in the written controller.json has these settings" in stdout
+    assert "problem.runtime in the written controller.json has these settings" in stderr
     assert {k: data["problem"]["runtime"][k] for k in expect} == expect, "the status is for the settings written"
     assert data["sampled"]["sample_time"] == expect["sample_time"]
     assert [p.name for p in tmp_path.iterdir()] == ["controller.json"]
@@ -373,7 +373,7 @@ def test_run_of_an_unverified_design_writes_no_runtime_file_and_force_stamps_the
     code, stdout, stderr = run_cli("run", problem, "--out", out)
     assert code == 3, stderr  # without Q the seed loop crosses the negative real axis
     assert sorted(p.name for p in out.iterdir()) == ["controller.json"]
-    assert "runtime files not written: the design is not verified; synth export --force" in stdout
+    assert "runtime files not written: the design is not verified; synth export --force" in stderr
     data = read_json(out / "controller.json")
     validate_controller(data)
     assert data["discrete"]["filter"]["sos"] == [[1.0, 0.0, 0.0, 1.0, 0.0, 0.0]]

@@ -82,9 +82,10 @@ def test_piped_run_shows_no_bar(force_runs):
     assert "status" in stdout and "wrote" in stdout
 
 
-def test_quiet_run_prints_nothing(force_runs):
+def test_quiet_run_prints_nothing_but_warnings(force_runs):
     code, stdout, stderr = force_runs["quiet"]
-    assert code == 0 and stdout == "" and stderr == ""
+    assert code == 0 and stdout == ""
+    assert stderr.startswith("synth: warning: ros2: the design is NOT expressible") and all(ln.startswith("synth: warning: ") for ln in stderr.splitlines())
     assert (force_runs["out"] / "quiet" / "controller.json").exists()
 
 
@@ -97,7 +98,7 @@ def test_json_run_summary(force_runs):
     from synth.verify import read_controller
 
     code, stdout, stderr = force_runs["json"]
-    assert code == 0 and stderr == ""
+    assert code == 0 and all(ln.startswith("synth: warning: ") for ln in stderr.splitlines())
     summary = json.loads(stdout)
     target = force_runs["out"] / "json" / "controller.json"
     assert summary["status"] == "verified" and str(target) in summary["files"]

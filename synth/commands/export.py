@@ -41,6 +41,8 @@ def _positive(text: str) -> float:
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
+    from synth.commands.output import add_output_options
+
     p.add_argument("controller", help="controller.json written by synth run")
     p.add_argument("--format", type=_formats, default=("json", "c", "ros2"), metavar="FORMATS",
                    help="json, c, cpp (the C code and a C++17 class around it), ros2, or a comma-separated list (default: json,c,ros2)")
@@ -50,6 +52,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--axis", choices=("x", "y", "z"), default="z", help="contact-normal axis in the ROS 2 file (default z)")
     p.add_argument("--out", metavar="DIR", help="output folder (default: the folder of CONTROLLER.json)")
     p.add_argument("--force", action="store_true", help="write the runtime files of a design that is not verified, stamped NOT VERIFIED with the reason")
+    add_output_options(p)
 
 
 def _row(values) -> str:
@@ -75,7 +78,14 @@ def export_summary(data: dict) -> list[str]:
     return lines
 
 
+def _discrete_fields(data: dict) -> dict:
+    disc = data["discrete"]
+    keys = ("sample_time", "method", "prewarp", "delay_samples", "law", "force_filter", "output_limit", "rate_limit")
+    return {**{k: disc.get(k) for k in keys}, "kp": disc["servo"]["kp"], "kd": disc["servo"]["kd"], "sos": disc["force_path"]["sos"]}
+
+
 def run(args) -> int:
+    from synth.commands.output import emit_json, result, warn
     from synth.export import NotVerified, reassess, write_exports
 
     src = Path(args.controller)
@@ -84,22 +94,25 @@ def run(args) -> int:
     try:
         report = write_exports(data, out, formats=args.format, axis=args.axis, force=args.force)
     except NotVerified as exc:
-        print(f"status       {verification.headline}", file=sys.stderr)
+        if not args.json:
+            print(f"status       {verification.headline}", file=sys.stderr)
         print(f"synth: error: {exc}", file=sys.stderr)
         return 3
     except OSError as exc:
         print(f"synth: error: {out}: cannot be written ({exc.strerror or exc}); nothing of the new set was written; choose a writable --out folder", file=sys.stderr)
         return 2
-    for line in export_summary(data):
-        print(line)
-    print(f"status       {verification.headline}")
-    for line in notes + report.notes:
-        print(line)
-    for name in report.removed:
-        print(f"removed {out / name} (of the earlier set)")
-    for path in report.paths:
-        print(f"wrote {path}")
+    warnings = notes + report.notes
     if not verification.holds:
-        print("warning: written with --force: the design is NOT VERIFIED; every file says so")
-    sys.stdout.flush()
+        warnings.append("written with --force: the design is NOT VERIFIED; every file says so")
+    for line in warnings:
+        warn(line)
+    removed = [out / name for name in report.removed]
+    ros2 = None if report.ros2 is None else dict(zip(("expressible", "reasons", "update_rate", "rate_exact"), report.ros2))
+    emit_json(args, {
+        "controller": str(src), "problem": data["problem"]["name"], "status": verification.status, "headline": verification.headline,
+        "diagnosis": list(verification.diagnosis), "formats": list(args.format), "discrete": _discrete_fields(data), "ros2": ros2,
+        "files": [str(p) for p in report.paths], "removed": [str(p) for p in removed], "warnings": warnings,
+    })
+    result(args, [*export_summary(data), f"status       {verification.headline}", *(f"removed {p} (of the earlier set)" for p in removed),
+                  *(f"wrote {p}" for p in report.paths)])
     return 0 if verification.holds else 3

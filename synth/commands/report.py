@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
@@ -13,8 +12,9 @@ __all__ = ["add_arguments", "run"]
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("controller", help="controller.json written by synth run")
     p.add_argument("--out", metavar="DIR", help="output folder (default: the folder of the controller file)")
-    p.add_argument("--quiet", action="store_true", help="print nothing but errors")
-    p.add_argument("--json", action="store_true", help="print the files written as JSON on standard output")
+    from synth.commands.output import add_output_options
+
+    add_output_options(p)
 
 
 def write_with_progress(controller, out, *, quiet: bool) -> list[Path]:
@@ -27,16 +27,14 @@ def write_with_progress(controller, out, *, quiet: bool) -> list[Path]:
 
 
 def run(args) -> int:
+    from synth.commands.output import emit_json, quiet, result
+
     out = Path(args.out) if args.out else Path(args.controller).resolve().parent
     try:
-        paths = write_with_progress(args.controller, out, quiet=args.quiet or args.json)
+        paths = write_with_progress(args.controller, out, quiet=quiet(args))
     except OSError as exc:
         print(f"synth: error: {out}: cannot be written ({exc.strerror or exc}); choose a writable --out folder", file=sys.stderr)
         return 2
-    if args.json:
-        print(json.dumps({"files": [str(p) for p in paths]}, indent=2))
-    elif not args.quiet:
-        for p in paths:
-            print(f"wrote {p}")
-    sys.stdout.flush()
+    emit_json(args, {"controller": args.controller, "out": str(out), "files": [str(p) for p in paths]})
+    result(args, [f"wrote {p}" for p in paths])
     return 0

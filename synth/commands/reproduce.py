@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from pathlib import Path
@@ -13,29 +12,26 @@ __all__ = ["add_arguments", "run"]
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", metavar="DIR", default="results/seed", help="output folder (default results/seed)")
-    p.add_argument("--quiet", action="store_true", help="print nothing but errors")
-    p.add_argument("--json", action="store_true", help="print a JSON summary (files written, seconds) on standard output")
+    from synth.commands.output import add_output_options
+
+    add_output_options(p)
 
 
 def run(args) -> int:
+    from synth.commands.output import emit_json, quiet, result
     from synth.progress import bar, callback
     from synth.seed.reproduce import FIGURES, reproduce
 
     t0 = time.perf_counter()
     out = Path(args.out)
     try:
-        with bar(16, "reproduce", quiet=args.quiet or args.json) as prog:
+        with bar(16, "reproduce", quiet=quiet(args)) as prog:
             reproduce(out, progress=callback(prog))
     except OSError as exc:
         print(f"synth: error: {out}: cannot be written ({exc.strerror or exc}); choose a writable --out folder", file=sys.stderr)
         return 2
     seconds = time.perf_counter() - t0
     files = [str(out / name) for name in (*FIGURES, "numbers.json")]
-    if args.json:
-        print(json.dumps({"out": str(out), "files": files, "seconds": round(seconds, 3)}, indent=2))
-    elif not args.quiet:
-        for f in files:
-            print(f"wrote {f}")
-        print(f"time {seconds:.1f} s")
-    sys.stdout.flush()
+    emit_json(args, {"out": str(out), "files": files, "seconds": round(seconds, 3)})
+    result(args, [*(f"wrote {f}" for f in files), f"time {seconds:.1f} s"])
     return 0

@@ -5,20 +5,22 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
-__all__ = ["add_arguments", "run", "summary_table", "summary_json", "status_line", "write_run_set"]
+__all__ = ["RunSet", "add_arguments", "run", "run_set", "status_line", "summary_json", "summary_table", "write_run_set"]
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
+    from synth.commands.output import add_output_options
+
     p.add_argument("problem", help="problem file (YAML)")
     p.add_argument("--out", metavar="DIR", help="output folder (default: results/<name>/)")
     p.add_argument("--starts", type=int, default=3, help="number of optimiser starts from the scan (default 3)")
     from synth.synthesis.backends import BACKENDS
 
     p.add_argument("--report", action="store_true", help="also write report.html and report.md (figures, certificates, sampled loop, contact test) beside controller.json")
-    p.add_argument("--quiet", action="store_true", help="print nothing but errors")
-    p.add_argument("--json", action="store_true", help="print the run summary as JSON on standard output (no table, no progress bar)")
+    add_output_options(p)
     p.add_argument("--backend", choices=BACKENDS, default="ipopt", help="local solver: ipopt (default), scipy (global search then SLSQP) or cvxpy (sequential convex programming)")
 
 
@@ -83,16 +85,30 @@ def summary_json(result, seconds: float, files: list[str]) -> dict:
     return out
 
 
-def write_run_set(result, out: Path) -> list[str]:
-    """Write ``controller.json`` and, for a verified design, the C and ROS 2 files into ``out`` as one set; the lines to print."""
+@dataclass(frozen=True)
+class RunSet:
+    """What :func:`run_set` wrote: the paths (``controller.json`` first), the warnings, the files of the earlier set it removed."""
+
+    files: tuple[Path, ...]
+    warnings: tuple[str, ...]
+    removed: tuple[Path, ...]
+
+    def lines(self) -> list[str]:
+        """``wrote controller.json``, the warnings, the removed files, the other files written."""
+        wrote = [f"wrote {p}" for p in self.files]
+        return wrote[:1] + list(self.warnings) + [f"removed {p} (of the earlier set)" for p in self.removed] + wrote[1:]
+
+
+def run_set(result, out: Path) -> RunSet:
+    """Write ``controller.json`` and, for a verified design, the C and ROS 2 files into ``out`` as one set."""
     from synth.export import RUN_FORMATS, write_exports
 
     data = result.to_dict()
     notes = []
     formats: tuple[str, ...] = ()
     if result.design is not None and data.get("discrete") is None:
-        from synth.errors import DesignError
         from synth.controller.file import discrete_for
+        from synth.errors import DesignError
 
         try:
             discrete_for(result.problem, result.design)
@@ -104,43 +120,42 @@ def write_run_set(result, out: Path) -> list[str]:
     elif result.design is not None:
         formats = RUN_FORMATS
     report = write_exports(data, out, formats=formats)
-    return [f"wrote {p}" for p in report.paths if p.name == "controller.json"] + notes + report.notes + [f"removed {out / n} (of the earlier set)" for n in report.removed] + [
-        f"wrote {p}" for p in report.paths if p.name != "controller.json"
-    ]
+    files = sorted(report.paths, key=lambda p: p.name != "controller.json")
+    return RunSet(tuple(files), tuple(notes + report.notes), tuple(out / n for n in report.removed))
+
+
+def write_run_set(result, out: Path) -> list[str]:
+    """:func:`run_set`, as the lines ``synth run`` prints."""
+    return run_set(result, out).lines()
 
 
 def run(args) -> int:
+    from synth.commands.output import emit_json, quiet, warn
+    from synth.commands.output import result as print_result
     from synth.problem.spec import load_problem
+    from synth.progress import bar, callback
     from synth.synthesis.core import synthesize
 
     t0 = time.perf_counter()
     problem = load_problem(args.problem)
     out = Path(args.out) if args.out else Path("results") / problem.file_stem
-    from synth.progress import bar, callback
-
-    quiet = getattr(args, "quiet", False) or getattr(args, "json", False)
-    with bar(max(1, args.starts), "synthesis", quiet=quiet) as prog:
+    with bar(max(1, args.starts), "synthesis", quiet=quiet(args)) as prog:
         result = synthesize(problem, starts=max(1, args.starts), backend=args.backend, progress=callback(prog))
     target = out / "controller.json"
     try:
-        lines = write_run_set(result, out)
+        written = run_set(result, out)
     except OSError as exc:  # unwritable folder, disk full: one line, the earlier set left intact
         print(f"synth: error: {target}: cannot be written ({exc.strerror or exc}); nothing was written; choose a writable --out folder", file=sys.stderr)
         return 2
-    path = target
-    if getattr(args, "report", False) and result.design is not None:
+    files = list(written.files)
+    if args.report and result.design is not None:
         from synth.commands.report import write_with_progress
 
-        lines += [f"wrote {p}" for p in write_with_progress(path, path.parent, quiet=quiet)]
+        files += write_with_progress(target, target.parent, quiet=quiet(args))
     seconds = time.perf_counter() - t0
-    if getattr(args, "json", False):
-        import json
-
-        summary = summary_json(result, seconds, [ln[len("wrote "):] for ln in lines if ln.startswith("wrote ")])
-        summary["notes"] = [ln for ln in lines if not ln.startswith("wrote ")]
-        print(json.dumps(summary, indent=2, allow_nan=False, default=float))
-    elif not getattr(args, "quiet", False):
-        print(summary_table(result, seconds))
-        print("\n".join(lines))
-    sys.stdout.flush()
+    for line in written.warnings:
+        warn(line)
+    summary = summary_json(result, seconds, [str(p) for p in files])
+    emit_json(args, {**summary, "warnings": list(written.warnings), "removed": [str(p) for p in written.removed]})
+    print_result(args, [summary_table(result, seconds), *(f"removed {p} (of the earlier set)" for p in written.removed), *(f"wrote {p}" for p in files)])
     return 0 if result.status == "verified" else 3

@@ -23,6 +23,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--engine", choices=("one-dof", "mujoco"), default="one-dof", help="one-dof: synth's model along the normal (default); mujoco: the arm on its base in MuJoCo (synth.engine)")
     p.add_argument("--rig", metavar="RIG.yaml", help="with --engine mujoco: the rig (a rig: block with arm, pose, normal) when the problem has no manipulator.arm")
     p.add_argument("--pose", metavar="Q1,Q2", help="with --engine mujoco: the contact pose [rad] instead of the rig's")
+    from synth.commands.output import add_output_options
+
+    add_output_options(p)
 
 
 _OPTIONS = (("wall_stiffness", "--wall-stiffness"), ("duration", "--duration"), ("q_on", "--q-on"))
@@ -50,8 +53,8 @@ def _with_options(problem, args):
 
 def _check_samples(problem, args) -> None:
     """Refuse a run of more than :data:`synth.problem.limits.MAX_SIM_SAMPLES` controller samples before anything is allocated."""
-    from synth.problem import limits
     from synth.errors import ProblemError
+    from synth.problem import limits
 
     if args.sampled:
         samples = problem.experiment.duration / problem.runtime.sample_time
@@ -63,7 +66,28 @@ def _check_samples(problem, args) -> None:
             )
 
 
+def _mujoco(args, data, problem, design, out: Path) -> int:
+    """The MuJoCo run; its text goes to standard output as the result, or is replaced by the JSON object of its summary.json."""
+    import contextlib
+    import io
+    import json
+
+    from synth.commands.output import emit_json, result
+    from synth.engine.command import run_engine
+
+    text = io.StringIO()
+    with contextlib.redirect_stdout(text):
+        code = run_engine(args, data, problem, design, out)
+    lines = text.getvalue().splitlines()
+    if code == 0:
+        summary = json.loads((out / "summary.json").read_text(encoding="utf-8"))
+        emit_json(args, {"controller": args.controller, "engine": args.engine, "summary": summary, "files": [ln[6:] for ln in lines if ln.startswith("wrote ")]})
+    result(args, lines)
+    return code
+
+
 def run(args) -> int:
+    from synth.commands.output import emit_json, result
     from synth.errors import ProblemError
     from synth.simulate.contact import simulate
     from synth.verify import load_controller, read_controller
@@ -79,9 +103,7 @@ def run(args) -> int:
     _check_samples(problem, args)
     out = Path(args.out) if args.out else Path(args.controller).resolve().parent / ("simulation" if args.engine == "one-dof" else "simulation-mujoco")
     if args.engine == "mujoco":
-        from synth.engine.command import run_engine
-
-        return run_engine(args, data, problem, design, out)
+        return _mujoco(args, data, problem, design, out)
     sim = simulate(problem, design, use_q=not args.no_q, q_on_time=args.q_on, sampled=args.sampled, scenario=args.scenario)
     try:
         paths = sim.write(out)
@@ -99,8 +121,6 @@ def run(args) -> int:
         ("contact losses", f"{s['contact_losses']}   ({s['time_out_of_contact']:.3g} s out of contact)"),
     ]
     width = max(len(k) for k, _ in rows)
-    print("\n".join(f"{k:<{width}}  {v}" for k, v in rows))
-    for p in paths:
-        print(f"wrote {p}")
-    sys.stdout.flush()
+    emit_json(args, {"controller": args.controller, "engine": args.engine, "summary": s, "files": [str(p) for p in paths]})
+    result(args, [*(f"{k:<{width}}  {v}" for k, v in rows), *(f"wrote {p}" for p in paths)])
     return 0

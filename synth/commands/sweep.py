@@ -21,11 +21,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     from synth.synthesis.backends import BACKENDS
 
     p.add_argument("--backend", choices=BACKENDS, default="ipopt", help="local solver, as for synth run (default ipopt)")
-    p.add_argument("--quiet", action="store_true", help="print nothing but errors")
-    p.add_argument("--json", action="store_true", help="print the sweep summary as JSON on standard output (no table, no progress bar)")
+    from synth.commands.output import add_output_options
+
+    add_output_options(p)
 
 
 def run(args) -> int:
+    from synth.commands.output import emit_json, quiet, result
     from synth.errors import ProblemError
     from synth.problem.spec import load_problem, safe_name
     from synth.progress import bar, callback
@@ -40,9 +42,8 @@ def run(args) -> int:
     total = 1
     for axis in axes:
         total *= len(axis.values)
-    quiet = args.quiet or args.json
     try:
-        with bar(total, "sweep", quiet=quiet) as prog:
+        with bar(total, "sweep", quiet=quiet(args)) as prog:
             res = sweep(args.problem, axes, out, workers=args.workers, scheduler=args.scheduler, starts=args.starts, backend=args.backend, progress=callback(prog))
     except OSError as exc:  # an unwritable folder, a full disk: one line; the points done are kept
         print(f"synth: error: {out}: cannot be written ({exc.strerror or exc}); choose a writable --out folder", file=sys.stderr)
@@ -52,12 +53,7 @@ def run(args) -> int:
         return 130
     counts = {s: res.count(s) for s in ("verified", "unverified", "infeasible", "error")}
     seconds = time.perf_counter() - t0
-    if args.json:
-        import json
-
-        print(json.dumps({"points": len(res.rows), "skipped": res.skipped, **counts, "seconds": round(seconds, 3), "files": [str(res.csv), str(res.png)]}, indent=2))
-    elif not args.quiet:
-        print(f"{len(res.rows)} points ({res.skipped} already done): " + ", ".join(f"{n} {s}" for s, n in counts.items()) + f"; {seconds:.1f} s")
-        print(f"wrote {res.csv}, {res.png} and {len(res.rows) - counts['error']} controller.json under {out}")
-    sys.stdout.flush()
+    emit_json(args, {"problem": problem.name, "out": str(out), "points": len(res.rows), "skipped": res.skipped, **counts, "seconds": round(seconds, 3), "files": [str(res.csv), str(res.png)]})
+    result(args, [f"{len(res.rows)} points ({res.skipped} already done): " + ", ".join(f"{n} {s}" for s, n in counts.items()) + f"; {seconds:.1f} s",
+                  f"wrote {res.csv}, {res.png} and {len(res.rows) - counts['error']} controller.json under {out}"])
     return 0 if counts["verified"] else 3

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 
 from synth.problem import limits
@@ -61,15 +60,23 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--sample-times", default="1e-3,5e-4,2.5e-4", metavar="TS,...", help="sample times [s] (default 1e-3,5e-4,2.5e-4)")
     p.add_argument("--points", type=int, default=4, help="stiffest walls per sample time, log-spaced (default 4)")
     p.add_argument("--out", metavar="DIR", help="output folder (default results/tradeoff/)")
+    from synth.commands.output import add_output_options
+
+    add_output_options(p)
+
+
+def _point(p, out: Path) -> dict:
+    return {"sample_time": p.sample_time, "wall_max": p.wall_max, "objective": p.objective, "status": p.result.status if p.result is not None else None,
+            "verified": p.verified, "seconds": p.seconds, "controller": None if p.path is None else str(p.path)}
 
 
 def run(args) -> int:
+    from synth.commands.output import emit_json, result
     from synth.studies.tradeoff import tradeoff
 
     out = Path(args.out) if args.out else Path("results") / "tradeoff"
     res = tradeoff(args.problem, wall_max=parse_range(args.wall_max), sample_times=parse_times(args.sample_times), points=check_points(args.points), out=out)
     text = res.table()
-    print(text)
     out.mkdir(parents=True, exist_ok=True)
     (out / "tradeoff.txt").write_text(text + "\n", encoding="utf-8")
     rows = ["sample_time_s,wall_max_N_per_m,J,status,seconds,controller"]
@@ -77,6 +84,8 @@ def run(args) -> int:
         rows.append(f"{p.sample_time:g},{p.wall_max:g},{'' if p.objective is None else f'{p.objective:.6g}'},{p.result.status if p.result is not None else 'none'},{p.seconds:.2f},{'' if p.path is None else p.path.relative_to(out).as_posix()}")
     (out / "tradeoff.csv").write_text("\n".join(rows) + "\n", encoding="utf-8")
     png = res.plot(out / "tradeoff.png")
-    print(f"wrote {out / 'tradeoff.txt'}, {out / 'tradeoff.csv'}, {png} and {sum(p.verified for p in res.points)} controller.json")
-    sys.stdout.flush()
-    return 0 if any(p.verified for p in res.points) else 3
+    verified = sum(p.verified for p in res.points)
+    emit_json(args, {"problem": res.problem.name, "out": str(out), "points": [_point(p, out) for p in res.points], "verified": verified,
+                     "notes": list(res.notes), "files": [str(out / "tradeoff.txt"), str(out / "tradeoff.csv"), str(png)]})
+    result(args, [text, f"wrote {out / 'tradeoff.txt'}, {out / 'tradeoff.csv'}, {png} and {verified} controller.json"])
+    return 0 if verified else 3

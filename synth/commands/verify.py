@@ -10,11 +10,22 @@ __all__ = ["add_arguments", "run"]
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
+    from synth.commands.output import add_output_options
+
     p.add_argument("controller", help="controller.json written by synth run")
     p.add_argument("--problem", metavar="PROBLEM.yaml", help="verify against this problem instead of the one stored in the controller file")
+    add_output_options(p)
+
+
+def _sampled_fields(rep) -> dict:
+    return {"summary": rep.summary(), "sample_time": rep.sample_time, "delay_samples": rep.delay_samples, "wall_range": rep.wall_range,
+            "stable_walls": rep.stable_walls, "required": rep.required, "required_holds": rep.required_holds}
 
 
 def run(args) -> int:
+    from synth.commands.output import emit_json
+    from synth.commands.output import result as print_result
+    from synth.export import check_export_set
     from synth.verify import load_controller, verify
 
     data = load_controller(args.controller)
@@ -22,18 +33,20 @@ def run(args) -> int:
         print(f"synth: {args.controller}: holds no design (status infeasible: the bound rules the problem out); nothing to verify", file=sys.stderr)
         return 3
     result = verify(data, problem=args.problem)
-    from synth.export import check_export_set
-
     beside = check_export_set(args.controller)
-    print(f"controller          {args.controller}")
-    print(result.report())
-    for line in beside:
-        print(f"diagnosis: {line}")
+    lines = [f"controller          {args.controller}", result.report(), *(f"diagnosis: {line}" for line in beside)]
     files = (data.get("manifest") or {}).get("files") or []
+    present = any((Path(args.controller).parent / str(f.get("name"))).exists() for f in files)
     if not beside and files:
-        if any((Path(args.controller).parent / str(f.get("name"))).exists() for f in files):
-            print(f"export set          whole: every file of the manifest beside it with its SHA-256 ({len(files)} runtime files)")
+        if present:
+            lines.append(f"export set          whole: every file of the manifest beside it with its SHA-256 ({len(files)} runtime files)")
         else:
-            print(f"export set          not beside it: none of the {len(files)} runtime files of the manifest (controller.json alone)")
-    sys.stdout.flush()
+            lines.append(f"export set          not beside it: none of the {len(files)} runtime files of the manifest (controller.json alone)")
+    emit_json(args, {
+        "controller": args.controller, "problem": result.problem.name, "status": result.status, "claimed_status": result.claimed_status,
+        "holds": result.holds and not beside, "headline": result.headline, "continuous": result.continuous,
+        "diagnosis": list(result.diagnosis), "proven": result.statement(), "sampled": _sampled_fields(result.sampled),
+        "export_set": {"files": len(files), "beside": present, "whole": not beside, "problems": beside},
+    })
+    print_result(args, lines)
     return 0 if result.holds and not beside else 3
