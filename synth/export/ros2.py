@@ -127,16 +127,25 @@ def ros2_parameters(data: dict, *, axis: str = "z", stamp: str = "") -> tuple[st
     prob = data["problem"]
     des = prob["desired"]
     md, bd, kd = float(des["mass"]), float(des["damping"]), float(des["stiffness"])
-    zeta = bd / (2.0 * math.sqrt(md * kd))
     ts = float(disc["sample_time"])
     rate = 1.0 / ts
     update_rate = max(1, int(round(rate)))
     rate_exact = abs(update_rate - rate) <= 1e-9 * rate
     ok, reasons = expressible(data)
     coeff = float((disc.get("force_filter") or {}).get("coefficient", 1.0))
-    i = AXES.index(axis)
-    sel = ", ".join("true" if j == i else "false" for j in range(6))
     name = str(prob.get("name", ""))
+    impedance = f"m_d s^2 + b_d s + k_d = {md:g} s^2 + {bd:g} s + {kd:g}"
+    lines = [
+        *_header(data, name, stamp, ok, reasons, impedance),
+        *_admittance_block(axis, rate, ts, update_rate, rate_exact, coeff, (md, bd, kd)),
+        "",
+        *_synth_block(data, name, stamp, ok, reasons, coeff, axis),
+    ]
+    return "\n".join(lines) + "\n", ok, reasons, update_rate, rate_exact
+
+
+def _header(data: dict, name: str, stamp: str, ok: bool, reasons: tuple[str, ...], impedance: str) -> list[str]:
+    """The comment lines at the top: problem, status, the force's sign and whether admittance_controller can run the design."""
     lines = [
         f"# ROS 2 parameters exported by synth for problem: {_comment(name)} (status {_comment(data.get('status', ''))})",
         *([f"# {_comment(stamp)}", "# Do not run this on a robot: the design does not meet its problem's criteria."] if stamp else []),
@@ -146,20 +155,27 @@ def ros2_parameters(data: dict, *, axis: str = "z", stamp: str = "") -> tuple[st
         "#",
     ]
     if ok:
-        lines += [
+        return lines + [
             "# admittance_controller below renders the design's desired impedance",
-            f"# m_d s^2 + b_d s + k_d = {md:g} s^2 + {bd:g} s + {kd:g} on the contact axis; the design has Q = 1.",
+            f"# {impedance} on the contact axis; the design has Q = 1.",
         ]
-    else:
-        lines += ["# NOT EXPRESSIBLE as ros2_control's admittance_controller:"]
-        lines += [f"#   {_comment(r)}." for r in reasons]
-        lines += [
-            "# The admittance_controller block below renders only the desired impedance",
-            f"# m_d s^2 + b_d s + k_d = {md:g} s^2 + {bd:g} s + {kd:g}, without Q: the robustness certificate",
-            "# of controller.json does not hold for it. To run the design, use a custom controller",
-            "# with the filter chains under synth_controller (filters/TransferFunctionFilterDouble).",
-        ]
-    lines += [
+    return lines + [
+        "# NOT EXPRESSIBLE as ros2_control's admittance_controller:",
+        *[f"#   {_comment(r)}." for r in reasons],
+        "# The admittance_controller block below renders only the desired impedance",
+        f"# {impedance}, without Q: the robustness certificate",
+        "# of controller.json does not hold for it. To run the design, use a custom controller",
+        "# with the filter chains under synth_controller (filters/TransferFunctionFilterDouble).",
+    ]
+
+
+def _admittance_block(axis: str, rate: float, ts: float, update_rate: int, rate_exact: bool, coeff: float, impedance: tuple[float, float, float]) -> list[str]:
+    """The ``admittance_controller`` parameters: update rate [Hz], the sensor's smoothing, the desired impedance on the contact axis."""
+    md, bd, kd = impedance
+    zeta = bd / (2.0 * math.sqrt(md * kd))
+    i = AXES.index(axis)
+    sel = ", ".join("true" if j == i else "false" for j in range(6))
+    return [
         "# admittance_controller closes its own position loop through the robot; the designed servo",
         "# (kp, kd under synth_controller) and the flexible base are not part of its parameters.",
         f"# Contact axis: {axis} (index {i}), the only selected axis; the other axes carry the",
@@ -181,12 +197,18 @@ def ros2_parameters(data: dict, *, axis: str = "z", stamp: str = "") -> tuple[st
         f"      mass: {_floats([md] * 6)}",
         f"      damping_ratio: {_floats([zeta] * 6)}",
         f"      stiffness: {_floats([kd] * 6)}",
-        "",
+    ]
+
+
+def _synth_block(data: dict, name: str, stamp: str, ok: bool, reasons: tuple[str, ...], coeff: float, axis: str) -> list[str]:
+    """The ``synth_controller`` parameters: the exported sampled law's settings and its filter chains, for a custom controller."""
+    disc = data["discrete"]
+    return [
         "# The exported sampled law, for a custom controller (SI units):",
         f"#   {disc['law']}",
         "# with each chain a cascade of filters/TransferFunctionFilterDouble sections:",
         "#   force_path: H(z), the block that runs; filter: Q(z); prefilter: "
-        + ("G_f(z)." if prob["scheme"] == "position" else "the force feed-forward (m/m_d)/Q(z) - 1."),
+        + ("G_f(z)." if data["problem"]["scheme"] == "position" else "the force feed-forward (m/m_d)/Q(z) - 1."),
         "synth_controller:",
         "  ros__parameters:",
         f"    expressible_as_admittance: {'true' if ok else 'false'}",
@@ -198,7 +220,7 @@ def ros2_parameters(data: dict, *, axis: str = "z", stamp: str = "") -> tuple[st
         f"    force_filter_coefficient: {ros2_float(coeff)}",
         *([f"    output_limit: {ros2_float(disc['output_limit'])}"] if disc.get("output_limit") is not None else []),
         *([f"    rate_limit: {ros2_float(disc['rate_limit'])}"] if disc.get("rate_limit") is not None else []),
-        f"    sample_time: {ros2_float(ts)}",
+        f"    sample_time: {ros2_float(float(disc['sample_time']))}",
         f"    method: {_string(disc['method'])}",
         *([f"    prewarp: {ros2_float(disc['prewarp'])}"] if disc["prewarp"] is not None else []),
         f"    delay_samples: {int(disc['delay_samples'])}",
@@ -213,7 +235,6 @@ def ros2_parameters(data: dict, *, axis: str = "z", stamp: str = "") -> tuple[st
         "    prefilter:",
         *_chain("prefilter", disc["prefilter"]["sos"], "      "),
     ]
-    return "\n".join(lines) + "\n", ok, reasons, update_rate, rate_exact
 
 
 def write_ros2(data: dict, out_dir: str | Path, *, ident: str, axis: str = "z", stamp: str = "") -> Ros2Export:
