@@ -3,8 +3,7 @@
 Units are SI throughout; frequencies are in rad/s.
 """
 
-#: the one version string; pyproject.toml reads it (``[tool.setuptools.dynamic]``)
-__version__ = "0.1.0"
+from synth.version import __version__ as __version__
 
 from synth.synthesis.analysis import analyze as analyze
 from synth.errors import DesignError as DesignError

@@ -13,6 +13,8 @@ import argparse
 import importlib
 import sys
 
+from synth.version import __version__
+
 __all__ = ["COMMANDS", "main"]
 
 #: sub-command name -> module in ``synth.commands`` with ``add_arguments(parser)`` and ``run(args) -> int``
@@ -37,8 +39,6 @@ class _Parser(argparse.ArgumentParser):
 
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="synth", description="Robust impedance control synthesis for manipulators on flexible bases (SI units, rad/s).")
-    from synth import __version__
-
     parser.add_argument("--version", action="version", version=f"synth {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     for name, help_ in COMMANDS.items():
