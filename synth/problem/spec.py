@@ -12,9 +12,10 @@ import re
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-from pydantic import AfterValidator, BaseModel, BeforeValidator, ConfigDict, Field, ValidationError, model_validator
+from pydantic import AfterValidator, BaseModel, BeforeValidator, ConfigDict, Field, PlainSerializer, ValidationError, model_validator
 
 from synth.problem import limits
+from synth.problem.kinds import Environment, Method, Phase, Scheme, Structure
 from synth.errors import ProblemError
 
 __all__ = [
@@ -60,6 +61,17 @@ def _physical(value: float) -> float:
         raise ValueError(f"{value:g} is outside the magnitudes synth computes with, [{lo:g}, {hi:g}] (SI units)")
     return value
 
+
+def _choice(kind: type) -> Any:
+    """A field of the enum ``kind`` that dumps (python or JSON mode) as its plain string value."""
+    return Annotated[kind, PlainSerializer(lambda member: member.value, return_type=str)]
+
+
+SchemeField = _choice(Scheme)
+PhaseField = _choice(Phase)
+EnvironmentField = _choice(Environment)
+StructureField = _choice(Structure)
+MethodField = _choice(Method)
 
 Real = Annotated[float, BeforeValidator(_real), AfterValidator(_physical)]
 Positive = Annotated[float, BeforeValidator(_real), Field(gt=0.0), AfterValidator(_physical)]
@@ -264,7 +276,7 @@ class FilterSpec(_Frozen):
     ratio in ``damping``.
     """
 
-    structure: Literal["lag", "lead_lag", "notch", "rational", "none"] = "lag"
+    structure: StructureField = Structure.LAG
     sections: Annotated[int, Field(ge=1, le=limits.MAX_SECTIONS)] = 1
     order: Annotated[int, Field(ge=1, le=limits.MAX_ORDER)] = 2
     tau: Range = Range(min=1e-3, max=10.0)
@@ -273,9 +285,9 @@ class FilterSpec(_Frozen):
     @property
     def size(self) -> int:
         """Sections in cascade (half the order of a rational filter, rounded up; 1 for ``none``): the cost measure of the limits."""
-        if self.structure == "rational":
+        if self.structure is Structure.RATIONAL:
             return (self.order + 1) // 2
-        return 1 if self.structure == "none" else self.sections
+        return 1 if self.structure is Structure.NONE else self.sections
 
     @model_validator(mode="after")
     def _bounded(self) -> "FilterSpec":
@@ -337,11 +349,11 @@ class Robustness(_Frozen):
     ``w > 0`` [rad/s], proven from the roots of a polynomial).
     """
 
-    phase: Literal["unknown", "known"] = "unknown"
+    phase: PhaseField = Phase.UNKNOWN
     max_ratio: Annotated[float, BeforeValidator(_real), Field(gt=0.0, lt=1.0)] = 0.99
     #: ``rigid`` (default): walls ``F_e = -k_e X``; ``passive``: contact stable with any passive
     #: environment, i.e. ``Im T(jw) <= 0`` for every ``w > 0`` (with ``T`` stable), also required
-    environment: Literal["rigid", "passive"] = "rigid"
+    environment: EnvironmentField = Environment.RIGID
 
 
 class ForceFilter(_Frozen):
@@ -373,7 +385,7 @@ class Runtime(_Frozen):
 
     sample_time: Positive = 1e-3
     delay_samples: Annotated[int, Field(ge=0, le=10)] = 1
-    method: Literal["tustin", "zoh"] = "tustin"
+    method: MethodField = Method.TUSTIN
     prewarp: Positive | None = None
     wall_range: tuple[Positive, Positive] = (1e2, 1e7)
     wall_stiffness: tuple[Positive, Positive] | None = None
@@ -436,7 +448,7 @@ class Problem(_Frozen):
     """
 
     name: str = Field(min_length=1)
-    scheme: Literal["position", "force"]
+    scheme: SchemeField
     manipulator: Manipulator
     desired: Desired
     base: Base
@@ -450,9 +462,9 @@ class Problem(_Frozen):
 
     @model_validator(mode="after")
     def _consistent(self) -> "Problem":
-        if self.scheme == "force" and self.servo is not None:
+        if self.scheme is Scheme.FORCE and self.servo is not None:
             raise ProblemError("servo", "is given for a force-based problem", "remove the servo block or set scheme: position")
-        if self.scheme == "position" and self.servo is None:
+        if self.scheme is Scheme.POSITION and self.servo is None:
             raise ProblemError("servo", "missing key", "a position-based problem needs servo.alpha, or servo.kp and servo.kd")
         self._bounded_cost()
         lo, hi = self.objective.band
@@ -525,7 +537,7 @@ def _from_validation_error(err: ValidationError) -> ProblemError:
         return ProblemError(path, f"must be a mapping of keys{shown}", "see the README for its keys")
     if kind in ("tuple_type", "list_type", "too_short", "too_long"):
         return ProblemError(path, f"{msg}{shown}", "give a list, e.g. [0.1, 10.0]")
-    if kind == "literal_error":
+    if kind in ("literal_error", "enum"):
         return ProblemError(path, f"{msg}{shown}", "use one of the listed values")
     return ProblemError(path, f"{msg}{shown}".replace("\n", " "), "see the README for the expected form")
 
