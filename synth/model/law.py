@@ -23,6 +23,7 @@ import numpy as np
 from synth.errors import ProblemError
 from synth.model.cplx import Cplx
 from synth.model.loop import Design, Plant, force_path_polys, poly_eval
+from synth.model.sections import discretise, tustin_gain, to_sos
 
 __all__ = [
     "force_path",
@@ -69,31 +70,6 @@ def feedback_gains(plant: Plant, design: Design) -> tuple[float, float]:
     return r * plant.kd, r * plant.bd
 
 
-def discretise(num, den, sample_time: float, *, method: str = "tustin", prewarp: float | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Discretise ``num/den`` at ``sample_time`` [s] with python-control.
-
-    Parameters
-    ----------
-    method : {"tustin", "zoh"}
-    prewarp : float, optional
-        Frequency [rad/s] at which Tustin matches the continuous response exactly.
-
-    Returns
-    -------
-    (numz, denz) : ndarray
-        Coefficients in descending powers of z, ``denz[0] == 1``.
-    """
-    import control
-
-    sys_c = control.tf(np.asarray(num, dtype=float), np.asarray(den, dtype=float))
-    kwargs = {"prewarp_frequency": prewarp} if (method == "tustin" and prewarp is not None) else {}
-    sys_d = control.sample_system(sys_c, sample_time, method=method, **kwargs)
-    nz = np.asarray(sys_d.num[0][0], dtype=float)
-    dz = np.asarray(sys_d.den[0][0], dtype=float)
-    nz = np.concatenate([np.zeros(dz.size - nz.size), nz]) if nz.size < dz.size else nz
-    return nz / dz[0], dz / dz[0]
-
-
 def prewarp_rule(plant: Plant, sample_time: float, method: str, prewarp: float | None) -> float | None:
     """The prewarp frequency [rad/s] the force path is discretised with (None: none).
 
@@ -115,13 +91,6 @@ def prewarp_rule(plant: Plant, sample_time: float, method: str, prewarp: float |
             "runtime.prewarp", f"{prewarp:g} rad/s is not below the Nyquist frequency pi/Ts = {nyquist:.6g} rad/s", "give a lower prewarp frequency or a shorter sample_time"
         )
     return float(prewarp)
-
-
-def tustin_gain(sample_time: float, prewarp: float | None) -> float:
-    """``k`` [1/s] of the Tustin map ``s = k (z - 1)/(z + 1)``: ``2/Ts``, or ``w0/tan(w0 Ts/2)`` prewarped at ``w0`` [rad/s]."""
-    if prewarp is None:
-        return 2.0 / sample_time
-    return prewarp / math.tan(prewarp * sample_time / 2.0)
 
 
 def filter_time_constant(coefficient: float, sample_time: float) -> float:
@@ -158,7 +127,7 @@ class DiscreteLaw:
     ``delay_samples`` samples later through a zero-order hold. ``num``/``den``
     are ``H(z)`` in descending powers of z with ``den[0] == 1``. ``sos`` is the
     same ``H(z)`` as second-order sections ``[b0 b1 b2 1 a1 a2]`` factored from the
-    continuous poles and zeros (:func:`synth.model.discretise.to_sos`), not from
+    continuous poles and zeros (:func:`synth.model.sections.to_sos`), not from
     ``num``/``den``, whose roots lose digits as they crowd around ``z = 1``; it is
     the realisation the exported runtimes run.
     """
@@ -201,8 +170,6 @@ def discrete_law(
     prewarp = prewarp_rule(plant, sample_time, method, prewarp)
     num, den = force_path(plant, design)
     nz, dz = discretise(num, den, sample_time, method=method, prewarp=prewarp)
-    from synth.model.discretise import to_sos
-
     sos = to_sos(num, den, sample_time, method=method, prewarp=prewarp)
     kp, kd = feedback_gains(plant, design)
     ff = None if force_filter is None or force_filter >= 1.0 else float(force_filter)
