@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from synth.model.loop import Plant, base_response, servo_gains
+from synth.model.loop import Plant, delta_over_c, servo_gains
 from synth.model.cplx import jw
 from synth.problem.spec import Problem
 
@@ -68,19 +68,11 @@ class BoundReport:
 
 
 def bound_curve(plant: Plant, w: np.ndarray, kp: float = 0.0, kd: float = 0.0) -> np.ndarray:
-    """``gamma max_i |delta_i/c|`` at ``w`` [rad/s] for the given servo gains (Q-independent)."""
+    """``gamma max_i |delta_i/c|`` at ``w`` [rad/s] for the given servo gains (Q-independent, :func:`synth.model.loop.delta_over_c`)."""
     s = jw(np.asarray(w, dtype=float))
     worst = np.zeros(np.shape(w))
-    s2 = s * s
     for modes in plant.modes:
-        gb = base_response(modes, s)
-        if plant.scheme == "position":
-            gs = kd * s + kp
-            val = gs * plant.m * s2 / (plant.m * s2 + gs) * gb
-        else:
-            k = plant.bd * s + plant.kd
-            val = k * gb * plant.m * s2 / (plant.md * s2 + k)
-        worst = np.maximum(worst, np.sqrt(val.abs2()))
+        worst = np.maximum(worst, np.sqrt(delta_over_c(plant, modes, s, kp, kd).abs2()))
     return plant.gamma * worst
 
 

@@ -20,11 +20,12 @@ constraint code.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from synth.model.loop import Design, Plant, admittance_polys, base_polys, filter_polys, frequency_data, general_polys, prefilter_polys, ratio
+from synth.model.law import force_path
+from synth.model.loop import Design, Plant, admittance_polys, base_polys, c_polys, delta_polys, filter_polys, frequency_data, prefilter_polys, ratio
 
 __all__ = [
     "BlockCheck",
@@ -280,7 +281,7 @@ def _c_axis_frequencies(plant: Plant, design: Design) -> np.ndarray:
     axis are near misses. Returned: the real parts of the roots with positive real
     part and an imaginary part below 5 % of their magnitude.
     """
-    cn, cd = _c_polys(plant, design)
+    cn, cd = c_polys(plant, design)
     cn, cd = np.trim_zeros(cn, "f"), np.trim_zeros(cd, "f")
     w0 = plant.first_mode
     im_poly = _im_of_product(cn, cd, w0)
@@ -291,14 +292,6 @@ def _c_axis_frequencies(plant: Plant, design: Design) -> np.ndarray:
     r = np.roots(im_poly)
     near = (r.real > 0) & (np.abs(r.imag) <= 0.05 * np.abs(r))
     return np.unique(r.real[near] * w0)
-
-
-def _c_polys(plant: Plant, design: Design) -> tuple[np.ndarray, np.ndarray]:
-    """``c = A Q`` as ``(num, den)``; in the general loop :func:`synth.model.loop.general_polys` (``c`` does not depend on the base)."""
-    if plant.general:
-        return general_polys(plant, plant.modes[0], design)["c"]
-    nq, dq = filter_polys(design)
-    return np.polymul([plant.md, plant.bd, plant.kd], nq), np.polymul([plant.m, 0.0, 0.0], dq)
 
 
 def _characteristic_frequencies(plant: Plant, design: Design) -> np.ndarray:
@@ -411,8 +404,6 @@ def passivity(plant: Plant, modes: np.ndarray, design: Design) -> PassivityCheck
 
 
 def _t_at(plant: Plant, modes: np.ndarray, design: Design, w: np.ndarray) -> np.ndarray:
-    from dataclasses import replace
-
     single = replace(plant, modes=(modes,))
     return frequency_data(single, design, w).T[0]
 
@@ -444,26 +435,14 @@ def unstable_walls(plant: Plant, modes: np.ndarray, design: Design, cross: tuple
 
 def _tail_limits(plant: Plant, design: Design) -> tuple[float, float]:
     """Limits of the (3.55) ratio as ``w -> 0`` and ``w -> inf`` from leading coefficients."""
-    nq, dq = filter_polys(design)
     # c = A Q = (m_d s^2 + b_d s + k_d) nq / (m s^2 dq) = c0 + c1/s + ...
-    cn, cd = _c_polys(plant, design)
+    cn, cd = c_polys(plant, design)
     c0 = cn[0] / cd[0]
     c1 = (cn[1] - c0 * cd[1]) / cd[0]
     lim_hi = 0.0
     lim_lo = 0.0
     for modes in plant.modes:
-        nb, db = base_polys(modes)
-        if plant.general:
-            dn, dd = general_polys(plant, modes, design)["delta"]
-        elif plant.scheme == "position":
-            gs = np.array([design.kd, design.kp])
-            zd = np.array([plant.md, plant.bd, plant.kd])
-            dn = np.polymul(np.polymul(np.polymul(gs, zd), nq), nb)
-            dd = np.polymul(np.polymul(np.polyadd([plant.m, 0.0, 0.0], gs), dq), db)
-        else:
-            dn = np.polymul(np.polymul([plant.bd, plant.kd], nq), nb)
-            dd = np.polymul(dq, db)
-        dn, dd = np.trim_zeros(dn, "f"), np.trim_zeros(dd, "f")
+        dn, dd = delta_polys(plant, modes, design)
         rel = dd.size - dn.size  # delta ~ (dn0/dd0) / s^rel
         if rel >= 1 and plant.general and abs(c0 - 1.0) <= 1e-12:
             # a force filter: c -> 1 like 1/s, so d(c) -> 1 while delta -> 0
@@ -551,8 +530,6 @@ def ratio_certificate(plant: Plant, design: Design, *, w_min: float, w_max: floa
 
 def block_checks(plant: Plant, design: Design) -> tuple[BlockCheck, ...]:
     """Stability (and properness) of ``Q``, ``Q^-1``, ``G_f`` or the force feed-forward, and ``H``."""
-    from synth.model.law import force_path
-
     nq, dq = filter_polys(design)
     nq, dq = np.trim_zeros(nq, "f"), np.trim_zeros(dq, "f")
     out = [

@@ -31,6 +31,12 @@ __all__ = [
     "filter_response",
     "base_response",
     "c_and_delta",
+    "delta_over_c",
+    "c_polys",
+    "delta_polys",
+    "base_polys",
+    "box_models",
+    "servo_gains",
     "Terms",
     "terms",
     "combine",
@@ -156,7 +162,7 @@ def box_models(problem: Problem, points: int | None = None) -> tuple[np.ndarray,
             out.append(m)
         return tuple(out) if out else (centre,)
     out = [centre]
-    if 2 ** len(free) <= 16:
+    if problem.base.box_corners:
         for combo in itertools.product((0, 1), repeat=len(free)):
             m = centre.copy()
             for i, c in zip(free, combo):
@@ -370,6 +376,21 @@ def c_and_delta(plant: Plant, modes: np.ndarray, s: Cplx, q: Cplx, kp, kd) -> tu
     return combine(plant.scheme, terms(plant, modes, s), q, kp, kd)
 
 
+def delta_over_c(plant: Plant, modes: np.ndarray, s: Cplx, kp, kd) -> Cplx:
+    """``delta/c`` at ``s`` for one scenario, which does not depend on Q (MATH.md section 4).
+
+    Position: ``B G_b = G_s m s^2/(m s^2 + G_s) G_b``; force: ``K G_b/A = K G_b m s^2/Z_d``.
+    ``kp``, ``kd`` are the servo gains (ignored by the force scheme).
+    """
+    gb = base_response(modes, s)
+    s2 = s * s
+    if plant.scheme == "position":
+        gs = kd * s + kp
+        return gs * plant.m * s2 / (plant.m * s2 + gs) * gb
+    k = plant.bd * s + plant.kd
+    return k * gb * plant.m * s2 / (plant.md * s2 + k)
+
+
 def admittance(plant: Plant, s: Cplx, c: Cplx, delta: Cplx) -> Cplx:
     """Contact admittance ``T = (1/(m_p s^2)) (1 + delta)/(c + delta)`` [m/N] (eq. 3.59; ``m_p`` the plant's mass)."""
     return (1.0 + delta) / (plant.mp * s * s * (c + delta))
@@ -506,21 +527,29 @@ def base_polys(modes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return num, _pmul(*dens)
 
 
-def force_path_polys(plant: Plant, design: Design) -> tuple[np.ndarray, np.ndarray]:
-    """Numerator and denominator of the law's biproper force-path block ``H(s)`` (built with the law's mass ``m``).
+def _force_path_parts(plant: Plant, design: Design) -> tuple[np.ndarray, tuple[np.ndarray, ...], np.ndarray | None]:
+    """``H = N/D`` in factors: ``(N, the factors of D, G_s)`` (``G_s`` None for the force scheme).
 
-    Position: ``H = G_s G_f = [(m s^2 + G_s) dq - Z_d nq]/(Z_d nq)``; force: ``H = [(m/m_d) dq - nq]/nq``.
+    Position: ``N = (m s^2 + G_s) dq - Z_d nq``, ``D = Z_d nq``; force: ``N = (m/m_d) dq - nq``, ``D = nq``.
+    ``G_f = H/G_s`` (position) shares ``N`` and ``D``'s factors.
     """
     nq, dq = filter_polys(design)
     if design.scheme == "position":
         gs = np.array([design.kd, design.kp])
         zd = np.array([plant.md, plant.bd, plant.kd])
         num = np.polysub(np.polymul(np.polyadd([plant.m, 0.0, 0.0], gs), dq), np.polymul(zd, nq))
-        den = np.polymul(zd, nq)
-    else:
-        num = np.polysub(plant.m / plant.md * dq, nq)
-        den = np.asarray(nq, dtype=float)
-    return np.asarray(num, dtype=float), np.asarray(den, dtype=float)
+        return np.asarray(num, dtype=float), (zd, nq), gs
+    return np.asarray(np.polysub(plant.m / plant.md * dq, nq), dtype=float), (np.asarray(nq, dtype=float),), None
+
+
+def force_path_polys(plant: Plant, design: Design) -> tuple[np.ndarray, np.ndarray]:
+    """Numerator and denominator of the law's biproper force-path block ``H(s)`` (built with the law's mass ``m``).
+
+    Position: ``H = G_s G_f = [(m s^2 + G_s) dq - Z_d nq]/(Z_d nq)``; force: ``H = [(m/m_d) dq - nq]/nq``.
+    """
+    num, factors, _ = _force_path_parts(plant, design)
+    den = np.polymul(*factors) if len(factors) > 1 else factors[0]
+    return num, np.asarray(den, dtype=float)
 
 
 def feedback_polys(plant: Plant, design: Design) -> np.ndarray:
@@ -554,6 +583,35 @@ def general_polys(plant: Plant, modes: np.ndarray, design: Design) -> dict:
     }
 
 
+def c_polys(plant: Plant, design: Design) -> tuple[np.ndarray, np.ndarray]:
+    """``c = A Q = Z_d nq/(m s^2 dq)`` as ``(num, den)``; in the general loop :func:`general_polys` (``c`` does not depend on the base)."""
+    if plant.general:
+        return general_polys(plant, plant.modes[0], design)["c"]
+    nq, dq = filter_polys(design)
+    return np.polymul([plant.md, plant.bd, plant.kd], nq), np.polymul([plant.m, 0.0, 0.0], dq)
+
+
+def delta_polys(plant: Plant, modes: np.ndarray, design: Design) -> tuple[np.ndarray, np.ndarray]:
+    """``delta`` for one scenario as ``(num, den)``, leading zeros trimmed; in the general loop :func:`general_polys`.
+
+    Position: ``delta = B A Q G_b = G_s Z_d nq nb/((m s^2 + G_s) dq db)``; force:
+    ``delta = K Q G_b = K nq nb/(dq db)`` (the polynomial form of :func:`combine`).
+    """
+    nq, dq = filter_polys(design)
+    nb, db = base_polys(modes)
+    if plant.general:
+        dn, dd = general_polys(plant, modes, design)["delta"]
+    elif plant.scheme == "position":
+        gs = np.array([design.kd, design.kp])
+        zd = np.array([plant.md, plant.bd, plant.kd])
+        dn = np.polymul(np.polymul(np.polymul(gs, zd), nq), nb)
+        dd = np.polymul(np.polymul(np.polyadd([plant.m, 0.0, 0.0], gs), dq), db)
+    else:
+        dn = np.polymul(np.polymul([plant.bd, plant.kd], nq), nb)
+        dd = np.polymul(dq, db)
+    return np.trim_zeros(dn, "f"), np.trim_zeros(dd, "f")
+
+
 def admittance_polys(plant: Plant, modes: np.ndarray, design: Design) -> tuple[np.ndarray, np.ndarray]:
     """``T = N/D`` for one scenario as polynomials (descending powers of s), not reduced.
 
@@ -582,18 +640,13 @@ def admittance_polys(plant: Plant, modes: np.ndarray, design: Design) -> tuple[n
 def prefilter_polys(plant: Plant, design: Design) -> tuple[np.ndarray, np.ndarray]:
     """The force-path block as polynomials (descending powers of s).
 
-    Position scheme: ``G_f = (1 + G_s G_m)/(G_s G_m) G_d Q^-1 - G_s^-1``
+    Position scheme: ``G_f = (1 + G_s G_m)/(G_s G_m) G_d Q^-1 - G_s^-1 = H/G_s``
     = ``[(m s^2 + G_s) dq - Z_d nq] / (G_s Z_d nq)``.
-    Force scheme: the feed-forward ``(m/m_d) Q^-1 - 1`` = ``[(m/m_d) dq - nq] / nq``.
+    Force scheme: the feed-forward ``(m/m_d) Q^-1 - 1 = H`` = ``[(m/m_d) dq - nq] / nq``.
+    Both from :func:`force_path_polys`'s factors; numerator coefficients below
+    ``1e-14`` of the largest are taken as zero.
     """
-    nq, dq = filter_polys(design)
-    if plant.scheme == "position":
-        gs = np.array([design.kd, design.kp])
-        zd = np.array([plant.md, plant.bd, plant.kd])
-        num = _padd(_pmul(_padd([plant.m, 0.0, 0.0], gs), dq), -_pmul(zd, nq))
-        den = _pmul(gs, zd, nq)
-    else:
-        num = _padd(plant.m / plant.md * dq, -nq)
-        den = nq
+    num, factors, gs = _force_path_parts(plant, design)
+    den = factors[0] if gs is None else _pmul(gs, *factors)
     num = np.trim_zeros(np.where(np.abs(num) <= 1e-14 * np.max(np.abs(num)), 0.0, num), "f")
     return (num if num.size else np.array([0.0])), den

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 __all__ = [
     "FREQUENCY_RANGE",
+    "MAX_BOX_CORNERS",
     "MAX_BOX_MODE_MODELS",
     "MAX_CONTROLLER_BYTES",
     "MAX_DESIGN_COST",
@@ -62,6 +63,8 @@ MAX_DESIGN_COST = 160_000
 MAX_SAMPLED_DESIGN_COST = 16_000
 #: parameters of base.ranges with min < max (the certificate checks a grid of 5 points per parameter)
 MAX_FREE_PARAMETERS = 4
+#: most corners of the box of base.ranges the design evaluates; beyond, the two ends of every interval
+MAX_BOX_CORNERS = 16
 #: models of that certificate grid (5 ** free parameters) times the entries of base.ranges
 MAX_BOX_MODE_MODELS = 1250
 #: filter sections (lag, lead_lag, notch) and in a controller file

@@ -179,12 +179,24 @@ class Base(_Frozen):
             raise ProblemError("scenarios", f"have {total} modes in all, more than {limits.MAX_TOTAL_MODES}", "give fewer scenarios or fewer modes per scenario")
 
     @property
+    def box_corners(self) -> bool:
+        """With ``ranges``: True when the design's base models are the box's centre and its corners
+        (at most :data:`synth.problem.limits.MAX_BOX_CORNERS`), False when they are the centre and
+        the two ends of every uncertain interval around it."""
+        return 2**self.free_parameters <= limits.MAX_BOX_CORNERS
+
+    @property
+    def box_model_count(self) -> int:
+        """Base models the design evaluates with ``ranges``: the centre, then the corners or two per uncertain parameter."""
+        free = self.free_parameters
+        return 1 + (2**free if self.box_corners else 2 * free)
+
+    @property
     def design_modes(self) -> int:
         """Modes summed over the base models the design evaluates (the scenarios, or the box's centre and corners or edges)."""
         if self.scenarios is not None:
             return sum(len(sc.modes) for sc in self.scenarios)
-        free = self.free_parameters
-        return len(self.ranges) * (1 + (2**free if 2**free <= 16 else 2 * free))
+        return len(self.ranges) * self.box_model_count
 
     @property
     def free_parameters(self) -> int:
