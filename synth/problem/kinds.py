@@ -24,6 +24,9 @@ class _Choice(str, Enum):
     def __repr__(self) -> str:
         return repr(str(self.value))
 
+    def __hash__(self) -> int:  # hash as the string it equals, so sets and dict keys of plain strings find it
+        return hash(str(self.value))
+
 
 class Scheme(_Choice):
     """Which impedance law the controller runs (MATH.md section 2)."""
