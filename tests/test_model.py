@@ -376,3 +376,48 @@ def test_ratio_certificate_finds_the_spike_where_c_is_positive_real():
     assert not r.holds and r.max_ratio > 1e3
     assert any(a * 0.99 <= crossings[0] <= b * 1.01 for a, b in r.violations)
     assert abs(math.log(r.at_frequency / crossings[0])) < 1e-2
+
+
+# ---- designs: immutable, of the structure asked for ------------------------------------------------
+
+def test_from_alpha_builds_the_structure_it_is_asked_for():
+    plant = seed_plant_of()
+    w, zn, zd = 50.0, 0.1, 0.7
+    notch = Design.from_alpha(plant, 20.0, [(w, zn, zd)], structure="notch")
+    assert notch.structure == "notch" and notch.alpha == 20.0
+    # Q(jw) at the notch frequency is zn/zd, written out from its definition
+    (num, den), = notch.sections
+    q = np.polyval(num, 1j * w) / np.polyval(den, 1j * w)
+    assert q == pytest.approx(zn / zd, rel=1e-12)
+    assert notch.params["sections"] == [{"type": "notch", "w": w, "zeta_num": zn, "zeta_den": zd}]
+    lead = Design.from_alpha(plant, 20.0, [(0.1, 0.01)], structure="lead_lag")
+    assert lead.structure == "lead_lag" and lead.sections == (((0.1, 1.0), (0.01, 1.0)),)
+    assert Design.from_alpha(plant, 20.0, [], structure="none").sections == ()
+    rational = Design.from_alpha(plant, 20.0, [(30.0, 0.2, 60.0, 0.9), (0.01, 0.02)], structure="rational")
+    assert [s["type"] for s in rational.params["sections"]] == ["second_order", "first_order"]
+
+
+@pytest.mark.parametrize(("structure", "values", "match"), [
+    ("notch", [(0.01, 0.1)], r"section 0 of a notch filter has 2 values; a notch filter takes \(w, zeta_num, zeta_den\)"),
+    ("lag", [(1.0, 2.0, 3.0)], r"a lag filter takes \(tau1, tau2\)"),
+    ("none", [(0.01, 0.1)], r"a none filter takes no sections"),
+])
+def test_from_alpha_refuses_values_of_another_structure(structure, values, match):
+    with pytest.raises(ValueError, match=match):
+        Design.from_alpha(seed_plant_of(), 20.0, values, structure=structure)
+
+
+def test_design_is_immutable_and_its_params_are_a_copy():
+    import dataclasses
+    import pickle
+
+    d = Design("force", sections=(((0.01, 1.0), (0.1, 1.0)),), params={"sections": [{"type": "first_order", "tau1": 0.01, "tau2": 0.1}]})
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        d.kp = 1.0  # type: ignore[misc]
+    p = d.params
+    p["sections"][0]["tau1"] = 5.0
+    p["sections"].append({})
+    assert d.params == {"sections": [{"type": "first_order", "tau1": 0.01, "tau2": 0.1}]}
+    assert pickle.loads(pickle.dumps(d)).params == d.params
+    assert dataclasses.replace(d, kp=2.0).params == d.params
+    assert Design("force").params == {}

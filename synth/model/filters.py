@@ -26,15 +26,16 @@ import math
 
 import numpy as np
 
+from synth.problem.kinds import Structure
 from synth.problem.spec import FilterSpec
 
-__all__ = ["FilterStructure", "structure_of"]
+__all__ = ["Section", "FirstOrder", "Notch", "SecondOrder", "SECTIONS", "FilterStructure", "structure_of", "structure_kinds"]
 
 
 def _exp(v):
     if isinstance(v, (float, int, np.ndarray, np.generic)):
         return np.exp(v)
-    import casadi as ca
+    import casadi as ca  # heavy optional library: only for CasADi expressions
 
     return ca.exp(v)
 
@@ -46,6 +47,153 @@ def _first(ltau):
 def _second(lw, lz):
     # s^2/w^2 + 2 zeta s/w + 1
     return (_exp(-2.0 * lw), 2.0 * _exp(lz - lw), 1.0)
+
+
+def _natural_second(w: float, zeta: float) -> tuple[float, float, float]:
+    """``s^2/w^2 + 2 zeta s/w + 1`` from ``w`` [rad/s] and ``zeta``."""
+    return (1.0 / w**2, 2.0 * zeta / w, 1.0)
+
+
+class Section:
+    """One kind of filter section: its NLP variables (logarithms), bounds, order conditions and description.
+
+    ``group`` names the kind in :attr:`FilterStructure.groups`; ``width`` is its
+    number of variables; ``type`` and ``keys`` are the description written to
+    controller.json (``keys[i]`` the natural value ``exp(x[i])``); ``rank`` is
+    the variable the sections of one kind are ordered by (``ascending``: by
+    ``tau2`` up, else by frequency down); ``ordered`` the pair of variables with
+    ``x[a] <= x[b]`` inside a section (None: no condition).
+    """
+
+    group: str = ""
+    type: str = ""
+    keys: tuple[str, ...] = ()
+    rank: int = 0
+    ascending: bool = True
+    ordered: tuple[int, int] | None = None
+
+    @classmethod
+    def width(cls) -> int:
+        """Number of NLP variables of the section."""
+        return len(cls.keys)
+
+    @staticmethod
+    def bounds(lt, lw, lz) -> list[tuple[float, float]]:
+        """Bounds of the variables from those of log time constants ``lt``, log frequencies ``lw`` and log damping ratios ``lz``."""
+        raise NotImplementedError
+
+    @staticmethod
+    def polys(x, off: int) -> tuple:
+        """The section's ``(num, den)`` from the variables ``x[off : off + width]`` (NumPy or CasADi)."""
+        raise NotImplementedError
+
+    @staticmethod
+    def natural_polys(values) -> tuple:
+        """The section's ``(num, den)`` from its natural values (in the order of :attr:`keys`)."""
+        raise NotImplementedError
+
+    @classmethod
+    def describe(cls, x, off: int) -> dict:
+        """``{"type": ..., key: value}``: the natural values (time constants [s], frequencies [rad/s], damping ratios)."""
+        return {"type": cls.type, **{k: float(np.exp(x[off + i])) for i, k in enumerate(cls.keys)}}
+
+
+class FirstOrder(Section):
+    """``(tau1 s + 1)/(tau2 s + 1)``, variables ``(log tau1, log tau2)``."""
+
+    group, type, keys, rank = "first", "first_order", ("tau1", "tau2"), 1
+
+    @staticmethod
+    def bounds(lt, lw, lz):
+        return [lt, lt]
+
+    @staticmethod
+    def polys(x, off):
+        return (_first(x[off]), _first(x[off + 1]))
+
+    @staticmethod
+    def natural_polys(values):
+        tau1, tau2 = (float(v) for v in values)
+        return ((tau1, 1.0), (tau2, 1.0))
+
+
+class Notch(Section):
+    """``(s^2/w^2 + 2 zn s/w + 1)/(s^2/w^2 + 2 zd s/w + 1)``, ``zn <= zd``; variables ``(log w, log zn, log zd)``."""
+
+    group, type, keys, rank, ascending, ordered = "notch", "notch", ("w", "zeta_num", "zeta_den"), 0, False, (1, 2)
+
+    @staticmethod
+    def bounds(lt, lw, lz):
+        return [lw, lz, lz]
+
+    @staticmethod
+    def polys(x, off):
+        return (_second(x[off], x[off + 1]), _second(x[off], x[off + 2]))
+
+    @staticmethod
+    def natural_polys(values):
+        w, zn, zd = (float(v) for v in values)
+        return (_natural_second(w, zn), _natural_second(w, zd))
+
+
+class SecondOrder(Section):
+    """``(s^2/wn^2 + 2 zn s/wn + 1)/(s^2/wd^2 + 2 zd s/wd + 1)``; variables ``(log wn, log zn, log wd, log zd)``."""
+
+    group, type, keys, rank, ascending = "second", "second_order", ("w_num", "zeta_num", "w_den", "zeta_den"), 2, False
+
+    @staticmethod
+    def bounds(lt, lw, lz):
+        return [lw, lz, lw, lz]
+
+    @staticmethod
+    def polys(x, off):
+        return (_second(x[off], x[off + 1]), _second(x[off + 2], x[off + 3]))
+
+    @staticmethod
+    def natural_polys(values):
+        wn, zn, wd, zd = (float(v) for v in values)
+        return (_natural_second(wn, zn), _natural_second(wd, zd))
+
+
+#: the section kinds by :attr:`Section.group`
+SECTIONS: dict[str, type[Section]] = {k.group: k for k in (FirstOrder, Notch, SecondOrder)}
+
+
+def structure_kinds(structure: Structure | str, values: tuple = ()) -> tuple[type[Section], ...]:
+    """The section kinds of hand-given natural ``values`` (one tuple per section) of ``structure``.
+
+    ``lag``, ``lead_lag``: ``(tau1, tau2)``; ``notch``: ``(w, zeta_num, zeta_den)``;
+    ``rational``: ``(w_num, zeta_num, w_den, zeta_den)`` or ``(tau1, tau2)``; ``none``: no values.
+
+    Raises
+    ------
+    ValueError
+        When a tuple does not fit the structure, naming what it expects.
+    """
+    structure = Structure(structure)
+    allowed = {
+        Structure.LAG: (FirstOrder,), Structure.LEAD_LAG: (FirstOrder,), Structure.NOTCH: (Notch,),
+        Structure.RATIONAL: (SecondOrder, FirstOrder), Structure.NONE: (),
+    }[structure]
+    out = []
+    for i, v in enumerate(values):
+        kind = next((k for k in allowed if k.width() == len(v)), None)
+        if kind is None:
+            expects = " or ".join("(" + ", ".join(k.keys) + ")" for k in allowed) or "no sections"
+            raise ValueError(f"section {i} of a {structure} filter has {len(v)} values; a {structure} filter takes {expects}")
+        out.append(kind)
+    return tuple(out)
+
+
+def _kinds(spec: FilterSpec) -> tuple[type[Section], ...]:
+    """The cascade of section kinds a ``filter`` block asks for."""
+    if spec.structure is Structure.NONE:
+        return ()
+    if spec.structure in (Structure.LAG, Structure.LEAD_LAG):
+        return (FirstOrder,) * spec.sections
+    if spec.structure is Structure.NOTCH:
+        return (Notch,) * spec.sections
+    return (SecondOrder,) * (spec.order // 2) + (FirstOrder,) * (spec.order % 2)
 
 
 class FilterStructure:
@@ -61,14 +209,7 @@ class FilterStructure:
         self.name = spec.structure
         self.tau = (spec.tau.min, spec.tau.max)
         self.zeta = (spec.damping.min, spec.damping.max)
-        if self.name == "none":
-            self.groups: tuple[str, ...] = ()
-        elif self.name in ("lag", "lead_lag"):
-            self.groups = ("first",) * spec.sections
-        elif self.name == "notch":
-            self.groups = ("notch",) * spec.sections
-        else:
-            self.groups = ("second",) * (spec.order // 2) + ("first",) * (spec.order % 2)
+        self.groups: tuple[str, ...] = tuple(k.group for k in _kinds(spec))
 
     @classmethod
     def from_key(cls, key: tuple) -> "FilterStructure":
@@ -84,8 +225,14 @@ class FilterStructure:
         return (self.name, self.groups)
 
     @property
+    def kinds(self) -> tuple[type[Section], ...]:
+        """The :class:`Section` kind of each section, in cascade order."""
+        return tuple(SECTIONS[g] for g in self.groups)
+
+    @property
     def widths(self) -> tuple[int, ...]:
-        return tuple({"first": 2, "notch": 3, "second": 4}[g] for g in self.groups)
+        """Number of variables of each section."""
+        return tuple(k.width() for k in self.kinds)
 
     @property
     def n_params(self) -> int:
@@ -98,37 +245,38 @@ class FilterStructure:
 
     def _offsets(self):
         off = 0
-        for g, w in zip(self.groups, self.widths):
-            yield g, off
-            off += w
+        for kind in self.kinds:
+            yield kind, off
+            off += kind.width()
 
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """Lower and upper bounds of the parameters (logarithms)."""
         lt = (math.log(self.tau[0]), math.log(self.tau[1]))
         lw = (-lt[1], -lt[0])  # natural frequencies within [1/tau_max, 1/tau_min]
         lz = (math.log(self.zeta[0]), math.log(self.zeta[1]))
-        lo, hi = [], []
-        for g in self.groups:
-            parts = {"first": [lt, lt], "notch": [lw, lz, lz], "second": [lw, lz, lw, lz]}[g]
-            lo += [p[0] for p in parts]
-            hi += [p[1] for p in parts]
-        return np.array(lo), np.array(hi)
+        parts = [p for kind in self.kinds for p in kind.bounds(lt, lw, lz)]
+        return np.array([p[0] for p in parts]), np.array([p[1] for p in parts])
+
+    def _ordered(self, kind: type[Section]) -> tuple[int, int] | None:
+        """The pair ``x[a] <= x[b]`` inside a section of ``kind``: a lag's ``tau1 <= tau2``, a notch's ``zn <= zd``."""
+        if kind is FirstOrder:
+            return (0, 1) if self.name == Structure.LAG else None
+        return kind.ordered
 
     def linear_constraints(self) -> np.ndarray:
         """Rows ``a`` with ``a @ x <= 0``: the structure's order conditions and a symmetry-breaking order of sections."""
         n = self.n_params
         rows = []
         prev = None
-        for g, off in self._offsets():
-            if g == "first" and self.name == "lag":
-                rows.append(self._row(n, {off: 1.0, off + 1: -1.0}))
-            if g == "notch":
-                rows.append(self._row(n, {off + 1: 1.0, off + 2: -1.0}))
-            key = off + (1 if g == "first" else 2 if g == "second" else 0)
-            if prev is not None and prev[0] == g:
-                sign = 1.0 if g == "first" else -1.0  # order by tau2 up, or by frequency down
+        for kind, off in self._offsets():
+            pair = self._ordered(kind)
+            if pair is not None:
+                rows.append(self._row(n, {off + pair[0]: 1.0, off + pair[1]: -1.0}))
+            key = off + kind.rank
+            if prev is not None and prev[0] is kind:
+                sign = 1.0 if kind.ascending else -1.0  # order by tau2 up, or by frequency down
                 rows.append(self._row(n, {prev[1]: sign, key: -sign}))
-            prev = (g, key)
+            prev = (kind, key)
         return np.array(rows).reshape(len(rows), n)
 
     @staticmethod
@@ -141,19 +289,17 @@ class FilterStructure:
     def project(self, x: np.ndarray) -> np.ndarray:
         """Move scan points ``x`` (rows) onto the order conditions by sorting within and across sections."""
         x = np.array(x, dtype=float, copy=True)
-        for g, off in self._offsets():
-            if g == "first" and self.name == "lag":
-                x[:, off : off + 2] = np.sort(x[:, off : off + 2], axis=1)
-            if g == "notch":
-                x[:, off + 1 : off + 3] = np.sort(x[:, off + 1 : off + 3], axis=1)
-        for g in set(self.groups):
-            offs = [off for gg, off in self._offsets() if gg == g]
+        for kind, off in self._offsets():
+            pair = self._ordered(kind)
+            if pair is not None:
+                x[:, off + pair[0] : off + pair[1] + 1] = np.sort(x[:, off + pair[0] : off + pair[1] + 1], axis=1)
+        for kind in set(self.kinds):
+            offs = [off for k, off in self._offsets() if k is kind]
             if len(offs) < 2:
                 continue
-            w = {"first": 2, "notch": 3, "second": 4}[g]
+            w = kind.width()
             blocks = np.stack([x[:, o : o + w] for o in offs], axis=1)
-            k = 1 if g == "first" else 2 if g == "second" else 0
-            order = np.argsort(blocks[:, :, k] * (1.0 if g == "first" else -1.0), axis=1, kind="stable")
+            order = np.argsort(blocks[:, :, kind.rank] * (1.0 if kind.ascending else -1.0), axis=1, kind="stable")
             blocks = np.take_along_axis(blocks, order[:, :, None], axis=1)
             for i, o in enumerate(offs):
                 x[:, o : o + w] = blocks[:, i]
@@ -161,28 +307,11 @@ class FilterStructure:
 
     def sections(self, x):
         """The cascade of ``(num, den)`` sections for parameters ``x`` (NumPy or CasADi)."""
-        out = []
-        for g, off in self._offsets():
-            if g == "first":
-                out.append((_first(x[off]), _first(x[off + 1])))
-            elif g == "notch":
-                out.append((_second(x[off], x[off + 1]), _second(x[off], x[off + 2])))
-            else:
-                out.append((_second(x[off], x[off + 1]), _second(x[off + 2], x[off + 3])))
-        return tuple(out)
+        return tuple(kind.polys(x, off) for kind, off in self._offsets())
 
     def describe(self, x) -> list[dict]:
         """Human-readable parameters of each section (time constants [s], frequencies [rad/s], damping ratios)."""
-        out = []
-        e = lambda i: float(np.exp(x[i]))  # noqa: E731
-        for g, off in self._offsets():
-            if g == "first":
-                out.append({"type": "first_order", "tau1": e(off), "tau2": e(off + 1)})
-            elif g == "notch":
-                out.append({"type": "notch", "w": e(off), "zeta_num": e(off + 1), "zeta_den": e(off + 2)})
-            else:
-                out.append({"type": "second_order", "w_num": e(off), "zeta_num": e(off + 1), "w_den": e(off + 2), "zeta_den": e(off + 3)})
-        return out
+        return [kind.describe(x, off) for kind, off in self._offsets()]
 
     def numeric_sections(self, x) -> tuple:
         """Sections as tuples of floats."""
