@@ -19,6 +19,7 @@ import numpy as np
 from synth.model.loop import Plant, delta_over_c, servo_gains
 from synth.model.cplx import jw
 from synth.problem.spec import Problem
+from synth.problem.kinds import Scheme
 
 __all__ = ["BoundReport", "no_filter_bound", "bound_curve"]
 
@@ -109,7 +110,7 @@ def no_filter_bound(problem: Problem, plant: Plant) -> BoundReport:
     hi = max(problem.grid.w_max, nat.max()) * 1e3
     alphas: list[float | None]
     sv = problem.servo
-    if problem.scheme == "force":
+    if problem.scheme == Scheme.FORCE:
         candidates = [(None, 0.0, 0.0)]
     elif sv.alpha is None:
         candidates = [(None, sv.kp.min, sv.kd.min)]

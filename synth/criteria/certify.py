@@ -26,6 +26,7 @@ import numpy as np
 
 from synth.model.law import force_path
 from synth.model.loop import Design, Plant, admittance_polys, base_polys, c_polys, delta_polys, filter_polys, frequency_data, prefilter_polys, ratio
+from synth.problem.kinds import Phase, Scheme
 
 __all__ = [
     "BlockCheck",
@@ -215,7 +216,7 @@ class Certificate:
                 extra = "" if b.proper else ", NOT proper"
             out.append(f"block {b.name}: {what}{extra}")
         r = self.ratio
-        tag = " (information only: phase known)" if phase == "known" else ""
+        tag = " (information only: phase known)" if phase == Phase.KNOWN else ""
         if r.holds:
             out.append(f"(3.55) holds for every w > 0{tag}: worst ratio {r.max_ratio:.6g} at {r.at_frequency:.6g} rad/s; {r.method}")
         else:
@@ -537,7 +538,7 @@ def block_checks(plant: Plant, design: Design) -> tuple[BlockCheck, ...]:
         BlockCheck("Q^-1", *is_stable(nq), nq.size == dq.size),
     ]
     pn, pd = prefilter_polys(plant, design)
-    out.append(BlockCheck("G_f" if design.scheme == "position" else "force feed-forward", *is_stable(pd), np.trim_zeros(pn, "f").size <= np.trim_zeros(pd, "f").size))
+    out.append(BlockCheck("G_f" if design.scheme == Scheme.POSITION else "force feed-forward", *is_stable(pd), np.trim_zeros(pn, "f").size <= np.trim_zeros(pd, "f").size))
     hn, hd = force_path(plant, design)
     out.append(BlockCheck("H", *is_stable(hd), np.trim_zeros(hn, "f").size <= np.trim_zeros(hd, "f").size))
     return tuple(out)

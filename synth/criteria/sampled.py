@@ -34,6 +34,7 @@ import numpy as np
 
 from synth.model.law import DiscreteLaw, runtime_law
 from synth.model.loop import Design, Plant
+from synth.model.sections import sos_state_space
 from synth.problem.spec import Runtime
 
 __all__ = [
@@ -79,8 +80,6 @@ def law_realisation(law: DiscreteLaw) -> tuple[np.ndarray, np.ndarray, np.ndarra
     ``law.force_filter`` the smoothing (:func:`smoothing_realisation`) comes
     first, its state ``f[k-1]`` ahead of the sections' states.
     """
-    from synth.model.discretise import sos_state_space
-
     sos = getattr(law, "sos", None)
     real = sos_state_space(_sos_of_polys(law) if sos is None else sos)
     c = getattr(law, "force_filter", None)

@@ -7,6 +7,8 @@ and on CasADi expressions (the optimiser). Frequencies are in rad/s.
 
 from __future__ import annotations
 
+import numpy as np
+
 __all__ = ["Cplx", "jw"]
 
 
@@ -72,8 +74,6 @@ class Cplx:
 
     def to_complex(self):
         """NumPy complex array (only for NumPy-valued parts)."""
-        import numpy as np
-
         return np.asarray(self.re) + 1j * np.asarray(self.im)
 
 

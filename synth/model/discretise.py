@@ -37,6 +37,7 @@ from synth.errors import DesignError
 from synth.model.law import DiscreteLaw, discrete_law, feedback_gains, force_path, prewarp_rule
 from synth.model.loop import Design, Plant, filter_polys, prefilter_polys
 from synth.model.sections import discretise, sos_response, sos_state_space, to_sos
+from synth.problem.kinds import Method
 
 __all__ = [
     "DiscreteBlock",
@@ -116,7 +117,7 @@ def check_settings(sample_time: float, method: str, prewarp: float | None) -> No
         raise DesignError(f"sample time {sample_time!r} s is not a positive number; give e.g. 0.001")
     if method not in ("tustin", "zoh"):
         raise DesignError(f"discretisation method {method!r} is unknown; use tustin or zoh")
-    if method == "tustin" and prewarp is not None:
+    if method == Method.TUSTIN and prewarp is not None:
         nyquist = math.pi / sample_time
         if not (math.isfinite(prewarp) and 0 < prewarp < nyquist):
             raise DesignError(
@@ -142,7 +143,7 @@ def discretise_block(num, den, sample_time: float, *, method: str = "tustin", pr
     check_settings(sample_time, method, prewarp)
     num = np.asarray(num, dtype=float)
     den = np.asarray(den, dtype=float)
-    p = prewarp if method == "tustin" else None
+    p = prewarp if method == Method.TUSTIN else None
     nz, dz = discretise(num, den, sample_time, method=method, prewarp=p)
     sos = to_sos(num, den, sample_time, method=method, prewarp=p) if sos is None else np.asarray(sos, dtype=float)
     A, B, C, D = sos_state_space(sos)
@@ -186,7 +187,7 @@ def discretise_design(
     DesignError
         For unusable settings, e.g. a prewarp at or above the Nyquist frequency.
     """
-    check_settings(sample_time, method, prewarp if method == "tustin" else None)
+    check_settings(sample_time, method, prewarp if method == Method.TUSTIN else None)
     prewarp = prewarp_rule(plant, sample_time, method, prewarp)
     law = discrete_law(plant, design, sample_time=sample_time, delay_samples=delay_samples, method=method, prewarp=prewarp)
     kw = {"method": method, "prewarp": prewarp}

@@ -24,6 +24,7 @@ from synth.errors import ProblemError
 from synth.model.cplx import Cplx
 from synth.model.loop import Design, Plant, force_path_polys, poly_eval
 from synth.model.sections import discretise, tustin_gain, to_sos
+from synth.problem.kinds import Method, Scheme
 
 __all__ = [
     "force_path",
@@ -56,7 +57,7 @@ def force_path_values(plant: Plant, scheme: str, sections, kp, kd, s: Cplx) -> t
     nq = dq = Cplx.lift(1.0)
     for num, den in sections:
         nq, dq = nq * poly_eval(num, s), dq * poly_eval(den, s)
-    if scheme == "position":
+    if scheme == Scheme.POSITION:
         zd = (plant.md * s + plant.bd) * s + plant.kd
         return (plant.m * s * s + kd * s + kp) * dq - zd * nq, zd * nq
     return (plant.m / plant.md) * dq - nq, nq
@@ -64,7 +65,7 @@ def force_path_values(plant: Plant, scheme: str, sections, kp, kd, s: Cplx) -> t
 
 def feedback_gains(plant: Plant, design: Design) -> tuple[float, float]:
     """Gains ``(kp, kd)`` [N/m, N s/m] on the measured relative position and velocity."""
-    if design.scheme == "position":
+    if design.scheme == Scheme.POSITION:
         return float(design.kp), float(design.kd)
     r = plant.m / plant.md
     return r * plant.kd, r * plant.bd
@@ -82,7 +83,7 @@ def prewarp_rule(plant: Plant, sample_time: float, method: str, prewarp: float |
         When an explicit ``prewarp`` is not below the Nyquist frequency ``pi/Ts``.
     """
     nyquist = math.pi / sample_time
-    if method != "tustin":
+    if method != Method.TUSTIN:
         return None
     if prewarp is None:
         return float(plant.first_mode) if plant.first_mode < 0.5 * nyquist else None
@@ -115,7 +116,7 @@ def characteristic_value(plant: Plant, scheme: str, sections, kp, kd, s: Cplx, z
     """
     num, den = force_path_values(plant, scheme, sections, kp, kd, s)
     px, pv, pf = responses
-    g = feedback_gains(plant, Design(scheme)) if scheme == "force" else (kp, kd)
+    g = feedback_gains(plant, Design(scheme)) if scheme == Scheme.FORCE else (kp, kd)
     return den * (zd_pow + g[0] * px + g[1] * pv) - num * pf
 
 

@@ -375,7 +375,7 @@ def combine(scheme: str, t: Terms, q: Cplx, kp, kd) -> tuple[Cplx, Cplx]:
     if t.lag is not None:
         return _combine_general(scheme, t, q, kp, kd)
     c = t.a * q
-    if scheme == "position":
+    if scheme == Scheme.POSITION:
         gs = kd * t.s + kp
         delta = gs * t.zd / (t.ms2 + gs) * q * t.gb
     else:
@@ -384,7 +384,7 @@ def combine(scheme: str, t: Terms, q: Cplx, kp, kd) -> tuple[Cplx, Cplx]:
 
 
 def _combine_general(scheme: str, t: Terms, q: Cplx, kp, kd) -> tuple[Cplx, Cplx]:
-    if scheme == "position":
+    if scheme == Scheme.POSITION:
         gs = kd * t.s + kp
         one_h = (t.ms2 + gs) / (t.zd * q)  # 1 + H
     else:
@@ -405,7 +405,7 @@ def error_factors(scheme: str, t: Terms) -> tuple[Cplx | None, Cplx, Cplx, Cplx]
     With ``P = Z_d G_b`` and ``X = Z_d`` (position scheme), or ``P = K G_b`` and no
     ``X`` (force scheme, returned as ``None``): ``R = (A - 1) P`` and ``S = A + P``.
     """
-    if scheme == "position":
+    if scheme == Scheme.POSITION:
         x, p = t.zd, t.zd * t.gb
     else:
         x, p = None, t.k * t.gb
@@ -452,7 +452,7 @@ def delta_over_c(plant: Plant, modes: np.ndarray, s: Cplx, kp, kd) -> Cplx:
     """
     gb = base_response(modes, s)
     s2 = s * s
-    if plant.scheme == "position":
+    if plant.scheme == Scheme.POSITION:
         gs = kd * s + kp
         return gs * plant.m * s2 / (plant.m * s2 + gs) * gb
     k = plant.bd * s + plant.kd
@@ -482,7 +482,7 @@ def admittance_from_blocks(plant: Plant, modes: np.ndarray, design: Design, w: n
     out = np.empty_like(s)
     for i in range(s.size):
         # unknowns (X, X_b, F) for F_e = 1
-        if plant.scheme == "position":
+        if plant.scheme == Scheme.POSITION:
             gs = design.kd * s[i] + design.kp
             gf = (1 + gs * gm[i]) / (gs * gm[i]) * gd[i] / q[i] - 1 / gs
             law = [gs, -gs, 1.0]          # F + G_s X - G_s X_b = G_s G_f L F_e
@@ -602,7 +602,7 @@ def _force_path_parts(plant: Plant, design: Design) -> tuple[np.ndarray, tuple[n
     ``G_f = H/G_s`` (position) shares ``N`` and ``D``'s factors.
     """
     nq, dq = filter_polys(design)
-    if design.scheme == "position":
+    if design.scheme == Scheme.POSITION:
         gs = np.array([design.kd, design.kp])
         zd = np.array([plant.md, plant.bd, plant.kd])
         num = np.polysub(np.polymul(np.polyadd([plant.m, 0.0, 0.0], gs), dq), np.polymul(zd, nq))
@@ -622,7 +622,7 @@ def force_path_polys(plant: Plant, design: Design) -> tuple[np.ndarray, np.ndarr
 
 def feedback_polys(plant: Plant, design: Design) -> np.ndarray:
     """``G_s`` of the loop as a polynomial: ``kd s + kp`` (position), ``(m/m_d)(b_d s + k_d)`` (force)."""
-    if design.scheme == "position":
+    if design.scheme == Scheme.POSITION:
         return np.array([design.kd, design.kp], dtype=float)
     return plant.m / plant.md * np.array([plant.bd, plant.kd])
 
@@ -669,7 +669,7 @@ def delta_polys(plant: Plant, modes: np.ndarray, design: Design) -> tuple[np.nda
     nb, db = base_polys(modes)
     if plant.general:
         dn, dd = general_polys(plant, modes, design)["delta"]
-    elif plant.scheme == "position":
+    elif plant.scheme == Scheme.POSITION:
         gs = np.array([design.kd, design.kp])
         zd = np.array([plant.md, plant.bd, plant.kd])
         dn = np.polymul(np.polymul(np.polymul(gs, zd), nq), nb)
@@ -693,7 +693,7 @@ def admittance_polys(plant: Plant, modes: np.ndarray, design: Design) -> tuple[n
     nb, db = base_polys(modes)
     zd = np.array([plant.md, plant.bd, plant.kd])
     ms2 = np.array([plant.m, 0.0, 0.0])
-    if plant.scheme == "position":
+    if plant.scheme == Scheme.POSITION:
         gs = np.array([design.kd, design.kp])
         p = _padd(ms2, gs)
         num = _padd(_pmul(p, dq, db), _pmul(gs, zd, nq, nb))

@@ -27,6 +27,7 @@ import math
 import numpy as np
 
 from synth.errors import DesignError
+from synth.problem.kinds import Method
 
 __all__ = ["discretise", "tustin_gain", "to_sos", "sos_state_space", "sos_response"]
 
@@ -45,11 +46,11 @@ def discretise(num, den, sample_time: float, *, method: str = "tustin", prewarp:
     (numz, denz) : ndarray
         Coefficients in descending powers of z, ``denz[0] == 1``.
     """
-    import control
+    import control  # heavy optional library
 
     sys_c = control.tf(np.asarray(num, dtype=float), np.asarray(den, dtype=float))
-    kwargs = {"prewarp_frequency": prewarp} if (method == "tustin" and prewarp is not None) else {}
-    sys_d = control.sample_system(sys_c, sample_time, method=method, **kwargs)
+    kwargs = {"prewarp_frequency": prewarp} if (method == Method.TUSTIN and prewarp is not None) else {}
+    sys_d = control.sample_system(sys_c, sample_time, method=str(method), **kwargs)
     nz = np.asarray(sys_d.num[0][0], dtype=float)
     dz = np.asarray(sys_d.den[0][0], dtype=float)
     nz = np.concatenate([np.zeros(dz.size - nz.size), nz]) if nz.size < dz.size else nz
@@ -82,7 +83,7 @@ def _continuous_cascade(num, den):
     The companion form of the whole polynomial is badly conditioned once the roots
     spread over decades; the cascade keeps every block small.
     """
-    import control
+    import control  # heavy optional library
     import scipy.signal as sig
 
     z, p, k = sig.tf2zpk(num, den)
@@ -101,7 +102,7 @@ def _continuous_cascade(num, den):
 
 def _zoh_zpk(num, den, sample_time):
     """Zeros, poles and gain of the zero-order-hold equivalent of ``num/den`` (python-control ``sample_system``)."""
-    import control
+    import control  # heavy optional library
     import scipy.signal as sig
 
     sys_d = control.sample_system(_continuous_cascade(num, den), sample_time, method="zoh")
@@ -161,7 +162,7 @@ def to_sos(num, den, sample_time: float, *, method: str = "tustin", prewarp: flo
         raise DesignError(f"block of numerator degree {num.size - 1} above its denominator degree {den.size - 1} is improper; it cannot be discretised")
     if den.size == 1:
         return np.array([[num[0] / den[0], 0.0, 0.0, 1.0, 0.0, 0.0]])
-    if method == "tustin":
+    if method == Method.TUSTIN:
         z, p, k = sig.tf2zpk(num, den)
         period = sample_time if prewarp is None else 2.0 * math.tan(prewarp * sample_time / 2.0) / prewarp
         zz, pz, kz = sig.bilinear_zpk(z, p, k, 1.0 / period)

@@ -16,6 +16,7 @@ from pydantic import AfterValidator, BaseModel, BeforeValidator, ConfigDict, Fie
 
 from synth.problem import limits
 from synth.problem.kinds import Environment, Method, Phase, Scheme, Structure
+from synth.problem.yaml_reader import read_yaml as _read_yaml_strict
 from synth.errors import ProblemError
 
 __all__ = [
@@ -556,9 +557,7 @@ def _from_validation_error(err: ValidationError) -> ProblemError:
 
 def read_yaml(path: str | Path) -> Any:
     """Read a YAML problem file strictly (:func:`synth.problem.yaml_reader.read_yaml`), raising :class:`ProblemError`."""
-    from synth.problem.yaml_reader import read_yaml as strict
-
-    return strict(path)
+    return _read_yaml_strict(path)
 
 
 def load_problem(source: str | Path | dict | Problem) -> Problem:
