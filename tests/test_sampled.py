@@ -14,7 +14,7 @@ from conftest import HAND_ALPHA, HAND_TAUS, seed_dict
 
 from synth import load_problem
 from synth.criteria.certify import certify
-from synth.model.loop import Design, plant_of
+from synth.model.loop import Design, admittance_polys, plant_of
 from synth.problem.spec import Experiment, Runtime
 from synth.criteria.sampled import check_sampled, sigma_tolerance
 from synth.simulate.contact import simulate
@@ -31,26 +31,127 @@ def _design(plant, which, seed_result=None):
     return seed_result.design
 
 
+# ---- an independent sampled loop, written out from MATH.md section 7 -----------------------------
+
+def _reference_h(plant, design):
+    """``H(s)`` of the law from its definition: ``(m s^2 + G_s) G_d/Q - 1`` or ``(m/m_d)/Q - 1``; and the gains."""
+    nq, dq = np.array([1.0]), np.array([1.0])
+    for num, den in design.sections:
+        nq, dq = np.polymul(nq, num), np.polymul(dq, den)
+    zd = np.array([plant.md, plant.bd, plant.kd])
+    if design.scheme == "position":
+        lead = np.polyadd([plant.m, 0.0, 0.0], [design.kd, design.kp])
+        return np.polysub(np.polymul(lead, dq), np.polymul(zd, nq)), np.polymul(zd, nq), (design.kp, design.kd)
+    r = plant.m / plant.md
+    return np.polysub(r * dq, nq), nq, (r * plant.kd, r * plant.bd)
+
+
+def _reference_loop(plant, design, runtime):
+    """``k_e -> max |z|`` of the sampled loop: scipy's ZOH plant, scipy's Tustin (prewarped) or ZOH ``H(z)``, numpy's eigenvalues."""
+    import scipy.signal as sg
+
+    ts, d = runtime.sample_time, runtime.delay_samples
+    hn, hd, (kp, kd) = _reference_h(plant, design)
+    if runtime.method == "tustin":
+        w0 = min(float(np.min(np.sqrt(mo[:, 2] / mo[:, 0]))) for mo in plant.modes)
+        period = ts if w0 >= 0.5 * np.pi / ts else 2.0 * np.tan(w0 * ts / 2.0) / w0  # s = (2/period)(z-1)/(z+1)
+        hz = sg.cont2discrete((hn, hd), period, method="bilinear")
+    else:
+        hz = sg.cont2discrete((hn, hd), ts, method="zoh")
+    ac, bc, cc, dc = sg.tf2ss(np.ravel(hz[0]), hz[1])
+    (modes,) = plant.modes
+
+    def max_z(ke):
+        nb = len(modes)
+        a = np.zeros((2 + 2 * nb, 2 + 2 * nb))
+        b = np.zeros((2 + 2 * nb, 1))
+        a[0, 1], a[1, 0], b[1, 0] = 1.0, -ke / plant.m, 1.0 / plant.m  # m X'' = F - k_e X
+        xr, vr = np.zeros(a.shape[0]), np.zeros(a.shape[0])
+        xr[0], vr[1] = 1.0, 1.0
+        for i, (mb, bb, kb) in enumerate(modes):  # m_i x_i'' + b_i x_i' + k_i x_i = -F, X_b = sum x_i
+            j = 2 + 2 * i
+            a[j, j + 1], a[j + 1, j], a[j + 1, j + 1], b[j + 1, 0] = 1.0, -kb / mb, -bb / mb, -1.0 / mb
+            xr[j], vr[j + 1] = -1.0, -1.0
+        ad, bd, *_ = sg.cont2discrete((a, b, np.eye(a.shape[0]), np.zeros((a.shape[0], 1))), ts, method="zoh")
+        fe = np.zeros(a.shape[0])
+        fe[0] = -ke
+        n_p, n_c = a.shape[0], ac.shape[0]
+        force = np.concatenate([dc[0, 0] * fe - kp * xr - kd * vr, cc[0], np.zeros(d)])
+        m = np.zeros((n_p + n_c + d, n_p + n_c + d))
+        m[:n_p, :n_p] = ad
+        m[n_p : n_p + n_c, :n_p] = np.outer(bc[:, 0], fe)
+        m[n_p : n_p + n_c, n_p : n_p + n_c] = ac
+        if d == 0:
+            m[:n_p] += np.outer(bd[:, 0], force)
+        else:
+            m[:n_p, -1] = bd[:, 0]
+            m[n_p + n_c] = force
+            for i in range(1, d):
+                m[n_p + n_c + i, n_p + n_c + i - 1] = 1.0
+        return float(np.max(np.abs(np.linalg.eigvals(m))))
+
+    return max_z
+
+
+def _reference_unstable_walls(plant, design, runtime):
+    """Wall intervals [N/m] of ``runtime.wall_range`` where the reference loop has ``|z| >= exp(-1e-7)``."""
+    max_z = _reference_loop(plant, design, runtime)
+    stable = lambda k: max_z(k) < np.exp(-1e-7)  # noqa: E731
+    lo, hi = runtime.wall_range
+    grid = np.geomspace(lo, hi, 401)
+    verdicts = [stable(k) for k in grid]
+    out, start = [], None if verdicts[0] else lo
+    for (ka, va), (kb, vb) in zip(zip(grid, verdicts), zip(grid[1:], verdicts[1:])):
+        if va == vb:
+            continue
+        a, b = ka, kb
+        while b / a - 1.0 > 1e-9:
+            mid = np.sqrt(a * b)
+            a, b = (mid, b) if stable(mid) == va else (a, mid)
+        edge = float(np.sqrt(a * b))
+        if va:
+            start = edge
+        else:
+            out.append((start, edge))
+    if start is not None and not verdicts[-1]:
+        out.append((start, hi))
+    return out
+
+
+def _same_intervals(got, expected, rel=1e-5) -> bool:
+    return len(got) == len(expected) and all(g == pytest.approx(e, rel=rel) for g, e in zip(got, expected))
+
+
 # ---- MATH.md section 7 on the seed example, Ts = 1 ms, one sample of delay ----------------------
 
 @pytest.mark.parametrize(
-    "which, method, upper",
+    "which, method, stated",
     [
-        ("hand", "tustin", 7.18e3),     # MATH.md: "up to about 7e3 N/m"
-        ("lag27", "tustin", 2.57e4),    # MATH.md: "about 2.6e4 N/m" at tau2 ~ 27 ms
-        ("optimised", "tustin", 2.50e4),  # tau2 = 27.9 ms
-        ("optimised", "zoh", 1.65e4),   # a zero-order hold on H costs a third of the range
+        ("hand", "tustin", (7e3, 0.05)),     # MATH.md: "up to about 7e3 N/m"
+        ("lag27", "tustin", (2.6e4, 0.05)),  # MATH.md: "about 2.6e4 N/m" at tau2 ~ 27 ms
+        ("optimised", "tustin", None),       # tau2 = 27.9 ms
+        ("optimised", "zoh", None),          # a zero-order hold on H costs a third of the range
     ],
 )
-def test_math_section7_upper_walls(which, method, upper, seed_plant, seed_result):
+def test_math_section7_upper_walls(which, method, stated, seed_plant, seed_result):
     design = _design(seed_plant, which, seed_result)
-    rep = check_sampled(seed_plant, design, Runtime(method=method))
+    runtime = Runtime(method=method)
+    rep = check_sampled(seed_plant, design, runtime)
     assert rep.sample_time == 1e-3 and rep.delay_samples == 1
     assert rep.stable_wall_range is not None
     lo, hi = rep.stable_wall_range
-    assert lo == 1e2 and hi == pytest.approx(upper, rel=0.01)
-    assert len(rep.stable_walls) == 1  # unstable from there to 1e7 N/m
+    (edge, top), = _reference_unstable_walls(seed_plant, design, runtime)  # unstable from one wall to 1e7 N/m
+    assert lo == 1e2 and hi == pytest.approx(edge, rel=1e-5) and top == 1e7
+    if stated is not None:
+        assert hi == pytest.approx(stated[0], rel=stated[1])
+    assert len(rep.stable_walls) == 1
     assert rep.unstable_walls == ((pytest.approx(hi, rel=1e-12), 1e7),)
+
+
+def test_zoh_on_h_costs_part_of_the_wall_range(seed_plant, seed_result):
+    tustin = check_sampled(seed_plant, seed_result.design, Runtime(method="tustin")).stable_wall_range[1]
+    zoh = check_sampled(seed_plant, seed_result.design, Runtime(method="zoh")).stable_wall_range[1]
+    assert 0.5 * tustin < zoh < 0.8 * tustin
 
 
 def test_without_q_unstable_band_and_stiff_walls(seed_plant, seed_problem):
@@ -61,7 +162,8 @@ def test_without_q_unstable_band_and_stiff_walls(seed_plant, seed_problem):
     # sampling with a delay widens the continuous band a little on both sides
     assert band[0] < cont[0] and band[0] == pytest.approx(cont[0], rel=0.1)
     assert band[1] > cont[1] and band[1] == pytest.approx(cont[1], rel=0.03)
-    assert stiff[0] == pytest.approx(1.55e4, rel=0.01) and stiff[1] == 1e7
+    assert _same_intervals(rep.unstable_walls, _reference_unstable_walls(seed_plant, design, Runtime()))
+    assert stiff[1] == 1e7
     assert rep.stable_wall_range == (1e2, pytest.approx(band[0]))
 
 
@@ -85,8 +187,10 @@ def test_small_sample_time_keeps_eigenvalues_accurate(seed_plant):
     rep = check_sampled(seed_plant, design, Runtime(sample_time=1e-5, wall_range=(1e2, 1e5)))
     assert rep.holds_everywhere, rep.summary()
     assert rep.tolerance == pytest.approx(sigma_tolerance(1e-5)) and rep.tolerance == pytest.approx(1e-2)
-    # the slowest closed-loop pole of the continuous loop, -0.7335 1/s, is found as it is
-    assert max(s.worst_sigma for s in rep.scenarios) == pytest.approx(-0.7335, abs=5e-3)
+    # the slowest closed-loop pole of the continuous loop (from the roots of D + k_e N) is found as it is
+    num, den = admittance_polys(seed_plant, seed_plant.modes[0], design)
+    slowest = max(float(np.max(np.roots(np.polyadd(den, k * num)).real)) for k in np.geomspace(1e2, 1e5, 121))
+    assert max(s.worst_sigma for s in rep.scenarios) == pytest.approx(slowest, abs=5e-3)
 
 
 # ---- the eigenvalue verdict against the sampled controller in the time domain ----------------------
