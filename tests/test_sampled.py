@@ -14,9 +14,9 @@ from conftest import HAND_ALPHA, HAND_TAUS, seed_dict
 
 from synth import load_problem
 from synth.criteria.certify import certify
-from synth.model.loop import Design, admittance_polys, plant_of
-from synth.problem.spec import Experiment, Runtime
 from synth.criteria.sampled import check_sampled, sigma_tolerance
+from synth.model.loop import Design, admittance_polys
+from synth.problem.spec import Experiment, Runtime
 from synth.simulate.contact import simulate
 from synth.verify import assess
 
@@ -96,7 +96,7 @@ def _reference_loop(plant, design, runtime):
 def _reference_unstable_walls(plant, design, runtime):
     """Wall intervals [N/m] of ``runtime.wall_range`` where the reference loop has ``|z| >= exp(-1e-7)``."""
     max_z = _reference_loop(plant, design, runtime)
-    stable = lambda k: max_z(k) < np.exp(-1e-7)  # noqa: E731
+    stable = lambda k: max_z(k) < np.exp(-1e-7)
     lo, hi = runtime.wall_range
     grid = np.geomspace(lo, hi, 401)
     verdicts = [stable(k) for k in grid]

@@ -23,6 +23,7 @@ import numpy as np
 from synth.errors import ProblemError
 from synth.model.cplx import Cplx
 from synth.model.loop import Design, Plant, force_path_polys, poly_eval
+from synth.model.plant import filter_time_constant
 from synth.model.sections import discretise, tustin_gain, to_sos
 from synth.problem.kinds import Method, Scheme
 
@@ -92,11 +93,6 @@ def prewarp_rule(plant: Plant, sample_time: float, method: str, prewarp: float |
             "runtime.prewarp", f"{prewarp:g} rad/s is not below the Nyquist frequency pi/Ts = {nyquist:.6g} rad/s", "give a lower prewarp frequency or a shorter sample_time"
         )
     return float(prewarp)
-
-
-def filter_time_constant(coefficient: float, sample_time: float) -> float:
-    """``tau = -Ts/ln(1 - c)`` [s]: the continuous lag ``1/(tau s + 1)`` equivalent to the force sensor's smoothing ``c z/(z - (1 - c))`` (0 for ``c = 1``)."""
-    return 0.0 if coefficient >= 1.0 else -sample_time / math.log1p(-coefficient)
 
 
 def characteristic_value(plant: Plant, scheme: str, sections, kp, kd, s: Cplx, zd_pow: Cplx, responses) -> Cplx:
