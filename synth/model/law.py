@@ -10,6 +10,10 @@ velocity [m/s], ``X_0`` the set-point [m] and ``H`` biproper:
 - position scheme: ``H = G_s G_f = (m s^2 + G_s) G_d / Q - 1``, ``(kp, kd)`` the servo gains;
 - force scheme: ``H = (m/m_d)/Q - 1``, ``(kp, kd) = (m/m_d)(k_d, b_d)``.
 
+The sampled law (:func:`discrete_law`) discretises ``H`` with
+:mod:`synth.model.sections` at the prewarp of :func:`prewarp_rule`, the one rule the
+sampled certificate, the runtimes and every export follow.
+
 Polynomials are in descending powers of s (continuous) or of z (discrete).
 """
 

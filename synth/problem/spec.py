@@ -388,7 +388,8 @@ class Runtime(_Frozen):
 
     ``sample_time`` [s]; ``delay_samples`` of computation delay; ``method`` and
     ``prewarp`` [rad/s] of the discretisation of the force path (default prewarp:
-    the first base mode); ``wall_range`` [N/m] the walls the sampled loop is
+    the first base mode while it is below half the Nyquist frequency, else none;
+    :func:`synth.model.law.prewarp_rule`); ``wall_range`` [N/m] the walls the sampled loop is
     checked against; ``wall_stiffness`` [N/m], when given, a range the sampled
     loop must hold for the design to count as verified; ``force_filter`` the
     runtime's smoothing of the measured force (none by default);
