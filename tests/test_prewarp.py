@@ -5,7 +5,7 @@ base mode while it lies below half the Nyquist frequency ``pi/Ts`` and no prewar
 above (plain Tustin). Over ``Ts`` in 1e-4 ... 5e-2 s both sides of that switch are
 crossed (at ``Ts = pi/100 = 31.4 ms``); at every ``Ts`` the law
 :func:`synth.criteria.sampled.check_sampled` certifies and the ``discrete`` section
-written to controller.json must be the same ``H(z)``.
+written to controller.json (and run by the exported runtime) must be the same ``H(z)``.
 """
 
 from __future__ import annotations
@@ -18,6 +18,7 @@ from conftest import PROBLEMS
 
 from synth.controller.file import discrete_for, discrete_section
 from synth.criteria.sampled import check_sampled
+from synth.export.runtime import Controller
 from synth.model.law import force_path, prewarp_rule, runtime_law
 from synth.model.loop import Design, plant_of
 from synth.model.sections import discretise
@@ -53,6 +54,8 @@ def test_certified_force_path_is_the_exported_one(sample_time, method):
     assert _close(h["num"], certified.num) and _close(h["den"], certified.den)
     assert _close(h["sos"], certified.sos)
     assert (disc["servo"]["kp"], disc["servo"]["kd"]) == (certified.kp, certified.kd)
+    runtime = Controller.from_design(plant, design, sample_time=sample_time, method=method)  # what the exported runtime runs
+    assert _close(runtime.sos, certified.sos)
 
 
 @pytest.mark.parametrize("sample_time", SAMPLE_TIMES, ids=[f"{t:.2e}" for t in SAMPLE_TIMES])
