@@ -10,6 +10,10 @@ velocity [m/s], ``X_0`` the set-point [m] and ``H`` biproper:
 - position scheme: ``H = G_s G_f = (m s^2 + G_s) G_d / Q - 1``, ``(kp, kd)`` the servo gains;
 - force scheme: ``H = (m/m_d)/Q - 1``, ``(kp, kd) = (m/m_d)(k_d, b_d)``.
 
+The sampled law (:func:`discrete_law`) discretises ``H`` with
+:mod:`synth.model.sections` at the prewarp of :func:`prewarp_rule`, the one rule the
+sampled certificate, the runtimes and every export follow.
+
 Polynomials are in descending powers of s (continuous) or of z (discrete).
 """
 
@@ -23,6 +27,9 @@ import numpy as np
 from synth.errors import ProblemError
 from synth.model.cplx import Cplx
 from synth.model.loop import Design, Plant, force_path_polys, poly_eval
+from synth.model.plant import filter_time_constant
+from synth.model.sections import discretise, tustin_gain, to_sos
+from synth.problem.kinds import Method, Scheme
 
 __all__ = [
     "force_path",
@@ -55,7 +62,7 @@ def force_path_values(plant: Plant, scheme: str, sections, kp, kd, s: Cplx) -> t
     nq = dq = Cplx.lift(1.0)
     for num, den in sections:
         nq, dq = nq * poly_eval(num, s), dq * poly_eval(den, s)
-    if scheme == "position":
+    if scheme == Scheme.POSITION:
         zd = (plant.md * s + plant.bd) * s + plant.kd
         return (plant.m * s * s + kd * s + kp) * dq - zd * nq, zd * nq
     return (plant.m / plant.md) * dq - nq, nq
@@ -63,35 +70,10 @@ def force_path_values(plant: Plant, scheme: str, sections, kp, kd, s: Cplx) -> t
 
 def feedback_gains(plant: Plant, design: Design) -> tuple[float, float]:
     """Gains ``(kp, kd)`` [N/m, N s/m] on the measured relative position and velocity."""
-    if design.scheme == "position":
+    if design.scheme == Scheme.POSITION:
         return float(design.kp), float(design.kd)
     r = plant.m / plant.md
     return r * plant.kd, r * plant.bd
-
-
-def discretise(num, den, sample_time: float, *, method: str = "tustin", prewarp: float | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Discretise ``num/den`` at ``sample_time`` [s] with python-control.
-
-    Parameters
-    ----------
-    method : {"tustin", "zoh"}
-    prewarp : float, optional
-        Frequency [rad/s] at which Tustin matches the continuous response exactly.
-
-    Returns
-    -------
-    (numz, denz) : ndarray
-        Coefficients in descending powers of z, ``denz[0] == 1``.
-    """
-    import control
-
-    sys_c = control.tf(np.asarray(num, dtype=float), np.asarray(den, dtype=float))
-    kwargs = {"prewarp_frequency": prewarp} if (method == "tustin" and prewarp is not None) else {}
-    sys_d = control.sample_system(sys_c, sample_time, method=method, **kwargs)
-    nz = np.asarray(sys_d.num[0][0], dtype=float)
-    dz = np.asarray(sys_d.den[0][0], dtype=float)
-    nz = np.concatenate([np.zeros(dz.size - nz.size), nz]) if nz.size < dz.size else nz
-    return nz / dz[0], dz / dz[0]
 
 
 def prewarp_rule(plant: Plant, sample_time: float, method: str, prewarp: float | None) -> float | None:
@@ -106,7 +88,7 @@ def prewarp_rule(plant: Plant, sample_time: float, method: str, prewarp: float |
         When an explicit ``prewarp`` is not below the Nyquist frequency ``pi/Ts``.
     """
     nyquist = math.pi / sample_time
-    if method != "tustin":
+    if method != Method.TUSTIN:
         return None
     if prewarp is None:
         return float(plant.first_mode) if plant.first_mode < 0.5 * nyquist else None
@@ -115,18 +97,6 @@ def prewarp_rule(plant: Plant, sample_time: float, method: str, prewarp: float |
             "runtime.prewarp", f"{prewarp:g} rad/s is not below the Nyquist frequency pi/Ts = {nyquist:.6g} rad/s", "give a lower prewarp frequency or a shorter sample_time"
         )
     return float(prewarp)
-
-
-def tustin_gain(sample_time: float, prewarp: float | None) -> float:
-    """``k`` [1/s] of the Tustin map ``s = k (z - 1)/(z + 1)``: ``2/Ts``, or ``w0/tan(w0 Ts/2)`` prewarped at ``w0`` [rad/s]."""
-    if prewarp is None:
-        return 2.0 / sample_time
-    return prewarp / math.tan(prewarp * sample_time / 2.0)
-
-
-def filter_time_constant(coefficient: float, sample_time: float) -> float:
-    """``tau = -Ts/ln(1 - c)`` [s]: the continuous lag ``1/(tau s + 1)`` equivalent to the force sensor's smoothing ``c z/(z - (1 - c))`` (0 for ``c = 1``)."""
-    return 0.0 if coefficient >= 1.0 else -sample_time / math.log1p(-coefficient)
 
 
 def characteristic_value(plant: Plant, scheme: str, sections, kp, kd, s: Cplx, zd_pow: Cplx, responses) -> Cplx:
@@ -146,7 +116,7 @@ def characteristic_value(plant: Plant, scheme: str, sections, kp, kd, s: Cplx, z
     """
     num, den = force_path_values(plant, scheme, sections, kp, kd, s)
     px, pv, pf = responses
-    g = feedback_gains(plant, Design(scheme)) if scheme == "force" else (kp, kd)
+    g = feedback_gains(plant, Design(scheme)) if scheme == Scheme.FORCE else (kp, kd)
     return den * (zd_pow + g[0] * px + g[1] * pv) - num * pf
 
 
@@ -158,7 +128,7 @@ class DiscreteLaw:
     ``delay_samples`` samples later through a zero-order hold. ``num``/``den``
     are ``H(z)`` in descending powers of z with ``den[0] == 1``. ``sos`` is the
     same ``H(z)`` as second-order sections ``[b0 b1 b2 1 a1 a2]`` factored from the
-    continuous poles and zeros (:func:`synth.model.discretise.to_sos`), not from
+    continuous poles and zeros (:func:`synth.model.sections.to_sos`), not from
     ``num``/``den``, whose roots lose digits as they crowd around ``z = 1``; it is
     the realisation the exported runtimes run.
     """
@@ -201,8 +171,6 @@ def discrete_law(
     prewarp = prewarp_rule(plant, sample_time, method, prewarp)
     num, den = force_path(plant, design)
     nz, dz = discretise(num, den, sample_time, method=method, prewarp=prewarp)
-    from synth.model.discretise import to_sos
-
     sos = to_sos(num, den, sample_time, method=method, prewarp=prewarp)
     kp, kd = feedback_gains(plant, design)
     ff = None if force_filter is None or force_filter >= 1.0 else float(force_filter)

@@ -15,12 +15,14 @@ arrays and on CasADi expressions.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass
 
 import numpy as np
 
 from synth.model.cplx import Cplx, jw
-from synth.problem.spec import Problem
+from synth.model.design import Design
+from synth.model.plant import Plant, box_models, plant_of, servo_gains
+from synth.problem.kinds import Scheme
 
 __all__ = [
     "Design",
@@ -31,6 +33,12 @@ __all__ = [
     "filter_response",
     "base_response",
     "c_and_delta",
+    "delta_over_c",
+    "c_polys",
+    "delta_polys",
+    "base_polys",
+    "box_models",
+    "servo_gains",
     "Terms",
     "terms",
     "combine",
@@ -49,171 +57,6 @@ __all__ = [
     "feedback_polys",
     "general_polys",
 ]
-
-
-@dataclass(frozen=True)
-class Plant:
-    """Numeric parameters of a problem, SI units.
-
-    ``modes`` holds, per scenario, an ``(n_modes, 3)`` array of (mass, damping, stiffness).
-    """
-
-    scheme: str
-    m: float
-    md: float
-    bd: float
-    kd: float
-    modes: tuple[np.ndarray, ...]
-    gamma: float
-    #: time constant [s] of the force sensor's smoothing in continuous time, ``1/(tau_f s + 1)`` ahead of H (0: none)
-    tau_f: float = 0.0
-    #: the plant's mass [kg] when it differs from ``m``, the mass the law is built with (MATH.md section 9); None: the same
-    m_plant: float | None = None
-    #: ``(min, max)`` of the plant's mass [kg] when only a range is known (``manipulator.mass: {min, max}``); None: the plant is ``mp``
-    mass_range: tuple[float, float] | None = None
-
-    @property
-    def general(self) -> bool:
-        """True when the loop needs the general form of ``(c, delta)``: a force filter, or a plant mass other than the law's."""
-        return self.tau_f > 0.0 or (self.m_plant is not None and self.m_plant != self.m)
-
-    @property
-    def mp(self) -> float:
-        """The plant's mass [kg] (``m_plant``, else ``m``)."""
-        return self.m if self.m_plant is None else float(self.m_plant)
-
-    def with_plant_mass(self, mass: float) -> "Plant":
-        """The same law and base models against a plant of mass ``mass`` [kg]."""
-        return replace(self, m_plant=None if mass == self.m else float(mass))
-
-    def plant_masses(self, points: int = 2) -> tuple[float, ...]:
-        """Plant masses [kg] the criteria are checked at: ``mp``, or ``points`` log-spaced masses across ``mass_range`` (its ends included)."""
-        if self.mass_range is None or self.mass_range[0] == self.mass_range[1]:
-            return (self.mp,)
-        lo, hi = self.mass_range
-        return tuple(float(v) for v in np.geomspace(lo, hi, max(2, points)))
-
-    @property
-    def first_mode(self) -> float:
-        """Lowest undamped natural frequency over all scenarios [rad/s]."""
-        return float(min(np.min(np.sqrt(mo[:, 2] / mo[:, 0])) for mo in self.modes))
-
-
-def plant_of(problem: Problem, *, box_points: int | None = None) -> Plant:
-    """Extract the numeric plant of ``problem``.
-
-    With ``base.scenarios`` each scenario is one model. With ``base.ranges`` the
-    models are the centre (geometric mean) of the box and its corners (or, when
-    there are more than 16 corners, the two ends of every interval around the
-    centre); ``box_points`` instead asks for a full log-spaced grid of that many
-    points per uncertain parameter (capped at 4096 models), for worst-case checks.
-    """
-    d = problem.desired
-    if problem.base.scenarios is not None:
-        modes = tuple(
-            np.array([[mo.mass, mo.damping, mo.stiffness] for mo in sc.modes], dtype=float)
-            for sc in problem.base.scenarios
-        )
-    else:
-        modes = box_models(problem, box_points)
-    rt = problem.runtime
-    ff = rt.force_filter
-    tau_f = 0.0 if ff is None else _filter_tau(ff.coefficient, rt.sample_time)
-    man = problem.manipulator
-    lo, hi = man.mass_range
-    m_law = man.law_mass_value
-    return Plant(
-        problem.scheme, m_law, d.mass, d.damping, d.stiffness, modes, problem.base.uncertainty_factor, tau_f,
-        None if lo == hi == m_law else (lo if lo == hi else None), None if lo == hi else (lo, hi),
-    )
-
-
-def _filter_tau(coefficient: float, sample_time: float) -> float:
-    """``tau = -Ts/ln(1 - c)`` [s] (see :func:`synth.model.law.filter_time_constant`); 0 for ``c = 1``."""
-    import math
-
-    return 0.0 if coefficient >= 1.0 else -sample_time / math.log1p(-coefficient)
-
-
-def box_models(problem: Problem, points: int | None = None) -> tuple[np.ndarray, ...]:
-    """Base models drawn from ``base.ranges``: centre and corners, or a grid (see :func:`plant_of`)."""
-    import itertools
-
-    lo = np.array([[r.mass.min, r.damping.min, r.stiffness.min] for r in problem.base.ranges], dtype=float)
-    hi = np.array([[r.mass.max, r.damping.max, r.stiffness.max] for r in problem.base.ranges], dtype=float)
-    centre = np.sqrt(lo * hi)
-    free = [idx for idx in np.ndindex(lo.shape) if hi[idx] > lo[idx]]
-    if points is not None:
-        per = max(2, int(points))
-        while per > 2 and per ** len(free) > 4096:
-            per -= 1
-        axes = [np.geomspace(lo[i], hi[i], per) for i in free]
-        out = []
-        for combo in itertools.product(*axes):
-            m = centre.copy()
-            for i, v in zip(free, combo):
-                m[i] = v
-            out.append(m)
-        return tuple(out) if out else (centre,)
-    out = [centre]
-    if 2 ** len(free) <= 16:
-        for combo in itertools.product((0, 1), repeat=len(free)):
-            m = centre.copy()
-            for i, c in zip(free, combo):
-                m[i] = (lo, hi)[c][i]
-            out.append(m)
-    else:
-        for i in free:
-            for edge in (lo, hi):
-                m = centre.copy()
-                m[i] = edge[i]
-                out.append(m)
-    return tuple(out)
-
-
-@dataclass(frozen=True)
-class Design:
-    """A controller: servo gains and the filter Q as a cascade of sections.
-
-    Parameters
-    ----------
-    scheme : {"position", "force"}
-    kp, kd : float
-        Servo ``G_s = kd s + kp`` [N/m, N s/m]; zero for the force scheme.
-    sections : tuple of (num, den)
-        Each section of Q as polynomial coefficients in descending powers of s,
-        e.g. ``((tau1, 1.0), (tau2, 1.0))`` for a lag. Empty means ``Q = 1``.
-    alpha : float or None
-        The servo scale of eq. 3.57 when the servo is of that form.
-    structure : str
-        Name of the filter structure the sections came from.
-    """
-
-    scheme: str
-    kp: float = 0.0
-    kd: float = 0.0
-    sections: tuple[tuple[tuple[float, ...], tuple[float, ...]], ...] = ()
-    alpha: float | None = None
-    structure: str = "lag"
-    params: dict = field(default_factory=dict, compare=False)
-
-    @staticmethod
-    def lag(scheme: str, taus, *, kp: float = 0.0, kd: float = 0.0, alpha: float | None = None) -> "Design":
-        """Design with Q a cascade of ``(tau1 s + 1)/(tau2 s + 1)`` for each ``(tau1, tau2)`` in ``taus``."""
-        secs = tuple(((float(t1), 1.0), (float(t2), 1.0)) for t1, t2 in taus)
-        return Design(scheme, float(kp), float(kd), secs, alpha, "lag")
-
-    @staticmethod
-    def from_alpha(plant: Plant, alpha: float, taus=(), structure: str = "lag") -> "Design":
-        """Position-scheme design with the servo of eq. 3.57 at scale ``alpha``."""
-        kp, kd = servo_gains(plant, alpha)
-        return Design.lag("position", taus, kp=kp, kd=kd, alpha=float(alpha))
-
-
-def servo_gains(plant: Plant, alpha):
-    """Servo gains ``(kp, kd)`` of eq. 3.57, ``G_s = alpha (m/m_d) (b_d s + k_d)``."""
-    scale = alpha * plant.m / plant.md
-    return scale * plant.kd, scale * plant.bd
 
 
 def poly_eval(coeffs, s: Cplx) -> Cplx:
@@ -301,7 +144,7 @@ def combine(scheme: str, t: Terms, q: Cplx, kp, kd) -> tuple[Cplx, Cplx]:
     if t.lag is not None:
         return _combine_general(scheme, t, q, kp, kd)
     c = t.a * q
-    if scheme == "position":
+    if scheme == Scheme.POSITION:
         gs = kd * t.s + kp
         delta = gs * t.zd / (t.ms2 + gs) * q * t.gb
     else:
@@ -310,7 +153,7 @@ def combine(scheme: str, t: Terms, q: Cplx, kp, kd) -> tuple[Cplx, Cplx]:
 
 
 def _combine_general(scheme: str, t: Terms, q: Cplx, kp, kd) -> tuple[Cplx, Cplx]:
-    if scheme == "position":
+    if scheme == Scheme.POSITION:
         gs = kd * t.s + kp
         one_h = (t.ms2 + gs) / (t.zd * q)  # 1 + H
     else:
@@ -331,7 +174,7 @@ def error_factors(scheme: str, t: Terms) -> tuple[Cplx | None, Cplx, Cplx, Cplx]
     With ``P = Z_d G_b`` and ``X = Z_d`` (position scheme), or ``P = K G_b`` and no
     ``X`` (force scheme, returned as ``None``): ``R = (A - 1) P`` and ``S = A + P``.
     """
-    if scheme == "position":
+    if scheme == Scheme.POSITION:
         x, p = t.zd, t.zd * t.gb
     else:
         x, p = None, t.k * t.gb
@@ -370,6 +213,21 @@ def c_and_delta(plant: Plant, modes: np.ndarray, s: Cplx, q: Cplx, kp, kd) -> tu
     return combine(plant.scheme, terms(plant, modes, s), q, kp, kd)
 
 
+def delta_over_c(plant: Plant, modes: np.ndarray, s: Cplx, kp, kd) -> Cplx:
+    """``delta/c`` at ``s`` for one scenario, which does not depend on Q (MATH.md section 4).
+
+    Position: ``B G_b = G_s m s^2/(m s^2 + G_s) G_b``; force: ``K G_b/A = K G_b m s^2/Z_d``.
+    ``kp``, ``kd`` are the servo gains (ignored by the force scheme).
+    """
+    gb = base_response(modes, s)
+    s2 = s * s
+    if plant.scheme == Scheme.POSITION:
+        gs = kd * s + kp
+        return gs * plant.m * s2 / (plant.m * s2 + gs) * gb
+    k = plant.bd * s + plant.kd
+    return k * gb * plant.m * s2 / (plant.md * s2 + k)
+
+
 def admittance(plant: Plant, s: Cplx, c: Cplx, delta: Cplx) -> Cplx:
     """Contact admittance ``T = (1/(m_p s^2)) (1 + delta)/(c + delta)`` [m/N] (eq. 3.59; ``m_p`` the plant's mass)."""
     return (1.0 + delta) / (plant.mp * s * s * (c + delta))
@@ -393,7 +251,7 @@ def admittance_from_blocks(plant: Plant, modes: np.ndarray, design: Design, w: n
     out = np.empty_like(s)
     for i in range(s.size):
         # unknowns (X, X_b, F) for F_e = 1
-        if plant.scheme == "position":
+        if plant.scheme == Scheme.POSITION:
             gs = design.kd * s[i] + design.kp
             gf = (1 + gs * gm[i]) / (gs * gm[i]) * gd[i] / q[i] - 1 / gs
             law = [gs, -gs, 1.0]          # F + G_s X - G_s X_b = G_s G_f L F_e
@@ -506,26 +364,34 @@ def base_polys(modes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return num, _pmul(*dens)
 
 
+def _force_path_parts(plant: Plant, design: Design) -> tuple[np.ndarray, tuple[np.ndarray, ...], np.ndarray | None]:
+    """``H = N/D`` in factors: ``(N, the factors of D, G_s)`` (``G_s`` None for the force scheme).
+
+    Position: ``N = (m s^2 + G_s) dq - Z_d nq``, ``D = Z_d nq``; force: ``N = (m/m_d) dq - nq``, ``D = nq``.
+    ``G_f = H/G_s`` (position) shares ``N`` and ``D``'s factors.
+    """
+    nq, dq = filter_polys(design)
+    if design.scheme == Scheme.POSITION:
+        gs = np.array([design.kd, design.kp])
+        zd = np.array([plant.md, plant.bd, plant.kd])
+        num = np.polysub(np.polymul(np.polyadd([plant.m, 0.0, 0.0], gs), dq), np.polymul(zd, nq))
+        return np.asarray(num, dtype=float), (zd, nq), gs
+    return np.asarray(np.polysub(plant.m / plant.md * dq, nq), dtype=float), (np.asarray(nq, dtype=float),), None
+
+
 def force_path_polys(plant: Plant, design: Design) -> tuple[np.ndarray, np.ndarray]:
     """Numerator and denominator of the law's biproper force-path block ``H(s)`` (built with the law's mass ``m``).
 
     Position: ``H = G_s G_f = [(m s^2 + G_s) dq - Z_d nq]/(Z_d nq)``; force: ``H = [(m/m_d) dq - nq]/nq``.
     """
-    nq, dq = filter_polys(design)
-    if design.scheme == "position":
-        gs = np.array([design.kd, design.kp])
-        zd = np.array([plant.md, plant.bd, plant.kd])
-        num = np.polysub(np.polymul(np.polyadd([plant.m, 0.0, 0.0], gs), dq), np.polymul(zd, nq))
-        den = np.polymul(zd, nq)
-    else:
-        num = np.polysub(plant.m / plant.md * dq, nq)
-        den = np.asarray(nq, dtype=float)
-    return np.asarray(num, dtype=float), np.asarray(den, dtype=float)
+    num, factors, _ = _force_path_parts(plant, design)
+    den = np.polymul(*factors) if len(factors) > 1 else factors[0]
+    return num, np.asarray(den, dtype=float)
 
 
 def feedback_polys(plant: Plant, design: Design) -> np.ndarray:
     """``G_s`` of the loop as a polynomial: ``kd s + kp`` (position), ``(m/m_d)(b_d s + k_d)`` (force)."""
-    if design.scheme == "position":
+    if design.scheme == Scheme.POSITION:
         return np.array([design.kd, design.kp], dtype=float)
     return plant.m / plant.md * np.array([plant.bd, plant.kd])
 
@@ -554,6 +420,35 @@ def general_polys(plant: Plant, modes: np.ndarray, design: Design) -> dict:
     }
 
 
+def c_polys(plant: Plant, design: Design) -> tuple[np.ndarray, np.ndarray]:
+    """``c = A Q = Z_d nq/(m s^2 dq)`` as ``(num, den)``; in the general loop :func:`general_polys` (``c`` does not depend on the base)."""
+    if plant.general:
+        return general_polys(plant, plant.modes[0], design)["c"]
+    nq, dq = filter_polys(design)
+    return np.polymul([plant.md, plant.bd, plant.kd], nq), np.polymul([plant.m, 0.0, 0.0], dq)
+
+
+def delta_polys(plant: Plant, modes: np.ndarray, design: Design) -> tuple[np.ndarray, np.ndarray]:
+    """``delta`` for one scenario as ``(num, den)``, leading zeros trimmed; in the general loop :func:`general_polys`.
+
+    Position: ``delta = B A Q G_b = G_s Z_d nq nb/((m s^2 + G_s) dq db)``; force:
+    ``delta = K Q G_b = K nq nb/(dq db)`` (the polynomial form of :func:`combine`).
+    """
+    nq, dq = filter_polys(design)
+    nb, db = base_polys(modes)
+    if plant.general:
+        dn, dd = general_polys(plant, modes, design)["delta"]
+    elif plant.scheme == Scheme.POSITION:
+        gs = np.array([design.kd, design.kp])
+        zd = np.array([plant.md, plant.bd, plant.kd])
+        dn = np.polymul(np.polymul(np.polymul(gs, zd), nq), nb)
+        dd = np.polymul(np.polymul(np.polyadd([plant.m, 0.0, 0.0], gs), dq), db)
+    else:
+        dn = np.polymul(np.polymul([plant.bd, plant.kd], nq), nb)
+        dd = np.polymul(dq, db)
+    return np.trim_zeros(dn, "f"), np.trim_zeros(dd, "f")
+
+
 def admittance_polys(plant: Plant, modes: np.ndarray, design: Design) -> tuple[np.ndarray, np.ndarray]:
     """``T = N/D`` for one scenario as polynomials (descending powers of s), not reduced.
 
@@ -567,7 +462,7 @@ def admittance_polys(plant: Plant, modes: np.ndarray, design: Design) -> tuple[n
     nb, db = base_polys(modes)
     zd = np.array([plant.md, plant.bd, plant.kd])
     ms2 = np.array([plant.m, 0.0, 0.0])
-    if plant.scheme == "position":
+    if plant.scheme == Scheme.POSITION:
         gs = np.array([design.kd, design.kp])
         p = _padd(ms2, gs)
         num = _padd(_pmul(p, dq, db), _pmul(gs, zd, nq, nb))
@@ -582,18 +477,13 @@ def admittance_polys(plant: Plant, modes: np.ndarray, design: Design) -> tuple[n
 def prefilter_polys(plant: Plant, design: Design) -> tuple[np.ndarray, np.ndarray]:
     """The force-path block as polynomials (descending powers of s).
 
-    Position scheme: ``G_f = (1 + G_s G_m)/(G_s G_m) G_d Q^-1 - G_s^-1``
+    Position scheme: ``G_f = (1 + G_s G_m)/(G_s G_m) G_d Q^-1 - G_s^-1 = H/G_s``
     = ``[(m s^2 + G_s) dq - Z_d nq] / (G_s Z_d nq)``.
-    Force scheme: the feed-forward ``(m/m_d) Q^-1 - 1`` = ``[(m/m_d) dq - nq] / nq``.
+    Force scheme: the feed-forward ``(m/m_d) Q^-1 - 1 = H`` = ``[(m/m_d) dq - nq] / nq``.
+    Both from :func:`force_path_polys`'s factors; numerator coefficients below
+    ``1e-14`` of the largest are taken as zero.
     """
-    nq, dq = filter_polys(design)
-    if plant.scheme == "position":
-        gs = np.array([design.kd, design.kp])
-        zd = np.array([plant.md, plant.bd, plant.kd])
-        num = _padd(_pmul(_padd([plant.m, 0.0, 0.0], gs), dq), -_pmul(zd, nq))
-        den = _pmul(gs, zd, nq)
-    else:
-        num = _padd(plant.m / plant.md * dq, -nq)
-        den = nq
+    num, factors, gs = _force_path_parts(plant, design)
+    den = factors[0] if gs is None else _pmul(gs, *factors)
     num = np.trim_zeros(np.where(np.abs(num) <= 1e-14 * np.max(np.abs(num)), 0.0, num), "f")
     return (num if num.size else np.array([0.0])), den

@@ -12,9 +12,11 @@ import re
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-from pydantic import AfterValidator, BaseModel, BeforeValidator, ConfigDict, Field, ValidationError, model_validator
+from pydantic import AfterValidator, BaseModel, BeforeValidator, ConfigDict, Field, PlainSerializer, ValidationError, model_validator
 
 from synth.problem import limits
+from synth.problem.kinds import Environment, Method, Phase, Scheme, Structure
+from synth.problem.yaml_reader import read_yaml as _read_yaml_strict
 from synth.errors import ProblemError
 
 __all__ = [
@@ -60,6 +62,17 @@ def _physical(value: float) -> float:
         raise ValueError(f"{value:g} is outside the magnitudes synth computes with, [{lo:g}, {hi:g}] (SI units)")
     return value
 
+
+def _choice(kind: type) -> Any:
+    """A field of the enum ``kind`` that dumps (python or JSON mode) as its plain string value."""
+    return Annotated[kind, PlainSerializer(lambda member: member.value, return_type=str)]
+
+
+SchemeField = _choice(Scheme)
+PhaseField = _choice(Phase)
+EnvironmentField = _choice(Environment)
+StructureField = _choice(Structure)
+MethodField = _choice(Method)
 
 Real = Annotated[float, BeforeValidator(_real), AfterValidator(_physical)]
 Positive = Annotated[float, BeforeValidator(_real), Field(gt=0.0), AfterValidator(_physical)]
@@ -167,12 +180,24 @@ class Base(_Frozen):
             raise ProblemError("scenarios", f"have {total} modes in all, more than {limits.MAX_TOTAL_MODES}", "give fewer scenarios or fewer modes per scenario")
 
     @property
+    def box_corners(self) -> bool:
+        """With ``ranges``: True when the design's base models are the box's centre and its corners
+        (at most :data:`synth.problem.limits.MAX_BOX_CORNERS`), False when they are the centre and
+        the two ends of every uncertain interval around it."""
+        return 2**self.free_parameters <= limits.MAX_BOX_CORNERS
+
+    @property
+    def box_model_count(self) -> int:
+        """Base models the design evaluates with ``ranges``: the centre, then the corners or two per uncertain parameter."""
+        free = self.free_parameters
+        return 1 + (2**free if self.box_corners else 2 * free)
+
+    @property
     def design_modes(self) -> int:
         """Modes summed over the base models the design evaluates (the scenarios, or the box's centre and corners or edges)."""
         if self.scenarios is not None:
             return sum(len(sc.modes) for sc in self.scenarios)
-        free = self.free_parameters
-        return len(self.ranges) * (1 + (2**free if 2**free <= 16 else 2 * free))
+        return len(self.ranges) * self.box_model_count
 
     @property
     def free_parameters(self) -> int:
@@ -264,7 +289,7 @@ class FilterSpec(_Frozen):
     ratio in ``damping``.
     """
 
-    structure: Literal["lag", "lead_lag", "notch", "rational", "none"] = "lag"
+    structure: StructureField = Structure.LAG
     sections: Annotated[int, Field(ge=1, le=limits.MAX_SECTIONS)] = 1
     order: Annotated[int, Field(ge=1, le=limits.MAX_ORDER)] = 2
     tau: Range = Range(min=1e-3, max=10.0)
@@ -273,9 +298,9 @@ class FilterSpec(_Frozen):
     @property
     def size(self) -> int:
         """Sections in cascade (half the order of a rational filter, rounded up; 1 for ``none``): the cost measure of the limits."""
-        if self.structure == "rational":
+        if self.structure is Structure.RATIONAL:
             return (self.order + 1) // 2
-        return 1 if self.structure == "none" else self.sections
+        return 1 if self.structure is Structure.NONE else self.sections
 
     @model_validator(mode="after")
     def _bounded(self) -> "FilterSpec":
@@ -337,11 +362,11 @@ class Robustness(_Frozen):
     ``w > 0`` [rad/s], proven from the roots of a polynomial).
     """
 
-    phase: Literal["unknown", "known"] = "unknown"
+    phase: PhaseField = Phase.UNKNOWN
     max_ratio: Annotated[float, BeforeValidator(_real), Field(gt=0.0, lt=1.0)] = 0.99
     #: ``rigid`` (default): walls ``F_e = -k_e X``; ``passive``: contact stable with any passive
     #: environment, i.e. ``Im T(jw) <= 0`` for every ``w > 0`` (with ``T`` stable), also required
-    environment: Literal["rigid", "passive"] = "rigid"
+    environment: EnvironmentField = Environment.RIGID
 
 
 class ForceFilter(_Frozen):
@@ -363,7 +388,8 @@ class Runtime(_Frozen):
 
     ``sample_time`` [s]; ``delay_samples`` of computation delay; ``method`` and
     ``prewarp`` [rad/s] of the discretisation of the force path (default prewarp:
-    the first base mode); ``wall_range`` [N/m] the walls the sampled loop is
+    the first base mode while it is below half the Nyquist frequency, else none;
+    :func:`synth.model.law.prewarp_rule`); ``wall_range`` [N/m] the walls the sampled loop is
     checked against; ``wall_stiffness`` [N/m], when given, a range the sampled
     loop must hold for the design to count as verified; ``force_filter`` the
     runtime's smoothing of the measured force (none by default);
@@ -373,7 +399,7 @@ class Runtime(_Frozen):
 
     sample_time: Positive = 1e-3
     delay_samples: Annotated[int, Field(ge=0, le=10)] = 1
-    method: Literal["tustin", "zoh"] = "tustin"
+    method: MethodField = Method.TUSTIN
     prewarp: Positive | None = None
     wall_range: tuple[Positive, Positive] = (1e2, 1e7)
     wall_stiffness: tuple[Positive, Positive] | None = None
@@ -436,7 +462,7 @@ class Problem(_Frozen):
     """
 
     name: str = Field(min_length=1)
-    scheme: Literal["position", "force"]
+    scheme: SchemeField
     manipulator: Manipulator
     desired: Desired
     base: Base
@@ -450,9 +476,9 @@ class Problem(_Frozen):
 
     @model_validator(mode="after")
     def _consistent(self) -> "Problem":
-        if self.scheme == "force" and self.servo is not None:
+        if self.scheme is Scheme.FORCE and self.servo is not None:
             raise ProblemError("servo", "is given for a force-based problem", "remove the servo block or set scheme: position")
-        if self.scheme == "position" and self.servo is None:
+        if self.scheme is Scheme.POSITION and self.servo is None:
             raise ProblemError("servo", "missing key", "a position-based problem needs servo.alpha, or servo.kp and servo.kd")
         self._bounded_cost()
         lo, hi = self.objective.band
@@ -525,16 +551,14 @@ def _from_validation_error(err: ValidationError) -> ProblemError:
         return ProblemError(path, f"must be a mapping of keys{shown}", "see the README for its keys")
     if kind in ("tuple_type", "list_type", "too_short", "too_long"):
         return ProblemError(path, f"{msg}{shown}", "give a list, e.g. [0.1, 10.0]")
-    if kind == "literal_error":
+    if kind in ("literal_error", "enum"):
         return ProblemError(path, f"{msg}{shown}", "use one of the listed values")
     return ProblemError(path, f"{msg}{shown}".replace("\n", " "), "see the README for the expected form")
 
 
 def read_yaml(path: str | Path) -> Any:
     """Read a YAML problem file strictly (:func:`synth.problem.yaml_reader.read_yaml`), raising :class:`ProblemError`."""
-    from synth.problem.yaml_reader import read_yaml as strict
-
-    return strict(path)
+    return _read_yaml_strict(path)
 
 
 def load_problem(source: str | Path | dict | Problem) -> Problem:
