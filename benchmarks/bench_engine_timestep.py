@@ -24,7 +24,7 @@ from synth.engine.rig import load_rig
 from synth.engine.run import engine_run
 from synth.model.loop import plant_of
 from synth.problem.spec import load_problem
-from synth.seed.reproduce import hand_design
+from synth.seed.rig import hand_design
 
 ROOT = Path(__file__).resolve().parents[1]
 

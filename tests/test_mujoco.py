@@ -23,8 +23,8 @@ from synth.engine.run import engine_run, static_push
 from synth.errors import ProblemError
 from synth.model.loop import plant_of
 from synth.problem.spec import load_problem
-from synth.seed.reproduce import hand_design
-from synth.simulate.contact import _without_q, simulate
+from synth.seed.rig import hand_design
+from synth.simulate.contact import simulate, without_q
 
 TABLE_4_1 = PlanarArm((Link(6.97, 0.2262, 0.202, 0.0524), Link(2.76, 0.0098, 0.1625, 0.1288)))
 POSE = (-1.2042, 1.2)
@@ -129,7 +129,7 @@ def test_no_q_rig_design_vibrates_and_the_synth_design_settles(position_synth):
     design = position_synth.design
     problem = rig_problem(step_time=0.5, duration=4.0)
     rig = Rig(TABLE_4_1, POSE, (1.0, 0.0), BASE, problem.experiment.wall_stiffness)
-    no_q = engine_run(rig, problem, _without_q(hand_design(plant_of(problem), problem)), use_q=False)
+    no_q = engine_run(rig, problem, without_q(hand_design(plant_of(problem), problem)), use_q=False)
     assert not no_q.summary["settled"] and no_q.summary["contact_losses"] > 0
     assert no_q.summary["force_p2p_last_s"] > 5 * abs(no_q.summary["force_step"])
     tuned = engine_run(rig, problem, design)
@@ -184,7 +184,7 @@ def test_linearised_rig_with_locked_base_is_the_one_dof_sampled_loop(name, use_q
 
     problem = rig_problem(name)
     plant = plant_of(problem)
-    design = hand_design(plant, problem) if use_q else _without_q(hand_design(plant, problem))
+    design = hand_design(plant, problem) if use_q else without_q(hand_design(plant, problem))
     law = discrete_law(plant, design, sample_time=1e-3, delay_samples=1)
     rig = Rig(TABLE_4_1, POSE, (1.0, 0.0), (), 1e3)
     for wall in (3e3, 3e4, 3e5):
@@ -200,7 +200,7 @@ def test_where_the_base_carries_the_arm_the_engine_follows_the_linearised_rig():
 
     problem = rig_problem("rig-force", step_time=0.2, duration=2.5)
     plant = plant_of(problem)
-    design = _without_q(hand_design(plant, problem))
+    design = without_q(hand_design(plant, problem))
     law = discrete_law(plant, design, sample_time=1e-3, delay_samples=1)
     assert decay_rate(plant, plant.modes[0], law, 4e4) > 0
     rig = Rig(TABLE_4_1, POSE, (1.0, 0.0), BASE, 4e4)

@@ -12,12 +12,18 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-__all__ = ["rig_for", "run_engine"]
+from synth.engine.report import KEYS, write_engine_run
+from synth.engine.rig import load_rig
+from synth.engine.run import engine_run
+from synth.errors import ProblemError
+from synth.model.loop import plant_of
+from synth.problem.spec import read_yaml
+from synth.simulate.contact import simulate
+
+__all = ["rig_for", "run_engine"]
 
 
 def _pose(text: str) -> tuple[float, ...]:
-    from synth.errors import ProblemError
-
     try:
         return tuple(float(v) for v in text.split(","))
     except ValueError:
@@ -26,10 +32,6 @@ def _pose(text: str) -> tuple[float, ...]:
 
 def rig_for(args, data: dict, problem, modes):
     """The :class:`~synth.engine.rig.Rig` the command runs (see the module docstring)."""
-    from synth.engine.rig import load_rig
-    from synth.errors import ProblemError
-    from synth.problem.spec import read_yaml
-
     base_dir = None
     if getattr(args, "rig", None):
         raw = read_yaml(args.rig)
@@ -49,11 +51,6 @@ def rig_for(args, data: dict, problem, modes):
 
 def run_engine(args, data: dict, problem, design, out: Path) -> int:
     """Run, write and print; the ``--engine mujoco`` branch of ``synth simulate``."""
-    from synth.engine.report import KEYS, write_engine_run
-    from synth.engine.run import engine_run
-    from synth.model.loop import plant_of
-    from synth.simulate.contact import simulate
-
     rig = rig_for(args, data, problem, plant_of(problem).modes[args.scenario])
     kw = {"use_q": not args.no_q, "q_on_time": args.q_on}
     run = engine_run(rig, problem, design, controller_data=data, **kw)

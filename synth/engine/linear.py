@@ -20,8 +20,10 @@ import math
 
 import numpy as np
 
+from synth.criteria.sampled import law_realisation
 from synth.engine.mujoco_rig import build_model
 from synth.engine.rig import Rig
+from synth.model.law import discrete_law
 from synth.model.loop import Design, plant_of
 from synth.problem.spec import Problem
 
@@ -75,9 +77,6 @@ def _plant(rig: Rig, wall: float, ts: float):
 
 def multibody_decay_rate(rig: Rig, problem: Problem, design: Design, wall: float) -> float:
     """Worst ``σ`` [1/s] of the linearised rig's sampled loop against a wall ``wall`` [N/m] (negative: stable)."""
-    from synth.model.law import discrete_law
-    from synth.criteria.sampled import law_realisation
-
     rt = problem.runtime
     law = discrete_law(plant_of(problem), design, sample_time=rt.sample_time, delay_samples=rt.delay_samples, method=rt.method, prewarp=rt.prewarp)
     ah, bh, ch, dh = law_realisation(law)

@@ -1,7 +1,7 @@
 """Files of a MuJoCo run: the one-DOF simulator's three, the model, both traces, a picture.
 
 ``DIR/timeseries.csv``, ``DIR/contact.png`` and ``DIR/summary.json`` as
-:meth:`synth.simulate.contact.Simulation.write` writes them, ``DIR/model.xml`` (the MJCF that
+:meth:`synth.simulate.shared.Simulation.write` writes them, ``DIR/model.xml`` (the MJCF that
 ran), ``DIR/compare.png`` (contact force and base acceleration of the MuJoCo run beside
 the one-DOF sampled simulation of the same controller) and, when MuJoCo can open an
 OpenGL context (``MUJOCO_GL=egl`` or ``osmesa``), ``DIR/rig.png``: the rig at the
@@ -20,7 +20,8 @@ import numpy as np
 
 from synth.atomic import write_bytes_atomic, write_text_atomic
 from synth.engine.run import EngineRun
-from synth.simulate.contact import Simulation
+from synth.plots import compare_figure, pyplot
+from synth.simulate.shared import Simulation
 
 __all__ = ["KEYS", "compare_figure", "comparison", "render_rig", "write_engine_run"]
 
@@ -45,32 +46,6 @@ def comparison(engine: dict, one_dof: dict) -> dict:
     }
 
 
-def compare_figure(engine: Simulation, one_dof: Simulation, title: str) -> bytes:
-    """PNG: base acceleration and contact force, MuJoCo and one-DOF, on shared axes."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, (ax1, ax2) = plt.subplots(2, 1, sharex=True, figsize=(8, 6), constrained_layout=True)
-    for sim, label, style in ((one_dof, "one-DOF model", {"color": "0.35", "lw": 1.6}), (engine, "MuJoCo rig", {"color": "tab:red", "lw": 0.8})):
-        ax1.plot(sim.series["t"], sim.series["base_acceleration"], label=label, **style)
-        ax2.plot(sim.series["t"], sim.series["contact_force"], label=label, **style)
-    ax1.set_ylabel("base acceleration [m/s$^2$]")
-    ax2.set_ylabel("contact force [N]")
-    ax2.set_xlabel("time [s]")
-    for ax in (ax1, ax2):
-        ax.grid(True, alpha=0.3)
-        for tm, _ in engine.marks:
-            ax.axvline(tm, color="0.4", ls="--", lw=0.8)
-    ax2.legend(fontsize=8, loc="best")
-    ax1.set_title(title, fontsize=9)
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=120)
-    plt.close(fig)
-    return buf.getvalue()
-
-
 def render_rig(run: EngineRun, *, width: int = 640, height: int = 480) -> tuple[bytes | None, str]:
     """PNG of the rig at its contact pose from above, or ``(None, why)`` without an OpenGL backend.
 
@@ -93,13 +68,8 @@ def render_rig(run: EngineRun, *, width: int = 640, height: int = 480) -> tuple[
             pixels = renderer.render()
     except Exception as exc:  # noqa: BLE001 - no GL library, display or device (PyOpenGL, GLFW and MuJoCo raise their own types): the picture is optional
         return None, f"no rig picture: MuJoCo could not open an OpenGL context with MUJOCO_GL={backend} ({type(exc).__name__})"
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     buf = io.BytesIO()
-    plt.imsave(buf, np.asarray(pixels), format="png")
+    pyplot().imsave(buf, np.asarray(pixels), format="png")
     return buf.getvalue(), f"rig picture rendered with MUJOCO_GL={backend}"
 
 

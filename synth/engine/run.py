@@ -25,11 +25,13 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from synth.controller.file import discrete_for, discrete_section
 from synth.engine.mujoco_rig import build_model
 from synth.engine.rig import Rig
+from synth.export.runtime import Controller
 from synth.model.loop import Design, plant_of
 from synth.problem.spec import Experiment, Problem
-from synth.simulate.contact import Simulation, _finish, _without_q, equilibrium
+from synth.simulate.shared import Simulation, equilibrium, summarise, without_q
 
 __all__ = ["SUBSTEPS", "EngineRun", "controllers", "engine_run", "static_push"]
 
@@ -62,9 +64,6 @@ def controllers(problem: Problem, design: Design, data: dict | None = None):
     runtime is built from it and the one without Q with its settings (sample time,
     method, prewarp); otherwise both from the problem's ``runtime``.
     """
-    from synth.controller.file import discrete_for, discrete_section
-    from synth.export.runtime import Controller
-
     given = (data or {}).get("discrete")
     keys = {} if not given else {"sample_time": given["sample_time"], "method": given["method"], "prewarp": given.get("prewarp")}
 
@@ -73,7 +72,7 @@ def controllers(problem: Problem, design: Design, data: dict | None = None):
 
     section = given if given else of(design)["discrete"]
     with_q = Controller.from_dict(data if given else {"problem": {"name": problem.name}, "discrete": section})
-    return Controller.from_dict(of(_without_q(design))), with_q, section
+    return Controller.from_dict(of(without_q(design))), with_q, section
 
 
 def _warm_up(ctrl, f_e: float, x_rel: float, x_set: float) -> float:
@@ -177,10 +176,37 @@ class _Rig:
 
 def _variants(design: Design, plain, with_q, use_q: bool, q_time):
     if not use_q:
-        return [_without_q(design)], [plain]
+        return [without_q(design)], [plain]
     if q_time is None:
         return [design], [with_q]
-    return [_without_q(design), design], [plain, with_q]
+    return [without_q(design), design], [plain, with_q]
+
+
+def _run_samples(r: _Rig, ctrls, setpoint, active, *, n_samples: int, ts: float, delay: int, substeps: int, f0: float, tangential) -> list:
+    """Step the controllers every ``ts`` [s] on the rig's sensors for ``n_samples`` samples; returns the recorded rows."""
+    k_t, d_t = tangential
+    x_t0 = r.measure()["x_t"]
+    held = (r.torques(f0, 0.0), f0)
+    buffer = [held] * delay
+    rows = []
+    for k in range(n_samples + 1):
+        tk = k * ts
+        m = r.measure()
+        x_set, i = setpoint(tk), active(tk)
+        if k < n_samples:
+            outs = [c.step(-m["f_w"], m["x_r"], m["v_r"], x_set) for c in ctrls]
+            command = (r.torques(outs[i], -k_t * (m["x_t"] - x_t0) - d_t * m["v_t"]), outs[i])
+            if delay:
+                buffer.append(command)
+                held = buffer.pop(0)
+            else:
+                held = command
+        rows.append((tk, m["f_w"], m["acc"], m["x"], m["x_b"], m["x_r"], x_set, held[1], i, r.contact))
+        if k == n_samples:
+            break
+        r.data.ctrl[:] = held[0]
+        r.advance(substeps)
+    return rows
 
 
 def engine_run(
@@ -240,31 +266,10 @@ def engine_run(
         _warm_up(ctrl, -f0, x_r0, setpoint(0.0))
     r = _Rig(rig, ts / substeps)
     r.settle_at(f0, x_r0)
-    k_t, d_t = rig.tangential_gains()
-    x_t0 = r.measure()["x_t"]
-    held = (r.torques(f0, 0.0), f0)
-    buffer = [held] * delay
-    rows = []
-    n_samples = round(exp.duration / ts)
-    for k in range(n_samples + 1):
-        tk = k * ts
-        m = r.measure()
-        x_set, i = setpoint(tk), active(tk)
-        if k < n_samples:
-            outs = [c.step(-m["f_w"], m["x_r"], m["v_r"], x_set) for c in ctrls]
-            command = (r.torques(outs[i], -k_t * (m["x_t"] - x_t0) - d_t * m["v_t"]), outs[i])
-            if delay:
-                buffer.append(command)
-                held = buffer.pop(0)
-            else:
-                held = command
-        rows.append((tk, m["f_w"], m["acc"], m["x"], m["x_b"], m["x_r"], x_set, held[1], i, r.contact))
-        if k == n_samples:
-            break
-        r.data.ctrl[:] = held[0]
-        r.advance(substeps)
-    sim = _finish(rows, exp, problem, design, use_q, q_time, True, 0, r.losses, f0, f1, None)
-    return EngineRun(_engine_summary(sim, rig, problem, ts, delay, substeps, (k_t, d_t)), r.xml)
+    tangential = rig.tangential_gains()
+    rows = _run_samples(r, ctrls, setpoint, active, n_samples=round(exp.duration / ts), ts=ts, delay=delay, substeps=substeps, f0=f0, tangential=tangential)
+    sim = summarise(rows, problem=problem, design=design, experiment=exp, use_q=use_q, q_time=q_time, sampled=True, scenario=0, losses=r.losses, f0=f0, f1=f1)
+    return EngineRun(_engine_summary(sim, rig, problem, ts, delay, substeps, tangential), r.xml)
 
 
 def _engine_summary(sim: Simulation, rig: Rig, problem: Problem, ts: float, delay: int, substeps: int, tangential) -> Simulation:

@@ -22,7 +22,20 @@ import json
 import sys
 from pathlib import Path
 
+import yaml
+
 from synth.atomic import write_text_atomic
+from synth.engine.linear import multibody_limit
+from synth.engine.report import KEYS, write_engine_run
+from synth.engine.rig import load_rig
+from synth.engine.run import engine_run
+from synth.engine.wall_limit import measured_limit, predicted_limit
+from synth.model.loop import plant_of
+from synth.problem.spec import load_problem
+from synth.seed.rig import hand_design
+from synth.simulate.contact import simulate
+from synth.simulate.shared import without_q
+from synth.verify import read_controller
 
 __all__ = ["RIG_FILE", "RUNS", "seed_runs"]
 
@@ -43,37 +56,22 @@ RUNS = {
 
 
 def _designs(out: Path):
-    from synth.model.loop import plant_of
-    from synth.problem.spec import load_problem
-    from synth.seed.reproduce import hand_design
-    from synth.simulate.contact import _without_q
-    from synth.verify import read_controller
-
     designs = {}
     for scheme in ("force", "position"):
         problem = load_problem(ROOT / "problems" / f"rig-{scheme}.yaml")
         hand = hand_design(plant_of(problem), problem)
         data = json.loads((out / f"rig-{scheme}" / "controller.json").read_text())
         _, synth_design, _ = read_controller(data)
-        designs[scheme] = {"problem": problem, "hand": (hand, None), "no_q": (_without_q(hand), None), "synth": (synth_design, data)}
+        designs[scheme] = {"problem": problem, "hand": (hand, None), "no_q": (without_q(hand), None), "synth": (synth_design, data)}
     return designs
 
 
 def _rig(problem, wall):
-    import yaml
-
-    from synth.engine.rig import load_rig
-    from synth.model.loop import plant_of
-
     spec = yaml.safe_load(RIG_FILE.read_text())["rig"]
     return load_rig(spec, modes=plant_of(problem).modes[0], wall_stiffness=wall)
 
 
 def _experiments(designs, out: Path, note) -> dict:
-    from synth.engine.report import KEYS, write_engine_run
-    from synth.engine.run import engine_run
-    from synth.simulate.contact import simulate
-
     rows = {}
     for name, (scheme, which, q, changes) in RUNS.items():
         problem = designs[scheme]["problem"]
@@ -89,9 +87,6 @@ def _experiments(designs, out: Path, note) -> dict:
 
 
 def _limits(designs, note) -> dict:
-    from synth.engine.linear import multibody_limit
-    from synth.engine.wall_limit import measured_limit, predicted_limit
-
     rows = {}
     for scheme in ("force", "position"):
         problem = designs[scheme]["problem"]

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from synth.criteria.sampled import check_sampled
 from synth.engine.rig import Rig
 from synth.engine.run import engine_run
 from synth.model.loop import Design, plant_of
@@ -38,8 +39,6 @@ def holds(series: dict, summary: dict) -> bool:
 
 def predicted_limit(problem: Problem, design: Design, wall: float) -> float | None:
     """[N/m] top of the sampled loop's stable interval that contains ``wall`` [N/m]; None when ``wall`` is unstable."""
-    from synth.criteria.sampled import check_sampled
-
     rt = problem.runtime.model_copy(update={"wall_range": (min(problem.runtime.wall_range[0], wall), max(problem.runtime.wall_range[1], 100 * wall))})
     report = check_sampled(plant_of(problem), design, rt)
     for lo, hi in report.stable_walls:
