@@ -96,10 +96,12 @@ def test_regeneration_is_deterministic(tmp_path, numbers):
     """A second run of the numbers gives the same file content (only the fast chapter-3 part is rerun)."""
     from synth.model.loop import plant_of
     from synth.problem.spec import load_problem
-    from synth.seed.reproduce import SEED_EXAMPLE, _fig3_11_12, round_numbers
+    from synth.seed.figures import fig3_11_12
+    from synth.seed.numbers import round_numbers
+    from synth.seed.rig import SEED_EXAMPLE
 
     plant = plant_of(load_problem(SEED_EXAMPLE))
-    again = round_numbers(_fig3_11_12(plant, np.geomspace(0.1, 1000.0, 4001))[2])
+    again = round_numbers(fig3_11_12(plant, np.geomspace(0.1, 1000.0, 4001))[2])
     assert again == numbers["fig3_11"]
 
 
