@@ -178,11 +178,11 @@ def test_chromium_check_detects_a_broken_page(run_dir, chromium, tmp_path):
 
 def test_walls_axis_is_logarithmic_and_nyquist_marks_the_lost_walls(seed_problem, seed_result):
     from synth.model.loop import plant_of
-    from synth.report.document import _walls_figure, wall_marks
+    from synth.report.figures import wall_marks, walls_figure
     from synth.criteria.sampled import check_sampled
 
     rep = check_sampled(plant_of(seed_problem), seed_result.design, seed_problem.runtime)
-    fig = _walls_figure([("design", rep)], seed_problem.runtime.wall_range)
+    fig = walls_figure([("design", rep)], seed_problem.runtime.wall_range)
     ax = fig.axes[0]
     assert ax.get_xscale() == "log"
     assert ax.get_xlim() == pytest.approx(seed_problem.runtime.wall_range, rel=1e-12)
