@@ -158,3 +158,62 @@ def test_cli_bad_arguments_one_line_exit_2(seed_result, tmp_path, args, pattern)
     assert code == 2 and out == ""
     assert_one_line_error(err, pattern)
     assert not (tmp_path / "sim").exists()
+
+
+def _two_mode_plant():
+    from synth.model.loop import plant_of
+    from synth.problem.spec import load_problem
+
+    data = {
+        "name": "two-modes",
+        "scheme": "force",
+        "manipulator": {"mass": 6.0},
+        "desired": {"mass": 50.0, "damping": 439.8, "stiffness": 1974.0},
+        "base": {"scenarios": [{"modes": [{"mass": 11.97, "damping": 52.65, "stiffness": 23155.0}, {"mass": 3.0, "damping": 40.0, "stiffness": 9.0e5}]}]},
+        "filter": {"structure": "lag", "sections": 1, "tau": {"min": 0.001, "max": 10.0}},
+        "grid": {"w_min": 0.1, "w_max": 1000.0, "points": 200},
+        "objective": {"band": [0.1, 10.0]},
+    }
+    return plant_of(load_problem(data))
+
+
+@pytest.mark.parametrize("contact", [True, False])
+def test_the_simulated_plant_is_newtons_law_on_the_base_modes(contact):
+    """The right-hand side the simulator integrates, against the equations of motion written out here."""
+    from synth.simulate.shared import ContactLoop
+
+    plant = _two_mode_plant()
+    modes = plant.modes[0]
+    k_w, b_w = 4.0e4, 30.0
+    loop = ContactLoop(plant, modes, Experiment(wall_stiffness=k_w, wall_damping=b_w))
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        y = rng.normal(size=6) * np.array([1e-3, 1e-2, 1e-4, 1e-3, 1e-5, 1e-4])
+        force = float(rng.normal() * 20.0)
+        push = k_w * y[0] + b_w * y[1] if contact else 0.0
+        (m1, b1, k1), (m2, b2, k2) = modes
+        expected = [y[1], (force - push) / 6.0, y[3], (-force - b1 * y[3] - k1 * y[2]) / m1, y[5], (-force - b2 * y[5] - k2 * y[4]) / m2]
+        fw = loop.wall(y, contact)
+        assert fw == pytest.approx(push, rel=1e-14, abs=1e-300)
+        np.testing.assert_allclose(loop.rhs(y, force, fw), expected, rtol=1e-12, atol=0.0)
+        x_r, v_r, x_b = loop.measured(y)
+        assert (x_r, v_r, x_b) == pytest.approx((y[0] - y[2] - y[4], y[1] - y[3] - y[5], y[2] + y[4]), rel=1e-12)
+        assert loop.base_acceleration(y, force, fw) == pytest.approx(expected[3] + expected[5], rel=1e-12)
+
+
+def test_the_linear_model_is_the_simulated_plant_in_contact():
+    """``plant_state_space`` (the sampled criterion's plant) is the simulator's plant with the wall in contact: ``A y + B F`` equals its rates."""
+    from synth.criteria.sampled import plant_state_space
+    from synth.simulate.shared import ContactLoop
+
+    plant = _two_mode_plant()
+    modes = plant.modes[0]
+    a, b, c = plant_state_space(plant, modes, 4.0e4, 30.0)
+    loop = ContactLoop(plant, modes, Experiment(wall_stiffness=4.0e4, wall_damping=30.0))
+    rng = np.random.default_rng(5)
+    for _ in range(20):
+        y = rng.normal(size=6) * np.array([1e-3, 1e-2, 1e-4, 1e-3, 1e-5, 1e-4])
+        force = float(rng.normal() * 20.0)
+        fw = loop.wall(y, True)
+        np.testing.assert_allclose(a @ y + b[:, 0] * force, loop.rhs(y, force, fw), rtol=1e-10, atol=1e-12)
+        np.testing.assert_allclose(c @ y, [*loop.measured(y)[:2], -fw], rtol=1e-12, atol=1e-18)

@@ -19,6 +19,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from scipy.linalg import expm
 
 from synth.criteria.sampled import law_realisation
 from synth.engine.mujoco_rig import build_model
@@ -31,7 +32,7 @@ __all__ = ["multibody_decay_rate", "multibody_limit"]
 
 
 def _linear_rig(rig: Rig):
-    import mujoco
+    import mujoco  # heavy optional library
 
     _, model = build_model(rig, timestep=1e-4)
     data = mujoco.MjData(model)
@@ -49,8 +50,6 @@ def _linear_rig(rig: Rig):
 
 
 def _plant(rig: Rig, wall: float, ts: float):
-    from scipy.linalg import expm
-
     mass, jn, jr, jt, _ = _linear_rig(rig)
     nv = mass.shape[0]
     stiff, damp = np.zeros((nv, nv)), np.zeros((nv, nv))

@@ -123,7 +123,7 @@ def rig_mjcf(rig: Rig, *, timestep: float) -> str:
 
 def build_model(rig: Rig, *, timestep: float):
     """``(xml, mujoco.MjModel)`` of ``rig``."""
-    import mujoco
+    import mujoco  # heavy optional library
 
     xml = rig_mjcf(rig, timestep=timestep)
     return xml, mujoco.MjModel.from_xml_string(xml)

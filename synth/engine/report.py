@@ -56,7 +56,7 @@ def render_rig(run: EngineRun, *, width: int = 640, height: int = 480) -> tuple[
     if backend.lower() not in ("egl", "osmesa"):
         return None, "no rig picture: set MUJOCO_GL=egl or MUJOCO_GL=osmesa (headless OpenGL) to render one"
     try:
-        import mujoco
+        import mujoco  # heavy optional library
 
         model = mujoco.MjModel.from_xml_string(run.model_xml)
         data = mujoco.MjData(model)

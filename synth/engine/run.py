@@ -92,7 +92,7 @@ class _Rig:
     """MuJoCo model and data of a rig, with the few ids and readings the loop needs."""
 
     def __init__(self, rig: Rig, timestep: float):
-        import mujoco
+        import mujoco  # heavy optional library
 
         self.mj = mujoco
         self.rig = rig
@@ -273,7 +273,7 @@ def engine_run(
 
 
 def _engine_summary(sim: Simulation, rig: Rig, problem: Problem, ts: float, delay: int, substeps: int, tangential) -> Simulation:
-    import mujoco
+    import mujoco  # heavy optional library
 
     summary = dict(sim.summary)
     summary["sample_time"], summary["delay_samples"] = ts, delay

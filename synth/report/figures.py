@@ -8,6 +8,7 @@ N/m, admittances in m/N.
 from __future__ import annotations
 
 import numpy as np
+import scipy.signal as sg
 
 from synth.criteria.bounds import bound_curve
 from synth.criteria.certify import crossings
@@ -157,8 +158,6 @@ def ratio(plant, designs, w, kp, kd) -> bytes:
 
 def step(plant, designs) -> tuple[bytes, list]:
     """Step responses of ``G_d`` and of ``T`` of each design (scenario 0); returns the PNG and the table rows."""
-    import scipy.signal as sg
-
     wn = np.sqrt(plant.kd / plant.md)
     zeta = plant.bd / (2 * np.sqrt(plant.kd * plant.md))
     t_end = 10.0 / (max(zeta, 0.05) * wn)

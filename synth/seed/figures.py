@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import scipy.signal as sg
 
 from synth.criteria.bounds import bound_curve
 from synth.criteria.certify import crossings, unstable_walls
@@ -115,7 +116,7 @@ def fig3_13(plant, hand, w):
         "ratio_peak_no_q_grid": float(r0[j0]), "ratio_peak_no_q_at": float(w[j0]),
         "ratio_peak_q_grid": float(rq[jq]), "ratio_peak_q_at": float(w[jq]),
         "bound_peak": float(bound[ib]), "bound_peak_at": float(w[ib]),
-        "ratio_qfirst_above_1": first_above(w, rq),
+        "ratio_q_first_above_1": first_above(w, rq),
     }
 
 
@@ -190,8 +191,6 @@ def fig3_15(plant, hand):
 
 def fig3_16(plant, hand, best):
     """Step responses of ``G_d``, of ``T`` with the hand Q and with synth's lag ``best``."""
-    import scipy.signal as sg
-
     t = np.linspace(0.0, 15.0, 3001)
     gd = (np.array([1.0]), np.array([plant.md, plant.bd, plant.kd]))
     _, y_gd = sg.step(gd, T=t)

@@ -12,6 +12,7 @@ N, positions in m.
 from __future__ import annotations
 
 import numpy as np
+import scipy.signal as sg
 
 from synth.model.law import force_path
 from synth.simulate.shared import RunSetup, integrate, static_gain
@@ -21,8 +22,6 @@ __all__ = ["run_continuous"]
 
 def _force_blocks(plant, variants) -> list[tuple]:
     """``(A, B, C, D)`` of ``H(s)`` of each design; a static gain (force scheme, Q = 1) has no state."""
-    import scipy.signal as sg
-
     blocks = []
     for d in variants:
         num, den = force_path(plant, d)
@@ -66,17 +65,17 @@ class _Controlled:
 
     def rhs(self, t, yy, contact: bool):
         force, fw = self.command(yy, contact)
-        parts = [self.loop.rhs(yy, force, contact)]
+        parts = [self.loop.rhs(yy, force, fw)]
         for i, (a, b, _, _) in enumerate(self.blocks):
             parts.append(a @ yy[self._states(i)] - b[:, 0] * fw)
         return np.concatenate(parts)
 
     def record(self, ts, ys, contact: bool) -> None:
-        force, fw = self.command(ys, contact)
-        xr, _, xb = self.loop.measured(ys)
-        acc = self.loop.base_acceleration(ys, force, contact)
-        n = len(ts)
-        self.rows.extend(zip(ts, fw, acc, ys[0], xb, xr, [self.x0] * n, np.broadcast_to(force, (n,)), [self.i] * n, [contact] * n))
+        for j, tt in enumerate(ts):  # one state at a time: H's output is a dot product, the same arithmetic as in rhs
+            yy = ys[:, j]
+            force, fw = self.command(yy, contact)
+            xr, _, xb = self.loop.measured(yy)
+            self.rows.append((tt, fw, self.loop.base_acceleration(yy, force, fw), yy[0], xb, xr, self.x0, force, self.i, contact))
 
 
 def run_continuous(setup: RunSetup) -> tuple[list, int]:

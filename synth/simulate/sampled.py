@@ -90,12 +90,12 @@ def run_sampled(setup: RunSetup, *, runtime: bool = False) -> tuple[list, int]:
     rows: list = []
 
     def rhs(t, yy, contact):
-        return loop.rhs(yy, held["F"], contact)
+        return loop.rhs(yy, held["F"], loop.wall(yy, contact))
 
     def record(tq, ys, contact):
         fw = loop.wall(ys, contact)
         xr, _, xb = loop.measured(ys)
-        acc = loop.base_acceleration(ys, held["F"], contact)
+        acc = loop.base_acceleration(ys, held["F"], fw)
         n = len(tq)
         rows.extend(zip(tq, np.broadcast_to(fw, (n,)), acc, ys[0], xb, xr, [held["x0"]] * n, [held["F"]] * n, [held["i"]] * n, [contact] * n))
 

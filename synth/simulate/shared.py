@@ -5,10 +5,10 @@ normal, the wall surface at ``X = 0`` and the wall filling ``X > 0``. The wall
 pushes back with ``f_w = max(0, k_w X + b_w X')`` while ``X > 0`` and not at
 all otherwise (it never pulls); the contact force on the manipulator is
 ``F_e = -f_w`` [N], and ``contact_force`` in every output is ``f_w >= 0``.
-The plant is :func:`synth.criteria.sampled.plant_state_space`: ``m X'' = F + F_e``
-on the base modes of one scenario, ``m_i x_bi'' + b_i x_bi' + k_i x_bi = -F``,
+The plant is :mod:`synth.model.contact_plant`'s: ``m X'' = F + F_e`` on the base
+modes of one scenario, ``m_i x_bi'' + b_i x_bi' + k_i x_bi = -F``,
 ``X_b = sum x_bi``, the sensor measuring ``X_r = X - X_b`` and its velocity; in
-contact the wall is the linear one of that model, out of contact there is none.
+contact the wall is the linear one of that module, out of contact there is none.
 The run switches between the two at every contact transition
 (``min(X, k_w X + b_w X')`` crossing zero), located by the terminal events of
 :func:`scipy.integrate.solve_ivp`. Times in s, forces in N, positions in m.
@@ -22,9 +22,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from scipy.integrate import solve_ivp
 
 from synth.atomic import write_bytes_atomic, write_text_atomic
-from synth.criteria.sampled import plant_state_space
+from synth.model.contact_plant import measured, plant_rates, wall_push
 from synth.model.law import feedback_gains, force_path
 from synth.model.loop import Design, Plant, plant_of
 from synth.plots import contact_figure
@@ -117,29 +118,26 @@ def equilibrium(plant: Plant, modes: np.ndarray, design: Design, setpoint: float
 
 
 class ContactLoop:
-    """The plant of :func:`synth.criteria.sampled.plant_state_space` with the wall in contact and without it out of contact.
+    """The plant of :mod:`synth.model.contact_plant` against the experiment's wall, in or out of contact.
 
     State ``(X, V, x_b1, v_b1, ...)`` [m, m/s]; the force ``F`` [N] is the input.
     The plant's mass is the law's mass ``plant.m``.
     """
 
     def __init__(self, plant: Plant, modes: np.ndarray, exp: Experiment):
-        law_mass = plant.with_plant_mass(plant.m)
-        self.touching = plant_state_space(law_mass, modes, exp.wall_stiffness, exp.wall_damping)
-        self.free = plant_state_space(law_mass, modes, 0.0, 0.0)
+        self.m = plant.m
         self.modes = np.asarray(modes, dtype=float)
-        self.n_plant = self.free[0].shape[0]
+        self.nb = len(self.modes)
+        self.n_plant = 2 + 2 * self.nb
         self.k, self.b = exp.wall_stiffness, exp.wall_damping
 
-    def rhs(self, y, force, contact: bool):
-        """``X' = A X + B F`` of the plant state ``y[:n_plant]`` (columns of states allowed)."""
-        a, b, _ = self.touching if contact else self.free
-        x = y[: self.n_plant]
-        return a @ x + (b[:, 0] * force if x.ndim == 1 else b * force)
-
     def wall(self, y, contact: bool):
-        """Pushing force of the wall [N] in the given contact mode."""
-        return -(self.touching[2][2] @ y[: self.n_plant]) if contact else 0.0 * y[0]
+        """Pushing force of the wall [N] in the given contact mode (columns of states allowed)."""
+        return wall_push(y, self.k, self.b) if contact else 0.0 * y[0]
+
+    def rhs(self, y, force, fw):
+        """The plant's ``y'`` under the force ``force`` and the wall's push ``fw`` [N]."""
+        return plant_rates(y, force, fw, self.m, self.modes)
 
     def gap(self, y):
         """Event function: positive exactly when the wall pushes."""
@@ -147,13 +145,15 @@ class ContactLoop:
 
     def measured(self, y):
         """``(X_r, V_r, X_b)``: the sensor's relative position [m] and velocity [m/s], and the base's position [m]."""
-        c = self.free[2]
-        x_r = c[0] @ y[: self.n_plant]
-        return x_r, c[1] @ y[: self.n_plant], y[0] - x_r
+        return measured(y, self.nb)
 
-    def base_acceleration(self, y, force, contact: bool):
+    def base_acceleration(self, y, force, fw):
         """``X_b''`` [m/s^2]: the sum of the base modes' accelerations."""
-        return np.sum(self.rhs(y, force, contact)[3 : self.n_plant : 2], axis=0)
+        dy = self.rhs(y, force, fw)
+        acc = 0.0
+        for j in range(3, self.n_plant, 2):
+            acc = acc + dy[j]
+        return acc
 
     def plant_state(self, x: float, force: float) -> np.ndarray:
         """The plant at rest at ``X = x`` with the force ``force`` compressing every base mode."""
@@ -176,8 +176,6 @@ def integrate(loop: ContactLoop, rhs, y0, t0, t1, contact, t_out, record, tol, f
     ``record(times, states, contact)`` receives the output times in ``[t0, t1)``
     (and ``t1`` itself when ``final``).
     """
-    from scipy.integrate import solve_ivp
-
     losses = 0
     t, y = t0, np.asarray(y0, dtype=float)
     events = 0

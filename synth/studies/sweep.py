@@ -20,18 +20,29 @@ serves every later point of that structure.
 
 from __future__ import annotations
 
+import copy
+import csv
 import hashlib
+import io
 import itertools
 import json
+import logging
 import math
 import re
+import tempfile
 import time
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
+from synth import __version__
 from synth.atomic import write_bytes_atomic, write_text_atomic
 from synth.errors import ProblemError
+from synth.plots import png, pyplot
 from synth.problem.spec import load_problem, read_yaml
+from synth.synthesis.core import synthesize
 
 __all__ = ["COLUMNS", "Axis", "Row", "SweepResult", "grid", "parse_axis", "plot", "point_dir", "point_problem", "run_point", "sweep", "write_csv"]
 
@@ -76,8 +87,6 @@ def _key_path(key: str) -> tuple[str | int, ...]:
 
 def parse_axis(text: str) -> Axis:
     """``"KEY=LO:HI:N"`` (N evenly spaced values) or ``"KEY=log:LO:HI:N"`` (log-spaced, 0 < LO)."""
-    import numpy as np
-
     key, eq, spec = text.partition("=")
     key = key.strip()
     if not eq or not key:
@@ -127,8 +136,6 @@ def _where(path) -> str:
 
 def point_problem(base: dict, axes: tuple[Axis, ...], values: tuple[float, ...]) -> dict:
     """A copy of the problem mapping ``base`` with each axis's key set to its value."""
-    import copy
-
     data = copy.deepcopy(base)
     for axis, value in zip(axes, values):
         _set(data, axis, value)
@@ -187,10 +194,6 @@ def run_point(data: dict, *, starts: int = 3, backend: str = "ipopt") -> dict:
     The controller file is the one :meth:`synth.Result.to_json` writes, read back,
     so that the client, not the worker, needs to see the output folder.
     """
-    import tempfile
-
-    from synth.synthesis.core import synthesize
-
     t0 = time.perf_counter()
     try:
         result = synthesize(load_problem(data), starts=max(1, int(starts)), backend=backend)
@@ -224,8 +227,6 @@ class SweepResult:
 
 
 def _digest(data: dict, starts: int, backend: str) -> str:
-    from synth import __version__
-
     text = json.dumps({"problem": data, "starts": starts, "backend": backend, "synth": __version__}, sort_keys=True, default=repr)
     return hashlib.sha256(text.encode()).hexdigest()
 
@@ -257,9 +258,6 @@ def _store(folder: Path, digest: str, values, outcome: dict) -> Row:
 
 def write_csv(path: Path, axes: tuple[Axis, ...], rows) -> Path:
     """``sweep.csv``: a header and the rows done, in grid order."""
-    import csv
-    import io
-
     buf = io.StringIO()
     writer = csv.writer(buf, lineterminator="\n")
     writer.writerow([a.key for a in axes] + list(COLUMNS))
@@ -269,10 +267,8 @@ def write_csv(path: Path, axes: tuple[Axis, ...], rows) -> Path:
 
 def _client(workers: int, scheduler: str | None):
     """A ``dask.distributed`` client: to ``scheduler``, or to a new local cluster of worker processes."""
-    import logging
-
     try:
-        from distributed import Client, LocalCluster
+        from distributed import Client, LocalCluster  # heavy optional library
     except ImportError:
         raise ProblemError("--workers", "dask.distributed is not installed", "pip install 'synth[dask]'") from None
     if scheduler is not None:
@@ -348,7 +344,7 @@ def sweep(
 
 
 def _run_todo(problems, points, folders, digests, rows, todo, csv_path, axes, *, workers, scheduler, starts, backend, progress):
-    from distributed import as_completed
+    from distributed import as_completed  # heavy optional library
 
     client = _client(workers, scheduler)
     try:
@@ -376,8 +372,6 @@ def _run_todo(problems, points, folders, digests, rows, todo, csv_path, axes, *,
 
 def _grid_of(axes, rows, attr: str):
     """Values of ``attr`` over the first two axes (the best over any further ones), NaN where none."""
-    import numpy as np
-
     shape = [len(a.values) for a in axes]
     full = np.full(shape, np.nan)
     for index, row in zip(np.ndindex(*shape), rows):
@@ -388,8 +382,6 @@ def _grid_of(axes, rows, attr: str):
     rest = tuple(range(len(keep), len(axes)))
     if not rest:
         return full
-    import warnings
-
     with warnings.catch_warnings():  # an all-NaN slice (nothing verified there) stays NaN
         warnings.simplefilter("ignore", RuntimeWarning)
         return np.nanmin(full, axis=rest) if attr == "objective" else np.nanmax(full, axis=rest)
@@ -400,12 +392,7 @@ def plot(path: Path, axes: tuple[Axis, ...], rows) -> Path:
 
     A line for one key, heat maps for two (with more, the best over the others).
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    import numpy as np
-
+    plt = pyplot()
     j, wall = _grid_of(axes, rows, "objective"), _grid_of(axes, rows, "wall_max")
     fig, panels = plt.subplots(1, 2, figsize=(10, 4.2))
     titles = ("J", "stiffest wall held [N/m]")
@@ -431,10 +418,4 @@ def plot(path: Path, axes: tuple[Axis, ...], rows) -> Path:
         if len(axes) == 1:
             ax.grid(True, alpha=0.3)
     fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    import io
-
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110)
-    plt.close(fig)
-    return write_bytes_atomic(path, buf.getvalue())
+    return write_bytes_atomic(path, png(fig, dpi=110))

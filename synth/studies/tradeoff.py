@@ -15,12 +15,17 @@ design is better, it is re-verified on the narrower range and taken.
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from synth.atomic import write_bytes_atomic
+from synth.plots import png, pyplot
 from synth.problem.spec import Problem, load_problem
+from synth.synthesis.analysis import analyze
+from synth.synthesis.core import SAMPLED_BACKEND, synthesize
 
 __all__ = ["TradeoffPoint", "Tradeoff", "tradeoff", "point_dir"]
 
@@ -80,12 +85,7 @@ class Tradeoff:
 
     def plot(self, path: str | Path) -> Path:
         """Write the curve (J against the stiffest wall held, one line per sample time) as a PNG."""
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-
-        fig, ax = plt.subplots(figsize=(6.4, 4.2))
+        fig, ax = pyplot().subplots(figsize=(6.4, 4.2))
         for t in sorted({p.sample_time for p in self.points}, reverse=True):
             pts = [p for p in self.points if p.sample_time == t and p.verified]
             if pts:
@@ -101,11 +101,7 @@ class Tradeoff:
         ax.grid(True, which="both", alpha=0.3)
         ax.legend()
         fig.tight_layout()
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fig.savefig(path, dpi=120)
-        plt.close(fig)
-        return path
+        return write_bytes_atomic(Path(path), png(fig, dpi=120))
 
 
 def point_dir(out: str | Path, sample_time: float, wall_max: float) -> Path:
@@ -163,11 +159,6 @@ def tradeoff(
     -------
     Tradeoff
     """
-    import time
-
-    from synth.synthesis.analysis import analyze
-    from synth.synthesis.core import SAMPLED_BACKEND, synthesize
-
     problem = load_problem(problem)
     walls = np.logspace(math.log10(wall_max[0]), math.log10(wall_max[1]), max(1, int(points)))
     base = problem.model_dump(mode="python")
@@ -181,44 +172,60 @@ def tradeoff(
         start = continuous.design if continuous.design is not None else None
         for k in walls:
             t0 = time.perf_counter()
-            prob = _at(problem, float(ts), float(k))
-            res = synthesize(prob, start=start, starts=1) if start is not None else synthesize(prob, starts=1)
-            if res.status != "verified" and start is not continuous.design and continuous.design is not None:
-                # the continuation lost its way: start again from the continuous optimum
-                alt = synthesize(prob, start=continuous.design)
-                res = alt if alt.status == "verified" else res
-            if res.status != "verified":
-                # neither start led to a verified design: the full scan and multi-start
-                alt = synthesize(prob, starts=3)
-                res = alt if alt.status == "verified" else res
-            if res.status != "verified":
-                # the exact-derivative constraint found nothing: the SLSQP backend's eigenvalue search, as a last resort
-                alt = synthesize(prob, starts=3, backend=SAMPLED_BACKEND)
-                res = alt if alt.status == "verified" else res
+            res = _point(_at(problem, float(ts), float(k)), start, continuous)
             if res.status == "verified":
                 start = res.design
             row.append(TradeoffPoint(float(ts), float(k), res, time.perf_counter() - t0))
             if progress is not None:
                 progress(len(pts) + len(row), total, "trade-off points")
-        # monotone: a design holding the wider range holds the narrower one too
-        for i in range(len(row) - 2, -1, -1):
-            nxt = row[i + 1]
-            if nxt.verified and (not row[i].verified or nxt.objective < row[i].objective - 1e-12):
-                alt = analyze(_at(problem, row[i].sample_time, row[i].wall_max), nxt.result.design)
-                if alt.status == "verified":
-                    row[i] = TradeoffPoint(row[i].sample_time, row[i].wall_max, alt, row[i].seconds)
+        row = _monotone(problem, row)
         held = [p for p in row if p.verified]
         if len(held) < len(row):
             first_bad = next(p for p in row if not p.verified)
             notes.append(_suggestions(problem, float(ts), first_bad.wall_max))
         pts += row
     if out is not None:
-        written = []
-        for p in pts:
-            if p.verified:
-                path = p.result.to_json(point_dir(out, p.sample_time, p.wall_max) / "controller.json")
-                written.append(TradeoffPoint(p.sample_time, p.wall_max, p.result, p.seconds, path))
-            else:
-                written.append(p)
-        pts = written
+        pts = _written(pts, out)
     return Tradeoff(problem, tuple(pts), continuous, tuple(notes))
+
+
+def _point(prob: Problem, start, continuous):
+    """The best verified synthesis of one point: from ``start``, the continuous optimum, a multi-start, the SLSQP backend."""
+    res = synthesize(prob, start=start, starts=1) if start is not None else synthesize(prob, starts=1)
+    if res.status != "verified" and start is not continuous.design and continuous.design is not None:
+        # the continuation lost its way: start again from the continuous optimum
+        alt = synthesize(prob, start=continuous.design)
+        res = alt if alt.status == "verified" else res
+    if res.status != "verified":
+        # neither start led to a verified design: the full scan and multi-start
+        alt = synthesize(prob, starts=3)
+        res = alt if alt.status == "verified" else res
+    if res.status != "verified":
+        # the exact-derivative constraint found nothing: the SLSQP backend's eigenvalue search, as a last resort
+        alt = synthesize(prob, starts=3, backend=SAMPLED_BACKEND)
+        res = alt if alt.status == "verified" else res
+    return res
+
+
+def _monotone(problem: Problem, row: list[TradeoffPoint]) -> list[TradeoffPoint]:
+    """The row with each point replaced by the next stiffer one's design when that holds here and is better: a design holding the wider range holds the narrower one too."""
+    row = list(row)
+    for i in range(len(row) - 2, -1, -1):
+        nxt = row[i + 1]
+        if nxt.verified and (not row[i].verified or nxt.objective < row[i].objective - 1e-12):
+            alt = analyze(_at(problem, row[i].sample_time, row[i].wall_max), nxt.result.design)
+            if alt.status == "verified":
+                row[i] = TradeoffPoint(row[i].sample_time, row[i].wall_max, alt, row[i].seconds)
+    return row
+
+
+def _written(pts, out) -> list[TradeoffPoint]:
+    """Every verified point's ``controller.json`` written under ``out`` (:func:`point_dir`), its path recorded."""
+    written = []
+    for p in pts:
+        if p.verified:
+            path = p.result.to_json(point_dir(out, p.sample_time, p.wall_max) / "controller.json")
+            written.append(TradeoffPoint(p.sample_time, p.wall_max, p.result, p.seconds, path))
+        else:
+            written.append(p)
+    return written
