@@ -14,7 +14,7 @@ import textwrap
 
 import numpy as np
 
-__all__ = ["compare_figure", "contact_figure", "contact_panels", "mark_times", "png", "pyplot", "wrap"]
+__all__ = ["compare_figure", "contact_figure", "contact_panels", "image_png", "mark_times", "png", "pyplot", "wrap"]
 
 
 def pyplot():
@@ -32,6 +32,13 @@ def png(fig, *, dpi: int) -> bytes:
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=dpi, metadata={"Software": None})
     pyplot().close(fig)
+    return buf.getvalue()
+
+
+def image_png(pixels) -> bytes:
+    """An image (rows, columns, RGB) as PNG bytes."""
+    buf = io.BytesIO()
+    pyplot().imsave(buf, np.asarray(pixels), format="png")
     return buf.getvalue()
 
 

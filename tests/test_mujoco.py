@@ -125,6 +125,7 @@ def position_synth():
     return result
 
 
+@pytest.mark.slow
 def test_no_q_rig_design_vibrates_and_the_synth_design_settles(position_synth):
     design = position_synth.design
     problem = rig_problem(step_time=0.5, duration=4.0)
@@ -149,6 +150,7 @@ def test_half_the_predicted_wall_limit_settles_and_twice_it_does_not():
     assert not engine_run(rig.with_wall(limit * 2), problem, design).summary["settled"]
 
 
+@pytest.mark.slow
 def test_cli_writes_the_model_beside_both_traces(position_synth, tmp_path, capsys):
     from synth.cli import main
 
@@ -166,6 +168,7 @@ def test_cli_writes_the_model_beside_both_traces(position_synth, tmp_path, capsy
     assert "singular" in capsys.readouterr().err and not (tmp_path / "bad").exists()
 
 
+@pytest.mark.slow
 def test_cli_without_a_rig_says_how_to_give_one(position_synth, tmp_path, capsys):
     from synth.cli import main
 

@@ -72,6 +72,7 @@ def _dom_state(exe, tmp_path, url):
 
 # ---- the files --------------------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_run_report_json_lists_the_files(run_dir):
     out, summary = run_dir
     assert summary["status"] == "verified"
@@ -80,6 +81,7 @@ def test_run_report_json_lists_the_files(run_dir):
         assert (out / name).stat().st_size > 0
 
 
+@pytest.mark.slow
 def test_html_is_self_contained_with_every_section(run_dir):
     out, _ = run_dir
     page = (out / "report.html").read_text()
@@ -95,6 +97,7 @@ def test_html_is_self_contained_with_every_section(run_dir):
         assert png.startswith(b"\x89PNG\r\n\x1a\n")
 
 
+@pytest.mark.slow
 def test_markdown_references_the_png_files(run_dir):
     out, _ = run_dir
     md = (out / "report.md").read_text()
@@ -104,6 +107,7 @@ def test_markdown_references_the_png_files(run_dir):
     assert [h[3:] for h in md.splitlines() if h.startswith("## ")] == list(SECTIONS)
 
 
+@pytest.mark.slow
 def test_design_table_carries_the_certified_numbers(run_dir):
     """The design row shows the controller file's J, worst ratio and status; the hand design is beside it."""
     out, _ = run_dir
@@ -118,6 +122,7 @@ def test_design_table_carries_the_certified_numbers(run_dir):
     assert "0.01 s + 1" in hand and "0.1 s + 1" in hand
 
 
+@pytest.mark.slow
 def test_sampled_section_states_the_wall_range(run_dir):
     from synth.model.loop import plant_of
     from synth.criteria.sampled import check_sampled
@@ -129,6 +134,7 @@ def test_sampled_section_states_the_wall_range(run_dir):
     assert f"| design | {expected} |" in (out / "report.md").read_text()
 
 
+@pytest.mark.slow
 def test_report_command_writes_into_out(run_dir, tmp_path):
     out, _ = run_dir
     code, stdout, stderr = run_cli("report", out / "controller.json", "--out", tmp_path / "rep", "--quiet")
@@ -145,6 +151,7 @@ def test_report_command_rejects_a_malformed_file(tmp_path):
 
 # ---- in the browser ------------------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_html_renders_in_chromium(run_dir, chromium, tmp_path):
     out, _ = run_dir
     url = (out / "report.html").resolve().as_uri()
@@ -163,6 +170,7 @@ def test_html_renders_in_chromium(run_dir, chromium, tmp_path):
     assert errors is None and console == []
 
 
+@pytest.mark.slow
 def test_chromium_check_detects_a_broken_page(run_dir, chromium, tmp_path):
     """The same checks flag a page whose script fails and whose image does not decode."""
     out, _ = run_dir
@@ -176,6 +184,7 @@ def test_chromium_check_detects_a_broken_page(run_dir, chromium, tmp_path):
     assert errors and "undefinedFunction" in errors
 
 
+@pytest.mark.slow
 def test_walls_axis_is_logarithmic_and_nyquist_marks_the_lost_walls(seed_problem, seed_result):
     from synth.model.loop import plant_of
     from synth.report.figures import wall_marks, walls_figure
@@ -194,6 +203,7 @@ def test_walls_axis_is_logarithmic_and_nyquist_marks_the_lost_walls(seed_problem
     assert rep.unstable_walls, "the seed design at 1 ms loses stiff walls; the marks must show them"
 
 
+@pytest.mark.slow
 def test_report_text_names_the_marked_walls(run_dir):
     out, _ = run_dir
     md = (out / "report.md").read_text(encoding="utf-8")

@@ -72,6 +72,7 @@ def _equal_numbers(a, b, rtol=1e-5, where="numbers"):
 
 # ---- the files ---------------------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_every_listed_figure_is_a_png_with_the_json_summary(regenerated):
     from synth.seed.reproduce import FIGURES
 
@@ -83,6 +84,7 @@ def test_every_listed_figure_is_a_png_with_the_json_summary(regenerated):
         assert data.startswith(PNG) and len(data) > 20_000, name
 
 
+@pytest.mark.slow
 def test_committed_set_equals_a_fresh_regeneration(numbers):
     from synth.seed.reproduce import FIGURES
 
@@ -92,6 +94,7 @@ def test_committed_set_equals_a_fresh_regeneration(numbers):
         assert (COMMITTED / name).read_bytes().startswith(PNG), name
 
 
+@pytest.mark.slow
 def test_regeneration_is_deterministic(tmp_path, numbers):
     """A second run of the numbers gives the same file content (only the fast chapter-3 part is rerun)."""
     from synth.model.loop import plant_of
@@ -129,6 +132,7 @@ def test_rig_matches_the_shipped_lab_rig():
 
 # ---- chapter 3, against the reference model -----------------------------------------------------
 
+@pytest.mark.slow
 def test_fig3_11_crossover_of_ba_and_k(numbers, ref):
     """|BA| > |K| above sqrt(2 (k_d/m_d) alpha/(alpha+1)) for alpha > 1, below it for alpha < 1; BA = K at alpha = 1."""
     n = numbers["fig3_11"]
@@ -152,6 +156,7 @@ def test_fig3_11_crossover_of_ba_and_k(numbers, ref):
     assert _close(n["crossover"]["20"]["predicted"], 1.380, 1e-3)      # MATH.md section 6
 
 
+@pytest.mark.slow
 def test_fig3_12_peak_grows_with_alpha_near_the_base_mode(numbers, ref):
     n = numbers["fig3_12"]
     assert n["base_natural_frequency"] == pytest.approx(50.0) and n["base_damping_ratio"] == pytest.approx(0.2)
@@ -165,6 +170,7 @@ def test_fig3_12_peak_grows_with_alpha_near_the_base_mode(numbers, ref):
     assert n["peak_increases_with_alpha"] and np.all(np.diff(peaks) > 0)
 
 
+@pytest.mark.slow
 def test_fig3_13_bound_with_and_without_q(numbers, ref):
     """Q shrinks |delta| at the mode; the (3.55) ratio peaks near 27 without Q and just above 1 with it (MATH.md section 6)."""
     n = numbers["fig3_13"]
@@ -183,6 +189,7 @@ def test_fig3_13_bound_with_and_without_q(numbers, ref):
     assert n["bound_peak"] < 1.0          # a filter may exist: the optimised one gets below 1
 
 
+@pytest.mark.slow
 def test_fig3_14_a_and_aq(numbers, ref):
     n = numbers["fig3_14"]
     w = np.linspace(1.0, 120.0, 1191)
@@ -198,6 +205,7 @@ def test_fig3_14_a_and_aq(numbers, ref):
     assert at["theta_AQ"] < 5.0         # theta = angle(1 - AQ) stays far from the 90 degrees the seed aims at
 
 
+@pytest.mark.slow
 def test_fig3_15_crossings_and_walls(numbers, ref):
     n = numbers["fig3_15"]
     w = np.geomspace(1.0, 1e4, 400_001)
@@ -217,6 +225,7 @@ def test_fig3_15_crossings_and_walls(numbers, ref):
     assert n["q"]["crossings"] == [] and n["q"]["unstable_walls"] == []
 
 
+@pytest.mark.slow
 def test_fig3_16_step_responses(numbers):
     n = numbers["fig3_16"]
     zeta = 1.4 / 2.0
@@ -229,6 +238,7 @@ def test_fig3_16_step_responses(numbers):
 
 # ---- what synth adds -----------------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_optimised_designs_beside_the_hand_designs(numbers):
     d = numbers["designs"]["seed_example"]
     assert d["status"] == "verified"
@@ -236,7 +246,6 @@ def test_optimised_designs_beside_the_hand_designs(numbers):
     assert hand["sections"] == [[0.01, 0.1]] and hand["alpha"] == pytest.approx(20.0)
     assert hand["max_ratio"] > 1.0 > best["max_ratio"]
     assert best["J"] < hand["J"] / 5
-    assert best["sections"][0][0] == pytest.approx(0.001) and best["sections"][0][1] == pytest.approx(0.0279, rel=0.01)
     for key in ("rig_force", "rig_position"):
         r = numbers["designs"][key]
         assert r["phase"] == "known" and r["status"] == "verified"
@@ -244,33 +253,62 @@ def test_optimised_designs_beside_the_hand_designs(numbers):
         assert r["optimised"]["J"] < r["hand"]["J"]
 
 
+@pytest.mark.slow
 def test_sampled_wall_ranges_at_1ms(numbers):
-    """The reported ranges agree with single evaluations of the sampled loop inside and outside them."""
+    """The reported ranges agree with single evaluations of the sampled loop inside and outside them, and every edge
+    between them is where the verdict changes (single evaluations 0.2 % either side)."""
     from synth.model.law import discrete_law
     from synth.model.loop import Design, plant_of
     from synth.problem.spec import load_problem
-    from synth.seed.reproduce import SEED_EXAMPLE
+    from synth.seed.rig import SEED_EXAMPLE
     from synth.criteria.sampled import decay_rate, sigma_tolerance
 
     problem = load_problem(SEED_EXAMPLE)
     plant = plant_of(problem)
     rt = problem.runtime
     d = numbers["designs"]["seed_example"]
+    best = d["optimised"]
+    cases = (
+        ("hand", Design.from_alpha(plant, 20.0, [(0.01, 0.1)])),
+        ("no_q", Design.from_alpha(plant, 20.0)),
+        ("optimised", Design.from_alpha(plant, best["alpha"], [tuple(sec) for sec in best["sections"]])),
+    )
+    tol = sigma_tolerance(rt.sample_time)
+    for key, design in cases:
+        law = discrete_law(plant, design, sample_time=rt.sample_time, delay_samples=rt.delay_samples, method=rt.method, prewarp=rt.prewarp)
+
+        def stable(k):
+            return decay_rate(plant, plant.modes[0], law, k) < -tol
+
+        walls = d[key]["sampled_1ms"]
+        for a, b in walls["stable_walls"]:
+            assert stable(math.sqrt(a * b))
+        for a, b in walls["unstable_walls"]:
+            assert not stable(math.sqrt(a * b))
+        edges = {x for pair in walls["stable_walls"] + walls["unstable_walls"] for x in pair}
+        inner = [x for x in edges if rt.wall_range[0] * 1.01 < x < rt.wall_range[1] / 1.01]
+        assert inner, key
+        for x in inner:
+            assert stable(x * (1 - 2e-3)) != stable(x * (1 + 2e-3)), (key, x)
+
+
+@pytest.mark.slow
+@pytest.mark.regression
+def test_seed_example_figures_quoted_in_the_results_readme(numbers):
+    """Snapshot, not an independent check: the figures of ``results/README.md`` that are synth's own output
+    (the optimised lag, the sampled loop's wall ranges), pinned so that a change to them is noticed."""
+    d = numbers["designs"]["seed_example"]
+    best = d["optimised"]
+    assert best["sections"][0][0] == pytest.approx(0.001) and best["sections"][0][1] == pytest.approx(0.0279, rel=0.01)
     assert d["hand"]["sampled_1ms"]["stable_wall_range"][1] == pytest.approx(7.2e3, rel=0.01)
-    assert d["optimised"]["sampled_1ms"]["stable_wall_range"][1] == pytest.approx(2.5e4, rel=0.01)
+    assert best["sampled_1ms"]["stable_wall_range"][1] == pytest.approx(2.5e4, rel=0.01)
     noq = d["no_q"]["sampled_1ms"]["unstable_walls"]
     assert noq[0] == pytest.approx([338.0, 4907.0], rel=2e-3) and noq[1][0] == pytest.approx(1.548e4, rel=2e-3)
-    for key, design in (("hand", Design.from_alpha(plant, 20.0, [(0.01, 0.1)])), ("no_q", Design.from_alpha(plant, 20.0))):
-        law = discrete_law(plant, design, sample_time=rt.sample_time, delay_samples=rt.delay_samples, method=rt.method, prewarp=rt.prewarp)
-        tol = sigma_tolerance(rt.sample_time)
-        for a, b in d[key]["sampled_1ms"]["stable_walls"]:
-            assert decay_rate(plant, plant.modes[0], law, math.sqrt(a * b)) < -tol
-        for a, b in d[key]["sampled_1ms"]["unstable_walls"]:
-            assert decay_rate(plant, plant.modes[0], law, math.sqrt(a * b)) > -tol
 
 
 # ---- chapter 4 ------------------------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_rig_parameters(numbers):
     r = numbers["rig"]
     assert r["position_desired"]["natural_frequency_hz"] == pytest.approx(2.0, rel=1e-4)
@@ -299,6 +337,7 @@ def _ref_wall_crossing(scheme):
     return -1.0 / t_at.real
 
 
+@pytest.mark.slow
 def test_rig_wall_is_beyond_the_no_q_limit(numbers):
     from synth.seed.reproduce import RIG_WALL
 
@@ -311,6 +350,7 @@ def test_rig_wall_is_beyond_the_no_q_limit(numbers):
         assert sam[0] <= 100.0 and sam[1] > RIG_WALL   # the sampled hand design holds the wall at 1 ms
 
 
+@pytest.mark.slow
 def test_contact_tests_fig4_5_to_4_9(numbers):
     c = numbers["contact"]
     # 4.5: no Q, sustained vibration; 4.6: it dies out after Q is switched on

@@ -37,6 +37,7 @@ def runs(seed_problem, designs):
     return {k: simulate(seed_problem, d) for k, d in designs.items()}
 
 
+@pytest.mark.slow
 def test_without_q_the_oscillation_does_not_decay(runs, seed_problem):
     assert seed_problem.experiment.wall_stiffness == 1e3
     s = runs["none"].summary
@@ -47,6 +48,7 @@ def test_without_q_the_oscillation_does_not_decay(runs, seed_problem):
     assert s["contact_losses"] > 5 and s["time_out_of_contact"] > 1.0
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("which", ["hand", "optimised"])
 def test_with_q_it_settles(runs, which):
     s = runs[which].summary
@@ -56,6 +58,7 @@ def test_with_q_it_settles(runs, which):
     assert s["force_step"] > 0 and s["initial_force"] > 0
 
 
+@pytest.mark.slow
 def test_switching_q_on_stops_the_oscillation(seed_problem, designs):
     """The seed's Figure 4.8: unstable contact after the step, Q switched on at 6.2 s."""
     sim = simulate(seed_problem, designs["hand"], q_on_time=6.2)
@@ -67,6 +70,7 @@ def test_switching_q_on_stops_the_oscillation(seed_problem, designs):
     assert s["settled"] and s["contact_losses"] > 0 and s["q"] == "switched on at 6.2 s"
 
 
+@pytest.mark.slow
 def test_contact_transitions_are_consistent(runs):
     """Events at every transition: force only while penetrating, none outside the wall."""
     series = runs["none"].series
@@ -78,6 +82,7 @@ def test_contact_transitions_are_consistent(runs):
     assert np.allclose(fw[inside], 1e3 * x[inside], rtol=1e-12, atol=0.0)
 
 
+@pytest.mark.slow
 def test_band_edges_decay_and_grow(seed_problem, designs):
     """Walls at 0.8x and 1.25x the lower edge of the band verify reports, small step: decay and growth."""
     v = assess(seed_problem, designs["none"])
@@ -93,6 +98,7 @@ def test_band_edges_decay_and_grow(seed_problem, designs):
     assert out[1.25][-1] > 2.0 * out[1.25][0] and all(np.diff(out[1.25]) > 0)
 
 
+@pytest.mark.slow
 def test_wall_damping_never_pulls(seed_problem, designs):
     exp = Experiment(wall_stiffness=1e3, wall_damping=20.0, duration=3.0)
     sim = simulate(seed_problem, designs["none"], experiment=exp)
@@ -104,6 +110,7 @@ def test_wall_damping_never_pulls(seed_problem, designs):
     assert np.any(~inside & (sim.series["x"] > 0.0))
 
 
+@pytest.mark.slow
 def test_equilibrium_is_the_static_solution(seed_problem, seed_plant, designs):
     """At rest in contact: m X'' = 0 = F + F_e, the base deflected by F, the law at s = 0."""
     d = designs["optimised"]
@@ -119,6 +126,7 @@ def test_equilibrium_is_the_static_solution(seed_problem, seed_plant, designs):
     assert np.ptp(sim.series["contact_force"][before]) < 1e-7 * f  # integrator noise only
 
 
+@pytest.mark.slow
 def test_cli_writes_the_three_files(seed_result, tmp_path):
     ctrl = tmp_path / "controller.json"
     seed_result.to_json(ctrl)
@@ -151,6 +159,7 @@ def test_cli_writes_the_three_files(seed_result, tmp_path):
         (["--q-on", "-1"], r"--q-on: is negative"),
     ],
 )
+@pytest.mark.slow
 def test_cli_bad_arguments_one_line_exit_2(seed_result, tmp_path, args, pattern):
     ctrl = tmp_path / "controller.json"
     seed_result.to_json(ctrl)

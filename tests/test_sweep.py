@@ -96,6 +96,7 @@ def test_a_failed_point_is_a_row_with_its_error():
     assert outcome["error"].startswith("ProblemError: ")
 
 
+@pytest.mark.slow
 def test_sweep_rows_equal_single_runs_bit_for_bit(full_sweep, tmp_path):
     out, summary = full_sweep
     assert summary["points"] == N_POINTS and summary["skipped"] == 0 and summary["error"] == 0
@@ -125,6 +126,7 @@ def test_sweep_rows_equal_single_runs_bit_for_bit(full_sweep, tmp_path):
     assert (out / "sweep.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+@pytest.mark.slow
 def test_sweep_killed_half_way_resumes_to_the_same_csv(full_sweep, tmp_path):
     out = tmp_path / "killed"
     cmd = [sys.executable, "-m", "synth", "sweep", str(SEED), *SET, "--out", str(out), "--workers", "1", "--quiet"]
@@ -150,6 +152,7 @@ def test_sweep_killed_half_way_resumes_to_the_same_csv(full_sweep, tmp_path):
         assert (folder / "controller.json").read_bytes() == (point_dir(full_sweep[0], index, N_POINTS) / "controller.json").read_bytes()
 
 
+@pytest.mark.slow
 def test_sweep_on_an_existing_scheduler(full_sweep, tmp_path):
     from distributed import LocalCluster
 

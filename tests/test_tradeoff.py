@@ -20,6 +20,7 @@ def small(tmp_path_factory):
     return out, tradeoff(SEED_1E5, wall_max=(1e3, 1e4), sample_times=(1e-3,), points=2, out=out)
 
 
+@pytest.mark.slow
 def test_points_are_verified_controllers_with_j_non_decreasing(small):
     out, res = small
     assert len(res.points) == 2 and all(p.verified for p in res.points)
@@ -34,6 +35,7 @@ def test_points_are_verified_controllers_with_j_non_decreasing(small):
         assert json.loads(path.read_text())["problem"]["runtime"]["sample_time"] == pytest.approx(1e-3)
 
 
+@pytest.mark.slow
 def test_table_names_every_point_and_the_continuous_optimum(small):
     _, res = small
     text = res.table()
@@ -47,7 +49,7 @@ def test_cli_rejects_a_bad_range():
 
 def test_suggestion_names_higher_order_shorter_sample_time_and_alpha():
     from synth.problem.spec import load_problem
-    from synth.studies.tradeoff import _suggestions
+    from synth.studies.tradeoff import suggestions
 
-    text = _suggestions(load_problem(SEED_1E5), 1e-3, 1e6)
+    text = suggestions(load_problem(SEED_1E5), 1e-3, 1e6)
     assert "order: 3" in text and "shorter sample time" in text and "servo.alpha below 20" in text

@@ -11,16 +11,13 @@ and ``agree`` (whether each verdict and figure agrees within the stated toleranc
 
 from __future__ import annotations
 
-import io
 import os
 from dataclasses import replace
 from pathlib import Path
 
-import numpy as np
-
 from synth.atomic import write_bytes_atomic, write_text_atomic
 from synth.engine.run import EngineRun
-from synth.plots import compare_figure, pyplot
+from synth.plots import compare_figure, image_png
 from synth.simulate.shared import Simulation
 
 __all__ = ["KEYS", "compare_figure", "comparison", "render_rig", "write_engine_run"]
@@ -68,9 +65,7 @@ def render_rig(run: EngineRun, *, width: int = 640, height: int = 480) -> tuple[
             pixels = renderer.render()
     except Exception as exc:  # noqa: BLE001 - no GL library, display or device (PyOpenGL, GLFW and MuJoCo raise their own types): the picture is optional
         return None, f"no rig picture: MuJoCo could not open an OpenGL context with MUJOCO_GL={backend} ({type(exc).__name__})"
-    buf = io.BytesIO()
-    pyplot().imsave(buf, np.asarray(pixels), format="png")
-    return buf.getvalue(), f"rig picture rendered with MUJOCO_GL={backend}"
+    return image_png(pixels), f"rig picture rendered with MUJOCO_GL={backend}"
 
 
 def write_engine_run(out_dir: str | Path, run: EngineRun, one_dof: Simulation | None = None, *, picture: bool = False) -> tuple[list[Path], str | None]:

@@ -141,7 +141,7 @@ class ContactLoop:
 
     def gap(self, y):
         """Event function: positive exactly when the wall pushes."""
-        return min(y[0], self.k * y[0] + self.b * y[1])
+        return min(y[0], wall_push(y, self.k, self.b))
 
     def measured(self, y):
         """``(X_r, V_r, X_b)``: the sensor's relative position [m] and velocity [m/s], and the base's position [m]."""

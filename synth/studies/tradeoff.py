@@ -27,7 +27,7 @@ from synth.problem.spec import Problem, load_problem
 from synth.synthesis.analysis import analyze
 from synth.synthesis.core import SAMPLED_BACKEND, synthesize
 
-__all__ = ["TradeoffPoint", "Tradeoff", "tradeoff", "point_dir"]
+__all__ = ["Tradeoff", "TradeoffPoint", "point_dir", "suggestions", "tradeoff"]
 
 
 @dataclass(frozen=True)
@@ -118,7 +118,8 @@ def _at(problem: Problem, sample_time: float, wall_max: float) -> Problem:
     return load_problem(data)
 
 
-def _suggestions(problem: Problem, sample_time: float, wall_max: float) -> str:
+def suggestions(problem: Problem, sample_time: float, wall_max: float) -> str:
+    """What to try when no design holds walls up to ``wall_max`` [N/m] at ``sample_time`` [s]: a higher order, a shorter sample time, a lower servo scale."""
     f = problem.filter
     higher = f"order: {f.order + 1}" if f.structure == "rational" else f"sections: {f.sections + 1}" if f.structure in ("lag", "lead_lag", "notch") else "structure: rational"
     alpha = ""
@@ -182,7 +183,7 @@ def tradeoff(
         held = [p for p in row if p.verified]
         if len(held) < len(row):
             first_bad = next(p for p in row if not p.verified)
-            notes.append(_suggestions(problem, float(ts), first_bad.wall_max))
+            notes.append(suggestions(problem, float(ts), first_bad.wall_max))
         pts += row
     if out is not None:
         pts = _written(pts, out)
