@@ -19,9 +19,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from scipy.linalg import expm
 
+from synth.criteria.sampled import law_realisation
 from synth.engine.mujoco_rig import build_model
 from synth.engine.rig import Rig
+from synth.model.law import discrete_law
 from synth.model.loop import Design, plant_of
 from synth.problem.spec import Problem
 
@@ -29,7 +32,7 @@ __all__ = ["multibody_decay_rate", "multibody_limit"]
 
 
 def _linear_rig(rig: Rig):
-    import mujoco
+    import mujoco  # heavy optional library
 
     _, model = build_model(rig, timestep=1e-4)
     data = mujoco.MjData(model)
@@ -47,8 +50,6 @@ def _linear_rig(rig: Rig):
 
 
 def _plant(rig: Rig, wall: float, ts: float):
-    from scipy.linalg import expm
-
     mass, jn, jr, jt, _ = _linear_rig(rig)
     nv = mass.shape[0]
     stiff, damp = np.zeros((nv, nv)), np.zeros((nv, nv))
@@ -75,9 +76,6 @@ def _plant(rig: Rig, wall: float, ts: float):
 
 def multibody_decay_rate(rig: Rig, problem: Problem, design: Design, wall: float) -> float:
     """Worst ``σ`` [1/s] of the linearised rig's sampled loop against a wall ``wall`` [N/m] (negative: stable)."""
-    from synth.model.law import discrete_law
-    from synth.criteria.sampled import law_realisation
-
     rt = problem.runtime
     law = discrete_law(plant_of(problem), design, sample_time=rt.sample_time, delay_samples=rt.delay_samples, method=rt.method, prewarp=rt.prewarp)
     ah, bh, ch, dh = law_realisation(law)
