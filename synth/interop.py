@@ -27,7 +27,13 @@ from typing import Any
 
 import numpy as np
 
+from synth.controller.file import ControllerFile, discrete_for
+from synth.controller.file import load_controller as read_controller_file
 from synth.errors import DesignError, ProblemError
+from synth.model.law import force_path
+from synth.model.loop import admittance_polys, filter_polys, plant_of, prefilter_polys
+from synth.problem.spec import load_problem
+from synth.result import Result
 
 __all__ = ["ControlBlocks", "to_control", "mode_from_control", "with_base", "load_controller"]
 
@@ -84,20 +90,16 @@ def load_controller(path: str | Path):
     DesignError
         When the file is missing, is not JSON, or does not describe a controller.
     """
-    from synth.controller.file import load_controller as read
-
-    return read(path)
+    return read_controller_file(path)
 
 
 def _problem_and_design(source, design):
     """``(problem, design)`` of a Result, a ControllerFile, a controller path, or a problem with a design."""
-    from synth.problem.spec import load_problem
-
     if design is not None:
         return load_problem(source), design
     if isinstance(source, (str, Path)):
         source = load_controller(source)
-    if hasattr(source, "problem") and hasattr(source, "design"):
+    if isinstance(source, (Result, ControllerFile)):
         if source.design is None:
             raise DesignError("the result holds no design (infeasible); there is nothing to convert")
         return source.problem, source.design
@@ -129,11 +131,7 @@ def to_control(source, design=None, *, sample_time: float | None = None, method:
     >>> blocks = synth.to_control(synth.synthesize("problems/seed-fig3-13.yaml"))  # doctest: +SKIP
     >>> control.bode_plot(blocks.T)                                               # doctest: +SKIP
     """
-    import control
-
-    from synth.controller.file import discrete_for
-    from synth.model.law import force_path
-    from synth.model.loop import admittance_polys, filter_polys, plant_of, prefilter_polys
+    import control  # heavy optional library: imported only to build the transfer functions
 
     problem, design = _problem_and_design(source, design)
     plant = plant_of(problem)
@@ -177,7 +175,7 @@ def mode_from_control(tf, where: str = "base mode") -> dict:
     ProblemError
         For anything that is not such a mode, saying what was found.
     """
-    import control
+    import control  # heavy optional library: imported only to read a transfer function
 
     fix = "give the compliance of one mode, control.tf([1], [m, b, k]) with m, k > 0 and b >= 0 (m [kg], b [N s/m], k [N/m])"
     if not isinstance(tf, control.TransferFunction):
@@ -211,8 +209,6 @@ def with_base(problem, scenarios):
     Problem
         Validated as any problem; ``base.ranges`` is dropped, ``uncertainty_factor`` kept.
     """
-    from synth.problem.spec import load_problem
-
     data = load_problem(problem).model_dump(mode="json")
     if isinstance(scenarios, (str, bytes)) or not hasattr(scenarios, "__iter__"):
         raise ProblemError("base.scenarios", f"is a {type(scenarios).__name__}, not a list of mode lists", "give e.g. [[control.tf([1], [15, 300, 37500])]]")

@@ -1,56 +1,25 @@
-"""The outcome of a synthesis: status, design, objective, certificate, and its JSON form.
+"""The outcome of a synthesis: the design, its objective, the verdict it was given, and the bound.
 
-``controller.json`` stands alone: it carries the validated problem, the
-controller (servo gains, filter and prefilter polynomials in descending powers
-of s, time constants in s) and what was proven about it. Infinite values
-(an unbounded wall interval) are written as ``null``.
+A :class:`Result` is a frozen value: it holds the :class:`synth.verdict.Verification`
+that :func:`synth.verdict.assess` returned for its design (status, certificate,
+sampled loop, diagnosis) and decides nothing itself. Its ``controller.json`` is
+written by :mod:`synth.controller.file`.
 """
 
 from __future__ import annotations
 
-import json
-import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
 
-import numpy as np
-
-from synth.atomic import write_text_atomic
+from synth.controller.file import SCHEMA_VERSION, controller_dict, write_controller
 from synth.criteria.bounds import BoundReport
 from synth.criteria.certify import Certificate
-from synth.model.loop import Design, filter_polys, plant_of, prefilter_polys
+from synth.criteria.sampled import SampledReport
+from synth.model.loop import Design
 from synth.problem.spec import Problem
-
-if TYPE_CHECKING:
-    from synth.criteria.sampled import SampledReport
+from synth.verdict import INFEASIBLE, UNVERIFIED, VERIFIED, Verification, assess
 
 __all__ = ["Result", "VERIFIED", "INFEASIBLE", "UNVERIFIED", "SCHEMA_VERSION"]
-
-VERIFIED = "verified"
-INFEASIBLE = "infeasible"
-UNVERIFIED = "unverified"
-SCHEMA_VERSION = "1.2"
-
-
-def _num(x):
-    x = float(x)
-    return x if math.isfinite(x) else None
-
-
-def _list(a):
-    return [_num(v) for v in np.asarray(a, dtype=float).ravel()]
-
-
-def _discrete(problem: Problem, design: Design, plant) -> dict | None:
-    """The ``discrete`` section (:mod:`synth.controller.file`) at the problem's runtime settings; None if they cannot be used."""
-    from synth.errors import DesignError
-    from synth.controller.file import discrete_for, discrete_section
-
-    try:
-        return discrete_section(discrete_for(problem, design, plant=plant))
-    except DesignError:  # e.g. a prewarp at or above the Nyquist frequency; synth export says why
-        return None
 
 
 @dataclass(frozen=True)
@@ -59,63 +28,70 @@ class Result:
 
     Attributes
     ----------
-    status : {"verified", "infeasible", "unverified"}
     problem : Problem
     design : Design or None
         None when the problem is infeasible.
     objective : float or None
         ``J`` of the design (dimensionless).
-    certificate : Certificate or None
+    verdict : Verification or None
+        What :func:`synth.verdict.assess` found for the design, sampled loop
+        included; None when the problem is infeasible.
     bound : BoundReport
-    diagnosis : tuple of str
-        Why the status is not ``verified``; each line names the condition and band.
     iterations : int
         Exchange rounds of the chosen start.
-    sampled : SampledReport or None
-        The sampled loop against walls (:mod:`synth.criteria.sampled`); None when
-        infeasible. :func:`synth.synthesize` runs that check only when
-        ``runtime.wall_stiffness`` requires it; :meth:`sampled_report` (and so
-        ``to_dict``/``to_json``) runs it on first use otherwise.
     """
 
-    status: str
     problem: Problem
     design: Design | None
     objective: float | None
-    certificate: Certificate | None
+    verdict: Verification | None
     bound: BoundReport
-    diagnosis: tuple[str, ...] = field(default=())
     iterations: int = 0
-    sampled: SampledReport | None = None
+
+    def __post_init__(self):
+        if (self.design is None) != (self.verdict is None):
+            raise ValueError("Result: give a design with its verdict, or neither (infeasible)")
+        if self.verdict is not None and (self.verdict.design != self.design or self.verdict.problem != self.problem):
+            raise ValueError("Result: the verdict is not of this design on this problem; assess the design and problem the result holds")
 
     @staticmethod
     def infeasible(problem: Problem, bound: BoundReport) -> "Result":
-        return Result(INFEASIBLE, problem, None, None, None, bound, (bound.message(),), 0)
+        """The result of a problem the bound rules out: no design."""
+        return Result(problem, None, None, None, bound, 0)
 
     @staticmethod
     def from_design(
         problem: Problem, design: Design, objective: float, cert: Certificate, bound: BoundReport, *, iterations: int, holds: bool | None = None
     ) -> "Result":
-        """Result of a design; the status comes from :func:`synth.verify.assess` (``holds``: the continuous criterion, if already known)."""
-        from synth.verify import assess
+        """The result of a design with the verdict :func:`synth.verdict.assess` gives it (``holds``: the continuous criterion, if already known).
 
-        v = assess(problem, design, certificate=cert, continuous=holds, sampled=False)
-        report = v.sampled
-        if report is not None and report.required_holds:
-            import dataclasses
+        The sampled loop is always checked (reported beside the status when
+        nothing requires it); its margins are added when it holds the required walls.
+        """
+        verdict = assess(problem, design, certificate=cert, continuous=holds, sampled=True, margins=True)
+        return Result(problem, design, float(objective), verdict, bound, iterations)
 
-            from synth.criteria.sampled import sampled_margins
+    @property
+    def status(self) -> str:
+        """``verified``, ``unverified`` (the verdict's) or ``infeasible`` (no design)."""
+        return INFEASIBLE if self.verdict is None else self.verdict.status
 
-            report = dataclasses.replace(report, margins=sampled_margins(plant_of(problem), design, problem.runtime))
-        return Result(v.status, problem, design, float(objective), cert, bound, v.diagnosis, iterations, report)
+    @property
+    def diagnosis(self) -> tuple[str, ...]:
+        """Why the status is not ``verified``; each line names the condition and band."""
+        return (self.bound.message(),) if self.verdict is None else self.verdict.diagnosis
 
-    def sampled_report(self):
-        """The sampled-loop report, computed on first use when synthesis did not need it."""
-        if self.sampled is None and self.design is not None:
-            from synth.model.loop import plant_of
-            from synth.criteria.sampled import check_sampled
+    @property
+    def certificate(self) -> Certificate | None:
+        return None if self.verdict is None else self.verdict.certificate
 
-            object.__setattr__(self, "sampled", check_sampled(plant_of(self.problem), self.design, self.problem.runtime))
+    @property
+    def sampled(self) -> SampledReport | None:
+        """The sampled loop against walls (:mod:`synth.criteria.sampled`); None when infeasible."""
+        return None if self.verdict is None else self.verdict.sampled
+
+    def sampled_report(self) -> SampledReport | None:
+        """:attr:`sampled` (kept for callers of the earlier method)."""
         return self.sampled
 
     @property
@@ -127,73 +103,9 @@ class Result:
         return {"max_ratio": r.max_ratio, "at_frequency": r.at_frequency, "limit_low": r.limit_low, "limit_high": r.limit_high}
 
     def to_dict(self) -> dict:
-        """The ``controller.json`` content."""
-        out = {
-            "schema_version": SCHEMA_VERSION,
-            "status": self.status,
-            "diagnosis": list(self.diagnosis),
-            "problem": self.problem.model_dump(mode="json"),
-            "bound": {
-                "feasible": self.bound.feasible,
-                "peak": _num(self.bound.peak),
-                "at_frequency": _num(self.bound.at_frequency),
-                "band": None if self.bound.band is None else _list(self.bound.band),
-                "alpha": None if self.bound.alpha is None else _num(self.bound.alpha),
-                "alpha_below": None if self.bound.alpha_below is None else _num(self.bound.alpha_below),
-                "low_limit": _num(self.bound.low_limit),
-            },
-        }
-        report = self.sampled_report()
-        out["sampled"] = None if report is None else report.to_dict()
-        if self.design is None:
-            out.update(servo=None, filter=None, prefilter=None, objective=None, robustness=None, stability=None, nyquist=[], contact=None, discrete=None)
-            return out
-        d = self.design
-        plant = plant_of(self.problem)
-        nq, dq = filter_polys(d)
-        pn, pd = prefilter_polys(plant, d)
-        out["servo"] = (
-            None if d.scheme == "force" else {"alpha": None if d.alpha is None else _num(d.alpha), "kp": _num(d.kp), "kd": _num(d.kd), "form": "G_s(s) = kd s + kp"}
-        )
-        out["filter"] = {
-            "structure": d.structure,
-            "num": _list(nq),
-            "den": _list(dq),
-            "sections": d.params.get("sections") or [{"tau1": _num(n[0]), "tau2": _num(de[0])} for n, de in d.sections],
-        }
-        out["prefilter"] = {
-            "kind": "G_f" if d.scheme == "position" else "force_feedforward",
-            "form": "G_f = (1 + G_s G_m)/(G_s G_m) G_d / Q - 1/G_s" if d.scheme == "position" else "(m/m_d)/Q - 1",
-            "num": _list(pn),
-            "den": _list(pd),
-        }
-        out["objective"] = {"type": self.problem.objective.type, "value": _num(self.objective), "band": list(self.problem.objective.band)}
-        cert = self.certificate
-        r = cert.ratio
-        out["robustness"] = {
-            "criterion": "(3.55), base phase unknown",
-            "max_ratio": _num(r.max_ratio),
-            "at_frequency": _num(r.at_frequency),
-            "target": self.problem.robustness.max_ratio,
-            "limit_low": _num(r.limit_low),
-            "limit_high": _num(r.limit_high),
-            "holds": r.holds,
-            "method": r.method,
-        }
-        out["stability"] = [{"scenario": i, "stable": s.stable, "max_pole_real": _num(s.max_pole_real)} for i, s in enumerate(cert.scenarios)]
-        out["nyquist"] = [
-            {"scenario": i, "w": _num(c.w), "T": _num(c.value), "wall_stiffness": _num(c.wall_stiffness)}
-            for i, s in enumerate(cert.scenarios)
-            for c in s.crossings
-        ]
-        out["contact"] = {
-            "method": "exact: positive real roots of Im N(jw)D(-jw); wall intervals from roots of D + k_e N",
-            "unstable_walls": [{"scenario": i, "min": _num(lo), "max": _num(hi)} for i, s in enumerate(cert.scenarios) for lo, hi in s.unstable_walls],
-        }
-        out["discrete"] = _discrete(self.problem, d, plant)
-        return out
+        """The ``controller.json`` content (:func:`synth.controller.file.controller_dict`)."""
+        return controller_dict(self)
 
     def to_json(self, path: str | Path) -> Path:
-        """Write ``controller.json`` to ``path`` atomically; returns the path."""
-        text = json.dumps(self.to_dict(), indent=2, sort_keys=False, allow_nan=False) + "\n"
-        return write_text_atomic(path, text)
+        """Write ``controller.json`` to ``path`` atomically (:func:`synth.controller.file.write_controller`); returns the path."""
+        return write_controller(self, path)

@@ -402,11 +402,14 @@ def test_run_set_of_an_infeasible_result_is_controller_json_alone(tmp_path):
 
 
 def test_run_set_explains_a_controller_it_cannot_discretise(seed_result, tmp_path):
-    import dataclasses
+    from synth.result import Result
+    from synth.verdict import assess
 
     raw = seed_result.problem.model_dump(mode="json")
     raw["runtime"]["sample_time"] = 0.1  # base mode 50 rad/s above the Nyquist frequency 31.4 rad/s
-    res = dataclasses.replace(seed_result, problem=load_problem(raw), sampled=seed_result.sampled_report())
+    problem = load_problem(raw)
+    d = seed_result.design
+    res = Result(problem, d, seed_result.objective, assess(problem, d, certificate=seed_result.certificate), seed_result.bound)
     lines = write_run_set(res, tmp_path)
     assert any(ln.startswith("runtime files not written: prewarp frequency 50 rad/s") for ln in lines), lines
     assert [p.name for p in tmp_path.iterdir()] == ["controller.json"]

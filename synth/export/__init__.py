@@ -6,7 +6,7 @@ Peers: :mod:`synth.model.discretise` (per-block discretisation), :mod:`synth.con
 ties them together for the command line:
 
 - :func:`reassess` rebuilds a controller file for the given discretisation settings,
-  with its status computed again by :func:`synth.verify.assess` for the controller
+  with its status computed again by :func:`synth.verdict.assess` for the controller
   as it will be written (nothing is copied from the file but the design);
 - :func:`write_exports` writes ``controller.json`` and the runtime files as one set
   (:func:`synth.atomic.write_set_atomic`): ``controller.json`` lists the other files
@@ -24,7 +24,17 @@ import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from synth.atomic import TMP_PREFIX, write_set_atomic
+from synth.controller.file import ControllerFile, discrete_for, load_controller
+from synth.criteria.bounds import no_filter_bound
 from synth.errors import DesignError
+from synth.export.c_code import c_identifier, c_sources
+from synth.export.ros2 import ros2_parameters
+from synth.export.runtime import Controller
+from synth.model.loop import plant_of
+from synth.problem.spec import load_problem
+from synth.result import Result
+from synth.verdict import assess
 
 __all__ = [
     "FORMATS",
@@ -70,8 +80,6 @@ def settings_line(disc: dict) -> str:
 
 
 def _with_runtime(problem, sample_time, method, prewarp):
-    from synth.problem.spec import load_problem
-
     updates = {k: v for k, v in (("sample_time", sample_time), ("method", method), ("prewarp", prewarp)) if v is not None}
     if method == "zoh":
         updates["prewarp"] = None
@@ -87,7 +95,7 @@ def reassess(source, *, sample_time: float | None = None, method: str | None = N
 
     The design is read from ``source`` (path, dict or
     :class:`synth.controller.file.ControllerFile`); the problem's ``runtime`` gets the
-    overrides; :func:`synth.verify.assess` decides the status of the design as it
+    overrides; :func:`synth.verdict.assess` decides the status of the design as it
     will run, and the content is written by :meth:`synth.result.Result.to_dict`
     exactly as ``synth run`` writes it.
 
@@ -100,23 +108,15 @@ def reassess(source, *, sample_time: float | None = None, method: str | None = N
     DesignError
         When the file holds no design, or the settings cannot be used.
     """
-    from synth.criteria.bounds import no_filter_bound
-    from synth.controller.file import ControllerFile, discrete_for, load_controller
-    from synth.model.loop import Design, plant_of
-    from synth.result import Result
-    from synth.verify import assess
-
     cf = source if isinstance(source, ControllerFile) else load_controller(source)
     if cf.design is None:
         raise DesignError(f"controller {cf.problem.name!r} holds no design (status {cf.status}); nothing to export")
     problem = _with_runtime(cf.problem, sample_time, method, prewarp)
     plant = plant_of(problem)
-    d = cf.design
-    design = Design(d.scheme, d.kp, d.kd, d.sections, d.alpha, d.structure, params={"sections": cf.data["filter"].get("sections") or []})
-    discrete_for(problem, design, plant=plant)  # unusable settings: the reason, before any analysis
-    v = assess(problem, design)
+    discrete_for(problem, cf.design, plant=plant)  # unusable settings: the reason, before any analysis
+    v = assess(problem, cf.design)
     objective = (cf.data.get("objective") or {}).get("value")
-    result = Result(v.status, problem, design, objective, v.certificate, no_filter_bound(problem, plant), v.diagnosis, 0, v.sampled)
+    result = Result(problem, cf.design, objective, v, no_filter_bound(problem, plant), 0)
     data = result.to_dict()
     notes = []
     if problem is not cf.problem:
@@ -136,8 +136,6 @@ def _sha256(data: bytes) -> str:
 
 def previous_set(folder: str | Path) -> list[str]:
     """Names of the files of the export set in ``folder``: its manifest, or for a file without one the names its problem gives."""
-    from synth.export.c_code import c_identifier
-
     path = Path(folder) / "controller.json"
     try:
         data = json.loads(path.read_text(encoding="utf-8"))
@@ -164,10 +162,6 @@ def _stamp(data: dict) -> str:
 
 
 def _runtime_files(data: dict, formats, axis: str, report: ExportReport) -> dict[str, bytes]:
-    from synth.export.c_code import c_identifier, c_sources
-    from synth.export.ros2 import ros2_parameters
-    from synth.export.runtime import Controller
-
     files: dict[str, bytes] = {}
     name = str(data["problem"]["name"])
     ident = c_identifier(name)
@@ -206,8 +200,6 @@ def write_exports(data: dict, out_dir: str | Path, *, formats=FORMATS, axis: str
     OSError
         When a file cannot be written; the folder then holds the earlier set.
     """
-    from synth.atomic import write_set_atomic
-
     unknown = [f for f in formats if f not in FORMATS]
     if unknown:
         raise DesignError(f"unknown export format {unknown[0]!r}; use json, c or ros2")
@@ -240,8 +232,6 @@ def check_export_set(controller_json: str | Path) -> list[str]:
     interrupted write may be beside it. A ``controller.json`` with none of its
     runtime files beside it (copied on its own) is no mixed set: nothing is reported.
     """
-    from synth.atomic import TMP_PREFIX
-
     path = Path(controller_json)
     folder = path.parent
     try:

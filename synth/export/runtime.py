@@ -37,7 +37,9 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+from synth.controller.file import load_controller
 from synth.errors import DesignError
+from synth.model.discretise import discretise_design
 
 __all__ = ["Controller", "FAULT_INPUT", "FAULT_NUMERIC", "LIMITED_OUTPUT", "LIMITED_RATE", "limit_command"]
 
@@ -189,8 +191,6 @@ class Controller:
     @classmethod
     def from_json(cls, path: str | Path) -> "Controller":
         """Build from a ``controller.json`` file (see :meth:`from_dict`)."""
-        from synth.controller.file import load_controller
-
         return cls.from_dict(load_controller(path).data)
 
     @classmethod
@@ -199,8 +199,6 @@ class Controller:
         force_filter: float | None = None, output_limit: float | None = None, rate_limit: float | None = None,
     ) -> "Controller":
         """Discretise ``design`` (see :func:`synth.model.discretise.discretise_design`) and build its runtime."""
-        from synth.model.discretise import discretise_design
-
         d = discretise_design(plant, design, sample_time=sample_time, method=method, prewarp=prewarp, delay_samples=delay_samples)
         return cls(d.force_path.sos, d.kp, d.kd, sample_time=d.sample_time, delay_samples=d.delay_samples,
                    force_filter=force_filter, output_limit=output_limit, rate_limit=rate_limit)

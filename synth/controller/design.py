@@ -1,0 +1,201 @@
+"""The design in ``controller.json``: the ``servo``, ``filter`` and ``prefilter`` sections, written and read back.
+
+``servo``: ``kp`` [N/m], ``kd`` [N s/m] and, for the servo of eq. 3.57, ``alpha``
+(None for the force scheme). ``filter``: ``Q(s)`` as ``num``/``den`` (descending
+powers of s) and its ``sections``, each by its parameters: ``first_order``
+(``tau1``, ``tau2`` [s]), ``notch`` (``w`` [rad/s], ``zeta_num``, ``zeta_den``),
+``second_order`` (``w_num``, ``zeta_num``, ``w_den``, ``zeta_den``), or explicit
+``num``/``den``. ``prefilter``: ``G_f`` (position scheme) or the force
+feed-forward (force scheme), derived from the two, written for reference.
+
+Reading rebuilds each section from its parameters by the formulas below and
+checks the product against ``filter.num``/``filter.den`` and the stored
+``prefilter`` against the block the design gives.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from synth.controller.limits import check_controller
+from synth.errors import DesignError
+from synth.model.loop import Design, Plant, filter_polys, plant_of, prefilter_polys
+from synth.problem.spec import Problem
+
+__all__ = ["design_sections", "design_from_controller", "json_number", "json_numbers"]
+
+_REWRITE = "fix it or rewrite the file with synth run"
+
+
+def json_number(x) -> float | None:
+    """``x`` as a float, None when it is not finite (JSON has no infinity)."""
+    x = float(x)
+    return x if math.isfinite(x) else None
+
+
+def json_numbers(a) -> list[float | None]:
+    """The entries of ``a`` (flattened) as :func:`json_number`."""
+    return [json_number(v) for v in np.asarray(a, dtype=float).ravel()]
+
+
+def design_sections(design: Design, plant: Plant) -> dict:
+    """The ``servo``, ``filter`` and ``prefilter`` sections of ``design`` on ``plant``."""
+    d = design
+    nq, dq = filter_polys(d)
+    pn, pd = prefilter_polys(plant, d)
+    position = d.scheme == "position"
+    servo = {"alpha": None if d.alpha is None else json_number(d.alpha), "kp": json_number(d.kp), "kd": json_number(d.kd), "form": "G_s(s) = kd s + kp"}
+    return {
+        "servo": servo if position else None,
+        "filter": {
+            "structure": d.structure,
+            "num": json_numbers(nq),
+            "den": json_numbers(dq),
+            "sections": d.params.get("sections") or [{"tau1": json_number(n[0]), "tau2": json_number(de[0])} for n, de in d.sections],
+        },
+        "prefilter": {
+            "kind": "G_f" if position else "force_feedforward",
+            "form": "G_f = (1 + G_s G_m)/(G_s G_m) G_d / Q - 1/G_s" if position else "(m/m_d)/Q - 1",
+            "num": json_numbers(pn),
+            "den": json_numbers(pd),
+        },
+    }
+
+
+# ---- reading ------------------------------------------------------------------------------------
+
+def _number(value, where: str, *, positive: bool = False, allow_zero: bool = True) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(float(value)):
+        raise DesignError(f"controller: {where} must be a finite number (got {value!r}); {_REWRITE}")
+    v = float(value)
+    if positive and (v < 0 or (v == 0 and not allow_zero)):
+        raise DesignError(f"controller: {where} must be positive (got {v:g}); {_REWRITE}")
+    return v
+
+
+def _poly(value, where: str) -> np.ndarray:
+    if not isinstance(value, list) or not value:
+        raise DesignError(f"controller: {where} must be a non-empty list of coefficients (descending powers of s); {_REWRITE}")
+    out = np.array([_number(v, f"{where}[{i}]") for i, v in enumerate(value)])
+    out = np.trim_zeros(out, "f")
+    if out.size == 0:
+        raise DesignError(f"controller: {where} is all zeros; give its coefficients in descending powers of s")
+    return out
+
+
+def _second(w: float, zeta: float) -> tuple[float, float, float]:
+    """``s^2/w^2 + 2 zeta s/w + 1``."""
+    return (1.0 / w**2, 2.0 * zeta / w, 1.0)
+
+
+def _section(sec, i: int) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    where = f"filter.sections[{i}]"
+    if not isinstance(sec, dict):
+        raise DesignError(f"controller: {where} must be an object; {_REWRITE}")
+    kind = sec.get("type", "first_order" if "tau1" in sec else None)
+
+    def pos(key):
+        return _number(sec.get(key), f"{where}.{key}", positive=True, allow_zero=False)
+
+    if kind == "first_order":
+        return ((pos("tau1"), 1.0), (pos("tau2"), 1.0))
+    if kind == "notch":
+        w = pos("w")
+        return (_second(w, pos("zeta_num")), _second(w, pos("zeta_den")))
+    if kind == "second_order":
+        return (_second(pos("w_num"), pos("zeta_num")), _second(pos("w_den"), pos("zeta_den")))
+    if "num" in sec and "den" in sec:
+        return (tuple(_poly(sec["num"], f"{where}.num")), tuple(_poly(sec["den"], f"{where}.den")))
+    raise DesignError(
+        f"controller: {where} has unknown type {kind!r}; use first_order (tau1, tau2), notch (w, zeta_num, zeta_den), "
+        "second_order (w_num, zeta_num, w_den, zeta_den) or give num and den"
+    )
+
+
+def _same_poly(a, b) -> bool:
+    a, b = np.trim_zeros(np.asarray(a, float), "f"), np.trim_zeros(np.asarray(b, float), "f")
+    if a.size != b.size:
+        return False
+    return bool(np.allclose(a / a[0], b / b[0], rtol=1e-9, atol=1e-12 * max(np.max(np.abs(a / a[0])), 1.0)))
+
+
+def _servo(servo, scheme: str) -> tuple[float, float, float | None]:
+    """``(kp, kd, alpha)`` of the ``servo`` section."""
+    if scheme != "position":
+        if servo is not None:
+            raise DesignError("controller: servo is given but the problem is force-based; remove it or verify against a position-based problem")
+        return 0.0, 0.0, None
+    if not isinstance(servo, dict):
+        raise DesignError(f"controller: servo must be an object with kp [N/m] and kd [N s/m] for a position-based problem; {_REWRITE}")
+    kp = _number(servo.get("kp"), "servo.kp", positive=True, allow_zero=False)
+    kd = _number(servo.get("kd"), "servo.kd", positive=True, allow_zero=False)
+    alpha = servo.get("alpha")
+    return kp, kd, None if alpha is None else _number(alpha, "servo.alpha", positive=True, allow_zero=False)
+
+
+def _filter(filt) -> tuple[str, list, tuple]:
+    """``(structure, sections as written, sections as polynomials)`` of the ``filter`` section, checked against its num/den."""
+    if not isinstance(filt, dict):
+        raise DesignError(f"controller: filter must be an object with num, den and sections; {_REWRITE}")
+    structure = filt.get("structure", "rational")
+    if not isinstance(structure, str):
+        raise DesignError(f"controller: filter.structure must be text; {_REWRITE}")
+    written = filt.get("sections", [])
+    if not isinstance(written, list):
+        raise DesignError(f"controller: filter.sections must be a list; {_REWRITE}")
+    sections = tuple(_section(s, i) for i, s in enumerate(written))
+    num = _poly(filt["num"], "filter.num") if "num" in filt else None
+    den = _poly(filt["den"], "filter.den") if "den" in filt else None
+    if (num is None) != (den is None):
+        raise DesignError("controller: filter gives only one of num and den; give both or neither")
+    if not sections and num is not None and not (num.size == 1 and den.size == 1 and num[0] == den[0]):
+        sections = ((tuple(num), tuple(den)),)
+    if num is not None:
+        nq, dq = filter_polys(Design("position", sections=sections))
+        if not (_same_poly(nq, num) and _same_poly(dq, den)):
+            raise DesignError("controller: filter.sections do not multiply to filter.num/filter.den; make them agree or rewrite the file with synth run")
+    return structure, written, sections
+
+
+def _check_prefilter(pre, problem: Problem, design: Design) -> None:
+    if not (isinstance(pre, dict) and "num" in pre and "den" in pre):
+        return
+    pn, pd = prefilter_polys(plant_of(problem), design)
+    stored = pre["num"]
+    if not np.any(pn):
+        same = isinstance(stored, list) and all(isinstance(v, (int, float)) and v == 0 for v in stored)
+    else:
+        same = _same_poly(pn, _poly(stored, "prefilter.num")) and _same_poly(pd, _poly(pre["den"], "prefilter.den"))
+    if not same:
+        raise DesignError(
+            "controller: prefilter is not the block the servo and filter give for this problem; "
+            "rewrite the file with synth run (or drop prefilter and it is derived)"
+        )
+
+
+def design_from_controller(data: dict, problem: Problem, *, check_prefilter: bool = True) -> Design:
+    """Rebuild the :class:`Design` the ``servo`` and ``filter`` sections describe, checked against their own polynomials.
+
+    Each filter section is rebuilt from its parameters (see the module); with no
+    sections, ``filter.num``/``filter.den`` is the one section. The product of the
+    sections must equal ``filter.num/den`` and, when present and
+    ``check_prefilter`` (the file's own problem), the ``prefilter`` must be the
+    block the servo and filter give.
+
+    Raises
+    ------
+    DesignError
+        Naming the key that is missing or wrong.
+    """
+    check_controller(data)
+    servo, filt = data.get("servo"), data.get("filter")
+    if servo is None and filt is None and data.get("status") == "infeasible":
+        raise DesignError("controller: holds no design (status infeasible: the bound rules the problem out); there is nothing to verify")
+    kp, kd, alpha = _servo(servo, problem.scheme)
+    structure, written, sections = _filter(filt)
+    design = Design(problem.scheme, kp, kd, sections, alpha, structure, params={"sections": written} if written else {})
+    if check_prefilter:
+        _check_prefilter(data.get("prefilter"), problem, design)
+    return design

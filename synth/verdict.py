@@ -1,0 +1,283 @@
+"""The verdict on a design: which criteria hold, its status, and one line saying what was proven.
+
+:func:`assess` is the one place the status is decided, for ``synth run``,
+``synth verify`` and ``synth export`` alike. It runs
+
+- the continuous certificate of :func:`synth.criteria.certify.certify` for every base
+  model: stability of ``T``, the exact crossing test and the unstable wall
+  intervals, the (3.55) ratio over all ``w > 0`` [rad/s] with its tails, and the
+  stability of ``Q``, ``Q^-1``, ``G_f`` (or the force feed-forward) and ``H``;
+- the sampled loop of :func:`synth.criteria.sampled.check_sampled` against the walls of
+  ``runtime.wall_range`` [N/m].
+
+``verified`` needs the continuous criterion (with ``robustness.phase: unknown`` the
+whole certificate, with ``phase: known`` stability, no crossing and realisable
+blocks; with ``robustness.environment: passive`` also passivity) and, when the
+problem sets ``runtime.wall_stiffness``, a sampled loop stable over that whole
+range. The certificate covers the base scenarios, or with ``base.ranges`` a grid
+of the box (:func:`certificate_plant`); the sampled loop is checked for the
+scenarios, or the box's centre and corners. It shares the model code with the
+optimiser but none of its constraint code.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+from synth.criteria.certify import Certificate, certify
+from synth.criteria.sampled import SampledReport, check_sampled, sampled_margins
+from synth.errors import DesignError
+from synth.model.loop import Design, Plant, plant_of, poly_text
+from synth.problem.spec import Problem
+
+__all__ = [
+    "VERIFIED",
+    "INFEASIBLE",
+    "UNVERIFIED",
+    "Verification",
+    "assess",
+    "continuous_holds",
+    "certificate_plant",
+    "criterion_text",
+    "headline",
+    "limits_assumption",
+    "describe_design",
+]
+
+VERIFIED = "verified"
+INFEASIBLE = "infeasible"
+UNVERIFIED = "unverified"
+
+
+def continuous_holds(problem: Problem, cert: Certificate) -> bool:
+    """Whether ``cert`` proves the problem's continuous criterion.
+
+    ``robustness.phase: unknown``: stability, no crossing, realisable blocks and
+    (3.55) over all frequencies; ``phase: known``: the same without (3.55).
+    ``robustness.environment: passive`` also needs ``Im T(jw) <= 0`` for all
+    ``w > 0`` in every base model (:func:`synth.criteria.certify.passivity`).
+    """
+    if problem.robustness.phase == "known":
+        ok = cert.stable and cert.no_crossing and cert.realisable
+    else:
+        ok = cert.holds
+    if problem.robustness.environment == "passive":
+        ok = ok and cert.passive
+    return ok
+
+
+def _criteria(problem: Problem) -> str:
+    names = ["stability", "no crossing"] + (["(3.55)"] if problem.robustness.phase != "known" else []) + ["realisable blocks"]
+    if problem.robustness.environment == "passive":
+        names.append("passivity")
+    return ", ".join(names)
+
+
+def criterion_text(problem: Problem) -> str:
+    """The robustness criterion the status needs, as ``controller.json`` ``robustness.criterion`` states it."""
+    if problem.robustness.phase == "known":
+        text = "no crossing of the negative real axis, base phase known ((3.55) reported, not required)"
+    else:
+        text = "(3.55), base phase unknown"
+    if problem.robustness.environment == "passive":
+        text += "; passivity Im T(jw) <= 0 for all w > 0, environment passive"
+    return text
+
+
+def _n(x: float) -> str:
+    """A positive number as ``1e2``, ``2.5e4`` (three significant digits)."""
+    e = int(math.floor(math.log10(x)))
+    m = round(x / 10.0**e, 2)
+    if m >= 10.0:
+        m, e = m / 10.0, e + 1
+    return f"{m:g}e{e}"
+
+
+def limits_assumption(problem: Problem) -> str | None:
+    """What the (linear) sampled check assumes about the runtime's limits; None when the problem sets none."""
+    rt = problem.runtime
+    parts = [f"output_limit {rt.output_limit:g} N" for _ in [0] if rt.output_limit is not None]
+    parts += [f"rate_limit {rt.rate_limit:g} N/s" for _ in [0] if rt.rate_limit is not None]
+    if not parts:
+        return None
+    return "the sampled check is linear: it assumes the command never reaches the runtime's " + " and ".join(parts)
+
+
+def _sampled_text(problem: Problem, sampled: SampledReport | None) -> str:
+    if sampled is None:
+        return "sampled loop not checked"
+    rng = sampled.stable_wall_range
+    holds = f"holds walls {_n(rng[0])}-{_n(rng[1])} N/m" if rng is not None else f"unstable already at {_n(sampled.wall_range[0])} N/m"
+    if sampled.required is None:
+        tail = " (not required)"
+    else:
+        r0, r1 = sampled.required
+        tail = f" (required {_n(r0)}-{_n(r1)} N/m: {'held' if sampled.required_holds else 'NOT held'})"
+    text = f"sampled loop at {sampled.sample_time * 1e3:g} ms {holds}{tail}"
+    if limits_assumption(problem) is not None:
+        text += ", if the output and rate limits are not reached"
+    return text
+
+
+def headline(problem: Problem, status: str, continuous: bool, sampled: SampledReport | None) -> str:
+    """One line naming what was proven, e.g. ``verified: continuous criteria (...); sampled loop at 1 ms holds walls 1e2-2.5e4 N/m (not required)``."""
+    cont = f"continuous criteria ({_criteria(problem)})" + ("" if continuous else " NOT proven")
+    return f"{status}: {cont}; {_sampled_text(problem, sampled)}"
+
+
+def certificate_plant(problem: Problem) -> Plant:
+    """The base models the continuous certificate covers: the scenarios, or a grid of 5 points per uncertain parameter of ``base.ranges``."""
+    return plant_of(problem, box_points=5) if problem.base.ranges is not None else plant_of(problem)
+
+
+def describe_design(d: Design) -> str:
+    """The servo and the filter sections on one line (6 significant digits)."""
+    parts = []
+    if d.scheme == "position":
+        if d.alpha is not None:
+            parts.append(f"alpha {d.alpha:.6g}")
+        parts.append(f"kp {d.kp:.6g} N/m, kd {d.kd:.6g} N s/m")
+    if not d.sections:
+        parts.append("Q = 1")
+    else:
+        parts.append("Q = " + " ".join(f"({poly_text(n)})/({poly_text(de)})" for n, de in d.sections))
+    return ", ".join(parts)
+
+
+@dataclass(frozen=True)
+class Verification:
+    """The outcome of :func:`assess`: certificate, sampled loop, status and why.
+
+    Attributes
+    ----------
+    status : {"verified", "unverified"}
+    continuous : bool
+        Whether the continuous criterion is proven.
+    sampled : SampledReport or None
+        None only when :func:`assess` was told not to check a loop nothing requires.
+    diagnosis : tuple of str
+        One line per failing condition.
+    claimed_status : str or None
+        The status a controller file claimed, when verifying a file.
+    """
+
+    problem: Problem
+    design: Design
+    certificate: Certificate
+    continuous: bool
+    sampled: SampledReport | None
+    status: str
+    diagnosis: tuple[str, ...]
+    claimed_status: str | None = None
+
+    @property
+    def holds(self) -> bool:
+        return self.status == VERIFIED
+
+    @property
+    def headline(self) -> str:
+        """The status and what it covers, on one line (:func:`headline`)."""
+        return headline(self.problem, self.status, self.continuous, self.sampled)
+
+    def statement(self) -> list[str]:
+        """Plain statement of what was proven and how."""
+        lines = self.certificate.statement(phase=self.problem.robustness.phase)
+        if self.sampled is not None:
+            lines.append(self.sampled.statement())
+        if limits_assumption(self.problem) is not None:
+            lines.append(limits_assumption(self.problem))
+        req = self.problem.runtime.wall_stiffness
+        if req is None:
+            lines.append("status needs the continuous certificate only (runtime.wall_stiffness is not set; the sampled loop is reported beside it)")
+        else:
+            lines.append(f"status needs the continuous certificate and a sampled loop stable for every wall in [{req[0]:.4g}, {req[1]:.4g}] N/m")
+        return lines
+
+    def report(self) -> str:
+        """The text ``synth verify`` prints."""
+        p = self.problem
+        n_models = len(self.certificate.scenarios)
+        rows = [
+            ("problem", f"{p.name} ({p.scheme} scheme, {n_models} base model{'s' if n_models != 1 else ''}, phase {p.robustness.phase})"),
+            ("design", describe_design(self.design)),
+        ]
+        if self.claimed_status is not None:
+            rows.append(("claimed status", self.claimed_status))
+        rows.append(("status", self.headline))
+        r = self.certificate.ratio
+        rows.append(("worst (3.55) ratio", f"{r.max_ratio:.6g} at {r.at_frequency:.6g} rad/s   (limits {r.limit_low:.3g} at w->0, {r.limit_high:.3g} at w->inf)"))
+        walls = [f"[{lo:.4g}, {'inf' if not math.isfinite(hi) else f'{hi:.4g}'}]" for sc in self.certificate.scenarios for lo, hi in sc.unstable_walls]
+        rows.append(("continuous contact", "stable against every wall" if not walls else "unstable for walls " + ", ".join(walls) + " N/m"))
+        rows.append(("sampled loop", "not checked" if self.sampled is None else self.sampled.summary()))
+        width = max(len(k) for k, _ in rows)
+        out = [f"{k:<{width}}  {v}" for k, v in rows]
+        out.append("proven:")
+        out += [f"  - {line}" for line in self.statement()]
+        out += [f"diagnosis: {line}" for line in self.diagnosis]
+        if self.claimed_status is not None and self.claimed_status != self.status:
+            out.append(f"note: the controller file claims status '{self.claimed_status}' but verification finds '{self.status}'")
+        return "\n".join(out)
+
+
+def _failures(problem: Problem, cert: Certificate, report: SampledReport | None) -> tuple[str, ...]:
+    """The certificate's failures of the criteria the problem asks for, then the sampled loop's."""
+    failures = cert.failures()
+    if problem.robustness.phase == "known":
+        failures = [f for f in failures if not f.startswith("(3.55)")]
+    if problem.robustness.environment != "passive":
+        failures = [f for f in failures if not f.startswith("passivity:")]
+    if report is not None:
+        failures += report.failures()
+    return tuple(failures)
+
+
+def assess(
+    problem: Problem,
+    design: Design,
+    *,
+    certificate: Certificate | None = None,
+    continuous: bool | None = None,
+    claimed_status: str | None = None,
+    sampled: bool = True,
+    margins: bool = False,
+) -> Verification:
+    """Decide the status of ``design`` on ``problem`` (the shared function of ``run``, ``verify`` and ``export``).
+
+    Parameters
+    ----------
+    problem : Problem
+    design : Design
+    certificate : Certificate, optional
+        An already computed certificate over :func:`certificate_plant`; computed when omitted.
+    continuous : bool, optional
+        Whether the continuous criterion holds; :func:`continuous_holds` when omitted.
+    claimed_status : str, optional
+        Carried into the result (the status a controller file claimed).
+    sampled : bool
+        Check the sampled loop even when ``runtime.wall_stiffness`` does not
+        require it (it always runs when required).
+    margins : bool
+        When the required walls hold, add the sampled loop's parameter margins
+        (:func:`synth.criteria.sampled.sampled_margins`) to its report.
+
+    Returns
+    -------
+    Verification
+
+    Raises
+    ------
+    DesignError
+        When the design is for the other scheme.
+    """
+    if design.scheme != problem.scheme:
+        raise DesignError(f"design is for the {design.scheme} scheme but the problem is {problem.scheme}-based; use a design of the problem's scheme")
+    cert = certificate
+    if cert is None:
+        cert = certify(certificate_plant(problem), design, w_min=problem.grid.w_min, w_max=problem.grid.w_max)
+    cont = continuous_holds(problem, cert) if continuous is None else bool(continuous)
+    report = check_sampled(plant_of(problem), design, problem.runtime) if (sampled or problem.runtime.wall_stiffness is not None) else None
+    ok = cont and (report is None or report.required_holds is not False)
+    if margins and report is not None and report.required_holds:
+        report = replace(report, margins=sampled_margins(plant_of(problem), design, problem.runtime))
+    return Verification(problem, design, cert, cont, report, VERIFIED if ok else UNVERIFIED, _failures(problem, cert, report), claimed_status)
