@@ -17,7 +17,7 @@ from synth.criteria.certify import Certificate
 from synth.criteria.sampled import SampledReport
 from synth.model.loop import Design
 from synth.problem.spec import Problem
-from synth.verdict import INFEASIBLE, UNVERIFIED, VERIFIED, Verification, assess
+from synth.verdict import INFEASIBLE, UNVERIFIED, VERIFIED, Verification, assess, sampled_loop
 
 __all__ = ["Result", "VERIFIED", "INFEASIBLE", "UNVERIFIED", "SCHEMA_VERSION"]
 
@@ -34,8 +34,8 @@ class Result:
     objective : float or None
         ``J`` of the design (dimensionless).
     verdict : Verification or None
-        What :func:`synth.verdict.assess` found for the design, sampled loop
-        included; None when the problem is infeasible.
+        What :func:`synth.verdict.assess` found for the design; None when the
+        problem is infeasible.
     bound : BoundReport
     iterations : int
         Exchange rounds of the chosen start.
@@ -65,10 +65,11 @@ class Result:
     ) -> "Result":
         """The result of a design with the verdict :func:`synth.verdict.assess` gives it (``holds``: the continuous criterion, if already known).
 
-        The sampled loop is always checked (reported beside the status when
-        nothing requires it); its margins are added when it holds the required walls.
+        The sampled loop is checked here only when ``runtime.wall_stiffness``
+        requires it (its margins are added when it holds those walls); otherwise
+        :attr:`sampled` computes it when asked.
         """
-        verdict = assess(problem, design, certificate=cert, continuous=holds, sampled=True, margins=True)
+        verdict = assess(problem, design, certificate=cert, continuous=holds, sampled=False, margins=True)
         return Result(problem, design, float(objective), verdict, bound, iterations)
 
     @property
@@ -87,8 +88,15 @@ class Result:
 
     @property
     def sampled(self) -> SampledReport | None:
-        """The sampled loop against walls (:mod:`synth.criteria.sampled`); None when infeasible."""
-        return None if self.verdict is None else self.verdict.sampled
+        """The sampled loop against walls (:mod:`synth.criteria.sampled`); None when infeasible.
+
+        The verdict's when it checked the loop (``runtime.wall_stiffness`` set),
+        else :func:`synth.verdict.sampled_loop` of the design: reported beside
+        the status, which does not depend on it.
+        """
+        if self.verdict is None:
+            return None
+        return self.verdict.sampled if self.verdict.sampled is not None else sampled_loop(self.problem, self.design)
 
     def sampled_report(self) -> SampledReport | None:
         """:attr:`sampled` (kept for callers of the earlier method)."""

@@ -22,6 +22,7 @@ optimiser but none of its constraint code.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, replace
 
@@ -37,6 +38,7 @@ __all__ = [
     "UNVERIFIED",
     "Verification",
     "assess",
+    "sampled_loop",
     "continuous_holds",
     "certificate_plant",
     "criterion_text",
@@ -129,6 +131,23 @@ def headline(problem: Problem, status: str, continuous: bool, sampled: SampledRe
 def certificate_plant(problem: Problem) -> Plant:
     """The base models the continuous certificate covers: the scenarios, or a grid of 5 points per uncertain parameter of ``base.ranges``."""
     return plant_of(problem, box_points=5) if problem.base.ranges is not None else plant_of(problem)
+
+
+@functools.lru_cache(maxsize=64)
+def _sampled_loop(problem: Problem, design: Design) -> SampledReport:
+    return check_sampled(plant_of(problem), design, problem.runtime)
+
+
+def sampled_loop(problem: Problem, design: Design) -> SampledReport:
+    """The sampled loop of ``design`` on ``problem`` (:func:`synth.criteria.sampled.check_sampled` over ``runtime.wall_range`` [N/m]).
+
+    A pure function of its arguments, remembered for the last 64 (problem, design)
+    pairs: ``synth run`` asks for it for its status line, its table and its file.
+    """
+    try:
+        return _sampled_loop(problem, design)
+    except TypeError:  # a design that cannot be hashed (e.g. sections as lists): computed, not remembered
+        return check_sampled(plant_of(problem), design, problem.runtime)
 
 
 def describe_design(d: Design) -> str:
@@ -276,7 +295,7 @@ def assess(
     if cert is None:
         cert = certify(certificate_plant(problem), design, w_min=problem.grid.w_min, w_max=problem.grid.w_max)
     cont = continuous_holds(problem, cert) if continuous is None else bool(continuous)
-    report = check_sampled(plant_of(problem), design, problem.runtime) if (sampled or problem.runtime.wall_stiffness is not None) else None
+    report = sampled_loop(problem, design) if (sampled or problem.runtime.wall_stiffness is not None) else None
     ok = cont and (report is None or report.required_holds is not False)
     if margins and report is not None and report.required_holds:
         report = replace(report, margins=sampled_margins(plant_of(problem), design, problem.runtime))

@@ -248,3 +248,144 @@ def test_design_rebuilt_from_notch_sections(seed_problem):
 
     with pytest.raises(DesignError, match=r"do not multiply"):
         design_from_controller(data, seed_problem)
+
+
+# ---- the one writer and the one reader of controller.json: round trip and refusal ----------------
+
+def _second(w, z):
+    return (1.0 / w**2, 2.0 * z / w, 1.0)
+
+
+def _problem_of(scheme, structure, **filt):
+    from conftest import SEED_FORCE
+
+    import yaml
+
+    d = seed_dict() if scheme == "position" else yaml.safe_load(SEED_FORCE.read_text(encoding="utf-8"))
+    d["filter"] = {"structure": structure, **filt}
+    d["grid"]["points"] = 200
+    d["runtime"] = {"wall_range": [1.0e2, 1.0e3]}  # a short sampled check: this test is about the file
+    return load_problem(d)
+
+
+#: (structure, filter options, sections by their parameters as the file writes them); the polynomials below are written from MATH.md's factors
+_FILTERS = {
+    "lag": ({"sections": 2}, [{"type": "first_order", "tau1": 0.01, "tau2": 0.1}, {"type": "first_order", "tau1": 0.002, "tau2": 0.004}],
+            (((0.01, 1.0), (0.1, 1.0)), ((0.002, 1.0), (0.004, 1.0)))),
+    "lead_lag": ({}, [{"type": "first_order", "tau1": 0.05, "tau2": 0.01}], (((0.05, 1.0), (0.01, 1.0)),)),
+    "notch": ({}, [{"type": "notch", "w": 40.0, "zeta_num": 0.05, "zeta_den": 0.5}], ((_second(40.0, 0.05), _second(40.0, 0.5)),)),
+    "rational": ({"order": 3}, [{"type": "second_order", "w_num": 30.0, "zeta_num": 0.3, "w_den": 60.0, "zeta_den": 0.7},
+                                {"type": "first_order", "tau1": 0.01, "tau2": 0.1}],
+                 ((_second(30.0, 0.3), _second(60.0, 0.7)), ((0.01, 1.0), (0.1, 1.0)))),
+    "none": ({}, [], ()),
+}
+
+
+def _design_of(problem, structure):
+    _, written, sections = _FILTERS[structure]
+    params = {"sections": written} if written else {}
+    if problem.scheme == "force":
+        return Design("force", 0.0, 0.0, sections, None, structure, params=params)
+    return Design("position", 200.0, 280.0, sections, 20.0, structure, params=params)
+
+
+@pytest.mark.parametrize("scheme", ["position", "force"])
+@pytest.mark.parametrize("structure", sorted(_FILTERS))
+def test_written_file_reads_back_as_the_same_problem_and_design(tmp_path, scheme, structure):
+    from synth import load_controller
+    from synth.controller.file import load_controller as read_file
+
+    problem = _problem_of(scheme, structure, **_FILTERS[structure][0])
+    design = _design_of(problem, structure)
+    path = analyze(problem, design).to_json(tmp_path / "controller.json")
+    cf = load_controller(path)
+    assert cf.problem == problem and cf.stored_problem == problem
+    assert cf.design == design  # scheme, gains, alpha, structure and every section polynomial, exactly
+    assert cf.design.params == design.params
+    assert cf.path == path and cf.claimed_status == read_json(path)["status"]
+    # the content reads the same as the file, and the file read back writes the same file
+    again = read_file(read_json(path))
+    assert (again.problem, again.design) == (cf.problem, cf.design)
+    assert analyze(cf.problem, cf.design).to_dict() == read_json(path)
+
+
+def test_a_synthesised_notch_reads_back_to_rounding(seed_problem, tmp_path):
+    """Sections made by the optimiser's parametrisation (exp of logs) read back from their parameters to rounding, and verify finds the file whole."""
+    from synth.model.filters import FilterStructure
+    from synth.controller.file import load_controller as read_file
+
+    problem = _problem_of("position", "notch", sections=2)
+    filt = FilterStructure(problem.filter)
+    x = np.log([40.0, 0.05, 0.5, 120.0, 0.2, 0.9])
+    design = Design("position", 200.0, 280.0, filt.numeric_sections(x), 20.0, "notch", params={"sections": filt.describe(x)})
+    path = analyze(problem, design).to_json(tmp_path / "controller.json")
+    back = read_file(path).design
+    assert back.params == design.params
+    assert np.allclose(np.array(back.sections), np.array(design.sections), rtol=1e-14, atol=0.0)
+    assert not [line for line in verify(path).diagnosis if line.startswith(("discrete", "servo"))]
+
+
+def _edits():
+    return [
+        ("section-parameter", lambda d: d["filter"]["sections"][0].__setitem__("tau2", 0.05), r"filter\.sections do not multiply to filter\.num/filter\.den"),
+        ("gain", lambda d: d["servo"].__setitem__("kp", 250.0), r"prefilter is not the block the servo and filter give"),
+        ("schema-version", lambda d: d.__setitem__("schema_version", "2.0"), r"schema_version '2\.0' is not one this synth reads"),
+        ("schema", lambda d: d["discrete"].__setitem__("method", "euler"), r"controller\.json discrete/method: 'euler' is not one of"),
+        ("limits", lambda d: d["filter"]["sections"].extend([{"tau1": 1.0, "tau2": 2.0}] * 40), r"filter\.sections has 41 sections, more than"),
+    ]
+
+
+@pytest.mark.parametrize("edit", _edits(), ids=lambda e: e[0])
+def test_an_edited_file_is_refused_by_every_entry_with_one_line(optimised_json, tmp_path, edit):
+    """The library's loader, verify's reader, the runtime and export all read through the one reader: the same one-line refusal."""
+    from synth import load_controller
+    from synth.errors import DesignError
+    from synth.export import reassess
+    from synth.export.runtime import Controller
+    from synth.verify import read_controller
+
+    _, mutate, pattern = edit
+    data = read_json(optimised_json)
+    mutate(data)
+    path = tmp_path / "controller.json"
+    path.write_text(json.dumps(data), encoding="utf-8")
+    messages = set()
+    for read in (load_controller, read_controller, Controller.from_json, reassess, verify):
+        with pytest.raises(DesignError, match=pattern) as exc:
+            read(path)
+        messages.add(str(exc.value))
+    (message,) = messages
+    assert "\n" not in message
+    code, out, err = run_cli("verify", path)
+    assert code == 2 and out == ""
+    assert_one_line_error(err, pattern)
+
+
+@pytest.mark.parametrize(
+    "phase, environment, criterion",
+    [
+        ("unknown", "rigid", r"^\(3\.55\), base phase unknown$"),
+        ("known", "rigid", r"^no crossing of the negative real axis, base phase known \(\(3\.55\) reported, not required\)$"),
+        ("unknown", "passive", r"^\(3\.55\), base phase unknown; passivity Im T\(jw\) <= 0 for all w > 0, environment passive$"),
+    ],
+)
+def test_robustness_criterion_states_the_criterion_the_status_needs(tmp_path, phase, environment, criterion):
+    """``robustness.criterion`` names what the status was decided on; (3.55) alone decides only with the base phase unknown."""
+    import re
+
+    d = seed_dict()
+    d["robustness"] = {"phase": phase, "environment": environment}
+    d["grid"]["points"] = 200
+    d["runtime"] = {"wall_range": [1.0e2, 1.0e3]}
+    problem = load_problem(d)
+    plant = plant_of(problem)
+    # a design with (3.55) violated but no crossing: verified exactly when (3.55) is not required
+    hand = Design.from_alpha(plant, HAND_ALPHA, ((0.01, 0.03),))
+    res = analyze(problem, hand)
+    data = res.to_dict()
+    assert re.match(criterion, data["robustness"]["criterion"]), data["robustness"]["criterion"]
+    cert = res.certificate
+    assert not cert.ratio.holds and cert.no_crossing  # the premise: only (3.55) fails
+    needs_355 = phase == "unknown"
+    expected = cert.stable and cert.no_crossing and cert.realisable and (cert.ratio.holds or not needs_355) and (cert.passive or environment != "passive")
+    assert (data["status"] == "verified") == expected
