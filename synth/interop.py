@@ -34,6 +34,7 @@ from synth.model.law import force_path
 from synth.model.loop import admittance_polys, filter_polys, plant_of, prefilter_polys
 from synth.problem.spec import load_problem
 from synth.result import Result
+from synth.verdict import Verification
 
 __all__ = ["ControlBlocks", "to_control", "mode_from_control", "with_base", "load_controller"]
 
@@ -94,12 +95,12 @@ def load_controller(path: str | Path):
 
 
 def _problem_and_design(source, design):
-    """``(problem, design)`` of a Result, a ControllerFile, a controller path, or a problem with a design."""
+    """``(problem, design)`` of a Result, a ControllerFile, a Verification, a controller path, or a problem with a design."""
     if design is not None:
         return load_problem(source), design
     if isinstance(source, (str, Path)):
         source = load_controller(source)
-    if isinstance(source, (Result, ControllerFile)):
+    if isinstance(source, (Result, ControllerFile, Verification)):
         if source.design is None:
             raise DesignError("the result holds no design (infeasible); there is nothing to convert")
         return source.problem, source.design

@@ -1,7 +1,8 @@
 """Export a design to controller runtimes: discretised blocks, JSON, C99, ROS 2 parameters.
 
-Peers: :mod:`synth.model.discretise` (per-block discretisation), :mod:`synth.controller.file`
-(the ``discrete`` section of ``controller.json``), :mod:`synth.export.c_code` (C99 source),
+Peers: :mod:`synth.model.discretise` (per-block discretisation), :mod:`synth.controller.discrete`
+(the ``discrete`` section of ``controller.json``), :mod:`synth.controller.file` (its one
+reader and writer), :mod:`synth.export.c_code` (C99 source),
 :mod:`synth.export.ros2` (ros2_control ``admittance_controller`` parameters). This module
 ties them together for the command line:
 
