@@ -389,3 +389,26 @@ def test_robustness_criterion_states_the_criterion_the_status_needs(tmp_path, ph
     needs_355 = phase == "unknown"
     expected = cert.stable and cert.no_crossing and cert.realisable and (cert.ratio.holds or not needs_355) and (cert.passive or environment != "passive")
     assert (data["status"] == "verified") == expected
+
+
+def test_a_result_holds_the_verdict_it_was_given(seed_problem, seed_plant, tmp_path):
+    """A Result decides nothing: its status, diagnosis and sampled loop are its verdict's, and it refuses a verdict of another design."""
+    import dataclasses
+
+    from synth.criteria.bounds import no_filter_bound
+    from synth.result import Result
+
+    hand = Design.from_alpha(seed_plant, HAND_ALPHA, HAND_TAUS)
+    v = assess(seed_problem, hand)
+    bound = no_filter_bound(seed_problem, seed_plant)
+    r = Result(seed_problem, hand, 1.0, v, bound)
+    assert (r.status, r.diagnosis, r.certificate, r.sampled) == (v.status, v.diagnosis, v.certificate, v.sampled)
+    before = dataclasses.astuple(r)
+    written = read_json(r.to_json(tmp_path / "controller.json"))
+    assert dataclasses.astuple(r) == before  # writing the file changes nothing in the result
+    assert written["status"] == v.status and written["sampled"] == v.sampled.to_dict()
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        r.verdict = None  # type: ignore[misc]
+    with pytest.raises(ValueError, match="not of this design"):
+        Result(seed_problem, Design.from_alpha(seed_plant, 10.0, HAND_TAUS), 1.0, v, bound)
+    assert Result.infeasible(seed_problem, bound).status == "infeasible"
