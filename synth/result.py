@@ -96,7 +96,7 @@ class Result:
         """
         if self.verdict is None:
             return None
-        return self.verdict.sampled if self.verdict.sampled is not None else sampled_loop(self.problem, self.design)
+        return self.verdict.sampled if self.verdict.sampled is not None else sampled_loop(self.problem, self.verdict.design)
 
     def sampled_report(self) -> SampledReport | None:
         """:attr:`sampled` (kept for callers of the earlier method)."""

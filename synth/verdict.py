@@ -204,8 +204,9 @@ class Verification:
         lines = self.certificate.statement(phase=self.problem.robustness.phase)
         if self.sampled is not None:
             lines.append(self.sampled.statement())
-        if limits_assumption(self.problem) is not None:
-            lines.append(limits_assumption(self.problem))
+        assumption = limits_assumption(self.problem)
+        if assumption is not None:
+            lines.append(assumption)
         req = self.problem.runtime.wall_stiffness
         if req is None:
             lines.append("status needs the continuous certificate only (runtime.wall_stiffness is not set; the sampled loop is reported beside it)")

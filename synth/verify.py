@@ -20,7 +20,8 @@ from pathlib import Path
 
 from synth.controller.design import design_from_controller
 from synth.controller.differences import file_differences
-from synth.controller.file import ControllerFile, check_schema, load_controller as load_controller_file, read_json
+from synth.controller.file import ControllerFile, check_schema, read_json
+from synth.controller.file import load_controller as load_controller_file
 from synth.errors import DesignError
 from synth.model.loop import Design
 from synth.problem.spec import Problem, load_problem

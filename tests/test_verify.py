@@ -257,9 +257,8 @@ def _second(w, z):
 
 
 def _problem_of(scheme, structure, **filt):
-    from conftest import SEED_FORCE
-
     import yaml
+    from conftest import SEED_FORCE
 
     d = seed_dict() if scheme == "position" else yaml.safe_load(SEED_FORCE.read_text(encoding="utf-8"))
     d["filter"] = {"structure": structure, **filt}
@@ -311,8 +310,8 @@ def test_written_file_reads_back_as_the_same_problem_and_design(tmp_path, scheme
 
 def test_a_synthesised_notch_reads_back_to_rounding(seed_problem, tmp_path):
     """Sections made by the optimiser's parametrisation (exp of logs) read back from their parameters to rounding, and verify finds the file whole."""
-    from synth.model.filters import FilterStructure
     from synth.controller.file import load_controller as read_file
+    from synth.model.filters import FilterStructure
 
     problem = _problem_of("position", "notch", sections=2)
     filt = FilterStructure(problem.filter)

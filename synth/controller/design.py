@@ -150,12 +150,13 @@ def _filter(filt) -> tuple[str, list, tuple]:
     den = _poly(filt["den"], "filter.den") if "den" in filt else None
     if (num is None) != (den is None):
         raise DesignError("controller: filter gives only one of num and den; give both or neither")
-    if not sections and num is not None and not (num.size == 1 and den.size == 1 and num[0] == den[0]):
+    if num is None or den is None:
+        return structure, written, sections
+    if not sections and not (num.size == 1 and den.size == 1 and num[0] == den[0]):
         sections = ((tuple(num), tuple(den)),)
-    if num is not None:
-        nq, dq = filter_polys(Design("position", sections=sections))
-        if not (_same_poly(nq, num) and _same_poly(dq, den)):
-            raise DesignError("controller: filter.sections do not multiply to filter.num/filter.den; make them agree or rewrite the file with synth run")
+    nq, dq = filter_polys(Design("position", sections=sections))
+    if not (_same_poly(nq, num) and _same_poly(dq, den)):
+        raise DesignError("controller: filter.sections do not multiply to filter.num/filter.den; make them agree or rewrite the file with synth run")
     return structure, written, sections
 
 

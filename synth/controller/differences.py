@@ -27,6 +27,23 @@ def _leaf_differs(got, want, rtol: float) -> bool:
     return got != want
 
 
+def _array_difference(got: list, want: list, where: str, rtol: float) -> tuple[bool, str | None]:
+    """``(compared, difference)`` of two lists of numbers of one shape; ``(False, None)`` when they are no such arrays."""
+    try:
+        w = np.asarray(want, dtype=float)
+        g = np.asarray(got, dtype=float)
+    except (TypeError, ValueError):
+        return False, None
+    if g.shape != w.shape or not w.size:
+        return False, None
+    scale = float(np.max(np.abs(w))) or 1.0
+    bad = np.argwhere(~(np.abs(g - w) <= rtol * scale))
+    if not bad.size:
+        return True, None
+    idx = tuple(int(v) for v in bad[0])
+    return True, f"{where}{''.join(f'[{v}]' for v in idx)}: {g[idx]!r} in the file, {w[idx]!r} from the design"
+
+
 def _first_difference(got, want, where: str, rtol: float) -> str | None:
     """Path and values of the first entry of ``got`` that differs from ``want`` beyond ``rtol`` (numbers scaled by their array)."""
     if isinstance(want, dict):
@@ -42,18 +59,9 @@ def _first_difference(got, want, where: str, rtol: float) -> str | None:
     if isinstance(want, list):
         if not isinstance(got, list) or len(got) != len(want):
             return f"{where}: has {len(got) if isinstance(got, list) else 'no'} entries, the design gives {len(want)}"
-        try:
-            w = np.asarray(want, dtype=float)
-            g = np.asarray(got, dtype=float)
-        except (TypeError, ValueError):
-            w = g = None
-        if w is not None and g is not None and g.shape == w.shape and w.size:
-            scale = float(np.max(np.abs(w))) or 1.0
-            bad = np.argwhere(~(np.abs(g - w) <= rtol * scale))
-            if bad.size:
-                i = tuple(int(v) for v in bad[0])
-                return f"{where}{''.join(f'[{v}]' for v in i)}: {g[i]!r} in the file, {w[i]!r} from the design"
-            return None
+        compared, diff = _array_difference(got, want, where, rtol)
+        if compared:
+            return diff
         for i, (a, b) in enumerate(zip(got, want)):
             d = _first_difference(a, b, f"{where}[{i}]", rtol)
             if d:

@@ -261,7 +261,7 @@ def load_controller(source, *, problem: Problem | dict | str | Path | None = Non
     stored = data.get("problem")
     if problem is None and not isinstance(stored, dict):
         raise DesignError("controller: key 'problem' is missing or not an object; give --problem PROBLEM.yaml or use a controller.json written by synth run")
-    prob = load_problem(stored) if problem is None else load_problem(problem)
+    prob = load_problem(stored if problem is None else problem)  # type: ignore[arg-type]  # stored is a dict when no problem is given
     own = prob if problem is None else _stored_problem(stored)
     design = None if _holds_no_design(data) else design_from_controller(data, prob, check_prefilter=problem is None)
     check_schema(data)

@@ -15,8 +15,8 @@ import json
 import re
 from pathlib import Path
 
-from synth.problem import limits
 from synth.errors import DesignError
+from synth.problem import limits
 
 __all__ = ["check_controller", "read_bounded_json"]
 
