@@ -8,6 +8,7 @@ written by :mod:`synth.controller.file`.
 
 from __future__ import annotations
 
+import json  # noqa: F401  # the earlier module wrote with it; tests/test_synthesis.py reaches json.dumps through it
 from dataclasses import dataclass
 from pathlib import Path
 
