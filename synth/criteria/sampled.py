@@ -27,15 +27,18 @@ keeps the eigenvalues accurate when ``Ts`` is small.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
 import numpy as np
 
+from synth.model.contact_plant import plant_state_space
 from synth.model.law import DiscreteLaw, runtime_law
 from synth.model.loop import Design, Plant
 from synth.model.sections import sos_state_space
 from synth.problem.spec import Runtime
+from synth.threads import one_blas_thread
 
 __all__ = [
     "SampledReport",
@@ -118,37 +121,6 @@ def _sos_of_polys(law: DiscreteLaw) -> np.ndarray:
     return sg.tf2sos(np.concatenate([np.zeros(den.size - num.size), num]), den)
 
 
-def plant_state_space(plant: Plant, modes: np.ndarray, wall_stiffness: float, wall_damping: float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Continuous plant in contact with a linear wall, ``x' = A x + B F``, ``y = C x``.
-
-    State ``(X, V, x_b1, v_b1, ...)`` [m, m/s]: end-effector position and
-    velocity, then each base mode's displacement and velocity, with
-    ``m_p X'' = F + F_e`` (``m_p = plant.mp``, the plant's mass), ``m_i x_bi'' + b_i x_bi' + k_i x_bi = -F``, ``X_b = sum x_bi``.
-    Outputs ``y = (X_r, V_r, F_e)``: measured relative position [m] and
-    velocity [m/s], and the contact force ``F_e = -k_e X - b_e V`` [N].
-    """
-    n = 2 + 2 * len(modes)
-    a = np.zeros((n, n))
-    b = np.zeros((n, 1))
-    m = plant.mp
-    a[0, 1] = 1.0
-    a[1, 0] = -wall_stiffness / m
-    a[1, 1] = -wall_damping / m
-    b[1, 0] = 1.0 / m
-    c = np.zeros((3, n))
-    c[0, 0] = c[1, 1] = 1.0
-    c[2, 0], c[2, 1] = -wall_stiffness, -wall_damping
-    for i, (mb, bb, kb) in enumerate(modes):
-        j = 2 + 2 * i
-        a[j, j + 1] = 1.0
-        a[j + 1, j] = -kb / mb
-        a[j + 1, j + 1] = -bb / mb
-        b[j + 1, 0] = -1.0 / mb
-        c[0, j] = -1.0
-        c[1, j + 1] = -1.0
-    return a, b, c
-
-
 def discretise_plant(a: np.ndarray, b: np.ndarray, sample_time: float) -> tuple[np.ndarray, np.ndarray]:
     """Zero-order-hold discretisation ``(Ad, Bd)`` of ``x' = A x + B F`` at ``sample_time`` [s] (:func:`scipy.signal.cont2discrete`)."""
     import scipy.signal as sg
@@ -173,19 +145,31 @@ def discretised_walls(plant: Plant, modes: np.ndarray, walls: np.ndarray, sample
 
     The matrix exponential ``expm([[A, B], [0, 0]] Ts)``: the same
     discretisation :func:`discretise_plant` obtains from :func:`scipy.signal.cont2discrete`.
+    It does not depend on the design, so each is computed once per plant,
+    wall and sample time (:func:`_zero_order_hold`) and returned read-only.
     """
-    from scipy.linalg import expm
-
     out = []
     for k in np.asarray(walls, dtype=float):
         a, b, c = plant_state_space(plant, modes, float(k), 0.0)
-        n, nb = a.shape[0], b.shape[1]
-        em = np.zeros((n + nb, n + nb))
-        em[:n, :n], em[:n, n:] = a, b
-        # one small exponential per wall: SciPy's stacked expm spends its time in threaded BLAS calls on tiny matrices
-        ph = expm(em * sample_time)
-        out.append((ph[:n, :n], ph[:n, n:], c))
+        a, b = np.ascontiguousarray(a, dtype=float), np.ascontiguousarray(b, dtype=float)
+        phi, gamma = _zero_order_hold(a.tobytes(), b.tobytes(), a.shape[0], b.shape[1], float(sample_time))
+        out.append((phi, gamma, c))
     return out
+
+
+@functools.lru_cache(maxsize=4096)
+def _zero_order_hold(a_bytes: bytes, b_bytes: bytes, n: int, nb: int, sample_time: float) -> tuple[np.ndarray, np.ndarray]:
+    from scipy.linalg import expm  # SciPy's linalg is imported where the first exponential is needed
+
+    em = np.zeros((n + nb, n + nb))
+    em[:n, :n] = np.frombuffer(a_bytes).reshape(n, n)
+    em[:n, n:] = np.frombuffer(b_bytes).reshape(n, nb)
+    # one small exponential per wall: SciPy's stacked expm spends its time in threaded BLAS calls on tiny matrices
+    ph = expm(em * sample_time)
+    phi, gamma = ph[:n, :n].copy(), ph[:n, n:].copy()
+    phi.setflags(write=False)
+    gamma.setflags(write=False)
+    return phi, gamma
 
 
 def decay_rates(plant: Plant, modes: np.ndarray, law: DiscreteLaw, walls: np.ndarray, *, realisation=None) -> np.ndarray:
@@ -451,6 +435,7 @@ def loop_models(plant: Plant, mass_points: int = MASS_POINTS) -> list[tuple[Plan
     return [(plant.with_plant_mass(mp), modes) for mp in plant.plant_masses(mass_points) for modes in plant.modes]
 
 
+@one_blas_thread
 def check_sampled(plant: Plant, design: Design, runtime: Runtime, *, points_per_decade: int = 40) -> SampledReport:
     """Check the sampled loop of ``design`` against walls over ``runtime.wall_range`` [N/m].
 

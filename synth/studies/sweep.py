@@ -37,7 +37,7 @@ from pathlib import Path
 
 import numpy as np
 
-from synth import __version__
+from synth.version import __version__
 from synth.atomic import write_bytes_atomic, write_text_atomic
 from synth.errors import ProblemError
 from synth.plots import png, pyplot

@@ -40,6 +40,7 @@ from synth.synthesis.exchange import Refined, criterion_holds, holds, initial_wa
 from synth.synthesis.layout import Layout, design_from_x, layout_of, x_of_design
 from synth.synthesis.objective import band_of, grid_of, objective_value, objective_weights, score
 from synth.synthesis.search import best_of_starts, better
+from synth.threads import one_blas_thread
 
 __all__ = [
     "synthesize",
@@ -62,6 +63,7 @@ _BOX_ROUNDS = 4
 SAMPLED_BACKEND = "sampled"
 
 
+@one_blas_thread
 def synthesize(problem: Problem | dict | str, *, starts: int = 3, backend: str = "ipopt", progress=None, start: Design | None = None) -> Result:
     """Design the optimal robust controller of ``problem``.
 

@@ -29,7 +29,7 @@ from synth.synthesis.backends._sampled import SIGMA_MIN, decay_on_walls, remembe
 from synth.synthesis.backends.base import NO_WALLS, Backend, SampledSlots
 from synth.synthesis.context import Context
 from synth.synthesis.layout import snap_to_structure
-from synth.verify import continuous_holds
+from synth.verdict import continuous_holds
 
 __all__ = ["Refined", "refine", "criterion_holds", "on_target", "holds", "initial_slots", "initial_walls", "worst_walls", "wall_scan", "violation_measure", "local_peaks", "sampled_check"]
 
@@ -105,7 +105,7 @@ def _new_frequencies(ctx: Context, design: Design, cert: Certificate) -> np.ndar
 
 
 def criterion_holds(problem: Problem, cert: Certificate) -> bool:
-    """Whether ``cert`` proves the problem's criterion: (3.55) or, with ``phase: known``, no crossing (:func:`synth.verify.continuous_holds`)."""
+    """Whether ``cert`` proves the problem's criterion: (3.55) or, with ``phase: known``, no crossing (:func:`synth.verdict.continuous_holds`)."""
     return continuous_holds(problem, cert)
 
 

@@ -1,0 +1,35 @@
+"""One BLAS thread for the many small matrix operations of the sampled loop.
+
+The sampled loop's checks and constraints are thousands of exponentials and
+eigenvalue problems of matrices of order 5-12. OpenBLAS threads them by default,
+and on a busy machine waking its threads costs more than the work: a 7x7
+``scipy.linalg.expm`` takes 12-16 ms with two threads under load and 0.5 ms with
+one. :func:`one_blas_thread` runs a function with one BLAS thread (through
+threadpoolctl) and restores the setting afterwards; the results are the same.
+"""
+
+from __future__ import annotations
+
+import functools
+
+__all__ = ["one_blas_thread"]
+
+
+@functools.cache
+def _controller():
+    # imported here: both OpenBLAS copies (NumPy's, SciPy's) must be loaded before the controller lists them
+    import scipy.linalg  # noqa: F401
+    from threadpoolctl import ThreadpoolController
+
+    return ThreadpoolController()
+
+
+def one_blas_thread(func):
+    """Decorate ``func`` to run with one BLAS thread; the earlier limit is back when it returns or raises."""
+
+    @functools.wraps(func)
+    def wrapper(*args, **kwargs):
+        with _controller().limit(limits=1, user_api="blas"):
+            return func(*args, **kwargs)
+
+    return wrapper
