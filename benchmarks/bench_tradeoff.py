@@ -26,8 +26,8 @@ def main() -> None:
 
     from synth.model.loop import plant_of
     from synth.problem.spec import load_problem
-    from synth.synthesis.core import synthesize
     from synth.studies.tradeoff import tradeoff
+    from synth.synthesis.core import synthesize
 
     prob = load_problem(PROBLEM)
     t0 = time.perf_counter()

@@ -3,9 +3,6 @@
 Units are SI throughout; frequencies are in rad/s.
 """
 
-from synth.version import __version__ as __version__
-
-from synth.synthesis.analysis import analyze as analyze
 from synth.errors import DesignError as DesignError
 from synth.errors import ProblemError as ProblemError
 from synth.errors import SynthError as SynthError
@@ -18,7 +15,9 @@ from synth.model.loop import Design as Design
 from synth.problem.spec import Problem as Problem
 from synth.problem.spec import load_problem as load_problem
 from synth.result import Result as Result
+from synth.synthesis.analysis import analyze as analyze
 from synth.synthesis.core import synthesize as synthesize
+from synth.version import __version__ as __version__
 
 __all__ = [
     "analyze",

@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+from synth.errors import ProblemError
 from synth.model.arm import (
     Link,
     PlanarArm,
@@ -17,7 +18,6 @@ from synth.model.arm import (
     load_arm,
     pose_array,
 )
-from synth.errors import ProblemError
 
 #: the seed's Table 4.1 arm
 SEED = PlanarArm((Link(6.97, 0.2262, 0.202, 0.0524), Link(2.76, 0.0098, 0.1625, 0.1288)))

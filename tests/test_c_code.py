@@ -17,9 +17,9 @@ from conftest import SEED, SEED_FORCE
 
 from synth.errors import DesignError
 from synth.export.c_code import c_double, c_identifier, c_sources, comment_text, write_c
+from synth.export.runtime import Controller
 from synth.model.loop import Design, plant_of
 from synth.problem.spec import load_problem
-from synth.export.runtime import Controller
 
 GCC = shutil.which("gcc")
 needs_gcc = pytest.mark.skipif(GCC is None, reason="gcc is not installed: the exported C code cannot be compiled and run here")

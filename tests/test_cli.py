@@ -16,7 +16,6 @@ import numpy as np
 import pytest
 from conftest import (
     BAD_INPUTS,
-    ROOT,
     RULED_OUT,
     SEED,
     SEED_FORCE,

@@ -18,22 +18,21 @@ Frequencies in rad/s, times in s.
 from __future__ import annotations
 
 import copy
-import json
 import math
 
 import numpy as np
 import pytest
 from conftest import RULED_OUT, SEED, SEED_FORCE, assert_close, read_json, run_cli, seed_dict, write_yaml
 
-from synth.errors import DesignError
 from synth.commands.run import write_run_set
-from synth.export import rediscretise, write_exports
-from synth.model.discretise import check_settings, discretise_design, sos_response, sos_state_space
 from synth.controller.file import load_controller, validate_controller
+from synth.errors import DesignError
+from synth.export import rediscretise, write_exports
+from synth.export.runtime import Controller
+from synth.model.discretise import check_settings, discretise_design, sos_response, sos_state_space
 from synth.model.law import discrete_law, force_path
 from synth.model.loop import Design, filter_polys, plant_of, prefilter_polys
 from synth.problem.spec import load_problem
-from synth.export.runtime import Controller
 
 TS = 1e-3
 

@@ -13,9 +13,9 @@ import pytest
 from conftest import SEED, assert_close
 
 import synth
-from synth.model.cplx import jw
 from synth.controller.file import discrete_for
 from synth.interop import mode_from_control, to_control, with_base
+from synth.model.cplx import jw
 from synth.model.loop import filter_response, frequency_data, plant_of
 
 

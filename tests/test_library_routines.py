@@ -10,8 +10,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from synth.model.discretise import sos_response
 from synth.controller.file import discrete_for
+from synth.model.discretise import sos_response
 from synth.model.law import force_path
 from synth.model.loop import filter_polys, plant_of, prefilter_polys
 from synth.simulate.contact import _static_gain

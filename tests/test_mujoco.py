@@ -16,11 +16,11 @@ mujoco = pytest.importorskip("mujoco")
 
 from conftest import PROBLEMS
 
-from synth.model.arm import Link, PlanarArm, effective_mass
 from synth.engine.mujoco_rig import TINY_MASS, rig_mjcf
 from synth.engine.rig import Rig, load_rig
 from synth.engine.run import engine_run, static_push
 from synth.errors import ProblemError
+from synth.model.arm import Link, PlanarArm, effective_mass
 from synth.model.loop import plant_of
 from synth.problem.spec import load_problem
 from synth.seed.rig import hand_design
@@ -181,9 +181,9 @@ def test_cli_without_a_rig_says_how_to_give_one(position_synth, tmp_path, capsys
 @pytest.mark.parametrize("name, use_q", [("rig-position", True), ("rig-force", False)])
 def test_linearised_rig_with_locked_base_is_the_one_dof_sampled_loop(name, use_q):
     """An independent route: MuJoCo's M(q) and J(q) at the pose, no base, against synth.criteria.sampled."""
+    from synth.criteria.sampled import decay_rate
     from synth.engine.linear import multibody_decay_rate
     from synth.model.law import discrete_law
-    from synth.criteria.sampled import decay_rate
 
     problem = rig_problem(name)
     plant = plant_of(problem)
@@ -197,9 +197,9 @@ def test_linearised_rig_with_locked_base_is_the_one_dof_sampled_loop(name, use_q
 def test_where_the_base_carries_the_arm_the_engine_follows_the_linearised_rig():
     """Force scheme without Q against 4e4 N/m: the one-DOF sampled loop is unstable, the
     linearised rig (the arm's inertia on the base) is stable, and the MuJoCo run's oscillation dies away."""
+    from synth.criteria.sampled import decay_rate
     from synth.engine.linear import multibody_decay_rate
     from synth.model.law import discrete_law
-    from synth.criteria.sampled import decay_rate
 
     problem = rig_problem("rig-force", step_time=0.2, duration=2.5)
     plant = plant_of(problem)

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import re
 
+import pydantic
 import pytest
 import yaml
 from conftest import BAD_INPUTS, PROBLEMS, SEED, bad_input_text, seed_dict
@@ -96,7 +97,7 @@ def test_shipped_problems_load(path):
 
 
 def test_problem_is_immutable(seed_problem):
-    with pytest.raises(Exception):
+    with pytest.raises(pydantic.ValidationError, match="frozen"):
         seed_problem.name = "other"  # type: ignore[misc]
 
 

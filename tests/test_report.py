@@ -15,7 +15,6 @@ import subprocess
 
 import numpy as np
 import pytest
-
 from conftest import SEED_FORCE, read_json, run_cli
 
 SECTIONS = ("Problem", "Design", "Bode: T against G_d", "Bode: Q, and H(s) against H(z)", "Nyquist", "Robust phase condition (3.55)", "Step response", "Sampled loop", "Contact simulation")
@@ -124,8 +123,8 @@ def test_design_table_carries_the_certified_numbers(run_dir):
 
 @pytest.mark.slow
 def test_sampled_section_states_the_wall_range(run_dir):
-    from synth.model.loop import plant_of
     from synth.criteria.sampled import check_sampled
+    from synth.model.loop import plant_of
     from synth.verify import read_controller
 
     out, _ = run_dir
@@ -186,9 +185,9 @@ def test_chromium_check_detects_a_broken_page(run_dir, chromium, tmp_path):
 
 @pytest.mark.slow
 def test_walls_axis_is_logarithmic_and_nyquist_marks_the_lost_walls(seed_problem, seed_result):
+    from synth.criteria.sampled import check_sampled
     from synth.model.loop import plant_of
     from synth.report.figures import wall_marks, walls_figure
-    from synth.criteria.sampled import check_sampled
 
     rep = check_sampled(plant_of(seed_problem), seed_result.design, seed_problem.runtime)
     fig = walls_figure([("design", rep)], seed_problem.runtime.wall_range)

@@ -13,7 +13,6 @@ import math
 
 import numpy as np
 import pytest
-
 from conftest import ROOT, SEED, RefPlant, brute_radius, ref_block_diagram, ref_closed_form, run_cli, sampled_crossings
 
 COMMITTED = ROOT / "results" / "seed"
@@ -257,11 +256,11 @@ def test_optimised_designs_beside_the_hand_designs(numbers):
 def test_sampled_wall_ranges_at_1ms(numbers):
     """The reported ranges agree with single evaluations of the sampled loop inside and outside them, and every edge
     between them is where the verdict changes (single evaluations 0.2 % either side)."""
+    from synth.criteria.sampled import decay_rate, sigma_tolerance
     from synth.model.law import discrete_law
     from synth.model.loop import Design, plant_of
     from synth.problem.spec import load_problem
     from synth.seed.rig import SEED_EXAMPLE
-    from synth.criteria.sampled import decay_rate, sigma_tolerance
 
     problem = load_problem(SEED_EXAMPLE)
     plant = plant_of(problem)
@@ -277,7 +276,7 @@ def test_sampled_wall_ranges_at_1ms(numbers):
     for key, design in cases:
         law = discrete_law(plant, design, sample_time=rt.sample_time, delay_samples=rt.delay_samples, method=rt.method, prewarp=rt.prewarp)
 
-        def stable(k):
+        def stable(k, law=law):
             return decay_rate(plant, plant.modes[0], law, k) < -tol
 
         walls = d[key]["sampled_1ms"]

@@ -11,10 +11,10 @@ import pytest
 import yaml
 from conftest import assert_close, read_json
 
-from synth.errors import DesignError
-from synth.model.discretise import sos_response
 from synth.controller.file import discrete_for, discrete_section
+from synth.errors import DesignError
 from synth.export.ros2 import ros2_float, ros2_parameters, write_ros2
+from synth.model.discretise import sos_response
 from synth.model.loop import Design
 
 

@@ -15,10 +15,10 @@ import pytest
 from conftest import SEED_FORCE, assert_close, read_json
 
 from synth.errors import DesignError
+from synth.export.runtime import Controller
 from synth.model.law import discrete_law, force_path
 from synth.model.loop import Design, plant_of
 from synth.problem.spec import load_problem
-from synth.export.runtime import Controller
 
 TS = 1e-3
 

@@ -17,8 +17,6 @@ import numpy as np
 import pytest
 from conftest import SEED, read_json, run_cli, seed_dict, write_yaml
 
-from synth.model.loop import Design, plant_of
-from synth.problem.spec import load_problem
 from synth.export.runtime import (
     FAULT_INPUT,
     FAULT_NUMERIC,
@@ -26,6 +24,8 @@ from synth.export.runtime import (
     LIMITED_RATE,
     Controller,
 )
+from synth.model.loop import Design, plant_of
+from synth.problem.spec import load_problem
 
 GCC = shutil.which("gcc")
 TS = 1e-3

@@ -96,7 +96,10 @@ def _reference_loop(plant, design, runtime):
 def _reference_unstable_walls(plant, design, runtime):
     """Wall intervals [N/m] of ``runtime.wall_range`` where the reference loop has ``|z| >= exp(-1e-7)``."""
     max_z = _reference_loop(plant, design, runtime)
-    stable = lambda k: max_z(k) < np.exp(-1e-7)
+
+    def stable(k):
+        return max_z(k) < np.exp(-1e-7)
+
     lo, hi = runtime.wall_range
     grid = np.geomspace(lo, hi, 401)
     verdicts = [stable(k) for k in grid]

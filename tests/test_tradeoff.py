@@ -5,11 +5,10 @@ from __future__ import annotations
 import json
 
 import pytest
+from conftest import PROBLEMS, run_cli
 
 from synth.studies.tradeoff import point_dir, tradeoff
 from synth.verify import verify
-
-from conftest import PROBLEMS, run_cli
 
 SEED_1E5 = PROBLEMS / "seed-sampled-1e5.yaml"
 

@@ -16,10 +16,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from synth.model.loop import Plant, delta_over_c, servo_gains
 from synth.model.cplx import jw
-from synth.problem.spec import Problem
+from synth.model.loop import Plant, delta_over_c, servo_gains
 from synth.problem.kinds import Scheme
+from synth.problem.spec import Problem
 
 __all__ = ["BoundReport", "no_filter_bound", "bound_curve"]
 

@@ -406,7 +406,7 @@ def _scan_scenario(f, grid: np.ndarray, tol: float, sig: np.ndarray | None = Non
     dips = [j for j in inner if sig[j] <= sig[j - 1] and sig[j] <= sig[j + 1] and sig[j] >= -tol]
     picks = [(j, -1.0) for j in sorted(peaks, key=lambda j: -sig[j])[:_REFINE]] + [(j, 1.0) for j in sorted(dips, key=lambda j: sig[j])[:_REFINE]]
     for j, sign in picks:
-        res = minimize_scalar(lambda x: sign * f(math.exp(x)), bounds=(lg[j - 1], lg[j + 1]), method="bounded", options={"xatol": 1e-4})
+        res = minimize_scalar(lambda x, sign=sign: sign * f(math.exp(x)), bounds=(lg[j - 1], lg[j + 1]), method="bounded", options={"xatol": 1e-4})
         val = sign * float(res.fun)
         worst = max(worst, val)
         if (val < -tol) != (sig[j] < -tol):
@@ -546,7 +546,7 @@ def sampled_margins(plant: Plant, design: Design, runtime: Runtime, *, points_pe
 
     out = {}
     for kind in ("arm_mass", "base_mass", "base_stiffness"):
-        out[kind] = {"decrease": _largest_change(lambda e: holds(kind, 1.0 - e)), "increase": _largest_change(lambda e: holds(kind, 1.0 + e))}
+        out[kind] = {"decrease": _largest_change(lambda e, kind=kind: holds(kind, 1.0 - e)), "increase": _largest_change(lambda e, kind=kind: holds(kind, 1.0 + e))}
     return {
         "changes": out,
         "cap": _MARGIN_CAP,

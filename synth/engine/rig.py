@@ -22,8 +22,8 @@ from pathlib import Path
 
 import numpy as np
 
-from synth.model.arm import PlanarArm, effective_mass, load_arm
 from synth.errors import ProblemError
+from synth.model.arm import PlanarArm, effective_mass, load_arm
 
 __all__ = ["Rig", "load_rig"]
 

@@ -28,7 +28,7 @@ from synth.errors import ProblemError
 from synth.model.cplx import Cplx
 from synth.model.loop import Design, Plant, force_path_polys, poly_eval
 from synth.model.plant import filter_time_constant
-from synth.model.sections import discretise, tustin_gain, to_sos
+from synth.model.sections import discretise, to_sos, tustin_gain
 from synth.problem.kinds import Method, Scheme
 
 __all__ = [

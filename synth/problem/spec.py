@@ -14,10 +14,10 @@ from typing import Annotated, Any, Literal
 
 from pydantic import AfterValidator, BaseModel, BeforeValidator, ConfigDict, Field, PlainSerializer, ValidationError, model_validator
 
+from synth.errors import ProblemError
 from synth.problem import limits
 from synth.problem.kinds import Environment, Method, Phase, Scheme, Structure
 from synth.problem.yaml_reader import read_yaml as _read_yaml_strict
-from synth.errors import ProblemError
 
 __all__ = [
     "Problem",

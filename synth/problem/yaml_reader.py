@@ -18,8 +18,8 @@ import re
 from pathlib import Path
 from typing import Any
 
-from synth.problem import limits
 from synth.errors import ProblemError
+from synth.problem import limits
 
 __all__ = ["parse_yaml", "read_yaml"]
 

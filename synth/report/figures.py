@@ -183,7 +183,7 @@ def walls_figure(reports, wall_range):
     """The matplotlib figure of the walls each ``(label, SampledReport)`` holds (green) and loses (red), log axis over ``wall_range`` [N/m]."""
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(8, 0.8 + 0.6 * len(reports)), constrained_layout=True)
-    for i, (label, rep) in enumerate(reports):
+    for i, (_label, rep) in enumerate(reports):
         for a, b in rep.stable_walls:
             ax.barh(i, b - a, left=a, color="tab:green", height=0.5)
         for a, b in rep.unstable_walls:

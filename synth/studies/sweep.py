@@ -37,12 +37,12 @@ from pathlib import Path
 
 import numpy as np
 
-from synth.version import __version__
 from synth.atomic import write_bytes_atomic, write_text_atomic
 from synth.errors import ProblemError
 from synth.plots import png, pyplot
 from synth.problem.spec import load_problem, read_yaml
 from synth.synthesis.core import synthesize
+from synth.version import __version__
 
 __all__ = ["COLUMNS", "Axis", "Row", "SweepResult", "grid", "parse_axis", "plot", "point_dir", "point_problem", "run_point", "sweep", "write_csv"]
 

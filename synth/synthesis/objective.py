@@ -12,7 +12,7 @@ import math
 import numpy as np
 
 from synth.model.cplx import jw
-from synth.model.loop import Design, Plant, combine, filter_response, fidelity_error, plant_of, terms
+from synth.model.loop import Design, Plant, combine, fidelity_error, filter_response, plant_of, terms
 from synth.problem.spec import Problem
 
 __all__ = ["grid_of", "band_of", "objective_weights", "objective_value", "score"]

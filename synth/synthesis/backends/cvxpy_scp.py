@@ -100,9 +100,9 @@ from synth.criteria.passivity import PASSIVE_MARGIN
 from synth.model.cplx import jw
 from synth.model.loop import poly_eval
 from synth.synthesis.backends._common import objective_rows, require_continuous, responses, violation_rows
+from synth.synthesis.backends.base import SampledSlots, SolveResult
 from synth.synthesis.backends.scp_geometry import bad_set, crossing_set, passive_set
 from synth.synthesis.backends.scp_structure import Block, StructureRows, block_structure_rows, blocks_of, structure_linear
-from synth.synthesis.backends.base import SampledSlots, SolveResult
 from synth.synthesis.context import Context
 from synth.synthesis.objective import grid_of
 

@@ -30,7 +30,7 @@ import numpy as np
 from synth.criteria.crossing import CROSSING_MARGIN, crossing_measure, crossing_point
 from synth.criteria.passivity import PASSIVE_MARGIN, passivity_measure
 from synth.model.cplx import Cplx
-from synth.synthesis.backends._common import admittance_scaled, ratio_smooth, objective_rows, require_continuous, responses, structure_rows, violation_rows
+from synth.synthesis.backends._common import admittance_scaled, objective_rows, ratio_smooth, require_continuous, responses, structure_rows, violation_rows
 from synth.synthesis.backends.base import SampledSlots, SolveResult
 from synth.synthesis.context import Context
 from synth.synthesis.objective import grid_of
