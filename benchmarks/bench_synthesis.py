@@ -72,8 +72,8 @@ STAGES = (
     ("synth.synthesis.core", "_violating", "exchange bookkeeping"),
     ("synth.synthesis.exchange", "initial_slots", "exchange bookkeeping"),
     ("synth.synthesis.exchange", "_new_frequencies", "exchange bookkeeping"),
-    ("synth.verify", "assess", "final status (synth.verify.assess)"),
-    ("synth.verify", "check_sampled", "sampled-loop check (synth.criteria.sampled)"),
+    ("synth.verdict", "assess", "final status (synth.verdict.assess)"),
+    ("synth.verdict", "check_sampled", "sampled-loop check (synth.criteria.sampled)"),
 )
 IMPORTS = "imports (lazy, inside the call)"
 

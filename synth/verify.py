@@ -31,7 +31,6 @@ from synth.verdict import (
     assess,
     certificate_plant,
     continuous_holds,
-    describe_design,
     headline,
     limits_assumption,
 )
@@ -52,7 +51,6 @@ __all__ = [
 ]
 
 #: the design on one line (:func:`synth.verdict.describe_design`), under its earlier name
-_describe = describe_design
 
 #: the JSON object of a controller file, bounded (:func:`synth.controller.file.read_json`), under its earlier name
 load_controller = read_json

@@ -237,10 +237,12 @@ def test_unusable_settings_are_refused(ts, method, prewarp, pattern):
         check_settings(ts, method, prewarp)
 
 
-def test_default_prewarp_above_nyquist_is_refused_with_a_fix():
+def test_default_prewarp_above_nyquist_falls_back_to_plain_tustin_and_an_explicit_one_is_refused():
     _, plant, design = _case("seed-lag")
+    # base mode 50 rad/s above half the Nyquist frequency 31.4 rad/s: the one prewarp rule drops it
+    assert discretise_design(plant, design, sample_time=0.1).prewarp is None
     with pytest.raises(DesignError, match=r"Nyquist frequency 31\.4159 rad/s of the sample time 0\.1 s"):
-        discretise_design(plant, design, sample_time=0.1)
+        discretise_design(plant, design, sample_time=0.1, prewarp=50.0)
 
 
 # ---- controller.json: the discrete section and the schema ----------------------------------------
@@ -400,7 +402,8 @@ def test_run_set_of_an_infeasible_result_is_controller_json_alone(tmp_path):
     assert [p.name for p in tmp_path.iterdir()] == ["controller.json"]
 
 
-def test_run_set_explains_a_controller_it_cannot_discretise(seed_result, tmp_path):
+def test_run_set_at_a_slow_sample_time_is_the_certified_plain_tustin_law(seed_result, tmp_path):
+    from synth.model.law import runtime_law
     from synth.result import Result
     from synth.verdict import assess
 
@@ -410,8 +413,11 @@ def test_run_set_explains_a_controller_it_cannot_discretise(seed_result, tmp_pat
     d = seed_result.design
     res = Result(problem, d, seed_result.objective, assess(problem, d, certificate=seed_result.certificate), seed_result.bound)
     lines = write_run_set(res, tmp_path)
-    assert any(ln.startswith("runtime files not written: prewarp frequency 50 rad/s") for ln in lines), lines
-    assert [p.name for p in tmp_path.iterdir()] == ["controller.json"]
+    assert not any("prewarp" in ln for ln in lines), lines
+    disc = read_json(tmp_path / "controller.json")["discrete"]
+    law = runtime_law(plant_of(problem), d, problem.runtime)
+    assert disc["prewarp"] is None and law.prewarp is None
+    assert disc["force_path"]["num"] == law.num.tolist() and disc["force_path"]["den"] == law.den.tolist()
 
 
 def test_write_exports_refuses_unknown_formats_and_missing_discrete(seed_json, tmp_path):

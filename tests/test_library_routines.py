@@ -2,7 +2,7 @@
 
 - :func:`synth.model.discretise.sos_response` is ``scipy.signal.sosfreqz``: checked against
   the section-by-section product in extended precision and in plain float64;
-- :func:`synth.simulate.contact._static_gain` is ``control.dcgain``: checked against ``num(0)/den(0)``.
+- :func:`synth.simulate.shared.static_gain` is ``control.dcgain``: checked against ``num(0)/den(0)``.
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ from synth.controller.file import discrete_for
 from synth.model.discretise import sos_response
 from synth.model.law import force_path
 from synth.model.loop import filter_polys, plant_of, prefilter_polys
-from synth.simulate.contact import _static_gain
+from synth.simulate.shared import static_gain
 
 
 def _product(sos, w, ts, dtype=complex):
@@ -54,4 +54,4 @@ def test_static_gain_is_num0_over_den0(result):
     plant = plant_of(result.problem)
     for num, den in (force_path(plant, result.design), prefilter_polys(plant, result.design), filter_polys(result.design)):
         expected = np.polyval(num, 0.0) / np.polyval(den, 0.0)
-        assert _static_gain(num, den) == pytest.approx(expected, rel=1e-15, abs=0.0)
+        assert static_gain(num, den) == pytest.approx(expected, rel=1e-15, abs=0.0)

@@ -2,7 +2,7 @@
 
 Discretises the design of a ``controller.json`` (defaults: the problem's
 ``runtime`` block, i.e. 1 kHz Tustin prewarped at the first base mode), decides
-its status again with :func:`synth.verify.assess` for the controller as written,
+its status again with :func:`synth.verdict.assess` for the controller as written,
 and writes ``controller.json`` with its ``discrete`` section and manifest, the C99
 controller ``<name>_controller.h``/``.c`` (with ``cpp`` also the C++17 class
 ``<name>_controller.hpp``/``.cpp`` around it) and the ROS 2 parameter file

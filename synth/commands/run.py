@@ -25,8 +25,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def status_line(result) -> str:
-    """The status and what it covers (:func:`synth.verify.headline`); the bare status when there is no design."""
-    from synth.verify import continuous_holds, headline
+    """The status and what it covers (:func:`synth.verdict.headline`); the bare status when there is no design."""
+    from synth.verdict import continuous_holds, headline
 
     if result.design is None:
         return result.status

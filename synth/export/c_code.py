@@ -221,7 +221,7 @@ def c_sources(ctrl, *, problem_name: str, status: str = "", settings: str = "", 
     problem_name : str
         Free text; sanitised.
     status : str
-        The status :func:`synth.verify.assess` gave the design. Anything but
+        The status :func:`synth.verdict.assess` gave the design. Anything but
         ``verified`` stamps both files NOT VERIFIED with ``reason``, and the header
         then stops the build unless ``<IDENT>_CONTROLLER_ALLOW_UNVERIFIED`` is defined.
     settings : str

@@ -37,8 +37,9 @@ from synth.report.figures import block_bode, bode, nyquist, ratio, step, wall_ma
 from synth.seed.rig import hand_design
 from synth.simulate.contact import simulate
 from synth.simulate.shared import without_q
-from synth.synthesis.core import band_of, objective_value
-from synth.verify import _describe, assess, read_controller
+from synth.synthesis.objective import band_of, objective_value
+from synth.verdict import assess, describe_design
+from synth.verify import read_controller
 
 __all__ = ["Report", "build_report", "write_report", "wall_marks", "STEPS"]
 
@@ -157,7 +158,7 @@ def _design_section(problem, plant, cands, status):
         cert = v.certificate
         cr = sum(len(sc.crossings) for sc in cert.scenarios)
         unstable = "; ".join(f"[{a:.4g}, {b:.4g}]" for sc in cert.scenarios for a, b in sc.unstable_walls) or "none"
-        rows.append((label, _describe(d_), f"{objective_value(plant, d_, band_of(problem)):.4g}", f"{cert.ratio.max_ratio:.4g} at {cert.ratio.at_frequency:.4g} rad/s", str(cr), unstable, v.status))
+        rows.append((label, describe_design(d_), f"{objective_value(plant, d_, band_of(problem)):.4g}", f"{cert.ratio.max_ratio:.4g} at {cert.ratio.at_frequency:.4g} rad/s", str(cr), unstable, v.status))
     text = f"Status: {ver['design'].headline}. The hand design is the seed's rule: Q = (0.01 s + 1)/(0.1 s + 1) with the servo at its lowest setting."
     if status is not None:
         text += f" The controller file claims status '{status}'; checked here: '{ver['design'].status}'."

@@ -14,7 +14,7 @@ import numpy as np
 from synth.criteria.certify import certify
 from synth.criteria.sampled import check_sampled
 from synth.model.loop import admittance_polys
-from synth.synthesis.core import band_of, objective_value
+from synth.synthesis.objective import band_of, objective_value
 
 __all__ = ["crossing_list", "design_numbers", "first_above", "intervals", "rightmost_pole", "round_numbers", "sampled_numbers", "step_metrics"]
 

@@ -21,11 +21,10 @@ from synth.model.loop import Design
 from synth.problem.spec import Experiment, Problem
 from synth.simulate.continuous import run_continuous
 from synth.simulate.sampled import run_sampled
-from synth.simulate.shared import COLUMNS, Simulation, equilibrium, run_setup, static_gain, summarise, without_q
+from synth.simulate.shared import COLUMNS, Simulation, equilibrium, run_setup, summarise, without_q
 
 __all__ = ["COLUMNS", "Simulation", "equilibrium", "simulate", "summarise", "without_q"]
 
-_static_gain = static_gain  # the name the library-routine tests use
 
 
 def simulate(
