@@ -1,7 +1,7 @@
 """``synth export CONTROLLER.json [--format json,c,cpp,ros2] [--sample-time TS] [--method tustin|zoh] [--prewarp W] [--out DIR] [--force]``.
 
 Discretises the design of a ``controller.json`` (defaults: the problem's
-``runtime`` block, i.e. 1 kHz Tustin prewarped at the first base mode), decides
+``runtime`` block, i.e. 1 kHz Tustin prewarped at the first base mode while below half the Nyquist frequency), decides
 its status again with :func:`synth.verdict.assess` for the controller as written,
 and writes ``controller.json`` with its ``discrete`` section and manifest, the C99
 controller ``<name>_controller.h``/``.c`` (with ``cpp`` also the C++17 class
@@ -48,7 +48,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="json, c, cpp (the C code and a C++17 class around it), ros2, or a comma-separated list (default: json,c,ros2)")
     p.add_argument("--sample-time", type=_positive, metavar="TS", help="sample time [s] (default: the problem's runtime.sample_time)")
     p.add_argument("--method", choices=("tustin", "zoh"), help="discretisation (default: the problem's runtime.method)")
-    p.add_argument("--prewarp", type=_positive, metavar="W", help="Tustin prewarp frequency [rad/s] (default: runtime.prewarp, else the first base mode)")
+    p.add_argument("--prewarp", type=_positive, metavar="W", help="Tustin prewarp frequency [rad/s] (default: runtime.prewarp, else the first base mode while below half the Nyquist frequency)")
     p.add_argument("--axis", choices=("x", "y", "z"), default="z", help="contact-normal axis in the ROS 2 file (default z)")
     p.add_argument("--out", metavar="DIR", help="output folder (default: the folder of CONTROLLER.json)")
     p.add_argument("--force", action="store_true", help="write the runtime files of a design that is not verified, stamped NOT VERIFIED with the reason")

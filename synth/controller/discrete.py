@@ -104,7 +104,7 @@ def discrete_for(problem: Problem, design: Design, *, plant: Plant | None = None
     method : {"tustin", "zoh"}, optional
         Default ``runtime.method``.
     prewarp : float, optional
-        [rad/s]; default ``runtime.prewarp``, or the first base mode when that is unset.
+        [rad/s]; default ``runtime.prewarp``, or the first base mode when that is unset and below half the Nyquist frequency (synth.model.law.prewarp_rule).
     """
     rt = problem.runtime
     plant = plant_of(problem) if plant is None else plant
