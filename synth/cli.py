@@ -13,6 +13,9 @@ import argparse
 import importlib
 import sys
 
+from synth.errors import DesignError, ProblemError
+from synth.extras import missing_extra
+from synth.problem import limits
 from synth.version import __version__
 
 __all__ = ["COMMANDS", "main"]
@@ -51,8 +54,6 @@ def _check_options(args) -> None:
     """Every float option finite, ``--out`` not empty: a :class:`ProblemError` naming the option otherwise."""
     import math
 
-    from synth.errors import ProblemError
-    from synth.problem import limits
 
     for dest, value in vars(args).items():
         if isinstance(value, float) and not math.isfinite(value):
@@ -92,7 +93,6 @@ def main(argv: list[str] | None = None) -> int:
 
     import numpy as np
 
-    from synth.errors import DesignError, ProblemError
 
     args = build_parser().parse_args(argv)
     module = importlib.import_module(f"synth.commands.{args.command}")
@@ -103,7 +103,6 @@ def main(argv: list[str] | None = None) -> int:
         print(f"synth: error: {exc}", file=sys.stderr)
         return EXIT_INPUT
     except ImportError as exc:  # an optional dependency that is not installed: name the extra
-        from synth.extras import missing_extra
 
         message = missing_extra(exc)
         if message is None:

@@ -17,6 +17,8 @@ import argparse
 import sys
 from pathlib import Path
 
+from synth.commands.output import add_output_options, emit_json, result, warn
+
 __all__ = ["add_arguments", "run", "export_summary"]
 
 
@@ -41,8 +43,6 @@ def _positive(text: str) -> float:
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    from synth.commands.output import add_output_options
-
     p.add_argument("controller", help="controller.json written by synth run")
     p.add_argument("--format", type=_formats, default=("json", "c", "ros2"), metavar="FORMATS",
                    help="json, c, cpp (the C code and a C++17 class around it), ros2, or a comma-separated list (default: json,c,ros2)")
@@ -85,7 +85,6 @@ def _discrete_fields(data: dict) -> dict:
 
 
 def run(args) -> int:
-    from synth.commands.output import emit_json, result, warn
     from synth.export import NotVerified, reassess, write_exports
 
     src = Path(args.controller)

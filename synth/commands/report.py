@@ -6,20 +6,21 @@ import argparse
 import sys
 from pathlib import Path
 
+from synth.commands.output import add_output_options, emit_json, quiet, result
+from synth.progress import bar, callback
+
 __all__ = ["add_arguments", "run"]
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("controller", help="controller.json written by synth run")
     p.add_argument("--out", metavar="DIR", help="output folder (default: the folder of the controller file)")
-    from synth.commands.output import add_output_options
 
     add_output_options(p)
 
 
 def write_with_progress(controller, out, *, quiet: bool) -> list[Path]:
     """Write the report of ``controller`` into ``out`` with a progress bar on a terminal (unless ``quiet``)."""
-    from synth.progress import bar, callback
     from synth.report.document import STEPS, write_report
 
     with bar(STEPS, "report", quiet=quiet) as prog:
@@ -27,8 +28,6 @@ def write_with_progress(controller, out, *, quiet: bool) -> list[Path]:
 
 
 def run(args) -> int:
-    from synth.commands.output import emit_json, quiet, result
-
     out = Path(args.out) if args.out else Path(args.controller).resolve().parent
     try:
         paths = write_with_progress(args.controller, out, quiet=quiet(args))

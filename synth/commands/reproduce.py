@@ -7,19 +7,19 @@ import sys
 import time
 from pathlib import Path
 
+from synth.commands.output import add_output_options, emit_json, quiet, result
+from synth.progress import bar, callback
+
 __all__ = ["add_arguments", "run"]
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", metavar="DIR", default="results/seed", help="output folder (default results/seed)")
-    from synth.commands.output import add_output_options
 
     add_output_options(p)
 
 
 def run(args) -> int:
-    from synth.commands.output import emit_json, quiet, result
-    from synth.progress import bar, callback
     from synth.seed.reproduce import FIGURES, reproduce
 
     t0 = time.perf_counter()

@@ -8,12 +8,15 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from synth.commands.output import add_output_options, emit_json, quiet, warn
+from synth.commands.output import result as print_result
+from synth.errors import DesignError
+from synth.progress import bar, callback
+
 __all__ = ["RunSet", "add_arguments", "run", "run_set", "status_line", "summary_json", "summary_table", "write_run_set"]
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    from synth.commands.output import add_output_options
-
     p.add_argument("problem", help="problem file (YAML)")
     p.add_argument("--out", metavar="DIR", help="output folder (default: results/<name>/)")
     p.add_argument("--starts", type=int, default=3, help="number of optimiser starts from the scan (default 3)")
@@ -108,7 +111,6 @@ def run_set(result, out: Path) -> RunSet:
     formats: tuple[str, ...] = ()
     if result.design is not None and data.get("discrete") is None:
         from synth.controller.file import discrete_for
-        from synth.errors import DesignError
 
         try:
             discrete_for(result.problem, result.design)
@@ -130,10 +132,7 @@ def write_run_set(result, out: Path) -> list[str]:
 
 
 def run(args) -> int:
-    from synth.commands.output import emit_json, quiet, warn
-    from synth.commands.output import result as print_result
     from synth.problem.spec import load_problem
-    from synth.progress import bar, callback
     from synth.synthesis.core import synthesize
 
     t0 = time.perf_counter()

@@ -6,6 +6,10 @@ import argparse
 import sys
 from pathlib import Path
 
+from synth.commands.output import add_output_options, emit_json, result
+from synth.errors import ProblemError
+from synth.problem import limits
+
 __all__ = ["add_arguments", "run"]
 
 
@@ -23,7 +27,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--engine", choices=("one-dof", "mujoco"), default="one-dof", help="one-dof: synth's model along the normal (default); mujoco: the arm on its base in MuJoCo (synth.engine)")
     p.add_argument("--rig", metavar="RIG.yaml", help="with --engine mujoco: the rig (a rig: block with arm, pose, normal) when the problem has no manipulator.arm")
     p.add_argument("--pose", metavar="Q1,Q2", help="with --engine mujoco: the contact pose [rad] instead of the rig's")
-    from synth.commands.output import add_output_options
 
     add_output_options(p)
 
@@ -33,7 +36,6 @@ _OPTIONS = (("wall_stiffness", "--wall-stiffness"), ("duration", "--duration"), 
 
 def _with_options(problem, args):
     """``problem`` with the experiment options applied, validated like the problem file (a ProblemError names the option)."""
-    from synth.errors import ProblemError
     from synth.problem.spec import load_problem
 
     if args.q_on is not None and args.q_on < 0:
@@ -53,8 +55,6 @@ def _with_options(problem, args):
 
 def _check_samples(problem, args) -> None:
     """Refuse a run of more than :data:`synth.problem.limits.MAX_SIM_SAMPLES` controller samples before anything is allocated."""
-    from synth.errors import ProblemError
-    from synth.problem import limits
 
     if args.sampled:
         samples = problem.experiment.duration / problem.runtime.sample_time
@@ -72,7 +72,6 @@ def _mujoco(args, data, problem, design, out: Path) -> int:
     import io
     import json
 
-    from synth.commands.output import emit_json, result
     from synth.engine.command import run_engine
 
     text = io.StringIO()
@@ -87,8 +86,6 @@ def _mujoco(args, data, problem, design, out: Path) -> int:
 
 
 def run(args) -> int:
-    from synth.commands.output import emit_json, result
-    from synth.errors import ProblemError
     from synth.simulate.contact import simulate
     from synth.verify import load_controller, read_controller
 

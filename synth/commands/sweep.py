@@ -7,6 +7,10 @@ import sys
 import time
 from pathlib import Path
 
+from synth.commands.output import add_output_options, emit_json, quiet, result
+from synth.errors import ProblemError
+from synth.progress import bar, callback
+
 __all__ = ["add_arguments", "run"]
 
 
@@ -21,16 +25,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     from synth.synthesis.backends import BACKENDS
 
     p.add_argument("--backend", choices=BACKENDS, default="ipopt", help="local solver, as for synth run (default ipopt)")
-    from synth.commands.output import add_output_options
 
     add_output_options(p)
 
 
 def run(args) -> int:
-    from synth.commands.output import emit_json, quiet, result
-    from synth.errors import ProblemError
     from synth.problem.spec import load_problem, safe_name
-    from synth.progress import bar, callback
     from synth.studies.sweep import parse_axis, sweep
 
     t0 = time.perf_counter()

@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from synth.commands.output import add_output_options, emit_json, result
+from synth.errors import ProblemError
 from synth.problem import limits
 
 __all__ = ["MAX_POINTS", "MAX_SAMPLE_TIMES", "add_arguments", "check_points", "parse_range", "parse_times", "run"]
@@ -15,7 +17,6 @@ MAX_POINTS, MAX_SAMPLE_TIMES = 8, 4
 
 def parse_range(text: str) -> tuple[float, float]:
     """``"1e3:1e6"`` -> ``(1e3, 1e6)`` [N/m]; a single number gives one point."""
-    from synth.errors import ProblemError
 
     try:
         parts = [float(v) for v in text.split(":")]
@@ -31,7 +32,6 @@ def parse_range(text: str) -> tuple[float, float]:
 
 def parse_times(text: str) -> tuple[float, ...]:
     """``"1e-3,5e-4"`` -> ``(1e-3, 5e-4)`` [s]."""
-    from synth.errors import ProblemError
 
     try:
         out = tuple(float(v) for v in text.split(",") if v.strip())
@@ -47,7 +47,6 @@ def parse_times(text: str) -> tuple[float, ...]:
 
 def check_points(points: int) -> int:
     """``--points`` within 1 to :data:`MAX_POINTS`."""
-    from synth.errors import ProblemError
 
     if not 1 <= points <= MAX_POINTS:
         raise ProblemError("--points", f"must be 1 to {MAX_POINTS} (got {points})", "give fewer stiffest walls per sample time")
@@ -60,7 +59,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--sample-times", default="1e-3,5e-4,2.5e-4", metavar="TS,...", help="sample times [s] (default 1e-3,5e-4,2.5e-4)")
     p.add_argument("--points", type=int, default=4, help="stiffest walls per sample time, log-spaced (default 4)")
     p.add_argument("--out", metavar="DIR", help="output folder (default results/tradeoff/)")
-    from synth.commands.output import add_output_options
 
     add_output_options(p)
 
@@ -71,7 +69,6 @@ def _point(p, out: Path) -> dict:
 
 
 def run(args) -> int:
-    from synth.commands.output import emit_json, result
     from synth.studies.tradeoff import tradeoff
 
     out = Path(args.out) if args.out else Path("results") / "tradeoff"

@@ -6,12 +6,13 @@ import argparse
 import sys
 from pathlib import Path
 
+from synth.commands.output import add_output_options, emit_json
+from synth.commands.output import result as print_result
+
 __all__ = ["add_arguments", "run"]
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    from synth.commands.output import add_output_options
-
     p.add_argument("controller", help="controller.json written by synth run")
     p.add_argument("--problem", metavar="PROBLEM.yaml", help="verify against this problem instead of the one stored in the controller file")
     add_output_options(p)
@@ -23,8 +24,6 @@ def _sampled_fields(rep) -> dict:
 
 
 def run(args) -> int:
-    from synth.commands.output import emit_json
-    from synth.commands.output import result as print_result
     from synth.export import check_export_set
     from synth.verify import load_controller, verify
 
