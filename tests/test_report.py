@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import base64
 import json
-import os
 import re
 import shutil
 import subprocess
@@ -29,20 +28,11 @@ def run_dir(tmp_path_factory):
     return out, json.loads(stdout)
 
 
-def _chromium() -> str | None:
-    """The chromium executable, installed with apt-get when missing and possible; None if it cannot be."""
-    exe = shutil.which("chromium")
-    if exe is None and shutil.which("apt-get") and hasattr(os, "geteuid") and os.geteuid() == 0:
-        subprocess.run("apt-get update -qq && apt-get install -y -qq chromium", shell=True, capture_output=True, timeout=900)
-        exe = shutil.which("chromium")
-    return exe
-
-
 @pytest.fixture(scope="module")
 def chromium():
-    exe = _chromium()
+    exe = shutil.which("chromium")  # installed by .ci/run (Debian's package); tests install nothing
     if exe is None:
-        pytest.skip("chromium is not installed and could not be installed with apt-get (not root or no apt-get)")
+        pytest.skip("chromium is not installed (.ci/run installs Debian's package)")
     return exe
 
 
