@@ -33,7 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from synth.model.contact_plant import plant_state_space
+from synth.model.contact_plant import mass_state_space, plant_state_space
 from synth.model.law import DiscreteLaw, runtime_law
 from synth.model.loop import Design, Plant
 from synth.model.sections import sos_state_space
@@ -145,31 +145,28 @@ def discretised_walls(plant: Plant, modes: np.ndarray, walls: np.ndarray, sample
 
     The matrix exponential ``expm([[A, B], [0, 0]] Ts)``: the same
     discretisation :func:`discretise_plant` obtains from :func:`scipy.signal.cont2discrete`.
-    It does not depend on the design, so each is computed once per plant,
-    wall and sample time (:func:`_zero_order_hold`) and returned read-only.
+    It does not depend on the design, so each is computed once per plant mass,
+    base modes, wall and sample time (:func:`_zero_order_hold`) and returned read-only.
     """
-    out = []
-    for k in np.asarray(walls, dtype=float):
-        a, b, c = plant_state_space(plant, modes, float(k), 0.0)
-        a, b = np.ascontiguousarray(a, dtype=float), np.ascontiguousarray(b, dtype=float)
-        phi, gamma = _zero_order_hold(a.tobytes(), b.tobytes(), a.shape[0], b.shape[1], float(sample_time))
-        out.append((phi, gamma, c))
-    return out
+    modes = np.ascontiguousarray(modes, dtype=float)
+    return [_zero_order_hold(float(plant.mp), modes.tobytes(), modes.shape, float(k), float(sample_time)) for k in np.asarray(walls, dtype=float)]
 
 
 @functools.lru_cache(maxsize=4096)
-def _zero_order_hold(a_bytes: bytes, b_bytes: bytes, n: int, nb: int, sample_time: float) -> tuple[np.ndarray, np.ndarray]:
+def _zero_order_hold(mass: float, modes_bytes: bytes, modes_shape: tuple[int, ...], wall: float, sample_time: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     from scipy.linalg import expm  # SciPy's linalg is imported where the first exponential is needed
 
+    modes = np.frombuffer(modes_bytes).reshape(modes_shape)
+    a, b, c = mass_state_space(mass, modes, wall, 0.0)
+    n, nb = a.shape[0], b.shape[1]
     em = np.zeros((n + nb, n + nb))
-    em[:n, :n] = np.frombuffer(a_bytes).reshape(n, n)
-    em[:n, n:] = np.frombuffer(b_bytes).reshape(n, nb)
+    em[:n, :n], em[:n, n:] = a, b
     # one small exponential per wall: SciPy's stacked expm spends its time in threaded BLAS calls on tiny matrices
     ph = expm(em * sample_time)
-    phi, gamma = ph[:n, :n].copy(), ph[:n, n:].copy()
-    phi.setflags(write=False)
-    gamma.setflags(write=False)
-    return phi, gamma
+    out = (ph[:n, :n].copy(), ph[:n, n:].copy(), c)
+    for m in out:
+        m.setflags(write=False)
+    return out
 
 
 def decay_rates(plant: Plant, modes: np.ndarray, law: DiscreteLaw, walls: np.ndarray, *, realisation=None) -> np.ndarray:

@@ -19,7 +19,7 @@ import numpy as np
 
 from synth.model.loop import Plant
 
-__all__ = ["measured", "plant_rates", "plant_state_space", "wall_push"]
+__all__ = ["mass_state_space", "measured", "plant_rates", "plant_state_space", "wall_push"]
 
 
 def wall_push(y, wall_stiffness: float, wall_damping: float):
@@ -49,7 +49,12 @@ def measured(y, n_modes: int):
 
 
 def plant_state_space(plant: Plant, modes: np.ndarray, wall_stiffness: float, wall_damping: float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The plant of mass ``plant.mp`` [kg] in contact with a linear wall, ``x' = A x + B F``, ``y = C x``.
+    """The plant of mass ``plant.mp`` [kg] in contact with a linear wall, ``x' = A x + B F``, ``y = C x`` (:func:`mass_state_space`)."""
+    return mass_state_space(plant.mp, modes, wall_stiffness, wall_damping)
+
+
+def mass_state_space(mass: float, modes: np.ndarray, wall_stiffness: float, wall_damping: float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The plant of mass ``mass`` [kg] on the base ``modes`` in contact with a linear wall, ``x' = A x + B F``, ``y = C x``.
 
     Outputs ``y = (X_r, V_r, F_e)``: measured relative position [m] and velocity
     [m/s], and the contact force ``F_e = -k_e X - b_e V`` [N]. Column ``i`` of ``A``
@@ -61,10 +66,10 @@ def plant_state_space(plant: Plant, modes: np.ndarray, wall_stiffness: float, wa
     a, c = np.zeros((n, n)), np.zeros((3, n))
     for i, e in enumerate(np.eye(n)):
         push = wall_push(e, wall_stiffness, wall_damping)
-        a[:, i] = plant_rates(e, 0.0, push, plant.mp, modes)
+        a[:, i] = plant_rates(e, 0.0, push, mass, modes)
         x_r, v_r, _ = measured(e, len(modes))
         c[:, i] = (x_r, v_r, -push)
-    b = plant_rates(np.zeros(n), 1.0, 0.0, plant.mp, modes)[:, None]
+    b = plant_rates(np.zeros(n), 1.0, 0.0, mass, modes)[:, None]
     for m in (a, b, c):
         m[m == 0.0] = 0.0  # no negative zeros
     return a, b, c
