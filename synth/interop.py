@@ -32,6 +32,7 @@ from synth.controller.file import load_controller as read_controller_file
 from synth.errors import DesignError, ProblemError
 from synth.model.law import force_path
 from synth.model.loop import admittance_polys, filter_polys, plant_of, prefilter_polys
+from synth.problem.kinds import Scheme
 from synth.problem.spec import load_problem
 from synth.result import Result
 from synth.verdict import Verification
@@ -151,7 +152,7 @@ def to_control(source, design=None, *, sample_time: float | None = None, method:
         Q_d=tf((ctrl.filter.num, ctrl.filter.den), ts),
         prefilter_d=tf((ctrl.prefilter.num, ctrl.prefilter.den), ts),
         H_d=tf((ctrl.force_path.num, ctrl.force_path.den), ts),
-        prefilter_kind="G_f" if design.scheme == "position" else "force_feedforward",
+        prefilter_kind="G_f" if design.scheme == Scheme.POSITION else "force_feedforward",
         sample_time=ts,
         method=ctrl.method,
         prewarp=ctrl.prewarp,

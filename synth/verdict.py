@@ -30,6 +30,7 @@ from synth.criteria.certify import Certificate, certify
 from synth.criteria.sampled import SampledReport, check_sampled, sampled_margins
 from synth.errors import DesignError
 from synth.model.loop import Design, Plant, plant_of, poly_text
+from synth.problem.kinds import Environment, Phase, Scheme
 from synth.problem.spec import Problem
 
 __all__ = [
@@ -60,29 +61,29 @@ def continuous_holds(problem: Problem, cert: Certificate) -> bool:
     ``robustness.environment: passive`` also needs ``Im T(jw) <= 0`` for all
     ``w > 0`` in every base model (:func:`synth.criteria.certify.passivity`).
     """
-    if problem.robustness.phase == "known":
+    if problem.robustness.phase == Phase.KNOWN:
         ok = cert.stable and cert.no_crossing and cert.realisable
     else:
         ok = cert.holds
-    if problem.robustness.environment == "passive":
+    if problem.robustness.environment == Environment.PASSIVE:
         ok = ok and cert.passive
     return ok
 
 
 def _criteria(problem: Problem) -> str:
-    names = ["stability", "no crossing"] + (["(3.55)"] if problem.robustness.phase != "known" else []) + ["realisable blocks"]
-    if problem.robustness.environment == "passive":
+    names = ["stability", "no crossing"] + (["(3.55)"] if problem.robustness.phase != Phase.KNOWN else []) + ["realisable blocks"]
+    if problem.robustness.environment == Environment.PASSIVE:
         names.append("passivity")
     return ", ".join(names)
 
 
 def criterion_text(problem: Problem) -> str:
     """The robustness criterion the status needs, as ``controller.json`` ``robustness.criterion`` states it."""
-    if problem.robustness.phase == "known":
+    if problem.robustness.phase == Phase.KNOWN:
         text = "no crossing of the negative real axis, base phase known ((3.55) reported, not required)"
     else:
         text = "(3.55), base phase unknown"
-    if problem.robustness.environment == "passive":
+    if problem.robustness.environment == Environment.PASSIVE:
         text += "; passivity Im T(jw) <= 0 for all w > 0, environment passive"
     return text
 
@@ -153,7 +154,7 @@ def sampled_loop(problem: Problem, design: Design) -> SampledReport:
 def describe_design(d: Design) -> str:
     """The servo and the filter sections on one line (6 significant digits)."""
     parts = []
-    if d.scheme == "position":
+    if d.scheme == Scheme.POSITION:
         if d.alpha is not None:
             parts.append(f"alpha {d.alpha:.6g}")
         parts.append(f"kp {d.kp:.6g} N/m, kd {d.kd:.6g} N s/m")
@@ -243,9 +244,9 @@ class Verification:
 def _failures(problem: Problem, cert: Certificate, report: SampledReport | None) -> tuple[str, ...]:
     """The certificate's failures of the criteria the problem asks for, then the sampled loop's."""
     failures = cert.failures()
-    if problem.robustness.phase == "known":
+    if problem.robustness.phase == Phase.KNOWN:
         failures = [f for f in failures if not f.startswith("(3.55)")]
-    if problem.robustness.environment != "passive":
+    if problem.robustness.environment != Environment.PASSIVE:
         failures = [f for f in failures if not f.startswith("passivity:")]
     if report is not None:
         failures += report.failures()

@@ -11,6 +11,7 @@ from pathlib import Path
 from synth.commands.output import add_output_options, emit_json, quiet, warn
 from synth.commands.output import result as print_result
 from synth.errors import DesignError
+from synth.problem.kinds import Scheme
 from synth.progress import bar, callback
 
 __all__ = ["RunSet", "add_arguments", "run", "run_set", "status_line", "summary_json", "summary_table", "write_run_set"]
@@ -41,7 +42,7 @@ def summary_table(result, seconds: float | None = None) -> str:
     rows = [("status", status_line(result))]
     d = result.design
     if d is not None:
-        if d.scheme == "position":
+        if d.scheme == Scheme.POSITION:
             if d.alpha is not None:
                 rows.append(("alpha", f"{d.alpha:.6g}"))
             rows.append(("kp [N/m]", f"{d.kp:.6g}"))

@@ -22,6 +22,7 @@ import numpy as np
 from synth.controller.limits import check_controller
 from synth.errors import DesignError
 from synth.model.loop import Design, Plant, filter_polys, plant_of, prefilter_polys
+from synth.problem.kinds import Scheme
 from synth.problem.spec import Problem
 
 __all__ = ["design_sections", "design_from_controller", "json_number", "json_numbers"]
@@ -45,7 +46,7 @@ def design_sections(design: Design, plant: Plant) -> dict:
     d = design
     nq, dq = filter_polys(d)
     pn, pd = prefilter_polys(plant, d)
-    position = d.scheme == "position"
+    position = d.scheme == Scheme.POSITION
     servo = {"alpha": None if d.alpha is None else json_number(d.alpha), "kp": json_number(d.kp), "kd": json_number(d.kd), "form": "G_s(s) = kd s + kp"}
     return {
         "servo": servo if position else None,
@@ -123,7 +124,7 @@ def _same_poly(a, b) -> bool:
 
 def _servo(servo, scheme: str) -> tuple[float, float, float | None]:
     """``(kp, kd, alpha)`` of the ``servo`` section."""
-    if scheme != "position":
+    if scheme != Scheme.POSITION:
         if servo is not None:
             raise DesignError("controller: servo is given but the problem is force-based; remove it or verify against a position-based problem")
         return 0.0, 0.0, None

@@ -24,6 +24,7 @@ import numpy as np
 from synth.errors import DesignError
 from synth.model.discretise import DiscreteBlock, DiscreteController, discretise_design
 from synth.model.loop import Design, Plant, plant_of
+from synth.problem.kinds import Method, Scheme
 from synth.problem.spec import Problem
 
 __all__ = ["LAW", "SIGN", "REALISATION", "discrete_section", "discrete_for"]
@@ -65,9 +66,9 @@ def _block(b: DiscreteBlock) -> dict:
 def discrete_section(ctrl: DiscreteController) -> dict:
     """The ``discrete`` section of ``controller.json`` for a discretised controller."""
     pre = _block(ctrl.prefilter)
-    pre["kind"] = "G_f" if ctrl.scheme == "position" else "force_feedforward"
+    pre["kind"] = "G_f" if ctrl.scheme == Scheme.POSITION else "force_feedforward"
     h = _block(ctrl.force_path)
-    h["form"] = "H = (m s^2 + G_s) G_d / Q - 1" if ctrl.scheme == "position" else "H = (m/m_d)/Q - 1"
+    h["form"] = "H = (m s^2 + G_s) G_d / Q - 1" if ctrl.scheme == Scheme.POSITION else "H = (m/m_d)/Q - 1"
     return {
         "sample_time": _f(ctrl.sample_time),
         "method": ctrl.method,
@@ -115,7 +116,7 @@ def discrete_for(problem: Problem, design: Design, *, plant: Plant | None = None
         design,
         sample_time=rt.sample_time if sample_time is None else sample_time,
         method=method,
-        prewarp=prewarp if method == "tustin" else None,
+        prewarp=prewarp if method == Method.TUSTIN else None,
         delay_samples=rt.delay_samples,
         force_filter=None if rt.force_filter is None else rt.force_filter.coefficient,
         output_limit=rt.output_limit,

@@ -33,6 +33,7 @@ from synth.controller.file import discrete_for
 from synth.criteria.sampled import check_sampled
 from synth.interop import to_control
 from synth.model.loop import plant_of
+from synth.problem.kinds import Scheme
 from synth.report.figures import block_bode, bode, nyquist, ratio, step, wall_marks, walls
 from synth.seed.rig import hand_design
 from synth.simulate.contact import simulate
@@ -138,7 +139,7 @@ def _problem_section(problem, plant):
     for j, modes in enumerate(plant.modes):
         rows.append((f"base scenario {j}", "; ".join(f"1/({mb:g} s^2 + {bb:g} s + {kb:g}) ({np.sqrt(kb / mb):.4g} rad/s, zeta {bb / (2 * np.sqrt(kb * mb)):.3g})" for mb, bb, kb in modes)))
     rows.append(("uncertainty factor gamma", f"{problem.base.uncertainty_factor:g}"))
-    if problem.scheme == "position":
+    if problem.scheme == Scheme.POSITION:
         s = problem.servo
         rows.append(("servo", f"alpha in [{s.alpha.min:g}, {s.alpha.max:g}]" if s.alpha is not None else f"kp in [{s.kp.min:g}, {s.kp.max:g}] N/m, kd in [{s.kd.min:g}, {s.kd.max:g}] N s/m"))
     rows.append(("filter", f"{problem.filter.structure}, {problem.filter.sections} section(s)"))

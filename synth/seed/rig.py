@@ -22,6 +22,7 @@ from __future__ import annotations
 import math
 
 from synth.model.loop import Design
+from synth.problem.kinds import Scheme
 
 __all__ = [
     "HAND_Q",
@@ -93,7 +94,7 @@ def rig_problem(scheme: str, experiment: dict | None = None) -> dict:
         "objective": {"band": [0.1, 12.0]},
         "robustness": {"phase": "known"},
     }
-    if scheme == "position":
+    if scheme == Scheme.POSITION:
         out["servo"] = dict(RIG["position_servo"])
     if experiment is not None:
         out["experiment"] = dict(experiment)
@@ -106,7 +107,7 @@ def hand_design(plant, problem):
     Position scheme: ``alpha`` at its minimum, or the given ``kp`` [N/m] and
     ``kd`` [N s/m] at theirs; force scheme: the filter alone.
     """
-    if plant.scheme == "force":
+    if plant.scheme == Scheme.FORCE:
         return Design.lag("force", [HAND_Q])
     if problem.servo.alpha is not None:
         return Design.from_alpha(plant, problem.servo.alpha.min, [HAND_Q])
@@ -115,7 +116,7 @@ def hand_design(plant, problem):
 
 def rig_experiment(scheme: str) -> dict:
     """The experiment of the rig's contact tests under ``scheme``: the wall :data:`RIG_WALL`, the set-point's start and step."""
-    if scheme == "force":
+    if scheme == Scheme.FORCE:
         # touch the wall with a small set-point inside it; the step at 0.2 s is the disturbance that starts the test
         return {"wall_stiffness": RIG_WALL, "initial_penetration": 0.002, "step": 0.001, "step_time": 0.2, "duration": 5.0}
     # about 17 N at the start (the seed's "initially ... about 17 N"), the step further in at 1 s
@@ -126,7 +127,7 @@ def rig_text(problem) -> str:
     """One line naming the rig's problem (scheme, impedance, servo, base, wall, hand Q), for the figures' titles."""
     d = problem.desired
     head = f"m_d = {d.mass:g}, b_d = {d.damping:g}, k_d = {d.stiffness:g}"
-    if problem.scheme == "position":
+    if problem.scheme == Scheme.POSITION:
         head += f", G_s = {problem.servo.kd.min:g} s + {problem.servo.kp.min:g}"
     return (
         f"{problem.scheme}-based, {head}; chosen rig: m = {RIG['arm_mass']:g} kg, base {RIG['base_mass']:g} kg at {RIG['base_mode_hz']:g} Hz, "

@@ -30,6 +30,7 @@ import numpy as np
 from synth.criteria.bounds import no_filter_bound
 from synth.criteria.certify import certify
 from synth.model.loop import Design, Plant, frequency_data, plant_of
+from synth.problem.kinds import Method, Phase
 from synth.problem.spec import Problem, load_problem
 from synth.result import Result
 from synth.synthesis.backends import load as load_backend
@@ -94,9 +95,9 @@ def synthesize(problem: Problem | dict | str, *, starts: int = 3, backend: str =
     problem = load_problem(problem)
     plant = plant_of(problem)
     bound = no_filter_bound(problem, plant)
-    if not bound.feasible and problem.robustness.phase == "unknown":
+    if not bound.feasible and problem.robustness.phase == Phase.UNKNOWN:
         return Result.infeasible(problem, bound)
-    if problem.runtime.wall_stiffness is not None and problem.runtime.method != "tustin" and backend == "ipopt":
+    if problem.runtime.wall_stiffness is not None and problem.runtime.method != Method.TUSTIN and backend == "ipopt":
         # the exact constraint writes H(z) as H(s) at the Tustin point of z; a zero-order hold on H is no such substitution
         backend = SAMPLED_BACKEND
     box = plant_of(problem, box_points=5) if problem.base.ranges is not None else None
@@ -140,9 +141,9 @@ def _design_once(ctx: Context, grid: np.ndarray, solver: Backend, starts: int, p
 def _worst_model(ctx: Context, design: Design, box: Plant) -> np.ndarray | None:
     """The base model of the box grid where the criterion is worst, if it fails there; else None."""
     cert = certify(box, design, w_min=ctx.problem.grid.w_min, w_max=ctx.problem.grid.w_max)
-    if criterion_holds(ctx.problem, cert) and (ctx.problem.robustness.phase == "known" or on_target(ctx.problem, cert)):
+    if criterion_holds(ctx.problem, cert) and (ctx.problem.robustness.phase == Phase.KNOWN or on_target(ctx.problem, cert)):
         return None
-    if ctx.problem.robustness.phase == "known":
+    if ctx.problem.robustness.phase == Phase.KNOWN:
         bad = [i for i, sc in enumerate(cert.scenarios) if not sc.stable or sc.crossings]
         return box.modes[bad[0]] if bad else None
     fd = frequency_data(box, design, np.array([cert.ratio.at_frequency]))

@@ -24,6 +24,7 @@ from synth.criteria.passivity import passivity_measure
 from synth.criteria.sampled import SampledReport, check_sampled
 from synth.model.cplx import jw
 from synth.model.loop import Design, admittance, c_and_delta, filter_response, ratio
+from synth.problem.kinds import Environment, Phase
 from synth.problem.spec import Problem
 from synth.synthesis.backends._sampled import SIGMA_MIN, decay_on_walls, remember_angles
 from synth.synthesis.backends.base import NO_WALLS, Backend, SampledSlots
@@ -61,15 +62,15 @@ def local_peaks(w: np.ndarray, v: np.ndarray, above: float, keep: int) -> np.nda
 def violation_measure(ctx: Context, design: Design, w: np.ndarray) -> np.ndarray:
     """The criterion's violation on ``w`` (positive fails): ratio - target, or the crossing measure; with passivity the larger."""
     rob = ctx.problem.robustness
-    passive = rob.environment == "passive"
-    if rob.phase == "unknown" and not passive:
+    passive = rob.environment == Environment.PASSIVE
+    if rob.phase == Phase.UNKNOWN and not passive:
         return ratio(ctx.plant, design, w) - rob.max_ratio
     s = jw(w)
     q = filter_response(design.sections, s)
-    out = ratio(ctx.plant, design, w) - rob.max_ratio if rob.phase == "unknown" else np.full(w.size, -np.inf)
+    out = ratio(ctx.plant, design, w) - rob.max_ratio if rob.phase == Phase.UNKNOWN else np.full(w.size, -np.inf)
     for modes in ctx.plant.modes:
         c, d = c_and_delta(ctx.plant, modes, s, q, design.kp, design.kd)
-        if rob.phase == "known":
+        if rob.phase == Phase.KNOWN:
             out = np.maximum(out, crossing_violation(c.to_complex(), d.to_complex()))
         if passive:
             out = np.maximum(out, passivity_measure(admittance(ctx.plant, s, c, d).to_complex()))
@@ -81,7 +82,7 @@ def initial_slots(ctx: Context, design: Design, grid: np.ndarray) -> np.ndarray:
     nat = np.concatenate([np.sqrt(mo[:, 2] / mo[:, 0]) for mo in ctx.plant.modes])
     nat = grid[np.unique(np.abs(np.log(grid)[None, :] - np.log(nat)[:, None]).argmin(axis=1))]
     v = violation_measure(ctx, design, grid)
-    tail = [grid[-1]] if ctx.problem.robustness.phase == "unknown" else []
+    tail = [grid[-1]] if ctx.problem.robustness.phase == Phase.UNKNOWN else []
     return np.unique(np.concatenate([nat, local_peaks(grid, v, -np.inf, 6), tail]))
 
 
@@ -90,11 +91,11 @@ def _new_frequencies(ctx: Context, design: Design, cert: Certificate) -> np.ndar
     lo, hi = cert.ratio.checked_range
     w = np.logspace(np.log10(lo), np.log10(hi), cert.ratio.points)
     out = list(local_peaks(w, violation_measure(ctx, design, w), 0.0, 6))
-    if ctx.problem.robustness.phase == "unknown":
+    if ctx.problem.robustness.phase == Phase.UNKNOWN:
         if cert.ratio.max_ratio > ctx.problem.robustness.max_ratio:
             out.append(cert.ratio.at_frequency)
     out += [cr.w for sc in cert.scenarios for cr in sc.crossings]
-    if ctx.problem.robustness.environment == "passive":
+    if ctx.problem.robustness.environment == Environment.PASSIVE:
         # the exact test's violation intervals: their worst test point and the ends of finite ones
         for sc in cert.scenarios:
             pv = sc.passivity
@@ -111,7 +112,7 @@ def criterion_holds(problem: Problem, cert: Certificate) -> bool:
 
 def on_target(problem: Problem, cert: Certificate) -> bool:
     """With ``phase: unknown``, the worst (3.55) ratio within the design target (plus the exchange's slack)."""
-    return problem.robustness.phase != "unknown" or cert.ratio.max_ratio <= problem.robustness.max_ratio + _TARGET_SLACK
+    return problem.robustness.phase != Phase.UNKNOWN or cert.ratio.max_ratio <= problem.robustness.max_ratio + _TARGET_SLACK
 
 
 def holds(ctx: Context, design: Design, cert: Certificate) -> bool:

@@ -16,6 +16,7 @@ import numpy as np
 from synth.errors import DesignError
 from synth.model.filters import FilterStructure, structure_of
 from synth.model.loop import Design, Plant, servo_gains
+from synth.problem.kinds import Scheme
 from synth.problem.spec import Problem
 
 __all__ = ["Layout", "layout_of", "design_from_x", "x_of_design", "snap_to_structure"]
@@ -69,7 +70,7 @@ def layout_of(problem: Problem, plant: Plant | None = None) -> Layout:
     """The variable layout of ``problem``."""
     filt = structure_of(problem.filter)
     sv = problem.servo
-    if problem.scheme == "force":
+    if problem.scheme == Scheme.FORCE:
         return Layout("none", (), (), filt)
     ranges = (sv.alpha,) if sv.alpha is not None else (sv.kp, sv.kd)
     return Layout(

@@ -21,6 +21,7 @@ from synth.criteria.crossing import crossing_violation
 from synth.criteria.passivity import passivity_measure
 from synth.model.cplx import Cplx, jw
 from synth.model.loop import Terms, admittance, combine, error_factors, fidelity_error, fidelity_error_abs2, phase_radius, terms
+from synth.problem.kinds import Environment, Phase, Scheme
 from synth.synthesis.backends.base import Backend
 from synth.synthesis.context import Context
 from synth.synthesis.exchange import Refined, holds, refine
@@ -117,11 +118,11 @@ def _horner(coeffs, s: np.ndarray) -> np.ndarray:
 def _violation(ctx: Context, t: Terms, c: np.ndarray, d: np.ndarray) -> np.ndarray:
     """The criterion's violation of one base model (complex arrays): (3.55) ratio - target, or the crossing measure; with passivity the larger."""
     rob, pl = ctx.problem.robustness, ctx.plant
-    if rob.phase == "unknown":
+    if rob.phase == Phase.UNKNOWN:
         v = pl.gamma * np.abs(d) / np.maximum(phase_radius(c), _TINY) - rob.max_ratio
     else:
         v = crossing_violation(c, d)
-    if rob.environment == "passive":
+    if rob.environment == Environment.PASSIVE:
         v = np.maximum(v, passivity_measure(admittance(pl, t.s, c, d)))
     return v
 
@@ -149,7 +150,7 @@ def evaluate(ctx: Context, x: np.ndarray, grid: np.ndarray):
         if fac is None:
             e2 = np.abs(fidelity_error(tb, *combine(pl.scheme, tb, nb / db, kp, kd))) ** 2
         else:
-            e2 = fidelity_error_abs2(fac, nb, db, kd * tb.s + kp if pl.scheme == "position" else None)
+            e2 = fidelity_error_abs2(fac, nb, db, kd * tb.s + kp if pl.scheme == Scheme.POSITION else None)
         e2 = np.broadcast_to(e2, (len(x), data.wb.size))
         j = np.maximum(j, np.sqrt(e2.max(axis=1)) if ctx.obj_kind == "max" else e2 @ data.weights)
         c, d = combine(pl.scheme, tr, qr, kp, kd)

@@ -15,6 +15,7 @@ from synth.criteria.passivity import PASSIVE_MARGIN, passivity_measure
 from synth.errors import ProblemError
 from synth.model.cplx import Cplx, jw
 from synth.model.loop import c_and_delta, filter_response, phase_radius
+from synth.problem.kinds import Environment, Phase
 
 __all__ = [
     "Responses",
@@ -139,11 +140,11 @@ def violation_rows(ctx, X: np.ndarray, w: np.ndarray) -> np.ndarray:
     :func:`crossing_rows`; with ``environment: passive`` the larger of that and
     :func:`passive_rows`.
     """
-    if ctx.problem.robustness.phase == "unknown":
+    if ctx.problem.robustness.phase == Phase.UNKNOWN:
         v = ratio_rows(ctx, X, w) / ctx.problem.robustness.max_ratio - 1.0
     else:
         v = crossing_rows(ctx, X, w)
-    if ctx.problem.robustness.environment == "passive":
+    if ctx.problem.robustness.environment == Environment.PASSIVE:
         v = np.maximum(v, passive_rows(ctx, X, w))
     return v
 

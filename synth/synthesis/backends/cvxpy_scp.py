@@ -99,6 +99,7 @@ from synth.criteria.crossing import CROSSING_MARGIN
 from synth.criteria.passivity import PASSIVE_MARGIN
 from synth.model.cplx import jw
 from synth.model.loop import poly_eval
+from synth.problem.kinds import Environment, Phase
 from synth.synthesis.backends._common import objective_rows, require_continuous, responses, violation_rows
 from synth.synthesis.backends.base import SampledSlots, SolveResult
 from synth.synthesis.backends.scp_geometry import bad_set, crossing_set, passive_set
@@ -206,8 +207,8 @@ class _Eval:
         self.ctx = ctx
         self.w_con = w_con
         self.rho = ctx.problem.robustness.max_ratio
-        self.known = ctx.problem.robustness.phase == "known"
-        self.passive = ctx.problem.robustness.environment == "passive"
+        self.known = ctx.problem.robustness.phase == Phase.KNOWN
+        self.passive = ctx.problem.robustness.environment == Environment.PASSIVE
 
     def rows(self, X):
         """Signed distances, unit normals, scales and the mask of frequencies no Q can meet,

@@ -19,6 +19,7 @@ from synth.model.cplx import Cplx, jw
 from synth.model.filters import FilterStructure
 from synth.model.law import characteristic_value
 from synth.model.loop import Plant, Terms, combine, error_factors, fidelity_error, fidelity_error_abs2, filter_response, poly_eval, terms
+from synth.problem.kinds import Environment, Phase, Scheme
 from synth.synthesis.backends._common import ratio_smooth
 from synth.synthesis.backends._sampled import FLOOR, N_PARAMS, open_slots, slot_count, slot_parameters
 from synth.synthesis.backends.base import SampledSlots, SolveResult
@@ -56,7 +57,7 @@ def _unpack(v, ratio=None) -> Terms:
 
 def _n_obj_terms(scheme: str) -> int:
     """Reals per objective frequency: ``w`` and the factors of :func:`synth.model.loop.error_factors`."""
-    return 9 if scheme == "position" else 7
+    return 9 if scheme == Scheme.POSITION else 7
 
 
 def _pack_objective(plant, modes, w: np.ndarray) -> np.ndarray:
@@ -92,7 +93,7 @@ def _objective_functions(ca, scheme: str, sections, kp, kd, xs, head, n_ot: int)
         return syms[-1]
 
     secs = tuple((tuple(slot(c) for c in num), tuple(slot(c) for c in den)) for num, den in sections)
-    gains = (slot(kp), slot(kd)) if scheme == "position" else None
+    gains = (slot(kp), slot(kd)) if scheme == Scheme.POSITION else None
     v = ca.SX.sym("v", n_ot)
     s, factors = _unpack_objective(v)
     n = d = Cplx(1.0, 0.0)
@@ -134,12 +135,12 @@ def _servo_of(ca, servo: str, xs, hs_):
 def _criterion_rows(ca, t: Terms, c: Cplx, d: Cplx, hs_, phase: str, environment: str) -> list:
     """The criterion at one slot frequency as rows ``<= 0``: (3.55) by its two rays, or no crossing; and passivity."""
     gamma, rho, eps = hs_[4], hs_[5], hs_[6]
-    if phase == "unknown":
+    if phase == Phase.UNKNOWN:
         h = ratio_smooth(c, gamma * gamma * d.abs2(), rho, fmin=ca.fmin)
     else:
         # no crossing: v = (c + delta)/(1 + delta) stays off the first quadrant, by eps |v| below its edge
         h = [crossing_measure(crossing_point(c, d), eps, fmin=ca.fmin, sqrt=ca.sqrt)]
-    if environment == "passive":
+    if environment == Environment.PASSIVE:
         # T = (1 + delta)/(m s^2 (c + delta)); m s^2 < 0 on the jw axis
         h.append(passivity_measure((1.0 + d) / ((t.ms2 if t.ms2p is None else t.ms2p) * (c + d)), PASSIVE_MARGIN, sqrt=ca.sqrt))
     return h
@@ -261,7 +262,7 @@ def _build(sh: _Shape):
     solver = ca.nlpsol("synth", "ipopt", {"x": x, "p": p, "f": f, "g": g}, opts)
     n_lin = lin.shape[0] if lin.size else 0
     n_epi = int(sum(e.numel() for e in epi))
-    per_slot = (2 if sh.phase == "unknown" else 1) + int(sh.environment == "passive")
+    per_slot = (2 if sh.phase == Phase.UNKNOWN else 1) + int(sh.environment == Environment.PASSIVE)
     return solver, n_lin, n_epi, per_slot
 
 

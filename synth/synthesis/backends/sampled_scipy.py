@@ -37,6 +37,7 @@ from synth.criteria.crossing import CROSSING_MARGIN, crossing_measure, crossing_
 from synth.criteria.passivity import PASSIVE_MARGIN, passivity_measure
 from synth.model.cplx import jw
 from synth.model.loop import admittance, c_and_delta, filter_response, ratio
+from synth.problem.kinds import Environment, Phase
 from synth.synthesis.backends._sampled import decay_on_walls
 from synth.synthesis.backends.base import SampledSlots, SolveResult
 from synth.synthesis.context import Context
@@ -63,15 +64,15 @@ def _continuous(ctx, design, w: np.ndarray) -> np.ndarray:
     """Continuous constraints at ``w`` (>= 0 holds): target minus (3.55) ratio, or minus the crossing measure; and passivity."""
     prob = ctx.problem
     parts = []
-    if prob.robustness.phase == "unknown":
+    if prob.robustness.phase == Phase.UNKNOWN:
         parts.append(prob.robustness.max_ratio - ratio(ctx.plant, design, w))
     s = jw(w)
     q = filter_response(design.sections, s)
     for modes in ctx.plant.modes:
         c, d = c_and_delta(ctx.plant, modes, s, q, design.kp, design.kd)
-        if prob.robustness.phase == "known":
+        if prob.robustness.phase == Phase.KNOWN:
             parts.append(-crossing_measure(crossing_point(c, d).to_complex(), CROSSING_MARGIN))
-        if prob.robustness.environment == "passive":
+        if prob.robustness.environment == Environment.PASSIVE:
             parts.append(-passivity_measure(admittance(ctx.plant, s, c, d).to_complex(), PASSIVE_MARGIN))
     return np.concatenate(parts)
 

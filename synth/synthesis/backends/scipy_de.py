@@ -30,6 +30,7 @@ import numpy as np
 from synth.criteria.crossing import CROSSING_MARGIN, crossing_measure, crossing_point
 from synth.criteria.passivity import PASSIVE_MARGIN, passivity_measure
 from synth.model.cplx import Cplx
+from synth.problem.kinds import Environment, Phase
 from synth.synthesis.backends._common import admittance_scaled, objective_rows, ratio_smooth, require_continuous, responses, structure_rows, violation_rows
 from synth.synthesis.backends.base import SampledSlots, SolveResult
 from synth.synthesis.context import Context
@@ -129,12 +130,12 @@ def _smooth_constraint(ctx, X: np.ndarray, w: np.ndarray) -> np.ndarray:
     S = X.shape[0]
     c = r.c
     parts = []
-    if ctx.problem.robustness.phase == "known":
+    if ctx.problem.robustness.phase == Phase.KNOWN:
         parts.append(crossing_measure(crossing_point(c[None], r.delta), CROSSING_MARGIN))  # (scen, S, nw)
     else:
         g2 = ctx.plant.gamma**2 * np.abs(r.delta) ** 2  # (scen, S, nw)
         parts += ratio_smooth(Cplx(c.real, c.imag), g2, ctx.problem.robustness.max_ratio)
-    if ctx.problem.robustness.environment == "passive":
+    if ctx.problem.robustness.environment == Environment.PASSIVE:
         parts.append(passivity_measure(-admittance_scaled(ctx, X, w), PASSIVE_MARGIN))
     return np.concatenate([np.moveaxis(p, 1, 0).reshape(S, -1) for p in parts], axis=1)
 
