@@ -63,16 +63,17 @@ def _physical(value: float) -> float:
     return value
 
 
-def _choice(kind: type) -> Any:
-    """A field of the enum ``kind`` that dumps (python or JSON mode) as its plain string value."""
-    return Annotated[kind, PlainSerializer(lambda member: member.value, return_type=str)]
+def _enum_value(member: Any) -> str:
+    """The plain string value an enum field dumps as (python or JSON mode)."""
+    return member.value
 
 
-SchemeField = _choice(Scheme)
-PhaseField = _choice(Phase)
-EnvironmentField = _choice(Environment)
-StructureField = _choice(Structure)
-MethodField = _choice(Method)
+_AsValue = PlainSerializer(_enum_value, return_type=str)
+SchemeField = Annotated[Scheme, _AsValue]
+PhaseField = Annotated[Phase, _AsValue]
+EnvironmentField = Annotated[Environment, _AsValue]
+StructureField = Annotated[Structure, _AsValue]
+MethodField = Annotated[Method, _AsValue]
 
 Real = Annotated[float, BeforeValidator(_real), AfterValidator(_physical)]
 Positive = Annotated[float, BeforeValidator(_real), Field(gt=0.0), AfterValidator(_physical)]
@@ -197,6 +198,7 @@ class Base(_Frozen):
         """Modes summed over the base models the design evaluates (the scenarios, or the box's centre and corners or edges)."""
         if self.scenarios is not None:
             return sum(len(sc.modes) for sc in self.scenarios)
+        assert self.ranges is not None  # _one_form: exactly one of scenarios and ranges is given
         return len(self.ranges) * self.box_model_count
 
     @property
@@ -228,7 +230,7 @@ class Manipulator(_Frozen):
     """
 
     mass: Annotated[float | Range, BeforeValidator(_mass)] = Field(description="effective mass m [kg], or {min, max}")
-    law_mass: Positive | None = Field(None, description="the mass the law is built with [kg] (default: mass, or the geometric mean of its range)")
+    law_mass: Positive | None = Field(default=None, description="the mass the law is built with [kg] (default: mass, or the geometric mean of its range)")
 
     @property
     def law_mass_value(self) -> float:
@@ -404,8 +406,8 @@ class Runtime(_Frozen):
     wall_range: tuple[Positive, Positive] = (1e2, 1e7)
     wall_stiffness: tuple[Positive, Positive] | None = None
     force_filter: ForceFilter | None = None
-    output_limit: Positive | None = Field(None, description="largest |force command| [N]")
-    rate_limit: Positive | None = Field(None, description="largest |change of the force command| per second [N/s]")
+    output_limit: Positive | None = Field(default=None, description="largest |force command| [N]")
+    rate_limit: Positive | None = Field(default=None, description="largest |change of the force command| per second [N/s]")
 
     @model_validator(mode="after")
     def _prewarp_below_nyquist(self) -> "Runtime":
@@ -437,13 +439,13 @@ class Experiment(_Frozen):
     controller without Q until then and with Q after (None: Q from the start).
     """
 
-    wall_stiffness: Positive = Field(1e3, description="wall stiffness [N/m]")
-    wall_damping: NonNegative = Field(0.0, description="wall damping [N s/m]")
-    initial_penetration: Positive = Field(0.01, description="set-point inside the wall at the start [m]")
-    step: Real = Field(0.01, description="set-point step further into the wall [m]")
-    step_time: NonNegative = Field(1.0, description="time of the step [s]")
-    duration: Positive = Field(10.0, description="length of the run [s]")
-    q_on_time: NonNegative | None = Field(None, description="time Q is switched on [s]; None: from the start")
+    wall_stiffness: Positive = Field(default=1e3, description="wall stiffness [N/m]")
+    wall_damping: NonNegative = Field(default=0.0, description="wall damping [N s/m]")
+    initial_penetration: Positive = Field(default=0.01, description="set-point inside the wall at the start [m]")
+    step: Real = Field(default=0.01, description="set-point step further into the wall [m]")
+    step_time: NonNegative = Field(default=1.0, description="time of the step [s]")
+    duration: Positive = Field(default=10.0, description="length of the run [s]")
+    q_on_time: NonNegative | None = Field(default=None, description="time Q is switched on [s]; None: from the start")
 
     @model_validator(mode="after")
     def _inside(self) -> "Experiment":

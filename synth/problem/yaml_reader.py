@@ -51,7 +51,7 @@ def _line(event) -> str:
 
 def _number(text: str, path: str, event) -> int | float:
     if _INT.match(text):
-        value = int(text) if len(text) <= 40 else limits.MAX_INT + 1
+        value: int | float = int(text) if len(text) <= 40 else limits.MAX_INT + 1
         if abs(value) > limits.MAX_INT:
             raise ProblemError(path, f"integer of {len(text.lstrip('+-'))} digits is out of range{_line(event)}", "write it as a float such as 1e30, within the README's problem limits")
         return value
@@ -85,7 +85,7 @@ def _scalar(event, path: str) -> Any:
 class _Builder:
     """Builds Python values from YAML events, with key paths for every error."""
 
-    def __init__(self):
+    def __init__(self) -> None:
         self.stack: list[list] = []  # [container, path, pending key, key event, key -> line, size, anchor]
         self.anchors: dict[str, tuple[Any, int]] = {}
         self.nodes = 0
