@@ -190,13 +190,12 @@ def discretise_design(
     check_settings(sample_time, method, prewarp if method == Method.TUSTIN else None)
     prewarp = prewarp_rule(plant, sample_time, method, prewarp)
     law = discrete_law(plant, design, sample_time=sample_time, delay_samples=delay_samples, method=method, prewarp=prewarp)
-    kw = {"method": method, "prewarp": prewarp}
     hn, hd = force_path(plant, design)
-    h = discretise_block(hn, hd, sample_time, sos=law.sos, **kw)
+    h = discretise_block(hn, hd, sample_time, sos=law.sos, method=method, prewarp=prewarp)
     if not (np.array_equal(h.num, law.num) and np.array_equal(h.den, law.den)):  # same route, same numbers
         raise DesignError("the discretised force path differs from synth.model.law.discrete_law; the two routes must agree")
-    q = discretise_block(*filter_polys(design), sample_time, **kw)
-    pf = discretise_block(*prefilter_polys(plant, design), sample_time, **kw)
+    q = discretise_block(*filter_polys(design), sample_time, method=method, prewarp=prewarp)
+    pf = discretise_block(*prefilter_polys(plant, design), sample_time, method=method, prewarp=prewarp)
     kp, kd = feedback_gains(plant, design)
     opt = lambda v: None if v is None else float(v)  # noqa: E731
     return DiscreteController(

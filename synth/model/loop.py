@@ -314,13 +314,13 @@ def frequency_data(plant: Plant, design: Design, w) -> FrequencyData:
         cs.append(c.to_complex())
         ds.append(d.to_complex())
         ts.append(admittance(plant, s, c, d).to_complex())
-    c = np.array(cs)
+    c_all = np.array(cs)
     delta = np.array(ds)
     gd = 1.0 / (plant.md * (1j * w) ** 2 + plant.bd * 1j * w + plant.kd)
-    rad = phase_radius(c[0])
+    rad = phase_radius(c_all[0])
     # g is the largest scenario |delta| scaled by gamma; report it against each scenario's c (c is scenario-free)
     ratio_ = plant.gamma * np.abs(delta) / np.where(rad > 0, rad, np.finfo(float).tiny)
-    return FrequencyData(w, c, delta, np.array(ts), gd, ratio_)
+    return FrequencyData(w, c_all, delta, np.array(ts), gd, ratio_)
 
 
 def ratio(plant: Plant, design: Design, w) -> np.ndarray:
@@ -374,7 +374,7 @@ def _force_path_parts(plant: Plant, design: Design) -> tuple[np.ndarray, tuple[n
     if design.scheme == Scheme.POSITION:
         gs = np.array([design.kd, design.kp])
         zd = np.array([plant.md, plant.bd, plant.kd])
-        num = np.polysub(np.polymul(np.polyadd([plant.m, 0.0, 0.0], gs), dq), np.polymul(zd, nq))
+        num: np.ndarray = np.polysub(np.polymul(np.polyadd([plant.m, 0.0, 0.0], gs), dq), np.polymul(zd, nq))
         return np.asarray(num, dtype=float), (zd, nq), gs
     return np.asarray(np.polysub(plant.m / plant.md * dq, nq), dtype=float), (np.asarray(nq, dtype=float),), None
 

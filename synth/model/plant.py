@@ -9,6 +9,7 @@ from __future__ import annotations
 import itertools
 import math
 from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 
@@ -101,8 +102,10 @@ def filter_time_constant(coefficient: float, sample_time: float) -> float:
 
 def box_models(problem: Problem, points: int | None = None) -> tuple[np.ndarray, ...]:
     """Base models drawn from ``base.ranges``: centre and corners, or a grid (see :func:`plant_of`)."""
-    lo = np.array([[r.mass.min, r.damping.min, r.stiffness.min] for r in problem.base.ranges], dtype=float)
-    hi = np.array([[r.mass.max, r.damping.max, r.stiffness.max] for r in problem.base.ranges], dtype=float)
+    ranges = problem.base.ranges
+    assert ranges is not None  # callers draw box models only for a base given by ranges
+    lo = np.array([[r.mass.min, r.damping.min, r.stiffness.min] for r in ranges], dtype=float)
+    hi = np.array([[r.mass.max, r.damping.max, r.stiffness.max] for r in ranges], dtype=float)
     centre = np.sqrt(lo * hi)
     free = [idx for idx in np.ndindex(lo.shape) if hi[idx] > lo[idx]]
     if points is not None:
@@ -133,7 +136,10 @@ def box_models(problem: Problem, points: int | None = None) -> tuple[np.ndarray,
     return tuple(out)
 
 
-def servo_gains(plant: Plant, alpha):
-    """Servo gains ``(kp, kd)`` of eq. 3.57, ``G_s = alpha (m/m_d) (b_d s + k_d)``."""
+def servo_gains(plant: Plant, alpha: Any) -> tuple[Any, Any]:
+    """Servo gains ``(kp, kd)`` of eq. 3.57, ``G_s = alpha (m/m_d) (b_d s + k_d)``.
+
+    ``alpha`` is a number, a NumPy array or a CasADi expression; the gains are of the same kind.
+    """
     scale = alpha * plant.m / plant.md
     return scale * plant.kd, scale * plant.bd
