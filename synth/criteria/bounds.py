@@ -51,6 +51,7 @@ class BoundReport:
             )
         if self.feasible:
             return f"bound gamma|delta/c| peaks at {self.peak:.4g} < 1 (at {self.at_frequency:.4g} rad/s): a filter may exist"
+        assert self.band is not None  # an infeasible report names the band where the bound is >= 1
         lo, hi = self.band
         msg = (
             f"no filter Q can meet (3.55): the bound gamma|delta/c|, which no Q changes, is >= 1 on "
@@ -108,22 +109,26 @@ def no_filter_bound(problem: Problem, plant: Plant) -> BoundReport:
     low = plant.gamma * max(plant.kd * float(np.sum(1.0 / mo[:, 2])) for mo in plant.modes)
     lo = min(problem.grid.w_min, nat.min()) / 1e3
     hi = max(problem.grid.w_max, nat.max()) * 1e3
-    alphas: list[float | None]
+    candidates: list[tuple[float | None, float, float]]
     sv = problem.servo
     if problem.scheme == Scheme.FORCE:
         candidates = [(None, 0.0, 0.0)]
-    elif sv.alpha is None:
-        candidates = [(None, sv.kp.min, sv.kd.min)]
     else:
-        alphas = list(np.unique(np.geomspace(sv.alpha.min, sv.alpha.max, 12 if not sv.alpha.fixed else 1)))
-        candidates = [(a, *servo_gains(plant, a)) for a in alphas]
-    best = None
+        assert sv is not None  # Problem._consistent: a position problem has a servo
+        if sv.alpha is None:
+            assert sv.kp is not None and sv.kd is not None  # Servo._one_form: without alpha both gains are given
+            candidates = [(None, sv.kp.min, sv.kd.min)]
+        else:
+            alphas = list(np.unique(np.geomspace(sv.alpha.min, sv.alpha.max, 12 if not sv.alpha.fixed else 1)))
+            candidates = [(a, *servo_gains(plant, a)) for a in alphas]
+    best: tuple[float | None, float, float, np.ndarray, np.ndarray] | None = None
     for alpha, kp, kd in candidates:
         peak, at, w, b = _peak(plant, kp, kd, lo, hi, nat)
         if best is None or peak < best[1]:
             best = (alpha, peak, at, w, b)
         if peak < 1.0:
             break  # one servo for which a filter may exist is enough
+    assert best is not None  # candidates is never empty
     alpha, peak, at, w, b = best
     if low >= 1.0:
         return BoundReport(False, peak, at, (0.0, float(w[0])), alpha, None, low)
@@ -133,7 +138,7 @@ def no_filter_bound(problem: Problem, plant: Plant) -> BoundReport:
     band = (float(w[over[0]]), float(w[over[-1]]))
     below = None
     if alpha is not None:
-        below = _alpha_below(plant, lo, hi, nat, min(a for a, _, _ in candidates))
+        below = _alpha_below(plant, lo, hi, nat, min(a for a, _, _ in candidates if a is not None))
     return BoundReport(False, peak, at, band, alpha, below, low)
 
 

@@ -296,7 +296,7 @@ def _c_axis_frequencies(plant: Plant, design: Design) -> np.ndarray:
 
 
 def _characteristic_frequencies(plant: Plant, design: Design) -> np.ndarray:
-    mags = []
+    mags: list[float] = []
     for modes in plant.modes:
         num, den = admittance_polys(plant, modes, design)
         nb, db = base_polys(modes)
@@ -307,8 +307,8 @@ def _characteristic_frequencies(plant: Plant, design: Design) -> np.ndarray:
     for p in (nq, dq):
         if p.size > 1:
             mags.extend(np.abs(np.roots(p)))
-    mags = np.asarray(mags, dtype=float)
-    return mags[np.isfinite(mags) & (mags > 0)]
+    values = np.asarray(mags, dtype=float)
+    return values[np.isfinite(values) & (values > 0)]
 
 
 def crossings(plant: Plant, modes: np.ndarray, design: Design) -> tuple[Crossing, ...]:
@@ -392,7 +392,7 @@ def passivity(plant: Plant, modes: np.ndarray, design: Design) -> PassivityCheck
         tests = np.array([1.0])
     t = _t_at(plant, modes, design, tests * w0)
     rel = t.imag / np.maximum(np.abs(t), np.finfo(float).tiny)
-    bad = []
+    bad: list[tuple[float, float]] = []
     for lo, hi, v in zip(edges[:-1], edges[1:], rel):
         if v > 0.0:
             if bad and bad[-1][1] == lo * w0:
@@ -418,7 +418,7 @@ def unstable_walls(plant: Plant, modes: np.ndarray, design: Design, cross: tuple
     num, den = admittance_polys(plant, modes, design)
     edges = sorted({c.wall_stiffness for c in cross if c.wall_stiffness > 0})
     bounds = [0.0, *edges, np.inf]
-    out = []
+    out: list[tuple[float, float]] = []
     for lo, hi in zip(bounds[:-1], bounds[1:]):
         if lo == 0.0:
             k = hi / 10.0 if np.isfinite(hi) else 1.0

@@ -473,7 +473,8 @@ def check_sampled(plant: Plant, design: Design, runtime: Runtime, *, points_per_
         pts, refined, worst = _scan_scenario(f, grid, tol, decay_rates(loop, modes, law, grid, realisation=real))
         refined_total += refined
         # walk the verdicts, bisecting each change
-        stable_iv, unstable_iv = [], []
+        stable_iv: list[tuple[float, float]] = []
+        unstable_iv: list[tuple[float, float]] = []
         start, verdict = pts[0]
         for (ka, va), (kb, vb) in zip(pts[:-1], pts[1:]):
             if va != vb:
@@ -524,6 +525,7 @@ def sampled_margins(plant: Plant, design: Design, runtime: Runtime, *, points_pe
         ``{"changes": {"arm_mass" | "base_mass" | "base_stiffness": {"decrease", "increase"}}, "cap", "tolerance", "method"}``,
         changes as fractions.
     """
+    assert runtime.wall_stiffness is not None  # margins are of the required walls; callers ask only when they are given
     lo, hi = runtime.wall_stiffness
     n = max(2, int(math.ceil(math.log10(hi / lo) * points_per_decade)) + 1) if hi > lo else 1
     walls = np.logspace(math.log10(lo), math.log10(hi), n)
