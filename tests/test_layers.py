@@ -50,10 +50,10 @@ LONG_ALLOWED: set[tuple[str, str]] = set()
 MAX_FUNCTION_LINES = 80
 
 
-def _modules() -> dict[str, Path]:
+def _modules(root: Path = SYNTH) -> dict[str, Path]:
     mods = {}
-    for path in SYNTH.rglob("*.py"):
-        parts = path.relative_to(SYNTH.parent).with_suffix("").parts
+    for path in root.rglob("*.py"):
+        parts = path.relative_to(root.parent).with_suffix("").parts
         if parts[-1] == "__init__":
             parts = parts[:-1]
         mods[".".join(parts)] = path
@@ -73,9 +73,9 @@ def _targets(module: str, path: Path, node: ast.AST, mods: dict[str, Path]) -> l
     return [f"{source}.{a.name}" if f"{source}.{a.name}" in mods else source for a in node.names]
 
 
-def import_graph() -> dict[str, set[str]]:
-    """``module -> modules of synth it imports``, function-level imports included."""
-    mods = _modules()
+def import_graph(root: Path = SYNTH) -> dict[str, set[str]]:
+    """``module -> modules of the package at root it imports``, function-level imports included."""
+    mods = _modules(root)
     graph: dict[str, set[str]] = {m: set() for m in mods}
     for module, path in mods.items():
         for node in ast.walk(ast.parse(path.read_text(), str(path))):
@@ -91,9 +91,17 @@ def layer_of(module: str) -> int:
     return LAYERS[best]
 
 
-def test_the_graph_sees_function_level_imports():
-    graph = import_graph()
-    assert "synth.errors" in graph["synth.synthesis.backends"]  # imported inside load()
+def test_the_graph_sees_function_level_and_relative_imports(tmp_path):
+    pkg = tmp_path / "pkg"
+    (pkg / "sub").mkdir(parents=True)
+    (pkg / "__init__.py").write_text("")
+    (pkg / "sub" / "__init__.py").write_text("")
+    (pkg / "low.py").write_text("def f():\n    from pkg.sub import high\n    return high\n")
+    (pkg / "sub" / "high.py").write_text("from ..low import f\n")
+    graph = import_graph(pkg)
+    assert graph["pkg.low"] == {"pkg.sub.high"} and graph["pkg.sub.high"] == {"pkg.low"}
+    with pytest.raises(graphlib.CycleError):
+        tuple(graphlib.TopologicalSorter(graph).static_order())
 
 
 def test_no_import_cycle():

@@ -70,8 +70,8 @@ def _grid_angles(sample_time: float) -> np.ndarray:
 
 
 def _discrete(ctx, loop_plant, modes, wall: float):
-    key = ("sampled-zoh", loop_plant.mp, modes.tobytes(), float(wall), ctx.problem.runtime.sample_time)
-    return ctx.cache(key, lambda: discretised_walls(loop_plant, modes, np.array([wall]), ctx.problem.runtime.sample_time)[0])
+    """The plant's zero-order hold against ``wall`` [N/m]; :func:`discretised_walls` computes each once."""
+    return discretised_walls(loop_plant, modes, np.array([wall]), ctx.problem.runtime.sample_time)[0]
 
 
 def _points(ctx, law, real, loop_plant, modes, wall, angles):
