@@ -131,7 +131,7 @@ def headline(problem: Problem, status: str, continuous: bool, sampled: SampledRe
 
 def certificate_plant(problem: Problem) -> Plant:
     """The base models the continuous certificate covers: the scenarios, or a grid of 5 points per uncertain parameter of ``base.ranges``."""
-    return plant_of(problem, box_points=5) if problem.base.ranges is not None else plant_of(problem)
+    return plant_of(problem, box_points=5 if problem.base.ranges is not None else None, checks=True)
 
 
 @functools.lru_cache(maxsize=64)

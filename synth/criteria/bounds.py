@@ -73,8 +73,9 @@ def bound_curve(plant: Plant, w: np.ndarray, kp: float = 0.0, kd: float = 0.0) -
     """``gamma max_i |delta_i/c|`` at ``w`` [rad/s] for the given servo gains (Q-independent, :func:`synth.model.loop.delta_over_c`)."""
     s = jw(np.asarray(w, dtype=float))
     worst = np.zeros(np.shape(w))
-    for modes in plant.modes:
-        worst = np.maximum(worst, np.sqrt(delta_over_c(plant, modes, s, kp, kd).abs2()))
+    for p, modes in plant.models():
+        g = plant.gain_scale(p.m)
+        worst = np.maximum(worst, np.sqrt(delta_over_c(p, modes, s, kp * g, kd * g).abs2()))
     return plant.gamma * worst
 
 

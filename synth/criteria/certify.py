@@ -25,7 +25,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from synth.model.law import force_path
-from synth.model.loop import Design, Plant, admittance_polys, base_polys, c_polys, delta_polys, filter_polys, frequency_data, prefilter_polys, ratio
+from synth.model.loop import Design, Plant, admittance_polys, base_polys, c_polys, delta_polys, filter_polys, frequency_data, mass_groups, prefilter_polys, ratio
 from synth.problem.kinds import Phase, Scheme
 
 __all__ = [
@@ -545,7 +545,15 @@ def block_checks(plant: Plant, design: Design) -> tuple[BlockCheck, ...]:
 
 
 def certify(plant: Plant, design: Design, *, w_min: float, w_max: float, points_per_decade: int = 400) -> Certificate:
-    """Run every exact and dense check on ``design``; see the module docstring."""
+    """Run every exact and dense check on ``design``; see the module docstring.
+
+    With several mass models (:attr:`synth.model.plant.Plant.mass_models`: an arm's
+    poses, a mass range) each is certified with every base model and the results
+    joined: scenarios mass pair outermost, the worst (3.55) ratio, every block at every law mass.
+    """
+    if plant.mass_models:
+        parts = [certify(p, d, w_min=w_min, w_max=w_max, points_per_decade=points_per_decade) for p, d in mass_groups(plant, design)]
+        return _joined(parts)
     scen = []
     for modes in plant.modes:
         _, den = admittance_polys(plant, modes, design)
@@ -555,3 +563,14 @@ def certify(plant: Plant, design: Design, *, w_min: float, w_max: float, points_
         scen.append(ScenarioCertificate(stable, worst, cr, walls, passivity(plant, modes, design)))
     rc = ratio_certificate(plant, design, w_min=w_min, w_max=w_max, points_per_decade=points_per_decade)
     return Certificate(tuple(scen), rc, blocks=block_checks(plant, design))
+
+
+def _joined(parts: list[Certificate]) -> Certificate:
+    """One certificate of several mass models: all their scenarios, the worst ratio, each block at its worst law mass."""
+    ratio_ = max((c.ratio for c in parts), key=lambda r: (not r.holds, max(r.max_ratio, r.limit_low, r.limit_high)))
+    blocks = []
+    for i, b in enumerate(parts[0].blocks):
+        same = [c.blocks[i] for c in parts]
+        blocks.append(max(same, key=lambda x: (not x.holds, x.max_pole_real)))
+    notes = tuple(dict.fromkeys(n for c in parts for n in c.notes))
+    return Certificate(tuple(sc for c in parts for sc in c.scenarios), ratio_, notes, tuple(blocks))

@@ -427,9 +427,30 @@ def _bisect(f, a: float, b: float, stable_a: bool, tol: float) -> float:
 MASS_POINTS = 5
 
 
-def loop_models(plant: Plant, mass_points: int = MASS_POINTS) -> list[tuple[Plant, np.ndarray]]:
-    """The plants the sampled loop is judged against: every base scenario at each plant mass of :meth:`synth.model.loop.Plant.plant_masses`."""
-    return [(plant.with_plant_mass(mp), modes) for mp in plant.plant_masses(mass_points) for modes in plant.modes]
+def loop_models(plant: Plant, design: Design, mass_points: int = MASS_POINTS, *, pairs=None) -> list[tuple[Plant, Design, Plant, np.ndarray]]:
+    """The loops the sampled check judges: ``(law plant, design as it runs there, plant of the loop, base modes)``.
+
+    Every base scenario at each ``(law mass, plant mass)`` pair of
+    :meth:`synth.model.plant.Plant.check_pairs` (``pairs`` instead when given): an
+    arm's check poses, points across a mass range, or the plant itself.
+    """
+    out = []
+    for law_m, mp in plant.check_pairs(mass_points) if pairs is None else pairs:
+        law_plant = plant.at_masses(law_m, law_m) if plant.mass_models or plant.mass_checks else plant
+        dm = design.scaled_gains(plant.gain_scale(law_m))
+        loop = law_plant.with_plant_mass(mp)
+        out.extend((law_plant, dm, loop, modes) for modes in plant.modes)
+    return out
+
+
+def _laws(models, runtime: Runtime) -> dict:
+    """The sampled law and its realisation for each distinct law of ``models`` (:func:`loop_models`), keyed by law mass."""
+    out: dict = {}
+    for law_plant, dm, _, _ in models:
+        if law_plant.m not in out:
+            law = runtime_law(law_plant, dm, runtime)
+            out[law_plant.m] = (law, law_realisation(law))
+    return out
 
 
 @one_blas_thread
@@ -439,8 +460,8 @@ def check_sampled(plant: Plant, design: Design, runtime: Runtime, *, points_per_
     Parameters
     ----------
     plant : Plant
-        Every scenario in ``plant.modes`` is checked, at every plant mass of
-        :func:`loop_models` (a range of the arm's mass: its ends and points between).
+        Every scenario in ``plant.modes`` is checked, at every mass pair of
+        :func:`loop_models` (an arm's check poses; a range of the arm's mass: its ends and points between).
     design : Design
     runtime : Runtime
         ``sample_time`` [s], ``delay_samples``, ``method`` and ``prewarp``
@@ -454,8 +475,9 @@ def check_sampled(plant: Plant, design: Design, runtime: Runtime, *, points_per_
     -------
     SampledReport
     """
-    law = runtime_law(plant, design, runtime)
-    real = law_realisation(law)
+    models = loop_models(plant, design)
+    laws = _laws(models, runtime)
+    law = next(iter(laws.values()))[0]
     lo, hi = runtime.wall_range
     if runtime.wall_stiffness is not None:
         lo, hi = min(lo, runtime.wall_stiffness[0]), max(hi, runtime.wall_stiffness[1])
@@ -465,9 +487,10 @@ def check_sampled(plant: Plant, design: Design, runtime: Runtime, *, points_per_
     scen = []
     stable_sets = []
     refined_total = 0
-    for i, (loop, modes) in enumerate(loop_models(plant)):
-        f = lambda k, loop=loop, modes=modes: decay_rate(loop, modes, law, k, realisation=real)  # noqa: E731
-        pts, refined, worst = _scan_scenario(f, grid, tol, decay_rates(loop, modes, law, grid, realisation=real))
+    for i, (law_plant, _, loop, modes) in enumerate(models):
+        law_i, real = laws[law_plant.m]
+        f = lambda k, loop=loop, modes=modes, law_i=law_i, real=real: decay_rate(loop, modes, law_i, k, realisation=real)  # noqa: E731
+        pts, refined, worst = _scan_scenario(f, grid, tol, decay_rates(loop, modes, law_i, grid, realisation=real))
         refined_total += refined
         # walk the verdicts, bisecting each change
         stable_iv: list[tuple[float, float]] = []
@@ -526,18 +549,22 @@ def sampled_margins(plant: Plant, design: Design, runtime: Runtime, *, points_pe
     lo, hi = runtime.wall_stiffness
     n = max(2, int(math.ceil(math.log10(hi / lo) * points_per_decade)) + 1) if hi > lo else 1
     walls = np.logspace(math.log10(lo), math.log10(hi), n)
-    law = runtime_law(plant, design, runtime)
-    real = law_realisation(law)
     tol = sigma_tolerance(runtime.sample_time)
-    m_lo, m_hi = plant.mass_range if plant.mass_range is not None else (plant.mp, plant.mp)
+    checked = plant.check_pairs(MASS_POINTS)
+    lightest, heaviest = min(checked, key=lambda pr: pr[1]), max(checked, key=lambda pr: pr[1])
+    design_models = loop_models(plant, design, pairs=plant.mass_pairs)
+    ends = {False: loop_models(plant, design, pairs=(lightest,)), True: loop_models(plant, design, pairs=(heaviest,))}
+    laws = _laws(design_models + ends[False] + ends[True], runtime)
 
     def holds(kind: str, factor: float) -> bool:
-        for modes in plant.modes:
+        for law_plant, _, loop, modes in ends[factor > 1] if kind == "arm_mass" else design_models:
+            law, real = laws[law_plant.m]
             mo = np.array(modes, dtype=float)
-            loop = plant.with_plant_mass((m_lo if factor < 1 else m_hi) * factor) if kind == "arm_mass" else plant.with_plant_mass(plant.mp)
-            if kind == "base_mass":
+            if kind == "arm_mass":
+                loop = loop.with_plant_mass(loop.mp * factor)
+            elif kind == "base_mass":
                 mo[:, 0] *= factor
-            elif kind == "base_stiffness":
+            else:
                 mo[:, 2] *= factor
             if np.max(decay_rates(loop, mo, law, walls, realisation=real)) >= -tol:
                 return False

@@ -87,6 +87,12 @@ class Design:
                             ("structure", structure), ("described", _frozen(tuple(described)))):
             object.__setattr__(self, name, value)
 
+    def scaled_gains(self, factor: float) -> "Design":
+        """The same design with servo gains ``factor kp``, ``factor kd`` (the law at another mass when it follows the mass)."""
+        if factor == 1.0:
+            return self
+        return Design(self.scheme, self.kp * factor, self.kd * factor, self.sections, self.alpha, self.structure, described=self.described)
+
     @property
     def params(self) -> dict:
         """``{"sections": [...]}`` (a fresh copy of :attr:`described`), or ``{}`` without descriptions."""

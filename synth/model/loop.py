@@ -41,6 +41,8 @@ __all__ = [
     "servo_gains",
     "Terms",
     "terms",
+    "model_designs",
+    "mass_groups",
     "combine",
     "fidelity_error",
     "error_factors",
@@ -114,16 +116,38 @@ class Terms:
     ratio: object = None
 
 
-def terms(plant: Plant, modes, s: Cplx) -> Terms:
+def mass_groups(plant: Plant, design: Design) -> list[tuple[Plant, Design]]:
+    """One ``(plant, design)`` a mass pair of ``plant``, each with every base model and the law as it runs at that mass.
+
+    A plant without :attr:`Plant.mass_models` is its own one group. When the law
+    follows the mass its servo gains scale with the pair's law mass (:meth:`Plant.gain_scale`).
+    """
+    if not plant.mass_models:
+        return [(plant, design)]
+    return [(plant.at_masses(law, mp), design.scaled_gains(plant.gain_scale(law))) for law, mp in plant.mass_models]
+
+
+def model_designs(plant: Plant, design: Design) -> list[tuple[Plant, np.ndarray, Design]]:
+    """Every design model of ``plant`` (:meth:`Plant.models`) with ``design`` as its law runs there.
+
+    When the law follows the mass (``manipulator.law_mass: pose``) its servo gains
+    scale with that model's law mass (:meth:`Plant.gain_scale`).
+    """
+    return [(p, modes, design.scaled_gains(plant.gain_scale(p.m))) for p, modes in plant.models()]
+
+
+def terms(plant: Plant, modes, s: Cplx, *, general: bool | None = None) -> Terms:
     """Evaluate the design-independent factors at ``s`` (see :class:`Terms`).
 
     ``ms2`` is the law's ``m s^2``; ``a = Z_d/(m_p s^2)`` uses the plant's mass.
+    ``general`` asks for the general loop's factors even where the plant's own are
+    nominal (one model among others that are general); default :attr:`Plant.general`.
     """
     s2 = s * s
     k = plant.bd * s + plant.kd
     zd = plant.md * s2 + k
     ms2 = plant.m * s2
-    if not plant.general:
+    if not (plant.general if general is None else general):
         return Terms(s, k, zd, ms2, zd / ms2, base_response(modes, s))
     ms2p = plant.mp * s2
     lag = 1.0 / (plant.tau_f * s + 1.0)
@@ -217,14 +241,20 @@ def delta_over_c(plant: Plant, modes: np.ndarray, s: Cplx, kp, kd) -> Cplx:
     """``delta/c`` at ``s`` for one scenario, which does not depend on Q (MATH.md section 4).
 
     Position: ``B G_b = G_s m s^2/(m s^2 + G_s) G_b``; force: ``K G_b/A = K G_b m s^2/Z_d``.
+    With a plant mass ``m_p`` other than the law's (MATH.md section 9) ``m`` becomes
+    ``m_p`` there, and the force scheme's feedback is ``G_s = (m/m_d) K``:
+    ``delta/c = G_s G_b m_p s^2/(m_p s^2 + G_s)`` in both schemes.
     ``kp``, ``kd`` are the servo gains (ignored by the force scheme).
     """
     gb = base_response(modes, s)
     s2 = s * s
     if plant.scheme == Scheme.POSITION:
         gs = kd * s + kp
-        return gs * plant.m * s2 / (plant.m * s2 + gs) * gb
+        return gs * plant.mp * s2 / (plant.mp * s2 + gs) * gb
     k = plant.bd * s + plant.kd
+    if plant.mp != plant.m:
+        gs = plant.m / plant.md * k
+        return gs * gb * plant.mp * s2 / (plant.mp * s2 + gs)
     return k * gb * plant.m * s2 / (plant.md * s2 + k)
 
 
@@ -309,16 +339,16 @@ def frequency_data(plant: Plant, design: Design, w) -> FrequencyData:
     s = jw(w)
     q = filter_response(design.sections, s)
     cs, ds, ts = [], [], []
-    for modes in plant.modes:
-        c, d = c_and_delta(plant, modes, s, q, design.kp, design.kd)
+    for p, modes, dm in model_designs(plant, design):
+        c, d = c_and_delta(p, modes, s, q, dm.kp, dm.kd)
         cs.append(c.to_complex())
         ds.append(d.to_complex())
-        ts.append(admittance(plant, s, c, d).to_complex())
+        ts.append(admittance(p, s, c, d).to_complex())
     c_all = np.array(cs)
     delta = np.array(ds)
     gd = 1.0 / (plant.md * (1j * w) ** 2 + plant.bd * 1j * w + plant.kd)
-    rad = phase_radius(c_all[0])
-    # g is the largest scenario |delta| scaled by gamma; report it against each scenario's c (c is scenario-free)
+    # each model's |delta| against its own c (c depends on the mass model, not on the base)
+    rad = phase_radius(c_all) if plant.mass_models else phase_radius(c_all[0])
     ratio_ = plant.gamma * np.abs(delta) / np.where(rad > 0, rad, np.finfo(float).tiny)
     return FrequencyData(w, c_all, delta, np.array(ts), gd, ratio_)
 

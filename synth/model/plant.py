@@ -38,11 +38,50 @@ class Plant:
     m_plant: float | None = None
     #: ``(min, max)`` of the plant's mass [kg] when only a range is known (``manipulator.mass: {min, max}``); None: the plant is ``mp``
     mass_range: tuple[float, float] | None = None
+    #: the ``(law mass, plant mass)`` pairs [kg] the criteria hold at, each with every base model
+    #: (an arm's poses, the ends and centre of a mass range); empty: the one pair ``(m, mp)``
+    mass_models: tuple[tuple[float, float], ...] = ()
+    #: pairs the judge checks besides (a grid across the range or the arm's workspace); empty: :attr:`mass_models`
+    mass_checks: tuple[tuple[float, float], ...] = ()
+    #: True when the law is built with the mass of the model it runs on (``manipulator.law_mass: pose``):
+    #: its servo gains then scale with that mass, ``kp = m kp_a`` (``m`` [kg] the reference law mass)
+    law_follows_mass: bool = False
 
     @property
     def general(self) -> bool:
-        """True when the loop needs the general form of ``(c, delta)``: a force filter, or a plant mass other than the law's."""
-        return self.tau_f > 0.0 or (self.m_plant is not None and self.m_plant != self.m)
+        """True when the loop needs the general form of ``(c, delta)``: a force filter, or a plant mass other than the law's (in any mass model)."""
+        return self.tau_f > 0.0 or any(law != mp for law, mp in self.mass_pairs)
+
+    @property
+    def mass_pairs(self) -> tuple[tuple[float, float], ...]:
+        """The ``(law mass, plant mass)`` pairs [kg] of the design models: :attr:`mass_models`, else ``((m, mp),)``."""
+        return self.mass_models or ((self.m, self.mp),)
+
+    @property
+    def n_models(self) -> int:
+        """How many models the criteria hold at: mass pairs times base models."""
+        return len(self.mass_pairs) * len(self.modes)
+
+    def at_masses(self, law: float, plant_mass: float) -> "Plant":
+        """This plant with one mass model: the law built with ``law`` [kg], the plant of mass ``plant_mass`` [kg]."""
+        return replace(self, m=float(law), m_plant=None if plant_mass == law else float(plant_mass), mass_models=(), mass_checks=(), law_follows_mass=False)
+
+    def gain_scale(self, law: float) -> float:
+        """The law's servo gains at law mass ``law`` [kg] relative to the design's: ``law/m`` when the law follows the mass, else 1."""
+        return law / self.m if self.law_follows_mass else 1.0
+
+    def models(self) -> list[tuple["Plant", np.ndarray]]:
+        """Every design model: ``(plant of one mass pair, base modes)``, mass pairs outermost.
+
+        A plant without :attr:`mass_models` gives ``(self, modes)`` for each base model.
+        """
+        if not self.mass_models:
+            return [(self, mo) for mo in self.modes]
+        return [(self.at_masses(law, mp), mo) for law, mp in self.mass_models for mo in self.modes]
+
+    def with_mass_pairs(self, pairs) -> "Plant":
+        """The same plant with the design's mass pairs ``pairs`` [kg] (the base models and the judge's pairs kept)."""
+        return replace(self, mass_models=tuple((float(a), float(b)) for a, b in pairs))
 
     @property
     def mp(self) -> float:
@@ -53,12 +92,14 @@ class Plant:
         """The same law and base models against a plant of mass ``mass`` [kg]."""
         return replace(self, m_plant=None if mass == self.m else float(mass))
 
-    def plant_masses(self, points: int = 2) -> tuple[float, ...]:
-        """Plant masses [kg] the criteria are checked at: ``mp``, or ``points`` log-spaced masses across ``mass_range`` (its ends included)."""
+    def check_pairs(self, points: int = 2) -> tuple[tuple[float, float], ...]:
+        """The ``(law mass, plant mass)`` pairs [kg] the judge checks: :attr:`mass_checks`; or ``points`` log-spaced plant masses across ``mass_range`` (its ends included); else :attr:`mass_pairs`."""
+        if self.mass_checks:
+            return self.mass_checks
         if self.mass_range is None or self.mass_range[0] == self.mass_range[1]:
-            return (self.mp,)
+            return self.mass_pairs
         lo, hi = self.mass_range
-        return tuple(float(v) for v in np.geomspace(lo, hi, max(2, points)))
+        return tuple((self.m, float(v)) for v in np.geomspace(lo, hi, max(2, points)))
 
     @property
     def first_mode(self) -> float:
@@ -66,7 +107,7 @@ class Plant:
         return float(min(np.min(np.sqrt(mo[:, 2] / mo[:, 0])) for mo in self.modes))
 
 
-def plant_of(problem: Problem, *, box_points: int | None = None) -> Plant:
+def plant_of(problem: Problem, *, box_points: int | None = None, checks: bool = False) -> Plant:
     """Extract the numeric plant of ``problem``.
 
     With ``base.scenarios`` each scenario is one model. With ``base.ranges`` the
@@ -74,6 +115,12 @@ def plant_of(problem: Problem, *, box_points: int | None = None) -> Plant:
     there are more than 16 corners, the two ends of every interval around the
     centre); ``box_points`` instead asks for a full log-spaced grid of that many
     points per uncertain parameter (capped at 4096 models), for worst-case checks.
+
+    The manipulator's masses (MATH.md sections 9 and 10): one mass is one model;
+    ``mass: {min, max}`` gives the law's mass against the range's ends and the law
+    mass; an ``arm`` gives one model per design pose (its mass ``m_n`` along the
+    normal, the law's too with ``law_mass: pose``). ``checks`` makes the judge's
+    pairs the design models: a grid across a mass range, or the arm's check poses.
     """
     d = problem.desired
     if problem.base.scenarios is not None:
@@ -86,14 +133,39 @@ def plant_of(problem: Problem, *, box_points: int | None = None) -> Plant:
     rt = problem.runtime
     ff = rt.force_filter
     tau_f = 0.0 if ff is None else filter_time_constant(ff.coefficient, rt.sample_time)
+    head = (problem.scheme,)
+    tail = (d.mass, d.damping, d.stiffness, modes, problem.base.uncertainty_factor, tau_f)
     man = problem.manipulator
+    if getattr(man, "arm", None) is not None:
+        return _arm_plant(problem, head, tail, checks)
     lo, hi = man.mass_range
     m_law = man.law_mass_value
-    return Plant(
-        problem.scheme, m_law, d.mass, d.damping, d.stiffness, modes, problem.base.uncertainty_factor, tau_f,
-        None if lo == hi == m_law else (lo if lo == hi else None), None if lo == hi else (lo, hi),
-    )
+    if lo == hi:
+        return Plant(*head, m_law, *tail, None if lo == m_law else lo)
+    plant = Plant(*head, m_law, *tail, None, (lo, hi), ((m_law, lo), (m_law, m_law), (m_law, hi)))
+    return plant.with_mass_pairs(plant.check_pairs(MASS_CHECKS)) if checks else plant
 
+
+#: plant masses the judge checks across ``manipulator.mass: {min, max}`` (log-spaced, ends included)
+MASS_CHECKS = 5
+
+
+def _arm_plant(problem: Problem, head: tuple, tail: tuple, checks: bool) -> Plant:
+    """The plant of an ``arm``: one mass model a design pose, the check poses the judge's (MATH.md section 10)."""
+    from synth.model.arm import arm_masses
+
+    am = arm_masses(problem.manipulator)
+    design = [float(v) for v in am.masses]
+    extra = [float(v) for v in am.check_masses if float(v) not in design]
+    follows = am.law_mass is None
+    ref = design[0] if follows else float(am.law_mass)
+
+    def pairs(masses):
+        return tuple((mp if follows else ref, mp) for mp in masses)
+
+    lo, hi = min(design + extra), max(design + extra)
+    plant = Plant(*head, ref, *tail, None, (lo, hi) if lo < hi else None, pairs(design), pairs(design + extra), follows)
+    return plant.with_mass_pairs(plant.mass_checks) if checks else plant
 
 def filter_time_constant(coefficient: float, sample_time: float) -> float:
     """``tau = -Ts/ln(1 - c)`` [s]: the continuous lag ``1/(tau s + 1)`` equivalent to the force sensor's smoothing ``c z/(z - (1 - c))`` (0 for ``c = 1``)."""

@@ -8,7 +8,8 @@ constraint at a small set of frequencies -> the certificate
 (:mod:`synth.criteria.certify`), whose worst frequencies join the set -> solve
 again, until the certificate holds (:mod:`synth.synthesis.exchange`). With
 ``base.ranges`` the worst base model of a fine grid over the box joins the
-design models after each round.
+design models after each round; so does the worst mass model across a mass range or an
+arm's workspace.
 
 With ``runtime.wall_stiffness`` [N/m] the sampled contact loop is a constraint
 too, inside the same IPOPT problem with exact derivatives
@@ -24,6 +25,8 @@ Frequencies are in rad/s; time constants in s.
 """
 
 from __future__ import annotations
+
+from dataclasses import replace
 
 import numpy as np
 
@@ -100,7 +103,7 @@ def synthesize(problem: Problem | dict | str, *, starts: int = 3, backend: str =
     if problem.runtime.wall_stiffness is not None and problem.runtime.method != Method.TUSTIN and backend == "ipopt":
         # the exact constraint writes H(z) as H(s) at the Tustin point of z; a zero-order hold on H is no such substitution
         backend = SAMPLED_BACKEND
-    box = plant_of(problem, box_points=5) if problem.base.ranges is not None else None
+    box = check_plant(problem, plant)
     ctx, best = _box_rounds(problem, plant, box, load_backend(backend), starts, progress, start)
     cert = best.cert
     if box is not None:
@@ -114,13 +117,14 @@ def _box_rounds(problem: Problem, plant: Plant, box: Plant | None, solver: Backe
     grid = grid_of(problem)
     ctx = context_of(problem, plant)
     for _round in range(_BOX_ROUNDS if box is not None else 1):
-        best = _design_once(ctx, grid, solver, starts, progress, start, continuation=box is None)
+        best = _design_once(ctx, grid, solver, starts, progress, start, continuation=problem.base.ranges is None)
         if box is None:
             break
         worst = _worst_model(ctx, best.design, box)
-        if worst is None:
+        grown = None if worst is None else _with_model(plant, *worst)
+        if grown is None:
             break
-        plant = Plant(plant.scheme, plant.m, plant.md, plant.bd, plant.kd, (*plant.modes, worst), plant.gamma)
+        plant = grown
         ctx = context_of(problem, plant)
     return ctx, best
 
@@ -138,13 +142,35 @@ def _design_once(ctx: Context, grid: np.ndarray, solver: Backend, starts: int, p
     return best
 
 
-def _worst_model(ctx: Context, design: Design, box: Plant) -> np.ndarray | None:
-    """The base model of the box grid where the criterion is worst, if it fails there; else None."""
+def check_plant(problem: Problem, plant: Plant) -> Plant | None:
+    """The judge's models when they are more than the design's: a grid over ``base.ranges``, across a mass range or an arm's workspace; else None."""
+    if problem.base.ranges is None and not plant.mass_range and len(plant.mass_checks) <= len(plant.mass_models):
+        return None
+    return plant_of(problem, box_points=5 if problem.base.ranges is not None else None, checks=True)
+
+
+def _worst_model(ctx: Context, design: Design, box: Plant) -> tuple[tuple[float, float], np.ndarray] | None:
+    """The model of the judge's grid (mass pair, base modes) where the criterion is worst, if it fails there; else None."""
     cert = certify(box, design, w_min=ctx.problem.grid.w_min, w_max=ctx.problem.grid.w_max)
     if criterion_holds(ctx.problem, cert) and (ctx.problem.robustness.phase == Phase.KNOWN or on_target(ctx.problem, cert)):
         return None
+    models = box.models()
     if ctx.problem.robustness.phase == Phase.KNOWN:
         bad = [i for i, sc in enumerate(cert.scenarios) if not sc.stable or sc.crossings]
-        return box.modes[bad[0]] if bad else None
-    fd = frequency_data(box, design, np.array([cert.ratio.at_frequency]))
-    return box.modes[int(np.argmax(fd.ratio[:, 0]))]
+        if not bad:
+            return None
+        i = bad[0]
+    else:
+        fd = frequency_data(box, design, np.array([cert.ratio.at_frequency]))
+        i = int(np.argmax(fd.ratio[:, 0]))
+    p, modes = models[i]
+    return (p.m, p.mp), modes
+
+
+def _with_model(plant: Plant, pair: tuple[float, float], modes: np.ndarray) -> Plant | None:
+    """``plant`` with the mass pair and base modes of a failing model joined to its design models; None when both are there already."""
+    new_pair = bool(plant.mass_models) and pair not in plant.mass_models
+    new_modes = not any(np.array_equal(modes, mo) for mo in plant.modes)
+    if not (new_pair or new_modes):
+        return None
+    return replace(plant, modes=(*plant.modes, modes) if new_modes else plant.modes, mass_models=(*plant.mass_models, pair) if new_pair else plant.mass_models)

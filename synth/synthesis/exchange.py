@@ -23,7 +23,7 @@ from synth.criteria.crossing import crossing_violation
 from synth.criteria.passivity import passivity_measure
 from synth.criteria.sampled import SampledReport, check_sampled
 from synth.model.cplx import jw
-from synth.model.loop import Design, admittance, c_and_delta, filter_response, ratio
+from synth.model.loop import Design, admittance, c_and_delta, filter_response, model_designs, ratio
 from synth.problem.kinds import Environment, Phase
 from synth.problem.spec import Problem
 from synth.synthesis.backends._sampled import SIGMA_MIN, decay_on_walls, remember_angles
@@ -68,12 +68,12 @@ def violation_measure(ctx: Context, design: Design, w: np.ndarray) -> np.ndarray
     s = jw(w)
     q = filter_response(design.sections, s)
     out = ratio(ctx.plant, design, w) - rob.max_ratio if rob.phase == Phase.UNKNOWN else np.full(w.size, -np.inf)
-    for modes in ctx.plant.modes:
-        c, d = c_and_delta(ctx.plant, modes, s, q, design.kp, design.kd)
+    for p, modes, dm in model_designs(ctx.plant, design):
+        c, d = c_and_delta(p, modes, s, q, dm.kp, dm.kd)
         if rob.phase == Phase.KNOWN:
             out = np.maximum(out, crossing_violation(c.to_complex(), d.to_complex()))
         if passive:
-            out = np.maximum(out, passivity_measure(admittance(ctx.plant, s, c, d).to_complex()))
+            out = np.maximum(out, passivity_measure(admittance(p, s, c, d).to_complex()))
     return out
 
 

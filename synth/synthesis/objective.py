@@ -12,7 +12,7 @@ import math
 import numpy as np
 
 from synth.model.cplx import jw
-from synth.model.loop import Design, Plant, combine, fidelity_error, filter_response, plant_of, terms
+from synth.model.loop import Design, Plant, combine, fidelity_error, filter_response, model_designs, plant_of, terms
 from synth.problem.spec import Problem
 
 __all__ = ["grid_of", "band_of", "objective_weights", "objective_value", "score"]
@@ -66,9 +66,9 @@ def objective_value(plant: Plant, design: Design, w: np.ndarray, weights: np.nda
     s = jw(w)
     q = filter_response(design.sections, s)
     worst = 0.0
-    for modes in plant.modes:
-        t = terms(plant, modes, s)
-        c, d = combine(plant.scheme, t, q, design.kp, design.kd)
+    for p, modes, dm in model_designs(plant, design):
+        t = terms(p, modes, s)
+        c, d = combine(plant.scheme, t, q, dm.kp, dm.kd)
         e2 = fidelity_error(t, c, d).abs2()
         worst = max(worst, float(np.sqrt(np.max(e2))) if kind == "max" else float(np.dot(weights, e2)))
     return worst

@@ -70,6 +70,8 @@ class _ScanData:
     terms_r: tuple[Terms, ...]
     #: per base model: :func:`synth.model.loop.error_factors` at ``wb`` (None in the general loop)
     factors: tuple
+    #: per model: its plant (:meth:`synth.model.plant.Plant.models`) and the scale of the servo gains there
+    models: tuple = ()
 
 
 def _complex_terms(t: Terms) -> Terms:
@@ -82,10 +84,11 @@ def _scan_data(ctx: Context, grid: np.ndarray) -> _ScanData:
     wb, weights = ctx.w_obj[pick], ctx.scale_obj[pick] * (ctx.w_obj.size / pick.size)
     wr = grid[:: max(1, grid.size // 300)]
     pl = ctx.plant
-    tb = tuple(_complex_terms(terms(pl, modes, jw(wb[None, :]))) for modes in pl.modes)
-    tr = tuple(_complex_terms(terms(pl, modes, jw(wr[None, :]))) for modes in pl.modes)
+    models = pl.models()
+    tb = tuple(_complex_terms(terms(p, modes, jw(wb[None, :]), general=pl.general)) for p, modes in models)
+    tr = tuple(_complex_terms(terms(p, modes, jw(wr[None, :]), general=pl.general)) for p, modes in models)
     factors = tuple(None if pl.general else error_factors(pl.scheme, t) for t in tb)
-    return _ScanData(wb, weights, wr, tb, tr, factors)
+    return _ScanData(wb, weights, wr, tb, tr, factors, tuple((p, pl.gain_scale(p.m)) for p, _ in models))
 
 
 def _cascade(sections, w: np.ndarray, rows: int) -> tuple[np.ndarray, np.ndarray]:
@@ -115,9 +118,9 @@ def _horner(coeffs, s: np.ndarray) -> np.ndarray:
     return out
 
 
-def _violation(ctx: Context, t: Terms, c: np.ndarray, d: np.ndarray) -> np.ndarray:
-    """The criterion's violation of one base model (complex arrays): (3.55) ratio - target, or the crossing measure; with passivity the larger."""
-    rob, pl = ctx.problem.robustness, ctx.plant
+def _violation(ctx: Context, t: Terms, c: np.ndarray, d: np.ndarray, pl) -> np.ndarray:
+    """The criterion's violation of one model ``pl`` (complex arrays): (3.55) ratio - target, or the crossing measure; with passivity the larger."""
+    rob = ctx.problem.robustness
     if rob.phase == Phase.UNKNOWN:
         v = pl.gamma * np.abs(d) / np.maximum(phase_radius(c), _TINY) - rob.max_ratio
     else:
@@ -146,15 +149,16 @@ def evaluate(ctx: Context, x: np.ndarray, grid: np.ndarray):
     qr = nr / dr
     j = np.zeros(len(x))
     viol = np.zeros(len(x))
-    for tb, tr, fac in zip(data.terms_b, data.terms_r, data.factors):
+    for tb, tr, fac, (p, g) in zip(data.terms_b, data.terms_r, data.factors, data.models):
+        kp_, kd_ = (kp, kd) if g == 1.0 else (kp * g, kd * g)
         if fac is None:
-            e2 = np.abs(fidelity_error(tb, *combine(pl.scheme, tb, nb / db, kp, kd))) ** 2
+            e2 = np.abs(fidelity_error(tb, *combine(pl.scheme, tb, nb / db, kp_, kd_))) ** 2
         else:
-            e2 = fidelity_error_abs2(fac, nb, db, kd * tb.s + kp if pl.scheme == Scheme.POSITION else None)
+            e2 = fidelity_error_abs2(fac, nb, db, kd_ * tb.s + kp_ if pl.scheme == Scheme.POSITION else None)
         e2 = np.broadcast_to(e2, (len(x), data.wb.size))
         j = np.maximum(j, np.sqrt(e2.max(axis=1)) if ctx.obj_kind == "max" else e2 @ data.weights)
-        c, d = combine(pl.scheme, tr, qr, kp, kd)
-        v = np.broadcast_to(_violation(ctx, tr, c, d), (len(x), data.wr.size))
+        c, d = combine(pl.scheme, tr, qr, kp_, kd_)
+        v = np.broadcast_to(_violation(ctx, tr, c, d, p), (len(x), data.wr.size))
         viol = np.maximum(viol, v.max(axis=1))
     return j, viol
 

@@ -181,7 +181,7 @@ def structure_rows(ctx) -> np.ndarray:
 
 
 def require_continuous(ctx, backend: str) -> None:
-    """Refuse a problem whose sampled-loop constraint (``runtime.wall_stiffness``) ``backend`` does not impose.
+    """Refuse a problem whose sampled-loop constraint (``runtime.wall_stiffness``) or several masses ``backend`` does not impose.
 
     Raises
     ------
@@ -193,4 +193,10 @@ def require_continuous(ctx, backend: str) -> None:
             "runtime.wall_stiffness",
             f"is a sampled-loop constraint the {backend} backend does not impose",
             "use the default backend (it switches to the sampled one), or remove runtime.wall_stiffness",
+        )
+    if ctx.plant.mass_models:
+        raise ProblemError(
+            "manipulator",
+            f"several masses (an arm's poses or a mass range) are models the {backend} backend does not design for",
+            "use the default backend (ipopt)",
         )

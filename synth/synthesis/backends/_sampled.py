@@ -53,14 +53,20 @@ _EIGEN_ANGLES = 6
 
 
 def models_of(ctx):
-    """The plant models the sampled constraint covers: ``(law plant, plant for the loop, base modes)`` per model.
+    """The plant models the sampled constraint covers: ``(law plant, design factor, plant for the loop, base modes)`` per model.
 
-    Every base model at the plant's mass, or at both ends and the middle of a mass range (the
-    judge, :func:`synth.criteria.sampled.check_sampled`, also checks points between; one
-    that fails there joins through the wall exchange).
+    Every base model at each of the design's mass pairs: the plant's mass, both ends and
+    the middle of a mass range, an arm's design poses (the judge,
+    :func:`synth.criteria.sampled.check_sampled`, also checks points between; one that
+    fails there joins through the wall exchange). The design factor scales the servo
+    gains where the law follows the mass.
     """
     pl = ctx.plant
-    return [(pl, pl.with_plant_mass(mp), modes) for mp in pl.plant_masses(3) for modes in pl.modes]
+    out = []
+    for law_m, mp in pl.mass_pairs:
+        law = pl.at_masses(law_m, law_m) if pl.mass_models else pl
+        out.extend((law, pl.gain_scale(law_m), law.with_plant_mass(mp), modes) for modes in pl.modes)
+    return out
 
 
 def _grid_angles(sample_time: float) -> np.ndarray:
@@ -110,8 +116,10 @@ def slot_parameters(ctx, x: np.ndarray, walls: np.ndarray, angles) -> tuple[np.n
     r = math.exp(SIGMA_MIN * ts)
     ff = None if rt.force_filter is None else rt.force_filter.coefficient
     rows = []
-    for law_plant, loop_plant, modes in models_of(ctx):
-        law = runtime_law(law_plant, design, rt)
+    masses = bool(ctx.plant.mass_models)
+    for law_plant, scale, loop_plant, modes in models_of(ctx):
+        dm = design.scaled_gains(scale)
+        law = runtime_law(law_plant, dm, rt)
         real = law_realisation(law)
         k_t = tustin_gain(ts, prewarp_rule(law_plant, ts, rt.method, rt.prewarp))
         for wall in np.asarray(walls, dtype=float):
@@ -120,21 +128,25 @@ def slot_parameters(ctx, x: np.ndarray, walls: np.ndarray, angles) -> tuple[np.n
             px, pv, pf = loop_responses(*disc, z, ff)
             s = k_t * (z - 1.0) / (z + 1.0)
             zd = z ** rt.delay_samples
-            cur = characteristic_value(law_plant, design.scheme, design.sections, design.kp, design.kd, _c(s), _c(zd), (_c(px), _c(pv), _c(pf))).to_complex()
+            cur = characteristic_value(law_plant, dm.scheme, dm.sections, dm.kp, dm.kd, _c(s), _c(zd), (_c(px), _c(pv), _c(pf))).to_complex()
             central = cur * _reflection(z, ev, r, ts)
             inv = 1.0 / central
-            rows.append(np.column_stack([s.real, s.imag, zd.real, zd.imag, px.real, px.imag, pv.real, pv.imag, pf.real, pf.imag, inv.real, inv.imag]))
-    out = np.vstack(rows) if rows else np.zeros((0, N_PARAMS))
+            cols = [s.real, s.imag, zd.real, zd.imag, px.real, px.imag, pv.real, pv.imag, pf.real, pf.imag, inv.real, inv.imag]
+            if masses:
+                cols += [np.full(z.size, law_plant.m), np.full(z.size, scale)]
+            rows.append(np.column_stack(cols))
     n = slot_count(ctx)
-    out = out[:n]
+    out = (np.vstack(rows) if rows else np.zeros((0, N_PARAMS + 2 * masses)))[:n]
     used = out.shape[0]
-    return np.vstack([out, open_slots(n)[0][used:]]), used
+    return np.vstack([out, open_slots(n, masses)[0][used:]]), used
 
 
-def open_slots(n: int) -> tuple[np.ndarray, int]:
-    """Parameters of ``n`` unused slots (finite values; their bounds are open) and 0 used."""
-    fill = np.zeros((n, N_PARAMS))
+def open_slots(n: int, masses: bool = False) -> tuple[np.ndarray, int]:
+    """Parameters of ``n`` unused slots (finite values; their bounds are open) and 0 used; with ``masses`` each also holds a law mass and gain scale of 1."""
+    fill = np.zeros((n, N_PARAMS + (2 if masses else 0)))
     fill[:, 2] = fill[:, 10] = 1.0
+    if masses:
+        fill[:, N_PARAMS:] = 1.0
     return fill, 0
 
 
@@ -164,8 +176,8 @@ def remember_angles(ctx, x: np.ndarray, walls: np.ndarray, angles) -> dict:
     design = ctx.design(x)
     r = math.exp(SIGMA_MIN * rt.sample_time)
     out = dict(angles)
-    for law_plant, loop_plant, modes in models_of(ctx):
-        law = runtime_law(law_plant, design, rt)
+    for law_plant, scale, loop_plant, modes in models_of(ctx):
+        law = runtime_law(law_plant, design.scaled_gains(scale), rt)
         real = law_realisation(law)
         for wall in np.asarray(walls, dtype=float):
             _, ev, _ = _points(ctx, law, real, loop_plant, modes, wall, out)
@@ -180,7 +192,7 @@ def decay_on_walls(ctx, design, walls: np.ndarray) -> np.ndarray:
     """Worst ``sigma = ln|z|/Ts`` [1/s] of the sampled loop against each wall [N/m], worst over the models of :func:`models_of` (the judge's eigenvalues)."""
     walls = np.asarray(walls, dtype=float)
     out = np.full(walls.size, -np.inf)
-    for law_plant, loop_plant, modes in models_of(ctx):
-        law = runtime_law(law_plant, design, ctx.problem.runtime)
+    for law_plant, scale, loop_plant, modes in models_of(ctx):
+        law = runtime_law(law_plant, design.scaled_gains(scale), ctx.problem.runtime)
         out = np.maximum(out, decay_rates(loop_plant, modes, law, walls, realisation=law_realisation(law)))
     return np.where(np.isfinite(out), out, 1e6)

@@ -36,14 +36,17 @@ _N_TERMS = 10  # per frequency: w, K, Z_d, m s^2 (real), A, G_b (complex ones as
 
 _N_GENERAL = 3  # the general loop adds L (complex) and m_p s^2 (real)
 
+_HEAD = 7  # scalars: m, m_d, b_d, k_d, gamma, max_ratio, crossing margin
+_HEAD_MASSES = 8  # with several masses: and the scale of given servo gains at the model's law mass
+
 
 def _n_terms(general: bool) -> int:
     return _N_TERMS + (_N_GENERAL if general else 0)
 
 
-def _pack(plant, modes, w: np.ndarray) -> np.ndarray:
+def _pack(plant, modes, w: np.ndarray, general: bool | None = None) -> np.ndarray:
     """The design-independent factors at ``w`` [rad/s] as a (10, n) real array, (13, n) in the general loop (see :func:`_unpack`)."""
-    t = terms(plant, modes, jw(np.asarray(w, dtype=float)))
+    t = terms(plant, modes, jw(np.asarray(w, dtype=float)), general=general)
     rows = [w, t.k.re, t.k.im, t.zd.re, t.zd.im, t.ms2.re, t.a.re, t.a.im, t.gb.re, t.gb.im]
     if t.lag is not None:
         rows += [t.lag.re, t.lag.im, t.ms2p.re]
@@ -60,10 +63,10 @@ def _n_obj_terms(scheme: str) -> int:
     return 9 if scheme == Scheme.POSITION else 7
 
 
-def _pack_objective(plant, modes, w: np.ndarray) -> np.ndarray:
+def _pack_objective(plant, modes, w: np.ndarray, general: bool | None = None) -> np.ndarray:
     """``w`` [rad/s] and the factors ``(X, A, R, S)`` at ``w`` as a (9, n) real array ((7, n) without ``X``)."""
     w = np.asarray(w, dtype=float)
-    x, a, r, s = error_factors(plant.scheme, terms(plant, modes, jw(w)))
+    x, a, r, s = error_factors(plant.scheme, terms(plant, modes, jw(w), general=general))
     rows = [w] + ([x.re, x.im] if x is not None else []) + [a.re, a.im, r.re, r.im, s.re, s.im]
     return np.vstack(rows)
 
@@ -105,11 +108,16 @@ def _objective_functions(ca, scheme: str, sections, kp, kd, xs, head, n_ot: int)
     return ca.Function("e2", [u, v], [e2]), ca.Function("u", [xs, head], [ca.vertcat(*values)])
 
 
-def _sampled_function(ca, scheme: str, sections, kp, kdv, xs, hs_):
-    """``Re{a(z)/c(z)}`` at one sampled slot as an SX function of (design, scalars, that slot's parameters) (:mod:`synth.synthesis.backends._sampled`)."""
-    sv = ca.SX.sym("samp", N_PARAMS)
+def _sampled_function(ca, scheme: str, sections, kp, kdv, xs, hs_, masses: bool = False):
+    """``Re{a(z)/c(z)}`` at one sampled slot as an SX function of (design, scalars, that slot's parameters) (:mod:`synth.synthesis.backends._sampled`).
+
+    With ``masses`` each slot also carries its law's mass [kg] and the scale of the servo gains there.
+    """
+    sv = ca.SX.sym("samp", N_PARAMS + (2 if masses else 0))
     pair = [Cplx(sv[i], sv[i + 1]) for i in range(0, N_PARAMS, 2)]
-    law_plant = Plant(scheme, hs_[0], hs_[1], hs_[2], hs_[3], (), 1.0)
+    law_plant = Plant(scheme, sv[N_PARAMS] if masses else hs_[0], hs_[1], hs_[2], hs_[3], (), 1.0)
+    if masses:
+        kp, kdv = kp * sv[N_PARAMS + 1], kdv * sv[N_PARAMS + 1]
     a = characteristic_value(law_plant, scheme, sections, kp, kdv, pair[0], pair[1], tuple(pair[2:5]))
     return ca.Function("sampled", [xs, hs_, sv], [(a * pair[5]).re])
 
@@ -122,12 +130,17 @@ def _general_objective(ca, scheme: str, sections, kp, kdv, xs, hs_, tv):
 
 
 def _servo_of(ca, servo: str, xs, hs_):
-    """``(kp, kd)`` [N/m, N s/m] of the layout's servo part at ``xs`` (log coordinates)."""
+    """``(kp, kd)`` [N/m, N s/m] of the layout's servo part at ``xs`` (log coordinates).
+
+    A head of :data:`_HEAD_MASSES` entries ends with the scale of given gains at this model's law mass.
+    """
     m, md, bd, kd = (hs_[i] for i in range(4))
     if servo == "alpha":
         scale = ca.exp(xs[0]) * m / md
         return scale * kd, scale * bd
     if servo == "gains":
+        if hs_.numel() == _HEAD_MASSES:
+            return ca.exp(xs[0]) * hs_[7], ca.exp(xs[1]) * hs_[7]
         return ca.exp(xs[0]), ca.exp(xs[1])
     return 0.0, 0.0
 
@@ -160,6 +173,17 @@ class _Shape:
     environment: str = "rigid"
     n_sampled: int = 0
     general: bool = False
+    #: several law or plant masses: each model carries its law mass and gain scale
+    masses: bool = False
+
+    @property
+    def n_head(self) -> int:
+        return _HEAD_MASSES if self.masses else _HEAD
+
+    @property
+    def n_slot(self) -> int:
+        """Reals per sampled slot."""
+        return N_PARAMS + (2 if self.masses else 0)
 
     @property
     def n_dec(self) -> int:
@@ -175,14 +199,15 @@ class _Shape:
 
     @property
     def n_params(self) -> int:
-        return 7 + self.n_scen * (self.n_ot * self.n_obj + _n_terms(self.general) * SLOTS) + self.n_obj + self.n_sampled * N_PARAMS
+        per = self.n_ot * self.n_obj + _n_terms(self.general) * SLOTS + (2 if self.masses else 0)
+        return self.n_head + self.n_scen * per + self.n_obj + self.n_sampled * self.n_slot
 
 
 def _point_functions(ca, sh: _Shape):
     """One frequency as SX functions of (decision variables, scalars, that frequency's factors): ``(e2, u, h, sampled)``."""
     filt = FilterStructure.from_key(sh.filt_key)
     n_servo = sh.n_dec - filt.n_params
-    xs, hs_, tv = ca.SX.sym("xs", sh.n_dec), ca.SX.sym("head", 7), ca.SX.sym("terms", _n_terms(sh.general))
+    xs, hs_, tv = ca.SX.sym("xs", sh.n_dec), ca.SX.sym("head", sh.n_head), ca.SX.sym("terms", _n_terms(sh.general))
     kp, kdv = _servo_of(ca, sh.servo, xs, hs_)
     t = _unpack(tv, hs_[0] / hs_[1])
     sections = filt.sections(xs[n_servo:])
@@ -193,7 +218,7 @@ def _point_functions(ca, sh: _Shape):
     else:
         f_e2, f_u = _objective_functions(ca, sh.scheme, sections, kp, kdv, xs, hs_, sh.n_ot)
     f_h = ca.Function("h", [xs, hs_, tv], [ca.vertcat(*h)]).map(SLOTS)
-    f_s = _sampled_function(ca, sh.scheme, sections, kp, kdv, xs, hs_).map(sh.n_sampled) if sh.n_sampled else None
+    f_s = _sampled_function(ca, sh.scheme, sections, kp, kdv, xs, hs_, sh.masses).map(sh.n_sampled) if sh.n_sampled else None
     return f_e2.map(sh.n_obj), f_u, f_h, f_s
 
 
@@ -201,13 +226,18 @@ def _nlp_rows(ca, sh: _Shape, x, p, fns):
     """Objective terms, epigraph rows and criterion rows of every base model."""
     f_e2, f_u, f_h, _ = fns
     n_t = _n_terms(sh.general)
-    xd, head = x[: sh.n_dec], p[:7]
-    n_sp = sh.n_sampled * N_PARAMS
+    xd, head = x[: sh.n_dec], p[: sh.n_head]
+    n_sp = sh.n_sampled * sh.n_slot
     scale_obj = p[sh.n_params - n_sp - sh.n_obj : sh.n_params - n_sp]
     objs, epi, cons = [], [], []
-    u_x = None if f_u is None else f_u(xd, head)
-    off = 7
+    u_x = None if f_u is None or sh.masses else f_u(xd, head)
+    off = sh.n_head
     for _ in range(sh.n_scen):
+        if sh.masses:
+            # this model's law mass and gain scale in the head
+            head = ca.vertcat(p[off], p[1:7], p[off + 1])
+            off += 2
+            u_x = None if f_u is None else f_u(xd, head)
         t_obj = ca.reshape(p[off : off + sh.n_ot * sh.n_obj], sh.n_ot, sh.n_obj)
         off += sh.n_ot * sh.n_obj
         t_slot = ca.reshape(p[off : off + n_t * SLOTS], n_t, SLOTS)
@@ -255,8 +285,8 @@ def _build(sh: _Shape):
         a[:, n_servo:] = lin
         g_lin = [ca.mtimes(ca.DM(a), x[: sh.n_dec])]
     if fns[3] is not None:
-        n_sp = sh.n_sampled * N_PARAMS
-        cons.append(ca.vec(fns[3](x[: sh.n_dec], p[:7], ca.reshape(p[sh.n_params - n_sp :], N_PARAMS, sh.n_sampled))))
+        n_sp = sh.n_sampled * sh.n_slot
+        cons.append(ca.vec(fns[3](x[: sh.n_dec], p[: sh.n_head], ca.reshape(p[sh.n_params - n_sp :], sh.n_slot, sh.n_sampled))))
     g = ca.vertcat(*g_lin, *epi, *cons)
     opts = {**_IPOPT_OPTIONS, "ipopt.max_iter": 150 if sh.n_sampled else 300}
     solver = ca.nlpsol("synth", "ipopt", {"x": x, "p": p, "f": f, "g": g}, opts)
@@ -267,13 +297,16 @@ def _build(sh: _Shape):
 
 
 def _parameters(ctx: Context, slot_w: np.ndarray) -> list:
-    """Scalars, then per base model the objective factors and the slot factors, then the objective weights."""
+    """Scalars, then per model (its law mass and gain scale with several masses) the objective factors and the slot factors, then the objective weights."""
     pl = ctx.plant
-    parts = [[pl.m, pl.md, pl.bd, pl.kd, pl.gamma, ctx.problem.robustness.max_ratio, CROSSING_MARGIN]]
-    for mo in pl.modes:
+    masses = bool(pl.mass_models)
+    parts = [[pl.m, pl.md, pl.bd, pl.kd, pl.gamma, ctx.problem.robustness.max_ratio, CROSSING_MARGIN] + ([1.0] if masses else [])]
+    for i, (p, mo) in enumerate(pl.models()):
         pack = _pack if pl.general else _pack_objective
-        parts.append(ctx.cache(("ipopt-terms", id(mo)), lambda mo=mo, pack=pack: pack(pl, mo, ctx.w_obj).ravel(order="F")))
-        parts.append(_pack(pl, mo, slot_w).ravel(order="F"))
+        if masses:
+            parts.append([p.m, pl.gain_scale(p.m)])
+        parts.append(ctx.cache(("ipopt-terms", i, id(mo)), lambda mo=mo, pack=pack, p=p: pack(p, mo, ctx.w_obj, pl.general).ravel(order="F")))
+        parts.append(_pack(p, mo, slot_w, pl.general).ravel(order="F"))
     parts.append(ctx.scale_obj)
     return parts
 
@@ -293,18 +326,18 @@ class IpoptBackend:
         """
         n_sampled = slot_count(ctx) if sampled is not None else 0
         rob = ctx.problem.robustness
-        shape = _Shape(ctx.problem.scheme, ctx.layout.servo, ctx.layout.filt.key, len(ctx.plant.modes), ctx.w_obj.size, ctx.obj_kind, rob.phase, rob.environment, n_sampled, ctx.plant.general)
+        shape = _Shape(ctx.problem.scheme, ctx.layout.servo, ctx.layout.filt.key, ctx.plant.n_models, ctx.w_obj.size, ctx.obj_kind, rob.phase, rob.environment, n_sampled, ctx.plant.general, bool(ctx.plant.mass_models))
         solver, n_lin, n_epi, per_slot = _build(shape)
         active = np.asarray(slots, dtype=float)[-SLOTS:]
         slot_w = np.concatenate([active, np.full(SLOTS - active.size, active[-1])])
         open_ = np.where(np.arange(SLOTS) < active.size, 0.0, np.inf)
-        ubg = np.concatenate([np.zeros(n_lin), np.zeros(n_epi), np.tile(np.repeat(open_, per_slot), len(ctx.plant.modes))])
+        ubg = np.concatenate([np.zeros(n_lin), np.zeros(n_epi), np.tile(np.repeat(open_, per_slot), ctx.plant.n_models)])
         lbg = np.full(ubg.size, -np.inf)
         parts = _parameters(ctx, slot_w)
         lb, ub = ctx.layout.bounds()
         x0 = np.clip(np.asarray(x0, dtype=float), lb, ub)
         if sampled is not None:
-            rows, used = slot_parameters(ctx, x0, sampled.walls, sampled.angles) if len(sampled.walls) else open_slots(n_sampled)
+            rows, used = slot_parameters(ctx, x0, sampled.walls, sampled.angles) if len(sampled.walls) else open_slots(n_sampled, shape.masses)
             parts.append(rows.T.ravel(order="F"))
             lbg = np.r_[lbg, np.where(np.arange(n_sampled) < used, FLOOR, -np.inf)]
             ubg = np.r_[ubg, np.full(n_sampled, np.inf)]

@@ -36,7 +36,7 @@ import numpy as np
 from synth.criteria.crossing import CROSSING_MARGIN, crossing_measure, crossing_point
 from synth.criteria.passivity import PASSIVE_MARGIN, passivity_measure
 from synth.model.cplx import jw
-from synth.model.loop import admittance, c_and_delta, filter_response, ratio
+from synth.model.loop import admittance, c_and_delta, filter_response, model_designs, ratio
 from synth.problem.kinds import Environment, Phase
 from synth.synthesis.backends._sampled import decay_on_walls
 from synth.synthesis.backends.base import SampledSlots, SolveResult
@@ -68,12 +68,12 @@ def _continuous(ctx, design, w: np.ndarray) -> np.ndarray:
         parts.append(prob.robustness.max_ratio - ratio(ctx.plant, design, w))
     s = jw(w)
     q = filter_response(design.sections, s)
-    for modes in ctx.plant.modes:
-        c, d = c_and_delta(ctx.plant, modes, s, q, design.kp, design.kd)
+    for p, modes, dm in model_designs(ctx.plant, design):
+        c, d = c_and_delta(p, modes, s, q, dm.kp, dm.kd)
         if prob.robustness.phase == Phase.KNOWN:
             parts.append(-crossing_measure(crossing_point(c, d).to_complex(), CROSSING_MARGIN))
         if prob.robustness.environment == Environment.PASSIVE:
-            parts.append(-passivity_measure(admittance(ctx.plant, s, c, d).to_complex(), PASSIVE_MARGIN))
+            parts.append(-passivity_measure(admittance(p, s, c, d).to_complex(), PASSIVE_MARGIN))
     return np.concatenate(parts)
 
 
