@@ -569,7 +569,7 @@ def _joined(parts: list[Certificate]) -> Certificate:
     """One certificate of several mass models: all their scenarios, the worst ratio, each block at its worst law mass."""
     ratio_ = max((c.ratio for c in parts), key=lambda r: (not r.holds, max(r.max_ratio, r.limit_low, r.limit_high)))
     blocks = []
-    for i, b in enumerate(parts[0].blocks):
+    for i in range(len(parts[0].blocks)):
         same = [c.blocks[i] for c in parts]
         blocks.append(max(same, key=lambda x: (not x.holds, x.max_pole_real)))
     notes = tuple(dict.fromkeys(n for c in parts for n in c.notes))

@@ -434,7 +434,7 @@ def loop_models(plant: Plant, design: Design, mass_points: int = MASS_POINTS, *,
     :meth:`synth.model.plant.Plant.check_pairs` (``pairs`` instead when given): an
     arm's check poses, points across a mass range, or the plant itself.
     """
-    out = []
+    out: list[tuple[Plant, Design, Plant, np.ndarray]] = []
     for law_m, mp in plant.check_pairs(mass_points) if pairs is None else pairs:
         law_plant = plant.at_masses(law_m, law_m) if plant.mass_models or plant.mass_checks else plant
         dm = design.scaled_gains(plant.gain_scale(law_m))

@@ -133,16 +133,15 @@ def plant_of(problem: Problem, *, box_points: int | None = None, checks: bool = 
     rt = problem.runtime
     ff = rt.force_filter
     tau_f = 0.0 if ff is None else filter_time_constant(ff.coefficient, rt.sample_time)
-    head = (problem.scheme,)
-    tail = (d.mass, d.damping, d.stiffness, modes, problem.base.uncertainty_factor, tau_f)
+    common: dict[str, Any] = {"scheme": problem.scheme, "md": d.mass, "bd": d.damping, "kd": d.stiffness, "modes": modes, "gamma": problem.base.uncertainty_factor, "tau_f": tau_f}
     man = problem.manipulator
     if getattr(man, "arm", None) is not None:
-        return _arm_plant(problem, head, tail, checks)
+        return _arm_plant(problem, common, checks)
     lo, hi = man.mass_range
     m_law = man.law_mass_value
     if lo == hi:
-        return Plant(*head, m_law, *tail, None if lo == m_law else lo)
-    plant = Plant(*head, m_law, *tail, None, (lo, hi), ((m_law, lo), (m_law, m_law), (m_law, hi)))
+        return Plant(m=m_law, m_plant=None if lo == m_law else lo, **common)
+    plant = Plant(m=m_law, mass_range=(lo, hi), mass_models=((m_law, lo), (m_law, m_law), (m_law, hi)), **common)
     return plant.with_mass_pairs(plant.check_pairs(MASS_CHECKS)) if checks else plant
 
 
@@ -150,7 +149,7 @@ def plant_of(problem: Problem, *, box_points: int | None = None, checks: bool = 
 MASS_CHECKS = 5
 
 
-def _arm_plant(problem: Problem, head: tuple, tail: tuple, checks: bool) -> Plant:
+def _arm_plant(problem: Problem, common: dict, checks: bool) -> Plant:
     """The plant of an ``arm``: one mass model a design pose, the check poses the judge's (MATH.md section 10)."""
     from synth.model.arm import arm_masses
 
@@ -164,7 +163,7 @@ def _arm_plant(problem: Problem, head: tuple, tail: tuple, checks: bool) -> Plan
         return tuple((mp if follows else ref, mp) for mp in masses)
 
     lo, hi = min(design + extra), max(design + extra)
-    plant = Plant(*head, ref, *tail, None, (lo, hi) if lo < hi else None, pairs(design), pairs(design + extra), follows)
+    plant = Plant(m=ref, mass_range=(lo, hi) if lo < hi else None, mass_models=pairs(design), mass_checks=pairs(design + extra), law_follows_mass=follows, **common)
     return plant.with_mass_pairs(plant.mass_checks) if checks else plant
 
 def filter_time_constant(coefficient: float, sample_time: float) -> float:
