@@ -23,6 +23,7 @@ from pathlib import Path
 from typing import Any
 
 from synth.atomic import write_text_atomic
+from synth.controller.arm_section import manipulator_section
 from synth.controller.design import design_from_controller, design_sections, json_number, json_numbers
 from synth.controller.differences import discrete_differences, file_differences, servo_differences
 from synth.controller.discrete import LAW, REALISATION, SIGN, discrete_for, discrete_section
@@ -127,6 +128,9 @@ def controller_dict(result) -> dict:
     out["objective"] = {"type": problem.objective.type, "value": json_number(result.objective), "band": list(problem.objective.band)}
     out.update(_proof(problem, result.certificate))
     out["discrete"] = _discrete_or_none(problem, result.design, plant)
+    arm = manipulator_section(result)
+    if arm is not None:
+        out["manipulator"] = arm
     return out
 
 

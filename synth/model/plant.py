@@ -15,7 +15,7 @@ import numpy as np
 
 from synth.problem.spec import Problem
 
-__all__ = ["Plant", "plant_of", "box_models", "servo_gains", "filter_time_constant"]
+__all__ = ["Plant", "plant_of", "arm_check_list", "box_models", "servo_gains", "filter_time_constant"]
 
 
 @dataclass(frozen=True)
@@ -155,7 +155,7 @@ def _arm_plant(problem: Problem, common: dict, checks: bool) -> Plant:
 
     am = arm_masses(problem.manipulator)
     design = [float(v) for v in am.masses]
-    extra = [float(v) for v in am.check_masses if float(v) not in design]
+    extra = [float(v) for v in _check_list(am)[1][len(design):]]
     follows = am.law_mass is None
     ref = design[0] if follows else float(am.law_mass)
 
@@ -165,6 +165,23 @@ def _arm_plant(problem: Problem, common: dict, checks: bool) -> Plant:
     lo, hi = min(design + extra), max(design + extra)
     plant = Plant(m=ref, mass_range=(lo, hi) if lo < hi else None, mass_models=pairs(design), mass_checks=pairs(design + extra), law_follows_mass=follows, **common)
     return plant.with_mass_pairs(plant.mass_checks) if checks else plant
+
+def arm_check_list(problem: Problem) -> tuple[np.ndarray, np.ndarray]:
+    """The poses [rad] and masses along the normal [kg] of an arm problem's judge, in the order of :attr:`Plant.mass_checks`.
+
+    The design poses, then the check poses whose mass is not among theirs.
+    """
+    from synth.model.arm import arm_masses
+
+    return _check_list(arm_masses(problem.manipulator))
+
+
+def _check_list(am) -> tuple[np.ndarray, np.ndarray]:
+    design = [float(v) for v in am.masses]
+    keep = [i for i, v in enumerate(am.check_masses) if float(v) not in design]
+    poses = np.vstack([am.poses, am.check_poses[keep]]) if keep else np.asarray(am.poses, dtype=float)
+    return poses, np.r_[np.asarray(am.masses, dtype=float), np.asarray(am.check_masses, dtype=float)[keep]]
+
 
 def filter_time_constant(coefficient: float, sample_time: float) -> float:
     """``tau = -Ts/ln(1 - c)`` [s]: the continuous lag ``1/(tau s + 1)`` equivalent to the force sensor's smoothing ``c z/(z - (1 - c))`` (0 for ``c = 1``)."""
