@@ -1,4 +1,4 @@
-"""The arm along the contact normal: closed form against Pinocchio, MATH.md §10, errors."""
+"""The arm along the contact normal: closed form against Pinocchio, MATH.md §10, a problem's poses and their masses, errors."""
 
 from __future__ import annotations
 
@@ -14,10 +14,13 @@ from synth.model.arm import (
     PoseBox,
     SingularPoseError,
     UrdfArm,
+    arm_masses,
     effective_mass,
     load_arm,
     pose_array,
+    pose_masses,
 )
+from synth.problem.spec import Manipulator
 
 #: the seed's Table 4.1 arm
 SEED = PlanarArm((Link(6.97, 0.2262, 0.202, 0.0524), Link(2.76, 0.0098, 0.1625, 0.1288)))
@@ -174,3 +177,136 @@ def test_urdf_unknown_tip_lists_the_frames(tmp_path):
     assert effective_mass(arm, [0.3, 1.2], [1, 0, 0]) == pytest.approx(effective_mass(SEED, [0.3, 1.2], [1, 0]), rel=1e-9)
     with pytest.raises(ProblemError, match=r"normal: \[0\.6, 0\.0, 0\.8\] points partly where the tip can never move"):
         effective_mass(arm, [0.3, 1.2], [0.6, 0, 0.8])
+
+
+# ---- the problem's arm: design and check poses and their masses (arm_masses) ----------------------
+
+SEED_LINKS = [{"mass": 6.97, "inertia": 0.2262, "length": 0.202, "com": 0.0524}, {"mass": 2.76, "inertia": 0.0098, "length": 0.1625, "com": 0.1288}]
+#: around the contact pose of problems/rigs/table-4.1.yaml
+RIG_BOX = {"min": [-1.4042, 0.9], "max": [-1.0042, 1.5], "points": 5}
+
+
+def manipulator(joints, *, links=SEED_LINKS, **keys) -> Manipulator:
+    """The ``manipulator`` of a problem with the seed's arm (or ``keys`` such as urdf) at ``joints``."""
+    arm = {"links": links, "joints": joints} if links is not None else {"joints": joints}
+    arm.update({k: keys.pop(k) for k in ("urdf", "tip") if k in keys})
+    return Manipulator.model_validate({"arm": arm, **keys})
+
+
+@pytest.mark.parametrize("tangential", ["free", "held"])
+@pytest.mark.parametrize(
+    "box",
+    [
+        RIG_BOX,
+        # two points a joint: the heaviest pose (q1 near -1.22 at q2 = 1.1) lies between the grid's
+        {"min": [-1.5, 1.1], "max": [-0.9, 1.3], "points": 2},
+        # the lightest (about 2.105 kg near q1 = 0.35) inside a coarse grid
+        {"min": [0.0, 1.0], "max": [0.8, 1.4], "points": 3},
+    ],
+    ids=["rig", "heaviest-between", "lightest-inside"],
+)
+def test_box_design_masses_bound_the_box(box, tangential):
+    man = manipulator(box, tangential=tangential)
+    got = arm_masses(man)
+    lo, hi = got.masses.min(), got.masses.max()
+    np.testing.assert_array_equal(got.poses[0], (np.array(box["min"]) + np.array(box["max"])) / 2)
+    assert got.poses.shape[1] == 2 and 2 <= len(got.poses) <= 3
+    np.testing.assert_allclose(got.masses, effective_mass(SEED, got.poses, [1, 0], tangential=tangential), rtol=1e-15)
+    assert np.all((got.poses >= np.array(box["min"])) & (got.poses <= np.array(box["max"])))
+    # the check grid is the product grid, and no mass on it is outside the design's
+    np.testing.assert_array_equal(got.check_poses, PoseBox(tuple(box["min"]), tuple(box["max"]), box["points"]).poses())
+    np.testing.assert_array_equal(got.check_masses, effective_mass(SEED, got.check_poses, [1, 0], tangential=tangential))
+    assert got.check_masses.min() >= lo * (1 - 1e-9) and got.check_masses.max() <= hi * (1 + 1e-9)
+    # the refined extremes are the box's, between the grid's points too
+    inside = np.random.default_rng(11).uniform(box["min"], box["max"], size=(400, 2))
+    between = pose_masses(man, inside)
+    assert between.min() >= lo * (1 - 1e-9) and between.max() <= hi * (1 + 1e-9)
+    assert got.law_mass is None and got.tangential == tangential
+    np.testing.assert_array_equal(got.normal, [1.0, 0.0])
+
+
+def test_refinement_goes_beyond_the_grid():
+    box = {"min": [-1.5, 1.1], "max": [-0.9, 1.3], "points": 2}
+    got = arm_masses(manipulator(box))
+    assert got.masses.max() > got.check_masses.max() * (1 + 1e-3)
+    # at the heaviest pose the gradient along q1 (inside its range) vanishes, as at a maximum
+    q1, q2 = got.poses[int(np.argmax(got.masses))]
+    assert q2 == pytest.approx(1.1, abs=1e-12) and -1.5 < q1 < -0.9
+    h = 1e-5
+    slope = (effective_mass(SEED, [q1 + h, q2], [1, 0]) - effective_mass(SEED, [q1 - h, q2], [1, 0])) / (2 * h)
+    assert abs(slope) < 1e-4 * got.masses.max()
+    box = {"min": [0.0, 1.0], "max": [0.8, 1.4], "points": 3}
+    got = arm_masses(manipulator(box))
+    assert got.masses.min() < got.check_masses.min() * (1 - 1e-4)
+
+
+def test_design_poses_are_not_repeated():
+    # the centre of this box is the lightest pose of its grid and of the box (q2 held)
+    box = {"min": [0.3, 1.2], "max": [0.3, 1.2], "points": 3}
+    got = arm_masses(manipulator(box))
+    np.testing.assert_array_equal(got.poses, [[0.3, 1.2]])
+    np.testing.assert_array_equal(got.check_poses, [[0.3, 1.2]])
+
+
+def test_one_pose_or_a_list_are_the_design_and_check_poses():
+    poses = [[-1.2042, 1.2], [0.3, 1.2], [1.2, 1.2]]
+    for joints, want in (([0.3, 1.2], [[0.3, 1.2]]), (poses, poses)):
+        got = arm_masses(manipulator(joints, law_mass=6.0, normal=[0.0, 2.0]))
+        np.testing.assert_array_equal(got.poses, want)
+        np.testing.assert_array_equal(got.check_poses, want)
+        np.testing.assert_array_equal(got.masses, effective_mass(SEED, want, [0, 1]))
+        np.testing.assert_array_equal(got.check_masses, got.masses)
+        assert got.law_mass == 6.0 and got.tangential == "free"
+        np.testing.assert_array_equal(got.normal, [0.0, 1.0])
+    assert arm_masses(manipulator([-1.2042, 1.2])).masses[0] == pytest.approx(9.7556, abs=1e-4)
+    with pytest.raises(ValueError, match="read-only"):
+        got.masses[0] = 1.0
+
+
+def test_arm_masses_are_deterministic():
+    first, again = arm_masses(manipulator(RIG_BOX, tangential="held")), arm_masses(manipulator(dict(RIG_BOX), tangential="held"))
+    for name in ("poses", "masses", "check_poses", "check_masses", "normal"):
+        assert getattr(first, name).tobytes() == getattr(again, name).tobytes()
+
+
+def test_urdf_route_gives_the_planar_masses(tmp_path):
+    pytest.importorskip("pinocchio")
+    path = planar_urdf(SEED, tmp_path / "arm.urdf")
+    for tangential in ("free", "held"):
+        planar = arm_masses(manipulator(RIG_BOX, tangential=tangential, normal=[1.0, 0.0]))
+        urdf = arm_masses(manipulator(RIG_BOX, links=None, urdf=path, tip="tool", tangential=tangential, normal=[1.0, 0.0, 0.0]))
+        np.testing.assert_array_equal(urdf.check_poses, planar.check_poses)
+        np.testing.assert_allclose(urdf.check_masses, planar.check_masses, rtol=1e-9)
+        np.testing.assert_allclose(urdf.masses, planar.masses, rtol=1e-9)
+        np.testing.assert_allclose(urdf.poses, planar.poses, rtol=0, atol=1e-6)
+        np.testing.assert_array_equal(urdf.normal, [1.0, 0.0, 0.0])
+    assert Manipulator.model_validate({"arm": {"urdf": path, "tip": "tool", "joints": [0.3, 1.2]}}).normal == (1.0, 0.0, 0.0)
+
+
+@pytest.mark.parametrize(
+    ("joints", "pose"),
+    [
+        ([[0.3, 1.2], [0.5, 0.0], [0.1, 1.0]], r"\[0\.5, 0\.0\]"),
+        ([[0.3, 1.2], [0.5, -3.1405]], r"\[0\.5, -3\.1405\]"),
+        ({"min": [0.0, -0.5], "max": [0.5, 0.5], "points": 3}, r"\[0\.0, 0\.0\]"),
+    ],
+    ids=["straight", "folded", "box-grid"],
+)
+def test_singular_pose_of_the_problem_is_refused_naming_it(joints, pose):
+    with pytest.raises(SingularPoseError, match=rf"^manipulator\.arm\.joints: pose {pose} rad is singular or nearly so .*; move the pose away"):
+        arm_masses(manipulator(joints))
+    with pytest.raises(SingularPoseError, match=r"^manipulator\.arm\.joints: pose \[0\.2, 0\.001\] rad"):
+        pose_masses(manipulator([0.3, 1.2]), [[0.3, 1.2], [0.2, 0.001]])
+
+
+def test_problem_errors_the_physics_finds_name_the_problem_key(tmp_path):
+    pytest.importorskip("pinocchio")
+    path = planar_urdf(SEED, tmp_path / "arm.urdf")
+    with pytest.raises(ProblemError, match=r"^manipulator\.arm\.joints: pose \[0\.3\] has shape \(1,\); give 2 finite joint angles"):
+        arm_masses(manipulator([0.3], links=None, urdf=path, tip="tool"))
+    with pytest.raises(ProblemError, match=r"^manipulator\.arm\.tip: 'flange' is not a frame"):
+        arm_masses(manipulator([0.3, 1.2], links=None, urdf=path, tip="flange"))
+    with pytest.raises(ProblemError, match=r"^manipulator\.normal: \[0\.0, 0\.0, 1\.0\] points partly where the tip can never move"):
+        arm_masses(manipulator([0.3, 1.2], links=None, urdf=path, tip="tool", normal=[0, 0, 1]))
+    with pytest.raises(ProblemError, match=r"^manipulator\.arm: is not given \(the problem gives a mass\)"):
+        arm_masses(Manipulator(mass=5.0))

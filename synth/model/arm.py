@@ -15,6 +15,7 @@ three task rows X, Y, Z). Joint angles in rad; poses are arrays shaped (pose, jo
 
 from __future__ import annotations
 
+import functools
 import itertools
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -23,17 +24,21 @@ from typing import Any, Literal, Protocol
 import numpy as np
 
 from synth.errors import ProblemError
+from synth.problem.spec import JointBox, Manipulator
 
 __all__ = [
     "Arm",
+    "ArmMasses",
     "Link",
     "PlanarArm",
     "PoseBox",
     "SingularPoseError",
     "UrdfArm",
+    "arm_masses",
     "effective_mass",
     "load_arm",
     "pose_array",
+    "pose_masses",
 ]
 
 Tangential = Literal["free", "held"]
@@ -406,3 +411,150 @@ def load_arm(spec: dict, *, base_dir: Path | None = None) -> PlanarArm | UrdfArm
         path = Path(spec["urdf"])
         return UrdfArm(path if path.is_absolute() or base_dir is None else Path(base_dir) / path, str(spec["tip"]))
     raise ProblemError("arm", f"has keys {sorted(spec)}", "give either links: [...] or urdf: PATH with tip: NAME (and joints)")
+
+
+@dataclass(frozen=True, eq=False)
+class ArmMasses:
+    """The masses along the contact normal of a problem's arm (:func:`arm_masses`).
+
+    Attributes
+    ----------
+    poses : numpy.ndarray
+        The design poses [rad], shape (pose, joint).
+    masses : numpy.ndarray
+        ``m_n`` at the design poses [kg], shape (pose,).
+    check_poses, check_masses : numpy.ndarray
+        The poses [rad] the design is checked at and their ``m_n`` [kg]: the design poses
+        for a pose or a list, the box's product grid for a box.
+    law_mass : float or None
+        The mass [kg] the law keeps, or None with ``law_mass: pose`` (the law uses ``m_n``
+        of the current pose).
+    tangential : str
+        ``free`` or ``held`` (:func:`effective_mass`).
+    normal : numpy.ndarray
+        The unit contact normal in the base frame, shape (2,) planar or (3,) URDF.
+    """
+
+    poses: np.ndarray
+    masses: np.ndarray
+    check_poses: np.ndarray
+    check_masses: np.ndarray
+    law_mass: float | None
+    tangential: str
+    normal: np.ndarray
+
+
+def _in_problem(err: ProblemError) -> ProblemError:
+    """``err`` with its key path from the problem's root (``manipulator.arm.joints``, ...)."""
+    path = err.path
+    if path.startswith("joints"):
+        path = f"arm.{path}"
+    elif path.startswith("link."):
+        path = f"arm.links.{path.removeprefix('link.')}"
+    return type(err)(f"manipulator.{path}", err.what, err.fix)
+
+
+@functools.lru_cache(maxsize=8)
+def _arm_of(manipulator: Manipulator) -> PlanarArm | UrdfArm:
+    if manipulator.arm is None:
+        raise ProblemError("manipulator.arm", "is not given (the problem gives a mass)", "give manipulator.arm, or use manipulator.mass_range")
+    try:
+        return load_arm(manipulator.arm.model_dump(exclude={"joints"}, exclude_none=True))
+    except ProblemError as err:
+        raise _in_problem(err) from None
+
+
+def pose_masses(manipulator: Manipulator, poses) -> np.ndarray:
+    """``m_n`` [kg] of the problem's arm along its normal at ``poses`` [rad], shape (pose,).
+
+    Parameters
+    ----------
+    manipulator : Manipulator
+        A problem's ``manipulator`` with an ``arm``.
+    poses : array_like
+        Shape (pose, joint) or (joint,), any poses (not only the problem's).
+
+    Raises
+    ------
+    SingularPoseError
+        At ``manipulator.arm.joints``, naming the singular or near-singular pose [rad].
+    """
+    arm = _arm_of(manipulator)
+    try:
+        return np.atleast_1d(effective_mass(arm, np.atleast_2d(np.asarray(poses, dtype=float)), manipulator.normal, tangential=manipulator.tangential or "free"))
+    except ProblemError as err:
+        raise _in_problem(err) from None
+
+
+def _extreme(manipulator: Manipulator, box: JointBox, start: np.ndarray, sign: float) -> np.ndarray:
+    """The pose of the box where ``sign * m_n`` is least, refined by L-BFGS-B from ``start``."""
+    from scipy.optimize import minimize
+
+    bounds = list(zip(box.min, box.max))
+    found = minimize(lambda q: sign * float(pose_masses(manipulator, q)[0]), start, method="L-BFGS-B", bounds=bounds, options={"ftol": 1e-15, "gtol": 1e-12})
+    refined = np.clip(found.x, box.min, box.max)
+    return refined if sign * pose_masses(manipulator, refined)[0] < sign * pose_masses(manipulator, start)[0] else start
+
+
+def _box_design_poses(manipulator: Manipulator, box: JointBox, grid: np.ndarray, masses: np.ndarray) -> np.ndarray:
+    """The box's centre, then the poses of least and largest ``m_n`` in the box, without repeats."""
+    centre = (np.array(box.min) + np.array(box.max)) / 2.0
+    lightest = _extreme(manipulator, box, grid[int(np.argmin(masses))], 1.0)
+    heaviest = _extreme(manipulator, box, grid[int(np.argmax(masses))], -1.0)
+    poses: list[np.ndarray] = []
+    for pose in (centre, lightest, heaviest):
+        if not any(np.allclose(pose, seen, rtol=0.0, atol=1e-12) for seen in poses):
+            poses.append(pose)
+    return np.array(poses)
+
+
+def _frozen(array: np.ndarray) -> np.ndarray:
+    array = np.array(array, dtype=float)
+    array.setflags(write=False)
+    return array
+
+
+def arm_masses(manipulator: Manipulator) -> ArmMasses:
+    """The design and check poses of a problem's arm and ``m_n`` [kg] at each (MATH.md section 10).
+
+    One pose or a list: the design and the check poses are the given poses. A box
+    ``{min, max, points}``: the check poses are its product grid (:class:`PoseBox`); the design
+    poses are its centre and the poses of least and largest ``m_n`` in it (the best grid pose
+    refined by a bounded L-BFGS-B), without repeats: the loop along the normal depends on the
+    pose only through ``m_n``, so these extremes bound it over the box.
+
+    Parameters
+    ----------
+    manipulator : Manipulator
+        A problem's ``manipulator`` with an ``arm``.
+
+    Raises
+    ------
+    SingularPoseError
+        At ``manipulator.arm.joints``, naming a design or check pose [rad] at or near a singularity.
+    ProblemError
+        A URDF that cannot be read, a tip it does not have, a pose of the wrong size, a normal
+        the tip cannot move along.
+    """
+    _arm_of(manipulator)
+    assert manipulator.arm is not None  # _arm_of
+    joints = manipulator.arm.joints
+    if isinstance(joints, JointBox):
+        check = PoseBox(joints.min, joints.max, joints.points_per_joint).poses()
+        check_masses = pose_masses(manipulator, check)
+        poses = _box_design_poses(manipulator, joints, check, check_masses)
+        masses = pose_masses(manipulator, poses)
+    else:
+        poses = check = np.array(joints, dtype=float)
+        masses = check_masses = pose_masses(manipulator, poses)
+    normal = np.asarray(manipulator.normal, dtype=float)
+    law = manipulator.law_mass
+    return ArmMasses(
+        poses=_frozen(poses),
+        masses=_frozen(masses),
+        check_poses=_frozen(check),
+        check_masses=_frozen(check_masses),
+        law_mass=None if law == "pose" or law is None else float(law),
+        tangential=manipulator.tangential or "free",
+        normal=_frozen(normal / np.linalg.norm(normal)),
+    )

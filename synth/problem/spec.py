@@ -12,7 +12,20 @@ import re
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-from pydantic import AfterValidator, BaseModel, BeforeValidator, ConfigDict, Field, PlainSerializer, ValidationError, model_validator
+from pydantic import (
+    AfterValidator,
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    Field,
+    PlainSerializer,
+    SerializerFunctionWrapHandler,
+    ValidationError,
+    ValidationInfo,
+    field_validator,
+    model_serializer,
+    model_validator,
+)
 
 from synth.errors import ProblemError
 from synth.problem import limits
@@ -34,6 +47,9 @@ __all__ = [
     "Experiment",
     "Range",
     "Manipulator",
+    "ArmSpec",
+    "ArmLink",
+    "JointBox",
     "load_problem",
     "safe_name",
 ]
@@ -219,33 +235,236 @@ def _mass(value: Any) -> Any:
     return value
 
 
+#: links of a planar arm
+MAX_ARM_LINKS = 12
+#: poses of a box's check grid (points per joint to the power of the joints)
+MAX_ARM_GRID_POSES = 4096
+#: poses of a list: each is a design scenario, so as many as base scenarios
+MAX_ARM_POSES = limits.MAX_SCENARIOS
+#: largest |joint angle| [rad]
+MAX_JOINT_ANGLE = 100.0
+
+_POSE_FORM = "give [q1, q2, ...] [rad], a list of such poses, or {min: [...], max: [...], points: N}"
+
+Angle = Annotated[float, BeforeValidator(_real), Field(ge=-MAX_JOINT_ANGLE, le=MAX_JOINT_ANGLE)]
+
+
+class ArmLink(_Frozen):
+    """One link of a planar arm with a revolute joint at its inner end (MATH.md section 10)."""
+
+    mass: Positive = Field(description="link mass [kg]")
+    inertia: NonNegative = Field(description="moment of inertia about the centre of mass, about the joint axis [kg m^2]")
+    length: Positive = Field(description="joint to next joint (or tip) [m]")
+    com: Real = Field(description="joint to the centre of mass, along the link [m]")
+
+
+class JointBox(_Frozen):
+    """A box of poses: ``points`` angles per joint from ``min`` to ``max`` [rad], a product grid.
+
+    A joint with ``min == max`` is held at that angle (one grid value).
+    """
+
+    min: tuple[Angle, ...] = Field(min_length=1, max_length=MAX_ARM_LINKS)
+    max: tuple[Angle, ...] = Field(min_length=1, max_length=MAX_ARM_LINKS)
+    points: Annotated[int, Field(ge=2, le=MAX_ARM_GRID_POSES)]
+
+    @model_validator(mode="after")
+    def _ordered(self) -> "JointBox":
+        if len(self.min) != len(self.max):
+            raise ProblemError("max", f"has {len(self.max)} angles, min has {len(self.min)}", "give one angle [rad] per joint in both")
+        for joint, (lo, hi) in enumerate(zip(self.min, self.max)):
+            if lo > hi:
+                raise ProblemError("min", f"is above max at joint {joint} ({lo:g} > {hi:g} rad)", "swap them or widen the box")
+        count = math.prod(self.points_per_joint)
+        if count > MAX_ARM_GRID_POSES:
+            moving = sum(p > 1 for p in self.points_per_joint)
+            most = int(math.floor(MAX_ARM_GRID_POSES ** (1.0 / moving) + 1e-9))
+            raise ProblemError(
+                "points", f"{self.points} per joint over {moving} moving joints make {count} poses, more than {MAX_ARM_GRID_POSES}",
+                f"use at most {most} points, or hold some joints (min = max)",
+            )
+        return self
+
+    @property
+    def points_per_joint(self) -> tuple[int, ...]:
+        """Grid values of each joint: ``points``, or 1 for a joint held at ``min == max``."""
+        return tuple(1 if lo == hi else self.points for lo, hi in zip(self.min, self.max))
+
+
+def _joints(value: Any) -> Any:
+    """One pose or a list of poses as a tuple of poses (each a tuple of floats [rad]), or a :class:`JointBox`."""
+    if isinstance(value, (JointBox, dict)):
+        try:
+            return JointBox.model_validate(value)
+        except ValidationError as err:
+            raise _from_validation_error(err) from None
+    if not isinstance(value, (list, tuple)) or not value:
+        raise ProblemError("", f"is not a pose, a list of poses or a box (got {value!r})", _POSE_FORM)
+    nested = [isinstance(v, (list, tuple)) for v in value]
+    if any(nested) and not all(nested):
+        raise ProblemError("", "mixes angles and lists of angles", _POSE_FORM)
+    poses = tuple(tuple(v) for v in value) if all(nested) else (tuple(value),)
+    if len(poses) > MAX_ARM_POSES:
+        raise ProblemError("", f"lists {len(poses)} poses, more than {MAX_ARM_POSES}", "give fewer poses, or a box {min, max, points} for a region")
+    return tuple(tuple(_angle(q, f"pose {i}, joint {j}") for j, q in enumerate(pose)) for i, pose in enumerate(poses))
+
+
+def _angle(value: Any, where: str) -> float:
+    """A joint angle [rad]: a finite number of magnitude at most :data:`MAX_JOINT_ANGLE`."""
+    try:
+        angle = _real(value)
+    except ValueError as err:
+        raise ProblemError("", f"{where} {err}", "give every angle as a number [rad]") from None
+    if not isinstance(angle, (int, float)) or abs(angle) > MAX_JOINT_ANGLE:
+        raise ProblemError("", f"{where} is {value!r}", f"give every angle as a number [rad] within +-{MAX_JOINT_ANGLE:g}")
+    return float(angle)
+
+
+class ArmSpec(_Frozen):
+    """The arm: a planar serial arm (``links``) or a URDF (``urdf`` and ``tip``), and its poses.
+
+    ``links``: from the base outward, revolute joints about the plane's normal.
+    ``urdf``: a path, relative to the problem file's folder (the current directory for a
+    dictionary); stored resolved. ``tip``: the URDF link or frame in contact with the wall.
+    ``joints`` [rad]: one pose, a list of poses, or a :class:`JointBox`.
+    """
+
+    links: tuple[ArmLink, ...] | None = Field(default=None, min_length=1, max_length=MAX_ARM_LINKS)
+    urdf: str | None = Field(default=None, min_length=1)
+    tip: str | None = Field(default=None, min_length=1)
+    joints: Annotated[tuple[tuple[Angle, ...], ...] | JointBox, BeforeValidator(_joints)]
+
+    @field_validator("urdf")
+    @classmethod
+    def _resolved(cls, value: str | None, info: ValidationInfo) -> str | None:
+        if value is None:
+            return None
+        folder = Path((info.context or {}).get("base_dir") or Path.cwd())
+        path = (folder / value).resolve()
+        if not path.is_file():
+            raise ProblemError("", f"file {value!r} not found (looked for {str(path)!r})", "give the path of the robot's URDF, relative to the problem file's folder")
+        return str(path)
+
+    @model_validator(mode="after")
+    def _one_form(self) -> "ArmSpec":
+        if (self.links is None) == (self.urdf is None):
+            what = "gives both links and urdf" if self.links is not None else "needs links or urdf"
+            raise ProblemError("", what, "give links: [{mass, inertia, length, com}, ...] (planar) or urdf: PATH with tip: NAME")
+        if (self.urdf is None) != (self.tip is None):
+            raise ProblemError("tip", "missing key" if self.tip is None else "is given without urdf", "give tip: NAME (the URDF's link in contact) together with urdf")
+        sizes = {len(self.joints.min)} if isinstance(self.joints, JointBox) else {len(pose) for pose in self.joints}
+        want = {len(self.links)} if self.links is not None else sizes
+        if len(sizes) > 1 or sizes != want:
+            told = f"{len(self.links)} links" if self.links is not None else "one URDF"
+            raise ProblemError("joints", f"has poses of {sorted(sizes)} angles for {told}", "give every pose one angle [rad] per joint")
+        return self
+
+    @property
+    def dof(self) -> int:
+        """Joints: the angles of each pose."""
+        return len(self.joints.min) if isinstance(self.joints, JointBox) else len(self.joints[0])
+
+
+def _law_mass(value: Any) -> Any:
+    """``"pose"``, or a positive number [kg]."""
+    if value is None or value == "pose":
+        return value
+    if isinstance(value, str):
+        try:
+            value = _real(value)
+        except ValueError:
+            raise ProblemError("", f"is {value!r}", "give a mass [kg] the law keeps, or 'pose' (with an arm)") from None
+    return _mass(value) if not isinstance(value, dict) else _not_a_range(value)
+
+
+def _not_a_range(value: dict) -> Any:
+    raise ProblemError("", f"must be a number (got {value!r})", "give one mass [kg] the law keeps, or 'pose' (with an arm)")
+
+
 class Manipulator(_Frozen):
-    """The manipulator as a mass along the contact normal.
+    """The manipulator along the contact normal: a mass, or an arm and its poses.
 
     ``mass`` [kg] is a number, or ``{min, max}`` when the arm's effective mass
     along the normal is only known to lie in a range (MATH.md section 10); the law
     is then built with ``law_mass`` [kg] (default: the geometric mean of the
     range), and the criteria must hold for every plant mass in the range
     (MATH.md section 9).
+
+    ``arm`` instead of ``mass``: the masses along the unit ``normal`` (base frame, 2
+    entries planar, 3 for a URDF; default along X) at the arm's poses
+    (:func:`synth.model.arm.arm_masses`), with the ``tangential`` directions ``free``
+    (default) or ``held`` by a stiff impedance; ``law_mass`` is then ``pose`` (default:
+    the law uses the mass of the current pose) or a number [kg] the law keeps.
     """
 
-    mass: Annotated[float | Range, BeforeValidator(_mass)] = Field(description="effective mass m [kg], or {min, max}")
-    law_mass: Positive | None = Field(default=None, description="the mass the law is built with [kg] (default: mass, or the geometric mean of its range)")
+    mass: Annotated[float | Range, BeforeValidator(_mass)] | None = Field(default=None, description="effective mass m [kg], or {min, max}")
+    arm: ArmSpec | None = None
+    normal: tuple[Real, ...] | None = Field(default=None, description="contact normal in the base frame [-], with arm")
+    law_mass: Annotated[float | Literal["pose"], BeforeValidator(_law_mass)] | None = Field(
+        default=None, description="the mass the law is built with [kg] (default: mass, the geometric mean of its range, or pose with an arm)"
+    )
+    tangential: Literal["free", "held"] | None = Field(default=None, description="with arm: free (default) or held tangential directions")
+
+    @model_validator(mode="before")
+    @classmethod
+    def _arm_defaults(cls, data: Any) -> Any:
+        if not isinstance(data, dict) or data.get("arm") is None:
+            return data
+        arm = data["arm"]
+        urdf = arm.urdf is not None if isinstance(arm, ArmSpec) else isinstance(arm, dict) and "urdf" in arm
+        defaults = {"normal": [1.0, 0.0, 0.0] if urdf else [1.0, 0.0], "law_mass": "pose", "tangential": "free"}
+        return {**data, **{key: value for key, value in defaults.items() if data.get(key) is None}}
+
+    @model_validator(mode="after")
+    def _one_form(self) -> "Manipulator":
+        if (self.mass is None) == (self.arm is None):
+            what = "gives both mass and arm" if self.arm is not None else "needs mass or arm"
+            raise ProblemError("", what, "give mass: m [kg] (or {min, max}), or arm: {links or urdf, joints}")
+        if self.arm is None:
+            for key in ("normal", "tangential"):
+                if getattr(self, key) is not None:
+                    raise ProblemError(key, "is given without an arm", "remove it, or give manipulator.arm instead of mass")
+            if self.law_mass == "pose":
+                raise ProblemError("law_mass", "is 'pose' but there is no arm to take the pose's mass from", "give a number [kg], or give manipulator.arm instead of mass")
+            return self
+        assert self.normal is not None  # _arm_defaults
+        want = 2 if self.arm.links is not None else 3
+        if len(self.normal) != want or not any(self.normal):
+            raise ProblemError("normal", f"{list(self.normal)} is not a direction of the {'planar arm' if want == 2 else 'URDF'}'s base frame", f"give {want} numbers, not all zero")
+        return self
+
+    @model_serializer(mode="wrap")
+    def _only_given(self, handler: SerializerFunctionWrapHandler) -> dict:
+        # a mass problem dumps as before the arm keys existed; an arm problem has no mass
+        data = handler(self)
+        unused = ("arm", "normal", "tangential") if self.arm is None else ("mass",)
+        return {key: value for key, value in data.items() if key not in unused}
+
+    @property
+    def law_mass_is_pose(self) -> bool:
+        """True when the law uses the mass along the normal of the current pose (``law_mass: pose``)."""
+        return self.law_mass == "pose"
 
     @property
     def law_mass_value(self) -> float:
-        """The mass [kg] the law is built with."""
+        """The mass [kg] the law is built with (a problem with ``law_mass: pose`` has none: :func:`synth.model.arm.arm_masses`)."""
+        if self.law_mass == "pose":
+            raise ProblemError("manipulator.law_mass", "is 'pose': the law's mass follows the pose", "take the masses from synth.model.arm.arm_masses")
         if self.law_mass is not None:
             return float(self.law_mass)
         if isinstance(self.mass, Range):
             return math.sqrt(self.mass.min * self.mass.max)
+        if self.mass is None:
+            raise ProblemError("manipulator.law_mass", "is not given and there is no mass", "take the masses from synth.model.arm.arm_masses")
         return float(self.mass)
 
     @property
     def mass_range(self) -> tuple[float, float]:
-        """``(min, max)`` of the plant's mass [kg] (equal ends for a single mass)."""
+        """``(min, max)`` of the plant's mass [kg] (equal ends for a single mass); an arm's masses come from :func:`synth.model.arm.arm_masses`."""
         if isinstance(self.mass, Range):
             return float(self.mass.min), float(self.mass.max)
+        if self.mass is None:
+            raise ProblemError("manipulator.arm", "gives its masses at its poses, not as one range", "take them from synth.model.arm.arm_masses")
         return float(self.mass), float(self.mass)
 
 
@@ -563,13 +782,16 @@ def read_yaml(path: str | Path) -> Any:
     return _read_yaml_strict(path)
 
 
-def load_problem(source: str | Path | dict | Problem) -> Problem:
+def load_problem(source: str | Path | dict | Problem, *, base_dir: str | Path | None = None) -> Problem:
     """Validate a problem given as a YAML file path, a dictionary, or a ``Problem``.
 
     Parameters
     ----------
     source : str, pathlib.Path, dict or Problem
         Path of a YAML problem file, or its content as a dictionary.
+    base_dir : str or pathlib.Path, optional
+        The folder relative paths in the problem (``manipulator.arm.urdf``) start from:
+        by default the YAML file's folder, or the current directory for a dictionary.
 
     Returns
     -------
@@ -591,8 +813,10 @@ def load_problem(source: str | Path | dict | Problem) -> Problem:
     bad = [k for k in data if not isinstance(k, str)]
     if bad:
         raise ProblemError(str(bad[0]), "key is not text", "write keys as names")
+    if base_dir is None and isinstance(source, (str, Path)):
+        base_dir = Path(source).absolute().parent
     try:
-        return Problem.model_validate(data)
+        return Problem.model_validate(data, context={"base_dir": base_dir})
     except ValidationError as err:
         raise _from_validation_error(err) from None
     except ProblemError:
