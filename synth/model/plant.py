@@ -157,7 +157,7 @@ def _arm_plant(problem: Problem, common: dict, checks: bool) -> Plant:
     design = [float(v) for v in am.masses]
     extra = [float(v) for v in _check_list(am)[1][len(design):]]
     follows = am.law_mass is None
-    ref = design[0] if follows else float(am.law_mass)
+    ref = design[0] if am.law_mass is None else float(am.law_mass)
 
     def pairs(masses):
         return tuple((mp if follows else ref, mp) for mp in masses)
