@@ -66,6 +66,15 @@ class Plant:
         """This plant with one mass model: the law built with ``law`` [kg], the plant of mass ``plant_mass`` [kg]."""
         return replace(self, m=float(law), m_plant=None if plant_mass == law else float(plant_mass), mass_models=(), mass_checks=(), law_follows_mass=False)
 
+    @property
+    def nominal(self) -> "Plant":
+        """The one model a time-domain run uses: an arm's first design pose (a box's centre), the law's own mass for a mass range, else this plant."""
+        if not self.mass_models:
+            return self
+        if self.mass_checks:
+            return self.at_masses(*self.mass_models[0])
+        return self.at_masses(self.m, self.m)
+
     def gain_scale(self, law: float) -> float:
         """The law's servo gains at law mass ``law`` [kg] relative to the design's: ``law/m`` when the law follows the mass, else 1."""
         return law / self.m if self.law_follows_mass else 1.0
@@ -165,6 +174,7 @@ def _arm_plant(problem: Problem, common: dict, checks: bool) -> Plant:
     lo, hi = min(design + extra), max(design + extra)
     plant = Plant(m=ref, mass_range=(lo, hi) if lo < hi else None, mass_models=pairs(design), mass_checks=pairs(design + extra), law_follows_mass=follows, **common)
     return plant.with_mass_pairs(plant.mass_checks) if checks else plant
+
 
 def arm_check_list(problem: Problem) -> tuple[np.ndarray, np.ndarray]:
     """The poses [rad] and masses along the normal [kg] of an arm problem's judge, in the order of :attr:`Plant.mass_checks`.

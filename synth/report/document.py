@@ -294,7 +294,15 @@ def write_report(source, out: str | Path | None = None, *, progress=None, simula
 
 
 def _mass_text(man) -> str:
-    """``10 kg``, or the range and the law's mass when the arm's mass is a range."""
+    """``10 kg``, or the range and the law's mass when the arm's mass is a range; for an arm its masses along the normal over its poses."""
+    if getattr(man, "arm", None) is not None:
+        from synth.model.arm import arm_masses
+
+        am = arm_masses(man)
+        poses = f"{len(am.check_masses)} poses" if len(am.check_masses) > 1 else "one pose"
+        law = "the pose's" if am.law_mass is None else f"{am.law_mass:.6g} kg"
+        every = np.r_[am.masses, am.check_masses]
+        return f"arm at {poses}, {float(every.min()):.4g}-{float(every.max()):.4g} kg along the normal (law built with {law})"
     lo, hi = man.mass_range
     text = f"{lo:g} kg" if lo == hi else f"{lo:g}-{hi:g} kg"
     return text if man.law_mass is None and lo == hi else f"{text} (law built with {man.law_mass_value:.6g} kg)"

@@ -121,11 +121,11 @@ class ContactLoop:
     """The plant of :mod:`synth.model.contact_plant` against the experiment's wall, in or out of contact.
 
     State ``(X, V, x_b1, v_b1, ...)`` [m, m/s]; the force ``F`` [N] is the input.
-    The plant's mass is the law's mass ``plant.m``.
+    The plant's mass is ``plant.mp`` (the law's ``plant.m`` unless ``manipulator.law_mass`` differs).
     """
 
     def __init__(self, plant: Plant, modes: np.ndarray, exp: Experiment):
-        self.m = plant.m
+        self.m = plant.mp
         self.modes = np.asarray(modes, dtype=float)
         self.nb = len(self.modes)
         self.n_plant = 2 + 2 * self.nb
@@ -265,6 +265,7 @@ def run_setup(problem: Problem, design: Design, *, use_q: bool, q_on_time: float
     """The :class:`RunSetup` of a contact test (arguments as :func:`synth.simulate.contact.simulate`)."""
     exp = experiment if experiment is not None else problem.experiment
     plant = plant_of(problem)
+    plant = plant.nominal
     if not 0 <= scenario < len(plant.modes):
         raise ValueError(f"scenario {scenario} does not exist; the problem has {len(plant.modes)} base model(s) (0 to {len(plant.modes) - 1})")
     modes = plant.modes[scenario]
