@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -310,3 +311,30 @@ def test_problem_errors_the_physics_finds_name_the_problem_key(tmp_path):
         arm_masses(manipulator([0.3, 1.2], links=None, urdf=path, tip="tool", normal=[0, 0, 1]))
     with pytest.raises(ProblemError, match=r"^manipulator\.arm: is not given \(the problem gives a mass\)"):
         arm_masses(Manipulator(mass=5.0))
+
+
+PROBLEMS = Path(__file__).resolve().parents[1] / "problems"
+
+
+@pytest.mark.parametrize("scheme", ["position", "force"])
+def test_shipped_rig_arm_problems(scheme):
+    from synth import load_problem
+
+    one = load_problem(PROBLEMS / f"rig-arm-{scheme}.yaml")
+    by_mass = load_problem(PROBLEMS / f"rig-{scheme}.yaml")
+    got = arm_masses(one.manipulator)
+    # the arm at the rig's pose is the mass problem's 9.7556 kg, free or held
+    assert got.masses.tolist() == [pytest.approx(by_mass.manipulator.mass, abs=5e-5)]
+    assert pose_masses(one.manipulator.model_copy(update={"tangential": "free"}), got.poses)[0] == pytest.approx(got.masses[0], rel=1e-9)
+    assert one.model_dump(exclude={"name", "manipulator"}) == by_mass.model_dump(exclude={"name", "manipulator"})
+    tip = SEED.tip_position(got.poses[0])
+    assert tip[0] > 0.2 and 0.5 < got.poses[0][1] < 2.5  # in front of the base, elbow bent
+    box = load_problem(PROBLEMS / f"rig-arm-workspace-{scheme}.yaml")
+    assert box.model_dump(exclude={"name", "manipulator"}) == by_mass.model_dump(exclude={"name", "manipulator"})
+    got = arm_masses(box.manipulator)
+    assert len(got.check_poses) == 25 and got.law_mass is None and got.tangential == "held"
+    np.testing.assert_allclose([got.masses.min(), got.masses.max()], [7.28, 12.76], atol=5e-3)
+    assert 1.5 <= got.masses.max() / got.masses.min() <= 2.0
+    np.testing.assert_allclose(got.poses, [[-1.2042, 1.2], [-1.0042, 1.5], [-1.0042, 0.9]], atol=1e-9)
+    free = pose_masses(box.manipulator.model_copy(update={"tangential": "free"}), got.check_poses)
+    np.testing.assert_allclose([free.min(), free.max()], [5.11, 12.27], atol=5e-3)
