@@ -369,16 +369,15 @@ def _law_mass(value: Any) -> Any:
     """``"pose"``, or a positive number [kg]."""
     if value is None or value == "pose":
         return value
+    fix = "give one mass [kg] the law keeps, or 'pose' (with an arm)"
+    if isinstance(value, dict):
+        raise ProblemError("", f"must be a number (got {value!r})", fix)
     if isinstance(value, str):
         try:
-            value = _real(value)
+            float(value.strip())
         except ValueError:
-            raise ProblemError("", f"is {value!r}", "give a mass [kg] the law keeps, or 'pose' (with an arm)") from None
-    return _mass(value) if not isinstance(value, dict) else _not_a_range(value)
-
-
-def _not_a_range(value: dict) -> Any:
-    raise ProblemError("", f"must be a number (got {value!r})", "give one mass [kg] the law keeps, or 'pose' (with an arm)")
+            raise ProblemError("", f"is {value!r}", fix) from None
+    return _mass(value)
 
 
 class Manipulator(_Frozen):
