@@ -514,6 +514,7 @@ def _frozen(array: np.ndarray) -> np.ndarray:
     return array
 
 
+@functools.lru_cache(maxsize=16)
 def arm_masses(manipulator: Manipulator) -> ArmMasses:
     """The design and check poses of a problem's arm and ``m_n`` [kg] at each (MATH.md section 10).
 
