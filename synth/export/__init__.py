@@ -172,12 +172,13 @@ def _runtime_files(data: dict, formats, axis: str, report: ExportReport) -> dict
     name = str(data["problem"]["name"])
     ident = c_identifier(name)
     status, stamp = str(data.get("status", "")), _stamp(data)
+    mass_input = "mass_input" in data["discrete"]
     if "c" in formats or "cpp" in formats:
         _, header, source = c_sources(Controller.from_dict(data), problem_name=name, status=status, settings=settings_line(data["discrete"]), reason=stamp)
         files[f"{ident}_controller.h"] = header.encode("utf-8")
         files[f"{ident}_controller.c"] = source.encode("utf-8")
     if "cpp" in formats:
-        _, header, source = cpp_sources(problem_name=name, status=status, reason=stamp)
+        _, header, source = cpp_sources(problem_name=name, status=status, reason=stamp, mass_input=mass_input)
         files[f"{ident}_controller.hpp"] = header.encode("utf-8")
         files[f"{ident}_controller.cpp"] = source.encode("utf-8")
     if "ros2" in formats:

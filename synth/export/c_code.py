@@ -6,7 +6,11 @@ allocates nothing. ``_step`` computes, per sample,
 
     F[k] = H(z) f_e[k] + kp (x_set[k] - x_rel[k]) - kd v_rel[k]        [N]
 
-with ``H(z)`` as second-order sections in direct form II transposed, in the same
+or, for a law whose mass is a runtime input, ``_step`` takes the mass ``m`` [kg] of the
+current pose as a last argument and computes ``m (H_a(z) f[k] + kp_a (x_set[k] - x_rel[k])
+- kd_a v_rel[k]) - f[k]`` from the law per unit mass, refusing a mass it cannot use
+as :meth:`synth.export.runtime.Controller.step` does;
+with ``H(z)`` (or ``H_a(z)``) as second-order sections in direct form II transposed, in the same
 order of operations as :meth:`synth.export.runtime.Controller.step`. (Build without
 ``-ffast-math`` or FMA contraction to keep that order.) Coefficients are printed
 with :func:`repr`, which round-trips every double.
@@ -94,6 +98,25 @@ def _wrap(text: str, width: int = 88) -> list[str]:
     return lines + ([line] if line else [])
 
 
+def _mass_about(ctrl) -> list[str]:
+    """The comment lines on the law's mass for a runtime that takes it (none for a fixed-mass law)."""
+    if ctrl.mass_range is None:
+        return []
+    lo, hi = ctrl.mass_range
+    return [
+        "  F[k] = m (H_a(z) f[k] + kp_a (x_set[k] - x_rel[k]) - kd_a v_rel[k]) - f[k]:",
+        "  the law runs per unit mass; m [kg] is the last argument of _step, read every sample:",
+        "  the arm's mass along the contact normal n at the current pose q,",
+        "  m = 1/(n^T J(q) M(q)^-1 J(q)^T n) with the tangential directions free",
+        "  (n^T (J(q) M(q)^-1 J(q)^T)^-1 n when a stiff tangential impedance holds them),",
+        "  M(q) the joint-space inertia, J(q) the translational tip Jacobian.",
+        f"  The design was verified for {lo!r} kg <= m <= {hi!r} kg (MASS_MIN, MASS_MAX); a mass",
+        "  that is NaN, infinite, not positive or outside that range is not used: _step runs",
+        f"  with the last good mass (NOMINAL_MASS = {ctrl.nominal_mass!r} kg after _reset) and sets",
+        "  c.mass_flag (MASS_INVALID, MASS_OUT_OF_RANGE bits) until _reset; c.mass is the mass in use.",
+    ]
+
+
 def _about(ctrl, problem_name: str, status: str, reason: str, settings: str) -> list[str]:
     verified = status == "verified"
     head = [f"Sampled impedance controller exported by synth for problem: {comment_text(problem_name)}"]
@@ -108,15 +131,16 @@ def _about(ctrl, problem_name: str, status: str, reason: str, settings: str) -> 
     rate = "none (runtime.rate_limit not set)" if ctrl.rate_limit is None else f"{ctrl.rate_limit!r} N/s"
     filt = "none (f = f_e)" if ctrl.force_filter is None else f"f[k] = f[k-1] + c (f_e[k] - f[k-1]), c = {ctrl.force_filter!r}"
     return head + ([comment_text(settings)] if settings else []) + [
-        "Law, per sample k (SI units: N, m, m/s):",
+        "Law, per sample k (SI units: N, m, m/s" + (", kg):" if ctrl.mass_range else "):"),
         "  f[k] = force filter of f_e[k]: " + comment_text(filt),
-        "  F[k] = H(z) f[k] + kp (x_set[k] - x_rel[k]) - kd v_rel[k]",
+        "  F[k] = H(z) f[k] + kp (x_set[k] - x_rel[k]) - kd v_rel[k]" + (", with H = m H_a - 1, kp = m kp_a, kd = m kd_a, that is" if ctrl.mass_range else ""),
+        *_mass_about(ctrl),
         "  then |F[k]| <= output limit " + comment_text(limit) + ",",
         "  |F[k] - F[k-1]| <= rate limit " + comment_text(rate) + " times the sample time.",
         *_wrap(SIGN_TEXT),
         *_wrap(SIGN_CHECK),
         "x_rel = x - x_b measured relative position, v_rel measured relative velocity,",
-        "x_set set-point. H(z) runs as second-order sections [b0 b1 b2 a0 a1 a2] (a0 = 1)",
+        "x_set set-point. " + ("H_a(z)" if ctrl.mass_range else "H(z)") + " runs as second-order sections [b0 b1 b2 a0 a1 a2] (a0 = 1)",
         "in direct form II transposed.",
         "Fail-safe: if an input is NaN or infinite, or a state or the command would not be",
         "finite, _step changes nothing, sets fault (FAULT_INPUT, FAULT_NUMERIC bits) and",
@@ -132,8 +156,21 @@ def ctrl_macro(problem_name: str) -> str:
     return f"{c_identifier(problem_name)}_controller".upper()
 
 
+def _mass_defines(ctrl, P: str) -> str:
+    if ctrl.mass_range is None:
+        return ""
+    lo, hi = ctrl.mass_range
+    return (
+        f"/* the law takes the mass m [kg] as the last argument of _step: the masses the design was verified for [kg] */\n"
+        f"#define {P}_MASS_MIN {c_double(lo)}\n#define {P}_MASS_MAX {c_double(hi)}\n"
+        f"/* the mass [kg] the design was built with, used until _step reads a good one */\n#define {P}_NOMINAL_MASS {c_double(ctrl.nominal_mass)}\n"
+        f"/* mass bits: a mass was NaN, infinite or not positive; outside [MASS_MIN, MASS_MAX] */\n#define {P}_MASS_INVALID 1\n#define {P}_MASS_OUT_OF_RANGE 2\n"
+    )
+
+
 def _header(ctrl, p: str, P: str, about: str, verified: bool) -> str:
     n = len(ctrl.sos)
+    free = ctrl.mass_range is not None
     guard = "" if verified else f"#ifndef {P}_ALLOW_UNVERIFIED\n#error NOT VERIFIED design: see the comment above. Define {P}_ALLOW_UNVERIFIED to build it anyway.\n#endif\n\n"
     limits = "".join([
         f"/* force filter coefficient c */\n#define {P}_FORCE_FILTER {c_double(ctrl.force_filter)}\n" if ctrl.force_filter is not None else "",
@@ -143,26 +180,30 @@ def _header(ctrl, p: str, P: str, about: str, verified: bool) -> str:
     return (
         about + f"#ifndef {P}_H\n#define {P}_H\n\n" + guard
         + f"/* 1 when the exported design was verified, 0 when it was exported with --force */\n#define {P}_VERIFIED {1 if verified else 0}\n"
-        + f"/* number of second-order sections of H(z) */\n#define {P}_SECTIONS {n}\n"
+        + f"/* number of second-order sections of {'H_a' if free else 'H'}(z) */\n#define {P}_SECTIONS {n}\n"
         + f"/* sample time [s] */\n#define {P}_SAMPLE_TIME {c_double(ctrl.sample_time)}\n"
         + f"/* computation delay the design assumes [samples] */\n#define {P}_DELAY_SAMPLES {int(ctrl.delay_samples)}\n"
         + limits
+        + _mass_defines(ctrl, P)
         + f"/* fault bits: an input was NaN or infinite; a state or the command would not be finite */\n#define {P}_FAULT_INPUT 1\n#define {P}_FAULT_NUMERIC 2\n"
         + f"/* limited bits: the last command was cut to the output limit; to the rate limit */\n#define {P}_LIMITED_OUTPUT 1\n#define {P}_LIMITED_RATE 2\n\n"
         + "typedef struct {\n"
-        + f"    double sos[{P}_SECTIONS][6];   /* H(z) sections: b0 b1 b2 a0 a1 a2 */\n"
-        + "    double kp;                       /* [N/m] */\n"
-        + "    double kd;                       /* [N s/m] */\n"
+        + f"    double sos[{P}_SECTIONS][6];   /* {'H_a' if free else 'H'}(z) sections: b0 b1 b2 a0 a1 a2 */\n"
+        + ("    double kp;                       /* kp_a [N/m per kg] */\n" if free else "    double kp;                       /* [N/m] */\n")
+        + ("    double kd;                       /* kd_a [N s/m per kg] */\n" if free else "    double kd;                       /* [N s/m] */\n")
         + f"    double state[{P}_SECTIONS][2];  /* direct form II transposed states */\n"
         + "    double filtered_force;           /* force filter state f[k-1] [N] */\n"
         + "    double last_output;              /* last good command [N] */\n"
         + "    int fault;                       /* 0, or fault bits: the command is held until reset */\n"
         + "    int limited;                     /* limited bits of the last command */\n"
+        + ("    double mass;                     /* the mass in use [kg]: the last good one */\n"
+           "    int mass_flag;                   /* 0, or mass bits of the masses refused since reset */\n" if free else "")
         + f"}} {p};\n\n"
         + f"/* Load the coefficients and zero the state. */\nvoid {p}_init({p} *c);\n"
-        + f"/* Zero the state, the force filter, the last command and the fault; keep the coefficients. */\nvoid {p}_reset({p} *c);\n"
-        + "/* One sample: returns the force command F[k] [N] (the last good one while c->fault is set). */\n"
-        + f"double {p}_step({p} *c, double f_e, double x_rel, double v_rel, double x_set);\n\n"
+        + f"/* Zero the state, the force filter, the last command and the fault{'; the mass back to NOMINAL_MASS' if free else ''}; keep the coefficients. */\nvoid {p}_reset({p} *c);\n"
+        + "/* One sample: returns the force command F[k] [N] (the last good one while c->fault is set)"
+        + ("; m [kg] is the arm's mass along the contact normal at the current pose. */\n" if free else ". */\n")
+        + f"double {p}_step({p} *c, double f_e, double x_rel, double v_rel, double x_set{', double m' if free else ''});\n\n"
         + f"#endif /* {P}_H */\n"
     )
 
@@ -179,16 +220,29 @@ def _limit_code(ctrl, P: str) -> str:
     return out
 
 
+def _mass_code(P: str) -> str:
+    """The test of the mass argument, in the order of :func:`synth.export.runtime.usable_mass`."""
+    return (
+        "    if (!(isfinite(m) && m > 0.0)) {\n"
+        + f"        c->mass_flag |= {P}_MASS_INVALID;\n        m = c->mass;\n"
+        + f"    }} else if (m < {P}_MASS_MIN || m > {P}_MASS_MAX) {{\n"
+        + f"        c->mass_flag |= {P}_MASS_OUT_OF_RANGE;\n        m = c->mass;\n    }}\n"
+    )
+
+
 def _step_code(ctrl, p: str, P: str) -> str:
     filt = "f_e" if ctrl.force_filter is None else f"c->filtered_force + {P}_FORCE_FILTER * (f_e - c->filtered_force)"
+    free = ctrl.mass_range is not None
+    law = "    u = m * (x + c->kp * (x_set - x_rel) - c->kd * v_rel) - filtered;\n" if free else "    u = x + c->kp * (x_set - x_rel) - c->kd * v_rel;\n"
     return (
-        f"double {p}_step({p} *c, double f_e, double x_rel, double v_rel, double x_set)\n{{\n"
+        f"double {p}_step({p} *c, double f_e, double x_rel, double v_rel, double x_set{', double m' if free else ''})\n{{\n"
         + f"    double nw[{P}_SECTIONS][2];\n    double x, y, u, filtered;\n"
         + ("    double hi, lo;\n" if ctrl.rate_limit is not None else "")
         + "    int i;\n"
         + "    if (c->fault) {\n        return c->last_output;\n    }\n"
         + "    if (!(isfinite(f_e) && isfinite(x_rel) && isfinite(v_rel) && isfinite(x_set))) {\n"
         + f"        c->fault |= {P}_FAULT_INPUT;\n        return c->last_output;\n    }}\n"
+        + (_mass_code(P) if free else "")
         + f"    x = {filt};\n    filtered = x;\n"
         + f"    for (i = 0; i < {P}_SECTIONS; ++i) {{\n"
         + "        const double *s = c->sos[i];\n"
@@ -197,7 +251,7 @@ def _step_code(ctrl, p: str, P: str) -> str:
         + "        nw[i][0] = s[1] * x - s[4] * y + w[1];\n"
         + "        nw[i][1] = s[2] * x - s[5] * y;\n"
         + "        x = y;\n    }\n"
-        + "    u = x + c->kp * (x_set - x_rel) - c->kd * v_rel;\n"
+        + law
         + "    if (!(isfinite(u) && isfinite(filtered))) {\n"
         + f"        c->fault |= {P}_FAULT_NUMERIC;\n        return c->last_output;\n    }}\n"
         + f"    for (i = 0; i < {P}_SECTIONS; ++i) {{\n"
@@ -206,6 +260,7 @@ def _step_code(ctrl, p: str, P: str) -> str:
         + f"    for (i = 0; i < {P}_SECTIONS; ++i) {{\n"
         + "        c->state[i][0] = nw[i][0];\n        c->state[i][1] = nw[i][1];\n    }\n"
         + "    c->filtered_force = filtered;\n"
+        + ("    c->mass = m;\n" if free else "")
         + _limit_code(ctrl, P)
         + "    c->last_output = u;\n    return u;\n}\n"
     )
@@ -252,7 +307,9 @@ def c_sources(ctrl, *, problem_name: str, status: str = "", settings: str = "", 
         + "    int i;\n"
         + f"    for (i = 0; i < {P}_SECTIONS; ++i) {{\n"
         + "        c->state[i][0] = 0.0;\n        c->state[i][1] = 0.0;\n    }\n"
-        + "    c->filtered_force = 0.0;\n    c->last_output = 0.0;\n    c->fault = 0;\n    c->limited = 0;\n}\n\n"
+        + "    c->filtered_force = 0.0;\n    c->last_output = 0.0;\n    c->fault = 0;\n    c->limited = 0;\n"
+        + (f"    c->mass = {P}_NOMINAL_MASS;\n    c->mass_flag = 0;\n" if ctrl.mass_range is not None else "")
+        + "}\n\n"
         + f"void {p}_init({p} *c)\n{{\n"
         + "    int i, j;\n"
         + f"    for (i = 0; i < {P}_SECTIONS; ++i) {{\n"

@@ -5,7 +5,8 @@ The class ``synth::<Ident>Controller`` holds the C controller struct of
 ``_step``: every number it returns is computed by the C code, so it equals the
 Python runtime :class:`synth.export.runtime.Controller` bit for bit. Its
 ``update`` takes the C ``_step``'s inputs in the same order and units
-(``f_e`` [N], ``x_rel`` [m], ``v_rel`` [m/s], ``x_set`` [m]); ``update``,
+(``f_e`` [N], ``x_rel`` [m], ``v_rel`` [m/s], ``x_set`` [m], and the mass ``m`` [kg] of
+the current pose for a law that takes it); ``update``,
 ``reset`` and the accessors are ``noexcept``, allocate nothing and take no lock,
 so a ros2_control controller can call them from its ``update()``.
 
@@ -49,7 +50,26 @@ def _about(problem_name: str, status: str, reason: str, p: str) -> str:
     return "/*\n" + "".join(f" * {line}\n" for line in lines) + " */\n"
 
 
-def _header(cls: str, p: str, P: str, about: str) -> str:
+def _mass_members(P: str) -> tuple[str, str, str]:
+    """The constants, the ``update`` parameter and the accessors a law that takes the mass adds (declarations)."""
+    constants = f"""    /* the masses [kg] the design was verified for, and the one it uses until update() reads a good one */
+    static constexpr double mass_min = {P}_MASS_MIN;
+    static constexpr double mass_max = {P}_MASS_MAX;
+    static constexpr double nominal_mass = {P}_NOMINAL_MASS;
+    static constexpr int mass_invalid = {P}_MASS_INVALID;
+    static constexpr int mass_out_of_range = {P}_MASS_OUT_OF_RANGE;
+"""
+    accessors = """    /* the mass [kg] in use: the last good one */
+    double mass() const noexcept;
+    /* 0, or the mass bits (mass_invalid, mass_out_of_range) of the masses refused since reset() */
+    int mass_flag() const noexcept;
+"""
+    return constants, ", double m", accessors
+
+
+def _header(cls: str, p: str, P: str, about: str, mass_input: bool = False) -> str:
+    constants, arg, accessors = _mass_members(P) if mass_input else ("", "", "")
+    mass_doc = "\n       m [kg]: the arm's mass along the contact normal at the current pose (see the C header);" if mass_input else ""
     return about + f"""#ifndef {P}_HPP
 #define {P}_HPP
 
@@ -71,21 +91,21 @@ public:
     static constexpr int fault_numeric = {P}_FAULT_NUMERIC;
     static constexpr int limited_output = {P}_LIMITED_OUTPUT;
     static constexpr int limited_rate = {P}_LIMITED_RATE;
-
+{constants}
     /* Coefficients loaded, state zero. */
     {cls}() noexcept;
     /* State, force filter, last command and fault back to zero; coefficients kept. */
     void reset() noexcept;
-    /* One sample: the force command F[k] [N] from f_e [N], x_rel [m], v_rel [m/s], x_set [m];
+    /* One sample: the force command F[k] [N] from f_e [N], x_rel [m], v_rel [m/s], x_set [m];{mass_doc}
        the last good command while fault() is set (until reset()). */
-    double update(double f_e, double x_rel, double v_rel, double x_set) noexcept;
+    double update(double f_e, double x_rel, double v_rel, double x_set{arg}) noexcept;
     /* 0, or the fault bits (fault_input, fault_numeric) that hold the command until reset() */
     int fault() const noexcept;
     /* limited bits (limited_output, limited_rate) of the last command */
     int limited() const noexcept;
     /* the last good command [N] */
     double last_command() const noexcept;
-
+{accessors}
 private:
     {p} c_;
 }};
@@ -96,7 +116,22 @@ private:
 """
 
 
-def _source(cls: str, p: str, about: str) -> str:
+def _mass_source(cls: str) -> str:
+    return f"""
+double {cls}::mass() const noexcept
+{{
+    return c_.mass;
+}}
+
+int {cls}::mass_flag() const noexcept
+{{
+    return c_.mass_flag;
+}}
+"""
+
+
+def _source(cls: str, p: str, about: str, mass_input: bool = False) -> str:
+    arg, call = (", double m", ", m") if mass_input else ("", "")
     return about + f"""#include "{p}.hpp"
 
 namespace synth {{
@@ -111,9 +146,9 @@ void {cls}::reset() noexcept
     {p}_reset(&c_);
 }}
 
-double {cls}::update(double f_e, double x_rel, double v_rel, double x_set) noexcept
+double {cls}::update(double f_e, double x_rel, double v_rel, double x_set{arg}) noexcept
 {{
-    return {p}_step(&c_, f_e, x_rel, v_rel, x_set);
+    return {p}_step(&c_, f_e, x_rel, v_rel, x_set{call});
 }}
 
 int {cls}::fault() const noexcept
@@ -130,12 +165,12 @@ double {cls}::last_command() const noexcept
 {{
     return c_.last_output;
 }}
-
+{_mass_source(cls) if mass_input else ""}
 }}  // namespace synth
 """
 
 
-def cpp_sources(*, problem_name: str, status: str = "", reason: str = "") -> tuple[str, str, str]:
+def cpp_sources(*, problem_name: str, status: str = "", reason: str = "", mass_input: bool = False) -> tuple[str, str, str]:
     """The C++ header and source around the C controller of ``problem_name``.
 
     Parameters
@@ -146,6 +181,8 @@ def cpp_sources(*, problem_name: str, status: str = "", reason: str = "") -> tup
         The design's status; anything but ``verified`` stamps both files NOT VERIFIED with ``reason``.
     reason : str
         Why the design is not verified.
+    mass_input : bool
+        Whether the C controller's law takes the mass as an input (``update`` then takes ``m`` [kg]).
 
     Returns
     -------
@@ -156,11 +193,11 @@ def cpp_sources(*, problem_name: str, status: str = "", reason: str = "") -> tup
     p = f"{ident}_controller"
     about = _about(problem_name, status, reason, p)
     cls = cpp_class_name(problem_name)
-    return ident, _header(cls, p, ctrl_macro(problem_name), about), _source(cls, p, about)
+    return ident, _header(cls, p, ctrl_macro(problem_name), about, mass_input), _source(cls, p, about, mass_input)
 
 
-def write_cpp(out_dir: str | Path, *, problem_name: str, status: str = "", reason: str = "") -> tuple[Path, Path]:
+def write_cpp(out_dir: str | Path, *, problem_name: str, status: str = "", reason: str = "", mass_input: bool = False) -> tuple[Path, Path]:
     """Write ``<ident>_controller.hpp`` and ``.cpp`` into ``out_dir`` atomically; returns both paths."""
-    ident, header, source = cpp_sources(problem_name=problem_name, status=status, reason=reason)
+    ident, header, source = cpp_sources(problem_name=problem_name, status=status, reason=reason, mass_input=mass_input)
     out = Path(out_dir)
     return write_text_atomic(out / f"{ident}_controller.hpp", header), write_text_atomic(out / f"{ident}_controller.cpp", source)

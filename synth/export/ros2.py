@@ -11,6 +11,12 @@ sampled blocks as ``filters/TransferFunctionFilterDouble`` parameter blocks (``a
 denominator, ``b`` numerator, ascending powers of ``z^-1``; one filter per
 second-order section, chained) for a custom controller that runs the exported law.
 
+A law whose mass is a runtime input (``discrete.mass_input``) cannot be rendered by
+admittance_controller, whose ``admittance.mass`` is the rendered (desired) mass
+``m_d``, not the arm's: its law per unit mass goes under ``synth_controller``
+(``mass_input``), with the nominal mass, the range of masses the design was verified
+for and how a custom controller reads the mass of the current pose.
+
 Floats are written with a decimal point (``1.0``, ``1.0e-05``), as ROS 2 parameter
 files need for ``double`` parameters; ``update_rate`` [Hz] is an integer.
 """
@@ -138,6 +144,7 @@ def ros2_parameters(data: dict, *, axis: str = "z", stamp: str = "") -> tuple[st
     lines = [
         *_header(data, name, stamp, ok, reasons, impedance),
         *_admittance_block(axis, rate, ts, update_rate, rate_exact, coeff, (md, bd, kd)),
+        *_mass_comment(disc),
         "",
         *_synth_block(data, name, stamp, ok, reasons, coeff, axis),
     ]
@@ -200,6 +207,46 @@ def _admittance_block(axis: str, rate: float, ts: float, update_rate: int, rate_
     ]
 
 
+def _mass_comment(disc: dict) -> list[str]:
+    """Comment lines on the arm's mass, for a law that takes it as a runtime input (none otherwise)."""
+    free = disc.get("mass_input")
+    if not free:
+        return []
+    lo, hi = free["mass_range"]
+    return [
+        "      # admittance.mass is the rendered mass m_d, not the arm's. This design's law takes the arm's",
+        "      # mass along the contact normal as a runtime input (manipulator.law_mass: pose), which",
+        "      # admittance_controller has no parameter for: the mass must be updated every sample from the",
+        "      # current pose q, m = 1/(n^T J(q) M(q)^-1 J(q)^T n) (tangential directions free;",
+        "      # n^T (J(q) M(q)^-1 J(q)^T)^-1 n when held), M the joint-space inertia, J the translational tip",
+        f"      # Jacobian, n the contact normal, within [{ros2_float(lo)}, {ros2_float(hi)}] kg. A custom controller",
+        f"      # runs synth_controller.mass_input; its nominal mass is {ros2_float(free['nominal_mass'])} kg.",
+    ]
+
+
+def _mass_block(disc: dict) -> list[str]:
+    """The ``mass_input`` parameters: the law per unit mass and the masses it may use, for a custom controller."""
+    free = disc.get("mass_input")
+    if not free:
+        return []
+    return [
+        "    # the law per unit mass, scaled by the mass m [kg] of the current pose every sample:",
+        f"    #   {free['law']}",
+        f"    #   {_comment(free['mass'])}",
+        f"    #   {_comment(free['fault'])}",
+        "    mass_input:",
+        "      enabled: true",
+        f"      law: {_string(free['law'])}",
+        f"      nominal_mass: {ros2_float(free['nominal_mass'])}",
+        f"      mass_min: {ros2_float(free['mass_range'][0])}",
+        f"      mass_max: {ros2_float(free['mass_range'][1])}",
+        f"      kp_per_kg: {ros2_float(free['servo']['kp'])}",
+        f"      kd_per_kg: {ros2_float(free['servo']['kd'])}",
+        "      force_path_per_kg:",
+        *_chain("force_path_per_kg", free["force_path"]["sos"], "        "),
+    ]
+
+
 def _synth_block(data: dict, name: str, stamp: str, ok: bool, reasons: tuple[str, ...], coeff: float, axis: str) -> list[str]:
     """The ``synth_controller`` parameters: the exported sampled law's settings and its filter chains, for a custom controller."""
     disc = data["discrete"]
@@ -234,6 +281,7 @@ def _synth_block(data: dict, name: str, stamp: str, ok: bool, reasons: tuple[str
         *_chain("filter", disc["filter"]["sos"], "      "),
         "    prefilter:",
         *_chain("prefilter", disc["prefilter"]["sos"], "      "),
+        *_mass_block(disc),
     ]
 
 

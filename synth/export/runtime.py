@@ -7,7 +7,13 @@ relative position ``x_rel = x - x_b`` [m] and relative velocity ``v_rel`` [m/s]
     f[k] = f[k-1] + c (f_e[k] - f[k-1])                                (force filter, when set)
     F[k] = H(z) f[k] + kp (x_set[k] - x_rel[k]) - kd v_rel[k]           [N]
 
-(``controller.json`` ``discrete.law``), then bounds it: ``|F[k]| <= output_limit``
+(``controller.json`` ``discrete.law``), or, for a law whose mass is a runtime input
+(``discrete.mass_input``), with the mass ``m[k]`` [kg] it also reads each sample (the
+arm's mass along the contact normal at the current pose),
+
+    F[k] = m[k] (H_a(z) f[k] + kp_a (x_set[k] - x_rel[k]) - kd_a v_rel[k]) - f[k]   [N]
+
+the law per unit mass (:class:`synth.model.law.MassFreeLaw`) scaled, then bounds it: ``|F[k]| <= output_limit``
 [N] and ``|F[k] - F[k-1]| <= rate_limit Ts`` [N] when those are set (no bound when
 they are not). The hardware applies ``F[k]`` ``delay_samples`` samples later
 through a zero-order hold; :meth:`Controller.step` adds no delay itself.
@@ -19,6 +25,9 @@ robot into the environment. A wall the tool presses into pushes back: ``f_e < 0`
 Fail-safe: a sample with a non-finite input (NaN, inf), or whose filter states or
 command would not be finite, changes nothing: the runtime returns the last good
 command, sets :attr:`Controller.fault` and keeps returning that command until
+:meth:`Controller.reset`. A mass reading that is not finite, not positive or outside
+the range the design was verified for is not used: the sample runs with the last good
+mass (the nominal mass after a reset) and :attr:`Controller.mass_flag` is set until
 :meth:`Controller.reset`.
 
 ``H(z)`` runs as the cascade of second-order sections ``discrete.force_path.sos``,
@@ -40,8 +49,12 @@ from pathlib import Path
 from synth.controller.file import load_controller
 from synth.errors import DesignError
 from synth.model.discretise import discretise_design
+from synth.model.law import mass_free_law
 
-__all__ = ["Controller", "FAULT_INPUT", "FAULT_NUMERIC", "LIMITED_OUTPUT", "LIMITED_RATE", "limit_command"]
+__all__ = [
+    "Controller", "FAULT_INPUT", "FAULT_NUMERIC", "LIMITED_OUTPUT", "LIMITED_RATE", "MASS_INVALID", "MASS_OUT_OF_RANGE",
+    "limit_command", "usable_mass",
+]
 
 #: :attr:`Controller.fault` bit: an input was NaN or infinite.
 FAULT_INPUT = 1
@@ -51,6 +64,35 @@ FAULT_NUMERIC = 2
 LIMITED_OUTPUT = 1
 #: :attr:`Controller.limited` bit: the last command was cut to ``rate_limit``.
 LIMITED_RATE = 2
+#: :attr:`Controller.mass_flag` bit: a mass reading was NaN, infinite, zero or negative.
+MASS_INVALID = 1
+#: :attr:`Controller.mass_flag` bit: a mass reading was outside the range the design was verified for.
+MASS_OUT_OF_RANGE = 2
+
+
+def usable_mass(mass: float, last: float, mass_range: tuple[float, float]) -> tuple[float, int]:
+    """The mass [kg] a sample runs with: ``mass``, or ``last`` when ``mass`` cannot be used; and the ``MASS_*`` bits.
+
+    The order of the tests is the exported C code's.
+    """
+    if not (math.isfinite(mass) and mass > 0.0):
+        return last, MASS_INVALID
+    if mass < mass_range[0] or mass > mass_range[1]:
+        return last, MASS_OUT_OF_RANGE
+    return mass, 0
+
+
+def _mass_settings(nominal_mass, mass_range) -> tuple[float | None, tuple[float, float] | None]:
+    """``(nominal_mass, mass_range)`` checked: both None, or a positive finite mass [kg] inside a positive finite ``(min, max)``."""
+    if nominal_mass is None and mass_range is None:
+        return None, None
+    try:
+        m0, lo, hi = float(nominal_mass), float(mass_range[0]), float(mass_range[1])  # type: ignore[arg-type,index]
+    except (TypeError, ValueError, IndexError):
+        raise DesignError(f"nominal_mass = {nominal_mass!r}, mass_range = {mass_range!r}: give both, a mass [kg] and (min, max) [kg]; export the controller again") from None
+    if not (all(math.isfinite(v) for v in (m0, lo, hi)) and 0.0 < lo <= m0 <= hi):
+        raise DesignError(f"nominal_mass = {m0!r} kg is not a positive finite mass inside mass_range [{lo!r}, {hi!r}] kg; export the controller again")
+    return m0, (lo, hi)
 
 
 def limit_command(u: float, last: float, output_limit: float | None, rate_step: float | None) -> tuple[float, int]:
@@ -102,6 +144,12 @@ class Controller:
         Largest ``|F[k]|`` [N]; None: not bounded.
     rate_limit : float, optional
         Largest ``|F[k] - F[k-1]|`` per second [N/s]; None: not bounded.
+    nominal_mass : float, optional
+        For a law whose mass is a runtime input: the mass [kg] the design was built
+        with; ``sos``, ``kp`` and ``kd`` are then ``H_a(z)``, ``kp_a`` [N/(m kg)] and
+        ``kd_a`` [N s/(m kg)], the law per unit mass, and :meth:`step` takes ``mass``.
+    mass_range : (float, float), optional
+        With ``nominal_mass``: ``(min, max)`` [kg], the masses the design was verified for.
 
     Attributes
     ----------
@@ -110,6 +158,10 @@ class Controller:
         returns its last good command until :meth:`reset`.
     limited : int
         The ``LIMITED_*`` bits of the last command.
+    mass : float or None
+        The mass [kg] the last sample ran with (``nominal_mass`` after a reset); None for a fixed-mass law.
+    mass_flag : int
+        0, or the ``MASS_*`` bits of the mass readings refused since :meth:`reset`.
     """
 
     def __init__(
@@ -124,7 +176,12 @@ class Controller:
         force_filter: float | None = None,
         output_limit: float | None = None,
         rate_limit: float | None = None,
+        nominal_mass: float | None = None,
+        mass_range: tuple[float, float] | None = None,
     ):
+        self.nominal_mass, self.mass_range = _mass_settings(nominal_mass, mass_range)
+        self.mass = self.nominal_mass
+        self.mass_flag = 0
         rows = []
         for i, row in enumerate(sos):
             vals = [float(v) for v in row]
@@ -164,7 +221,10 @@ class Controller:
 
     @classmethod
     def from_dict(cls, data: dict) -> "Controller":
-        """Build from ``controller.json`` content; needs its ``discrete`` section."""
+        """Build from ``controller.json`` content; needs its ``discrete`` section.
+
+        With ``discrete.mass_input`` the runtime runs the law per unit mass and takes the mass.
+        """
         disc = data.get("discrete") if isinstance(data, dict) else None
         name = (data.get("problem") or {}).get("name", "") if isinstance(data, dict) else ""
         if not disc:
@@ -174,16 +234,20 @@ class Controller:
                 "write it with synth run or synth export CONTROLLER.json --format json"
             )
         try:
+            free = disc.get("mass_input")
+            law = disc if free is None else free
             return cls(
-                disc["force_path"]["sos"],
-                disc["servo"]["kp"],
-                disc["servo"]["kd"],
+                law["force_path"]["sos"],
+                law["servo"]["kp"],
+                law["servo"]["kd"],
                 sample_time=disc["sample_time"],
                 delay_samples=disc.get("delay_samples", 1),
                 name=name,
                 force_filter=(disc.get("force_filter") or {}).get("coefficient"),
                 output_limit=disc.get("output_limit"),
                 rate_limit=disc.get("rate_limit"),
+                nominal_mass=None if free is None else free["nominal_mass"],
+                mass_range=None if free is None else free["mass_range"],
             )
         except (KeyError, TypeError, AttributeError) as exc:
             raise DesignError(f"controller {name!r}: discrete section is malformed ({exc.__class__.__name__}: {exc}); export it again") from None
@@ -197,11 +261,20 @@ class Controller:
     def from_design(
         cls, plant, design, *, sample_time: float, method: str = "tustin", prewarp: float | None = None, delay_samples: int = 1,
         force_filter: float | None = None, output_limit: float | None = None, rate_limit: float | None = None,
+        mass_range: tuple[float, float] | None = None,
     ) -> "Controller":
-        """Discretise ``design`` (see :func:`synth.model.discretise.discretise_design`) and build its runtime."""
+        """Discretise ``design`` (see :func:`synth.model.discretise.discretise_design`) and build its runtime.
+
+        With ``mass_range`` ``(min, max)`` [kg] the runtime takes the law's mass as an
+        input (:func:`synth.model.law.mass_free_law`), ``plant.m`` its nominal mass.
+        """
         d = discretise_design(plant, design, sample_time=sample_time, method=method, prewarp=prewarp, delay_samples=delay_samples)
-        return cls(d.force_path.sos, d.kp, d.kd, sample_time=d.sample_time, delay_samples=d.delay_samples,
-                   force_filter=force_filter, output_limit=output_limit, rate_limit=rate_limit)
+        limits = {"force_filter": force_filter, "output_limit": output_limit, "rate_limit": rate_limit}
+        if mass_range is None:
+            return cls(d.force_path.sos, d.kp, d.kd, sample_time=d.sample_time, delay_samples=d.delay_samples, **limits)
+        free = mass_free_law(plant, design, d.law, mass_range)
+        return cls(free.sos, free.kp, free.kd, sample_time=d.sample_time, delay_samples=d.delay_samples, **limits,
+                   nominal_mass=free.nominal_mass, mass_range=free.mass_range)
 
     @property
     def sos(self) -> tuple[tuple[float, ...], ...]:
@@ -253,8 +326,24 @@ class Controller:
         self._last = 0.0
         self.fault = 0
         self.limited = 0
+        self.mass = self.nominal_mass
+        self.mass_flag = 0
 
-    def step(self, f_e: float, x_rel: float, v_rel: float, x_set: float = 0.0) -> float:
+    def _mass_of(self, mass) -> float | None:
+        """The mass [kg] this sample runs with (None for a fixed-mass law); sets :attr:`mass_flag` for a refused reading."""
+        if self.mass_range is None or self.mass is None:
+            return None
+        m, bits = usable_mass(float(mass), self.mass, self.mass_range)
+        self.mass_flag |= bits
+        return m
+
+    def _check_mass_argument(self, mass) -> None:
+        if self.mass_range is not None and mass is None:
+            raise DesignError(f"controller {self.name!r} takes the law's mass as an input: give step(..., mass=m) [kg], the mass along the contact normal at the current pose")
+        if self.mass_range is None and mass is not None:
+            raise DesignError(f"controller {self.name!r} is built for a fixed mass; it takes no mass (export it with the law's mass as a runtime input, or drop mass=)")
+
+    def step(self, f_e: float, x_rel: float, v_rel: float, x_set: float = 0.0, mass: float | None = None) -> float:
         """One sample: the force command ``F[k]`` [N] (the last good one while :attr:`fault` is set).
 
         Parameters
@@ -268,13 +357,25 @@ class Controller:
             Measured relative velocity [m/s].
         x_set : float
             Set-point ``X_0`` [m].
+        mass : float, optional
+            For a law whose mass is a runtime input, and only then: the arm's mass [kg]
+            along the contact normal at the current pose, ``m_n = 1/(n^T J M^-1 J^T n)``.
+            One that is not finite, not positive or outside :attr:`mass_range` is not
+            used (the last good one is, and :attr:`mass_flag` says so).
+
+        Raises
+        ------
+        DesignError
+            When ``mass`` is given to a fixed-mass law, or missing for one that takes it.
         """
+        self._check_mass_argument(mass)
         f_e, x_rel, v_rel, x_set = float(f_e), float(x_rel), float(v_rel), float(x_set)
         if self.fault:
             return self._last
         if not (math.isfinite(f_e) and math.isfinite(x_rel) and math.isfinite(v_rel) and math.isfinite(x_set)):
             self.fault |= FAULT_INPUT
             return self._last
+        m = self._mass_of(mass)
         x = f_e if self.force_filter is None else self._f + self.force_filter * (f_e - self._f)
         filtered = x
         new = []
@@ -282,7 +383,7 @@ class Controller:
             y = b0 * x + w[0]
             new.append((b1 * x - a1 * y + w[1], b2 * x - a2 * y))
             x = y
-        u = x + self.kp * (x_set - x_rel) - self.kd * v_rel
+        u = x + self.kp * (x_set - x_rel) - self.kd * v_rel if m is None else m * (x + self.kp * (x_set - x_rel) - self.kd * v_rel) - filtered
         if not (math.isfinite(u) and math.isfinite(filtered) and all(math.isfinite(a) and math.isfinite(b) for a, b in new)):
             self.fault |= FAULT_NUMERIC
             return self._last
@@ -290,14 +391,18 @@ class Controller:
             w[0] = w0
             w[1] = w1
         self._f = filtered
+        if m is not None:
+            self.mass = m
         u, self.limited = limit_command(u, self._last, self.output_limit, self._rate_step)
         self._last = u
         return u
 
-    def run(self, f_e, x_rel, v_rel, x_set=None) -> list[float]:
-        """:meth:`step` over sequences of equal length (``x_set`` default 0); returns the commands [N]."""
+    def run(self, f_e, x_rel, v_rel, x_set=None, mass=None) -> list[float]:
+        """:meth:`step` over sequences of equal length (``x_set`` default 0, ``mass`` [kg] for a law that takes it); returns the commands [N]."""
         n = len(f_e)
         xs = [0.0] * n if x_set is None else x_set
-        if not (len(x_rel) == len(v_rel) == len(xs) == n):
-            raise DesignError(f"input sequences differ in length ({n}, {len(x_rel)}, {len(v_rel)}, {len(xs)}); give one value per sample in each")
-        return [self.step(f_e[k], x_rel[k], v_rel[k], xs[k]) for k in range(n)]
+        ms = [None] * n if mass is None else mass
+        lengths = [n, len(x_rel), len(v_rel), len(xs)] + ([] if mass is None else [len(ms)])
+        if len(set(lengths)) > 1:
+            raise DesignError(f"input sequences differ in length ({', '.join(map(str, lengths))}); give one value per sample in each")
+        return [self.step(f_e[k], x_rel[k], v_rel[k], xs[k], ms[k]) for k in range(n)]

@@ -10,6 +10,12 @@ velocity [m/s], ``X_0`` the set-point [m] and ``H`` biproper:
 - position scheme: ``H = G_s G_f = (m s^2 + G_s) G_d / Q - 1``, ``(kp, kd)`` the servo gains;
 - force scheme: ``H = (m/m_d)/Q - 1``, ``(kp, kd) = (m/m_d)(k_d, b_d)``.
 
+Both are affine in the law's mass ``m`` [kg]: ``H = m H_a - 1``, ``kp = m kp_a``,
+``kd = m kd_a``, with the mass-free parts the law built for 1 kg
+(:func:`mass_free_parts`). A law whose mass is a runtime input (the arm's mass
+along the contact normal at the current pose) runs those parts and scales them
+(:class:`MassFreeLaw`, :func:`mass_free_law`).
+
 The sampled law (:func:`discrete_law`) discretises ``H`` with
 :mod:`synth.model.sections` at the prewarp of :func:`prewarp_rule`, the one rule the
 sampled certificate, the runtimes and every export follow.
@@ -20,11 +26,11 @@ Polynomials are in descending powers of s (continuous) or of z (discrete).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
-from synth.errors import ProblemError
+from synth.errors import DesignError, ProblemError
 from synth.model.cplx import Cplx
 from synth.model.loop import Design, Plant, force_path_polys, poly_eval
 from synth.model.plant import filter_time_constant
@@ -43,6 +49,10 @@ __all__ = [
     "DiscreteLaw",
     "discrete_law",
     "runtime_law",
+    "MassFreeLaw",
+    "MASS_FREE_LAW",
+    "mass_free_parts",
+    "mass_free_law",
 ]
 
 
@@ -144,6 +154,8 @@ class DiscreteLaw:
     sos: np.ndarray | None = None
     #: the force sensor's smoothing coefficient c (``f[k] = f[k-1] + c (F_e[k] - f[k-1])``, ahead of H), None when none
     force_filter: float | None = None
+    #: the same law per unit mass, for a runtime that takes the law's mass as an input; None: the mass is fixed
+    mass_free: "MassFreeLaw | None" = None
 
 
 def discrete_law(
@@ -189,3 +201,69 @@ def runtime_law(plant: Plant, design: Design, runtime) -> DiscreteLaw:
         prewarp=runtime.prewarp,
         force_filter=None if ff is None else ff.coefficient,
     )
+
+
+#: The sampled law of a runtime that takes the law's mass ``m[k]`` [kg] as an input.
+MASS_FREE_LAW = "F[k] = m[k] (H_a(z) f[k] + kp_a (x_set[k] - x_rel[k]) - kd_a v_rel[k]) - f[k]"
+
+
+@dataclass(frozen=True)
+class MassFreeLaw:
+    """The sampled law per unit of the law's mass: :data:`MASS_FREE_LAW`.
+
+    With ``m[k] = m`` for every k it is the :class:`DiscreteLaw` built with the mass
+    ``m``, ``H(z) = m H_a(z) - 1``, ``(kp, kd) = m (kp_a, kd_a)``, to rounding.
+    ``num``/``den`` are ``H_a(z)`` (descending powers of z, ``den[0] == 1``), ``sos``
+    the same as sections ``[b0 b1 b2 1 a1 a2]`` (:func:`synth.model.sections.to_sos`),
+    ``continuous`` ``H_a(s)``; ``kp`` [N/(m kg)] and ``kd`` [N s/(m kg)] the gains per
+    kilogram. ``nominal_mass`` [kg] is the mass the design was built with, the one a
+    runtime uses until it reads a good one; ``mass_range`` ``(min, max)`` [kg] the
+    masses the design was verified for, outside which a runtime does not use a reading.
+    """
+
+    num: np.ndarray
+    den: np.ndarray
+    sos: np.ndarray
+    continuous: tuple[np.ndarray, np.ndarray]
+    kp: float
+    kd: float
+    nominal_mass: float
+    mass_range: tuple[float, float]
+
+
+def mass_free_parts(plant: Plant, design: Design) -> tuple[tuple[np.ndarray, np.ndarray], tuple[float, float]]:
+    """``((num, den), (kp_a, kd_a))``: ``H_a(s) = (H(s) + 1)/m`` and the gains per kilogram.
+
+    They are the law built for ``m = 1`` kg (the position servo's gains divided by
+    the law's mass ``plant.m``), with 1 added to its force path:
+    ``H_a = (s^2 + G_s/m) G_d/Q`` (position), ``1/(m_d Q)`` (force).
+    """
+    unit = replace(plant, m=1.0, m_plant=None, mass_range=None)
+    per_kg = Design(design.scheme, design.kp / plant.m, design.kd / plant.m, design.sections, design.alpha, design.structure, described=design.described)
+    num, den = force_path(unit, per_kg)
+    return (np.polyadd(num, den), den), feedback_gains(unit, per_kg)
+
+
+def mass_free_law(plant: Plant, design: Design, law: DiscreteLaw, mass_range: tuple[float, float]) -> MassFreeLaw:
+    """The law of ``design`` per unit mass, sampled as ``law`` (its :func:`discrete_law`) is.
+
+    Parameters
+    ----------
+    mass_range : (float, float)
+        ``(min, max)`` [kg] of the masses the design holds at, ``0 < min <= plant.m <= max``.
+
+    Raises
+    ------
+    DesignError
+        When ``mass_range`` is not two positive finite masses around ``plant.m``, the nominal mass.
+    """
+    lo, hi = (float(v) for v in mass_range)
+    if not (math.isfinite(lo) and math.isfinite(hi) and 0.0 < lo <= plant.m <= hi):
+        raise DesignError(
+            f"mass range [{lo!r}, {hi!r}] kg is not two positive finite masses around the law's mass {plant.m!r} kg; "
+            "give the range of the arm's mass along the normal over the poses the design holds at"
+        )
+    (num, den), (kp, kd) = mass_free_parts(plant, design)
+    nz, dz = discretise(num, den, law.sample_time, method=law.method, prewarp=law.prewarp)
+    sos = to_sos(num, den, law.sample_time, method=law.method, prewarp=law.prewarp)
+    return MassFreeLaw(nz, dz, sos, (num, den), float(kp), float(kd), float(plant.m), (lo, hi))
