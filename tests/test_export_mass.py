@@ -318,11 +318,12 @@ def test_c_step_with_the_mass_is_the_c_step_of_the_law_built_for_that_mass(tmp_p
 
 
 @needs_gcc
-@pytest.mark.parametrize("limits", [{}, {"output_limit": 40.0, "rate_limit": 2.0e4, "force_filter": {"coefficient": 0.05}}], ids=["plain", "limits-and-filter"])
-@pytest.mark.parametrize("name", ["position", "force"])
+@pytest.mark.parametrize(("name", "limits"), [
+    ("position", {}),
+    ("position", {"output_limit": 40.0, "rate_limit": 2.0e4, "force_filter": {"coefficient": 0.05}}),
+    ("force", {}),
+], ids=["position", "position-limits-and-filter", "force"])
 def test_c_and_python_refuse_the_same_masses_bit_for_bit(tmp_path, name, limits):
-    if limits and name == "force":
-        pytest.skip("the limits are exercised on the position scheme")
     data, *_ = _data(name, **limits)
     ctrl = Controller.from_dict(data)
     rows = _inputs()
@@ -383,3 +384,53 @@ def test_the_export_set_carries_the_mass_free_law(mass_file, tmp_path):
     assert (free["kp_per_kg"], free["kd_per_kg"]) == (want["servo"]["kp"], want["servo"]["kd"])
     chain = [free["force_path_per_kg"][f"filter{i + 1}"]["params"] for i in range(len(want["force_path"]["sos"]))]
     assert [c["b"] + c["a"] for c in chain] == [row[:3] + row[3:] for row in want["force_path"]["sos"]]
+
+
+CXX_DRIVER = r"""
+#include <cstdio>
+#include <utility>
+#include "{p}.hpp"
+
+static_assert(noexcept(std::declval<synth::{cls}&>().update(0.0, 0.0, 0.0, 0.0, 1.0)), "update() is noexcept");
+static_assert(synth::{cls}::nominal_mass == 10.0, "the nominal mass");
+
+int main(int argc, char **argv)
+{{
+    if (argc != 3) return 2;
+    std::FILE *in = std::fopen(argv[1], "rb");
+    std::FILE *out = std::fopen(argv[2], "wb");
+    if (!in || !out) return 2;
+    synth::{cls} ctrl;
+    double row[5];
+    while (std::fread(row, sizeof(double), 5, in) == 5) {{
+        const double rec[3] = {{ctrl.update(row[0], row[1], row[2], row[3], row[4]), double(ctrl.mass_flag()), ctrl.mass()}};
+        std::fwrite(rec, sizeof(double), 3, out);
+    }}
+    std::fclose(in);
+    std::fclose(out);
+    return 0;
+}}
+"""
+
+
+@pytest.mark.skipif(GCC is None or shutil.which("g++") is None, reason="gcc or g++ is not installed: the C++ class cannot be compiled here")
+def test_the_cpp_class_takes_the_mass_and_equals_python_bit_for_bit(mass_file, tmp_path):
+    from synth.export.cpp_code import cpp_class_name
+
+    write_exports(mass_file, tmp_path, formats=("cpp",))
+    p = "seed_fig3_13_controller"
+    (tmp_path / "driver.cpp").write_text(CXX_DRIVER.format(p=p, cls=cpp_class_name("seed-fig3-13")), encoding="utf-8")
+    cxx = ["g++", "-std=c++17", "-pedantic", "-Wall", "-Wextra", "-Werror", "-O2"]
+    steps = [[GCC, *CFLAGS, "-c", f"{p}.c", "-o", "c.o"], [*cxx, "-c", f"{p}.cpp", "-o", "cpp.o"], [*cxx, "-c", "driver.cpp", "-o", "driver.o"], ["g++", "-o", "driver", "c.o", "cpp.o", "driver.o"]]
+    for cmd in steps:
+        build = subprocess.run(cmd, capture_output=True, text=True, cwd=tmp_path)
+        assert build.returncode == 0, f"{' '.join(cmd)}:\n{build.stderr}"
+    rows = _inputs()
+    given, _ = _bad_masses(10.0)
+    np.column_stack([rows, given]).astype("<f8").tofile(tmp_path / "in.bin")
+    run = subprocess.run([str(tmp_path / "driver"), str(tmp_path / "in.bin"), str(tmp_path / "out.bin")], capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr
+    got = np.fromfile(tmp_path / "out.bin", dtype="<f8").reshape(-1, 3)
+    ctrl = Controller.from_dict(mass_file)
+    want = [(ctrl.step(*row, mass=m), ctrl.mass_flag, ctrl.mass) for row, m in zip(rows, given)]
+    assert np.array_equal(got, np.array(want, dtype=float))

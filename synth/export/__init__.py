@@ -14,7 +14,10 @@ ties them together for the command line:
   with their SHA-256 (``manifest``), the files of the earlier set in the folder that
   the new one does not write are removed, and runtime files of a design that is not
   verified are written only when forced, stamped NOT VERIFIED with the reason;
-- :func:`check_export_set` finds what in a folder does not belong to its set.
+- :func:`check_export_set` finds what in a folder does not belong to its set;
+- :func:`mass_is_input` says whether a problem's law takes its mass as a runtime input,
+  in which case ``discrete.mass_input`` carries the law per unit mass and every runtime
+  file takes the mass (:mod:`synth.controller.discrete`).
 """
 
 from __future__ import annotations
@@ -26,6 +29,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from synth.atomic import TMP_PREFIX, write_set_atomic
+from synth.controller.discrete import mass_is_input
 from synth.controller.file import ControllerFile, discrete_for, load_controller
 from synth.criteria.bounds import no_filter_bound
 from synth.errors import DesignError
@@ -50,6 +54,7 @@ __all__ = [
     "settings_line",
     "check_export_set",
     "previous_set",
+    "mass_is_input",
 ]
 
 #: Output formats: ``json`` controller.json with ``discrete``; ``c`` the C99 header and source; ``cpp`` those and the
