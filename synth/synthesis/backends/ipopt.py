@@ -23,6 +23,7 @@ from synth.problem.kinds import Environment, Phase, Scheme
 from synth.synthesis.backends._common import ratio_smooth
 from synth.synthesis.backends._sampled import FLOOR, N_PARAMS, open_slots, slot_count, slot_parameters
 from synth.synthesis.backends.base import SampledSlots, SolveResult
+from synth.synthesis.backends.solver_cache import cached_solver
 from synth.synthesis.context import Context
 
 __all__ = ["IpoptBackend", "SLOTS"]
@@ -235,7 +236,17 @@ _IPOPT_OPTIONS = {
 
 @functools.lru_cache(maxsize=32)
 def _build(sh: _Shape):
-    """The compiled IPOPT solver of one NLP shape and the sizes of its constraint blocks."""
+    """The compiled IPOPT solver of one NLP shape and the sizes of its constraint blocks (kept on disk: :mod:`.solver_cache`)."""
+    lin = FilterStructure.from_key(sh.filt_key).linear_constraints()
+    opts = {**_IPOPT_OPTIONS, "ipopt.max_iter": 150 if sh.n_sampled else 300}
+    solver, sizes = cached_solver(repr(sh), opts, lambda: _compile(sh, opts))
+    n_lin = lin.shape[0] if lin.size else 0
+    per_slot = (2 if sh.phase == Phase.UNKNOWN else 1) + int(sh.environment == Environment.PASSIVE)
+    return solver, n_lin, sizes["n_epi"], per_slot
+
+
+def _compile(sh: _Shape, opts: dict):
+    """``(solver, {"n_epi": rows})``: the NLP of ``sh`` built and handed to IPOPT."""
     import casadi as ca  # heavy optional library: imported where the NLP is built
 
     filt = FilterStructure.from_key(sh.filt_key)
@@ -258,12 +269,8 @@ def _build(sh: _Shape):
         n_sp = sh.n_sampled * N_PARAMS
         cons.append(ca.vec(fns[3](x[: sh.n_dec], p[:7], ca.reshape(p[sh.n_params - n_sp :], N_PARAMS, sh.n_sampled))))
     g = ca.vertcat(*g_lin, *epi, *cons)
-    opts = {**_IPOPT_OPTIONS, "ipopt.max_iter": 150 if sh.n_sampled else 300}
     solver = ca.nlpsol("synth", "ipopt", {"x": x, "p": p, "f": f, "g": g}, opts)
-    n_lin = lin.shape[0] if lin.size else 0
-    n_epi = int(sum(e.numel() for e in epi))
-    per_slot = (2 if sh.phase == Phase.UNKNOWN else 1) + int(sh.environment == Environment.PASSIVE)
-    return solver, n_lin, n_epi, per_slot
+    return solver, {"n_epi": int(sum(e.numel() for e in epi))}
 
 
 def _parameters(ctx: Context, slot_w: np.ndarray) -> list:

@@ -1,0 +1,154 @@
+"""The compiled IPOPT solver kept on disk, so that a new process skips building it.
+
+Building the solver (the NLP's exact derivatives, ``casadi.nlpsol``) takes most of
+a short run's time; CasADi serialises the built solver (``Function.serialize``)
+and reads it back (``Function.deserialize``) as the same function, evaluated by
+the same virtual machine, so a solver from the cache gives the same iterates bit
+for bit as one built in the process.
+
+An entry is one file per NLP shape, ``ipopt-<digest>.casadi`` in :func:`cache_dir`:
+a header line (JSON: the key, the SHA-256 of the payload, the payload's length and
+the sizes the caller keeps beside the solver), then the serialised solver. The key
+is the SHA-256 of the shape, the IPOPT options, the source of the modules that
+build the NLP, and the versions of CasADi, NumPy, synth and Python. A file that
+cannot be read, whose key is another, or whose payload does not match its
+checksum is never deserialised: the solver is built again and the file
+replaced. Files are written through a temporary file and an atomic rename
+(:func:`synth.atomic.write_bytes_atomic`), so processes writing the same entry at
+once leave one complete file.
+
+``SYNTH_CACHE_DIR`` chooses the folder; empty or ``off`` turns the cache off.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import json
+import logging
+import os
+import sys
+from collections.abc import Callable
+from pathlib import Path
+
+from synth.atomic import write_bytes_atomic
+from synth.version import __version__
+
+__all__ = ["cache_dir", "cached_solver", "entry_path", "solver_key", "ENV"]
+
+#: the environment variable naming the cache folder ("" or "off": no cache)
+ENV = "SYNTH_CACHE_DIR"
+
+_FORMAT = 1
+#: the parts of the package whose source shapes the NLP (any change there is a new key)
+_SOURCES = ("model", "criteria", "synthesis/backends", "problem")
+
+_log = logging.getLogger(__name__)
+
+
+def cache_dir() -> Path | None:
+    """The cache folder: ``$SYNTH_CACHE_DIR``, else the platform's user cache folder; None when turned off."""
+    env = os.environ.get(ENV)
+    if env is not None:
+        return None if env.strip() in ("", "off") else Path(env).expanduser()
+    if sys.platform == "win32":
+        base = Path(os.environ.get("LOCALAPPDATA") or Path.home() / "AppData" / "Local")
+        return base / "synth" / "Cache"
+    if sys.platform == "darwin":
+        return Path.home() / "Library" / "Caches" / "synth"
+    return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "synth"
+
+
+def _source_digest() -> str:
+    """SHA-256 over the path and content of every module under :data:`_SOURCES`."""
+    root = Path(__file__).resolve().parents[2]
+    h = hashlib.sha256()
+    for part in _SOURCES:
+        for path in sorted((root / part).rglob("*.py")):
+            h.update(path.relative_to(root).as_posix().encode())
+            h.update(path.read_bytes())
+    return h.hexdigest()
+
+
+def solver_key(shape: str, options: dict) -> str:
+    """The key of a solver: SHA-256 of ``shape`` (its ``repr``), the IPOPT ``options``, the NLP's source and the versions."""
+    import casadi
+    import numpy
+
+    parts = {
+        "format": _FORMAT,
+        "shape": shape,
+        "options": sorted((str(k), repr(v)) for k, v in options.items()),
+        "source": _source_digest(),
+        "casadi": casadi.__version__,
+        "numpy": numpy.__version__,
+        "synth": __version__,
+        "python": sys.version,
+    }
+    return hashlib.sha256(json.dumps(parts, sort_keys=True).encode()).hexdigest()
+
+
+def entry_path(folder: Path, shape: str) -> Path:
+    """The file of the solver of ``shape`` in ``folder`` (one per shape; its header holds the full key)."""
+    return folder / f"ipopt-{hashlib.sha256(shape.encode()).hexdigest()[:24]}.casadi"
+
+
+def _read(path: Path, key: str):
+    """``(payload, sizes)`` of the entry at ``path`` when its header carries ``key`` and the payload its checksum; else None."""
+    try:
+        data = path.read_bytes()
+    except OSError:
+        return None
+    head, sep, payload = data.partition(b"\n")
+    try:
+        meta = json.loads(head) if sep else None
+    except ValueError:
+        return None
+    if not isinstance(meta, dict) or meta.get("key") != key or meta.get("size") != len(payload):
+        return None
+    if meta.get("sha256") != hashlib.sha256(payload).hexdigest():
+        return None
+    return payload, meta.get("sizes", {})
+
+
+def _write(path: Path, key: str, solver, sizes: dict) -> None:
+    payload = solver.serialize().encode("ascii")
+    meta = {"key": key, "size": len(payload), "sha256": hashlib.sha256(payload).hexdigest(), "sizes": sizes}
+    try:
+        write_bytes_atomic(path, json.dumps(meta, sort_keys=True).encode() + b"\n" + payload)
+    except OSError as exc:  # a read-only or full cache folder costs the next process a build, nothing more
+        _log.debug("solver cache: %s not written (%s)", path, exc)
+
+
+def cached_solver(shape: str, options: dict, build: Callable[[], tuple]) -> tuple:
+    """``(solver, sizes)``: from the cache when its entry for ``shape`` and ``options`` is sound, else ``build()`` (then stored).
+
+    Parameters
+    ----------
+    shape : str
+        What fixes the NLP, as text (the ``repr`` of the backend's shape).
+    options : dict
+        The solver's options (part of the key).
+    build : callable
+        Returns ``(solver, sizes)``: the ``casadi.Function`` and a dict of ints kept beside it.
+    """
+    folder = cache_dir()
+    if folder is None:
+        return build()
+    import casadi as ca  # heavy optional library
+
+    key = solver_key(shape, options)
+    path = entry_path(folder, shape)
+    entry = _read(path, key)
+    if entry is not None:
+        try:
+            return ca.Function.deserialize(entry[0].decode("ascii")), entry[1]
+        except (RuntimeError, UnicodeDecodeError) as exc:
+            _log.debug("solver cache: %s discarded (%s)", path, exc)
+    elif path.exists():
+        _log.debug("solver cache: %s discarded (another key, or damaged)", path)
+    with contextlib.suppress(OSError):
+        path.unlink()
+    solver, sizes = build()
+    _write(path, key, solver, sizes)
+    return solver, sizes
