@@ -4,7 +4,7 @@ A block ``num/den`` (descending powers of s, ``deg num <= deg den``) is sampled 
 ``sample_time`` [s] by Tustin, optionally prewarped at ``prewarp`` [rad/s], or by a
 zero-order hold:
 
-- :func:`discretise`: the discrete transfer function (python-control ``sample_system``);
+- :func:`discretise`: the discrete transfer function (python-control's ``sample_system`` steps on SciPy);
 - :func:`to_sos`: the same transfer function as second-order sections in SciPy's
   layout ``[b0 b1 b2 a0 a1 a2]`` (``a0 = 1``), built from the continuous poles and
   zeros: Tustin maps them with ``scipy.signal.bilinear_zpk`` (python-control's
@@ -33,7 +33,11 @@ __all__ = ["discretise", "tustin_gain", "to_sos", "sos_state_space", "sos_respon
 
 
 def discretise(num, den, sample_time: float, *, method: str = "tustin", prewarp: float | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Discretise ``num/den`` at ``sample_time`` [s] with python-control.
+    """Discretise ``num/den`` at ``sample_time`` [s] as python-control's ``sample_system`` does.
+
+    The steps of python-control's ``TransferFunction.sample`` on SciPy's
+    ``cont2discrete``, without importing python-control (which imports matplotlib):
+    leading zero coefficients dropped, the prewarped period ``2 tan(w0 Ts/2)/w0``.
 
     Parameters
     ----------
@@ -46,15 +50,28 @@ def discretise(num, den, sample_time: float, *, method: str = "tustin", prewarp:
     (numz, denz) : ndarray
         Coefficients in descending powers of z, ``denz[0] == 1``.
     """
-    import control  # heavy optional library
+    from scipy.signal import cont2discrete  # heavy optional library
 
-    sys_c = control.tf(np.asarray(num, dtype=float), np.asarray(den, dtype=float))
-    kwargs = {"prewarp_frequency": prewarp} if (method == Method.TUSTIN and prewarp is not None) else {}
-    sys_d = control.sample_system(sys_c, sample_time, method=str(method), **kwargs)
-    nz = np.asarray(sys_d.num[0][0], dtype=float)
-    dz = np.asarray(sys_d.den[0][0], dtype=float)
+    num, den = _transfer_function(num, den)
+    period = sample_time
+    if method == Method.TUSTIN and prewarp is not None:
+        period = 2 * np.tan(prewarp * sample_time / 2) / prewarp
+    numd, dend, _ = cont2discrete((num, den), period, method=str(method))
+    nz, dz = _transfer_function(numd[0, :], dend)
     nz = np.concatenate([np.zeros(dz.size - nz.size), nz]) if nz.size < dz.size else nz
     return nz / dz[0], dz / dz[0]
+
+
+def _transfer_function(num, den) -> tuple[np.ndarray, np.ndarray]:
+    """``(num, den)`` as python-control keeps a transfer function: leading zeros dropped (all zeros: ``[0]``), a zero numerator over ``[1]``."""
+
+    def trimmed(p):
+        p = np.array(p, dtype=float).ravel()
+        first = np.flatnonzero(p)
+        return p[first[0] :] if first.size else np.zeros(1)
+
+    num = trimmed(num)
+    return num, (trimmed(den) if num.any() else np.ones(1))
 
 
 def tustin_gain(sample_time: float, prewarp: float | None) -> float:

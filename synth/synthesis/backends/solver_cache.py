@@ -111,13 +111,19 @@ def _read(path: Path, key: str):
     return payload, meta.get("sizes", {})
 
 
-def _write(path: Path, key: str, solver, sizes: dict) -> None:
-    payload = solver.serialize().encode("ascii")
+def _write(path: Path, key: str, payload: bytes, sizes: dict) -> None:
     meta = {"key": key, "size": len(payload), "sha256": hashlib.sha256(payload).hexdigest(), "sizes": sizes}
     try:
         write_bytes_atomic(path, json.dumps(meta, sort_keys=True).encode() + b"\n" + payload)
     except OSError as exc:  # a read-only or full cache folder costs the next process a build, nothing more
         _log.debug("solver cache: %s not written (%s)", path, exc)
+
+
+def _discard(path: Path) -> None:
+    if path.exists():
+        _log.debug("solver cache: %s discarded (another key, or damaged)", path)
+    with contextlib.suppress(OSError):
+        path.unlink()
 
 
 def cached_solver(shape: str, options: dict, build: Callable[[], tuple]) -> tuple:
@@ -145,10 +151,8 @@ def cached_solver(shape: str, options: dict, build: Callable[[], tuple]) -> tupl
             return ca.Function.deserialize(entry[0].decode("ascii")), entry[1]
         except (RuntimeError, UnicodeDecodeError) as exc:
             _log.debug("solver cache: %s discarded (%s)", path, exc)
-    elif path.exists():
-        _log.debug("solver cache: %s discarded (another key, or damaged)", path)
-    with contextlib.suppress(OSError):
-        path.unlink()
+    _discard(path)
     solver, sizes = build()
-    _write(path, key, solver, sizes)
+    _write(path, key, solver.serialize().encode("ascii"), sizes)
     return solver, sizes
+
