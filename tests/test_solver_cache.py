@@ -170,10 +170,11 @@ def test_synth_run_writes_the_same_controller_cold_warm_and_off(tmp_path, name):
 
     folder = tmp_path / "cache"
     cold = run("cold", str(folder))
-    entries = sorted(folder.iterdir())
-    assert entries  # the cold run stored its solvers
+    entries = sorted(folder.glob("ipopt-*.casadi"))
+    # the backend stores the MX solvers of many base models only (an SX one builds faster than it reads back)
+    assert bool(entries) == (name == "seed-uncertain-base")
     stamps = [p.stat().st_mtime_ns for p in entries]
     warm = run("warm", str(folder))
-    assert [p.stat().st_mtime_ns for p in sorted(folder.iterdir())] == stamps  # read, not rebuilt
+    assert [p.stat().st_mtime_ns for p in sorted(folder.glob("ipopt-*.casadi"))] == stamps  # read, not rebuilt
     off = run("off", "off")
     assert cold == warm == off

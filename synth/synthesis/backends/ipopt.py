@@ -239,10 +239,17 @@ def _build(sh: _Shape):
     """The compiled IPOPT solver of one NLP shape and the sizes of its constraint blocks (kept on disk: :mod:`.solver_cache`)."""
     lin = FilterStructure.from_key(sh.filt_key).linear_constraints()
     opts = {**_IPOPT_OPTIONS, "ipopt.max_iter": 150 if sh.n_sampled else 300}
-    solver, sizes = cached_solver(repr(sh), opts, lambda: _compile(sh, opts))
+    make = functools.partial(_compile, sh, opts)
+    # a stored SX solver reads back slower than it builds (its derivatives are ~10^6 instructions); an MX one 2-3x faster
+    solver, sizes = cached_solver(repr(sh), opts, make) if _mx_graph(sh) else make()
     n_lin = lin.shape[0] if lin.size else 0
     per_slot = (2 if sh.phase == Phase.UNKNOWN else 1) + int(sh.environment == Environment.PASSIVE)
     return solver, n_lin, sizes["n_epi"], per_slot
+
+
+def _mx_graph(sh: _Shape) -> bool:
+    """Whether the NLP of ``sh`` is an MX graph of the mapped functions (many scenarios) rather than one SX graph."""
+    return sh.n_scen > 2
 
 
 def _compile(sh: _Shape, opts: dict):
@@ -254,7 +261,7 @@ def _compile(sh: _Shape, opts: dict):
     fns = _point_functions(ca, sh)
     # the NLP: an SX graph evaluates several times faster; an MX graph of the mapped
     # functions builds far faster when there are many scenarios
-    sym = ca.SX.sym if sh.n_scen <= 2 else ca.MX.sym
+    sym = ca.MX.sym if _mx_graph(sh) else ca.SX.sym
     x = sym("x", sh.n_dec + int(sh.epigraph))
     p = sym("p", sh.n_params)
     objs, epi, cons = _nlp_rows(ca, sh, x, p, fns)
