@@ -1,0 +1,118 @@
+"""Wall time of ``synth run`` in a fresh process, with the solver cache cold, warm and off; ``synthesize`` in process.
+
+Run from the repository root::
+
+    python benchmarks/bench_startup.py                                   # seed Fig. 3.13 problem, 5 runs each
+    python benchmarks/bench_startup.py --problem problems/seed-uncertain-base.yaml --repeat 3
+
+It prints
+
+1. the median (and range) over ``--repeat`` fresh processes of
+   ``python -m synth run PROBLEM --out TMP --quiet`` with ``SYNTH_CACHE_DIR`` an empty
+   folder (cold: the run builds and stores the solvers it may store), the folder a
+   cold run filled (warm), and ``off``; the three kinds are interleaved, so a change
+   of the machine's load hits them alike, and the ratios cold/off and warm/off;
+2. ``python -c "import synth"`` the same way, the floor of any run;
+3. the median over ``--calls`` calls of ``synth.synthesize(problem)`` in this process,
+   after one call that builds the solver;
+4. the load average (``os.getloadavg()``) before and after: the machine is shared,
+   so every figure is for the load printed beside it.
+
+Nothing here asserts on timings. Units: seconds.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+DEFAULT_PROBLEM = ROOT / "problems" / "seed-fig3-13.yaml"
+
+
+def _load() -> str:
+    return "load average " + " ".join(f"{v:.2f}" for v in os.getloadavg()) + f" on {os.cpu_count()} cores"
+
+
+def _wall(cmd: list[str], cache: str) -> float:
+    env = {**os.environ, "SYNTH_CACHE_DIR": cache}
+    t0 = time.perf_counter()
+    proc = subprocess.run(cmd, env=env, capture_output=True, text=True, cwd=ROOT)
+    dt = time.perf_counter() - t0
+    if proc.returncode not in (0, 3):
+        raise SystemExit(f"{' '.join(cmd)} failed ({proc.returncode}): {proc.stderr.strip()[-400:]}")
+    return dt
+
+
+def _row(label: str, times: list[float], base: list[float] | None = None) -> str:
+    med = statistics.median(times)
+    ratio = f"   {med / statistics.median(base):5.2f}x of off" if base else ""
+    return f"  {label:<8} median {med:7.3f} s   range {min(times):.3f}-{max(times):.3f} s   ({len(times)} runs){ratio}"
+
+
+def runs(problem: Path, repeat: int) -> list[str]:
+    """Cold, warm and off runs of ``synth run`` interleaved, and ``import synth``, as printed lines."""
+    times: dict[str, list[float]] = {"cold": [], "warm": [], "off": [], "import": []}
+    with tempfile.TemporaryDirectory(prefix="synth-bench-") as tmp:
+        warm = str(Path(tmp) / "warm-cache")
+        run = [sys.executable, "-m", "synth", "run", str(problem), "--out", str(Path(tmp) / "out"), "--quiet"]
+        _wall(run, warm)  # fills the warm cache
+        for i in range(repeat):
+            times["cold"].append(_wall(run, str(Path(tmp) / f"cold-{i}")))
+            times["warm"].append(_wall(run, warm))
+            times["off"].append(_wall(run, "off"))
+            times["import"].append(_wall([sys.executable, "-c", "import synth"], "off"))
+        stored = sorted(p.name for p in Path(warm).iterdir())
+    off = times["off"]
+    return [
+        f"synth run {problem.relative_to(ROOT) if problem.is_relative_to(ROOT) else problem} (fresh process, wall clock)",
+        _row("cold", times["cold"], off),
+        _row("warm", times["warm"], off),
+        _row("off", off),
+        _row("import", times["import"]) + "   (python -c 'import synth')",
+        f"  solvers stored by a cold run: {len(stored)} ({', '.join(stored) or 'none: the problem has SX solvers only, which build faster than they read back'})",
+    ]
+
+
+def in_process(problem: Path, calls: int) -> list[str]:
+    """The median of ``calls`` calls of ``synthesize`` in this process, after a first one."""
+    import synth
+
+    p = synth.load_problem(problem)
+    t0 = time.perf_counter()
+    synth.synthesize(p)
+    first = time.perf_counter() - t0
+    times = []
+    for _ in range(calls):
+        t0 = time.perf_counter()
+        synth.synthesize(p)
+        times.append(time.perf_counter() - t0)
+    return [
+        "synthesize in process",
+        f"  first call {first:.3f} s (imports and the solver build included)",
+        f"  later calls median {1e3 * statistics.median(times):.1f} ms   range {1e3 * min(times):.1f}-{1e3 * max(times):.1f} ms   ({calls} calls)",
+    ]
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--problem", type=Path, default=DEFAULT_PROBLEM)
+    ap.add_argument("--repeat", type=int, default=5, help="fresh processes of each kind (default 5)")
+    ap.add_argument("--calls", type=int, default=20, help="in-process synthesize calls after the first (default 20)")
+    args = ap.parse_args(argv)
+    problem = args.problem.resolve()
+    print(f"before: {_load()}", flush=True)
+    for line in runs(problem, args.repeat) + in_process(problem, args.calls):
+        print(line, flush=True)
+    print(f"after:  {_load()}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
