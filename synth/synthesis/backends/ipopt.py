@@ -23,6 +23,7 @@ from synth.problem.kinds import Environment, Phase, Scheme
 from synth.synthesis.backends._common import ratio_smooth
 from synth.synthesis.backends._sampled import FLOOR, N_PARAMS, open_slots, slot_count, slot_parameters
 from synth.synthesis.backends.base import SampledSlots, SolveResult
+from synth.synthesis.backends.solver_cache import cached_solver
 from synth.synthesis.context import Context
 
 __all__ = ["IpoptBackend", "SLOTS"]
@@ -265,7 +266,24 @@ _IPOPT_OPTIONS = {
 
 @functools.lru_cache(maxsize=32)
 def _build(sh: _Shape):
-    """The compiled IPOPT solver of one NLP shape and the sizes of its constraint blocks."""
+    """The compiled IPOPT solver of one NLP shape and the sizes of its constraint blocks (kept on disk: :mod:`.solver_cache`)."""
+    lin = FilterStructure.from_key(sh.filt_key).linear_constraints()
+    opts = {**_IPOPT_OPTIONS, "ipopt.max_iter": 150 if sh.n_sampled else 300}
+    make = functools.partial(_compile, sh, opts)
+    # a stored SX solver reads back slower than it builds (its derivatives are ~10^6 instructions); an MX one 2-3x faster
+    solver, sizes = cached_solver(repr(sh), opts, make) if _mx_graph(sh) else make()
+    n_lin = lin.shape[0] if lin.size else 0
+    per_slot = (2 if sh.phase == Phase.UNKNOWN else 1) + int(sh.environment == Environment.PASSIVE)
+    return solver, n_lin, sizes["n_epi"], per_slot
+
+
+def _mx_graph(sh: _Shape) -> bool:
+    """Whether the NLP of ``sh`` is an MX graph of the mapped functions (many scenarios) rather than one SX graph."""
+    return sh.n_scen > 2
+
+
+def _compile(sh: _Shape, opts: dict):
+    """``(solver, {"n_epi": rows})``: the NLP of ``sh`` built and handed to IPOPT."""
     import casadi as ca  # heavy optional library: imported where the NLP is built
 
     filt = FilterStructure.from_key(sh.filt_key)
@@ -273,7 +291,7 @@ def _build(sh: _Shape):
     fns = _point_functions(ca, sh)
     # the NLP: an SX graph evaluates several times faster; an MX graph of the mapped
     # functions builds far faster when there are many scenarios
-    sym = ca.SX.sym if sh.n_scen <= 2 else ca.MX.sym
+    sym = ca.MX.sym if _mx_graph(sh) else ca.SX.sym
     x = sym("x", sh.n_dec + int(sh.epigraph))
     p = sym("p", sh.n_params)
     objs, epi, cons = _nlp_rows(ca, sh, x, p, fns)
@@ -288,12 +306,8 @@ def _build(sh: _Shape):
         n_sp = sh.n_sampled * sh.n_slot
         cons.append(ca.vec(fns[3](x[: sh.n_dec], p[: sh.n_head], ca.reshape(p[sh.n_params - n_sp :], sh.n_slot, sh.n_sampled))))
     g = ca.vertcat(*g_lin, *epi, *cons)
-    opts = {**_IPOPT_OPTIONS, "ipopt.max_iter": 150 if sh.n_sampled else 300}
     solver = ca.nlpsol("synth", "ipopt", {"x": x, "p": p, "f": f, "g": g}, opts)
-    n_lin = lin.shape[0] if lin.size else 0
-    n_epi = int(sum(e.numel() for e in epi))
-    per_slot = (2 if sh.phase == Phase.UNKNOWN else 1) + int(sh.environment == Environment.PASSIVE)
-    return solver, n_lin, n_epi, per_slot
+    return solver, {"n_epi": int(sum(e.numel() for e in epi))}
 
 
 def _parameters(ctx: Context, slot_w: np.ndarray) -> list:
