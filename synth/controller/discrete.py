@@ -150,7 +150,7 @@ def discrete_for(
         When it does, ``law.mass_free`` holds the law per unit mass.
     mass_range : (float, float), optional
         ``(min, max)`` [kg] of the masses the design was verified for, the ones a runtime
-        may use; default ``manipulator.mass_range``.
+        may use; default the range of the masses the problem's models cover (an arm's poses).
     """
     rt = problem.runtime
     plant = plant_of(problem) if plant is None else plant
@@ -169,5 +169,6 @@ def discrete_for(
     )
     if not (mass_is_input(problem) if mass_input is None else mass_input):
         return ctrl
-    free = mass_free_law(plant, design, ctrl.law, problem.manipulator.mass_range if mass_range is None else mass_range)
+    held = plant.mass_range or (plant.mp, plant.mp)
+    free = mass_free_law(plant, design, ctrl.law, held if mass_range is None else mass_range)
     return replace(ctrl, law=replace(ctrl.law, mass_free=free))
