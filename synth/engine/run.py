@@ -75,12 +75,12 @@ def controllers(problem: Problem, design: Design, data: dict | None = None):
     return Controller.from_dict(of(without_q(design))), with_q, section
 
 
-def _warm_up(ctrl, f_e: float, x_rel: float, x_set: float) -> float:
+def _warm_up(ctrl, f_e: float, x_rel: float, x_set: float, mass: dict) -> float:
     """Step ``ctrl`` on constant measurements until its output stops changing; returns it [N]."""
-    last = ctrl.step(f_e, x_rel, 0.0, x_set)
+    last = ctrl.step(f_e, x_rel, 0.0, x_set, **mass)
     still = 0
     for _ in range(_WARMUP_MAX):
-        out = ctrl.step(f_e, x_rel, 0.0, x_set)
+        out = ctrl.step(f_e, x_rel, 0.0, x_set, **mass)
         still = still + 1 if abs(out - last) <= 1e-13 * max(1.0, abs(out)) else 0
         last = out
         if still >= 50:
@@ -168,6 +168,19 @@ class _Rig:
         d.ctrl[:] = self.torques(f0, 0.0)
         self.mj.mj_forward(self.model, d)
 
+    def normal_mass(self, tangential: str) -> float:
+        """The arm's mass along the normal [kg] at the current pose, from MuJoCo's own joint-space inertia and tip Jacobian (the arm's joints, the base held).
+
+        ``tangential`` ``free``: ``1/(nᵀ J M⁻¹ Jᵀ n)``; ``held``: ``nᵀ Λ n`` with ``Λ`` the inverse of ``J M⁻¹ Jᵀ`` in the plane of ``n`` and ``t`` (MATH.md section 10).
+        """
+        full = np.zeros((self.model.nv, self.model.nv))
+        self.mj.mj_fullM(self.model, self.data, full)
+        self.mj.mj_jacSite(self.model, self.data, self._jac, None, self.tip)
+        j = self._jac[:, self.nb :]
+        plane = np.column_stack([self.n, self.t])
+        mobility = plane.T @ j @ np.linalg.solve(full[self.nb :, self.nb :], j.T) @ plane
+        return float(1.0 / mobility[0, 0]) if tangential == "free" else float(np.linalg.inv(mobility)[0, 0])
+
     def torques(self, force: float, tangential: float) -> np.ndarray:
         """Joint torques [N m] ``Jᵀ (force n + tangential t)``, ``J`` MuJoCo's tip Jacobian at the current pose."""
         self.mj.mj_jacSite(self.model, self.data, self._jac, None, self.tip)
@@ -182,8 +195,12 @@ def _variants(design: Design, plain, with_q, use_q: bool, q_time):
     return [without_q(design), design], [plain, with_q]
 
 
-def _run_samples(r: _Rig, ctrls, setpoint, active, *, n_samples: int, ts: float, delay: int, substeps: int, f0: float, tangential) -> list:
-    """Step the controllers every ``ts`` [s] on the rig's sensors for ``n_samples`` samples; returns the recorded rows."""
+def _run_samples(r: _Rig, ctrls, setpoint, active, *, n_samples: int, ts: float, delay: int, substeps: int, f0: float, tangential, law_mass: str | None) -> list:
+    """Step the controllers every ``ts`` [s] on the rig's sensors for ``n_samples`` samples; returns the recorded rows.
+
+    ``law_mass`` (``free`` or ``held``) when the law takes its mass: each sample it gets the
+    arm's mass along the normal at MuJoCo's current pose (:meth:`_Rig.normal_mass`).
+    """
     k_t, d_t = tangential
     x_t0 = r.measure()["x_t"]
     held = (r.torques(f0, 0.0), f0)
@@ -194,7 +211,8 @@ def _run_samples(r: _Rig, ctrls, setpoint, active, *, n_samples: int, ts: float,
         m = r.measure()
         x_set, i = setpoint(tk), active(tk)
         if k < n_samples:
-            outs = [c.step(-m["f_w"], m["x_r"], m["v_r"], x_set) for c in ctrls]
+            mass = {} if law_mass is None else {"mass": r.normal_mass(law_mass)}
+            outs = [c.step(-m["f_w"], m["x_r"], m["v_r"], x_set, **mass) for c in ctrls]
             command = (r.torques(outs[i], -k_t * (m["x_t"] - x_t0) - d_t * m["v_t"]), outs[i])
             if delay:
                 buffer.append(command)
@@ -259,17 +277,27 @@ def engine_run(
     def active(t):
         return 1 if (len(ctrls) == 2 and t >= q_time - 1e-9 * ts) else 0
 
+    law_mass = str(problem.manipulator.tangential) if ctrls[0].mass_range is not None else None
+    plant, designs = _law_at_pose(plant, designs, rig, law_mass)
     x0, f0 = equilibrium(plant, modes, designs[0], exp.initial_penetration, rig.wall_stiffness)
     _, f1 = equilibrium(plant, modes, designs[active(exp.duration)], exp.initial_penetration + exp.step, rig.wall_stiffness)
     x_r0 = x0 + f0 * float(np.sum(1.0 / modes[:, 2])) if len(modes) else x0
-    for ctrl in ctrls:
-        _warm_up(ctrl, -f0, x_r0, setpoint(0.0))
     r = _Rig(rig, ts / substeps)
     r.settle_at(f0, x_r0)
+    for ctrl in ctrls:
+        _warm_up(ctrl, -f0, x_r0, setpoint(0.0), {} if law_mass is None else {"mass": r.normal_mass(law_mass)})
     tangential = rig.tangential_gains()
-    rows = _run_samples(r, ctrls, setpoint, active, n_samples=round(exp.duration / ts), ts=ts, delay=delay, substeps=substeps, f0=f0, tangential=tangential)
+    rows = _run_samples(r, ctrls, setpoint, active, n_samples=round(exp.duration / ts), ts=ts, delay=delay, substeps=substeps, f0=f0, tangential=tangential, law_mass=law_mass)
     sim = summarise(rows, problem=problem, design=design, experiment=exp, use_q=use_q, q_time=q_time, sampled=True, scenario=0, losses=r.losses, f0=f0, f1=f1)
     return EngineRun(_engine_summary(sim, rig, problem, ts, delay, substeps, tangential), r.xml)
+
+
+def _law_at_pose(plant, designs, rig: Rig, law_mass: str | None):
+    """The plant and designs of the law as it runs at the rig's pose: where it takes the pose's mass, built with ``m_n`` there (gains scaled); else the nominal model."""
+    if law_mass is None:
+        return plant.nominal, designs
+    m = rig.normal_mass(law_mass)
+    return plant.at_masses(m, m), [d.scaled_gains(plant.gain_scale(m)) for d in designs]
 
 
 def _engine_summary(sim: Simulation, rig: Rig, problem: Problem, ts: float, delay: int, substeps: int, tangential) -> Simulation:
