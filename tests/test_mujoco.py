@@ -212,3 +212,32 @@ def test_where_the_base_carries_the_arm_the_engine_follows_the_linearised_rig():
 
     run = engine_run(rig, problem, design, use_q=False)
     assert holds(run.series, run.summary) and run.summary["contact_losses"] == 0
+
+
+@pytest.mark.parametrize("pose", [(-1.2042, 1.2), (-1.0042, 1.5), (-1.4042, 0.9), (0.3, 1.2)])
+def test_mass_the_law_gets_in_the_engine_is_the_arms_mass_along_the_normal(pose):
+    """MuJoCo's own joint-space inertia and tip Jacobian give the closed form's ``m_n`` (free and held) at poses off the principal directions."""
+    from synth.engine.run import _Rig
+
+    spec = {"arm": {"links": [{"mass": 6.97, "inertia": 0.2262, "length": 0.202, "com": 0.0524}, {"mass": 2.76, "inertia": 0.0098, "length": 0.1625, "com": 0.1288}]},
+            "pose": list(pose), "normal": [1.0, 0.0]}
+    r = _Rig(load_rig(spec, modes=BASE, wall_stiffness=4e4), 1e-4)
+    r.settle_at(0.0, 0.0)
+    for tangential in ("free", "held"):
+        assert r.normal_mass(tangential) == pytest.approx(effective_mass(TABLE_4_1, pose, (1.0, 0.0), tangential=tangential), rel=1e-6)
+
+
+@pytest.mark.slow
+def test_a_workspace_design_whose_law_takes_the_mass_settles_in_the_engine_at_poses_across_the_box(tmp_path):
+    """The workspace design of the rig, its law fed MuJoCo's mass along the normal every sample, settles at the lightest and heaviest corners."""
+    from synth.synthesis.core import synthesize
+
+    prob = load_problem(PROBLEMS / "rig-arm-workspace-position.yaml")
+    res = synthesize(prob)
+    data = res.to_dict()
+    assert data["discrete"]["mass_input"]["mass_range"][0] < data["discrete"]["mass_input"]["mass_range"][1]
+    spec = {"arm": data["problem"]["manipulator"]["arm"], "normal": [1.0, 0.0]}
+    for pose in ((-1.0042, 1.5), (-1.0042, 0.9)):
+        rig = load_rig({**spec, "pose": list(pose)}, modes=BASE, wall_stiffness=prob.experiment.wall_stiffness)
+        run = engine_run(rig, prob, res.design, controller_data=data)
+        assert run.summary["settled"], (pose, run.summary)
