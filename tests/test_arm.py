@@ -242,7 +242,7 @@ def test_refinement_goes_beyond_the_grid():
 
 
 def test_design_poses_are_not_repeated():
-    # the centre of this box is the lightest pose of its grid and of the box (q2 held)
+    # a box with both joints held is one pose: its centre, lightest and heaviest pose
     box = {"min": [0.3, 1.2], "max": [0.3, 1.2], "points": 3}
     got = arm_masses(manipulator(box))
     np.testing.assert_array_equal(got.poses, [[0.3, 1.2]])
