@@ -142,6 +142,14 @@ def point_problem(base: dict, axes: tuple[Axis, ...], values: tuple[float, ...])
     return data
 
 
+def _urdf_from(base: dict, folder: Path) -> dict:
+    """``base`` with a relative ``manipulator.arm.urdf`` made absolute from the problem file's ``folder`` (the workers run elsewhere)."""
+    arm = (base.get("manipulator") or {}).get("arm") if isinstance(base.get("manipulator"), dict) else None
+    if not isinstance(arm, dict) or not isinstance(arm.get("urdf"), str) or Path(arm["urdf"]).is_absolute():
+        return base
+    return {**base, "manipulator": {**base["manipulator"], "arm": {**arm, "urdf": str(folder / arm["urdf"])}}}
+
+
 def _validated(base: dict, axes: tuple[Axis, ...], points) -> list[dict]:
     """Every point's problem mapping, each checked by the schema; the first bad one raises."""
     out = []
@@ -322,6 +330,8 @@ def sweep(
     base = read_yaml(problem) if isinstance(problem, (str, Path)) else problem
     if not isinstance(base, dict):
         raise ProblemError(str(problem), "is not a mapping of problem keys", "give a problem file")
+    if isinstance(problem, (str, Path)):
+        base = _urdf_from(base, Path(problem).resolve().parent)
     load_problem(base)
     points = grid(axes)
     problems = _validated(base, axes, points)
