@@ -246,6 +246,14 @@ def test_a_mass_that_cannot_be_used_changes_nothing_but_the_flag(name):
     assert set(flags[:500]) == {MASS_INVALID} and set(flags[500:]) == {MASS_INVALID | MASS_OUT_OF_RANGE}, "the flag says which readings were refused, until reset"
 
 
+def test_from_design_with_a_mass_range_is_the_runtime_of_the_file():
+    data, problem, plant, design = _data("force")
+    built = Controller.from_design(plant, design, sample_time=problem.runtime.sample_time, mass_range=RANGE)
+    read = Controller.from_dict(data)
+    assert (built.sos, built.kp, built.kd, built.nominal_mass, built.mass_range) == (read.sos, read.kp, read.kd, read.nominal_mass, read.mass_range)
+    assert built.kp == plant.kd / plant.md and built.mass == plant.m
+
+
 def test_the_mass_is_required_by_a_law_that_takes_it_and_refused_by_one_that_does_not():
     data, *_ = _data("position")
     free = Controller.from_dict(data)
