@@ -68,7 +68,8 @@ def runs(problem: Path, repeat: int) -> list[str]:
             times["warm"].append(_wall(run, warm))
             times["off"].append(_wall(run, "off"))
             times["import"].append(_wall([sys.executable, "-c", "import synth"], "off"))
-        stored = sorted(p.name for p in Path(warm).iterdir())
+            print(f"  round {i + 1}: " + ", ".join(f"{k} {v[-1]:.2f} s" for k, v in times.items()) + f"  ({_load()})", flush=True)
+        stored = sorted(p.name for p in Path(warm).glob("ipopt-*.casadi"))
     off = times["off"]
     return [
         f"synth run {problem.relative_to(ROOT) if problem.is_relative_to(ROOT) else problem} (fresh process, wall clock)",
