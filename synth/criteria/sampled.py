@@ -36,6 +36,7 @@ import numpy as np
 from synth.model.contact_plant import mass_state_space, plant_state_space
 from synth.model.law import DiscreteLaw, runtime_law
 from synth.model.loop import Design, Plant
+from synth.model.plant import MASS_CHECKS
 from synth.model.sections import sos_state_space
 from synth.problem.spec import Runtime
 from synth.threads import one_blas_thread
@@ -424,7 +425,7 @@ def _bisect(f, a: float, b: float, stable_a: bool, tol: float) -> float:
 
 
 #: plant masses checked across ``manipulator.mass: {min, max}`` (log-spaced, ends included)
-MASS_POINTS = 5
+MASS_POINTS = MASS_CHECKS
 
 
 def loop_models(plant: Plant, design: Design, mass_points: int = MASS_POINTS, *, pairs=None) -> list[tuple[Plant, Design, Plant, np.ndarray]]:
