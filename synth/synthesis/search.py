@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import functools
 from dataclasses import dataclass, fields, replace
+from pathlib import Path
 
 import numpy as np
 
@@ -34,12 +35,27 @@ _CANDIDATES = 16
 _TINY = 1e-300
 
 
+#: the first 256 points of the unscrambled 32-dimensional Sobol sequence of SciPy's ``qmc.Sobol``,
+#: as integers (30 bits: the point times 2**30), read instead of importing ``scipy.stats``
+#: (a second of a first synthesis); ``tests/test_sobol_table.py`` checks them against SciPy
+_SOBOL_TABLE = Path(__file__).with_name("sobol_points.npy")
+
+
 @functools.lru_cache(maxsize=16)
 def _sobol(d: int, n: int) -> np.ndarray:
-    """The first ``n`` points of the unscrambled ``d``-dimensional Sobol sequence (read-only)."""
-    from scipy.stats import qmc  # imported at the first scan, so that import synth stays fast
+    """The first ``n`` points of the unscrambled ``d``-dimensional Sobol sequence (read-only).
 
-    out = qmc.Sobol(d=d, scramble=False).random(n)
+    Each coordinate of an unscrambled Sobol sequence is its own one-dimensional
+    sequence, so the first ``d`` columns of the shipped table are the points in
+    ``d`` dimensions; a larger request is SciPy's.
+    """
+    table = np.load(_SOBOL_TABLE, allow_pickle=False)
+    if d <= table.shape[1] and n <= table.shape[0]:
+        out = table[:n, :d].astype(float) * 2.0**-30
+    else:
+        from scipy.stats import qmc  # beyond the table: SciPy's generator itself
+
+        out = qmc.Sobol(d=d, scramble=False).random(n)
     out.flags.writeable = False
     return out
 
