@@ -23,19 +23,23 @@ frequencies (and walls) until the certificate holds.
 
 from __future__ import annotations
 
+import importlib
+
 from synth.errors import ProblemError
 from synth.synthesis.backends.base import Backend
-from synth.synthesis.backends.cvxpy_scp import CvxpyBackend
-from synth.synthesis.backends.ipopt import IpoptBackend
-from synth.synthesis.backends.sampled_scipy import SampledBackend
-from synth.synthesis.backends.scipy_de import ScipyBackend
 
 __all__ = ["BACKENDS", "CLASSES", "load"]
 
 BACKENDS = ("ipopt", "scipy", "cvxpy", "sampled")
 
-#: backend name -> the class implementing it (casadi and cvxpy are imported only when a backend solves)
-CLASSES: dict[str, type] = {"ipopt": IpoptBackend, "scipy": ScipyBackend, "cvxpy": CvxpyBackend, "sampled": SampledBackend}
+#: backend name -> (module, class) implementing it; the module is imported when the backend is loaded
+#: (casadi and cvxpy only when it solves), so that a run imports the one backend it uses
+CLASSES: dict[str, tuple[str, str]] = {
+    "ipopt": ("synth.synthesis.backends.ipopt", "IpoptBackend"),
+    "scipy": ("synth.synthesis.backends.scipy_de", "ScipyBackend"),
+    "cvxpy": ("synth.synthesis.backends.cvxpy_scp", "CvxpyBackend"),
+    "sampled": ("synth.synthesis.backends.sampled_scipy", "SampledBackend"),
+}
 
 
 def load(name: str) -> Backend:
@@ -47,7 +51,7 @@ def load(name: str) -> Backend:
         (a ``ValueError``) for an unknown name, listing the known ones.
     """
     try:
-        cls = CLASSES[name]
+        module, cls = CLASSES[name]
     except (KeyError, TypeError):
         raise ProblemError("backend", f"is not a known backend (got {name!r})", f"use one of {', '.join(BACKENDS)}") from None
-    return cls()
+    return getattr(importlib.import_module(module), cls)()
