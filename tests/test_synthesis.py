@@ -323,3 +323,20 @@ def test_force_scheme_without_a_filter_has_nothing_to_choose(tmp_path):
     code, out, err = run_cli("run", path, "--out", tmp_path / "out")
     assert code == 3, err
     assert "Traceback" not in err and "(3.55)" in out
+
+
+@pytest.mark.slow
+def test_a_later_synthesis_of_an_equal_problem_reuses_the_scan_and_writes_the_same_file():
+    import json
+
+    from synth.synthesis import core
+
+    core._context_of_problem.cache_clear()
+    fresh = json.dumps(synthesize(load_problem(SEED)).to_dict(), sort_keys=True)
+    ctx = core._first_context(load_problem(SEED))  # an equal problem read again: the same context
+    scans = [k for k in ctx.memo if k[0] == "scan"]
+    assert len(scans) == 1 and not any(a.flags.writeable for a in ctx.memo[scans[0]])
+    again = json.dumps(synthesize(load_problem(SEED)).to_dict(), sort_keys=True)
+    assert again == fresh
+    other = load_problem(SEED).model_copy(update={"name": "another"})
+    assert core._first_context(other) is not ctx

@@ -26,6 +26,7 @@ Frequencies are in rad/s; time constants in s.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import replace
 
 import numpy as np
@@ -96,7 +97,8 @@ def synthesize(problem: Problem | dict | str, *, starts: int = 3, backend: str =
         otherwise; ``diagnosis`` says why.
     """
     problem = load_problem(problem)
-    plant = plant_of(problem)
+    first = _first_context(problem)
+    plant = first.plant
     bound = no_filter_bound(problem, plant)
     if not bound.feasible and problem.robustness.phase == Phase.UNKNOWN:
         return Result.infeasible(problem, bound)
@@ -104,7 +106,7 @@ def synthesize(problem: Problem | dict | str, *, starts: int = 3, backend: str =
         # the exact constraint writes H(z) as H(s) at the Tustin point of z; a zero-order hold on H is no such substitution
         backend = SAMPLED_BACKEND
     box = check_plant(problem, plant)
-    ctx, best = _box_rounds(problem, plant, box, load_backend(backend), starts, progress, start)
+    ctx, best = _box_rounds(first, box, load_backend(backend), starts, progress, start)
     cert = best.cert
     if box is not None:
         cert = certify(box, best.design, w_min=problem.grid.w_min, w_max=problem.grid.w_max)
@@ -112,10 +114,28 @@ def synthesize(problem: Problem | dict | str, *, starts: int = 3, backend: str =
     return Result.from_design(problem, best.design, j, cert, bound, iterations=best.iterations, holds=criterion_holds(problem, cert))
 
 
-def _box_rounds(problem: Problem, plant: Plant, box: Plant | None, solver: Backend, starts: int, progress, start: Design | None) -> tuple[Context, Refined]:
-    """The design of the base models in ``plant``; with a box, its worst model joins them and the design is made again (at most ``_BOX_ROUNDS`` times)."""
+def _first_context(problem: Problem) -> Context:
+    """The context of ``problem`` with the models of :func:`synth.model.loop.plant_of`, one per problem in a process.
+
+    Its memo (the scan, the packed model factors: functions of the problem alone)
+    then serves every later synthesis of an equal problem; a problem that does not
+    hash gets a new context.
+    """
+    try:
+        return _context_of_problem(problem)
+    except TypeError:
+        return context_of(problem, plant_of(problem))
+
+
+@functools.lru_cache(maxsize=4)
+def _context_of_problem(problem: Problem) -> Context:
+    return context_of(problem, plant_of(problem))
+
+
+def _box_rounds(ctx: Context, box: Plant | None, solver: Backend, starts: int, progress, start: Design | None) -> tuple[Context, Refined]:
+    """The design of the base models in ``ctx``; with a box, its worst model joins them and the design is made again (at most ``_BOX_ROUNDS`` times)."""
+    problem, plant = ctx.problem, ctx.plant
     grid = grid_of(problem)
-    ctx = context_of(problem, plant)
     for _round in range(_BOX_ROUNDS if box is not None else 1):
         best = _design_once(ctx, grid, solver, starts, progress, start, continuation=problem.base.ranges is None)
         if box is None:

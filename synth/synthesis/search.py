@@ -179,6 +179,13 @@ def evaluate(ctx: Context, x: np.ndarray, grid: np.ndarray):
     return j, viol
 
 
+def _read_only(arrays: tuple) -> tuple:
+    """``arrays`` made read-only (the scan kept in a context's memo, which later syntheses of the problem read)."""
+    for a in arrays:
+        a.flags.writeable = False
+    return arrays
+
+
 def _merit(j: np.ndarray, viol: np.ndarray) -> np.ndarray:
     """Scan merit: J, with any violation of the criterion ranked far above it."""
     return j + 1e3 * np.maximum(viol, 0.0) * (1.0 + j)
@@ -209,7 +216,7 @@ def best_of_starts(ctx: Context, grid: np.ndarray, backend: Backend, starts: int
         x = np.zeros(0)
         design = ctx.design(x)
         return Refined(x, design, certify(ctx.plant, design, w_min=ctx.problem.grid.w_min, w_max=ctx.problem.grid.w_max), 0)
-    x_scan, j_scan, viol = scan(ctx, grid)
+    x_scan, j_scan, viol = ctx.cache(("scan", grid.size, float(grid[0]), float(grid[-1])), lambda: _read_only(scan(ctx, grid)))
     merit = _merit(j_scan, viol)
     order = np.argsort(merit, kind="stable")[:_CANDIDATES]
     open_ = np.ones(order.size, dtype=bool)
