@@ -16,7 +16,9 @@ It prints
 3. the median over ``--calls`` calls of ``synth.synthesize(problem)`` in this process,
    after one call that builds the solver;
 4. the load average (``os.getloadavg()``) before and after: the machine is shared,
-   so every figure is for the load printed beside it.
+   so every figure is for the load printed beside it; beside each wall-clock median,
+   the median CPU time (user + system) of the same processes or calls, which a busy
+   machine stretches far less.
 
 Nothing here asserts on timings. Units: seconds.
 """
@@ -25,6 +27,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -40,11 +43,21 @@ def _load() -> str:
     return "load average " + " ".join(f"{v:.2f}" for v in os.getloadavg()) + f" on {os.cpu_count()} cores"
 
 
-def _wall(cmd: list[str], cache: str) -> float:
+#: CPU seconds (user + system) of each finished child process, by kind, beside the wall clock
+_CPU: dict[str, list[float]] = {}
+
+
+def _children_cpu() -> float:
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
+
+
+def _wall(cmd: list[str], cache: str, kind: str = "") -> float:
     env = {**os.environ, "SYNTH_CACHE_DIR": cache}
-    t0 = time.perf_counter()
+    c0, t0 = _children_cpu(), time.perf_counter()
     proc = subprocess.run(cmd, env=env, capture_output=True, text=True, cwd=ROOT)
     dt = time.perf_counter() - t0
+    _CPU.setdefault(kind, []).append(_children_cpu() - c0)
     if proc.returncode not in (0, 3):
         raise SystemExit(f"{' '.join(cmd)} failed ({proc.returncode}): {proc.stderr.strip()[-400:]}")
     return dt
@@ -53,7 +66,8 @@ def _wall(cmd: list[str], cache: str) -> float:
 def _row(label: str, times: list[float], base: list[float] | None = None) -> str:
     med = statistics.median(times)
     ratio = f"   {med / statistics.median(base):5.2f}x of off" if base else ""
-    return f"  {label:<8} median {med:7.3f} s   range {min(times):.3f}-{max(times):.3f} s   ({len(times)} runs){ratio}"
+    cpu = f"   cpu median {statistics.median(_CPU[label]):.3f} s" if _CPU.get(label) else ""
+    return f"  {label:<8} median {med:7.3f} s   range {min(times):.3f}-{max(times):.3f} s   ({len(times)} runs){ratio}{cpu}"
 
 
 def runs(problem: Path, repeat: int) -> list[str]:
@@ -64,10 +78,10 @@ def runs(problem: Path, repeat: int) -> list[str]:
         run = [sys.executable, "-m", "synth", "run", str(problem), "--out", str(Path(tmp) / "out"), "--quiet"]
         _wall(run, warm)  # fills the warm cache
         for i in range(repeat):
-            times["cold"].append(_wall(run, str(Path(tmp) / f"cold-{i}")))
-            times["warm"].append(_wall(run, warm))
-            times["off"].append(_wall(run, "off"))
-            times["import"].append(_wall([sys.executable, "-c", "import synth"], "off"))
+            times["cold"].append(_wall(run, str(Path(tmp) / f"cold-{i}"), "cold"))
+            times["warm"].append(_wall(run, warm, "warm"))
+            times["off"].append(_wall(run, "off", "off"))
+            times["import"].append(_wall([sys.executable, "-c", "import synth"], "off", "import"))
             print(f"  round {i + 1}: " + ", ".join(f"{k} {v[-1]:.2f} s" for k, v in times.items()) + f"  ({_load()})", flush=True)
         stored = sorted(p.name for p in Path(warm).glob("ipopt-*.casadi"))
     off = times["off"]
@@ -89,15 +103,17 @@ def in_process(problem: Path, calls: int) -> list[str]:
     t0 = time.perf_counter()
     synth.synthesize(p)
     first = time.perf_counter() - t0
-    times = []
+    times, cpu = [], []
     for _ in range(calls):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         synth.synthesize(p)
         times.append(time.perf_counter() - t0)
+        cpu.append(time.process_time() - c0)
     return [
         "synthesize in process",
         f"  first call {first:.3f} s (imports and the solver build included)",
-        f"  later calls median {1e3 * statistics.median(times):.1f} ms   range {1e3 * min(times):.1f}-{1e3 * max(times):.1f} ms   ({calls} calls)",
+        f"  later calls median {1e3 * statistics.median(times):.1f} ms   range {1e3 * min(times):.1f}-{1e3 * max(times):.1f} ms   ({calls} calls)"
+        f"   cpu median {1e3 * statistics.median(cpu):.1f} ms",
     ]
 
 
