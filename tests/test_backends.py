@@ -416,3 +416,18 @@ def test_a_solve_answers_through_its_result_and_changes_nothing_it_was_given(nam
         ctx.plant = None  # the context is frozen
     with pytest.raises(AttributeError):
         SampledSlots(np.zeros(0)).walls = np.ones(1)
+
+
+def test_a_backend_module_is_imported_when_its_backend_is_loaded():
+    import subprocess
+    import sys
+
+    script = (
+        "import sys, synth\n"
+        "from synth.synthesis.backends import load\n"
+        "mods = lambda: sorted(m.rsplit('.', 1)[1] for m in sys.modules if m in {'synth.synthesis.backends.' + n for n in ('cvxpy_scp', 'scipy_de', 'sampled_scipy')})\n"
+        "print(mods()); load('cvxpy'); print(mods()); print(type(load('scipy')).__name__)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.splitlines() == ["[]", "['cvxpy_scp']", "ScipyBackend"]
