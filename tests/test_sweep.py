@@ -18,7 +18,7 @@ from conftest import SEED, run_cli
 
 from synth.errors import ProblemError
 from synth.problem.spec import read_yaml
-from synth.studies.sweep import grid, parse_axis, point_dir, point_problem, run_point
+from synth.studies.sweep import _batches, grid, parse_axis, point_dir, point_problem, run_point
 
 pytest.importorskip("distributed")
 
@@ -181,3 +181,12 @@ def test_plot_for_one_two_or_more_keys(keys, tmp_path):
     rows = [Row(v, "verified" if i % 3 else "infeasible", 1e-3 * (i + 1), 0.9, 1e4 * (i + 1), 0.5) if i != 1 else None for i, v in enumerate(points)]
     path = plot(tmp_path / "sweep.png", axes, rows)
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.mark.parametrize("n, workers", [(1, 1), (7, 2), (100, 1), (1000, 2), (1000, 8)])
+def test_batches_cover_every_point_once_in_order_and_spread_over_the_workers(n, workers):
+    todo = list(range(3, 3 + n))
+    batches = _batches(todo, workers)
+    assert [i for b in batches for i in b] == todo
+    assert all(1 <= len(b) <= 4 for b in batches)
+    assert len(batches) >= min(n, 16 * workers)

@@ -13,7 +13,9 @@ starts at the softest wall checked), ``seconds`` (of the point, on its worker) a
 ``error``. A point whose synthesis raised is a row with its error.
 
 Points run on ``dask.distributed``: a ``LocalCluster`` of worker processes (one
-thread each), or an existing scheduler. A worker is a long-lived process, so the
+thread each), whose workers write each point's files themselves, or an existing
+scheduler, whose results the client writes; a task holds a few points (at most 4,
+at least 16 tasks per worker), so that the client and the scheduler stay off the workers' cores. A worker is a long-lived process, so the
 compiled solver it builds for a problem structure (:mod:`synth.synthesis.backends.ipopt`)
 serves every later point of that structure.
 """
@@ -44,7 +46,7 @@ from synth.problem.spec import load_problem, read_yaml
 from synth.synthesis.core import synthesize
 from synth.version import __version__
 
-__all__ = ["COLUMNS", "Axis", "Row", "SweepResult", "grid", "parse_axis", "plot", "point_dir", "point_problem", "run_point", "sweep", "write_csv"]
+__all__ = ["COLUMNS", "Axis", "Row", "SweepResult", "grid", "parse_axis", "plot", "point_dir", "point_problem", "run_point", "run_points", "sweep", "write_csv"]
 
 #: columns of sweep.csv after the swept keys
 COLUMNS = ("status", "J", "ratio", "wall_max", "seconds", "error")
@@ -255,8 +257,12 @@ def _done_row(folder: Path, digest: str) -> Row | None:
         return None
 
 
+def _row(values, outcome: dict) -> Row:
+    return Row(tuple(values), outcome["status"], outcome["objective"], outcome["ratio"], outcome["wall_max"], outcome["seconds"], outcome["error"])
+
+
 def _store(folder: Path, digest: str, values, outcome: dict) -> Row:
-    row = Row(tuple(values), outcome["status"], outcome["objective"], outcome["ratio"], outcome["wall_max"], outcome["seconds"], outcome["error"])
+    row = _row(values, outcome)
     if outcome["controller"] is not None:
         write_bytes_atomic(folder / "controller.json", outcome["controller"])
     fields = {"digest": digest, "values": list(row.values), "status": row.status, "objective": row.objective, "ratio": row.ratio, "wall_max": row.wall_max, "seconds": row.seconds, "error": row.error}
@@ -353,21 +359,56 @@ def sweep(
     return SweepResult(axes, tuple(rows), skipped, csv_path, png)
 
 
+def _batches(todo: list[int], workers: int) -> list[list[int]]:
+    """``todo`` cut into tasks of a few points: at most 4 each, at least 16 tasks a worker.
+
+    One task a point costs the client and the scheduler a round trip per point, which
+    competes with the workers for the cores; a task of a few points keeps that small
+    while the last tasks still spread over every worker.
+    """
+    size = max(1, min(4, len(todo) // (16 * max(1, workers))))
+    return [todo[i : i + size] for i in range(0, len(todo), size)]
+
+
+def run_points(items, *, starts: int = 3, backend: str = "ipopt", store: bool = False) -> list[tuple[int, dict]]:
+    """Synthesise several points in one worker task: ``(index, outcome)`` per item, in order.
+
+    ``items`` holds ``(index, data, folder, digest, values)``. With ``store`` the worker
+    writes each point's files itself (:func:`_store`: a worker of a local cluster sees the
+    output folder) and returns its row without the controller bytes; otherwise the client
+    writes them.
+    """
+    out = []
+    for index, data, folder, digest, values in items:
+        outcome = run_point(data, starts=starts, backend=backend)
+        if store:
+            _store(Path(folder), digest, values, outcome)
+            outcome = {**outcome, "controller": None, "stored": True}
+        out.append((index, outcome))
+    return out
+
+
 def _run_todo(problems, points, folders, digests, rows, todo, csv_path, axes, *, workers, scheduler, starts, backend, progress):
     from distributed import as_completed  # heavy optional library
 
     client = _client(workers, scheduler)
+    store = scheduler is None  # the local cluster's workers share this machine's files
     try:
-        futures = {client.submit(run_point, problems[i], starts=starts, backend=backend, pure=False, key=f"synth-point-{digests[i][:16]}-{i}"): i for i in todo}
+        slots = sum(client.nthreads().values()) if scheduler is not None else workers
+        futures = {}
+        for batch in _batches(todo, slots):
+            items = [(i, problems[i], str(folders[i]), digests[i], points[i]) for i in batch]
+            key = f"synth-points-{digests[batch[0]][:16]}-{batch[0]}-{len(batch)}"
+            futures[client.submit(run_points, items, starts=starts, backend=backend, store=store, pure=False, key=key)] = batch
         last_csv = time.monotonic()
         for future in as_completed(futures):
-            i = futures[future]
             try:
-                outcome = future.result()
-            except Exception as exc:  # noqa: BLE001 - the worker was lost: a row now, run again on resume
-                rows[i] = Row(points[i], "error", None, None, None, 0.0, f"{type(exc).__name__}: {exc}".splitlines()[0])
-            else:
-                rows[i] = _store(folders[i], digests[i], points[i], outcome)
+                done = future.result()
+            except Exception as exc:  # noqa: BLE001 - the worker was lost: rows now, run again on resume
+                error = f"{type(exc).__name__}: {exc}".splitlines()[0]
+                done = [(i, {"lost": error}) for i in futures[future]]
+            for i, outcome in done:
+                rows[i] = _row_of(folders[i], digests[i], points[i], outcome)
             if progress is not None:
                 progress(sum(r is not None for r in rows), len(points), "points")
             if time.monotonic() - last_csv > 2.0:
@@ -378,6 +419,15 @@ def _run_todo(problems, points, folders, digests, rows, todo, csv_path, axes, *,
         client.close()
         if cluster is not None:
             cluster.close()
+
+
+def _row_of(folder: Path, digest: str, values, outcome: dict) -> Row:
+    """The row of a finished point, its files written here unless the worker wrote them."""
+    if "lost" in outcome:
+        return Row(tuple(values), "error", None, None, None, 0.0, outcome["lost"])
+    if outcome.get("stored"):
+        return _row(values, outcome)
+    return _store(folder, digest, values, outcome)
 
 
 def _grid_of(axes, rows, attr: str):
