@@ -2,7 +2,8 @@
 
 The rig comes from ``--rig RIG.yaml`` (a file with a ``rig:`` block, e.g.
 ``problems/rigs/table-4.1.yaml``) or from the controller's ``manipulator.arm`` when the
-problem has one; ``--pose Q1,Q2`` replaces its contact pose. The base is the problem's
+problem has one (planar or URDF, with the problem's ``manipulator.normal``); ``--pose Q1,Q2``
+replaces its contact pose. The base is the problem's
 scenario, the wall the experiment's (after ``--wall-stiffness``). Beside the MuJoCo run
 the one-DOF sampled simulation of the same controller runs for ``compare.png``.
 """
@@ -39,10 +40,11 @@ def rig_for(args, data: dict, problem, modes):
             raise ProblemError("--rig", f"{args.rig} has no rig: block", "give a file like problems/rigs/table-4.1.yaml")
         spec, base_dir = dict(raw["rig"]), Path(args.rig).resolve().parent
     else:
-        spec = ((data.get("problem") or {}).get("manipulator") or {}).get("arm")
+        manipulator = (data.get("problem") or {}).get("manipulator") or {}
+        spec = manipulator.get("arm")
         if not isinstance(spec, dict):
             raise ProblemError("--rig", "is needed: the controller's problem has no manipulator.arm", "give --rig RIG.yaml with a rig: block (e.g. problems/rigs/table-4.1.yaml)")
-        spec = dict(spec)
+        spec = {**spec, **({"normal": manipulator["normal"]} if manipulator.get("normal") is not None else {})}
     if getattr(args, "pose", None):
         spec["pose" if "arm" in spec else "joints"] = list(_pose(args.pose))
     exp = problem.experiment

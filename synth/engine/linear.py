@@ -4,7 +4,7 @@ At the contact pose (base at rest) MuJoCo gives the joint-space inertia ``M`` an
 Jacobian ``J`` (all joints, base slides included). In contact with a linear wall the
 linearised rig is ``M δq'' + D δq' + K δq = B_F F + B_t F_t`` with ``K`` the base springs
 plus ``k_e jₙᵀ jₙ`` (``jₙ = nᵀ J``), ``D`` the base dampers plus ``b_e jₙᵀ jₙ``, and
-``B_F = J_armᵀ n``, ``B_t = J_armᵀ t`` on the arm's joints. It is discretised exactly with
+``B_F = J_armᵀ n``, ``B_t = J_armᵀ t`` (one column per tangent) on the arm's joints. It is discretised exactly with
 a zero-order hold at ``Ts`` and closed with the controller as it runs: ``H(z)`` as its
 sections (:func:`synth.criteria.sampled.law_realisation`), ``F = H F_e − kp X_r − kd V_r``, the
 tangential PD, both applied ``delay_samples`` later. Stability is judged as in
@@ -43,7 +43,7 @@ def _linear_rig(rig: Rig):
     mujoco.mj_fullM(model, data, mass)
     jac = np.zeros((3, model.nv))
     mujoco.mj_jacSite(model, data, jac, None, model.site("tip").id)
-    n, t = np.array([*rig.normal, 0.0]), np.array([*rig.tangent, 0.0])
+    n, t = rig.normal3, rig.tangents
     arm = np.zeros(model.nv)
     arm[nb:] = 1.0
     return mass, n @ jac, (n @ jac) * arm, (t @ jac) * arm, nb
@@ -59,8 +59,10 @@ def _plant(rig: Rig, wall: float, ts: float):
     damp += rig.wall_damping * np.outer(jn, jn)
     minv = np.linalg.inv(mass)
     a = np.block([[np.zeros((nv, nv)), np.eye(nv)], [-minv @ stiff, -minv @ damp]])
-    b = np.vstack([np.zeros((nv, 2)), minv @ np.column_stack([jr, jt])])  # inputs F, F_t; jr, jt are Jᵀ n, Jᵀ t on the arm
-    em = np.zeros((2 * nv + 2, 2 * nv + 2))
+    inputs = np.column_stack([jr, *jt])  # F, then F_t per tangent; jr, jt are Jᵀ n, Jᵀ t on the arm
+    b = np.vstack([np.zeros_like(inputs), minv @ inputs])
+    m = inputs.shape[1]
+    em = np.zeros((2 * nv + m, 2 * nv + m))
     em[: 2 * nv, : 2 * nv], em[: 2 * nv, 2 * nv :] = a, b
     phi = expm(em * ts)
     z = np.zeros(nv)
@@ -68,8 +70,8 @@ def _plant(rig: Rig, wall: float, ts: float):
         "f_e": np.concatenate([-wall * jn, -rig.wall_damping * jn]),
         "x_r": np.concatenate([jr, z]),
         "v_r": np.concatenate([z, jr]),
-        "x_t": np.concatenate([jt, z]),
-        "v_t": np.concatenate([z, jt]),
+        "x_t": np.hstack([jt, np.zeros_like(jt)]),  # one row per tangent
+        "v_t": np.hstack([np.zeros_like(jt), jt]),
     }
     return phi[: 2 * nv, : 2 * nv], phi[: 2 * nv, 2 * nv :], outputs
 
@@ -81,26 +83,24 @@ def multibody_decay_rate(rig: Rig, problem: Problem, design: Design, wall: float
     ah, bh, ch, dh = law_realisation(law)
     ad, bd, y = _plant(rig, wall, law.sample_time)
     k_t, d_t = rig.tangential_gains()
-    n_p, n_h, delay = ad.shape[0], ah.shape[0], int(law.delay_samples)
-    n = n_p + n_h + 2 * delay
-    force = np.zeros(n)
-    force[:n_p] = dh[0, 0] * y["f_e"] - law.kp * y["x_r"] - law.kd * y["v_r"]
-    force[n_p : n_p + n_h] = ch[0]
-    tangential = np.zeros(n)
-    tangential[:n_p] = -k_t * y["x_t"] - d_t * y["v_t"]
+    n_p, n_h, delay, m = ad.shape[0], ah.shape[0], int(law.delay_samples), bd.shape[1]
+    n = n_p + n_h + m * delay
+    commands = np.zeros((m, n))  # rows: F, then F_t per tangent
+    commands[0, :n_p] = dh[0, 0] * y["f_e"] - law.kp * y["x_r"] - law.kd * y["v_r"]
+    commands[0, n_p : n_p + n_h] = ch[0]
+    commands[1:, :n_p] = -k_t[:, None] * y["x_t"] - d_t[:, None] * y["v_t"]
     loop = np.zeros((n, n))
     loop[:n_p, :n_p] = ad
     loop[n_p : n_p + n_h, :n_p] = np.outer(bh[:, 0], y["f_e"])
     loop[n_p : n_p + n_h, n_p : n_p + n_h] = ah
-    commands = np.vstack([force, tangential])
     if delay == 0:
         loop[:n_p, :] += bd @ commands
     else:
-        first = n_p + n_h  # buffer: (F, F_t) pairs, newest first
-        loop[:n_p, first + 2 * (delay - 1) : first + 2 * delay] = bd
-        loop[first : first + 2, :] = commands
+        first = n_p + n_h  # buffer: the m commands of each sample, newest first
+        loop[:n_p, first + m * (delay - 1) : first + m * delay] = bd
+        loop[first : first + m, :] = commands
         for i in range(1, delay):
-            loop[first + 2 * i : first + 2 * i + 2, first + 2 * (i - 1) : first + 2 * i] = np.eye(2)
+            loop[first + m * i : first + m * i + m, first + m * (i - 1) : first + m * i] = np.eye(m)
     mag = np.abs(np.linalg.eigvals(loop))
     return float(np.max(np.log(mag[mag > 0])) / law.sample_time)
 

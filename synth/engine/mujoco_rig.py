@@ -11,11 +11,19 @@ What is in the model (SI units, angles in rad):
   chain's inertia is ``diag(m_i)`` and not the coupled inertia of stacked bodies; with one
   mode this is the same as a body of mass ``m_1``. The last mode carries the ``plate``,
   on which the arm stands. Without modes the plate is fixed to the world (base locked).
-- **Arm**: one body per link on a hinge about Z, its frame at the joint with X along the
-  link, mass, centre of mass and moment of inertia from :class:`synth.model.arm.PlanarArm`,
-  a motor (gear 1, unlimited) per joint.
-- **Tip**: a body of negligible mass at the end of the last link with the site ``tip``,
-  where a MuJoCo ``force`` sensor measures what the arm feels.
+- **Arm**, planar (:class:`synth.model.arm.PlanarArm`): one body per link on a hinge about
+  Z, its frame at the joint with X along the link, mass, centre of mass and moment of
+  inertia from the links; URDF (:class:`synth.model.arm.UrdfArm`): one body per joint of
+  the arm's Pinocchio model (fixed joints merged into their parent, as Pinocchio does),
+  placed at the joint's placement in its parent, a hinge or slide along the joint's axis,
+  and the body's full inertia (mass, centre of mass, 3×3 inertia about it) from Pinocchio;
+  the root link's inertia rides on the plate. Written from Pinocchio's model rather than
+  read by MuJoCo's own URDF parser so that both engines use one set of joints and inertias
+  and the MJCF written beside the results is the whole model (no meshes, no paths). A motor
+  (gear 1, unlimited) per joint.
+- **Tip**: a massless body with the site ``tip``, at the end of the last link
+  (planar) or at the URDF frame ``tip``, where a MuJoCo ``force`` sensor measures what the
+  arm feels.
 - **Wall**: not a MuJoCo contact. Contacts are disabled; the wall is the force
   ``max(0, k_e X + b_e X')`` for ``X > 0`` along ``-normal``, applied to the tip body
   (``xfrc_applied``) at every physics step from the tip's penetration by
@@ -25,8 +33,9 @@ What is in the model (SI units, angles in rad):
   would need calibrating pose by pose; the applied force is the one-DOF simulator's wall
   exactly, and being a Cartesian force on the tip body it is what the tip's force sensor
   measures. The wall geom in the model is drawn only.
-- **Gravity** is zero: the arm and the base move in the horizontal plane, so gravity
-  (along −Z) does no work on any joint.
+- **Gravity** is zero: a planar arm and the base move in the horizontal plane, where
+  gravity (along −Z) does no work on any joint; for a URDF arm this is an ideal gravity
+  compensation (the torques ``g(q)`` added to the law's are left out of both).
 - **Integrator**: semi-implicit ``Euler`` (the wall force is set between ``mj_step1`` and
   ``mj_step2``, which only this integrator supports), time step ``timestep`` [s].
 
@@ -42,11 +51,17 @@ from xml.sax.saxutils import quoteattr
 import numpy as np
 
 from synth.engine.rig import Rig
+from synth.model.arm import PlanarArm
 
 __all__ = ["TINY_MASS", "build_model", "rig_mjcf"]
 
-#: [kg] mass of the bodies that carry only joints or sites (mode chain, plate, tip)
+#: [kg] mass of the bodies that carry only joints or sites (mode chain, plate); the tip's
+#: body, welded to the last link, has none (MuJoCo needs mass only where a joint moves)
 TINY_MASS = 1e-6
+
+# the tip body's inertial frame at its origin: the wall's force (``xfrc_applied``) acts at
+# that frame, which MuJoCo otherwise puts elsewhere for a body without an inertial
+_MASSLESS = '<inertial pos="0 0 0" mass="0" diaginertia="0 0 0"/>'
 
 
 def _v(values) -> str:
@@ -69,27 +84,85 @@ def _arm_xml(rig: Rig) -> list[str]:
         ]
         close.append("</body>")
         offset = link.length
-    lines += [f'<body name="sensor" pos="{_v([offset, 0, 0])}">', _tiny(), '<site name="tip" size="0.008" rgba="0.9 0.2 0.2 1"/>', "</body>"]
+    lines += [f'<body name="sensor" pos="{_v([offset, 0, 0])}">', _MASSLESS, '<site name="tip" size="0.008" rgba="0.9 0.2 0.2 1"/>', "</body>"]
     return lines + close
 
 
+def _inertial(mass: float, com, inertia) -> str:
+    """An ``<inertial>`` element: ``mass`` [kg] at ``com`` [m], ``inertia`` [kg m²] the 3×3 about it."""
+    if mass < TINY_MASS:
+        return _tiny()
+    i = np.asarray(inertia, dtype=float)
+    full = [i[0, 0], i[1, 1], i[2, 2], i[0, 1], i[0, 2], i[1, 2]]
+    return f'<inertial pos="{_v(com)}" mass="{float(mass)!r}" fullinertia="{_v(full)}"/>'
+
+
+def _placement(se3) -> str:
+    """``pos`` and ``quat`` (w x y z) attributes of a Pinocchio placement."""
+    import pinocchio as pin  # heavy optional library
+
+    quat = pin.Quaternion(se3.rotation)
+    return f'pos="{_v(se3.translation)}" quat="{_v([quat.w, quat.x, quat.y, quat.z])}"'
+
+
+def _joint_axis(model, data, i: int) -> tuple[str, np.ndarray]:
+    """``(MJCF joint type, unit axis in the joint's frame)`` of Pinocchio joint ``i`` (one coordinate)."""
+    motion = np.asarray(data.joints[i].S).ravel()  # [linear; angular] in the joint's frame
+    linear, angular = motion[:3], motion[3:]
+    if np.linalg.norm(angular) > 1e-12:
+        return "hinge", angular / np.linalg.norm(angular)
+    return "slide", linear / np.linalg.norm(linear)
+
+
+def _urdf_body(model, data, i: int, tip) -> list[str]:
+    names = model.names
+    kind, axis = _joint_axis(model, data, i)
+    inertia = model.inertias[i]
+    lines = [f'<body name="link{i}" {_placement(model.jointPlacements[i])}>', f'<joint name="q{i}" type="{kind}" axis="{_v(axis)}"/>', f"<!-- URDF joint {names[i]} -->",
+             _inertial(inertia.mass, inertia.lever, inertia.inertia)]
+    if tip.parentJoint == i:
+        lines += [f'<body name="sensor" {_placement(tip.placement)}>', _MASSLESS, '<site name="tip" size="0.008" rgba="0.9 0.2 0.2 1"/>', "</body>"]
+    for child in range(i + 1, model.njoints):
+        if model.parents[child] == i:
+            lines += _urdf_body(model, data, child, tip)
+    return lines + ["</body>"]
+
+
+def _urdf_arm_xml(rig: Rig) -> tuple[str, list[str]]:
+    """``(the plate's inertial, the arm's bodies)`` of a URDF arm from its Pinocchio model."""
+    import pinocchio as pin  # heavy optional library
+
+    model = rig.arm.pinocchio_model
+    data = model.createData()
+    pin.forwardKinematics(model, data, pin.neutral(model))  # fills each joint's motion subspace
+    tip = model.frames[model.getFrameId(rig.arm.tip)]
+    root = model.inertias[0]
+    lines = []
+    for child in range(1, model.njoints):
+        if model.parents[child] == 0:
+            lines += _urdf_body(model, data, child, tip)
+    if tip.parentJoint == 0:
+        lines += [f'<body name="sensor" {_placement(tip.placement)}>', _MASSLESS, '<site name="tip" size="0.008" rgba="0.9 0.2 0.2 1"/>', "</body>"]
+    return _inertial(root.mass, root.lever, root.inertia), lines
+
+
 def _wall_geom(rig: Rig) -> str:
-    n = np.array([*rig.normal, 0.0])
+    n = rig.normal3
     centre = n * (rig.surface + 0.01)
-    angle = float(np.arctan2(n[1], n[0]))
-    return f'<geom name="wall" type="box" pos="{_v(centre)}" euler="0 0 {angle!r}" size="0.01 0.3 0.05" rgba="0.6 0.6 0.6 0.5"/>'
+    return f'<geom name="wall" type="box" pos="{_v(centre)}" zaxis="{_v(n)}" size="0.3 0.3 0.01" rgba="0.6 0.6 0.6 0.5"/>'
 
 
 def rig_mjcf(rig: Rig, *, timestep: float) -> str:
     """The MJCF text of ``rig`` with physics time step ``timestep`` [s]."""
-    axis = _v([*rig.normal, 0.0])
+    axis = _v(rig.normal3)
     body, close = [], []
     for i, (mass, damping, stiffness) in enumerate(rig.modes, start=1):
         body += [f'<body name="base_mode{i}">', f'<joint name="base{i}" type="slide" axis="{axis}" stiffness="{stiffness!r}" damping="{damping!r}" armature="{mass!r}"/>', _tiny()]
         close.append("</body>")
-    body += ['<body name="plate">', _tiny(), '<site name="plate" size="0.01"/>', '<geom type="box" size="0.15 0.15 0.005" pos="0 0 -0.02" rgba="0.5 0.5 0.5 1"/>']
-    body += _arm_xml(rig) + ["</body>"] + close[::-1]
-    motors = [f'<motor name="tau{i}" joint="q{i}" gear="1"/>' for i in range(1, rig.arm.dof + 1)]
+    plate, arm = (_tiny(), _arm_xml(rig)) if isinstance(rig.arm, PlanarArm) else _urdf_arm_xml(rig)
+    body += ['<body name="plate">', plate, '<site name="plate" size="0.01"/>', '<geom type="box" size="0.15 0.15 0.005" pos="0 0 -0.02" rgba="0.5 0.5 0.5 1"/>']
+    body += arm + ["</body>"] + close[::-1]
+    motors = [f'<motor name="tau{i}" joint="q{i}" gear="1"/>' for i in range(1, rig.arm.dof + 1)]  # Pinocchio's joint i is the arm's coordinate i - 1
     return "\n".join(
         [
             f"<mujoco model={quoteattr('synth-rig')}>",

@@ -5,8 +5,9 @@ force sensor (its component along the normal is the wall's push ``f_w``), the ti
 position relative to the plate and the velocities of tip and plate — and steps the
 controller :class:`synth.export.runtime.Controller` with ``f_e = -f_w``, ``x_rel = X_r``,
 ``v_rel = V_r`` and the set-point. The force command ``F`` along the normal and the
-tangential PD's ``F_t = -k_t (x_t - x_t0) - d_t v_t`` become the joint torques
-``τ = Jᵀ (F n + F_t t)`` (``J`` at the sampled pose), applied ``delay_samples`` samples
+tangential PD's ``F_t = -k_t (x_t - x_t0) - d_t v_t`` (one per tangent ``t``: one for a
+planar arm, two for a spatial one) become the joint torques ``τ = Jᵀ (F n + Σ F_t t)``
+(``J`` at the sampled pose), applied ``delay_samples`` samples
 later and held (zero-order hold) over the next ``Ts``. Between samples MuJoCo integrates
 ``substeps`` physics steps; at each the wall force is set from the tip's penetration
 (see :mod:`synth.engine.mujoco_rig`).
@@ -29,6 +30,7 @@ from synth.controller.file import discrete_for, discrete_section
 from synth.engine.mujoco_rig import build_model
 from synth.engine.rig import Rig
 from synth.export.runtime import Controller
+from synth.model.arm import UrdfArm
 from synth.model.loop import Design, plant_of
 from synth.problem.spec import Experiment, Problem
 from synth.simulate.shared import Simulation, equilibrium, summarise, without_q
@@ -98,8 +100,8 @@ class _Rig:
         self.rig = rig
         self.xml, self.model = build_model(rig, timestep=timestep)
         self.data = mujoco.MjData(self.model)
-        self.n = np.array([*rig.normal, 0.0])
-        self.t = np.array([*rig.tangent, 0.0])
+        self.n = rig.normal3
+        self.t = rig.tangents  # rows: the tangents
         self.nb = len(rig.modes)
         self.tip = self.model.site("tip").id
         self.body = self.model.body("sensor").id
@@ -110,21 +112,23 @@ class _Rig:
         # views into MuJoCo's arrays (fixed memory), read and written in plain floats for speed
         self._pos = self.data.site_xpos[self.tip]
         self._force = self.data.xfrc_applied[self.body]
+        self._normal = tuple(float(v) for v in self.n)
         self.contact, self.losses = True, 0  # contact transitions from contact to free, per physics step
 
     def wall(self) -> float:
         """Set the wall's force on the tip from the current kinematics; returns its push [N]."""
-        (nx, ny), pos = self.rig.normal, self._pos
-        x = nx * pos[0] + ny * pos[1] - self.s
+        (nx, ny, nz), pos = self._normal, self._pos
+        x = nx * pos[0] + ny * pos[1] + nz * pos[2] - self.s
         push = 0.0
         if x > 0.0:
             v = 0.0
             if self.b:
                 self.mj.mj_objectVelocity(self.model, self.data, self.mj.mjtObj.mjOBJ_SITE, self.tip, self._vel, 0)
-                v = nx * self._vel[3] + ny * self._vel[4]
+                v = nx * self._vel[3] + ny * self._vel[4] + nz * self._vel[5]
             push = max(0.0, self.k * x + self.b * v)
         self._force[0] = -push * nx
         self._force[1] = -push * ny
+        self._force[2] = -push * nz
         return push
 
     def _touch(self, now: bool) -> None:
@@ -153,7 +157,7 @@ class _Rig:
         rel, vrel = self.read("tip_rel"), self.read("tip_vel") - self.read("plate_vel")
         x_b = float(self.n @ self.read("plate_pos"))
         x_r = float(self.n @ rel) - self.s
-        return {"f_w": float(self.n @ force), "x_r": x_r, "v_r": float(self.n @ vrel), "x_t": float(self.t @ rel), "v_t": float(self.t @ vrel),
+        return {"f_w": float(self.n @ force), "x_r": x_r, "v_r": float(self.n @ vrel), "x_t": self.t @ rel, "v_t": self.t @ vrel,
                 "x_b": x_b, "x": x_r + x_b, "acc": float(self.n @ self.read("base_acc"))}
 
     def settle_at(self, f0: float, x_r: float) -> None:
@@ -165,26 +169,26 @@ class _Rig:
         d.qvel[:] = 0.0
         self.mj.mj_forward(self.model, d)  # kinematics and Jacobians at the new pose
         self.wall()
-        d.ctrl[:] = self.torques(f0, 0.0)
+        d.ctrl[:] = self.torques(f0, np.zeros(len(self.t)))
         self.mj.mj_forward(self.model, d)
 
     def normal_mass(self, tangential: str) -> float:
         """The arm's mass along the normal [kg] at the current pose, from MuJoCo's own joint-space inertia and tip Jacobian (the arm's joints, the base held).
 
-        ``tangential`` ``free``: ``1/(nᵀ J M⁻¹ Jᵀ n)``; ``held``: ``nᵀ Λ n`` with ``Λ`` the inverse of ``J M⁻¹ Jᵀ`` in the plane of ``n`` and ``t`` (MATH.md section 10).
+        ``tangential`` ``free``: ``1/(nᵀ J M⁻¹ Jᵀ n)``; ``held``: ``nᵀ Λ n`` with ``Λ`` the inverse of ``J M⁻¹ Jᵀ`` on the span of ``n`` and the tangents (MATH.md section 10).
         """
         full = np.zeros((self.model.nv, self.model.nv))
         self.mj.mj_fullM(self.model, self.data, full)
         self.mj.mj_jacSite(self.model, self.data, self._jac, None, self.tip)
         j = self._jac[:, self.nb :]
-        plane = np.column_stack([self.n, self.t])
+        plane = np.column_stack([self.n, *self.t])
         mobility = plane.T @ j @ np.linalg.solve(full[self.nb :, self.nb :], j.T) @ plane
         return float(1.0 / mobility[0, 0]) if tangential == "free" else float(np.linalg.inv(mobility)[0, 0])
 
-    def torques(self, force: float, tangential: float) -> np.ndarray:
-        """Joint torques [N m] ``Jᵀ (force n + tangential t)``, ``J`` MuJoCo's tip Jacobian at the current pose."""
+    def torques(self, force: float, tangential) -> np.ndarray:
+        """Joint torques [N m] ``Jᵀ (force n + Σ tangential_i t_i)``, ``J`` MuJoCo's tip Jacobian at the current pose; ``tangential`` one force [N] per tangent."""
         self.mj.mj_jacSite(self.model, self.data, self._jac, None, self.tip)
-        return self._jac[:, self.nb :].T @ (force * self.n + tangential * self.t)
+        return self._jac[:, self.nb :].T @ (force * self.n + np.asarray(tangential) @ self.t)
 
 
 def _variants(design: Design, plain, with_q, use_q: bool, q_time):
@@ -203,7 +207,7 @@ def _run_samples(r: _Rig, ctrls, setpoint, active, *, n_samples: int, ts: float,
     """
     k_t, d_t = tangential
     x_t0 = r.measure()["x_t"]
-    held = (r.torques(f0, 0.0), f0)
+    held = (r.torques(f0, np.zeros(len(r.t))), f0)
     buffer = [held] * delay
     rows = []
     for k in range(n_samples + 1):
@@ -314,13 +318,15 @@ def _engine_summary(sim: Simulation, rig: Rig, problem: Problem, ts: float, dela
         "substeps": int(substeps),
         "pose": list(rig.pose),
         "normal": list(rig.normal),
+        "arm": {"urdf": str(rig.arm.urdf), "tip": rig.arm.tip} if isinstance(rig.arm, UrdfArm) else {"links": len(rig.arm.links)},
+        "tangents": rig.tangents.tolist(),
         "normal_mass_held": rig.normal_mass("held"),
         "normal_mass_free": rig.normal_mass("free"),
         "problem_mass": float(plant_of(problem).m),
         "base_modes": [list(m) for m in rig.modes],
-        "tangential_pd": {"kp": tangential[0], "kd": tangential[1]},
+        "tangential_pd": {"kp": np.asarray(tangential[0]).tolist(), "kd": np.asarray(tangential[1]).tolist()},
         "wall": "applied force max(0, k_e X + b_e X') for X > 0 on the tip body, set every physics step",
-        "gravity": "off (the arm moves in the horizontal plane)",
+        "gravity": "off (the arm moves in the horizontal plane)" if rig.arm.task_dim == 2 else "off (ideal gravity compensation)",
     }
     title = sim.title.split(":", 1)[-1].replace("sampled controller", f"MuJoCo rig at pose {np.round(rig.pose, 4).tolist()} rad")
     return replace(sim, summary=summary, title=f"{problem.name}:{title}")

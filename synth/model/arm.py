@@ -227,6 +227,11 @@ class UrdfArm:
         return u[:, sigma > 1e-9 * sigma[0]]
 
     @property
+    def pinocchio_model(self) -> Any:
+        """The arm's ``pinocchio.Model`` (read it; do not change it), e.g. for building an engine's model from its joints and inertias."""
+        return self._model
+
+    @property
     def dof(self) -> int:
         return int(self._model.nv)
 
