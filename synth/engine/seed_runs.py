@@ -7,13 +7,18 @@ design ``synth run`` wrote for each problem (``OUT/rig-*/controller.json``):
 - force-based: Figure 4.5 (no Q), 4.6 (Q switched on at 1 s), 4.7 (Q from the start, a
   set-point step of 2 mm at 1 s); position-based: no Q, Figure 4.8 (Q switched on at
   6.2 s), 4.9 (Q from the start); each ``synth`` design from the start;
+- the arm problems ``problems/rig-arm-{force,position}.yaml`` (the Table 4.1 arm itself at
+  the same pose, ``law_mass: pose``, tangent held): their ``synth`` designs
+  (``OUT/rig-arm-*/controller.json``) from the start, on the rig of the problem's own arm,
+  the law fed MuJoCo's mass along the normal every sample;
 - for every design, the stiffest wall at which the MuJoCo run settles (bisection,
   :func:`synth.engine.wall_limit.measured_limit`) against the sampled loop's
   ``stable_wall_range``.
 
 Each run writes ``OUT/<run>/`` (:func:`synth.engine.report.write_engine_run`);
 ``OUT/engine-experiments.json`` and ``OUT/engine-limits.json`` hold every number
-(``python -m synth.engine.seed_runs OUT experiments`` or ``... OUT limits`` runs one part).
+(``python -m synth.engine.seed_runs OUT experiments`` or ``... OUT limits`` runs one part;
+``--problems arm-force,arm-position`` only those problems' rows, the others kept from the files).
 """
 
 from __future__ import annotations
@@ -37,12 +42,15 @@ from synth.simulate.contact import simulate
 from synth.simulate.shared import without_q
 from synth.verify import read_controller
 
-__all__ = ["RIG_FILE", "RUNS", "seed_runs"]
+__all__ = ["PROBLEMS", "RIG_FILE", "RUNS", "seed_runs"]
 
 ROOT = Path(__file__).resolve().parents[2]
 RIG_FILE = ROOT / "problems" / "rigs" / "table-4.1.yaml"
 
-#: run name -> (scheme, design, q: "none" | "on at T" | "start", experiment overrides)
+#: problem (``problems/rig-<problem>.yaml``) -> the designs run on it
+PROBLEMS = {"force": ("hand", "no_q", "synth"), "position": ("hand", "no_q", "synth"), "arm-force": ("synth",), "arm-position": ("synth",)}
+
+#: run name -> (problem, design, q: "none" | "on at T" | "start", experiment overrides)
 RUNS = {
     "fig4_5": ("force", "hand", "none", {}),
     "fig4_6": ("force", "hand", 1.0, {}),
@@ -52,28 +60,40 @@ RUNS = {
     "fig4_8": ("position", "hand", 6.2, {}),
     "fig4_9": ("position", "hand", "start", {}),
     "position_synth": ("position", "synth", "start", {}),
+    "arm_force_synth": ("arm-force", "synth", "start", {}),
+    "arm_position_synth": ("arm-position", "synth", "start", {}),
 }
 
 
-def _designs(out: Path):
+def _designs(out: Path, problems):
     designs = {}
-    for scheme in ("force", "position"):
-        problem = load_problem(ROOT / "problems" / f"rig-{scheme}.yaml")
-        hand = hand_design(plant_of(problem), problem)
-        data = json.loads((out / f"rig-{scheme}" / "controller.json").read_text())
+    for name in problems:
+        problem = load_problem(ROOT / "problems" / f"rig-{name}.yaml")
+        data = json.loads((out / f"rig-{name}" / "controller.json").read_text())
         _, synth_design, _ = read_controller(data)
-        designs[scheme] = {"problem": problem, "hand": (hand, None), "no_q": (without_q(hand), None), "synth": (synth_design, data)}
+        designs[name] = {"problem": problem, "synth": (synth_design, data)}
+        if "hand" in PROBLEMS[name]:
+            hand = hand_design(plant_of(problem), problem)
+            designs[name].update(hand=(hand, None), no_q=(without_q(hand), None))
     return designs
 
 
 def _rig(problem, wall):
-    spec = yaml.safe_load(RIG_FILE.read_text())["rig"]
+    """The rig of ``problem``: its own arm when it has one, else ``RIG_FILE``."""
+    m = problem.manipulator
+    if m.arm is not None:
+        spec = {**m.arm.model_dump(mode="json"), "normal": list(m.normal)}
+        spec["joints"] = spec["joints"][0]
+    else:
+        spec = yaml.safe_load(RIG_FILE.read_text())["rig"]
     return load_rig(spec, modes=plant_of(problem).modes[0], wall_stiffness=wall)
 
 
 def _experiments(designs, out: Path, note) -> dict:
     rows = {}
     for name, (scheme, which, q, changes) in RUNS.items():
+        if scheme not in designs:
+            continue
         problem = designs[scheme]["problem"]
         design, data = designs[scheme][which]
         exp = problem.experiment.model_copy(update=changes)
@@ -88,10 +108,10 @@ def _experiments(designs, out: Path, note) -> dict:
 
 def _limits(designs, note) -> dict:
     rows = {}
-    for scheme in ("force", "position"):
+    for scheme in designs:
         problem = designs[scheme]["problem"]
         exp = problem.experiment.model_copy(update={"duration": problem.experiment.step_time + 3.0})
-        for which in ("hand", "no_q", "synth"):
+        for which in PROBLEMS[scheme]:
             design, data = designs[scheme][which]
             pred = predicted_limit(problem, design, problem.runtime.wall_range[0])
             rig = _rig(problem, pred)
@@ -103,21 +123,39 @@ def _limits(designs, note) -> dict:
             except ValueError as exc:
                 row.update(settles=None, fails=None, estimate=None, ratio=None, note=str(exc))
                 note(f"{scheme} {which}: predicted {pred:.4g} N/m, linearised rig {row['multibody_linear']:.4g}; {exc}")
-            rows[f"{scheme}_{which}"] = row
+            rows[f"{scheme.replace('-', '_')}_{which}"] = row
     return rows
 
 
-def seed_runs(out: str | Path = "results/engine", *, parts=("experiments", "limits"), note=print) -> dict:
-    """Run ``parts`` (see the module docstring) into ``out``; returns the numbers."""
+def seed_runs(out: str | Path = "results/engine", *, parts=("experiments", "limits"), problems=tuple(PROBLEMS), note=print) -> dict:
+    """Run ``parts`` (see the module docstring) for ``problems`` (keys of :data:`PROBLEMS`) into ``out``; returns the numbers.
+
+    Rows of other problems already in ``OUT/engine-<part>.json`` are kept.
+    """
     out = Path(out)
-    designs = _designs(out)
+    designs = _designs(out, problems)
     numbers = {}
     for part, run in (("experiments", _experiments), ("limits", _limits)):
         if part in parts:
-            numbers[part] = run(designs, out, note) if part == "experiments" else run(designs, note)
-            write_text_atomic(out / f"engine-{part}.json", json.dumps(numbers[part], indent=2) + "\n")
+            path = out / f"engine-{part}.json"
+            kept = json.loads(path.read_text()) if path.is_file() and set(problems) != set(PROBLEMS) else {}
+            numbers[part] = {**kept, **(run(designs, out, note) if part == "experiments" else run(designs, note))}
+            write_text_atomic(path, json.dumps(numbers[part], indent=2) + "\n")
     return numbers
 
 
+def _main(argv) -> None:
+    args = list(argv)
+    problems = tuple(PROBLEMS)
+    if "--problems" in args:
+        i = args.index("--problems")
+        problems = tuple(args[i + 1].split(","))
+        del args[i : i + 2]
+    unknown = sorted(set(problems) - set(PROBLEMS))
+    if unknown:
+        sys.exit(f"--problems: {unknown[0]!r} is not one of {', '.join(PROBLEMS)}")
+    seed_runs(args[0] if args else "results/engine", parts=tuple(args[1:]) or ("experiments", "limits"), problems=problems)
+
+
 if __name__ == "__main__":
-    seed_runs(sys.argv[1] if len(sys.argv) > 1 else "results/engine", parts=tuple(sys.argv[2:]) or ("experiments", "limits"))
+    _main(sys.argv[1:])

@@ -1,5 +1,8 @@
 # ROS 2 parameters exported by synth for problem: rig-force (status verified)
 #
+# Sign of the measured force: f_e is the force the environment exerts on the arm along the contact normal X, X pointing from the robot into the environment (m s^2 X = F + f_e): a wall the tool presses into pushes back, so f_e is negative.
+# Check on the robot: push the tool back toward the robot by hand; f_e on the contact axis must read negative (if positive, negate it).
+#
 # NOT EXPRESSIBLE as ros2_control's admittance_controller:
 #   the filter Q(s) is not 1 (numerator degree 1, denominator degree 1), so the force feed-forward (m/m_d)/Q - 1 is of higher order than the admittance M s^2 + D s + K that admittance_controller renders.
 # The admittance_controller block below renders only the desired impedance
@@ -14,14 +17,19 @@
 admittance_controller:
   ros__parameters:
     update_rate: 1000
+    ft_sensor:
+      # exponential smoothing of the wrench, f[k] = f[k-1] + c (F_e[k] - f[k-1]): 1.0 passes the force through, as the design assumes (its problem sets no runtime.force_filter; the default 0.05 would add a lag the design does not know)
+      filter_coefficient: 1.0
     admittance:
+      # no joint damping: the design's impedance holds all the damping it assumes (the default 5.0 would add damping outside the model)
+      joint_damping: 0.0
       selected_axes: [false, false, true, false, false, false]
       mass: [50.0, 50.0, 50.0, 50.0, 50.0, 50.0]
       damping_ratio: [0.6999494119801137, 0.6999494119801137, 0.6999494119801137, 0.6999494119801137, 0.6999494119801137, 0.6999494119801137]
       stiffness: [1974.0, 1974.0, 1974.0, 1974.0, 1974.0, 1974.0]
 
 # The exported sampled law, for a custom controller (SI units):
-#   F[k] = H(z) F_e[k] + kp (x_set[k] - x_rel[k]) - kd v_rel[k]
+#   F[k] = H(z) f[k] + kp (x_set[k] - x_rel[k]) - kd v_rel[k], f[k] = f[k-1] + c (F_e[k] - f[k-1]) (f = F_e without force_filter), then |F[k]| <= output_limit and |F[k] - F[k-1]| <= rate_limit sample_time
 # with each chain a cascade of filters/TransferFunctionFilterDouble sections:
 #   force_path: H(z), the block that runs; filter: Q(z); prefilter: the force feed-forward (m/m_d)/Q(z) - 1.
 synth_controller:
@@ -30,6 +38,8 @@ synth_controller:
     not_expressible_because: "the filter Q(s) is not 1 (numerator degree 1, denominator degree 1), so the force feed-forward (m/m_d)/Q - 1 is of higher order than the admittance M s^2 + D s + K that admittance_controller renders"
     problem: "rig-force"
     status: "verified"
+    verified: true
+    force_filter_coefficient: 1.0
     sample_time: 0.001
     method: "tustin"
     prewarp: 43.98203476179567

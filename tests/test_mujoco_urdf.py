@@ -1,0 +1,145 @@
+"""A URDF arm in the MuJoCo rig (synth.engine): MuJoCo's model against Pinocchio's, and against the planar route.
+
+MuJoCo runs are kept to a few seconds of simulated time each.
+"""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+
+import numpy as np
+import pytest
+
+mujoco = pytest.importorskip("mujoco")
+pytest.importorskip("pinocchio")
+
+from conftest import PROBLEMS  # noqa: E402
+from test_arm import SEED, planar_urdf  # noqa: E402
+
+from synth.engine.mujoco_rig import rig_mjcf  # noqa: E402
+from synth.engine.rig import Rig, load_rig  # noqa: E402
+from synth.engine.run import _Rig, engine_run  # noqa: E402
+from synth.errors import ProblemError  # noqa: E402
+from synth.model.arm import UrdfArm, effective_mass  # noqa: E402
+from synth.model.loop import plant_of  # noqa: E402
+from synth.problem.spec import load_problem  # noqa: E402
+from synth.seed.rig import hand_design  # noqa: E402
+
+POSE = (-1.2042, 1.2)
+BASE = ((11.97, 52.65, 23155.0),)
+
+#: a spatial three-joint arm: yaw about Z, a shoulder about a rotated Y, an elbow about a
+#: skew axis, full inertias with products, a heavy root link, a tool frame turned and offset
+SPATIAL_URDF = """<robot name="spatial3">
+  <link name="base"><inertial><origin xyz="0 0 0.02"/><mass value="2.0"/><inertia ixx="0.004" iyy="0.004" izz="0.006" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <link name="turret"><inertial><origin xyz="0.004 -0.003 0.05"/><mass value="1.5"/><inertia ixx="0.006" iyy="0.005" izz="0.004" ixy="0.0004" ixz="-0.0003" iyz="0.0002"/></inertial></link>
+  <link name="upper"><inertial><origin xyz="0.12 0.006 -0.004"/><mass value="7.0"/><inertia ixx="0.004" iyy="0.02" izz="0.021" ixy="0.001" ixz="0.0005" iyz="-0.0004"/></inertial></link>
+  <link name="fore"><inertial><origin xyz="0.1 0.01 0.0"/><mass value="2.8"/><inertia ixx="0.0015" iyy="0.006" izz="0.0062" ixy="-0.0003" ixz="0.0002" iyz="0.0001"/></inertial></link>
+  <link name="tool"/>
+  <joint name="yaw" type="revolute"><parent link="base"/><child link="turret"/><origin xyz="0 0 0.05"/><axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="100" velocity="10"/></joint>
+  <joint name="shoulder" type="revolute"><parent link="turret"/><child link="upper"/><origin xyz="0.01 0 0.1" rpy="0.2 0 0.1"/><axis xyz="0 1 0"/><limit lower="-3" upper="3" effort="100" velocity="10"/></joint>
+  <joint name="elbow" type="revolute"><parent link="upper"/><child link="fore"/><origin xyz="0.25 0 0" rpy="0 0 -0.1"/><axis xyz="0 0.6 0.8"/><limit lower="-3" upper="3" effort="100" velocity="10"/></joint>
+  <joint name="tool_fixed" type="fixed"><parent link="fore"/><child link="tool"/><origin xyz="0.2 0 0.01" rpy="0.3 -0.2 0.1"/></joint>
+</robot>
+"""
+SPATIAL_POSE = (-0.3, 0.6, 1.2)
+
+
+@pytest.fixture
+def spatial(tmp_path):
+    path = tmp_path / "spatial.urdf"
+    path.write_text(SPATIAL_URDF)
+    return UrdfArm(path, "tool")
+
+
+@pytest.fixture
+def seed_urdf(tmp_path):
+    return UrdfArm(planar_urdf(SEED, tmp_path / "arm.urdf"), "tool")
+
+
+def _engine_mass(rig: Rig, tangential: str) -> float:
+    r = _Rig(rig, 1e-4)
+    r.settle_at(0.0, 0.0)  # the base at rest: the arm at the rig's pose
+    return r.normal_mass(tangential)
+
+
+@pytest.mark.parametrize("normal", [(1.0, 0.0, 0.0), (0.8, 0.0, -0.6), (0.3, -0.4, 0.5)])
+def test_spatial_arm_mass_along_the_normal_in_mujoco_equals_pinocchio(spatial, normal):
+    """MuJoCo's ``mj_fullM`` and ``mj_jacSite`` on the MJCF written from the URDF give Pinocchio's ``m_n`` at random poses."""
+    rng = np.random.default_rng(3)
+    for pose in [SPATIAL_POSE, *rng.uniform(-1.5, 1.5, size=(4, 3))]:
+        if np.linalg.svd(spatial.jacobian(np.asarray(pose)), compute_uv=False)[-1] < 0.05:
+            continue
+        rig = Rig(spatial, tuple(pose), normal, BASE, 4e4)
+        assert rig.tangents.shape == (2, 3)
+        np.testing.assert_allclose(rig.tangents @ rig.normal3, 0.0, atol=1e-12)
+        for tangential in ("free", "held"):
+            assert _engine_mass(rig, tangential) == pytest.approx(effective_mass(spatial, pose, normal, tangential=tangential), rel=1e-9)
+
+
+def test_spatial_mjcf_has_pinocchios_joints_and_tip(spatial):
+    rig = Rig(spatial, SPATIAL_POSE, (1.0, 0.0, 0.0), BASE, 4e4)
+    root = ET.fromstring(rig_mjcf(rig, timestep=1e-4))
+    assert [j.get("type") for j in root.iter("joint")] == ["slide", "hinge", "hinge", "hinge"]
+    model = mujoco.MjModel.from_xml_string(rig_mjcf(rig, timestep=1e-4))
+    data = mujoco.MjData(model)
+    for q in (np.array(SPATIAL_POSE), np.array([0.7, -0.4, 2.0])):
+        data.qpos[:] = [0.0, *q]
+        mujoco.mj_forward(model, data)
+        np.testing.assert_allclose(data.site("tip").xpos, spatial.tip_position(q), atol=1e-12)
+        full = np.zeros((model.nv, model.nv))
+        mujoco.mj_fullM(model, data, full)
+        np.testing.assert_allclose(full[1:, 1:], spatial.mass_matrix(q), rtol=1e-9, atol=1e-12)
+        # the plate carries the arm and the URDF's root link: the slide's inertia is base + every link
+        assert full[0, 0] == pytest.approx(11.97 + 2.0 + 1.5 + 7.0 + 2.8, rel=1e-6)
+
+
+def test_table_4_1_urdf_runs_as_the_planar_rig(seed_urdf):
+    """The same arm written as a URDF and given as links: the same MuJoCo run of the seed's force design."""
+    problem = load_problem(PROBLEMS / "rig-force.yaml").model_copy(deep=True)
+    exp = problem.experiment.model_copy(update={"step_time": 0.2, "duration": 0.8})
+    design = hand_design(plant_of(problem), problem)
+    planar = Rig(SEED, POSE, (1.0, 0.0), BASE, 4e4)
+    urdf = Rig(seed_urdf, POSE, (1.0, 0.0, 0.0), BASE, 4e4)
+    np.testing.assert_allclose(urdf.tangents, [[0.0, -1.0, 0.0]], atol=1e-12)  # the URDF's planar span, with the opposite sign
+    a = engine_run(planar, problem, design, experiment=exp)
+    b = engine_run(urdf, problem, design, experiment=exp)
+    step = abs(a.summary["force_step"])
+    for key in ("contact_force", "base_acceleration", "x_r"):
+        np.testing.assert_allclose(b.series[key], a.series[key], rtol=0, atol=1e-9 * max(1.0, float(np.max(np.abs(a.series[key])))))
+    assert np.ptp(a.series["contact_force"][a.series["t"] > 0.2]) > 0.5 * step  # the step moves the trace
+
+
+def test_urdf_rig_bad_input_names_the_field(seed_urdf, tmp_path):
+    with pytest.raises(ProblemError, match=r"rig\.normal: .*3-D task space"):
+        Rig(seed_urdf, POSE, (1.0, 0.0), BASE, 4e4)
+    with pytest.raises(ProblemError, match=r"rig\.arm"):
+        load_rig({"arm": {"tip": "tool"}, "pose": list(POSE)}, modes=BASE, wall_stiffness=4e4)
+    rig = load_rig({"arm": {"urdf": "arm.urdf", "tip": "tool"}, "pose": list(POSE)}, modes=BASE, wall_stiffness=4e4, base_dir=tmp_path)
+    assert rig.normal == (1.0, 0.0, 0.0) and isinstance(rig.arm, UrdfArm)
+
+
+@pytest.mark.slow
+def test_spatial_arm_settles_with_a_synth_design(spatial):
+    """The position scheme of the rig on the spatial arm: its ``synth`` design, the law fed MuJoCo's mass every sample, settles in MuJoCo; without Q it does not."""
+    import yaml
+
+    from synth.engine.linear import multibody_decay_rate
+    from synth.synthesis.core import synthesize
+
+    raw = yaml.safe_load((PROBLEMS / "rig-arm-position.yaml").read_text())
+    raw["manipulator"]["arm"] = {"urdf": str(spatial.urdf), "tip": "tool", "joints": list(SPATIAL_POSE)}
+    raw["manipulator"]["normal"] = [1.0, 0.0, 0.0]
+    raw["experiment"].update(step_time=0.5, duration=5.0)
+    problem = load_problem(raw)
+    result = synthesize(problem)
+    assert result.status == "verified"
+    data = result.to_dict()
+    spec = {**data["problem"]["manipulator"]["arm"], "normal": data["problem"]["manipulator"]["normal"]}
+    rig = load_rig(spec, modes=BASE, wall_stiffness=problem.experiment.wall_stiffness)
+    assert rig.pose == SPATIAL_POSE and rig.tangents.shape == (2, 3)
+    assert multibody_decay_rate(rig, problem, result.design, rig.wall_stiffness) < -1.0
+    run = engine_run(rig, problem, result.design, controller_data=data)
+    assert run.summary["settled"], run.summary["force_p2p_last_s"]
+    assert run.summary["steady_force"] == pytest.approx(run.summary["expected_steady_force"], rel=1e-4)
+    assert run.summary["engine"]["arm"] == {"urdf": str(spatial.urdf), "tip": "tool"}
