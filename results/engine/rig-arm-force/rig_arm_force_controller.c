@@ -1,0 +1,121 @@
+/*
+ * Sampled impedance controller exported by synth for problem: rig-arm-force
+ * Certificate status: verified
+ * Ts = 0.001 s (1000 Hz), Tustin prewarped at 43.982 rad/s, delay 1 sample(s), velocity measured
+ * Law, per sample k (SI units: N, m, m/s, kg):
+ *   f[k] = force filter of f_e[k]: none (f = f_e)
+ *   F[k] = H(z) f[k] + kp (x_set[k] - x_rel[k]) - kd v_rel[k], with H = m H_a - 1, kp = m kp_a, kd = m kd_a, that is
+ *   F[k] = m (H_a(z) f[k] + kp_a (x_set[k] - x_rel[k]) - kd_a v_rel[k]) - f[k]:
+ *   the law runs per unit mass; m [kg] is the last argument of _step, read every sample:
+ *   the arm's mass along the contact normal n at the current pose q,
+ *   m = 1/(n^T J(q) M(q)^-1 J(q)^T n) with the tangential directions free
+ *   (n^T (J(q) M(q)^-1 J(q)^T)^-1 n when a stiff tangential impedance holds them),
+ *   M(q) the joint-space inertia, J(q) the translational tip Jacobian.
+ *   The design was verified for 9.755568474187365 kg <= m <= 9.755568474187365 kg (MASS_MIN, MASS_MAX); a mass
+ *   that is NaN, infinite, not positive or outside that range is not used: _step runs
+ *   with the last good mass (NOMINAL_MASS = 9.755568474187365 kg after _reset) and sets
+ *   c.mass_flag (MASS_INVALID, MASS_OUT_OF_RANGE bits) until _reset; c.mass is the mass in use.
+ *   then |F[k]| <= output limit none (runtime.output_limit not set),
+ *   |F[k] - F[k-1]| <= rate limit none (runtime.rate_limit not set) times the sample time.
+ * f_e is the force the environment exerts on the arm along the contact normal X, X
+ * pointing from the robot into the environment (m s_2 X = F + f_e): a wall the tool
+ * presses into pushes back, so f_e is negative.
+ * Check on the robot: push the tool back toward the robot by hand; f_e on the contact axis
+ * must read negative (if positive, negate it).
+ * x_rel = x - x_b measured relative position, v_rel measured relative velocity,
+ * x_set set-point. H_a(z) runs as second-order sections [b0 b1 b2 a0 a1 a2] (a0 = 1)
+ * in direct form II transposed.
+ * Fail-safe: if an input is NaN or infinite, or a state or the command would not be
+ * finite, _step changes nothing, sets fault (FAULT_INPUT, FAULT_NUMERIC bits) and
+ * returns the last good command; it keeps doing so until _reset. Read c.fault every
+ * sample; c.limited says whether the last command was cut by a limit.
+ * Apply F[k] 1 sample(s) later through a zero-order hold, as the design assumes.
+ * Compile without -ffast-math so the arithmetic is that of the reference runtime.
+ */
+#include <math.h>
+#include "rig_arm_force_controller.h"
+
+static const double rig_arm_force_controller_sos[RIG_ARM_FORCE_CONTROLLER_SECTIONS][6] = {
+    {0.12535621497229102, -0.12239911051364183, 0.0, 1.0, -0.8521447770675404, 0.0}
+};
+static const double rig_arm_force_controller_kp = 39.480000000000004;
+static const double rig_arm_force_controller_kd = 8.796000000000001;
+
+void rig_arm_force_controller_reset(rig_arm_force_controller *c)
+{
+    int i;
+    for (i = 0; i < RIG_ARM_FORCE_CONTROLLER_SECTIONS; ++i) {
+        c->state[i][0] = 0.0;
+        c->state[i][1] = 0.0;
+    }
+    c->filtered_force = 0.0;
+    c->last_output = 0.0;
+    c->fault = 0;
+    c->limited = 0;
+    c->mass = RIG_ARM_FORCE_CONTROLLER_NOMINAL_MASS;
+    c->mass_flag = 0;
+}
+
+void rig_arm_force_controller_init(rig_arm_force_controller *c)
+{
+    int i, j;
+    for (i = 0; i < RIG_ARM_FORCE_CONTROLLER_SECTIONS; ++i) {
+        for (j = 0; j < 6; ++j) {
+            c->sos[i][j] = rig_arm_force_controller_sos[i][j];
+        }
+    }
+    c->kp = rig_arm_force_controller_kp;
+    c->kd = rig_arm_force_controller_kd;
+    rig_arm_force_controller_reset(c);
+}
+
+double rig_arm_force_controller_step(rig_arm_force_controller *c, double f_e, double x_rel, double v_rel, double x_set, double m)
+{
+    double nw[RIG_ARM_FORCE_CONTROLLER_SECTIONS][2];
+    double x, y, u, filtered;
+    int i;
+    if (c->fault) {
+        return c->last_output;
+    }
+    if (!(isfinite(f_e) && isfinite(x_rel) && isfinite(v_rel) && isfinite(x_set))) {
+        c->fault |= RIG_ARM_FORCE_CONTROLLER_FAULT_INPUT;
+        return c->last_output;
+    }
+    if (!(isfinite(m) && m > 0.0)) {
+        c->mass_flag |= RIG_ARM_FORCE_CONTROLLER_MASS_INVALID;
+        m = c->mass;
+    } else if (m < RIG_ARM_FORCE_CONTROLLER_MASS_MIN || m > RIG_ARM_FORCE_CONTROLLER_MASS_MAX) {
+        c->mass_flag |= RIG_ARM_FORCE_CONTROLLER_MASS_OUT_OF_RANGE;
+        m = c->mass;
+    }
+    x = f_e;
+    filtered = x;
+    for (i = 0; i < RIG_ARM_FORCE_CONTROLLER_SECTIONS; ++i) {
+        const double *s = c->sos[i];
+        const double *w = c->state[i];
+        y = s[0] * x + w[0];
+        nw[i][0] = s[1] * x - s[4] * y + w[1];
+        nw[i][1] = s[2] * x - s[5] * y;
+        x = y;
+    }
+    u = m * (x + c->kp * (x_set - x_rel) - c->kd * v_rel) - filtered;
+    if (!(isfinite(u) && isfinite(filtered))) {
+        c->fault |= RIG_ARM_FORCE_CONTROLLER_FAULT_NUMERIC;
+        return c->last_output;
+    }
+    for (i = 0; i < RIG_ARM_FORCE_CONTROLLER_SECTIONS; ++i) {
+        if (!(isfinite(nw[i][0]) && isfinite(nw[i][1]))) {
+            c->fault |= RIG_ARM_FORCE_CONTROLLER_FAULT_NUMERIC;
+            return c->last_output;
+        }
+    }
+    for (i = 0; i < RIG_ARM_FORCE_CONTROLLER_SECTIONS; ++i) {
+        c->state[i][0] = nw[i][0];
+        c->state[i][1] = nw[i][1];
+    }
+    c->filtered_force = filtered;
+    c->mass = m;
+    c->limited = 0;
+    c->last_output = u;
+    return u;
+}

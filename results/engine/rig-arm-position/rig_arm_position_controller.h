@@ -1,0 +1,81 @@
+/*
+ * Sampled impedance controller exported by synth for problem: rig-arm-position
+ * Certificate status: verified
+ * Ts = 0.001 s (1000 Hz), Tustin prewarped at 43.982 rad/s, delay 1 sample(s), velocity measured
+ * Law, per sample k (SI units: N, m, m/s, kg):
+ *   f[k] = force filter of f_e[k]: none (f = f_e)
+ *   F[k] = H(z) f[k] + kp (x_set[k] - x_rel[k]) - kd v_rel[k], with H = m H_a - 1, kp = m kp_a, kd = m kd_a, that is
+ *   F[k] = m (H_a(z) f[k] + kp_a (x_set[k] - x_rel[k]) - kd_a v_rel[k]) - f[k]:
+ *   the law runs per unit mass; m [kg] is the last argument of _step, read every sample:
+ *   the arm's mass along the contact normal n at the current pose q,
+ *   m = 1/(n^T J(q) M(q)^-1 J(q)^T n) with the tangential directions free
+ *   (n^T (J(q) M(q)^-1 J(q)^T)^-1 n when a stiff tangential impedance holds them),
+ *   M(q) the joint-space inertia, J(q) the translational tip Jacobian.
+ *   The design was verified for 9.755568474187365 kg <= m <= 9.755568474187365 kg (MASS_MIN, MASS_MAX); a mass
+ *   that is NaN, infinite, not positive or outside that range is not used: _step runs
+ *   with the last good mass (NOMINAL_MASS = 9.755568474187365 kg after _reset) and sets
+ *   c.mass_flag (MASS_INVALID, MASS_OUT_OF_RANGE bits) until _reset; c.mass is the mass in use.
+ *   then |F[k]| <= output limit none (runtime.output_limit not set),
+ *   |F[k] - F[k-1]| <= rate limit none (runtime.rate_limit not set) times the sample time.
+ * f_e is the force the environment exerts on the arm along the contact normal X, X
+ * pointing from the robot into the environment (m s_2 X = F + f_e): a wall the tool
+ * presses into pushes back, so f_e is negative.
+ * Check on the robot: push the tool back toward the robot by hand; f_e on the contact axis
+ * must read negative (if positive, negate it).
+ * x_rel = x - x_b measured relative position, v_rel measured relative velocity,
+ * x_set set-point. H_a(z) runs as second-order sections [b0 b1 b2 a0 a1 a2] (a0 = 1)
+ * in direct form II transposed.
+ * Fail-safe: if an input is NaN or infinite, or a state or the command would not be
+ * finite, _step changes nothing, sets fault (FAULT_INPUT, FAULT_NUMERIC bits) and
+ * returns the last good command; it keeps doing so until _reset. Read c.fault every
+ * sample; c.limited says whether the last command was cut by a limit.
+ * Apply F[k] 1 sample(s) later through a zero-order hold, as the design assumes.
+ * Compile without -ffast-math so the arithmetic is that of the reference runtime.
+ */
+#ifndef RIG_ARM_POSITION_CONTROLLER_H
+#define RIG_ARM_POSITION_CONTROLLER_H
+
+/* 1 when the exported design was verified, 0 when it was exported with --force */
+#define RIG_ARM_POSITION_CONTROLLER_VERIFIED 1
+/* number of second-order sections of H_a(z) */
+#define RIG_ARM_POSITION_CONTROLLER_SECTIONS 2
+/* sample time [s] */
+#define RIG_ARM_POSITION_CONTROLLER_SAMPLE_TIME 0.001
+/* computation delay the design assumes [samples] */
+#define RIG_ARM_POSITION_CONTROLLER_DELAY_SAMPLES 1
+/* the law takes the mass m [kg] as the last argument of _step: the masses the design was verified for [kg] */
+#define RIG_ARM_POSITION_CONTROLLER_MASS_MIN 9.755568474187365
+#define RIG_ARM_POSITION_CONTROLLER_MASS_MAX 9.755568474187365
+/* the mass [kg] the design was built with, used until _step reads a good one */
+#define RIG_ARM_POSITION_CONTROLLER_NOMINAL_MASS 9.755568474187365
+/* mass bits: a mass was NaN, infinite or not positive; outside [MASS_MIN, MASS_MAX] */
+#define RIG_ARM_POSITION_CONTROLLER_MASS_INVALID 1
+#define RIG_ARM_POSITION_CONTROLLER_MASS_OUT_OF_RANGE 2
+/* fault bits: an input was NaN or infinite; a state or the command would not be finite */
+#define RIG_ARM_POSITION_CONTROLLER_FAULT_INPUT 1
+#define RIG_ARM_POSITION_CONTROLLER_FAULT_NUMERIC 2
+/* limited bits: the last command was cut to the output limit; to the rate limit */
+#define RIG_ARM_POSITION_CONTROLLER_LIMITED_OUTPUT 1
+#define RIG_ARM_POSITION_CONTROLLER_LIMITED_RATE 2
+
+typedef struct {
+    double sos[RIG_ARM_POSITION_CONTROLLER_SECTIONS][6];   /* H_a(z) sections: b0 b1 b2 a0 a1 a2 */
+    double kp;                       /* kp_a [N/m per kg] */
+    double kd;                       /* kd_a [N s/m per kg] */
+    double state[RIG_ARM_POSITION_CONTROLLER_SECTIONS][2];  /* direct form II transposed states */
+    double filtered_force;           /* force filter state f[k-1] [N] */
+    double last_output;              /* last good command [N] */
+    int fault;                       /* 0, or fault bits: the command is held until reset */
+    int limited;                     /* limited bits of the last command */
+    double mass;                     /* the mass in use [kg]: the last good one */
+    int mass_flag;                   /* 0, or mass bits of the masses refused since reset */
+} rig_arm_position_controller;
+
+/* Load the coefficients and zero the state. */
+void rig_arm_position_controller_init(rig_arm_position_controller *c);
+/* Zero the state, the force filter, the last command and the fault; the mass back to NOMINAL_MASS; keep the coefficients. */
+void rig_arm_position_controller_reset(rig_arm_position_controller *c);
+/* One sample: returns the force command F[k] [N] (the last good one while c->fault is set); m [kg] is the arm's mass along the contact normal at the current pose. */
+double rig_arm_position_controller_step(rig_arm_position_controller *c, double f_e, double x_rel, double v_rel, double x_set, double m);
+
+#endif /* RIG_ARM_POSITION_CONTROLLER_H */
