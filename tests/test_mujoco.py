@@ -65,7 +65,7 @@ def test_mjcf_carries_the_arm_the_base_modes_in_series_and_the_sensor():
     # MuJoCo's joint-space inertia of the arm equals synth.model.arm's M(q); the base chain's is diag(m_i)
     full = np.zeros((model.nv, model.nv))
     mujoco.mj_fullM(model, data, full)
-    np.testing.assert_allclose(full[2:, 2:], TABLE_4_1.mass_matrix(np.array(POSE)), rtol=1e-6)
+    np.testing.assert_allclose(full[2:, 2:], TABLE_4_1.mass_matrix(np.array(POSE)), rtol=1e-9)
     arm_mass = sum(link.mass for link in TABLE_4_1.links)
     np.testing.assert_allclose(full[:2, :2], np.diag([11.97, 3.0]) + arm_mass + 3 * TINY_MASS, rtol=1e-9, atol=1e-5)
     np.testing.assert_allclose(data.site("tip").xpos[:2], TABLE_4_1.tip_position(np.array(POSE)), atol=1e-12)
@@ -224,7 +224,7 @@ def test_mass_the_law_gets_in_the_engine_is_the_arms_mass_along_the_normal(pose)
     r = _Rig(load_rig(spec, modes=BASE, wall_stiffness=4e4), 1e-4)
     r.settle_at(0.0, 0.0)
     for tangential in ("free", "held"):
-        assert r.normal_mass(tangential) == pytest.approx(effective_mass(TABLE_4_1, pose, (1.0, 0.0), tangential=tangential), rel=1e-6)
+        assert r.normal_mass(tangential) == pytest.approx(effective_mass(TABLE_4_1, pose, (1.0, 0.0), tangential=tangential), rel=1e-9)
 
 
 @pytest.mark.slow
