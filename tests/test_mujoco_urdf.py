@@ -119,21 +119,31 @@ def test_urdf_rig_bad_input_names_the_field(seed_urdf, tmp_path):
     assert rig.normal == (1.0, 0.0, 0.0) and isinstance(rig.arm, UrdfArm)
 
 
-@pytest.mark.slow
-def test_spatial_arm_settles_with_a_synth_design(spatial):
-    """The position scheme of the rig on the spatial arm: its ``synth`` design, the law fed MuJoCo's mass every sample, settles in MuJoCo; without Q it does not."""
+@pytest.fixture(scope="module")
+def spatial_design(tmp_path_factory):
+    """``(problem, result)``: the position scheme of the rig on the spatial arm at ``SPATIAL_POSE``, designed by ``synth``."""
     import yaml
 
-    from synth.engine.linear import multibody_decay_rate
     from synth.synthesis.core import synthesize
 
+    path = tmp_path_factory.mktemp("spatial") / "spatial.urdf"
+    path.write_text(SPATIAL_URDF)
     raw = yaml.safe_load((PROBLEMS / "rig-arm-position.yaml").read_text())
-    raw["manipulator"]["arm"] = {"urdf": str(spatial.urdf), "tip": "tool", "joints": list(SPATIAL_POSE)}
+    raw["manipulator"]["arm"] = {"urdf": str(path), "tip": "tool", "joints": list(SPATIAL_POSE)}
     raw["manipulator"]["normal"] = [1.0, 0.0, 0.0]
     raw["experiment"].update(step_time=0.5, duration=5.0)
     problem = load_problem(raw)
     result = synthesize(problem)
     assert result.status == "verified"
+    return problem, result
+
+
+@pytest.mark.slow
+def test_spatial_arm_settles_with_a_synth_design(spatial_design):
+    """Its ``synth`` design, the law fed MuJoCo's mass along the normal every sample, settles in MuJoCo."""
+    from synth.engine.linear import multibody_decay_rate
+
+    problem, result = spatial_design
     data = result.to_dict()
     spec = {**data["problem"]["manipulator"]["arm"], "normal": data["problem"]["manipulator"]["normal"]}
     rig = load_rig(spec, modes=BASE, wall_stiffness=problem.experiment.wall_stiffness)
@@ -141,5 +151,26 @@ def test_spatial_arm_settles_with_a_synth_design(spatial):
     assert multibody_decay_rate(rig, problem, result.design, rig.wall_stiffness) < -1.0
     run = engine_run(rig, problem, result.design, controller_data=data)
     assert run.summary["settled"], run.summary["force_p2p_last_s"]
+    assert run.summary["contact_losses"] > 0  # the step is a real test: the tip leaves the wall and comes back
     assert run.summary["steady_force"] == pytest.approx(run.summary["expected_steady_force"], rel=1e-4)
-    assert run.summary["engine"]["arm"] == {"urdf": str(spatial.urdf), "tip": "tool"}
+    assert run.summary["engine"]["arm"] == {"urdf": spec["urdf"], "tip": "tool"}
+
+
+@pytest.mark.slow
+def test_cli_runs_a_urdf_problem_from_its_controller_file(spatial_design, tmp_path, capsys):
+    import json
+
+    from synth.cli import main
+
+    _, result = spatial_design
+    path = result.to_json(tmp_path / "controller.json")
+    out = tmp_path / "out"
+    assert main(["simulate", str(path), "--engine", "mujoco", "--duration", "0.6", "--pose=-0.3,0.62,1.2", "--out", str(out)]) == 0, capsys.readouterr().err
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["engine"]["pose"] == [-0.3, 0.62, 1.2] and summary["engine"]["normal"] == [1.0, 0.0, 0.0]
+    assert len(summary["engine"]["tangents"]) == 2
+    model = mujoco.MjModel.from_xml_path(str(out / "model.xml"))
+    assert model.nv == 1 + 3 and model.nu == 3
+    # two angles for a three-joint arm: refused naming the field, nothing written
+    assert main(["simulate", str(path), "--engine", "mujoco", "--pose=-0.3,0.6", "--out", str(tmp_path / "bad")]) == 2
+    assert "rig.pose" in capsys.readouterr().err and not (tmp_path / "bad").exists()

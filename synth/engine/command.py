@@ -28,7 +28,7 @@ def _pose(text: str) -> tuple[float, ...]:
     try:
         return tuple(float(v) for v in text.split(","))
     except ValueError:
-        raise ProblemError("--pose", f"{text!r} is not a list of angles", "give the joint angles [rad] separated by commas, e.g. --pose -1.2042,1.2") from None
+        raise ProblemError("--pose", f"{text!r} is not a list of angles", "give the joint angles [rad] separated by commas, e.g. --pose=-1.2042,1.2 (with = when the first is negative)") from None
 
 
 def rig_for(args, data: dict, problem, modes):
