@@ -94,6 +94,23 @@ def test_spatial_mjcf_has_pinocchios_joints_and_tip(spatial):
         assert full[0, 0] == pytest.approx(11.97 + 2.0 + 1.5 + 7.0 + 2.8, rel=1e-6)
 
 
+def test_mjcf_written_from_pinocchio_equals_mujocos_own_urdf_parser(spatial):
+    """An independent route: MuJoCo reads the URDF itself (fixed joints kept, inertias as written); its ``M(q)`` and tool frame equal the rig's arm."""
+    text = SPATIAL_URDF.replace('<robot name="spatial3">', '<robot name="spatial3"><mujoco><compiler discardvisual="true" fusestatic="false" balanceinertia="false"/></mujoco>')
+    own = mujoco.MjModel.from_xml_string(text)
+    rig_model = mujoco.MjModel.from_xml_string(rig_mjcf(Rig(spatial, SPATIAL_POSE, (1.0, 0.0, 0.0), (), 4e4), timestep=1e-4))
+    a, b = mujoco.MjData(own), mujoco.MjData(rig_model)
+    for q in (np.array(SPATIAL_POSE), np.array([0.7, -0.4, 2.0]), np.array([-2.1, 1.1, -0.5])):
+        a.qpos[:], b.qpos[:] = q, q
+        mujoco.mj_forward(own, a)
+        mujoco.mj_forward(rig_model, b)
+        ma, mb = np.zeros((3, 3)), np.zeros((3, 3))
+        mujoco.mj_fullM(own, a, ma)
+        mujoco.mj_fullM(rig_model, b, mb)
+        np.testing.assert_allclose(mb, ma, rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(b.site("tip").xpos, a.body("tool").xpos, atol=1e-12)
+
+
 def test_table_4_1_urdf_runs_as_the_planar_rig(seed_urdf):
     """The same arm written as a URDF and given as links: the same MuJoCo run of the seed's force design."""
     problem = load_problem(PROBLEMS / "rig-force.yaml").model_copy(deep=True)
