@@ -127,6 +127,21 @@ def test_table_4_1_urdf_runs_as_the_planar_rig(seed_urdf):
     assert np.ptp(a.series["contact_force"][a.series["t"] > 0.2]) > 0.5 * step  # the step moves the trace
 
 
+@pytest.mark.parametrize("base", [(), BASE], ids=["locked", "on-base"])
+def test_static_push_along_a_tilted_normal_measures_the_wall_stiffness(spatial, base):
+    """The wall along a 3-D normal, the two tangents held: a 20 N push reads 20 N on the tip's force sensor and ``k_e`` from the penetration."""
+    from synth.engine.run import static_push
+
+    normal = (0.8, 0.0, -0.6)
+    wall = 1e5
+    rig = Rig(spatial, SPATIAL_POSE, normal, base, wall, 2.0 * np.sqrt(wall * effective_mass(spatial, SPATIAL_POSE, normal, tangential="held")))
+    # on the base: its mode carries the arm's 13.3 kg and the root's 2 kg, and rings down at about 1 1/s
+    push = static_push(rig, 20.0, duration=6.0 if base else 1.0)
+    assert push["force"] == pytest.approx(20.0, rel=1e-3)
+    assert push["stiffness"] == pytest.approx(wall, rel=1e-2)
+    assert push["base"] == pytest.approx(-20.0 / BASE[0][2] if base else 0.0, rel=1e-2, abs=1e-12)
+
+
 def test_urdf_rig_bad_input_names_the_field(seed_urdf, tmp_path):
     with pytest.raises(ProblemError, match=r"rig\.normal: .*3-D task space"):
         Rig(seed_urdf, POSE, (1.0, 0.0), BASE, 4e4)
