@@ -114,18 +114,23 @@ def _joint_axis(model, data, i: int) -> tuple[str, np.ndarray]:
     return "slide", linear / np.linalg.norm(linear)
 
 
+def _drawn(end) -> str:
+    """A capsule from the body's origin to ``end`` [m] (drawn only: the inertias are given, not computed from geoms)."""
+    return f'<geom type="capsule" fromto="{_v([0, 0, 0, *end])}" size="0.012" rgba="0.3 0.5 0.8 1"/>' if np.linalg.norm(end) > 1e-9 else ""
+
+
 def _urdf_body(model, data, i: int, tip) -> list[str]:
-    names = model.names
+    """Pinocchio joint ``i`` as the MJCF body ``link<i>`` with its joint ``q<i>``, and its children."""
     kind, axis = _joint_axis(model, data, i)
     inertia = model.inertias[i]
-    lines = [f'<body name="link{i}" {_placement(model.jointPlacements[i])}>', f'<joint name="q{i}" type="{kind}" axis="{_v(axis)}"/>', f"<!-- URDF joint {names[i]} -->",
-             _inertial(inertia.mass, inertia.lever, inertia.inertia)]
+    children = [c for c in range(i + 1, model.njoints) if model.parents[c] == i]
+    lines = [f'<body name="link{i}" {_placement(model.jointPlacements[i])}>', f'<joint name="q{i}" type="{kind}" axis="{_v(axis)}"/>', _inertial(inertia.mass, inertia.lever, inertia.inertia)]
+    lines += [_drawn(model.jointPlacements[c].translation) for c in children]
     if tip.parentJoint == i:
-        lines += [f'<body name="sensor" {_placement(tip.placement)}>', _MASSLESS, '<site name="tip" size="0.008" rgba="0.9 0.2 0.2 1"/>', "</body>"]
-    for child in range(i + 1, model.njoints):
-        if model.parents[child] == i:
-            lines += _urdf_body(model, data, child, tip)
-    return lines + ["</body>"]
+        lines += [_drawn(tip.placement.translation), f'<body name="sensor" {_placement(tip.placement)}>', _MASSLESS, '<site name="tip" size="0.008" rgba="0.9 0.2 0.2 1"/>', "</body>"]
+    for child in children:
+        lines += _urdf_body(model, data, child, tip)
+    return [line for line in lines if line] + ["</body>"]
 
 
 def _urdf_arm_xml(rig: Rig) -> tuple[str, list[str]]:
