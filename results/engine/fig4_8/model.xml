@@ -7,7 +7,7 @@
 <worldbody>
 <light pos="0 0 2" dir="0 0 -1"/>
 <camera name="top" pos="0.1 0 1.0" xyaxes="1 0 0 0 1 0"/>
-<geom name="wall" type="box" pos="0.24490344793051902 0.0 0.0" euler="0 0 0.0" size="0.01 0.3 0.05" rgba="0.6 0.6 0.6 0.5"/>
+<geom name="wall" type="box" pos="0.24490344793051902 0.0 0.0" zaxis="1.0 0.0 0.0" size="0.3 0.3 0.01" rgba="0.6 0.6 0.6 0.5"/>
 <body name="base_mode1">
 <joint name="base1" type="slide" axis="1.0 0.0 0.0" stiffness="23155.0" damping="52.65" armature="11.97"/>
 <inertial pos="0 0 0" mass="1e-06" diaginertia="1e-09 1e-09 1e-09"/>
@@ -24,7 +24,7 @@
 <inertial pos="0.1288 0.0 0.0" mass="2.76" diaginertia="0.0098 0.0098 0.0098"/>
 <geom type="capsule" fromto="0.0 0.0 0.0 0.1625 0.0 0.0" size="0.012" rgba="0.3 0.5 0.8 1"/>
 <body name="sensor" pos="0.1625 0.0 0.0">
-<inertial pos="0 0 0" mass="1e-06" diaginertia="1e-09 1e-09 1e-09"/>
+<inertial pos="0 0 0" mass="0" diaginertia="0 0 0"/>
 <site name="tip" size="0.008" rgba="0.9 0.2 0.2 1"/>
 </body>
 </body>
