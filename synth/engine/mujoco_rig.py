@@ -152,9 +152,11 @@ def _urdf_arm_xml(rig: Rig) -> tuple[str, list[str]]:
 
 
 def _wall_geom(rig: Rig) -> str:
-    n = rig.normal3
+    """The wall drawn: a plate 2 cm thick behind the surface, 0.6 m along the first tangent, 0.1 m (planar) or 0.6 m across."""
+    n, t = rig.normal3, rig.tangents[0]
     centre = n * (rig.surface + 0.01)
-    return f'<geom name="wall" type="box" pos="{_v(centre)}" zaxis="{_v(n)}" size="0.3 0.3 0.01" rgba="0.6 0.6 0.6 0.5"/>'
+    across = 0.05 if isinstance(rig.arm, PlanarArm) else 0.3
+    return f'<geom name="wall" type="box" pos="{_v(centre)}" xyaxes="{_v([*t, *np.cross(n, t)])}" size="0.3 {across!r} 0.01" rgba="0.6 0.6 0.6 0.5"/>'
 
 
 def rig_mjcf(rig: Rig, *, timestep: float) -> str:
