@@ -7,7 +7,7 @@
 <worldbody>
 <light pos="0 0 2" dir="0 0 -1"/>
 <camera name="top" pos="0.1 0 1.0" xyaxes="1 0 0 0 1 0"/>
-<geom name="wall" type="box" pos="0.24490344793051902 0.0 0.0" zaxis="1.0 0.0 0.0" size="0.3 0.3 0.01" rgba="0.6 0.6 0.6 0.5"/>
+<geom name="wall" type="box" pos="0.24490344793051902 0.0 0.0" xyaxes="-0.0 1.0 0.0 0.0 -0.0 1.0" size="0.3 0.05 0.01" rgba="0.6 0.6 0.6 0.5"/>
 <body name="base_mode1">
 <joint name="base1" type="slide" axis="1.0 0.0 0.0" stiffness="23155.0" damping="52.65" armature="11.97"/>
 <inertial pos="0 0 0" mass="1e-06" diaginertia="1e-09 1e-09 1e-09"/>
