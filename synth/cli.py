@@ -82,6 +82,20 @@ def _numeric_failure(exc: BaseException) -> tuple[int, str]:
     )
 
 
+#: options whose value may start with a minus sign (a list of angles: ``--pose -1.2,1.2``)
+_SIGNED_LISTS = ("--pose",)
+
+
+def _values_joined(argv: list[str]) -> list[str]:
+    """``argv`` with ``--pose -1.2,1.2`` written ``--pose=-1.2,1.2``, which argparse would take for an option."""
+    out: list[str] = []
+    it = iter(argv)
+    for token in it:
+        value = next(it, None) if token in _SIGNED_LISTS else None
+        out.append(token if value is None else f"{token}={value}")
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``synth`` console script; returns the exit status.
 
@@ -93,8 +107,7 @@ def main(argv: list[str] | None = None) -> int:
 
     import numpy as np
 
-
-    args = build_parser().parse_args(argv)
+    args = build_parser().parse_args(_values_joined(sys.argv[1:] if argv is None else list(argv)))
     module = importlib.import_module(f"synth.commands.{args.command}")
     try:
         _check_options(args)
@@ -103,7 +116,6 @@ def main(argv: list[str] | None = None) -> int:
         print(f"synth: error: {exc}", file=sys.stderr)
         return EXIT_INPUT
     except ImportError as exc:  # an optional dependency that is not installed: name the extra
-
         message = missing_extra(exc)
         if message is None:
             raise

@@ -237,3 +237,11 @@ def test_unwritable_out_dir_exit_2_one_line(tmp_path):
     assert_one_line_error(stderr, r"file\.txt/out/controller\.json: cannot be written", r"choose a writable --out folder")
     assert blocker.read_text(encoding="utf-8") == "not a folder"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["file.txt"]
+
+
+@pytest.mark.parametrize("pose", ["-1.2042,1.2", "0.3,-0.6,1.2"])
+def test_a_pose_with_a_leading_minus_sign_is_the_value_of_pose(pose):
+    from synth.cli import _values_joined, build_parser
+
+    args = build_parser().parse_args(_values_joined(["simulate", "c.json", "--engine", "mujoco", "--pose", pose, "--duration", "1"]))
+    assert args.pose == pose and args.duration == 1.0
