@@ -47,21 +47,32 @@ def wall_continuation(problem: Problem, plant: Plant, grid: np.ndarray, backend:
     if not criterion_holds(free, cert):
         return None
     lo, hi = problem.runtime.wall_stiffness
-    report = sampled_check(context_of(problem, plant), design)
+    ctx = context_of(problem, plant)
+    report = sampled_check(ctx, design)
     if report.required_holds:
         return Refined(x, design, cert, iters)
     first_bad = min(a for a, b in report.unstable_walls if b >= lo and a <= hi)
     k0 = max(lo, first_bad)
     n = max(1, int(math.ceil(math.log10(hi / k0) * _CONTINUATION_PER_DECADE)))
     stages = np.logspace(math.log10(k0), math.log10(hi), n + 1)[1:] if hi > k0 else np.array([hi])
-    for i, k in enumerate(stages[:-1], 1):
-        x = _stage_step(problem, plant, float(k), x, grid, backend)
+    i = 0
+    while i < stages.size - 1:
+        x = _stage_step(problem, plant, float(stages[i]), x, grid, backend)
+        # a stage's design may hold walls beyond its own: the stages it holds already are skipped
+        i = min(stages.size - 1, max(i + 1, int(np.searchsorted(stages, _held_to(ctx, x), side="right"))))
         if progress is not None:
-            progress(i, stages.size, f"wall continuation to {k:.3g} N/m")
-    out = refine(context_of(problem, plant), x, grid, backend)
+            progress(i, stages.size, f"wall continuation to {stages[i - 1]:.3g} N/m")
+    out = refine(ctx, x, grid, backend)
     if progress is not None:
         progress(stages.size, stages.size, f"wall continuation to {hi:.3g} N/m")
     return out
+
+
+def _held_to(ctx, x: np.ndarray) -> float:
+    """The stiffest wall [N/m] of the required range's scan up to which the design at ``x`` decays as a stage asks (its low end when it fails there)."""
+    scan = wall_scan(ctx.problem)
+    bad = np.flatnonzero(decay_on_walls(ctx, ctx.design(x), scan) >= SIGMA_MIN * 0.5)
+    return float(scan[max(bad[0] - 1, 0)] if bad.size else scan[-1])
 
 
 def _stage_step(problem: Problem, plant: Plant, wall_max: float, x: np.ndarray, grid: np.ndarray, backend: Backend) -> np.ndarray:
@@ -71,8 +82,11 @@ def _stage_step(problem: Problem, plant: Plant, wall_max: float, x: np.ndarray, 
     """
     stage = _with_walls(problem, (problem.runtime.wall_stiffness[0], wall_max))
     ctx = context_of(stage, plant)
+    # the required range's scan up to this stage's top: every stage shares its walls (and their zero-order holds)
+    full = wall_scan(problem)
+    scan = np.r_[full[full < wall_max * (1.0 - 1e-9)], wall_max]
     slots = initial_slots(ctx, ctx.design(x), grid)
-    walls = np.unique(np.r_[initial_walls(stage), worst_walls(ctx, ctx.design(x))])
+    walls = np.unique(np.r_[initial_walls(stage), worst_walls(ctx, ctx.design(x), scan=scan)])
     for round_ in range(2):
         solved = backend.solve(ctx, x, slots, sampled=SampledSlots(walls), continues=round_ > 0)
         x_new = snap_to_structure(ctx.layout, solved.x)
@@ -80,8 +94,8 @@ def _stage_step(problem: Problem, plant: Plant, wall_max: float, x: np.ndarray, 
             return x_new
         x = x_new
         design = ctx.design(x)
-        if float(np.max(decay_on_walls(ctx, design, wall_scan(stage)))) < SIGMA_MIN * 0.5:
+        if float(np.max(decay_on_walls(ctx, design, scan))) < SIGMA_MIN * 0.5:
             break
-        walls = np.unique(np.r_[walls, worst_walls(ctx, design)])
+        walls = np.unique(np.r_[walls, worst_walls(ctx, design, scan=scan)])
         slots = np.unique(np.r_[slots, local_peaks(grid, violation_measure(ctx, design, grid), 0.0, 6)])
     return x

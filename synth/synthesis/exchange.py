@@ -136,9 +136,9 @@ def wall_scan(problem: Problem) -> np.ndarray:
     return np.logspace(math.log10(lo), math.log10(hi), n)
 
 
-def worst_walls(ctx: Context, design: Design, keep: int = _NEW_WALLS) -> np.ndarray:
-    """The walls [N/m] of a fine scan of the required range where the sampled loop decays slowest (local maxima of sigma above twice the margin)."""
-    k = wall_scan(ctx.problem)
+def worst_walls(ctx: Context, design: Design, keep: int = _NEW_WALLS, scan: np.ndarray | None = None) -> np.ndarray:
+    """The walls [N/m] of a fine scan of the required range (:func:`wall_scan`, or ``scan``) where the sampled loop decays slowest (local maxima of sigma above twice the margin)."""
+    k = wall_scan(ctx.problem) if scan is None else scan
     sig = decay_on_walls(ctx, design, k)
     padded = np.r_[-np.inf, sig, -np.inf]
     idx = np.flatnonzero((padded[1:-1] >= padded[:-2]) & (padded[1:-1] >= padded[2:]) & (sig > 2.0 * SIGMA_MIN))

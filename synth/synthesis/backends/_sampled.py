@@ -69,6 +69,20 @@ def models_of(ctx):
     return out
 
 
+def _laws(ctx, design):
+    """Per model of :func:`models_of`: ``(law plant, gain scale, plant of the loop, base modes, sampled law, its realisation)``, once per design and context."""
+    key = ("sampled-laws", float(design.kp), float(design.kd), design.sections)
+
+    def make():
+        out = []
+        for law_plant, scale, loop_plant, modes in models_of(ctx):
+            law = runtime_law(law_plant, design.scaled_gains(scale), ctx.problem.runtime)
+            out.append((law_plant, scale, loop_plant, modes, law, law_realisation(law)))
+        return out
+
+    return ctx.cache(key, make)
+
+
 def _grid_angles(sample_time: float) -> np.ndarray:
     """``theta = w Ts`` for ``w`` log-spaced from 0.1 rad/s to the Nyquist frequency, with 0 and pi."""
     w = np.logspace(-1.0, math.log10(math.pi / sample_time), _GRID_ANGLES - 1)
@@ -117,10 +131,8 @@ def slot_parameters(ctx, x: np.ndarray, walls: np.ndarray, angles) -> tuple[np.n
     ff = None if rt.force_filter is None else rt.force_filter.coefficient
     rows = []
     masses = bool(ctx.plant.mass_models)
-    for law_plant, scale, loop_plant, modes in models_of(ctx):
+    for law_plant, scale, loop_plant, modes, law, real in _laws(ctx, design):
         dm = design.scaled_gains(scale)
-        law = runtime_law(law_plant, dm, rt)
-        real = law_realisation(law)
         k_t = tustin_gain(ts, prewarp_rule(law_plant, ts, rt.method, rt.prewarp))
         for wall in np.asarray(walls, dtype=float):
             theta, ev, disc = _points(ctx, law, real, loop_plant, modes, wall, angles)
@@ -176,9 +188,7 @@ def remember_angles(ctx, x: np.ndarray, walls: np.ndarray, angles) -> dict:
     design = ctx.design(x)
     r = math.exp(SIGMA_MIN * rt.sample_time)
     out = dict(angles)
-    for law_plant, scale, loop_plant, modes in models_of(ctx):
-        law = runtime_law(law_plant, design.scaled_gains(scale), rt)
-        real = law_realisation(law)
+    for _, _, loop_plant, modes, law, real in _laws(ctx, design):
         for wall in np.asarray(walls, dtype=float):
             _, ev, _ = _points(ctx, law, real, loop_plant, modes, wall, out)
             bad = np.abs(np.angle(ev[np.abs(ev) >= r]))
@@ -191,8 +201,11 @@ def remember_angles(ctx, x: np.ndarray, walls: np.ndarray, angles) -> dict:
 def decay_on_walls(ctx, design, walls: np.ndarray) -> np.ndarray:
     """Worst ``sigma = ln|z|/Ts`` [1/s] of the sampled loop against each wall [N/m], worst over the models of :func:`models_of` (the judge's eigenvalues)."""
     walls = np.asarray(walls, dtype=float)
-    out = np.full(walls.size, -np.inf)
-    for law_plant, scale, loop_plant, modes in models_of(ctx):
-        law = runtime_law(law_plant, design.scaled_gains(scale), ctx.problem.runtime)
-        out = np.maximum(out, decay_rates(loop_plant, modes, law, walls, realisation=law_realisation(law)))
-    return np.where(np.isfinite(out), out, 1e6)
+
+    def make():
+        out = np.full(walls.size, -np.inf)
+        for _, _, loop_plant, modes, law, real in _laws(ctx, design):
+            out = np.maximum(out, decay_rates(loop_plant, modes, law, walls, realisation=real))
+        return np.where(np.isfinite(out), out, 1e6)
+
+    return ctx.cache(("sampled-decay", float(design.kp), float(design.kd), design.sections, walls.tobytes()), make)
