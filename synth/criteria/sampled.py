@@ -557,6 +557,9 @@ def sampled_margins(plant: Plant, design: Design, runtime: Runtime, *, points_pe
     ends = {False: loop_models(plant, design, pairs=(lightest,)), True: loop_models(plant, design, pairs=(heaviest,))}
     laws = _laws(design_models + ends[False] + ends[True], runtime)
 
+    # the wall that failed last is tried first: a change that fails there costs one exponential, not one a wall
+    failed = [0]
+
     def holds(kind: str, factor: float) -> bool:
         for law_plant, _, loop, modes in ends[factor > 1] if kind == "arm_mass" else design_models:
             law, real = laws[law_plant.m]
@@ -567,7 +570,11 @@ def sampled_margins(plant: Plant, design: Design, runtime: Runtime, *, points_pe
                 mo[:, 0] *= factor
             else:
                 mo[:, 2] *= factor
-            if np.max(decay_rates(loop, mo, law, walls, realisation=real)) >= -tol:
+            if decay_rates(loop, mo, law, walls[failed[0] : failed[0] + 1], realisation=real)[0] >= -tol:
+                return False
+            sig = decay_rates(loop, mo, law, walls, realisation=real)
+            if np.max(sig) >= -tol:
+                failed[0] = int(np.argmax(sig >= -tol))
                 return False
         return True
 
