@@ -186,11 +186,11 @@ def test_relaxing_a_requirement_never_raises_j(tight, change):
 
 @pytest.mark.slow
 def test_relaxing_gamma_never_raises_j(tight):
-    # walls up to 1e4 N/m: against 1e5 N/m no design of this structure was found with gamma = 1.2
-    narrow = _relaxed(tight.problem, runtime__wall_stiffness=(1e2, 1e4))
-    strict = synthesize(_relaxed(narrow, base__uncertainty_factor=1.2))
+    # the shipped walls, 1e2-1e5 N/m
+    assert tight.problem.runtime.wall_stiffness == (1e2, 1e5)
+    strict = synthesize(_relaxed(tight.problem, base__uncertainty_factor=1.2))
     assert strict.status == "verified", strict.diagnosis
-    loose = synthesize(_relaxed(narrow, base__uncertainty_factor=1.0), start=strict.design)
+    loose = synthesize(_relaxed(tight.problem, base__uncertainty_factor=1.0), start=strict.design)
     assert loose.status == "verified"
     assert loose.objective <= strict.objective * (1 + 1e-12)
 
