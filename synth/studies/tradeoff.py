@@ -6,7 +6,8 @@ each point is a synthesis with ``runtime.wall_stiffness`` set
 (the exact-derivative constraint of :mod:`synth.synthesis.backends._sampled`), continued from the point before it
 (the first from the continuous optimum; when that fails, from the continuous
 optimum, then from the full scan and multi-start, and last with the SLSQP
-backend :mod:`synth.synthesis.backends.sampled_scipy`), and every verified point is written as
+backend :mod:`synth.synthesis.backends.sampled_scipy`, whose design is then refined
+with the exact derivatives), and every verified point is written as
 a ``controller.json``. A design that holds a wider range also holds every
 narrower one, so the curve is made monotone: where the next point's verified
 design is better, it is re-verified on the narrower range and taken.
@@ -192,7 +193,7 @@ def tradeoff(
 
 
 def _point(prob: Problem, start, continuous):
-    """The best verified synthesis of one point: from ``start``, the continuous optimum, a multi-start, the SLSQP backend."""
+    """The best verified synthesis of one point: from ``start``, the continuous optimum, a multi-start, the SLSQP backend (its design refined by IPOPT)."""
     res = synthesize(prob, start=start, starts=1) if start is not None else synthesize(prob, starts=1)
     if res.status != "verified" and start is not continuous.design and continuous.design is not None:
         # the continuation lost its way: start again from the continuous optimum
@@ -205,7 +206,10 @@ def _point(prob: Problem, start, continuous):
     if res.status != "verified":
         # the exact-derivative constraint found nothing: the SLSQP backend's eigenvalue search, as a last resort
         alt = synthesize(prob, starts=3, backend=SAMPLED_BACKEND)
-        res = alt if alt.status == "verified" else res
+        if alt.status == "verified":
+            # refined with the exact derivatives from there: the start is kept unless a verified design beats it
+            res = synthesize(prob, start=alt.design)
+            res = res if res.status == "verified" and res.objective <= alt.objective else alt
     return res
 
 
