@@ -14,8 +14,10 @@ In one process, as subprocesses ``python -m synth run PROBLEM --out TMP --json``
 
 It prints status, J and wall time [s] of each run, the ratio of the wall times of
 the sampled problem and its unconstrained twin (same machine, same process, run
-back to back), and the targets: ``verified``, J <= 0.1301 (an independent DE +
-Nelder-Mead search reaches 0.1288), time ratio <= 2; the shipped problem
+back to back) and their difference (what the wall requirement itself costs,
+which a faster start of every run does not lower), the load average, and the
+targets: ``verified``, J <= 0.1301 (an independent DE + Nelder-Mead search
+reaches 0.1288), time ratio <= 2; the shipped problem
 verified with J <= 0.1365. ``--backend sampled`` runs the SLSQP +
 finite-difference backend instead, for comparison. Nothing here asserts.
 """
@@ -84,7 +86,8 @@ def main() -> None:
         print(f"{label:<{width}}  {backend:<7}  {r['status']:<10}  {r['objective']:<9.6g}  {r['seconds']:.2f}")
     target, free, shipped = (r[2] for r in rows)
     ratio = target["seconds"] / free["seconds"]
-    print(f"time ratio (walls required / not required, max_ratio 0.9999): {ratio:.2f}")
+    print(f"time ratio (walls required / not required, max_ratio 0.9999): {ratio:.2f}; the wall requirement's own seconds (with - without): {target['seconds'] - free['seconds']:.2f}")
+    print(f"load average (1, 5, 15 min) at the end: {', '.join(f'{v:.2f}' for v in os.getloadavg())}")
     print("targets:")
     print(f"  0.9999 problem verified: {target['status'] == 'verified'}; J = {target['objective']:.6g} <= 0.1301: {target['objective'] <= 0.1301}")
     print(f"  time ratio {ratio:.2f} <= 2: {ratio <= 2.0}")
