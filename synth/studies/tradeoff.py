@@ -6,8 +6,8 @@ each point is a synthesis with ``runtime.wall_stiffness`` set
 (the exact-derivative constraint of :mod:`synth.synthesis.backends._sampled`), continued from the point before it
 (the first from the continuous optimum; when that fails, from the continuous
 optimum, then from the full scan and multi-start, and last with the SLSQP
-backend :mod:`synth.synthesis.backends.sampled_scipy`, whose design is then refined
-with the exact derivatives), and every verified point is written as
+backend :mod:`synth.synthesis.backends.sampled_scipy`; each verified design is refined
+once more with the exact derivatives from itself), and every verified point is written as
 a ``controller.json``. A design that holds a wider range also holds every
 narrower one, so the curve is made monotone: where the next point's verified
 design is better, it is re-verified on the narrower range and taken.
@@ -193,24 +193,31 @@ def tradeoff(
 
 
 def _point(prob: Problem, start, continuous):
-    """The best verified synthesis of one point: from ``start``, the continuous optimum, a multi-start, the SLSQP backend (its design refined by IPOPT)."""
+    """The best verified synthesis of one point: from ``start``, the continuous optimum, a multi-start, the SLSQP backend; refined once more (:func:`_polished`)."""
     res = synthesize(prob, start=start, starts=1) if start is not None else synthesize(prob, starts=1)
-    if res.status != "verified" and start is not continuous.design and continuous.design is not None:
+    fallbacks = []
+    if start is not continuous.design and continuous.design is not None:
         # the continuation lost its way: start again from the continuous optimum
-        alt = synthesize(prob, start=continuous.design)
+        fallbacks.append(lambda: synthesize(prob, start=continuous.design))
+    # then the full scan and multi-start; last, the SLSQP backend's eigenvalue search
+    fallbacks += [lambda: synthesize(prob, starts=3), lambda: synthesize(prob, starts=3, backend=SAMPLED_BACKEND)]
+    for run in fallbacks:
+        if res.status == "verified":
+            break
+        alt = run()
         res = alt if alt.status == "verified" else res
-    if res.status != "verified":
-        # neither start led to a verified design: the full scan and multi-start
-        alt = synthesize(prob, starts=3)
-        res = alt if alt.status == "verified" else res
-    if res.status != "verified":
-        # the exact-derivative constraint found nothing: the SLSQP backend's eigenvalue search, as a last resort
-        alt = synthesize(prob, starts=3, backend=SAMPLED_BACKEND)
-        if alt.status == "verified":
-            # refined with the exact derivatives from there: the start is kept unless a verified design beats it
-            res = synthesize(prob, start=alt.design)
-            res = res if res.status == "verified" and res.objective <= alt.objective else alt
-    return res
+    return _polished(prob, res) if res.status == "verified" else res
+
+
+def _polished(prob: Problem, res):
+    """``res`` refined again with the exact derivatives from its own design, kept unless that is verified and lower.
+
+    The sampled constraint is centred at each solve's start, and a synthesis stops
+    re-centring once ``J`` falls by less than 0.1 % a round; a curve point is worth
+    the rounds after that.
+    """
+    again = synthesize(prob, start=res.design)
+    return again if again.status == "verified" and again.objective <= res.objective else res
 
 
 def _monotone(problem: Problem, row: list[TradeoffPoint]) -> list[TradeoffPoint]:
