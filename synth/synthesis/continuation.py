@@ -39,7 +39,7 @@ def wall_continuation(problem: Problem, plant: Plant, grid: np.ndarray, backend:
     """The sampled design reached by raising the required wall stiffness step by step (module docstring).
 
     The continuous optimum is found with IPOPT, ``_CONTINUATION_PER_DECADE``
-    stages per decade. Returns the last stage's :class:`~synth.synthesis.exchange.Refined`,
+    stages per decade; the stages a stage's design already holds (:func:`_held_to`) are skipped. Returns the last stage's :class:`~synth.synthesis.exchange.Refined`,
     or None when the continuous problem has no verified design to start from.
     """
     free = _with_walls(problem, None)
