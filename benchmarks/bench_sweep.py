@@ -15,7 +15,8 @@ In one process it
    grid, one after the other, and extrapolates their mean to every point;
 3. prints wall times (cluster start-up and the workers' first solver builds
    included), points per second, the steady rate (from the first point done to
-   the last), the workers' CPU seconds per point (what the rate would be with a
+   the last), the CPU seconds per point of this process (the client and the local
+   cluster's scheduler), the workers' CPU seconds per point (what the rate would be with a
    free core per worker), the speed-up of N workers over 1 and over the sequential processes,
    whether the two sweeps wrote the same CSV (the ``seconds`` column aside), and the
    load average before and after each phase (the machine may be shared).
@@ -66,19 +67,21 @@ def timed_sweep(problem: Path, axes, out: Path, workers: int) -> dict:
 
     from synth.studies.sweep import sweep
 
-    stamps: list[float] = []
+    stamps: list[tuple[float, int]] = []
     before = load()
     t0 = time.perf_counter()
+    client_cpu0 = time.process_time()
     # the cluster the sweep would start, started here so that its workers' CPU time can be read
     with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
         cpu0 = worker_cpu(client)
-        res = sweep(problem, axes, out, scheduler=cluster.scheduler_address, progress=lambda done, total, note="": stamps.append(time.perf_counter()))
+        res = sweep(problem, axes, out, scheduler=cluster.scheduler_address, progress=lambda done, total, note="": stamps.append((time.perf_counter(), done)))
         cpu = worker_cpu(client) - cpu0
     wall = time.perf_counter() - t0
-    done = [t for t in stamps[1:]]  # the first call reports the points already there (none)
-    steady = (len(done) - 1) / (done[-1] - done[0]) if len(done) > 1 and done[-1] > done[0] else float("nan")
+    client_cpu = time.process_time() - client_cpu0
+    done = stamps[1:]  # the first call reports the points already there (none); then one call a finished task
+    steady = (done[-1][1] - done[0][1]) / (done[-1][0] - done[0][0]) if len(done) > 1 and done[-1][0] > done[0][0] else float("nan")
     statuses = {s: res.count(s) for s in ("verified", "unverified", "infeasible", "error")}
-    return {"wall": wall, "cpu": cpu / max(1, len(res.rows)), "points": len(res.rows), "rate": len(res.rows) / wall, "steady": steady, "first": done[0] - t0 if done else float("nan"), "statuses": statuses, "csv": res.csv, "load": (before, load())}
+    return {"wall": wall, "cpu": cpu / max(1, len(res.rows)), "points": len(res.rows), "rate": len(res.rows) / wall, "steady": steady, "first": done[0][0] - t0 if done else float("nan"), "client": client_cpu / max(1, len(res.rows)), "statuses": statuses, "csv": res.csv, "load": (before, load())}
 
 
 def csv_without_seconds(path: Path):
@@ -135,6 +138,7 @@ def main(argv=None) -> int:
     print(f"speed-up, {args.workers} workers over 1: {one['wall'] / many['wall']:.2f}x wall, {many['steady'] / one['steady']:.2f}x steady (target >= 1.7x)")
     if cli is not None:
         print(f"speed-up over sequential synth run processes: {cli['mean'] * n / many['wall']:.1f}x ({args.workers} workers), {cli['mean'] * n / one['wall']:.1f}x (1 worker)")
+    print(f"client and scheduler CPU per point (this process): {many['client']:.4f} s ({args.workers} workers), {one['client']:.4f} s (1 worker)")
     print(f"worker CPU per point: {many['cpu']:.3f} s ({args.workers} workers), {one['cpu']:.3f} s (1 worker): with a core per worker the rate scales by {args.workers * one['cpu'] / many['cpu']:.2f}x (each worker's imports and solver build included: meaningful for many points)")
     print(f"same sweep.csv with {args.workers} workers and 1 (seconds aside): {same}")
     return 0
