@@ -7,7 +7,7 @@ each point is a synthesis with ``runtime.wall_stiffness`` set
 (the first from the continuous optimum; when that fails, from the continuous
 optimum, then from the full scan and multi-start, and last with the SLSQP
 backend :mod:`synth.synthesis.backends.sampled_scipy`; each verified design is refined
-once more with the exact derivatives from itself), and every verified point is written as
+again with the exact derivatives from itself while that lowers ``J``), and every verified point is written as
 a ``controller.json``. A design that holds a wider range also holds every
 narrower one, so the curve is made monotone: where the next point's verified
 design is better, it is re-verified on the narrower range and taken.
@@ -193,7 +193,7 @@ def tradeoff(
 
 
 def _point(prob: Problem, start, continuous):
-    """The best verified synthesis of one point: from ``start``, the continuous optimum, a multi-start, the SLSQP backend; refined once more (:func:`_polished`)."""
+    """The best verified synthesis of one point: from ``start``, the continuous optimum, a multi-start, the SLSQP backend; refined while that lowers ``J`` (:func:`_polished`)."""
     res = synthesize(prob, start=start, starts=1) if start is not None else synthesize(prob, starts=1)
     fallbacks = []
     if start is not continuous.design and continuous.design is not None:
@@ -209,15 +209,20 @@ def _point(prob: Problem, start, continuous):
     return _polished(prob, res) if res.status == "verified" else res
 
 
-def _polished(prob: Problem, res):
-    """``res`` refined again with the exact derivatives from its own design, kept unless that is verified and lower.
+def _polished(prob: Problem, res, rounds: int = 6):
+    """``res`` refined again with the exact derivatives from its own design, while that is verified and lowers ``J``.
 
     The sampled constraint is centred at each solve's start, and a synthesis stops
     re-centring once ``J`` falls by less than 0.1 % a round; a curve point is worth
-    the rounds after that.
+    the rounds after that, up to ``rounds`` of them, until one gains less than 1e-9
+    of ``J``.
     """
-    again = synthesize(prob, start=res.design)
-    return again if again.status == "verified" and again.objective <= res.objective else res
+    for _ in range(rounds):
+        again = synthesize(prob, start=res.design)
+        if again.status != "verified" or again.objective > res.objective * (1.0 - 1e-9):
+            break
+        res = again
+    return res
 
 
 def _monotone(problem: Problem, row: list[TradeoffPoint]) -> list[TradeoffPoint]:
