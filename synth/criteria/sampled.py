@@ -38,6 +38,7 @@ from synth.model.law import DiscreteLaw, runtime_law
 from synth.model.loop import Design, Plant
 from synth.model.plant import MASS_CHECKS
 from synth.model.sections import sos_state_space
+from synth.model.signal_routines import tf2zpk, zoh, zpk2sos
 from synth.problem.spec import Runtime
 from synth.threads import one_blas_thread
 
@@ -109,9 +110,7 @@ def _series(first, second):
 
 
 def _sos_of_polys(law: DiscreteLaw) -> np.ndarray:
-    """Sections of ``law.num/law.den`` (SciPy ``tf2sos``), for a law built without its own."""
-    import scipy.signal as sg
-
+    """Sections of ``law.num/law.den`` (SciPy ``tf2sos``: :func:`~synth.model.signal_routines.zpk2sos` of :func:`~synth.model.signal_routines.tf2zpk`), for a law built without its own."""
     num = np.trim_zeros(np.asarray(law.num, dtype=float), "f")
     den = np.trim_zeros(np.asarray(law.den, dtype=float), "f")
     num = num if num.size else np.array([0.0])
@@ -119,15 +118,12 @@ def _sos_of_polys(law: DiscreteLaw) -> np.ndarray:
         raise ValueError("H(z) is improper: its numerator has a higher degree than its denominator")
     if den.size == 1:
         return np.array([[num[0] / den[0], 0.0, 0.0, 1.0, 0.0, 0.0]])
-    return sg.tf2sos(np.concatenate([np.zeros(den.size - num.size), num]), den)
+    return zpk2sos(*tf2zpk(np.concatenate([np.zeros(den.size - num.size), num]), den))
 
 
 def discretise_plant(a: np.ndarray, b: np.ndarray, sample_time: float) -> tuple[np.ndarray, np.ndarray]:
-    """Zero-order-hold discretisation ``(Ad, Bd)`` of ``x' = A x + B F`` at ``sample_time`` [s] (:func:`scipy.signal.cont2discrete`)."""
-    import scipy.signal as sg
-
-    ad, bd, *_ = sg.cont2discrete((a, b, np.zeros((1, a.shape[0])), np.zeros((1, b.shape[1]))), sample_time, method="zoh")
-    return ad, bd
+    """Zero-order-hold discretisation ``(Ad, Bd)`` of ``x' = A x + B F`` at ``sample_time`` [s] (``scipy.signal.cont2discrete``, :func:`synth.model.signal_routines.zoh`)."""
+    return zoh(a, b, sample_time)
 
 
 def closed_loop_matrix(plant: Plant, modes: np.ndarray, law: DiscreteLaw, wall_stiffness: float, wall_damping: float = 0.0, *, realisation=None) -> np.ndarray:

@@ -4,11 +4,13 @@ A block ``num/den`` (descending powers of s, ``deg num <= deg den``) is sampled 
 ``sample_time`` [s] by Tustin, optionally prewarped at ``prewarp`` [rad/s], or by a
 zero-order hold:
 
-- :func:`discretise`: the discrete transfer function (python-control's ``sample_system`` steps on SciPy);
+- :func:`discretise`: the discrete transfer function (python-control's ``sample_system`` steps on SciPy's
+  ``cont2discrete``, as :mod:`synth.model.signal_routines` writes it out);
 - :func:`to_sos`: the same transfer function as second-order sections in SciPy's
   layout ``[b0 b1 b2 a0 a1 a2]`` (``a0 = 1``), built from the continuous poles and
   zeros: Tustin maps them with ``scipy.signal.bilinear_zpk`` (python-control's
-  prewarp: sampling period ``2 tan(w0 Ts/2)/w0``); the zero-order hold maps the poles
+  prewarp: sampling period ``2 tan(w0 Ts/2)/w0``) and pairs them with ``scipy.signal.zpk2sos``
+  (both as :mod:`synth.model.signal_routines` writes them out); the zero-order hold maps the poles
   to ``exp(p Ts)`` and takes the zeros of python-control's sampled state space.
   Expanding polynomials whose roots crowd around ``z = 1`` (small ``Ts``) loses
   digits, factoring them back loses more; the sections never pass through the
@@ -17,7 +19,8 @@ zero-order hold:
   transposed, with exactly the states the runtime and the exported C code keep.
 
 Which prewarp a design's force path uses is :func:`synth.model.law.prewarp_rule`.
-SciPy and python-control are imported inside the functions that use them (heavy imports).
+SciPy and python-control are imported inside the functions that use them (heavy imports);
+a run does not import ``scipy.signal`` at all.
 """
 
 from __future__ import annotations
@@ -27,6 +30,7 @@ import math
 import numpy as np
 
 from synth.errors import DesignError
+from synth.model.signal_routines import bilinear_zpk, cont2discrete_tf, tf2zpk, zpk2sos
 from synth.problem.kinds import Method
 
 __all__ = ["discretise", "tustin_gain", "to_sos", "sos_state_space", "sos_response"]
@@ -50,14 +54,12 @@ def discretise(num, den, sample_time: float, *, method: str = "tustin", prewarp:
     (numz, denz) : ndarray
         Coefficients in descending powers of z, ``denz[0] == 1``.
     """
-    from scipy.signal import cont2discrete  # heavy optional library
-
     num, den = _transfer_function(num, den)
     period = sample_time
     if method == Method.TUSTIN and prewarp is not None:
         period = 2 * np.tan(prewarp * sample_time / 2) / prewarp
-    numd, dend, _ = cont2discrete((num, den), period, method=str(method))
-    nz, dz = _transfer_function(numd[0, :], dend)
+    numd, dend = cont2discrete_tf(num, den, period, str(method))
+    nz, dz = _transfer_function(numd, dend)
     nz = np.concatenate([np.zeros(dz.size - nz.size), nz]) if nz.size < dz.size else nz
     return nz / dz[0], dz / dz[0]
 
@@ -101,9 +103,8 @@ def _continuous_cascade(num, den):
     spread over decades; the cascade keeps every block small.
     """
     import control  # heavy optional library
-    import scipy.signal as sig
 
-    z, p, k = sig.tf2zpk(num, den)
+    z, p, k = tf2zpk(num, den)
     dens = _factors(np.asarray(p, dtype=complex))
     nums = _factors(np.asarray(z, dtype=complex))
     sections = [[d, np.array([1.0])] for d in sorted(dens, key=len, reverse=True)]
@@ -120,10 +121,9 @@ def _continuous_cascade(num, den):
 def _zoh_zpk(num, den, sample_time):
     """Zeros, poles and gain of the zero-order-hold equivalent of ``num/den`` (python-control ``sample_system``)."""
     import control  # heavy optional library
-    import scipy.signal as sig
 
     sys_d = control.sample_system(_continuous_cascade(num, den), sample_time, method="zoh")
-    poles = np.exp(np.asarray(sig.tf2zpk(num, den)[1], dtype=complex) * sample_time)
+    poles = np.exp(np.asarray(tf2zpk(num, den)[1], dtype=complex) * sample_time)
     zeros = np.asarray(sys_d.zeros(), dtype=complex)
     zeros = zeros[np.isfinite(zeros) & (np.abs(zeros) < 1e12)]
     # the gain: match the sampled system at the point of the unit circle farthest from every root
@@ -169,8 +169,6 @@ def to_sos(num, den, sample_time: float, *, method: str = "tustin", prewarp: flo
     ndarray, shape (n_sections, 6)
         Sections whose product is the transfer function :func:`discretise` returns.
     """
-    import scipy.signal as sig
-
     num = np.trim_zeros(np.asarray(num, dtype=float), "f")
     den = np.trim_zeros(np.asarray(den, dtype=float), "f")
     if num.size == 0:
@@ -180,15 +178,15 @@ def to_sos(num, den, sample_time: float, *, method: str = "tustin", prewarp: flo
     if den.size == 1:
         return np.array([[num[0] / den[0], 0.0, 0.0, 1.0, 0.0, 0.0]])
     if method == Method.TUSTIN:
-        z, p, k = sig.tf2zpk(num, den)
+        z, p, k = tf2zpk(num, den)
         period = sample_time if prewarp is None else 2.0 * math.tan(prewarp * sample_time / 2.0) / prewarp
-        zz, pz, kz = sig.bilinear_zpk(z, p, k, 1.0 / period)
+        zz, pz, kz = bilinear_zpk(z, p, k, 1.0 / period)
         delay = 0
     else:
         zz, pz, kz = _zoh_zpk(num, den, sample_time)
         delay = pz.size - zz.size  # a strictly proper block: z**-delay
         zz = np.concatenate([zz, np.zeros(delay)])
-    sos = sig.zpk2sos(_pair_conjugates(np.asarray(zz, dtype=complex)), _pair_conjugates(np.asarray(pz, dtype=complex)), float(np.real(kz)))
+    sos = zpk2sos(_pair_conjugates(np.asarray(zz, dtype=complex)), _pair_conjugates(np.asarray(pz, dtype=complex)), float(np.real(kz)))
     for _ in range(delay):  # zpk2sos read the padding as zeros at the origin; shift one numerator per extra pole
         rows = [i for i in range(sos.shape[0]) if sos[i, 2] == 0.0]
         if not rows:
