@@ -18,6 +18,7 @@ import numpy as np
 
 from synth.model.cplx import jw
 from synth.model.loop import Plant, delta_over_c, servo_gains
+from synth.model.scalar_search import minimize_bounded
 from synth.problem.kinds import Scheme
 from synth.problem.spec import Problem
 
@@ -53,10 +54,8 @@ class BoundReport:
             return f"bound gamma|delta/c| peaks at {self.peak:.4g} < 1 (at {self.at_frequency:.4g} rad/s): a filter may exist"
         assert self.band is not None  # an infeasible report names the band where the bound is >= 1
         lo, hi = self.band
-        msg = (
-            f"no filter Q can meet (3.55): the bound gamma|delta/c|, which no Q changes, is >= 1 on "
-            f"[{lo:.4g}, {hi:.4g}] rad/s (peak {self.peak:.4g} at {self.at_frequency:.4g} rad/s"
-            + (f", alpha = {self.alpha:.4g})" if self.alpha is not None else ")")
+        msg = f"no filter Q can meet (3.55): the bound gamma|delta/c|, which no Q changes, is >= 1 on [{lo:.4g}, {hi:.4g}] rad/s (peak {self.peak:.4g} at {self.at_frequency:.4g} rad/s" + (
+            f", alpha = {self.alpha:.4g})" if self.alpha is not None else ")"
         )
         if self.alpha_below is not None:
             # rounded down: the printed alpha must itself keep the bound below 1
@@ -80,8 +79,6 @@ def bound_curve(plant: Plant, w: np.ndarray, kp: float = 0.0, kd: float = 0.0) -
 
 
 def _peak(plant: Plant, kp: float, kd: float, lo: float, hi: float, nat: np.ndarray) -> tuple[float, float, np.ndarray, np.ndarray]:
-    from scipy.optimize import minimize_scalar
-
     w = np.unique(np.concatenate([np.logspace(np.log10(lo), np.log10(hi), int(np.log10(hi / lo) * 400) + 1), nat]))
     with np.errstate(divide="ignore", invalid="ignore"):
         b = bound_curve(plant, w, kp, kd)
@@ -89,14 +86,9 @@ def _peak(plant: Plant, kp: float, kd: float, lo: float, hi: float, nat: np.ndar
     i = int(np.argmax(b))
     peak, at = float(b[i]), float(w[i])
     if np.isfinite(peak) and 0 < i < w.size - 1:
-        res = minimize_scalar(
-            lambda lw: -float(bound_curve(plant, np.array([np.exp(lw)]), kp, kd)[0]),
-            bounds=(np.log(w[i - 1]), np.log(w[i + 1])),
-            method="bounded",
-            options={"xatol": 1e-10},
-        )
-        if -res.fun > peak:
-            peak, at = float(-res.fun), float(np.exp(res.x))
+        x, fun = minimize_bounded(lambda lw: -float(bound_curve(plant, np.array([np.exp(lw)]), kp, kd)[0]), (np.log(w[i - 1]), np.log(w[i + 1])), xatol=1e-10)
+        if -fun > peak:
+            peak, at = float(-fun), float(np.exp(x))
     return peak, at, w, b
 
 

@@ -26,6 +26,7 @@ import numpy as np
 
 from synth.model.law import force_path
 from synth.model.loop import Design, Plant, admittance_polys, base_polys, c_polys, delta_polys, filter_polys, frequency_data, mass_groups, prefilter_polys, ratio
+from synth.model.scalar_search import minimize_bounded
 from synth.problem.kinds import Phase, Scheme
 
 __all__ = [
@@ -118,8 +119,7 @@ class RatioCertificate:
         return (
             f"dense log grid of {self.points} points over [{lo:.3g}, {hi:.3g}] rad/s (three decades past every "
             f"pole and zero), {self.peaks_refined} peaks refined by bounded search; limits from leading "
-            f"coefficients: {self.limit_low:.4g} as w->0, {self.limit_high:.4g} as w->inf"
-            + ("" if self.settled else "; the ratio had NOT settled to its limits at the ends of the range")
+            f"coefficients: {self.limit_low:.4g} as w->0, {self.limit_high:.4g} as w->inf" + ("" if self.settled else "; the ratio had NOT settled to its limits at the ends of the range")
         )
 
 
@@ -192,8 +192,7 @@ class Certificate:
                 continue
             if not sc.crossings:
                 out.append(
-                    f"{who}: T(jw) never crosses the negative real axis for w > 0 (exact: no positive real root of "
-                    f"Im N(jw)D(-jw) with Re T < 0), so contact is stable against every wall k_e > 0"
+                    f"{who}: T(jw) never crosses the negative real axis for w > 0 (exact: no positive real root of Im N(jw)D(-jw) with Re T < 0), so contact is stable against every wall k_e > 0"
                 )
             else:
                 xs = ", ".join(f"{c.w:.4g} rad/s (T = {c.value:.4g} m/N)" for c in sc.crossings)
@@ -205,7 +204,9 @@ class Certificate:
                 continue
             who = f"scenario {i}" if n > 1 else "the base model"
             if pv.passive:
-                out.append(f"{who}: Im T(jw) <= 0 for every w > 0 (exact: the sign of Im N(jw)D(-jw) on each of the intervals between its {pv.roots} positive real roots), so contact is stable with any passive environment")
+                out.append(
+                    f"{who}: Im T(jw) <= 0 for every w > 0 (exact: the sign of Im N(jw)D(-jw) on each of the intervals between its {pv.roots} positive real roots), so contact is stable with any passive environment"
+                )
             else:
                 out.append(f"{who}: Im T(jw) > 0 on " + ", ".join(f"[{lo:.4g}, {hi:.4g}]" for lo, hi in pv.violations) + " rad/s: some passive environment destabilises the contact")
         for b in self.blocks:
@@ -235,10 +236,7 @@ class Certificate:
             if not sc.stable:
                 out.append(f"stability: T of scenario {i} has a pole with real part {sc.max_pole_real:.3g} 1/s")
             for cr in sc.crossings:
-                out.append(
-                    f"no-crossing: T of scenario {i} crosses the negative real axis at {cr.w:.4g} rad/s "
-                    f"(T = {cr.value:.3g} m/N, wall {cr.wall_stiffness:.3g} N/m)"
-                )
+                out.append(f"no-crossing: T of scenario {i} crosses the negative real axis at {cr.w:.4g} rad/s (T = {cr.value:.3g} m/N, wall {cr.wall_stiffness:.3g} N/m)")
             pv = sc.passivity
             if pv is not None and not pv.passive:
                 where = ", ".join(f"[{lo:.4g}, {'inf' if not np.isfinite(hi) else f'{hi:.4g}'}]" for lo, hi in pv.violations)
@@ -471,8 +469,6 @@ def ratio_certificate(plant: Plant, design: Design, *, w_min: float, w_max: floa
     points_per_decade : int
         Density of the dense log grid before refinement.
     """
-    from scipy.optimize import minimize_scalar
-
     char = _characteristic_frequencies(plant, design)
     lo = min(w_min, char.min() if char.size else w_min) / 1e3
     hi = max(w_max, char.max() if char.size else w_max) * 1e3
@@ -487,15 +483,10 @@ def ratio_certificate(plant: Plant, design: Design, *, w_min: float, w_max: floa
         if r[i] < 0.5 * best_r and r[i] < 0.5:
             continue
         peaks += 1
-        res = minimize_scalar(
-            lambda lw: -float(ratio(plant, design, np.array([np.exp(lw)]))[0]),
-            bounds=(np.log(w[i - 1]), np.log(w[i + 1])),
-            method="bounded",
-            options={"xatol": 1e-10},
-        )
-        val = -float(res.fun)
+        x, fun = minimize_bounded(lambda lw: -float(ratio(plant, design, np.array([np.exp(lw)]))[0]), (np.log(w[i - 1]), np.log(w[i + 1])), xatol=1e-10)
+        val = -float(fun)
         if val > best_r:
-            best_r, best_w = val, float(np.exp(res.x))
+            best_r, best_w = val, float(np.exp(x))
     # d(c) = 0 where c is real and positive: spikes of the ratio narrower than any grid
     spikes = []
     for wc in _c_axis_frequencies(plant, design):

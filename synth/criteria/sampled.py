@@ -37,6 +37,7 @@ from synth.model.contact_plant import mass_state_space, plant_state_space
 from synth.model.law import DiscreteLaw, runtime_law
 from synth.model.loop import Design, Plant
 from synth.model.plant import MASS_CHECKS
+from synth.model.scalar_search import minimize_bounded
 from synth.model.sections import sos_state_space
 from synth.model.signal_routines import tf2zpk, zoh, zpk2sos
 from synth.problem.spec import Runtime
@@ -62,10 +63,10 @@ __all__ = [
     "sampled_margins",
 ]
 
-_Z_TOL = 1e-7        # |ln|z|| below this counts as on the unit circle (not asymptotically stable)
-_EDGE_RTOL = 1e-7    # relative width to which the edges of stable intervals are bisected
-_MIN_WIDTH = 1e-3    # stable windows narrower than this (relative) are not counted: no margin on k_e
-_REFINE = 6          # local extremes of the worst sigma refined between grid points, per kind and scenario
+_Z_TOL = 1e-7  # |ln|z|| below this counts as on the unit circle (not asymptotically stable)
+_EDGE_RTOL = 1e-7  # relative width to which the edges of stable intervals are bisected
+_MIN_WIDTH = 1e-3  # stable windows narrower than this (relative) are not counted: no margin on k_e
+_REFINE = 6  # local extremes of the worst sigma refined between grid points, per kind and scenario
 
 
 def sigma_tolerance(sample_time: float) -> float:
@@ -214,8 +215,8 @@ def _loop_from_discrete(ad: np.ndarray, bd: np.ndarray, c: np.ndarray, law: Disc
         m[:n_p, :] += bd @ force[None, :]
     else:
         first = n_p + n_h
-        m[:n_p, first + n_d - 1] = bd[:, 0]   # the oldest stored force is applied now
-        m[first, :] = force                   # the force computed now is stored
+        m[:n_p, first + n_d - 1] = bd[:, 0]  # the oldest stored force is applied now
+        m[first, :] = force  # the force computed now is stored
         for i in range(1, n_d):
             m[first + i, first + i - 1] = 1.0
     return m
@@ -312,23 +313,23 @@ class SampledReport:
     def summary(self) -> str:
         """One line: the walls the sampled loop holds against."""
         lo, hi = self.wall_range
-        head = f"Ts = {self.sample_time:g} s, {self.delay_samples} sample delay, H(z) by {self.method}" + (
-            f" prewarped at {self.prewarp:.4g} rad/s" if self.prewarp is not None else ""
-        )
+        head = f"Ts = {self.sample_time:g} s, {self.delay_samples} sample delay, H(z) by {self.method}" + (f" prewarped at {self.prewarp:.4g} rad/s" if self.prewarp is not None else "")
         if self.holds_everywhere:
             body = f"stable against every wall in [{lo:.4g}, {hi:.4g}] N/m"
         elif not self.stable_walls:
             body = f"unstable against every wall in [{lo:.4g}, {hi:.4g}] N/m"
         else:
-            body = "stable for walls " + ", ".join(f"[{a:.4g}, {b:.4g}]" for a, b in self.stable_walls) + " N/m; unstable " + ", ".join(
-                f"[{a:.4g}, {b:.4g}]" for a, b in self.unstable_walls
-            ) + f" N/m (checked [{lo:.4g}, {hi:.4g}])"
+            body = (
+                "stable for walls "
+                + ", ".join(f"[{a:.4g}, {b:.4g}]" for a, b in self.stable_walls)
+                + " N/m; unstable "
+                + ", ".join(f"[{a:.4g}, {b:.4g}]" for a, b in self.unstable_walls)
+                + f" N/m (checked [{lo:.4g}, {hi:.4g}])"
+            )
         if self.required is not None:
             body += f"; required [{self.required[0]:.4g}, {self.required[1]:.4g}] N/m: {'held' if self.required_holds else 'NOT held'}"
         if self.margins is not None:
-            body += "; held for relative changes of " + ", ".join(
-                f"{key.replace('_', ' ')} -{100 * v['decrease']:.3g} %/+{100 * v['increase']:.3g} %" for key, v in self.margins["changes"].items()
-            )
+            body += "; held for relative changes of " + ", ".join(f"{key.replace('_', ' ')} -{100 * v['decrease']:.3g} %/+{100 * v['increase']:.3g} %" for key, v in self.margins["changes"].items())
         return f"{head}: {body}"
 
     def statement(self) -> str:
@@ -338,7 +339,11 @@ class SampledReport:
             f"sampled loop, {self.summary()}. How: the plant and a linear wall discretised exactly with a zero-order hold, "
             f"the controller as it runs (sampled F_e, X - X_b and its measured velocity, {self.delay_samples} sample "
             f"computation delay); closed-loop eigenvalues on a log grid of {self.points} walls over [{lo:.4g}, {hi:.4g}] N/m, "
-            + (f"the {self.refined} local extremes of the worst ln|z|/Ts nearest the boundary refined between grid points, " if self.refined else "no local extreme of the worst ln|z|/Ts to refine between grid points, ")
+            + (
+                f"the {self.refined} local extremes of the worst ln|z|/Ts nearest the boundary refined between grid points, "
+                if self.refined
+                else "no local extreme of the worst ln|z|/Ts to refine between grid points, "
+            )
             + f"edges bisected to {_EDGE_RTOL:g} relative; stable means ln|z|/Ts < -{self.tolerance:.3g} 1/s for every eigenvalue, and stable "
             f"windows narrower than {100 * _MIN_WIDTH:g} % are not counted"
         )
@@ -360,9 +365,7 @@ class SampledReport:
             "stable_wall_range": None if swr is None else {"min": float(swr[0]), "max": float(swr[1])},
             "stable_walls": iv(self.stable_walls),
             "unstable_walls": iv(self.unstable_walls),
-            "scenarios": [
-                {"scenario": s.index, "unstable_walls": iv(s.unstable_walls), "worst_sigma": float(s.worst_sigma)} for s in self.scenarios
-            ],
+            "scenarios": [{"scenario": s.index, "unstable_walls": iv(s.unstable_walls), "worst_sigma": float(s.worst_sigma)} for s in self.scenarios],
             "holds_everywhere": self.holds_everywhere,
             "required": None if self.required is None else {"min": self.required[0], "max": self.required[1], "holds": bool(self.required_holds)},
             "margins": self.margins,
@@ -389,8 +392,6 @@ def _scan_scenario(f, grid: np.ndarray, tol: float, sig: np.ndarray | None = Non
     stability boundary where the grid says stable (a narrow unstable window may
     hide between grid points), and as many local minima where it says unstable.
     """
-    from scipy.optimize import minimize_scalar
-
     sig = np.array([f(k) for k in grid]) if sig is None else sig
     pts = [(float(k), bool(s < -tol)) for k, s in zip(grid, sig)]
     lg = np.log(grid)
@@ -400,11 +401,15 @@ def _scan_scenario(f, grid: np.ndarray, tol: float, sig: np.ndarray | None = Non
     dips = [j for j in inner if sig[j] <= sig[j - 1] and sig[j] <= sig[j + 1] and sig[j] >= -tol]
     picks = [(j, -1.0) for j in sorted(peaks, key=lambda j: -sig[j])[:_REFINE]] + [(j, 1.0) for j in sorted(dips, key=lambda j: sig[j])[:_REFINE]]
     for j, sign in picks:
-        res = minimize_scalar(lambda x, sign=sign: sign * f(math.exp(x)), bounds=(lg[j - 1], lg[j + 1]), method="bounded", options={"xatol": 1e-4})
-        val = sign * float(res.fun)
+
+        def signed(x: float, sign: float = sign) -> float:
+            return sign * f(math.exp(x))
+
+        x, fun = minimize_bounded(signed, (lg[j - 1], lg[j + 1]), xatol=1e-4)
+        val = sign * float(fun)
         worst = max(worst, val)
         if (val < -tol) != (sig[j] < -tol):
-            pts.append((math.exp(float(res.x)), bool(val < -tol)))
+            pts.append((math.exp(float(x)), bool(val < -tol)))
     pts.sort()
     return pts, len(picks), worst
 
