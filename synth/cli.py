@@ -54,6 +54,7 @@ def _check_options(args) -> None:
     """Every float option finite, ``--out`` not empty: a :class:`ProblemError` naming the option otherwise."""
     import math
 
+
     for dest, value in vars(args).items():
         if isinstance(value, float) and not math.isfinite(value):
             raise ProblemError(f"--{dest.replace('_', '-')}", f"must be a finite number (got {value!r})", "give a finite number (SI units)")
@@ -75,7 +76,10 @@ def _numeric_failure(exc: BaseException) -> tuple[int, str]:
     detail = str(exc).splitlines()[0][:200] if str(exc) else "no detail"
     if isinstance(exc, (RecursionError, MemoryError)):
         return EXIT_INPUT, f"synth: error: the input is too large or too deeply nested to compute with ({kind}); keep it within the limits of the README's 'Problem limits'"
-    return EXIT_INFEASIBLE, (f"synth: error: numerical failure ({kind}: {detail}); no result of this run can be trusted; bring the problem's values within the README's 'Problem limits' or rescale it")
+    return EXIT_INFEASIBLE, (
+        f"synth: error: numerical failure ({kind}: {detail}); no result of this run can be trusted; "
+        "bring the problem's values within the README's 'Problem limits' or rescale it"
+    )
 
 
 #: options whose value may start with a minus sign (a list of angles: ``--pose -1.2,1.2``)

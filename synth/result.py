@@ -61,7 +61,9 @@ class Result:
         return Result(problem, None, None, None, bound, 0)
 
     @staticmethod
-    def from_design(problem: Problem, design: Design, objective: float, cert: Certificate, bound: BoundReport, *, iterations: int, holds: bool | None = None) -> "Result":
+    def from_design(
+        problem: Problem, design: Design, objective: float, cert: Certificate, bound: BoundReport, *, iterations: int, holds: bool | None = None
+    ) -> "Result":
         """The result of a design with the verdict :func:`synth.verdict.assess` gives it (``holds``: the continuous criterion, if already known).
 
         The sampled loop is checked here only when ``runtime.wall_stiffness``

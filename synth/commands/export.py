@@ -44,13 +44,8 @@ def _positive(text: str) -> float:
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("controller", help="controller.json written by synth run")
-    p.add_argument(
-        "--format",
-        type=_formats,
-        default=("json", "c", "ros2"),
-        metavar="FORMATS",
-        help="json, c, cpp (the C code and a C++17 class around it), ros2, or a comma-separated list (default: json,c,ros2)",
-    )
+    p.add_argument("--format", type=_formats, default=("json", "c", "ros2"), metavar="FORMATS",
+                   help="json, c, cpp (the C code and a C++17 class around it), ros2, or a comma-separated list (default: json,c,ros2)")
     p.add_argument("--sample-time", type=_positive, metavar="TS", help="sample time [s] (default: the problem's runtime.sample_time)")
     p.add_argument("--method", choices=("tustin", "zoh"), help="discretisation (default: the problem's runtime.method)")
     p.add_argument("--prewarp", type=_positive, metavar="W", help="Tustin prewarp frequency [rad/s] (default: runtime.prewarp, else the first base mode while below half the Nyquist frequency)")
@@ -112,21 +107,11 @@ def run(args) -> int:
         warn(line)
     removed = [out / name for name in report.removed]
     ros2 = None if report.ros2 is None else dict(zip(("expressible", "reasons", "update_rate", "rate_exact"), report.ros2))
-    emit_json(
-        args,
-        {
-            "controller": str(src),
-            "problem": data["problem"]["name"],
-            "status": verification.status,
-            "headline": verification.headline,
-            "diagnosis": list(verification.diagnosis),
-            "formats": list(args.format),
-            "discrete": _discrete_fields(data),
-            "ros2": ros2,
-            "files": [str(p) for p in report.paths],
-            "removed": [str(p) for p in removed],
-            "warnings": warnings,
-        },
-    )
-    result(args, [*export_summary(data), f"status       {verification.headline}", *(f"removed {p} (of the earlier set)" for p in removed), *(f"wrote {p}" for p in report.paths)])
+    emit_json(args, {
+        "controller": str(src), "problem": data["problem"]["name"], "status": verification.status, "headline": verification.headline,
+        "diagnosis": list(verification.diagnosis), "formats": list(args.format), "discrete": _discrete_fields(data), "ros2": ros2,
+        "files": [str(p) for p in report.paths], "removed": [str(p) for p in removed], "warnings": warnings,
+    })
+    result(args, [*export_summary(data), f"status       {verification.headline}", *(f"removed {p} (of the earlier set)" for p in removed),
+                  *(f"wrote {p}" for p in report.paths)])
     return 0 if verification.holds else 3

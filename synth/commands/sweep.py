@@ -16,14 +16,7 @@ __all__ = ["add_arguments", "run"]
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("problem", help="problem file (YAML)")
-    p.add_argument(
-        "--set",
-        dest="axes",
-        action="append",
-        required=True,
-        metavar="KEY=[log:]LO:HI:N",
-        help="a dotted problem key and its N values, evenly or log-spaced (repeat for a product grid), e.g. servo.alpha=20:100:5, filter.tau.max=log:0.1:10:4",
-    )
+    p.add_argument("--set", dest="axes", action="append", required=True, metavar="KEY=[log:]LO:HI:N", help="a dotted problem key and its N values, evenly or log-spaced (repeat for a product grid), e.g. servo.alpha=20:100:5, filter.tau.max=log:0.1:10:4")
     p.add_argument("--out", metavar="DIR", help="output folder (default results/<name>-sweep/); points already there are kept")
     where = p.add_mutually_exclusive_group()
     where.add_argument("--workers", type=int, default=2, metavar="N", help="worker processes of a local Dask cluster (default 2)")
@@ -61,11 +54,6 @@ def run(args) -> int:
     counts = {s: res.count(s) for s in ("verified", "unverified", "infeasible", "error")}
     seconds = time.perf_counter() - t0
     emit_json(args, {"problem": problem.name, "out": str(out), "points": len(res.rows), "skipped": res.skipped, **counts, "seconds": round(seconds, 3), "files": [str(res.csv), str(res.png)]})
-    result(
-        args,
-        [
-            f"{len(res.rows)} points ({res.skipped} already done): " + ", ".join(f"{n} {s}" for s, n in counts.items()) + f"; {seconds:.1f} s",
-            f"wrote {res.csv}, {res.png} and {len(res.rows) - counts['error']} controller.json under {out}",
-        ],
-    )
+    result(args, [f"{len(res.rows)} points ({res.skipped} already done): " + ", ".join(f"{n} {s}" for s, n in counts.items()) + f"; {seconds:.1f} s",
+                  f"wrote {res.csv}, {res.png} and {len(res.rows) - counts['error']} controller.json under {out}"])
     return 0 if counts["verified"] else 3

@@ -64,15 +64,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _point(p, out: Path) -> dict:
-    return {
-        "sample_time": p.sample_time,
-        "wall_max": p.wall_max,
-        "objective": p.objective,
-        "status": p.result.status if p.result is not None else None,
-        "verified": p.verified,
-        "seconds": p.seconds,
-        "controller": None if p.path is None else str(p.path),
-    }
+    return {"sample_time": p.sample_time, "wall_max": p.wall_max, "objective": p.objective, "status": p.result.status if p.result is not None else None,
+            "verified": p.verified, "seconds": p.seconds, "controller": None if p.path is None else str(p.path)}
 
 
 def run(args) -> int:
@@ -85,22 +78,11 @@ def run(args) -> int:
     (out / "tradeoff.txt").write_text(text + "\n", encoding="utf-8")
     rows = ["sample_time_s,wall_max_N_per_m,J,status,seconds,controller"]
     for p in res.points:
-        rows.append(
-            f"{p.sample_time:g},{p.wall_max:g},{'' if p.objective is None else f'{p.objective:.6g}'},{p.result.status if p.result is not None else 'none'},{p.seconds:.2f},{'' if p.path is None else p.path.relative_to(out).as_posix()}"
-        )
+        rows.append(f"{p.sample_time:g},{p.wall_max:g},{'' if p.objective is None else f'{p.objective:.6g}'},{p.result.status if p.result is not None else 'none'},{p.seconds:.2f},{'' if p.path is None else p.path.relative_to(out).as_posix()}")
     (out / "tradeoff.csv").write_text("\n".join(rows) + "\n", encoding="utf-8")
     png = res.plot(out / "tradeoff.png")
     verified = sum(p.verified for p in res.points)
-    emit_json(
-        args,
-        {
-            "problem": res.problem.name,
-            "out": str(out),
-            "points": [_point(p, out) for p in res.points],
-            "verified": verified,
-            "notes": list(res.notes),
-            "files": [str(out / "tradeoff.txt"), str(out / "tradeoff.csv"), str(png)],
-        },
-    )
+    emit_json(args, {"problem": res.problem.name, "out": str(out), "points": [_point(p, out) for p in res.points], "verified": verified,
+                     "notes": list(res.notes), "files": [str(out / "tradeoff.txt"), str(out / "tradeoff.csv"), str(png)]})
     result(args, [text, f"wrote {out / 'tradeoff.txt'}, {out / 'tradeoff.csv'}, {png} and {verified} controller.json"])
     return 0 if verified else 3

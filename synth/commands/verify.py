@@ -19,15 +19,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _sampled_fields(rep) -> dict:
-    return {
-        "summary": rep.summary(),
-        "sample_time": rep.sample_time,
-        "delay_samples": rep.delay_samples,
-        "wall_range": rep.wall_range,
-        "stable_walls": rep.stable_walls,
-        "required": rep.required,
-        "required_holds": rep.required_holds,
-    }
+    return {"summary": rep.summary(), "sample_time": rep.sample_time, "delay_samples": rep.delay_samples, "wall_range": rep.wall_range,
+            "stable_walls": rep.stable_walls, "required": rep.required, "required_holds": rep.required_holds}
 
 
 def run(args) -> int:
@@ -48,21 +41,11 @@ def run(args) -> int:
             lines.append(f"export set          whole: every file of the manifest beside it with its SHA-256 ({len(files)} runtime files)")
         else:
             lines.append(f"export set          not beside it: none of the {len(files)} runtime files of the manifest (controller.json alone)")
-    emit_json(
-        args,
-        {
-            "controller": args.controller,
-            "problem": result.problem.name,
-            "status": result.status,
-            "claimed_status": result.claimed_status,
-            "holds": result.holds and not beside,
-            "headline": result.headline,
-            "continuous": result.continuous,
-            "diagnosis": list(result.diagnosis),
-            "proven": result.statement(),
-            "sampled": _sampled_fields(result.sampled),
-            "export_set": {"files": len(files), "beside": present, "whole": not beside, "problems": beside},
-        },
-    )
+    emit_json(args, {
+        "controller": args.controller, "problem": result.problem.name, "status": result.status, "claimed_status": result.claimed_status,
+        "holds": result.holds and not beside, "headline": result.headline, "continuous": result.continuous,
+        "diagnosis": list(result.diagnosis), "proven": result.statement(), "sampled": _sampled_fields(result.sampled),
+        "export_set": {"files": len(files), "beside": present, "whole": not beside, "problems": beside},
+    })
     print_result(args, lines)
     return 0 if result.holds and not beside else 3

@@ -67,7 +67,6 @@ def design_sections(design: Design, plant: Plant) -> dict:
 
 # ---- reading ------------------------------------------------------------------------------------
 
-
 def _number(value, where: str, *, positive: bool = False, allow_zero: bool = True) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(float(value)):
         raise DesignError(f"controller: {where} must be a finite number (got {value!r}); {_REWRITE}")
@@ -111,7 +110,8 @@ def _section(sec, i: int) -> tuple[tuple[float, ...], tuple[float, ...]]:
     if "num" in sec and "den" in sec:
         return (tuple(_poly(sec["num"], f"{where}.num")), tuple(_poly(sec["den"], f"{where}.den")))
     raise DesignError(
-        f"controller: {where} has unknown type {kind!r}; use first_order (tau1, tau2), notch (w, zeta_num, zeta_den), second_order (w_num, zeta_num, w_den, zeta_den) or give num and den"
+        f"controller: {where} has unknown type {kind!r}; use first_order (tau1, tau2), notch (w, zeta_num, zeta_den), "
+        "second_order (w_num, zeta_num, w_den, zeta_den) or give num and den"
     )
 
 
@@ -171,7 +171,10 @@ def _check_prefilter(pre, problem: Problem, design: Design) -> None:
     else:
         same = _same_poly(pn, _poly(stored, "prefilter.num")) and _same_poly(pd, _poly(pre["den"], "prefilter.den"))
     if not same:
-        raise DesignError("controller: prefilter is not the block the servo and filter give for this problem; rewrite the file with synth run (or drop prefilter and it is derived)")
+        raise DesignError(
+            "controller: prefilter is not the block the servo and filter give for this problem; "
+            "rewrite the file with synth run (or drop prefilter and it is derived)"
+        )
 
 
 def design_from_controller(data: dict, problem: Problem, *, check_prefilter: bool = True) -> Design:

@@ -47,7 +47,10 @@ MASS_SOURCE = (
     "with the tangential directions free, n^T (J(q) M(q)^-1 J(q)^T)^-1 n when a stiff tangential impedance holds them"
 )
 #: What a runtime that takes the mass does with a mass it cannot use.
-MASS_FAULT = "a non-finite or non-positive mass, or one outside mass_range, is not used: the runtime keeps the last good mass (nominal_mass after a reset) and sets the mass flag until reset"
+MASS_FAULT = (
+    "a non-finite or non-positive mass, or one outside mass_range, is not used: the runtime keeps the last good mass "
+    "(nominal_mass after a reset) and sets the mass flag until reset"
+)
 
 
 def mass_is_input(problem: Problem) -> bool:
@@ -129,15 +132,8 @@ def discrete_section(ctrl: DiscreteController) -> dict:
 
 
 def discrete_for(
-    problem: Problem,
-    design: Design,
-    *,
-    plant: Plant | None = None,
-    sample_time: float | None = None,
-    method: str | None = None,
-    prewarp: float | None = None,
-    mass_input: bool | None = None,
-    mass_range: tuple[float, float] | None = None,
+    problem: Problem, design: Design, *, plant: Plant | None = None, sample_time: float | None = None, method: str | None = None, prewarp: float | None = None,
+    mass_input: bool | None = None, mass_range: tuple[float, float] | None = None,
 ) -> DiscreteController:
     """Discretise ``design`` with the problem's ``runtime`` settings, each overridable.
 

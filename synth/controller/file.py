@@ -62,7 +62,6 @@ SCHEMA_VERSION = "1.2"
 
 # ---- writing ------------------------------------------------------------------------------------
 
-
 def _bound(bound: BoundReport) -> dict:
     return {
         "feasible": bound.feasible,
@@ -90,7 +89,11 @@ def _proof(problem: Problem, cert: Certificate) -> dict:
             "method": r.method,
         },
         "stability": [{"scenario": i, "stable": s.stable, "max_pole_real": json_number(s.max_pole_real)} for i, s in enumerate(cert.scenarios)],
-        "nyquist": [{"scenario": i, "w": json_number(c.w), "T": json_number(c.value), "wall_stiffness": json_number(c.wall_stiffness)} for i, s in enumerate(cert.scenarios) for c in s.crossings],
+        "nyquist": [
+            {"scenario": i, "w": json_number(c.w), "T": json_number(c.value), "wall_stiffness": json_number(c.wall_stiffness)}
+            for i, s in enumerate(cert.scenarios)
+            for c in s.crossings
+        ],
         "contact": {
             "method": "exact: positive real roots of Im N(jw)D(-jw); wall intervals from roots of D + k_e N",
             "unstable_walls": [{"scenario": i, "min": json_number(lo), "max": json_number(hi)} for i, s in enumerate(cert.scenarios) for lo, hi in s.unstable_walls],
@@ -138,7 +141,6 @@ def write_controller(result, path: str | Path) -> Path:
 
 
 # ---- reading ------------------------------------------------------------------------------------
-
 
 @dataclass(frozen=True)
 class ControllerFile:
@@ -218,7 +220,9 @@ def check_schema(data: dict) -> None:
     major, minor = SCHEMA_VERSION.split(".")
     m = re.fullmatch(r"([0-9]+)\.([0-9]+)", v) if isinstance(v, str) else None
     if m is None or m.group(1) != major or int(m.group(2)) > int(minor):
-        raise DesignError(f"controller: schema_version {v!r} is not one this synth reads ({major}.0 to {SCHEMA_VERSION}, a string); write the file again with synth run")
+        raise DesignError(
+            f"controller: schema_version {v!r} is not one this synth reads ({major}.0 to {SCHEMA_VERSION}, a string); write the file again with synth run"
+        )
     validate_controller(data)
 
 

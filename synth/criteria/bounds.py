@@ -54,8 +54,10 @@ class BoundReport:
             return f"bound gamma|delta/c| peaks at {self.peak:.4g} < 1 (at {self.at_frequency:.4g} rad/s): a filter may exist"
         assert self.band is not None  # an infeasible report names the band where the bound is >= 1
         lo, hi = self.band
-        msg = f"no filter Q can meet (3.55): the bound gamma|delta/c|, which no Q changes, is >= 1 on [{lo:.4g}, {hi:.4g}] rad/s (peak {self.peak:.4g} at {self.at_frequency:.4g} rad/s" + (
-            f", alpha = {self.alpha:.4g})" if self.alpha is not None else ")"
+        msg = (
+            f"no filter Q can meet (3.55): the bound gamma|delta/c|, which no Q changes, is >= 1 on "
+            f"[{lo:.4g}, {hi:.4g}] rad/s (peak {self.peak:.4g} at {self.at_frequency:.4g} rad/s"
+            + (f", alpha = {self.alpha:.4g})" if self.alpha is not None else ")")
         )
         if self.alpha_below is not None:
             # rounded down: the printed alpha must itself keep the bound below 1

@@ -119,7 +119,8 @@ class RatioCertificate:
         return (
             f"dense log grid of {self.points} points over [{lo:.3g}, {hi:.3g}] rad/s (three decades past every "
             f"pole and zero), {self.peaks_refined} peaks refined by bounded search; limits from leading "
-            f"coefficients: {self.limit_low:.4g} as w->0, {self.limit_high:.4g} as w->inf" + ("" if self.settled else "; the ratio had NOT settled to its limits at the ends of the range")
+            f"coefficients: {self.limit_low:.4g} as w->0, {self.limit_high:.4g} as w->inf"
+            + ("" if self.settled else "; the ratio had NOT settled to its limits at the ends of the range")
         )
 
 
@@ -192,7 +193,8 @@ class Certificate:
                 continue
             if not sc.crossings:
                 out.append(
-                    f"{who}: T(jw) never crosses the negative real axis for w > 0 (exact: no positive real root of Im N(jw)D(-jw) with Re T < 0), so contact is stable against every wall k_e > 0"
+                    f"{who}: T(jw) never crosses the negative real axis for w > 0 (exact: no positive real root of "
+                    f"Im N(jw)D(-jw) with Re T < 0), so contact is stable against every wall k_e > 0"
                 )
             else:
                 xs = ", ".join(f"{c.w:.4g} rad/s (T = {c.value:.4g} m/N)" for c in sc.crossings)
@@ -204,9 +206,7 @@ class Certificate:
                 continue
             who = f"scenario {i}" if n > 1 else "the base model"
             if pv.passive:
-                out.append(
-                    f"{who}: Im T(jw) <= 0 for every w > 0 (exact: the sign of Im N(jw)D(-jw) on each of the intervals between its {pv.roots} positive real roots), so contact is stable with any passive environment"
-                )
+                out.append(f"{who}: Im T(jw) <= 0 for every w > 0 (exact: the sign of Im N(jw)D(-jw) on each of the intervals between its {pv.roots} positive real roots), so contact is stable with any passive environment")
             else:
                 out.append(f"{who}: Im T(jw) > 0 on " + ", ".join(f"[{lo:.4g}, {hi:.4g}]" for lo, hi in pv.violations) + " rad/s: some passive environment destabilises the contact")
         for b in self.blocks:
@@ -236,7 +236,10 @@ class Certificate:
             if not sc.stable:
                 out.append(f"stability: T of scenario {i} has a pole with real part {sc.max_pole_real:.3g} 1/s")
             for cr in sc.crossings:
-                out.append(f"no-crossing: T of scenario {i} crosses the negative real axis at {cr.w:.4g} rad/s (T = {cr.value:.3g} m/N, wall {cr.wall_stiffness:.3g} N/m)")
+                out.append(
+                    f"no-crossing: T of scenario {i} crosses the negative real axis at {cr.w:.4g} rad/s "
+                    f"(T = {cr.value:.3g} m/N, wall {cr.wall_stiffness:.3g} N/m)"
+                )
             pv = sc.passivity
             if pv is not None and not pv.passive:
                 where = ", ".join(f"[{lo:.4g}, {'inf' if not np.isfinite(hi) else f'{hi:.4g}'}]" for lo, hi in pv.violations)

@@ -63,10 +63,10 @@ __all__ = [
     "sampled_margins",
 ]
 
-_Z_TOL = 1e-7  # |ln|z|| below this counts as on the unit circle (not asymptotically stable)
-_EDGE_RTOL = 1e-7  # relative width to which the edges of stable intervals are bisected
-_MIN_WIDTH = 1e-3  # stable windows narrower than this (relative) are not counted: no margin on k_e
-_REFINE = 6  # local extremes of the worst sigma refined between grid points, per kind and scenario
+_Z_TOL = 1e-7        # |ln|z|| below this counts as on the unit circle (not asymptotically stable)
+_EDGE_RTOL = 1e-7    # relative width to which the edges of stable intervals are bisected
+_MIN_WIDTH = 1e-3    # stable windows narrower than this (relative) are not counted: no margin on k_e
+_REFINE = 6          # local extremes of the worst sigma refined between grid points, per kind and scenario
 
 
 def sigma_tolerance(sample_time: float) -> float:
@@ -215,8 +215,8 @@ def _loop_from_discrete(ad: np.ndarray, bd: np.ndarray, c: np.ndarray, law: Disc
         m[:n_p, :] += bd @ force[None, :]
     else:
         first = n_p + n_h
-        m[:n_p, first + n_d - 1] = bd[:, 0]  # the oldest stored force is applied now
-        m[first, :] = force  # the force computed now is stored
+        m[:n_p, first + n_d - 1] = bd[:, 0]   # the oldest stored force is applied now
+        m[first, :] = force                   # the force computed now is stored
         for i in range(1, n_d):
             m[first + i, first + i - 1] = 1.0
     return m
@@ -313,23 +313,23 @@ class SampledReport:
     def summary(self) -> str:
         """One line: the walls the sampled loop holds against."""
         lo, hi = self.wall_range
-        head = f"Ts = {self.sample_time:g} s, {self.delay_samples} sample delay, H(z) by {self.method}" + (f" prewarped at {self.prewarp:.4g} rad/s" if self.prewarp is not None else "")
+        head = f"Ts = {self.sample_time:g} s, {self.delay_samples} sample delay, H(z) by {self.method}" + (
+            f" prewarped at {self.prewarp:.4g} rad/s" if self.prewarp is not None else ""
+        )
         if self.holds_everywhere:
             body = f"stable against every wall in [{lo:.4g}, {hi:.4g}] N/m"
         elif not self.stable_walls:
             body = f"unstable against every wall in [{lo:.4g}, {hi:.4g}] N/m"
         else:
-            body = (
-                "stable for walls "
-                + ", ".join(f"[{a:.4g}, {b:.4g}]" for a, b in self.stable_walls)
-                + " N/m; unstable "
-                + ", ".join(f"[{a:.4g}, {b:.4g}]" for a, b in self.unstable_walls)
-                + f" N/m (checked [{lo:.4g}, {hi:.4g}])"
-            )
+            body = "stable for walls " + ", ".join(f"[{a:.4g}, {b:.4g}]" for a, b in self.stable_walls) + " N/m; unstable " + ", ".join(
+                f"[{a:.4g}, {b:.4g}]" for a, b in self.unstable_walls
+            ) + f" N/m (checked [{lo:.4g}, {hi:.4g}])"
         if self.required is not None:
             body += f"; required [{self.required[0]:.4g}, {self.required[1]:.4g}] N/m: {'held' if self.required_holds else 'NOT held'}"
         if self.margins is not None:
-            body += "; held for relative changes of " + ", ".join(f"{key.replace('_', ' ')} -{100 * v['decrease']:.3g} %/+{100 * v['increase']:.3g} %" for key, v in self.margins["changes"].items())
+            body += "; held for relative changes of " + ", ".join(
+                f"{key.replace('_', ' ')} -{100 * v['decrease']:.3g} %/+{100 * v['increase']:.3g} %" for key, v in self.margins["changes"].items()
+            )
         return f"{head}: {body}"
 
     def statement(self) -> str:
@@ -339,11 +339,7 @@ class SampledReport:
             f"sampled loop, {self.summary()}. How: the plant and a linear wall discretised exactly with a zero-order hold, "
             f"the controller as it runs (sampled F_e, X - X_b and its measured velocity, {self.delay_samples} sample "
             f"computation delay); closed-loop eigenvalues on a log grid of {self.points} walls over [{lo:.4g}, {hi:.4g}] N/m, "
-            + (
-                f"the {self.refined} local extremes of the worst ln|z|/Ts nearest the boundary refined between grid points, "
-                if self.refined
-                else "no local extreme of the worst ln|z|/Ts to refine between grid points, "
-            )
+            + (f"the {self.refined} local extremes of the worst ln|z|/Ts nearest the boundary refined between grid points, " if self.refined else "no local extreme of the worst ln|z|/Ts to refine between grid points, ")
             + f"edges bisected to {_EDGE_RTOL:g} relative; stable means ln|z|/Ts < -{self.tolerance:.3g} 1/s for every eigenvalue, and stable "
             f"windows narrower than {100 * _MIN_WIDTH:g} % are not counted"
         )
@@ -365,7 +361,9 @@ class SampledReport:
             "stable_wall_range": None if swr is None else {"min": float(swr[0]), "max": float(swr[1])},
             "stable_walls": iv(self.stable_walls),
             "unstable_walls": iv(self.unstable_walls),
-            "scenarios": [{"scenario": s.index, "unstable_walls": iv(s.unstable_walls), "worst_sigma": float(s.worst_sigma)} for s in self.scenarios],
+            "scenarios": [
+                {"scenario": s.index, "unstable_walls": iv(s.unstable_walls), "worst_sigma": float(s.worst_sigma)} for s in self.scenarios
+            ],
             "holds_everywhere": self.holds_everywhere,
             "required": None if self.required is None else {"min": self.required[0], "max": self.required[1], "holds": bool(self.required_holds)},
             "margins": self.margins,

@@ -80,12 +80,9 @@ class Rig:
         modes = tuple(tuple(float(v) for v in mode) for mode in self.modes)
         if any(len(m) != 3 or not all(math.isfinite(v) and v > 0 for v in m[::2]) or m[1] < 0 for m in modes):
             raise ProblemError("rig.modes", f"{list(modes)} are not (mass > 0, damping >= 0, stiffness > 0)", "give each base mode as (kg, N s/m, N/m)")
-        for name, value, ok in (
-            ("wall_stiffness", self.wall_stiffness, self.wall_stiffness > 0),
-            ("wall_damping", self.wall_damping, self.wall_damping >= 0),
-            ("tangential_frequency", self.tangential_frequency, self.tangential_frequency > 0),
-            ("tangential_damping_ratio", self.tangential_damping_ratio, self.tangential_damping_ratio >= 0),
-        ):
+        for name, value, ok in (("wall_stiffness", self.wall_stiffness, self.wall_stiffness > 0), ("wall_damping", self.wall_damping, self.wall_damping >= 0),
+                                ("tangential_frequency", self.tangential_frequency, self.tangential_frequency > 0),
+                                ("tangential_damping_ratio", self.tangential_damping_ratio, self.tangential_damping_ratio >= 0)):
             if not (math.isfinite(float(value)) and ok):
                 raise ProblemError(f"rig.{name}", f"is {value!r}", "give a finite number (positive, or >= 0 for damping)")
         object.__setattr__(self, "pose", pose)
@@ -170,11 +167,7 @@ def load_rig(spec: dict, *, modes, wall_stiffness: float, wall_damping: float = 
     pose = spec.get("pose", arm_spec.get("joints") if isinstance(arm_spec, dict) else None)
     if pose is None:
         raise ProblemError("rig.pose", "is missing", "give the contact pose [rad], e.g. pose: [-1.2042, 1.2]")
-    known = (
-        {"arm", "pose", "normal", "tangential_frequency", "tangential_damping_ratio"}
-        if "arm" in spec
-        else {"links", "urdf", "tip", "joints", "normal", "tangential_frequency", "tangential_damping_ratio"}
-    )
+    known = {"arm", "pose", "normal", "tangential_frequency", "tangential_damping_ratio"} if "arm" in spec else {"links", "urdf", "tip", "joints", "normal", "tangential_frequency", "tangential_damping_ratio"}
     unknown = sorted(set(spec) - known)
     if unknown:
         raise ProblemError(f"rig.{unknown[0]}", "unknown key", f"use {', '.join(sorted(known))}")

@@ -157,16 +157,8 @@ class _Rig:
         rel, vrel = self.read("tip_rel"), self.read("tip_vel") - self.read("plate_vel")
         x_b = float(self.n @ self.read("plate_pos"))
         x_r = float(self.n @ rel) - self.s
-        return {
-            "f_w": float(self.n @ force),
-            "x_r": x_r,
-            "v_r": float(self.n @ vrel),
-            "x_t": self.t @ rel,
-            "v_t": self.t @ vrel,
-            "x_b": x_b,
-            "x": x_r + x_b,
-            "acc": float(self.n @ self.read("base_acc")),
-        }
+        return {"f_w": float(self.n @ force), "x_r": x_r, "v_r": float(self.n @ vrel), "x_t": self.t @ rel, "v_t": self.t @ vrel,
+                "x_b": x_b, "x": x_r + x_b, "acc": float(self.n @ self.read("base_acc"))}
 
     def settle_at(self, f0: float, x_r: float) -> None:
         """Put the rig at rest in the static equilibrium with the wall's push ``f0`` [N] and relative position ``x_r`` [m]."""

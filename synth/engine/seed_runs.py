@@ -115,11 +115,7 @@ def _limits(designs, note) -> dict:
             design, data = designs[scheme][which]
             pred = predicted_limit(problem, design, problem.runtime.wall_range[0])
             rig = _rig(problem, pred)
-            row = {
-                "predicted": pred,
-                "multibody_linear": multibody_limit(rig, problem, design),
-                "stable_interval_top_at_experiment_wall": predicted_limit(problem, design, problem.experiment.wall_stiffness),
-            }
+            row = {"predicted": pred, "multibody_linear": multibody_limit(rig, problem, design), "stable_interval_top_at_experiment_wall": predicted_limit(problem, design, problem.experiment.wall_stiffness)}
             try:
                 lim = measured_limit(rig, problem, design, guess=pred, experiment=exp, controller_data=data, expand=4)
                 row.update(settles=lim.settles, fails=lim.fails, estimate=lim.estimate, ratio=lim.estimate / pred, runs=[list(r) for r in lim.runs])

@@ -71,9 +71,7 @@ class WallLimit:
         return math.sqrt(self.settles * self.fails)
 
 
-def measured_limit(
-    rig: Rig, problem: Problem, design: Design, *, guess: float, experiment: Experiment | None = None, bisections: int = 4, expand: int = 3, controller_data: dict | None = None
-) -> WallLimit:
+def measured_limit(rig: Rig, problem: Problem, design: Design, *, guess: float, experiment: Experiment | None = None, bisections: int = 4, expand: int = 3, controller_data: dict | None = None) -> WallLimit:
     """Bisect the wall stiffness at which the MuJoCo run of ``design`` stops holding the wall (:func:`holds`).
 
     Parameters

@@ -84,7 +84,9 @@ class ExportReport:
 def settings_line(disc: dict) -> str:
     """One line describing the discretisation of a ``discrete`` section."""
     ts = float(disc["sample_time"])
-    how = "zero-order hold" if disc["method"] == "zoh" else ("Tustin" + (f" prewarped at {disc['prewarp']:.6g} rad/s" if disc.get("prewarp") is not None else ""))
+    how = "zero-order hold" if disc["method"] == "zoh" else (
+        "Tustin" + (f" prewarped at {disc['prewarp']:.6g} rad/s" if disc.get("prewarp") is not None else "")
+    )
     return f"Ts = {ts:.6g} s ({1.0 / ts:.6g} Hz), {how}, delay {disc['delay_samples']} sample(s), velocity {disc['servo']['velocity']}"
 
 
@@ -189,11 +191,8 @@ def _runtime_files(data: dict, formats, axis: str, report: ExportReport) -> dict
         files[f"{ident}_ros2.yaml"] = text.encode("utf-8")
         report.ros2 = (ok, reasons, rate, exact)
         if not ok:
-            report.notes.append(
-                "ros2: the design is NOT expressible as admittance_controller parameters: "
-                + "; ".join(reasons)
-                + f"; {ident}_ros2.yaml gives the desired impedance for it and the filters as TransferFunctionFilter chains for a custom controller"
-            )
+            report.notes.append("ros2: the design is NOT expressible as admittance_controller parameters: " + "; ".join(reasons)
+                                + f"; {ident}_ros2.yaml gives the desired impedance for it and the filters as TransferFunctionFilter chains for a custom controller")
         if not exact:
             report.notes.append(f"ros2: update_rate rounded to {rate} Hz; the filters assume {data['discrete']['sample_time']!r} s")
     return files

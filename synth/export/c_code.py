@@ -123,35 +123,32 @@ def _about(ctrl, problem_name: str, status: str, reason: str, settings: str) -> 
     if status:
         head += [f"Certificate status: {comment_text(status)}" if verified else "Certificate status: NOT VERIFIED"]
     if status and not verified:
-        head += _wrap("NOT VERIFIED: " + (reason or "the design does not meet its problem's criteria") + ". Building this file needs -D" + ctrl_macro(problem_name) + "_ALLOW_UNVERIFIED.")
+        head += _wrap("NOT VERIFIED: " + (reason or "the design does not meet its problem's criteria") + ". Building this file needs -D"
+                      + ctrl_macro(problem_name) + "_ALLOW_UNVERIFIED.")
     elif reason:
         head += _wrap(reason)
     limit = "none (runtime.output_limit not set)" if ctrl.output_limit is None else f"{ctrl.output_limit!r} N"
     rate = "none (runtime.rate_limit not set)" if ctrl.rate_limit is None else f"{ctrl.rate_limit!r} N/s"
     filt = "none (f = f_e)" if ctrl.force_filter is None else f"f[k] = f[k-1] + c (f_e[k] - f[k-1]), c = {ctrl.force_filter!r}"
-    return (
-        head
-        + ([comment_text(settings)] if settings else [])
-        + [
-            "Law, per sample k (SI units: N, m, m/s" + (", kg):" if ctrl.mass_range else "):"),
-            "  f[k] = force filter of f_e[k]: " + comment_text(filt),
-            "  F[k] = H(z) f[k] + kp (x_set[k] - x_rel[k]) - kd v_rel[k]" + (", with H = m H_a - 1, kp = m kp_a, kd = m kd_a, that is" if ctrl.mass_range else ""),
-            *_mass_about(ctrl),
-            "  then |F[k]| <= output limit " + comment_text(limit) + ",",
-            "  |F[k] - F[k-1]| <= rate limit " + comment_text(rate) + " times the sample time.",
-            *_wrap(SIGN_TEXT),
-            *_wrap(SIGN_CHECK),
-            "x_rel = x - x_b measured relative position, v_rel measured relative velocity,",
-            "x_set set-point. " + ("H_a(z)" if ctrl.mass_range else "H(z)") + " runs as second-order sections [b0 b1 b2 a0 a1 a2] (a0 = 1)",
-            "in direct form II transposed.",
-            "Fail-safe: if an input is NaN or infinite, or a state or the command would not be",
-            "finite, _step changes nothing, sets fault (FAULT_INPUT, FAULT_NUMERIC bits) and",
-            "returns the last good command; it keeps doing so until _reset. Read c.fault every",
-            "sample; c.limited says whether the last command was cut by a limit.",
-            f"Apply F[k] {ctrl.delay_samples} sample(s) later through a zero-order hold, as the design assumes.",
-            "Compile without -ffast-math so the arithmetic is that of the reference runtime.",
-        ]
-    )
+    return head + ([comment_text(settings)] if settings else []) + [
+        "Law, per sample k (SI units: N, m, m/s" + (", kg):" if ctrl.mass_range else "):"),
+        "  f[k] = force filter of f_e[k]: " + comment_text(filt),
+        "  F[k] = H(z) f[k] + kp (x_set[k] - x_rel[k]) - kd v_rel[k]" + (", with H = m H_a - 1, kp = m kp_a, kd = m kd_a, that is" if ctrl.mass_range else ""),
+        *_mass_about(ctrl),
+        "  then |F[k]| <= output limit " + comment_text(limit) + ",",
+        "  |F[k] - F[k-1]| <= rate limit " + comment_text(rate) + " times the sample time.",
+        *_wrap(SIGN_TEXT),
+        *_wrap(SIGN_CHECK),
+        "x_rel = x - x_b measured relative position, v_rel measured relative velocity,",
+        "x_set set-point. " + ("H_a(z)" if ctrl.mass_range else "H(z)") + " runs as second-order sections [b0 b1 b2 a0 a1 a2] (a0 = 1)",
+        "in direct form II transposed.",
+        "Fail-safe: if an input is NaN or infinite, or a state or the command would not be",
+        "finite, _step changes nothing, sets fault (FAULT_INPUT, FAULT_NUMERIC bits) and",
+        "returns the last good command; it keeps doing so until _reset. Read c.fault every",
+        "sample; c.limited says whether the last command was cut by a limit.",
+        f"Apply F[k] {ctrl.delay_samples} sample(s) later through a zero-order hold, as the design assumes.",
+        "Compile without -ffast-math so the arithmetic is that of the reference runtime.",
+    ]
 
 
 def ctrl_macro(problem_name: str) -> str:
@@ -175,19 +172,13 @@ def _header(ctrl, p: str, P: str, about: str, verified: bool) -> str:
     n = len(ctrl.sos)
     free = ctrl.mass_range is not None
     guard = "" if verified else f"#ifndef {P}_ALLOW_UNVERIFIED\n#error NOT VERIFIED design: see the comment above. Define {P}_ALLOW_UNVERIFIED to build it anyway.\n#endif\n\n"
-    limits = "".join(
-        [
-            f"/* force filter coefficient c */\n#define {P}_FORCE_FILTER {c_double(ctrl.force_filter)}\n" if ctrl.force_filter is not None else "",
-            f"/* largest |command| [N] */\n#define {P}_OUTPUT_LIMIT {c_double(ctrl.output_limit)}\n" if ctrl.output_limit is not None else "",
-            f"/* largest change of the command per sample [N]: rate limit [N/s] times the sample time */\n#define {P}_RATE_STEP {c_double(ctrl.rate_limit * ctrl.sample_time)}\n"
-            if ctrl.rate_limit is not None
-            else "",
-        ]
-    )
+    limits = "".join([
+        f"/* force filter coefficient c */\n#define {P}_FORCE_FILTER {c_double(ctrl.force_filter)}\n" if ctrl.force_filter is not None else "",
+        f"/* largest |command| [N] */\n#define {P}_OUTPUT_LIMIT {c_double(ctrl.output_limit)}\n" if ctrl.output_limit is not None else "",
+        f"/* largest change of the command per sample [N]: rate limit [N/s] times the sample time */\n#define {P}_RATE_STEP {c_double(ctrl.rate_limit * ctrl.sample_time)}\n" if ctrl.rate_limit is not None else "",
+    ])
     return (
-        about
-        + f"#ifndef {P}_H\n#define {P}_H\n\n"
-        + guard
+        about + f"#ifndef {P}_H\n#define {P}_H\n\n" + guard
         + f"/* 1 when the exported design was verified, 0 when it was exported with --force */\n#define {P}_VERIFIED {1 if verified else 0}\n"
         + f"/* number of second-order sections of {'H_a' if free else 'H'}(z) */\n#define {P}_SECTIONS {n}\n"
         + f"/* sample time [s] */\n#define {P}_SAMPLE_TIME {c_double(ctrl.sample_time)}\n"
@@ -205,11 +196,8 @@ def _header(ctrl, p: str, P: str, about: str, verified: bool) -> str:
         + "    double last_output;              /* last good command [N] */\n"
         + "    int fault;                       /* 0, or fault bits: the command is held until reset */\n"
         + "    int limited;                     /* limited bits of the last command */\n"
-        + (
-            "    double mass;                     /* the mass in use [kg]: the last good one */\n    int mass_flag;                   /* 0, or mass bits of the masses refused since reset */\n"
-            if free
-            else ""
-        )
+        + ("    double mass;                     /* the mass in use [kg]: the last good one */\n"
+           "    int mass_flag;                   /* 0, or mass bits of the masses refused since reset */\n" if free else "")
         + f"}} {p};\n\n"
         + f"/* Load the coefficients and zero the state. */\nvoid {p}_init({p} *c);\n"
         + f"/* Zero the state, the force filter, the last command and the fault{'; the mass back to NOMINAL_MASS' if free else ''}; keep the coefficients. */\nvoid {p}_reset({p} *c);\n"
@@ -223,16 +211,12 @@ def _header(ctrl, p: str, P: str, about: str, verified: bool) -> str:
 def _limit_code(ctrl, P: str) -> str:
     out = "    c->limited = 0;\n"
     if ctrl.output_limit is not None:
-        out += (
-            f"    if (u > {P}_OUTPUT_LIMIT) {{\n        u = {P}_OUTPUT_LIMIT;\n        c->limited |= {P}_LIMITED_OUTPUT;\n"
-            f"    }} else if (u < -{P}_OUTPUT_LIMIT) {{\n        u = -{P}_OUTPUT_LIMIT;\n        c->limited |= {P}_LIMITED_OUTPUT;\n    }}\n"
-        )
+        out += (f"    if (u > {P}_OUTPUT_LIMIT) {{\n        u = {P}_OUTPUT_LIMIT;\n        c->limited |= {P}_LIMITED_OUTPUT;\n"
+                f"    }} else if (u < -{P}_OUTPUT_LIMIT) {{\n        u = -{P}_OUTPUT_LIMIT;\n        c->limited |= {P}_LIMITED_OUTPUT;\n    }}\n")
     if ctrl.rate_limit is not None:
-        out += (
-            f"    hi = c->last_output + {P}_RATE_STEP;\n    lo = c->last_output - {P}_RATE_STEP;\n"
-            f"    if (u > hi) {{\n        u = hi;\n        c->limited |= {P}_LIMITED_RATE;\n"
-            f"    }} else if (u < lo) {{\n        u = lo;\n        c->limited |= {P}_LIMITED_RATE;\n    }}\n"
-        )
+        out += (f"    hi = c->last_output + {P}_RATE_STEP;\n    lo = c->last_output - {P}_RATE_STEP;\n"
+                f"    if (u > hi) {{\n        u = hi;\n        c->limited |= {P}_LIMITED_RATE;\n"
+                f"    }} else if (u < lo) {{\n        u = lo;\n        c->limited |= {P}_LIMITED_RATE;\n    }}\n")
     return out
 
 

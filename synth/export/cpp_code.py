@@ -70,9 +70,7 @@ def _mass_members(P: str) -> tuple[str, str, str]:
 def _header(cls: str, p: str, P: str, about: str, mass_input: bool = False) -> str:
     constants, arg, accessors = _mass_members(P) if mass_input else ("", "", "")
     mass_doc = "\n       m [kg]: the arm's mass along the contact normal at the current pose (see the C header);" if mass_input else ""
-    return (
-        about
-        + f"""#ifndef {P}_HPP
+    return about + f"""#ifndef {P}_HPP
 #define {P}_HPP
 
 extern "C" {{
@@ -116,7 +114,6 @@ private:
 
 #endif /* {P}_HPP */
 """
-    )
 
 
 def _mass_source(cls: str) -> str:
@@ -135,9 +132,7 @@ int {cls}::mass_flag() const noexcept
 
 def _source(cls: str, p: str, about: str, mass_input: bool = False) -> str:
     arg, call = (", double m", ", m") if mass_input else ("", "")
-    return (
-        about
-        + f"""#include "{p}.hpp"
+    return about + f"""#include "{p}.hpp"
 
 namespace synth {{
 
@@ -173,7 +168,6 @@ double {cls}::last_command() const noexcept
 {_mass_source(cls) if mass_input else ""}
 }}  // namespace synth
 """
-    )
 
 
 def cpp_sources(*, problem_name: str, status: str = "", reason: str = "", mass_input: bool = False) -> tuple[str, str, str]:

@@ -187,17 +187,15 @@ def _admittance_block(axis: str, rate: float, ts: float, update_rate: int, rate_
         "# (kp, kd under synth_controller) and the flexible base are not part of its parameters.",
         f"# Contact axis: {axis} (index {i}), the only selected axis; the other axes carry the",
         "# contact-axis values, set them for your task.",
-        f"# update_rate [Hz] = 1/sample_time = {rate:.12g}" + ("" if rate_exact else f", rounded to {update_rate}: the exported filters assume {ts!r} s"),
+        f"# update_rate [Hz] = 1/sample_time = {rate:.12g}"
+        + ("" if rate_exact else f", rounded to {update_rate}: the exported filters assume {ts!r} s"),
         "admittance_controller:",
         "  ros__parameters:",
         f"    update_rate: {update_rate}",
         "    ft_sensor:",
         "      # exponential smoothing of the wrench, f[k] = f[k-1] + c (F_e[k] - f[k-1]): "
-        + (
-            f"runtime.force_filter of the problem, c = {coeff!r}, which the design accounts for"
-            if coeff != 1.0
-            else "1.0 passes the force through, as the design assumes (its problem sets no runtime.force_filter; the default 0.05 would add a lag the design does not know)"
-        ),
+        + (f"runtime.force_filter of the problem, c = {coeff!r}, which the design accounts for" if coeff != 1.0
+           else "1.0 passes the force through, as the design assumes (its problem sets no runtime.force_filter; the default 0.05 would add a lag the design does not know)"),
         f"      filter_coefficient: {ros2_float(coeff)}",
         "    admittance:",
         "      # no joint damping: the design's impedance holds all the damping it assumes (the default 5.0 would add damping outside the model)",
@@ -256,7 +254,8 @@ def _synth_block(data: dict, name: str, stamp: str, ok: bool, reasons: tuple[str
         "# The exported sampled law, for a custom controller (SI units):",
         f"#   {disc['law']}",
         "# with each chain a cascade of filters/TransferFunctionFilterDouble sections:",
-        "#   force_path: H(z), the block that runs; filter: Q(z); prefilter: " + ("G_f(z)." if data["problem"]["scheme"] == "position" else "the force feed-forward (m/m_d)/Q(z) - 1."),
+        "#   force_path: H(z), the block that runs; filter: Q(z); prefilter: "
+        + ("G_f(z)." if data["problem"]["scheme"] == "position" else "the force feed-forward (m/m_d)/Q(z) - 1."),
         "synth_controller:",
         "  ros__parameters:",
         f"    expressible_as_admittance: {'true' if ok else 'false'}",

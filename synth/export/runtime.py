@@ -52,15 +52,8 @@ from synth.model.discretise import discretise_design
 from synth.model.law import mass_free_law
 
 __all__ = [
-    "Controller",
-    "FAULT_INPUT",
-    "FAULT_NUMERIC",
-    "LIMITED_OUTPUT",
-    "LIMITED_RATE",
-    "MASS_INVALID",
-    "MASS_OUT_OF_RANGE",
-    "limit_command",
-    "usable_mass",
+    "Controller", "FAULT_INPUT", "FAULT_NUMERIC", "LIMITED_OUTPUT", "LIMITED_RATE", "MASS_INVALID", "MASS_OUT_OF_RANGE",
+    "limit_command", "usable_mass",
 ]
 
 #: :attr:`Controller.fault` bit: an input was NaN or infinite.
@@ -236,7 +229,10 @@ class Controller:
         name = (data.get("problem") or {}).get("name", "") if isinstance(data, dict) else ""
         if not disc:
             status = data.get("status") if isinstance(data, dict) else None
-            raise DesignError(f"controller {name!r} (status {status}) has no discrete section; write it with synth run or synth export CONTROLLER.json --format json")
+            raise DesignError(
+                f"controller {name!r} (status {status}) has no discrete section; "
+                "write it with synth run or synth export CONTROLLER.json --format json"
+            )
         try:
             free = disc.get("mass_input")
             law = disc if free is None else free
@@ -263,17 +259,8 @@ class Controller:
 
     @classmethod
     def from_design(
-        cls,
-        plant,
-        design,
-        *,
-        sample_time: float,
-        method: str = "tustin",
-        prewarp: float | None = None,
-        delay_samples: int = 1,
-        force_filter: float | None = None,
-        output_limit: float | None = None,
-        rate_limit: float | None = None,
+        cls, plant, design, *, sample_time: float, method: str = "tustin", prewarp: float | None = None, delay_samples: int = 1,
+        force_filter: float | None = None, output_limit: float | None = None, rate_limit: float | None = None,
         mass_range: tuple[float, float] | None = None,
     ) -> "Controller":
         """Discretise ``design`` (see :func:`synth.model.discretise.discretise_design`) and build its runtime.
@@ -286,7 +273,8 @@ class Controller:
         if mass_range is None:
             return cls(d.force_path.sos, d.kp, d.kd, sample_time=d.sample_time, delay_samples=d.delay_samples, **limits)
         free = mass_free_law(plant, design, d.law, mass_range)
-        return cls(free.sos, free.kp, free.kd, sample_time=d.sample_time, delay_samples=d.delay_samples, **limits, nominal_mass=free.nominal_mass, mass_range=free.mass_range)
+        return cls(free.sos, free.kp, free.kd, sample_time=d.sample_time, delay_samples=d.delay_samples, **limits,
+                   nominal_mass=free.nominal_mass, mass_range=free.mass_range)
 
     @property
     def sos(self) -> tuple[tuple[float, ...], ...]:

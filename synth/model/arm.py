@@ -364,11 +364,7 @@ def _mass_at(arm, q, n, tangential, rcond) -> float:
             raise SingularPoseError("joints", f"pose {pose} rad cannot move its tip along the normal {n.tolist()}", fix)
         return 1.0 / along
     if np.linalg.cond(mobility) > 1.0 / rcond**2:
-        raise SingularPoseError(
-            "joints",
-            f"pose {pose} rad cannot move its tip in every direction, so no tangential impedance can hold it",
-            "use tangential='free', or give an arm with as many joints as task directions, " + fix,
-        )
+        raise SingularPoseError("joints", f"pose {pose} rad cannot move its tip in every direction, so no tangential impedance can hold it", "use tangential='free', or give an arm with as many joints as task directions, " + fix)
     return float(n @ np.linalg.solve(mobility, n))
 
 

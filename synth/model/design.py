@@ -79,10 +79,12 @@ class Design:
     #: the sections' descriptions (read-only mappings), empty when none were given
     described: tuple = field(default=(), compare=False)
 
-    def __init__(self, scheme: str, kp: float = 0.0, kd: float = 0.0, sections=(), alpha: float | None = None, structure: str = "lag", params: Mapping | None = None, *, described=None):
+    def __init__(self, scheme: str, kp: float = 0.0, kd: float = 0.0, sections=(), alpha: float | None = None,
+                 structure: str = "lag", params: Mapping | None = None, *, described=None):
         if described is None:
             described = (params or {}).get("sections") or ()
-        for name, value in (("scheme", scheme), ("kp", kp), ("kd", kd), ("sections", tuple(sections)), ("alpha", alpha), ("structure", structure), ("described", _frozen(tuple(described)))):
+        for name, value in (("scheme", scheme), ("kp", kp), ("kd", kd), ("sections", tuple(sections)), ("alpha", alpha),
+                            ("structure", structure), ("described", _frozen(tuple(described)))):
             object.__setattr__(self, name, value)
 
     def scaled_gains(self, factor: float) -> "Design":
@@ -113,7 +115,9 @@ class Design:
         """
         kinds = structure_kinds(structure, tuple(tuple(v) for v in values))
         secs = tuple(k.natural_polys(v) for k, v in zip(kinds, values))
-        described = () if all(k is FirstOrder for k in kinds) else tuple({"type": k.type, **{key: float(x) for key, x in zip(k.keys, v)}} for k, v in zip(kinds, values))
+        described = () if all(k is FirstOrder for k in kinds) else tuple(
+            {"type": k.type, **{key: float(x) for key, x in zip(k.keys, v)}} for k, v in zip(kinds, values)
+        )
         return Design(scheme, float(kp), float(kd), secs, alpha, Structure(structure), described=described)
 
     @staticmethod

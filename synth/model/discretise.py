@@ -199,18 +199,6 @@ def discretise_design(
     kp, kd = feedback_gains(plant, design)
     opt = lambda v: None if v is None else float(v)  # noqa: E731
     return DiscreteController(
-        float(sample_time),
-        method,
-        opt(prewarp),
-        int(delay_samples),
-        design.scheme,
-        kp,
-        kd,
-        q,
-        pf,
-        h,
-        law,
-        force_filter=opt(force_filter),
-        output_limit=opt(output_limit),
-        rate_limit=opt(rate_limit),
+        float(sample_time), method, opt(prewarp), int(delay_samples), design.scheme, kp, kd, q, pf, h, law,
+        force_filter=opt(force_filter), output_limit=opt(output_limit), rate_limit=opt(rate_limit),
     )

@@ -172,11 +172,8 @@ def structure_kinds(structure: Structure | str, values: tuple = ()) -> tuple[typ
     """
     structure = Structure(structure)
     allowed = {
-        Structure.LAG: (FirstOrder,),
-        Structure.LEAD_LAG: (FirstOrder,),
-        Structure.NOTCH: (Notch,),
-        Structure.RATIONAL: (SecondOrder, FirstOrder),
-        Structure.NONE: (),
+        Structure.LAG: (FirstOrder,), Structure.LEAD_LAG: (FirstOrder,), Structure.NOTCH: (Notch,),
+        Structure.RATIONAL: (SecondOrder, FirstOrder), Structure.NONE: (),
     }[structure]
     out = []
     for i, v in enumerate(values):

@@ -103,7 +103,9 @@ def prewarp_rule(plant: Plant, sample_time: float, method: str, prewarp: float |
     if prewarp is None:
         return float(plant.first_mode) if plant.first_mode < 0.5 * nyquist else None
     if prewarp >= nyquist:
-        raise ProblemError("runtime.prewarp", f"{prewarp:g} rad/s is not below the Nyquist frequency pi/Ts = {nyquist:.6g} rad/s", "give a lower prewarp frequency or a shorter sample_time")
+        raise ProblemError(
+            "runtime.prewarp", f"{prewarp:g} rad/s is not below the Nyquist frequency pi/Ts = {nyquist:.6g} rad/s", "give a lower prewarp frequency or a shorter sample_time"
+        )
     return float(prewarp)
 
 
@@ -156,7 +158,9 @@ class DiscreteLaw:
     mass_free: "MassFreeLaw | None" = None
 
 
-def discrete_law(plant: Plant, design: Design, *, sample_time: float, delay_samples: int = 1, method: str = "tustin", prewarp: float | None = None, force_filter: float | None = None) -> DiscreteLaw:
+def discrete_law(
+    plant: Plant, design: Design, *, sample_time: float, delay_samples: int = 1, method: str = "tustin", prewarp: float | None = None, force_filter: float | None = None
+) -> DiscreteLaw:
     """Discretise the force path of ``design`` (Tustin prewarped at the first base mode by default).
 
     Parameters

@@ -275,8 +275,8 @@ def admittance_from_blocks(plant: Plant, modes: np.ndarray, design: Design, w: n
     gb = base_response(modes, Cplx(0.0 * w, w)).to_complex()
     k = plant.bd * s + plant.kd
     gd = 1.0 / (plant.md * s**2 + k)
-    gm = 1.0 / (plant.m * s**2)  # what the law believes
-    gm_p = 1.0 / (plant.mp * s**2)  # the plant
+    gm = 1.0 / (plant.m * s**2)       # what the law believes
+    gm_p = 1.0 / (plant.mp * s**2)    # the plant
     lag = 1.0 / (plant.tau_f * s + 1.0)  # the force sensor's smoothing
     out = np.empty_like(s)
     for i in range(s.size):
@@ -284,11 +284,11 @@ def admittance_from_blocks(plant: Plant, modes: np.ndarray, design: Design, w: n
         if plant.scheme == Scheme.POSITION:
             gs = design.kd * s[i] + design.kp
             gf = (1 + gs * gm[i]) / (gs * gm[i]) * gd[i] / q[i] - 1 / gs
-            law = [gs, -gs, 1.0]  # F + G_s X - G_s X_b = G_s G_f L F_e
+            law = [gs, -gs, 1.0]          # F + G_s X - G_s X_b = G_s G_f L F_e
             rhs_law = gs * gf * lag[i]
         else:
             gain = plant.m / plant.md * k[i]
-            law = [gain, -gain, 1.0]  # F + (m/m_d) K (X - X_b) = ((m/m_d)/Q - 1) L F_e
+            law = [gain, -gain, 1.0]       # F + (m/m_d) K (X - X_b) = ((m/m_d)/Q - 1) L F_e
             rhs_law = (plant.m / plant.md / q[i] - 1.0) * lag[i]
         mat = np.array([[1.0 / gm_p[i], 0.0, -1.0], [0.0, 1.0, gb[i]], law], dtype=complex)
         rhs = np.array([1.0, 0.0, rhs_law], dtype=complex)
@@ -359,7 +359,6 @@ def ratio(plant: Plant, design: Design, w) -> np.ndarray:
 
 
 # ---- polynomial forms (descending powers of s), for the exact tests -------------------------
-
 
 def _lead_trimmed(p: np.ndarray) -> np.ndarray:
     nz = np.flatnonzero(p)

@@ -133,7 +133,10 @@ def plant_of(problem: Problem, *, box_points: int | None = None, checks: bool = 
     """
     d = problem.desired
     if problem.base.scenarios is not None:
-        modes = tuple(np.array([[mo.mass, mo.damping, mo.stiffness] for mo in sc.modes], dtype=float) for sc in problem.base.scenarios)
+        modes = tuple(
+            np.array([[mo.mass, mo.damping, mo.stiffness] for mo in sc.modes], dtype=float)
+            for sc in problem.base.scenarios
+        )
     else:
         modes = box_models(problem, box_points)
     rt = problem.runtime
@@ -161,7 +164,7 @@ def _arm_plant(problem: Problem, common: dict, checks: bool) -> Plant:
 
     am = arm_masses(problem.manipulator)
     design = [float(v) for v in am.masses]
-    extra = [float(v) for v in _check_list(am)[1][len(design) :]]
+    extra = [float(v) for v in _check_list(am)[1][len(design):]]
     follows = am.law_mass is None
     ref = design[0] if am.law_mass is None else float(am.law_mass)
 

@@ -189,9 +189,8 @@ class Base(_Frozen):
             raise ProblemError("ranges", f"has {free} uncertain parameters (min < max); at most {limits.MAX_FREE_PARAMETERS} are allowed", fix)
         if self.ranges is not None and len(self.ranges) * 5**free > limits.MAX_BOX_MODE_MODELS:
             raise ProblemError(
-                "ranges",
-                f"{len(self.ranges)} modes with {free} uncertain parameters make {len(self.ranges) * 5**free} mode models to certify (5 points per parameter), more than {limits.MAX_BOX_MODE_MODELS}",
-                fix,
+                "ranges", f"{len(self.ranges)} modes with {free} uncertain parameters make {len(self.ranges) * 5**free} mode models "
+                f"to certify (5 points per parameter), more than {limits.MAX_BOX_MODE_MODELS}", fix,
             )
         total = sum(len(sc.modes) for sc in self.scenarios or ())
         if total > limits.MAX_TOTAL_MODES:
@@ -281,8 +280,7 @@ class JointBox(_Frozen):
             moving = sum(p > 1 for p in self.points_per_joint)
             most = int(math.floor(MAX_ARM_GRID_POSES ** (1.0 / moving) + 1e-9))
             raise ProblemError(
-                "points",
-                f"{self.points} per joint over {moving} moving joints make {count} poses, more than {MAX_ARM_GRID_POSES}",
+                "points", f"{self.points} per joint over {moving} moving joints make {count} poses, more than {MAX_ARM_GRID_POSES}",
                 f"use at most {most} points, or hold some joints (min = max)",
             )
         return self
@@ -600,7 +598,9 @@ class ForceFilter(_Frozen):
     Its continuous equivalent is ``1/(tau s + 1)``, ``tau = -Ts / ln(1 - c)`` [s].
     """
 
-    coefficient: Annotated[float, BeforeValidator(_real), Field(gt=0.0, le=1.0)] = Field(description="smoothing coefficient c in (0, 1] [-]")
+    coefficient: Annotated[float, BeforeValidator(_real), Field(gt=0.0, le=1.0)] = Field(
+        description="smoothing coefficient c in (0, 1] [-]"
+    )
 
 
 class Runtime(_Frozen):
@@ -716,8 +716,7 @@ class Problem(_Frozen):
         budget = limits.MAX_SAMPLED_DESIGN_COST if sampled else limits.MAX_DESIGN_COST
         if self.grid.points * per_point > budget:
             raise ProblemError(
-                "grid.points",
-                f"{self.grid.points} points times {self.base.design_modes} base modes times {self.filter.size}^2 for the filter's size "
+                "grid.points", f"{self.grid.points} points times {self.base.design_modes} base modes times {self.filter.size}^2 for the filter's size "
                 f"is {self.grid.points * per_point}, more than {budget}" + (" (the limit with runtime.wall_stiffness)" if sampled else ""),
                 f"use at most {budget // per_point} points, fewer base models or a smaller filter",
             )

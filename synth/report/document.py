@@ -93,7 +93,8 @@ class Report:
             "table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #bbb;padding:4px 8px;text-align:left;vertical-align:top}"
             "th{background:#eee}img{max-width:100%;border:1px solid #ddd}figure{margin:1.5em 0}figcaption{font-size:90%;color:#444}"
             "h2{border-bottom:2px solid #ccc;padding-bottom:4px}</style>",
-            "<script>window.onerror=function(m){var b=document.body||document.documentElement;b.setAttribute('data-errors',(b.getAttribute('data-errors')||'')+m+';');};</script>",
+            "<script>window.onerror=function(m){var b=document.body||document.documentElement;"
+            "b.setAttribute('data-errors',(b.getAttribute('data-errors')||'')+m+';');};</script>",
             "</head><body>",
             f"<h1>{e(self.title)}</h1>",
         ]
@@ -158,9 +159,7 @@ def _design_section(problem, plant, cands, status):
         cert = v.certificate
         cr = sum(len(sc.crossings) for sc in cert.scenarios)
         unstable = "; ".join(f"[{a:.4g}, {b:.4g}]" for sc in cert.scenarios for a, b in sc.unstable_walls) or "none"
-        rows.append(
-            (label, describe_design(d_), f"{objective_value(plant, d_, band_of(problem)):.4g}", f"{cert.ratio.max_ratio:.4g} at {cert.ratio.at_frequency:.4g} rad/s", str(cr), unstable, v.status)
-        )
+        rows.append((label, describe_design(d_), f"{objective_value(plant, d_, band_of(problem)):.4g}", f"{cert.ratio.max_ratio:.4g} at {cert.ratio.at_frequency:.4g} rad/s", str(cr), unstable, v.status))
     text = f"Status: {ver['design'].headline}. The hand design is the seed's rule: Q = (0.01 s + 1)/(0.1 s + 1) with the servo at its lowest setting."
     if status is not None:
         text += f" The controller file claims status '{status}'; checked here: '{ver['design'].status}'."
@@ -173,21 +172,16 @@ def _block_section(problem, plant, design, w):
     ctrl = discrete_for(problem, design, plant=plant)
     ts = ctrl.sample_time
     how = f"{ctrl.method}" + (f" prewarped at {ctrl.prewarp:.4g} rad/s" if ctrl.prewarp is not None else "")
-    return (
-        "Bode: Q, and H(s) against H(z)",
-        [
-            ("figure", ("bode-q", block_bode("Q", blocks.Q, ctrl.filter.sos, w, ts), f"The filter Q(s), and Q(z) at Ts = {ts:g} s ({how})")),
-            ("figure", ("bode-h", block_bode("H", blocks.H, ctrl.force_path.sos, w, ts), f"The force path H(s) and the H(z) that runs at Ts = {ts:g} s ({how}), up to the Nyquist frequency")),
-        ],
-    )
+    return ("Bode: Q, and H(s) against H(z)", [
+        ("figure", ("bode-q", block_bode("Q", blocks.Q, ctrl.filter.sos, w, ts), f"The filter Q(s), and Q(z) at Ts = {ts:g} s ({how})")),
+        ("figure", ("bode-h", block_bode("H", blocks.H, ctrl.force_path.sos, w, ts), f"The force path H(s) and the H(z) that runs at Ts = {ts:g} s ({how}), up to the Nyquist frequency")),
+    ])
 
 
 def _nyquist_section(plant, design, w, sampled):
     ny, found = nyquist(plant, design, w, sampled)
-    txt = (
-        "No crossing of the negative real axis: contact is stable against every wall (continuous time)."
-        if not found
-        else "Crossings: " + "; ".join(f"scenario {j} at {c.w:.4g} rad/s (T = {c.value:.4g} m/N, wall {c.wall_stiffness:.4g} N/m)" for j, c in found)
+    txt = "No crossing of the negative real axis: contact is stable against every wall (continuous time)." if not found else "Crossings: " + "; ".join(
+        f"scenario {j} at {c.w:.4g} rad/s (T = {c.value:.4g} m/N, wall {c.wall_stiffness:.4g} N/m)" for j, c in found
     )
     marks = wall_marks(sampled)
     if marks:
@@ -198,10 +192,7 @@ def _nyquist_section(plant, design, w, sampled):
 
 def _sampled_section(problem, reps):
     rows = [(label, rep.summary()) for label, rep in reps]
-    return (
-        "Sampled loop",
-        [("figure", ("walls", walls(reps, problem.runtime.wall_range), "Walls the sampled loop holds against")), ("table", (("", "sampled loop"), rows)), ("p", reps[0][1].statement())],
-    )
+    return ("Sampled loop", [("figure", ("walls", walls(reps, problem.runtime.wall_range), "Walls the sampled loop holds against")), ("table", (("", "sampled loop"), rows)), ("p", reps[0][1].statement())])
 
 
 def _contact_section(problem, design, simulate_design: bool):
@@ -210,24 +201,15 @@ def _contact_section(problem, design, simulate_design: bool):
     sim = simulate(problem, design)
     s = sim.summary
     e = problem.experiment
-    return (
-        "Contact simulation",
-        [
-            ("figure", ("contact", sim.figure(), f"Contact test: wall {e.wall_stiffness:g} N/m, set-point {e.initial_penetration:g} m inside, step {e.step:g} m at {e.step_time:g} s")),
-            (
-                "table",
-                (
-                    ("quantity", "value"),
-                    [
-                        ("settled", str(s["settled"])),
-                        ("steady force [N]", f"{s['steady_force']:.6g} (expected {s['expected_steady_force']:.6g})"),
-                        ("force peak-to-peak over the last second [N]", f"{s['force_p2p_last_s']:.4g}"),
-                        ("contact losses", str(s["contact_losses"])),
-                    ],
-                ),
-            ),
-        ],
-    )
+    return ("Contact simulation", [
+        ("figure", ("contact", sim.figure(), f"Contact test: wall {e.wall_stiffness:g} N/m, set-point {e.initial_penetration:g} m inside, step {e.step:g} m at {e.step_time:g} s")),
+        ("table", (("quantity", "value"), [
+            ("settled", str(s["settled"])),
+            ("steady force [N]", f"{s['steady_force']:.6g} (expected {s['expected_steady_force']:.6g})"),
+            ("force peak-to-peak over the last second [N]", f"{s['force_p2p_last_s']:.4g}"),
+            ("contact losses", str(s["contact_losses"])),
+        ])),
+    ])
 
 
 def build_report(problem, design, *, status: str | None = None, progress=None, simulate_design: bool = True) -> Report:

@@ -37,7 +37,7 @@ def fig3_11_12(plant, w):
     for a in ALPHAS:
         d = Design.from_alpha(plant, a)
         _, delta = combine("position", t, one, d.kp, d.kd)
-        val = delta.to_complex() / gb  # delta = B A Q G_b with Q = 1
+        val = delta.to_complex() / gb            # delta = B A Q G_b with Q = 1
         ba[a] = val
         bag = np.abs(val * gb)
         i = int(np.argmax(bag))
@@ -106,24 +106,16 @@ def fig3_13(plant, hand, w):
     for ax in (ax1, ax2):
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=8)
-    ax1.set_title(
-        wrap(f"Fig. 3.13: alpha = {hand.alpha:g}, Q = ({HAND_Q[0]:g} s + 1)/({HAND_Q[1]:g} s + 1), K = {plant.bd:g} s + {plant.kd:g}, m = {plant.m:g}, G_b = 1/(15 s^2 + 300 s + 37500)", 100),
-        fontsize=8,
-    )
+    ax1.set_title(wrap(f"Fig. 3.13: alpha = {hand.alpha:g}, Q = ({HAND_Q[0]:g} s + 1)/({HAND_Q[1]:g} s + 1), K = {plant.bd:g} s + {plant.kd:g}, m = {plant.m:g}, G_b = 1/(15 s^2 + 300 s + 37500)", 100), fontsize=8)
     i0, iq, ib = int(np.argmax(d0)), int(np.argmax(dq)), int(np.argmax(bound))
     j0, jq = int(np.argmax(r0)), int(np.argmax(rq))
     return png(fig, dpi=110), {
-        "delta_peak_no_q": float(d0[i0]),
-        "delta_peak_no_q_at": float(w[i0]),
-        "delta_peak_q": float(dq[iq]),
-        "delta_peak_q_at": float(w[iq]),
+        "delta_peak_no_q": float(d0[i0]), "delta_peak_no_q_at": float(w[i0]),
+        "delta_peak_q": float(dq[iq]), "delta_peak_q_at": float(w[iq]),
         "delta_reduction_factor": float(d0[i0] / dq[iq]),
-        "ratio_peak_no_q_grid": float(r0[j0]),
-        "ratio_peak_no_q_at": float(w[j0]),
-        "ratio_peak_q_grid": float(rq[jq]),
-        "ratio_peak_q_at": float(w[jq]),
-        "bound_peak": float(bound[ib]),
-        "bound_peak_at": float(w[ib]),
+        "ratio_peak_no_q_grid": float(r0[j0]), "ratio_peak_no_q_at": float(w[j0]),
+        "ratio_peak_q_grid": float(rq[jq]), "ratio_peak_q_at": float(w[jq]),
+        "bound_peak": float(bound[ib]), "bound_peak_at": float(w[ib]),
         "ratio_q_first_above_1": first_above(w, rq),
     }
 
@@ -185,14 +177,7 @@ def fig3_15(plant, hand):
         ax.plot([-lim, 0.0], [0.0, 0.0], "r-", lw=2, label="negative real axis")
         for n, c in enumerate(cr):
             ax.plot([c.value], [0.0], "ko", ms=5)
-            ax.annotate(
-                f"{c.w:.4g} rad/s\nk_e = {c.wall_stiffness:.4g} N/m",
-                (c.value, 0.0),
-                xytext=(-30, 25 if n % 2 == 0 else -40),
-                textcoords="offset points",
-                fontsize=7,
-                arrowprops={"arrowstyle": "-", "lw": 0.5},
-            )
+            ax.annotate(f"{c.w:.4g} rad/s\nk_e = {c.wall_stiffness:.4g} N/m", (c.value, 0.0), xytext=(-30, 25 if n % 2 == 0 else -40), textcoords="offset points", fontsize=7, arrowprops={"arrowstyle": "-", "lw": 0.5})
         ax.set_xlim(-lim, lim)
         ax.set_ylim(-lim, lim)
         ax.set_xlabel("Re T [m/N]")
@@ -200,10 +185,7 @@ def fig3_15(plant, hand):
         ax.grid(True, alpha=0.3)
         ax.set_title(f"{title}: {len(cr)} crossing(s), w >= 12 rad/s", fontsize=9)
         ax.legend(fontsize=7, loc="upper right")
-    fig.suptitle(
-        wrap(f"Fig. 3.15: Nyquist of T, alpha = {hand.alpha:g}, Q = ({HAND_Q[0]:g} s + 1)/({HAND_Q[1]:g} s + 1), K = {plant.bd:g} s + {plant.kd:g}, m = {plant.m:g}, G_b = 1/(15 s^2 + 300 s + 37500)"),
-        fontsize=8,
-    )
+    fig.suptitle(wrap(f"Fig. 3.15: Nyquist of T, alpha = {hand.alpha:g}, Q = ({HAND_Q[0]:g} s + 1)/({HAND_Q[1]:g} s + 1), K = {plant.bd:g} s + {plant.kd:g}, m = {plant.m:g}, G_b = 1/(15 s^2 + 300 s + 37500)"), fontsize=8)
     return png(fig, dpi=110), out
 
 
@@ -228,7 +210,9 @@ def fig3_16(plant, hand, best):
     ax.legend(fontsize=8)
     ax.set_title(wrap(f"Fig. 3.16: step responses; alpha = {hand.alpha:g}, K = {plant.bd:g} s + {plant.kd:g}, m_d = {plant.md:g}, m = {plant.m:g}, G_b = 1/(15 s^2 + 300 s + 37500)", 100), fontsize=8)
     scale = abs(ys["G_d"][-1])
-    return png(fig, dpi=110), {key: {**step_metrics(t, y), "max_deviation_from_G_d_rel": float(np.max(np.abs(y - ys["G_d"])) / scale)} for key, y in ys.items()}
+    return png(fig, dpi=110), {
+        key: {**step_metrics(t, y), "max_deviation_from_G_d_rel": float(np.max(np.abs(y - ys["G_d"])) / scale)} for key, y in ys.items()
+    }
 
 
 def designs_figure(cases, best_of) -> bytes:

@@ -26,6 +26,7 @@ from synth.simulate.shared import COLUMNS, Simulation, equilibrium, run_setup, s
 __all__ = ["COLUMNS", "Simulation", "equilibrium", "simulate", "summarise", "without_q"]
 
 
+
 def simulate(
     problem: Problem,
     design: Design,

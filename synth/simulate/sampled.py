@@ -64,7 +64,8 @@ class _Runtimes:
         rt = setup.problem.runtime
         coeff = None if rt.force_filter is None else rt.force_filter.coefficient
         self.ctrls = [
-            Controller(law.sos, law.kp, law.kd, sample_time=law.sample_time, delay_samples=law.delay_samples, force_filter=coeff, output_limit=rt.output_limit, rate_limit=rt.rate_limit)
+            Controller(law.sos, law.kp, law.kd, sample_time=law.sample_time, delay_samples=law.delay_samples, force_filter=coeff,
+                       output_limit=rt.output_limit, rate_limit=rt.rate_limit)
             for law in laws
         ]
         for ctrl, state in zip(self.ctrls, _at_rest([law_realisation(law) for law in laws], setup.f0)):
@@ -77,7 +78,10 @@ class _Runtimes:
 def run_sampled(setup: RunSetup, *, runtime: bool = False) -> tuple[list, int]:
     """Run the contact test of ``setup`` with the sampled controller; returns the recorded rows and the contact losses."""
     rt = setup.problem.runtime
-    laws = [discrete_law(setup.plant, d, sample_time=rt.sample_time, delay_samples=rt.delay_samples, method=rt.method, prewarp=rt.prewarp) for d in setup.variants]
+    laws = [
+        discrete_law(setup.plant, d, sample_time=rt.sample_time, delay_samples=rt.delay_samples, method=rt.method, prewarp=rt.prewarp)
+        for d in setup.variants
+    ]
     ts, delay = laws[0].sample_time, laws[0].delay_samples
     law = (_Runtimes if runtime else _Realised)(laws, setup)
     loop, duration = setup.loop, setup.experiment.duration

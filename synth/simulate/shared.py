@@ -180,7 +180,6 @@ def integrate(loop: ContactLoop, rhs, y0, t0, t1, contact, t_out, record, tol, f
     t, y = t0, np.asarray(y0, dtype=float)
     events = 0
     while t < t1:
-
         def ev(tt, yy, _c=contact):
             return loop.gap(yy)
 
@@ -258,19 +257,8 @@ class RunSetup:
 
     def summarise(self, rows: list, losses: int, *, sampled: bool) -> Simulation:
         """The :class:`Simulation` of the recorded ``rows`` (:func:`summarise`)."""
-        return summarise(
-            rows,
-            problem=self.problem,
-            design=self.design,
-            experiment=self.experiment,
-            use_q=self.use_q,
-            q_time=self.q_time,
-            sampled=sampled,
-            scenario=self.scenario,
-            losses=losses,
-            f0=self.f0,
-            f1=self.f1,
-        )
+        return summarise(rows, problem=self.problem, design=self.design, experiment=self.experiment, use_q=self.use_q, q_time=self.q_time,
+                         sampled=sampled, scenario=self.scenario, losses=losses, f0=self.f0, f1=self.f1)
 
 
 def run_setup(problem: Problem, design: Design, *, use_q: bool, q_on_time: float | None, scenario: int, experiment: Experiment | None, output_step: float) -> RunSetup:
@@ -342,9 +330,8 @@ def _q_mode(use_q: bool, q_time: float | None) -> str:
     return "from the start" if q_time is None else f"switched on at {q_time:g} s"
 
 
-def summarise(
-    rows: list, *, problem: Problem, design: Design, experiment: Experiment, use_q: bool, q_time: float | None, sampled: bool, scenario: int, losses: int, f0: float, f1: float
-) -> Simulation:
+def summarise(rows: list, *, problem: Problem, design: Design, experiment: Experiment, use_q: bool, q_time: float | None, sampled: bool,
+              scenario: int, losses: int, f0: float, f1: float) -> Simulation:
     """The :class:`Simulation` of recorded rows (one tuple per time, the values of :data:`COLUMNS`).
 
     ``losses`` counts the transitions from contact to free; ``f0`` and ``f1`` [N] are the
@@ -366,8 +353,7 @@ def summarise(
         "delay_samples": runtime.delay_samples if sampled else None,
         "q": q_mode,
         "limits": (
-            {"output_limit": runtime.output_limit, "rate_limit": runtime.rate_limit}
-            if sampled
+            {"output_limit": runtime.output_limit, "rate_limit": runtime.rate_limit} if sampled
             else "not applied: the continuous law (runtime.output_limit and rate_limit act on the sampled controller, --sampled)"
         ),
         "scenario": int(scenario),

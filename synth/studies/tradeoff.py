@@ -127,7 +127,10 @@ def suggestions(problem: Problem, sample_time: float, wall_max: float) -> str:
     alpha = ""
     if problem.servo is not None and problem.servo.alpha is not None:
         alpha = f", or a lower servo scale (servo.alpha below {problem.servo.alpha.min:g})"
-    return f"no {f.structure} design held walls up to {wall_max:.3g} N/m at Ts = {sample_time:g} s; try a higher-order filter ({higher}), a shorter sample time (below {sample_time:g} s){alpha}"
+    return (
+        f"no {f.structure} design held walls up to {wall_max:.3g} N/m at Ts = {sample_time:g} s; try a higher-order filter ({higher}), "
+        f"a shorter sample time (below {sample_time:g} s){alpha}"
+    )
 
 
 def tradeoff(

@@ -76,15 +76,13 @@ def _scheme_rows(scheme: str) -> dict:
     rows = []
     for q, m in zip(poses, masses):
         own = synthesize(at_pose(box, q))
-        rows.append(
-            {
-                "pose": [float(v) for v in q],
-                "mass": float(m),
-                "own": {"status": own.status, "J": own.objective, "wall_max": _wall_limit(own.sampled)},
-                "contact_design": dict(zip(("status", "wall_max"), tried_at(contact, at_contact.design, q))),
-                "workspace_design": dict(zip(("status", "wall_max"), tried_at(box, over_box.design, q))),
-            }
-        )
+        rows.append({
+            "pose": [float(v) for v in q],
+            "mass": float(m),
+            "own": {"status": own.status, "J": own.objective, "wall_max": _wall_limit(own.sampled)},
+            "contact_design": dict(zip(("status", "wall_max"), tried_at(contact, at_contact.design, q))),
+            "workspace_design": dict(zip(("status", "wall_max"), tried_at(box, over_box.design, q))),
+        })
     return {
         "contact": {"problem": contact.name, "status": at_contact.status, "J": at_contact.objective},
         "workspace": {"problem": box.name, "status": over_box.status, "J": over_box.objective},

@@ -139,7 +139,7 @@ def slot_parameters(ctx, x: np.ndarray, walls: np.ndarray, angles) -> tuple[np.n
             z = r * np.exp(1j * theta)
             px, pv, pf = loop_responses(*disc, z, ff)
             s = k_t * (z - 1.0) / (z + 1.0)
-            zd = z**rt.delay_samples
+            zd = z ** rt.delay_samples
             cur = characteristic_value(law_plant, dm.scheme, dm.sections, dm.kp, dm.kd, _c(s), _c(zd), (_c(px), _c(pv), _c(pf))).to_complex()
             central = cur * _reflection(z, ev, r, ts)
             inv = 1.0 / central

@@ -200,7 +200,6 @@ def _solve_program(prob, solver: str | None):
 
 # ---- evaluation ------------------------------------------------------------------------------
 
-
 class _Eval:
     """Exact evaluation of candidates at the constraint frequencies and the band."""
 
@@ -264,7 +263,6 @@ def _section_den(ctx, x: np.ndarray, section: int, w: np.ndarray) -> np.ndarray:
 
 
 # ---- the iteration ----------------------------------------------------------------------------
-
 
 @dataclass(frozen=True)
 class ScpStep:

@@ -340,19 +340,7 @@ class IpoptBackend:
         """
         n_sampled = slot_count(ctx) if sampled is not None else 0
         rob = ctx.problem.robustness
-        shape = _Shape(
-            ctx.problem.scheme,
-            ctx.layout.servo,
-            ctx.layout.filt.key,
-            ctx.plant.n_models,
-            ctx.w_obj.size,
-            ctx.obj_kind,
-            rob.phase,
-            rob.environment,
-            n_sampled,
-            ctx.plant.general,
-            bool(ctx.plant.mass_models),
-        )
+        shape = _Shape(ctx.problem.scheme, ctx.layout.servo, ctx.layout.filt.key, ctx.plant.n_models, ctx.w_obj.size, ctx.obj_kind, rob.phase, rob.environment, n_sampled, ctx.plant.general, bool(ctx.plant.mass_models))
         solver, n_lin, n_epi, per_slot = _build(shape)
         active = np.asarray(slots, dtype=float)[-SLOTS:]
         slot_w = np.concatenate([active, np.full(SLOTS - active.size, active[-1])])

@@ -169,3 +169,4 @@ def structure_linear(rows: StructureRows, x: np.ndarray, n_d: int, reach: np.nda
             out_a += [zero[0], zero[0]]
             out_b += [1.0, 1.0]
     return np.array(out_a).reshape(-1, nz), np.array(out_b)
+

@@ -161,3 +161,4 @@ def cached_solver(shape: str, options: dict, build: Callable[[], tuple]) -> tupl
     solver, sizes = build()
     _write(path, key, solver.serialize().encode("ascii"), sizes)
     return solver, sizes
+
