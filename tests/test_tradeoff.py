@@ -52,3 +52,17 @@ def test_suggestion_names_higher_order_shorter_sample_time_and_alpha():
 
     text = suggestions(load_problem(SEED_1E5), 1e-3, 1e6)
     assert "order: 3" in text and "shorter sample time" in text and "servo.alpha below 20" in text
+
+
+@pytest.mark.slow
+def test_the_stiffest_quarter_millisecond_point_is_refined_to_a_fixed_point_below_the_first_curve():
+    """At 0.25 ms and walls to 1e6 N/m one refinement left J at 0.427317, above the first (SLSQP) curve's 0.427313; refined until it stops gaining, it is below."""
+    from synth.problem.spec import load_problem
+    from synth.studies.tradeoff import _at
+    from synth.synthesis.core import synthesize
+
+    res = tradeoff(SEED_1E5, wall_max=(1e3, 1e6), sample_times=(2.5e-4,), points=4)
+    last = max(res.points, key=lambda p: p.wall_max)
+    assert last.verified and last.objective <= 0.427313
+    again = synthesize(_at(load_problem(SEED_1E5), 2.5e-4, 1e6), start=last.result.design)
+    assert again.status != "verified" or again.objective >= last.objective * (1.0 - 1e-9)
