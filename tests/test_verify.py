@@ -411,3 +411,47 @@ def test_a_result_holds_the_verdict_it_was_given(seed_problem, seed_plant, tmp_p
     with pytest.raises(ValueError, match="not of this design"):
         Result(seed_problem, Design.from_alpha(seed_plant, 10.0, HAND_TAUS), 1.0, v, bound)
     assert Result.infeasible(seed_problem, bound).status == "infeasible"
+
+
+def _lossy_second_order_design(problem):
+    """A rational design at an optimiser point whose second-order section does not come back to the bit from its (w, zeta)."""
+    from synth.controller.design import _second
+    from synth.synthesis.layout import design_from_x, layout_of
+
+    plant = plant_of(problem)
+    layout = layout_of(problem, plant)
+    lb, ub = layout.bounds()
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        design = design_from_x(problem, plant, layout, lb + rng.random(lb.size) * (ub - lb))
+        sec = design.params["sections"][0]
+        if sec["type"] == "second_order" and _second(sec["w_num"], sec["zeta_num"]) != tuple(map(float, design.sections[0][0])):
+            return design
+    raise AssertionError("no lossy point found")
+
+
+def test_a_second_order_section_reads_back_as_the_design_whose_discrete_section_the_file_holds(tmp_path):
+    """(w, zeta) alone rebuild 1/w^2 and 2 zeta/w to within a bit; the coefficients written beside them make the round trip exact, so verify recomputes the file's own discrete section."""
+    data = seed_dict()
+    data["filter"] = {"structure": "rational", "order": 2}
+    problem = load_problem(data)
+    design = _lossy_second_order_design(problem)
+    result = analyze(problem, design)
+    path = result.to_json(tmp_path / "controller.json")
+    written = read_json(path)
+    assert "num" in written["filter"]["sections"][0] and "den" in written["filter"]["sections"][0]
+    back = design_from_controller(written, problem)
+    assert back.sections == design.sections
+    v = verify(path)
+    assert v.status == result.status
+    assert not any("not the design" in d for d in v.diagnosis)
+
+
+def test_a_section_whose_coefficients_disagree_with_its_values_is_refused(tmp_path):
+    data = seed_dict()
+    data["filter"] = {"structure": "rational", "order": 2}
+    problem = load_problem(data)
+    written = json.loads(json.dumps(analyze(problem, _lossy_second_order_design(problem)).to_dict()))
+    written["filter"]["sections"][0]["num"][1] *= 1.01
+    with pytest.raises(Exception, match=r"filter\.sections\[0\]\.num/den are not the section its second_order values give"):
+        design_from_controller(written, problem)

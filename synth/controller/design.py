@@ -8,9 +8,12 @@ powers of s) and its ``sections``, each by its parameters: ``first_order``
 ``num``/``den``. ``prefilter``: ``G_f`` (position scheme) or the force
 feed-forward (force scheme), derived from the two, written for reference.
 
-Reading rebuilds each section from its parameters by the formulas below and
-checks the product against ``filter.num``/``filter.den`` and the stored
-``prefilter`` against the block the design gives.
+Reading rebuilds each section from its parameters by the formulas below, or,
+where the section also carries ``num``/``den`` (written when the parameters do
+not give the coefficients back to the bit), takes those after checking that the
+parameters describe them; it checks the product against
+``filter.num``/``filter.den`` and the stored ``prefilter`` against the block the
+design gives.
 """
 
 from __future__ import annotations
@@ -28,6 +31,8 @@ from synth.problem.spec import Problem
 __all__ = ["design_sections", "design_from_controller", "json_number", "json_numbers"]
 
 _REWRITE = "fix it or rewrite the file with synth run"
+#: section types described by their values (time constants, frequencies, damping ratios)
+_TYPED = ("first_order", "notch", "second_order")
 
 
 def json_number(x) -> float | None:
@@ -54,7 +59,7 @@ def design_sections(design: Design, plant: Plant) -> dict:
             "structure": d.structure,
             "num": json_numbers(nq),
             "den": json_numbers(dq),
-            "sections": d.params.get("sections") or [{"tau1": json_number(n[0]), "tau2": json_number(de[0])} for n, de in d.sections],
+            "sections": _written_sections(d),
         },
         "prefilter": {
             "kind": "G_f" if position else "force_feedforward",
@@ -63,6 +68,31 @@ def design_sections(design: Design, plant: Plant) -> dict:
             "den": json_numbers(pd),
         },
     }
+
+
+def _written_sections(d: Design) -> list[dict]:
+    """The filter sections as written: their natural values, and their coefficients where those values do not give them back to the bit.
+
+    A second-order section's coefficients ``1/w^2`` and ``2 zeta/w`` come from the
+    optimiser's variables; rebuilt from ``w`` and ``zeta`` they may differ in the
+    last bit, and the expanded discrete polynomials magnify that. Writing the
+    coefficients beside the values lets a reader rebuild the very design whose
+    ``discrete`` section the file holds.
+    """
+    described = d.params.get("sections")
+    if not described or len(described) != len(d.sections):
+        return described or [{"tau1": json_number(n[0]), "tau2": json_number(de[0])} for n, de in d.sections]
+    out = []
+    for i, (sec, (n, de)) in enumerate(zip(described, d.sections)):
+        sec = dict(sec)
+        try:
+            back = _section(sec, i)
+        except DesignError:
+            back = None
+        if back is None or [list(map(float, p)) for p in back] != [list(map(float, n)), list(map(float, de))]:
+            sec.update(num=json_numbers(n), den=json_numbers(de))
+        out.append(sec)
+    return out
 
 
 # ---- reading ------------------------------------------------------------------------------------
@@ -100,15 +130,24 @@ def _section(sec, i: int) -> tuple[tuple[float, ...], tuple[float, ...]]:
     def pos(key):
         return _number(sec.get(key), f"{where}.{key}", positive=True, allow_zero=False)
 
+    exact = (tuple(_poly(sec["num"], f"{where}.num")), tuple(_poly(sec["den"], f"{where}.den"))) if "num" in sec and "den" in sec else None
+    built: tuple[tuple[float, ...], tuple[float, ...]] | None = None
     if kind == "first_order":
-        return ((pos("tau1"), 1.0), (pos("tau2"), 1.0))
-    if kind == "notch":
+        built = ((pos("tau1"), 1.0), (pos("tau2"), 1.0))
+    elif kind == "notch":
         w = pos("w")
-        return (_second(w, pos("zeta_num")), _second(w, pos("zeta_den")))
-    if kind == "second_order":
-        return (_second(pos("w_num"), pos("zeta_num")), _second(pos("w_den"), pos("zeta_den")))
-    if "num" in sec and "den" in sec:
-        return (tuple(_poly(sec["num"], f"{where}.num")), tuple(_poly(sec["den"], f"{where}.den")))
+        built = (_second(w, pos("zeta_num")), _second(w, pos("zeta_den")))
+    elif kind == "second_order":
+        built = (_second(pos("w_num"), pos("zeta_num")), _second(pos("w_den"), pos("zeta_den")))
+    if built is not None and exact is not None:
+        # the coefficients as written are the design; its values must describe them
+        if not (_same_poly(exact[0], built[0]) and _same_poly(exact[1], built[1])):
+            raise DesignError(f"controller: {where}.num/den are not the section its {kind} values give; make them agree or rewrite the file with synth run")
+        return exact
+    if built is not None:
+        return built
+    if exact is not None:
+        return exact
     raise DesignError(
         f"controller: {where} has unknown type {kind!r}; use first_order (tau1, tau2), notch (w, zeta_num, zeta_den), "
         "second_order (w_num, zeta_num, w_den, zeta_den) or give num and den"
@@ -147,6 +186,8 @@ def _filter(filt) -> tuple[str, list, tuple]:
     if not isinstance(written, list):
         raise DesignError(f"controller: filter.sections must be a list; {_REWRITE}")
     sections = tuple(_section(s, i) for i, s in enumerate(written))
+    # a section of a known type is described by its values; coefficients written beside them are not part of the description
+    written = [{k: v for k, v in s.items() if k not in ("num", "den")} if isinstance(s, dict) and (s.get("type") in _TYPED or "tau1" in s) else s for s in written]
     num = _poly(filt["num"], "filter.num") if "num" in filt else None
     den = _poly(filt["den"], "filter.den") if "den" in filt else None
     if (num is None) != (den is None):
