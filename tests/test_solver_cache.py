@@ -171,8 +171,8 @@ def test_synth_run_writes_the_same_controller_cold_warm_and_off(tmp_path, name):
     folder = tmp_path / "cache"
     cold = run("cold", str(folder))
     entries = sorted(folder.glob("ipopt-*.casadi"))
-    # the backend stores the MX solvers of many base models only (an SX one builds faster than it reads back)
-    assert bool(entries) == (name == "seed-uncertain-base")
+    # every MX solver is stored; the SX ones of the sampled wall constraint build faster than they read back
+    assert bool(entries) == (name != "seed-sampled-1e5")
     stamps = [p.stat().st_mtime_ns for p in entries]
     warm = run("warm", str(folder))
     assert [p.stat().st_mtime_ns for p in sorted(folder.glob("ipopt-*.casadi"))] == stamps  # read, not rebuilt

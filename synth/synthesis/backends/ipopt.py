@@ -195,6 +195,11 @@ class _Shape:
         return self.n_scen > 1 or self.obj_kind == "max"
 
     @property
+    def rows_per_slot(self) -> int:
+        """Criterion rows at one slot: (3.55)'s two rays or the crossing row, and passivity's."""
+        return (2 if self.phase == Phase.UNKNOWN else 1) + int(self.environment == Environment.PASSIVE)
+
+    @property
     def n_ot(self) -> int:
         return _n_terms(self.general) if self.general else _n_obj_terms(self.scheme)
 
@@ -218,40 +223,148 @@ def _point_functions(ca, sh: _Shape):
         f_e2, f_u = _general_objective(ca, sh.scheme, sections, kp, kdv, xs, hs_, ca.SX.sym("v", sh.n_ot)), None
     else:
         f_e2, f_u = _objective_functions(ca, sh.scheme, sections, kp, kdv, xs, hs_, sh.n_ot)
-    f_h = ca.Function("h", [xs, hs_, tv], [ca.vertcat(*h)]).map(SLOTS)
-    f_s = _sampled_function(ca, sh.scheme, sections, kp, kdv, xs, hs_, sh.masses).map(sh.n_sampled) if sh.n_sampled else None
-    return f_e2.map(sh.n_obj), f_u, f_h, f_s
+    h_one = ca.Function("h", [xs, hs_, tv], [ca.vertcat(*h)])
+    s_one = _sampled_function(ca, sh.scheme, sections, kp, kdv, xs, hs_, sh.masses) if sh.n_sampled else None
+    return _Points(f_e2, f_u, h_one, s_one, sh)
 
 
-def _nlp_rows(ca, sh: _Shape, x, p, fns):
-    """Objective terms, epigraph rows and criterion rows of every base model."""
-    f_e2, f_u, f_h, _ = fns
+class _Points:
+    """The NLP's functions at one point: an objective frequency ``e2``, a slot ``h``, a sampled slot ``s``.
+
+    ``e2`` is ``e2(u, v)`` with the design values ``u(x, head)`` (``u`` None in the
+    general loop, where it is ``e2(x, head, v)``); ``h(x, head, v)`` and
+    ``s(x, head, slot)``. Mapped over their points they give the NLP's rows;
+    their Hessians, mapped and summed, the Hessian of its Lagrangian.
+    """
+
+    def __init__(self, e2, u, h, s, sh: _Shape):
+        self.e2, self.u, self.h, self.s = e2, u, h, s
+        self.e2_map = e2.map(sh.n_obj)
+        self.h_map = h.map(SLOTS)
+        self.s_map = s.map(sh.n_sampled) if s is not None else None
+
+
+def _models(ca, sh: _Shape, p):
+    """Per base model: ``(head, objective factors (n_ot, n_obj), slot factors (terms, SLOTS))`` sliced from ``p``."""
     n_t = _n_terms(sh.general)
-    xd, head = x[: sh.n_dec], p[: sh.n_head]
-    n_sp = sh.n_sampled * sh.n_slot
-    scale_obj = p[sh.n_params - n_sp - sh.n_obj : sh.n_params - n_sp]
-    objs, epi, cons = [], [], []
-    u_x = None if f_u is None or sh.masses else f_u(xd, head)
-    off = sh.n_head
+    head, off = p[: sh.n_head], sh.n_head
     for _ in range(sh.n_scen):
         if sh.masses:
             # this model's law mass and gain scale in the head
             head = ca.vertcat(p[off], p[1:7], p[off + 1])
             off += 2
-            u_x = None if f_u is None else f_u(xd, head)
         t_obj = ca.reshape(p[off : off + sh.n_ot * sh.n_obj], sh.n_ot, sh.n_obj)
         off += sh.n_ot * sh.n_obj
-        t_slot = ca.reshape(p[off : off + n_t * SLOTS], n_t, SLOTS)
+        yield head, t_obj, ca.reshape(p[off : off + n_t * SLOTS], n_t, SLOTS)
         off += n_t * SLOTS
-        vals = (f_e2(xd, head, t_obj) if sh.general else f_e2(u_x, t_obj)).T
+
+
+def _objective_scale(sh: _Shape, p):
+    """The objective weights: the ``n_obj`` parameters before the sampled slots."""
+    n_sp = sh.n_sampled * sh.n_slot
+    return p[sh.n_params - n_sp - sh.n_obj : sh.n_params - n_sp]
+
+
+def _sampled_slots(ca, sh: _Shape, p):
+    """The sampled slots' parameters, one column a slot."""
+    n_sp = sh.n_sampled * sh.n_slot
+    return ca.reshape(p[sh.n_params - n_sp :], sh.n_slot, sh.n_sampled)
+
+
+def _nlp_rows(ca, sh: _Shape, x, p, fns: _Points):
+    """Objective terms, epigraph rows and criterion rows of every base model."""
+    xd = x[: sh.n_dec]
+    scale_obj = _objective_scale(sh, p)
+    objs, epi, cons = [], [], []
+    # the design values once, unless each model's law mass changes them
+    u_x = None if sh.general or sh.masses else fns.u(xd, p[: sh.n_head])
+    for head, t_obj, t_slot in _models(ca, sh, p):
+        if sh.general:
+            vals = fns.e2_map(xd, head, t_obj).T
+        else:
+            vals = fns.e2_map(fns.u(xd, head) if u_x is None else u_x, t_obj).T
         if sh.obj_kind == "max":
             epi.append(vals - x[-1])
         else:
             objs.append(ca.dot(scale_obj, vals))
-        cons.append(ca.vec(f_h(xd, head, t_slot)))
+        cons.append(ca.vec(fns.h_map(xd, head, t_slot)))
     if sh.epigraph and sh.obj_kind != "max":
         epi = [ca.vertcat(*objs) - x[-1]]
     return objs, epi, cons
+
+
+def _weighted_hessian(ca, fn, wrt: int = 0):
+    """``fn``'s inputs and weights ``mu`` -> ``(H, g)``: Hessian and gradient of ``mu' fn`` in input ``wrt``."""
+    ins = fn.sx_in()
+    out = ca.vec(fn(*ins))
+    mu = ca.SX.sym("mu", out.numel())
+    lag = ca.dot(mu, out)
+    hess, grad = ca.hessian(lag, ins[wrt])
+    return ca.Function(fn.name() + "_hess", [*ins, mu], [hess, grad])
+
+
+def _summed(fn, n: int, shared: list):
+    """``fn`` mapped over ``n`` points, the inputs ``shared`` broadcast and both outputs summed."""
+    return fn.map(fn.name() + "_sum", "serial", n, shared, [0, 1])
+
+
+def _lagrangian_hessian(ca, sh: _Shape, fns: _Points, n_lin: int, n_epi: int):
+    """The Hessian of the NLP's Lagrangian (upper triangle) as mapped sums of per-point Hessians.
+
+    Differentiating each point's function once and summing its weighted Hessians
+    over the points builds in milliseconds, where CasADi's Hessian of the whole
+    graph (some 10^5 instructions for 10^3 frequencies) takes about a second; the
+    layout of ``x``, ``p`` and ``g`` is the one :func:`_compile` builds.
+    """
+    n_x = sh.n_dec + int(sh.epigraph)
+    x, p = ca.MX.sym("x", n_x), ca.MX.sym("p", sh.n_params)
+    lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", _n_rows(sh, n_lin, n_epi))
+    xd = x[: sh.n_dec]
+    scale_obj = _objective_scale(sh, p)
+    h_obj = _summed(_weighted_hessian(ca, fns.e2), sh.n_obj, [0, 1] if sh.general else [0])
+    h_slot = _summed(_weighted_hessian(ca, fns.h), SLOTS, [0, 1])
+    chain = _chain_rule(ca, sh, fns) if not sh.general else None
+    hess = ca.MX(sh.n_dec, sh.n_dec)
+    row = n_lin + n_epi
+    for k, (head, t_obj, t_slot) in enumerate(_models(ca, sh, p)):
+        if not sh.epigraph:
+            w = lam_f * scale_obj.T
+        elif sh.obj_kind == "max":
+            w = lam_g[n_lin + k * sh.n_obj : n_lin + (k + 1) * sh.n_obj].T
+        else:
+            w = lam_g[n_lin + k] * scale_obj.T
+        if sh.general:
+            hess += h_obj(xd, head, t_obj, w)[0]
+        elif chain is not None:
+            h_uu, g_u = h_obj(fns.u(xd, head), t_obj, w)
+            hess += chain(xd, head, h_uu, g_u)
+        mu = ca.reshape(lam_g[row : row + sh.rows_per_slot * SLOTS], sh.rows_per_slot, SLOTS)
+        hess += h_slot(xd, head, t_slot, mu)[0]
+        row += sh.rows_per_slot * SLOTS
+    if fns.s is not None:
+        h_s = _summed(_weighted_hessian(ca, fns.s), sh.n_sampled, [0, 1])
+        hess += h_s(xd, p[: sh.n_head], _sampled_slots(ca, sh, p), lam_g[row:].T)[0]
+    full = ca.diagcat(hess, ca.MX(n_x - sh.n_dec, n_x - sh.n_dec))
+    return ca.Function("hess_lag", [x, p, lam_f, lam_g], [ca.triu(full)], ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
+
+
+def _chain_rule(ca, sh: _Shape, fns: _Points):
+    """``(x, head, H_uu, g_u) -> J' H_uu J + sum_i g_u[i] d2u_i/dx2``: the Hessian in ``x`` of a sum over the design values ``u(x, head)``; None when ``u`` is empty."""
+    xs, head = fns.u.sx_in()
+    u = fns.u(xs, head)
+    if u.numel() == 0:
+        return None
+    h_uu, g_u = ca.SX.sym("h_uu", u.numel(), u.numel()), ca.SX.sym("g_u", u.numel())
+    jac = ca.jacobian(u, xs)
+    hess = ca.mtimes([jac.T, h_uu, jac])
+    for i in range(u.numel()):
+        hess += g_u[i] * ca.hessian(u[i], xs)[0]
+    return ca.Function("chain", [xs, head, h_uu, g_u], [hess])
+
+
+def _n_rows(sh: _Shape, n_lin: int, n_epi: int) -> int:
+    """Rows of ``g``: linear, epigraph, criterion (per model and slot), sampled."""
+    return n_lin + n_epi + sh.n_scen * sh.rows_per_slot * SLOTS + sh.n_sampled
 
 
 _IPOPT_OPTIONS = {
@@ -270,27 +383,44 @@ def _build(sh: _Shape):
     lin = FilterStructure.from_key(sh.filt_key).linear_constraints()
     opts = {**_IPOPT_OPTIONS, "ipopt.max_iter": 150 if sh.n_sampled else 300}
     make = functools.partial(_compile, sh, opts)
-    # a stored SX solver reads back slower than it builds (its derivatives are ~10^6 instructions); an MX one 2-3x faster
+    # a stored SX solver reads back slower than it builds (CasADi's Hessian of it is ~10^6 instructions)
     solver, sizes = cached_solver(repr(sh), opts, make) if _mx_graph(sh) else make()
     n_lin = lin.shape[0] if lin.size else 0
-    per_slot = (2 if sh.phase == Phase.UNKNOWN else 1) + int(sh.environment == Environment.PASSIVE)
-    return solver, n_lin, sizes["n_epi"], per_slot
-
-
-def _mx_graph(sh: _Shape) -> bool:
-    """Whether the NLP of ``sh`` is an MX graph of the mapped functions (many scenarios) rather than one SX graph."""
-    return sh.n_scen > 2
+    return solver, n_lin, sizes["n_epi"], sh.rows_per_slot
 
 
 def _compile(sh: _Shape, opts: dict):
     """``(solver, {"n_epi": rows})``: the NLP of ``sh`` built and handed to IPOPT."""
     import casadi as ca  # heavy optional library: imported where the NLP is built
 
+    nlp, hess, n_epi = _nlp(ca, sh)
+    solver = ca.nlpsol("synth", "ipopt", nlp, {**opts, "hess_lag": hess} if _own_hessian(sh) else opts)
+    return solver, {"n_epi": n_epi}
+
+
+def _own_hessian(sh: _Shape) -> bool:
+    """Whether the solver of ``sh`` takes the Hessian summed from the points' (:func:`_lagrangian_hessian`) rather than CasADi's of the whole graph.
+
+    The sampled wall constraint keeps CasADi's: its re-centred solves
+    (:mod:`synth.synthesis.exchange`) end, on problems near the edge of
+    feasibility, at designs that differ with the last bits of the Hessian, and
+    its runs take seconds, where building that Hessian costs about one.
+    """
+    return sh.n_sampled == 0
+
+
+def _mx_graph(sh: _Shape) -> bool:
+    """Whether the NLP of ``sh`` is an MX graph of the mapped point functions rather than one SX graph (whose CasADi Hessian evaluates faster)."""
+    return _own_hessian(sh) or sh.n_scen > 2
+
+
+def _nlp(ca, sh: _Shape):
+    """``(nlp, hess_lag, n_epi)``: the NLP of ``sh`` (``x``, ``p``, ``f``, ``g``), the Hessian of its Lagrangian (None where CasADi makes it) and its epigraph rows."""
     filt = FilterStructure.from_key(sh.filt_key)
     n_servo = sh.n_dec - filt.n_params
     fns = _point_functions(ca, sh)
-    # the NLP: an SX graph evaluates several times faster; an MX graph of the mapped
-    # functions builds far faster when there are many scenarios
+    # an MX graph of the mapped point functions, with the Hessian of its Lagrangian
+    # summed from theirs, builds in milliseconds and evaluates as fast as one SX graph
     sym = ca.MX.sym if _mx_graph(sh) else ca.SX.sym
     x = sym("x", sh.n_dec + int(sh.epigraph))
     p = sym("p", sh.n_params)
@@ -302,12 +432,12 @@ def _compile(sh: _Shape, opts: dict):
         a = np.zeros((lin.shape[0], sh.n_dec))
         a[:, n_servo:] = lin
         g_lin = [ca.mtimes(ca.DM(a), x[: sh.n_dec])]
-    if fns[3] is not None:
-        n_sp = sh.n_sampled * sh.n_slot
-        cons.append(ca.vec(fns[3](x[: sh.n_dec], p[: sh.n_head], ca.reshape(p[sh.n_params - n_sp :], sh.n_slot, sh.n_sampled))))
+    if fns.s_map is not None:
+        cons.append(ca.vec(fns.s_map(x[: sh.n_dec], p[: sh.n_head], _sampled_slots(ca, sh, p))))
     g = ca.vertcat(*g_lin, *epi, *cons)
-    solver = ca.nlpsol("synth", "ipopt", {"x": x, "p": p, "f": f, "g": g}, opts)
-    return solver, {"n_epi": int(sum(e.numel() for e in epi))}
+    n_epi = int(sum(e.numel() for e in epi))
+    hess = _lagrangian_hessian(ca, sh, fns, lin.shape[0] if lin.size else 0, n_epi) if _own_hessian(sh) else None
+    return {"x": x, "p": p, "f": f, "g": g}, hess, n_epi
 
 
 def _parameters(ctx: Context, slot_w: np.ndarray) -> list:
@@ -325,6 +455,12 @@ def _parameters(ctx: Context, slot_w: np.ndarray) -> list:
     return parts
 
 
+def _shape_of(ctx: Context, n_sampled: int = 0) -> _Shape:
+    """The NLP shape of ``ctx``'s problem, with ``n_sampled`` sampled slots."""
+    rob = ctx.problem.robustness
+    return _Shape(ctx.problem.scheme, ctx.layout.servo, ctx.layout.filt.key, ctx.plant.n_models, ctx.w_obj.size, ctx.obj_kind, rob.phase, rob.environment, n_sampled, ctx.plant.general, bool(ctx.plant.mass_models))
+
+
 class IpoptBackend:
     """IPOPT through CasADi with exact derivatives (the default backend)."""
 
@@ -339,8 +475,7 @@ class IpoptBackend:
         (all its slots open), one compiled solver for a whole wall continuation.
         """
         n_sampled = slot_count(ctx) if sampled is not None else 0
-        rob = ctx.problem.robustness
-        shape = _Shape(ctx.problem.scheme, ctx.layout.servo, ctx.layout.filt.key, ctx.plant.n_models, ctx.w_obj.size, ctx.obj_kind, rob.phase, rob.environment, n_sampled, ctx.plant.general, bool(ctx.plant.mass_models))
+        shape = _shape_of(ctx, n_sampled)
         solver, n_lin, n_epi, per_slot = _build(shape)
         active = np.asarray(slots, dtype=float)[-SLOTS:]
         slot_w = np.concatenate([active, np.full(SLOTS - active.size, active[-1])])

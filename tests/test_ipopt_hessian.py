@@ -1,0 +1,79 @@
+"""The IPOPT backend's Hessian of the Lagrangian, summed from the points' Hessians, equals CasADi's of the whole NLP.
+
+Each case is a real problem's NLP shape and parameters (its context's packed
+factors), evaluated at random designs and multipliers: the objective in both
+forms (band L2 and band max), one and many base models, both schemes and both
+phases, passivity, several law masses (an arm over poses) and the general loop
+(a force filter), and the sampled wall constraint's rows.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import ROOT
+
+from synth import load_problem
+from synth.model.loop import plant_of
+from synth.synthesis.backends import ipopt
+from synth.synthesis.context import context_of
+
+
+def _problem(name: str, **changes):
+    data = load_problem(ROOT / "problems" / f"{name}.yaml").model_dump(mode="python", exclude_none=True)
+    for path, value in changes.items():
+        *heads, key = path.split("__")
+        node = data
+        for h in heads:
+            node = node.setdefault(h, {})
+        node[key] = value
+    return load_problem(data)
+
+
+_CASES = {
+    "position, one model": ("seed-fig3-13", {}),
+    "force, one model": ("seed-force", {}),
+    "nine base models": ("seed-uncertain-base", {}),
+    "band max, rational Q": ("two-mode-base", {"objective__type": "band_max", "filter": {"structure": "rational", "order": 2}}),
+    "known phase, passive": ("seed-fig3-13", {"robustness__phase": "known", "robustness__environment": "passive"}),
+    "arm over poses": ("rig-arm-workspace-force", {}),
+    "force filter (general loop)": ("seed-force", {"runtime__force_filter": {"coefficient": 0.5}}),
+}
+
+
+def _random_point(ctx, sh, rng):
+    lb, ub = ctx.layout.bounds()
+    x = rng.uniform(lb, ub)
+    if sh.epigraph:
+        x = np.r_[x, rng.uniform(0.1, 1.0)]
+    slots = np.geomspace(ctx.problem.grid.w_min, ctx.problem.grid.w_max, ipopt.SLOTS)
+    p = np.concatenate(ipopt._parameters(ctx, slots))
+    if sh.n_sampled:
+        p = np.r_[p, rng.uniform(-1.0, 1.0, sh.n_sampled * sh.n_slot)]
+    return x, p
+
+
+@pytest.mark.parametrize("sampled", [0, 8], ids=["no wall constraint", "sampled rows"])
+@pytest.mark.parametrize("case", list(_CASES))
+def test_summed_hessian_equals_casadis_of_the_whole_nlp(case, sampled):
+    import casadi as ca
+
+    name, changes = _CASES[case]
+    problem = _problem(name, **changes)
+    ctx = context_of(problem, plant_of(problem))
+    sh = ipopt._shape_of(ctx, sampled)
+    nlp, _, n_epi = ipopt._nlp(ca, sh)
+    lin = ctx.layout.filt.linear_constraints()
+    hess = ipopt._lagrangian_hessian(ca, sh, ipopt._point_functions(ca, sh), lin.shape[0] if lin.size else 0, n_epi)
+    sym = type(nlp["x"]).sym  # one SX graph for the sampled rows of one or two models
+    lam_f, lam_g = sym("lam_f"), sym("lam_g", nlp["g"].numel())
+    lagrangian = lam_f * nlp["f"] + ca.dot(lam_g, nlp["g"])
+    reference = ca.Function("ref", [nlp["x"], nlp["p"], lam_f, lam_g], [ca.triu(ca.hessian(lagrangian, nlp["x"])[0])])
+    rng = np.random.default_rng(7)
+    for _ in range(4):
+        x, p = _random_point(ctx, sh, rng)
+        lf, lg = rng.uniform(0.5, 2.0), rng.uniform(0.0, 1.0, nlp["g"].numel())
+        ours, theirs = np.array(hess(x, p, lf, lg)), np.array(reference(x, p, lf, lg))
+        assert np.all(np.isfinite(theirs)), case
+        assert np.abs(ours - theirs).max() <= 1e-9 * np.abs(theirs).max() + 1e-300, (case, ours, theirs)
+        assert np.abs(theirs).max() > 0.0
