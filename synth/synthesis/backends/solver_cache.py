@@ -1,16 +1,16 @@
 """The compiled IPOPT solver kept on disk, so that a new process skips building it.
 
-Building the solver (the NLP's exact derivatives, ``casadi.nlpsol``) takes a good
-part of a short run's time; CasADi serialises the built solver
+Building the solver (the NLP and its exact derivatives, ``casadi.nlpsol``) is
+paid once per NLP shape and process; CasADi serialises the built solver
 (``Function.serialize``) and reads it back (``Function.deserialize``) as the same
 function, evaluated by the same virtual machine, so a solver from the cache gives
-the same iterates bit for bit as one built in the process. Reading back pays for
-the MX graphs of many base models (the seed's uncertain base: 5.5 MB, read in
-0.3-0.6 s against 1.0 s to build) and not for one SX graph, whose derivatives
-are some 10^6 instructions (the seed's Fig. 3.13 problem: 64 MB, 3.2-4.6 s to
-read against 2.3 s to build, on the same loaded machine); the backend stores
-only the former. Generating C for the SX solver and compiling it was slower
-still (22 MB of C; gcc -O1 had not finished after 3.5 min).
+the same iterates bit for bit as one built in the process. The backend stores its
+MX solvers (the mapped point functions, whose Lagrangian's Hessian is summed from
+the points'). They build in about as long as they read back: the seed's Fig. 3.13
+problem 0.05 s either way (1.3 MB), its uncertain base (9 models) 0.17 s (4.2 MB);
+a cold run pays 0.06-0.13 s more to write the entry. The one SX graph of the
+sampled wall constraint (one or two models), whose CasADi Hessian is some 10^5
+instructions, is not stored: it reads back slower than it builds.
 
 An entry is one file per NLP shape, ``ipopt-<digest>.casadi`` in :func:`cache_dir`:
 a header line (JSON: the key, the SHA-256 of the payload, the payload's length and
