@@ -1,4 +1,4 @@
-"""The IPOPT backend's Hessian of the Lagrangian, summed from the points' Hessians, equals CasADi's of the whole NLP.
+"""The IPOPT backend's derivatives summed from the points' equal CasADi's of the whole NLP: the Hessian of the Lagrangian, and the objective's gradient.
 
 Each case is a real problem's NLP shape and parameters (its context's packed
 factors), evaluated at random designs and multipliers: the objective in both
@@ -62,7 +62,7 @@ def test_summed_hessian_equals_casadis_of_the_whole_nlp(case, sampled):
     problem = _problem(name, **changes)
     ctx = context_of(problem, plant_of(problem))
     sh = ipopt._shape_of(ctx, sampled)
-    nlp, _, n_epi = ipopt._nlp(ca, sh)
+    nlp, derivatives, n_epi = ipopt._nlp(ca, sh)
     lin = ctx.layout.filt.linear_constraints()
     hess = ipopt._lagrangian_hessian(ca, sh, ipopt._point_functions(ca, sh), lin.shape[0] if lin.size else 0, n_epi)
     sym = type(nlp["x"]).sym  # one SX graph for the sampled rows of one or two models
@@ -77,3 +77,24 @@ def test_summed_hessian_equals_casadis_of_the_whole_nlp(case, sampled):
         assert np.all(np.isfinite(theirs)), case
         assert np.abs(ours - theirs).max() <= 1e-9 * np.abs(theirs).max() + 1e-300, (case, ours, theirs)
         assert np.abs(theirs).max() > 0.0
+
+
+@pytest.mark.parametrize("case", [c for c in _CASES if c not in ("nine base models", "band max, rational Q", "arm over poses")])
+def test_summed_objective_gradient_equals_casadis(case):
+    import casadi as ca
+
+    name, changes = _CASES[case]
+    problem = _problem(name, **changes)
+    ctx = context_of(problem, plant_of(problem))
+    sh = ipopt._shape_of(ctx, 0)
+    assert not sh.epigraph
+    nlp, derivatives, _ = ipopt._nlp(ca, sh)
+    grad = derivatives["grad_f"]
+    reference = ca.Function("ref", [nlp["x"], nlp["p"]], [nlp["f"], ca.gradient(nlp["f"], nlp["x"])])
+    rng = np.random.default_rng(11)
+    for _ in range(4):
+        x, p = _random_point(ctx, sh, rng)
+        (f1, g1), (f2, g2) = (tuple(np.array(v).ravel() for v in fn(x, p)) for fn in (grad, reference))
+        assert np.all(np.isfinite(g2)) and np.abs(g2).max() > 0.0
+        assert abs(f1[0] - f2[0]) <= 1e-12 * abs(f2[0])
+        assert np.abs(g1 - g2).max() <= 1e-9 * np.abs(g2).max(), (case, g1, g2)

@@ -4,6 +4,14 @@ All numbers (plant, frequencies, weights, constraint frequencies) are NLP
 parameters, so one compiled solver serves every problem of the same structure.
 Constraint frequencies occupy a fixed number of slots; unused slots get an
 infinite upper bound.
+
+The NLP is an MX graph of point functions (one objective frequency, one
+constraint slot, one sampled slot) mapped over their points. IPOPT gets the
+Hessian of the Lagrangian as those functions' Hessians, each derived once,
+weighted by the multipliers and summed over the points
+(:func:`_lagrangian_hessian`): building it takes milliseconds, where CasADi's
+Hessian of the whole graph took about a second. Shapes with the sampled wall
+constraint keep CasADi's Hessian (:func:`_own_hessian`).
 """
 
 from __future__ import annotations
@@ -303,6 +311,32 @@ def _weighted_hessian(ca, fn, wrt: int = 0):
     return ca.Function(fn.name() + "_hess", [*ins, mu], [hess, grad])
 
 
+def _weighted_gradient(ca, fn, wrt: int = 0):
+    """``fn``'s inputs and weights ``mu`` -> ``(mu' fn, its gradient in input wrt)`` for a scalar ``fn``."""
+    ins = fn.sx_in()
+    mu = ca.SX.sym("mu")
+    val = mu * fn(*ins)
+    return ca.Function(fn.name() + "_grad", [*ins, mu], [val, ca.gradient(val, ins[wrt])])
+
+
+def _objective_gradient(ca, sh: _Shape, fns: _Points):
+    """``(x, p) -> (f, grad f)`` of a one-model NLP without epigraph, summed from the objective frequencies' gradients (through ``u(x)`` by the chain rule).
+
+    CasADi's reverse sweep through the mapped graph costs about twice this sum.
+    """
+    x, p = ca.MX.sym("x", sh.n_dec), ca.MX.sym("p", sh.n_params)
+    head, t_obj, _ = next(_models(ca, sh, p))
+    w = _objective_scale(sh, p).T
+    if sh.general:
+        val, grad = _summed(_weighted_gradient(ca, fns.e2), sh.n_obj, [0, 1])(x, head, t_obj, w)
+    else:
+        xs, hs = fns.u.sx_in()
+        jac = ca.Function("u_jac", [xs, hs], [ca.jacobian(fns.u(xs, hs), xs)])
+        val, g_u = _summed(_weighted_gradient(ca, fns.e2), sh.n_obj, [0])(fns.u(x, head), t_obj, w)
+        grad = ca.mtimes(jac(x, head).T, g_u)
+    return ca.Function("grad_f", [x, p], [val, grad], ["x", "p"], ["f", "grad_f_x"])
+
+
 def _summed(fn, n: int, shared: list):
     """``fn`` mapped over ``n`` points, the inputs ``shared`` broadcast and both outputs summed."""
     return fn.map(fn.name() + "_sum", "serial", n, shared, [0, 1])
@@ -393,8 +427,8 @@ def _compile(sh: _Shape, opts: dict):
     """``(solver, {"n_epi": rows})``: the NLP of ``sh`` built and handed to IPOPT."""
     import casadi as ca  # heavy optional library: imported where the NLP is built
 
-    nlp, hess, n_epi = _nlp(ca, sh)
-    solver = ca.nlpsol("synth", "ipopt", nlp, {**opts, "hess_lag": hess} if _own_hessian(sh) else opts)
+    nlp, derivatives, n_epi = _nlp(ca, sh)
+    solver = ca.nlpsol("synth", "ipopt", nlp, {**opts, **derivatives})
     return solver, {"n_epi": n_epi}
 
 
@@ -415,7 +449,7 @@ def _mx_graph(sh: _Shape) -> bool:
 
 
 def _nlp(ca, sh: _Shape):
-    """``(nlp, hess_lag, n_epi)``: the NLP of ``sh`` (``x``, ``p``, ``f``, ``g``), the Hessian of its Lagrangian (None where CasADi makes it) and its epigraph rows."""
+    """``(nlp, derivatives, n_epi)``: the NLP of ``sh`` (``x``, ``p``, ``f``, ``g``), the ``nlpsol`` options that hand it the Hessian of its Lagrangian and the objective's gradient (empty where CasADi derives them) and its epigraph rows."""
     filt = FilterStructure.from_key(sh.filt_key)
     n_servo = sh.n_dec - filt.n_params
     fns = _point_functions(ca, sh)
@@ -436,8 +470,12 @@ def _nlp(ca, sh: _Shape):
         cons.append(ca.vec(fns.s_map(x[: sh.n_dec], p[: sh.n_head], _sampled_slots(ca, sh, p))))
     g = ca.vertcat(*g_lin, *epi, *cons)
     n_epi = int(sum(e.numel() for e in epi))
-    hess = _lagrangian_hessian(ca, sh, fns, lin.shape[0] if lin.size else 0, n_epi) if _own_hessian(sh) else None
-    return {"x": x, "p": p, "f": f, "g": g}, hess, n_epi
+    derivatives = {}
+    if _own_hessian(sh):
+        derivatives["hess_lag"] = _lagrangian_hessian(ca, sh, fns, lin.shape[0] if lin.size else 0, n_epi)
+        if not sh.epigraph:
+            derivatives["grad_f"] = _objective_gradient(ca, sh, fns)
+    return {"x": x, "p": p, "f": f, "g": g}, derivatives, n_epi
 
 
 def _parameters(ctx: Context, slot_w: np.ndarray) -> list:
