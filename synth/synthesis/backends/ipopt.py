@@ -233,7 +233,47 @@ def _point_functions(ca, sh: _Shape):
         f_e2, f_u = _objective_functions(ca, sh.scheme, sections, kp, kdv, xs, hs_, sh.n_ot)
     h_one = ca.Function("h", [xs, hs_, tv], [ca.vertcat(*h)])
     s_one = _sampled_function(ca, sh.scheme, sections, kp, kdv, xs, hs_, sh.masses) if sh.n_sampled else None
-    return _Points(f_e2, f_u, h_one, s_one, sh)
+    return _Points(ca, f_e2, f_u, h_one, s_one, sh)
+
+
+#: points per SX block of the mapped point functions: a block is one SX function (no
+#: call per point), and its derivatives are the per-point ones inlined, so building stays cheap
+_BLOCK = 50
+
+
+class _OverPoints:
+    """``fn`` over ``n`` points: SX blocks of :data:`_BLOCK` points mapped, then the remaining points.
+
+    Inputs in ``shared`` are the same at every point; the outputs in ``summed`` are
+    added over the points, the others placed side by side (one column a point).
+    Called with MX arguments (the point inputs one column a point), it returns
+    the list of outputs.
+    """
+
+    def __init__(self, ca, fn, n: int, shared: tuple = (), summed: tuple = ()):
+        self.ca, self.fn, self.n, self.shared, self.summed = ca, fn, n, tuple(shared), tuple(summed)
+        k = min(_BLOCK, n)
+        self.k, self.m, self.r = k, n // k, n % k
+        self.full = self._block(k).map(fn.name() + "_blocks", "serial", self.m, list(self.shared), list(self.summed))
+        self.rest = self._block(self.r) if self.r else None
+
+    def _block(self, k: int):
+        ca = self.ca
+        ins = [x if i in self.shared else ca.SX.sym(self.fn.name_in(i), x.size1(), x.size2() * k) for i, x in enumerate(self.fn.sx_in())]
+        outs = self.fn.map(self.fn.name() + f"_{k}", "serial", k, list(self.shared), list(self.summed))(*ins)
+        outs = outs if isinstance(outs, (list, tuple)) else [outs]
+        return ca.Function(self.fn.name() + f"_block{k}", ins, list(outs))
+
+    def __call__(self, *args) -> list:
+        cut = self.k * self.m
+        head = [a if i in self.shared else a[:, :cut] for i, a in enumerate(args)]
+        out = self.full(*head)
+        out = list(out) if isinstance(out, (list, tuple)) else [out]
+        if self.rest is not None:
+            tail = self.rest(*[a if i in self.shared else a[:, cut:] for i, a in enumerate(args)])
+            tail = list(tail) if isinstance(tail, (list, tuple)) else [tail]
+            out = [o + t if j in self.summed else self.ca.horzcat(o, t) for j, (o, t) in enumerate(zip(out, tail))]
+        return out
 
 
 class _Points:
@@ -241,15 +281,38 @@ class _Points:
 
     ``e2`` is ``e2(u, v)`` with the design values ``u(x, head)`` (``u`` None in the
     general loop, where it is ``e2(x, head, v)``); ``h(x, head, v)`` and
-    ``s(x, head, slot)``. Mapped over their points they give the NLP's rows;
+    ``s(x, head, slot)``. Mapped over their points they give the NLP's rows
+    (in SX blocks, :class:`_OverPoints`, where the solver takes the summed Hessian);
     their Hessians, mapped and summed, the Hessian of its Lagrangian.
     """
 
-    def __init__(self, e2, u, h, s, sh: _Shape):
-        self.e2, self.u, self.h, self.s = e2, u, h, s
-        self.e2_map = e2.map(sh.n_obj)
-        self.h_map = h.map(SLOTS)
-        self.s_map = s.map(sh.n_sampled) if s is not None else None
+    def __init__(self, ca, e2, u, h, s, sh: _Shape):
+        self.ca, self.e2, self.u, self.h, self.s = ca, e2, u, h, s
+        self.blocked = _own_hessian(sh)
+        self.e2_shared = (0, 1) if sh.general else (0,)
+        self._e2_map = self.over(e2, sh.n_obj, self.e2_shared)
+        self._h_map = self.over(h, SLOTS, (0, 1))
+        self._s_map = self.over(s, sh.n_sampled, (0, 1)) if s is not None else None
+
+    def over(self, fn, n: int, shared: tuple, summed: tuple = ()):
+        """``fn`` over ``n`` points: in blocks, or (CasADi's Hessian of the whole graph) one plain map."""
+        if self.blocked or summed:
+            return _OverPoints(self.ca, fn, n, shared, summed)
+        plain = fn.map(n)
+        return lambda *args: [plain(*args)]
+
+    def e2_map(self, *args):
+        return self._e2_map(*args)[0]
+
+    def h_map(self, *args):
+        return self._h_map(*args)[0]
+
+    @property
+    def sampled(self) -> bool:
+        return self._s_map is not None
+
+    def s_map(self, *args):
+        return self._s_map(*args)[0]
 
 
 def _models(ca, sh: _Shape, p):
@@ -328,18 +391,13 @@ def _objective_gradient(ca, sh: _Shape, fns: _Points):
     head, t_obj, _ = next(_models(ca, sh, p))
     w = _objective_scale(sh, p).T
     if sh.general:
-        val, grad = _summed(_weighted_gradient(ca, fns.e2), sh.n_obj, [0, 1])(x, head, t_obj, w)
+        val, grad = fns.over(_weighted_gradient(ca, fns.e2), sh.n_obj, (0, 1), (0, 1))(x, head, t_obj, w)
     else:
         xs, hs = fns.u.sx_in()
         jac = ca.Function("u_jac", [xs, hs], [ca.jacobian(fns.u(xs, hs), xs)])
-        val, g_u = _summed(_weighted_gradient(ca, fns.e2), sh.n_obj, [0])(fns.u(x, head), t_obj, w)
+        val, g_u = fns.over(_weighted_gradient(ca, fns.e2), sh.n_obj, (0,), (0, 1))(fns.u(x, head), t_obj, w)
         grad = ca.mtimes(jac(x, head).T, g_u)
     return ca.Function("grad_f", [x, p], [val, grad], ["x", "p"], ["f", "grad_f_x"])
-
-
-def _summed(fn, n: int, shared: list):
-    """``fn`` mapped over ``n`` points, the inputs ``shared`` broadcast and both outputs summed."""
-    return fn.map(fn.name() + "_sum", "serial", n, shared, [0, 1])
 
 
 def _lagrangian_hessian(ca, sh: _Shape, fns: _Points, n_lin: int, n_epi: int):
@@ -355,8 +413,8 @@ def _lagrangian_hessian(ca, sh: _Shape, fns: _Points, n_lin: int, n_epi: int):
     lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", _n_rows(sh, n_lin, n_epi))
     xd = x[: sh.n_dec]
     scale_obj = _objective_scale(sh, p)
-    h_obj = _summed(_weighted_hessian(ca, fns.e2), sh.n_obj, [0, 1] if sh.general else [0])
-    h_slot = _summed(_weighted_hessian(ca, fns.h), SLOTS, [0, 1])
+    h_obj = fns.over(_weighted_hessian(ca, fns.e2), sh.n_obj, fns.e2_shared, (0, 1))
+    h_slot = fns.over(_weighted_hessian(ca, fns.h), SLOTS, (0, 1), (0, 1))
     chain = _chain_rule(ca, sh, fns) if not sh.general else None
     hess = ca.MX(sh.n_dec, sh.n_dec)
     row = n_lin + n_epi
@@ -375,8 +433,8 @@ def _lagrangian_hessian(ca, sh: _Shape, fns: _Points, n_lin: int, n_epi: int):
         mu = ca.reshape(lam_g[row : row + sh.rows_per_slot * SLOTS], sh.rows_per_slot, SLOTS)
         hess += h_slot(xd, head, t_slot, mu)[0]
         row += sh.rows_per_slot * SLOTS
-    if fns.s is not None:
-        h_s = _summed(_weighted_hessian(ca, fns.s), sh.n_sampled, [0, 1])
+    if fns.sampled:
+        h_s = fns.over(_weighted_hessian(ca, fns.s), sh.n_sampled, (0, 1), (0, 1))
         hess += h_s(xd, p[: sh.n_head], _sampled_slots(ca, sh, p), lam_g[row:].T)[0]
     full = ca.diagcat(hess, ca.MX(n_x - sh.n_dec, n_x - sh.n_dec))
     return ca.Function("hess_lag", [x, p, lam_f, lam_g], [ca.triu(full)], ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
@@ -466,7 +524,7 @@ def _nlp(ca, sh: _Shape):
         a = np.zeros((lin.shape[0], sh.n_dec))
         a[:, n_servo:] = lin
         g_lin = [ca.mtimes(ca.DM(a), x[: sh.n_dec])]
-    if fns.s_map is not None:
+    if fns.sampled:
         cons.append(ca.vec(fns.s_map(x[: sh.n_dec], p[: sh.n_head], _sampled_slots(ca, sh, p))))
     g = ca.vertcat(*g_lin, *epi, *cons)
     n_epi = int(sum(e.numel() for e in epi))
