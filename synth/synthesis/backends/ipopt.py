@@ -6,12 +6,14 @@ Constraint frequencies occupy a fixed number of slots; unused slots get an
 infinite upper bound.
 
 The NLP is an MX graph of point functions (one objective frequency, one
-constraint slot, one sampled slot) mapped over their points. IPOPT gets the
-Hessian of the Lagrangian as those functions' Hessians, each derived once,
-weighted by the multipliers and summed over the points
-(:func:`_lagrangian_hessian`): building it takes milliseconds, where CasADi's
-Hessian of the whole graph took about a second. Shapes with the sampled wall
-constraint keep CasADi's Hessian (:func:`_own_hessian`).
+constraint slot, one sampled slot) over their points, in SX blocks of
+:data:`_BLOCK` points (:class:`_OverPoints`). IPOPT gets the Hessian of the
+Lagrangian as those functions' Hessians, each derived once, weighted by the
+multipliers and summed over the points (:func:`_lagrangian_hessian`), and the
+objective's gradient summed the same way (:func:`_objective_gradient`):
+building them takes milliseconds, where CasADi's Hessian of the whole graph took
+about a second, and they evaluate as fast. Shapes with the sampled wall
+constraint keep CasADi's derivatives (:func:`_own_hessian`).
 """
 
 from __future__ import annotations
