@@ -64,7 +64,7 @@ def test_summed_hessian_equals_casadis_of_the_whole_nlp(case, sampled):
     sh = ipopt._shape_of(ctx, sampled)
     nlp, derivatives, n_epi = ipopt._nlp(ca, sh)
     lin = ctx.layout.filt.linear_constraints()
-    hess = ipopt._lagrangian_hessian(ca, sh, ipopt._point_functions(ca, sh), lin.shape[0] if lin.size else 0, n_epi)
+    hess = ipopt._lagrangian_hessian(ca, sh, ipopt._point_functions(ca, sh), lin.shape[0] if lin.size else 0, n_epi, nlp["g"].numel())
     sym = type(nlp["x"]).sym  # one SX graph for the sampled rows of one or two models
     lam_f, lam_g = sym("lam_f"), sym("lam_g", nlp["g"].numel())
     lagrangian = lam_f * nlp["f"] + ca.dot(lam_g, nlp["g"])

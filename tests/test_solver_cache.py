@@ -59,9 +59,7 @@ def test_cache_dir_follows_the_environment(monkeypatch, tmp_path):
         monkeypatch.setenv(ENV, off)
         assert cache_dir() is None
     monkeypatch.delenv(ENV)
-    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
-    if sys.platform.startswith("linux"):
-        assert cache_dir() == tmp_path / "xdg" / "synth"
+    assert cache_dir() is None  # off unless asked for: a solver builds faster than it reads back
 
 
 def test_a_warm_entry_is_used_and_solves_bit_for_bit_like_a_fresh_build(folder):

@@ -253,7 +253,7 @@ class _OverPoints:
     """
 
     def __init__(self, ca, fn, n: int, shared: tuple = (), summed: tuple = ()):
-        self.ca, self.fn, self.n, self.shared, self.summed = ca, fn, n, tuple(shared), tuple(summed)
+        self.ca, self.fn, self.shared, self.summed = ca, fn, tuple(shared), tuple(summed)
         k = min(_BLOCK, n)
         self.k, self.m, self.r = k, n // k, n % k
         self.full = self._block(k).map(fn.name() + "_blocks", "serial", self.m, list(self.shared), list(self.summed))
@@ -402,17 +402,17 @@ def _objective_gradient(ca, sh: _Shape, fns: _Points):
     return ca.Function("grad_f", [x, p], [val, grad], ["x", "p"], ["f", "grad_f_x"])
 
 
-def _lagrangian_hessian(ca, sh: _Shape, fns: _Points, n_lin: int, n_epi: int):
+def _lagrangian_hessian(ca, sh: _Shape, fns: _Points, n_lin: int, n_epi: int, n_g: int):
     """The Hessian of the NLP's Lagrangian (upper triangle) as mapped sums of per-point Hessians.
 
     Differentiating each point's function once and summing its weighted Hessians
     over the points builds in milliseconds, where CasADi's Hessian of the whole
     graph (some 10^5 instructions for 10^3 frequencies) takes about a second; the
-    layout of ``x``, ``p`` and ``g`` is the one :func:`_compile` builds.
+    layout of ``x``, ``p`` and ``g`` (``n_g`` rows) is the one :func:`_nlp` builds.
     """
     n_x = sh.n_dec + int(sh.epigraph)
     x, p = ca.MX.sym("x", n_x), ca.MX.sym("p", sh.n_params)
-    lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", _n_rows(sh, n_lin, n_epi))
+    lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", n_g)
     xd = x[: sh.n_dec]
     scale_obj = _objective_scale(sh, p)
     h_obj = fns.over(_weighted_hessian(ca, fns.e2), sh.n_obj, fns.e2_shared, (0, 1))
@@ -454,11 +454,6 @@ def _chain_rule(ca, sh: _Shape, fns: _Points):
     for i in range(u.numel()):
         hess += g_u[i] * ca.hessian(u[i], xs)[0]
     return ca.Function("chain", [xs, head, h_uu, g_u], [hess])
-
-
-def _n_rows(sh: _Shape, n_lin: int, n_epi: int) -> int:
-    """Rows of ``g``: linear, epigraph, criterion (per model and slot), sampled."""
-    return n_lin + n_epi + sh.n_scen * sh.rows_per_slot * SLOTS + sh.n_sampled
 
 
 _IPOPT_OPTIONS = {
@@ -532,7 +527,7 @@ def _nlp(ca, sh: _Shape):
     n_epi = int(sum(e.numel() for e in epi))
     derivatives = {}
     if _own_hessian(sh):
-        derivatives["hess_lag"] = _lagrangian_hessian(ca, sh, fns, lin.shape[0] if lin.size else 0, n_epi)
+        derivatives["hess_lag"] = _lagrangian_hessian(ca, sh, fns, lin.shape[0] if lin.size else 0, n_epi, g.numel())
         if not sh.epigraph:
             derivatives["grad_f"] = _objective_gradient(ca, sh, fns)
     return {"x": x, "p": p, "f": f, "g": g}, derivatives, n_epi

@@ -8,9 +8,13 @@ the same iterates bit for bit as one built in the process. The backend stores it
 MX solvers (the mapped point functions, whose Lagrangian's Hessian is summed from
 the points'). They build in about as long as they read back: the seed's Fig. 3.13
 problem 0.05 s either way (1.3 MB), its uncertain base (9 models) 0.17 s (4.2 MB);
-a cold run pays 0.06-0.13 s more to write the entry. The one SX graph of the
-sampled wall constraint (one or two models), whose CasADi Hessian is some 10^5
-instructions, is not stored: it reads back slower than it builds.
+a cold run pays 0.06-0.13 s more to write the entry. The point functions in SX
+blocks (:class:`synth.synthesis.backends.ipopt._OverPoints`) build faster still
+and read back 1.6-3.5x slower than they build (the seed problem: 0.10-0.13 s to
+build, 0.30-0.36 s to read; its uncertain base 0.33-0.41 s against 0.50-0.53 s),
+so the cache is off unless ``SYNTH_CACHE_DIR`` names a folder. The one SX graph
+of the sampled wall constraint (one or two models), whose CasADi Hessian is some
+10^5 instructions, is never stored: it reads back slower than it builds.
 
 An entry is one file per NLP shape, ``ipopt-<digest>.casadi`` in :func:`cache_dir`:
 a header line (JSON: the key, the SHA-256 of the payload, the payload's length and
@@ -23,7 +27,8 @@ replaced. Files are written through a temporary file and an atomic rename
 (:func:`synth.atomic.write_bytes_atomic`), so processes writing the same entry at
 once leave one complete file.
 
-``SYNTH_CACHE_DIR`` chooses the folder; empty or ``off`` turns the cache off.
+``SYNTH_CACHE_DIR`` names the folder and turns the cache on; unset, empty or
+``off``, there is no cache.
 """
 
 from __future__ import annotations
@@ -53,16 +58,11 @@ _log = logging.getLogger(__name__)
 
 
 def cache_dir() -> Path | None:
-    """The cache folder: ``$SYNTH_CACHE_DIR``, else the platform's user cache folder; None when turned off."""
+    """The cache folder: ``$SYNTH_CACHE_DIR``; None when it is unset, empty or ``off`` (the default: see the module docstring)."""
     env = os.environ.get(ENV)
-    if env is not None:
-        return None if env.strip() in ("", "off") else Path(env).expanduser()
-    if sys.platform == "win32":
-        base = Path(os.environ.get("LOCALAPPDATA") or Path.home() / "AppData" / "Local")
-        return base / "synth" / "Cache"
-    if sys.platform == "darwin":
-        return Path.home() / "Library" / "Caches" / "synth"
-    return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "synth"
+    if env is None or env.strip() in ("", "off"):
+        return None
+    return Path(env).expanduser()
 
 
 def _source_digest() -> str:
