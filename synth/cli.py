@@ -40,14 +40,26 @@ class _Parser(argparse.ArgumentParser):
         self.exit(EXIT_INPUT, f"synth: error: {message}\n")
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The parser of every sub-command, or with ``command`` the options of that one only.
+
+    Each sub-command's options come from its module; with ``command`` the others
+    are not imported (``synth run`` does not load the sweep's or the report's code).
+    """
     parser = _Parser(prog="synth", description="Robust impedance control synthesis for manipulators on flexible bases (SI units, rad/s).")
     parser.add_argument("--version", action="version", version=f"synth {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     for name, help_ in COMMANDS.items():
         p = sub.add_parser(name, help=help_, description=help_)
-        importlib.import_module(f"synth.commands.{name}").add_arguments(p)
+        if command in (None, name):
+            importlib.import_module(f"synth.commands.{name}").add_arguments(p)
     return parser
+
+
+def _command_of(argv: list[str]) -> str | None:
+    """The sub-command ``argv`` names (its first word that is not an option), if it is one."""
+    first = next((token for token in argv if not token.startswith("-")), None)
+    return first if first in COMMANDS else None
 
 
 def _check_options(args) -> None:
@@ -107,7 +119,8 @@ def main(argv: list[str] | None = None) -> int:
 
     import numpy as np
 
-    args = build_parser().parse_args(_values_joined(sys.argv[1:] if argv is None else list(argv)))
+    argv = _values_joined(sys.argv[1:] if argv is None else list(argv))
+    args = build_parser(_command_of(argv)).parse_args(argv)
     module = importlib.import_module(f"synth.commands.{args.command}")
     try:
         _check_options(args)

@@ -3,7 +3,7 @@
 The sampled loop's checks and constraints are thousands of exponentials and
 eigenvalue problems of matrices of order 5-12. OpenBLAS threads them by default,
 and on a busy machine waking its threads costs more than the work: a 7x7
-``scipy.linalg.expm`` takes 12-16 ms with two threads under load and 0.5 ms with
+exponential in SciPy took 12-16 ms with two threads under load and 0.5 ms with
 one. :func:`one_blas_thread` runs a function with one BLAS thread (through
 threadpoolctl) and restores the setting afterwards; the results are the same.
 """
@@ -11,14 +11,18 @@ threadpoolctl) and restores the setting afterwards; the results are the same.
 from __future__ import annotations
 
 import functools
+import sys
 
 __all__ = ["one_blas_thread"]
 
 
-@functools.cache
 def _controller():
-    # imported here: both OpenBLAS copies (NumPy's, SciPy's) must be loaded before the controller lists them
-    import scipy.linalg  # noqa: F401
+    # a controller limits the BLAS copies loaded when it is made: made again once SciPy's own OpenBLAS is in
+    return _controller_for("scipy.linalg" in sys.modules)
+
+
+@functools.cache
+def _controller_for(scipy_loaded: bool):
     from threadpoolctl import ThreadpoolController
 
     return ThreadpoolController()

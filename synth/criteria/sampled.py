@@ -123,7 +123,7 @@ def _sos_of_polys(law: DiscreteLaw) -> np.ndarray:
 
 
 def discretise_plant(a: np.ndarray, b: np.ndarray, sample_time: float) -> tuple[np.ndarray, np.ndarray]:
-    """Zero-order-hold discretisation ``(Ad, Bd)`` of ``x' = A x + B F`` at ``sample_time`` [s] (``scipy.signal.cont2discrete``, :func:`synth.model.signal_routines.zoh`)."""
+    """Zero-order-hold discretisation ``(Ad, Bd)`` of ``x' = A x + B F`` at ``sample_time`` [s] :func:`synth.model.signal_routines.zoh`: the blocks of ``expm(Ts [[A, B], [0, 0]])``."""
     return zoh(a, b, sample_time)
 
 
@@ -141,9 +141,7 @@ def closed_loop_matrix(plant: Plant, modes: np.ndarray, law: DiscreteLaw, wall_s
 def discretised_walls(plant: Plant, modes: np.ndarray, walls: np.ndarray, sample_time: float) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
     """``(Phi, Gamma, C)`` of the plant against each wall [N/m], zero-order hold at ``sample_time`` [s] (:func:`plant_state_space`).
 
-    The matrix exponential ``expm([[A, B], [0, 0]] Ts)``: the same
-    discretisation :func:`discretise_plant` obtains from :func:`scipy.signal.cont2discrete`.
-    It does not depend on the design, so each is computed once per plant mass,
+    The discretisation of :func:`discretise_plant`. It does not depend on the design, so each is computed once per plant mass,
     base modes, wall and sample time (:func:`_zero_order_hold`) and returned read-only.
     """
     modes = np.ascontiguousarray(modes, dtype=float)
@@ -152,16 +150,9 @@ def discretised_walls(plant: Plant, modes: np.ndarray, walls: np.ndarray, sample
 
 @functools.lru_cache(maxsize=4096)
 def _zero_order_hold(mass: float, modes_bytes: bytes, modes_shape: tuple[int, ...], wall: float, sample_time: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    from scipy.linalg import expm  # SciPy's linalg is imported where the first exponential is needed
-
     modes = np.frombuffer(modes_bytes).reshape(modes_shape)
     a, b, c = mass_state_space(mass, modes, wall, 0.0)
-    n, nb = a.shape[0], b.shape[1]
-    em = np.zeros((n + nb, n + nb))
-    em[:n, :n], em[:n, n:] = a, b
-    # one small exponential per wall: SciPy's stacked expm spends its time in threaded BLAS calls on tiny matrices
-    ph = expm(em * sample_time)
-    out = (ph[:n, :n].copy(), ph[:n, n:].copy(), c)
+    out = (*discretise_plant(a, b, sample_time), c)
     for m in out:
         m.setflags(write=False)
     return out

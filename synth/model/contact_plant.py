@@ -63,12 +63,11 @@ def mass_state_space(mass: float, modes: np.ndarray, wall_stiffness: float, wall
     """
     modes = np.asarray(modes, dtype=float)
     n = 2 + 2 * len(modes)
-    a, c = np.zeros((n, n)), np.zeros((3, n))
-    for i, e in enumerate(np.eye(n)):
-        push = wall_push(e, wall_stiffness, wall_damping)
-        a[:, i] = plant_rates(e, 0.0, push, mass, modes)
-        x_r, v_r, _ = measured(e, len(modes))
-        c[:, i] = (x_r, v_r, -push)
+    units = np.eye(n)  # column i: the unit state e_i
+    push = wall_push(units, wall_stiffness, wall_damping)
+    a = plant_rates(units, 0.0, push, mass, modes)
+    x_r, v_r, _ = measured(units, len(modes))
+    c = np.array([x_r, v_r, -push])
     b = plant_rates(np.zeros(n), 1.0, 0.0, mass, modes)[:, None]
     for m in (a, b, c):
         m[m == 0.0] = 0.0  # no negative zeros
