@@ -11,7 +11,6 @@ import scipy.linalg as sl
 from synth.model.contact_plant import mass_state_space
 from synth.model.matrix_exponential import expm
 
-
 #: SciPy's own error: where the two differ most (random seeds 13 and 23, the plant at 1e8 N/m and 4 ms),
 #: a 50-digit exponential is within 1.1e-14, 1.5e-16 and 9.6e-16 of this module's and 9.7e-14,
 #: 1.8e-13 and 2.4e-13 of SciPy's
