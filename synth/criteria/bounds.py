@@ -19,6 +19,7 @@ import numpy as np
 from synth.model.cplx import jw
 from synth.model.loop import Plant, delta_over_c, servo_gains
 from synth.model.scalar_search import minimize_bounded
+from synth.model.unique import unique
 from synth.problem.kinds import Scheme
 from synth.problem.spec import Problem
 
@@ -81,7 +82,7 @@ def bound_curve(plant: Plant, w: np.ndarray, kp: float = 0.0, kd: float = 0.0) -
 
 
 def _peak(plant: Plant, kp: float, kd: float, lo: float, hi: float, nat: np.ndarray) -> tuple[float, float, np.ndarray, np.ndarray]:
-    w = np.unique(np.concatenate([np.logspace(np.log10(lo), np.log10(hi), int(np.log10(hi / lo) * 400) + 1), nat]))
+    w = unique(np.concatenate([np.logspace(np.log10(lo), np.log10(hi), int(np.log10(hi / lo) * 400) + 1), nat]))
     with np.errstate(divide="ignore", invalid="ignore"):
         b = bound_curve(plant, w, kp, kd)
     b = np.where(np.isnan(b), np.inf, b)
@@ -114,7 +115,7 @@ def no_filter_bound(problem: Problem, plant: Plant) -> BoundReport:
             assert sv.kp is not None and sv.kd is not None  # Servo._one_form: without alpha both gains are given
             candidates = [(None, sv.kp.min, sv.kd.min)]
         else:
-            alphas = list(np.unique(np.geomspace(sv.alpha.min, sv.alpha.max, 12 if not sv.alpha.fixed else 1)))
+            alphas = list(unique(np.geomspace(sv.alpha.min, sv.alpha.max, 12 if not sv.alpha.fixed else 1)))
             candidates = [(a, *servo_gains(plant, a)) for a in alphas]
     best: tuple[float | None, float, float, np.ndarray, np.ndarray] | None = None
     for alpha, kp, kd in candidates:

@@ -27,6 +27,7 @@ import numpy as np
 from synth.model.law import force_path
 from synth.model.loop import Design, Plant, admittance_polys, base_polys, c_polys, delta_polys, filter_polys, frequency_data, mass_groups, prefilter_polys, ratio
 from synth.model.scalar_search import minimize_bounded
+from synth.model.unique import unique
 from synth.problem.kinds import Phase, Scheme
 
 __all__ = [
@@ -293,7 +294,7 @@ def _c_axis_frequencies(plant: Plant, design: Design) -> np.ndarray:
         return np.zeros(0)
     r = np.roots(im_poly)
     near = (r.real > 0) & (np.abs(r.imag) <= 0.05 * np.abs(r))
-    return np.unique(r.real[near] * w0)
+    return unique(r.real[near] * w0)
 
 
 def _characteristic_frequencies(plant: Plant, design: Design) -> np.ndarray:
@@ -384,7 +385,7 @@ def passivity(plant: Plant, modes: np.ndarray, design: Design) -> PassivityCheck
         splits = np.zeros(0)
     else:
         r = np.roots(im_poly)
-        splits = np.unique(np.concatenate([r.real[r.real > 0], np.abs(r[(r.real > 0) & (np.abs(r.imag) <= 1e-3 * np.abs(r))])]))
+        splits = unique(np.concatenate([r.real[r.real > 0], np.abs(r[(r.real > 0) & (np.abs(r.imag) <= 1e-3 * np.abs(r))])]))
         splits = splits[splits > 1e-9]  # roots at w = 0 (Im T vanishes there) split nothing
     edges = np.r_[0.0, splits, np.inf]
     if splits.size:

@@ -82,9 +82,10 @@ def _pade(powers: list[np.ndarray], m: int) -> np.ndarray:
         u = a @ (a6 @ (b[13] * a6 + b[11] * a4 + b[9] * a2) + b[7] * a6 + b[5] * a4 + b[3] * a2 + b[1] * eye)
         v = a6 @ (b[12] * a6 + b[10] * a4 + b[8] * a2) + b[6] * a6 + b[4] * a4 + b[2] * a2 + b[0] * eye
     else:
-        even = [eye] + powers[2 : 2 + m // 2]  # I, A^2, A^4, ...
-        u = a @ sum(b[2 * j + 1] * p for j, p in enumerate(even))
-        v = sum(b[2 * j] * p for j, p in enumerate(even))
+        odd, v = b[1] * eye, b[0] * eye
+        for j, p in enumerate(powers[2 : 2 + m // 2], start=1):  # A^2, A^4, ...
+            odd, v = odd + b[2 * j + 1] * p, v + b[2 * j] * p
+        u = a @ odd
     return np.linalg.solve(v - u, v + u)
 
 

@@ -16,6 +16,7 @@ import math
 import numpy as np
 
 from synth.model.loop import Plant
+from synth.model.unique import unique
 from synth.problem.spec import Problem
 from synth.synthesis.backends._sampled import SIGMA_MIN, decay_on_walls
 from synth.synthesis.backends.base import Backend, SampledSlots
@@ -86,7 +87,7 @@ def _stage_step(problem: Problem, plant: Plant, wall_max: float, x: np.ndarray, 
     full = wall_scan(problem)
     scan = np.r_[full[full < wall_max * (1.0 - 1e-9)], wall_max]
     slots = initial_slots(ctx, ctx.design(x), grid)
-    walls = np.unique(np.r_[initial_walls(stage), worst_walls(ctx, ctx.design(x), scan=scan)])
+    walls = unique(np.r_[initial_walls(stage), worst_walls(ctx, ctx.design(x), scan=scan)])
     for round_ in range(2):
         solved = backend.solve(ctx, x, slots, sampled=SampledSlots(walls), continues=round_ > 0)
         x_new = snap_to_structure(ctx.layout, solved.x)
@@ -96,6 +97,6 @@ def _stage_step(problem: Problem, plant: Plant, wall_max: float, x: np.ndarray, 
         design = ctx.design(x)
         if float(np.max(decay_on_walls(ctx, design, scan))) < SIGMA_MIN * 0.5:
             break
-        walls = np.unique(np.r_[walls, worst_walls(ctx, design, scan=scan)])
-        slots = np.unique(np.r_[slots, local_peaks(grid, violation_measure(ctx, design, grid), 0.0, 6)])
+        walls = unique(np.r_[walls, worst_walls(ctx, design, scan=scan)])
+        slots = unique(np.r_[slots, local_peaks(grid, violation_measure(ctx, design, grid), 0.0, 6)])
     return x
