@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -69,3 +70,32 @@ def test_zero_order_hold_of_the_contact_plant_agrees_with_scipy(wall, sample_tim
     em = np.zeros((n + 1, n + 1))
     em[:n, :n], em[:n, n:] = a, b
     assert _rel(expm(em * sample_time), sl.expm(em * sample_time)) <= SCIPY_AGREEMENT
+
+
+@pytest.mark.parametrize("seed", range(10))
+def test_a_stack_gives_each_matrix_its_own_bits(seed):
+    """The sampled loop's holds are computed in stacks of whatever walls are new: a wall's hold must not depend on its company."""
+    rng = np.random.default_rng(seed)
+    n, k = int(rng.integers(1, 9)), int(rng.integers(2, 30))
+    stack = rng.normal(size=(k, n, n)) * 10.0 ** rng.uniform(-4, 2, size=(k, 1, 1))
+    stack[::4] = np.diag(rng.normal(size=n))  # some diagonal ones among them
+    together = expm(stack)
+    for i in range(k):
+        assert together[i].tobytes() == expm(stack[i]).tobytes()
+    assert expm(stack.reshape(2, -1, n, n) if k % 2 == 0 else stack[None]).reshape(k, n, n).tobytes() == together.tobytes()
+
+
+def test_the_sampled_loops_holds_do_not_depend_on_which_walls_came_first():
+    from synth.criteria import sampled
+    from synth.model.loop import plant_of
+    from synth.problem.spec import load_problem
+
+    plant = plant_of(load_problem(Path(__file__).resolve().parents[1] / "problems" / "seed-fig3-13.yaml"))
+    modes = plant.modes[0]
+    walls = np.geomspace(1e2, 1e7, 37)
+    sampled._HOLDS.clear()
+    one_by_one = [sampled.discretised_walls(plant, modes, np.array([w]), 1e-3)[0] for w in walls[::-1]]
+    sampled._HOLDS.clear()
+    together = sampled.discretised_walls(plant, modes, walls, 1e-3)[::-1]
+    for a, b in zip(one_by_one, together):
+        assert all(x.tobytes() == y.tobytes() for x, y in zip(a, b))

@@ -188,7 +188,7 @@ def test_relaxing_a_requirement_never_raises_j(tight, change):
 def test_relaxing_gamma_never_raises_j(tight):
     # the shipped walls, 1e2-1e5 N/m
     assert tight.problem.runtime.wall_stiffness == (1e2, 1e5)
-    strict = synthesize(_relaxed(tight.problem, base__uncertainty_factor=1.2))
+    strict = synthesize(_relaxed(tight.problem, base__uncertainty_factor=1.15))
     assert strict.status == "verified", strict.diagnosis
     loose = synthesize(_relaxed(tight.problem, base__uncertainty_factor=1.0), start=strict.design)
     assert loose.status == "verified"

@@ -27,7 +27,19 @@ def _control_route(num, den, ts, method, prewarp):
 
 
 @pytest.mark.parametrize("seed", range(40))
-def test_discretise_equals_python_control_bit_for_bit(seed):
+def test_discretise_equals_python_control_bit_for_bit(seed, monkeypatch):
+    """Tustin to the bit; the zero-order hold to the bit given the same exponential.
+
+    A run's exponential is NumPy's (:mod:`synth.model.matrix_exponential`), within a
+    few units in the last place of SciPy's (``tests/test_matrix_exponential.py``); the
+    hold's transfer function can turn those into large differences of its numerator on
+    blocks with poles far below the sampling rate, in SciPy's steps as in these.
+    """
+    import scipy.linalg
+
+    from synth.model.matrix_exponential import expm
+
+    monkeypatch.setattr(scipy.linalg, "expm", expm)
     rng = np.random.default_rng(seed)
     order = int(rng.integers(1, 5))
     den = np.poly(-np.exp(rng.uniform(-1, 4, order)))
@@ -50,7 +62,7 @@ def test_discretise_of_a_zero_block():
 
 
 #: libraries a run of a problem without plots, cvxpy, sweeps, MuJoCo or arm models does not need
-_UNUSED = ("matplotlib", "control", "cvxpy", "dask", "distributed", "mujoco", "pinocchio", "pandas", "jsonschema", "scipy.signal", "scipy.stats", "scipy.optimize")
+_UNUSED = ("matplotlib", "control", "cvxpy", "dask", "distributed", "mujoco", "pinocchio", "pandas", "jsonschema", "scipy.signal", "scipy.stats", "scipy.optimize", "scipy.linalg", "numpy.ma")
 
 
 @pytest.mark.slow

@@ -27,13 +27,12 @@ keeps the eigenvalues accurate when ``Ts`` is small.
 
 from __future__ import annotations
 
-import functools
 import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from synth.model.contact_plant import mass_state_space, plant_state_space
+from synth.model.contact_plant import mass_state_spaces, plant_state_space
 from synth.model.law import DiscreteLaw, runtime_law
 from synth.model.loop import Design, Plant
 from synth.model.plant import MASS_CHECKS
@@ -141,21 +140,32 @@ def closed_loop_matrix(plant: Plant, modes: np.ndarray, law: DiscreteLaw, wall_s
 def discretised_walls(plant: Plant, modes: np.ndarray, walls: np.ndarray, sample_time: float) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
     """``(Phi, Gamma, C)`` of the plant against each wall [N/m], zero-order hold at ``sample_time`` [s] (:func:`plant_state_space`).
 
-    The discretisation of :func:`discretise_plant`. It does not depend on the design, so each is computed once per plant mass,
-    base modes, wall and sample time (:func:`_zero_order_hold`) and returned read-only.
+    The discretisation of :func:`discretise_plant`. It does not depend on the design,
+    so each is computed once per plant mass, base modes, wall and sample time and
+    returned read-only; the walls not yet held are computed together, in one
+    stacked exponential (each wall gets the bits it gets on its own).
     """
     modes = np.ascontiguousarray(modes, dtype=float)
-    return [_zero_order_hold(float(plant.mp), modes.tobytes(), modes.shape, float(k), float(sample_time)) for k in np.asarray(walls, dtype=float)]
-
-
-@functools.lru_cache(maxsize=4096)
-def _zero_order_hold(mass: float, modes_bytes: bytes, modes_shape: tuple[int, ...], wall: float, sample_time: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    modes = np.frombuffer(modes_bytes).reshape(modes_shape)
-    a, b, c = mass_state_space(mass, modes, wall, 0.0)
-    out = (*discretise_plant(a, b, sample_time), c)
-    for m in out:
-        m.setflags(write=False)
+    case = (float(plant.mp), modes.tobytes(), modes.shape, float(sample_time))
+    walls = [float(k) for k in np.asarray(walls, dtype=float).ravel()]
+    new = sorted({k for k in walls if (*case, k) not in _HOLDS})
+    if new:
+        a, b, c = mass_state_spaces(case[0], modes, np.array(new), 0.0)
+        phi, gamma = discretise_plant(a, b, sample_time)
+        for i, k in enumerate(new):
+            held = (phi[i].copy(), gamma[i].copy(), c[i].copy())
+            for m in held:
+                m.setflags(write=False)
+            _HOLDS[(*case, k)] = held
+    out = [_HOLDS[(*case, k)] for k in walls]
+    while len(_HOLDS) > _HOLDS_KEPT:
+        del _HOLDS[next(iter(_HOLDS))]
     return out
+
+
+#: the zero-order holds computed so far, oldest first: (mass, modes, shape, sample time, wall) -> (Phi, Gamma, C)
+_HOLDS: dict[tuple, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+_HOLDS_KEPT = 4096
 
 
 def decay_rates(plant: Plant, modes: np.ndarray, law: DiscreteLaw, walls: np.ndarray, *, realisation=None) -> np.ndarray:

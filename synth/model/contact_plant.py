@@ -19,7 +19,7 @@ import numpy as np
 
 from synth.model.loop import Plant
 
-__all__ = ["mass_state_space", "measured", "plant_rates", "plant_state_space", "wall_push"]
+__all__ = ["mass_state_space", "mass_state_spaces", "measured", "plant_rates", "plant_state_space", "wall_push"]
 
 
 def wall_push(y, wall_stiffness: float, wall_damping: float):
@@ -59,16 +59,29 @@ def mass_state_space(mass: float, modes: np.ndarray, wall_stiffness: float, wall
     Outputs ``y = (X_r, V_r, F_e)``: measured relative position [m] and velocity
     [m/s], and the contact force ``F_e = -k_e X - b_e V`` [N]. Column ``i`` of ``A``
     (of ``C``) is the rate (the outputs) of the unit state ``e_i``, ``B`` the rate of
-    the unit force.
+    the unit force. One wall of :func:`mass_state_spaces`.
+    """
+    a, b, c = mass_state_spaces(mass, modes, np.array([wall_stiffness], dtype=float), wall_damping)
+    return a[0], b, c[0]
+
+
+def mass_state_spaces(mass: float, modes: np.ndarray, walls: np.ndarray, wall_damping: float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`mass_state_space` against each wall of ``walls`` [N/m] at once: ``A`` ``(k, n, n)``, ``B`` ``(n, 1)``, ``C`` ``(k, 3, n)``.
+
+    The unit states of every wall side by side, one pass of the equations; each
+    wall's matrices are the bits of its own :func:`mass_state_space`.
     """
     modes = np.asarray(modes, dtype=float)
-    n = 2 + 2 * len(modes)
-    units = np.eye(n)  # column i: the unit state e_i
-    push = wall_push(units, wall_stiffness, wall_damping)
+    walls = np.asarray(walls, dtype=float).ravel()
+    n, k = 2 + 2 * len(modes), walls.size
+    units = np.tile(np.eye(n), k)  # column j n + i: the unit state e_i against wall j
+    push = wall_push(units, np.repeat(walls, n), wall_damping)
     a = plant_rates(units, 0.0, push, mass, modes)
     x_r, v_r, _ = measured(units, len(modes))
     c = np.array([x_r, v_r, -push])
     b = plant_rates(np.zeros(n), 1.0, 0.0, mass, modes)[:, None]
+    a = np.ascontiguousarray(a.reshape(n, k, n).transpose(1, 0, 2))
+    c = np.ascontiguousarray(c.reshape(3, k, n).transpose(1, 0, 2))
     for m in (a, b, c):
         m[m == 0.0] = 0.0  # no negative zeros
     return a, b, c

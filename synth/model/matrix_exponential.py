@@ -54,27 +54,27 @@ _PADE = {
 _UNIT_ROUNDOFF = 2.0**-53
 
 
-def _norm1(a: np.ndarray) -> float:
-    return float(np.abs(a).sum(axis=0).max())
+def _norms1(a: np.ndarray) -> np.ndarray:
+    """The 1-norm (largest column sum) of each matrix of a stack ``(k, n, n)``."""
+    return np.abs(a).sum(axis=-2).max(axis=-1)
 
 
-def _log2_norm_of_power(abs_a: np.ndarray, norm_a: float, k: int) -> float:
-    """``log2 || |A|^k ||_1`` for the non-negative ``|A|`` of 1-norm ``norm_a``, from the power of ``|A| / norm_a`` (norm 1: it cannot overflow)."""
-    power = _norm1(np.linalg.matrix_power(abs_a / norm_a, k))
-    return math.log2(power) + k * math.log2(norm_a) if power > 0.0 else -math.inf
+def _ell(abs_a: np.ndarray, norm_a: np.ndarray, m: int) -> np.ndarray:
+    """The extra squarings ``ell(A, m)`` of Al-Mohy and Higham (2009), eq. (5.1), for each matrix of a stack.
 
-
-def _ell(abs_a: np.ndarray, norm_a: float, m: int) -> int:
-    """The extra squarings ``ell(A, m)`` of Al-Mohy and Higham (2009), eq. (5.1), for the backward error of degree ``m``."""
+    ``|| |A|^(2m+1) ||_1`` exactly (the matrices are small), from the power of
+    ``|A| / ||A||_1``, whose norm is at most 1, so that it cannot overflow.
+    """
     c = math.factorial(m) ** 2 / (math.factorial(2 * m) * math.factorial(2 * m + 1))
-    log_alpha = math.log2(c) + _log2_norm_of_power(abs_a, norm_a, 2 * m + 1) - math.log2(norm_a)
-    if log_alpha == -math.inf:
-        return 0
-    return max(math.ceil((log_alpha - math.log2(_UNIT_ROUNDOFF)) / (2 * m)), 0)
+    power = _norms1(np.linalg.matrix_power(abs_a / norm_a[:, None, None], 2 * m + 1))
+    with np.errstate(divide="ignore"):
+        log_alpha = math.log2(c) + np.log2(power) + 2 * m * np.log2(norm_a)
+    ell = np.ceil((log_alpha - math.log2(_UNIT_ROUNDOFF)) / (2 * m))
+    return np.where(power > 0.0, np.maximum(ell, 0.0), 0.0).astype(int)
 
 
 def _pade(powers: list[np.ndarray], m: int) -> np.ndarray:
-    """``r_m(A) = (V - U)^-1 (V + U)`` from ``powers = [I, A, A^2, A^4, A^6, A^8]`` (as far as ``m`` needs)."""
+    """``r_m(A) = (V - U)^-1 (V + U)`` from ``powers = [I, A, A^2, A^4, A^6, A^8]`` (stacks; as far as ``m`` needs)."""
     b = _PADE[m]
     eye, a = powers[0], powers[1]
     if m == 13:
@@ -89,51 +89,78 @@ def _pade(powers: list[np.ndarray], m: int) -> np.ndarray:
     return np.linalg.solve(v - u, v + u)
 
 
+def _degrees_and_squarings(a: np.ndarray, powers: dict[int, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """Algorithm 5.1's Pade degree ``m`` and squarings ``s`` of each matrix of the stack ``a``; ``powers`` gains ``A^8``."""
+    abs_a, norm_a = np.abs(a), _norms1(a)
+    d4, d6 = _norms1(powers[4]) ** 0.25, _norms1(powers[6]) ** (1 / 6)
+    degree, squarings = np.full(a.shape[0], 13), np.zeros(a.shape[0], dtype=int)
+    todo = np.ones(a.shape[0], dtype=bool)
+
+    def try_degree(m: int, eta: np.ndarray) -> None:
+        take = todo & (eta <= _THETA[m])
+        if take.any():
+            take[take] = _ell(abs_a[take], norm_a[take], m) == 0
+            degree[take], todo[take] = m, False
+
+    for m in (3, 5):
+        try_degree(m, np.maximum(d4, d6))
+    powers[8] = powers[4] @ powers[4]
+    d8 = _norms1(powers[8]) ** 0.125
+    for m in (7, 9):
+        try_degree(m, np.maximum(d6, d8))
+    if todo.any():
+        d10 = _norms1(powers[4][todo] @ powers[6][todo]) ** 0.1
+        eta = np.minimum(np.maximum(d6[todo], d8[todo]), np.maximum(d8[todo], d10))
+        with np.errstate(divide="ignore"):
+            s = np.where(eta > 0, np.maximum(np.ceil(np.log2(eta / _THETA[13])), 0.0), 0.0).astype(int)
+        scale = 2.0 ** -s.astype(float)
+        squarings[todo] = s + _ell(abs_a[todo] * scale[:, None, None], norm_a[todo] * scale, 13)
+    return degree, squarings
+
+
+def _general(a: np.ndarray) -> np.ndarray:
+    """``e^A`` of each matrix of a stack ``(k, n, n)``: Pade degree and squarings chosen per matrix, computed in groups."""
+    eye = np.eye(a.shape[-1])
+    powers = {1: a, 2: a @ a}
+    powers[4] = powers[2] @ powers[2]
+    powers[6] = powers[4] @ powers[2]
+    degree, squarings = _degrees_and_squarings(a, powers)
+    out = np.empty_like(a)
+    for m, s in sorted(set(zip(degree.tolist(), squarings.tolist()))):
+        idx = np.flatnonzero((degree == m) & (squarings == s))
+        scale = 2.0**-s
+        r = _pade([eye, *(powers[k][idx] * scale**k for k in (1, 2, 4, 6, 8))], m)
+        for _ in range(s):
+            r = r @ r
+        out[idx] = r
+    return out
+
+
 def expm(a) -> np.ndarray:
-    """The exponential ``e^A`` of a real square matrix ``A``.
+    """The exponential ``e^A`` of a real square matrix ``A``, or of each matrix of a stack.
 
     Parameters
     ----------
-    a : array_like, shape (n, n)
-        Real matrix (for a zero-order hold, ``Ts [[A, B], [0, 0]]``: unit-free).
+    a : array_like, shape (..., n, n)
+        Real matrix or stack of matrices (for a zero-order hold, ``Ts [[A, B], [0, 0]]``: unit-free).
 
     Returns
     -------
-    numpy.ndarray, shape (n, n)
+    numpy.ndarray, shape (..., n, n)
         ``e^A``, to the accuracy of ``scipy.linalg.expm`` (a few units in the last
-        place of its norm on well-conditioned problems).
+        place of its norm on well-conditioned problems). Each matrix of a stack
+        gets the same bits as on its own.
     """
     a = np.array(a, dtype=float)
-    if a.ndim != 2 or a.shape[0] != a.shape[1]:
-        raise ValueError(f"expm needs a square matrix, got shape {a.shape}")
-    n = a.shape[0]
-    if n == 0:
-        return a.copy()
-    abs_a = np.abs(a)
-    norm_a = float(abs_a.sum(axis=0).max())
-    if np.count_nonzero(a) == np.count_nonzero(a.diagonal()):  # diagonal (or zero)
-        return np.diag(np.exp(a.diagonal()))
-    eye = np.eye(n)
-    a2 = a @ a
-    a4 = a2 @ a2
-    a6 = a4 @ a2
-    d4, d6 = _norm1(a4) ** 0.25, _norm1(a6) ** (1 / 6)
-    eta = max(d4, d6)
-    for m in (3, 5):
-        if eta <= _THETA[m] and _ell(abs_a, norm_a, m) == 0:
-            return _pade([eye, a, a2, a4], m)
-    a8 = a4 @ a4
-    d8 = _norm1(a8) ** 0.125
-    eta = max(d6, d8)
-    for m in (7, 9):
-        if eta <= _THETA[m] and _ell(abs_a, norm_a, m) == 0:
-            return _pade([eye, a, a2, a4, a6, a8], m)
-    d10 = _norm1(a4 @ a6) ** 0.1
-    eta = min(eta, max(d8, d10))
-    s = max(math.ceil(math.log2(eta / _THETA[13])), 0) if eta > 0 else 0
-    s += _ell(abs_a * 2.0**-s, norm_a * 2.0**-s, 13)
-    scale = 2.0**-s
-    r = _pade([eye, a * scale, a2 * scale**2, a4 * scale**4, a6 * scale**6], 13)
-    for _ in range(s):
-        r = r @ r
-    return r
+    if a.ndim < 2 or a.shape[-1] != a.shape[-2]:
+        raise ValueError(f"expm needs a square matrix or a stack of them, got shape {a.shape}")
+    n = a.shape[-1]
+    stack = a.reshape(-1, n, n)
+    out = np.zeros_like(stack)
+    diagonal = np.count_nonzero(stack, axis=(1, 2)) == np.count_nonzero(np.diagonal(stack, axis1=1, axis2=2), axis=1)
+    for i in np.flatnonzero(diagonal):
+        np.fill_diagonal(out[i], np.exp(np.diagonal(stack[i])))
+    rest = np.flatnonzero(~diagonal)
+    if rest.size:
+        out[rest] = _general(stack[rest])
+    return out.reshape(a.shape)

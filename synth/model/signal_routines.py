@@ -88,12 +88,17 @@ def cont2discrete_tf(num, den, dt: float, method: str) -> tuple[np.ndarray, np.n
 
 
 def zoh(a, b, dt: float) -> tuple[np.ndarray, np.ndarray]:
-    """``(Ad, Bd)`` of ``scipy.signal.cont2discrete((A, B, C, D), dt, "zoh")``: the blocks of ``expm(dt [[A, B], [0, 0]])``."""
+    """``(Ad, Bd)`` of ``scipy.signal.cont2discrete((A, B, C, D), dt, "zoh")``: the blocks of ``expm(dt [[A, B], [0, 0]])``.
+
+    ``a`` ``(..., n, n)`` and ``b`` ``(..., n, m)`` may be stacks (broadcast against
+    each other); each system gets the bits it gets on its own.
+    """
     a, b = np.asarray(a), np.asarray(b)
-    n, m = a.shape[0], b.shape[1]
-    em = np.vstack((np.hstack((a, b)), np.hstack((np.zeros((m, n)), np.zeros((m, m))))))
-    ms = expm(dt * em)[:n, :]
-    return ms[:, 0:n], ms[:, n:]
+    n, m = a.shape[-1], b.shape[-1]
+    em = np.zeros(np.broadcast_shapes(a.shape[:-2], b.shape[:-2]) + (n + m, n + m))
+    em[..., :n, :n], em[..., :n, n:] = a, b
+    ms = expm(dt * em)[..., :n, :]
+    return ms[..., :n], ms[..., n:]
 
 
 def tf2zpk(num, den) -> tuple[np.ndarray, np.ndarray, float]:

@@ -22,7 +22,7 @@ from synth.synthesis.backends._sampled import SIGMA_MIN, decay_on_walls
 from synth.synthesis.backends.base import Backend, SampledSlots
 from synth.synthesis.backends.ipopt import IpoptBackend
 from synth.synthesis.context import context_of
-from synth.synthesis.exchange import Refined, criterion_holds, initial_slots, initial_walls, local_peaks, refine, sampled_check, violation_measure, wall_scan, worst_walls
+from synth.synthesis.exchange import Refined, criterion_holds, holds, initial_slots, initial_walls, local_peaks, on_target, refine, sampled_check, violation_measure, wall_scan, worst_walls
 from synth.synthesis.layout import snap_to_structure
 from synth.synthesis.search import best_of_starts
 
@@ -64,9 +64,18 @@ def wall_continuation(problem: Problem, plant: Plant, grid: np.ndarray, backend:
         if progress is not None:
             progress(i, stages.size, f"wall continuation to {stages[i - 1]:.3g} N/m")
     out = refine(ctx, x, grid, backend)
+    if not _verified(ctx, out):
+        # near the edge of feasibility the last step can fail from the last stage and hold after one more: the top wall as a stage, then refine again
+        retry = refine(ctx, _stage_step(problem, plant, hi, x, grid, backend), grid, backend)
+        out = retry if _verified(ctx, retry) else out
     if progress is not None:
         progress(stages.size, stages.size, f"wall continuation to {hi:.3g} N/m")
     return out
+
+
+def _verified(ctx, refined: Refined) -> bool:
+    """Whether a refined design meets the problem's criterion on target and holds its sampled wall range."""
+    return holds(ctx, refined.design, refined.cert) and on_target(ctx.problem, refined.cert)
 
 
 def _held_to(ctx, x: np.ndarray) -> float:
