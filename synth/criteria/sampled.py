@@ -147,8 +147,8 @@ def discretised_walls(plant: Plant, modes: np.ndarray, walls: np.ndarray, sample
     """
     modes = np.ascontiguousarray(modes, dtype=float)
     case = (float(plant.mp), modes.tobytes(), modes.shape, float(sample_time))
-    walls = [float(k) for k in np.asarray(walls, dtype=float).ravel()]
-    new = sorted({k for k in walls if (*case, k) not in _HOLDS})
+    stiffnesses = [float(k) for k in np.asarray(walls, dtype=float).ravel()]
+    new = sorted({k for k in stiffnesses if case + (k,) not in _HOLDS})
     if new:
         a, b, c = mass_state_spaces(case[0], modes, np.array(new), 0.0)
         phi, gamma = discretise_plant(a, b, sample_time)
@@ -156,8 +156,8 @@ def discretised_walls(plant: Plant, modes: np.ndarray, walls: np.ndarray, sample
             held = (phi[i].copy(), gamma[i].copy(), c[i].copy())
             for m in held:
                 m.setflags(write=False)
-            _HOLDS[(*case, k)] = held
-    out = [_HOLDS[(*case, k)] for k in walls]
+            _HOLDS[case + (k,)] = held
+    out = [_HOLDS[case + (k,)] for k in stiffnesses]
     while len(_HOLDS) > _HOLDS_KEPT:
         del _HOLDS[next(iter(_HOLDS))]
     return out

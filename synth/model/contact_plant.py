@@ -22,8 +22,8 @@ from synth.model.loop import Plant
 __all__ = ["mass_state_space", "mass_state_spaces", "measured", "plant_rates", "plant_state_space", "wall_push"]
 
 
-def wall_push(y, wall_stiffness: float, wall_damping: float):
-    """The linear wall's push ``k_e X + b_e V`` [N] at the state ``y`` (columns of states allowed)."""
+def wall_push(y, wall_stiffness, wall_damping: float):
+    """The linear wall's push ``k_e X + b_e V`` [N] at the state ``y`` (columns of states allowed, each with its own ``k_e`` [N/m])."""
     return wall_stiffness * y[0] + wall_damping * y[1]
 
 
