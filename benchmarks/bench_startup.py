@@ -15,7 +15,12 @@ It prints
 2. ``python -c "import synth"`` the same way, the floor of any run;
 3. the median over ``--calls`` calls of ``synth.synthesize(problem)`` in this process,
    after one call that builds the solver;
-4. the load average (``os.getloadavg()``) before and after: the machine is shared,
+4. (first) a line on the package's bytecode, which it brings up to date with
+   ``compileall`` so that it times runs as installed: a wheel install compiles the
+   modules, an editable one writes their bytecode on the first run unless
+   ``PYTHONDONTWRITEBYTECODE`` is set, and then every run compiles the package's
+   some 65 modules from source (0.1-0.2 s on this package's machines);
+5. the load average (``os.getloadavg()``) before and after: the machine is shared,
    so every figure is for the load printed beside it; beside each wall-clock median,
    the median CPU time (user + system) of the same processes or calls, which a busy
    machine stretches far less.
@@ -37,6 +42,16 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_PROBLEM = ROOT / "problems" / "seed-fig3-13.yaml"
+
+
+def _bytecode() -> str:
+    """Compile the package's stale or missing bytecode, as a wheel install does; the line that says so."""
+    import compileall
+
+    t0 = time.perf_counter()
+    compileall.compile_dir(str(ROOT / "synth"), quiet=1)
+    flag = os.environ.get("PYTHONDONTWRITEBYTECODE", "unset")
+    return f"bytecode of synth/ up to date ({time.perf_counter() - t0:.2f} s to bring it there; PYTHONDONTWRITEBYTECODE {flag})"
 
 
 def _load() -> str:
@@ -124,6 +139,7 @@ def main(argv=None) -> int:
     ap.add_argument("--calls", type=int, default=20, help="in-process synthesize calls after the first (default 20)")
     args = ap.parse_args(argv)
     problem = args.problem.resolve()
+    print(_bytecode(), flush=True)
     print(f"before: {_load()}", flush=True)
     for line in runs(problem, args.repeat) + in_process(problem, args.calls):
         print(line, flush=True)

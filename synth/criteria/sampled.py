@@ -122,7 +122,7 @@ def _sos_of_polys(law: DiscreteLaw) -> np.ndarray:
 
 
 def discretise_plant(a: np.ndarray, b: np.ndarray, sample_time: float) -> tuple[np.ndarray, np.ndarray]:
-    """Zero-order-hold discretisation ``(Ad, Bd)`` of ``x' = A x + B F`` at ``sample_time`` [s] :func:`synth.model.signal_routines.zoh`: the blocks of ``expm(Ts [[A, B], [0, 0]])``."""
+    """Zero-order-hold discretisation ``(Ad, Bd)`` of ``x' = A x + B F`` at ``sample_time`` [s]: :func:`synth.model.signal_routines.zoh`, the blocks of ``expm(Ts [[A, B], [0, 0]])`` (stacks of systems too)."""
     return zoh(a, b, sample_time)
 
 

@@ -6,7 +6,10 @@ sampled constraint over ``[lo, k]`` for ``k`` log-spaced from the lowest wall it
 is unstable against up to the required top wall, each stage starting where the
 previous one ended. Every stage is a small step from a point that holds the
 previous range, which a local solver takes reliably; a start far from the
-sampled-feasible set (as the scan's can be) need not lead there.
+sampled-feasible set (as the scan's can be) need not lead there. Near the edge of
+feasibility the last step, from the last intermediate stage to the required top
+wall, can end unverified; the top wall is then taken as one more stage and the
+design refined again from there.
 """
 
 from __future__ import annotations
