@@ -10,8 +10,9 @@ loop's check (201 on its log grid, plus the edges' bisection) and one per export
 block. This prints
 
 1. the median time of one exponential [us] over the walls of the seed's check grid
-   (the seed's rig: 6 kg on one base mode, Ts = 1 ms), NumPy's and SciPy's, and
-   their ratio, in this process;
+   (the seed's rig: 6 kg on one base mode, Ts = 1 ms), NumPy's one by one, NumPy's
+   as one stack of the 201 (as the check takes them) and SciPy's one by one, and the
+   ratios to SciPy's, in this process;
 2. the import of ``scipy.linalg`` in a fresh process after NumPy [s], median of 5,
    which NumPy's exponential spares every run;
 3. the largest relative difference between the two on those matrices.
@@ -68,10 +69,12 @@ def main(argv=None) -> int:
 
     mats = _matrices(1e-3)
     ours, theirs = _per_call(expm, mats, args.rounds), _per_call(sl.expm, mats, args.rounds)
+    stack = np.array(mats)
+    stacked = _per_call(lambda _: expm(stack), [stack], args.rounds) / len(mats)
     worst = max(float(np.abs(expm(m) - sl.expm(m)).max() / np.abs(sl.expm(m)).max()) for m in mats)
     imp = _scipy_import()
-    print(f"one exponential, {len(mats)} walls x {args.rounds} rounds: NumPy {ours * 1e6:.1f} us, SciPy {theirs * 1e6:.1f} us, ratio {ours / theirs:.2f}")
-    print(f"import scipy.linalg after NumPy (fresh process, median of 5): {imp:.3f} s = {imp / max(ours - theirs, 1e-12):.0f} exponentials' difference")
+    print(f"one exponential, {len(mats)} walls x {args.rounds} rounds: NumPy {ours * 1e6:.1f} us ({ours / theirs:.2f}x SciPy), NumPy stacked {stacked * 1e6:.1f} us ({stacked / theirs:.2f}x), SciPy {theirs * 1e6:.1f} us")
+    print(f"import scipy.linalg after NumPy (fresh process, median of 5): {imp:.3f} s = {imp / theirs:.0f} of SciPy's exponentials")
     print(f"largest relative difference on these matrices: {worst:.2e}")
     return 0
 
