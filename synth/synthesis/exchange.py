@@ -166,7 +166,9 @@ def refine(ctx: Context, x0: np.ndarray, grid: np.ndarray, backend: Backend, *, 
     """Solve and exchange from ``x0`` until the certificate (and the sampled check) holds.
 
     The best design that holds is kept (with a wall requirement, the start
-    included: relaxing a requirement never raises ``J``). ``open_sampled`` solves
+    included: relaxing a requirement never raises ``J``). With a wall requirement
+    that no iterate holds, the lowest-``J`` one that meets the continuous criterion
+    is returned (unverified, its sampled loop failing), not the last. ``open_sampled`` solves
     with the sampled constraint's build, every slot open (the continuous problem of
     a wall continuation: one compiled solver for all its stages).
     """
@@ -177,6 +179,8 @@ def refine(ctx: Context, x0: np.ndarray, grid: np.ndarray, backend: Backend, *, 
     if wall_required:
         sampled = SampledSlots(unique(np.r_[initial_walls(ctx.problem), worst_walls(ctx, ctx.design(x0))]))
     best = _start_holds(ctx, x0, rng) if wall_required and ctx.layout.n else None
+    # with a wall requirement and nothing that holds it: the lowest-J iterate that meets the continuous criterion
+    partial: tuple[float, Refined] | None = None
     x, out, infeasible_rounds, polish = x0, None, 0, 0
     for it in range(1, _MAX_EXCHANGES + _POLISH_ROUNDS + 1):
         solved = backend.solve(ctx, x, slots, sampled=sampled, continues=it > 1)
@@ -191,6 +195,9 @@ def refine(ctx: Context, x0: np.ndarray, grid: np.ndarray, backend: Backend, *, 
             sampled, walls_new, walls_held = _exchange_walls(ctx, x, design, sampled)
             done = done and walls_held
         out = Refined(x, design, cert, it)
+        if wall_required and not done and criterion_holds(ctx.problem, cert):
+            j = ctx.objective_of_x(x)
+            partial = (j, out) if partial is None or j < partial[0] else partial
         if done:
             j = ctx.objective_of_x(x)
             improved = best is None or j < best[0] * (1.0 - _POLISH_RTOL)
@@ -208,7 +215,8 @@ def refine(ctx: Context, x0: np.ndarray, grid: np.ndarray, backend: Backend, *, 
             break
         slots = np.concatenate([slots[~np.isin(slots, new)], new])
     # the rounds taken are those of the whole exchange, also when an earlier design is kept
-    return out if best is None else best[1]._replace(iterations=it)
+    kept = best if best is not None else partial
+    return out if kept is None else kept[1]._replace(iterations=it)
 
 
 def _exchange_walls(ctx: Context, x: np.ndarray, design: Design, sampled: SampledSlots) -> tuple[SampledSlots, np.ndarray, bool]:

@@ -26,7 +26,7 @@ from synth.model.unique import unique
 from synth.problem.kinds import Environment, Phase, Scheme
 from synth.synthesis.backends.base import Backend
 from synth.synthesis.context import Context
-from synth.synthesis.exchange import Refined, holds, refine
+from synth.synthesis.exchange import Refined, criterion_holds, holds, refine
 
 __all__ = ["scan", "evaluate", "best_of_starts", "better"]
 
@@ -241,8 +241,8 @@ def best_of_starts(ctx: Context, grid: np.ndarray, backend: Backend, starts: int
 
 
 def better(ctx: Context, best: Refined, other: Refined | None) -> Refined:
-    """Of two refined results (``other`` may be None), the one that holds, then the lower J."""
+    """Of two refined results (``other`` may be None), the one that holds, then the one that meets the continuous criterion, then the lower J."""
     if other is None:
         return best
-    key = lambda r: (not holds(ctx, r.design, r.cert), ctx.objective_of_x(r.x))  # noqa: E731
+    key = lambda r: (not holds(ctx, r.design, r.cert), not criterion_holds(ctx.problem, r.cert), ctx.objective_of_x(r.x))  # noqa: E731
     return other if key(other) < key(best) else best
