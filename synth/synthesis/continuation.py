@@ -25,7 +25,21 @@ from synth.synthesis.backends._sampled import SIGMA_MIN, decay_on_walls
 from synth.synthesis.backends.base import Backend, SampledSlots
 from synth.synthesis.backends.ipopt import IpoptBackend
 from synth.synthesis.context import context_of
-from synth.synthesis.exchange import Refined, criterion_holds, holds, initial_slots, initial_walls, local_peaks, on_target, refine, sampled_check, violation_measure, wall_scan, worst_walls
+from synth.synthesis.exchange import (
+    Refined,
+    criterion_holds,
+    holds,
+    initial_slots,
+    initial_walls,
+    local_peaks,
+    on_target,
+    refine,
+    sampled_check,
+    slots_to_impose,
+    violation_measure,
+    wall_scan,
+    worst_walls,
+)
 from synth.synthesis.layout import snap_to_structure
 from synth.synthesis.search import best_of_starts
 
@@ -101,7 +115,8 @@ def _stage_step(problem: Problem, plant: Plant, wall_max: float, x: np.ndarray, 
     slots = initial_slots(ctx, ctx.design(x), grid)
     walls = unique(np.r_[initial_walls(stage), worst_walls(ctx, ctx.design(x), scan=scan)])
     for round_ in range(2):
-        solved = backend.solve(ctx, x, slots, sampled=SampledSlots(walls), continues=round_ > 0)
+        imposed = slots_to_impose(ctx, ctx.design(x), slots, backend.max_slots)
+        solved = backend.solve(ctx, x, imposed, sampled=SampledSlots(walls), continues=round_ > 0)
         x_new = snap_to_structure(ctx.layout, solved.x)
         if solved.infeasible:
             return x_new

@@ -33,7 +33,7 @@ from synth.synthesis.context import Context
 from synth.synthesis.layout import snap_to_structure
 from synth.verdict import continuous_holds
 
-__all__ = ["Refined", "refine", "criterion_holds", "on_target", "holds", "initial_slots", "initial_walls", "worst_walls", "wall_scan", "violation_measure", "local_peaks", "sampled_check"]
+__all__ = ["Refined", "refine", "slots_to_impose", "criterion_holds", "on_target", "holds", "initial_slots", "initial_walls", "worst_walls", "wall_scan", "violation_measure", "local_peaks", "sampled_check"]
 
 _MAX_EXCHANGES = 8
 _WALL_SCAN_PER_DECADE = 40
@@ -85,6 +85,20 @@ def initial_slots(ctx: Context, design: Design, grid: np.ndarray) -> np.ndarray:
     v = violation_measure(ctx, design, grid)
     tail = [grid[-1]] if ctx.problem.robustness.phase == Phase.UNKNOWN else []
     return unique(np.concatenate([nat, local_peaks(grid, v, -np.inf, 6), tail]))
+
+
+def slots_to_impose(ctx: Context, design: Design, slots: np.ndarray, limit: int | None) -> np.ndarray:
+    """The criterion frequencies [rad/s] one solve from ``design`` imposes: all of ``slots``, or the ``limit`` where the criterion is nearest to failing there.
+
+    A solver with a fixed number of slots (``Backend.max_slots``) gets those the
+    start violates most, in their order in ``slots``; a frequency the last solve
+    met with room to spare gives its slot up first, the one it failed at never.
+    """
+    slots = np.asarray(slots, dtype=float)
+    if limit is None or slots.size <= limit:
+        return slots
+    keep = np.argsort(-violation_measure(ctx, design, slots), kind="stable")[:limit]
+    return slots[np.sort(keep)]
 
 
 def _new_frequencies(ctx: Context, design: Design, cert: Certificate) -> np.ndarray:
@@ -183,7 +197,8 @@ def refine(ctx: Context, x0: np.ndarray, grid: np.ndarray, backend: Backend, *, 
     partial: tuple[float, Refined] | None = None
     x, out, infeasible_rounds, polish = x0, None, 0, 0
     for it in range(1, _MAX_EXCHANGES + _POLISH_ROUNDS + 1):
-        solved = backend.solve(ctx, x, slots, sampled=sampled, continues=it > 1)
+        imposed = slots_to_impose(ctx, ctx.design(x), slots, backend.max_slots)
+        solved = backend.solve(ctx, x, imposed, sampled=sampled, continues=it > 1)
         # a solver that finds its constraint set locally infeasible twice running will not be helped by more of it
         infeasible_rounds = infeasible_rounds + 1 if solved.infeasible else 0
         x = snap_to_structure(ctx.layout, solved.x)

@@ -70,6 +70,9 @@ class Backend(Protocol):
 
     #: the name ``--backend`` takes
     name: str
+    #: the most criterion frequencies one solve imposes (None: any number); the
+    #: exchange picks them (:func:`synth.synthesis.exchange.slots_to_impose`)
+    max_slots: int | None
 
     def solve(self, ctx: Context, x0: np.ndarray, slots: np.ndarray, *, sampled: SampledSlots | None = None, continues: bool = False) -> SolveResult:
         """One solve from ``x0`` with the robustness criterion at ``slots`` [rad/s].

@@ -595,6 +595,7 @@ class CvxpyBackend:
     """Sequential convex programming with cvxpy (second-order cone steps)."""
 
     name = "cvxpy"
+    max_slots = None
 
     def solve(self, ctx: Context, x0: np.ndarray, slots: np.ndarray, *, sampled: SampledSlots | None = None, continues: bool = False) -> SolveResult:
         """One SCP solve from ``x0`` with the constraint at ``slots`` [rad/s] and every design-grid point.

@@ -558,6 +558,7 @@ class IpoptBackend:
     """IPOPT through CasADi with exact derivatives (the default backend)."""
 
     name = "ipopt"
+    max_slots = SLOTS
 
     def solve(self, ctx: Context, x0: np.ndarray, slots: np.ndarray, *, sampled: SampledSlots | None = None, continues: bool = False) -> SolveResult:
         """One IPOPT solve from ``x0`` with the robustness constraint at ``slots`` [rad/s].
@@ -570,7 +571,9 @@ class IpoptBackend:
         n_sampled = slot_count(ctx) if sampled is not None else 0
         shape = _shape_of(ctx, n_sampled)
         solver, n_lin, n_epi, per_slot = _build(shape)
-        active = np.asarray(slots, dtype=float)[-SLOTS:]
+        active = np.asarray(slots, dtype=float)
+        if active.size > SLOTS:
+            raise ValueError(f"{active.size} criterion frequencies given, the compiled NLP has {SLOTS} slots")
         slot_w = np.concatenate([active, np.full(SLOTS - active.size, active[-1])])
         open_ = np.where(np.arange(SLOTS) < active.size, 0.0, np.inf)
         ubg = np.concatenate([np.zeros(n_lin), np.zeros(n_epi), np.tile(np.repeat(open_, per_slot), ctx.plant.n_models)])

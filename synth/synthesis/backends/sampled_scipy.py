@@ -121,6 +121,7 @@ class SampledBackend:
     """SLSQP with finite-difference gradients and the sampled loop's decay rate at the walls passed in."""
 
     name = "sampled"
+    max_slots = None
 
     def solve(self, ctx: Context, x0: np.ndarray, slots: np.ndarray, *, sampled: SampledSlots | None = None, continues: bool = False) -> SolveResult:
         """One SLSQP solve from ``x0`` with the continuous criterion at ``slots`` [rad/s] and the sampled loop at ``sampled.walls`` [N/m]."""

@@ -206,6 +206,7 @@ class ScipyBackend:
     """Differential evolution (once per context) and an SLSQP polish."""
 
     name = "scipy"
+    max_slots = None
 
     def solve(self, ctx: Context, x0: np.ndarray, slots: np.ndarray, *, sampled: SampledSlots | None = None, continues: bool = False) -> SolveResult:
         """Global search (unless ``continues``) and an SLSQP polish with the criterion at ``slots`` [rad/s].
