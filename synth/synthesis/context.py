@@ -35,7 +35,7 @@ class Context:
     memo: dict = field(default_factory=dict, compare=False, repr=False)
 
     def cache(self, key, make):
-        """``make()`` computed once per context and ``key``: packed model factors, discretised walls, the sampled check of a design, the global search of the ``scipy`` backend."""
+        """``make()`` computed once per context and ``key``: the bound no filter beats, packed model factors, discretised walls, the sampled check of a design, the global search of the ``scipy`` backend."""
         if key not in self.memo:
             self.memo[key] = make()
         return self.memo[key]

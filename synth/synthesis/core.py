@@ -99,7 +99,7 @@ def synthesize(problem: Problem | dict | str, *, starts: int = 3, backend: str =
     problem = load_problem(problem)
     first = _first_context(problem)
     plant = first.plant
-    bound = no_filter_bound(problem, plant)
+    bound = first.cache(("no-filter-bound",), lambda: no_filter_bound(problem, plant))
     if not bound.feasible and problem.robustness.phase == Phase.UNKNOWN:
         return Result.infeasible(problem, bound)
     if problem.runtime.wall_stiffness is not None and problem.runtime.method != Method.TUSTIN and backend == "ipopt":
