@@ -4,7 +4,7 @@ Each case is a real problem's NLP shape and parameters (its context's packed
 factors), evaluated at random designs and multipliers: the objective in both
 forms (band L2 and band max), one and many base models, both schemes and both
 phases, passivity, several law masses (an arm over poses) and the general loop
-(a force filter), and the sampled wall constraint's rows.
+(a force filter), the sampled wall constraint's rows and the sided slots' rows.
 """
 
 from __future__ import annotations
@@ -50,18 +50,23 @@ def _random_point(ctx, sh, rng):
     p = np.concatenate(ipopt._parameters(ctx, slots))
     if sh.n_sampled:
         p = np.r_[p, rng.uniform(-1.0, 1.0, sh.n_sampled * sh.n_slot)]
+    if sh.n_sided:
+        p0, mo0 = ctx.plant.models()[0]
+        w = np.geomspace(ctx.problem.grid.w_min, ctx.problem.grid.w_max, sh.n_sided)
+        angle = rng.uniform(0.0, 2.0 * np.pi, sh.n_sided)
+        p = np.r_[p, ipopt._pack(p0, mo0, w, ctx.plant.general).ravel(order="F"), np.vstack([np.cos(angle), np.sin(angle)]).ravel(order="F")]
     return x, p
 
 
-@pytest.mark.parametrize("sampled", [0, 8], ids=["no wall constraint", "sampled rows"])
+@pytest.mark.parametrize(("sampled", "sided"), [(0, 0), (8, 0), (0, ipopt.SIDED)], ids=["no wall constraint", "sampled rows", "sided rows"])
 @pytest.mark.parametrize("case", list(_CASES))
-def test_summed_hessian_equals_casadis_of_the_whole_nlp(case, sampled):
+def test_summed_hessian_equals_casadis_of_the_whole_nlp(case, sampled, sided):
     import casadi as ca
 
     name, changes = _CASES[case]
     problem = _problem(name, **changes)
     ctx = context_of(problem, plant_of(problem))
-    sh = ipopt._shape_of(ctx, sampled)
+    sh = ipopt._shape_of(ctx, sampled, sided)
     nlp, derivatives, n_epi = ipopt._nlp(ca, sh)
     lin = ctx.layout.filt.linear_constraints()
     hess = ipopt._lagrangian_hessian(ca, sh, ipopt._point_functions(ca, sh), lin.shape[0] if lin.size else 0, n_epi, nlp["g"].numel())
@@ -77,6 +82,12 @@ def test_summed_hessian_equals_casadis_of_the_whole_nlp(case, sampled):
         assert np.all(np.isfinite(theirs)), case
         assert np.abs(ours - theirs).max() <= 1e-9 * np.abs(theirs).max() + 1e-300, (case, ours, theirs)
         assert np.abs(theirs).max() > 0.0
+        if sided:
+            # the sided rows alone (the last ones of g): their part is not lost beside the objective's
+            only = np.where(np.arange(lg.size) >= lg.size - sided, lg, 0.0)
+            ours, theirs = np.array(hess(x, p, 0.0, only)), np.array(reference(x, p, 0.0, only))
+            assert np.abs(theirs).max() > 0.0
+            assert np.abs(ours - theirs).max() <= 1e-9 * np.abs(theirs).max(), (case, ours, theirs)
 
 
 @pytest.mark.parametrize("case", [c for c in _CASES if c not in ("nine base models", "band max, rational Q", "arm over poses")])

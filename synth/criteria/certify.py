@@ -41,6 +41,7 @@ __all__ = [
     "crossings",
     "unstable_walls",
     "ratio_certificate",
+    "c_axis_frequencies",
     "is_stable",
     "PassivityCheck",
     "passivity",
@@ -274,7 +275,7 @@ def _scaled(p: np.ndarray, w0: float) -> np.ndarray:
     return q / np.max(np.abs(q))
 
 
-def _c_axis_frequencies(plant: Plant, design: Design) -> np.ndarray:
+def c_axis_frequencies(plant: Plant, design: Design) -> np.ndarray:
     """Frequencies [rad/s] where ``c(jw) = A Q`` meets the real axis, or passes near it.
 
     ``d(c)`` vanishes where ``c`` is real and positive, so the (3.55) ratio has a
@@ -493,7 +494,7 @@ def ratio_certificate(plant: Plant, design: Design, *, w_min: float, w_max: floa
             best_r, best_w = val, float(np.exp(x))
     # d(c) = 0 where c is real and positive: spikes of the ratio narrower than any grid
     spikes = []
-    for wc in _c_axis_frequencies(plant, design):
+    for wc in c_axis_frequencies(plant, design):
         if not lo <= wc <= hi:
             continue
         wl = np.exp(np.log(wc) + np.linspace(-1e-3, 1e-3, 201))

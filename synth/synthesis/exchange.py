@@ -31,6 +31,7 @@ from synth.synthesis.backends._sampled import SIGMA_MIN, decay_on_walls, remembe
 from synth.synthesis.backends.base import NO_WALLS, Backend, SampledSlots
 from synth.synthesis.context import Context
 from synth.synthesis.layout import snap_to_structure
+from synth.synthesis.sides import NO_SIDES, axis_excursions, merge_sided
 from synth.verdict import continuous_holds
 
 __all__ = ["Refined", "refine", "slots_to_impose", "criterion_holds", "on_target", "holds", "initial_slots", "initial_walls", "worst_walls", "wall_scan", "violation_measure", "local_peaks", "sampled_check"]
@@ -196,9 +197,11 @@ def refine(ctx: Context, x0: np.ndarray, grid: np.ndarray, backend: Backend, *, 
     # with a wall requirement and nothing that holds it: the lowest-J iterate that meets the continuous criterion
     partial: tuple[float, Refined] | None = None
     x, out, infeasible_rounds, polish = x0, None, 0, 0
+    sided, crossed_before = NO_SIDES, False
     for it in range(1, _MAX_EXCHANGES + _POLISH_ROUNDS + 1):
         imposed = slots_to_impose(ctx, ctx.design(x), slots, backend.max_slots)
-        solved = backend.solve(ctx, x, imposed, sampled=sampled, continues=it > 1)
+        sides = {"sided": sided} if sided.w.size else {}
+        solved = backend.solve(ctx, x, imposed, sampled=sampled, continues=it > 1, **sides)
         # a solver that finds its constraint set locally infeasible twice running will not be helped by more of it
         infeasible_rounds = infeasible_rounds + 1 if solved.infeasible else 0
         x = snap_to_structure(ctx.layout, solved.x)
@@ -226,6 +229,15 @@ def refine(ctx: Context, x0: np.ndarray, grid: np.ndarray, backend: Backend, *, 
         if infeasible_rounds >= 2:
             break
         new = _new_frequencies(ctx, design, cert)
+        if backend.max_sided and ctx.problem.robustness.phase == Phase.UNKNOWN and not criterion_holds(ctx.problem, cert):
+            # (3.55) fails where c crosses the positive real axis, which the frequencies alone cannot always keep it from:
+            # a crossing that outlives a round of them is kept off by sided slots (which a crossing they would remove costs J)
+            crossing = axis_excursions(ctx, design, cert)
+            if crossed_before and crossing.w.size:
+                sided = merge_sided(sided, crossing, backend.max_sided)
+            crossed_before = bool(crossing.w.size)
+        else:
+            crossed_before = False
         if new.size == 0 and walls_new.size == 0 and not wall_required:
             break
         slots = np.concatenate([slots[~np.isin(slots, new)], new])

@@ -17,7 +17,7 @@ import numpy as np
 
 from synth.synthesis.context import Context
 
-__all__ = ["Backend", "SampledSlots", "SolveResult", "NO_WALLS"]
+__all__ = ["Backend", "SampledSlots", "SidedSlots", "SolveResult", "NO_WALLS"]
 
 
 @dataclass(frozen=True)
@@ -36,6 +36,29 @@ class SampledSlots:
 
     walls: np.ndarray
     angles: Mapping[tuple, tuple[float, ...]] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class SidedSlots:
+    """Where a solve keeps ``c(jw)`` of the first model on one side of a line through the origin.
+
+    (3.55) fails where ``c`` is a positive real number, and at a frequency alone it
+    cannot tell on which side of that axis ``c`` should pass: a crossing between the
+    criterion's frequencies stays hidden from them. A sided slot asks
+    ``Re(c conj(u)) <= -margin |c|`` at its frequency: ``u = +-j`` pushes ``c`` across
+    the axis (a loop of ``c`` over it, between two crossings), ``u = 1`` into the left
+    half plane (one crossing, ``c`` passing right of the origin).
+
+    Attributes
+    ----------
+    w : ndarray
+        Frequencies [rad/s].
+    u : ndarray
+        The unit directions (complex), one a frequency.
+    """
+
+    w: np.ndarray
+    u: np.ndarray
 
 
 #: the sampled constraint's build with every slot open (the first stage of a wall continuation)
@@ -73,8 +96,10 @@ class Backend(Protocol):
     #: the most criterion frequencies one solve imposes (None: any number); the
     #: exchange picks them (:func:`synth.synthesis.exchange.slots_to_impose`)
     max_slots: int | None
+    #: the most sided slots (:class:`SidedSlots`) one solve imposes; 0: none
+    max_sided: int
 
-    def solve(self, ctx: Context, x0: np.ndarray, slots: np.ndarray, *, sampled: SampledSlots | None = None, continues: bool = False) -> SolveResult:
+    def solve(self, ctx: Context, x0: np.ndarray, slots: np.ndarray, *, sampled: SampledSlots | None = None, continues: bool = False, sided: SidedSlots | None = None) -> SolveResult:
         """One solve from ``x0`` with the robustness criterion at ``slots`` [rad/s].
 
         Parameters
@@ -92,5 +117,7 @@ class Backend(Protocol):
         continues : bool
             Whether ``x0`` is where this backend's previous solve in the same
             exchange ended (a backend may then skip a global phase).
+        sided : SidedSlots, optional
+            At most :attr:`max_sided` sided slots; a backend whose ``max_sided`` is 0 is never given any.
         """
         ...

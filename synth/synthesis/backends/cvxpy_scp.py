@@ -102,7 +102,7 @@ from synth.model.loop import poly_eval
 from synth.model.unique import unique
 from synth.problem.kinds import Environment, Phase
 from synth.synthesis.backends._common import objective_rows, require_continuous, responses, violation_rows
-from synth.synthesis.backends.base import SampledSlots, SolveResult
+from synth.synthesis.backends.base import SampledSlots, SidedSlots, SolveResult
 from synth.synthesis.backends.scp_geometry import bad_set, crossing_set, passive_set
 from synth.synthesis.backends.scp_structure import Block, StructureRows, block_structure_rows, blocks_of, structure_linear
 from synth.synthesis.context import Context
@@ -596,8 +596,9 @@ class CvxpyBackend:
 
     name = "cvxpy"
     max_slots = None
+    max_sided = 0
 
-    def solve(self, ctx: Context, x0: np.ndarray, slots: np.ndarray, *, sampled: SampledSlots | None = None, continues: bool = False) -> SolveResult:
+    def solve(self, ctx: Context, x0: np.ndarray, slots: np.ndarray, *, sampled: SampledSlots | None = None, continues: bool = False, sided: SidedSlots | None = None) -> SolveResult:
         """One SCP solve from ``x0`` with the constraint at ``slots`` [rad/s] and every design-grid point.
 
         Returns the last accepted iterate (log coordinates), its sections in the layout's order.

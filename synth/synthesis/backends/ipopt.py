@@ -32,14 +32,18 @@ from synth.model.loop import Plant, Terms, combine, error_factors, fidelity_erro
 from synth.problem.kinds import Environment, Phase, Scheme
 from synth.synthesis.backends._common import ratio_smooth
 from synth.synthesis.backends._sampled import FLOOR, N_PARAMS, open_slots, slot_count, slot_parameters
-from synth.synthesis.backends.base import SampledSlots, SolveResult
+from synth.synthesis.backends.base import SampledSlots, SidedSlots, SolveResult
 from synth.synthesis.backends.solver_cache import cached_solver
 from synth.synthesis.context import Context
 
-__all__ = ["IpoptBackend", "SLOTS"]
+__all__ = ["IpoptBackend", "SLOTS", "SIDED", "SIDED_MARGIN"]
 
 #: constraint frequencies of the compiled NLP (unused ones get an infinite upper bound)
 SLOTS = 16
+#: sided slots (:class:`synth.synthesis.backends.base.SidedSlots`) of the NLP that has them
+SIDED = 8
+#: a sided slot keeps ``Re(c conj(u)) <= -SIDED_MARGIN |c|``
+SIDED_MARGIN = 1e-2
 
 
 _N_TERMS = 10  # per frequency: w, K, Z_d, m s^2 (real), A, G_b (complex ones as two reals)
@@ -186,6 +190,8 @@ class _Shape:
     general: bool = False
     #: several law or plant masses: each model carries its law mass and gain scale
     masses: bool = False
+    #: sided slots on the first model's ``c`` (0, or :data:`SIDED` once an exchange needs them)
+    n_sided: int = 0
 
     @property
     def n_head(self) -> int:
@@ -214,9 +220,14 @@ class _Shape:
         return _n_terms(self.general) if self.general else _n_obj_terms(self.scheme)
 
     @property
+    def n_sided_params(self) -> int:
+        """Reals of the sided slots, last in ``p``: their slot factors, then their directions ``u``."""
+        return (_n_terms(self.general) + 2) * self.n_sided
+
+    @property
     def n_params(self) -> int:
         per = self.n_ot * self.n_obj + _n_terms(self.general) * SLOTS + (2 if self.masses else 0)
-        return self.n_head + self.n_scen * per + self.n_obj + self.n_sampled * self.n_slot
+        return self.n_head + self.n_scen * per + self.n_obj + self.n_sampled * self.n_slot + self.n_sided_params
 
 
 def _point_functions(ca, sh: _Shape):
@@ -235,7 +246,15 @@ def _point_functions(ca, sh: _Shape):
         f_e2, f_u = _objective_functions(ca, sh.scheme, sections, kp, kdv, xs, hs_, sh.n_ot)
     h_one = ca.Function("h", [xs, hs_, tv], [ca.vertcat(*h)])
     s_one = _sampled_function(ca, sh.scheme, sections, kp, kdv, xs, hs_, sh.masses) if sh.n_sampled else None
-    return _Points(ca, f_e2, f_u, h_one, s_one, sh)
+    sd_one = _sided_function(ca, c, xs, hs_, tv) if sh.n_sided else None
+    return _Points(ca, f_e2, f_u, h_one, s_one, sh, sd_one)
+
+
+def _sided_function(ca, c: Cplx, xs, hs_, tv):
+    """``(Re(c conj(u)) + SIDED_MARGIN |c|)/|c|`` at one sided slot, ``<= 0`` holds (:class:`synth.synthesis.backends.base.SidedSlots`)."""
+    uv = ca.SX.sym("u", 2)
+    mag = ca.sqrt(c.abs2())
+    return ca.Function("sided", [xs, hs_, tv, uv], [(c.re * uv[0] + c.im * uv[1] + SIDED_MARGIN * mag) / mag])
 
 
 #: points per SX block of the mapped point functions: a block is one SX function (no
@@ -288,13 +307,14 @@ class _Points:
     their Hessians, mapped and summed, the Hessian of its Lagrangian.
     """
 
-    def __init__(self, ca, e2, u, h, s, sh: _Shape):
-        self.ca, self.e2, self.u, self.h, self.s = ca, e2, u, h, s
+    def __init__(self, ca, e2, u, h, s, sh: _Shape, sd=None):
+        self.ca, self.e2, self.u, self.h, self.s, self.sd = ca, e2, u, h, s, sd
         self.blocked = _own_hessian(sh)
         self.e2_shared = (0, 1) if sh.general else (0,)
         self._e2_map = self.over(e2, sh.n_obj, self.e2_shared)
         self._h_map = self.over(h, SLOTS, (0, 1))
         self._s_map = self.over(s, sh.n_sampled, (0, 1)) if s is not None else None
+        self._sd_map = self.over(sd, sh.n_sided, (0, 1)) if sd is not None else None
 
     def over(self, fn, n: int, shared: tuple, summed: tuple = ()):
         """``fn`` over ``n`` points: in blocks, or (CasADi's Hessian of the whole graph) one plain map."""
@@ -316,6 +336,9 @@ class _Points:
     def s_map(self, *args):
         return self._s_map(*args)[0]
 
+    def sd_map(self, *args):
+        return self._sd_map(*args)[0]
+
 
 def _models(ca, sh: _Shape, p):
     """Per base model: ``(head, objective factors (n_ot, n_obj), slot factors (terms, SLOTS))`` sliced from ``p``."""
@@ -334,14 +357,26 @@ def _models(ca, sh: _Shape, p):
 
 def _objective_scale(sh: _Shape, p):
     """The objective weights: the ``n_obj`` parameters before the sampled slots."""
-    n_sp = sh.n_sampled * sh.n_slot
-    return p[sh.n_params - n_sp - sh.n_obj : sh.n_params - n_sp]
+    n_sp, end = sh.n_sampled * sh.n_slot, sh.n_params - sh.n_sided_params
+    return p[end - n_sp - sh.n_obj : end - n_sp]
 
 
 def _sampled_slots(ca, sh: _Shape, p):
     """The sampled slots' parameters, one column a slot."""
-    n_sp = sh.n_sampled * sh.n_slot
-    return ca.reshape(p[sh.n_params - n_sp :], sh.n_slot, sh.n_sampled)
+    n_sp, end = sh.n_sampled * sh.n_slot, sh.n_params - sh.n_sided_params
+    return ca.reshape(p[end - n_sp : end], sh.n_slot, sh.n_sampled)
+
+
+def _sided_slots(ca, sh: _Shape, p):
+    """The sided slots' parameters: ``(slot factors (terms, n_sided), directions (2, n_sided))``."""
+    n_t, start = _n_terms(sh.general), sh.n_params - sh.n_sided_params
+    t = ca.reshape(p[start : start + n_t * sh.n_sided], n_t, sh.n_sided)
+    return t, ca.reshape(p[start + n_t * sh.n_sided :], 2, sh.n_sided)
+
+
+def _first_head(ca, sh: _Shape, p):
+    """The scalars of the first model (its law mass and gain scale with several masses)."""
+    return next(_models(ca, sh, p))[0]
 
 
 def _nlp_rows(ca, sh: _Shape, x, p, fns: _Points):
@@ -437,7 +472,11 @@ def _lagrangian_hessian(ca, sh: _Shape, fns: _Points, n_lin: int, n_epi: int, n_
         row += sh.rows_per_slot * SLOTS
     if fns.sampled:
         h_s = fns.over(_weighted_hessian(ca, fns.s), sh.n_sampled, (0, 1), (0, 1))
-        hess += h_s(xd, p[: sh.n_head], _sampled_slots(ca, sh, p), lam_g[row:].T)[0]
+        hess += h_s(xd, p[: sh.n_head], _sampled_slots(ca, sh, p), lam_g[row : row + sh.n_sampled].T)[0]
+        row += sh.n_sampled
+    if sh.n_sided:
+        h_sd = fns.over(_weighted_hessian(ca, fns.sd), sh.n_sided, (0, 1), (0, 1))
+        hess += h_sd(xd, _first_head(ca, sh, p), *_sided_slots(ca, sh, p), lam_g[row:].T)[0]
     full = ca.diagcat(hess, ca.MX(n_x - sh.n_dec, n_x - sh.n_dec))
     return ca.Function("hess_lag", [x, p, lam_f, lam_g], [ca.triu(full)], ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
 
@@ -523,6 +562,8 @@ def _nlp(ca, sh: _Shape):
         g_lin = [ca.mtimes(ca.DM(a), x[: sh.n_dec])]
     if fns.sampled:
         cons.append(ca.vec(fns.s_map(x[: sh.n_dec], p[: sh.n_head], _sampled_slots(ca, sh, p))))
+    if sh.n_sided:
+        cons.append(ca.vec(fns.sd_map(x[: sh.n_dec], _first_head(ca, sh, p), *_sided_slots(ca, sh, p))))
     g = ca.vertcat(*g_lin, *epi, *cons)
     n_epi = int(sum(e.numel() for e in epi))
     derivatives = {}
@@ -548,10 +589,10 @@ def _parameters(ctx: Context, slot_w: np.ndarray) -> list:
     return parts
 
 
-def _shape_of(ctx: Context, n_sampled: int = 0) -> _Shape:
-    """The NLP shape of ``ctx``'s problem, with ``n_sampled`` sampled slots."""
+def _shape_of(ctx: Context, n_sampled: int = 0, n_sided: int = 0) -> _Shape:
+    """The NLP shape of ``ctx``'s problem, with ``n_sampled`` sampled slots and ``n_sided`` sided ones."""
     rob = ctx.problem.robustness
-    return _Shape(ctx.problem.scheme, ctx.layout.servo, ctx.layout.filt.key, ctx.plant.n_models, ctx.w_obj.size, ctx.obj_kind, rob.phase, rob.environment, n_sampled, ctx.plant.general, bool(ctx.plant.mass_models))
+    return _Shape(ctx.problem.scheme, ctx.layout.servo, ctx.layout.filt.key, ctx.plant.n_models, ctx.w_obj.size, ctx.obj_kind, rob.phase, rob.environment, n_sampled, ctx.plant.general, bool(ctx.plant.mass_models), n_sided)
 
 
 class IpoptBackend:
@@ -559,17 +600,22 @@ class IpoptBackend:
 
     name = "ipopt"
     max_slots = SLOTS
+    max_sided = SIDED
 
-    def solve(self, ctx: Context, x0: np.ndarray, slots: np.ndarray, *, sampled: SampledSlots | None = None, continues: bool = False) -> SolveResult:
+    def solve(self, ctx: Context, x0: np.ndarray, slots: np.ndarray, *, sampled: SampledSlots | None = None, continues: bool = False, sided: SidedSlots | None = None) -> SolveResult:
         """One IPOPT solve from ``x0`` with the robustness constraint at ``slots`` [rad/s].
 
         With ``sampled`` (``runtime.wall_stiffness``) the sampled loop is constrained
         against its walls [N/m] too (:mod:`synth.synthesis.backends._sampled`), its
         central polynomial taken at ``x0``; an empty wall set still uses that build
         (all its slots open), one compiled solver for a whole wall continuation.
+        With ``sided`` (at most :data:`SIDED`) the solve is that of the NLP with sided slots.
         """
         n_sampled = slot_count(ctx) if sampled is not None else 0
-        shape = _shape_of(ctx, n_sampled)
+        n_side = 0 if sided is None or sided.w.size == 0 else sided.w.size
+        if n_side > SIDED:
+            raise ValueError(f"{n_side} sided slots given, the compiled NLP has {SIDED}")
+        shape = _shape_of(ctx, n_sampled, SIDED if n_side else 0)
         solver, n_lin, n_epi, per_slot = _build(shape)
         active = np.asarray(slots, dtype=float)
         if active.size > SLOTS:
@@ -586,6 +632,14 @@ class IpoptBackend:
             parts.append(rows.T.ravel(order="F"))
             lbg = np.r_[lbg, np.where(np.arange(n_sampled) < used, FLOOR, -np.inf)]
             ubg = np.r_[ubg, np.full(n_sampled, np.inf)]
+        if n_side:
+            assert sided is not None  # n_side > 0 only with sided slots
+            w_side = np.r_[sided.w, np.full(SIDED - n_side, sided.w[-1])]
+            u_side = np.r_[sided.u, np.zeros(SIDED - n_side)]
+            p0, mo0 = ctx.plant.models()[0]
+            parts += [_pack(p0, mo0, w_side, ctx.plant.general).ravel(order="F"), np.vstack([u_side.real, u_side.imag]).ravel(order="F")]
+            lbg = np.r_[lbg, np.full(SIDED, -np.inf)]
+            ubg = np.r_[ubg, np.where(np.arange(SIDED) < n_side, 0.0, np.inf)]
         if shape.epigraph:
             j0 = ctx.objective_of_x(x0)
             x0 = np.r_[x0, j0 if ctx.obj_kind != "max" else j0**2]

@@ -40,7 +40,7 @@ from synth.model.loop import admittance, c_and_delta, filter_response, model_des
 from synth.model.unique import unique
 from synth.problem.kinds import Environment, Phase
 from synth.synthesis.backends._sampled import decay_on_walls
-from synth.synthesis.backends.base import SampledSlots, SolveResult
+from synth.synthesis.backends.base import SampledSlots, SidedSlots, SolveResult
 from synth.synthesis.context import Context
 from synth.synthesis.objective import grid_of
 
@@ -122,8 +122,9 @@ class SampledBackend:
 
     name = "sampled"
     max_slots = None
+    max_sided = 0
 
-    def solve(self, ctx: Context, x0: np.ndarray, slots: np.ndarray, *, sampled: SampledSlots | None = None, continues: bool = False) -> SolveResult:
+    def solve(self, ctx: Context, x0: np.ndarray, slots: np.ndarray, *, sampled: SampledSlots | None = None, continues: bool = False, sided: SidedSlots | None = None) -> SolveResult:
         """One SLSQP solve from ``x0`` with the continuous criterion at ``slots`` [rad/s] and the sampled loop at ``sampled.walls`` [N/m]."""
         from scipy.optimize import minimize  # imported when a backend solves, so that import synth stays fast
 

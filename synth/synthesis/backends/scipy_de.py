@@ -33,7 +33,7 @@ from synth.model.cplx import Cplx
 from synth.model.unique import unique
 from synth.problem.kinds import Environment, Phase
 from synth.synthesis.backends._common import admittance_scaled, objective_rows, ratio_smooth, require_continuous, responses, structure_rows, violation_rows
-from synth.synthesis.backends.base import SampledSlots, SolveResult
+from synth.synthesis.backends.base import SampledSlots, SidedSlots, SolveResult
 from synth.synthesis.context import Context
 from synth.synthesis.objective import grid_of
 
@@ -207,8 +207,9 @@ class ScipyBackend:
 
     name = "scipy"
     max_slots = None
+    max_sided = 0
 
-    def solve(self, ctx: Context, x0: np.ndarray, slots: np.ndarray, *, sampled: SampledSlots | None = None, continues: bool = False) -> SolveResult:
+    def solve(self, ctx: Context, x0: np.ndarray, slots: np.ndarray, *, sampled: SampledSlots | None = None, continues: bool = False, sided: SidedSlots | None = None) -> SolveResult:
         """Global search (unless ``continues``) and an SLSQP polish with the criterion at ``slots`` [rad/s].
 
         Returns the better of the start and the polished point (log coordinates), one meeting the criterion first.
