@@ -3,8 +3,7 @@
 - a loop of ``c`` over the axis (the seed's sampled problem at
   ``base.uncertainty_factor`` 1.2, a design its exchange once stalled on) gets three
   slots inside the loop, pushing ``c`` under the axis; a lone crossing (a lead
-  filter on the seed's problem) gets one slot at it, pushing ``c`` left of the
-  origin; a design whose ``c`` never meets the axis gets none. Every claim is checked
+  filter on the seed's problem) and a design whose ``c`` never meets the axis get none. Every claim is checked
   on ``c`` from its polynomials (:func:`synth.model.loop.c_polys`) and the crossings
   found here by bracketing ``Im c``, not by the code under test;
 - IPOPT keeps the sided rows it is given;
@@ -86,14 +85,12 @@ def test_a_loop_of_c_over_the_axis_gets_three_slots_inside_it_pushing_c_under():
     assert np.all(_rows(ctx, design, sided) > 0)
 
 
-def test_a_lone_crossing_gets_one_slot_at_it_pushing_c_left_of_the_origin(seed_problem):
+def test_a_lone_crossing_gets_no_sided_slot(seed_problem):
+    """One crossing is not a loop: keeping c left of the origin there sent exchanges astray (see synth.synthesis.sides)."""
     ctx = _context(seed_problem)
     design, sided = _sides_of(ctx, LONE_X)
-    crossings = _axis_crossings(ctx, design, np.geomspace(1e-3, 1e5, 40001))
-    assert crossings.size == 1
-    assert sided.w.size == 1 and abs(np.log(sided.w[0] / crossings[0])) < 1e-3
-    np.testing.assert_array_equal(sided.u, 1.0)
-    assert _c(ctx, design, sided.w)[0].real > 0 and _rows(ctx, design, sided)[0] > 0
+    assert _axis_crossings(ctx, design, np.geomspace(1e-3, 1e5, 40001)).size == 1
+    assert sided.w.size == 0
 
 
 def test_a_design_whose_c_never_meets_the_positive_axis_has_no_sided_slots(seed_problem, seed_result):

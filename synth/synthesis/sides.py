@@ -10,8 +10,10 @@ crossing, as :class:`synth.synthesis.backends.base.SidedSlots`:
 - two crossings with ``c`` in the right half plane between them (a loop over or
   under the axis): three frequencies inside the loop, each with ``u = j sign(Im c)``,
   so that ``c`` is pushed across the axis there and the loop closes;
-- one crossing on its own: its frequency with ``u = 1``, so that ``c`` passes left of
-  the origin there.
+- one crossing on its own: nothing. Keeping ``c`` left of the origin there
+  (``u = 1``) made the solves infeasible where the crossing is the way ``c`` reaches
+  its high-frequency limit, and sent the exchange from their end points to designs
+  far worse than it found without.
 
 Frequencies are in rad/s.
 """
@@ -77,9 +79,7 @@ def axis_excursions(ctx: Context, design: Design, cert: Certificate) -> SidedSlo
             us += [1j if above[a + 1] else -1j] * len(_INSIDE)
             i += 2
         else:
-            ws.append(math.sqrt(w[a] * w[a + 1]))
-            us.append(1.0 + 0.0j)
-            i += 1
+            i += 1  # a lone crossing (see the module docstring)
     if not ws:
         return NO_SIDES
     # a loop narrower than the grid has one point inside: its three slots are one (ws rises)

@@ -47,7 +47,7 @@ class SidedSlots:
     criterion's frequencies stays hidden from them. A sided slot asks
     ``Re(c conj(u)) <= -margin |c|`` at its frequency: ``u = +-j`` pushes ``c`` across
     the axis (a loop of ``c`` over it, between two crossings), ``u = 1`` into the left
-    half plane (one crossing, ``c`` passing right of the origin).
+    half plane.
 
     Attributes
     ----------
