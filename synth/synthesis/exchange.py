@@ -44,6 +44,9 @@ _POLISH_ROUNDS = 4
 _POLISH_RTOL = 1e-3
 #: slack of the exchange on the (3.55) target with ``phase: unknown``
 _TARGET_SLACK = 2e-3
+#: rounds of new frequencies a loop of c over the positive real axis may outlive before sided slots keep c off it
+#: (on the seed's sampled problem at uncertainty_factor 1.05, waiting one more round cost 1.2% in J)
+_CROSSED_ROUNDS = 1
 
 
 class Refined(NamedTuple):
@@ -197,7 +200,7 @@ def refine(ctx: Context, x0: np.ndarray, grid: np.ndarray, backend: Backend, *, 
     # with a wall requirement and nothing that holds it: the lowest-J iterate that meets the continuous criterion
     partial: tuple[float, Refined] | None = None
     x, out, infeasible_rounds, polish = x0, None, 0, 0
-    sided, crossed_before = NO_SIDES, False
+    sided, crossed_rounds = NO_SIDES, 0
     for it in range(1, _MAX_EXCHANGES + _POLISH_ROUNDS + 1):
         imposed = slots_to_impose(ctx, ctx.design(x), slots, backend.max_slots)
         sides = {"sided": sided} if sided.w.size else {}
@@ -231,13 +234,13 @@ def refine(ctx: Context, x0: np.ndarray, grid: np.ndarray, backend: Backend, *, 
         new = _new_frequencies(ctx, design, cert)
         if backend.max_sided and ctx.problem.robustness.phase == Phase.UNKNOWN and not criterion_holds(ctx.problem, cert):
             # (3.55) fails where c crosses the positive real axis, which the frequencies alone cannot always keep it from:
-            # a crossing that outlives a round of them is kept off by sided slots (which a crossing they would remove costs J)
+            # a loop that outlives _CROSSED_ROUNDS rounds of them is kept off by sided slots (on one they would remove, sided slots cost J)
             crossing = axis_excursions(ctx, design, cert)
-            if crossed_before and crossing.w.size:
+            crossed_rounds = crossed_rounds + 1 if crossing.w.size else 0
+            if crossed_rounds > _CROSSED_ROUNDS:
                 sided = merge_sided(sided, crossing, backend.max_sided)
-            crossed_before = bool(crossing.w.size)
         else:
-            crossed_before = False
+            crossed_rounds = 0
         if new.size == 0 and walls_new.size == 0 and not wall_required:
             break
         slots = np.concatenate([slots[~np.isin(slots, new)], new])
