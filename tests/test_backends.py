@@ -433,25 +433,16 @@ def test_a_backend_module_is_imported_when_its_backend_is_loaded():
     assert out.stdout.splitlines() == ["[]", "['cvxpy_scp']", "ScipyBackend"]
 
 
-def test_a_solver_with_fixed_slots_is_given_the_frequencies_its_start_fails_or_nearly_fails():
-    """More criterion frequencies than IPOPT's slots: the exchange imposes those of highest (3.55) ratio at the start, in their order; the rest are dropped, none added."""
+def test_a_solver_with_fixed_slots_is_given_the_newest_frequencies_and_refuses_more():
+    """More criterion frequencies than IPOPT's slots: the exchange imposes the last ones gathered, in their order."""
     from synth.synthesis.backends.ipopt import SLOTS, IpoptBackend
     from synth.synthesis.exchange import slots_to_impose
 
     ctx = _context(load_problem(seed_dict()))
-    lb, ub = ctx.layout.bounds()
-    start = ctx.design(0.5 * (lb + ub))
-    grid = grid_of(ctx.problem)
-    slots = grid[::37][::-1]  # not sorted: the order given must be kept
-    r = ratio(ctx.plant, start, slots)
-    assert slots.size > SLOTS and (r > ctx.problem.robustness.max_ratio).sum() >= 3
-    kept = slots_to_impose(ctx, start, slots, IpoptBackend.max_slots)
-    assert kept.size == SLOTS
-    idx = np.flatnonzero(np.isin(slots, kept))
-    np.testing.assert_array_equal(kept, slots[idx])
-    dropped = np.setdiff1d(np.arange(slots.size), idx)
-    assert r[idx].min() >= r[dropped].max()
-    np.testing.assert_array_equal(slots_to_impose(ctx, start, slots, None), slots)
-    np.testing.assert_array_equal(slots_to_impose(ctx, start, slots[:SLOTS], SLOTS), slots[:SLOTS])
+    slots = grid_of(ctx.problem)[::37][::-1]  # not sorted: the order given must be kept
+    assert slots.size > SLOTS
+    np.testing.assert_array_equal(slots_to_impose(slots, IpoptBackend.max_slots), slots[-SLOTS:])
+    np.testing.assert_array_equal(slots_to_impose(slots, None), slots)
+    np.testing.assert_array_equal(slots_to_impose(slots[:SLOTS], SLOTS), slots[:SLOTS])
     with pytest.raises(ValueError, match="slots"):
         IpoptBackend().solve(ctx, np.zeros(ctx.layout.n), slots)

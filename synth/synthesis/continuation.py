@@ -115,7 +115,7 @@ def _stage_step(problem: Problem, plant: Plant, wall_max: float, x: np.ndarray, 
     slots = initial_slots(ctx, ctx.design(x), grid)
     walls = unique(np.r_[initial_walls(stage), worst_walls(ctx, ctx.design(x), scan=scan)])
     for round_ in range(2):
-        imposed = slots_to_impose(ctx, ctx.design(x), slots, backend.max_slots)
+        imposed = slots_to_impose(slots, backend.max_slots)
         solved = backend.solve(ctx, x, imposed, sampled=SampledSlots(walls), continues=round_ > 0)
         x_new = snap_to_structure(ctx.layout, solved.x)
         if solved.infeasible:

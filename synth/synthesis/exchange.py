@@ -91,18 +91,17 @@ def initial_slots(ctx: Context, design: Design, grid: np.ndarray) -> np.ndarray:
     return unique(np.concatenate([nat, local_peaks(grid, v, -np.inf, 6), tail]))
 
 
-def slots_to_impose(ctx: Context, design: Design, slots: np.ndarray, limit: int | None) -> np.ndarray:
-    """The criterion frequencies [rad/s] one solve from ``design`` imposes: all of ``slots``, or the ``limit`` where the criterion is nearest to failing there.
+def slots_to_impose(slots: np.ndarray, limit: int | None) -> np.ndarray:
+    """The criterion frequencies [rad/s] one solve imposes: all of ``slots``, or the last ``limit`` gathered.
 
-    A solver with a fixed number of slots (``Backend.max_slots``) gets those the
-    start violates most, in their order in ``slots``; a frequency the last solve
-    met with room to spare gives its slot up first, the one it failed at never.
+    A solver with a fixed number of slots (``Backend.max_slots``) gets the newest:
+    those the last certificates failed at. Keeping instead those the start violates
+    most gave the same designs on the shipped problems, and on a hopeless random
+    problem (a mass range with a wall requirement) its exchanges ran all their rounds,
+    five times as long, where the newest ones let them end as infeasible.
     """
     slots = np.asarray(slots, dtype=float)
-    if limit is None or slots.size <= limit:
-        return slots
-    keep = np.argsort(-violation_measure(ctx, design, slots), kind="stable")[:limit]
-    return slots[np.sort(keep)]
+    return slots if limit is None or slots.size <= limit else slots[-limit:]
 
 
 def _new_frequencies(ctx: Context, design: Design, cert: Certificate) -> np.ndarray:
@@ -180,7 +179,7 @@ def _start_holds(ctx: Context, x0: np.ndarray, rng: dict):
     return None
 
 
-def refine(ctx: Context, x0: np.ndarray, grid: np.ndarray, backend: Backend, *, open_sampled: bool = False) -> Refined:
+def refine(ctx: Context, x0: np.ndarray, grid: np.ndarray, backend: Backend, *, open_sampled: bool = False, sides: bool = False) -> Refined:
     """Solve and exchange from ``x0`` until the certificate (and the sampled check) holds.
 
     The best design that holds is kept (with a wall requirement, the start
@@ -189,6 +188,12 @@ def refine(ctx: Context, x0: np.ndarray, grid: np.ndarray, backend: Backend, *, 
     is returned (unverified, its sampled loop failing), not the last. ``open_sampled`` solves
     with the sampled constraint's build, every slot open (the continuous problem of
     a wall continuation: one compiled solver for all its stages).
+
+    When nothing holds and a loop of ``c`` over the positive real axis outlived
+    :data:`_CROSSED_ROUNDS` rounds of new frequencies, the exchange runs again from
+    ``x0`` with sided slots (``sides``, :mod:`synth.synthesis.sides`), and the better
+    of the two outcomes is returned. Sided slots are never the first try: where the
+    frequencies alone find a design that holds, they found it with a lower ``J``.
     """
     rng = dict(w_min=ctx.problem.grid.w_min, w_max=ctx.problem.grid.w_max)
     slots = initial_slots(ctx, ctx.design(x0), grid)
@@ -200,11 +205,11 @@ def refine(ctx: Context, x0: np.ndarray, grid: np.ndarray, backend: Backend, *, 
     # with a wall requirement and nothing that holds it: the lowest-J iterate that meets the continuous criterion
     partial: tuple[float, Refined] | None = None
     x, out, infeasible_rounds, polish = x0, None, 0, 0
-    sided, crossed_rounds = NO_SIDES, 0
+    sided, crossed_rounds, lasting_loop = NO_SIDES, 0, False
     for it in range(1, _MAX_EXCHANGES + _POLISH_ROUNDS + 1):
-        imposed = slots_to_impose(ctx, ctx.design(x), slots, backend.max_slots)
-        sides = {"sided": sided} if sided.w.size else {}
-        solved = backend.solve(ctx, x, imposed, sampled=sampled, continues=it > 1, **sides)
+        imposed = slots_to_impose(slots, backend.max_slots)
+        sided_kw = {"sided": sided} if sided.w.size else {}
+        solved = backend.solve(ctx, x, imposed, sampled=sampled, continues=it > 1, **sided_kw)
         # a solver that finds its constraint set locally infeasible twice running will not be helped by more of it
         infeasible_rounds = infeasible_rounds + 1 if solved.infeasible else 0
         x = snap_to_structure(ctx.layout, solved.x)
@@ -237,7 +242,8 @@ def refine(ctx: Context, x0: np.ndarray, grid: np.ndarray, backend: Backend, *, 
             # a loop that outlives _CROSSED_ROUNDS rounds of them is kept off by sided slots (on one they would remove, sided slots cost J)
             crossing = axis_excursions(ctx, design, cert)
             crossed_rounds = crossed_rounds + 1 if crossing.w.size else 0
-            if crossed_rounds > _CROSSED_ROUNDS:
+            lasting_loop = lasting_loop or crossed_rounds > _CROSSED_ROUNDS
+            if sides and crossed_rounds > _CROSSED_ROUNDS:
                 sided = merge_sided(sided, crossing, backend.max_sided)
         else:
             crossed_rounds = 0
@@ -246,7 +252,12 @@ def refine(ctx: Context, x0: np.ndarray, grid: np.ndarray, backend: Backend, *, 
         slots = np.concatenate([slots[~np.isin(slots, new)], new])
     # the rounds taken are those of the whole exchange, also when an earlier design is kept
     kept = best if best is not None else partial
-    return out if kept is None else kept[1]._replace(iterations=it)
+    result = out if kept is None else kept[1]._replace(iterations=it)
+    if best is None and lasting_loop and not sides:
+        again = refine(ctx, x0, grid, backend, open_sampled=open_sampled, sides=True)
+        rank = lambda r: (not (holds(ctx, r.design, r.cert) and on_target(ctx.problem, r.cert)), not criterion_holds(ctx.problem, r.cert), ctx.objective_of_x(r.x))  # noqa: E731
+        result = again if rank(again) < rank(result) else result
+    return result
 
 
 def _exchange_walls(ctx: Context, x: np.ndarray, design: Design, sampled: SampledSlots) -> tuple[SampledSlots, np.ndarray, bool]:
