@@ -44,8 +44,7 @@ _POLISH_ROUNDS = 4
 _POLISH_RTOL = 1e-3
 #: slack of the exchange on the (3.55) target with ``phase: unknown``
 _TARGET_SLACK = 2e-3
-#: rounds of new frequencies a loop of c over the positive real axis may outlive before sided slots keep c off it
-#: (on the seed's sampled problem at uncertainty_factor 1.05, waiting one more round cost 1.2% in J)
+#: rounds of new frequencies a loop of c over the positive real axis may outlive before it counts as lasting (see :func:`refine`)
 _CROSSED_ROUNDS = 1
 
 
@@ -239,7 +238,7 @@ def refine(ctx: Context, x0: np.ndarray, grid: np.ndarray, backend: Backend, *, 
         new = _new_frequencies(ctx, design, cert)
         if backend.max_sided and ctx.problem.robustness.phase == Phase.UNKNOWN and not criterion_holds(ctx.problem, cert):
             # (3.55) fails where c crosses the positive real axis, which the frequencies alone cannot always keep it from:
-            # a loop that outlives _CROSSED_ROUNDS rounds of them is kept off by sided slots (on one they would remove, sided slots cost J)
+            # a loop that outlives _CROSSED_ROUNDS rounds of them: with sides, sided slots keep c off the axis there
             crossing = axis_excursions(ctx, design, cert)
             crossed_rounds = crossed_rounds + 1 if crossing.w.size else 0
             lasting_loop = lasting_loop or crossed_rounds > _CROSSED_ROUNDS
