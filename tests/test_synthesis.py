@@ -275,6 +275,8 @@ class _Recording:
     """A backend (the interface of :mod:`synth.synthesis.backends.base`) that passes every solve to IPOPT and keeps its answers."""
 
     name = "ipopt"
+    max_slots = IpoptBackend.max_slots
+    max_sided = IpoptBackend.max_sided
 
     def __init__(self):
 
