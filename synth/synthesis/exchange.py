@@ -34,7 +34,7 @@ from synth.synthesis.layout import snap_to_structure
 from synth.synthesis.sides import NO_SIDES, axis_excursions, merge_sided
 from synth.verdict import continuous_holds
 
-__all__ = ["Refined", "refine", "slots_to_impose", "criterion_holds", "on_target", "holds", "initial_slots", "initial_walls", "worst_walls", "wall_scan", "violation_measure", "local_peaks", "sampled_check"]
+__all__ = ["Refined", "refine", "outcome_rank", "slots_to_impose", "criterion_holds", "on_target", "holds", "initial_slots", "initial_walls", "worst_walls", "wall_scan", "violation_measure", "local_peaks", "sampled_check"]
 
 _MAX_EXCHANGES = 8
 _WALL_SCAN_PER_DECADE = 40
@@ -94,7 +94,7 @@ def slots_to_impose(slots: np.ndarray, limit: int | None) -> np.ndarray:
     """The criterion frequencies [rad/s] one solve imposes: all of ``slots``, or the last ``limit`` gathered.
 
     A solver with a fixed number of slots (``Backend.max_slots``) gets the newest:
-    those the last certificates failed at. Keeping instead those the start violates
+    those the last certificates failed at (in a sorted list, the highest). Keeping instead those the start violates
     most gave the same designs on the shipped problems, and on a hopeless random
     problem (a mass range with a wall requirement) its exchanges ran all their rounds,
     five times as long, where the newest ones let them end as infeasible.
@@ -237,8 +237,8 @@ def refine(ctx: Context, x0: np.ndarray, grid: np.ndarray, backend: Backend, *, 
             break
         new = _new_frequencies(ctx, design, cert)
         if backend.max_sided and ctx.problem.robustness.phase == Phase.UNKNOWN and not criterion_holds(ctx.problem, cert):
-            # (3.55) fails where c crosses the positive real axis, which the frequencies alone cannot always keep it from:
-            # a loop that outlives _CROSSED_ROUNDS rounds of them: with sides, sided slots keep c off the axis there
+            # (3.55) fails where c crosses the positive real axis, which frequencies alone cannot always prevent;
+            # with ``sides``, a loop that outlives _CROSSED_ROUNDS rounds of them gets sided slots
             crossing = axis_excursions(ctx, design, cert)
             crossed_rounds = crossed_rounds + 1 if crossing.w.size else 0
             lasting_loop = lasting_loop or crossed_rounds > _CROSSED_ROUNDS
@@ -254,9 +254,13 @@ def refine(ctx: Context, x0: np.ndarray, grid: np.ndarray, backend: Backend, *, 
     result = out if kept is None else kept[1]._replace(iterations=it)
     if best is None and lasting_loop and not sides:
         again = refine(ctx, x0, grid, backend, open_sampled=open_sampled, sides=True)
-        rank = lambda r: (not (holds(ctx, r.design, r.cert) and on_target(ctx.problem, r.cert)), not criterion_holds(ctx.problem, r.cert), ctx.objective_of_x(r.x))  # noqa: E731
-        result = again if rank(again) < rank(result) else result
+        result = again if outcome_rank(ctx, again) < outcome_rank(ctx, result) else result
     return result
+
+
+def outcome_rank(ctx: Context, refined: Refined) -> tuple[bool, bool, float]:
+    """The order of refined results, lowest best: the one that holds, then the one that meets the continuous criterion, then the lower J."""
+    return (not holds(ctx, refined.design, refined.cert), not criterion_holds(ctx.problem, refined.cert), ctx.objective_of_x(refined.x))
 
 
 def _exchange_walls(ctx: Context, x: np.ndarray, design: Design, sampled: SampledSlots) -> tuple[SampledSlots, np.ndarray, bool]:

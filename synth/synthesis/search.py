@@ -26,7 +26,7 @@ from synth.model.unique import unique
 from synth.problem.kinds import Environment, Phase, Scheme
 from synth.synthesis.backends.base import Backend
 from synth.synthesis.context import Context
-from synth.synthesis.exchange import Refined, criterion_holds, holds, refine
+from synth.synthesis.exchange import Refined, holds, outcome_rank, refine
 
 __all__ = ["scan", "evaluate", "best_of_starts", "better"]
 
@@ -244,5 +244,4 @@ def better(ctx: Context, best: Refined, other: Refined | None) -> Refined:
     """Of two refined results (``other`` may be None), the one that holds, then the one that meets the continuous criterion, then the lower J."""
     if other is None:
         return best
-    key = lambda r: (not holds(ctx, r.design, r.cert), not criterion_holds(ctx.problem, r.cert), ctx.objective_of_x(r.x))  # noqa: E731
-    return other if key(other) < key(best) else best
+    return other if outcome_rank(ctx, other) < outcome_rank(ctx, best) else best

@@ -612,7 +612,7 @@ class IpoptBackend:
         With ``sided`` (at most :data:`SIDED`) the solve is that of the NLP with sided slots.
         """
         n_sampled = slot_count(ctx) if sampled is not None else 0
-        n_side = 0 if sided is None or sided.w.size == 0 else sided.w.size
+        n_side = 0 if sided is None else sided.w.size
         if n_side > SIDED:
             raise ValueError(f"{n_side} sided slots given, the compiled NLP has {SIDED}")
         shape = _shape_of(ctx, n_sampled, SIDED if n_side else 0)
