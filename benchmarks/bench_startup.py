@@ -12,7 +12,10 @@ It prints
    folder (cold: the run builds and stores the solvers it may store), the folder a
    cold run filled (warm), and ``off``; the three kinds are interleaved, so a change
    of the machine's load hits them alike, and the ratios cold/off and warm/off;
-2. ``python -c "import synth"`` the same way, the floor of any run;
+2. ``python -c "import synth"`` the same way, and ``python -c "import numpy, casadi,
+   yaml; from pydantic import BaseModel"`` (the libraries a run cannot do without: the floor no change to
+   synth can go under), and each run's wall time above that floor: on a shared
+   machine whose speed drifts by half, the share that is synth's own;
 3. the median over ``--calls`` calls of ``synth.synthesize(problem)`` in this process,
    after one call that builds the solver;
 4. (first) a line on the package's bytecode, which it brings up to date with
@@ -31,6 +34,7 @@ Nothing here asserts on timings. Units: seconds.
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import resource
 import statistics
@@ -42,6 +46,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_PROBLEM = ROOT / "problems" / "seed-fig3-13.yaml"
+#: the third-party imports every run needs
+FLOOR = "import numpy, casadi, yaml; from pydantic import BaseModel"
 
 
 def _bytecode() -> str:
@@ -87,7 +93,7 @@ def _row(label: str, times: list[float], base: list[float] | None = None) -> str
 
 def runs(problem: Path, repeat: int) -> list[str]:
     """Cold, warm and off runs of ``synth run`` interleaved, and ``import synth``, as printed lines."""
-    times: dict[str, list[float]] = {"cold": [], "warm": [], "off": [], "import": []}
+    times: dict[str, list[float]] = {"cold": [], "warm": [], "off": [], "import": [], "floor": []}
     with tempfile.TemporaryDirectory(prefix="synth-bench-") as tmp:
         warm = str(Path(tmp) / "warm-cache")
         run = [sys.executable, "-m", "synth", "run", str(problem), "--out", str(Path(tmp) / "out"), "--quiet"]
@@ -97,8 +103,10 @@ def runs(problem: Path, repeat: int) -> list[str]:
             times["warm"].append(_wall(run, warm, "warm"))
             times["off"].append(_wall(run, "off", "off"))
             times["import"].append(_wall([sys.executable, "-c", "import synth"], "off", "import"))
+            times["floor"].append(_wall([sys.executable, "-c", FLOOR], "off", "floor"))
             print(f"  round {i + 1}: " + ", ".join(f"{k} {v[-1]:.2f} s" for k, v in times.items()) + f"  ({_load()})", flush=True)
-        stored = sorted(p.name for p in Path(warm).glob("ipopt-*.casadi"))
+        entries = sorted(Path(warm).glob("ipopt-*.casadi"))
+        heads = {p.name: json.loads(p.read_bytes().partition(b"\n")[0]) for p in entries}
     off = times["off"]
     return [
         f"synth run {problem.relative_to(ROOT) if problem.is_relative_to(ROOT) else problem} (fresh process, wall clock)",
@@ -106,7 +114,12 @@ def runs(problem: Path, repeat: int) -> list[str]:
         _row("warm", times["warm"], off),
         _row("off", off),
         _row("import", times["import"]) + "   (python -c 'import synth')",
-        f"  solvers stored by a cold run: {len(stored)} ({', '.join(stored) or 'none: the problem has SX solvers only, which build faster than they read back'})",
+        _row("floor", times["floor"]) + f"   (python -c '{FLOOR}')",
+        "  above the floor (median over rounds of run minus the same round's floor): "
+        + ", ".join(f"{k} {statistics.median([a - b for a, b in zip(times[k], times['floor'])]):.3f} s" for k in ("cold", "warm", "off", "import")),
+        "  cache entries of a cold run: "
+        + (", ".join(f"{n} " + ("stored" if h.get("stored", True) else f"a header (build {h['build_seconds']:.3f} s, read {h['read_seconds']:.3f} s: not worth storing)") for n, h in heads.items())
+           or "none: the problem has SX solvers only, which are never offered to the cache"),
     ]
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import subprocess
 import sys
@@ -48,8 +49,63 @@ def _solve(solver) -> np.ndarray:
 
 @pytest.fixture
 def folder(tmp_path, monkeypatch):
+    """A cache folder where every solver is worth storing (the tiny NLP builds and reads back in about the same time)."""
     monkeypatch.setenv(ENV, str(tmp_path / "cache"))
+    monkeypatch.setattr(solver_cache, "worth_storing", lambda built, read: True)
     return tmp_path / "cache"
+
+
+@pytest.fixture
+def slow_reads(tmp_path, monkeypatch):
+    """A cache folder where no solver is worth storing: reading back loses to building."""
+    monkeypatch.setenv(ENV, str(tmp_path / "cache"))
+    monkeypatch.setattr(solver_cache, "worth_storing", lambda built, read: False)
+    return tmp_path / "cache"
+
+
+def test_worth_storing_only_what_reads_back_faster_than_it_builds():
+    assert solver_cache.worth_storing(0.2, 0.1)
+    assert not solver_cache.worth_storing(0.1, 0.2)
+    assert not solver_cache.worth_storing(0.1, 0.1)
+
+
+def test_a_solver_not_worth_storing_leaves_a_header_and_is_built_again_without_a_read(slow_reads, monkeypatch):
+    cold = _Counted()
+    s1, sizes = cached_solver(_SHAPE, _OPTS, cold)
+    path = entry_path(slow_reads, _SHAPE)
+    head, _, payload = path.read_bytes().partition(b"\n")
+    meta = json.loads(head)
+    assert cold.calls == 1 and payload == b"" and meta["stored"] is False and meta["size"] == 0
+    assert meta["key"] == solver_key(_SHAPE, _OPTS) and meta["build_seconds"] >= 0 and meta["read_seconds"] >= 0
+    stamp, before = path.stat().st_mtime_ns, path.read_bytes()
+
+    def no_read(text):
+        raise AssertionError("a solver marked not worth storing was read back")
+
+    monkeypatch.setattr(ca.Function, "deserialize", staticmethod(no_read))
+    warm = _Counted()
+    s2, sizes2 = cached_solver(_SHAPE, _OPTS, warm)
+    assert warm.calls == 1 and sizes2 == sizes  # built, not read
+    assert path.stat().st_mtime_ns == stamp and path.read_bytes() == before  # and the header left as it was
+    assert _solve(s1).tobytes() == _solve(s2).tobytes() == _solve(_ns["build"](_OPTS)[0]).tobytes()
+
+
+@pytest.mark.parametrize("damage", ["payload-added", "garbage-header", "other-key"])
+def test_a_damaged_header_is_decided_again(slow_reads, monkeypatch, damage):
+    cached_solver(_SHAPE, _OPTS, _Counted())
+    path = entry_path(slow_reads, _SHAPE)
+    head = path.read_bytes().partition(b"\n")[0]
+    meta = json.loads(head)
+    path.write_bytes({
+        "payload-added": head + b"\n" + b"x" * 10,
+        "garbage-header": b"{not json\n",
+        "other-key": json.dumps({**meta, "key": "0" * 64}).encode() + b"\n",
+    }[damage])
+    monkeypatch.setattr(solver_cache, "worth_storing", lambda built, read: True)
+    again = _Counted()
+    cached_solver(_SHAPE, _OPTS, again)
+    assert again.calls == 1
+    assert solver_cache._read(path, solver_key(_SHAPE, _OPTS))[0] is not None  # decided again: now stored
 
 
 def test_cache_dir_follows_the_environment(monkeypatch, tmp_path):
@@ -147,10 +203,12 @@ def test_processes_writing_one_entry_at_once_leave_it_sound(folder):
         out, err = p.communicate(timeout=300)
         assert p.returncode == 0, err.decode()
     assert [p.name for p in folder.iterdir()] == [entry_path(folder, _SHAPE).name]  # no temporary file left
-    assert solver_cache._read(entry_path(folder, _SHAPE), solver_key(_SHAPE, _OPTS)) is not None
+    entry = solver_cache._read(entry_path(folder, _SHAPE), solver_key(_SHAPE, _OPTS))
+    assert entry is not None
     warm = _Counted()
     cached_solver(_SHAPE, _OPTS, warm)
-    assert warm.calls == 0
+    # the processes timed their own build and read (this process's choice is not theirs): stored, or a header
+    assert warm.calls == (0 if entry[0] is not None else 1)
 
 
 _PROBLEMS = ["seed-fig3-13", "seed-force", "seed-uncertain-base", "seed-sampled-1e5"]
@@ -169,10 +227,37 @@ def test_synth_run_writes_the_same_controller_cold_warm_and_off(tmp_path, name):
     folder = tmp_path / "cache"
     cold = run("cold", str(folder))
     entries = sorted(folder.glob("ipopt-*.casadi"))
-    # every MX solver is stored; the SX ones of the sampled wall constraint build faster than they read back
+    # every MX solver gets an entry (stored, or a header where it reads back slower than it builds); the SX ones
+    # of the sampled wall constraint are never offered
     assert bool(entries) == (name != "seed-sampled-1e5")
     stamps = [p.stat().st_mtime_ns for p in entries]
     warm = run("warm", str(folder))
-    assert [p.stat().st_mtime_ns for p in sorted(folder.glob("ipopt-*.casadi"))] == stamps  # read, not rebuilt
+    assert [p.stat().st_mtime_ns for p in sorted(folder.glob("ipopt-*.casadi"))] == stamps  # not rewritten
     off = run("off", "off")
+    assert cold == warm == off
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["seed-fig3-13", "seed-uncertain-base"])
+def test_a_stored_solver_read_back_gives_the_same_design_bit_for_bit(folder, monkeypatch, name):
+    """The read-back path on real problems, whatever this machine's timings: every solver stored, then read."""
+    import synth
+    from synth.synthesis.backends import ipopt
+
+    problem = synth.load_problem(ROOT / "problems" / f"{name}.yaml")
+
+    def design_bits(cache: str) -> bytes:
+        monkeypatch.setenv(ENV, cache)
+        ipopt._build.cache_clear()
+        r = synth.synthesize(problem)
+        return np.r_[r.design.kp, r.design.kd, np.ravel(r.design.sections), r.objective].tobytes()
+
+    try:
+        cold = design_bits(str(folder))
+        stored = sorted(folder.glob("ipopt-*.casadi"))
+        assert stored and all(solver_cache._read(p, json.loads(p.read_bytes().partition(b"\n")[0])["key"])[0] for p in stored)
+        warm = design_bits(str(folder))
+        off = design_bits("off")
+    finally:
+        ipopt._build.cache_clear()
     assert cold == warm == off

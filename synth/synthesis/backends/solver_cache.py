@@ -27,6 +27,17 @@ replaced. Files are written through a temporary file and an atomic rename
 (:func:`synth.atomic.write_bytes_atomic`), so processes writing the same entry at
 once leave one complete file.
 
+A solver is stored only when it reads back faster than it builds. The process
+that builds it times the build and one read of the serialised solver; when the
+read is not faster (:func:`worth_storing`), the entry is the header alone, marked
+``"stored": false`` with both times, and later processes build the solver without
+reading anything back. So turning the cache on never makes a run slower than
+with it off, on a machine where reading wins or loses. The cold run pays one read
+more. On this package's machines every MX solver of the shipped problems read back
+slower than it built (the seed's Fig. 3.13 problem: 0.13 s to build, 0.23-0.25 s to
+read 6.2 MB; its uncertain base 0.30 s against 0.36 s; the lab rig 0.19 s against
+0.44 s), and their entries are headers.
+
 ``SYNTH_CACHE_DIR`` names the folder and turns the cache on; unset, empty or
 ``off``, there is no cache.
 """
@@ -39,13 +50,14 @@ import json
 import logging
 import os
 import sys
+import time
 from collections.abc import Callable
 from pathlib import Path
 
 from synth.atomic import write_bytes_atomic
 from synth.version import __version__
 
-__all__ = ["cache_dir", "cached_solver", "entry_path", "solver_key", "ENV"]
+__all__ = ["cache_dir", "cached_solver", "entry_path", "solver_key", "worth_storing", "ENV"]
 
 #: the environment variable naming the cache folder ("" or "off": no cache)
 ENV = "SYNTH_CACHE_DIR"
@@ -100,7 +112,10 @@ def entry_path(folder: Path, shape: str) -> Path:
 
 
 def _read(path: Path, key: str):
-    """``(payload, sizes)`` of the entry at ``path`` when its header carries ``key`` and the payload its checksum; else None."""
+    """``(payload, sizes)`` of the entry at ``path`` when its header carries ``key`` and the payload its checksum; else None.
+
+    An entry of a solver not worth storing gives ``(None, sizes)``: build it, read nothing back.
+    """
     try:
         data = path.read_bytes()
     except OSError:
@@ -112,17 +127,30 @@ def _read(path: Path, key: str):
         return None
     if not isinstance(meta, dict) or meta.get("key") != key or meta.get("size") != len(payload):
         return None
+    if meta.get("stored") is False:
+        return (None, meta.get("sizes", {})) if not payload else None
     if meta.get("sha256") != hashlib.sha256(payload).hexdigest():
         return None
     return payload, meta.get("sizes", {})
 
 
-def _write(path: Path, key: str, payload: bytes, sizes: dict) -> None:
-    meta = {"key": key, "size": len(payload), "sha256": hashlib.sha256(payload).hexdigest(), "sizes": sizes}
+def _write(path: Path, key: str, payload: bytes, sizes: dict, times: dict | None = None) -> None:
+    """Store ``payload``; with ``times`` (the solver is not worth storing) the header alone, with those times [s]."""
+    if times is None:
+        meta = {"key": key, "size": len(payload), "sha256": hashlib.sha256(payload).hexdigest(), "sizes": sizes}
+        body = payload
+    else:
+        meta = {"key": key, "size": 0, "stored": False, "sizes": sizes, **times}
+        body = b""
     try:
-        write_bytes_atomic(path, json.dumps(meta, sort_keys=True).encode() + b"\n" + payload)
+        write_bytes_atomic(path, json.dumps(meta, sort_keys=True).encode() + b"\n" + body)
     except OSError as exc:  # a read-only or full cache folder costs the next process a build, nothing more
         _log.debug("solver cache: %s not written (%s)", path, exc)
+
+
+def worth_storing(build_seconds: float, read_seconds: float) -> bool:
+    """Whether a solver that took ``build_seconds`` to build and ``read_seconds`` to read back [s] is kept: reading must be faster."""
+    return read_seconds < build_seconds
 
 
 def _discard(path: Path) -> None:
@@ -133,7 +161,7 @@ def _discard(path: Path) -> None:
 
 
 def cached_solver(shape: str, options: dict, build: Callable[[], tuple]) -> tuple:
-    """``(solver, sizes)``: from the cache when its entry for ``shape`` and ``options`` is sound, else ``build()`` (then stored).
+    """``(solver, sizes)``: from the cache when its entry for ``shape`` and ``options`` is sound, else ``build()`` (then stored, or marked not worth storing).
 
     Parameters
     ----------
@@ -152,13 +180,21 @@ def cached_solver(shape: str, options: dict, build: Callable[[], tuple]) -> tupl
     key = solver_key(shape, options)
     path = entry_path(folder, shape)
     entry = _read(path, key)
+    if entry is not None and entry[0] is None:
+        return build()[0], entry[1]
     if entry is not None:
         try:
             return ca.Function.deserialize(entry[0].decode("ascii")), entry[1]
         except (RuntimeError, UnicodeDecodeError) as exc:
             _log.debug("solver cache: %s discarded (%s)", path, exc)
     _discard(path)
+    t0 = time.perf_counter()
     solver, sizes = build()
-    _write(path, key, solver.serialize().encode("ascii"), sizes)
+    built = time.perf_counter() - t0
+    text = solver.serialize()
+    t0 = time.perf_counter()
+    ca.Function.deserialize(text)
+    read = time.perf_counter() - t0
+    keep = worth_storing(built, read)
+    _write(path, key, text.encode("ascii"), sizes, None if keep else {"build_seconds": round(built, 4), "read_seconds": round(read, 4)})
     return solver, sizes
-
