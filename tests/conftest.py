@@ -394,7 +394,7 @@ BAD_INPUTS = [
     ("mode-not-mapping", _both(_set("base.scenarios[0].modes", ["x"])), rf"{_MODE_RE}: must be a mapping of keys", r"see the README"),
     ("scheme-unknown", _set("scheme", "hybrid"), r"scheme: Input should be 'position' or 'force' \(got 'hybrid'\)", r"use one of the listed values"),
     ("scenarios-not-list", _set("base.scenarios", "x"), r"base\.scenarios: .*valid tuple", r"give a list"),
-    ("no-modes", _set("base.scenarios[0].modes", []), r"base\.scenarios\[0\]\.modes: .*at least 1 item", r"give a list"),
+    ("no-modes", _set("base.scenarios[0].modes", []), r"base\.scenarios\[0\]\.modes: .*at least 1 item", r"give at least 1 entry"),
     ("band-one-edge", _set("objective.band", [1.0]), r"objective\.band\[1\]: missing key", r"add it"),
     ("name-not-text", _set("name", 5), r"name: Input should be a valid string", r"see the README"),
     ("not-yaml", "name: [unclosed\nscheme: position\n", r"problem\.yaml: is not valid YAML at line \d+, column \d+", r"fix the YAML syntax"),

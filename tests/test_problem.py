@@ -170,7 +170,7 @@ ARM_ERRORS = [
     ("normal-nan", {"arm": _ARM, "normal": [1, float("nan")]}, r"^manipulator\.normal\[1\]: must be a finite number", r"see the README"),
     ("links-and-urdf", {"arm": _arm(urdf="problem.yaml", tip="tool")}, r"^manipulator\.arm: gives both links and urdf", r"give links: .* or urdf: PATH with tip: NAME"),
     ("no-links-no-urdf", {"arm": {"joints": [0.3, 1.2]}}, r"^manipulator\.arm: needs links or urdf", r"or urdf: PATH with tip: NAME"),
-    ("no-links", {"arm": _arm(links=[])}, r"^manipulator\.arm\.links: .*at least 1 item", r"give a list"),
+    ("no-links", {"arm": _arm(links=[])}, r"^manipulator\.arm\.links: .*at least 1 item", r"give at least 1 entry"),
     ("link-mass-zero", {"arm": _arm(links=[{**SEED_LINKS[0], "mass": 0}, SEED_LINKS[1]])}, r"^manipulator\.arm\.links\[0\]\.mass: .*greater than 0", r"use a value in that range"),
     ("link-length-negative", {"arm": _arm(links=[SEED_LINKS[0], {**SEED_LINKS[1], "length": -0.1}])}, r"^manipulator\.arm\.links\[1\]\.length: .*greater than 0", r"use a value"),
     ("link-inertia-negative", {"arm": _arm(links=[{**SEED_LINKS[0], "inertia": -1}, SEED_LINKS[1]])}, r"^manipulator\.arm\.links\[0\]\.inertia: .*greater than or equal to 0", r"use a value"),

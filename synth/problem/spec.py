@@ -769,8 +769,12 @@ def _from_validation_error(err: ValidationError) -> ProblemError:
         return ProblemError(path, f"{msg}{shown}", "use a value in that range (SI units)")
     if kind in ("model_type", "model_attributes_type", "dict_type"):
         return ProblemError(path, f"must be a mapping of keys{shown}", "see the README for its keys")
-    if kind in ("tuple_type", "list_type", "too_short", "too_long"):
-        return ProblemError(path, f"{msg}{shown}", "give a list, e.g. [0.1, 10.0]")
+    if kind in ("too_short", "too_long"):
+        n = ctx.get("min_length" if kind == "too_short" else "max_length", 1)
+        bound = "at least" if kind == "too_short" else "at most"
+        return ProblemError(path, f"{msg}{shown}", f"give {bound} {n} {'entry' if n == 1 else 'entries'} (see the README's problem format)")
+    if kind in ("tuple_type", "list_type"):
+        return ProblemError(path, f"{msg}{shown}", "give a list (see the README's problem format for its entries)")
     if kind in ("literal_error", "enum"):
         return ProblemError(path, f"{msg}{shown}", "use one of the listed values")
     return ProblemError(path, f"{msg}{shown}".replace("\n", " "), "see the README for the expected form")
