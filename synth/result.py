@@ -40,6 +40,9 @@ class Result:
     bound : BoundReport
     iterations : int
         Exchange rounds of the chosen start.
+    stopped_at : float or None
+        The time limit [s] that stopped the search (``synthesize(time_limit=...)``);
+        None when the search ran to its end.
     """
 
     problem: Problem
@@ -48,6 +51,7 @@ class Result:
     verdict: Verification | None
     bound: BoundReport
     iterations: int = 0
+    stopped_at: float | None = None
 
     def __post_init__(self):
         if (self.design is None) != (self.verdict is None):
@@ -80,8 +84,12 @@ class Result:
 
     @property
     def diagnosis(self) -> tuple[str, ...]:
-        """Why the status is not ``verified``; each line names the condition and band."""
-        return (self.bound.message(),) if self.verdict is None else self.verdict.diagnosis
+        """Why the status is not ``verified``; each line names the condition and band (and a time limit that stopped the search)."""
+        lines = (self.bound.message(),) if self.verdict is None else self.verdict.diagnosis
+        if self.stopped_at is not None:
+            more = "a lower J" if self.status == VERIFIED else "a lower J or a verified design"
+            lines += (f"search: stopped at its time limit of {self.stopped_at:g} s; the design is the best it held by then (a longer limit may find {more})",)
+        return lines
 
     @property
     def certificate(self) -> Certificate | None:

@@ -26,6 +26,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--report", action="store_true", help="also write report.html and report.md (figures, certificates, sampled loop, contact test) beside controller.json")
     add_output_options(p)
     p.add_argument("--backend", choices=BACKENDS, default="ipopt", help="local solver: ipopt (default), scipy (global search then SLSQP) or cvxpy (sequential convex programming)")
+    p.add_argument(
+        "--time-limit", type=float, metavar="SECONDS",
+        help="wall-clock seconds for the search (default: none); a search it stops says so in the diagnosis, and its design is certified like any other",
+    )
 
 
 def status_line(result) -> str:
@@ -140,7 +144,7 @@ def run(args) -> int:
     problem = load_problem(args.problem)
     out = Path(args.out) if args.out else Path("results") / problem.file_stem
     with bar(max(1, args.starts), "synthesis", quiet=quiet(args)) as prog:
-        result = synthesize(problem, starts=max(1, args.starts), backend=args.backend, progress=callback(prog))
+        result = synthesize(problem, starts=max(1, args.starts), backend=args.backend, progress=callback(prog), time_limit=args.time_limit)
     target = out / "controller.json"
     try:
         written = run_set(result, out)

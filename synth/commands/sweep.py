@@ -25,6 +25,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     from synth.synthesis.backends import BACKENDS
 
     p.add_argument("--backend", choices=BACKENDS, default="ipopt", help="local solver, as for synth run (default ipopt)")
+    p.add_argument("--time-limit", type=float, metavar="SECONDS", help="wall-clock seconds for each point's search, as for synth run (default: none)")
 
     add_output_options(p)
 
@@ -44,7 +45,7 @@ def run(args) -> int:
         total *= len(axis.values)
     try:
         with bar(total, "sweep", quiet=quiet(args)) as prog:
-            res = sweep(args.problem, axes, out, workers=args.workers, scheduler=args.scheduler, starts=args.starts, backend=args.backend, progress=callback(prog))
+            res = sweep(args.problem, axes, out, workers=args.workers, scheduler=args.scheduler, starts=args.starts, backend=args.backend, progress=callback(prog), time_limit=args.time_limit)
     except OSError as exc:  # an unwritable folder, a full disk: one line; the points done are kept
         print(f"synth: error: {out}: cannot be written ({exc.strerror or exc}); choose a writable --out folder", file=sys.stderr)
         return 2

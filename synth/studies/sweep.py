@@ -198,7 +198,7 @@ class Row:
         return [repr(float(v)) for v in self.values] + [self.status, *num, f"{self.seconds:.3f}", self.error]
 
 
-def run_point(data: dict, *, starts: int = 3, backend: str = "ipopt") -> dict:
+def run_point(data: dict, *, starts: int = 3, backend: str = "ipopt", time_limit: float | None = None) -> dict:
     """Synthesise one point (a worker task): its row fields and the ``controller.json`` bytes.
 
     The controller file is the one :meth:`synth.Result.to_json` writes, read back,
@@ -206,7 +206,7 @@ def run_point(data: dict, *, starts: int = 3, backend: str = "ipopt") -> dict:
     """
     t0 = time.perf_counter()
     try:
-        result = synthesize(load_problem(data), starts=max(1, int(starts)), backend=backend)
+        result = synthesize(load_problem(data), starts=max(1, int(starts)), backend=backend, time_limit=time_limit)
         with tempfile.TemporaryDirectory(prefix="synth-point-") as tmp:
             controller = result.to_json(Path(tmp) / "controller.json").read_bytes()
         held = None if result.design is None else result.sampled_report().stable_wall_range
@@ -236,8 +236,11 @@ class SweepResult:
         return sum(r is not None and r.status == status for r in self.rows)
 
 
-def _digest(data: dict, starts: int, backend: str) -> str:
-    text = json.dumps({"problem": data, "starts": starts, "backend": backend, "synth": __version__}, sort_keys=True, default=repr)
+def _digest(data: dict, starts: int, backend: str, time_limit: float | None = None) -> str:
+    settings = {"problem": data, "starts": starts, "backend": backend, "synth": __version__}
+    if time_limit is not None:  # a point run under a limit is another point (and one without keeps its digest)
+        settings["time_limit"] = time_limit
+    text = json.dumps(settings, sort_keys=True, default=repr)
     return hashlib.sha256(text.encode()).hexdigest()
 
 
@@ -304,6 +307,7 @@ def sweep(
     starts: int = 3,
     backend: str = "ipopt",
     progress=None,
+    time_limit: float | None = None,
 ) -> SweepResult:
     """Run one synthesis per grid point on Dask, writing what the module docstring lists.
 
@@ -322,6 +326,9 @@ def sweep(
         Address of an existing Dask scheduler whose workers have ``synth`` installed.
     starts, backend
         As for :func:`synth.synthesize`.
+    time_limit : float, optional
+        Seconds [s] for each point's search (:func:`synth.synthesize`'s ``time_limit``):
+        a point that would run on is cut there, so one hard point cannot hold up the sweep.
     progress : callable, optional
         ``progress(done, total, note)`` after each point.
 
@@ -342,7 +349,7 @@ def sweep(
     points = grid(axes)
     problems = _validated(base, axes, points)
     out = Path(out)
-    digests = [_digest(d, starts, backend) for d in problems]
+    digests = [_digest(d, starts, backend, time_limit) for d in problems]
     folders = [point_dir(out, i, len(points)) for i in range(len(points))]
     rows: list[Row | None] = [_done_row(f, h) for f, h in zip(folders, digests)]
     skipped = sum(r is not None for r in rows)
@@ -352,7 +359,7 @@ def sweep(
         progress(skipped, len(points), f"{skipped} already done" if skipped else "")
     try:
         if todo:
-            _run_todo(problems, points, folders, digests, rows, todo, csv_path, axes, workers=workers, scheduler=scheduler, starts=starts, backend=backend, progress=progress)
+            _run_todo(problems, points, folders, digests, rows, todo, csv_path, axes, workers=workers, scheduler=scheduler, starts=starts, backend=backend, progress=progress, time_limit=time_limit)
     finally:  # interrupted too: the rows done so far, in grid order
         write_csv(csv_path, axes, rows)
     png = plot(out / "sweep.png", axes, rows)
@@ -370,7 +377,7 @@ def _batches(todo: list[int], workers: int) -> list[list[int]]:
     return [todo[i : i + size] for i in range(0, len(todo), size)]
 
 
-def run_points(items, *, starts: int = 3, backend: str = "ipopt", store: bool = False) -> list[tuple[int, dict]]:
+def run_points(items, *, starts: int = 3, backend: str = "ipopt", store: bool = False, time_limit: float | None = None) -> list[tuple[int, dict]]:
     """Synthesise several points in one worker task: ``(index, outcome)`` per item, in order.
 
     ``items`` holds ``(index, data, folder, digest, values)``. With ``store`` the worker
@@ -380,7 +387,7 @@ def run_points(items, *, starts: int = 3, backend: str = "ipopt", store: bool = 
     """
     out = []
     for index, data, folder, digest, values in items:
-        outcome = run_point(data, starts=starts, backend=backend)
+        outcome = run_point(data, starts=starts, backend=backend, time_limit=time_limit)
         if store:
             _store(Path(folder), digest, values, outcome)
             outcome = {**outcome, "controller": None, "stored": True}
@@ -388,7 +395,7 @@ def run_points(items, *, starts: int = 3, backend: str = "ipopt", store: bool = 
     return out
 
 
-def _run_todo(problems, points, folders, digests, rows, todo, csv_path, axes, *, workers, scheduler, starts, backend, progress):
+def _run_todo(problems, points, folders, digests, rows, todo, csv_path, axes, *, workers, scheduler, starts, backend, progress, time_limit=None):
     from distributed import as_completed  # heavy optional library
 
     client = _client(workers, scheduler)
@@ -399,7 +406,7 @@ def _run_todo(problems, points, folders, digests, rows, todo, csv_path, axes, *,
         for batch in _batches(todo, slots):
             items = [(i, problems[i], str(folders[i]), digests[i], points[i]) for i in batch]
             key = f"synth-points-{digests[batch[0]][:16]}-{batch[0]}-{len(batch)}"
-            futures[client.submit(run_points, items, starts=starts, backend=backend, store=store, pure=False, key=key)] = batch
+            futures[client.submit(run_points, items, starts=starts, backend=backend, store=store, time_limit=time_limit, pure=False, key=key)] = batch
         last_csv = time.monotonic()
         for future in as_completed(futures):
             try:

@@ -24,6 +24,7 @@ from synth.problem.spec import Problem
 from synth.synthesis.backends._sampled import SIGMA_MIN, decay_on_walls
 from synth.synthesis.backends.base import Backend, SampledSlots
 from synth.synthesis.backends.ipopt import IpoptBackend
+from synth.synthesis.budget import expired
 from synth.synthesis.context import context_of
 from synth.synthesis.exchange import (
     Refined,
@@ -74,14 +75,14 @@ def wall_continuation(problem: Problem, plant: Plant, grid: np.ndarray, backend:
     n = max(1, int(math.ceil(math.log10(hi / k0) * _CONTINUATION_PER_DECADE)))
     stages = np.logspace(math.log10(k0), math.log10(hi), n + 1)[1:] if hi > k0 else np.array([hi])
     i = 0
-    while i < stages.size - 1:
+    while i < stages.size - 1 and not expired():
         x = _stage_step(problem, plant, float(stages[i]), x, grid, backend)
         # a stage's design may hold walls beyond its own: the stages it holds already are skipped
         i = min(stages.size - 1, max(i + 1, int(np.searchsorted(stages, _held_to(ctx, x), side="right"))))
         if progress is not None:
             progress(i, stages.size, f"wall continuation to {stages[i - 1]:.3g} N/m")
     out = refine(ctx, x, grid, backend)
-    if not _verified(ctx, out):
+    if not _verified(ctx, out) and not expired():
         # near the edge of feasibility the last step can fail from the last stage and hold after one more: the top wall as a stage, then refine again
         retry = refine(ctx, _stage_step(problem, plant, hi, x, grid, backend), grid, backend)
         out = retry if _verified(ctx, retry) else out

@@ -39,6 +39,8 @@ from synth.problem.spec import Problem, load_problem
 from synth.result import Result
 from synth.synthesis.backends import load as load_backend
 from synth.synthesis.backends.base import Backend
+from synth.synthesis.budget import check_seconds, expired
+from synth.synthesis.budget import time_limit as budget_of
 from synth.synthesis.context import Context, context_of
 from synth.synthesis.continuation import wall_continuation
 from synth.synthesis.exchange import Refined, criterion_holds, holds, initial_walls, on_target, refine
@@ -69,7 +71,7 @@ SAMPLED_BACKEND = "sampled"
 
 
 @one_blas_thread
-def synthesize(problem: Problem | dict | str, *, starts: int = 3, backend: str = "ipopt", progress=None, start: Design | None = None) -> Result:
+def synthesize(problem: Problem | dict | str, *, starts: int = 3, backend: str = "ipopt", progress=None, start: Design | None = None, time_limit: float | None = None) -> Result:
     """Design the optimal robust controller of ``problem``.
 
     Parameters
@@ -87,6 +89,11 @@ def synthesize(problem: Problem | dict | str, *, starts: int = 3, backend: str =
     start : Design, optional
         Refine from this design of the problem's structure only, instead of the
         scan and its multi-start (a continuation, e.g. along a trade-off curve).
+    time_limit : float, optional
+        Wall-clock seconds [s] for the search (:mod:`synth.synthesis.budget`); None
+        (the default) lets it run to its end. A limit that stops the search says
+        so in ``diagnosis`` (``Result.stopped_at``) and makes the design depend
+        on the machine's speed; what it returns is certified like any design.
 
     Returns
     -------
@@ -96,7 +103,14 @@ def synthesize(problem: Problem | dict | str, *, starts: int = 3, backend: str =
         when the bound no filter can beat rules the problem out, ``unverified``
         otherwise; ``diagnosis`` says why.
     """
+    seconds = check_seconds(time_limit)
     problem = load_problem(problem)
+    with budget_of(seconds) as spent:
+        result = _synthesize(problem, starts, backend, progress, start)
+    return result if spent is None or not spent.stopped else replace(result, stopped_at=spent.seconds)
+
+
+def _synthesize(problem: Problem, starts: int, backend: str, progress, start: Design | None) -> Result:
     first = _first_context(problem)
     plant = first.plant
     bound = first.cache(("no-filter-bound",), lambda: no_filter_bound(problem, plant))
@@ -138,7 +152,7 @@ def _box_rounds(ctx: Context, box: Plant | None, solver: Backend, starts: int, p
     grid = grid_of(problem)
     for _round in range(_BOX_ROUNDS if box is not None else 1):
         best = _design_once(ctx, grid, solver, starts, progress, start, continuation=problem.base.ranges is None)
-        if box is None:
+        if box is None or expired():
             break
         worst = _worst_model(ctx, best.design, box)
         grown = None if worst is None else _with_model(plant, *worst)
@@ -156,8 +170,8 @@ def _design_once(ctx: Context, grid: np.ndarray, solver: Backend, starts: int, p
     best = None
     if ctx.problem.runtime.wall_stiffness is not None and continuation:
         best = wall_continuation(ctx.problem, ctx.plant, grid, solver, starts, progress)
-    if best is None or not holds(ctx, best.design, best.cert):
-        # no continuation, or one that ended outside the feasible set: the scan's starts
+    if best is None or not (holds(ctx, best.design, best.cert) or expired()):
+        # no continuation, or one that ended outside the feasible set (with time left): the scan's starts
         best = better(ctx, best_of_starts(ctx, grid, solver, starts, progress), best)
     return best
 

@@ -29,6 +29,7 @@ from synth.problem.kinds import Environment, Phase
 from synth.problem.spec import Problem
 from synth.synthesis.backends._sampled import SIGMA_MIN, decay_on_walls, remember_angles
 from synth.synthesis.backends.base import NO_WALLS, Backend, SampledSlots
+from synth.synthesis.budget import expired
 from synth.synthesis.context import Context
 from synth.synthesis.layout import snap_to_structure
 from synth.synthesis.sides import NO_SIDES, axis_excursions, merge_sided
@@ -192,7 +193,8 @@ def refine(ctx: Context, x0: np.ndarray, grid: np.ndarray, backend: Backend, *, 
     :data:`_CROSSED_ROUNDS` rounds of new frequencies, the exchange runs again from
     ``x0`` with sided slots (``sides``, :mod:`synth.synthesis.sides`), and the better
     of the two outcomes is returned. Sided slots are never the first try: where the
-    frequencies alone find a design that holds, they found it with a lower ``J``.
+    frequencies alone find a design that holds, they found it with a lower ``J``. A spent
+    time limit (:mod:`synth.synthesis.budget`) ends the exchange after its round.
     """
     rng = dict(w_min=ctx.problem.grid.w_min, w_max=ctx.problem.grid.w_max)
     slots = initial_slots(ctx, ctx.design(x0), grid)
@@ -229,11 +231,11 @@ def refine(ctx: Context, x0: np.ndarray, grid: np.ndarray, backend: Backend, *, 
             if best is None or j <= best[0]:
                 best = (j, out)
             # the sampled constraint is centred at the start of each solve: a new centre may allow a lower J
-            if not (wall_required and improved and polish < _POLISH_ROUNDS):
+            if not (wall_required and improved and polish < _POLISH_ROUNDS) or expired():
                 break
             polish += 1
             continue
-        if infeasible_rounds >= 2:
+        if infeasible_rounds >= 2 or expired():
             break
         new = _new_frequencies(ctx, design, cert)
         if backend.max_sided and ctx.problem.robustness.phase == Phase.UNKNOWN and not criterion_holds(ctx.problem, cert):
@@ -252,7 +254,7 @@ def refine(ctx: Context, x0: np.ndarray, grid: np.ndarray, backend: Backend, *, 
     # the rounds taken are those of the whole exchange, also when an earlier design is kept
     kept = best if best is not None else partial
     result = out if kept is None else kept[1]._replace(iterations=it)
-    if best is None and lasting_loop and not sides:
+    if best is None and lasting_loop and not sides and not expired():
         again = refine(ctx, x0, grid, backend, open_sampled=open_sampled, sides=True)
         result = again if outcome_rank(ctx, again) < outcome_rank(ctx, result) else result
     return result

@@ -25,6 +25,7 @@ from synth.model.loop import Terms, admittance, combine, error_factors, fidelity
 from synth.model.unique import unique
 from synth.problem.kinds import Environment, Phase, Scheme
 from synth.synthesis.backends.base import Backend
+from synth.synthesis.budget import expired
 from synth.synthesis.context import Context
 from synth.synthesis.exchange import Refined, holds, outcome_rank, refine
 
@@ -210,7 +211,9 @@ def best_of_starts(ctx: Context, grid: np.ndarray, backend: Backend, starts: int
 
     A candidate whose segment to an already refined optimum shows no hill in the
     scan merit (hill-valley test) is taken to lead to that optimum and skipped.
-    ``open_sampled`` is passed to :func:`synth.synthesis.exchange.refine`.
+    ``open_sampled`` is passed to :func:`synth.synthesis.exchange.refine`. Under a
+    time limit (:mod:`synth.synthesis.budget`) no start begins after it is spent
+    (the first always does).
     """
     if ctx.layout.n == 0:
         # nothing to choose (force scheme, no filter): the one design, certified
@@ -224,7 +227,7 @@ def best_of_starts(ctx: Context, grid: np.ndarray, backend: Backend, starts: int
     best = None
     starts = max(1, starts)
     for refined in range(1, starts + 1):
-        if not open_.any():
+        if not open_.any() or (refined > 1 and expired()):
             break
         i = int(np.flatnonzero(open_)[0])
         open_[i] = False

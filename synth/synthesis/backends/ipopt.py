@@ -34,6 +34,8 @@ from synth.synthesis.backends._common import ratio_smooth
 from synth.synthesis.backends._sampled import FLOOR, N_PARAMS, open_slots, slot_count, slot_parameters
 from synth.synthesis.backends.base import SampledSlots, SidedSlots, SolveResult
 from synth.synthesis.backends.solver_cache import cached_solver
+from synth.synthesis.budget import active as active_budget
+from synth.synthesis.budget import expired
 from synth.synthesis.context import Context
 
 __all__ = ["IpoptBackend", "SLOTS", "SIDED", "SIDED_MARGIN"]
@@ -506,24 +508,69 @@ _IPOPT_OPTIONS = {
 
 
 @functools.lru_cache(maxsize=32)
-def _build(sh: _Shape):
-    """The compiled IPOPT solver of one NLP shape and the sizes of its constraint blocks (kept on disk: :mod:`.solver_cache`)."""
+def _build(sh: _Shape, stoppable: bool = False):
+    """The compiled IPOPT solver of one NLP shape and the sizes of its constraint blocks (kept on disk: :mod:`.solver_cache`).
+
+    ``stoppable``: the solver that stops at the calling thread's time limit
+    (:mod:`synth.synthesis.budget`), through an iteration callback; the same NLP and
+    options, so the same iterates until it stops. It is never stored on disk.
+    """
     lin = FilterStructure.from_key(sh.filt_key).linear_constraints()
     opts = {**_IPOPT_OPTIONS, "ipopt.max_iter": 150 if sh.n_sampled else 300}
-    make = functools.partial(_compile, sh, opts)
+    make = functools.partial(_compile, sh, opts, stoppable)
     # a stored SX solver reads back slower than it builds (CasADi's Hessian of it is ~10^6 instructions)
-    solver, sizes = cached_solver(repr(sh), opts, make) if _mx_graph(sh) else make()
+    solver, sizes = cached_solver(repr(sh), opts, make) if _mx_graph(sh) and not stoppable else make()
     n_lin = lin.shape[0] if lin.size else 0
     return solver, n_lin, sizes["n_epi"], sh.rows_per_slot
 
 
-def _compile(sh: _Shape, opts: dict):
-    """``(solver, {"n_epi": rows})``: the NLP of ``sh`` built and handed to IPOPT."""
+def _compile(sh: _Shape, opts: dict, stoppable: bool = False):
+    """``(solver, {"n_epi": rows})``: the NLP of ``sh`` built and handed to IPOPT (with the deadline callback when ``stoppable``)."""
     import casadi as ca  # heavy optional library: imported where the NLP is built
 
     nlp, derivatives, n_epi = _nlp(ca, sh)
-    solver = ca.nlpsol("synth", "ipopt", nlp, {**opts, **derivatives})
+    extra = {}
+    if stoppable:
+        extra["iteration_callback"] = _deadline_callback(ca, nlp["x"].numel(), nlp["g"].numel(), nlp["p"].numel())
+    solver = ca.nlpsol("synth", "ipopt", nlp, {**opts, **derivatives, **extra})
+    if stoppable:
+        _CALLBACKS.append(extra["iteration_callback"])  # CasADi keeps no reference to a Python callback
     return solver, {"n_epi": n_epi}
+
+
+#: the deadline callbacks of the stoppable solvers built in this process
+_CALLBACKS: list = []
+
+
+def _deadline_callback(ca, n_x: int, n_g: int, n_p: int):
+    """A CasADi iteration callback that asks IPOPT to stop once the calling thread's time limit is spent."""
+
+    class _Deadline(ca.Callback):
+        def __init__(self):
+            ca.Callback.__init__(self)
+            self.construct("deadline", {})
+
+        def get_n_in(self):
+            return ca.nlpsol_n_out()
+
+        def get_n_out(self):
+            return 1
+
+        def get_name_in(self, i):
+            return ca.nlpsol_out(i)
+
+        def get_name_out(self, i):
+            return "ret"
+
+        def get_sparsity_in(self, i):
+            name = ca.nlpsol_out(i)
+            n = {"x": n_x, "lam_x": n_x, "g": n_g, "lam_g": n_g, "p": n_p, "lam_p": n_p, "f": 1}.get(name, 0)
+            return ca.Sparsity.dense(n, 1) if n else ca.Sparsity(0, 0)
+
+        def eval(self, arg):
+            return [1.0 if expired() else 0.0]
+
+    return _Deadline()
 
 
 def _own_hessian(sh: _Shape) -> bool:
@@ -616,7 +663,7 @@ class IpoptBackend:
         if n_side > SIDED:
             raise ValueError(f"{n_side} sided slots given, the compiled NLP has {SIDED}")
         shape = _shape_of(ctx, n_sampled, SIDED if n_side else 0)
-        solver, n_lin, n_epi, per_slot = _build(shape)
+        solver, n_lin, n_epi, per_slot = _build(shape, active_budget() is not None)
         active = np.asarray(slots, dtype=float)
         if active.size > SLOTS:
             raise ValueError(f"{active.size} criterion frequencies given, the compiled NLP has {SLOTS} slots")
