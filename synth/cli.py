@@ -16,6 +16,7 @@ import sys
 from synth.errors import DesignError, ProblemError
 from synth.extras import missing_extra
 from synth.problem import limits
+from synth.synthesis.budget import check_seconds
 from synth.version import __version__
 
 __all__ = ["COMMANDS", "main"]
@@ -74,9 +75,10 @@ def _check_options(args) -> None:
         value = getattr(args, dest, None)
         if isinstance(value, float) and not bounds[0] <= value <= bounds[1]:
             raise ProblemError(f"--{dest.replace('_', '-')}", f"{value:g} {unit} is outside the allowed [{bounds[0]:g}, {bounds[1]:g}] {unit}", "see the README's 'Problem limits'")
-    time_limit = getattr(args, "time_limit", None)
-    if time_limit is not None and not time_limit > 0:
-        raise ProblemError("--time-limit", f"must be a positive number of seconds (got {time_limit:g})", "give the seconds the search may take, or leave --time-limit out for no limit")
+    try:
+        check_seconds(getattr(args, "time_limit", None))
+    except ValueError:
+        raise ProblemError("--time-limit", f"must be a positive number of seconds (got {args.time_limit:g})", "give the seconds the search may take, or leave --time-limit out for no limit") from None
     starts = getattr(args, "starts", None)
     if starts is not None and not 1 <= starts <= limits.MAX_STARTS:
         raise ProblemError("--starts", f"must be 1 to {limits.MAX_STARTS} (got {starts})", "give fewer optimiser starts")

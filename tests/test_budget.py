@@ -63,16 +63,27 @@ def test_a_limit_belongs_to_its_thread():
     assert seen == [(None, False)]
 
 
-def test_a_limit_not_spent_changes_nothing_bit_for_bit(solves):
+def test_a_limit_not_spent_changes_nothing_bit_for_bit(solves, monkeypatch):
+    built = []
+    real = ipopt._build
+
+    def build(shape, stoppable=False):
+        out = real(shape, stoppable)
+        built.append((stoppable, out[4] is not None))
+        return out
+
+    monkeypatch.setattr(ipopt, "_build", build)
     problem = synth.load_problem(SEED)
     free = synth.synthesize(problem)
-    free_solves = list(solves)
+    free_solves, free_built = list(solves), list(built)
     solves.clear()
+    built.clear()
     limited = synth.synthesize(problem, time_limit=3600.0)
+    assert free_built and all(b == (False, False) for b in free_built)
+    assert built and all(b == (True, True) for b in built)  # the stoppable solver, with its callback
     assert _bits(limited) == _bits(free) and limited.status == free.status
     assert limited.stopped_at is None and limited.diagnosis == free.diagnosis
-    assert solves == free_solves  # the stoppable solver takes the same iterates
-    assert ipopt._build.cache_info().currsize >= 2  # ... and it is another compiled solver
+    assert solves == free_solves  # ... takes the same iterates
 
 
 def test_a_spent_limit_stops_the_search_at_its_first_solve_and_the_design_is_still_judged(solves):

@@ -513,7 +513,9 @@ def _build(sh: _Shape, stoppable: bool = False):
 
     ``stoppable``: the solver that stops at the calling thread's time limit
     (:mod:`synth.synthesis.budget`), through an iteration callback; the same NLP and
-    options, so the same iterates until it stops. It is never stored on disk.
+    options, so the same iterates until it stops. It is never stored on disk. The
+    last entry keeps that Python callback alive as long as the solver (CasADi holds no
+    reference to it); None for the other solver.
     """
     lin = FilterStructure.from_key(sh.filt_key).linear_constraints()
     opts = {**_IPOPT_OPTIONS, "ipopt.max_iter": 150 if sh.n_sampled else 300}
@@ -521,7 +523,7 @@ def _build(sh: _Shape, stoppable: bool = False):
     # a stored SX solver reads back slower than it builds (CasADi's Hessian of it is ~10^6 instructions)
     solver, sizes = cached_solver(repr(sh), opts, make) if _mx_graph(sh) and not stoppable else make()
     n_lin = lin.shape[0] if lin.size else 0
-    return solver, n_lin, sizes["n_epi"], sh.rows_per_slot
+    return solver, n_lin, sizes["n_epi"], sh.rows_per_slot, getattr(solver, "_deadline_callback", None)
 
 
 def _compile(sh: _Shape, opts: dict, stoppable: bool = False):
@@ -534,12 +536,8 @@ def _compile(sh: _Shape, opts: dict, stoppable: bool = False):
         extra["iteration_callback"] = _deadline_callback(ca, nlp["x"].numel(), nlp["g"].numel(), nlp["p"].numel())
     solver = ca.nlpsol("synth", "ipopt", nlp, {**opts, **derivatives, **extra})
     if stoppable:
-        _CALLBACKS.append(extra["iteration_callback"])  # CasADi keeps no reference to a Python callback
+        solver._deadline_callback = extra["iteration_callback"]  # kept with the solver: CasADi holds no reference
     return solver, {"n_epi": n_epi}
-
-
-#: the deadline callbacks of the stoppable solvers built in this process
-_CALLBACKS: list = []
 
 
 def _deadline_callback(ca, n_x: int, n_g: int, n_p: int):
@@ -663,7 +661,7 @@ class IpoptBackend:
         if n_side > SIDED:
             raise ValueError(f"{n_side} sided slots given, the compiled NLP has {SIDED}")
         shape = _shape_of(ctx, n_sampled, SIDED if n_side else 0)
-        solver, n_lin, n_epi, per_slot = _build(shape, active_budget() is not None)
+        solver, n_lin, n_epi, per_slot, _ = _build(shape, active_budget() is not None)
         active = np.asarray(slots, dtype=float)
         if active.size > SLOTS:
             raise ValueError(f"{active.size} criterion frequencies given, the compiled NLP has {SLOTS} slots")
