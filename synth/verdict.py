@@ -12,9 +12,12 @@
 
 ``verified`` needs the continuous criterion (with ``robustness.phase: unknown`` the
 whole certificate, with ``phase: known`` stability, no crossing and realisable
-blocks; with ``robustness.environment: passive`` also passivity) and, when the
-problem sets ``runtime.wall_stiffness``, a sampled loop stable over that whole
-range. The certificate covers the base scenarios, or with ``base.ranges`` a grid
+blocks; with ``robustness.environment: passive`` also passivity) and a sampled loop,
+at the runtime's own sample time, stable over the required walls
+(:func:`required_walls`): ``runtime.wall_stiffness`` when the problem sets it, else
+from the softest wall of ``runtime.wall_range`` up to ``experiment.wall_stiffness``,
+the wall the contact test runs against. A controller is never called verified on its
+continuous certificate alone. The certificate covers the base scenarios, or with ``base.ranges`` a grid
 of the box (:func:`certificate_plant`); the sampled loop is checked for the
 scenarios, or the box's centre and corners. It shares the model code with the
 optimiser but none of its constraint code.
@@ -46,6 +49,8 @@ __all__ = [
     "headline",
     "limits_assumption",
     "describe_design",
+    "required_walls",
+    "judged_runtime",
 ]
 
 VERIFIED = "verified"
@@ -107,6 +112,28 @@ def limits_assumption(problem: Problem) -> str | None:
     return "the sampled check is linear: it assumes the command never reaches the runtime's " + " and ".join(parts)
 
 
+def required_walls(problem: Problem) -> tuple[tuple[float, float], str]:
+    """The walls [N/m] the sampled loop must hold for ``verified``, and the key they come from.
+
+    ``runtime.wall_stiffness`` when the problem sets it; otherwise, by default, every wall
+    from the softest of ``runtime.wall_range`` up to ``experiment.wall_stiffness`` (the
+    wall of the contact test; the interval is that one wall when it is softer still).
+    """
+    rt = problem.runtime
+    if rt.wall_stiffness is not None:
+        return (float(rt.wall_stiffness[0]), float(rt.wall_stiffness[1])), "runtime.wall_stiffness"
+    k = float(problem.experiment.wall_stiffness)
+    return (min(float(rt.wall_range[0]), k), k), "experiment.wall_stiffness"
+
+
+def judged_runtime(problem: Problem):
+    """``problem.runtime`` with ``wall_stiffness`` set to :func:`required_walls`: the runtime the sampled loop is judged on."""
+    if problem.runtime.wall_stiffness is not None:
+        return problem.runtime
+    walls, _ = required_walls(problem)
+    return problem.runtime.model_copy(update={"wall_stiffness": walls})
+
+
 def _sampled_text(problem: Problem, sampled: SampledReport | None) -> str:
     if sampled is None:
         return "sampled loop not checked"
@@ -116,7 +143,8 @@ def _sampled_text(problem: Problem, sampled: SampledReport | None) -> str:
         tail = " (not required)"
     else:
         r0, r1 = sampled.required
-        tail = f" (required {_n(r0)}-{_n(r1)} N/m: {'held' if sampled.required_holds else 'NOT held'})"
+        by = "" if sampled.required_by == "runtime.wall_stiffness" else f", up to {sampled.required_by} by default"
+        tail = f" (required {_n(r0)}-{_n(r1)} N/m{by}: {'held' if sampled.required_holds else 'NOT held'})"
     text = f"sampled loop at {sampled.sample_time * 1e3:g} ms {holds}{tail}"
     if limits_assumption(problem) is not None:
         text += ", if the output and rate limits are not reached"
@@ -134,21 +162,27 @@ def certificate_plant(problem: Problem) -> Plant:
     return plant_of(problem, box_points=5 if problem.base.ranges is not None else None, checks=True)
 
 
+def _check_required(problem: Problem, design: Design) -> SampledReport:
+    report = check_sampled(plant_of(problem), design, judged_runtime(problem))
+    return replace(report, required_by=required_walls(problem)[1])
+
+
 @functools.lru_cache(maxsize=64)
 def _sampled_loop(problem: Problem, design: Design) -> SampledReport:
-    return check_sampled(plant_of(problem), design, problem.runtime)
+    return _check_required(problem, design)
 
 
 def sampled_loop(problem: Problem, design: Design) -> SampledReport:
     """The sampled loop of ``design`` on ``problem`` (:func:`synth.criteria.sampled.check_sampled` over ``runtime.wall_range`` [N/m]).
 
+    Judged against :func:`required_walls` (the checked range is widened to contain them).
     A pure function of its arguments, remembered for the last 64 (problem, design)
     pairs: ``synth run`` asks for it for its status line, its table and its file.
     """
     try:
         return _sampled_loop(problem, design)
     except TypeError:  # a design that cannot be hashed (e.g. sections as lists): computed, not remembered
-        return check_sampled(plant_of(problem), design, problem.runtime)
+        return _check_required(problem, design)
 
 
 def describe_design(d: Design) -> str:
@@ -208,11 +242,11 @@ class Verification:
         assumption = limits_assumption(self.problem)
         if assumption is not None:
             lines.append(assumption)
-        req = self.problem.runtime.wall_stiffness
-        if req is None:
-            lines.append("status needs the continuous certificate only (runtime.wall_stiffness is not set; the sampled loop is reported beside it)")
-        else:
-            lines.append(f"status needs the continuous certificate and a sampled loop stable for every wall in [{req[0]:.4g}, {req[1]:.4g}] N/m")
+        req, by = required_walls(self.problem)
+        why = "" if by == "runtime.wall_stiffness" else (
+            " (runtime.wall_stiffness is not set: by default from the softest wall of runtime.wall_range up to experiment.wall_stiffness)"
+        )
+        lines.append(f"status needs the continuous certificate and a sampled loop stable for every wall in [{req[0]:.4g}, {req[1]:.4g}] N/m{why}")
         return lines
 
     def report(self) -> str:
@@ -276,11 +310,10 @@ def assess(
     claimed_status : str, optional
         Carried into the result (the status a controller file claimed).
     sampled : bool
-        Check the sampled loop even when ``runtime.wall_stiffness`` does not
-        require it (it always runs when required).
+        Kept for callers: the sampled loop is always checked, against :func:`required_walls`.
     margins : bool
-        When the required walls hold, add the sampled loop's parameter margins
-        (:func:`synth.criteria.sampled.sampled_margins`) to its report.
+        When ``runtime.wall_stiffness`` is set and those walls hold, add the sampled
+        loop's parameter margins (:func:`synth.criteria.sampled.sampled_margins`) to its report.
 
     Returns
     -------
@@ -297,8 +330,8 @@ def assess(
     if cert is None:
         cert = certify(certificate_plant(problem), design, w_min=problem.grid.w_min, w_max=problem.grid.w_max)
     cont = continuous_holds(problem, cert) if continuous is None else bool(continuous)
-    report = sampled_loop(problem, design) if (sampled or problem.runtime.wall_stiffness is not None) else None
-    ok = cont and (report is None or report.required_holds is not False)
-    if margins and report is not None and report.required_holds:
+    report = sampled_loop(problem, design)
+    ok = cont and report.required_holds is True
+    if margins and report.required_holds and problem.runtime.wall_stiffness is not None:
         report = replace(report, margins=sampled_margins(plant_of(problem), design, problem.runtime))
     return Verification(problem, design, cert, cont, report, VERIFIED if ok else UNVERIFIED, _failures(problem, cert, report), claimed_status)

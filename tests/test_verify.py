@@ -38,8 +38,12 @@ def controller_of(problem, design, path):
 def test_accepts_the_optimised_design(optimised_json, seed_result):
     code, out, err = run_cli("verify", optimised_json)
     assert code == 0, out + err
-    # the status names what was proven: the seed example has no wall requirement, its sampled loop holds up to 2.5e4 N/m
-    assert re_line(out, "status") == "verified: continuous criteria (stability, no crossing, (3.55), realisable blocks); sampled loop at 1 ms holds walls 1e2-2.5e4 N/m (not required)"
+    # the status names what was proven: the seed example sets no wall range, so its sampled loop (holding up to
+    # 2.5e4 N/m) must hold the default, every wall up to its experiment's 1e3 N/m
+    assert re_line(out, "status") == (
+        "verified: continuous criteria (stability, no crossing, (3.55), realisable blocks); sampled loop at 1 ms holds walls 1e2-2.5e4 N/m "
+        "(required 1e2-1e3 N/m, up to experiment.wall_stiffness by default: held)"
+    )
     v = verify(optimised_json)
     assert v.holds and v.continuous and v.certificate.holds
     assert v.certificate.realisable and all(b.stable for b in v.certificate.blocks)

@@ -256,7 +256,10 @@ class SampledReport:
         The stable interval that starts at the softest wall checked; None when
         the loop is unstable already there.
     required : (min, max) or None
-        ``runtime.wall_stiffness``, when the problem sets it.
+        The walls [N/m] the loop must hold: ``runtime.wall_stiffness`` of the runtime checked.
+    required_by : str
+        The problem key the requirement comes from (``runtime.wall_stiffness``, or
+        ``experiment.wall_stiffness`` for the default of :func:`synth.verdict.required_walls`).
     """
 
     sample_time: float
@@ -270,6 +273,7 @@ class SampledReport:
     scenarios: tuple[SampledScenario, ...]
     stable_walls: tuple[tuple[float, float], ...]
     required: tuple[float, float] | None = None
+    required_by: str = "runtime.wall_stiffness"
     #: :func:`sampled_margins` of the design (None until computed)
     margins: dict | None = None
 
@@ -306,7 +310,7 @@ class SampledReport:
             bad = [(a, b) for a, b in self.unstable_walls if b >= self.required[0] and a <= self.required[1]]
             where = ", ".join(f"[{a:.4g}, {b:.4g}]" for a, b in bad)
             return [
-                f"sampled loop: unstable against walls {where} N/m inside the required runtime.wall_stiffness "
+                f"sampled loop: unstable against walls {where} N/m inside the walls required by {self.required_by} "
                 f"[{self.required[0]:.4g}, {self.required[1]:.4g}] N/m (Ts = {self.sample_time:g} s, {self.delay_samples} sample delay)"
             ]
         return []
@@ -366,7 +370,9 @@ class SampledReport:
                 {"scenario": s.index, "unstable_walls": iv(s.unstable_walls), "worst_sigma": float(s.worst_sigma)} for s in self.scenarios
             ],
             "holds_everywhere": self.holds_everywhere,
-            "required": None if self.required is None else {"min": self.required[0], "max": self.required[1], "holds": bool(self.required_holds)},
+            "required": None if self.required is None else {
+                "min": self.required[0], "max": self.required[1], "holds": bool(self.required_holds), "by": self.required_by
+            },
             "margins": self.margins,
             "statement": self.statement(),
         }

@@ -24,6 +24,7 @@ from typing import Any, Literal, Protocol
 import numpy as np
 
 from synth.errors import ProblemError
+from synth.model.urdf_check import check_masses_kept, check_urdf_numbers
 from synth.problem.spec import JointBox, Manipulator
 
 __all__ = [
@@ -203,10 +204,12 @@ class UrdfArm:
         object.__setattr__(self, "urdf", Path(self.urdf))
         if not self.urdf.is_file():
             raise ProblemError("arm.urdf", f"file {str(self.urdf)!r} not found", "give the path of the robot's URDF")
+        listed = check_urdf_numbers(self.urdf)
         try:
             model = pin.buildModelFromUrdf(str(self.urdf))
         except (RuntimeError, ValueError) as exc:
             raise ProblemError("arm.urdf", f"{str(self.urdf)!r} cannot be read ({str(exc).splitlines()[0]})", "fix the URDF") from None
+        check_masses_kept(model, listed, self.urdf)
         if model.nq != model.nv or model.nv == 0:
             raise ProblemError("arm.urdf", f"has {model.nq} coordinates for {model.nv} joint velocities", "use revolute or prismatic joints (a continuous joint with limits becomes revolute)")
         if not model.existFrame(self.tip):

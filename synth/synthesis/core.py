@@ -33,6 +33,7 @@ import numpy as np
 
 from synth.criteria.bounds import no_filter_bound
 from synth.criteria.certify import certify
+from synth.errors import ProblemError
 from synth.model.loop import Design, Plant, frequency_data, plant_of
 from synth.problem.kinds import Method, Phase
 from synth.problem.spec import Problem, load_problem
@@ -48,6 +49,7 @@ from synth.synthesis.layout import Layout, design_from_x, layout_of, x_of_design
 from synth.synthesis.objective import band_of, grid_of, objective_value, objective_weights, score
 from synth.synthesis.search import best_of_starts, better
 from synth.threads import one_blas_thread
+from synth.verdict import VERIFIED, required_walls
 
 __all__ = [
     "synthesize",
@@ -111,6 +113,51 @@ def synthesize(problem: Problem | dict | str, *, starts: int = 3, backend: str =
 
 
 def _synthesize(problem: Problem, starts: int, backend: str, progress, start: Design | None) -> Result:
+    result = _synthesize_once(problem, starts, backend, progress, start)
+    if _default_walls_failed(result) and not expired():
+        return _with_default_walls(result, starts, backend, progress, start)
+    return result
+
+
+def _default_walls_failed(result: Result) -> bool:
+    """Whether a design made without ``runtime.wall_stiffness`` meets its continuous criterion but not the default walls."""
+    v = result.verdict
+    return (
+        v is not None and result.problem.runtime.wall_stiffness is None and v.continuous
+        and v.sampled is not None and v.sampled.required_holds is False
+    )
+
+
+def _with_default_walls(result: Result, starts: int, backend: str, progress, start: Design | None) -> Result:
+    """Design again with the default walls of :func:`synth.verdict.required_walls` imposed; the better of the two.
+
+    A problem whose design cost is beyond the limit of a sampled design keeps the first
+    result, whose diagnosis says which walls were not held.
+    """
+    problem = result.problem
+    walls, _ = required_walls(problem)
+    raw = problem.model_dump(mode="json")
+    raw["runtime"] = {**raw["runtime"], "wall_stiffness": list(walls)}
+    try:
+        walled = load_problem(raw)
+    except ProblemError:
+        return result
+    second = _synthesize_once(walled, starts, backend, progress, start)
+    if second.design is None:
+        return result
+    again = Result.from_design(problem, second.design, second.objective, second.certificate, result.bound, iterations=second.iterations)
+    return again if again.status == VERIFIED or _holds_more(again, result) else result
+
+
+def _holds_more(a: Result, b: Result) -> bool:
+    """Of two unverified results of one problem, whether ``a`` meets the continuous criterion and holds stiffer walls than ``b``."""
+    def held(r: Result) -> float:
+        rng = r.verdict.sampled.stable_wall_range if r.verdict is not None and r.verdict.sampled is not None else None
+        return 0.0 if rng is None else rng[1]
+    return a.verdict is not None and a.verdict.continuous and held(a) > held(b)
+
+
+def _synthesize_once(problem: Problem, starts: int, backend: str, progress, start: Design | None) -> Result:
     first = _first_context(problem)
     plant = first.plant
     bound = first.cache(("no-filter-bound",), lambda: no_filter_bound(problem, plant))

@@ -1,0 +1,105 @@
+"""``verified`` means the controller as it runs holds its walls, never the continuous certificate alone.
+
+A design is verified only when its sampled loop, at the runtime's own sample time, holds
+the required walls: ``runtime.wall_stiffness``, or by default every wall from the softest
+of ``runtime.wall_range`` up to ``experiment.wall_stiffness``. The verdicts are checked
+against the independent sampled loop of ``tests/test_sampled.py`` (SciPy's zero-order hold
+and bilinear transform, NumPy's eigenvalues), and a URDF whose numbers the parser would
+drop is refused before anything is designed from it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import HAND_ALPHA, HAND_TAUS, SEED, SEED_FORCE, assert_one_line_error, read_json, run_cli, seed_dict, write_yaml
+from test_arm import SEED as SEED_ARM
+from test_arm import planar_urdf
+from test_sampled import _reference_loop
+
+from synth import load_problem, synthesize
+from synth.model.arm import UrdfArm
+from synth.model.loop import Design, plant_of
+from synth.verdict import assess, required_walls
+
+
+def _seed_known_phase(experiment_wall: float):
+    raw = seed_dict()
+    raw["robustness"] = {"phase": "known"}
+    raw["experiment"] = {"wall_stiffness": experiment_wall}
+    return load_problem(raw)
+
+
+@pytest.mark.parametrize("wall, holds", [(3e3, True), (2e4, False)])
+def test_the_hand_design_is_verified_only_up_to_the_walls_its_sampled_loop_holds(wall, holds):
+    # the seed's hand design holds walls up to about 7e3 N/m at 1 ms (docs/theory.md, the sampled loop)
+    problem = _seed_known_phase(wall)
+    plant = plant_of(problem)
+    design = Design.from_alpha(plant, HAND_ALPHA, HAND_TAUS)
+    v = assess(problem, design)
+    assert v.continuous, "phase known: stable, no crossing, realisable"
+    max_z = _reference_loop(plant, design, problem.runtime)
+    assert (max_z(wall) < 1.0) is holds, "the independent loop decides the wall"
+    assert v.holds is holds
+    assert required_walls(problem) == ((100.0, wall), "experiment.wall_stiffness")
+    assert "up to experiment.wall_stiffness by default" in v.headline
+    if not holds:
+        assert any("required by experiment.wall_stiffness" in line for line in v.diagnosis), v.diagnosis
+
+
+def test_a_design_that_fails_the_experiment_wall_is_designed_again_with_it(tmp_path):
+    problem = load_problem(SEED_FORCE)
+    result = synthesize(problem)
+    assert result.status == "verified", result.diagnosis
+    wall = problem.experiment.wall_stiffness
+    rng = result.sampled.stable_wall_range
+    assert rng is not None and rng[1] >= wall
+    max_z = _reference_loop(plant_of(problem), result.design, problem.runtime)
+    for k in np.geomspace(problem.runtime.wall_range[0], wall, 7):
+        assert max_z(k) < 1.0, f"the independent loop is unstable against {k:.4g} N/m"
+
+
+def test_export_at_a_sample_time_whose_loop_fails_writes_no_runtime_file_unless_forced(tmp_path):
+    out = tmp_path / "seed"
+    code, _, err = run_cli("run", SEED, "--out", out)
+    assert code == 0, err
+    slow = tmp_path / "slow"
+    code, _, err = run_cli("export", out / "controller.json", "--sample-time", "0.1", "--out", slow)
+    assert code == 3
+    assert "not verified" in err and "sampled loop" in err
+    assert not any(p.name.endswith((".c", ".h", ".yaml")) for p in slow.glob("*")) if slow.exists() else True
+    code, _, err = run_cli("export", out / "controller.json", "--sample-time", "0.1", "--out", slow, "--force")
+    assert code == 3
+    (header,) = slow.glob("*_controller.h")
+    text = header.read_text(encoding="utf-8")
+    assert "NOT VERIFIED" in text and "Certificate status: verified" not in text
+    data = read_json(slow / "controller.json")
+    assert data["status"] == "unverified" and data["sampled"]["required"]["holds"] is False
+
+
+@pytest.mark.parametrize(
+    "old, new, what",
+    [
+        ('mass value="6.97"', 'mass value="nan"', r"link 'link0': <mass value> is 'nan', not a finite number"),
+        ('ixx="0.2262"', 'ixx="inf"', r"<inertia ixx> is 'inf', not a finite number"),
+        ('mass value="6.97"', 'mass value="-2"', r"mass -2 kg is negative"),
+        ('ixx="0.2262" iyy="0.2262" izz="0.2262"', 'ixx="1" iyy="0.1" izz="0.1"', r"not that of a rigid body"),
+        ('xyz="0.202 0 0"', 'xyz="0.202 nan 0"', r"joint 'q1': <origin xyz>"),
+    ],
+    ids=["nan-mass", "inf-inertia", "negative-mass", "unphysical-inertia", "nan-origin"],
+)
+def test_a_urdf_the_parser_would_read_lighter_is_refused(tmp_path, old, new, what):
+    pytest.importorskip("pinocchio")
+    good = planar_urdf(SEED_ARM, tmp_path / "arm.urdf")
+    assert UrdfArm(good, "tool").dof == 2
+    text = (tmp_path / "arm.urdf").read_text(encoding="utf-8")
+    assert old in text
+    (tmp_path / "arm.urdf").write_text(text.replace(old, new, 1), encoding="utf-8")
+    raw = seed_dict()
+    raw["manipulator"] = {"arm": {"urdf": "arm.urdf", "tip": "tool", "joints": [0.3, 1.2]}, "normal": [1.0, 0.0, 0.0]}
+    path = write_yaml(tmp_path / "problem.yaml", raw)
+    out = tmp_path / "out"
+    code, _, err = run_cli("run", path, "--out", out)
+    assert code == 2
+    assert_one_line_error(err, r"arm\.urdf", what)
+    assert not out.exists()
