@@ -103,3 +103,21 @@ def test_a_urdf_the_parser_would_read_lighter_is_refused(tmp_path, old, new, wha
     assert code == 2
     assert_one_line_error(err, r"arm\.urdf", what)
     assert not out.exists()
+
+
+def test_analyze_judges_a_design_as_synthesize_does_over_the_box():
+    # base.ranges: the judge's models are a grid of the box, more than the design models
+    from synth import analyze
+    from synth.verdict import certificate_plant
+
+    from conftest import PROBLEMS
+
+    problem = load_problem(PROBLEMS / "seed-uncertain-base.yaml")
+    assert problem.base.ranges is not None
+    result = synthesize(problem)
+    again = analyze(problem, result.design)
+    judge = certificate_plant(problem)
+    assert len(judge.models()) > len(plant_of(problem).models())
+    assert len(again.certificate.scenarios) == len(judge.models())
+    assert again.status == result.status == assess(problem, result.design).status
+    assert again.objective == pytest.approx(result.objective, rel=1e-12)

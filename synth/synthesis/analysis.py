@@ -8,6 +8,7 @@ from synth.errors import DesignError
 from synth.model.loop import Design, plant_of
 from synth.problem.spec import Problem, load_problem
 from synth.result import Result
+from synth.synthesis.core import check_plant
 from synth.synthesis.objective import band_of, objective_value
 
 __all__ = ["analyze"]
@@ -25,11 +26,17 @@ def analyze(problem: Problem | dict | str, design: Design) -> Result:
     Returns
     -------
     Result
-        ``verified`` when stability, no crossing and (3.55) hold over all frequencies.
+        Judged as :func:`synth.synthesize` judges its own design: the certificate and ``J``
+        over the judge's base models (:func:`synth.verdict.certificate_plant`: with
+        ``base.ranges`` a grid of the box, across a mass range its ends and points between),
+        the status by :func:`synth.verdict.assess`.
     """
     problem = load_problem(problem)
     if design.scheme != problem.scheme:
         raise DesignError(f"design is for the {design.scheme} scheme but the problem is {problem.scheme}-based; use a design of the problem's scheme")
     plant = plant_of(problem)
-    cert = certify(plant, design, w_min=problem.grid.w_min, w_max=problem.grid.w_max)
-    return Result.from_design(problem, design, objective_value(plant, design, band_of(problem)), cert, no_filter_bound(problem, plant), iterations=0)
+    box = check_plant(problem, plant)
+    judge = plant if box is None else box
+    cert = certify(judge, design, w_min=problem.grid.w_min, w_max=problem.grid.w_max)
+    j = objective_value(judge, design, band_of(problem))
+    return Result.from_design(problem, design, j, cert, no_filter_bound(problem, plant), iterations=0)
