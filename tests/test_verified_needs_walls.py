@@ -107,10 +107,10 @@ def test_a_urdf_the_parser_would_read_lighter_is_refused(tmp_path, old, new, wha
 
 def test_analyze_judges_a_design_as_synthesize_does_over_the_box():
     # base.ranges: the judge's models are a grid of the box, more than the design models
+    from conftest import PROBLEMS
+
     from synth import analyze
     from synth.verdict import certificate_plant
-
-    from conftest import PROBLEMS
 
     problem = load_problem(PROBLEMS / "seed-uncertain-base.yaml")
     assert problem.base.ranges is not None
