@@ -7,7 +7,8 @@ and writes ``controller.json`` with its ``discrete`` section and manifest, the C
 controller ``<name>_controller.h``/``.c`` (with ``cpp`` also the C++17 class
 ``<name>_controller.hpp``/``.cpp`` around it) and the ROS 2 parameter file
 ``<name>_ros2.yaml`` into ``DIR`` (default: the folder of ``CONTROLLER.json``) as
-one set. A design that is not verified gets no runtime file (exit 3) unless
+one set (``--ros2-params THEIRS.yaml``: the ROS 2 file of a stock-law design is that file with the design merged in,
+docs/ros2.md). A design that is not verified gets no runtime file (exit 3) unless
 ``--force``, which writes them stamped NOT VERIFIED (exit 3 too).
 """
 
@@ -50,6 +51,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--method", choices=("tustin", "zoh"), help="discretisation (default: the problem's runtime.method)")
     p.add_argument("--prewarp", type=_positive, metavar="W", help="Tustin prewarp frequency [rad/s] (default: runtime.prewarp, else the first base mode while below half the Nyquist frequency)")
     p.add_argument("--axis", choices=("x", "y", "z"), default="z", help="contact-normal axis in the ROS 2 file (default z)")
+    p.add_argument("--ros2-params", metavar="THEIRS.yaml",
+                   help="your ros2_control parameter file: the ROS 2 file of a law: admittance_controller design is it, comments kept, with the design merged in")
     p.add_argument("--out", metavar="DIR", help="output folder (default: the folder of CONTROLLER.json)")
     p.add_argument("--force", action="store_true", help="write the runtime files of a design that is not verified, stamped NOT VERIFIED with the reason")
     add_output_options(p)
@@ -91,7 +94,7 @@ def run(args) -> int:
     out = Path(args.out) if args.out else src.parent
     data, verification, notes = reassess(src, sample_time=args.sample_time, method=args.method, prewarp=args.prewarp)
     try:
-        report = write_exports(data, out, formats=args.format, axis=args.axis, force=args.force)
+        report = write_exports(data, out, formats=args.format, axis=args.axis, force=args.force, ros2_params=args.ros2_params)
     except NotVerified as exc:
         if not args.json:
             print(f"status       {verification.headline}", file=sys.stderr)

@@ -10,7 +10,7 @@ from pathlib import Path
 
 from synth.commands.output import add_output_options, emit_json, quiet, warn
 from synth.commands.output import result as print_result
-from synth.errors import DesignError
+from synth.errors import DesignError, ProblemError
 from synth.problem.kinds import Scheme
 from synth.progress import bar, callback
 
@@ -142,6 +142,11 @@ def run(args) -> int:
 
     t0 = time.perf_counter()
     problem = load_problem(args.problem)
+    from synth.export.ros2 import check_robot_keys
+
+    bad = check_robot_keys(problem.ros2_keys)  # before the synthesis, not after it
+    if bad:
+        raise ProblemError("", bad[0])
     out = Path(args.out) if args.out else Path("results") / problem.file_stem
     with bar(max(1, args.starts), "synthesis", quiet=quiet(args)) as prog:
         result = synthesize(problem, starts=max(1, args.starts), backend=args.backend, progress=callback(prog), time_limit=args.time_limit)

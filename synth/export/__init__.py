@@ -35,7 +35,7 @@ from synth.criteria.bounds import no_filter_bound
 from synth.errors import DesignError
 from synth.export.c_code import c_identifier, c_sources
 from synth.export.cpp_code import cpp_sources
-from synth.export.ros2 import ros2_parameters
+from synth.export.ros2 import ros2_notes, ros2_parameters
 from synth.export.runtime import Controller
 from synth.model.loop import plant_of
 from synth.problem.spec import load_problem
@@ -172,7 +172,7 @@ def _stamp(data: dict) -> str:
     return f"NOT VERIFIED ({data.get('status')}): {why}"
 
 
-def _runtime_files(data: dict, formats, axis: str, report: ExportReport) -> dict[str, bytes]:
+def _runtime_files(data: dict, formats, axis: str, report: ExportReport, ros2_params=None) -> dict[str, bytes]:
     files: dict[str, bytes] = {}
     name = str(data["problem"]["name"])
     ident = c_identifier(name)
@@ -187,23 +187,21 @@ def _runtime_files(data: dict, formats, axis: str, report: ExportReport) -> dict
         files[f"{ident}_controller.hpp"] = header.encode("utf-8")
         files[f"{ident}_controller.cpp"] = source.encode("utf-8")
     if "ros2" in formats:
-        text, ok, reasons, rate, exact = ros2_parameters(data, axis=axis, stamp=stamp)
+        text, ok, reasons, rate, exact = ros2_parameters(data, axis=axis, stamp=stamp, theirs=ros2_params)
         files[f"{ident}_ros2.yaml"] = text.encode("utf-8")
         report.ros2 = (ok, reasons, rate, exact)
-        if not ok:
-            report.notes.append("ros2: the design is NOT expressible as admittance_controller parameters: " + "; ".join(reasons)
-                                + f"; {ident}_ros2.yaml gives the desired impedance for it and the filters as TransferFunctionFilter chains for a custom controller")
-        if not exact:
-            report.notes.append(f"ros2: update_rate rounded to {rate} Hz; the filters assume {data['discrete']['sample_time']!r} s")
+        report.notes += ros2_notes(data, text, theirs=ros2_params)
     return files
 
 
-def write_exports(data: dict, out_dir: str | Path, *, formats=DEFAULT_FORMATS, axis: str = "z", force: bool = False) -> ExportReport:
+def write_exports(data: dict, out_dir: str | Path, *, formats=DEFAULT_FORMATS, axis: str = "z", force: bool = False,
+                  ros2_params: str | Path | None = None) -> ExportReport:
     """Write ``controller.json`` and the requested runtime files into ``out_dir`` as one set.
 
     ``c``: ``<ident>_controller.h`` and ``.c``; ``cpp``: those and ``<ident>_controller.hpp``
     and ``.cpp``; ``ros2``: ``<ident>_ros2.yaml``
-    (``ident`` the problem name as a C identifier); ``controller.json`` is always
+    (``ident`` the problem name as a C identifier; ``ros2_params`` the user's own
+    parameter file the design is merged into, :func:`synth.export.ros2.ros2_parameters`); ``controller.json`` is always
     written, with ``manifest`` listing the others and their SHA-256. Files of the
     earlier set in the folder that this one does not write are removed.
 
@@ -229,7 +227,7 @@ def write_exports(data: dict, out_dir: str | Path, *, formats=DEFAULT_FORMATS, a
             "no runtime file was written; fix the design, or give --force to write them stamped NOT VERIFIED"
         )
     report = ExportReport()
-    files = _runtime_files(data, runtime, axis, report) if runtime else {}
+    files = _runtime_files(data, runtime, axis, report, ros2_params) if runtime else {}
     data = dict(data)
     data["manifest"] = {"files": [{"name": n, "sha256": _sha256(b)} for n, b in files.items()], "forced": bool(files) and data.get("status") != "verified"}
     if files and _stamp(data):

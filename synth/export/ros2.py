@@ -1,28 +1,43 @@
-"""ROS 2 parameter file: ros2_control's ``admittance_controller`` and the exported filters.
+"""ROS 2 parameter files: ros2_control's stock ``admittance_controller`` as designed, or a custom controller's filters.
 
-``admittance_controller`` renders a target impedance ``M a + D v + K x = F`` per
-Cartesian axis from ``admittance.mass`` [kg], ``admittance.damping_ratio``
-(``zeta = D / (2 sqrt(M K))``) and ``admittance.stiffness`` [N/m]. The design's
-desired impedance ``m_d s^2 + b_d s + k_d`` maps onto the contact axis exactly; the
-filter ``Q`` does not: where ``Q != 1`` (so ``G_f`` or the force feed-forward is of
-higher order than the admittance the controller renders) the file says so, in a
-comment and in the key ``synth_controller.expressible_as_admittance``, and gives the
-sampled blocks as ``filters/TransferFunctionFilterDouble`` parameter blocks (``a``
-denominator, ``b`` numerator, ascending powers of ``z^-1``; one filter per
-second-order section, chained) for a custom controller that runs the exported law.
+What the file holds depends on the design's law (``controller.json`` key ``law``):
 
-A law whose mass is a runtime input (``discrete.mass_input``) cannot be rendered by
-admittance_controller, whose ``admittance.mass`` is the rendered (desired) mass
-``m_d``, not the arm's: its law per unit mass goes under ``synth_controller``
-(``mass_input``), with the nominal mass, the range of masses the design was verified
-for and how a custom controller reads the mass of the current pose.
+- ``law: admittance_controller`` (:mod:`synth.export.ros2_definition`, MATH.md section 11):
+  a file the stock controller loads and runs as designed. Every parameter of its
+  definition without a default is present; on the contact axis the designed
+  ``admittance.mass`` [kg], ``damping_ratio`` [-] and ``stiffness`` [N/m],
+  ``selected_axes`` only that axis, ``ft_sensor.filter_coefficient`` the designed
+  ``c``, ``joint_damping: 0.0``, and ``update_rate`` [Hz] = 1/Ts for the controller
+  manager and the controller (a sample time whose rate is not a whole number of Hz is
+  refused: ros2_control's rates are integers, and the certificate is for Ts exactly).
+  The robot's own keys (joints, interfaces, kinematics plugin, frames, gravity
+  compensation) come from the problem's ``ros2:`` section and from the user's own
+  parameter file (``synth export --ros2-params THEIRS.yaml``), merged into that file
+  with ruamel.yaml's round trip so its comments and layout are kept. Without them they
+  are written empty (``""``, ``[]``), which the controller refuses to load, and
+  :func:`ros2_notes` names them. A design that is not verified (``--force``) gets
+  ``admittance.mass`` 0.0 on every axis but the contact axis, which the definition's
+  bounds (``>= 1e-4``) reject: the file refuses to load, stamped NOT VERIFIED.
+- the seed's law (``law: seed`` or none): the stock controller does not run it (its
+  update puts the spring on the measured displacement, smooths the wrench and runs the
+  robot's own position loop; the seed law's ``G_f`` or force feed-forward and its ``Q``
+  are none of these), so the file has no ``admittance_controller`` parameters at all and
+  cannot load as its configuration. It gives the sampled blocks for a custom controller
+  under ``synth_controller``: ``filters/TransferFunctionFilterDouble`` parameter blocks
+  (``a`` denominator, ``b`` numerator, ascending powers of ``z^-1``; one filter per
+  second-order section, chained), and its header says to run the exported C/C++
+  controller or design with ``law: admittance_controller``.
 
-Floats are written with a decimal point (``1.0``, ``1.0e-05``), as ROS 2 parameter
-files need for ``double`` parameters; ``update_rate`` [Hz] is an integer.
+A law whose mass is a runtime input (``discrete.mass_input``) has its law per unit mass
+under ``synth_controller.mass_input``, with the range of masses it was verified for.
+
+Floats are written with a decimal point (``1.0``, ``1.0e-05``) and read back exactly, as
+ROS 2 parameter files need for ``double`` parameters; rates [Hz] are integers.
 """
 
 from __future__ import annotations
 
+import io
 import json
 import math
 import re
@@ -33,12 +48,27 @@ import numpy as np
 
 from synth.atomic import write_text_atomic
 from synth.errors import DesignError
+from synth.export import ros2_definition as definition
 from synth.export.c_code import SIGN_CHECK, SIGN_TEXT
 
-__all__ = ["AXES", "Ros2Export", "ros2_float", "ros2_parameters", "write_ros2", "expressible", "merge_into"]
+__all__ = [
+    "AXES",
+    "STOCK_LAW",
+    "Ros2Export",
+    "ros2_float",
+    "ros2_parameters",
+    "ros2_notes",
+    "write_ros2",
+    "expressible",
+    "check_robot_keys",
+    "read_parameters",
+    "controller_parameters",
+]
 
 #: Cartesian axes of admittance_controller, in its order.
 AXES = ("x", "y", "z", "rx", "ry", "rz")
+#: The ``law`` of ``controller.json`` the stock controller runs.
+STOCK_LAW = "admittance_controller"
 
 
 def ros2_float(x: float) -> str:
@@ -71,7 +101,7 @@ def _string(text: str) -> str:
 
 @dataclass(frozen=True)
 class Ros2Export:
-    """What :func:`write_ros2` wrote: the path, whether the design fits admittance_controller, and why not."""
+    """What :func:`write_ros2` wrote: the path, whether the stock controller runs the design, and why not."""
 
     path: Path
     expressible: bool
@@ -81,17 +111,107 @@ class Ros2Export:
 
 
 def expressible(data: dict) -> tuple[bool, tuple[str, ...]]:
-    """Whether admittance_controller can render the design of ``controller.json`` content, and why not."""
+    """Whether the stock admittance_controller runs the design of ``controller.json`` content, and why not.
+
+    Only a design of ``law: admittance_controller`` is run as designed. For the seed's
+    law the reasons say so, and that Q is not 1 where it is not.
+    """
+    if data.get("law") == STOCK_LAW:
+        return True, ()
     filt = data.get("filter") or {}
     num, den = list(filt.get("num", [1.0])), list(filt.get("den", [1.0]))
-    reasons = []
+    reasons = [
+        "the design is of the seed's law, not law: admittance_controller: the stock controller's update (spring on the "
+        "measured displacement, its own wrench smoothing and the robot's position loop) is not the loop controller.json certifies"
+    ]
     if not (len(num) == len(den) and np.allclose(num, den, rtol=1e-12, atol=0.0)):
         kind = "G_f" if data["problem"]["scheme"] == "position" else "the force feed-forward (m/m_d)/Q - 1"
         reasons.append(
             f"the filter Q(s) is not 1 (numerator degree {len(num) - 1}, denominator degree {len(den) - 1}), "
             f"so {kind} is of higher order than the admittance M s^2 + D s + K that admittance_controller renders"
         )
-    return (not reasons), tuple(reasons)
+    return False, tuple(reasons)
+
+
+def _rate(ts: float) -> tuple[int, bool]:
+    rate = 1.0 / ts
+    update_rate = max(1, int(round(rate)))
+    return update_rate, abs(update_rate - rate) <= 1e-9 * rate
+
+
+def ros2_parameters(data: dict, *, axis: str = "z", stamp: str = "", theirs: str | Path | None = None) -> tuple[str, bool, tuple[str, ...], int, bool]:
+    """The parameter file text for ``controller.json`` content with a ``discrete`` section.
+
+    Parameters
+    ----------
+    data : dict
+        ``controller.json`` content; ``problem.ros2``, when given, holds the robot's keys.
+    axis : {"x", "y", "z"}
+        The Cartesian axis of the contact normal.
+    stamp : str
+        For a design that is not verified: the NOT VERIFIED line, written at the top.
+    theirs : str or pathlib.Path, optional
+        The user's own ros2_control parameter file: for a stock-law design the result is
+        that file, comments kept, with the design's keys (and the problem's ``ros2:``
+        keys) merged in. Not read for a seed-law design.
+
+    Returns
+    -------
+    (text, expressible, reasons, update_rate, rate_exact)
+        ``update_rate`` [Hz] is ``round(1/Ts)``; ``rate_exact`` whether it is 1/Ts.
+
+    Raises
+    ------
+    DesignError
+        A bad axis, no ``discrete`` section, a stock-law sample time whose rate is not a
+        whole number of Hz, designed values the controller's bounds reject, or a
+        ``theirs`` file that cannot be read or has robot keys the controller refuses.
+    """
+    if axis not in AXES[:3]:
+        raise DesignError(f"contact axis {axis!r} is not one of x, y, z; give --axis x, y or z")
+    disc = data.get("discrete")
+    if not disc:
+        raise DesignError("the controller has no discrete section; write it with synth run or synth export --format json")
+    ts = float(disc["sample_time"])
+    rate, exact = _rate(ts)
+    ok, reasons = expressible(data)
+    if not ok:
+        return _seed_file(data, axis, stamp, reasons), ok, reasons, rate, exact
+    if not exact:
+        raise DesignError(
+            f"discrete.sample_time {ts!r} s is {1.0 / ts:.6g} Hz, not a whole number of Hz, and ros2_control's update_rate is an "
+            "integer; export at a sample time of 1/N s (e.g. synth export --sample-time "
+            f"{1.0 / max(1, math.floor(1.0 / ts))!r}), which checks the design again at that rate"
+        )
+    return _stock_file(data, axis, stamp, theirs, rate), ok, reasons, rate, exact
+
+
+# ---- the seed's law: no admittance_controller parameters, the custom controller's blocks ----------------------
+
+def _seed_file(data: dict, axis: str, stamp: str, reasons: tuple[str, ...]) -> str:
+    """The seed-law file: the header that says the stock controller does not run it, and ``synth_controller``."""
+    name = str(data["problem"].get("name", ""))
+    lines = [
+        f"# ROS 2 parameters exported by synth for problem: {_comment(name)} (status {_comment(data.get('status', ''))})",
+        *([f"# {_comment(stamp)}", "# Do not run this on a robot: the design does not meet its problem's criteria."] if stamp else []),
+        "#",
+        "# NOT FOR ros2_control's stock admittance_controller: this file has no admittance_controller",
+        "# parameters, so that controller refuses to load it. The stock controller does not run this design:",
+        *[f"#   {_comment(r)}." for r in reasons],
+        "# Run the design with the exported C/C++ controller (synth export --format c or cpp) in a controller",
+        "# plugin; synth_controller below gives its settings and the sampled blocks as filter chains. To use",
+        "# the stock controller instead, design for it: law: admittance_controller in the problem.",
+        "#",
+        f"# Sign of the measured force: {_comment(SIGN_TEXT)}",
+        f"# {_comment(SIGN_CHECK)}",
+        "",
+        *_synth_block(data, name, stamp, False, reasons, _coefficient(data), axis),
+    ]
+    return "\n".join(lines) + "\n"
+
+
+def _coefficient(data: dict) -> float:
+    return float((data["discrete"].get("force_filter") or {}).get("coefficient", 1.0))
 
 
 def _chain(prefix: str, sos, indent: str) -> list[str]:
@@ -109,127 +229,16 @@ def _chain(prefix: str, sos, indent: str) -> list[str]:
     return out
 
 
-def ros2_parameters(data: dict, *, axis: str = "z", stamp: str = "") -> tuple[str, bool, tuple[str, ...], int, bool]:
-    """The parameter file text for ``controller.json`` content with a ``discrete`` section.
-
-    Parameters
-    ----------
-    data : dict
-        ``controller.json`` content.
-    axis : {"x", "y", "z"}
-        The Cartesian axis of the contact normal.
-    stamp : str
-        For a design that is not verified: the NOT VERIFIED line, written at the top.
-
-    Returns
-    -------
-    (text, expressible, reasons, update_rate, rate_exact)
-    """
-    if axis not in AXES[:3]:
-        raise DesignError(f"contact axis {axis!r} is not one of x, y, z; give --axis x, y or z")
-    disc = data.get("discrete")
-    if not disc:
-        raise DesignError("the controller has no discrete section; write it with synth run or synth export --format json")
-    prob = data["problem"]
-    des = prob["desired"]
-    md, bd, kd = float(des["mass"]), float(des["damping"]), float(des["stiffness"])
-    ts = float(disc["sample_time"])
-    rate = 1.0 / ts
-    update_rate = max(1, int(round(rate)))
-    rate_exact = abs(update_rate - rate) <= 1e-9 * rate
-    ok, reasons = expressible(data)
-    coeff = float((disc.get("force_filter") or {}).get("coefficient", 1.0))
-    name = str(prob.get("name", ""))
-    impedance = f"m_d s^2 + b_d s + k_d = {md:g} s^2 + {bd:g} s + {kd:g}"
-    lines = [
-        *_header(data, name, stamp, ok, reasons, impedance),
-        *_admittance_block(axis, rate, ts, update_rate, rate_exact, coeff, (md, bd, kd)),
-        *_mass_comment(disc),
-        "",
-        *_synth_block(data, name, stamp, ok, reasons, coeff, axis),
-    ]
-    return "\n".join(lines) + "\n", ok, reasons, update_rate, rate_exact
-
-
-def _header(data: dict, name: str, stamp: str, ok: bool, reasons: tuple[str, ...], impedance: str) -> list[str]:
-    """The comment lines at the top: problem, status, the force's sign and whether admittance_controller can run the design."""
-    lines = [
-        f"# ROS 2 parameters exported by synth for problem: {_comment(name)} (status {_comment(data.get('status', ''))})",
-        *([f"# {_comment(stamp)}", "# Do not run this on a robot: the design does not meet its problem's criteria."] if stamp else []),
-        "#",
-        f"# Sign of the measured force: {_comment(SIGN_TEXT)}",
-        f"# {_comment(SIGN_CHECK)}",
-        "#",
-    ]
-    if ok:
-        return lines + [
-            "# admittance_controller below renders the design's desired impedance",
-            f"# {impedance} on the contact axis; the design has Q = 1.",
-        ]
-    return lines + [
-        "# NOT EXPRESSIBLE as ros2_control's admittance_controller:",
-        *[f"#   {_comment(r)}." for r in reasons],
-        "# The admittance_controller block below renders only the desired impedance",
-        f"# {impedance}, without Q: the robustness certificate",
-        "# of controller.json does not hold for it. To run the design, use a custom controller",
-        "# with the filter chains under synth_controller (filters/TransferFunctionFilterDouble).",
-    ]
-
-
-def _admittance_block(axis: str, rate: float, ts: float, update_rate: int, rate_exact: bool, coeff: float, impedance: tuple[float, float, float]) -> list[str]:
-    """The ``admittance_controller`` parameters: update rate [Hz], the sensor's smoothing, the desired impedance on the contact axis."""
-    md, bd, kd = impedance
-    zeta = bd / (2.0 * math.sqrt(md * kd))
-    i = AXES.index(axis)
-    sel = ", ".join("true" if j == i else "false" for j in range(6))
-    return [
-        "# admittance_controller closes its own position loop through the robot; the designed servo",
-        "# (kp, kd under synth_controller) and the flexible base are not part of its parameters.",
-        f"# Contact axis: {axis} (index {i}), the only selected axis; the other axes carry the",
-        "# contact-axis values, set them for your task.",
-        f"# update_rate [Hz] = 1/sample_time = {rate:.12g}"
-        + ("" if rate_exact else f", rounded to {update_rate}: the exported filters assume {ts!r} s"),
-        "admittance_controller:",
-        "  ros__parameters:",
-        f"    update_rate: {update_rate}",
-        "    ft_sensor:",
-        "      # exponential smoothing of the wrench, f[k] = f[k-1] + c (F_e[k] - f[k-1]): "
-        + (f"runtime.force_filter of the problem, c = {coeff!r}, which the design accounts for" if coeff != 1.0
-           else "1.0 passes the force through, as the design assumes (its problem sets no runtime.force_filter; the default 0.05 would add a lag the design does not know)"),
-        f"      filter_coefficient: {ros2_float(coeff)}",
-        "    admittance:",
-        "      # no joint damping: the design's impedance holds all the damping it assumes (the default 5.0 would add damping outside the model)",
-        "      joint_damping: 0.0",
-        f"      selected_axes: [{sel}]",
-        f"      mass: {_floats([md] * 6)}",
-        f"      damping_ratio: {_floats([zeta] * 6)}",
-        f"      stiffness: {_floats([kd] * 6)}",
-    ]
-
-
-def _mass_comment(disc: dict) -> list[str]:
-    """Comment lines on the arm's mass, for a law that takes it as a runtime input (none otherwise)."""
-    free = disc.get("mass_input")
-    if not free:
-        return []
-    lo, hi = free["mass_range"]
-    return [
-        "      # admittance.mass is the rendered mass m_d, not the arm's. This design's law takes the arm's",
-        "      # mass along the contact normal as a runtime input (manipulator.law_mass: pose), which",
-        "      # admittance_controller has no parameter for: the mass must be updated every sample from the",
-        "      # current pose q, m = 1/(n^T J(q) M(q)^-1 J(q)^T n) (tangential directions free;",
-        "      # n^T (J(q) M(q)^-1 J(q)^T)^-1 n when held), M the joint-space inertia, J the translational tip",
-        f"      # Jacobian, n the contact normal, within [{ros2_float(lo)}, {ros2_float(hi)}] kg. A custom controller",
-        f"      # runs synth_controller.mass_input; its nominal mass is {ros2_float(free['nominal_mass'])} kg.",
-    ]
-
-
 def _mass_block(disc: dict) -> list[str]:
     """The ``mass_input`` parameters: the law per unit mass and the masses it may use, for a custom controller."""
     free = disc.get("mass_input")
     if not free:
         return []
     return [
+        "    # The law takes the arm's mass along the contact normal as a runtime input (manipulator.law_mass: pose):",
+        "    # the mass must be updated every sample from the current pose q, m = 1/(n^T J(q) M(q)^-1 J(q)^T n)",
+        "    # (tangential directions free; n^T (J(q) M(q)^-1 J(q)^T)^-1 n when held), M the joint-space inertia,",
+        f"    # J the translational tip Jacobian, n the contact normal, within [{ros2_float(free['mass_range'][0])}, {ros2_float(free['mass_range'][1])}] kg.",
         "    # the law per unit mass, scaled by the mass m [kg] of the current pose every sample:",
         f"    #   {free['law']}",
         f"    #   {_comment(free['mass'])}",
@@ -285,54 +294,385 @@ def _synth_block(data: dict, name: str, stamp: str, ok: bool, reasons: tuple[str
     ]
 
 
-def write_ros2(data: dict, out_dir: str | Path, *, ident: str, axis: str = "z", stamp: str = "") -> Ros2Export:
-    """Write ``<ident>_ros2.yaml`` into ``out_dir`` atomically."""
-    text, ok, reasons, rate, exact = ros2_parameters(data, axis=axis, stamp=stamp)
-    path = write_text_atomic(Path(out_dir) / f"{ident}_ros2.yaml", text)
-    return Ros2Export(path, ok, reasons, rate, exact)
+# ---- the stock law: a file admittance_controller loads -----------------------------------------------------
+
+#: The file a stock-law design is merged into when the user gives none: every required key, the robot's empty.
+_SKELETON = """\
+controller_manager:
+  ros__parameters:
+    update_rate: 100  # [Hz] 1/Ts of the design
+    admittance_controller:
+      type: admittance_controller/AdmittanceController
+
+admittance_controller:
+  ros__parameters:
+    update_rate: 100  # [Hz] 1/Ts of the design: the controller runs at every update of the manager
+    # The robot's own keys: from the problem's ros2: section or synth export --ros2-params YOUR.yaml.
+    # An empty one ("" or []) makes admittance_controller refuse to load: give your robot's.
+    joints: []  # the arm's joints, base to tip
+    command_interfaces: []  # e.g. [position]
+    state_interfaces: []  # e.g. [position, velocity]; position is required
+    kinematics:
+      plugin_name: ""  # e.g. kinematics_interface_kdl/KinematicsInterfaceKDL
+      plugin_package: ""  # e.g. kinematics_interface
+      base: ""  # the arm's base link
+      tip: ""  # the end-effector link
+    ft_sensor:
+      name: ""  # the sensor's name in the robot description
+      frame:
+        id: ""  # the link the wrench is measured in
+      filter_coefficient: 1.0  # the design's c
+    control:
+      frame:
+        id: ""  # the frame the admittance is computed in; its contact axis is the selected one
+    fixed_world_frame:
+      frame:
+        id: ""  # a frame in which gravity points down (negative z)
+    gravity_compensation:
+      frame:
+        id: ""  # the frame CoG.pos is given in (usually the sensor's)
+      CoG:
+        pos: []  # [m] the tool's centre of gravity in that frame: 3 numbers
+    admittance:
+      selected_axes: []
+      mass: []  # [kg]
+      damping_ratio: []  # D = 2 damping_ratio sqrt(mass stiffness)
+      stiffness: []  # [N/m]
+      joint_damping: 0.0  # none: the design holds all the damping (the default 5.0 adds damping it does not know)
+"""
 
 
-def _merged(base: dict, extra: dict) -> dict:
-    out = dict(base)
-    for key, value in extra.items():
-        out[key] = _merged(out[key], value) if isinstance(value, dict) and isinstance(out.get(key), dict) else value
+class _Float(float):
+    """A float written as :func:`ros2_float` writes it."""
+
+
+def _yaml():
+    """A round-trip ruamel.yaml instance that writes floats so they read back exactly."""
+    from ruamel.yaml import YAML
+    from ruamel.yaml.representer import RoundTripRepresenter
+    from ruamel.yaml.scalarfloat import ScalarFloat
+
+    class Representer(RoundTripRepresenter):
+        pass
+
+    def exact(rep, value):
+        return rep.represent_scalar("tag:yaml.org,2002:float", ros2_float(value))
+
+    def theirs(rep, value):
+        node = RoundTripRepresenter.represent_scalar_float(rep, value)
+        if math.isfinite(value):  # ruamel may drop a digit of a long exponent form: keep the value, not the look
+            try:
+                same = float(node.value) == float(value)
+            except ValueError:
+                same = False
+            if not same:
+                node.value = ros2_float(value)
+        return node
+
+    Representer.add_representer(_Float, exact)
+    Representer.add_representer(ScalarFloat, theirs)
+    y = YAML(typ="rt")
+    y.Representer = Representer
+    y.preserve_quotes = True
+    y.width = 4096
+    y.indent(mapping=2, sequence=4, offset=2)
+    return y
+
+
+def read_parameters(text: str):
+    """A ROS 2 parameter file's content as plain Python values (YAML 1.2, as ruamel.yaml reads it)."""
+    from ruamel.yaml import YAML
+
+    return YAML(typ="safe", pure=True).load(text)
+
+
+def _manager_entries(doc) -> list[str]:
+    cm = doc.get("controller_manager") if isinstance(doc, dict) else None
+    cm = cm.get("ros__parameters") if isinstance(cm, dict) else None
+    if not isinstance(cm, dict):
+        return []
+    return [k for k, v in cm.items() if isinstance(v, dict) and v.get("type") == definition.PLUGIN_TYPE]
+
+
+def _controller_name(doc, where: str) -> str:
+    names = _manager_entries(doc)
+    if len(names) > 1:
+        raise DesignError(f"{where}: the controller manager has {len(names)} admittance controllers ({', '.join(names)}); give a file with one")
+    name = names[0] if names else "admittance_controller"
+    return next((k for k in (name, "/" + name) if k in doc), name)
+
+
+def controller_parameters(doc) -> tuple[str, dict]:
+    """The admittance controller's name and ``ros__parameters`` in a parameter file's content."""
+    if not isinstance(doc, dict):
+        raise DesignError("the ROS 2 file is not a mapping; give a ros2_control parameter file")
+    name = _controller_name(doc, "the ROS 2 file")
+    params = (doc.get(name) or {}).get("ros__parameters") if isinstance(doc.get(name), dict) else None
+    if not isinstance(params, dict):
+        raise DesignError(f"the ROS 2 file has no {name}.ros__parameters; it holds no admittance_controller configuration")
+    return name, params
+
+
+def _node(parent, key: str, where: str):
+    from ruamel.yaml.comments import CommentedMap
+
+    if parent.get(key) is None:
+        parent[key] = CommentedMap()
+    if not isinstance(parent[key], dict):
+        raise DesignError(f"{where}{key} is {parent[key]!r}, not a mapping; give the ros2_control layout (name: ros__parameters: ...)")
+    return parent[key]
+
+
+def _set(params, dotted: str, value, where: str) -> None:
+    *parents, leaf = dotted.split(".")
+    node = params
+    for i, key in enumerate(parents):
+        node = _node(node, key, where + "".join(p + "." for p in parents[:i]))
+    node[leaf] = value
+
+
+def _seq(items):
+    from ruamel.yaml.comments import CommentedSeq
+
+    seq = CommentedSeq(items)
+    seq.fa.set_flow_style()
+    return seq
+
+
+def _typed(p: definition.Parameter, value):
+    """``value`` of a problem's ``ros2:`` key as ROS 2 reads the parameter's type: doubles as floats, strings quoted."""
+    from ruamel.yaml.scalarstring import DoubleQuotedScalarString
+
+    base = p.type.removesuffix("_array")
+
+    def one(v):
+        if base == "double" and isinstance(v, (int, float)) and not isinstance(v, bool):
+            return _Float(v)
+        return DoubleQuotedScalarString(v) if base == "string" and isinstance(v, str) else v
+
+    if p.type.endswith("_array"):
+        return _seq([one(v) for v in value]) if isinstance(value, list) else value
+    return one(value)
+
+
+def _flat(mapping, prefix: str = ""):
+    for key, value in mapping.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, dict) and name not in definition.BY_NAME:
+            yield from _flat(value, name + ".")
+        else:
+            yield name, value
+
+
+def check_robot_keys(mapping) -> list[str]:
+    """What is wrong with a problem's ``ros2:`` section of robot keys (empty: nothing), one line each.
+
+    A key must be a parameter of admittance_controller's definition that no design
+    sets, of its type, size and bounds (integers are taken for doubles).
+    """
+    if not mapping:
+        return []
+    out = []
+    for name, value in _flat(mapping):
+        p = definition.BY_NAME.get(name)
+        if name in definition.DESIGN_KEYS:
+            out.append(f"ros2.{name}: comes from the design, not the robot; remove it from ros2:")
+        elif p is None:
+            out.append(f"ros2.{name}: is not a parameter of admittance_controller (ros2_controllers {definition.COMMIT[:7]}); "
+                       "check its spelling (docs/ros2.md lists the robot's keys)")
+        else:
+            out += [f"ros2.{i.text}" for i in definition.check_value(p, _typed(p, value))]
     return out
 
 
-def merge_into(example: dict, fragment: dict, *, controller: str = "admittance_controller") -> dict:
-    """A ros2_control parameter file with the generated fragment merged in (neither argument is changed).
+def _load_theirs(y, theirs: str | Path):
+    from ruamel.yaml.comments import CommentedMap
+    from ruamel.yaml.error import YAMLError
 
-    Parameters
-    ----------
-    example : dict
-        A full parameter file, as loaded by ``yaml.safe_load`` (e.g.
-        ``examples/ros2/admittance_controller.yaml``): the ``controller_manager`` entry
-        and the controller's required keys (joints, interfaces, kinematics, frames).
-    fragment : dict
-        ``<name>_ros2.yaml`` as loaded by ``yaml.safe_load``.
-    controller : str
-        The controller's name in ``example``; the fragment's ``admittance_controller``
-        block goes there.
+    path = Path(theirs)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise DesignError(f"--ros2-params {path}: cannot be read ({getattr(exc, 'strerror', None) or exc}); give your ros2_control parameter file") from None
+    try:
+        doc = y.load(text)
+    except YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        at = f" at line {mark.line + 1}" if mark is not None else ""
+        raise DesignError(f"--ros2-params {path}: is not YAML ({getattr(exc, 'problem', None) or 'unreadable'}{at}); fix the file") from None
+    if doc is None:
+        doc = CommentedMap()
+    if not isinstance(doc, dict):
+        raise DesignError(f"--ros2-params {path}: is a {type(doc).__name__}, not a mapping; give a ros2_control parameter file")
+    return doc
 
-    Returns
-    -------
-    dict
-        ``example`` with the fragment's ``admittance_controller`` keys merged into
-        ``controller`` (mappings merged, lists and values replaced), its other blocks
-        (``synth_controller``) merged in as they are, and
-        ``controller_manager.ros__parameters.update_rate`` [Hz] set to the fragment's
-        ``update_rate``, the rate the design's filters assume.
 
-    Raises
-    ------
-    DesignError
-        When ``fragment`` is not a parameter file written by synth, or ``example`` is not a mapping.
+def _design(data: dict) -> tuple[float, float, float, float]:
+    adm = data.get("admittance")
+    if not isinstance(adm, dict):
+        raise DesignError("controller.json has law: admittance_controller but no admittance section; write it again with synth run")
+    try:
+        m, zeta, k, c = (float(adm[key]) for key in ("mass", "damping_ratio", "stiffness", "filter_coefficient"))
+    except (KeyError, TypeError, ValueError):
+        raise DesignError("controller.json admittance needs numbers mass, damping_ratio, stiffness and filter_coefficient; write it again with synth run") from None
+    if not 0.0 < c <= 1.0:
+        raise DesignError(f"controller.json admittance.filter_coefficient {c!r} is not in (0, 1]; write it again with synth run")
+    if adm.get("damping") is not None and not math.isclose(2.0 * zeta * math.sqrt(m * k), float(adm["damping"]), rel_tol=1e-9, abs_tol=0.0):
+        raise DesignError("controller.json admittance.damping is not 2 damping_ratio sqrt(mass stiffness); the file was changed by hand: write it again")
+    return m, zeta, k, c
+
+
+def _six(params, key: str, value: float, index: int, *, keep: bool) -> list[float]:
+    try:
+        old = definition.lookup(params, key)
+    except KeyError:
+        old = None
+    ok = keep and isinstance(old, list) and len(old) == 6 and all(isinstance(v, float) for v in old)
+    values = [float(v) for v in old] if ok else [value] * 6
+    values[index] = value
+    return values
+
+
+def _stock_file(data: dict, axis: str, stamp: str, theirs: str | Path | None, rate: int) -> str:
+    """The stock controller's file: ``theirs`` (or the skeleton) with the robot's and the design's keys merged in."""
+    y = _yaml()
+    doc = y.load(_SKELETON) if theirs is None else _load_theirs(y, theirs)
+    where = "the ROS 2 file: " if theirs is None else f"--ros2-params {theirs}: "
+    name = _controller_name(doc, where.rstrip(": "))
+    cm = _node(_node(doc, "controller_manager", where), "ros__parameters", where + "controller_manager.")
+    cm["update_rate"] = rate
+    entry = _node(cm, name.lstrip("/"), where + "controller_manager.ros__parameters.")
+    entry["type"] = definition.PLUGIN_TYPE
+    params = _node(_node(doc, name, where), "ros__parameters", f"{where}{name}.")
+    robot = (data.get("problem") or {}).get("ros2") or {}
+    bad = check_robot_keys(robot)
+    if bad:
+        raise DesignError(f"problem {bad[0]}")
+    for key, value in _flat(robot):
+        _set(params, key, _typed(definition.BY_NAME[key], value), where)
+    _fill_empty(params, where)
+    _set_design(params, data, axis, stamp, rate, where)
+    _refuse_bad(params, stamp, theirs)
+    buf = io.StringIO()
+    y.dump(doc, buf)
+    return "\n".join(_stock_header(data, axis, stamp, rate, theirs, params)) + "\n" + buf.getvalue()
+
+
+def _fill_empty(params, where: str) -> None:
+    """Every robot key the file does not give, written empty: the controller refuses to load until it is filled."""
+    for key in definition.ROBOT_KEYS:
+        try:
+            definition.lookup(params, key)
+        except KeyError:
+            _set(params, key, _seq([]) if definition.BY_NAME[key].type.endswith("_array") else "", where)
+
+
+def _set_design(params, data: dict, axis: str, stamp: str, rate: int, where: str) -> None:
+    m, zeta, k, c = _design(data)
+    i = AXES.index(axis)
+    keep = not stamp
+    mass = _six(params, "admittance.mass", m, i, keep=keep)
+    if stamp:  # NOT VERIFIED: the definition's bounds (mass >= 1e-4 kg) refuse 0.0, so the file does not load
+        mass = [m if j == i else 0.0 for j in range(6)]
+    values = {
+        "update_rate": rate,
+        "ft_sensor.filter_coefficient": _Float(c),
+        "admittance.selected_axes": _seq([j == i for j in range(6)]),
+        "admittance.mass": _seq([_Float(v) for v in mass]),
+        "admittance.damping_ratio": _seq([_Float(v) for v in _six(params, "admittance.damping_ratio", zeta, i, keep=keep)]),
+        "admittance.stiffness": _seq([_Float(v) for v in _six(params, "admittance.stiffness", k, i, keep=keep)]),
+        "admittance.joint_damping": _Float(0.0),
+    }
+    for key, value in values.items():
+        _set(params, key, value, where)
+
+
+def _refuse_bad(params, stamp: str, theirs) -> None:
+    """A designed value the controller's bounds reject, or a robot key of the wrong type, size or bounds: the reason."""
+    for issue in definition.issues(params):
+        if issue.kind in ("missing", "empty", "unknown"):
+            continue
+        if issue.name in definition.DESIGN_KEYS:
+            if stamp and issue.name == "admittance.mass":
+                continue
+            raise DesignError(f"the design's {issue.text}; admittance_controller refuses it: design within its bounds")
+        source = f"--ros2-params {theirs}" if theirs is not None else "the problem's ros2: section"
+        raise DesignError(f"{source}: {issue.text}; admittance_controller refuses it: fix the robot's key")
+
+
+def _stock_header(data: dict, axis: str, stamp: str, rate: int, theirs, params) -> list[str]:
+    m, zeta, k, c = _design(data)
+    disc = data["discrete"]
+    name = str(data["problem"].get("name", ""))
+    unfilled = [i.name for i in definition.issues(params) if i.kind in ("missing", "empty") and i.name in definition.ROBOT_KEYS]
+    robot = (["the problem's ros2: section"] if data["problem"].get("ros2") else []) + (
+        [f"{Path(theirs).name} (--ros2-params), merged with its comments kept"] if theirs is not None else [])
+    lines = [
+        f"# ROS 2 parameters exported by synth for problem: {_comment(name)} (status {_comment(data.get('status', ''))})",
+        *([f"# {_comment(stamp)}",
+           "# admittance.mass is 0.0 on every axis but the contact axis, which admittance_controller refuses",
+           "# (mass >= 1e-4): this file does not load. Do not run the design: it does not meet its problem's criteria."]
+          if stamp else []),
+        "#",
+        f"# ros2_control's stock admittance_controller (ros2_controllers {definition.COMMIT[:7]}) running the design",
+        f"# as designed (law: admittance_controller). Contact axis {axis} (index {AXES.index(axis)}), the only selected axis:",
+        f"#   admittance.mass {ros2_float(m)} kg, damping_ratio {ros2_float(zeta)} (damping {ros2_float(2.0 * zeta * math.sqrt(m * k))} N s/m),",
+        f"#   stiffness {ros2_float(k)} N/m, ft_sensor.filter_coefficient {ros2_float(c)}, admittance.joint_damping 0.0,",
+        f"#   update_rate {rate} Hz = 1/Ts (Ts = {ros2_float(float(disc['sample_time']))} s) for the controller manager and the controller.",
+        f"# The design assumes the robot's position loop tracks the command after {int(disc['delay_samples'])} sample(s) of delay.",
+        "# The other axes are not driven by the wrench; they hold their reference with the impedance at their",
+        "# index (the contact axis' where the file gave none): set them for your task.",
+        "# The robot's keys: " + (" and ".join(robot) if robot else "none given") + ".",
+        *(["# Written empty, so admittance_controller refuses to load until you give them:",
+           *[f"#   {n}" for n in unfilled]] if unfilled else []),
+        "#",
+        f"# Sign of the measured force: {_comment(SIGN_TEXT)}",
+        f"# {_comment(SIGN_CHECK)}",
+    ]
+    return lines
+
+
+def ros2_notes(data: dict, text: str, *, theirs: str | Path | None = None) -> list[str]:
+    """What the user must know about the ROS 2 file ``text`` written for ``data``, one line each (often none).
+
+    A seed-law design: one note, only when robot keys were given (the problem's
+    ``ros2:`` section or ``theirs``), since the user then expects a stock-controller file
+    and does not get one; otherwise the file's header says it, once. A stock-law design:
+    the robot keys left empty, names the definition does not know, and a controller
+    manager rate changed from the one in ``theirs``.
     """
-    params = (fragment.get("admittance_controller") or {}).get("ros__parameters") if isinstance(fragment, dict) else None
-    if not isinstance(params, dict) or "update_rate" not in params:
-        raise DesignError("the fragment has no admittance_controller.ros__parameters.update_rate; give the <name>_ros2.yaml synth wrote")
-    if not isinstance(example, dict):
-        raise DesignError("the example parameter file is not a YAML mapping; give a ros2_control parameter file")
-    blocks = {(controller if name == "admittance_controller" else name): block for name, block in fragment.items()}
-    manager = {"controller_manager": {"ros__parameters": {"update_rate": params["update_rate"]}}}
-    return _merged(_merged(example, blocks), manager)
+    from synth.export.c_code import c_identifier
+
+    file = f"{c_identifier(str(data['problem'].get('name', '')))}_ros2.yaml"
+    ok, _ = expressible(data)
+    if not ok:
+        if not ((data["problem"].get("ros2") or theirs is not None)):
+            return []
+        return [f"ros2: {file} has no admittance_controller parameters: the stock controller does not run this seed-law design; "
+                "run it with the C/C++ controller (synth export --format c or cpp), or design for the stock controller with "
+                "law: admittance_controller (the robot's keys were not used)"]
+    doc = read_parameters(text)
+    name, params = controller_parameters(doc)
+    found = definition.issues(params)
+    notes = []
+    unfilled = [i.name for i in found if i.kind in ("missing", "empty") and i.name in definition.ROBOT_KEYS]
+    if unfilled:
+        notes.append(f"ros2: fill your robot's keys in {file} (written empty, so admittance_controller refuses to load): "
+                     f"{', '.join(unfilled)}; give them in the problem's ros2: section or with synth export --ros2-params YOUR.yaml")
+    unknown = [i.name for i in found if i.kind == "unknown"]
+    if unknown:
+        notes.append(f"ros2: {name} has keys admittance_controller's definition does not have (left as they are): {', '.join(unknown)}")
+    if theirs is not None:
+        before = (((read_parameters(Path(theirs).read_text(encoding="utf-8")) or {}).get("controller_manager") or {}).get("ros__parameters") or {}).get("update_rate")
+        after = doc["controller_manager"]["ros__parameters"]["update_rate"]
+        if before is not None and before != after:
+            notes.append(f"ros2: controller_manager.update_rate is {after} Hz (1/Ts of the design), not {before} Hz as in {Path(theirs).name}: "
+                         "every controller of that manager runs at the new rate")
+    return notes
+
+
+def write_ros2(data: dict, out_dir: str | Path, *, ident: str, axis: str = "z", stamp: str = "", theirs: str | Path | None = None) -> Ros2Export:
+    """Write ``<ident>_ros2.yaml`` into ``out_dir`` atomically (:func:`ros2_parameters`)."""
+    text, ok, reasons, rate, exact = ros2_parameters(data, axis=axis, stamp=stamp, theirs=theirs)
+    path = write_text_atomic(Path(out_dir) / f"{ident}_ros2.yaml", text)
+    return Ros2Export(path, ok, reasons, rate, exact)

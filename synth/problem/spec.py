@@ -675,10 +675,43 @@ class Experiment(_Frozen):
         return self
 
 
+def _ros2_text(value: Any) -> str:
+    """The ``ros2:`` section, checked loosely (a mapping of names to ROS 2 values), kept as JSON text (hashable)."""
+    import json
+
+    def scalar(v: Any) -> bool:
+        return isinstance(v, (str, bool, int, float)) and not (isinstance(v, float) and not math.isfinite(v))
+
+    def check(node: Any, path: str) -> None:
+        for key, v in node.items():
+            where = f"{path}.{key}" if path else str(key)
+            if not isinstance(key, str) or not key:
+                raise ProblemError(where, "key is not a name", "write the robot's admittance_controller parameter names")
+            if isinstance(v, dict):
+                check(v, where)
+            elif not (scalar(v) or (isinstance(v, list) and all(scalar(x) for x in v))):
+                raise ProblemError(where, f"{v!r} is not a ROS 2 parameter value", "give a string, number, boolean, or a list of them")
+
+    if not isinstance(value, dict):
+        raise ProblemError("", f"must be a mapping of the robot's admittance_controller parameters (got {value!r})", "see docs/ros2.md")
+    check(value, "")
+    return json.dumps(value)
+
+
+def _ros2_mapping(text: str) -> dict:
+    import json
+
+    return json.loads(text)
+
+
 class Problem(_Frozen):
     """A complete, validated design problem (immutable).
 
-    Build it with :func:`load_problem`; see the README for every key.
+    Build it with :func:`load_problem`; see the README for every key. ``ros2`` (optional):
+    the robot's own ros2_control admittance_controller parameters (joints, interfaces,
+    kinematics, frames, gravity compensation) for the ROS 2 file of a stock-law design,
+    checked loosely here and against the controller's definition by the exporter
+    (:mod:`synth.export.ros2`); :attr:`ros2_keys` gives it as a mapping.
     """
 
     name: str = Field(min_length=1)
@@ -693,6 +726,19 @@ class Problem(_Frozen):
     robustness: Robustness = Robustness()
     runtime: Runtime = Runtime()
     experiment: Experiment = Experiment()
+    ros2: Annotated[str, BeforeValidator(_ros2_text), PlainSerializer(_ros2_mapping, return_type=dict)] | None = None
+
+    @model_serializer(mode="wrap")
+    def _ros2_when_given(self, handler: SerializerFunctionWrapHandler) -> dict:
+        data = handler(self)
+        if self.ros2 is None:  # a problem without ROS 2 keys dumps as before the key existed
+            data.pop("ros2", None)
+        return data
+
+    @property
+    def ros2_keys(self) -> dict:
+        """The ``ros2:`` section as a mapping (empty when not given)."""
+        return {} if self.ros2 is None else _ros2_mapping(self.ros2)
 
     @model_validator(mode="after")
     def _consistent(self) -> "Problem":
