@@ -133,6 +133,13 @@ def expressible(data: dict) -> tuple[bool, tuple[str, ...]]:
     return False, tuple(reasons)
 
 
+def _round_rates(rate: float) -> tuple[int, int]:
+    """The rates [Hz] of the form 2^a 5^b (a sample time with a short decimal) nearest below and above ``rate``."""
+    rates = sorted({2**a * 5**b for a in range(24) for b in range(10) if 2**a * 5**b <= 1e7})
+    below = max((r for r in rates if r < rate), default=1)
+    return below, min(r for r in rates if r > rate)
+
+
 def _rate(ts: float) -> tuple[int, bool]:
     rate = 1.0 / ts
     update_rate = max(1, int(round(rate)))
@@ -178,10 +185,11 @@ def ros2_parameters(data: dict, *, axis: str = "z", stamp: str = "", theirs: str
     if not ok:
         return _seed_file(data, axis, stamp, reasons), ok, reasons, rate, exact
     if not exact:
+        lo, hi = _round_rates(1.0 / ts)
         raise DesignError(
             f"discrete.sample_time {ts!r} s is {1.0 / ts:.6g} Hz, not a whole number of Hz, and ros2_control's update_rate is an "
-            "integer; export at a sample time of 1/N s (e.g. synth export --sample-time "
-            f"{1.0 / max(1, math.floor(1.0 / ts))!r}), which checks the design again at that rate"
+            f"integer; export at a sample time of 1/N s, e.g. synth export --sample-time {1.0 / lo!r} ({lo} Hz) or {1.0 / hi!r} "
+            f"({hi} Hz), which checks the design again at that rate"
         )
     return _stock_file(data, axis, stamp, theirs, rate), ok, reasons, rate, exact
 
@@ -503,7 +511,7 @@ def _load_theirs(y, theirs: str | Path):
     if doc is None:
         doc = CommentedMap()
     if not isinstance(doc, dict):
-        raise DesignError(f"--ros2-params {path}: is a {type(doc).__name__}, not a mapping; give a ros2_control parameter file")
+        raise DesignError(f"--ros2-params {path}: is a {'list' if isinstance(doc, list) else 'single value'}, not a mapping; give a ros2_control parameter file")
     return doc
 
 
