@@ -3,8 +3,8 @@
 Tests that run a synthesis are marked ``slow``. One ``synth run --json`` of the seed problem is shared by the module; the other
 commands read its folder (or a copy of it). Pipes are not terminals, so no
 progress bar is drawn: whatever reaches stderr here is a warning or an error. The
-seed design has Q != 1, so every command that writes the ROS 2 file warns that
-admittance_controller cannot express it.
+seed design is of the seed's law, so an export given the robot's ROS 2 file
+(``--ros2-params``) warns that the stock admittance_controller does not run it.
 """
 
 from __future__ import annotations
@@ -20,7 +20,8 @@ from conftest import ROOT, SEED, assert_one_line_error, read_json
 
 from synth.commands.output import JSON_SCHEMA_VERSION
 
-ROS2_WARNING = "synth: warning: ros2: the design is NOT expressible as admittance_controller parameters"
+ROS2_WARNING = "synth: warning: ros2: seed_fig3_13_ros2.yaml has no admittance_controller parameters"
+ROBOT_FILE = ROOT / "examples" / "ros2" / "admittance_controller.yaml"
 
 
 def synth(*args, cwd=None) -> tuple[int, str, str]:
@@ -65,7 +66,7 @@ def test_run_json_is_the_summary_and_warnings_go_to_stderr(seed_run):
     assert obj["design"]["scheme"] == "position" and obj["objective"] > 0
     assert str(out / "controller.json") in obj["files"] and all(map(lambda p: (out / p.split("/")[-1]).exists(), obj["files"]))
     assert [w.removeprefix("synth: warning: ") for w in warnings(stderr)] == obj["warnings"]
-    assert any(w.startswith(ROS2_WARNING) for w in warnings(stderr))
+    assert not any(w.startswith(ROS2_WARNING) for w in warnings(stderr)), "no ROS 2 keys given: the file's header says it"
 
 
 @pytest.mark.slow
@@ -78,7 +79,7 @@ def test_run_text_result_on_stdout_warning_on_stderr(tmp_path):
 
 @pytest.mark.slow
 def test_export_json_and_the_warning_on_stderr(copy, tmp_path):
-    code, stdout, stderr = synth("export", copy / "controller.json", "--format", "json,cpp,ros2", "--out", tmp_path / "x", "--json")
+    code, stdout, stderr = synth("export", copy / "controller.json", "--format", "json,cpp,ros2", "--out", tmp_path / "x", "--json", "--ros2-params", ROBOT_FILE)
     assert code == 0, stderr
     obj = parsed(stdout, "export")
     assert obj["status"] == "verified" and obj["ros2"]["expressible"] is False and obj["discrete"]["sample_time"] == 1e-3
@@ -89,10 +90,10 @@ def test_export_json_and_the_warning_on_stderr(copy, tmp_path):
 
 @pytest.mark.slow
 def test_export_text_keeps_the_warning_off_stdout_and_quiet_keeps_it(copy):
-    code, stdout, stderr = synth("export", copy / "controller.json")
-    assert code == 0 and "wrote " in stdout and "NOT expressible" not in stdout
+    code, stdout, stderr = synth("export", copy / "controller.json", "--ros2-params", ROBOT_FILE)
+    assert code == 0 and "wrote " in stdout and "admittance_controller parameters" not in stdout
     assert stderr.startswith(ROS2_WARNING)
-    code, stdout, stderr = synth("export", copy / "controller.json", "--quiet")
+    code, stdout, stderr = synth("export", copy / "controller.json", "--quiet", "--ros2-params", ROBOT_FILE)
     assert code == 0 and stdout == ""
     assert stderr.startswith(ROS2_WARNING), "--quiet silences the result, not the warning"
 

@@ -317,7 +317,7 @@ def test_export_command_writes_every_format(seed_json, tmp_path):
     validate_controller(data)
     for row in data["discrete"]["force_path"]["sos"]:
         assert "[" + ", ".join(f"{v: .17g}" for v in row) + "]" in stdout
-    assert "NOT expressible as admittance_controller" in stderr and "NOT expressible" not in stdout
+    assert stderr == "", "the seed-law ROS 2 file says in its header that the stock controller does not run it; the run does not repeat it"
     for p in out.iterdir():
         assert f"wrote {p}" in stdout
 

@@ -382,8 +382,7 @@ def test_the_export_set_carries_the_mass_free_law(mass_file, tmp_path):
     assert written["discrete"]["mass_input"] == mass_file["discrete"]["mass_input"]
     text = (tmp_path / f"{ident}_ros2.yaml").read_text(encoding="utf-8")
     doc = yaml.safe_load(text)
-    adm = doc["admittance_controller"]["ros__parameters"]["admittance"]
-    assert adm["mass"] == [mass_file["problem"]["desired"]["mass"]] * 6, "admittance.mass stays the rendered mass m_d"
+    assert "admittance_controller" not in doc, "the stock controller does not run the seed's law"
     assert "mass must be updated every sample from the" in text and "m = 1/(n^T J(q) M(q)^-1 J(q)^T n)" in text
     free = doc["synth_controller"]["ros__parameters"]["mass_input"]
     want = mass_file["discrete"]["mass_input"]

@@ -83,7 +83,7 @@ def test_piped_run_shows_no_bar(force_runs):
 def test_quiet_run_prints_nothing_but_warnings(force_runs):
     code, stdout, stderr = force_runs["quiet"]
     assert code == 0 and stdout == ""
-    assert stderr.startswith("synth: warning: ros2: the design is NOT expressible") and all(ln.startswith("synth: warning: ") for ln in stderr.splitlines())
+    assert all(ln.startswith("synth: warning: ") for ln in stderr.splitlines())
     assert (force_runs["out"] / "quiet" / "controller.json").exists()
 
 

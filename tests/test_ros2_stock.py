@@ -18,8 +18,8 @@ import yaml
 from conftest import ROOT, run_cli, write_yaml
 
 from synth.errors import DesignError
-from synth.export import write_exports
 from synth.export import ros2_definition as definition
+from synth.export import write_exports
 from synth.export.ros2 import check_robot_keys, controller_parameters, read_parameters, ros2_notes, ros2_parameters
 
 EXAMPLES = ROOT / "examples" / "ros2"
@@ -291,3 +291,25 @@ def test_write_exports_takes_their_file_and_the_set_lists_it(tmp_path):
     assert path in report.paths and report.ros2 == (True, (), 500, True)
     assert definition.check_parameters(params_of(path.read_text(encoding="utf-8"))) == []
     assert any(n.startswith("ros2: controller_manager.update_rate is 500 Hz") for n in report.notes)
+
+
+# ---- the problem's ros2: section ----------------------------------------------------------------------------
+
+def test_the_problem_s_ros2_section_is_kept_loosely_checked_and_absent_when_not_given():
+    from conftest import seed_dict
+
+    from synth.errors import ProblemError
+    from synth.problem.spec import load_problem
+
+    plain = load_problem(seed_dict())
+    assert "ros2" not in plain.model_dump(mode="json") and plain.ros2_keys == {}, "a problem without it dumps as before"
+    raw = seed_dict()
+    raw["ros2"] = copy.deepcopy(ROBOT)
+    p = load_problem(raw)
+    assert p.ros2_keys == ROBOT and p.model_dump(mode="json")["ros2"] == ROBOT
+    assert load_problem(p.model_dump(mode="json")) == p and hash(p) == hash(load_problem(raw)), "hashable, round trip"
+    for bad, message in (([1], r"^ros2: must be a mapping of the robot's admittance_controller parameters \(got \[1\]\)"),
+                         ({"joints": [{"a": 1}]}, r"^ros2.joints: \[\{'a': 1\}\] is not a ROS 2 parameter value; give a string")):
+        raw["ros2"] = bad
+        with pytest.raises(ProblemError, match=message):
+            load_problem(raw)

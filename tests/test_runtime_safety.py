@@ -237,9 +237,8 @@ def test_exports_carry_the_limits_and_the_filter(limited_set):
     prose = " ".join(line.lstrip(" *") for line in header.splitlines())  # the comment as one text, however wrapped
     assert "pushes back, so f_e is negative" in prose and "push the tool back toward the robot by hand; f_e on the contact axis must read negative" in prose
     ros = yaml.safe_load((folder / "limited_ros2.yaml").read_text(encoding="utf-8"))
-    adm = ros["admittance_controller"]["ros__parameters"]
-    assert adm["ft_sensor"]["filter_coefficient"] == 1.0 and adm["admittance"]["joint_damping"] == 0.0
-    assert ros["synth_controller"]["ros__parameters"]["output_limit"] == 40.0
+    syn = ros["synth_controller"]["ros__parameters"]
+    assert syn["force_filter_coefficient"] == 1.0 and syn["output_limit"] == 40.0 and "admittance_controller" not in ros
     assert "the sampled check is linear: it assumes the command never reaches the runtime's output_limit 40 N and rate_limit 20000 N/s" in run_cli("verify", folder / "controller.json")[1]
     assert "if the output and rate limits are not reached" in stdout
 
@@ -267,7 +266,7 @@ def test_filter_coefficient_is_written_into_every_export(tmp_path):
     data = read_json(tmp_path / "out" / "controller.json")
     assert data["discrete"]["force_filter"] == {"coefficient": 0.5}
     ros = yaml.safe_load((tmp_path / "out" / "filtered_ros2.yaml").read_text(encoding="utf-8"))
-    assert ros["admittance_controller"]["ros__parameters"]["ft_sensor"]["filter_coefficient"] == 0.5
+    assert ros["synth_controller"]["ros__parameters"]["force_filter_coefficient"] == 0.5 and "admittance_controller" not in ros
     header = (tmp_path / "out" / "filtered_controller.h").read_text(encoding="utf-8")
     assert "c = 0.5" in header and "NOT VERIFIED" in header
 

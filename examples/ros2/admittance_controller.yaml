@@ -4,24 +4,21 @@
 # those of admittance_controller_parameters.yaml beside this file (ros2_controllers' definition); every
 # parameter without a default there is given here.
 #
-# The synth part: `synth run` (or `synth export --format ros2`) writes <name>_ros2.yaml, a fragment
-# with the design's admittance.{selected_axes, mass, damping_ratio, stiffness, joint_damping},
-# ft_sensor.filter_coefficient and update_rate. Merge it into this file with
+# The synth part: for a design of law: admittance_controller,
 #
-#   python -c "import sys, yaml; from synth.export.ros2 import merge_into; yaml.safe_dump(merge_into(yaml.safe_load(open(sys.argv[1])), yaml.safe_load(open(sys.argv[2]))), sys.stdout, sort_keys=False)" \
-#       examples/ros2/admittance_controller.yaml results/seed-fig3-13/seed_fig3_13_ros2.yaml > controllers.yaml
+#   synth export results/NAME/controller.json --format ros2 --ros2-params examples/ros2/admittance_controller.yaml
 #
-# merge_into replaces the keys the fragment gives (lists whole), keeps every other key of this file,
-# sets controller_manager.update_rate to the fragment's update_rate (1/Ts: the design's filters assume
-# that period), and adds the fragment's synth_controller block (status, expressible_as_admittance, the
-# filter chains). The merged file has no comments: read the fragment's before using it. If the
-# fragment says expressible_as_admittance: false (the design has Q != 1), admittance_controller renders
-# only the desired impedance, not the verified design: run the exported C/C++ controller in a
-# controller plugin instead (README, "Exported controllers").
+# writes <name>_ros2.yaml: this file, its comments kept, with the design merged in: on the contact
+# axis admittance.mass, damping_ratio and stiffness as designed, selected_axes only that axis,
+# joint_damping 0.0, ft_sensor.filter_coefficient the designed c, and update_rate = 1/Ts for the
+# controller manager and the controller (a note says when that changes the manager's rate). Every other
+# key of this file stays. A design of the seed's law (law: seed) is not run by this controller: its
+# <name>_ros2.yaml has no admittance_controller parameters, and the note says to run the exported
+# C/C++ controller in a controller plugin or to design with law: admittance_controller (docs/ros2.md).
 
 controller_manager:
   ros__parameters:
-    update_rate: 1000  # [Hz]; the merge sets it to the fragment's update_rate (1/Ts)
+    update_rate: 1000  # [Hz]; the merge sets it to 1/Ts of the design
 
     joint_state_broadcaster:
       type: joint_state_broadcaster/JointStateBroadcaster
@@ -31,7 +28,7 @@ controller_manager:
 
 admittance_controller:
   ros__parameters:
-    update_rate: 1000  # [Hz] this controller's rate; the merge sets the fragment's
+    update_rate: 1000  # [Hz] this controller's rate; the merge sets 1/Ts of the design
 
     joints:  # PLACEHOLDER: the arm's joints, base to tip
       - shoulder_pan_joint
@@ -66,11 +63,11 @@ admittance_controller:
       name: tcp_fts_sensor  # PLACEHOLDER: the sensor's name in the robot description (<name>/force.x, ...)
       frame:
         id: tool0  # PLACEHOLDER: the link the wrench is measured in
-      filter_coefficient: 0.05  # replaced by the merge: the design's runtime.force_filter (1.0: none)
+      filter_coefficient: 0.05  # replaced by the merge: the designed c (admittance.filter_coefficient)
 
     control:
       frame:
-        id: tool0  # PLACEHOLDER: the frame the admittance is computed in; its axis along the contact normal is the one the fragment selects
+        id: tool0  # PLACEHOLDER: the frame the admittance is computed in; its axis along the contact normal is the one the merge selects
 
     fixed_world_frame:
       frame:
@@ -84,8 +81,8 @@ admittance_controller:
         force: 9.81  # PLACEHOLDER [N]: the tool's weight, mass * 9.81
 
     admittance:
-      # All five replaced by the merge: the design's contact axis alone selected, the desired
-      # impedance m_d, zeta = b_d / (2 sqrt(m_d k_d)), k_d on every axis, no joint damping.
+      # Replaced by the merge on the contact axis: selected alone, the designed mass, damping ratio
+      # and stiffness; the other axes keep these values. No joint damping.
       selected_axes: [false, false, true, false, false, false]
       mass: [1.0, 1.0, 1.0, 1.0, 1.0, 1.0]  # [kg] (rotational axes [kg m^2])
       damping_ratio: [1.0, 1.0, 1.0, 1.0, 1.0, 1.0]
