@@ -49,7 +49,9 @@ def test_the_check_finds_what_is_missing_or_mistyped(example):
 
 def test_a_stock_design_merged_into_the_example_loads_and_keeps_it(tmp_path, example):
     data = {
-        "law": "admittance_controller", "status": "verified", "diagnosis": [],
+        "law": "admittance_controller",
+        "status": "verified",
+        "diagnosis": [],
         "problem": {"name": "arm", "scheme": "position", "runtime": {"sample_time": 1e-3, "delay_samples": 1}},
         "discrete": {"sample_time": 1e-3, "delay_samples": 1},
         "admittance": {"mass": 3.5, "damping_ratio": 0.9, "stiffness": 2.0e4, "filter_coefficient": 0.2},
@@ -65,7 +67,9 @@ def test_a_stock_design_merged_into_the_example_loads_and_keeps_it(tmp_path, exa
     assert (a["mass"][0], a["damping_ratio"][0], a["stiffness"][0], a["joint_damping"]) == (3.5, 0.9, 2.0e4, 0.0)
     assert params["ft_sensor"]["filter_coefficient"] == 0.2
     ours = example["admittance_controller"]["ros__parameters"]
-    assert {k: v for k, v in params.items() if k not in ("admittance", "ft_sensor")} == {k: v for k, v in ours.items() if k not in ("admittance", "ft_sensor")}
+    assert {k: v for k, v in params.items() if k not in ("admittance", "ft_sensor")} == {
+        k: v for k, v in ours.items() if k not in ("admittance", "ft_sensor")
+    }
     assert doc["controller_manager"] == example["controller_manager"]
     for line in EXAMPLE.read_text(encoding="utf-8").splitlines():
         if line.lstrip().startswith("#"):
@@ -76,8 +80,10 @@ def test_export_takes_ros2_params_and_a_seed_design_says_they_were_not_used(seed
     src = seed_result.to_json(tmp_path / "in" / "controller.json")
     code, out, err = run_cli("export", src, "--format", "ros2", "--ros2-params", EXAMPLE, "--out", tmp_path / "out")
     assert code == 0, err
-    assert err.strip() == ("synth: warning: ros2: seed_fig3_13_ros2.yaml has no admittance_controller parameters: the stock controller "
-                           "does not run this seed-law design; run it with the C/C++ controller (synth export --format c or cpp), or "
-                           "design for the stock controller with law: admittance_controller (the robot's keys were not used)")
+    assert err.strip() == (
+        "synth: warning: ros2: seed_fig3_13_ros2.yaml has no admittance_controller parameters: the stock controller "
+        "does not run this seed-law design; run it with the C/C++ controller (synth export --format c or cpp), or "
+        "design for the stock controller with law: admittance_controller (the robot's keys were not used)"
+    )
     doc = read_parameters((tmp_path / "out" / "seed_fig3_13_ros2.yaml").read_text(encoding="utf-8"))
     assert set(doc) == {"synth_controller"}

@@ -33,12 +33,19 @@ ROBOT = {
     "joints": ["j1", "j2", "j3", "j4", "j5", "j6"],
     "command_interfaces": ["position"],
     "state_interfaces": ["position", "velocity"],
-    "kinematics": {"plugin_name": "kinematics_interface_kdl/KinematicsInterfaceKDL", "plugin_package": "kinematics_interface",
-                   "base": "base_link", "tip": "tool0"},
+    "kinematics": {
+        "plugin_name": "kinematics_interface_kdl/KinematicsInterfaceKDL",
+        "plugin_package": "kinematics_interface",
+        "base": "base_link",
+        "tip": "tool0",
+    },
     "ft_sensor": {"name": "fts", "frame": {"id": "tool0"}},
     "control": {"frame": {"id": "tool0"}},
     "fixed_world_frame": {"frame": {"id": "base_link"}},
-    "gravity_compensation": {"frame": {"id": "tool0"}, "CoG": {"pos": [0, 0, 0.05], "force": 9.81}},  # ints become doubles
+    "gravity_compensation": {
+        "frame": {"id": "tool0"},
+        "CoG": {"pos": [0, 0, 0.05], "force": 9.81},
+    },  # ints become doubles
 }
 
 
@@ -47,7 +54,11 @@ def stock(**changes) -> dict:
         "law": "admittance_controller",
         "status": "verified",
         "diagnosis": [],
-        "problem": {"name": "lab-rig-stock", "scheme": "position", "runtime": {"sample_time": 0.002, "delay_samples": 1}},
+        "problem": {
+            "name": "lab-rig-stock",
+            "scheme": "position",
+            "runtime": {"sample_time": 0.002, "delay_samples": 1},
+        },
         "discrete": {"sample_time": 0.002, "delay_samples": 1},
         "admittance": {"mass": M, "damping_ratio": ZETA, "stiffness": K, "damping": D, "filter_coefficient": C},
     }
@@ -68,8 +79,11 @@ def params_of(text: str) -> dict:
 
 # ---- the definition's facts ----------------------------------------------------------------------------
 
+
 def _upstream() -> dict[str, dict]:
-    root = yaml.safe_load((EXAMPLES / "admittance_controller_parameters.yaml").read_text(encoding="utf-8"))["admittance_controller"]
+    root = yaml.safe_load((EXAMPLES / "admittance_controller_parameters.yaml").read_text(encoding="utf-8"))[
+        "admittance_controller"
+    ]
 
     def walk(node, prefix):
         for key, value in node.items():
@@ -83,7 +97,9 @@ def _upstream() -> dict[str, dict]:
 
 def test_the_table_is_the_upstream_definition():
     up = _upstream()
-    ours = {p.name: p for p in definition.PARAMETERS if p.name != "update_rate"}  # update_rate is controller_interface's
+    ours = {
+        p.name: p for p in definition.PARAMETERS if p.name != "update_rate"
+    }  # update_rate is controller_interface's
     assert set(ours) == set(up)
     for name, d in up.items():
         p = ours[name]
@@ -91,11 +107,15 @@ def test_the_table_is_the_upstream_definition():
         assert p.type == d["type"], name
         assert p.required == ("default_value" not in d), name
         if "default_value" in d:
-            assert p.default == (tuple(d["default_value"]) if isinstance(d["default_value"], list) else d["default_value"]), name
+            assert p.default == (
+                tuple(d["default_value"]) if isinstance(d["default_value"], list) else d["default_value"]
+            ), name
         assert p.size == rules.get("fixed_size<>"), name
         assert p.bounds == (tuple(rules["element_bounds<>"]) if "element_bounds<>" in rules else None), name
         assert p.lower == (rules["gt_eq"][0] if "gt_eq" in rules else None), name
-        assert set(rules) <= {"fixed_size<>", "element_bounds<>", "gt_eq"}, f"{name}: a validator the checker does not know"
+        assert set(rules) <= {"fixed_size<>", "element_bounds<>", "gt_eq"}, (
+            f"{name}: a validator the checker does not know"
+        )
     assert len(definition.ROBOT_KEYS) == 13 and not set(definition.ROBOT_KEYS) & set(definition.DESIGN_KEYS)
 
 
@@ -125,6 +145,7 @@ def test_the_checker_finds_each_kind_of_refusal():
 
 # ---- the file as designed ------------------------------------------------------------------------------
 
+
 @pytest.mark.parametrize("axis, index", [("x", 0), ("y", 1), ("z", 2)])
 def test_stock_file_with_the_robot_keys_loads_as_designed(axis, index):
     text, ok, reasons, rate, exact = ros2_parameters(with_robot(), axis=axis)
@@ -135,12 +156,17 @@ def test_stock_file_with_the_robot_keys_loads_as_designed(axis, index):
     a = params["admittance"]
     assert a["selected_axes"] == [j == index for j in range(6)]
     assert (a["mass"][index], a["damping_ratio"][index], a["stiffness"][index]) == (M, ZETA, K)
-    assert math.isclose(2 * a["damping_ratio"][index] * math.sqrt(a["mass"][index] * a["stiffness"][index]), D, rel_tol=1e-14)
+    assert math.isclose(
+        2 * a["damping_ratio"][index] * math.sqrt(a["mass"][index] * a["stiffness"][index]), D, rel_tol=1e-14
+    )
     assert a["joint_damping"] == 0.0 and type(a["joint_damping"]) is float
     assert params["ft_sensor"]["filter_coefficient"] == C
     assert params["update_rate"] == doc["controller_manager"]["ros__parameters"]["update_rate"] == 500
     assert doc["controller_manager"]["ros__parameters"]["admittance_controller"] == {"type": definition.PLUGIN_TYPE}
-    assert params["gravity_compensation"]["CoG"]["pos"] == [0.0, 0.0, 0.05] and type(params["gravity_compensation"]["CoG"]["force"]) is float
+    assert (
+        params["gravity_compensation"]["CoG"]["pos"] == [0.0, 0.0, 0.05]
+        and type(params["gravity_compensation"]["CoG"]["force"]) is float
+    )
     assert params["joints"] == ROBOT["joints"]
     assert ros2_notes(with_robot(), text) == []
     assert "synth_controller" not in doc, "the stock law has no custom-controller block"
@@ -155,7 +181,9 @@ def test_without_robot_keys_every_key_is_there_the_robot_s_empty_and_named():
     found = definition.issues(params)
     assert {i.name for i in found} == set(definition.ROBOT_KEYS) and {i.kind for i in found} == {"empty"}
     (note,) = ros2_notes(data, text)
-    assert note.startswith("ros2: fill your robot's keys in lab_rig_stock_ros2.yaml (written empty, so admittance_controller refuses to load): joints, ")
+    assert note.startswith(
+        "ros2: fill your robot's keys in lab_rig_stock_ros2.yaml (written empty, so admittance_controller refuses to load): joints, "
+    )
     assert all(name in note for name in definition.ROBOT_KEYS)
     assert "# Written empty, so admittance_controller refuses to load until you give them:" in text
 
@@ -183,25 +211,36 @@ def test_synth_run_refuses_bad_robot_keys_before_the_synthesis(tmp_path):
     raw["ros2"] = {"kinematics": {"plugin": "kdl"}}
     code, out, err = run_cli("run", write_yaml(tmp_path / "p.yaml", raw), "--out", tmp_path / "out")
     assert code == 2 and out == ""
-    assert err.strip() == (f"synth: error: ros2.kinematics.plugin: is not a parameter of admittance_controller (ros2_controllers "
-                           f"{definition.COMMIT[:7]}); check its spelling (docs/ros2.md lists the robot's keys)")
+    assert err.strip() == (
+        f"synth: error: ros2.kinematics.plugin: is not a parameter of admittance_controller (ros2_controllers "
+        f"{definition.COMMIT[:7]}); check its spelling (docs/ros2.md lists the robot's keys)"
+    )
     assert not (tmp_path / "out").exists()
 
 
 def test_a_rate_that_is_not_a_whole_number_of_hz_is_refused():
     data = stock(discrete={"sample_time": 0.003, "delay_samples": 1})
-    with pytest.raises(DesignError, match=r"^discrete.sample_time 0.003 s is 333.333 Hz, not a whole number of Hz, and ros2_control's update_rate is an "
-                                          r"integer; export at a sample time of 1/N s, e.g. synth export --sample-time 0.003125 \(320 Hz\) or 0.0025 \(400 Hz\), "
-                                          r"which checks the design again at that rate$"):
+    with pytest.raises(
+        DesignError,
+        match=r"^discrete.sample_time 0.003 s is 333.333 Hz, not a whole number of Hz, and ros2_control's update_rate is an "
+        r"integer; export at a sample time of 1/N s, e.g. synth export --sample-time 0.003125 \(320 Hz\) or 0.0025 \(400 Hz\), "
+        r"which checks the design again at that rate$",
+    ):
         ros2_parameters(data)
     assert ros2_parameters(stock(discrete={"sample_time": 1 / 3000, "delay_samples": 1}))[3] == 3000
 
 
-@pytest.mark.parametrize("change, message", [
-    ({"mass": 5e-5}, r"^the design's admittance.mass entry 5e-05 is outside \[0.0001, 1000000.0\]; admittance_controller refuses it"),
-    ({"damping": 100.0}, r"^controller.json admittance.damping is not 2 damping_ratio sqrt\(mass stiffness\)"),
-    ({"filter_coefficient": 0.0}, r"^controller.json admittance.filter_coefficient 0.0 is not in \(0, 1\]"),
-])
+@pytest.mark.parametrize(
+    "change, message",
+    [
+        (
+            {"mass": 5e-5},
+            r"^the design's admittance.mass entry 5e-05 is outside \[0.0001, 1000000.0\]; admittance_controller refuses it",
+        ),
+        ({"damping": 100.0}, r"^controller.json admittance.damping is not 2 damping_ratio sqrt\(mass stiffness\)"),
+        ({"filter_coefficient": 0.0}, r"^controller.json admittance.filter_coefficient 0.0 is not in \(0, 1\]"),
+    ],
+)
 def test_a_design_the_controller_would_not_run_as_written_is_refused(change, message):
     data = stock()
     data["admittance"] = {**data["admittance"], **change}
@@ -216,13 +255,16 @@ def test_an_unverified_design_gets_a_file_the_controller_refuses():
     data = with_robot()
     data["status"] = "unverified"
     text = ros2_parameters(data, axis="z", stamp=stamp)[0]
-    assert text.startswith("# ROS 2 parameters exported by synth for problem: lab-rig-stock (status unverified)\n# " + stamp + "\n")
+    assert text.startswith(
+        "# ROS 2 parameters exported by synth for problem: lab-rig-stock (status unverified)\n# " + stamp + "\n"
+    )
     params = params_of(text)
     assert definition.check_parameters(params) == ["admittance.mass entry 0.0 is outside [0.0001, 1000000.0]"] * 5
     assert params["admittance"]["mass"][2] == M, "the designed value is still there to read"
 
 
 # ---- merged into the user's own file ---------------------------------------------------------------------
+
 
 def test_merged_into_their_file_keeps_every_comment_and_their_robot_keys():
     theirs_text = THEIRS.read_text(encoding="utf-8")
@@ -234,11 +276,21 @@ def test_merged_into_their_file_keeps_every_comment_and_their_robot_keys():
     params = params_of(text)
     assert definition.check_parameters(params) == []
     ours = read_parameters(theirs_text)["admittance_controller"]["ros__parameters"]
-    for key in ("joints", "command_interfaces", "state_interfaces", "chainable_command_interfaces", "kinematics", "control", "gravity_compensation"):
+    for key in (
+        "joints",
+        "command_interfaces",
+        "state_interfaces",
+        "chainable_command_interfaces",
+        "kinematics",
+        "control",
+        "gravity_compensation",
+    ):
         assert params[key] == ours[key], key
     a = params["admittance"]
     assert (a["mass"][2], a["damping_ratio"][2], a["stiffness"][2]) == (M, ZETA, K)
-    assert a["mass"][:2] + a["mass"][3:] == ours["admittance"]["mass"][:2] + ours["admittance"]["mass"][3:], "their other axes stay"
+    assert a["mass"][:2] + a["mass"][3:] == ours["admittance"]["mass"][:2] + ours["admittance"]["mass"][3:], (
+        "their other axes stay"
+    )
     assert params["ft_sensor"]["filter_coefficient"] == C and a["joint_damping"] == 0.0
     assert ros2_notes(data, text, theirs=THEIRS) == [
         "ros2: controller_manager.update_rate is 500 Hz (1/Ts of the design), not 1000 Hz as in admittance_controller.yaml: "
@@ -253,20 +305,31 @@ def test_the_problem_s_keys_go_over_theirs_and_the_controller_is_found_by_its_ty
     data = with_robot({"joints": ["a1", "a2"], "kinematics": {"tip": "flange"}})
     out = ros2_parameters(data, theirs=theirs)[0]
     doc = read_parameters(out)
-    assert "admittance_controller" not in doc and "admittance_controller" not in doc["controller_manager"]["ros__parameters"]
+    assert (
+        "admittance_controller" not in doc
+        and "admittance_controller" not in doc["controller_manager"]["ros__parameters"]
+    )
     name, params = controller_parameters(doc)
     assert name == "arm_admittance" and params["joints"] == ["a1", "a2"] and params["kinematics"]["tip"] == "flange"
     assert params["kinematics"]["base"] == "base_link" and params["admittance"]["stiffness"][2] == K
 
 
-@pytest.mark.parametrize("content, message", [
-    ("a: [1, 2\n", r"^--ros2-params .*bad.yaml: is not YAML \("),
-    ("- 1\n- 2\n", r"^--ros2-params .*bad.yaml: is a list, not a mapping"),
-    ("controller_manager:\n  ros__parameters:\n    a: {type: admittance_controller/AdmittanceController}\n"
-     "    b: {type: admittance_controller/AdmittanceController}\n", r"the controller manager has 2 admittance controllers \(a, b\); give a file with one"),
-    ("admittance_controller:\n  ros__parameters:\n    gravity_compensation:\n      CoG:\n        force: 9\n",
-     r"^--ros2-params .*bad.yaml: gravity_compensation.CoG.force = 9 is not of type double .*fix the robot's key"),
-])
+@pytest.mark.parametrize(
+    "content, message",
+    [
+        ("a: [1, 2\n", r"^--ros2-params .*bad.yaml: is not YAML \("),
+        ("- 1\n- 2\n", r"^--ros2-params .*bad.yaml: is a list, not a mapping"),
+        (
+            "controller_manager:\n  ros__parameters:\n    a: {type: admittance_controller/AdmittanceController}\n"
+            "    b: {type: admittance_controller/AdmittanceController}\n",
+            r"the controller manager has 2 admittance controllers \(a, b\); give a file with one",
+        ),
+        (
+            "admittance_controller:\n  ros__parameters:\n    gravity_compensation:\n      CoG:\n        force: 9\n",
+            r"^--ros2-params .*bad.yaml: gravity_compensation.CoG.force = 9 is not of type double .*fix the robot's key",
+        ),
+    ],
+)
 def test_a_file_of_theirs_that_cannot_be_used_is_refused_in_one_line(tmp_path, content, message):
     bad = tmp_path / "bad.yaml"
     bad.write_text(content, encoding="utf-8")
@@ -280,7 +343,10 @@ def test_their_long_floats_read_back_exactly(tmp_path):
     rng = random.Random(7)
     values = [10 ** rng.uniform(-12, 12) for _ in range(200)]
     theirs = tmp_path / "t.yaml"
-    theirs.write_text("admittance_controller:\n  ros__parameters:\n    extra: [" + ", ".join(repr(v) for v in values) + "]\n", encoding="utf-8")
+    theirs.write_text(
+        "admittance_controller:\n  ros__parameters:\n    extra: [" + ", ".join(repr(v) for v in values) + "]\n",
+        encoding="utf-8",
+    )
     out = ros2_parameters(stock(), theirs=theirs)[0]
     assert params_of(out)["extra"] == values
 
@@ -295,6 +361,7 @@ def test_write_exports_takes_their_file_and_the_set_lists_it(tmp_path):
 
 # ---- the problem's ros2: section ----------------------------------------------------------------------------
 
+
 def test_the_problem_s_ros2_section_is_kept_loosely_checked_and_absent_when_not_given():
     from conftest import seed_dict
 
@@ -308,8 +375,10 @@ def test_the_problem_s_ros2_section_is_kept_loosely_checked_and_absent_when_not_
     p = load_problem(raw)
     assert p.ros2_keys == ROBOT and p.model_dump(mode="json")["ros2"] == ROBOT
     assert load_problem(p.model_dump(mode="json")) == p and hash(p) == hash(load_problem(raw)), "hashable, round trip"
-    for bad, message in (([1], r"^ros2: must be a mapping of the robot's admittance_controller parameters \(got \[1\]\)"),
-                         ({"joints": [{"a": 1}]}, r"^ros2.joints: \[\{'a': 1\}\] is not a ROS 2 parameter value; give a string")):
+    for bad, message in (
+        ([1], r"^ros2: must be a mapping of the robot's admittance_controller parameters \(got \[1\]\)"),
+        ({"joints": [{"a": 1}]}, r"^ros2.joints: \[\{'a': 1\}\] is not a ROS 2 parameter value; give a string"),
+    ):
         raw["ros2"] = bad
         with pytest.raises(ProblemError, match=message):
             load_problem(raw)

@@ -122,7 +122,8 @@ def expressible(data: dict) -> tuple[bool, tuple[str, ...]]:
     num, den = list(filt.get("num", [1.0])), list(filt.get("den", [1.0]))
     reasons = [
         "the design is of the seed's law, not law: admittance_controller: the stock controller's update (spring on the "
-        "measured displacement, its own wrench smoothing and the robot's position loop) is not the loop controller.json certifies"
+        "measured displacement, its own wrench smoothing and the robot's position loop) is not the loop "
+        "controller.json certifies"
     ]
     if not (len(num) == len(den) and np.allclose(num, den, rtol=1e-12, atol=0.0)):
         kind = "G_f" if data["problem"]["scheme"] == "position" else "the force feed-forward (m/m_d)/Q - 1"
@@ -146,7 +147,9 @@ def _rate(ts: float) -> tuple[int, bool]:
     return update_rate, abs(update_rate - rate) <= 1e-9 * rate
 
 
-def ros2_parameters(data: dict, *, axis: str = "z", stamp: str = "", theirs: str | Path | None = None) -> tuple[str, bool, tuple[str, ...], int, bool]:
+def ros2_parameters(
+    data: dict, *, axis: str = "z", stamp: str = "", theirs: str | Path | None = None
+) -> tuple[str, bool, tuple[str, ...], int, bool]:
     """The parameter file text for ``controller.json`` content with a ``discrete`` section.
 
     Parameters
@@ -178,7 +181,9 @@ def ros2_parameters(data: dict, *, axis: str = "z", stamp: str = "", theirs: str
         raise DesignError(f"contact axis {axis!r} is not one of x, y, z; give --axis x, y or z")
     disc = data.get("discrete")
     if not disc:
-        raise DesignError("the controller has no discrete section; write it with synth run or synth export --format json")
+        raise DesignError(
+            "the controller has no discrete section; write it with synth run or synth export --format json"
+        )
     ts = float(disc["sample_time"])
     rate, exact = _rate(ts)
     ok, reasons = expressible(data)
@@ -187,8 +192,10 @@ def ros2_parameters(data: dict, *, axis: str = "z", stamp: str = "", theirs: str
     if not exact:
         lo, hi = _round_rates(1.0 / ts)
         raise DesignError(
-            f"discrete.sample_time {ts!r} s is {1.0 / ts:.6g} Hz, not a whole number of Hz, and ros2_control's update_rate is an "
-            f"integer; export at a sample time of 1/N s, e.g. synth export --sample-time {1.0 / lo!r} ({lo} Hz) or {1.0 / hi!r} "
+            f"discrete.sample_time {ts!r} s is {1.0 / ts:.6g} Hz, not a whole number of Hz, and ros2_control's "
+            "update_rate is an "
+            f"integer; export at a sample time of 1/N s, e.g. synth export --sample-time {1.0 / lo!r} ({lo} Hz) or "
+            f"{1.0 / hi!r} "
             f"({hi} Hz), which checks the design again at that rate"
         )
     return _stock_file(data, axis, stamp, theirs, rate), ok, reasons, rate, exact
@@ -196,12 +203,17 @@ def ros2_parameters(data: dict, *, axis: str = "z", stamp: str = "", theirs: str
 
 # ---- the seed's law: no admittance_controller parameters, the custom controller's blocks ----------------------
 
+
 def _seed_file(data: dict, axis: str, stamp: str, reasons: tuple[str, ...]) -> str:
     """The seed-law file: the header that says the stock controller does not run it, and ``synth_controller``."""
     name = str(data["problem"].get("name", ""))
     lines = [
         f"# ROS 2 parameters exported by synth for problem: {_comment(name)} (status {_comment(data.get('status', ''))})",
-        *([f"# {_comment(stamp)}", "# Do not run this on a robot: the design does not meet its problem's criteria."] if stamp else []),
+        *(
+            [f"# {_comment(stamp)}", "# Do not run this on a robot: the design does not meet its problem's criteria."]
+            if stamp
+            else []
+        ),
         "#",
         "# NOT FOR ros2_control's stock admittance_controller: this file has no admittance_controller",
         "# parameters, so that controller refuses to load it. The stock controller does not run this design:",
@@ -246,7 +258,8 @@ def _mass_block(disc: dict) -> list[str]:
         "    # The law takes the arm's mass along the contact normal as a runtime input (manipulator.law_mass: pose):",
         "    # the mass must be updated every sample from the current pose q, m = 1/(n^T J(q) M(q)^-1 J(q)^T n)",
         "    # (tangential directions free; n^T (J(q) M(q)^-1 J(q)^T)^-1 n when held), M the joint-space inertia,",
-        f"    # J the translational tip Jacobian, n the contact normal, within [{ros2_float(free['mass_range'][0])}, {ros2_float(free['mass_range'][1])}] kg.",
+        f"    # J the translational tip Jacobian, n the contact normal, within [{ros2_float(free['mass_range'][0])}, "
+        f"{ros2_float(free['mass_range'][1])}] kg.",
         "    # the law per unit mass, scaled by the mass m [kg] of the current pose every sample:",
         f"    #   {free['law']}",
         f"    #   {_comment(free['mass'])}",
@@ -264,7 +277,9 @@ def _mass_block(disc: dict) -> list[str]:
     ]
 
 
-def _synth_block(data: dict, name: str, stamp: str, ok: bool, reasons: tuple[str, ...], coeff: float, axis: str) -> list[str]:
+def _synth_block(
+    data: dict, name: str, stamp: str, ok: bool, reasons: tuple[str, ...], coeff: float, axis: str
+) -> list[str]:
     """The ``synth_controller`` parameters: the exported sampled law's settings and its filter chains, for a custom controller."""
     disc = data["discrete"]
     return [
@@ -405,7 +420,10 @@ def _manager_entries(doc) -> list[str]:
 def _controller_name(doc, where: str) -> str:
     names = _manager_entries(doc)
     if len(names) > 1:
-        raise DesignError(f"{where}: the controller manager has {len(names)} admittance controllers ({', '.join(names)}); give a file with one")
+        raise DesignError(
+            f"{where}: the controller manager has {len(names)} admittance controllers ({', '.join(names)}); give a "
+            "file with one"
+        )
     name = names[0] if names else "admittance_controller"
     return next((k for k in (name, "/" + name) if k in doc), name)
 
@@ -417,7 +435,9 @@ def controller_parameters(doc) -> tuple[str, dict]:
     name = _controller_name(doc, "the ROS 2 file")
     params = (doc.get(name) or {}).get("ros__parameters") if isinstance(doc.get(name), dict) else None
     if not isinstance(params, dict):
-        raise DesignError(f"the ROS 2 file has no {name}.ros__parameters; it holds no admittance_controller configuration")
+        raise DesignError(
+            f"the ROS 2 file has no {name}.ros__parameters; it holds no admittance_controller configuration"
+        )
     return name, params
 
 
@@ -427,7 +447,9 @@ def _node(parent, key: str, where: str):
     if parent.get(key) is None:
         parent[key] = CommentedMap()
     if not isinstance(parent[key], dict):
-        raise DesignError(f"{where}{key} is {parent[key]!r}, not a mapping; give the ros2_control layout (name: ros__parameters: ...)")
+        raise DesignError(
+            f"{where}{key} is {parent[key]!r}, not a mapping; give the ros2_control layout (name: ros__parameters: ...)"
+        )
     return parent[key]
 
 
@@ -486,8 +508,10 @@ def check_robot_keys(mapping) -> list[str]:
         if name in definition.DESIGN_KEYS:
             out.append(f"ros2.{name}: comes from the design, not the robot; remove it from ros2:")
         elif p is None:
-            out.append(f"ros2.{name}: is not a parameter of admittance_controller (ros2_controllers {definition.COMMIT[:7]}); "
-                       "check its spelling (docs/ros2.md lists the robot's keys)")
+            out.append(
+                f"ros2.{name}: is not a parameter of admittance_controller (ros2_controllers {definition.COMMIT[:7]}); "
+                "check its spelling (docs/ros2.md lists the robot's keys)"
+            )
         else:
             out += [f"ros2.{i.text}" for i in definition.check_value(p, _typed(p, value))]
     return out
@@ -501,32 +525,52 @@ def _load_theirs(y, theirs: str | Path):
     try:
         text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
-        raise DesignError(f"--ros2-params {path}: cannot be read ({getattr(exc, 'strerror', None) or exc}); give your ros2_control parameter file") from None
+        raise DesignError(
+            f"--ros2-params {path}: cannot be read ({getattr(exc, 'strerror', None) or exc}); give your ros2_control "
+            "parameter file"
+        ) from None
     try:
         doc = y.load(text)
     except YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         at = f" at line {mark.line + 1}" if mark is not None else ""
-        raise DesignError(f"--ros2-params {path}: is not YAML ({getattr(exc, 'problem', None) or 'unreadable'}{at}); fix the file") from None
+        raise DesignError(
+            f"--ros2-params {path}: is not YAML ({getattr(exc, 'problem', None) or 'unreadable'}{at}); fix the file"
+        ) from None
     if doc is None:
         doc = CommentedMap()
     if not isinstance(doc, dict):
-        raise DesignError(f"--ros2-params {path}: is a {'list' if isinstance(doc, list) else 'single value'}, not a mapping; give a ros2_control parameter file")
+        raise DesignError(
+            f"--ros2-params {path}: is a {'list' if isinstance(doc, list) else 'single value'}, not a mapping; give a "
+            "ros2_control parameter file"
+        )
     return doc
 
 
 def _design(data: dict) -> tuple[float, float, float, float]:
     adm = data.get("admittance")
     if not isinstance(adm, dict):
-        raise DesignError("controller.json has law: admittance_controller but no admittance section; write it again with synth run")
+        raise DesignError(
+            "controller.json has law: admittance_controller but no admittance section; write it again with synth run"
+        )
     try:
         m, zeta, k, c = (float(adm[key]) for key in ("mass", "damping_ratio", "stiffness", "filter_coefficient"))
     except (KeyError, TypeError, ValueError):
-        raise DesignError("controller.json admittance needs numbers mass, damping_ratio, stiffness and filter_coefficient; write it again with synth run") from None
+        raise DesignError(
+            "controller.json admittance needs numbers mass, damping_ratio, stiffness and filter_coefficient; write "
+            "it again with synth run"
+        ) from None
     if not 0.0 < c <= 1.0:
-        raise DesignError(f"controller.json admittance.filter_coefficient {c!r} is not in (0, 1]; write it again with synth run")
-    if adm.get("damping") is not None and not math.isclose(2.0 * zeta * math.sqrt(m * k), float(adm["damping"]), rel_tol=1e-9, abs_tol=0.0):
-        raise DesignError("controller.json admittance.damping is not 2 damping_ratio sqrt(mass stiffness); the file was changed by hand: write it again")
+        raise DesignError(
+            f"controller.json admittance.filter_coefficient {c!r} is not in (0, 1]; write it again with synth run"
+        )
+    if adm.get("damping") is not None and not math.isclose(
+        2.0 * zeta * math.sqrt(m * k), float(adm["damping"]), rel_tol=1e-9, abs_tol=0.0
+    ):
+        raise DesignError(
+            "controller.json admittance.damping is not 2 damping_ratio sqrt(mass stiffness); the file was changed by "
+            "hand: write it again"
+        )
     return m, zeta, k, c
 
 
@@ -587,7 +631,9 @@ def _set_design(params, data: dict, axis: str, stamp: str, rate: int, where: str
         "ft_sensor.filter_coefficient": _Float(c),
         "admittance.selected_axes": _seq([j == i for j in range(6)]),
         "admittance.mass": _seq([_Float(v) for v in mass]),
-        "admittance.damping_ratio": _seq([_Float(v) for v in _six(params, "admittance.damping_ratio", zeta, i, keep=keep)]),
+        "admittance.damping_ratio": _seq(
+            [_Float(v) for v in _six(params, "admittance.damping_ratio", zeta, i, keep=keep)]
+        ),
         "admittance.stiffness": _seq([_Float(v) for v in _six(params, "admittance.stiffness", k, i, keep=keep)]),
         "admittance.joint_damping": _Float(0.0),
     }
@@ -612,27 +658,46 @@ def _stock_header(data: dict, axis: str, stamp: str, rate: int, theirs, params) 
     m, zeta, k, c = _design(data)
     disc = data["discrete"]
     name = str(data["problem"].get("name", ""))
-    unfilled = [i.name for i in definition.issues(params) if i.kind in ("missing", "empty") and i.name in definition.ROBOT_KEYS]
+    unfilled = [
+        i.name for i in definition.issues(params) if i.kind in ("missing", "empty") and i.name in definition.ROBOT_KEYS
+    ]
     robot = (["the problem's ros2: section"] if data["problem"].get("ros2") else []) + (
-        [f"{Path(theirs).name} (--ros2-params), merged with its comments kept"] if theirs is not None else [])
+        [f"{Path(theirs).name} (--ros2-params), merged with its comments kept"] if theirs is not None else []
+    )
     lines = [
         f"# ROS 2 parameters exported by synth for problem: {_comment(name)} (status {_comment(data.get('status', ''))})",
-        *([f"# {_comment(stamp)}",
-           "# admittance.mass is 0.0 on every axis but the contact axis, which admittance_controller refuses",
-           "# (mass >= 1e-4): this file does not load. Do not run the design: it does not meet its problem's criteria."]
-          if stamp else []),
+        *(
+            [
+                f"# {_comment(stamp)}",
+                "# admittance.mass is 0.0 on every axis but the contact axis, which admittance_controller refuses",
+                "# (mass >= 1e-4): this file does not load. Do not run the design: it does not meet its problem's "
+                "criteria.",
+            ]
+            if stamp
+            else []
+        ),
         "#",
         f"# ros2_control's stock admittance_controller (ros2_controllers {definition.COMMIT[:7]}) running the design",
-        f"# as designed (law: admittance_controller). Contact axis {axis} (index {AXES.index(axis)}), the only selected axis:",
+        f"# as designed (law: admittance_controller). Contact axis {axis} (index {AXES.index(axis)}), the only "
+        "selected axis:",
         f"#   admittance.mass {ros2_float(m)} kg, damping_ratio {ros2_float(zeta)} (damping {ros2_float(2.0 * zeta * math.sqrt(m * k))} N s/m),",
-        f"#   stiffness {ros2_float(k)} N/m, ft_sensor.filter_coefficient {ros2_float(c)}, admittance.joint_damping 0.0,",
-        f"#   update_rate {rate} Hz = 1/Ts (Ts = {ros2_float(float(disc['sample_time']))} s) for the controller manager and the controller.",
-        f"# The design assumes the robot's position loop tracks the command after {int(disc['delay_samples'])} sample(s) of delay.",
+        f"#   stiffness {ros2_float(k)} N/m, ft_sensor.filter_coefficient {ros2_float(c)}, admittance.joint_damping "
+        "0.0,",
+        f"#   update_rate {rate} Hz = 1/Ts (Ts = {ros2_float(float(disc['sample_time']))} s) for the controller "
+        "manager and the controller.",
+        f"# The design assumes the robot's position loop tracks the command after {int(disc['delay_samples'])} "
+        "sample(s) of delay.",
         "# The other axes are not driven by the wrench; they hold their reference with the impedance at their",
         "# index (the contact axis' where the file gave none): set them for your task.",
         "# The robot's keys: " + (" and ".join(robot) if robot else "none given") + ".",
-        *(["# Written empty, so admittance_controller refuses to load until you give them:",
-           *[f"#   {n}" for n in unfilled]] if unfilled else []),
+        *(
+            [
+                "# Written empty, so admittance_controller refuses to load until you give them:",
+                *[f"#   {n}" for n in unfilled],
+            ]
+            if unfilled
+            else []
+        ),
         "#",
         f"# Sign of the measured force: {_comment(SIGN_TEXT)}",
         f"# {_comment(SIGN_CHECK)}",
@@ -654,32 +719,51 @@ def ros2_notes(data: dict, text: str, *, theirs: str | Path | None = None) -> li
     file = f"{c_identifier(str(data['problem'].get('name', '')))}_ros2.yaml"
     ok, _ = expressible(data)
     if not ok:
-        if not ((data["problem"].get("ros2") or theirs is not None)):
+        if not (data["problem"].get("ros2") or theirs is not None):
             return []
-        return [f"ros2: {file} has no admittance_controller parameters: the stock controller does not run this seed-law design; "
-                "run it with the C/C++ controller (synth export --format c or cpp), or design for the stock controller with "
-                "law: admittance_controller (the robot's keys were not used)"]
+        return [
+            f"ros2: {file} has no admittance_controller parameters: the stock controller does not run this seed-law "
+            "design; "
+            "run it with the C/C++ controller (synth export --format c or cpp), or design for the stock controller "
+            "with "
+            "law: admittance_controller (the robot's keys were not used)"
+        ]
     doc = read_parameters(text)
     name, params = controller_parameters(doc)
     found = definition.issues(params)
     notes = []
     unfilled = [i.name for i in found if i.kind in ("missing", "empty") and i.name in definition.ROBOT_KEYS]
     if unfilled:
-        notes.append(f"ros2: fill your robot's keys in {file} (written empty, so admittance_controller refuses to load): "
-                     f"{', '.join(unfilled)}; give them in the problem's ros2: section or with synth export --ros2-params YOUR.yaml")
+        notes.append(
+            f"ros2: fill your robot's keys in {file} (written empty, so admittance_controller refuses to load): "
+            f"{', '.join(unfilled)}; give them in the problem's ros2: section or with synth export --ros2-params "
+            "YOUR.yaml"
+        )
     unknown = [i.name for i in found if i.kind == "unknown"]
     if unknown:
-        notes.append(f"ros2: {name} has keys admittance_controller's definition does not have (left as they are): {', '.join(unknown)}")
+        notes.append(
+            f"ros2: {name} has keys admittance_controller's definition does not have (left as they are): {', '.join(unknown)}"
+        )
     if theirs is not None:
-        before = (((read_parameters(Path(theirs).read_text(encoding="utf-8")) or {}).get("controller_manager") or {}).get("ros__parameters") or {}).get("update_rate")
+        before = (
+            ((read_parameters(Path(theirs).read_text(encoding="utf-8")) or {}).get("controller_manager") or {}).get(
+                "ros__parameters"
+            )
+            or {}
+        ).get("update_rate")
         after = doc["controller_manager"]["ros__parameters"]["update_rate"]
         if before is not None and before != after:
-            notes.append(f"ros2: controller_manager.update_rate is {after} Hz (1/Ts of the design), not {before} Hz as in {Path(theirs).name}: "
-                         "every controller of that manager runs at the new rate")
+            notes.append(
+                f"ros2: controller_manager.update_rate is {after} Hz (1/Ts of the design), not {before} Hz as in "
+                f"{Path(theirs).name}: "
+                "every controller of that manager runs at the new rate"
+            )
     return notes
 
 
-def write_ros2(data: dict, out_dir: str | Path, *, ident: str, axis: str = "z", stamp: str = "", theirs: str | Path | None = None) -> Ros2Export:
+def write_ros2(
+    data: dict, out_dir: str | Path, *, ident: str, axis: str = "z", stamp: str = "", theirs: str | Path | None = None
+) -> Ros2Export:
     """Write ``<ident>_ros2.yaml`` into ``out_dir`` atomically (:func:`ros2_parameters`)."""
     text, ok, reasons, rate, exact = ros2_parameters(data, axis=axis, stamp=stamp, theirs=theirs)
     path = write_text_atomic(Path(out_dir) / f"{ident}_ros2.yaml", text)

@@ -114,8 +114,15 @@ PARAMETERS: tuple[Parameter, ...] = (
 BY_NAME = {p.name: p for p in PARAMETERS}
 REQUIRED = tuple(p.name for p in PARAMETERS if p.required)
 #: What a design sets (synth writes these; a robot's own keys never do).
-DESIGN_KEYS = ("update_rate", "ft_sensor.filter_coefficient", "admittance.selected_axes", "admittance.mass",
-               "admittance.damping_ratio", "admittance.stiffness", "admittance.joint_damping")
+DESIGN_KEYS = (
+    "update_rate",
+    "ft_sensor.filter_coefficient",
+    "admittance.selected_axes",
+    "admittance.mass",
+    "admittance.damping_ratio",
+    "admittance.stiffness",
+    "admittance.joint_damping",
+)
 #: The robot's keys the controller needs and no design can give (13).
 ROBOT_KEYS = tuple(n for n in REQUIRED if n not in DESIGN_KEYS)
 #: ``controller_manager.ros__parameters.update_rate`` [Hz].
@@ -169,23 +176,39 @@ def check_value(p: Parameter, value) -> list[Issue]:
     """What makes the controller refuse ``value`` for the parameter ``p`` (its type, emptiness, size, bounds)."""
     array = p.type.endswith("_array")
     if array and not isinstance(value, list):
-        return [Issue(p.name, "type", f"{p.name} = {value!r} is not a list; admittance_controller declares it {p.type}")]
+        return [
+            Issue(p.name, "type", f"{p.name} = {value!r} is not a list; admittance_controller declares it {p.type}")
+        ]
     items = value if array else [value]
     if array and not items:
-        return [Issue(p.name, "empty", f"{p.name} is an empty list, which ROS 2 cannot type: the controller refuses to load; give {p.type}"
-                      + (f" of {p.size} entries" if p.size else ""))]
+        return [
+            Issue(
+                p.name,
+                "empty",
+                f"{p.name} is an empty list, which ROS 2 cannot type: the controller refuses to load; give {p.type}"
+                + (f" of {p.size} entries" if p.size else ""),
+            )
+        ]
     wrong = [v for v in items if not _typed(v, p.type)]
     if wrong:
         hint = " (a ROS 2 double needs a decimal point: 1.0, not 1)" if p.type.startswith("double") else ""
         return [Issue(p.name, "type", f"{p.name} = {value!r} is not of type {p.type}{hint}")]
     out = []
     if p.type == "string" and value == "" and p.required:
-        out.append(Issue(p.name, "empty", f"{p.name} is empty: give your robot's (the controller does not run without it)"))
+        out.append(
+            Issue(p.name, "empty", f"{p.name} is empty: give your robot's (the controller does not run without it)")
+        )
     if p.size is not None and len(items) != p.size:
-        out.append(Issue(p.name, "size", f"{p.name} has {len(items)} entries; admittance_controller needs exactly {p.size}"))
+        out.append(
+            Issue(p.name, "size", f"{p.name} has {len(items)} entries; admittance_controller needs exactly {p.size}")
+        )
     if p.bounds is not None:
         lo, hi = p.bounds
-        out += [Issue(p.name, "bounds", f"{p.name} entry {v!r} is outside [{lo!r}, {hi!r}]") for v in items if not lo <= v <= hi]
+        out += [
+            Issue(p.name, "bounds", f"{p.name} entry {v!r} is outside [{lo!r}, {hi!r}]")
+            for v in items
+            if not lo <= v <= hi
+        ]
     if p.lower is not None and not (value > p.lower if p.strict else value >= p.lower):
         out.append(Issue(p.name, "bounds", f"{p.name} = {value!r} is not {'>' if p.strict else '>='} {p.lower!r}"))
     return out
@@ -206,13 +229,21 @@ def issues(params: dict) -> list[Issue]:
             value = lookup(params, p.name)
         except KeyError:
             if p.required:
-                out.append(Issue(p.name, "missing", f"{p.name} is missing: admittance_controller has no default for it"))
+                out.append(
+                    Issue(p.name, "missing", f"{p.name} is missing: admittance_controller has no default for it")
+                )
             continue
         out += check_value(p, value)
     known = set(BY_NAME) | set(_CONTROLLER_INTERFACE_KEYS)
     for name, _ in sorted(_leaves(params)):
         if name not in known:
-            out.append(Issue(name, "unknown", f"{name} is not a parameter of admittance_controller (ros2_controllers {COMMIT[:7]})"))
+            out.append(
+                Issue(
+                    name,
+                    "unknown",
+                    f"{name} is not a parameter of admittance_controller (ros2_controllers {COMMIT[:7]})",
+                )
+            )
     return out
 
 
