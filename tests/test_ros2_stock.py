@@ -152,7 +152,7 @@ def test_stock_file_with_the_robot_keys_loads_as_designed(axis, index):
     assert (ok, reasons, rate, exact) == (True, (), 500, True)
     doc = read_parameters(text)
     params = params_of(text)
-    assert definition.check_parameters(params) == []
+    assert definition.check_parameters(params) == [] and definition.check_file(doc) == []
     a = params["admittance"]
     assert a["selected_axes"] == [j == index for j in range(6)]
     assert (a["mass"][index], a["damping_ratio"][index], a["stiffness"][index]) == (M, ZETA, K)
@@ -382,3 +382,21 @@ def test_the_problem_s_ros2_section_is_kept_loosely_checked_and_absent_when_not_
         raw["ros2"] = bad
         with pytest.raises(ProblemError, match=message):
             load_problem(raw)
+
+
+def test_the_file_check_sees_the_manager_entry_and_its_rate():
+    doc = read_parameters(ros2_parameters(with_robot())[0])
+    assert definition.check_file(doc) == []
+    bad = copy.deepcopy(doc)
+    bad["controller_manager"]["ros__parameters"]["update_rate"] = 250
+    assert definition.check_file(bad) == [
+        "admittance_controller.update_rate 500 Hz is above the controller manager's 250 Hz"
+    ]
+    bad["controller_manager"]["ros__parameters"]["update_rate"] = 0
+    del bad["controller_manager"]["ros__parameters"]["admittance_controller"]
+    assert definition.check_file(bad) == [
+        f"the controller manager has 0 entries of type {definition.PLUGIN_TYPE}, not one",
+        "controller_manager.update_rate = 0 is not > 0.0",
+    ]
+    seed_like = {"synth_controller": {"ros__parameters": {"sample_time": 0.001}}}
+    assert definition.check_file(seed_like)[-1] == "admittance_controller.ros__parameters is missing"

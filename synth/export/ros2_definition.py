@@ -44,6 +44,7 @@ __all__ = [
     "ROBOT_KEYS",
     "MANAGER_UPDATE_RATE",
     "check_parameters",
+    "check_file",
     "check_value",
     "issues",
     "lookup",
@@ -250,3 +251,35 @@ def issues(params: dict) -> list[Issue]:
 def check_parameters(params: dict) -> list[str]:
     """:func:`issues` as one line each: empty when ``admittance_controller`` loads ``params`` as they are."""
     return [i.text for i in issues(params)]
+
+
+def check_file(doc) -> list[str]:
+    """:func:`check_parameters` for a whole parameter file's content, with the controller manager's entry and rate.
+
+    The file must have a ``controller_manager`` entry of type :data:`PLUGIN_TYPE` (the
+    controller's name; ``admittance_controller`` when there is none, which is then
+    reported), the manager's ``update_rate`` an ``int > 0`` [Hz], the controller's own
+    ``update_rate``, when given, not above it, and the controller's parameters as
+    :func:`check_parameters` wants them.
+    """
+    if not isinstance(doc, dict):
+        return ["the file is not a mapping of node names"]
+    cm = (
+        (doc.get("controller_manager") or {}).get("ros__parameters")
+        if isinstance(doc.get("controller_manager"), dict)
+        else None
+    )
+    cm = cm if isinstance(cm, dict) else {}
+    names = [k for k, v in cm.items() if isinstance(v, dict) and v.get("type") == PLUGIN_TYPE]
+    out = [] if len(names) == 1 else [f"the controller manager has {len(names)} entries of type {PLUGIN_TYPE}, not one"]
+    name = names[0] if names else "admittance_controller"
+    rate = cm.get("update_rate", MANAGER_UPDATE_RATE.default)
+    out += [f"controller_manager.{i.text}" for i in check_value(MANAGER_UPDATE_RATE, rate)]
+    node = doc.get(name) if isinstance(doc.get(name), dict) else {}
+    params = node.get("ros__parameters")
+    if not isinstance(params, dict):
+        return out + [f"{name}.ros__parameters is missing"]
+    own = params.get("update_rate")
+    if isinstance(own, int) and isinstance(rate, int) and 0 < rate < own:
+        out.append(f"{name}.update_rate {own} Hz is above the controller manager's {rate} Hz")
+    return out + check_parameters(params)
