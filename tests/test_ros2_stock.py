@@ -400,3 +400,45 @@ def test_the_file_check_sees_the_manager_entry_and_its_rate():
     ]
     seed_like = {"synth_controller": {"ros__parameters": {"sample_time": 0.001}}}
     assert definition.check_file(seed_like)[-1] == "admittance_controller.ros__parameters is missing"
+
+
+# ---- the file as ROS 2 itself types it ------------------------------------------------------------------------
+
+_RCL_TRUE = {"Y", "y", "yes", "Yes", "YES", "true", "True", "TRUE", "on", "On", "ON"}
+_RCL_FALSE = {"N", "n", "no", "No", "NO", "false", "False", "FALSE", "off", "Off", "OFF"}
+
+
+def _rcl_scalar(node):
+    """A scalar as rcl_yaml_param_parser types it (parse.c get_value): quoted is text; then bool, int, double, text."""
+    text = node.value
+    if node.style in ("'", '"'):
+        return text
+    if text in _RCL_TRUE or text in _RCL_FALSE:
+        return text in _RCL_TRUE
+    try:
+        return int(text, 10)
+    except ValueError:
+        pass
+    try:
+        return float(text)
+    except ValueError:
+        return text
+
+
+def _rcl_view(node):
+    if isinstance(node, yaml.MappingNode):
+        return {k.value: _rcl_view(v) for k, v in node.value}
+    if isinstance(node, yaml.SequenceNode):
+        return [_rcl_scalar(v) for v in node.value]
+    return _rcl_scalar(node)
+
+
+@pytest.mark.parametrize("robot", [ROBOT, {"joints": ["y", "on", "1", "2.5"], **{k: v for k, v in ROBOT.items() if k != "joints"}}])
+def test_ros2_reads_the_written_types(robot, tmp_path):
+    """An independent reader of the file with rcl's typing rules, not the YAML library synth writes with."""
+    for text in (ros2_parameters(with_robot(robot))[0], ros2_parameters(with_robot(robot), theirs=THEIRS)[0]):
+        doc = _rcl_view(yaml.compose(text))
+        params = doc["admittance_controller"]["ros__parameters"]
+        assert definition.check_file(doc) == []
+        assert doc["controller_manager"]["ros__parameters"]["update_rate"] == 500
+        assert params["joints"] == robot["joints"], "names stay strings for ROS 2, in either file"
