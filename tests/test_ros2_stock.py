@@ -433,7 +433,9 @@ def _rcl_view(node):
     return _rcl_scalar(node)
 
 
-@pytest.mark.parametrize("robot", [ROBOT, {"joints": ["y", "on", "1", "2.5"], **{k: v for k, v in ROBOT.items() if k != "joints"}}])
+@pytest.mark.parametrize(
+    "robot", [ROBOT, {"joints": ["y", "on", "1", "2.5"], **{k: v for k, v in ROBOT.items() if k != "joints"}}]
+)
 def test_ros2_reads_the_written_types(robot, tmp_path):
     """An independent reader of the file with rcl's typing rules, not the YAML library synth writes with."""
     for text in (ros2_parameters(with_robot(robot))[0], ros2_parameters(with_robot(robot), theirs=THEIRS)[0]):
@@ -442,3 +444,18 @@ def test_ros2_reads_the_written_types(robot, tmp_path):
         assert definition.check_file(doc) == []
         assert doc["controller_manager"]["ros__parameters"]["update_rate"] == 500
         assert params["joints"] == robot["joints"], "names stay strings for ROS 2, in either file"
+
+
+def test_a_stock_law_problem_with_a_rate_ros2_control_cannot_run_is_refused_before_the_synthesis():
+    from types import SimpleNamespace
+
+    from synth.export.ros2 import check_problem
+
+    def problem(law, ts):
+        return SimpleNamespace(law=law, runtime=SimpleNamespace(sample_time=ts), ros2_keys={})
+
+    assert check_problem(problem("admittance_controller", 0.002)) == [] and check_problem(problem("seed", 0.003)) == []
+    assert check_problem(problem("admittance_controller", 0.003)) == [
+        "runtime.sample_time: 0.003 s is 333.333 Hz, not a whole number of Hz, which ros2_control's update_rate needs "
+        "for law: admittance_controller; give 1/N s, e.g. 0.003125 (320 Hz) or 0.0025 (400 Hz)"
+    ]

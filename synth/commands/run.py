@@ -142,9 +142,9 @@ def run(args) -> int:
 
     t0 = time.perf_counter()
     problem = load_problem(args.problem)
-    from synth.export.ros2 import check_robot_keys
+    from synth.export.ros2 import check_problem
 
-    bad = check_robot_keys(problem.ros2_keys)  # before the synthesis, not after it
+    bad = check_problem(problem)  # the ROS 2 file's keys and rate, before the synthesis, not after it
     if bad:
         raise ProblemError("", bad[0])
     out = Path(args.out) if args.out else Path("results") / problem.file_stem

@@ -61,6 +61,7 @@ __all__ = [
     "write_ros2",
     "expressible",
     "check_robot_keys",
+    "check_problem",
     "read_parameters",
     "controller_parameters",
 ]
@@ -514,6 +515,24 @@ def check_robot_keys(mapping) -> list[str]:
             )
         else:
             out += [f"ros2.{i.text}" for i in definition.check_value(p, _typed(p, value))]
+    return out
+
+
+def check_problem(problem) -> list[str]:
+    """What keeps a problem's ROS 2 file from being written, found before its synthesis (empty: nothing), one line each.
+
+    The ``ros2:`` section (:func:`check_robot_keys`), and for ``law: admittance_controller``
+    a ``runtime.sample_time`` [s] whose rate is a whole number of Hz.
+    """
+    out = check_robot_keys(problem.ros2_keys)
+    law = getattr(problem, "law", None)
+    ts = float(problem.runtime.sample_time)
+    if str(getattr(law, "value", law)) == STOCK_LAW and not _rate(ts)[1]:
+        lo, hi = _round_rates(1.0 / ts)
+        out.append(
+            f"runtime.sample_time: {ts!r} s is {1.0 / ts:.6g} Hz, not a whole number of Hz, which ros2_control's "
+            f"update_rate needs for law: admittance_controller; give 1/N s, e.g. {1.0 / lo!r} ({lo} Hz) or {1.0 / hi!r} ({hi} Hz)"
+        )
     return out
 
 
