@@ -113,9 +113,18 @@ def synthesize(problem: Problem | dict | str, *, starts: int = 3, backend: str =
 
 
 def _synthesize(problem: Problem, starts: int, backend: str, progress, start: Design | None) -> Result:
-    result = _synthesize_once(problem, starts, backend, progress, start)
+    steps = [0]
+
+    def first(done: int, total: int, note: str = "") -> None:
+        steps[0] = total
+        progress(done, total, note)
+
+    def then(done: int, total: int, note: str = "") -> None:  # the second design's steps follow the first's
+        progress(steps[0] + done, steps[0] + total, note)
+
+    result = _synthesize_once(problem, starts, backend, progress and first, start)
     if _default_walls_failed(result) and not expired():
-        return _with_default_walls(result, starts, backend, progress, start)
+        return _with_default_walls(result, starts, backend, progress and then, start)
     return result
 
 
