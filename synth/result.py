@@ -18,7 +18,7 @@ from synth.criteria.certify import Certificate
 from synth.criteria.sampled import SampledReport
 from synth.model.loop import Design
 from synth.problem.spec import Problem
-from synth.verdict import INFEASIBLE, UNVERIFIED, VERIFIED, Verification, assess, sampled_loop
+from synth.verdict import INFEASIBLE, UNVERIFIED, VERIFIED, Verification, assess
 
 __all__ = ["Result", "VERIFIED", "INFEASIBLE", "UNVERIFIED", "SCHEMA_VERSION"]
 
@@ -70,11 +70,11 @@ class Result:
     ) -> "Result":
         """The result of a design with the verdict :func:`synth.verdict.assess` gives it (``holds``: the continuous criterion, if already known).
 
-        The sampled loop is checked here only when ``runtime.wall_stiffness``
-        requires it (its margins are added when it holds those walls); otherwise
-        :attr:`sampled` computes it when asked.
+        The sampled loop is checked against the required walls
+        (:func:`synth.verdict.required_walls`); its margins are added when
+        ``runtime.wall_stiffness`` is set and held.
         """
-        verdict = assess(problem, design, certificate=cert, continuous=holds, sampled=False, margins=True)
+        verdict = assess(problem, design, certificate=cert, continuous=holds, margins=True)
         return Result(problem, design, float(objective), verdict, bound, iterations)
 
     @property
@@ -99,13 +99,9 @@ class Result:
     def sampled(self) -> SampledReport | None:
         """The sampled loop against walls (:mod:`synth.criteria.sampled`); None when infeasible.
 
-        The verdict's when it checked the loop (``runtime.wall_stiffness`` set),
-        else :func:`synth.verdict.sampled_loop` of the design: reported beside
-        the status, which does not depend on it.
+        The verdict's: judged against the required walls (:func:`synth.verdict.required_walls`).
         """
-        if self.verdict is None:
-            return None
-        return self.verdict.sampled if self.verdict.sampled is not None else sampled_loop(self.problem, self.verdict.design)
+        return None if self.verdict is None else self.verdict.sampled
 
     def sampled_report(self) -> SampledReport | None:
         """:attr:`sampled` (kept for callers of the earlier method)."""

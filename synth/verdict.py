@@ -294,7 +294,6 @@ def assess(
     certificate: Certificate | None = None,
     continuous: bool | None = None,
     claimed_status: str | None = None,
-    sampled: bool = True,
     margins: bool = False,
 ) -> Verification:
     """Decide the status of ``design`` on ``problem`` (the shared function of ``run``, ``verify`` and ``export``).
@@ -309,8 +308,6 @@ def assess(
         Whether the continuous criterion holds; :func:`continuous_holds` when omitted.
     claimed_status : str, optional
         Carried into the result (the status a controller file claimed).
-    sampled : bool
-        Kept for callers: the sampled loop is always checked, against :func:`required_walls`.
     margins : bool
         When ``runtime.wall_stiffness`` is set and those walls hold, add the sampled
         loop's parameter margins (:func:`synth.criteria.sampled.sampled_margins`) to its report.

@@ -65,10 +65,10 @@ def test_narrow_band_between_grid_points_is_rejected():
     assert 0.499 < lo < hi < 0.5001 and hi / lo - 1 < 2e-3
     fine = np.linspace(lo, hi, 2001)[1:-1]
     assert np.all(_dense_im(pl, d, fine) > 0)
-    v = assess(prob, d, sampled=False)
+    v = assess(prob, d)
     assert v.status == "unverified" and any(line.startswith("passivity:") for line in v.diagnosis)
     # the same design is not judged on passivity for rigid walls
-    assert not any(line.startswith("passivity:") for line in assess(_problem("rigid"), d, sampled=False).diagnosis)
+    assert not any(line.startswith("passivity:") for line in assess(_problem("rigid"), d).diagnosis)
 
 
 @pytest.mark.slow

@@ -152,7 +152,7 @@ def _problem_section(problem, plant):
 
 def _design_section(problem, plant, cands, status):
     """The design beside the hand design and no Q; returns the section and the assessments by label."""
-    ver = {label: assess(problem, d_, sampled=label == "design") for label, d_, _ in cands}
+    ver = {label: assess(problem, d_) for label, d_, _ in cands}
     rows = []
     for label, d_, _ in cands:
         v = ver[label]
