@@ -9,6 +9,7 @@ and exports with IPOPT. The extras add:
 - ``mujoco``: the MuJoCo contact simulation;
 - ``dask``: sweeps on dask.distributed;
 - ``arm``: Pinocchio (``pin``), the arm's mass along the contact normal;
+- ``identify``: pyuff, sdypy-FRF and sdypy-EMA, the measured base (``synth identify``);
 - ``all``: every extra; ``test``: ``all`` and the test tools.
 """
 
@@ -27,6 +28,9 @@ EXTRAS = {
     "dask": "dask",
     "distributed": "dask",
     "pinocchio": "arm",
+    "pyuff": "identify",
+    "sdypy": "identify",
+    "pyFRF": "identify",
 }
 
 

@@ -1,0 +1,186 @@
+"""``identify``: from a measurement to the base's modes, their intervals and gamma (MATH.md section 12).
+
+Stages: read (:mod:`.read`), H1 over the hits (:mod:`.estimate`), poles and constants
+(:mod:`.fit`), conversion to ``{mass, damping, stiffness}`` (:mod:`.convert`), intervals and
+gamma (:mod:`.uncertainty`). Frequencies in rad/s, masses in kg, damping in N s/m,
+stiffness in N/m.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from synth.errors import ProblemError
+from synth.identify.convert import base_mode, to_receptance, window_corrected
+from synth.identify.estimate import h1
+from synth.identify.fit import ORDERS, PoleFit, fit_constants, fit_poles
+from synth.identify.measurement import FrfData
+from synth.identify.read import read_measurement
+from synth.identify.uncertainty import COHERENCE_GOOD, ModeRanges, box_of, gamma_of, mode_ranges, relative_residual
+
+__all__ = ["GOOD_FRACTION", "Identification", "identify", "default_band"]
+
+#: the band is refused when fewer than this fraction of its lines have a good coherence
+GOOD_FRACTION = 0.5
+
+
+@dataclass(frozen=True)
+class Identification:
+    """What :func:`identify` found.
+
+    ``modes``: ``(mass, damping, stiffness)`` per mode; ``poles`` complex [rad/s] (window
+    corrected); ``constants`` the modal constants ``A_i`` [1/kg]; ``ranges`` per mode; ``box``
+    the ``base.ranges`` entries; ``gamma`` the uncertainty factor; ``residual`` the relative
+    fit residual on the good lines; ``data`` the FRF as measured; ``fitted`` the fit on
+    ``data.w[in_band]``.
+    """
+
+    source: str
+    data: FrfData
+    band: tuple[float, float]
+    poles: np.ndarray
+    constants: np.ndarray
+    modes: tuple[tuple[float, float, float], ...]
+    ranges: tuple[ModeRanges, ...]
+    box: tuple[dict, ...]
+    fixed: str
+    gamma: float
+    residual: float
+    in_band: np.ndarray
+    fitted: np.ndarray
+    good: np.ndarray
+    pole_fit: PoleFit = field(repr=False)
+
+    @property
+    def natural_frequencies(self) -> np.ndarray:
+        """[rad/s]"""
+        return np.array([np.sqrt(k / m) for m, _, k in self.modes])
+
+    @property
+    def damping_ratios(self) -> np.ndarray:
+        return np.array([b / (2.0 * np.sqrt(k * m)) for m, b, k in self.modes])
+
+    def base_block(self) -> dict:
+        """The ``base:`` block of a problem: ``ranges`` and ``uncertainty_factor``."""
+        return {"ranges": [dict(r) for r in self.box], "uncertainty_factor": float(self.gamma)}
+
+
+def _good(data: FrfData) -> np.ndarray:
+    return np.ones(data.w.size, bool) if data.coherence is None else data.coherence >= COHERENCE_GOOD
+
+
+#: hammer hits: the default band stops at this fraction of the highest line (sampling distorts the FRF above)
+SAMPLED_TOP = 0.25
+
+
+def default_band(data: FrfData) -> tuple[float, float]:
+    """From the first to the last line with a good coherence (every line without a coherence) [rad/s].
+
+    From hammer hits the band also stops at :data:`SAMPLED_TOP` of the highest line.
+    """
+    idx = np.nonzero(_good(data))[0]
+    if idx.size < 2:
+        idx = np.arange(data.w.size)
+    top = float(data.w[idx[-1]]) if not data.hits else min(float(data.w[idx[-1]]), SAMPLED_TOP * float(data.w[-1]))
+    return float(data.w[idx[0]]), top
+
+
+def _checked_band(data: FrfData, band: tuple[float, float] | None, where: str) -> tuple[float, float]:
+    lo, hi = default_band(data) if band is None else band
+    inside = (data.w >= lo) & (data.w <= hi)
+    if not (0 < lo < hi) or np.count_nonzero(inside) < 8:
+        raise ProblemError("--band", f"{lo:g}:{hi:g} rad/s holds {np.count_nonzero(inside)} of the measurement's lines ({data.w[0]:.4g}-{data.w[-1]:.4g} rad/s)", "give LO:HI [rad/s] with 0 < LO < HI around at least 8 lines")
+    good = _good(data)[inside]
+    if np.mean(good) < GOOD_FRACTION:
+        raise ProblemError(where, f"coherence is below {COHERENCE_GOOD} on {100 * (1 - np.mean(good)):.0f}% of the band {lo:.4g}-{hi:.4g} rad/s", "measure with more hits, a better force signal or less noise, or narrow the band (--band LO:HI)")
+    steps = np.diff(data.w[inside])
+    if np.max(np.abs(steps / np.mean(steps) - 1.0)) > 1e-6:
+        raise ProblemError(where, "has frequency lines that are not equally spaced in the band", "give the FRF on equally spaced lines (as an FFT gives them)")
+    return float(lo), float(hi)
+
+
+def identify(
+    measurement: str | Path | FrfData,
+    *,
+    kind: str | None = None,
+    modes: int | None = None,
+    band: tuple[float, float] | None = None,
+    exponential: float | None = None,
+    orders: int = ORDERS,
+) -> Identification:
+    """Identify the base's modes from a measurement at the robot's mount along the contact normal.
+
+    Parameters
+    ----------
+    measurement : path or FrfData
+        UFF 58 (FRF or force and response time histories) or CSV (:mod:`synth.identify.read`).
+    kind : {"receptance", "mobility", "accelerance"}, optional
+        What the FRF or response is, when the file does not say.
+    modes : int, optional
+        How many modes to keep (the most persistent); default every stable one.
+    band : (float, float), optional
+        The fitting band [rad/s]; default where the coherence is good.
+    exponential : float, optional
+        End value of an exponential window on the response (time histories only).
+    orders : int
+        LSCF runs model orders 2, 4, ..., 2 orders.
+
+    Returns
+    -------
+    Identification
+
+    Raises
+    ------
+    ProblemError
+        Bad measurement (see :func:`synth.identify.read.read_measurement`), coherence below
+        :data:`synth.identify.uncertainty.COHERENCE_GOOD` over the band, no stable pole, a
+        negative modal mass.
+    """
+    where = str(measurement) if not isinstance(measurement, FrfData) else "measurement"
+    data = measurement if isinstance(measurement, FrfData) else read_measurement(measurement, kind=kind)
+    if not isinstance(data, FrfData):
+        data = h1(data, exponential=exponential)
+    keep = data.w > 0
+    data = FrfData(data.w[keep], data.frf[keep], data.kind, None if data.coherence is None else data.coherence[keep], data.hits, data.window_decay)
+    lo, hi = _checked_band(data, band, where)
+    fit, model = fit_poles(data.w, data.frf, data.kind, (lo, hi), modes=modes, orders=orders, where=where)
+    poles = np.array([g.pole for g in fit.groups])
+    constants, in_band, fitted = fit_constants(model, poles, data.w, (lo, hi))
+    good = _good(data)
+    lines = good[in_band]
+    eps = relative_residual(data.frf[in_band][lines], fitted[lines])
+    gamma = gamma_of(data.frf[in_band][lines], fitted[lines], to_receptance(data.w[in_band][lines], fitted[lines], data.kind))
+    found, ranges = [], []
+    for i, (g, a, p) in enumerate(zip(fit.groups, constants, poles)):
+        w_n = float(abs(p))
+        zeta = window_corrected(w_n, float(-p.real / w_n), data.window_decay)
+        found.append(base_mode(float(a), w_n, zeta, where=where, index=i))
+        zetas = np.array([window_corrected(wi, zi, data.window_decay) for wi, zi in zip(g.w, g.zeta)])
+        masses = _masses_over_orders(model, poles, i, g, data.w, (lo, hi))
+        ranges.append(mode_ranges(g.w, zetas, masses, zeta, eps))
+    box, fixed = box_of(ranges, found)
+    corrected = np.array([-z * wn + 1j * wn * np.sqrt(1 - z * z) for (m, b, k) in found for wn, z in [(np.sqrt(k / m), b / (2 * np.sqrt(k * m)))]])
+    return Identification(where, data, (lo, hi), corrected, constants, tuple(found), tuple(ranges), tuple(box), fixed, gamma, eps, in_band, fitted, good, fit)
+
+
+def _masses_over_orders(model, poles: np.ndarray, i: int, group, w: np.ndarray, band: tuple[float, float]) -> np.ndarray:
+    """Mode ``i``'s modal mass [kg] by LSFD with each of its stable poles over the orders (the others held)."""
+    out = []
+    for p in {complex(q) for q in _group_poles(model, group)}:
+        trial = poles.copy()
+        trial[i] = p
+        a = fit_constants(model, trial, w, band)[0][i]
+        if a > 0:
+            out.append(1.0 / a)
+    return np.array(out) if out else np.array([1.0 / fit_constants(model, poles, w, band)[0][i]])
+
+
+def _group_poles(model, group) -> list[complex]:
+    """The complex poles behind a :class:`synth.identify.fit.ModeGroup` (one per stable order)."""
+    out = []
+    for order, w_n, zeta in zip(group.orders, group.w, group.zeta):
+        out.append(-zeta * w_n + 1j * w_n * np.sqrt(1 - zeta * zeta))
+    return out
