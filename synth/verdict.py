@@ -27,6 +27,7 @@ import math
 from dataclasses import dataclass, replace
 
 from synth.criteria.certify import Certificate, certify
+from synth.criteria.measured import DataCheck, check_measured
 from synth.criteria.sampled import SampledReport, check_sampled, sampled_margins
 from synth.errors import DesignError
 from synth.model.loop import Design, Plant, plant_of, poly_text
@@ -190,6 +191,8 @@ class Verification:
     status: str
     diagnosis: tuple[str, ...]
     claimed_status: str | None = None
+    #: the criteria on the measured base FRF (``base.measured``), None without one
+    data_check: DataCheck | None = None
 
     @property
     def holds(self) -> bool:
@@ -231,6 +234,8 @@ class Verification:
         walls = [f"[{lo:.4g}, {'inf' if not math.isfinite(hi) else f'{hi:.4g}'}]" for sc in self.certificate.scenarios for lo, hi in sc.unstable_walls]
         rows.append(("continuous contact", "stable against every wall" if not walls else "unstable for walls " + ", ".join(walls) + " N/m"))
         rows.append(("sampled loop", "not checked" if self.sampled is None else self.sampled.summary()))
+        if self.data_check is not None:
+            rows.append(("data check", self.data_check.summary()))
         width = max(len(k) for k, _ in rows)
         out = [f"{k:<{width}}  {v}" for k, v in rows]
         out.append("proven:")
@@ -301,4 +306,7 @@ def assess(
     ok = cont and (report is None or report.required_holds is not False)
     if margins and report is not None and report.required_holds:
         report = replace(report, margins=sampled_margins(plant_of(problem), design, problem.runtime))
-    return Verification(problem, design, cert, cont, report, VERIFIED if ok else UNVERIFIED, _failures(problem, cert, report), claimed_status)
+    data = check_measured(problem, design) if problem.base.measured is not None else None
+    ok = ok and (data is None or data.holds)
+    failures = _failures(problem, cert, report) + (tuple(data.failures()) if data is not None else ())
+    return Verification(problem, design, cert, cont, report, VERIFIED if ok else UNVERIFIED, failures, claimed_status, data)

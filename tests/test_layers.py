@@ -26,6 +26,7 @@ LAYERS = {
     "synth.plots": 0,
     "synth.problem": 1,
     "synth.model": 2,
+    "synth.identify": 2,
     "synth.criteria": 3,
     "synth.verdict": 4,
     "synth.controller": 5,

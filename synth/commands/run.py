@@ -65,6 +65,8 @@ def summary_table(result, seconds: float | None = None) -> str:
         rows.append(("nyquist crossings", "none" if cr == 0 else str(cr)))
         if result.sampled_report() is not None:
             rows.append(("sampled loop", result.sampled_report().summary()))
+        if result.verdict.data_check is not None:
+            rows.append(("data check", result.verdict.data_check.summary()))
     else:
         b = result.bound
         rows.append(("bound gamma|delta/c|", f"{b.peak:.6g} at {b.at_frequency:.6g} rad/s"))
@@ -88,6 +90,8 @@ def summary_json(result, seconds: float, files: list[str]) -> dict:
         out["crossings"] = sum(len(sc.crossings) for sc in result.certificate.scenarios)
         rep = result.sampled_report()
         out["sampled"] = None if rep is None else {"summary": rep.summary(), "stable_walls": [list(p) for p in rep.stable_walls]}
+        check = result.verdict.data_check
+        out["data_check"] = None if check is None else {"summary": check.summary(), "holds": check.holds, "max_ratio": check.max_ratio, "at_frequency": check.at_frequency}
     else:
         out["bound"] = {"peak": result.bound.peak, "at_frequency": result.bound.at_frequency}
     return out

@@ -173,6 +173,20 @@ class Base(_Frozen):
     scenarios: tuple[Scenario, ...] | None = Field(default=None, min_length=1, max_length=limits.MAX_SCENARIOS)
     ranges: tuple[ModeRange, ...] | None = Field(default=None, min_length=1, max_length=limits.MAX_MODES)
     uncertainty_factor: Annotated[float, BeforeValidator(_real), Field(ge=1.0)] = 1.0
+    #: a ``synth identify`` folder (relative to the problem file's folder; stored resolved): its ranges and gamma
+    measured: str | None = Field(default=None, min_length=1)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _from_measured(cls, value: Any, info: ValidationInfo) -> Any:
+        if not isinstance(value, dict) or value.get("measured") is None:
+            return value
+        return _measured_base(value, Path((info.context or {}).get("base_dir") or Path.cwd()))
+
+    @model_serializer(mode="wrap")
+    def _measured_if_given(self, handler: SerializerFunctionWrapHandler) -> dict:
+        data = handler(self)  # a base without a measurement dumps as before the key existed
+        return {k: v for k, v in data.items() if k != "measured" or v is not None}
 
     @model_validator(mode="after")
     def _one_form(self) -> "Base":
@@ -221,6 +235,29 @@ class Base(_Frozen):
     def free_parameters(self) -> int:
         """Parameters of ``ranges`` with ``min < max`` (0 with scenarios)."""
         return sum(not getattr(r, key).fixed for r in self.ranges or () for key in ("mass", "damping", "stiffness"))
+
+
+def _measured_base(value: dict, folder: Path) -> dict:
+    """``base`` with ``measured: DIR`` filled in from ``DIR/base.yaml`` (written by ``synth identify``)."""
+    given = value["measured"]
+    if not isinstance(given, str) or not given.strip():
+        raise ProblemError("measured", f"must be a folder path (got {given!r})", "give the folder synth identify wrote, relative to the problem file")
+    path = (folder / given).resolve()
+    fix = "give the folder synth identify wrote (base.yaml, identify.json), relative to the problem file's folder"
+    if not (path / "base.yaml").is_file() or not (path / "identify.json").is_file():
+        raise ProblemError("measured", f"{given!r} is not a synth identify folder (looked in {str(path)!r})", fix)
+    found = read_yaml(path / "base.yaml")
+    block = found.get("base") if isinstance(found, dict) else None
+    if not isinstance(block, dict) or "ranges" not in block:
+        raise ProblemError("measured", f"{str(path / 'base.yaml')!r} holds no base: ranges block", fix)
+    if value.get("scenarios") is not None:
+        raise ProblemError("measured", "is given together with scenarios", "give base.measured or base.scenarios, not both")
+    if value.get("ranges") is not None and value["ranges"] != block["ranges"]:
+        raise ProblemError("ranges", f"differ from those of the measured base {given!r}", "leave base.ranges out: base.measured gives them")
+    gamma = float(block.get("uncertainty_factor", 1.0))
+    if value.get("uncertainty_factor") is not None and _real(value["uncertainty_factor"]) < gamma:
+        raise ProblemError("uncertainty_factor", f"{value['uncertainty_factor']!r} is below the measured base's {gamma:.6g}", "leave it out or give a larger value")
+    return {"uncertainty_factor": gamma, **value, "measured": str(path), "ranges": block["ranges"]}
 
 
 def _mass(value: Any) -> Any:
