@@ -87,10 +87,13 @@ def _yaml(ident: Identification) -> str:
 
 def write_identification(ident: Identification, out: str | Path) -> list[Path]:
     """Write ``base.yaml``, ``identify.json`` and ``identify.png`` into ``out`` (one atomic set)."""
-    body = {**summary(ident), "measured": _measured(ident)}
+    text = json.dumps({**summary(ident), "measured": None}, indent=1, allow_nan=False)
+    # the measured FRF's long arrays on one line each
+    measured = ",\n  ".join(f"{json.dumps(k)}: {json.dumps(v, allow_nan=False)}" for k, v in _measured(ident).items())
+    text = text.replace('"measured": null', '"measured": {\n  ' + measured + "\n }")
     files = {
         "base.yaml": _yaml(ident).encode(),
         "identify.png": identify_figure(ident),
-        "identify.json": (json.dumps(body, indent=1, allow_nan=False) + "\n").encode(),
+        "identify.json": (text + "\n").encode(),
     }
     return write_set_atomic(out, files, last="identify.json")
