@@ -42,5 +42,5 @@ def identify_figure(ident) -> bytes:
     ax[1, 1].set_xlabel("frequency [rad/s]")
     text = ", ".join(f"{w:.4g} rad/s zeta {z:.3g}" for w, z in zip(ident.natural_frequencies, ident.damping_ratios))
     fig.suptitle(f"identified: {text}; gamma {ident.gamma:.3g}, residual {100 * ident.residual:.2g}%", fontsize=10)
-    fig.tight_layout()
+    fig.subplots_adjust(left=0.09, right=0.98, bottom=0.08, top=0.93, wspace=0.25, hspace=0.12)
     return png(fig, dpi=80)

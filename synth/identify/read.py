@@ -110,7 +110,7 @@ def _uff_time(sets: list[dict], kind: str | None, where: str) -> TimeData:
     forces = [s for s in series if int(s.get("ordinate_spec_data_type", 0)) == _FORCE]
     responses = [s for s in series if int(s.get("ordinate_spec_data_type", 0)) != _FORCE]
     if not forces or len(forces) != len(responses):
-        raise ProblemError(where, f"holds {len(forces)} force and {len(responses)} response time histories", "give one force (type 13) and one response record per hit")
+        raise ProblemError(where, f"holds {len(forces)} force and {len(responses)} response time histories; it may be truncated", "give one force (type 13) and one response record per hit")
     lengths = {np.asarray(s["data"]).size for s in series}
     if len(lengths) != 1:
         raise ProblemError(where, f"has records of different lengths {sorted(lengths)}; it may be truncated", "give records of one length")

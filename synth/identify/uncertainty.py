@@ -78,19 +78,17 @@ def box_of(ranges: list[ModeRanges], estimates: list[tuple[float, float, float]]
     """``base.ranges`` entries (``{mass, damping, stiffness}`` each ``{min, max}``) and which parameters were fixed.
 
     ``estimates``: each mode's ``(mass, damping, stiffness)``. Fixed parameters take the estimate;
-    the others the intervals of :class:`ModeRanges` (with a fixed mass, ``k = m w^2`` and
-    ``b = 2 zeta w m`` at that mass).
+    the others their whole intervals of :class:`ModeRanges` (over the mass's interval too, so a
+    free parameter's interval still holds its true value when the mass is fixed).
     """
     free_per_mode = limits.MAX_FREE_PARAMETERS // max(1, len(ranges))
     keep = ("damping", "stiffness", "mass")[: min(3, free_per_mode)]
     out = []
     for r, (m, b, k) in zip(ranges, estimates):
-        mass = r.mass if "mass" in keep else (m, m)
-        fixed_mass = ModeRanges(r.w, r.zeta, mass)
         entry = {
-            "mass": mass,
-            "damping": fixed_mass.damping() if "damping" in keep else (b, b),
-            "stiffness": fixed_mass.stiffness() if "stiffness" in keep else (k, k),
+            "mass": r.mass if "mass" in keep else (m, m),
+            "damping": r.damping() if "damping" in keep else (b, b),
+            "stiffness": r.stiffness() if "stiffness" in keep else (k, k),
         }
         out.append({key: {"min": float(lo), "max": float(hi)} for key, (lo, hi) in entry.items()})
     fixed = [p for p in ("mass", "stiffness", "damping") if p not in keep]
