@@ -31,7 +31,9 @@ MEASUREMENT = ROOT / "problems" / "measured" / "hammer.uff"
 def command_seconds(out: Path) -> float:
     env = {**os.environ, "PYTHONPATH": str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", "")}
     t0 = time.perf_counter()
-    subprocess.run([sys.executable, "-m", "synth", "identify", str(MEASUREMENT), "--out", str(out), "--quiet"], check=True, env=env)
+    subprocess.run(
+        [sys.executable, "-m", "synth", "identify", str(MEASUREMENT), "--out", str(out), "--quiet"], check=True, env=env
+    )
     return time.perf_counter() - t0
 
 
@@ -66,8 +68,10 @@ def main() -> None:
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         runs = [command_seconds(Path(tmp) / f"run{i}") for i in range(args.repeat)]
-        print(f"synth identify {MEASUREMENT.relative_to(ROOT)}: median {statistics.median(runs):.2f} s, "
-              f"runs {', '.join(f'{r:.2f}' for r in runs)} s (target < 10 s)")
+        print(
+            f"synth identify {MEASUREMENT.relative_to(ROOT)}: median {statistics.median(runs):.2f} s, "
+            f"runs {', '.join(f'{r:.2f}' for r in runs)} s (target < 10 s)"
+        )
         for name, seconds in stages(Path(tmp) / "stages").items():
             print(f"  {name:<26} {seconds:6.3f} s")
 

@@ -3,6 +3,7 @@
 Units are SI throughout; frequencies are in rad/s.
 """
 
+from synth import identify as identify  # the subpackage, callable as synth.identify(...)
 from synth.errors import DesignError as DesignError
 from synth.errors import ProblemError as ProblemError
 from synth.errors import SynthError as SynthError
@@ -24,6 +25,7 @@ __all__ = [
     "ControlBlocks",
     "Design",
     "DesignError",
+    "identify",
     "Problem",
     "ProblemError",
     "Result",

@@ -29,9 +29,9 @@ from synth.identify.measurement import FrfData  # noqa: E402
 
 #: (modes (mass kg, damping N s/m, stiffness N/m), record length s, hits)
 BASES = {
-    "one-mode": ([(40.0, 72.0, 4.0e5)], 16.0, 5),                            # 100 rad/s, zeta 0.009
+    "one-mode": ([(40.0, 72.0, 4.0e5)], 16.0, 5),  # 100 rad/s, zeta 0.009
     "two-close-modes": ([(20.0, 48.0, 7.2e4), (30.0, 84.0, 1.47e5)], 16.0, 5),  # 60 and 70 rad/s, zeta 0.02
-    "seed-plate": ([(15.0, 300.0, 37500.0)], 4.0, 4),                         # 50 rad/s, zeta 0.2
+    "seed-plate": ([(15.0, 300.0, 37500.0)], 4.0, 4),  # 50 rad/s, zeta 0.2
 }
 MEASURED = PROBLEMS / "measured"
 
@@ -91,6 +91,15 @@ def test_gamma_covers_the_residual_where_the_coherence_is_good(identified):
         assert ident.gamma > 1.0  # noisy data are never matched exactly: gamma is not a constant 1
 
 
+def test_synth_identify_is_callable_and_a_package():
+    import synth
+    from synth.identify.core import identify as core_identify
+
+    a = synth.identify(MEASURED / "hammer.uff")
+    b = core_identify(MEASURED / "hammer.uff")
+    assert a.modes == b.modes and a.box == b.box and a.gamma == b.gamma
+
+
 def test_base_mode_is_the_modal_term():
     w = np.geomspace(1.0, 1e3, 200)
     s = 1j * w
@@ -107,7 +116,9 @@ def test_mobility_and_accelerance_convert_to_the_same_modes(kind):
     data = FrfData(w, from_receptance(w, g, kind), kind, None)
     assert_close(to_receptance(w, data.frf, kind), g, rtol=1e-12)
     ident = identify(data, band=(30.0, 120.0))
-    for (w_t, z_t, m_t), w_i, z_i, (m_i, _, _) in zip(_truth(modes), ident.natural_frequencies, ident.damping_ratios, ident.modes):
+    for (w_t, z_t, m_t), w_i, z_i, (m_i, _, _) in zip(
+        _truth(modes), ident.natural_frequencies, ident.damping_ratios, ident.modes
+    ):
         assert abs(w_i / w_t - 1) < 1e-4 and abs(z_i / z_t - 1) < 1e-2 and abs(m_i / m_t - 1) < 1e-2
 
 
@@ -115,7 +126,7 @@ def test_exponential_window_is_corrected(tmp_path):
     modes = BASES["one-mode"][0]
     path = write_time_uff(tmp_path / "h.uff", simulate(modes, HammerTest(duration=16.0, hits=5, seed=3)))
     ident = identify(path, exponential=0.05)
-    (w, zeta, _), = _truth(modes)
+    ((w, zeta, _),) = _truth(modes)
     decay = ident.data.window_decay
     assert decay / (zeta * w) > 0.2  # the window alone would add more than 20 % to the damping
     assert abs(ident.damping_ratios[0] / zeta - 1) < 0.05
@@ -148,10 +159,13 @@ def test_command_writes_the_three_files_and_a_usable_base(tmp_path):
 def test_shipped_identification_is_the_shipped_measurement(tmp_path):
     out = tmp_path / "id"
     assert run_cli("identify", MEASURED / "hammer.uff", "--out", out)[0] == 0
-    assert (out / "base.yaml").read_text().split("\n", 1)[1] == (MEASURED / "identified" / "base.yaml").read_text().split("\n", 1)[1]
+    assert (out / "base.yaml").read_text().split("\n", 1)[1] == (
+        MEASURED / "identified" / "base.yaml"
+    ).read_text().split("\n", 1)[1]
 
 
 # ---- bad measurements ------------------------------------------------------------------------
+
 
 def _csv(path, rows, header="frequency [rad/s],real [m/N],imag [m/N]"):
     path.write_text(header + "\n" + "\n".join(",".join(repr(float(v)) for v in r) for r in rows) + "\n")
@@ -191,7 +205,25 @@ def _bad(tmp_path, case):
         import pyuff
 
         p = tmp_path / "m.uff"
-        pyuff.UFF(str(p)).write_sets([pyuff.prepare_58(func_type=2, rsp_node=1, rsp_dir=1, ref_node=1, ref_dir=1, data=np.ones(64), x=np.arange(64.0), id1="auto spectrum", abscissa_spacing=1, abscissa_spec_data_type=18, ordinate_spec_data_type=8, orddenom_spec_data_type=13)], mode="add")
+        pyuff.UFF(str(p)).write_sets(
+            [
+                pyuff.prepare_58(
+                    func_type=2,
+                    rsp_node=1,
+                    rsp_dir=1,
+                    ref_node=1,
+                    ref_dir=1,
+                    data=np.ones(64),
+                    x=np.arange(64.0),
+                    id1="auto spectrum",
+                    abscissa_spacing=1,
+                    abscissa_spec_data_type=18,
+                    ordinate_spec_data_type=8,
+                    orddenom_spec_data_type=13,
+                )
+            ],
+            mode="add",
+        )
         return p, "function type 2, neither an FRF"
     if case == "zero-force":
         d = simulate(BASES["seed-plate"][0], HammerTest(duration=2.0, hits=3))
@@ -214,8 +246,19 @@ def _bad(tmp_path, case):
     raise AssertionError(case)
 
 
-BAD = ["empty", "truncated", "non-monotone", "duplicate", "nan", "wrong-function-type", "zero-force",
-       "low-coherence", "no-stable-pole", "negative-mass", "no-kind"]
+BAD = [
+    "empty",
+    "truncated",
+    "non-monotone",
+    "duplicate",
+    "nan",
+    "wrong-function-type",
+    "zero-force",
+    "low-coherence",
+    "no-stable-pole",
+    "negative-mass",
+    "no-kind",
+]
 
 
 @pytest.mark.parametrize("case", BAD)
@@ -228,7 +271,10 @@ def test_bad_measurement_is_one_line_exit_2_nothing_written(tmp_path, case):
     assert not out.exists() and stdout == ""
 
 
-@pytest.mark.parametrize("args, pattern", [(["--band", "300:10"], "--band"), (["--modes", "0"], "--modes"), (["--exp-window", "2"], "--exp-window")])
+@pytest.mark.parametrize(
+    "args, pattern",
+    [(["--band", "300:10"], "--band"), (["--modes", "0"], "--modes"), (["--exp-window", "2"], "--exp-window")],
+)
 def test_bad_options_are_exit_2(tmp_path, args, pattern):
     code, _, err = run_cli("identify", MEASURED / "hammer.uff", "--out", tmp_path / "o", *args)
     assert code == 2
@@ -239,13 +285,20 @@ def test_bad_options_are_exit_2(tmp_path, args, pattern):
 def test_an_frf_file_with_its_coherence_is_read(tmp_path):
     modes = BASES["seed-plate"][0]
     w = np.arange(1, 300) * 1.0
-    path = write_frf_uff(tmp_path / "frf.uff", w, from_receptance(w, _receptance(modes, w), "mobility"), "mobility", np.full(w.size, 0.99))
+    path = write_frf_uff(
+        tmp_path / "frf.uff",
+        w,
+        from_receptance(w, _receptance(modes, w), "mobility"),
+        "mobility",
+        np.full(w.size, 0.99),
+    )
     ident = identify(path)
     assert ident.data.kind == "mobility" and ident.data.coherence is not None
     assert abs(ident.modes[0][0] / 15.0 - 1) < 1e-2
 
 
 # ---- base: {measured: DIR} and the data check -------------------------------------------------
+
 
 def _measured_problem(tmp_path, folder="identified", **base):
     data = {**seed_dict(), "name": "m", "base": {"measured": folder, **base}}
@@ -269,15 +322,20 @@ def test_measured_base_loads_ranges_and_gamma_relative_to_the_problem(tmp_path):
     assert "measured" not in load_problem(seed_dict()).model_dump(mode="json")["base"]
 
 
-@pytest.mark.parametrize("base, pattern", [
-    ({"measured": "nowhere"}, r"base\.measured: 'nowhere' is not a synth identify folder"),
-    ({"scenarios": [{"modes": [{"mass": 1, "damping": 1, "stiffness": 1}]}]}, "together with scenarios"),
-    ({"uncertainty_factor": 1.0}, r"base\.uncertainty_factor: .* below the measured base"),
-])
+@pytest.mark.parametrize(
+    "base, pattern",
+    [
+        ({"measured": "nowhere"}, r"base\.measured: 'nowhere' is not a synth identify folder"),
+        ({"scenarios": [{"modes": [{"mass": 1, "damping": 1, "stiffness": 1}]}]}, "together with scenarios"),
+        ({"uncertainty_factor": 1.0}, r"base\.uncertainty_factor: .* below the measured base"),
+    ],
+)
 def test_measured_base_errors(tmp_path, base, pattern):
     from synth import ProblemError, load_problem
 
-    path = _measured_problem(tmp_path, **{k: v for k, v in base.items() if k != "measured"}, **({} if "measured" not in base else {}))
+    path = _measured_problem(
+        tmp_path, **{k: v for k, v in base.items() if k != "measured"}, **({} if "measured" not in base else {})
+    )
     if "measured" in base:
         data = yaml.safe_load(path.read_text())
         data["base"]["measured"] = base["measured"]
@@ -292,7 +350,13 @@ def _folder_with(tmp_path, receptance_modes, w):
     shutil.copytree(MEASURED / "identified", folder)
     body = json.loads((folder / "identify.json").read_text())
     g = _receptance(receptance_modes, w)
-    body["measured"] = {"w": list(w), "receptance_real": list(g.real), "receptance_imag": list(g.imag), "coherence": [1.0] * len(w), "coherence_threshold": 0.9}
+    body["measured"] = {
+        "w": list(w),
+        "receptance_real": list(g.real),
+        "receptance_imag": list(g.imag),
+        "coherence": [1.0] * len(w),
+        "coherence_threshold": 0.9,
+    }
     (folder / "identify.json").write_text(json.dumps(body))
     return folder
 
@@ -333,19 +397,23 @@ def test_design_failing_the_data_check_is_not_verified(tmp_path):
     ratio, at = (float(x) for x in __import__("re").search(r"is ([0-9.e+]+) >= 1 at ([0-9.e+]+) rad/s", line).groups())
     assert ratio > 1.0 and 40.0 < at < 60.0
     assert "data check" in verdict.report()
-    known = load_problem({**yaml.safe_load((tmp_path / "p.yaml").read_text()), "robustness": {"phase": "known"}}, base_dir=tmp_path)
+    known = load_problem(
+        {**yaml.safe_load((tmp_path / "p.yaml").read_text()), "robustness": {"phase": "known"}}, base_dir=tmp_path
+    )
     assert assess(known, design).data_check.ratio_required is False
 
 
 @pytest.mark.slow
 def test_design_from_identified_base_holds_on_the_true_base(tmp_path):
-    """The shipped example: design on the identified plate, verified with its data check; re-checked on the true plate."""
+    """The shipped example: the design from the identified plate, re-checked on the true plate."""
     from synth import load_problem, synthesize
 
     problem = load_problem(MEASURED / "plate.yaml")
     result = synthesize(problem)
     assert result.status == "verified", result.diagnosis
     assert result.verdict.data_check is not None and result.verdict.data_check.holds
-    true = load_problem({**seed_dict(), "servo": {"alpha": {"min": 5.0, "max": 100.0}}})  # the plate the hammer test was made on
+    true = load_problem(
+        {**seed_dict(), "servo": {"alpha": {"min": 5.0, "max": 100.0}}}
+    )  # the plate the hammer test was made on
     check = dense_recheck(true, result.design)  # independent of the certificate code
     assert check["max_ratio"] < 1.0

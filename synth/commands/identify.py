@@ -12,12 +12,25 @@ __all__ = ["add_arguments", "run", "parse_band"]
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("measurement", help="UFF 58 file (FRF, function type 4, or force and response time histories, type 1) or CSV")
+    p.add_argument(
+        "measurement", help="UFF 58 file (FRF, function type 4, or force and response time histories, type 1) or CSV"
+    )
     p.add_argument("--out", metavar="DIR", required=True, help="output folder: base.yaml, identify.json, identify.png")
-    p.add_argument("--kind", choices=("receptance", "mobility", "accelerance"), help="what the FRF or response is, when the file does not say")
-    p.add_argument("--modes", type=int, metavar="N", help="keep the N most persistent stable modes (default: every stable one)")
+    p.add_argument(
+        "--kind",
+        choices=("receptance", "mobility", "accelerance"),
+        help="what the FRF or response is, when the file does not say",
+    )
+    p.add_argument(
+        "--modes", type=int, metavar="N", help="keep the N most persistent stable modes (default: every stable one)"
+    )
     p.add_argument("--band", metavar="LO:HI", help="fitting band [rad/s] (default: where the coherence is good)")
-    p.add_argument("--exp-window", type=float, metavar="P", help="exponential window on the response ending at P in (0, 1] (time histories; its damping is taken off again)")
+    p.add_argument(
+        "--exp-window",
+        type=float,
+        metavar="P",
+        help="exponential window on the response ending at P in (0, 1] (time histories; its damping is taken off)",
+    )
     add_output_options(p)
 
 
@@ -41,13 +54,22 @@ def run(args) -> int:
     if args.modes is not None and not 1 <= args.modes <= 8:
         raise ProblemError("--modes", f"must be 1 to 8 (got {args.modes})", "give how many modes to keep")
     if args.exp_window is not None and not 0.0 < args.exp_window <= 1.0:
-        raise ProblemError("--exp-window", f"must be in (0, 1] (got {args.exp_window:g})", "give the window's end value, e.g. 0.1")
-    ident = identify(args.measurement, kind=args.kind, modes=args.modes, band=parse_band(args.band), exponential=args.exp_window)
+        raise ProblemError(
+            "--exp-window", f"must be in (0, 1] (got {args.exp_window:g})", "give the window's end value, e.g. 0.1"
+        )
+    ident = identify(
+        args.measurement, kind=args.kind, modes=args.modes, band=parse_band(args.band), exponential=args.exp_window
+    )
     files = write_identification(ident, Path(args.out))
-    lines = [f"identified {len(ident.modes)} mode(s) in {ident.band[0]:.4g}-{ident.band[1]:.4g} rad/s "
-             f"(fit residual {100 * ident.residual:.2g}%, uncertainty_factor {ident.gamma:.4g})"]
+    lines = [
+        f"identified {len(ident.modes)} mode(s) in {ident.band[0]:.4g}-{ident.band[1]:.4g} rad/s "
+        f"(fit residual {100 * ident.residual:.2g}%, uncertainty_factor {ident.gamma:.4g})"
+    ]
     for i, ((m, b, k), w, z) in enumerate(zip(ident.modes, ident.natural_frequencies, ident.damping_ratios)):
-        lines.append(f"  mode {i + 1}: {w:.6g} rad/s, zeta {z:.4g}: mass {m:.6g} kg, damping {b:.6g} N s/m, stiffness {k:.6g} N/m")
+        lines.append(
+            f"  mode {i + 1}: {w:.6g} rad/s, zeta {z:.4g}: mass {m:.6g} kg, "
+            f"damping {b:.6g} N s/m, stiffness {k:.6g} N/m"
+        )
     lines.append(f"box: {ident.fixed}; wrote " + ", ".join(str(f) for f in files))
     result(args, lines)
     emit_json(args, {**summary(ident), "files": [str(f) for f in files]})

@@ -50,8 +50,15 @@ class DataCheck:
         """One line per failing criterion (empty when the check holds)."""
         out = []
         if self.ratio_required and self.max_ratio >= 1.0:
-            out.append(f"data check: (3.55) ratio on the measured base FRF is {self.max_ratio:.4g} >= 1 at {self.at_frequency:.6g} rad/s")
-        out += [f"data check: T crosses the negative real axis on the measured base FRF near {w:.6g} rad/s (T = {t:.4g} m/N)" for w, t in self.crossings]
+            out.append(
+                f"data check: (3.55) ratio on the measured base FRF is {self.max_ratio:.4g} >= 1 "
+                f"at {self.at_frequency:.6g} rad/s"
+            )
+        out += [
+            f"data check: T crosses the negative real axis on the measured base FRF "
+            f"near {w:.6g} rad/s (T = {t:.4g} m/N)"
+            for w, t in self.crossings
+        ]
         return out
 
     def summary(self) -> str:
@@ -59,8 +66,11 @@ class DataCheck:
         verdict = "holds" if self.holds else "FAILS"
         need = "" if self.ratio_required else " (reported, not required)"
         cross = "no crossing" if not self.crossings else f"{len(self.crossings)} crossing(s)"
-        return (f"{verdict} on {self.lines} measured lines {self.band[0]:.4g}-{self.band[1]:.4g} rad/s with good coherence: "
-                f"(3.55) ratio {self.max_ratio:.4g} at {self.at_frequency:.4g} rad/s{need}, {cross}")
+        return (
+            f"{verdict} on {self.lines} measured lines {self.band[0]:.4g}-{self.band[1]:.4g} rad/s "
+            "with good coherence: "
+            f"(3.55) ratio {self.max_ratio:.4g} at {self.at_frequency:.4g} rad/s{need}, {cross}"
+        )
 
 
 def _crossings(w: np.ndarray, v: np.ndarray, t: np.ndarray, adjacent: np.ndarray) -> list[tuple[float, float]]:

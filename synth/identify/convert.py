@@ -43,7 +43,9 @@ def window_corrected(w_n: float, zeta: float, decay: float) -> float:
     return float(sigma / np.hypot(sigma, damped))
 
 
-def base_mode(constant: float, w_n: float, zeta: float, *, where: str = "", index: int = 0) -> tuple[float, float, float]:
+def base_mode(
+    constant: float, w_n: float, zeta: float, *, where: str = "", index: int = 0
+) -> tuple[float, float, float]:
     """``(mass [kg], damping [N s/m], stiffness [N/m])`` of the mode ``constant / (s^2 + 2 zeta w_n s + w_n^2)``.
 
     Raises
@@ -54,8 +56,11 @@ def base_mode(constant: float, w_n: float, zeta: float, *, where: str = "", inde
     """
     if not (np.isfinite(constant) and constant > 0.0):
         raise ProblemError(
-            where, f"mode {index + 1} at {w_n:.4g} rad/s comes out with a negative modal mass ({1.0 / constant if constant else float('inf'):.4g} kg)",
-            "give the driving-point FRF (response at the force's point and direction) with the sign of force and response as measured",
+            where,
+            f"mode {index + 1} at {w_n:.4g} rad/s comes out with a negative modal mass "
+            f"({1.0 / constant if constant else float('inf'):.4g} kg)",
+            "give the driving-point FRF (response at the force's point and direction) "
+            "with the sign of force and response as measured",
         )
     m = 1.0 / constant
     return m, 2.0 * zeta * w_n * m, m * w_n * w_n

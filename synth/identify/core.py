@@ -92,13 +92,27 @@ def _checked_band(data: FrfData, band: tuple[float, float] | None, where: str) -
     lo, hi = default_band(data) if band is None else band
     inside = (data.w >= lo) & (data.w <= hi)
     if not (0 < lo < hi) or np.count_nonzero(inside) < 8:
-        raise ProblemError("--band", f"{lo:g}:{hi:g} rad/s holds {np.count_nonzero(inside)} of the measurement's lines ({data.w[0]:.4g}-{data.w[-1]:.4g} rad/s)", "give LO:HI [rad/s] with 0 < LO < HI around at least 8 lines")
+        raise ProblemError(
+            "--band",
+            f"{lo:g}:{hi:g} rad/s holds {np.count_nonzero(inside)} of the measurement's lines "
+            f"({data.w[0]:.4g}-{data.w[-1]:.4g} rad/s)",
+            "give LO:HI [rad/s] with 0 < LO < HI around at least 8 lines",
+        )
     good = _good(data)[inside]
     if np.mean(good) < GOOD_FRACTION:
-        raise ProblemError(where, f"coherence is below {COHERENCE_GOOD} on {100 * (1 - np.mean(good)):.0f}% of the band {lo:.4g}-{hi:.4g} rad/s", "measure with more hits, a better force signal or less noise, or narrow the band (--band LO:HI)")
+        raise ProblemError(
+            where,
+            f"coherence is below {COHERENCE_GOOD} on {100 * (1 - np.mean(good)):.0f}% "
+            f"of the band {lo:.4g}-{hi:.4g} rad/s",
+            "measure with more hits, a better force signal or less noise, or narrow the band (--band LO:HI)",
+        )
     steps = np.diff(data.w[inside])
     if np.max(np.abs(steps / np.mean(steps) - 1.0)) > 1e-6:
-        raise ProblemError(where, "has frequency lines that are not equally spaced in the band", "give the FRF on equally spaced lines (as an FFT gives them)")
+        raise ProblemError(
+            where,
+            "has frequency lines that are not equally spaced in the band",
+            "give the FRF on equally spaced lines (as an FFT gives them)",
+        )
     return float(lo), float(hi)
 
 
@@ -144,7 +158,14 @@ def identify(
     if not isinstance(data, FrfData):
         data = h1(data, exponential=exponential)
     keep = data.w > 0
-    data = FrfData(data.w[keep], data.frf[keep], data.kind, None if data.coherence is None else data.coherence[keep], data.hits, data.window_decay)
+    data = FrfData(
+        data.w[keep],
+        data.frf[keep],
+        data.kind,
+        None if data.coherence is None else data.coherence[keep],
+        data.hits,
+        data.window_decay,
+    )
     lo, hi = _checked_band(data, band, where)
     fit, model = fit_poles(data.w, data.frf, data.kind, (lo, hi), modes=modes, orders=orders, where=where)
     poles = np.array([g.pole for g in fit.groups])
@@ -152,24 +173,44 @@ def identify(
     good = _good(data)
     lines = good[in_band]
     eps = relative_residual(data.frf[in_band][lines], fitted[lines])
-    gamma = gamma_of(data.frf[in_band][lines], fitted[lines], to_receptance(data.w[in_band][lines], fitted[lines], data.kind))
-    found, ranges = [], []
-    for i, (g, a, p) in enumerate(zip(fit.groups, constants, poles)):
-        w_n = float(abs(p))
-        zeta = window_corrected(w_n, float(-p.real / w_n), data.window_decay)
-        found.append(base_mode(float(a), w_n, zeta, where=where, index=i))
-        zetas = np.array([window_corrected(wi, zi, data.window_decay) for wi, zi in zip(g.w, g.zeta)])
-        masses = _masses_over_orders(model, poles, i, g, data.w, (lo, hi))
-        ranges.append(mode_ranges(g.w, zetas, masses, zeta, eps))
+    gamma = gamma_of(
+        data.frf[in_band][lines], fitted[lines], to_receptance(data.w[in_band][lines], fitted[lines], data.kind)
+    )
+    found, ranges, corrected = _modes(fit, model, constants, data, (lo, hi), eps, where)
     box, fixed = box_of(ranges, found)
-    corrected = np.array([-z * wn + 1j * wn * np.sqrt(1 - z * z) for (m, b, k) in found for wn, z in [(np.sqrt(k / m), b / (2 * np.sqrt(k * m)))]])
-    return Identification(where, data, (lo, hi), corrected, constants, tuple(found), tuple(ranges), tuple(box), fixed, gamma, eps, in_band, fitted, good, fit)
+    found_modes = (tuple(found), tuple(ranges), tuple(box), fixed)
+    return Identification(
+        where, data, (lo, hi), corrected, constants, *found_modes, gamma, eps, in_band, fitted, good, fit
+    )
 
 
-def _masses_over_orders(model, poles: np.ndarray, i: int, group, w: np.ndarray, band: tuple[float, float]) -> np.ndarray:
+def _modes(fit: PoleFit, model, constants: np.ndarray, data: FrfData, band, eps: float, where: str):
+    """Each mode's ``(mass, damping, stiffness)``, its :class:`ModeRanges` and its window-corrected pole [rad/s].
+
+    An exponential window's decay ``1/tau_w`` is added back to the real part of every pole
+    (:func:`synth.identify.convert.window_corrected`): the natural frequency and the damping
+    ratio are those of the unwindowed mode.
+    """
+    poles = np.array([g.pole for g in fit.groups])
+    found, ranges, corrected = [], [], []
+    for i, (g, a, p) in enumerate(zip(fit.groups, constants, poles)):
+        true_pole = complex(p.real + data.window_decay, p.imag)
+        w_n = abs(true_pole)
+        zeta = window_corrected(abs(p), float(-p.real / abs(p)), data.window_decay)
+        found.append(base_mode(float(a), w_n, zeta, where=where, index=i))
+        shifted = [complex(q.real + data.window_decay, q.imag) for q in _group_poles(g)]
+        masses = _masses_over_orders(model, poles, i, g, data.w, band)
+        ranges.append(mode_ranges(np.abs(shifted), np.array([-q.real / abs(q) for q in shifted]), masses, zeta, eps))
+        corrected.append(true_pole)
+    return found, ranges, np.array(corrected)
+
+
+def _masses_over_orders(
+    model, poles: np.ndarray, i: int, group, w: np.ndarray, band: tuple[float, float]
+) -> np.ndarray:
     """Mode ``i``'s modal mass [kg] by LSFD with each of its stable poles over the orders (the others held)."""
     out = []
-    for p in {complex(q) for q in _group_poles(model, group)}:
+    for p in {complex(q) for q in _group_poles(group)}:
         trial = poles.copy()
         trial[i] = p
         a = fit_constants(model, trial, w, band)[0][i]
@@ -178,9 +219,6 @@ def _masses_over_orders(model, poles: np.ndarray, i: int, group, w: np.ndarray, 
     return np.array(out) if out else np.array([1.0 / fit_constants(model, poles, w, band)[0][i]])
 
 
-def _group_poles(model, group) -> list[complex]:
+def _group_poles(group) -> list[complex]:
     """The complex poles behind a :class:`synth.identify.fit.ModeGroup` (one per stable order)."""
-    out = []
-    for order, w_n, zeta in zip(group.orders, group.w, group.zeta):
-        out.append(-zeta * w_n + 1j * w_n * np.sqrt(1 - zeta * zeta))
-    return out
+    return [complex(-z * w, w * np.sqrt(1 - z * z)) for w, z in zip(group.w, group.zeta)]

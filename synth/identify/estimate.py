@@ -45,8 +45,13 @@ def h1(data: TimeData, *, exponential: float | None = None) -> FrfData:
 
     resp_window = "none" if exponential is None else f"exponential:{exponential:.12g}"
     est = sdypy.FRF.FRF(
-        int(round(data.rate)), exc=data.force, resp=data.response, exc_type="f", resp_type=data.response_kind,
-        window=(f"force:{force_window(data):.12g}", resp_window), frf_estimator="H1",
+        int(round(data.rate)),
+        exc=data.force,
+        resp=data.response,
+        exc_type="f",
+        resp_type=data.response_kind,
+        window=(f"force:{force_window(data):.12g}", resp_window),
+        frf_estimator="H1",
     )
     frf = est.get_FRF(frf_estimator="H1", frf_form="receptance")[0, 0]
     coherence = np.clip(np.real(est.get_coherence()[0]), 0.0, 1.0)

@@ -1,4 +1,7 @@
-"""``identify.png``: data against fit (magnitude and phase), the stabilisation chart, the coherence. Frequencies in rad/s."""
+"""``identify.png``: data against fit (magnitude and phase), the stabilisation chart, the coherence.
+
+Frequencies in rad/s.
+"""
 
 from __future__ import annotations
 

@@ -92,7 +92,9 @@ def _stable_masks(poles: list[np.ndarray], band: tuple[float, float]) -> list[np
         phys = (np.imag(p) > 0) & (z > 0) & (z < ZETA_MAX) & (w >= band[0] * (1 + EDGE)) & (w <= band[1] * (1 - EDGE))
         ok = np.zeros(p.size, dtype=bool)
         for i in np.nonzero(phys)[0]:
-            near = (np.abs(prev_w - w[i]) <= FREQUENCY_TOLERANCE * w[i]) & (np.abs(prev_z - z[i]) <= DAMPING_TOLERANCE * z[i])
+            near = (np.abs(prev_w - w[i]) <= FREQUENCY_TOLERANCE * w[i]) & (
+                np.abs(prev_z - z[i]) <= DAMPING_TOLERANCE * z[i]
+            )
             ok[i] = bool(np.any(near))
         masks.append(ok)
         prev_w, prev_z = w[phys], z[phys]
@@ -123,14 +125,29 @@ def _lscf(w: np.ndarray, frf: np.ndarray, kind: str, band: tuple[float, float], 
     from sdypy import EMA  # optional library (extra 'identify')
 
     hz = 2 * np.pi
-    model = EMA.Model(frf=frf[None, :], freq=w / hz, lower=band[0] / hz, upper=band[1] / hz, pol_order_high=orders, frf_form=kind)
-    with warnings.catch_warnings(), contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
+    model = EMA.Model(
+        frf=frf[None, :], freq=w / hz, lower=band[0] / hz, upper=band[1] / hz, pol_order_high=orders, frf_form=kind
+    )
+    with (
+        warnings.catch_warnings(),
+        contextlib.redirect_stdout(io.StringIO()),
+        contextlib.redirect_stderr(io.StringIO()),
+    ):
         warnings.simplefilter("ignore")
         model.get_poles(method="lscf", show_progress=False)
     return model
 
 
-def fit_poles(w: np.ndarray, frf: np.ndarray, kind: str, band: tuple[float, float], *, modes: int | None = None, orders: int = ORDERS, where: str = ""):
+def fit_poles(
+    w: np.ndarray,
+    frf: np.ndarray,
+    kind: str,
+    band: tuple[float, float],
+    *,
+    modes: int | None = None,
+    orders: int = ORDERS,
+    where: str = "",
+):
     """The modes of ``frf`` (of ``kind``) in ``band`` [rad/s] by the rule of the module docstring.
 
     Returns
@@ -148,20 +165,35 @@ def fit_poles(w: np.ndarray, frf: np.ndarray, kind: str, band: tuple[float, floa
     order_list = np.arange(2, 2 * len(poles) + 1, 2)
     masks = _stable_masks(poles, band)
     need = max(3, int(np.ceil(PERSISTENCE * len(poles))))
-    groups = sorted((g for g in _groups(poles, masks, order_list) if g.count >= need), key=lambda g: (-g.count, float(np.median(g.w))))
+    groups = sorted(
+        (g for g in _groups(poles, masks, order_list) if g.count >= need),
+        key=lambda g: (-g.count, float(np.median(g.w))),
+    )
     fix = "widen the band (--band LO:HI [rad/s]) around the modes, or measure with more hits or less noise"
     if not groups:
-        raise ProblemError(where, f"has no stable pole in the band {band[0]:.4g}-{band[1]:.4g} rad/s (none holds over {need} of {len(poles)} model orders)", fix)
+        raise ProblemError(
+            where,
+            f"has no stable pole in the band {band[0]:.4g}-{band[1]:.4g} rad/s "
+            f"(none holds over {need} of {len(poles)} model orders)",
+            fix,
+        )
     if modes is not None:
         if len(groups) < modes:
-            raise ProblemError(where, f"has {len(groups)} stable mode(s) in the band {band[0]:.4g}-{band[1]:.4g} rad/s, fewer than --modes {modes}", fix)
+            raise ProblemError(
+                where,
+                f"has {len(groups)} stable mode(s) in the band {band[0]:.4g}-{band[1]:.4g} rad/s, "
+                f"fewer than --modes {modes}",
+                fix,
+            )
         groups = groups[:modes]
     groups = sorted(groups, key=lambda g: abs(g.pole))
     fit = PoleFit(order_list, tuple(poles), tuple(masks), tuple(groups))
     return fit, model
 
 
-def fit_constants(model, poles: np.ndarray, w: np.ndarray, band: tuple[float, float]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def fit_constants(
+    model, poles: np.ndarray, w: np.ndarray, band: tuple[float, float]
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Real modal constants ``A_i`` of ``poles`` by LSFD over ``band`` [rad/s], and the fitted FRF on the band.
 
     Returns ``(constants, in_band, fitted)``: ``in_band`` a mask over ``w``, ``fitted`` the LSFD
@@ -171,7 +203,10 @@ def fit_constants(model, poles: np.ndarray, w: np.ndarray, band: tuple[float, fl
 
     hz = 2 * np.pi
     f = np.asarray(model.freq, dtype=float)
-    lo, hi = int(np.searchsorted(f, band[0] / hz * (1 - 1e-9))), int(np.searchsorted(f, band[1] / hz * (1 + 1e-9), side="right"))
+    lo, hi = (
+        int(np.searchsorted(f, band[0] / hz * (1 - 1e-9))),
+        int(np.searchsorted(f, band[1] / hz * (1 + 1e-9), side="right")),
+    )
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         a, rec, _, _ = LSFD_proportional(np.asarray(poles), model.frf, f, True, True, lo, hi, model.frf_form)

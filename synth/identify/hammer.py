@@ -95,10 +95,22 @@ def _set58(func_type: int, data, *, inc: float, ordinate: int, denominator: int,
     import pyuff  # optional library (extra 'identify')
 
     return pyuff.prepare_58(
-        binary=0, func_type=func_type, rsp_node=1, rsp_dir=1, ref_node=1, ref_dir=1, load_case_id=case,
-        id1="synth simulated hammer test", data=data, x=x, abscissa_min=0.0, abscissa_inc=inc,
-        abscissa_spec_data_type=17 if func_type == 1 else 18, ordinate_spec_data_type=ordinate,
-        orddenom_spec_data_type=denominator, abscissa_spacing=1,
+        binary=0,
+        func_type=func_type,
+        rsp_node=1,
+        rsp_dir=1,
+        ref_node=1,
+        ref_dir=1,
+        load_case_id=case,
+        id1="synth simulated hammer test",
+        data=data,
+        x=x,
+        abscissa_min=0.0,
+        abscissa_inc=inc,
+        abscissa_spec_data_type=17 if func_type == 1 else 18,
+        ordinate_spec_data_type=ordinate,
+        orddenom_spec_data_type=denominator,
+        abscissa_spacing=1,
     )
 
 
@@ -109,23 +121,40 @@ def write_time_uff(path: str | Path, data: TimeData) -> Path:
     sets = []
     t = np.arange(data.force.shape[1]) / data.rate
     for i in range(data.force.shape[0]):
-        sets.append(_set58(1, data.force[i], inc=1.0 / data.rate, ordinate=UFF_TYPES["force"], denominator=0, case=i + 1, x=t))
-        sets.append(_set58(1, data.response[i], inc=1.0 / data.rate, ordinate=UFF_TYPES[data.response_kind], denominator=0, case=i + 1, x=t))
+        sets.append(
+            _set58(1, data.force[i], inc=1.0 / data.rate, ordinate=UFF_TYPES["force"], denominator=0, case=i + 1, x=t)
+        )
+        sets.append(
+            _set58(
+                1,
+                data.response[i],
+                inc=1.0 / data.rate,
+                ordinate=UFF_TYPES[data.response_kind],
+                denominator=0,
+                case=i + 1,
+                x=t,
+            )
+        )
     path = Path(path)
     path.unlink(missing_ok=True)
     pyuff.UFF(str(path)).write_sets(sets, mode="add")
     return path
 
 
-def write_frf_uff(path: str | Path, w: np.ndarray, frf: np.ndarray, kind: str, coherence: np.ndarray | None = None) -> Path:
-    """Write one FRF (``w`` [rad/s], complex ``frf`` of ``kind``) as a UFF 58 type-4 set, and its coherence as type 6."""
+def write_frf_uff(
+    path: str | Path, w: np.ndarray, frf: np.ndarray, kind: str, coherence: np.ndarray | None = None
+) -> Path:
+    """Write one FRF (``w`` [rad/s], complex ``frf`` of ``kind``) as a UFF 58 type-4 set, its coherence as type 6."""
     import pyuff  # optional library (extra 'identify')
 
+    if kind not in KINDS:
+        raise ValueError(f"kind {kind!r} is not one of {', '.join(KINDS)}")
     code = {v: UFF_TYPES[k] for k, v in _KIND_OF_RESPONSE.items()}[kind]
-    assert kind in KINDS
     f = np.asarray(w, dtype=float) / (2.0 * np.pi)
     inc = float(f[1] - f[0]) if f.size > 1 else 0.0
-    sets = [_set58(4, np.asarray(frf, dtype=complex), inc=inc, ordinate=code, denominator=UFF_TYPES["force"], case=1, x=f)]
+    sets = [
+        _set58(4, np.asarray(frf, dtype=complex), inc=inc, ordinate=code, denominator=UFF_TYPES["force"], case=1, x=f)
+    ]
     if coherence is not None:
         sets.append(_set58(6, np.asarray(coherence, dtype=float), inc=inc, ordinate=0, denominator=0, case=1, x=f))
     path = Path(path)

@@ -47,23 +47,37 @@ def check_frf(data: FrfData, where: str) -> FrfData:
     """``data`` when usable; a :class:`ProblemError` at ``where`` naming the first fault otherwise."""
     w, h = data.w, data.frf
     if w.size < 8:
-        raise ProblemError(where, f"holds {w.size} frequency lines", "give an FRF of at least 8 lines (the file may be truncated)")
+        raise ProblemError(
+            where, f"holds {w.size} frequency lines", "give an FRF of at least 8 lines (the file may be truncated)"
+        )
     if not (np.all(np.isfinite(w)) and np.all(np.isfinite(h.real)) and np.all(np.isfinite(h.imag))):
         bad = int(np.argmax(~(np.isfinite(w) & np.isfinite(h.real) & np.isfinite(h.imag))))
-        raise ProblemError(where, f"has a value that is not a number (NaN or inf) at line {bad}", "remove or repair that line")
+        raise ProblemError(
+            where, f"has a value that is not a number (NaN or inf) at line {bad}", "remove or repair that line"
+        )
     steps = np.diff(w)
     if np.any(steps == 0.0):
         i = int(np.argmax(steps == 0.0))
-        raise ProblemError(where, f"has a duplicate frequency {w[i]:g} rad/s (lines {i} and {i + 1})", "give each frequency once")
+        raise ProblemError(
+            where, f"has a duplicate frequency {w[i]:g} rad/s (lines {i} and {i + 1})", "give each frequency once"
+        )
     if np.any(steps < 0.0):
         i = int(np.argmax(steps < 0.0))
-        raise ProblemError(where, f"has frequencies that are not increasing ({w[i]:g} then {w[i + 1]:g} rad/s at line {i + 1})", "sort the lines by frequency")
+        raise ProblemError(
+            where,
+            f"has frequencies that are not increasing ({w[i]:g} then {w[i + 1]:g} rad/s at line {i + 1})",
+            "sort the lines by frequency",
+        )
     if w[0] < 0.0:
         raise ProblemError(where, f"starts at a negative frequency ({w[0]:g} rad/s)", "give frequencies >= 0")
     if not np.any(np.abs(h) > 0.0):
         raise ProblemError(where, "is zero at every frequency", "give the measured FRF")
     if data.kind not in KINDS:
-        raise ProblemError(where, f"kind {data.kind!r} is not one of {', '.join(KINDS)}", "give --kind receptance, mobility or accelerance")
+        raise ProblemError(
+            where,
+            f"kind {data.kind!r} is not one of {', '.join(KINDS)}",
+            "give --kind receptance, mobility or accelerance",
+        )
     return data
 
 
@@ -71,18 +85,32 @@ def check_time(data: TimeData, where: str) -> TimeData:
     """``data`` when usable; a :class:`ProblemError` at ``where`` naming the first fault otherwise."""
     f, x = data.force, data.response
     if f.shape != x.shape or f.ndim != 2:
-        raise ProblemError(where, f"has force records {f.shape} and response records {x.shape}", "give one force and one response record per hit, of equal length")
+        raise ProblemError(
+            where,
+            f"has force records {f.shape} and response records {x.shape}",
+            "give one force and one response record per hit, of equal length",
+        )
     if f.shape[1] < 16:
-        raise ProblemError(where, f"has records of {f.shape[1]} samples", "give records of at least 16 samples (the file may be truncated)")
+        raise ProblemError(
+            where,
+            f"has records of {f.shape[1]} samples",
+            "give records of at least 16 samples (the file may be truncated)",
+        )
     if not (np.all(np.isfinite(f)) and np.all(np.isfinite(x))):
         raise ProblemError(where, "has a sample that is not a number (NaN or inf)", "remove or repair the record")
     if not (np.isfinite(data.rate) and data.rate > 0.0):
         raise ProblemError(where, f"has sampling rate {data.rate!r} Hz", "give a positive sampling interval")
     dead = [i for i in range(f.shape[0]) if not np.any(f[i] != 0.0)]
     if dead:
-        raise ProblemError(where, f"force channel of hit {dead[0]} is zero throughout", "give the hammer's force record (or leave that hit out)")
+        raise ProblemError(
+            where,
+            f"force channel of hit {dead[0]} is zero throughout",
+            "give the hammer's force record (or leave that hit out)",
+        )
     if not np.any(x != 0.0):
         raise ProblemError(where, "response channel is zero throughout", "give the response record at the mount")
     if data.response_kind not in ("d", "v", "a"):
-        raise ProblemError(where, f"response type {data.response_kind!r} is not displacement, velocity or acceleration", "give --kind")
+        raise ProblemError(
+            where, f"response type {data.response_kind!r} is not displacement, velocity or acceleration", "give --kind"
+        )
     return data

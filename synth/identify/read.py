@@ -64,11 +64,18 @@ def _uff_sets(path: Path, where: str) -> list[dict]:
         types = list(uff.get_set_types())
         sets = uff.read_sets() if types else []
     except Exception as exc:  # pyuff raises bare Exceptions (and others) on a damaged file
-        raise ProblemError(where, f"cannot be read as UFF ({type(exc).__name__}: {str(exc).splitlines()[0][:120] if str(exc) else 'no detail'}); it may be truncated", "write the file again from the measurement system") from None
+        raise ProblemError(
+            where,
+            f"cannot be read as UFF ({type(exc).__name__}: "
+            f"{str(exc).splitlines()[0][:120] if str(exc) else 'no detail'}); it may be truncated",
+            "write the file again from the measurement system",
+        ) from None
     sets = [sets] if isinstance(sets, dict) else list(sets)
     sets = [s for s, t in zip(sets, types) if int(t) == 58]
     if not sets:
-        raise ProblemError(where, "holds no UFF 58 data set (function data)", "export the FRF or the time histories as UFF 58")
+        raise ProblemError(
+            where, "holds no UFF 58 data set (function data)", "export the FRF or the time histories as UFF 58"
+        )
     return sets
 
 
@@ -79,13 +86,21 @@ def _read_uff(path: Path, kind: str | None, where: str) -> FrfData | TimeData:
         return _uff_frf(sets, kind, where)
     if 1 in funcs:
         return _uff_time(sets, kind, where)
-    raise ProblemError(where, f"holds function type {funcs[0]}, neither an FRF (4) nor a time history (1)", "export the FRF (function type 4) or the force and response time histories (type 1)")
+    raise ProblemError(
+        where,
+        f"holds function type {funcs[0]}, neither an FRF (4) nor a time history (1)",
+        "export the FRF (function type 4) or the force and response time histories (type 1)",
+    )
 
 
 def _kind_of(code: int, kind: str | None, where: str) -> str:
     found = _KIND_OF_CODE.get(int(code))
     if found is None and kind is None:
-        raise ProblemError(where, f"does not say whether the response is a displacement, velocity or acceleration (ordinate type {code})", _FIX_KIND)
+        raise ProblemError(
+            where,
+            f"does not say whether the response is a displacement, velocity or acceleration (ordinate type {code})",
+            _FIX_KIND,
+        )
     return kind or found
 
 
@@ -95,14 +110,25 @@ def _uff_frf(sets: list[dict], kind: str | None, where: str) -> FrfData:
     w = 2.0 * math.pi * np.asarray(frf["x"], dtype=float)
     h = np.asarray(frf["data"], dtype=complex)
     if w.shape != h.shape:
-        raise ProblemError(where, f"has {w.size} frequencies for {h.size} FRF values; it may be truncated", "write the file again")
+        raise ProblemError(
+            where, f"has {w.size} frequencies for {h.size} FRF values; it may be truncated", "write the file again"
+        )
     coherence = None
     if coh is not None:
         coherence = np.asarray(coh["data"], dtype=float)
         if coherence.shape != w.shape:
-            raise ProblemError(where, "has a coherence of another length than its FRF", "write the coherence on the FRF's frequency lines")
+            raise ProblemError(
+                where,
+                "has a coherence of another length than its FRF",
+                "write the coherence on the FRF's frequency lines",
+            )
     keep = w > 0.0
-    return FrfData(w[keep], h[keep], _kind_of(frf.get("ordinate_spec_data_type", 0), kind, where), None if coherence is None else coherence[keep])
+    return FrfData(
+        w[keep],
+        h[keep],
+        _kind_of(frf.get("ordinate_spec_data_type", 0), kind, where),
+        None if coherence is None else coherence[keep],
+    )
 
 
 def _uff_time(sets: list[dict], kind: str | None, where: str) -> TimeData:
@@ -110,20 +136,39 @@ def _uff_time(sets: list[dict], kind: str | None, where: str) -> TimeData:
     forces = [s for s in series if int(s.get("ordinate_spec_data_type", 0)) == _FORCE]
     responses = [s for s in series if int(s.get("ordinate_spec_data_type", 0)) != _FORCE]
     if not forces or len(forces) != len(responses):
-        raise ProblemError(where, f"holds {len(forces)} force and {len(responses)} response time histories; it may be truncated", "give one force (type 13) and one response record per hit")
+        raise ProblemError(
+            where,
+            f"holds {len(forces)} force and {len(responses)} response time histories; it may be truncated",
+            "give one force (type 13) and one response record per hit",
+        )
     lengths = {np.asarray(s["data"]).size for s in series}
     if len(lengths) != 1:
-        raise ProblemError(where, f"has records of different lengths {sorted(lengths)}; it may be truncated", "give records of one length")
+        raise ProblemError(
+            where,
+            f"has records of different lengths {sorted(lengths)}; it may be truncated",
+            "give records of one length",
+        )
     inc = float(forces[0].get("abscissa_inc", 0.0))
     if not (math.isfinite(inc) and inc > 0.0):
         raise ProblemError(where, f"has a sampling interval of {inc!r} s", "give the records' sampling interval")
     rkind = _kind_of(responses[0].get("ordinate_spec_data_type", 0), kind, where)
-    return TimeData(1.0 / inc, np.array([np.asarray(s["data"], dtype=float) for s in forces]),
-                    np.array([np.asarray(s["data"], dtype=float) for s in responses]), RESPONSE_OF_KIND[rkind])
+    return TimeData(
+        1.0 / inc,
+        np.array([np.asarray(s["data"], dtype=float) for s in forces]),
+        np.array([np.asarray(s["data"], dtype=float) for s in responses]),
+        RESPONSE_OF_KIND[rkind],
+    )
 
 
 _UNIT = re.compile(r"\[([^\]]*)\]")
-_FRF_UNITS = {"m/n": "receptance", "m/s/n": "mobility", "(m/s)/n": "mobility", "m/s^2/n": "accelerance", "(m/s^2)/n": "accelerance", "m/s2/n": "accelerance"}
+_FRF_UNITS = {
+    "m/n": "receptance",
+    "m/s/n": "mobility",
+    "(m/s)/n": "mobility",
+    "m/s^2/n": "accelerance",
+    "(m/s^2)/n": "accelerance",
+    "m/s2/n": "accelerance",
+}
 _RESPONSE_UNITS = {"m": "receptance", "m/s": "mobility", "m/s^2": "accelerance", "m/s2": "accelerance"}
 
 
@@ -136,14 +181,24 @@ def _csv_rows(path: Path, where: str) -> tuple[list[str], np.ndarray]:
     with path.open(newline="") as fh:
         rows = [r for r in csv.reader(fh) if r and any(c.strip() for c in r)]
     if len(rows) < 2:
-        raise ProblemError(where, "has no data rows under its header", "give a header row and one row per frequency line or sample")
+        raise ProblemError(
+            where, "has no data rows under its header", "give a header row and one row per frequency line or sample"
+        )
     header = [c.strip() for c in rows[0]]
     try:
         values = np.array([[float(c) for c in r] for r in rows[1:]], dtype=float)
     except ValueError as exc:
-        raise ProblemError(where, f"has a value that is not a number ({str(exc).split(':')[-1].strip()})", "write numbers only under the header") from None
+        raise ProblemError(
+            where,
+            f"has a value that is not a number ({str(exc).split(':')[-1].strip()})",
+            "write numbers only under the header",
+        ) from None
     if values.ndim != 2 or values.shape[1] != len(header):
-        raise ProblemError(where, f"has rows of another length than its header of {len(header)} columns; it may be truncated", "give every row one value per header column")
+        raise ProblemError(
+            where,
+            f"has rows of another length than its header of {len(header)} columns; it may be truncated",
+            "give every row one value per header column",
+        )
     return header, values
 
 
@@ -153,7 +208,11 @@ def _read_csv(path: Path, kind: str | None, where: str) -> FrfData | TimeData:
     unit = _unit(header[0])
     if first.startswith("time"):
         if unit not in (None, "s") or len(header) < 3 or len(header) % 2 != 1:
-            raise ProblemError(where, "time columns must be 'time [s]' then force and response pairs", "write the header as time [s], force [N], response [m/s^2], ...")
+            raise ProblemError(
+                where,
+                "time columns must be 'time [s]' then force and response pairs",
+                "write the header as time [s], force [N], response [m/s^2], ...",
+            )
         dt = np.diff(v[:, 0])
         if not np.all(dt > 0):
             raise ProblemError(where, "has times that are not increasing", "sort the rows by time")
@@ -162,7 +221,12 @@ def _read_csv(path: Path, kind: str | None, where: str) -> FrfData | TimeData:
             raise ProblemError(where, f"does not give the response's unit in its header ({header[2]!r})", _FIX_KIND)
         return TimeData(1.0 / float(np.mean(dt)), v[:, 1::2].T.copy(), v[:, 2::2].T.copy(), RESPONSE_OF_KIND[rkind])
     if not first.startswith("freq") or unit not in ("hz", "rad/s") or len(header) not in (3, 4):
-        raise ProblemError(where, f"header {','.join(header)!r} is neither 'frequency [Hz] or [rad/s], real, imag[, coherence]' nor 'time [s], force, response'", "write the header as frequency [Hz], real [m/N], imag [m/N]")
+        raise ProblemError(
+            where,
+            f"header {','.join(header)!r} is neither 'frequency [Hz] or [rad/s], real, imag[, coherence]' "
+            "nor 'time [s], force, response'",
+            "write the header as frequency [Hz], real [m/N], imag [m/N]",
+        )
     w = v[:, 0] * (2.0 * math.pi if unit == "hz" else 1.0)
     fkind = kind or _FRF_UNITS.get(_unit(header[1]) or "")
     if fkind is None:

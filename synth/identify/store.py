@@ -18,7 +18,7 @@ __all__ = ["MeasuredFrf", "load_measured"]
 
 @dataclass(frozen=True)
 class MeasuredFrf:
-    """The measured receptance ``G_b(j w)`` [m/N] on its own lines ``w`` [rad/s]; ``good`` where the coherence is trusted."""
+    """The measured receptance ``G_b(j w)`` [m/N] at ``w`` [rad/s]; ``good`` where the coherence is trusted."""
 
     w: np.ndarray
     receptance: np.ndarray
@@ -37,8 +37,16 @@ def load_measured(folder: str | Path) -> MeasuredFrf:
         coh = m.get("coherence")
         threshold = float(m.get("coherence_threshold", 0.9))
     except (OSError, ValueError, KeyError, TypeError) as exc:
-        raise ProblemError("base.measured", f"{str(path)!r} cannot be read ({type(exc).__name__})", "give a folder written by synth identify") from None
+        raise ProblemError(
+            "base.measured",
+            f"{str(path)!r} cannot be read ({type(exc).__name__})",
+            "give a folder written by synth identify",
+        ) from None
     good = np.ones(w.size, bool) if coh is None else np.asarray(coh, dtype=float) >= threshold
     if w.shape != g.shape or w.shape != good.shape:
-        raise ProblemError("base.measured", f"{str(path)!r} holds a measured FRF of mismatched lengths", "write the folder again with synth identify")
+        raise ProblemError(
+            "base.measured",
+            f"{str(path)!r} holds a measured FRF of mismatched lengths",
+            "write the folder again with synth identify",
+        )
     return MeasuredFrf(w, g, good, threshold)

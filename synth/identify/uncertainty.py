@@ -58,13 +58,18 @@ def relative_residual(data: np.ndarray, fitted: np.ndarray) -> float:
 
 
 def gamma_of(data: np.ndarray, fitted: np.ndarray, receptance: np.ndarray) -> float:
-    """The smallest gamma >= 1 with ``|data| <= gamma |fitted|`` on the lines where ``|receptance|`` (the fit's) is at least :data:`GAMMA_LEVEL` of its peak."""
+    """The smallest gamma >= 1 with ``|data| <= gamma |fitted|``.
+
+    Over the lines where ``|receptance|`` (the fit's) is at least :data:`GAMMA_LEVEL` of its peak.
+    """
     rec = np.abs(receptance)
     keep = rec >= GAMMA_LEVEL * np.max(rec)
     return float(max(1.0, np.max(np.abs(data[keep]) / np.maximum(np.abs(fitted[keep]), np.finfo(float).tiny))))
 
 
-def mode_ranges(w_orders: np.ndarray, zeta_orders: np.ndarray, mass_orders: np.ndarray, zeta: float, eps: float) -> ModeRanges:
+def mode_ranges(
+    w_orders: np.ndarray, zeta_orders: np.ndarray, mass_orders: np.ndarray, zeta: float, eps: float
+) -> ModeRanges:
     """The intervals of one mode from its values over the model orders and the residual ``eps`` (module docstring)."""
     dw = eps * zeta
     return ModeRanges(

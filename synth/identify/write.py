@@ -44,8 +44,12 @@ def _coherence(ident: Identification) -> dict:
         return {"given": False, "threshold": COHERENCE_GOOD}
     band = c[ident.in_band]
     return {
-        "given": True, "threshold": COHERENCE_GOOD, "good_fraction_in_band": float(np.mean(band >= COHERENCE_GOOD)),
-        "min_in_band": float(np.min(band)), "median_in_band": float(np.median(band)), "refused_below_fraction": GOOD_FRACTION,
+        "given": True,
+        "threshold": COHERENCE_GOOD,
+        "good_fraction_in_band": float(np.mean(band >= COHERENCE_GOOD)),
+        "min_in_band": float(np.min(band)),
+        "median_in_band": float(np.median(band)),
+        "refused_below_fraction": GOOD_FRACTION,
     }
 
 
@@ -54,34 +58,67 @@ def summary(ident: Identification) -> dict:
     modes = []
     for i, ((m, b, k), r) in enumerate(zip(ident.modes, ident.ranges)):
         p = ident.poles[i]
-        modes.append({
-            "natural_frequency": float(np.sqrt(k / m)), "damping_ratio": float(b / (2 * np.sqrt(k * m))),
-            "pole": [float(p.real), float(p.imag)], "modal_constant": float(ident.constants[i]),
-            "mass": m, "damping": b, "stiffness": k, "stable_orders": ident.pole_fit.groups[i].count,
-            "ranges": {"natural_frequency": list(r.w), "damping_ratio": list(r.zeta), "mass": list(r.mass),
-                       "damping": list(r.damping()), "stiffness": list(r.stiffness())},
-        })
-    rules = {name: getattr(fit_rules, name) for name in ("ORDERS", "ZETA_MAX", "FREQUENCY_TOLERANCE", "DAMPING_TOLERANCE", "PERSISTENCE", "EDGE")}
+        modes.append(
+            {
+                "natural_frequency": float(np.sqrt(k / m)),
+                "damping_ratio": float(b / (2 * np.sqrt(k * m))),
+                "pole": [float(p.real), float(p.imag)],
+                "modal_constant": float(ident.constants[i]),
+                "mass": m,
+                "damping": b,
+                "stiffness": k,
+                "stable_orders": ident.pole_fit.groups[i].count,
+                "ranges": {
+                    "natural_frequency": list(r.w),
+                    "damping_ratio": list(r.zeta),
+                    "mass": list(r.mass),
+                    "damping": list(r.damping()),
+                    "stiffness": list(r.stiffness()),
+                },
+            }
+        )
+    rules = {
+        name: getattr(fit_rules, name)
+        for name in ("ORDERS", "ZETA_MAX", "FREQUENCY_TOLERANCE", "DAMPING_TOLERANCE", "PERSISTENCE", "EDGE")
+    }
     return {
-        "format": FORMAT, "source": ident.source, "kind": ident.data.kind, "hits": ident.data.hits,
-        "band": list(ident.band), "window_decay": ident.data.window_decay, "modes": modes,
-        "base": ident.base_block(), "fixed_in_box": ident.fixed, "uncertainty_factor": ident.gamma,
-        "gamma_level": GAMMA_LEVEL, "fit_relative_residual": ident.residual, "coherence": _coherence(ident),
-        "stabilisation": {k.lower(): v for k, v in rules.items()}, "versions": _versions(),
+        "format": FORMAT,
+        "source": ident.source,
+        "kind": ident.data.kind,
+        "hits": ident.data.hits,
+        "band": list(ident.band),
+        "window_decay": ident.data.window_decay,
+        "modes": modes,
+        "base": ident.base_block(),
+        "fixed_in_box": ident.fixed,
+        "uncertainty_factor": ident.gamma,
+        "gamma_level": GAMMA_LEVEL,
+        "fit_relative_residual": ident.residual,
+        "coherence": _coherence(ident),
+        "stabilisation": {k.lower(): v for k, v in rules.items()},
+        "versions": _versions(),
     }
 
 
 def _measured(ident: Identification) -> dict:
     d = ident.data
     g = to_receptance(d.w, d.frf, d.kind)
-    return {"w": d.w.tolist(), "receptance_real": g.real.tolist(), "receptance_imag": g.imag.tolist(),
-            "coherence": None if d.coherence is None else d.coherence.tolist(), "coherence_threshold": COHERENCE_GOOD}
+    return {
+        "w": d.w.tolist(),
+        "receptance_real": g.real.tolist(),
+        "receptance_imag": g.imag.tolist(),
+        "coherence": None if d.coherence is None else d.coherence.tolist(),
+        "coherence_threshold": COHERENCE_GOOD,
+    }
 
 
 def _yaml(ident: Identification) -> str:
     import yaml  # heavy import
 
-    head = f"# identified by synth identify from {Path(ident.source).name}: modes by LSCF/LSFD, intervals and gamma as in identify.json\n"
+    head = (
+        f"# identified by synth identify from {Path(ident.source).name}: "
+        "modes by LSCF/LSFD, intervals and gamma as in identify.json\n"
+    )
     return head + yaml.safe_dump({"base": ident.base_block()}, sort_keys=False)
 
 
