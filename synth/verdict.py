@@ -9,6 +9,8 @@
   stability of ``Q``, ``Q^-1``, ``G_f`` (or the force feed-forward) and ``H``;
 - the sampled loop of :func:`synth.criteria.sampled.check_sampled` against the walls of
   ``runtime.wall_range`` [N/m].
+- with ``base.measured``, the data check of :func:`synth.criteria.measured.check_measured`
+  (the criteria on the measured base FRF); ``verified`` needs it to hold.
 
 ``verified`` needs the continuous criterion (with ``robustness.phase: unknown`` the
 whole certificate, with ``phase: known`` stability, no crossing and realisable
@@ -211,6 +213,8 @@ class Verification:
         assumption = limits_assumption(self.problem)
         if assumption is not None:
             lines.append(assumption)
+        if self.data_check is not None:
+            lines.append(f"data check on the measured base FRF ({self.data_check.folder}): {self.data_check.summary()}")
         req = self.problem.runtime.wall_stiffness
         if req is None:
             lines.append("status needs the continuous certificate only (runtime.wall_stiffness is not set; the sampled loop is reported beside it)")
