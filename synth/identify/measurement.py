@@ -53,19 +53,19 @@ def check_frf(data: FrfData, where: str) -> FrfData:
     if not (np.all(np.isfinite(w)) and np.all(np.isfinite(h.real)) and np.all(np.isfinite(h.imag))):
         bad = int(np.argmax(~(np.isfinite(w) & np.isfinite(h.real) & np.isfinite(h.imag))))
         raise ProblemError(
-            where, f"has a value that is not a number (NaN or inf) at line {bad}", "remove or repair that line"
+            where, f"has a value that is not a number (NaN or inf) at data line {bad + 1}", "remove or repair that line"
         )
     steps = np.diff(w)
     if np.any(steps == 0.0):
         i = int(np.argmax(steps == 0.0))
         raise ProblemError(
-            where, f"has a duplicate frequency {w[i]:g} rad/s (lines {i} and {i + 1})", "give each frequency once"
+            where, f"has a duplicate frequency {w[i]:g} rad/s (data lines {i + 1} and {i + 2})", "give each frequency once"
         )
     if np.any(steps < 0.0):
         i = int(np.argmax(steps < 0.0))
         raise ProblemError(
             where,
-            f"has frequencies that are not increasing ({w[i]:g} then {w[i + 1]:g} rad/s at line {i + 1})",
+            f"has frequencies that are not increasing ({w[i]:g} then {w[i + 1]:g} rad/s at data line {i + 2})",
             "sort the lines by frequency",
         )
     if w[0] < 0.0:
