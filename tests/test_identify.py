@@ -417,3 +417,22 @@ def test_design_from_identified_base_holds_on_the_true_base(tmp_path):
     )  # the plate the hammer test was made on
     check = dense_recheck(true, result.design)  # independent of the certificate code
     assert check["max_ratio"] < 1.0
+
+
+def test_identify_json_output(tmp_path):
+    code, stdout, err = run_cli("identify", MEASURED / "hammer.uff", "--out", tmp_path / "o", "--json")
+    assert code == 0 and err == ""
+    obj = json.loads(stdout)
+    assert obj["command"] == "identify" and obj["schema_version"]
+    assert len(obj["modes"]) == 1 and obj["base"]["uncertainty_factor"] >= 1.0
+    assert sorted(p.rsplit("/", 1)[-1] for p in obj["files"]) == ["base.yaml", "identify.json", "identify.png"]
+
+
+def test_missing_extra_is_one_line_exit_2(tmp_path, monkeypatch):
+    import sys
+
+    monkeypatch.setitem(sys.modules, "pyuff", None)  # as if pyuff were not installed
+    code, _, err = run_cli("identify", MEASURED / "hammer.uff", "--out", tmp_path / "o")
+    assert code == 2
+    assert_one_line_error(err, r"pyuff is not installed.*synth-impedance\[identify\]")
+    assert not (tmp_path / "o").exists()
