@@ -168,6 +168,8 @@ class Base(_Frozen):
     ``scenarios``: one or more base models; or ``ranges``: one entry of intervals
     per mode (the box of all base models within them). ``uncertainty_factor``
     gamma >= 1 scales the bound on the base's contribution (MATH.md section 4).
+    ``measured``: a ``synth identify`` folder whose ``base.yaml`` gives ``ranges`` and gamma
+    (MATH.md section 12); the design is also checked on its measured FRF.
     """
 
     scenarios: tuple[Scenario, ...] | None = Field(default=None, min_length=1, max_length=limits.MAX_SCENARIOS)
