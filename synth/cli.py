@@ -30,7 +30,7 @@ COMMANDS = {
     "sweep": "One synthesis per point of a grid of problem keys, on Dask (sweep.csv, sweep.png, controllers).",
     "tradeoff": "The best J against the stiffest wall the sampled loop holds, per sample time (table, plot, controllers).",
     "report": "Write report.html and report.md for a controller.json: figures, certificates, sampled loop, contact test.",
-    "identify": "The base's modes and their uncertainty from a hammer test or an FRF (UFF or CSV): base.yaml, identify.json, identify.png.",
+    "identify": "The base's modes and their uncertainty from a hammer test or an FRF (UFF or CSV): base.yaml.",
     "reproduce": "Regenerate the seed's figures 3.11-3.16 and 4.5-4.9 and numbers.json (default results/seed).",
 }
 

@@ -313,4 +313,5 @@ def assess(
     data = check_measured(problem, design) if problem.base.measured is not None else None
     ok = ok and (data is None or data.holds)
     failures = _failures(problem, cert, report) + (tuple(data.failures()) if data is not None else ())
-    return Verification(problem, design, cert, cont, report, VERIFIED if ok else UNVERIFIED, failures, claimed_status, data)
+    status = VERIFIED if ok else UNVERIFIED
+    return Verification(problem, design, cert, cont, report, status, failures, claimed_status, data)

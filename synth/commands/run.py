@@ -91,7 +91,10 @@ def summary_json(result, seconds: float, files: list[str]) -> dict:
         rep = result.sampled_report()
         out["sampled"] = None if rep is None else {"summary": rep.summary(), "stable_walls": [list(p) for p in rep.stable_walls]}
         check = result.verdict.data_check
-        out["data_check"] = None if check is None else {"summary": check.summary(), "holds": check.holds, "max_ratio": check.max_ratio, "at_frequency": check.at_frequency}
+        out["data_check"] = None if check is None else {
+            "summary": check.summary(), "holds": check.holds,
+            "max_ratio": check.max_ratio, "at_frequency": check.at_frequency,
+        }
     else:
         out["bound"] = {"peak": result.bound.peak, "at_frequency": result.bound.at_frequency}
     return out

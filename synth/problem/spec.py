@@ -175,7 +175,7 @@ class Base(_Frozen):
     scenarios: tuple[Scenario, ...] | None = Field(default=None, min_length=1, max_length=limits.MAX_SCENARIOS)
     ranges: tuple[ModeRange, ...] | None = Field(default=None, min_length=1, max_length=limits.MAX_MODES)
     uncertainty_factor: Annotated[float, BeforeValidator(_real), Field(ge=1.0)] = 1.0
-    #: a ``synth identify`` folder (relative to the problem file's folder; stored resolved): its ranges and gamma
+    #: a ``synth identify`` folder, relative to the problem file's folder (stored resolved)
     measured: str | None = Field(default=None, min_length=1)
 
     @model_validator(mode="before")
@@ -243,7 +243,7 @@ def _measured_base(value: dict, folder: Path) -> dict:
     """``base`` with ``measured: DIR`` filled in from ``DIR/base.yaml`` (written by ``synth identify``)."""
     given = value["measured"]
     if not isinstance(given, str) or not given.strip():
-        raise ProblemError("measured", f"must be a folder path (got {given!r})", "give the folder synth identify wrote, relative to the problem file")
+        raise ProblemError("measured", f"must be a folder path (got {given!r})", "give the folder synth identify wrote")
     path = (folder / given).resolve()
     fix = "give the folder synth identify wrote (base.yaml, identify.json), relative to the problem file's folder"
     if not (path / "base.yaml").is_file() or not (path / "identify.json").is_file():
@@ -253,12 +253,13 @@ def _measured_base(value: dict, folder: Path) -> dict:
     if not isinstance(block, dict) or "ranges" not in block:
         raise ProblemError("measured", f"{str(path / 'base.yaml')!r} holds no base: ranges block", fix)
     if value.get("scenarios") is not None:
-        raise ProblemError("measured", "is given together with scenarios", "give base.measured or base.scenarios, not both")
+        raise ProblemError("measured", "is given together with scenarios", "give measured or scenarios, not both")
     if value.get("ranges") is not None and value["ranges"] != block["ranges"]:
-        raise ProblemError("ranges", f"differ from those of the measured base {given!r}", "leave base.ranges out: base.measured gives them")
+        raise ProblemError("ranges", f"differ from those of the measured base {given!r}", "leave ranges out")
     gamma = float(block.get("uncertainty_factor", 1.0))
     if value.get("uncertainty_factor") is not None and _real(value["uncertainty_factor"]) < gamma:
-        raise ProblemError("uncertainty_factor", f"{value['uncertainty_factor']!r} is below the measured base's {gamma:.6g}", "leave it out or give a larger value")
+        what = f"{value['uncertainty_factor']!r} is below the measured base's {gamma:.6g}"
+        raise ProblemError("uncertainty_factor", what, "leave it out or give a larger value")
     return {"uncertainty_factor": gamma, **value, "measured": str(path), "ranges": block["ranges"]}
 
 
