@@ -26,11 +26,15 @@ def identify_figure(ident) -> bytes:
     ax[1, 0].semilogx(wb, np.degrees(np.angle(ident.fitted)), color="C0", lw=1.5)
     ax[1, 0].set_ylabel("phase [deg]")
     pf = ident.pole_fit
+    free, held = ([], []), ([], [])
     for order, poles, stable in zip(pf.orders, pf.poles, pf.stable):
         w = np.abs(poles)
         up = (np.imag(poles) > 0) & (w >= ident.band[0]) & (w <= ident.band[1])
-        ax[0, 1].plot(w[up & ~stable], np.full(np.count_nonzero(up & ~stable), order), ".", color="0.75", ms=3)
-        ax[0, 1].plot(w[up & stable], np.full(np.count_nonzero(up & stable), order), "o", color="C2", ms=3, mfc="none")
+        for (ws, os), mask in ((free, up & ~stable), (held, up & stable)):
+            ws.extend(w[mask])
+            os.extend([order] * int(np.count_nonzero(mask)))
+    ax[0, 1].plot(*free, ".", color="0.75", ms=3)
+    ax[0, 1].plot(*held, "o", color="C2", ms=3, mfc="none")
     for w_n in ident.natural_frequencies:
         ax[0, 1].axvline(w_n, color="C3", lw=1)
     ax[0, 1].set_ylabel("model order (o stable, | picked)")
@@ -40,7 +44,7 @@ def identify_figure(ident) -> bytes:
     ax[1, 1].set_ylim(0, 1.05)
     for a in ax.ravel():
         a.axvspan(ident.band[0], ident.band[1], color="C0", alpha=0.06)
-        a.grid(True, which="both", lw=0.3)
+        a.grid(True, lw=0.3)
     ax[1, 0].set_xlabel("frequency [rad/s]")
     ax[1, 1].set_xlabel("frequency [rad/s]")
     text = ", ".join(f"{w:.4g} rad/s zeta {z:.3g}" for w, z in zip(ident.natural_frequencies, ident.damping_ratios))
