@@ -436,3 +436,21 @@ def test_missing_extra_is_one_line_exit_2(tmp_path, monkeypatch):
     assert code == 2
     assert_one_line_error(err, r"pyuff is not installed.*synth-impedance\[identify\]")
     assert not (tmp_path / "o").exists()
+
+
+def test_csv_time_histories_and_csv_frf_in_hz(tmp_path):
+    modes = BASES["seed-plate"][0]
+    d = simulate(modes, HammerTest(duration=4.0, hits=3, seed=5))
+    t = np.arange(d.force.shape[1]) / d.rate
+    cols = [t] + [c for pair in zip(d.force, d.response) for c in pair]
+    header = "time [s]," + ",".join("force [N],response [m/s^2]" for _ in range(3))
+    path = tmp_path / "hits.csv"
+    path.write_text(header + "\n" + "\n".join(",".join(repr(float(v)) for v in row) for row in zip(*cols)) + "\n")
+    ident = identify(path)
+    assert ident.data.hits == 3 and abs(ident.modes[0][0] / 15.0 - 1) < 0.05
+    w = np.arange(1, 300) * 1.0
+    g = _receptance(modes, w)
+    rows = [(wi / (2 * math.pi), gi.real, gi.imag) for wi, gi in zip(w, g)]
+    frf = identify(_csv(tmp_path / "frf.csv", rows, header="frequency [Hz],real [m/N],imag [m/N]"))
+    assert_close(frf.data.w, w, rtol=1e-12)
+    assert abs(frf.natural_frequencies[0] / 50.0 - 1) < 1e-4 and abs(frf.modes[0][0] / 15.0 - 1) < 1e-3
