@@ -100,6 +100,9 @@ def check_time(data: TimeData, where: str) -> TimeData:
         raise ProblemError(where, "has a sample that is not a number (NaN or inf)", "remove or repair the record")
     if not (np.isfinite(data.rate) and data.rate > 0.0):
         raise ProblemError(where, f"has sampling rate {data.rate!r} Hz", "give a positive sampling interval")
+    if abs(data.rate - round(data.rate)) > 1e-6 * data.rate:
+        # sdypy-FRF takes the sampling rate as a whole number of hertz
+        raise ProblemError(where, f"has a sampling rate of {data.rate:.9g} Hz, not a whole number of hertz", "resample the records")
     dead = [i for i in range(f.shape[0]) if not np.any(f[i] != 0.0)]
     if dead:
         raise ProblemError(
