@@ -59,7 +59,9 @@ def check_frf(data: FrfData, where: str) -> FrfData:
     if np.any(steps == 0.0):
         i = int(np.argmax(steps == 0.0))
         raise ProblemError(
-            where, f"has a duplicate frequency {w[i]:g} rad/s (data lines {i + 1} and {i + 2})", "give each frequency once"
+            where,
+            f"has a duplicate frequency {w[i]:g} rad/s (data lines {i + 1} and {i + 2})",
+            "give each frequency once",
         )
     if np.any(steps < 0.0):
         i = int(np.argmax(steps < 0.0))
@@ -102,7 +104,9 @@ def check_time(data: TimeData, where: str) -> TimeData:
         raise ProblemError(where, f"has sampling rate {data.rate!r} Hz", "give a positive sampling interval")
     if abs(data.rate - round(data.rate)) > 1e-6 * data.rate:
         # sdypy-FRF takes the sampling rate as a whole number of hertz
-        raise ProblemError(where, f"has a sampling rate of {data.rate:.9g} Hz, not a whole number of hertz", "resample the records")
+        raise ProblemError(
+            where, f"has a sampling rate of {data.rate:.9g} Hz, not a whole number of hertz", "resample the records"
+        )
     dead = [i for i in range(f.shape[0]) if not np.any(f[i] != 0.0)]
     if dead:
         raise ProblemError(
