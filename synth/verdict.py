@@ -9,6 +9,8 @@
   stability of ``Q``, ``Q^-1``, ``G_f`` (or the force feed-forward) and ``H``;
 - the sampled loop of :func:`synth.criteria.sampled.check_sampled` against the walls of
   ``runtime.wall_range`` [N/m].
+- with ``base.measured``, the data check of :func:`synth.criteria.measured.check_measured`
+  (the criteria on the measured base FRF); ``verified`` needs it to hold.
 
 ``verified`` needs the continuous criterion (with ``robustness.phase: unknown`` the
 whole certificate, with ``phase: known`` stability, no crossing and realisable
@@ -30,6 +32,7 @@ import math
 from dataclasses import dataclass, replace
 
 from synth.criteria.certify import Certificate, certify
+from synth.criteria.measured import DataCheck, check_measured
 from synth.criteria.sampled import SampledReport, check_sampled, sampled_margins
 from synth.errors import DesignError
 from synth.model.loop import Design, Plant, plant_of, poly_text
@@ -224,6 +227,8 @@ class Verification:
     status: str
     diagnosis: tuple[str, ...]
     claimed_status: str | None = None
+    #: the criteria on the measured base FRF (``base.measured``), None without one
+    data_check: DataCheck | None = None
 
     @property
     def holds(self) -> bool:
@@ -242,6 +247,8 @@ class Verification:
         assumption = limits_assumption(self.problem)
         if assumption is not None:
             lines.append(assumption)
+        if self.data_check is not None:
+            lines.append(f"data check on the measured base FRF ({self.data_check.folder}): {self.data_check.summary()}")
         req, by = required_walls(self.problem)
         why = "" if by == "runtime.wall_stiffness" else (
             " (runtime.wall_stiffness is not set: by default from the softest wall of runtime.wall_range up to experiment.wall_stiffness)"
@@ -265,6 +272,8 @@ class Verification:
         walls = [f"[{lo:.4g}, {'inf' if not math.isfinite(hi) else f'{hi:.4g}'}]" for sc in self.certificate.scenarios for lo, hi in sc.unstable_walls]
         rows.append(("continuous contact", "stable against every wall" if not walls else "unstable for walls " + ", ".join(walls) + " N/m"))
         rows.append(("sampled loop", "not checked" if self.sampled is None else self.sampled.summary()))
+        if self.data_check is not None:
+            rows.append(("data check", self.data_check.summary()))
         width = max(len(k) for k, _ in rows)
         out = [f"{k:<{width}}  {v}" for k, v in rows]
         out.append("proven:")
@@ -331,4 +340,8 @@ def assess(
     ok = cont and report.required_holds is True
     if margins and report.required_holds and problem.runtime.wall_stiffness is not None:
         report = replace(report, margins=sampled_margins(plant_of(problem), design, problem.runtime))
-    return Verification(problem, design, cert, cont, report, VERIFIED if ok else UNVERIFIED, _failures(problem, cert, report), claimed_status)
+    data = check_measured(problem, design) if problem.base.measured is not None else None
+    ok = ok and (data is None or data.holds)
+    failures = _failures(problem, cert, report) + (tuple(data.failures()) if data is not None else ())
+    status = VERIFIED if ok else UNVERIFIED
+    return Verification(problem, design, cert, cont, report, status, failures, claimed_status, data)
