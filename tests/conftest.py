@@ -9,6 +9,8 @@
 - ``dense_recheck``: the re-check of a design on a grid denser than the problem's,
   by routes independent of the certificate.
 - ``run_cli``: ``synth.cli.main`` in-process, returning (exit status, stdout, stderr).
+- ``--runslow``: the tests marked ``slow`` (whole syntheses, simulations, the seed's figures)
+  are skipped unless it is given; ``.ci/run`` runs both sets.
 
 Frequencies are in rad/s throughout; arrays are shaped (scenario, frequency).
 """
@@ -36,6 +38,22 @@ RULED_OUT = PROBLEMS / "ruled-out-light-mode.yaml"
 #: the seed's hand design (alpha = 20, Q = (0.01 s + 1)/(0.1 s + 1))
 HAND_ALPHA = 20.0
 HAND_TAUS = ((0.01, 0.1),)
+
+
+# ---- the slow set -------------------------------------------------------------------------------
+
+def pytest_addoption(parser):
+    parser.addoption("--runslow", action="store_true", default=False,
+                     help="also run the tests marked slow (about 20 minutes more on a 2-core machine)")
+
+
+def pytest_collection_modifyitems(config, items):
+    if config.getoption("--runslow"):
+        return
+    skip = pytest.mark.skip(reason="slow: run with --runslow")
+    for item in items:
+        if "slow" in item.keywords:
+            item.add_marker(skip)
 
 
 # ---- assertions -------------------------------------------------------------------------------

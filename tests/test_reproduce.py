@@ -53,20 +53,82 @@ def _close(a, b, rtol):
     return abs(a - b) <= rtol * abs(b)
 
 
-def _equal_numbers(a, b, rtol=1e-5, where="numbers"):
-    """Structural equality with floats within ``rtol`` (the files round to six digits)."""
+#: The files round to six digits: a figure that the closed forms fix reproduces to 1e-5.
+ROUNDING = 1e-5
+#: Figures of an optimised design (its J, time constants, wall ranges) are fixed by the optimum only to the
+#: solver's tolerance: IPOPT stops at a relative KKT error of 1e-8, and on a flat optimum the design moves
+#: with the square root of that (1e-4); another BLAS on another machine may stop elsewhere within it.
+OPTIMUM = 1e-3
+#: The contact runs are integrated by DOP853 at a relative tolerance of 1e-9 (``synth.simulate.shared``):
+#: a peak-to-peak of a settled window, or of the rest before a step, is integrator noise of the run's own
+#: scale (forces of order 10 N: noise of order 1e-8 N, which differs between machines). Such figures are
+#: compared to 1e-6 of the run's largest peak-to-peak of the same kind (600 times the noise seen between
+#: two machines, 1.1e-8 N at 29 N; far below every threshold the checks below read, 1e-3 of the step).
+NOISE = 1e-6
+#: A figure of pure rounding (the relative difference of BA and K at alpha = 1, 7e-16) is compared as zero.
+EXACT_ZERO = 1e-12
+
+
+def _run_scale(run: dict, kind: str) -> float:
+    """The largest ``kind`` peak-to-peak (``force_p2p`` [N] or ``acc_p2p`` [m/s^2]) of a contact run's windows."""
+    return max((abs(w[kind]) for w in run.get("windows", []) if isinstance(w.get(kind), (int, float))), default=0.0)
+
+
+def _tolerance(path: tuple, run: dict | None) -> tuple[float, float]:
+    """(rtol, atol) for the figure at ``path`` of numbers.json; ``run`` is the contact run holding it, if any."""
+    key = str(path[-1])
+    if key == "alpha1_max_rel_diff_BA_K":
+        return 0.0, EXACT_ZERO
+    if run is not None and "p2p" in key:
+        kind = "acc_p2p" if key.startswith("acc") else "force_p2p"
+        return ROUNDING, NOISE * _run_scale(run, kind)
+    if path[:1] == ("designs",) and "optimised" in path:
+        return OPTIMUM, 0.0
+    return ROUNDING, 0.0
+
+
+def _compare_numbers(a, b, path=(), run=None, out=None) -> list[str]:
+    """Every difference between two numbers.json trees: structure, flags and counts exactly, floats within
+    the tolerance of what fixes them (:func:`_tolerance`)."""
+    out = [] if out is None else out
+    where = ".".join(map(str, path)) or "numbers"
     if isinstance(a, dict):
-        assert isinstance(b, dict) and a.keys() == b.keys(), f"{where}: keys differ: {sorted(set(a) ^ set(b))}"
+        if not isinstance(b, dict) or a.keys() != b.keys():
+            out.append(f"{where}: keys differ: {sorted(set(a) ^ set(b if isinstance(b, dict) else {}))}")
+            return out
+        run = a if "windows" in a else run
         for k in a:
-            _equal_numbers(a[k], b[k], rtol, f"{where}.{k}")
+            _compare_numbers(a[k], b[k], (*path, k), run, out)
     elif isinstance(a, list):
-        assert isinstance(b, list) and len(a) == len(b), f"{where}: lengths differ"
+        if not isinstance(b, list) or len(a) != len(b):
+            out.append(f"{where}: lengths differ")
+            return out
         for i, (x, y) in enumerate(zip(a, b)):
-            _equal_numbers(x, y, rtol, f"{where}[{i}]")
+            _compare_numbers(x, y, (*path, i), run, out)
     elif isinstance(a, float) and isinstance(b, (float, int)) and not isinstance(b, bool):
-        assert abs(a - b) <= rtol * max(abs(a), abs(b)) + 1e-300, f"{where}: {a!r} != {b!r}"
-    else:
-        assert a == b, f"{where}: {a!r} != {b!r}"
+        rtol, atol = _tolerance(path, run)
+        if not abs(a - b) <= atol + rtol * max(abs(a), abs(b)):
+            out.append(f"{where}: {a!r} != {b!r} (rtol {rtol:g}, atol {atol:g})")
+    elif a != b:
+        out.append(f"{where}: {a!r} != {b!r}")
+    return out
+
+
+def test_number_comparison_tells_noise_from_a_change():
+    """The comparison accepts integrator noise in a settled window and refuses a change of a figure the
+    physics fixes (a crossing frequency, a contact-loss count, a settled flag)."""
+    run = {"settled": True, "contact_losses": 0, "windows": [{"force_p2p": 33.7, "acc_p2p": 9.9}, {"force_p2p": 3.92e-8, "acc_p2p": 1.5e-9}]}
+    noisy = json.loads(json.dumps(run))
+    noisy["windows"][1].update(force_p2p=2.82e-8, acc_p2p=0.9e-9)
+    assert _compare_numbers({"contact": {"fig4_9": run}}, {"contact": {"fig4_9": noisy}}) == []
+    big = json.loads(json.dumps(run))
+    big["windows"][1]["force_p2p"] = 1e-3
+    assert _compare_numbers({"contact": {"fig4_9": run}}, {"contact": {"fig4_9": big}})
+    for change in ({"settled": False}, {"contact_losses": 1}):
+        assert _compare_numbers({"r": run}, {"r": {**run, **change}})
+    assert _compare_numbers({"fig3_15": {"w": 19.78}}, {"fig3_15": {"w": 19.7802}})
+    assert not _compare_numbers({"fig3_15": {"w": 19.78}}, {"fig3_15": {"w": 19.78001}})
+    assert not _compare_numbers({"designs": {"x": {"optimised": {"J": 0.1365}}}}, {"designs": {"x": {"optimised": {"J": 0.13651}}}})
 
 
 # ---- the files ---------------------------------------------------------------------------------
@@ -88,7 +150,8 @@ def test_committed_set_equals_a_fresh_regeneration(numbers):
     from synth.seed.reproduce import FIGURES
 
     committed = json.loads((COMMITTED / "numbers.json").read_text())
-    _equal_numbers(committed, numbers)
+    differences = _compare_numbers(committed, numbers)
+    assert not differences, "\n".join(differences)
     for name in FIGURES:
         assert (COMMITTED / name).read_bytes().startswith(PNG), name
 
