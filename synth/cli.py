@@ -31,6 +31,7 @@ COMMANDS = {
     "tradeoff": "The best J against the stiffest wall the sampled loop holds, per sample time (table, plot, controllers).",
     "report": "Write report.html and report.md for a controller.json: figures, certificates, sampled loop, contact test.",
     "reproduce": "Regenerate the seed's figures 3.11-3.16 and 4.5-4.9 and numbers.json (default results/seed).",
+    "examples": "List the shipped problem files, or copy one into a folder to work on (synth examples copy NAME DIR).",
 }
 
 EXIT_OK, EXIT_INTERNAL, EXIT_INPUT, EXIT_INFEASIBLE = 0, 1, 2, 3

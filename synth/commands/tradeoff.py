@@ -58,7 +58,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--wall-max", required=True, metavar="LO:HI", help="range of the stiffest wall required [N/m], e.g. 1e3:1e6")
     p.add_argument("--sample-times", default="1e-3,5e-4,2.5e-4", metavar="TS,...", help="sample times [s] (default 1e-3,5e-4,2.5e-4)")
     p.add_argument("--points", type=int, default=4, help="stiffest walls per sample time, log-spaced (default 4)")
-    p.add_argument("--out", metavar="DIR", help="output folder (default results/tradeoff/)")
+    p.add_argument("--out", metavar="DIR", help="output folder (default results/<problem file's name>-tradeoff/)")
 
     add_output_options(p)
 
@@ -71,7 +71,7 @@ def _point(p, out: Path) -> dict:
 def run(args) -> int:
     from synth.studies.tradeoff import tradeoff
 
-    out = Path(args.out) if args.out else Path("results") / "tradeoff"
+    out = Path(args.out) if args.out else Path("results") / f"{Path(args.problem).stem}-tradeoff"  # not the committed results/tradeoff
     res = tradeoff(args.problem, wall_max=parse_range(args.wall_max), sample_times=parse_times(args.sample_times), points=check_points(args.points), out=out)
     text = res.table()
     out.mkdir(parents=True, exist_ok=True)
