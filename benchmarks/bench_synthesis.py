@@ -204,7 +204,7 @@ class SlsqpBaseline:
     """The seed problem as a plain SLSQP problem on x = (log alpha, log tau1, log tau2).
 
     Every response comes from python-control transfer functions built by
-    ``control.tf`` arithmetic on the closed form of MATH.md section 2:
+    ``control.tf`` arithmetic on the closed form of docs/theory.md section 2:
     ``A = Z_d/(m s^2)``, ``c = A Q``, ``B = G_s m s^2/(m s^2 + G_s)``,
     ``delta = B A Q G_b``, ``T = (1 + delta)/(m s^2 (c + delta))``, evaluated with
     ``sys(1j*w)``. Only the position scheme with a free alpha and one lag section

@@ -4,7 +4,7 @@
 
 1. ``synthesize`` on ``problems/seed-sampled-1e5.yaml`` (1 ms, walls 1e2-1e5 N/m,
    second-order rational Q): the full scan and multi-start, and a run started
-   from the reference design of MATH.md section 7.
+   from the reference design of docs/theory.md section 7.
 2. ``synth.studies.tradeoff.tradeoff`` at 1 ms over stiffest walls 1e3-1e5 N/m (3 points):
    seconds per point.
 """

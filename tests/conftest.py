@@ -2,10 +2,10 @@
 
 - ``assert_close``: element-wise closeness with stated ``rtol``/``atol`` that reports
   the worst entry (works for complex frequency responses).
-- A reference model written directly from MATH.md sections 1-2 with plain NumPy
+- A reference model written directly from docs/theory.md sections 1-2 with plain NumPy
   complex arithmetic, independent of ``synth.model.loop``: the closed form ``(c, delta, T)``
   and the block-diagram solution of the loop equations.
-- A brute-force ``d(c)`` (MATH.md section 4) by sampling the bad set.
+- A brute-force ``d(c)`` (docs/theory.md section 4) by sampling the bad set.
 - ``dense_recheck``: the re-check of a design on a grid denser than the problem's,
   by routes independent of the certificate.
 - ``run_cli``: ``synth.cli.main`` in-process, returning (exit status, stdout, stderr).
@@ -105,7 +105,7 @@ def write_yaml(path: Path, data) -> Path:
     return path
 
 
-# ---- reference model (MATH.md sections 1-2, plain NumPy) -----------------------------------
+# ---- reference model (docs/theory.md sections 1-2, plain NumPy) -----------------------------------
 
 @dataclass(frozen=True)
 class RefPlant:
@@ -140,7 +140,7 @@ def ref_gb(modes, s):
 
 
 def ref_closed_form(p: RefPlant, modes, design, w):
-    """``(c, delta, T)`` of MATH.md section 2 (eq. 3.59) at ``s = j w`` for one scenario."""
+    """``(c, delta, T)`` of docs/theory.md section 2 (eq. 3.59) at ``s = j w`` for one scenario."""
     s = 1j * np.asarray(w, dtype=float)
     k = p.bd * s + p.kd
     zd = p.md * s**2 + k
@@ -159,7 +159,7 @@ def ref_closed_form(p: RefPlant, modes, design, w):
 
 
 def ref_block_diagram(p: RefPlant, modes, design, w):
-    """``T = X/F_e`` solved from the loop equations of MATH.md sections 1-2 (unknowns X, X_b, F; F_e = 1)."""
+    """``T = X/F_e`` solved from the loop equations of docs/theory.md sections 1-2 (unknowns X, X_b, F; F_e = 1)."""
     out = []
     for wi in np.asarray(w, dtype=float):
         s = 1j * wi
@@ -433,13 +433,13 @@ def bad_input_text(case) -> str:
     return yaml.safe_dump(d, sort_keys=False)
 
 
-# ---- the synthesis with the sampled-loop constraint (seed-sampled-1e5, MATH.md section 7) ----------
+# ---- the synthesis with the sampled-loop constraint (seed-sampled-1e5, docs/theory.md section 7) ----------
 
 SEED_1E5 = PROBLEMS / "seed-sampled-1e5.yaml"
 
 
 def math7_reference(pl):
-    """MATH.md section 7: Q = (1.02 s + 1)(0.001 s + 1)/((0.0228 s + 1)(0.31 s + 1)) at alpha = 20, as one rational section."""
+    """docs/theory.md section 7: Q = (1.02 s + 1)(0.001 s + 1)/((0.0228 s + 1)(0.31 s + 1)) at alpha = 20, as one rational section."""
     from synth.model.loop import Design, servo_gains
 
     kp, kd = servo_gains(pl, 20.0)

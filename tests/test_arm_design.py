@@ -1,6 +1,6 @@
 """Designs for an arm over its workspace, checked one pose at a time by the one-mass route.
 
-The synthesis treats an arm's poses as mass models (MATH.md sections 9 and 10). Each
+The synthesis treats an arm's poses as mass models (docs/theory.md sections 9 and 10). Each
 test re-checks the design at poses the design never saw (seeded random poses inside the
 box, between the grid's) as a problem of one mass: the certificate and the sampled loop
 of that mass alone, with the law as it runs there (gains scaled by the pose's mass when

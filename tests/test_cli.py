@@ -100,7 +100,7 @@ def test_bad_input_in_a_real_process(tmp_path):
 # ---- the ruled-out problem ------------------------------------------------------------------------
 
 def bound_peak(problem, alpha: float, w: np.ndarray) -> float:
-    """max over w of gamma |B G_b| (the position scheme's delta/c), from MATH.md directly."""
+    """max over w of gamma |B G_b| (the position scheme's delta/c), from docs/theory.md directly."""
     ref = RefPlant.of(problem)
     s = 1j * w
     gs = alpha * ref.m / ref.md * (ref.bd * s + ref.kd)

@@ -42,7 +42,7 @@ def _designs():
     return [
         ("seed-lag", SEED, lambda pl: Design.from_alpha(pl, 20.0, [(0.001, 0.0278854)])),
         ("seed-hand", SEED, lambda pl: Design.from_alpha(pl, 20.0, [(0.01, 0.1)])),
-        # MATH.md section 7: two sections at alpha = 20
+        # docs/theory.md section 7: two sections at alpha = 20
         ("two-sections", SEED, lambda pl: Design.lag("position", [(1.02, 0.0228), (0.001, 0.31)], kp=200.0, kd=280.0, alpha=20.0)),
         ("no-filter", SEED, lambda pl: Design.from_alpha(pl, 20.0, [])),
         ("force-lag", SEED_FORCE, lambda pl: Design.lag("force", [(0.002, 0.05)])),

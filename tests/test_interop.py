@@ -20,7 +20,7 @@ from synth.model.loop import filter_response, frequency_data, plant_of
 
 
 def _synth_blocks(plant, design, w):
-    """Q, the prefilter and H at ``j w`` from synth.model.loop's Q and the definitions of MATH.md section 7."""
+    """Q, the prefilter and H at ``j w`` from synth.model.loop's Q and the definitions of docs/theory.md section 7."""
     s = 1j * w
     q = filter_response(design.sections, jw(w)).to_complex()
     zd = plant.md * s**2 + plant.bd * s + plant.kd

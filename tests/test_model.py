@@ -1,4 +1,4 @@
-"""The contact model against MATH.md: the seed's checkable claims (section 6), the
+"""The contact model against docs/theory.md: the seed's checkable claims (section 6), the
 three routes to ``T`` (block diagram, closed form, polynomials) and the exact
 radius ``d(c)`` of (3.55) against a brute-force search of the bad set.
 
@@ -47,7 +47,7 @@ def delta_of(plant: Plant, design: Design, w) -> np.ndarray:
     return d.to_complex()
 
 
-# ---- MATH.md section 6 ---------------------------------------------------------------------------
+# ---- docs/theory.md section 6 ---------------------------------------------------------------------------
 
 @pytest.mark.parametrize("params", [dict(), dict(m=3.0, md=25.0, bd=31.4, kd=3948.0), dict(m=200.0, md=0.5, bd=0.01, kd=1e4)])
 @pytest.mark.parametrize("taus", [(), HAND_TAUS, ((0.3, 0.002), (0.05, 0.07))])
@@ -229,7 +229,7 @@ def test_three_routes_to_T_agree(scheme, scenario, design_name):
         poly = np.polyval(num, 1j * w) / np.polyval(den, 1j * w)
         assert_close(blocks, closed[i], rtol=1e-9, what=f"block diagram vs closed form, scenario {i}")
         assert_close(poly, closed[i], rtol=1e-8, what=f"polynomials vs closed form, scenario {i}")
-        # the test's own transcription of MATH.md
+        # the test's own transcription of docs/theory.md
         assert_close(ref_block_diagram(ref, ref.scenarios[i], design, w), closed[i], rtol=1e-9, what="reference block diagram")
         assert_close(ref_closed_form(ref, ref.scenarios[i], design, w)[2], closed[i], rtol=1e-10, what="reference closed form")
 

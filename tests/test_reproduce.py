@@ -215,7 +215,7 @@ def test_fig3_11_crossover_of_ba_and_k(numbers, ref):
         assert _close(n["crossover"][f"{a:g}"]["measured"], w[flip[0]], 2e-3)
         above = r[w > 2 * pred]
         assert (np.all(above > 1) if a > 1 else np.all(above < 1))
-    assert _close(n["crossover"]["20"]["predicted"], 1.380, 1e-3)      # MATH.md section 6
+    assert _close(n["crossover"]["20"]["predicted"], 1.380, 1e-3)      # docs/theory.md section 6
 
 
 @pytest.mark.slow
@@ -234,7 +234,7 @@ def test_fig3_12_peak_grows_with_alpha_near_the_base_mode(numbers, ref):
 
 @pytest.mark.slow
 def test_fig3_13_bound_with_and_without_q(numbers, ref):
-    """Q shrinks |delta| at the mode; the (3.55) ratio peaks near 27 without Q and just above 1 with it (MATH.md section 6)."""
+    """Q shrinks |delta| at the mode; the (3.55) ratio peaks near 27 without Q and just above 1 with it (docs/theory.md section 6)."""
     n = numbers["fig3_13"]
     w = np.geomspace(0.1, 1000.0, 4001)
     for key, taus in (("no_q", ()), ("q", ((0.01, 0.1),))):
@@ -281,7 +281,7 @@ def test_fig3_15_crossings_and_walls(numbers, ref):
             assert _close(c["T"], t_at.real, 1e-4) and abs(t_at.imag) < 1e-4 * abs(t_at)  # w is stored to six digits
             assert _close(c["wall_stiffness"], -1.0 / t_at.real, 1e-4)
     got = [c["w"] for c in n["no_q"]["crossings"]]
-    assert got == pytest.approx([19.78, 54.40], rel=1e-3)        # MATH.md section 6
+    assert got == pytest.approx([19.78, 54.40], rel=1e-3)        # docs/theory.md section 6
     assert n["no_q"]["unstable_walls"] == [pytest.approx([367.64, 4857.7], rel=1e-4)]
     assert n["no_q"]["rightmost_pole_at_1e3"] == pytest.approx(2.7, abs=0.05)
     assert n["q"]["crossings"] == [] and n["q"]["unstable_walls"] == []
@@ -381,7 +381,7 @@ def test_rig_parameters(numbers):
     a = r["alpha_md25"]
     assert a["from_kp"] == pytest.approx(25148.0 / (6.0 / 25.0 * 3947.8), rel=1e-5)
     assert a["from_kd"] == pytest.approx(560.3 / (6.0 / 25.0 * 439.82), rel=1e-5)
-    assert a["from_kp"] / a["from_kd"] > 4        # not one alpha: MATH.md section 8
+    assert a["from_kp"] / a["from_kd"] > 4        # not one alpha: docs/theory.md section 8
 
 
 def _ref_wall_crossing(scheme):

@@ -1,6 +1,6 @@
-"""The sampled contact loop (MATH.md section 7): the controller as it runs, against walls.
+"""The sampled contact loop (docs/theory.md section 7): the controller as it runs, against walls.
 
-Checked against MATH.md's numbers for the seed example at Ts = 1 ms with one
+Checked against docs/theory.md's numbers for the seed example at Ts = 1 ms with one
 sample of delay, against the continuous certificate in the limit of fast
 sampling without delay, and against time-domain simulations of the sampled
 controller (an independent route: solve_ivp between samples, not eigenvalues).
@@ -26,12 +26,12 @@ def _design(plant, which, seed_result=None):
         return Design.from_alpha(plant, HAND_ALPHA, HAND_TAUS)
     if which == "none":
         return Design.from_alpha(plant, 20.0, [])
-    if which == "lag27":  # MATH.md section 7: alpha = 20, tau1 = 1 ms, tau2 ~ 27 ms
+    if which == "lag27":  # docs/theory.md section 7: alpha = 20, tau1 = 1 ms, tau2 ~ 27 ms
         return Design.from_alpha(plant, 20.0, [(1e-3, 0.027)])
     return seed_result.design
 
 
-# ---- an independent sampled loop, written out from MATH.md section 7 -----------------------------
+# ---- an independent sampled loop, written out from docs/theory.md section 7 -----------------------------
 
 def _reference_h(plant, design):
     """``H(s)`` of the law from its definition: ``(m s^2 + G_s) G_d/Q - 1`` or ``(m/m_d)/Q - 1``; and the gains."""
@@ -125,13 +125,13 @@ def _same_intervals(got, expected, rel=1e-5) -> bool:
     return len(got) == len(expected) and all(g == pytest.approx(e, rel=rel) for g, e in zip(got, expected))
 
 
-# ---- MATH.md section 7 on the seed example, Ts = 1 ms, one sample of delay ----------------------
+# ---- docs/theory.md section 7 on the seed example, Ts = 1 ms, one sample of delay ----------------------
 
 @pytest.mark.parametrize(
     "which, method, stated",
     [
-        ("hand", "tustin", (7e3, 0.05)),     # MATH.md: "up to about 7e3 N/m"
-        ("lag27", "tustin", (2.6e4, 0.05)),  # MATH.md: "about 2.6e4 N/m" at tau2 ~ 27 ms
+        ("hand", "tustin", (7e3, 0.05)),     # docs/theory.md: "up to about 7e3 N/m"
+        ("lag27", "tustin", (2.6e4, 0.05)),  # docs/theory.md: "about 2.6e4 N/m" at tau2 ~ 27 ms
         ("optimised", "tustin", None),       # tau2 = 27.9 ms
         ("optimised", "zoh", None),          # a zero-order hold on H costs a third of the range
     ],

@@ -1,4 +1,4 @@
-"""The sampled loop as an exact-derivative constraint (MATH.md section 7), the force sensor's smoothing in the loop.
+"""The sampled loop as an exact-derivative constraint (docs/theory.md section 7), the force sensor's smoothing in the loop.
 
 The characteristic value the optimiser constrains is checked against the
 closed-loop eigenvalues of :mod:`synth.criteria.sampled`; designs are checked by a closed
@@ -152,7 +152,7 @@ def test_independent_loop_agrees_with_the_judge():
 
 @pytest.fixture(scope="module")
 def tight(sampled_1e5_result):
-    """The shipped problem from MATH.md's reference design, refined with the exact-derivative constraint."""
+    """The shipped problem from docs/theory.md's reference design, refined with the exact-derivative constraint."""
     return sampled_1e5_result
 
 

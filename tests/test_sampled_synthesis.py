@@ -1,4 +1,4 @@
-"""The sampled loop as a synthesis constraint, on the seed example at 1 ms held to 1e5 N/m (MATH.md section 7)."""
+"""The sampled loop as a synthesis constraint, on the seed example at 1 ms held to 1e5 N/m (docs/theory.md section 7)."""
 
 from __future__ import annotations
 
@@ -20,7 +20,7 @@ from synth.synthesis.exchange import holds
 from synth.synthesis.objective import grid_of
 from synth.verify import assess
 
-#: the reference design of MATH.md section 7 (kept under this name for the benchmarks that import it)
+#: the reference design of docs/theory.md section 7 (kept under this name for the benchmarks that import it)
 _reference = math7_reference
 
 
@@ -53,7 +53,7 @@ def test_seed_1e5_sampled_loop_stable_on_denser_walls(seed_result):
 
 
 def test_reference_design_fails_the_requirement_that_the_synthesis_meets():
-    """The reference design of MATH.md section 7 stops just short of 1e5 N/m with Tustin prewarped: the constraint is not a formality."""
+    """The reference design of docs/theory.md section 7 stops just short of 1e5 N/m with Tustin prewarped: the constraint is not a formality."""
     prob = load_problem(SEED_1E5)
     v = assess(prob, _reference(plant_of(prob)))
     assert not v.sampled.required_holds

@@ -1,7 +1,7 @@
 """``synth simulate``: the seed's contact test (section 4.1.3) in the time domain.
 
 The seed example at alpha = 20 against a 1e3 N/m wall (inside the band where
-that loop is unstable without Q, MATH.md section 6) must keep oscillating
+that loop is unstable without Q, docs/theory.md section 6) must keep oscillating
 without Q and settle with the seed's Q and with the optimised Q; walls just
 below and just above the lower edge of the band ``verify`` reports must decay
 and grow.

@@ -82,7 +82,7 @@ def test_reports_the_unstable_band_without_q(seed_problem, seed_plant, tmp_path)
     num, den = admittance_polys(seed_plant, seed_plant.modes[0], design)
     rhp = lambda k: float(np.max(np.roots(np.polyadd(den, k * num)).real))  # noqa: E731
     assert rhp(0.99 * lo) < 0 < rhp(1.01 * lo) and rhp(0.99 * hi) > 0 > rhp(1.01 * hi)
-    assert rhp(1e3) == pytest.approx(2.7, abs=0.05)  # MATH.md section 6
+    assert rhp(1e3) == pytest.approx(2.7, abs=0.05)  # docs/theory.md section 6
     assert any(line.startswith("no-crossing") for line in v.diagnosis)
 
 
@@ -122,7 +122,7 @@ def test_rejects_violation_beyond_w_max():
     v = assess(problem, hand)
     assert v.status == "unverified"
     assert v.certificate.ratio.at_frequency > problem.grid.w_max
-    assert v.certificate.ratio.max_ratio == pytest.approx(1.007, abs=1e-3)  # MATH.md section 6
+    assert v.certificate.ratio.max_ratio == pytest.approx(1.007, abs=1e-3)  # docs/theory.md section 6
     assert all(lo > problem.grid.w_max for lo, _ in v.certificate.ratio.violations)
 
 
@@ -267,7 +267,7 @@ def _problem_of(scheme, structure, **filt):
     return load_problem(d)
 
 
-#: (structure, filter options, sections by their parameters as the file writes them); the polynomials below are written from MATH.md's factors
+#: (structure, filter options, sections by their parameters as the file writes them); the polynomials below are written from docs/theory.md's factors
 _FILTERS = {
     "lag": ({"sections": 2}, [{"type": "first_order", "tau1": 0.01, "tau2": 0.1}, {"type": "first_order", "tau1": 0.002, "tau2": 0.004}],
             (((0.01, 1.0), (0.1, 1.0)), ((0.002, 1.0), (0.004, 1.0)))),

@@ -1,6 +1,6 @@
 """The ``discrete`` section of ``controller.json``: the sampled controller every runtime runs.
 
-``discrete`` records the sampled controller (MATH.md section 7): the settings
+``discrete`` records the sampled controller (docs/theory.md section 7): the settings
 (``sample_time`` [s], ``method``, ``prewarp`` [rad/s], ``delay_samples``), and per
 block its discrete transfer function (``num``/``den``, descending powers of z), its
 second-order sections (``sos``, SciPy layout ``[b0 b1 b2 a0 a1 a2]``) and its state

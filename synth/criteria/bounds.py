@@ -1,4 +1,4 @@
-"""The limit no filter can beat (MATH.md section 4).
+"""The limit no filter can beat (docs/theory.md section 4).
 
 Since ``d(c) <= |c|``, (3.55) needs ``gamma |delta/c| < 1`` at every frequency,
 and ``delta/c`` does not depend on Q: ``B G_b`` for the position scheme,

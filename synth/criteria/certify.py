@@ -1,7 +1,7 @@
 """Certificates of a design, over all frequencies ``w > 0`` [rad/s].
 
 - stability of ``T`` from the roots of its (unreduced) denominator;
-- the exact negative-real-axis crossing test of MATH.md section 3 (roots of a
+- the exact negative-real-axis crossing test of docs/theory.md section 3 (roots of a
   polynomial, no grid), and the wall-stiffness intervals that are unstable;
 - the (3.55) ratio over all ``w``: a dense log grid reaching three decades past
   every pole and zero of the model, a bounded refinement around every peak, and

@@ -1,4 +1,4 @@
-"""No crossing of the negative real axis (MATH.md section 3), in the form the optimiser uses.
+"""No crossing of the negative real axis (docs/theory.md section 3), in the form the optimiser uses.
 
 ``T`` of a base model reaches the negative real axis only where
 ``v = (c + delta)/(1 + delta)`` is a positive real number, i.e. where ``v`` lies in

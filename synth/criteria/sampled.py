@@ -14,7 +14,7 @@ computed through a zero-order hold. The plant is the manipulator mass ``m``
 ``F``. The loop is stable against the wall when every eigenvalue ``z`` of the
 closed-loop matrix lies inside the unit circle; it is judged in the
 continuous-time equivalent ``sigma = ln|z| / Ts`` [1/s], with a tolerance tied
-to ``Ts`` (MATH.md section 7): stable when ``sigma < -tol``, ``tol = 1e-7 / Ts``.
+to ``Ts`` (docs/theory.md section 7): stable when ``sigma < -tol``, ``tol = 1e-7 / Ts``.
 
 :func:`check_sampled` scans a log grid of wall stiffnesses [N/m], refines the
 local extremes of the worst ``sigma`` nearest the stability boundary between

@@ -3,7 +3,7 @@
 What is in the model (SI units, angles in rad):
 
 - **Base**: one body per base mode on a slide joint along the normal, each mode's body
-  carried by the previous one (modes in series). The base compliance of MATH.md §1 is a
+  carried by the previous one (modes in series). The base compliance of docs/theory.md §1 is a
   sum ``G_b = Σ 1/(m_i s² + b_i s + k_i)``: the displacements of the modes add and each
   carries the same force, which is exactly springs in series. Each joint has the mode's
   ``stiffness`` and ``damping``, and the mode's mass as its ``armature`` (a diagonal

@@ -175,7 +175,7 @@ class _Rig:
     def normal_mass(self, tangential: str) -> float:
         """The arm's mass along the normal [kg] at the current pose, from MuJoCo's own joint-space inertia and tip Jacobian (the arm's joints, the base held).
 
-        ``tangential`` ``free``: ``1/(nᵀ J M⁻¹ Jᵀ n)``; ``held``: ``nᵀ Λ n`` with ``Λ`` the inverse of ``J M⁻¹ Jᵀ`` on the span of ``n`` and the tangents (MATH.md section 10).
+        ``tangential`` ``free``: ``1/(nᵀ J M⁻¹ Jᵀ n)``; ``held``: ``nᵀ Λ n`` with ``Λ`` the inverse of ``J M⁻¹ Jᵀ`` on the span of ``n`` and the tangents (docs/theory.md section 10).
         """
         full = np.zeros((self.model.nv, self.model.nv))
         self.mj.mj_fullM(self.model, self.data, full)

@@ -19,7 +19,7 @@ they are not). The hardware applies ``F[k]`` ``delay_samples`` samples later
 through a zero-order hold; :meth:`Controller.step` adds no delay itself.
 
 Sign of ``f_e``: the force the environment exerts on the arm along the contact
-normal ``X`` (MATH.md section 1, ``m s^2 X = F + F_e``), ``X`` pointing from the
+normal ``X`` (docs/theory.md section 1, ``m s^2 X = F + F_e``), ``X`` pointing from the
 robot into the environment. A wall the tool presses into pushes back: ``f_e < 0``.
 
 Fail-safe: a sample with a non-finite input (NaN, inf), or whose filter states or

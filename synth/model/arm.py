@@ -2,7 +2,7 @@
 
 A serial arm with revolute joints has a joint-space inertia ``M(q)`` [kg m²] and a
 translational tip Jacobian ``J(q)`` [m/rad], rows the base frame's axes. Along a unit
-normal ``n`` the wall sees (MATH.md §10)
+normal ``n`` the wall sees (docs/theory.md §10)
 
 - ``tangential="free"``: ``m_n = 1 / (nᵀ J M⁻¹ Jᵀ n)``, the tangential directions move freely;
 - ``tangential="held"``: ``m_n = nᵀ Λ n`` with ``Λ = (J M⁻¹ Jᵀ)⁻¹``, a stiff tangential
@@ -521,7 +521,7 @@ def _frozen(array: np.ndarray) -> np.ndarray:
 
 @functools.lru_cache(maxsize=16)
 def arm_masses(manipulator: Manipulator) -> ArmMasses:
-    """The design and check poses of a problem's arm and ``m_n`` [kg] at each (MATH.md section 10).
+    """The design and check poses of a problem's arm and ``m_n`` [kg] at each (docs/theory.md section 10).
 
     One pose or a list: the design and the check poses are the given poses. A box
     ``{min, max, points}``: the check poses are its product grid (:class:`PoseBox`); the design

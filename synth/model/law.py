@@ -1,6 +1,6 @@
 """The control law as it runs, and its discretisation.
 
-Both schemes are implemented in one form (MATH.md section 7):
+Both schemes are implemented in one form (docs/theory.md section 7):
 
     F = H(s) F_e + kp (X_0 - X_r) - kd V_r
 
@@ -120,7 +120,7 @@ def characteristic_value(plant: Plant, scheme: str, sections, kp, kd, s: Cplx, z
 
         ``D (z^d + kp P_x + kd P_v) - N P_f = a(z) / ((z + 1)^n A(z) c0)``,
 
-    ``a`` the closed-loop characteristic polynomial (MATH.md section 7), ``A``
+    ``a`` the closed-loop characteristic polynomial (docs/theory.md section 7), ``A``
     the plant's, ``n`` the degree of ``H`` and ``c0 > 0`` a constant of the
     design. ``kp``, ``kd`` are the feedback gains (:func:`feedback_gains`).
     """

@@ -1,4 +1,4 @@
-"""The one-DOF contact model of a manipulator on a flexible base (MATH.md sections 1-4).
+"""The one-DOF contact model of a manipulator on a flexible base (docs/theory.md sections 1-4).
 
 Notation (the seed's): ``m`` manipulator mass, ``Z_d = m_d s^2 + K``,
 ``K = b_d s + k_d``, ``G_d = 1/Z_d``, base compliance ``G_b = sum 1/(m_i s^2 + b_i s + k_i)``,
@@ -230,7 +230,7 @@ def _abs2(z):
 
 
 def c_and_delta(plant: Plant, modes: np.ndarray, s: Cplx, q: Cplx, kp, kd) -> tuple[Cplx, Cplx]:
-    """The pair ``(c, delta)`` of MATH.md section 2 at ``s`` for one scenario.
+    """The pair ``(c, delta)`` of docs/theory.md section 2 at ``s`` for one scenario.
 
     ``q`` is ``Q(s)``; ``kp``, ``kd`` are the servo gains (ignored by the force scheme).
     """
@@ -238,10 +238,10 @@ def c_and_delta(plant: Plant, modes: np.ndarray, s: Cplx, q: Cplx, kp, kd) -> tu
 
 
 def delta_over_c(plant: Plant, modes: np.ndarray, s: Cplx, kp, kd) -> Cplx:
-    """``delta/c`` at ``s`` for one scenario, which does not depend on Q (MATH.md section 4).
+    """``delta/c`` at ``s`` for one scenario, which does not depend on Q (docs/theory.md section 4).
 
     Position: ``B G_b = G_s m s^2/(m s^2 + G_s) G_b``; force: ``K G_b/A = K G_b m s^2/Z_d``.
-    With a plant mass ``m_p`` other than the law's (MATH.md section 9) ``m`` becomes
+    With a plant mass ``m_p`` other than the law's (docs/theory.md section 9) ``m`` becomes
     ``m_p`` there, and the force scheme's feedback is ``G_s = (m/m_d) K``:
     ``delta/c = G_s G_b m_p s^2/(m_p s^2 + G_s)`` in both schemes.
     ``kp``, ``kd`` are the servo gains (ignored by the force scheme).
@@ -297,7 +297,7 @@ def admittance_from_blocks(plant: Plant, modes: np.ndarray, design: Design, w: n
 
 
 def phase_radius(c):
-    """Largest admissible ``|delta|`` at each frequency for (3.55), ``d(c)`` of MATH.md section 4.
+    """Largest admissible ``|delta|`` at each frequency for (3.55), ``d(c)`` of docs/theory.md section 4.
 
     ``(c + delta)/(1 + delta)`` is a positive real number exactly when ``-delta``
     lies on the line through 1 and c outside the segment between them; ``d`` is
@@ -427,7 +427,7 @@ def feedback_polys(plant: Plant, design: Design) -> np.ndarray:
 
 
 def general_polys(plant: Plant, modes: np.ndarray, design: Design) -> dict:
-    """Polynomials of the general loop (a force filter, a plant mass ``m_p``; MATH.md section 9).
+    """Polynomials of the general loop (a force filter, a plant mass ``m_p``; docs/theory.md section 9).
 
     With ``H = N_H/D_H`` (:func:`force_path_polys`), ``L = 1/(tau_f s + 1)``,
     ``G_s`` (:func:`feedback_polys`), ``G_b = nb/db`` and ``E = D_H (tau_f s + 1)``:

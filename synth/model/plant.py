@@ -34,7 +34,7 @@ class Plant:
     gamma: float
     #: time constant [s] of the force sensor's smoothing in continuous time, ``1/(tau_f s + 1)`` ahead of H (0: none)
     tau_f: float = 0.0
-    #: the plant's mass [kg] when it differs from ``m``, the mass the law is built with (MATH.md section 9); None: the same
+    #: the plant's mass [kg] when it differs from ``m``, the mass the law is built with (docs/theory.md section 9); None: the same
     m_plant: float | None = None
     #: ``(min, max)`` of the plant's mass [kg] when only a range is known (``manipulator.mass: {min, max}``); None: the plant is ``mp``
     mass_range: tuple[float, float] | None = None
@@ -125,7 +125,7 @@ def plant_of(problem: Problem, *, box_points: int | None = None, checks: bool = 
     centre); ``box_points`` instead asks for a full log-spaced grid of that many
     points per uncertain parameter (capped at 4096 models), for worst-case checks.
 
-    The manipulator's masses (MATH.md sections 9 and 10): one mass is one model;
+    The manipulator's masses (docs/theory.md sections 9 and 10): one mass is one model;
     ``mass: {min, max}`` gives the law's mass against the range's ends and the law
     mass; an ``arm`` gives one model per design pose (its mass ``m_n`` along the
     normal, the law's too with ``law_mass: pose``). ``checks`` makes the judge's
@@ -159,7 +159,7 @@ MASS_CHECKS = 5
 
 
 def _arm_plant(problem: Problem, common: dict, checks: bool) -> Plant:
-    """The plant of an ``arm``: one mass model a design pose, the check poses the judge's (MATH.md section 10)."""
+    """The plant of an ``arm``: one mass model a design pose, the check poses the judge's (docs/theory.md section 10)."""
     from synth.model.arm import arm_masses
 
     am = arm_masses(problem.manipulator)

@@ -29,14 +29,14 @@ class _Choice(str, Enum):
 
 
 class Scheme(_Choice):
-    """Which impedance law the controller runs (MATH.md section 2)."""
+    """Which impedance law the controller runs (docs/theory.md section 2)."""
 
     POSITION = "position"
     FORCE = "force"
 
 
 class Phase(_Choice):
-    """Whether the base's phase is trusted (MATH.md sections 3 and 4)."""
+    """Whether the base's phase is trusted (docs/theory.md sections 3 and 4)."""
 
     UNKNOWN = "unknown"
     KNOWN = "known"

@@ -167,7 +167,7 @@ class Base(_Frozen):
 
     ``scenarios``: one or more base models; or ``ranges``: one entry of intervals
     per mode (the box of all base models within them). ``uncertainty_factor``
-    gamma >= 1 scales the bound on the base's contribution (MATH.md section 4).
+    gamma >= 1 scales the bound on the base's contribution (docs/theory.md section 4).
     """
 
     scenarios: tuple[Scenario, ...] | None = Field(default=None, min_length=1, max_length=limits.MAX_SCENARIOS)
@@ -250,7 +250,7 @@ Angle = Annotated[float, BeforeValidator(_real), Field(ge=-MAX_JOINT_ANGLE, le=M
 
 
 class ArmLink(_Frozen):
-    """One link of a planar arm with a revolute joint at its inner end (MATH.md section 10)."""
+    """One link of a planar arm with a revolute joint at its inner end (docs/theory.md section 10)."""
 
     mass: Positive = Field(description="link mass [kg]")
     inertia: NonNegative = Field(description="moment of inertia about the centre of mass, about the joint axis [kg m^2]")
@@ -384,10 +384,10 @@ class Manipulator(_Frozen):
     """The manipulator along the contact normal: a mass, or an arm and its poses.
 
     ``mass`` [kg] is a number, or ``{min, max}`` when the arm's effective mass
-    along the normal is only known to lie in a range (MATH.md section 10); the law
+    along the normal is only known to lie in a range (docs/theory.md section 10); the law
     is then built with ``law_mass`` [kg] (default: the geometric mean of the
     range), and the criteria must hold for every plant mass in the range
-    (MATH.md section 9).
+    (docs/theory.md section 9).
 
     ``arm`` instead of ``mass``: the masses along the unit ``normal`` (base frame, 2
     entries planar, 3 for a URDF; default along X) at the arm's poses

@@ -1,7 +1,7 @@
 """The objective ``J`` of the synthesis and the frequencies it is taken on.
 
 ``J = sum_i weight_i |T/G_d - 1|^2(w_i)`` (``band_l2``, ``step``) or
-``max_i |T/G_d - 1|(w_i)`` (``band_max``), worst over base models (MATH.md
+``max_i |T/G_d - 1|(w_i)`` (``band_max``), worst over base models (docs/theory.md
 section 5). Frequencies are in rad/s.
 """
 
@@ -59,7 +59,7 @@ def objective_value(plant: Plant, design: Design, w: np.ndarray, weights: np.nda
     """``J`` of ``design`` at frequencies ``w`` [rad/s], worst over base models.
 
     With no ``weights`` this is the default objective, the mean of
-    ``|T/G_d - 1|^2`` over ``w`` (MATH.md section 5).
+    ``|T/G_d - 1|^2`` over ``w`` (docs/theory.md section 5).
     """
     w = np.asarray(w, dtype=float)
     weights = np.full(w.size, 1.0 / w.size) if weights is None else weights

@@ -150,7 +150,7 @@ def violation_rows(ctx, X: np.ndarray, w: np.ndarray) -> np.ndarray:
 
 
 def ratio_smooth(c: Cplx, g2, rho, *, fmin=np.minimum) -> list:
-    """(3.55) as two rows ``<= 0`` that are smooth where the ratio's closed form is not (MATH.md section 4).
+    """(3.55) as two rows ``<= 0`` that are smooth where the ratio's closed form is not (docs/theory.md section 4).
 
     For each ray of the bad set, ``(g^2 - rho^2 d^2)/(g^2 + rho^2 d^2)`` with
     ``d^2 = (Im c^2 + min(0, u)^2)/|1 - c|^2``, ``u`` in ``{Re c - 1, Re c - |c|^2}``;

@@ -1,4 +1,4 @@
-"""The sampled loop as smooth constraints with exact derivatives (MATH.md section 7), for the IPOPT backend.
+"""The sampled loop as smooth constraints with exact derivatives (docs/theory.md section 7), for the IPOPT backend.
 
 For a plant model and a wall ``k_e`` [N/m] the zero-order-hold discretisation of
 plant and wall does not depend on the design (:func:`synth.criteria.sampled.discretised_walls`,

@@ -3,7 +3,7 @@
 Backend name ``cvxpy``. Frequencies are in rad/s; the variables are the
 layout's log coordinates (:class:`synth.synthesis.layout.Layout`).
 
-The convex structure (MATH.md sections 2 and 4)
+The convex structure (docs/theory.md sections 2 and 4)
 -----------------------------------------------
 Write ``P = 1/Q`` and ``beta = delta/Q`` (``B A G_b`` for the position scheme,
 ``K G_b`` for the force scheme; ``beta`` depends on the servo, not on Q). Then
@@ -31,7 +31,7 @@ each and an outward normal. A convex inner approximation of the complement
 around the current ``P_k`` is the intersection of two half-planes, each
 bounded by the supporting line of one piece at the point nearest ``P_k``.
 Where ``R >= |A|`` the set is the whole plane: no Q reaches ``rho`` there
-(the bound of MATH.md section 4); those frequencies get no constraint rows and
+(the bound of docs/theory.md section 4); those frequencies get no constraint rows and
 stay counted as violated.
 
 With ``phase: known`` the criterion is no crossing per base model: the bad set

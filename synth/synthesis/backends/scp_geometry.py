@@ -1,4 +1,4 @@
-"""The sets of the cvxpy backend in ``P = 1/Q`` coordinates (MATH.md sections 2 and 4), with signed distances and normals.
+"""The sets of the cvxpy backend in ``P = 1/Q`` coordinates (docs/theory.md sections 2 and 4), with signed distances and normals.
 
 :func:`bad_set` is where the (3.55) ratio reaches its target (two convex pieces),
 :func:`crossing_set` where ``T`` may cross the negative real axis, and
