@@ -275,6 +275,7 @@ while True:
 """
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
 def test_signals_while_sets_are_written_leave_one_whole_set(seed_set, tmp_path, signum):
     script = tmp_path / "driver.py"

@@ -175,6 +175,7 @@ def check_written(out: Path, code: int) -> None:
     assert again == (0 if stated == "verified" else 3), (stated, again)
 
 
+@pytest.mark.slow
 @settings(max_examples=CASES["problem_files"], **FUZZ)
 @given(base=st.sampled_from(SHIPPED), mutations=st.lists(_mutation(YAML_TOKENS), min_size=1, max_size=3))
 def test_mutated_problem_files_load_or_fail_in_one_line(workdir, base, mutations):
@@ -196,6 +197,7 @@ def test_mutated_problem_files_load_or_fail_in_one_line(workdir, base, mutations
     assert load_problem(problem.model_dump(mode="json")) == problem  # what was read validates again as itself
 
 
+@pytest.mark.slow
 @settings(max_examples=CASES["controller_files"], **FUZZ)
 @given(mutations=st.lists(_mutation(JSON_TOKENS), min_size=1, max_size=3))
 def test_mutated_controller_files_read_or_fail_in_one_line(workdir, small_controller, mutations):
