@@ -36,3 +36,4 @@ autodoc_typehints = "none"
 html_theme = "alabaster"
 html_title = f"synth {release}"
 html_theme_options = {"description": "Robust impedance controllers for manipulators on flexible bases", "fixed_sidebar": True}
+
