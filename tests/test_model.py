@@ -70,8 +70,9 @@ def test_alpha_one_gives_ba_equal_k(params, taus):
     assert_close(tp, tf, rtol=1e-11, what="T, position at alpha=1 vs force")
 
 
-@pytest.mark.parametrize("alpha", [1.5, 2.0, 20.0, 100.0])
-@pytest.mark.parametrize("params", [dict(), dict(m=3.0, md=25.0, bd=31.4, kd=3948.0)])
+# the seed's alpha = 20 in the default set; every other case (each a few seconds of scalar evaluations) in the slow set
+@pytest.mark.parametrize("alpha", [pytest.param(1.5, marks=pytest.mark.slow), pytest.param(2.0, marks=pytest.mark.slow), 20.0, pytest.param(100.0, marks=pytest.mark.slow)])
+@pytest.mark.parametrize("params", [dict(), pytest.param(dict(m=3.0, md=25.0, bd=31.4, kd=3948.0), marks=pytest.mark.slow)])
 def test_crossover_of_ba_and_k(alpha, params):
     """For alpha > 1, |BA| > |K| exactly above w = sqrt(2 (k_d/m_d) alpha/(alpha+1))."""
     from scipy.optimize import brentq
@@ -299,7 +300,7 @@ def random_c(seed: int, n: int) -> np.ndarray:
     return mag * np.exp(1j * ang)
 
 
-@pytest.mark.parametrize("seed", range(5))
+@pytest.mark.parametrize("seed", [0, *(pytest.param(s, marks=pytest.mark.slow) for s in range(1, 5))])
 def test_phase_radius_matches_brute_force(seed):
     c = random_c(seed, 40)
     exact = model.phase_radius(c)
