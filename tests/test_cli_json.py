@@ -166,7 +166,7 @@ def test_every_command_takes_json_and_quiet():
     from synth.cli import COMMANDS, build_parser
 
     sub = next(a for a in build_parser()._actions if a.dest == "command")
-    assert set(sub.choices) == set(COMMANDS) == {"run", "verify", "export", "simulate", "tradeoff", "report", "reproduce", "sweep"}
+    assert set(sub.choices) == set(COMMANDS) == {"run", "verify", "export", "simulate", "tradeoff", "report", "reproduce", "sweep", "examples"}
     for name, parser in sub.choices.items():
         flags = {flag for action in parser._actions for flag in action.option_strings}
         assert {"--json", "--quiet"} <= flags, name
