@@ -82,7 +82,7 @@ def test_blocks_are_found_and_skips_honoured():
     assert ROOT / "README.md" in PAGES, "the README has no runnable example"
 
 
-@pytest.mark.parametrize("page", _params())
+@pytest.mark.parametrize("page", list(_params()))
 def test_examples_of_the_page_run_in_a_temporary_folder(page, tmp_path):
     work = tmp_path / "work"
     work.mkdir()
