@@ -1,4 +1,4 @@
-"""synth identify: modes, intervals and gamma of a measured base, and the data check (MATH.md section 12).
+"""synth identify: modes, intervals and gamma of a measured base, and the data check (docs/theory.md section 12).
 
 The measurements are made here: simulated hammer tests on known bases (synth.identify.hammer),
 written with pyuff and read back as a user's file would be. The stated noise: white noise of

@@ -1,4 +1,4 @@
-"""The contact model against MATH.md: the seed's checkable claims (section 6), the
+"""The contact model against docs/theory.md: the seed's checkable claims (section 6), the
 three routes to ``T`` (block diagram, closed form, polynomials) and the exact
 radius ``d(c)`` of (3.55) against a brute-force search of the bad set.
 
@@ -47,7 +47,7 @@ def delta_of(plant: Plant, design: Design, w) -> np.ndarray:
     return d.to_complex()
 
 
-# ---- MATH.md section 6 ---------------------------------------------------------------------------
+# ---- docs/theory.md section 6 ---------------------------------------------------------------------------
 
 @pytest.mark.parametrize("params", [dict(), dict(m=3.0, md=25.0, bd=31.4, kd=3948.0), dict(m=200.0, md=0.5, bd=0.01, kd=1e4)])
 @pytest.mark.parametrize("taus", [(), HAND_TAUS, ((0.3, 0.002), (0.05, 0.07))])
@@ -70,8 +70,9 @@ def test_alpha_one_gives_ba_equal_k(params, taus):
     assert_close(tp, tf, rtol=1e-11, what="T, position at alpha=1 vs force")
 
 
-@pytest.mark.parametrize("alpha", [1.5, 2.0, 20.0, 100.0])
-@pytest.mark.parametrize("params", [dict(), dict(m=3.0, md=25.0, bd=31.4, kd=3948.0)])
+# the seed's alpha = 20 in the default set; every other case (each a few seconds of scalar evaluations) in the slow set
+@pytest.mark.parametrize("alpha", [pytest.param(1.5, marks=pytest.mark.slow), pytest.param(2.0, marks=pytest.mark.slow), 20.0, pytest.param(100.0, marks=pytest.mark.slow)])
+@pytest.mark.parametrize("params", [dict(), pytest.param(dict(m=3.0, md=25.0, bd=31.4, kd=3948.0), marks=pytest.mark.slow)])
 def test_crossover_of_ba_and_k(alpha, params):
     """For alpha > 1, |BA| > |K| exactly above w = sqrt(2 (k_d/m_d) alpha/(alpha+1))."""
     from scipy.optimize import brentq
@@ -229,7 +230,7 @@ def test_three_routes_to_T_agree(scheme, scenario, design_name):
         poly = np.polyval(num, 1j * w) / np.polyval(den, 1j * w)
         assert_close(blocks, closed[i], rtol=1e-9, what=f"block diagram vs closed form, scenario {i}")
         assert_close(poly, closed[i], rtol=1e-8, what=f"polynomials vs closed form, scenario {i}")
-        # the test's own transcription of MATH.md
+        # the test's own transcription of docs/theory.md
         assert_close(ref_block_diagram(ref, ref.scenarios[i], design, w), closed[i], rtol=1e-9, what="reference block diagram")
         assert_close(ref_closed_form(ref, ref.scenarios[i], design, w)[2], closed[i], rtol=1e-10, what="reference closed form")
 
@@ -299,7 +300,7 @@ def random_c(seed: int, n: int) -> np.ndarray:
     return mag * np.exp(1j * ang)
 
 
-@pytest.mark.parametrize("seed", range(5))
+@pytest.mark.parametrize("seed", [0, *(pytest.param(s, marks=pytest.mark.slow) for s in range(1, 5))])
 def test_phase_radius_matches_brute_force(seed):
     c = random_c(seed, 40)
     exact = model.phase_radius(c)

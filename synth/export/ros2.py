@@ -2,7 +2,7 @@
 
 What the file holds depends on the design's law (``controller.json`` key ``law``):
 
-- ``law: admittance_controller`` (:mod:`synth.export.ros2_definition`, MATH.md section 11):
+- ``law: admittance_controller`` (:mod:`synth.export.ros2_definition`, docs/theory.md section 11):
   a file the stock controller loads and runs as designed. Every parameter of its
   definition without a default is present; on the contact axis the designed
   ``admittance.mass`` [kg], ``damping_ratio`` [-] and ``stiffness`` [N/m],

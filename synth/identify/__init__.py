@@ -1,4 +1,4 @@
-"""The base as it is measured: a hammer test or an FRF in, modes with their uncertainty out (MATH.md section 12).
+"""The base as it is measured: a hammer test or an FRF in, modes with their uncertainty out (docs/theory.md section 12).
 
 One module per stage: :mod:`.read` (UFF with pyuff, CSV), :mod:`.estimate` (H1 and coherence
 with sdypy-FRF), :mod:`.fit` (LSCF poles and LSFD constants with sdypy-EMA),

@@ -1,4 +1,4 @@
-"""From a fitted mode to the base model's ``{mass, damping, stiffness}`` (MATH.md section 12).
+"""From a fitted mode to the base model's ``{mass, damping, stiffness}`` (docs/theory.md section 12).
 
 A driving-point receptance of lightly coupled modes is ``G_b(s) = sum A_i / (s^2 + 2 zeta_i w_i s + w_i^2)``
 with real modal constants ``A_i`` [1/kg]; the base model's mode ``1/(m s^2 + b s + k)`` is the same

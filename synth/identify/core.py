@@ -1,4 +1,4 @@
-"""``identify``: from a measurement to the base's modes, their intervals and gamma (MATH.md section 12).
+"""``identify``: from a measurement to the base's modes, their intervals and gamma (docs/theory.md section 12).
 
 Stages: read (:mod:`.read`), H1 over the hits (:mod:`.estimate`), poles and constants
 (:mod:`.fit`), conversion to ``{mass, damping, stiffness}`` (:mod:`.convert`), intervals and

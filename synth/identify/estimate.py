@@ -1,7 +1,7 @@
 """H1 and coherence from hammer hits, averaged over the hits, with sdypy-FRF (pyFRF).
 
 ``H1 = S_xf / S_ff`` averaged over the hits; the coherence ``|S_xf|^2 / (S_xx S_ff)``
-says where the data can be trusted (MATH.md section 12). The force record is cut by a
+says where the data can be trusted (docs/theory.md section 12). The force record is cut by a
 force window just after the impact (the rest of it is noise); an optional exponential
 window ``e^{-t/tau_w}`` on the response adds ``1/tau_w`` [1/s] to every ``zeta_i w_i``,
 which the fit takes off again. Frequencies in rad/s.

@@ -19,7 +19,7 @@ The stabilisation rule, stated once:
 
 LSFD with real modal constants (``lsfd_proportional``) and lower and upper residuals then
 gives each mode's constant ``A_i`` in ``A_i / (s^2 + 2 zeta_i w_i s + w_i^2)``, the same
-constant whether the data are a receptance, a mobility or an accelerance (MATH.md 12).
+constant whether the data are a receptance, a mobility or an accelerance (docs/theory.md 12).
 """
 
 from __future__ import annotations

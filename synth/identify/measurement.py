@@ -3,7 +3,7 @@
 Frequencies are in rad/s, times in s, forces in N, responses in m, m/s or m/s^2
 (displacement, velocity or acceleration). ``kind`` names what the FRF relates to the
 force: ``receptance`` (displacement), ``mobility`` (velocity) or ``accelerance``
-(acceleration); MATH.md section 12.
+(acceleration); docs/theory.md section 12.
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The identified modes' uncertainty: intervals per mode and the factor gamma (MATH.md sections 4, 12).
+"""The identified modes' uncertainty: intervals per mode and the factor gamma (docs/theory.md sections 4, 12).
 
 Stated rules, in SI units and rad/s:
 
