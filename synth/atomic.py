@@ -7,6 +7,8 @@ files of the earlier set that the new one does not write. SIGINT and SIGTERM
 raise an exception while files are being written, so the temporary files are
 removed, and are held back while the files are moved into place, so an
 interrupted command never leaves part of a set beside part of another.
+:func:`folder_lock` serialises the writers of one folder (an advisory ``flock`` on
+the folder itself), so two commands writing sets into it never interleave.
 """
 
 from __future__ import annotations
@@ -17,9 +19,13 @@ import shutil
 import signal
 import tempfile
 import threading
+import time
 from pathlib import Path
 
-__all__ = ["write_text_atomic", "write_bytes_atomic", "write_set_atomic", "Terminated", "TMP_PREFIX"]
+__all__ = ["write_text_atomic", "write_bytes_atomic", "write_set_atomic", "folder_lock", "Terminated", "TMP_PREFIX", "LOCK_WAIT"]
+
+#: Seconds :func:`folder_lock` waits for another writer of the folder before it refuses.
+LOCK_WAIT = 120.0
 
 #: Prefix of the temporary folders :func:`write_set_atomic` makes (hidden, in the target folder).
 TMP_PREFIX = ".synth-set."
@@ -97,6 +103,39 @@ def _create_temp(path: Path) -> tuple[int, str]:
         except FileExistsError:
             continue
     raise FileExistsError(f"{path.parent}: no free temporary name for {path.name}; remove stale .{path.name}.*.tmp files")
+
+
+@contextlib.contextmanager
+def folder_lock(folder: str | Path, *, wait: float = LOCK_WAIT):
+    """Hold an exclusive advisory lock on ``folder`` (created when missing) while the block runs.
+
+    The lock is a ``flock`` on the folder's own descriptor: no lock file is left
+    behind, and the kernel releases it when the process ends, however it ends.
+    Another writer waits up to ``wait`` seconds [s].
+
+    Raises
+    ------
+    OSError
+        When ``folder`` is not a folder, or another writer holds it longer than ``wait``.
+    """
+    import fcntl
+
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    fd = os.open(folder, os.O_RDONLY | getattr(os, "O_DIRECTORY", 0))
+    try:
+        deadline = time.monotonic() + wait
+        while True:
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                break
+            except BlockingIOError:
+                if time.monotonic() > deadline:
+                    raise BlockingIOError(f"another synth has been writing into {folder} for {wait:g} s; wait for it to end, or choose another --out folder") from None
+                time.sleep(0.02)
+        yield
+    finally:
+        os.close(fd)  # closing the descriptor releases the lock
 
 
 def write_bytes_atomic(path: str | Path, data: bytes) -> Path:

@@ -15,6 +15,7 @@ The names of the verdict (:func:`assess`, :class:`Verification`, :func:`headline
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 from pathlib import Path
 
@@ -48,6 +49,10 @@ __all__ = [
     "check_schema",
     "file_differences",
     "limits_assumption",
+    "verify_file",
+    "recomputed_content",
+    "claim_differences",
+    "CLAIMS",
 ]
 
 #: the design on one line (:func:`synth.verdict.describe_design`), under its earlier name
@@ -74,17 +79,133 @@ def read_controller(source, *, problem: Problem | dict | str | Path | None = Non
     return cf.problem, cf.design, cf.claimed_status
 
 
-def _verify_file(cf: ControllerFile) -> Verification:
+#: The claims of a controller file compared with their recomputation: key -> what the claim is, for messages.
+CLAIMS = {
+    "status": "status",
+    "diagnosis": "diagnosis",
+    "bound": "bound (no-filter bound)",
+    "sampled": "sampled loop (walls held, margins)",
+    "objective": "objective",
+    "robustness": "robustness ((3.55) ratio, limits)",
+    "stability": "stability",
+    "nyquist": "nyquist crossings",
+    "contact": "contact (unstable wall intervals)",
+    "manipulator": "manipulator",
+}
+#: A line the search adds to the diagnosis that a recomputation cannot know (the time limit that stopped it).
+_SEARCH_LINE = "search: stopped at its time limit of "
+#: Relative tolerance of a recomputed number: the same code on the same input, so only a different BLAS
+#: summation order can move it (a few ulp); anything above this is an edit.
+_RTOL = 1e-9
+#: The location of a smooth maximum (``at_frequency``) is fixed only to about the square root of the double
+#: precision (the function is flat there to second order): a relative 1e-6 covers it with room.
+_RTOL_PEAK = 1e-6
+
+
+def recomputed_content(cf: ControllerFile, verification: Verification | None = None) -> dict:
+    """The ``controller.json`` content the writer gives the design of ``cf`` on its problem, every claim computed again.
+
+    The status, the certificate and the sampled loop come from :func:`synth.verdict.assess`
+    (as :meth:`synth.result.Result.from_design` asks it), the objective ``J`` from
+    :func:`synth.synthesis.objective.objective_value` over the models synthesis scores it on, the
+    bound from :func:`synth.criteria.bounds.no_filter_bound`; the content is written by
+    :meth:`synth.result.Result.to_dict`, without ``manifest``.
+
+    Parameters
+    ----------
+    cf : ControllerFile
+        The file as read (its design and problem are used, nothing else).
+    verification : Verification, optional
+        An assessment of that design on that problem with margins, reused when given.
+    """
+    from synth.criteria.bounds import no_filter_bound
+    from synth.result import Result
+    from synth.synthesis.core import check_plant
+    from synth.synthesis.objective import objective_value, objective_weights
+
     if cf.design is None:
         raise DesignError(_NO_DESIGN)
-    v = assess(cf.problem, cf.design, claimed_status=cf.claimed_status)
+    problem, plant = cf.problem, cf.plant
+    v = verification if verification is not None else assess(problem, cf.design, margins=True)
+    box = check_plant(problem, plant)
+    objective = objective_value(plant if box is None else box, cf.design, *objective_weights(problem, plant))
+    return Result(problem, cf.design, objective, replace(v, claimed_status=None), no_filter_bound(problem, plant), 0).to_dict()
+
+
+def _difference(got, want, where: str) -> str | None:
+    if isinstance(want, dict) or isinstance(got, dict):
+        if not (isinstance(want, dict) and isinstance(got, dict)):
+            return f"{where}: {'an object' if isinstance(got, dict) else type(got).__name__} in the file, {type(want).__name__} recomputed"
+        for key in sorted(set(want) | set(got)):
+            if key not in got or key not in want:
+                return f"{where}.{key}: {'missing in the file' if key not in got else 'not in the recomputation'}"
+            d = _difference(got[key], want[key], f"{where}.{key}")
+            if d:
+                return d
+        return None
+    if isinstance(want, list) or isinstance(got, list):
+        if not (isinstance(want, list) and isinstance(got, list)) or len(got) != len(want):
+            n = len(got) if isinstance(got, list) else "no"
+            return f"{where}: {n} entries in the file, {len(want) if isinstance(want, list) else 'no'} recomputed"
+        return next((d for i, (a, b) in enumerate(zip(got, want)) if (d := _difference(a, b, f"{where}[{i}]"))), None)
+    number = (int, float)
+    if isinstance(want, number) and isinstance(got, number) and not isinstance(want, bool) and not isinstance(got, bool):
+        rtol = _RTOL_PEAK if where.endswith("at_frequency") else _RTOL
+        same = math.isclose(float(got), float(want), rel_tol=rtol, abs_tol=1e-300)
+    elif isinstance(want, str) and isinstance(got, str):
+        same = str(got) == str(want)
+    else:
+        same = type(got) is type(want) and got == want
+    return None if same else f"{where}: {got!r} in the file, {want!r} recomputed"
+
+
+def claim_differences(data: dict, want: dict) -> list[str]:
+    """One line per claim of ``data`` (see :data:`CLAIMS`) that is not its recomputation ``want`` (:func:`recomputed_content`).
+
+    Numbers may differ by a relative ``1e-9`` (summation order); text and structure must be equal.
+    The diagnosis may end with the line the search adds when a time limit stopped it.
+    """
+    out = []
+    for key, what in CLAIMS.items():
+        got = data.get(key)
+        if key == "diagnosis" and isinstance(got, list):
+            got = [line for line in got if not (isinstance(line, str) and line.startswith(_SEARCH_LINE))]
+        d = _difference(got, want.get(key), key)
+        if d:
+            out.append(f"claim {what}: {d}; the file does not state what its design gives (write it again with synth run or synth export)")
+    return out
+
+
+def verify_file(source, *, problem: Problem | dict | str | Path | None = None) -> tuple[Verification, dict]:
+    """:func:`verify` of a controller file, and the content the writer gives its design on its own problem.
+
+    The content (:func:`recomputed_content`) is what ``synth verify`` renders the runtime
+    files of the set from (:func:`synth.export.proof.check_export_set`). With ``problem`` the
+    verification is against that problem and the content against the file's own.
+
+    Raises
+    ------
+    DesignError
+        A malformed controller file, or one that holds no design.
+    """
+    cf = load_controller_file(source, problem=problem)
+    if cf.design is None:
+        raise DesignError(_NO_DESIGN)
+    v = assess(cf.problem, cf.design, claimed_status=cf.claimed_status, margins=True)
     own = cf.stored_problem
     if own is None:  # another problem was given; the file's own is absent (nothing else to check against) or invalid (say so)
         own = load_problem(cf.data["problem"]) if isinstance(cf.data.get("problem"), dict) else cf.problem
     wrong = file_differences(cf.data, own, cf.design)
+    if own is cf.problem:
+        want = recomputed_content(cf, v)
+    else:
+        mine = load_controller_file(cf.data, problem=own)
+        want = recomputed_content(mine)
+    if cf.stored_problem is not None:
+        wrong += claim_differences(cf.data, want)
     if wrong:
         v = replace(v, status=UNVERIFIED, diagnosis=v.diagnosis + tuple(wrong))
-    return v
+    return v, want
 
 
 def verify(source, *, problem: Problem | dict | str | Path | None = None) -> Verification:
@@ -113,4 +234,4 @@ def verify(source, *, problem: Problem | dict | str | Path | None = None) -> Ver
         if len(source) != 2 or not isinstance(source[1], Design):
             raise DesignError("verify: give a controller.json path or dictionary, or a (problem, Design) pair")
         return assess(load_problem(problem if problem is not None else source[0]), source[1])
-    return _verify_file(load_controller_file(source, problem=problem))
+    return verify_file(source, problem=problem)[0]

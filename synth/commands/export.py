@@ -23,12 +23,12 @@ __all__ = ["add_arguments", "run", "export_summary"]
 
 
 def _formats(text: str) -> tuple[str, ...]:
-    from synth.export import FORMATS
+    from synth.export import known_formats
 
     out = tuple(f.strip() for f in text.split(",") if f.strip())
-    bad = [f for f in out if f not in FORMATS]
+    bad = [f for f in out if f not in known_formats()]
     if bad or not out:
-        raise argparse.ArgumentTypeError(f"unknown format {bad[0] if bad else text!r}; use json, c, cpp, ros2 or a comma-separated list of them")
+        raise argparse.ArgumentTypeError(f"unknown format {bad[0] if bad else text!r}; use {', '.join(known_formats())} or a comma-separated list of them")
     return out
 
 

@@ -14,7 +14,7 @@ from synth.errors import DesignError
 from synth.problem.kinds import Scheme
 from synth.progress import bar, callback
 
-__all__ = ["RunSet", "add_arguments", "run", "run_set", "status_line", "summary_json", "summary_table", "write_run_set"]
+__all__ = ["RunSet", "add_arguments", "report_files", "run", "run_set", "status_line", "summary_json", "summary_table", "write_run_set"]
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -107,8 +107,25 @@ class RunSet:
         return wrote[:1] + list(self.warnings) + [f"removed {p} (of the earlier set)" for p in self.removed] + wrote[1:]
 
 
-def run_set(result, out: Path) -> RunSet:
-    """Write ``controller.json`` and, for a verified design, the C and ROS 2 files into ``out`` as one set."""
+def report_files(data: dict, *, quiet: bool = False) -> dict[str, bytes]:
+    """``report.html``, ``report.md`` and their figures for ``controller.json`` content, as bytes (a progress bar unless ``quiet``)."""
+    from synth.report.document import STEPS, build_report
+    from synth.verify import read_controller
+
+    problem, design, claimed = read_controller(data)
+    with bar(STEPS, "report", quiet=quiet) as prog:
+        rep = build_report(problem, design, status=claimed, progress=callback(prog))
+    files = {"report.html": rep.to_html().encode("utf-8"), "report.md": rep.to_markdown().encode("utf-8")}
+    files.update({f"report-{name}.png": png for name, png, _ in rep.figures()})
+    return files
+
+
+def run_set(result, out: Path, *, report: bool = False, quiet: bool = True) -> RunSet:
+    """Write ``controller.json`` and, for a verified design, the C and ROS 2 files into ``out`` as one set.
+
+    With ``report`` (and a design) the set also holds ``report.html``, ``report.md`` and
+    their figures, listed in the manifest and replaced or removed with the set.
+    """
     from synth.export import RUN_FORMATS, write_exports
 
     data = result.to_dict()
@@ -126,7 +143,8 @@ def run_set(result, out: Path) -> RunSet:
         notes.append("runtime files not written: the design is not verified; synth export --force writes them stamped NOT VERIFIED")
     elif result.design is not None:
         formats = RUN_FORMATS
-    report = write_exports(data, out, formats=formats)
+    extra = report_files(data, quiet=quiet) if report and result.design is not None else None
+    report = write_exports(data, out, formats=formats, extra=extra)
     files = sorted(report.paths, key=lambda p: p.name != "controller.json")
     return RunSet(tuple(files), tuple(notes + report.notes), tuple(out / n for n in report.removed))
 
@@ -147,15 +165,11 @@ def run(args) -> int:
         result = synthesize(problem, starts=max(1, args.starts), backend=args.backend, progress=callback(prog), time_limit=args.time_limit)
     target = out / "controller.json"
     try:
-        written = run_set(result, out)
+        written = run_set(result, out, report=args.report, quiet=quiet(args))
     except OSError as exc:  # unwritable folder, disk full: one line, the earlier set left intact
         print(f"synth: error: {target}: cannot be written ({exc.strerror or exc}); nothing was written; choose a writable --out folder", file=sys.stderr)
         return 2
     files = list(written.files)
-    if args.report and result.design is not None:
-        from synth.commands.report import write_with_progress
-
-        files += write_with_progress(target, target.parent, quiet=quiet(args))
     seconds = time.perf_counter() - t0
     for line in written.warnings:
         warn(line)

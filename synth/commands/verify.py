@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
@@ -25,22 +26,22 @@ def _sampled_fields(rep) -> dict:
 
 def run(args) -> int:
     from synth.export import check_export_set
-    from synth.verify import load_controller, verify
+    from synth.verify import load_controller, verify_file
 
     data = load_controller(args.controller)
     if data.get("status") == "infeasible" and data.get("servo") is None and data.get("filter") is None:
         print(f"synth: {args.controller}: holds no design (status infeasible: the bound rules the problem out); nothing to verify", file=sys.stderr)
         return 3
-    result = verify(data, problem=args.problem)
-    beside = check_export_set(args.controller)
+    result, want = verify_file(data, problem=args.problem)
+    beside = check_export_set(args.controller, data, want)
     lines = [f"controller          {args.controller}", result.report(), *(f"diagnosis: {line}" for line in beside)]
-    files = (data.get("manifest") or {}).get("files") or []
-    present = any((Path(args.controller).parent / str(f.get("name"))).exists() for f in files)
+    files = [f for f in ((data.get("manifest") or {}).get("files") or []) if isinstance(f, dict)]
+    present = any(os.path.lexists(Path(args.controller).parent / str(f.get("name"))) for f in files)
     if not beside and files:
         if present:
-            lines.append(f"export set          whole: every file of the manifest beside it with its SHA-256 ({len(files)} runtime files)")
+            lines.append(f"export set          whole: every file of the manifest beside it, each the file the writer gives this design ({len(files)} files)")
         else:
-            lines.append(f"export set          not beside it: none of the {len(files)} runtime files of the manifest (controller.json alone)")
+            lines.append(f"export set          not beside it: none of the {len(files)} files of the manifest (controller.json alone)")
     emit_json(args, {
         "controller": args.controller, "problem": result.problem.name, "status": result.status, "claimed_status": result.claimed_status,
         "holds": result.holds and not beside, "headline": result.headline, "continuous": result.continuous,

@@ -1,20 +1,25 @@
-"""Export a design to controller runtimes: discretised blocks, JSON, C99, ROS 2 parameters.
+"""Export a design to controller runtimes: discretised blocks, JSON, C99, C++17, ROS 2 parameters.
 
 Peers: :mod:`synth.model.discretise` (per-block discretisation), :mod:`synth.controller.discrete`
 (the ``discrete`` section of ``controller.json``), :mod:`synth.controller.file` (its one
-reader and writer), :mod:`synth.export.c_code` (C99 source),
-:mod:`synth.export.ros2` (ros2_control ``admittance_controller`` parameters). This module
-ties them together for the command line:
+reader and writer), :mod:`synth.export.targets` (one class per runtime, in the registry
+:data:`synth.export.targets.TARGETS`: C99, the C++17 class, the ROS 2 parameters),
+:mod:`synth.export.manifest` (the files of a set, read safely, and which are this synth's own),
+:mod:`synth.export.proof` (the set rendered again and compared). This module ties them
+together for the command line:
 
 - :func:`reassess` rebuilds a controller file for the given discretisation settings,
-  with its status computed again by :func:`synth.verdict.assess` for the controller
-  as it will be written (nothing is copied from the file but the design);
+  with its status, objective and every other claim computed again
+  (:func:`synth.verify.recomputed_content`; nothing is copied from the file but the design);
 - :func:`write_exports` writes ``controller.json`` and the runtime files as one set
-  (:func:`synth.atomic.write_set_atomic`): ``controller.json`` lists the other files
-  with their SHA-256 (``manifest``), the files of the earlier set in the folder that
-  the new one does not write are removed, and runtime files of a design that is not
-  verified are written only when forced, stamped NOT VERIFIED with the reason;
-- :func:`check_export_set` finds what in a folder does not belong to its set;
+  (:func:`synth.atomic.write_set_atomic`) under the folder's lock
+  (:func:`synth.atomic.folder_lock`): everything is rendered and checked first (the
+  schema of the ``controller.json`` to be written, what is in the way in the folder),
+  ``controller.json`` lists the other files with their SHA-256 (``manifest``), the
+  files of the earlier set that this synth wrote and the new set does not are removed
+  (never a file it cannot recognise as its own), and runtime files of a design that
+  is not verified are written only when forced, stamped NOT VERIFIED with the reason;
+- :func:`check_export_set` proves a set whole (:mod:`synth.export.proof`);
 - :func:`mass_is_input` says whether a problem's law takes its mass as a runtime input,
   in which case ``discrete.mass_input`` carries the law per unit mass and every runtime
   file takes the mass (:mod:`synth.controller.discrete`).
@@ -22,28 +27,26 @@ ties them together for the command line:
 
 from __future__ import annotations
 
-import hashlib
 import json
-import re
+import os
+import stat
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from synth.atomic import TMP_PREFIX, write_set_atomic
+from synth.atomic import folder_lock, write_set_atomic
 from synth.controller.discrete import mass_is_input
-from synth.controller.file import ControllerFile, discrete_for, load_controller
-from synth.criteria.bounds import no_filter_bound
+from synth.controller.file import ControllerFile, check_schema, discrete_for, load_controller
 from synth.errors import DesignError
-from synth.export.c_code import c_identifier, c_sources
-from synth.export.cpp_code import cpp_sources
-from synth.export.ros2 import ros2_parameters
-from synth.export.runtime import Controller
+from synth.export.manifest import REPORT_NAME, own_previous_files, sha256
+from synth.export.proof import check_export_set, expected_manifest_flags
+from synth.export.targets import TARGETS, Ros2Target, settings_line, stamp_of
 from synth.model.loop import plant_of
 from synth.problem.spec import load_problem
-from synth.result import Result
-from synth.verdict import assess
+from synth.verify import recomputed_content
 
 __all__ = [
     "FORMATS",
+    "known_formats",
     "DEFAULT_FORMATS",
     "RUN_FORMATS",
     "ExportReport",
@@ -58,13 +61,18 @@ __all__ = [
 ]
 
 #: Output formats: ``json`` controller.json with ``discrete``; ``c`` the C99 header and source; ``cpp`` those and the
-#: C++17 class around them (:mod:`synth.export.cpp_code`); ``ros2`` the parameter file.
-FORMATS = ("json", "c", "cpp", "ros2")
+#: C++17 class around them (:mod:`synth.export.cpp_code`); ``ros2`` the parameter file. Targets registered later
+#: (:func:`synth.export.targets.register_target`) are formats too: see :func:`known_formats`.
+FORMATS = ("json", *TARGETS)
 #: What ``synth export`` writes when no ``--format`` is given.
 DEFAULT_FORMATS = ("json", "c", "ros2")
 #: What ``synth run`` writes next to ``controller.json`` (which carries ``discrete`` itself).
 RUN_FORMATS = ("c", "ros2")
-_RUNTIME_FILE = re.compile(r".+(_controller\.(h|c|hpp|cpp)|_ros2\.yaml)$")
+
+
+def known_formats() -> tuple[str, ...]:
+    """``json`` and the names of the registered targets, in their order."""
+    return ("json", *TARGETS)
 
 
 class NotVerified(DesignError):
@@ -81,15 +89,6 @@ class ExportReport:
     removed: list[str] = field(default_factory=list)
 
 
-def settings_line(disc: dict) -> str:
-    """One line describing the discretisation of a ``discrete`` section."""
-    ts = float(disc["sample_time"])
-    how = "zero-order hold" if disc["method"] == "zoh" else (
-        "Tustin" + (f" prewarped at {disc['prewarp']:.6g} rad/s" if disc.get("prewarp") is not None else "")
-    )
-    return f"Ts = {ts:.6g} s ({1.0 / ts:.6g} Hz), {how}, delay {disc['delay_samples']} sample(s), velocity {disc['servo']['velocity']}"
-
-
 def _with_runtime(problem, sample_time, method, prewarp):
     updates = {k: v for k, v in (("sample_time", sample_time), ("method", method), ("prewarp", prewarp)) if v is not None}
     if method == "zoh":
@@ -102,13 +101,13 @@ def _with_runtime(problem, sample_time, method, prewarp):
 
 
 def reassess(source, *, sample_time: float | None = None, method: str | None = None, prewarp: float | None = None):
-    """``controller.json`` content for the given settings, every verdict in it computed again.
+    """``controller.json`` content for the given settings, every claim in it computed again.
 
     The design is read from ``source`` (path, dict or
     :class:`synth.controller.file.ControllerFile`); the problem's ``runtime`` gets the
-    overrides; :func:`synth.verdict.assess` decides the status of the design as it
-    will run, and the content is written by :meth:`synth.result.Result.to_dict`
-    exactly as ``synth run`` writes it.
+    overrides; :func:`synth.verify.recomputed_content` decides the status of the design as it
+    will run and computes the objective, the bound and the certificate again, and the
+    content is written by :meth:`synth.result.Result.to_dict` exactly as ``synth run`` writes it.
 
     Returns
     -------
@@ -119,16 +118,16 @@ def reassess(source, *, sample_time: float | None = None, method: str | None = N
     DesignError
         When the file holds no design, or the settings cannot be used.
     """
+    from synth.verdict import assess
+
     cf = source if isinstance(source, ControllerFile) else load_controller(source)
     if cf.design is None:
         raise DesignError(f"controller {cf.problem.name!r} holds no design (status {cf.status}); nothing to export")
     problem = _with_runtime(cf.problem, sample_time, method, prewarp)
-    plant = plant_of(problem)
+    plant = plant_of(problem) if problem is not cf.problem else cf.plant
     discrete_for(problem, cf.design, plant=plant)  # unusable settings: the reason, before any analysis
-    v = assess(problem, cf.design)
-    objective = (cf.data.get("objective") or {}).get("value")
-    result = Result(problem, cf.design, objective, v, no_filter_bound(problem, plant), 0)
-    data = result.to_dict()
+    v = assess(problem, cf.design, margins=True)
+    data = recomputed_content(ControllerFile(cf.path, cf.data, problem, plant, cf.design, problem), v)
     notes = []
     if problem is not cf.problem:
         notes.append("note: problem.runtime in the written controller.json has these settings; status and sampled loop are for them")
@@ -141,86 +140,88 @@ def rediscretise(source, *, sample_time: float | None = None, method: str | None
     return data, notes
 
 
-def _sha256(data: bytes) -> str:
-    return hashlib.sha256(data).hexdigest()
-
-
 def previous_set(folder: str | Path) -> list[str]:
-    """Names of the files of the export set in ``folder``: its manifest, or for a file without one the names its problem gives."""
-    path = Path(folder) / "controller.json"
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError):
-        return []
-    if not isinstance(data, dict):
-        return []
-    man = data.get("manifest")
-    if isinstance(man, dict) and isinstance(man.get("files"), list):
-        names = [f.get("name") for f in man["files"] if isinstance(f, dict)]
-        return [n for n in names if isinstance(n, str) and n and Path(n).name == n and n not in (".", "..")]
-    name = (data.get("problem") or {}).get("name") if isinstance(data.get("problem"), dict) else None
-    if not isinstance(name, str):
-        return []
-    ident = c_identifier(name)
-    return [f"{ident}_controller.{ext}" for ext in ("h", "c", "hpp", "cpp")] + [f"{ident}_ros2.yaml"]
+    """Names of the files of the export set in ``folder`` that this synth wrote and may remove (:func:`synth.export.manifest.own_previous_files`)."""
+    return own_previous_files(folder, names_for=_names_for)
 
 
-def _stamp(data: dict) -> str:
-    if data.get("status") == "verified":
-        return ""
-    why = "; ".join(data.get("diagnosis") or []) or "the design does not meet its problem's criteria"
-    return f"NOT VERIFIED ({data.get('status')}): {why}"
+def _names_for(problem_name: str) -> list[str]:
+    return [n for t in TARGETS.values() for n in t.file_names(problem_name)]
 
 
-def _runtime_files(data: dict, formats, axis: str, report: ExportReport) -> dict[str, bytes]:
+def _with_required(formats) -> list[str]:
+    """The targets of ``formats`` and those they require, each once, in the order of :data:`TARGETS`."""
+    want = set(formats)
+    for name in list(want):
+        want.update(TARGETS[name].requires)
+    return [t for t in TARGETS if t in want]
+
+
+def _render(data: dict, targets: list[str], options: dict, report: ExportReport) -> dict[str, bytes]:
     files: dict[str, bytes] = {}
-    name = str(data["problem"]["name"])
-    ident = c_identifier(name)
-    status, stamp = str(data.get("status", "")), _stamp(data)
-    mass_input = "mass_input" in data["discrete"]
-    if "c" in formats or "cpp" in formats:
-        _, header, source = c_sources(Controller.from_dict(data), problem_name=name, status=status, settings=settings_line(data["discrete"]), reason=stamp)
-        files[f"{ident}_controller.h"] = header.encode("utf-8")
-        files[f"{ident}_controller.c"] = source.encode("utf-8")
-    if "cpp" in formats:
-        _, header, source = cpp_sources(problem_name=name, status=status, reason=stamp, mass_input=mass_input)
-        files[f"{ident}_controller.hpp"] = header.encode("utf-8")
-        files[f"{ident}_controller.cpp"] = source.encode("utf-8")
-    if "ros2" in formats:
-        text, ok, reasons, rate, exact = ros2_parameters(data, axis=axis, stamp=stamp)
-        files[f"{ident}_ros2.yaml"] = text.encode("utf-8")
-        report.ros2 = (ok, reasons, rate, exact)
-        if not ok:
-            report.notes.append("ros2: the design is NOT expressible as admittance_controller parameters: " + "; ".join(reasons)
-                                + f"; {ident}_ros2.yaml gives the desired impedance for it and the filters as TransferFunctionFilter chains for a custom controller")
-        if not exact:
-            report.notes.append(f"ros2: update_rate rounded to {rate} Hz; the filters assume {data['discrete']['sample_time']!r} s")
+    for name in targets:
+        target = TARGETS[name]
+        if isinstance(target, Ros2Target):
+            rendered, report.ros2 = target.rendered(data, **(options.get(name) or {}))
+            _ros2_notes(data, report)
+        else:
+            rendered = target.render(data, **(options.get(name) or {}))
+        clash = sorted(set(rendered) & set(files))
+        if clash:
+            raise DesignError(f"export target {name!r} writes {clash[0]}, which another target of the set writes; give each target its own file names")
+        files.update(rendered)
     return files
 
 
-def write_exports(data: dict, out_dir: str | Path, *, formats=DEFAULT_FORMATS, axis: str = "z", force: bool = False) -> ExportReport:
-    """Write ``controller.json`` and the requested runtime files into ``out_dir`` as one set.
+def _ros2_notes(data: dict, report: ExportReport) -> None:
+    ok, reasons, rate, exact = report.ros2  # type: ignore[misc]
+    ident = next(iter(TARGETS["ros2"].file_names(str(data["problem"]["name"])))).removesuffix("_ros2.yaml")
+    if not ok:
+        report.notes.append("ros2: the design is NOT expressible as admittance_controller parameters: " + "; ".join(reasons)
+                            + f"; {ident}_ros2.yaml gives the desired impedance for it and the filters as TransferFunctionFilter chains for a custom controller")
+    if not exact:
+        report.notes.append(f"ros2: update_rate rounded to {rate} Hz; the filters assume {data['discrete']['sample_time']!r} s")
 
-    ``c``: ``<ident>_controller.h`` and ``.c``; ``cpp``: those and ``<ident>_controller.hpp``
-    and ``.cpp``; ``ros2``: ``<ident>_ros2.yaml``
-    (``ident`` the problem name as a C identifier); ``controller.json`` is always
-    written, with ``manifest`` listing the others and their SHA-256. Files of the
-    earlier set in the folder that this one does not write are removed.
 
-    Raises
-    ------
-    NotVerified
-        Runtime files asked for a design whose status is not ``verified``, without
-        ``force``; nothing is written.
-    DesignError
-        Unknown formats, or runtime files asked for content without a ``discrete`` section.
-    OSError
-        When a file cannot be written; the folder then holds the earlier set.
-    """
-    unknown = [f for f in formats if f not in FORMATS]
+def _options(targets: list[str], axis: str, options: dict | None) -> dict:
+    """The render options of each target: given, checked, and those that differ from its defaults (for the manifest)."""
+    given = {k: dict(v) for k, v in (options or {}).items()}
+    if "ros2" in targets and axis != "z":
+        given.setdefault("ros2", {})["axis"] = axis
+    unknown = sorted(set(given) - set(targets))
     if unknown:
-        raise DesignError(f"unknown export format {unknown[0]!r}; use json, c, cpp or ros2")
-    runtime = [f for f in formats if f != "json"]
+        raise DesignError(f"options given for {unknown[0]!r}, which is not a format of this set; give options only for the formats written")
+    out = {}
+    for name, opts in given.items():
+        TARGETS[name].check_options(opts)
+        changed = {k: v for k, v in opts.items() if TARGETS[name].defaults.get(k) != v}
+        if changed:
+            out[name] = changed
+    return out
+
+
+def _in_the_way(folder: Path, names) -> None:
+    """Refuse, before any byte is written, a destination that is not a folder or a name taken by anything but a regular file."""
+    try:
+        st = os.stat(folder)
+    except FileNotFoundError:
+        return
+    if not stat.S_ISDIR(st.st_mode):
+        raise DesignError(f"--out {folder}: is not a folder; nothing was written; give a folder")
+    for name in names:
+        try:
+            st = os.lstat(folder / name)
+        except FileNotFoundError:
+            continue
+        if not stat.S_ISREG(st.st_mode):
+            kind = "a folder" if stat.S_ISDIR(st.st_mode) else "a symbolic link" if stat.S_ISLNK(st.st_mode) else "not a regular file"
+            raise DesignError(f"{folder / name}: is {kind}, where the set writes a file; nothing was written; remove it or choose another --out folder")
+
+
+def _check_request(data: dict, runtime: list[str], force: bool, extra: dict) -> None:
+    unknown = [f for f in runtime if f not in TARGETS]
+    if unknown:
+        raise DesignError(f"unknown export format {unknown[0]!r}; use {', '.join(known_formats())}")
     if runtime and not data.get("discrete"):
         raise DesignError("the controller has no discrete section (no design to export)")
     if runtime and data.get("status") != "verified" and not force:
@@ -228,54 +229,55 @@ def write_exports(data: dict, out_dir: str | Path, *, formats=DEFAULT_FORMATS, a
             f"the design is not verified ({'; '.join(data.get('diagnosis') or []) or data.get('status')}); "
             "no runtime file was written; fix the design, or give --force to write them stamped NOT VERIFIED"
         )
-    report = ExportReport()
-    files = _runtime_files(data, runtime, axis, report) if runtime else {}
-    data = dict(data)
-    data["manifest"] = {"files": [{"name": n, "sha256": _sha256(b)} for n, b in files.items()], "forced": bool(files) and data.get("status") != "verified"}
-    if files and _stamp(data):
-        data["manifest"]["stamp"] = _stamp(data)
-    files["controller.json"] = (json.dumps(data, indent=2, allow_nan=False) + "\n").encode("utf-8")
-    old = previous_set(out_dir)
-    report.removed = [n for n in old if n not in files and (Path(out_dir) / n).exists()]
-    report.paths = write_set_atomic(out_dir, files, remove=old, last="controller.json")
-    return report
+    bad = [n for n in extra if not REPORT_NAME.fullmatch(n)]
+    if bad:
+        raise DesignError(f"{bad[0]!r} is no report file name (report.html, report.md, report-NAME.png); only the report joins a set")
 
 
-def check_export_set(controller_json: str | Path) -> list[str]:
-    """What in the folder of ``controller_json`` does not belong to its export set (empty: one set, whole).
+def write_exports(data: dict, out_dir: str | Path, *, formats=DEFAULT_FORMATS, axis: str = "z", force: bool = False,
+                  options: dict | None = None, extra: dict[str, bytes] | None = None) -> ExportReport:
+    """Write ``controller.json`` and the requested runtime files into ``out_dir`` as one set.
 
-    Each file of the ``manifest`` must be there with its SHA-256; no other runtime
-    file (``*_controller.h``/``.c``/``.hpp``/``.cpp``, ``*_ros2.yaml``) and no temporary folder of an
-    interrupted write may be beside it. A ``controller.json`` with none of its
-    runtime files beside it (copied on its own) is no mixed set: nothing is reported.
+    ``c``: ``<ident>_controller.h`` and ``.c``; ``cpp``: those and ``<ident>_controller.hpp``
+    and ``.cpp``; ``ros2``: ``<ident>_ros2.yaml``; any registered target its own files
+    (``ident`` the problem name as a C identifier); ``controller.json`` is always
+    written, with ``manifest`` listing the others and their SHA-256, and the render
+    options that differ from the defaults (``options``). ``extra`` adds the report
+    files of ``synth run --report`` to the set. Files of the earlier set in the folder
+    that this synth wrote and the new set does not write are removed. Everything is
+    rendered and checked before the first byte is written, under the folder's lock.
+
+    Raises
+    ------
+    NotVerified
+        Runtime files asked for a design whose status is not ``verified``, without
+        ``force``; nothing is written.
+    DesignError
+        Unknown formats, runtime files asked for content without a ``discrete`` section,
+        content the shipped schema refuses, or a destination in the way; nothing is written.
+    OSError
+        When a file cannot be written; the folder then holds the earlier set.
     """
-    path = Path(controller_json)
-    folder = path.parent
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError) as exc:
-        return [f"{path}: cannot be read ({exc.__class__.__name__})"]
-    man = data.get("manifest") if isinstance(data, dict) else None
-    if not isinstance(man, dict):
-        return []
-    out = []
-    missing = []
-    listed = set()
-    for entry in man.get("files") or []:
-        name = entry.get("name")
-        listed.add(name)
-        try:
-            got = _sha256((folder / name).read_bytes())
-        except OSError:
-            missing.append(f"export set: {name} is listed in controller.json but missing")
-            continue
-        if got != entry.get("sha256"):
-            out.append(f"export set: {name} is not the file written with controller.json (SHA-256 differs)")
-    if len(missing) < len(listed):
-        out = missing + out
-    for p in sorted(folder.iterdir()):
-        if p.is_file() and _RUNTIME_FILE.match(p.name) and p.name not in listed:
-            out.append(f"export set: {p.name} is not part of the set controller.json lists")
-        if p.name.startswith(TMP_PREFIX):
-            out.append(f"export set: {p.name} is the temporary folder of an interrupted write")
-    return out
+    extra = dict(extra or {})
+    runtime = [f for f in formats if f != "json"]
+    _check_request(data, runtime, force, extra)
+    report = ExportReport()
+    targets = _with_required(runtime)
+    opts = _options(targets, axis, options)
+    files = _render(data, targets, opts, report) if targets else {}
+    data = dict(data)
+    data["manifest"] = {"files": [{"name": n, "sha256": sha256(b)} for n, b in [*files.items(), *extra.items()]],
+                        **expected_manifest_flags(data, bool(files))}
+    if opts:
+        data["manifest"]["options"] = opts
+    check_schema(data)  # what is written is what the reader takes
+    files.update(extra)
+    files["controller.json"] = (json.dumps(data, indent=2, allow_nan=False) + "\n").encode("utf-8")
+    folder = Path(out_dir)
+    _in_the_way(folder, files)
+    with folder_lock(folder):
+        _in_the_way(folder, files)
+        old = previous_set(folder)
+        report.removed = [n for n in old if n not in files]
+        report.paths = write_set_atomic(folder, files, remove=report.removed, last="controller.json")
+    return report

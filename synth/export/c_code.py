@@ -31,7 +31,7 @@ from pathlib import Path
 from synth.atomic import write_text_atomic
 from synth.errors import DesignError
 
-__all__ = ["c_identifier", "comment_text", "c_double", "c_sources", "write_c", "ctrl_macro", "SIGN_TEXT", "SIGN_CHECK"]
+__all__ = ["c_identifier", "comment_text", "c_double", "c_sources", "write_c", "ctrl_macro", "not_verified_text", "SIGN_TEXT", "SIGN_CHECK"]
 
 _C_KEYWORDS = frozenset(
     "auto break case char const continue default do double else enum extern float for goto if inline int long "
@@ -59,12 +59,12 @@ def c_identifier(name: str, *, max_length: int = 40) -> str:
 def comment_text(text: str, *, max_length: int = 120) -> str:
     """``text`` reduced to characters safe inside a C block comment.
 
-    Letters, digits, space and ``_ . , : ; = + - / ( ) [ ] # % @`` are kept, anything
+    Letters, digits, space and ``_ . , : ; = + - / ( ) [ ] # % @ ^`` are kept, anything
     else (``*``, ``\\``, ``?``, quotes, control characters, non-ASCII) becomes ``_``:
     without ``*`` no ``/`` can open or close a comment, without ``?`` there is no
-    trigraph, without a backslash no line continues.
+    trigraph, without a backslash no line continues (``^`` is none of these: ``m s^2 X`` stays).
     """
-    out = re.sub(r"[^A-Za-z0-9 _.,:;=+/()\[\]#%@-]", "_", str(text))
+    out = re.sub(r"[^A-Za-z0-9 _.,:;=+/()\[\]#%@^-]", "_", str(text))
     return out[:max_length]
 
 
@@ -123,8 +123,7 @@ def _about(ctrl, problem_name: str, status: str, reason: str, settings: str) -> 
     if status:
         head += [f"Certificate status: {comment_text(status)}" if verified else "Certificate status: NOT VERIFIED"]
     if status and not verified:
-        head += _wrap("NOT VERIFIED: " + (reason or "the design does not meet its problem's criteria") + ". Building this file needs -D"
-                      + ctrl_macro(problem_name) + "_ALLOW_UNVERIFIED.")
+        head += _wrap(not_verified_text(reason) + ". Building this file needs -D" + ctrl_macro(problem_name) + "_ALLOW_UNVERIFIED.")
     elif reason:
         head += _wrap(reason)
     limit = "none (runtime.output_limit not set)" if ctrl.output_limit is None else f"{ctrl.output_limit!r} N"
@@ -145,10 +144,17 @@ def _about(ctrl, problem_name: str, status: str, reason: str, settings: str) -> 
         "Fail-safe: if an input is NaN or infinite, or a state or the command would not be",
         "finite, _step changes nothing, sets fault (FAULT_INPUT, FAULT_NUMERIC bits) and",
         "returns the last good command; it keeps doing so until _reset. Read c.fault every",
-        "sample; c.limited says whether the last command was cut by a limit.",
+        "sample; c.limited says whether the last command was cut by a limit. _reset keeps the",
+        "last command sent, so the rate limit runs on from it.",
         f"Apply F[k] {ctrl.delay_samples} sample(s) later through a zero-order hold, as the design assumes.",
         "Compile without -ffast-math so the arithmetic is that of the reference runtime.",
     ]
+
+
+def not_verified_text(reason: str) -> str:
+    """``NOT VERIFIED: <reason>``, said once: a reason that already starts with NOT VERIFIED (the manifest's stamp) is kept as it is."""
+    reason = reason or "the design does not meet its problem's criteria"
+    return reason if reason.lstrip().upper().startswith("NOT VERIFIED") else "NOT VERIFIED: " + reason
 
 
 def ctrl_macro(problem_name: str) -> str:
@@ -187,6 +193,7 @@ def _header(ctrl, p: str, P: str, about: str, verified: bool) -> str:
         + _mass_defines(ctrl, P)
         + f"/* fault bits: an input was NaN or infinite; a state or the command would not be finite */\n#define {P}_FAULT_INPUT 1\n#define {P}_FAULT_NUMERIC 2\n"
         + f"/* limited bits: the last command was cut to the output limit; to the rate limit */\n#define {P}_LIMITED_OUTPUT 1\n#define {P}_LIMITED_RATE 2\n\n"
+        + "#ifdef __cplusplus\nextern \"C\" {\n#endif\n\n"
         + "typedef struct {\n"
         + f"    double sos[{P}_SECTIONS][6];   /* {'H_a' if free else 'H'}(z) sections: b0 b1 b2 a0 a1 a2 */\n"
         + ("    double kp;                       /* kp_a [N/m per kg] */\n" if free else "    double kp;                       /* [N/m] */\n")
@@ -200,10 +207,13 @@ def _header(ctrl, p: str, P: str, about: str, verified: bool) -> str:
            "    int mass_flag;                   /* 0, or mass bits of the masses refused since reset */\n" if free else "")
         + f"}} {p};\n\n"
         + f"/* Load the coefficients and zero the state. */\nvoid {p}_init({p} *c);\n"
-        + f"/* Zero the state, the force filter, the last command and the fault{'; the mass back to NOMINAL_MASS' if free else ''}; keep the coefficients. */\nvoid {p}_reset({p} *c);\n"
+        + f"/* Zero the state and the force filter, clear the fault{'; the mass back to NOMINAL_MASS' if free else ''}; keep the coefficients and\n"
+        + "   the last command sent, from which the rate limit runs on. */\n"
+        + f"void {p}_reset({p} *c);\n"
         + "/* One sample: returns the force command F[k] [N] (the last good one while c->fault is set)"
         + ("; m [kg] is the arm's mass along the contact normal at the current pose. */\n" if free else ". */\n")
         + f"double {p}_step({p} *c, double f_e, double x_rel, double v_rel, double x_set{', double m' if free else ''});\n\n"
+        + "#ifdef __cplusplus\n}\n#endif\n\n"
         + f"#endif /* {P}_H */\n"
     )
 
@@ -307,7 +317,7 @@ def c_sources(ctrl, *, problem_name: str, status: str = "", settings: str = "", 
         + "    int i;\n"
         + f"    for (i = 0; i < {P}_SECTIONS; ++i) {{\n"
         + "        c->state[i][0] = 0.0;\n        c->state[i][1] = 0.0;\n    }\n"
-        + "    c->filtered_force = 0.0;\n    c->last_output = 0.0;\n    c->fault = 0;\n    c->limited = 0;\n"
+        + "    c->filtered_force = 0.0;\n    c->fault = 0;\n    c->limited = 0;\n"
         + (f"    c->mass = {P}_NOMINAL_MASS;\n    c->mass_flag = 0;\n" if ctrl.mass_range is not None else "")
         + "}\n\n"
         + f"void {p}_init({p} *c)\n{{\n"
@@ -316,7 +326,7 @@ def c_sources(ctrl, *, problem_name: str, status: str = "", settings: str = "", 
         + "        for (j = 0; j < 6; ++j) {\n"
         + f"            c->sos[i][j] = {p}_sos[i][j];\n"
         + "        }\n    }\n"
-        + f"    c->kp = {p}_kp;\n    c->kd = {p}_kd;\n"
+        + f"    c->kp = {p}_kp;\n    c->kd = {p}_kd;\n    c->last_output = 0.0;\n"
         + f"    {p}_reset(c);\n}}\n\n"
         + _step_code(ctrl, p, P)
     )

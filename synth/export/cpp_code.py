@@ -10,8 +10,9 @@ the current pose for a law that takes it); ``update``,
 ``reset`` and the accessors are ``noexcept``, allocate nothing and take no lock,
 so a ros2_control controller can call them from its ``update()``.
 
-The ``.c`` file is compiled as C (as CMake does for a ``.c`` source); the C++
-header includes the C header inside ``extern "C"``. The C header's NOT VERIFIED
+The ``.c`` file is compiled as C (as CMake does for a ``.c`` source); the C header
+declares its functions ``extern "C"`` under C++ (and the C++ header includes it inside
+``extern "C"`` as well), so C++ code links with the C object. The C header's NOT VERIFIED
 guard stops the build of the C++ class too. Text from the problem name passes
 :func:`synth.export.c_code.comment_text`; the class name is built from
 :func:`synth.export.c_code.c_identifier`.
@@ -23,7 +24,7 @@ import textwrap
 from pathlib import Path
 
 from synth.atomic import write_text_atomic
-from synth.export.c_code import c_identifier, comment_text, ctrl_macro
+from synth.export.c_code import c_identifier, comment_text, ctrl_macro, not_verified_text
 
 __all__ = ["cpp_class_name", "cpp_sources", "write_cpp"]
 
@@ -38,7 +39,7 @@ def _about(problem_name: str, status: str, reason: str, p: str) -> str:
     if status:
         lines.append(f"Certificate status: {comment_text(status)}" if status == "verified" else "Certificate status: NOT VERIFIED")
     if status and status != "verified":
-        why = comment_text("NOT VERIFIED: " + (reason or "the design does not meet its problem's criteria"), max_length=2000)
+        why = comment_text(not_verified_text(reason), max_length=2000)
         lines += textwrap.wrap(why, 88) + [f"Building it needs -D{ctrl_macro(problem_name)}_ALLOW_UNVERIFIED (see {p}.h)."]
     lines += [
         f"The law, its units, the sign of f_e, the limits and the fail-safe are described in {p}.h;",
@@ -94,7 +95,7 @@ public:
 {constants}
     /* Coefficients loaded, state zero. */
     {cls}() noexcept;
-    /* State, force filter, last command and fault back to zero; coefficients kept. */
+    /* State and force filter back to zero, fault cleared; coefficients and the last command sent kept. */
     void reset() noexcept;
     /* One sample: the force command F[k] [N] from f_e [N], x_rel [m], v_rel [m/s], x_set [m];{mass_doc}
        the last good command while fault() is set (until reset()). */

@@ -22,10 +22,10 @@ Sign of ``f_e``: the force the environment exerts on the arm along the contact
 normal ``X`` (MATH.md section 1, ``m s^2 X = F + F_e``), ``X`` pointing from the
 robot into the environment. A wall the tool presses into pushes back: ``f_e < 0``.
 
-Fail-safe: a sample with a non-finite input (NaN, inf), or whose filter states or
-command would not be finite, changes nothing: the runtime returns the last good
+Fail-safe: a sample with a non-finite input (NaN, inf, a number too large for a
+double, anything that is no real number), or whose filter states or command would not be finite, changes nothing: the runtime returns the last good
 command, sets :attr:`Controller.fault` and keeps returning that command until
-:meth:`Controller.reset`. A mass reading that is not finite, not positive or outside
+:meth:`Controller.reset`, which keeps that last command so the rate limit runs on from it. A mass reading that is not finite, not positive or outside
 the range the design was verified for is not used: the sample runs with the last good
 mass (the nominal mass after a reset) and :attr:`Controller.mass_flag` is set until
 :meth:`Controller.reset`.
@@ -44,6 +44,7 @@ code (:mod:`synth.export.c_code`) does it, so the two agree to rounding.
 from __future__ import annotations
 
 import math
+import numbers
 from pathlib import Path
 
 from synth.controller.file import load_controller
@@ -68,6 +69,26 @@ LIMITED_RATE = 2
 MASS_INVALID = 1
 #: :attr:`Controller.mass_flag` bit: a mass reading was outside the range the design was verified for.
 MASS_OUT_OF_RANGE = 2
+
+
+def _reading(value) -> float:
+    """A measured input as the double the C code would receive: a real number [SI] as float, anything else NaN.
+
+    A real number too large for a double (``10**400``) becomes an infinity of its sign, as it
+    does as a C double, so :meth:`Controller.step` raises the fault flag (or refuses the
+    mass) instead of raising OverflowError; ``bool``, text, None, complex numbers, sequences
+    are no measurement and become NaN.
+    """
+    if isinstance(value, float):
+        return value
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        return math.nan
+    try:
+        return float(value)
+    except OverflowError:
+        return math.copysign(math.inf, value)  # type: ignore[arg-type]  # a Real has a sign
+    except (TypeError, ValueError):
+        return math.nan
 
 
 def usable_mass(mass: float, last: float, mass_range: tuple[float, float]) -> tuple[float, int]:
@@ -318,12 +339,15 @@ class Controller:
             self._f = float(filtered_force)
 
     def reset(self) -> None:
-        """Zero every state (filters, force filter, previous command) and clear :attr:`fault`."""
+        """Zero the filter states and the force filter and clear :attr:`fault`.
+
+        The last command sent [N] is kept: the rate limit runs on from the command the
+        actuator holds (the last good one while a fault held it), not from zero.
+        """
         for w in self._w:
             w[0] = 0.0
             w[1] = 0.0
         self._f = 0.0
-        self._last = 0.0
         self.fault = 0
         self.limited = 0
         self.mass = self.nominal_mass
@@ -333,7 +357,7 @@ class Controller:
         """The mass [kg] this sample runs with (None for a fixed-mass law); sets :attr:`mass_flag` for a refused reading."""
         if self.mass_range is None or self.mass is None:
             return None
-        m, bits = usable_mass(float(mass), self.mass, self.mass_range)
+        m, bits = usable_mass(_reading(mass), self.mass, self.mass_range)
         self.mass_flag |= bits
         return m
 
@@ -369,7 +393,7 @@ class Controller:
             When ``mass`` is given to a fixed-mass law, or missing for one that takes it.
         """
         self._check_mass_argument(mass)
-        f_e, x_rel, v_rel, x_set = float(f_e), float(x_rel), float(v_rel), float(x_set)
+        f_e, x_rel, v_rel, x_set = _reading(f_e), _reading(x_rel), _reading(v_rel), _reading(x_set)
         if self.fault:
             return self._last
         if not (math.isfinite(f_e) and math.isfinite(x_rel) and math.isfinite(v_rel) and math.isfinite(x_set)):
