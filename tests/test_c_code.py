@@ -147,7 +147,7 @@ def test_hostile_problem_name_gives_valid_harmless_c(tmp_path, name):
     for text in (h.read_text(encoding="utf-8"), c.read_text(encoding="utf-8")):
         body = re.sub(r"/\*.*?\*/", "", text, flags=re.S)
         assert "*/" not in body and "??" not in text and "\\" not in text
-        assert body.count('"') == 2 * body.count('#include "')
+        assert body.count('"') == 2 * body.count('#include "') + 2 * body.count('extern "C"')
 
 
 def test_identifier_sanitisation():

@@ -284,7 +284,8 @@ def test_infeasible_and_force_results_validate(tmp_path, force_result):
     [
         (lambda d: d["discrete"]["force_path"]["sos"][0].__setitem__(3, 2.0), r"discrete/force_path/sos/0/3"),
         (lambda d: d["discrete"]["servo"].__setitem__("velocity", "differenced"), r"discrete/servo/velocity"),
-        (lambda d: d["discrete"].__setitem__("prewarp", None), r"discrete/prewarp"),
+        (lambda d: d["discrete"].__setitem__("method", "zoh"), r"discrete/prewarp"),  # a zero-order hold has no prewarp
+        (lambda d: d["discrete"].__setitem__("prewarp", -1.0), r"discrete/prewarp"),
         (lambda d: d["discrete"]["filter"].__setitem__("extra", 1), r"discrete/filter: Additional properties"),
         (lambda d: d.__delitem__("schema_version"), r"\(top level\): 'schema_version' is a required property"),
         (lambda d: d.__setitem__("sampled", 3), r"sampled: 3 is not of type"),
@@ -422,7 +423,7 @@ def test_run_set_at_a_slow_sample_time_is_the_certified_plain_tustin_law(seed_re
 
 def test_write_exports_refuses_unknown_formats_and_missing_discrete(seed_json, tmp_path):
     data = read_json(seed_json)
-    with pytest.raises(DesignError, match=r"unknown export format 'pdf'; use json, c, cpp or ros2"):
+    with pytest.raises(DesignError, match=r"unknown export format 'pdf'; use json, c, cpp, ros2"):
         write_exports(data, tmp_path, formats=("pdf",))
     empty = copy.deepcopy(data)
     empty["discrete"] = None

@@ -206,7 +206,7 @@ def test_a_controller_file_alone_verifies_and_a_partial_set_does_not(folder, tmp
     alone.mkdir()
     shutil.copy(folder / "controller.json", alone / "controller.json")
     code, out, _ = run_cli("verify", alone / "controller.json")
-    assert code == 0 and "export set          not beside it: none of the 3 runtime files" in out
+    assert code == 0 and "export set          not beside it: none of the 3 files of the manifest" in out
     (folder / "seed_fig3_13_ros2.yaml").unlink()
     code, out, _ = run_cli("verify", folder / "controller.json")
     assert code == 3 and "diagnosis: export set: seed_fig3_13_ros2.yaml is listed in controller.json but missing" in out

@@ -39,7 +39,9 @@ def run(args) -> int:
     present = any(os.path.lexists(Path(args.controller).parent / str(f.get("name"))) for f in files)
     if not beside and files:
         if present:
-            lines.append(f"export set          whole: every file of the manifest beside it, each the file the writer gives this design ({len(files)} files)")
+            n_report = sum(1 for f in files if str(f.get("name", "")).startswith("report"))
+            counted = f"{len(files) - n_report} runtime files" + (f", {n_report} report files" if n_report else "")
+            lines.append(f"export set          whole: every file of the manifest beside it, each the file the writer gives this design ({counted})")
         else:
             lines.append(f"export set          not beside it: none of the {len(files)} files of the manifest (controller.json alone)")
     emit_json(args, {

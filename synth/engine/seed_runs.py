@@ -30,6 +30,7 @@ from pathlib import Path
 import yaml
 
 from synth.atomic import write_text_atomic
+from synth.controller.file import read_json
 from synth.engine.linear import multibody_limit
 from synth.engine.report import KEYS, write_engine_run
 from synth.engine.rig import load_rig
@@ -69,7 +70,7 @@ def _designs(out: Path, problems):
     designs = {}
     for name in problems:
         problem = load_problem(ROOT / "problems" / f"rig-{name}.yaml")
-        data = json.loads((out / f"rig-{name}" / "controller.json").read_text())
+        data = read_json(out / f"rig-{name}" / "controller.json")
         _, synth_design, _ = read_controller(data)
         designs[name] = {"problem": problem, "synth": (synth_design, data)}
         if "hand" in PROBLEMS[name]:

@@ -39,7 +39,7 @@ from synth.controller.file import ControllerFile, check_schema, discrete_for, lo
 from synth.errors import DesignError
 from synth.export.manifest import REPORT_NAME, own_previous_files, sha256
 from synth.export.proof import check_export_set, expected_manifest_flags
-from synth.export.targets import TARGETS, Ros2Target, settings_line, stamp_of
+from synth.export.targets import TARGETS, Ros2Target, settings_line
 from synth.model.loop import plant_of
 from synth.problem.spec import load_problem
 from synth.verify import recomputed_content

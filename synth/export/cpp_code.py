@@ -11,8 +11,8 @@ the current pose for a law that takes it); ``update``,
 so a ros2_control controller can call them from its ``update()``.
 
 The ``.c`` file is compiled as C (as CMake does for a ``.c`` source); the C header
-declares its functions ``extern "C"`` under C++ (and the C++ header includes it inside
-``extern "C"`` as well), so C++ code links with the C object. The C header's NOT VERIFIED
+declares its functions ``extern "C"`` under C++, so the C++ class (and any C++ code that
+includes the C header) links with the C object. The C header's NOT VERIFIED
 guard stops the build of the C++ class too. Text from the problem name passes
 :func:`synth.export.c_code.comment_text`; the class name is built from
 :func:`synth.export.c_code.c_identifier`.
@@ -74,9 +74,7 @@ def _header(cls: str, p: str, P: str, about: str, mass_input: bool = False) -> s
     return about + f"""#ifndef {P}_HPP
 #define {P}_HPP
 
-extern "C" {{
 #include "{p}.h"
-}}
 
 namespace synth {{
 

@@ -139,11 +139,11 @@ def check_export_set(controller_json: str | Path, data: dict | None = None, want
         names = [n for n in extra if n in _own_names(want)]
         extra = [n for n in extra if n not in names]
         entries = [(n, None) for n in names]
-    present = {}
-    missing = []
+    present: dict[str, bytes] = {}
+    missing: list[str] = []
     for name, digest in entries:
-        if name in present:
-            continue
+        if name in present or any(name in line for line in missing):
+            continue  # each name once: a duplicate is reported by _entries
         try:
             present[name] = member_bytes(folder, name)
         except SetFileError as exc:
