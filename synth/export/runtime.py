@@ -86,7 +86,7 @@ def _reading(value) -> float:
     try:
         return float(value)
     except OverflowError:
-        return math.copysign(math.inf, value)  # type: ignore[arg-type]  # a Real has a sign
+        return math.inf if value > 0 else -math.inf
     except (TypeError, ValueError):
         return math.nan
 
