@@ -345,8 +345,8 @@ def test_c_and_python_refuse_the_same_masses_bit_for_bit(tmp_path, name, limits)
         mass.append(ctrl.mass)
     assert np.array_equal(got[:, 0], out), "C and Python commands differ"
     assert np.array_equal(got[:, 1], flags) and np.array_equal(got[:, 2], mass)
-    ctrl.reset()
-    assert out[:900] == ctrl.run(*rows[:900].T, mass=list(used[:900])), "a refused mass changed the C command"
+    fresh = Controller.from_dict(data)  # reset keeps the last command sent (the rate limit runs on from it): start anew
+    assert out[:900] == fresh.run(*rows[:900].T, mass=list(used[:900])), "a refused mass changed the C command"
     assert all(u == out[899] for u in out[900:])
 
 
