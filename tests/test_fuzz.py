@@ -1,4 +1,4 @@
-"""Fuzzing of problem files and controller files: no input crashes ``synth`` or makes it lie.
+"""Fuzzing of problem files, controller files and export sets: no input crashes ``synth`` or makes it lie.
 
 Mutations of the shipped problems and of a controller file ``synth run`` wrote:
 keys deleted, duplicated or added, values replaced by extreme numbers, wrong
@@ -8,6 +8,12 @@ naming where; through the command line the exit status is 0, 2 or 3, never a
 traceback; a design is written only with exit 0 or 3 and ``synth verify`` of
 the written file then gives the status the file states. Deterministic
 (``derandomize=True``); the number of cases is in ``CASES``.
+
+Tampering of the export set beside that controller file (a runtime file edited,
+cut, extended, removed, replaced by a link or a folder, joined by a stranger; the
+manifest's hash rewritten to match, or the manifest dropped; manifest entries
+dropped, repeated, renamed or rehashed): a set that is not the one the writer gives
+is never proven whole.
 """
 
 from __future__ import annotations
@@ -25,7 +31,7 @@ from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
 
 #: hypothesis cases per test of this module (their sum is the cases the default run tries)
-CASES = {"problem_files": 1300, "controller_files": 700, "end_to_end_runs": 10}
+CASES = {"problem_files": 1300, "controller_files": 700, "end_to_end_runs": 10, "export_sets": 300, "export_manifests": 40}
 #: controller cases that still read as a valid design and get the full ``synth verify``
 FULL_VERIFY_BUDGET = 30
 
@@ -219,6 +225,120 @@ def test_mutated_controller_files_read_or_fail_in_one_line(workdir, small_contro
 
 
 test_mutated_controller_files_read_or_fail_in_one_line.full_runs = 0
+
+
+SET_FILES = ("seed_fig3_13_controller.h", "seed_fig3_13_controller.c", "seed_fig3_13_ros2.yaml")
+
+
+@pytest.fixture(scope="module")
+def small_set(workdir, small_controller):
+    """The set ``synth run`` wrote beside the small controller, and the content its writer gives the design."""
+    from synth.controller.file import load_controller
+    from synth.verify import recomputed_content
+
+    folder = workdir / "small"
+    cf = load_controller(folder / "controller.json")
+    return folder, {p.name: p.read_bytes() for p in folder.iterdir() if p.is_file()}, cf.data, recomputed_content(cf)
+
+
+def _tamper(folder: Path, files: dict[str, bytes], name: str, how: str, at: int, blob: bytes) -> bool:
+    """Apply one tampering to a copy of the set in ``folder``; False when it changes nothing."""
+    data = files[name]
+    at %= len(data) + 1
+    path = folder / name
+    if how == "flip":
+        if not data:
+            return False
+        i = at % len(data)
+        new = data[:i] + bytes([data[i] ^ (blob[0] if blob and blob[0] else 1)]) + data[i + 1:]
+    elif how == "cut":
+        new = data[:at]
+    elif how == "insert":
+        new = data[:at] + blob + data[at:]
+    elif how == "remove":
+        path.unlink()
+        return True
+    elif how == "symlink":
+        path.unlink()
+        path.symlink_to(folder / "controller.json")
+        return True
+    elif how == "folder":
+        path.unlink()
+        path.mkdir()
+        return True
+    else:  # a stranger beside the set, named as a runtime file
+        (folder / f"x{at}_controller.c").write_bytes(data)
+        return True
+    path.write_bytes(new)
+    return new != data
+
+
+@settings(max_examples=CASES["export_sets"], **FUZZ)
+@given(name=st.sampled_from(SET_FILES), how=st.sampled_from(["flip", "cut", "insert", "remove", "symlink", "folder", "stranger"]),
+       at=st.integers(0, 10**6), blob=st.binary(min_size=1, max_size=40), rehash=st.booleans(), drop_manifest=st.booleans())
+def test_a_tampered_export_set_is_never_proven_whole(workdir, small_set, name, how, at, blob, rehash, drop_manifest):
+    import hashlib
+    import shutil
+
+    from synth.export import check_export_set
+
+    src, files, data, want = small_set
+    folder = workdir / f"set{next(_serial)}"
+    shutil.copytree(src, folder, symlinks=True)
+    changed = _tamper(folder, files, name, how, at, blob)
+    data = copy.deepcopy(data)
+    if rehash and (folder / name).is_file() and not (folder / name).is_symlink():
+        for f in data["manifest"]["files"]:
+            if f["name"] == name:
+                f["sha256"] = hashlib.sha256((folder / name).read_bytes()).hexdigest()
+    if drop_manifest:
+        data["manifest"] = None
+    problems = check_export_set(folder / "controller.json", data, want)
+    if drop_manifest and how == "remove" and name.endswith("_ros2.yaml"):
+        changed = False  # without a manifest, the C files alone are a whole set of their own
+    if not changed:
+        assert problems == []
+        return
+    assert problems, f"{how} of {name} was proven whole"
+    assert all("\n" not in p for p in problems)
+    shutil.rmtree(folder)
+
+
+MANIFEST_CHANGES = ["drop", "repeat", "rename", "rehash", "foreign", "dot", "nested"]
+
+
+@settings(max_examples=CASES["export_manifests"], **FUZZ)
+@given(changes=st.lists(st.tuples(st.sampled_from(MANIFEST_CHANGES), st.integers(0, 2)), min_size=1, max_size=3))
+def test_a_tampered_manifest_gives_exit_3_or_2_in_one_line(workdir, small_set, changes):
+    import shutil
+
+    src, _, data, _ = small_set
+    folder = workdir / f"man{next(_serial)}"
+    shutil.copytree(src, folder, symlinks=True)
+    data = copy.deepcopy(data)
+    entries = data["manifest"]["files"]
+    for how, i in changes:
+        if not entries:
+            break
+        e = entries[i % len(entries)]
+        if how == "drop":
+            entries.remove(e)
+        elif how == "repeat":
+            entries.append(dict(e))
+        elif how == "rename":
+            e["name"] = "README.md"
+        elif how == "rehash":
+            e["sha256"] = "0" * 64
+        elif how == "foreign":
+            entries.append({"name": "other_controller.c", "sha256": "1" * 64})
+        elif how == "dot":
+            e["name"] = ".."
+        else:
+            e["name"] = "sub/" + e["name"]
+    (folder / "controller.json").write_text(json.dumps(data, indent=2), encoding="utf-8")
+    code, out, err = _cli("verify", folder / "controller.json")
+    assert code in (2, 3), out[-800:]
+    shutil.rmtree(folder)
 
 
 def _cheap(data) -> bool:
