@@ -445,3 +445,19 @@ def test_the_c_header_included_from_cpp_links_with_the_c_object(made, tmp_path):
     ran = subprocess.run([str(tmp_path / "main")], capture_output=True, text=True)
     want = Controller.from_dict(data).step(-1.0, 0.0, 0.0, 0.01)
     assert ran.returncode == 0 and float(ran.stdout) == want
+
+
+@pytest.mark.slow
+def test_a_run_without_a_design_after_a_verified_report_run_leaves_no_report(tmp_path):
+    from conftest import PROBLEMS
+
+    out = tmp_path / "out"
+    code, _, err = run_cli("run", SEED, "--out", out, "--report", "--quiet")
+    assert code == 0, err
+    listed = {f["name"] for f in json.loads((out / "controller.json").read_text(encoding="utf-8"))["manifest"]["files"]}
+    assert {"report.html", "report.md"} <= listed
+    code, text = _verify(out)
+    assert code == 0 and "report files" in text
+    code, _, err = run_cli("run", PROBLEMS / "ruled-out-light-mode.yaml", "--out", out, "--quiet")
+    assert code == 3, err
+    assert sorted(p.name for p in out.iterdir()) == ["controller.json"]
