@@ -37,6 +37,8 @@ def run(args) -> int:
     lines = [f"controller          {args.controller}", result.report(), *(f"diagnosis: {line}" for line in beside)]
     files = [f for f in ((data.get("manifest") or {}).get("files") or []) if isinstance(f, dict)]
     present = any(os.path.lexists(Path(args.controller).parent / str(f.get("name"))) for f in files)
+    if beside:
+        lines.append(f"export set          NOT proven: {len(beside)} problem{'s' if len(beside) != 1 else ''} above; the runtime files beside it are not what was verified")
     if not beside and files:
         if present:
             n_report = sum(1 for f in files if str(f.get("name", "")).startswith("report"))
