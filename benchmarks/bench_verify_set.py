@@ -39,14 +39,25 @@ def main() -> None:
         print(f"synth run            exit {code}  {seconds:.2f} s")
         for label, folder in (("run set (c, ros2)", out), ("export set (c, cpp, ros2)", Path(tmp) / "cpp")):
             if folder != out:
-                _synth("export", str(out / "controller.json"), "--format", "json,c,cpp,ros2", "--out", str(folder), "--force")
+                _synth(
+                    "export",
+                    str(out / "controller.json"),
+                    "--format",
+                    "json,c,cpp,ros2",
+                    "--out",
+                    str(folder),
+                    "--force",
+                )
             times, codes = [], set()
             for _ in range(args.repeat):
                 code, seconds = _synth("verify", str(folder / "controller.json"), "--quiet")
                 times.append(seconds)
                 codes.add(code)
-            print(f"synth verify {label:<26} exit {sorted(codes)}  median {statistics.median(times):.2f} s  max {max(times):.2f} s"
-                  f"  ({args.repeat} runs)")
+            print(
+                f"synth verify {label:<26} exit {sorted(codes)}  median {statistics.median(times):.2f} s  max "
+                f"{max(times):.2f} s"
+                f"  ({args.repeat} runs)"
+            )
 
 
 if __name__ == "__main__":

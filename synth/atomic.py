@@ -22,7 +22,10 @@ import threading
 import time
 from pathlib import Path
 
-__all__ = ["write_text_atomic", "write_bytes_atomic", "write_set_atomic", "folder_lock", "Terminated", "TMP_PREFIX", "LOCK_WAIT"]
+__all__ = [
+    "write_text_atomic", "write_bytes_atomic", "write_set_atomic", "folder_lock", "Terminated", "TMP_PREFIX",
+    "LOCK_WAIT",
+]
 
 #: Seconds :func:`folder_lock` waits for another writer of the folder before it refuses.
 LOCK_WAIT = 120.0
@@ -131,7 +134,8 @@ def folder_lock(folder: str | Path, *, wait: float = LOCK_WAIT):
                 break
             except BlockingIOError:
                 if time.monotonic() > deadline:
-                    raise BlockingIOError(f"another synth has been writing into {folder} for {wait:g} s; wait for it to end, or choose another --out folder") from None
+                    raise BlockingIOError(f"another synth has been writing into {folder} for {wait:g} s; "
+                                          "wait for it to end, or choose another --out folder") from None
                 time.sleep(0.02)
         yield
     finally:

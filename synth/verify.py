@@ -129,13 +129,15 @@ def recomputed_content(cf: ControllerFile, verification: Verification | None = N
     v = verification if verification is not None else assess(problem, cf.design, margins=True)
     box = check_plant(problem, plant)
     objective = objective_value(plant if box is None else box, cf.design, *objective_weights(problem, plant))
-    return Result(problem, cf.design, objective, replace(v, claimed_status=None), no_filter_bound(problem, plant), 0).to_dict()
+    bound = no_filter_bound(problem, plant)
+    return Result(problem, cf.design, objective, replace(v, claimed_status=None), bound, 0).to_dict()
 
 
 def _difference(got, want, where: str) -> str | None:
     if isinstance(want, dict) or isinstance(got, dict):
         if not (isinstance(want, dict) and isinstance(got, dict)):
-            return f"{where}: {'an object' if isinstance(got, dict) else type(got).__name__} in the file, {type(want).__name__} recomputed"
+            kind = "an object" if isinstance(got, dict) else type(got).__name__
+            return f"{where}: {kind} in the file, {type(want).__name__} recomputed"
         for key in sorted(set(want) | set(got)):
             if key not in got or key not in want:
                 return f"{where}.{key}: {'missing in the file' if key not in got else 'not in the recomputation'}"
@@ -149,7 +151,8 @@ def _difference(got, want, where: str) -> str | None:
             return f"{where}: {n} entries in the file, {len(want) if isinstance(want, list) else 'no'} recomputed"
         return next((d for i, (a, b) in enumerate(zip(got, want)) if (d := _difference(a, b, f"{where}[{i}]"))), None)
     number = (int, float)
-    if isinstance(want, number) and isinstance(got, number) and not isinstance(want, bool) and not isinstance(got, bool):
+    numbers = all(isinstance(v, number) and not isinstance(v, bool) for v in (got, want))
+    if numbers:
         rtol = _RTOL_PEAK if where.endswith("at_frequency") else _RTOL
         same = math.isclose(float(got), float(want), rel_tol=rtol, abs_tol=1e-300)
     elif isinstance(want, str) and isinstance(got, str):
@@ -160,7 +163,9 @@ def _difference(got, want, where: str) -> str | None:
 
 
 def claim_differences(data: dict, want: dict) -> list[str]:
-    """One line per claim of ``data`` (see :data:`CLAIMS`) that is not its recomputation ``want`` (:func:`recomputed_content`).
+    """One line per claim of ``data`` (:data:`CLAIMS`) that is not its recomputation ``want``.
+
+    ``want`` is :func:`recomputed_content` of the file.
 
     Numbers may differ by a relative ``1e-9`` (summation order); text and structure must be equal.
     The diagnosis may end with the line the search adds when a time limit stopped it.
@@ -172,7 +177,8 @@ def claim_differences(data: dict, want: dict) -> list[str]:
             got = [line for line in got if not (isinstance(line, str) and line.startswith(_SEARCH_LINE))]
         d = _difference(got, want.get(key), key)
         if d:
-            out.append(f"claim {what}: {d}; the file does not state what its design gives (write it again with synth run or synth export)")
+            out.append(f"claim {what}: {d}; the file does not state what its design gives "
+                       "(write it again with synth run or synth export)")
     return out
 
 

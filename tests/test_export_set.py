@@ -65,6 +65,7 @@ def _rehash(folder: Path, name: str) -> None:
         for f in d["manifest"]["files"]:
             if f["name"] == name:
                 f["sha256"] = digest
+
     _edit_json(folder, change)
 
 
@@ -83,7 +84,10 @@ def _verify(folder: Path) -> tuple[int, str]:
 def test_an_untouched_set_is_proven_whole(folder):
     code, out = _verify(folder)
     assert code == 0, out
-    assert "export set          whole: every file of the manifest beside it, each the file the writer gives this design (3 runtime files)" in out
+    assert (
+        "export set          whole: every file of the manifest beside it, each the file the writer gives this design "
+        "(3 runtime files)" in out
+    )
 
 
 @pytest.mark.parametrize("manifest", ["kept, SHA-256 updated", "removed", "null"])
@@ -113,6 +117,7 @@ def test_limits_claimed_while_the_c_code_has_none_are_found(folder):
     def claim(d):
         for block in (d["problem"]["runtime"], d["discrete"]):
             block["output_limit"], block["rate_limit"] = 50.0, 1000.0
+
     _edit_json(folder, claim)
     code, out = _verify(folder)
     assert code == 3 and f"{C} is not the file the writer gives this design" in out and f"{H} is not the file" in out
@@ -124,9 +129,14 @@ def test_a_deleted_file_listed_four_times_is_refused(folder):
     def four(d):
         entry = next(f for f in d["manifest"]["files"] if f["name"] == C)
         d["manifest"]["files"] = [f for f in d["manifest"]["files"] if f["name"] != C] + [entry] * 4
+
     _edit_json(folder, four)
     code, out = _verify(folder)
-    assert code == 3 and f"{C} is listed 4 times in the manifest" in out and f"{C} is listed in controller.json but missing" in out
+    assert (
+        code == 3
+        and f"{C} is listed 4 times in the manifest" in out
+        and f"{C} is listed in controller.json but missing" in out
+    )
     assert "export set          whole" not in out
 
 
@@ -151,16 +161,26 @@ def test_a_member_that_is_no_regular_file_or_too_large_is_refused(folder, what):
 
 
 CLAIMS = {
-    "walls held up to 1e7": (lambda d: d["sampled"].update(stable_wall_range={"min": 100.0, "max": 1e7}, stable_walls=[{"min": 100.0, "max": 1e7}],
-                                                            unstable_walls=[]), "claim sampled loop"),
-    "contact interval": (lambda d: d["contact"].__setitem__("unstable_walls", [{"scenario": 0, "min": 1e3, "max": 2e3}]), "claim contact"),
+    "walls held up to 1e7": (
+        lambda d: d["sampled"].update(
+            stable_wall_range={"min": 100.0, "max": 1e7}, stable_walls=[{"min": 100.0, "max": 1e7}], unstable_walls=[]
+        ),
+        "claim sampled loop",
+    ),
+    "contact interval": (
+        lambda d: d["contact"].__setitem__("unstable_walls", [{"scenario": 0, "min": 1e3, "max": 2e3}]),
+        "claim contact",
+    ),
     "stability": (lambda d: d["stability"][0].__setitem__("max_pole_real", -5.0), "claim stability"),
     "bound": (lambda d: d["bound"].__setitem__("peak", 0.5), "claim bound"),
     "objective": (lambda d: d["objective"].__setitem__("value", 1e-6), "claim objective"),
     "diagnosis": (lambda d: d.__setitem__("diagnosis", ["checked by hand"]), "claim diagnosis"),
     "status": (lambda d: d.__setitem__("status", "unverified"), "claim status"),
     "margin (3.55)": (lambda d: d["robustness"].__setitem__("max_ratio", 0.5), "claim robustness"),
-    "nyquist": (lambda d: d.__setitem__("nyquist", [{"scenario": 0, "w": 10.0, "T": -2.0, "wall_stiffness": 0.5}]), "claim nyquist"),
+    "nyquist": (
+        lambda d: d.__setitem__("nyquist", [{"scenario": 0, "w": 10.0, "T": -2.0, "wall_stiffness": 0.5}]),
+        "claim nyquist",
+    ),
     "sampled margins": (lambda d: d["sampled"].__setitem__("holds_everywhere", True), "claim sampled loop"),
 }
 
@@ -193,7 +213,9 @@ def test_plain_tustin_is_written_as_the_schema_reads_it(folder, tmp_path):
     code, _, err = run_cli("export", folder / "controller.json", "--sample-time", "0.1", "--out", out, "--force")
     assert code in (0, 3), err
     data = json.loads((out / "controller.json").read_text(encoding="utf-8"))
-    assert data["discrete"]["method"] == "tustin" and data["discrete"]["prewarp"] is None  # 50 rad/s is above half the Nyquist frequency
+    assert (
+        data["discrete"]["method"] == "tustin" and data["discrete"]["prewarp"] is None
+    )  # 50 rad/s is above half the Nyquist frequency
     validate_controller(data)
     Controller.from_json(out / "controller.json")
     code, text = _verify(out)
@@ -203,6 +225,7 @@ def test_plain_tustin_is_written_as_the_schema_reads_it(folder, tmp_path):
 
 
 # ---- writing: one unit ----------------------------------------------------------------------------
+
 
 def _snapshot(folder: Path) -> dict[str, bytes]:
     return {p.name: p.read_bytes() for p in sorted(folder.iterdir()) if p.is_file()}
@@ -223,10 +246,15 @@ def test_a_tampered_manifest_cannot_make_a_run_delete_a_users_file(folder):
     readme = folder / "README.md"
     readme.write_text("my notes\n", encoding="utf-8")
     mine = folder / "other_controller.c"
-    mine.write_text("int main(void) { return 0; }\n", encoding="utf-8")  # named like a runtime file, written by the user
+    mine.write_text(
+        "int main(void) { return 0; }\n", encoding="utf-8"
+    )  # named like a runtime file, written by the user
 
     def list_them(d):
-        d["manifest"]["files"] += [{"name": p.name, "sha256": hashlib.sha256(p.read_bytes()).hexdigest()} for p in (readme, mine)]
+        d["manifest"]["files"] += [
+            {"name": p.name, "sha256": hashlib.sha256(p.read_bytes()).hexdigest()} for p in (readme, mine)
+        ]
+
     _edit_json(folder, list_them)
     assert previous_set(folder) == [H, C, YAML]
     code, _, err = run_cli("run", SEED, "--out", folder, "--quiet")
@@ -245,14 +273,21 @@ def test_an_earlier_runtime_file_is_removed_only_when_it_is_still_what_synth_wro
     (folder / hpp).write_text((folder / hpp).read_text(encoding="utf-8") + "// my change\n", encoding="utf-8")
     report = write_exports(data, folder, formats=("json", "c"))
     assert (folder / hpp).exists() and hpp not in report.removed  # edited by the user since: kept
-    assert check_export_set(folder / "controller.json") == [f"export set: {hpp} is not part of the set controller.json lists"]
+    assert check_export_set(folder / "controller.json") == [
+        f"export set: {hpp} is not part of the set controller.json lists"
+    ]
 
 
 def test_the_report_belongs_to_the_set(folder, made):
     data = load_controller(made / "controller.json").data
-    report = {"report.md": b"# synth report: seed\n\nStatus: ... checked here: 'verified'.\n", "report-step.png": b"\x89PNG\r\n\x1a\nfigure"}
+    report = {
+        "report.md": b"# synth report: seed\n\nStatus: ... checked here: 'verified'.\n",
+        "report-step.png": b"\x89PNG\r\n\x1a\nfigure",
+    }
     write_exports(data, folder, formats=("json", "c", "ros2"), extra=report)
-    listed = [f["name"] for f in json.loads((folder / "controller.json").read_text(encoding="utf-8"))["manifest"]["files"]]
+    listed = [
+        f["name"] for f in json.loads((folder / "controller.json").read_text(encoding="utf-8"))["manifest"]["files"]
+    ]
     assert "report.md" in listed and "report-step.png" in listed
     assert check_export_set(folder / "controller.json") == []
     (folder / "report.md").write_bytes(b"# synth report: seed\n\nStatus: ... checked here: 'unverified'.\n")
@@ -280,7 +315,9 @@ def test_the_folder_lock_serialises_writers(folder, made):
 
 def test_concurrent_exports_into_one_folder_leave_one_whole_set(folder, made, tmp_path):
     slow = tmp_path / "slow.json"
-    code, _, err = run_cli("export", made / "controller.json", "--sample-time", "0.002", "--format", "json", "--out", tmp_path / "b")
+    code, _, err = run_cli(
+        "export", made / "controller.json", "--sample-time", "0.002", "--format", "json", "--out", tmp_path / "b"
+    )
     assert code == 0, err
     shutil.copy(tmp_path / "b" / "controller.json", slow)
     script = (
@@ -289,13 +326,16 @@ def test_concurrent_exports_into_one_folder_leave_one_whole_set(folder, made, tm
         "for _ in range(6):\n    write_exports(d, sys.argv[2], formats=('json', 'c', 'ros2'))\n"
     )
     env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[1])}
-    procs = [subprocess.Popen([os.sys.executable, "-c", script, str(src), str(folder)], env=env)
-             for src in (made / "controller.json", slow)]
+    procs = [
+        subprocess.Popen([os.sys.executable, "-c", script, str(src), str(folder)], env=env)
+        for src in (made / "controller.json", slow)
+    ]
     assert all(p.wait(300) == 0 for p in procs)
     assert check_export_set(folder / "controller.json") == []
 
 
 # ---- a target is one class ------------------------------------------------------------------------
+
 
 class SosCsv(Target):
     """The sections of H(z) as CSV, one row per section: a target added by this test, in this file only."""
@@ -327,7 +367,9 @@ def test_a_target_added_in_one_file_is_written_listed_and_proven(folder, made, c
     rows = csv.read_text(encoding="utf-8").splitlines()[2:]
     sos = load_controller(folder / "controller.json").data["discrete"]["force_path"]["sos"]
     assert [[float(v) for v in r.split(",")] for r in rows] == sos
-    assert csv.name in [f["name"] for f in json.loads((folder / "controller.json").read_text(encoding="utf-8"))["manifest"]["files"]]
+    assert csv.name in [
+        f["name"] for f in json.loads((folder / "controller.json").read_text(encoding="utf-8"))["manifest"]["files"]
+    ]
     code, out = _verify(folder)
     assert code == 0, out
     csv.write_text(csv.read_text(encoding="utf-8").replace("1.0,", "2.0,", 1), encoding="utf-8")
@@ -335,7 +377,9 @@ def test_a_target_added_in_one_file_is_written_listed_and_proven(folder, made, c
     code, out = _verify(folder)
     assert code == 3 and f"{csv.name} is not the file the writer gives this design" in out
     write_exports(load_controller(made / "controller.json").data, folder, formats=("json", "c"))
-    assert not csv.exists() or csv.read_bytes() != csv_target.render(load_controller(made / "controller.json"))[csv.name]
+    assert (
+        not csv.exists() or csv.read_bytes() != csv_target.render(load_controller(made / "controller.json"))[csv.name]
+    )
 
 
 def test_render_options_are_recorded_and_used_again(folder, made):
@@ -349,6 +393,7 @@ def test_render_options_are_recorded_and_used_again(folder, made):
 
 
 # ---- runtime and headers --------------------------------------------------------------------------
+
 
 @pytest.fixture(scope="module")
 def limited(made):
@@ -373,7 +418,9 @@ def test_a_huge_integer_or_non_number_raises_the_fault_flag(made, where, value):
 
 
 def test_a_huge_mass_is_refused_as_the_c_code_refuses_an_infinite_one():
-    ctrl = Controller([(1.0, 0.0, 0.0, 1.0, 0.0, 0.0)], 10.0, 1.0, sample_time=1e-3, nominal_mass=2.0, mass_range=(1.0, 3.0))
+    ctrl = Controller(
+        [(1.0, 0.0, 0.0, 1.0, 0.0, 0.0)], 10.0, 1.0, sample_time=1e-3, nominal_mass=2.0, mass_range=(1.0, 3.0)
+    )
     ctrl.step(-1.0, 0.0, 0.0, 0.0, mass=10**400)
     assert ctrl.mass_flag & MASS_INVALID and ctrl.mass == 2.0 and not ctrl.fault
     ctrl.step(-1.0, 0.0, 0.0, 0.0, mass="2.5")
@@ -435,12 +482,20 @@ def test_the_c_header_included_from_cpp_links_with_the_c_object(made, tmp_path):
     data = load_controller(made / "controller.json").data
     write_exports(data, tmp_path, formats=("json", "c"))
     (tmp_path / "main.cpp").write_text(
-        f'#include "{H}"\n#include <cstdio>\nint main() {{\n    seed_fig3_13_controller c;\n    seed_fig3_13_controller_init(&c);\n'
-        '    std::printf("%.17g\\n", seed_fig3_13_controller_step(&c, -1.0, 0.0, 0.0, 0.01));\n    return c.fault;\n}\n', encoding="utf-8")
+        f'#include "{H}"\n#include <cstdio>\nint main() '
+        f"{{\n    seed_fig3_13_controller c;\n    seed_fig3_13_controller_init(&c);\n"
+        '    std::printf("%.17g\\n", seed_fig3_13_controller_step(&c, -1.0, 0.0, 0.0, 0.01));\n    return '
+        "c.fault;\n}\n",
+        encoding="utf-8",
+    )
     obj = tmp_path / "ctrl.o"
     built = subprocess.run([GCC, "-std=c99", "-c", "-o", str(obj), str(tmp_path / C)], capture_output=True, text=True)
     assert built.returncode == 0, built.stderr
-    linked = subprocess.run([GXX, "-std=c++17", "-o", str(tmp_path / "main"), str(tmp_path / "main.cpp"), str(obj)], capture_output=True, text=True)
+    linked = subprocess.run(
+        [GXX, "-std=c++17", "-o", str(tmp_path / "main"), str(tmp_path / "main.cpp"), str(obj)],
+        capture_output=True,
+        text=True,
+    )
     assert linked.returncode == 0, linked.stderr
     ran = subprocess.run([str(tmp_path / "main")], capture_output=True, text=True)
     want = Controller.from_dict(data).step(-1.0, 0.0, 0.0, 0.01)

@@ -28,7 +28,8 @@ def _formats(text: str) -> tuple[str, ...]:
     out = tuple(f.strip() for f in text.split(",") if f.strip())
     bad = [f for f in out if f not in known_formats()]
     if bad or not out:
-        raise argparse.ArgumentTypeError(f"unknown format {bad[0] if bad else text!r}; use {', '.join(known_formats())} or a comma-separated list of them")
+        raise argparse.ArgumentTypeError(f"unknown format {bad[0] if bad else text!r}; "
+                                         f"use {', '.join(known_formats())} or a comma-separated list of them")
     return out
 
 

@@ -14,7 +14,10 @@ from synth.errors import DesignError
 from synth.problem.kinds import Scheme
 from synth.progress import bar, callback
 
-__all__ = ["RunSet", "add_arguments", "report_files", "run", "run_set", "status_line", "summary_json", "summary_table", "write_run_set"]
+__all__ = [
+    "RunSet", "add_arguments", "report_files", "run", "run_set", "status_line", "summary_json", "summary_table",
+    "write_run_set",
+]
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -108,7 +111,10 @@ class RunSet:
 
 
 def report_files(data: dict, *, quiet: bool = False) -> dict[str, bytes]:
-    """``report.html``, ``report.md`` and their figures for ``controller.json`` content, as bytes (a progress bar unless ``quiet``)."""
+    """``report.html``, ``report.md`` and their figures for ``controller.json`` content, as bytes.
+
+    A progress bar runs on a terminal unless ``quiet``.
+    """
     from synth.report.document import STEPS, build_report
     from synth.verify import read_controller
 

@@ -38,14 +38,18 @@ def run(args) -> int:
     files = [f for f in ((data.get("manifest") or {}).get("files") or []) if isinstance(f, dict)]
     present = any(os.path.lexists(Path(args.controller).parent / str(f.get("name"))) for f in files)
     if beside:
-        lines.append(f"export set          NOT proven: {len(beside)} problem{'s' if len(beside) != 1 else ''} above; the runtime files beside it are not what was verified")
+        many = "s" if len(beside) != 1 else ""
+        lines.append(f"export set          NOT proven: {len(beside)} problem{many} above; "
+                     "the runtime files beside it are not what was verified")
     if not beside and files:
         if present:
             n_report = sum(1 for f in files if str(f.get("name", "")).startswith("report"))
             counted = f"{len(files) - n_report} runtime files" + (f", {n_report} report files" if n_report else "")
-            lines.append(f"export set          whole: every file of the manifest beside it, each the file the writer gives this design ({counted})")
+            lines.append("export set          whole: every file of the manifest beside it, "
+                         f"each the file the writer gives this design ({counted})")
         else:
-            lines.append(f"export set          not beside it: none of the {len(files)} files of the manifest (controller.json alone)")
+            lines.append(f"export set          not beside it: none of the {len(files)} files of the manifest "
+                         "(controller.json alone)")
     emit_json(args, {
         "controller": args.controller, "problem": result.problem.name, "status": result.status, "claimed_status": result.claimed_status,
         "holds": result.holds and not beside, "headline": result.headline, "continuous": result.continuous,

@@ -90,7 +90,8 @@ class ExportReport:
 
 
 def _with_runtime(problem, sample_time, method, prewarp):
-    updates = {k: v for k, v in (("sample_time", sample_time), ("method", method), ("prewarp", prewarp)) if v is not None}
+    given = (("sample_time", sample_time), ("method", method), ("prewarp", prewarp))
+    updates = {k: v for k, v in given if v is not None}
     if method == "zoh":
         updates["prewarp"] = None
     if not updates:
@@ -130,18 +131,21 @@ def reassess(source, *, sample_time: float | None = None, method: str | None = N
     data = recomputed_content(ControllerFile(cf.path, cf.data, problem, plant, cf.design, problem), v)
     notes = []
     if problem is not cf.problem:
-        notes.append("note: problem.runtime in the written controller.json has these settings; status and sampled loop are for them")
+        notes.append("note: problem.runtime in the written controller.json has these settings; "
+                     "status and sampled loop are for them")
     return data, v, notes
 
 
-def rediscretise(source, *, sample_time: float | None = None, method: str | None = None, prewarp: float | None = None) -> tuple[dict, list[str]]:
+def rediscretise(
+    source, *, sample_time: float | None = None, method: str | None = None, prewarp: float | None = None
+) -> tuple[dict, list[str]]:
     """:func:`reassess` without the verification: ``(data, notes)``."""
     data, _, notes = reassess(source, sample_time=sample_time, method=method, prewarp=prewarp)
     return data, notes
 
 
 def previous_set(folder: str | Path) -> list[str]:
-    """Names of the files of the export set in ``folder`` that this synth wrote and may remove (:func:`synth.export.manifest.own_previous_files`)."""
+    """Names of the files of the set in ``folder`` that this synth wrote and may remove (:func:`own_previous_files`)."""
     return own_previous_files(folder, names_for=_names_for)
 
 
@@ -168,7 +172,8 @@ def _render(data: dict, targets: list[str], options: dict, report: ExportReport)
             rendered = target.render(data, **(options.get(name) or {}))
         clash = sorted(set(rendered) & set(files))
         if clash:
-            raise DesignError(f"export target {name!r} writes {clash[0]}, which another target of the set writes; give each target its own file names")
+            raise DesignError(f"export target {name!r} writes {clash[0]}, which another target of the set writes; "
+                              "give each target its own file names")
         files.update(rendered)
     return files
 
@@ -177,10 +182,13 @@ def _ros2_notes(data: dict, report: ExportReport) -> None:
     ok, reasons, rate, exact = report.ros2  # type: ignore[misc]
     ident = next(iter(TARGETS["ros2"].file_names(str(data["problem"]["name"])))).removesuffix("_ros2.yaml")
     if not ok:
-        report.notes.append("ros2: the design is NOT expressible as admittance_controller parameters: " + "; ".join(reasons)
-                            + f"; {ident}_ros2.yaml gives the desired impedance for it and the filters as TransferFunctionFilter chains for a custom controller")
+        report.notes.append("ros2: the design is NOT expressible as admittance_controller parameters: "
+                            + "; ".join(reasons)
+                            + f"; {ident}_ros2.yaml gives the desired impedance for it and the filters as "
+                            "TransferFunctionFilter chains for a custom controller")
     if not exact:
-        report.notes.append(f"ros2: update_rate rounded to {rate} Hz; the filters assume {data['discrete']['sample_time']!r} s")
+        ts = data["discrete"]["sample_time"]
+        report.notes.append(f"ros2: update_rate rounded to {rate} Hz; the filters assume {ts!r} s")
 
 
 def _options(targets: list[str], axis: str, options: dict | None) -> dict:
@@ -190,7 +198,8 @@ def _options(targets: list[str], axis: str, options: dict | None) -> dict:
         given.setdefault("ros2", {})["axis"] = axis
     unknown = sorted(set(given) - set(targets))
     if unknown:
-        raise DesignError(f"options given for {unknown[0]!r}, which is not a format of this set; give options only for the formats written")
+        raise DesignError(f"options given for {unknown[0]!r}, which is not a format of this set; "
+                          "give options only for the formats written")
     out = {}
     for name, opts in given.items():
         TARGETS[name].check_options(opts)
@@ -201,7 +210,7 @@ def _options(targets: list[str], axis: str, options: dict | None) -> dict:
 
 
 def _in_the_way(folder: Path, names) -> None:
-    """Refuse, before any byte is written, a destination that is not a folder or a name taken by anything but a regular file."""
+    """Refuse, before any byte is written, a destination that is no folder, or a name taken by other than a file."""
     try:
         st = os.stat(folder)
     except FileNotFoundError:
@@ -214,8 +223,10 @@ def _in_the_way(folder: Path, names) -> None:
         except FileNotFoundError:
             continue
         if not stat.S_ISREG(st.st_mode):
-            kind = "a folder" if stat.S_ISDIR(st.st_mode) else "a symbolic link" if stat.S_ISLNK(st.st_mode) else "not a regular file"
-            raise DesignError(f"{folder / name}: is {kind}, where the set writes a file; nothing was written; remove it or choose another --out folder")
+            kind = ("a folder" if stat.S_ISDIR(st.st_mode) else "a symbolic link" if stat.S_ISLNK(st.st_mode)
+                    else "not a regular file")
+            raise DesignError(f"{folder / name}: is {kind}, where the set writes a file; nothing was written; "
+                              "remove it or choose another --out folder")
 
 
 def _check_request(data: dict, runtime: list[str], force: bool, extra: dict) -> None:
@@ -231,7 +242,8 @@ def _check_request(data: dict, runtime: list[str], force: bool, extra: dict) -> 
         )
     bad = [n for n in extra if not REPORT_NAME.fullmatch(n)]
     if bad:
-        raise DesignError(f"{bad[0]!r} is no report file name (report.html, report.md, report-NAME.png); only the report joins a set")
+        raise DesignError(f"{bad[0]!r} is no report file name (report.html, report.md, report-NAME.png); "
+                          "only the report joins a set")
 
 
 def write_exports(data: dict, out_dir: str | Path, *, formats=DEFAULT_FORMATS, axis: str = "z", force: bool = False,

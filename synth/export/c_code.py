@@ -31,7 +31,10 @@ from pathlib import Path
 from synth.atomic import write_text_atomic
 from synth.errors import DesignError
 
-__all__ = ["c_identifier", "comment_text", "c_double", "c_sources", "write_c", "ctrl_macro", "not_verified_text", "SIGN_TEXT", "SIGN_CHECK"]
+__all__ = [
+    "c_identifier", "comment_text", "c_double", "c_sources", "write_c", "ctrl_macro", "not_verified_text", "SIGN_TEXT",
+    "SIGN_CHECK",
+]
 
 _C_KEYWORDS = frozenset(
     "auto break case char const continue default do double else enum extern float for goto if inline int long "
@@ -123,7 +126,8 @@ def _about(ctrl, problem_name: str, status: str, reason: str, settings: str) -> 
     if status:
         head += [f"Certificate status: {comment_text(status)}" if verified else "Certificate status: NOT VERIFIED"]
     if status and not verified:
-        head += _wrap(not_verified_text(reason) + ". Building this file needs -D" + ctrl_macro(problem_name) + "_ALLOW_UNVERIFIED.")
+        head += _wrap(not_verified_text(reason) + ". Building this file needs -D" + ctrl_macro(problem_name)
+                      + "_ALLOW_UNVERIFIED.")
     elif reason:
         head += _wrap(reason)
     limit = "none (runtime.output_limit not set)" if ctrl.output_limit is None else f"{ctrl.output_limit!r} N"
@@ -152,7 +156,7 @@ def _about(ctrl, problem_name: str, status: str, reason: str, settings: str) -> 
 
 
 def not_verified_text(reason: str) -> str:
-    """``NOT VERIFIED: <reason>``, said once: a reason that already starts with NOT VERIFIED (the manifest's stamp) is kept as it is."""
+    """``NOT VERIFIED: <reason>``, said once: a reason that starts with NOT VERIFIED (the manifest's stamp) is kept."""
     reason = reason or "the design does not meet its problem's criteria"
     return reason if reason.lstrip().upper().startswith("NOT VERIFIED") else "NOT VERIFIED: " + reason
 
@@ -207,7 +211,8 @@ def _header(ctrl, p: str, P: str, about: str, verified: bool) -> str:
            "    int mass_flag;                   /* 0, or mass bits of the masses refused since reset */\n" if free else "")
         + f"}} {p};\n\n"
         + f"/* Load the coefficients and zero the state. */\nvoid {p}_init({p} *c);\n"
-        + f"/* Zero the state and the force filter, clear the fault{'; the mass back to NOMINAL_MASS' if free else ''}; keep the coefficients and\n"
+        + "/* Zero the state and the force filter, clear the fault"
+        + ("; the mass back to NOMINAL_MASS" if free else "") + "; keep the coefficients and\n"
         + "   the last command sent, from which the rate limit runs on. */\n"
         + f"void {p}_reset({p} *c);\n"
         + "/* One sample: returns the force command F[k] [N] (the last good one while c->fault is set)"

@@ -26,8 +26,15 @@ from synth.errors import DesignError
 from synth.export.targets import TARGETS, Target
 
 __all__ = [
-    "MAX_MEMBER_BYTES", "REPORT_NAME", "SetFileError", "sha256", "member_bytes", "manifest_names",
-    "own_previous_files", "is_set_name", "target_of_name",
+    "MAX_MEMBER_BYTES",
+    "REPORT_NAME",
+    "SetFileError",
+    "sha256",
+    "member_bytes",
+    "manifest_names",
+    "own_previous_files",
+    "is_set_name",
+    "target_of_name",
 ]
 
 #: Largest file of a set [bytes]: the report's HTML with its figures inline is about 0.6 MB, a runtime file a few kB.
@@ -48,7 +55,7 @@ def sha256(data: bytes) -> str:
 
 
 def target_of_name(name: str) -> Target | None:
-    """The registered target (:data:`synth.export.targets.TARGETS`) that writes files called ``name`` (any problem), or None."""
+    """The registered target (:data:`synth.export.targets.TARGETS`) writing files called ``name``, or None."""
     for target in TARGETS.values():
         for suffix in target.suffixes:
             if name.endswith(suffix) and _IDENT.fullmatch(name[: -len(suffix)]):
@@ -90,20 +97,28 @@ def member_bytes(folder: Path, name: str, *, max_bytes: int = MAX_MEMBER_BYTES) 
         raise SetFileError(f"export set: {name} is listed in controller.json but missing") from None
     except OSError as exc:
         if os.path.islink(path):
-            raise SetFileError(f"export set: {name} is a symbolic link, not a file of the set; write the set again with synth export") from None
+            raise SetFileError(
+                f"export set: {name} is a symbolic link, not a file of the set; write the set again with synth export"
+            ) from None
         raise SetFileError(f"export set: {name} cannot be read ({exc.strerror or exc})") from None
     try:
         st = os.fstat(fd)
         if not stat.S_ISREG(st.st_mode):
             raise SetFileError(f"export set: {name} is not a regular file; write the set again with synth export")
         if st.st_size > max_bytes:
-            raise SetFileError(f"export set: {name} is larger than {max_bytes} bytes, no file synth writes is; write the set again with synth export")
+            raise SetFileError(
+                f"export set: {name} is larger than {max_bytes} bytes, no file synth writes is; write the set again "
+                "with synth export"
+            )
         with os.fdopen(fd, "rb", closefd=False) as fh:
             data = fh.read(max_bytes + 1)
     finally:
         os.close(fd)
     if len(data) > max_bytes:
-        raise SetFileError(f"export set: {name} is larger than {max_bytes} bytes, no file synth writes is; write the set again with synth export")
+        raise SetFileError(
+            f"export set: {name} is larger than {max_bytes} bytes, no file synth writes is; write the set again with "
+            "synth export"
+        )
     return data
 
 
@@ -156,6 +171,11 @@ def own_previous_files(folder: str | Path, *, names_for=None) -> list[str]:
         listed = [(n, None) for n in names_for(name)] if isinstance(name, str) and names_for is not None else []
     out: list[str] = []
     for name, digest in listed:
-        if isinstance(name, str) and name not in out and is_set_name(name) and _recognised(folder, name, digest if isinstance(digest, str) else None):
+        if (
+            isinstance(name, str)
+            and name not in out
+            and is_set_name(name)
+            and _recognised(folder, name, digest if isinstance(digest, str) else None)
+        ):
             out.append(name)
     return out

@@ -55,7 +55,11 @@ def _entries(man, problems: list[str]) -> list[tuple[str, str | None]]:
     seen: dict[str, int] = {}
     for name, _ in entries:
         seen[name] = seen.get(name, 0) + 1
-    problems += [f"export set: {n} is listed {k} times in the manifest; a set lists each file once" for n, k in seen.items() if k > 1]
+    problems += [
+        f"export set: {n} is listed {k} times in the manifest; a set lists each file once"
+        for n, k in seen.items()
+        if k > 1
+    ]
     return entries
 
 
@@ -81,7 +85,10 @@ def _report_problem(name: str, data: bytes, want: dict) -> str | None:
     m = re.search(r"checked here: (?:'|&#x27;)([a-z]+)(?:'|&#x27;)", text)
     status = str(want.get("status"))
     if m is None or m.group(1) != status:
-        return f"export set: {name} does not state the status the design has ({status!r}); write the set again with synth run --report"
+        return (
+            f"export set: {name} does not state the status the design has ({status!r}); "
+            "write the set again with synth run --report"
+        )
     return None
 
 
@@ -91,23 +98,32 @@ def _rendered(want: dict, names: list[str], options: dict, problems: list[str]) 
     targets = {t.name: t for n in names if (t := target_of_name(n)) is not None}
     for required in [r for t in list(targets.values()) for r in t.requires]:
         if required not in targets:
-            problems.append(f"export set: the {', '.join(sorted(targets))} files need the {required} files beside them, which the set does not list")
+            problems.append(
+                f"export set: the {', '.join(sorted(targets))} files need the {required} files beside them, which the "
+                "set does not list"
+            )
     out: dict[str, bytes] = {}
     for target in targets.values():
         try:
             files = target.render(want, **(options.get(target.name) or {}))
-        except Exception as exc:  # a target that cannot render this content, or an unknown option: the set is not what the writer gives
-            problems.append(f"export set: the {target.name} files cannot be rendered again ({exc}); write the set again with synth export")
+        except Exception as exc:  # cannot render this content, or an unknown option: not what the writer gives
+            problems.append(
+                f"export set: the {target.name} files cannot be rendered again ({exc}); write the set again with "
+                "synth export"
+            )
             continue
         missing = [n for n in files if n not in ident_names]
         if missing:
-            problems.append(f"export set: the set lists {target.name} files but not {', '.join(missing)}; write the set again with synth export")
+            problems.append(
+                f"export set: the set lists {target.name} files but not {', '.join(missing)}; write the set again "
+                "with synth export"
+            )
         out.update(files)
     return out
 
 
 def check_export_set(controller_json: str | Path, data: dict | None = None, want: dict | None = None) -> list[str]:
-    """What in the folder of ``controller_json`` is not the export set the design of ``cf`` gives (empty: whole and proven).
+    """What in the folder of ``controller_json`` is not the export set its design gives (empty: whole and proven).
 
     Parameters
     ----------
@@ -170,7 +186,9 @@ def _compare(want: dict, names: list[str], present: dict[str, bytes], man: dict)
     others = [n for n in dict.fromkeys(names) if n not in runtime]
     for name in others:
         if not REPORT_NAME.fullmatch(name):
-            problems.append(f"export set: {name} is no file synth writes into a set; write the set again with synth export")
+            problems.append(
+                f"export set: {name} is no file synth writes into a set; write the set again with synth export"
+            )
         elif name in present and (p := _report_problem(name, present[name], want)):
             problems.append(p)
     if runtime:
@@ -178,8 +196,11 @@ def _compare(want: dict, names: list[str], present: dict[str, bytes], man: dict)
         rendered = _rendered(want, runtime, options, problems)
         for name in runtime:
             if name in present and name in rendered and present[name] != rendered[name]:
-                problems.append(f"export set: {name} is not the file the writer gives this design (differs from {_first_line_difference(present[name], rendered[name])});"
-                                " it would run something that was not verified; write the set again with synth export")
+                problems.append(
+                    f"export set: {name} is not the file the writer gives this design (differs from "
+                    f"{_first_line_difference(present[name], rendered[name])});"
+                    " it would run something that was not verified; write the set again with synth export"
+                )
     if man:
         flags = expected_manifest_flags(want, bool(runtime))
         for key in ("forced", "stamp"):

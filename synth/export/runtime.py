@@ -23,9 +23,11 @@ normal ``X`` (MATH.md section 1, ``m s^2 X = F + F_e``), ``X`` pointing from the
 robot into the environment. A wall the tool presses into pushes back: ``f_e < 0``.
 
 Fail-safe: a sample with a non-finite input (NaN, inf, a number too large for a
-double, anything that is no real number), or whose filter states or command would not be finite, changes nothing: the runtime returns the last good
-command, sets :attr:`Controller.fault` and keeps returning that command until
-:meth:`Controller.reset`, which keeps that last command so the rate limit runs on from it. A mass reading that is not finite, not positive or outside
+double, anything that is no real number), or whose filter states or command would
+not be finite, changes nothing: the runtime returns the last good command, sets
+:attr:`Controller.fault` and keeps returning that command until
+:meth:`Controller.reset`, which keeps that last command so the rate limit runs on
+from it. A mass reading that is not finite, not positive or outside
 the range the design was verified for is not used: the sample runs with the last good
 mass (the nominal mass after a reset) and :attr:`Controller.mass_flag` is set until
 :meth:`Controller.reset`.

@@ -32,11 +32,24 @@ from synth.export.cpp_code import cpp_sources
 from synth.export.ros2 import ros2_parameters
 from synth.export.runtime import Controller
 
-__all__ = ["Target", "CTarget", "CppTarget", "Ros2Target", "TARGETS", "register_target", "content_of", "stamp_of", "settings_line"]
+__all__ = [
+    "Target",
+    "CTarget",
+    "CppTarget",
+    "Ros2Target",
+    "TARGETS",
+    "register_target",
+    "content_of",
+    "stamp_of",
+    "settings_line",
+]
 
 
 def content_of(source) -> dict:
-    """The ``controller.json`` content of ``source``: a :class:`ControllerFile`'s, a dict as given, a path read by :func:`load_controller`."""
+    """The ``controller.json`` content of ``source``.
+
+    A :class:`ControllerFile`'s content, a dict as given, or a path read by :func:`load_controller`.
+    """
     if isinstance(source, ControllerFile):
         return source.data
     if isinstance(source, dict):
@@ -55,16 +68,24 @@ def stamp_of(data: dict) -> str:
 def settings_line(disc: dict) -> str:
     """One line describing the discretisation of a ``discrete`` section (sample time [s], method, prewarp [rad/s])."""
     ts = float(disc["sample_time"])
-    how = "zero-order hold" if disc["method"] == "zoh" else (
-        "Tustin" + (f" prewarped at {disc['prewarp']:.6g} rad/s" if disc.get("prewarp") is not None else "")
+    how = (
+        "zero-order hold"
+        if disc["method"] == "zoh"
+        else ("Tustin" + (f" prewarped at {disc['prewarp']:.6g} rad/s" if disc.get("prewarp") is not None else ""))
     )
-    return f"Ts = {ts:.6g} s ({1.0 / ts:.6g} Hz), {how}, delay {disc['delay_samples']} sample(s), velocity {disc['servo']['velocity']}"
+    return (
+        f"Ts = {ts:.6g} s ({1.0 / ts:.6g} Hz), {how}, delay {disc['delay_samples']} sample(s), "
+        f"velocity {disc['servo']['velocity']}"
+    )
 
 
 def _discrete(data: dict) -> dict:
     disc = data.get("discrete")
     if not isinstance(disc, dict):
-        raise DesignError("the controller has no discrete section (no design to export); write it with synth run or synth export --format json")
+        raise DesignError(
+            "the controller has no discrete section (no design to export); write it with synth run or synth export "
+            "--format json"
+        )
     return disc
 
 
@@ -92,14 +113,17 @@ class Target:
         return tuple(ident + s for s in self.suffixes)
 
     def render(self, source, **options) -> dict[str, bytes]:
-        """The files (name to bytes) for ``source``: a :class:`ControllerFile`, its content, or a path (:func:`content_of`)."""
+        """The files (name to bytes) for ``source``: a controller file, its content or a path (:func:`content_of`)."""
         raise NotImplementedError
 
     def check_options(self, options: dict) -> dict:
         """``options`` with the defaults filled in; :class:`DesignError` for an unknown one."""
         unknown = sorted(set(options) - set(self.defaults))
         if unknown:
-            raise DesignError(f"export target {self.name!r} takes no option {unknown[0]!r}; its options are {sorted(self.defaults) or 'none'}")
+            raise DesignError(
+                f"export target {self.name!r} takes no option {unknown[0]!r}; its options are "
+                f"{sorted(self.defaults) or 'none'}"
+            )
         return {**self.defaults, **options}
 
 
@@ -114,14 +138,19 @@ class CTarget(Target):
         data = content_of(source)
         disc = _discrete(data)
         name = str(data["problem"]["name"])
-        _, header, code = c_sources(Controller.from_dict(data), problem_name=name, status=str(data.get("status", "")),
-                                    settings=settings_line(disc), reason=stamp_of(data))
+        _, header, code = c_sources(
+            Controller.from_dict(data),
+            problem_name=name,
+            status=str(data.get("status", "")),
+            settings=settings_line(disc),
+            reason=stamp_of(data),
+        )
         h, c = self.file_names(name)
         return {h: header.encode("utf-8"), c: code.encode("utf-8")}
 
 
 class CppTarget(Target):
-    """The C++17 class ``<ident>_controller.hpp`` and ``.cpp`` around the C controller (:mod:`synth.export.cpp_code`)."""
+    """The C++17 class ``<ident>_controller.hpp``/``.cpp`` around the C controller (:mod:`synth.export.cpp_code`)."""
 
     name = "cpp"
     suffixes = ("_controller.hpp", "_controller.cpp")
@@ -132,20 +161,28 @@ class CppTarget(Target):
         data = content_of(source)
         disc = _discrete(data)
         name = str(data["problem"]["name"])
-        _, header, code = cpp_sources(problem_name=name, status=str(data.get("status", "")), reason=stamp_of(data), mass_input="mass_input" in disc)
+        _, header, code = cpp_sources(
+            problem_name=name,
+            status=str(data.get("status", "")),
+            reason=stamp_of(data),
+            mass_input="mass_input" in disc,
+        )
         hpp, cpp = self.file_names(name)
         return {hpp: header.encode("utf-8"), cpp: code.encode("utf-8")}
 
 
 class Ros2Target(Target):
-    """The ROS 2 parameter file ``<ident>_ros2.yaml`` (:mod:`synth.export.ros2`); option ``axis``, the contact normal."""
+    """The ROS 2 parameter file ``<ident>_ros2.yaml`` (:mod:`synth.export.ros2`); ``axis``: the contact normal."""
 
     name = "ros2"
     suffixes = ("_ros2.yaml",)
     defaults: ClassVar[dict[str, Any]] = {"axis": "z"}
 
     def rendered(self, source, **options) -> tuple[dict[str, bytes], tuple]:
-        """:meth:`render` and what the ROS 2 writer said: ``(files, (expressible, reasons, update_rate, rate_exact))``."""
+        """:meth:`render` and what the ROS 2 writer said.
+
+        Returns ``(files, (expressible, reasons, update_rate, rate_exact))``.
+        """
         opts = self.check_options(options)
         data = content_of(source)
         _discrete(data)
