@@ -114,7 +114,11 @@ def test_verify_json_of_a_set_that_is_not_whole(copy):
     code, stdout, _ = synth("verify", copy / "controller.json", "--json")
     obj = parsed(stdout, "verify")
     assert code == 3 and obj["holds"] is False and obj["export_set"]["whole"] is False
-    assert obj["export_set"]["problems"] == ["export set: seed_fig3_13_controller.c is not the file written with controller.json (SHA-256 differs)"]
+    assert obj["export_set"]["problems"] == [
+        "export set: seed_fig3_13_controller.c is not the file written with controller.json (SHA-256 differs)",
+        "export set: seed_fig3_13_controller.c is not the file the writer gives this design (differs from line 1); "
+        "it would run something that was not verified; write the set again with synth export",
+    ]
 
 
 @pytest.mark.slow
