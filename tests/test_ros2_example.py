@@ -56,7 +56,7 @@ def test_a_stock_design_merged_into_the_example_loads_and_keeps_it(tmp_path, exa
         "discrete": {"sample_time": 1e-3, "delay_samples": 1},
         "admittance": {"mass": 3.5, "damping_ratio": 0.9, "stiffness": 2.0e4, "filter_coefficient": 0.2},
     }
-    report = write_exports(data, tmp_path, formats=("ros2",), axis="x", ros2_params=EXAMPLE)
+    report = write_exports(data, tmp_path, formats=("ros2",), axis="x", options={"ros2": {"theirs": str(EXAMPLE)}})
     assert report.notes == [], "the example has every robot key and the manager already runs at 1000 Hz"
     text = (tmp_path / "arm_ros2.yaml").read_text(encoding="utf-8")
     doc = read_parameters(text)

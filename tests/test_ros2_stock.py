@@ -352,7 +352,7 @@ def test_their_long_floats_read_back_exactly(tmp_path):
 
 
 def test_write_exports_takes_their_file_and_the_set_lists_it(tmp_path):
-    report = write_exports(stock(), tmp_path, formats=("json", "ros2"), ros2_params=THEIRS)
+    report = write_exports(stock(), tmp_path, formats=("json", "ros2"), options={"ros2": {"theirs": str(THEIRS)}})
     path = tmp_path / "lab_rig_stock_ros2.yaml"
     assert path in report.paths and report.ros2 == (True, (), 500, True)
     assert definition.check_parameters(params_of(path.read_text(encoding="utf-8"))) == []

@@ -24,12 +24,13 @@ __all__ = ["add_arguments", "run", "export_summary"]
 
 
 def _formats(text: str) -> tuple[str, ...]:
-    from synth.export import FORMATS
+    from synth.export import known_formats
 
     out = tuple(f.strip() for f in text.split(",") if f.strip())
-    bad = [f for f in out if f not in FORMATS]
+    bad = [f for f in out if f not in known_formats()]
     if bad or not out:
-        raise argparse.ArgumentTypeError(f"unknown format {bad[0] if bad else text!r}; use json, c, cpp, ros2 or a comma-separated list of them")
+        raise argparse.ArgumentTypeError(f"unknown format {bad[0] if bad else text!r}; "
+                                         f"use {', '.join(known_formats())} or a comma-separated list of them")
     return out
 
 
@@ -94,7 +95,8 @@ def run(args) -> int:
     out = Path(args.out) if args.out else src.parent
     data, verification, notes = reassess(src, sample_time=args.sample_time, method=args.method, prewarp=args.prewarp)
     try:
-        report = write_exports(data, out, formats=args.format, axis=args.axis, force=args.force, ros2_params=args.ros2_params)
+        report = write_exports(data, out, formats=args.format, axis=args.axis, force=args.force,
+                               options={"ros2": {"theirs": str(Path(args.ros2_params).resolve())}} if args.ros2_params else None)
     except NotVerified as exc:
         if not args.json:
             print(f"status       {verification.headline}", file=sys.stderr)

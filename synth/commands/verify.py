@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
@@ -25,22 +26,30 @@ def _sampled_fields(rep) -> dict:
 
 def run(args) -> int:
     from synth.export import check_export_set
-    from synth.verify import load_controller, verify
+    from synth.verify import load_controller, verify_file
 
     data = load_controller(args.controller)
     if data.get("status") == "infeasible" and data.get("servo") is None and data.get("filter") is None:
         print(f"synth: {args.controller}: holds no design (status infeasible: the bound rules the problem out); nothing to verify", file=sys.stderr)
         return 3
-    result = verify(data, problem=args.problem)
-    beside = check_export_set(args.controller)
+    result, want = verify_file(data, problem=args.problem)
+    beside = check_export_set(args.controller, data, want)
     lines = [f"controller          {args.controller}", result.report(), *(f"diagnosis: {line}" for line in beside)]
-    files = (data.get("manifest") or {}).get("files") or []
-    present = any((Path(args.controller).parent / str(f.get("name"))).exists() for f in files)
+    files = [f for f in ((data.get("manifest") or {}).get("files") or []) if isinstance(f, dict)]
+    present = any(os.path.lexists(Path(args.controller).parent / str(f.get("name"))) for f in files)
+    if beside:
+        many = "s" if len(beside) != 1 else ""
+        lines.append(f"export set          NOT proven: {len(beside)} problem{many} above; "
+                     "the runtime files beside it are not what was verified")
     if not beside and files:
         if present:
-            lines.append(f"export set          whole: every file of the manifest beside it with its SHA-256 ({len(files)} runtime files)")
+            n_report = sum(1 for f in files if str(f.get("name", "")).startswith("report"))
+            counted = f"{len(files) - n_report} runtime files" + (f", {n_report} report files" if n_report else "")
+            lines.append("export set          whole: every file of the manifest beside it, "
+                         f"each the file the writer gives this design ({counted})")
         else:
-            lines.append(f"export set          not beside it: none of the {len(files)} runtime files of the manifest (controller.json alone)")
+            lines.append(f"export set          not beside it: none of the {len(files)} files of the manifest "
+                         "(controller.json alone)")
     emit_json(args, {
         "controller": args.controller, "problem": result.problem.name, "status": result.status, "claimed_status": result.claimed_status,
         "holds": result.holds and not beside, "headline": result.headline, "continuous": result.continuous,
