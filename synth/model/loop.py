@@ -22,6 +22,7 @@ import numpy as np
 from synth.model.cplx import Cplx, jw
 from synth.model.design import Design
 from synth.model.plant import Plant, box_models, plant_of, servo_gains
+from synth.model.stock_law import StockDesign, stock_c_delta, stock_polys
 from synth.problem.kinds import Scheme
 
 __all__ = [
@@ -340,7 +341,10 @@ def frequency_data(plant: Plant, design: Design, w) -> FrequencyData:
     q = filter_response(design.sections, s)
     cs, ds, ts = [], [], []
     for p, modes, dm in model_designs(plant, design):
-        c, d = c_and_delta(p, modes, s, q, dm.kp, dm.kd)
+        if isinstance(dm, StockDesign):
+            c, d = stock_c_delta(dm, p.mp, base_response(modes, s), s)
+        else:
+            c, d = c_and_delta(p, modes, s, q, dm.kp, dm.kd)
         cs.append(c.to_complex())
         ds.append(d.to_complex())
         ts.append(admittance(p, s, c, d).to_complex())
@@ -452,6 +456,8 @@ def general_polys(plant: Plant, modes: np.ndarray, design: Design) -> dict:
 
 def c_polys(plant: Plant, design: Design) -> tuple[np.ndarray, np.ndarray]:
     """``c = A Q = Z_d nq/(m s^2 dq)`` as ``(num, den)``; in the general loop :func:`general_polys` (``c`` does not depend on the base)."""
+    if isinstance(design, StockDesign):
+        return stock_polys(design, plant.mp, *base_polys(plant.modes[0]))["c"]
     if plant.general:
         return general_polys(plant, plant.modes[0], design)["c"]
     nq, dq = filter_polys(design)
@@ -464,6 +470,8 @@ def delta_polys(plant: Plant, modes: np.ndarray, design: Design) -> tuple[np.nda
     Position: ``delta = B A Q G_b = G_s Z_d nq nb/((m s^2 + G_s) dq db)``; force:
     ``delta = K Q G_b = K nq nb/(dq db)`` (the polynomial form of :func:`combine`).
     """
+    if isinstance(design, StockDesign):
+        return stock_polys(design, plant.mp, *base_polys(modes))["delta"]
     nq, dq = filter_polys(design)
     nb, db = base_polys(modes)
     if plant.general:
@@ -486,6 +494,8 @@ def admittance_polys(plant: Plant, modes: np.ndarray, design: Design) -> tuple[n
     with ``P = m s^2 + G_s``; force: ``N = dq db + K nq nb``,
     ``D = nq (Z_d db + m s^2 K nb)``.
     """
+    if isinstance(design, StockDesign):
+        return stock_polys(design, plant.mp, *base_polys(modes))["T"]
     if plant.general:
         return general_polys(plant, modes, design)["T"]
     nq, dq = filter_polys(design)
