@@ -39,6 +39,7 @@ from synth.model.plant import MASS_CHECKS
 from synth.model.scalar_search import minimize_bounded
 from synth.model.sections import sos_state_space
 from synth.model.signal_routines import tf2zpk, zoh, zpk2sos
+from synth.model.stock_law import StockLaw
 from synth.problem.spec import Runtime
 from synth.threads import one_blas_thread
 
@@ -84,7 +85,12 @@ def law_realisation(law: DiscreteLaw) -> tuple[np.ndarray, np.ndarray, np.ndarra
     built without them is factored from ``law.num``/``law.den``. With
     ``law.force_filter`` the smoothing (:func:`smoothing_realisation`) comes
     first, its state ``f[k-1]`` ahead of the sections' states.
+
+    A :class:`~synth.model.stock_law.StockLaw` gives its own realisation, with three
+    inputs ``(X - X_b, V - V_b, F_e)`` and the servo's force as output.
     """
+    if isinstance(law, StockLaw):
+        return law.realisation
     sos = getattr(law, "sos", None)
     real = sos_state_space(_sos_of_polys(law) if sos is None else sos)
     c = getattr(law, "force_filter", None)
@@ -206,11 +212,16 @@ def _loop_from_discrete(ad: np.ndarray, bd: np.ndarray, c: np.ndarray, law: Disc
     n_p, n_h, n_d = ad.shape[0], ah.shape[0], int(law.delay_samples)
     n = n_p + n_h + n_d
     force = np.zeros(n)  # F[k] as a row over xi[k]
-    force[:n_p] = dh[0, 0] * c[2] - law.kp * c[0] - law.kd * c[1]
+    if bh.shape[1] == 3:  # a law of (X - X_b, V - V_b, F_e) with its feedback inside (the stock law)
+        force[:n_p] = dh[0] @ c[:3]
+        fed = bh @ c[:3]
+    else:
+        force[:n_p] = dh[0, 0] * c[2] - law.kp * c[0] - law.kd * c[1]
+        fed = bh @ c[2][None, :]
     force[n_p : n_p + n_h] = ch[0]
     m = np.zeros((n, n))
     m[:n_p, :n_p] = ad
-    m[n_p : n_p + n_h, :n_p] = bh @ c[2][None, :]
+    m[n_p : n_p + n_h, :n_p] = fed
     m[n_p : n_p + n_h, n_p : n_p + n_h] = ah
     if n_d == 0:
         m[:n_p, :] += bd @ force[None, :]

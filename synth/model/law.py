@@ -35,6 +35,7 @@ from synth.model.cplx import Cplx
 from synth.model.loop import Design, Plant, force_path_polys, poly_eval
 from synth.model.plant import filter_time_constant
 from synth.model.sections import discretise, to_sos, tustin_gain
+from synth.model.stock_law import StockDesign, StockLaw, stock_law
 from synth.problem.kinds import Method, Scheme
 
 __all__ = [
@@ -189,8 +190,13 @@ def discrete_law(
     return DiscreteLaw(float(sample_time), int(delay_samples), method, None if prewarp is None else float(prewarp), nz, dz, kp, kd, sos, ff)
 
 
-def runtime_law(plant: Plant, design: Design, runtime) -> DiscreteLaw:
-    """:func:`discrete_law` at the settings of ``runtime`` (a :class:`synth.problem.spec.Runtime`), its force filter included."""
+def runtime_law(plant: Plant, design: Design, runtime) -> DiscreteLaw | StockLaw:
+    """:func:`discrete_law` at the settings of ``runtime`` (a :class:`synth.problem.spec.Runtime`), its force filter included.
+
+    A stock design (:class:`synth.model.stock_law.StockDesign`) gives its :class:`~synth.model.stock_law.StockLaw`.
+    """
+    if isinstance(design, StockDesign):
+        return stock_law(design, delay_samples=runtime.delay_samples)
     ff = runtime.force_filter
     return discrete_law(
         plant,

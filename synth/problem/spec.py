@@ -29,6 +29,7 @@ from pydantic import (
 
 from synth.errors import ProblemError
 from synth.problem import limits
+from synth.problem.admittance import Admittance, Law, check_law
 from synth.problem.kinds import Environment, Method, Phase, Scheme, Structure
 from synth.problem.yaml_reader import read_yaml as _read_yaml_strict
 
@@ -693,9 +694,20 @@ class Problem(_Frozen):
     robustness: Robustness = Robustness()
     runtime: Runtime = Runtime()
     experiment: Experiment = Experiment()
+    #: ``seed`` (default): the seed's law with Q; ``admittance_controller``: the stock ros2_control law
+    law: Law = "seed"
+    #: the stock law's parameters to design (:class:`synth.problem.admittance.Admittance`); None: its defaults
+    admittance: Admittance | None = None
+
+    @model_serializer(mode="wrap")
+    def _law_when_stock(self, handler: SerializerFunctionWrapHandler) -> dict:
+        # a seed-law problem dumps as before the law keys existed
+        data = handler(self)
+        return {k: v for k, v in data.items() if k not in ("law", "admittance")} if self.law == "seed" else data
 
     @model_validator(mode="after")
     def _consistent(self) -> "Problem":
+        check_law(self)
         if self.scheme is Scheme.FORCE and self.servo is not None:
             raise ProblemError("servo", "is given for a force-based problem", "remove the servo block or set scheme: position")
         if self.scheme is Scheme.POSITION and self.servo is None:
