@@ -25,6 +25,7 @@ import numpy as np
 from synth.controller.limits import check_controller
 from synth.errors import DesignError
 from synth.model.loop import Design, Plant, filter_polys, plant_of, prefilter_polys
+from synth.model.stock_law import LAW, StockDesign
 from synth.problem.kinds import Scheme
 from synth.problem.spec import Problem
 
@@ -47,8 +48,16 @@ def json_numbers(a) -> list[float | None]:
 
 
 def design_sections(design: Design, plant: Plant) -> dict:
-    """The ``servo``, ``filter`` and ``prefilter`` sections of ``design`` on ``plant``."""
+    """The ``servo``, ``filter`` and ``prefilter`` sections of ``design`` on ``plant``.
+
+    A stock design (:class:`synth.model.stock_law.StockDesign`) has the robot's servo, no Q
+    (``filter`` of structure ``none``) and no prefilter; its parameters are the ``admittance`` block.
+    """
     d = design
+    if isinstance(d, StockDesign):
+        servo = {"alpha": None, "kp": json_number(d.kp), "kd": json_number(d.kd), "form": "G_s(s) = kd s + kp (the robot's position loop)"}
+        return {"servo": servo, "filter": {"structure": "none", "num": [1.0], "den": [1.0], "sections": []}, "prefilter": None,
+                "admittance": {k: json_number(v) for k, v in d.admittance().items()}}
     nq, dq = filter_polys(d)
     pn, pd = prefilter_polys(plant, d)
     position = d.scheme == Scheme.POSITION
@@ -218,6 +227,19 @@ def _check_prefilter(pre, problem: Problem, design: Design) -> None:
         )
 
 
+def _stock_design(data: dict, problem: Problem) -> StockDesign:
+    """The stock design of the ``admittance`` and ``servo`` blocks, at the problem's sample time."""
+    adm = data.get("admittance")
+    if not isinstance(adm, dict):
+        raise DesignError(f"controller: admittance must be an object with mass, damping_ratio, stiffness, filter_coefficient; {_REWRITE}")
+    kp, kd, _ = _servo(data.get("servo"), Scheme.POSITION)
+    vals = {k: _number(adm.get(k), f"admittance.{k}", positive=True) for k in ("mass", "damping_ratio", "stiffness", "filter_coefficient")}
+    design = StockDesign(**vals, sample_time=problem.runtime.sample_time, kp=kp, kd=kd)
+    if "damping" in adm and not math.isclose(_number(adm["damping"], "admittance.damping"), design.damping, rel_tol=1e-12):
+        raise DesignError(f"controller: admittance.damping is not 2 damping_ratio sqrt(mass stiffness) = {design.damping:.12g} N s/m; {_REWRITE}")
+    return design
+
+
 def design_from_controller(data: dict, problem: Problem, *, check_prefilter: bool = True) -> Design:
     """Rebuild the :class:`Design` the ``servo`` and ``filter`` sections describe, checked against their own polynomials.
 
@@ -233,6 +255,11 @@ def design_from_controller(data: dict, problem: Problem, *, check_prefilter: boo
         Naming the key that is missing or wrong.
     """
     check_controller(data)
+    law = data.get("law", "seed")
+    if law != problem.law:
+        raise DesignError(f"controller: law is {law!r} but the problem's law is {problem.law!r}; verify against the problem the file was designed for")
+    if law == LAW:
+        return _stock_design(data, problem)
     servo, filt = data.get("servo"), data.get("filter")
     if servo is None and filt is None and data.get("status") == "infeasible":
         raise DesignError("controller: holds no design (status infeasible: the bound rules the problem out); there is nothing to verify")

@@ -124,10 +124,12 @@ def controller_dict(result) -> dict:
         return out
     problem = result.problem
     plant = plant_of(problem)
+    out["law"] = problem.law
     out.update(design_sections(result.design, plant))
     out["objective"] = {"type": problem.objective.type, "value": json_number(result.objective), "band": list(problem.objective.band)}
     out.update(_proof(problem, result.certificate))
-    out["discrete"] = _discrete_or_none(problem, result.design, plant)
+    # the stock law runs its own update (the admittance block), not a discretised H(z)
+    out["discrete"] = None if problem.law != "seed" else _discrete_or_none(problem, result.design, plant)
     arm = manipulator_section(result)
     if arm is not None:
         out["manipulator"] = arm

@@ -27,6 +27,7 @@ import numpy as np
 from synth.model.law import force_path
 from synth.model.loop import Design, Plant, admittance_polys, base_polys, c_polys, delta_polys, filter_polys, frequency_data, mass_groups, prefilter_polys, ratio
 from synth.model.scalar_search import minimize_bounded
+from synth.model.stock_law import StockDesign
 from synth.model.unique import unique
 from synth.problem.kinds import Phase, Scheme
 
@@ -526,7 +527,15 @@ def ratio_certificate(plant: Plant, design: Design, *, w_min: float, w_max: floa
 
 
 def block_checks(plant: Plant, design: Design) -> tuple[BlockCheck, ...]:
-    """Stability (and properness) of ``Q``, ``Q^-1``, ``G_f`` or the force feed-forward, and ``H``."""
+    """Stability (and properness) of ``Q``, ``Q^-1``, ``G_f`` or the force feed-forward, and ``H``.
+
+    A stock design (:class:`synth.model.stock_law.StockDesign`) has two blocks instead: the
+    smoothing's equivalent ``F_f = 1/(tau s + 1)`` and the admittance ``1/(M s^2 + D s + K)``.
+    """
+    if isinstance(design, StockDesign):
+        ff = np.array([design.tau, 1.0]) if design.tau > 0 else np.array([1.0])
+        return (BlockCheck("F_f", *is_stable(ff), True),
+                BlockCheck("1/Z", *is_stable(np.array([design.mass, design.damping, design.stiffness])), True))
     nq, dq = filter_polys(design)
     nq, dq = np.trim_zeros(nq, "f"), np.trim_zeros(dq, "f")
     out = [

@@ -34,6 +34,7 @@ import numpy as np
 from synth.criteria.bounds import no_filter_bound
 from synth.criteria.certify import certify
 from synth.model.loop import Design, Plant, frequency_data, plant_of
+from synth.model.stock_law import LAW
 from synth.problem.kinds import Method, Phase
 from synth.problem.spec import Problem, load_problem
 from synth.result import Result
@@ -47,6 +48,7 @@ from synth.synthesis.exchange import Refined, criterion_holds, holds, initial_wa
 from synth.synthesis.layout import Layout, design_from_x, layout_of, x_of_design
 from synth.synthesis.objective import band_of, grid_of, objective_value, objective_weights, score
 from synth.synthesis.search import best_of_starts, better
+from synth.synthesis.stock import synthesize_stock
 from synth.threads import one_blas_thread
 
 __all__ = [
@@ -106,7 +108,10 @@ def synthesize(problem: Problem | dict | str, *, starts: int = 3, backend: str =
     seconds = check_seconds(time_limit)
     problem = load_problem(problem)
     with budget_of(seconds) as spent:
-        result = _synthesize(problem, starts, backend, progress, start)
+        if problem.law == LAW:
+            result = synthesize_stock(problem, starts=starts, progress=progress)
+        else:
+            result = _synthesize(problem, starts, backend, progress, start)
     return result if spent is None or not spent.stopped else replace(result, stopped_at=spent.seconds)
 
 

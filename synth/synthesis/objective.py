@@ -12,7 +12,8 @@ import math
 import numpy as np
 
 from synth.model.cplx import jw
-from synth.model.loop import Design, Plant, combine, fidelity_error, filter_response, model_designs, plant_of, terms
+from synth.model.loop import Design, Plant, base_response, combine, fidelity_error, filter_response, model_designs, plant_of, terms
+from synth.model.stock_law import StockDesign, stock_c_delta
 from synth.problem.spec import Problem
 
 __all__ = ["grid_of", "band_of", "objective_weights", "objective_value", "score"]
@@ -67,8 +68,11 @@ def objective_value(plant: Plant, design: Design, w: np.ndarray, weights: np.nda
     q = filter_response(design.sections, s)
     worst = 0.0
     for p, modes, dm in model_designs(plant, design):
-        t = terms(p, modes, s)
-        c, d = combine(plant.scheme, t, q, dm.kp, dm.kd)
+        t = terms(p, modes, s, general=isinstance(dm, StockDesign) or None)  # the stock law's A uses the plant's mass
+        if isinstance(dm, StockDesign):
+            c, d = stock_c_delta(dm, p.mp, base_response(modes, s), s)
+        else:
+            c, d = combine(plant.scheme, t, q, dm.kp, dm.kd)
         e2 = fidelity_error(t, c, d).abs2()
         worst = max(worst, float(np.sqrt(np.max(e2))) if kind == "max" else float(np.dot(weights, e2)))
     return worst

@@ -1,0 +1,315 @@
+"""Synthesis of the stock admittance_controller's parameters (``law: admittance_controller``).
+
+The variables are the designed ones of ``admittance`` (mass M [kg], damping ratio zeta,
+stiffness K [N/m]) as logarithms, and the smoothing as the log of its continuous time
+constant ``tau = -Ts/ln(1 - c)`` [s]. The objective is the problem's (``J`` against
+``desired``, worst over the design models, :mod:`synth.synthesis.objective`); the
+continuous criterion ((3.55) by its two smooth rays, or no crossing with ``phase: known``)
+is imposed at exchanged frequencies in one IPOPT problem with exact derivatives (CasADi),
+over the continuous equivalent of :mod:`synth.model.stock_law`; after each solve the
+certificate (:func:`synth.criteria.certify.certify`) names the frequencies to add. With
+``runtime.wall_stiffness`` [N/m] the sampled loop (the stock update exactly) is a further
+constraint at exchanged walls (:mod:`synth.synthesis.stock_sampled`). Starts: the desired
+impedance (M = m_d, zeta = b_d/(2 sqrt(m_d k_d)), K = k_d) and a deterministic scan.
+Frequencies in rad/s.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from synth.criteria.bounds import no_filter_bound
+from synth.criteria.certify import certify
+from synth.criteria.crossing import CROSSING_MARGIN, crossing_measure, crossing_point, crossing_violation
+from synth.model.cplx import Cplx
+from synth.model.loop import Plant, base_response, frequency_data, plant_of
+from synth.model.stock_law import StockDesign, stock_c_delta
+from synth.problem.admittance import Admittance
+from synth.problem.kinds import Phase
+from synth.problem.spec import Problem
+from synth.result import Result
+from synth.synthesis.backends._common import ratio_smooth
+from synth.synthesis.backends._sampled import FLOOR
+from synth.synthesis.exchange import criterion_holds, local_peaks
+from synth.synthesis.objective import grid_of, objective_value, objective_weights
+from synth.synthesis.search import _sobol
+from synth.synthesis.stock_sampled import SampledRows, feasible_start, sampled_holds, sampled_rows_at, worst_walls
+
+__all__ = ["KEYS", "naive_design", "stock_design", "synthesize_stock", "stock_violation"]
+
+#: the designed parameters in the layout's order
+KEYS = ("mass", "damping_ratio", "stiffness", "filter_coefficient")
+_ROUNDS = 12
+_SCAN = 64
+_STARTS = 3
+_TAU_FLOOR = 1e-3  # smallest tau in units of Ts: c = 1 - exp(-1000) is 1 to the bit
+
+
+def stock_design(problem: Problem, values: dict) -> StockDesign:
+    """The :class:`StockDesign` of ``values`` (``mass``, ``damping_ratio``, ``stiffness``, ``filter_coefficient``) on ``problem``."""
+    sv = problem.servo
+    return StockDesign(values["mass"], values["damping_ratio"], values["stiffness"], values["filter_coefficient"],
+                       sample_time=problem.runtime.sample_time, kp=sv.kp.min, kd=sv.kd.min)
+
+
+def naive_design(problem: Problem, coefficient: float = 0.05) -> StockDesign:
+    """The desired impedance put straight into the stock controller, smoothing ``coefficient``."""
+    d = problem.desired
+    return stock_design(problem, {"mass": d.mass, "damping_ratio": d.damping / (2 * math.sqrt(d.mass * d.stiffness)),
+                                  "stiffness": d.stiffness, "filter_coefficient": coefficient})
+
+
+def _box(problem: Problem) -> tuple[np.ndarray, np.ndarray]:
+    """Bounds of the log variables ``(log M, log zeta, log K, log tau)``."""
+    spec = problem.admittance or Admittance()
+    ts = problem.runtime.sample_time
+    lo, hi = [], []
+    for key in KEYS[:3]:
+        b = getattr(spec, key)
+        lo.append(math.log(b.min))
+        hi.append(math.log(b.max))
+    fc = spec.filter_coefficient
+    tau = lambda c: ts * _TAU_FLOOR if c >= 1.0 else -ts / math.log1p(-c)  # noqa: E731
+    lo.append(math.log(tau(fc.max)))
+    hi.append(math.log(tau(fc.min)))
+    return np.array(lo), np.array(hi)
+
+
+def _design_at(problem: Problem, y: np.ndarray) -> StockDesign:
+    ts = problem.runtime.sample_time
+    lo, hi = _box(problem)
+    y = np.clip(np.asarray(y, dtype=float), lo, hi)
+    c = -math.expm1(-ts / math.exp(y[3]))
+    spec = problem.admittance or Admittance()
+    c = spec.filter_coefficient.max if spec.filter_coefficient.fixed else min(max(c, spec.filter_coefficient.min), 1.0)
+    vals = {k: (getattr(spec, k).min if getattr(spec, k).fixed else math.exp(v)) for k, v in zip(KEYS[:3], y[:3])}
+    return stock_design(problem, {**vals, "filter_coefficient": c})
+
+
+def _y_of(problem: Problem, d: StockDesign) -> np.ndarray:
+    ts = problem.runtime.sample_time
+    lo, hi = _box(problem)
+    tau = d.tau if d.tau > 0 else ts * _TAU_FLOOR
+    return np.clip(np.log([d.mass, d.damping_ratio, d.stiffness, tau]), lo, hi)
+
+
+def stock_violation(problem: Problem, plant: Plant, design: StockDesign, w: np.ndarray) -> np.ndarray:
+    """The criterion's violation at ``w`` [rad/s], worst over models: ``ratio/max_ratio - 1`` or the crossing measure (``<= 0`` holds)."""
+    fd = frequency_data(plant, design, w)
+    if problem.robustness.phase == Phase.UNKNOWN:
+        return fd.worst_ratio / problem.robustness.max_ratio - 1.0
+    return np.max(crossing_violation(fd.c, fd.delta, CROSSING_MARGIN), axis=0)
+
+
+def _symbols(ca, problem: Problem, y):
+    ts = problem.runtime.sample_time
+    m_, zeta, k_, tau = ca.exp(y[0]), ca.exp(y[1]), ca.exp(y[2]), ca.exp(y[3])
+    return {"mass": m_, "damping": 2 * zeta * ca.sqrt(m_ * k_), "stiffness": k_, "tau": tau, "c": 1 - ca.exp(-ts / tau)}
+
+
+#: criterion slots (model, frequency) and sampled points of the compiled NLP; unused ones are open
+_SLOTS = 96
+_SAMPLED = 384
+
+
+def _point_cd(ca, design: StockDesign, sym: dict, v):
+    """``(c, delta, s, m_p)`` at one point ``v = (w, Re G_b, Im G_b, m_p)``."""
+    s = Cplx(0.0, v[0])
+    c, d = stock_c_delta(design, v[3], Cplx(v[1], v[2]), s, mass=sym["mass"], damping=sym["damping"], stiffness=sym["stiffness"], tau=sym["tau"])
+    return c, d, s, v[3]
+
+
+class _Solver:
+    """IPOPT over the log variables and the epigraph ``t`` of J, built once per problem: every number a parameter.
+
+    Parameters: the objective's points (per design model and band frequency: ``w``, ``G_b``,
+    ``m_p``, weight), :data:`_SLOTS` criterion slots (the same with ``gamma``, ``rho``) and
+    :data:`_SAMPLED` sampled points (:class:`synth.synthesis.stock_sampled.SampledRows`).
+    """
+
+    def __init__(self, problem: Problem, plant: Plant):
+        import casadi as ca
+
+        self.problem, self.plant = problem, plant
+        self.w_obj, self.weights, self.kind = objective_weights(problem, plant)
+        self.models = plant.models()
+        base = naive_design(problem)
+        y, v = ca.SX.sym("y", 4), ca.SX.sym("v", 5)
+        sym = _symbols(ca, problem, y)
+        c, d, s, mp = _point_cd(ca, base, sym, v)
+        dz = problem.desired
+        e = ((dz.mass * s + dz.damping) * s + dz.stiffness) / (mp * s * s) * (1.0 + d) / (c + d) - 1.0
+        obj = ca.Function("obj", [y, v], [v[4] * e.abs2()])
+        if problem.robustness.phase == Phase.UNKNOWN:
+            rows = ratio_smooth(c, v[4] * v[4] * d.abs2(), problem.robustness.max_ratio, fmin=ca.fmin)
+        else:
+            rows = [crossing_measure(crossing_point(c, d), CROSSING_MARGIN, fmin=ca.fmin, sqrt=ca.sqrt)]
+        crit = ca.Function("crit", [y, v], [ca.vertcat(*rows)])
+        zp = ca.SX.sym("z", 10)
+        cp = lambda i: Cplx(zp[i], zp[i + 1])  # noqa: E731
+        rt = problem.runtime
+        from synth.synthesis.stock_sampled import characteristic
+
+        a = characteristic(cp(0), (cp(2), cp(4), cp(6)), mass=sym["mass"], damping=sym["damping"], stiffness=sym["stiffness"], c=sym["c"],
+                           kp=base.kp, kd=base.kd, sample_time=rt.sample_time, delay=rt.delay_samples)
+        samp = ca.Function("samp", [y, zp], [FLOOR - (a * cp(8)).re])
+        n_obj = self.w_obj.size
+        yy, tt = ca.MX.sym("y", 4), ca.MX.sym("t")
+        p_obj = ca.MX.sym("po", 5, n_obj * len(self.models))
+        p_crit = ca.MX.sym("pc", 5, _SLOTS)
+        self.n_sampled = _SAMPLED if problem.runtime.wall_stiffness is not None else 0
+        p_samp = ca.MX.sym("ps", 10, self.n_sampled)
+        terms = obj.map(n_obj * len(self.models))(yy, p_obj)
+        per_model = ca.reshape(terms, n_obj, len(self.models))
+        if self.kind == "max":
+            g_obj = ca.vec(per_model) - tt * tt
+        else:
+            g_obj = ca.transpose(ca.sum1(per_model)) - tt
+        g = ca.vertcat(g_obj, ca.vec(crit.map(_SLOTS)(yy, p_crit)), ca.vec(samp.map(self.n_sampled)(yy, p_samp)) if self.n_sampled else ca.MX(0, 1))
+        self.n_rows = len(rows)
+        self.n_g_obj = int(g_obj.shape[0])
+        nlp = {"x": ca.vertcat(yy, tt), "f": tt, "g": g, "p": ca.vertcat(ca.vec(p_obj), ca.vec(p_crit), ca.vec(p_samp))}
+        opts = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "ipopt.max_iter": 300, "ipopt.tol": 1e-9, "expand": True}
+        self.solver = ca.nlpsol("stock", "ipopt", nlp, opts)
+        self.p_obj = self._points(self.w_obj, np.tile(self.weights, 1))
+
+    def _points(self, w: np.ndarray, last) -> np.ndarray:
+        """``(5, models x len(w))``: per model, per frequency ``(w, Re G_b, Im G_b, m_p, last)``."""
+        s = Cplx(np.zeros_like(w), w)
+        cols = []
+        for p, modes in self.models:
+            gb = base_response(modes, s)
+            cols.append(np.vstack([w, gb.re, gb.im, np.full(w.size, p.mp), np.broadcast_to(last, w.shape)]))
+        return np.hstack(cols)
+
+    def solve(self, y0: np.ndarray, slots: np.ndarray, sampled: SampledRows | None) -> np.ndarray:
+        """One solve from ``y0`` with the criterion at the newest ``slots`` [rad/s] that fit and the sampled rows."""
+        problem = self.problem
+        per = max(1, _SLOTS // len(self.models))
+        w = np.asarray(slots, dtype=float)[-per:]
+        pc = np.tile(np.array([[1.0], [0.0], [0.0], [1.0], [1.0]]), _SLOTS)
+        ubg_c = np.full((self.n_rows, _SLOTS), np.inf)
+        if w.size:
+            pts = self._points(w, self.plant.gamma)
+            pc[:, : pts.shape[1]] = pts
+            ubg_c[:, : pts.shape[1]] = 0.0
+        ps = np.tile(np.array([[0.5], [0], [0], [0], [0], [0], [0], [0], [1.0], [0]]), self.n_sampled)
+        ubg_s = np.full(self.n_sampled, np.inf)
+        if sampled is not None and self.n_sampled:
+            k = min(sampled.count, self.n_sampled)
+            for i, arr in enumerate((sampled.z, sampled.px, sampled.pv, sampled.pf, sampled.inv_a0)):
+                ps[2 * i, :k], ps[2 * i + 1, :k] = np.real(arr[:k]), np.imag(arr[:k])
+            ubg_s[:k] = 0.0
+        lo, hi = _box(problem)
+        spec = problem.admittance or Admittance()
+        fixed = [getattr(spec, key).fixed for key in KEYS]
+        lbx = [float(y0[i]) if f else lo[i] for i, f in enumerate(fixed)] + [0.0]
+        ubx = [float(y0[i]) if f else hi[i] for i, f in enumerate(fixed)] + [np.inf]
+        j0 = objective_value(self.plant, _design_at(problem, y0), self.w_obj, self.weights, self.kind)
+        t0 = math.sqrt(j0) if self.kind == "max" else j0
+        p = np.r_[self.p_obj.ravel(order="F"), pc.ravel(order="F"), ps.ravel(order="F")]
+        ubg = np.r_[np.zeros(self.n_g_obj), ubg_c.ravel(order="F"), ubg_s]
+        res = self.solver(x0=np.r_[y0, t0], lbx=lbx, ubx=ubx, lbg=-np.inf, ubg=ubg, p=p)
+        return np.clip(np.asarray(res["x"]).ravel()[:4], lo, hi)
+
+
+def _new_frequencies(problem: Problem, plant: Plant, design: StockDesign, cert) -> list[float]:
+    lo, hi = cert.ratio.checked_range
+    w = np.logspace(np.log10(lo), np.log10(hi), cert.ratio.points)
+    out = list(local_peaks(w, stock_violation(problem, plant, design, w), 0.0, 6))
+    if problem.robustness.phase == Phase.UNKNOWN and cert.ratio.max_ratio > problem.robustness.max_ratio:
+        out.append(cert.ratio.at_frequency)
+    out += [cr.w for sc in cert.scenarios for cr in sc.crossings]
+    return [float(v) for v in out if math.isfinite(v) and v > 0]
+
+
+def _holds(problem: Problem, plant: Plant, design: StockDesign, cert) -> bool:
+    if not criterion_holds(problem, cert):
+        return False
+    return problem.runtime.wall_stiffness is None or sampled_holds(problem, plant, design)
+
+
+def _refine(problem: Problem, plant: Plant, solver: "_Solver", y0: np.ndarray, grid: np.ndarray):
+    """The exchange from ``y0``: ``(design, certificate, rounds)`` of the best design that holds (else the last one)."""
+    g = problem.grid
+    w_obj, weights, kind = objective_weights(problem, plant)
+    wall_req = problem.runtime.wall_stiffness is not None
+    start = _design_at(problem, y0)
+    if wall_req and not sampled_holds(problem, plant, start):
+        y0 = feasible_start(problem, plant, lambda y: _design_at(problem, y), y0, _box(problem))
+        start = _design_at(problem, y0)
+    slots = list(local_peaks(grid, stock_violation(problem, plant, start, grid), 0.0, 8))
+    ref = start if wall_req and sampled_holds(problem, plant, start) else None
+    walls: list[float] = list(worst_walls(problem, plant, start)) if ref is not None else []
+    y, best, last = y0, None, None
+    for rounds in range(1, _ROUNDS + 1):
+        rows = sampled_rows_at(problem, plant, ref, np.array(walls)) if ref is not None and walls else None
+        y = solver.solve(y, np.array(slots, dtype=float), rows)
+        design = _design_at(problem, y)
+        cert = certify(plant, design, w_min=g.w_min, w_max=g.w_max)
+        last = (design, cert, rounds)
+        ok = _holds(problem, plant, design, cert)
+        if ok:
+            j = objective_value(plant, design, w_obj, weights, kind)
+            if best is None or j < best[3] * (1 - 1e-9):
+                best = (design, cert, rounds, j)
+            elif best is not None:
+                break  # a round that holds and is no better: the exchange has settled
+            if wall_req:
+                ref = design
+        new = _new_frequencies(problem, plant, design, cert)
+        new_walls = [] if not wall_req or ok else list(worst_walls(problem, plant, design))
+        if ok and not new:
+            break
+        slots += new
+        walls += new_walls
+        if new_walls and ref is not None:
+            y = _y_of(problem, ref)  # start again from the last design that held the walls
+    return (best[:3] if best is not None else last)
+
+
+def _starts(problem: Problem, plant: Plant, grid: np.ndarray, count: int) -> list[np.ndarray]:
+    """The naive setting, then the best of a deterministic Sobol scan of the box (least violation, then lowest J)."""
+    lo, hi = _box(problem)
+    pts = [_y_of(problem, naive_design(problem))]
+    pts += list(lo + (hi - lo) * _sobol(4, _SCAN)[1:])
+    w = np.geomspace(grid[0], grid[-1], 300)
+    w_obj, weights, kind = objective_weights(problem, plant)
+    ranked = []
+    for i, y in enumerate(pts):
+        d = _design_at(problem, y)
+        v = float(np.max(stock_violation(problem, plant, d, w)))
+        ranked.append((max(v, 0.0), objective_value(plant, d, w_obj, weights, kind), i))
+    ranked.sort()
+    chosen = [pts[i] for _, _, i in ranked[:count]]
+    return chosen if any(np.array_equal(pts[0], c) for c in chosen) else [pts[0], *chosen[: count - 1]]
+
+
+def synthesize_stock(problem: Problem, *, starts: int = _STARTS, progress=None) -> Result:
+    """Design the stock controller's parameters of ``problem`` (``law: admittance_controller``).
+
+    Returns
+    -------
+    Result
+        ``verified`` when the continuous certificate (and with ``runtime.wall_stiffness``
+        the sampled check) holds, else ``unverified`` with the diagnosis; never
+        ``infeasible`` (no bound independent of the stock parameters is known).
+    """
+    plant = plant_of(problem)
+    grid = grid_of(problem)
+    w_obj, weights, kind = objective_weights(problem, plant)
+    outcomes = []
+    begins = _starts(problem, plant, grid, max(1, starts))
+    solver = _Solver(problem, plant)
+    for i, y0 in enumerate(begins):
+        design, cert, rounds = _refine(problem, plant, solver, y0, grid)
+        ok = _holds(problem, plant, design, cert)
+        outcomes.append((not ok, objective_value(plant, design, w_obj, weights, kind), i, design, cert, rounds))
+        if progress is not None:
+            progress(i + 1, len(begins), "stock parameters refined")
+    outcomes.sort(key=lambda o: o[:3])
+    bad, j, _, design, cert, rounds = outcomes[0]
+    return Result.from_design(problem, design, j, cert, no_filter_bound(problem, plant), iterations=rounds,
+                              holds=criterion_holds(problem, cert))
