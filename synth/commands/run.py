@@ -55,7 +55,12 @@ def summary_table(result, seconds: float | None = None) -> str:
 
         for i, (num, den) in enumerate(d.sections):
             rows.append((f"Q section {i + 1}", f"({poly_text(num)})/({poly_text(den)})"))
-        if not d.sections:
+        adm = getattr(d, "admittance", None)
+        if adm is not None:  # the stock admittance_controller's parameters
+            a = adm()
+            rows.append(("admittance", f"mass {a['mass']:.6g} kg, damping_ratio {a['damping_ratio']:.6g}, stiffness {a['stiffness']:.6g} N/m "
+                                       f"(damping {a['damping']:.6g} N s/m), filter_coefficient {a['filter_coefficient']:.6g}"))
+        elif not d.sections:
             rows.append(("Q", "1"))
         lo, hi = result.problem.objective.band
         rows.append(("J", f"{result.objective:.6g}   (band {lo:g}-{hi:g} rad/s)"))
@@ -114,6 +119,8 @@ def run_set(result, out: Path) -> RunSet:
     data = result.to_dict()
     notes = []
     formats: tuple[str, ...] = ()
+    if result.design is not None and data.get("law") == "admittance_controller":
+        return _stock_set(result, data, out)
     if result.design is not None and data.get("discrete") is None:
         from synth.controller.file import discrete_for
 
@@ -129,6 +136,22 @@ def run_set(result, out: Path) -> RunSet:
     report = write_exports(data, out, formats=formats)
     files = sorted(report.paths, key=lambda p: p.name != "controller.json")
     return RunSet(tuple(files), tuple(notes + report.notes), tuple(out / n for n in report.removed))
+
+
+def _stock_set(result, data: dict, out: Path) -> RunSet:
+    """``controller.json`` and, for a verified design, the stock update's C runtime (:mod:`synth.export.stock_c`)."""
+    from synth.export import write_exports
+    from synth.export.stock_c import write_stock_c
+    from synth.export.stock_runtime import StockController
+
+    report = write_exports(data, out, formats=())
+    files = sorted(report.paths, key=lambda p: p.name != "controller.json")
+    notes = list(report.notes)
+    if result.status == "verified":
+        files += list(write_stock_c(StockController.from_dict(data), out, problem_name=result.problem.name, status=result.status))
+    else:
+        notes.append("runtime files not written: the design is not verified")
+    return RunSet(tuple(files), tuple(notes), tuple(out / n for n in report.removed))
 
 
 def write_run_set(result, out: Path) -> list[str]:

@@ -42,7 +42,7 @@ __all__ = ["KEYS", "naive_design", "stock_design", "synthesize_stock", "stock_vi
 #: the designed parameters in the layout's order
 KEYS = ("mass", "damping_ratio", "stiffness", "filter_coefficient")
 _ROUNDS = 12
-_SCAN = 64
+_SCAN = 256
 _STARTS = 3
 _TAU_FLOOR = 1e-3  # smallest tau in units of Ts: c = 1 - exp(-1000) is 1 to the bit
 
@@ -244,6 +244,9 @@ def _refine(problem: Problem, plant: Plant, solver: "_Solver", y0: np.ndarray, g
     ref = start if wall_req and sampled_holds(problem, plant, start) else None
     walls: list[float] = list(worst_walls(problem, plant, start)) if ref is not None else []
     y, best, last = y0, None, None
+    cert0 = certify(plant, start, w_min=g.w_min, w_max=g.w_max)
+    if _holds(problem, plant, start, cert0):  # the start itself is a candidate: a solve may leave the feasible set
+        best = (start, cert0, 0, objective_value(plant, start, w_obj, weights, kind))
     for rounds in range(1, _ROUNDS + 1):
         rows = sampled_rows_at(problem, plant, ref, np.array(walls)) if ref is not None and walls else None
         y = solver.solve(y, np.array(slots, dtype=float), rows)
@@ -255,8 +258,8 @@ def _refine(problem: Problem, plant: Plant, solver: "_Solver", y0: np.ndarray, g
             j = objective_value(plant, design, w_obj, weights, kind)
             if best is None or j < best[3] * (1 - 1e-9):
                 best = (design, cert, rounds, j)
-            elif best is not None:
-                break  # a round that holds and is no better: the exchange has settled
+            elif best[2] > 0:
+                break  # a round that holds and is no better than an earlier round: the exchange has settled
             if wall_req:
                 ref = design
         new = _new_frequencies(problem, plant, design, cert)
@@ -306,10 +309,13 @@ def synthesize_stock(problem: Problem, *, starts: int = _STARTS, progress=None) 
     for i, y0 in enumerate(begins):
         design, cert, rounds = _refine(problem, plant, solver, y0, grid)
         ok = _holds(problem, plant, design, cert)
-        outcomes.append((not ok, objective_value(plant, design, w_obj, weights, kind), i, design, cert, rounds))
+        # a design that holds by its J; one that does not by how far it is from holding
+        rank = objective_value(plant, design, w_obj, weights, kind) if ok else float(np.max(stock_violation(problem, plant, design, grid)))
+        outcomes.append((not ok, rank, i, design, cert, rounds))
         if progress is not None:
             progress(i + 1, len(begins), "stock parameters refined")
     outcomes.sort(key=lambda o: o[:3])
-    bad, j, _, design, cert, rounds = outcomes[0]
+    _, _, _, design, cert, rounds = outcomes[0]
+    j = objective_value(plant, design, w_obj, weights, kind)
     return Result.from_design(problem, design, j, cert, no_filter_bound(problem, plant), iterations=rounds,
                               holds=criterion_holds(problem, cert))
