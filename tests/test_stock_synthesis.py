@@ -16,7 +16,8 @@ from test_stock_sampled import independent_radius
 
 from synth.controller.file import load_controller, write_controller
 from synth.errors import DesignError
-from synth.problem.spec import load_problem
+from synth.problem.spec import Experiment, load_problem
+from synth.simulate.contact import simulate
 from synth.synthesis.core import synthesize
 from synth.synthesis.stock import naive_design
 
@@ -68,6 +69,14 @@ def test_stock_design_is_verified_and_holds_in_independent_models(source, tmp_pa
         base = np.array([mode.mass, mode.damping, mode.stiffness])
         naive = naive_design(problem)
         assert any(independent_radius(naive, 6.0, base, k) >= 1.0 for k in np.geomspace(*problem.runtime.wall_stiffness, 61))
+    # the contact test (one-DOF, sampled, the runtime's arithmetic) settles at half the claimed upper wall, not at twice it
+    top = result.sampled.stable_wall_range[1]
+    if top < problem.runtime.wall_range[1] / 2:
+        runs = {}
+        for k in (top / 2, 2 * top):
+            exp = Experiment(wall_stiffness=k, initial_penetration=0.005, step=0.002, step_time=0.5, duration=2.0)
+            runs[k] = simulate(problem, d, experiment=exp, sampled=True).summary
+        assert runs[top / 2]["settled"] and not runs[2 * top]["settled"], runs
     # controller.json keeps the parameters and reads back as the same design
     path = write_controller(result, tmp_path / "controller.json")
     back = load_controller(path)

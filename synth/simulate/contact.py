@@ -18,6 +18,7 @@ forces in N, positions in m.
 from __future__ import annotations
 
 from synth.model.loop import Design
+from synth.model.stock_law import StockDesign
 from synth.problem.spec import Experiment, Problem
 from synth.simulate.continuous import run_continuous
 from synth.simulate.sampled import run_sampled
@@ -76,6 +77,7 @@ def simulate(
     """
     if runtime and not sampled:
         raise ValueError("runtime=True computes the sampled controller's commands; pass sampled=True as well")
+    sampled = sampled or isinstance(design, StockDesign)  # the stock law is its sampled update: it has no continuous run
     setup = run_setup(problem, design, use_q=use_q, q_on_time=q_on_time, scenario=scenario, experiment=experiment, output_step=output_step)
     rows, losses = run_sampled(setup, runtime=runtime) if sampled else run_continuous(setup)
     return setup.summarise(rows, losses, sampled=sampled)

@@ -21,7 +21,9 @@ import numpy as np
 
 from synth.criteria.sampled import law_realisation
 from synth.export.runtime import Controller, limit_command
+from synth.export.stock_runtime import StockController
 from synth.model.law import discrete_law
+from synth.model.stock_law import StockDesign
 from synth.simulate.shared import RunSetup, integrate
 
 __all__ = ["run_sampled"]
@@ -75,15 +77,45 @@ class _Runtimes:
         return [ctrl.step(fe, xr, vr, x0) for ctrl in self.ctrls][active]
 
 
+class _Stock:
+    """The stock update (:class:`synth.export.stock_runtime.StockController`) and the robot's position loop, at rest at the start.
+
+    ``F = kp (X_0 + p - X_r) + kd (v - V_r)``, ``(p, v)`` the update's output for ``x = X_r - X_0``.
+    """
+
+    def __init__(self, setup: RunSetup):
+        d, rt = setup.variants[0], setup.problem.runtime
+        self.ctrl = StockController(d.mass, d.damping_ratio, d.stiffness, d.filter_coefficient, d.sample_time)
+        xr, _, _ = setup.loop.measured(setup.loop.plant_state(setup.x0, setup.f0))
+        x_set = setup.setpoint(0.0)
+        self.ctrl.f, self.ctrl.p = -setup.f0, setup.f0 / d.kp + xr - x_set  # at rest: K x = f, kp (X_0 + p - X_r) = f0
+        self.kp, self.kd = d.kp, d.kd
+        self.output_limit = rt.output_limit
+        self.rate_step = None if rt.rate_limit is None else rt.rate_limit * rt.sample_time
+        self.last = limit_command(setup.f0, 0.0, rt.output_limit, None)[0]
+
+    def step(self, fe: float, xr: float, vr: float, x0: float, active: int) -> float:
+        p, v = self.ctrl.step(fe, xr - x0)
+        force, _ = limit_command(self.kp * (x0 + p - xr) + self.kd * (v - vr), self.last, self.output_limit, self.rate_step)
+        self.last = force
+        return force
+
+
 def run_sampled(setup: RunSetup, *, runtime: bool = False) -> tuple[list, int]:
-    """Run the contact test of ``setup`` with the sampled controller; returns the recorded rows and the contact losses."""
+    """Run the contact test of ``setup`` with the sampled controller; returns the recorded rows and the contact losses.
+
+    A stock design runs the stock update (the runtime's arithmetic either way) and the robot's loop.
+    """
     rt = setup.problem.runtime
-    laws = [
-        discrete_law(setup.plant, d, sample_time=rt.sample_time, delay_samples=rt.delay_samples, method=rt.method, prewarp=rt.prewarp)
-        for d in setup.variants
-    ]
-    ts, delay = laws[0].sample_time, laws[0].delay_samples
-    law = (_Runtimes if runtime else _Realised)(laws, setup)
+    if isinstance(setup.variants[0], StockDesign):
+        law, ts, delay = _Stock(setup), rt.sample_time, rt.delay_samples
+    else:
+        laws = [
+            discrete_law(setup.plant, d, sample_time=rt.sample_time, delay_samples=rt.delay_samples, method=rt.method, prewarp=rt.prewarp)
+            for d in setup.variants
+        ]
+        ts, delay = laws[0].sample_time, laws[0].delay_samples
+        law = (_Runtimes if runtime else _Realised)(laws, setup)
     loop, duration = setup.loop, setup.experiment.duration
     buffer = [setup.f0] * delay
     held = {"F": setup.f0, "x0": setup.setpoint(0.0), "i": setup.active(0.0)}  # zero-order hold of the applied force

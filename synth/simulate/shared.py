@@ -28,6 +28,7 @@ from synth.atomic import write_bytes_atomic, write_text_atomic
 from synth.model.contact_plant import measured, plant_rates, wall_push
 from synth.model.law import feedback_gains, force_path
 from synth.model.loop import Design, Plant, plant_of
+from synth.model.stock_law import StockDesign
 from synth.plots import contact_figure
 from synth.problem.spec import Experiment, Problem
 
@@ -90,7 +91,9 @@ class Simulation:
 
 
 def without_q(design: Design) -> Design:
-    """``design`` with ``Q = 1``: the same scheme and servo, no filter sections."""
+    """``design`` with ``Q = 1``: the same scheme and servo, no filter sections (a stock design has none: itself)."""
+    if isinstance(design, StockDesign):
+        return design
     return Design(design.scheme, design.kp, design.kd, (), design.alpha, "none")
 
 
@@ -106,7 +109,12 @@ def equilibrium(plant: Plant, modes: np.ndarray, design: Design, setpoint: float
 
     In contact ``F = k_w X``, ``X_b = -F sum 1/k_i`` and ``F = H(0) F_e + kp (X_0 - X + X_b)``;
     when that gives no penetration the end-effector rests at the set-point, free.
+    The stock law (:class:`synth.model.stock_law.StockDesign`) rests where its spring holds the
+    filtered force, ``K (X_r - X_0) = F_e``: ``X = X_0/(1 + k_w (sum 1/k_i + 1/K))``.
     """
+    if isinstance(design, StockDesign):
+        x = setpoint / (1.0 + wall_stiffness * (float(np.sum(1.0 / modes[:, 2])) + 1.0 / design.stiffness))
+        return (float(setpoint), 0.0) if x <= 0.0 else (float(x), float(wall_stiffness * x))
     kp, _ = feedback_gains(plant, design)
     h0 = static_gain(*force_path(plant, design))
     cb = float(np.sum(1.0 / modes[:, 2]))
