@@ -152,7 +152,12 @@ def sampled_loop(problem: Problem, design: Design) -> SampledReport:
 
 
 def describe_design(d: Design) -> str:
-    """The servo and the filter sections on one line (6 significant digits)."""
+    """The servo and the filter sections on one line (6 significant digits); for a stock design its four parameters."""
+    adm = getattr(d, "admittance", None)
+    if adm is not None:
+        a = adm()
+        return (f"stock M {a['mass']:.6g} kg, zeta {a['damping_ratio']:.6g}, K {a['stiffness']:.6g} N/m, c {a['filter_coefficient']:.6g}; "
+                f"servo kp {d.kp:.6g} N/m, kd {d.kd:.6g} N s/m")
     parts = []
     if d.scheme == Scheme.POSITION:
         if d.alpha is not None:

@@ -449,8 +449,8 @@ def _tail_limits(plant: Plant, design: Design) -> tuple[float, float]:
     for modes in plant.modes:
         dn, dd = delta_polys(plant, modes, design)
         rel = dd.size - dn.size  # delta ~ (dn0/dd0) / s^rel
-        if rel >= 1 and plant.general and abs(c0 - 1.0) <= 1e-12:
-            # a force filter: c -> 1 like 1/s, so d(c) -> 1 while delta -> 0
+        if rel >= 1 and (plant.general or isinstance(design, StockDesign)) and abs(c0 - 1.0) <= 1e-12:
+            # a force filter (or the stock law, c - 1 ~ kd/(m s)): c -> 1 like 1/s, so d(c) -> 1 while delta -> 0
             lim = 0.0
         elif rel == 1:
             d1 = abs(dn[0] / dd[0])

@@ -30,8 +30,10 @@ from synth.controller.file import discrete_for, discrete_section
 from synth.engine.mujoco_rig import build_model
 from synth.engine.rig import Rig
 from synth.export.runtime import Controller
+from synth.export.stock_runtime import StockServo
 from synth.model.arm import UrdfArm
 from synth.model.loop import Design, plant_of
+from synth.model.stock_law import StockDesign
 from synth.problem.spec import Experiment, Problem
 from synth.simulate.shared import Simulation, equilibrium, summarise, without_q
 
@@ -66,6 +68,10 @@ def controllers(problem: Problem, design: Design, data: dict | None = None):
     runtime is built from it and the one without Q with its settings (sample time,
     method, prewarp); otherwise both from the problem's ``runtime``.
     """
+    if isinstance(design, StockDesign):  # the stock update and the robot's loop; its section: sample time and delay
+        rt = problem.runtime
+        servo = StockServo(design, output_limit=rt.output_limit, rate_limit=rt.rate_limit)
+        return servo, servo, {"sample_time": rt.sample_time, "delay_samples": rt.delay_samples}
     given = (data or {}).get("discrete")
     keys = {} if not given else {"sample_time": given["sample_time"], "method": given["method"], "prewarp": given.get("prewarp")}
 
@@ -289,6 +295,9 @@ def engine_run(
     r = _Rig(rig, ts / substeps)
     r.settle_at(f0, x_r0)
     for ctrl in ctrls:
+        if isinstance(ctrl, StockServo):  # an integrator: at rest wherever it stops, so put where the rig rests
+            ctrl.settle(-f0, x_r0, setpoint(0.0), f0)
+            continue
         _warm_up(ctrl, -f0, x_r0, setpoint(0.0), {} if law_mass is None else {"mass": r.normal_mass(law_mass)})
     tangential = rig.tangential_gains()
     rows = _run_samples(r, ctrls, setpoint, active, n_samples=round(exp.duration / ts), ts=ts, delay=delay, substeps=substeps, f0=f0, tangential=tangential, law_mass=law_mass)

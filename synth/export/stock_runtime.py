@@ -28,10 +28,10 @@ from pathlib import Path
 
 from synth.controller.file import load_controller
 from synth.errors import DesignError
-from synth.export.runtime import FAULT_INPUT, FAULT_NUMERIC
+from synth.export.runtime import FAULT_INPUT, FAULT_NUMERIC, limit_command
 from synth.model.stock_law import LAW, StockDesign
 
-__all__ = ["StockController"]
+__all__ = ["StockController", "StockServo"]
 
 
 class StockController:
@@ -103,3 +103,37 @@ class StockController:
             return self.p, self.v
         self.f, self.v, self.p = f, v, p
         return p, v
+
+
+class StockServo:
+    """The stock update and the robot's position loop as one force command, for the simulators.
+
+    ``F = kp (x_set + p - x_rel) + kd (v - v_rel)`` [N], ``(p, v)`` the update's output
+    (:class:`StockController`) for ``x = x_rel - x_set``; the command bounded by
+    ``output_limit`` [N] and ``rate_limit`` [N/s] as the seed runtime bounds its own
+    (:func:`synth.export.runtime.limit_command`). The interface of
+    :class:`synth.export.runtime.Controller` the simulators use (``step``, ``mass_range``).
+    """
+
+    mass_range = None
+
+    def __init__(self, design: StockDesign, *, output_limit: float | None = None, rate_limit: float | None = None):
+        self.update = StockController(design.mass, design.damping_ratio, design.stiffness, design.filter_coefficient, design.sample_time)
+        self.kp, self.kd = design.kp, design.kd
+        self.output_limit = output_limit
+        self.rate_step = None if rate_limit is None else rate_limit * design.sample_time
+        self.last = 0.0
+
+    def settle(self, f_e: float, x_rel: float, x_set: float, force: float) -> None:
+        """Put the state at rest: the filter at ``f_e`` [N], no velocity, the offset that makes the command ``force`` [N]."""
+        self.update.reset()
+        self.update.f = f_e
+        self.update.p = force / self.kp + x_rel - x_set
+        self.last = limit_command(force, 0.0, self.output_limit, None)[0]
+
+    def step(self, f_e: float, x_rel: float, v_rel: float, x_set: float = 0.0, mass: float | None = None) -> float:
+        """One sample: the measured force [N], relative position [m] and velocity [m/s], the set-point [m]; returns F [N]."""
+        p, v = self.update.step(f_e, x_rel - x_set)
+        force, _ = limit_command(self.kp * (x_set + p - x_rel) + self.kd * (v - v_rel), self.last, self.output_limit, self.rate_step)
+        self.last = force
+        return force

@@ -33,12 +33,14 @@ from synth.controller.file import discrete_for
 from synth.criteria.sampled import check_sampled
 from synth.interop import to_control
 from synth.model.loop import plant_of
+from synth.model.stock_law import StockDesign
 from synth.problem.kinds import Scheme
 from synth.report.figures import block_bode, bode, nyquist, ratio, step, wall_marks, walls
 from synth.seed.rig import hand_design
 from synth.simulate.contact import simulate
 from synth.simulate.shared import without_q
 from synth.synthesis.objective import band_of, objective_value
+from synth.synthesis.stock import naive_design
 from synth.verdict import assess, describe_design
 from synth.verify import read_controller
 
@@ -160,7 +162,13 @@ def _design_section(problem, plant, cands, status):
         cr = sum(len(sc.crossings) for sc in cert.scenarios)
         unstable = "; ".join(f"[{a:.4g}, {b:.4g}]" for sc in cert.scenarios for a, b in sc.unstable_walls) or "none"
         rows.append((label, describe_design(d_), f"{objective_value(plant, d_, band_of(problem)):.4g}", f"{cert.ratio.max_ratio:.4g} at {cert.ratio.at_frequency:.4g} rad/s", str(cr), unstable, v.status))
-    text = f"Status: {ver['design'].headline}. The hand design is the seed's rule: Q = (0.01 s + 1)/(0.1 s + 1) with the servo at its lowest setting."
+    if isinstance(cands[0][1], StockDesign):
+        a = cands[0][1].admittance()
+        text = (f"Status: {ver['design'].headline}. The stock admittance_controller with mass {a['mass']:.6g} kg, damping_ratio "
+                f"{a['damping_ratio']:.6g}, stiffness {a['stiffness']:.6g} N/m (damping {a['damping']:.6g} N s/m), filter_coefficient "
+                f"{a['filter_coefficient']:.6g}; beside it the naive setting: the desired impedance put straight into it, c = 0.05.")
+    else:
+        text = f"Status: {ver['design'].headline}. The hand design is the seed's rule: Q = (0.01 s + 1)/(0.1 s + 1) with the servo at its lowest setting."
     if status is not None:
         text += f" The controller file claims status '{status}'; checked here: '{ver['design'].status}'."
     head = ("", "controller", "J", "worst (3.55) ratio", "crossings", "unstable walls (continuous) [N/m]", "status")
@@ -238,20 +246,26 @@ def build_report(problem, design, *, status: str | None = None, progress=None, s
             progress(done[0], STEPS, note)
 
     plant = plant_of(problem)
-    hand = hand_design(plant, problem)
+    stock = isinstance(design, StockDesign)
     w = _grid(problem, plant)
     sections = [_problem_section(problem, plant)]
     tick("problem")
-    cands = [("design", design, "-"), ("hand design", hand, "-."), ("no Q", without_q(hand), ":")]
+    if stock:  # the stock law has no Q: beside it the naive stock setting
+        cands = [("design", design, "-"), ("naive stock", naive_design(problem), "-.")]
+    else:
+        hand = hand_design(plant, problem)
+        cands = [("design", design, "-"), ("hand design", hand, "-."), ("no Q", without_q(hand), ":")]
     section, ver = _design_section(problem, plant, cands, status)
     sections.append(section)
     tick("certificates")
     sections.append(("Bode: T against G_d", [("figure", ("bode", bode(plant, cands[:2], w), "Magnitude and phase of T for the design and the hand design against G_d, per base scenario"))]))
-    sections.append(_block_section(problem, plant, design, w))
+    if not stock:  # the stock law runs its own update, not a discretised H(z)
+        sections.append(_block_section(problem, plant, design, w))
     sampled = check_sampled(plant, design, problem.runtime)
     sections.append(_nyquist_section(plant, design, w, sampled))
     tick("frequency responses")
-    caption = "(3.55) ratio over frequency; below 1 is robust; the dashed bound holds for every filter"
+    caption = "(3.55) ratio over frequency; below 1 is robust; the dashed bound holds for every filter" + (
+        " of the seed's law (not a bound of the stock law's)" if stock else "")
     sections.append(("Robust phase condition (3.55)", [("figure", ("ratio", ratio(plant, cands, w, design.kp, design.kd), caption)), ("p", ver["design"].certificate.ratio.method)]))
     png, rows = step(plant, cands[:2])
     sections.append(("Step response", [("figure", ("step", png, "Step responses of G_d and of T")), ("table", (("", "final [m]", "overshoot", "max |y - y_Gd| / final"), rows))]))

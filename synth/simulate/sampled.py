@@ -21,7 +21,7 @@ import numpy as np
 
 from synth.criteria.sampled import law_realisation
 from synth.export.runtime import Controller, limit_command
-from synth.export.stock_runtime import StockController
+from synth.export.stock_runtime import StockServo
 from synth.model.law import discrete_law
 from synth.model.stock_law import StockDesign
 from synth.simulate.shared import RunSetup, integrate
@@ -77,28 +77,21 @@ class _Runtimes:
         return [ctrl.step(fe, xr, vr, x0) for ctrl in self.ctrls][active]
 
 
-class _Stock:
-    """The stock update (:class:`synth.export.stock_runtime.StockController`) and the robot's position loop, at rest at the start.
+def _stock(setup: RunSetup) -> StockServo:
+    """The stock update and the robot's loop (:class:`synth.export.stock_runtime.StockServo`) at rest at the start."""
+    rt = setup.problem.runtime
+    servo = StockServo(setup.variants[0], output_limit=rt.output_limit, rate_limit=rt.rate_limit)
+    xr, _, _ = setup.loop.measured(setup.loop.plant_state(setup.x0, setup.f0))
+    servo.settle(-setup.f0, xr, setup.setpoint(0.0), setup.f0)
+    return servo
 
-    ``F = kp (X_0 + p - X_r) + kd (v - V_r)``, ``(p, v)`` the update's output for ``x = X_r - X_0``.
-    """
 
-    def __init__(self, setup: RunSetup):
-        d, rt = setup.variants[0], setup.problem.runtime
-        self.ctrl = StockController(d.mass, d.damping_ratio, d.stiffness, d.filter_coefficient, d.sample_time)
-        xr, _, _ = setup.loop.measured(setup.loop.plant_state(setup.x0, setup.f0))
-        x_set = setup.setpoint(0.0)
-        self.ctrl.f, self.ctrl.p = -setup.f0, setup.f0 / d.kp + xr - x_set  # at rest: K x = f, kp (X_0 + p - X_r) = f0
-        self.kp, self.kd = d.kp, d.kd
-        self.output_limit = rt.output_limit
-        self.rate_step = None if rt.rate_limit is None else rt.rate_limit * rt.sample_time
-        self.last = limit_command(setup.f0, 0.0, rt.output_limit, None)[0]
+class _StockStep:
+    def __init__(self, servo: StockServo):
+        self.servo = servo
 
     def step(self, fe: float, xr: float, vr: float, x0: float, active: int) -> float:
-        p, v = self.ctrl.step(fe, xr - x0)
-        force, _ = limit_command(self.kp * (x0 + p - xr) + self.kd * (v - vr), self.last, self.output_limit, self.rate_step)
-        self.last = force
-        return force
+        return self.servo.step(fe, xr, vr, x0)
 
 
 def run_sampled(setup: RunSetup, *, runtime: bool = False) -> tuple[list, int]:
@@ -108,7 +101,7 @@ def run_sampled(setup: RunSetup, *, runtime: bool = False) -> tuple[list, int]:
     """
     rt = setup.problem.runtime
     if isinstance(setup.variants[0], StockDesign):
-        law, ts, delay = _Stock(setup), rt.sample_time, rt.delay_samples
+        law, ts, delay = _StockStep(_stock(setup)), rt.sample_time, rt.delay_samples
     else:
         laws = [
             discrete_law(setup.plant, d, sample_time=rt.sample_time, delay_samples=rt.delay_samples, method=rt.method, prewarp=rt.prewarp)
