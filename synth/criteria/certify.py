@@ -509,7 +509,11 @@ def ratio_certificate(plant: Plant, design: Design, *, w_min: float, w_max: floa
             best_r, best_w = val, at
     lim_lo, lim_hi = _tail_limits(plant, design)
     settle = lambda v, lim: abs(v - lim) <= 1e-2 * max(lim, 1e-3) + 1e-6  # noqa: E731
-    settled = settle(r[-1], lim_hi) and settle(r[0], lim_lo)
+    high = settle(r[-1], lim_hi)
+    if not high and isinstance(design, StockDesign) and lim_hi == 0.0:
+        # the stock law's ratio falls like 1/w (delta ~ kd G_b s, c - 1 ~ kd/(m s)): settled once it falls monotonically, far below 1
+        high = r[-1] <= 1e-3 and bool(np.all(np.diff(r[-points_per_decade:]) <= 0.0))
+    settled = high and settle(r[0], lim_lo)
     bad = r >= 1.0
     viol = []
     if bad.any():

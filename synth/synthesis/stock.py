@@ -236,6 +236,8 @@ def _refine(problem: Problem, plant: Plant, solver: "_Solver", y0: np.ndarray, g
     g = problem.grid
     w_obj, weights, kind = objective_weights(problem, plant)
     wall_req = problem.runtime.wall_stiffness is not None
+    if _scan_violation(problem, plant, _design_at(problem, y0), grid) > 0.0:
+        y0 = _feasible_continuous(problem, plant, y0, grid)
     start = _design_at(problem, y0)
     if wall_req and not sampled_holds(problem, plant, start):
         y0 = feasible_start(problem, plant, lambda y: _design_at(problem, y), y0, _box(problem))
@@ -273,6 +275,34 @@ def _refine(problem: Problem, plant: Plant, solver: "_Solver", y0: np.ndarray, g
     return (best[:3] if best is not None else last)
 
 
+def _feasible_continuous(problem: Problem, plant: Plant, y0: np.ndarray, grid: np.ndarray) -> np.ndarray:
+    """From ``y0``, Nelder-Mead on the worst violation of the criterion (and T's stability) on a coarse grid; ``y0`` if none is found."""
+    from scipy.optimize import minimize
+
+    from synth.synthesis.stock_sampled import _simplex
+
+    lo, hi = _box(problem)
+    w = np.geomspace(grid[0], grid[-1], 300)
+
+    def worst(y):
+        yc = np.clip(y, lo, hi)
+        return _scan_violation(problem, plant, _design_at(problem, yc), w) + 1e3 * float(np.sum((y - yc) ** 2))
+
+    res = minimize(worst, y0, method="Nelder-Mead", options={"xatol": 1e-4, "fatol": 1e-6, "maxfev": 600, "initial_simplex": _simplex(y0, lo, hi)})
+    y = np.clip(res.x, lo, hi)
+    return y if worst(y) < worst(y0) else y0
+
+
+def _scan_violation(problem: Problem, plant: Plant, design: StockDesign, w: np.ndarray) -> float:
+    """The worst violation on ``w``, or 1 plus the largest real part [1/s] of T's poles where T is unstable."""
+    from synth.model.loop import admittance_polys
+
+    worst_pole = max(float(np.max(np.roots(admittance_polys(p, modes, design)[1]).real)) for p, modes in plant.models())
+    if worst_pole >= 0.0:
+        return 1.0 + worst_pole
+    return float(np.max(stock_violation(problem, plant, design, w)))
+
+
 def _starts(problem: Problem, plant: Plant, grid: np.ndarray, count: int) -> list[np.ndarray]:
     """The naive setting, then the best of a deterministic Sobol scan of the box (least violation, then lowest J)."""
     lo, hi = _box(problem)
@@ -283,7 +313,7 @@ def _starts(problem: Problem, plant: Plant, grid: np.ndarray, count: int) -> lis
     ranked = []
     for i, y in enumerate(pts):
         d = _design_at(problem, y)
-        v = float(np.max(stock_violation(problem, plant, d, w)))
+        v = _scan_violation(problem, plant, d, w)
         ranked.append((max(v, 0.0), objective_value(plant, d, w_obj, weights, kind), i))
     ranked.sort()
     chosen = [pts[i] for _, _, i in ranked[:count]]
