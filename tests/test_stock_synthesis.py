@@ -69,14 +69,17 @@ def test_stock_design_is_verified_and_holds_in_independent_models(source, tmp_pa
         base = np.array([mode.mass, mode.damping, mode.stiffness])
         naive = naive_design(problem)
         assert any(independent_radius(naive, 6.0, base, k) >= 1.0 for k in np.geomspace(*problem.runtime.wall_stiffness, 61))
-    # the contact test (one-DOF, sampled, the runtime's arithmetic) settles at half the claimed upper wall, not at twice it
+    # the contact test (one-DOF, sampled, the runtime's arithmetic): at half the claimed upper wall the force's
+    # oscillation after the step dies away, at twice it does not (each second's peak-to-peak against the first's)
     top = result.sampled.stable_wall_range[1]
     if top < problem.runtime.wall_range[1] / 2:
         runs = {}
         for k in (top / 2, 2 * top):
-            exp = Experiment(wall_stiffness=k, initial_penetration=0.005, step=0.002, step_time=0.5, duration=2.0)
-            runs[k] = simulate(problem, d, experiment=exp, sampled=True).summary
-        assert runs[top / 2]["settled"] and not runs[2 * top]["settled"], runs
+            exp = Experiment(wall_stiffness=k, initial_penetration=0.005, step=0.002, step_time=0.5, duration=4.5)
+            p2p = [w["p2p"] for w in simulate(problem, d, experiment=exp, sampled=True).summary["force_p2p_windows"]]
+            runs[k] = p2p
+        assert runs[top / 2][-1] < 0.2 * runs[top / 2][0], runs
+        assert runs[2 * top][-1] > 0.5 * runs[2 * top][0], runs
     # controller.json keeps the parameters and reads back as the same design
     path = write_controller(result, tmp_path / "controller.json")
     back = load_controller(path)
