@@ -74,7 +74,7 @@ def sigma_tolerance(sample_time: float) -> float:
     return _Z_TOL / float(sample_time)
 
 
-def law_realisation(law: DiscreteLaw) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def law_realisation(law: DiscreteLaw | StockLaw) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """State-space ``(A, B, C, D)`` of the force path as the runtime runs it: the sensor's smoothing, then ``H(z)`` as a cascade of second-order sections.
 
     ``x[k+1] = A x[k] + B F_e[k]``, ``y[k] = C x[k] + D F_e[k]``; shapes

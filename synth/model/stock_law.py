@@ -78,11 +78,12 @@ class StockDesign(Design):
     (the law commands a position), ``sections`` empty (there is no Q).
     """
 
-    mass: float
-    damping_ratio: float
-    stiffness: float
-    filter_coefficient: float
-    sample_time: float
+    # defaults only to follow the base class's fields: __init__ sets and checks every one
+    mass: float = math.nan
+    damping_ratio: float = math.nan
+    stiffness: float = math.nan
+    filter_coefficient: float = math.nan
+    sample_time: float = math.nan
 
     def __init__(self, mass: float, damping_ratio: float, stiffness: float, filter_coefficient: float, *,
                  sample_time: float, kp: float, kd: float):
