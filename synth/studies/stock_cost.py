@@ -55,8 +55,8 @@ def seed_law_problem(problem: Problem) -> Problem:
     return load_problem(data)
 
 
-def _row(problem: Problem, label: str, design, status: str, objective: float, verdict) -> Row:
-    sampled = verdict.sampled
+def _row(problem: Problem, label: str, design, status: str, objective: float, verdict, sampled=None) -> Row:
+    sampled = verdict.sampled if sampled is None else sampled
     cert = verdict.certificate
     margins = None if sampled is None or sampled.margins is None else sampled.margins["changes"]["arm_mass"]
     if hasattr(design, "admittance"):
@@ -80,7 +80,7 @@ def rows_of(problem: Problem) -> list[Row]:
     seed = synthesize(seed_problem)
     naive = naive_design(problem, 0.05)
     nv = assess(problem, naive, sampled=True, margins=True)
-    out = [_row(problem, "stock, designed", stock.design, stock.status, stock.objective, stock.verdict)]
+    out = [_row(problem, "stock, designed", stock.design, stock.status, stock.objective, stock.verdict, stock.sampled)]
     if seed.design is not None:
         sv = assess(seed_problem, seed.design, sampled=True, margins=True)
         out.append(_row(problem, "seed law (lag Q)", seed.design, seed.status, seed.objective, sv))
