@@ -74,3 +74,26 @@ def test_naive_settings_are_unstable_where_the_issue_says():
         assert independent_radius(naive(c), 6.0, MODES[0], wall) > 1.0
         report = check_sampled(PLANT, naive(c), Runtime(sample_time=TS, delay_samples=1, wall_range=(1e2, 1e7)))
         assert any(lo < wall < hi for lo, hi in report.unstable_walls)
+
+
+@pytest.mark.parametrize("c, wall, delay", [(0.05, 3e3, 1), (1.0, 2e4, 1), (0.3, 1e5, 2), (0.3, 1e3, 0)])
+def test_characteristic_value_vanishes_at_the_loop_eigenvalues(c, wall, delay):
+    """a(z) of the optimiser's sampled constraint is zero at every eigenvalue of the loop that is not a plant pole."""
+    from synth.criteria.sampled import _loop_from_discrete, discretised_walls, loop_responses
+    from synth.model.stock_law import stock_law
+    from synth.synthesis.stock_sampled import _value
+
+    d = naive(c)
+    law = stock_law(d, delay_samples=delay)
+    phi, gam, cm = discretised_walls(PLANT, MODES, np.array([wall]), TS)[0]
+    ev = np.linalg.eigvals(_loop_from_discrete(phi, gam, cm, law, law.realisation))
+    plant_poles = np.linalg.eigvals(phi)
+    ev = np.array([z for z in ev if np.min(np.abs(plant_poles - z)) > 1e-6 and abs(z) > 1e-9])
+    # scaled by the same value at points of the same modulus and no root: relative smallness
+    px, pv, pf = loop_responses(phi, gam, cm, ev)
+    at_roots = np.abs(_value(d, ev, px, pv, pf, delay))
+    ref_z = ev * np.exp(0.05j)
+    px, pv, pf = loop_responses(phi, gam, cm, ref_z)
+    ref = np.abs(_value(d, ref_z, px, pv, pf, delay))
+    assert ev.size >= 3
+    assert np.all(at_roots < 1e-6 * ref), at_roots / ref
