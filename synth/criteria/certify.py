@@ -27,6 +27,7 @@ import numpy as np
 from synth.model.law import force_path
 from synth.model.loop import Design, Plant, admittance_polys, base_polys, c_polys, delta_polys, filter_polys, frequency_data, mass_groups, prefilter_polys, ratio
 from synth.model.scalar_search import minimize_bounded
+from synth.model.stock_law import StockDesign
 from synth.model.unique import unique
 from synth.problem.kinds import Phase, Scheme
 
@@ -448,8 +449,8 @@ def _tail_limits(plant: Plant, design: Design) -> tuple[float, float]:
     for modes in plant.modes:
         dn, dd = delta_polys(plant, modes, design)
         rel = dd.size - dn.size  # delta ~ (dn0/dd0) / s^rel
-        if rel >= 1 and plant.general and abs(c0 - 1.0) <= 1e-12:
-            # a force filter: c -> 1 like 1/s, so d(c) -> 1 while delta -> 0
+        if rel >= 1 and (plant.general or isinstance(design, StockDesign)) and abs(c0 - 1.0) <= 1e-12:
+            # a force filter (or the stock law, c - 1 ~ kd/(m s)): c -> 1 like 1/s, so d(c) -> 1 while delta -> 0
             lim = 0.0
         elif rel == 1:
             d1 = abs(dn[0] / dd[0])
@@ -508,7 +509,11 @@ def ratio_certificate(plant: Plant, design: Design, *, w_min: float, w_max: floa
             best_r, best_w = val, at
     lim_lo, lim_hi = _tail_limits(plant, design)
     settle = lambda v, lim: abs(v - lim) <= 1e-2 * max(lim, 1e-3) + 1e-6  # noqa: E731
-    settled = settle(r[-1], lim_hi) and settle(r[0], lim_lo)
+    high = settle(r[-1], lim_hi)
+    if not high and isinstance(design, StockDesign) and lim_hi == 0.0:
+        # the stock law's ratio falls like 1/w (delta ~ kd G_b s, c - 1 ~ kd/(m s)): settled once it falls monotonically, far below 1
+        high = r[-1] <= 1e-3 and bool(np.all(np.diff(r[-points_per_decade:]) <= 0.0))
+    settled = high and settle(r[0], lim_lo)
     bad = r >= 1.0
     viol = []
     if bad.any():
@@ -526,7 +531,15 @@ def ratio_certificate(plant: Plant, design: Design, *, w_min: float, w_max: floa
 
 
 def block_checks(plant: Plant, design: Design) -> tuple[BlockCheck, ...]:
-    """Stability (and properness) of ``Q``, ``Q^-1``, ``G_f`` or the force feed-forward, and ``H``."""
+    """Stability (and properness) of ``Q``, ``Q^-1``, ``G_f`` or the force feed-forward, and ``H``.
+
+    A stock design (:class:`synth.model.stock_law.StockDesign`) has two blocks instead: the
+    smoothing's equivalent ``F_f = 1/(tau s + 1)`` and the admittance ``1/(M s^2 + D s + K)``.
+    """
+    if isinstance(design, StockDesign):
+        ff = np.array([design.tau, 1.0]) if design.tau > 0 else np.array([1.0])
+        return (BlockCheck("F_f", *is_stable(ff), True),
+                BlockCheck("1/Z", *is_stable(np.array([design.mass, design.damping, design.stiffness])), True))
     nq, dq = filter_polys(design)
     nq, dq = np.trim_zeros(nq, "f"), np.trim_zeros(dq, "f")
     out = [

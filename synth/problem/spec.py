@@ -29,6 +29,7 @@ from pydantic import (
 
 from synth.errors import ProblemError
 from synth.problem import limits
+from synth.problem.admittance import Admittance, Law, check_law
 from synth.problem.kinds import Environment, Method, Phase, Scheme, Structure
 from synth.problem.yaml_reader import read_yaml as _read_yaml_strict
 
@@ -767,13 +768,19 @@ class Problem(_Frozen):
     runtime: Runtime = Runtime()
     experiment: Experiment = Experiment()
     ros2: Annotated[str, BeforeValidator(_ros2_text), PlainSerializer(_ros2_mapping, return_type=dict)] | None = None
+    #: ``seed`` (default): the seed's law with Q; ``admittance_controller``: the stock ros2_control law
+    law: Law = "seed"
+    #: the stock law's parameters to design (:class:`synth.problem.admittance.Admittance`); None: its defaults
+    admittance: Admittance | None = None
 
     @model_serializer(mode="wrap")
-    def _ros2_when_given(self, handler: SerializerFunctionWrapHandler) -> dict:
+    def _optional_keys_when_given(self, handler: SerializerFunctionWrapHandler) -> dict:
+        # a problem without ROS 2 keys, of the seed's law, dumps as before those keys existed
         data = handler(self)
-        if self.ros2 is None:  # a problem without ROS 2 keys dumps as before the key existed
-            data.pop("ros2", None)
-        return data
+        drop = {"ros2"} if self.ros2 is None else set()
+        if self.law == "seed":
+            drop |= {"law", "admittance"}
+        return {k: v for k, v in data.items() if k not in drop}
 
     @property
     def ros2_keys(self) -> dict:
@@ -782,6 +789,7 @@ class Problem(_Frozen):
 
     @model_validator(mode="after")
     def _consistent(self) -> "Problem":
+        check_law(self)
         if self.scheme is Scheme.FORCE and self.servo is not None:
             raise ProblemError("servo", "is given for a force-based problem", "remove the servo block or set scheme: position")
         if self.scheme is Scheme.POSITION and self.servo is None:

@@ -21,7 +21,9 @@ import numpy as np
 
 from synth.criteria.sampled import law_realisation
 from synth.export.runtime import Controller, limit_command
+from synth.export.stock_runtime import StockServo
 from synth.model.law import discrete_law
+from synth.model.stock_law import StockDesign
 from synth.simulate.shared import RunSetup, integrate
 
 __all__ = ["run_sampled"]
@@ -75,15 +77,38 @@ class _Runtimes:
         return [ctrl.step(fe, xr, vr, x0) for ctrl in self.ctrls][active]
 
 
-def run_sampled(setup: RunSetup, *, runtime: bool = False) -> tuple[list, int]:
-    """Run the contact test of ``setup`` with the sampled controller; returns the recorded rows and the contact losses."""
+def _stock(setup: RunSetup) -> StockServo:
+    """The stock update and the robot's loop (:class:`synth.export.stock_runtime.StockServo`) at rest at the start."""
     rt = setup.problem.runtime
-    laws = [
-        discrete_law(setup.plant, d, sample_time=rt.sample_time, delay_samples=rt.delay_samples, method=rt.method, prewarp=rt.prewarp)
-        for d in setup.variants
-    ]
-    ts, delay = laws[0].sample_time, laws[0].delay_samples
-    law = (_Runtimes if runtime else _Realised)(laws, setup)
+    servo = StockServo(setup.variants[0], output_limit=rt.output_limit, rate_limit=rt.rate_limit)
+    xr, _, _ = setup.loop.measured(setup.loop.plant_state(setup.x0, setup.f0))
+    servo.settle(-setup.f0, xr, setup.setpoint(0.0), setup.f0)
+    return servo
+
+
+class _StockStep:
+    def __init__(self, servo: StockServo):
+        self.servo = servo
+
+    def step(self, fe: float, xr: float, vr: float, x0: float, active: int) -> float:
+        return self.servo.step(fe, xr, vr, x0)
+
+
+def run_sampled(setup: RunSetup, *, runtime: bool = False) -> tuple[list, int]:
+    """Run the contact test of ``setup`` with the sampled controller; returns the recorded rows and the contact losses.
+
+    A stock design runs the stock update (the runtime's arithmetic either way) and the robot's loop.
+    """
+    rt = setup.problem.runtime
+    if isinstance(setup.variants[0], StockDesign):
+        law, ts, delay = _StockStep(_stock(setup)), rt.sample_time, rt.delay_samples
+    else:
+        laws = [
+            discrete_law(setup.plant, d, sample_time=rt.sample_time, delay_samples=rt.delay_samples, method=rt.method, prewarp=rt.prewarp)
+            for d in setup.variants
+        ]
+        ts, delay = laws[0].sample_time, laws[0].delay_samples
+        law = (_Runtimes if runtime else _Realised)(laws, setup)
     loop, duration = setup.loop, setup.experiment.duration
     buffer = [setup.f0] * delay
     held = {"F": setup.f0, "x0": setup.setpoint(0.0), "i": setup.active(0.0)}  # zero-order hold of the applied force
