@@ -14,8 +14,7 @@ import pytest
 from conftest import ROOT, run_cli
 
 from synth.export import ros2_definition as definition
-from synth.export import write_exports
-from synth.export.ros2 import controller_parameters, read_parameters
+from synth.export.ros2 import controller_parameters, read_parameters, ros2_notes, ros2_parameters
 
 EXAMPLES = ROOT / "examples" / "ros2"
 EXAMPLE = EXAMPLES / "admittance_controller.yaml"
@@ -56,9 +55,9 @@ def test_a_stock_design_merged_into_the_example_loads_and_keeps_it(tmp_path, exa
         "discrete": {"sample_time": 1e-3, "delay_samples": 1},
         "admittance": {"mass": 3.5, "damping_ratio": 0.9, "stiffness": 2.0e4, "filter_coefficient": 0.2},
     }
-    report = write_exports(data, tmp_path, formats=("ros2",), axis="x", options={"ros2": {"theirs": str(EXAMPLE)}})
-    assert report.notes == [], "the example has every robot key and the manager already runs at 1000 Hz"
-    text = (tmp_path / "arm_ros2.yaml").read_text(encoding="utf-8")
+    text, ok, _, rate, exact = ros2_parameters(data, axis="x", theirs=EXAMPLE)
+    assert ok and (rate, exact) == (1000, True)
+    assert ros2_notes(data, text, theirs=EXAMPLE) == [], "the example has every robot key and the manager already runs at 1000 Hz"
     doc = read_parameters(text)
     params = doc["admittance_controller"]["ros__parameters"]
     assert definition.check_parameters(params) == []

@@ -10,16 +10,16 @@ here are hand-made in the shape ``controller.json`` has for the stock law
 from __future__ import annotations
 
 import copy
+import json
 import math
 import random
 
 import pytest
 import yaml
-from conftest import ROOT, run_cli, write_yaml
+from conftest import PROBLEMS, ROOT, run_cli, write_yaml
 
 from synth.errors import DesignError
 from synth.export import ros2_definition as definition
-from synth.export import write_exports
 from synth.export.ros2 import check_robot_keys, controller_parameters, read_parameters, ros2_notes, ros2_parameters
 
 EXAMPLES = ROOT / "examples" / "ros2"
@@ -351,12 +351,32 @@ def test_their_long_floats_read_back_exactly(tmp_path):
     assert params_of(out)["extra"] == values
 
 
-def test_write_exports_takes_their_file_and_the_set_lists_it(tmp_path):
-    report = write_exports(stock(), tmp_path, formats=("json", "ros2"), options={"ros2": {"theirs": str(THEIRS)}})
-    path = tmp_path / "lab_rig_stock_ros2.yaml"
-    assert path in report.paths and report.ros2 == (True, (), 500, True)
-    assert definition.check_parameters(params_of(path.read_text(encoding="utf-8"))) == []
-    assert any(n.startswith("ros2: controller_manager.update_rate is 500 Hz") for n in report.notes)
+def test_the_writer_takes_their_file_and_says_the_manager_rate_changed():
+    text, ok, reasons, rate, exact = ros2_parameters(stock(), theirs=THEIRS)
+    assert (ok, reasons, rate, exact) == (True, (), 500, True)
+    assert definition.check_parameters(params_of(text)) == []
+    assert any(n.startswith("ros2: controller_manager.update_rate is 500 Hz") for n in ros2_notes(stock(), text, theirs=THEIRS))
+
+
+@pytest.mark.slow
+def test_a_stock_design_run_and_exported_into_their_file_is_a_set_verify_proves(tmp_path):
+    out = tmp_path / "run"
+    code, _, err = run_cli("run", PROBLEMS / "stock-lab-rig.yaml", "--out", out)
+    assert code == 0, err
+    (path,) = out.glob("*_ros2.yaml")
+    assert definition.check_parameters(params_of(path.read_text(encoding="utf-8"))) != [], "robot keys empty: it must not load"
+    merged = tmp_path / "merged"
+    code, _, err = run_cli("export", out / "controller.json", "--format", "json,c,ros2", "--ros2-params", THEIRS, "--out", merged)
+    assert code == 0, err
+    (path,) = merged.glob("*_ros2.yaml")
+    params = params_of(path.read_text(encoding="utf-8"))
+    assert definition.check_parameters(params) == []
+    data = json.loads((merged / "controller.json").read_text(encoding="utf-8"))
+    a = data["admittance"]
+    assert (params["admittance"]["mass"][2], params["admittance"]["stiffness"][2]) == (a["mass"], a["stiffness"])
+    assert params["ft_sensor"]["filter_coefficient"] == a["filter_coefficient"]
+    code, _, err = run_cli("verify", merged / "controller.json")
+    assert code == 0, err
 
 
 # ---- the problem's ros2: section ----------------------------------------------------------------------------

@@ -19,7 +19,6 @@ import sys
 from pathlib import Path
 
 from synth.commands.output import add_output_options, emit_json, result, warn
-from synth.errors import DesignError
 
 __all__ = ["add_arguments", "run", "export_summary"]
 
@@ -69,6 +68,15 @@ def export_summary(data: dict) -> list[str]:
     from synth.export import settings_line
 
     disc = data["discrete"]
+    if disc is None:  # the stock law: its parameters, no discretised block
+        a = data["admittance"]
+        rt = data["problem"]["runtime"]
+        return [
+            f"controller   {data['problem']['name']} ({data['problem']['scheme']} scheme, law admittance_controller, status {data.get('status')})",
+            f"sampled      Ts = {rt['sample_time']:.6g} s, delay {rt['delay_samples']} sample(s), the stock update",
+            f"admittance   M = {a['mass']:.17g} kg, damping_ratio = {a['damping_ratio']:.17g}, K = {a['stiffness']:.17g} N/m, "
+            f"D = {a['damping']:.17g} N s/m, filter_coefficient = {a['filter_coefficient']:.17g}",
+        ]
     h = disc["force_path"]
     lines = [
         f"controller   {data['problem']['name']} ({data['problem']['scheme']} scheme, status {data.get('status')})",
@@ -83,40 +91,12 @@ def export_summary(data: dict) -> list[str]:
     return lines
 
 
-def _discrete_fields(data: dict) -> dict:
+def _discrete_fields(data: dict) -> dict | None:
     disc = data["discrete"]
+    if disc is None:
+        return None
     keys = ("sample_time", "method", "prewarp", "delay_samples", "law", "force_filter", "output_limit", "rate_limit")
     return {**{k: disc.get(k) for k in keys}, "kp": disc["servo"]["kp"], "kd": disc["servo"]["kd"], "sos": disc["force_path"]["sos"]}
-
-
-def _law_of(src: Path) -> str | None:
-    """The ``law`` a controller file records (None when it cannot be read here: the seed path reports why)."""
-    try:
-        from synth.controller.file import read_json
-
-        law = read_json(src).get("law")
-    except (DesignError, OSError):
-        return None
-    return law if isinstance(law, str) else None
-
-
-def _export_stock(args, src: Path, out: Path) -> int:
-    """The stock update's C runtime of a ``law: admittance_controller`` file, its status recomputed (``--force`` for an unverified one)."""
-    from synth.controller.file import load_controller
-    from synth.export.stock_c import write_stock_c
-    from synth.export.stock_runtime import StockController
-    from synth.verdict import assess
-
-    cf = load_controller(src)
-    verification = assess(cf.problem, cf.design, claimed_status=cf.claimed_status)
-    if not verification.holds and not args.force:
-        print(f"status       {verification.headline}", file=sys.stderr)
-        print("synth: error: the stock design is not verified; synth export --force writes its runtime stamped NOT VERIFIED", file=sys.stderr)
-        return 3
-    status = verification.status if verification.holds else "NOT VERIFIED"
-    paths = write_stock_c(StockController.from_dict(cf.data), out, problem_name=cf.problem.name, status=status)
-    result(args, [f"status       {verification.headline}", *(f"wrote {p}" for p in paths)])
-    return 0 if verification.holds else 3
 
 
 def run(args) -> int:
@@ -124,8 +104,6 @@ def run(args) -> int:
 
     src = Path(args.controller)
     out = Path(args.out) if args.out else src.parent
-    if _law_of(src) == "admittance_controller":
-        return _export_stock(args, src, out)
     data, verification, notes = reassess(src, sample_time=args.sample_time, method=args.method, prewarp=args.prewarp)
     try:
         report = write_exports(data, out, formats=args.format, axis=args.axis, force=args.force,

@@ -149,9 +149,7 @@ def run_set(result, out: Path, *, report: bool = False, quiet: bool = True) -> R
     data = result.to_dict()
     notes = []
     formats: tuple[str, ...] = ()
-    if result.design is not None and data.get("law") == "admittance_controller":
-        return _stock_set(result, data, out)
-    if result.design is not None and data.get("discrete") is None:
+    if result.design is not None and data.get("discrete") is None and result.problem.law == "seed":
         from synth.controller.file import discrete_for
 
         try:
@@ -167,22 +165,6 @@ def run_set(result, out: Path, *, report: bool = False, quiet: bool = True) -> R
     report = write_exports(data, out, formats=formats, extra=extra)
     files = sorted(report.paths, key=lambda p: p.name != "controller.json")
     return RunSet(tuple(files), tuple(notes + report.notes), tuple(out / n for n in report.removed))
-
-
-def _stock_set(result, data: dict, out: Path) -> RunSet:
-    """``controller.json`` and, for a verified design, the stock update's C runtime (:mod:`synth.export.stock_c`)."""
-    from synth.export import write_exports
-    from synth.export.stock_c import write_stock_c
-    from synth.export.stock_runtime import StockController
-
-    report = write_exports(data, out, formats=())
-    files = sorted(report.paths, key=lambda p: p.name != "controller.json")
-    notes = list(report.notes)
-    if result.status == "verified":
-        files += list(write_stock_c(StockController.from_dict(data), out, problem_name=result.problem.name, status=result.status))
-    else:
-        notes.append("runtime files not written: the design is not verified")
-    return RunSet(tuple(files), tuple(notes), tuple(out / n for n in report.removed))
 
 
 def write_run_set(result, out: Path) -> list[str]:

@@ -40,7 +40,7 @@ from synth.errors import DesignError
 from synth.export.manifest import REPORT_NAME, own_previous_files, sha256
 from synth.export.proof import check_export_set, expected_manifest_flags
 from synth.export.ros2 import ros2_notes
-from synth.export.targets import TARGETS, Ros2Target, settings_line
+from synth.export.targets import TARGETS, Ros2Target, is_stock, settings_line
 from synth.model.loop import plant_of
 from synth.problem.spec import load_problem
 from synth.verify import recomputed_content
@@ -127,7 +127,8 @@ def reassess(source, *, sample_time: float | None = None, method: str | None = N
         raise DesignError(f"controller {cf.problem.name!r} holds no design (status {cf.status}); nothing to export")
     problem = _with_runtime(cf.problem, sample_time, method, prewarp)
     plant = plant_of(problem) if problem is not cf.problem else cf.plant
-    discrete_for(problem, cf.design, plant=plant)  # unusable settings: the reason, before any analysis
+    if problem.law == "seed":  # the stock law runs its own update, no discretised block
+        discrete_for(problem, cf.design, plant=plant)  # unusable settings: the reason, before any analysis
     v = assess(problem, cf.design, margins=True)
     data = recomputed_content(ControllerFile(cf.path, cf.data, problem, plant, cf.design, problem), v)
     notes = []
@@ -226,7 +227,7 @@ def _check_request(data: dict, runtime: list[str], force: bool, extra: dict) -> 
     unknown = [f for f in runtime if f not in TARGETS]
     if unknown:
         raise DesignError(f"unknown export format {unknown[0]!r}; use {', '.join(known_formats())}")
-    if runtime and not data.get("discrete"):
+    if runtime and not data.get("discrete") and not is_stock(data):
         raise DesignError("the controller has no discrete section (no design to export)")
     if runtime and data.get("status") != "verified" and not force:
         raise NotVerified(

@@ -180,11 +180,7 @@ def ros2_parameters(
     """
     if axis not in AXES[:3]:
         raise DesignError(f"contact axis {axis!r} is not one of x, y, z; give --axis x, y or z")
-    disc = data.get("discrete")
-    if not disc:
-        raise DesignError(
-            "the controller has no discrete section; write it with synth run or synth export --format json"
-        )
+    disc = _sampling(data)
     ts = float(disc["sample_time"])
     rate, exact = _rate(ts)
     ok, reasons = expressible(data)
@@ -673,9 +669,20 @@ def _refuse_bad(params, stamp: str, theirs) -> None:
         raise DesignError(f"{source}: {issue.text}; admittance_controller refuses it: fix the robot's key")
 
 
+def _sampling(data: dict) -> dict:
+    """Sample time [s] and delay [samples]: the ``discrete`` section, or for the stock law (which has none) ``problem.runtime``."""
+    disc = data.get("discrete")
+    if isinstance(disc, dict) and disc:
+        return disc
+    if data.get("law") == "admittance_controller":
+        rt = (data.get("problem") or {}).get("runtime") or {}
+        return {"sample_time": rt.get("sample_time", 1e-3), "delay_samples": rt.get("delay_samples", 1)}
+    raise DesignError("the controller has no discrete section; write it with synth run or synth export --format json")
+
+
 def _stock_header(data: dict, axis: str, stamp: str, rate: int, theirs, params) -> list[str]:
     m, zeta, k, c = _design(data)
-    disc = data["discrete"]
+    disc = _sampling(data)
     name = str(data["problem"].get("name", ""))
     unfilled = [
         i.name for i in definition.issues(params) if i.kind in ("missing", "empty") and i.name in definition.ROBOT_KEYS

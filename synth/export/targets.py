@@ -40,6 +40,7 @@ __all__ = [
     "TARGETS",
     "register_target",
     "content_of",
+    "is_stock",
     "stamp_of",
     "settings_line",
 ]
@@ -55,6 +56,11 @@ def content_of(source) -> dict:
     if isinstance(source, dict):
         return source
     return load_controller(source).data
+
+
+def is_stock(data: dict) -> bool:
+    """Whether ``controller.json`` content is of the stock ``admittance_controller`` law (no ``discrete`` section)."""
+    return data.get("law") == "admittance_controller"
 
 
 def stamp_of(data: dict) -> str:
@@ -136,8 +142,15 @@ class CTarget(Target):
     def render(self, source, **options) -> dict[str, bytes]:
         self.check_options(options)
         data = content_of(source)
-        disc = _discrete(data)
         name = str(data["problem"]["name"])
+        h, c = self.file_names(name)
+        if is_stock(data):
+            from synth.export.stock_c import stock_c_sources
+            from synth.export.stock_runtime import StockController
+
+            _, header, code = stock_c_sources(StockController.from_dict(data), problem_name=name, status=str(data.get("status", "")))
+            return {h: header.encode("utf-8"), c: code.encode("utf-8")}
+        disc = _discrete(data)
         _, header, code = c_sources(
             Controller.from_dict(data),
             problem_name=name,
@@ -145,7 +158,6 @@ class CTarget(Target):
             settings=settings_line(disc),
             reason=stamp_of(data),
         )
-        h, c = self.file_names(name)
         return {h: header.encode("utf-8"), c: code.encode("utf-8")}
 
 
@@ -159,6 +171,9 @@ class CppTarget(Target):
     def render(self, source, **options) -> dict[str, bytes]:
         self.check_options(options)
         data = content_of(source)
+        if is_stock(data):
+            raise DesignError("the C++ class wraps the seed law's C controller; a law: admittance_controller design "
+                              "exports as C (--format c) and ROS 2 (--format ros2)")
         disc = _discrete(data)
         name = str(data["problem"]["name"])
         _, header, code = cpp_sources(
@@ -189,7 +204,8 @@ class Ros2Target(Target):
         """
         opts = self.check_options(options)
         data = content_of(source)
-        _discrete(data)
+        if not is_stock(data):
+            _discrete(data)
         text, ok, reasons, rate, exact = ros2_parameters(data, stamp=stamp_of(data), **opts)
         (name,) = self.file_names(str(data["problem"]["name"]))
         return {name: text.encode("utf-8")}, (ok, reasons, rate, exact)
