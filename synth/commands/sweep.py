@@ -1,4 +1,10 @@
-"""``synth sweep PROBLEM.yaml --set KEY=LO:HI:N [--set KEY=log:LO:HI:N ...] [--out DIR] [--workers N | --scheduler ADDRESS]``."""
+"""``synth sweep PROBLEM.yaml --set KEY=LO:HI:N [--set KEY=log:LO:HI:N ...] [--out DIR] [--workers N | --scheduler ADDRESS]``.
+
+Exit status: 0 when every point has a result and one at least is verified; 3 when a
+point has no result (its synthesis raised, or its worker died on it twice: its row says
+why) or none is verified; 2 for bad input or a sweep beyond :mod:`synth.limits`;
+130 interrupted (one line; the points done are kept).
+"""
 
 from __future__ import annotations
 
@@ -7,7 +13,7 @@ import sys
 import time
 from pathlib import Path
 
-from synth.commands.output import add_output_options, emit_json, quiet, result
+from synth.commands.output import add_output_options, emit_json, quiet, result, warn
 from synth.errors import ProblemError
 from synth.progress import bar, callback
 
@@ -19,8 +25,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--set", dest="axes", action="append", required=True, metavar="KEY=[log:]LO:HI:N", help="a dotted problem key and its N values, evenly or log-spaced (repeat for a product grid), e.g. servo.alpha=20:100:5, filter.tau.max=log:0.1:10:4")
     p.add_argument("--out", metavar="DIR", help="output folder (default results/<name>-sweep/); points already there are kept")
     where = p.add_mutually_exclusive_group()
-    where.add_argument("--workers", type=int, default=2, metavar="N", help="worker processes of a local Dask cluster (default 2)")
-    where.add_argument("--scheduler", metavar="ADDRESS", help="address of a running Dask scheduler instead, e.g. tcp://host:8786")
+    where.add_argument("--workers", type=int, default=2, metavar="N", help="worker processes of a local Dask cluster, one thread each (default 2; capped at the points and the cores)")
+    where.add_argument("--scheduler", metavar="ADDRESS", help="address of a running Dask scheduler instead, e.g. tcp://host:8786 (each worker runs one point at a time)")
     p.add_argument("--starts", type=int, default=3, help="optimiser starts per point, as for synth run (default 3)")
     from synth.synthesis.backends import BACKENDS
 
@@ -32,20 +38,19 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args) -> int:
     from synth.problem.spec import load_problem, safe_name
-    from synth.studies.sweep import parse_axis, sweep
+    from synth.studies.sweep import check_size, parse_axis, sweep
 
     t0 = time.perf_counter()
     axes = tuple(parse_axis(text) for text in args.axes)
+    total = check_size(axes)
     problem = load_problem(args.problem)
     if args.workers < 1:
         raise ProblemError("--workers", f"is {args.workers}", "give at least 1 worker process")
     out = Path(args.out) if args.out else Path("results") / f"{safe_name(problem.name)}-sweep"
-    total = 1
-    for axis in axes:
-        total *= len(axis.values)
     try:
         with bar(total, "sweep", quiet=quiet(args)) as prog:
-            res = sweep(args.problem, axes, out, workers=args.workers, scheduler=args.scheduler, starts=args.starts, backend=args.backend, progress=callback(prog), time_limit=args.time_limit)
+            res = sweep(args.problem, axes, out, workers=args.workers, scheduler=args.scheduler, starts=args.starts, backend=args.backend,
+                        progress=callback(prog), time_limit=args.time_limit, note=warn)
     except OSError as exc:  # an unwritable folder, a full disk: one line; the points done are kept
         print(f"synth: error: {out}: cannot be written ({exc.strerror or exc}); choose a writable --out folder", file=sys.stderr)
         return 2
@@ -57,4 +62,9 @@ def run(args) -> int:
     emit_json(args, {"problem": problem.name, "out": str(out), "points": len(res.rows), "skipped": res.skipped, **counts, "seconds": round(seconds, 3), "files": [str(res.csv), str(res.png)]})
     result(args, [f"{len(res.rows)} points ({res.skipped} already done): " + ", ".join(f"{n} {s}" for s, n in counts.items()) + f"; {seconds:.1f} s",
                   f"wrote {res.csv}, {res.png} and {len(res.rows) - counts['error']} controller.json under {out}"])
+    if counts["error"]:
+        first = next(r for r in res.rows if r is not None and r.status == "error")
+        print(f"synth: error: {counts['error']} of {len(res.rows)} points have no result (the first: {first.error[:200]}); "
+              f"their rows in {res.csv} say why; run the same command again to run them again", file=sys.stderr)
+        return 3
     return 0 if counts["verified"] else 3

@@ -5,33 +5,46 @@ An :class:`Axis` sets one dotted key of the problem's YAML mapping
 ``filter.tau.max``) to each of its values, in the key's own unit. The grid is the
 product of the axes, the last axis varying fastest; point ``i`` of it is written to
 ``out/point-<i>/controller.json`` (exactly what ``synth run`` writes for that problem)
-and ``out/point-<i>/point.json`` (its row; written last, so a point is done when that
-file exists and matches). ``out/sweep.csv`` holds one row a point, in grid order:
-the swept keys as written, then ``status``, ``J``, ``ratio`` (worst (3.55) ratio),
-``wall_max`` (stiffest wall [N/m] of the stable interval of the sampled loop that
-starts at the softest wall checked), ``seconds`` (of the point, on its worker) and
-``error``. A point whose synthesis raised is a row with its error.
+and ``out/point-<i>/point.json`` (its row, the digest of its problem and settings and
+the SHA-256 of its controller.json; written last). ``out/sweep.csv`` holds one row a
+point, in grid order: the swept keys as written, then ``status``, ``J``, ``ratio``
+(worst (3.55) ratio), ``wall_max`` (stiffest wall [N/m] of the stable interval of the
+sampled loop that starts at the softest wall checked), ``seconds`` (of the point, on its
+worker) and ``error``. A point whose synthesis raised, or whose worker died on it twice,
+is a row with its error and no result.
 
-Points run on ``dask.distributed``: a ``LocalCluster`` of worker processes (one
-thread each), whose workers write each point's files themselves, or an existing
-scheduler, whose results the client writes; a task holds a few points (at most 4,
-at least 16 tasks per worker), so that the client and the scheduler stay off the workers' cores. A worker is a long-lived process, so the
-compiled solver it builds for a problem structure (:mod:`synth.synthesis.backends.ipopt`)
-serves every later point of that structure.
+Points run on ``dask.distributed``, one at a time in each worker process (CasADi and
+IPOPT are not safe to share between threads: :func:`run_points` holds a lock of the
+process for each point): a ``LocalCluster`` of worker processes with one thread each,
+whose workers write each point's files themselves, or an existing scheduler, whose
+results the client writes. A task holds a few points (at most 4, at least 16 tasks per
+worker), so that the client and the scheduler stay off the workers' cores. A task whose
+worker dies is submitted again, one point a task, :data:`synth.limits.POINT_RETRIES`
+times. A worker is a long-lived process, so the compiled solver it builds for a problem
+structure (:mod:`synth.synthesis.backends.ipopt`) serves every later point of that structure.
+
+A sweep run again into the same folder keeps a point done before only when its files
+are proven again (:func:`recheck`): a designed point by :func:`synth.verify.verify` of
+its controller.json against the point's own problem, an infeasible one by running it
+again; anything else (edited, swapped, corrupt, an error) is run again.
 """
 
 from __future__ import annotations
 
 import copy
 import csv
+import functools
 import hashlib
 import io
 import itertools
 import json
 import logging
 import math
+import os
 import re
+import stat
 import tempfile
+import threading
 import time
 import warnings
 from dataclasses import dataclass
@@ -39,19 +52,40 @@ from pathlib import Path
 
 import numpy as np
 
+from synth import limits
 from synth.atomic import write_bytes_atomic, write_text_atomic
 from synth.errors import ProblemError
 from synth.plots import png, pyplot
+from synth.problem.limits import MAX_CONTROLLER_BYTES
 from synth.problem.spec import load_problem, read_yaml
 from synth.synthesis.core import synthesize
 from synth.version import __version__
 
-__all__ = ["COLUMNS", "Axis", "Row", "SweepResult", "grid", "parse_axis", "plot", "point_dir", "point_problem", "run_point", "run_points", "sweep", "write_csv"]
+__all__ = [
+    "COLUMNS",
+    "Axis",
+    "Row",
+    "SweepResult",
+    "check_size",
+    "cores",
+    "grid",
+    "parse_axis",
+    "plot",
+    "point_dir",
+    "point_problem",
+    "recheck",
+    "run_point",
+    "run_points",
+    "sweep",
+    "worker_count",
+    "write_csv",
+]
 
 #: columns of sweep.csv after the swept keys
 COLUMNS = ("status", "J", "ratio", "wall_max", "seconds", "error")
 _SEGMENT = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)((?:\[\d+\])*)$")
 _SPEC_FIX = "write KEY=LO:HI:N or KEY=log:LO:HI:N, e.g. servo.alpha=20:100:5"
+_SIZE_FIX = "sweep fewer values, or split the grid into several sweeps into different --out folders"
 
 
 @dataclass(frozen=True)
@@ -102,12 +136,26 @@ def parse_axis(text: str) -> Axis:
         raise ProblemError(f"--set {key}", f"{spec!r} is not LO:HI:N", _SPEC_FIX) from None
     if len(parts) != 3 or n < 1 or not (math.isfinite(lo) and math.isfinite(hi)) or (log and min(lo, hi) <= 0):
         raise ProblemError(f"--set {key}", f"{spec!r} needs finite LO, HI (> 0 with log) and N >= 1 values", _SPEC_FIX)
+    if n > limits.MAX_SWEEP_POINTS:  # before the values exist: N = 1e9 would be 8 GB of them
+        raise ProblemError(f"--set {key}", f"N = {n} is more than the {limits.MAX_SWEEP_POINTS} points a sweep may have", _SIZE_FIX)
     values = np.geomspace(lo, hi, n) if log else np.linspace(lo, hi, n)
     return Axis(key, _key_path(key), tuple(float(v) for v in values), log)
 
 
+def check_size(axes: tuple[Axis, ...]) -> int:
+    """The number of grid points of ``axes``; a :class:`ProblemError` beyond :mod:`synth.limits`' sweep limits."""
+    if len(axes) > limits.MAX_SWEEP_AXES:
+        raise ProblemError("--set", f"{len(axes)} keys is more than the {limits.MAX_SWEEP_AXES} a sweep may have", _SIZE_FIX)
+    total = math.prod(len(a.values) for a in axes)
+    if total > limits.MAX_SWEEP_POINTS:
+        sizes = " x ".join(str(len(a.values)) for a in axes)
+        raise ProblemError("--set", f"{sizes} = {total} points is more than the {limits.MAX_SWEEP_POINTS} a sweep may have", _SIZE_FIX)
+    return total
+
+
 def grid(axes: tuple[Axis, ...]) -> list[tuple[float, ...]]:
-    """The points of the product grid, the last axis varying fastest."""
+    """The points of the product grid, the last axis varying fastest (at most :data:`synth.limits.MAX_SWEEP_POINTS`)."""
+    check_size(tuple(axes))
     return list(itertools.product(*(a.values for a in axes)))
 
 
@@ -249,15 +297,116 @@ def point_dir(out: Path, index: int, total: int) -> Path:
     return Path(out) / f"point-{index:0{len(str(max(total - 1, 0)))}d}"
 
 
-def _done_row(folder: Path, digest: str) -> Row | None:
-    """The row stored in ``folder`` when it belongs to this point and is complete, else None."""
+#: the keys of a point.json, each once
+_POINT_KEYS = frozenset({"digest", "values", "status", "objective", "ratio", "wall_max", "seconds", "error", "controller_sha256"})
+#: statuses of a point with a controller.json
+_WITH_FILE = ("verified", "unverified", "infeasible")
+#: relative agreement of a stored figure with its recomputation: the same code on the same
+#: design gives the same bits; the margins allow a BLAS of another build (ratio, J) and the
+#: wall bisection's 1e-7 relative tolerance (wall_max)
+_RTOL = {"objective": 1e-9, "ratio": 1e-9, "wall_max": 1e-6}
+
+
+def _read_bounded(path: Path, limit: int) -> bytes:
+    """The bytes of a regular file (not a link) of at most ``limit`` bytes; ValueError otherwise."""
+    info = os.lstat(path)
+    if not stat.S_ISREG(info.st_mode) or info.st_size > limit:
+        raise ValueError(f"{path} is not a regular file of at most {limit} bytes")
+    with open(path, "rb") as fh:
+        data = fh.read(limit + 1)
+    if len(data) > limit:
+        raise ValueError(f"{path} is larger than {limit} bytes")
+    return data
+
+
+def _stored(folder: Path, digest: str) -> tuple[bytes, bytes | None] | None:
+    """The point.json and controller.json bytes of a point done before with this digest, else None.
+
+    Only the digest is looked at here; :func:`recheck` (on a worker) decides whether they hold.
+    """
     try:
-        stored = json.loads((folder / "point.json").read_text(encoding="utf-8"))
-        if stored["digest"] != digest or (stored["status"] != "error" and not (folder / "controller.json").is_file()):
+        raw = _read_bounded(folder / "point.json", limits.MAX_POINT_BYTES)
+        stored = json.loads(raw)
+        if not isinstance(stored, dict) or stored.get("digest") != digest:
             return None
-        return Row(tuple(stored["values"]), stored["status"], stored["objective"], stored["ratio"], stored["wall_max"], stored["seconds"], stored["error"])
-    except (OSError, ValueError, KeyError, TypeError):
+        with_file = stored.get("status") in _WITH_FILE
+        return raw, _read_bounded(folder / "controller.json", MAX_CONTROLLER_BYTES) if with_file else None
+    except (OSError, ValueError):  # absent, unreadable, not JSON (UnicodeDecodeError is a ValueError)
         return None
+
+
+def _number(value) -> bool:
+    return value is None or (isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value))
+
+
+def _well_formed(row, digest: str, values) -> bool:
+    """Whether ``row`` (a point.json read back) has exactly the keys and types :func:`_store` writes, for this point."""
+    if not isinstance(row, dict) or set(row) != _POINT_KEYS or row["digest"] != digest:
+        return False
+    if not isinstance(row["values"], list) or len(row["values"]) != len(values) or not all(_number(v) and v is not None for v in row["values"]):
+        return False
+    if [float(v) for v in row["values"]] != [float(v) for v in values]:
+        return False
+    numbers = all(_number(row[k]) for k in ("objective", "ratio", "wall_max")) and _number(row["seconds"]) and row["seconds"] is not None
+    return numbers and row["status"] in _WITH_FILE and isinstance(row["error"], str) and isinstance(row["controller_sha256"], str)
+
+
+def _agree(row: dict, fresh: dict) -> bool:
+    """Whether the stored row says what the recomputation ``fresh`` found (status exactly, figures to :data:`_RTOL`)."""
+    if row["status"] != fresh["status"] or row["error"] != fresh["error"]:
+        return False
+    for key, rtol in _RTOL.items():
+        a, b = row[key], fresh[key]
+        if (a is None) != (b is None) or (a is not None and not math.isclose(a, b, rel_tol=rtol, abs_tol=0.0)):
+            return False
+    return True
+
+
+def _designed_fields(data: dict, controller: bytes) -> dict:
+    """Status, J, ratio and wall_max of a controller.json, recomputed: its file verified against the point's own problem."""
+    from synth.synthesis.objective import score
+    from synth.verify import verify
+
+    content = json.loads(controller)
+    problem = load_problem(data)
+    if not isinstance(content, dict) or load_problem(content.get("problem")) != problem:
+        raise ValueError("controller.json is not the design of this point's problem")
+    v = verify(content)
+    held = None if v.sampled is None else v.sampled.stable_wall_range
+    fields = {"status": v.status, "objective": score(problem, v.design), "ratio": v.certificate.ratio.max_ratio}
+    return {**fields, "wall_max": None if held is None else held[1], "error": ""}
+
+
+def recheck(data: dict, digest: str, values, stored: tuple[bytes, bytes | None], run) -> tuple[dict | None, dict | None]:
+    """Whether a point done before holds: ``(kept, fresh)``.
+
+    ``kept`` is the stored outcome when its point.json is well formed, names this point
+    (digest, values) and the SHA-256 of the controller.json beside it, and says what a
+    recomputation finds: :func:`synth.verify.verify` of that controller.json for a design
+    (with J from the design), the point run again (``run(data)``) for an infeasible one.
+    Otherwise ``kept`` is None, and ``fresh`` is the outcome of the run when one was made
+    (to be stored), else None. A corrupt or unreadable file is not an error: the point runs.
+    """
+    point_bytes, controller = stored
+    fresh = None
+    try:
+        row = json.loads(point_bytes)
+        if not _well_formed(row, digest, values) or controller is None:
+            return None, None
+        if hashlib.sha256(controller).hexdigest() != row["controller_sha256"]:
+            return None, None
+        if row["status"] == "infeasible":
+            fresh = run(data)
+            same = fresh["controller"] is not None and hashlib.sha256(fresh["controller"]).hexdigest() == row["controller_sha256"]
+            return ({**_outcome_of(row), "kept": True} if same and _agree(row, fresh) else None), fresh
+        kept = _agree(row, _designed_fields(data, controller))
+    except Exception:  # noqa: BLE001 - a file that does not read back or verify is run again, never fatal
+        return None, fresh
+    return ({**_outcome_of(row), "kept": True} if kept else None), None
+
+
+def _outcome_of(row: dict) -> dict:
+    return {k: row[k] for k in ("status", "objective", "ratio", "wall_max", "seconds", "error")} | {"controller": None}
 
 
 def _row(values, outcome: dict) -> Row:
@@ -266,9 +415,12 @@ def _row(values, outcome: dict) -> Row:
 
 def _store(folder: Path, digest: str, values, outcome: dict) -> Row:
     row = _row(values, outcome)
-    if outcome["controller"] is not None:
-        write_bytes_atomic(folder / "controller.json", outcome["controller"])
-    fields = {"digest": digest, "values": list(row.values), "status": row.status, "objective": row.objective, "ratio": row.ratio, "wall_max": row.wall_max, "seconds": row.seconds, "error": row.error}
+    controller = outcome["controller"]
+    if controller is not None:
+        write_bytes_atomic(folder / "controller.json", controller)
+    fields = {"digest": digest, "values": list(row.values), "status": row.status, "objective": row.objective, "ratio": row.ratio,
+              "wall_max": row.wall_max, "seconds": row.seconds, "error": row.error,
+              "controller_sha256": None if controller is None else hashlib.sha256(controller).hexdigest()}
     write_text_atomic(folder / "point.json", json.dumps(fields, indent=1, allow_nan=False) + "\n")
     return row
 
@@ -282,19 +434,83 @@ def write_csv(path: Path, axes: tuple[Axis, ...], rows) -> Path:
     return write_text_atomic(path, buf.getvalue())
 
 
-def _client(workers: int, scheduler: str | None):
-    """A ``dask.distributed`` client: to ``scheduler``, or to a new local cluster of worker processes."""
+def cores() -> int:
+    """The CPU cores this process may run on."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):
+        return max(1, os.cpu_count() or 1)
+
+
+def worker_count(requested: int, points: int) -> tuple[int, str]:
+    """``(workers, note)``: ``requested`` capped at the points and at :func:`cores`; the note says so when capped.
+
+    A worker beyond the cores only competes for them (each point is one process's
+    CPU-bound work), and one beyond the points has nothing to do but start.
+    """
+    cap = max(1, min(int(requested), int(points), cores()))
+    if cap >= requested:
+        return int(requested), ""
+    why = f"{points} point{'s' if points != 1 else ''}" if cap == points else f"{cores()} cores"
+    return cap, f"--workers {requested} capped to {cap} ({why})"
+
+
+def _ignore_sigint(worker=None) -> None:
+    import signal
+
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _quiet_plugin():
+    """A worker plugin by which each worker process (a restarted one too) ignores SIGINT.
+
+    Every process of the terminal's process group gets the SIGINT of a Ctrl-C, and each
+    worker would print its own traceback; the sweep's own process stops and closes the cluster.
+    """
+    from distributed import WorkerPlugin  # heavy optional library
+
+    class IgnoreSigint(WorkerPlugin):
+        name = "synth-sweep-ignore-sigint"
+
+        def setup(self, worker) -> None:
+            _ignore_sigint(worker)
+
+    return IgnoreSigint()
+
+
+def _client(workers: int, scheduler: str | None, note):
+    """A ``dask.distributed`` client and its worker count: to ``scheduler``, or to a new local cluster of worker processes."""
     try:
         from distributed import Client, LocalCluster  # heavy optional library
     except ImportError:
         raise ProblemError("--workers", "dask.distributed is not installed", "pip install 'synth[dask]'") from None
     if scheduler is not None:
-        try:
-            return Client(scheduler, timeout="10s")
-        except (OSError, TimeoutError, ValueError) as exc:
-            raise ProblemError("--scheduler", f"cannot reach {scheduler!r} ({exc})", "give the address of a running dask scheduler, e.g. tcp://host:8786") from None
-    cluster = LocalCluster(n_workers=max(1, int(workers)), threads_per_worker=1, processes=True, dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR)
-    return Client(cluster)
+        return _remote(Client, scheduler, note)
+    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address="127.0.0.1:0",
+                           silence_logs=logging.CRITICAL, scheduler_kwargs={"allowed_failures": 0})
+    client = Client(cluster)
+    client.register_plugin(_quiet_plugin())
+    return client, workers
+
+
+def _remote(Client, scheduler: str, note):
+    """A client of an existing scheduler with at least one worker, and its number of workers (one point at a time each)."""
+    try:
+        client = Client(scheduler, timeout="10s")
+    except (OSError, TimeoutError, ValueError) as exc:
+        raise ProblemError("--scheduler", f"cannot reach {scheduler!r} ({exc})", "give the address of a running dask scheduler, e.g. tcp://host:8786") from None
+    try:
+        client.wait_for_workers(1, timeout=30)
+    except TimeoutError:
+        client.close()
+        raise ProblemError("--scheduler", f"{scheduler!r} has no worker", f"start one: dask worker {scheduler} --nthreads 1") from None
+    threads = client.nthreads()
+    many = sum(n > 1 for n in threads.values())
+    if many and note is not None:
+        note(f"{many} of the {len(threads)} workers of {scheduler} have more than one thread; each runs one point at a time "
+             "(CasADi and IPOPT are not thread-safe): start them with dask worker --nthreads 1 to keep no thread idle")
+    return client, len(threads)
 
 
 def sweep(
@@ -308,6 +524,8 @@ def sweep(
     backend: str = "ipopt",
     progress=None,
     time_limit: float | None = None,
+    note=None,
+    point=None,
 ) -> SweepResult:
     """Run one synthesis per grid point on Dask, writing what the module docstring lists.
 
@@ -316,12 +534,14 @@ def sweep(
     problem : path or dict
         The problem file (or its mapping), before the swept keys are set.
     axes : tuple of Axis
-        The swept keys (:func:`parse_axis`), at least one, each key once.
+        The swept keys (:func:`parse_axis`), at least one, each key once, at most
+        :data:`synth.limits.MAX_SWEEP_POINTS` points in all.
     out : path
         Output folder; points already written there for the same problem and
-        settings are kept, not run again.
+        settings are kept, not run again, when :func:`recheck` proves them.
     workers : int
-        Worker processes of the local cluster (ignored with ``scheduler``).
+        Worker processes of the local cluster (ignored with ``scheduler``), capped
+        at the points and the cores (:func:`worker_count`).
     scheduler : str, optional
         Address of an existing Dask scheduler whose workers have ``synth`` installed.
     starts, backend
@@ -331,15 +551,22 @@ def sweep(
         a point that would run on is cut there, so one hard point cannot hold up the sweep.
     progress : callable, optional
         ``progress(done, total, note)`` after each point.
+    note : callable, optional
+        ``note(text)`` for what the user should know before the points run (a capped
+        worker count, workers of several threads).
+    point : callable, optional
+        ``point(data, starts=, backend=, time_limit=) -> outcome``, run for each point
+        on the workers (default :func:`run_point`); it must be importable or picklable there.
 
     Raises
     ------
     ProblemError
-        A bad key or value, found before anything runs or is written.
+        A bad key or value, or a sweep beyond the limits, found before anything runs or is written.
     """
     axes = tuple(axes)
     if not axes or len({a.key for a in axes}) != len(axes):
         raise ProblemError("--set", "needs at least one key, each key once", _SPEC_FIX)
+    check_size(axes)
     base = read_yaml(problem) if isinstance(problem, (str, Path)) else problem
     if not isinstance(base, dict):
         raise ProblemError(str(problem), "is not a mapping of problem keys", "give a problem file")
@@ -349,21 +576,34 @@ def sweep(
     points = grid(axes)
     problems = _validated(base, axes, points)
     out = Path(out)
-    digests = [_digest(d, starts, backend, time_limit) for d in problems]
-    folders = [point_dir(out, i, len(points)) for i in range(len(points))]
-    rows: list[Row | None] = [_done_row(f, h) for f, h in zip(folders, digests)]
-    skipped = sum(r is not None for r in rows)
-    todo = [i for i, r in enumerate(rows) if r is None]
+    plan = _Plan(problems, points, [point_dir(out, i, len(points)) for i in range(len(points))],
+                 [_digest(d, starts, backend, time_limit) for d in problems])
+    stored = [_stored(f, h) for f, h in zip(plan.folders, plan.digests)]
+    rows: list[Row | None] = [None] * len(points)
     csv_path = out / "sweep.csv"
     if progress is not None:
-        progress(skipped, len(points), f"{skipped} already done" if skipped else "")
+        found = sum(s is not None for s in stored)
+        progress(0, len(points), f"{found} done before, to check" if found else "")
+    settings = {"starts": starts, "backend": backend, "time_limit": time_limit, "point": point or run_point}
     try:
-        if todo:
-            _run_todo(problems, points, folders, digests, rows, todo, csv_path, axes, workers=workers, scheduler=scheduler, starts=starts, backend=backend, progress=progress, time_limit=time_limit)
+        kept = _run_all(plan, stored, rows, settings, csv_path, axes, workers=workers, scheduler=scheduler, progress=progress, note=note)
     finally:  # interrupted too: the rows done so far, in grid order
         write_csv(csv_path, axes, rows)
     png = plot(out / "sweep.png", axes, rows)
-    return SweepResult(axes, tuple(rows), skipped, csv_path, png)
+    return SweepResult(axes, tuple(rows), kept, csv_path, png)
+
+
+@dataclass(frozen=True)
+class _Plan:
+    """Each point's problem mapping, grid values, folder and digest, in grid order."""
+
+    problems: list
+    points: list
+    folders: list
+    digests: list
+
+    def item(self, i: int, stored) -> tuple:
+        return (i, self.problems[i], str(self.folders[i]), self.digests[i], self.points[i], stored)
 
 
 def _batches(todo: list[int], workers: int) -> list[list[int]]:
@@ -377,62 +617,106 @@ def _batches(todo: list[int], workers: int) -> list[list[int]]:
     return [todo[i : i + size] for i in range(0, len(todo), size)]
 
 
-def run_points(items, *, starts: int = 3, backend: str = "ipopt", store: bool = False, time_limit: float | None = None) -> list[tuple[int, dict]]:
+#: one point at a time in a worker process, whatever its threads: CasADi and IPOPT are not thread-safe
+_POINT_LOCK = threading.Lock()
+
+
+def run_points(items, *, starts: int = 3, backend: str = "ipopt", store: bool = False, time_limit: float | None = None, point=None) -> list[tuple[int, dict]]:
     """Synthesise several points in one worker task: ``(index, outcome)`` per item, in order.
 
-    ``items`` holds ``(index, data, folder, digest, values)``. With ``store`` the worker
-    writes each point's files itself (:func:`_store`: a worker of a local cluster sees the
-    output folder) and returns its row without the controller bytes; otherwise the client
-    writes them.
+    ``items`` holds ``(index, data, folder, digest, values, stored)``, ``stored`` the bytes
+    of a point done before (:func:`recheck`) or None. Each point holds the process's lock
+    while it runs, so that a worker of several threads runs one point at a time. With
+    ``store`` the worker writes each point's files itself (:func:`_store`: a worker of a
+    local cluster sees the output folder) and returns its row without the controller
+    bytes; otherwise the client writes them.
     """
+    run = functools.partial(point or run_point, starts=starts, backend=backend, time_limit=time_limit)
     out = []
-    for index, data, folder, digest, values in items:
-        outcome = run_point(data, starts=starts, backend=backend, time_limit=time_limit)
-        if store:
+    for index, data, folder, digest, values, stored in items:
+        with _POINT_LOCK:
+            kept, outcome = recheck(data, digest, values, stored, run) if stored is not None else (None, None)
+            outcome = kept or outcome or run(data)
+        if store and not outcome.get("kept"):
             _store(Path(folder), digest, values, outcome)
             outcome = {**outcome, "controller": None, "stored": True}
         out.append((index, outcome))
     return out
 
 
-def _run_todo(problems, points, folders, digests, rows, todo, csv_path, axes, *, workers, scheduler, starts, backend, progress, time_limit=None):
-    from distributed import as_completed  # heavy optional library
-
-    client = _client(workers, scheduler)
+def _run_all(plan: _Plan, stored, rows, settings, csv_path, axes, *, workers, scheduler, progress, note) -> int:
+    """Run (or recheck) every point on a cluster; the rows in place; the number of points kept."""
+    if scheduler is None:
+        workers, capped = worker_count(workers, len(plan.points))
+        if capped and note is not None:
+            note(capped)
+    client, slots = _client(workers, scheduler, note)
     store = scheduler is None  # the local cluster's workers share this machine's files
     try:
-        slots = sum(client.nthreads().values()) if scheduler is not None else workers
-        futures = {}
-        for batch in _batches(todo, slots):
-            items = [(i, problems[i], str(folders[i]), digests[i], points[i]) for i in batch]
-            key = f"synth-points-{digests[batch[0]][:16]}-{batch[0]}-{len(batch)}"
-            futures[client.submit(run_points, items, starts=starts, backend=backend, store=store, time_limit=time_limit, pure=False, key=key)] = batch
-        last_csv = time.monotonic()
-        for future in as_completed(futures):
-            try:
-                done = future.result()
-            except Exception as exc:  # noqa: BLE001 - the worker was lost: rows now, run again on resume
-                error = f"{type(exc).__name__}: {exc}".splitlines()[0]
-                done = [(i, {"lost": error}) for i in futures[future]]
-            for i, outcome in done:
-                rows[i] = _row_of(folders[i], digests[i], points[i], outcome)
-            if progress is not None:
-                progress(sum(r is not None for r in rows), len(points), "points")
-            if time.monotonic() - last_csv > 2.0:
-                write_csv(csv_path, axes, rows)
-                last_csv = time.monotonic()
+        return _collect(client, plan, stored, rows, settings, store, slots, _flusher(csv_path, axes, rows), progress)
     finally:
-        cluster = client.cluster
-        client.close()
-        if cluster is not None:
-            cluster.close()
+        _close(client)
+
+
+def _close(client) -> None:
+    cluster = client.cluster
+    client.close()
+    if cluster is not None:
+        cluster.close()
+
+
+def _collect(client, plan: _Plan, stored, rows, settings, store: bool, slots: int, flush, progress) -> int:
+    """Submit the points in batches, collect them as they finish, each lost point once more on its own."""
+    from distributed import as_completed  # heavy optional library
+
+    def submit(indices, attempt):
+        items = [plan.item(i, stored[i]) for i in indices]
+        key = f"synth-points-{plan.digests[indices[0]][:16]}-{indices[0]}-{len(indices)}-{attempt}"
+        future = client.submit(run_points, items, store=store, pure=False, key=key, **settings)
+        futures[future] = (indices, attempt)
+        return future
+
+    futures: dict = {}
+    pending = as_completed([submit(batch, 0) for batch in _batches(list(range(len(plan.points))), slots)])
+    kept = 0
+    for future in pending:
+        indices, attempt = futures.pop(future)
+        try:
+            done = future.result()
+        except Exception as exc:  # noqa: BLE001 - the worker died or was lost (a point's own failure is its row)
+            error = f"{type(exc).__name__}: {exc}".splitlines()[0][:300]
+            if attempt < limits.POINT_RETRIES:
+                for i in indices:
+                    pending.add(submit([i], attempt + 1))
+                continue
+            done = [(i, {"lost": f"its worker died {attempt + 1} times running it ({error})"}) for i in indices]
+        for i, outcome in done:
+            kept += bool(outcome.get("kept"))
+            rows[i] = _row_of(plan.folders[i], plan.digests[i], plan.points[i], outcome)
+        if progress is not None:
+            progress(sum(r is not None for r in rows), len(plan.points), "points")
+        flush()
+    return kept
+
+
+def _flusher(csv_path: Path, axes, rows):
+    """A function writing ``sweep.csv`` now and then while the points come in (every 2 s at most)."""
+    last = time.monotonic()
+
+    def flush() -> None:
+        nonlocal last
+        if time.monotonic() - last > 2.0:
+            write_csv(csv_path, axes, rows)
+            last = time.monotonic()
+
+    return flush
 
 
 def _row_of(folder: Path, digest: str, values, outcome: dict) -> Row:
-    """The row of a finished point, its files written here unless the worker wrote them."""
+    """The row of a finished point, its files written here unless the worker wrote them (or kept them)."""
     if "lost" in outcome:
         return Row(tuple(values), "error", None, None, None, 0.0, outcome["lost"])
-    if outcome.get("stored"):
+    if outcome.get("stored") or outcome.get("kept"):
         return _row(values, outcome)
     return _store(folder, digest, values, outcome)
 
