@@ -200,12 +200,14 @@ def test_existing_scheduler_a_killed_worker_costs_its_point_only(tmp_path):
     _register_by_value()
     trace = tmp_path / "deaths.txt"
     axes = (parse_axis("servo.alpha=15:25:3"), parse_axis(TAU))
-    with LocalCluster(n_workers=1, threads_per_worker=2, processes=True, dashboard_address=None, silence_logs=logging.CRITICAL) as cluster:
+    # the scheduler's own retries (distributed.scheduler.allowed-failures; 3 by default, 1 here to keep the test short)
+    # come before the sweep's one
+    with LocalCluster(n_workers=1, threads_per_worker=2, processes=True, dashboard_address=None, silence_logs=logging.CRITICAL,
+                      scheduler_kwargs={"allowed_failures": 1}) as cluster:
         res = sweep(SEED, axes, tmp_path / "out", scheduler=cluster.scheduler_address, point=functools.partial(killing_point, trace=str(trace), kill_alpha=25.0))
     assert [r.status for r in res.rows] == ["verified", "verified", "error"]
     assert res.rows[2].error.startswith("its worker died 2 times running it (KilledWorker")
-    # the scheduler's own retries (distributed.scheduler.allowed-failures, default 3) come before the sweep's one
-    assert len(trace.read_text().split()) >= 2
+    assert len(trace.read_text().split()) == (1 + 1) * (1 + limits.POINT_RETRIES)
 
 
 # ---- resume re-verifies --------------------------------------------------------------------------
