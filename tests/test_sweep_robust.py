@@ -75,7 +75,14 @@ def _limited_run(args, seconds=90):
 
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     try:
-        proc = subprocess.run([sys.executable, "-m", "synth", *map(str, args)], capture_output=True, text=True, timeout=seconds, preexec_fn=limit, env=env)
+        proc = subprocess.run(
+            [sys.executable, "-m", "synth", *map(str, args)],
+            capture_output=True,
+            text=True,
+            timeout=seconds,
+            preexec_fn=limit,
+            env=env,
+        )
     except subprocess.TimeoutExpired:
         return None, "timed out"
     return proc.returncode, proc.stderr
@@ -83,11 +90,18 @@ def _limited_run(args, seconds=90):
 
 # ---- bounded -------------------------------------------------------------------------------------
 
+
 @pytest.mark.parametrize(
     ("sets", "match"),
     [
-        (["servo.alpha.min=20:30:1000000000"], r"--set servo\.alpha\.min: N = 1000000000 is more than the 10000 points a sweep may have"),
-        (["servo.alpha=10:20:100", "filter.tau.max=1:10:100", "runtime.sample_time=1e-3:2e-3:100"], r"--set: 100 x 100 x 100 = 1000000 points is more than the 10000"),
+        (
+            ["servo.alpha.min=20:30:1000000000"],
+            r"--set servo\.alpha\.min: N = 1000000000 is more than the 10000 points a sweep may have",
+        ),
+        (
+            ["servo.alpha=10:20:100", "filter.tau.max=1:10:100", "runtime.sample_time=1e-3:2e-3:100"],
+            r"--set: 100 x 100 x 100 = 1000000 points is more than the 10000",
+        ),
     ],
 )
 def test_sweep_size_is_refused_before_its_points_exist(sets, match, tmp_path):
@@ -121,7 +135,9 @@ def test_worker_count_capped_at_points_and_cores():
 
 @pytest.mark.slow
 def test_workers_1000_capped_with_a_note(tmp_path):
-    code, stdout, stderr = run_cli("sweep", SEED, "--set", "servo.alpha=15:15:1", "--out", tmp_path / "o", "--workers", "1000", "--json")
+    code, stdout, stderr = run_cli(
+        "sweep", SEED, "--set", "servo.alpha=15:15:1", "--out", tmp_path / "o", "--workers", "1000", "--json"
+    )
     assert code == 0, stderr
     assert stderr == "synth: warning: --workers 1000 capped to 1 (1 point)\n"
     assert json.loads(stdout)["verified"] == 1
@@ -131,11 +147,28 @@ def test_workers_1000_capped_with_a_note(tmp_path):
 def test_sigint_gives_one_line_not_a_traceback_per_worker(tmp_path):
     out = tmp_path / "out"
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    cmd = [sys.executable, "-m", "synth", "sweep", str(SEED), "--set", "servo.alpha=10:25:40", "--out", str(out), "--workers", "8", "--quiet"]
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, start_new_session=True, env=env)
+    cmd = [
+        sys.executable,
+        "-m",
+        "synth",
+        "sweep",
+        str(SEED),
+        "--set",
+        "servo.alpha=10:25:40",
+        "--out",
+        str(out),
+        "--workers",
+        "8",
+        "--quiet",
+    ]
+    proc = subprocess.Popen(
+        cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, start_new_session=True, env=env
+    )
     deadline = time.monotonic() + 180
     try:
-        while not glob.glob(str(out / "point-*" / "point.json")) and proc.poll() is None and time.monotonic() < deadline:
+        while (
+            not glob.glob(str(out / "point-*" / "point.json")) and proc.poll() is None and time.monotonic() < deadline
+        ):
             time.sleep(0.05)
         time.sleep(0.5)  # the workers busy with the next points
         os.killpg(proc.pid, signal.SIGINT)  # what a terminal's Ctrl-C does: the sweep and every worker process
@@ -153,18 +186,29 @@ def test_sigint_gives_one_line_not_a_traceback_per_worker(tmp_path):
 
 # ---- no point lost -------------------------------------------------------------------------------
 
+
 @pytest.mark.slow
 def test_a_point_that_kills_its_worker_is_run_once_more_then_a_row_with_its_error(tmp_path, monkeypatch):
     _register_by_value()
     trace = tmp_path / "deaths.txt"
-    monkeypatch.setattr("synth.studies.sweep.run_point", functools.partial(killing_point, trace=str(trace), kill_alpha=20.0))
+    monkeypatch.setattr(
+        "synth.studies.sweep.run_point", functools.partial(killing_point, trace=str(trace), kill_alpha=20.0)
+    )
     out = tmp_path / "out"
-    code, stdout, stderr = run_cli("sweep", SEED, "--set", "servo.alpha=15:25:3", "--set", TAU, "--out", out, "--workers", "2", "--json")
+    code, stdout, stderr = run_cli(
+        "sweep", SEED, "--set", "servo.alpha=15:25:3", "--set", TAU, "--out", out, "--workers", "2", "--json"
+    )
     assert code == 3, stderr
-    assert stderr.startswith("synth: error: 1 of 3 points have no result (the first: its worker died 2 times running it (KilledWorker")
+    assert stderr.startswith(
+        "synth: error: 1 of 3 points have no result (the first: its worker died 2 times running it (KilledWorker"
+    )
     assert len(trace.read_text().split()) == 2  # run, then run once more
     rows = csv_rows(out / "sweep.csv")
-    assert [r[:3] for r in rows[1:]] == [["15.0", "1.0", "verified"], ["20.0", "1.0", "error"], ["25.0", "1.0", "verified"]]
+    assert [r[:3] for r in rows[1:]] == [
+        ["15.0", "1.0", "verified"],
+        ["20.0", "1.0", "error"],
+        ["25.0", "1.0", "verified"],
+    ]
     assert rows[2][3:6] == ["", "", ""] and rows[2][6].startswith("its worker died 2 times")
     assert all(r[3] and not r[6] for r in (rows[1], rows[3]))
     assert json.loads(stdout)["error"] == 1
@@ -181,14 +225,29 @@ def test_existing_scheduler_with_two_thread_workers_runs_one_point_at_a_time(tmp
     trace = tmp_path / "spans.txt"
     notes = []
     axes = (parse_axis("servo.alpha=12:24:5"), parse_axis(TAU))
-    with LocalCluster(n_workers=1, threads_per_worker=2, processes=True, dashboard_address=None, silence_logs=logging.CRITICAL) as cluster:
-        res = sweep(SEED, axes, tmp_path / "out", scheduler=cluster.scheduler_address, note=notes.append, point=functools.partial(timed_point, trace=str(trace)))
+    with LocalCluster(
+        n_workers=1, threads_per_worker=2, processes=True, dashboard_address=None, silence_logs=logging.CRITICAL
+    ) as cluster:
+        res = sweep(
+            SEED,
+            axes,
+            tmp_path / "out",
+            scheduler=cluster.scheduler_address,
+            note=notes.append,
+            point=functools.partial(timed_point, trace=str(trace)),
+        )
     assert [r.status for r in res.rows] == ["verified"] * 5
     assert all(r.objective is not None and r.error == "" for r in res.rows)
-    assert len(notes) == 1 and "have more than one thread; each runs one point at a time" in notes[0] and "--nthreads 1" in notes[0]
+    assert (
+        len(notes) == 1
+        and "have more than one thread; each runs one point at a time" in notes[0]
+        and "--nthreads 1" in notes[0]
+    )
     spans = sorted((float(a), float(b)) for _, a, b in (line.split() for line in trace.read_text().splitlines()))
     assert len(spans) == 5
-    assert all(prev[1] <= nxt[0] for prev, nxt in zip(spans, spans[1:])), spans  # never two points at once in the one process
+    assert all(prev[1] <= nxt[0] for prev, nxt in zip(spans, spans[1:])), (
+        spans
+    )  # never two points at once in the one process
 
 
 @pytest.mark.slow
@@ -202,15 +261,28 @@ def test_existing_scheduler_a_killed_worker_costs_its_point_only(tmp_path):
     axes = (parse_axis("servo.alpha=15:25:3"), parse_axis(TAU))
     # the scheduler's own retries (distributed.scheduler.allowed-failures; 3 by default, 1 here to keep the test short)
     # come before the sweep's one
-    with LocalCluster(n_workers=1, threads_per_worker=2, processes=True, dashboard_address=None, silence_logs=logging.CRITICAL,
-                      scheduler_kwargs={"allowed_failures": 1}) as cluster:
-        res = sweep(SEED, axes, tmp_path / "out", scheduler=cluster.scheduler_address, point=functools.partial(killing_point, trace=str(trace), kill_alpha=25.0))
+    with LocalCluster(
+        n_workers=1,
+        threads_per_worker=2,
+        processes=True,
+        dashboard_address=None,
+        silence_logs=logging.CRITICAL,
+        scheduler_kwargs={"allowed_failures": 1},
+    ) as cluster:
+        res = sweep(
+            SEED,
+            axes,
+            tmp_path / "out",
+            scheduler=cluster.scheduler_address,
+            point=functools.partial(killing_point, trace=str(trace), kill_alpha=25.0),
+        )
     assert [r.status for r in res.rows] == ["verified", "verified", "error"]
     assert res.rows[2].error.startswith("its worker died 2 times running it (KilledWorker")
     assert len(trace.read_text().split()) == (1 + 1) * (1 + limits.POINT_RETRIES)
 
 
 # ---- resume re-verifies --------------------------------------------------------------------------
+
 
 @pytest.fixture(scope="module")
 def done(tmp_path_factory):
@@ -233,7 +305,11 @@ def test_resume_reverifies_each_point_before_using_it(done, tmp_path):
     reference = csv_rows(done / "sweep.csv")
     p = [point_dir(out, i, 4) for i in range(4)]
     # 0: an edited figure, its digest kept
-    _edit(p[0] / "point.json", objective=json.loads((p[0] / "point.json").read_text())["objective"] * 10, status="verified")
+    _edit(
+        p[0] / "point.json",
+        objective=json.loads((p[0] / "point.json").read_text())["objective"] * 10,
+        status="verified",
+    )
     # 1: point 2's files moved in, its point.json made to name point 1
     mine = json.loads((p[1] / "point.json").read_text())
     shutil.copy(p[2] / "controller.json", p[1] / "controller.json")
@@ -241,7 +317,9 @@ def test_resume_reverifies_each_point_before_using_it(done, tmp_path):
     _edit(p[1] / "point.json", digest=mine["digest"], values=mine["values"])
     # 3 (infeasible): corrupt, the digest still there
     _edit(p[3] / "point.json", seconds="abc", values=["x"])
-    code, stdout, stderr = run_cli("sweep", SEED, "--set", ALPHAS, "--set", TAU, "--out", out, "--workers", "2", "--json")
+    code, stdout, stderr = run_cli(
+        "sweep", SEED, "--set", ALPHAS, "--set", TAU, "--out", out, "--workers", "2", "--json"
+    )
     assert code == 0, stderr
     assert json.loads(stdout)["skipped"] == 1  # point 2 alone was proven again
     assert csv_rows(out / "sweep.csv") == reference
@@ -273,7 +351,10 @@ def test_recheck_refuses_a_tampered_point(done, tamper, tmp_path):
         content = json.loads((folder / "controller.json").read_text())
         content["servo"]["kp"] *= 10
         (folder / "controller.json").write_text(json.dumps(content, indent=2))
-        _edit(folder / "point.json", controller_sha256=hashlib.sha256((folder / "controller.json").read_bytes()).hexdigest())
+        _edit(
+            folder / "point.json",
+            controller_sha256=hashlib.sha256((folder / "controller.json").read_bytes()).hexdigest(),
+        )
     elif tamper == "controller":
         shutil.copy(point_dir(done, 1, 4) / "controller.json", folder / "controller.json")
     elif tamper == "swapped":
@@ -282,7 +363,9 @@ def test_recheck_refuses_a_tampered_point(done, tamper, tmp_path):
     elif tamper == "garbage":
         (folder / "point.json").write_bytes(b"{\x00\xff" + b"9" * 100)
     elif tamper == "huge":
-        (folder / "point.json").write_text(json.dumps({**json.loads((folder / "point.json").read_text()), "pad": "x" * limits.MAX_POINT_BYTES}))
+        (folder / "point.json").write_text(
+            json.dumps({**json.loads((folder / "point.json").read_text()), "pad": "x" * limits.MAX_POINT_BYTES})
+        )
     elif tamper == "link":
         (folder / "point.json").rename(folder / "real.json")
         (folder / "point.json").symlink_to(folder / "real.json")

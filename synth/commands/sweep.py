@@ -1,4 +1,4 @@
-"""``synth sweep PROBLEM.yaml --set KEY=LO:HI:N [--set KEY=log:LO:HI:N ...] [--out DIR] [--workers N | --scheduler ADDRESS]``.
+"""``synth sweep PROBLEM.yaml --set KEY=[log:]LO:HI:N [--set ...] [--out DIR] [--workers N | --scheduler ADDRESS]``.
 
 Exit status: 0 when every point has a result and one at least is verified; 3 when a
 point has no result (its synthesis raised, or its worker died on it twice: its row says
@@ -25,8 +25,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--set", dest="axes", action="append", required=True, metavar="KEY=[log:]LO:HI:N", help="a dotted problem key and its N values, evenly or log-spaced (repeat for a product grid), e.g. servo.alpha=20:100:5, filter.tau.max=log:0.1:10:4")
     p.add_argument("--out", metavar="DIR", help="output folder (default results/<name>-sweep/); points already there are kept")
     where = p.add_mutually_exclusive_group()
-    where.add_argument("--workers", type=int, default=2, metavar="N", help="worker processes of a local Dask cluster, one thread each (default 2; capped at the points and the cores)")
-    where.add_argument("--scheduler", metavar="ADDRESS", help="address of a running Dask scheduler instead, e.g. tcp://host:8786 (each worker runs one point at a time)")
+    where.add_argument(
+        "--workers", type=int, default=2, metavar="N",
+        help="worker processes of a local Dask cluster, one thread each (default 2; capped at the points and cores)",
+    )
+    where.add_argument(
+        "--scheduler", metavar="ADDRESS",
+        help="address of a running Dask scheduler instead, e.g. tcp://host:8786 (each worker runs one point at a time)",
+    )
     p.add_argument("--starts", type=int, default=3, help="optimiser starts per point, as for synth run (default 3)")
     from synth.synthesis.backends import BACKENDS
 
@@ -49,8 +55,9 @@ def run(args) -> int:
     out = Path(args.out) if args.out else Path("results") / f"{safe_name(problem.name)}-sweep"
     try:
         with bar(total, "sweep", quiet=quiet(args)) as prog:
-            res = sweep(args.problem, axes, out, workers=args.workers, scheduler=args.scheduler, starts=args.starts, backend=args.backend,
-                        progress=callback(prog), time_limit=args.time_limit, note=warn)
+            where = {"workers": args.workers, "scheduler": args.scheduler}
+            settings = {"starts": args.starts, "backend": args.backend, "time_limit": args.time_limit}
+            res = sweep(args.problem, axes, out, **where, **settings, progress=callback(prog), note=warn)
     except OSError as exc:  # an unwritable folder, a full disk: one line; the points done are kept
         print(f"synth: error: {out}: cannot be written ({exc.strerror or exc}); choose a writable --out folder", file=sys.stderr)
         return 2
@@ -64,7 +71,10 @@ def run(args) -> int:
                   f"wrote {res.csv}, {res.png} and {len(res.rows) - counts['error']} controller.json under {out}"])
     if counts["error"]:
         first = next(r for r in res.rows if r is not None and r.status == "error")
-        print(f"synth: error: {counts['error']} of {len(res.rows)} points have no result (the first: {first.error[:200]}); "
-              f"their rows in {res.csv} say why; run the same command again to run them again", file=sys.stderr)
+        print(
+            f"synth: error: {counts['error']} of {len(res.rows)} points have no result (the first: {first.error[:200]}); "
+            f"their rows in {res.csv} say why; run the same command again to run them again",
+            file=sys.stderr,
+        )
         return 3
     return 0 if counts["verified"] else 3

@@ -137,7 +137,8 @@ def parse_axis(text: str) -> Axis:
     if len(parts) != 3 or n < 1 or not (math.isfinite(lo) and math.isfinite(hi)) or (log and min(lo, hi) <= 0):
         raise ProblemError(f"--set {key}", f"{spec!r} needs finite LO, HI (> 0 with log) and N >= 1 values", _SPEC_FIX)
     if n > limits.MAX_SWEEP_POINTS:  # before the values exist: N = 1e9 would be 8 GB of them
-        raise ProblemError(f"--set {key}", f"N = {n} is more than the {limits.MAX_SWEEP_POINTS} points a sweep may have", _SIZE_FIX)
+        what = f"N = {n} is more than the {limits.MAX_SWEEP_POINTS} points a sweep may have"
+        raise ProblemError(f"--set {key}", what, _SIZE_FIX)
     values = np.geomspace(lo, hi, n) if log else np.linspace(lo, hi, n)
     return Axis(key, _key_path(key), tuple(float(v) for v in values), log)
 
@@ -145,11 +146,13 @@ def parse_axis(text: str) -> Axis:
 def check_size(axes: tuple[Axis, ...]) -> int:
     """The number of grid points of ``axes``; a :class:`ProblemError` beyond :mod:`synth.limits`' sweep limits."""
     if len(axes) > limits.MAX_SWEEP_AXES:
-        raise ProblemError("--set", f"{len(axes)} keys is more than the {limits.MAX_SWEEP_AXES} a sweep may have", _SIZE_FIX)
+        what = f"{len(axes)} keys is more than the {limits.MAX_SWEEP_AXES} a sweep may have"
+        raise ProblemError("--set", what, _SIZE_FIX)
     total = math.prod(len(a.values) for a in axes)
     if total > limits.MAX_SWEEP_POINTS:
         sizes = " x ".join(str(len(a.values)) for a in axes)
-        raise ProblemError("--set", f"{sizes} = {total} points is more than the {limits.MAX_SWEEP_POINTS} a sweep may have", _SIZE_FIX)
+        what = f"{sizes} = {total} points is more than the {limits.MAX_SWEEP_POINTS} a sweep may have"
+        raise ProblemError("--set", what, _SIZE_FIX)
     return total
 
 
@@ -298,7 +301,9 @@ def point_dir(out: Path, index: int, total: int) -> Path:
 
 
 #: the keys of a point.json, each once
-_POINT_KEYS = frozenset({"digest", "values", "status", "objective", "ratio", "wall_max", "seconds", "error", "controller_sha256"})
+_POINT_KEYS = frozenset(
+    {"digest", "values", "status", "objective", "ratio", "wall_max", "seconds", "error", "controller_sha256"}
+)
 #: statuses of a point with a controller.json
 _WITH_FILE = ("verified", "unverified", "infeasible")
 #: relative agreement of a stored figure with its recomputation: the same code on the same
@@ -343,12 +348,16 @@ def _well_formed(row, digest: str, values) -> bool:
     """Whether ``row`` (a point.json read back) has exactly the keys and types :func:`_store` writes, for this point."""
     if not isinstance(row, dict) or set(row) != _POINT_KEYS or row["digest"] != digest:
         return False
-    if not isinstance(row["values"], list) or len(row["values"]) != len(values) or not all(_number(v) and v is not None for v in row["values"]):
+    stored = row["values"]
+    if not isinstance(stored, list) or len(stored) != len(values):
         return False
-    if [float(v) for v in row["values"]] != [float(v) for v in values]:
+    if not all(_number(v) and v is not None for v in stored):
         return False
-    numbers = all(_number(row[k]) for k in ("objective", "ratio", "wall_max")) and _number(row["seconds"]) and row["seconds"] is not None
-    return numbers and row["status"] in _WITH_FILE and isinstance(row["error"], str) and isinstance(row["controller_sha256"], str)
+    if [float(v) for v in stored] != [float(v) for v in values]:
+        return False
+    numbers = all(_number(row[k]) for k in ("objective", "ratio", "wall_max")) and _number(row["seconds"])
+    texts = isinstance(row["error"], str) and isinstance(row["controller_sha256"], str)
+    return numbers and row["seconds"] is not None and texts and row["status"] in _WITH_FILE
 
 
 def _agree(row: dict, fresh: dict) -> bool:
@@ -363,7 +372,7 @@ def _agree(row: dict, fresh: dict) -> bool:
 
 
 def _designed_fields(data: dict, controller: bytes) -> dict:
-    """Status, J, ratio and wall_max of a controller.json, recomputed: its file verified against the point's own problem."""
+    """Status, J, ratio and wall_max of a controller.json, recomputed (the file verified; its problem the point's)."""
     from synth.synthesis.objective import score
     from synth.verify import verify
 
@@ -377,7 +386,7 @@ def _designed_fields(data: dict, controller: bytes) -> dict:
     return {**fields, "wall_max": None if held is None else held[1], "error": ""}
 
 
-def recheck(data: dict, digest: str, values, stored: tuple[bytes, bytes | None], run) -> tuple[dict | None, dict | None]:
+def recheck(data: dict, digest: str, values, stored: tuple[bytes, bytes | None], run) -> tuple[dict | None, ...]:
     """Whether a point done before holds: ``(kept, fresh)``.
 
     ``kept`` is the stored outcome when its point.json is well formed, names this point
@@ -397,7 +406,8 @@ def recheck(data: dict, digest: str, values, stored: tuple[bytes, bytes | None],
             return None, None
         if row["status"] == "infeasible":
             fresh = run(data)
-            same = fresh["controller"] is not None and hashlib.sha256(fresh["controller"]).hexdigest() == row["controller_sha256"]
+            again = fresh["controller"]
+            same = again is not None and hashlib.sha256(again).hexdigest() == row["controller_sha256"]
             return ({**_outcome_of(row), "kept": True} if same and _agree(row, fresh) else None), fresh
         kept = _agree(row, _designed_fields(data, controller))
     except Exception:  # noqa: BLE001 - a file that does not read back or verify is run again, never fatal
@@ -418,9 +428,17 @@ def _store(folder: Path, digest: str, values, outcome: dict) -> Row:
     controller = outcome["controller"]
     if controller is not None:
         write_bytes_atomic(folder / "controller.json", controller)
-    fields = {"digest": digest, "values": list(row.values), "status": row.status, "objective": row.objective, "ratio": row.ratio,
-              "wall_max": row.wall_max, "seconds": row.seconds, "error": row.error,
-              "controller_sha256": None if controller is None else hashlib.sha256(controller).hexdigest()}
+    fields = {
+        "digest": digest,
+        "values": list(row.values),
+        "status": row.status,
+        "objective": row.objective,
+        "ratio": row.ratio,
+        "wall_max": row.wall_max,
+        "seconds": row.seconds,
+        "error": row.error,
+        "controller_sha256": None if controller is None else hashlib.sha256(controller).hexdigest(),
+    }
     write_text_atomic(folder / "point.json", json.dumps(fields, indent=1, allow_nan=False) + "\n")
     return row
 
@@ -448,6 +466,8 @@ def worker_count(requested: int, points: int) -> tuple[int, str]:
     A worker beyond the cores only competes for them (each point is one process's
     CPU-bound work), and one beyond the points has nothing to do but start.
     """
+    if int(requested) < 1:
+        raise ProblemError("--workers", f"is {requested}", "give at least 1 worker process")
     cap = max(1, min(int(requested), int(points), cores()))
     if cap >= requested:
         return int(requested), ""
@@ -480,7 +500,7 @@ def _quiet_plugin():
 
 
 def _client(workers: int, scheduler: str | None, note):
-    """A ``dask.distributed`` client and its worker count: to ``scheduler``, or to a new local cluster of worker processes."""
+    """A ``dask.distributed`` client and its worker count: to ``scheduler``, or to a new local cluster."""
     try:
         from distributed import Client, LocalCluster  # heavy optional library
     except ImportError:
@@ -495,21 +515,26 @@ def _client(workers: int, scheduler: str | None, note):
 
 
 def _remote(Client, scheduler: str, note):
-    """A client of an existing scheduler with at least one worker, and its number of workers (one point at a time each)."""
+    """A client of an existing scheduler with at least one worker, and its number of workers."""
     try:
         client = Client(scheduler, timeout="10s")
     except (OSError, TimeoutError, ValueError) as exc:
-        raise ProblemError("--scheduler", f"cannot reach {scheduler!r} ({exc})", "give the address of a running dask scheduler, e.g. tcp://host:8786") from None
+        fix = "give the address of a running dask scheduler, e.g. tcp://host:8786"
+        raise ProblemError("--scheduler", f"cannot reach {scheduler!r} ({exc})", fix) from None
     try:
         client.wait_for_workers(1, timeout=30)
     except TimeoutError:
         client.close()
-        raise ProblemError("--scheduler", f"{scheduler!r} has no worker", f"start one: dask worker {scheduler} --nthreads 1") from None
+        fix = f"start one: dask worker {scheduler} --nthreads 1"
+        raise ProblemError("--scheduler", f"{scheduler!r} has no worker", fix) from None
     threads = client.nthreads()
     many = sum(n > 1 for n in threads.values())
     if many and note is not None:
-        note(f"{many} of the {len(threads)} workers of {scheduler} have more than one thread; each runs one point at a time "
-             "(CasADi and IPOPT are not thread-safe): start them with dask worker --nthreads 1 to keep no thread idle")
+        note(
+            f"{many} of the {len(threads)} workers of {scheduler} have more than one thread; each runs one point at "
+            "a time (CasADi and IPOPT are not thread-safe): start them with dask worker --nthreads 1 to keep no "
+            "thread idle"
+        )
     return client, len(threads)
 
 
@@ -586,7 +611,8 @@ def sweep(
         progress(0, len(points), f"{found} done before, to check" if found else "")
     settings = {"starts": starts, "backend": backend, "time_limit": time_limit, "point": point or run_point}
     try:
-        kept = _run_all(plan, stored, rows, settings, csv_path, axes, workers=workers, scheduler=scheduler, progress=progress, note=note)
+        where = {"workers": workers, "scheduler": scheduler, "progress": progress, "note": note}
+        kept = _run_all(plan, stored, rows, settings, csv_path, axes, **where)
     finally:  # interrupted too: the rows done so far, in grid order
         write_csv(csv_path, axes, rows)
     png = plot(out / "sweep.png", axes, rows)
@@ -621,7 +647,9 @@ def _batches(todo: list[int], workers: int) -> list[list[int]]:
 _POINT_LOCK = threading.Lock()
 
 
-def run_points(items, *, starts: int = 3, backend: str = "ipopt", store: bool = False, time_limit: float | None = None, point=None) -> list[tuple[int, dict]]:
+def run_points(
+    items, *, starts: int = 3, backend: str = "ipopt", store: bool = False, time_limit: float | None = None, point=None
+) -> list[tuple[int, dict]]:
     """Synthesise several points in one worker task: ``(index, outcome)`` per item, in order.
 
     ``items`` holds ``(index, data, folder, digest, values, stored)``, ``stored`` the bytes
@@ -689,7 +717,8 @@ def _collect(client, plan: _Plan, stored, rows, settings, store: bool, slots: in
                 for i in indices:
                     pending.add(submit([i], attempt + 1))
                 continue
-            done = [(i, {"lost": f"its worker died {attempt + 1} times running it ({error})"}) for i in indices]
+            how = "its worker died" if type(exc).__name__ == "KilledWorker" else "it failed on its worker"
+            done = [(i, {"lost": f"{how} {attempt + 1} times running it ({error})"}) for i in indices]
         for i, outcome in done:
             kept += bool(outcome.get("kept"))
             rows[i] = _row_of(plan.folders[i], plan.digests[i], plan.points[i], outcome)
