@@ -18,9 +18,10 @@ IPOPT are not safe to share between threads: :func:`run_points` holds a lock of 
 process for each point): a ``LocalCluster`` of worker processes with one thread each,
 whose workers write each point's files themselves, or an existing scheduler, whose
 results the client writes. A task holds a few points (at most 4, at least 16 tasks per
-worker), so that the client and the scheduler stay off the workers' cores. A task whose
-worker dies is submitted again, one point a task, :data:`synth.limits.POINT_RETRIES`
-times. A worker is a long-lived process, so the compiled solver it builds for a problem
+worker), so that the client and the scheduler stay off the workers' cores. Each point of a
+task whose worker died runs again, :data:`synth.limits.POINT_RETRIES` times, once the first
+runs are done and alone on the cluster (so that a point that kills its worker takes no other
+point with it). A worker is a long-lived process, so the compiled solver it builds for a problem
 structure (:mod:`synth.synthesis.backends.ipopt`) serves every later point of that structure.
 
 A sweep run again into the same folder keeps a point done before only when its files
@@ -694,7 +695,12 @@ def _close(client) -> None:
 
 
 def _collect(client, plan: _Plan, stored, rows, settings, store: bool, slots: int, flush, progress) -> int:
-    """Submit the points in batches, collect them as they finish, each lost point once more on its own."""
+    """Submit the points in batches and collect them as they finish; then each lost point again, alone.
+
+    A point lost with its worker runs again once every first run is done, one point at a
+    time on the whole cluster: a worker of several threads runs other points beside it,
+    and a point that kills its worker would take them down with it again.
+    """
     from distributed import as_completed  # heavy optional library
 
     def submit(indices, attempt):
@@ -705,6 +711,7 @@ def _collect(client, plan: _Plan, stored, rows, settings, store: bool, slots: in
         return future
 
     futures: dict = {}
+    again: list[tuple[int, int]] = []  # (point, attempt) to run alone once the first runs are done
     pending = as_completed([submit(batch, 0) for batch in _batches(list(range(len(plan.points))), slots)])
     kept = 0
     for future in pending:
@@ -713,18 +720,19 @@ def _collect(client, plan: _Plan, stored, rows, settings, store: bool, slots: in
             done = future.result()
         except Exception as exc:  # noqa: BLE001 - the worker died or was lost (a point's own failure is its row)
             error = f"{type(exc).__name__}: {exc}".splitlines()[0][:300]
-            if attempt < limits.POINT_RETRIES:
-                for i in indices:
-                    pending.add(submit([i], attempt + 1))
-                continue
             how = "its worker died" if type(exc).__name__ == "KilledWorker" else "it failed on its worker"
-            done = [(i, {"lost": f"{how} {attempt + 1} times running it ({error})"}) for i in indices]
+            retry = attempt < limits.POINT_RETRIES
+            again += [(i, attempt + 1) for i in indices] if retry else []
+            done = [] if retry else [(i, {"lost": f"{how} {attempt + 1} times running it ({error})"}) for i in indices]
         for i, outcome in done:
             kept += bool(outcome.get("kept"))
             rows[i] = _row_of(plan.folders[i], plan.digests[i], plan.points[i], outcome)
-        if progress is not None:
+        if progress is not None and done:
             progress(sum(r is not None for r in rows), len(plan.points), "points")
         flush()
+        if not futures and again:
+            i, attempt = again.pop(0)
+            pending.add(submit([i], attempt))
     return kept
 
 
