@@ -505,7 +505,7 @@ def _client(workers: int, scheduler: str | None, note):
     try:
         from distributed import Client, LocalCluster  # heavy optional library
     except ImportError:
-        raise ProblemError("--workers", "dask.distributed is not installed", "pip install 'synth[dask]'") from None
+        raise ProblemError("--workers", "dask.distributed is not installed", "pip install 'synth-impedance[dask]'") from None
     if scheduler is not None:
         return _remote(Client, scheduler, note)
     cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address="127.0.0.1:0",
