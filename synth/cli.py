@@ -13,7 +13,7 @@ import argparse
 import importlib
 import sys
 
-from synth.errors import DesignError, ProblemError
+from synth.errors import DesignError, ProblemError, one_line
 from synth.extras import missing_extra
 from synth.problem import limits
 from synth.synthesis.budget import check_seconds
@@ -34,11 +34,38 @@ COMMANDS = {
 }
 
 EXIT_OK, EXIT_INTERNAL, EXIT_INPUT, EXIT_INFEASIBLE = 0, 1, 2, 3
+#: standard output closed by its reader: 128 + SIGPIPE, what the shell reports for ``ls | head``
+EXIT_PIPE = 141
 
 
 class _Parser(argparse.ArgumentParser):
     def error(self, message):  # argparse's own errors: one line, exit 2
-        self.exit(EXIT_INPUT, f"synth: error: {message}\n")
+        self.exit(EXIT_INPUT, one_line(f"synth: error: {message}") + "\n")
+
+
+def _usage() -> int:
+    """A bare ``synth``: the usage and the commands on standard error, exit 2 (no command given)."""
+    width = max(map(len, COMMANDS))
+    lines = ["usage: synth [--version] COMMAND [options]   (synth COMMAND --help for a command's options)", "", "commands:"]
+    lines += [f"  {name:<{width}}  {help_}" for name, help_ in COMMANDS.items()]
+    print("\n".join(lines), file=sys.stderr)
+    return EXIT_INPUT
+
+
+def _pipe_closed() -> int:
+    """Standard output closed by its reader (``synth ... | head``): stop quietly, as ``ls | head`` does.
+
+    Standard output is pointed at the null device so that the interpreter's last flush
+    raises nothing; the status is the shell's for a command ended by SIGPIPE.
+    """
+    import os
+
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError, AttributeError):  # no real file behind sys.stdout (in-process callers)
+        pass
+    return EXIT_PIPE
 
 
 def build_parser(command: str | None = None) -> argparse.ArgumentParser:
@@ -81,7 +108,7 @@ def _check_options(args) -> None:
         raise ProblemError("--time-limit", f"must be a positive number of seconds (got {args.time_limit:g})", "give the seconds the search may take, or leave --time-limit out for no limit") from None
     starts = getattr(args, "starts", None)
     if starts is not None and not 1 <= starts <= limits.MAX_STARTS:
-        raise ProblemError("--starts", f"must be 1 to {limits.MAX_STARTS} (got {starts})", "give fewer optimiser starts")
+        raise ProblemError("--starts", f"must be 1 to {limits.MAX_STARTS} (got {starts})", f"give 1 to {limits.MAX_STARTS} optimiser starts (default 3)")
     out = getattr(args, "out", None)
     if out is not None and not str(out).strip():
         raise ProblemError("--out", "is empty", "give a folder name, or leave --out out for the default folder")
@@ -118,26 +145,42 @@ def main(argv: list[str] | None = None) -> int:
 
     0 success, 2 bad input, 3 infeasible, unverified or a numerical failure
     (one line, never a traceback), 1 an internal error (one line; set
-    ``SYNTH_TRACEBACK=1`` to see the traceback), 130 interrupted.
+    ``SYNTH_TRACEBACK=1`` to see the traceback), 130 interrupted, 141 standard output
+    closed by its reader (``synth verify FILE | head``: quiet, as ``ls | head``).
+    A bare ``synth`` prints the usage and the commands on standard error (exit 2).
     """
+    argv = _values_joined(sys.argv[1:] if argv is None else list(argv))
+    if not argv:
+        return _usage()
+    try:
+        code = _main(argv)
+        sys.stdout.flush()  # what is still buffered, while a closed pipe can be caught
+        return code
+    except BrokenPipeError:
+        return _pipe_closed()
+
+
+def _main(argv: list[str]) -> int:
+    """:func:`main` after the bare-``synth`` check: the command run, every failure one line."""
     import os
 
     import numpy as np
 
-    argv = _values_joined(sys.argv[1:] if argv is None else list(argv))
     args = build_parser(_command_of(argv)).parse_args(argv)
     module = importlib.import_module(f"synth.commands.{args.command}")
     try:
         _check_options(args)
         return module.run(args)
+    except BrokenPipeError:
+        raise
     except (ProblemError, DesignError) as exc:
-        print(f"synth: error: {exc}", file=sys.stderr)
+        print(one_line(f"synth: error: {exc}"), file=sys.stderr)
         return EXIT_INPUT
     except ImportError as exc:  # an optional dependency that is not installed: name the extra
         message = missing_extra(exc)
         if message is None:
             raise
-        print(f"synth: error: {message}", file=sys.stderr)
+        print(one_line(f"synth: error: {message}"), file=sys.stderr)
         return EXIT_INPUT
     except KeyboardInterrupt:
         print("synth: interrupted; no partial result was written", file=sys.stderr)
@@ -146,7 +189,7 @@ def main(argv: list[str] | None = None) -> int:
         if os.environ.get("SYNTH_TRACEBACK"):
             raise
         code, message = _numeric_failure(exc)
-        print(message, file=sys.stderr)
+        print(one_line(message), file=sys.stderr)
         return code
     except Exception as exc:  # a defect of synth: one line, the traceback on request
         if os.environ.get("SYNTH_TRACEBACK"):

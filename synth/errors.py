@@ -6,21 +6,40 @@ Every message names where the problem is (a key path such as
 
 from __future__ import annotations
 
-__all__ = ["SynthError", "ProblemError", "DesignError"]
+__all__ = ["SynthError", "ProblemError", "DesignError", "one_line"]
 
 
 class SynthError(Exception):
     """Base class of the errors ``synth`` raises on purpose; the message is kept on one printable line."""
 
     def __init__(self, message: str = "", *rest):
-        super().__init__(_one_line(str(message)), *rest)
+        super().__init__(one_line(str(message)), *rest)
 
 
-def _one_line(text: str) -> str:
-    """``text`` with line breaks and other unprintable characters (e.g. from a key of the input) escaped."""
-    if text.isprintable():
+def one_line(text: str, limit: int | None = None) -> str:
+    """``text`` as one printable line of at most ``limit`` characters (default :data:`synth.limits.MAX_ERROR_LINE`).
+
+    Line breaks and other unprintable characters (e.g. from a key of the input) are
+    escaped; a longer text keeps its first two thirds and its last third (where the fix
+    is said) around ``" ... "``.
+
+    Examples
+    --------
+    >>> one_line("a\nb")
+    'a\\nb'
+    >>> len(one_line("x" * 100_000))
+    300
+    """
+    from synth.limits import MAX_ERROR_LINE
+
+    limit = MAX_ERROR_LINE if limit is None else limit
+    if not text.isprintable():
+        text = "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
+    if len(text) <= limit:
         return text
-    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
+    keep = limit - len(" ... ")
+    head = (2 * keep) // 3
+    return f"{text[:head]} ... {text[len(text) - (keep - head):]}"
 
 
 class ProblemError(SynthError, ValueError):

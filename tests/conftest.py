@@ -20,6 +20,8 @@ import copy
 import io
 import json
 import math
+import os
+import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -28,6 +30,9 @@ import pytest
 import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
+
+# A command prints each note once per user (synth.commands.output.note); the suite remembers its own, never in $HOME.
+os.environ["SYNTH_STATE_DIR"] = tempfile.mkdtemp(prefix="synth-test-state-")
 PROBLEMS = ROOT / "problems"
 SEED = PROBLEMS / "seed-fig3-13.yaml"
 SEED_FORCE = PROBLEMS / "seed-force.yaml"

@@ -20,7 +20,7 @@ from conftest import ROOT, SEED, assert_one_line_error, read_json
 
 from synth.commands.output import JSON_SCHEMA_VERSION
 
-ROS2_WARNING = "synth: warning: ros2: the design is NOT expressible as admittance_controller parameters"
+ROS2_WARNING = "synth: note: ros2: the design is NOT expressible as admittance_controller parameters"
 
 
 def synth(*args, cwd=None) -> tuple[int, str, str]:
@@ -39,14 +39,14 @@ def parsed(stdout: str, command: str) -> dict:
 
 def warnings(stderr: str) -> list[str]:
     lines = stderr.splitlines()
-    assert all(line.startswith("synth: warning: ") for line in lines), stderr
-    return lines
+    assert all(line.startswith(("synth: warning: ", "synth: note: ")) for line in lines), stderr
+    return [line.removeprefix("synth: note: ").removeprefix("synth: warning: ") for line in lines]
 
 
 @pytest.fixture(scope="module")
 def seed_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("cli-json") / "seed"
-    code, stdout, stderr = synth("run", SEED, "--out", out, "--json")
+    code, stdout, stderr = synth("run", SEED, "--out", out, "--json", "-v")
     assert code == 0, stderr
     return out, parsed(stdout, "run"), stderr
 
@@ -64,8 +64,8 @@ def test_run_json_is_the_summary_and_warnings_go_to_stderr(seed_run):
     assert obj["status"] == "verified" and obj["problem"] == "seed-fig3-13"
     assert obj["design"]["scheme"] == "position" and obj["objective"] > 0
     assert str(out / "controller.json") in obj["files"] and all(map(lambda p: (out / p.split("/")[-1]).exists(), obj["files"]))
-    assert [w.removeprefix("synth: warning: ") for w in warnings(stderr)] == obj["warnings"]
-    assert any(w.startswith(ROS2_WARNING) for w in warnings(stderr))
+    assert warnings(stderr) == obj["warnings"] and obj["notes"] == obj["warnings"]
+    assert any(line.startswith(ROS2_WARNING) for line in stderr.splitlines())
 
 
 @pytest.mark.slow
@@ -73,28 +73,27 @@ def test_run_text_result_on_stdout_warning_on_stderr(tmp_path):
     code, stdout, stderr = synth("run", ROOT / "problems" / "seed-force.yaml", "--out", tmp_path / "f", "--starts", "1")
     assert code == 0, stderr
     assert stdout.startswith("status ") and "wrote " in stdout and "warning" not in stdout and "NOT expressible" not in stdout
-    assert all(line.startswith("synth: warning: ") for line in stderr.splitlines())
+    assert warnings(stderr) is not None
 
 
 @pytest.mark.slow
 def test_export_json_and_the_warning_on_stderr(copy, tmp_path):
-    code, stdout, stderr = synth("export", copy / "controller.json", "--format", "json,cpp,ros2", "--out", tmp_path / "x", "--json")
+    code, stdout, stderr = synth("export", copy / "controller.json", "--format", "json,cpp,ros2", "--out", tmp_path / "x", "--json", "-v")
     assert code == 0, stderr
     obj = parsed(stdout, "export")
     assert obj["status"] == "verified" and obj["ros2"]["expressible"] is False and obj["discrete"]["sample_time"] == 1e-3
     assert sorted(p.split("/")[-1] for p in obj["files"]) == sorted(p.name for p in (tmp_path / "x").iterdir())
     assert len(obj["files"]) == 6
-    assert [w.removeprefix("synth: warning: ") for w in warnings(stderr)] == obj["warnings"] and stderr.startswith(ROS2_WARNING)
+    assert warnings(stderr) == obj["warnings"] and stderr.startswith(ROS2_WARNING)
 
 
 @pytest.mark.slow
-def test_export_text_keeps_the_warning_off_stdout_and_quiet_keeps_it(copy):
-    code, stdout, stderr = synth("export", copy / "controller.json")
+def test_export_text_keeps_the_note_off_stdout_and_quiet_silences_it(copy):
+    code, stdout, stderr = synth("export", copy / "controller.json", "-v")
     assert code == 0 and "wrote " in stdout and "NOT expressible" not in stdout
     assert stderr.startswith(ROS2_WARNING)
     code, stdout, stderr = synth("export", copy / "controller.json", "--quiet")
-    assert code == 0 and stdout == ""
-    assert stderr.startswith(ROS2_WARNING), "--quiet silences the result, not the warning"
+    assert code == 0 and stdout == "" and stderr == "", "--quiet silences the result and the notes that need no action"
 
 
 @pytest.mark.slow

@@ -309,7 +309,7 @@ def test_design_read_back_gives_identical_blocks(seed_json, seed_result):
 
 def test_export_command_writes_every_format(seed_json, tmp_path):
     out = tmp_path / "out"
-    code, stdout, stderr = run_cli("export", seed_json, "--out", out)
+    code, stdout, stderr = run_cli("export", seed_json, "--out", out, "-v")
     assert code == 0, stderr
     names = sorted(p.name for p in out.iterdir())
     assert names == ["controller.json", "seed_fig3_13_controller.c", "seed_fig3_13_controller.h", "seed_fig3_13_ros2.yaml"]

@@ -18,6 +18,7 @@ SYNTH = Path(__file__).resolve().parents[1] / "synth"
 #: The longest matching prefix decides.
 LAYERS = {
     "synth.errors": 0,
+    "synth.limits": 0,
     "synth.atomic": 0,
     "synth.extras": 0,
     "synth.progress": 0,

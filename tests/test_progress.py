@@ -83,7 +83,7 @@ def test_piped_run_shows_no_bar(force_runs):
 def test_quiet_run_prints_nothing_but_warnings(force_runs):
     code, stdout, stderr = force_runs["quiet"]
     assert code == 0 and stdout == ""
-    assert stderr.startswith("synth: warning: ros2: the design is NOT expressible") and all(ln.startswith("synth: warning: ") for ln in stderr.splitlines())
+    assert stderr == "", "--quiet prints no notes (what the files say about themselves needs no action)"
     assert (force_runs["out"] / "quiet" / "controller.json").exists()
 
 
@@ -95,7 +95,7 @@ def test_quiet_still_reports_errors(tmp_path):
 @pytest.mark.slow
 def test_json_run_summary(force_runs):
     code, stdout, stderr = force_runs["json"]
-    assert code == 0 and all(ln.startswith("synth: warning: ") for ln in stderr.splitlines())
+    assert code == 0 and all(ln.startswith(("synth: warning: ", "synth: note: ")) for ln in stderr.splitlines())
     summary = json.loads(stdout)
     target = force_runs["out"] / "json" / "controller.json"
     assert summary["status"] == "verified" and str(target) in summary["files"]

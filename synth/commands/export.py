@@ -101,16 +101,17 @@ def run(args) -> int:
         print(f"synth: error: {out}: cannot be written ({exc.strerror or exc}); nothing of the new set was written; choose a writable --out folder", file=sys.stderr)
         return 2
     warnings = notes + report.notes
+    info = [line.removeprefix("note: ") for line in warnings]  # what the files written say about themselves
     if not verification.holds:
         warnings.append("written with --force: the design is NOT VERIFIED; every file says so")
     for line in warnings:
-        warn(line)
+        warn(line.removeprefix("note: "), args, action=line.removeprefix("note: ") not in info)
     removed = [out / name for name in report.removed]
     ros2 = None if report.ros2 is None else dict(zip(("expressible", "reasons", "update_rate", "rate_exact"), report.ros2))
     emit_json(args, {
         "controller": str(src), "problem": data["problem"]["name"], "status": verification.status, "headline": verification.headline,
         "diagnosis": list(verification.diagnosis), "formats": list(args.format), "discrete": _discrete_fields(data), "ros2": ros2,
-        "files": [str(p) for p in report.paths], "removed": [str(p) for p in removed], "warnings": warnings,
+        "files": [str(p) for p in report.paths], "removed": [str(p) for p in removed], "warnings": warnings, "notes": info,
     })
     result(args, [*export_summary(data), f"status       {verification.headline}", *(f"removed {p} (of the earlier set)" for p in removed),
                   *(f"wrote {p}" for p in report.paths)])

@@ -95,11 +95,16 @@ def summary_json(result, seconds: float, files: list[str]) -> dict:
 
 @dataclass(frozen=True)
 class RunSet:
-    """What :func:`run_set` wrote: the paths (``controller.json`` first), the warnings, the files of the earlier set it removed."""
+    """What :func:`run_set` wrote: the paths (``controller.json`` first), the warnings, the files of the earlier set it removed.
+
+    ``warnings`` holds every message; ``notes``, the ones of them that need no action
+    (what the runtime files say about themselves, :func:`synth.commands.output.note`).
+    """
 
     files: tuple[Path, ...]
     warnings: tuple[str, ...]
     removed: tuple[Path, ...]
+    notes: tuple[str, ...] = ()
 
     def lines(self) -> list[str]:
         """``wrote controller.json``, the warnings, the removed files, the other files written."""
@@ -128,7 +133,7 @@ def run_set(result, out: Path) -> RunSet:
         formats = RUN_FORMATS
     report = write_exports(data, out, formats=formats)
     files = sorted(report.paths, key=lambda p: p.name != "controller.json")
-    return RunSet(tuple(files), tuple(notes + report.notes), tuple(out / n for n in report.removed))
+    return RunSet(tuple(files), tuple(notes + report.notes), tuple(out / n for n in report.removed), tuple(report.notes))
 
 
 def write_run_set(result, out: Path) -> list[str]:
@@ -158,8 +163,8 @@ def run(args) -> int:
         files += write_with_progress(target, target.parent, quiet=quiet(args))
     seconds = time.perf_counter() - t0
     for line in written.warnings:
-        warn(line)
+        warn(line, args, action=line not in written.notes)
     summary = summary_json(result, seconds, [str(p) for p in files])
-    emit_json(args, {**summary, "warnings": list(written.warnings), "removed": [str(p) for p in written.removed]})
+    emit_json(args, {**summary, "warnings": list(written.warnings), "notes": list(written.notes), "removed": [str(p) for p in written.removed]})
     print_result(args, [summary_table(result, seconds), *(f"removed {p} (of the earlier set)" for p in written.removed), *(f"wrote {p}" for p in files)])
     return 0 if result.status == "verified" else 3
