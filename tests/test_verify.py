@@ -220,11 +220,11 @@ def test_infeasible_controller_has_nothing_to_verify(tmp_path):
 
 
 def test_problem_override_changes_what_is_checked(optimised_json, tmp_path):
-    """--problem replaces the stored problem: here a 10 ms sample time that must hold walls to 1e4 N/m."""
+    """--problem replaces the stored problem: here one whose sampled loop must hold walls to 1e6 N/m (the design holds 2.5e4)."""
     import yaml
 
     d = read_json(optimised_json)["problem"]
-    d["runtime"].update(sample_time=0.01, wall_stiffness=[1.0e2, 1.0e4])
+    d["runtime"].update(wall_stiffness=[1.0e2, 1.0e6])
     path = tmp_path / "coarse.yaml"
     path.write_text(yaml.safe_dump(d), encoding="utf-8")
     code, out, err = run_cli("verify", optimised_json, "--problem", path)

@@ -268,5 +268,9 @@ def load_controller(source, *, problem: Problem | dict | str | Path | None = Non
     prob = load_problem(stored if problem is None else problem)  # type: ignore[arg-type]  # stored is a dict when no problem is given
     own = prob if problem is None else _stored_problem(stored)
     design = None if _holds_no_design(data) else design_from_controller(data, prob, check_prefilter=problem is None)
+    if problem is not None:
+        from synth.controller.fixed_parts import check_fixed_parts
+
+        check_fixed_parts(data, prob, own, design)
     check_schema(data)
     return ControllerFile(path, data, prob, plant_of(prob), design, own)
