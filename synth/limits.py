@@ -19,14 +19,16 @@ __all__ = [
 # A message names the field, what is wrong and how to fix it; an echoed value (a long key, a
 # list, a string of a file) must not make it longer than a terminal can show in a few lines.
 # A simulation integrates the contact dynamics with a step that resolves its fastest period:
-# the cost of a run is its duration over that step, and the limit keeps the slowest run allowed
-# to about a minute on this machine (2.2 million steps of the one-dof model measured at 37k
-# steps/s; docs/cli-behaviour.md).
+# the cost of a run is its duration times the rate of that period. Measured on the seed design
+# (DOP853, 12 right-hand sides a step): 480, 906 and 9 910 steps for 2 s against walls of 1e3,
+# 1e5 and 1e7 N/m, where the rule below gives 477, 955 and 9 549; 30 200 steps (1e8 N/m, 2 s)
+# took 56 s on a loaded 2-core machine, so the limit keeps the longest run allowed near a minute
+# and a half (docs/cli-behaviour.md).
 
 #: characters of one error or warning line; a longer one keeps its start and its end around " ... "
 MAX_ERROR_LINE = 300
 #: integrator steps per period of the stiffest contact mode sqrt(k_wall / m) (the solver's step
 #: is about 1/20 of that period at its tolerances, measured on the seed problem)
-SIM_STEPS_PER_PERIOD = 20
+SIM_STEPS_PER_PERIOD = 30
 #: steps the contact test may imply: duration x sqrt(k_wall / m) / (2 pi) x SIM_STEPS_PER_PERIOD
-MAX_SIM_STEPS = 2_000_000
+MAX_SIM_STEPS = 40_000

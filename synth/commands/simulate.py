@@ -6,7 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from synth.commands.output import add_output_options, emit_json, result
+from synth.commands.output import add_output_options, emit_json, quiet, result, warn
 from synth.errors import ProblemError
 from synth.problem import limits
 
@@ -66,6 +66,41 @@ def _check_samples(problem, args) -> None:
             )
 
 
+def _intervals(value) -> list[tuple[float, float]]:
+    """``[{min, max}, ...]`` of a controller file as pairs [N/m]; what is not such a list gives none."""
+    pairs = []
+    for item in value if isinstance(value, list) else []:
+        if isinstance(item, dict) and all(isinstance(item.get(k), (int, float)) and not isinstance(item.get(k), bool) for k in ("min", "max")):
+            pairs.append((float(item["min"]), float(item["max"])))
+    return pairs
+
+
+def _text(pairs: list[tuple[float, float]]) -> str:
+    return ", ".join(f"[{lo:.4g}, {hi:.4g}]" for lo, hi in pairs) + " N/m"
+
+
+def wall_warning(data: dict, wall: float, *, sampled: bool) -> str | None:
+    """A warning when ``wall`` [N/m] lies outside the walls the controller file states its loop holds; None inside.
+
+    ``sampled``: the sampled loop's ``sampled.stable_walls``; otherwise the continuous
+    loop, unstable on ``contact.unstable_walls``.
+    """
+    if sampled:
+        sec = data.get("sampled") if isinstance(data.get("sampled"), dict) else {}
+        stable = _intervals(sec.get("stable_walls"))
+        if "stable_walls" not in sec or any(lo <= wall <= hi for lo, hi in stable):
+            return None
+        held = _text(stable) if stable else "no wall"
+        return (f"the wall {wall:g} N/m is outside the walls the controller file states its sampled loop holds ({held}); "
+                "the run may not settle; give --wall-stiffness inside that range")
+    sec = data.get("contact") if isinstance(data.get("contact"), dict) else {}
+    unstable = _intervals(sec.get("unstable_walls"))
+    if not any(lo <= wall <= hi for lo, hi in unstable):
+        return None
+    return (f"the wall {wall:g} N/m is where the controller file states contact is unstable ({_text(unstable)}); "
+            "the run may not settle; give --wall-stiffness outside that range")
+
+
 def _mujoco(args, data, problem, design, out: Path) -> int:
     """The MuJoCo run; its text goes to standard output as the result, or is replaced by the JSON object of its summary.json."""
     import contextlib
@@ -101,7 +136,22 @@ def run(args) -> int:
     out = Path(args.out) if args.out else Path(args.controller).resolve().parent / ("simulation" if args.engine == "one-dof" else "simulation-mujoco")
     if args.engine == "mujoco":
         return _mujoco(args, data, problem, design, out)
-    sim = simulate(problem, design, use_q=not args.no_q, q_on_time=args.q_on, sampled=args.sampled, scenario=args.scenario)
+    message = None if args.problem else wall_warning(data, problem.experiment.wall_stiffness, sampled=args.sampled)
+    if message is not None:  # the stored claims are about the stored problem: with --problem they say nothing
+        warn(message, args)
+    from synth.progress import bar
+
+    duration = problem.experiment.duration
+    with bar(1000, f"simulate {duration:g} s", quiet=quiet(args)) as prog:
+        def advance(t: float) -> None:
+            prog.set(int(1000 * min(t, duration) / duration), note=f"t = {t:.2f} s")
+
+        try:
+            sim = simulate(problem, design, use_q=not args.no_q, q_on_time=args.q_on, sampled=args.sampled, scenario=args.scenario,
+                           progress=advance if prog.active else None)
+        except ProblemError as err:  # the cost of the run: name the option that was given for the field
+            flag = next((f for k, f in _OPTIONS if err.path == f"experiment.{k}" and getattr(args, k) is not None), None)
+            raise ProblemError(flag or err.path, err.what, err.fix) from None
     try:
         paths = sim.write(out)
     except OSError as exc:

@@ -21,7 +21,7 @@ from synth.model.loop import Design
 from synth.problem.spec import Experiment, Problem
 from synth.simulate.continuous import run_continuous
 from synth.simulate.sampled import run_sampled
-from synth.simulate.shared import COLUMNS, Simulation, equilibrium, run_setup, summarise, without_q
+from synth.simulate.shared import COLUMNS, Simulation, check_cost, equilibrium, run_setup, summarise, without_q
 
 __all__ = ["COLUMNS", "Simulation", "equilibrium", "simulate", "summarise", "without_q"]
 
@@ -38,6 +38,7 @@ def simulate(
     scenario: int = 0,
     experiment: Experiment | None = None,
     output_step: float = 1e-3,
+    progress=None,
 ) -> Simulation:
     """Run the contact test of ``problem.experiment`` with ``design``.
 
@@ -62,6 +63,9 @@ def simulate(
         Overrides ``problem.experiment``.
     output_step : float
         [s] Spacing of the recorded time series.
+    progress : callable, optional
+        Called as ``progress(t)`` with the simulated time [s] reached, while the run goes on
+        (e.g. to draw a :class:`synth.progress.Progress`).
 
     Returns
     -------
@@ -73,9 +77,16 @@ def simulate(
         ``expected_steady_force`` and ``force_step`` (static equilibria, N),
         ``force_p2p_windows`` (peak-to-peak per second after the step, N),
         ``time_out_of_contact`` [s] and the options of the run.
+
+    Raises
+    ------
+    ProblemError
+        A run that would need more integrator steps than :data:`synth.limits.MAX_SIM_STEPS`
+        (:func:`synth.simulate.shared.check_cost`): the field that sets its pace, before it starts.
     """
     if runtime and not sampled:
         raise ValueError("runtime=True computes the sampled controller's commands; pass sampled=True as well")
     setup = run_setup(problem, design, use_q=use_q, q_on_time=q_on_time, scenario=scenario, experiment=experiment, output_step=output_step)
-    rows, losses = run_sampled(setup, runtime=runtime) if sampled else run_continuous(setup)
+    check_cost(setup)
+    rows, losses = run_sampled(setup, runtime=runtime, progress=progress) if sampled else run_continuous(setup, progress=progress)
     return setup.summarise(rows, losses, sampled=sampled)

@@ -75,19 +75,27 @@ class _Controlled:
             yy = ys[:, j]
             force, fw = self.command(yy, contact)
             xr, _, xb = self.loop.measured(yy)
-            self.rows.append((tt, fw, self.loop.base_acceleration(yy, force, fw), yy[0], xb, xr, self.x0, force, self.i, contact))
+            self.rows.append((tt, fw, self.loop.base_acceleration(yy, force, fw), yy[0], xb, xr, self.x0, force, self.setup.q_active(self.i), contact))
 
 
-def run_continuous(setup: RunSetup) -> tuple[list, int]:
-    """Run the contact test of ``setup`` with the continuous controller; returns the recorded rows and the contact losses."""
+def run_continuous(setup: RunSetup, *, progress=None) -> tuple[list, int]:
+    """Run the contact test of ``setup`` with the continuous controller; returns the recorded rows and the contact losses.
+
+    ``progress(t)``, when given, is called with the time [s] the integrator evaluates.
+    """
     rows: list = []
     run = _Controlled(setup, rows)
+    rhs = run.rhs
+    if progress is not None:
+        def rhs(t, yy, contact):
+            progress(t)
+            return run.rhs(t, yy, contact)
     y, tol = run.initial_state()
     duration = setup.experiment.duration
     contact, losses = True, 0
     breaks = setup.breaks
     for a_t, b_t in zip(breaks[:-1], breaks[1:]):
         run.x0, run.i = setup.setpoint(a_t), setup.active(a_t)
-        y, contact, lost = integrate(setup.loop, run.rhs, y, a_t, b_t, contact, setup.t_out, run.record, tol, b_t >= duration)
+        y, contact, lost = integrate(setup.loop, rhs, y, a_t, b_t, contact, setup.t_out, run.record, tol, b_t >= duration)
         losses += lost
     return rows, losses

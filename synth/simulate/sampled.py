@@ -75,8 +75,11 @@ class _Runtimes:
         return [ctrl.step(fe, xr, vr, x0) for ctrl in self.ctrls][active]
 
 
-def run_sampled(setup: RunSetup, *, runtime: bool = False) -> tuple[list, int]:
-    """Run the contact test of ``setup`` with the sampled controller; returns the recorded rows and the contact losses."""
+def run_sampled(setup: RunSetup, *, runtime: bool = False, progress=None) -> tuple[list, int]:
+    """Run the contact test of ``setup`` with the sampled controller; returns the recorded rows and the contact losses.
+
+    ``progress(t)``, when given, is called with the time [s] of each sample.
+    """
     rt = setup.problem.runtime
     laws = [
         discrete_law(setup.plant, d, sample_time=rt.sample_time, delay_samples=rt.delay_samples, method=rt.method, prewarp=rt.prewarp)
@@ -97,13 +100,15 @@ def run_sampled(setup: RunSetup, *, runtime: bool = False) -> tuple[list, int]:
         xr, _, xb = loop.measured(ys)
         acc = loop.base_acceleration(ys, held["F"], fw)
         n = len(tq)
-        rows.extend(zip(tq, np.broadcast_to(fw, (n,)), acc, ys[0], xb, xr, [held["x0"]] * n, [held["F"]] * n, [held["i"]] * n, [contact] * n))
+        rows.extend(zip(tq, np.broadcast_to(fw, (n,)), acc, ys[0], xb, xr, [held["x0"]] * n, [held["F"]] * n, [setup.q_active(held["i"])] * n, [contact] * n))
 
     tol = loop.tolerances(setup.scale)
     n_intervals = int(math.ceil(duration / ts - 1e-9))
     y, contact, losses = loop.plant_state(setup.x0, setup.f0), True, 0
     for k in range(n_intervals):
         tk = k * ts
+        if progress is not None:
+            progress(tk)
         xr, vr, _ = loop.measured(y)
         held["x0"], held["i"] = setup.setpoint(tk + 1e-9 * ts), setup.active(tk + 1e-9 * ts)
         force = law.step(-loop.wall(y, contact), xr, vr, held["x0"], held["i"])

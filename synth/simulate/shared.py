@@ -18,13 +18,16 @@ from __future__ import annotations
 
 import io
 import json
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from synth import limits
 from synth.atomic import write_bytes_atomic, write_text_atomic
+from synth.errors import ProblemError
 from synth.model.contact_plant import measured, plant_rates, wall_push
 from synth.model.law import feedback_gains, force_path
 from synth.model.loop import Design, Plant, plant_of
@@ -37,6 +40,8 @@ __all__ = [
     "RunSetup",
     "Simulation",
     "equilibrium",
+    "check_cost",
+    "implied_steps",
     "integrate",
     "run_setup",
     "static_gain",
@@ -242,6 +247,10 @@ class RunSetup:
         """Index into :attr:`variants` of the filter in use at ``t`` [s]."""
         return 1 if (len(self.variants) == 2 and t >= self.q_time) else 0
 
+    def q_active(self, i: int) -> int:
+        """The ``q_active`` column for variant ``i`` in use: 1 when it is the design with its Q, 0 when Q is off."""
+        return int(self.use_q and (len(self.variants) == 1 or i == 1))
+
     @property
     def scale(self) -> float:
         """[m] Size of the positions, for the integrator's absolute tolerances."""
@@ -259,6 +268,47 @@ class RunSetup:
         """The :class:`Simulation` of the recorded ``rows`` (:func:`summarise`)."""
         return summarise(rows, problem=self.problem, design=self.design, experiment=self.experiment, use_q=self.use_q, q_time=self.q_time,
                          sampled=sampled, scenario=self.scenario, losses=losses, f0=self.f0, f1=self.f1)
+
+
+def implied_steps(setup: RunSetup) -> tuple[float, float, str]:
+    """The integrator steps the contact test of ``setup`` will need: ``(steps, rate [rad/s], the field that sets the rate)``.
+
+    The explicit integrator resolves the fastest motion of the loop in contact, at
+    :data:`synth.limits.SIM_STEPS_PER_PERIOD` steps per period (measured on the seed
+    problem): the rate is the largest of ``sqrt(k/m)`` and ``b/m`` of the wall and of the
+    servo on the manipulator's mass ``m``, and of every base mode.
+    """
+    m, exp = setup.loop.m, setup.experiment
+    rates = {"wall_stiffness": math.sqrt(exp.wall_stiffness / m), "wall_damping": exp.wall_damping / m,
+             "servo": max(math.sqrt(abs(setup.kp) / m), abs(setup.kd) / m)}
+    for mass, damping, stiffness in np.asarray(setup.loop.modes, dtype=float):
+        rates["base"] = max(rates.get("base", 0.0), math.sqrt(stiffness / mass), damping / mass)
+    field_, rate = max(rates.items(), key=lambda kv: kv[1])
+    return exp.duration * rate / (2 * math.pi) * limits.SIM_STEPS_PER_PERIOD, rate, field_
+
+
+def check_cost(setup: RunSetup) -> None:
+    """Refuse a contact test whose :func:`implied_steps` exceed :data:`synth.limits.MAX_SIM_STEPS`, before it starts.
+
+    Raises
+    ------
+    ProblemError
+        Naming ``experiment.wall_stiffness`` or ``experiment.wall_damping`` when the wall sets
+        the pace, else ``experiment.duration``, with the longest duration allowed.
+    """
+    steps, rate, source = implied_steps(setup)
+    if steps <= limits.MAX_SIM_STEPS:
+        return
+    exp = setup.experiment
+    longest = exp.duration * limits.MAX_SIM_STEPS / steps
+    key = f"experiment.{source}" if source.startswith("wall") else "experiment.duration"
+    value = {"wall_stiffness": f"{exp.wall_stiffness:g} N/m", "wall_damping": f"{exp.wall_damping:g} N s/m"}.get(source, f"{exp.duration:g} s")
+    raise ProblemError(
+        key,
+        f"{value} makes the {exp.duration:g} s contact test need about {steps:.2g} integrator steps (its fastest motion is "
+        f"{rate:.3g} rad/s, {limits.SIM_STEPS_PER_PERIOD} steps per period), more than the {limits.MAX_SIM_STEPS} allowed",
+        f"lower it, or shorten the run to at most {longest:.3g} s",
+    )
 
 
 def run_setup(problem: Problem, design: Design, *, use_q: bool, q_on_time: float | None, scenario: int, experiment: Experiment | None, output_step: float) -> RunSetup:
