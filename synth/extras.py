@@ -14,7 +14,9 @@ and exports with IPOPT. The extras add:
 
 from __future__ import annotations
 
-__all__ = ["DISTRIBUTION", "EXTRAS", "missing_extra"]
+import importlib
+
+__all__ = ["DISTRIBUTION", "EXTRAS", "MissingExtra", "missing_extra", "require"]
 
 #: the name ``pip`` installs ``synth`` by
 DISTRIBUTION = "synth-impedance"
@@ -43,3 +45,26 @@ def missing_extra(exc: ImportError) -> str | None:
     if extra is None:
         return None
     return f"{top} is not installed; install the extra that provides it: pip install '{DISTRIBUTION}[{extra}]'"
+
+
+class MissingExtra(ModuleNotFoundError):
+    """An optional module that is not installed; the message names the extra that installs it (one line)."""
+
+
+def require(module: str):
+    """Import ``module`` (e.g. ``"pinocchio"``, ``"matplotlib.pyplot"``) or raise :class:`MissingExtra`.
+
+    Raises
+    ------
+    MissingExtra
+        When the optional library (or one it needs) is not installed: "pinocchio is not
+        installed; install the extra that provides it: pip install 'synth-impedance[arm]'".
+        Any other import error propagates as it is.
+    """
+    try:
+        return importlib.import_module(module)
+    except ImportError as exc:
+        message = missing_extra(exc)
+        if message is None:
+            raise
+        raise MissingExtra(message, name=exc.name) from None

@@ -14,15 +14,17 @@ import textwrap
 
 import numpy as np
 
+from synth.extras import require
+
 __all__ = ["compare_figure", "contact_figure", "contact_panels", "image_png", "mark_times", "png", "pyplot", "wrap"]
 
 
 def pyplot():
     """``matplotlib.pyplot`` on the ``Agg`` backend."""
-    import matplotlib  # heavy optional library
+    matplotlib = require("matplotlib")  # heavy optional library
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = require("matplotlib.pyplot")
 
     return plt
 

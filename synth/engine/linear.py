@@ -24,6 +24,7 @@ from scipy.linalg import expm
 from synth.criteria.sampled import law_realisation
 from synth.engine.mujoco_rig import build_model
 from synth.engine.rig import Rig
+from synth.extras import require
 from synth.model.law import discrete_law
 from synth.model.loop import Design, plant_of
 from synth.problem.spec import Problem
@@ -32,7 +33,7 @@ __all__ = ["multibody_decay_rate", "multibody_limit"]
 
 
 def _linear_rig(rig: Rig):
-    import mujoco  # heavy optional library
+    mujoco = require("mujoco")  # heavy optional library
 
     _, model = build_model(rig, timestep=1e-4)
     data = mujoco.MjData(model)

@@ -51,6 +51,7 @@ from xml.sax.saxutils import quoteattr
 import numpy as np
 
 from synth.engine.rig import Rig
+from synth.extras import require
 from synth.model.arm import PlanarArm
 
 __all__ = ["TINY_MASS", "build_model", "rig_mjcf"]
@@ -99,7 +100,7 @@ def _inertial(mass: float, com, inertia) -> str:
 
 def _placement(se3) -> str:
     """``pos`` and ``quat`` (w x y z) attributes of a Pinocchio placement."""
-    import pinocchio as pin  # heavy optional library
+    pin = require("pinocchio")  # heavy optional library
 
     quat = pin.Quaternion(se3.rotation)
     return f'pos="{_v(se3.translation)}" quat="{_v([quat.w, quat.x, quat.y, quat.z])}"'
@@ -135,7 +136,7 @@ def _urdf_body(model, data, i: int, tip) -> list[str]:
 
 def _urdf_arm_xml(rig: Rig) -> tuple[str, list[str]]:
     """``(the plate's inertial, the arm's bodies)`` of a URDF arm from its Pinocchio model."""
-    import pinocchio as pin  # heavy optional library
+    pin = require("pinocchio")  # heavy optional library
 
     model = rig.arm.pinocchio_model
     data = model.createData()
@@ -203,7 +204,7 @@ def rig_mjcf(rig: Rig, *, timestep: float) -> str:
 
 def build_model(rig: Rig, *, timestep: float):
     """``(xml, mujoco.MjModel)`` of ``rig``."""
-    import mujoco  # heavy optional library
+    mujoco = require("mujoco")  # heavy optional library
 
     xml = rig_mjcf(rig, timestep=timestep)
     return xml, mujoco.MjModel.from_xml_string(xml)

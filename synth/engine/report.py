@@ -17,6 +17,7 @@ from pathlib import Path
 
 from synth.atomic import write_bytes_atomic, write_text_atomic
 from synth.engine.run import EngineRun
+from synth.extras import require
 from synth.plots import compare_figure, image_png
 from synth.simulate.shared import Simulation
 
@@ -53,7 +54,7 @@ def render_rig(run: EngineRun, *, width: int = 640, height: int = 480) -> tuple[
     if backend.lower() not in ("egl", "osmesa"):
         return None, "no rig picture: set MUJOCO_GL=egl or MUJOCO_GL=osmesa (headless OpenGL) to render one"
     try:
-        import mujoco  # heavy optional library
+        mujoco = require("mujoco")  # heavy optional library
 
         model = mujoco.MjModel.from_xml_string(run.model_xml)
         data = mujoco.MjData(model)

@@ -30,6 +30,7 @@ from synth.controller.file import discrete_for, discrete_section
 from synth.engine.mujoco_rig import build_model
 from synth.engine.rig import Rig
 from synth.export.runtime import Controller
+from synth.extras import require
 from synth.model.arm import UrdfArm
 from synth.model.loop import Design, plant_of
 from synth.problem.spec import Experiment, Problem
@@ -94,7 +95,7 @@ class _Rig:
     """MuJoCo model and data of a rig, with the few ids and readings the loop needs."""
 
     def __init__(self, rig: Rig, timestep: float):
-        import mujoco  # heavy optional library
+        mujoco = require("mujoco")  # heavy optional library
 
         self.mj = mujoco
         self.rig = rig
@@ -305,7 +306,7 @@ def _law_at_pose(plant, designs, rig: Rig, law_mass: str | None):
 
 
 def _engine_summary(sim: Simulation, rig: Rig, problem: Problem, ts: float, delay: int, substeps: int, tangential) -> Simulation:
-    import mujoco  # heavy optional library
+    mujoco = require("mujoco")  # heavy optional library
 
     summary = dict(sim.summary)
     summary["sample_time"], summary["delay_samples"] = ts, delay

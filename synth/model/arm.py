@@ -24,6 +24,7 @@ from typing import Any, Literal, Protocol
 import numpy as np
 
 from synth.errors import ProblemError
+from synth.extras import require
 from synth.problem.spec import JointBox, Manipulator
 
 __all__ = [
@@ -198,7 +199,7 @@ class UrdfArm:
     _basis: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
-        import pinocchio as pin  # heavy optional library
+        pin = require("pinocchio")  # heavy optional library
 
         object.__setattr__(self, "urdf", Path(self.urdf))
         if not self.urdf.is_file():
@@ -245,7 +246,7 @@ class UrdfArm:
 
     def mass_matrix(self, q) -> np.ndarray:
         """Joint-space inertia [kg m²] (Pinocchio's CRBA), shape (dof, dof)."""
-        import pinocchio as pin  # heavy optional library
+        pin = require("pinocchio")  # heavy optional library
 
         data = self._model.createData()
         upper = np.array(pin.crba(self._model, data, _pose(self, q)))
@@ -253,7 +254,7 @@ class UrdfArm:
 
     def tip_position(self, q) -> np.ndarray:
         """Position [m] of the tip frame's origin in the base frame, shape (3,)."""
-        import pinocchio as pin  # heavy optional library
+        pin = require("pinocchio")  # heavy optional library
 
         data = self._model.createData()
         pin.framesForwardKinematics(self._model, data, _pose(self, q))
@@ -261,7 +262,7 @@ class UrdfArm:
 
     def jacobian(self, q) -> np.ndarray:
         """Translational Jacobian [m/rad] of the tip frame's origin in base axes, shape (3, dof)."""
-        import pinocchio as pin  # heavy optional library
+        pin = require("pinocchio")  # heavy optional library
 
         data = self._model.createData()
         full = pin.computeFrameJacobian(self._model, data, _pose(self, q), self._frame, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)

@@ -287,7 +287,7 @@ def _client(workers: int, scheduler: str | None):
     try:
         from distributed import Client, LocalCluster  # heavy optional library
     except ImportError:
-        raise ProblemError("--workers", "dask.distributed is not installed", "pip install 'synth[dask]'") from None
+        raise ProblemError("--workers", "dask.distributed is not installed", "pip install 'synth-impedance[dask]'") from None
     if scheduler is not None:
         try:
             return Client(scheduler, timeout="10s")

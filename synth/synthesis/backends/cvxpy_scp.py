@@ -97,6 +97,7 @@ import numpy as np
 
 from synth.criteria.crossing import CROSSING_MARGIN
 from synth.criteria.passivity import PASSIVE_MARGIN
+from synth.extras import require
 from synth.model.cplx import jw
 from synth.model.loop import poly_eval
 from synth.model.unique import unique
@@ -136,7 +137,7 @@ def _program(n_d: int, n: int, n_scen: int, kind: str, n_band: int, cap: int, n_
     constraints are linear but the objective's second-order cones (exponential
     cones, which an exact ``log`` would need, stall CLARABEL).
     """
-    import cvxpy as cp  # heavy optional library: imported where the program is built
+    cp = require("cvxpy")  # heavy optional library: imported where the program is built
 
     nz = n_d + n
     v = cp.Variable(nz)
@@ -179,14 +180,14 @@ def _program(n_d: int, n: int, n_scen: int, kind: str, n_band: int, cap: int, n_
 
 @functools.lru_cache(maxsize=1)
 def _installed() -> tuple[str, ...]:
-    import cvxpy as cp  # heavy optional library
+    cp = require("cvxpy")  # heavy optional library
 
     have = cp.installed_solvers()
     return tuple(s for s in SOLVERS if s in have)
 
 
 def _solve_program(prob, solver: str | None):
-    import cvxpy as cp  # heavy optional library
+    cp = require("cvxpy")  # heavy optional library
 
     names = (solver,) if solver else _installed()
     for name in names:
