@@ -19,6 +19,7 @@ SYNTH = Path(__file__).resolve().parents[1] / "synth"
 LAYERS = {
     "synth.errors": 0,
     "synth.limits": 0,
+    "synth.files": 0,
     "synth.atomic": 0,
     "synth.extras": 0,
     "synth.progress": 0,

@@ -56,12 +56,15 @@ def read_bounded_json(path: str | Path, *, max_bytes: int = limits.MAX_CONTROLLE
     DesignError
         A missing, unreadable, too large, too deeply nested or malformed file.
     """
+    from synth.files import NotRegularFile, read_regular
+
     p = Path(path)
     try:
-        with open(p, "rb") as fh:
-            raw = fh.read(max_bytes + 1)
+        raw = read_regular(p, max_bytes)
     except FileNotFoundError:
         raise DesignError(f"{p}: no such file; check the path") from None
+    except NotRegularFile as exc:
+        raise DesignError(f"{p}: is {exc.kind}, not a regular file; give the path of a controller.json") from None
     except OSError as exc:
         raise DesignError(f"{p}: cannot be read ({exc.__class__.__name__}); give a readable UTF-8 JSON file") from None
     if len(raw) > max_bytes:

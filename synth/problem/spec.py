@@ -341,6 +341,10 @@ class ArmSpec(_Frozen):
             return None
         folder = Path((info.context or {}).get("base_dir") or Path.cwd())
         path = (folder / value).resolve()
+        from synth.files import not_regular
+
+        if (kind := not_regular(path)) is not None:
+            raise ProblemError("", f"{value!r} is {kind}, not a regular file", "give the path of the robot's URDF, relative to the problem file's folder")
         if not path.is_file():
             raise ProblemError("", f"file {value!r} not found (looked for {str(path)!r})", "give the path of the robot's URDF, relative to the problem file's folder")
         return str(path)

@@ -196,12 +196,15 @@ def read_yaml(path: str | Path, *, max_bytes: int = limits.MAX_PROBLEM_BYTES) ->
     ProblemError
         For a missing, unreadable, too large or malformed file.
     """
+    from synth.files import NotRegularFile, read_regular
+
     p = Path(path)
     try:
-        with open(p, "rb") as fh:
-            raw = fh.read(max_bytes + 1)
+        raw = read_regular(p, max_bytes)
     except FileNotFoundError:
         raise ProblemError(str(p), "no such file", "check the path") from None
+    except NotRegularFile as exc:
+        raise ProblemError(str(p), f"is {exc.kind}, not a regular file", "give the path of a YAML file") from None
     except OSError as exc:
         raise ProblemError(str(p), f"cannot be read ({exc.__class__.__name__})", "give a readable UTF-8 YAML file") from None
     if len(raw) > max_bytes:
