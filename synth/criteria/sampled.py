@@ -293,6 +293,16 @@ class SampledReport:
         return None
 
     @property
+    def undecided(self) -> bool:
+        """True when no wall is proven stable yet every eigenvalue decays (the worst ``sigma`` lies in ``[-tolerance, 0)``).
+
+        At very short sample times ``|z|`` is so close to 1 that the tolerance on
+        ``ln|z|/Ts`` exceeds the loop's slowest decay: the check cannot tell, which is not instability.
+        """
+        worst = max((s.worst_sigma for s in self.scenarios), default=math.inf)
+        return not self.stable_walls and -self.tolerance <= worst < 0.0
+
+    @property
     def required_holds(self) -> bool | None:
         """Whether ``required`` lies inside one stable interval; None without a requirement."""
         if self.required is None:
@@ -319,6 +329,10 @@ class SampledReport:
         )
         if self.holds_everywhere:
             body = f"stable against every wall in [{lo:.4g}, {hi:.4g}] N/m"
+        elif not self.stable_walls and self.undecided:
+            worst = max(s.worst_sigma for s in self.scenarios)
+            body = (f"not proven stable against any wall in [{lo:.4g}, {hi:.4g}] N/m: every eigenvalue decays (slowest ln|z|/Ts = "
+                    f"{worst:.3g} 1/s), but within the tolerance {self.tolerance:.3g} 1/s the eigenvalues are computed to at this sample time")
         elif not self.stable_walls:
             body = f"unstable against every wall in [{lo:.4g}, {hi:.4g}] N/m"
         else:
@@ -373,6 +387,8 @@ class SampledReport:
 
 
 def _complement(intervals, lo: float, hi: float) -> tuple[tuple[float, float], ...]:
+    if not intervals:  # nothing stable: the whole checked range, a single wall (lo == hi) included
+        return ((lo, hi),)
     out = []
     cur = lo
     for a, b in sorted(intervals):
@@ -509,7 +525,8 @@ def check_sampled(plant: Plant, design: Design, runtime: Runtime, *, points_per_
     common = stable_sets[0]
     for other in stable_sets[1:]:
         common = [(max(a, c), min(b, d)) for a, b in common for c, d in other if min(b, d) > max(a, c)]
-    common = [(a, b) for a, b in common if b > a * (1 + _MIN_WIDTH)]
+    # (a window spanning the whole checked range is kept however narrow: a single wall [k, k] can be held)
+    common = [(a, b) for a, b in common if b > a * (1 + _MIN_WIDTH) or (a <= lo * (1 + 1e-12) and b >= hi * (1 - 1e-12))]
     return SampledReport(
         float(law.sample_time),
         int(law.delay_samples),
