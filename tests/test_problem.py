@@ -82,12 +82,38 @@ def test_exponent_numbers_are_numbers(tmp_path):
     assert isinstance(p.manipulator.mass, float)
 
 
-def test_numbers_given_as_text_are_accepted():
+@pytest.mark.parametrize("value", ["1.0e1", " 10 ", "1_0", "\u0661\u0660", "\uff11\uff10"], ids=["exponent", "spaces", "underscore", "arabic-indic", "fullwidth"])
+def test_numbers_given_as_text_are_refused(value):
+    """float("1_0"), float("١٠") and float("１０") are 10.0: text must stay text, and a number is needed here."""
     d = seed_dict()
-    d["manipulator"]["mass"] = "1.0e1"
-    d["filter"]["tau"] = {"min": "1e-3", "max": " 10 "}
-    p = load_problem(d)
-    assert p.manipulator.mass == 10.0 and p.filter.tau.min == 1e-3 and p.filter.tau.max == 10.0
+    d["manipulator"]["mass"] = value
+    with pytest.raises(ProblemError, match=r"^manipulator\.mass: must be a number \(got .*\): text is never read as a number: not quoted, not !!str, not digits other than 0-9"):
+        load_problem(d)
+    d = seed_dict()
+    d["filter"]["tau"] = {"min": value, "max": 10.0}
+    with pytest.raises(ProblemError, match=r"^filter\.tau\.min: must be a number \(got .*\): text is never read"):
+        load_problem(d)
+
+
+@pytest.mark.parametrize("written", ['"1_0"', "'10'", "!!str 10", "\u0661\u0660", "\uff11\uff10"])
+def test_quoted_or_tagged_numbers_in_yaml_stay_text(written, tmp_path):
+    """The strict reader keeps quoted, !!str and non-ASCII-digit scalars as text; the schema refuses them for a number."""
+    text = SEED.read_text(encoding="utf-8")
+    assert "points: 2000" in text and "mass: 10.0" in text
+    for old, key in (("points: 2000", "grid.points"), ("mass: 10.0", "manipulator.mass")):
+        path = tmp_path / "p.yaml"
+        path.write_text(text.replace(old, f"{old.split(':')[0]}: {written}", 1), encoding="utf-8")
+        with pytest.raises(ProblemError, match=rf"^{re.escape(key)}: must be a (valid integer|number) \(got '.*'\): text is never read as a number"):
+            load_problem(path)
+    path.write_text(text.replace("points: 2000", "points: 10"), encoding="utf-8")
+    assert load_problem(path).grid.points == 10  # a plain number is still a number
+
+
+def test_an_alias_without_anchor_names_it(tmp_path):
+    path = tmp_path / "p.yaml"
+    path.write_text("name: *mass\n", encoding="utf-8")
+    with pytest.raises(ProblemError, match=r"alias \*mass has no anchor .*; define &mass first$"):
+        load_problem(path)
 
 
 @pytest.mark.parametrize("path", sorted(PROBLEMS.glob("*.yaml")), ids=lambda p: p.name)

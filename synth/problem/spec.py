@@ -55,20 +55,30 @@ __all__ = [
 ]
 
 
+_TEXT = "text is never read as a number: not quoted, not !!str, not digits other than 0-9"
+
+
 def _real(value: Any) -> Any:
-    """Accept ints, floats and numeric strings such as ``"1e-3"`` (YAML 1.1 reads them as text)."""
+    """Accept ints and floats; text is refused, however it reads (``"10"``, ``"1_0"``, ``!!str 10``, non-ASCII digits)."""
     if isinstance(value, bool):
         raise ValueError("must be a number, not a boolean")
     if isinstance(value, str):
-        try:
-            value = float(value.strip())
-        except ValueError:
-            raise ValueError(f"must be a number (got {value!r})") from None
+        raise ValueError(f"must be a number (got {value!r}): {_TEXT}")
     if isinstance(value, int) and abs(value) > limits.MAX_INT:
         raise ValueError(f"is an integer of {len(str(abs(value)))} digits, out of range; write it as a float such as 1e30")
     if isinstance(value, (int, float)) and not math.isfinite(float(value)):
         raise ValueError(f"must be a finite number (got {value!r})")
     return value
+
+
+def _whole(value: Any) -> Any:
+    """Integers as numbers only: text (``"10"``, fullwidth digits) is refused, not converted."""
+    if isinstance(value, str):
+        raise ValueError(f"must be a valid integer (got {value!r}): {_TEXT}")
+    return value
+
+
+Whole = BeforeValidator(_whole)
 
 
 def _physical(value: float) -> float:
@@ -266,7 +276,7 @@ class JointBox(_Frozen):
 
     min: tuple[Angle, ...] = Field(min_length=1, max_length=MAX_ARM_LINKS)
     max: tuple[Angle, ...] = Field(min_length=1, max_length=MAX_ARM_LINKS)
-    points: Annotated[int, Field(ge=2, le=MAX_ARM_GRID_POSES)]
+    points: Annotated[int, Whole, Field(ge=2, le=MAX_ARM_GRID_POSES)]
 
     @model_validator(mode="after")
     def _ordered(self) -> "JointBox":
@@ -377,10 +387,7 @@ def _law_mass(value: Any) -> Any:
     if isinstance(value, dict):
         raise ProblemError("", f"must be a number (got {value!r})", fix)
     if isinstance(value, str):
-        try:
-            float(value.strip())
-        except ValueError:
-            raise ProblemError("", f"is {value!r}", fix) from None
+        raise ProblemError("", f"is {value!r} ({_TEXT})", fix)
     return _mass(value)
 
 
@@ -514,8 +521,8 @@ class FilterSpec(_Frozen):
     """
 
     structure: StructureField = Structure.LAG
-    sections: Annotated[int, Field(ge=1, le=limits.MAX_SECTIONS)] = 1
-    order: Annotated[int, Field(ge=1, le=limits.MAX_ORDER)] = 2
+    sections: Annotated[int, Whole, Field(ge=1, le=limits.MAX_SECTIONS)] = 1
+    order: Annotated[int, Whole, Field(ge=1, le=limits.MAX_ORDER)] = 2
     tau: Range = Range(min=1e-3, max=10.0)
     damping: Range = Range(min=0.01, max=50.0)
 
@@ -540,7 +547,7 @@ class Grid(_Frozen):
 
     w_min: Positive
     w_max: Positive
-    points: Annotated[int, Field(ge=10, le=limits.MAX_GRID_POINTS)] = 2000
+    points: Annotated[int, Whole, Field(ge=10, le=limits.MAX_GRID_POINTS)] = 2000
 
     @model_validator(mode="after")
     def _ordered(self) -> "Grid":
@@ -622,7 +629,7 @@ class Runtime(_Frozen):
     """
 
     sample_time: Positive = 1e-3
-    delay_samples: Annotated[int, Field(ge=0, le=10)] = 1
+    delay_samples: Annotated[int, Whole, Field(ge=0, le=10)] = 1
     method: MethodField = Method.TUSTIN
     prewarp: Positive | None = None
     wall_range: tuple[Positive, Positive] = (1e2, 1e7)

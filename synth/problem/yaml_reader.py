@@ -135,7 +135,7 @@ class _Builder:
             return
         if isinstance(ev, yaml.AliasEvent):
             if ev.anchor not in self.anchors:
-                raise ProblemError(self._path(), f"alias *{ev.anchor} has no anchor{_line(ev)}", "define &{ev.anchor} first")
+                raise ProblemError(self._path(), f"alias *{ev.anchor} has no anchor{_line(ev)}", f"define &{ev.anchor} first")
             value, size = self.anchors[ev.anchor]
             self._count(size, ev)
             self._add(value, size, ev)
