@@ -124,6 +124,9 @@ def run(args) -> int:
     from synth.simulate.contact import simulate
     from synth.verify import load_controller, read_controller
 
+    for flag, value in (("--pose", args.pose), ("--rig", args.rig)):
+        if value is not None and args.engine != "mujoco":
+            raise ProblemError(flag, "is used only by the MuJoCo engine and would be ignored", f"add --engine mujoco, or leave {flag} out")
     data = load_controller(args.controller)
     problem, design, _ = read_controller(data, problem=args.problem)
     problem = _with_options(problem, args)

@@ -25,10 +25,19 @@ __all = ["rig_for", "run_engine"]
 
 
 def _pose(text: str) -> tuple[float, ...]:
+    """The joint angles [rad] of ``--pose``: finite, each within +-MAX_JOINT_ANGLE (a ProblemError otherwise)."""
+    import math
+
+    from synth.problem.spec import MAX_JOINT_ANGLE
+
     try:
-        return tuple(float(v) for v in text.split(","))
+        angles = tuple(float(v) for v in text.split(","))
     except ValueError:
         raise ProblemError("--pose", f"{text!r} is not a list of angles", "give the joint angles [rad] separated by commas, e.g. --pose=-1.2042,1.2 (with = when the first is negative)") from None
+    for i, q in enumerate(angles):
+        if not (math.isfinite(q) and abs(q) <= MAX_JOINT_ANGLE):
+            raise ProblemError("--pose", f"joint {i} is {q:g} rad, not a finite angle within +-{MAX_JOINT_ANGLE:g} rad", "give every joint angle [rad] within that range")
+    return angles
 
 
 def rig_for(args, data: dict, problem, modes):
