@@ -349,3 +349,48 @@ def test_design_error_for_a_problem_without_fixed_parts_is_not_raised_for_its_ow
     assert cf.design is not None
     with pytest.raises(DesignError, match=r"servo\.kp is fixed at 25148"):
         load_controller(designs["seed"], problem=PROBLEMS / "lab-rig.yaml")
+
+
+# ---- the sampled check at its edges -------------------------------------------------------------------
+
+def test_a_single_wall_is_held_or_not_never_both(designs):
+    """``wall_range: [k, k]``: the summary said "stable against every wall" while the headline said "unstable already at k"."""
+    from synth.criteria.sampled import check_sampled, decay_rate, runtime_law
+    from synth.model.loop import plant_of
+    from synth.problem.spec import Runtime
+
+    problem, design, _ = read_controller(designs["seed"])
+    plant = plant_of(problem)
+    law = runtime_law(plant, design, Runtime())
+    for wall in (1e3, 3e4):  # the seed design's sampled loop holds walls to 2.5e4 N/m
+        rep = check_sampled(plant, design, Runtime(wall_range=(wall, wall)))
+        stable = decay_rate(plant, plant.modes[0], law, wall) < -rep.tolerance  # the eigenvalues themselves
+        assert stable == (wall == 1e3)
+        assert rep.holds_everywhere is stable and (rep.stable_wall_range is not None) is stable
+        assert rep.stable_walls == (((wall, wall),) if stable else ()) and rep.unstable_walls == (() if stable else ((wall, wall),))
+
+
+def test_a_single_required_wall_is_designed_for():
+    """``runtime.wall_stiffness: [1e3, 1e3]`` stopped the design with "min() arg is an empty sequence"."""
+    from synth import synthesize
+
+    raw = yaml.safe_load(SEED.read_text(encoding="utf-8"))
+    raw["runtime"] = {"wall_stiffness": [1.0e3, 1.0e3]}
+    result = synthesize(load_problem(raw), starts=1)
+    assert result.status == "verified" and result.sampled_report().required_holds
+
+
+def test_a_decaying_loop_at_a_tiny_sample_time_is_not_called_unstable(designs):
+    """At Ts = 1e-7 s every eigenvalue decays but |z| is within the tolerance of 1: not proven, not unstable."""
+    from synth.criteria.sampled import check_sampled
+    from synth.model.loop import plant_of
+    from synth.problem.spec import Runtime
+
+    problem, design, _ = read_controller(designs["seed"])
+    plant = plant_of(problem)
+    rep = check_sampled(plant, design, Runtime(sample_time=1e-7, wall_range=(1e2, 1e3)))
+    assert not rep.stable_walls and all(s.worst_sigma < 0 for s in rep.scenarios)
+    assert rep.undecided and "not proven stable against any wall in [100, 1000] N/m: every eigenvalue decays" in rep.summary()
+    assert "unstable against every wall" not in rep.summary()
+    # the same loop at 10 us, where the tolerance (0.01 1/s) is far below the slowest decay (about 0.73 1/s): stable
+    assert check_sampled(plant, design, Runtime(sample_time=1e-5, wall_range=(1e2, 1e3))).holds_everywhere
