@@ -46,7 +46,8 @@ class _Parser(argparse.ArgumentParser):
 def _usage() -> int:
     """A bare ``synth``: the usage and the commands on standard error, exit 2 (no command given)."""
     width = max(map(len, COMMANDS))
-    lines = ["usage: synth [--version] COMMAND [options]   (synth COMMAND --help for a command's options)", "", "commands:"]
+    lines = ["usage: synth [--version] COMMAND [options]   (synth COMMAND --help for a command's options)",
+             "", "commands:"]
     lines += [f"  {name:<{width}}  {help_}" for name, help_ in COMMANDS.items()]
     print("\n".join(lines), file=sys.stderr)
     return EXIT_INPUT
@@ -108,7 +109,8 @@ def _check_options(args) -> None:
         raise ProblemError("--time-limit", f"must be a positive number of seconds (got {args.time_limit:g})", "give the seconds the search may take, or leave --time-limit out for no limit") from None
     starts = getattr(args, "starts", None)
     if starts is not None and not 1 <= starts <= limits.MAX_STARTS:
-        raise ProblemError("--starts", f"must be 1 to {limits.MAX_STARTS} (got {starts})", f"give 1 to {limits.MAX_STARTS} optimiser starts (default 3)")
+        raise ProblemError("--starts", f"must be 1 to {limits.MAX_STARTS} (got {starts})",
+                           f"give 1 to {limits.MAX_STARTS} optimiser starts (default 3)")
     out = getattr(args, "out", None)
     if out is not None and not str(out).strip():
         raise ProblemError("--out", "is empty", "give a folder name, or leave --out out for the default folder")

@@ -26,15 +26,16 @@ class NotRegularFile(OSError):
 def _kind(mode: int) -> str | None:
     if stat.S_ISREG(mode):
         return None
-    for test, name in ((stat.S_ISDIR, "a folder"), (stat.S_ISFIFO, "a FIFO (named pipe)"), (stat.S_ISCHR, "a character device"),
-                       (stat.S_ISBLK, "a block device"), (stat.S_ISSOCK, "a socket")):
+    kinds = ((stat.S_ISDIR, "a folder"), (stat.S_ISFIFO, "a FIFO (named pipe)"), (stat.S_ISCHR, "a character device"),
+             (stat.S_ISBLK, "a block device"), (stat.S_ISSOCK, "a socket"))
+    for test, name in kinds:
         if test(mode):
             return name
     return "not a regular file"
 
 
 def not_regular(path: str | Path) -> str | None:
-    """What ``path`` is when it exists and is not a regular file (symbolic links followed); None for a regular or a missing one."""
+    """What ``path`` is when it exists and is not a regular file (links followed); None for a regular or missing one."""
     try:
         return _kind(os.stat(path).st_mode)
     except OSError:

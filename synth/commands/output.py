@@ -23,7 +23,8 @@ import math
 import sys
 from pathlib import Path
 
-__all__ = ["JSON_SCHEMA_VERSION", "add_output_options", "emit_json", "json_ready", "note", "notes_state_file", "quiet", "result", "verbose", "warn"]
+__all__ = ["JSON_SCHEMA_VERSION", "add_output_options", "emit_json", "json_ready", "note", "notes_state_file", "quiet",
+           "result", "verbose", "warn"]
 
 #: Version of the JSON objects ``--json`` prints (not of controller.json). Minor: fields added; major: changed.
 JSON_SCHEMA_VERSION = "1.1"
@@ -32,8 +33,10 @@ JSON_SCHEMA_VERSION = "1.1"
 def add_output_options(p: argparse.ArgumentParser) -> None:
     """Add ``-q``/``--quiet``, ``-v``/``--verbose`` and ``--json`` to a command's parser."""
     level = p.add_mutually_exclusive_group()
-    level.add_argument("-q", "--quiet", action="store_true", help="print no result, no progress and no notes, only warnings and errors (on standard error)")
-    level.add_argument("-v", "--verbose", action="store_true", help="print every note on every run (by default each distinct note is printed once)")
+    level.add_argument("-q", "--quiet", action="store_true",
+                       help="print no result, no progress and no notes, only warnings and errors (on standard error)")
+    level.add_argument("-v", "--verbose", action="store_true",
+                       help="print every note on every run (by default each distinct note is printed once)")
     p.add_argument("--json", action="store_true", help="print the result as one JSON object on standard output (with schema_version); no table, no progress bar")
 
 
@@ -74,7 +77,7 @@ _MAX_REMEMBERED = 1000  # digests kept; the oldest are forgotten first
 
 
 def _shown_before(text: str) -> bool:
-    """Whether ``text`` was shown on an earlier run; remembers it otherwise (best effort: an unwritable state is no error)."""
+    """Whether ``text`` was shown on an earlier run; remembers it otherwise (an unwritable memory is no error)."""
     import hashlib
 
     from synth.atomic import write_text_atomic
@@ -99,7 +102,7 @@ def _shown_before(text: str) -> bool:
 
 
 def note(text: str, args=None) -> None:
-    """Information that needs no action, on standard error: never with ``--quiet``, always with ``--verbose``, else once.
+    """Information that needs no action, on standard error: never with ``-q``, always with ``-v``, else once.
 
     "Once": a note whose exact text was printed on an earlier run is not printed again
     (:func:`notes_state_file` remembers it).

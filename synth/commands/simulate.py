@@ -70,7 +70,8 @@ def _intervals(value) -> list[tuple[float, float]]:
     """``[{min, max}, ...]`` of a controller file as pairs [N/m]; what is not such a list gives none."""
     pairs = []
     for item in value if isinstance(value, list) else []:
-        if isinstance(item, dict) and all(isinstance(item.get(k), (int, float)) and not isinstance(item.get(k), bool) for k in ("min", "max")):
+        numbers = isinstance(item, dict) and all(isinstance(item.get(k), (int, float)) for k in ("min", "max"))
+        if numbers and not any(isinstance(item.get(k), bool) for k in ("min", "max")):
             pairs.append((float(item["min"]), float(item["max"])))
     return pairs
 
@@ -91,8 +92,8 @@ def wall_warning(data: dict, wall: float, *, sampled: bool) -> str | None:
         if "stable_walls" not in sec or any(lo <= wall <= hi for lo, hi in stable):
             return None
         held = _text(stable) if stable else "no wall"
-        return (f"the wall {wall:g} N/m is outside the walls the controller file states its sampled loop holds ({held}); "
-                "the run may not settle; give --wall-stiffness inside that range")
+        return (f"the wall {wall:g} N/m is outside the walls the controller file states its sampled loop holds "
+                f"({held}); the run may not settle; give --wall-stiffness inside that range")
     sec = data.get("contact") if isinstance(data.get("contact"), dict) else {}
     unstable = _intervals(sec.get("unstable_walls"))
     if not any(lo <= wall <= hi for lo, hi in unstable):
@@ -126,7 +127,8 @@ def run(args) -> int:
 
     for flag, value in (("--pose", args.pose), ("--rig", args.rig)):
         if value is not None and args.engine != "mujoco":
-            raise ProblemError(flag, "is used only by the MuJoCo engine and would be ignored", f"add --engine mujoco, or leave {flag} out")
+            raise ProblemError(flag, "is used only by the MuJoCo engine and would be ignored",
+                               f"add --engine mujoco, or leave {flag} out")
     data = load_controller(args.controller)
     problem, design, _ = read_controller(data, problem=args.problem)
     problem = _with_options(problem, args)
@@ -150,10 +152,11 @@ def run(args) -> int:
             prog.set(int(1000 * min(t, duration) / duration), note=f"t = {t:.2f} s")
 
         try:
-            sim = simulate(problem, design, use_q=not args.no_q, q_on_time=args.q_on, sampled=args.sampled, scenario=args.scenario,
-                           progress=advance if prog.active else None)
+            sim = simulate(problem, design, use_q=not args.no_q, q_on_time=args.q_on, sampled=args.sampled,
+                           scenario=args.scenario, progress=advance if prog.active else None)
         except ProblemError as err:  # the cost of the run: name the option that was given for the field
-            flag = next((f for k, f in _OPTIONS if err.path == f"experiment.{k}" and getattr(args, k) is not None), None)
+            given = [(k, f) for k, f in _OPTIONS if getattr(args, k) is not None]
+            flag = next((f for k, f in given if err.path == f"experiment.{k}"), None)
             raise ProblemError(flag or err.path, err.what, err.fix) from None
     try:
         paths = sim.write(out)

@@ -64,8 +64,8 @@ def _law_difference(problem: Problem, own: Problem | None) -> str | None:
         got = theirs[key]
         same = _close(float(got), float(want)) if isinstance(want, float) and isinstance(got, float) else got == want
         if not same:
-            return f"the law differs: {key} is {got:g} where the design's law has {want:g}" if isinstance(got, float) and isinstance(want, float) \
-                else f"the law differs: {key} is {got} where the design's law has {want}"
+            shown = [f"{v:g}" if isinstance(v, float) else str(v) for v in (got, want)]
+            return f"the law differs: {key} is {shown[0]} where the design's law has {shown[1]}"
     return None
 
 
@@ -101,7 +101,8 @@ def check_fixed_parts(data: dict, problem: Problem, own: Problem | None, design:
     """
     if design is None:
         return
-    for what in (_servo_difference(problem, design), _law_difference(problem, own), _sample_time_difference(data, problem, own)):
+    checks = (_servo_difference(problem, design), _law_difference(problem, own), _sample_time_difference(data, problem, own))
+    for what in checks:
         if what is not None:
             sample = what.startswith("runtime.sample_time")
             raise DesignError(f"--problem: does not fit the controller: {what}" + ("" if sample else f"; {_FIX}"))

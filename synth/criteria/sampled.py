@@ -294,7 +294,7 @@ class SampledReport:
 
     @property
     def undecided(self) -> bool:
-        """True when no wall is proven stable yet every eigenvalue decays (the worst ``sigma`` lies in ``[-tolerance, 0)``).
+        """True when no wall is proven stable yet every eigenvalue decays (worst ``sigma`` in ``[-tolerance, 0)``).
 
         At very short sample times ``|z|`` is so close to 1 that the tolerance on
         ``ln|z|/Ts`` exceeds the loop's slowest decay: the check cannot tell, which is not instability.
@@ -331,8 +331,9 @@ class SampledReport:
             body = f"stable against every wall in [{lo:.4g}, {hi:.4g}] N/m"
         elif not self.stable_walls and self.undecided:
             worst = max(s.worst_sigma for s in self.scenarios)
-            body = (f"not proven stable against any wall in [{lo:.4g}, {hi:.4g}] N/m: every eigenvalue decays (slowest ln|z|/Ts = "
-                    f"{worst:.3g} 1/s), but within the tolerance {self.tolerance:.3g} 1/s the eigenvalues are computed to at this sample time")
+            body = (f"not proven stable against any wall in [{lo:.4g}, {hi:.4g}] N/m: every eigenvalue decays "
+                    f"(slowest ln|z|/Ts = {worst:.3g} 1/s), but within the tolerance {self.tolerance:.3g} 1/s "
+                    "the eigenvalues are computed to at this sample time")
         elif not self.stable_walls:
             body = f"unstable against every wall in [{lo:.4g}, {hi:.4g}] N/m"
         else:
@@ -526,7 +527,8 @@ def check_sampled(plant: Plant, design: Design, runtime: Runtime, *, points_per_
     for other in stable_sets[1:]:
         common = [(max(a, c), min(b, d)) for a, b in common for c, d in other if min(b, d) > max(a, c)]
     # (a window spanning the whole checked range is kept however narrow: a single wall [k, k] can be held)
-    common = [(a, b) for a, b in common if b > a * (1 + _MIN_WIDTH) or (a <= lo * (1 + 1e-12) and b >= hi * (1 - 1e-12))]
+    whole = [(a, b) for a, b in common if a <= lo * (1 + 1e-12) and b >= hi * (1 - 1e-12)]
+    common = [(a, b) for a, b in common if b > a * (1 + _MIN_WIDTH) or (a, b) in whole]
     return SampledReport(
         float(law.sample_time),
         int(law.delay_samples),

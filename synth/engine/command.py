@@ -36,7 +36,8 @@ def _pose(text: str) -> tuple[float, ...]:
         raise ProblemError("--pose", f"{text!r} is not a list of angles", "give the joint angles [rad] separated by commas, e.g. --pose=-1.2042,1.2 (with = when the first is negative)") from None
     for i, q in enumerate(angles):
         if not (math.isfinite(q) and abs(q) <= MAX_JOINT_ANGLE):
-            raise ProblemError("--pose", f"joint {i} is {q:g} rad, not a finite angle within +-{MAX_JOINT_ANGLE:g} rad", "give every joint angle [rad] within that range")
+            raise ProblemError("--pose", f"joint {i} is {q:g} rad, not a finite angle within +-{MAX_JOINT_ANGLE:g} rad",
+                               "give every joint angle [rad] within that range")
     return angles
 
 

@@ -205,7 +205,8 @@ class UrdfArm:
 
         object.__setattr__(self, "urdf", Path(self.urdf))
         if (kind := not_regular(self.urdf)) is not None:
-            raise ProblemError("arm.urdf", f"{str(self.urdf)!r} is {kind}, not a regular file", "give the path of the robot's URDF")
+            raise ProblemError("arm.urdf", f"{str(self.urdf)!r} is {kind}, not a regular file",
+                               "give the path of the robot's URDF")
         if not self.urdf.is_file():
             raise ProblemError("arm.urdf", f"file {str(self.urdf)!r} not found", "give the path of the robot's URDF")
         try:

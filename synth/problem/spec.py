@@ -59,7 +59,7 @@ _TEXT = "text is never read as a number: not quoted, not !!str, not digits other
 
 
 def _real(value: Any) -> Any:
-    """Accept ints and floats; text is refused, however it reads (``"10"``, ``"1_0"``, ``!!str 10``, non-ASCII digits)."""
+    """Accept ints and floats; text is refused however it reads (``"10"``, ``"1_0"``, ``!!str 10``, other digits)."""
     if isinstance(value, bool):
         raise ValueError("must be a number, not a boolean")
     if isinstance(value, str):
@@ -354,7 +354,8 @@ class ArmSpec(_Frozen):
         from synth.files import not_regular
 
         if (kind := not_regular(path)) is not None:
-            raise ProblemError("", f"{value!r} is {kind}, not a regular file", "give the path of the robot's URDF, relative to the problem file's folder")
+            raise ProblemError("", f"{value!r} is {kind}, not a regular file",
+                               "give the path of the robot's URDF, relative to the problem file's folder")
         if not path.is_file():
             raise ProblemError("", f"file {value!r} not found (looked for {str(path)!r})", "give the path of the robot's URDF, relative to the problem file's folder")
         return str(path)
