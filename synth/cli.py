@@ -3,8 +3,8 @@
 Exit status: 0 success (design verified), 2 bad input, 3 infeasible, not
 verified or a numerical failure (with a diagnosis), 1 an internal error; every
 failure is one line on standard error, never a traceback. Results go to standard
-output, warnings and progress to standard error; every command takes ``--quiet`` and
-``--json`` (:mod:`synth.commands.output`).
+output, warnings, notes and progress to standard error; every command takes ``-q``/``--quiet``,
+``-v``/``--verbose`` and ``--json`` (:mod:`synth.commands.output`).
 """
 
 from __future__ import annotations

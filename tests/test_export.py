@@ -330,7 +330,7 @@ def test_export_command_writes_every_format(seed_json, tmp_path):
     ],
 )
 def test_export_command_settings(seed_json, tmp_path, args, expect):
-    code, stdout, stderr = run_cli("export", seed_json, "--format", "json", "--out", tmp_path, *args)
+    code, stdout, stderr = run_cli("export", seed_json, "--format", "json", "--out", tmp_path, "-v", *args)
     assert code == 0, stderr
     data = read_json(tmp_path / "controller.json")
     validate_controller(data)
