@@ -133,12 +133,18 @@ def test_every_error_line_is_capped():
     assert one_line("short") == "short" and len(one_line("x\n" * 1000)) == MAX_ERROR_LINE
 
 
-def test_a_long_key_gives_a_short_error_line(tmp_path):
+def test_a_long_value_gives_a_short_error_line(tmp_path):
+    """A 100 000-character value where a number is needed, or as an option, was echoed whole: a 100 KB line."""
     path = tmp_path / "p.yaml"
-    path.write_text(SEED.read_text(encoding="utf-8") + "k" * 100_000 + ": 1\n", encoding="utf-8")
-    code, out, err = run_cli("run", path)
-    assert code == 2 and out == ""
-    assert len(err.rstrip("\n")) <= MAX_ERROR_LINE and "\n" not in err.rstrip("\n")
+    text = SEED.read_text(encoding="utf-8")
+    assert "mass: 10.0" in text
+    path.write_text(text.replace("mass: 10.0", "mass: " + "a" * 100_000, 1), encoding="utf-8")
+    for args in (("run", path), ("run", SEED, "--backend", "b" * 100_000)):
+        code, out, err = run_cli(*args)
+        assert code == 2 and out == ""
+        line = assert_one_line_error(err)
+        assert len(line) <= MAX_ERROR_LINE, len(line)
+    assert "(choose from 'ipopt', " in line, "the end of the line, where the choices are, is kept"
 
 
 # ---- verify --problem: the controller's fixed parts ------------------------------------------------
