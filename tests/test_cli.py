@@ -72,7 +72,7 @@ def test_missing_problem_file(tmp_path):
     assert nothing_written(tmp_path / "out")
 
 
-@pytest.mark.parametrize("argv", [["run"], ["frobnicate"], ["run", "a.yaml", "--starts", "many"], []])
+@pytest.mark.parametrize("argv", [["run"], ["frobnicate"], ["run", "a.yaml", "--starts", "many"]])  # a bare synth: the usage (test_cli_behaviour)
 def test_usage_errors_exit_2_one_line(argv):
     code, _, stderr = run_cli(*argv)
     assert code == 2
