@@ -310,7 +310,7 @@ def test_design_read_back_gives_identical_blocks(seed_json, seed_result):
 
 def test_export_command_writes_every_format(seed_json, tmp_path):
     out = tmp_path / "out"
-    code, stdout, stderr = run_cli("export", seed_json, "--out", out)
+    code, stdout, stderr = run_cli("export", seed_json, "--out", out, "-v")
     assert code == 0, stderr
     names = sorted(p.name for p in out.iterdir())
     assert names == ["controller.json", "seed_fig3_13_controller.c", "seed_fig3_13_controller.h", "seed_fig3_13_ros2.yaml"]
@@ -331,7 +331,7 @@ def test_export_command_writes_every_format(seed_json, tmp_path):
     ],
 )
 def test_export_command_settings(seed_json, tmp_path, args, expect):
-    code, stdout, stderr = run_cli("export", seed_json, "--format", "json", "--out", tmp_path, *args)
+    code, stdout, stderr = run_cli("export", seed_json, "--format", "json", "--out", tmp_path, "-v", *args)
     assert code == 0, stderr
     data = read_json(tmp_path / "controller.json")
     validate_controller(data)

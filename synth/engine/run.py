@@ -31,6 +31,7 @@ from synth.engine.mujoco_rig import build_model
 from synth.engine.rig import Rig
 from synth.export.runtime import Controller
 from synth.export.stock_runtime import StockServo
+from synth.extras import require
 from synth.model.arm import UrdfArm
 from synth.model.loop import Design, plant_of
 from synth.model.stock_law import StockDesign
@@ -100,7 +101,7 @@ class _Rig:
     """MuJoCo model and data of a rig, with the few ids and readings the loop needs."""
 
     def __init__(self, rig: Rig, timestep: float):
-        import mujoco  # heavy optional library
+        mujoco = require("mujoco")  # heavy optional library
 
         self.mj = mujoco
         self.rig = rig
@@ -314,7 +315,7 @@ def _law_at_pose(plant, designs, rig: Rig, law_mass: str | None):
 
 
 def _engine_summary(sim: Simulation, rig: Rig, problem: Problem, ts: float, delay: int, substeps: int, tangential) -> Simulation:
-    import mujoco  # heavy optional library
+    mujoco = require("mujoco")  # heavy optional library
 
     summary = dict(sim.summary)
     summary["sample_time"], summary["delay_samples"] = ts, delay

@@ -24,6 +24,7 @@ from typing import Any, Literal, Protocol
 import numpy as np
 
 from synth.errors import ProblemError
+from synth.extras import require
 from synth.model.urdf_check import check_masses_kept, check_urdf_numbers
 from synth.problem.spec import JointBox, Manipulator
 
@@ -199,9 +200,14 @@ class UrdfArm:
     _basis: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
-        import pinocchio as pin  # heavy optional library
+        pin = require("pinocchio")  # heavy optional library
+
+        from synth.files import not_regular
 
         object.__setattr__(self, "urdf", Path(self.urdf))
+        if (kind := not_regular(self.urdf)) is not None:
+            raise ProblemError("arm.urdf", f"{str(self.urdf)!r} is {kind}, not a regular file",
+                               "give the path of the robot's URDF")
         if not self.urdf.is_file():
             raise ProblemError("arm.urdf", f"file {str(self.urdf)!r} not found", "give the path of the robot's URDF")
         listed = check_urdf_numbers(self.urdf)
@@ -248,7 +254,7 @@ class UrdfArm:
 
     def mass_matrix(self, q) -> np.ndarray:
         """Joint-space inertia [kg m²] (Pinocchio's CRBA), shape (dof, dof)."""
-        import pinocchio as pin  # heavy optional library
+        pin = require("pinocchio")  # heavy optional library
 
         data = self._model.createData()
         upper = np.array(pin.crba(self._model, data, _pose(self, q)))
@@ -256,7 +262,7 @@ class UrdfArm:
 
     def tip_position(self, q) -> np.ndarray:
         """Position [m] of the tip frame's origin in the base frame, shape (3,)."""
-        import pinocchio as pin  # heavy optional library
+        pin = require("pinocchio")  # heavy optional library
 
         data = self._model.createData()
         pin.framesForwardKinematics(self._model, data, _pose(self, q))
@@ -264,7 +270,7 @@ class UrdfArm:
 
     def jacobian(self, q) -> np.ndarray:
         """Translational Jacobian [m/rad] of the tip frame's origin in base axes, shape (3, dof)."""
-        import pinocchio as pin  # heavy optional library
+        pin = require("pinocchio")  # heavy optional library
 
         data = self._model.createData()
         full = pin.computeFrameJacobian(self._model, data, _pose(self, q), self._frame, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)

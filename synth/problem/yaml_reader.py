@@ -135,7 +135,7 @@ class _Builder:
             return
         if isinstance(ev, yaml.AliasEvent):
             if ev.anchor not in self.anchors:
-                raise ProblemError(self._path(), f"alias *{ev.anchor} has no anchor{_line(ev)}", "define &{ev.anchor} first")
+                raise ProblemError(self._path(), f"alias *{ev.anchor} has no anchor{_line(ev)}", f"define &{ev.anchor} first")
             value, size = self.anchors[ev.anchor]
             self._count(size, ev)
             self._add(value, size, ev)
@@ -196,12 +196,15 @@ def read_yaml(path: str | Path, *, max_bytes: int = limits.MAX_PROBLEM_BYTES) ->
     ProblemError
         For a missing, unreadable, too large or malformed file.
     """
+    from synth.files import NotRegularFile, read_regular
+
     p = Path(path)
     try:
-        with open(p, "rb") as fh:
-            raw = fh.read(max_bytes + 1)
+        raw = read_regular(p, max_bytes)
     except FileNotFoundError:
         raise ProblemError(str(p), "no such file", "check the path") from None
+    except NotRegularFile as exc:
+        raise ProblemError(str(p), f"is {exc.kind}, not a regular file", "give the path of a YAML file") from None
     except OSError as exc:
         raise ProblemError(str(p), f"cannot be read ({exc.__class__.__name__})", "give a readable UTF-8 YAML file") from None
     if len(raw) > max_bytes:
