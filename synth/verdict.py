@@ -141,7 +141,12 @@ def _sampled_text(problem: Problem, sampled: SampledReport | None) -> str:
     if sampled is None:
         return "sampled loop not checked"
     rng = sampled.stable_wall_range
-    holds = f"holds walls {_n(rng[0])}-{_n(rng[1])} N/m" if rng is not None else f"unstable already at {_n(sampled.wall_range[0])} N/m"
+    if rng is not None:
+        holds = f"holds walls {_n(rng[0])}-{_n(rng[1])} N/m"
+    elif sampled.undecided:  # every eigenvalue decays, but too slowly to tell from the tolerance at this sample time
+        holds = f"not proven stable at {_n(sampled.wall_range[0])} N/m (within the numerical tolerance)"
+    else:
+        holds = f"unstable already at {_n(sampled.wall_range[0])} N/m"
     if sampled.required is None:
         tail = " (not required)"
     else:

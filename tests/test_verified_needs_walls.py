@@ -121,3 +121,16 @@ def test_analyze_judges_a_design_as_synthesize_does_over_the_box():
     assert len(again.certificate.scenarios) == len(judge.models())
     assert again.status == result.status == assess(problem, result.design).status
     assert again.objective == pytest.approx(result.objective, rel=1e-12)
+
+
+def test_a_loop_too_fast_to_judge_is_not_headlined_unstable():
+    # at 1e-7 s every eigenvalue decays, but more slowly than the tolerance on ln|z|/Ts can resolve
+    raw = seed_dict()
+    raw["runtime"] = {"sample_time": 1e-7, "wall_range": [1.0e3, 1.0e3]}
+    raw["experiment"] = {"wall_stiffness": 1.0e3}
+    problem = load_problem(raw)
+    plant = plant_of(problem)
+    v = assess(problem, Design.from_alpha(plant, 20.0, [(1e-3, 0.0279)]))
+    assert v.sampled.undecided
+    assert "not proven stable at 1e3 N/m" in v.headline and "unstable" not in v.headline
+    assert not v.holds
