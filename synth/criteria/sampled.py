@@ -330,8 +330,9 @@ class SampledReport:
         if not self.required_holds and self.required is not None:
             bad = [(a, b) for a, b in self.unstable_walls if b >= self.required[0] and a <= self.required[1]]
             where = ", ".join(f"[{a:.4g}, {b:.4g}]" for a, b in bad)
+            verdict = "not proven stable (every eigenvalue decays, within the numerical tolerance)" if self.undecided else "unstable"
             return [
-                f"sampled loop: unstable against walls {where} N/m inside the walls required by {self.required_by} "
+                f"sampled loop: {verdict} against walls {where} N/m inside the walls required by {self.required_by} "
                 f"[{self.required[0]:.4g}, {self.required[1]:.4g}] N/m (Ts = {self.sample_time:g} s, {self.delay_samples} sample delay)"
             ]
         return []
