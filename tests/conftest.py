@@ -102,7 +102,9 @@ def assert_one_line_error(err: str, *patterns: str) -> str:
 
 def seed_dict() -> dict:
     """The shipped seed problem as a plain dictionary (a fresh copy)."""
-    return copy.deepcopy(yaml.safe_load(SEED.read_text(encoding="utf-8")))
+    from synth.problem.spec import read_yaml
+
+    return copy.deepcopy(read_yaml(SEED))
 
 
 def write_yaml(path: Path, data) -> Path:

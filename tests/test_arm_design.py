@@ -14,13 +14,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import yaml
 
 from synth.criteria.certify import certify
 from synth.criteria.sampled import check_sampled
 from synth.model.arm import arm_masses, pose_masses
 from synth.model.loop import plant_of
-from synth.problem.spec import load_problem
+from synth.problem.spec import load_problem, read_yaml
 from synth.synthesis.core import synthesize
 from synth.verdict import continuous_holds
 
@@ -33,7 +32,7 @@ BOX = {"min": [-1.4, 1.0], "max": [-1.0, 1.4], "points": 4}
 
 
 def _rig(scheme: str, manipulator: dict, walls=None) -> dict:
-    data = yaml.safe_load((ROOT / "problems" / f"rig-{scheme}.yaml").read_text())
+    data = read_yaml((ROOT / "problems" / f"rig-{scheme}.yaml"))
     data["manipulator"] = manipulator
     if walls is not None:
         data["runtime"]["wall_stiffness"] = list(walls)
@@ -128,7 +127,7 @@ def test_controller_file_records_the_masses_and_worst_poses(position_pose_law):
 @pytest.mark.slow
 def test_mass_range_holds_the_continuous_criterion_at_its_ends():
     """``mass: {min, max}``: the certificate holds with the plant at either end, the law at the geometric mean."""
-    data = yaml.safe_load((ROOT / "problems" / "seed-fig3-13.yaml").read_text())
+    data = read_yaml((ROOT / "problems" / "seed-fig3-13.yaml"))
     data["manipulator"] = {"mass": {"min": 7.0, "max": 14.0}}
     prob = load_problem(data)
     res = synthesize(prob)

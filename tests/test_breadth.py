@@ -20,12 +20,12 @@ from synth import load_problem, synthesize
 from synth.criteria.certify import certify, crossings, is_stable
 from synth.model.filters import structure_of
 from synth.model.loop import Design, admittance_polys, filter_polys, frequency_data, plant_of, ratio
-from synth.problem.spec import FilterSpec, Range
+from synth.problem.spec import FilterSpec, Range, read_yaml
 from synth.synthesis.objective import band_of
 
 
 def _dict(name: str) -> dict:
-    return yaml.safe_load((PROBLEMS / name).read_text())
+    return read_yaml((PROBLEMS / name))
 
 
 def _dense_ratio(problem, design, factor: int = 10) -> float:

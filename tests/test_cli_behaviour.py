@@ -22,6 +22,7 @@ from conftest import PROBLEMS, ROOT, SEED, SEED_FORCE, assert_one_line_error, ru
 
 from synth import ProblemError, load_problem
 from synth.errors import DesignError
+from synth.problem.spec import read_yaml
 from synth.verify import read_controller
 
 MAX_ERROR_LINE = 300     # synth.limits.MAX_ERROR_LINE (checked in test_every_error_line_is_capped)
@@ -163,7 +164,7 @@ def test_verify_refuses_a_problem_with_another_servo(designs):
     ({"servo": {"alpha": {"min": 25.0, "max": 30.0}}}, r"servo\.alpha is limited to \[25, 30\], the design's alpha is 20"),
 ])
 def test_verify_refuses_a_problem_whose_fixed_parts_differ(designs, tmp_path, change, message):
-    raw = yaml.safe_load(SEED.read_text(encoding="utf-8"))
+    raw = read_yaml(SEED)
     for key, value in change.items():
         raw[key] = {**(raw.get(key) or {}), **value}
     path = tmp_path / "other.yaml"
@@ -175,7 +176,7 @@ def test_verify_refuses_a_problem_whose_fixed_parts_differ(designs, tmp_path, ch
 
 def test_verify_takes_a_problem_that_fits(designs, tmp_path):
     """Other base models with the same servo, law and sample time are what --problem is for."""
-    raw = yaml.safe_load(SEED.read_text(encoding="utf-8"))
+    raw = read_yaml(SEED)
     raw["base"]["scenarios"][0]["modes"][0]["stiffness"] *= 1.2
     path = tmp_path / "stiffer-base.yaml"
     path.write_text(yaml.safe_dump(raw), encoding="utf-8")
@@ -298,7 +299,7 @@ def test_a_urdf_that_is_a_fifo_is_refused(tmp_path):
     os.mkfifo(tmp_path / "arm.urdf")
     with pytest.raises(ProblemError, match=r"^arm\.urdf: .*arm\.urdf' is a FIFO \(named pipe\), not a regular file"):
         UrdfArm(tmp_path / "arm.urdf", "tool")
-    raw = yaml.safe_load((PROBLEMS / "rig-arm-position.yaml").read_text(encoding="utf-8"))
+    raw = read_yaml((PROBLEMS / "rig-arm-position.yaml"))
     raw["manipulator"] = {"arm": {"urdf": "arm.urdf", "tip": "tool", "joints": [[0.1, 0.2]]}}
     with pytest.raises(ProblemError, match=r"'arm\.urdf' is a FIFO \(named pipe\), not a regular file"):
         load_problem(raw, base_dir=tmp_path)
@@ -380,7 +381,7 @@ def test_a_single_required_wall_is_designed_for():
     """``runtime.wall_stiffness: [1e3, 1e3]`` stopped the design with "min() arg is an empty sequence"."""
     from synth import synthesize
 
-    raw = yaml.safe_load(SEED.read_text(encoding="utf-8"))
+    raw = read_yaml(SEED)
     raw["runtime"] = {"wall_stiffness": [1.0e3, 1.0e3]}
     result = synthesize(load_problem(raw), starts=1)
     assert result.status == "verified" and result.sampled_report().required_holds

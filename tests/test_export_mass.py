@@ -33,7 +33,7 @@ from synth.export.runtime import MASS_INVALID, MASS_OUT_OF_RANGE, Controller
 from synth.model.law import discrete_law, force_path, mass_free_law, mass_free_parts, runtime_law
 from synth.model.loop import Design, plant_of
 from synth.model.sections import sos_response, tustin_gain
-from synth.problem.spec import load_problem
+from synth.problem.spec import load_problem, read_yaml
 
 GCC = shutil.which("gcc")
 needs_gcc = pytest.mark.skipif(GCC is None, reason="gcc is not installed: the exported C code cannot be compiled and run here")
@@ -44,7 +44,7 @@ SAMPLES = 1000
 
 
 def _problem(path, **runtime):
-    raw = yaml.safe_load(path.read_text(encoding="utf-8"))
+    raw = read_yaml(path)
     raw["runtime"] = {**(raw.get("runtime") or {}), **runtime}
     return load_problem(raw)
 

@@ -30,6 +30,8 @@ from conftest import PROBLEMS, run_cli, seed_dict
 from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
 
+from synth.problem.spec import read_yaml
+
 #: hypothesis cases per test of this module (their sum is the cases the default run tries)
 CASES = {"problem_files": 1300, "controller_files": 700, "end_to_end_runs": 10, "export_sets": 300, "export_manifests": 40}
 #: controller cases that still read as a valid design and get the full ``synth verify``
@@ -37,7 +39,7 @@ FULL_VERIFY_BUDGET = 30
 
 #: deterministic, no deadline; no shrinking (a failing case is reported as found: shrinking deep values takes minutes)
 FUZZ = {"derandomize": True, "deadline": None, "database": None, "suppress_health_check": list(HealthCheck), "phases": (Phase.explicit, Phase.generate)}
-SHIPPED = [yaml.safe_load(p.read_text(encoding="utf-8")) for p in sorted(PROBLEMS.glob("*.yaml"))]
+SHIPPED = [read_yaml(p) for p in sorted(PROBLEMS.glob("*.yaml"))]
 _serial = itertools.count()
 
 #: raw tokens written into a file in place of a value (YAML problem files / JSON controller files)

@@ -26,6 +26,7 @@ from synth.identify import identify  # noqa: E402
 from synth.identify.convert import base_mode, from_receptance, to_receptance, window_corrected  # noqa: E402
 from synth.identify.hammer import HammerTest, simulate, write_frf_uff, write_time_uff  # noqa: E402
 from synth.identify.measurement import FrfData  # noqa: E402
+from synth.problem.spec import read_yaml
 
 #: (modes (mass kg, damping N s/m, stiffness N/m), record length s, hits)
 BASES = {
@@ -337,7 +338,7 @@ def test_measured_base_errors(tmp_path, base, pattern):
         tmp_path, **{k: v for k, v in base.items() if k != "measured"}, **({} if "measured" not in base else {})
     )
     if "measured" in base:
-        data = yaml.safe_load(path.read_text())
+        data = read_yaml(path)
         data["base"]["measured"] = base["measured"]
         path.write_text(yaml.safe_dump(data))
     with pytest.raises(ProblemError, match=pattern):

@@ -22,7 +22,7 @@ from synth.engine.run import engine_run, static_push
 from synth.errors import ProblemError
 from synth.model.arm import Link, PlanarArm, effective_mass
 from synth.model.loop import plant_of
-from synth.problem.spec import load_problem
+from synth.problem.spec import load_problem, read_yaml
 from synth.seed.rig import hand_design
 from synth.simulate.contact import simulate, without_q
 
@@ -38,9 +38,8 @@ def rig_problem(name="rig-position", **experiment):
 
 
 def test_problem_mass_is_the_arms_mass_along_the_normal_at_the_rig_pose():
-    import yaml
 
-    spec = yaml.safe_load((PROBLEMS / "rigs" / "table-4.1.yaml").read_text())["rig"]
+    spec = read_yaml((PROBLEMS / "rigs" / "table-4.1.yaml"))["rig"]
     rig = load_rig(spec, modes=BASE, wall_stiffness=4e4)
     assert rig.arm == TABLE_4_1 and rig.pose == POSE
     for name in ("rig-position", "rig-force"):

@@ -22,7 +22,7 @@ from synth.engine.run import _Rig, engine_run  # noqa: E402
 from synth.errors import ProblemError  # noqa: E402
 from synth.model.arm import UrdfArm, effective_mass  # noqa: E402
 from synth.model.loop import plant_of  # noqa: E402
-from synth.problem.spec import load_problem  # noqa: E402
+from synth.problem.spec import load_problem, read_yaml  # noqa: E402
 from synth.seed.rig import hand_design  # noqa: E402
 
 POSE = (-1.2042, 1.2)
@@ -154,13 +154,12 @@ def test_urdf_rig_bad_input_names_the_field(seed_urdf, tmp_path):
 @pytest.fixture(scope="module")
 def spatial_design(tmp_path_factory):
     """``(problem, result)``: the position scheme of the rig on the spatial arm at ``SPATIAL_POSE``, designed by ``synth``."""
-    import yaml
 
     from synth.synthesis.core import synthesize
 
     path = tmp_path_factory.mktemp("spatial") / "spatial.urdf"
     path.write_text(SPATIAL_URDF)
-    raw = yaml.safe_load((PROBLEMS / "rig-arm-position.yaml").read_text())
+    raw = read_yaml((PROBLEMS / "rig-arm-position.yaml"))
     raw["manipulator"]["arm"] = {"urdf": str(path), "tip": "tool", "joints": list(SPATIAL_POSE)}
     raw["manipulator"]["normal"] = [1.0, 0.0, 0.0]
     raw["experiment"].update(step_time=0.5, duration=5.0)

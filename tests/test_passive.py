@@ -6,19 +6,18 @@ import copy
 
 import numpy as np
 import pytest
-import yaml
 from conftest import SEED
 
 from synth.criteria.certify import passivity
 from synth.errors import ProblemError
 from synth.model.loop import Design, frequency_data, plant_of, servo_gains
-from synth.problem.spec import load_problem
+from synth.problem.spec import load_problem, read_yaml
 from synth.synthesis.core import synthesize
 from synth.verify import assess
 
 
 def _problem(environment="passive"):
-    data = yaml.safe_load(SEED.read_text())
+    data = read_yaml(SEED)
     data["robustness"] = {"environment": environment}
     return load_problem(data)
 
@@ -82,7 +81,7 @@ def test_synthesis_with_passive_environment_is_passive():
 
 
 def test_environment_is_validated():
-    data = yaml.safe_load(SEED.read_text())
+    data = read_yaml(SEED)
     data["robustness"] = {"environment": "soft"}
 
     with pytest.raises(ProblemError, match="robustness.environment"):

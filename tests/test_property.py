@@ -23,6 +23,7 @@ from hypothesis import HealthCheck, event, example, given, settings
 from hypothesis import strategies as st
 
 from synth import load_problem
+from synth.problem.spec import read_yaml
 
 
 def decade(lo: float, hi: float):
@@ -216,7 +217,7 @@ SETTINGS = settings(
 
 
 def _shipped(name: str) -> dict:
-    return yaml.safe_load((PROBLEMS / name).read_text(encoding="utf-8"))
+    return read_yaml((PROBLEMS / name))
 
 
 @pytest.mark.slow

@@ -15,6 +15,8 @@ import numpy as np
 import pytest
 from conftest import ROOT, SEED, RefPlant, brute_radius, ref_block_diagram, ref_closed_form, run_cli, sampled_crossings
 
+from synth.problem.spec import read_yaml
+
 COMMITTED = ROOT / "results" / "seed"
 PNG = b"\x89PNG\r\n\x1a\n"
 
@@ -171,20 +173,18 @@ def test_regeneration_is_deterministic(tmp_path, numbers):
 
 
 def test_seed_example_matches_the_shipped_problem():
-    import yaml
 
     from synth.problem.spec import load_problem
     from synth.seed.reproduce import SEED_EXAMPLE
 
-    assert load_problem(SEED_EXAMPLE) == load_problem(yaml.safe_load(SEED.read_text()))
+    assert load_problem(SEED_EXAMPLE) == load_problem(read_yaml(SEED))
 
 
 def test_rig_matches_the_shipped_lab_rig():
-    import yaml
 
     from synth.seed.reproduce import RIG, rig_problem
 
-    shipped = yaml.safe_load((ROOT / "problems" / "lab-rig.yaml").read_text())
+    shipped = read_yaml((ROOT / "problems" / "lab-rig.yaml"))
     ours = rig_problem("position")
     assert ours["manipulator"] == shipped["manipulator"] and ours["desired"] == shipped["desired"]
     assert ours["servo"] == shipped["servo"]

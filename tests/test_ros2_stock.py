@@ -21,6 +21,7 @@ from conftest import PROBLEMS, ROOT, run_cli, write_yaml
 from synth.errors import DesignError
 from synth.export import ros2_definition as definition
 from synth.export.ros2 import check_robot_keys, controller_parameters, read_parameters, ros2_notes, ros2_parameters
+from synth.problem.spec import read_yaml
 
 EXAMPLES = ROOT / "examples" / "ros2"
 THEIRS = EXAMPLES / "admittance_controller.yaml"
@@ -207,7 +208,7 @@ def test_the_robot_keys_are_checked_before_they_are_written():
 
 
 def test_synth_run_refuses_bad_robot_keys_before_the_synthesis(tmp_path):
-    raw = yaml.safe_load((ROOT / "problems" / "seed-fig3-13.yaml").read_text(encoding="utf-8"))
+    raw = read_yaml((ROOT / "problems" / "seed-fig3-13.yaml"))
     raw["ros2"] = {"kinematics": {"plugin": "kdl"}}
     code, out, err = run_cli("run", write_yaml(tmp_path / "p.yaml", raw), "--out", tmp_path / "out")
     assert code == 2 and out == ""

@@ -10,14 +10,14 @@ import pytest
 import yaml
 
 from synth.errors import ProblemError
-from synth.problem.spec import load_problem
+from synth.problem.spec import load_problem, read_yaml
 
 ROOT = Path(__file__).resolve().parents[1]
 STOCK = ROOT / "problems" / "stock-lab-rig.yaml"
 
 
 def _stock(**changes):
-    data = yaml.safe_load(STOCK.read_text(encoding="utf-8"))
+    data = read_yaml(STOCK)
     data.update(changes)
     return data
 

@@ -17,6 +17,7 @@ from conftest import HAND_ALPHA, HAND_TAUS, RULED_OUT, assert_one_line_error, re
 
 from synth import analyze, load_problem
 from synth.model.loop import Design, admittance_polys, plant_of, ratio
+from synth.problem.spec import read_yaml
 from synth.verify import assess, design_from_controller, verify
 
 
@@ -261,10 +262,9 @@ def _second(w, z):
 
 
 def _problem_of(scheme, structure, **filt):
-    import yaml
     from conftest import SEED_FORCE
 
-    d = seed_dict() if scheme == "position" else yaml.safe_load(SEED_FORCE.read_text(encoding="utf-8"))
+    d = seed_dict() if scheme == "position" else read_yaml(SEED_FORCE)
     d["filter"] = {"structure": structure, **filt}
     d["grid"]["points"] = 200
     d["runtime"] = {"wall_range": [1.0e2, 1.0e3]}  # a short sampled check: this test is about the file

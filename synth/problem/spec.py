@@ -56,7 +56,8 @@ __all__ = [
 ]
 
 
-_TEXT = "text is never read as a number: not quoted, not !!str, not digits other than 0-9"
+_TEXT = ("text is never read as a number: not quoted, not !!str, not digits other than 0-9 (PyYAML reads 1.0e5, without a sign "
+         "in the exponent, as text: read problem files with synth.load_problem(path), which reads YAML 1.2)")
 
 
 def _real(value: Any) -> Any:
