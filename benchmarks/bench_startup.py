@@ -1,4 +1,4 @@
-"""Wall time of ``synth run`` in a fresh process, with the solver cache cold, warm and off; ``synthesize`` in process.
+"""Wall time of ``synth run`` in a fresh process; ``synthesize`` in process.
 
 Run from the repository root::
 
@@ -8,10 +8,8 @@ Run from the repository root::
 It prints
 
 1. the median (and range) over ``--repeat`` fresh processes of
-   ``python -m synth run PROBLEM --out TMP --quiet`` with ``SYNTH_CACHE_DIR`` an empty
-   folder (cold: the run builds and stores the solvers it may store), the folder a
-   cold run filled (warm), and ``off``; the three kinds are interleaved, so a change
-   of the machine's load hits them alike, and the ratios cold/off and warm/off;
+   ``python -m synth run PROBLEM --out TMP --quiet``, interleaved with the two lines
+   below, so a change of the machine's load hits them alike;
 2. ``python -c "import synth"`` the same way, and ``python -c "import numpy, casadi,
    yaml; from pydantic import BaseModel"`` (the libraries a run cannot do without: the floor no change to
    synth can go under), and each run's wall time above that floor: on a shared
@@ -34,7 +32,6 @@ Nothing here asserts on timings. Units: seconds.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import resource
 import statistics
@@ -73,10 +70,9 @@ def _children_cpu() -> float:
     return r.ru_utime + r.ru_stime
 
 
-def _wall(cmd: list[str], cache: str, kind: str = "") -> float:
-    env = {**os.environ, "SYNTH_CACHE_DIR": cache}
+def _wall(cmd: list[str], kind: str = "") -> float:
     c0, t0 = _children_cpu(), time.perf_counter()
-    proc = subprocess.run(cmd, env=env, capture_output=True, text=True, cwd=ROOT)
+    proc = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT)
     dt = time.perf_counter() - t0
     _CPU.setdefault(kind, []).append(_children_cpu() - c0)
     if proc.returncode not in (0, 3):
@@ -84,42 +80,29 @@ def _wall(cmd: list[str], cache: str, kind: str = "") -> float:
     return dt
 
 
-def _row(label: str, times: list[float], base: list[float] | None = None) -> str:
+def _row(label: str, times: list[float]) -> str:
     med = statistics.median(times)
-    ratio = f"   {med / statistics.median(base):5.2f}x of off" if base else ""
     cpu = f"   cpu median {statistics.median(_CPU[label]):.3f} s" if _CPU.get(label) else ""
-    return f"  {label:<8} median {med:7.3f} s   range {min(times):.3f}-{max(times):.3f} s   ({len(times)} runs){ratio}{cpu}"
+    return f"  {label:<8} median {med:7.3f} s   range {min(times):.3f}-{max(times):.3f} s   ({len(times)} runs){cpu}"
 
 
 def runs(problem: Path, repeat: int) -> list[str]:
-    """Cold, warm and off runs of ``synth run`` interleaved, and ``import synth``, as printed lines."""
-    times: dict[str, list[float]] = {"cold": [], "warm": [], "off": [], "import": [], "floor": []}
+    """Runs of ``synth run``, ``import synth`` and the import floor, interleaved, as printed lines."""
+    times: dict[str, list[float]] = {"run": [], "import": [], "floor": []}
     with tempfile.TemporaryDirectory(prefix="synth-bench-") as tmp:
-        warm = str(Path(tmp) / "warm-cache")
         run = [sys.executable, "-m", "synth", "run", str(problem), "--out", str(Path(tmp) / "out"), "--quiet"]
-        _wall(run, warm)  # fills the warm cache
         for i in range(repeat):
-            times["cold"].append(_wall(run, str(Path(tmp) / f"cold-{i}"), "cold"))
-            times["warm"].append(_wall(run, warm, "warm"))
-            times["off"].append(_wall(run, "off", "off"))
-            times["import"].append(_wall([sys.executable, "-c", "import synth"], "off", "import"))
-            times["floor"].append(_wall([sys.executable, "-c", FLOOR], "off", "floor"))
+            times["run"].append(_wall(run, "run"))
+            times["import"].append(_wall([sys.executable, "-c", "import synth"], "import"))
+            times["floor"].append(_wall([sys.executable, "-c", FLOOR], "floor"))
             print(f"  round {i + 1}: " + ", ".join(f"{k} {v[-1]:.2f} s" for k, v in times.items()) + f"  ({_load()})", flush=True)
-        entries = sorted(Path(warm).glob("ipopt-*.casadi"))
-        heads = {p.name: json.loads(p.read_bytes().partition(b"\n")[0]) for p in entries}
-    off = times["off"]
     return [
         f"synth run {problem.relative_to(ROOT) if problem.is_relative_to(ROOT) else problem} (fresh process, wall clock)",
-        _row("cold", times["cold"], off),
-        _row("warm", times["warm"], off),
-        _row("off", off),
+        _row("run", times["run"]),
         _row("import", times["import"]) + "   (python -c 'import synth')",
         _row("floor", times["floor"]) + f"   (python -c '{FLOOR}')",
         "  above the floor (median over rounds of run minus the same round's floor): "
-        + ", ".join(f"{k} {statistics.median([a - b for a, b in zip(times[k], times['floor'])]):.3f} s" for k in ("cold", "warm", "off", "import")),
-        "  cache entries of a cold run: "
-        + (", ".join(f"{n} " + ("stored" if h.get("stored", True) else f"a header (build {h['build_seconds']:.3f} s, read {h['read_seconds']:.3f} s: not worth storing)") for n, h in heads.items())
-           or "none: the problem has SX solvers only, which are never offered to the cache"),
+        + ", ".join(f"{k} {statistics.median([a - b for a, b in zip(times[k], times['floor'])]):.3f} s" for k in ("run", "import")),
     ]
 
 

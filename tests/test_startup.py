@@ -1,9 +1,8 @@
-"""What a run imports: the libraries it does not use stay out; the routes that replace them give the same numbers bit for bit."""
+"""What a run imports: the libraries it does not use stay out; the discretisation gives python-control's numbers bit for bit."""
 
 from __future__ import annotations
 
 import json
-import os
 import subprocess
 import sys
 from pathlib import Path
@@ -27,19 +26,8 @@ def _control_route(num, den, ts, method, prewarp):
 
 
 @pytest.mark.parametrize("seed", range(40))
-def test_discretise_equals_python_control_bit_for_bit(seed, monkeypatch):
-    """Tustin to the bit; the zero-order hold to the bit given the same exponential.
-
-    A run's exponential is NumPy's (:mod:`synth.model.matrix_exponential`), within a
-    few units in the last place of SciPy's (``tests/test_matrix_exponential.py``); the
-    hold's transfer function can turn those into large differences of its numerator on
-    blocks with poles far below the sampling rate, in SciPy's steps as in these.
-    """
-    import scipy.linalg
-
-    from synth.model.matrix_exponential import expm
-
-    monkeypatch.setattr(scipy.linalg, "expm", expm)
+def test_discretise_equals_python_control_bit_for_bit(seed):
+    """Tustin and the zero-order hold to the bit: the same SciPy steps as python-control's ``sample_system``."""
     rng = np.random.default_rng(seed)
     order = int(rng.integers(1, 5))
     den = np.poly(-np.exp(rng.uniform(-1, 4, order)))
@@ -62,7 +50,7 @@ def test_discretise_of_a_zero_block():
 
 
 #: libraries a run of a problem without plots, cvxpy, sweeps, MuJoCo or arm models does not need
-_UNUSED = ("matplotlib", "control", "cvxpy", "dask", "distributed", "mujoco", "pinocchio", "pandas", "jsonschema", "scipy.signal", "scipy.stats", "scipy.optimize", "scipy.linalg", "numpy.ma")
+_UNUSED = ("matplotlib", "control", "cvxpy", "dask", "distributed", "mujoco", "pinocchio", "pandas", "jsonschema")
 
 
 @pytest.mark.slow
@@ -73,7 +61,7 @@ def test_synth_run_imports_none_of_the_libraries_it_does_not_use(tmp_path):
         f"code = main(['run', {str(ROOT / 'problems' / 'seed-fig3-13.yaml')!r}, '--out', {str(tmp_path / 'out')!r}, '--quiet'])\n"
         f"print(json.dumps([code, sorted(m for m in {_UNUSED!r} if m in sys.modules)]))\n"
     )
-    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, env={**os.environ, "SYNTH_CACHE_DIR": str(tmp_path / "cache")}, timeout=900)
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=900)
     assert proc.returncode == 0, proc.stderr
     code, loaded = json.loads(proc.stdout.strip().splitlines()[-1])
     assert code == 0

@@ -18,8 +18,6 @@ import numpy as np
 
 from synth.model.cplx import jw
 from synth.model.loop import Plant, delta_over_c, servo_gains
-from synth.model.scalar_search import minimize_bounded
-from synth.model.unique import unique
 from synth.problem.kinds import Scheme
 from synth.problem.spec import Problem
 
@@ -82,14 +80,17 @@ def bound_curve(plant: Plant, w: np.ndarray, kp: float = 0.0, kd: float = 0.0) -
 
 
 def _peak(plant: Plant, kp: float, kd: float, lo: float, hi: float, nat: np.ndarray) -> tuple[float, float, np.ndarray, np.ndarray]:
-    w = unique(np.concatenate([np.logspace(np.log10(lo), np.log10(hi), int(np.log10(hi / lo) * 400) + 1), nat]))
+    from scipy.optimize import minimize_scalar  # heavy library: imported where it is used
+
+    w = np.unique(np.concatenate([np.logspace(np.log10(lo), np.log10(hi), int(np.log10(hi / lo) * 400) + 1), nat]))
     with np.errstate(divide="ignore", invalid="ignore"):
         b = bound_curve(plant, w, kp, kd)
     b = np.where(np.isnan(b), np.inf, b)
     i = int(np.argmax(b))
     peak, at = float(b[i]), float(w[i])
     if np.isfinite(peak) and 0 < i < w.size - 1:
-        x, fun = minimize_bounded(lambda lw: -float(bound_curve(plant, np.array([np.exp(lw)]), kp, kd)[0]), (np.log(w[i - 1]), np.log(w[i + 1])), xatol=1e-10)
+        found = minimize_scalar(lambda lw: -float(bound_curve(plant, np.array([np.exp(lw)]), kp, kd)[0]), bounds=(np.log(w[i - 1]), np.log(w[i + 1])), method="bounded", options={"xatol": 1e-10})
+        x, fun = found.x, found.fun
         if -fun > peak:
             peak, at = float(-fun), float(np.exp(x))
     return peak, at, w, b
@@ -115,7 +116,7 @@ def no_filter_bound(problem: Problem, plant: Plant) -> BoundReport:
             assert sv.kp is not None and sv.kd is not None  # Servo._one_form: without alpha both gains are given
             candidates = [(None, sv.kp.min, sv.kd.min)]
         else:
-            alphas = list(unique(np.geomspace(sv.alpha.min, sv.alpha.max, 12 if not sv.alpha.fixed else 1)))
+            alphas = list(np.unique(np.geomspace(sv.alpha.min, sv.alpha.max, 12 if not sv.alpha.fixed else 1)))
             candidates = [(a, *servo_gains(plant, a)) for a in alphas]
     best: tuple[float | None, float, float, np.ndarray, np.ndarray] | None = None
     for alpha, kp, kd in candidates:

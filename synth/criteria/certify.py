@@ -26,8 +26,6 @@ import numpy as np
 
 from synth.model.law import force_path
 from synth.model.loop import Design, Plant, admittance_polys, base_polys, c_polys, delta_polys, filter_polys, frequency_data, mass_groups, prefilter_polys, ratio
-from synth.model.scalar_search import minimize_bounded
-from synth.model.unique import unique
 from synth.problem.kinds import Phase, Scheme
 
 __all__ = [
@@ -295,7 +293,7 @@ def c_axis_frequencies(plant: Plant, design: Design) -> np.ndarray:
         return np.zeros(0)
     r = np.roots(im_poly)
     near = (r.real > 0) & (np.abs(r.imag) <= 0.05 * np.abs(r))
-    return unique(r.real[near] * w0)
+    return np.unique(r.real[near] * w0)
 
 
 def _characteristic_frequencies(plant: Plant, design: Design) -> np.ndarray:
@@ -386,7 +384,7 @@ def passivity(plant: Plant, modes: np.ndarray, design: Design) -> PassivityCheck
         splits = np.zeros(0)
     else:
         r = np.roots(im_poly)
-        splits = unique(np.concatenate([r.real[r.real > 0], np.abs(r[(r.real > 0) & (np.abs(r.imag) <= 1e-3 * np.abs(r))])]))
+        splits = np.unique(np.concatenate([r.real[r.real > 0], np.abs(r[(r.real > 0) & (np.abs(r.imag) <= 1e-3 * np.abs(r))])]))
         splits = splits[splits > 1e-9]  # roots at w = 0 (Im T vanishes there) split nothing
     edges = np.r_[0.0, splits, np.inf]
     if splits.size:
@@ -474,6 +472,8 @@ def ratio_certificate(plant: Plant, design: Design, *, w_min: float, w_max: floa
     points_per_decade : int
         Density of the dense log grid before refinement.
     """
+    from scipy.optimize import minimize_scalar  # heavy library: imported where it is used
+
     char = _characteristic_frequencies(plant, design)
     lo = min(w_min, char.min() if char.size else w_min) / 1e3
     hi = max(w_max, char.max() if char.size else w_max) * 1e3
@@ -488,7 +488,8 @@ def ratio_certificate(plant: Plant, design: Design, *, w_min: float, w_max: floa
         if r[i] < 0.5 * best_r and r[i] < 0.5:
             continue
         peaks += 1
-        x, fun = minimize_bounded(lambda lw: -float(ratio(plant, design, np.array([np.exp(lw)]))[0]), (np.log(w[i - 1]), np.log(w[i + 1])), xatol=1e-10)
+        found = minimize_scalar(lambda lw: -float(ratio(plant, design, np.array([np.exp(lw)]))[0]), bounds=(np.log(w[i - 1]), np.log(w[i + 1])), method="bounded", options={"xatol": 1e-10})
+        x, fun = found.x, found.fun
         val = -float(fun)
         if val > best_r:
             best_r, best_w = val, float(np.exp(x))

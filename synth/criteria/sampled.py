@@ -36,9 +36,7 @@ from synth.model.contact_plant import mass_state_spaces, plant_state_space
 from synth.model.law import DiscreteLaw, runtime_law
 from synth.model.loop import Design, Plant
 from synth.model.plant import MASS_CHECKS
-from synth.model.scalar_search import minimize_bounded
 from synth.model.sections import sos_state_space
-from synth.model.signal_routines import tf2zpk, zoh, zpk2sos
 from synth.problem.spec import Runtime
 from synth.threads import one_blas_thread
 
@@ -110,7 +108,9 @@ def _series(first, second):
 
 
 def _sos_of_polys(law: DiscreteLaw) -> np.ndarray:
-    """Sections of ``law.num/law.den`` (SciPy ``tf2sos``: :func:`~synth.model.signal_routines.zpk2sos` of :func:`~synth.model.signal_routines.tf2zpk`), for a law built without its own."""
+    """Sections of ``law.num/law.den`` (SciPy ``tf2sos``: ``zpk2sos`` of ``tf2zpk``), for a law built without its own."""
+    from scipy.signal import tf2zpk, zpk2sos  # heavy library: imported where it is used
+
     num = np.trim_zeros(np.asarray(law.num, dtype=float), "f")
     den = np.trim_zeros(np.asarray(law.den, dtype=float), "f")
     num = num if num.size else np.array([0.0])
@@ -122,8 +122,19 @@ def _sos_of_polys(law: DiscreteLaw) -> np.ndarray:
 
 
 def discretise_plant(a: np.ndarray, b: np.ndarray, sample_time: float) -> tuple[np.ndarray, np.ndarray]:
-    """Zero-order-hold discretisation ``(Ad, Bd)`` of ``x' = A x + B F`` at ``sample_time`` [s]: :func:`synth.model.signal_routines.zoh`, the blocks of ``expm(Ts [[A, B], [0, 0]])`` (stacks of systems too)."""
-    return zoh(a, b, sample_time)
+    """Zero-order-hold discretisation ``(Ad, Bd)`` of ``x' = A x + B F`` at ``sample_time`` [s].
+
+    The blocks of ``expm(Ts [[A, B], [0, 0]])``; ``a`` ``(..., n, n)`` and ``b`` ``(..., n, m)``
+    may be stacks of systems (broadcast against each other).
+    """
+    from scipy.linalg import expm  # heavy library: imported where it is used
+
+    a, b = np.asarray(a), np.asarray(b)
+    n, m = a.shape[-1], b.shape[-1]
+    em = np.zeros(np.broadcast_shapes(a.shape[:-2], b.shape[:-2]) + (n + m, n + m))
+    em[..., :n, :n], em[..., :n, n:] = a, b
+    ms = expm(sample_time * em)[..., :n, :]
+    return ms[..., :n], ms[..., n:]
 
 
 def closed_loop_matrix(plant: Plant, modes: np.ndarray, law: DiscreteLaw, wall_stiffness: float, wall_damping: float = 0.0, *, realisation=None) -> np.ndarray:
@@ -391,6 +402,8 @@ def _scan_scenario(f, grid: np.ndarray, tol: float, sig: np.ndarray | None = Non
     stability boundary where the grid says stable (a narrow unstable window may
     hide between grid points), and as many local minima where it says unstable.
     """
+    from scipy.optimize import minimize_scalar  # heavy library: imported where it is used
+
     sig = np.array([f(k) for k in grid]) if sig is None else sig
     pts = [(float(k), bool(s < -tol)) for k, s in zip(grid, sig)]
     lg = np.log(grid)
@@ -404,7 +417,8 @@ def _scan_scenario(f, grid: np.ndarray, tol: float, sig: np.ndarray | None = Non
         def signed(x: float, sign: float = sign) -> float:
             return sign * f(math.exp(x))
 
-        x, fun = minimize_bounded(signed, (lg[j - 1], lg[j + 1]), xatol=1e-4)
+        found = minimize_scalar(signed, bounds=(lg[j - 1], lg[j + 1]), method="bounded", options={"xatol": 1e-4})
+        x, fun = found.x, found.fun
         val = sign * float(fun)
         worst = max(worst, val)
         if (val < -tol) != (sig[j] < -tol):

@@ -5,12 +5,12 @@ A block ``num/den`` (descending powers of s, ``deg num <= deg den``) is sampled 
 zero-order hold:
 
 - :func:`discretise`: the discrete transfer function (python-control's ``sample_system`` steps on SciPy's
-  ``cont2discrete``, as :mod:`synth.model.signal_routines` writes it out);
+  ``cont2discrete``);
 - :func:`to_sos`: the same transfer function as second-order sections in SciPy's
   layout ``[b0 b1 b2 a0 a1 a2]`` (``a0 = 1``), built from the continuous poles and
   zeros: Tustin maps them with ``scipy.signal.bilinear_zpk`` (python-control's
-  prewarp: sampling period ``2 tan(w0 Ts/2)/w0``) and pairs them with ``scipy.signal.zpk2sos``
-  (both as :mod:`synth.model.signal_routines` writes them out); the zero-order hold maps the poles
+  prewarp: sampling period ``2 tan(w0 Ts/2)/w0``) and pairs them with ``scipy.signal.zpk2sos``;
+  the zero-order hold maps the poles
   to ``exp(p Ts)`` and takes the zeros of python-control's sampled state space.
   Expanding polynomials whose roots crowd around ``z = 1`` (small ``Ts``) loses
   digits, factoring them back loses more; the sections never pass through the
@@ -19,18 +19,17 @@ zero-order hold:
   transposed, with exactly the states the runtime and the exported C code keep.
 
 Which prewarp a design's force path uses is :func:`synth.model.law.prewarp_rule`.
-SciPy and python-control are imported inside the functions that use them (heavy imports);
-a run does not import ``scipy.signal`` at all.
+SciPy and python-control are imported inside the functions that use them (heavy imports).
 """
 
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 
 from synth.errors import DesignError
-from synth.model.signal_routines import bilinear_zpk, cont2discrete_tf, tf2zpk, zpk2sos
 from synth.problem.kinds import Method
 
 __all__ = ["discretise", "tustin_gain", "to_sos", "sos_state_space", "sos_response"]
@@ -54,11 +53,20 @@ def discretise(num, den, sample_time: float, *, method: str = "tustin", prewarp:
     (numz, denz) : ndarray
         Coefficients in descending powers of z, ``denz[0] == 1``.
     """
+    from scipy.signal import BadCoefficients, cont2discrete  # heavy library: imported where it is used
+
     num, den = _transfer_function(num, den)
+    if num.size > den.size:
+        raise DesignError(f"block of numerator degree {num.size - 1} above its denominator degree {den.size - 1} is improper; it cannot be discretised")
     period = sample_time
     if method == Method.TUSTIN and prewarp is not None:
         period = 2 * np.tan(prewarp * sample_time / 2) / prewarp
-    numd, dend = cont2discrete_tf(num, den, period, str(method))
+    if str(method) not in (Method.TUSTIN, Method.ZOH):
+        raise DesignError(f"unknown discretisation method {method!r}; use tustin or zoh")
+    with warnings.catch_warnings():  # SciPy warns of a numerator it rounds to zero: python-control's steps keep it
+        warnings.simplefilter("ignore", BadCoefficients)
+        numd, dend, _ = cont2discrete((num, den), period, method=str(method))
+    numd = np.atleast_2d(numd)[0]
     nz, dz = _transfer_function(numd, dend)
     nz = np.concatenate([np.zeros(dz.size - nz.size), nz]) if nz.size < dz.size else nz
     return nz / dz[0], dz / dz[0]
@@ -103,6 +111,7 @@ def _continuous_cascade(num, den):
     spread over decades; the cascade keeps every block small.
     """
     import control  # heavy optional library
+    from scipy.signal import tf2zpk  # heavy library: imported where it is used
 
     z, p, k = tf2zpk(num, den)
     dens = _factors(np.asarray(p, dtype=complex))
@@ -121,6 +130,7 @@ def _continuous_cascade(num, den):
 def _zoh_zpk(num, den, sample_time):
     """Zeros, poles and gain of the zero-order-hold equivalent of ``num/den`` (python-control ``sample_system``)."""
     import control  # heavy optional library
+    from scipy.signal import tf2zpk  # heavy library: imported where it is used
 
     sys_d = control.sample_system(_continuous_cascade(num, den), sample_time, method="zoh")
     poles = np.exp(np.asarray(tf2zpk(num, den)[1], dtype=complex) * sample_time)
@@ -169,6 +179,8 @@ def to_sos(num, den, sample_time: float, *, method: str = "tustin", prewarp: flo
     ndarray, shape (n_sections, 6)
         Sections whose product is the transfer function :func:`discretise` returns.
     """
+    from scipy.signal import bilinear_zpk, tf2zpk, zpk2sos  # heavy library: imported where it is used
+
     num = np.trim_zeros(np.asarray(num, dtype=float), "f")
     den = np.trim_zeros(np.asarray(den, dtype=float), "f")
     if num.size == 0:

@@ -19,7 +19,6 @@ import math
 import numpy as np
 
 from synth.model.loop import Plant
-from synth.model.unique import unique
 from synth.problem.spec import Problem
 from synth.synthesis.backends._sampled import SIGMA_MIN, decay_on_walls
 from synth.synthesis.backends.base import Backend, SampledSlots
@@ -114,7 +113,7 @@ def _stage_step(problem: Problem, plant: Plant, wall_max: float, x: np.ndarray, 
     full = wall_scan(problem)
     scan = np.r_[full[full < wall_max * (1.0 - 1e-9)], wall_max]
     slots = initial_slots(ctx, ctx.design(x), grid)
-    walls = unique(np.r_[initial_walls(stage), worst_walls(ctx, ctx.design(x), scan=scan)])
+    walls = np.unique(np.r_[initial_walls(stage), worst_walls(ctx, ctx.design(x), scan=scan)])
     for round_ in range(2):
         imposed = slots_to_impose(slots, backend.max_slots)
         solved = backend.solve(ctx, x, imposed, sampled=SampledSlots(walls), continues=round_ > 0)
@@ -125,6 +124,6 @@ def _stage_step(problem: Problem, plant: Plant, wall_max: float, x: np.ndarray, 
         design = ctx.design(x)
         if float(np.max(decay_on_walls(ctx, design, scan))) < SIGMA_MIN * 0.5:
             break
-        walls = unique(np.r_[walls, worst_walls(ctx, design, scan=scan)])
-        slots = unique(np.r_[slots, local_peaks(grid, violation_measure(ctx, design, grid), 0.0, 6)])
+        walls = np.unique(np.r_[walls, worst_walls(ctx, design, scan=scan)])
+        slots = np.unique(np.r_[slots, local_peaks(grid, violation_measure(ctx, design, grid), 0.0, 6)])
     return x

@@ -24,7 +24,6 @@ from synth.criteria.passivity import passivity_measure
 from synth.criteria.sampled import SampledReport, check_sampled
 from synth.model.cplx import jw
 from synth.model.loop import Design, admittance, c_and_delta, filter_response, model_designs, ratio
-from synth.model.unique import unique
 from synth.problem.kinds import Environment, Phase
 from synth.problem.spec import Problem
 from synth.synthesis.backends._sampled import SIGMA_MIN, decay_on_walls, remember_angles
@@ -85,10 +84,10 @@ def violation_measure(ctx: Context, design: Design, w: np.ndarray) -> np.ndarray
 def initial_slots(ctx: Context, design: Design, grid: np.ndarray) -> np.ndarray:
     """First constraint frequencies: the grid points nearest each base mode and the start's worst grid points."""
     nat = np.concatenate([np.sqrt(mo[:, 2] / mo[:, 0]) for mo in ctx.plant.modes])
-    nat = grid[unique(np.abs(np.log(grid)[None, :] - np.log(nat)[:, None]).argmin(axis=1))]
+    nat = grid[np.unique(np.abs(np.log(grid)[None, :] - np.log(nat)[:, None]).argmin(axis=1))]
     v = violation_measure(ctx, design, grid)
     tail = [grid[-1]] if ctx.problem.robustness.phase == Phase.UNKNOWN else []
-    return unique(np.concatenate([nat, local_peaks(grid, v, -np.inf, 6), tail]))
+    return np.unique(np.concatenate([nat, local_peaks(grid, v, -np.inf, 6), tail]))
 
 
 def slots_to_impose(slots: np.ndarray, limit: int | None) -> np.ndarray:
@@ -120,7 +119,7 @@ def _new_frequencies(ctx: Context, design: Design, cert: Certificate) -> np.ndar
             if pv is not None and not pv.passive:
                 out.append(pv.at_frequency)
                 out += [math.sqrt(a * b) for a, b in pv.violations if a > 0 and math.isfinite(b)]
-    return unique(np.array(out, dtype=float))
+    return np.unique(np.array(out, dtype=float))
 
 
 def criterion_holds(problem: Problem, cert: Certificate) -> bool:
@@ -144,7 +143,7 @@ def initial_walls(problem: Problem) -> np.ndarray:
     """First walls [N/m] of the sampled constraint: the ends of ``runtime.wall_stiffness`` and one wall per decade between."""
     lo, hi = problem.runtime.wall_stiffness
     n = max(2, int(math.ceil(math.log10(hi / lo))) + 1)
-    return unique(np.r_[np.logspace(math.log10(lo), math.log10(hi), n), lo, hi])
+    return np.unique(np.r_[np.logspace(math.log10(lo), math.log10(hi), n), lo, hi])
 
 
 def wall_scan(problem: Problem) -> np.ndarray:
@@ -201,7 +200,7 @@ def refine(ctx: Context, x0: np.ndarray, grid: np.ndarray, backend: Backend, *, 
     wall_required = ctx.problem.runtime.wall_stiffness is not None
     sampled = NO_WALLS if open_sampled else None
     if wall_required:
-        sampled = SampledSlots(unique(np.r_[initial_walls(ctx.problem), worst_walls(ctx, ctx.design(x0))]))
+        sampled = SampledSlots(np.unique(np.r_[initial_walls(ctx.problem), worst_walls(ctx, ctx.design(x0))]))
     best = _start_holds(ctx, x0, rng) if wall_required and ctx.layout.n else None
     # with a wall requirement and nothing that holds it: the lowest-J iterate that meets the continuous criterion
     partial: tuple[float, Refined] | None = None
@@ -273,5 +272,5 @@ def _exchange_walls(ctx: Context, x: np.ndarray, design: Design, sampled: Sample
     if not walls_held:
         walls_new = worst_walls(ctx, design)
         walls_new = walls_new[~np.isin(walls_new, walls)]
-        walls = unique(np.r_[walls, walls_new])
+        walls = np.unique(np.r_[walls, walls_new])
     return SampledSlots(walls, angles), walls_new, walls_held

@@ -22,7 +22,6 @@ from synth.criteria.crossing import crossing_violation
 from synth.criteria.passivity import passivity_measure
 from synth.model.cplx import Cplx, jw
 from synth.model.loop import Terms, admittance, combine, error_factors, fidelity_error, fidelity_error_abs2, phase_radius, terms
-from synth.model.unique import unique
 from synth.problem.kinds import Environment, Phase, Scheme
 from synth.synthesis.backends.base import Backend
 from synth.synthesis.budget import expired
@@ -98,7 +97,7 @@ def _complex_terms(t: Terms) -> Terms:
 
 
 def _scan_data(ctx: Context, grid: np.ndarray) -> _ScanData:
-    pick = unique(np.linspace(0, ctx.w_obj.size - 1, min(ctx.w_obj.size, 150)).astype(int))
+    pick = np.unique(np.linspace(0, ctx.w_obj.size - 1, min(ctx.w_obj.size, 150)).astype(int))
     wb, weights = ctx.w_obj[pick], ctx.scale_obj[pick] * (ctx.w_obj.size / pick.size)
     wr = grid[:: max(1, grid.size // 300)]
     pl = ctx.plant

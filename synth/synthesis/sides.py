@@ -27,7 +27,6 @@ import numpy as np
 from synth.criteria.certify import Certificate, c_axis_frequencies
 from synth.model.cplx import jw
 from synth.model.loop import Design, c_and_delta, filter_response, model_designs
-from synth.model.unique import unique
 from synth.synthesis.backends.base import SidedSlots
 from synth.synthesis.context import Context
 
@@ -59,7 +58,7 @@ def axis_excursions(ctx: Context, design: Design, cert: Certificate) -> SidedSlo
     w = np.logspace(math.log10(lo), math.log10(hi), cert.ratio.points)
     wc = c_axis_frequencies(ctx.plant, design)
     wc = wc[(wc > lo) & (wc < hi)]
-    w = unique(np.r_[w, wc * (1.0 - 1e-7), wc, wc * (1.0 + 1e-7)])
+    w = np.unique(np.r_[w, wc * (1.0 - 1e-7), wc, wc * (1.0 + 1e-7)])
     c = _c_of_first_model(ctx, design, w)
     # points where Im c rounds to zero carry no side: the sign changes are those between the others
     keep = c.imag != 0.0

@@ -36,7 +36,6 @@ import numpy as np
 from synth.criteria.sampled import _loop_from_discrete, decay_rates, discretised_walls, law_realisation, loop_responses
 from synth.model.cplx import Cplx
 from synth.model.law import characteristic_value, prewarp_rule, runtime_law, tustin_gain
-from synth.model.unique import unique
 
 __all__ = ["SIGMA_MIN", "FLOOR", "SLOTS", "N_PARAMS", "slot_parameters", "models_of", "remember_angles", "decay_on_walls", "open_slots", "slot_count"]
 
@@ -87,7 +86,7 @@ def _laws(ctx, design):
 def _grid_angles(sample_time: float) -> np.ndarray:
     """``theta = w Ts`` for ``w`` log-spaced from 0.1 rad/s to the Nyquist frequency, with 0 and pi."""
     w = np.logspace(-1.0, math.log10(math.pi / sample_time), _GRID_ANGLES - 1)
-    return unique(np.r_[0.0, w * sample_time, math.pi].clip(0.0, math.pi))
+    return np.unique(np.r_[0.0, w * sample_time, math.pi].clip(0.0, math.pi))
 
 
 def _discrete(ctx, loop_plant, modes, wall: float):
@@ -103,7 +102,7 @@ def _points(ctx, law, real, loop_plant, modes, wall, angles):
     upper = ev[ev.imag >= 0.0]
     slow = upper[np.argsort(-np.abs(upper))][:_EIGEN_ANGLES]
     extra = angles.get(_angle_key(loop_plant, modes, wall), ())
-    theta = unique(np.r_[_grid_angles(rt.sample_time), np.abs(np.angle(slow)), list(extra)])
+    theta = np.unique(np.r_[_grid_angles(rt.sample_time), np.abs(np.angle(slow)), list(extra)])
     return theta, ev, (phi, gamma, c)
 
 
@@ -195,7 +194,7 @@ def remember_angles(ctx, x: np.ndarray, walls: np.ndarray, angles) -> dict:
             bad = np.abs(np.angle(ev[np.abs(ev) >= r]))
             if bad.size:
                 key = _angle_key(loop_plant, modes, wall)
-                out[key] = tuple(unique(np.r_[out.get(key, ()), bad]))[-8:]
+                out[key] = tuple(np.unique(np.r_[out.get(key, ()), bad]))[-8:]
     return out
 
 

@@ -99,7 +99,6 @@ from synth.criteria.crossing import CROSSING_MARGIN
 from synth.criteria.passivity import PASSIVE_MARGIN
 from synth.model.cplx import jw
 from synth.model.loop import poly_eval
-from synth.model.unique import unique
 from synth.problem.kinds import Environment, Phase
 from synth.synthesis.backends._common import objective_rows, require_continuous, responses, violation_rows
 from synth.synthesis.backends.base import SampledSlots, SidedSlots, SolveResult
@@ -555,7 +554,7 @@ def scp(ctx: Context, x0: np.ndarray, slots: np.ndarray, *, hold: bool = False, 
     lb, ub = ctx.layout.bounds()
     x = np.clip(np.asarray(x0, dtype=float), lb, ub)
     slots = np.asarray(slots, dtype=float).ravel()
-    w_con = unique(np.concatenate([grid_of(ctx.problem), slots]))
+    w_con = np.unique(np.concatenate([grid_of(ctx.problem), slots]))
     ev = _Eval(ctx, w_con)
     step = _Stepper(ctx, ev, np.isin(w_con, slots), solver)
     blocks = blocks_of(ctx.layout)

@@ -33,7 +33,6 @@ from synth.problem.kinds import Environment, Phase, Scheme
 from synth.synthesis.backends._common import ratio_smooth
 from synth.synthesis.backends._sampled import FLOOR, N_PARAMS, open_slots, slot_count, slot_parameters
 from synth.synthesis.backends.base import SampledSlots, SidedSlots, SolveResult
-from synth.synthesis.backends.solver_cache import cached_solver
 from synth.synthesis.budget import active as active_budget
 from synth.synthesis.budget import expired
 from synth.synthesis.context import Context
@@ -509,19 +508,17 @@ _IPOPT_OPTIONS = {
 
 @functools.lru_cache(maxsize=32)
 def _build(sh: _Shape, stoppable: bool = False):
-    """The compiled IPOPT solver of one NLP shape and the sizes of its constraint blocks (kept on disk: :mod:`.solver_cache`).
+    """The compiled IPOPT solver of one NLP shape and the sizes of its constraint blocks (kept for the process).
 
     ``stoppable``: the solver that stops at the calling thread's time limit
     (:mod:`synth.synthesis.budget`), through an iteration callback; the same NLP and
-    options, so the same iterates until it stops. It is never stored on disk. The
+    options, so the same iterates until it stops. The
     last entry keeps that Python callback alive as long as the solver (CasADi holds no
     reference to it); None for the other solver.
     """
     lin = FilterStructure.from_key(sh.filt_key).linear_constraints()
     opts = {**_IPOPT_OPTIONS, "ipopt.max_iter": 150 if sh.n_sampled else 300}
-    make = functools.partial(_compile, sh, opts, stoppable)
-    # a stored SX solver reads back slower than it builds (CasADi's Hessian of it is ~10^6 instructions)
-    solver, sizes = cached_solver(repr(sh), opts, make) if _mx_graph(sh) and not stoppable else make()
+    solver, sizes = _compile(sh, opts, stoppable)
     n_lin = lin.shape[0] if lin.size else 0
     return solver, n_lin, sizes["n_epi"], sh.rows_per_slot, getattr(solver, "_deadline_callback", None)
 

@@ -37,7 +37,6 @@ from synth.criteria.crossing import CROSSING_MARGIN, crossing_measure, crossing_
 from synth.criteria.passivity import PASSIVE_MARGIN, passivity_measure
 from synth.model.cplx import jw
 from synth.model.loop import admittance, c_and_delta, filter_response, model_designs, ratio
-from synth.model.unique import unique
 from synth.problem.kinds import Environment, Phase
 from synth.synthesis.backends._sampled import decay_on_walls
 from synth.synthesis.backends.base import SampledSlots, SidedSlots, SolveResult
@@ -82,7 +81,7 @@ def constraint_values(ctx: Context, x: np.ndarray, slots: np.ndarray, walls: np.
     """Every constraint at ``x`` (>= 0 holds): continuous ones at ``slots`` and the grid, then the sampled loop at ``walls`` [N/m]."""
     design = ctx.design(x)
     grid = grid_of(ctx.problem)
-    w = unique(np.r_[np.asarray(slots, dtype=float), grid[::_GRID_STRIDE], grid[-1]])
+    w = np.unique(np.r_[np.asarray(slots, dtype=float), grid[::_GRID_STRIDE], grid[-1]])
     parts = [_continuous(ctx, design, w)]
     if walls is not None and len(walls):
         parts.append(-(sampled_sigma(ctx, design, np.asarray(walls)) + SIGMA_MARGIN) / _SIGMA_SCALE)

@@ -30,7 +30,6 @@ import numpy as np
 from synth.criteria.crossing import CROSSING_MARGIN, crossing_measure, crossing_point
 from synth.criteria.passivity import PASSIVE_MARGIN, passivity_measure
 from synth.model.cplx import Cplx
-from synth.model.unique import unique
 from synth.problem.kinds import Environment, Phase
 from synth.synthesis.backends._common import admittance_scaled, objective_rows, ratio_smooth, require_continuous, responses, structure_rows, violation_rows
 from synth.synthesis.backends.base import SampledSlots, SidedSlots, SolveResult
@@ -75,7 +74,7 @@ def _global_search(ctx: Context) -> np.ndarray:
 
     lb, ub, free = _free(ctx)
     grid = _grid(ctx)
-    w = unique(np.r_[grid[::_DE_STRIDE], grid[-1]])
+    w = np.unique(np.r_[grid[::_DE_STRIDE], grid[-1]])
 
     def full(Z):  # (n_free, S) -> (S, n)
         X = np.tile(lb, (Z.shape[1], 1))
@@ -146,7 +145,7 @@ def polish(ctx: Context, x0: np.ndarray, slots: np.ndarray) -> tuple[np.ndarray,
     from scipy.optimize import minimize  # imported when a backend solves, so that import synth stays fast
 
     lb, ub, free = _free(ctx)
-    w = unique(np.concatenate([_grid(ctx), np.asarray(slots, dtype=float).ravel()]))
+    w = np.unique(np.concatenate([_grid(ctx), np.asarray(slots, dtype=float).ravel()]))
     nf = int(free.sum())
     x0 = np.clip(np.asarray(x0, dtype=float), lb, ub)
     if nf == 0:
@@ -219,6 +218,6 @@ class ScipyBackend:
         x0 = np.clip(np.asarray(x0, dtype=float), lb, ub)
         start = x0 if continues else global_search(ctx)
         x, status, nit = polish(ctx, start, slots)
-        w = unique(np.concatenate([_grid(ctx), np.asarray(slots, dtype=float).ravel()]))
+        w = np.unique(np.concatenate([_grid(ctx), np.asarray(slots, dtype=float).ravel()]))
         best = min((x, start), key=lambda p: _key(ctx, p, w))
         return SolveResult(best.copy(), status, nit)

@@ -12,7 +12,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from synth.model.unique import unique
 from synth.synthesis.backends._common import structure_rows
 
 __all__ = ["Block", "blocks_of", "StructureRows", "section_of", "block_structure_rows", "structure_linear"]
@@ -89,7 +88,7 @@ def block_structure_rows(ctx, block: Block | None) -> StructureRows:
     n = ctx.layout.n
     lb, ub = ctx.layout.bounds()
     sec = section_of(ctx.layout)
-    rows = [(r, 0.0) for r in structure_rows(ctx) if unique(sec[r != 0]).size <= 1]
+    rows = [(r, 0.0) for r in structure_rows(ctx) if np.unique(sec[r != 0]).size <= 1]
     if block is not None:
         for j in block.idx:  # the block's own bounds become rows
             e = np.zeros(n)
