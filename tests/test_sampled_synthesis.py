@@ -94,3 +94,47 @@ def test_wall_continuation_reaches_a_verified_design():
     free = synthesize(data, starts=3)
     rep = free.sampled_report()
     assert rep.stable_wall_range is None or rep.stable_wall_range[1] < 5e4
+
+
+def _decay_at(prob, design, walls) -> np.ndarray:
+    """sigma = max ln|eig|/Ts [1/s] of the sampled loop against each wall [N/m]: one eigenvalue problem per wall."""
+    pl = plant_of(prob)
+    rt = prob.runtime
+    law = discrete_law(pl, design, sample_time=rt.sample_time, delay_samples=rt.delay_samples, method=rt.method, prewarp=rt.prewarp)
+    return np.array([np.max(np.log(np.abs(np.linalg.eigvals(closed_loop_matrix(pl, pl.modes[0], law, k))))) / rt.sample_time for k in walls])
+
+
+@pytest.mark.slow
+def test_seed_1e5_holds_the_decay_margin_at_both_ends_of_the_range(seed_result):
+    """The constraint's margin SIGMA_MIN holds at the required range's end walls (once missed at 1e5 N/m by 2e-5 1/s)."""
+    from synth.synthesis.backends._sampled import SIGMA_MIN
+
+    prob = seed_result.problem
+    assert np.all(_decay_at(prob, seed_result.design, prob.runtime.wall_stiffness) <= SIGMA_MIN)
+
+
+@pytest.mark.slow
+def test_shipped_1e5_design_holds_the_decay_margin_at_the_top_wall():
+    from synth.synthesis.backends._sampled import SIGMA_MIN
+
+    prob = load_problem(SEED_1E5)
+    r = synthesize(prob)
+    assert r.status == "verified", r.diagnosis
+    assert np.all(_decay_at(prob, r.design, prob.runtime.wall_stiffness) <= SIGMA_MIN)
+
+
+def test_end_walls_take_the_first_sampled_slots_however_many_walls_are_asked():
+    """More walls than slots: the rows of the two end walls are those a solve with only them gets, the others fill what is left."""
+    from synth.synthesis.backends._sampled import slot_count, slot_parameters
+    from synth.synthesis.exchange import wall_scan
+
+    prob = load_problem(SEED_1E5)
+    ctx = context_of(prob, plant_of(prob))
+    lb, ub = ctx.layout.bounds()
+    x = 0.5 * (np.asarray(lb) + np.asarray(ub))
+    ends, end_used = slot_parameters(ctx, x, np.array(prob.runtime.wall_stiffness), {})
+    many = wall_scan(prob)
+    rows, used = slot_parameters(ctx, x, many, {})
+    assert 0 < end_used < used <= slot_count(ctx)
+    assert used < 14 * many.size  # the scan's walls do not all fit
+    np.testing.assert_array_equal(rows[:end_used], ends[:end_used])

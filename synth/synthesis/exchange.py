@@ -34,7 +34,7 @@ from synth.synthesis.layout import snap_to_structure
 from synth.synthesis.sides import NO_SIDES, axis_excursions, merge_sided
 from synth.verdict import continuous_holds
 
-__all__ = ["Refined", "refine", "outcome_rank", "slots_to_impose", "criterion_holds", "on_target", "holds", "initial_slots", "initial_walls", "worst_walls", "wall_scan", "violation_measure", "local_peaks", "sampled_check"]
+__all__ = ["Refined", "refine", "outcome_rank", "slots_to_impose", "criterion_holds", "on_target", "holds", "initial_slots", "initial_walls", "ends_keep_margin", "worst_walls", "wall_scan", "violation_measure", "local_peaks", "sampled_check"]
 
 _MAX_EXCHANGES = 8
 _WALL_SCAN_PER_DECADE = 40
@@ -169,12 +169,17 @@ def sampled_check(ctx: Context, design: Design) -> SampledReport:
     return ctx.cache(key, lambda: check_sampled(ctx.plant, design, rt.model_copy(update={"wall_range": tuple(rt.wall_stiffness)})))
 
 
+def ends_keep_margin(ctx: Context, design: Design) -> bool:
+    """Whether the sampled loop decays by :data:`SIGMA_MIN` [1/s] against both end walls of ``runtime.wall_stiffness`` (every model)."""
+    return bool(np.all(decay_on_walls(ctx, design, np.asarray(ctx.problem.runtime.wall_stiffness, dtype=float)) <= SIGMA_MIN))
+
+
 def _start_holds(ctx: Context, x0: np.ndarray, rng: dict):
-    """With a wall requirement: ``(J, Refined)`` of a start that already holds (never given up for a worse design), else None."""
+    """With a wall requirement: ``((misses the end walls' margin, J), Refined)`` of a start that already holds (never given up for a worse design), else None."""
     design = ctx.design(x0)
     cert0 = certify(ctx.plant, design, **rng)
     if holds(ctx, design, cert0) and on_target(ctx.problem, cert0):
-        return ctx.objective_of_x(x0), Refined(x0, design, cert0, 0)
+        return (not ends_keep_margin(ctx, design), ctx.objective_of_x(x0)), Refined(x0, design, cert0, 0)
     return None
 
 
@@ -225,12 +230,18 @@ def refine(ctx: Context, x0: np.ndarray, grid: np.ndarray, backend: Backend, *, 
             j = ctx.objective_of_x(x)
             partial = (j, out) if partial is None or j < partial[0] else partial
         if done:
-            j = ctx.objective_of_x(x)
-            improved = best is None or j < best[0] * (1.0 - _POLISH_RTOL)
-            if best is None or j <= best[0]:
-                best = (j, out)
+            # with a wall requirement a design that holds may still miss the stated margin at an end wall:
+            # the eigenvalues that left the disc there are imposed in the next solve (their angles were remembered)
+            rank = (wall_required and not ends_keep_margin(ctx, design), ctx.objective_of_x(x))
+            improved = best is None or rank[0] < best[0][0] or (rank[0] == best[0][0] and rank[1] < best[0][1] * (1.0 - _POLISH_RTOL))
+            if best is None or rank <= best[0]:
+                best = (rank, out)
+            if expired():
+                break
+            if rank[0]:
+                continue
             # the sampled constraint is centred at the start of each solve: a new centre may allow a lower J
-            if not (wall_required and improved and polish < _POLISH_ROUNDS) or expired():
+            if not (wall_required and improved and polish < _POLISH_ROUNDS):
                 break
             polish += 1
             continue

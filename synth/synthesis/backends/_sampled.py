@@ -121,15 +121,18 @@ def slot_parameters(ctx, x: np.ndarray, walls: np.ndarray, angles) -> tuple[np.n
     Every model of :func:`models_of` is constrained against each of ``walls``
     [N/m], at the fixed angles, the iterate's slowest eigenvalues' and the
     exchange's ``angles`` (:class:`synth.synthesis.backends.base.SampledSlots`).
-    When more slots are needed than there are, the last walls' are dropped (the
-    judge then finds them, and the exchange starts afresh).
+    When more slots are needed than there are, the ends of the required range
+    (``runtime.wall_stiffness``) go in first, so the decay margin :data:`SIGMA_MIN`
+    is imposed there in every solve; then the other walls, slowest decaying first,
+    while they fit (the judge finds those left out, and the exchange starts afresh).
     """
     rt = ctx.problem.runtime
     ts = rt.sample_time
     design = ctx.design(x)
     r = math.exp(SIGMA_MIN * ts)
     ff = None if rt.force_filter is None else rt.force_filter.coefficient
-    rows = []
+    ends = () if rt.wall_stiffness is None else tuple(float(v) for v in rt.wall_stiffness)
+    blocks = []
     masses = bool(ctx.plant.mass_models)
     for law_plant, scale, loop_plant, modes, law, real in _laws(ctx, design):
         dm = design.scaled_gains(scale)
@@ -146,10 +149,15 @@ def slot_parameters(ctx, x: np.ndarray, walls: np.ndarray, angles) -> tuple[np.n
             cols = [s.real, s.imag, zd.real, zd.imag, px.real, px.imag, pv.real, pv.imag, pf.real, pf.imag, inv.real, inv.imag]
             if masses:
                 cols += [np.full(z.size, law_plant.m), np.full(z.size, scale)]
-            rows.append(np.column_stack(cols))
+            end = any(math.isclose(wall, e, rel_tol=1e-12) for e in ends)
+            blocks.append((not end, -float(np.max(np.abs(ev))) if ev.size else 0.0, len(blocks), np.column_stack(cols)))
     n = slot_count(ctx)
-    out = (np.vstack(rows) if rows else np.zeros((0, N_PARAMS + 2 * masses)))[:n]
-    used = out.shape[0]
+    rows, used = [], 0
+    for *_, block in sorted(blocks, key=lambda b: b[:3]):
+        if used + block.shape[0] <= n:
+            rows.append(block)
+            used += block.shape[0]
+    out = np.vstack(rows) if rows else np.zeros((0, N_PARAMS + 2 * masses))
     return np.vstack([out, open_slots(n, masses)[0][used:]]), used
 
 
