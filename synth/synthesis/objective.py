@@ -15,7 +15,7 @@ from synth.model.cplx import jw
 from synth.model.loop import Design, Plant, combine, fidelity_error, filter_response, model_designs, plant_of, terms
 from synth.problem.spec import Problem
 
-__all__ = ["grid_of", "band_of", "objective_weights", "objective_value", "score"]
+__all__ = ["grid_of", "band_of", "objective_weights", "objective_value", "error_profile", "score"]
 
 
 def grid_of(problem: Problem) -> np.ndarray:
@@ -72,6 +72,19 @@ def objective_value(plant: Plant, design: Design, w: np.ndarray, weights: np.nda
         e2 = fidelity_error(t, c, d).abs2()
         worst = max(worst, float(np.sqrt(np.max(e2))) if kind == "max" else float(np.dot(weights, e2)))
     return worst
+
+
+def error_profile(plant: Plant, design: Design, w: np.ndarray) -> np.ndarray:
+    """``|T/G_d - 1|^2`` of ``design`` at each of ``w`` [rad/s], worst over base models."""
+    w = np.asarray(w, dtype=float)
+    s = jw(w)
+    q = filter_response(design.sections, s)
+    out = np.zeros(w.size)
+    for p, modes, dm in model_designs(plant, design):
+        t = terms(p, modes, s)
+        c, d = combine(plant.scheme, t, q, dm.kp, dm.kd)
+        out = np.maximum(out, fidelity_error(t, c, d).abs2())
+    return out
 
 
 def score(problem: Problem, design: Design, plant: Plant | None = None) -> float:

@@ -36,8 +36,9 @@ from synth.synthesis.backends.base import SampledSlots, SidedSlots, SolveResult
 from synth.synthesis.budget import active as active_budget
 from synth.synthesis.budget import expired
 from synth.synthesis.context import Context
+from synth.synthesis.objective import error_profile
 
-__all__ = ["IpoptBackend", "SLOTS", "SIDED", "SIDED_MARGIN"]
+__all__ = ["IpoptBackend", "SLOTS", "SIDED", "SIDED_MARGIN", "OBJECTIVE_SLOTS"]
 
 #: constraint frequencies of the compiled NLP (unused ones get an infinite upper bound)
 SLOTS = 16
@@ -45,6 +46,12 @@ SLOTS = 16
 SIDED = 8
 #: a sided slot keeps ``Re(c conj(u)) <= -SIDED_MARGIN |c|``
 SIDED_MARGIN = 1e-2
+#: objective frequencies of an exchanged epigraph (``band_max`` over a larger band: :func:`_exchanged_objective`)
+OBJECTIVE_SLOTS = 48
+#: an exchanged epigraph is done when no frequency's error exceeds the imposed bound by more than this (relative, on |e|^2)
+_OBJECTIVE_RTOL = 1e-6
+#: solves of one exchanged-epigraph solve at most
+_OBJECTIVE_ROUNDS = 8
 
 
 _N_TERMS = 10  # per frequency: w, K, Z_d, m s^2 (real), A, G_b (complex ones as two reals)
@@ -616,8 +623,11 @@ def _nlp(ca, sh: _Shape):
     return {"x": x, "p": p, "f": f, "g": g}, derivatives, n_epi
 
 
-def _parameters(ctx: Context, slot_w: np.ndarray) -> list:
-    """Scalars, then per model (its law mass and gain scale with several masses) the objective factors and the slot factors, then the objective weights."""
+def _parameters(ctx: Context, slot_w: np.ndarray, w_obj: np.ndarray | None = None) -> list:
+    """Scalars, then per model (its law mass and gain scale with several masses) the objective factors and the slot factors, then the objective weights.
+
+    ``w_obj`` [rad/s]: the objective frequencies of an exchanged epigraph (:func:`_exchanged_objective`), else the context's.
+    """
     pl = ctx.plant
     masses = bool(pl.mass_models)
     parts = [[pl.m, pl.md, pl.bd, pl.kd, pl.gamma, ctx.problem.robustness.max_ratio, CROSSING_MARGIN] + ([1.0] if masses else [])]
@@ -625,16 +635,20 @@ def _parameters(ctx: Context, slot_w: np.ndarray) -> list:
         pack = _pack if pl.general else _pack_objective
         if masses:
             parts.append([p.m, pl.gain_scale(p.m)])
-        parts.append(ctx.cache(("ipopt-terms", i, id(mo)), lambda mo=mo, pack=pack, p=p: pack(p, mo, ctx.w_obj, pl.general).ravel(order="F")))
+        if w_obj is None:
+            parts.append(ctx.cache(("ipopt-terms", i, id(mo)), lambda mo=mo, pack=pack, p=p: pack(p, mo, ctx.w_obj, pl.general).ravel(order="F")))
+        else:
+            parts.append(pack(p, mo, w_obj, pl.general).ravel(order="F"))
         parts.append(_pack(p, mo, slot_w, pl.general).ravel(order="F"))
-    parts.append(ctx.scale_obj)
+    parts.append(ctx.scale_obj if w_obj is None else np.ones(w_obj.size))
     return parts
 
 
-def _shape_of(ctx: Context, n_sampled: int = 0, n_sided: int = 0) -> _Shape:
-    """The NLP shape of ``ctx``'s problem, with ``n_sampled`` sampled slots and ``n_sided`` sided ones."""
+def _shape_of(ctx: Context, n_sampled: int = 0, n_sided: int = 0, n_obj: int | None = None) -> _Shape:
+    """The NLP shape of ``ctx``'s problem, with ``n_sampled`` sampled slots and ``n_sided`` sided ones (``n_obj`` objective frequencies: the context's by default)."""
     rob = ctx.problem.robustness
-    return _Shape(ctx.problem.scheme, ctx.layout.servo, ctx.layout.filt.key, ctx.plant.n_models, ctx.w_obj.size, ctx.obj_kind, rob.phase, rob.environment, n_sampled, ctx.plant.general, bool(ctx.plant.mass_models), n_sided)
+    n_obj = ctx.w_obj.size if n_obj is None else n_obj
+    return _Shape(ctx.problem.scheme, ctx.layout.servo, ctx.layout.filt.key, ctx.plant.n_models, n_obj, ctx.obj_kind, rob.phase, rob.environment, n_sampled, ctx.plant.general, bool(ctx.plant.mass_models), n_sided)
 
 
 class IpoptBackend:
@@ -652,42 +666,102 @@ class IpoptBackend:
         central polynomial taken at ``x0``; an empty wall set still uses that build
         (all its slots open), one compiled solver for a whole wall continuation.
         With ``sided`` (at most :data:`SIDED`) the solve is that of the NLP with sided slots.
+        An epigraph objective over more than :data:`OBJECTIVE_SLOTS` frequencies
+        (``band_max``) is exchanged as the criteria are (:func:`_exchanged_objective`).
         """
-        n_sampled = slot_count(ctx) if sampled is not None else 0
-        n_side = 0 if sided is None else sided.w.size
-        if n_side > SIDED:
-            raise ValueError(f"{n_side} sided slots given, the compiled NLP has {SIDED}")
-        shape = _shape_of(ctx, n_sampled, SIDED if n_side else 0)
-        solver, n_lin, n_epi, per_slot, _ = _build(shape, active_budget() is not None)
-        active = np.asarray(slots, dtype=float)
-        if active.size > SLOTS:
-            raise ValueError(f"{active.size} criterion frequencies given, the compiled NLP has {SLOTS} slots")
-        slot_w = np.concatenate([active, np.full(SLOTS - active.size, active[-1])])
-        open_ = np.where(np.arange(SLOTS) < active.size, 0.0, np.inf)
-        ubg = np.concatenate([np.zeros(n_lin), np.zeros(n_epi), np.tile(np.repeat(open_, per_slot), ctx.plant.n_models)])
-        lbg = np.full(ubg.size, -np.inf)
-        parts = _parameters(ctx, slot_w)
-        lb, ub = ctx.layout.bounds()
-        x0 = np.clip(np.asarray(x0, dtype=float), lb, ub)
-        if sampled is not None:
-            rows, used = slot_parameters(ctx, x0, sampled.walls, sampled.angles) if len(sampled.walls) else open_slots(n_sampled, shape.masses)
-            parts.append(rows.T.ravel(order="F"))
-            lbg = np.r_[lbg, np.where(np.arange(n_sampled) < used, FLOOR, -np.inf)]
-            ubg = np.r_[ubg, np.full(n_sampled, np.inf)]
-        if n_side:
-            assert sided is not None  # n_side > 0 only with sided slots
-            w_side = np.r_[sided.w, np.full(SIDED - n_side, sided.w[-1])]
-            u_side = np.r_[sided.u, np.zeros(SIDED - n_side)]
-            p0, mo0 = ctx.plant.models()[0]
-            parts += [_pack(p0, mo0, w_side, ctx.plant.general).ravel(order="F"), np.vstack([u_side.real, u_side.imag]).ravel(order="F")]
-            lbg = np.r_[lbg, np.full(SIDED, -np.inf)]
-            ubg = np.r_[ubg, np.where(np.arange(SIDED) < n_side, 0.0, np.inf)]
-        if shape.epigraph:
-            j0 = ctx.objective_of_x(x0)
-            x0 = np.r_[x0, j0 if ctx.obj_kind != "max" else j0**2]
-            lb, ub = np.r_[lb, -np.inf], np.r_[ub, np.inf]
-        sol = solver(x0=x0, p=np.concatenate(parts), lbx=lb, ubx=ub, lbg=lbg, ubg=ubg)
-        st = solver.stats()
-        status = str(st.get("return_status", ""))
-        x = np.clip(np.asarray(sol["x"]).ravel()[: ctx.layout.n], ctx.layout.bounds()[0], ctx.layout.bounds()[1])
-        return SolveResult(x, status, int(st.get("iter_count", 0)), status == "Infeasible_Problem_Detected")
+        if _exchanges_objective(ctx):
+            return _exchanged_objective(ctx, x0, slots, sampled, sided)
+        return _solve_once(ctx, x0, slots, sampled, sided)
+
+
+def _exchanges_objective(ctx: Context) -> bool:
+    """Whether the objective of ``ctx`` is an epigraph over more frequencies than the NLP's objective slots."""
+    return ctx.obj_kind == "max" and ctx.w_obj.size > OBJECTIVE_SLOTS
+
+
+def _worst_frequencies(w: np.ndarray, e: np.ndarray, above: float, keep: int) -> np.ndarray:
+    """The ``keep`` frequencies [rad/s] of ``w`` where ``e`` has its highest local maxima (the band's ends count) above ``above``."""
+    padded = np.r_[-np.inf, e, -np.inf]
+    idx = np.flatnonzero((padded[1:-1] >= padded[:-2]) & (padded[1:-1] >= padded[2:]) & (e > above))
+    return w[idx[np.argsort(-e[idx])][:keep]]
+
+
+def _exchanged_objective(ctx: Context, x0: np.ndarray, slots: np.ndarray, sampled, sided) -> SolveResult:
+    """A ``band_max`` solve with its epigraph exchanged: impose the near-worst frequencies, check all.
+
+    The epigraph of ``max |T/G_d - 1|^2`` over the whole band (one row per frequency and
+    model: thousands, whose dense rows made IPOPT's linear algebra fill in) is imposed at
+    :data:`OBJECTIVE_SLOTS` frequencies at most: a log-spaced sample of the band and the
+    start's local maxima. After each solve the error is evaluated at every frequency; the
+    local maxima above the solve's bound join (the lowest errors make room), and the
+    solve is repeated from its result, until no frequency exceeds the bound by more
+    than :data:`_OBJECTIVE_RTOL` or after :data:`_OBJECTIVE_ROUNDS` solves.
+    """
+    w = ctx.w_obj
+    n_base = OBJECTIVE_SLOTS // 2
+    base = w[np.unique(np.linspace(0, w.size - 1, n_base).round().astype(int))]
+    e = error_profile(ctx.plant, ctx.design(x0), ctx.w_obj)
+    chosen = np.unique(np.r_[base, _worst_frequencies(w, e, -np.inf, OBJECTIVE_SLOTS - base.size)])
+    x, iters, status, infeasible = np.asarray(x0, dtype=float), 0, "", False
+    for _ in range(_OBJECTIVE_ROUNDS):
+        solved = _solve_once(ctx, x, slots, sampled, sided, chosen)
+        x, iters, status, infeasible = solved.x, iters + solved.iterations, solved.status, solved.infeasible
+        if infeasible or expired():
+            break
+        e = error_profile(ctx.plant, ctx.design(x), ctx.w_obj)
+        bound = float(np.max(e[np.isin(w, chosen)]))
+        new = _worst_frequencies(w, e, bound * (1.0 + _OBJECTIVE_RTOL), OBJECTIVE_SLOTS)
+        new = new[~np.isin(new, chosen)]
+        if new.size == 0:
+            break
+        room = OBJECTIVE_SLOTS - new.size
+        keep = chosen[np.argsort(-e[np.searchsorted(w, chosen)])][: max(room, 0)]
+        chosen = np.unique(np.r_[keep, new[:OBJECTIVE_SLOTS]])
+    return SolveResult(x, status, iters, infeasible)
+
+
+def _solve_once(ctx: Context, x0: np.ndarray, slots: np.ndarray, sampled: SampledSlots | None, sided: SidedSlots | None, w_obj: np.ndarray | None = None) -> SolveResult:
+    """One IPOPT solve (:meth:`IpoptBackend.solve`); ``w_obj`` [rad/s] the epigraph's frequencies when it is exchanged."""
+    n_sampled = slot_count(ctx) if sampled is not None else 0
+    n_side = 0 if sided is None else sided.w.size
+    if n_side > SIDED:
+        raise ValueError(f"{n_side} sided slots given, the compiled NLP has {SIDED}")
+    shape = _shape_of(ctx, n_sampled, SIDED if n_side else 0, None if w_obj is None else OBJECTIVE_SLOTS)
+    solver, n_lin, n_epi, per_slot, _ = _build(shape, active_budget() is not None)
+    active = np.asarray(slots, dtype=float)
+    if active.size > SLOTS:
+        raise ValueError(f"{active.size} criterion frequencies given, the compiled NLP has {SLOTS} slots")
+    slot_w = np.concatenate([active, np.full(SLOTS - active.size, active[-1])])
+    open_ = np.where(np.arange(SLOTS) < active.size, 0.0, np.inf)
+    epi_ub = np.zeros(n_epi)
+    if w_obj is not None:
+        # the exchanged epigraph: unused objective slots repeat the last frequency, their rows open
+        epi_ub = np.tile(np.where(np.arange(OBJECTIVE_SLOTS) < w_obj.size, 0.0, np.inf), ctx.plant.n_models)
+        w_obj = np.r_[w_obj, np.full(OBJECTIVE_SLOTS - w_obj.size, w_obj[-1])]
+    ubg = np.concatenate([np.zeros(n_lin), epi_ub, np.tile(np.repeat(open_, per_slot), ctx.plant.n_models)])
+    lbg = np.full(ubg.size, -np.inf)
+    parts = _parameters(ctx, slot_w, w_obj)
+    lb, ub = ctx.layout.bounds()
+    x0 = np.clip(np.asarray(x0, dtype=float), lb, ub)
+    if sampled is not None:
+        rows, used = slot_parameters(ctx, x0, sampled.walls, sampled.angles) if len(sampled.walls) else open_slots(n_sampled, shape.masses)
+        parts.append(rows.T.ravel(order="F"))
+        lbg = np.r_[lbg, np.where(np.arange(n_sampled) < used, FLOOR, -np.inf)]
+        ubg = np.r_[ubg, np.full(n_sampled, np.inf)]
+    if n_side:
+        assert sided is not None  # n_side > 0 only with sided slots
+        w_side = np.r_[sided.w, np.full(SIDED - n_side, sided.w[-1])]
+        u_side = np.r_[sided.u, np.zeros(SIDED - n_side)]
+        p0, mo0 = ctx.plant.models()[0]
+        parts += [_pack(p0, mo0, w_side, ctx.plant.general).ravel(order="F"), np.vstack([u_side.real, u_side.imag]).ravel(order="F")]
+        lbg = np.r_[lbg, np.full(SIDED, -np.inf)]
+        ubg = np.r_[ubg, np.where(np.arange(SIDED) < n_side, 0.0, np.inf)]
+    if shape.epigraph:
+        j0 = ctx.objective_of_x(x0)
+        x0 = np.r_[x0, j0 if ctx.obj_kind != "max" else j0**2]
+        lb, ub = np.r_[lb, -np.inf], np.r_[ub, np.inf]
+    sol = solver(x0=x0, p=np.concatenate(parts), lbx=lb, ubx=ub, lbg=lbg, ubg=ubg)
+    st = solver.stats()
+    status = str(st.get("return_status", ""))
+    x = np.clip(np.asarray(sol["x"]).ravel()[: ctx.layout.n], ctx.layout.bounds()[0], ctx.layout.bounds()[1])
+    return SolveResult(x, status, int(st.get("iter_count", 0)), status == "Infeasible_Problem_Detected")
