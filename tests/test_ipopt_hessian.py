@@ -37,7 +37,6 @@ _CASES = {
     "band max, rational Q": ("two-mode-base", {"objective__type": "band_max", "filter": {"structure": "rational", "order": 2}}),
     "known phase, passive": ("seed-fig3-13", {"robustness__phase": "known", "robustness__environment": "passive"}),
     "arm over poses": ("rig-arm-workspace-force", {}),
-    "force filter (general loop)": ("seed-force", {"runtime__force_filter": {"coefficient": 0.5}}),
 }
 
 

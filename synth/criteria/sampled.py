@@ -311,6 +311,12 @@ class SampledReport:
         r0, r1 = self.required
         return any(a <= r0 * (1 + 1e-12) and b >= r1 * (1 - 1e-12) for a, b in self.stable_walls)
 
+    def _held_up_to(self) -> float:
+        """The stiffest wall [N/m] up to which the loop is stable from the required range's low end (that end when it fails there)."""
+        assert self.required is not None  # asked only with a requirement
+        r0 = self.required[0]
+        return next((b for a, b in self.stable_walls if a <= r0 * (1 + 1e-12) <= b), r0)
+
     def failures(self) -> list[str]:
         """One line when the required wall range is not held, else nothing."""
         if not self.required_holds and self.required is not None:
@@ -318,7 +324,8 @@ class SampledReport:
             where = ", ".join(f"[{a:.4g}, {b:.4g}]" for a, b in bad)
             return [
                 f"sampled loop: unstable against walls {where} N/m inside the required runtime.wall_stiffness "
-                f"[{self.required[0]:.4g}, {self.required[1]:.4g}] N/m (Ts = {self.sample_time:g} s, {self.delay_samples} sample delay)"
+                f"[{self.required[0]:.4g}, {self.required[1]:.4g}] N/m (Ts = {self.sample_time:g} s, {self.delay_samples} sample delay); "
+                f"held from {self.required[0]:.4g} up to {self._held_up_to():.4g} N/m, worst decay rate {max(sc.worst_sigma for sc in self.scenarios):.3g} 1/s over the checked walls [{self.wall_range[0]:.4g}, {self.wall_range[1]:.4g}] N/m"
             ]
         return []
 

@@ -139,10 +139,9 @@ def plant_of(problem: Problem, *, box_points: int | None = None, checks: bool = 
         )
     else:
         modes = box_models(problem, box_points)
-    rt = problem.runtime
-    ff = rt.force_filter
-    tau_f = 0.0 if ff is None else filter_time_constant(ff.coefficient, rt.sample_time)
-    common: dict[str, Any] = {"scheme": problem.scheme, "md": d.mass, "bd": d.damping, "kd": d.stiffness, "modes": modes, "gamma": problem.base.uncertainty_factor, "tau_f": tau_f}
+    # the continuous criteria judge the idealised law (no sampling, delay or force smoothing): the runtime's
+    # smoothing is judged exactly, with the sampling, by the sampled loop (tau_f stays 0; docs/search.md)
+    common: dict[str, Any] = {"scheme": problem.scheme, "md": d.mass, "bd": d.damping, "kd": d.stiffness, "modes": modes, "gamma": problem.base.uncertainty_factor}
     man = problem.manipulator
     if getattr(man, "arm", None) is not None:
         return _arm_plant(problem, common, checks)

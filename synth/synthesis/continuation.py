@@ -43,10 +43,14 @@ from synth.synthesis.exchange import (
 from synth.synthesis.layout import snap_to_structure
 from synth.synthesis.search import best_of_starts
 
-__all__ = ["wall_continuation"]
+__all__ = ["wall_continuation", "filter_continuation"]
 
 #: stages per decade of the wall continuation
 _CONTINUATION_PER_DECADE = 8
+#: stages of the filter continuation, log-spaced in the smoothing's time constant
+_FILTER_STAGES = 6
+#: the filter continuation's first time constant, relative to the runtime's
+_FILTER_FIRST = 1e-2
 
 
 def _with_walls(problem: Problem, walls) -> Problem:
@@ -127,3 +131,41 @@ def _stage_step(problem: Problem, plant: Plant, wall_max: float, x: np.ndarray, 
         walls = np.unique(np.r_[walls, worst_walls(ctx, design, scan=scan)])
         slots = np.unique(np.r_[slots, local_peaks(grid, violation_measure(ctx, design, grid), 0.0, 6)])
     return x
+
+
+def _with_smoothing(problem: Problem, coefficient: float | None) -> Problem:
+    ff = None if coefficient is None else {"coefficient": coefficient}
+    return problem.model_copy(update={"runtime": problem.runtime.model_copy(update={"force_filter": None if ff is None else type(problem.runtime.force_filter)(**ff)})})
+
+
+def filter_continuation(problem: Problem, plant: Plant, grid: np.ndarray, backend: Backend, starts: int, progress=None) -> Refined | None:
+    """The sampled design with the runtime's force smoothing reached by raising the smoothing step by step.
+
+    The smoothing ``c z/(z - (1 - c))`` of ``runtime.force_filter`` can put the sampled
+    loop of every design near the continuous optimum far outside the feasible set (the
+    wall continuation from there ends unverified). This starts from the design of the
+    problem without the smoothing (:func:`wall_continuation`), then refines it with the
+    smoothing's time constant ``tau = -Ts/ln(1 - c)`` [s] raised log-spaced from
+    :data:`_FILTER_FIRST` times the runtime's to the runtime's in :data:`_FILTER_STAGES`
+    stages, each from where the previous one ended. The continuous criteria do not see
+    the smoothing (they judge the idealised law), so every stage keeps them.
+    Returns None without a smoothing, a wall requirement or a start.
+    """
+    rt = problem.runtime
+    if rt.force_filter is None or rt.force_filter.coefficient >= 1.0 or rt.wall_stiffness is None:
+        return None
+    start = wall_continuation(_with_smoothing(problem, None), plant, grid, backend, starts, progress)
+    if start is None:
+        return None
+    ts = rt.sample_time
+    tau = -ts / math.log1p(-rt.force_filter.coefficient)
+    x, out = start.x, start
+    for i, t in enumerate(np.geomspace(_FILTER_FIRST * tau, tau, _FILTER_STAGES)):
+        if expired():
+            break
+        stage = problem if i == _FILTER_STAGES - 1 else _with_smoothing(problem, float(-math.expm1(-ts / t)))
+        out = refine(context_of(stage, plant), x, grid, backend)
+        x = out.x
+        if progress is not None:
+            progress(i + 1, _FILTER_STAGES, f"force smoothing continuation to tau = {t:.3g} s")
+    return out

@@ -42,7 +42,7 @@ from synth.synthesis.backends.base import Backend
 from synth.synthesis.budget import check_seconds, expired
 from synth.synthesis.budget import time_limit as budget_of
 from synth.synthesis.context import Context, context_of
-from synth.synthesis.continuation import wall_continuation
+from synth.synthesis.continuation import filter_continuation, wall_continuation
 from synth.synthesis.exchange import Refined, criterion_holds, holds, initial_walls, on_target, refine
 from synth.synthesis.layout import Layout, design_from_x, layout_of, x_of_design
 from synth.synthesis.objective import band_of, grid_of, objective_value, objective_weights, score
@@ -169,7 +169,11 @@ def _design_once(ctx: Context, grid: np.ndarray, solver: Backend, starts: int, p
         return refine(ctx, np.clip(x_of_design(ctx.layout, ctx.plant, start), *ctx.layout.bounds()), grid, solver)
     best = None
     if ctx.problem.runtime.wall_stiffness is not None and continuation:
-        best = wall_continuation(ctx.problem, ctx.plant, grid, solver, starts, progress)
+        # with the runtime's force smoothing, first from the unsmoothed design; then from the continuous optimum
+        best = filter_continuation(ctx.problem, ctx.plant, grid, solver, starts, progress)
+        if best is None or not (holds(ctx, best.design, best.cert) or expired()):
+            walls = wall_continuation(ctx.problem, ctx.plant, grid, solver, starts, progress)
+            best = walls if best is None else better(ctx, best, walls)
     if best is None or not (holds(ctx, best.design, best.cert) or expired()):
         # no continuation, or one that ended outside the feasible set (with time left): the scan's starts
         best = better(ctx, best_of_starts(ctx, grid, solver, starts, progress), best)

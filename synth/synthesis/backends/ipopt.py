@@ -51,7 +51,7 @@ OBJECTIVE_SLOTS = 48
 #: an exchanged epigraph is done when no frequency's error exceeds the imposed bound by more than this (relative, on |e|^2)
 _OBJECTIVE_RTOL = 1e-6
 #: solves of one exchanged-epigraph solve at most
-_OBJECTIVE_ROUNDS = 8
+_OBJECTIVE_ROUNDS = 3
 
 
 _N_TERMS = 10  # per frequency: w, K, Z_d, m s^2 (real), A, G_b (complex ones as two reals)
