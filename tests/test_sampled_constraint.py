@@ -8,6 +8,7 @@ the law's sections realised one by one).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -19,6 +20,7 @@ from synth.errors import ProblemError
 from synth.model.cplx import Cplx
 from synth.model.law import characteristic_value, force_path, prewarp_rule, runtime_law, tustin_gain
 from synth.model.loop import Design, admittance_from_blocks, admittance_polys, frequency_data, plant_of
+from synth.model.plant import filter_time_constant
 from synth.problem.spec import ForceFilter, load_problem
 from synth.synthesis.core import synthesize
 
@@ -248,11 +250,12 @@ def test_general_loop_closed_form_equals_block_diagram(scheme, case):
     if scheme == "force":
         data["scheme"] = "force"
         data.pop("servo")
-    if case == "filter":
-        data["runtime"]["force_filter"] = {"coefficient": 0.05}
-    else:
+    if case == "mass":
         data["manipulator"] = {"mass": 10.0, "law_mass": 8.5}
     pl = plant_of(load_problem(data))
+    if case == "filter":
+        # a continuous lag ahead of H (the problem's smoothing is judged in the sampled loop only, so set by hand)
+        pl = dataclasses.replace(pl, tau_f=filter_time_constant(0.05, 1e-3))
     assert pl.general
     ref = _reference(pl)
     design = ref if scheme == "position" else Design("force", 0.0, 0.0, ref.sections, None, "rational")
