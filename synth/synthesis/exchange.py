@@ -42,6 +42,8 @@ _NEW_WALLS = 4
 #: with the sampled constraint, a design that holds is re-centred and solved again (at most this often) while J falls by more than _POLISH_RTOL
 _POLISH_ROUNDS = 4
 _POLISH_RTOL = 1e-3
+#: a design that holds but misses the decay margin at an end wall is solved again at most this often
+_MARGIN_ROUNDS = 2
 #: slack of the exchange on the (3.55) target with ``phase: unknown``
 _TARGET_SLACK = 2e-3
 #: rounds of new frequencies a loop of c over the positive real axis may outlive before it counts as lasting (see :func:`refine`)
@@ -209,7 +211,7 @@ def refine(ctx: Context, x0: np.ndarray, grid: np.ndarray, backend: Backend, *, 
     best = _start_holds(ctx, x0, rng) if wall_required and ctx.layout.n else None
     # with a wall requirement and nothing that holds it: the lowest-J iterate that meets the continuous criterion
     partial: tuple[float, Refined] | None = None
-    x, out, infeasible_rounds, polish = x0, None, 0, 0
+    x, out, infeasible_rounds, polish, margin_rounds = x0, None, 0, 0, 0
     sided, crossed_rounds, lasting_loop = NO_SIDES, 0, False
     for it in range(1, _MAX_EXCHANGES + _POLISH_ROUNDS + 1):
         imposed = slots_to_impose(slots, backend.max_slots)
@@ -238,7 +240,8 @@ def refine(ctx: Context, x0: np.ndarray, grid: np.ndarray, backend: Backend, *, 
                 best = (rank, out)
             if expired():
                 break
-            if rank[0]:
+            if rank[0] and margin_rounds < _MARGIN_ROUNDS:
+                margin_rounds += 1
                 continue
             # the sampled constraint is centred at the start of each solve: a new centre may allow a lower J
             if not (wall_required and improved and polish < _POLISH_ROUNDS):
