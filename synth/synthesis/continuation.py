@@ -60,12 +60,14 @@ def _with_walls(problem: Problem, walls) -> Problem:
 def wall_continuation(problem: Problem, plant: Plant, grid: np.ndarray, backend: Backend, starts: int, progress=None) -> Refined | None:
     """The sampled design reached by raising the required wall stiffness step by step (module docstring).
 
-    The continuous optimum is found with IPOPT, ``_CONTINUATION_PER_DECADE``
+    The continuous optimum is found with IPOPT's continuous NLP (the sampled build with
+    every slot open evaluates its rows all the same: with a mass range, 240 of them, it took
+    763 of 1 078 s of a run), ``_CONTINUATION_PER_DECADE``
     stages per decade; the stages a stage's design already holds (:func:`_held_to`) are skipped. Returns the last stage's :class:`~synth.synthesis.exchange.Refined`,
     or None when the continuous problem has no verified design to start from.
     """
     free = _with_walls(problem, None)
-    x, design, cert, iters = best_of_starts(context_of(free, plant), grid, IpoptBackend(), starts, open_sampled=True)
+    x, design, cert, iters = best_of_starts(context_of(free, plant), grid, IpoptBackend(), starts)
     if not criterion_holds(free, cert):
         return None
     lo, hi = problem.runtime.wall_stiffness
