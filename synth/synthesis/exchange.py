@@ -223,24 +223,17 @@ def refine(ctx: Context, x0: np.ndarray, grid: np.ndarray, backend: Backend, *, 
         design = ctx.design(x)
         cert = certify(ctx.plant, design, **rng)
         done = criterion_holds(ctx.problem, cert) and on_target(ctx.problem, cert)
-        walls_new = np.zeros(0)
-        if wall_required:
-            sampled, walls_new, walls_held = _exchange_walls(ctx, x, design, sampled)
-            done = done and walls_held
+        sampled, walls_new, walls_held = _exchange_walls(ctx, x, design, sampled) if wall_required else (sampled, np.zeros(0), True)
+        done = done and walls_held
         out = Refined(x, design, cert, it)
         if wall_required and not done and criterion_holds(ctx.problem, cert):
             j = ctx.objective_of_x(x)
             partial = (j, out) if partial is None or j < partial[0] else partial
         if done:
-            # with a wall requirement a design that holds may still miss the stated margin at an end wall:
-            # the eigenvalues that left the disc there are imposed in the next solve (their angles were remembered)
-            rank = (wall_required and not ends_keep_margin(ctx, design), ctx.objective_of_x(x))
-            improved = best is None or rank[0] < best[0][0] or (rank[0] == best[0][0] and rank[1] < best[0][1] * (1.0 - _POLISH_RTOL))
-            if best is None or rank <= best[0]:
-                best = (rank, out)
+            best, rank, improved = _kept(ctx, best, out, wall_required)
             if expired():
                 break
-            if rank[0] and margin_rounds < _MARGIN_ROUNDS:
+            if rank[0] and margin_rounds < _MARGIN_ROUNDS:  # the margin at an end wall is missed: solve again
                 margin_rounds += 1
                 continue
             # the sampled constraint is centred at the start of each solve: a new centre may allow a lower J
@@ -271,6 +264,18 @@ def refine(ctx: Context, x0: np.ndarray, grid: np.ndarray, backend: Backend, *, 
         again = refine(ctx, x0, grid, backend, open_sampled=open_sampled, sides=True)
         result = again if outcome_rank(ctx, again) < outcome_rank(ctx, result) else result
     return result
+
+
+def _kept(ctx: Context, best, out: Refined, wall_required: bool):
+    """After a solve whose design holds: ``(best, its rank, whether it improved on the previous best by _POLISH_RTOL)``.
+
+    The rank is ``(misses the decay margin at an end wall, J)``: with a wall requirement a design
+    that holds may still miss the stated margin there; the eigenvalues that left the disc are
+    imposed in the next solve (their angles were remembered).
+    """
+    rank = (wall_required and not ends_keep_margin(ctx, out.design), ctx.objective_of_x(out.x))
+    improved = best is None or rank[0] < best[0][0] or (rank[0] == best[0][0] and rank[1] < best[0][1] * (1.0 - _POLISH_RTOL))
+    return ((rank, out) if best is None or rank <= best[0] else best), rank, improved
 
 
 def outcome_rank(ctx: Context, refined: Refined) -> tuple[bool, bool, float]:
