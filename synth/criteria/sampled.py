@@ -36,9 +36,7 @@ from synth.model.contact_plant import mass_state_spaces, plant_state_space
 from synth.model.law import DiscreteLaw, runtime_law
 from synth.model.loop import Design, Plant
 from synth.model.plant import MASS_CHECKS
-from synth.model.scalar_search import minimize_bounded
 from synth.model.sections import sos_state_space
-from synth.model.signal_routines import tf2zpk, zoh, zpk2sos
 from synth.model.stock_law import StockLaw
 from synth.problem.spec import Runtime
 from synth.threads import one_blas_thread
@@ -116,7 +114,9 @@ def _series(first, second):
 
 
 def _sos_of_polys(law: DiscreteLaw) -> np.ndarray:
-    """Sections of ``law.num/law.den`` (SciPy ``tf2sos``: :func:`~synth.model.signal_routines.zpk2sos` of :func:`~synth.model.signal_routines.tf2zpk`), for a law built without its own."""
+    """Sections of ``law.num/law.den`` (SciPy ``tf2sos``: ``zpk2sos`` of ``tf2zpk``), for a law built without its own."""
+    from scipy.signal import tf2zpk, zpk2sos  # heavy library: imported where it is used
+
     num = np.trim_zeros(np.asarray(law.num, dtype=float), "f")
     den = np.trim_zeros(np.asarray(law.den, dtype=float), "f")
     num = num if num.size else np.array([0.0])
@@ -128,8 +128,19 @@ def _sos_of_polys(law: DiscreteLaw) -> np.ndarray:
 
 
 def discretise_plant(a: np.ndarray, b: np.ndarray, sample_time: float) -> tuple[np.ndarray, np.ndarray]:
-    """Zero-order-hold discretisation ``(Ad, Bd)`` of ``x' = A x + B F`` at ``sample_time`` [s]: :func:`synth.model.signal_routines.zoh`, the blocks of ``expm(Ts [[A, B], [0, 0]])`` (stacks of systems too)."""
-    return zoh(a, b, sample_time)
+    """Zero-order-hold discretisation ``(Ad, Bd)`` of ``x' = A x + B F`` at ``sample_time`` [s].
+
+    The blocks of ``expm(Ts [[A, B], [0, 0]])``; ``a`` ``(..., n, n)`` and ``b`` ``(..., n, m)``
+    may be stacks of systems (broadcast against each other).
+    """
+    from scipy.linalg import expm  # heavy library: imported where it is used
+
+    a, b = np.asarray(a), np.asarray(b)
+    n, m = a.shape[-1], b.shape[-1]
+    em = np.zeros(np.broadcast_shapes(a.shape[:-2], b.shape[:-2]) + (n + m, n + m))
+    em[..., :n, :n], em[..., :n, n:] = a, b
+    ms = expm(sample_time * em)[..., :n, :]
+    return ms[..., :n], ms[..., n:]
 
 
 def closed_loop_matrix(plant: Plant, modes: np.ndarray, law: DiscreteLaw, wall_stiffness: float, wall_damping: float = 0.0, *, realisation=None) -> np.ndarray:
@@ -325,6 +336,12 @@ class SampledReport:
         r0, r1 = self.required
         return any(a <= r0 * (1 + 1e-12) and b >= r1 * (1 - 1e-12) for a, b in self.stable_walls)
 
+    def _held_up_to(self) -> float:
+        """The stiffest wall [N/m] up to which the loop is stable from the required range's low end (that end when it fails there)."""
+        assert self.required is not None  # asked only with a requirement
+        r0 = self.required[0]
+        return next((b for a, b in self.stable_walls if a <= r0 * (1 + 1e-12) <= b), r0)
+
     def failures(self) -> list[str]:
         """One line when the required wall range is not held, else nothing."""
         if not self.required_holds and self.required is not None:
@@ -333,7 +350,9 @@ class SampledReport:
             verdict = "not proven stable (every eigenvalue decays, within the numerical tolerance)" if self.undecided else "unstable"
             return [
                 f"sampled loop: {verdict} against walls {where} N/m inside the walls required by {self.required_by} "
-                f"[{self.required[0]:.4g}, {self.required[1]:.4g}] N/m (Ts = {self.sample_time:g} s, {self.delay_samples} sample delay)"
+                f"[{self.required[0]:.4g}, {self.required[1]:.4g}] N/m (Ts = {self.sample_time:g} s, {self.delay_samples} sample delay); "
+                f"held from {self.required[0]:.4g} up to {self._held_up_to():.4g} N/m, worst decay rate "
+                f"{max(sc.worst_sigma for sc in self.scenarios):.3g} 1/s over the checked walls [{self.wall_range[0]:.4g}, {self.wall_range[1]:.4g}] N/m"
             ]
         return []
 
@@ -426,6 +445,8 @@ def _scan_scenario(f, grid: np.ndarray, tol: float, sig: np.ndarray | None = Non
     stability boundary where the grid says stable (a narrow unstable window may
     hide between grid points), and as many local minima where it says unstable.
     """
+    from scipy.optimize import minimize_scalar  # heavy library: imported where it is used
+
     sig = np.array([f(k) for k in grid]) if sig is None else sig
     pts = [(float(k), bool(s < -tol)) for k, s in zip(grid, sig)]
     lg = np.log(grid)
@@ -439,7 +460,8 @@ def _scan_scenario(f, grid: np.ndarray, tol: float, sig: np.ndarray | None = Non
         def signed(x: float, sign: float = sign) -> float:
             return sign * f(math.exp(x))
 
-        x, fun = minimize_bounded(signed, (lg[j - 1], lg[j + 1]), xatol=1e-4)
+        found = minimize_scalar(signed, bounds=(lg[j - 1], lg[j + 1]), method="bounded", options={"xatol": 1e-4})
+        x, fun = found.x, found.fun
         val = sign * float(fun)
         worst = max(worst, val)
         if (val < -tol) != (sig[j] < -tol):

@@ -24,7 +24,6 @@ from synth.criteria.passivity import passivity_measure
 from synth.criteria.sampled import SampledReport, check_sampled
 from synth.model.cplx import jw
 from synth.model.loop import Design, admittance, c_and_delta, filter_response, model_designs, ratio
-from synth.model.unique import unique
 from synth.problem.kinds import Environment, Phase
 from synth.problem.spec import Problem
 from synth.synthesis.backends._sampled import SIGMA_MIN, decay_on_walls, remember_angles
@@ -35,7 +34,7 @@ from synth.synthesis.layout import snap_to_structure
 from synth.synthesis.sides import NO_SIDES, axis_excursions, merge_sided
 from synth.verdict import continuous_holds
 
-__all__ = ["Refined", "refine", "outcome_rank", "slots_to_impose", "criterion_holds", "on_target", "holds", "initial_slots", "initial_walls", "worst_walls", "wall_scan", "violation_measure", "local_peaks", "sampled_check"]
+__all__ = ["Refined", "refine", "outcome_rank", "slots_to_impose", "criterion_holds", "on_target", "holds", "initial_slots", "initial_walls", "ends_keep_margin", "worst_walls", "wall_scan", "violation_measure", "local_peaks", "sampled_check"]
 
 _MAX_EXCHANGES = 8
 _WALL_SCAN_PER_DECADE = 40
@@ -43,6 +42,8 @@ _NEW_WALLS = 4
 #: with the sampled constraint, a design that holds is re-centred and solved again (at most this often) while J falls by more than _POLISH_RTOL
 _POLISH_ROUNDS = 4
 _POLISH_RTOL = 1e-3
+#: a design that holds but misses the decay margin at an end wall is solved again at most this often
+_MARGIN_ROUNDS = 2
 #: slack of the exchange on the (3.55) target with ``phase: unknown``
 _TARGET_SLACK = 2e-3
 #: rounds of new frequencies a loop of c over the positive real axis may outlive before it counts as lasting (see :func:`refine`)
@@ -85,10 +86,10 @@ def violation_measure(ctx: Context, design: Design, w: np.ndarray) -> np.ndarray
 def initial_slots(ctx: Context, design: Design, grid: np.ndarray) -> np.ndarray:
     """First constraint frequencies: the grid points nearest each base mode and the start's worst grid points."""
     nat = np.concatenate([np.sqrt(mo[:, 2] / mo[:, 0]) for mo in ctx.plant.modes])
-    nat = grid[unique(np.abs(np.log(grid)[None, :] - np.log(nat)[:, None]).argmin(axis=1))]
+    nat = grid[np.unique(np.abs(np.log(grid)[None, :] - np.log(nat)[:, None]).argmin(axis=1))]
     v = violation_measure(ctx, design, grid)
     tail = [grid[-1]] if ctx.problem.robustness.phase == Phase.UNKNOWN else []
-    return unique(np.concatenate([nat, local_peaks(grid, v, -np.inf, 6), tail]))
+    return np.unique(np.concatenate([nat, local_peaks(grid, v, -np.inf, 6), tail]))
 
 
 def slots_to_impose(slots: np.ndarray, limit: int | None) -> np.ndarray:
@@ -120,7 +121,7 @@ def _new_frequencies(ctx: Context, design: Design, cert: Certificate) -> np.ndar
             if pv is not None and not pv.passive:
                 out.append(pv.at_frequency)
                 out += [math.sqrt(a * b) for a, b in pv.violations if a > 0 and math.isfinite(b)]
-    return unique(np.array(out, dtype=float))
+    return np.unique(np.array(out, dtype=float))
 
 
 def criterion_holds(problem: Problem, cert: Certificate) -> bool:
@@ -144,7 +145,7 @@ def initial_walls(problem: Problem) -> np.ndarray:
     """First walls [N/m] of the sampled constraint: the ends of ``runtime.wall_stiffness`` and one wall per decade between."""
     lo, hi = problem.runtime.wall_stiffness
     n = max(2, int(math.ceil(math.log10(hi / lo))) + 1)
-    return unique(np.r_[np.logspace(math.log10(lo), math.log10(hi), n), lo, hi])
+    return np.unique(np.r_[np.logspace(math.log10(lo), math.log10(hi), n), lo, hi])
 
 
 def wall_scan(problem: Problem) -> np.ndarray:
@@ -170,12 +171,17 @@ def sampled_check(ctx: Context, design: Design) -> SampledReport:
     return ctx.cache(key, lambda: check_sampled(ctx.plant, design, rt.model_copy(update={"wall_range": tuple(rt.wall_stiffness)})))
 
 
+def ends_keep_margin(ctx: Context, design: Design) -> bool:
+    """Whether the sampled loop decays by :data:`SIGMA_MIN` [1/s] against both end walls of ``runtime.wall_stiffness`` (every model)."""
+    return bool(np.all(decay_on_walls(ctx, design, np.asarray(ctx.problem.runtime.wall_stiffness, dtype=float)) <= SIGMA_MIN))
+
+
 def _start_holds(ctx: Context, x0: np.ndarray, rng: dict):
-    """With a wall requirement: ``(J, Refined)`` of a start that already holds (never given up for a worse design), else None."""
+    """With a wall requirement: ``((misses the end walls' margin, J), Refined)`` of a start that already holds (never given up for a worse design), else None."""
     design = ctx.design(x0)
     cert0 = certify(ctx.plant, design, **rng)
     if holds(ctx, design, cert0) and on_target(ctx.problem, cert0):
-        return ctx.objective_of_x(x0), Refined(x0, design, cert0, 0)
+        return (not ends_keep_margin(ctx, design), ctx.objective_of_x(x0)), Refined(x0, design, cert0, 0)
     return None
 
 
@@ -201,11 +207,11 @@ def refine(ctx: Context, x0: np.ndarray, grid: np.ndarray, backend: Backend, *, 
     wall_required = ctx.problem.runtime.wall_stiffness is not None
     sampled = NO_WALLS if open_sampled else None
     if wall_required:
-        sampled = SampledSlots(unique(np.r_[initial_walls(ctx.problem), worst_walls(ctx, ctx.design(x0))]))
+        sampled = SampledSlots(np.unique(np.r_[initial_walls(ctx.problem), worst_walls(ctx, ctx.design(x0))]))
     best = _start_holds(ctx, x0, rng) if wall_required and ctx.layout.n else None
     # with a wall requirement and nothing that holds it: the lowest-J iterate that meets the continuous criterion
     partial: tuple[float, Refined] | None = None
-    x, out, infeasible_rounds, polish = x0, None, 0, 0
+    x, out, infeasible_rounds, polish, margin_rounds = x0, None, 0, 0, 0
     sided, crossed_rounds, lasting_loop = NO_SIDES, 0, False
     for it in range(1, _MAX_EXCHANGES + _POLISH_ROUNDS + 1):
         imposed = slots_to_impose(slots, backend.max_slots)
@@ -217,21 +223,21 @@ def refine(ctx: Context, x0: np.ndarray, grid: np.ndarray, backend: Backend, *, 
         design = ctx.design(x)
         cert = certify(ctx.plant, design, **rng)
         done = criterion_holds(ctx.problem, cert) and on_target(ctx.problem, cert)
-        walls_new = np.zeros(0)
-        if wall_required:
-            sampled, walls_new, walls_held = _exchange_walls(ctx, x, design, sampled)
-            done = done and walls_held
+        sampled, walls_new, walls_held = _exchange_walls(ctx, x, design, sampled) if wall_required else (sampled, np.zeros(0), True)
+        done = done and walls_held
         out = Refined(x, design, cert, it)
         if wall_required and not done and criterion_holds(ctx.problem, cert):
             j = ctx.objective_of_x(x)
             partial = (j, out) if partial is None or j < partial[0] else partial
         if done:
-            j = ctx.objective_of_x(x)
-            improved = best is None or j < best[0] * (1.0 - _POLISH_RTOL)
-            if best is None or j <= best[0]:
-                best = (j, out)
+            best, rank, improved = _kept(ctx, best, out, wall_required)
+            if expired():
+                break
+            if rank[0] and margin_rounds < _MARGIN_ROUNDS:  # the margin at an end wall is missed: solve again
+                margin_rounds += 1
+                continue
             # the sampled constraint is centred at the start of each solve: a new centre may allow a lower J
-            if not (wall_required and improved and polish < _POLISH_ROUNDS) or expired():
+            if not (wall_required and improved and polish < _POLISH_ROUNDS):
                 break
             polish += 1
             continue
@@ -260,6 +266,18 @@ def refine(ctx: Context, x0: np.ndarray, grid: np.ndarray, backend: Backend, *, 
     return result
 
 
+def _kept(ctx: Context, best, out: Refined, wall_required: bool):
+    """After a solve whose design holds: ``(best, its rank, whether it improved on the previous best by _POLISH_RTOL)``.
+
+    The rank is ``(misses the decay margin at an end wall, J)``: with a wall requirement a design
+    that holds may still miss the stated margin there; the eigenvalues that left the disc are
+    imposed in the next solve (their angles were remembered).
+    """
+    rank = (wall_required and not ends_keep_margin(ctx, out.design), ctx.objective_of_x(out.x))
+    improved = best is None or rank[0] < best[0][0] or (rank[0] == best[0][0] and rank[1] < best[0][1] * (1.0 - _POLISH_RTOL))
+    return ((rank, out) if best is None or rank <= best[0] else best), rank, improved
+
+
 def outcome_rank(ctx: Context, refined: Refined) -> tuple[bool, bool, float]:
     """The order of refined results, lowest best: the one that holds, then the one that meets the continuous criterion, then the lower J."""
     return (not holds(ctx, refined.design, refined.cert), not criterion_holds(ctx.problem, refined.cert), ctx.objective_of_x(refined.x))
@@ -273,5 +291,5 @@ def _exchange_walls(ctx: Context, x: np.ndarray, design: Design, sampled: Sample
     if not walls_held:
         walls_new = worst_walls(ctx, design)
         walls_new = walls_new[~np.isin(walls_new, walls)]
-        walls = unique(np.r_[walls, walls_new])
+        walls = np.unique(np.r_[walls, walls_new])
     return SampledSlots(walls, angles), walls_new, walls_held

@@ -36,7 +36,6 @@ import numpy as np
 from synth.criteria.sampled import _loop_from_discrete, decay_rates, discretised_walls, law_realisation, loop_responses
 from synth.model.cplx import Cplx
 from synth.model.law import characteristic_value, prewarp_rule, runtime_law, tustin_gain
-from synth.model.unique import unique
 
 __all__ = ["SIGMA_MIN", "FLOOR", "SLOTS", "N_PARAMS", "slot_parameters", "models_of", "remember_angles", "decay_on_walls", "open_slots", "slot_count"]
 
@@ -87,7 +86,7 @@ def _laws(ctx, design):
 def _grid_angles(sample_time: float) -> np.ndarray:
     """``theta = w Ts`` for ``w`` log-spaced from 0.1 rad/s to the Nyquist frequency, with 0 and pi."""
     w = np.logspace(-1.0, math.log10(math.pi / sample_time), _GRID_ANGLES - 1)
-    return unique(np.r_[0.0, w * sample_time, math.pi].clip(0.0, math.pi))
+    return np.unique(np.r_[0.0, w * sample_time, math.pi].clip(0.0, math.pi))
 
 
 def _discrete(ctx, loop_plant, modes, wall: float):
@@ -103,7 +102,7 @@ def _points(ctx, law, real, loop_plant, modes, wall, angles):
     upper = ev[ev.imag >= 0.0]
     slow = upper[np.argsort(-np.abs(upper))][:_EIGEN_ANGLES]
     extra = angles.get(_angle_key(loop_plant, modes, wall), ())
-    theta = unique(np.r_[_grid_angles(rt.sample_time), np.abs(np.angle(slow)), list(extra)])
+    theta = np.unique(np.r_[_grid_angles(rt.sample_time), np.abs(np.angle(slow)), list(extra)])
     return theta, ev, (phi, gamma, c)
 
 
@@ -122,15 +121,18 @@ def slot_parameters(ctx, x: np.ndarray, walls: np.ndarray, angles) -> tuple[np.n
     Every model of :func:`models_of` is constrained against each of ``walls``
     [N/m], at the fixed angles, the iterate's slowest eigenvalues' and the
     exchange's ``angles`` (:class:`synth.synthesis.backends.base.SampledSlots`).
-    When more slots are needed than there are, the last walls' are dropped (the
-    judge then finds them, and the exchange starts afresh).
+    When more slots are needed than there are, the ends of the required range
+    (``runtime.wall_stiffness``) go in first, so the decay margin :data:`SIGMA_MIN`
+    is imposed there in every solve; then the other walls, slowest decaying first,
+    while they fit (the judge finds those left out, and the exchange starts afresh).
     """
     rt = ctx.problem.runtime
     ts = rt.sample_time
     design = ctx.design(x)
     r = math.exp(SIGMA_MIN * ts)
     ff = None if rt.force_filter is None else rt.force_filter.coefficient
-    rows = []
+    ends = () if rt.wall_stiffness is None else tuple(float(v) for v in rt.wall_stiffness)
+    blocks = []
     masses = bool(ctx.plant.mass_models)
     for law_plant, scale, loop_plant, modes, law, real in _laws(ctx, design):
         dm = design.scaled_gains(scale)
@@ -147,10 +149,15 @@ def slot_parameters(ctx, x: np.ndarray, walls: np.ndarray, angles) -> tuple[np.n
             cols = [s.real, s.imag, zd.real, zd.imag, px.real, px.imag, pv.real, pv.imag, pf.real, pf.imag, inv.real, inv.imag]
             if masses:
                 cols += [np.full(z.size, law_plant.m), np.full(z.size, scale)]
-            rows.append(np.column_stack(cols))
+            end = any(math.isclose(wall, e, rel_tol=1e-12) for e in ends)
+            blocks.append((not end, -float(np.max(np.abs(ev))) if ev.size else 0.0, len(blocks), np.column_stack(cols)))
     n = slot_count(ctx)
-    out = (np.vstack(rows) if rows else np.zeros((0, N_PARAMS + 2 * masses)))[:n]
-    used = out.shape[0]
+    rows, used = [], 0
+    for *_, block in sorted(blocks, key=lambda b: b[:3]):
+        if used + block.shape[0] <= n:
+            rows.append(block)
+            used += block.shape[0]
+    out = np.vstack(rows) if rows else np.zeros((0, N_PARAMS + 2 * masses))
     return np.vstack([out, open_slots(n, masses)[0][used:]]), used
 
 
@@ -195,7 +202,7 @@ def remember_angles(ctx, x: np.ndarray, walls: np.ndarray, angles) -> dict:
             bad = np.abs(np.angle(ev[np.abs(ev) >= r]))
             if bad.size:
                 key = _angle_key(loop_plant, modes, wall)
-                out[key] = tuple(unique(np.r_[out.get(key, ()), bad]))[-8:]
+                out[key] = tuple(np.unique(np.r_[out.get(key, ()), bad]))[-8:]
     return out
 
 
