@@ -91,10 +91,12 @@ def test_short_options_q_and_v(designs):
 
 def test_a_note_is_said_once_and_quiet_silences_it(designs, state, tmp_path):
     """The ROS 2 note needs no action: said on the first run, not on the next; -v every time; -q never."""
+    robot = ROOT / "examples" / "ros2" / "admittance_controller.yaml"
+
     def export(*extra):
-        code, _, err = run_cli("export", designs["seed"], "--out", tmp_path / "x", *extra)
+        code, _, err = run_cli("export", designs["seed"], "--out", tmp_path / "x", "--ros2-params", robot, *extra)
         assert code == 0, err
-        return [line for line in err.splitlines() if "NOT expressible" in line]
+        return [line for line in err.splitlines() if "has no admittance_controller parameters" in line]
 
     assert export("-q") == [], "--quiet prints no notes"
     first = export()
@@ -105,11 +107,12 @@ def test_a_note_is_said_once_and_quiet_silences_it(designs, state, tmp_path):
 
 
 def test_a_warning_that_asks_for_action_survives_quiet(designs, tmp_path):
-    """The seed-force design holds the sampled loop to 954 N/m only: a 1000 N/m wall is warned of, also with -q."""
-    code, out, err = run_cli("simulate", designs["force"], "--sampled", "--duration", "1.2", "--out", tmp_path / "s", "-q")
+    """The seed-force design holds the sampled loop to about 1.07e3 N/m: a 2000 N/m wall is warned of, also with -q."""
+    code, out, err = run_cli("simulate", designs["force"], "--sampled", "--wall-stiffness", "2000", "--duration", "1.2",
+                             "--out", tmp_path / "s", "-q")
     assert code == 0 and out == ""
     assert_one_line_error(err.replace("synth: warning:", "synth: error:"),
-                          r"the wall 1000 N/m is outside the walls the controller file states its sampled loop holds \(\[100, 954\.\d\] N/m\)")
+                          r"the wall 2000 N/m is outside the walls the controller file states its sampled loop holds \(\[100, 10\d\d\] N/m\)")
 
 
 def test_the_wall_warning_follows_the_stated_ranges(designs):
@@ -312,8 +315,8 @@ _TRIGGERS = {
     "matplotlib": ("plots", "from synth.plots import pyplot; pyplot()"),
     "mujoco": ("mujoco", "from synth.engine.linear import _linear_rig; _linear_rig(None)"),
     "cvxpy": ("cvxpy", "from synth.synthesis.backends.cvxpy_scp import _installed; _installed()"),
-    "distributed": ("dask", "from synth.studies.sweep import _client; _client(1, None)"),
-    "dask": ("dask", "from synth.studies.sweep import _client; _client(1, None)"),
+    "distributed": ("dask", "from synth.studies.sweep import _client; _client(1, None, print)"),
+    "dask": ("dask", "from synth.studies.sweep import _client; _client(1, None, print)"),
 }
 
 

@@ -77,10 +77,10 @@ def test_a_stock_design_merged_into_the_example_loads_and_keeps_it(tmp_path, exa
 
 def test_export_takes_ros2_params_and_a_seed_design_says_they_were_not_used(seed_result, tmp_path):
     src = seed_result.to_json(tmp_path / "in" / "controller.json")
-    code, out, err = run_cli("export", src, "--format", "ros2", "--ros2-params", EXAMPLE, "--out", tmp_path / "out")
+    code, out, err = run_cli("export", src, "--format", "ros2", "--ros2-params", EXAMPLE, "--out", tmp_path / "out", "-v")
     assert code == 0, err
     assert err.strip() == (
-        "synth: warning: ros2: seed_fig3_13_ros2.yaml has no admittance_controller parameters: the stock controller "
+        "synth: note: ros2: seed_fig3_13_ros2.yaml has no admittance_controller parameters: the stock controller "
         "does not run this seed-law design; run it with the C/C++ controller (synth export --format c or cpp), or "
         "design for the stock controller with law: admittance_controller (the robot's keys were not used)"
     )

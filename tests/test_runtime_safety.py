@@ -246,9 +246,9 @@ def test_exports_carry_the_limits_and_the_filter(limited_set):
 def test_filter_coefficient_is_written_into_every_export(tmp_path):
     """The smoothing coefficient reaches controller.json, the C header and the ROS 2 file.
 
-    With the smoothing's lag in the force path the seed's continuous loop crosses the
-    negative real axis at high frequency (unstable against stiff walls) for every
-    design, so the set is written with ``--force``, stamped NOT VERIFIED.
+    The continuous criteria judge the idealised law and the sampled loop the smoothing
+    exactly (docs/search.md), so the design is verified when that loop, filter and all,
+    holds the required walls; its runtime files are written as verified.
     """
     import yaml
 
@@ -259,16 +259,17 @@ def test_filter_coefficient_is_written_into_every_export(tmp_path):
     d["grid"]["points"] = 400
     d["runtime"] = {"force_filter": {"coefficient": 0.5}, "wall_range": [1.0e2, 1.0e3]}
     result = synthesize(load_problem(d))
-    assert result.status == "unverified" and any("crosses the negative real axis" in line for line in result.diagnosis)
+    assert result.status == "verified", result.diagnosis
+    assert result.sampled.required_holds and result.sampled.required == (1.0e2, 1.0e3)
     result.to_json(tmp_path / "in" / "controller.json")
-    code, _, err = run_cli("export", tmp_path / "in" / "controller.json", "--force", "--out", tmp_path / "out")
-    assert code == 3, err
+    code, _, err = run_cli("export", tmp_path / "in" / "controller.json", "--out", tmp_path / "out")
+    assert code == 0, err
     data = read_json(tmp_path / "out" / "controller.json")
     assert data["discrete"]["force_filter"] == {"coefficient": 0.5}
     ros = yaml.safe_load((tmp_path / "out" / "filtered_ros2.yaml").read_text(encoding="utf-8"))
     assert ros["synth_controller"]["ros__parameters"]["force_filter_coefficient"] == 0.5 and "admittance_controller" not in ros
     header = (tmp_path / "out" / "filtered_controller.h").read_text(encoding="utf-8")
-    assert "c = 0.5" in header and "NOT VERIFIED" in header
+    assert "c = 0.5" in header and "NOT VERIFIED" not in header
 
 
 def test_simulate_applies_the_limits(plant):
