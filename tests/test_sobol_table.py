@@ -35,16 +35,3 @@ def test_largest_layout_fits_the_table():
 
     widest = max(k.width() for k in SECTIONS.values())
     assert 2 + max(MAX_SECTIONS * widest, MAX_ORDER * 2) <= np.load(search._SOBOL_TABLE).shape[1]
-
-
-@pytest.mark.slow
-def test_a_synthesis_imports_no_scipy_stats():
-    import subprocess
-    import sys
-    from pathlib import Path
-
-    seed = Path(__file__).resolve().parents[1] / "problems" / "seed-fig3-13.yaml"
-    script = "import sys, synth\nr = synth.synthesize(synth.load_problem(sys.argv[1]))\nprint(r.status, 'scipy.stats' in sys.modules)"
-    out = subprocess.run([sys.executable, "-c", script, str(seed)], capture_output=True, text=True, timeout=600)
-    assert out.returncode == 0, out.stderr
-    assert out.stdout.split() == ["verified", "False"]

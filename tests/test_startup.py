@@ -50,7 +50,7 @@ def test_discretise_of_a_zero_block():
 
 
 #: libraries a run of a problem without plots, cvxpy, sweeps, MuJoCo or arm models does not need
-_UNUSED = ("matplotlib", "control", "cvxpy", "dask", "distributed", "mujoco", "pinocchio", "pandas", "jsonschema")
+_UNUSED = ("matplotlib", "control", "cvxpy", "dask", "distributed", "mujoco", "pinocchio", "pandas")  # jsonschema: a run validates the controller.json it writes
 
 
 @pytest.mark.slow

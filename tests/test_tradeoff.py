@@ -63,6 +63,7 @@ def test_the_stiffest_quarter_millisecond_point_is_refined_to_a_fixed_point_belo
 
     res = tradeoff(SEED_1E5, wall_max=(1e3, 1e6), sample_times=(2.5e-4,), points=4)
     last = max(res.points, key=lambda p: p.wall_max)
-    assert last.verified and last.objective <= 0.427313
+    # the first (SLSQP) curve's 0.427313, within the solvers' relative tolerance of 1e-4
+    assert last.verified and last.objective <= 0.427313 * (1 + 1e-4)
     again = synthesize(_at(load_problem(SEED_1E5), 2.5e-4, 1e6), start=last.result.design)
     assert again.status != "verified" or again.objective >= last.objective * (1.0 - 1e-9)
