@@ -18,7 +18,7 @@
  *   then |F[k]| <= output limit none (runtime.output_limit not set),
  *   |F[k] - F[k-1]| <= rate limit none (runtime.rate_limit not set) times the sample time.
  * f_e is the force the environment exerts on the arm along the contact normal X, X
- * pointing from the robot into the environment (m s_2 X = F + f_e): a wall the tool
+ * pointing from the robot into the environment (m s^2 X = F + f_e): a wall the tool
  * presses into pushes back, so f_e is negative.
  * Check on the robot: push the tool back toward the robot by hand; f_e on the contact axis
  * must read negative (if positive, negate it).
@@ -28,7 +28,8 @@
  * Fail-safe: if an input is NaN or infinite, or a state or the command would not be
  * finite, _step changes nothing, sets fault (FAULT_INPUT, FAULT_NUMERIC bits) and
  * returns the last good command; it keeps doing so until _reset. Read c.fault every
- * sample; c.limited says whether the last command was cut by a limit.
+ * sample; c.limited says whether the last command was cut by a limit. _reset keeps the
+ * last command sent, so the rate limit runs on from it.
  * Apply F[k] 1 sample(s) later through a zero-order hold, as the design assumes.
  * Compile without -ffast-math so the arithmetic is that of the reference runtime.
  */
@@ -36,7 +37,7 @@
 #include "rig_arm_force_controller.h"
 
 static const double rig_arm_force_controller_sos[RIG_ARM_FORCE_CONTROLLER_SECTIONS][6] = {
-    {0.12535621497229102, -0.12239911051364183, 0.0, 1.0, -0.8521447770675404, 0.0}
+    {0.1253562149722912, -0.12239911051364202, 0.0, 1.0, -0.8521447770675401, 0.0}
 };
 static const double rig_arm_force_controller_kp = 39.480000000000004;
 static const double rig_arm_force_controller_kd = 8.796000000000001;
@@ -49,7 +50,6 @@ void rig_arm_force_controller_reset(rig_arm_force_controller *c)
         c->state[i][1] = 0.0;
     }
     c->filtered_force = 0.0;
-    c->last_output = 0.0;
     c->fault = 0;
     c->limited = 0;
     c->mass = RIG_ARM_FORCE_CONTROLLER_NOMINAL_MASS;
@@ -66,6 +66,7 @@ void rig_arm_force_controller_init(rig_arm_force_controller *c)
     }
     c->kp = rig_arm_force_controller_kp;
     c->kd = rig_arm_force_controller_kd;
+    c->last_output = 0.0;
     rig_arm_force_controller_reset(c);
 }
 

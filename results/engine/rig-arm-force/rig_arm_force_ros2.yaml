@@ -1,39 +1,15 @@
 # ROS 2 parameters exported by synth for problem: rig-arm-force (status verified)
 #
+# NOT FOR ros2_control's stock admittance_controller: this file has no admittance_controller
+# parameters, so that controller refuses to load it. The stock controller does not run this design:
+#   the design is of the seed's law, not law: admittance_controller: the stock controller's update (spring on the measured displacement, its own wrench smoothing and the robot's position loop) is not the loop controller.json certifies.
+#   the filter Q(s) is not 1 (numerator degree 1, denominator degree 1), so the force feed-forward (m/m_d)/Q - 1 is of higher order than the admittance M s^2 + D s + K that admittance_controller renders.
+# Run the design with the exported C/C++ controller (synth export --format c or cpp) in a controller
+# plugin; synth_controller below gives its settings and the sampled blocks as filter chains. To use
+# the stock controller instead, design for it: law: admittance_controller in the problem.
+#
 # Sign of the measured force: f_e is the force the environment exerts on the arm along the contact normal X, X pointing from the robot into the environment (m s^2 X = F + f_e): a wall the tool presses into pushes back, so f_e is negative.
 # Check on the robot: push the tool back toward the robot by hand; f_e on the contact axis must read negative (if positive, negate it).
-#
-# NOT EXPRESSIBLE as ros2_control's admittance_controller:
-#   the filter Q(s) is not 1 (numerator degree 1, denominator degree 1), so the force feed-forward (m/m_d)/Q - 1 is of higher order than the admittance M s^2 + D s + K that admittance_controller renders.
-# The admittance_controller block below renders only the desired impedance
-# m_d s^2 + b_d s + k_d = 50 s^2 + 439.8 s + 1974, without Q: the robustness certificate
-# of controller.json does not hold for it. To run the design, use a custom controller
-# with the filter chains under synth_controller (filters/TransferFunctionFilterDouble).
-# admittance_controller closes its own position loop through the robot; the designed servo
-# (kp, kd under synth_controller) and the flexible base are not part of its parameters.
-# Contact axis: z (index 2), the only selected axis; the other axes carry the
-# contact-axis values, set them for your task.
-# update_rate [Hz] = 1/sample_time = 1000
-admittance_controller:
-  ros__parameters:
-    update_rate: 1000
-    ft_sensor:
-      # exponential smoothing of the wrench, f[k] = f[k-1] + c (F_e[k] - f[k-1]): 1.0 passes the force through, as the design assumes (its problem sets no runtime.force_filter; the default 0.05 would add a lag the design does not know)
-      filter_coefficient: 1.0
-    admittance:
-      # no joint damping: the design's impedance holds all the damping it assumes (the default 5.0 would add damping outside the model)
-      joint_damping: 0.0
-      selected_axes: [false, false, true, false, false, false]
-      mass: [50.0, 50.0, 50.0, 50.0, 50.0, 50.0]
-      damping_ratio: [0.6999494119801137, 0.6999494119801137, 0.6999494119801137, 0.6999494119801137, 0.6999494119801137, 0.6999494119801137]
-      stiffness: [1974.0, 1974.0, 1974.0, 1974.0, 1974.0, 1974.0]
-      # admittance.mass is the rendered mass m_d, not the arm's. This design's law takes the arm's
-      # mass along the contact normal as a runtime input (manipulator.law_mass: pose), which
-      # admittance_controller has no parameter for: the mass must be updated every sample from the
-      # current pose q, m = 1/(n^T J(q) M(q)^-1 J(q)^T n) (tangential directions free;
-      # n^T (J(q) M(q)^-1 J(q)^T)^-1 n when held), M the joint-space inertia, J the translational tip
-      # Jacobian, n the contact normal, within [9.755568474187365, 9.755568474187365] kg. A custom controller
-      # runs synth_controller.mass_input; its nominal mass is 9.755568474187365 kg.
 
 # The exported sampled law, for a custom controller (SI units):
 #   F[k] = H(z) f[k] + kp (x_set[k] - x_rel[k]) - kd v_rel[k], f[k] = f[k-1] + c (F_e[k] - f[k-1]) (f = F_e without force_filter), then |F[k]| <= output_limit and |F[k] - F[k-1]| <= rate_limit sample_time
@@ -42,7 +18,7 @@ admittance_controller:
 synth_controller:
   ros__parameters:
     expressible_as_admittance: false
-    not_expressible_because: "the filter Q(s) is not 1 (numerator degree 1, denominator degree 1), so the force feed-forward (m/m_d)/Q - 1 is of higher order than the admittance M s^2 + D s + K that admittance_controller renders"
+    not_expressible_because: "the design is of the seed's law, not law: admittance_controller: the stock controller's update (spring on the measured displacement, its own wrench smoothing and the robot's position loop) is not the loop controller.json certifies; the filter Q(s) is not 1 (numerator degree 1, denominator degree 1), so the force feed-forward (m/m_d)/Q - 1 is of higher order than the admittance M s^2 + D s + K that admittance_controller renders"
     problem: "rig-arm-force"
     status: "verified"
     verified: true
@@ -60,22 +36,26 @@ synth_controller:
         name: force_path_section_1
         type: filters/TransferFunctionFilterDouble
         params:
-          a: [1.0, -0.8521447770675404, 0.0]
-          b: [0.2229211388271367, -0.34192812672791933, 0.0]
+          a: [1.0, -0.8521447770675401, 0.0]
+          b: [0.22292113882713824, -0.34192812672792106, 0.0]
     filter:
       filter1:
         name: filter_section_1
         type: filters/TransferFunctionFilterDouble
         params:
           a: [1.0, -0.9764103881143601, 0.0]
-          b: [0.15954534048767216, -0.13595572860203223, 0.0]
+          b: [0.15954534048767194, -0.13595572860203198, 0.0]
     prefilter:
       filter1:
         name: prefilter_section_1
         type: filters/TransferFunctionFilterDouble
         params:
-          a: [1.0, -0.8521447770675404, 0.0]
-          b: [0.2229211388271367, -0.34192812672791933, 0.0]
+          a: [1.0, -0.8521447770675401, 0.0]
+          b: [0.22292113882713824, -0.34192812672792106, 0.0]
+    # The law takes the arm's mass along the contact normal as a runtime input (manipulator.law_mass: pose):
+    # the mass must be updated every sample from the current pose q, m = 1/(n^T J(q) M(q)^-1 J(q)^T n)
+    # (tangential directions free; n^T (J(q) M(q)^-1 J(q)^T)^-1 n when held), M the joint-space inertia,
+    # J the translational tip Jacobian, n the contact normal, within [9.755568474187365, 9.755568474187365] kg.
     # the law per unit mass, scaled by the mass m [kg] of the current pose every sample:
     #   F[k] = m[k] (H_a(z) f[k] + kp_a (x_set[k] - x_rel[k]) - kd_a v_rel[k]) - f[k]
     #   m[k] [kg]: the arm's mass along the contact normal n at the current pose q, m_n = 1/(n^T J(q) M(q)^-1 J(q)^T n) with the tangential directions free, n^T (J(q) M(q)^-1 J(q)^T)^-1 n when a stiff tangential impedance holds them
@@ -93,5 +73,5 @@ synth_controller:
           name: force_path_per_kg_section_1
           type: filters/TransferFunctionFilterDouble
           params:
-            a: [1.0, -0.8521447770675404, 0.0]
-            b: [0.12535621497229102, -0.12239911051364183, 0.0]
+            a: [1.0, -0.8521447770675401, 0.0]
+            b: [0.1253562149722912, -0.12239911051364202, 0.0]

@@ -1,39 +1,15 @@
 # ROS 2 parameters exported by synth for problem: rig-arm-position (status verified)
 #
+# NOT FOR ros2_control's stock admittance_controller: this file has no admittance_controller
+# parameters, so that controller refuses to load it. The stock controller does not run this design:
+#   the design is of the seed's law, not law: admittance_controller: the stock controller's update (spring on the measured displacement, its own wrench smoothing and the robot's position loop) is not the loop controller.json certifies.
+#   the filter Q(s) is not 1 (numerator degree 1, denominator degree 1), so G_f is of higher order than the admittance M s^2 + D s + K that admittance_controller renders.
+# Run the design with the exported C/C++ controller (synth export --format c or cpp) in a controller
+# plugin; synth_controller below gives its settings and the sampled blocks as filter chains. To use
+# the stock controller instead, design for it: law: admittance_controller in the problem.
+#
 # Sign of the measured force: f_e is the force the environment exerts on the arm along the contact normal X, X pointing from the robot into the environment (m s^2 X = F + f_e): a wall the tool presses into pushes back, so f_e is negative.
 # Check on the robot: push the tool back toward the robot by hand; f_e on the contact axis must read negative (if positive, negate it).
-#
-# NOT EXPRESSIBLE as ros2_control's admittance_controller:
-#   the filter Q(s) is not 1 (numerator degree 1, denominator degree 1), so G_f is of higher order than the admittance M s^2 + D s + K that admittance_controller renders.
-# The admittance_controller block below renders only the desired impedance
-# m_d s^2 + b_d s + k_d = 25 s^2 + 439.82 s + 3947.8, without Q: the robustness certificate
-# of controller.json does not hold for it. To run the design, use a custom controller
-# with the filter chains under synth_controller (filters/TransferFunctionFilterDouble).
-# admittance_controller closes its own position loop through the robot; the designed servo
-# (kp, kd under synth_controller) and the flexible base are not part of its parameters.
-# Contact axis: z (index 2), the only selected axis; the other axes carry the
-# contact-axis values, set them for your task.
-# update_rate [Hz] = 1/sample_time = 1000
-admittance_controller:
-  ros__parameters:
-    update_rate: 1000
-    ft_sensor:
-      # exponential smoothing of the wrench, f[k] = f[k-1] + c (F_e[k] - f[k-1]): 1.0 passes the force through, as the design assumes (its problem sets no runtime.force_filter; the default 0.05 would add a lag the design does not know)
-      filter_coefficient: 1.0
-    admittance:
-      # no joint damping: the design's impedance holds all the damping it assumes (the default 5.0 would add damping outside the model)
-      joint_damping: 0.0
-      selected_axes: [false, false, true, false, false, false]
-      mass: [25.0, 25.0, 25.0, 25.0, 25.0, 25.0]
-      damping_ratio: [0.6999989730258148, 0.6999989730258148, 0.6999989730258148, 0.6999989730258148, 0.6999989730258148, 0.6999989730258148]
-      stiffness: [3947.8, 3947.8, 3947.8, 3947.8, 3947.8, 3947.8]
-      # admittance.mass is the rendered mass m_d, not the arm's. This design's law takes the arm's
-      # mass along the contact normal as a runtime input (manipulator.law_mass: pose), which
-      # admittance_controller has no parameter for: the mass must be updated every sample from the
-      # current pose q, m = 1/(n^T J(q) M(q)^-1 J(q)^T n) (tangential directions free;
-      # n^T (J(q) M(q)^-1 J(q)^T)^-1 n when held), M the joint-space inertia, J the translational tip
-      # Jacobian, n the contact normal, within [9.755568474187365, 9.755568474187365] kg. A custom controller
-      # runs synth_controller.mass_input; its nominal mass is 9.755568474187365 kg.
 
 # The exported sampled law, for a custom controller (SI units):
 #   F[k] = H(z) f[k] + kp (x_set[k] - x_rel[k]) - kd v_rel[k], f[k] = f[k-1] + c (F_e[k] - f[k-1]) (f = F_e without force_filter), then |F[k]| <= output_limit and |F[k] - F[k-1]| <= rate_limit sample_time
@@ -42,7 +18,7 @@ admittance_controller:
 synth_controller:
   ros__parameters:
     expressible_as_admittance: false
-    not_expressible_because: "the filter Q(s) is not 1 (numerator degree 1, denominator degree 1), so G_f is of higher order than the admittance M s^2 + D s + K that admittance_controller renders"
+    not_expressible_because: "the design is of the seed's law, not law: admittance_controller: the stock controller's update (spring on the measured displacement, its own wrench smoothing and the robot's position loop) is not the loop controller.json certifies; the filter Q(s) is not 1 (numerator degree 1, denominator degree 1), so G_f is of higher order than the admittance M s^2 + D s + K that admittance_controller renders"
     problem: "rig-arm-position"
     status: "verified"
     verified: true
@@ -60,34 +36,38 @@ synth_controller:
         name: force_path_section_1
         type: filters/TransferFunctionFilterDouble
         params:
-          a: [1.0, -0.85388241763078, 0.0]
-          b: [0.07945111828243662, -0.11352290015007135, 0.0]
+          a: [1.0, -0.8538824176307802, 0.0]
+          b: [0.07945111828243483, -0.11352290015006966, 0.0]
       filter2:
         name: force_path_section_2
         type: filters/TransferFunctionFilterDouble
         params:
           a: [1.0, -1.9824019202071528, 0.9825584993937919]
-          b: [1.0, -2.1072737162067257, 1.1036677099221572]
+          b: [1.0, -2.1072737162067248, 1.1036677099221566]
     filter:
       filter1:
         name: filter_section_1
         type: filters/TransferFunctionFilterDouble
         params:
-          a: [1.0, -0.9461034646073968, 0.0]
-          b: [0.3688572895793865, -0.3149607541867832, 0.0]
+          a: [1.0, -0.9461034646073969, 0.0]
+          b: [0.36885728957938707, -0.3149607541867839, 0.0]
     prefilter:
       filter1:
         name: prefilter_section_1
         type: filters/TransferFunctionFilterDouble
         params:
-          a: [1.0, -1.8099775351044576, 0.8163928103934085]
-          b: [6.935525717304198e-08, -2.9742277325452956e-08, -9.909753449849494e-08]
+          a: [1.0, -1.8099775351044578, 0.8163928103934086]
+          b: [6.935525717304041e-08, -2.974227732545307e-08, -9.909753449849347e-08]
       filter2:
         name: prefilter_section_2
         type: filters/TransferFunctionFilterDouble
         params:
           a: [1.0, -1.9824019202071528, 0.9825584993937919]
-          b: [1.0, -2.1072737162067257, 1.1036677099221572]
+          b: [1.0, -2.1072737162067248, 1.1036677099221566]
+    # The law takes the arm's mass along the contact normal as a runtime input (manipulator.law_mass: pose):
+    # the mass must be updated every sample from the current pose q, m = 1/(n^T J(q) M(q)^-1 J(q)^T n)
+    # (tangential directions free; n^T (J(q) M(q)^-1 J(q)^T)^-1 n when held), M the joint-space inertia,
+    # J the translational tip Jacobian, n the contact normal, within [9.755568474187365, 9.755568474187365] kg.
     # the law per unit mass, scaled by the mass m [kg] of the current pose every sample:
     #   F[k] = m[k] (H_a(z) f[k] + kp_a (x_set[k] - x_rel[k]) - kd_a v_rel[k]) - f[k]
     #   m[k] [kg]: the arm's mass along the contact normal n at the current pose q, m_n = 1/(n^T J(q) M(q)^-1 J(q)^T n) with the tangential directions free, n^T (J(q) M(q)^-1 J(q)^T)^-1 n when a stiff tangential impedance holds them
@@ -105,8 +85,8 @@ synth_controller:
           name: force_path_per_kg_section_1
           type: filters/TransferFunctionFilterDouble
           params:
-            a: [1.0, -0.85388241763078, 0.0]
-            b: [0.11064974031381138, -0.1046861026688057, 0.0]
+            a: [1.0, -0.8538824176307802, 0.0]
+            b: [0.1106497403138111, -0.10468610266880544, 0.0]
         filter2:
           name: force_path_per_kg_section_2
           type: filters/TransferFunctionFilterDouble

@@ -8,7 +8,7 @@
  *   then |F[k]| <= output limit none (runtime.output_limit not set),
  *   |F[k] - F[k-1]| <= rate limit none (runtime.rate_limit not set) times the sample time.
  * f_e is the force the environment exerts on the arm along the contact normal X, X
- * pointing from the robot into the environment (m s_2 X = F + f_e): a wall the tool
+ * pointing from the robot into the environment (m s^2 X = F + f_e): a wall the tool
  * presses into pushes back, so f_e is negative.
  * Check on the robot: push the tool back toward the robot by hand; f_e on the contact axis
  * must read negative (if positive, negate it).
@@ -18,7 +18,8 @@
  * Fail-safe: if an input is NaN or infinite, or a state or the command would not be
  * finite, _step changes nothing, sets fault (FAULT_INPUT, FAULT_NUMERIC bits) and
  * returns the last good command; it keeps doing so until _reset. Read c.fault every
- * sample; c.limited says whether the last command was cut by a limit.
+ * sample; c.limited says whether the last command was cut by a limit. _reset keeps the
+ * last command sent, so the rate limit runs on from it.
  * Apply F[k] 1 sample(s) later through a zero-order hold, as the design assumes.
  * Compile without -ffast-math so the arithmetic is that of the reference runtime.
  */
@@ -39,7 +40,6 @@ void rig_force_controller_reset(rig_force_controller *c)
         c->state[i][1] = 0.0;
     }
     c->filtered_force = 0.0;
-    c->last_output = 0.0;
     c->fault = 0;
     c->limited = 0;
 }
@@ -54,6 +54,7 @@ void rig_force_controller_init(rig_force_controller *c)
     }
     c->kp = rig_force_controller_kp;
     c->kd = rig_force_controller_kd;
+    c->last_output = 0.0;
     rig_force_controller_reset(c);
 }
 

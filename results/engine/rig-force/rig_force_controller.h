@@ -8,7 +8,7 @@
  *   then |F[k]| <= output limit none (runtime.output_limit not set),
  *   |F[k] - F[k-1]| <= rate limit none (runtime.rate_limit not set) times the sample time.
  * f_e is the force the environment exerts on the arm along the contact normal X, X
- * pointing from the robot into the environment (m s_2 X = F + f_e): a wall the tool
+ * pointing from the robot into the environment (m s^2 X = F + f_e): a wall the tool
  * presses into pushes back, so f_e is negative.
  * Check on the robot: push the tool back toward the robot by hand; f_e on the contact axis
  * must read negative (if positive, negate it).
@@ -18,7 +18,8 @@
  * Fail-safe: if an input is NaN or infinite, or a state or the command would not be
  * finite, _step changes nothing, sets fault (FAULT_INPUT, FAULT_NUMERIC bits) and
  * returns the last good command; it keeps doing so until _reset. Read c.fault every
- * sample; c.limited says whether the last command was cut by a limit.
+ * sample; c.limited says whether the last command was cut by a limit. _reset keeps the
+ * last command sent, so the rate limit runs on from it.
  * Apply F[k] 1 sample(s) later through a zero-order hold, as the design assumes.
  * Compile without -ffast-math so the arithmetic is that of the reference runtime.
  */
@@ -40,6 +41,10 @@
 #define RIG_FORCE_CONTROLLER_LIMITED_OUTPUT 1
 #define RIG_FORCE_CONTROLLER_LIMITED_RATE 2
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 typedef struct {
     double sos[RIG_FORCE_CONTROLLER_SECTIONS][6];   /* H(z) sections: b0 b1 b2 a0 a1 a2 */
     double kp;                       /* [N/m] */
@@ -53,9 +58,14 @@ typedef struct {
 
 /* Load the coefficients and zero the state. */
 void rig_force_controller_init(rig_force_controller *c);
-/* Zero the state, the force filter, the last command and the fault; keep the coefficients. */
+/* Zero the state and the force filter, clear the fault; keep the coefficients and
+   the last command sent, from which the rate limit runs on. */
 void rig_force_controller_reset(rig_force_controller *c);
 /* One sample: returns the force command F[k] [N] (the last good one while c->fault is set). */
 double rig_force_controller_step(rig_force_controller *c, double f_e, double x_rel, double v_rel, double x_set);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif /* RIG_FORCE_CONTROLLER_H */

@@ -8,7 +8,7 @@
  *   then |F[k]| <= output limit none (runtime.output_limit not set),
  *   |F[k] - F[k-1]| <= rate limit none (runtime.rate_limit not set) times the sample time.
  * f_e is the force the environment exerts on the arm along the contact normal X, X
- * pointing from the robot into the environment (m s_2 X = F + f_e): a wall the tool
+ * pointing from the robot into the environment (m s^2 X = F + f_e): a wall the tool
  * presses into pushes back, so f_e is negative.
  * Check on the robot: push the tool back toward the robot by hand; f_e on the contact axis
  * must read negative (if positive, negate it).
@@ -18,7 +18,8 @@
  * Fail-safe: if an input is NaN or infinite, or a state or the command would not be
  * finite, _step changes nothing, sets fault (FAULT_INPUT, FAULT_NUMERIC bits) and
  * returns the last good command; it keeps doing so until _reset. Read c.fault every
- * sample; c.limited says whether the last command was cut by a limit.
+ * sample; c.limited says whether the last command was cut by a limit. _reset keeps the
+ * last command sent, so the rate limit runs on from it.
  * Apply F[k] 1 sample(s) later through a zero-order hold, as the design assumes.
  * Compile without -ffast-math so the arithmetic is that of the reference runtime.
  */
@@ -26,8 +27,8 @@
 #include "rig_position_controller.h"
 
 static const double rig_position_controller_sos[RIG_POSITION_CONTROLLER_SECTIONS][6] = {
-    {0.07945214335670159, -0.11352335890209987, 0.0, 1.0, -0.853882869484864, 0.0},
-    {1.0, -2.10727547323286, 1.1036694181616624, 1.0, -1.9824019202071528, 0.9825584993937919}
+    {0.07945214335670028, -0.11352335890209869, 0.0, 1.0, -0.8538828694848645, 0.0},
+    {1.0, -2.1072754732328596, 1.103669418161662, 1.0, -1.9824019202071528, 0.9825584993937919}
 };
 static const double rig_position_controller_kp = 25148.0;
 static const double rig_position_controller_kd = 560.3;
@@ -40,7 +41,6 @@ void rig_position_controller_reset(rig_position_controller *c)
         c->state[i][1] = 0.0;
     }
     c->filtered_force = 0.0;
-    c->last_output = 0.0;
     c->fault = 0;
     c->limited = 0;
 }
@@ -55,6 +55,7 @@ void rig_position_controller_init(rig_position_controller *c)
     }
     c->kp = rig_position_controller_kp;
     c->kd = rig_position_controller_kd;
+    c->last_output = 0.0;
     rig_position_controller_reset(c);
 }
 
