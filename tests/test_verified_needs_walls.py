@@ -13,6 +13,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from conftest import HAND_ALPHA, HAND_TAUS, SEED, SEED_FORCE, assert_one_line_error, read_json, run_cli, seed_dict, write_yaml
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 from test_arm import SEED as SEED_ARM
 from test_arm import planar_urdf
 from test_sampled import _reference_loop
@@ -137,3 +139,47 @@ def test_a_loop_too_fast_to_judge_is_not_headlined_unstable():
         "sampled loop: not proven stable (every eigenvalue decays, within the numerical tolerance) against walls [1000, 1000] N/m "
         "inside the walls required by experiment.wall_stiffness [1000, 1000] N/m (Ts = 1e-07 s, 1 sample delay)"
     )
+
+
+_URDF_VALUES = st.one_of(
+    st.sampled_from(["nan", "inf", "-inf", "-1", "1e400", "", "abc", "0x10", "1_0", "--1", "1e-400", "0"]),
+    st.floats(allow_nan=True, allow_infinity=True).map(repr),
+)
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(data=st.data())
+def test_a_hostile_urdf_is_read_whole_or_refused_with_one_line(tmp_path, data):
+    # any number of the file replaced: either every kilogram it lists reaches the model, or one line names the field
+    pytest.importorskip("pinocchio")
+    import re
+
+    from synth.errors import ProblemError
+
+    if not (tmp_path / "arm.urdf").exists():
+        planar_urdf(SEED_ARM, tmp_path / "arm.urdf")
+    text = (tmp_path / "arm.urdf").read_text(encoding="utf-8")
+    numbers = list(re.finditer(r'(?<=")-?[0-9][0-9.e+-]*(?=")', text))
+    picks = data.draw(st.lists(st.integers(0, len(numbers) - 1), min_size=1, max_size=3, unique=True))
+    out, last = [], 0
+    for i in sorted(picks):
+        m = numbers[i]
+        out += [text[last:m.start()], data.draw(_URDF_VALUES)]
+        last = m.end()
+    hostile = tmp_path / "hostile.urdf"
+    hostile.write_text("".join(out) + text[last:], encoding="utf-8")
+    try:
+        arm = UrdfArm(hostile, "tool")
+    except ProblemError as exc:
+        message = str(exc)
+        assert "\n" not in message and message.startswith("arm.urdf") or message.startswith("arm.tip"), message
+        return
+    listed = []
+    for value in re.findall(r'<mass value="([^"]*)"', hostile.read_text(encoding="utf-8")):
+        try:
+            listed.append(float(value))
+        except ValueError:
+            listed.append(float("nan"))
+    assert all(np.isfinite(listed)) and min(listed) >= 0.0, f"accepted a URDF listing the masses {listed}"
+    kept = sum(float(i.mass) for i in arm.pinocchio_model.inertias)
+    assert kept == pytest.approx(sum(listed), rel=1e-12), "the model does not carry the masses the file lists"
