@@ -32,11 +32,17 @@ _NUMERIC = {
 }
 
 
-def _numbers(text: str, where: str) -> list[float]:
+#: attributes holding three numbers; every other numeric attribute holds one
+_TRIPLES = ("xyz", "rpy")
+
+
+def _numbers(text: str, where: str, count: int = 1) -> list[float]:
     try:
         values = [float(part) for part in text.split()]
     except ValueError:
         raise ProblemError("arm.urdf", f"{where} is {text!r}, not a number", _FIX) from None
+    if len(values) != count:
+        raise ProblemError("arm.urdf", f"{where} is {text!r}, not {count} number{'s' if count > 1 else ''}", _FIX)
     if not all(math.isfinite(v) for v in values):
         raise ProblemError("arm.urdf", f"{where} is {text!r}, not a finite number", _FIX)
     return values
@@ -74,7 +80,7 @@ def check_urdf_numbers(path: Path) -> float:
         for element in link.iter():
             for attr in _NUMERIC.get(element.tag, ()):
                 if element.get(attr) is not None:
-                    _numbers(element.get(attr, ""), f"link {name!r}: <{element.tag} {attr}>")
+                    _numbers(element.get(attr, ""), f"link {name!r}: <{element.tag} {attr}>", 3 if attr in _TRIPLES else 1)
         inertial = link.find("inertial")
         if inertial is None:
             continue
@@ -95,7 +101,7 @@ def check_urdf_numbers(path: Path) -> float:
         for element in joint:
             for attr in _NUMERIC.get(element.tag, ()):
                 if element.get(attr) is not None:
-                    _numbers(element.get(attr, ""), f"joint {name!r}: <{element.tag} {attr}>")
+                    _numbers(element.get(attr, ""), f"joint {name!r}: <{element.tag} {attr}>", 3 if attr in _TRIPLES else 1)
     return total
 
 
