@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import HAND_ALPHA, HAND_TAUS, SEED, SEED_FORCE, assert_one_line_error, read_json, run_cli, seed_dict, write_yaml
+from conftest import HAND_ALPHA, HAND_TAUS, PROBLEMS, SEED, SEED_FORCE, assert_one_line_error, read_json, run_cli, seed_dict, write_yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from test_arm import SEED as SEED_ARM
@@ -22,6 +22,7 @@ from test_sampled import _reference_loop
 from synth import load_problem, synthesize
 from synth.model.arm import UrdfArm
 from synth.model.loop import Design, plant_of
+from synth.problem.spec import read_yaml
 from synth.verdict import assess, required_walls
 
 
@@ -183,3 +184,16 @@ def test_a_hostile_urdf_is_read_whole_or_refused_with_one_line(tmp_path, data):
     assert all(np.isfinite(listed)) and min(listed) >= 0.0, f"accepted a URDF listing the masses {listed}"
     kept = sum(float(i.mass) for i in arm.pinocchio_model.inertias)
     assert kept == pytest.approx(sum(listed), rel=1e-12), "the model does not carry the masses the file lists"
+
+
+def test_a_stock_parameter_given_as_text_is_refused_as_every_number_of_a_problem_is():
+    from synth.errors import ProblemError
+    from synth.problem.admittance import Bounds
+
+    assert Bounds.model_validate(2.0).fixed
+    with pytest.raises(Exception, match=r"not text \(got '2'\)"):
+        Bounds.model_validate("2")
+    raw = read_yaml(PROBLEMS / "stock-lab-rig.yaml")
+    raw["admittance"]["mass"] = "2.0"
+    with pytest.raises(ProblemError, match=r"admittance\.mass.*not text"):
+        load_problem(raw)

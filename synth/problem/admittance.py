@@ -45,11 +45,8 @@ class Bounds(BaseModel):
     def _number_fixes(cls, value: Any) -> Any:
         if isinstance(value, bool):
             raise ValueError("must be a number or {min, max}, not a boolean")
-        if isinstance(value, str):
-            try:
-                value = float(value.strip())
-            except ValueError:
-                raise ValueError(f"must be a number or {{min, max}} (got {value!r})") from None
+        if isinstance(value, str):  # as everywhere in a problem: text is never read as a number
+            raise ValueError(f"must be a number or {{min, max}}, not text (got {value!r})")
         if isinstance(value, (int, float)):
             return {"min": value, "max": value}
         return value
