@@ -96,7 +96,8 @@ def load_controller(path: str | Path):
 
 
 def _problem_and_design(source, design):
-    """``(problem, design)`` of a Result, a ControllerFile, a Verification, a controller path, or a problem with a design."""
+    """``(problem, design)`` of a Result, a ControllerFile, a Verification, a controller path, or a problem with a
+    design."""
     if design is not None:
         return load_problem(source), design
     if isinstance(source, (str, Path)):

@@ -50,7 +50,8 @@ def wrap(text: str, width: int = 110) -> str:
 
 
 def mark_times(ax, marks, *, label_at: float | None = None, offset=(3, 0), fontsize: int = 7) -> None:
-    """Dashed vertical lines at the marks ``(time [s], label)``; with ``label_at`` (axes fraction) each labelled there."""
+    """Dashed vertical lines at the marks ``(time [s], label)``; with ``label_at`` (axes fraction) each labelled
+    there."""
     for tm, label in marks:
         ax.axvline(tm, color="0.4", ls="--", lw=0.8)
         if label_at is not None:
@@ -98,7 +99,8 @@ def contact_panels(sims, title: str) -> bytes:
 
 
 def compare_figure(engine, one_dof, title: str) -> bytes:
-    """Base acceleration and contact force of two runs (``engine`` and ``one_dof``, :class:`Simulation`) on shared axes."""
+    """Base acceleration and contact force of two runs (``engine`` and ``one_dof``, :class:`Simulation`) on shared
+    axes."""
     plt = pyplot()
     fig, (ax1, ax2) = plt.subplots(2, 1, sharex=True, figsize=(8, 6), constrained_layout=True)
     for sim, label, style in ((one_dof, "one-DOF model", {"color": "0.35", "lw": 1.6}), (engine, "MuJoCo rig", {"color": "tab:red", "lw": 0.8})):

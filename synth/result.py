@@ -68,7 +68,8 @@ class Result:
     def from_design(
         problem: Problem, design: Design, objective: float, cert: Certificate, bound: BoundReport, *, iterations: int, holds: bool | None = None
     ) -> "Result":
-        """The result of a design with the verdict :func:`synth.verdict.assess` gives it (``holds``: the continuous criterion, if already known).
+        """The result of a design with the verdict :func:`synth.verdict.assess` gives it (``holds``: the continuous
+        criterion, if already known).
 
         The sampled loop is checked against the required walls
         (:func:`synth.verdict.required_walls`); its margins are added when
@@ -84,7 +85,8 @@ class Result:
 
     @property
     def diagnosis(self) -> tuple[str, ...]:
-        """Why the status is not ``verified``; each line names the condition and band (and a time limit that stopped the search)."""
+        """Why the status is not ``verified``; each line names the condition and band (and a time limit that stopped
+        the search)."""
         lines = (self.bound.message(),) if self.verdict is None else self.verdict.diagnosis
         if self.stopped_at is not None:
             more = "a lower J" if self.status == VERIFIED else "a lower J or a verified design"
@@ -120,5 +122,6 @@ class Result:
         return controller_dict(self)
 
     def to_json(self, path: str | Path) -> Path:
-        """Write ``controller.json`` to ``path`` atomically (:func:`synth.controller.file.write_controller`); returns the path."""
+        """Write ``controller.json`` to ``path`` atomically (:func:`synth.controller.file.write_controller`); returns
+        the path."""
         return write_controller(self, path)

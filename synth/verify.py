@@ -64,7 +64,8 @@ _NO_DESIGN = "controller: holds no design (status infeasible: the bound rules th
 
 
 def read_controller(source, *, problem: Problem | dict | str | Path | None = None) -> tuple[Problem, Design, str | None]:
-    """The problem, the design and the claimed status of a ``controller.json`` (:func:`synth.controller.file.load_controller`).
+    """The problem, the design and the claimed status of a ``controller.json``
+    (:func:`synth.controller.file.load_controller`).
 
     Raises
     ------

@@ -446,7 +446,8 @@ SEED_1E5 = PROBLEMS / "seed-sampled-1e5.yaml"
 
 
 def math7_reference(pl):
-    """docs/theory.md section 7: Q = (1.02 s + 1)(0.001 s + 1)/((0.0228 s + 1)(0.31 s + 1)) at alpha = 20, as one rational section."""
+    """docs/theory.md section 7: Q = (1.02 s + 1)(0.001 s + 1)/((0.0228 s + 1)(0.31 s + 1)) at alpha = 20, as one
+    rational section."""
     from synth.model.loop import Design, servo_gains
 
     kp, kd = servo_gains(pl, 20.0)
@@ -467,7 +468,8 @@ def sampled_1e5_result():
 
 
 def ref_objective(problem, design) -> float:
-    """J = max over scenarios of mean over band grid points of ``|T/G_d - 1|^2``, from the reference model (``objective.type: band_l2``)."""
+    """J = max over scenarios of mean over band grid points of ``|T/G_d - 1|^2``, from the reference model
+    (``objective.type: band_l2``)."""
     g = problem.grid
     w = np.logspace(math.log10(g.w_min), math.log10(g.w_max), g.points)
     lo, hi = problem.objective.band

@@ -1,4 +1,5 @@
-"""The arm along the contact normal: closed form against Pinocchio, docs/theory.md §10, a problem's poses and their masses, errors."""
+"""The arm along the contact normal: closed form against Pinocchio, docs/theory.md §10, a problem's poses and their
+masses, errors."""
 
 from __future__ import annotations
 

@@ -401,7 +401,8 @@ def test_scipy_global_search_is_deterministic_and_cached(seed_problem, seed_resu
 
 @pytest.mark.parametrize("name", [b for b in BACKENDS if b != "sampled"])
 def test_a_solve_answers_through_its_result_and_changes_nothing_it_was_given(name, seed_problem):
-    """The backend interface: a :class:`SolveResult` inside the bounds, the start, slots and context left as they were."""
+    """The backend interface: a :class:`SolveResult` inside the bounds, the start, slots and context left as they
+    were."""
     ctx = _context(seed_problem)
     x0, slots = _scan_start(ctx)
     x0_before, slots_before = x0.copy(), slots.copy()

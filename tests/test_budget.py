@@ -1,4 +1,5 @@
-"""The opt-in time limit of a synthesis: no effect when it is not spent, a bounded search when it is, a design certified either way."""
+"""The opt-in time limit of a synthesis: no effect when it is not spent, a bounded search when it is, a design
+certified either way."""
 
 from __future__ import annotations
 

@@ -322,7 +322,8 @@ _TRIGGERS = {
 
 @pytest.mark.parametrize("module", sorted(_TRIGGERS))
 def test_a_missing_optional_library_names_its_extra(module):
-    """Each optional import with the library absent (``sys.modules[name] = None`` blocks it): the one line naming the extra."""
+    """Each optional import with the library absent (``sys.modules[name] = None`` blocks it): the one line naming the
+    extra."""
     extra, code = _TRIGGERS[module]
     script = f"import sys\nsys.modules[{module!r}] = None\ntry:\n    {code}\nexcept Exception as exc:\n    print(type(exc).__name__, exc)\n"
     proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, cwd=ROOT, timeout=300,
@@ -364,7 +365,8 @@ def test_design_error_for_a_problem_without_fixed_parts_is_not_raised_for_its_ow
 # ---- the sampled check at its edges -------------------------------------------------------------------
 
 def test_a_single_wall_is_held_or_not_never_both(designs):
-    """``wall_range: [k, k]``: the summary said "stable against every wall" while the headline said "unstable already at k"."""
+    """``wall_range: [k, k]``: the summary said "stable against every wall" while the headline said "unstable already
+    at k"."""
     from synth.criteria.sampled import check_sampled, decay_rate, runtime_law
     from synth.model.loop import plant_of
     from synth.problem.spec import Runtime

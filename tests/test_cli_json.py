@@ -1,10 +1,9 @@
 """Every command through ``python -m synth``: results on stdout, warnings on stderr, ``--json`` with ``schema_version``.
 
-Tests that run a synthesis are marked ``slow``. One ``synth run --json`` of the seed problem is shared by the module; the other
-commands read its folder (or a copy of it). Pipes are not terminals, so no
-progress bar is drawn: whatever reaches stderr here is a warning or an error. The
-seed design is of the seed's law, so an export given the robot's ROS 2 file
-(``--ros2-params``) warns that the stock admittance_controller does not run it.
+Tests that run a synthesis are marked ``slow``. One ``synth run --json`` of the seed problem is shared by the module;
+the other commands read its folder (or a copy of it). Pipes are not terminals, so no progress bar is drawn: whatever
+reaches stderr here is a warning or an error. The seed design is of the seed's law, so an export given the robot's ROS 2
+file (``--ros2-params``) warns that the stock admittance_controller does not run it.
 """
 
 from __future__ import annotations

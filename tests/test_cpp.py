@@ -201,7 +201,8 @@ def test_cpp_class_equals_python_runtime_bit_for_bit(tmp_path, which):
 
 
 def test_the_exported_set_with_cpp_is_listed_verified_and_runs_as_written(tmp_path, seed_result):
-    """``synth export --format cpp`` writes the C and C++ files, lists them in the manifest, and ``synth verify`` accepts the set."""
+    """``synth export --format cpp`` writes the C and C++ files, lists them in the manifest, and ``synth verify``
+    accepts the set."""
     src = seed_result.to_json(tmp_path / "in" / "controller.json")
     out = tmp_path / "set"
     code, _, err = run_cli("export", src, "--format", "cpp", "--out", out)

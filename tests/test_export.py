@@ -123,7 +123,8 @@ _QUIET = pytest.mark.filterwarnings("ignore::scipy.linalg.LinAlgWarning")
 @pytest.mark.parametrize("block", BLOCKS)
 @pytest.mark.parametrize("case_id", [d[0] for d in EXACT_DESIGNS])
 def test_tustin_block_is_the_continuous_block_at_the_warped_frequency(case_id, block):
-    """Tustin prewarped at ``w0`` maps ``z = exp(j w Ts)`` to ``s = j (w0 / tan(w0 Ts/2)) tan(w Ts/2)``: exact up to Nyquist."""
+    """Tustin prewarped at ``w0`` maps ``z = exp(j w Ts)`` to ``s = j (w0 / tan(w0 Ts/2)) tan(w Ts/2)``: exact up to
+    Nyquist."""
     _, plant, design = _case(case_id)
     d = discretise_design(plant, design, sample_time=TS, method="tustin")
     w = np.logspace(-1, math.log10(0.9 * math.pi / TS), 300)

@@ -63,7 +63,8 @@ CASES = _cases()
 
 
 def _at_mass(plant, design, m):
-    """The plant and design of the law built for the fixed mass ``m`` [kg] (servo gains in proportion, as ``kp = m kp_a``)."""
+    """The plant and design of the law built for the fixed mass ``m`` [kg] (servo gains in proportion, as ``kp = m
+    kp_a``)."""
     r = m / plant.m
     return replace(plant, m=m), Design(design.scheme, design.kp * r, design.kd * r, design.sections, design.alpha, design.structure, described=design.described)
 
@@ -127,7 +128,8 @@ def _exact_response(num, den, w, ts, prewarp):
 
 @pytest.mark.parametrize("name", list(CASES))
 def test_sections_per_unit_mass_are_as_exact_as_the_sections_of_the_law_at_that_mass(name):
-    """Sections are factored from roots: each realisation carries its own rounding (about 1e-10 near z = 1), the same for both."""
+    """Sections are factored from roots: each realisation carries its own rounding (about 1e-10 near z = 1), the same
+    for both."""
     problem, plant, design = _case(name)
     ts = problem.runtime.sample_time
     nominal = runtime_law(plant, design, problem.runtime)
@@ -176,7 +178,8 @@ def _inputs(n: int = SAMPLES, seed: int = 7) -> np.ndarray:
 
 
 def _data(name, **runtime_limits):
-    """``controller.json`` content with the law per unit mass (``runtime_limits``: the position case's runtime with these keys)."""
+    """``controller.json`` content with the law per unit mass (``runtime_limits``: the position case's runtime with
+    these keys)."""
     problem, plant, design = _case(name)
     if runtime_limits:
         assert name == "position"
@@ -214,7 +217,8 @@ def test_python_step_with_the_mass_is_the_law_built_for_that_mass(name):
 
 
 def _bad_masses(nominal: float, n: int = SAMPLES) -> tuple[np.ndarray, np.ndarray]:
-    """A mass that moves across the range [kg] with readings that cannot be used (NaN, not positive, outside the range); and the masses the runtime must use instead.
+    """A mass that moves across the range [kg] with readings that cannot be used (NaN, not positive, outside the range);
+    and the masses the runtime must use instead.
 
     Readings 0 to 499 that are refused are invalid ones, from 500 on also out-of-range ones.
     """

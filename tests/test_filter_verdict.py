@@ -31,7 +31,8 @@ def test_the_smoothing_is_judged_in_the_sampled_loop_not_in_the_continuous_crite
     # the continuous certificate is that of the idealised law, the same with and without the smoothing
     assert smoothed.certificate.ratio.max_ratio == plain.certificate.ratio.max_ratio
     assert smoothed.continuous
-    # the smoothing's continuous equivalent in (3.55) would fail the design: the criterion tests a loop that does not run
+    # the smoothing's continuous equivalent in (3.55) would fail the design: the criterion tests a loop that does not
+    # run
     lagged = dataclasses.replace(plant_of(prob), tau_f=filter_time_constant(c, prob.runtime.sample_time))
     assert certify(lagged, design, w_min=prob.grid.w_min, w_max=prob.grid.w_max).ratio.max_ratio > 1.0
     # the sampled loop has the smoothing in it: a light one still holds every required wall, a heavy one does not

@@ -1,4 +1,5 @@
-"""The IPOPT backend's derivatives summed from the points' equal CasADi's of the whole NLP: the Hessian of the Lagrangian, and the objective's gradient.
+"""The IPOPT backend's derivatives summed from the points' equal CasADi's of the whole NLP: the Hessian of the
+Lagrangian, and the objective's gradient.
 
 Each case is a real problem's NLP shape and parameters (its context's packed
 factors), evaluated at random designs and multipliers: the objective in both

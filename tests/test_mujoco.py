@@ -95,7 +95,8 @@ def test_rig_refuses_bad_input_naming_the_field():
 
 
 def test_locked_base_soft_wall_matches_the_one_dof_model():
-    """Base locked (MuJoCo: no base joint; one-DOF: a 1e6 kg base mode at the plate's natural frequency), a 2e3 N/m wall.
+    """Base locked (MuJoCo: no base joint; one-DOF: a 1e6 kg base mode at the plate's natural frequency), a 2e3 N/m
+    wall.
 
     Tolerance: the contact force traces agree within 2 % of the force step at every sample.
     """
@@ -215,7 +216,8 @@ def test_where_the_base_carries_the_arm_the_engine_follows_the_linearised_rig():
 
 @pytest.mark.parametrize("pose", [(-1.2042, 1.2), (-1.0042, 1.5), (-1.4042, 0.9), (0.3, 1.2)])
 def test_mass_the_law_gets_in_the_engine_is_the_arms_mass_along_the_normal(pose):
-    """MuJoCo's own joint-space inertia and tip Jacobian give the closed form's ``m_n`` (free and held) at poses off the principal directions."""
+    """MuJoCo's own joint-space inertia and tip Jacobian give the closed form's ``m_n`` (free and held) at poses off
+    the principal directions."""
     from synth.engine.run import _Rig
 
     spec = {"arm": {"links": [{"mass": 6.97, "inertia": 0.2262, "length": 0.202, "com": 0.0524}, {"mass": 2.76, "inertia": 0.0098, "length": 0.1625, "com": 0.1288}]},
@@ -228,7 +230,8 @@ def test_mass_the_law_gets_in_the_engine_is_the_arms_mass_along_the_normal(pose)
 
 @pytest.mark.slow
 def test_a_workspace_design_whose_law_takes_the_mass_settles_in_the_engine_at_poses_across_the_box(tmp_path):
-    """The workspace design of the rig, its law fed MuJoCo's mass along the normal every sample, settles at the lightest and heaviest corners."""
+    """The workspace design of the rig, its law fed MuJoCo's mass along the normal every sample, settles at the
+    lightest and heaviest corners."""
     from synth.synthesis.core import synthesize
 
     prob = load_problem(PROBLEMS / "rig-arm-workspace-position.yaml")

@@ -65,7 +65,8 @@ def _engine_mass(rig: Rig, tangential: str) -> float:
 
 @pytest.mark.parametrize("normal", [(1.0, 0.0, 0.0), (0.8, 0.0, -0.6), (0.3, -0.4, 0.5)])
 def test_spatial_arm_mass_along_the_normal_in_mujoco_equals_pinocchio(spatial, normal):
-    """MuJoCo's ``mj_fullM`` and ``mj_jacSite`` on the MJCF written from the URDF give Pinocchio's ``m_n`` at random poses."""
+    """MuJoCo's ``mj_fullM`` and ``mj_jacSite`` on the MJCF written from the URDF give Pinocchio's ``m_n`` at random
+    poses."""
     rng = np.random.default_rng(3)
     for pose in [SPATIAL_POSE, *rng.uniform(-1.5, 1.5, size=(4, 3))]:
         if np.linalg.svd(spatial.jacobian(np.asarray(pose)), compute_uv=False)[-1] < 0.05:
@@ -95,7 +96,8 @@ def test_spatial_mjcf_has_pinocchios_joints_and_tip(spatial):
 
 
 def test_mjcf_written_from_pinocchio_equals_mujocos_own_urdf_parser(spatial):
-    """An independent route: MuJoCo reads the URDF itself (fixed joints kept, inertias as written); its ``M(q)`` and tool frame equal the rig's arm."""
+    """An independent route: MuJoCo reads the URDF itself (fixed joints kept, inertias as written); its ``M(q)`` and
+    tool frame equal the rig's arm."""
     text = SPATIAL_URDF.replace('<robot name="spatial3">', '<robot name="spatial3"><mujoco><compiler discardvisual="true" fusestatic="false" balanceinertia="false"/></mujoco>')
     own = mujoco.MjModel.from_xml_string(text)
     rig_model = mujoco.MjModel.from_xml_string(rig_mjcf(Rig(spatial, SPATIAL_POSE, (1.0, 0.0, 0.0), (), 4e4), timestep=1e-4))
@@ -129,7 +131,8 @@ def test_table_4_1_urdf_runs_as_the_planar_rig(seed_urdf):
 
 @pytest.mark.parametrize("base", [(), BASE], ids=["locked", "on-base"])
 def test_static_push_along_a_tilted_normal_measures_the_wall_stiffness(spatial, base):
-    """The wall along a 3-D normal, the two tangents held: a 20 N push reads 20 N on the tip's force sensor and ``k_e`` from the penetration."""
+    """The wall along a 3-D normal, the two tangents held: a 20 N push reads 20 N on the tip's force sensor and
+    ``k_e`` from the penetration."""
     from synth.engine.run import static_push
 
     normal = (0.8, 0.0, -0.6)
@@ -153,7 +156,8 @@ def test_urdf_rig_bad_input_names_the_field(seed_urdf, tmp_path):
 
 @pytest.fixture(scope="module")
 def spatial_design(tmp_path_factory):
-    """``(problem, result)``: the position scheme of the rig on the spatial arm at ``SPATIAL_POSE``, designed by ``synth``."""
+    """``(problem, result)``: the position scheme of the rig on the spatial arm at ``SPATIAL_POSE``, designed by
+    ``synth``."""
 
     from synth.synthesis.core import synthesize
 

@@ -40,7 +40,8 @@ def test_seed_band_max_is_exchanged_and_matches_the_full_epigraph(monkeypatch):
 
 
 def test_one_exchanged_solve_reaches_the_full_epigraphs_optimum(monkeypatch):
-    """One backend solve from the same start and criterion frequencies, exchanged and with every band frequency imposed."""
+    """One backend solve from the same start and criterion frequencies, exchanged and with every band frequency
+    imposed."""
     prob = _band_max("seed-fig3-13.yaml")
     ctx = context_of(prob, plant_of(prob))
     lb, ub = ctx.layout.bounds()

@@ -1,4 +1,5 @@
-"""Passive environments: the exact Im T <= 0 test against dense sampling, a narrow band the grid misses, and the requirement in verify."""
+"""Passive environments: the exact Im T <= 0 test against dense sampling, a narrow band the grid misses, and the
+requirement in verify."""
 
 from __future__ import annotations
 

@@ -97,7 +97,8 @@ def test_numbers_given_as_text_are_refused(value):
 
 @pytest.mark.parametrize("written", ['"1_0"', "'10'", "!!str 10", "\u0661\u0660", "\uff11\uff10"])
 def test_quoted_or_tagged_numbers_in_yaml_stay_text(written, tmp_path):
-    """The strict reader keeps quoted, !!str and non-ASCII-digit scalars as text; the schema refuses them for a number."""
+    """The strict reader keeps quoted, !!str and non-ASCII-digit scalars as text; the schema refuses them for a
+    number."""
     text = SEED.read_text(encoding="utf-8")
     assert "points: 2000" in text and "mass: 10.0" in text
     for old, key in (("points: 2000", "grid.points"), ("mass: 10.0", "manipulator.mass")):

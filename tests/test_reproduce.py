@@ -234,7 +234,8 @@ def test_fig3_12_peak_grows_with_alpha_near_the_base_mode(numbers, ref):
 
 @pytest.mark.slow
 def test_fig3_13_bound_with_and_without_q(numbers, ref):
-    """Q shrinks |delta| at the mode; the (3.55) ratio peaks near 27 without Q and just above 1 with it (docs/theory.md section 6)."""
+    """Q shrinks |delta| at the mode; the (3.55) ratio peaks near 27 without Q and just above 1 with it
+    (docs/theory.md section 6)."""
     n = numbers["fig3_13"]
     w = np.geomspace(0.1, 1000.0, 4001)
     for key, taus in (("no_q", ()), ("q", ((0.01, 0.1),))):

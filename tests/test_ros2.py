@@ -1,4 +1,5 @@
-"""The ROS 2 file of a seed-law design: nothing the stock admittance_controller loads, the custom controller's filters."""
+"""The ROS 2 file of a seed-law design: nothing the stock admittance_controller loads, the custom controller's
+filters."""
 
 from __future__ import annotations
 
@@ -96,7 +97,8 @@ def test_filters_are_transfer_function_chains_of_the_exported_blocks(seed_data, 
 
 
 def test_q_one_seed_design_is_not_the_stock_controller_either(q_one_data, tmp_path):
-    """Q = 1 does not make the seed's law the stock update (its spring acts on the commanded, not the measured, position)."""
+    """Q = 1 does not make the seed's law the stock update (its spring acts on the commanded, not the measured,
+    position)."""
     r = write_ros2(q_one_data, tmp_path, ident="plain")
     doc, syn = _params(r.path.read_text(encoding="utf-8"))
     assert set(doc) == {"synth_controller"} and r.expressible is False

@@ -1,4 +1,5 @@
-"""The ROS 2 file of a ``law: admittance_controller`` design: loadable as designed, checked against the controller's definition.
+"""The ROS 2 file of a ``law: admittance_controller`` design: loadable as designed, checked against the controller's
+definition.
 
 The definition's facts (:mod:`synth.export.ros2_definition`, written by hand from upstream)
 are compared with the verbatim copy of upstream's ``admittance_controller_parameters.yaml``

@@ -47,7 +47,8 @@ def _reference_h(plant, design):
 
 
 def _reference_loop(plant, design, runtime):
-    """``k_e -> max |z|`` of the sampled loop: scipy's ZOH plant, scipy's Tustin (prewarped) or ZOH ``H(z)``, numpy's eigenvalues."""
+    """``k_e -> max |z|`` of the sampled loop: scipy's ZOH plant, scipy's Tustin (prewarped) or ZOH ``H(z)``, numpy's
+    eigenvalues."""
     import scipy.signal as sg
 
     ts, d = runtime.sample_time, runtime.delay_samples

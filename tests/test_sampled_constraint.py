@@ -1,4 +1,5 @@
-"""The sampled loop as an exact-derivative constraint (docs/theory.md section 7), the force sensor's smoothing in the loop.
+"""The sampled loop as an exact-derivative constraint (docs/theory.md section 7), the force sensor's smoothing in the
+loop.
 
 The characteristic value the optimiser constrains is checked against the
 closed-loop eigenvalues of :mod:`synth.criteria.sampled`; designs are checked by a closed
@@ -66,7 +67,8 @@ def test_characteristic_value_is_the_loop_polynomial(scheme, coefficient):
 
 
 def test_tustin_gain_is_the_prewarp_of_the_exported_sections():
-    """H(z) of the law's sections at z equals the continuous H at s = k (z - 1)/(z + 1): the same map the certified H(z) uses."""
+    """H(z) of the law's sections at z equals the continuous H at s = k (z - 1)/(z + 1): the same map the certified
+    H(z) uses."""
     import scipy.signal as sg
 
     prob = load_problem(SEED_1E5)
@@ -139,7 +141,8 @@ def independent_sigma(problem, design, walls, *, plant_mass: float | None = None
 
 
 def test_independent_loop_agrees_with_the_judge():
-    """The loop built here and :func:`synth.criteria.sampled.decay_rates` give the same decay rates (with and without smoothing)."""
+    """The loop built here and :func:`synth.criteria.sampled.decay_rates` give the same decay rates (with and without
+    smoothing)."""
     prob = load_problem(SEED_1E5)
     pl = plant_of(prob)
     walls = np.array([1e2, 3e3, 2e4, 1e5])
@@ -199,7 +202,8 @@ def test_relaxing_gamma_never_raises_j(tight):
 
 @pytest.mark.slow
 def test_force_filter_walls_agree_with_an_independent_loop(tight):
-    """c = 0.05 (19.5 ms of smoothing at 1 kHz): the walls the judge says the synthesised design holds are held, and the others are not, on a loop that applies the smoothing.
+    """c = 0.05 (19.5 ms of smoothing at 1 kHz): the walls the judge says the synthesised design holds are held, and the
+    others are not, on a loop that applies the smoothing.
 
     On this problem the smoothing's lag pushes T across the negative real axis near
     3 rad/s for every design tried (the continuous criteria then fail), so the
@@ -245,7 +249,8 @@ def test_mass_range_problem_schema():
 @pytest.mark.parametrize("scheme", ["position", "force"])
 @pytest.mark.parametrize("case", ["filter", "mass"])
 def test_general_loop_closed_form_equals_block_diagram(scheme, case):
-    """``T`` from the general (c, delta), from the loop equations with the actual blocks, and from its polynomials agree."""
+    """``T`` from the general (c, delta), from the loop equations with the actual blocks, and from its polynomials
+    agree."""
     data = load_problem(SEED_1E5).model_dump(mode="python")
     if scheme == "force":
         data["scheme"] = "force"
@@ -273,7 +278,8 @@ def test_general_loop_closed_form_equals_block_diagram(scheme, case):
 
 @pytest.mark.slow
 def test_mass_range_is_held_at_its_ends_and_centre(tight):
-    """+-5 % of arm mass: the design holds walls 1e2-1e5 N/m on the independent loop at 9.5, 10.5 kg and the law's mass."""
+    """+-5 % of arm mass: the design holds walls 1e2-1e5 N/m on the independent loop at 9.5, 10.5 kg and the law's
+    mass."""
     data = tight.problem.model_dump(mode="python")
     data["manipulator"] = {"mass": {"min": 9.5, "max": 10.5}}
     prob = load_problem(data)
@@ -288,7 +294,8 @@ def test_mass_range_is_held_at_its_ends_and_centre(tight):
 
 @pytest.mark.slow
 def test_margins_are_the_edges_of_the_held_walls(tight):
-    """The recorded arm-mass margins: just inside holds on the independent loop, just outside does not (unless at the cap)."""
+    """The recorded arm-mass margins: just inside holds on the independent loop, just outside does not (unless at the
+    cap)."""
     m = tight.sampled.margins
     assert m is not None and set(m["changes"]) == {"arm_mass", "base_mass", "base_stiffness"}
     walls = np.logspace(2, 5, 121)

@@ -1,4 +1,5 @@
-"""The sampled loop as a synthesis constraint, on the seed example at 1 ms held to 1e5 N/m (docs/theory.md section 7)."""
+"""The sampled loop as a synthesis constraint, on the seed example at 1 ms held to 1e5 N/m (docs/theory.md section
+7)."""
 
 from __future__ import annotations
 
@@ -53,7 +54,8 @@ def test_seed_1e5_sampled_loop_stable_on_denser_walls(seed_result):
 
 
 def test_reference_design_fails_the_requirement_that_the_synthesis_meets():
-    """The reference design of docs/theory.md section 7 stops just short of 1e5 N/m with Tustin prewarped: the constraint is not a formality."""
+    """The reference design of docs/theory.md section 7 stops just short of 1e5 N/m with Tustin prewarped: the
+    constraint is not a formality."""
     prob = load_problem(SEED_1E5)
     v = assess(prob, _reference(plant_of(prob)))
     assert not v.sampled.required_holds
@@ -72,7 +74,8 @@ def test_without_the_constraint_the_continuous_optimum_fails_at_1e5():
 
 @pytest.mark.slow
 def test_wall_continuation_reaches_a_verified_design():
-    """From the continuous optimum, raising the required wall step by step ends on a design that holds (checked on denser walls)."""
+    """From the continuous optimum, raising the required wall step by step ends on a design that holds (checked on
+    denser walls)."""
     data = load_problem(SEED_1E5).model_dump(mode="python")
     data["runtime"]["wall_stiffness"] = (1e2, 5e4)
     prob = load_problem(data)
@@ -106,7 +109,8 @@ def _decay_at(prob, design, walls) -> np.ndarray:
 
 @pytest.mark.slow
 def test_seed_1e5_holds_the_decay_margin_at_both_ends_of_the_range(seed_result):
-    """The constraint's margin SIGMA_MIN holds at the required range's end walls (once missed at 1e5 N/m by 2e-5 1/s)."""
+    """The constraint's margin SIGMA_MIN holds at the required range's end walls (once missed at 1e5 N/m by 2e-5
+    1/s)."""
     from synth.synthesis.backends._sampled import SIGMA_MIN
 
     prob = seed_result.problem
@@ -124,7 +128,8 @@ def test_shipped_1e5_design_holds_the_decay_margin_at_the_top_wall():
 
 
 def test_end_walls_take_the_first_sampled_slots_however_many_walls_are_asked():
-    """More walls than slots: the rows of the two end walls are those a solve with only them gets, the others fill what is left."""
+    """More walls than slots: the rows of the two end walls are those a solve with only them gets, the others fill
+    what is left."""
     from synth.synthesis.backends._sampled import slot_count, slot_parameters
     from synth.synthesis.exchange import wall_scan
 

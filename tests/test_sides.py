@@ -86,7 +86,8 @@ def test_a_loop_of_c_over_the_axis_gets_three_slots_inside_it_pushing_c_under():
 
 
 def test_a_lone_crossing_gets_no_sided_slot(seed_problem):
-    """One crossing is not a loop: keeping c left of the origin there sent exchanges astray (see synth.synthesis.sides)."""
+    """One crossing is not a loop: keeping c left of the origin there sent exchanges astray (see
+    synth.synthesis.sides)."""
     ctx = _context(seed_problem)
     design, sided = _sides_of(ctx, LONE_X)
     assert _axis_crossings(ctx, design, np.geomspace(1e-3, 1e5, 40001)).size == 1

@@ -1,4 +1,5 @@
-"""What a run imports: the libraries it does not use stay out; the discretisation gives python-control's numbers bit for bit."""
+"""What a run imports: the libraries it does not use stay out; the discretisation gives python-control's numbers bit
+for bit."""
 
 from __future__ import annotations
 

@@ -1,4 +1,5 @@
-"""The stock admittance_controller law: its continuous equivalent against a block-diagram solve, its update against its state space."""
+"""The stock admittance_controller law: its continuous equivalent against a block-diagram solve, its update against
+its state space."""
 
 from __future__ import annotations
 
@@ -19,7 +20,8 @@ def design(c=0.05, ts=2e-3, mass=2.0, zeta=1.0, k=3947.8):
 
 
 def block_solve(d: StockDesign, mp: float, modes, w):
-    """T = X/F_e from the loop's blocks: A p = F_f F_e - K (X - X_b), F = G_s (p - (X - X_b)), m s^2 X = F + F_e, X_b = -G_b F."""
+    """T = X/F_e from the loop's blocks: A p = F_f F_e - K (X - X_b), F = G_s (p - (X - X_b)), m s^2 X = F + F_e, X_b
+    = -G_b F."""
     s = 1j * np.asarray(w)
     gb = base_response(modes, jw(w)).to_complex()
     out = []
@@ -63,7 +65,8 @@ def test_static_compliance_is_the_spring_and_the_base_in_series():
 
 
 def test_sampled_update_tends_to_the_continuous_equivalent():
-    """The update's response to F_e (x = 0) and to x (F_e = 0) at z = exp(j w Ts) against G_s F_f/A and G_s Z/A, Ts small."""
+    """The update's response to F_e (x = 0) and to x (F_e = 0) at z = exp(j w Ts) against G_s F_f/A and G_s Z/A, Ts
+    small."""
     ts = 1e-5
     d = design(c=1 - np.exp(-ts / 0.02), ts=ts)
     a, b, cm, dm = stock_update_matrices(d)

@@ -1,4 +1,5 @@
-"""The stock law in MuJoCo: the arm settles against half the wall the sampled check claims as its upper edge, not twice it."""
+"""The stock law in MuJoCo: the arm settles against half the wall the sampled check claims as its upper edge, not
+twice it."""
 
 from __future__ import annotations
 

@@ -1,4 +1,5 @@
-"""The sampled loop of the stock law against an independent model: plant, base and wall by ZOH, the update as code, eigenvalues."""
+"""The sampled loop of the stock law against an independent model: plant, base and wall by ZOH, the update as code,
+eigenvalues."""
 
 from __future__ import annotations
 

@@ -1,4 +1,5 @@
-"""``synth sweep`` under hostile use: bounded size and workers, one line on SIGINT, no lost point, a resume that re-verifies.
+"""``synth sweep`` under hostile use: bounded size and workers, one line on SIGINT, no lost point, a resume that
+re-verifies.
 
 Every cluster here is real: a ``LocalCluster`` of worker processes, or one of two-thread
 workers used as an existing scheduler by its address. A point that kills its worker is a

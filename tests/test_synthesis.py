@@ -272,7 +272,8 @@ def test_dense_recheck_rejects_non_robust_designs(seed_problem, seed_plant, taus
 
 
 class _Recording:
-    """A backend (the interface of :mod:`synth.synthesis.backends.base`) that passes every solve to IPOPT and keeps its answers."""
+    """A backend (the interface of :mod:`synth.synthesis.backends.base`) that passes every solve to IPOPT and keeps
+    its answers."""
 
     name = "ipopt"
     max_slots = IpoptBackend.max_slots
@@ -290,7 +291,8 @@ class _Recording:
 
 @pytest.mark.slow
 def test_exchange_stops_when_ipopt_finds_the_constraints_locally_infeasible():
-    """max_ratio 0.1 is out of a lag's reach on the seed problem: IPOPT says so, and the exchange ends at the second such answer in a row."""
+    """max_ratio 0.1 is out of a lag's reach on the seed problem: IPOPT says so, and the exchange ends at the second
+    such answer in a row."""
     data = load_problem(SEED).model_dump(mode="python")
     data["robustness"]["max_ratio"] = 0.1
     problem = load_problem(data)
@@ -310,7 +312,8 @@ def test_exchange_stops_when_ipopt_finds_the_constraints_locally_infeasible():
 
 @pytest.mark.slow
 def test_force_scheme_without_a_filter_has_nothing_to_choose(tmp_path):
-    """Zero decision variables: the one design (Q = 1) is certified and reported, exit 3 with the (3.55) band, no traceback."""
+    """Zero decision variables: the one design (Q = 1) is certified and reported, exit 3 with the (3.55) band, no
+    traceback."""
     import yaml
 
 

@@ -56,7 +56,8 @@ def test_suggestion_names_higher_order_shorter_sample_time_and_alpha():
 
 @pytest.mark.slow
 def test_the_stiffest_quarter_millisecond_point_is_refined_to_a_fixed_point_below_the_first_curve():
-    """At 0.25 ms and walls to 1e6 N/m one refinement left J at 0.427317, above the first (SLSQP) curve's 0.427313; refined until it stops gaining, it is below."""
+    """At 0.25 ms and walls to 1e6 N/m one refinement left J at 0.427317, above the first (SLSQP) curve's 0.427313;
+    refined until it stops gaining, it is below."""
     from synth.problem.spec import load_problem
     from synth.studies.tradeoff import _at
     from synth.synthesis.core import synthesize

@@ -225,7 +225,8 @@ def test_infeasible_controller_has_nothing_to_verify(tmp_path):
 
 
 def test_problem_override_changes_what_is_checked(optimised_json, tmp_path):
-    """--problem replaces the stored problem: here one whose sampled loop must hold walls to 1e6 N/m (the design holds 2.5e4)."""
+    """--problem replaces the stored problem: here one whose sampled loop must hold walls to 1e6 N/m (the design
+    holds 2.5e4)."""
     import yaml
 
     d = read_json(optimised_json)["problem"]
@@ -271,7 +272,8 @@ def _problem_of(scheme, structure, **filt):
     return load_problem(d)
 
 
-#: (structure, filter options, sections by their parameters as the file writes them); the polynomials below are written from docs/theory.md's factors
+#: (structure, filter options, sections by their parameters as the file writes them); the polynomials below are written
+#: from docs/theory.md's factors
 _FILTERS = {
     "lag": ({"sections": 2}, [{"type": "first_order", "tau1": 0.01, "tau2": 0.1}, {"type": "first_order", "tau1": 0.002, "tau2": 0.004}],
             (((0.01, 1.0), (0.1, 1.0)), ((0.002, 1.0), (0.004, 1.0)))),
@@ -313,7 +315,8 @@ def test_written_file_reads_back_as_the_same_problem_and_design(tmp_path, scheme
 
 
 def test_a_synthesised_notch_reads_back_to_rounding(seed_problem, tmp_path):
-    """Sections made by the optimiser's parametrisation (exp of logs) read back from their parameters to rounding, and verify finds the file whole."""
+    """Sections made by the optimiser's parametrisation (exp of logs) read back from their parameters to rounding,
+    and verify finds the file whole."""
     from synth.controller.file import load_controller as read_file
     from synth.model.filters import FilterStructure
 
@@ -340,7 +343,8 @@ def _edits():
 
 @pytest.mark.parametrize("edit", _edits(), ids=lambda e: e[0])
 def test_an_edited_file_is_refused_by_every_entry_with_one_line(optimised_json, tmp_path, edit):
-    """The library's loader, verify's reader, the runtime and export all read through the one reader: the same one-line refusal."""
+    """The library's loader, verify's reader, the runtime and export all read through the one reader: the same
+    one-line refusal."""
     from synth import load_controller
     from synth.errors import DesignError
     from synth.export import reassess
@@ -373,7 +377,8 @@ def test_an_edited_file_is_refused_by_every_entry_with_one_line(optimised_json, 
     ],
 )
 def test_robustness_criterion_states_the_criterion_the_status_needs(tmp_path, phase, environment, criterion):
-    """``robustness.criterion`` names what the status was decided on; (3.55) alone decides only with the base phase unknown."""
+    """``robustness.criterion`` names what the status was decided on; (3.55) alone decides only with the base phase
+    unknown."""
     import re
 
     d = seed_dict()
@@ -395,7 +400,8 @@ def test_robustness_criterion_states_the_criterion_the_status_needs(tmp_path, ph
 
 
 def test_a_result_holds_the_verdict_it_was_given(seed_problem, seed_plant, tmp_path):
-    """A Result decides nothing: its status, diagnosis and sampled loop are its verdict's, and it refuses a verdict of another design."""
+    """A Result decides nothing: its status, diagnosis and sampled loop are its verdict's, and it refuses a verdict
+    of another design."""
     import dataclasses
 
     from synth.criteria.bounds import no_filter_bound
@@ -418,7 +424,8 @@ def test_a_result_holds_the_verdict_it_was_given(seed_problem, seed_plant, tmp_p
 
 
 def _lossy_second_order_design(problem):
-    """A rational design at an optimiser point whose second-order section does not come back to the bit from its (w, zeta)."""
+    """A rational design at an optimiser point whose second-order section does not come back to the bit from its (w,
+    zeta)."""
     from synth.controller.design import _second
     from synth.synthesis.layout import design_from_x, layout_of
 
@@ -435,7 +442,8 @@ def _lossy_second_order_design(problem):
 
 
 def test_a_second_order_section_reads_back_as_the_design_whose_discrete_section_the_file_holds(tmp_path):
-    """(w, zeta) alone rebuild 1/w^2 and 2 zeta/w to within a bit; the coefficients written beside them make the round trip exact, so verify recomputes the file's own discrete section."""
+    """(w, zeta) alone rebuild 1/w^2 and 2 zeta/w to within a bit; the coefficients written beside them make the
+    round trip exact, so verify recomputes the file's own discrete section."""
     data = seed_dict()
     data["filter"] = {"structure": "rational", "order": 2}
     problem = load_problem(data)

@@ -1,4 +1,5 @@
-"""``synth export CONTROLLER.json [--format json,c,cpp,ros2] [--sample-time TS] [--method tustin|zoh] [--prewarp W] [--out DIR] [--force]``.
+"""``synth export CONTROLLER.json [--format json,c,cpp,ros2] [--sample-time TS] [--method tustin|zoh] [--prewarp W]
+[--out DIR] [--force]``.
 
 Discretises the design of a ``controller.json`` (defaults: the problem's
 ``runtime`` block, i.e. 1 kHz Tustin prewarped at the first base mode while below half the Nyquist frequency), decides

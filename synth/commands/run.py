@@ -110,7 +110,8 @@ def summary_json(result, seconds: float, files: list[str]) -> dict:
 
 @dataclass(frozen=True)
 class RunSet:
-    """What :func:`run_set` wrote: the paths (``controller.json`` first), the warnings, the files of the earlier set it removed.
+    """What :func:`run_set` wrote: the paths (``controller.json`` first), the warnings, the files of the earlier set it
+    removed.
 
     ``warnings`` holds every message; ``notes``, the ones of them that need no action
     (what the runtime files say about themselves, :func:`synth.commands.output.note`).

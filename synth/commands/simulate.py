@@ -35,7 +35,8 @@ _OPTIONS = (("wall_stiffness", "--wall-stiffness"), ("duration", "--duration"), 
 
 
 def _with_options(problem, args):
-    """``problem`` with the experiment options applied, validated like the problem file (a ProblemError names the option)."""
+    """``problem`` with the experiment options applied, validated like the problem file (a ProblemError names the
+    option)."""
     from synth.problem.spec import load_problem
 
     if args.q_on is not None and args.q_on < 0:
@@ -54,7 +55,8 @@ def _with_options(problem, args):
 
 
 def _check_samples(problem, args) -> None:
-    """Refuse a run of more than :data:`synth.problem.limits.MAX_SIM_SAMPLES` controller samples before anything is allocated."""
+    """Refuse a run of more than :data:`synth.problem.limits.MAX_SIM_SAMPLES` controller samples before anything is
+    allocated."""
 
     if args.sampled:
         samples = problem.experiment.duration / problem.runtime.sample_time
@@ -103,7 +105,8 @@ def wall_warning(data: dict, wall: float, *, sampled: bool) -> str | None:
 
 
 def _mujoco(args, data, problem, design, out: Path) -> int:
-    """The MuJoCo run; its text goes to standard output as the result, or is replaced by the JSON object of its summary.json."""
+    """The MuJoCo run; its text goes to standard output as the result, or is replaced by the JSON object of its
+    summary.json."""
     import contextlib
     import io
     import json

@@ -1,4 +1,5 @@
-"""``synth tradeoff PROBLEM.yaml --wall-max LO:HI [--sample-times TS,...] [--points N] [--out DIR]``: what stiffer walls cost."""
+"""``synth tradeoff PROBLEM.yaml --wall-max LO:HI [--sample-times TS,...] [--points N] [--out DIR]``: what stiffer
+walls cost."""
 
 from __future__ import annotations
 

@@ -1,4 +1,5 @@
-"""The ``manipulator`` section of ``controller.json`` for an arm: its mass along the normal at every pose checked, and the worst pose of each criterion.
+"""The ``manipulator`` section of ``controller.json`` for an arm: its mass along the normal at every pose checked, and
+the worst pose of each criterion.
 
 Masses in kg, joint angles in rad, rates in 1/s. The poses are those of the judge
 (:func:`synth.model.plant.arm_check_list`): the design poses first, then the check
@@ -41,7 +42,8 @@ def manipulator_section(result) -> dict | None:
 
 
 def _per_pose(values: np.ndarray, poses: np.ndarray) -> int | None:
-    """The pose of the largest of ``values`` (one a model, pose outermost), or None when they do not divide into poses."""
+    """The pose of the largest of ``values`` (one a model, pose outermost), or None when they do not divide into
+    poses."""
     if values.size == 0 or values.size % len(poses):
         return None
     return int(np.argmax(values.reshape(len(poses), -1).max(axis=1)))

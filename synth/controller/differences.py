@@ -28,7 +28,8 @@ def _leaf_differs(got, want, rtol: float) -> bool:
 
 
 def _array_difference(got: list, want: list, where: str, rtol: float) -> tuple[bool, str | None]:
-    """``(compared, difference)`` of two lists of numbers of one shape; ``(False, None)`` when they are no such arrays."""
+    """``(compared, difference)`` of two lists of numbers of one shape; ``(False, None)`` when they are no such
+    arrays."""
     try:
         w = np.asarray(want, dtype=float)
         g = np.asarray(got, dtype=float)
@@ -45,7 +46,8 @@ def _array_difference(got: list, want: list, where: str, rtol: float) -> tuple[b
 
 
 def _first_difference(got, want, where: str, rtol: float) -> str | None:
-    """Path and values of the first entry of ``got`` that differs from ``want`` beyond ``rtol`` (numbers scaled by their array)."""
+    """Path and values of the first entry of ``got`` that differs from ``want`` beyond ``rtol`` (numbers scaled by
+    their array)."""
     if isinstance(want, dict):
         if not isinstance(got, dict):
             return f"{where}: is {type(got).__name__}, the design gives an object"
@@ -101,7 +103,8 @@ def discrete_differences(data: dict, problem: Problem, design: Design, *, rtol: 
 
 
 def servo_differences(data: dict, plant: Plant, *, rtol: float = 1e-9) -> list[str]:
-    """Where ``servo.kp``/``servo.kd`` are not the gains its ``alpha`` gives (eq. 3.57), or ``discrete.servo`` not ``servo``."""
+    """Where ``servo.kp``/``servo.kd`` are not the gains its ``alpha`` gives (eq. 3.57), or ``discrete.servo`` not
+    ``servo``."""
     servo = data.get("servo")
     if not isinstance(servo, dict):
         return []
@@ -116,5 +119,6 @@ def servo_differences(data: dict, plant: Plant, *, rtol: float = 1e-9) -> list[s
 
 
 def file_differences(data: dict, problem: Problem, design: Design) -> list[str]:
-    """What in a controller file is not what its design gives: the servo's alpha against kp and kd, the ``discrete`` section block by block."""
+    """What in a controller file is not what its design gives: the servo's alpha against kp and kd, the ``discrete``
+    section block by block."""
     return servo_differences(data, plant_of(problem)) + discrete_differences(data, problem, design)

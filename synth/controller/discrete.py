@@ -100,7 +100,8 @@ def _mass_input(ctrl: DiscreteController, law: MassFreeLaw) -> dict:
 
 
 def discrete_section(ctrl: DiscreteController) -> dict:
-    """The ``discrete`` section of ``controller.json`` for a discretised controller (with ``mass_input`` when its law has one)."""
+    """The ``discrete`` section of ``controller.json`` for a discretised controller (with ``mass_input`` when its law
+    has one)."""
     pre = _block(ctrl.prefilter)
     pre["kind"] = "G_f" if ctrl.scheme == Scheme.POSITION else "force_feedforward"
     h = _block(ctrl.force_path)
@@ -144,7 +145,8 @@ def discrete_for(
     method : {"tustin", "zoh"}, optional
         Default ``runtime.method``.
     prewarp : float, optional
-        [rad/s]; default ``runtime.prewarp``, or the first base mode when that is unset and below half the Nyquist frequency (synth.model.law.prewarp_rule).
+        [rad/s]; default ``runtime.prewarp``, or the first base mode when that is unset and below half the Nyquist
+        frequency (synth.model.law.prewarp_rule).
     mass_input : bool, optional
         Whether the law takes its mass as a runtime input; default :func:`mass_is_input`.
         When it does, ``law.mass_free`` holds the law per unit mass.

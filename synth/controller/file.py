@@ -184,7 +184,8 @@ class ControllerFile:
 
 
 def read_json(path: str | Path) -> dict:
-    """The JSON object of the file ``path``, read within the bounds of :mod:`synth.controller.limits`; :class:`DesignError` otherwise."""
+    """The JSON object of the file ``path``, read within the bounds of :mod:`synth.controller.limits`;
+    :class:`DesignError` otherwise."""
     p = Path(path)
     data = read_bounded_json(p)
     if not isinstance(data, dict):
@@ -217,7 +218,8 @@ def validate_controller(data: dict) -> None:
 
 
 def check_schema(data: dict) -> None:
-    """Raise :class:`DesignError` unless ``data`` has a ``schema_version`` this version reads and validates against the shipped schema."""
+    """Raise :class:`DesignError` unless ``data`` has a ``schema_version`` this version reads and validates against
+    the shipped schema."""
     v = data.get("schema_version")
     major, minor = SCHEMA_VERSION.split(".")
     m = re.fullmatch(r"([0-9]+)\.([0-9]+)", v) if isinstance(v, str) else None
@@ -233,7 +235,8 @@ def _holds_no_design(data: dict) -> bool:
 
 
 def _stored_problem(stored) -> Problem | None:
-    """The file's own problem when another replaces it: None when it has none or it is not valid (nothing is checked against it)."""
+    """The file's own problem when another replaces it: None when it has none or it is not valid (nothing is checked
+    against it)."""
     if not isinstance(stored, dict):
         return None
     try:
@@ -243,7 +246,8 @@ def _stored_problem(stored) -> Problem | None:
 
 
 def load_controller(source, *, problem: Problem | dict | str | Path | None = None) -> ControllerFile:
-    """Read a ``controller.json`` (a path, its content, or a :class:`ControllerFile`) and rebuild its problem and design.
+    """Read a ``controller.json`` (a path, its content, or a :class:`ControllerFile`) and rebuild its problem and
+    design.
 
     ``problem``, when given, replaces the problem stored in the file (the
     ``prefilter`` is then not checked: it belongs to the stored problem).

@@ -107,7 +107,8 @@ def multibody_decay_rate(rig: Rig, problem: Problem, design: Design, wall: float
 
 
 def multibody_limit(rig: Rig, problem: Problem, design: Design, *, lo: float = 1e2, hi: float = 1e7, per_decade: int = 40) -> float | None:
-    """[N/m] top of the linearised rig's stable wall interval that starts at ``lo``, on a log grid refined by bisection; None when ``lo`` is unstable."""
+    """[N/m] top of the linearised rig's stable wall interval that starts at ``lo``, on a log grid refined by
+    bisection; None when ``lo`` is unstable."""
     tol = -1e-7 / problem.runtime.sample_time
     walls = np.logspace(math.log10(lo), math.log10(hi), int(math.log10(hi / lo) * per_decade) + 1)
     stable = [multibody_decay_rate(rig, problem, design, k) < tol for k in walls]

@@ -153,7 +153,8 @@ def _urdf_arm_xml(rig: Rig) -> tuple[str, list[str]]:
 
 
 def _wall_geom(rig: Rig) -> str:
-    """The wall drawn: a plate 2 cm thick behind the surface, 0.6 m along the first tangent, 0.1 m (planar) or 0.6 m across."""
+    """The wall drawn: a plate 2 cm thick behind the surface, 0.6 m along the first tangent, 0.1 m (planar) or 0.6 m
+    across."""
     n, t = rig.normal3, rig.tangents[0]
     centre = n * (rig.surface + 0.01)
     across = 0.05 if isinstance(rig.arm, PlanarArm) else 0.3

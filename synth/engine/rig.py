@@ -138,7 +138,8 @@ class Rig:
         return replace(self, wall_stiffness=float(stiffness), wall_damping=self.wall_damping if damping is None else float(damping))
 
     def joint_angles(self, along_normal: float) -> np.ndarray:
-        """[rad] the pose whose tip, relative to the base, is ``along_normal`` [m] further along the normal than at ``pose``.
+        """[rad] the pose whose tip, relative to the base, is ``along_normal`` [m] further along the normal than at
+        ``pose``.
 
         Newton's method (least-squares steps) on the arm's tip position from the contact pose.
         """

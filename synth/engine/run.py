@@ -48,7 +48,8 @@ _WARMUP_MAX = 400_000
 
 @dataclass(frozen=True)
 class EngineRun:
-    """A contact test run in MuJoCo: the one-DOF simulator's :class:`~synth.simulate.contact.Simulation` and the model."""
+    """A contact test run in MuJoCo: the one-DOF simulator's :class:`~synth.simulate.contact.Simulation` and the
+    model."""
 
     simulation: Simulation
     model_xml: str
@@ -143,7 +144,8 @@ class _Rig:
         self.contact = now
 
     def advance(self, substeps: int) -> None:
-        """``substeps`` physics steps, the wall set before each; then every derived quantity (sensors) at the new state."""
+        """``substeps`` physics steps, the wall set before each; then every derived quantity (sensors) at the new
+        state."""
         mj, model, d = self.mj, self.model, self.data
         for _ in range(substeps):
             mj.mj_step1(model, d)
@@ -168,7 +170,8 @@ class _Rig:
                 "x_b": x_b, "x": x_r + x_b, "acc": float(self.n @ self.read("base_acc"))}
 
     def settle_at(self, f0: float, x_r: float) -> None:
-        """Put the rig at rest in the static equilibrium with the wall's push ``f0`` [N] and relative position ``x_r`` [m]."""
+        """Put the rig at rest in the static equilibrium with the wall's push ``f0`` [N] and relative position
+        ``x_r`` [m]."""
         d = self.data
         for i, (_, _, k) in enumerate(self.rig.modes):
             d.qpos[i] = -f0 / k
@@ -180,9 +183,11 @@ class _Rig:
         self.mj.mj_forward(self.model, d)
 
     def normal_mass(self, tangential: str) -> float:
-        """The arm's mass along the normal [kg] at the current pose, from MuJoCo's own joint-space inertia and tip Jacobian (the arm's joints, the base held).
+        """The arm's mass along the normal [kg] at the current pose, from MuJoCo's own joint-space inertia and tip
+        Jacobian (the arm's joints, the base held).
 
-        ``tangential`` ``free``: ``1/(nᵀ J M⁻¹ Jᵀ n)``; ``held``: ``nᵀ Λ n`` with ``Λ`` the inverse of ``J M⁻¹ Jᵀ`` on the span of ``n`` and the tangents (docs/theory.md section 10).
+        ``tangential`` ``free``: ``1/(nᵀ J M⁻¹ Jᵀ n)``; ``held``: ``nᵀ Λ n`` with ``Λ`` the inverse of ``J M⁻¹ Jᵀ`` on
+        the span of ``n`` and the tangents (docs/theory.md section 10).
         """
         full = np.zeros((self.model.nv, self.model.nv))
         self.mj.mj_fullM(self.model, self.data, full)
@@ -193,7 +198,8 @@ class _Rig:
         return float(1.0 / mobility[0, 0]) if tangential == "free" else float(np.linalg.inv(mobility)[0, 0])
 
     def torques(self, force: float, tangential) -> np.ndarray:
-        """Joint torques [N m] ``Jᵀ (force n + Σ tangential_i t_i)``, ``J`` MuJoCo's tip Jacobian at the current pose; ``tangential`` one force [N] per tangent."""
+        """Joint torques [N m] ``Jᵀ (force n + Σ tangential_i t_i)``, ``J`` MuJoCo's tip Jacobian at the current
+        pose; ``tangential`` one force [N] per tangent."""
         self.mj.mj_jacSite(self.model, self.data, self._jac, None, self.tip)
         return self._jac[:, self.nb :].T @ (force * self.n + np.asarray(tangential) @ self.t)
 
@@ -307,7 +313,8 @@ def engine_run(
 
 
 def _law_at_pose(plant, designs, rig: Rig, law_mass: str | None):
-    """The plant and designs of the law as it runs at the rig's pose: where it takes the pose's mass, built with ``m_n`` there (gains scaled); else the nominal model."""
+    """The plant and designs of the law as it runs at the rig's pose: where it takes the pose's mass, built with
+    ``m_n`` there (gains scaled); else the nominal model."""
     if law_mass is None:
         return plant.nominal, designs
     m = rig.normal_mass(law_mass)

@@ -129,7 +129,8 @@ def _limits(designs, note) -> dict:
 
 
 def seed_runs(out: str | Path = "results/engine", *, parts=("experiments", "limits"), problems=tuple(PROBLEMS), note=print) -> dict:
-    """Run ``parts`` (see the module docstring) for ``problems`` (keys of :data:`PROBLEMS`) into ``out``; returns the numbers.
+    """Run ``parts`` (see the module docstring) for ``problems`` (keys of :data:`PROBLEMS`) into ``out``; returns the
+    numbers.
 
     Rows of other problems already in ``OUT/engine-<part>.json`` are kept.
     """

@@ -277,7 +277,8 @@ def _mass_block(disc: dict) -> list[str]:
 def _synth_block(
     data: dict, name: str, stamp: str, ok: bool, reasons: tuple[str, ...], coeff: float, axis: str
 ) -> list[str]:
-    """The ``synth_controller`` parameters: the exported sampled law's settings and its filter chains, for a custom controller."""
+    """The ``synth_controller`` parameters: the exported sampled law's settings and its filter chains, for a custom
+    controller."""
     disc = data["discrete"]
     return [
         "# The exported sampled law, for a custom controller (SI units):",
@@ -670,7 +671,8 @@ def _refuse_bad(params, stamp: str, theirs) -> None:
 
 
 def _sampling(data: dict) -> dict:
-    """Sample time [s] and delay [samples]: the ``discrete`` section, or for the stock law (which has none) ``problem.runtime``."""
+    """Sample time [s] and delay [samples]: the ``discrete`` section, or for the stock law (which has none)
+    ``problem.runtime``."""
     disc = data.get("discrete")
     if isinstance(disc, dict) and disc:
         return disc

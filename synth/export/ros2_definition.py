@@ -135,7 +135,8 @@ _PY = {"string": str, "double": float, "bool": bool, "int": int}
 
 @dataclass(frozen=True)
 class Issue:
-    """Why a parameter file would be refused: the parameter, the kind (missing, empty, unknown, type, size, bounds), the text."""
+    """Why a parameter file would be refused: the parameter, the kind (missing, empty, unknown, type, size, bounds),
+    the text."""
 
     name: str
     kind: str

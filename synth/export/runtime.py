@@ -106,7 +106,8 @@ def usable_mass(mass: float, last: float, mass_range: tuple[float, float]) -> tu
 
 
 def _mass_settings(nominal_mass, mass_range) -> tuple[float | None, tuple[float, float] | None]:
-    """``(nominal_mass, mass_range)`` checked: both None, or a positive finite mass [kg] inside a positive finite ``(min, max)``."""
+    """``(nominal_mass, mass_range)`` checked: both None, or a positive finite mass [kg] inside a positive finite
+    ``(min, max)``."""
     if nominal_mass is None and mass_range is None:
         return None, None
     try:
@@ -119,7 +120,8 @@ def _mass_settings(nominal_mass, mass_range) -> tuple[float | None, tuple[float,
 
 
 def limit_command(u: float, last: float, output_limit: float | None, rate_step: float | None) -> tuple[float, int]:
-    """``u`` [N] cut to ``[-output_limit, output_limit]``, then to ``last +- rate_step``; returns it and the ``LIMITED_*`` bits.
+    """``u`` [N] cut to ``[-output_limit, output_limit]``, then to ``last +- rate_step``; returns it and the
+    ``LIMITED_*`` bits.
 
     ``rate_step`` [N] is ``rate_limit * sample_time``; None means no bound. The
     order of operations is the exported C code's.
@@ -356,7 +358,8 @@ class Controller:
         self.mass_flag = 0
 
     def _mass_of(self, mass) -> float | None:
-        """The mass [kg] this sample runs with (None for a fixed-mass law); sets :attr:`mass_flag` for a refused reading."""
+        """The mass [kg] this sample runs with (None for a fixed-mass law); sets :attr:`mass_flag` for a refused
+        reading."""
         if self.mass_range is None or self.mass is None:
             return None
         m, bits = usable_mass(_reading(mass), self.mass, self.mass_range)
@@ -424,7 +427,8 @@ class Controller:
         return u
 
     def run(self, f_e, x_rel, v_rel, x_set=None, mass=None) -> list[float]:
-        """:meth:`step` over sequences of equal length (``x_set`` default 0, ``mass`` [kg] for a law that takes it); returns the commands [N]."""
+        """:meth:`step` over sequences of equal length (``x_set`` default 0, ``mass`` [kg] for a law that takes it);
+        returns the commands [N]."""
         n = len(f_e)
         xs = [0.0] * n if x_set is None else x_set
         ms = [None] * n if mass is None else mass

@@ -125,14 +125,16 @@ class StockServo:
         self.last = 0.0
 
     def settle(self, f_e: float, x_rel: float, x_set: float, force: float) -> None:
-        """Put the state at rest: the filter at ``f_e`` [N], no velocity, the offset that makes the command ``force`` [N]."""
+        """Put the state at rest: the filter at ``f_e`` [N], no velocity, the offset that makes the command ``force``
+        [N]."""
         self.update.reset()
         self.update.f = f_e
         self.update.p = force / self.kp + x_rel - x_set
         self.last = limit_command(force, 0.0, self.output_limit, None)[0]
 
     def step(self, f_e: float, x_rel: float, v_rel: float, x_set: float = 0.0, mass: float | None = None) -> float:
-        """One sample: the measured force [N], relative position [m] and velocity [m/s], the set-point [m]; returns F [N]."""
+        """One sample: the measured force [N], relative position [m] and velocity [m/s], the set-point [m]; returns F
+        [N]."""
         p, v = self.update.step(f_e, x_rel - x_set)
         force, _ = limit_command(self.kp * (x_set + p - x_rel) + self.kd * (v - v_rel), self.last, self.output_limit, self.rate_step)
         self.last = force

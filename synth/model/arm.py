@@ -237,7 +237,8 @@ class UrdfArm:
 
     @property
     def pinocchio_model(self) -> Any:
-        """The arm's ``pinocchio.Model`` (read it; do not change it), e.g. for building an engine's model from its joints and inertias."""
+        """The arm's ``pinocchio.Model`` (read it; do not change it), e.g. for building an engine's model from its
+        joints and inertias."""
         return self._model
 
     @property

@@ -23,12 +23,14 @@ __all__ = ["mass_state_space", "mass_state_spaces", "measured", "plant_rates", "
 
 
 def wall_push(y, wall_stiffness, wall_damping: float):
-    """The linear wall's push ``k_e X + b_e V`` [N] at the state ``y`` (columns of states allowed, each with its own ``k_e`` [N/m])."""
+    """The linear wall's push ``k_e X + b_e V`` [N] at the state ``y`` (columns of states allowed, each with its own
+    ``k_e`` [N/m])."""
     return wall_stiffness * y[0] + wall_damping * y[1]
 
 
 def plant_rates(y, force, push, mass: float, modes: np.ndarray) -> np.ndarray:
-    """``y'`` of the plant of mass ``mass`` [kg] on ``modes`` (rows ``(m_i, b_i, k_i)``) under ``force`` and the wall's ``push`` [N]."""
+    """``y'`` of the plant of mass ``mass`` [kg] on ``modes`` (rows ``(m_i, b_i, k_i)``) under ``force`` and the
+    wall's ``push`` [N]."""
     y = np.asarray(y, dtype=float)
     dy = np.empty_like(y[: 2 + 2 * len(modes)])
     dy[0] = y[1]
@@ -49,12 +51,14 @@ def measured(y, n_modes: int):
 
 
 def plant_state_space(plant: Plant, modes: np.ndarray, wall_stiffness: float, wall_damping: float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The plant of mass ``plant.mp`` [kg] in contact with a linear wall, ``x' = A x + B F``, ``y = C x`` (:func:`mass_state_space`)."""
+    """The plant of mass ``plant.mp`` [kg] in contact with a linear wall, ``x' = A x + B F``, ``y = C x``
+    (:func:`mass_state_space`)."""
     return mass_state_space(plant.mp, modes, wall_stiffness, wall_damping)
 
 
 def mass_state_space(mass: float, modes: np.ndarray, wall_stiffness: float, wall_damping: float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The plant of mass ``mass`` [kg] on the base ``modes`` in contact with a linear wall, ``x' = A x + B F``, ``y = C x``.
+    """The plant of mass ``mass`` [kg] on the base ``modes`` in contact with a linear wall, ``x' = A x + B F``, ``y = C
+    x``.
 
     Outputs ``y = (X_r, V_r, F_e)``: measured relative position [m] and velocity
     [m/s], and the contact force ``F_e = -k_e X - b_e V`` [N]. Column ``i`` of ``A``
@@ -66,7 +70,8 @@ def mass_state_space(mass: float, modes: np.ndarray, wall_stiffness: float, wall
 
 
 def mass_state_spaces(mass: float, modes: np.ndarray, walls: np.ndarray, wall_damping: float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """:func:`mass_state_space` against each wall of ``walls`` [N/m] at once: ``A`` ``(k, n, n)``, ``B`` ``(n, 1)``, ``C`` ``(k, 3, n)``.
+    """:func:`mass_state_space` against each wall of ``walls`` [N/m] at once: ``A`` ``(k, n, n)``, ``B`` ``(n, 1)``,
+    ``C`` ``(k, 3, n)``.
 
     The unit states of every wall side by side, one pass of the equations; each
     wall's matrices are the bits of its own :func:`mass_state_space`.

@@ -88,7 +88,8 @@ class Design:
             object.__setattr__(self, name, value)
 
     def scaled_gains(self, factor: float) -> "Design":
-        """The same design with servo gains ``factor kp``, ``factor kd`` (the law at another mass when it follows the mass)."""
+        """The same design with servo gains ``factor kp``, ``factor kd`` (the law at another mass when it follows the
+        mass)."""
         if factor == 1.0:
             return self
         return Design(self.scheme, self.kp * factor, self.kd * factor, self.sections, self.alpha, self.structure, described=self.described)
@@ -106,7 +107,8 @@ class Design:
 
     @staticmethod
     def of_structure(scheme: str, structure: str, values=(), *, kp: float = 0.0, kd: float = 0.0, alpha: float | None = None) -> "Design":
-        """Design with Q of ``structure`` from each section's natural ``values`` (:func:`synth.model.filters.structure_kinds`).
+        """Design with Q of ``structure`` from each section's natural ``values``
+        (:func:`synth.model.filters.structure_kinds`).
 
         ``lag``/``lead_lag`` take ``(tau1, tau2)`` [s] per section (as :meth:`lag`);
         ``notch`` ``(w, zeta_num, zeta_den)``; ``rational`` ``(w_num, zeta_num, w_den,
@@ -122,6 +124,7 @@ class Design:
 
     @staticmethod
     def from_alpha(plant: Plant, alpha: float, taus=(), structure: str = "lag") -> "Design":
-        """Position-scheme design with the servo of eq. 3.57 at scale ``alpha`` and Q of ``structure`` (see :meth:`of_structure`)."""
+        """Position-scheme design with the servo of eq. 3.57 at scale ``alpha`` and Q of ``structure`` (see
+        :meth:`of_structure`)."""
         kp, kd = servo_gains(plant, alpha)
         return Design.of_structure(Scheme.POSITION, structure, taus, kp=kp, kd=kd, alpha=float(alpha))

@@ -58,7 +58,8 @@ __all__ = [
 
 
 def force_path(plant: Plant, design: Design) -> tuple[np.ndarray, np.ndarray]:
-    """Numerator and denominator of the biproper force-path block ``H(s)`` (:func:`synth.model.loop.force_path_polys`)."""
+    """Numerator and denominator of the biproper force-path block ``H(s)``
+    (:func:`synth.model.loop.force_path_polys`)."""
     return force_path_polys(plant, design)
 
 
@@ -191,7 +192,8 @@ def discrete_law(
 
 
 def runtime_law(plant: Plant, design: Design, runtime) -> DiscreteLaw | StockLaw:
-    """:func:`discrete_law` at the settings of ``runtime`` (a :class:`synth.problem.spec.Runtime`), its force filter included.
+    """:func:`discrete_law` at the settings of ``runtime`` (a :class:`synth.problem.spec.Runtime`), its force filter
+    included.
 
     A stock design (:class:`synth.model.stock_law.StockDesign`) gives its :class:`~synth.model.stock_law.StockLaw`.
     """

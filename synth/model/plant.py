@@ -34,9 +34,11 @@ class Plant:
     gamma: float
     #: time constant [s] of the force sensor's smoothing in continuous time, ``1/(tau_f s + 1)`` ahead of H (0: none)
     tau_f: float = 0.0
-    #: the plant's mass [kg] when it differs from ``m``, the mass the law is built with (docs/theory.md section 9); None: the same
+    #: the plant's mass [kg] when it differs from ``m``, the mass the law is built with (docs/theory.md section 9);
+    #: None: the same
     m_plant: float | None = None
-    #: ``(min, max)`` of the plant's mass [kg] when only a range is known (``manipulator.mass: {min, max}``); None: the plant is ``mp``
+    #: ``(min, max)`` of the plant's mass [kg] when only a range is known (``manipulator.mass: {min, max}``); None: the
+    #: plant is ``mp``
     mass_range: tuple[float, float] | None = None
     #: the ``(law mass, plant mass)`` pairs [kg] the criteria hold at, each with every base model
     #: (an arm's poses, the ends and centre of a mass range); empty: the one pair ``(m, mp)``
@@ -49,7 +51,8 @@ class Plant:
 
     @property
     def general(self) -> bool:
-        """True when the loop needs the general form of ``(c, delta)``: a force filter, or a plant mass other than the law's (in any mass model)."""
+        """True when the loop needs the general form of ``(c, delta)``: a force filter, or a plant mass other than
+        the law's (in any mass model)."""
         return self.tau_f > 0.0 or any(law != mp for law, mp in self.mass_pairs)
 
     @property
@@ -68,7 +71,8 @@ class Plant:
 
     @property
     def nominal(self) -> "Plant":
-        """The one model a time-domain run uses: an arm's first design pose (a box's centre), the law's own mass for a mass range, else this plant."""
+        """The one model a time-domain run uses: an arm's first design pose (a box's centre), the law's own mass for
+        a mass range, else this plant."""
         if not self.mass_models:
             return self
         if self.mass_checks:
@@ -76,7 +80,8 @@ class Plant:
         return self.at_masses(self.m, self.m)
 
     def gain_scale(self, law: float) -> float:
-        """The law's servo gains at law mass ``law`` [kg] relative to the design's: ``law/m`` when the law follows the mass, else 1."""
+        """The law's servo gains at law mass ``law`` [kg] relative to the design's: ``law/m`` when the law follows
+        the mass, else 1."""
         return law / self.m if self.law_follows_mass else 1.0
 
     def models(self) -> list[tuple["Plant", np.ndarray]]:
@@ -102,7 +107,8 @@ class Plant:
         return replace(self, m_plant=None if mass == self.m else float(mass))
 
     def check_pairs(self, points: int = 2) -> tuple[tuple[float, float], ...]:
-        """The ``(law mass, plant mass)`` pairs [kg] the judge checks: :attr:`mass_checks`; or ``points`` log-spaced plant masses across ``mass_range`` (its ends included); else :attr:`mass_pairs`."""
+        """The ``(law mass, plant mass)`` pairs [kg] the judge checks: :attr:`mass_checks`; or ``points`` log-spaced
+        plant masses across ``mass_range`` (its ends included); else :attr:`mass_pairs`."""
         if self.mass_checks:
             return self.mass_checks
         if self.mass_range is None or self.mass_range[0] == self.mass_range[1]:
@@ -158,7 +164,8 @@ MASS_CHECKS = 5
 
 
 def _arm_plant(problem: Problem, common: dict, checks: bool) -> Plant:
-    """The plant of an ``arm``: one mass model a design pose, the check poses the judge's (docs/theory.md section 10)."""
+    """The plant of an ``arm``: one mass model a design pose, the check poses the judge's (docs/theory.md section
+    10)."""
     from synth.model.arm import arm_masses
 
     am = arm_masses(problem.manipulator)
@@ -176,7 +183,8 @@ def _arm_plant(problem: Problem, common: dict, checks: bool) -> Plant:
 
 
 def arm_check_list(problem: Problem) -> tuple[np.ndarray, np.ndarray]:
-    """The poses [rad] and masses along the normal [kg] of an arm problem's judge, in the order of :attr:`Plant.mass_checks`.
+    """The poses [rad] and masses along the normal [kg] of an arm problem's judge, in the order of
+    :attr:`Plant.mass_checks`.
 
     The design poses, then the check poses whose mass is not among theirs.
     """
@@ -193,7 +201,8 @@ def _check_list(am) -> tuple[np.ndarray, np.ndarray]:
 
 
 def filter_time_constant(coefficient: float, sample_time: float) -> float:
-    """``tau = -Ts/ln(1 - c)`` [s]: the continuous lag ``1/(tau s + 1)`` equivalent to the force sensor's smoothing ``c z/(z - (1 - c))`` (0 for ``c = 1``)."""
+    """``tau = -Ts/ln(1 - c)`` [s]: the continuous lag ``1/(tau s + 1)`` equivalent to the force sensor's smoothing
+    ``c z/(z - (1 - c))`` (0 for ``c = 1``)."""
     return 0.0 if coefficient >= 1.0 else -sample_time / math.log1p(-coefficient)
 
 

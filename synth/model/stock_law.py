@@ -208,7 +208,8 @@ class StockLaw:
         return stock_update_matrices(self.design)
 
     def step(self, state: tuple[float, float, float], x: float, v_rel: float, force: float) -> tuple[tuple[float, float, float], float]:
-        """One update: ``state = (f, v, p)`` of the last one, ``x`` the measured displacement [m], ``v_rel`` [m/s], ``force`` F_e [N].
+        """One update: ``state = (f, v, p)`` of the last one, ``x`` the measured displacement [m], ``v_rel`` [m/s],
+        ``force`` F_e [N].
 
         Returns the new state and the servo's force ``kp (p - x) + kd (v - v_rel)`` [N].
         """

@@ -125,7 +125,8 @@ class Report:
 
 
 def _grid(problem, plant) -> np.ndarray:
-    """[rad/s] The report's frequency grid: the problem's, widened to a decade below and 20 times above the first base mode."""
+    """[rad/s] The report's frequency grid: the problem's, widened to a decade below and 20 times above the first
+    base mode."""
     lo = min(problem.grid.w_min, 0.1 * plant.first_mode)
     hi = max(problem.grid.w_max, 20.0 * plant.first_mode)
     return np.geomspace(lo, hi, 3000)
@@ -308,7 +309,8 @@ def write_report(source, out: str | Path | None = None, *, progress=None, simula
 
 
 def _mass_text(man) -> str:
-    """``10 kg``, or the range and the law's mass when the arm's mass is a range; for an arm its masses along the normal over its poses."""
+    """``10 kg``, or the range and the law's mass when the arm's mass is a range; for an arm its masses along the
+    normal over its poses."""
     if getattr(man, "arm", None) is not None:
         from synth.model.arm import arm_masses
 

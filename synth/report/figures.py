@@ -47,7 +47,8 @@ def bode(plant, designs, w) -> bytes:
 
 
 def wall_marks(report) -> list[tuple[float, float]]:
-    """``(k_e, -1/k_e)`` [N/m, m/N] at the edges of every wall interval the sampled loop loses (``report``: a :class:`synth.criteria.sampled.SampledReport`)."""
+    """``(k_e, -1/k_e)`` [N/m, m/N] at the edges of every wall interval the sampled loop loses (``report``: a
+    :class:`synth.criteria.sampled.SampledReport`)."""
     edges = sorted({float(k) for pair in report.unstable_walls for k in pair})
     return [(k, -1.0 / k) for k in edges]
 
@@ -59,7 +60,8 @@ def _decade_marks(w: np.ndarray) -> np.ndarray:
 
 
 def nyquist(plant, design, w, sampled) -> tuple[bytes, list]:
-    """Nyquist of ``T`` per scenario with decade marks, arrows along increasing ``w``, the crossings and ``-1/k_e`` of the walls ``sampled`` loses; returns the PNG and the crossings ``(scenario, Crossing)``."""
+    """Nyquist of ``T`` per scenario with decade marks, arrows along increasing ``w``, the crossings and ``-1/k_e``
+    of the walls ``sampled`` loses; returns the PNG and the crossings ``(scenario, Crossing)``."""
     fd = frequency_data(plant, design, w)
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(7, 5.5), constrained_layout=True)
@@ -116,7 +118,8 @@ def _wall_inset(ax, T, marks) -> None:
 
 
 def block_bode(name: str, cont, disc, w, sample_time: float) -> bytes:
-    """Bode of a continuous block ``cont`` (control.TransferFunction) against its sections ``disc`` run at ``sample_time``."""
+    """Bode of a continuous block ``cont`` (control.TransferFunction) against its sections ``disc`` run at
+    ``sample_time``."""
     plt = pyplot()
     nyquist = np.pi / sample_time
     if w[-1] < nyquist:  # up to the Nyquist frequency, where H(z) and H(s) part
@@ -180,7 +183,8 @@ def step(plant, designs) -> tuple[bytes, list]:
 
 
 def walls_figure(reports, wall_range):
-    """The matplotlib figure of the walls each ``(label, SampledReport)`` holds (green) and loses (red), log axis over ``wall_range`` [N/m]."""
+    """The matplotlib figure of the walls each ``(label, SampledReport)`` holds (green) and loses (red), log axis
+    over ``wall_range`` [N/m]."""
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(8, 0.8 + 0.6 * len(reports)), constrained_layout=True)
     for i, (_label, rep) in enumerate(reports):

@@ -49,7 +49,8 @@ def contact_run(problem, design, *, use_q=True, q_on_time=None, windows=()):
 
 
 def force_rig_runs(fp: Problem, tick=_quiet) -> tuple[dict, dict]:
-    """Figures 4.5 (no Q), 4.6 (Q switched on at 1 s) and 4.7 (Q from the start, a 2 mm step at 1 s) on the force-based rig ``fp``; ``tick(note)`` after each."""
+    """Figures 4.5 (no Q), 4.6 (Q switched on at 1 s) and 4.7 (Q from the start, a 2 mm step at 1 s) on the
+    force-based rig ``fp``; ``tick(note)`` after each."""
     files, numbers = {}, {}
     fh = hand_design(plant_of(fp), fp)
     e = fp.experiment
@@ -73,7 +74,8 @@ def force_rig_runs(fp: Problem, tick=_quiet) -> tuple[dict, dict]:
 
 
 def position_rig_runs(pp: Problem, tick=_quiet) -> tuple[dict, dict]:
-    """Figures 4.8 (no Q until 6.2 s, the step at 1 s) and 4.9 (Q from the start) on the position-based rig ``pp``; ``tick(note)`` after each."""
+    """Figures 4.8 (no Q until 6.2 s, the step at 1 s) and 4.9 (Q from the start) on the position-based rig ``pp``;
+    ``tick(note)`` after each."""
     files, numbers = {}, {}
     ph = hand_design(plant_of(pp), pp)
     s8, numbers["fig4_8"] = contact_run(pp, ph, q_on_time=6.2, windows=((0.0, 1.0), (1.0, 6.2), (9.0, 10.0)))
@@ -86,7 +88,8 @@ def position_rig_runs(pp: Problem, tick=_quiet) -> tuple[dict, dict]:
 
 
 def seed_example_runs(hand) -> tuple[bytes, dict]:
-    """The chapter-3 example with its hand design ``hand`` against a 1e3 N/m wall: no Q, Q switched on at 3 s, Q from the start."""
+    """The chapter-3 example with its hand design ``hand`` against a 1e3 N/m wall: no Q, Q switched on at 3 s, Q from
+    the start."""
     se = load_problem({**SEED_EXAMPLE, "experiment": dict(SEED_EXAMPLE_EXPERIMENT)})
     runs, numbers = [], {}
     for key, label, kw in (("no_q", "no Q", {"use_q": False}), ("q_on", "Q switched on at 3 s", {"q_on_time": 3.0}), ("q", "Q from the start", {})):
@@ -99,7 +102,8 @@ def seed_example_runs(hand) -> tuple[bytes, dict]:
 
 
 def rightmost_poles(cases) -> dict:
-    """Per ``(key, problem, hand design, wall [N/m])``: the growth rate [1/s] of the linear loop's rightmost pole without and with Q."""
+    """Per ``(key, problem, hand design, wall [N/m])``: the growth rate [1/s] of the linear loop's rightmost pole
+    without and with Q."""
     poles = {}
     for key, prob, d, wall in cases:
         pl = plant_of(prob)

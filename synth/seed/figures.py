@@ -1,4 +1,5 @@
-"""The seed's chapter-3 figures (3.11-3.16) and synth's designs beside the hand designs, each with the numbers behind it.
+"""The seed's chapter-3 figures (3.11-3.16) and synth's designs beside the hand designs, each with the numbers behind
+it.
 
 Each function returns the PNG bytes and a dictionary of the figure's numbers (for
 ``numbers.json``). The example is :data:`synth.seed.rig.SEED_EXAMPLE`; frequencies in
@@ -216,7 +217,8 @@ def fig3_16(plant, hand, best):
 
 
 def designs_figure(cases, best_of) -> bytes:
-    """Per problem of ``cases`` (``(key, Problem)``): the (3.55) ratio and ``|T/G_d - 1|`` of no Q, the hand Q and ``best_of[key]``."""
+    """Per problem of ``cases`` (``(key, Problem)``): the (3.55) ratio and ``|T/G_d - 1|`` of no Q, the hand Q and
+    ``best_of[key]``."""
     plt = pyplot()
     w = np.geomspace(0.1, 1000.0, 3001)
     fig, axes = plt.subplots(len(cases), 2, figsize=(11, 3.0 * len(cases)), constrained_layout=True)

@@ -72,7 +72,8 @@ def rightmost_pole(plant, modes, design, wall):
 
 
 def sampled_numbers(plant, design, runtime):
-    """The sampled loop's walls (:func:`synth.criteria.sampled.check_sampled`): its stable range, intervals and summary."""
+    """The sampled loop's walls (:func:`synth.criteria.sampled.check_sampled`): its stable range, intervals and
+    summary."""
     rep = check_sampled(plant, design, runtime)
     swr = rep.stable_wall_range
     return {
@@ -84,7 +85,8 @@ def sampled_numbers(plant, design, runtime):
 
 
 def design_numbers(problem, plant, design):
-    """A design's gains, sections, objective ``J``, (3.55) ratio, crossings, continuous unstable walls and its sampled loop at the runtime."""
+    """A design's gains, sections, objective ``J``, (3.55) ratio, crossings, continuous unstable walls and its
+    sampled loop at the runtime."""
     cert = certify(plant, design, w_min=problem.grid.w_min, w_max=problem.grid.w_max)
     sc = cert.scenarios[0]
     return {

@@ -115,7 +115,8 @@ def hand_design(plant, problem):
 
 
 def rig_experiment(scheme: str) -> dict:
-    """The experiment of the rig's contact tests under ``scheme``: the wall :data:`RIG_WALL`, the set-point's start and step."""
+    """The experiment of the rig's contact tests under ``scheme``: the wall :data:`RIG_WALL`, the set-point's start
+    and step."""
     if scheme == Scheme.FORCE:
         # touch the wall with a small set-point inside it; the step at 0.2 s is the disturbance that starts the test
         return {"wall_stiffness": RIG_WALL, "initial_penetration": 0.002, "step": 0.001, "step_time": 0.2, "duration": 5.0}

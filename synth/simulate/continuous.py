@@ -79,7 +79,8 @@ class _Controlled:
 
 
 def run_continuous(setup: RunSetup, *, progress=None) -> tuple[list, int]:
-    """Run the contact test of ``setup`` with the continuous controller; returns the recorded rows and the contact losses.
+    """Run the contact test of ``setup`` with the continuous controller; returns the recorded rows and the contact
+    losses.
 
     ``progress(t)``, when given, is called with the time [s] the integrator evaluates.
     """

@@ -39,7 +39,8 @@ def _at_rest(reals, f0: float) -> list[np.ndarray]:
 
 
 class _Realised:
-    """The force paths as the state spaces of :func:`synth.criteria.sampled.law_realisation`, the active command limited."""
+    """The force paths as the state spaces of :func:`synth.criteria.sampled.law_realisation`, the active command
+    limited."""
 
     def __init__(self, laws, setup: RunSetup):
         rt = setup.problem.runtime

@@ -1,4 +1,5 @@
-"""What the continuous and the sampled contact tests share: the plant against the wall, its contact events, the run's set-up, the summary and the files.
+"""What the continuous and the sampled contact tests share: the plant against the wall, its contact events, the run's
+set-up, the summary and the files.
 
 Geometry and signs: ``X`` [m] is the end-effector position along the wall
 normal, the wall surface at ``X = 0`` and the wall filling ``X > 0``. The wall
@@ -279,7 +280,8 @@ class RunSetup:
 
 
 def implied_steps(setup: RunSetup) -> tuple[float, float, str]:
-    """The integrator steps the contact test of ``setup`` will need: ``(steps, rate [rad/s], the field that sets the rate)``.
+    """The integrator steps the contact test of ``setup`` will need: ``(steps, rate [rad/s], the field that sets the
+    rate)``.
 
     The explicit integrator resolves the fastest motion of the loop in contact, at
     :data:`synth.limits.SIM_STEPS_PER_PERIOD` steps per period (measured on the seed

@@ -121,7 +121,8 @@ def _at(problem: Problem, sample_time: float, wall_max: float) -> Problem:
 
 
 def suggestions(problem: Problem, sample_time: float, wall_max: float) -> str:
-    """What to try when no design holds walls up to ``wall_max`` [N/m] at ``sample_time`` [s]: a higher order, a shorter sample time, a lower servo scale."""
+    """What to try when no design holds walls up to ``wall_max`` [N/m] at ``sample_time`` [s]: a higher order, a
+    shorter sample time, a lower servo scale."""
     f = problem.filter
     higher = f"order: {f.order + 1}" if f.structure == Structure.RATIONAL else f"sections: {f.sections + 1}" if f.structure in ("lag", "lead_lag", "notch") else "structure: rational"
     alpha = ""
@@ -193,7 +194,8 @@ def tradeoff(
 
 
 def _point(prob: Problem, start, continuous):
-    """The best verified synthesis of one point: from ``start``, the continuous optimum, a multi-start, the SLSQP backend; refined while that lowers ``J`` (:func:`_polished`)."""
+    """The best verified synthesis of one point: from ``start``, the continuous optimum, a multi-start, the SLSQP
+    backend; refined while that lowers ``J`` (:func:`_polished`)."""
     res = synthesize(prob, start=start, starts=1) if start is not None else synthesize(prob, starts=1)
     fallbacks = []
     if start is not continuous.design and continuous.design is not None:
@@ -226,7 +228,8 @@ def _polished(prob: Problem, res, rounds: int = 6):
 
 
 def _monotone(problem: Problem, row: list[TradeoffPoint]) -> list[TradeoffPoint]:
-    """The row with each point replaced by the next stiffer one's design when that holds here and is better: a design holding the wider range holds the narrower one too."""
+    """The row with each point replaced by the next stiffer one's design when that holds here and is better: a design
+    holding the wider range holds the narrower one too."""
     row = list(row)
     for i in range(len(row) - 2, -1, -1):
         nxt = row[i + 1]

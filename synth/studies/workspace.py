@@ -1,4 +1,5 @@
-"""The seed's rig over its workspace: the mass along the normal, the best design and its wall limit at each pose, and two designs tried at every pose.
+"""The seed's rig over its workspace: the mass along the normal, the best design and its wall limit at each pose, and
+two designs tried at every pose.
 
 ``python -m synth.studies.workspace results/workspace`` runs, for each scheme, the problems
 ``problems/rig-arm-{scheme}.yaml`` (the contact pose) and
@@ -44,7 +45,8 @@ def at_pose(problem: Problem, pose) -> Problem:
 
 
 def tried_at(problem: Problem, design: Design, pose) -> tuple[str, float | None]:
-    """The verdict's status and the wall limit [N/m] of ``design`` (made for ``problem``) run at the one pose ``pose`` [rad].
+    """The verdict's status and the wall limit [N/m] of ``design`` (made for ``problem``) run at the one pose ``pose``
+    [rad].
 
     Where the law follows the pose its servo gains scale with the mass there, as the exported
     law does at run time (``kp = m kp_a``).

@@ -51,7 +51,8 @@ def check_seconds(seconds, what: str = "time_limit") -> float | None:
 
 @contextlib.contextmanager
 def time_limit(seconds: float | None) -> Iterator[Budget | None]:
-    """Run the block with the search limited to ``seconds`` [s] (None: no limit); yields the :class:`Budget` (or None)."""
+    """Run the block with the search limited to ``seconds`` [s] (None: no limit); yields the :class:`Budget` (or
+    None)."""
     seconds = check_seconds(seconds)
     if seconds is None:
         yield None

@@ -31,11 +31,13 @@ class Context:
     w_obj: np.ndarray
     scale_obj: np.ndarray
     obj_kind: str
-    #: values computed once from this context's data, some per design (``cache``): pure functions, never the state of a solve
+    #: values computed once from this context's data, some per design (``cache``): pure functions, never the state of a
+    #: solve
     memo: dict = field(default_factory=dict, compare=False, repr=False)
 
     def cache(self, key, make):
-        """``make()`` computed once per context and ``key``: the bound no filter beats, packed model factors, discretised walls, the sampled check of a design, the global search of the ``scipy`` backend."""
+        """``make()`` computed once per context and ``key``: the bound no filter beats, packed model factors,
+        discretised walls, the sampled check of a design, the global search of the ``scipy`` backend."""
         if key not in self.memo:
             self.memo[key] = make()
         return self.memo[key]

@@ -63,8 +63,9 @@ def wall_continuation(problem: Problem, plant: Plant, grid: np.ndarray, backend:
     The continuous optimum is found with IPOPT's continuous NLP (the sampled build with
     every slot open evaluates its rows all the same: with a mass range, 240 of them, it took
     763 of 1 078 s of a run), ``_CONTINUATION_PER_DECADE``
-    stages per decade; the stages a stage's design already holds (:func:`_held_to`) are skipped. Returns the last stage's :class:`~synth.synthesis.exchange.Refined`,
-    or None when the continuous problem has no verified design to start from.
+    stages per decade; the stages a stage's design already holds (:func:`_held_to`) are skipped. Returns the last
+    stage's :class:`~synth.synthesis.exchange.Refined`, or None when the continuous problem has no verified design to
+    start from.
     """
     free = _with_walls(problem, None)
     x, design, cert, iters = best_of_starts(context_of(free, plant), grid, IpoptBackend(), starts)
@@ -88,7 +89,8 @@ def wall_continuation(problem: Problem, plant: Plant, grid: np.ndarray, backend:
             progress(i, stages.size, f"wall continuation to {stages[i - 1]:.3g} N/m")
     out = refine(ctx, x, grid, backend)
     if not _verified(ctx, out) and not expired():
-        # near the edge of feasibility the last step can fail from the last stage and hold after one more: the top wall as a stage, then refine again
+        # near the edge of feasibility the last step can fail from the last stage and hold after one more: the top wall
+        # as a stage, then refine again
         retry = refine(ctx, _stage_step(problem, plant, hi, x, grid, backend), grid, backend)
         out = retry if _verified(ctx, retry) else out
     if progress is not None:
@@ -102,7 +104,8 @@ def _verified(ctx, refined: Refined) -> bool:
 
 
 def _held_to(ctx, x: np.ndarray) -> float:
-    """The stiffest wall [N/m] of the required range's scan up to which the design at ``x`` decays as a stage asks (its low end when it fails there)."""
+    """The stiffest wall [N/m] of the required range's scan up to which the design at ``x`` decays as a stage asks
+    (its low end when it fails there)."""
     scan = wall_scan(ctx.problem)
     bad = np.flatnonzero(decay_on_walls(ctx, ctx.design(x), scan) >= SIGMA_MIN * 0.5)
     return float(scan[max(bad[0] - 1, 0)] if bad.size else scan[-1])

@@ -72,7 +72,8 @@ def scan(ctx: Context, grid: np.ndarray):
 
 @dataclass(frozen=True)
 class _ScanData:
-    """What :func:`evaluate` needs that no design changes: subsampled frequencies [rad/s] and, per base model, the model's factors.
+    """What :func:`evaluate` needs that no design changes: subsampled frequencies [rad/s] and, per base model, the
+    model's factors.
 
     The factors are :func:`synth.model.loop.terms` as complex NumPy rows (one
     frequency a column), so that the model's functions run in NumPy's complex
@@ -109,7 +110,8 @@ def _scan_data(ctx: Context, grid: np.ndarray) -> _ScanData:
 
 
 def _cascade(sections, w: np.ndarray, rows: int) -> tuple[np.ndarray, np.ndarray]:
-    """Numerator and denominator of the cascade ``sections`` (coefficient columns of ``rows`` candidates) at ``s = j w``, complex arrays (candidate, frequency)."""
+    """Numerator and denominator of the cascade ``sections`` (coefficient columns of ``rows`` candidates) at ``s = j
+    w``, complex arrays (candidate, frequency)."""
     s = 1j * w[None, :]
     n = d = None
     for num, den in sections:
@@ -136,7 +138,8 @@ def _horner(coeffs, s: np.ndarray) -> np.ndarray:
 
 
 def _violation(ctx: Context, t: Terms, c: np.ndarray, d: np.ndarray, pl) -> np.ndarray:
-    """The criterion's violation of one model ``pl`` (complex arrays): (3.55) ratio - target, or the crossing measure; with passivity the larger."""
+    """The criterion's violation of one model ``pl`` (complex arrays): (3.55) ratio - target, or the crossing
+    measure; with passivity the larger."""
     rob = ctx.problem.robustness
     if rob.phase == Phase.UNKNOWN:
         v = pl.gamma * np.abs(d) / np.maximum(phase_radius(c), _TINY) - rob.max_ratio
@@ -148,7 +151,8 @@ def _violation(ctx: Context, t: Terms, c: np.ndarray, d: np.ndarray, pl) -> np.n
 
 
 def evaluate(ctx: Context, x: np.ndarray, grid: np.ndarray):
-    """J (on a subsample of the objective points) and the criterion's violation (on a subsample of ``grid``) for rows ``x``.
+    """J (on a subsample of the objective points) and the criterion's violation (on a subsample of ``grid``) for rows
+    ``x``.
 
     The model's own functions (:func:`synth.model.loop.combine`,
     :func:`synth.model.loop.error_factors`) on complex NumPy arrays shaped
@@ -243,7 +247,8 @@ def best_of_starts(ctx: Context, grid: np.ndarray, backend: Backend, starts: int
 
 
 def better(ctx: Context, best: Refined, other: Refined | None) -> Refined:
-    """Of two refined results (``other`` may be None), the one that holds, then the one that meets the continuous criterion, then the lower J."""
+    """Of two refined results (``other`` may be None), the one that holds, then the one that meets the continuous
+    criterion, then the lower J."""
     if other is None:
         return best
     return other if outcome_rank(ctx, other) < outcome_rank(ctx, best) else best

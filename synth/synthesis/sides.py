@@ -47,7 +47,8 @@ def _c_of_first_model(ctx: Context, design: Design, w: np.ndarray) -> np.ndarray
 
 
 def axis_excursions(ctx: Context, design: Design, cert: Certificate) -> SidedSlots:
-    """The sided slots that would remove the positive-real-axis crossings of ``design``'s ``c`` (see the module docstring).
+    """The sided slots that would remove the positive-real-axis crossings of ``design``'s ``c`` (see the module
+    docstring).
 
     The crossings are the sign changes of ``Im c`` with ``Re c > 0`` on the
     certificate's dense grid, joined by the exact frequencies where ``c`` is real

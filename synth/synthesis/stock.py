@@ -48,7 +48,8 @@ _TAU_FLOOR = 1e-3  # smallest tau in units of Ts: c = 1 - exp(-1000) is 1 to the
 
 
 def stock_design(problem: Problem, values: dict) -> StockDesign:
-    """The :class:`StockDesign` of ``values`` (``mass``, ``damping_ratio``, ``stiffness``, ``filter_coefficient``) on ``problem``."""
+    """The :class:`StockDesign` of ``values`` (``mass``, ``damping_ratio``, ``stiffness``, ``filter_coefficient``) on
+    ``problem``."""
     sv = problem.servo
     return StockDesign(values["mass"], values["damping_ratio"], values["stiffness"], values["filter_coefficient"],
                        sample_time=problem.runtime.sample_time, kp=sv.kp.min, kd=sv.kd.min)
@@ -96,7 +97,8 @@ def _y_of(problem: Problem, d: StockDesign) -> np.ndarray:
 
 
 def stock_violation(problem: Problem, plant: Plant, design: StockDesign, w: np.ndarray) -> np.ndarray:
-    """The criterion's violation at ``w`` [rad/s], worst over models: ``ratio/max_ratio - 1`` or the crossing measure (``<= 0`` holds)."""
+    """The criterion's violation at ``w`` [rad/s], worst over models: ``ratio/max_ratio - 1`` or the crossing measure
+    (``<= 0`` holds)."""
     fd = frequency_data(plant, design, w)
     if problem.robustness.phase == Phase.UNKNOWN:
         return fd.worst_ratio / problem.robustness.max_ratio - 1.0
@@ -276,7 +278,8 @@ def _refine(problem: Problem, plant: Plant, solver: "_Solver", y0: np.ndarray, g
 
 
 def _feasible_continuous(problem: Problem, plant: Plant, y0: np.ndarray, grid: np.ndarray) -> np.ndarray:
-    """From ``y0``, Nelder-Mead on the worst violation of the criterion (and T's stability) on a coarse grid; ``y0`` if none is found."""
+    """From ``y0``, Nelder-Mead on the worst violation of the criterion (and T's stability) on a coarse grid; ``y0``
+    if none is found."""
     from scipy.optimize import minimize
 
     from synth.synthesis.stock_sampled import _simplex

@@ -39,7 +39,8 @@ _ANGLES = 24
 
 
 def characteristic(z: Cplx, responses, *, mass, damping, stiffness, c, kp: float, kd: float, sample_time: float, delay: int) -> Cplx:
-    """``a(z)`` of the module docstring; ``responses = (P_x, P_v, P_f)`` as :class:`Cplx`; parameters numbers or CasADi."""
+    """``a(z)`` of the module docstring; ``responses = (P_x, P_v, P_f)`` as :class:`Cplx`; parameters numbers or
+    CasADi."""
     px, pv, pf = responses
     ts = sample_time
     e = mass * (z - 1.0) / ts + damping
@@ -56,7 +57,8 @@ def characteristic(z: Cplx, responses, *, mass, damping, stiffness, c, kp: float
 
 @dataclass(frozen=True)
 class SampledRows:
-    """Points of the smooth sampled constraint: ``z`` on the circle, the responses there and ``1/a_0`` (complex arrays)."""
+    """Points of the smooth sampled constraint: ``z`` on the circle, the responses there and ``1/a_0`` (complex
+    arrays)."""
 
     z: np.ndarray
     px: np.ndarray
@@ -84,7 +86,8 @@ def _value(d: StockDesign, z: np.ndarray, px, pv, pf, delay: int) -> np.ndarray:
 
 
 def sampled_rows_at(problem: Problem, plant: Plant, design: StockDesign, walls: np.ndarray) -> SampledRows | None:
-    """The rows at ``walls`` [N/m] for every model, centred on ``design`` (which must hold each of them); None without walls."""
+    """The rows at ``walls`` [N/m] for every model, centred on ``design`` (which must hold each of them); None
+    without walls."""
     if len(walls) == 0:
         return None
     ts, delay = problem.runtime.sample_time, problem.runtime.delay_samples
@@ -109,7 +112,8 @@ def sampled_rows_at(problem: Problem, plant: Plant, design: StockDesign, walls: 
 
 
 def sampled_rows(ca, rows: SampledRows, sym: dict):
-    """``FLOOR - Re{a/a_0} <= 0`` at every point of ``rows``, over the NLP's symbols (``mass``, ``damping``, ``stiffness``, ``c``)."""
+    """``FLOOR - Re{a/a_0} <= 0`` at every point of ``rows``, over the NLP's symbols (``mass``, ``damping``,
+    ``stiffness``, ``c``)."""
     a = characteristic(_cp(rows.z), (_cp(rows.px), _cp(rows.pv), _cp(rows.pf)), mass=sym["mass"], damping=sym["damping"],
                        stiffness=sym["stiffness"], c=sym["c"], kp=rows.kp, kd=rows.kd, sample_time=rows.sample_time, delay=rows.delay)
     ratio = a * _cp(rows.inv_a0)
@@ -146,7 +150,8 @@ def worst_walls(problem: Problem, plant: Plant, design: StockDesign, keep: int =
 
 
 def feasible_start(problem: Problem, plant: Plant, design_at, y0: np.ndarray, box) -> np.ndarray:
-    """From ``y0`` (log variables), Nelder-Mead on the worst decay over the required walls until it is below ``SIGMA_MIN``."""
+    """From ``y0`` (log variables), Nelder-Mead on the worst decay over the required walls until it is below
+    ``SIGMA_MIN``."""
     from scipy.optimize import minimize
 
     walls = required_walls(problem, 8)
