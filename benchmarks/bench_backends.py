@@ -77,7 +77,8 @@ def run_one(problem: Path, backend: str, repeat: int) -> dict:
 def table(rows: list[dict]) -> str:
     ref = next(r for r in rows if r["backend"] == "ipopt")
     ref_med = statistics.median(ref["times"]) if ref["times"] else ref["first"]
-    head = f"{'backend':<8} {'first call [s]':>14} {'median [s]':>11} {'J':>14} {'J/J_ipopt-1':>12} {'status':>10} {'ratio':>8} {'first/ipopt':>12} {'median/ipopt':>13}"
+    head = (f"{'backend':<8} {'first call [s]':>14} {'median [s]':>11} {'J':>14} {'J/J_ipopt-1':>12} "
+            f"{'status':>10} {'ratio':>8} {'first/ipopt':>12} {'median/ipopt':>13}")
     lines = [head, "-" * len(head)]
     for r in rows:
         med = statistics.median(r["times"]) if r["times"] else r["first"]

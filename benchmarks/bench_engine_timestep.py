@@ -40,7 +40,8 @@ def main() -> None:
     parser.add_argument("--arm", action="store_true", help="also the arm problems' synth designs")
     args = parser.parse_args()
     spec = yaml.safe_load((ROOT / "problems" / "rigs" / "table-4.1.yaml").read_text())["rig"]
-    print(f"{'run':22}{'substeps':>9}{'settled':>9}{'losses':>8}{'steady [N]':>14}{'p2p last [N]':>14}{'d steady':>10}{'d p2p/step':>11}{'time [s]':>9}")
+    print(f"{'run':22}{'substeps':>9}{'settled':>9}{'losses':>8}{'steady [N]':>14}"
+          f"{'p2p last [N]':>14}{'d steady':>10}{'d p2p/step':>11}{'time [s]':>9}")
     runs = [("force", False), ("force", True), ("position", False), ("position", True)] + ([("arm-force", True), ("arm-position", True)] if args.arm else [])
     for scheme, use_q in runs:
         problem = load_problem(ROOT / "problems" / f"rig-{scheme}.yaml")
@@ -58,7 +59,8 @@ def main() -> None:
         d_p2p = abs(b["force_p2p_last_s"] - a["force_p2p_last_s"]) / abs(a["force_step"])
         name = f"{scheme} {'synth' if data else 'Q' if use_q else 'no Q'}"
         for (n, s, dt), tail in zip(out, ("", f"{d_steady:>10.2e}{d_p2p:>11.2e}")):
-            print(f"{name:22}{n:>9}{s['settled']!s:>9}{s['contact_losses']:>8}{s['steady_force']:>14.6g}{s['force_p2p_last_s']:>14.6g}{tail or ' ' * 21}{dt:>9.2f}")
+            print(f"{name:22}{n:>9}{s['settled']!s:>9}{s['contact_losses']:>8}{s['steady_force']:>14.6g}"
+                  f"{s['force_p2p_last_s']:>14.6g}{tail or ' ' * 21}{dt:>9.2f}")
         print(f"{'':22}time ratio (2x substeps / 1x): {out[1][2] / out[0][2]:.2f}")
 
 

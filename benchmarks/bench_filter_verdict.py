@@ -40,9 +40,11 @@ def main(argv=None) -> int:
         rep = check_sampled(plant_of(prob), design, prob.runtime.model_copy(update={"wall_range": tuple(prob.runtime.wall_stiffness)}))
         worst = max(sc.worst_sigma for sc in rep.scenarios)
         held = rep.stable_wall_range
-        print(f"c = {c:5.2f}  tau = {lagged.tau_f:.4g} s  (3.55) ratio with the lag {cert.ratio.max_ratio:.4g} at {cert.ratio.at_frequency:.4g} rad/s"
+        print(f"c = {c:5.2f}  tau = {lagged.tau_f:.4g} s  (3.55) ratio with the lag "
+              f"{cert.ratio.max_ratio:.4g} at {cert.ratio.at_frequency:.4g} rad/s"
               f"  | sampled, smoothing exact: required walls {'held' if rep.required_holds else 'NOT held'},"
-              f" stable {'nowhere from the low end' if held is None else f'{held[0]:.4g}-{held[1]:.4g} N/m'}, worst sigma {worst:.4g} 1/s", flush=True)
+              f" stable {'nowhere from the low end' if held is None else f'{held[0]:.4g}-{held[1]:.4g} N/m'}, "
+              f"worst sigma {worst:.4g} 1/s", flush=True)
     return 0
 
 

@@ -78,7 +78,8 @@ def main() -> None:
             f"(runs {', '.join(f'{r:.2f}' for r in wall)} s), median {statistics.median(cpu):.2f} s CPU; target < 10 s"
         )
         print(
-            f"  load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores (a busy machine stretches the wall time)"
+            f"  load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} "
+            "cores (a busy machine stretches the wall time)"
         )
         for name, seconds in stages(Path(tmp) / "stages").items():
             print(f"  {name:<26} {seconds:6.3f} s")

@@ -54,7 +54,8 @@ def _bytecode() -> str:
     t0 = time.perf_counter()
     compileall.compile_dir(str(ROOT / "synth"), quiet=1)
     flag = os.environ.get("PYTHONDONTWRITEBYTECODE", "unset")
-    return f"bytecode of synth/ up to date ({time.perf_counter() - t0:.2f} s to bring it there; PYTHONDONTWRITEBYTECODE {flag})"
+    return (f"bytecode of synth/ up to date ({time.perf_counter() - t0:.2f} s "
+            f"to bring it there; PYTHONDONTWRITEBYTECODE {flag})")
 
 
 def _load() -> str:
@@ -97,7 +98,8 @@ def runs(problem: Path, repeat: int) -> list[str]:
             times["floor"].append(_wall([sys.executable, "-c", FLOOR], "floor"))
             print(f"  round {i + 1}: " + ", ".join(f"{k} {v[-1]:.2f} s" for k, v in times.items()) + f"  ({_load()})", flush=True)
     return [
-        f"synth run {problem.relative_to(ROOT) if problem.is_relative_to(ROOT) else problem} (fresh process, wall clock)",
+        f"synth run {problem.relative_to(ROOT) if problem.is_relative_to(ROOT) else problem} "
+        "(fresh process, wall clock)",
         _row("run", times["run"]),
         _row("import", times["import"]) + "   (python -c 'import synth')",
         _row("floor", times["floor"]) + f"   (python -c '{FLOOR}')",
@@ -123,7 +125,8 @@ def in_process(problem: Path, calls: int) -> list[str]:
     return [
         "synthesize in process",
         f"  first call {first:.3f} s (imports and the solver build included)",
-        f"  later calls median {1e3 * statistics.median(times):.1f} ms   range {1e3 * min(times):.1f}-{1e3 * max(times):.1f} ms   ({calls} calls)"
+        f"  later calls median {1e3 * statistics.median(times):.1f} ms   range "
+        f"{1e3 * min(times):.1f}-{1e3 * max(times):.1f} ms   ({calls} calls)"
         f"   cpu median {1e3 * statistics.median(cpu):.1f} ms",
     ]
 

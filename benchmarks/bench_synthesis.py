@@ -412,27 +412,35 @@ def main(argv=None) -> int:
     rc = first.certificate.ratio
     out = [
         f"problem: {args.problem}",
-        f"python {sys.version.split()[0]}, numpy {np.__version__}, scipy {scipy.__version__}, casadi {casadi.__version__}, "
+        f"python {sys.version.split()[0]}, numpy {np.__version__}, scipy "
+        f"{scipy.__version__}, casadi {casadi.__version__}, "
         f"control {control.__version__}; {os.cpu_count()} CPUs",
         "",
         f"import synth: {t_import_synth:.3f} s (before, not part of, the first call); the timers imported "
         f"{', '.join(prof.preimport[1]) or 'nothing'} beforehand ({prof.preimport[0]:.3f} s, not in the first call)",
-        f"synth: alpha = {d.alpha:.6g}, tau1 = {d.sections[0][0][0]:.6g} s, tau2 = {d.sections[0][1][0]:.6g} s; status {first.status}; "
+        f"synth: alpha = {d.alpha:.6g}, tau1 = {d.sections[0][0][0]:.6g} s, tau2 "
+        f"= {d.sections[0][1][0]:.6g} s; status {first.status}; "
         f"worst (3.55) ratio {rc.max_ratio:.6g} at {rc.at_frequency:.5g} rad/s; exchange rounds {first.iterations}",
         f"synth: {len(times)} later calls (3 starts each, the default), all identical to the first: {same}; "
         f"min {min(times):.3f} s, max {max(times):.3f} s",
-        f"SLSQP start ({start_txt}): alpha = {math.exp(x0[0]):.6g}, tau1 = {math.exp(x0[1]):.6g} s, tau2 = {math.exp(x0[2]):.6g} s",
-        f"SLSQP: alpha = {alpha_s:.6g}, tau1 = {t1_s:.6g} s, tau2 = {t2_s:.6g} s; success {sol.success} ({sol.message}); "
+        f"SLSQP start ({start_txt}): alpha = {math.exp(x0[0]):.6g}, tau1 = "
+        f"{math.exp(x0[1]):.6g} s, tau2 = {math.exp(x0[2]):.6g} s",
+        f"SLSQP: alpha = {alpha_s:.6g}, tau1 = {t1_s:.6g} s, tau2 = "
+        f"{t2_s:.6g} s; success {sol.success} ({sol.message}); "
         f"{sol.nit} iterations, {sl_nfev} objective evaluations",
-        f"SLSQP: worst ratio on the design grid {sl_grid_ratio:.6g}; certificate: worst ratio {sl_cert.ratio.max_ratio:.6g} "
+        f"SLSQP: worst ratio on the design grid {sl_grid_ratio:.6g}; "
+        f"certificate: worst ratio {sl_cert.ratio.max_ratio:.6g} "
         f"at {sl_cert.ratio.at_frequency:.5g} rad/s; {len(sl_times)} later solves ({control_txt})",
         "",
     ]
     hdr = f"{'method':<34} {'first call [s]':>14} {'median [s]':>11} {'J':>12} {'certified':>10}"
     out += [hdr, "-" * len(hdr)]
-    out.append(f"{'synth (IPOPT/CasADi, 3 starts)':<34} {t_first:14.3f} {t_med:11.3f} {first.objective:12.6g} {str(first.certificate.holds):>10}")
-    out.append(f"{'SLSQP (FD, python-control, 1 start)':<34} {t_sl_first:14.3f} {t_sl_med:11.3f} {sl_j:12.6g} {str(sl_cert.holds):>10}")
-    out.append(f"{'synth, starts=1 (for reference)':<34} {'':>14} {t_med1:11.3f} {results1[0].objective:12.6g} {str(results1[0].certificate.holds):>10}")
+    out.append(f"{'synth (IPOPT/CasADi, 3 starts)':<34} {t_first:14.3f} {t_med:11.3f} "
+               f"{first.objective:12.6g} {str(first.certificate.holds):>10}")
+    out.append(f"{'SLSQP (FD, python-control, 1 start)':<34} {t_sl_first:14.3f} "
+               f"{t_sl_med:11.3f} {sl_j:12.6g} {str(sl_cert.holds):>10}")
+    out.append(f"{'synth, starts=1 (for reference)':<34} {'':>14} {t_med1:11.3f} "
+               f"{results1[0].objective:12.6g} {str(results1[0].certificate.holds):>10}")
     out.append("")
     speed, speed1 = t_sl_med / t_med, t_sl_med / t_med1
     rel = first.objective / sl_j - 1.0
@@ -441,7 +449,8 @@ def main(argv=None) -> int:
     out.append("targets: synth median <= 0.2 s: " + ("met" if t_med <= 0.2 else "NOT met")
                + "; >= 5x faster than SLSQP: " + ("met" if speed >= 5 else "NOT met")
                + "; J no worse: " + ("met" if rel <= 0 else f"NOT met (by {rel:.1e} relative)"))
-    out.append(f"both designs sit on the (3.55) constraint (max_ratio {base.rho:g}); SLSQP imposes it at the design-grid points only. "
+    out.append("both designs sit on the (3.55) constraint (max_ratio "
+               f"{base.rho:g}); SLSQP imposes it at the design-grid points only. "
                f"Certified peak ratio: synth {rc.max_ratio:.6f}, SLSQP {sl_cert.ratio.max_ratio:.6f}")
     out.append("")
     out += first_report
@@ -452,8 +461,10 @@ def main(argv=None) -> int:
         out.append("")
         out.append(f"end to end: {cli['cmd']}")
         for i, (w, inner, code) in enumerate(zip(cli["walls"], cli["inner"], cli["codes"])):
-            out.append(f"  run {i + 1}: {w:.3f} s wall, exit {code} (the CLI's own 'time' line, load + synthesize + write: {inner:.2f} s)")
-        out.append(f"  median {statistics.median(cli['walls']):.3f} s; for scale: python -c 'import synth' {cli['import']:.3f} s, "
+            out.append(f"  run {i + 1}: {w:.3f} s wall, exit {code} (the CLI's own "
+                       f"'time' line, load + synthesize + write: {inner:.2f} s)")
+        out.append(f"  median {statistics.median(cli['walls']):.3f} s; for scale: "
+                   f"python -c 'import synth' {cli['import']:.3f} s, "
                    f"python -c pass {cli['startup']:.3f} s")
     print("\n".join(out))
     return 0

@@ -25,11 +25,14 @@ __all__ = ["COMMANDS", "main"]
 COMMANDS = {
     "run": "Design the controller of a problem file and write controller.json.",
     "verify": "Prove a controller.json: continuous certificate and sampled loop (exit 0 verified, 3 not).",
-    "simulate": "Run the contact test of a controller.json in the time domain (timeseries.csv, contact.png, summary.json).",
+    "simulate": "Run the contact test of a controller.json in the time domain "
+                "(timeseries.csv, contact.png, summary.json).",
     "export": "Discretise a controller.json and write it for runtimes: JSON, C99, ROS 2 parameters.",
     "sweep": "One synthesis per point of a grid of problem keys, on Dask (sweep.csv, sweep.png, controllers).",
-    "tradeoff": "The best J against the stiffest wall the sampled loop holds, per sample time (table, plot, controllers).",
-    "report": "Write report.html and report.md for a controller.json: figures, certificates, sampled loop, contact test.",
+    "tradeoff": "The best J against the stiffest wall the sampled loop "
+                "holds, per sample time (table, plot, controllers).",
+    "report": "Write report.html and report.md for a controller.json: "
+              "figures, certificates, sampled loop, contact test.",
     "identify": "The base's modes and their uncertainty from a hammer test or an FRF (UFF or CSV): base.yaml.",
     "reproduce": "Regenerate the seed's figures 3.11-3.16 and 4.5-4.9 and numbers.json (default results/seed).",
     "examples": "List the shipped problem files, or copy one into a folder to work on (synth examples copy NAME DIR).",
@@ -123,7 +126,8 @@ def _numeric_failure(exc: BaseException) -> tuple[int, str]:
     kind = type(exc).__name__
     detail = str(exc).splitlines()[0][:200] if str(exc) else "no detail"
     if isinstance(exc, (RecursionError, MemoryError)):
-        return EXIT_INPUT, f"synth: error: the input is too large or too deeply nested to compute with ({kind}); keep it within the limits of the README's 'Problem limits'"
+        return EXIT_INPUT, ("synth: error: the input is too large or too deeply nested to compute with "
+                            f"({kind}); keep it within the limits of the README's 'Problem limits'")
     return EXIT_INFEASIBLE, (
         f"synth: error: numerical failure ({kind}: {detail}); no result of this run can be trusted; "
         "bring the problem's values within the README's 'Problem limits' or rescale it"
@@ -198,7 +202,8 @@ def _main(argv: list[str]) -> int:
     except Exception as exc:  # a defect of synth: one line, the traceback on request
         if os.environ.get("SYNTH_TRACEBACK"):
             raise
-        print(f"synth: internal error: {type(exc).__name__}: {str(exc)[:200]}; please report it with the input (SYNTH_TRACEBACK=1 shows the traceback)", file=sys.stderr)
+        print(f"synth: internal error: {type(exc).__name__}: {str(exc)[:200]}; please "
+              "report it with the input (SYNTH_TRACEBACK=1 shows the traceback)", file=sys.stderr)
         return EXIT_INTERNAL
 
 

@@ -106,7 +106,8 @@ def _problem_and_design(source, design):
         if source.design is None:
             raise DesignError("the result holds no design (infeasible); there is nothing to convert")
         return source.problem, source.design
-    raise DesignError(f"to_control: cannot read a design from {type(source).__name__}; give a Result, a controller.json path, or a problem and a design")
+    raise DesignError(f"to_control: cannot read a design from {type(source).__name__}; give a "
+                      "Result, a controller.json path, or a problem and a design")
 
 
 def to_control(source, design=None, *, sample_time: float | None = None, method: str | None = None, prewarp: float | None = None) -> ControlBlocks:
@@ -180,7 +181,8 @@ def mode_from_control(tf, where: str = "base mode") -> dict:
     """
     import control  # heavy optional library: imported only to read a transfer function
 
-    fix = "give the compliance of one mode, control.tf([1], [m, b, k]) with m, k > 0 and b >= 0 (m [kg], b [N s/m], k [N/m])"
+    fix = ("give the compliance of one mode, control.tf([1], [m, b, k]) with "
+           "m, k > 0 and b >= 0 (m [kg], b [N s/m], k [N/m])")
     if not isinstance(tf, control.TransferFunction):
         raise ProblemError(where, f"is a {type(tf).__name__}, not a control.TransferFunction", fix)
     if tf.ninputs != 1 or tf.noutputs != 1:
@@ -190,7 +192,8 @@ def mode_from_control(tf, where: str = "base mode") -> dict:
     num = np.trim_zeros(np.asarray(tf.num[0][0], dtype=float), "f")
     den = np.trim_zeros(np.asarray(tf.den[0][0], dtype=float), "f")
     if num.size != 1 or den.size != 3 or num[0] == 0.0:
-        raise ProblemError(where, f"is of numerator degree {num.size - 1} over denominator degree {den.size - 1}, not a constant over a second-order polynomial", fix)
+        raise ProblemError(where, f"is of numerator degree {num.size - 1} over denominator degree "
+                                  f"{den.size - 1}, not a constant over a second-order polynomial", fix)
     m, b, k = (float(v) for v in den / num[0])
     if not (m > 0 and k > 0 and b >= 0):
         raise ProblemError(where, f"gives mass {m:g} kg, damping {b:g} N s/m, stiffness {k:g} N/m", fix)

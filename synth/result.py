@@ -57,7 +57,8 @@ class Result:
         if (self.design is None) != (self.verdict is None):
             raise ValueError("Result: give a design with its verdict, or neither (infeasible)")
         if self.verdict is not None and (self.verdict.design != self.design or self.verdict.problem != self.problem):
-            raise ValueError("Result: the verdict is not of this design on this problem; assess the design and problem the result holds")
+            raise ValueError("Result: the verdict is not of this design on this problem; "
+                             "assess the design and problem the result holds")
 
     @staticmethod
     def infeasible(problem: Problem, bound: BoundReport) -> "Result":
@@ -90,7 +91,8 @@ class Result:
         lines = (self.bound.message(),) if self.verdict is None else self.verdict.diagnosis
         if self.stopped_at is not None:
             more = "a lower J" if self.status == VERIFIED else "a lower J or a verified design"
-            lines += (f"search: stopped at its time limit of {self.stopped_at:g} s; the design is the best it held by then (a longer limit may find {more})",)
+            lines += (f"search: stopped at its time limit of {self.stopped_at:g} s; the design is "
+                      f"the best it held by then (a longer limit may find {more})",)
         return lines
 
     @property

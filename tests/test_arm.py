@@ -38,14 +38,17 @@ def planar_urdf(arm: PlanarArm, path) -> str:
         # the transverse inertias only have to be physical; rotation about Z never sees them
         inertia = f'ixx="{link.inertia}" iyy="{link.inertia}" izz="{link.inertia}" ixy="0" ixz="0" iyz="0"'
         parts += [
-            f'<link name="link{i}"><inertial><origin xyz="{link.com!r} 0 0"/><mass value="{link.mass!r}"/><inertia {inertia}/></inertial></link>',
+            f'<link name="link{i}"><inertial><origin xyz="{link.com!r} 0 0"/><mass '
+            f'value="{link.mass!r}"/><inertia {inertia}/></inertial></link>',
             (
                 f'<joint name="q{i}" type="revolute"><parent link="{parent}"/><child link="link{i}"/>'
-                f'<origin xyz="{offset!r} 0 0"/><axis xyz="0 0 1"/><limit lower="-6.3" upper="6.3" effort="100" velocity="10"/></joint>'
+                f'<origin xyz="{offset!r} 0 0"/><axis xyz="0 0 1"/><limit '
+                'lower="-6.3" upper="6.3" effort="100" velocity="10"/></joint>'
             ),
         ]
         parent, offset = f"link{i}", link.length
-    parts += ['<link name="tool"/>', f'<joint name="tool_fixed" type="fixed"><parent link="{parent}"/><child link="tool"/><origin xyz="{offset!r} 0 0"/></joint>', "</robot>"]
+    parts += ['<link name="tool"/>', f'<joint name="tool_fixed" type="fixed"><parent link="{parent}"/><child '
+                                     f'link="tool"/><origin xyz="{offset!r} 0 0"/></joint>', "</robot>"]
     path.write_text("\n".join(parts))
     return str(path)
 

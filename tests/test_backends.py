@@ -219,7 +219,8 @@ def test_backends_refuse_the_sampled_loop_constraint():
     problem = load_problem(PROBLEMS / "seed-sampled-1e5.yaml")
     assert problem.runtime.wall_stiffness is not None
     for name in ("scipy", "cvxpy"):
-        with pytest.raises(ProblemError, match=rf"^runtime\.wall_stiffness: is a sampled-loop constraint the {name} backend does not impose; use the default backend"):
+        with pytest.raises(ProblemError, match=r"^runtime\.wall_stiffness: is a sampled-loop constraint the "
+                                               rf"{name} backend does not impose; use the default backend"):
             synthesize(problem, backend=name)
 
 
@@ -426,7 +427,8 @@ def test_a_backend_module_is_imported_when_its_backend_is_loaded():
     script = (
         "import sys, synth\n"
         "from synth.synthesis.backends import load\n"
-        "mods = lambda: sorted(m.rsplit('.', 1)[1] for m in sys.modules if m in {'synth.synthesis.backends.' + n for n in ('cvxpy_scp', 'scipy_de', 'sampled_scipy')})\n"
+        "mods = lambda: sorted(m.rsplit('.', 1)[1] for m in sys.modules if m in "
+        "{'synth.synthesis.backends.' + n for n in ('cvxpy_scp', 'scipy_de', 'sampled_scipy')})\n"
         "print(mods()); load('cvxpy'); print(mods()); print(type(load('scipy')).__name__)\n"
     )
     out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=300)

@@ -151,7 +151,8 @@ def test_seed_run_exit_0(seed_run):
     code, stdout, stderr, out = seed_run
     assert code == 0, stderr
     assert "Traceback" not in stderr
-    assert re.search(r"^status\s+verified: continuous criteria \(stability, no crossing, \(3\.55\), realisable blocks\); sampled loop at 1 ms holds walls 1e2-2\.5e4 N/m "
+    assert re.search(r"^status\s+verified: continuous criteria \(stability, no crossing, \(3\.55\), "
+                     r"realisable blocks\); sampled loop at 1 ms holds walls 1e2-2\.5e4 N/m "
                      r"\(required 1e2-1e3 N/m, up to experiment\.wall_stiffness by default: held\)$", stdout, re.M)
     assert re.search(r"^J\s+\S+", stdout, re.M) and re.search(r"^worst \(3\.55\) ratio\s+0\.9\d*", stdout, re.M)
     assert re.search(r"^time\s+[0-9.]+ s$", stdout, re.M)

@@ -112,7 +112,8 @@ def test_a_warning_that_asks_for_action_survives_quiet(designs, tmp_path):
                              "--out", tmp_path / "s", "-q")
     assert code == 0 and out == ""
     assert_one_line_error(err.replace("synth: warning:", "synth: error:"),
-                          r"the wall 2000 N/m is outside the walls the controller file states its sampled loop holds \(\[100, 10\d\d\] N/m\)")
+                          r"the wall 2000 N/m is outside the walls the controller file "
+                          r"states its sampled loop holds \(\[100, 10\d\d\] N/m\)")
 
 
 def test_the_wall_warning_follows_the_stated_ranges(designs):
@@ -251,7 +252,8 @@ def test_the_step_count_rule_predicts_the_integrator(designs):
 def test_a_wall_too_stiff_to_simulate_is_refused(designs, wall):
     code, out, err = run_cli("simulate", designs["seed"], "--wall-stiffness", wall, "--duration", "2")
     assert code == 2 and out == ""
-    assert_one_line_error(err, rf"--wall-stiffness: {re.escape(f'{float(wall):g}')} N/m makes the 2 s contact test need about .* integrator steps .*more than the {MAX_SIM_STEPS} allowed; lower it, or shorten the run")
+    assert_one_line_error(err, rf"--wall-stiffness: {re.escape(f'{float(wall):g}')} N/m makes the 2 s contact test need about .* "
+                               rf"integrator steps .*more than the {MAX_SIM_STEPS} allowed; lower it, or shorten the run")
 
 
 def test_the_api_refuses_the_same_run(designs):
@@ -325,14 +327,16 @@ def test_a_missing_optional_library_names_its_extra(module):
     """Each optional import with the library absent (``sys.modules[name] = None`` blocks it): the one line naming the
     extra."""
     extra, code = _TRIGGERS[module]
-    script = f"import sys\nsys.modules[{module!r}] = None\ntry:\n    {code}\nexcept Exception as exc:\n    print(type(exc).__name__, exc)\n"
+    script = (f"import sys\nsys.modules[{module!r}] = None\ntry:\n    {code}\nexcept "
+              "Exception as exc:\n    print(type(exc).__name__, exc)\n")
     proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, cwd=ROOT, timeout=300,
                           env={**os.environ, "PYTHONPATH": str(ROOT)})
     assert proc.returncode == 0, proc.stderr
     line = proc.stdout.strip()
     assert "\n" not in line and f"pip install 'synth-impedance[{extra}]'" in line, line
     if module not in ("distributed", "dask"):  # the sweep says it as a --workers error
-        assert line == f"MissingExtra {module} is not installed; install the extra that provides it: pip install 'synth-impedance[{extra}]'"
+        assert line == (f"MissingExtra {module} is not installed; install the extra that "
+                        f"provides it: pip install 'synth-impedance[{extra}]'")
 
 
 def test_the_cli_names_the_extra_of_a_missing_backend():

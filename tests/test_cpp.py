@@ -175,7 +175,8 @@ DESIGNS = _designs()
 def _assert_bit_equal(got: np.ndarray, want: np.ndarray) -> None:
     assert got.shape == want.shape == (SAMPLES,)
     differ = np.flatnonzero(got != want)
-    assert differ.size == 0, f"{differ.size} of {SAMPLES} samples differ, first at {differ[0]}: C++ {got[differ[0]]}, Python {want[differ[0]]}"
+    assert differ.size == 0, (f"{differ.size} of {SAMPLES} samples differ, first at "
+                              f"{differ[0]}: C++ {got[differ[0]]}, Python {want[differ[0]]}")
 
 
 @pytest.mark.parametrize("which", sorted(DESIGNS))

@@ -228,7 +228,8 @@ def test_gain_block_and_cascade_of_nothing():
 @pytest.mark.parametrize(
     "ts, method, prewarp, pattern",
     [
-        (1e-3, "tustin", 4000.0, r"prewarp frequency 4000 rad/s is not between 0 and the Nyquist frequency 3141\.59 rad/s.*give a lower prewarp"),
+        (1e-3, "tustin", 4000.0, r"prewarp frequency 4000 rad/s is not between 0 and the Nyquist "
+                                 r"frequency 3141\.59 rad/s.*give a lower prewarp"),
         (-1e-3, "tustin", None, r"sample time -0\.001 s is not a positive number"),
         (1e-3, "euler", None, r"discretisation method 'euler' is unknown; use tustin or zoh"),
     ],
@@ -319,7 +320,8 @@ def test_export_command_writes_every_format(seed_json, tmp_path):
     validate_controller(data)
     for row in data["discrete"]["force_path"]["sos"]:
         assert "[" + ", ".join(f"{v: .17g}" for v in row) + "]" in stdout
-    assert stderr == "", "the seed-law ROS 2 file says in its header that the stock controller does not run it; the run does not repeat it"
+    assert stderr == "", ("the seed-law ROS 2 file says in its header that the stock "
+                          "controller does not run it; the run does not repeat it")
     for p in out.iterdir():
         assert f"wrote {p}" in stdout
 

@@ -414,7 +414,8 @@ int main(int argc, char **argv)
     synth::{cls} ctrl;
     double row[5];
     while (std::fread(row, sizeof(double), 5, in) == 5) {{
-        const double rec[3] = {{ctrl.update(row[0], row[1], row[2], row[3], row[4]), double(ctrl.mass_flag()), ctrl.mass()}};
+        const double rec[3] = {{ctrl.update(row[0], row[1], row[2], row[3], row[4]), double(ctrl.mass_flag()),
+                                ctrl.mass()}};
         std::fwrite(rec, sizeof(double), 3, out);
     }}
     std::fclose(in);

@@ -63,7 +63,8 @@ def test_report_without_matplotlib_names_plots(tmp_path):
     before = sorted(p.name for p in out.iterdir())
     proc = _synth_without(["matplotlib"], "report", out / "controller.json", cwd=tmp_path)
     assert proc.returncode == 2
-    assert proc.stderr.strip().splitlines() == [f"synth: error: matplotlib is not installed; install the extra that provides it: pip install '{DISTRIBUTION}[plots]'"]
+    assert proc.stderr.strip().splitlines() == ["synth: error: matplotlib is not installed; install the extra "
+                                                f"that provides it: pip install '{DISTRIBUTION}[plots]'"]
     assert sorted(p.name for p in out.iterdir()) == before
 
 

@@ -30,18 +30,28 @@ BASE = ((11.97, 52.65, 23155.0),)
 
 #: a spatial three-joint arm: yaw about Z, a shoulder about a rotated Y, an elbow about a
 #: skew axis, full inertias with products, a heavy root link, a tool frame turned and offset
-SPATIAL_URDF = """<robot name="spatial3">
-  <link name="base"><inertial><origin xyz="0 0 0.02"/><mass value="2.0"/><inertia ixx="0.004" iyy="0.004" izz="0.006" ixy="0" ixz="0" iyz="0"/></inertial></link>
-  <link name="turret"><inertial><origin xyz="0.004 -0.003 0.05"/><mass value="1.5"/><inertia ixx="0.006" iyy="0.005" izz="0.004" ixy="0.0004" ixz="-0.0003" iyz="0.0002"/></inertial></link>
-  <link name="upper"><inertial><origin xyz="0.12 0.006 -0.004"/><mass value="7.0"/><inertia ixx="0.004" iyy="0.02" izz="0.021" ixy="0.001" ixz="0.0005" iyz="-0.0004"/></inertial></link>
-  <link name="fore"><inertial><origin xyz="0.1 0.01 0.0"/><mass value="2.8"/><inertia ixx="0.0015" iyy="0.006" izz="0.0062" ixy="-0.0003" ixz="0.0002" iyz="0.0001"/></inertial></link>
-  <link name="tool"/>
-  <joint name="yaw" type="revolute"><parent link="base"/><child link="turret"/><origin xyz="0 0 0.05"/><axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="100" velocity="10"/></joint>
-  <joint name="shoulder" type="revolute"><parent link="turret"/><child link="upper"/><origin xyz="0.01 0 0.1" rpy="0.2 0 0.1"/><axis xyz="0 1 0"/><limit lower="-3" upper="3" effort="100" velocity="10"/></joint>
-  <joint name="elbow" type="revolute"><parent link="upper"/><child link="fore"/><origin xyz="0.25 0 0" rpy="0 0 -0.1"/><axis xyz="0 0.6 0.8"/><limit lower="-3" upper="3" effort="100" velocity="10"/></joint>
-  <joint name="tool_fixed" type="fixed"><parent link="fore"/><child link="tool"/><origin xyz="0.2 0 0.01" rpy="0.3 -0.2 0.1"/></joint>
-</robot>
-"""
+SPATIAL_URDF = (
+    '<robot name="spatial3">\n'
+    '  <link name="base"><inertial><origin xyz="0 0 0.02"/><mass value="2.0"/><inertia ixx="0.004" iyy="0.004" '
+    'izz="0.006" ixy="0" ixz="0" iyz="0"/></inertial></link>\n'
+    '  <link name="turret"><inertial><origin xyz="0.004 -0.003 0.05"/><mass value="1.5"/><inertia ixx="0.006" '
+    'iyy="0.005" izz="0.004" ixy="0.0004" ixz="-0.0003" iyz="0.0002"/></inertial></link>\n'
+    '  <link name="upper"><inertial><origin xyz="0.12 0.006 -0.004"/><mass value="7.0"/><inertia ixx="0.004" '
+    'iyy="0.02" izz="0.021" ixy="0.001" ixz="0.0005" iyz="-0.0004"/></inertial></link>\n'
+    '  <link name="fore"><inertial><origin xyz="0.1 0.01 0.0"/><mass value="2.8"/><inertia ixx="0.0015" '
+    'iyy="0.006" izz="0.0062" ixy="-0.0003" ixz="0.0002" iyz="0.0001"/></inertial></link>\n'
+    '  <link name="tool"/>\n'
+    '  <joint name="yaw" type="revolute"><parent link="base"/><child link="turret"/><origin xyz="0 0 0.05"/>'
+    '<axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="100" velocity="10"/></joint>\n'
+    '  <joint name="shoulder" type="revolute"><parent link="turret"/><child link="upper"/>'
+    '<origin xyz="0.01 0 0.1" rpy="0.2 0 0.1"/><axis xyz="0 1 0"/><limit lower="-3" upper="3" effort="100" '
+    'velocity="10"/></joint>\n'
+    '  <joint name="elbow" type="revolute"><parent link="upper"/><child link="fore"/><origin xyz="0.25 0 0" '
+    'rpy="0 0 -0.1"/><axis xyz="0 0.6 0.8"/><limit lower="-3" upper="3" effort="100" velocity="10"/></joint>\n'
+    '  <joint name="tool_fixed" type="fixed"><parent link="fore"/><child link="tool"/><origin xyz="0.2 0 0.01" '
+    'rpy="0.3 -0.2 0.1"/></joint>\n'
+    '</robot>\n'
+)
 SPATIAL_POSE = (-0.3, 0.6, 1.2)
 
 
@@ -98,7 +108,8 @@ def test_spatial_mjcf_has_pinocchios_joints_and_tip(spatial):
 def test_mjcf_written_from_pinocchio_equals_mujocos_own_urdf_parser(spatial):
     """An independent route: MuJoCo reads the URDF itself (fixed joints kept, inertias as written); its ``M(q)`` and
     tool frame equal the rig's arm."""
-    text = SPATIAL_URDF.replace('<robot name="spatial3">', '<robot name="spatial3"><mujoco><compiler discardvisual="true" fusestatic="false" balanceinertia="false"/></mujoco>')
+    text = SPATIAL_URDF.replace('<robot name="spatial3">', '<robot name="spatial3"><mujoco><compiler discardvisual="true" '
+                                                           'fusestatic="false" balanceinertia="false"/></mujoco>')
     own = mujoco.MjModel.from_xml_string(text)
     rig_model = mujoco.MjModel.from_xml_string(rig_mjcf(Rig(spatial, SPATIAL_POSE, (1.0, 0.0, 0.0), (), 4e4), timestep=1e-4))
     a, b = mujoco.MjData(own), mujoco.MjData(rig_model)

@@ -87,7 +87,8 @@ def test_numbers_given_as_text_are_refused(value):
     """float("1_0"), float("١٠") and float("１０") are 10.0: text must stay text, and a number is needed here."""
     d = seed_dict()
     d["manipulator"]["mass"] = value
-    with pytest.raises(ProblemError, match=r"^manipulator\.mass: must be a number \(got .*\): text is never read as a number: not quoted, not !!str, not digits other than 0-9"):
+    with pytest.raises(ProblemError, match=r"^manipulator\.mass: must be a number \(got .*\): text is never read as a "
+                                           r"number: not quoted, not !!str, not digits other than 0-9"):
         load_problem(d)
     d = seed_dict()
     d["filter"]["tau"] = {"min": value, "max": 10.0}

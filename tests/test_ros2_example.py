@@ -42,7 +42,8 @@ def test_the_check_finds_what_is_missing_or_mistyped(example):
     assert definition.check_parameters(params) == [
         "kinematics.tip is missing: admittance_controller has no default for it",
         "gravity_compensation.CoG.pos has 2 entries; admittance_controller needs exactly 3",
-        "admittance.mass = [1, 1, 1, 1, 1, 1] is not of type double_array (a ROS 2 double needs a decimal point: 1.0, not 1)",
+        "admittance.mass = [1, 1, 1, 1, 1, 1] is not of type double_array "
+        "(a ROS 2 double needs a decimal point: 1.0, not 1)",
     ]
 
 

@@ -138,7 +138,8 @@ def test_the_checker_finds_each_kind_of_refusal():
         "kinematics.tip is missing: admittance_controller has no default for it",
         "gravity_compensation.CoG.pos has 2 entries; admittance_controller needs exactly 3",
         "admittance.selected_axes = 'z' is not a list; admittance_controller declares it bool_array",
-        "admittance.mass = [1, 1, 1, 1, 1, 1] is not of type double_array (a ROS 2 double needs a decimal point: 1.0, not 1)",
+        "admittance.mass = [1, 1, 1, 1, 1, 1] is not of type double_array "
+        "(a ROS 2 double needs a decimal point: 1.0, not 1)",
         "admittance.stiffness entry -1.0 is outside [0.0, 100000000.0]",
         "admittance.joint_damping = -0.5 is not >= 0.0",
         f"stifness is not a parameter of admittance_controller (ros2_controllers {definition.COMMIT[:7]})",
@@ -184,7 +185,8 @@ def test_without_robot_keys_every_key_is_there_the_robot_s_empty_and_named():
     assert {i.name for i in found} == set(definition.ROBOT_KEYS) and {i.kind for i in found} == {"empty"}
     (note,) = ros2_notes(data, text)
     assert note.startswith(
-        "ros2: fill your robot's keys in lab_rig_stock_ros2.yaml (written empty, so admittance_controller refuses to load): joints, "
+        "ros2: fill your robot's keys in lab_rig_stock_ros2.yaml (written "
+        "empty, so admittance_controller refuses to load): joints, "
     )
     assert all(name in note for name in definition.ROBOT_KEYS)
     assert "# Written empty, so admittance_controller refuses to load until you give them:" in text
@@ -199,7 +201,8 @@ def test_the_robot_keys_are_checked_before_they_are_written():
     bad["joints"] = "j1"
     assert check_robot_keys(bad) == [
         "ros2.joints = 'j1' is not a list; admittance_controller declares it string_array",
-        f"ros2.kinematics.tipp: is not a parameter of admittance_controller (ros2_controllers {definition.COMMIT[:7]}); "
+        "ros2.kinematics.tipp: is not a parameter of admittance_controller "
+        f"(ros2_controllers {definition.COMMIT[:7]}); "
         "check its spelling (docs/ros2.md lists the robot's keys)",
         "ros2.gravity_compensation.CoG.pos has 2 entries; admittance_controller needs exactly 3",
         "ros2.admittance.mass: comes from the design, not the robot; remove it from ros2:",
@@ -224,8 +227,10 @@ def test_a_rate_that_is_not_a_whole_number_of_hz_is_refused():
     data = stock(discrete={"sample_time": 0.003, "delay_samples": 1})
     with pytest.raises(
         DesignError,
-        match=r"^discrete.sample_time 0.003 s is 333.333 Hz, not a whole number of Hz, and ros2_control's update_rate is an "
-        r"integer; export at a sample time of 1/N s, e.g. synth export --sample-time 0.003125 \(320 Hz\) or 0.0025 \(400 Hz\), "
+        match=r"^discrete.sample_time 0.003 s is 333.333 Hz, not a whole "
+              r"number of Hz, and ros2_control's update_rate is an "
+        r"integer; export at a sample time of 1/N s, e.g. synth export "
+        r"--sample-time 0.003125 \(320 Hz\) or 0.0025 \(400 Hz\), "
         r"which checks the design again at that rate$",
     ):
         ros2_parameters(data)
@@ -237,7 +242,8 @@ def test_a_rate_that_is_not_a_whole_number_of_hz_is_refused():
     [
         (
             {"mass": 5e-5},
-            r"^the design's admittance.mass entry 5e-05 is outside \[0.0001, 1000000.0\]; admittance_controller refuses it",
+            r"^the design's admittance.mass entry 5e-05 is outside "
+            r"\[0.0001, 1000000.0\]; admittance_controller refuses it",
         ),
         ({"damping": 100.0}, r"^controller.json admittance.damping is not 2 damping_ratio sqrt\(mass stiffness\)"),
         ({"filter_coefficient": 0.0}, r"^controller.json admittance.filter_coefficient 0.0 is not in \(0, 1\]"),
@@ -295,7 +301,8 @@ def test_merged_into_their_file_keeps_every_comment_and_their_robot_keys():
     )
     assert params["ft_sensor"]["filter_coefficient"] == C and a["joint_damping"] == 0.0
     assert ros2_notes(data, text, theirs=THEIRS) == [
-        "ros2: controller_manager.update_rate is 500 Hz (1/Ts of the design), not 1000 Hz as in admittance_controller.yaml: "
+        "ros2: controller_manager.update_rate is 500 Hz (1/Ts of the "
+        "design), not 1000 Hz as in admittance_controller.yaml: "
         "every controller of that manager runs at the new rate"
     ]
 
@@ -328,7 +335,8 @@ def test_the_problem_s_keys_go_over_theirs_and_the_controller_is_found_by_its_ty
         ),
         (
             "admittance_controller:\n  ros__parameters:\n    gravity_compensation:\n      CoG:\n        force: 9\n",
-            r"^--ros2-params .*bad.yaml: gravity_compensation.CoG.force = 9 is not of type double .*fix the robot's key",
+            r"^--ros2-params .*bad.yaml: gravity_compensation.CoG.force = "
+            r"9 is not of type double .*fix the robot's key",
         ),
     ],
 )

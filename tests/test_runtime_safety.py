@@ -239,7 +239,8 @@ def test_exports_carry_the_limits_and_the_filter(limited_set):
     ros = yaml.safe_load((folder / "limited_ros2.yaml").read_text(encoding="utf-8"))
     syn = ros["synth_controller"]["ros__parameters"]
     assert syn["force_filter_coefficient"] == 1.0 and syn["output_limit"] == 40.0 and "admittance_controller" not in ros
-    assert "the sampled check is linear: it assumes the command never reaches the runtime's output_limit 40 N and rate_limit 20000 N/s" in run_cli("verify", folder / "controller.json")[1]
+    assert ("the sampled check is linear: it assumes the command never reaches "
+            "the runtime's output_limit 40 N and rate_limit 20000 N/s") in run_cli("verify", folder / "controller.json")[1]
     assert "if the output and rate limits are not reached" in stdout
 
 

@@ -59,7 +59,8 @@ def test_synth_run_imports_none_of_the_libraries_it_does_not_use(tmp_path):
     script = (
         "import sys, json\n"
         "from synth.cli import main\n"
-        f"code = main(['run', {str(ROOT / 'problems' / 'seed-fig3-13.yaml')!r}, '--out', {str(tmp_path / 'out')!r}, '--quiet'])\n"
+        f"code = main(['run', {str(ROOT / 'problems' / 'seed-fig3-13.yaml')!r}, '--out', "
+        f"{str(tmp_path / 'out')!r}, '--quiet'])\n"
         f"print(json.dumps([code, sorted(m for m in {_UNUSED!r} if m in sys.modules)]))\n"
     )
     proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=900)

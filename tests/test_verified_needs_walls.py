@@ -137,7 +137,8 @@ def test_a_loop_too_fast_to_judge_is_not_headlined_unstable():
     assert v.sampled.undecided
     assert "not proven stable at 1e3 N/m" in v.headline and "unstable" not in v.headline
     assert not v.holds and len(v.diagnosis) == 1 and v.diagnosis[0].startswith(
-        "sampled loop: not proven stable (every eigenvalue decays, within the numerical tolerance) against walls [1000, 1000] N/m "
+        "sampled loop: not proven stable (every eigenvalue decays, within the "
+        "numerical tolerance) against walls [1000, 1000] N/m "
         "inside the walls required by experiment.wall_stiffness [1000, 1000] N/m (Ts = 1e-07 s, 1 sample delay)"
     )
 

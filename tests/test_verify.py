@@ -42,7 +42,8 @@ def test_accepts_the_optimised_design(optimised_json, seed_result):
     # the status names what was proven: the seed example sets no wall range, so its sampled loop (holding up to
     # 2.5e4 N/m) must hold the default, every wall up to its experiment's 1e3 N/m
     assert re_line(out, "status") == (
-        "verified: continuous criteria (stability, no crossing, (3.55), realisable blocks); sampled loop at 1 ms holds walls 1e2-2.5e4 N/m "
+        "verified: continuous criteria (stability, no crossing, (3.55), "
+        "realisable blocks); sampled loop at 1 ms holds walls 1e2-2.5e4 N/m "
         "(required 1e2-1e3 N/m, up to experiment.wall_stiffness by default: held)"
     )
     v = verify(optimised_json)
@@ -76,7 +77,8 @@ def test_reports_the_unstable_band_without_q(seed_problem, seed_plant, tmp_path)
     path = controller_of(seed_problem, design, tmp_path / "controller.json")
     code, out, err = run_cli("verify", path)
     assert code == 3, out + err
-    assert re_line(out, "status").startswith("unverified: continuous criteria (stability, no crossing, (3.55), realisable blocks) NOT proven; sampled loop at 1 ms")
+    assert re_line(out, "status").startswith("unverified: continuous criteria (stability, no crossing, (3.55), "
+                                             "realisable blocks) NOT proven; sampled loop at 1 ms")
     v = verify(path)
     (walls,) = [sc.unstable_walls for sc in v.certificate.scenarios]
     assert len(walls) == 1

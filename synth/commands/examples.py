@@ -28,7 +28,8 @@ def examples_folder() -> Path:
     for folder in (_PACKAGED, _REPOSITORY):
         if folder.is_dir() and any(folder.glob("*.yaml")):
             return folder
-    raise FileNotFoundError("the shipped problems are not installed; reinstall synth-impedance (pip install --force-reinstall synth-impedance)")
+    raise FileNotFoundError("the shipped problems are not installed; reinstall "
+                            "synth-impedance (pip install --force-reinstall synth-impedance)")
 
 
 def _summary(path: Path) -> str:

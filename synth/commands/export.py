@@ -48,13 +48,16 @@ def _positive(text: str) -> float:
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("controller", help="controller.json written by synth run")
     p.add_argument("--format", type=_formats, default=("json", "c", "ros2"), metavar="FORMATS",
-                   help="json, c, cpp (the C code and a C++17 class around it), ros2, or a comma-separated list (default: json,c,ros2)")
+                   help="json, c, cpp (the C code and a C++17 class around it), ros2, "
+                        "or a comma-separated list (default: json,c,ros2)")
     p.add_argument("--sample-time", type=_positive, metavar="TS", help="sample time [s] (default: the problem's runtime.sample_time)")
     p.add_argument("--method", choices=("tustin", "zoh"), help="discretisation (default: the problem's runtime.method)")
-    p.add_argument("--prewarp", type=_positive, metavar="W", help="Tustin prewarp frequency [rad/s] (default: runtime.prewarp, else the first base mode while below half the Nyquist frequency)")
+    p.add_argument("--prewarp", type=_positive, metavar="W", help="Tustin prewarp frequency [rad/s] (default: runtime.prewarp, else the "
+                                                                  "first base mode while below half the Nyquist frequency)")
     p.add_argument("--axis", choices=("x", "y", "z"), default="z", help="contact-normal axis in the ROS 2 file (default z)")
     p.add_argument("--ros2-params", metavar="THEIRS.yaml",
-                   help="your ros2_control parameter file: the ROS 2 file of a law: admittance_controller design is it, comments kept, with the design merged in")
+                   help="your ros2_control parameter file: the ROS 2 file of a law: "
+                        "admittance_controller design is it, comments kept, with the design merged in")
     p.add_argument("--out", metavar="DIR", help="output folder (default: the folder of CONTROLLER.json)")
     p.add_argument("--force", action="store_true", help="write the runtime files of a design that is not verified, stamped NOT VERIFIED with the reason")
     add_output_options(p)
@@ -73,9 +76,11 @@ def export_summary(data: dict) -> list[str]:
         a = data["admittance"]
         rt = data["problem"]["runtime"]
         return [
-            f"controller   {data['problem']['name']} ({data['problem']['scheme']} scheme, law admittance_controller, status {data.get('status')})",
+            f"controller   {data['problem']['name']} ({data['problem']['scheme']} "
+            f"scheme, law admittance_controller, status {data.get('status')})",
             f"sampled      Ts = {rt['sample_time']:.6g} s, delay {rt['delay_samples']} sample(s), the stock update",
-            f"admittance   M = {a['mass']:.17g} kg, damping_ratio = {a['damping_ratio']:.17g}, K = {a['stiffness']:.17g} N/m, "
+            f"admittance   M = {a['mass']:.17g} kg, damping_ratio = "
+            f"{a['damping_ratio']:.17g}, K = {a['stiffness']:.17g} N/m, "
             f"D = {a['damping']:.17g} N s/m, filter_coefficient = {a['filter_coefficient']:.17g}",
         ]
     h = disc["force_path"]
@@ -115,7 +120,8 @@ def run(args) -> int:
         print(f"synth: error: {exc}", file=sys.stderr)
         return 3
     except OSError as exc:
-        print(f"synth: error: {out}: cannot be written ({exc.strerror or exc}); nothing of the new set was written; choose a writable --out folder", file=sys.stderr)
+        print(f"synth: error: {out}: cannot be written ({exc.strerror or exc}); nothing "
+              "of the new set was written; choose a writable --out folder", file=sys.stderr)
         return 2
     warnings = notes + report.notes
     info = [line.removeprefix("note: ") for line in warnings]  # what the files written say about themselves

@@ -26,12 +26,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--starts", type=int, default=3, help="number of optimiser starts from the scan (default 3)")
     from synth.synthesis.backends import BACKENDS
 
-    p.add_argument("--report", action="store_true", help="also write report.html and report.md (figures, certificates, sampled loop, contact test) beside controller.json")
+    p.add_argument("--report", action="store_true", help="also write report.html and report.md (figures, certificates, "
+                                                         "sampled loop, contact test) beside controller.json")
     add_output_options(p)
     p.add_argument("--backend", choices=BACKENDS, default="ipopt", help="local solver: ipopt (default), scipy (global search then SLSQP) or cvxpy (sequential convex programming)")
     p.add_argument(
         "--time-limit", type=float, metavar="SECONDS",
-        help="wall-clock seconds for the search (default: none); a search it stops says so in the diagnosis, and its design is certified like any other",
+        help="wall-clock seconds for the search (default: none); a search it stops says so "
+             "in the diagnosis, and its design is certified like any other",
     )
 
 
@@ -61,14 +63,16 @@ def summary_table(result, seconds: float | None = None) -> str:
         adm = getattr(d, "admittance", None)
         if adm is not None:  # the stock admittance_controller's parameters
             a = adm()
-            rows.append(("admittance", f"mass {a['mass']:.6g} kg, damping_ratio {a['damping_ratio']:.6g}, stiffness {a['stiffness']:.6g} N/m "
+            rows.append(("admittance", f"mass {a['mass']:.6g} kg, damping_ratio {a['damping_ratio']:.6g}, "
+                                       f"stiffness {a['stiffness']:.6g} N/m "
                                        f"(damping {a['damping']:.6g} N s/m), filter_coefficient {a['filter_coefficient']:.6g}"))
         elif not d.sections:
             rows.append(("Q", "1"))
         lo, hi = result.problem.objective.band
         rows.append(("J", f"{result.objective:.6g}   (band {lo:g}-{hi:g} rad/s)"))
         m = result.margins
-        rows.append(("worst (3.55) ratio", f"{m['max_ratio']:.6g} at {m['at_frequency']:.6g} rad/s   (limits {m['limit_low']:.3g} at w->0, {m['limit_high']:.3g} at w->inf)"))
+        rows.append(("worst (3.55) ratio", f"{m['max_ratio']:.6g} at {m['at_frequency']:.6g} rad/s   (limits "
+                                           f"{m['limit_low']:.3g} at w->0, {m['limit_high']:.3g} at w->inf)"))
         cr = sum(len(s.crossings) for s in result.certificate.scenarios)
         rows.append(("nyquist crossings", "none" if cr == 0 else str(cr)))
         if result.sampled_report() is not None:
@@ -164,7 +168,8 @@ def run_set(result, out: Path, *, report: bool = False, quiet: bool = True) -> R
         except DesignError as exc:
             notes.append(f"runtime files not written: {exc}")
     elif result.design is not None and result.status != "verified":
-        notes.append("runtime files not written: the design is not verified; synth export --force writes them stamped NOT VERIFIED")
+        notes.append("runtime files not written: the design is not verified; synth "
+                     "export --force writes them stamped NOT VERIFIED")
     elif result.design is not None:
         formats = RUN_FORMATS
     extra = report_files(data, quiet=quiet) if report and result.design is not None else None
@@ -196,7 +201,8 @@ def run(args) -> int:
     try:
         written = run_set(result, out, report=args.report, quiet=quiet(args))
     except OSError as exc:  # unwritable folder, disk full: one line, the earlier set left intact
-        print(f"synth: error: {target}: cannot be written ({exc.strerror or exc}); nothing was written; choose a writable --out folder", file=sys.stderr)
+        print(f"synth: error: {target}: cannot be written ({exc.strerror or exc}); "
+              "nothing was written; choose a writable --out folder", file=sys.stderr)
         return 2
     files = list(written.files)
     seconds = time.perf_counter() - t0

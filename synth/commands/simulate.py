@@ -25,7 +25,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--duration", type=float, metavar="T", help="length of the run [s] (default: experiment.duration)")
     p.add_argument("--scenario", type=int, default=0, metavar="I", help="base scenario to simulate (default 0)")
     p.add_argument("--engine", choices=("one-dof", "mujoco"), default="one-dof", help="one-dof: synth's model along the normal (default); mujoco: the arm on its base in MuJoCo (synth.engine)")
-    p.add_argument("--rig", metavar="RIG.yaml", help="with --engine mujoco: the rig (a rig: block with arm, pose, normal) when the problem has no manipulator.arm")
+    p.add_argument("--rig", metavar="RIG.yaml", help="with --engine mujoco: the rig (a rig: block with arm, pose, "
+                                                     "normal) when the problem has no manipulator.arm")
     p.add_argument("--pose", metavar="Q1,Q2", help="with --engine mujoco: the contact pose [rad] instead of the rig's")
 
     add_output_options(p)
@@ -63,7 +64,8 @@ def _check_samples(problem, args) -> None:
         if samples > limits.MAX_SIM_SAMPLES:
             raise ProblemError(
                 "--duration" if args.duration is not None else "experiment.duration",
-                f"{problem.experiment.duration:g} s at runtime.sample_time {problem.runtime.sample_time:g} s is {samples:.3g} controller samples, more than {limits.MAX_SIM_SAMPLES}",
+                f"{problem.experiment.duration:g} s at runtime.sample_time {problem.runtime.sample_time:g} "
+                f"s is {samples:.3g} controller samples, more than {limits.MAX_SIM_SAMPLES}",
                 "shorten the run",
             )
 
@@ -172,7 +174,8 @@ def run(args) -> int:
         ("Q", s["q"]),
         ("wall", f"{problem.experiment.wall_stiffness:g} N/m, {problem.experiment.wall_damping:g} N s/m"),
         ("force step", f"{s['initial_force']:.6g} N -> {s['expected_steady_force']:.6g} N at {problem.experiment.step_time:g} s"),
-        ("settled", f"{s['settled']}   (last-second p2p {s['force_p2p_last_s']:.4g} N, tolerance {s['settle_tolerance']:.4g} N)"),
+        ("settled", f"{s['settled']}   (last-second p2p {s['force_p2p_last_s']:.4g} N, "
+                    f"tolerance {s['settle_tolerance']:.4g} N)"),
         ("steady force", f"{s['steady_force']:.6g} N (mean over the last second)"),
         ("contact losses", f"{s['contact_losses']}   ({s['time_out_of_contact']:.3g} s out of contact)"),
     ]

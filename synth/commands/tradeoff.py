@@ -79,7 +79,9 @@ def run(args) -> int:
     (out / "tradeoff.txt").write_text(text + "\n", encoding="utf-8")
     rows = ["sample_time_s,wall_max_N_per_m,J,status,seconds,controller"]
     for p in res.points:
-        rows.append(f"{p.sample_time:g},{p.wall_max:g},{'' if p.objective is None else f'{p.objective:.6g}'},{p.result.status if p.result is not None else 'none'},{p.seconds:.2f},{'' if p.path is None else p.path.relative_to(out).as_posix()}")
+        rows.append(f"{p.sample_time:g},{p.wall_max:g},{'' if p.objective is None else f'{p.objective:.6g}'},"
+                    f"{p.result.status if p.result is not None else 'none'},{p.seconds:.2f},"
+                    f"{'' if p.path is None else p.path.relative_to(out).as_posix()}")
     (out / "tradeoff.csv").write_text("\n".join(rows) + "\n", encoding="utf-8")
     png = res.plot(out / "tradeoff.png")
     verified = sum(p.verified for p in res.points)

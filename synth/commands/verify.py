@@ -30,7 +30,8 @@ def run(args) -> int:
 
     data = load_controller(args.controller)
     if data.get("status") == "infeasible" and data.get("servo") is None and data.get("filter") is None:
-        print(f"synth: {args.controller}: holds no design (status infeasible: the bound rules the problem out); nothing to verify", file=sys.stderr)
+        print(f"synth: {args.controller}: holds no design (status infeasible: "
+              "the bound rules the problem out); nothing to verify", file=sys.stderr)
         return 3
     result, want = verify_file(data, problem=args.problem)
     beside = check_export_set(args.controller, data, want)

@@ -36,9 +36,11 @@ from synth.problem.spec import Problem
 __all__ = ["LAW", "SIGN", "REALISATION", "MASS_SOURCE", "MASS_FAULT", "mass_is_input", "discrete_section", "discrete_for"]
 
 #: The sampled law every exported runtime implements.
-LAW = "F[k] = H(z) f[k] + kp (x_set[k] - x_rel[k]) - kd v_rel[k], f[k] = f[k-1] + c (F_e[k] - f[k-1]) (f = F_e without force_filter), then |F[k]| <= output_limit and |F[k] - F[k-1]| <= rate_limit sample_time"
+LAW = ("F[k] = H(z) f[k] + kp (x_set[k] - x_rel[k]) - kd v_rel[k], f[k] = f[k-1] + c (F_e[k] - f[k-1]) (f = F_e "
+       "without force_filter), then |F[k]| <= output_limit and |F[k] - F[k-1]| <= rate_limit sample_time")
 #: The sign of the measured force every runtime expects.
-SIGN = "F_e is the force the environment exerts on the arm along the contact normal X, X pointing from the robot into the environment (m s^2 X = F + F_e): a wall the tool presses into pushes back, F_e < 0"
+SIGN = ("F_e is the force the environment exerts on the arm along the contact normal X, X pointing from the robot "
+        "into the environment (m s^2 X = F + F_e): a wall the tool presses into pushes back, F_e < 0")
 #: How the runtimes realise ``H(z)``.
 REALISATION = "force_path.sos in cascade, each section in direct form II transposed"
 #: Where a runtime that takes the mass reads it, each sample.
@@ -61,7 +63,8 @@ def mass_is_input(problem: Problem) -> bool:
 def _f(x) -> float:
     x = float(x)
     if not math.isfinite(x):
-        raise DesignError(f"the sampled controller has a non-finite coefficient ({x!r}); check the sample time and the prewarp frequency")
+        raise DesignError(f"the sampled controller has a non-finite coefficient ({x!r}); "
+                          "check the sample time and the prewarp frequency")
     return x
 
 
@@ -126,7 +129,8 @@ def discrete_section(ctrl: DiscreteController) -> dict:
             "kd": _f(ctrl.kd),
             "velocity": ctrl.velocity,
             "form": "kp (x_set - x_rel) - kd v_rel",
-            "discretisation": "none: the gains act on the sampled relative position x_rel = x - x_b and the measured relative velocity v_rel",
+            "discretisation": "none: the gains act on the sampled relative position x_rel = x "
+                              "- x_b and the measured relative velocity v_rel",
         },
         "force_path": h,
     } | ({} if ctrl.law.mass_free is None else {"mass_input": _mass_input(ctrl, ctrl.law.mass_free)})

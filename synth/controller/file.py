@@ -225,7 +225,8 @@ def check_schema(data: dict) -> None:
     m = re.fullmatch(r"([0-9]+)\.([0-9]+)", v) if isinstance(v, str) else None
     if m is None or m.group(1) != major or int(m.group(2)) > int(minor):
         raise DesignError(
-            f"controller: schema_version {v!r} is not one this synth reads ({major}.0 to {SCHEMA_VERSION}, a string); write the file again with synth run"
+            f"controller: schema_version {v!r} is not one this synth reads ({major}.0 to "
+            f"{SCHEMA_VERSION}, a string); write the file again with synth run"
         )
     validate_controller(data)
 
@@ -267,10 +268,12 @@ def load_controller(source, *, problem: Problem | dict | str | Path | None = Non
         path = None if isinstance(source, dict) else Path(source)
         data = source if path is None else read_json(path)
     if not isinstance(data, dict):
-        raise DesignError(f"controller: must be a JSON object, not {type(data).__name__}; give the controller.json that synth run wrote")
+        raise DesignError(f"controller: must be a JSON object, not {type(data).__name__}; "
+                          "give the controller.json that synth run wrote")
     stored = data.get("problem")
     if problem is None and not isinstance(stored, dict):
-        raise DesignError("controller: key 'problem' is missing or not an object; give --problem PROBLEM.yaml or use a controller.json written by synth run")
+        raise DesignError("controller: key 'problem' is missing or not an object; give --problem "
+                          "PROBLEM.yaml or use a controller.json written by synth run")
     prob = load_problem(stored if problem is None else problem)  # type: ignore[arg-type]  # stored is a dict when no problem is given
     own = prob if problem is None else _stored_problem(stored)
     design = None if _holds_no_design(data) else design_from_controller(data, prob, check_prefilter=problem is None)

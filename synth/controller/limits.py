@@ -83,7 +83,8 @@ def read_bounded_json(path: str | Path, *, max_bytes: int = limits.MAX_CONTROLLE
 
 def _poly_length(value, where: str, most: int) -> None:
     if isinstance(value, list) and len(value) > most + 1:
-        raise DesignError(f"controller: {where} has degree {len(value) - 1}, above the {most} a filter of at most {limits.MAX_SECTIONS} sections has; {_FIX}")
+        raise DesignError(f"controller: {where} has degree {len(value) - 1}, above the {most} a "
+                          f"filter of at most {limits.MAX_SECTIONS} sections has; {_FIX}")
 
 
 def check_controller(data) -> None:

@@ -33,7 +33,8 @@ def _pose(text: str) -> tuple[float, ...]:
     try:
         angles = tuple(float(v) for v in text.split(","))
     except ValueError:
-        raise ProblemError("--pose", f"{text!r} is not a list of angles", "give the joint angles [rad] separated by commas, e.g. --pose=-1.2042,1.2 (with = when the first is negative)") from None
+        raise ProblemError("--pose", f"{text!r} is not a list of angles", "give the joint angles [rad] separated by commas, e.g. "
+                                                                          "--pose=-1.2042,1.2 (with = when the first is negative)") from None
     for i, q in enumerate(angles):
         if not (math.isfinite(q) and abs(q) <= MAX_JOINT_ANGLE):
             raise ProblemError("--pose", f"joint {i} is {q:g} rad, not a finite angle within +-{MAX_JOINT_ANGLE:g} rad",
@@ -73,7 +74,8 @@ def run_engine(args, data: dict, problem, design, out: Path) -> int:
         print(f"synth: error: {out}: cannot be written ({exc.strerror or exc}); choose a writable --out folder", file=sys.stderr)
         return 2
     s, e = run.summary, run.summary["engine"]
-    print(f"MuJoCo {e['version']} rig at pose {[round(q, 6) for q in e['pose']]} rad, normal {e['normal']}, mass along it {e['normal_mass_held']:.4g} kg (problem: {e['problem_mass']:.4g} kg)")
+    print(f"MuJoCo {e['version']} rig at pose {[round(q, 6) for q in e['pose']]} rad, normal {e['normal']}, "
+          f"mass along it {e['normal_mass_held']:.4g} kg (problem: {e['problem_mass']:.4g} kg)")
     print(f"{'':16}{'MuJoCo':>14}{'one-DOF':>14}")
     for key in KEYS:
         a, b = s[key], one_dof.summary[key]

@@ -158,7 +158,8 @@ def _wall_geom(rig: Rig) -> str:
     n, t = rig.normal3, rig.tangents[0]
     centre = n * (rig.surface + 0.01)
     across = 0.05 if isinstance(rig.arm, PlanarArm) else 0.3
-    return f'<geom name="wall" type="box" pos="{_v(centre)}" xyaxes="{_v([*t, *np.cross(n, t)])}" size="0.3 {across!r} 0.01" rgba="0.6 0.6 0.6 0.5"/>'
+    return (f'<geom name="wall" type="box" pos="{_v(centre)}" xyaxes="{_v([*t, *np.cross(n, t)])}" '
+            f'size="0.3 {across!r} 0.01" rgba="0.6 0.6 0.6 0.5"/>')
 
 
 def rig_mjcf(rig: Rig, *, timestep: float) -> str:
@@ -166,7 +167,8 @@ def rig_mjcf(rig: Rig, *, timestep: float) -> str:
     axis = _v(rig.normal3)
     body, close = [], []
     for i, (mass, damping, stiffness) in enumerate(rig.modes, start=1):
-        body += [f'<body name="base_mode{i}">', f'<joint name="base{i}" type="slide" axis="{axis}" stiffness="{stiffness!r}" damping="{damping!r}" armature="{mass!r}"/>', _tiny()]
+        body += [f'<body name="base_mode{i}">', f'<joint name="base{i}" type="slide" axis="{axis}" stiffness="{stiffness!r}" '
+                                                f'damping="{damping!r}" armature="{mass!r}"/>', _tiny()]
         close.append("</body>")
     plate, arm = (_tiny(), _arm_xml(rig)) if isinstance(rig.arm, PlanarArm) else _urdf_arm_xml(rig)
     body += ['<body name="plate">', plate, '<site name="plate" size="0.01"/>', '<geom type="box" size="0.15 0.15 0.005" pos="0 0 -0.02" rgba="0.5 0.5 0.5 1"/>']

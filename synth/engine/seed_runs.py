@@ -120,7 +120,8 @@ def _limits(designs, note) -> dict:
             try:
                 lim = measured_limit(rig, problem, design, guess=pred, experiment=exp, controller_data=data, expand=4)
                 row.update(settles=lim.settles, fails=lim.fails, estimate=lim.estimate, ratio=lim.estimate / pred, runs=[list(r) for r in lim.runs])
-                note(f"{scheme} {which}: predicted {pred:.4g} N/m, linearised rig {row['multibody_linear']:.4g}, MuJoCo holds {lim.settles:.4g}, not {lim.fails:.4g} N/m")
+                note(f"{scheme} {which}: predicted {pred:.4g} N/m, linearised rig {row['multibody_linear']:.4g}, "
+                     f"MuJoCo holds {lim.settles:.4g}, not {lim.fails:.4g} N/m")
             except ValueError as exc:
                 row.update(settles=None, fails=None, estimate=None, ratio=None, note=str(exc))
                 note(f"{scheme} {which}: predicted {pred:.4g} N/m, linearised rig {row['multibody_linear']:.4g}; {exc}")

@@ -35,7 +35,8 @@ def cpp_class_name(problem_name: str) -> str:
 
 
 def _about(problem_name: str, status: str, reason: str, p: str) -> str:
-    lines = [f"C++17 class around the sampled impedance controller exported by synth for problem: {comment_text(problem_name)}"]
+    lines = ["C++17 class around the sampled impedance controller exported by "
+             f"synth for problem: {comment_text(problem_name)}"]
     if status:
         lines.append(f"Certificate status: {comment_text(status)}" if status == "verified" else "Certificate status: NOT VERIFIED")
     if status and status != "verified":
@@ -53,13 +54,16 @@ def _about(problem_name: str, status: str, reason: str, p: str) -> str:
 
 def _mass_members(P: str) -> tuple[str, str, str]:
     """The constants, the ``update`` parameter and the accessors a law that takes the mass adds (declarations)."""
-    constants = f"""    /* the masses [kg] the design was verified for, and the one it uses until update() reads a good one */
-    static constexpr double mass_min = {P}_MASS_MIN;
+    constants = (
+        "    /* the masses [kg] the design was verified for, and the one it uses until update() "
+        "reads a good one */\n"
+        f"""    static constexpr double mass_min = {P}_MASS_MIN;
     static constexpr double mass_max = {P}_MASS_MAX;
     static constexpr double nominal_mass = {P}_NOMINAL_MASS;
     static constexpr int mass_invalid = {P}_MASS_INVALID;
     static constexpr int mass_out_of_range = {P}_MASS_OUT_OF_RANGE;
 """
+    )
     accessors = """    /* the mass [kg] in use: the last good one */
     double mass() const noexcept;
     /* 0, or the mass bits (mass_invalid, mass_out_of_range) of the masses refused since reset() */

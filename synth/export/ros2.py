@@ -205,7 +205,8 @@ def _seed_file(data: dict, axis: str, stamp: str, reasons: tuple[str, ...]) -> s
     """The seed-law file: the header that says the stock controller does not run it, and ``synth_controller``."""
     name = str(data["problem"].get("name", ""))
     lines = [
-        f"# ROS 2 parameters exported by synth for problem: {_comment(name)} (status {_comment(data.get('status', ''))})",
+        "# ROS 2 parameters exported by synth for problem: "
+        f"{_comment(name)} (status {_comment(data.get('status', ''))})",
         *(
             [f"# {_comment(stamp)}", "# Do not run this on a robot: the design does not meet its problem's criteria."]
             if stamp
@@ -528,7 +529,8 @@ def check_problem(problem) -> list[str]:
         lo, hi = _round_rates(1.0 / ts)
         out.append(
             f"runtime.sample_time: {ts!r} s is {1.0 / ts:.6g} Hz, not a whole number of Hz, which ros2_control's "
-            f"update_rate needs for law: admittance_controller; give 1/N s, e.g. {1.0 / lo!r} ({lo} Hz) or {1.0 / hi!r} ({hi} Hz)"
+            "update_rate needs for law: admittance_controller; give 1/N s, "
+            f"e.g. {1.0 / lo!r} ({lo} Hz) or {1.0 / hi!r} ({hi} Hz)"
         )
     return out
 
@@ -693,7 +695,8 @@ def _stock_header(data: dict, axis: str, stamp: str, rate: int, theirs, params) 
         [f"{Path(theirs).name} (--ros2-params), merged with its comments kept"] if theirs is not None else []
     )
     lines = [
-        f"# ROS 2 parameters exported by synth for problem: {_comment(name)} (status {_comment(data.get('status', ''))})",
+        "# ROS 2 parameters exported by synth for problem: "
+        f"{_comment(name)} (status {_comment(data.get('status', ''))})",
         *(
             [
                 f"# {_comment(stamp)}",
@@ -708,7 +711,8 @@ def _stock_header(data: dict, axis: str, stamp: str, rate: int, theirs, params) 
         f"# ros2_control's stock admittance_controller (ros2_controllers {definition.COMMIT[:7]}) running the design",
         f"# as designed (law: admittance_controller). Contact axis {axis} (index {AXES.index(axis)}), the only "
         "selected axis:",
-        f"#   admittance.mass {ros2_float(m)} kg, damping_ratio {ros2_float(zeta)} (damping {ros2_float(2.0 * zeta * math.sqrt(m * k))} N s/m),",
+        f"#   admittance.mass {ros2_float(m)} kg, damping_ratio {ros2_float(zeta)} "
+        f"(damping {ros2_float(2.0 * zeta * math.sqrt(m * k))} N s/m),",
         f"#   stiffness {ros2_float(k)} N/m, ft_sensor.filter_coefficient {ros2_float(c)}, admittance.joint_damping "
         "0.0,",
         f"#   update_rate {rate} Hz = 1/Ts (Ts = {ros2_float(float(disc['sample_time']))} s) for the controller "
@@ -770,7 +774,8 @@ def ros2_notes(data: dict, text: str, *, theirs: str | Path | None = None) -> li
     unknown = [i.name for i in found if i.kind == "unknown"]
     if unknown:
         notes.append(
-            f"ros2: {name} has keys admittance_controller's definition does not have (left as they are): {', '.join(unknown)}"
+            f"ros2: {name} has keys admittance_controller's definition does "
+            f"not have (left as they are): {', '.join(unknown)}"
         )
     if theirs is not None:
         before = (

@@ -113,9 +113,11 @@ def _mass_settings(nominal_mass, mass_range) -> tuple[float | None, tuple[float,
     try:
         m0, lo, hi = float(nominal_mass), float(mass_range[0]), float(mass_range[1])  # type: ignore[arg-type,index]
     except (TypeError, ValueError, IndexError):
-        raise DesignError(f"nominal_mass = {nominal_mass!r}, mass_range = {mass_range!r}: give both, a mass [kg] and (min, max) [kg]; export the controller again") from None
+        raise DesignError(f"nominal_mass = {nominal_mass!r}, mass_range = {mass_range!r}: give both, a "
+                          "mass [kg] and (min, max) [kg]; export the controller again") from None
     if not (all(math.isfinite(v) for v in (m0, lo, hi)) and 0.0 < lo <= m0 <= hi):
-        raise DesignError(f"nominal_mass = {m0!r} kg is not a positive finite mass inside mass_range [{lo!r}, {hi!r}] kg; export the controller again")
+        raise DesignError(f"nominal_mass = {m0!r} kg is not a positive finite mass inside "
+                          f"mass_range [{lo!r}, {hi!r}] kg; export the controller again")
     return m0, (lo, hi)
 
 
@@ -368,9 +370,11 @@ class Controller:
 
     def _check_mass_argument(self, mass) -> None:
         if self.mass_range is not None and mass is None:
-            raise DesignError(f"controller {self.name!r} takes the law's mass as an input: give step(..., mass=m) [kg], the mass along the contact normal at the current pose")
+            raise DesignError(f"controller {self.name!r} takes the law's mass as an input: give step(..., "
+                              "mass=m) [kg], the mass along the contact normal at the current pose")
         if self.mass_range is None and mass is not None:
-            raise DesignError(f"controller {self.name!r} is built for a fixed mass; it takes no mass (export it with the law's mass as a runtime input, or drop mass=)")
+            raise DesignError(f"controller {self.name!r} is built for a fixed mass; it takes no mass "
+                              "(export it with the law's mass as a runtime input, or drop mass=)")
 
     def step(self, f_e: float, x_rel: float, v_rel: float, x_set: float = 0.0, mass: float | None = None) -> float:
         """One sample: the force command ``F[k]`` [N] (the last good one while :attr:`fault` is set).

@@ -28,9 +28,12 @@ def stock_c_sources(ctrl, *, problem_name: str, status: str) -> tuple[str, str, 
         f"#ifndef {P}_ALLOW_UNVERIFIED\n#error \"{comment_text(problem_name)}: this stock design is NOT VERIFIED "
         f"(status {comment_text(status)}); define {P}_ALLOW_UNVERIFIED to build it anyway\"\n#endif\n"
     )
-    header = f"""/* {comment_text(problem_name)}: the stock ros2_control admittance_controller update along the contact axis.
- * Status: {comment_text(status)}. Written by synth; the law as ros2_controllers {SOURCE_COMMIT[:12]} runs it:
- * f = c f_e + (1 - c) f;  a = M_inv (f - D v - K x);  v = v + a Ts;  p = p + v Ts.
+    header = (
+        f"/* {comment_text(problem_name)}: the stock ros2_control admittance_controller update along the "
+        "contact axis.\n"
+        f" * Status: {comment_text(status)}. Written by synth; the law as ros2_controllers "
+        f"{SOURCE_COMMIT[:12]} runs it:\n"
+        f""" * f = c f_e + (1 - c) f;  a = M_inv (f - D v - K x);  v = v + a Ts;  p = p + v Ts.
  * f_e [N]: the environment's force on the tool along X; x [m]: the measured displacement from the reference.
  * Returns p [m] and v [m/s] to add to the reference of the robot's position loop. */
 #ifndef {P}_H
@@ -53,6 +56,7 @@ void {p}_step({p}_state *s, double f_e, double x, double *p_out, double *v_out);
 
 #endif
 """
+    )
     source = f"""/* {comment_text(problem_name)}: the stock admittance_controller update (see {p}.h). */
 #include <math.h>
 #include "{p}.h"

@@ -69,7 +69,8 @@ class StockController:
             When the file is of another law.
         """
         if data.get("law") != LAW:
-            raise DesignError(f"controller: law is {data.get('law', 'seed')!r}, not {LAW}; use synth.export.runtime.Controller for the seed's law")
+            raise DesignError(f"controller: law is {data.get('law', 'seed')!r}, not {LAW}; use "
+                              "synth.export.runtime.Controller for the seed's law")
         cf = load_controller(data)
         d = cf.design
         return cls(d.mass, d.damping_ratio, d.stiffness, d.filter_coefficient, d.sample_time)

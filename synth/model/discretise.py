@@ -122,7 +122,8 @@ def check_settings(sample_time: float, method: str, prewarp: float | None) -> No
         if not (math.isfinite(prewarp) and 0 < prewarp < nyquist):
             raise DesignError(
                 f"prewarp frequency {prewarp:g} rad/s is not between 0 and the Nyquist frequency "
-                f"{nyquist:g} rad/s of the sample time {sample_time:g} s; give a lower prewarp (--prewarp or runtime.prewarp) or a shorter sample time"
+                f"{nyquist:g} rad/s of the sample time {sample_time:g} s; give a lower "
+                "prewarp (--prewarp or runtime.prewarp) or a shorter sample time"
             )
 
 

@@ -120,5 +120,6 @@ def check_masses_kept(model: Any, listed: float, path: Path) -> None:
     kept = sum(masses)
     if abs(kept - listed) > 1e-9 * max(1.0, listed):
         raise ProblemError(
-            "arm.urdf", f"{path.name} lists {listed:.6g} kg of links but the model read carries {kept:.6g} kg (an element was dropped)", _FIX
+            "arm.urdf", f"{path.name} lists {listed:.6g} kg of links but the model read "
+                        f"carries {kept:.6g} kg (an element was dropped)", _FIX
         )

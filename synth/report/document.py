@@ -91,9 +91,12 @@ class Report:
             "<!DOCTYPE html>",
             '<html lang="en"><head><meta charset="utf-8">',
             f"<title>{e(self.title)}</title>",
-            "<style>body{font-family:sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;color:#222;background:#fff}"
-            "table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #bbb;padding:4px 8px;text-align:left;vertical-align:top}"
-            "th{background:#eee}img{max-width:100%;border:1px solid #ddd}figure{margin:1.5em 0}figcaption{font-size:90%;color:#444}"
+            "<style>body{font-family:sans-serif;max-width:1100px;margin:2em "
+            "auto;padding:0 1em;color:#222;background:#fff}"
+            "table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid "
+            "#bbb;padding:4px 8px;text-align:left;vertical-align:top}"
+            "th{background:#eee}img{max-width:100%;border:1px solid "
+            "#ddd}figure{margin:1.5em 0}figcaption{font-size:90%;color:#444}"
             "h2{border-bottom:2px solid #ccc;padding-bottom:4px}</style>",
             "<script>window.onerror=function(m){var b=document.body||document.documentElement;"
             "b.setAttribute('data-errors',(b.getAttribute('data-errors')||'')+m+';');};</script>",
@@ -113,7 +116,8 @@ class Report:
                 else:
                     name, png, caption = body
                     data = base64.b64encode(png).decode("ascii")
-                    parts.append(f'<figure><img alt="{e(caption)}" data-name="{e(name)}" src="data:image/png;base64,{data}"><figcaption>{e(caption)}</figcaption></figure>')
+                    parts.append(f'<figure><img alt="{e(caption)}" data-name="{e(name)}" '
+                                 f'src="data:image/png;base64,{data}"><figcaption>{e(caption)}</figcaption></figure>')
             parts.append("</section>")
         parts.append(
             "<script>window.addEventListener('load',function(){var im=document.images,n=0;"
@@ -140,7 +144,8 @@ def _problem_section(problem, plant):
         ("desired impedance", f"m_d = {d.mass:g} kg, b_d = {d.damping:g} N s/m, k_d = {d.stiffness:g} N/m"),
     ]
     for j, modes in enumerate(plant.modes):
-        rows.append((f"base scenario {j}", "; ".join(f"1/({mb:g} s^2 + {bb:g} s + {kb:g}) ({np.sqrt(kb / mb):.4g} rad/s, zeta {bb / (2 * np.sqrt(kb * mb)):.3g})" for mb, bb, kb in modes)))
+        rows.append((f"base scenario {j}", "; ".join(f"1/({mb:g} s^2 + {bb:g} s + {kb:g}) ({np.sqrt(kb / mb):.4g} "
+                                                     f"rad/s, zeta {bb / (2 * np.sqrt(kb * mb)):.3g})" for mb, bb, kb in modes)))
     rows.append(("uncertainty factor gamma", f"{problem.base.uncertainty_factor:g}"))
     if problem.scheme == Scheme.POSITION:
         s = problem.servo
@@ -149,7 +154,8 @@ def _problem_section(problem, plant):
     rows.append(("objective band", f"{problem.objective.band[0]:g}-{problem.objective.band[1]:g} rad/s"))
     rows.append(("robustness", f"phase {problem.robustness.phase}, target ratio {problem.robustness.max_ratio:g}"))
     rt = problem.runtime
-    rows.append(("runtime", f"Ts = {rt.sample_time:g} s, {rt.delay_samples} sample delay, {rt.method}, walls checked {rt.wall_range[0]:g}-{rt.wall_range[1]:g} N/m"))
+    rows.append(("runtime", f"Ts = {rt.sample_time:g} s, {rt.delay_samples} sample delay, {rt.method}, "
+                            f"walls checked {rt.wall_range[0]:g}-{rt.wall_range[1]:g} N/m"))
     return ("Problem", [("p", f"Problem '{problem.name}'. Units SI, frequencies in rad/s."), ("table", (("item", "value"), rows))])
 
 
@@ -165,11 +171,15 @@ def _design_section(problem, plant, cands, status):
         rows.append((label, describe_design(d_), f"{objective_value(plant, d_, band_of(problem)):.4g}", f"{cert.ratio.max_ratio:.4g} at {cert.ratio.at_frequency:.4g} rad/s", str(cr), unstable, v.status))
     if isinstance(cands[0][1], StockDesign):
         a = cands[0][1].admittance()
-        text = (f"Status: {ver['design'].headline}. The stock admittance_controller with mass {a['mass']:.6g} kg, damping_ratio "
-                f"{a['damping_ratio']:.6g}, stiffness {a['stiffness']:.6g} N/m (damping {a['damping']:.6g} N s/m), filter_coefficient "
-                f"{a['filter_coefficient']:.6g}; beside it the naive setting: the desired impedance put straight into it, c = 0.05.")
+        text = (f"Status: {ver['design'].headline}. The stock admittance_controller with "
+                f"mass {a['mass']:.6g} kg, damping_ratio "
+                f"{a['damping_ratio']:.6g}, stiffness {a['stiffness']:.6g} N/m "
+                f"(damping {a['damping']:.6g} N s/m), filter_coefficient "
+                f"{a['filter_coefficient']:.6g}; beside it the naive setting: the "
+                "desired impedance put straight into it, c = 0.05.")
     else:
-        text = f"Status: {ver['design'].headline}. The hand design is the seed's rule: Q = (0.01 s + 1)/(0.1 s + 1) with the servo at its lowest setting."
+        text = (f"Status: {ver['design'].headline}. The hand design is the seed's rule: Q = "
+                "(0.01 s + 1)/(0.1 s + 1) with the servo at its lowest setting.")
     if status is not None:
         text += f" The controller file claims status '{status}'; checked here: '{ver['design'].status}'."
     head = ("", "controller", "J", "worst (3.55) ratio", "crossings", "unstable walls (continuous) [N/m]", "status")
@@ -195,7 +205,8 @@ def _nyquist_section(plant, design, w, sampled):
     marks = wall_marks(sampled)
     if marks:
         txt += " Marked -1/k_e at the edges of the walls the sampled loop loses: " + ", ".join(f"k_e = {k:.4g} N/m" for k, _ in marks) + "."
-    caption = "Nyquist plot of the design's T: frequency marks at each decade, arrows along increasing frequency, the negative real axis, its crossings and -1/k_e of the walls the sampled loop loses"
+    caption = ("Nyquist plot of the design's T: frequency marks at each decade, arrows along increasing frequency, "
+               "the negative real axis, its crossings and -1/k_e of the walls the sampled loop loses")
     return ("Nyquist", [("figure", ("nyquist", ny, caption)), ("p", txt)])
 
 
@@ -211,7 +222,8 @@ def _contact_section(problem, design, simulate_design: bool):
     s = sim.summary
     e = problem.experiment
     return ("Contact simulation", [
-        ("figure", ("contact", sim.figure(), f"Contact test: wall {e.wall_stiffness:g} N/m, set-point {e.initial_penetration:g} m inside, step {e.step:g} m at {e.step_time:g} s")),
+        ("figure", ("contact", sim.figure(), f"Contact test: wall {e.wall_stiffness:g} N/m, set-point {e.initial_penetration:g} m "
+                                             f"inside, step {e.step:g} m at {e.step_time:g} s")),
         ("table", (("quantity", "value"), [
             ("settled", str(s["settled"])),
             ("steady force [N]", f"{s['steady_force']:.6g} (expected {s['expected_steady_force']:.6g})"),
@@ -318,7 +330,8 @@ def _mass_text(man) -> str:
         poses = f"{len(am.check_masses)} poses" if len(am.check_masses) > 1 else "one pose"
         law = "the pose's" if am.law_mass is None else f"{am.law_mass:.6g} kg"
         every = np.r_[am.masses, am.check_masses]
-        return f"arm at {poses}, {float(every.min()):.4g}-{float(every.max()):.4g} kg along the normal (law built with {law})"
+        return (f"arm at {poses}, {float(every.min()):.4g}-{float(every.max()):.4g} kg "
+                f"along the normal (law built with {law})")
     lo, hi = man.mass_range
     text = f"{lo:g} kg" if lo == hi else f"{lo:g}-{hi:g} kg"
     return text if man.law_mass is None and lo == hi else f"{text} (law built with {man.law_mass_value:.6g} kg)"

@@ -96,7 +96,8 @@ def nyquist(plant, design, w, sampled) -> tuple[bytes, list]:
     ax.set_ylabel("Im T [m/N]")
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=7)
-    ax.set_title(f"Nyquist of T from {0.5 * plant.first_mode:.3g} rad/s up: {len(found)} crossing(s) of the negative real axis; arrows: increasing w", fontsize=9)
+    ax.set_title(f"Nyquist of T from {0.5 * plant.first_mode:.3g} rad/s up: {len(found)} "
+                 "crossing(s) of the negative real axis; arrows: increasing w", fontsize=9)
     return png(fig, dpi=_DPI), found
 
 

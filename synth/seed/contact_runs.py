@@ -96,7 +96,8 @@ def seed_example_runs(hand) -> tuple[bytes, dict]:
         sim, numbers[key] = contact_run(se, hand, windows=((1.0, 3.0), (5.0, 6.0)), **kw)
         runs.append((label, sim))
     png = contact_panels(
-        runs, f"Seed example (alpha = 20, m = 10, K = 1.4 s + 1, G_b = 1/(15 s^2 + 300 s + 37500)) against a {1e3:g} N/m wall, step 0.01 m at 1 s; Q = (0.01 s + 1)/(0.1 s + 1)"
+        runs, "Seed example (alpha = 20, m = 10, K = 1.4 s + 1, G_b = 1/(15 s^2 + 300 s + 37500)) "
+              f"against a {1e3:g} N/m wall, step 0.01 m at 1 s; Q = (0.01 s + 1)/(0.1 s + 1)"
     )
     return png, numbers
 

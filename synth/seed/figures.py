@@ -61,7 +61,8 @@ def fig3_11_12(plant, w):
     ax.set_ylabel("magnitude")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
-    ax.set_title(wrap(f"Fig. 3.11: |K| and |BA|; K = {plant.bd:g} s + {plant.kd:g}, m_d = {plant.md:g}, m = {plant.m:g}, G_s = alpha (m/m_d) K", 90), fontsize=9)
+    ax.set_title(wrap(f"Fig. 3.11: |K| and |BA|; K = {plant.bd:g} s + {plant.kd:g}, m_d = "
+                      f"{plant.md:g}, m = {plant.m:g}, G_s = alpha (m/m_d) K", 90), fontsize=9)
     png11 = png(fig, dpi=110)
     fig, ax = plt.subplots(figsize=(7, 4.5), constrained_layout=True)
     for a in ALPHAS:
@@ -72,7 +73,8 @@ def fig3_11_12(plant, w):
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
     mb, bb, kb = plant.modes[0][0]
-    ax.set_title(wrap(f"Fig. 3.12: |B A G_b|; K = {plant.bd:g} s + {plant.kd:g}, m_d = {plant.md:g}, m = {plant.m:g}, G_b = 1/({mb:g} s^2 + {bb:g} s + {kb:g})", 90), fontsize=9)
+    ax.set_title(wrap(f"Fig. 3.12: |B A G_b|; K = {plant.bd:g} s + {plant.kd:g}, m_d = "
+                      f"{plant.md:g}, m = {plant.m:g}, G_b = 1/({mb:g} s^2 + {bb:g} s + {kb:g})", 90), fontsize=9)
     png12 = png(fig, dpi=110)
     k_ba_alpha1 = float(np.max(np.abs(ba[1.0] / k - 1.0)))
     numbers11 = {"alphas": list(ALPHAS), "crossover": {f"{a:g}": cross[a] for a in ALPHAS}, "alpha1_max_rel_diff_BA_K": k_ba_alpha1}
@@ -107,7 +109,8 @@ def fig3_13(plant, hand, w):
     for ax in (ax1, ax2):
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=8)
-    ax1.set_title(wrap(f"Fig. 3.13: alpha = {hand.alpha:g}, Q = ({HAND_Q[0]:g} s + 1)/({HAND_Q[1]:g} s + 1), K = {plant.bd:g} s + {plant.kd:g}, m = {plant.m:g}, G_b = 1/(15 s^2 + 300 s + 37500)", 100), fontsize=8)
+    ax1.set_title(wrap(f"Fig. 3.13: alpha = {hand.alpha:g}, Q = ({HAND_Q[0]:g} s + 1)/({HAND_Q[1]:g} s + 1), K = "
+                       f"{plant.bd:g} s + {plant.kd:g}, m = {plant.m:g}, G_b = 1/(15 s^2 + 300 s + 37500)", 100), fontsize=8)
     i0, iq, ib = int(np.argmax(d0)), int(np.argmax(dq)), int(np.argmax(bound))
     j0, jq = int(np.argmax(r0)), int(np.argmax(rq))
     return png(fig, dpi=110), {
@@ -143,7 +146,8 @@ def fig3_14(plant, hand):
     for ax in (ax1, ax2):
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=8)
-    ax1.set_title(wrap(f"Fig. 3.14: A = m_d/m + K/(m s^2) and AQ; K = {plant.bd:g} s + {plant.kd:g}, m_d = {plant.md:g}, m = {plant.m:g}, tau1 = {HAND_Q[0]:g}, tau2 = {HAND_Q[1]:g}", 100), fontsize=8)
+    ax1.set_title(wrap(f"Fig. 3.14: A = m_d/m + K/(m s^2) and AQ; K = {plant.bd:g} s + {plant.kd:g}, m_d = "
+                       f"{plant.md:g}, m = {plant.m:g}, tau1 = {HAND_Q[0]:g}, tau2 = {HAND_Q[1]:g}", 100), fontsize=8)
     at = {}
     for wv in (10.0, 50.0, 120.0):
         i = int(np.argmin(np.abs(w - wv)))
@@ -186,7 +190,8 @@ def fig3_15(plant, hand):
         ax.grid(True, alpha=0.3)
         ax.set_title(f"{title}: {len(cr)} crossing(s), w >= 12 rad/s", fontsize=9)
         ax.legend(fontsize=7, loc="upper right")
-    fig.suptitle(wrap(f"Fig. 3.15: Nyquist of T, alpha = {hand.alpha:g}, Q = ({HAND_Q[0]:g} s + 1)/({HAND_Q[1]:g} s + 1), K = {plant.bd:g} s + {plant.kd:g}, m = {plant.m:g}, G_b = 1/(15 s^2 + 300 s + 37500)"), fontsize=8)
+    fig.suptitle(wrap(f"Fig. 3.15: Nyquist of T, alpha = {hand.alpha:g}, Q = ({HAND_Q[0]:g} s + 1)/({HAND_Q[1]:g} s + 1), "
+                      f"K = {plant.bd:g} s + {plant.kd:g}, m = {plant.m:g}, G_b = 1/(15 s^2 + 300 s + 37500)"), fontsize=8)
     return png(fig, dpi=110), out
 
 
@@ -209,7 +214,8 @@ def fig3_16(plant, hand, best):
     ax.set_ylabel("X for a unit step of F_e [m]")
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8)
-    ax.set_title(wrap(f"Fig. 3.16: step responses; alpha = {hand.alpha:g}, K = {plant.bd:g} s + {plant.kd:g}, m_d = {plant.md:g}, m = {plant.m:g}, G_b = 1/(15 s^2 + 300 s + 37500)", 100), fontsize=8)
+    ax.set_title(wrap(f"Fig. 3.16: step responses; alpha = {hand.alpha:g}, K = {plant.bd:g} s + {plant.kd:g}, "
+                      f"m_d = {plant.md:g}, m = {plant.m:g}, G_b = 1/(15 s^2 + 300 s + 37500)", 100), fontsize=8)
     scale = abs(ys["G_d"][-1])
     return png(fig, dpi=110), {
         key: {**step_metrics(t, y), "max_deviation_from_G_d_rel": float(np.max(np.abs(y - ys["G_d"])) / scale)} for key, y in ys.items()

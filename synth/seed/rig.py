@@ -131,8 +131,10 @@ def rig_text(problem) -> str:
     if problem.scheme == Scheme.POSITION:
         head += f", G_s = {problem.servo.kd.min:g} s + {problem.servo.kp.min:g}"
     return (
-        f"{problem.scheme}-based, {head}; chosen rig: m = {RIG['arm_mass']:g} kg, base {RIG['base_mass']:g} kg at {RIG['base_mode_hz']:g} Hz, "
-        f"zeta_b = {RIG['base_damping_ratio']:g}; wall {RIG_WALL:g} N/m; Q = ({HAND_Q[0]:g} s + 1)/({HAND_Q[1]:g} s + 1)"
+        f"{problem.scheme}-based, {head}; chosen rig: m = {RIG['arm_mass']:g} kg, "
+        f"base {RIG['base_mass']:g} kg at {RIG['base_mode_hz']:g} Hz, "
+        f"zeta_b = {RIG['base_damping_ratio']:g}; wall {RIG_WALL:g} N/m; "
+        f"Q = ({HAND_Q[0]:g} s + 1)/({HAND_Q[1]:g} s + 1)"
     )
 
 

@@ -216,7 +216,8 @@ def integrate(loop: ContactLoop, rhs, y0, t0, t1, contact, t_out, record, tol, f
             contact = not contact
             events += 1
             if events > _MAX_EVENTS:
-                raise RuntimeError(f"simulation: more than {_MAX_EVENTS} contact transitions before t = {t_end:.6g} s (chattering contact)")
+                raise RuntimeError(f"simulation: more than {_MAX_EVENTS} contact transitions "
+                                   f"before t = {t_end:.6g} s (chattering contact)")
         else:
             y = np.asarray(sol.y[:, -1], dtype=float)
         t = t_end
@@ -315,8 +316,10 @@ def check_cost(setup: RunSetup) -> None:
     value = {"wall_stiffness": f"{exp.wall_stiffness:g} N/m", "wall_damping": f"{exp.wall_damping:g} N s/m"}.get(source, f"{exp.duration:g} s")
     raise ProblemError(
         key,
-        f"{value} makes the {exp.duration:g} s contact test need about {steps:.2g} integrator steps (its fastest motion is "
-        f"{rate:.3g} rad/s, {limits.SIM_STEPS_PER_PERIOD} steps per period), more than the {limits.MAX_SIM_STEPS} allowed",
+        f"{value} makes the {exp.duration:g} s contact test need about "
+        f"{steps:.2g} integrator steps (its fastest motion is "
+        f"{rate:.3g} rad/s, {limits.SIM_STEPS_PER_PERIOD} steps per "
+        f"period), more than the {limits.MAX_SIM_STEPS} allowed",
         f"lower it, or shorten the run to at most {longest:.3g} s",
     )
 
@@ -327,7 +330,8 @@ def run_setup(problem: Problem, design: Design, *, use_q: bool, q_on_time: float
     plant = plant_of(problem)
     plant = plant.nominal
     if not 0 <= scenario < len(plant.modes):
-        raise ValueError(f"scenario {scenario} does not exist; the problem has {len(plant.modes)} base model(s) (0 to {len(plant.modes) - 1})")
+        raise ValueError(f"scenario {scenario} does not exist; the problem has "
+                         f"{len(plant.modes)} base model(s) (0 to {len(plant.modes) - 1})")
     modes = plant.modes[scenario]
     q_time = None if not use_q else (q_on_time if q_on_time is not None else exp.q_on_time)
     plain = without_q(design)
@@ -414,7 +418,8 @@ def summarise(rows: list, *, problem: Problem, design: Design, experiment: Exper
         "q": q_mode,
         "limits": (
             {"output_limit": runtime.output_limit, "rate_limit": runtime.rate_limit} if sampled
-            else "not applied: the continuous law (runtime.output_limit and rate_limit act on the sampled controller, --sampled)"
+            else "not applied: the continuous law (runtime.output_limit and "
+                 "rate_limit act on the sampled controller, --sampled)"
         ),
         "scenario": int(scenario),
         "experiment": exp.model_dump(mode="json"),
@@ -430,5 +435,6 @@ def summarise(rows: list, *, problem: Problem, design: Design, experiment: Exper
     marks = [(exp.step_time, "step")]
     if q_time is not None:
         marks.append((q_time, "Q on"))
-    title = f"{problem.name}: wall {exp.wall_stiffness:g} N/m, {'sampled' if sampled else 'continuous'} controller, Q {q_mode}"
+    title = (f"{problem.name}: wall {exp.wall_stiffness:g} N/m, "
+             f"{'sampled' if sampled else 'continuous'} controller, Q {q_mode}")
     return Simulation(series, summary, title, tuple(marks))

@@ -79,7 +79,8 @@ class Tradeoff:
             rep = c.sampled_report()
             held = rep.stable_wall_range
             out.append(
-                f"continuous optimum (no sampled constraint): J = {c.objective:.4g}, status {c.status}; its sampled loop at "
+                "continuous optimum (no sampled constraint): J = "
+                f"{c.objective:.4g}, status {c.status}; its sampled loop at "
                 f"Ts = {rep.sample_time:g} s holds walls " + ("none from the softest" if held is None else f"[{held[0]:.3g}, {held[1]:.3g}] N/m")
             )
         out += list(self.notes)
@@ -129,7 +130,8 @@ def suggestions(problem: Problem, sample_time: float, wall_max: float) -> str:
     if problem.servo is not None and problem.servo.alpha is not None:
         alpha = f", or a lower servo scale (servo.alpha below {problem.servo.alpha.min:g})"
     return (
-        f"no {f.structure} design held walls up to {wall_max:.3g} N/m at Ts = {sample_time:g} s; try a higher-order filter ({higher}), "
+        f"no {f.structure} design held walls up to {wall_max:.3g} N/m at Ts = "
+        f"{sample_time:g} s; try a higher-order filter ({higher}), "
         f"a shorter sample time (below {sample_time:g} s){alpha}"
     )
 

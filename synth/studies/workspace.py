@@ -105,14 +105,18 @@ def markdown(study: dict) -> str:
     """The tables of ``study`` as Markdown, one a scheme."""
     out = []
     for scheme, s in study.items():
-        out.append(f"### {scheme}-based: contact-pose design J = {s['contact']['J']:.4g} ({s['contact']['status']}), workspace design J = {s['workspace']['J']:.4g} ({s['workspace']['status']})\n")
-        out.append("| pose q [rad] | m_n [kg] | own design J | own wall limit [N/m] | contact-pose design there | workspace design there |")
+        out.append(f"### {scheme}-based: contact-pose design J = {s['contact']['J']:.4g} ({s['contact']['status']}), "
+                   f"workspace design J = {s['workspace']['J']:.4g} ({s['workspace']['status']})\n")
+        out.append("| pose q [rad] | m_n [kg] | own design J | own wall limit [N/m] | "
+                   "contact-pose design there | workspace design there |")
         out.append("|---|---|---|---|---|---|")
         for r in s["poses"]:
             c, w = r["contact_design"], r["workspace_design"]
             out.append(
-                f"| ({r['pose'][0]:.4f}, {r['pose'][1]:.4f}) | {r['mass']:.3f} | {_number(r['own']['J'], '.4g')} | {_number(r['own']['wall_max'], '.3g')} "
-                f"| {c['status']}, walls to {_number(c['wall_max'], '.3g')} | {w['status']}, walls to {_number(w['wall_max'], '.3g')} |"
+                f"| ({r['pose'][0]:.4f}, {r['pose'][1]:.4f}) | {r['mass']:.3f} | "
+                f"{_number(r['own']['J'], '.4g')} | {_number(r['own']['wall_max'], '.3g')} "
+                f"| {c['status']}, walls to {_number(c['wall_max'], '.3g')} | "
+                f"{w['status']}, walls to {_number(w['wall_max'], '.3g')} |"
             )
         out.append("")
     return "\n".join(out)

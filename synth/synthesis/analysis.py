@@ -33,7 +33,8 @@ def analyze(problem: Problem | dict | str, design: Design) -> Result:
     """
     problem = load_problem(problem)
     if design.scheme != problem.scheme:
-        raise DesignError(f"design is for the {design.scheme} scheme but the problem is {problem.scheme}-based; use a design of the problem's scheme")
+        raise DesignError(f"design is for the {design.scheme} scheme but the problem is "
+                          f"{problem.scheme}-based; use a design of the problem's scheme")
     plant = plant_of(problem)
     box = check_plant(problem, plant)
     judge = plant if box is None else box
