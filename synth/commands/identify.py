@@ -1,4 +1,16 @@
-"""``synth identify MEASUREMENT --out DIR``: the base's modes and their uncertainty from a hammer test or an FRF."""
+"""``synth identify MEASUREMENT --out DIR``: the base's modes and their uncertainty from a hammer test or an FRF.
+
+The *base* is the flexible structure the manipulator stands on; a problem models its compliance
+as a sum of *modes* ``1/(m s^2 + b s + k)`` (mass [kg], damping [N s/m], stiffness [N/m]). A
+*hammer test* strikes the base with an instrumented hammer and records the force and the response
+(UFF type 1 time histories); an *FRF* is a measured frequency response (UFF type 4 or CSV), a
+receptance, mobility or accelerance (``--kind`` when the file does not say). The fit
+(:func:`synth.identify.identify`) gives the modes, an interval for each of their parameters and the
+*uncertainty factor* gamma >= 1, the largest ratio of the measured magnitude to the fitted one where
+the base matters (a problem's ``base.uncertainty_factor``). The command writes ``base.yaml`` (a
+``base:`` block ready for a problem file), ``identify.json`` and ``identify.png`` into ``DIR`` as
+one set. Frequencies in rad/s.
+"""
 
 from __future__ import annotations
 

@@ -1,4 +1,13 @@
-"""``synth report CONTROLLER.json [--out DIR]``: ``report.html`` and ``report.md`` for a design."""
+"""``synth report CONTROLLER.json [--out DIR]``: ``report.html`` and ``report.md`` for a design.
+
+A *design* is the controller ``synth run`` chose (servo gains and filter ``Q``), stored with its
+problem in ``controller.json``. The report (:func:`synth.report.document.write_report`) shows it
+beside the seed's hand design (the *seed* is the research report this project implements): the
+figures, the *certificate* (the exact checks of the continuous loop: stability, crossings of the
+negative real axis, the robust condition (3.55)), the sampled loop at the runtime's sample time and
+the contact test in the time domain. ``report.html`` embeds its figures; ``report.md`` has them as
+PNG files beside it. ``DIR`` defaults to the folder of the controller file.
+"""
 
 from __future__ import annotations
 

@@ -1,4 +1,12 @@
-"""``synth reproduce [--out results/seed]``: the seed's figures and the numbers behind them."""
+"""``synth reproduce [--out results/seed]``: the seed's figures and the numbers behind them.
+
+The *seed* is the research report this project implements (*Robust impedance control of flexible
+structure mounted manipulators performing contact tasks*); its figures 3.11-3.16 (the one-DOF
+example: magnitudes, Nyquist plots, step responses) and 4.5-4.9 (the contact experiments on its
+two-link rig) are computed again by :func:`synth.seed.reproduce.reproduce` and written as PNG files
+with ``numbers.json``, the values each figure's claims rest on. The committed copy lives in
+``results/seed``; write elsewhere to compare.
+"""
 
 from __future__ import annotations
 

@@ -1,4 +1,16 @@
-"""``synth run PROBLEM.yaml [--out DIR] [--backend NAME]``: design, certify, write ``DIR/controller.json``."""
+"""``synth run PROBLEM.yaml [--out DIR] [--backend NAME]``: design, certify, write ``DIR/controller.json``.
+
+The *problem* (a YAML file, :mod:`synth.problem.spec`) names the manipulator, the base's modes, the
+desired impedance, the servo, the filter's structure and the criteria; :func:`synth.synthesize`
+chooses the *design* (servo scale alpha and the filter ``Q``, or the stock controller's parameters)
+that minimises the objective ``J`` and *certifies* it (exact checks, not the optimiser's grid). The
+result's *status* is ``verified``, ``unverified`` or ``infeasible`` (exit 0, 3, 3). The command
+writes ``controller.json`` and, for a verified design, the runtime files (C99, ROS 2) as one set
+into ``DIR`` (default ``results/<name>/``), with ``--report`` the report too, and prints a summary
+table: the gains [N/m, N s/m], the filter's sections (time constants in s), ``J`` over its band
+[rad/s], the worst (3.55) ratio (below the problem's ``max_ratio`` is robust) and the crossings of
+the negative real axis.
+"""
 
 from __future__ import annotations
 

@@ -1,4 +1,15 @@
-"""``synth simulate CONTROLLER.json [--out DIR]``: the seed's contact test in the time domain."""
+"""``synth simulate CONTROLLER.json [--out DIR]``: the seed's contact test in the time domain.
+
+The *contact test* (the seed's experiment, the *seed* being the research report this project
+implements) starts the manipulator at rest pressed into a *wall*, a spring of stiffness
+``experiment.wall_stiffness`` [N/m] that pushes but never pulls, steps the set-point further in, and
+may switch the filter ``Q`` on late (``--q-on``) to show what it changes. The run uses the one-DOF
+model along the contact normal (:func:`synth.simulate.contact.simulate`), with the continuous law or,
+with ``--sampled``, the sampled controller as the runtimes run it (sample time, delay, discretisation);
+``--engine mujoco`` runs the arm on its base in MuJoCo instead (:mod:`synth.engine.command`). It writes
+``timeseries.csv``, ``contact.png`` and ``summary.json`` (settling, contact losses, forces in N, times
+in s) into ``DIR``.
+"""
 
 from __future__ import annotations
 

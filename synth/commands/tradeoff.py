@@ -1,5 +1,14 @@
 """``synth tradeoff PROBLEM.yaml --wall-max LO:HI [--sample-times TS,...] [--points N] [--out DIR]``: what stiffer
-walls cost."""
+walls cost.
+
+A *wall* is the environment the tool touches, a spring of stiffness ``k_e`` [N/m]; the sampled loop
+(the controller at its sample time ``Ts`` [s], with its delay) *holds* a wall when it is stable in
+contact with it. For each sample time and for ``N`` top walls ``k_max`` log-spaced in ``LO:HI``
+[N/m], :func:`synth.studies.tradeoff.tradeoff` designs the best controller that holds every wall
+from the problem's lowest up to ``k_max``: the objective ``J`` (the deviation of the contact
+admittance from the desired one) rises as ``k_max`` does. It writes ``tradeoff.txt``, ``tradeoff.csv``,
+``tradeoff.png`` and each verified point's ``controller.json`` into ``DIR`` (default ``results/<file name>-tradeoff/``).
+"""
 
 from __future__ import annotations
 

@@ -1,4 +1,15 @@
-"""``synth verify CONTROLLER.json [--problem PROBLEM.yaml]``: prove what a controller claims, or say what fails."""
+"""``synth verify CONTROLLER.json [--problem PROBLEM.yaml]``: prove what a controller claims, or say what fails.
+
+A ``controller.json`` claims a *status*: ``verified`` (every criterion proven for the controller as
+written), ``unverified`` (a design, but some criterion not proven) or ``infeasible`` (no design: a
+bound rules the problem out). This command reads the file with the one reader, proves its design
+again by the same code that wrote it (:func:`synth.verify.verify_file`: the continuous certificate
+and the sampled loop as it runs), recomputes what the file states from the design, and checks the
+*export set* beside it: the runtime files listed in the file's manifest, each compared byte for byte
+with what the writer gives this design. ``--problem`` checks the same controller against another
+problem (other base models or walls). Exit 0 when the file is verified and its export set whole, 3
+otherwise.
+"""
 
 from __future__ import annotations
 

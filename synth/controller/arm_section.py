@@ -1,11 +1,12 @@
 """The ``manipulator`` section of ``controller.json`` for an arm: its mass along the normal at every pose checked, and
 the worst pose of each criterion.
 
-Masses in kg, joint angles in rad, rates in 1/s. The poses are those of the judge
-(:func:`synth.model.plant.arm_check_list`): the design poses first, then the check
-poses of a workspace box. The worst pose of a criterion is the one whose model is
-worst in the certificate (largest pole real part of ``T``; largest (3.55) ratio at the
-certificate's worst frequency) and in the sampled check (slowest decay).
+Masses in kg, joint angles in rad, rates in 1/s. The poses are those the *judge* checks, the
+exact checks that decide the status (:func:`synth.model.plant.arm_check_list`): the design poses
+first, then the check poses of a workspace box. The worst pose of a criterion is the one whose
+model is worst in the *certificate*, the exact check of the continuous loop (largest pole real part
+of ``T``; largest (3.55) ratio, the seed's robust contact condition, at the certificate's worst
+frequency) and in the sampled check (slowest decay).
 """
 
 from __future__ import annotations

@@ -1,7 +1,13 @@
 """The numeric plant of a problem: the law's and the plant's masses, the desired impedance, the base models.
 
-Units SI: masses [kg], damping [N s/m], stiffness [N/m], frequencies [rad/s].
-With ``base.ranges`` the base models are drawn from the box (:func:`box_models`).
+The *law's mass* ``m`` is the one the controller is built with; the *plant's mass* is the one it acts
+on, which may differ or be known only as a range, or, for an arm, be the arm's mass along the contact
+normal at each pose. The *base models* are the flexible base's modes, one ``(mass, damping,
+stiffness)`` array per scenario; with ``base.ranges`` they are drawn from the box of intervals
+(:func:`box_models`). The optimiser designs against the *design models*; the *judge*, the exact checks
+that decide the status (certificate and sampled loop), may check more pairs of masses besides (a grid
+across a mass range, an arm's check poses). Units SI: masses [kg], damping [N s/m], stiffness [N/m],
+frequencies [rad/s].
 """
 
 from __future__ import annotations

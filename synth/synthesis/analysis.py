@@ -1,4 +1,13 @@
-"""Evaluate any given design on a problem: objective, certificate, status."""
+"""Evaluate any given design on a problem: objective, certificate, status.
+
+A *design* (:class:`synth.model.loop.Design`: the servo gains and the filter ``Q``'s sections) may come
+from anywhere, e.g. the seed's hand design (the *seed*: the research report this project implements).
+:func:`analyze` scores it without optimising: ``J``, the deviation of the contact admittance from the
+desired one over the problem's band, and its *certificate*, the exact check of the continuous loop
+(stability, crossings of the negative real axis, the robust condition (3.55)), both over the base models
+the status is decided on (the *judge*'s: with ``base.ranges`` a grid of the box of base parameters);
+the status follows as for a synthesised design. Frequencies in rad/s.
+"""
 
 from __future__ import annotations
 
