@@ -5,6 +5,11 @@ drawn; every figure is returned as PNG bytes without the ``Software`` text chunk
 the bytes depend on the pixels alone. The contact-test figures show the base
 acceleration [m/s^2] above the contact force [N] over time [s], with the run's marks
 (the set-point step, Q switched on) as dashed lines.
+
+Terms:
+
+- *seed*: the research report this project implements (:mod:`synth.seed`); equation and figure
+  numbers such as (3.55) are its.
 """
 
 from __future__ import annotations

@@ -4,6 +4,12 @@ A :class:`Result` is a frozen value: it holds the :class:`synth.verdict.Verifica
 that :func:`synth.verdict.assess` returned for its design (status, certificate,
 sampled loop, diagnosis) and decides nothing itself. Its ``controller.json`` is
 written by :mod:`synth.controller.file`.
+
+Terms:
+
+- *certificate*: the exact check of the continuous loop (:func:`synth.criteria.certify.certify`, no
+  grid): stability of ``T``, crossings of the negative real axis, the (3.55) ratio at every
+  frequency.
 """
 
 from __future__ import annotations

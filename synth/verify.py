@@ -11,6 +11,12 @@ would run anything but its design is ``unverified``.
 
 The names of the verdict (:func:`assess`, :class:`Verification`, :func:`headline`,
 ...) and of the reader are importable from here as before.
+
+Terms:
+
+- *certificate*: the exact check of the continuous loop (:func:`synth.criteria.certify.certify`, no
+  grid): stability of ``T``, crossings of the negative real axis, the (3.55) ratio at every
+  frequency.
 """
 
 from __future__ import annotations

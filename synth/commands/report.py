@@ -7,6 +7,13 @@ figures, the *certificate* (the exact checks of the continuous loop: stability, 
 negative real axis, the robust condition (3.55)), the sampled loop at the runtime's sample time and
 the contact test in the time domain. ``report.html`` embeds its figures; ``report.md`` has them as
 PNG files beside it. ``DIR`` defaults to the folder of the controller file.
+
+Terms:
+
+- *(3.55)*: the seed's robust contact condition: with the base's phase unknown and only a bound on
+  its magnitude trusted, no admissible base makes the Nyquist curve of ``T`` cross the negative real
+  axis; its ratio (the base's magnitude bound over the largest the design tolerates, at each
+  frequency) must stay below ``max_ratio`` (< 1, default 0.99).
 """
 
 from __future__ import annotations

@@ -10,6 +10,17 @@ into ``DIR`` (default ``results/<name>/``), with ``--report`` the report too, an
 table: the gains [N/m, N s/m], the filter's sections (time constants in s), ``J`` over its band
 [rad/s], the worst (3.55) ratio (below the problem's ``max_ratio`` is robust) and the crossings of
 the negative real axis.
+
+Terms:
+
+- *seed*: the research report this project implements (:mod:`synth.seed`); equation and figure
+  numbers such as (3.55) are its;
+- *(3.55)*: the seed's robust contact condition: with the base's phase unknown and only a bound on
+  its magnitude trusted, no admissible base makes the Nyquist curve of ``T`` cross the negative real
+  axis; its ratio (the base's magnitude bound over the largest the design tolerates, at each
+  frequency) must stay below ``max_ratio`` (< 1, default 0.99);
+- *stock*: ros2_control's ``admittance_controller`` as shipped (``law: admittance_controller``), as
+  opposed to the seed's law with its filter ``Q`` (``law: seed``).
 """
 
 from __future__ import annotations

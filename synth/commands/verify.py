@@ -9,6 +9,12 @@ and the sampled loop as it runs), recomputes what the file states from the desig
 with what the writer gives this design. ``--problem`` checks the same controller against another
 problem (other base models or walls). Exit 0 when the file is verified and its export set whole, 3
 otherwise.
+
+Terms:
+
+- *certificate*: the exact check of the continuous loop (:func:`synth.criteria.certify.certify`, no
+  grid): stability of ``T``, crossings of the negative real axis, the (3.55) ratio at every
+  frequency.
 """
 
 from __future__ import annotations

@@ -7,6 +7,11 @@ first, then the check poses of a workspace box. The worst pose of a criterion is
 model is worst in the *certificate*, the exact check of the continuous loop (largest pole real part
 of ``T``; largest (3.55) ratio, the seed's robust contact condition, at the certificate's worst
 frequency) and in the sampled check (slowest decay).
+
+Terms:
+
+- *seed*: the research report this project implements (:mod:`synth.seed`); equation and figure
+  numbers such as (3.55) are its.
 """
 
 from __future__ import annotations

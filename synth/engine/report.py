@@ -7,6 +7,12 @@ the one-DOF sampled simulation of the same controller) and, when MuJoCo can open
 OpenGL context (``MUJOCO_GL=egl`` or ``osmesa``), ``DIR/rig.png``: the rig at the
 contact pose. ``summary.json`` gains ``one_dof`` (the same keys for the one-DOF run)
 and ``agree`` (whether each verdict and figure agrees within the stated tolerance).
+
+Terms:
+
+- *seed*: the research report this project implements (:mod:`synth.seed`); equation and figure
+  numbers such as (3.55) are its;
+- *rig*: the seed's lab set-up (chapter 4), an arm on a flexible base pressed against a wall.
 """
 
 from __future__ import annotations

@@ -18,6 +18,12 @@ rig's: the wall's push ``f_0`` balances ``τ = Jᵀ f_0 n`` and compresses each 
 constant measurements. With Q switched on late, the controllers without and with Q run
 side by side on the same measurements, as in :func:`synth.simulate.contact.simulate`. Times in s,
 forces in N, positions in m.
+
+Terms:
+
+- *seed*: the research report this project implements (:mod:`synth.seed`); equation and figure
+  numbers such as (3.55) are its;
+- *rig*: the seed's lab set-up (chapter 4), an arm on a flexible base pressed against a wall.
 """
 
 from __future__ import annotations

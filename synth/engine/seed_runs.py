@@ -19,6 +19,12 @@ Each run writes ``OUT/<run>/`` (:func:`synth.engine.report.write_engine_run`);
 ``OUT/engine-experiments.json`` and ``OUT/engine-limits.json`` hold every number
 (``python -m synth.engine.seed_runs OUT experiments`` or ``... OUT limits`` runs one part;
 ``--problems arm-force,arm-position`` only those problems' rows, the others kept from the files).
+
+Terms:
+
+- *seed*: the research report this project implements (:mod:`synth.seed`); equation and figure
+  numbers such as (3.55) are its;
+- *rig*: the seed's lab set-up (chapter 4), an arm on a flexible base pressed against a wall.
 """
 
 from __future__ import annotations

@@ -5,6 +5,12 @@ interval of walls [N/m] that contains a given wall. :func:`measured_limit` bisec
 stiffness in log coordinates between a wall at which the MuJoCo run settles (``settled`` of
 :func:`synth.engine.run.engine_run`) and one at which it does not, from a bracket around
 a starting guess, in a fixed number of runs.
+
+Terms:
+
+- *seed*: the research report this project implements (:mod:`synth.seed`); equation and figure
+  numbers such as (3.55) are its;
+- *rig*: the seed's lab set-up (chapter 4), an arm on a flexible base pressed against a wall.
 """
 
 from __future__ import annotations

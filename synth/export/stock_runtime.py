@@ -19,6 +19,11 @@ does, so the two agree to the bit. Sign of ``f_e``: as the seed runtime's
 Fail-safe: a sample with a non-finite input, or whose state would not be finite, changes
 nothing: the runtime returns the last good ``(p, v)``, sets :attr:`StockController.fault`
 and keeps returning them until :meth:`StockController.reset`.
+
+Terms:
+
+- *seed*: the research report this project implements (:mod:`synth.seed`); equation and figure
+  numbers such as (3.55) are its.
 """
 
 from __future__ import annotations

@@ -24,6 +24,12 @@ or by a zero-order hold, with :mod:`synth.model.sections`:
   and the exported C code keep (:func:`synth.model.sections.sos_state_space`).
 
 Units: ``sample_time`` [s], ``prewarp`` [rad/s].
+
+Terms:
+
+- *certificate*: the exact check of the continuous loop (:func:`synth.criteria.certify.certify`, no
+  grid): stability of ``T``, crossings of the negative real axis, the (3.55) ratio at every
+  frequency.
 """
 
 from __future__ import annotations

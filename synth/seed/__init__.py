@@ -6,4 +6,8 @@ their example (figures 3.11-3.16), chapter 4 a two-link lab *rig* on a flexible 
 4.5-4.9). :mod:`.rig` holds the rig's numbers and the seed's hand design, :mod:`.figures` and
 :mod:`.contact_runs` draw the figures, :mod:`.numbers` the values each claim rests on, and
 :mod:`.reproduce` writes them all (``synth reproduce``). Units SI, frequencies in rad/s.
+
+Terms:
+
+- *scheme*: position-based or force-based impedance control (the seed's chapter 3).
 """

@@ -7,6 +7,13 @@ desired one over the problem's band, and its *certificate*, the exact check of t
 (stability, crossings of the negative real axis, the robust condition (3.55)), both over the base models
 the status is decided on (the *judge*'s: with ``base.ranges`` a grid of the box of base parameters);
 the status follows as for a synthesised design. Frequencies in rad/s.
+
+Terms:
+
+- *(3.55)*: the seed's robust contact condition: with the base's phase unknown and only a bound on
+  its magnitude trusted, no admissible base makes the Nyquist curve of ``T`` cross the negative real
+  axis; its ratio (the base's magnitude bound over the largest the design tolerates, at each
+  frequency) must stay below ``max_ratio`` (< 1, default 0.99).
 """
 
 from __future__ import annotations

@@ -10,6 +10,12 @@ is certified as always: a design is ``verified`` only when its certificate prove
 Without a limit nothing here runs, and the same problem gives the same controller bit
 for bit. A limit that stops the search makes the design depend on the machine's speed;
 :attr:`Budget.stopped` says that it did. Seconds throughout.
+
+Terms:
+
+- *certificate*: the exact check of the continuous loop (:func:`synth.criteria.certify.certify`, no
+  grid): stability of ``T``, crossings of the negative real axis, the (3.55) ratio at every
+  frequency.
 """
 
 from __future__ import annotations

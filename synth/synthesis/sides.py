@@ -16,6 +16,15 @@ crossing, as :class:`synth.synthesis.backends.base.SidedSlots`:
   far worse than it found without.
 
 Frequencies are in rad/s.
+
+Terms:
+
+- *seed*: the research report this project implements (:mod:`synth.seed`); equation and figure
+  numbers such as (3.55) are its;
+- *(3.55)*: the seed's robust contact condition: with the base's phase unknown and only a bound on
+  its magnitude trusted, no admissible base makes the Nyquist curve of ``T`` cross the negative real
+  axis; its ratio (the base's magnitude bound over the largest the design tolerates, at each
+  frequency) must stay below ``max_ratio`` (< 1, default 0.99).
 """
 
 from __future__ import annotations

@@ -17,6 +17,15 @@ the rows are imposed at angles of a fixed grid and at the iterate's eigenvalues,
 exchanged walls. The eigenvalue check (:func:`synth.criteria.sampled.check_sampled`) stays the
 judge. When the start holds no wall a Nelder-Mead phase on the worst decay rate over the
 required walls looks for a point that does (:func:`feasible_start`). Walls in N/m, rates in 1/s.
+
+Terms:
+
+- *seed*: the research report this project implements (:mod:`synth.seed`); equation and figure
+  numbers such as (3.55) are its;
+- *judge*: the exact checks that decide a design's status (the certificate and the sampled loop's
+  eigenvalues), as opposed to the optimiser's rows;
+- *stock*: ros2_control's ``admittance_controller`` as shipped (``law: admittance_controller``), as
+  opposed to the seed's law with its filter ``Q`` (``law: seed``).
 """
 
 from __future__ import annotations
