@@ -6,6 +6,10 @@ factors), evaluated at random designs and multipliers: the objective in both
 forms (band L2 and band max), one and many base models, both schemes and both
 phases, passivity, several law masses (an arm over poses) and the general loop
 (a force filter), the sampled wall constraint's rows and the sided slots' rows.
+
+Terms: a *point* is one place the NLP's functions are evaluated at (one objective frequency, one constraint slot, one
+sampled slot); a *slot* is a row taking its frequency (or wall) as a parameter, and a *sided slot* one that also
+pushes the loop's ``c`` to one side of the positive real axis (:mod:`synth.synthesis.sides`).
 """
 
 from __future__ import annotations

@@ -1,4 +1,9 @@
-"""``band_max`` with its epigraph exchanged (impose the near-worst frequencies, check all) against the full epigraph."""
+"""``band_max`` with its epigraph exchanged (impose the near-worst frequencies, check all) against the full epigraph.
+
+Terms: ``band_max`` minimises the largest ``|T/G_d - 1|`` over the band through an *epigraph* variable ``t`` with a
+row ``|T/G_d - 1| <= t`` per frequency; *exchanged*, only the near-worst frequencies get a row in a solve, every
+frequency is checked after it, and those that exceed ``t`` join the next solve. Frequencies in rad/s.
+"""
 
 from __future__ import annotations
 

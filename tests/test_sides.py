@@ -11,6 +11,12 @@
   re-checked on a denser grid and on an independent sampled loop.
 
 Frequencies in rad/s.
+
+Terms: a *slot* is one row of the compiled NLP that imposes the robustness criterion (3.55) at one frequency passed
+in as a parameter; the *exchange* solves, checks the design exactly at every frequency, puts the worst frequencies
+into slots and solves again. (3.55) fails wherever ``c`` (the loop's term ``A Q``, docs/theory.md section 2) is
+positive real, so a slot cannot say on which side of that axis ``c`` belongs; a *sided slot* is a row that also
+pushes ``c`` to one side (``u``, the direction it must move) at one frequency.
 """
 
 from __future__ import annotations

@@ -3,6 +3,10 @@
 Each design is judged again here: its sampled loop by an independent eigenvalue model of the
 stock update (tests/test_stock_sampled.py) on a wall grid denser than the judge's, its
 continuous loop by a block-diagram solve on a grid denser than the design grid.
+
+Terms: the *stock* law is ros2_control's ``admittance_controller`` as shipped (``law: admittance_controller``); the
+*judge* is the exact check that decides a design's status (here the sampled loop's eigenvalues on the required walls
+[N/m], and the certificate of the continuous loop).
 """
 
 from __future__ import annotations
