@@ -49,6 +49,8 @@ __all__ = ["SUBSTEPS", "EngineRun", "controllers", "engine_run", "static_push"]
 #: physics steps per controller sample (``timestep = Ts / SUBSTEPS``)
 SUBSTEPS = 10
 
+#: controller steps at most while bringing a controller to the static equilibrium (:func:`_warm_up`): a lag of 10 s
+#: at 1 ms settles to rounding (1e-13, about 30 time constants) in some 300 000 steps
 _WARMUP_MAX = 400_000
 
 

@@ -19,6 +19,7 @@ __all__ = ["FORCE_LEVEL", "force_window", "h1"]
 
 #: the force window ends a few samples after the last force sample above this fraction of the peak
 FORCE_LEVEL = 0.05
+#: those few samples
 _FORCE_MARGIN = 4
 
 

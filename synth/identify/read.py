@@ -26,6 +26,7 @@ from synth.identify.measurement import KINDS, FrfData, TimeData, check_frf, chec
 __all__ = ["read_measurement", "RESPONSE_OF_KIND"]
 
 RESPONSE_OF_KIND = {"receptance": "d", "mobility": "v", "accelerance": "a"}
+#: UFF 58 ``ordinate_spec_data_type`` codes: 8 displacement, 11 velocity, 12 acceleration (the FRF's kind), 13 force
 _KIND_OF_CODE = {8: "receptance", 11: "mobility", 12: "accelerance"}
 _FORCE = 13
 _FIX_KIND = "give --kind receptance, mobility or accelerance"

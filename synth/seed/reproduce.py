@@ -53,6 +53,7 @@ FIGURES = {
     "synth_designs.png": "synth's optimised designs beside the hand designs: (3.55) ratio and |T/G_d - 1|",
 }
 
+#: progress steps :func:`reproduce` reports (its calls of ``tick``: figures, designs, contact runs)
 _STEPS = 16
 
 

@@ -54,7 +54,9 @@ __all__ = [
 #: columns of ``timeseries.csv`` (SI units)
 COLUMNS = ("t", "contact_force", "base_acceleration", "x", "x_b", "x_r", "setpoint", "command", "q_active", "in_contact")
 
+#: the integrator's relative tolerance (DOP853); the absolute ones scale with the run's positions (``tolerances``)
 _RTOL = 1e-9
+#: contact transitions at most in one run: a contact that chatters would otherwise never reach the end time
 _MAX_EVENTS = 200_000
 
 

@@ -30,9 +30,13 @@ from synth.synthesis.exchange import Refined, holds, outcome_rank, refine
 
 __all__ = ["scan", "evaluate", "best_of_starts", "better"]
 
+#: Sobol points of the scan (the table below holds this many)
 _SCAN_POINTS = 256
+#: where on the segment between a candidate and an optimum the hill-valley test looks for a hill
 _HILL_POINTS = (1 / 6, 2 / 6, 3 / 6, 4 / 6, 5 / 6)
+#: the best scan points, by merit, that may become starts
 _CANDIDATES = 16
+#: keeps the (3.55) ratio finite where the allowed radius is 0 (``c`` on the positive real axis)
 _TINY = 1e-300
 
 

@@ -55,8 +55,11 @@ __all__ = ["KEYS", "naive_design", "stock_design", "synthesize_stock", "stock_vi
 
 #: the designed parameters in the layout's order
 KEYS = ("mass", "damping_ratio", "stiffness", "filter_coefficient")
+#: exchange rounds (solve, certify, add frequencies and walls) of one start at most
 _ROUNDS = 12
+#: scan points of the stock parameters' box
 _SCAN = 256
+#: default number of starts
 _STARTS = 3
 _TAU_FLOOR = 1e-3  # smallest tau in units of Ts: c = 1 - exp(-1000) is 1 to the bit
 

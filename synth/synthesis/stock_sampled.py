@@ -44,6 +44,8 @@ from synth.synthesis.backends._sampled import FLOOR, SIGMA_MIN
 
 __all__ = ["SampledRows", "characteristic", "sampled_rows", "sampled_rows_at", "worst_walls", "sampled_holds", "walls_decay", "feasible_start"]
 
+#: fixed angles [rad] of the circle ``|z| = exp(SIGMA_MIN Ts)`` the rows are imposed at, log-spaced up to pi (the
+#: iterate's eigenvalue angles are added to them)
 _ANGLES = 24
 
 
