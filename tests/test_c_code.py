@@ -56,8 +56,12 @@ int main(int argc, char **argv)
 
 def _driver(p: str) -> str:
     # atol_ without <stdlib.h>, so the driver needs nothing but stdio
-    helper = ("static long atol_(const char *t)\n{\n    long v = 0;\n    while (*t >= '0' "
-              "&& *t <= '9') v = 10 * v + (*t++ - '0');\n    return v;\n}\n")
+    helper = ("static long atol_(const char *t)\n"
+              "{\n"
+              "    long v = 0;\n"
+              "    while (*t >= '0' && *t <= '9') v = 10 * v + (*t++ - '0');\n"
+              "    return v;\n"
+              "}\n")
     text = DRIVER.format(p=p)
     return text.replace("int main(", helper + "\nint main(", 1)
 

@@ -327,8 +327,12 @@ def test_a_missing_optional_library_names_its_extra(module):
     """Each optional import with the library absent (``sys.modules[name] = None`` blocks it): the one line naming the
     extra."""
     extra, code = _TRIGGERS[module]
-    script = (f"import sys\nsys.modules[{module!r}] = None\ntry:\n    {code}\nexcept "
-              "Exception as exc:\n    print(type(exc).__name__, exc)\n")
+    script = ("import sys\n"
+              f"sys.modules[{module!r}] = None\n"
+              "try:\n"
+              f"    {code}\n"
+              "except Exception as exc:\n"
+              "    print(type(exc).__name__, exc)\n")
     proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, cwd=ROOT, timeout=300,
                           env={**os.environ, "PYTHONPATH": str(ROOT)})
     assert proc.returncode == 0, proc.stderr

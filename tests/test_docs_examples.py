@@ -77,8 +77,22 @@ def _params():
 
 
 def test_blocks_are_found_and_skips_honoured():
-    text = ("a\n\n```sh\necho 1\n```\n\n<!-- docs-test: skip -->\n```sh\nexit "
-            "1\n```\n```python\nx = 1\n```\n```yaml\nk: v\n```\n")
+    text = ("a\n"
+            "\n"
+            "```sh\n"
+            "echo 1\n"
+            "```\n"
+            "\n"
+            "<!-- docs-test: skip -->\n"
+            "```sh\n"
+            "exit 1\n"
+            "```\n"
+            "```python\n"
+            "x = 1\n"
+            "```\n"
+            "```yaml\n"
+            "k: v\n"
+            "```\n")
     assert blocks(text) == [("sh", "echo 1\n", False), ("sh", "exit 1\n", True), ("python", "x = 1\n", False), ("yaml", "k: v\n", False)]
     assert ROOT / "README.md" in PAGES, "the README has no runnable example"
 

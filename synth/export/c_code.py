@@ -175,37 +175,43 @@ def _mass_defines(ctrl, P: str) -> str:
         "/* the law takes the mass m [kg] as the last argument of _step: "
         "the masses the design was verified for [kg] */\n"
         f"#define {P}_MASS_MIN {c_double(lo)}\n#define {P}_MASS_MAX {c_double(hi)}\n"
-        "/* the mass [kg] the design was built with, used until _step reads a good "
-        f"one */\n#define {P}_NOMINAL_MASS {c_double(ctrl.nominal_mass)}\n"
-        "/* mass bits: a mass was NaN, infinite or not positive; outside [MASS_MIN, "
-        f"MASS_MAX] */\n#define {P}_MASS_INVALID 1\n#define {P}_MASS_OUT_OF_RANGE 2\n"
+        "/* the mass [kg] the design was built with, used until _step reads a good one */\n"
+        f"#define {P}_NOMINAL_MASS {c_double(ctrl.nominal_mass)}\n"
+        "/* mass bits: a mass was NaN, infinite or not positive; outside [MASS_MIN, MASS_MAX] */\n"
+        f"#define {P}_MASS_INVALID 1\n"
+        f"#define {P}_MASS_OUT_OF_RANGE 2\n"
     )
 
 
 def _header(ctrl, p: str, P: str, about: str, verified: bool) -> str:
     n = len(ctrl.sos)
     free = ctrl.mass_range is not None
-    guard = "" if verified else (f"#ifndef {P}_ALLOW_UNVERIFIED\n#error NOT VERIFIED design: see the comment "
-                                 f"above. Define {P}_ALLOW_UNVERIFIED to build it anyway.\n#endif\n\n")
+    guard = "" if verified else (f"#ifndef {P}_ALLOW_UNVERIFIED\n"
+                                 f"#error NOT VERIFIED design: see the comment above. Define {P}_ALLOW_UNVERIFIED to build it anyway.\n"
+                                 "#endif\n"
+                                 "\n")
     limits = "".join([
         f"/* force filter coefficient c */\n#define {P}_FORCE_FILTER {c_double(ctrl.force_filter)}\n" if ctrl.force_filter is not None else "",
         f"/* largest |command| [N] */\n#define {P}_OUTPUT_LIMIT {c_double(ctrl.output_limit)}\n" if ctrl.output_limit is not None else "",
-        "/* largest change of the command per sample [N]: rate limit [N/s] times the sample time "
-        f"*/\n#define {P}_RATE_STEP {c_double(ctrl.rate_limit * ctrl.sample_time)}\n" if ctrl.rate_limit is not None else "",
+        "/* largest change of the command per sample [N]: rate limit [N/s] times the sample time */\n"
+        f"#define {P}_RATE_STEP {c_double(ctrl.rate_limit * ctrl.sample_time)}\n" if ctrl.rate_limit is not None else "",
     ])
     return (
         about + f"#ifndef {P}_H\n#define {P}_H\n\n" + guard
-        + "/* 1 when the exported design was verified, 0 when it was exported with "
-          f"--force */\n#define {P}_VERIFIED {1 if verified else 0}\n"
+        + "/* 1 when the exported design was verified, 0 when it was exported with --force */\n"
+          f"#define {P}_VERIFIED {1 if verified else 0}\n"
         + f"/* number of second-order sections of {'H_a' if free else 'H'}(z) */\n#define {P}_SECTIONS {n}\n"
         + f"/* sample time [s] */\n#define {P}_SAMPLE_TIME {c_double(ctrl.sample_time)}\n"
         + f"/* computation delay the design assumes [samples] */\n#define {P}_DELAY_SAMPLES {int(ctrl.delay_samples)}\n"
         + limits
         + _mass_defines(ctrl, P)
-        + "/* fault bits: an input was NaN or infinite; a state or the command would not be "
-          f"finite */\n#define {P}_FAULT_INPUT 1\n#define {P}_FAULT_NUMERIC 2\n"
-        + "/* limited bits: the last command was cut to the output limit; to the rate limit "
-          f"*/\n#define {P}_LIMITED_OUTPUT 1\n#define {P}_LIMITED_RATE 2\n\n"
+        + "/* fault bits: an input was NaN or infinite; a state or the command would not be finite */\n"
+          f"#define {P}_FAULT_INPUT 1\n"
+          f"#define {P}_FAULT_NUMERIC 2\n"
+        + "/* limited bits: the last command was cut to the output limit; to the rate limit */\n"
+          f"#define {P}_LIMITED_OUTPUT 1\n"
+          f"#define {P}_LIMITED_RATE 2\n"
+          "\n"
         + "#ifdef __cplusplus\nextern \"C\" {\n#endif\n\n"
         + "typedef struct {\n"
         + f"    double sos[{P}_SECTIONS][6];   /* {'H_a' if free else 'H'}(z) sections: b0 b1 b2 a0 a1 a2 */\n"
@@ -226,8 +232,9 @@ def _header(ctrl, p: str, P: str, about: str, verified: bool) -> str:
         + f"void {p}_reset({p} *c);\n"
         + "/* One sample: returns the force command F[k] [N] (the last good one while c->fault is set)"
         + ("; m [kg] is the arm's mass along the contact normal at the current pose. */\n" if free else ". */\n")
-        + f"double {p}_step({p} *c, double f_e, double x_rel, double v_rel, "
-          f"double x_set{', double m' if free else ''});\n\n"
+        + f"double {p}_step({p} *c, double f_e, double x_rel, double "
+          f"v_rel, double x_set{', double m' if free else ''});\n"
+          "\n"
         + "#ifdef __cplusplus\n}\n#endif\n\n"
         + f"#endif /* {P}_H */\n"
     )
@@ -236,10 +243,13 @@ def _header(ctrl, p: str, P: str, about: str, verified: bool) -> str:
 def _limit_code(ctrl, P: str) -> str:
     out = "    c->limited = 0;\n"
     if ctrl.output_limit is not None:
-        out += (f"    if (u > {P}_OUTPUT_LIMIT) {{\n        u = "
-                f"{P}_OUTPUT_LIMIT;\n        c->limited |= {P}_LIMITED_OUTPUT;\n"
-                f"    }} else if (u < -{P}_OUTPUT_LIMIT) {{\n        u = "
-                f"-{P}_OUTPUT_LIMIT;\n        c->limited |= {P}_LIMITED_OUTPUT;\n    }}\n")
+        out += (f"    if (u > {P}_OUTPUT_LIMIT) {{\n"
+                f"        u = {P}_OUTPUT_LIMIT;\n"
+                f"        c->limited |= {P}_LIMITED_OUTPUT;\n"
+                f"    }} else if (u < -{P}_OUTPUT_LIMIT) {{\n"
+                f"        u = -{P}_OUTPUT_LIMIT;\n"
+                f"        c->limited |= {P}_LIMITED_OUTPUT;\n"
+                "    }\n")
     if ctrl.rate_limit is not None:
         out += (f"    hi = c->last_output + {P}_RATE_STEP;\n    lo = c->last_output - {P}_RATE_STEP;\n"
                 f"    if (u > hi) {{\n        u = hi;\n        c->limited |= {P}_LIMITED_RATE;\n"
@@ -262,8 +272,9 @@ def _step_code(ctrl, p: str, P: str) -> str:
     free = ctrl.mass_range is not None
     law = "    u = m * (x + c->kp * (x_set - x_rel) - c->kd * v_rel) - filtered;\n" if free else "    u = x + c->kp * (x_set - x_rel) - c->kd * v_rel;\n"
     return (
-        f"double {p}_step({p} *c, double f_e, double x_rel, double v_rel, "
-        f"double x_set{', double m' if free else ''})\n{{\n"
+        f"double {p}_step({p} *c, double f_e, double x_rel, double "
+        f"v_rel, double x_set{', double m' if free else ''})\n"
+        "{\n"
         + f"    double nw[{P}_SECTIONS][2];\n    double x, y, u, filtered;\n"
         + ("    double hi, lo;\n" if ctrl.rate_limit is not None else "")
         + "    int i;\n"
