@@ -75,8 +75,8 @@ def _check_samples(problem, args) -> None:
         if samples > limits.MAX_SIM_SAMPLES:
             raise ProblemError(
                 "--duration" if args.duration is not None else "experiment.duration",
-                f"{problem.experiment.duration:g} s at runtime.sample_time {problem.runtime.sample_time:g} "
-                f"s is {samples:.3g} controller samples, more than {limits.MAX_SIM_SAMPLES}",
+                f"{problem.experiment.duration:g} s at runtime.sample_time {problem.runtime.sample_time:g} s "
+                f"is {samples:.3g} controller samples, more than {limits.MAX_SIM_SAMPLES}",
                 "shorten the run",
             )
 

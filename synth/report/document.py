@@ -154,8 +154,8 @@ def _problem_section(problem, plant):
         ("desired impedance", f"m_d = {d.mass:g} kg, b_d = {d.damping:g} N s/m, k_d = {d.stiffness:g} N/m"),
     ]
     for j, modes in enumerate(plant.modes):
-        rows.append((f"base scenario {j}", "; ".join(f"1/({mb:g} s^2 + {bb:g} s + {kb:g}) ({np.sqrt(kb / mb):.4g} "
-                                                     f"rad/s, zeta {bb / (2 * np.sqrt(kb * mb)):.3g})" for mb, bb, kb in modes)))
+        rows.append((f"base scenario {j}", "; ".join(f"1/({mb:g} s^2 + {bb:g} s + {kb:g}) ({np.sqrt(kb / mb):.4g} rad/s, "
+                                                     f"zeta {bb / (2 * np.sqrt(kb * mb)):.3g})" for mb, bb, kb in modes)))
     rows.append(("uncertainty factor gamma", f"{problem.base.uncertainty_factor:g}"))
     if problem.scheme == Scheme.POSITION:
         s = problem.servo

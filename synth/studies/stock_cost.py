@@ -72,8 +72,8 @@ def _row(problem: Problem, label: str, design, status: str, objective: float, ve
     margins = None if sampled is None or sampled.margins is None else sampled.margins["changes"]["arm_mass"]
     if hasattr(design, "admittance"):
         a = design.admittance()
-        params = (f"M {a['mass']:.4g} kg, zeta {a['damping_ratio']:.3g}, K {a['stiffness']:.4g} "
-                  f"N/m, D {a['damping']:.4g} N s/m, c {a['filter_coefficient']:.3g}")
+        params = (f"M {a['mass']:.4g} kg, zeta {a['damping_ratio']:.3g}, K {a['stiffness']:.4g} N/m, "
+                  f"D {a['damping']:.4g} N s/m, c {a['filter_coefficient']:.3g}")
     else:
         params = f"kp {design.kp:.5g}, kd {design.kd:.5g}, Q " + ", ".join(f"({n[0]:.3g} s + 1)/({d[0]:.3g} s + 1)" for n, d in design.sections)
     return Row(
