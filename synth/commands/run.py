@@ -8,8 +8,8 @@ result's *status* is ``verified``, ``unverified`` or ``infeasible`` (exit 0, 3, 
 writes ``controller.json`` and, for a verified design, the runtime files (C99, ROS 2) as one set
 into ``DIR`` (default ``results/<name>/``), with ``--report`` the report too, and prints a summary
 table: the gains [N/m, N s/m], the filter's sections (time constants in s), ``J`` over its band
-[rad/s], the worst (3.55) ratio (below the problem's ``max_ratio`` is robust) and the crossings of
-the negative real axis.
+[rad/s], the worst (3.55) ratio (it holds below 1; the design aims at ``robustness.max_ratio``) and the
+crossings of the negative real axis.
 
 Terms:
 
@@ -18,7 +18,7 @@ Terms:
 - *(3.55)*: the seed's robust contact condition: with the base's phase unknown and only a bound on
   its magnitude trusted, no admissible base makes the Nyquist curve of ``T`` cross the negative real
   axis; its ratio (the base's magnitude bound over the largest the design tolerates, at each
-  frequency) must stay below ``max_ratio`` (< 1, default 0.99);
+  frequency) must stay below 1, and the synthesis aims at ``robustness.max_ratio`` (default 0.99);
 - *stock*: ros2_control's ``admittance_controller`` as shipped (``law: admittance_controller``), as
   opposed to the seed's law with its filter ``Q`` (``law: seed``).
 """

@@ -14,7 +14,9 @@ Terms:
 
 - *certificate*: the exact check of the continuous loop (:func:`synth.criteria.certify.certify`, no
   grid): stability of ``T``, crossings of the negative real axis, the (3.55) ratio at every
-  frequency.
+  frequency;
+- *criterion*: the continuous robustness condition a design must meet: (3.55), or, with the base's
+  phase known (``robustness.phase: known``), no crossing of the negative real axis.
 """
 
 from __future__ import annotations

@@ -11,7 +11,9 @@ frequency) and in the sampled check (slowest decay).
 Terms:
 
 - *seed*: the research report this project implements (:mod:`synth.seed`); equation and figure
-  numbers such as (3.55) are its.
+  numbers such as (3.55) are its;
+- *criterion*: the continuous robustness condition a design must meet: (3.55), or, with the base's
+  phase known (``robustness.phase: known``), no crossing of the negative real axis.
 """
 
 from __future__ import annotations

@@ -25,7 +25,7 @@ Terms:
 - *(3.55)*: the seed's robust contact condition: with the base's phase unknown and only a bound on
   its magnitude trusted, no admissible base makes the Nyquist curve of ``T`` cross the negative real
   axis; its ratio (the base's magnitude bound over the largest the design tolerates, at each
-  frequency) must stay below ``max_ratio`` (< 1, default 0.99);
+  frequency) must stay below 1, and the synthesis aims at ``robustness.max_ratio`` (default 0.99);
 - *rig*: the seed's lab set-up (chapter 4), an arm on a flexible base pressed against a wall.
 """
 

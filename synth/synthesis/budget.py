@@ -15,7 +15,9 @@ Terms:
 
 - *certificate*: the exact check of the continuous loop (:func:`synth.criteria.certify.certify`, no
   grid): stability of ``T``, crossings of the negative real axis, the (3.55) ratio at every
-  frequency.
+  frequency;
+- *exchange*: solve, check the design exactly, add the frequencies (and walls) where the check fails
+  to those imposed, solve again (:mod:`synth.synthesis.exchange`).
 """
 
 from __future__ import annotations

@@ -25,7 +25,9 @@ Terms:
 - *judge*: the exact checks that decide a design's status (the certificate and the sampled loop's
   eigenvalues), as opposed to the optimiser's rows;
 - *stock*: ros2_control's ``admittance_controller`` as shipped (``law: admittance_controller``), as
-  opposed to the seed's law with its filter ``Q`` (``law: seed``).
+  opposed to the seed's law with its filter ``Q`` (``law: seed``);
+- *exchange*: solve, check the design exactly, add the frequencies (and walls) where the check fails
+  to those imposed, solve again (:mod:`synth.synthesis.exchange`).
 """
 
 from __future__ import annotations
