@@ -1,5 +1,4 @@
-"""The largest problems the limits allow, one per dimension: write them, run ``synth run`` on each, print time and
-memory.
+"""The largest problems the limits allow, one per dimension: write them, ``synth run`` each, print time and memory.
 
     python benchmarks/bench_limits.py --out /tmp/limits          # write the files and run them (several minutes each)
     python benchmarks/bench_limits.py --out /tmp/limits --write  # only write the files
