@@ -109,6 +109,8 @@ def _complex_terms(t: Terms) -> Terms:
 
 
 def _scan_data(ctx: Context, grid: np.ndarray) -> _ScanData:
+    # the scan only ranks candidates, so it takes subsamples (about 150 objective and 300 criterion
+    # frequencies) to stay cheap; the starts it picks are refined and certified on the full grids
     pick = np.unique(np.linspace(0, ctx.w_obj.size - 1, min(ctx.w_obj.size, 150)).astype(int))
     wb, weights = ctx.w_obj[pick], ctx.scale_obj[pick] * (ctx.w_obj.size / pick.size)
     wr = grid[:: max(1, grid.size // 300)]
@@ -204,6 +206,8 @@ def _read_only(arrays: tuple) -> tuple:
 
 def _merit(j: np.ndarray, viol: np.ndarray) -> np.ndarray:
     """Scan merit: J, with any violation of the criterion ranked far above it."""
+    # the penalty scales with 1 + J, so a violation outweighs J at any size of J; among violators the least
+    # violating ranks first, a start near the feasible set
     return j + 1e3 * np.maximum(viol, 0.0) * (1.0 + j)
 
 
