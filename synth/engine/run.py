@@ -101,7 +101,7 @@ def _warm_up(ctrl, f_e: float, x_rel: float, x_set: float, mass: dict) -> float:
         out = ctrl.step(f_e, x_rel, 0.0, x_set, **mass)
         still = still + 1 if abs(out - last) <= 1e-13 * max(1.0, abs(out)) else 0
         last = out
-        if still >= 50:  # 50 steps in a row, not one: an oscillating output stands still at each of its peaks
+        if still >= 50:  # 50 in a row: one step that happens to change less (a turning point) does not end it
             break
     return last
 
