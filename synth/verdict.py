@@ -32,11 +32,13 @@ import math
 from dataclasses import dataclass, replace
 
 from synth.criteria.certify import Certificate, certify
-from synth.criteria.measured import DataCheck, check_measured
+from synth.criteria.criterion import Evidence
+from synth.criteria.measured import MEASURED, DataCheck
+from synth.criteria.registry import diagnosis, imposed_criteria, required_criteria
 from synth.criteria.sampled import SampledReport, check_sampled, sampled_margins
 from synth.errors import DesignError
 from synth.model.loop import Design, Plant, plant_of, poly_text
-from synth.problem.kinds import Environment, Phase, Scheme
+from synth.problem.kinds import Scheme
 from synth.problem.spec import Problem
 
 __all__ = [
@@ -61,39 +63,30 @@ INFEASIBLE = "infeasible"
 UNVERIFIED = "unverified"
 
 
-def continuous_holds(problem: Problem, cert: Certificate) -> bool:
-    """Whether ``cert`` proves the problem's continuous criterion.
+def continuous_holds(problem: Problem, cert: Certificate, design: Design | None = None) -> bool:
+    """Whether ``cert`` proves the problem's continuous criterion: every continuous one of :func:`required_criteria`.
 
     ``robustness.phase: unknown``: stability, no crossing, realisable blocks and
     (3.55) over all frequencies; ``phase: known``: the same without (3.55).
     ``robustness.environment: passive`` also needs ``Im T(jw) <= 0`` for all
     ``w > 0`` in every base model (:func:`synth.criteria.certify.passivity`).
+    ``design`` is needed only by registered criteria that examine the design themselves.
     """
-    if problem.robustness.phase == Phase.KNOWN:
-        ok = cert.stable and cert.no_crossing and cert.realisable
-    else:
-        ok = cert.holds
-    if problem.robustness.environment == Environment.PASSIVE:
-        ok = ok and cert.passive
-    return ok
+    crit = required_criteria(problem)
+    ev = Evidence(problem, design, cert, criteria=crit)
+    return all(c.holds(ev) for c in crit if c.continuous)
 
 
 def _criteria(problem: Problem) -> str:
-    names = ["stability", "no crossing"] + (["(3.55)"] if problem.robustness.phase != Phase.KNOWN else []) + ["realisable blocks"]
-    if problem.robustness.environment == Environment.PASSIVE:
-        names.append("passivity")
-    return ", ".join(names)
+    return ", ".join(c.name for c in required_criteria(problem) if c.continuous)
 
 
 def criterion_text(problem: Problem) -> str:
-    """The robustness criterion the status needs, as ``controller.json`` ``robustness.criterion`` states it."""
-    if problem.robustness.phase == Phase.KNOWN:
-        text = "no crossing of the negative real axis, base phase known ((3.55) reported, not required)"
-    else:
-        text = "(3.55), base phase unknown"
-    if problem.robustness.environment == Environment.PASSIVE:
-        text += "; passivity Im T(jw) <= 0 for all w > 0, environment passive"
-    return text
+    """The robustness criterion the status needs, as ``controller.json`` ``robustness.criterion`` states it.
+
+    The clauses (:attr:`synth.criteria.criterion.Criterion.text`) of the imposed criteria.
+    """
+    return "; ".join(c.text for c in imposed_criteria(problem) if c.text is not None)
 
 
 def _n(x: float) -> str:
@@ -251,7 +244,7 @@ class Verification:
 
     def statement(self) -> list[str]:
         """Plain statement of what was proven and how."""
-        lines = self.certificate.statement(phase=self.problem.robustness.phase)
+        lines = self.certificate.statement(ratio_required=any(c.key == "ratio" for c in required_criteria(self.problem)))
         if self.sampled is not None:
             lines.append(self.sampled.statement())
         assumption = limits_assumption(self.problem)
@@ -294,18 +287,6 @@ class Verification:
         return "\n".join(out)
 
 
-def _failures(problem: Problem, cert: Certificate, report: SampledReport | None) -> tuple[str, ...]:
-    """The certificate's failures of the criteria the problem asks for, then the sampled loop's."""
-    failures = cert.failures()
-    if problem.robustness.phase == Phase.KNOWN:
-        failures = [f for f in failures if not f.startswith("(3.55)")]
-    if problem.robustness.environment != Environment.PASSIVE:
-        failures = [f for f in failures if not f.startswith("passivity:")]
-    if report is not None:
-        failures += report.failures()
-    return tuple(failures)
-
-
 def assess(
     problem: Problem,
     design: Design,
@@ -345,13 +326,14 @@ def assess(
     cert = certificate
     if cert is None:
         cert = certify(certificate_plant(problem), design, w_min=problem.grid.w_min, w_max=problem.grid.w_max)
-    cont = continuous_holds(problem, cert) if continuous is None else bool(continuous)
+    crit = required_criteria(problem)
     report = sampled_loop(problem, design)
-    ok = cont and report.required_holds is True
     if margins and report.required_holds and problem.runtime.wall_stiffness is not None:
         report = replace(report, margins=sampled_margins(plant_of(problem), design, problem.runtime))
-    data = check_measured(problem, design) if problem.base.measured is not None else None
-    ok = ok and (data is None or data.holds)
-    failures = _failures(problem, cert, report) + (tuple(data.failures()) if data is not None else ())
+    ev = Evidence(problem, design, cert, report, criteria=crit)
+    cont = all(c.holds(ev) for c in crit if c.continuous) if continuous is None else bool(continuous)
+    ok = cont and all(c.holds(ev) for c in crit if not c.continuous)
+    failures = diagnosis(crit, ev)
+    data = ev.of(MEASURED) if MEASURED in crit else None
     status = VERIFIED if ok else UNVERIFIED
     return Verification(problem, design, cert, cont, report, status, failures, claimed_status, data)

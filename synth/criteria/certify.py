@@ -27,7 +27,7 @@ import numpy as np
 from synth.model.law import force_path
 from synth.model.loop import Design, Plant, admittance_polys, base_polys, c_polys, delta_polys, filter_polys, frequency_data, mass_groups, prefilter_polys, ratio
 from synth.model.stock_law import StockDesign
-from synth.problem.kinds import Phase, Scheme
+from synth.problem.kinds import Scheme
 
 __all__ = [
     "BlockCheck",
@@ -177,10 +177,11 @@ class Certificate:
         """Stable, no crossing in any scenario, realisable blocks, and (3.55) over all frequencies."""
         return self.stable and self.no_crossing and self.realisable and self.ratio.holds
 
-    def statement(self, *, phase: str = "unknown") -> list[str]:
+    def statement(self, *, ratio_required: bool = True) -> list[str]:
         """Plain statement of what was proven and how, one line per claim.
 
-        ``phase="known"`` states the (3.55) result as information only.
+        ``ratio_required=False`` (the problem does not require (3.55), :mod:`synth.criteria.registry`)
+        states the (3.55) result as information only.
         """
         out = []
         n = len(self.scenarios)
@@ -218,7 +219,7 @@ class Certificate:
                 extra = "" if b.proper else ", NOT proper"
             out.append(f"block {b.name}: {what}{extra}")
         r = self.ratio
-        tag = " (information only: phase known)" if phase == Phase.KNOWN else ""
+        tag = "" if ratio_required else " (information only: phase known)"
         if r.holds:
             out.append(f"(3.55) holds for every w > 0{tag}: worst ratio {r.max_ratio:.6g} at {r.at_frequency:.6g} rad/s; {r.method}")
         else:

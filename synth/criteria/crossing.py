@@ -11,15 +11,19 @@ axis too) and non-positive where the crossing cannot happen. The scan and the
 exchange use it with no margin; the optimiser keeps it below zero with
 :data:`CROSSING_MARGIN`. The exact test (roots of a polynomial, no grid) is
 :func:`synth.criteria.certify.crossings`. Frequencies are in rad/s.
+
+:class:`NoCrossing` is the criterion (always required; imposed by the optimisers when the
+(3.55) ratio, which implies it, is not).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from synth.criteria.criterion import Criterion, Evidence, NlpSlot, model_responses
 from synth.model.cplx import Cplx
 
-__all__ = ["CROSSING_MARGIN", "crossing_point", "crossing_measure", "crossing_violation"]
+__all__ = ["CROSSING_MARGIN", "crossing_point", "crossing_measure", "crossing_violation", "NoCrossing", "NO_CROSSING"]
 
 #: with ``phase: known`` the optimiser keeps ``Im v <= -CROSSING_MARGIN |v|`` where ``Re v > 0``
 CROSSING_MARGIN = 1e-3
@@ -57,3 +61,48 @@ def crossing_measure(v, margin=0.0, *, fmin=np.minimum, sqrt=np.sqrt):
 def crossing_violation(c, delta, margin=0.0):
     """:func:`crossing_measure` of ``(c, delta)`` (complex NumPy arrays): ``<= 0`` holds."""
     return crossing_measure(crossing_point(c, delta), margin)
+
+
+class NoCrossing(Criterion):
+    """``T(jw)`` never on the negative real axis, so contact is stable against every wall (``no-crossing:`` lines)."""
+
+    key = "no_crossing"
+    name = "no crossing"
+    text = "no crossing of the negative real axis, base phase known ((3.55) reported, not required)"
+    certificate_tag = "no-crossing"
+    rows_per_slot = 1
+
+    def holds(self, ev: Evidence) -> bool:
+        return ev.certificate.no_crossing
+
+    def violation(self, problem, plant, design, w):
+        out = np.full(w.size, -np.inf)
+        for _, _, c, d in model_responses(plant, design, w):
+            out = np.maximum(out, crossing_violation(c.to_complex(), d.to_complex()))
+        return out
+
+    def new_frequencies(self, ev: Evidence) -> list[float]:
+        return [cr.w for sc in ev.certificate.scenarios for cr in sc.crossings]
+
+    def nlp_rows(self, slot: NlpSlot) -> list:
+        # v = (c + delta)/(1 + delta) stays off the first quadrant, by a margin |v| below its edge
+        return [crossing_measure(crossing_point(slot.c, slot.delta), slot.crossing_margin, fmin=slot.ca.fmin, sqrt=slot.ca.sqrt)]
+
+    def constraint(self, problem, plant, design, w):
+        return [crossing_measure(crossing_point(c, d).to_complex(), CROSSING_MARGIN) for _, _, c, d in model_responses(plant, design, w)]
+
+    def scan_violation(self, problem, pl, t, c, d):
+        return crossing_violation(c, d)
+
+    def candidate_violation(self, problem, gamma, r):
+        return crossing_measure(crossing_point(r.c[None], r.delta), CROSSING_MARGIN).max(axis=0)
+
+    def candidate_rows(self, problem, gamma, r):
+        return [crossing_measure(crossing_point(r.c[None], r.delta), CROSSING_MARGIN)]  # (scen, S, nw)
+
+    def stock_violation(self, problem, fd):
+        return np.max(crossing_violation(fd.c, fd.delta, CROSSING_MARGIN), axis=0)
+
+
+#: the built-in instance
+NO_CROSSING = NoCrossing()

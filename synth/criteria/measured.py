@@ -20,6 +20,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from synth.criteria.criterion import Criterion, Evidence
 from synth.criteria.crossing import crossing_point
 from synth.identify.store import load_measured
 from synth.model.cplx import Cplx, jw
@@ -27,7 +28,7 @@ from synth.model.loop import Design, admittance, combine, filter_response, model
 from synth.problem.kinds import Phase
 from synth.problem.spec import Problem
 
-__all__ = ["DataCheck", "check_measured"]
+__all__ = ["DataCheck", "check_measured", "MeasuredData", "MEASURED"]
 
 
 @dataclass(frozen=True)
@@ -83,8 +84,12 @@ def _crossings(w: np.ndarray, v: np.ndarray, t: np.ndarray, adjacent: np.ndarray
     return out
 
 
-def check_measured(problem: Problem, design: Design) -> DataCheck:
-    """The data check of ``design`` on the measured base of ``problem`` (``base.measured`` must be set)."""
+def check_measured(problem: Problem, design: Design, *, ratio_required: bool | None = None) -> DataCheck:
+    """The data check of ``design`` on the measured base of ``problem`` (``base.measured`` must be set).
+
+    ``ratio_required``: whether the (3.55) ratio on the data counts (the problem requires
+    :class:`synth.criteria.ratio.Ratio`); by default, with ``robustness.phase: unknown``.
+    """
     folder = problem.base.measured
     assert folder is not None
     data = load_measured(folder)
@@ -111,4 +116,27 @@ def check_measured(problem: Problem, design: Design) -> DataCheck:
         found += _crossings(w, crossing_point(cc, dd), admittance(p, s, c, delta).to_complex(), adjacent)
     band = (float(w[0]), float(w[-1])) if w.size else (0.0, 0.0)
     crossings = tuple(sorted(set(found)))
-    return DataCheck(folder, int(w.size), band, worst, at, crossings, problem.robustness.phase != Phase.KNOWN)
+    if ratio_required is None:
+        ratio_required = problem.robustness.phase != Phase.KNOWN
+    return DataCheck(folder, int(w.size), band, worst, at, crossings, ratio_required)
+
+
+class MeasuredData(Criterion):
+    """The design's criteria on the measured base FRF (``base.measured``): :func:`check_measured`."""
+
+    key = "measured"
+    name = "data check"
+    continuous = False
+
+    def examine(self, ev: Evidence) -> DataCheck:
+        return check_measured(ev.problem, ev.design, ratio_required=ev.requires("ratio"))
+
+    def holds(self, ev: Evidence) -> bool:
+        return ev.of(self).holds
+
+    def failures(self, ev: Evidence) -> list[str]:
+        return list(ev.of(self).failures())
+
+
+#: the built-in instance
+MEASURED = MeasuredData()

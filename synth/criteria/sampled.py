@@ -32,6 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from synth.criteria.criterion import Criterion, Evidence
 from synth.model.contact_plant import mass_state_spaces, plant_state_space
 from synth.model.law import DiscreteLaw, runtime_law
 from synth.model.loop import Design, Plant
@@ -659,3 +660,26 @@ def _largest_change(holds) -> float:
         mid = 0.5 * (a + b)
         a, b = (mid, b) if holds(mid) else (a, mid)
     return a
+
+
+class SampledLoop(Criterion):
+    """The sampled loop, at the runtime's sample time, stable against every required wall.
+
+    Always required by the verdict (:func:`synth.verdict.required_walls` says which walls);
+    the exchange imposes it only with ``runtime.wall_stiffness`` (its walls and circle points,
+    :mod:`synth.synthesis.exchange`). Judged from :attr:`Evidence.sampled`.
+    """
+
+    key = "sampled"
+    name = "sampled loop"
+    continuous = False
+
+    def holds(self, ev: Evidence) -> bool:
+        return ev.sampled is not None and ev.sampled.required_holds is True
+
+    def failures(self, ev: Evidence) -> list[str]:
+        return [] if ev.sampled is None else list(ev.sampled.failures())
+
+
+#: the built-in instance
+SAMPLED = SampledLoop()

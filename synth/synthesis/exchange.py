@@ -19,12 +19,10 @@ from typing import NamedTuple
 import numpy as np
 
 from synth.criteria.certify import Certificate, certify
-from synth.criteria.crossing import crossing_violation
-from synth.criteria.passivity import passivity_measure
+from synth.criteria.criterion import Evidence
+from synth.criteria.registry import imposed_criteria, required_criteria
 from synth.criteria.sampled import SampledReport, check_sampled
-from synth.model.cplx import jw
-from synth.model.loop import Design, admittance, c_and_delta, filter_response, model_designs, ratio
-from synth.problem.kinds import Environment, Phase
+from synth.model.loop import Design
 from synth.problem.spec import Problem
 from synth.synthesis.backends._sampled import SIGMA_MIN, decay_on_walls, remember_angles
 from synth.synthesis.backends.base import NO_WALLS, Backend, SampledSlots
@@ -44,8 +42,6 @@ _POLISH_ROUNDS = 4
 _POLISH_RTOL = 1e-3
 #: a design that holds but misses the decay margin at an end wall is solved again at most this often
 _MARGIN_ROUNDS = 2
-#: slack of the exchange on the (3.55) target with ``phase: unknown``
-_TARGET_SLACK = 2e-3
 #: rounds of new frequencies a loop of c over the positive real axis may outlive before it counts as lasting (see :func:`refine`)
 _CROSSED_ROUNDS = 1
 
@@ -66,20 +62,10 @@ def local_peaks(w: np.ndarray, v: np.ndarray, above: float, keep: int) -> np.nda
 
 
 def violation_measure(ctx: Context, design: Design, w: np.ndarray) -> np.ndarray:
-    """The criterion's violation on ``w`` (positive fails): ratio - target, or the crossing measure; with passivity the larger."""
-    rob = ctx.problem.robustness
-    passive = rob.environment == Environment.PASSIVE
-    if rob.phase == Phase.UNKNOWN and not passive:
-        return ratio(ctx.plant, design, w) - rob.max_ratio
-    s = jw(w)
-    q = filter_response(design.sections, s)
-    out = ratio(ctx.plant, design, w) - rob.max_ratio if rob.phase == Phase.UNKNOWN else np.full(w.size, -np.inf)
-    for p, modes, dm in model_designs(ctx.plant, design):
-        c, d = c_and_delta(p, modes, s, q, dm.kp, dm.kd)
-        if rob.phase == Phase.KNOWN:
-            out = np.maximum(out, crossing_violation(c.to_complex(), d.to_complex()))
-        if passive:
-            out = np.maximum(out, passivity_measure(admittance(p, s, c, d).to_complex()))
+    """The imposed criteria's violation on ``w`` (positive fails), the largest of them (:meth:`Criterion.violation`)."""
+    out = np.full(w.size, -np.inf)
+    for crit in imposed_criteria(ctx.problem):
+        out = np.maximum(out, crit.violation(ctx.problem, ctx.plant, design, w))
     return out
 
 
@@ -88,8 +74,8 @@ def initial_slots(ctx: Context, design: Design, grid: np.ndarray) -> np.ndarray:
     nat = np.concatenate([np.sqrt(mo[:, 2] / mo[:, 0]) for mo in ctx.plant.modes])
     nat = grid[np.unique(np.abs(np.log(grid)[None, :] - np.log(nat)[:, None]).argmin(axis=1))]
     v = violation_measure(ctx, design, grid)
-    tail = [grid[-1]] if ctx.problem.robustness.phase == Phase.UNKNOWN else []
-    return np.unique(np.concatenate([nat, local_peaks(grid, v, -np.inf, 6), tail]))
+    extra = [f for crit in required_criteria(ctx.problem) for f in crit.first_frequencies(ctx.problem, grid)]
+    return np.unique(np.concatenate([nat, local_peaks(grid, v, -np.inf, 6), extra]))
 
 
 def slots_to_impose(slots: np.ndarray, limit: int | None) -> np.ndarray:
@@ -105,38 +91,35 @@ def slots_to_impose(slots: np.ndarray, limit: int | None) -> np.ndarray:
     return slots if limit is None or slots.size <= limit else slots[-limit:]
 
 
+def _evidence(problem: Problem, cert: Certificate, design: Design | None = None) -> Evidence:
+    return Evidence(problem, design, cert, criteria=required_criteria(problem))
+
+
 def _new_frequencies(ctx: Context, design: Design, cert: Certificate) -> np.ndarray:
-    """Frequencies to add to the constraint set after a solve."""
+    """Frequencies to add to the constraint set after a solve: the grid's peaks of violation, and each criterion's own."""
     lo, hi = cert.ratio.checked_range
     w = np.logspace(np.log10(lo), np.log10(hi), cert.ratio.points)
     out = list(local_peaks(w, violation_measure(ctx, design, w), 0.0, 6))
-    if ctx.problem.robustness.phase == Phase.UNKNOWN:
-        if cert.ratio.max_ratio > ctx.problem.robustness.max_ratio:
-            out.append(cert.ratio.at_frequency)
-    out += [cr.w for sc in cert.scenarios for cr in sc.crossings]
-    if ctx.problem.robustness.environment == Environment.PASSIVE:
-        # the exact test's violation intervals: their worst test point and the ends of finite ones
-        for sc in cert.scenarios:
-            pv = sc.passivity
-            if pv is not None and not pv.passive:
-                out.append(pv.at_frequency)
-                out += [math.sqrt(a * b) for a, b in pv.violations if a > 0 and math.isfinite(b)]
+    ev = _evidence(ctx.problem, cert, design)
+    for crit in ev.criteria:
+        out += crit.new_frequencies(ev)
     return np.unique(np.array(out, dtype=float))
 
 
-def criterion_holds(problem: Problem, cert: Certificate) -> bool:
-    """Whether ``cert`` proves the problem's criterion: (3.55) or, with ``phase: known``, no crossing (:func:`synth.verdict.continuous_holds`)."""
-    return continuous_holds(problem, cert)
+def criterion_holds(problem: Problem, cert: Certificate, design: Design | None = None) -> bool:
+    """Whether ``cert`` proves the problem's continuous criterion (:func:`synth.verdict.continuous_holds`)."""
+    return continuous_holds(problem, cert, design)
 
 
 def on_target(problem: Problem, cert: Certificate) -> bool:
-    """With ``phase: unknown``, the worst (3.55) ratio within the design target (plus the exchange's slack)."""
-    return problem.robustness.phase != Phase.UNKNOWN or cert.ratio.max_ratio <= problem.robustness.max_ratio + _TARGET_SLACK
+    """Whether every required criterion meets the optimiser's target (the (3.55) ratio within rho plus the slack)."""
+    ev = _evidence(problem, cert)
+    return all(crit.on_target(ev) for crit in ev.criteria)
 
 
 def holds(ctx: Context, design: Design, cert: Certificate) -> bool:
     """The problem's criterion, and with ``runtime.wall_stiffness`` the sampled loop over that range."""
-    if not criterion_holds(ctx.problem, cert):
+    if not criterion_holds(ctx.problem, cert, design):
         return False
     return ctx.problem.runtime.wall_stiffness is None or bool(sampled_check(ctx, design).required_holds)
 
@@ -222,11 +205,11 @@ def refine(ctx: Context, x0: np.ndarray, grid: np.ndarray, backend: Backend, *, 
         x = snap_to_structure(ctx.layout, solved.x)
         design = ctx.design(x)
         cert = certify(ctx.plant, design, **rng)
-        done = criterion_holds(ctx.problem, cert) and on_target(ctx.problem, cert)
+        done = criterion_holds(ctx.problem, cert, design) and on_target(ctx.problem, cert)
         sampled, walls_new, walls_held = _exchange_walls(ctx, x, design, sampled) if wall_required else (sampled, np.zeros(0), True)
         done = done and walls_held
         out = Refined(x, design, cert, it)
-        if wall_required and not done and criterion_holds(ctx.problem, cert):
+        if wall_required and not done and criterion_holds(ctx.problem, cert, design):
             j = ctx.objective_of_x(x)
             partial = (j, out) if partial is None or j < partial[0] else partial
         if done:
@@ -244,7 +227,7 @@ def refine(ctx: Context, x0: np.ndarray, grid: np.ndarray, backend: Backend, *, 
         if infeasible_rounds >= 2 or expired():
             break
         new = _new_frequencies(ctx, design, cert)
-        if backend.max_sided and ctx.problem.robustness.phase == Phase.UNKNOWN and not criterion_holds(ctx.problem, cert):
+        if backend.max_sided and any(c.sided for c in imposed_criteria(ctx.problem)) and not criterion_holds(ctx.problem, cert, design):
             # (3.55) fails where c crosses the positive real axis, which frequencies alone cannot always prevent;
             # with ``sides``, a loop that outlives _CROSSED_ROUNDS rounds of them gets sided slots
             crossing = axis_excursions(ctx, design, cert)
@@ -280,7 +263,7 @@ def _kept(ctx: Context, best, out: Refined, wall_required: bool):
 
 def outcome_rank(ctx: Context, refined: Refined) -> tuple[bool, bool, float]:
     """The order of refined results, lowest best: the one that holds, then the one that meets the continuous criterion, then the lower J."""
-    return (not holds(ctx, refined.design, refined.cert), not criterion_holds(ctx.problem, refined.cert), ctx.objective_of_x(refined.x))
+    return (not holds(ctx, refined.design, refined.cert), not criterion_holds(ctx.problem, refined.cert, refined.design), ctx.objective_of_x(refined.x))
 
 
 def _exchange_walls(ctx: Context, x: np.ndarray, design: Design, sampled: SampledSlots) -> tuple[SampledSlots, np.ndarray, bool]:

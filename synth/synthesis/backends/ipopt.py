@@ -23,14 +23,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from synth.criteria.crossing import CROSSING_MARGIN, crossing_measure, crossing_point
-from synth.criteria.passivity import PASSIVE_MARGIN, passivity_measure
+from synth.criteria.criterion import NlpSlot
+from synth.criteria.crossing import CROSSING_MARGIN
+from synth.criteria.registry import imposed_criteria
 from synth.model.cplx import Cplx, jw
 from synth.model.filters import FilterStructure
 from synth.model.law import characteristic_value
 from synth.model.loop import Plant, Terms, combine, error_factors, fidelity_error, fidelity_error_abs2, filter_response, poly_eval, terms
-from synth.problem.kinds import Environment, Phase, Scheme
-from synth.synthesis.backends._common import ratio_smooth
+from synth.problem.kinds import Scheme
 from synth.synthesis.backends._sampled import FLOOR, N_PARAMS, open_slots, slot_count, slot_parameters
 from synth.synthesis.backends.base import SampledSlots, SidedSlots, SolveResult
 from synth.synthesis.budget import active as active_budget
@@ -168,18 +168,10 @@ def _servo_of(ca, servo: str, xs, hs_):
     return 0.0, 0.0
 
 
-def _criterion_rows(ca, t: Terms, c: Cplx, d: Cplx, hs_, phase: str, environment: str) -> list:
-    """The criterion at one slot frequency as rows ``<= 0``: (3.55) by its two rays, or no crossing; and passivity."""
-    gamma, rho, eps = hs_[4], hs_[5], hs_[6]
-    if phase == Phase.UNKNOWN:
-        h = ratio_smooth(c, gamma * gamma * d.abs2(), rho, fmin=ca.fmin)
-    else:
-        # no crossing: v = (c + delta)/(1 + delta) stays off the first quadrant, by eps |v| below its edge
-        h = [crossing_measure(crossing_point(c, d), eps, fmin=ca.fmin, sqrt=ca.sqrt)]
-    if environment == Environment.PASSIVE:
-        # T = (1 + delta)/(m s^2 (c + delta)); m s^2 < 0 on the jw axis
-        h.append(passivity_measure((1.0 + d) / ((t.ms2 if t.ms2p is None else t.ms2p) * (c + d)), PASSIVE_MARGIN, sqrt=ca.sqrt))
-    return h
+def _criterion_rows(ca, t: Terms, c: Cplx, d: Cplx, hs_, criteria: tuple) -> list:
+    """The imposed criteria at one slot frequency as rows ``<= 0`` (:meth:`Criterion.nlp_rows`, in their order)."""
+    slot = NlpSlot(ca, c, d, t.ms2 if t.ms2p is None else t.ms2p, hs_[4], hs_[5], hs_[6])
+    return [row for crit in criteria for row in crit.nlp_rows(slot)]
 
 
 @dataclass(frozen=True)
@@ -192,8 +184,8 @@ class _Shape:
     n_scen: int
     n_obj: int
     obj_kind: str
-    phase: str
-    environment: str = "rigid"
+    #: the imposed criteria (:func:`synth.criteria.registry.imposed_criteria`), their rows in this order
+    criteria: tuple = ()
     n_sampled: int = 0
     general: bool = False
     #: several law or plant masses: each model carries its law mass and gain scale
@@ -220,8 +212,8 @@ class _Shape:
 
     @property
     def rows_per_slot(self) -> int:
-        """Criterion rows at one slot: (3.55)'s two rays or the crossing row, and passivity's."""
-        return (2 if self.phase == Phase.UNKNOWN else 1) + int(self.environment == Environment.PASSIVE)
+        """Criterion rows at one slot, summed over the imposed criteria."""
+        return sum(crit.rows_per_slot for crit in self.criteria)
 
     @property
     def n_ot(self) -> int:
@@ -247,7 +239,7 @@ def _point_functions(ca, sh: _Shape):
     t = _unpack(tv, hs_[0] / hs_[1])
     sections = filt.sections(xs[n_servo:])
     c, d = combine(sh.scheme, t, filter_response(sections, t.s), kp, kdv)
-    h = _criterion_rows(ca, t, c, d, hs_, sh.phase, sh.environment)
+    h = _criterion_rows(ca, t, c, d, hs_, sh.criteria)
     if sh.general:
         f_e2, f_u = _general_objective(ca, sh.scheme, sections, kp, kdv, xs, hs_, ca.SX.sym("v", sh.n_ot)), None
     else:
@@ -646,9 +638,9 @@ def _parameters(ctx: Context, slot_w: np.ndarray, w_obj: np.ndarray | None = Non
 
 def _shape_of(ctx: Context, n_sampled: int = 0, n_sided: int = 0, n_obj: int | None = None) -> _Shape:
     """The NLP shape of ``ctx``'s problem, with ``n_sampled`` sampled slots and ``n_sided`` sided ones (``n_obj`` objective frequencies: the context's by default)."""
-    rob = ctx.problem.robustness
     n_obj = ctx.w_obj.size if n_obj is None else n_obj
-    return _Shape(ctx.problem.scheme, ctx.layout.servo, ctx.layout.filt.key, ctx.plant.n_models, n_obj, ctx.obj_kind, rob.phase, rob.environment, n_sampled, ctx.plant.general, bool(ctx.plant.mass_models), n_sided)
+    return _Shape(ctx.problem.scheme, ctx.layout.servo, ctx.layout.filt.key, ctx.plant.n_models, n_obj, ctx.obj_kind, imposed_criteria(ctx.problem),
+                  n_sampled, ctx.plant.general, bool(ctx.plant.mass_models), n_sided)
 
 
 class IpoptBackend:
