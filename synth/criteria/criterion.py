@@ -192,6 +192,13 @@ class Criterion:
         """Whether the design also meets the optimiser's target (stricter than :meth:`holds` for (3.55))."""
         return True
 
+    def worst_model(self, ev: Evidence) -> int | None:
+        """Index into ``ev.plant.models()`` of a model where the criterion fails worst (None: none, or not said).
+
+        The box rounds of :mod:`synth.synthesis.core` add that model to the design models.
+        """
+        return None
+
     # ---- exchange -----------------------------------------------------------------------------
 
     def violation(self, problem, plant, design, w: np.ndarray) -> np.ndarray:

@@ -75,6 +75,11 @@ class NoCrossing(Criterion):
     def holds(self, ev: Evidence) -> bool:
         return ev.certificate.no_crossing
 
+    def worst_model(self, ev: Evidence) -> int | None:
+        """The first model where ``T`` is unstable or crosses the negative real axis."""
+        bad = [i for i, sc in enumerate(ev.certificate.scenarios) if not sc.stable or sc.crossings]
+        return bad[0] if bad else None
+
     def violation(self, problem, plant, design, w):
         out = np.full(w.size, -np.inf)
         for _, _, c, d in model_responses(plant, design, w):

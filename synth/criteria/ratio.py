@@ -25,6 +25,8 @@ __all__ = ["Ratio", "RATIO", "TARGET_SLACK", "ratio_smooth"]
 TARGET_SLACK = 2e-3
 
 _TINY = np.finfo(float).tiny
+#: the start scan's floor on d(c) (the scan has always used this one)
+_SCAN_FLOOR = 1e-300
 
 
 def ratio_smooth(c: Cplx, g2, rho, *, fmin=np.minimum) -> list:
@@ -69,6 +71,13 @@ class Ratio(Criterion):
         """The worst ratio within the target ``robustness.max_ratio`` plus :data:`TARGET_SLACK`."""
         return ev.certificate.ratio.max_ratio <= ev.problem.robustness.max_ratio + TARGET_SLACK
 
+    def worst_model(self, ev: Evidence) -> int:
+        """The model of largest ratio at the certificate's worst frequency."""
+        from synth.model.loop import frequency_data
+
+        fd = frequency_data(ev.plant, ev.design, np.array([ev.certificate.ratio.at_frequency]))
+        return int(np.argmax(fd.ratio[:, 0]))
+
     def violation(self, problem, plant, design, w):
         from synth.model.loop import ratio
 
@@ -90,7 +99,7 @@ class Ratio(Criterion):
     def scan_violation(self, problem, pl, t, c, d):
         from synth.model.loop import phase_radius
 
-        return pl.gamma * np.abs(d) / np.maximum(phase_radius(c), _TINY) - problem.robustness.max_ratio
+        return pl.gamma * np.abs(d) / np.maximum(phase_radius(c), _SCAN_FLOOR) - problem.robustness.max_ratio
 
     def candidate_violation(self, problem, gamma, r):
         from synth.model.loop import phase_radius

@@ -33,10 +33,12 @@ import numpy as np
 
 from synth.criteria.bounds import no_filter_bound
 from synth.criteria.certify import certify
+from synth.criteria.criterion import Evidence
+from synth.criteria.registry import imposed_criteria, required_criteria
 from synth.errors import ProblemError
-from synth.model.loop import Design, Plant, frequency_data, plant_of
+from synth.model.loop import Design, Plant, plant_of
 from synth.model.stock_law import LAW
-from synth.problem.kinds import Method, Phase
+from synth.problem.kinds import Method
 from synth.problem.spec import Problem, load_problem
 from synth.result import Result
 from synth.synthesis.backends import load as load_backend
@@ -175,7 +177,7 @@ def _synthesize_once(problem: Problem, starts: int, backend: str, progress, star
     first = _first_context(problem)
     plant = first.plant
     bound = first.cache(("no-filter-bound",), lambda: no_filter_bound(problem, plant))
-    if not bound.feasible and problem.robustness.phase == Phase.UNKNOWN:
+    if not bound.feasible and any(crit.filter_bound for crit in required_criteria(problem)):
         return Result.infeasible(problem, bound)
     if problem.runtime.wall_stiffness is not None and problem.runtime.method != Method.TUSTIN and backend == "ipopt":
         # the exact constraint writes H(z) as H(s) at the Tustin point of z; a zero-order hold on H is no such substitution
@@ -186,7 +188,7 @@ def _synthesize_once(problem: Problem, starts: int, backend: str, progress, star
     if box is not None:
         cert = certify(box, best.design, w_min=problem.grid.w_min, w_max=problem.grid.w_max)
     j = objective_value(ctx.plant if box is None else box, best.design, ctx.w_obj, ctx.scale_obj, ctx.obj_kind)
-    return Result.from_design(problem, best.design, j, cert, bound, iterations=best.iterations, holds=criterion_holds(problem, cert))
+    return Result.from_design(problem, best.design, j, cert, bound, iterations=best.iterations, holds=criterion_holds(problem, cert, best.design))
 
 
 def _first_context(problem: Problem) -> Context:
@@ -251,18 +253,13 @@ def check_plant(problem: Problem, plant: Plant) -> Plant | None:
 def _worst_model(ctx: Context, design: Design, box: Plant) -> tuple[tuple[float, float], np.ndarray] | None:
     """The model of the judge's grid (mass pair, base modes) where the criterion is worst, if it fails there; else None."""
     cert = certify(box, design, w_min=ctx.problem.grid.w_min, w_max=ctx.problem.grid.w_max)
-    if criterion_holds(ctx.problem, cert) and (ctx.problem.robustness.phase == Phase.KNOWN or on_target(ctx.problem, cert)):
+    if criterion_holds(ctx.problem, cert, design) and on_target(ctx.problem, cert):
         return None
-    models = box.models()
-    if ctx.problem.robustness.phase == Phase.KNOWN:
-        bad = [i for i, sc in enumerate(cert.scenarios) if not sc.stable or sc.crossings]
-        if not bad:
-            return None
-        i = bad[0]
-    else:
-        fd = frequency_data(box, design, np.array([cert.ratio.at_frequency]))
-        i = int(np.argmax(fd.ratio[:, 0]))
-    p, modes = models[i]
+    ev = Evidence(ctx.problem, design, cert, plant=box, criteria=required_criteria(ctx.problem))
+    i = next((k for k in (crit.worst_model(ev) for crit in imposed_criteria(ctx.problem)) if k is not None), None)
+    if i is None:
+        return None
+    p, modes = box.models()[i]
     return (p.m, p.mp), modes
 
 

@@ -18,11 +18,10 @@ from pathlib import Path
 import numpy as np
 
 from synth.criteria.certify import certify
-from synth.criteria.crossing import crossing_violation
-from synth.criteria.passivity import passivity_measure
+from synth.criteria.registry import imposed_criteria
 from synth.model.cplx import Cplx, jw
-from synth.model.loop import Terms, admittance, combine, error_factors, fidelity_error, fidelity_error_abs2, phase_radius, terms
-from synth.problem.kinds import Environment, Phase, Scheme
+from synth.model.loop import Terms, combine, error_factors, fidelity_error, fidelity_error_abs2, terms
+from synth.problem.kinds import Scheme
 from synth.synthesis.backends.base import Backend
 from synth.synthesis.budget import expired
 from synth.synthesis.context import Context
@@ -33,7 +32,6 @@ __all__ = ["scan", "evaluate", "best_of_starts", "better"]
 _SCAN_POINTS = 256
 _HILL_POINTS = (1 / 6, 2 / 6, 3 / 6, 4 / 6, 5 / 6)
 _CANDIDATES = 16
-_TINY = 1e-300
 
 
 #: the first 256 points of the unscrambled 32-dimensional Sobol sequence of SciPy's ``qmc.Sobol``,
@@ -136,14 +134,11 @@ def _horner(coeffs, s: np.ndarray) -> np.ndarray:
 
 
 def _violation(ctx: Context, t: Terms, c: np.ndarray, d: np.ndarray, pl) -> np.ndarray:
-    """The criterion's violation of one model ``pl`` (complex arrays): (3.55) ratio - target, or the crossing measure; with passivity the larger."""
-    rob = ctx.problem.robustness
-    if rob.phase == Phase.UNKNOWN:
-        v = pl.gamma * np.abs(d) / np.maximum(phase_radius(c), _TINY) - rob.max_ratio
-    else:
-        v = crossing_violation(c, d)
-    if rob.environment == Environment.PASSIVE:
-        v = np.maximum(v, passivity_measure(admittance(pl, t.s, c, d)))
+    """The imposed criteria's violation of one model ``pl`` (complex arrays), the largest (:meth:`Criterion.scan_violation`)."""
+    v = None
+    for crit in imposed_criteria(ctx.problem):
+        part = crit.scan_violation(ctx.problem, pl, t, c, d)
+        v = part if v is None else np.maximum(v, part)
     return v
 
 

@@ -22,15 +22,15 @@ import numpy as np
 
 from synth.criteria.bounds import no_filter_bound
 from synth.criteria.certify import certify
-from synth.criteria.crossing import CROSSING_MARGIN, crossing_measure, crossing_point, crossing_violation
+from synth.criteria.criterion import Evidence, NlpSlot
+from synth.criteria.crossing import CROSSING_MARGIN
+from synth.criteria.registry import imposed_criteria, required_criteria
 from synth.model.cplx import Cplx
 from synth.model.loop import Plant, base_response, frequency_data, plant_of
 from synth.model.stock_law import StockDesign, stock_c_delta
 from synth.problem.admittance import Admittance
-from synth.problem.kinds import Phase
 from synth.problem.spec import Problem
 from synth.result import Result
-from synth.synthesis.backends._common import ratio_smooth
 from synth.synthesis.backends._sampled import FLOOR
 from synth.synthesis.exchange import criterion_holds, local_peaks
 from synth.synthesis.objective import grid_of, objective_value, objective_weights
@@ -96,11 +96,16 @@ def _y_of(problem: Problem, d: StockDesign) -> np.ndarray:
 
 
 def stock_violation(problem: Problem, plant: Plant, design: StockDesign, w: np.ndarray) -> np.ndarray:
-    """The criterion's violation at ``w`` [rad/s], worst over models: ``ratio/max_ratio - 1`` or the crossing measure (``<= 0`` holds)."""
+    """The imposed criteria's violation at ``w`` [rad/s], worst over models (``<= 0`` holds; :meth:`Criterion.stock_violation`).
+
+    ``ratio/max_ratio - 1``, or the crossing measure with ``phase: known``; with passivity the larger.
+    """
     fd = frequency_data(plant, design, w)
-    if problem.robustness.phase == Phase.UNKNOWN:
-        return fd.worst_ratio / problem.robustness.max_ratio - 1.0
-    return np.max(crossing_violation(fd.c, fd.delta, CROSSING_MARGIN), axis=0)
+    v = None
+    for crit in imposed_criteria(problem):
+        part = crit.stock_violation(problem, fd)
+        v = part if v is None else np.maximum(v, part)
+    return v
 
 
 def _symbols(ca, problem: Problem, y):
@@ -142,10 +147,8 @@ class _Solver:
         dz = problem.desired
         e = ((dz.mass * s + dz.damping) * s + dz.stiffness) / (mp * s * s) * (1.0 + d) / (c + d) - 1.0
         obj = ca.Function("obj", [y, v], [v[4] * e.abs2()])
-        if problem.robustness.phase == Phase.UNKNOWN:
-            rows = ratio_smooth(c, v[4] * v[4] * d.abs2(), problem.robustness.max_ratio, fmin=ca.fmin)
-        else:
-            rows = [crossing_measure(crossing_point(c, d), CROSSING_MARGIN, fmin=ca.fmin, sqrt=ca.sqrt)]
+        slot = NlpSlot(ca, c, d, s * s * mp, v[4], problem.robustness.max_ratio, CROSSING_MARGIN)
+        rows = [row for crit in imposed_criteria(problem) for row in crit.nlp_rows(slot)]
         crit = ca.Function("crit", [y, v], [ca.vertcat(*rows)])
         zp = ca.SX.sym("z", 10)
         cp = lambda i: Cplx(zp[i], zp[i + 1])  # noqa: E731
@@ -219,14 +222,16 @@ def _new_frequencies(problem: Problem, plant: Plant, design: StockDesign, cert) 
     lo, hi = cert.ratio.checked_range
     w = np.logspace(np.log10(lo), np.log10(hi), cert.ratio.points)
     out = list(local_peaks(w, stock_violation(problem, plant, design, w), 0.0, 6))
-    if problem.robustness.phase == Phase.UNKNOWN and cert.ratio.max_ratio > problem.robustness.max_ratio:
-        out.append(cert.ratio.at_frequency)
-    out += [cr.w for sc in cert.scenarios for cr in sc.crossings]
+    imposed = imposed_criteria(problem)
+    ev = Evidence(problem, design, cert, plant=plant, criteria=required_criteria(problem))
+    # the imposed criteria's frequencies first: the solver keeps the newest slots
+    for crit in imposed + tuple(c for c in ev.criteria if c not in imposed):
+        out += crit.new_frequencies(ev)
     return [float(v) for v in out if math.isfinite(v) and v > 0]
 
 
 def _holds(problem: Problem, plant: Plant, design: StockDesign, cert) -> bool:
-    if not criterion_holds(problem, cert):
+    if not criterion_holds(problem, cert, design):
         return False
     return problem.runtime.wall_stiffness is None or sampled_holds(problem, plant, design)
 
@@ -348,4 +353,4 @@ def synthesize_stock(problem: Problem, *, starts: int = _STARTS, progress=None) 
     _, _, _, design, cert, rounds = outcomes[0]
     j = objective_value(plant, design, w_obj, weights, kind)
     return Result.from_design(problem, design, j, cert, no_filter_bound(problem, plant), iterations=rounds,
-                              holds=criterion_holds(problem, cert))
+                              holds=criterion_holds(problem, cert, design))

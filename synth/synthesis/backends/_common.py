@@ -10,20 +10,16 @@ from __future__ import annotations
 
 import numpy as np
 
-from synth.criteria.crossing import CROSSING_MARGIN, crossing_measure, crossing_point
-from synth.criteria.passivity import PASSIVE_MARGIN, passivity_measure
+from synth.criteria.ratio import ratio_smooth
+from synth.criteria.registry import imposed_criteria
 from synth.errors import ProblemError
 from synth.model.cplx import Cplx, jw
-from synth.model.loop import c_and_delta, filter_response, phase_radius
-from synth.problem.kinds import Environment, Phase
+from synth.model.loop import c_and_delta, filter_response
 
 __all__ = [
     "Responses",
     "responses",
     "objective_rows",
-    "ratio_rows",
-    "crossing_rows",
-    "passive_rows",
     "violation_rows",
     "structure_rows",
     "require_continuous",
@@ -100,75 +96,18 @@ def objective_rows(ctx, X: np.ndarray) -> np.ndarray:
     return per.max(axis=0) if per.shape[1] else np.zeros(0)
 
 
-def ratio_rows(ctx, X: np.ndarray, w: np.ndarray) -> np.ndarray:
-    """(3.55) ratio ``gamma |delta| / d(c)`` of every candidate at ``w``, worst over base models, shape (S, nw)."""
-    r = responses(ctx, X, w)
-    rad = phase_radius(r.c)
-    g = ctx.plant.gamma * np.abs(r.delta).max(axis=0)
-    return g / np.maximum(rad, np.finfo(float).tiny) if g.size else np.zeros((0, w.size))
-
-
-def crossing_rows(ctx, X: np.ndarray, w: np.ndarray) -> np.ndarray:
-    """:func:`synth.criteria.crossing.crossing_measure` with :data:`~synth.criteria.crossing.CROSSING_MARGIN`, worst over base models, shape (S, nw).
-
-    Positive where ``T`` may reach the negative real axis.
-    """
-    r = responses(ctx, X, w)
-    return crossing_measure(crossing_point(r.c[None], r.delta), CROSSING_MARGIN).max(axis=0)
-
-
-def passive_rows(ctx, X: np.ndarray, w: np.ndarray) -> np.ndarray:
-    """:func:`synth.criteria.passivity.passivity_measure` with :data:`~synth.criteria.passivity.PASSIVE_MARGIN`, worst over base models, shape (S, nw).
-
-    Positive where ``T`` is not passive with that margin. With ``s = jw``,
-    ``T = (1 + delta)/(m s^2 (c + delta)) = -(P + beta)/(m w^2 (A + beta))``,
-    a positive multiple of ``(P + beta)/(A + beta)`` with the sign changed.
-    """
-    return passivity_measure(-admittance_scaled(ctx, X, w), PASSIVE_MARGIN).max(axis=0)
-
-
-def admittance_scaled(ctx, X: np.ndarray, w: np.ndarray) -> np.ndarray:
-    """``-m w^2 T = (P + beta)/(A + beta)`` of every candidate at ``w``, shape (n_scen, S, nw)."""
-    r = responses(ctx, X, w)
-    return (r.P[None] + r.beta) / (r.A[None, None, :] + r.beta)
-
-
 def violation_rows(ctx, X: np.ndarray, w: np.ndarray) -> np.ndarray:
-    """The criterion's relative violation at ``w`` (<= 0 holds), shape (S, nw).
+    """The imposed criteria's relative violation at ``w`` (<= 0 holds), the largest of them, shape (S, nw).
 
-    ``phase: unknown``: ``ratio/max_ratio - 1``; ``phase: known``:
-    :func:`crossing_rows`; with ``environment: passive`` the larger of that and
-    :func:`passive_rows`.
+    Each criterion's :meth:`~synth.criteria.criterion.Criterion.candidate_violation`
+    (``phase: unknown``: ``ratio/max_ratio - 1``; ``phase: known``: the crossing measure;
+    with ``environment: passive`` also the passivity measure).
     """
-    if ctx.problem.robustness.phase == Phase.UNKNOWN:
-        v = ratio_rows(ctx, X, w) / ctx.problem.robustness.max_ratio - 1.0
-    else:
-        v = crossing_rows(ctx, X, w)
-    if ctx.problem.robustness.environment == Environment.PASSIVE:
-        v = np.maximum(v, passive_rows(ctx, X, w))
+    v = None
+    for crit in imposed_criteria(ctx.problem):
+        part = crit.candidate_violation(ctx.problem, ctx.plant.gamma, responses(ctx, X, w))
+        v = part if v is None else np.maximum(v, part)
     return v
-
-
-def ratio_smooth(c: Cplx, g2, rho, *, fmin=np.minimum) -> list:
-    """(3.55) as two rows ``<= 0`` that are smooth where the ratio's closed form is not (docs/theory.md section 4).
-
-    For each ray of the bad set, ``(g^2 - rho^2 d^2)/(g^2 + rho^2 d^2)`` with
-    ``d^2 = (Im c^2 + min(0, u)^2)/|1 - c|^2``, ``u`` in ``{Re c - 1, Re c - |c|^2}``;
-    ``g^2 = gamma^2 |delta|^2`` and ``rho`` the target ``robustness.max_ratio``.
-    ``c`` a :class:`Cplx` of NumPy arrays (``|1 - c|^2`` floored at the smallest
-    normal float) or of CasADi expressions (with ``fmin=casadi.fmin``).
-    """
-    rows = []
-    for u in (c.re - 1.0, c.re - c.abs2()):
-        # |1 - c|^2 formed anew for each ray, as the IPOPT graph always had it: one shared node changes the rounding of its exact derivatives (and the last digits of designs)
-        d2 = (c.im * c.im + fmin(0.0, u) ** 2) / _floored((1.0 - c).abs2())
-        rows.append((g2 - rho * rho * d2) / (g2 + rho * rho * d2))
-    return rows
-
-
-def _floored(v):
-    """``v`` floored at the smallest normal float when it is a NumPy array (a CasADi expression as it is)."""
-    return np.maximum(v, np.finfo(float).tiny) if isinstance(v, np.ndarray) else v
 
 
 def structure_rows(ctx) -> np.ndarray:

@@ -95,12 +95,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from synth.criteria.criterion import CriterionFormError
 from synth.criteria.crossing import CROSSING_MARGIN
 from synth.criteria.passivity import PASSIVE_MARGIN
+from synth.criteria.registry import imposed_criteria
 from synth.extras import require
 from synth.model.cplx import jw
 from synth.model.loop import poly_eval
-from synth.problem.kinds import Environment, Phase
 from synth.synthesis.backends._common import objective_rows, require_continuous, responses, violation_rows
 from synth.synthesis.backends.base import SampledSlots, SidedSlots, SolveResult
 from synth.synthesis.backends.scp_geometry import bad_set, crossing_set, passive_set
@@ -201,6 +202,34 @@ def _solve_program(prob, solver: str | None):
 
 # ---- evaluation ------------------------------------------------------------------------------
 
+def _crossing_sets(ev: "_Eval", r, add) -> None:
+    """No crossing: one cone per base model (:func:`~synth.synthesis.backends.scp_geometry.crossing_set`)."""
+    tiny = np.finfo(float).tiny
+    for b in r.beta:
+        Y = r.P + b
+        add(*crossing_set(Y, r.A[None, :] + b, CROSSING_MARGIN), np.maximum(np.abs(Y), tiny))
+
+
+def _ratio_sets(ev: "_Eval", r, add) -> None:
+    """(3.55): the bad set of the base model of largest ``|beta|`` (:func:`~synth.synthesis.backends.scp_geometry.bad_set`)."""
+    # the sets S grow with R, and the base model of largest |beta| is the same for every
+    # candidate (|beta| = |B A| |G_b| or |K| |G_b|), so that model alone decides
+    R = ev.ctx.plant.gamma * np.abs(r.beta).max(axis=0) / ev.rho  # (S, nw)
+    Aa = np.abs(r.A)[None, :]
+    impossible = R >= Aa * (1.0 - 1e-12)
+    add(*bad_set(r.P, r.A[None, :], np.minimum(R, Aa * (1.0 - 1e-12))), np.maximum(np.abs(r.P), R), impossible)
+
+
+def _passive_sets(ev: "_Eval", r, add) -> None:
+    """Passivity: two half-planes per base model (:func:`~synth.synthesis.backends.scp_geometry.passive_set`)."""
+    for b in r.beta:
+        add(*passive_set(r.P + b, r.A[None, :] + b, PASSIVE_MARGIN), np.abs(r.P) + np.abs(b))
+
+
+#: the criteria this backend imposes, by key (:attr:`synth.criteria.criterion.Criterion.key`), and their linear rows
+_SETS = {"no_crossing": _crossing_sets, "ratio": _ratio_sets, "passivity": _passive_sets}
+
+
 class _Eval:
     """Exact evaluation of candidates at the constraint frequencies and the band."""
 
@@ -208,14 +237,15 @@ class _Eval:
         self.ctx = ctx
         self.w_con = w_con
         self.rho = ctx.problem.robustness.max_ratio
-        self.known = ctx.problem.robustness.phase == Phase.KNOWN
-        self.passive = ctx.problem.robustness.environment == Environment.PASSIVE
+        self.criteria = imposed_criteria(ctx.problem)
+        for crit in self.criteria:
+            if crit.key not in _SETS:
+                raise CriterionFormError(f"criterion '{crit.key}' has no convex sets in the cvxpy backend; use the default backend (ipopt)")
 
     def rows(self, X):
         """Signed distances, unit normals, scales and the mask of frequencies no Q can meet,
         each shaped (S, K, nw) with K constraint rows per frequency; and the responses."""
         r = responses(self.ctx, X, self.w_con)
-        tiny = np.finfo(float).tiny
         hs, ns, scs, imps = [], [], [], []
 
         def add(h, n, scale, impossible=None):
@@ -225,20 +255,8 @@ class _Eval:
                 scs.append(scale)
                 imps.append(np.zeros(h[k].shape, dtype=bool) if impossible is None else impossible)
 
-        if self.known:
-            for b in r.beta:  # one cone per base model
-                Y = r.P + b
-                add(*crossing_set(Y, r.A[None, :] + b, CROSSING_MARGIN), np.maximum(np.abs(Y), tiny))
-        else:
-            # the sets S grow with R, and the base model of largest |beta| is the same for every
-            # candidate (|beta| = |B A| |G_b| or |K| |G_b|), so that model alone decides
-            R = self.ctx.plant.gamma * np.abs(r.beta).max(axis=0) / self.rho  # (S, nw)
-            Aa = np.abs(r.A)[None, :]
-            impossible = R >= Aa * (1.0 - 1e-12)
-            add(*bad_set(r.P, r.A[None, :], np.minimum(R, Aa * (1.0 - 1e-12))), np.maximum(np.abs(r.P), R), impossible)
-        if self.passive:
-            for b in r.beta:
-                add(*passive_set(r.P + b, r.A[None, :] + b, PASSIVE_MARGIN), np.abs(r.P) + np.abs(b))
+        for crit in self.criteria:
+            _SETS[crit.key](self, r, add)
         return np.stack(hs, axis=1), np.stack(ns, axis=1), np.stack(scs, axis=1), np.stack(imps, axis=1), r
 
     def violation(self, X) -> np.ndarray:

@@ -33,11 +33,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from synth.criteria.crossing import CROSSING_MARGIN, crossing_measure, crossing_point
-from synth.criteria.passivity import PASSIVE_MARGIN, passivity_measure
-from synth.model.cplx import jw
-from synth.model.loop import admittance, c_and_delta, filter_response, model_designs, ratio
-from synth.problem.kinds import Environment, Phase
+from synth.criteria.registry import imposed_criteria
 from synth.synthesis.backends._sampled import decay_on_walls
 from synth.synthesis.backends.base import SampledSlots, SidedSlots, SolveResult
 from synth.synthesis.context import Context
@@ -61,19 +57,10 @@ def sampled_sigma(ctx, design, walls: np.ndarray) -> np.ndarray:
 
 
 def _continuous(ctx, design, w: np.ndarray) -> np.ndarray:
-    """Continuous constraints at ``w`` (>= 0 holds): target minus (3.55) ratio, or minus the crossing measure; and passivity."""
-    prob = ctx.problem
+    """Continuous constraints at ``w`` (>= 0 holds): each imposed criterion's margined rows (:meth:`Criterion.constraint`), negated."""
     parts = []
-    if prob.robustness.phase == Phase.UNKNOWN:
-        parts.append(prob.robustness.max_ratio - ratio(ctx.plant, design, w))
-    s = jw(w)
-    q = filter_response(design.sections, s)
-    for p, modes, dm in model_designs(ctx.plant, design):
-        c, d = c_and_delta(p, modes, s, q, dm.kp, dm.kd)
-        if prob.robustness.phase == Phase.KNOWN:
-            parts.append(-crossing_measure(crossing_point(c, d).to_complex(), CROSSING_MARGIN))
-        if prob.robustness.environment == Environment.PASSIVE:
-            parts.append(-passivity_measure(admittance(p, s, c, d).to_complex(), PASSIVE_MARGIN))
+    for crit in imposed_criteria(ctx.problem):
+        parts += [-row for row in crit.constraint(ctx.problem, ctx.plant, design, w)]
     return np.concatenate(parts)
 
 

@@ -27,11 +27,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from synth.criteria.crossing import CROSSING_MARGIN, crossing_measure, crossing_point
-from synth.criteria.passivity import PASSIVE_MARGIN, passivity_measure
-from synth.model.cplx import Cplx
-from synth.problem.kinds import Environment, Phase
-from synth.synthesis.backends._common import admittance_scaled, objective_rows, ratio_smooth, require_continuous, responses, structure_rows, violation_rows
+from synth.criteria.registry import imposed_criteria
+from synth.synthesis.backends._common import objective_rows, require_continuous, responses, structure_rows, violation_rows
 from synth.synthesis.backends.base import SampledSlots, SidedSlots, SolveResult
 from synth.synthesis.context import Context
 from synth.synthesis.objective import grid_of
@@ -122,21 +119,15 @@ def _global_search(ctx: Context) -> np.ndarray:
 def _smooth_constraint(ctx, X: np.ndarray, w: np.ndarray) -> np.ndarray:
     """Criterion rows ``<= 0`` holds, shape (S, m), smooth where the ratio's closed form is not.
 
-    ``phase: unknown``: :func:`synth.synthesis.backends._common.ratio_smooth`
-    (the form the IPOPT backend imposes); ``phase: known``: the crossing measure;
-    with ``environment: passive`` also ``(Im T + eps |T|)/|T|`` per base model.
+    The imposed criteria's :meth:`~synth.criteria.criterion.Criterion.candidate_rows` in order:
+    ``phase: unknown``: :func:`synth.criteria.ratio.ratio_smooth` (the form the IPOPT backend
+    imposes); ``phase: known``: the crossing measure; with ``environment: passive`` also
+    ``(Im T + eps |T|)/|T|`` per base model.
     """
-    r = responses(ctx, X, w)
     S = X.shape[0]
-    c = r.c
     parts = []
-    if ctx.problem.robustness.phase == Phase.KNOWN:
-        parts.append(crossing_measure(crossing_point(c[None], r.delta), CROSSING_MARGIN))  # (scen, S, nw)
-    else:
-        g2 = ctx.plant.gamma**2 * np.abs(r.delta) ** 2  # (scen, S, nw)
-        parts += ratio_smooth(Cplx(c.real, c.imag), g2, ctx.problem.robustness.max_ratio)
-    if ctx.problem.robustness.environment == Environment.PASSIVE:
-        parts.append(passivity_measure(-admittance_scaled(ctx, X, w), PASSIVE_MARGIN))
+    for crit in imposed_criteria(ctx.problem):
+        parts += crit.candidate_rows(ctx.problem, ctx.plant.gamma, responses(ctx, X, w))
     return np.concatenate([np.moveaxis(p, 1, 0).reshape(S, -1) for p in parts], axis=1)
 
 
