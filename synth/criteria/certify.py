@@ -25,7 +25,19 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from synth.model.law import force_path
-from synth.model.loop import Design, Plant, admittance_polys, base_polys, c_polys, delta_polys, filter_polys, frequency_data, mass_groups, prefilter_polys, ratio
+from synth.model.loop import (
+    CertificatePolys,
+    Design,
+    Plant,
+    admittance_polys,
+    c_polys,
+    certificate_polys,
+    filter_polys,
+    frequency_data,
+    mass_groups,
+    prefilter_polys,
+    ratio,
+)
 from synth.model.stock_law import StockDesign
 from synth.problem.kinds import Scheme
 
@@ -275,7 +287,7 @@ def _scaled(p: np.ndarray, w0: float) -> np.ndarray:
     return q / np.max(np.abs(q))
 
 
-def c_axis_frequencies(plant: Plant, design: Design) -> np.ndarray:
+def c_axis_frequencies(plant: Plant, design: Design, c: tuple | None = None) -> np.ndarray:
     """Frequencies [rad/s] where ``c(jw) = A Q`` meets the real axis, or passes near it.
 
     ``d(c)`` vanishes where ``c`` is real and positive, so the (3.55) ratio has a
@@ -283,9 +295,10 @@ def c_axis_frequencies(plant: Plant, design: Design) -> np.ndarray:
     ``Im N_c(jw) N_d(-jw)`` (``c = N_c/N_d``); the positive real roots of that
     polynomial are where ``c`` is real, and its complex roots near the positive real
     axis are near misses. Returned: the real parts of the roots with positive real
-    part and an imaginary part below 5 % of their magnitude.
+    part and an imaginary part below 5 % of their magnitude. ``c``: :func:`synth.model.loop.c_polys`
+    when already at hand.
     """
-    cn, cd = c_polys(plant, design)
+    cn, cd = c_polys(plant, design) if c is None else c
     cn, cd = np.trim_zeros(cn, "f"), np.trim_zeros(cd, "f")
     w0 = plant.first_mode
     im_poly = _im_of_product(cn, cd, w0)
@@ -298,15 +311,13 @@ def c_axis_frequencies(plant: Plant, design: Design) -> np.ndarray:
     return np.unique(r.real[near] * w0)
 
 
-def _characteristic_frequencies(plant: Plant, design: Design) -> np.ndarray:
+def _characteristic_frequencies(polys: CertificatePolys) -> np.ndarray:
     mags: list[float] = []
-    for modes in plant.modes:
-        num, den = admittance_polys(plant, modes, design)
-        nb, db = base_polys(modes)
+    for (num, den), (nb, db) in zip(polys.admittance, polys.base):
         for p in (num, den, nb, db):
             r = np.roots(p) if p.size > 1 else np.array([])
             mags.extend(np.abs(r[np.abs(r) > 0]))
-    nq, dq = filter_polys(design)
+    nq, dq = polys.q
     for p in (nq, dq):
         if p.size > 1:
             mags.extend(np.abs(np.roots(p)))
@@ -314,15 +325,16 @@ def _characteristic_frequencies(plant: Plant, design: Design) -> np.ndarray:
     return values[np.isfinite(values) & (values > 0)]
 
 
-def crossings(plant: Plant, modes: np.ndarray, design: Design) -> tuple[Crossing, ...]:
+def crossings(plant: Plant, modes: np.ndarray, design: Design, t_polys: tuple | None = None) -> tuple[Crossing, ...]:
     """All crossings of the negative real axis by ``T(j w)``, ``w > 0``, found exactly.
 
     ``T(jw)`` is real where ``Im N(jw) D(-jw) = 0``: the positive roots of an even
     polynomial in ``w`` (after dividing by ``w``), formed in scaled frequency.
     Each root is polished on the closed-form ``T``; those with ``Re T < 0`` and a
-    sign change of ``Im T`` are crossings.
+    sign change of ``Im T`` are crossings. ``t_polys``: :func:`synth.model.loop.admittance_polys`
+    of this model when already at hand.
     """
-    im_poly, w0 = _im_polynomial(plant, modes, design)
+    im_poly, w0 = _im_polynomial(plant, modes, design, t_polys)
     if im_poly.size <= 1:
         return ()
     roots = np.roots(im_poly)
@@ -349,9 +361,9 @@ def crossings(plant: Plant, modes: np.ndarray, design: Design) -> tuple[Crossing
     return tuple(out)
 
 
-def _im_polynomial(plant: Plant, modes: np.ndarray, design: Design) -> tuple[np.ndarray, float]:
+def _im_polynomial(plant: Plant, modes: np.ndarray, design: Design, t_polys: tuple | None = None) -> tuple[np.ndarray, float]:
     """``Im N(jx w0) D(-jx w0) / x`` as a polynomial in scaled frequency ``x = w/w0`` (descending), and ``w0`` [rad/s]."""
-    num, den = admittance_polys(plant, modes, design)
+    num, den = admittance_polys(plant, modes, design) if t_polys is None else t_polys
     w0 = plant.first_mode
     return _im_of_product(num, den, w0), w0
 
@@ -370,7 +382,7 @@ def _im_of_product(num: np.ndarray, den: np.ndarray, w0: float) -> np.ndarray:
     return np.trim_zeros(im_poly[:-1], "f")  # divided by w (its constant term is zero)
 
 
-def passivity(plant: Plant, modes: np.ndarray, design: Design) -> PassivityCheck:
+def passivity(plant: Plant, modes: np.ndarray, design: Design, t_polys: tuple | None = None) -> PassivityCheck:
     """Where ``Im T(jw) > 0`` for ``w > 0`` [rad/s], exactly: no grid.
 
     ``Im T(jw) = Im(N(jw) D(-jw)) / |D(jw)|^2`` has the sign of the odd
@@ -380,8 +392,9 @@ def passivity(plant: Plant, modes: np.ndarray, design: Design) -> PassivityCheck
     double root split into a complex pair) splits ``(0, inf)``; on each piece the
     sign is read at its geometric midpoint (beyond the ends: a decade out) from
     the closed-form ``T``. Pieces with ``Im T > 0`` are reported, adjacent ones merged.
+    ``t_polys``: :func:`synth.model.loop.admittance_polys` of this model when already at hand.
     """
-    im_poly, w0 = _im_polynomial(plant, modes, design)
+    im_poly, w0 = _im_polynomial(plant, modes, design, t_polys)
     if im_poly.size <= 1:
         splits = np.zeros(0)
     else:
@@ -412,13 +425,14 @@ def _t_at(plant: Plant, modes: np.ndarray, design: Design, w: np.ndarray) -> np.
     return frequency_data(single, design, w).T[0]
 
 
-def unstable_walls(plant: Plant, modes: np.ndarray, design: Design, cross: tuple[Crossing, ...]) -> tuple[tuple[float, float], ...]:
+def unstable_walls(plant: Plant, modes: np.ndarray, design: Design, cross: tuple[Crossing, ...],
+                   t_polys: tuple | None = None) -> tuple[tuple[float, float], ...]:
     """Intervals of wall stiffness ``k_e`` [N/m] for which ``D + k_e N`` has a root in the right half-plane.
 
     The boundaries are the crossing stiffnesses; each interval between them is
-    tested at its geometric midpoint from the roots of ``D + k_e N``.
+    tested at its geometric midpoint from the roots of ``D + k_e N`` (``t_polys``: ``(N, D)`` when at hand).
     """
-    num, den = admittance_polys(plant, modes, design)
+    num, den = admittance_polys(plant, modes, design) if t_polys is None else t_polys
     edges = sorted({c.wall_stiffness for c in cross if c.wall_stiffness > 0})
     bounds = [0.0, *edges, np.inf]
     out: list[tuple[float, float]] = []
@@ -437,16 +451,15 @@ def unstable_walls(plant: Plant, modes: np.ndarray, design: Design, cross: tuple
     return tuple(out)
 
 
-def _tail_limits(plant: Plant, design: Design) -> tuple[float, float]:
+def _tail_limits(plant: Plant, design: Design, polys: CertificatePolys) -> tuple[float, float]:
     """Limits of the (3.55) ratio as ``w -> 0`` and ``w -> inf`` from leading coefficients."""
     # c = A Q = (m_d s^2 + b_d s + k_d) nq / (m s^2 dq) = c0 + c1/s + ...
-    cn, cd = c_polys(plant, design)
+    cn, cd = polys.c
     c0 = cn[0] / cd[0]
     c1 = (cn[1] - c0 * cd[1]) / cd[0]
     lim_hi = 0.0
     lim_lo = 0.0
-    for modes in plant.modes:
-        dn, dd = delta_polys(plant, modes, design)
+    for dn, dd in polys.delta:
         rel = dd.size - dn.size  # delta ~ (dn0/dd0) / s^rel
         if rel >= 1 and (plant.general or isinstance(design, StockDesign)) and abs(c0 - 1.0) <= 1e-12:
             # a force filter (or the stock law, c - 1 ~ kd/(m s)): c -> 1 like 1/s, so d(c) -> 1 while delta -> 0
@@ -464,7 +477,8 @@ def _tail_limits(plant: Plant, design: Design) -> tuple[float, float]:
     return float(lim_lo), float(lim_hi)
 
 
-def ratio_certificate(plant: Plant, design: Design, *, w_min: float, w_max: float, points_per_decade: int = 400) -> RatioCertificate:
+def ratio_certificate(plant: Plant, design: Design, *, w_min: float, w_max: float, points_per_decade: int = 400,
+                      polys: CertificatePolys | None = None) -> RatioCertificate:
     """Worst (3.55) ratio over all ``w > 0`` [rad/s], with its frequency and how it was established.
 
     Parameters
@@ -473,10 +487,13 @@ def ratio_certificate(plant: Plant, design: Design, *, w_min: float, w_max: floa
         The design grid's range [rad/s]; the check always reaches beyond it.
     points_per_decade : int
         Density of the dense log grid before refinement.
+    polys : CertificatePolys, optional
+        :func:`synth.model.loop.certificate_polys` of ``design`` on ``plant`` when already at hand.
     """
     from scipy.optimize import minimize_scalar  # heavy library: imported where it is used
 
-    char = _characteristic_frequencies(plant, design)
+    polys = certificate_polys(plant, design) if polys is None else polys
+    char = _characteristic_frequencies(polys)
     lo = min(w_min, char.min() if char.size else w_min) / 1e3
     hi = max(w_max, char.max() if char.size else w_max) * 1e3
     n = int(np.ceil(np.log10(hi / lo) * points_per_decade)) + 1
@@ -497,7 +514,7 @@ def ratio_certificate(plant: Plant, design: Design, *, w_min: float, w_max: floa
             best_r, best_w = val, float(np.exp(x))
     # d(c) = 0 where c is real and positive: spikes of the ratio narrower than any grid
     spikes = []
-    for wc in c_axis_frequencies(plant, design):
+    for wc in c_axis_frequencies(plant, design, polys.c):
         if not lo <= wc <= hi:
             continue
         wl = np.exp(np.log(wc) + np.linspace(-1e-3, 1e-3, 201))
@@ -509,7 +526,7 @@ def ratio_certificate(plant: Plant, design: Design, *, w_min: float, w_max: floa
             spikes.append((at, at))
         if val > best_r:
             best_r, best_w = val, at
-    lim_lo, lim_hi = _tail_limits(plant, design)
+    lim_lo, lim_hi = _tail_limits(plant, design, polys)
     settle = lambda v, lim: abs(v - lim) <= 1e-2 * max(lim, 1e-3) + 1e-6  # noqa: E731
     high = settle(r[-1], lim_hi)
     if not high and isinstance(design, StockDesign) and lim_hi == 0.0:
@@ -566,13 +583,13 @@ def certify(plant: Plant, design: Design, *, w_min: float, w_max: float, points_
         parts = [certify(p, d, w_min=w_min, w_max=w_max, points_per_decade=points_per_decade) for p, d in mass_groups(plant, design)]
         return _joined(parts)
     scen = []
-    for modes in plant.modes:
-        _, den = admittance_polys(plant, modes, design)
-        stable, worst = is_stable(den)
-        cr = crossings(plant, modes, design)
-        walls = unstable_walls(plant, modes, design, cr) if stable else ((0.0, float("inf")),)
-        scen.append(ScenarioCertificate(stable, worst, cr, walls, passivity(plant, modes, design)))
-    rc = ratio_certificate(plant, design, w_min=w_min, w_max=w_max, points_per_decade=points_per_decade)
+    polys = certificate_polys(plant, design)  # every polynomial of the model, fetched once
+    for modes, t_polys in zip(plant.modes, polys.admittance):
+        stable, worst = is_stable(t_polys[1])
+        cr = crossings(plant, modes, design, t_polys)
+        walls = unstable_walls(plant, modes, design, cr, t_polys) if stable else ((0.0, float("inf")),)
+        scen.append(ScenarioCertificate(stable, worst, cr, walls, passivity(plant, modes, design, t_polys)))
+    rc = ratio_certificate(plant, design, w_min=w_min, w_max=w_max, points_per_decade=points_per_decade, polys=polys)
     return Certificate(tuple(scen), rc, blocks=block_checks(plant, design))
 
 

@@ -54,6 +54,8 @@ __all__ = [
     "ratio",
     "frequency_data",
     "admittance_polys",
+    "CertificatePolys",
+    "certificate_polys",
     "filter_polys",
     "prefilter_polys",
     "force_path_polys",
@@ -527,3 +529,39 @@ def prefilter_polys(plant: Plant, design: Design) -> tuple[np.ndarray, np.ndarra
     den = factors[0] if gs is None else _pmul(gs, *factors)
     num = np.trim_zeros(np.where(np.abs(num) <= 1e-14 * np.max(np.abs(num)), 0.0, num), "f")
     return (num if num.size else np.array([0.0])), den
+
+
+@dataclass(frozen=True)
+class CertificatePolys:
+    """The polynomials the exact certificate reads of one design on one plant (descending powers of s).
+
+    Attributes
+    ----------
+    admittance : tuple of (num, den)
+        ``T = N/D`` per base model (:func:`admittance_polys`), not reduced.
+    base : tuple of (num, den)
+        ``G_b`` per base model (:func:`base_polys`).
+    delta : tuple of (num, den)
+        ``delta`` per base model (:func:`delta_polys`).
+    c : (num, den)
+        ``c`` (:func:`c_polys`), the same for every base model.
+    q : (num, den)
+        ``Q`` (:func:`filter_polys`).
+    """
+
+    admittance: tuple
+    base: tuple
+    delta: tuple
+    c: tuple
+    q: tuple
+
+
+def certificate_polys(plant: Plant, design: Design) -> CertificatePolys:
+    """Every polynomial :func:`synth.criteria.certify.certify` needs of ``design`` on ``plant`` (one mass model), in one call."""
+    return CertificatePolys(
+        tuple(admittance_polys(plant, modes, design) for modes in plant.modes),
+        tuple(base_polys(modes) for modes in plant.modes),
+        tuple(delta_polys(plant, modes, design) for modes in plant.modes),
+        c_polys(plant, design),
+        filter_polys(design),
+    )
