@@ -95,7 +95,9 @@ class NlpSlot:
     Attributes
     ----------
     ca : module
-        :mod:`casadi` (for ``fmin``, ``sqrt``).
+        :mod:`casadi` (for ``fmin``, ``sqrt``, ``if_else``).
+    s : synth.model.cplx.Cplx
+        ``s = jw`` at the slot (``w`` [rad/s] a parameter of the NLP, not a variable).
     c, delta : synth.model.cplx.Cplx
         The loop's pair at ``s = jw`` (docs/theory.md section 2).
     ms2 : synth.model.cplx.Cplx
@@ -109,6 +111,7 @@ class NlpSlot:
     """
 
     ca: Any
+    s: Any
     c: Any
     delta: Any
     ms2: Any

@@ -147,7 +147,7 @@ class _Solver:
         dz = problem.desired
         e = ((dz.mass * s + dz.damping) * s + dz.stiffness) / (mp * s * s) * (1.0 + d) / (c + d) - 1.0
         obj = ca.Function("obj", [y, v], [v[4] * e.abs2()])
-        slot = NlpSlot(ca, c, d, s * s * mp, v[4], problem.robustness.max_ratio, CROSSING_MARGIN)
+        slot = NlpSlot(ca, s, c, d, s * s * mp, v[4], problem.robustness.max_ratio, CROSSING_MARGIN)
         rows = [row for crit in imposed_criteria(problem) for row in crit.nlp_rows(slot)]
         crit = ca.Function("crit", [y, v], [ca.vertcat(*rows)])
         zp = ca.SX.sym("z", 10)

@@ -170,7 +170,7 @@ def _servo_of(ca, servo: str, xs, hs_):
 
 def _criterion_rows(ca, t: Terms, c: Cplx, d: Cplx, hs_, criteria: tuple) -> list:
     """The imposed criteria at one slot frequency as rows ``<= 0`` (:meth:`Criterion.nlp_rows`, in their order)."""
-    slot = NlpSlot(ca, c, d, t.ms2 if t.ms2p is None else t.ms2p, hs_[4], hs_[5], hs_[6])
+    slot = NlpSlot(ca, t.s, c, d, t.ms2 if t.ms2p is None else t.ms2p, hs_[4], hs_[5], hs_[6])
     return [row for crit in criteria for row in crit.nlp_rows(slot)]
 
 
