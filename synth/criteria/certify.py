@@ -549,17 +549,18 @@ def ratio_certificate(plant: Plant, design: Design, *, w_min: float, w_max: floa
     return RatioCertificate(best_r, best_w, lim_lo, lim_hi, (float(lo), float(hi)), n, peaks, bool(settled), tuple(viol))
 
 
-def block_checks(plant: Plant, design: Design) -> tuple[BlockCheck, ...]:
+def block_checks(plant: Plant, design: Design, q: tuple | None = None) -> tuple[BlockCheck, ...]:
     """Stability (and properness) of ``Q``, ``Q^-1``, ``G_f`` or the force feed-forward, and ``H``.
 
     A stock design (:class:`synth.model.stock_law.StockDesign`) has two blocks instead: the
     smoothing's equivalent ``F_f = 1/(tau s + 1)`` and the admittance ``1/(M s^2 + D s + K)``.
+    ``q``: :func:`synth.model.loop.filter_polys` of ``design`` when already at hand.
     """
     if isinstance(design, StockDesign):
         ff = np.array([design.tau, 1.0]) if design.tau > 0 else np.array([1.0])
         return (BlockCheck("F_f", *is_stable(ff), True),
                 BlockCheck("1/Z", *is_stable(np.array([design.mass, design.damping, design.stiffness])), True))
-    nq, dq = filter_polys(design)
+    nq, dq = filter_polys(design) if q is None else q
     nq, dq = np.trim_zeros(nq, "f"), np.trim_zeros(dq, "f")
     out = [
         BlockCheck("Q", *is_stable(dq), nq.size == dq.size),
@@ -590,7 +591,7 @@ def certify(plant: Plant, design: Design, *, w_min: float, w_max: float, points_
         walls = unstable_walls(plant, modes, design, cr, t_polys) if stable else ((0.0, float("inf")),)
         scen.append(ScenarioCertificate(stable, worst, cr, walls, passivity(plant, modes, design, t_polys)))
     rc = ratio_certificate(plant, design, w_min=w_min, w_max=w_max, points_per_decade=points_per_decade, polys=polys)
-    return Certificate(tuple(scen), rc, blocks=block_checks(plant, design))
+    return Certificate(tuple(scen), rc, blocks=block_checks(plant, design, polys.q))
 
 
 def _joined(parts: list[Certificate]) -> Certificate:
