@@ -1,1 +1,1 @@
-"""The criteria layer: (3.55), the crossing test, passivity and the sampled loop's stability, each with its violation and margins; the certificate; the limits no filter can beat."""
+"""The criteria layer: each criterion one class in one module behind :class:`~synth.criteria.criterion.Criterion` (stability, no crossing, (3.55), realisable blocks, passivity, the sampled loop, the data check), :func:`~synth.criteria.registry.required_criteria` that decides which a problem requires, the certificate, and the limits no filter can beat."""
