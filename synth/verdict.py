@@ -244,7 +244,8 @@ class Verification:
 
     def statement(self) -> list[str]:
         """Plain statement of what was proven and how."""
-        lines = self.certificate.statement(ratio_required=any(c.key == "ratio" for c in required_criteria(self.problem)))
+        ratio_required = any(c.key == "ratio" for c in required_criteria(self.problem))
+        lines = self.certificate.statement(ratio_required=ratio_required)
         if self.sampled is not None:
             lines.append(self.sampled.statement())
         assumption = limits_assumption(self.problem)

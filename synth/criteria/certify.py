@@ -361,7 +361,8 @@ def crossings(plant: Plant, modes: np.ndarray, design: Design, t_polys: tuple | 
     return tuple(out)
 
 
-def _im_polynomial(plant: Plant, modes: np.ndarray, design: Design, t_polys: tuple | None = None) -> tuple[np.ndarray, float]:
+def _im_polynomial(plant: Plant, modes: np.ndarray, design: Design,
+                   t_polys: tuple | None = None) -> tuple[np.ndarray, float]:
     """``Im N(jx w0) D(-jx w0) / x`` as a polynomial in scaled frequency ``x = w/w0`` (descending), and ``w0`` [rad/s]."""
     num, den = admittance_polys(plant, modes, design) if t_polys is None else t_polys
     w0 = plant.first_mode

@@ -71,7 +71,8 @@ class Evidence:
         """What ``criterion`` examined itself (:meth:`Criterion.examine`), computed once per evidence."""
         if criterion.key not in self._found:
             if self.design is None:
-                raise CriterionFormError(f"criterion '{criterion.key}' examines the design itself; pass the design to judge it")
+                raise CriterionFormError(
+                    f"criterion '{criterion.key}' examines the design itself; pass the design to judge it")
             self._found[criterion.key] = criterion.examine(self)
         return self._found[criterion.key]
 
@@ -121,7 +122,10 @@ class NlpSlot:
 
 
 def model_responses(plant, design, w: np.ndarray):
-    """``(p, s, c, delta)`` of each (mass, base) model of ``plant`` under ``design`` at ``w`` [rad/s] (:class:`Cplx` pairs)."""
+    """``(p, s, c, delta)`` of each (mass, base) model of ``plant`` under ``design`` at ``w`` [rad/s].
+
+    ``s = jw``, ``c`` and ``delta`` as :class:`~synth.model.cplx.Cplx` pairs.
+    """
     from synth.model.cplx import jw
     from synth.model.loop import c_and_delta, filter_response, model_designs
 
@@ -177,7 +181,7 @@ class Criterion:
     # ---- verdict ------------------------------------------------------------------------------
 
     def examine(self, ev: Evidence):
-        """The criterion's own check of ``ev.design`` when the certificate and sampled loop do not carry it (None: nothing)."""
+        """The criterion's own check of ``ev.design``, where the certificate and sampled loop lack it (None: none)."""
         return None
 
     def holds(self, ev: Evidence) -> bool:
@@ -233,7 +237,7 @@ class Criterion:
         raise self._missing("a scan violation (scan_violation)")
 
     def candidate_violation(self, problem, gamma: float, r) -> np.ndarray:
-        """Relative violation of candidates (``r``: :class:`synth.synthesis.backends._common.Responses`), shape (S, nw)."""
+        """Relative violation of candidates ``r`` (:class:`synth.synthesis.backends._common.Responses`), (S, nw)."""
         raise self._missing("a candidate violation (candidate_violation)")
 
     def candidate_rows(self, problem, gamma: float, r) -> list[np.ndarray]:

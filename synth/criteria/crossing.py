@@ -91,10 +91,12 @@ class NoCrossing(Criterion):
 
     def nlp_rows(self, slot: NlpSlot) -> list:
         # v = (c + delta)/(1 + delta) stays off the first quadrant, by a margin |v| below its edge
-        return [crossing_measure(crossing_point(slot.c, slot.delta), slot.crossing_margin, fmin=slot.ca.fmin, sqrt=slot.ca.sqrt)]
+        v = crossing_point(slot.c, slot.delta)
+        return [crossing_measure(v, slot.crossing_margin, fmin=slot.ca.fmin, sqrt=slot.ca.sqrt)]
 
     def constraint(self, problem, plant, design, w):
-        return [crossing_measure(crossing_point(c, d).to_complex(), CROSSING_MARGIN) for _, _, c, d in model_responses(plant, design, w)]
+        models = model_responses(plant, design, w)
+        return [crossing_measure(crossing_point(c, d).to_complex(), CROSSING_MARGIN) for _, _, c, d in models]
 
     def scan_violation(self, problem, pl, t, c, d):
         return crossing_violation(c, d)

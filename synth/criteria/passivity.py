@@ -91,10 +91,12 @@ class Passivity(Criterion):
 
     def nlp_rows(self, slot: NlpSlot) -> list:
         # T = (1 + delta)/(m s^2 (c + delta)); m s^2 < 0 on the jw axis
-        return [passivity_measure((1.0 + slot.delta) / (slot.ms2 * (slot.c + slot.delta)), PASSIVE_MARGIN, sqrt=slot.ca.sqrt)]
+        t = (1.0 + slot.delta) / (slot.ms2 * (slot.c + slot.delta))
+        return [passivity_measure(t, PASSIVE_MARGIN, sqrt=slot.ca.sqrt)]
 
     def constraint(self, problem, plant, design, w):
-        return [passivity_measure(_admittance(p, s, c, d), PASSIVE_MARGIN) for p, s, c, d in model_responses(plant, design, w)]
+        models = model_responses(plant, design, w)
+        return [passivity_measure(_admittance(p, s, c, d), PASSIVE_MARGIN) for p, s, c, d in models]
 
     def scan_violation(self, problem, pl, t, c, d):
         from synth.model.loop import admittance

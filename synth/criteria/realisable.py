@@ -1,4 +1,4 @@
-"""Realisable controller blocks: ``Q`` stable and biproper, ``Q^-1``, ``G_f`` (or the force feed-forward) and ``H`` stable.
+"""Realisable controller blocks: ``Q`` stable and biproper; ``Q^-1``, ``G_f`` (or the force feed-forward), ``H`` stable.
 
 Always required. The exact test is :func:`synth.criteria.certify.block_checks` (roots of each
 block's denominator); the filter layout keeps the optimisers inside it, so nothing is imposed

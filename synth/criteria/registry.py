@@ -30,7 +30,8 @@ from synth.criteria.sampled import SAMPLED
 from synth.criteria.stability import STABILITY
 from synth.problem.kinds import Environment, Phase
 
-__all__ = ["required_criteria", "imposed_criteria", "register", "unregister", "registered", "added", "diagnosis", "BUILT_IN"]
+__all__ = ["required_criteria", "imposed_criteria", "register", "unregister", "registered", "added", "diagnosis",
+           "BUILT_IN"]
 
 #: the built-in criteria, in the order :func:`required_criteria` lists them
 BUILT_IN: tuple[Criterion, ...] = (STABILITY, NO_CROSSING, RATIO, REALISABLE, PASSIVITY, SAMPLED, MEASURED)
@@ -97,7 +98,7 @@ def added(criterion: Criterion, when: Callable = lambda problem: True):
 
 
 def diagnosis(criteria: tuple[Criterion, ...], ev: Evidence) -> tuple[str, ...]:
-    """The failures of ``criteria`` on ``ev``: the certificate's lines of those it judges, in its order, then the others'."""
+    """The failures of ``criteria`` on ``ev``: the certificate's lines of those it judges, in its order, then others'."""
     tags = {c.certificate_tag for c in criteria if c.certificate_tag is not None}
     lines = [f for f in ev.certificate.failures() if f.split(":", 1)[0] in tags]
     for c in criteria:

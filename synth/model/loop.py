@@ -557,7 +557,7 @@ class CertificatePolys:
 
 
 def certificate_polys(plant: Plant, design: Design) -> CertificatePolys:
-    """Every polynomial :func:`synth.criteria.certify.certify` needs of ``design`` on ``plant`` (one mass model), in one call."""
+    """Every polynomial :func:`synth.criteria.certify.certify` needs of ``design`` on ``plant`` (one mass model)."""
     return CertificatePolys(
         tuple(admittance_polys(plant, modes, design) for modes in plant.modes),
         tuple(base_polys(modes) for modes in plant.modes),

@@ -188,7 +188,8 @@ def _synthesize_once(problem: Problem, starts: int, backend: str, progress, star
     if box is not None:
         cert = certify(box, best.design, w_min=problem.grid.w_min, w_max=problem.grid.w_max)
     j = objective_value(ctx.plant if box is None else box, best.design, ctx.w_obj, ctx.scale_obj, ctx.obj_kind)
-    return Result.from_design(problem, best.design, j, cert, bound, iterations=best.iterations, holds=criterion_holds(problem, cert, best.design))
+    return Result.from_design(problem, best.design, j, cert, bound, iterations=best.iterations,
+                              holds=criterion_holds(problem, cert, best.design))
 
 
 def _first_context(problem: Problem) -> Context:

@@ -96,7 +96,7 @@ def _evidence(problem: Problem, cert: Certificate, design: Design | None = None)
 
 
 def _new_frequencies(ctx: Context, design: Design, cert: Certificate) -> np.ndarray:
-    """Frequencies to add to the constraint set after a solve: the grid's peaks of violation, and each criterion's own."""
+    """Frequencies to add to the constraint set after a solve: the grid's peaks of violation, each criterion's own."""
     lo, hi = cert.ratio.checked_range
     w = np.logspace(np.log10(lo), np.log10(hi), cert.ratio.points)
     out = list(local_peaks(w, violation_measure(ctx, design, w), 0.0, 6))
@@ -227,7 +227,8 @@ def refine(ctx: Context, x0: np.ndarray, grid: np.ndarray, backend: Backend, *, 
         if infeasible_rounds >= 2 or expired():
             break
         new = _new_frequencies(ctx, design, cert)
-        if backend.max_sided and any(c.sided for c in imposed_criteria(ctx.problem)) and not criterion_holds(ctx.problem, cert, design):
+        sided_helps = backend.max_sided and any(c.sided for c in imposed_criteria(ctx.problem))
+        if sided_helps and not criterion_holds(ctx.problem, cert, design):
             # (3.55) fails where c crosses the positive real axis, which frequencies alone cannot always prevent;
             # with ``sides``, a loop that outlives _CROSSED_ROUNDS rounds of them gets sided slots
             crossing = axis_excursions(ctx, design, cert)
@@ -263,7 +264,8 @@ def _kept(ctx: Context, best, out: Refined, wall_required: bool):
 
 def outcome_rank(ctx: Context, refined: Refined) -> tuple[bool, bool, float]:
     """The order of refined results, lowest best: the one that holds, then the one that meets the continuous criterion, then the lower J."""
-    return (not holds(ctx, refined.design, refined.cert), not criterion_holds(ctx.problem, refined.cert, refined.design), ctx.objective_of_x(refined.x))
+    fails = not criterion_holds(ctx.problem, refined.cert, refined.design)
+    return (not holds(ctx, refined.design, refined.cert), fails, ctx.objective_of_x(refined.x))
 
 
 def _exchange_walls(ctx: Context, x: np.ndarray, design: Design, sampled: SampledSlots) -> tuple[SampledSlots, np.ndarray, bool]:

@@ -134,7 +134,10 @@ def _horner(coeffs, s: np.ndarray) -> np.ndarray:
 
 
 def _violation(ctx: Context, t: Terms, c: np.ndarray, d: np.ndarray, pl) -> np.ndarray:
-    """The imposed criteria's violation of one model ``pl`` (complex arrays), the largest (:meth:`Criterion.scan_violation`)."""
+    """The imposed criteria's violation of one model ``pl`` (complex arrays), the largest of them.
+
+    Each criterion's :meth:`synth.criteria.criterion.Criterion.scan_violation`.
+    """
     v = None
     for crit in imposed_criteria(ctx.problem):
         part = crit.scan_violation(ctx.problem, pl, t, c, d)

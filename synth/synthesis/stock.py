@@ -96,8 +96,9 @@ def _y_of(problem: Problem, d: StockDesign) -> np.ndarray:
 
 
 def stock_violation(problem: Problem, plant: Plant, design: StockDesign, w: np.ndarray) -> np.ndarray:
-    """The imposed criteria's violation at ``w`` [rad/s], worst over models (``<= 0`` holds; :meth:`Criterion.stock_violation`).
+    """The imposed criteria's violation at ``w`` [rad/s], worst over models (``<= 0`` holds).
 
+    Each criterion's :meth:`synth.criteria.criterion.Criterion.stock_violation`:
     ``ratio/max_ratio - 1``, or the crossing measure with ``phase: known``; with passivity the larger.
     """
     fd = frequency_data(plant, design, w)

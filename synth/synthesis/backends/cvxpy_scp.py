@@ -211,7 +211,7 @@ def _crossing_sets(ev: "_Eval", r, add) -> None:
 
 
 def _ratio_sets(ev: "_Eval", r, add) -> None:
-    """(3.55): the bad set of the base model of largest ``|beta|`` (:func:`~synth.synthesis.backends.scp_geometry.bad_set`)."""
+    """(3.55): the bad set of the base model of largest ``|beta|`` (:func:`.scp_geometry.bad_set`)."""
     # the sets S grow with R, and the base model of largest |beta| is the same for every
     # candidate (|beta| = |B A| |G_b| or |K| |G_b|), so that model alone decides
     R = ev.ctx.plant.gamma * np.abs(r.beta).max(axis=0) / ev.rho  # (S, nw)
@@ -240,7 +240,8 @@ class _Eval:
         self.criteria = imposed_criteria(ctx.problem)
         for crit in self.criteria:
             if crit.key not in _SETS:
-                raise CriterionFormError(f"criterion '{crit.key}' has no convex sets in the cvxpy backend; use the default backend (ipopt)")
+                raise CriterionFormError(
+                    f"criterion '{crit.key}' has no convex sets in the cvxpy backend; use the default backend (ipopt)")
 
     def rows(self, X):
         """Signed distances, unit normals, scales and the mask of frequencies no Q can meet,

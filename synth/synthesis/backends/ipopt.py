@@ -639,7 +639,8 @@ def _parameters(ctx: Context, slot_w: np.ndarray, w_obj: np.ndarray | None = Non
 def _shape_of(ctx: Context, n_sampled: int = 0, n_sided: int = 0, n_obj: int | None = None) -> _Shape:
     """The NLP shape of ``ctx``'s problem, with ``n_sampled`` sampled slots and ``n_sided`` sided ones (``n_obj`` objective frequencies: the context's by default)."""
     n_obj = ctx.w_obj.size if n_obj is None else n_obj
-    return _Shape(ctx.problem.scheme, ctx.layout.servo, ctx.layout.filt.key, ctx.plant.n_models, n_obj, ctx.obj_kind, imposed_criteria(ctx.problem),
+    return _Shape(ctx.problem.scheme, ctx.layout.servo, ctx.layout.filt.key, ctx.plant.n_models, n_obj, ctx.obj_kind,
+                  imposed_criteria(ctx.problem),
                   n_sampled, ctx.plant.general, bool(ctx.plant.mass_models), n_sided)
 
 

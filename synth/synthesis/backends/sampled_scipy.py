@@ -57,7 +57,10 @@ def sampled_sigma(ctx, design, walls: np.ndarray) -> np.ndarray:
 
 
 def _continuous(ctx, design, w: np.ndarray) -> np.ndarray:
-    """Continuous constraints at ``w`` (>= 0 holds): each imposed criterion's margined rows (:meth:`Criterion.constraint`), negated."""
+    """Continuous constraints at ``w`` (>= 0 holds): each imposed criterion's margined rows, negated.
+
+    :meth:`synth.criteria.criterion.Criterion.constraint`, in the order of the imposed criteria.
+    """
     parts = []
     for crit in imposed_criteria(ctx.problem):
         parts += [-row for row in crit.constraint(ctx.problem, ctx.plant, design, w)]

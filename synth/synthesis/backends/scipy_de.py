@@ -28,7 +28,13 @@ from __future__ import annotations
 import numpy as np
 
 from synth.criteria.registry import imposed_criteria
-from synth.synthesis.backends._common import objective_rows, require_continuous, responses, structure_rows, violation_rows
+from synth.synthesis.backends._common import (
+    objective_rows,
+    require_continuous,
+    responses,
+    structure_rows,
+    violation_rows,
+)
 from synth.synthesis.backends.base import SampledSlots, SidedSlots, SolveResult
 from synth.synthesis.context import Context
 from synth.synthesis.objective import grid_of
