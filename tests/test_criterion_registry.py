@@ -71,7 +71,8 @@ class BandCompliance(Criterion):
         peak, at = float(v[k]), float(w[k])
         for i in np.flatnonzero((v[1:-1] >= v[:-2]) & (v[1:-1] >= v[2:])) + 1:
             f = lambda lw: -float(self.profile(plant, ev.design, np.array([np.exp(lw)]))[0])  # noqa: E731
-            r = minimize_scalar(f, bounds=(np.log(w[i - 1]), np.log(w[i + 1])), method="bounded", options={"xatol": 1e-10})
+            r = minimize_scalar(f, bounds=(np.log(w[i - 1]), np.log(w[i + 1])), method="bounded",
+                                options={"xatol": 1e-10})
             if -r.fun > peak:
                 peak, at = float(-r.fun), float(np.exp(r.x))
         return peak, at
@@ -81,7 +82,9 @@ class BandCompliance(Criterion):
 
     def failures(self, ev: Evidence) -> list[str]:
         peak, at = ev.of(self)
-        return [] if peak <= self.kappa else [f"band compliance: |T/G_d| = {peak:.4g} > {self.kappa:g} at {at:.4g} rad/s"]
+        if peak <= self.kappa:
+            return []
+        return [f"band compliance: |T/G_d| = {peak:.4g} > {self.kappa:g} at {at:.4g} rad/s"]
 
     def violation(self, problem, plant, design, w):
         inside = (w >= self.band[0]) & (w <= self.band[1])
@@ -113,7 +116,7 @@ def _criterion(problem, kappa=9.5):
 
 
 def _dense_peak(crit: BandCompliance, problem, design) -> float:
-    """``|T/G_d|`` on the band from the closed form of :func:`synth.model.loop.frequency_data` (an independent route), 50000 points a decade."""
+    """Peak ``|T/G_d|`` on the band, 50000 points a decade, from :func:`synth.model.loop.frequency_data` (another route)."""
     lo, hi = crit.band
     w = np.logspace(np.log10(lo), np.log10(hi), int(np.log10(hi / lo) * 50_000) + 1)
     fd = frequency_data(plant_of(problem), design, w)
@@ -197,7 +200,7 @@ def test_a_backend_without_its_form_says_so(seed):
 
 
 def test_cplx_rows_match_the_numpy_profile(seed, plain):
-    """The NLP row, evaluated on NumPy numbers, is the profile's ``|T/G_d|^2/(kappa (1 - margin))^2 - 1`` inside the band, -1 outside."""
+    """The NLP row on NumPy numbers: ``|T/G_d|^2/(kappa (1 - margin))^2 - 1`` inside the band, -1 outside."""
     crit = _criterion(seed)
     w = np.array([5.0, 30.0, 90.0, 200.0])
     (p, s, c, d), = model_responses(plant_of(seed), plain.design, w)

@@ -98,7 +98,7 @@ def added(criterion: Criterion, when: Callable = lambda problem: True):
 
 
 def diagnosis(criteria: tuple[Criterion, ...], ev: Evidence) -> tuple[str, ...]:
-    """The failures of ``criteria`` on ``ev``: the certificate's lines of those it judges, in its order, then others'."""
+    """The failures of ``criteria`` on ``ev``: first the certificate's lines (in its order), then the others'."""
     tags = {c.certificate_tag for c in criteria if c.certificate_tag is not None}
     lines = [f for f in ev.certificate.failures() if f.split(":", 1)[0] in tags]
     for c in criteria:
