@@ -116,7 +116,7 @@ def _criterion(problem, kappa=9.5):
 
 
 def _dense_peak(crit: BandCompliance, problem, design) -> float:
-    """Peak ``|T/G_d|`` on the band, 50000 points a decade, from :func:`synth.model.loop.frequency_data` (another route)."""
+    """Peak ``|T/G_d|`` on the band, 50000 points a decade, by :func:`synth.model.loop.frequency_data`."""
     lo, hi = crit.band
     w = np.logspace(np.log10(lo), np.log10(hi), int(np.log10(hi / lo) * 50_000) + 1)
     fd = frequency_data(plant_of(problem), design, w)
