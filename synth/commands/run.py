@@ -41,7 +41,8 @@ def status_line(result) -> str:
 
     if result.design is None:
         return result.status
-    return headline(result.problem, result.status, continuous_holds(result.problem, result.certificate), result.sampled_report())
+    return headline(result.problem, result.status, continuous_holds(result.problem, result.certificate, result.design),
+                    result.sampled_report())
 
 
 def summary_table(result, seconds: float | None = None) -> str:

@@ -68,7 +68,7 @@ def wall_continuation(problem: Problem, plant: Plant, grid: np.ndarray, backend:
     """
     free = _with_walls(problem, None)
     x, design, cert, iters = best_of_starts(context_of(free, plant), grid, IpoptBackend(), starts)
-    if not criterion_holds(free, cert):
+    if not criterion_holds(free, cert, design):
         return None
     lo, hi = problem.runtime.wall_stiffness
     ctx = context_of(problem, plant)
