@@ -42,11 +42,6 @@ _SCAN_POINTS = 256
 _HILL_POINTS = (1 / 6, 2 / 6, 3 / 6, 4 / 6, 5 / 6)
 #: the best scan points, by merit, that may become starts
 _CANDIDATES = 16
-<<<<<<< HEAD
-#: keeps the (3.55) ratio finite where the allowed radius is 0 (``c`` on the positive real axis)
-_TINY = 1e-300
-=======
->>>>>>> crit
 
 
 #: the first 256 points of the unscrambled 32-dimensional Sobol sequence of SciPy's ``qmc.Sobol``,
@@ -153,17 +148,6 @@ def _horner(coeffs, s: np.ndarray) -> np.ndarray:
 
 
 def _violation(ctx: Context, t: Terms, c: np.ndarray, d: np.ndarray, pl) -> np.ndarray:
-<<<<<<< HEAD
-    """The criterion's violation of one model ``pl`` (complex arrays): (3.55) ratio - target, or the crossing
-    measure; with passivity the larger."""
-    rob = ctx.problem.robustness
-    if rob.phase == Phase.UNKNOWN:
-        v = pl.gamma * np.abs(d) / np.maximum(phase_radius(c), _TINY) - rob.max_ratio
-    else:
-        v = crossing_violation(c, d)
-    if rob.environment == Environment.PASSIVE:
-        v = np.maximum(v, passivity_measure(admittance(pl, t.s, c, d)))
-=======
     """The imposed criteria's violation of one model ``pl`` (complex arrays), the largest of them.
 
     Each criterion's :meth:`synth.criteria.criterion.Criterion.scan_violation`.
@@ -172,7 +156,6 @@ def _violation(ctx: Context, t: Terms, c: np.ndarray, d: np.ndarray, pl) -> np.n
     for crit in imposed_criteria(ctx.problem):
         part = crit.scan_violation(ctx.problem, pl, t, c, d)
         v = part if v is None else np.maximum(v, part)
->>>>>>> crit
     return v
 
 
