@@ -2,13 +2,15 @@
 
 ``servo``: ``kp`` [N/m], ``kd`` [N s/m] and, for the servo of eq. 3.57, ``alpha``
 (None for the force scheme). ``filter``: ``Q(s)`` as ``num``/``den`` (descending
-powers of s) and its ``sections``, each by its parameters: ``first_order``
-(``tau1``, ``tau2`` [s]), ``notch`` (``w`` [rad/s], ``zeta_num``, ``zeta_den``),
-``second_order`` (``w_num``, ``zeta_num``, ``w_den``, ``zeta_den``), or explicit
-``num``/``den``. ``prefilter``: ``G_f`` (position scheme) or the force
-feed-forward (force scheme), derived from the two, written for reference.
+powers of s) and its ``sections``, each by its ``type`` (a section kind of
+:data:`synth.problem.section_kinds.KINDS`) and that kind's parameters (built in:
+``first_order`` (``tau1``, ``tau2`` [s]), ``notch`` (``w`` [rad/s], ``zeta_num``,
+``zeta_den``), ``second_order`` (``w_num``, ``zeta_num``, ``w_den``, ``zeta_den``)), or
+by explicit ``num``/``den`` without a type; an unknown type is refused. ``prefilter``:
+``G_f`` (position scheme) or the force feed-forward (force scheme), derived from the
+two, written for reference.
 
-Reading rebuilds each section from its parameters by the formulas below, or,
+Reading rebuilds each section from its parameters by its kind's formula, or,
 where the section also carries ``num``/``den`` (written when the parameters do
 not give the coefficients back to the bit), takes those after checking that the
 parameters describe them; it checks the product against
@@ -27,13 +29,12 @@ from synth.errors import DesignError
 from synth.model.loop import Design, Plant, filter_polys, plant_of, prefilter_polys
 from synth.model.stock_law import LAW, StockDesign
 from synth.problem.kinds import Scheme
+from synth.problem.section_kinds import KINDS, FirstOrder, kind_named, structure_named
 from synth.problem.spec import Problem
 
 __all__ = ["design_sections", "design_from_controller", "json_number", "json_numbers"]
 
 _REWRITE = "fix it or rewrite the file with synth run"
-#: section types described by their values (time constants, frequencies, damping ratios)
-_TYPED = ("first_order", "notch", "second_order")
 
 
 def json_number(x) -> float | None:
@@ -94,6 +95,9 @@ def _written_sections(d: Design) -> list[dict]:
     out = []
     for i, (sec, (n, de)) in enumerate(zip(described, d.sections)):
         sec = dict(sec)
+        if "type" in sec and kind_named(sec["type"]) is None:
+            raise DesignError(f"design: section {i} has unknown type {sec['type']!r}; describe it by a registered section kind "
+                              f"({', '.join(KINDS)}) or by num and den without a type")
         try:
             back = _section(sec, i)
         except DesignError:
@@ -125,42 +129,26 @@ def _poly(value, where: str) -> np.ndarray:
     return out
 
 
-def _second(w: float, zeta: float) -> tuple[float, float, float]:
-    """``s^2/w^2 + 2 zeta s/w + 1``."""
-    return (1.0 / w**2, 2.0 * zeta / w, 1.0)
-
-
 def _section(sec, i: int) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """Section ``i`` of ``filter.sections``: rebuilt by its kind from its values, or its ``num``/``den`` when it has no type."""
     where = f"filter.sections[{i}]"
     if not isinstance(sec, dict):
         raise DesignError(f"controller: {where} must be an object; {_REWRITE}")
-    kind = sec.get("type", "first_order" if "tau1" in sec else None)
-
-    def pos(key):
-        return _number(sec.get(key), f"{where}.{key}", positive=True, allow_zero=False)
-
+    name = sec.get("type", FirstOrder.name if "tau1" in sec else None)
     exact = (tuple(_poly(sec["num"], f"{where}.num")), tuple(_poly(sec["den"], f"{where}.den"))) if "num" in sec and "den" in sec else None
-    built: tuple[tuple[float, ...], tuple[float, ...]] | None = None
-    if kind == "first_order":
-        built = ((pos("tau1"), 1.0), (pos("tau2"), 1.0))
-    elif kind == "notch":
-        w = pos("w")
-        built = (_second(w, pos("zeta_num")), _second(w, pos("zeta_den")))
-    elif kind == "second_order":
-        built = (_second(pos("w_num"), pos("zeta_num")), _second(pos("w_den"), pos("zeta_den")))
-    if built is not None and exact is not None:
+    kind = kind_named(name)
+    if kind is None:
+        if name is None and exact is not None:
+            return exact
+        listed = ", ".join(k.signature() for k in KINDS.values())
+        raise DesignError(f"controller: {where} has unknown type {name!r}; use {listed} or give num and den without a type")
+    built = kind.natural([_number(sec.get(k), f"{where}.{k}", positive=True, allow_zero=False) for k in kind.keys])
+    if exact is not None:
         # the coefficients as written are the design; its values must describe them
         if not (_same_poly(exact[0], built[0]) and _same_poly(exact[1], built[1])):
-            raise DesignError(f"controller: {where}.num/den are not the section its {kind} values give; make them agree or rewrite the file with synth run")
+            raise DesignError(f"controller: {where}.num/den are not the section its {kind.name} values give; make them agree or rewrite the file with synth run")
         return exact
-    if built is not None:
-        return built
-    if exact is not None:
-        return exact
-    raise DesignError(
-        f"controller: {where} has unknown type {kind!r}; use first_order (tau1, tau2), notch (w, zeta_num, zeta_den), "
-        "second_order (w_num, zeta_num, w_den, zeta_den) or give num and den"
-    )
+    return built
 
 
 def _same_poly(a, b) -> bool:
@@ -191,12 +179,17 @@ def _filter(filt) -> tuple[str, list, tuple]:
     structure = filt.get("structure", "rational")
     if not isinstance(structure, str):
         raise DesignError(f"controller: filter.structure must be text; {_REWRITE}")
+    try:
+        structure_named(structure)
+    except ValueError as e:
+        raise DesignError(f"controller: filter.structure: {e}; {_REWRITE}") from None
     written = filt.get("sections", [])
     if not isinstance(written, list):
         raise DesignError(f"controller: filter.sections must be a list; {_REWRITE}")
     sections = tuple(_section(s, i) for i, s in enumerate(written))
     # a section of a known type is described by its values; coefficients written beside them are not part of the description
-    written = [{k: v for k, v in s.items() if k not in ("num", "den")} if isinstance(s, dict) and (s.get("type") in _TYPED or "tau1" in s) else s for s in written]
+    written = [{k: v for k, v in s.items() if k not in ("num", "den")} if isinstance(s, dict) and (kind_named(s.get("type")) or "tau1" in s) else s
+               for s in written]
     num = _poly(filt["num"], "filter.num") if "num" in filt else None
     den = _poly(filt["den"], "filter.den") if "den" in filt else None
     if (num is None) != (den is None):

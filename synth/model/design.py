@@ -8,9 +8,9 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
-from synth.model.filters import FirstOrder, structure_kinds
 from synth.model.plant import Plant, servo_gains
-from synth.problem.kinds import Scheme, Structure
+from synth.problem.kinds import Scheme
+from synth.problem.section_kinds import FirstOrder, kinds_of_values, structure_value
 
 __all__ = ["Design"]
 
@@ -106,19 +106,19 @@ class Design:
 
     @staticmethod
     def of_structure(scheme: str, structure: str, values=(), *, kp: float = 0.0, kd: float = 0.0, alpha: float | None = None) -> "Design":
-        """Design with Q of ``structure`` from each section's natural ``values`` (:func:`synth.model.filters.structure_kinds`).
+        """Design with Q of ``structure`` from each section's natural ``values`` (:func:`synth.problem.section_kinds.kinds_of_values`).
 
         ``lag``/``lead_lag`` take ``(tau1, tau2)`` [s] per section (as :meth:`lag`);
         ``notch`` ``(w, zeta_num, zeta_den)``; ``rational`` ``(w_num, zeta_num, w_den,
         zeta_den)`` or ``(tau1, tau2)``; ``none`` no values. Sections other than
         first-order ones carry their description (:attr:`params`).
         """
-        kinds = structure_kinds(structure, tuple(tuple(v) for v in values))
-        secs = tuple(k.natural_polys(v) for k, v in zip(kinds, values))
+        kinds = kinds_of_values(structure, tuple(tuple(v) for v in values))
+        secs = tuple(k.natural(v) for k, v in zip(kinds, values))
         described = () if all(k is FirstOrder for k in kinds) else tuple(
-            {"type": k.type, **{key: float(x) for key, x in zip(k.keys, v)}} for k, v in zip(kinds, values)
+            {"type": k.name, **{key: float(x) for key, x in zip(k.keys, v)}} for k, v in zip(kinds, values)
         )
-        return Design(scheme, float(kp), float(kd), secs, alpha, Structure(structure), described=described)
+        return Design(scheme, float(kp), float(kd), secs, alpha, structure_value(structure), described=described)
 
     @staticmethod
     def from_alpha(plant: Plant, alpha: float, taus=(), structure: str = "lag") -> "Design":

@@ -19,6 +19,7 @@ from pydantic import (
     ConfigDict,
     Field,
     PlainSerializer,
+    PlainValidator,
     SerializerFunctionWrapHandler,
     ValidationError,
     ValidationInfo,
@@ -31,6 +32,7 @@ from synth.errors import ProblemError
 from synth.problem import limits
 from synth.problem.admittance import Admittance, Law, check_law
 from synth.problem.kinds import Environment, Method, Phase, Scheme, Structure
+from synth.problem.section_kinds import structure_named, structure_value
 from synth.problem.yaml_reader import read_yaml as _read_yaml_strict
 
 __all__ = [
@@ -100,7 +102,8 @@ _AsValue = PlainSerializer(_enum_value, return_type=str)
 SchemeField = Annotated[Scheme, _AsValue]
 PhaseField = Annotated[Phase, _AsValue]
 EnvironmentField = Annotated[Environment, _AsValue]
-StructureField = Annotated[Structure, _AsValue]
+#: a structure of :data:`synth.problem.section_kinds.STRUCTURES` (built-in or registered), dumped as its name
+StructureField = Annotated[Structure, PlainValidator(structure_value), PlainSerializer(str, return_type=str)]
 MethodField = Annotated[Method, _AsValue]
 
 Real = Annotated[float, BeforeValidator(_real), AfterValidator(_physical)]
@@ -558,7 +561,8 @@ class FilterSpec(_Frozen):
     ``structure``: ``lag`` (``sections`` of ``(tau1 s + 1)/(tau2 s + 1)``,
     ``tau1 <= tau2``), ``lead_lag`` (the same, unordered), ``notch`` (``sections``
     second-order notches), ``rational`` (numerator and denominator of degree
-    ``order``) or ``none`` (``Q = 1``). Every time constant lies in ``tau`` [s],
+    ``order``), ``none`` (``Q = 1``) or one registered with its section kind
+    (:func:`synth.problem.section_kinds.register`). Every time constant lies in ``tau`` [s],
     every natural frequency in ``[1/tau.max, 1/tau.min]`` [rad/s], every damping
     ratio in ``damping``.
     """
@@ -572,9 +576,7 @@ class FilterSpec(_Frozen):
     @property
     def size(self) -> int:
         """Sections in cascade (half the order of a rational filter, rounded up; 1 for ``none``): the cost measure of the limits."""
-        if self.structure is Structure.RATIONAL:
-            return (self.order + 1) // 2
-        return 1 if self.structure is Structure.NONE else self.sections
+        return structure_named(self.structure).size(self.sections, self.order)
 
     @model_validator(mode="after")
     def _bounded(self) -> "FilterSpec":

@@ -24,7 +24,7 @@ import numpy as np
 
 from synth.atomic import write_bytes_atomic
 from synth.plots import png, pyplot
-from synth.problem.kinds import Structure
+from synth.problem.section_kinds import Rational, Repeat, structure_named
 from synth.problem.spec import Problem, load_problem
 from synth.synthesis.analysis import analyze
 from synth.synthesis.core import SAMPLED_BACKEND, synthesize
@@ -123,7 +123,8 @@ def _at(problem: Problem, sample_time: float, wall_max: float) -> Problem:
 def suggestions(problem: Problem, sample_time: float, wall_max: float) -> str:
     """What to try when no design holds walls up to ``wall_max`` [N/m] at ``sample_time`` [s]: a higher order, a shorter sample time, a lower servo scale."""
     f = problem.filter
-    higher = f"order: {f.order + 1}" if f.structure == Structure.RATIONAL else f"sections: {f.sections + 1}" if f.structure in ("lag", "lead_lag", "notch") else "structure: rational"
+    rule = structure_named(f.structure)
+    higher = f"order: {f.order + 1}" if isinstance(rule, Rational) else f"sections: {f.sections + 1}" if isinstance(rule, Repeat) else "structure: rational"
     alpha = ""
     if problem.servo is not None and problem.servo.alpha is not None:
         alpha = f", or a lower servo scale (servo.alpha below {problem.servo.alpha.min:g})"

@@ -17,17 +17,10 @@ from synth.errors import DesignError
 from synth.model.filters import FilterStructure, structure_of
 from synth.model.loop import Design, Plant, servo_gains
 from synth.problem.kinds import Scheme
+from synth.problem.section_kinds import FirstOrder
 from synth.problem.spec import Problem
 
 __all__ = ["Layout", "layout_of", "design_from_x", "x_of_design", "snap_to_structure"]
-
-#: filter group -> (section type in a design's description, parameter names in layout order)
-_SECTION_KEYS = {
-    "first": ("first_order", ("tau1", "tau2")),
-    "notch": ("notch", ("w", "zeta_num", "zeta_den")),
-    "second": ("second_order", ("w_num", "zeta_num", "w_den", "zeta_den")),
-}
-
 
 @dataclass(frozen=True)
 class Layout:
@@ -111,15 +104,15 @@ def x_of_design(layout: Layout, plant: Plant, design: Design) -> np.ndarray:
     synth.errors.DesignError
         When the design's filter is not of the layout's structure.
     """
-    secs = design.params.get("sections") or [{"type": "first_order", "tau1": n[0], "tau2": d[0]} for n, d in design.sections]
-    if len(secs) != len(layout.filt.groups):
-        raise DesignError(f"design has {len(secs)} filter sections but the structure {layout.filt.name} has {len(layout.filt.groups)}; give a design of the problem's structure")
+    # a design without descriptions is a cascade of first-order sections (Design.lag)
+    secs = design.params.get("sections") or [{"type": FirstOrder.name, "tau1": n[0], "tau2": d[0]} for n, d in design.sections]
+    if len(secs) != layout.filt.n_sections:
+        raise DesignError(f"design has {len(secs)} filter sections but the structure {layout.filt.name} has {layout.filt.n_sections}; give a design of the problem's structure")
     xf = []
-    for g, sec in zip(layout.filt.groups, secs):
-        kind, names = _SECTION_KEYS[g]
-        if sec.get("type", "first_order") != kind:
-            raise DesignError(f"design section {sec.get('type')!r} does not fit the structure {layout.filt.name} (expects {kind}); give a design of the problem's structure")
-        xf += [math.log(float(sec[k])) for k in names]
+    for kind, sec in zip(layout.filt.kinds, secs):
+        if sec.get("type", FirstOrder.name) != kind.name:
+            raise DesignError(f"design section {sec.get('type')!r} does not fit the structure {layout.filt.name} (expects {kind.name}); give a design of the problem's structure")
+        xf += [math.log(float(sec[k])) for k in kind.keys]
     if layout.servo == "alpha":
         xs = [math.log(design.alpha if design.alpha is not None else design.kp / (plant.m / plant.md * plant.kd))]
     elif layout.servo == "gains":

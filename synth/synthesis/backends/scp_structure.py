@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from synth.errors import ProblemError
 from synth.synthesis.backends._common import structure_rows
 
 __all__ = ["Block", "blocks_of", "StructureRows", "section_of", "block_structure_rows", "structure_linear"]
@@ -45,16 +46,22 @@ class Block:
 
 
 def blocks_of(layout) -> list[Block]:
+    """The exact block of every section, from its kind's :class:`~synth.problem.section_kinds.DenominatorMap`.
+
+    Raises
+    ------
+    synth.errors.ProblemError
+        When a section's kind has no such map (the cvxpy backend cannot step on it).
+    """
     out = []
-    off = layout.n_servo
-    for sec, (g, wdt) in enumerate(zip(layout.filt.groups, layout.filt.widths)):
-        if g == "first":  # (tau2 s + 1): d = tau2
-            out.append(Block(sec, (off + 1,), (1,), ((1.0,),), ((),), (0.0,)))
-        elif g == "second":  # (a2 s^2 + a1 s + 1), a2 = 1/w^2, a1 = 2 zeta/w
-            out.append(Block(sec, (off + 2, off + 3), (2, 1), ((-0.5, 0.0), (-0.5, 1.0)), ((), ()), (0.0, -math.log(2.0))))
-        else:  # notch: (s^2/w^2 + a1 s + 1) with w shared with the numerator, a1 = 2 zeta_den/w
-            out.append(Block(sec, (off + 2,), (1,), ((1.0,),), (((off, 1.0),),), (-math.log(2.0),)))
-        off += wdt
+    for sec, (kind, off) in enumerate(layout.filt.offsets()):
+        m = kind.denominator
+        if m is None:
+            raise ProblemError("filter.structure", f"has sections of kind {kind.name}, which the cvxpy backend has no exact block for",
+                               "use --backend ipopt (or give the kind a denominator map)")
+        off += layout.n_servo
+        coupling = tuple(tuple((off + i, v) for i, v in row) for row in m.coupling)
+        out.append(Block(sec, tuple(off + i for i in m.idx), m.powers, m.L, coupling, m.const))
     return out
 
 
