@@ -419,7 +419,7 @@ def test_a_result_holds_the_verdict_it_was_given(seed_problem, seed_plant, tmp_p
 
 def _lossy_second_order_design(problem):
     """A rational design at an optimiser point whose second-order section does not come back to the bit from its (w, zeta)."""
-    from synth.controller.design import _second
+    from synth.problem.section_kinds import SecondOrder
     from synth.synthesis.layout import design_from_x, layout_of
 
     plant = plant_of(problem)
@@ -429,7 +429,8 @@ def _lossy_second_order_design(problem):
     for _ in range(200):
         design = design_from_x(problem, plant, layout, lb + rng.random(lb.size) * (ub - lb))
         sec = design.params["sections"][0]
-        if sec["type"] == "second_order" and _second(sec["w_num"], sec["zeta_num"]) != tuple(map(float, design.sections[0][0])):
+        values = [sec[k] for k in SecondOrder.keys]
+        if sec["type"] == "second_order" and SecondOrder.natural(values)[0] != tuple(map(float, design.sections[0][0])):
             return design
     raise AssertionError("no lossy point found")
 
