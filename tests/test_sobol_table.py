@@ -30,8 +30,8 @@ def test_beyond_the_table_is_scipy():
 
 
 def test_largest_layout_fits_the_table():
-    from synth.problem.section_kinds import KINDS
     from synth.problem.limits import MAX_ORDER, MAX_SECTIONS
+    from synth.problem.section_kinds import KINDS
 
     widest = max(k.width() for k in KINDS.values())
     assert 2 + max(MAX_SECTIONS * widest, MAX_ORDER * 2) <= np.load(search._SOBOL_TABLE).shape[1]
