@@ -29,7 +29,7 @@ CFLAGS = ["-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror"]
 
 
 class CornerLeadLag(SectionKind):
-    """``(s/w_zero + 1)/(s/w_pole + 1)``; variables ``(log w_zero, log w_pole)``, ordered ``w_pole <= w_zero`` in a lag."""
+    """``(s/w_zero + 1)/(s/w_pole + 1)``; variables ``(log w_zero, log w_pole)``, ``w_pole <= w_zero`` in a lag."""
 
     name, keys, quantities = "corner_lead_lag", ("w_zero", "w_pole"), ("frequency", "frequency")
     rank, ascending, ordered = 1, False, (1, 0)
@@ -92,7 +92,8 @@ def test_a_registered_kind_is_designed_certified_written_read_verified_and_expor
     assert f"_SECTIONS {len(data['discrete']['force_path']['sos'])}" in header.read_text(encoding="utf-8")
     if GCC is not None:
         source = next(out.glob("*_controller.c"))
-        build = subprocess.run([GCC, *CFLAGS, "-c", "-o", str(tmp_path / "c.o"), str(source)], capture_output=True, text=True)
+        cmd = [GCC, *CFLAGS, "-c", "-o", str(tmp_path / "c.o"), str(source)]
+        build = subprocess.run(cmd, capture_output=True, text=True)
         assert build.returncode == 0, build.stderr
 
 
@@ -103,10 +104,10 @@ def test_an_unknown_kind_is_one_line_in_the_problem_reader_and_in_the_file_reade
     assert "corner_lag" not in STRUCTURES and "corner_lead_lag" not in KINDS
     code, stdout, stderr = run_cli("run", problem, "--out", tmp_path / "refused")
     assert code == 2 and stdout == ""
-    assert_one_line_error(stderr, r"filter\.structure: Input should be 'lag', 'lead_lag', 'notch', 'rational' or 'none' "
-                                  r"\(got 'corner_lag'\)")
+    assert_one_line_error(stderr, r"filter\.structure: Input should be 'lag', 'lead_lag', 'notch', 'rational' "
+                                  r"or 'none' \(got 'corner_lag'\)")
     assert not (tmp_path / "refused").exists()
-    # the file's design, once its kind is gone: the section is refused (its stored problem too, so check the design alone)
+    # the file's design, once its kind is gone: the section is refused (its problem too: check the design alone)
     data = read_json(out / "controller.json")
     data["problem"]["filter"]["structure"] = "lag"
     data["filter"]["structure"] = "lag"
@@ -114,7 +115,8 @@ def test_an_unknown_kind_is_one_line_in_the_problem_reader_and_in_the_file_reade
     path.write_text(json.dumps(data), encoding="utf-8")
     code, stdout, stderr = run_cli("verify", path)
     assert code == 2 and stdout == ""
-    assert_one_line_error(stderr, r"filter\.sections\[0\] has unknown type 'corner_lead_lag'; use first_order \(tau1, tau2\)")
+    assert_one_line_error(stderr, r"filter\.sections\[0\] has unknown type 'corner_lead_lag'; "
+                                  r"use first_order \(tau1, tau2\)")
     data["filter"]["structure"] = "corner_lag"
     path.write_text(json.dumps(data), encoding="utf-8")
     code, _, stderr = run_cli("verify", path)
@@ -138,7 +140,8 @@ def test_the_cvxpy_block_of_a_registered_kind_maps_both_ways(corner_kind):
         den = lay.filt.numeric_sections(x[lay.n_servo :])[block.section][1]
         np.testing.assert_allclose(coeffs, [den[0]], rtol=1e-14)
         x2 = block.x_of(x, coeffs * 1.5)
-        np.testing.assert_allclose(lay.filt.numeric_sections(x2[lay.n_servo :])[block.section][1][0], 1.5 * den[0], rtol=1e-14)
+        den2 = lay.filt.numeric_sections(x2[lay.n_servo :])[block.section][1]
+        np.testing.assert_allclose(den2[0], 1.5 * den[0], rtol=1e-14)
 
 
 def test_a_kind_without_a_cvxpy_block_is_refused_by_that_backend_with_one_line(tmp_path):
@@ -147,11 +150,13 @@ def test_a_kind_without_a_cvxpy_block_is_refused_by_that_backend_with_one_line(t
 
     register(Plain, structure="plain_lag")
     try:
-        code, stdout, stderr = run_cli("run", _problem_file(tmp_path, "plain_lag", "plain"), "--backend", "cvxpy", "--out", tmp_path / "o")
+        problem = _problem_file(tmp_path, "plain_lag", "plain")
+        code, stdout, stderr = run_cli("run", problem, "--backend", "cvxpy", "--out", tmp_path / "o")
     finally:
         unregister(Plain)
     assert code == 2, stdout + stderr
-    assert_one_line_error(stderr, r"filter\.structure: has sections of kind plain_lead_lag, which the cvxpy backend has no exact block for")
+    assert_one_line_error(stderr, r"filter\.structure: has sections of kind plain_lead_lag, "
+                                  r"which the cvxpy backend has no exact block for")
 
 
 def test_register_refuses_a_kind_that_does_not_fit():

@@ -96,8 +96,8 @@ def _written_sections(d: Design) -> list[dict]:
     for i, (sec, (n, de)) in enumerate(zip(described, d.sections)):
         sec = dict(sec)
         if "type" in sec and kind_named(sec["type"]) is None:
-            raise DesignError(f"design: section {i} has unknown type {sec['type']!r}; describe it by a registered section kind "
-                              f"({', '.join(KINDS)}) or by num and den without a type")
+            raise DesignError(f"design: section {i} has unknown type {sec['type']!r}; describe it by a registered "
+                              f"section kind ({', '.join(KINDS)}) or by num and den without a type")
         try:
             back = _section(sec, i)
         except DesignError:
@@ -130,7 +130,7 @@ def _poly(value, where: str) -> np.ndarray:
 
 
 def _section(sec, i: int) -> tuple[tuple[float, ...], tuple[float, ...]]:
-    """Section ``i`` of ``filter.sections``: rebuilt by its kind from its values, or its ``num``/``den`` when it has no type."""
+    """Section ``i`` of ``filter.sections``: rebuilt by its kind from its values, or its bare ``num``/``den``."""
     where = f"filter.sections[{i}]"
     if not isinstance(sec, dict):
         raise DesignError(f"controller: {where} must be an object; {_REWRITE}")
@@ -141,12 +141,14 @@ def _section(sec, i: int) -> tuple[tuple[float, ...], tuple[float, ...]]:
         if name is None and exact is not None:
             return exact
         listed = ", ".join(k.signature() for k in KINDS.values())
-        raise DesignError(f"controller: {where} has unknown type {name!r}; use {listed} or give num and den without a type")
+        raise DesignError(f"controller: {where} has unknown type {name!r}; use {listed} or give num and den without "
+                          "a type")
     built = kind.natural([_number(sec.get(k), f"{where}.{k}", positive=True, allow_zero=False) for k in kind.keys])
     if exact is not None:
         # the coefficients as written are the design; its values must describe them
         if not (_same_poly(exact[0], built[0]) and _same_poly(exact[1], built[1])):
-            raise DesignError(f"controller: {where}.num/den are not the section its {kind.name} values give; make them agree or rewrite the file with synth run")
+            raise DesignError(f"controller: {where}.num/den are not the section its {kind.name} values give; "
+                              "make them agree or rewrite the file with synth run")
         return exact
     return built
 
@@ -188,8 +190,8 @@ def _filter(filt) -> tuple[str, list, tuple]:
         raise DesignError(f"controller: filter.sections must be a list; {_REWRITE}")
     sections = tuple(_section(s, i) for i, s in enumerate(written))
     # a section of a known type is described by its values; coefficients written beside them are not part of the description
-    written = [{k: v for k, v in s.items() if k not in ("num", "den")} if isinstance(s, dict) and (kind_named(s.get("type")) or "tau1" in s) else s
-               for s in written]
+    written = [{k: v for k, v in s.items() if k not in ("num", "den")}
+               if isinstance(s, dict) and (kind_named(s.get("type")) or "tau1" in s) else s for s in written]
     num = _poly(filt["num"], "filter.num") if "num" in filt else None
     den = _poly(filt["den"], "filter.den") if "den" in filt else None
     if (num is None) != (den is None):

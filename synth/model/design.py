@@ -106,7 +106,7 @@ class Design:
 
     @staticmethod
     def of_structure(scheme: str, structure: str, values=(), *, kp: float = 0.0, kd: float = 0.0, alpha: float | None = None) -> "Design":
-        """Design with Q of ``structure`` from each section's natural ``values`` (:func:`synth.problem.section_kinds.kinds_of_values`).
+        """Design with Q of ``structure`` from each section's natural ``values`` (one tuple per section).
 
         ``lag``/``lead_lag`` take ``(tau1, tau2)`` [s] per section (as :meth:`lag`);
         ``notch`` ``(w, zeta_num, zeta_den)``; ``rational`` ``(w_num, zeta_num, w_den,

@@ -110,7 +110,7 @@ class FilterStructure:
         return np.array([p[0] for p in parts]), np.array([p[1] for p in parts])
 
     def _ordered(self, kind: type[SectionKind]) -> tuple[int, int] | None:
-        """The pair ``x[a] <= x[b]`` inside a section of ``kind``, where the structure keeps it (a lag's ``tau1 <= tau2``, a notch's ``zn <= zd``)."""
+        """The pair ``x[a] <= x[b]`` inside a section of ``kind`` where the structure keeps it (a lag's tau1 <= tau2)."""
         return kind.ordered if self.ordered else None
 
     def linear_constraints(self) -> np.ndarray:

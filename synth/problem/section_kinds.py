@@ -239,7 +239,7 @@ class Repeat:
 
 @dataclass(frozen=True)
 class Rational:
-    """Numerator and denominator of degree ``order``: ``order // 2`` second-order sections, then a first-order one if odd."""
+    """Numerator and denominator of degree ``order``: ``order // 2`` second-order sections, a first-order one if odd."""
 
     ordered: bool = False
 
@@ -318,7 +318,8 @@ def kinds_of_values(structure: str, values: tuple = ()) -> tuple[type[SectionKin
         kind = next((k for k in allowed if k.width() == len(v)), None)
         if kind is None:
             expects = " or ".join("(" + ", ".join(k.keys) + ")" for k in allowed) or "no sections"
-            raise ValueError(f"section {i} of a {structure} filter has {len(v)} values; a {structure} filter takes {expects}")
+            raise ValueError(f"section {i} of a {structure} filter has {len(v)} values; "
+                             f"a {structure} filter takes {expects}")
         out.append(kind)
     return tuple(out)
 
@@ -329,20 +330,23 @@ def _check_kind(kind: type[SectionKind]) -> None:
     """Refuse a kind whose attributes do not fit together, or whose two formulas disagree."""
     where = f"section kind {getattr(kind, '__name__', kind)!r}"
     if not (isinstance(kind, type) and issubclass(kind, SectionKind)):
-        raise TypeError(f"{where} is not a SectionKind subclass; derive it from synth.problem.section_kinds.SectionKind")
+        raise TypeError(f"{where} is not a SectionKind subclass; derive it from SectionKind")
     if not kind.name or not kind.name.isidentifier():
         raise ValueError(f"{where} has name {kind.name!r}; give it a name of letters, digits and underscores")
     if not kind.keys or len(kind.quantities) != len(kind.keys) or any(q not in QUANTITIES for q in kind.quantities):
-        raise ValueError(f"{where}: give one quantity of {', '.join(QUANTITIES)} per key (keys {kind.keys}, quantities {kind.quantities})")
+        raise ValueError(f"{where}: give one quantity of {', '.join(QUANTITIES)} per key "
+                         f"(keys {kind.keys}, quantities {kind.quantities})")
     if {"type", "num", "den"} & set(kind.keys):
-        raise ValueError(f"{where}: 'type', 'num' and 'den' are the file's own keys of a section; rename that parameter")
+        raise ValueError(f"{where}: 'type', 'num' and 'den' are the file's own keys of a section; rename it")
     v = [0.3 * (i + 1) - 1.0 for i in range(kind.width())]
     num, den = (np.asarray(p, dtype=float) for p in kind.coefficients(v, np.exp))
     back = [np.asarray(p, dtype=float) for p in kind.natural([math.exp(x) for x in v])]
     if num.size > den.size or not math.isclose(float(num[-1]), float(den[-1]), rel_tol=1e-12):
         raise ValueError(f"{where}: a section must be proper with num(0) = den(0) (Q(0) = 1); got num {num}, den {den}")
-    if len(back) != 2 or any(a.shape != b.shape or not np.allclose(a, b, rtol=1e-12, atol=0.0) for a, b in zip((num, den), back)):
-        raise ValueError(f"{where}: natural() does not give the coefficients coefficients() gives; make the two formulas agree")
+    agree = len(back) == 2 and all(a.shape == b.shape and np.allclose(a, b, rtol=1e-12, atol=0.0)
+                                   for a, b in zip((num, den), back))
+    if not agree:
+        raise ValueError(f"{where}: natural() does not give the coefficients coefficients() gives; make them agree")
 
 
 def register(kind: type[SectionKind], *, structure: str | None = None) -> type[SectionKind]:

@@ -124,7 +124,8 @@ def suggestions(problem: Problem, sample_time: float, wall_max: float) -> str:
     """What to try when no design holds walls up to ``wall_max`` [N/m] at ``sample_time`` [s]: a higher order, a shorter sample time, a lower servo scale."""
     f = problem.filter
     rule = structure_named(f.structure)
-    higher = f"order: {f.order + 1}" if isinstance(rule, Rational) else f"sections: {f.sections + 1}" if isinstance(rule, Repeat) else "structure: rational"
+    higher = (f"order: {f.order + 1}" if isinstance(rule, Rational)
+              else f"sections: {f.sections + 1}" if isinstance(rule, Repeat) else "structure: rational")
     alpha = ""
     if problem.servo is not None and problem.servo.alpha is not None:
         alpha = f", or a lower servo scale (servo.alpha below {problem.servo.alpha.min:g})"

@@ -105,13 +105,16 @@ def x_of_design(layout: Layout, plant: Plant, design: Design) -> np.ndarray:
         When the design's filter is not of the layout's structure.
     """
     # a design without descriptions is a cascade of first-order sections (Design.lag)
-    secs = design.params.get("sections") or [{"type": FirstOrder.name, "tau1": n[0], "tau2": d[0]} for n, d in design.sections]
+    secs = design.params.get("sections") or [{"type": FirstOrder.name, "tau1": n[0], "tau2": d[0]}
+                                             for n, d in design.sections]
     if len(secs) != layout.filt.n_sections:
-        raise DesignError(f"design has {len(secs)} filter sections but the structure {layout.filt.name} has {layout.filt.n_sections}; give a design of the problem's structure")
+        raise DesignError(f"design has {len(secs)} filter sections but the structure {layout.filt.name} has "
+                          f"{layout.filt.n_sections}; give a design of the problem's structure")
     xf = []
     for kind, sec in zip(layout.filt.kinds, secs):
         if sec.get("type", FirstOrder.name) != kind.name:
-            raise DesignError(f"design section {sec.get('type')!r} does not fit the structure {layout.filt.name} (expects {kind.name}); give a design of the problem's structure")
+            raise DesignError(f"design section {sec.get('type')!r} does not fit the structure {layout.filt.name} "
+                              f"(expects {kind.name}); give a design of the problem's structure")
         xf += [math.log(float(sec[k])) for k in kind.keys]
     if layout.servo == "alpha":
         xs = [math.log(design.alpha if design.alpha is not None else design.kp / (plant.m / plant.md * plant.kd))]

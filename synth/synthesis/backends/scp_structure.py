@@ -57,8 +57,8 @@ def blocks_of(layout) -> list[Block]:
     for sec, (kind, off) in enumerate(layout.filt.offsets()):
         m = kind.denominator
         if m is None:
-            raise ProblemError("filter.structure", f"has sections of kind {kind.name}, which the cvxpy backend has no exact block for",
-                               "use --backend ipopt (or give the kind a denominator map)")
+            what = f"has sections of kind {kind.name}, which the cvxpy backend has no exact block for"
+            raise ProblemError("filter.structure", what, "use --backend ipopt (or give the kind a denominator map)")
         off += layout.n_servo
         coupling = tuple(tuple((off + i, v) for i, v in row) for row in m.coupling)
         out.append(Block(sec, tuple(off + i for i in m.idx), m.powers, m.L, coupling, m.const))
