@@ -289,12 +289,16 @@ def test_cvxpy_restores_an_infeasible_start(seed_problem):
 
 # ---- blocks and structure rows for every filter structure ---------------------------------------
 
-STRUCTURES = [
-    {"structure": "lag", "sections": 2},
-    {"structure": "lead_lag", "sections": 1},
-    {"structure": "notch", "sections": 2},
-    {"structure": "rational", "order": 3},
-]
+def _every_structure():
+    """Every structure of the registry with sections: two of a repeated kind, a rational filter of odd order (both kinds)."""
+    from synth.problem.section_kinds import STRUCTURES as RULES
+    from synth.problem.section_kinds import Rational, Repeat
+
+    out = [{"structure": str(name), "sections": 2} for name, rule in RULES.items() if isinstance(rule, Repeat)]
+    return out + [{"structure": str(name), "order": 3} for name, rule in RULES.items() if isinstance(rule, Rational)]
+
+
+STRUCTURES = _every_structure()
 
 
 def _problem_with(filt):
