@@ -174,8 +174,13 @@ def test_register_refuses_a_kind_that_does_not_fit():
         def coefficients(v, exp):
             return ((exp(v[0]), 1.0, 1.0), (exp(v[1]), 1.0))
 
+    class WrongBlock(CornerLeadLag):
+        name, denominator = "wrong_block", DenominatorMap((1,), (1,), ((1.0,),), ((),), (0.0,))  # d = w_pole: not 1/w_pole
+
     with pytest.raises(ValueError, match=r"natural\(\) does not give the coefficients"):
         register(Disagrees)
+    with pytest.raises(ValueError, match=r"its denominator map gives coefficients"):
+        register(WrongBlock)
     with pytest.raises(ValueError, match=r"must be proper"):
         register(Improper)
     with pytest.raises(ValueError, match=r"already called 'notch'"):
@@ -183,3 +188,11 @@ def test_register_refuses_a_kind_that_does_not_fit():
     with pytest.raises(ValueError, match=r"structure 'lag' is taken"):
         register(type("Other", (CornerLeadLag,), {"name": "other"}), structure="lag")
     assert set(KINDS) == {"first_order", "notch", "second_order"}
+
+
+@pytest.mark.parametrize("kind", ["first_order", "notch", "second_order"])
+def test_the_built_in_kinds_pass_the_checks_a_registered_kind_must(kind):
+    """Formulas that agree, a proper section with Q(0) = 1 and a denominator map that gives the denominator."""
+    copy = type("Copy", (KINDS[kind],), {"name": f"copy_of_{kind}"})
+    register(copy)
+    unregister(copy)

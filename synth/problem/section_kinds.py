@@ -347,6 +347,26 @@ def _check_kind(kind: type[SectionKind]) -> None:
                                    for a, b in zip((num, den), back))
     if not agree:
         raise ValueError(f"{where}: natural() does not give the coefficients coefficients() gives; make them agree")
+    width = kind.width()
+    inside = [kind.rank, *(kind.ordered or ())]
+    if any(not 0 <= i < width for i in inside):
+        raise ValueError(f"{where}: rank {kind.rank} and ordered {kind.ordered} must index its {width} variables")
+    if kind.denominator is not None:
+        _check_denominator(kind, v, den, where)
+
+
+def _check_denominator(kind: type[SectionKind], v: list[float], den: np.ndarray, where: str) -> None:
+    """Refuse a :class:`DenominatorMap` that does not give the denominator's coefficients at the variables ``v``."""
+    m = kind.denominator
+    n = len(m.idx)
+    shapes = len(m.powers) == n and len(m.L) == n and len(m.coupling) == n and len(m.const) == n
+    if not shapes or any(len(row) != n for row in m.L) or any(not 0 <= i < kind.width() for i in m.idx):
+        raise ValueError(f"{where}: its denominator map needs one power, L row (of {n}), coupling and const per index")
+    rhs = [v[j] - m.const[r] - sum(f * v[i] for i, f in m.coupling[r]) for r, j in enumerate(m.idx)]
+    d = np.exp(np.linalg.solve(np.array(m.L, dtype=float), np.array(rhs)))
+    got = [float(den[den.size - 1 - p]) if p < den.size else 0.0 for p in m.powers]
+    if not np.allclose(got, d, rtol=1e-12, atol=0.0):
+        raise ValueError(f"{where}: its denominator map gives coefficients {d}, the denominator {got}; fix the map")
 
 
 def register(kind: type[SectionKind], *, structure: str | None = None) -> type[SectionKind]:
