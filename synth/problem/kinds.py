@@ -50,7 +50,7 @@ class Environment(_Choice):
 
 
 class Structure(_Choice):
-    """The structure of the filter ``Q(s)`` (:mod:`synth.model.filters`)."""
+    """The built-in structures of the filter ``Q(s)``; their rules are in :mod:`synth.problem.section_kinds`."""
 
     LAG = "lag"
     LEAD_LAG = "lead_lag"
