@@ -198,3 +198,25 @@ def test_a_stock_parameter_given_as_text_is_refused_as_every_number_of_a_problem
     raw["admittance"]["mass"] = "2.0"
     with pytest.raises(ProblemError, match=r"admittance\.mass.*not text"):
         load_problem(raw)
+
+
+def test_the_share_of_walls_a_failing_design_misses_is_where_the_independent_loop_goes_unstable():
+    # a search that meets no design ranks the failures by this share, so its answer and diagnosis are the closest
+    from synth.synthesis.context import context_of
+    from synth.synthesis.exchange import walls_short
+
+    raw = seed_dict()
+    raw["robustness"] = {"phase": "known"}
+    raw["runtime"] = {"wall_stiffness": [1e2, 1e5]}
+    problem = load_problem(raw)
+    plant = plant_of(problem)
+    ctx = context_of(problem, plant)
+    design = Design.from_alpha(plant, HAND_ALPHA, HAND_TAUS)
+    short = walls_short(ctx, design)
+    assert 0.0 < short < 1.0, short
+    held = 1e5 / (1e5 / 1e2) ** short
+    max_z = _reference_loop(plant, design, problem.runtime)
+    assert max_z(held * 0.98) < 1.0 < max_z(held * 1.02), held
+    raw["runtime"] = {"wall_stiffness": [1e2, held * 0.9]}
+    inside = load_problem(raw)
+    assert walls_short(context_of(inside, plant_of(inside)), design) == 0.0

@@ -32,7 +32,7 @@ from synth.synthesis.layout import snap_to_structure
 from synth.synthesis.sides import NO_SIDES, axis_excursions, merge_sided
 from synth.verdict import continuous_holds
 
-__all__ = ["Refined", "refine", "outcome_rank", "slots_to_impose", "criterion_holds", "on_target", "holds", "initial_slots", "initial_walls", "ends_keep_margin", "worst_walls", "wall_scan", "violation_measure", "local_peaks", "sampled_check"]
+__all__ = ["Refined", "refine", "outcome_rank", "walls_short", "slots_to_impose", "criterion_holds", "on_target", "holds", "initial_slots", "initial_walls", "ends_keep_margin", "worst_walls", "wall_scan", "violation_measure", "local_peaks", "sampled_check"]
 
 _MAX_EXCHANGES = 8
 _WALL_SCAN_PER_DECADE = 40
@@ -262,10 +262,37 @@ def _kept(ctx: Context, best, out: Refined, wall_required: bool):
     return ((rank, out) if best is None or rank <= best[0] else best), rank, improved
 
 
-def outcome_rank(ctx: Context, refined: Refined) -> tuple[bool, bool, float]:
-    """The order of refined results, lowest best: the one that holds, then the one that meets the continuous criterion, then the lower J."""
+def outcome_rank(ctx: Context, refined: Refined) -> tuple[bool, bool, float, float]:
+    """The order of refined results, lowest best.
+
+    The one that holds; then the one that meets the continuous criterion; then, with
+    ``runtime.wall_stiffness``, the one that holds more of the required walls (:func:`walls_short`),
+    so that a search that meets no design returns, and diagnoses, the closest it came; then the lower J.
+    """
+    held = holds(ctx, refined.design, refined.cert)
     fails = not criterion_holds(ctx.problem, refined.cert, refined.design)
-    return (not holds(ctx, refined.design, refined.cert), fails, ctx.objective_of_x(refined.x))
+    short = 0.0 if held else walls_short(ctx, refined.design)
+    return (not held, fails, short, ctx.objective_of_x(refined.x))
+
+
+def walls_short(ctx: Context, design: Design) -> float:
+    """The share of the required walls, in decades of ``runtime.wall_stiffness``, the sampled loop does not hold.
+
+    0 without a wall requirement or when the loop holds it; 1 when it is unstable at the softest required
+    wall; otherwise ``log(k_max / k_held) / log(k_max / k_min)``, with ``k_held`` [N/m] the stiffest wall up
+    to which the loop is stable from ``k_min``.
+    """
+    walls = ctx.problem.runtime.wall_stiffness
+    if walls is None:
+        return 0.0
+    report = sampled_check(ctx, design)
+    if report.required_holds:
+        return 0.0
+    k_min, k_max = walls
+    held = next((b for a, b in report.stable_walls if a <= k_min * (1 + 1e-12) <= b), None)
+    if held is None:
+        return 1.0
+    return float(np.log(k_max / min(held, k_max)) / np.log(k_max / k_min)) if k_max > k_min else 1.0
 
 
 def _exchange_walls(ctx: Context, x: np.ndarray, design: Design, sampled: SampledSlots) -> tuple[SampledSlots, np.ndarray, bool]:
