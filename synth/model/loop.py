@@ -34,6 +34,8 @@ __all__ = [
     "filter_response",
     "base_response",
     "c_and_delta",
+    "general_error_factors",
+    "general_error_abs2",
     "delta_over_c",
     "c_polys",
     "delta_polys",
@@ -222,6 +224,45 @@ def fidelity_error_abs2(factors, n: Cplx, d: Cplx, gs: Cplx | None):
         top, bottom = (d - n) * a + r * n, s
     else:
         top, bottom = (d - n) * (x + a * gs) + r * gs * n, x + s * gs
+    return _abs2(top) / (_abs2(n) * _abs2(bottom))
+
+
+def general_error_factors(scheme: str, t: Terms) -> tuple[Cplx, ...]:
+    """The design-independent factors of :func:`general_error_abs2` in the general loop (``t.lag`` set).
+
+    With the law's ``m s^2``, the plant's ``P = m_p s^2``, the force filter's ``L`` and
+    ``mu = 1 + P G_b``: for the position scheme ``(alpha, beta, gamma, L, P, mu)`` with
+    ``alpha = Z_d (1 - L) - P``, ``beta = G_b (Z_d - P) - 1``, ``gamma = L m s^2``; for
+    the force scheme, whose feedback ``g = (m/m_d) K`` holds no design value,
+    ``(alpha, gamma, beta)`` with ``alpha = Z_d (1 - L + g G_b) - P - g mu``,
+    ``gamma = (m/m_d) Z_d L``, ``beta = P + g mu``.
+    """
+    p = t.ms2p
+    mu = 1.0 + p * t.gb
+    if scheme == Scheme.POSITION:
+        return t.zd * (1.0 - t.lag) - p, t.gb * (t.zd - p) - 1.0, t.lag * t.ms2, t.lag, p, mu
+    g = t.ratio * t.k
+    return t.zd * (1.0 - t.lag + g * t.gb) - p - g * mu, t.ratio * t.zd * t.lag, p + g * mu
+
+
+def general_error_abs2(factors, n: Cplx, d: Cplx, gs: Cplx | None):
+    """``|T/G_d - 1|^2`` of the general loop from :func:`general_error_factors`, ``Q = n/d`` and ``G_s = gs``.
+
+    Clearing the denominators of :func:`combine` and :func:`fidelity_error` gives,
+    for the position scheme,
+
+        ``T/G_d - 1 = (n (alpha + beta g) + d (gamma + L g)) / (n (P + mu g))``,
+
+    and for the force scheme ``(n alpha + d gamma) / (n beta)``: the same value as
+    ``fidelity_error(...).abs2()`` in fewer operations, linear in the design's
+    ``n``, ``d`` and ``g``.
+    """
+    if gs is None:
+        alpha, gamma, beta = factors
+        top, bottom = n * alpha + d * gamma, beta
+    else:
+        alpha, beta, gamma, lag, p, mu = factors
+        top, bottom = n * (alpha + beta * gs) + d * (gamma + lag * gs), p + mu * gs
     return _abs2(top) / (_abs2(n) * _abs2(bottom))
 
 

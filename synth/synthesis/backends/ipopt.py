@@ -28,7 +28,18 @@ from synth.criteria.passivity import PASSIVE_MARGIN, passivity_measure
 from synth.model.cplx import Cplx, jw
 from synth.model.filters import FilterStructure
 from synth.model.law import characteristic_value
-from synth.model.loop import Plant, Terms, combine, error_factors, fidelity_error, fidelity_error_abs2, filter_response, poly_eval, terms
+from synth.model.loop import (
+    Plant,
+    Terms,
+    combine,
+    error_factors,
+    fidelity_error_abs2,
+    filter_response,
+    general_error_abs2,
+    general_error_factors,
+    poly_eval,
+    terms,
+)
 from synth.problem.kinds import Environment, Phase, Scheme
 from synth.synthesis.backends._common import ratio_smooth
 from synth.synthesis.backends._sampled import FLOOR, N_PARAMS, open_slots, slot_count, slot_parameters
@@ -81,33 +92,42 @@ def _unpack(v, ratio=None) -> Terms:
     return Terms(Cplx(0.0, v[0]), Cplx(v[1], v[2]), Cplx(v[3], v[4]), Cplx(v[5], 0.0), Cplx(v[6], v[7]), Cplx(v[8], v[9]), *general)
 
 
-def _n_obj_terms(scheme: str) -> int:
-    """Reals per objective frequency: ``w`` and the factors of :func:`synth.model.loop.error_factors`."""
+def _n_obj_terms(scheme: str, general: bool = False) -> int:
+    """Reals per objective frequency: ``w`` and the factors of :func:`synth.model.loop.error_factors` (:func:`synth.model.loop.general_error_factors` in the general loop)."""
+    if general:
+        return 13 if scheme == Scheme.POSITION else 7
     return 9 if scheme == Scheme.POSITION else 7
 
 
 def _pack_objective(plant, modes, w: np.ndarray, general: bool | None = None) -> np.ndarray:
-    """``w`` [rad/s] and the factors ``(X, A, R, S)`` at ``w`` as a (9, n) real array ((7, n) without ``X``)."""
+    """``w`` [rad/s] and the factors ``(X, A, R, S)`` at ``w`` as a (9, n) real array ((7, n) without ``X``).
+
+    In the general loop, the factors of :func:`synth.model.loop.general_error_factors` ((13, n), (7, n) for the force scheme).
+    """
     w = np.asarray(w, dtype=float)
-    x, a, r, s = error_factors(plant.scheme, terms(plant, modes, jw(w), general=general))
+    t = terms(plant, modes, jw(w), general=general)
+    if t.lag is not None:
+        return np.vstack([w] + [part for f in general_error_factors(plant.scheme, t) for part in (f.re, f.im)])
+    x, a, r, s = error_factors(plant.scheme, t)
     rows = [w] + ([x.re, x.im] if x is not None else []) + [a.re, a.im, r.re, r.im, s.re, s.im]
     return np.vstack(rows)
 
 
-def _unpack_objective(v):
+def _unpack_objective(v, general: bool = False):
     s = Cplx(0.0, v[0])
     c = [Cplx(v[i], v[i + 1]) for i in range(1, v.numel(), 2)]
-    return s, (None, *c) if len(c) == 3 else tuple(c)
+    return s, (None, *c) if len(c) == 3 and not general else tuple(c)
 
 
-def _objective_functions(ca, scheme: str, sections, kp, kd, xs, head, n_ot: int):
+def _objective_functions(ca, scheme: str, sections, kp, kd, xs, head, n_ot: int, general: bool = False):
     """``(e2(u, v), u(x, head))``: ``|T/G_d - 1|^2`` at one objective frequency, and its design values.
 
     ``u`` holds the servo gains and the symbolic filter coefficients, computed once
     per evaluation rather than at every frequency; constant coefficients stay numbers
     so that ``d - n`` cancels what it can. ``v`` is one column of :func:`_pack_objective`.
     Together they give a shorter exact Hessian than the closed form of
-    :func:`synth.model.loop.fidelity_error`.
+    :func:`synth.model.loop.fidelity_error` (in the ``general`` loop,
+    :func:`synth.model.loop.general_error_abs2`).
     """
     values, syms = [], []
 
@@ -121,12 +141,12 @@ def _objective_functions(ca, scheme: str, sections, kp, kd, xs, head, n_ot: int)
     secs = tuple((tuple(slot(c) for c in num), tuple(slot(c) for c in den)) for num, den in sections)
     gains = (slot(kp), slot(kd)) if scheme == Scheme.POSITION else None
     v = ca.SX.sym("v", n_ot)
-    s, factors = _unpack_objective(v)
+    s, factors = _unpack_objective(v, general)
     n = d = Cplx(1.0, 0.0)
     for num, den in secs:
         n, d = n * poly_eval(num, s), d * poly_eval(den, s)
     gs = None if gains is None else gains[1] * s + gains[0]
-    e2 = fidelity_error_abs2(factors, n, d, gs)
+    e2 = (general_error_abs2 if general else fidelity_error_abs2)(factors, n, d, gs)
     u = ca.vertcat(*syms)
     return ca.Function("e2", [u, v], [e2]), ca.Function("u", [xs, head], [ca.vertcat(*values)])
 
@@ -143,13 +163,6 @@ def _sampled_function(ca, scheme: str, sections, kp, kdv, xs, hs_, masses: bool 
         kp, kdv = kp * sv[N_PARAMS + 1], kdv * sv[N_PARAMS + 1]
     a = characteristic_value(law_plant, scheme, sections, kp, kdv, pair[0], pair[1], tuple(pair[2:5]))
     return ca.Function("sampled", [xs, hs_, sv], [(a * pair[5]).re])
-
-
-def _general_objective(ca, scheme: str, sections, kp, kdv, xs, hs_, tv):
-    """``|T/G_d - 1|^2`` at one frequency of the general loop, from :func:`synth.model.loop.combine` and :func:`synth.model.loop.fidelity_error` (``tv`` one column of :func:`_pack`)."""
-    t = _unpack(tv, hs_[0] / hs_[1])
-    c, d = combine(scheme, t, filter_response(sections, t.s), kp, kdv)
-    return ca.Function("e2", [xs, hs_, tv], [fidelity_error(t, c, d).abs2()])
 
 
 def _servo_of(ca, servo: str, xs, hs_):
@@ -225,7 +238,7 @@ class _Shape:
 
     @property
     def n_ot(self) -> int:
-        return _n_terms(self.general) if self.general else _n_obj_terms(self.scheme)
+        return _n_obj_terms(self.scheme, self.general)
 
     @property
     def n_sided_params(self) -> int:
@@ -248,10 +261,7 @@ def _point_functions(ca, sh: _Shape):
     sections = filt.sections(xs[n_servo:])
     c, d = combine(sh.scheme, t, filter_response(sections, t.s), kp, kdv)
     h = _criterion_rows(ca, t, c, d, hs_, sh.phase, sh.environment)
-    if sh.general:
-        f_e2, f_u = _general_objective(ca, sh.scheme, sections, kp, kdv, xs, hs_, ca.SX.sym("v", sh.n_ot)), None
-    else:
-        f_e2, f_u = _objective_functions(ca, sh.scheme, sections, kp, kdv, xs, hs_, sh.n_ot)
+    f_e2, f_u = _objective_functions(ca, sh.scheme, sections, kp, kdv, xs, hs_, sh.n_ot, sh.general)
     h_one = ca.Function("h", [xs, hs_, tv], [ca.vertcat(*h)])
     s_one = _sampled_function(ca, sh.scheme, sections, kp, kdv, xs, hs_, sh.masses) if sh.n_sampled else None
     sd_one = _sided_function(ca, c, xs, hs_, tv) if sh.n_sided else None
@@ -308,8 +318,7 @@ class _OverPoints:
 class _Points:
     """The NLP's functions at one point: an objective frequency ``e2``, a slot ``h``, a sampled slot ``s``.
 
-    ``e2`` is ``e2(u, v)`` with the design values ``u(x, head)`` (``u`` None in the
-    general loop, where it is ``e2(x, head, v)``); ``h(x, head, v)`` and
+    ``e2`` is ``e2(u, v)`` with the design values ``u(x, head)``; ``h(x, head, v)`` and
     ``s(x, head, slot)``. Mapped over their points they give the NLP's rows
     (in SX blocks, :class:`_OverPoints`, where the solver takes the summed Hessian);
     their Hessians, mapped and summed, the Hessian of its Lagrangian.
@@ -318,7 +327,7 @@ class _Points:
     def __init__(self, ca, e2, u, h, s, sh: _Shape, sd=None):
         self.ca, self.e2, self.u, self.h, self.s, self.sd = ca, e2, u, h, s, sd
         self.blocked = _own_hessian(sh)
-        self.e2_shared = (0, 1) if sh.general else (0,)
+        self.e2_shared = (0,)
         self._e2_map = self.over(e2, sh.n_obj, self.e2_shared)
         self._h_map = self.over(h, SLOTS, (0, 1))
         self._s_map = self.over(s, sh.n_sampled, (0, 1)) if s is not None else None
@@ -393,12 +402,9 @@ def _nlp_rows(ca, sh: _Shape, x, p, fns: _Points):
     scale_obj = _objective_scale(sh, p)
     objs, epi, cons = [], [], []
     # the design values once, unless each model's law mass changes them
-    u_x = None if sh.general or sh.masses else fns.u(xd, p[: sh.n_head])
+    u_x = None if sh.masses else fns.u(xd, p[: sh.n_head])
     for head, t_obj, t_slot in _models(ca, sh, p):
-        if sh.general:
-            vals = fns.e2_map(xd, head, t_obj).T
-        else:
-            vals = fns.e2_map(fns.u(xd, head) if u_x is None else u_x, t_obj).T
+        vals = fns.e2_map(fns.u(xd, head) if u_x is None else u_x, t_obj).T
         if sh.obj_kind == "max":
             epi.append(vals - x[-1])
         else:
@@ -435,13 +441,10 @@ def _objective_gradient(ca, sh: _Shape, fns: _Points):
     x, p = ca.MX.sym("x", sh.n_dec), ca.MX.sym("p", sh.n_params)
     head, t_obj, _ = next(_models(ca, sh, p))
     w = _objective_scale(sh, p).T
-    if sh.general:
-        val, grad = fns.over(_weighted_gradient(ca, fns.e2), sh.n_obj, (0, 1), (0, 1))(x, head, t_obj, w)
-    else:
-        xs, hs = fns.u.sx_in()
-        jac = ca.Function("u_jac", [xs, hs], [ca.jacobian(fns.u(xs, hs), xs)])
-        val, g_u = fns.over(_weighted_gradient(ca, fns.e2), sh.n_obj, (0,), (0, 1))(fns.u(x, head), t_obj, w)
-        grad = ca.mtimes(jac(x, head).T, g_u)
+    xs, hs = fns.u.sx_in()
+    jac = ca.Function("u_jac", [xs, hs], [ca.jacobian(fns.u(xs, hs), xs)])
+    val, g_u = fns.over(_weighted_gradient(ca, fns.e2), sh.n_obj, (0,), (0, 1))(fns.u(x, head), t_obj, w)
+    grad = ca.mtimes(jac(x, head).T, g_u)
     return ca.Function("grad_f", [x, p], [val, grad], ["x", "p"], ["f", "grad_f_x"])
 
 
@@ -460,7 +463,7 @@ def _lagrangian_hessian(ca, sh: _Shape, fns: _Points, n_lin: int, n_epi: int, n_
     scale_obj = _objective_scale(sh, p)
     h_obj = fns.over(_weighted_hessian(ca, fns.e2), sh.n_obj, fns.e2_shared, (0, 1))
     h_slot = fns.over(_weighted_hessian(ca, fns.h), SLOTS, (0, 1), (0, 1))
-    chain = _chain_rule(ca, sh, fns) if not sh.general else None
+    chain = _chain_rule(ca, sh, fns)
     hess = ca.MX(sh.n_dec, sh.n_dec)
     row = n_lin + n_epi
     for k, (head, t_obj, t_slot) in enumerate(_models(ca, sh, p)):
@@ -470,9 +473,7 @@ def _lagrangian_hessian(ca, sh: _Shape, fns: _Points, n_lin: int, n_epi: int, n_
             w = lam_g[n_lin + k * sh.n_obj : n_lin + (k + 1) * sh.n_obj].T
         else:
             w = lam_g[n_lin + k] * scale_obj.T
-        if sh.general:
-            hess += h_obj(xd, head, t_obj, w)[0]
-        elif chain is not None:
+        if chain is not None:
             h_uu, g_u = h_obj(fns.u(xd, head), t_obj, w)
             hess += chain(xd, head, h_uu, g_u)
         mu = ca.reshape(lam_g[row : row + sh.rows_per_slot * SLOTS], sh.rows_per_slot, SLOTS)
@@ -578,12 +579,15 @@ def _deadline_callback(ca, n_x: int, n_g: int, n_p: int):
 def _own_hessian(sh: _Shape) -> bool:
     """Whether the solver of ``sh`` takes the Hessian summed from the points' (:func:`_lagrangian_hessian`) rather than CasADi's of the whole graph.
 
-    The sampled wall constraint keeps CasADi's: its re-centred solves
+    The sampled wall constraint of one model keeps CasADi's: its re-centred solves
     (:mod:`synth.synthesis.exchange`) end, on problems near the edge of
     feasibility, at designs that differ with the last bits of the Hessian, and
-    its runs take seconds, where building that Hessian costs about one.
+    its runs take seconds, where building that Hessian costs about one. With
+    several models (a mass range, scenarios) CasADi's Hessian of the whole graph
+    cost five times the summed one an evaluation (three mass models: 105 against
+    13 ms), most of the design's time.
     """
-    return sh.n_sampled == 0
+    return sh.n_sampled == 0 or sh.n_scen > 1
 
 
 def _mx_graph(sh: _Shape) -> bool:
@@ -632,7 +636,7 @@ def _parameters(ctx: Context, slot_w: np.ndarray, w_obj: np.ndarray | None = Non
     masses = bool(pl.mass_models)
     parts = [[pl.m, pl.md, pl.bd, pl.kd, pl.gamma, ctx.problem.robustness.max_ratio, CROSSING_MARGIN] + ([1.0] if masses else [])]
     for i, (p, mo) in enumerate(pl.models()):
-        pack = _pack if pl.general else _pack_objective
+        pack = _pack_objective
         if masses:
             parts.append([p.m, pl.gain_scale(p.m)])
         if w_obj is None:
