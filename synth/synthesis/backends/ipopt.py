@@ -582,17 +582,22 @@ def _own_hessian(sh: _Shape) -> bool:
     The sampled wall constraint of one model keeps CasADi's: its re-centred solves
     (:mod:`synth.synthesis.exchange`) end, on problems near the edge of
     feasibility, at designs that differ with the last bits of the Hessian, and
-    its runs take seconds, where building that Hessian costs about one. With
-    several models (a mass range, scenarios) CasADi's Hessian of the whole graph
-    cost five times the summed one an evaluation (three mass models: 105 against
-    13 ms), most of the design's time.
+    its runs take seconds, where building that Hessian costs about one. Up to
+    :data:`_SX_MODELS` models it is derived from one SX graph (three mass models:
+    14 ms an evaluation, where the MX graph's took 105 and the summed one 13);
+    beyond, building that graph and its Hessian costs more than it saves, and the
+    Hessian is the summed one.
     """
-    return sh.n_sampled == 0 or sh.n_scen > 1
+    return sh.n_sampled == 0 or sh.n_scen > _SX_MODELS
+
+
+#: models up to which the NLP with the sampled constraint is one SX graph with CasADi's Hessian (:func:`_own_hessian`)
+_SX_MODELS = 4
 
 
 def _mx_graph(sh: _Shape) -> bool:
     """Whether the NLP of ``sh`` is an MX graph of the mapped point functions rather than one SX graph (whose CasADi Hessian evaluates faster)."""
-    return _own_hessian(sh) or sh.n_scen > 2
+    return _own_hessian(sh)
 
 
 def _nlp(ca, sh: _Shape):
