@@ -230,6 +230,8 @@ def _design_once(ctx: Context, grid: np.ndarray, solver: Backend, starts: int, p
         return refine(ctx, np.clip(x_of_design(ctx.layout, ctx.plant, start), *ctx.layout.bounds()), grid, solver)
     best = None
     if ctx.problem.runtime.wall_stiffness is not None and continuation:
+        best = _from_centre_model(ctx, grid, solver, starts, progress)
+    if best is None and ctx.problem.runtime.wall_stiffness is not None and continuation:
         # with the runtime's force smoothing, first from the unsmoothed design; then from the continuous optimum
         best = filter_continuation(ctx.problem, ctx.plant, grid, solver, starts, progress)
         if best is None or not (holds(ctx, best.design, best.cert) or expired()):
@@ -239,6 +241,28 @@ def _design_once(ctx: Context, grid: np.ndarray, solver: Backend, starts: int, p
         # no continuation, or one that ended outside the feasible set (with time left): the scan's starts
         best = better(ctx, best_of_starts(ctx, grid, solver, starts, progress), best)
     return best
+
+
+def _from_centre_model(ctx: Context, grid: np.ndarray, solver: Backend, starts: int, progress) -> Refined | None:
+    """With several mass models and a wall requirement: the design of the middle model alone, refined on them all; None unless verified.
+
+    A continuation in the mass: the one-model problem (a mass range's law against its
+    own mass) is designed as a nominal one is, with one model's cost per iteration,
+    and the exchange of all the models starts from its design. On the seed's
+    +-5 % range this took a quarter of the direct path's CPU time and ended at the same
+    J (docs/robust-cost.md). When it does not end verified, the caller designs the
+    models together from the continuous optimum as before.
+    """
+    pairs = ctx.plant.mass_models
+    if len(pairs) < 2 or ctx.layout.n == 0 or expired():
+        return None
+    # the judge of the one-model problem checks that model only (no range to draw points from)
+    centre = context_of(ctx.problem, replace(ctx.plant.at_masses(*pairs[len(pairs) // 2]), mass_range=None))
+    first = _design_once(centre, grid, solver, starts, progress, None, continuation=True)
+    if expired():
+        return None
+    out = refine(ctx, first.x, grid, solver)
+    return out if holds(ctx, out.design, out.cert) and on_target(ctx.problem, out.cert) else None
 
 
 def check_plant(problem: Problem, plant: Plant) -> Plant | None:
