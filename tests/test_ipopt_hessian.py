@@ -4,7 +4,7 @@ Each case is a real problem's NLP shape and parameters (its context's packed
 factors), evaluated at random designs and multipliers: the objective in both
 forms (band L2 and band max), one and many base models, both schemes and both
 phases, passivity, several law masses (an arm over poses) and the general loop
-(a force filter), the sampled wall constraint's rows and the sided slots' rows.
+(a mass range: plant masses other than the law's), the sampled wall constraint's rows and the sided slots' rows.
 """
 
 from __future__ import annotations
@@ -37,6 +37,8 @@ _CASES = {
     "band max, rational Q": ("two-mode-base", {"objective__type": "band_max", "filter": {"structure": "rational", "order": 2}}),
     "known phase, passive": ("seed-fig3-13", {"robustness__phase": "known", "robustness__environment": "passive"}),
     "arm over poses": ("rig-arm-workspace-force", {}),
+    "mass range, general loop": ("seed-fig3-13", {"manipulator__mass": {"min": 9.5, "max": 10.5}}),
+    "force, mass range, general loop": ("seed-force", {"manipulator__mass": {"min": 9.5, "max": 10.5}}),
 }
 
 
@@ -89,7 +91,7 @@ def test_summed_hessian_equals_casadis_of_the_whole_nlp(case, sampled, sided):
             assert np.abs(ours - theirs).max() <= 1e-9 * np.abs(theirs).max(), (case, ours, theirs)
 
 
-@pytest.mark.parametrize("case", [c for c in _CASES if c not in ("nine base models", "band max, rational Q", "arm over poses")])
+@pytest.mark.parametrize("case", [c for c in _CASES if c not in ("nine base models", "band max, rational Q", "arm over poses") and "mass range" not in c])
 def test_summed_objective_gradient_equals_casadis(case):
     import casadi as ca
 
