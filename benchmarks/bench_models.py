@@ -52,14 +52,16 @@ from bench_limits import largest  # noqa: E402  (a sibling script, not a package
 _CHILD = """
 import atexit, json, runpy, sys, time
 t0 = time.perf_counter()
-atexit.register(lambda: print(json.dumps({"wall": time.perf_counter() - t0, "cpu": time.process_time()}), file=sys.stderr))
+clocks = lambda: {"wall": time.perf_counter() - t0, "cpu": time.process_time()}
+atexit.register(lambda: print(json.dumps(clocks()), file=sys.stderr))
 sys.argv = ["synth", "run", sys.argv[1], "--out", sys.argv[2], "--quiet"]
 runpy.run_module("synth", run_name="__main__")
 """
 
 _REQUIREMENTS = {"continuous": "seed-fig3-13.yaml", "sampled": "seed-sampled-1e5.yaml"}
 #: the README's two-mode base (bench_limits): the mode and the uncertain entries the box frees, in order
-_BOX_MODES = [{"mass": 15.0, "damping": 300.0, "stiffness": 37500.0}, {"mass": 5.0, "damping": 2000.0, "stiffness": 4e6}]
+_BOX_MODES = [{"mass": 15.0, "damping": 300.0, "stiffness": 37500.0},
+              {"mass": 5.0, "damping": 2000.0, "stiffness": 4e6}]
 _BOX_FREE = [(0, "mass"), (1, "stiffness"), (0, "stiffness"), (1, "mass")]
 
 
@@ -77,11 +79,15 @@ def scenarios(base: dict, n: int) -> dict:
 
 
 def box(base: dict, corners: int) -> dict:
-    """``base`` on the two-mode base with ``log2 corners`` uncertain parameters (+/-5 %), as ``base.ranges``; 1: the fixed two-mode base."""
+    """``base`` on the two-mode base with ``log2 corners`` uncertain parameters (+/-5 %) as ``base.ranges``.
+
+    ``corners`` 1: the two-mode base fixed, as one scenario.
+    """
     d = copy.deepcopy(base)
     free = int(round(math.log2(corners)))
     if 2**free != corners or free > len(_BOX_FREE):
-        raise SystemExit(f"--models {corners}: a box has 1, 2, 4, 8 or 16 corners (at most {len(_BOX_FREE)} uncertain parameters)")
+        raise SystemExit(f"--models {corners}: a box has 1, 2, 4, 8 or 16 corners "
+                         f"(at most {len(_BOX_FREE)} uncertain parameters)")
     del d["base"]["scenarios"]
     if free == 0:
         d["base"]["scenarios"] = [{"modes": copy.deepcopy(_BOX_MODES)}]
@@ -136,8 +142,8 @@ def _run(data: dict, folder: Path) -> dict:
 
 def _row(kind: str, req: str, label: str, r: dict, first: dict | None, target: str = "") -> None:
     ratio = "" if first is None else f"{r['wall'] / first['wall']:7.2f} {r['cpu'] / first['cpu']:7.2f}"
-    print(f"{kind:<9} {req:<10} {label:>7} {r['models']:>6} {r['exit']:>4} {r['status']:<10} {r['J']:>12} {r['wall']:8.1f} {r['cpu']:8.1f} "
-          f"{ratio:>15} {target}", flush=True)
+    print(f"{kind:<9} {req:<10} {label:>7} {r['models']:>6} {r['exit']:>4} {r['status']:<10} {r['J']:>12} "
+          f"{r['wall']:8.1f} {r['cpu']:8.1f} {ratio:>15} {target}", flush=True)
 
 
 def _counts(kind: str, models: list[int]) -> list[int]:
@@ -147,12 +153,13 @@ def _counts(kind: str, models: list[int]) -> list[int]:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--models", type=int, nargs="+", default=[1, 2, 4, 8, 16, 32])
-    ap.add_argument("--kinds", nargs="+", default=["scenarios", "box", "mass", "limits"], choices=["scenarios", "box", "mass", "limits"])
+    kinds = ["scenarios", "box", "mass", "limits"]
+    ap.add_argument("--kinds", nargs="+", default=kinds, choices=kinds)
     ap.add_argument("--requirements", nargs="+", default=["continuous", "sampled"], choices=list(_REQUIREMENTS))
     args = ap.parse_args(argv)
     print(f"before: {_load()}", flush=True)
-    print(f"{'kind':<9} {'require':<10} {'n':>7} {'models':>6} {'exit':>4} {'status':<10} {'J':>12} {'wall s':>8} {'cpu s':>8} "
-          f"{'wall, cpu / n=1':>15} target", flush=True)
+    print(f"{'kind':<9} {'require':<10} {'n':>7} {'models':>6} {'exit':>4} {'status':<10} {'J':>12} "
+          f"{'wall s':>8} {'cpu s':>8} {'wall, cpu / n=1':>15} target", flush=True)
     with tempfile.TemporaryDirectory(prefix="synth-models-") as tmp:
         folder = Path(tmp)
         for kind in args.kinds:
@@ -168,7 +175,8 @@ def main(argv=None) -> int:
                     first = _run(base, folder)
                     _row(kind, req, "nominal", first, first)
                     r = _run(mass_range(base), folder)
-                    target = f"wall <= 3x nominal: {'met' if r['wall'] <= 3.0 * first['wall'] else 'missed'}" if req == "sampled" else ""
+                    met = "met" if r["wall"] <= 3.0 * first["wall"] else "missed"
+                    target = f"wall <= 3x nominal: {met}" if req == "sampled" else ""
                     _row(kind, req, "+/-5 %", r, first, target)
                     continue
                 first = None

@@ -91,7 +91,10 @@ def test_summed_hessian_equals_casadis_of_the_whole_nlp(case, sampled, sided):
             assert np.abs(ours - theirs).max() <= 1e-9 * np.abs(theirs).max(), (case, ours, theirs)
 
 
-@pytest.mark.parametrize("case", [c for c in _CASES if c not in ("nine base models", "band max, rational Q", "arm over poses") and "mass range" not in c])
+_EPIGRAPH = ("nine base models", "band max, rational Q", "arm over poses")
+
+
+@pytest.mark.parametrize("case", [c for c in _CASES if c not in _EPIGRAPH and "mass range" not in c])
 def test_summed_objective_gradient_equals_casadis(case):
     import casadi as ca
 

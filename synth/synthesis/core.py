@@ -244,7 +244,7 @@ def _design_once(ctx: Context, grid: np.ndarray, solver: Backend, starts: int, p
 
 
 def _from_centre_model(ctx: Context, grid: np.ndarray, solver: Backend, starts: int, progress) -> Refined | None:
-    """With several mass models and a wall requirement: the design of the middle model alone, refined on them all; None unless verified.
+    """With several mass models and a wall requirement: the middle model's design refined on them all; None unless verified.
 
     A continuation in the mass: the one-model problem (a mass range's law against its
     own mass) is designed as a nominal one is, with one model's cost per iteration,

@@ -93,7 +93,10 @@ def _unpack(v, ratio=None) -> Terms:
 
 
 def _n_obj_terms(scheme: str, general: bool = False) -> int:
-    """Reals per objective frequency: ``w`` and the factors of :func:`synth.model.loop.error_factors` (:func:`synth.model.loop.general_error_factors` in the general loop)."""
+    """Reals per objective frequency: ``w`` and the factors of :func:`synth.model.loop.error_factors`.
+
+    In the general loop, those of :func:`synth.model.loop.general_error_factors`.
+    """
     if general:
         return 13 if scheme == Scheme.POSITION else 7
     return 9 if scheme == Scheme.POSITION else 7
@@ -102,7 +105,8 @@ def _n_obj_terms(scheme: str, general: bool = False) -> int:
 def _pack_objective(plant, modes, w: np.ndarray, general: bool | None = None) -> np.ndarray:
     """``w`` [rad/s] and the factors ``(X, A, R, S)`` at ``w`` as a (9, n) real array ((7, n) without ``X``).
 
-    In the general loop, the factors of :func:`synth.model.loop.general_error_factors` ((13, n), (7, n) for the force scheme).
+    In the general loop, the factors of :func:`synth.model.loop.general_error_factors`
+    ((13, n), (7, n) for the force scheme).
     """
     w = np.asarray(w, dtype=float)
     t = terms(plant, modes, jw(w), general=general)
