@@ -21,7 +21,9 @@ and the ratios of both to the same kind's one-model row. Kinds:
   parameters and 32 scenarios of 2 modes (``benchmarks/bench_limits.py``), continuous only.
 
 The requirement is ``continuous`` (``problems/seed-fig3-13.yaml``) or ``sampled``
-(``problems/seed-sampled-1e5.yaml``, walls 1e2-1e5 N/m). The targets (issue 30) are
+(``problems/seed-sampled-1e5.yaml``, walls 1e2-1e5 N/m; its grid cut so that the largest
+row keeps within the design-cost limit of a wall requirement, grid points times base
+modes at most 16 000, the same grid for every row of a kind). The targets (issue 30) are
 printed beside their rows: the mass-range sampled problem at most 3 times its
 nominal, the two limits problems at most 60 s each. The machine is shared: the load
 average is printed before and after; CPU time stretches far less than the wall clock
@@ -179,8 +181,14 @@ def main(argv=None) -> int:
                     target = f"wall <= 3x nominal: {met}" if req == "sampled" else ""
                     _row(kind, req, "+/-5 %", r, first, target)
                     continue
+                counts = _counts(kind, args.models)
+                if req == "sampled":
+                    # the design-cost limit with walls (grid points x base modes <= 16 000): one grid for every row
+                    modes = max(n if kind == "scenarios" else 2 * (n + 1 if n > 1 else 1) for n in counts)
+                    base["grid"]["points"] = min(base["grid"]["points"], 16_000 // modes)
+                    print(f"# {kind}, sampled: grid.points {base['grid']['points']} for every row (the limit's 16 000)")
                 first = None
-                for n in _counts(kind, args.models):
+                for n in counts:
                     r = _run(scenarios(base, n) if kind == "scenarios" else box(base, n), folder)
                     first = r if first is None else first
                     _row(kind, req, str(n), r, first)
