@@ -244,20 +244,23 @@ def _design_once(ctx: Context, grid: np.ndarray, solver: Backend, starts: int, p
 
 
 def _from_centre_model(ctx: Context, grid: np.ndarray, solver: Backend, starts: int, progress) -> Refined | None:
-    """With several mass models and a wall requirement: the middle model's design refined on them all; None unless verified.
+    """With several models and a wall requirement: the middle model's design refined on them all; None unless verified.
 
-    A continuation in the mass: the one-model problem (a mass range's law against its
-    own mass) is designed as a nominal one is, with one model's cost per iteration,
-    and the exchange of all the models starts from its design. On the seed's
-    +-5 % range this took a quarter of the direct path's CPU time and ended at the same
-    J (docs/robust-cost.md). When it does not end verified, the caller designs the
-    models together from the continuous optimum as before.
+    A continuation in the models: the one-model problem (the middle mass pair, a mass
+    range's law against its own mass; the middle base scenario) is designed as a nominal
+    one is, with one model's cost per iteration, and the exchange of all the models
+    starts from its design. On the seed's +-5 % mass range this took a quarter of the
+    direct path's CPU time and ended at the same J (docs/robust-cost.md). When it does
+    not end verified, the caller designs the models together from the continuous optimum
+    as before.
     """
-    pairs = ctx.plant.mass_models
-    if len(pairs) < 2 or ctx.layout.n == 0 or expired():
+    plant = ctx.plant
+    if plant.n_models < 2 or ctx.layout.n == 0 or expired():
         return None
-    # the judge of the one-model problem checks that model only (no range to draw points from)
-    centre = context_of(ctx.problem, replace(ctx.plant.at_masses(*pairs[len(pairs) // 2]), mass_range=None))
+    if plant.mass_models:
+        # the judge of the one-model problem checks that model only (no range to draw points from)
+        plant = replace(plant.at_masses(*plant.mass_models[len(plant.mass_models) // 2]), mass_range=None)
+    centre = context_of(ctx.problem, replace(plant, modes=(plant.modes[len(plant.modes) // 2],)))
     first = _design_once(centre, grid, solver, starts, progress, None, continuation=True)
     if expired():
         return None
