@@ -1,25 +1,34 @@
-"""Benchmark of ``synth sweep``: 2 Dask workers against 1, and against one ``synth run`` process per point.
+"""Benchmark of ``synth sweep``: the same points with 2 Dask workers and with 1, in one run.
 
 Run from the repository root::
 
-    python benchmarks/bench_sweep.py                  # 1000 points: servo.alpha x filter.tau.max
-    python benchmarks/bench_sweep.py --points 200 --cli-runs 10
+    python benchmarks/bench_sweep.py                      # 1000 points: servo.alpha x filter.tau.max
+    python benchmarks/bench_sweep.py --points 200         # shorter, while changing the code
+    python benchmarks/bench_sweep.py --cli-runs 10        # also time 10 synth run processes
 
-In one process it
+The point problem is the seed problem (``problems/seed-fig3-13.yaml``: the continuous
+criteria, a rational order-2 design, 3 starts a point), swept over ``servo.alpha``
+(log-spaced, 5 to 25) x ``filter.tau.max`` (log-spaced, 0.3 to 30 s): every point is
+verified and costs about 0.25 s of CPU, so 1000 points take about 4 minutes with 1 worker.
 
-1. sweeps the seed problem (``problems/seed-fig3-13.yaml``) over ``servo.alpha``
-   (log-spaced, 5 to 25) x ``filter.tau.max`` (log-spaced, 0.3 to 30 s), ``--points``
-   points in all, with a local cluster of ``--workers`` worker processes (default 2),
-   then the same grid with 1 worker, each into a fresh folder;
-2. runs ``python -m synth run`` as a subprocess on ``--cli-runs`` points of the same
-   grid, one after the other, and extrapolates their mean to every point;
-3. prints wall times (cluster start-up and the workers' first solver builds
-   included), points per second, the steady rate (from the first point done to
-   the last), the CPU seconds per point of this process (the client and the local
-   cluster's scheduler), the workers' CPU seconds per point (what the rate would be with a
-   free core per worker), the speed-up of N workers over 1 and over the sequential processes,
-   whether the two sweeps wrote the same CSV (the ``seconds`` column aside), and the
-   load average before and after each phase (the machine may be shared).
+In one process it runs :func:`synth.studies.sweep.sweep` exactly as ``synth sweep`` does
+(a local cluster it starts and closes itself, whose workers write the point files), first
+with ``--workers`` workers (default 2), then with 1, each into a fresh folder, and prints
+for each
+
+- the wall time from the call to its return, split into the start (the cluster and its
+  workers up, the synthesis's libraries imported in each), the points (from the workers
+  ready to the last point's row) and the end (the CSV, the plot, the cluster closed);
+- the CPU seconds a point of this process (the client, the scheduler and the nannies) and
+  of the worker processes (each worker's first solver build included);
+- the CPU the machine's other processes used meanwhile (from ``/proc/stat``, in cores), and
+  the load average (``os.getloadavg``) before and after: the machine may be shared, and a
+  second worker then gets no second core;
+
+then the speed-up of N workers over 1, of the whole wall time and of the points alone (what
+the cores give once the workers are warm), and whether the two sweeps wrote the same
+``sweep.csv`` (the ``seconds`` column aside). With ``--cli-runs M`` it also times M
+``python -m synth run`` processes on points of the grid and extrapolates to every point.
 
 Times are wall clock (``time.perf_counter``) in seconds. Nothing here asserts on timings.
 """
@@ -30,6 +39,7 @@ import argparse
 import csv
 import math
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -43,7 +53,24 @@ DEFAULT_PROBLEM = ROOT / "problems" / "seed-fig3-13.yaml"
 
 def load() -> str:
     one, five, _ = os.getloadavg()
-    return f"load {one:.2f} (1 min) {five:.2f} (5 min) on {os.cpu_count()} cores"
+    return f"load {one:.2f} (1 min) {five:.2f} (5 min)"
+
+
+def busy_cpu() -> float:
+    """CPU seconds all processes of the machine have used (``/proc/stat``; NaN where there is none)."""
+    try:
+        with open("/proc/stat", encoding="ascii") as fh:
+            fields = [int(v) for v in fh.readline().split()[1:]]
+    except (OSError, ValueError):
+        return float("nan")
+    idle = fields[3] + (fields[4] if len(fields) > 4 else 0)  # idle and iowait
+    return (sum(fields[:8]) - idle) / os.sysconf("SC_CLK_TCK")
+
+
+def own_cpu() -> tuple[float, float]:
+    """CPU seconds of this process, and of its children that have ended (the worker processes, once closed)."""
+    kids = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return time.process_time(), kids.ru_utime + kids.ru_stime
 
 
 def axes_for(points: int):
@@ -55,33 +82,33 @@ def axes_for(points: int):
     return (parse_axis(f"servo.alpha=log:5:25:{n_alpha}"), parse_axis(f"filter.tau.max=log:0.3:30:{n_tau}"))
 
 
-def worker_cpu(client) -> float:
-    """CPU seconds used so far by the worker processes of ``client``'s cluster."""
-    return sum(client.run(time.process_time).values())
-
-
 def timed_sweep(problem: Path, axes, out: Path, workers: int) -> dict:
-    import logging
-
-    from distributed import Client, LocalCluster
-
+    """One sweep as ``synth sweep --workers N`` runs it, timed in phases (see the module docstring)."""
     from synth.studies.sweep import sweep
 
-    stamps: list[tuple[float, int]] = []
-    before = load()
+    stamps: dict[str, float] = {}
+
+    def progress(done, total, note=""):
+        now = time.perf_counter()
+        if note.endswith("ready"):
+            stamps["ready"] = now
+        elif "ready" in stamps and done:
+            stamps["last"] = now
+
+    before, busy0, (me0, kids0) = load(), busy_cpu(), own_cpu()
     t0 = time.perf_counter()
-    client_cpu0 = time.process_time()
-    # the cluster the sweep would start, started here so that its workers' CPU time can be read
-    with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
-        cpu0 = worker_cpu(client)
-        res = sweep(problem, axes, out, scheduler=cluster.scheduler_address, progress=lambda done, total, note="": stamps.append((time.perf_counter(), done)))
-        cpu = worker_cpu(client) - cpu0
-    wall = time.perf_counter() - t0
-    client_cpu = time.process_time() - client_cpu0
-    done = stamps[1:]  # the first call reports the points already there (none); then one call a finished task
-    steady = (done[-1][1] - done[0][1]) / (done[-1][0] - done[0][0]) if len(done) > 1 and done[-1][0] > done[0][0] else float("nan")
-    statuses = {s: res.count(s) for s in ("verified", "unverified", "infeasible", "error")}
-    return {"wall": wall, "cpu": cpu / max(1, len(res.rows)), "points": len(res.rows), "rate": len(res.rows) / wall, "steady": steady, "first": done[0][0] - t0 if done else float("nan"), "client": client_cpu / max(1, len(res.rows)), "statuses": statuses, "csv": res.csv, "load": (before, load())}
+    res = sweep(problem, axes, out, workers=workers, progress=progress)
+    t1 = time.perf_counter()
+    busy, (me, kids) = busy_cpu() - busy0, own_cpu()
+    n = len(res.rows)
+    ready, last = stamps.get("ready", t0), stamps.get("last", t1)
+    ours = (me - me0) + (kids - kids0)
+    return {
+        "wall": t1 - t0, "start": ready - t0, "points_wall": last - ready, "end": t1 - last, "n": n,
+        "client": (me - me0) / n, "worker": (kids - kids0) / n, "others": (busy - ours) / (t1 - t0),
+        "statuses": {s: res.count(s) for s in ("verified", "unverified", "infeasible", "error")},
+        "csv": res.csv, "load": (before, load()),
+    }
 
 
 def csv_without_seconds(path: Path):
@@ -92,6 +119,7 @@ def csv_without_seconds(path: Path):
 
 
 def sequential_runs(problem: Path, axes, runs: int, tmp: Path) -> dict:
+    """``runs`` ``python -m synth run`` processes, one after the other, on points spread over the grid."""
     import yaml
 
     from synth.problem.spec import read_yaml
@@ -106,9 +134,35 @@ def sequential_runs(problem: Path, axes, runs: int, tmp: Path) -> dict:
         path = tmp / f"cli-{i}.yaml"
         path.write_text(yaml.safe_dump(point_problem(base, axes, values)))
         t0 = time.perf_counter()
-        subprocess.run([sys.executable, "-m", "synth", "run", str(path), "--out", str(tmp / f"cli-{i}"), "--quiet"], check=False, cwd=tmp)
+        cmd = [sys.executable, "-m", "synth", "run", str(path), "--out", str(tmp / f"cli-{i}"), "--quiet"]
+        subprocess.run(cmd, check=False, cwd=tmp)
         times.append(time.perf_counter() - t0)
-    return {"mean": statistics.mean(times), "median": statistics.median(times), "total": sum(times), "load": (before, load())}
+    return {"mean": statistics.mean(times), "load": (before, load())}
+
+
+def report(args, n: int, many: dict, one: dict, same: bool, cli: dict | None) -> None:
+    w = args.workers
+    head = f"{'run':<18}{'wall':>8}{'start':>8}{'points':>8}{'end':>7}{'points/s':>10}{'client':>9}{'worker':>9}{'others':>8}"
+    print(head + "  load before -> after")
+    print(f"{'':<18}{'[s]':>8}{'[s]':>8}{'[s]':>8}{'[s]':>7}{'(points)':>10}{'CPU/pt':>9}{'CPU/pt':>9}{'[cores]':>8}")
+    for label, r in ((f"sweep, {w} workers", many), ("sweep, 1 worker", one)):
+        rate = r["n"] / r["points_wall"] if r["points_wall"] > 0 else float("nan")
+        print(f"{label:<18}{r['wall']:>8.1f}{r['start']:>8.1f}{r['points_wall']:>8.1f}{r['end']:>7.1f}{rate:>10.2f}"
+              f"{r['client']:>9.4f}{r['worker']:>9.3f}{r['others']:>8.2f}  {r['load'][0]} -> {r['load'][1]}")
+    if cli is not None:
+        print(f"{n} x synth run, extrapolated from {args.cli_runs}: {cli['mean'] * n:.1f} s "
+              f"({cli['mean']:.2f} s each; {cli['load'][0]} -> {cli['load'][1]})")
+    print(f"statuses: {many['statuses']} ({w} workers), {one['statuses']} (1 worker)")
+    print(f"speed-up, {w} workers over 1 on the same {n} points: {one['wall'] / many['wall']:.2f}x wall, "
+          f"{one['points_wall'] / many['points_wall']:.2f}x points alone (target >= 1.7x on 2 idle cores)")
+    print(f"with a free core per worker (the workers' CPU a point): {w * one['worker'] / many['worker']:.2f}x")
+    if cli is not None:
+        print(f"speed-up over sequential synth run processes: {cli['mean'] * n / many['wall']:.1f}x ({w} workers), "
+              f"{cli['mean'] * n / one['wall']:.1f}x (1 worker)")
+    print(f"same sweep.csv with {w} workers and 1 (seconds aside): {same}")
+    if max(many["others"], one["others"]) > 0.1:
+        print(f"note: other processes used up to {max(many['others'], one['others']):.2f} of the {os.cpu_count()} "
+              "cores meanwhile; the speed-up above is lower than on an idle machine")
 
 
 def main(argv=None) -> int:
@@ -116,31 +170,19 @@ def main(argv=None) -> int:
     ap.add_argument("--problem", type=Path, default=DEFAULT_PROBLEM)
     ap.add_argument("--points", type=int, default=1000, help="grid points (default 1000)")
     ap.add_argument("--workers", type=int, default=2, help="workers of the first sweep (default 2)")
-    ap.add_argument("--cli-runs", type=int, default=20, help="synth run processes to time (default 20; 0 skips)")
+    ap.add_argument("--cli-runs", type=int, default=0, help="synth run processes to time (default 0: none)")
     args = ap.parse_args(argv)
     axes = axes_for(args.points)
     n = math.prod(len(a.values) for a in axes)
     print(f"grid: {' x '.join(f'{a.key} ({len(a.values)})' for a in axes)} = {n} points of {args.problem.name}")
-    print(f"start: {load()}")
+    print(f"start: {load()} on {os.cpu_count()} cores")
     with tempfile.TemporaryDirectory(prefix="bench-sweep-") as tmp:
         tmp = Path(tmp)
         many = timed_sweep(args.problem, axes, tmp / f"w{args.workers}", args.workers)
         one = timed_sweep(args.problem, axes, tmp / "w1", 1)
         same = csv_without_seconds(many["csv"]) == csv_without_seconds(one["csv"])
         cli = sequential_runs(args.problem, axes, args.cli_runs, tmp) if args.cli_runs > 0 else None
-    print(f"{'run':<28}{'wall [s]':>10}{'points/s':>10}{'steady/s':>10}{'first [s]':>11}{'CPU/point':>11}  load before -> after")
-    for label, r in ((f"sweep, {args.workers} workers", many), ("sweep, 1 worker", one)):
-        print(f"{label:<28}{r['wall']:>10.1f}{r['rate']:>10.2f}{r['steady']:>10.2f}{r['first']:>11.1f}{r['cpu']:>11.3f}  {r['load'][0]} -> {r['load'][1]}")
-    if cli is not None:
-        total = cli["mean"] * n
-        print(f"{f'{n} x synth run (from {args.cli_runs})':<28}{total:>10.1f}{n / total:>10.2f}{'':>10}{cli['mean']:>11.2f}  {cli['load'][0]} -> {cli['load'][1]}")
-    print(f"statuses: {many['statuses']}")
-    print(f"speed-up, {args.workers} workers over 1: {one['wall'] / many['wall']:.2f}x wall, {many['steady'] / one['steady']:.2f}x steady (target >= 1.7x)")
-    if cli is not None:
-        print(f"speed-up over sequential synth run processes: {cli['mean'] * n / many['wall']:.1f}x ({args.workers} workers), {cli['mean'] * n / one['wall']:.1f}x (1 worker)")
-    print(f"client and scheduler CPU per point (this process): {many['client']:.4f} s ({args.workers} workers), {one['client']:.4f} s (1 worker)")
-    print(f"worker CPU per point: {many['cpu']:.3f} s ({args.workers} workers), {one['cpu']:.3f} s (1 worker): with a core per worker the rate scales by {args.workers * one['cpu'] / many['cpu']:.2f}x (each worker's imports and solver build included: meaningful for many points)")
-    print(f"same sweep.csv with {args.workers} workers and 1 (seconds aside): {same}")
+    report(args, n, many, one, same, cli)
     return 0
 
 

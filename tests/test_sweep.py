@@ -183,10 +183,17 @@ def test_plot_for_one_two_or_more_keys(keys, tmp_path):
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
-@pytest.mark.parametrize("n, workers", [(1, 1), (7, 2), (100, 1), (1000, 2), (1000, 8)])
-def test_batches_cover_every_point_once_in_order_and_spread_over_the_workers(n, workers):
+@pytest.mark.parametrize("n, workers", [(1, 1), (7, 2), (100, 1), (200, 2), (1000, 2), (1000, 8)])
+def test_batches_cover_every_point_once_in_order_and_shrink_to_single_points_at_the_end(n, workers):
+    from synth.studies.sweep import TASK_POINTS, TASKS_PER_WORKER
+
     todo = list(range(3, 3 + n))
     batches = _batches(todo, workers)
+    sizes = [len(b) for b in batches]
     assert [i for b in batches for i in b] == todo
-    assert all(1 <= len(b) <= 4 for b in batches)
-    assert len(batches) >= min(n, 16 * workers)
+    assert all(1 <= k <= TASK_POINTS for k in sizes)
+    assert sizes == sorted(sizes, reverse=True)  # the tasks shrink towards the end
+    # the last tasks of all the workers are single points, however many points there are
+    assert sizes[-min(n, TASKS_PER_WORKER * workers):] == [1] * min(n, TASKS_PER_WORKER * workers)
+    if n >= 4 * TASK_POINTS * TASKS_PER_WORKER * workers:
+        assert len(batches) < n / 2  # most points share their task with others

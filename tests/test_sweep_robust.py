@@ -216,6 +216,33 @@ def test_a_point_that_kills_its_worker_is_run_once_more_then_a_row_with_its_erro
 
 
 @pytest.mark.slow
+def test_a_worker_killed_in_a_task_of_several_points_costs_the_killing_point_only(tmp_path, monkeypatch):
+    from synth.studies.sweep import _batches
+
+    _register_by_value()
+    trace = tmp_path / "deaths.txt"
+    # one task a worker among the points left: 5 points on 2 workers are the tasks [0, 1], [2], [3], [4]
+    monkeypatch.setattr("synth.studies.sweep.TASKS_PER_WORKER", 1)
+    assert [len(b) for b in _batches(list(range(5)), 2)] == [2, 1, 1, 1]
+    monkeypatch.setattr(
+        "synth.studies.sweep.run_point", functools.partial(killing_point, trace=str(trace), kill_alpha=15.0)
+    )
+    out = tmp_path / "out"
+    code, stdout, stderr = run_cli(
+        "sweep", SEED, "--set", "servo.alpha=12:24:5", "--set", TAU, "--out", out, "--workers", "2", "--json"
+    )
+    assert code == 3, stderr
+    assert len(trace.read_text().split()) == 1 + limits.POINT_RETRIES  # the point that kills, run alone once more
+    rows = csv_rows(out / "sweep.csv")
+    assert [r[2] for r in rows[1:]] == ["verified", "error", "verified", "verified", "verified"]
+    assert rows[2][6].startswith("its worker died 2 times running it (KilledWorker")
+    # alpha 12 died with its task's worker the first time: run again, it has its result and its files
+    assert rows[1][3] and not rows[1][6]
+    assert json.loads((point_dir(out, 0, 5) / "point.json").read_text())["status"] == "verified"
+    assert json.loads(stdout)["error"] == 1
+
+
+@pytest.mark.slow
 def test_existing_scheduler_with_two_thread_workers_runs_one_point_at_a_time(tmp_path):
     import logging
 

@@ -17,11 +17,14 @@ Points run on ``dask.distributed``, one at a time in each worker process (CasADi
 IPOPT are not safe to share between threads: :func:`run_points` holds a lock of the
 process for each point): a ``LocalCluster`` of worker processes with one thread each,
 whose workers write each point's files themselves, or an existing scheduler, whose
-results the client writes. A task holds a few points (at most 4, at least 16 tasks per
-worker), so that the client and the scheduler stay off the workers' cores. Each point of a
+results the client writes. A task holds a few points (at most 4, fewer as the points left run
+out: :func:`_batches`), so that the client and the scheduler stay off the workers' cores and
+no worker waits long at the end for another. Each point of a
 task whose worker died runs again, :data:`synth.limits.POINT_RETRIES` times, once the first
 runs are done and alone on the cluster (so that a point that kills its worker takes no other
-point with it). A worker is a long-lived process, so the compiled solver it builds for a problem
+point with it). A local cluster's workers import the synthesis's libraries as they join, and
+run without dask's statistical profiler (:data:`_LOCAL_CONFIG`). A worker is a long-lived
+process, so the compiled solver it builds for a problem
 structure (:mod:`synth.synthesis.backends.ipopt`) serves every later point of that structure.
 
 A sweep run again into the same folder keeps a point done before only when its files
@@ -483,35 +486,71 @@ def _ignore_sigint(worker=None) -> None:
         signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
-def _quiet_plugin():
-    """A worker plugin by which each worker process (a restarted one too) ignores SIGINT.
+#: what a point imports at its first solve (the synthesis imports its heavy libraries where it needs them)
+_WARM = ("scipy.linalg", "scipy.optimize", "scipy.signal", "threadpoolctl")
+_WARM_BACKEND = {"ipopt": ("casadi",)}
 
-    Every process of the terminal's process group gets the SIGINT of a Ctrl-C, and each
-    worker would print its own traceback; the sweep's own process stops and closes the cluster.
+
+def _warm(backend: str) -> None:
+    """Import what the first point of ``backend`` would, so that it is not counted in that point's time."""
+    import importlib
+
+    for name in (*_WARM, *_WARM_BACKEND.get(backend, ())):
+        try:
+            importlib.import_module(name)
+        except ImportError:  # the point that needs it says so in its row
+            pass
+
+
+def _worker_plugin(backend: str):
+    """A worker plugin run by each worker process (a restarted one too) as it joins, before any point.
+
+    It ignores SIGINT (every process of the terminal's process group gets the SIGINT of a Ctrl-C, and each
+    worker would print its own traceback; the sweep's own process stops and closes the cluster) and imports
+    the synthesis's libraries, off the worker's event loop, so that the workers are warm when the points start.
     """
     from distributed import WorkerPlugin  # heavy optional library
 
-    class IgnoreSigint(WorkerPlugin):
-        name = "synth-sweep-ignore-sigint"
+    class SweepWorker(WorkerPlugin):
+        name = "synth-sweep-worker"
 
-        def setup(self, worker) -> None:
+        async def setup(self, worker) -> None:
+            import asyncio
+
             _ignore_sigint(worker)
+            await asyncio.to_thread(_warm, backend)
 
-    return IgnoreSigint()
+    return SweepWorker()
 
 
-def _client(workers: int, scheduler: str | None, note):
+#: dask settings of the local cluster, whose scheduler, nannies and client share the cores with the workers:
+#: no statistical profiler in the workers (it samples the running point's stack every 10 ms, taking the GIL
+#: from it), and event-loop health ticks and system monitors 50 and 10 times less often than dask's defaults
+_LOCAL_CONFIG = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+    "distributed.admin.system-monitor.interval": "5s",
+}
+
+
+def _client(workers: int, scheduler: str | None, note, backend: str = "ipopt"):
     """A ``dask.distributed`` client and its worker count: to ``scheduler``, or to a new local cluster."""
     try:
-        from distributed import Client, LocalCluster  # heavy optional library
+        import dask  # heavy optional library
+        from distributed import Client, LocalCluster
     except ImportError:
         raise ProblemError("--workers", "dask.distributed is not installed", "pip install 'synth-impedance[dask]'") from None
     if scheduler is not None:
         return _remote(Client, scheduler, note)
-    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address="127.0.0.1:0",
-                           silence_logs=logging.CRITICAL, scheduler_kwargs={"allowed_failures": 0})
-    client = Client(cluster)
-    client.register_plugin(_quiet_plugin())
+    with dask.config.set(_LOCAL_CONFIG):  # read as the scheduler, nannies and client start; passed to each worker
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
+                               silence_logs=logging.CRITICAL, scheduler_kwargs={"allowed_failures": 0})
+        client = Client(cluster)
+    try:
+        client.register_plugin(_worker_plugin(backend))  # returns once every worker has run it
+    except BaseException:  # Ctrl-C while the workers start too: no cluster left behind
+        _close(client)
+        raise
     return client, workers
 
 
@@ -633,15 +672,25 @@ class _Plan:
         return (i, self.problems[i], str(self.folders[i]), self.digests[i], self.points[i], stored)
 
 
+#: points of a task at most, and tasks a worker at least among the points left (see :func:`_batches`)
+TASK_POINTS, TASKS_PER_WORKER = 4, 8
+
+
 def _batches(todo: list[int], workers: int) -> list[list[int]]:
-    """``todo`` cut into tasks of a few points: at most 4 each, at least 16 tasks a worker.
+    """``todo`` cut into tasks, in order: each the points left over ``TASKS_PER_WORKER`` x ``workers``, 1 to ``TASK_POINTS``.
 
     One task a point costs the client and the scheduler a round trip per point, which
-    competes with the workers for the cores; a task of a few points keeps that small
-    while the last tasks still spread over every worker.
+    competes with the workers for the cores; tasks of a few points keep that small. The
+    tasks shrink as the points left run out (the last ones are single points), so that
+    no worker waits long at the end for another's last task, and a worker that dies loses
+    the few points of its task only.
     """
-    size = max(1, min(4, len(todo) // (16 * max(1, workers))))
-    return [todo[i : i + size] for i in range(0, len(todo), size)]
+    out, at = [], 0
+    while at < len(todo):
+        size = max(1, min(TASK_POINTS, (len(todo) - at) // (TASKS_PER_WORKER * max(1, workers))))
+        out.append(todo[at : at + size])
+        at += size
+    return out
 
 
 #: one point at a time in a worker process, whatever its threads: CasADi and IPOPT are not thread-safe
@@ -679,9 +728,11 @@ def _run_all(plan: _Plan, stored, rows, settings, csv_path, axes, *, workers, sc
         workers, capped = worker_count(workers, len(plan.points))
         if capped and note is not None:
             note(capped)
-    client, slots = _client(workers, scheduler, note)
+    client, slots = _client(workers, scheduler, note, settings["backend"])
     store = scheduler is None  # the local cluster's workers share this machine's files
     try:
+        if progress is not None:
+            progress(0, len(plan.points), f"{slots} worker{'s' if slots != 1 else ''} ready")
         return _collect(client, plan, stored, rows, settings, store, slots, _flusher(csv_path, axes, rows), progress)
     finally:
         _close(client)
