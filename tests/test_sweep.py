@@ -183,6 +183,15 @@ def test_plot_for_one_two_or_more_keys(keys, tmp_path):
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+@pytest.mark.parametrize("keys", [1, 2])
+def test_plot_of_a_sweep_with_no_verified_point(keys, tmp_path):
+    from synth.studies.sweep import Row, plot
+
+    axes = tuple(parse_axis(spec) for spec in ("servo.alpha=log:30:40:3", "filter.tau.max=log:1:10:2")[:keys])
+    rows = [Row(v, "infeasible", None, None, None, 0.3) for v in grid(axes)]
+    assert plot(tmp_path / "sweep.png", axes, rows).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
 @pytest.mark.parametrize("n, workers", [(1, 1), (7, 2), (100, 1), (200, 2), (1000, 2), (1000, 8)])
 def test_batches_cover_every_point_once_in_order_and_shrink_to_single_points_at_the_end(n, workers):
     from synth.studies.sweep import TASK_POINTS, TASKS_PER_WORKER

@@ -840,7 +840,8 @@ def plot(path: Path, axes: tuple[Axis, ...], rows) -> Path:
     for ax, data, title in zip(panels, (j, wall), titles):
         if len(axes) == 1:
             ax.plot(x, data, "o-")
-            ax.set_yscale("log")
+            if np.isfinite(data).any():  # a log axis of no value at all (nothing verified) cannot be drawn
+                ax.set_yscale("log")
             ax.set_xscale("log" if axes[0].log else "linear")
             ax.set_xlabel(axes[0].key)
         else:
