@@ -127,6 +127,18 @@ def test_sweep_rows_equal_single_runs_bit_for_bit(full_sweep, tmp_path):
 
 
 @pytest.mark.slow
+def test_one_worker_writes_what_two_write(full_sweep, tmp_path):
+    out = tmp_path / "one"
+    code, stdout, stderr = run_cli("sweep", SEED, *SET, "--out", out, "--workers", "1", "--json")
+    assert code == 0, stderr
+    assert json.loads(stdout)["skipped"] == 0
+    assert rows_without_seconds(out / "sweep.csv") == rows_without_seconds(full_sweep[0] / "sweep.csv")
+    for index in range(N_POINTS):
+        mine, theirs = point_dir(out, index, N_POINTS), point_dir(full_sweep[0], index, N_POINTS)
+        assert (mine / "controller.json").read_bytes() == (theirs / "controller.json").read_bytes()
+
+
+@pytest.mark.slow
 def test_sweep_killed_half_way_resumes_to_the_same_csv(full_sweep, tmp_path):
     out = tmp_path / "killed"
     cmd = [sys.executable, "-m", "synth", "sweep", str(SEED), *SET, "--out", str(out), "--workers", "1", "--quiet"]
