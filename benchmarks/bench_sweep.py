@@ -20,7 +20,8 @@ for each
   workers up, the synthesis's libraries imported in each), the points (from the workers
   ready to the last point's row) and the end (the CSV, the plot, the cluster closed);
 - the CPU seconds a point of this process (the client, the scheduler and the nannies) and
-  of the worker processes (each worker's first solver build included);
+  of the worker processes, over the whole sweep (each worker's start and first solver build
+  included) and over the points alone;
 - the CPU the machine's other processes used meanwhile (from ``/proc/stat``, in cores), and
   the load average (``os.getloadavg``) before and after: the machine may be shared, and a
   second worker then gets no second core;
@@ -73,6 +74,20 @@ def own_cpu() -> tuple[float, float]:
     return time.process_time(), kids.ru_utime + kids.ru_stime
 
 
+def workers_cpu() -> float:
+    """CPU seconds used so far by the running child processes of this one (the local cluster's workers)."""
+    import psutil  # a dependency of distributed
+
+    total = 0.0
+    for child in psutil.Process().children(recursive=True):
+        try:
+            times = child.cpu_times()
+        except psutil.Error:  # ended meanwhile
+            continue
+        total += times.user + times.system
+    return total
+
+
 def axes_for(points: int):
     """``servo.alpha`` x ``filter.tau.max`` with about ``points`` points (40 x 25 for 1000)."""
     from synth.studies.sweep import parse_axis
@@ -86,14 +101,13 @@ def timed_sweep(problem: Path, axes, out: Path, workers: int) -> dict:
     """One sweep as ``synth sweep --workers N`` runs it, timed in phases (see the module docstring)."""
     from synth.studies.sweep import sweep
 
-    stamps: dict[str, float] = {}
+    stamps: dict[str, tuple[float, float]] = {}
 
     def progress(done, total, note=""):
-        now = time.perf_counter()
         if note.endswith("ready"):
-            stamps["ready"] = now
+            stamps["ready"] = (time.perf_counter(), workers_cpu())
         elif "ready" in stamps and done:
-            stamps["last"] = now
+            stamps["last"] = (time.perf_counter(), workers_cpu())
 
     before, busy0, (me0, kids0) = load(), busy_cpu(), own_cpu()
     t0 = time.perf_counter()
@@ -101,11 +115,12 @@ def timed_sweep(problem: Path, axes, out: Path, workers: int) -> dict:
     t1 = time.perf_counter()
     busy, (me, kids) = busy_cpu() - busy0, own_cpu()
     n = len(res.rows)
-    ready, last = stamps.get("ready", t0), stamps.get("last", t1)
+    (ready, cpu0), (last, cpu1) = stamps.get("ready", (t0, 0.0)), stamps.get("last", (t1, 0.0))
     ours = (me - me0) + (kids - kids0)
     return {
         "wall": t1 - t0, "start": ready - t0, "points_wall": last - ready, "end": t1 - last, "n": n,
-        "client": (me - me0) / n, "worker": (kids - kids0) / n, "others": (busy - ours) / (t1 - t0),
+        "client": (me - me0) / n, "worker": (kids - kids0) / n, "steady": (cpu1 - cpu0) / n,
+        "others": (busy - ours) / (t1 - t0),
         "statuses": {s: res.count(s) for s in ("verified", "unverified", "infeasible", "error")},
         "csv": res.csv, "load": (before, load()),
     }
@@ -142,20 +157,25 @@ def sequential_runs(problem: Path, axes, runs: int, tmp: Path) -> dict:
 
 def report(args, n: int, many: dict, one: dict, same: bool, cli: dict | None) -> None:
     w = args.workers
-    head = f"{'run':<18}{'wall':>8}{'start':>8}{'points':>8}{'end':>7}{'points/s':>10}{'client':>9}{'worker':>9}{'others':>8}"
-    print(head + "  load before -> after")
-    print(f"{'':<18}{'[s]':>8}{'[s]':>8}{'[s]':>8}{'[s]':>7}{'(points)':>10}{'CPU/pt':>9}{'CPU/pt':>9}{'[cores]':>8}")
+    cols = ("wall", "start", "points", "end", "points/s", "client", "workers", "in points", "others")
+    units = ("[s]", "[s]", "[s]", "[s]", "(points)", "CPU/pt", "CPU/pt", "CPU/pt", "[cores]")
+    widths = (8, 8, 8, 7, 10, 9, 9, 11, 9)
+    print(f"{'run':<18}" + "".join(f"{c:>{k}}" for c, k in zip(cols, widths)) + "  load before -> after")
+    print(f"{'':<18}" + "".join(f"{u:>{k}}" for u, k in zip(units, widths)))
     for label, r in ((f"sweep, {w} workers", many), ("sweep, 1 worker", one)):
         rate = r["n"] / r["points_wall"] if r["points_wall"] > 0 else float("nan")
-        print(f"{label:<18}{r['wall']:>8.1f}{r['start']:>8.1f}{r['points_wall']:>8.1f}{r['end']:>7.1f}{rate:>10.2f}"
-              f"{r['client']:>9.4f}{r['worker']:>9.3f}{r['others']:>8.2f}  {r['load'][0]} -> {r['load'][1]}")
+        cells = (f"{r['wall']:.1f}", f"{r['start']:.1f}", f"{r['points_wall']:.1f}", f"{r['end']:.1f}", f"{rate:.2f}",
+                 f"{r['client']:.4f}", f"{r['worker']:.3f}", f"{r['steady']:.3f}", f"{r['others']:.2f}")
+        row = "".join(f"{c:>{k}}" for c, k in zip(cells, widths))
+        print(f"{label:<18}{row}  {r['load'][0]} -> {r['load'][1]}")
     if cli is not None:
         print(f"{n} x synth run, extrapolated from {args.cli_runs}: {cli['mean'] * n:.1f} s "
               f"({cli['mean']:.2f} s each; {cli['load'][0]} -> {cli['load'][1]})")
     print(f"statuses: {many['statuses']} ({w} workers), {one['statuses']} (1 worker)")
     print(f"speed-up, {w} workers over 1 on the same {n} points: {one['wall'] / many['wall']:.2f}x wall, "
           f"{one['points_wall'] / many['points_wall']:.2f}x points alone (target >= 1.7x on 2 idle cores)")
-    print(f"with a free core per worker (the workers' CPU a point): {w * one['worker'] / many['worker']:.2f}x")
+    print(f"with a free core per worker (the workers' CPU a point, all / points alone): "
+          f"{w * one['worker'] / many['worker']:.2f}x / {w * one['steady'] / many['steady']:.2f}x")
     if cli is not None:
         print(f"speed-up over sequential synth run processes: {cli['mean'] * n / many['wall']:.1f}x ({w} workers), "
               f"{cli['mean'] * n / one['wall']:.1f}x (1 worker)")
