@@ -67,6 +67,8 @@ from synth.version import __version__
 
 __all__ = [
     "COLUMNS",
+    "TASKS_PER_WORKER",
+    "TASK_POINTS",
     "Axis",
     "Row",
     "SweepResult",
@@ -677,13 +679,13 @@ TASK_POINTS, TASKS_PER_WORKER = 4, 8
 
 
 def _batches(todo: list[int], workers: int) -> list[list[int]]:
-    """``todo`` cut into tasks, in order: each the points left over ``TASKS_PER_WORKER`` x ``workers``, 1 to ``TASK_POINTS``.
+    """``todo`` cut into tasks, in order, each of the points left over ``TASKS_PER_WORKER`` x ``workers``.
 
-    One task a point costs the client and the scheduler a round trip per point, which
-    competes with the workers for the cores; tasks of a few points keep that small. The
-    tasks shrink as the points left run out (the last ones are single points), so that
-    no worker waits long at the end for another's last task, and a worker that dies loses
-    the few points of its task only.
+    A task holds 1 to ``TASK_POINTS`` points. One task a point costs the client and the
+    scheduler a round trip per point, which competes with the workers for the cores; tasks
+    of a few points keep that small. The tasks shrink as the points left run out (the last
+    ones are single points), so that no worker waits long at the end for another's last
+    task, and a worker that dies loses the few points of its task only.
     """
     out, at = [], 0
     while at < len(todo):
