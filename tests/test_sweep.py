@@ -127,6 +127,18 @@ def test_sweep_rows_equal_single_runs_bit_for_bit(full_sweep, tmp_path):
 
 
 @pytest.mark.slow
+def test_one_worker_writes_what_two_write(full_sweep, tmp_path):
+    out = tmp_path / "one"
+    code, stdout, stderr = run_cli("sweep", SEED, *SET, "--out", out, "--workers", "1", "--json")
+    assert code == 0, stderr
+    assert json.loads(stdout)["skipped"] == 0
+    assert rows_without_seconds(out / "sweep.csv") == rows_without_seconds(full_sweep[0] / "sweep.csv")
+    for index in range(N_POINTS):
+        mine, theirs = point_dir(out, index, N_POINTS), point_dir(full_sweep[0], index, N_POINTS)
+        assert (mine / "controller.json").read_bytes() == (theirs / "controller.json").read_bytes()
+
+
+@pytest.mark.slow
 def test_sweep_killed_half_way_resumes_to_the_same_csv(full_sweep, tmp_path):
     out = tmp_path / "killed"
     cmd = [sys.executable, "-m", "synth", "sweep", str(SEED), *SET, "--out", str(out), "--workers", "1", "--quiet"]
@@ -183,10 +195,26 @@ def test_plot_for_one_two_or_more_keys(keys, tmp_path):
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
-@pytest.mark.parametrize("n, workers", [(1, 1), (7, 2), (100, 1), (1000, 2), (1000, 8)])
-def test_batches_cover_every_point_once_in_order_and_spread_over_the_workers(n, workers):
+@pytest.mark.parametrize("keys", [1, 2])
+def test_plot_of_a_sweep_with_no_verified_point(keys, tmp_path):
+    from synth.studies.sweep import Row, plot
+
+    axes = tuple(parse_axis(spec) for spec in ("servo.alpha=log:30:40:3", "filter.tau.max=log:1:10:2")[:keys])
+    rows = [Row(v, "infeasible", None, None, None, 0.3) for v in grid(axes)]
+    assert plot(tmp_path / "sweep.png", axes, rows).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.mark.parametrize("n, workers", [(1, 1), (7, 2), (100, 1), (200, 2), (1000, 2), (1000, 8)])
+def test_batches_cover_every_point_once_in_order_and_shrink_to_single_points_at_the_end(n, workers):
+    from synth.studies.sweep import TASK_POINTS, TASKS_PER_WORKER
+
     todo = list(range(3, 3 + n))
     batches = _batches(todo, workers)
+    sizes = [len(b) for b in batches]
     assert [i for b in batches for i in b] == todo
-    assert all(1 <= len(b) <= 4 for b in batches)
-    assert len(batches) >= min(n, 16 * workers)
+    assert all(1 <= k <= TASK_POINTS for k in sizes)
+    assert sizes == sorted(sizes, reverse=True)  # the tasks shrink towards the end
+    # the last tasks of all the workers are single points, however many points there are
+    assert sizes[-min(n, TASKS_PER_WORKER * workers):] == [1] * min(n, TASKS_PER_WORKER * workers)
+    if n >= 4 * TASK_POINTS * TASKS_PER_WORKER * workers:
+        assert len(batches) < n / 2  # most points share their task with others
