@@ -63,7 +63,16 @@ def worker(problem_path: str, backend: str, repeat: int) -> dict:
 
 def run_one(problem: Path, backend: str, repeat: int) -> dict:
     out = subprocess.run(
-        [sys.executable, str(Path(__file__).resolve()), "--worker", backend, "--problem", str(problem), "--repeat", str(repeat)],
+        [
+            sys.executable,
+            str(Path(__file__).resolve()),
+            "--worker",
+            backend,
+            "--problem",
+            str(problem),
+            "--repeat",
+            str(repeat),
+        ],
         capture_output=True,
         text=True,
         check=False,
@@ -77,8 +86,10 @@ def run_one(problem: Path, backend: str, repeat: int) -> dict:
 def table(rows: list[dict]) -> str:
     ref = next(r for r in rows if r["backend"] == "ipopt")
     ref_med = statistics.median(ref["times"]) if ref["times"] else ref["first"]
-    head = (f"{'backend':<8} {'first call [s]':>14} {'median [s]':>11} {'J':>14} {'J/J_ipopt-1':>12} "
-            f"{'status':>10} {'ratio':>8} {'first/ipopt':>12} {'median/ipopt':>13}")
+    head = (
+        f"{'backend':<8} {'first call [s]':>14} {'median [s]':>11} {'J':>14} {'J/J_ipopt-1':>12} "
+        f"{'status':>10} {'ratio':>8} {'first/ipopt':>12} {'median/ipopt':>13}"
+    )
     lines = [head, "-" * len(head)]
     for r in rows:
         med = statistics.median(r["times"]) if r["times"] else r["first"]

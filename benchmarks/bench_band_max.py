@@ -35,8 +35,21 @@ PROBLEM = {
     "scheme": "force",
     "manipulator": {"mass": 10.0},
     "desired": {"mass": 1.0, "damping": 1.4, "stiffness": 1.0},
-    "base": {"ranges": [{"mass": {"min": 13.5, "max": 16.5}, "damping": {"min": 280.0, "max": 320.0}, "stiffness": {"min": 34000.0, "max": 41000.0}}]},
-    "filter": {"structure": "rational", "order": 3, "tau": {"min": 0.001, "max": 10.0}, "damping": {"min": 0.01, "max": 50.0}},
+    "base": {
+        "ranges": [
+            {
+                "mass": {"min": 13.5, "max": 16.5},
+                "damping": {"min": 280.0, "max": 320.0},
+                "stiffness": {"min": 34000.0, "max": 41000.0},
+            }
+        ]
+    },
+    "filter": {
+        "structure": "rational",
+        "order": 3,
+        "tau": {"min": 0.001, "max": 10.0},
+        "damping": {"min": 0.01, "max": 50.0},
+    },
     "grid": {"w_min": 0.1, "w_max": 1000.0, "points": 2000},
     "objective": {"type": "band_max", "band": [0.1, 10.0]},
     "runtime": {"sample_time": 0.001, "delay_samples": 1, "force_filter": {"coefficient": 0.05}},
@@ -49,7 +62,12 @@ def _load() -> str:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", type=Path, default=None, help="folder for the problem file and the run's output (default: a temporary one)")
+    ap.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        help="folder for the problem file and the run's output (default: a temporary one)",
+    )
     args = ap.parse_args(argv)
     with tempfile.TemporaryDirectory(prefix="synth-band-max-") as tmp:
         folder = args.out or Path(tmp)
@@ -59,12 +77,19 @@ def main(argv=None) -> int:
         print(f"before: {_load()}", flush=True)
         r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
         t0 = time.perf_counter()
-        proc = subprocess.run([sys.executable, "-m", "synth", "run", str(path), "--out", str(folder / "out")], capture_output=True, text=True, cwd=ROOT)
+        proc = subprocess.run(
+            [sys.executable, "-m", "synth", "run", str(path), "--out", str(folder / "out")],
+            capture_output=True,
+            text=True,
+            cwd=ROOT,
+        )
         wall = time.perf_counter() - t0
         r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
         lines = proc.stdout.splitlines()
         for key in ("status", "J "):
-            print(next((ln for ln in lines if ln.startswith(key)), f"{key.strip()}: (none) {proc.stderr.strip()[-300:]}"))
+            print(
+                next((ln for ln in lines if ln.startswith(key)), f"{key.strip()}: (none) {proc.stderr.strip()[-300:]}")
+            )
         cpu = (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
         print(f"exit {proc.returncode}; wall clock {wall:.1f} s, cpu {cpu:.1f} s (target: within 120 s)")
         print(f"after:  {_load()}")

@@ -25,7 +25,7 @@ import yaml
 
 from synth.engine.rig import load_rig
 from synth.engine.run import engine_run
-from synth.model.loop import plant_of
+from synth.model.plant import plant_of
 from synth.problem.spec import load_problem
 from synth.seed.rig import hand_design
 from synth.verify import read_controller
@@ -40,13 +40,25 @@ def main() -> None:
     parser.add_argument("--arm", action="store_true", help="also the arm problems' synth designs")
     args = parser.parse_args()
     spec = yaml.safe_load((ROOT / "problems" / "rigs" / "table-4.1.yaml").read_text())["rig"]
-    print(f"{'run':22}{'substeps':>9}{'settled':>9}{'losses':>8}{'steady [N]':>14}"
-          f"{'p2p last [N]':>14}{'d steady':>10}{'d p2p/step':>11}{'time [s]':>9}")
-    runs = [("force", False), ("force", True), ("position", False), ("position", True)] + ([("arm-force", True), ("arm-position", True)] if args.arm else [])
+    print(
+        f"{'run':22}{'substeps':>9}{'settled':>9}{'losses':>8}{'steady [N]':>14}"
+        f"{'p2p last [N]':>14}{'d steady':>10}{'d p2p/step':>11}{'time [s]':>9}"
+    )
+    runs = [("force", False), ("force", True), ("position", False), ("position", True)] + (
+        [("arm-force", True), ("arm-position", True)] if args.arm else []
+    )
     for scheme, use_q in runs:
         problem = load_problem(ROOT / "problems" / f"rig-{scheme}.yaml")
-        exp = problem.experiment if args.duration is None else problem.experiment.model_copy(update={"duration": args.duration})
-        data = json.loads((ROOT / "results" / "engine" / f"rig-{scheme}" / "controller.json").read_text()) if scheme.startswith("arm") else None
+        exp = (
+            problem.experiment
+            if args.duration is None
+            else problem.experiment.model_copy(update={"duration": args.duration})
+        )
+        data = (
+            json.loads((ROOT / "results" / "engine" / f"rig-{scheme}" / "controller.json").read_text())
+            if scheme.startswith("arm")
+            else None
+        )
         design = read_controller(data)[1] if data else hand_design(plant_of(problem), problem)
         rig = load_rig(spec, modes=plant_of(problem).modes[0], wall_stiffness=exp.wall_stiffness)
         out = []
@@ -59,8 +71,10 @@ def main() -> None:
         d_p2p = abs(b["force_p2p_last_s"] - a["force_p2p_last_s"]) / abs(a["force_step"])
         name = f"{scheme} {'synth' if data else 'Q' if use_q else 'no Q'}"
         for (n, s, dt), tail in zip(out, ("", f"{d_steady:>10.2e}{d_p2p:>11.2e}")):
-            print(f"{name:22}{n:>9}{s['settled']!s:>9}{s['contact_losses']:>8}{s['steady_force']:>14.6g}"
-                  f"{s['force_p2p_last_s']:>14.6g}{tail or ' ' * 21}{dt:>9.2f}")
+            print(
+                f"{name:22}{n:>9}{s['settled']!s:>9}{s['contact_losses']:>8}{s['steady_force']:>14.6g}"
+                f"{s['force_p2p_last_s']:>14.6g}{tail or ' ' * 21}{dt:>9.2f}"
+            )
         print(f"{'':22}time ratio (2x substeps / 1x): {out[1][2] / out[0][2]:.2f}")
 
 

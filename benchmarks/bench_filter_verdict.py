@@ -23,8 +23,7 @@ def main(argv=None) -> int:
     import synth
     from synth.criteria.certify import certify
     from synth.criteria.sampled import check_sampled
-    from synth.model.loop import plant_of
-    from synth.model.plant import filter_time_constant
+    from synth.model.plant import filter_time_constant, plant_of
 
     args = sys.argv[1:] if argv is None else argv
     base = synth.load_problem(args[0] if args else ROOT / "problems" / "seed-sampled-1e5.yaml")
@@ -37,14 +36,19 @@ def main(argv=None) -> int:
         prob = synth.load_problem(data)
         lagged = dataclasses.replace(plant_of(prob), tau_f=filter_time_constant(c, prob.runtime.sample_time))
         cert = certify(lagged, design, w_min=prob.grid.w_min, w_max=prob.grid.w_max)
-        rep = check_sampled(plant_of(prob), design, prob.runtime.model_copy(update={"wall_range": tuple(prob.runtime.wall_stiffness)}))
+        rep = check_sampled(
+            plant_of(prob), design, prob.runtime.model_copy(update={"wall_range": tuple(prob.runtime.wall_stiffness)})
+        )
         worst = max(sc.worst_sigma for sc in rep.scenarios)
         held = rep.stable_wall_range
-        print(f"c = {c:5.2f}  tau = {lagged.tau_f:.4g} s  (3.55) ratio with the lag "
-              f"{cert.ratio.max_ratio:.4g} at {cert.ratio.at_frequency:.4g} rad/s"
-              f"  | sampled, smoothing exact: required walls {'held' if rep.required_holds else 'NOT held'},"
-              f" stable {'nowhere from the low end' if held is None else f'{held[0]:.4g}-{held[1]:.4g} N/m'}, "
-              f"worst sigma {worst:.4g} 1/s", flush=True)
+        print(
+            f"c = {c:5.2f}  tau = {lagged.tau_f:.4g} s  (3.55) ratio with the lag "
+            f"{cert.ratio.max_ratio:.4g} at {cert.ratio.at_frequency:.4g} rad/s"
+            f"  | sampled, smoothing exact: required walls {'held' if rep.required_holds else 'NOT held'},"
+            f" stable {'nowhere from the low end' if held is None else f'{held[0]:.4g}-{held[1]:.4g} N/m'}, "
+            f"worst sigma {worst:.4g} 1/s",
+            flush=True,
+        )
     return 0
 
 

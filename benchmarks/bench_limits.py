@@ -42,7 +42,10 @@ def largest() -> dict[str, dict]:
     out["points-20000-modes-8"] = d
     d = copy.deepcopy(seed)
     d["grid"]["points"] = 2500
-    d["base"]["scenarios"] = [{"modes": [{"mass": 15.0 * (1 + 0.002 * i), "damping": 300.0, "stiffness": 37500.0}, stiff[0]]} for i in range(32)]
+    d["base"]["scenarios"] = [
+        {"modes": [{"mass": 15.0 * (1 + 0.002 * i), "damping": 300.0, "stiffness": 37500.0}, stiff[0]]}
+        for i in range(32)
+    ]
     out["scenarios-32-modes-64"] = d
     d = copy.deepcopy(seed)
     d["grid"]["points"] = 4444
@@ -50,12 +53,19 @@ def largest() -> dict[str, dict]:
     out["lag-6-sections"] = d
     d = copy.deepcopy(seed)
     del d["base"]["scenarios"]
-    d["base"]["ranges"] = [{"mass": _range(15.0), "damping": 300.0, "stiffness": _range(37500.0)},
-                           {"mass": _range(5.0), "damping": 2000.0, "stiffness": _range(4e6)}]
+    d["base"]["ranges"] = [
+        {"mass": _range(15.0), "damping": 300.0, "stiffness": _range(37500.0)},
+        {"mass": _range(5.0), "damping": 2000.0, "stiffness": _range(4e6)},
+    ]
     out["ranges-4-uncertain"] = d
     d = _seed("seed-sampled-1e5.yaml")
     d["grid"]["points"] = 1000
-    d["filter"] = {"structure": "rational", "order": 8, "tau": {"min": 0.001, "max": 10.0}, "damping": {"min": 0.01, "max": 50.0}}
+    d["filter"] = {
+        "structure": "rational",
+        "order": 8,
+        "tau": {"min": 0.001, "max": 10.0},
+        "damping": {"min": 0.01, "max": 50.0},
+    }
     out["rational-8-sampled"] = d
     return out
 
@@ -73,8 +83,22 @@ def main(argv=None) -> int:
         if args.write:
             print(f"wrote {path}")
             continue
-        proc = subprocess.run(["/usr/bin/time", "-f", "%e s %M kB", str(synth), "run", str(path), "--out", str(args.out / name), "--quiet"],
-                              capture_output=True, text=True, check=False)
+        proc = subprocess.run(
+            [
+                "/usr/bin/time",
+                "-f",
+                "%e s %M kB",
+                str(synth),
+                "run",
+                str(path),
+                "--out",
+                str(args.out / name),
+                "--quiet",
+            ],
+            capture_output=True,
+            text=True,
+            check=False,
+        )
         print(f"{name:24s} exit {proc.returncode}  {proc.stderr.strip().splitlines()[-1]}", flush=True)
     return 0
 

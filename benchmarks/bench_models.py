@@ -62,8 +62,10 @@ runpy.run_module("synth", run_name="__main__")
 
 _REQUIREMENTS = {"continuous": "seed-fig3-13.yaml", "sampled": "seed-sampled-1e5.yaml"}
 #: the README's two-mode base (bench_limits): the mode and the uncertain entries the box frees, in order
-_BOX_MODES = [{"mass": 15.0, "damping": 300.0, "stiffness": 37500.0},
-              {"mass": 5.0, "damping": 2000.0, "stiffness": 4e6}]
+_BOX_MODES = [
+    {"mass": 15.0, "damping": 300.0, "stiffness": 37500.0},
+    {"mass": 5.0, "damping": 2000.0, "stiffness": 4e6},
+]
 _BOX_FREE = [(0, "mass"), (1, "stiffness"), (0, "stiffness"), (1, "mass")]
 
 
@@ -88,8 +90,9 @@ def box(base: dict, corners: int) -> dict:
     d = copy.deepcopy(base)
     free = int(round(math.log2(corners)))
     if 2**free != corners or free > len(_BOX_FREE):
-        raise SystemExit(f"--models {corners}: a box has 1, 2, 4, 8 or 16 corners "
-                         f"(at most {len(_BOX_FREE)} uncertain parameters)")
+        raise SystemExit(
+            f"--models {corners}: a box has 1, 2, 4, 8 or 16 corners (at most {len(_BOX_FREE)} uncertain parameters)"
+        )
     del d["base"]["scenarios"]
     if free == 0:
         d["base"]["scenarios"] = [{"modes": copy.deepcopy(_BOX_MODES)}]
@@ -112,7 +115,7 @@ def mass_range(base: dict) -> dict:
 
 def _models(path: Path) -> int:
     """The base models the design of the problem at ``path`` starts with."""
-    from synth.model.loop import plant_of
+    from synth.model.plant import plant_of
     from synth.problem.spec import load_problem
 
     return plant_of(load_problem(path)).n_models
@@ -128,8 +131,13 @@ def _run(data: dict, folder: Path) -> dict:
     path.write_text(yaml.safe_dump(data, sort_keys=False), encoding="utf-8")
     out = folder / data["name"]
     t0 = time.perf_counter()
-    proc = subprocess.run([sys.executable, "-c", _CHILD, str(path), str(out)], capture_output=True, text=True, cwd=ROOT,
-                          env={**os.environ, "PYTHONPATH": str(ROOT)})
+    proc = subprocess.run(
+        [sys.executable, "-c", _CHILD, str(path), str(out)],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        env={**os.environ, "PYTHONPATH": str(ROOT)},
+    )
     wall = time.perf_counter() - t0
     try:
         clocks = json.loads(proc.stderr.strip().splitlines()[-1])
@@ -138,14 +146,23 @@ def _run(data: dict, folder: Path) -> dict:
     ctrl = out / "controller.json"
     res = json.loads(ctrl.read_text()) if ctrl.exists() else {}
     j = (res.get("objective") or {}).get("value")
-    return {"exit": proc.returncode, "status": str(res.get("status", "-")), "J": "-" if j is None else f"{j:.7g}",
-            "models": _models(path), "wall": clocks["wall"], "cpu": clocks["cpu"]}
+    return {
+        "exit": proc.returncode,
+        "status": str(res.get("status", "-")),
+        "J": "-" if j is None else f"{j:.7g}",
+        "models": _models(path),
+        "wall": clocks["wall"],
+        "cpu": clocks["cpu"],
+    }
 
 
 def _row(kind: str, req: str, label: str, r: dict, first: dict | None, target: str = "") -> None:
     ratio = "" if first is None else f"{r['wall'] / first['wall']:7.2f} {r['cpu'] / first['cpu']:7.2f}"
-    print(f"{kind:<9} {req:<10} {label:>7} {r['models']:>6} {r['exit']:>4} {r['status']:<10} {r['J']:>12} "
-          f"{r['wall']:8.1f} {r['cpu']:8.1f} {ratio:>15} {target}", flush=True)
+    print(
+        f"{kind:<9} {req:<10} {label:>7} {r['models']:>6} {r['exit']:>4} {r['status']:<10} {r['J']:>12} "
+        f"{r['wall']:8.1f} {r['cpu']:8.1f} {ratio:>15} {target}",
+        flush=True,
+    )
 
 
 def _counts(kind: str, models: list[int]) -> list[int]:
@@ -160,8 +177,11 @@ def main(argv=None) -> int:
     ap.add_argument("--requirements", nargs="+", default=["continuous", "sampled"], choices=list(_REQUIREMENTS))
     args = ap.parse_args(argv)
     print(f"before: {_load()}", flush=True)
-    print(f"{'kind':<9} {'require':<10} {'n':>7} {'models':>6} {'exit':>4} {'status':<10} {'J':>12} "
-          f"{'wall s':>8} {'cpu s':>8} {'wall, cpu / n=1':>15} target", flush=True)
+    print(
+        f"{'kind':<9} {'require':<10} {'n':>7} {'models':>6} {'exit':>4} {'status':<10} {'J':>12} "
+        f"{'wall s':>8} {'cpu s':>8} {'wall, cpu / n=1':>15} target",
+        flush=True,
+    )
     with tempfile.TemporaryDirectory(prefix="synth-models-") as tmp:
         folder = Path(tmp)
         for kind in args.kinds:

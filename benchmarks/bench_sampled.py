@@ -59,14 +59,22 @@ def _run(problem: Path, out: Path, backend: str) -> dict:
     try:
         summary = json.loads(proc.stdout)
     except json.JSONDecodeError:
-        return {"status": f"error (exit {proc.returncode}): {proc.stderr.strip()[-200:]}", "objective": float("nan"), "seconds": seconds}
+        return {
+            "status": f"error (exit {proc.returncode}): {proc.stderr.strip()[-200:]}",
+            "objective": float("nan"),
+            "seconds": seconds,
+        }
     return {"status": summary["status"], "objective": summary.get("objective", float("nan")), "seconds": seconds}
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=1, help="runs per problem (the median time is printed)")
-    ap.add_argument("--backend", default="ipopt", help="backend of the sampled runs: ipopt (default) or sampled (SLSQP, for comparison)")
+    ap.add_argument(
+        "--backend",
+        default="ipopt",
+        help="backend of the sampled runs: ipopt (default) or sampled (SLSQP, for comparison)",
+    )
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as td:
         tmp = Path(td)
@@ -86,15 +94,21 @@ def main() -> None:
         print(f"{label:<{width}}  {backend:<7}  {r['status']:<10}  {r['objective']:<9.6g}  {r['seconds']:.2f}")
     target, free, shipped = (r[2] for r in rows)
     ratio = target["seconds"] / free["seconds"]
-    print(f"time ratio (walls required / not required, max_ratio 0.9999): {ratio:.2f}; the wall "
-          f"requirement's own seconds (with - without): {target['seconds'] - free['seconds']:.2f}")
+    print(
+        f"time ratio (walls required / not required, max_ratio 0.9999): {ratio:.2f}; the wall "
+        f"requirement's own seconds (with - without): {target['seconds'] - free['seconds']:.2f}"
+    )
     print(f"load average (1, 5, 15 min) at the end: {', '.join(f'{v:.2f}' for v in os.getloadavg())}")
     print("targets:")
-    print(f"  0.9999 problem verified: {target['status'] == 'verified'}; J = "
-          f"{target['objective']:.6g} <= 0.1301: {target['objective'] <= 0.1301}")
+    print(
+        f"  0.9999 problem verified: {target['status'] == 'verified'}; J = "
+        f"{target['objective']:.6g} <= 0.1301: {target['objective'] <= 0.1301}"
+    )
     print(f"  time ratio {ratio:.2f} <= 2: {ratio <= 2.0}")
-    print(f"  shipped problem verified: {shipped['status'] == 'verified'}; J = {shipped['objective']:.6g} <= "
-          f"0.1365069 (the SLSQP backend's): {shipped['objective'] <= 0.1365069}")
+    print(
+        f"  shipped problem verified: {shipped['status'] == 'verified'}; J = {shipped['objective']:.6g} <= "
+        f"0.1365069 (the SLSQP backend's): {shipped['objective'] <= 0.1365069}"
+    )
 
 
 if __name__ == "__main__":

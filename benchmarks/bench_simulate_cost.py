@@ -32,11 +32,15 @@ def main() -> None:
 
     problem = load_problem(ROOT / "problems" / "seed-fig3-13.yaml")
     design = synthesize(problem, starts=1).design
-    print(f"{'wall [N/m]':>11} {'rule [steps]':>13} {'measured':>9} "
-          f"{'rule/meas':>9} {'time [s]':>9}  allowed (<= {MAX_SIM_STEPS})")
+    print(
+        f"{'wall [N/m]':>11} {'rule [steps]':>13} {'measured':>9} "
+        f"{'rule/meas':>9} {'time [s]':>9}  allowed (<= {MAX_SIM_STEPS})"
+    )
     for wall in args.walls:
         exp = Experiment(wall_stiffness=wall, duration=args.duration, step_time=min(1.0, 0.5 * args.duration))
-        rule, _, _ = implied_steps(run_setup(problem, design, use_q=True, q_on_time=None, scenario=0, experiment=exp, output_step=1e-3))
+        rule, _, _ = implied_steps(
+            run_setup(problem, design, use_q=True, q_on_time=None, scenario=0, experiment=exp, output_step=1e-3)
+        )
         if rule > MAX_SIM_STEPS:
             print(f"{wall:11.3g} {rule:13.0f} {'-':>9} {'-':>9} {'-':>9}  refused")
             continue

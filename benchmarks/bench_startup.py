@@ -54,8 +54,10 @@ def _bytecode() -> str:
     t0 = time.perf_counter()
     compileall.compile_dir(str(ROOT / "synth"), quiet=1)
     flag = os.environ.get("PYTHONDONTWRITEBYTECODE", "unset")
-    return (f"bytecode of synth/ up to date ({time.perf_counter() - t0:.2f} s "
-            f"to bring it there; PYTHONDONTWRITEBYTECODE {flag})")
+    return (
+        f"bytecode of synth/ up to date ({time.perf_counter() - t0:.2f} s "
+        f"to bring it there; PYTHONDONTWRITEBYTECODE {flag})"
+    )
 
 
 def _load() -> str:
@@ -96,7 +98,10 @@ def runs(problem: Path, repeat: int) -> list[str]:
             times["run"].append(_wall(run, "run"))
             times["import"].append(_wall([sys.executable, "-c", "import synth"], "import"))
             times["floor"].append(_wall([sys.executable, "-c", FLOOR], "floor"))
-            print(f"  round {i + 1}: " + ", ".join(f"{k} {v[-1]:.2f} s" for k, v in times.items()) + f"  ({_load()})", flush=True)
+            print(
+                f"  round {i + 1}: " + ", ".join(f"{k} {v[-1]:.2f} s" for k, v in times.items()) + f"  ({_load()})",
+                flush=True,
+            )
     return [
         f"synth run {problem.relative_to(ROOT) if problem.is_relative_to(ROOT) else problem} "
         "(fresh process, wall clock)",
@@ -104,7 +109,10 @@ def runs(problem: Path, repeat: int) -> list[str]:
         _row("import", times["import"]) + "   (python -c 'import synth')",
         _row("floor", times["floor"]) + f"   (python -c '{FLOOR}')",
         "  above the floor (median over rounds of run minus the same round's floor): "
-        + ", ".join(f"{k} {statistics.median([a - b for a, b in zip(times[k], times['floor'])]):.3f} s" for k in ("run", "import")),
+        + ", ".join(
+            f"{k} {statistics.median([a - b for a, b in zip(times[k], times['floor'])]):.3f} s"
+            for k in ("run", "import")
+        ),
     ]
 
 

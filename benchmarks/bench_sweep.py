@@ -118,11 +118,18 @@ def timed_sweep(problem: Path, axes, out: Path, workers: int) -> dict:
     (ready, cpu0), (last, cpu1) = stamps.get("ready", (t0, 0.0)), stamps.get("last", (t1, 0.0))
     ours = (me - me0) + (kids - kids0)
     return {
-        "wall": t1 - t0, "start": ready - t0, "points_wall": last - ready, "end": t1 - last, "n": n,
-        "client": (me - me0) / n, "worker": (kids - kids0) / n, "steady": (cpu1 - cpu0) / n,
+        "wall": t1 - t0,
+        "start": ready - t0,
+        "points_wall": last - ready,
+        "end": t1 - last,
+        "n": n,
+        "client": (me - me0) / n,
+        "worker": (kids - kids0) / n,
+        "steady": (cpu1 - cpu0) / n,
         "others": (busy - ours) / (t1 - t0),
         "statuses": {s: res.count(s) for s in ("verified", "unverified", "infeasible", "error")},
-        "csv": res.csv, "load": (before, load()),
+        "csv": res.csv,
+        "load": (before, load()),
     }
 
 
@@ -164,25 +171,44 @@ def report(args, n: int, many: dict, one: dict, same: bool, cli: dict | None) ->
     print(f"{'':<18}" + "".join(f"{u:>{k}}" for u, k in zip(units, widths)))
     for label, r in ((f"sweep, {w} workers", many), ("sweep, 1 worker", one)):
         rate = r["n"] / r["points_wall"] if r["points_wall"] > 0 else float("nan")
-        cells = (f"{r['wall']:.1f}", f"{r['start']:.1f}", f"{r['points_wall']:.1f}", f"{r['end']:.1f}", f"{rate:.2f}",
-                 f"{r['client']:.4f}", f"{r['worker']:.3f}", f"{r['steady']:.3f}", f"{r['others']:.2f}")
+        cells = (
+            f"{r['wall']:.1f}",
+            f"{r['start']:.1f}",
+            f"{r['points_wall']:.1f}",
+            f"{r['end']:.1f}",
+            f"{rate:.2f}",
+            f"{r['client']:.4f}",
+            f"{r['worker']:.3f}",
+            f"{r['steady']:.3f}",
+            f"{r['others']:.2f}",
+        )
         row = "".join(f"{c:>{k}}" for c, k in zip(cells, widths))
         print(f"{label:<18}{row}  {r['load'][0]} -> {r['load'][1]}")
     if cli is not None:
-        print(f"{n} x synth run, extrapolated from {args.cli_runs}: {cli['mean'] * n:.1f} s "
-              f"({cli['mean']:.2f} s each; {cli['load'][0]} -> {cli['load'][1]})")
+        print(
+            f"{n} x synth run, extrapolated from {args.cli_runs}: {cli['mean'] * n:.1f} s "
+            f"({cli['mean']:.2f} s each; {cli['load'][0]} -> {cli['load'][1]})"
+        )
     print(f"statuses: {many['statuses']} ({w} workers), {one['statuses']} (1 worker)")
-    print(f"speed-up, {w} workers over 1 on the same {n} points: {one['wall'] / many['wall']:.2f}x wall, "
-          f"{one['points_wall'] / many['points_wall']:.2f}x points alone (target >= 1.7x on 2 idle cores)")
-    print(f"with a free core per worker (the workers' CPU a point, all / points alone): "
-          f"{w * one['worker'] / many['worker']:.2f}x / {w * one['steady'] / many['steady']:.2f}x")
+    print(
+        f"speed-up, {w} workers over 1 on the same {n} points: {one['wall'] / many['wall']:.2f}x wall, "
+        f"{one['points_wall'] / many['points_wall']:.2f}x points alone (target >= 1.7x on 2 idle cores)"
+    )
+    print(
+        f"with a free core per worker (the workers' CPU a point, all / points alone): "
+        f"{w * one['worker'] / many['worker']:.2f}x / {w * one['steady'] / many['steady']:.2f}x"
+    )
     if cli is not None:
-        print(f"speed-up over sequential synth run processes: {cli['mean'] * n / many['wall']:.1f}x ({w} workers), "
-              f"{cli['mean'] * n / one['wall']:.1f}x (1 worker)")
+        print(
+            f"speed-up over sequential synth run processes: {cli['mean'] * n / many['wall']:.1f}x ({w} workers), "
+            f"{cli['mean'] * n / one['wall']:.1f}x (1 worker)"
+        )
     print(f"same sweep.csv with {w} workers and 1 (seconds aside): {same}")
     if max(many["others"], one["others"]) > 0.1:
-        print(f"note: other processes used up to {max(many['others'], one['others']):.2f} of the {os.cpu_count()} "
-              "cores meanwhile; the speed-up above is lower than on an idle machine")
+        print(
+            f"note: other processes used up to {max(many['others'], one['others']):.2f} of the {os.cpu_count()} "
+            "cores meanwhile; the speed-up above is lower than on an idle machine"
+        )
 
 
 def main(argv=None) -> int:

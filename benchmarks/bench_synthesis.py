@@ -188,7 +188,11 @@ class Profiler:
 
     def report(self, total: float, title: str) -> list[str]:
         labels = [IMPORTS] + list(dict.fromkeys(label for _, _, label in STAGES))
-        rows = [(lab, self.time.get(lab, 0.0), self.count.get(lab, 0)) for lab in labels if lab == IMPORTS or self.count.get(lab)]
+        rows = [
+            (lab, self.time.get(lab, 0.0), self.count.get(lab, 0))
+            for lab in labels
+            if lab == IMPORTS or self.count.get(lab)
+        ]
         rows.append(("rest (problem, Result, glue)", total - sum(t for _, t, _ in rows), 0))
         lines = [title]
         for label, t, n in rows:
@@ -199,6 +203,7 @@ class Profiler:
 
 
 # ---- the SLSQP baseline -----------------------------------------------------------------------
+
 
 class SlsqpBaseline:
     """The seed problem as a plain SLSQP problem on x = (log alpha, log tau1, log tau2).
@@ -215,15 +220,19 @@ class SlsqpBaseline:
         import control
         import numpy as np
 
-        from synth.model.loop import phase_radius, plant_of
+        from synth.model.loop import phase_radius
+        from synth.model.plant import plant_of
         from synth.synthesis.core import band_of, grid_of
 
         if problem.scheme != "position" or problem.servo.alpha is None or problem.servo.alpha.fixed:
             raise SystemExit("the SLSQP baseline covers the position scheme with a free alpha only")
         if problem.filter.structure != "lag" or problem.filter.sections != 1:
             raise SystemExit("the SLSQP baseline covers one lag section only")
-        if getattr(problem.base, "ranges", None) is not None or getattr(problem.robustness, "phase", "unknown") != "unknown" \
-                or getattr(problem.objective, "type", "band_l2") != "band_l2":
+        if (
+            getattr(problem.base, "ranges", None) is not None
+            or getattr(problem.robustness, "phase", "unknown") != "unknown"
+            or getattr(problem.objective, "type", "band_l2") != "band_l2"
+        ):
             raise SystemExit("the SLSQP baseline covers the default objective and (3.55) on listed base scenarios only")
         self.np, self.ct, self.phase_radius = np, control, phase_radius
         self.problem = problem
@@ -232,7 +241,11 @@ class SlsqpBaseline:
         self.band = band_of(problem)
         self.rho = problem.robustness.max_ratio
         a, t = problem.servo.alpha, problem.filter.tau
-        self.bounds = [(math.log(a.min), math.log(a.max)), (math.log(t.min), math.log(t.max)), (math.log(t.min), math.log(t.max))]
+        self.bounds = [
+            (math.log(a.min), math.log(a.max)),
+            (math.log(t.min), math.log(t.max)),
+            (math.log(t.min), math.log(t.max)),
+        ]
         p = self.plant
         self.ms2 = control.tf([p.m, 0.0, 0.0], [1.0])
         self.zd = control.tf([p.md, p.bd, p.kd], [1.0])
@@ -284,10 +297,13 @@ class SlsqpBaseline:
             {"type": "ineq", "fun": lambda x: self.rho - self.ratio(x)},
             {"type": "ineq", "fun": lambda x: x[2] - x[1], "jac": lambda x: np.array([0.0, -1.0, 1.0])},
         ]
-        return minimize(self.objective, np.asarray(x0, dtype=float), method="SLSQP", bounds=self.bounds, constraints=cons)
+        return minimize(
+            self.objective, np.asarray(x0, dtype=float), method="SLSQP", bounds=self.bounds, constraints=cons
+        )
 
 
 # ---- the command line, end to end -------------------------------------------------------------
+
 
 def time_cli(problem_path: Path, repeat: int) -> dict:
     """Wall time of ``python -m synth run PROBLEM --out TMP`` and of ``python -c 'import synth'``."""
@@ -307,10 +323,18 @@ def time_cli(problem_path: Path, repeat: int) -> dict:
         t0 = clock()
         subprocess.run([sys.executable, "-c", "pass"], cwd=tmp, check=True)
         startup = clock() - t0
-    return {"cmd": " ".join(["python", "-m", "synth", "run", str(problem_path), "--out", "TMPDIR"]), "walls": walls, "inner": inner, "codes": codes, "import": bare, "startup": startup}
+    return {
+        "cmd": " ".join(["python", "-m", "synth", "run", str(problem_path), "--out", "TMPDIR"]),
+        "walls": walls,
+        "inner": inner,
+        "codes": codes,
+        "import": bare,
+        "startup": startup,
+    }
 
 
 # ---- main -------------------------------------------------------------------------------------
+
 
 def _timed_calls(prof: Profiler, fn, n: int, title: str):
     """``n`` calls of ``fn``: times, results, and the breakdown of the call at the median."""
@@ -330,10 +354,16 @@ def main(argv=None) -> int:
     ap.add_argument("problem", nargs="?", default=str(DEFAULT_PROBLEM), help="problem file (default: the seed problem)")
     ap.add_argument("--repeat", type=int, default=10, help="synthesize calls after the first (default 10)")
     ap.add_argument("--slsqp-repeat", type=int, default=3, help="SLSQP solves after the first (default 3)")
-    ap.add_argument("--start", choices=("scan", "hand"), default="scan",
-                    help="SLSQP start: the first start synthesize itself takes, i.e. the scan's best candidate (default), "
-                         "or the seed's hand design alpha = 20, tau = (0.01, 0.1) s")
-    ap.add_argument("--cli-repeat", type=int, default=3, help="end-to-end `synth run` subprocess runs (default 3; 0 skips)")
+    ap.add_argument(
+        "--start",
+        choices=("scan", "hand"),
+        default="scan",
+        help="SLSQP start: the first start synthesize itself takes, i.e. the scan's best candidate (default), "
+        "or the seed's hand design alpha = 20, tau = (0.01, 0.1) s",
+    )
+    ap.add_argument(
+        "--cli-repeat", type=int, default=3, help="end-to-end `synth run` subprocess runs (default 3; 0 skips)"
+    )
     args = ap.parse_args(argv)
     args.repeat = max(1, args.repeat)
 
@@ -344,7 +374,8 @@ def main(argv=None) -> int:
     import numpy as np
 
     from synth.criteria.certify import certify
-    from synth.model.loop import Design, plant_of
+    from synth.model.design import Design
+    from synth.model.plant import plant_of
     from synth.problem.spec import load_problem
     from synth.synthesis.core import band_of, objective_value
 
@@ -360,8 +391,12 @@ def main(argv=None) -> int:
         first_report = prof.report(t_first, "where the first synthesize call goes:")
         first_imports = sorted(prof.loaded, key=lambda kv: -kv[1])
         start = prof.first_solve
-        times, results, median_report = _timed_calls(prof, lambda: synth.synthesize(problem), args.repeat,
-                                                     "where a later synthesize call goes (the call at the median):")
+        times, results, median_report = _timed_calls(
+            prof,
+            lambda: synth.synthesize(problem),
+            args.repeat,
+            "where a later synthesize call goes (the call at the median):",
+        )
         times1, results1, _ = _timed_calls(prof, lambda: synth.synthesize(problem, starts=1), args.repeat, "")
     finally:
         prof.restore()
@@ -374,7 +409,11 @@ def main(argv=None) -> int:
     import control
 
     t_import_control = clock() - t0
-    control_txt = "control was already imported by synth" if control_loaded else f"import control {t_import_control:.3f} s, not part of any call"
+    control_txt = (
+        "control was already imported by synth"
+        if control_loaded
+        else f"import control {t_import_control:.3f} s, not part of any call"
+    )
     base = SlsqpBaseline(problem)
     if args.start == "scan" and start is not None:
         d0 = start[0].design(start[1])
@@ -435,23 +474,36 @@ def main(argv=None) -> int:
     ]
     hdr = f"{'method':<34} {'first call [s]':>14} {'median [s]':>11} {'J':>12} {'certified':>10}"
     out += [hdr, "-" * len(hdr)]
-    out.append(f"{'synth (IPOPT/CasADi, 3 starts)':<34} {t_first:14.3f} {t_med:11.3f} "
-               f"{first.objective:12.6g} {str(first.certificate.holds):>10}")
-    out.append(f"{'SLSQP (FD, python-control, 1 start)':<34} {t_sl_first:14.3f} "
-               f"{t_sl_med:11.3f} {sl_j:12.6g} {str(sl_cert.holds):>10}")
-    out.append(f"{'synth, starts=1 (for reference)':<34} {'':>14} {t_med1:11.3f} "
-               f"{results1[0].objective:12.6g} {str(results1[0].certificate.holds):>10}")
+    out.append(
+        f"{'synth (IPOPT/CasADi, 3 starts)':<34} {t_first:14.3f} {t_med:11.3f} "
+        f"{first.objective:12.6g} {str(first.certificate.holds):>10}"
+    )
+    out.append(
+        f"{'SLSQP (FD, python-control, 1 start)':<34} {t_sl_first:14.3f} "
+        f"{t_sl_med:11.3f} {sl_j:12.6g} {str(sl_cert.holds):>10}"
+    )
+    out.append(
+        f"{'synth, starts=1 (for reference)':<34} {'':>14} {t_med1:11.3f} "
+        f"{results1[0].objective:12.6g} {str(results1[0].certificate.holds):>10}"
+    )
     out.append("")
     speed, speed1 = t_sl_med / t_med, t_sl_med / t_med1
     rel = first.objective / sl_j - 1.0
     out.append(f"ratio SLSQP median / synth median: {speed:.2f}x   (against synth with one start: {speed1:.2f}x)")
     out.append(f"J: synth {first.objective:.8g}, SLSQP {sl_j:.8g}; synth relative to SLSQP {rel:+.2e}")
-    out.append("targets: synth median <= 0.2 s: " + ("met" if t_med <= 0.2 else "NOT met")
-               + "; >= 5x faster than SLSQP: " + ("met" if speed >= 5 else "NOT met")
-               + "; J no worse: " + ("met" if rel <= 0 else f"NOT met (by {rel:.1e} relative)"))
-    out.append("both designs sit on the (3.55) constraint (max_ratio "
-               f"{base.rho:g}); SLSQP imposes it at the design-grid points only. "
-               f"Certified peak ratio: synth {rc.max_ratio:.6f}, SLSQP {sl_cert.ratio.max_ratio:.6f}")
+    out.append(
+        "targets: synth median <= 0.2 s: "
+        + ("met" if t_med <= 0.2 else "NOT met")
+        + "; >= 5x faster than SLSQP: "
+        + ("met" if speed >= 5 else "NOT met")
+        + "; J no worse: "
+        + ("met" if rel <= 0 else f"NOT met (by {rel:.1e} relative)")
+    )
+    out.append(
+        "both designs sit on the (3.55) constraint (max_ratio "
+        f"{base.rho:g}); SLSQP imposes it at the design-grid points only. "
+        f"Certified peak ratio: synth {rc.max_ratio:.6f}, SLSQP {sl_cert.ratio.max_ratio:.6f}"
+    )
     out.append("")
     out += first_report
     if first_imports:
@@ -461,11 +513,15 @@ def main(argv=None) -> int:
         out.append("")
         out.append(f"end to end: {cli['cmd']}")
         for i, (w, inner, code) in enumerate(zip(cli["walls"], cli["inner"], cli["codes"])):
-            out.append(f"  run {i + 1}: {w:.3f} s wall, exit {code} (the CLI's own "
-                       f"'time' line, load + synthesize + write: {inner:.2f} s)")
-        out.append(f"  median {statistics.median(cli['walls']):.3f} s; for scale: "
-                   f"python -c 'import synth' {cli['import']:.3f} s, "
-                   f"python -c pass {cli['startup']:.3f} s")
+            out.append(
+                f"  run {i + 1}: {w:.3f} s wall, exit {code} (the CLI's own "
+                f"'time' line, load + synthesize + write: {inner:.2f} s)"
+            )
+        out.append(
+            f"  median {statistics.median(cli['walls']):.3f} s; for scale: "
+            f"python -c 'import synth' {cli['import']:.3f} s, "
+            f"python -c pass {cli['startup']:.3f} s"
+        )
     print("\n".join(out))
     return 0
 

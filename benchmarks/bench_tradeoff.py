@@ -24,7 +24,7 @@ def main() -> None:
     sys.path.insert(0, str(ROOT / "tests"))
     from test_sampled_synthesis import _reference
 
-    from synth.model.loop import plant_of
+    from synth.model.plant import plant_of
     from synth.problem.spec import load_problem
     from synth.studies.tradeoff import tradeoff
     from synth.synthesis.core import synthesize
@@ -37,14 +37,18 @@ def main() -> None:
     t0 = time.perf_counter()
     r = synthesize(prob, start=_reference(plant_of(prob)))
     t1 = time.perf_counter()
-    print("sampled-constrained synthesis (from the reference design): "
-          f"{t1 - t0:.1f} s, status {r.status}, J = {r.objective:.4g}")
+    print(
+        "sampled-constrained synthesis (from the reference design): "
+        f"{t1 - t0:.1f} s, status {r.status}, J = {r.objective:.4g}"
+    )
     t0 = time.perf_counter()
     res = tradeoff(prob, wall_max=(1e3, 1e5), sample_times=(1e-3,), points=3)
     total = time.perf_counter() - t0
     for p in res.points:
-        print(f"trade-off point Ts = {p.sample_time:g} s, wall max {p.wall_max:.3g} N/m: "
-              f"{p.seconds:.1f} s, J = {p.objective if p.objective is not None else 'not held'}")
+        print(
+            f"trade-off point Ts = {p.sample_time:g} s, wall max {p.wall_max:.3g} N/m: "
+            f"{p.seconds:.1f} s, J = {p.objective if p.objective is not None else 'not held'}"
+        )
     print(f"trade-off, 3 points with the continuous optimum: {total:.1f} s ({total / len(res.points):.1f} s per point)")
 
 

@@ -12,7 +12,7 @@ from synth.interop import load_controller as load_controller
 from synth.interop import mode_from_control as mode_from_control
 from synth.interop import to_control as to_control
 from synth.interop import with_base as with_base
-from synth.model.loop import Design as Design
+from synth.model.design import Design as Design
 from synth.problem.spec import Problem as Problem
 from synth.problem.spec import load_problem as load_problem
 from synth.result import Result as Result

@@ -23,7 +23,12 @@ import time
 from pathlib import Path
 
 __all__ = [
-    "write_text_atomic", "write_bytes_atomic", "write_set_atomic", "folder_lock", "Terminated", "TMP_PREFIX",
+    "write_text_atomic",
+    "write_bytes_atomic",
+    "write_set_atomic",
+    "folder_lock",
+    "Terminated",
+    "TMP_PREFIX",
     "LOCK_WAIT",
 ]
 
@@ -105,7 +110,9 @@ def _create_temp(path: Path) -> tuple[int, str]:
             return os.open(tmp, flags, 0o666), tmp
         except FileExistsError:
             continue
-    raise FileExistsError(f"{path.parent}: no free temporary name for {path.name}; remove stale .{path.name}.*.tmp files")
+    raise FileExistsError(
+        f"{path.parent}: no free temporary name for {path.name}; remove stale .{path.name}.*.tmp files"
+    )
 
 
 @contextlib.contextmanager
@@ -134,8 +141,10 @@ def folder_lock(folder: str | Path, *, wait: float = LOCK_WAIT):
                 break
             except BlockingIOError:
                 if time.monotonic() > deadline:
-                    raise BlockingIOError(f"another synth has been writing into {folder} for {wait:g} s; "
-                                          "wait for it to end, or choose another --out folder") from None
+                    raise BlockingIOError(
+                        f"another synth has been writing into {folder} for {wait:g} s; "
+                        "wait for it to end, or choose another --out folder"
+                    ) from None
                 time.sleep(0.02)
         yield
     finally:

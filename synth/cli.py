@@ -26,13 +26,13 @@ COMMANDS = {
     "run": "Design the controller of a problem file and write controller.json.",
     "verify": "Prove a controller.json: continuous certificate and sampled loop (exit 0 verified, 3 not).",
     "simulate": "Run the contact test of a controller.json in the time domain "
-                "(timeseries.csv, contact.png, summary.json).",
+    "(timeseries.csv, contact.png, summary.json).",
     "export": "Discretise a controller.json and write it for runtimes: JSON, C99, ROS 2 parameters.",
     "sweep": "One synthesis per point of a grid of problem keys, on Dask (sweep.csv, sweep.png, controllers).",
     "tradeoff": "The best J against the stiffest wall the sampled loop "
-                "holds, per sample time (table, plot, controllers).",
+    "holds, per sample time (table, plot, controllers).",
     "report": "Write report.html and report.md for a controller.json: "
-              "figures, certificates, sampled loop, contact test.",
+    "figures, certificates, sampled loop, contact test.",
     "identify": "The base's modes and their uncertainty from a hammer test or an FRF (UFF or CSV): base.yaml.",
     "reproduce": "Regenerate the seed's figures 3.11-3.16 and 4.5-4.9 and numbers.json (default results/seed).",
     "examples": "List the shipped problem files, or copy one into a folder to work on (synth examples copy NAME DIR).",
@@ -51,8 +51,11 @@ class _Parser(argparse.ArgumentParser):
 def _usage() -> int:
     """A bare ``synth``: the usage and the commands on standard error, exit 2 (no command given)."""
     width = max(map(len, COMMANDS))
-    lines = ["usage: synth [--version] COMMAND [options]   (synth COMMAND --help for a command's options)",
-             "", "commands:"]
+    lines = [
+        "usage: synth [--version] COMMAND [options]   (synth COMMAND --help for a command's options)",
+        "",
+        "commands:",
+    ]
     lines += [f"  {name:<{width}}  {help_}" for name, help_ in COMMANDS.items()]
     print("\n".join(lines), file=sys.stderr)
     return EXIT_INPUT
@@ -80,7 +83,10 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     Each sub-command's options come from its module; with ``command`` the others
     are not imported (``synth run`` does not load the sweep's or the report's code).
     """
-    parser = _Parser(prog="synth", description="Robust impedance control synthesis for manipulators on flexible bases (SI units, rad/s).")
+    parser = _Parser(
+        prog="synth",
+        description="Robust impedance control synthesis for manipulators on flexible bases (SI units, rad/s).",
+    )
     parser.add_argument("--version", action="version", version=f"synth {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     for name, help_ in COMMANDS.items():
@@ -100,22 +106,39 @@ def _check_options(args) -> None:
     """Every float option finite, ``--out`` not empty: a :class:`ProblemError` naming the option otherwise."""
     import math
 
-
     for dest, value in vars(args).items():
         if isinstance(value, float) and not math.isfinite(value):
-            raise ProblemError(f"--{dest.replace('_', '-')}", f"must be a finite number (got {value!r})", "give a finite number (SI units)")
-    for dest, (bounds, unit) in {"sample_time": (limits.SAMPLE_TIME_RANGE, "s"), "prewarp": (limits.FREQUENCY_RANGE, "rad/s")}.items():
+            raise ProblemError(
+                f"--{dest.replace('_', '-')}",
+                f"must be a finite number (got {value!r})",
+                "give a finite number (SI units)",
+            )
+    for dest, (bounds, unit) in {
+        "sample_time": (limits.SAMPLE_TIME_RANGE, "s"),
+        "prewarp": (limits.FREQUENCY_RANGE, "rad/s"),
+    }.items():
         value = getattr(args, dest, None)
         if isinstance(value, float) and not bounds[0] <= value <= bounds[1]:
-            raise ProblemError(f"--{dest.replace('_', '-')}", f"{value:g} {unit} is outside the allowed [{bounds[0]:g}, {bounds[1]:g}] {unit}", "see the README's 'Problem limits'")
+            raise ProblemError(
+                f"--{dest.replace('_', '-')}",
+                f"{value:g} {unit} is outside the allowed [{bounds[0]:g}, {bounds[1]:g}] {unit}",
+                "see the README's 'Problem limits'",
+            )
     try:
         check_seconds(getattr(args, "time_limit", None))
     except ValueError:
-        raise ProblemError("--time-limit", f"must be a positive number of seconds (got {args.time_limit:g})", "give the seconds the search may take, or leave --time-limit out for no limit") from None
+        raise ProblemError(
+            "--time-limit",
+            f"must be a positive number of seconds (got {args.time_limit:g})",
+            "give the seconds the search may take, or leave --time-limit out for no limit",
+        ) from None
     starts = getattr(args, "starts", None)
     if starts is not None and not 1 <= starts <= limits.MAX_STARTS:
-        raise ProblemError("--starts", f"must be 1 to {limits.MAX_STARTS} (got {starts})",
-                           f"give 1 to {limits.MAX_STARTS} optimiser starts (default 3)")
+        raise ProblemError(
+            "--starts",
+            f"must be 1 to {limits.MAX_STARTS} (got {starts})",
+            f"give 1 to {limits.MAX_STARTS} optimiser starts (default 3)",
+        )
     out = getattr(args, "out", None)
     if out is not None and not str(out).strip():
         raise ProblemError("--out", "is empty", "give a folder name, or leave --out out for the default folder")
@@ -126,8 +149,10 @@ def _numeric_failure(exc: BaseException) -> tuple[int, str]:
     kind = type(exc).__name__
     detail = str(exc).splitlines()[0][:200] if str(exc) else "no detail"
     if isinstance(exc, (RecursionError, MemoryError)):
-        return EXIT_INPUT, ("synth: error: the input is too large or too deeply nested to compute with "
-                            f"({kind}); keep it within the limits of the README's 'Problem limits'")
+        return EXIT_INPUT, (
+            "synth: error: the input is too large or too deeply nested to compute with "
+            f"({kind}); keep it within the limits of the README's 'Problem limits'"
+        )
     return EXIT_INFEASIBLE, (
         f"synth: error: numerical failure ({kind}: {detail}); no result of this run can be trusted; "
         "bring the problem's values within the README's 'Problem limits' or rescale it"
@@ -202,8 +227,11 @@ def _main(argv: list[str]) -> int:
     except Exception as exc:  # a defect of synth: one line, the traceback on request
         if os.environ.get("SYNTH_TRACEBACK"):
             raise
-        print(f"synth: internal error: {type(exc).__name__}: {str(exc)[:200]}; please "
-              "report it with the input (SYNTH_TRACEBACK=1 shows the traceback)", file=sys.stderr)
+        print(
+            f"synth: internal error: {type(exc).__name__}: {str(exc)[:200]}; please "
+            "report it with the input (SYNTH_TRACEBACK=1 shows the traceback)",
+            file=sys.stderr,
+        )
         return EXIT_INTERNAL
 
 

@@ -39,7 +39,7 @@ def one_line(text: str, limit: int | None = None) -> str:
         return text
     keep = limit - len(" ... ")
     head = (2 * keep) // 3
-    return f"{text[:head]} ... {text[len(text) - (keep - head):]}"
+    return f"{text[:head]} ... {text[len(text) - (keep - head) :]}"
 
 
 class ProblemError(SynthError, ValueError):

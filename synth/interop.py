@@ -31,7 +31,8 @@ from synth.controller.file import ControllerFile, discrete_for
 from synth.controller.file import load_controller as read_controller_file
 from synth.errors import DesignError, ProblemError
 from synth.model.law import force_path
-from synth.model.loop import admittance_polys, filter_polys, plant_of, prefilter_polys
+from synth.model.loop import admittance_polys, filter_polys, prefilter_polys
+from synth.model.plant import plant_of
 from synth.problem.kinds import Scheme
 from synth.problem.spec import load_problem
 from synth.result import Result
@@ -106,11 +107,15 @@ def _problem_and_design(source, design):
         if source.design is None:
             raise DesignError("the result holds no design (infeasible); there is nothing to convert")
         return source.problem, source.design
-    raise DesignError(f"to_control: cannot read a design from {type(source).__name__}; give a "
-                      "Result, a controller.json path, or a problem and a design")
+    raise DesignError(
+        f"to_control: cannot read a design from {type(source).__name__}; give a "
+        "Result, a controller.json path, or a problem and a design"
+    )
 
 
-def to_control(source, design=None, *, sample_time: float | None = None, method: str | None = None, prewarp: float | None = None) -> ControlBlocks:
+def to_control(
+    source, design=None, *, sample_time: float | None = None, method: str | None = None, prewarp: float | None = None
+) -> ControlBlocks:
     """The blocks of a design as python-control transfer functions (see the module docstring).
 
     Parameters
@@ -181,8 +186,10 @@ def mode_from_control(tf, where: str = "base mode") -> dict:
     """
     import control  # heavy optional library: imported only to read a transfer function
 
-    fix = ("give the compliance of one mode, control.tf([1], [m, b, k]) with "
-           "m, k > 0 and b >= 0 (m [kg], b [N s/m], k [N/m])")
+    fix = (
+        "give the compliance of one mode, control.tf([1], [m, b, k]) with "
+        "m, k > 0 and b >= 0 (m [kg], b [N s/m], k [N/m])"
+    )
     if not isinstance(tf, control.TransferFunction):
         raise ProblemError(where, f"is a {type(tf).__name__}, not a control.TransferFunction", fix)
     if tf.ninputs != 1 or tf.noutputs != 1:
@@ -192,8 +199,12 @@ def mode_from_control(tf, where: str = "base mode") -> dict:
     num = np.trim_zeros(np.asarray(tf.num[0][0], dtype=float), "f")
     den = np.trim_zeros(np.asarray(tf.den[0][0], dtype=float), "f")
     if num.size != 1 or den.size != 3 or num[0] == 0.0:
-        raise ProblemError(where, f"is of numerator degree {num.size - 1} over denominator degree "
-                                  f"{den.size - 1}, not a constant over a second-order polynomial", fix)
+        raise ProblemError(
+            where,
+            f"is of numerator degree {num.size - 1} over denominator degree "
+            f"{den.size - 1}, not a constant over a second-order polynomial",
+            fix,
+        )
     m, b, k = (float(v) for v in den / num[0])
     if not (m > 0 and k > 0 and b >= 0):
         raise ProblemError(where, f"gives mass {m:g} kg, damping {b:g} N s/m, stiffness {k:g} N/m", fix)
@@ -217,12 +228,25 @@ def with_base(problem, scenarios):
     """
     data = load_problem(problem).model_dump(mode="json")
     if isinstance(scenarios, (str, bytes)) or not hasattr(scenarios, "__iter__"):
-        raise ProblemError("base.scenarios", f"is a {type(scenarios).__name__}, not a list of mode lists", "give e.g. [[control.tf([1], [15, 300, 37500])]]")
+        raise ProblemError(
+            "base.scenarios",
+            f"is a {type(scenarios).__name__}, not a list of mode lists",
+            "give e.g. [[control.tf([1], [15, 300, 37500])]]",
+        )
     out = []
     for i, modes in enumerate(scenarios):
         if not hasattr(modes, "__iter__") or isinstance(modes, dict):
-            raise ProblemError(f"base.scenarios[{i}]", "is not a list of modes", "give a list of modes per scenario, e.g. [tf1, tf2]")
-        out.append({"modes": [m if isinstance(m, dict) else mode_from_control(m, f"base.scenarios[{i}].modes[{j}]") for j, m in enumerate(modes)]})
+            raise ProblemError(
+                f"base.scenarios[{i}]", "is not a list of modes", "give a list of modes per scenario, e.g. [tf1, tf2]"
+            )
+        out.append(
+            {
+                "modes": [
+                    m if isinstance(m, dict) else mode_from_control(m, f"base.scenarios[{i}].modes[{j}]")
+                    for j, m in enumerate(modes)
+                ]
+            }
+        )
     data["base"]["scenarios"] = out
     data["base"]["ranges"] = None
     return load_problem(data)

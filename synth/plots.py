@@ -60,7 +60,14 @@ def mark_times(ax, marks, *, label_at: float | None = None, offset=(3, 0), fonts
     for tm, label in marks:
         ax.axvline(tm, color="0.4", ls="--", lw=0.8)
         if label_at is not None:
-            ax.annotate(label, (tm, label_at), xycoords=("data", "axes fraction"), xytext=offset, textcoords="offset points", fontsize=fontsize)
+            ax.annotate(
+                label,
+                (tm, label_at),
+                xycoords=("data", "axes fraction"),
+                xytext=offset,
+                textcoords="offset points",
+                fontsize=fontsize,
+            )
 
 
 def contact_figure(sim) -> bytes:
@@ -108,7 +115,10 @@ def compare_figure(engine, one_dof, title: str) -> bytes:
     axes."""
     plt = pyplot()
     fig, (ax1, ax2) = plt.subplots(2, 1, sharex=True, figsize=(8, 6), constrained_layout=True)
-    for sim, label, style in ((one_dof, "one-DOF model", {"color": "0.35", "lw": 1.6}), (engine, "MuJoCo rig", {"color": "tab:red", "lw": 0.8})):
+    for sim, label, style in (
+        (one_dof, "one-DOF model", {"color": "0.35", "lw": 1.6}),
+        (engine, "MuJoCo rig", {"color": "tab:red", "lw": 0.8}),
+    ):
         ax1.plot(sim.series["t"], sim.series["base_acceleration"], label=label, **style)
         ax2.plot(sim.series["t"], sim.series["contact_force"], label=label, **style)
     ax1.set_ylabel("base acceleration [m/s$^2$]")

@@ -14,7 +14,7 @@ import time
 
 __all__ = ["Progress", "bar", "enabled", "callback"]
 
-_WIDTH = 24          # characters of the bar itself
+_WIDTH = 24  # characters of the bar itself
 _MIN_INTERVAL = 0.1  # [s] between redraws
 
 

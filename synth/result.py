@@ -14,7 +14,6 @@ Terms:
 
 from __future__ import annotations
 
-import json  # noqa: F401  # the earlier module wrote with it; tests/test_synthesis.py reaches json.dumps through it
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -22,7 +21,7 @@ from synth.controller.file import SCHEMA_VERSION, controller_dict, write_control
 from synth.criteria.bounds import BoundReport
 from synth.criteria.certify import Certificate
 from synth.criteria.sampled import SampledReport
-from synth.model.loop import Design
+from synth.model.design import Design
 from synth.problem.spec import Problem
 from synth.verdict import INFEASIBLE, UNVERIFIED, VERIFIED, Verification, assess
 
@@ -63,8 +62,10 @@ class Result:
         if (self.design is None) != (self.verdict is None):
             raise ValueError("Result: give a design with its verdict, or neither (infeasible)")
         if self.verdict is not None and (self.verdict.design != self.design or self.verdict.problem != self.problem):
-            raise ValueError("Result: the verdict is not of this design on this problem; "
-                             "assess the design and problem the result holds")
+            raise ValueError(
+                "Result: the verdict is not of this design on this problem; "
+                "assess the design and problem the result holds"
+            )
 
     @staticmethod
     def infeasible(problem: Problem, bound: BoundReport) -> "Result":
@@ -73,7 +74,14 @@ class Result:
 
     @staticmethod
     def from_design(
-        problem: Problem, design: Design, objective: float, cert: Certificate, bound: BoundReport, *, iterations: int, holds: bool | None = None
+        problem: Problem,
+        design: Design,
+        objective: float,
+        cert: Certificate,
+        bound: BoundReport,
+        *,
+        iterations: int,
+        holds: bool | None = None,
     ) -> "Result":
         """The result of a design with the verdict :func:`synth.verdict.assess` gives it (``holds``: the continuous
         criterion, if already known).
@@ -97,8 +105,10 @@ class Result:
         lines = (self.bound.message(),) if self.verdict is None else self.verdict.diagnosis
         if self.stopped_at is not None:
             more = "a lower J" if self.status == VERIFIED else "a lower J or a verified design"
-            lines += (f"search: stopped at its time limit of {self.stopped_at:g} s; the design is "
-                      f"the best it held by then (a longer limit may find {more})",)
+            lines += (
+                f"search: stopped at its time limit of {self.stopped_at:g} s; the design is "
+                f"the best it held by then (a longer limit may find {more})",
+            )
         return lines
 
     @property
@@ -123,7 +133,12 @@ class Result:
         if self.certificate is None:
             return {}
         r = self.certificate.ratio
-        return {"max_ratio": r.max_ratio, "at_frequency": r.at_frequency, "limit_low": r.limit_low, "limit_high": r.limit_high}
+        return {
+            "max_ratio": r.max_ratio,
+            "at_frequency": r.at_frequency,
+            "limit_low": r.limit_low,
+            "limit_high": r.limit_high,
+        }
 
     def to_dict(self) -> dict:
         """The ``controller.json`` content (:func:`synth.controller.file.controller_dict`)."""

@@ -37,7 +37,9 @@ from synth.criteria.measured import MEASURED, DataCheck
 from synth.criteria.registry import diagnosis, imposed_criteria, required_criteria
 from synth.criteria.sampled import SampledReport, check_sampled, sampled_margins
 from synth.errors import DesignError
-from synth.model.loop import Design, Plant, plant_of, poly_text
+from synth.model.design import Design
+from synth.model.loop import poly_text
+from synth.model.plant import Plant, plant_of
 from synth.problem.kinds import Scheme
 from synth.problem.spec import Problem
 
@@ -123,7 +125,9 @@ def required_walls(problem: Problem) -> tuple[tuple[float, float], str]:
 
 
 def judged_runtime(problem: Problem):
-    """``problem.runtime`` with ``wall_stiffness`` set to :func:`required_walls`: the runtime the sampled loop is judged on."""
+    """``problem.runtime`` with ``wall_stiffness`` set to :func:`required_walls`: the runtime the sampled loop is judged
+    on.
+    """
     if problem.runtime.wall_stiffness is not None:
         return problem.runtime
     walls, _ = required_walls(problem)
@@ -133,9 +137,9 @@ def judged_runtime(problem: Problem):
 def _sampled_text(problem: Problem, sampled: SampledReport | None) -> str:
     if sampled is None:
         return "sampled loop not checked"
-    rng = sampled.stable_wall_range
-    if rng is not None:
-        holds = f"holds walls {_n(rng[0])}-{_n(rng[1])} N/m"
+    walls = sampled.stable_wall_range
+    if walls is not None:
+        holds = f"holds walls {_n(walls[0])}-{_n(walls[1])} N/m"
     elif sampled.undecided:  # every eigenvalue decays, but too slowly to tell from the tolerance at this sample time
         holds = f"not proven stable at {_n(sampled.wall_range[0])} N/m (within the numerical tolerance)"
     else:
@@ -153,13 +157,17 @@ def _sampled_text(problem: Problem, sampled: SampledReport | None) -> str:
 
 
 def headline(problem: Problem, status: str, continuous: bool, sampled: SampledReport | None) -> str:
-    """One line naming what was proven, e.g. ``verified: continuous criteria (...); sampled loop at 1 ms holds walls 1e2-2.5e4 N/m (not required)``."""
+    """One line naming what was proven, e.g. ``verified: continuous criteria (...); sampled loop at 1 ms holds walls
+    1e2-2.5e4 N/m (not required)``.
+    """
     cont = f"continuous criteria ({_criteria(problem)})" + ("" if continuous else " NOT proven")
     return f"{status}: {cont}; {_sampled_text(problem, sampled)}"
 
 
 def certificate_plant(problem: Problem) -> Plant:
-    """The base models the continuous certificate covers: the scenarios, or a grid of 5 points per uncertain parameter of ``base.ranges``."""
+    """The base models the continuous certificate covers: the scenarios, or a grid of 5 points per uncertain parameter
+    of ``base.ranges``.
+    """
     return plant_of(problem, box_points=5 if problem.base.ranges is not None else None, checks=True)
 
 
@@ -174,7 +182,8 @@ def _sampled_loop(problem: Problem, design: Design) -> SampledReport:
 
 
 def sampled_loop(problem: Problem, design: Design) -> SampledReport:
-    """The sampled loop of ``design`` on ``problem`` (:func:`synth.criteria.sampled.check_sampled` over ``runtime.wall_range`` [N/m]).
+    """The sampled loop of ``design`` on ``problem`` (:func:`synth.criteria.sampled.check_sampled` over
+    ``runtime.wall_range`` [N/m]).
 
     Judged against :func:`required_walls` (the checked range is widened to contain them).
     A pure function of its arguments, remembered for the last 64 (problem, design)
@@ -191,8 +200,11 @@ def describe_design(d: Design) -> str:
     adm = getattr(d, "admittance", None)
     if adm is not None:
         a = adm()
-        return (f"stock M {a['mass']:.6g} kg, zeta {a['damping_ratio']:.6g}, K {a['stiffness']:.6g} N/m, c {a['filter_coefficient']:.6g}; "
-                f"servo kp {d.kp:.6g} N/m, kd {d.kd:.6g} N s/m")
+        return (
+            f"stock M {a['mass']:.6g} kg, zeta {a['damping_ratio']:.6g}, K {a['stiffness']:.6g} N/m, c "
+            f"{a['filter_coefficient']:.6g}; "
+            f"servo kp {d.kp:.6g} N/m, kd {d.kd:.6g} N s/m"
+        )
     parts = []
     if d.scheme == Scheme.POSITION:
         if d.alpha is not None:
@@ -254,10 +266,18 @@ class Verification:
         if self.data_check is not None:
             lines.append(f"data check on the measured base FRF ({self.data_check.folder}): {self.data_check.summary()}")
         req, by = required_walls(self.problem)
-        why = "" if by == "runtime.wall_stiffness" else (
-            " (runtime.wall_stiffness is not set: by default from the softest wall of runtime.wall_range up to experiment.wall_stiffness)"
+        why = (
+            ""
+            if by == "runtime.wall_stiffness"
+            else (
+                " (runtime.wall_stiffness is not set: by default from the softest wall of runtime.wall_range up to "
+                "experiment.wall_stiffness)"
+            )
         )
-        lines.append(f"status needs the continuous certificate and a sampled loop stable for every wall in [{req[0]:.4g}, {req[1]:.4g}] N/m{why}")
+        lines.append(
+            f"status needs the continuous certificate and a sampled loop stable for every wall in [{req[0]:.4g}, "
+            f"{req[1]:.4g}] N/m{why}"
+        )
         return lines
 
     def report(self) -> str:
@@ -265,16 +285,35 @@ class Verification:
         p = self.problem
         n_models = len(self.certificate.scenarios)
         rows = [
-            ("problem", f"{p.name} ({p.scheme} scheme, {n_models} base model{'s' if n_models != 1 else ''}, phase {p.robustness.phase})"),
+            (
+                "problem",
+                f"{p.name} ({p.scheme} scheme, {n_models} base model{'s' if n_models != 1 else ''}, phase "
+                f"{p.robustness.phase})",
+            ),
             ("design", describe_design(self.design)),
         ]
         if self.claimed_status is not None:
             rows.append(("claimed status", self.claimed_status))
         rows.append(("status", self.headline))
         r = self.certificate.ratio
-        rows.append(("worst (3.55) ratio", f"{r.max_ratio:.6g} at {r.at_frequency:.6g} rad/s   (limits {r.limit_low:.3g} at w->0, {r.limit_high:.3g} at w->inf)"))
-        walls = [f"[{lo:.4g}, {'inf' if not math.isfinite(hi) else f'{hi:.4g}'}]" for sc in self.certificate.scenarios for lo, hi in sc.unstable_walls]
-        rows.append(("continuous contact", "stable against every wall" if not walls else "unstable for walls " + ", ".join(walls) + " N/m"))
+        rows.append(
+            (
+                "worst (3.55) ratio",
+                f"{r.max_ratio:.6g} at {r.at_frequency:.6g} rad/s   (limits {r.limit_low:.3g} at w->0, "
+                f"{r.limit_high:.3g} at w->inf)",
+            )
+        )
+        walls = [
+            f"[{lo:.4g}, {'inf' if not math.isfinite(hi) else f'{hi:.4g}'}]"
+            for sc in self.certificate.scenarios
+            for lo, hi in sc.unstable_walls
+        ]
+        rows.append(
+            (
+                "continuous contact",
+                "stable against every wall" if not walls else "unstable for walls " + ", ".join(walls) + " N/m",
+            )
+        )
         rows.append(("sampled loop", "not checked" if self.sampled is None else self.sampled.summary()))
         if self.data_check is not None:
             rows.append(("data check", self.data_check.summary()))
@@ -284,7 +323,10 @@ class Verification:
         out += [f"  - {line}" for line in self.statement()]
         out += [f"diagnosis: {line}" for line in self.diagnosis]
         if self.claimed_status is not None and self.claimed_status != self.status:
-            out.append(f"note: the controller file claims status '{self.claimed_status}' but verification finds '{self.status}'")
+            out.append(
+                f"note: the controller file claims status '{self.claimed_status}' but verification finds "
+                f"'{self.status}'"
+            )
         return "\n".join(out)
 
 
@@ -323,7 +365,10 @@ def assess(
         When the design is for the other scheme.
     """
     if design.scheme != problem.scheme:
-        raise DesignError(f"design is for the {design.scheme} scheme but the problem is {problem.scheme}-based; use a design of the problem's scheme")
+        raise DesignError(
+            f"design is for the {design.scheme} scheme but the problem is {problem.scheme}-based; use a design of the "
+            "problem's scheme"
+        )
     cert = certificate
     if cert is None:
         cert = certify(certificate_plant(problem), design, w_min=problem.grid.w_min, w_max=problem.grid.w_max)

@@ -30,7 +30,7 @@ from synth.controller.differences import file_differences
 from synth.controller.file import ControllerFile, check_schema, read_json
 from synth.controller.file import load_controller as load_controller_file
 from synth.errors import DesignError
-from synth.model.loop import Design
+from synth.model.design import Design
 from synth.problem.spec import Problem, load_problem
 from synth.verdict import (
     UNVERIFIED,
@@ -66,10 +66,14 @@ __all__ = [
 #: the JSON object of a controller file, bounded (:func:`synth.controller.file.read_json`), under its earlier name
 load_controller = read_json
 
-_NO_DESIGN = "controller: holds no design (status infeasible: the bound rules the problem out); there is nothing to verify"
+_NO_DESIGN = (
+    "controller: holds no design (status infeasible: the bound rules the problem out); there is nothing to verify"
+)
 
 
-def read_controller(source, *, problem: Problem | dict | str | Path | None = None) -> tuple[Problem, Design, str | None]:
+def read_controller(
+    source, *, problem: Problem | dict | str | Path | None = None
+) -> tuple[Problem, Design, str | None]:
     """The problem, the design and the claimed status of a ``controller.json``
     (:func:`synth.controller.file.load_controller`).
 
@@ -184,8 +188,10 @@ def claim_differences(data: dict, want: dict) -> list[str]:
             got = [line for line in got if not (isinstance(line, str) and line.startswith(_SEARCH_LINE))]
         d = _difference(got, want.get(key), key)
         if d:
-            out.append(f"claim {what}: {d}; the file does not state what its design gives "
-                       "(write it again with synth run or synth export)")
+            out.append(
+                f"claim {what}: {d}; the file does not state what its design gives "
+                "(write it again with synth run or synth export)"
+            )
     return out
 
 
@@ -206,7 +212,9 @@ def verify_file(source, *, problem: Problem | dict | str | Path | None = None) -
         raise DesignError(_NO_DESIGN)
     v = assess(cf.problem, cf.design, claimed_status=cf.claimed_status, margins=True)
     own = cf.stored_problem
-    if own is None:  # another problem was given; the file's own is absent (nothing else to check against) or invalid (say so)
+    if (
+        own is None
+    ):  # another problem was given; the file's own is absent (nothing else to check against) or invalid (say so)
         own = load_problem(cf.data["problem"]) if isinstance(cf.data.get("problem"), dict) else cf.problem
     wrong = file_differences(cf.data, own, cf.design)
     if own is cf.problem:

@@ -47,9 +47,14 @@ HAND_TAUS = ((0.01, 0.1),)
 
 # ---- the slow set -------------------------------------------------------------------------------
 
+
 def pytest_addoption(parser):
-    parser.addoption("--runslow", action="store_true", default=False,
-                     help="also run the tests marked slow (about 20 minutes more on a 2-core machine)")
+    parser.addoption(
+        "--runslow",
+        action="store_true",
+        default=False,
+        help="also run the tests marked slow (about 20 minutes more on a 2-core machine)",
+    )
 
 
 def pytest_collection_modifyitems(config, items):
@@ -62,6 +67,7 @@ def pytest_collection_modifyitems(config, items):
 
 
 # ---- assertions -------------------------------------------------------------------------------
+
 
 def assert_close(actual, desired, *, rtol: float, atol: float = 0.0, what: str = "") -> None:
     """Assert ``|actual - desired| <= atol + rtol |desired|`` element-wise (complex allowed).
@@ -100,6 +106,7 @@ def assert_one_line_error(err: str, *patterns: str) -> str:
 
 # ---- problems ---------------------------------------------------------------------------------
 
+
 def seed_dict() -> dict:
     """The shipped seed problem as a plain dictionary (a fresh copy)."""
     from synth.problem.spec import read_yaml
@@ -113,6 +120,7 @@ def write_yaml(path: Path, data) -> Path:
 
 
 # ---- reference model (docs/theory.md sections 1-2, plain NumPy) -----------------------------------
+
 
 @dataclass(frozen=True)
 class RefPlant:
@@ -130,7 +138,15 @@ class RefPlant:
     def of(problem) -> "RefPlant":
         scen = tuple(tuple((mo.mass, mo.damping, mo.stiffness) for mo in sc.modes) for sc in problem.base.scenarios)
         d = problem.desired
-        return RefPlant(problem.scheme, problem.manipulator.mass, d.mass, d.damping, d.stiffness, scen, problem.base.uncertainty_factor)
+        return RefPlant(
+            problem.scheme,
+            problem.manipulator.mass,
+            d.mass,
+            d.damping,
+            d.stiffness,
+            scen,
+            problem.base.uncertainty_factor,
+        )
 
 
 def ref_q(sections, s):
@@ -151,13 +167,13 @@ def ref_closed_form(p: RefPlant, modes, design, w):
     s = 1j * np.asarray(w, dtype=float)
     k = p.bd * s + p.kd
     zd = p.md * s**2 + k
-    a = zd / (p.m * s**2)                       # A = 1/(m s^2 G_d), eq. 3.49
+    a = zd / (p.m * s**2)  # A = 1/(m s^2 G_d), eq. 3.49
     q = ref_q(design.sections, s)
     gb = ref_gb(modes, s)
     c = a * q
     if p.scheme == "position":
         gs = design.kd * s + design.kp
-        b = 1.0 / (1.0 / gs + 1.0 / (p.m * s**2))   # eq. 3.50
+        b = 1.0 / (1.0 / gs + 1.0 / (p.m * s**2))  # eq. 3.50
         delta = b * a * q * gb
     else:
         delta = k * q * gb
@@ -180,11 +196,11 @@ def ref_block_diagram(p: RefPlant, modes, design, w):
         if p.scheme == "position":
             gs = design.kd * s + design.kp
             gf = (1 + gs * gm) / (gs * gm) * gd / q - 1 / gs
-            rows.append([gs, -gs, 1.0])     # F = G_s (G_f F_e - X + X_b)
+            rows.append([gs, -gs, 1.0])  # F = G_s (G_f F_e - X + X_b)
             r3 = gs * gf
         else:
             g = p.m / p.md * k
-            rows.append([g, -g, 1.0])       # F = ((m/m_d)/Q - 1) F_e - (m/m_d) K (X - X_b)
+            rows.append([g, -g, 1.0])  # F = ((m/m_d)/Q - 1) F_e - (m/m_d) K (X - X_b)
             r3 = p.m / p.md / q - 1.0
         x = np.linalg.solve(np.array(rows, dtype=complex), np.array([1.0, 0.0, r3], dtype=complex))
         out.append(x[0])
@@ -205,6 +221,7 @@ def ref_ratio(p: RefPlant, design, w):
 
 
 # ---- brute-force d(c) --------------------------------------------------------------------------
+
 
 def brute_radius(c: complex) -> float:
     """Distance from 0 to the bad set ``{1 + t (c - 1): t < 0 or t > 1}`` by sampling ``t``.
@@ -231,6 +248,7 @@ def brute_radius(c: complex) -> float:
 
 
 # ---- dense re-check of a design ---------------------------------------------------------------
+
 
 def local_peaks(r: np.ndarray, n: int) -> np.ndarray:
     """Indices of the ``n`` largest local maxima of a sampled curve (ends included)."""
@@ -285,7 +303,7 @@ def dense_recheck(problem, design, *, factor: int = 10, brute_points: int = 3) -
 
 def design_from_json(data: dict):
     """Rebuild the :class:`synth.model.loop.Design` a ``controller.json`` describes."""
-    from synth.model.loop import Design
+    from synth.model.design import Design
 
     taus = [(s["tau1"], s["tau2"]) for s in data["filter"]["sections"]]
     if data["problem"]["scheme"] == "force":
@@ -295,6 +313,7 @@ def design_from_json(data: dict):
 
 
 # ---- the command line, in-process --------------------------------------------------------------
+
 
 def run_cli(*args: str) -> tuple[int, str, str]:
     """``synth.cli.main(args)`` in-process: (exit status, stdout, stderr). Any exception propagates."""
@@ -315,6 +334,7 @@ def read_json(path: Path) -> dict:
 
 # ---- fixtures ------------------------------------------------------------------------------------
 
+
 @pytest.fixture(scope="session")
 def seed_problem():
     from synth import load_problem
@@ -324,7 +344,7 @@ def seed_problem():
 
 @pytest.fixture(scope="session")
 def seed_plant(seed_problem):
-    from synth.model.loop import plant_of
+    from synth.model.plant import plant_of
 
     return plant_of(seed_problem)
 
@@ -344,6 +364,7 @@ def force_result():
 
 
 # ---- bad inputs (issue 2 section 2) -------------------------------------------------------------
+
 
 def _set(path: str, value):
     """Mutation setting ``path`` (dots and [i]) of the seed dictionary to ``value``."""
@@ -386,45 +407,180 @@ _MODE_RE = r"base\.scenarios\[0\]\.modes\[0\]"
 #: (id, mutation of the seed dict or raw file text, regex of "path: what", regex of the fix)
 BAD_INPUTS = [
     ("unknown-key", _set("colour", "red"), r"^colour: unknown key", r"remove it or check its spelling"),
-    ("unknown-nested-key", _set(f"{_MODE}.stifness", 1.0), rf"{_MODE_RE}\.stifness: unknown key", r"check its spelling"),
+    (
+        "unknown-nested-key",
+        _set(f"{_MODE}.stifness", 1.0),
+        rf"{_MODE_RE}\.stifness: unknown key",
+        r"check its spelling",
+    ),
     ("unknown-grid-key", _set("grid.pionts", 10), r"grid\.pionts: unknown key", r"remove it"),
     ("missing-key", _pop("grid"), r"^grid: missing key", r"add it"),
     ("missing-nested-key", _pop("desired.damping"), r"desired\.damping: missing key", r"add it"),
     ("missing-mode-stiffness", _pop(f"{_MODE}.stiffness"), rf"{_MODE_RE}\.stiffness: missing key", r"add it"),
     ("missing-servo", _pop("servo"), r"servo: missing key", r"servo\.alpha"),
-    ("zero-mass", _set("manipulator.mass", 0), r"manipulator\.mass: .*greater than 0 \(got 0\)", r"use a value in that range"),
-    ("negative-desired-mass", _set("desired.mass", -1.0), r"desired\.mass: .*greater than 0 \(got -1\.0\)", r"use a value in that range"),
-    ("zero-mode-mass", _set(f"{_MODE}.mass", 0.0), rf"{_MODE_RE}\.mass: .*greater than 0", r"use a value in that range"),
-    ("negative-mode-stiffness", _set(f"{_MODE}.stiffness", -37500.0), rf"{_MODE_RE}\.stiffness: .*greater than 0", r"use a value in that range"),
-    ("zero-desired-stiffness", _set("desired.stiffness", 0), r"desired\.stiffness: .*greater than 0", r"use a value in that range"),
-    ("zero-tau-bound", _set("filter.tau.min", 0.0), r"filter\.tau\.min: .*greater than 0", r"use a value in that range"),
-    ("negative-alpha-bound", _set("servo.alpha.min", -5), r"servo\.alpha\.min: .*greater than 0", r"use a value in that range"),
+    (
+        "zero-mass",
+        _set("manipulator.mass", 0),
+        r"manipulator\.mass: .*greater than 0 \(got 0\)",
+        r"use a value in that range",
+    ),
+    (
+        "negative-desired-mass",
+        _set("desired.mass", -1.0),
+        r"desired\.mass: .*greater than 0 \(got -1\.0\)",
+        r"use a value in that range",
+    ),
+    (
+        "zero-mode-mass",
+        _set(f"{_MODE}.mass", 0.0),
+        rf"{_MODE_RE}\.mass: .*greater than 0",
+        r"use a value in that range",
+    ),
+    (
+        "negative-mode-stiffness",
+        _set(f"{_MODE}.stiffness", -37500.0),
+        rf"{_MODE_RE}\.stiffness: .*greater than 0",
+        r"use a value in that range",
+    ),
+    (
+        "zero-desired-stiffness",
+        _set("desired.stiffness", 0),
+        r"desired\.stiffness: .*greater than 0",
+        r"use a value in that range",
+    ),
+    (
+        "zero-tau-bound",
+        _set("filter.tau.min", 0.0),
+        r"filter\.tau\.min: .*greater than 0",
+        r"use a value in that range",
+    ),
+    (
+        "negative-alpha-bound",
+        _set("servo.alpha.min", -5),
+        r"servo\.alpha\.min: .*greater than 0",
+        r"use a value in that range",
+    ),
     ("zero-grid-bound", _set("grid.w_min", 0), r"grid\.w_min: .*greater than 0", r"use a value in that range"),
-    ("zero-band-edge", _set("objective.band", [0, 10.0]), r"objective\.band\[0\]: .*greater than 0", r"use a value in that range"),
-    ("gamma-below-one", _set("base.uncertainty_factor", 0.5), r"base\.uncertainty_factor: .*greater than or equal to 1", r"use a value in that range"),
-    ("alpha-min-above-max", _set("servo.alpha", {"min": 100.0, "max": 20.0}), r"servo\.alpha\.min: is above max \(100 > 20\)", r"swap them or widen the range"),
-    ("tau-min-above-max", _set("filter.tau", {"min": 1.0, "max": 0.01}), r"filter\.tau\.min: is above max", r"swap them"),
-    ("grid-min-above-max", _set("grid", {"w_min": 2000.0, "w_max": 1000.0, "points": 100}), r"grid\.w_min: is not below w_max", r"make w_min < w_max"),
-    ("band-reversed", _set("objective.band", [10.0, 0.1]), r"objective\.band: lower edge is not below upper edge", r"give \[low, high\]"),
-    ("band-below-grid", _set("objective.band", [0.01, 10.0]), r"objective\.band: \[0\.01, 10\] rad/s is outside the grid \[0\.1, 1000\]", r"narrow the band or widen the grid"),
-    ("band-above-grid", _set("objective.band", [1.0, 1.0e4]), r"objective\.band: \[1, 10000\] rad/s is outside the grid", r"narrow the band or widen the grid"),
-    ("servo-in-force-problem", _set("scheme", "force"), r"servo: is given for a force-based problem", r"remove the servo block or set scheme: position"),
-    ("alpha-and-gains", _set("servo.kp", 100.0), r"servo: gives both alpha and kp/kd", r"give either alpha or kp and kd"),
-    ("mass-not-a-number", _set("manipulator.mass", "heavy"), r"manipulator\.mass: must be a number \(got 'heavy'\)", r"see the README"),
-    ("mass-boolean", _set("manipulator.mass", True), r"manipulator\.mass: must be a number, not a boolean", r"see the README"),
-    ("mass-nan", _set("manipulator.mass", float("nan")), r"manipulator\.mass: must be a finite number", r"see the README"),
+    (
+        "zero-band-edge",
+        _set("objective.band", [0, 10.0]),
+        r"objective\.band\[0\]: .*greater than 0",
+        r"use a value in that range",
+    ),
+    (
+        "gamma-below-one",
+        _set("base.uncertainty_factor", 0.5),
+        r"base\.uncertainty_factor: .*greater than or equal to 1",
+        r"use a value in that range",
+    ),
+    (
+        "alpha-min-above-max",
+        _set("servo.alpha", {"min": 100.0, "max": 20.0}),
+        r"servo\.alpha\.min: is above max \(100 > 20\)",
+        r"swap them or widen the range",
+    ),
+    (
+        "tau-min-above-max",
+        _set("filter.tau", {"min": 1.0, "max": 0.01}),
+        r"filter\.tau\.min: is above max",
+        r"swap them",
+    ),
+    (
+        "grid-min-above-max",
+        _set("grid", {"w_min": 2000.0, "w_max": 1000.0, "points": 100}),
+        r"grid\.w_min: is not below w_max",
+        r"make w_min < w_max",
+    ),
+    (
+        "band-reversed",
+        _set("objective.band", [10.0, 0.1]),
+        r"objective\.band: lower edge is not below upper edge",
+        r"give \[low, high\]",
+    ),
+    (
+        "band-below-grid",
+        _set("objective.band", [0.01, 10.0]),
+        r"objective\.band: \[0\.01, 10\] rad/s is outside the grid \[0\.1, 1000\]",
+        r"narrow the band or widen the grid",
+    ),
+    (
+        "band-above-grid",
+        _set("objective.band", [1.0, 1.0e4]),
+        r"objective\.band: \[1, 10000\] rad/s is outside the grid",
+        r"narrow the band or widen the grid",
+    ),
+    (
+        "servo-in-force-problem",
+        _set("scheme", "force"),
+        r"servo: is given for a force-based problem",
+        r"remove the servo block or set scheme: position",
+    ),
+    (
+        "alpha-and-gains",
+        _set("servo.kp", 100.0),
+        r"servo: gives both alpha and kp/kd",
+        r"give either alpha or kp and kd",
+    ),
+    (
+        "mass-not-a-number",
+        _set("manipulator.mass", "heavy"),
+        r"manipulator\.mass: must be a number \(got 'heavy'\)",
+        r"see the README",
+    ),
+    (
+        "mass-boolean",
+        _set("manipulator.mass", True),
+        r"manipulator\.mass: must be a number, not a boolean",
+        r"see the README",
+    ),
+    (
+        "mass-nan",
+        _set("manipulator.mass", float("nan")),
+        r"manipulator\.mass: must be a finite number",
+        r"see the README",
+    ),
     ("points-not-integer", _set("grid.points", "many"), r"grid\.points: .*valid integer", r"see the README"),
     ("points-fractional", _set("grid.points", 2.5), r"grid\.points: .*valid integer", r"see the README"),
-    ("block-not-mapping", _set("manipulator", 5), r"manipulator: must be a mapping of keys \(got 5\)", r"see the README for its keys"),
-    ("mode-not-mapping", _both(_set("base.scenarios[0].modes", ["x"])), rf"{_MODE_RE}: must be a mapping of keys", r"see the README"),
-    ("scheme-unknown", _set("scheme", "hybrid"), r"scheme: Input should be 'position' or 'force' \(got 'hybrid'\)", r"use one of the listed values"),
+    (
+        "block-not-mapping",
+        _set("manipulator", 5),
+        r"manipulator: must be a mapping of keys \(got 5\)",
+        r"see the README for its keys",
+    ),
+    (
+        "mode-not-mapping",
+        _both(_set("base.scenarios[0].modes", ["x"])),
+        rf"{_MODE_RE}: must be a mapping of keys",
+        r"see the README",
+    ),
+    (
+        "scheme-unknown",
+        _set("scheme", "hybrid"),
+        r"scheme: Input should be 'position' or 'force' \(got 'hybrid'\)",
+        r"use one of the listed values",
+    ),
     ("scenarios-not-list", _set("base.scenarios", "x"), r"base\.scenarios: .*valid tuple", r"give a list"),
-    ("no-modes", _set("base.scenarios[0].modes", []), r"base\.scenarios\[0\]\.modes: .*at least 1 item", r"give at least 1 entry"),
+    (
+        "no-modes",
+        _set("base.scenarios[0].modes", []),
+        r"base\.scenarios\[0\]\.modes: .*at least 1 item",
+        r"give at least 1 entry",
+    ),
     ("band-one-edge", _set("objective.band", [1.0]), r"objective\.band\[1\]: missing key", r"add it"),
     ("name-not-text", _set("name", 5), r"name: Input should be a valid string", r"see the README"),
-    ("not-yaml", "name: [unclosed\nscheme: position\n", r"problem\.yaml: is not valid YAML at line \d+, column \d+", r"fix the YAML syntax"),
+    (
+        "not-yaml",
+        "name: [unclosed\nscheme: position\n",
+        r"problem\.yaml: is not valid YAML at line \d+, column \d+",
+        r"fix the YAML syntax",
+    ),
     ("not-yaml-tab", "name: x\n\tscheme: position\n", r"problem\.yaml: is not valid YAML", r"fix the YAML syntax"),
-    ("not-a-mapping-list", "- name\n- scheme\n", r"the problem must be a mapping of keys, not list", r"start the file with 'name:'"),
+    (
+        "not-a-mapping-list",
+        "- name\n- scheme\n",
+        r"the problem must be a mapping of keys, not list",
+        r"start the file with 'name:'",
+    ),
     ("not-a-mapping-scalar", "42\n", r"the problem must be a mapping of keys, not int", r"start the file with 'name:'"),
     ("empty-file", "", r"problem\.yaml: is empty", r"write the problem's keys"),
 ]
@@ -448,7 +604,8 @@ SEED_1E5 = PROBLEMS / "seed-sampled-1e5.yaml"
 def math7_reference(pl):
     """docs/theory.md section 7: Q = (1.02 s + 1)(0.001 s + 1)/((0.0228 s + 1)(0.31 s + 1)) at alpha = 20, as one
     rational section."""
-    from synth.model.loop import Design, servo_gains
+    from synth.model.design import Design
+    from synth.model.plant import servo_gains
 
     kp, kd = servo_gains(pl, 20.0)
     wn, wd = 1 / math.sqrt(1.02 * 0.001), 1 / math.sqrt(0.0228 * 0.31)
@@ -461,7 +618,7 @@ def math7_reference(pl):
 def sampled_1e5_result():
     """The shipped problem refined from :func:`math7_reference` with the exact-derivative sampled constraint."""
     from synth import load_problem, synthesize
-    from synth.model.loop import plant_of
+    from synth.model.plant import plant_of
 
     prob = load_problem(SEED_1E5)
     return synthesize(prob, start=math7_reference(plant_of(prob)))
@@ -477,4 +634,6 @@ def ref_objective(problem, design) -> float:
     ref = RefPlant.of(problem)
     s = 1j * w
     gd = 1.0 / (ref.md * s**2 + ref.bd * s + ref.kd)
-    return max(float(np.mean(np.abs(ref_closed_form(ref, modes, design, w)[2] / gd - 1.0) ** 2)) for modes in ref.scenarios)
+    return max(
+        float(np.mean(np.abs(ref_closed_form(ref, modes, design, w)[2] / gd - 1.0) ** 2)) for modes in ref.scenarios
+    )

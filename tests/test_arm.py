@@ -47,8 +47,12 @@ def planar_urdf(arm: PlanarArm, path) -> str:
             ),
         ]
         parent, offset = f"link{i}", link.length
-    parts += ['<link name="tool"/>', f'<joint name="tool_fixed" type="fixed"><parent link="{parent}"/><child '
-                                     f'link="tool"/><origin xyz="{offset!r} 0 0"/></joint>', "</robot>"]
+    parts += [
+        '<link name="tool"/>',
+        f'<joint name="tool_fixed" type="fixed"><parent link="{parent}"/><child '
+        f'link="tool"/><origin xyz="{offset!r} 0 0"/></joint>',
+        "</robot>",
+    ]
     path.write_text("\n".join(parts))
     return str(path)
 
@@ -97,7 +101,9 @@ def test_two_links_equal_the_formulas_of_math_10():
         jac = [[-l1 * s1 - l2 * s12, -l2 * s12], [l1 * k1 + l2 * k12, l2 * k12]]
         np.testing.assert_allclose(SEED.mass_matrix([q1, q2]), [[m11, m12], [m12, m22]], rtol=1e-12)
         np.testing.assert_allclose(SEED.jacobian([q1, q2]), jac, rtol=1e-12, atol=1e-15)
-        np.testing.assert_allclose(SEED.tip_position([q1, q2]), [l1 * k1 + l2 * k12, l1 * s1 + l2 * s12], rtol=1e-12, atol=1e-15)
+        np.testing.assert_allclose(
+            SEED.tip_position([q1, q2]), [l1 * k1 + l2 * k12, l1 * s1 + l2 * s12], rtol=1e-12, atol=1e-15
+        )
 
 
 def test_seed_arm_along_x_spans_a_factor_of_about_three():
@@ -126,7 +132,9 @@ def test_held_is_at_least_free_and_equal_along_an_eigendirection():
 @pytest.mark.parametrize("tangential", ["free", "held"])
 @pytest.mark.parametrize("q2", [0.0, 1e-3, math.pi])
 def test_singular_pose_is_refused_naming_the_pose(tangential, q2):
-    with pytest.raises(SingularPoseError, match=r"joints: pose \[0\.3, [0-9.e-]+\] rad .*singular.*; move the pose away"):
+    with pytest.raises(
+        SingularPoseError, match=r"joints: pose \[0\.3, [0-9.e-]+\] rad .*singular.*; move the pose away"
+    ):
         effective_mass(SEED, [0.3, q2], [1.0, 0.0], tangential=tangential)
     assert issubclass(SingularPoseError, ValueError)
 
@@ -156,11 +164,20 @@ def test_poses_from_one_a_list_or_a_box():
 @pytest.mark.parametrize(
     ("call", "match"),
     [
-        (lambda: effective_mass(SEED, [0.3], [1, 0]), r"joints: pose \[0\.3\] has shape \(1,\); give 2 finite joint angles"),
+        (
+            lambda: effective_mass(SEED, [0.3], [1, 0]),
+            r"joints: pose \[0\.3\] has shape \(1,\); give 2 finite joint angles",
+        ),
         (lambda: effective_mass(SEED, [0.3, 1.2], [0, 0]), r"normal: \[0, 0\] is not a direction.*give 2 numbers"),
         (lambda: effective_mass(SEED, [0.3, 1.2], [1, 0, 0]), r"normal: .*give 2 numbers"),
-        (lambda: effective_mass(SEED, [0.3, 1.2], [1, 0], tangential="stiff"), r"tangential: is 'stiff'; use 'free' or 'held'"),
-        (lambda: pose_array({"min": [0, 0], "max": [1]}), r"joints: box has keys \['max', 'min'\]; give exactly min, max and points"),
+        (
+            lambda: effective_mass(SEED, [0.3, 1.2], [1, 0], tangential="stiff"),
+            r"tangential: is 'stiff'; use 'free' or 'held'",
+        ),
+        (
+            lambda: pose_array({"min": [0, 0], "max": [1]}),
+            r"joints: box has keys \['max', 'min'\]; give exactly min, max and points",
+        ),
         (lambda: pose_array({"min": [1, 0], "max": [0, 1], "points": 2}), r"joints: box min .* need min <= max"),
         (lambda: Link(-1.0, 0.1, 0.2, 0.1), r"link\.mass: is -1\.0; give a finite number > 0 kg"),
         (lambda: load_arm({"links": [{"mass": 1.0}]}), r"arm\.links: entry not understood"),
@@ -179,14 +196,19 @@ def test_urdf_unknown_tip_lists_the_frames(tmp_path):
     with pytest.raises(ProblemError, match=r"arm\.tip: 'flange' is not a frame of arm\.urdf; use one of: .*tool"):
         UrdfArm(path, "flange")
     arm = load_arm({"urdf": "arm.urdf", "tip": "tool", "joints": [0.3, 1.2]}, base_dir=tmp_path)
-    assert effective_mass(arm, [0.3, 1.2], [1, 0, 0]) == pytest.approx(effective_mass(SEED, [0.3, 1.2], [1, 0]), rel=1e-9)
+    assert effective_mass(arm, [0.3, 1.2], [1, 0, 0]) == pytest.approx(
+        effective_mass(SEED, [0.3, 1.2], [1, 0]), rel=1e-9
+    )
     with pytest.raises(ProblemError, match=r"normal: \[0\.6, 0\.0, 0\.8\] points partly where the tip can never move"):
         effective_mass(arm, [0.3, 1.2], [0.6, 0, 0.8])
 
 
 # ---- the problem's arm: design and check poses and their masses (arm_masses) ----------------------
 
-SEED_LINKS = [{"mass": 6.97, "inertia": 0.2262, "length": 0.202, "com": 0.0524}, {"mass": 2.76, "inertia": 0.0098, "length": 0.1625, "com": 0.1288}]
+SEED_LINKS = [
+    {"mass": 6.97, "inertia": 0.2262, "length": 0.202, "com": 0.0524},
+    {"mass": 2.76, "inertia": 0.0098, "length": 0.1625, "com": 0.1288},
+]
 #: around the contact pose of problems/rigs/table-4.1.yaml
 RIG_BOX = {"min": [-1.4042, 0.9], "max": [-1.0042, 1.5], "points": 5}
 
@@ -220,7 +242,9 @@ def test_box_design_masses_bound_the_box(box, tangential):
     assert np.all((got.poses >= np.array(box["min"])) & (got.poses <= np.array(box["max"])))
     # the check grid is the product grid, and no mass on it is outside the design's
     np.testing.assert_array_equal(got.check_poses, PoseBox(tuple(box["min"]), tuple(box["max"]), box["points"]).poses())
-    np.testing.assert_array_equal(got.check_masses, effective_mass(SEED, got.check_poses, [1, 0], tangential=tangential))
+    np.testing.assert_array_equal(
+        got.check_masses, effective_mass(SEED, got.check_poses, [1, 0], tangential=tangential)
+    )
     assert got.check_masses.min() >= lo * (1 - 1e-9) and got.check_masses.max() <= hi * (1 + 1e-9)
     # the refined extremes are the box's, between the grid's points too
     inside = np.random.default_rng(11).uniform(box["min"], box["max"], size=(400, 2))
@@ -269,7 +293,10 @@ def test_one_pose_or_a_list_are_the_design_and_check_poses():
 
 
 def test_arm_masses_are_deterministic():
-    first, again = arm_masses(manipulator(RIG_BOX, tangential="held")), arm_masses(manipulator(dict(RIG_BOX), tangential="held"))
+    first, again = (
+        arm_masses(manipulator(RIG_BOX, tangential="held")),
+        arm_masses(manipulator(dict(RIG_BOX), tangential="held")),
+    )
     for name in ("poses", "masses", "check_poses", "check_masses", "normal"):
         assert getattr(first, name).tobytes() == getattr(again, name).tobytes()
 
@@ -279,13 +306,19 @@ def test_urdf_route_gives_the_planar_masses(tmp_path):
     path = planar_urdf(SEED, tmp_path / "arm.urdf")
     for tangential in ("free", "held"):
         planar = arm_masses(manipulator(RIG_BOX, tangential=tangential, normal=[1.0, 0.0]))
-        urdf = arm_masses(manipulator(RIG_BOX, links=None, urdf=path, tip="tool", tangential=tangential, normal=[1.0, 0.0, 0.0]))
+        urdf = arm_masses(
+            manipulator(RIG_BOX, links=None, urdf=path, tip="tool", tangential=tangential, normal=[1.0, 0.0, 0.0])
+        )
         np.testing.assert_array_equal(urdf.check_poses, planar.check_poses)
         np.testing.assert_allclose(urdf.check_masses, planar.check_masses, rtol=1e-9)
         np.testing.assert_allclose(urdf.masses, planar.masses, rtol=1e-9)
         np.testing.assert_allclose(urdf.poses, planar.poses, rtol=0, atol=1e-6)
         np.testing.assert_array_equal(urdf.normal, [1.0, 0.0, 0.0])
-    assert Manipulator.model_validate({"arm": {"urdf": path, "tip": "tool", "joints": [0.3, 1.2]}}).normal == (1.0, 0.0, 0.0)
+    assert Manipulator.model_validate({"arm": {"urdf": path, "tip": "tool", "joints": [0.3, 1.2]}}).normal == (
+        1.0,
+        0.0,
+        0.0,
+    )
 
 
 @pytest.mark.parametrize(
@@ -298,7 +331,10 @@ def test_urdf_route_gives_the_planar_masses(tmp_path):
     ids=["straight", "folded", "box-grid"],
 )
 def test_singular_pose_of_the_problem_is_refused_naming_it(joints, pose):
-    with pytest.raises(SingularPoseError, match=rf"^manipulator\.arm\.joints: pose {pose} rad is singular or nearly so .*; move the pose away"):
+    with pytest.raises(
+        SingularPoseError,
+        match=rf"^manipulator\.arm\.joints: pose {pose} rad is singular or nearly so .*; move the pose away",
+    ):
         arm_masses(manipulator(joints))
     with pytest.raises(SingularPoseError, match=r"^manipulator\.arm\.joints: pose \[0\.2, 0\.001\] rad"):
         pose_masses(manipulator([0.3, 1.2]), [[0.3, 1.2], [0.2, 0.001]])
@@ -307,11 +343,15 @@ def test_singular_pose_of_the_problem_is_refused_naming_it(joints, pose):
 def test_problem_errors_the_physics_finds_name_the_problem_key(tmp_path):
     pytest.importorskip("pinocchio")
     path = planar_urdf(SEED, tmp_path / "arm.urdf")
-    with pytest.raises(ProblemError, match=r"^manipulator\.arm\.joints: pose \[0\.3\] has shape \(1,\); give 2 finite joint angles"):
+    with pytest.raises(
+        ProblemError, match=r"^manipulator\.arm\.joints: pose \[0\.3\] has shape \(1,\); give 2 finite joint angles"
+    ):
         arm_masses(manipulator([0.3], links=None, urdf=path, tip="tool"))
     with pytest.raises(ProblemError, match=r"^manipulator\.arm\.tip: 'flange' is not a frame"):
         arm_masses(manipulator([0.3, 1.2], links=None, urdf=path, tip="flange"))
-    with pytest.raises(ProblemError, match=r"^manipulator\.normal: \[0\.0, 0\.0, 1\.0\] points partly where the tip can never move"):
+    with pytest.raises(
+        ProblemError, match=r"^manipulator\.normal: \[0\.0, 0\.0, 1\.0\] points partly where the tip can never move"
+    ):
         arm_masses(manipulator([0.3, 1.2], links=None, urdf=path, tip="tool", normal=[0, 0, 1]))
     with pytest.raises(ProblemError, match=r"^manipulator\.arm: is not given \(the problem gives a mass\)"):
         arm_masses(Manipulator(mass=5.0))
@@ -329,7 +369,9 @@ def test_shipped_rig_arm_problems(scheme):
     got = arm_masses(one.manipulator)
     # the arm at the rig's pose is the mass problem's 9.7556 kg, free or held
     assert got.masses.tolist() == [pytest.approx(by_mass.manipulator.mass, abs=5e-5)]
-    assert pose_masses(one.manipulator.model_copy(update={"tangential": "free"}), got.poses)[0] == pytest.approx(got.masses[0], rel=1e-9)
+    assert pose_masses(one.manipulator.model_copy(update={"tangential": "free"}), got.poses)[0] == pytest.approx(
+        got.masses[0], rel=1e-9
+    )
     assert one.model_dump(exclude={"name", "manipulator"}) == by_mass.model_dump(exclude={"name", "manipulator"})
     tip = SEED.tip_position(got.poses[0])
     assert tip[0] > 0.2 and 0.5 < got.poses[0][1] < 2.5  # in front of the base, elbow bent

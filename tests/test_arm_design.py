@@ -18,7 +18,7 @@ import pytest
 from synth.criteria.certify import certify
 from synth.criteria.sampled import check_sampled
 from synth.model.arm import arm_masses, pose_masses
-from synth.model.loop import plant_of
+from synth.model.plant import plant_of
 from synth.problem.spec import load_problem, read_yaml
 from synth.synthesis.core import synthesize
 from synth.verdict import continuous_holds
@@ -118,7 +118,9 @@ def test_controller_file_records_the_masses_and_worst_poses(position_pose_law):
     am = arm_masses(prob.manipulator)
     masses = [e["mass"] for e in sec["effective_mass"]]
     assert sec["law_mass"] == "pose" and len(masses) >= len(am.check_masses)
-    assert min(masses) == pytest.approx(float(am.masses.min()), rel=1e-12) and max(masses) == pytest.approx(float(am.masses.max()), rel=1e-12)
+    assert min(masses) == pytest.approx(float(am.masses.min()), rel=1e-12) and max(masses) == pytest.approx(
+        float(am.masses.max()), rel=1e-12
+    )
     poses = [e["pose"] for e in sec["effective_mass"]]
     for key in ("stability", "ratio", "sampled"):
         assert sec["worst_pose"][key] in poses

@@ -38,7 +38,8 @@ def test_controller_file_readable_by_others_under_022(tmp_path, umask):
     from conftest import SEED
 
     import synth
-    from synth.model.loop import Design, plant_of
+    from synth.model.design import Design
+    from synth.model.plant import plant_of
 
     umask(0o022)
     problem = synth.load_problem(SEED)

@@ -27,7 +27,8 @@ from synth.criteria.crossing import CROSSING_MARGIN, crossing_measure, crossing_
 from synth.criteria.passivity import PASSIVE_MARGIN, passivity_measure
 from synth.errors import ProblemError
 from synth.model.cplx import jw
-from synth.model.loop import phase_radius, plant_of, poly_eval, ratio
+from synth.model.loop import phase_radius, poly_eval, ratio
+from synth.model.plant import plant_of
 from synth.synthesis.backends import BACKENDS, cvxpy_scp, load, scipy_de, scp_geometry, scp_structure
 from synth.synthesis.backends._common import responses, structure_rows
 from synth.synthesis.backends.base import SampledSlots, SolveResult
@@ -56,6 +57,7 @@ def backend_results(seed_problem, seed_result):
 
 # ---- the three backends on the seed problem ---------------------------------------------------
 
+
 @pytest.mark.slow
 @pytest.mark.parametrize("name", [b for b in BACKENDS if b != "sampled"])  # "sampled" is for wall_stiffness problems
 def test_backend_design_is_verified_on_a_denser_grid(name, backend_results, seed_problem):
@@ -66,7 +68,13 @@ def test_backend_design_is_verified_on_a_denser_grid(name, backend_results, seed
     check = dense_recheck(seed_problem, design)
     assert check["max_ratio"] <= seed_problem.robustness.max_ratio + TARGET_SLACK
     # the certificate again, five times denser than the synthesis used
-    cert = certify(plant_of(seed_problem), design, w_min=seed_problem.grid.w_min, w_max=seed_problem.grid.w_max, points_per_decade=2000)
+    cert = certify(
+        plant_of(seed_problem),
+        design,
+        w_min=seed_problem.grid.w_min,
+        w_max=seed_problem.grid.w_max,
+        points_per_decade=2000,
+    )
     assert cert.holds, cert.failures()
     assert cert.ratio.max_ratio <= seed_problem.robustness.max_ratio + TARGET_SLACK
     # the reported J is the design's J, by the reference model of conftest
@@ -84,7 +92,9 @@ def test_backends_agree_with_ipopt_within_one_percent(name, backend_results):
 @pytest.mark.slow
 def test_backends_find_the_same_design(backend_results):
     # alpha and tau1 at their lower bounds, tau2 where (3.55) becomes active (about 27.9 ms)
-    x = {k: (r.design.alpha, r.design.sections[0][0][0], r.design.sections[0][1][0]) for k, r in backend_results.items()}
+    x = {
+        k: (r.design.alpha, r.design.sections[0][0][0], r.design.sections[0][1][0]) for k, r in backend_results.items()
+    }
     for name in ("scipy", "cvxpy"):
         np.testing.assert_allclose(x[name], x["ipopt"], rtol=1e-3, err_msg=name)
     assert x["ipopt"][0] == pytest.approx(20.0, rel=1e-9)
@@ -92,7 +102,10 @@ def test_backends_find_the_same_design(backend_results):
 
 
 def test_unknown_backend_is_rejected_with_the_known_names(seed_problem):
-    with pytest.raises(ProblemError, match=r"^backend: is not a known backend \(got 'simplex'\); use one of ipopt, scipy, cvxpy, sampled$"):
+    with pytest.raises(
+        ProblemError,
+        match=r"^backend: is not a known backend \(got 'simplex'\); use one of ipopt, scipy, cvxpy, sampled$",
+    ):
         synthesize(seed_problem, backend="simplex")
     assert isinstance(load("cvxpy"), cvxpy_scp.CvxpyBackend) and isinstance(load("scipy"), scipy_de.ScipyBackend)
 
@@ -116,6 +129,7 @@ def test_cli_passes_the_backend(monkeypatch, tmp_path, backend_results):
 
 
 # ---- the geometry of the cvxpy backend ---------------------------------------------------------
+
 
 def _random_points(rng, n):
     a = (rng.normal(size=n) + 1j * rng.normal(size=n)) * 10 ** rng.uniform(-2, 2, n)
@@ -189,7 +203,9 @@ def test_crossing_set_matches_the_crossing_measure():
     v = (a + beta) / (p + beta)  # (c + delta)/(1 + delta) with c = A/P, delta = beta/P
     meas = crossing_measure(v, CROSSING_MARGIN)
     # the measure is min(Re v, Im v + eps |v|)/|v|, and v the crossing point of c = A/P, delta = beta/P
-    np.testing.assert_allclose(meas, np.minimum(v.real, v.imag + CROSSING_MARGIN * np.abs(v)) / np.abs(v), rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(
+        meas, np.minimum(v.real, v.imag + CROSSING_MARGIN * np.abs(v)) / np.abs(v), rtol=1e-12, atol=1e-15
+    )
     np.testing.assert_allclose(crossing_point(a / p, beta / p), v, rtol=1e-12)
     h, n = scp_geometry.crossing_set(p + beta, a + beta, CROSSING_MARGIN)
     sel = np.abs(meas) > 1e-9
@@ -219,12 +235,16 @@ def test_backends_refuse_the_sampled_loop_constraint():
     problem = load_problem(PROBLEMS / "seed-sampled-1e5.yaml")
     assert problem.runtime.wall_stiffness is not None
     for name in ("scipy", "cvxpy"):
-        with pytest.raises(ProblemError, match=r"^runtime\.wall_stiffness: is a sampled-loop constraint the "
-                                               rf"{name} backend does not impose; use the default backend"):
+        with pytest.raises(
+            ProblemError,
+            match=r"^runtime\.wall_stiffness: is a sampled-loop constraint the "
+            rf"{name} backend does not impose; use the default backend",
+        ):
             synthesize(problem, backend=name)
 
 
 # ---- the iterates of the cvxpy backend ----------------------------------------------------------
+
 
 def _scan_start(ctx):
     grid = grid_of(ctx.problem)
@@ -238,7 +258,9 @@ def _check_iterates(ctx, run, *, from_step: int = 0):
     js = []
     for st in run.steps[from_step:]:
         r = ratio(ctx.plant, ctx.design(np.array(st.x)), run.w_con)
-        assert r.max() <= rho * (1 + 1e-6), f"iterate with ratio {r.max():.9g} > {rho} at {run.w_con[np.argmax(r)]:.5g} rad/s"
+        assert r.max() <= rho * (1 + 1e-6), (
+            f"iterate with ratio {r.max():.9g} > {rho} at {run.w_con[np.argmax(r)]:.5g} rad/s"
+        )
         js.append(ctx.objective_of_x(np.array(st.x)))
     assert np.all(np.diff(js) <= 1e-12 * js[0]), "J went up along the feasible iterates"
     return js
@@ -290,8 +312,11 @@ def test_cvxpy_restores_an_infeasible_start(seed_problem):
 
 # ---- blocks and structure rows for every filter structure ---------------------------------------
 
+
 def _every_structure():
-    """Every structure of the registry with sections: two of a repeated kind, a rational filter of odd order (both kinds)."""
+    """Every structure of the registry with sections: two of a repeated kind, a rational filter of odd order (both
+    kinds).
+    """
     from synth.problem.section_kinds import STRUCTURES as RULES
     from synth.problem.section_kinds import Rational, Repeat
 
@@ -363,7 +388,13 @@ def test_linear_structure_rows_imply_the_exact_ones(filt):
         A, b = scp_structure.structure_linear(rows, x, n_d, reach)
         assert np.all(b >= -1e-12)  # z = 0 is admitted
         lo_t, hi_t = np.maximum(lb - x, -r_theta), np.minimum(ub - x, r_theta)
-        z = np.concatenate([rng.uniform(-cvxpy_scp._R_ZETA, cvxpy_scp._R_ZETA, (20000, n_d)), rng.uniform(lo_t, hi_t, (20000, lb.size)) * free], axis=1)
+        z = np.concatenate(
+            [
+                rng.uniform(-cvxpy_scp._R_ZETA, cvxpy_scp._R_ZETA, (20000, n_d)),
+                rng.uniform(lo_t, hi_t, (20000, lb.size)) * free,
+            ],
+            axis=1,
+        )
         ok = np.all(z @ A.T <= b + 1e-12, axis=1)
         assert ok.sum() > 100
         for zz in z[ok][:2000]:
@@ -388,6 +419,7 @@ def test_cvxpy_solve_returns_the_layouts_section_order():
 
 
 # ---- the scipy backend --------------------------------------------------------------------------
+
 
 @pytest.mark.slow
 def test_scipy_global_search_is_deterministic_and_cached(seed_problem, seed_result):
@@ -417,7 +449,10 @@ def test_a_solve_answers_through_its_result_and_changes_nothing_it_was_given(nam
     assert np.all(out.x >= lb) and np.all(out.x <= ub)
     np.testing.assert_array_equal(x0, x0_before)
     np.testing.assert_array_equal(slots, slots_before)
-    assert ctx.objective_of_x(out.x) < ctx.objective_of_x(x0) or ratio(ctx.plant, ctx.design(x0), grid_of(seed_problem)).max() > 0.99
+    assert (
+        ctx.objective_of_x(out.x) < ctx.objective_of_x(x0)
+        or ratio(ctx.plant, ctx.design(x0), grid_of(seed_problem)).max() > 0.99
+    )
     with pytest.raises(AttributeError):
         ctx.plant = None  # the context is frozen
     with pytest.raises(AttributeError):

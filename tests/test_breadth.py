@@ -18,8 +18,10 @@ from conftest import PROBLEMS, assert_close, run_cli
 
 from synth import load_problem, synthesize
 from synth.criteria.certify import certify, crossings, is_stable
+from synth.model.design import Design
 from synth.model.filters import structure_of
-from synth.model.loop import Design, admittance_polys, filter_polys, frequency_data, plant_of, ratio
+from synth.model.loop import admittance_polys, filter_polys, frequency_data, ratio
+from synth.model.plant import plant_of
 from synth.problem.spec import FilterSpec, Range, read_yaml
 from synth.synthesis.objective import band_of
 
@@ -77,22 +79,28 @@ def test_every_structure_is_stable_minimum_phase_biproper_with_unit_dc_gain(spec
 def test_rational_covers_the_two_section_lead_lag_of_math_md():
     # (1.02 s + 1)(0.001 s + 1) / ((0.0228 s + 1)(0.31 s + 1)) as one rational section of order 2
     filt = structure_of(FilterSpec(structure="rational", order=2))
+
     def pair(ta, tb):
         w = 1 / math.sqrt(ta * tb)
         return math.log(w), math.log((ta + tb) * w / 2)
+
     x = np.array([*pair(1.02, 0.001), *pair(0.0228, 0.31)])
-    (num, den), = filt.numeric_sections(x)
+    ((num, den),) = filt.numeric_sections(x)
     assert_close(num, np.polymul([1.02, 1], [0.001, 1]), rtol=1e-12, what="numerator")
     assert_close(den, np.polymul([0.0228, 1], [0.31, 1]), rtol=1e-12, what="denominator")
 
 
 # ---- higher order on two modes -----------------------------------------------------------------
 
+
 @pytest.fixture(scope="module")
 def two_mode_results():
     base = _dict("two-mode-base.yaml")
     out = {}
-    for key, filt in {"lag": {"structure": "lag", "sections": 1}, "rational": {"structure": "rational", "order": 2}}.items():
+    for key, filt in {
+        "lag": {"structure": "lag", "sections": 1},
+        "rational": {"structure": "rational", "order": 2},
+    }.items():
         d = copy.deepcopy(base)
         d["filter"] = {**filt, "tau": {"min": 0.001, "max": 10.0}}
         out[key] = synthesize(d)
@@ -114,6 +122,7 @@ def test_higher_order_q_beats_the_best_single_lag_on_two_modes(two_mode_results)
 
 # ---- servo gains ---------------------------------------------------------------------------------
 
+
 @pytest.mark.slow
 def test_bounded_servo_gains_stay_within_their_bounds_and_verify():
     d = _dict("seed-fig3-13.yaml")
@@ -133,6 +142,7 @@ def test_fixed_experimental_servo_is_used_as_given():
 
 
 # ---- objectives ----------------------------------------------------------------------------------
+
 
 @pytest.mark.slow
 def test_band_max_objective_is_the_worst_relative_error_on_the_band():
@@ -166,6 +176,7 @@ def test_step_objective_equals_the_time_domain_integral_squared_error():
 
 # ---- uncertainty box -----------------------------------------------------------------------------
 
+
 @pytest.mark.slow
 def test_box_design_holds_on_a_denser_parameter_grid_than_it_was_checked_on():
     res = synthesize(PROBLEMS / "seed-uncertain-base.yaml")
@@ -183,6 +194,7 @@ def test_box_design_holds_on_a_denser_parameter_grid_than_it_was_checked_on():
 
 
 # ---- known phase -----------------------------------------------------------------------------------
+
 
 @pytest.mark.slow
 def test_lab_rig_is_ruled_out_by_355_but_designed_exactly_with_known_phase(tmp_path):
@@ -215,5 +227,7 @@ def test_soft_base_against_stiff_desired_impedance_is_ruled_out_at_low_frequency
     code, out, _ = run_cli("run", path, "--out", tmp_path / "o")
     assert code == 3
     assert "as w -> 0" in out and "1.067" in out
-    r = ratio(plant_of(load_problem(d)), Design.from_alpha(plant_of(load_problem(d)), 20.0, [(0.001, 0.03)]), np.array([1e-6]))
+    r = ratio(
+        plant_of(load_problem(d)), Design.from_alpha(plant_of(load_problem(d)), 20.0, [(0.001, 0.03)]), np.array([1e-6])
+    )
     assert r[0] == pytest.approx(40000.0 / 37500.0, rel=1e-6)

@@ -18,11 +18,14 @@ from conftest import SEED, SEED_FORCE
 from synth.errors import DesignError
 from synth.export.c_code import c_double, c_identifier, c_sources, comment_text, write_c
 from synth.export.runtime import Controller
-from synth.model.loop import Design, plant_of
+from synth.model.design import Design
+from synth.model.plant import plant_of
 from synth.problem.spec import load_problem
 
 GCC = shutil.which("gcc")
-needs_gcc = pytest.mark.skipif(GCC is None, reason="gcc is not installed: the exported C code cannot be compiled and run here")
+needs_gcc = pytest.mark.skipif(
+    GCC is None, reason="gcc is not installed: the exported C code cannot be compiled and run here"
+)
 CFLAGS = ["-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror", "-O2"]
 
 HOSTILE = 'x"; exit(1); //'
@@ -56,12 +59,14 @@ int main(int argc, char **argv)
 
 def _driver(p: str) -> str:
     # atol_ without <stdlib.h>, so the driver needs nothing but stdio
-    helper = ("static long atol_(const char *t)\n"
-              "{\n"
-              "    long v = 0;\n"
-              "    while (*t >= '0' && *t <= '9') v = 10 * v + (*t++ - '0');\n"
-              "    return v;\n"
-              "}\n")
+    helper = (
+        "static long atol_(const char *t)\n"
+        "{\n"
+        "    long v = 0;\n"
+        "    while (*t >= '0' && *t <= '9') v = 10 * v + (*t++ - '0');\n"
+        "    return v;\n"
+        "}\n"
+    )
     text = DRIVER.format(p=p)
     return text.replace("int main(", helper + "\nint main(", 1)
 
@@ -72,9 +77,20 @@ def _controllers():
     force = load_problem(SEED_FORCE)
     fp = plant_of(force)
     return {
-        "seed-tustin": (seed.name, Controller.from_design(sp, Design.from_alpha(sp, 20.0, [(0.001, 0.0278854)]), sample_time=1e-3)),
-        "seed-zoh": (seed.name, Controller.from_design(sp, Design.from_alpha(sp, 20.0, [(0.01, 0.1)]), sample_time=1e-3, method="zoh")),
-        "two-sections": ("two sections", Controller.from_design(sp, Design.lag("position", [(1.02, 0.0228), (0.001, 0.31)], kp=200.0, kd=280.0), sample_time=1e-3)),
+        "seed-tustin": (
+            seed.name,
+            Controller.from_design(sp, Design.from_alpha(sp, 20.0, [(0.001, 0.0278854)]), sample_time=1e-3),
+        ),
+        "seed-zoh": (
+            seed.name,
+            Controller.from_design(sp, Design.from_alpha(sp, 20.0, [(0.01, 0.1)]), sample_time=1e-3, method="zoh"),
+        ),
+        "two-sections": (
+            "two sections",
+            Controller.from_design(
+                sp, Design.lag("position", [(1.02, 0.0228), (0.001, 0.31)], kp=200.0, kd=280.0), sample_time=1e-3
+            ),
+        ),
         "force": (force.name, Controller.from_design(fp, Design.lag("force", [(0.002, 0.05)]), sample_time=5e-4)),
         "no-filter": ("plain", Controller.from_design(sp, Design.from_alpha(sp, 20.0, []), sample_time=1e-3)),
     }
@@ -99,7 +115,9 @@ def _compile_and_run(tmp_path, ctrl, name, inputs, reset_at):
     p = h.stem
     (tmp_path / "driver.c").write_text(_driver(p), encoding="utf-8")
     exe = tmp_path / "driver"
-    build = subprocess.run([GCC, *CFLAGS, "-o", str(exe), str(c), str(tmp_path / "driver.c")], capture_output=True, text=True)
+    build = subprocess.run(
+        [GCC, *CFLAGS, "-o", str(exe), str(c), str(tmp_path / "driver.c")], capture_output=True, text=True
+    )
     assert build.returncode == 0, f"gcc failed:\n{build.stderr}"
     data = tmp_path / "inputs.txt"
     data.write_text("\n".join(" ".join(repr(float(v)) for v in row) for row in inputs) + "\n", encoding="utf-8")
@@ -192,7 +210,17 @@ def test_coefficients_round_trip_and_no_allocation():
     assert f"#define {ident.upper()}_CONTROLLER_SECTIONS {len(ctrl.sos)}" in header
 
 
-@pytest.mark.parametrize("x, text", [(1.0, "1.0"), (1e-05, "1e-05"), (200.0, "200.0"), (-0.1, "-0.1"), (1e16, "1e+16"), (0.1 + 0.2, "0.30000000000000004")])
+@pytest.mark.parametrize(
+    "x, text",
+    [
+        (1.0, "1.0"),
+        (1e-05, "1e-05"),
+        (200.0, "200.0"),
+        (-0.1, "-0.1"),
+        (1e16, "1e+16"),
+        (0.1 + 0.2, "0.30000000000000004"),
+    ],
+)
 def test_c_double_literals(x, text):
     assert c_double(x) == text and float(c_double(x)) == x
 

@@ -54,7 +54,9 @@ def test_bad_input_exit_2_one_line_nothing_written(case, tmp_path):
     assert nothing_written(out)
 
 
-@pytest.mark.parametrize("case", [c for c in BAD_INPUTS if c[0] in ("unknown-key", "band-below-grid", "not-yaml")], ids=lambda c: c[0])
+@pytest.mark.parametrize(
+    "case", [c for c in BAD_INPUTS if c[0] in ("unknown-key", "band-below-grid", "not-yaml")], ids=lambda c: c[0]
+)
 def test_bad_input_default_out_writes_nothing(case, tmp_path, monkeypatch):
     path = tmp_path / "problem.yaml"
     path.write_text(bad_input_text(case), encoding="utf-8")
@@ -72,7 +74,9 @@ def test_missing_problem_file(tmp_path):
     assert nothing_written(tmp_path / "out")
 
 
-@pytest.mark.parametrize("argv", [["run"], ["frobnicate"], ["run", "a.yaml", "--starts", "many"]])  # a bare synth: the usage (test_cli_behaviour)
+@pytest.mark.parametrize(
+    "argv", [["run"], ["frobnicate"], ["run", "a.yaml", "--starts", "many"]]
+)  # a bare synth: the usage (test_cli_behaviour)
 def test_usage_errors_exit_2_one_line(argv):
     code, _, stderr = run_cli(*argv)
     assert code == 2
@@ -90,14 +94,24 @@ def test_bad_input_in_a_real_process(tmp_path):
     if script.exists():
         runs.append([str(script)])
     for cmd in runs:
-        proc = subprocess.run([*cmd, "run", str(path), "--out", str(out)], capture_output=True, text=True, cwd=tmp_path, env=env, timeout=120)
+        proc = subprocess.run(
+            [*cmd, "run", str(path), "--out", str(out)],
+            capture_output=True,
+            text=True,
+            cwd=tmp_path,
+            env=env,
+            timeout=120,
+        )
         assert proc.returncode == 2, proc.stderr
-        assert_one_line_error(proc.stderr, r"base\.scenarios\[0\]\.modes\[0\]\.stiffness: .*greater than 0", r"use a value in that range")
+        assert_one_line_error(
+            proc.stderr, r"base\.scenarios\[0\]\.modes\[0\]\.stiffness: .*greater than 0", r"use a value in that range"
+        )
         assert proc.stdout == ""
         assert nothing_written(out)
 
 
 # ---- the ruled-out problem ------------------------------------------------------------------------
+
 
 def bound_peak(problem, alpha: float, w: np.ndarray) -> float:
     """max over w of gamma |B G_b| (the position scheme's delta/c), from docs/theory.md directly."""
@@ -105,7 +119,9 @@ def bound_peak(problem, alpha: float, w: np.ndarray) -> float:
     s = 1j * w
     gs = alpha * ref.m / ref.md * (ref.bd * s + ref.kd)
     b = 1.0 / (1.0 / gs + 1.0 / (ref.m * s**2))
-    worst = max(np.max(np.abs(b * sum(1.0 / (mb * s**2 + bb * s + kb) for mb, bb, kb in modes))) for modes in ref.scenarios)
+    worst = max(
+        np.max(np.abs(b * sum(1.0 / (mb * s**2 + bb * s + kb) for mb, bb, kb in modes))) for modes in ref.scenarios
+    )
     return ref.gamma * float(worst)
 
 
@@ -140,6 +156,7 @@ def test_ruled_out_problem_exit_3_with_band_and_alpha(tmp_path):
 
 # ---- the seed, end to end ---------------------------------------------------------------------------
 
+
 @pytest.fixture(scope="module")
 def seed_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("seed-cli") / "out"
@@ -151,9 +168,13 @@ def test_seed_run_exit_0(seed_run):
     code, stdout, stderr, out = seed_run
     assert code == 0, stderr
     assert "Traceback" not in stderr
-    assert re.search(r"^status\s+verified: continuous criteria \(stability, no crossing, \(3\.55\), "
-                     r"realisable blocks\); sampled loop at 1 ms holds walls 1e2-2\.5e4 N/m "
-                     r"\(required 1e2-1e3 N/m, up to experiment\.wall_stiffness by default: held\)$", stdout, re.M)
+    assert re.search(
+        r"^status\s+verified: continuous criteria \(stability, no crossing, \(3\.55\), "
+        r"realisable blocks\); sampled loop at 1 ms holds walls 1e2-2\.5e4 N/m "
+        r"\(required 1e2-1e3 N/m, up to experiment\.wall_stiffness by default: held\)$",
+        stdout,
+        re.M,
+    )
     assert re.search(r"^J\s+\S+", stdout, re.M) and re.search(r"^worst \(3\.55\) ratio\s+0\.9\d*", stdout, re.M)
     assert re.search(r"^time\s+[0-9.]+ s$", stdout, re.M)
     assert f"wrote {out / 'controller.json'}" in stdout
@@ -170,7 +191,12 @@ def test_seed_controller_json(seed_run):
     sv = data["servo"]
     assert {"alpha", "kp", "kd"} <= set(sv)
     m, md = problem.manipulator.mass, problem.desired.mass
-    assert_close([sv["kp"], sv["kd"]], [sv["alpha"] * m / md * problem.desired.stiffness, sv["alpha"] * m / md * problem.desired.damping], rtol=1e-12, what="servo of eq. 3.57")
+    assert_close(
+        [sv["kp"], sv["kd"]],
+        [sv["alpha"] * m / md * problem.desired.stiffness, sv["alpha"] * m / md * problem.desired.damping],
+        rtol=1e-12,
+        what="servo of eq. 3.57",
+    )
     assert problem.servo.alpha.min * (1 - 1e-12) <= sv["alpha"] <= problem.servo.alpha.max * (1 + 1e-12)
     f = data["filter"]
     assert {"num", "den", "sections"} <= set(f)
@@ -211,7 +237,13 @@ def test_seed_run_in_a_real_process_is_byte_identical(seed_run, tmp_path):
     """The console entry point in a fresh process: exit 0 and the same bytes as in-process."""
     *_, out = seed_run
     out2 = tmp_path / "out"
-    proc = subprocess.run([sys.executable, "-m", "synth", "run", str(SEED), "--out", str(out2)], capture_output=True, text=True, cwd=tmp_path, timeout=300)
+    proc = subprocess.run(
+        [sys.executable, "-m", "synth", "run", str(SEED), "--out", str(out2)],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+        timeout=300,
+    )
     assert proc.returncode == 0, proc.stderr
     assert "Traceback" not in proc.stderr
     assert (out2 / "controller.json").read_bytes() == (out / "controller.json").read_bytes()
@@ -236,7 +268,9 @@ def test_unwritable_out_dir_exit_2_one_line(tmp_path):
     blocker.write_text("not a folder", encoding="utf-8")
     code, stdout, stderr = run_cli("run", SEED_FORCE, "--out", blocker / "out")
     assert code == 2
-    assert_one_line_error(stderr, r"file\.txt/out/controller\.json: cannot be written", r"choose a writable --out folder")
+    assert_one_line_error(
+        stderr, r"file\.txt/out/controller\.json: cannot be written", r"choose a writable --out folder"
+    )
     assert blocker.read_text(encoding="utf-8") == "not a folder"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["file.txt"]
 
@@ -245,5 +279,7 @@ def test_unwritable_out_dir_exit_2_one_line(tmp_path):
 def test_a_pose_with_a_leading_minus_sign_is_the_value_of_pose(pose):
     from synth.cli import _values_joined, build_parser
 
-    args = build_parser().parse_args(_values_joined(["simulate", "c.json", "--engine", "mujoco", "--pose", pose, "--duration", "1"]))
+    args = build_parser().parse_args(
+        _values_joined(["simulate", "c.json", "--engine", "mujoco", "--pose", pose, "--duration", "1"])
+    )
     assert args.pose == pose and args.duration == 1.0

@@ -25,14 +25,20 @@ from synth.errors import DesignError
 from synth.problem.spec import read_yaml
 from synth.verify import read_controller
 
-MAX_ERROR_LINE = 300     # synth.limits.MAX_ERROR_LINE (checked in test_every_error_line_is_capped)
-MAX_SIM_STEPS = 40_000   # synth.limits.MAX_SIM_STEPS
+MAX_ERROR_LINE = 300  # synth.limits.MAX_ERROR_LINE (checked in test_every_error_line_is_capped)
+MAX_SIM_STEPS = 40_000  # synth.limits.MAX_SIM_STEPS
 
 
 def synth(*args, env=None, timeout=600) -> subprocess.CompletedProcess:
     """``python -m synth ARGS`` in a subprocess."""
-    return subprocess.run([sys.executable, "-m", "synth", *map(str, args)], capture_output=True, text=True, cwd=ROOT,
-                          timeout=timeout, env={**os.environ, "PYTHONPATH": str(ROOT), **(env or {})})
+    return subprocess.run(
+        [sys.executable, "-m", "synth", *map(str, args)],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        timeout=timeout,
+        env={**os.environ, "PYTHONPATH": str(ROOT), **(env or {})},
+    )
 
 
 @pytest.fixture(scope="module")
@@ -54,11 +60,17 @@ def state(tmp_path, monkeypatch):
 
 # ---- output: pipes, usage, -q/-v, notes ---------------------------------------------------------
 
+
 def test_a_closed_output_pipe_ends_quietly(designs):
     """``synth verify FILE | head``: the reader is gone; no "internal error", the status ``ls | head`` gets."""
     for args in (("verify", designs["seed"]), ("verify", designs["seed"], "--json")):
-        proc = subprocess.Popen([sys.executable, "-m", "synth", *map(str, args)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=ROOT,
-                                env={**os.environ, "PYTHONPATH": str(ROOT)})
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "synth", *map(str, args)],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            cwd=ROOT,
+            env={**os.environ, "PYTHONPATH": str(ROOT)},
+        )
         proc.stdout.close()  # the reader closes before a line is written
         err = proc.stderr.read().decode()
         assert proc.wait(timeout=300) == 141, err
@@ -100,7 +112,11 @@ def test_a_note_is_said_once_and_quiet_silences_it(designs, state, tmp_path):
 
     assert export("-q") == [], "--quiet prints no notes"
     first = export()
-    assert len(first) == 1 and first[0].startswith("synth: note: ros2: ") and first[0].endswith("(shown once; -v shows every note on every run)")
+    assert (
+        len(first) == 1
+        and first[0].startswith("synth: note: ros2: ")
+        and first[0].endswith("(shown once; -v shows every note on every run)")
+    )
     assert export() == [], "said once"
     assert export("-v") != [] and export("-v") != []
     assert (state / "notes-shown.json").is_file()
@@ -108,19 +124,31 @@ def test_a_note_is_said_once_and_quiet_silences_it(designs, state, tmp_path):
 
 def test_a_warning_that_asks_for_action_survives_quiet(designs, tmp_path):
     """The seed-force design holds the sampled loop to about 1.07e3 N/m: a 2000 N/m wall is warned of, also with -q."""
-    code, out, err = run_cli("simulate", designs["force"], "--sampled", "--wall-stiffness", "2000", "--duration", "1.2",
-                             "--out", tmp_path / "s", "-q")
+    code, out, err = run_cli(
+        "simulate",
+        designs["force"],
+        "--sampled",
+        "--wall-stiffness",
+        "2000",
+        "--duration",
+        "1.2",
+        "--out",
+        tmp_path / "s",
+        "-q",
+    )
     assert code == 0 and out == ""
-    assert_one_line_error(err.replace("synth: warning:", "synth: error:"),
-                          r"the wall 2000 N/m is outside the walls the controller file "
-                          r"states its sampled loop holds \(\[100, 10\d\d\] N/m\)")
+    assert_one_line_error(
+        err.replace("synth: warning:", "synth: error:"),
+        r"the wall 2000 N/m is outside the walls the controller file "
+        r"states its sampled loop holds \(\[100, 10\d\d\] N/m\)",
+    )
 
 
 def test_the_wall_warning_follows_the_stated_ranges(designs):
     from synth.commands.simulate import wall_warning
 
     data = json.loads(designs["force"].read_text(encoding="utf-8"))
-    (lo, hi), = [(iv["min"], iv["max"]) for iv in data["sampled"]["stable_walls"]]
+    ((lo, hi),) = [(iv["min"], iv["max"]) for iv in data["sampled"]["stable_walls"]]
     assert wall_warning(data, 0.5 * (lo + hi), sampled=True) is None
     assert "outside the walls" in wall_warning(data, 1.01 * hi, sampled=True)
     assert wall_warning(data, 1.01 * hi, sampled=False) is None  # the continuous loop holds every wall
@@ -154,19 +182,31 @@ def test_a_long_value_gives_a_short_error_line(tmp_path):
 
 # ---- verify --problem: the controller's fixed parts ------------------------------------------------
 
+
 def test_verify_refuses_a_problem_with_another_servo(designs):
     """The seed design (kp = 200 N/m) against the lab rig, whose servo is fixed at kp = 25 148 N/m."""
     code, out, err = run_cli("verify", designs["seed"], "--problem", PROBLEMS / "lab-rig.yaml")
     assert code == 2 and out == ""
-    assert_one_line_error(err, r"--problem: does not fit the controller: servo\.kp is fixed at 25148 N/m, the design's kp is 200 N/m")
+    assert_one_line_error(
+        err, r"--problem: does not fit the controller: servo\.kp is fixed at 25148 N/m, the design's kp is 200 N/m"
+    )
 
 
-@pytest.mark.parametrize("change, message", [
-    ({"runtime": {"sample_time": 2e-3}}, r"runtime\.sample_time is 0\.002 s, the controller runs at 0\.001 s"),
-    ({"desired": {"mass": 2.0}}, r"the law differs: desired\.mass is 2 where the design's law has 1"),
-    ({"manipulator": {"mass": 12.0}}, r"the law differs: manipulator\.law_mass is 12 where the design's law has 10"),
-    ({"servo": {"alpha": {"min": 25.0, "max": 30.0}}}, r"servo\.alpha is limited to \[25, 30\], the design's alpha is 20"),
-])
+@pytest.mark.parametrize(
+    "change, message",
+    [
+        ({"runtime": {"sample_time": 2e-3}}, r"runtime\.sample_time is 0\.002 s, the controller runs at 0\.001 s"),
+        ({"desired": {"mass": 2.0}}, r"the law differs: desired\.mass is 2 where the design's law has 1"),
+        (
+            {"manipulator": {"mass": 12.0}},
+            r"the law differs: manipulator\.law_mass is 12 where the design's law has 10",
+        ),
+        (
+            {"servo": {"alpha": {"min": 25.0, "max": 30.0}}},
+            r"servo\.alpha is limited to \[25, 30\], the design's alpha is 20",
+        ),
+    ],
+)
 def test_verify_refuses_a_problem_whose_fixed_parts_differ(designs, tmp_path, change, message):
     raw = read_yaml(SEED)
     for key, value in change.items():
@@ -191,6 +231,7 @@ def test_verify_takes_a_problem_that_fits(designs, tmp_path):
 
 # ---- simulate: q_active, progress, cost, options -------------------------------------------------
 
+
 def test_q_active_is_one_while_q_runs(designs):
     from synth.problem.spec import Experiment
     from synth.simulate.contact import simulate
@@ -200,7 +241,9 @@ def test_q_active_is_one_while_q_runs(designs):
     assert np.all(simulate(problem, design, experiment=short).series["q_active"] == 1), "Q from the start"
     assert np.all(simulate(problem, design, experiment=short, use_q=False).series["q_active"] == 0)
     sampled = simulate(problem, design, experiment=short, sampled=True, q_on_time=1.0).series
-    assert np.all(sampled["q_active"][sampled["t"] < 1.0 - 1e-9] == 0) and np.all(sampled["q_active"][sampled["t"] >= 1.0 + 1e-3] == 1)
+    assert np.all(sampled["q_active"][sampled["t"] < 1.0 - 1e-9] == 0) and np.all(
+        sampled["q_active"][sampled["t"] >= 1.0 + 1e-3] == 1
+    )
 
 
 def test_simulate_reports_its_progress(designs):
@@ -210,7 +253,9 @@ def test_simulate_reports_its_progress(designs):
     problem, design, _ = read_controller(designs["seed"])
     for sampled in (False, True):
         times: list[float] = []
-        simulate(problem, design, experiment=Experiment(duration=1.5, step_time=0.5), sampled=sampled, progress=times.append)
+        simulate(
+            problem, design, experiment=Experiment(duration=1.5, step_time=0.5), sampled=sampled, progress=times.append
+        )
         assert times and max(times) >= 1.4 and min(times) >= 0.0
 
 
@@ -243,7 +288,9 @@ def test_the_step_count_rule_predicts_the_integrator(designs):
         calls: list[float] = []
         simulate(problem, design, experiment=exp, progress=calls.append)
         steps = len(calls) / 12
-        predicted, rate, field = implied_steps(run_setup(problem, design, use_q=True, q_on_time=None, scenario=0, experiment=exp, output_step=1e-3))
+        predicted, rate, field = implied_steps(
+            run_setup(problem, design, use_q=True, q_on_time=None, scenario=0, experiment=exp, output_step=1e-3)
+        )
         assert field == "wall_stiffness" and rate == pytest.approx(math.sqrt(wall / 10.0))
         assert 0.5 < predicted / steps < 2.0, (wall, predicted, steps)
 
@@ -252,8 +299,11 @@ def test_the_step_count_rule_predicts_the_integrator(designs):
 def test_a_wall_too_stiff_to_simulate_is_refused(designs, wall):
     code, out, err = run_cli("simulate", designs["seed"], "--wall-stiffness", wall, "--duration", "2")
     assert code == 2 and out == ""
-    assert_one_line_error(err, rf"--wall-stiffness: {re.escape(f'{float(wall):g}')} N/m makes the 2 s contact test need about .* "
-                               rf"integrator steps .*more than the {MAX_SIM_STEPS} allowed; lower it, or shorten the run")
+    assert_one_line_error(
+        err,
+        rf"--wall-stiffness: {re.escape(f'{float(wall):g}')} N/m makes the 2 s contact test need about .* "
+        rf"integrator steps .*more than the {MAX_SIM_STEPS} allowed; lower it, or shorten the run",
+    )
 
 
 def test_the_api_refuses_the_same_run(designs):
@@ -283,6 +333,7 @@ def test_a_pose_beyond_any_angle_is_refused_as_such(pose, joint):
 
 
 # ---- files that are not regular files ---------------------------------------------------------------
+
 
 @pytest.mark.parametrize("kind", ["fifo", "folder"])
 def test_paths_that_are_not_regular_files_are_refused(designs, tmp_path, kind):
@@ -327,29 +378,50 @@ def test_a_missing_optional_library_names_its_extra(module):
     """Each optional import with the library absent (``sys.modules[name] = None`` blocks it): the one line naming the
     extra."""
     extra, code = _TRIGGERS[module]
-    script = ("import sys\n"
-              f"sys.modules[{module!r}] = None\n"
-              "try:\n"
-              f"    {code}\n"
-              "except Exception as exc:\n"
-              "    print(type(exc).__name__, exc)\n")
-    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, cwd=ROOT, timeout=300,
-                          env={**os.environ, "PYTHONPATH": str(ROOT)})
+    script = (
+        "import sys\n"
+        f"sys.modules[{module!r}] = None\n"
+        "try:\n"
+        f"    {code}\n"
+        "except Exception as exc:\n"
+        "    print(type(exc).__name__, exc)\n"
+    )
+    proc = subprocess.run(
+        [sys.executable, "-c", script],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        timeout=300,
+        env={**os.environ, "PYTHONPATH": str(ROOT)},
+    )
     assert proc.returncode == 0, proc.stderr
     line = proc.stdout.strip()
     assert "\n" not in line and f"pip install 'synth-impedance[{extra}]'" in line, line
     if module not in ("distributed", "dask"):  # the sweep says it as a --workers error
-        assert line == (f"MissingExtra {module} is not installed; install the extra that "
-                        f"provides it: pip install 'synth-impedance[{extra}]'")
+        assert line == (
+            f"MissingExtra {module} is not installed; install the extra that "
+            f"provides it: pip install 'synth-impedance[{extra}]'"
+        )
 
 
 def test_the_cli_names_the_extra_of_a_missing_backend():
-    script = ("import sys\nsys.modules['cvxpy'] = None\nfrom synth.cli import main\n"
-              f"sys.exit(main(['run', {str(SEED)!r}, '--backend', 'cvxpy', '--out', {str(ROOT / '.never-written')!r}]))\n")
-    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, cwd=ROOT, timeout=300,
-                          env={**os.environ, "PYTHONPATH": str(ROOT)})
+    script = (
+        "import sys\nsys.modules['cvxpy'] = None\nfrom synth.cli import main\n"
+        f"sys.exit(main(['run', {str(SEED)!r}, '--backend', 'cvxpy', '--out', {str(ROOT / '.never-written')!r}]))\n"
+    )
+    proc = subprocess.run(
+        [sys.executable, "-c", script],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        timeout=300,
+        env={**os.environ, "PYTHONPATH": str(ROOT)},
+    )
     assert proc.returncode == 2 and proc.stdout == ""
-    assert_one_line_error(proc.stderr, r"cvxpy is not installed; install the extra that provides it: pip install 'synth-impedance\[cvxpy\]'")
+    assert_one_line_error(
+        proc.stderr,
+        r"cvxpy is not installed; install the extra that provides it: pip install 'synth-impedance\[cvxpy\]'",
+    )
     assert not (ROOT / ".never-written").exists()
 
 
@@ -372,11 +444,12 @@ def test_design_error_for_a_problem_without_fixed_parts_is_not_raised_for_its_ow
 
 # ---- the sampled check at its edges -------------------------------------------------------------------
 
+
 def test_a_single_wall_is_held_or_not_never_both(designs):
     """``wall_range: [k, k]``: the summary said "stable against every wall" while the headline said "unstable already
     at k"."""
     from synth.criteria.sampled import check_sampled, decay_rate, runtime_law
-    from synth.model.loop import plant_of
+    from synth.model.plant import plant_of
     from synth.problem.spec import Runtime
 
     problem, design, _ = read_controller(designs["seed"])
@@ -387,7 +460,9 @@ def test_a_single_wall_is_held_or_not_never_both(designs):
         stable = decay_rate(plant, plant.modes[0], law, wall) < -rep.tolerance  # the eigenvalues themselves
         assert stable == (wall == 1e3)
         assert rep.holds_everywhere is stable and (rep.stable_wall_range is not None) is stable
-        assert rep.stable_walls == (((wall, wall),) if stable else ()) and rep.unstable_walls == (() if stable else ((wall, wall),))
+        assert rep.stable_walls == (((wall, wall),) if stable else ()) and rep.unstable_walls == (
+            () if stable else ((wall, wall),)
+        )
 
 
 def test_a_single_required_wall_is_designed_for():
@@ -403,14 +478,17 @@ def test_a_single_required_wall_is_designed_for():
 def test_a_decaying_loop_at_a_tiny_sample_time_is_not_called_unstable(designs):
     """At Ts = 1e-7 s every eigenvalue decays but |z| is within the tolerance of 1: not proven, not unstable."""
     from synth.criteria.sampled import check_sampled
-    from synth.model.loop import plant_of
+    from synth.model.plant import plant_of
     from synth.problem.spec import Runtime
 
     problem, design, _ = read_controller(designs["seed"])
     plant = plant_of(problem)
     rep = check_sampled(plant, design, Runtime(sample_time=1e-7, wall_range=(1e2, 1e3)))
     assert not rep.stable_walls and all(s.worst_sigma < 0 for s in rep.scenarios)
-    assert rep.undecided and "not proven stable against any wall in [100, 1000] N/m: every eigenvalue decays" in rep.summary()
+    assert (
+        rep.undecided
+        and "not proven stable against any wall in [100, 1000] N/m: every eigenvalue decays" in rep.summary()
+    )
     assert "unstable against every wall" not in rep.summary()
     # the same loop at 10 us, where the tolerance (0.01 1/s) is far below the slowest decay (about 0.73 1/s): stable
     assert check_sampled(plant, design, Runtime(sample_time=1e-5, wall_range=(1e2, 1e3))).holds_everywhere

@@ -25,7 +25,14 @@ ROBOT_FILE = ROOT / "examples" / "ros2" / "admittance_controller.yaml"
 
 def synth(*args, cwd=None) -> tuple[int, str, str]:
     """``python -m synth ARGS`` in a subprocess: (exit status, stdout, stderr)."""
-    proc = subprocess.run([sys.executable, "-m", "synth", *map(str, args)], check=False, capture_output=True, text=True, cwd=cwd or ROOT, timeout=900)
+    proc = subprocess.run(
+        [sys.executable, "-m", "synth", *map(str, args)],
+        check=False,
+        capture_output=True,
+        text=True,
+        cwd=cwd or ROOT,
+        timeout=900,
+    )
     return proc.returncode, proc.stdout, proc.stderr
 
 
@@ -63,27 +70,47 @@ def test_run_json_is_the_summary_and_warnings_go_to_stderr(seed_run):
     out, obj, stderr = seed_run
     assert obj["status"] == "verified" and obj["problem"] == "seed-fig3-13"
     assert obj["design"]["scheme"] == "position" and obj["objective"] > 0
-    assert str(out / "controller.json") in obj["files"] and all(map(lambda p: (out / p.split("/")[-1]).exists(), obj["files"]))
+    assert str(out / "controller.json") in obj["files"] and all(
+        map(lambda p: (out / p.split("/")[-1]).exists(), obj["files"])
+    )
     assert warnings(stderr) == obj["warnings"] and obj["notes"] == obj["warnings"]
-    assert not any(line.startswith(ROS2_WARNING) for line in stderr.splitlines()), "no ROS 2 keys given: the file's header says it"
+    assert not any(line.startswith(ROS2_WARNING) for line in stderr.splitlines()), (
+        "no ROS 2 keys given: the file's header says it"
+    )
 
 
 @pytest.mark.slow
 def test_run_text_result_on_stdout_warning_on_stderr(tmp_path):
     code, stdout, stderr = synth("run", ROOT / "problems" / "seed-force.yaml", "--out", tmp_path / "f", "--starts", "1")
     assert code == 0, stderr
-    assert stdout.startswith("status ") and "wrote " in stdout and "warning" not in stdout and "NOT expressible" not in stdout
+    assert (
+        stdout.startswith("status ")
+        and "wrote " in stdout
+        and "warning" not in stdout
+        and "NOT expressible" not in stdout
+    )
     assert warnings(stderr) is not None
 
 
 @pytest.mark.slow
 def test_export_json_and_the_warning_on_stderr(copy, tmp_path):
     code, stdout, stderr = synth(
-        "export", copy / "controller.json", "--format", "json,cpp,ros2", "--out", tmp_path / "x", "--json", "-v", "--ros2-params", ROBOT_FILE
+        "export",
+        copy / "controller.json",
+        "--format",
+        "json,cpp,ros2",
+        "--out",
+        tmp_path / "x",
+        "--json",
+        "-v",
+        "--ros2-params",
+        ROBOT_FILE,
     )
     assert code == 0, stderr
     obj = parsed(stdout, "export")
-    assert obj["status"] == "verified" and obj["ros2"]["expressible"] is False and obj["discrete"]["sample_time"] == 1e-3
+    assert (
+        obj["status"] == "verified" and obj["ros2"]["expressible"] is False and obj["discrete"]["sample_time"] == 1e-3
+    )
     assert sorted(p.split("/")[-1] for p in obj["files"]) == sorted(p.name for p in (tmp_path / "x").iterdir())
     assert len(obj["files"]) == 6
     assert warnings(stderr) == obj["warnings"] and stderr.startswith(ROS2_WARNING)
@@ -142,21 +169,57 @@ def test_report_json(seed_run, tmp_path):
 
 @pytest.mark.slow
 def test_tradeoff_json(tmp_path):
-    code, stdout, stderr = synth("tradeoff", SEED, "--wall-max", "1e3", "--sample-times", "1e-3", "--points", "1", "--out", tmp_path / "t", "--json")
+    code, stdout, stderr = synth(
+        "tradeoff",
+        SEED,
+        "--wall-max",
+        "1e3",
+        "--sample-times",
+        "1e-3",
+        "--points",
+        "1",
+        "--out",
+        tmp_path / "t",
+        "--json",
+    )
     assert code == 0, stderr
     obj = parsed(stdout, "tradeoff")
     assert obj["verified"] == 1 and len(obj["points"]) == 1
     point = obj["points"][0]
-    assert point["status"] == "verified" and point["sample_time"] == 1e-3 and point["wall_max"] == 1e3 and point["objective"] > 0
-    assert point["controller"].startswith(str(tmp_path / "t")) and read_json(Path(point["controller"]))["status"] == "verified"
+    assert (
+        point["status"] == "verified"
+        and point["sample_time"] == 1e-3
+        and point["wall_max"] == 1e3
+        and point["objective"] > 0
+    )
+    assert (
+        point["controller"].startswith(str(tmp_path / "t"))
+        and read_json(Path(point["controller"]))["status"] == "verified"
+    )
 
 
 @pytest.mark.slow
 def test_sweep_json(tmp_path):
-    code, stdout, stderr = synth("sweep", SEED, "--set", "servo.alpha=20:20:1", "--workers", "1", "--starts", "1", "--out", tmp_path / "s", "--json")
+    code, stdout, stderr = synth(
+        "sweep",
+        SEED,
+        "--set",
+        "servo.alpha=20:20:1",
+        "--workers",
+        "1",
+        "--starts",
+        "1",
+        "--out",
+        tmp_path / "s",
+        "--json",
+    )
     assert code == 0, stderr
     obj = parsed(stdout, "sweep")
-    assert obj["points"] == 1 and obj["verified"] == 1 and all((tmp_path / "s" / p.split("/")[-1]).exists() for p in obj["files"])
+    assert (
+        obj["points"] == 1
+        and obj["verified"] == 1
+        and all((tmp_path / "s" / p.split("/")[-1]).exists() for p in obj["files"])
+    )
 
 
 @pytest.mark.slow
@@ -171,9 +234,11 @@ def test_every_command_takes_json_and_quiet():
     from synth.cli import COMMANDS, build_parser
 
     sub = next(a for a in build_parser()._actions if a.dest == "command")
-    assert set(sub.choices) == set(COMMANDS) == {
-        "run", "verify", "export", "simulate", "tradeoff", "report", "reproduce", "sweep", "identify", "examples"
-    }
+    assert (
+        set(sub.choices)
+        == set(COMMANDS)
+        == {"run", "verify", "export", "simulate", "tradeoff", "report", "reproduce", "sweep", "identify", "examples"}
+    )
     for name, parser in sub.choices.items():
         flags = {flag for action in parser._actions for flag in action.option_strings}
         assert {"--json", "--quiet"} <= flags, name

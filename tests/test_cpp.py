@@ -29,11 +29,14 @@ from synth.export.runtime import (
     LIMITED_RATE,
     Controller,
 )
-from synth.model.loop import Design, plant_of
+from synth.model.design import Design
+from synth.model.plant import plant_of
 from synth.problem.spec import load_problem
 
 GCC, GXX = shutil.which("gcc"), shutil.which("g++")
-pytestmark = pytest.mark.skipif(GCC is None or GXX is None, reason="gcc or g++ is not installed: the C++ class cannot be compiled here")
+pytestmark = pytest.mark.skipif(
+    GCC is None or GXX is None, reason="gcc or g++ is not installed: the C++ class cannot be compiled here"
+)
 CFLAGS = ["-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror", "-O2"]
 CXXFLAGS = ["-std=c++17", "-pedantic", "-Wall", "-Wextra", "-Werror", "-O2"]
 SAMPLES = 10_000
@@ -125,15 +128,26 @@ def _inputs(n: int = SAMPLES, seed: int = 3) -> np.ndarray:
     """Contact-like signals with an impact, set-point steps, and NaN, inf, huge and subnormal samples."""
     rng = np.random.default_rng(seed)
     k = np.arange(n)
-    rows = np.column_stack([
-        -5.0 + 20.0 * np.sin(0.004 * k) + 3.0 * rng.standard_normal(n),
-        1e-3 * np.sin(0.01 * k) + 1e-6 * rng.standard_normal(n),
-        1e-2 * np.cos(0.01 * k) + 1e-4 * rng.standard_normal(n),
-        np.where((k // 1500) % 2 == 0, 0.0, 5e-3),
-    ])
+    rows = np.column_stack(
+        [
+            -5.0 + 20.0 * np.sin(0.004 * k) + 3.0 * rng.standard_normal(n),
+            1e-3 * np.sin(0.01 * k) + 1e-6 * rng.standard_normal(n),
+            1e-2 * np.cos(0.01 * k) + 1e-4 * rng.standard_normal(n),
+            np.where((k // 1500) % 2 == 0, 0.0, 5e-3),
+        ]
+    )
     rows[400:420, 0] = -1e3  # an impact: the limits act
-    bad = {1500: (0, math.nan), 3500: (1, math.inf), 5000: (2, -math.inf), 6000: (0, 1e308), 7000: (3, -1e300),
-           7001: (3, 0.0), 8000: (1, 1e308), 8100: (3, math.nan), 9500: (0, 5e-324)}
+    bad = {
+        1500: (0, math.nan),
+        3500: (1, math.inf),
+        5000: (2, -math.inf),
+        6000: (0, 1e308),
+        7000: (3, -1e300),
+        7001: (3, 0.0),
+        8000: (1, 1e308),
+        8100: (3, math.nan),
+        9500: (0, 5e-324),
+    }
     for i, (col, value) in bad.items():
         rows[i, col] = value
     return rows
@@ -152,7 +166,12 @@ def _python(ctrl: Controller, rows: np.ndarray) -> np.ndarray:
 
 def _cpp(exe, folder, rows: np.ndarray) -> tuple[np.ndarray, str]:
     rows.astype("<f8").tofile(folder / "in.bin")
-    run = subprocess.run([str(exe), str(folder / "in.bin"), str(folder / "out.bin"), *map(str, RESETS)], check=False, capture_output=True, text=True)
+    run = subprocess.run(
+        [str(exe), str(folder / "in.bin"), str(folder / "out.bin"), *map(str, RESETS)],
+        check=False,
+        capture_output=True,
+        text=True,
+    )
     assert run.returncode != 4, "update() or reset() allocated memory"
     assert run.returncode != 5, "last_command() differs from the command update() returned"
     assert run.returncode == 0, run.stderr
@@ -163,8 +182,17 @@ def _designs():
     seed, force = load_problem(SEED), load_problem(SEED_FORCE)
     sp, fp = plant_of(seed), plant_of(force)
     return {
-        "position-q-filter-limits": ("seed-fig3-13", Controller.from_design(
-            sp, Design.from_alpha(sp, 20.0, [(0.001, 0.0278854)]), sample_time=1e-3, force_filter=0.05, output_limit=40.0, rate_limit=2.0e4)),
+        "position-q-filter-limits": (
+            "seed-fig3-13",
+            Controller.from_design(
+                sp,
+                Design.from_alpha(sp, 20.0, [(0.001, 0.0278854)]),
+                sample_time=1e-3,
+                force_filter=0.05,
+                output_limit=40.0,
+                rate_limit=2.0e4,
+            ),
+        ),
         "force": (force.name, Controller.from_design(fp, Design.lag("force", [(0.002, 0.05)]), sample_time=5e-4)),
     }
 
@@ -175,8 +203,10 @@ DESIGNS = _designs()
 def _assert_bit_equal(got: np.ndarray, want: np.ndarray) -> None:
     assert got.shape == want.shape == (SAMPLES,)
     differ = np.flatnonzero(got != want)
-    assert differ.size == 0, (f"{differ.size} of {SAMPLES} samples differ, first at "
-                              f"{differ[0]}: C++ {got[differ[0]]}, Python {want[differ[0]]}")
+    assert differ.size == 0, (
+        f"{differ.size} of {SAMPLES} samples differ, first at "
+        f"{differ[0]}: C++ {got[differ[0]]}, Python {want[differ[0]]}"
+    )
 
 
 @pytest.mark.parametrize("which", sorted(DESIGNS))
@@ -237,7 +267,13 @@ def test_not_verified_design_does_not_build_without_the_macro(tmp_path):
     (tmp_path / f"{ident}_controller.hpp").write_text(hpp, encoding="utf-8")
     (tmp_path / f"{ident}_controller.cpp").write_text(cpp, encoding="utf-8")
     assert "Certificate status: NOT VERIFIED" in hpp and "stamped for the test" in cpp
-    plain = subprocess.run([GXX, *CXXFLAGS, "-fsyntax-only", f"{ident}_controller.cpp"], check=False, capture_output=True, text=True, cwd=tmp_path)
+    plain = subprocess.run(
+        [GXX, *CXXFLAGS, "-fsyntax-only", f"{ident}_controller.cpp"],
+        check=False,
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+    )
     assert plain.returncode != 0 and "NOT VERIFIED design" in plain.stderr
     exe = _build(tmp_path, ident, extra=(f"-D{ctrl_macro(name)}_ALLOW_UNVERIFIED",))
     rows = _inputs(seed=4)
@@ -246,14 +282,18 @@ def test_not_verified_design_does_not_build_without_the_macro(tmp_path):
     assert stdout.split()[2] == "0", "the class says verified = false"
 
 
-@pytest.mark.parametrize("name", ['x"; exit(1); //', 'a */ exit(2); /* ??/\n#include <stdlib.h>\\\n"; system("rm -rf /"); //', "class"])
+@pytest.mark.parametrize(
+    "name", ['x"; exit(1); //', 'a */ exit(2); /* ??/\n#include <stdlib.h>\\\n"; system("rm -rf /"); //', "class"]
+)
 def test_hostile_problem_name_gives_valid_harmless_cpp(tmp_path, name):
     _, ctrl = DESIGNS["force"]
     write_c(ctrl, tmp_path, problem_name=name, status="verified")
     _, cpp = write_cpp(tmp_path, problem_name=name, status="verified")
     ident, cls = c_identifier(name), cpp_class_name(name)
     assert re.fullmatch(r"[A-Z][A-Za-z0-9]*Controller", cls)
-    pre = subprocess.run([GXX, "-std=c++17", "-E", "-P", cpp.name], check=False, capture_output=True, text=True, cwd=tmp_path)
+    pre = subprocess.run(
+        [GXX, "-std=c++17", "-E", "-P", cpp.name], check=False, capture_output=True, text=True, cwd=tmp_path
+    )
     assert pre.returncode == 0, pre.stderr
     code = pre.stdout.replace(ident, "IDENT").replace(cls, "CLASS")
     for bad in ("exit", "system", "stdlib", "rm -rf"):

@@ -20,7 +20,8 @@ import pytest
 from synth.criteria.criterion import Criterion, Evidence, NlpSlot, model_responses
 from synth.criteria.registry import added, imposed_criteria, register, required_criteria, unregister
 from synth.model.cplx import Cplx
-from synth.model.loop import frequency_data, plant_of
+from synth.model.loop import frequency_data
+from synth.model.plant import plant_of
 from synth.problem.spec import load_problem
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -71,8 +72,9 @@ class BandCompliance(Criterion):
         peak, at = float(v[k]), float(w[k])
         for i in np.flatnonzero((v[1:-1] >= v[:-2]) & (v[1:-1] >= v[2:])) + 1:
             f = lambda lw: -float(self.profile(plant, ev.design, np.array([np.exp(lw)]))[0])  # noqa: E731
-            r = minimize_scalar(f, bounds=(np.log(w[i - 1]), np.log(w[i + 1])), method="bounded",
-                                options={"xatol": 1e-10})
+            r = minimize_scalar(
+                f, bounds=(np.log(w[i - 1]), np.log(w[i + 1])), method="bounded", options={"xatol": 1e-10}
+            )
             if -r.fun > peak:
                 peak, at = float(-r.fun), float(np.exp(r.x))
         return peak, at
@@ -203,7 +205,7 @@ def test_cplx_rows_match_the_numpy_profile(seed, plain):
     """The NLP row on NumPy numbers: ``|T/G_d|^2/(kappa (1 - margin))^2 - 1`` inside the band, -1 outside."""
     crit = _criterion(seed)
     w = np.array([5.0, 30.0, 90.0, 200.0])
-    (p, s, c, d), = model_responses(plant_of(seed), plain.design, w)
+    ((p, s, c, d),) = model_responses(plant_of(seed), plain.design, w)
 
     class _NumpyCa:
         @staticmethod

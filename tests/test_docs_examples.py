@@ -41,7 +41,11 @@ def _pages() -> list[Path]:
 
 
 def _runnable(page: Path) -> list[tuple[str, str]]:
-    return [(lang, code) for lang, code, skipped in blocks(page.read_text(encoding="utf-8")) if lang in ("sh", "python") and not skipped]
+    return [
+        (lang, code)
+        for lang, code, skipped in blocks(page.read_text(encoding="utf-8"))
+        if lang in ("sh", "python") and not skipped
+    ]
 
 
 PAGES = [p for p in _pages() if _runnable(p)]
@@ -51,7 +55,9 @@ def _tracked_state() -> str | None:
     """``git status`` of the repository (None when it is not a git checkout)."""
     if not (ROOT / ".git").exists() or shutil.which("git") is None:
         return None
-    proc = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=ROOT, capture_output=True, text=True, check=False)
+    proc = subprocess.run(
+        ["git", "status", "--porcelain", "--untracked-files=no"], cwd=ROOT, capture_output=True, text=True, check=False
+    )
     return proc.stdout if proc.returncode == 0 else None
 
 
@@ -59,7 +65,10 @@ def _environment(tmp_path: Path) -> dict:
     """PATH with ``synth`` and ``python`` of this tree first; figures without a display."""
     bin_dir = tmp_path / ".bin"
     bin_dir.mkdir()
-    for name, command in (("synth", f'exec "{sys.executable}" -m synth "$@"'), ("python", f'exec "{sys.executable}" "$@"')):
+    for name, command in (
+        ("synth", f'exec "{sys.executable}" -m synth "$@"'),
+        ("python", f'exec "{sys.executable}" "$@"'),
+    ):
         path = bin_dir / name
         path.write_text(f"#!/bin/sh\n{command}\n")
         path.chmod(0o755)
@@ -77,23 +86,30 @@ def _params():
 
 
 def test_blocks_are_found_and_skips_honoured():
-    text = ("a\n"
-            "\n"
-            "```sh\n"
-            "echo 1\n"
-            "```\n"
-            "\n"
-            "<!-- docs-test: skip -->\n"
-            "```sh\n"
-            "exit 1\n"
-            "```\n"
-            "```python\n"
-            "x = 1\n"
-            "```\n"
-            "```yaml\n"
-            "k: v\n"
-            "```\n")
-    assert blocks(text) == [("sh", "echo 1\n", False), ("sh", "exit 1\n", True), ("python", "x = 1\n", False), ("yaml", "k: v\n", False)]
+    text = (
+        "a\n"
+        "\n"
+        "```sh\n"
+        "echo 1\n"
+        "```\n"
+        "\n"
+        "<!-- docs-test: skip -->\n"
+        "```sh\n"
+        "exit 1\n"
+        "```\n"
+        "```python\n"
+        "x = 1\n"
+        "```\n"
+        "```yaml\n"
+        "k: v\n"
+        "```\n"
+    )
+    assert blocks(text) == [
+        ("sh", "echo 1\n", False),
+        ("sh", "exit 1\n", True),
+        ("python", "x = 1\n", False),
+        ("yaml", "k: v\n", False),
+    ]
     assert ROOT / "README.md" in PAGES, "the README has no runnable example"
 
 
@@ -109,6 +125,8 @@ def test_examples_of_the_page_run_in_a_temporary_folder(page, tmp_path):
         else:
             argv = [sys.executable, "-c", code]
         proc = subprocess.run(argv, cwd=work, env=env, capture_output=True, text=True, timeout=1800, check=False)
-        assert proc.returncode == 0, f"{page.name} block {i + 1} ({lang}) exited {proc.returncode}:\n{code}\n{proc.stderr[-3000:]}"
+        assert proc.returncode == 0, (
+            f"{page.name} block {i + 1} ({lang}) exited {proc.returncode}:\n{code}\n{proc.stderr[-3000:]}"
+        )
     assert _tracked_state() == before, f"{page.name}: its examples changed tracked files of the repository"
     assert any(work.iterdir()), f"{page.name}: its examples wrote nothing in their folder"

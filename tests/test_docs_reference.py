@@ -26,7 +26,9 @@ def _models():
             continue
         seen.append(model)
         for field in model.model_fields.values():
-            queue += [m for m in synth_docs._models_of(field.annotation) if isinstance(m, type) and issubclass(m, BaseModel)]
+            queue += [
+                m for m in synth_docs._models_of(field.annotation) if isinstance(m, type) and issubclass(m, BaseModel)
+            ]
     return seen
 
 

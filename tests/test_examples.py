@@ -72,5 +72,8 @@ def test_the_build_hook_packages_every_shipped_problem(tmp_path):
     cmd.build_lib = str(tmp_path)
     cmd.finalize_options()
     cmd.run()
-    built = {p.relative_to(tmp_path / "synth" / "examples").with_suffix("").as_posix() for p in (tmp_path / "synth" / "examples").rglob("*.yaml")}
+    built = {
+        p.relative_to(tmp_path / "synth" / "examples").with_suffix("").as_posix()
+        for p in (tmp_path / "synth" / "examples").rglob("*.yaml")
+    }
     assert built == _shipped()

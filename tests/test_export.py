@@ -29,9 +29,11 @@ from synth.controller.file import load_controller, validate_controller
 from synth.errors import DesignError
 from synth.export import rediscretise, write_exports
 from synth.export.runtime import Controller
+from synth.model.design import Design
 from synth.model.discretise import check_settings, discretise_design, sos_response, sos_state_space
 from synth.model.law import discrete_law, force_path
-from synth.model.loop import Design, filter_polys, plant_of, prefilter_polys
+from synth.model.loop import filter_polys, prefilter_polys
+from synth.model.plant import plant_of
 from synth.problem.spec import load_problem
 
 TS = 1e-3
@@ -43,7 +45,11 @@ def _designs():
         ("seed-lag", SEED, lambda pl: Design.from_alpha(pl, 20.0, [(0.001, 0.0278854)])),
         ("seed-hand", SEED, lambda pl: Design.from_alpha(pl, 20.0, [(0.01, 0.1)])),
         # docs/theory.md section 7: two sections at alpha = 20
-        ("two-sections", SEED, lambda pl: Design.lag("position", [(1.02, 0.0228), (0.001, 0.31)], kp=200.0, kd=280.0, alpha=20.0)),
+        (
+            "two-sections",
+            SEED,
+            lambda pl: Design.lag("position", [(1.02, 0.0228), (0.001, 0.31)], kp=200.0, kd=280.0, alpha=20.0),
+        ),
         ("no-filter", SEED, lambda pl: Design.from_alpha(pl, 20.0, [])),
         ("force-lag", SEED_FORCE, lambda pl: Design.lag("force", [(0.002, 0.05)])),
     ]
@@ -56,8 +62,23 @@ def _second(w, z):
 DESIGNS = _designs()
 #: second-order filters: a light notch at the base mode, and a rational Q of order 8 with corners up to 324 rad/s
 EXACT_DESIGNS = DESIGNS + [
-    ("notch", SEED, lambda pl: Design("position", 200.0, 280.0, ((_second(50.0, 0.05), _second(50.0, 0.7)),), 20.0, "notch")),
-    ("rational-8", SEED, lambda pl: Design("position", 200.0, 280.0, tuple((_second(10.0 * 3**i, 0.3), _second(12.0 * 3**i, 0.9)) for i in range(4)), 20.0, "rational")),
+    (
+        "notch",
+        SEED,
+        lambda pl: Design("position", 200.0, 280.0, ((_second(50.0, 0.05), _second(50.0, 0.7)),), 20.0, "notch"),
+    ),
+    (
+        "rational-8",
+        SEED,
+        lambda pl: Design(
+            "position",
+            200.0,
+            280.0,
+            tuple((_second(10.0 * 3**i, 0.3), _second(12.0 * 3**i, 0.9)) for i in range(4)),
+            20.0,
+            "rational",
+        ),
+    ),
 ]
 BLOCKS = ("force_path", "filter", "prefilter")
 
@@ -98,7 +119,9 @@ def test_tustin_block_matches_continuous_to_a_tenth_of_nyquist(case_id, block):
     err = np.abs(hd / hc - 1.0)
     tol = 1e-3 + (w * TS) ** 2 / 8
     worst = int(np.argmax(err / tol))
-    assert np.all(err <= tol), f"{block}: |B(z)/B(jw) - 1| = {err[worst]:.3e} > {tol[worst]:.3e} at {w[worst]:.4g} rad/s"
+    assert np.all(err <= tol), (
+        f"{block}: |B(z)/B(jw) - 1| = {err[worst]:.3e} > {tol[worst]:.3e} at {w[worst]:.4g} rad/s"
+    )
 
 
 @pytest.mark.parametrize("prewarp", [None, 5.0, 300.0])
@@ -192,7 +215,13 @@ def test_sections_are_the_law_the_sampled_check_analyses(case_id, method):
     num, den = num[:size], den[:size]  # sections are written in z^-1; trailing zeros beyond the order
     np.testing.assert_array_equal(np.asarray(law.sos)[:, 3], 1.0)
     assert_close(den, law.den, rtol=0.0, atol=1e-12 * np.max(np.abs(law.den)), what="denominator")
-    assert_close(num, np.concatenate([np.zeros(size - law.num.size), law.num]), rtol=0.0, atol=1e-12 * np.max(np.abs(law.num)), what="numerator")
+    assert_close(
+        num,
+        np.concatenate([np.zeros(size - law.num.size), law.num]),
+        rtol=0.0,
+        atol=1e-12 * np.max(np.abs(law.num)),
+        what="numerator",
+    )
 
 
 @pytest.mark.parametrize("block", BLOCKS)
@@ -228,8 +257,13 @@ def test_gain_block_and_cascade_of_nothing():
 @pytest.mark.parametrize(
     "ts, method, prewarp, pattern",
     [
-        (1e-3, "tustin", 4000.0, r"prewarp frequency 4000 rad/s is not between 0 and the Nyquist "
-                                 r"frequency 3141\.59 rad/s.*give a lower prewarp"),
+        (
+            1e-3,
+            "tustin",
+            4000.0,
+            r"prewarp frequency 4000 rad/s is not between 0 and the Nyquist "
+            r"frequency 3141\.59 rad/s.*give a lower prewarp",
+        ),
         (-1e-3, "tustin", None, r"sample time -0\.001 s is not a positive number"),
         (1e-3, "euler", None, r"discretisation method 'euler' is unknown; use tustin or zoh"),
     ],
@@ -249,6 +283,7 @@ def test_default_prewarp_above_nyquist_falls_back_to_plain_tustin_and_an_explici
 
 # ---- controller.json: the discrete section and the schema ----------------------------------------
 
+
 @pytest.fixture(scope="module")
 def seed_json(tmp_path_factory, seed_result):
     path = seed_result.to_json(tmp_path_factory.mktemp("seed") / "controller.json")
@@ -263,7 +298,14 @@ def test_written_controller_json_validates_and_has_the_discrete_law(seed_json, s
     assert (disc["sample_time"], disc["method"], disc["delay_samples"]) == (rt.sample_time, rt.method, rt.delay_samples)
     assert disc["prewarp"] == seed_plant.first_mode
     assert disc["servo"]["velocity"] == "measured"
-    law = discrete_law(seed_plant, seed_result.design, sample_time=rt.sample_time, delay_samples=rt.delay_samples, method=rt.method, prewarp=rt.prewarp)
+    law = discrete_law(
+        seed_plant,
+        seed_result.design,
+        sample_time=rt.sample_time,
+        delay_samples=rt.delay_samples,
+        method=rt.method,
+        prewarp=rt.prewarp,
+    )
     assert disc["force_path"]["num"] == law.num.tolist() and disc["force_path"]["den"] == law.den.tolist()
     assert disc["force_path"]["sos"] == law.sos.tolist()
     assert (disc["servo"]["kp"], disc["servo"]["kd"]) == (law.kp, law.kd)
@@ -304,24 +346,34 @@ def test_design_read_back_gives_identical_blocks(seed_json, seed_result):
     cf = load_controller(seed_json)
     assert cf.design is not None and cf.status == "verified"
     again, notes = rediscretise(cf)
-    assert again["discrete"] == read_json(seed_json)["discrete"], "export from the file must reproduce run's numbers exactly"
+    assert again["discrete"] == read_json(seed_json)["discrete"], (
+        "export from the file must reproduce run's numbers exactly"
+    )
     assert notes == []
 
 
 # ---- the command line ---------------------------------------------------------------------------
+
 
 def test_export_command_writes_every_format(seed_json, tmp_path):
     out = tmp_path / "out"
     code, stdout, stderr = run_cli("export", seed_json, "--out", out, "-v")
     assert code == 0, stderr
     names = sorted(p.name for p in out.iterdir())
-    assert names == ["controller.json", "seed_fig3_13_controller.c", "seed_fig3_13_controller.h", "seed_fig3_13_ros2.yaml"]
+    assert names == [
+        "controller.json",
+        "seed_fig3_13_controller.c",
+        "seed_fig3_13_controller.h",
+        "seed_fig3_13_ros2.yaml",
+    ]
     data = read_json(out / "controller.json")
     validate_controller(data)
     for row in data["discrete"]["force_path"]["sos"]:
         assert "[" + ", ".join(f"{v: .17g}" for v in row) + "]" in stdout
-    assert stderr == "", ("the seed-law ROS 2 file says in its header that the stock "
-                          "controller does not run it; the run does not repeat it")
+    assert stderr == "", (
+        "the seed-law ROS 2 file says in its header that the stock "
+        "controller does not run it; the run does not repeat it"
+    )
     for p in out.iterdir():
         assert f"wrote {p}" in stdout
 
@@ -415,7 +467,9 @@ def test_run_set_at_a_slow_sample_time_is_the_certified_plain_tustin_law(seed_re
     raw["runtime"]["sample_time"] = 0.1  # base mode 50 rad/s above the Nyquist frequency 31.4 rad/s
     problem = load_problem(raw)
     d = seed_result.design
-    res = Result(problem, d, seed_result.objective, assess(problem, d, certificate=seed_result.certificate), seed_result.bound)
+    res = Result(
+        problem, d, seed_result.objective, assess(problem, d, certificate=seed_result.certificate), seed_result.bound
+    )
     lines = write_run_set(res, tmp_path)
     assert not any("prewarp" in ln for ln in lines), lines
     disc = read_json(tmp_path / "controller.json")["discrete"]

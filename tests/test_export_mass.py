@@ -30,13 +30,16 @@ from synth.errors import DesignError
 from synth.export import write_exports
 from synth.export.c_code import write_c
 from synth.export.runtime import MASS_INVALID, MASS_OUT_OF_RANGE, Controller
+from synth.model.design import Design
 from synth.model.law import discrete_law, force_path, mass_free_law, mass_free_parts, runtime_law
-from synth.model.loop import Design, plant_of
+from synth.model.plant import plant_of
 from synth.model.sections import sos_response, tustin_gain
 from synth.problem.spec import load_problem, read_yaml
 
 GCC = shutil.which("gcc")
-needs_gcc = pytest.mark.skipif(GCC is None, reason="gcc is not installed: the exported C code cannot be compiled and run here")
+needs_gcc = pytest.mark.skipif(
+    GCC is None, reason="gcc is not installed: the exported C code cannot be compiled and run here"
+)
 CFLAGS = ["-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror", "-O2"]
 RANGE = (1.5, 20.0)
 MASSES = (2.0, 5.6, 14.0)
@@ -55,7 +58,10 @@ def _cases():
     return {
         "position": (seed, lambda p: Design.from_alpha(p, 20.0, [(0.001, 0.0278854)])),
         "force": (force, lambda p: Design.lag("force", [(0.002, 0.05)])),
-        "sampled-filtered": (sampled, lambda p: Design.lag("position", [(1.02, 0.0228), (0.001, 0.31)], kp=200.0, kd=280.0)),
+        "sampled-filtered": (
+            sampled,
+            lambda p: Design.lag("position", [(1.02, 0.0228), (0.001, 0.31)], kp=200.0, kd=280.0),
+        ),
     }
 
 
@@ -66,7 +72,15 @@ def _at_mass(plant, design, m):
     """The plant and design of the law built for the fixed mass ``m`` [kg] (servo gains in proportion, as ``kp = m
     kp_a``)."""
     r = m / plant.m
-    return replace(plant, m=m), Design(design.scheme, design.kp * r, design.kd * r, design.sections, design.alpha, design.structure, described=design.described)
+    return replace(plant, m=m), Design(
+        design.scheme,
+        design.kp * r,
+        design.kd * r,
+        design.sections,
+        design.alpha,
+        design.structure,
+        described=design.described,
+    )
 
 
 def _case(name):
@@ -82,6 +96,7 @@ def _rel(a, b) -> float:
 
 
 # ---- the law is affine in its mass ----------------------------------------------------------------
+
 
 @pytest.mark.parametrize("method", ["tustin", "zoh"])
 @pytest.mark.parametrize("name", list(CASES))
@@ -159,11 +174,14 @@ def test_the_fixed_mass_blocks_are_unchanged_and_the_switch_is_off_by_default():
 @pytest.mark.parametrize("bad", [(0.0, 5.0), (12.0, 20.0), (1.0, math.inf), (5.0, 2.0), (math.nan, 12.0)])
 def test_a_mass_range_that_cannot_hold_the_nominal_mass_is_refused(bad):
     problem, plant, design = _case("position")
-    with pytest.raises(DesignError, match=r"mass range .* kg is not two positive finite masses around the law's mass 10.0 kg"):
+    with pytest.raises(
+        DesignError, match=r"mass range .* kg is not two positive finite masses around the law's mass 10.0 kg"
+    ):
         discrete_for(problem, design, mass_input=True, mass_range=bad)
 
 
 # ---- the Python runtime ---------------------------------------------------------------------------
+
 
 def _inputs(n: int = SAMPLES, seed: int = 7) -> np.ndarray:
     """Contact-like signals: a pressing force with noise and an impact, small motions, a set-point step."""
@@ -193,7 +211,15 @@ def _fixed(problem, plant, design, m) -> Controller:
     p, d = _at_mass(plant, design, m)
     rt = problem.runtime
     ff = None if rt.force_filter is None else rt.force_filter.coefficient
-    return Controller.from_design(p, d, sample_time=rt.sample_time, method=rt.method, prewarp=rt.prewarp, delay_samples=rt.delay_samples, force_filter=ff)
+    return Controller.from_design(
+        p,
+        d,
+        sample_time=rt.sample_time,
+        method=rt.method,
+        prewarp=rt.prewarp,
+        delay_samples=rt.delay_samples,
+        force_filter=ff,
+    )
 
 
 #: max |F_mass_input - F_fixed| / max |F_fixed| over the record: the two realisations' rounding (see the sections test)
@@ -213,7 +239,15 @@ def test_python_step_with_the_mass_is_the_law_built_for_that_mass(name):
         assert ctrl.mass == m and ctrl.mass_flag == 0
     ctrl.reset()
     nominal = ctrl.run(*rows.T, mass=[plant.m] * SAMPLES)
-    assert _rel(nominal, Controller.from_dict({**data, "discrete": {k: v for k, v in data["discrete"].items() if k != "mass_input"}}).run(*rows.T)) <= AGREE[name]
+    assert (
+        _rel(
+            nominal,
+            Controller.from_dict(
+                {**data, "discrete": {k: v for k, v in data["discrete"].items() if k != "mass_input"}}
+            ).run(*rows.T),
+        )
+        <= AGREE[name]
+    )
 
 
 def _bad_masses(nominal: float, n: int = SAMPLES) -> tuple[np.ndarray, np.ndarray]:
@@ -224,7 +258,17 @@ def _bad_masses(nominal: float, n: int = SAMPLES) -> tuple[np.ndarray, np.ndarra
     """
     k = np.arange(n)
     given = 7.0 + 5.0 * np.sin(0.003 * k)
-    bad = {0: math.nan, 100: -3.0, 101: 0.0, 250: math.inf, 400: -math.inf, 500: RANGE[1] * 1.001, 501: RANGE[0] * 0.999, 700: 1e300, 701: 5e-324}
+    bad = {
+        0: math.nan,
+        100: -3.0,
+        101: 0.0,
+        250: math.inf,
+        400: -math.inf,
+        500: RANGE[1] * 1.001,
+        501: RANGE[0] * 0.999,
+        700: 1e300,
+        701: 5e-324,
+    }
     used = given.copy()
     for i, value in bad.items():
         given[i] = value
@@ -247,14 +291,22 @@ def test_a_mass_that_cannot_be_used_changes_nothing_but_the_flag(name):
     want = ctrl.run(*rows.T, mass=list(used))
     assert out == want, "a refused mass changed the command"
     assert ctrl.fault == 0 and all(math.isfinite(u) for u in out)
-    assert set(flags[:500]) == {MASS_INVALID} and set(flags[500:]) == {MASS_INVALID | MASS_OUT_OF_RANGE}, "the flag says which readings were refused, until reset"
+    assert set(flags[:500]) == {MASS_INVALID} and set(flags[500:]) == {MASS_INVALID | MASS_OUT_OF_RANGE}, (
+        "the flag says which readings were refused, until reset"
+    )
 
 
 def test_from_design_with_a_mass_range_is_the_runtime_of_the_file():
     data, problem, plant, design = _data("force")
     built = Controller.from_design(plant, design, sample_time=problem.runtime.sample_time, mass_range=RANGE)
     read = Controller.from_dict(data)
-    assert (built.sos, built.kp, built.kd, built.nominal_mass, built.mass_range) == (read.sos, read.kp, read.kd, read.nominal_mass, read.mass_range)
+    assert (built.sos, built.kp, built.kd, built.nominal_mass, built.mass_range) == (
+        read.sos,
+        read.kp,
+        read.kd,
+        read.nominal_mass,
+        read.mass_range,
+    )
     assert built.kp == plant.kd / plant.md and built.mass == plant.m
 
 
@@ -266,7 +318,9 @@ def test_the_mass_is_required_by_a_law_that_takes_it_and_refused_by_one_that_doe
         free.step(1.0, 0.0, 0.0)
     with pytest.raises(DesignError, match="is built for a fixed mass; it takes no mass"):
         fixed.step(1.0, 0.0, 0.0, mass=10.0)
-    with pytest.raises(DesignError, match=r"nominal_mass = 30.0 kg is not a positive finite mass inside mass_range \[1.5, 20.0\] kg"):
+    with pytest.raises(
+        DesignError, match=r"nominal_mass = 30.0 kg is not a positive finite mass inside mass_range \[1.5, 20.0\] kg"
+    ):
         Controller(free.sos, free.kp, free.kd, sample_time=1e-3, nominal_mass=30.0, mass_range=RANGE)
     with pytest.raises(DesignError, match="give both, a mass"):
         Controller(free.sos, free.kp, free.kd, sample_time=1e-3, nominal_mass=10.0)
@@ -306,12 +360,22 @@ def _run_c(tmp_path, ctrl, rows, masses, tag):
     folder.mkdir()
     h, c = write_c(ctrl, folder, problem_name=tag, status="verified", settings="test")
     free = ctrl.mass_range is not None
-    flag = "{ double f = (double)c.mass_flag; fwrite(&f, sizeof f, 1, out); fwrite(&c.mass, sizeof c.mass, 1, out); }" if free else ""
-    (folder / "driver.c").write_text(DRIVER.format(p=h.stem, mass=", row[4]" if free else "", flag=flag), encoding="utf-8")
-    build = subprocess.run([GCC, *CFLAGS, "-o", str(folder / "driver"), str(c), str(folder / "driver.c")], capture_output=True, text=True)
+    flag = (
+        "{ double f = (double)c.mass_flag; fwrite(&f, sizeof f, 1, out); fwrite(&c.mass, sizeof c.mass, 1, out); }"
+        if free
+        else ""
+    )
+    (folder / "driver.c").write_text(
+        DRIVER.format(p=h.stem, mass=", row[4]" if free else "", flag=flag), encoding="utf-8"
+    )
+    build = subprocess.run(
+        [GCC, *CFLAGS, "-o", str(folder / "driver"), str(c), str(folder / "driver.c")], capture_output=True, text=True
+    )
     assert build.returncode == 0, build.stderr
     np.column_stack([rows, masses]).astype("<f8").tofile(folder / "in.bin")
-    run = subprocess.run([str(folder / "driver"), str(folder / "in.bin"), str(folder / "out.bin")], capture_output=True, text=True)
+    run = subprocess.run(
+        [str(folder / "driver"), str(folder / "in.bin"), str(folder / "out.bin")], capture_output=True, text=True
+    )
     assert run.returncode == 0, run.stderr
     got = np.fromfile(folder / "out.bin", dtype="<f8")
     return got.reshape(-1, 3) if free else got
@@ -324,17 +388,23 @@ def test_c_step_with_the_mass_is_the_c_step_of_the_law_built_for_that_mass(tmp_p
     rows = _inputs()
     for m in (5.6, 14.0):
         got = _run_c(tmp_path, Controller.from_dict(data), rows, np.full(SAMPLES, m), f"free_{m:g}".replace(".", "_"))
-        want = _run_c(tmp_path, _fixed(problem, plant, design, m), rows, np.zeros(SAMPLES), f"fixed_{m:g}".replace(".", "_"))
+        want = _run_c(
+            tmp_path, _fixed(problem, plant, design, m), rows, np.zeros(SAMPLES), f"fixed_{m:g}".replace(".", "_")
+        )
         assert _rel(got[:, 0], want) <= AGREE[name], f"m = {m}: {_rel(got[:, 0], want):.2e}"
         assert np.all(got[:, 1] == 0) and np.all(got[:, 2] == m)
 
 
 @needs_gcc
-@pytest.mark.parametrize(("name", "limits"), [
-    ("position", {}),
-    ("position", {"output_limit": 40.0, "rate_limit": 2.0e4, "force_filter": {"coefficient": 0.05}}),
-    ("force", {}),
-], ids=["position", "position-limits-and-filter", "force"])
+@pytest.mark.parametrize(
+    ("name", "limits"),
+    [
+        ("position", {}),
+        ("position", {"output_limit": 40.0, "rate_limit": 2.0e4, "force_filter": {"coefficient": 0.05}}),
+        ("force", {}),
+    ],
+    ids=["position", "position-limits-and-filter", "force"],
+)
 def test_c_and_python_refuse_the_same_masses_bit_for_bit(tmp_path, name, limits):
     data, *_ = _data(name, **limits)
     ctrl = Controller.from_dict(data)
@@ -356,11 +426,14 @@ def test_c_and_python_refuse_the_same_masses_bit_for_bit(tmp_path, name, limits)
 
 # ---- the export set, ROS 2 and the schema ---------------------------------------------------------
 
+
 @pytest.fixture(scope="module")
 def mass_file(seed_result):
     """The seed's controller.json with its law per unit mass, as written when the law's mass is an input."""
     data = seed_result.to_dict()
-    data["discrete"] = discrete_section(discrete_for(seed_result.problem, seed_result.design, mass_input=True, mass_range=RANGE))
+    data["discrete"] = discrete_section(
+        discrete_for(seed_result.problem, seed_result.design, mass_input=True, mass_range=RANGE)
+    )
     return data
 
 
@@ -425,7 +498,10 @@ int main(int argc, char **argv)
 """
 
 
-@pytest.mark.skipif(GCC is None or shutil.which("g++") is None, reason="gcc or g++ is not installed: the C++ class cannot be compiled here")
+@pytest.mark.skipif(
+    GCC is None or shutil.which("g++") is None,
+    reason="gcc or g++ is not installed: the C++ class cannot be compiled here",
+)
 def test_the_cpp_class_takes_the_mass_and_equals_python_bit_for_bit(mass_file, tmp_path):
     from synth.export.cpp_code import cpp_class_name
 
@@ -433,14 +509,21 @@ def test_the_cpp_class_takes_the_mass_and_equals_python_bit_for_bit(mass_file, t
     p = "seed_fig3_13_controller"
     (tmp_path / "driver.cpp").write_text(CXX_DRIVER.format(p=p, cls=cpp_class_name("seed-fig3-13")), encoding="utf-8")
     cxx = ["g++", "-std=c++17", "-pedantic", "-Wall", "-Wextra", "-Werror", "-O2"]
-    steps = [[GCC, *CFLAGS, "-c", f"{p}.c", "-o", "c.o"], [*cxx, "-c", f"{p}.cpp", "-o", "cpp.o"], [*cxx, "-c", "driver.cpp", "-o", "driver.o"], ["g++", "-o", "driver", "c.o", "cpp.o", "driver.o"]]
+    steps = [
+        [GCC, *CFLAGS, "-c", f"{p}.c", "-o", "c.o"],
+        [*cxx, "-c", f"{p}.cpp", "-o", "cpp.o"],
+        [*cxx, "-c", "driver.cpp", "-o", "driver.o"],
+        ["g++", "-o", "driver", "c.o", "cpp.o", "driver.o"],
+    ]
     for cmd in steps:
         build = subprocess.run(cmd, capture_output=True, text=True, cwd=tmp_path)
         assert build.returncode == 0, f"{' '.join(cmd)}:\n{build.stderr}"
     rows = _inputs()
     given, _ = _bad_masses(10.0)
     np.column_stack([rows, given]).astype("<f8").tofile(tmp_path / "in.bin")
-    run = subprocess.run([str(tmp_path / "driver"), str(tmp_path / "in.bin"), str(tmp_path / "out.bin")], capture_output=True, text=True)
+    run = subprocess.run(
+        [str(tmp_path / "driver"), str(tmp_path / "in.bin"), str(tmp_path / "out.bin")], capture_output=True, text=True
+    )
     assert run.returncode == 0, run.stderr
     got = np.fromfile(tmp_path / "out.bin", dtype="<f8").reshape(-1, 3)
     ctrl = Controller.from_dict(mass_file)

@@ -69,6 +69,7 @@ def _write(path: Path, data: dict) -> Path:
 
 # ---- 12.1 export and verify cannot lie --------------------------------------------------------------
 
+
 def _rhp_zero_in_q(data: dict) -> dict:
     """The seed file with a right-half-plane zero put in Q, still claiming 'verified'."""
     num, den = [-0.001, 1.0], [0.0278854, 1.0]
@@ -103,8 +104,14 @@ def test_forced_export_stamps_every_file_not_verified(folder, tmp_path):
         assert "Certificate status: verified" not in text and "status verified" not in text, name
     c = out / "seed_fig3_13_controller.c"
     build = subprocess.run([GCC, "-std=c99", "-c", "-o", str(tmp_path / "x.o"), str(c)], capture_output=True, text=True)
-    assert build.returncode != 0 and "NOT VERIFIED" in build.stderr, "an unverified controller must not build by accident"
-    build = subprocess.run([GCC, "-std=c99", "-DSEED_FIG3_13_CONTROLLER_ALLOW_UNVERIFIED", "-c", "-o", str(tmp_path / "x.o"), str(c)], capture_output=True, text=True)
+    assert build.returncode != 0 and "NOT VERIFIED" in build.stderr, (
+        "an unverified controller must not build by accident"
+    )
+    build = subprocess.run(
+        [GCC, "-std=c99", "-DSEED_FIG3_13_CONTROLLER_ALLOW_UNVERIFIED", "-c", "-o", str(tmp_path / "x.o"), str(c)],
+        capture_output=True,
+        text=True,
+    )
     assert build.returncode == 0, build.stderr
 
 
@@ -144,7 +151,9 @@ def test_verify_accepts_rounding_in_the_discrete_section(folder):
     data["discrete"]["force_path"]["sos"][0][0] *= 1.0 + 1e-13
     code, out, err = run_cli("verify", _write(folder / "controller.json", data))
     assert "diagnosis: discrete" not in out
-    assert code == 0, out + err  # rounding is not a difference, and the set is whole: the manifest lists the other files
+    assert code == 0, (
+        out + err
+    )  # rounding is not a difference, and the set is whole: the manifest lists the other files
     assert check_export_set(folder / "controller.json") == []
 
 
@@ -175,7 +184,9 @@ def test_verify_validates_the_file_against_the_shipped_schema(folder):
     path = _write(folder / "controller.json", data)
     code, out, err = run_cli("verify", path)
     assert code == 2 and out == ""
-    assert_one_line_error(err, r"controller\.json discrete/force_filter/coefficient: 2\.0 is greater than the maximum of 1")
+    assert_one_line_error(
+        err, r"controller\.json discrete/force_filter/coefficient: 2\.0 is greater than the maximum of 1"
+    )
     from synth.export.runtime import Controller
 
     with pytest.raises(DesignError, match=r"discrete/force_filter/coefficient"):
@@ -183,6 +194,7 @@ def test_verify_validates_the_file_against_the_shipped_schema(folder):
 
 
 # ---- 12.2 the export set as one unit ------------------------------------------------------------------
+
 
 def test_manifest_lists_every_file_with_its_sha256(folder):
     import hashlib
@@ -198,7 +210,10 @@ def test_manifest_lists_every_file_with_its_sha256(folder):
     assert code == 0 and "export set          whole: every file of the manifest beside it" in out
     (folder / "seed_fig3_13_controller.c").write_text("/* edited */\n", encoding="utf-8")
     code, out, _ = run_cli("verify", folder / "controller.json")
-    assert code == 3 and "diagnosis: export set: seed_fig3_13_controller.c is not the file written with controller.json" in out
+    assert (
+        code == 3
+        and "diagnosis: export set: seed_fig3_13_controller.c is not the file written with controller.json" in out
+    )
 
 
 def test_a_controller_file_alone_verifies_and_a_partial_set_does_not(folder, tmp_path):
@@ -227,7 +242,12 @@ def test_a_set_of_another_name_or_fewer_formats_replaces_the_earlier_one(folder,
     src = _write(tmp_path / "renamed.json", data)
     code, out, err = run_cli("export", src, "--out", folder)
     assert code == 0, err
-    assert sorted(p.name for p in folder.iterdir()) == ["controller.json", "renamed_arm_controller.c", "renamed_arm_controller.h", "renamed_arm_ros2.yaml"]
+    assert sorted(p.name for p in folder.iterdir()) == [
+        "controller.json",
+        "renamed_arm_controller.c",
+        "renamed_arm_controller.h",
+        "renamed_arm_ros2.yaml",
+    ]
     assert mixed(folder) == [] and check_export_set(folder / "controller.json") == []
     code, out, err = run_cli("export", folder / "controller.json", "--format", "json")
     assert code == 0, err
@@ -251,7 +271,13 @@ def test_a_write_that_fails_half_way_is_an_error_and_leaves_the_earlier_set(fold
     src = _write(tmp_path / "other.json", data)
     sizes = sorted(len(b) for b in before.values())
     limit = (sizes[-2] + sizes[-1]) // 2  # the runtime files fit, controller.json (written last) does not
-    proc = subprocess.run([sys.executable, "-m", "synth", "export", str(src), "--out", str(folder)], capture_output=True, text=True, preexec_fn=_limited(limit), timeout=120)
+    proc = subprocess.run(
+        [sys.executable, "-m", "synth", "export", str(src), "--out", str(folder)],
+        capture_output=True,
+        text=True,
+        preexec_fn=_limited(limit),
+        timeout=120,
+    )
     assert {p.name: p.read_bytes() for p in folder.iterdir()} == before
     assert proc.returncode == 2, proc.stdout + proc.stderr
     assert_one_line_error(proc.stderr, r"cannot be written \(File too large\); nothing of the new set was written")
@@ -284,7 +310,12 @@ def test_signals_while_sets_are_written_leave_one_whole_set(seed_set, tmp_path, 
     found = []
     for trial in range(8):
         folder = tmp_path / f"trial{trial}"
-        proc = subprocess.Popen([sys.executable, str(script), str(seed_set / "controller.json"), str(folder)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        proc = subprocess.Popen(
+            [sys.executable, str(script), str(seed_set / "controller.json"), str(folder)],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
         assert proc.stdout.readline().strip() == "ready", proc.stderr.read()
         time.sleep(rng.uniform(0.02, 0.3))
         proc.send_signal(signum)
@@ -298,7 +329,12 @@ def test_signals_while_sets_are_written_leave_one_whole_set(seed_set, tmp_path, 
 def test_a_signal_to_synth_run_leaves_no_temporary_file(tmp_path):
     out = tmp_path / "out"
     for signum, delay in ((signal.SIGTERM, 1.5), (signal.SIGINT, 2.0)):
-        proc = subprocess.Popen([sys.executable, "-m", "synth", "run", str(SEED), "--out", str(out), "--quiet"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "synth", "run", str(SEED), "--out", str(out), "--quiet"],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
         time.sleep(delay)
         proc.send_signal(signum)
         proc.communicate(timeout=120)

@@ -32,7 +32,14 @@ sys.exit(main(sys.argv[2:]))
 
 
 def _synth_without(modules, *args, cwd):
-    return subprocess.run([sys.executable, "-c", _RUNNER, ",".join(modules), *map(str, args)], cwd=cwd, capture_output=True, text=True, timeout=600, check=False)
+    return subprocess.run(
+        [sys.executable, "-c", _RUNNER, ",".join(modules), *map(str, args)],
+        cwd=cwd,
+        capture_output=True,
+        text=True,
+        timeout=600,
+        check=False,
+    )
 
 
 def test_cvxpy_backend_without_cvxpy_names_the_extra(tmp_path):
@@ -40,7 +47,9 @@ def test_cvxpy_backend_without_cvxpy_names_the_extra(tmp_path):
     proc = _synth_without(["cvxpy"], "run", SEED, "--backend", "cvxpy", "--out", out, "--quiet", cwd=tmp_path)
     assert proc.returncode == 2, proc.stderr
     lines = proc.stderr.strip().splitlines()
-    assert lines == [f"synth: error: cvxpy is not installed; install the extra that provides it: pip install '{DISTRIBUTION}[cvxpy]'"]
+    assert lines == [
+        f"synth: error: cvxpy is not installed; install the extra that provides it: pip install '{DISTRIBUTION}[cvxpy]'"
+    ]
     assert "Traceback" not in proc.stderr
     assert not out.exists() or not any(out.iterdir())
 
@@ -63,8 +72,10 @@ def test_report_without_matplotlib_names_plots(tmp_path):
     before = sorted(p.name for p in out.iterdir())
     proc = _synth_without(["matplotlib"], "report", out / "controller.json", cwd=tmp_path)
     assert proc.returncode == 2
-    assert proc.stderr.strip().splitlines() == ["synth: error: matplotlib is not installed; install the extra "
-                                                f"that provides it: pip install '{DISTRIBUTION}[plots]'"]
+    assert proc.stderr.strip().splitlines() == [
+        "synth: error: matplotlib is not installed; install the extra "
+        f"that provides it: pip install '{DISTRIBUTION}[plots]'"
+    ]
     assert sorted(p.name for p in out.iterdir()) == before
 
 
@@ -83,7 +94,9 @@ def test_every_extra_is_declared_and_test_installs_all():
     import re
 
     text = (ROOT / "pyproject.toml").read_text(encoding="utf-8")
-    declared = set(re.findall(r"^(\w+) = \[", text.split("[project.optional-dependencies]")[1].split("\n[")[0], re.MULTILINE))
+    declared = set(
+        re.findall(r"^(\w+) = \[", text.split("[project.optional-dependencies]")[1].split("\n[")[0], re.MULTILINE)
+    )
     assert set(EXTRAS.values()) | {"all", "test"} <= declared
     assert f'"{DISTRIBUTION}[all]"' in text
     assert f'name = "{DISTRIBUTION}"' in text

@@ -9,8 +9,7 @@ import pytest
 from conftest import SEED_1E5
 
 from synth.criteria.certify import certify
-from synth.model.loop import plant_of
-from synth.model.plant import filter_time_constant
+from synth.model.plant import filter_time_constant, plant_of
 from synth.problem.spec import load_problem
 from synth.verify import assess
 

@@ -33,23 +33,91 @@ from hypothesis import strategies as st
 from synth.problem.spec import read_yaml
 
 #: hypothesis cases per test of this module (their sum is the cases the default run tries)
-CASES = {"problem_files": 1300, "controller_files": 700, "end_to_end_runs": 10, "export_sets": 300, "export_manifests": 40}
+CASES = {
+    "problem_files": 1300,
+    "controller_files": 700,
+    "end_to_end_runs": 10,
+    "export_sets": 300,
+    "export_manifests": 40,
+}
 #: controller cases that still read as a valid design and get the full ``synth verify``
 FULL_VERIFY_BUDGET = 30
 
 #: deterministic, no deadline; no shrinking (a failing case is reported as found: shrinking deep values takes minutes)
-FUZZ = {"derandomize": True, "deadline": None, "database": None, "suppress_health_check": list(HealthCheck), "phases": (Phase.explicit, Phase.generate)}
+FUZZ = {
+    "derandomize": True,
+    "deadline": None,
+    "database": None,
+    "suppress_health_check": list(HealthCheck),
+    "phases": (Phase.explicit, Phase.generate),
+}
 SHIPPED = [read_yaml(p) for p in sorted(PROBLEMS.glob("*.yaml"))]
 _serial = itertools.count()
 
 #: raw tokens written into a file in place of a value (YAML problem files / JSON controller files)
-YAML_TOKENS = ["1:30", "0x10", "010", "0o17", "0b101", "1_000", "1e400", "-1e400", ".inf", ".nan", "1" + "0" * 400,
-               "[" * 40 + "]" * 40, "[" * 1200 + "]" * 1200, "!!python/object:os.system ls", "!!binary aGVsbG8=",
-               "*nowhere", "&a [1, 2]", "yes", "~", "'1e-3'", "{a: 1, a: 2}", "[", "2001-12-14", "!!set {a, b}"]
-JSON_TOKENS = ["1" + "0" * 400, "-" + "9" * 40, "NaN", "Infinity", "-Infinity", "1e400", "[" * 40 + "]" * 40,
-               "[" * 5000 + "]" * 5000, '{"a": 1, "a": 2}', "[1, 2", "null", "true", '"1e-3"']
-EXTREMES = [0, -1, 1e-300, 1e300, -1e300, 5e-324, 1.7976931348623157e308, 10**400, -(10**30), 2**63, 2**64,
-            math.nan, math.inf, -math.inf, 0.5, 1e-13, 1e13, 3, 200_000, 10**6]
+YAML_TOKENS = [
+    "1:30",
+    "0x10",
+    "010",
+    "0o17",
+    "0b101",
+    "1_000",
+    "1e400",
+    "-1e400",
+    ".inf",
+    ".nan",
+    "1" + "0" * 400,
+    "[" * 40 + "]" * 40,
+    "[" * 1200 + "]" * 1200,
+    "!!python/object:os.system ls",
+    "!!binary aGVsbG8=",
+    "*nowhere",
+    "&a [1, 2]",
+    "yes",
+    "~",
+    "'1e-3'",
+    "{a: 1, a: 2}",
+    "[",
+    "2001-12-14",
+    "!!set {a, b}",
+]
+JSON_TOKENS = [
+    "1" + "0" * 400,
+    "-" + "9" * 40,
+    "NaN",
+    "Infinity",
+    "-Infinity",
+    "1e400",
+    "[" * 40 + "]" * 40,
+    "[" * 5000 + "]" * 5000,
+    '{"a": 1, "a": 2}',
+    "[1, 2",
+    "null",
+    "true",
+    '"1e-3"',
+]
+EXTREMES = [
+    0,
+    -1,
+    1e-300,
+    1e300,
+    -1e300,
+    5e-324,
+    1.7976931348623157e308,
+    10**400,
+    -(10**30),
+    2**63,
+    2**64,
+    math.nan,
+    math.inf,
+    -math.inf,
+    0.5,
+    1e-13,
+    1e13,
+    3,
+    200_000,
+    10**6,
+]
 WRONG = ["text", "", True, False, None, [], {}, [1, 2, 3], {"min": 1}, {"min": 2.0, "max": 1.0}, [[]], "nan", "1e-3"]
 TOKEN = "@@TOKEN@@"
 
@@ -76,14 +144,23 @@ def _nest(depth: int):
 
 def _values(tokens):
     return st.one_of(
-        st.sampled_from(EXTREMES), st.sampled_from(WRONG), st.floats(allow_nan=True, allow_infinity=True),
-        st.integers(min_value=-(10**500), max_value=10**500), st.text(max_size=12),
-        st.sampled_from([_nest(40), _nest(300), list(range(100))]), st.sampled_from(tokens).map(lambda t: (TOKEN, t)),
+        st.sampled_from(EXTREMES),
+        st.sampled_from(WRONG),
+        st.floats(allow_nan=True, allow_infinity=True),
+        st.integers(min_value=-(10**500), max_value=10**500),
+        st.text(max_size=12),
+        st.sampled_from([_nest(40), _nest(300), list(range(100))]),
+        st.sampled_from(tokens).map(lambda t: (TOKEN, t)),
     )
 
 
 def _mutation(tokens):
-    return st.tuples(st.sampled_from(["delete", "replace", "add", "duplicate"]), st.integers(0, 10**6), _values(tokens), st.text(min_size=1, max_size=8))
+    return st.tuples(
+        st.sampled_from(["delete", "replace", "add", "duplicate"]),
+        st.integers(0, 10**6),
+        _values(tokens),
+        st.text(min_size=1, max_size=8),
+    )
 
 
 def _mutate(data, mutations):
@@ -254,7 +331,7 @@ def _tamper(folder: Path, files: dict[str, bytes], name: str, how: str, at: int,
         if not data:
             return False
         i = at % len(data)
-        new = data[:i] + bytes([data[i] ^ (blob[0] if blob and blob[0] else 1)]) + data[i + 1:]
+        new = data[:i] + bytes([data[i] ^ (blob[0] if blob and blob[0] else 1)]) + data[i + 1 :]
     elif how == "cut":
         new = data[:at]
     elif how == "insert":
@@ -278,8 +355,14 @@ def _tamper(folder: Path, files: dict[str, bytes], name: str, how: str, at: int,
 
 
 @settings(max_examples=CASES["export_sets"], **FUZZ)
-@given(name=st.sampled_from(SET_FILES), how=st.sampled_from(["flip", "cut", "insert", "remove", "symlink", "folder", "stranger"]),
-       at=st.integers(0, 10**6), blob=st.binary(min_size=1, max_size=40), rehash=st.booleans(), drop_manifest=st.booleans())
+@given(
+    name=st.sampled_from(SET_FILES),
+    how=st.sampled_from(["flip", "cut", "insert", "remove", "symlink", "folder", "stranger"]),
+    at=st.integers(0, 10**6),
+    blob=st.binary(min_size=1, max_size=40),
+    rehash=st.booleans(),
+    drop_manifest=st.booleans(),
+)
 def test_a_tampered_export_set_is_never_proven_whole(workdir, small_set, name, how, at, blob, rehash, drop_manifest):
     import hashlib
     import shutil
@@ -355,11 +438,23 @@ def _cheap(data) -> bool:
     except ProblemError:
         return True  # refused before anything is computed
     sc = p.base.scenarios
-    return sc is not None and len(sc) == 1 and len(sc[0].modes) <= 2 and p.filter.structure in ("lag", "none") and p.filter.sections == 1
+    return (
+        sc is not None
+        and len(sc) == 1
+        and len(sc[0].modes) <= 2
+        and p.filter.structure in ("lag", "none")
+        and p.filter.sections == 1
+    )
 
 
 @settings(max_examples=CASES["end_to_end_runs"], **FUZZ)
-@given(mutations=st.lists(st.tuples(st.sampled_from(["replace"]), st.integers(0, 10**6), st.sampled_from(EXTREMES + WRONG), st.just("x")), min_size=1, max_size=2))
+@given(
+    mutations=st.lists(
+        st.tuples(st.sampled_from(["replace"]), st.integers(0, 10**6), st.sampled_from(EXTREMES + WRONG), st.just("x")),
+        min_size=1,
+        max_size=2,
+    )
+)
 def test_mutated_problems_end_to_end(workdir, mutations):
     base = seed_dict()
     base["grid"]["points"] = 200

@@ -369,7 +369,9 @@ DESIGN = dict(taus=[(0.001, 0.00745566)], kp=50.0, kd=70.0, alpha=5.0)
 def test_data_check_ratio_is_the_models_on_the_same_base(tmp_path):
     from synth import load_problem
     from synth.criteria.measured import check_measured
-    from synth.model.loop import Design, frequency_data, plant_of
+    from synth.model.design import Design
+    from synth.model.loop import frequency_data
+    from synth.model.plant import plant_of
 
     w = np.geomspace(5.0, 500.0, 400)
     _folder_with(tmp_path, BASES["seed-plate"][0], w)
@@ -384,7 +386,7 @@ def test_data_check_ratio_is_the_models_on_the_same_base(tmp_path):
 
 def test_design_failing_the_data_check_is_not_verified(tmp_path):
     from synth import load_problem
-    from synth.model.loop import Design
+    from synth.model.design import Design
     from synth.verdict import assess
 
     w = np.geomspace(5.0, 500.0, 800)

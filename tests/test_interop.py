@@ -16,7 +16,8 @@ import synth
 from synth.controller.file import discrete_for
 from synth.interop import mode_from_control, to_control, with_base
 from synth.model.cplx import jw
-from synth.model.loop import filter_response, frequency_data, plant_of
+from synth.model.loop import filter_response, frequency_data
+from synth.model.plant import plant_of
 
 
 def _synth_blocks(plant, design, w):
@@ -42,7 +43,9 @@ def test_continuous_blocks_equal_synth_model(result):
     plant = plant_of(result.problem)
     w = np.geomspace(1e-2, 1e5, 4001)
     blocks = to_control(result)
-    assert all(isinstance(b, control.TransferFunction) and b.dt == 0 for b in (*blocks.T, blocks.Q, blocks.prefilter, blocks.H))
+    assert all(
+        isinstance(b, control.TransferFunction) and b.dt == 0 for b in (*blocks.T, blocks.Q, blocks.prefilter, blocks.H)
+    )
     fd = frequency_data(plant, result.design, w)
     assert len(blocks.T) == len(plant.modes)
     for j, t in enumerate(blocks.T):
@@ -68,9 +71,16 @@ def test_discrete_blocks_are_the_project_discretisation(result):
     # the discrete H follows the continuous one at the Tustin-warped frequency (an independent identity)
     if ctrl.method == "tustin":
         w = np.geomspace(10.0, 0.5 * np.pi / rt.sample_time, 200)
-        period = rt.sample_time if ctrl.prewarp is None else 2.0 * np.tan(ctrl.prewarp * rt.sample_time / 2.0) / ctrl.prewarp
+        period = (
+            rt.sample_time if ctrl.prewarp is None else 2.0 * np.tan(ctrl.prewarp * rt.sample_time / 2.0) / ctrl.prewarp
+        )
         warped = 2.0 / period * np.tan(w * rt.sample_time / 2.0)
-        assert_close(np.asarray(blocks.H_d(np.exp(1j * w * rt.sample_time))).ravel(), np.asarray(blocks.H(1j * warped)).ravel(), rtol=1e-6, what="H(z) against H(s)")
+        assert_close(
+            np.asarray(blocks.H_d(np.exp(1j * w * rt.sample_time))).ravel(),
+            np.asarray(blocks.H(1j * warped)).ravel(),
+            rtol=1e-6,
+            what="H(z) against H(s)",
+        )
 
 
 def test_other_sample_time_and_controller_file(seed_result, tmp_path):
@@ -92,7 +102,9 @@ def test_to_control_rejects_what_holds_no_design(seed_problem):
 def test_base_mode_from_a_transfer_function(seed_problem):
     mode = seed_problem.base.scenarios[0].modes[0]
     tf = control.tf([2.0], [2.0 * mode.mass, 2.0 * mode.damping, 2.0 * mode.stiffness])
-    assert mode_from_control(tf) == pytest.approx({"mass": mode.mass, "damping": mode.damping, "stiffness": mode.stiffness}, rel=1e-15)
+    assert mode_from_control(tf) == pytest.approx(
+        {"mass": mode.mass, "damping": mode.damping, "stiffness": mode.stiffness}, rel=1e-15
+    )
     again = with_base(seed_problem, [[tf]])
     assert again.base == seed_problem.base
     two = with_base(SEED, [[tf], [tf, {"mass": 1.0, "damping": 2.0, "stiffness": 1e4}]])
@@ -103,7 +115,10 @@ def test_base_mode_from_a_transfer_function(seed_problem):
 @pytest.mark.parametrize(
     ("tf", "match"),
     [
-        (control.tf([1.0, 0.0], [1.0, 2.0, 3.0]), r"base.scenarios\[0\].modes\[0\]: is of numerator degree 1 over denominator degree 2"),
+        (
+            control.tf([1.0, 0.0], [1.0, 2.0, 3.0]),
+            r"base.scenarios\[0\].modes\[0\]: is of numerator degree 1 over denominator degree 2",
+        ),
         (control.tf([1.0], [1.0, 2.0]), "numerator degree 0 over denominator degree 1"),
         (control.tf([1.0], [1.0, 2.0, 3.0], 0.001), r"is discrete \(dt = 0.001\)"),
         (control.tf([1.0], [-1.0, 2.0, 3.0]), "gives mass -1 kg"),

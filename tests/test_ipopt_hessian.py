@@ -20,7 +20,7 @@ import pytest
 from conftest import ROOT
 
 from synth import load_problem
-from synth.model.loop import plant_of
+from synth.model.plant import plant_of
 from synth.synthesis.backends import ipopt
 from synth.synthesis.context import context_of
 
@@ -40,7 +40,10 @@ _CASES = {
     "position, one model": ("seed-fig3-13", {}),
     "force, one model": ("seed-force", {}),
     "nine base models": ("seed-uncertain-base", {}),
-    "band max, rational Q": ("two-mode-base", {"objective__type": "band_max", "filter": {"structure": "rational", "order": 2}}),
+    "band max, rational Q": (
+        "two-mode-base",
+        {"objective__type": "band_max", "filter": {"structure": "rational", "order": 2}},
+    ),
     "known phase, passive": ("seed-fig3-13", {"robustness__phase": "known", "robustness__environment": "passive"}),
     "arm over poses": ("rig-arm-workspace-force", {}),
     "mass range, general loop": ("seed-fig3-13", {"manipulator__mass": {"min": 9.5, "max": 10.5}}),
@@ -61,11 +64,17 @@ def _random_point(ctx, sh, rng):
         p0, mo0 = ctx.plant.models()[0]
         w = np.geomspace(ctx.problem.grid.w_min, ctx.problem.grid.w_max, sh.n_sided)
         angle = rng.uniform(0.0, 2.0 * np.pi, sh.n_sided)
-        p = np.r_[p, ipopt._pack(p0, mo0, w, ctx.plant.general).ravel(order="F"), np.vstack([np.cos(angle), np.sin(angle)]).ravel(order="F")]
+        p = np.r_[
+            p,
+            ipopt._pack(p0, mo0, w, ctx.plant.general).ravel(order="F"),
+            np.vstack([np.cos(angle), np.sin(angle)]).ravel(order="F"),
+        ]
     return x, p
 
 
-@pytest.mark.parametrize(("sampled", "sided"), [(0, 0), (8, 0), (0, ipopt.SIDED)], ids=["no wall constraint", "sampled rows", "sided rows"])
+@pytest.mark.parametrize(
+    ("sampled", "sided"), [(0, 0), (8, 0), (0, ipopt.SIDED)], ids=["no wall constraint", "sampled rows", "sided rows"]
+)
 @pytest.mark.parametrize("case", list(_CASES))
 def test_summed_hessian_equals_casadis_of_the_whole_nlp(case, sampled, sided):
     import casadi as ca
@@ -76,7 +85,9 @@ def test_summed_hessian_equals_casadis_of_the_whole_nlp(case, sampled, sided):
     sh = ipopt._shape_of(ctx, sampled, sided)
     nlp, derivatives, n_epi = ipopt._nlp(ca, sh)
     lin = ctx.layout.filt.linear_constraints()
-    hess = ipopt._lagrangian_hessian(ca, sh, ipopt._point_functions(ca, sh), lin.shape[0] if lin.size else 0, n_epi, nlp["g"].numel())
+    hess = ipopt._lagrangian_hessian(
+        ca, sh, ipopt._point_functions(ca, sh), lin.shape[0] if lin.size else 0, n_epi, nlp["g"].numel()
+    )
     sym = type(nlp["x"]).sym  # one SX graph for the sampled rows of one or two models
     lam_f, lam_g = sym("lam_f"), sym("lam_g", nlp["g"].numel())
     lagrangian = lam_f * nlp["f"] + ca.dot(lam_g, nlp["g"])

@@ -115,7 +115,12 @@ def test_no_import_cycle():
 
 
 def test_imports_only_downward():
-    upward = [f"{a} ({layer_of(a)}) -> {b} ({layer_of(b)})" for a, bs in import_graph().items() for b in bs if layer_of(b) > layer_of(a)]
+    upward = [
+        f"{a} ({layer_of(a)}) -> {b} ({layer_of(b)})"
+        for a, bs in import_graph().items()
+        for b in bs
+        if layer_of(b) > layer_of(a)
+    ]
     assert not upward, "imports up a layer:\n" + "\n".join(sorted(upward))
 
 

@@ -13,7 +13,8 @@ import pytest
 from synth.controller.file import discrete_for
 from synth.model.discretise import sos_response
 from synth.model.law import force_path
-from synth.model.loop import filter_polys, plant_of, prefilter_polys
+from synth.model.loop import filter_polys, prefilter_polys
+from synth.model.plant import plant_of
 from synth.simulate.shared import static_gain
 
 
@@ -52,6 +53,10 @@ def test_sos_response_is_sosfreqz_and_agrees_with_the_product(result, sample_tim
 
 def test_static_gain_is_num0_over_den0(result):
     plant = plant_of(result.problem)
-    for num, den in (force_path(plant, result.design), prefilter_polys(plant, result.design), filter_polys(result.design)):
+    for num, den in (
+        force_path(plant, result.design),
+        prefilter_polys(plant, result.design),
+        filter_polys(result.design),
+    ):
         expected = np.polyval(num, 0.0) / np.polyval(den, 0.0)
         assert static_gain(num, den) == pytest.approx(expected, rel=1e-15, abs=0.0)

@@ -29,15 +29,27 @@ def _refused(tmp_path, text_or_data, *patterns):
     return assert_one_line_error(err, *patterns)
 
 
-@pytest.mark.parametrize("token, what", [
-    ("1:30", "base-60"), ("0x10", "hexadecimal"), ("010", "leading zero"), ("0o10", "octal"), ("0b11", "binary"), ("1_000", "separators"),
-])
+@pytest.mark.parametrize(
+    "token, what",
+    [
+        ("1:30", "base-60"),
+        ("0x10", "hexadecimal"),
+        ("010", "leading zero"),
+        ("0o10", "octal"),
+        ("0b11", "binary"),
+        ("1_000", "separators"),
+    ],
+)
 def test_yaml_1_1_numbers_refused_naming_the_key(tmp_path, token, what):
     _refused(tmp_path, SEED_TEXT.replace("mass: 10.0", f"mass: {token}"), r"^synth: error: manipulator\.mass: ", what)
 
 
 def test_duplicate_key_refused(tmp_path):
-    _refused(tmp_path, SEED_TEXT + "manipulator: {mass: 5.0}\n", r"manipulator: duplicate key \(line \d+\), first given at line \d+")
+    _refused(
+        tmp_path,
+        SEED_TEXT + "manipulator: {mass: 5.0}\n",
+        r"manipulator: duplicate key \(line \d+\), first given at line \d+",
+    )
     nested = SEED_TEXT.replace("manipulator: {mass: 10.0}", "manipulator: {mass: 10.0, mass: 5.0}")
     _refused(tmp_path, nested, r"manipulator\.mass: duplicate key")
 
@@ -46,13 +58,17 @@ def test_yaml_1_2_numbers_still_read(tmp_path):
     from synth import load_problem
 
     path = tmp_path / "p.yaml"
-    path.write_text(SEED_TEXT.replace("mass: 10.0", "mass: 1e1").replace("points: 2000", "points: +2000"), encoding="utf-8")
+    path.write_text(
+        SEED_TEXT.replace("mass: 10.0", "mass: 1e1").replace("points: 2000", "points: +2000"), encoding="utf-8"
+    )
     p = load_problem(path)
     assert p.manipulator.mass == 10.0 and p.grid.points == 2000
 
 
 def test_huge_integer_in_problem_file(tmp_path):
-    _refused(tmp_path, SEED_TEXT.replace("mass: 10.0", "mass: 1" + "0" * 400), r"manipulator\.mass: integer of 401 digits")
+    _refused(
+        tmp_path, SEED_TEXT.replace("mass: 10.0", "mass: 1" + "0" * 400), r"manipulator\.mass: integer of 401 digits"
+    )
 
 
 def test_huge_integer_in_problem_dict():
@@ -80,22 +96,44 @@ def test_alias_expansion_bounded(tmp_path):
     _refused(tmp_path, SEED_TEXT + "\n".join(lines) + "\n", "expands to more than")
 
 
-@pytest.mark.parametrize("change, where", [
-    (lambda d: d.update(runtime={"sample_time": 1.0e-300}), r"runtime\.sample_time: 1e-300 .*outside"),
-    (lambda d: d.update(grid={"w_min": 1e-300, "w_max": 1e300, "points": 2000}), r"grid\.w_min: 1e-300 .*outside"),
-    (lambda d: d.update(grid={"w_min": 1e-5, "w_max": 1e8, "points": 2000}), r"grid\.w_max: is more than 10 decades"),
-    (lambda d: d["filter"].update(tau={"min": 1e-300, "max": 1e300}), r"filter\.tau.min: .*outside"),
-    (lambda d: d["manipulator"].update(mass=1e-300), r"manipulator\.mass: 1e-300 is outside"),
-    (lambda d: d["base"]["scenarios"][0].update(modes=[{"mass": 15.0, "damping": 300.0, "stiffness": 37500.0 * (1 + 0.1 * i)} for i in range(50)]),
-     r"base\.scenarios\[0\]\.modes: .*at most 8"),
-    (lambda d: d["base"].update(scenarios=d["base"]["scenarios"] * 300), r"base\.scenarios: .*at most 32"),
-    (lambda d: d["base"].update(scenarios=[{"modes": [d["base"]["scenarios"][0]["modes"][0]] * 8}] * 9), r"base\.scenarios: have 72 modes"),
-    (lambda d: d["grid"].update(points=200_000), r"grid\.points: .*less than or equal to 20000"),
-    (lambda d: d["grid"].update(points=20_000) or d["base"].update(scenarios=d["base"]["scenarios"] * 9), r"grid\.points: 20000 points times 9 base modes"),
-    (lambda d: d["filter"].update(sections=6) or d["grid"].update(points=5000), r"grid\.points: .*6\^2.*at most 4444 points"),
-    (lambda d: d.update(runtime={"wall_stiffness": [1e2, 1e4]}) or d["grid"].update(points=20_000), r"grid\.points: .*more than 16000 \(the limit with runtime\.wall_stiffness\)"),
-    (lambda d: d.update(experiment={"duration": 1e9}), r"experiment\.duration: 1e\+09 s is outside"),
-])
+@pytest.mark.parametrize(
+    "change, where",
+    [
+        (lambda d: d.update(runtime={"sample_time": 1.0e-300}), r"runtime\.sample_time: 1e-300 .*outside"),
+        (lambda d: d.update(grid={"w_min": 1e-300, "w_max": 1e300, "points": 2000}), r"grid\.w_min: 1e-300 .*outside"),
+        (
+            lambda d: d.update(grid={"w_min": 1e-5, "w_max": 1e8, "points": 2000}),
+            r"grid\.w_max: is more than 10 decades",
+        ),
+        (lambda d: d["filter"].update(tau={"min": 1e-300, "max": 1e300}), r"filter\.tau.min: .*outside"),
+        (lambda d: d["manipulator"].update(mass=1e-300), r"manipulator\.mass: 1e-300 is outside"),
+        (
+            lambda d: d["base"]["scenarios"][0].update(
+                modes=[{"mass": 15.0, "damping": 300.0, "stiffness": 37500.0 * (1 + 0.1 * i)} for i in range(50)]
+            ),
+            r"base\.scenarios\[0\]\.modes: .*at most 8",
+        ),
+        (lambda d: d["base"].update(scenarios=d["base"]["scenarios"] * 300), r"base\.scenarios: .*at most 32"),
+        (
+            lambda d: d["base"].update(scenarios=[{"modes": [d["base"]["scenarios"][0]["modes"][0]] * 8}] * 9),
+            r"base\.scenarios: have 72 modes",
+        ),
+        (lambda d: d["grid"].update(points=200_000), r"grid\.points: .*less than or equal to 20000"),
+        (
+            lambda d: d["grid"].update(points=20_000) or d["base"].update(scenarios=d["base"]["scenarios"] * 9),
+            r"grid\.points: 20000 points times 9 base modes",
+        ),
+        (
+            lambda d: d["filter"].update(sections=6) or d["grid"].update(points=5000),
+            r"grid\.points: .*6\^2.*at most 4444 points",
+        ),
+        (
+            lambda d: d.update(runtime={"wall_stiffness": [1e2, 1e4]}) or d["grid"].update(points=20_000),
+            r"grid\.points: .*more than 16000 \(the limit with runtime\.wall_stiffness\)",
+        ),
+        (lambda d: d.update(experiment={"duration": 1e9}), r"experiment\.duration: 1e\+09 s is outside"),
+    ],
+)
 def test_sizes_and_magnitudes_refused(tmp_path, change, where):
     data = seed_dict()
     change(data)
@@ -108,7 +146,10 @@ def _ranges(n_modes: int, free_per_mode: int) -> dict:
     keys = ("mass", "damping", "stiffness")
     nominal = {"mass": 15.0, "damping": 300.0, "stiffness": 37500.0}
     data["base"]["ranges"] = [
-        {k: ({"min": nominal[k] * 0.9, "max": nominal[k] * 1.1} if j < free_per_mode else nominal[k]) for j, k in enumerate(keys)}
+        {
+            k: ({"min": nominal[k] * 0.9, "max": nominal[k] * 1.1} if j < free_per_mode else nominal[k])
+            for j, k in enumerate(keys)
+        }
         for _ in range(n_modes)
     ]
     return data
@@ -134,6 +175,7 @@ def test_largest_sizes_accepted():
 
 # ---- command-line options ---------------------------------------------------------------------
 
+
 @pytest.fixture(scope="module")
 def controller(tmp_path_factory):
     d = tmp_path_factory.mktemp("ctl")
@@ -146,14 +188,17 @@ def controller(tmp_path_factory):
     return d / "controller.json"
 
 
-@pytest.mark.parametrize("argv, where", [
-    (["--q-on", "nan"], r"--q-on: must be a finite number \(got nan\)"),
-    (["--q-on", "-1"], r"--q-on: is negative"),
-    (["--q-on", "50"], r"--q-on: is after the end of the run"),
-    (["--wall-stiffness", "inf"], r"--wall-stiffness: must be a finite number"),
-    (["--duration", "1e9"], r"--duration: 1e\+09 s is outside the allowed \[0, 200\] s"),
-    (["--out", ""], r"--out: is empty"),
-])
+@pytest.mark.parametrize(
+    "argv, where",
+    [
+        (["--q-on", "nan"], r"--q-on: must be a finite number \(got nan\)"),
+        (["--q-on", "-1"], r"--q-on: is negative"),
+        (["--q-on", "50"], r"--q-on: is after the end of the run"),
+        (["--wall-stiffness", "inf"], r"--wall-stiffness: must be a finite number"),
+        (["--duration", "1e9"], r"--duration: 1e\+09 s is outside the allowed \[0, 200\] s"),
+        (["--out", ""], r"--out: is empty"),
+    ],
+)
 def test_simulate_options_checked(controller, tmp_path, argv, where):
     code, _, err = run_cli("simulate", controller, *argv, *([] if "--out" in argv else ["--out", tmp_path / "sim"]))
     assert code == 2, err
@@ -167,17 +212,22 @@ def test_sampled_simulation_samples_bounded(controller, tmp_path, monkeypatch):
     monkeypatch.setattr(limits, "MAX_SIM_SAMPLES", 10_000)
     code, _, err = run_cli("simulate", controller, "--sampled", "--duration", "20", "--out", tmp_path / "sim")
     assert code == 2
-    assert_one_line_error(err, r"--duration: 20 s at runtime\.sample_time 0\.001 s is 2e\+04 controller samples, more than 10000")
+    assert_one_line_error(
+        err, r"--duration: 20 s at runtime\.sample_time 0\.001 s is 2e\+04 controller samples, more than 10000"
+    )
 
 
-@pytest.mark.parametrize("argv, where", [
-    (["--sample-times", "inf"], r"--sample-times: must be sample times in"),
-    (["--sample-times", "1e-300"], r"--sample-times: must be sample times in"),
-    (["--wall-max", "1e3:inf"], r"--wall-max: must be LO:HI"),
-    (["--wall-max", "nan"], r"--wall-max: must be LO:HI"),
-    (["--points", "1000000"], r"--points: must be 1 to 8"),
-    (["--out", " "], r"--out: is empty"),
-])
+@pytest.mark.parametrize(
+    "argv, where",
+    [
+        (["--sample-times", "inf"], r"--sample-times: must be sample times in"),
+        (["--sample-times", "1e-300"], r"--sample-times: must be sample times in"),
+        (["--wall-max", "1e3:inf"], r"--wall-max: must be LO:HI"),
+        (["--wall-max", "nan"], r"--wall-max: must be LO:HI"),
+        (["--points", "1000000"], r"--points: must be 1 to 8"),
+        (["--out", " "], r"--out: is empty"),
+    ],
+)
 def test_tradeoff_options_checked(tmp_path, argv, where):
     base = ["tradeoff", SEED, "--wall-max", "1e3:1e4"]
     code, _, err = run_cli(*base, *argv) if "--wall-max" not in argv else run_cli("tradeoff", SEED, *argv)
@@ -185,10 +235,13 @@ def test_tradeoff_options_checked(tmp_path, argv, where):
     assert_one_line_error(err, where)
 
 
-@pytest.mark.parametrize("argv, where", [
-    (["--sample-time", "1e-300"], r"--sample-time: 1e-300 s is outside"),
-    (["--prewarp", "1e300"], r"--prewarp: 1e\+300 rad/s is outside"),
-])
+@pytest.mark.parametrize(
+    "argv, where",
+    [
+        (["--sample-time", "1e-300"], r"--sample-time: 1e-300 s is outside"),
+        (["--prewarp", "1e300"], r"--prewarp: 1e\+300 rad/s is outside"),
+    ],
+)
 def test_export_options_bounded(controller, tmp_path, argv, where):
     code, _, err = run_cli("export", controller, *argv, "--out", tmp_path / "x")
     assert code == 2, err
@@ -212,6 +265,7 @@ def test_empty_out_refused(controller, command):
 
 # ---- controller files -----------------------------------------------------------------------
 
+
 def _tampered(controller, tmp_path, text: str):
     path = tmp_path / "c.json"
     path.write_text(text, encoding="utf-8")
@@ -222,7 +276,7 @@ def test_controller_huge_integer_and_nesting_and_duplicates(controller, tmp_path
     text = controller.read_text(encoding="utf-8")
     data = json.loads(text)
     for bad, where in [
-        (text.replace('"kp": ', '"kp": 1' + "0" * 400 + ", \"kp_old\": ", 1), "integer of 401 digits"),
+        (text.replace('"kp": ', '"kp": 1' + "0" * 400 + ', "kp_old": ', 1), "integer of 401 digits"),
         (text[:-1].rstrip().rstrip("}") + '}, "x": ' + "[" * 5000 + "]" * 5000 + "}", "nested more than 32 levels"),
         (text.replace('"status": ', '"status": "verified", "status": ', 1), "duplicate key 'status'"),
     ]:
@@ -247,7 +301,9 @@ def test_export_of_filter_given_by_sections_only_is_malformed(controller, tmp_pa
     """A filter with ``sections`` but no ``num``/``den`` was a KeyError; the shipped schema requires both."""
     data = json.loads(controller.read_text(encoding="utf-8"))
     del data["filter"]["num"], data["filter"]["den"]
-    code, _, err = run_cli("export", _tampered(controller, tmp_path, json.dumps(data)), "--format", "json", "--out", tmp_path / "a")
+    code, _, err = run_cli(
+        "export", _tampered(controller, tmp_path, json.dumps(data)), "--format", "json", "--out", tmp_path / "a"
+    )
     assert code == 2, err
     assert "Traceback" not in err and len(err.strip().splitlines()) == 1
     assert re.search(r"filter: 'num' is a required property", err)
@@ -256,12 +312,16 @@ def test_export_of_filter_given_by_sections_only_is_malformed(controller, tmp_pa
 
 # ---- numerical failures at the command line's boundary ----------------------------------------
 
-@pytest.mark.parametrize("exc, code, pattern", [
-    (np.linalg.LinAlgError("Singular matrix"), 3, r"numerical failure \(LinAlgError: Singular matrix\)"),
-    (OverflowError("int too large to convert to float"), 3, r"numerical failure \(OverflowError"),
-    (ZeroDivisionError("float division by zero"), 3, r"numerical failure \(ZeroDivisionError"),
-    (RecursionError("maximum recursion depth exceeded"), 2, r"too large or too deeply nested"),
-])
+
+@pytest.mark.parametrize(
+    "exc, code, pattern",
+    [
+        (np.linalg.LinAlgError("Singular matrix"), 3, r"numerical failure \(LinAlgError: Singular matrix\)"),
+        (OverflowError("int too large to convert to float"), 3, r"numerical failure \(OverflowError"),
+        (ZeroDivisionError("float division by zero"), 3, r"numerical failure \(ZeroDivisionError"),
+        (RecursionError("maximum recursion depth exceeded"), 2, r"too large or too deeply nested"),
+    ],
+)
 def test_numerical_failure_is_one_line(controller, monkeypatch, exc, code, pattern):
     import synth.commands.verify as command
 

@@ -27,17 +27,28 @@ from conftest import (
 from synth.criteria import certify
 from synth.model import loop as model
 from synth.model.cplx import jw
-from synth.model.loop import Design, Plant
+from synth.model.design import Design
+from synth.model.plant import Plant
 
 SEED_MODE = np.array([[15.0, 300.0, 37500.0]])
 
 
-def seed_plant_of(scheme: str = "position", modes=(SEED_MODE,), gamma: float = 1.0, m=10.0, md=1.0, bd=1.4, kd=1.0) -> Plant:
+def seed_plant_of(
+    scheme: str = "position", modes=(SEED_MODE,), gamma: float = 1.0, m=10.0, md=1.0, bd=1.4, kd=1.0
+) -> Plant:
     return Plant(scheme, m, md, bd, kd, tuple(np.asarray(mo, float) for mo in modes), gamma)
 
 
 def ref_of(plant: Plant) -> RefPlant:
-    return RefPlant(plant.scheme, plant.m, plant.md, plant.bd, plant.kd, tuple(tuple(map(tuple, mo)) for mo in plant.modes), plant.gamma)
+    return RefPlant(
+        plant.scheme,
+        plant.m,
+        plant.md,
+        plant.bd,
+        plant.kd,
+        tuple(tuple(map(tuple, mo)) for mo in plant.modes),
+        plant.gamma,
+    )
 
 
 def delta_of(plant: Plant, design: Design, w) -> np.ndarray:
@@ -49,7 +60,10 @@ def delta_of(plant: Plant, design: Design, w) -> np.ndarray:
 
 # ---- docs/theory.md section 6 ---------------------------------------------------------------------------
 
-@pytest.mark.parametrize("params", [dict(), dict(m=3.0, md=25.0, bd=31.4, kd=3948.0), dict(m=200.0, md=0.5, bd=0.01, kd=1e4)])
+
+@pytest.mark.parametrize(
+    "params", [dict(), dict(m=3.0, md=25.0, bd=31.4, kd=3948.0), dict(m=200.0, md=0.5, bd=0.01, kd=1e4)]
+)
 @pytest.mark.parametrize("taus", [(), HAND_TAUS, ((0.3, 0.002), (0.05, 0.07))])
 def test_alpha_one_gives_ba_equal_k(params, taus):
     """(3.53): at alpha = 1, B A = K exactly, so the position scheme equals the force scheme."""
@@ -71,8 +85,18 @@ def test_alpha_one_gives_ba_equal_k(params, taus):
 
 
 # the seed's alpha = 20 in the default set; every other case (each a few seconds of scalar evaluations) in the slow set
-@pytest.mark.parametrize("alpha", [pytest.param(1.5, marks=pytest.mark.slow), pytest.param(2.0, marks=pytest.mark.slow), 20.0, pytest.param(100.0, marks=pytest.mark.slow)])
-@pytest.mark.parametrize("params", [dict(), pytest.param(dict(m=3.0, md=25.0, bd=31.4, kd=3948.0), marks=pytest.mark.slow)])
+@pytest.mark.parametrize(
+    "alpha",
+    [
+        pytest.param(1.5, marks=pytest.mark.slow),
+        pytest.param(2.0, marks=pytest.mark.slow),
+        20.0,
+        pytest.param(100.0, marks=pytest.mark.slow),
+    ],
+)
+@pytest.mark.parametrize(
+    "params", [dict(), pytest.param(dict(m=3.0, md=25.0, bd=31.4, kd=3948.0), marks=pytest.mark.slow)]
+)
 def test_crossover_of_ba_and_k(alpha, params):
     """For alpha > 1, |BA| > |K| exactly above w = sqrt(2 (k_d/m_d) alpha/(alpha+1))."""
     from scipy.optimize import brentq
@@ -82,7 +106,10 @@ def test_crossover_of_ba_and_k(alpha, params):
     design = Design.from_alpha(plant, alpha)
     wc = math.sqrt(2 * plant.kd / plant.md * alpha / (alpha + 1))
     # |BA|/|K| is |delta_position / delta_force| with the same Q and G_b
-    excess = lambda w: float(np.abs(delta_of(plant, design, [w])[0] / delta_of(force, Design.lag("force", ()), [w])[0])) - 1.0  # noqa: E731
+
+    def excess(w):
+        return float(np.abs(delta_of(plant, design, [w])[0] / delta_of(force, Design.lag("force", ()), [w])[0])) - 1.0
+
     w = wc * np.logspace(-3, 3, 601)
     e = np.array([excess(x) for x in w])
     assert np.all(e[w < wc * (1 - 1e-3)] < 0) and np.all(e[w > wc * (1 + 1e-3)] > 0)
@@ -197,7 +224,14 @@ def designs_for(plant: Plant):
         "no-Q": Design.lag(plant.scheme, (), kp=0.0, kd=0.0),
         "lag": Design.lag(plant.scheme, HAND_TAUS),
         "two-sections": Design.lag(plant.scheme, ((0.3, 0.002), (0.05, 0.07))),
-        "second-order": Design(plant.scheme, 0.0, 0.0, (((1 / 2500, 0.004, 1.0), (1 / 2500, 0.04, 1.0)), ((0.02, 1.0), (0.2, 1.0))), None, "custom"),
+        "second-order": Design(
+            plant.scheme,
+            0.0,
+            0.0,
+            (((1 / 2500, 0.004, 1.0), (1 / 2500, 0.04, 1.0)), ((0.02, 1.0), (0.2, 1.0))),
+            None,
+            "custom",
+        ),
     }
     if plant.scheme == "position":
         kp, kd = model.servo_gains(plant, 20.0)
@@ -231,8 +265,12 @@ def test_three_routes_to_T_agree(scheme, scenario, design_name):
         assert_close(blocks, closed[i], rtol=1e-9, what=f"block diagram vs closed form, scenario {i}")
         assert_close(poly, closed[i], rtol=1e-8, what=f"polynomials vs closed form, scenario {i}")
         # the test's own transcription of docs/theory.md
-        assert_close(ref_block_diagram(ref, ref.scenarios[i], design, w), closed[i], rtol=1e-9, what="reference block diagram")
-        assert_close(ref_closed_form(ref, ref.scenarios[i], design, w)[2], closed[i], rtol=1e-10, what="reference closed form")
+        assert_close(
+            ref_block_diagram(ref, ref.scenarios[i], design, w), closed[i], rtol=1e-9, what="reference block diagram"
+        )
+        assert_close(
+            ref_closed_form(ref, ref.scenarios[i], design, w)[2], closed[i], rtol=1e-10, what="reference closed form"
+        )
 
 
 @pytest.mark.parametrize(("scheme", "scenario", "design_name"), CASES)
@@ -293,6 +331,7 @@ def test_prefilter_polynomials_match_their_formula(scheme):
 
 # ---- the exact radius d(c) ---------------------------------------------------------------------
 
+
 def random_c(seed: int, n: int) -> np.ndarray:
     rng = np.random.default_rng(seed)
     mag = 10.0 ** rng.uniform(-3, 3, n)
@@ -312,13 +351,13 @@ def test_phase_radius_matches_brute_force(seed):
 @pytest.mark.parametrize(
     ("c", "d"),
     [
-        (-2.0, 1.0),          # segment [c, 1] contains 0: nearest bad points are its ends
+        (-2.0, 1.0),  # segment [c, 1] contains 0: nearest bad points are its ends
         (-0.25, 0.25),
-        (0.5, 0.0),           # 0 lies on the ray from c away from 1
-        (3.0, 0.0),           # 0 lies on the ray from 1 away from c
-        (1j, 1.0),            # foot of the perpendicular lies on the segment: the ends are nearest
+        (0.5, 0.0),  # 0 lies on the ray from c away from 1
+        (3.0, 0.0),  # 0 lies on the ray from 1 away from c
+        (1j, 1.0),  # foot of the perpendicular lies on the segment: the ends are nearest
         (2 + 2j, math.sqrt(0.8)),  # foot on the ray from 1: distance |sin angle(1 - c)|
-        (1 - 1j, 1.0),        # line Re = 1: nearest point is 1 itself
+        (1 - 1j, 1.0),  # line Re = 1: nearest point is 1 itself
         (0.5 + 0.5j, math.sqrt(0.5)),  # on the circle Re c = |c|^2: both formulas of the ray from c agree
     ],
 )
@@ -364,7 +403,9 @@ def test_ratio_certificate_finds_the_spike_where_c_is_positive_real():
     """A notch high up makes ``c = A Q`` cross the positive real axis, where ``d(c) = 0``:
     a spike of the (3.55) ratio narrower than the dense grid. The certificate must
     report it, as the exact no-crossing test does (ratio < 1 everywhere implies no crossing)."""
-    plant = Plant("position", 10.34231, 8.594487, 1.921131, 0.1952592, (np.array([[5.488122, 304.4248, 395849.1]]),), 1.5)
+    plant = Plant(
+        "position", 10.34231, 8.594487, 1.921131, 0.1952592, (np.array([[5.488122, 304.4248, 395849.1]]),), 1.5
+    )
     kp, kd = model.servo_gains(plant, 1.0755)
     sec = ((5.23857e-06, 4.88427e-05, 1.0), (5.23857e-06, 8.46467e-05, 1.0))
     design = Design("position", kp, kd, (sec,), 1.0755, "notch")
@@ -381,13 +422,14 @@ def test_ratio_certificate_finds_the_spike_where_c_is_positive_real():
 
 # ---- designs: immutable, of the structure asked for ------------------------------------------------
 
+
 def test_from_alpha_builds_the_structure_it_is_asked_for():
     plant = seed_plant_of()
     w, zn, zd = 50.0, 0.1, 0.7
     notch = Design.from_alpha(plant, 20.0, [(w, zn, zd)], structure="notch")
     assert notch.structure == "notch" and notch.alpha == 20.0
     # Q(jw) at the notch frequency is zn/zd, written out from its definition
-    (num, den), = notch.sections
+    ((num, den),) = notch.sections
     q = np.polyval(num, 1j * w) / np.polyval(den, 1j * w)
     assert q == pytest.approx(zn / zd, rel=1e-12)
     assert notch.params["sections"] == [{"type": "notch", "w": w, "zeta_num": zn, "zeta_den": zd}]
@@ -398,11 +440,18 @@ def test_from_alpha_builds_the_structure_it_is_asked_for():
     assert [s["type"] for s in rational.params["sections"]] == ["second_order", "first_order"]
 
 
-@pytest.mark.parametrize(("structure", "values", "match"), [
-    ("notch", [(0.01, 0.1)], r"section 0 of a notch filter has 2 values; a notch filter takes \(w, zeta_num, zeta_den\)"),
-    ("lag", [(1.0, 2.0, 3.0)], r"a lag filter takes \(tau1, tau2\)"),
-    ("none", [(0.01, 0.1)], r"a none filter takes no sections"),
-])
+@pytest.mark.parametrize(
+    ("structure", "values", "match"),
+    [
+        (
+            "notch",
+            [(0.01, 0.1)],
+            r"section 0 of a notch filter has 2 values; a notch filter takes \(w, zeta_num, zeta_den\)",
+        ),
+        ("lag", [(1.0, 2.0, 3.0)], r"a lag filter takes \(tau1, tau2\)"),
+        ("none", [(0.01, 0.1)], r"a none filter takes no sections"),
+    ],
+)
 def test_from_alpha_refuses_values_of_another_structure(structure, values, match):
     with pytest.raises(ValueError, match=match):
         Design.from_alpha(seed_plant_of(), 20.0, values, structure=structure)
@@ -412,7 +461,11 @@ def test_design_is_immutable_and_its_params_are_a_copy():
     import dataclasses
     import pickle
 
-    d = Design("force", sections=(((0.01, 1.0), (0.1, 1.0)),), params={"sections": [{"type": "first_order", "tau1": 0.01, "tau2": 0.1}]})
+    d = Design(
+        "force",
+        sections=(((0.01, 1.0), (0.1, 1.0)),),
+        params={"sections": [{"type": "first_order", "tau1": 0.01, "tau2": 0.1}]},
+    )
     with pytest.raises(dataclasses.FrozenInstanceError):
         d.kp = 1.0  # type: ignore[misc]
     p = d.params

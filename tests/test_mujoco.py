@@ -21,7 +21,7 @@ from synth.engine.rig import Rig, load_rig
 from synth.engine.run import engine_run, static_push
 from synth.errors import ProblemError
 from synth.model.arm import Link, PlanarArm, effective_mass
-from synth.model.loop import plant_of
+from synth.model.plant import plant_of
 from synth.problem.spec import load_problem, read_yaml
 from synth.seed.rig import hand_design
 from synth.simulate.contact import simulate, without_q
@@ -43,7 +43,9 @@ def test_problem_mass_is_the_arms_mass_along_the_normal_at_the_rig_pose():
     rig = load_rig(spec, modes=BASE, wall_stiffness=4e4)
     assert rig.arm == TABLE_4_1 and rig.pose == POSE
     for name in ("rig-position", "rig-force"):
-        assert load_problem(PROBLEMS / f"{name}.yaml").manipulator.mass == pytest.approx(effective_mass(TABLE_4_1, POSE, (1.0, 0.0)), rel=1e-5)
+        assert load_problem(PROBLEMS / f"{name}.yaml").manipulator.mass == pytest.approx(
+            effective_mass(TABLE_4_1, POSE, (1.0, 0.0)), rel=1e-5
+        )
     # at this pose the normal is a principal direction: free and held tangent agree
     assert rig.normal_mass("free") == pytest.approx(rig.normal_mass("held"), rel=1e-6)
 
@@ -53,7 +55,9 @@ def test_mjcf_carries_the_arm_the_base_modes_in_series_and_the_sensor():
     root = ET.fromstring(rig_mjcf(rig, timestep=1e-4))
     assert root.find("option").get("gravity") == "0 0 0"
     slides = root.findall(".//joint[@type='slide']")
-    assert [(float(j.get("armature")), float(j.get("damping")), float(j.get("stiffness"))) for j in slides] == list(rig.modes)
+    assert [(float(j.get("armature")), float(j.get("damping")), float(j.get("stiffness"))) for j in slides] == list(
+        rig.modes
+    )
     # in series: the second mode's body is inside the first's, the plate inside the second's
     first = root.find(".//body[@name='base_mode1']")
     assert first.find("body[@name='base_mode2']/body[@name='plate']") is not None
@@ -91,7 +95,11 @@ def test_rig_refuses_bad_input_naming_the_field():
     with pytest.raises(ProblemError, match=r"rig\.modes"):
         Rig(TABLE_4_1, POSE, (1.0, 0.0), ((11.97, 52.65, -1.0),))
     with pytest.raises(ProblemError, match=r"rig\.colour"):
-        load_rig({"arm": {"links": [vars(link) for link in TABLE_4_1.links]}, "pose": list(POSE), "colour": 1}, modes=(), wall_stiffness=1e3)
+        load_rig(
+            {"arm": {"links": [vars(link) for link in TABLE_4_1.links]}, "pose": list(POSE), "colour": 1},
+            modes=(),
+            wall_stiffness=1e3,
+        )
 
 
 def test_locked_base_soft_wall_matches_the_one_dof_model():
@@ -101,7 +109,9 @@ def test_locked_base_soft_wall_matches_the_one_dof_model():
     Tolerance: the contact force traces agree within 2 % of the force step at every sample.
     """
     raw = rig_problem(wall_stiffness=2e3, step_time=0.3, duration=1.5).model_dump(mode="json")
-    raw["base"]["scenarios"][0]["modes"] = [{"mass": 1e6, "damping": 52.65 / 11.97 * 1e6, "stiffness": 23155.0 / 11.97 * 1e6}]
+    raw["base"]["scenarios"][0]["modes"] = [
+        {"mass": 1e6, "damping": 52.65 / 11.97 * 1e6, "stiffness": 23155.0 / 11.97 * 1e6}
+    ]
     problem = load_problem(raw)
     design = hand_design(plant_of(problem), problem)
     rig = Rig(TABLE_4_1, POSE, (1.0, 0.0), (), 2e3)
@@ -155,12 +165,28 @@ def test_cli_writes_the_model_beside_both_traces(position_synth, tmp_path, capsy
     from synth.cli import main
 
     path = position_synth.to_json(tmp_path / "controller.json")
-    args = ["simulate", str(path), "--engine", "mujoco", "--rig", str(PROBLEMS / "rigs" / "table-4.1.yaml"), "--duration", "1.1", "--out", str(tmp_path / "out")]
+    args = [
+        "simulate",
+        str(path),
+        "--engine",
+        "mujoco",
+        "--rig",
+        str(PROBLEMS / "rigs" / "table-4.1.yaml"),
+        "--duration",
+        "1.1",
+        "--out",
+        str(tmp_path / "out"),
+    ]
     assert main(args) == 0, capsys.readouterr().err
     for name in ("model.xml", "timeseries.csv", "contact.png", "summary.json", "compare.png"):
         assert (tmp_path / "out" / name).is_file()
     summary = json.loads((tmp_path / "out" / "summary.json").read_text())
-    assert summary["engine"]["name"] == "mujoco" and set(summary["one_dof"]) == {"settled", "force_p2p_last_s", "contact_losses", "steady_force"}
+    assert summary["engine"]["name"] == "mujoco" and set(summary["one_dof"]) == {
+        "settled",
+        "force_p2p_last_s",
+        "contact_losses",
+        "steady_force",
+    }
     assert summary["experiment"]["duration"] == 1.1
     mujoco.MjModel.from_xml_path(str(tmp_path / "out" / "model.xml"))
     # a pose the arm cannot take is refused before anything is written
@@ -191,7 +217,9 @@ def test_linearised_rig_with_locked_base_is_the_one_dof_sampled_loop(name, use_q
     law = discrete_law(plant, design, sample_time=1e-3, delay_samples=1)
     rig = Rig(TABLE_4_1, POSE, (1.0, 0.0), (), 1e3)
     for wall in (3e3, 3e4, 3e5):
-        assert multibody_decay_rate(rig, problem, design, wall) == pytest.approx(decay_rate(plant, np.zeros((0, 3)), law, wall), rel=1e-3, abs=1e-3)
+        assert multibody_decay_rate(rig, problem, design, wall) == pytest.approx(
+            decay_rate(plant, np.zeros((0, 3)), law, wall), rel=1e-3, abs=1e-3
+        )
 
 
 def test_where_the_base_carries_the_arm_the_engine_follows_the_linearised_rig():
@@ -220,12 +248,22 @@ def test_mass_the_law_gets_in_the_engine_is_the_arms_mass_along_the_normal(pose)
     the principal directions."""
     from synth.engine.run import _Rig
 
-    spec = {"arm": {"links": [{"mass": 6.97, "inertia": 0.2262, "length": 0.202, "com": 0.0524}, {"mass": 2.76, "inertia": 0.0098, "length": 0.1625, "com": 0.1288}]},
-            "pose": list(pose), "normal": [1.0, 0.0]}
+    spec = {
+        "arm": {
+            "links": [
+                {"mass": 6.97, "inertia": 0.2262, "length": 0.202, "com": 0.0524},
+                {"mass": 2.76, "inertia": 0.0098, "length": 0.1625, "com": 0.1288},
+            ]
+        },
+        "pose": list(pose),
+        "normal": [1.0, 0.0],
+    }
     r = _Rig(load_rig(spec, modes=BASE, wall_stiffness=4e4), 1e-4)
     r.settle_at(0.0, 0.0)
     for tangential in ("free", "held"):
-        assert r.normal_mass(tangential) == pytest.approx(effective_mass(TABLE_4_1, pose, (1.0, 0.0), tangential=tangential), rel=1e-9)
+        assert r.normal_mass(tangential) == pytest.approx(
+            effective_mass(TABLE_4_1, pose, (1.0, 0.0), tangential=tangential), rel=1e-9
+        )
 
 
 @pytest.mark.slow

@@ -21,7 +21,7 @@ from synth.engine.rig import Rig, load_rig  # noqa: E402
 from synth.engine.run import _Rig, engine_run  # noqa: E402
 from synth.errors import ProblemError  # noqa: E402
 from synth.model.arm import UrdfArm, effective_mass  # noqa: E402
-from synth.model.loop import plant_of  # noqa: E402
+from synth.model.plant import plant_of  # noqa: E402
 from synth.problem.spec import load_problem, read_yaml  # noqa: E402
 from synth.seed.rig import hand_design  # noqa: E402
 
@@ -50,7 +50,7 @@ SPATIAL_URDF = (
     'rpy="0 0 -0.1"/><axis xyz="0 0.6 0.8"/><limit lower="-3" upper="3" effort="100" velocity="10"/></joint>\n'
     '  <joint name="tool_fixed" type="fixed"><parent link="fore"/><child link="tool"/><origin xyz="0.2 0 0.01" '
     'rpy="0.3 -0.2 0.1"/></joint>\n'
-    '</robot>\n'
+    "</robot>\n"
 )
 SPATIAL_POSE = (-0.3, 0.6, 1.2)
 
@@ -85,7 +85,9 @@ def test_spatial_arm_mass_along_the_normal_in_mujoco_equals_pinocchio(spatial, n
         assert rig.tangents.shape == (2, 3)
         np.testing.assert_allclose(rig.tangents @ rig.normal3, 0.0, atol=1e-12)
         for tangential in ("free", "held"):
-            assert _engine_mass(rig, tangential) == pytest.approx(effective_mass(spatial, pose, normal, tangential=tangential), rel=1e-9)
+            assert _engine_mass(rig, tangential) == pytest.approx(
+                effective_mass(spatial, pose, normal, tangential=tangential), rel=1e-9
+            )
 
 
 def test_spatial_mjcf_has_pinocchios_joints_and_tip(spatial):
@@ -108,10 +110,15 @@ def test_spatial_mjcf_has_pinocchios_joints_and_tip(spatial):
 def test_mjcf_written_from_pinocchio_equals_mujocos_own_urdf_parser(spatial):
     """An independent route: MuJoCo reads the URDF itself (fixed joints kept, inertias as written); its ``M(q)`` and
     tool frame equal the rig's arm."""
-    text = SPATIAL_URDF.replace('<robot name="spatial3">', '<robot name="spatial3"><mujoco><compiler discardvisual="true" '
-                                                           'fusestatic="false" balanceinertia="false"/></mujoco>')
+    text = SPATIAL_URDF.replace(
+        '<robot name="spatial3">',
+        '<robot name="spatial3"><mujoco><compiler discardvisual="true" '
+        'fusestatic="false" balanceinertia="false"/></mujoco>',
+    )
     own = mujoco.MjModel.from_xml_string(text)
-    rig_model = mujoco.MjModel.from_xml_string(rig_mjcf(Rig(spatial, SPATIAL_POSE, (1.0, 0.0, 0.0), (), 4e4), timestep=1e-4))
+    rig_model = mujoco.MjModel.from_xml_string(
+        rig_mjcf(Rig(spatial, SPATIAL_POSE, (1.0, 0.0, 0.0), (), 4e4), timestep=1e-4)
+    )
     a, b = mujoco.MjData(own), mujoco.MjData(rig_model)
     for q in (np.array(SPATIAL_POSE), np.array([0.7, -0.4, 2.0]), np.array([-2.1, 1.1, -0.5])):
         a.qpos[:], b.qpos[:] = q, q
@@ -131,12 +138,16 @@ def test_table_4_1_urdf_runs_as_the_planar_rig(seed_urdf):
     design = hand_design(plant_of(problem), problem)
     planar = Rig(SEED, POSE, (1.0, 0.0), BASE, 4e4)
     urdf = Rig(seed_urdf, POSE, (1.0, 0.0, 0.0), BASE, 4e4)
-    np.testing.assert_allclose(urdf.tangents, [[0.0, -1.0, 0.0]], atol=1e-12)  # the URDF's planar span, with the opposite sign
+    np.testing.assert_allclose(
+        urdf.tangents, [[0.0, -1.0, 0.0]], atol=1e-12
+    )  # the URDF's planar span, with the opposite sign
     a = engine_run(planar, problem, design, experiment=exp)
     b = engine_run(urdf, problem, design, experiment=exp)
     step = abs(a.summary["force_step"])
     for key in ("contact_force", "base_acceleration", "x_r"):
-        np.testing.assert_allclose(b.series[key], a.series[key], rtol=0, atol=1e-9 * max(1.0, float(np.max(np.abs(a.series[key])))))
+        np.testing.assert_allclose(
+            b.series[key], a.series[key], rtol=0, atol=1e-9 * max(1.0, float(np.max(np.abs(a.series[key]))))
+        )
     assert np.ptp(a.series["contact_force"][a.series["t"] > 0.2]) > 0.5 * step  # the step moves the trace
 
 
@@ -148,7 +159,14 @@ def test_static_push_along_a_tilted_normal_measures_the_wall_stiffness(spatial, 
 
     normal = (0.8, 0.0, -0.6)
     wall = 1e5
-    rig = Rig(spatial, SPATIAL_POSE, normal, base, wall, 2.0 * np.sqrt(wall * effective_mass(spatial, SPATIAL_POSE, normal, tangential="held")))
+    rig = Rig(
+        spatial,
+        SPATIAL_POSE,
+        normal,
+        base,
+        wall,
+        2.0 * np.sqrt(wall * effective_mass(spatial, SPATIAL_POSE, normal, tangential="held")),
+    )
     # on the base: its mode carries the arm's 13.3 kg and the root's 2 kg, and rings down at about 1 1/s
     push = static_push(rig, 20.0, duration=6.0 if base else 1.0)
     assert push["force"] == pytest.approx(20.0, rel=1e-3)
@@ -161,7 +179,12 @@ def test_urdf_rig_bad_input_names_the_field(seed_urdf, tmp_path):
         Rig(seed_urdf, POSE, (1.0, 0.0), BASE, 4e4)
     with pytest.raises(ProblemError, match=r"rig\.arm"):
         load_rig({"arm": {"tip": "tool"}, "pose": list(POSE)}, modes=BASE, wall_stiffness=4e4)
-    rig = load_rig({"arm": {"urdf": "arm.urdf", "tip": "tool"}, "pose": list(POSE)}, modes=BASE, wall_stiffness=4e4, base_dir=tmp_path)
+    rig = load_rig(
+        {"arm": {"urdf": "arm.urdf", "tip": "tool"}, "pose": list(POSE)},
+        modes=BASE,
+        wall_stiffness=4e4,
+        base_dir=tmp_path,
+    )
     assert rig.normal == (1.0, 0.0, 0.0) and isinstance(rig.arm, UrdfArm)
 
 
@@ -211,7 +234,22 @@ def test_cli_runs_a_urdf_problem_from_its_controller_file(spatial_design, tmp_pa
     _, result = spatial_design
     path = result.to_json(tmp_path / "controller.json")
     out = tmp_path / "out"
-    assert main(["simulate", str(path), "--engine", "mujoco", "--duration", "0.6", "--pose=-0.3,0.62,1.2", "--out", str(out)]) == 0, capsys.readouterr().err
+    assert (
+        main(
+            [
+                "simulate",
+                str(path),
+                "--engine",
+                "mujoco",
+                "--duration",
+                "0.6",
+                "--pose=-0.3,0.62,1.2",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    ), capsys.readouterr().err
     summary = json.loads((out / "summary.json").read_text())
     assert summary["engine"]["pose"] == [-0.3, 0.62, 1.2] and summary["engine"]["normal"] == [1.0, 0.0, 0.0]
     assert len(summary["engine"]["tangents"]) == 2

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from conftest import PROBLEMS
 
-from synth.model.loop import plant_of
+from synth.model.plant import plant_of
 from synth.problem.spec import load_problem
 from synth.synthesis.backends import ipopt
 from synth.synthesis.context import context_of
@@ -41,7 +41,9 @@ def test_seed_band_max_is_exchanged_and_matches_the_full_epigraph(monkeypatch):
     assert exchanged.status == full.status == "verified"
     assert abs(exchanged.objective - full.objective) <= 1e-4 * full.objective
     # J is the maximum over the whole band, computed independently of the solve's frequencies
-    assert exchanged.objective == pytest.approx(float(np.sqrt(np.max(error_profile(ctx.plant, exchanged.design, ctx.w_obj)))), rel=1e-12)
+    assert exchanged.objective == pytest.approx(
+        float(np.sqrt(np.max(error_profile(ctx.plant, exchanged.design, ctx.w_obj)))), rel=1e-12
+    )
 
 
 def test_one_exchanged_solve_reaches_the_full_epigraphs_optimum(monkeypatch):

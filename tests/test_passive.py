@@ -11,7 +11,9 @@ from conftest import SEED
 
 from synth.criteria.certify import passivity
 from synth.errors import ProblemError
-from synth.model.loop import Design, frequency_data, plant_of, servo_gains
+from synth.model.design import Design
+from synth.model.loop import frequency_data
+from synth.model.plant import plant_of, servo_gains
 from synth.problem.spec import load_problem, read_yaml
 from synth.synthesis.core import synthesize
 from synth.verify import assess
@@ -61,7 +63,7 @@ def test_narrow_band_between_grid_points_is_rejected():
     assert _dense_im(pl, d, grid).max() < 0, "the design grid should miss the band"
     pv = passivity(pl, pl.modes[0], d)
     assert not pv.passive
-    (lo, hi), = pv.violations
+    ((lo, hi),) = pv.violations
     assert 0.499 < lo < hi < 0.5001 and hi / lo - 1 < 2e-3
     fine = np.linspace(lo, hi, 2001)[1:-1]
     assert np.all(_dense_im(pl, d, fine) > 0)

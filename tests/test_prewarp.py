@@ -19,8 +19,9 @@ from conftest import PROBLEMS
 from synth.controller.file import discrete_for, discrete_section
 from synth.criteria.sampled import check_sampled
 from synth.export.runtime import Controller
+from synth.model.design import Design
 from synth.model.law import force_path, prewarp_rule, runtime_law
-from synth.model.loop import Design, plant_of
+from synth.model.plant import plant_of
 from synth.model.sections import discretise
 from synth.problem.kinds import Method
 from synth.problem.spec import load_problem
@@ -54,7 +55,9 @@ def test_certified_force_path_is_the_exported_one(sample_time, method):
     assert _close(h["num"], certified.num) and _close(h["den"], certified.den)
     assert _close(h["sos"], certified.sos)
     assert (disc["servo"]["kp"], disc["servo"]["kd"]) == (certified.kp, certified.kd)
-    runtime = Controller.from_design(plant, design, sample_time=sample_time, method=method)  # what the exported runtime runs
+    runtime = Controller.from_design(
+        plant, design, sample_time=sample_time, method=method
+    )  # what the exported runtime runs
     assert _close(runtime.sos, certified.sos)
 
 

@@ -25,8 +25,8 @@ def test_bar_draws_on_a_terminal_and_clears_its_line():
             p.advance(note=f"step {i + 1}")
     text = tty.getvalue()
     assert "work [" in text and "4/4 step 4" in text
-    assert text.endswith("\r\x1b[2K")        # the line is cleared on close
-    assert "\n" not in text                   # it never scrolls the terminal
+    assert text.endswith("\r\x1b[2K")  # the line is cleared on close
+    assert "\n" not in text  # it never scrolls the terminal
 
 
 def test_bar_draws_nothing_when_piped_or_quiet():

@@ -28,7 +28,9 @@ from synth.problem.spec import read_yaml
 
 def decade(lo: float, hi: float):
     """A number log-uniformly between lo and hi."""
-    return st.floats(math.log10(lo), math.log10(hi), allow_nan=False, allow_infinity=False).map(lambda x: float(f"{10.0 ** x:.6g}"))
+    return st.floats(math.log10(lo), math.log10(hi), allow_nan=False, allow_infinity=False).map(
+        lambda x: float(f"{10.0**x:.6g}")
+    )
 
 
 @st.composite
@@ -49,7 +51,11 @@ def valid_problems(draw) -> dict:
                 mb, kb, zb = draw(decade(1e-2, 1e3)), draw(decade(1e1, 1e7)), draw(decade(1e-3, 1.0))
             else:
                 # static compliance well below the desired one (the ratio tends to gamma k_d / k_b as w -> 0)
-                mb, kb, zb = float(f"{m * 10 ** draw(st.floats(0.0, 2.0)):.6g}"), float(f"{kd * 10 ** draw(st.floats(1.5, 3.0)):.6g}"), draw(decade(0.2, 1.0))
+                mb, kb, zb = (
+                    float(f"{m * 10 ** draw(st.floats(0.0, 2.0)):.6g}"),
+                    float(f"{kd * 10 ** draw(st.floats(1.5, 3.0)):.6g}"),
+                    draw(decade(0.2, 1.0)),
+                )
             modes.append({"mass": mb, "damping": float(f"{2 * zb * math.sqrt(kb * mb):.6g}"), "stiffness": kb})
         scenarios.append({"modes": modes})
     w_min = draw(decade(1e-2, 1e2))
@@ -59,19 +65,30 @@ def valid_problems(draw) -> dict:
     b = max(b, a + 0.05)
     band = [float(f"{w_min * 10 ** (a * span * 0.98):.6g}"), float(f"{w_min * 10 ** (min(b, 1.0) * span * 0.98):.6g}")]
     tau_min = draw(decade(1e-4, 1e-2))
-    structure = draw(st.sampled_from(["lag", "lag", "lead_lag", "none"] if regime == "general" else ["lag", "lead_lag"]))
+    structure = draw(
+        st.sampled_from(["lag", "lag", "lead_lag", "none"] if regime == "general" else ["lag", "lead_lag"])
+    )
     problem = {
         "name": draw(st.sampled_from(["gen", "gen problem", "../odd/name", "g-1"])),
         "scheme": scheme,
         "manipulator": {"mass": m},
         "desired": {"mass": md, "damping": float(f"{2 * zeta_d * math.sqrt(kd * md):.6g}"), "stiffness": kd},
-        "base": {"scenarios": scenarios, "uncertainty_factor": draw(st.sampled_from([1.0, 1.0, 1.5, 3.0] if regime == "general" else [1.0]))},
-        "filter": {"structure": structure, "sections": draw(st.integers(1, 2)), "tau": {"min": tau_min, "max": float(f"{tau_min * 10 ** draw(st.floats(1.0, 4.0)):.6g}")}},
+        "base": {
+            "scenarios": scenarios,
+            "uncertainty_factor": draw(st.sampled_from([1.0, 1.0, 1.5, 3.0] if regime == "general" else [1.0])),
+        },
+        "filter": {
+            "structure": structure,
+            "sections": draw(st.integers(1, 2)),
+            "tau": {"min": tau_min, "max": float(f"{tau_min * 10 ** draw(st.floats(1.0, 4.0)):.6g}")},
+        },
         "grid": {"w_min": w_min, "w_max": w_max, "points": draw(st.integers(200, 600))},
         "objective": {"band": band},
     }
     if scheme == "position":
-        form = draw(st.sampled_from(["fixed", "range", "range", "gains"] if regime == "general" else ["fixed", "range"]))
+        form = draw(
+            st.sampled_from(["fixed", "range", "range", "gains"] if regime == "general" else ["fixed", "range"])
+        )
         lo = draw(decade(1.0, 3e2))
         if form == "fixed":
             problem["servo"] = {"alpha": lo}
@@ -84,6 +101,7 @@ def valid_problems(draw) -> dict:
 
 # ---- breaking mutations: each one always makes the problem invalid ------------------------------
 
+
 def _mappings(p: dict) -> list[dict]:
     out = [p, p["manipulator"], p["desired"], p["base"], p["grid"], p["objective"], p["filter"], p["filter"]["tau"]]
     out += [mo for sc in p["base"]["scenarios"] for mo in sc["modes"]]
@@ -93,14 +111,27 @@ def _mappings(p: dict) -> list[dict]:
 
 
 def _positives(p: dict) -> list[tuple[dict, str]]:
-    out = [(p["manipulator"], "mass"), (p["desired"], "mass"), (p["desired"], "damping"), (p["desired"], "stiffness"), (p["grid"], "w_min"), (p["filter"]["tau"], "min")]
+    out = [
+        (p["manipulator"], "mass"),
+        (p["desired"], "mass"),
+        (p["desired"], "damping"),
+        (p["desired"], "stiffness"),
+        (p["grid"], "w_min"),
+        (p["filter"]["tau"], "min"),
+    ]
     out += [(mo, k) for sc in p["base"]["scenarios"] for mo in sc["modes"] for k in ("mass", "stiffness")]
     return out
 
 
 def _required(p: dict) -> list[tuple[dict, str]]:
     out = [(p, k) for k in ("name", "scheme", "manipulator", "desired", "base", "grid", "objective")]
-    out += [(p["manipulator"], "mass"), (p["grid"], "w_min"), (p["grid"], "w_max"), (p["objective"], "band"), (p["base"], "scenarios")]
+    out += [
+        (p["manipulator"], "mass"),
+        (p["grid"], "w_min"),
+        (p["grid"], "w_max"),
+        (p["objective"], "band"),
+        (p["base"], "scenarios"),
+    ]
     out += [(p["desired"], k) for k in ("mass", "damping", "stiffness")]
     out += [(mo, k) for sc in p["base"]["scenarios"] for mo in sc["modes"] for k in ("mass", "damping", "stiffness")]
     return out
@@ -112,7 +143,17 @@ def broken_problems(draw) -> tuple[str, object]:
     p = draw(valid_problems())
     kind = draw(
         st.sampled_from(
-            ["unknown", "missing", "nonpositive", "min_above_max", "band_outside", "servo_toggle", "wrong_type", "not_yaml", "not_mapping"]
+            [
+                "unknown",
+                "missing",
+                "nonpositive",
+                "min_above_max",
+                "band_outside",
+                "servo_toggle",
+                "wrong_type",
+                "not_yaml",
+                "not_mapping",
+            ]
         )
     )
     if kind == "unknown":
@@ -150,7 +191,11 @@ def broken_problems(draw) -> tuple[str, object]:
         else:
             del p["servo"]
     elif kind == "wrong_type":
-        d, k = draw(st.sampled_from(_positives(p) + [(p, "manipulator"), (p["base"], "scenarios"), (p["grid"], "points"), (p, "scheme")]))
+        d, k = draw(
+            st.sampled_from(
+                _positives(p) + [(p, "manipulator"), (p["base"], "scenarios"), (p["grid"], "points"), (p, "scheme")]
+            )
+        )
         d[k] = draw(st.sampled_from(["abc", [1.0, 2.0], {"x": 1.0}, True, None]))
     elif kind == "not_yaml":
         text = yaml.safe_dump(p, sort_keys=False)

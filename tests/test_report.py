@@ -16,7 +16,17 @@ import numpy as np
 import pytest
 from conftest import SEED_FORCE, read_json, run_cli
 
-SECTIONS = ("Problem", "Design", "Bode: T against G_d", "Bode: Q, and H(s) against H(z)", "Nyquist", "Robust phase condition (3.55)", "Step response", "Sampled loop", "Contact simulation")
+SECTIONS = (
+    "Problem",
+    "Design",
+    "Bode: T against G_d",
+    "Bode: Q, and H(s) against H(z)",
+    "Nyquist",
+    "Robust phase condition (3.55)",
+    "Step response",
+    "Sampled loop",
+    "Contact simulation",
+)
 FIGURES = ("bode", "bode-q", "bode-h", "nyquist", "ratio", "step", "walls", "contact")
 
 
@@ -38,8 +48,20 @@ def chromium():
 
 def _browser(exe, tmp_path, url, *extra):
     args = [
-        exe, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run", "--disable-background-networking",
-        "--disable-component-update", "--disable-sync", f"--user-data-dir={tmp_path / 'profile'}", "--enable-logging=stderr", "--v=0", *extra, url,
+        exe,
+        "--headless",
+        "--no-sandbox",
+        "--disable-gpu",
+        "--disable-quic",
+        "--no-first-run",
+        "--disable-background-networking",
+        "--disable-component-update",
+        "--disable-sync",
+        f"--user-data-dir={tmp_path / 'profile'}",
+        "--enable-logging=stderr",
+        "--v=0",
+        *extra,
+        url,
     ]
     return subprocess.run(args, capture_output=True, text=True, timeout=180)
 
@@ -60,6 +82,7 @@ def _dom_state(exe, tmp_path, url):
 
 
 # ---- the files --------------------------------------------------------------------------------
+
 
 @pytest.mark.slow
 def test_run_report_json_lists_the_files(run_dir):
@@ -114,7 +137,7 @@ def test_design_table_carries_the_certified_numbers(run_dir):
 @pytest.mark.slow
 def test_sampled_section_states_the_wall_range(run_dir):
     from synth.criteria.sampled import check_sampled
-    from synth.model.loop import plant_of
+    from synth.model.plant import plant_of
     from synth.verify import read_controller
 
     out, _ = run_dir
@@ -139,6 +162,7 @@ def test_report_command_rejects_a_malformed_file(tmp_path):
 
 
 # ---- in the browser ------------------------------------------------------------------------------
+
 
 @pytest.mark.slow
 def test_html_renders_in_chromium(run_dir, chromium, tmp_path):
@@ -176,7 +200,7 @@ def test_chromium_check_detects_a_broken_page(run_dir, chromium, tmp_path):
 @pytest.mark.slow
 def test_walls_axis_is_logarithmic_and_nyquist_marks_the_lost_walls(seed_problem, seed_result):
     from synth.criteria.sampled import check_sampled
-    from synth.model.loop import plant_of
+    from synth.model.plant import plant_of
     from synth.report.figures import wall_marks, walls_figure
 
     rep = check_sampled(plant_of(seed_problem), seed_result.design, seed_problem.runtime)

@@ -119,7 +119,11 @@ def _compare_numbers(a, b, path=(), run=None, out=None) -> list[str]:
 def test_number_comparison_tells_noise_from_a_change():
     """The comparison accepts integrator noise in a settled window and refuses a change of a figure the
     physics fixes (a crossing frequency, a contact-loss count, a settled flag)."""
-    run = {"settled": True, "contact_losses": 0, "windows": [{"force_p2p": 33.7, "acc_p2p": 9.9}, {"force_p2p": 3.92e-8, "acc_p2p": 1.5e-9}]}
+    run = {
+        "settled": True,
+        "contact_losses": 0,
+        "windows": [{"force_p2p": 33.7, "acc_p2p": 9.9}, {"force_p2p": 3.92e-8, "acc_p2p": 1.5e-9}],
+    }
     noisy = json.loads(json.dumps(run))
     noisy["windows"][1].update(force_p2p=2.82e-8, acc_p2p=0.9e-9)
     assert _compare_numbers({"contact": {"fig4_9": run}}, {"contact": {"fig4_9": noisy}}) == []
@@ -130,10 +134,13 @@ def test_number_comparison_tells_noise_from_a_change():
         assert _compare_numbers({"r": run}, {"r": {**run, **change}})
     assert _compare_numbers({"fig3_15": {"w": 19.78}}, {"fig3_15": {"w": 19.7802}})
     assert not _compare_numbers({"fig3_15": {"w": 19.78}}, {"fig3_15": {"w": 19.78001}})
-    assert not _compare_numbers({"designs": {"x": {"optimised": {"J": 0.1365}}}}, {"designs": {"x": {"optimised": {"J": 0.13651}}}})
+    assert not _compare_numbers(
+        {"designs": {"x": {"optimised": {"J": 0.1365}}}}, {"designs": {"x": {"optimised": {"J": 0.13651}}}}
+    )
 
 
 # ---- the files ---------------------------------------------------------------------------------
+
 
 @pytest.mark.slow
 def test_every_listed_figure_is_a_png_with_the_json_summary(regenerated):
@@ -161,7 +168,7 @@ def test_committed_set_equals_a_fresh_regeneration(numbers):
 @pytest.mark.slow
 def test_regeneration_is_deterministic(tmp_path, numbers):
     """A second run of the numbers gives the same file content (only the fast chapter-3 part is rerun)."""
-    from synth.model.loop import plant_of
+    from synth.model.plant import plant_of
     from synth.problem.spec import load_problem
     from synth.seed.figures import fig3_11_12
     from synth.seed.numbers import round_numbers
@@ -194,6 +201,7 @@ def test_rig_matches_the_shipped_lab_rig():
 
 # ---- chapter 3, against the reference model -----------------------------------------------------
 
+
 @pytest.mark.slow
 def test_fig3_11_crossover_of_ba_and_k(numbers, ref):
     """|BA| > |K| above sqrt(2 (k_d/m_d) alpha/(alpha+1)) for alpha > 1, below it for alpha < 1; BA = K at alpha = 1."""
@@ -203,7 +211,7 @@ def test_fig3_11_crossover_of_ba_and_k(numbers, ref):
     s = 1j * w
     k = ref.bd * s + ref.kd
     for a in n["alphas"]:
-        ba = k * a * (ref.md * s**2 + k) / (ref.md * s**2 + a * k)          # the seed's closed form
+        ba = k * a * (ref.md * s**2 + k) / (ref.md * s**2 + a * k)  # the seed's closed form
         pred = math.sqrt(2 * ref.kd / ref.md * a / (a + 1))
         assert _close(n["crossover"][f"{a:g}"]["predicted"], pred, 1e-5)
         if a == 1.0:
@@ -214,8 +222,8 @@ def test_fig3_11_crossover_of_ba_and_k(numbers, ref):
         assert flip.size == 1
         assert _close(n["crossover"][f"{a:g}"]["measured"], w[flip[0]], 2e-3)
         above = r[w > 2 * pred]
-        assert (np.all(above > 1) if a > 1 else np.all(above < 1))
-    assert _close(n["crossover"]["20"]["predicted"], 1.380, 1e-3)      # docs/theory.md section 6
+        assert np.all(above > 1) if a > 1 else np.all(above < 1)
+    assert _close(n["crossover"]["20"]["predicted"], 1.380, 1e-3)  # docs/theory.md section 6
 
 
 @pytest.mark.slow
@@ -249,7 +257,7 @@ def test_fig3_13_bound_with_and_without_q(numbers, ref):
     assert n["delta_reduction_factor"] > 4
     assert 26.0 < n["ratio_peak_no_q_grid"] < 28.0
     assert 1.0 < n["ratio_peak_q_grid"] < 1.01 and 49 < n["ratio_peak_q_at"] < 53
-    assert n["bound_peak"] < 1.0          # a filter may exist: the optimised one gets below 1
+    assert n["bound_peak"] < 1.0  # a filter may exist: the optimised one gets below 1
 
 
 @pytest.mark.slow
@@ -265,7 +273,7 @@ def test_fig3_14_a_and_aq(numbers, ref):
     at = n["at"]["50"]
     assert _close(at["phase_AQ"], math.degrees(np.angle(aq[i])), 1e-5)
     assert _close(at["theta_AQ"], math.degrees(np.angle(1 - aq[i])), 1e-5)
-    assert at["theta_AQ"] < 5.0         # theta = angle(1 - AQ) stays far from the 90 degrees the seed aims at
+    assert at["theta_AQ"] < 5.0  # theta = angle(1 - AQ) stays far from the 90 degrees the seed aims at
 
 
 @pytest.mark.slow
@@ -282,7 +290,7 @@ def test_fig3_15_crossings_and_walls(numbers, ref):
             assert _close(c["T"], t_at.real, 1e-4) and abs(t_at.imag) < 1e-4 * abs(t_at)  # w is stored to six digits
             assert _close(c["wall_stiffness"], -1.0 / t_at.real, 1e-4)
     got = [c["w"] for c in n["no_q"]["crossings"]]
-    assert got == pytest.approx([19.78, 54.40], rel=1e-3)        # docs/theory.md section 6
+    assert got == pytest.approx([19.78, 54.40], rel=1e-3)  # docs/theory.md section 6
     assert n["no_q"]["unstable_walls"] == [pytest.approx([367.64, 4857.7], rel=1e-4)]
     assert n["no_q"]["rightmost_pole_at_1e3"] == pytest.approx(2.7, abs=0.05)
     assert n["q"]["crossings"] == [] and n["q"]["unstable_walls"] == []
@@ -292,14 +300,17 @@ def test_fig3_15_crossings_and_walls(numbers, ref):
 def test_fig3_16_step_responses(numbers):
     n = numbers["fig3_16"]
     zeta = 1.4 / 2.0
-    assert n["G_d"]["overshoot_percent"] == pytest.approx(100 * math.exp(-math.pi * zeta / math.sqrt(1 - zeta**2)), rel=1e-2)
+    assert n["G_d"]["overshoot_percent"] == pytest.approx(
+        100 * math.exp(-math.pi * zeta / math.sqrt(1 - zeta**2)), rel=1e-2
+    )
     for key in ("G_d", "T_hand", "T_optimised"):
-        assert n[key]["final"] == pytest.approx(1.0, abs=2e-4)      # T(0) = G_d(0) = 1/k_d with Q(0) = 1
+        assert n[key]["final"] == pytest.approx(1.0, abs=2e-4)  # T(0) = G_d(0) = 1/k_d with Q(0) = 1
     assert n["T_hand"]["max_deviation_from_G_d_rel"] < 0.05
     assert n["T_optimised"]["max_deviation_from_G_d_rel"] < n["T_hand"]["max_deviation_from_G_d_rel"]
 
 
 # ---- what synth adds -----------------------------------------------------------------------------
+
 
 @pytest.mark.slow
 def test_optimised_designs_beside_the_hand_designs(numbers):
@@ -321,8 +332,9 @@ def test_sampled_wall_ranges_at_1ms(numbers):
     """The reported ranges agree with single evaluations of the sampled loop inside and outside them, and every edge
     between them is where the verdict changes (single evaluations 0.2 % either side)."""
     from synth.criteria.sampled import decay_rate, sigma_tolerance
+    from synth.model.design import Design
     from synth.model.law import discrete_law
-    from synth.model.loop import Design, plant_of
+    from synth.model.plant import plant_of
     from synth.problem.spec import load_problem
     from synth.seed.rig import SEED_EXAMPLE
 
@@ -338,7 +350,14 @@ def test_sampled_wall_ranges_at_1ms(numbers):
     )
     tol = sigma_tolerance(rt.sample_time)
     for key, design in cases:
-        law = discrete_law(plant, design, sample_time=rt.sample_time, delay_samples=rt.delay_samples, method=rt.method, prewarp=rt.prewarp)
+        law = discrete_law(
+            plant,
+            design,
+            sample_time=rt.sample_time,
+            delay_samples=rt.delay_samples,
+            method=rt.method,
+            prewarp=rt.prewarp,
+        )
 
         def stable(k, law=law):
             return decay_rate(plant, plant.modes[0], law, k) < -tol
@@ -371,18 +390,21 @@ def test_seed_example_figures_quoted_in_the_results_readme(numbers):
 
 # ---- chapter 4 ------------------------------------------------------------------------------------
 
+
 @pytest.mark.slow
 def test_rig_parameters(numbers):
     r = numbers["rig"]
     assert r["position_desired"]["natural_frequency_hz"] == pytest.approx(2.0, rel=1e-4)
     assert r["position_desired"]["damping_ratio"] == pytest.approx(0.7, rel=1e-4)
-    assert r["position_desired_md20"]["natural_frequency_hz"] == pytest.approx(math.sqrt(3947.8 / 20) / (2 * math.pi), rel=1e-5)
+    assert r["position_desired_md20"]["natural_frequency_hz"] == pytest.approx(
+        math.sqrt(3947.8 / 20) / (2 * math.pi), rel=1e-5
+    )
     assert r["force_desired"]["natural_frequency_hz"] == pytest.approx(1.0, rel=1e-4)
     assert r["base_natural_frequency_hz"] == pytest.approx(7.0, rel=1e-5)
     a = r["alpha_md25"]
     assert a["from_kp"] == pytest.approx(25148.0 / (6.0 / 25.0 * 3947.8), rel=1e-5)
     assert a["from_kd"] == pytest.approx(560.3 / (6.0 / 25.0 * 439.82), rel=1e-5)
-    assert a["from_kp"] / a["from_kd"] > 4        # not one alpha: docs/theory.md section 8
+    assert a["from_kp"] / a["from_kd"] > 4  # not one alpha: docs/theory.md section 8
 
 
 def _ref_wall_crossing(scheme):
@@ -410,7 +432,7 @@ def test_rig_wall_is_beyond_the_no_q_limit(numbers):
         poles = numbers["contact"]["rightmost_pole"][f"rig_{scheme}"]
         assert poles["no_q"] > 0 > poles["q"]
         sam = numbers["designs"][f"rig_{scheme}"]["hand"]["sampled_1ms"]["stable_wall_range"]
-        assert sam[0] <= 100.0 and sam[1] > RIG_WALL   # the sampled hand design holds the wall at 1 ms
+        assert sam[0] <= 100.0 and sam[1] > RIG_WALL  # the sampled hand design holds the wall at 1 ms
 
 
 @pytest.mark.slow

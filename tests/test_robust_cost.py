@@ -1,4 +1,6 @@
-"""The mass range made cheap: the general loop's objective factors, and the +-5 % mass-range design held on masses it never saw."""
+"""The mass range made cheap: the general loop's objective factors, and the +-5 % mass-range design held
+on masses it never saw.
+"""
 
 from __future__ import annotations
 
@@ -12,16 +14,8 @@ from test_sampled_constraint import independent_sigma
 
 from synth.criteria.sampled import check_sampled
 from synth.model.cplx import jw
-from synth.model.loop import (
-    Plant,
-    combine,
-    fidelity_error,
-    general_error_abs2,
-    general_error_factors,
-    plant_of,
-    poly_eval,
-    terms,
-)
+from synth.model.loop import combine, fidelity_error, general_error_abs2, general_error_factors, poly_eval, terms
+from synth.model.plant import Plant, plant_of
 from synth.problem.spec import load_problem
 from synth.synthesis.core import synthesize
 
@@ -73,8 +67,10 @@ def test_nlp_objective_of_a_mass_range_is_the_objective_of_its_models():
     n_lin = ctx.layout.filt.linear_constraints().shape[0] if ctx.layout.filt.linear_constraints().size else 0
     rows = np.asarray(g(np.r_[x, 0.0], p)).ravel()[n_lin : n_lin + n_epi]
     design = ctx.design(x)
-    want = [objective_value(replace(ctx.plant, mass_models=(pair,)), design, ctx.w_obj, ctx.scale_obj, ctx.obj_kind)
-            for pair in ctx.plant.mass_models]
+    want = [
+        objective_value(replace(ctx.plant, mass_models=(pair,)), design, ctx.w_obj, ctx.scale_obj, ctx.obj_kind)
+        for pair in ctx.plant.mass_models
+    ]
     np.testing.assert_allclose(rows, want, rtol=1e-10)
 
 
@@ -97,7 +93,9 @@ def test_mass_range_sampled_design_is_verified(mass_range_result):
 
 @pytest.mark.slow
 def test_mass_range_sampled_loop_holds_on_a_denser_set_of_masses(mass_range_result):
-    """The exact eigenvalue check on 21 masses across the range (the design used 3, the judge 5); an independent loop on 9."""
+    """The exact eigenvalue check on 21 masses across the range (the design used 3, the judge 5); an independent loop on
+    9.
+    """
     prob, res = mass_range_result
     lo, hi = _RANGE["min"], _RANGE["max"]
     dense = plant_of(prob)

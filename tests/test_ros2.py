@@ -14,9 +14,16 @@ from conftest import assert_close, read_json
 from synth.controller.file import discrete_for, discrete_section
 from synth.errors import DesignError
 from synth.export import ros2_definition as definition
-from synth.export.ros2 import controller_parameters, read_parameters, ros2_float, ros2_notes, ros2_parameters, write_ros2
+from synth.export.ros2 import (
+    controller_parameters,
+    read_parameters,
+    ros2_float,
+    ros2_notes,
+    ros2_parameters,
+    write_ros2,
+)
+from synth.model.design import Design
 from synth.model.discretise import sos_response
-from synth.model.loop import Design
 
 
 @pytest.fixture(scope="module")
@@ -46,7 +53,9 @@ def test_seed_law_file_cannot_load_as_the_stock_controller(tmp_path, seed_data):
     text = r.path.read_text(encoding="utf-8")
     doc, syn = _params(text)
     assert set(doc) == {"synth_controller"}, "no admittance_controller and no controller_manager entry"
-    assert definition.issues({})[0].kind == "missing" and {i.name for i in definition.issues({})} == set(definition.REQUIRED)
+    assert definition.issues({})[0].kind == "missing" and {i.name for i in definition.issues({})} == set(
+        definition.REQUIRED
+    )
     with pytest.raises(DesignError, match=r"has no admittance_controller.ros__parameters"):
         controller_parameters(read_parameters(text))
     assert r.expressible is False and any("the filter Q(s) is not 1" in x for x in r.reasons)
@@ -67,9 +76,11 @@ def test_seed_law_note_is_said_once_and_only_when_robot_keys_were_given(seed_dat
     asked = copy.deepcopy(seed_data)
     asked["problem"]["ros2"] = {"joints": ["j1"]}
     (note,) = ros2_notes(asked, ros2_parameters(asked)[0])
-    assert note == ("ros2: seed_fig3_13_ros2.yaml has no admittance_controller parameters: the stock controller does not run this "
-                    "seed-law design; run it with the C/C++ controller (synth export --format c or cpp), or design for the stock "
-                    "controller with law: admittance_controller (the robot's keys were not used)")
+    assert note == (
+        "ros2: seed_fig3_13_ros2.yaml has no admittance_controller parameters: the stock controller does not run this "
+        "seed-law design; run it with the C/C++ controller (synth export --format c or cpp), or design for the stock "
+        "controller with law: admittance_controller (the robot's keys were not used)"
+    )
     assert ros2_notes(seed_data, text, theirs=tmp_path / "theirs.yaml") == [note], "--ros2-params is not read for it"
     assert ros2_parameters(seed_data, theirs=tmp_path / "missing.yaml")[0] == text
 
@@ -152,7 +163,18 @@ def test_hostile_name_cannot_break_the_file(seed_data):
     assert params["joints"] == [name, "y", "on"], "strings stay strings (ROS 2 reads a bare y or on as a boolean)"
 
 
-@pytest.mark.parametrize("x, text", [(1.0, "1.0"), (1e-05, "1.0e-05"), (2.5e-05, "2.5e-05"), (200.0, "200.0"), (1e16, "1.0e+16"), (-0.7, "-0.7"), (0.0, "0.0")])
+@pytest.mark.parametrize(
+    "x, text",
+    [
+        (1.0, "1.0"),
+        (1e-05, "1.0e-05"),
+        (2.5e-05, "2.5e-05"),
+        (200.0, "200.0"),
+        (1e16, "1.0e+16"),
+        (-0.7, "-0.7"),
+        (0.0, "0.0"),
+    ],
+)
 def test_floats_have_a_decimal_point_and_read_back(x, text):
     assert ros2_float(x) == text
     assert yaml.safe_load(f"v: {text}")["v"] == x and type(yaml.safe_load(f"v: {text}")["v"]) is float

@@ -58,7 +58,9 @@ def test_a_stock_design_merged_into_the_example_loads_and_keeps_it(tmp_path, exa
     }
     text, ok, _, rate, exact = ros2_parameters(data, axis="x", theirs=EXAMPLE)
     assert ok and (rate, exact) == (1000, True)
-    assert ros2_notes(data, text, theirs=EXAMPLE) == [], "the example has every robot key and the manager already runs at 1000 Hz"
+    assert ros2_notes(data, text, theirs=EXAMPLE) == [], (
+        "the example has every robot key and the manager already runs at 1000 Hz"
+    )
     doc = read_parameters(text)
     params = doc["admittance_controller"]["ros__parameters"]
     assert definition.check_parameters(params) == []
@@ -78,7 +80,9 @@ def test_a_stock_design_merged_into_the_example_loads_and_keeps_it(tmp_path, exa
 
 def test_export_takes_ros2_params_and_a_seed_design_says_they_were_not_used(seed_result, tmp_path):
     src = seed_result.to_json(tmp_path / "in" / "controller.json")
-    code, out, err = run_cli("export", src, "--format", "ros2", "--ros2-params", EXAMPLE, "--out", tmp_path / "out", "-v")
+    code, out, err = run_cli(
+        "export", src, "--format", "ros2", "--ros2-params", EXAMPLE, "--out", tmp_path / "out", "-v"
+    )
     assert code == 0, err
     assert err.strip() == (
         "synth: note: ros2: seed_fig3_13_ros2.yaml has no admittance_controller parameters: the stock controller "

@@ -228,7 +228,7 @@ def test_a_rate_that_is_not_a_whole_number_of_hz_is_refused():
     with pytest.raises(
         DesignError,
         match=r"^discrete.sample_time 0.003 s is 333.333 Hz, not a whole "
-              r"number of Hz, and ros2_control's update_rate is an "
+        r"number of Hz, and ros2_control's update_rate is an "
         r"integer; export at a sample time of 1/N s, e.g. synth export "
         r"--sample-time 0.003125 \(320 Hz\) or 0.0025 \(400 Hz\), "
         r"which checks the design again at that rate$",
@@ -365,7 +365,9 @@ def test_the_writer_takes_their_file_and_says_the_manager_rate_changed():
     text, ok, reasons, rate, exact = ros2_parameters(stock(), theirs=THEIRS)
     assert (ok, reasons, rate, exact) == (True, (), 500, True)
     assert definition.check_parameters(params_of(text)) == []
-    assert any(n.startswith("ros2: controller_manager.update_rate is 500 Hz") for n in ros2_notes(stock(), text, theirs=THEIRS))
+    assert any(
+        n.startswith("ros2: controller_manager.update_rate is 500 Hz") for n in ros2_notes(stock(), text, theirs=THEIRS)
+    )
 
 
 @pytest.mark.slow
@@ -374,9 +376,13 @@ def test_a_stock_design_run_and_exported_into_their_file_is_a_set_verify_proves(
     code, _, err = run_cli("run", PROBLEMS / "stock-lab-rig.yaml", "--out", out)
     assert code == 0, err
     (path,) = out.glob("*_ros2.yaml")
-    assert definition.check_parameters(params_of(path.read_text(encoding="utf-8"))) != [], "robot keys empty: it must not load"
+    assert definition.check_parameters(params_of(path.read_text(encoding="utf-8"))) != [], (
+        "robot keys empty: it must not load"
+    )
     merged = tmp_path / "merged"
-    code, _, err = run_cli("export", out / "controller.json", "--format", "json,c,ros2", "--ros2-params", THEIRS, "--out", merged)
+    code, _, err = run_cli(
+        "export", out / "controller.json", "--format", "json,c,ros2", "--ros2-params", THEIRS, "--out", merged
+    )
     assert code == 0, err
     (path,) = merged.glob("*_ros2.yaml")
     params = params_of(path.read_text(encoding="utf-8"))

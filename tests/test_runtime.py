@@ -16,8 +16,9 @@ from conftest import SEED_FORCE, assert_close, read_json
 
 from synth.errors import DesignError
 from synth.export.runtime import Controller
+from synth.model.design import Design
 from synth.model.law import discrete_law, force_path
-from synth.model.loop import Design, plant_of
+from synth.model.plant import plant_of
 from synth.problem.spec import load_problem
 
 TS = 1e-3
@@ -64,7 +65,14 @@ def test_runtime_runs_the_law_of_the_sampled_check(seed_ctrl, seed_result, seed_
     import scipy.signal as sig
 
     rt = seed_result.problem.runtime
-    law = discrete_law(seed_plant, seed_result.design, sample_time=rt.sample_time, delay_samples=rt.delay_samples, method=rt.method, prewarp=rt.prewarp)
+    law = discrete_law(
+        seed_plant,
+        seed_result.design,
+        sample_time=rt.sample_time,
+        delay_samples=rt.delay_samples,
+        method=rt.method,
+        prewarp=rt.prewarp,
+    )
     rng = np.random.default_rng(7)
     n = 4000
     f_e = 5.0 * np.sin(np.arange(n) * 0.003) + rng.standard_normal(n)
@@ -95,7 +103,14 @@ def test_pd_part_is_exact_and_reset_restarts(seed_ctrl):
 def test_from_design_equals_from_json(seed_file, seed_result, seed_plant):
     rt = seed_result.problem.runtime
     a = Controller.from_json(seed_file)
-    b = Controller.from_design(seed_plant, seed_result.design, sample_time=rt.sample_time, method=rt.method, prewarp=rt.prewarp, delay_samples=rt.delay_samples)
+    b = Controller.from_design(
+        seed_plant,
+        seed_result.design,
+        sample_time=rt.sample_time,
+        method=rt.method,
+        prewarp=rt.prewarp,
+        delay_samples=rt.delay_samples,
+    )
     assert a.sos == b.sos and (a.kp, a.kd) == (b.kp, b.kd)
     assert a.name == "seed-fig3-13"
 
@@ -120,14 +135,26 @@ def test_sections_are_normalised_to_a0_one():
 @pytest.mark.parametrize(
     "build, pattern",
     [
-        (lambda: Controller([[1.0, 0.0, 1.0]], 0.0, 0.0, sample_time=TS), r"section 0 of H\(z\) has 3 coefficients; give \[b0, b1, b2, a0, a1, a2\]"),
-        (lambda: Controller([[1.0, 0.0, 0.0, 0.0, 0.0, 0.0]], 0.0, 0.0, sample_time=TS), r"section 0 of H\(z\) has a non-finite coefficient or a0 = 0"),
+        (
+            lambda: Controller([[1.0, 0.0, 1.0]], 0.0, 0.0, sample_time=TS),
+            r"section 0 of H\(z\) has 3 coefficients; give \[b0, b1, b2, a0, a1, a2\]",
+        ),
+        (
+            lambda: Controller([[1.0, 0.0, 0.0, 0.0, 0.0, 0.0]], 0.0, 0.0, sample_time=TS),
+            r"section 0 of H\(z\) has a non-finite coefficient or a0 = 0",
+        ),
         (lambda: Controller([[float("nan"), 0, 0, 1, 0, 0]], 0.0, 0.0, sample_time=TS), r"non-finite coefficient"),
         (lambda: Controller([], 0.0, 0.0, sample_time=TS), r"H\(z\) has no sections"),
         (lambda: Controller([[1, 0, 0, 1, 0, 0]], float("inf"), 0.0, sample_time=TS), r"kp = inf is not finite"),
         (lambda: Controller([[1, 0, 0, 1, 0, 0]], 0.0, 0.0, sample_time=0.0), r"sample_time = 0\.0 s is not positive"),
-        (lambda: Controller.from_dict({"status": "infeasible", "problem": {"name": "p"}, "discrete": None}), r"controller 'p' \(status infeasible\) has no discrete section; write it with synth run"),
-        (lambda: Controller.from_dict({"problem": {"name": "p"}, "discrete": {"servo": {}}}), r"controller 'p': discrete section is malformed \(KeyError"),
+        (
+            lambda: Controller.from_dict({"status": "infeasible", "problem": {"name": "p"}, "discrete": None}),
+            r"controller 'p' \(status infeasible\) has no discrete section; write it with synth run",
+        ),
+        (
+            lambda: Controller.from_dict({"problem": {"name": "p"}, "discrete": {"servo": {}}}),
+            r"controller 'p': discrete section is malformed \(KeyError",
+        ),
     ],
 )
 def test_bad_controllers_are_refused(build, pattern):
@@ -165,7 +192,9 @@ def test_simulator_runs_the_design_through_the_reference_runtime(seed_problem, s
         a, b = ref.series[key], run.series[key]
         assert a.shape == b.shape
         assert_close(b, a, rtol=0.0, atol=1e-7 * np.max(np.abs(a)), what=key)
-    with pytest.raises(ValueError, match=r"runtime=True computes the sampled controller's commands; pass sampled=True as well"):
+    with pytest.raises(
+        ValueError, match=r"runtime=True computes the sampled controller's commands; pass sampled=True as well"
+    ):
         simulate(seed_problem, design, runtime=True, experiment=exp)
 
 

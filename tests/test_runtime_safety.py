@@ -24,7 +24,8 @@ from synth.export.runtime import (
     LIMITED_RATE,
     Controller,
 )
-from synth.model.loop import Design, plant_of
+from synth.model.design import Design
+from synth.model.plant import plant_of
 from synth.problem.spec import load_problem
 
 GCC = shutil.which("gcc")
@@ -66,6 +67,7 @@ def _run(ctrl: Controller, rows, reset_at: int | None = None):
 
 # ---- the NaN/inf guard ---------------------------------------------------------------------------------
 
+
 @pytest.mark.parametrize("which", range(4), ids=["f_e", "x_rel", "v_rel", "x_set"])
 @pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf], ids=["nan", "inf", "-inf"])
 def test_a_bad_sample_holds_the_last_good_command_until_reset(plant, which, bad):
@@ -92,6 +94,7 @@ def test_a_huge_finite_input_is_a_numeric_fault_not_an_inf(plant):
 
 
 # ---- output and rate limits ----------------------------------------------------------------------------
+
 
 def test_limits_bound_the_command_and_change_nothing_when_not_reached(plant):
     limit, rate = 1.2e4, 2.0e6
@@ -120,6 +123,7 @@ def test_limits_that_cannot_be_used_are_refused(plant, value):
 
 # ---- the force filter ------------------------------------------------------------------------------------
 
+
 def test_force_filter_is_exponential_smoothing_before_h(plant):
     import scipy.signal as sg
 
@@ -131,10 +135,13 @@ def test_force_filter_is_exponential_smoothing_before_h(plant):
     np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-9 * np.max(np.abs(want)))
     plain, _, _ = _run(_ctrl(plant, force_filter=1.0), rows)
     free, _, _ = _run(_ctrl(plant), rows)
-    np.testing.assert_allclose(plain, free, rtol=0.0, atol=1e-12 * np.max(np.abs(free)), err_msg="c = 1 passes the force through (to rounding)")
+    np.testing.assert_allclose(
+        plain, free, rtol=0.0, atol=1e-12 * np.max(np.abs(free)), err_msg="c = 1 passes the force through (to rounding)"
+    )
 
 
 # ---- the sign of f_e -------------------------------------------------------------------------------------
+
 
 def test_a_push_of_the_expected_sign_makes_the_arm_yield_as_the_law_says(plant):
     """A wall pushing the tool back is ``f_e < 0``: the law's equilibrium is ``x = x_set + f_e / k_d``.
@@ -185,7 +192,9 @@ int main(int argc, char **argv)
 
 
 @pytest.mark.skipif(GCC is None, reason="gcc is not installed")
-@pytest.mark.parametrize("kw", [{}, {"output_limit": 40.0, "rate_limit": 2.0e4, "force_filter": 0.05}], ids=["plain", "limits-and-filter"])
+@pytest.mark.parametrize(
+    "kw", [{}, {"output_limit": 40.0, "rate_limit": 2.0e4, "force_filter": 0.05}], ids=["plain", "limits-and-filter"]
+)
 def test_c_equals_python_bit_for_bit_with_faults_and_limits(plant, tmp_path, kw):
     from synth.export.c_code import write_c
 
@@ -196,7 +205,23 @@ def test_c_equals_python_bit_for_bit_with_faults_and_limits(plant, tmp_path, kw)
     h, c = write_c(ctrl, tmp_path, problem_name="safety", status="verified", settings="test")
     (tmp_path / "driver.c").write_text(DRIVER.format(p=h.stem), encoding="utf-8")
     exe = tmp_path / "driver"
-    build = subprocess.run([GCC, "-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror", "-O2", "-o", str(exe), str(c), str(tmp_path / "driver.c")], capture_output=True, text=True)
+    build = subprocess.run(
+        [
+            GCC,
+            "-std=c99",
+            "-pedantic",
+            "-Wall",
+            "-Wextra",
+            "-Werror",
+            "-O2",
+            "-o",
+            str(exe),
+            str(c),
+            str(tmp_path / "driver.c"),
+        ],
+        capture_output=True,
+        text=True,
+    )
     assert build.returncode == 0, build.stderr
     data = tmp_path / "in.txt"
     data.write_text("\n".join(" ".join(repr(float(v)) for v in row) for row in rows) + "\n", encoding="utf-8")
@@ -211,6 +236,7 @@ def test_c_equals_python_bit_for_bit_with_faults_and_limits(plant, tmp_path, kw)
 
 
 # ---- the exports carry the limits and the filter; simulate applies them ----------------------------------
+
 
 @pytest.fixture(scope="module")
 def limited_set(tmp_path_factory):
@@ -233,14 +259,22 @@ def test_exports_carry_the_limits_and_the_filter(limited_set):
     ctrl = Controller.from_json(folder / "controller.json")
     assert (ctrl.output_limit, ctrl.rate_limit, ctrl.force_filter) == (40.0, 2.0e4, 1.0)
     header = (folder / "limited_controller.h").read_text(encoding="utf-8")
-    assert "#define LIMITED_CONTROLLER_OUTPUT_LIMIT 40.0" in header and "#define LIMITED_CONTROLLER_RATE_STEP 20.0" in header
+    assert (
+        "#define LIMITED_CONTROLLER_OUTPUT_LIMIT 40.0" in header
+        and "#define LIMITED_CONTROLLER_RATE_STEP 20.0" in header
+    )
     prose = " ".join(line.lstrip(" *") for line in header.splitlines())  # the comment as one text, however wrapped
-    assert "pushes back, so f_e is negative" in prose and "push the tool back toward the robot by hand; f_e on the contact axis must read negative" in prose
+    assert (
+        "pushes back, so f_e is negative" in prose
+        and "push the tool back toward the robot by hand; f_e on the contact axis must read negative" in prose
+    )
     ros = yaml.safe_load((folder / "limited_ros2.yaml").read_text(encoding="utf-8"))
     syn = ros["synth_controller"]["ros__parameters"]
     assert syn["force_filter_coefficient"] == 1.0 and syn["output_limit"] == 40.0 and "admittance_controller" not in ros
-    assert ("the sampled check is linear: it assumes the command never reaches "
-            "the runtime's output_limit 40 N and rate_limit 20000 N/s") in run_cli("verify", folder / "controller.json")[1]
+    assert (
+        "the sampled check is linear: it assumes the command never reaches "
+        "the runtime's output_limit 40 N and rate_limit 20000 N/s"
+    ) in run_cli("verify", folder / "controller.json")[1]
     assert "if the output and rate limits are not reached" in stdout
 
 
@@ -268,7 +302,10 @@ def test_filter_coefficient_is_written_into_every_export(tmp_path):
     data = read_json(tmp_path / "out" / "controller.json")
     assert data["discrete"]["force_filter"] == {"coefficient": 0.5}
     ros = yaml.safe_load((tmp_path / "out" / "filtered_ros2.yaml").read_text(encoding="utf-8"))
-    assert ros["synth_controller"]["ros__parameters"]["force_filter_coefficient"] == 0.5 and "admittance_controller" not in ros
+    assert (
+        ros["synth_controller"]["ros__parameters"]["force_filter_coefficient"] == 0.5
+        and "admittance_controller" not in ros
+    )
     header = (tmp_path / "out" / "filtered_controller.h").read_text(encoding="utf-8")
     assert "c = 0.5" in header and "NOT VERIFIED" not in header
 

@@ -15,7 +15,8 @@ from conftest import HAND_ALPHA, HAND_TAUS, seed_dict
 from synth import load_problem
 from synth.criteria.certify import certify
 from synth.criteria.sampled import check_sampled, sigma_tolerance
-from synth.model.loop import Design, admittance_polys
+from synth.model.design import Design
+from synth.model.loop import admittance_polys
 from synth.problem.spec import Experiment, Runtime
 from synth.simulate.contact import simulate
 from synth.verify import assess
@@ -32,6 +33,7 @@ def _design(plant, which, seed_result=None):
 
 
 # ---- an independent sampled loop, written out from docs/theory.md section 7 -----------------------------
+
 
 def _reference_h(plant, design):
     """``H(s)`` of the law from its definition: ``(m s^2 + G_s) G_d/Q - 1`` or ``(m/m_d)/Q - 1``; and the gains."""
@@ -128,13 +130,14 @@ def _same_intervals(got, expected, rel=1e-5) -> bool:
 
 # ---- docs/theory.md section 7 on the seed example, Ts = 1 ms, one sample of delay ----------------------
 
+
 @pytest.mark.parametrize(
     "which, method, stated",
     [
-        ("hand", "tustin", (7e3, 0.05)),     # docs/theory.md: "up to about 7e3 N/m"
+        ("hand", "tustin", (7e3, 0.05)),  # docs/theory.md: "up to about 7e3 N/m"
         ("lag27", "tustin", (2.6e4, 0.05)),  # docs/theory.md: "about 2.6e4 N/m" at tau2 ~ 27 ms
-        ("optimised", "tustin", None),       # tau2 = 27.9 ms
-        ("optimised", "zoh", None),          # a zero-order hold on H costs a third of the range
+        ("optimised", "tustin", None),  # tau2 = 27.9 ms
+        ("optimised", "zoh", None),  # a zero-order hold on H costs a third of the range
     ],
 )
 def test_math_section7_upper_walls(which, method, stated, seed_plant, seed_result):
@@ -144,7 +147,7 @@ def test_math_section7_upper_walls(which, method, stated, seed_plant, seed_resul
     assert rep.sample_time == 1e-3 and rep.delay_samples == 1
     assert rep.stable_wall_range is not None
     lo, hi = rep.stable_wall_range
-    (edge, top), = _reference_unstable_walls(seed_plant, design, runtime)  # unstable from one wall to 1e7 N/m
+    ((edge, top),) = _reference_unstable_walls(seed_plant, design, runtime)  # unstable from one wall to 1e7 N/m
     assert lo == 1e2 and hi == pytest.approx(edge, rel=1e-5) and top == 1e7
     if stated is not None:
         assert hi == pytest.approx(stated[0], rel=stated[1])
@@ -199,18 +202,24 @@ def test_small_sample_time_keeps_eigenvalues_accurate(seed_plant):
 
 # ---- the eigenvalue verdict against the sampled controller in the time domain ----------------------
 
+
 def test_eigenvalue_verdict_matches_sampled_simulation(seed_problem, seed_plant):
     design = _design(seed_plant, "hand")
     edge = check_sampled(seed_plant, design, Runtime()).stable_wall_range[1]
     small = dict(step=1e-4, step_time=0.2, duration=1.6)
-    below = simulate(seed_problem, design, sampled=True, experiment=Experiment(wall_stiffness=0.85 * edge, **small)).summary
-    above = simulate(seed_problem, design, sampled=True, experiment=Experiment(wall_stiffness=1.15 * edge, **small)).summary
+    below = simulate(
+        seed_problem, design, sampled=True, experiment=Experiment(wall_stiffness=0.85 * edge, **small)
+    ).summary
+    above = simulate(
+        seed_problem, design, sampled=True, experiment=Experiment(wall_stiffness=1.15 * edge, **small)
+    ).summary
     w_below = [w["p2p"] for w in below["force_p2p_windows"]]
     assert below["contact_losses"] == 0 and w_below[-1] < 0.1 * w_below[0]
     assert above["contact_losses"] > 0 and above["force_p2p_last_s"] > 10 * abs(above["force_step"])
 
 
 # ---- robust in continuous time, not at a coarse sample time --------------------------------------
+
 
 def _seed_with_runtime(**runtime):
     d = seed_dict()
@@ -239,7 +248,12 @@ def test_coarse_sample_time_is_reported(seed_result):
     v = assess(_seed_with_runtime(sample_time=0.001, wall_stiffness=[1e2, 1e4]), design)
     assert v.status == "verified" and v.sampled.required_holds is True and not v.diagnosis
     # and the coarse loop does lose contact stability in the time domain, inside its unstable range
-    sim = simulate(coarse, design, sampled=True, experiment=Experiment(wall_stiffness=3 * hi, step=1e-4, step_time=0.2, duration=3.0)).summary
+    sim = simulate(
+        coarse,
+        design,
+        sampled=True,
+        experiment=Experiment(wall_stiffness=3 * hi, step=1e-4, step_time=0.2, duration=3.0),
+    ).summary
     assert not sim["settled"] and sim["force_p2p_last_s"] > 10 * abs(sim["force_step"])
 
 

@@ -19,9 +19,10 @@ from conftest import SEED_1E5, math7_reference
 from synth.criteria.sampled import _loop_from_discrete, decay_rates, discretised_walls, law_realisation, loop_responses
 from synth.errors import ProblemError
 from synth.model.cplx import Cplx
+from synth.model.design import Design
 from synth.model.law import characteristic_value, force_path, prewarp_rule, runtime_law, tustin_gain
-from synth.model.loop import Design, admittance_from_blocks, admittance_polys, frequency_data, plant_of
-from synth.model.plant import filter_time_constant
+from synth.model.loop import admittance_from_blocks, admittance_polys, frequency_data
+from synth.model.plant import filter_time_constant, plant_of
 from synth.problem.spec import ForceFilter, load_problem
 from synth.synthesis.core import synthesize
 
@@ -56,7 +57,9 @@ def test_characteristic_value_is_the_loop_polynomial(scheme, coefficient):
     z = np.array([0.3 + 0.2j, 0.99 * np.exp(0.3j), -0.5 + 0.1j, 1.2j, 0.9999 * np.exp(2.9j)])
     resp = loop_responses(phi, gamma, c, z, coefficient)
     k = tustin_gain(ts, prewarp_rule(pl, ts, "tustin", None))
-    value = characteristic_value(pl, scheme, design.sections, design.kp, design.kd, _c(k * (z - 1) / (z + 1)), _c(z), tuple(_c(v) for v in resp)).to_complex()
+    value = characteristic_value(
+        pl, scheme, design.sections, design.kp, design.kd, _c(k * (z - 1) / (z + 1)), _c(z), tuple(_c(v) for v in resp)
+    ).to_complex()
     n = len(force_path(pl, design)[1]) - 1
     full = value * (z + 1) ** n * np.array([np.prod(zi - np.linalg.eigvals(phi)) for zi in z])
     if coefficient is not None:
@@ -84,7 +87,10 @@ def test_tustin_gain_is_the_prewarp_of_the_exported_sections():
 
 # ---- an independent closed loop -------------------------------------------------------------
 
-def independent_sigma(problem, design, walls, *, plant_mass: float | None = None, coefficient: float | None = None) -> np.ndarray:
+
+def independent_sigma(
+    problem, design, walls, *, plant_mass: float | None = None, coefficient: float | None = None
+) -> np.ndarray:
     """Worst ``ln|z|/Ts`` [1/s] per wall, from a loop assembled here.
 
     Plant ``m X'' = F + F_e``, each base mode ``m_i x'' + b_i x' + k_i x = -F``,
@@ -117,7 +123,15 @@ def independent_sigma(problem, design, walls, *, plant_mass: float | None = None
         # controller states: smoothing (optional), then each section; input F_e row over the plant state
         blocks = [sg.tf2ss(row[:3], row[3:]) for row in law.sos]
         if coefficient is not None:
-            blocks.insert(0, (np.array([[1 - coefficient]]), np.array([[coefficient]]), np.array([[1 - coefficient]]), np.array([[coefficient]])))
+            blocks.insert(
+                0,
+                (
+                    np.array([[1 - coefficient]]),
+                    np.array([[coefficient]]),
+                    np.array([[1 - coefficient]]),
+                    np.array([[coefficient]]),
+                ),
+            )
         nc = sum(blk[0].shape[0] for blk in blocks)
         size = n + nc + 1
         big = np.zeros((size, size))
@@ -150,10 +164,16 @@ def test_independent_loop_agrees_with_the_judge():
         rt = prob.runtime.model_copy(update={"force_filter": None if c is None else ForceFilter(coefficient=c)})
         p2 = prob.model_copy(update={"runtime": rt})
         law = runtime_law(pl, _reference(pl), rt)
-        np.testing.assert_allclose(independent_sigma(p2, _reference(pl), walls, coefficient=c), decay_rates(pl, pl.modes[0], law, walls), rtol=1e-6, atol=1e-6)
+        np.testing.assert_allclose(
+            independent_sigma(p2, _reference(pl), walls, coefficient=c),
+            decay_rates(pl, pl.modes[0], law, walls),
+            rtol=1e-6,
+            atol=1e-6,
+        )
 
 
 # ---- synthesis with the constraint ----------------------------------------------------------
+
 
 @pytest.fixture(scope="module")
 def tight(sampled_1e5_result):
@@ -225,10 +245,15 @@ def test_force_filter_walls_agree_with_an_independent_loop(tight):
             assert np.max(independent_sigma(prob, res.design, mid, coefficient=0.05)) >= -1e-4
     # the smoothing matters: without it in the loop the same design decays differently
     walls = np.logspace(3, 4, 41)
-    assert not np.allclose(independent_sigma(prob, res.design, walls), independent_sigma(prob, res.design, walls, coefficient=0.05), rtol=1e-3)
+    assert not np.allclose(
+        independent_sigma(prob, res.design, walls),
+        independent_sigma(prob, res.design, walls, coefficient=0.05),
+        rtol=1e-3,
+    )
 
 
 # ---- the arm's mass known only within a range -----------------------------------------------
+
 
 def test_mass_range_problem_schema():
     data = load_problem(SEED_1E5).model_dump(mode="python")
@@ -289,7 +314,10 @@ def test_mass_range_is_held_at_its_ends_and_centre(tight):
     for mass in (9.5, math.sqrt(9.5 * 10.5), 10.5):
         assert np.max(independent_sigma(prob, res.design, walls, plant_mass=mass)) < 0.0, mass
     # the tight design alone does not hold the whole range: the range changed the design
-    assert np.max(independent_sigma(prob, tight.design, walls, plant_mass=9.5)) >= 0.0 or np.max(independent_sigma(prob, tight.design, walls, plant_mass=10.5)) >= 0.0
+    assert (
+        np.max(independent_sigma(prob, tight.design, walls, plant_mass=9.5)) >= 0.0
+        or np.max(independent_sigma(prob, tight.design, walls, plant_mass=10.5)) >= 0.0
+    )
 
 
 @pytest.mark.slow
@@ -304,7 +332,9 @@ def test_margins_are_the_edges_of_the_held_walls(tight):
         inside = independent_sigma(tight.problem, tight.design, walls, plant_mass=10.0 * (1 + sign * e * 0.98))
         assert np.max(inside) < 0.0
         if e < m["cap"]:
-            outside = independent_sigma(tight.problem, tight.design, walls, plant_mass=10.0 * (1 + sign * (e + 2 * m["tolerance"])))
+            outside = independent_sigma(
+                tight.problem, tight.design, walls, plant_mass=10.0 * (1 + sign * (e + 2 * m["tolerance"]))
+            )
             assert np.max(outside) >= -1e-4
     data = tight.to_dict()
     assert data["sampled"]["margins"] == m

@@ -11,7 +11,7 @@ from conftest import SEED_1E5, math7_reference
 
 from synth.criteria.sampled import closed_loop_matrix, sigma_tolerance
 from synth.model.law import discrete_law
-from synth.model.loop import plant_of
+from synth.model.plant import plant_of
 from synth.problem.spec import load_problem
 from synth.synthesis.backends import load
 from synth.synthesis.context import context_of
@@ -46,10 +46,20 @@ def test_seed_1e5_sampled_loop_stable_on_denser_walls(seed_result):
     prob = seed_result.problem
     pl = plant_of(prob)
     rt = prob.runtime
-    law = discrete_law(pl, seed_result.design, sample_time=rt.sample_time, delay_samples=rt.delay_samples, method=rt.method, prewarp=rt.prewarp)
+    law = discrete_law(
+        pl,
+        seed_result.design,
+        sample_time=rt.sample_time,
+        delay_samples=rt.delay_samples,
+        method=rt.method,
+        prewarp=rt.prewarp,
+    )
     walls = np.logspace(2, 5, 601)
     tol = sigma_tolerance(rt.sample_time)
-    worst = max(float(np.max(np.log(np.abs(np.linalg.eigvals(closed_loop_matrix(pl, pl.modes[0], law, k)))))) / rt.sample_time for k in walls)
+    worst = max(
+        float(np.max(np.log(np.abs(np.linalg.eigvals(closed_loop_matrix(pl, pl.modes[0], law, k)))))) / rt.sample_time
+        for k in walls
+    )
     assert worst < -tol
 
 
@@ -87,9 +97,14 @@ def test_wall_continuation_reaches_a_verified_design():
     assert holds(ctx, design, cert)
     assert cert.ratio.max_ratio < 1.0 and not any(sc.crossings for sc in cert.scenarios)
     rt = prob.runtime
-    law = discrete_law(pl, design, sample_time=rt.sample_time, delay_samples=rt.delay_samples, method=rt.method, prewarp=rt.prewarp)
+    law = discrete_law(
+        pl, design, sample_time=rt.sample_time, delay_samples=rt.delay_samples, method=rt.method, prewarp=rt.prewarp
+    )
     tol = sigma_tolerance(rt.sample_time)
-    worst = max(float(np.max(np.log(np.abs(np.linalg.eigvals(closed_loop_matrix(pl, pl.modes[0], law, k)))))) / rt.sample_time for k in np.logspace(2, math.log10(5e4), 541))
+    worst = max(
+        float(np.max(np.log(np.abs(np.linalg.eigvals(closed_loop_matrix(pl, pl.modes[0], law, k)))))) / rt.sample_time
+        for k in np.logspace(2, math.log10(5e4), 541)
+    )
     assert worst < -tol
     # the continuous optimum it started from does not hold these walls: the continuation did the work
     data["runtime"]["wall_stiffness"] = None
@@ -103,8 +118,15 @@ def _decay_at(prob, design, walls) -> np.ndarray:
     """sigma = max ln|eig|/Ts [1/s] of the sampled loop against each wall [N/m]: one eigenvalue problem per wall."""
     pl = plant_of(prob)
     rt = prob.runtime
-    law = discrete_law(pl, design, sample_time=rt.sample_time, delay_samples=rt.delay_samples, method=rt.method, prewarp=rt.prewarp)
-    return np.array([np.max(np.log(np.abs(np.linalg.eigvals(closed_loop_matrix(pl, pl.modes[0], law, k))))) / rt.sample_time for k in walls])
+    law = discrete_law(
+        pl, design, sample_time=rt.sample_time, delay_samples=rt.delay_samples, method=rt.method, prewarp=rt.prewarp
+    )
+    return np.array(
+        [
+            np.max(np.log(np.abs(np.linalg.eigvals(closed_loop_matrix(pl, pl.modes[0], law, k))))) / rt.sample_time
+            for k in walls
+        ]
+    )
 
 
 @pytest.mark.slow

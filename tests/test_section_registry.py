@@ -74,7 +74,7 @@ def test_a_registered_kind_is_designed_certified_written_read_verified_and_expor
     assert sec["type"] == "corner_lead_lag" and sec["w_pole"] <= sec["w_zero"]
     # the one reader rebuilds the design the file describes, by the kind's own formula
     cf = load_controller(out / "controller.json")
-    (num, den), = cf.design.sections
+    ((num, den),) = cf.design.sections
     np.testing.assert_allclose(num, (1.0 / sec["w_zero"], 1.0), rtol=1e-15)
     np.testing.assert_allclose(den, (1.0 / sec["w_pole"], 1.0), rtol=1e-15)
     assert cf.design.params["sections"][0]["type"] == "corner_lead_lag"
@@ -104,8 +104,11 @@ def test_an_unknown_kind_is_one_line_in_the_problem_reader_and_in_the_file_reade
     assert "corner_lag" not in STRUCTURES and "corner_lead_lag" not in KINDS
     code, stdout, stderr = run_cli("run", problem, "--out", tmp_path / "refused")
     assert code == 2 and stdout == ""
-    assert_one_line_error(stderr, r"filter\.structure: Input should be 'lag', 'lead_lag', 'notch', 'rational' "
-                                  r"or 'none' \(got 'corner_lag'\)")
+    assert_one_line_error(
+        stderr,
+        r"filter\.structure: Input should be 'lag', 'lead_lag', 'notch', 'rational' "
+        r"or 'none' \(got 'corner_lag'\)",
+    )
     assert not (tmp_path / "refused").exists()
     # the file's design, once its kind is gone: the section is refused (its problem too: check the design alone)
     data = read_json(out / "controller.json")
@@ -115,8 +118,11 @@ def test_an_unknown_kind_is_one_line_in_the_problem_reader_and_in_the_file_reade
     path.write_text(json.dumps(data), encoding="utf-8")
     code, stdout, stderr = run_cli("verify", path)
     assert code == 2 and stdout == ""
-    assert_one_line_error(stderr, r"filter\.sections\[0\] has unknown type 'corner_lead_lag'; "
-                                  r"use first_order \(tau1, tau2\)")
+    assert_one_line_error(
+        stderr,
+        r"filter\.sections\[0\] has unknown type 'corner_lead_lag'; "
+        r"use first_order \(tau1, tau2\)",
+    )
     data["filter"]["structure"] = "corner_lag"
     path.write_text(json.dumps(data), encoding="utf-8")
     code, _, stderr = run_cli("verify", path)
@@ -155,8 +161,11 @@ def test_a_kind_without_a_cvxpy_block_is_refused_by_that_backend_with_one_line(t
     finally:
         unregister(Plain)
     assert code == 2, stdout + stderr
-    assert_one_line_error(stderr, r"filter\.structure: has sections of kind plain_lead_lag, "
-                                  r"which the cvxpy backend has no exact block for")
+    assert_one_line_error(
+        stderr,
+        r"filter\.structure: has sections of kind plain_lead_lag, "
+        r"which the cvxpy backend has no exact block for",
+    )
 
 
 def test_register_refuses_a_kind_that_does_not_fit():
@@ -175,7 +184,10 @@ def test_register_refuses_a_kind_that_does_not_fit():
             return ((exp(v[0]), 1.0, 1.0), (exp(v[1]), 1.0))
 
     class WrongBlock(CornerLeadLag):
-        name, denominator = "wrong_block", DenominatorMap((1,), (1,), ((1.0,),), ((),), (0.0,))  # d = w_pole: not 1/w_pole
+        name, denominator = (
+            "wrong_block",
+            DenominatorMap((1,), (1,), ((1.0,),), ((),), (0.0,)),
+        )  # d = w_pole: not 1/w_pole
 
     with pytest.raises(ValueError, match=r"natural\(\) does not give the coefficients"):
         register(Disagrees)

@@ -28,7 +28,8 @@ from scipy.optimize import brentq
 
 from synth import load_problem, synthesize
 from synth.criteria.certify import certify
-from synth.model.loop import c_polys, plant_of
+from synth.model.loop import c_polys
+from synth.model.plant import plant_of
 from synth.synthesis.backends.base import SidedSlots
 from synth.synthesis.backends.ipopt import SIDED, SIDED_MARGIN, IpoptBackend
 from synth.synthesis.context import context_of
@@ -118,7 +119,9 @@ def test_ipopt_keeps_the_sided_rows_it_is_given():
     # pushed under the axis where the loop was
     assert np.all(_c(ctx, after, sided.w).imag < 0)
     with pytest.raises(ValueError, match="sided"):
-        IpoptBackend().solve(ctx, LOOP_X, slots, sided=SidedSlots(np.geomspace(1, 10, SIDED + 1), np.ones(SIDED + 1, dtype=complex)))
+        IpoptBackend().solve(
+            ctx, LOOP_X, slots, sided=SidedSlots(np.geomspace(1, 10, SIDED + 1), np.ones(SIDED + 1, dtype=complex))
+        )
 
 
 def test_merged_sided_slots_keep_the_newest_direction_and_the_last_ones():

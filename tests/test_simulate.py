@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 from conftest import HAND_ALPHA, HAND_TAUS, assert_one_line_error, run_cli
 
-from synth.model.loop import Design
+from synth.model.design import Design
 from synth.problem.spec import Experiment
 from synth.simulate.contact import COLUMNS, equilibrium, simulate
 from synth.verify import assess
@@ -170,7 +170,7 @@ def test_cli_bad_arguments_one_line_exit_2(seed_result, tmp_path, args, pattern)
 
 
 def _two_mode_plant():
-    from synth.model.loop import plant_of
+    from synth.model.plant import plant_of
     from synth.problem.spec import load_problem
 
     data = {
@@ -178,7 +178,16 @@ def _two_mode_plant():
         "scheme": "force",
         "manipulator": {"mass": 6.0},
         "desired": {"mass": 50.0, "damping": 439.8, "stiffness": 1974.0},
-        "base": {"scenarios": [{"modes": [{"mass": 11.97, "damping": 52.65, "stiffness": 23155.0}, {"mass": 3.0, "damping": 40.0, "stiffness": 9.0e5}]}]},
+        "base": {
+            "scenarios": [
+                {
+                    "modes": [
+                        {"mass": 11.97, "damping": 52.65, "stiffness": 23155.0},
+                        {"mass": 3.0, "damping": 40.0, "stiffness": 9.0e5},
+                    ]
+                }
+            ]
+        },
         "filter": {"structure": "lag", "sections": 1, "tau": {"min": 0.001, "max": 10.0}},
         "grid": {"w_min": 0.1, "w_max": 1000.0, "points": 200},
         "objective": {"band": [0.1, 10.0]},
@@ -201,7 +210,14 @@ def test_the_simulated_plant_is_newtons_law_on_the_base_modes(contact):
         force = float(rng.normal() * 20.0)
         push = k_w * y[0] + b_w * y[1] if contact else 0.0
         (m1, b1, k1), (m2, b2, k2) = modes
-        expected = [y[1], (force - push) / 6.0, y[3], (-force - b1 * y[3] - k1 * y[2]) / m1, y[5], (-force - b2 * y[5] - k2 * y[4]) / m2]
+        expected = [
+            y[1],
+            (force - push) / 6.0,
+            y[3],
+            (-force - b1 * y[3] - k1 * y[2]) / m1,
+            y[5],
+            (-force - b2 * y[5] - k2 * y[4]) / m2,
+        ]
         fw = loop.wall(y, contact)
         assert fw == pytest.approx(push, rel=1e-14, abs=1e-300)
         np.testing.assert_allclose(loop.rhs(y, force, fw), expected, rtol=1e-12, atol=0.0)

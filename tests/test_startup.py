@@ -20,7 +20,9 @@ def _control_route(num, den, ts, method, prewarp):
     """The earlier implementation: python-control's ``sample_system``."""
     control = pytest.importorskip("control")
     kwargs = {"prewarp_frequency": prewarp} if (method == "tustin" and prewarp is not None) else {}
-    sys_d = control.sample_system(control.tf(np.asarray(num, dtype=float), np.asarray(den, dtype=float)), ts, method=method, **kwargs)
+    sys_d = control.sample_system(
+        control.tf(np.asarray(num, dtype=float), np.asarray(den, dtype=float)), ts, method=method, **kwargs
+    )
     nz, dz = np.asarray(sys_d.num[0][0], dtype=float), np.asarray(sys_d.den[0][0], dtype=float)
     nz = np.concatenate([np.zeros(dz.size - nz.size), nz]) if nz.size < dz.size else nz
     return nz / dz[0], dz / dz[0]
@@ -51,7 +53,16 @@ def test_discretise_of_a_zero_block():
 
 
 #: libraries a run of a problem without plots, cvxpy, sweeps, MuJoCo or arm models does not need
-_UNUSED = ("matplotlib", "control", "cvxpy", "dask", "distributed", "mujoco", "pinocchio", "pandas")  # jsonschema: a run validates the controller.json it writes
+_UNUSED = (
+    "matplotlib",
+    "control",
+    "cvxpy",
+    "dask",
+    "distributed",
+    "mujoco",
+    "pinocchio",
+    "pandas",
+)  # jsonschema: a run validates the controller.json it writes
 
 
 @pytest.mark.slow

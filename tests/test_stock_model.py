@@ -8,7 +8,8 @@ import pytest
 
 from synth.errors import DesignError
 from synth.model.cplx import jw
-from synth.model.loop import Plant, admittance_polys, base_response, c_polys, delta_polys, frequency_data
+from synth.model.loop import admittance_polys, base_response, c_polys, delta_polys, frequency_data
+from synth.model.plant import Plant
 from synth.model.stock_law import StockDesign, stock_law, stock_update_matrices
 
 MODES = np.array([[11.97, 52.65, 23155.0]])
@@ -30,12 +31,15 @@ def block_solve(d: StockDesign, mp: float, modes, w):
         ff = 1.0 / (d.tau * si + 1.0)
         gs = d.kd * si + d.kp
         # unknowns (X, X_b, F, p), F_e = 1
-        mat = np.array([
-            [mp * si**2, 0, -1, 0],
-            [0, 1, g, 0],
-            [d.stiffness, -d.stiffness, 0, a],
-            [gs, -gs, 1, -gs],
-        ], dtype=complex)
+        mat = np.array(
+            [
+                [mp * si**2, 0, -1, 0],
+                [0, 1, g, 0],
+                [d.stiffness, -d.stiffness, 0, a],
+                [gs, -gs, 1, -gs],
+            ],
+            dtype=complex,
+        )
         rhs = np.array([1, 0, ff, 0], dtype=complex)
         out.append(np.linalg.solve(mat, rhs)[0])
     return np.array(out)

@@ -12,7 +12,7 @@ pytest.importorskip("mujoco")
 from synth.criteria.sampled import check_sampled
 from synth.engine.rig import load_rig
 from synth.engine.run import engine_run
-from synth.model.loop import plant_of
+from synth.model.plant import plant_of
 from synth.problem.spec import Experiment, load_problem
 from synth.synthesis.stock import naive_design
 
@@ -22,7 +22,9 @@ ARM = Path(__file__).resolve().parents[1] / "problems" / "stock-rig-arm.yaml"
 @pytest.mark.slow
 def test_mujoco_settles_at_half_the_claimed_upper_wall_not_at_twice_it():
     problem = load_problem(ARM)
-    design = naive_design(problem)  # the desired impedance as it is: a stock setting the sampled check judges on its own
+    design = naive_design(
+        problem
+    )  # the desired impedance as it is: a stock setting the sampled check judges on its own
     top = check_sampled(plant_of(problem), design, problem.runtime).stable_wall_range[1]
     assert top < problem.runtime.wall_range[1]  # a real edge, not the end of the checked range
     m = problem.manipulator

@@ -22,20 +22,23 @@ def _stock(**changes):
     return data
 
 
-@pytest.mark.parametrize("changes, where, why", [
-    ({"admittance": {"stiffness": 0}}, "admittance.stiffness", "D = 2 damping_ratio sqrt"),
-    ({"admittance": {"stiffness": {"min": 0, "max": 10}}}, "admittance.stiffness", "no damping at all"),
-    ({"admittance": {"mass": 1e-5}}, "admittance.mass", "at least 0.0001"),
-    ({"admittance": {"filter_coefficient": 1.5}}, "admittance.filter_coefficient", "at most 1"),
-    ({"admittance": {"filter_coefficient": 0}}, "admittance.filter_coefficient", "above 0"),
-    ({"admittance": {"damping": 3}}, "admittance.damping", "unknown key"),
-    ({"scheme": "force", "servo": None}, "scheme", "commands a position"),
-    ({"servo": {"alpha": 20}}, "servo", "fixed position loop"),
-    ({"servo": {"kp": {"min": 1e3, "max": 1e4}, "kd": 100}}, "servo", "fixed position loop"),
-    ({"runtime": {"force_filter": {"coefficient": 0.1}}}, "runtime.force_filter", "filter_coefficient"),
-    ({"law": "seed"}, "admittance", "law is seed"),
-    ({"law": "stock"}, "law", "one of the listed values"),
-])
+@pytest.mark.parametrize(
+    "changes, where, why",
+    [
+        ({"admittance": {"stiffness": 0}}, "admittance.stiffness", "D = 2 damping_ratio sqrt"),
+        ({"admittance": {"stiffness": {"min": 0, "max": 10}}}, "admittance.stiffness", "no damping at all"),
+        ({"admittance": {"mass": 1e-5}}, "admittance.mass", "at least 0.0001"),
+        ({"admittance": {"filter_coefficient": 1.5}}, "admittance.filter_coefficient", "at most 1"),
+        ({"admittance": {"filter_coefficient": 0}}, "admittance.filter_coefficient", "above 0"),
+        ({"admittance": {"damping": 3}}, "admittance.damping", "unknown key"),
+        ({"scheme": "force", "servo": None}, "scheme", "commands a position"),
+        ({"servo": {"alpha": 20}}, "servo", "fixed position loop"),
+        ({"servo": {"kp": {"min": 1e3, "max": 1e4}, "kd": 100}}, "servo", "fixed position loop"),
+        ({"runtime": {"force_filter": {"coefficient": 0.1}}}, "runtime.force_filter", "filter_coefficient"),
+        ({"law": "seed"}, "admittance", "law is seed"),
+        ({"law": "stock"}, "law", "one of the listed values"),
+    ],
+)
 def test_refused_with_the_key_and_why(changes, where, why):
     data = _stock(**changes)
     data = {k: v for k, v in data.items() if v is not None}
@@ -65,7 +68,9 @@ def test_cli_refuses_zero_stiffness_with_exit_2(tmp_path):
     bad = tmp_path / "bad.yaml"
     bad.write_text(yaml.safe_dump(_stock(admittance={"stiffness": 0})), encoding="utf-8")
     out = tmp_path / "out"
-    run = subprocess.run([sys.executable, "-m", "synth", "run", str(bad), "--out", str(out)], capture_output=True, text=True, cwd=ROOT)
+    run = subprocess.run(
+        [sys.executable, "-m", "synth", "run", str(bad), "--out", str(out)], capture_output=True, text=True, cwd=ROOT
+    )
     assert run.returncode == 2
     assert "Traceback" not in run.stderr and len(run.stderr.strip().splitlines()) == 1
     assert "admittance.stiffness" in run.stderr and not out.exists()

@@ -83,7 +83,9 @@ def test_c_equals_python_bit_for_bit(tmp_path, case):
     h, c = write_stock_c(ctrl, tmp_path, problem_name="rig", status="verified")
     (tmp_path / "driver.c").write_text(DRIVER.format(p=h.stem), encoding="utf-8")
     exe = tmp_path / "driver"
-    build = subprocess.run([GCC, *CFLAGS, "-o", str(exe), str(c), str(tmp_path / "driver.c"), "-lm"], capture_output=True, text=True)
+    build = subprocess.run(
+        [GCC, *CFLAGS, "-o", str(exe), str(c), str(tmp_path / "driver.c"), "-lm"], capture_output=True, text=True
+    )
     assert build.returncode == 0, build.stderr
     inputs = _inputs()
     data = tmp_path / "in.txt"

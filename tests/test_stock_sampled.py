@@ -8,7 +8,7 @@ import pytest
 from scipy.linalg import expm
 
 from synth.criteria.sampled import check_sampled
-from synth.model.loop import Plant
+from synth.model.plant import Plant
 from synth.model.stock_law import StockDesign
 from synth.problem.spec import Runtime
 

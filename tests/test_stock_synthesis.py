@@ -33,10 +33,18 @@ UNSEEN = {
     "law": "admittance_controller",
     "manipulator": {"mass": 4.0},
     "desired": {"mass": 3.0, "damping": 150.0, "stiffness": 2500.0},
-    "base": {"scenarios": [{"modes": [{"mass": 30.0, "damping": 150.0, "stiffness": 1.2e5}]},
-                           {"modes": [{"mass": 25.0, "damping": 100.0, "stiffness": 1.0e5}]}]},
+    "base": {
+        "scenarios": [
+            {"modes": [{"mass": 30.0, "damping": 150.0, "stiffness": 1.2e5}]},
+            {"modes": [{"mass": 25.0, "damping": 100.0, "stiffness": 1.0e5}]},
+        ]
+    },
     "servo": {"kp": 15000.0, "kd": 300.0},
-    "admittance": {"mass": {"min": 0.1, "max": 100.0}, "stiffness": {"min": 100.0, "max": 1e5}, "filter_coefficient": {"min": 0.01, "max": 1.0}},
+    "admittance": {
+        "mass": {"min": 0.1, "max": 100.0},
+        "stiffness": {"min": 100.0, "max": 1e5},
+        "filter_coefficient": {"min": 0.01, "max": 1.0},
+    },
     "grid": {"w_min": 0.1, "w_max": 1000.0, "points": 800},
     "objective": {"band": [0.1, 10.0]},
     "robustness": {"phase": "known"},
@@ -45,7 +53,7 @@ UNSEEN = {
 
 
 def _independent_checks(problem, design):
-    from synth.model.loop import plant_of
+    from synth.model.plant import plant_of
 
     plant = plant_of(problem)
     lo, hi = problem.runtime.wall_stiffness
@@ -72,7 +80,9 @@ def test_stock_design_is_verified_and_holds_in_independent_models(source, tmp_pa
         mode = problem.base.scenarios[0].modes[0]
         base = np.array([mode.mass, mode.damping, mode.stiffness])
         naive = naive_design(problem)
-        assert any(independent_radius(naive, 6.0, base, k) >= 1.0 for k in np.geomspace(*problem.runtime.wall_stiffness, 61))
+        assert any(
+            independent_radius(naive, 6.0, base, k) >= 1.0 for k in np.geomspace(*problem.runtime.wall_stiffness, 61)
+        )
     # the contact test (one-DOF, sampled, the runtime's arithmetic): at half the claimed upper wall the force's
     # oscillation after the step dies away, at twice it does not (each second's peak-to-peak against the first's)
     top = result.sampled.stable_wall_range[1]
@@ -90,11 +100,15 @@ def test_stock_design_is_verified_and_holds_in_independent_models(source, tmp_pa
     assert back.data["law"] == "admittance_controller"
     assert set(back.data["admittance"]) == {"mass", "damping_ratio", "stiffness", "damping", "filter_coefficient"}
     assert back.design == d
-    assert back.data["admittance"]["damping"] == pytest.approx(2 * d.damping_ratio * np.sqrt(d.mass * d.stiffness), rel=1e-14)
+    assert back.data["admittance"]["damping"] == pytest.approx(
+        2 * d.damping_ratio * np.sqrt(d.mass * d.stiffness), rel=1e-14
+    )
 
 
 def test_file_of_another_law_is_refused():
     problem = load_problem(ROOT / "problems" / "stock-lab-rig.yaml")
     data = {"law": "seed", "servo": {"kp": 1.0, "kd": 1.0}, "filter": {"num": [1.0], "den": [1.0]}}
     with pytest.raises(DesignError, match="law is 'seed' but the problem's law is 'admittance_controller'"):
-        load_controller({**data, "problem": problem.model_dump(mode="json"), "schema_version": "1.2", "status": "verified"})
+        load_controller(
+            {**data, "problem": problem.model_dump(mode="json"), "schema_version": "1.2", "status": "verified"}
+        )

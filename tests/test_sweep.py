@@ -75,7 +75,10 @@ def test_bad_axis_specs(spec, match):
     ("spec", "match"),
     [
         ("servo.alfa=1:2:2", r"servo\.alfa.*unknown key|alfa"),
-        ("base.scenarios[3].modes[0].stiffness=1:2:2", r"base\.scenarios\[3\] does not exist \(base\.scenarios has 1 entries\)"),
+        (
+            "base.scenarios[3].modes[0].stiffness=1:2:2",
+            r"base\.scenarios\[3\] does not exist \(base\.scenarios has 1 entries\)",
+        ),
         ("name.first=1:2:2", r"name is a str, not a mapping"),
         ("filter.tau.max=log:1e-9:1:2", r"at filter\.tau\.max=1e-09: filter\.tau"),
         ("servo.alpha=1:2", r"is not LO:HI:N"),
@@ -161,7 +164,9 @@ def test_sweep_killed_half_way_resumes_to_the_same_csv(full_sweep, tmp_path):
     assert rows_without_seconds(out / "sweep.csv") == rows_without_seconds(full_sweep[0] / "sweep.csv")
     for index in range(N_POINTS):
         folder = point_dir(out, index, N_POINTS)
-        assert (folder / "controller.json").read_bytes() == (point_dir(full_sweep[0], index, N_POINTS) / "controller.json").read_bytes()
+        assert (folder / "controller.json").read_bytes() == (
+            point_dir(full_sweep[0], index, N_POINTS) / "controller.json"
+        ).read_bytes()
 
 
 @pytest.mark.slow
@@ -170,7 +175,19 @@ def test_sweep_on_an_existing_scheduler(full_sweep, tmp_path):
 
     with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
         out = tmp_path / "remote"
-        code, stdout, stderr = run_cli("sweep", SEED, "--set", "servo.alpha=15:20:2", "--set", "filter.tau.max=log:1:10:1", "--out", out, "--scheduler", cluster.scheduler_address, "--json")
+        code, stdout, stderr = run_cli(
+            "sweep",
+            SEED,
+            "--set",
+            "servo.alpha=15:20:2",
+            "--set",
+            "filter.tau.max=log:1:10:1",
+            "--out",
+            out,
+            "--scheduler",
+            cluster.scheduler_address,
+            "--json",
+        )
     assert code == 0, stderr
     assert json.loads(stdout)["verified"] == 2
     rows = rows_without_seconds(out / "sweep.csv")
@@ -179,7 +196,9 @@ def test_sweep_on_an_existing_scheduler(full_sweep, tmp_path):
 
 
 def test_unreachable_scheduler_exit_2(tmp_path):
-    code, _, stderr = run_cli("sweep", SEED, "--set", "servo.alpha=15:20:2", "--out", tmp_path / "x", "--scheduler", "tcp://127.0.0.1:9")
+    code, _, stderr = run_cli(
+        "sweep", SEED, "--set", "servo.alpha=15:20:2", "--out", tmp_path / "x", "--scheduler", "tcp://127.0.0.1:9"
+    )
     assert code == 2
     assert stderr.startswith("synth: error: --scheduler: cannot reach 'tcp://127.0.0.1:9'")
 
@@ -188,9 +207,15 @@ def test_unreachable_scheduler_exit_2(tmp_path):
 def test_plot_for_one_two_or_more_keys(keys, tmp_path):
     from synth.studies.sweep import Row, plot
 
-    axes = tuple(parse_axis(spec) for spec in ("servo.alpha=10:20:3", "filter.tau.max=log:1:10:2", "runtime.sample_time=1e-3:2e-3:2")[:keys])
+    axes = tuple(
+        parse_axis(spec)
+        for spec in ("servo.alpha=10:20:3", "filter.tau.max=log:1:10:2", "runtime.sample_time=1e-3:2e-3:2")[:keys]
+    )
     points = grid(axes)
-    rows = [Row(v, "verified" if i % 3 else "infeasible", 1e-3 * (i + 1), 0.9, 1e4 * (i + 1), 0.5) if i != 1 else None for i, v in enumerate(points)]
+    rows = [
+        Row(v, "verified" if i % 3 else "infeasible", 1e-3 * (i + 1), 0.9, 1e4 * (i + 1), 0.5) if i != 1 else None
+        for i, v in enumerate(points)
+    ]
     path = plot(tmp_path / "sweep.png", axes, rows)
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
@@ -215,6 +240,6 @@ def test_batches_cover_every_point_once_in_order_and_shrink_to_single_points_at_
     assert all(1 <= k <= TASK_POINTS for k in sizes)
     assert sizes == sorted(sizes, reverse=True)  # the tasks shrink towards the end
     # the last tasks of all the workers are single points, however many points there are
-    assert sizes[-min(n, TASKS_PER_WORKER * workers):] == [1] * min(n, TASKS_PER_WORKER * workers)
+    assert sizes[-min(n, TASKS_PER_WORKER * workers) :] == [1] * min(n, TASKS_PER_WORKER * workers)
     if n >= 4 * TASK_POINTS * TASKS_PER_WORKER * workers:
         assert len(batches) < n / 2  # most points share their task with others

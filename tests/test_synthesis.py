@@ -5,6 +5,7 @@ between design-grid points, which the certificate must reject.
 
 from __future__ import annotations
 
+import json
 import math
 import os
 
@@ -28,11 +29,10 @@ from conftest import (
 )
 
 import synth.atomic
-import synth.result
 from synth import analyze, load_problem, synthesize
 from synth.criteria.certify import certify
 from synth.model import loop as model
-from synth.model.loop import Design
+from synth.model.design import Design
 from synth.synthesis.backends.ipopt import IpoptBackend
 from synth.synthesis.context import context_of
 from synth.synthesis.exchange import on_target, refine
@@ -55,6 +55,7 @@ def within_bounds(problem, design) -> None:
 
 
 # ---- the seed ------------------------------------------------------------------------------------
+
 
 @pytest.mark.slow
 def test_seed_is_verified_and_beats_the_hand_design(seed_problem, seed_result):
@@ -80,7 +81,12 @@ def test_design_passes_dense_recheck(which, seed_problem, seed_result, force_res
     # the certificate's worst ratio is no lower than what the dense grid sees, and sits where it says
     cert_max = result.margins["max_ratio"]
     assert cert_max >= check["max_ratio"] * (1 - 1e-9)
-    assert_close(model.ratio(model.plant_of(problem), result.design, [result.margins["at_frequency"]]), cert_max, rtol=1e-9, what="ratio at the reported frequency")
+    assert_close(
+        model.ratio(model.plant_of(problem), result.design, [result.margins["at_frequency"]]),
+        cert_max,
+        rtol=1e-9,
+        what="ratio at the reported frequency",
+    )
     # beyond the grid: the tails stay below 1 too, and approach the limits the certificate reports
     plant = model.plant_of(problem)
     far = np.logspace(-6, 8, 14001)
@@ -112,6 +118,7 @@ def test_force_design_is_near_gd():
 
 
 # ---- determinism and atomic output -----------------------------------------------------------
+
 
 @pytest.mark.slow
 def test_same_problem_twice_gives_identical_bytes(tmp_path):
@@ -174,7 +181,9 @@ class _HalfWriter:
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("exc", [KeyboardInterrupt(), OSError(28, "No space left on device")], ids=["interrupt", "disk-full"])
+@pytest.mark.parametrize(
+    "exc", [KeyboardInterrupt(), OSError(28, "No space left on device")], ids=["interrupt", "disk-full"]
+)
 def test_failure_mid_write_keeps_earlier_result(earlier, monkeypatch, exc, seed_result):
     out, before = earlier
 
@@ -199,7 +208,7 @@ def test_encoder_failure_keeps_earlier_result(earlier, monkeypatch, seed_result)
     def broken(*a, **k):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(synth.result.json, "dumps", broken)
+    monkeypatch.setattr(json, "dumps", broken)
     with pytest.raises(KeyboardInterrupt):
         seed_result.to_json(out / "controller.json")
     assert (out / "controller.json").read_bytes() == before
@@ -207,6 +216,7 @@ def test_encoder_failure_keeps_earlier_result(earlier, monkeypatch, seed_result)
 
 
 # ---- violations the design grid cannot see ---------------------------------------------------
+
 
 def _coarse_grid_missing(plant, design, lo=0.1, hi=1000.0) -> int:
     """Smallest grid size (log-spaced on [lo, hi]) on which the (3.55) ratio stays below 1."""
@@ -228,7 +238,9 @@ def _lag_with_peak(plant, target: float) -> Design:
 
 @pytest.mark.parametrize("which", ["hand", "tuned-lag"])
 def test_violation_between_grid_points_is_rejected(which, seed_plant):
-    design = Design.from_alpha(seed_plant, HAND_ALPHA, HAND_TAUS) if which == "hand" else _lag_with_peak(seed_plant, 1.02)
+    design = (
+        Design.from_alpha(seed_plant, HAND_ALPHA, HAND_TAUS) if which == "hand" else _lag_with_peak(seed_plant, 1.02)
+    )
     n = _coarse_grid_missing(seed_plant, design)
     d = seed_dict()
     d["grid"]["points"] = n
@@ -264,7 +276,9 @@ def test_violation_beyond_the_grid_is_rejected(seed_plant):
     assert any(line.startswith("no-crossing") for line in res.diagnosis)
 
 
-@pytest.mark.parametrize(("taus", "fails_on"), [(HAND_TAUS, r"\(3\.55\) ratio 1\.00\d+ >= 1"), ((), r"\(3\.55\) ratio 2\d\.\d+ >= 1")])
+@pytest.mark.parametrize(
+    ("taus", "fails_on"), [(HAND_TAUS, r"\(3\.55\) ratio 1\.00\d+ >= 1"), ((), r"\(3\.55\) ratio 2\d\.\d+ >= 1")]
+)
 def test_dense_recheck_rejects_non_robust_designs(seed_problem, seed_plant, taus, fails_on):
     """The re-check used above is itself able to fail: the hand design and no Q do not pass it."""
     with pytest.raises(AssertionError, match=fails_on):
@@ -315,7 +329,6 @@ def test_force_scheme_without_a_filter_has_nothing_to_choose(tmp_path):
     """Zero decision variables: the one design (Q = 1) is certified and reported, exit 3 with the (3.55) band, no
     traceback."""
     import yaml
-
 
     data = load_problem(SEED_FORCE).model_dump(mode="python")
     data["filter"] = {"structure": "none"}

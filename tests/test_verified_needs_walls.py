@@ -12,7 +12,18 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import HAND_ALPHA, HAND_TAUS, PROBLEMS, SEED, SEED_FORCE, assert_one_line_error, read_json, run_cli, seed_dict, write_yaml
+from conftest import (
+    HAND_ALPHA,
+    HAND_TAUS,
+    PROBLEMS,
+    SEED,
+    SEED_FORCE,
+    assert_one_line_error,
+    read_json,
+    run_cli,
+    seed_dict,
+    write_yaml,
+)
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from test_arm import SEED as SEED_ARM
@@ -21,7 +32,8 @@ from test_sampled import _reference_loop
 
 from synth import load_problem, synthesize
 from synth.model.arm import UrdfArm
-from synth.model.loop import Design, plant_of
+from synth.model.design import Design
+from synth.model.plant import plant_of
 from synth.problem.spec import read_yaml
 from synth.verdict import assess, required_walls
 
@@ -136,10 +148,14 @@ def test_a_loop_too_fast_to_judge_is_not_headlined_unstable():
     v = assess(problem, Design.from_alpha(plant, 20.0, [(1e-3, 0.0279)]))
     assert v.sampled.undecided
     assert "not proven stable at 1e3 N/m" in v.headline and "unstable" not in v.headline
-    assert not v.holds and len(v.diagnosis) == 1 and v.diagnosis[0].startswith(
-        "sampled loop: not proven stable (every eigenvalue decays, within the "
-        "numerical tolerance) against walls [1000, 1000] N/m "
-        "inside the walls required by experiment.wall_stiffness [1000, 1000] N/m (Ts = 1e-07 s, 1 sample delay)"
+    assert (
+        not v.holds
+        and len(v.diagnosis) == 1
+        and v.diagnosis[0].startswith(
+            "sampled loop: not proven stable (every eigenvalue decays, within the "
+            "numerical tolerance) against walls [1000, 1000] N/m "
+            "inside the walls required by experiment.wall_stiffness [1000, 1000] N/m (Ts = 1e-07 s, 1 sample delay)"
+        )
     )
 
 
@@ -166,7 +182,7 @@ def test_a_hostile_urdf_is_read_whole_or_refused_with_one_line(tmp_path, data):
     out, last = [], 0
     for i in sorted(picks):
         m = numbers[i]
-        out += [text[last:m.start()], data.draw(_URDF_VALUES)]
+        out += [text[last : m.start()], data.draw(_URDF_VALUES)]
         last = m.end()
     hostile = tmp_path / "hostile.urdf"
     hostile.write_text("".join(out) + text[last:], encoding="utf-8")

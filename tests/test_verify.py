@@ -16,7 +16,9 @@ import pytest
 from conftest import HAND_ALPHA, HAND_TAUS, RULED_OUT, assert_one_line_error, read_json, run_cli, seed_dict
 
 from synth import analyze, load_problem
-from synth.model.loop import Design, admittance_polys, plant_of, ratio
+from synth.model.design import Design
+from synth.model.loop import admittance_polys, ratio
+from synth.model.plant import plant_of
 from synth.problem.spec import read_yaml
 from synth.verify import assess, design_from_controller, verify
 
@@ -35,6 +37,7 @@ def controller_of(problem, design, path):
 
 
 # ---- acceptance ---------------------------------------------------------------------------
+
 
 def test_accepts_the_optimised_design(optimised_json, seed_result):
     code, out, err = run_cli("verify", optimised_json)
@@ -66,19 +69,22 @@ def test_accepts_the_optimised_design(optimised_json, seed_result):
 def re_line(out: str, key: str) -> str:
     for line in out.splitlines():
         if line.startswith(key + " "):
-            return line[len(key):].strip()
+            return line[len(key) :].strip()
     raise AssertionError(f"no line {key!r} in {out!r}")
 
 
 # ---- the seed example without Q: the unstable wall band ---------------------------------------
+
 
 def test_reports_the_unstable_band_without_q(seed_problem, seed_plant, tmp_path):
     design = Design.from_alpha(seed_plant, 20.0, [])
     path = controller_of(seed_problem, design, tmp_path / "controller.json")
     code, out, err = run_cli("verify", path)
     assert code == 3, out + err
-    assert re_line(out, "status").startswith("unverified: continuous criteria (stability, no crossing, (3.55), "
-                                             "realisable blocks) NOT proven; sampled loop at 1 ms")
+    assert re_line(out, "status").startswith(
+        "unverified: continuous criteria (stability, no crossing, (3.55), "
+        "realisable blocks) NOT proven; sampled loop at 1 ms"
+    )
     v = verify(path)
     (walls,) = [sc.unstable_walls for sc in v.certificate.scenarios]
     assert len(walls) == 1
@@ -94,6 +100,7 @@ def test_reports_the_unstable_band_without_q(seed_problem, seed_plant, tmp_path)
 
 
 # ---- (3.55) violated only where the design grid does not look -------------------------------
+
 
 def _problem_with_grid(**grid):
     d = seed_dict()
@@ -135,6 +142,7 @@ def test_rejects_violation_beyond_w_max():
 
 # ---- realisability of the blocks -----------------------------------------------------------------
 
+
 @pytest.mark.parametrize(
     "num, den, block",
     [([0.001, 1.0], [-0.03, 1.0], "Q"), ([-0.001, 1.0], [0.03, 1.0], "Q^-1")],
@@ -152,6 +160,7 @@ def test_rejects_unrealisable_filter(optimised_json, num, den, block):
 
 
 # ---- malformed controller files: one line, exit 2 --------------------------------------------------
+
 
 def _mutations():
     def kp_text(d):
@@ -247,7 +256,12 @@ def test_design_rebuilt_from_notch_sections(seed_problem):
     sec = ((1 / w**2, 2 * zn / w, 1.0), (1 / w**2, 2 * zd / w, 1.0))
     data = {
         "servo": {"alpha": 20.0, "kp": 200.0, "kd": 280.0},
-        "filter": {"structure": "notch", "num": list(sec[0]), "den": list(sec[1]), "sections": [{"type": "notch", "w": w, "zeta_num": zn, "zeta_den": zd}]},
+        "filter": {
+            "structure": "notch",
+            "num": list(sec[0]),
+            "den": list(sec[1]),
+            "sections": [{"type": "notch", "w": w, "zeta_num": zn, "zeta_den": zd}],
+        },
     }
     d = design_from_controller(data, seed_problem)
     assert np.allclose(np.array(d.sections), np.array((sec,)), rtol=1e-15)
@@ -259,6 +273,7 @@ def test_design_rebuilt_from_notch_sections(seed_problem):
 
 
 # ---- the one writer and the one reader of controller.json: round trip and refusal ----------------
+
 
 def _second(w, z):
     return (1.0 / w**2, 2.0 * z / w, 1.0)
@@ -277,13 +292,25 @@ def _problem_of(scheme, structure, **filt):
 #: (structure, filter options, sections by their parameters as the file writes them); the polynomials below are written
 #: from docs/theory.md's factors
 _FILTERS = {
-    "lag": ({"sections": 2}, [{"type": "first_order", "tau1": 0.01, "tau2": 0.1}, {"type": "first_order", "tau1": 0.002, "tau2": 0.004}],
-            (((0.01, 1.0), (0.1, 1.0)), ((0.002, 1.0), (0.004, 1.0)))),
+    "lag": (
+        {"sections": 2},
+        [{"type": "first_order", "tau1": 0.01, "tau2": 0.1}, {"type": "first_order", "tau1": 0.002, "tau2": 0.004}],
+        (((0.01, 1.0), (0.1, 1.0)), ((0.002, 1.0), (0.004, 1.0))),
+    ),
     "lead_lag": ({}, [{"type": "first_order", "tau1": 0.05, "tau2": 0.01}], (((0.05, 1.0), (0.01, 1.0)),)),
-    "notch": ({}, [{"type": "notch", "w": 40.0, "zeta_num": 0.05, "zeta_den": 0.5}], ((_second(40.0, 0.05), _second(40.0, 0.5)),)),
-    "rational": ({"order": 3}, [{"type": "second_order", "w_num": 30.0, "zeta_num": 0.3, "w_den": 60.0, "zeta_den": 0.7},
-                                {"type": "first_order", "tau1": 0.01, "tau2": 0.1}],
-                 ((_second(30.0, 0.3), _second(60.0, 0.7)), ((0.01, 1.0), (0.1, 1.0)))),
+    "notch": (
+        {},
+        [{"type": "notch", "w": 40.0, "zeta_num": 0.05, "zeta_den": 0.5}],
+        ((_second(40.0, 0.05), _second(40.0, 0.5)),),
+    ),
+    "rational": (
+        {"order": 3},
+        [
+            {"type": "second_order", "w_num": 30.0, "zeta_num": 0.3, "w_den": 60.0, "zeta_den": 0.7},
+            {"type": "first_order", "tau1": 0.01, "tau2": 0.1},
+        ],
+        ((_second(30.0, 0.3), _second(60.0, 0.7)), ((0.01, 1.0), (0.1, 1.0))),
+    ),
     "none": ({}, [], ()),
 }
 
@@ -325,7 +352,9 @@ def test_a_synthesised_notch_reads_back_to_rounding(seed_problem, tmp_path):
     problem = _problem_of("position", "notch", sections=2)
     filt = FilterStructure(problem.filter)
     x = np.log([40.0, 0.05, 0.5, 120.0, 0.2, 0.9])
-    design = Design("position", 200.0, 280.0, filt.numeric_sections(x), 20.0, "notch", params={"sections": filt.describe(x)})
+    design = Design(
+        "position", 200.0, 280.0, filt.numeric_sections(x), 20.0, "notch", params={"sections": filt.describe(x)}
+    )
     path = analyze(problem, design).to_json(tmp_path / "controller.json")
     back = read_file(path).design
     assert back.params == design.params
@@ -335,11 +364,31 @@ def test_a_synthesised_notch_reads_back_to_rounding(seed_problem, tmp_path):
 
 def _edits():
     return [
-        ("section-parameter", lambda d: d["filter"]["sections"][0].__setitem__("tau2", 0.05), r"filter\.sections do not multiply to filter\.num/filter\.den"),
-        ("gain", lambda d: d["servo"].__setitem__("kp", 250.0), r"prefilter is not the block the servo and filter give"),
-        ("schema-version", lambda d: d.__setitem__("schema_version", "2.0"), r"schema_version '2\.0' is not one this synth reads"),
-        ("schema", lambda d: d["discrete"].__setitem__("method", "euler"), r"controller\.json discrete/method: 'euler' is not one of"),
-        ("limits", lambda d: d["filter"]["sections"].extend([{"tau1": 1.0, "tau2": 2.0}] * 40), r"filter\.sections has 41 sections, more than"),
+        (
+            "section-parameter",
+            lambda d: d["filter"]["sections"][0].__setitem__("tau2", 0.05),
+            r"filter\.sections do not multiply to filter\.num/filter\.den",
+        ),
+        (
+            "gain",
+            lambda d: d["servo"].__setitem__("kp", 250.0),
+            r"prefilter is not the block the servo and filter give",
+        ),
+        (
+            "schema-version",
+            lambda d: d.__setitem__("schema_version", "2.0"),
+            r"schema_version '2\.0' is not one this synth reads",
+        ),
+        (
+            "schema",
+            lambda d: d["discrete"].__setitem__("method", "euler"),
+            r"controller\.json discrete/method: 'euler' is not one of",
+        ),
+        (
+            "limits",
+            lambda d: d["filter"]["sections"].extend([{"tau1": 1.0, "tau2": 2.0}] * 40),
+            r"filter\.sections has 41 sections, more than",
+        ),
     ]
 
 
@@ -374,8 +423,16 @@ def test_an_edited_file_is_refused_by_every_entry_with_one_line(optimised_json, 
     "phase, environment, criterion",
     [
         ("unknown", "rigid", r"^\(3\.55\), base phase unknown$"),
-        ("known", "rigid", r"^no crossing of the negative real axis, base phase known \(\(3\.55\) reported, not required\)$"),
-        ("unknown", "passive", r"^\(3\.55\), base phase unknown; passivity Im T\(jw\) <= 0 for all w > 0, environment passive$"),
+        (
+            "known",
+            "rigid",
+            r"^no crossing of the negative real axis, base phase known \(\(3\.55\) reported, not required\)$",
+        ),
+        (
+            "unknown",
+            "passive",
+            r"^\(3\.55\), base phase unknown; passivity Im T\(jw\) <= 0 for all w > 0, environment passive$",
+        ),
     ],
 )
 def test_robustness_criterion_states_the_criterion_the_status_needs(tmp_path, phase, environment, criterion):
@@ -397,7 +454,13 @@ def test_robustness_criterion_states_the_criterion_the_status_needs(tmp_path, ph
     cert = res.certificate
     assert not cert.ratio.holds and cert.no_crossing  # the premise: only (3.55) fails
     needs_355 = phase == "unknown"
-    expected = cert.stable and cert.no_crossing and cert.realisable and (cert.ratio.holds or not needs_355) and (cert.passive or environment != "passive")
+    expected = (
+        cert.stable
+        and cert.no_crossing
+        and cert.realisable
+        and (cert.ratio.holds or not needs_355)
+        and (cert.passive or environment != "passive")
+    )
     assert (data["status"] == "verified") == expected
 
 
@@ -468,5 +531,7 @@ def test_a_section_whose_coefficients_disagree_with_its_values_is_refused(tmp_pa
     problem = load_problem(data)
     written = json.loads(json.dumps(analyze(problem, _lossy_second_order_design(problem)).to_dict()))
     written["filter"]["sections"][0]["num"][1] *= 1.01
-    with pytest.raises(Exception, match=r"filter\.sections\[0\]\.num/den are not the section its second_order values give"):
+    with pytest.raises(
+        Exception, match=r"filter\.sections\[0\]\.num/den are not the section its second_order values give"
+    ):
         design_from_controller(written, problem)

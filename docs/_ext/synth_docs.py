@@ -18,7 +18,18 @@ import typing
 from pathlib import Path
 
 #: top-level pages with a fixed place in the index (everything else at the top level is a tutorial)
-FIXED_PAGES = ("index", "quickstart", "seed-example", "sampled", "arm", "mujoco", "theory", "performance", "problem-limits", "changelog")
+FIXED_PAGES = (
+    "index",
+    "quickstart",
+    "seed-example",
+    "sampled",
+    "arm",
+    "mujoco",
+    "theory",
+    "performance",
+    "problem-limits",
+    "changelog",
+)
 #: the tutorials in reading order; other pages follow in alphabetical order
 ORDERED_TUTORIALS = ("seed-example", "sampled", "stock", "ros2", "identify", "arm", "mujoco", "sweep", "exports")
 TUTORIAL_MARK = "%TUTORIALS%"
@@ -139,9 +150,17 @@ def problem_reference() -> str:
         doc = _md(inspect.cleandoc(model.__doc__ or ""))
         if doc:
             out += [doc, ""]
-        out += [f"Model: `{model.__module__}.{model.__name__}`.", "", "| key | type | default | bounds | meaning |", "|---|---|---|---|---|"]
+        out += [
+            f"Model: `{model.__module__}.{model.__name__}`.",
+            "",
+            "| key | type | default | bounds | meaning |",
+            "|---|---|---|---|---|",
+        ]
         for name, field in model.model_fields.items():
-            out.append(f"| `{name}` | {_cell(_type_name(field.annotation))} | {_cell(_default(field))} | {_cell(_bounds(field))} | {_cell(field.description or '')} |")
+            out.append(
+                f"| `{name}` | {_cell(_type_name(field.annotation))} | {_cell(_default(field))} | "
+                f"{_cell(_bounds(field))} | {_cell(field.description or '')} |"
+            )
             for sub in _models_of(field.annotation):
                 queue.append((name if path == "(top level)" else f"{path}.{name}", sub))
         out.append("")
@@ -182,7 +201,17 @@ def cli_reference() -> str:
     ]
     for name, p in sub.choices.items():
         p.prog = f"synth {name}"
-        out += [f"(synth-{name})=", f"## `synth {name}`", "", _md(p.description or ""), "", "```text", p.format_usage().strip(), "```", ""]
+        out += [
+            f"(synth-{name})=",
+            f"## `synth {name}`",
+            "",
+            _md(p.description or ""),
+            "",
+            "```text",
+            p.format_usage().strip(),
+            "```",
+            "",
+        ]
         out += ["| option | value | default | meaning |", "|---|---|---|---|"]
         out += [_option_row(a) for a in p._actions if not isinstance(a, argparse._HelpAction)]
         out.append("")

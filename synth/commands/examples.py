@@ -28,8 +28,10 @@ def examples_folder() -> Path:
     for folder in (_PACKAGED, _REPOSITORY):
         if folder.is_dir() and any(folder.glob("*.yaml")):
             return folder
-    raise FileNotFoundError("the shipped problems are not installed; reinstall "
-                            "synth-impedance (pip install --force-reinstall synth-impedance)")
+    raise FileNotFoundError(
+        "the shipped problems are not installed; reinstall "
+        "synth-impedance (pip install --force-reinstall synth-impedance)"
+    )
 
 
 def _summary(path: Path) -> str:
@@ -56,7 +58,13 @@ def list_examples() -> dict[str, Path]:
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("action", nargs="?", choices=("list", "copy"), default="list", help="list the shipped problems (default), or copy one")
+    p.add_argument(
+        "action",
+        nargs="?",
+        choices=("list", "copy"),
+        default="list",
+        help="list the shipped problems (default), or copy one",
+    )
     p.add_argument("name", nargs="?", help="copy: the example's name as listed (e.g. seed-fig3-13)")
     p.add_argument("dir", nargs="?", help="copy: the folder to write it into (made if missing)")
     p.add_argument("--force", action="store_true", help="copy: overwrite a file of that name in DIR")
@@ -69,13 +77,21 @@ def run(args) -> int:
     shipped = list_examples()
     if args.action == "list":
         if args.name is not None:
-            raise ProblemError("examples", f"'list' takes no name (got {args.name!r})", "run 'synth examples' or 'synth examples copy NAME DIR'")
+            raise ProblemError(
+                "examples",
+                f"'list' takes no name (got {args.name!r})",
+                "run 'synth examples' or 'synth examples copy NAME DIR'",
+            )
         emit_json(args, {"examples": [{"name": n, "file": str(p), "summary": _summary(p)} for n, p in shipped.items()]})
         width = max(map(len, shipped))
         result(args, [f"{n:<{width}}  {_summary(p)}" for n, p in shipped.items()])
         return 0
     if args.name is None or args.dir is None:
-        raise ProblemError("examples copy", "needs NAME and DIR", "run 'synth examples copy seed-fig3-13 work' (names: 'synth examples')")
+        raise ProblemError(
+            "examples copy",
+            "needs NAME and DIR",
+            "run 'synth examples copy seed-fig3-13 work' (names: 'synth examples')",
+        )
     name = args.name[:-5] if args.name.endswith(".yaml") else args.name
     if name not in shipped:
         raise ProblemError("examples copy", f"no example named {args.name!r}", f"use one of: {', '.join(shipped)}")
@@ -93,7 +109,10 @@ def _copy(args, source: Path, folder: Path) -> int:
         folder.mkdir(parents=True, exist_ok=True)
         write_bytes_atomic(target, source.read_bytes())
     except OSError as exc:
-        print(f"synth: error: {target}: cannot be written ({exc.strerror or exc}); choose a writable folder", file=sys.stderr)
+        print(
+            f"synth: error: {target}: cannot be written ({exc.strerror or exc}); choose a writable folder",
+            file=sys.stderr,
+        )
         return 2
     emit_json(args, {"example": source.stem, "files": [str(target)]})
     result(args, [f"wrote {target}"])

@@ -37,8 +37,10 @@ def _formats(text: str) -> tuple[str, ...]:
     out = tuple(f.strip() for f in text.split(",") if f.strip())
     bad = [f for f in out if f not in known_formats()]
     if bad or not out:
-        raise argparse.ArgumentTypeError(f"unknown format {bad[0] if bad else text!r}; "
-                                         f"use {', '.join(known_formats())} or a comma-separated list of them")
+        raise argparse.ArgumentTypeError(
+            f"unknown format {bad[0] if bad else text!r}; "
+            f"use {', '.join(known_formats())} or a comma-separated list of them"
+        )
     return out
 
 
@@ -54,19 +56,43 @@ def _positive(text: str) -> float:
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("controller", help="controller.json written by synth run")
-    p.add_argument("--format", type=_formats, default=("json", "c", "ros2"), metavar="FORMATS",
-                   help="json, c, cpp (the C code and a C++17 class around it), ros2, "
-                        "or a comma-separated list (default: json,c,ros2)")
-    p.add_argument("--sample-time", type=_positive, metavar="TS", help="sample time [s] (default: the problem's runtime.sample_time)")
+    p.add_argument(
+        "--format",
+        type=_formats,
+        default=("json", "c", "ros2"),
+        metavar="FORMATS",
+        help="json, c, cpp (the C code and a C++17 class around it), ros2, "
+        "or a comma-separated list (default: json,c,ros2)",
+    )
+    p.add_argument(
+        "--sample-time",
+        type=_positive,
+        metavar="TS",
+        help="sample time [s] (default: the problem's runtime.sample_time)",
+    )
     p.add_argument("--method", choices=("tustin", "zoh"), help="discretisation (default: the problem's runtime.method)")
-    p.add_argument("--prewarp", type=_positive, metavar="W", help="Tustin prewarp frequency [rad/s] (default: runtime.prewarp, else the "
-                                                                  "first base mode while below half the Nyquist frequency)")
-    p.add_argument("--axis", choices=("x", "y", "z"), default="z", help="contact-normal axis in the ROS 2 file (default z)")
-    p.add_argument("--ros2-params", metavar="THEIRS.yaml",
-                   help="your ros2_control parameter file: the ROS 2 file of a law: "
-                        "admittance_controller design is it, comments kept, with the design merged in")
+    p.add_argument(
+        "--prewarp",
+        type=_positive,
+        metavar="W",
+        help="Tustin prewarp frequency [rad/s] (default: runtime.prewarp, else the "
+        "first base mode while below half the Nyquist frequency)",
+    )
+    p.add_argument(
+        "--axis", choices=("x", "y", "z"), default="z", help="contact-normal axis in the ROS 2 file (default z)"
+    )
+    p.add_argument(
+        "--ros2-params",
+        metavar="THEIRS.yaml",
+        help="your ros2_control parameter file: the ROS 2 file of a law: "
+        "admittance_controller design is it, comments kept, with the design merged in",
+    )
     p.add_argument("--out", metavar="DIR", help="output folder (default: the folder of CONTROLLER.json)")
-    p.add_argument("--force", action="store_true", help="write the runtime files of a design that is not verified, stamped NOT VERIFIED with the reason")
+    p.add_argument(
+        "--force",
+        action="store_true",
+        help="write the runtime files of a design that is not verified, stamped NOT VERIFIED with the reason",
+    )
     add_output_options(p)
 
 
@@ -109,7 +135,12 @@ def _discrete_fields(data: dict) -> dict | None:
     if disc is None:
         return None
     keys = ("sample_time", "method", "prewarp", "delay_samples", "law", "force_filter", "output_limit", "rate_limit")
-    return {**{k: disc.get(k) for k in keys}, "kp": disc["servo"]["kp"], "kd": disc["servo"]["kd"], "sos": disc["force_path"]["sos"]}
+    return {
+        **{k: disc.get(k) for k in keys},
+        "kp": disc["servo"]["kp"],
+        "kd": disc["servo"]["kd"],
+        "sos": disc["force_path"]["sos"],
+    }
 
 
 def run(args) -> int:
@@ -119,16 +150,25 @@ def run(args) -> int:
     out = Path(args.out) if args.out else src.parent
     data, verification, notes = reassess(src, sample_time=args.sample_time, method=args.method, prewarp=args.prewarp)
     try:
-        report = write_exports(data, out, formats=args.format, axis=args.axis, force=args.force,
-                               options={"ros2": {"theirs": str(Path(args.ros2_params).resolve())}} if args.ros2_params else None)
+        report = write_exports(
+            data,
+            out,
+            formats=args.format,
+            axis=args.axis,
+            force=args.force,
+            options={"ros2": {"theirs": str(Path(args.ros2_params).resolve())}} if args.ros2_params else None,
+        )
     except NotVerified as exc:
         if not args.json:
             print(f"status       {verification.headline}", file=sys.stderr)
         print(f"synth: error: {exc}", file=sys.stderr)
         return 3
     except OSError as exc:
-        print(f"synth: error: {out}: cannot be written ({exc.strerror or exc}); nothing "
-              "of the new set was written; choose a writable --out folder", file=sys.stderr)
+        print(
+            f"synth: error: {out}: cannot be written ({exc.strerror or exc}); nothing "
+            "of the new set was written; choose a writable --out folder",
+            file=sys.stderr,
+        )
         return 2
     warnings = notes + report.notes
     info = [line.removeprefix("note: ") for line in warnings]  # what the files written say about themselves
@@ -137,12 +177,33 @@ def run(args) -> int:
     for line in warnings:
         warn(line.removeprefix("note: "), args, action=line.removeprefix("note: ") not in info)
     removed = [out / name for name in report.removed]
-    ros2 = None if report.ros2 is None else dict(zip(("expressible", "reasons", "update_rate", "rate_exact"), report.ros2))
-    emit_json(args, {
-        "controller": str(src), "problem": data["problem"]["name"], "status": verification.status, "headline": verification.headline,
-        "diagnosis": list(verification.diagnosis), "formats": list(args.format), "discrete": _discrete_fields(data), "ros2": ros2,
-        "files": [str(p) for p in report.paths], "removed": [str(p) for p in removed], "warnings": warnings, "notes": info,
-    })
-    result(args, [*export_summary(data), f"status       {verification.headline}", *(f"removed {p} (of the earlier set)" for p in removed),
-                  *(f"wrote {p}" for p in report.paths)])
+    ros2 = (
+        None if report.ros2 is None else dict(zip(("expressible", "reasons", "update_rate", "rate_exact"), report.ros2))
+    )
+    emit_json(
+        args,
+        {
+            "controller": str(src),
+            "problem": data["problem"]["name"],
+            "status": verification.status,
+            "headline": verification.headline,
+            "diagnosis": list(verification.diagnosis),
+            "formats": list(args.format),
+            "discrete": _discrete_fields(data),
+            "ros2": ros2,
+            "files": [str(p) for p in report.paths],
+            "removed": [str(p) for p in removed],
+            "warnings": warnings,
+            "notes": info,
+        },
+    )
+    result(
+        args,
+        [
+            *export_summary(data),
+            f"status       {verification.headline}",
+            *(f"removed {p} (of the earlier set)" for p in removed),
+            *(f"wrote {p}" for p in report.paths),
+        ],
+    )
     return 0 if verification.holds else 3

@@ -23,8 +23,18 @@ import math
 import sys
 from pathlib import Path
 
-__all__ = ["JSON_SCHEMA_VERSION", "add_output_options", "emit_json", "json_ready", "note", "notes_state_file", "quiet",
-           "result", "verbose", "warn"]
+__all__ = [
+    "JSON_SCHEMA_VERSION",
+    "add_output_options",
+    "emit_json",
+    "json_ready",
+    "note",
+    "notes_state_file",
+    "quiet",
+    "result",
+    "verbose",
+    "warn",
+]
 
 #: Version of the JSON objects ``--json`` prints (not of controller.json). Minor: fields added; major: changed.
 JSON_SCHEMA_VERSION = "1.1"
@@ -33,11 +43,23 @@ JSON_SCHEMA_VERSION = "1.1"
 def add_output_options(p: argparse.ArgumentParser) -> None:
     """Add ``-q``/``--quiet``, ``-v``/``--verbose`` and ``--json`` to a command's parser."""
     level = p.add_mutually_exclusive_group()
-    level.add_argument("-q", "--quiet", action="store_true",
-                       help="print no result, no progress and no notes, only warnings and errors (on standard error)")
-    level.add_argument("-v", "--verbose", action="store_true",
-                       help="print every note on every run (by default each distinct note is printed once)")
-    p.add_argument("--json", action="store_true", help="print the result as one JSON object on standard output (with schema_version); no table, no progress bar")
+    level.add_argument(
+        "-q",
+        "--quiet",
+        action="store_true",
+        help="print no result, no progress and no notes, only warnings and errors (on standard error)",
+    )
+    level.add_argument(
+        "-v",
+        "--verbose",
+        action="store_true",
+        help="print every note on every run (by default each distinct note is printed once)",
+    )
+    p.add_argument(
+        "--json",
+        action="store_true",
+        help="print the result as one JSON object on standard output (with schema_version); no table, no progress bar",
+    )
 
 
 def quiet(args) -> bool:

@@ -48,7 +48,10 @@ def run(args) -> int:
     try:
         paths = write_with_progress(args.controller, out, quiet=quiet(args))
     except OSError as exc:
-        print(f"synth: error: {out}: cannot be written ({exc.strerror or exc}); choose a writable --out folder", file=sys.stderr)
+        print(
+            f"synth: error: {out}: cannot be written ({exc.strerror or exc}); choose a writable --out folder",
+            file=sys.stderr,
+        )
         return 2
     emit_json(args, {"controller": args.controller, "out": str(out), "files": [str(p) for p in paths]})
     result(args, [f"wrote {p}" for p in paths])

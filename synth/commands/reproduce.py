@@ -36,7 +36,10 @@ def run(args) -> int:
         with bar(16, "reproduce", quiet=quiet(args)) as prog:
             reproduce(out, progress=callback(prog))
     except OSError as exc:
-        print(f"synth: error: {out}: cannot be written ({exc.strerror or exc}); choose a writable --out folder", file=sys.stderr)
+        print(
+            f"synth: error: {out}: cannot be written ({exc.strerror or exc}); choose a writable --out folder",
+            file=sys.stderr,
+        )
         return 2
     seconds = time.perf_counter() - t0
     files = [str(out / name) for name in (*FIGURES, "numbers.json")]

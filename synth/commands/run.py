@@ -38,7 +38,14 @@ from synth.problem.kinds import Scheme
 from synth.progress import bar, callback
 
 __all__ = [
-    "RunSet", "add_arguments", "report_files", "run", "run_set", "status_line", "summary_json", "summary_table",
+    "RunSet",
+    "add_arguments",
+    "report_files",
+    "run",
+    "run_set",
+    "status_line",
+    "summary_json",
+    "summary_table",
     "write_run_set",
 ]
 
@@ -49,14 +56,25 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--starts", type=int, default=3, help="number of optimiser starts from the scan (default 3)")
     from synth.synthesis.backends import BACKENDS
 
-    p.add_argument("--report", action="store_true", help="also write report.html and report.md (figures, certificates, "
-                                                         "sampled loop, contact test) beside controller.json")
-    add_output_options(p)
-    p.add_argument("--backend", choices=BACKENDS, default="ipopt", help="local solver: ipopt (default), scipy (global search then SLSQP) or cvxpy (sequential convex programming)")
     p.add_argument(
-        "--time-limit", type=float, metavar="SECONDS",
+        "--report",
+        action="store_true",
+        help="also write report.html and report.md (figures, certificates, "
+        "sampled loop, contact test) beside controller.json",
+    )
+    add_output_options(p)
+    p.add_argument(
+        "--backend",
+        choices=BACKENDS,
+        default="ipopt",
+        help="local solver: ipopt (default), scipy (global search then SLSQP) or cvxpy (sequential convex programming)",
+    )
+    p.add_argument(
+        "--time-limit",
+        type=float,
+        metavar="SECONDS",
         help="wall-clock seconds for the search (default: none); a search it stops says so "
-             "in the diagnosis, and its design is certified like any other",
+        "in the diagnosis, and its design is certified like any other",
     )
 
 
@@ -66,8 +84,12 @@ def status_line(result) -> str:
 
     if result.design is None:
         return result.status
-    return headline(result.problem, result.status, continuous_holds(result.problem, result.certificate, result.design),
-                    result.sampled_report())
+    return headline(
+        result.problem,
+        result.status,
+        continuous_holds(result.problem, result.certificate, result.design),
+        result.sampled_report(),
+    )
 
 
 def summary_table(result, seconds: float | None = None) -> str:
@@ -87,16 +109,26 @@ def summary_table(result, seconds: float | None = None) -> str:
         adm = getattr(d, "admittance", None)
         if adm is not None:  # the stock admittance_controller's parameters
             a = adm()
-            rows.append(("admittance", f"mass {a['mass']:.6g} kg, damping_ratio {a['damping_ratio']:.6g}, "
-                                       f"stiffness {a['stiffness']:.6g} N/m "
-                                       f"(damping {a['damping']:.6g} N s/m), filter_coefficient {a['filter_coefficient']:.6g}"))
+            rows.append(
+                (
+                    "admittance",
+                    f"mass {a['mass']:.6g} kg, damping_ratio {a['damping_ratio']:.6g}, "
+                    f"stiffness {a['stiffness']:.6g} N/m "
+                    f"(damping {a['damping']:.6g} N s/m), filter_coefficient {a['filter_coefficient']:.6g}",
+                )
+            )
         elif not d.sections:
             rows.append(("Q", "1"))
         lo, hi = result.problem.objective.band
         rows.append(("J", f"{result.objective:.6g}   (band {lo:g}-{hi:g} rad/s)"))
         m = result.margins
-        rows.append(("worst (3.55) ratio", f"{m['max_ratio']:.6g} at {m['at_frequency']:.6g} rad/s   (limits "
-                                           f"{m['limit_low']:.3g} at w->0, {m['limit_high']:.3g} at w->inf)"))
+        rows.append(
+            (
+                "worst (3.55) ratio",
+                f"{m['max_ratio']:.6g} at {m['at_frequency']:.6g} rad/s   (limits "
+                f"{m['limit_low']:.3g} at w->0, {m['limit_high']:.3g} at w->inf)",
+            )
+        )
         cr = sum(len(s.crossings) for s in result.certificate.scenarios)
         rows.append(("nyquist crossings", "none" if cr == 0 else str(cr)))
         if result.sampled_report() is not None:
@@ -117,20 +149,41 @@ def summary_table(result, seconds: float | None = None) -> str:
 
 def summary_json(result, seconds: float, files: list[str]) -> dict:
     """The run summary for scripts: status, design, J, margins, sampled loop, files written, seconds."""
-    out = {"status": result.status, "headline": status_line(result), "problem": result.problem.name, "diagnosis": list(result.diagnosis), "seconds": round(seconds, 3), "files": files}
+    out = {
+        "status": result.status,
+        "headline": status_line(result),
+        "problem": result.problem.name,
+        "diagnosis": list(result.diagnosis),
+        "seconds": round(seconds, 3),
+        "files": files,
+    }
     d = result.design
     if d is not None:
-        out["design"] = {"scheme": d.scheme, "alpha": d.alpha, "kp": d.kp, "kd": d.kd, "filter_sections": [{"num": list(map(float, n)), "den": list(map(float, de))} for n, de in d.sections]}
+        out["design"] = {
+            "scheme": d.scheme,
+            "alpha": d.alpha,
+            "kp": d.kp,
+            "kd": d.kd,
+            "filter_sections": [{"num": list(map(float, n)), "den": list(map(float, de))} for n, de in d.sections],
+        }
         out["objective"] = result.objective
         out["margins"] = result.margins
         out["crossings"] = sum(len(sc.crossings) for sc in result.certificate.scenarios)
         rep = result.sampled_report()
-        out["sampled"] = None if rep is None else {"summary": rep.summary(), "stable_walls": [list(p) for p in rep.stable_walls]}
+        out["sampled"] = (
+            None if rep is None else {"summary": rep.summary(), "stable_walls": [list(p) for p in rep.stable_walls]}
+        )
         check = result.verdict.data_check
-        out["data_check"] = None if check is None else {
-            "summary": check.summary(), "holds": check.holds,
-            "max_ratio": check.max_ratio, "at_frequency": check.at_frequency,
-        }
+        out["data_check"] = (
+            None
+            if check is None
+            else {
+                "summary": check.summary(),
+                "holds": check.holds,
+                "max_ratio": check.max_ratio,
+                "at_frequency": check.at_frequency,
+            }
+        )
     else:
         out["bound"] = {"peak": result.bound.peak, "at_frequency": result.bound.at_frequency}
     return out
@@ -192,14 +245,18 @@ def run_set(result, out: Path, *, report: bool = False, quiet: bool = True) -> R
         except DesignError as exc:
             notes.append(f"runtime files not written: {exc}")
     elif result.design is not None and result.status != "verified":
-        notes.append("runtime files not written: the design is not verified; synth "
-                     "export --force writes them stamped NOT VERIFIED")
+        notes.append(
+            "runtime files not written: the design is not verified; synth "
+            "export --force writes them stamped NOT VERIFIED"
+        )
     elif result.design is not None:
         formats = RUN_FORMATS
     extra = report_files(data, quiet=quiet) if report and result.design is not None else None
     report = write_exports(data, out, formats=formats, extra=extra)
     files = sorted(report.paths, key=lambda p: p.name != "controller.json")
-    return RunSet(tuple(files), tuple(notes + report.notes), tuple(out / n for n in report.removed), tuple(report.notes))
+    return RunSet(
+        tuple(files), tuple(notes + report.notes), tuple(out / n for n in report.removed), tuple(report.notes)
+    )
 
 
 def write_run_set(result, out: Path) -> list[str]:
@@ -220,19 +277,43 @@ def run(args) -> int:
         raise ProblemError("", bad[0])
     out = Path(args.out) if args.out else Path("results") / problem.file_stem
     with bar(max(1, args.starts), "synthesis", quiet=quiet(args)) as prog:
-        result = synthesize(problem, starts=max(1, args.starts), backend=args.backend, progress=callback(prog), time_limit=args.time_limit)
+        result = synthesize(
+            problem,
+            starts=max(1, args.starts),
+            backend=args.backend,
+            progress=callback(prog),
+            time_limit=args.time_limit,
+        )
     target = out / "controller.json"
     try:
         written = run_set(result, out, report=args.report, quiet=quiet(args))
     except OSError as exc:  # unwritable folder, disk full: one line, the earlier set left intact
-        print(f"synth: error: {target}: cannot be written ({exc.strerror or exc}); "
-              "nothing was written; choose a writable --out folder", file=sys.stderr)
+        print(
+            f"synth: error: {target}: cannot be written ({exc.strerror or exc}); "
+            "nothing was written; choose a writable --out folder",
+            file=sys.stderr,
+        )
         return 2
     files = list(written.files)
     seconds = time.perf_counter() - t0
     for line in written.warnings:
         warn(line, args, action=line not in written.notes)
     summary = summary_json(result, seconds, [str(p) for p in files])
-    emit_json(args, {**summary, "warnings": list(written.warnings), "notes": list(written.notes), "removed": [str(p) for p in written.removed]})
-    print_result(args, [summary_table(result, seconds), *(f"removed {p} (of the earlier set)" for p in written.removed), *(f"wrote {p}" for p in files)])
+    emit_json(
+        args,
+        {
+            **summary,
+            "warnings": list(written.warnings),
+            "notes": list(written.notes),
+            "removed": [str(p) for p in written.removed],
+        },
+    )
+    print_result(
+        args,
+        [
+            summary_table(result, seconds),
+            *(f"removed {p} (of the earlier set)" for p in written.removed),
+            *(f"wrote {p}" for p in files),
+        ],
+    )
     return 0 if result.status == "verified" else 3

@@ -22,22 +22,43 @@ __all__ = ["add_arguments", "run"]
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("problem", help="problem file (YAML)")
-    p.add_argument("--set", dest="axes", action="append", required=True, metavar="KEY=[log:]LO:HI:N", help="a dotted problem key and its N values, evenly or log-spaced (repeat for a product grid), e.g. servo.alpha=20:100:5, filter.tau.max=log:0.1:10:4")
-    p.add_argument("--out", metavar="DIR", help="output folder (default results/<name>-sweep/); points already there are kept")
+    p.add_argument(
+        "--set",
+        dest="axes",
+        action="append",
+        required=True,
+        metavar="KEY=[log:]LO:HI:N",
+        help="a dotted problem key and its N values, evenly or log-spaced (repeat for a product grid), e.g. "
+        "servo.alpha=20:100:5, filter.tau.max=log:0.1:10:4",
+    )
+    p.add_argument(
+        "--out", metavar="DIR", help="output folder (default results/<name>-sweep/); points already there are kept"
+    )
     where = p.add_mutually_exclusive_group()
     where.add_argument(
-        "--workers", type=int, default=2, metavar="N",
+        "--workers",
+        type=int,
+        default=2,
+        metavar="N",
         help="worker processes of a local Dask cluster, one thread each (default 2; capped at the points and cores)",
     )
     where.add_argument(
-        "--scheduler", metavar="ADDRESS",
+        "--scheduler",
+        metavar="ADDRESS",
         help="address of a running Dask scheduler instead, e.g. tcp://host:8786 (each worker runs one point at a time)",
     )
     p.add_argument("--starts", type=int, default=3, help="optimiser starts per point, as for synth run (default 3)")
     from synth.synthesis.backends import BACKENDS
 
-    p.add_argument("--backend", choices=BACKENDS, default="ipopt", help="local solver, as for synth run (default ipopt)")
-    p.add_argument("--time-limit", type=float, metavar="SECONDS", help="wall-clock seconds for each point's search, as for synth run (default: none)")
+    p.add_argument(
+        "--backend", choices=BACKENDS, default="ipopt", help="local solver, as for synth run (default ipopt)"
+    )
+    p.add_argument(
+        "--time-limit",
+        type=float,
+        metavar="SECONDS",
+        help="wall-clock seconds for each point's search, as for synth run (default: none)",
+    )
 
     add_output_options(p)
 
@@ -59,20 +80,45 @@ def run(args) -> int:
             settings = {"starts": args.starts, "backend": args.backend, "time_limit": args.time_limit}
             res = sweep(args.problem, axes, out, **where, **settings, progress=callback(prog), note=warn)
     except OSError as exc:  # an unwritable folder, a full disk: one line; the points done are kept
-        print(f"synth: error: {out}: cannot be written ({exc.strerror or exc}); choose a writable --out folder", file=sys.stderr)
+        print(
+            f"synth: error: {out}: cannot be written ({exc.strerror or exc}); choose a writable --out folder",
+            file=sys.stderr,
+        )
         return 2
     except KeyboardInterrupt:
-        print(f"synth: interrupted; the points done are in {out / 'sweep.csv'}; run the same command again to resume", file=sys.stderr)
+        print(
+            f"synth: interrupted; the points done are in {out / 'sweep.csv'}; run the same command again to resume",
+            file=sys.stderr,
+        )
         return 130
     counts = {s: res.count(s) for s in ("verified", "unverified", "infeasible", "error")}
     seconds = time.perf_counter() - t0
-    emit_json(args, {"problem": problem.name, "out": str(out), "points": len(res.rows), "skipped": res.skipped, **counts, "seconds": round(seconds, 3), "files": [str(res.csv), str(res.png)]})
-    result(args, [f"{len(res.rows)} points ({res.skipped} already done): " + ", ".join(f"{n} {s}" for s, n in counts.items()) + f"; {seconds:.1f} s",
-                  f"wrote {res.csv}, {res.png} and {len(res.rows) - counts['error']} controller.json under {out}"])
+    emit_json(
+        args,
+        {
+            "problem": problem.name,
+            "out": str(out),
+            "points": len(res.rows),
+            "skipped": res.skipped,
+            **counts,
+            "seconds": round(seconds, 3),
+            "files": [str(res.csv), str(res.png)],
+        },
+    )
+    result(
+        args,
+        [
+            f"{len(res.rows)} points ({res.skipped} already done): "
+            + ", ".join(f"{n} {s}" for s, n in counts.items())
+            + f"; {seconds:.1f} s",
+            f"wrote {res.csv}, {res.png} and {len(res.rows) - counts['error']} controller.json under {out}",
+        ],
+    )
     if counts["error"]:
         first = next(r for r in res.rows if r is not None and r.status == "error")
         print(
-            f"synth: error: {counts['error']} of {len(res.rows)} points have no result (the first: {first.error[:200]}); "
+            f"synth: error: {counts['error']} of {len(res.rows)} points have no result (the first: "
+            f"{first.error[:200]}); "
             f"their rows in {res.csv} say why; run the same command again to run them again",
             file=sys.stderr,
         )

@@ -34,13 +34,24 @@ __all__ = ["add_arguments", "run"]
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("controller", help="controller.json written by synth run")
-    p.add_argument("--problem", metavar="PROBLEM.yaml", help="verify against this problem instead of the one stored in the controller file")
+    p.add_argument(
+        "--problem",
+        metavar="PROBLEM.yaml",
+        help="verify against this problem instead of the one stored in the controller file",
+    )
     add_output_options(p)
 
 
 def _sampled_fields(rep) -> dict:
-    return {"summary": rep.summary(), "sample_time": rep.sample_time, "delay_samples": rep.delay_samples, "wall_range": rep.wall_range,
-            "stable_walls": rep.stable_walls, "required": rep.required, "required_holds": rep.required_holds}
+    return {
+        "summary": rep.summary(),
+        "sample_time": rep.sample_time,
+        "delay_samples": rep.delay_samples,
+        "wall_range": rep.wall_range,
+        "stable_walls": rep.stable_walls,
+        "required": rep.required,
+        "required_holds": rep.required_holds,
+    }
 
 
 def run(args) -> int:
@@ -49,8 +60,11 @@ def run(args) -> int:
 
     data = load_controller(args.controller)
     if data.get("status") == "infeasible" and data.get("servo") is None and data.get("filter") is None:
-        print(f"synth: {args.controller}: holds no design (status infeasible: "
-              "the bound rules the problem out); nothing to verify", file=sys.stderr)
+        print(
+            f"synth: {args.controller}: holds no design (status infeasible: "
+            "the bound rules the problem out); nothing to verify",
+            file=sys.stderr,
+        )
         return 3
     result, want = verify_file(data, problem=args.problem)
     beside = check_export_set(args.controller, data, want)
@@ -59,22 +73,38 @@ def run(args) -> int:
     present = any(os.path.lexists(Path(args.controller).parent / str(f.get("name"))) for f in files)
     if beside:
         many = "s" if len(beside) != 1 else ""
-        lines.append(f"export set          NOT proven: {len(beside)} problem{many} above; "
-                     "the runtime files beside it are not what was verified")
+        lines.append(
+            f"export set          NOT proven: {len(beside)} problem{many} above; "
+            "the runtime files beside it are not what was verified"
+        )
     if not beside and files:
         if present:
             n_report = sum(1 for f in files if str(f.get("name", "")).startswith("report"))
             counted = f"{len(files) - n_report} runtime files" + (f", {n_report} report files" if n_report else "")
-            lines.append("export set          whole: every file of the manifest beside it, "
-                         f"each the file the writer gives this design ({counted})")
+            lines.append(
+                "export set          whole: every file of the manifest beside it, "
+                f"each the file the writer gives this design ({counted})"
+            )
         else:
-            lines.append(f"export set          not beside it: none of the {len(files)} files of the manifest "
-                         "(controller.json alone)")
-    emit_json(args, {
-        "controller": args.controller, "problem": result.problem.name, "status": result.status, "claimed_status": result.claimed_status,
-        "holds": result.holds and not beside, "headline": result.headline, "continuous": result.continuous,
-        "diagnosis": list(result.diagnosis), "proven": result.statement(), "sampled": _sampled_fields(result.sampled),
-        "export_set": {"files": len(files), "beside": present, "whole": not beside, "problems": beside},
-    })
+            lines.append(
+                f"export set          not beside it: none of the {len(files)} files of the manifest "
+                "(controller.json alone)"
+            )
+    emit_json(
+        args,
+        {
+            "controller": args.controller,
+            "problem": result.problem.name,
+            "status": result.status,
+            "claimed_status": result.claimed_status,
+            "holds": result.holds and not beside,
+            "headline": result.headline,
+            "continuous": result.continuous,
+            "diagnosis": list(result.diagnosis),
+            "proven": result.statement(),
+            "sampled": _sampled_fields(result.sampled),
+            "export_set": {"files": len(files), "beside": present, "whole": not beside, "problems": beside},
+        },
+    )
     print_result(args, lines)
     return 0 if result.holds and not beside else 3

@@ -21,8 +21,8 @@ from __future__ import annotations
 import numpy as np
 
 from synth.controller.design import json_number, json_numbers
-from synth.model.loop import frequency_data, plant_of
-from synth.model.plant import arm_check_list
+from synth.model.loop import frequency_data
+from synth.model.plant import arm_check_list, plant_of
 from synth.verdict import certificate_plant
 
 __all__ = ["manipulator_section"]
@@ -43,7 +43,10 @@ def manipulator_section(result) -> dict | None:
         "law_mass": "pose" if am.law_mass is None else float(am.law_mass),
         "tangential": str(am.tangential),
         "normal": json_numbers(np.asarray(am.normal, dtype=float)),
-        "effective_mass": [{"pose": json_numbers(q), "mass": json_number(m), "design": i < n_design} for i, (q, m) in enumerate(zip(poses, masses))],
+        "effective_mass": [
+            {"pose": json_numbers(q), "mass": json_number(m), "design": i < n_design}
+            for i, (q, m) in enumerate(zip(poses, masses))
+        ],
         "worst_pose": _worst_poses(result, poses),
     }
     return out

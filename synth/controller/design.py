@@ -26,7 +26,9 @@ import numpy as np
 
 from synth.controller.limits import check_controller
 from synth.errors import DesignError
-from synth.model.loop import Design, Plant, filter_polys, plant_of, prefilter_polys
+from synth.model.design import Design
+from synth.model.loop import filter_polys, prefilter_polys
+from synth.model.plant import Plant, plant_of
 from synth.model.stock_law import LAW, StockDesign
 from synth.problem.kinds import Scheme
 from synth.problem.section_kinds import KINDS, FirstOrder, kind_named, structure_named
@@ -56,13 +58,27 @@ def design_sections(design: Design, plant: Plant) -> dict:
     """
     d = design
     if isinstance(d, StockDesign):
-        servo = {"alpha": None, "kp": json_number(d.kp), "kd": json_number(d.kd), "form": "G_s(s) = kd s + kp (the robot's position loop)"}
-        return {"servo": servo, "filter": {"structure": "none", "num": [1.0], "den": [1.0], "sections": []}, "prefilter": None,
-                "admittance": {k: json_number(v) for k, v in d.admittance().items()}}
+        servo = {
+            "alpha": None,
+            "kp": json_number(d.kp),
+            "kd": json_number(d.kd),
+            "form": "G_s(s) = kd s + kp (the robot's position loop)",
+        }
+        return {
+            "servo": servo,
+            "filter": {"structure": "none", "num": [1.0], "den": [1.0], "sections": []},
+            "prefilter": None,
+            "admittance": {k: json_number(v) for k, v in d.admittance().items()},
+        }
     nq, dq = filter_polys(d)
     pn, pd = prefilter_polys(plant, d)
     position = d.scheme == Scheme.POSITION
-    servo = {"alpha": None if d.alpha is None else json_number(d.alpha), "kp": json_number(d.kp), "kd": json_number(d.kd), "form": "G_s(s) = kd s + kp"}
+    servo = {
+        "alpha": None if d.alpha is None else json_number(d.alpha),
+        "kp": json_number(d.kp),
+        "kd": json_number(d.kd),
+        "form": "G_s(s) = kd s + kp",
+    }
     return {
         "servo": servo if position else None,
         "filter": {
@@ -81,7 +97,8 @@ def design_sections(design: Design, plant: Plant) -> dict:
 
 
 def _written_sections(d: Design) -> list[dict]:
-    """The filter sections as written: their natural values, and their coefficients where those values do not give them back to the bit.
+    """The filter sections as written: their natural values, and their coefficients where those values do not give them
+    back to the bit.
 
     A second-order section's coefficients ``1/w^2`` and ``2 zeta/w`` come from the
     optimiser's variables; rebuilt from ``w`` and ``zeta`` they may differ in the
@@ -96,8 +113,10 @@ def _written_sections(d: Design) -> list[dict]:
     for i, (sec, (n, de)) in enumerate(zip(described, d.sections)):
         sec = dict(sec)
         if "type" in sec and kind_named(sec["type"]) is None:
-            raise DesignError(f"design: section {i} has unknown type {sec['type']!r}; describe it by a registered "
-                              f"section kind ({', '.join(KINDS)}) or by num and den without a type")
+            raise DesignError(
+                f"design: section {i} has unknown type {sec['type']!r}; describe it by a registered "
+                f"section kind ({', '.join(KINDS)}) or by num and den without a type"
+            )
         try:
             back = _section(sec, i)
         except DesignError:
@@ -110,6 +129,7 @@ def _written_sections(d: Design) -> list[dict]:
 
 # ---- reading ------------------------------------------------------------------------------------
 
+
 def _number(value, where: str, *, positive: bool = False, allow_zero: bool = True) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(float(value)):
         raise DesignError(f"controller: {where} must be a finite number (got {value!r}); {_REWRITE}")
@@ -121,7 +141,9 @@ def _number(value, where: str, *, positive: bool = False, allow_zero: bool = Tru
 
 def _poly(value, where: str) -> np.ndarray:
     if not isinstance(value, list) or not value:
-        raise DesignError(f"controller: {where} must be a non-empty list of coefficients (descending powers of s); {_REWRITE}")
+        raise DesignError(
+            f"controller: {where} must be a non-empty list of coefficients (descending powers of s); {_REWRITE}"
+        )
     out = np.array([_number(v, f"{where}[{i}]") for i, v in enumerate(value)])
     out = np.trim_zeros(out, "f")
     if out.size == 0:
@@ -135,20 +157,27 @@ def _section(sec, i: int) -> tuple[tuple[float, ...], tuple[float, ...]]:
     if not isinstance(sec, dict):
         raise DesignError(f"controller: {where} must be an object; {_REWRITE}")
     name = sec.get("type", FirstOrder.name if "tau1" in sec else None)
-    exact = (tuple(_poly(sec["num"], f"{where}.num")), tuple(_poly(sec["den"], f"{where}.den"))) if "num" in sec and "den" in sec else None
+    exact = (
+        (tuple(_poly(sec["num"], f"{where}.num")), tuple(_poly(sec["den"], f"{where}.den")))
+        if "num" in sec and "den" in sec
+        else None
+    )
     kind = kind_named(name)
     if kind is None:
         if name is None and exact is not None:
             return exact
         listed = ", ".join(k.signature() for k in KINDS.values())
-        raise DesignError(f"controller: {where} has unknown type {name!r}; use {listed} or give num and den without "
-                          "a type")
+        raise DesignError(
+            f"controller: {where} has unknown type {name!r}; use {listed} or give num and den without a type"
+        )
     built = kind.natural([_number(sec.get(k), f"{where}.{k}", positive=True, allow_zero=False) for k in kind.keys])
     if exact is not None:
         # the coefficients as written are the design; its values must describe them
         if not (_same_poly(exact[0], built[0]) and _same_poly(exact[1], built[1])):
-            raise DesignError(f"controller: {where}.num/den are not the section its {kind.name} values give; "
-                              "make them agree or rewrite the file with synth run")
+            raise DesignError(
+                f"controller: {where}.num/den are not the section its {kind.name} values give; "
+                "make them agree or rewrite the file with synth run"
+            )
         return exact
     return built
 
@@ -164,10 +193,15 @@ def _servo(servo, scheme: str) -> tuple[float, float, float | None]:
     """``(kp, kd, alpha)`` of the ``servo`` section."""
     if scheme != Scheme.POSITION:
         if servo is not None:
-            raise DesignError("controller: servo is given but the problem is force-based; remove it or verify against a position-based problem")
+            raise DesignError(
+                "controller: servo is given but the problem is force-based; remove it or verify against a "
+                "position-based problem"
+            )
         return 0.0, 0.0, None
     if not isinstance(servo, dict):
-        raise DesignError(f"controller: servo must be an object with kp [N/m] and kd [N s/m] for a position-based problem; {_REWRITE}")
+        raise DesignError(
+            f"controller: servo must be an object with kp [N/m] and kd [N s/m] for a position-based problem; {_REWRITE}"
+        )
     kp = _number(servo.get("kp"), "servo.kp", positive=True, allow_zero=False)
     kd = _number(servo.get("kd"), "servo.kd", positive=True, allow_zero=False)
     alpha = servo.get("alpha")
@@ -175,7 +209,9 @@ def _servo(servo, scheme: str) -> tuple[float, float, float | None]:
 
 
 def _filter(filt) -> tuple[str, list, tuple]:
-    """``(structure, sections as written, sections as polynomials)`` of the ``filter`` section, checked against its num/den."""
+    """``(structure, sections as written, sections as polynomials)`` of the ``filter`` section, checked against its
+    num/den.
+    """
     if not isinstance(filt, dict):
         raise DesignError(f"controller: filter must be an object with num, den and sections; {_REWRITE}")
     structure = filt.get("structure", "rational")
@@ -189,9 +225,14 @@ def _filter(filt) -> tuple[str, list, tuple]:
     if not isinstance(written, list):
         raise DesignError(f"controller: filter.sections must be a list; {_REWRITE}")
     sections = tuple(_section(s, i) for i, s in enumerate(written))
-    # a section of a known type is described by its values; coefficients written beside them are not part of the description
-    written = [{k: v for k, v in s.items() if k not in ("num", "den")}
-               if isinstance(s, dict) and (kind_named(s.get("type")) or "tau1" in s) else s for s in written]
+    # a section of a known type is described by its values; coefficients written beside them are not part of the
+    # description
+    written = [
+        {k: v for k, v in s.items() if k not in ("num", "den")}
+        if isinstance(s, dict) and (kind_named(s.get("type")) or "tau1" in s)
+        else s
+        for s in written
+    ]
     num = _poly(filt["num"], "filter.num") if "num" in filt else None
     den = _poly(filt["den"], "filter.den") if "den" in filt else None
     if (num is None) != (den is None):
@@ -202,7 +243,10 @@ def _filter(filt) -> tuple[str, list, tuple]:
         sections = ((tuple(num), tuple(den)),)
     nq, dq = filter_polys(Design("position", sections=sections))
     if not (_same_poly(nq, num) and _same_poly(dq, den)):
-        raise DesignError("controller: filter.sections do not multiply to filter.num/filter.den; make them agree or rewrite the file with synth run")
+        raise DesignError(
+            "controller: filter.sections do not multiply to filter.num/filter.den; make them agree or rewrite the file "
+            "with synth run"
+        )
     return structure, written, sections
 
 
@@ -226,17 +270,29 @@ def _stock_design(data: dict, problem: Problem) -> StockDesign:
     """The stock design of the ``admittance`` and ``servo`` blocks, at the problem's sample time."""
     adm = data.get("admittance")
     if not isinstance(adm, dict):
-        raise DesignError(f"controller: admittance must be an object with mass, damping_ratio, stiffness, filter_coefficient; {_REWRITE}")
+        raise DesignError(
+            "controller: admittance must be an object with mass, damping_ratio, stiffness, filter_coefficient; "
+            f"{_REWRITE}"
+        )
     kp, kd, _ = _servo(data.get("servo"), Scheme.POSITION)
-    vals = {k: _number(adm.get(k), f"admittance.{k}", positive=True) for k in ("mass", "damping_ratio", "stiffness", "filter_coefficient")}
+    vals = {
+        k: _number(adm.get(k), f"admittance.{k}", positive=True)
+        for k in ("mass", "damping_ratio", "stiffness", "filter_coefficient")
+    }
     design = StockDesign(**vals, sample_time=problem.runtime.sample_time, kp=kp, kd=kd)
-    if "damping" in adm and not math.isclose(_number(adm["damping"], "admittance.damping"), design.damping, rel_tol=1e-12):
-        raise DesignError(f"controller: admittance.damping is not 2 damping_ratio sqrt(mass stiffness) = {design.damping:.12g} N s/m; {_REWRITE}")
+    if "damping" in adm and not math.isclose(
+        _number(adm["damping"], "admittance.damping"), design.damping, rel_tol=1e-12
+    ):
+        raise DesignError(
+            f"controller: admittance.damping is not 2 damping_ratio sqrt(mass stiffness) = {design.damping:.12g} N "
+            f"s/m; {_REWRITE}"
+        )
     return design
 
 
 def design_from_controller(data: dict, problem: Problem, *, check_prefilter: bool = True) -> Design:
-    """Rebuild the :class:`Design` the ``servo`` and ``filter`` sections describe, checked against their own polynomials.
+    """Rebuild the :class:`Design` the ``servo`` and ``filter`` sections describe, checked against their own
+    polynomials.
 
     Each filter section is rebuilt from its parameters (see the module); with no
     sections, ``filter.num``/``filter.den`` is the one section. The product of the
@@ -252,12 +308,18 @@ def design_from_controller(data: dict, problem: Problem, *, check_prefilter: boo
     check_controller(data)
     law = data.get("law", "seed")
     if law != problem.law:
-        raise DesignError(f"controller: law is {law!r} but the problem's law is {problem.law!r}; verify against the problem the file was designed for")
+        raise DesignError(
+            f"controller: law is {law!r} but the problem's law is {problem.law!r}; verify against the problem the file "
+            "was designed for"
+        )
     if law == LAW:
         return _stock_design(data, problem)
     servo, filt = data.get("servo"), data.get("filter")
     if servo is None and filt is None and data.get("status") == "infeasible":
-        raise DesignError("controller: holds no design (status infeasible: the bound rules the problem out); there is nothing to verify")
+        raise DesignError(
+            "controller: holds no design (status infeasible: the bound rules the problem out); there is nothing to "
+            "verify"
+        )
     kp, kd, alpha = _servo(servo, problem.scheme)
     structure, written, sections = _filter(filt)
     design = Design(problem.scheme, kp, kd, sections, alpha, structure, params={"sections": written} if written else {})

@@ -13,7 +13,8 @@ import numpy as np
 
 from synth.controller.discrete import discrete_for, discrete_section
 from synth.errors import DesignError
-from synth.model.loop import Design, Plant, plant_of, servo_gains
+from synth.model.design import Design
+from synth.model.plant import Plant, plant_of, servo_gains
 from synth.problem.spec import Problem
 
 __all__ = ["discrete_differences", "servo_differences", "file_differences"]
@@ -92,15 +93,23 @@ def discrete_differences(data: dict, problem: Problem, design: Design, *, rtol: 
         return ["discrete: is not an object"]
     out = []
     for key in want:
-        d = _first_difference(disc.get(key), want[key], f"discrete.{key}", rtol) if key in disc else f"discrete.{key}: missing"
+        d = (
+            _first_difference(disc.get(key), want[key], f"discrete.{key}", rtol)
+            if key in disc
+            else f"discrete.{key}: missing"
+        )
         if d:
             block = key if isinstance(want[key], dict) else "settings"
-            out.append(f"discrete {block}: {d}; the runtimes would run a controller that is "
-                       "not the design (export it again with synth export)")
+            out.append(
+                f"discrete {block}: {d}; the runtimes would run a controller that is "
+                "not the design (export it again with synth export)"
+            )
     extra = sorted(set(disc) - set(want))
     if extra:
-        out.append(f"discrete: keys {', '.join(extra)} are not part of the design's "
-                   "sampled controller; export it again with synth export")
+        out.append(
+            f"discrete: keys {', '.join(extra)} are not part of the design's "
+            "sampled controller; export it again with synth export"
+        )
     return out
 
 
@@ -116,8 +125,10 @@ def servo_differences(data: dict, plant: Plant, *, rtol: float = 1e-9) -> list[s
         kp, kd = servo_gains(plant, float(alpha))
         for key, want in (("kp", kp), ("kd", kd)):
             if _leaf_differs(servo.get(key), want, rtol):
-                out.append(f"servo: {key} = {servo.get(key)!r} is not the gain alpha = {alpha!r} "
-                           f"gives ({want!r}); the servo's alpha, kp and kd must agree")
+                out.append(
+                    f"servo: {key} = {servo.get(key)!r} is not the gain alpha = {alpha!r} "
+                    f"gives ({want!r}); the servo's alpha, kp and kd must agree"
+                )
     return out
 
 

@@ -32,20 +32,34 @@ from dataclasses import replace
 import numpy as np
 
 from synth.errors import DesignError
+from synth.model.design import Design
 from synth.model.discretise import DiscreteBlock, DiscreteController, discretise_block, discretise_design
 from synth.model.law import MASS_FREE_LAW, MassFreeLaw, mass_free_law
-from synth.model.loop import Design, Plant, plant_of
+from synth.model.plant import Plant, plant_of
 from synth.problem.kinds import Method, Scheme
 from synth.problem.spec import Problem
 
-__all__ = ["LAW", "SIGN", "REALISATION", "MASS_SOURCE", "MASS_FAULT", "mass_is_input", "discrete_section", "discrete_for"]
+__all__ = [
+    "LAW",
+    "SIGN",
+    "REALISATION",
+    "MASS_SOURCE",
+    "MASS_FAULT",
+    "mass_is_input",
+    "discrete_section",
+    "discrete_for",
+]
 
 #: The sampled law every exported runtime implements.
-LAW = ("F[k] = H(z) f[k] + kp (x_set[k] - x_rel[k]) - kd v_rel[k], f[k] = f[k-1] + c (F_e[k] - f[k-1]) (f = F_e "
-       "without force_filter), then |F[k]| <= output_limit and |F[k] - F[k-1]| <= rate_limit sample_time")
+LAW = (
+    "F[k] = H(z) f[k] + kp (x_set[k] - x_rel[k]) - kd v_rel[k], f[k] = f[k-1] + c (F_e[k] - f[k-1]) (f = F_e "
+    "without force_filter), then |F[k]| <= output_limit and |F[k] - F[k-1]| <= rate_limit sample_time"
+)
 #: The sign of the measured force every runtime expects.
-SIGN = ("F_e is the force the environment exerts on the arm along the contact normal X, X pointing from the robot "
-        "into the environment (m s^2 X = F + F_e): a wall the tool presses into pushes back, F_e < 0")
+SIGN = (
+    "F_e is the force the environment exerts on the arm along the contact normal X, X pointing from the robot "
+    "into the environment (m s^2 X = F + F_e): a wall the tool presses into pushes back, F_e < 0"
+)
 #: How the runtimes realise ``H(z)``.
 REALISATION = "force_path.sos in cascade, each section in direct form II transposed"
 #: Where a runtime that takes the mass reads it, each sample.
@@ -68,8 +82,10 @@ def mass_is_input(problem: Problem) -> bool:
 def _f(x) -> float:
     x = float(x)
     if not math.isfinite(x):
-        raise DesignError(f"the sampled controller has a non-finite coefficient ({x!r}); "
-                          "check the sample time and the prewarp frequency")
+        raise DesignError(
+            f"the sampled controller has a non-finite coefficient ({x!r}); "
+            "check the sample time and the prewarp frequency"
+        )
     return x
 
 
@@ -87,14 +103,23 @@ def _block(b: DiscreteBlock) -> dict:
         "num": _vec(b.num),
         "den": _vec(b.den),
         "sos": _mat(b.sos) if b.sos.size else [],
-        "state_space": {"A": _mat(b.A) if b.A.size else [], "B": _mat(b.B) if b.B.size else [], "C": _mat(b.C) if b.C.size else [], "D": _mat(b.D)},
+        "state_space": {
+            "A": _mat(b.A) if b.A.size else [],
+            "B": _mat(b.B) if b.B.size else [],
+            "C": _mat(b.C) if b.C.size else [],
+            "D": _mat(b.D),
+        },
         "continuous": {"num": _vec(b.continuous[0]), "den": _vec(b.continuous[1])},
     }
 
 
 def _mass_input(ctrl: DiscreteController, law: MassFreeLaw) -> dict:
-    h = _block(discretise_block(*law.continuous, ctrl.sample_time, method=ctrl.method, prewarp=ctrl.prewarp, sos=law.sos))
-    h["form"] = "H_a = (H + 1)/m = (s^2 + G_s/m) G_d / Q" if ctrl.scheme == Scheme.POSITION else "H_a = (H + 1)/m = 1/(m_d Q)"
+    h = _block(
+        discretise_block(*law.continuous, ctrl.sample_time, method=ctrl.method, prewarp=ctrl.prewarp, sos=law.sos)
+    )
+    h["form"] = (
+        "H_a = (H + 1)/m = (s^2 + G_s/m) G_d / Q" if ctrl.scheme == Scheme.POSITION else "H_a = (H + 1)/m = 1/(m_d Q)"
+    )
     return {
         "law": MASS_FREE_LAW,
         "mass": MASS_SOURCE,
@@ -121,7 +146,15 @@ def discrete_section(ctrl: DiscreteController) -> dict:
         "delay_samples": int(ctrl.delay_samples),
         "law": LAW,
         "realisation": REALISATION,
-        "units": {"F": "N", "F_e": "N", "x_rel": "m", "v_rel": "m/s", "x_set": "m", "output_limit": "N", "rate_limit": "N/s"},
+        "units": {
+            "F": "N",
+            "F_e": "N",
+            "x_rel": "m",
+            "v_rel": "m/s",
+            "x_set": "m",
+            "output_limit": "N",
+            "rate_limit": "N/s",
+        },
         "f_e_sign": SIGN,
         "force_filter": None if ctrl.force_filter is None else {"coefficient": _f(ctrl.force_filter)},
         "output_limit": None if ctrl.output_limit is None else _f(ctrl.output_limit),
@@ -135,15 +168,22 @@ def discrete_section(ctrl: DiscreteController) -> dict:
             "velocity": ctrl.velocity,
             "form": "kp (x_set - x_rel) - kd v_rel",
             "discretisation": "none: the gains act on the sampled relative position x_rel = x "
-                              "- x_b and the measured relative velocity v_rel",
+            "- x_b and the measured relative velocity v_rel",
         },
         "force_path": h,
     } | ({} if ctrl.law.mass_free is None else {"mass_input": _mass_input(ctrl, ctrl.law.mass_free)})
 
 
 def discrete_for(
-    problem: Problem, design: Design, *, plant: Plant | None = None, sample_time: float | None = None, method: str | None = None, prewarp: float | None = None,
-    mass_input: bool | None = None, mass_range: tuple[float, float] | None = None,
+    problem: Problem,
+    design: Design,
+    *,
+    plant: Plant | None = None,
+    sample_time: float | None = None,
+    method: str | None = None,
+    prewarp: float | None = None,
+    mass_input: bool | None = None,
+    mass_range: tuple[float, float] | None = None,
 ) -> DiscreteController:
     """Discretise ``design`` with the problem's ``runtime`` settings, each overridable.
 

@@ -31,7 +31,8 @@ from synth.controller.limits import read_bounded_json
 from synth.criteria.bounds import BoundReport
 from synth.criteria.certify import Certificate
 from synth.errors import DesignError, ProblemError
-from synth.model.loop import Design, Plant, plant_of
+from synth.model.design import Design
+from synth.model.plant import Plant, plant_of
 from synth.problem.spec import Problem, load_problem
 from synth.verdict import INFEASIBLE, criterion_text
 
@@ -62,6 +63,7 @@ SCHEMA_VERSION = "1.2"
 
 # ---- writing ------------------------------------------------------------------------------------
 
+
 def _bound(bound: BoundReport) -> dict:
     return {
         "feasible": bound.feasible,
@@ -88,15 +90,27 @@ def _proof(problem: Problem, cert: Certificate) -> dict:
             "holds": r.holds,
             "method": r.method,
         },
-        "stability": [{"scenario": i, "stable": s.stable, "max_pole_real": json_number(s.max_pole_real)} for i, s in enumerate(cert.scenarios)],
+        "stability": [
+            {"scenario": i, "stable": s.stable, "max_pole_real": json_number(s.max_pole_real)}
+            for i, s in enumerate(cert.scenarios)
+        ],
         "nyquist": [
-            {"scenario": i, "w": json_number(c.w), "T": json_number(c.value), "wall_stiffness": json_number(c.wall_stiffness)}
+            {
+                "scenario": i,
+                "w": json_number(c.w),
+                "T": json_number(c.value),
+                "wall_stiffness": json_number(c.wall_stiffness),
+            }
             for i, s in enumerate(cert.scenarios)
             for c in s.crossings
         ],
         "contact": {
             "method": "exact: positive real roots of Im N(jw)D(-jw); wall intervals from roots of D + k_e N",
-            "unstable_walls": [{"scenario": i, "min": json_number(lo), "max": json_number(hi)} for i, s in enumerate(cert.scenarios) for lo, hi in s.unstable_walls],
+            "unstable_walls": [
+                {"scenario": i, "min": json_number(lo), "max": json_number(hi)}
+                for i, s in enumerate(cert.scenarios)
+                for lo, hi in s.unstable_walls
+            ],
         },
     }
 
@@ -120,13 +134,27 @@ def controller_dict(result) -> dict:
         "sampled": None if result.sampled is None else result.sampled.to_dict(),
     }
     if result.design is None:
-        out.update(servo=None, filter=None, prefilter=None, objective=None, robustness=None, stability=None, nyquist=[], contact=None, discrete=None)
+        out.update(
+            servo=None,
+            filter=None,
+            prefilter=None,
+            objective=None,
+            robustness=None,
+            stability=None,
+            nyquist=[],
+            contact=None,
+            discrete=None,
+        )
         return out
     problem = result.problem
     plant = plant_of(problem)
     out["law"] = problem.law
     out.update(design_sections(result.design, plant))
-    out["objective"] = {"type": problem.objective.type, "value": json_number(result.objective), "band": list(problem.objective.band)}
+    out["objective"] = {
+        "type": problem.objective.type,
+        "value": json_number(result.objective),
+        "band": list(problem.objective.band),
+    }
     out.update(_proof(problem, result.certificate))
     # the stock law runs its own update (the admittance block), not a discretised H(z)
     out["discrete"] = None if problem.law != "seed" else _discrete_or_none(problem, result.design, plant)
@@ -143,6 +171,7 @@ def write_controller(result, path: str | Path) -> Path:
 
 
 # ---- reading ------------------------------------------------------------------------------------
+
 
 @dataclass(frozen=True)
 class ControllerFile:
@@ -189,7 +218,9 @@ def read_json(path: str | Path) -> dict:
     p = Path(path)
     data = read_bounded_json(p)
     if not isinstance(data, dict):
-        raise DesignError(f"{p}: must hold a JSON object, not {type(data).__name__}; give the controller.json that synth run wrote")
+        raise DesignError(
+            f"{p}: must hold a JSON object, not {type(data).__name__}; give the controller.json that synth run wrote"
+        )
     return data
 
 
@@ -214,7 +245,9 @@ def validate_controller(data: dict) -> None:
     if e is not None:
         where = "/".join(str(p) for p in e.absolute_path) or "(top level)"
         msg = e.message if len(e.message) <= 200 else e.message[:200] + "..."
-        raise DesignError(f"controller.json {where}: {msg} (schema {schema_path().name}); write the file again with synth run")
+        raise DesignError(
+            f"controller.json {where}: {msg} (schema {schema_path().name}); write the file again with synth run"
+        )
 
 
 def check_schema(data: dict) -> None:
@@ -268,12 +301,16 @@ def load_controller(source, *, problem: Problem | dict | str | Path | None = Non
         path = None if isinstance(source, dict) else Path(source)
         data = source if path is None else read_json(path)
     if not isinstance(data, dict):
-        raise DesignError(f"controller: must be a JSON object, not {type(data).__name__}; "
-                          "give the controller.json that synth run wrote")
+        raise DesignError(
+            f"controller: must be a JSON object, not {type(data).__name__}; "
+            "give the controller.json that synth run wrote"
+        )
     stored = data.get("problem")
     if problem is None and not isinstance(stored, dict):
-        raise DesignError("controller: key 'problem' is missing or not an object; give --problem "
-                          "PROBLEM.yaml or use a controller.json written by synth run")
+        raise DesignError(
+            "controller: key 'problem' is missing or not an object; give --problem "
+            "PROBLEM.yaml or use a controller.json written by synth run"
+        )
     prob = load_problem(stored if problem is None else problem)  # type: ignore[arg-type]  # stored is a dict when no problem is given
     own = prob if problem is None else _stored_problem(stored)
     design = None if _holds_no_design(data) else design_from_controller(data, prob, check_prefilter=problem is None)

@@ -26,8 +26,10 @@ from synth.problem.spec import Problem
 __all__ = ["check_fixed_parts"]
 
 _RTOL = 1e-9  # gains and times are written with 17 significant digits; a genuine difference is far larger
-_FIX = ("give the problem the design was made for (leave --problem out to use the stored one), "
-        "or design a controller for this problem with synth run")
+_FIX = (
+    "give the problem the design was made for (leave --problem out to use the stored one), "
+    "or design a controller for this problem with synth run"
+)
 
 
 def _close(a: float, b: float) -> bool:
@@ -55,8 +57,13 @@ def _law_of(problem: Problem) -> dict[str, object]:
     man = problem.manipulator
     law_mass: object = "pose" if man.law_mass_is_pose else man.law_mass_value
     d = problem.desired
-    return {"scheme": str(problem.scheme), "desired.mass": d.mass, "desired.damping": d.damping,
-            "desired.stiffness": d.stiffness, "manipulator.law_mass": law_mass}
+    return {
+        "scheme": str(problem.scheme),
+        "desired.mass": d.mass,
+        "desired.damping": d.damping,
+        "desired.stiffness": d.stiffness,
+        "manipulator.law_mass": law_mass,
+    }
 
 
 def _law_difference(problem: Problem, own: Problem | None) -> str | None:
@@ -82,8 +89,10 @@ def _sample_time_difference(data: dict, problem: Problem, own: Problem | None) -
         ts = None if own is None else own.runtime.sample_time
     if ts is None or _close(float(ts), problem.runtime.sample_time):
         return None
-    return (f"runtime.sample_time is {problem.runtime.sample_time:g} s, the controller runs at {float(ts):g} s; "
-            "to check another sample time, write the controller for it first: synth export FILE --sample-time T")
+    return (
+        f"runtime.sample_time is {problem.runtime.sample_time:g} s, the controller runs at {float(ts):g} s; "
+        "to check another sample time, write the controller for it first: synth export FILE --sample-time T"
+    )
 
 
 def check_fixed_parts(data: dict, problem: Problem, own: Problem | None, design: Design | None) -> None:
@@ -107,7 +116,11 @@ def check_fixed_parts(data: dict, problem: Problem, own: Problem | None, design:
     """
     if design is None:
         return
-    checks = (_servo_difference(problem, design), _law_difference(problem, own), _sample_time_difference(data, problem, own))
+    checks = (
+        _servo_difference(problem, design),
+        _law_difference(problem, own),
+        _sample_time_difference(data, problem, own),
+    )
     for what in checks:
         if what is not None:
             sample = what.startswith("runtime.sample_time")

@@ -83,8 +83,10 @@ def read_bounded_json(path: str | Path, *, max_bytes: int = limits.MAX_CONTROLLE
 
 def _poly_length(value, where: str, most: int) -> None:
     if isinstance(value, list) and len(value) > most + 1:
-        raise DesignError(f"controller: {where} has degree {len(value) - 1}, above the {most} a "
-                          f"filter of at most {limits.MAX_SECTIONS} sections has; {_FIX}")
+        raise DesignError(
+            f"controller: {where} has degree {len(value) - 1}, above the {most} a "
+            f"filter of at most {limits.MAX_SECTIONS} sections has; {_FIX}"
+        )
 
 
 def check_controller(data) -> None:
@@ -94,7 +96,9 @@ def check_controller(data) -> None:
     filt = data["filter"]
     sections = filt.get("sections")
     if isinstance(sections, list) and len(sections) > limits.MAX_SECTIONS:
-        raise DesignError(f"controller: filter.sections has {len(sections)} sections, more than {limits.MAX_SECTIONS}; {_FIX}")
+        raise DesignError(
+            f"controller: filter.sections has {len(sections)} sections, more than {limits.MAX_SECTIONS}; {_FIX}"
+        )
     for key in ("num", "den"):
         _poly_length(filt.get(key), f"filter.{key}", limits.MAX_POLY_DEGREE)
         for i, sec in enumerate(sections if isinstance(sections, list) else ()):

@@ -17,7 +17,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from synth.model.cplx import jw
-from synth.model.loop import Plant, delta_over_c, servo_gains
+from synth.model.loop import delta_over_c
+from synth.model.plant import Plant, servo_gains
 from synth.problem.kinds import Scheme
 from synth.problem.spec import Problem
 
@@ -46,11 +47,15 @@ class BoundReport:
         """One-paragraph diagnosis."""
         if self.low_limit >= 1.0:
             return (
-                f"no filter Q can meet (3.55): as w -> 0, gamma|delta| tends to gamma k_d sum(1/k_b) = {self.low_limit:.4g} >= 1 "
+                "no filter Q can meet (3.55): as w -> 0, gamma|delta| tends to gamma k_d sum(1/k_b) = "
+                f"{self.low_limit:.4g} >= 1 "
                 "whatever Q is (Q(0) = 1 keeps the static stiffness); stiffen the base, lower k_d or lower gamma"
             )
         if self.feasible:
-            return f"bound gamma|delta/c| peaks at {self.peak:.4g} < 1 (at {self.at_frequency:.4g} rad/s): a filter may exist"
+            return (
+                f"bound gamma|delta/c| peaks at {self.peak:.4g} < 1 (at {self.at_frequency:.4g} rad/s): "
+                "a filter may exist"
+            )
         assert self.band is not None  # an infeasible report names the band where the bound is >= 1
         lo, hi = self.band
         msg = (
@@ -70,7 +75,9 @@ class BoundReport:
 
 
 def bound_curve(plant: Plant, w: np.ndarray, kp: float = 0.0, kd: float = 0.0) -> np.ndarray:
-    """``gamma max_i |delta_i/c|`` at ``w`` [rad/s] for the given servo gains (Q-independent, :func:`synth.model.loop.delta_over_c`)."""
+    """``gamma max_i |delta_i/c|`` at ``w`` [rad/s] for the given servo gains (Q-independent,
+    :func:`synth.model.loop.delta_over_c`).
+    """
     s = jw(np.asarray(w, dtype=float))
     worst = np.zeros(np.shape(w))
     for p, modes in plant.models():
@@ -79,7 +86,9 @@ def bound_curve(plant: Plant, w: np.ndarray, kp: float = 0.0, kd: float = 0.0) -
     return plant.gamma * worst
 
 
-def _peak(plant: Plant, kp: float, kd: float, lo: float, hi: float, nat: np.ndarray) -> tuple[float, float, np.ndarray, np.ndarray]:
+def _peak(
+    plant: Plant, kp: float, kd: float, lo: float, hi: float, nat: np.ndarray
+) -> tuple[float, float, np.ndarray, np.ndarray]:
     from scipy.optimize import minimize_scalar  # heavy library: imported where it is used
 
     w = np.unique(np.concatenate([np.logspace(np.log10(lo), np.log10(hi), int(np.log10(hi / lo) * 400) + 1), nat]))
@@ -89,7 +98,12 @@ def _peak(plant: Plant, kp: float, kd: float, lo: float, hi: float, nat: np.ndar
     i = int(np.argmax(b))
     peak, at = float(b[i]), float(w[i])
     if np.isfinite(peak) and 0 < i < w.size - 1:
-        found = minimize_scalar(lambda lw: -float(bound_curve(plant, np.array([np.exp(lw)]), kp, kd)[0]), bounds=(np.log(w[i - 1]), np.log(w[i + 1])), method="bounded", options={"xatol": 1e-10})
+        found = minimize_scalar(
+            lambda lw: -float(bound_curve(plant, np.array([np.exp(lw)]), kp, kd)[0]),
+            bounds=(np.log(w[i - 1]), np.log(w[i + 1])),
+            method="bounded",
+            options={"xatol": 1e-10},
+        )
         x, fun = found.x, found.fun
         if -fun > peak:
             peak, at = float(-fun), float(np.exp(x))

@@ -24,11 +24,10 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from synth.model.design import Design
 from synth.model.law import force_path
 from synth.model.loop import (
     CertificatePolys,
-    Design,
-    Plant,
     admittance_polys,
     c_polys,
     certificate_polys,
@@ -38,6 +37,7 @@ from synth.model.loop import (
     prefilter_polys,
     ratio,
 )
+from synth.model.plant import Plant
 from synth.model.stock_law import StockDesign
 from synth.problem.kinds import Scheme
 
@@ -176,7 +176,9 @@ class Certificate:
 
     @property
     def passive(self) -> bool:
-        """``T`` stable and ``Im T(jw) <= 0`` for all ``w > 0`` in every scenario: contact stable with any passive environment."""
+        """``T`` stable and ``Im T(jw) <= 0`` for all ``w > 0`` in every scenario: contact stable with any passive
+        environment.
+        """
         return self.stable and all(s.passivity is not None and s.passivity.passive for s in self.scenarios)
 
     @property
@@ -200,7 +202,10 @@ class Certificate:
         for i, sc in enumerate(self.scenarios):
             who = f"scenario {i}" if n > 1 else "the base model"
             if sc.stable:
-                out.append(f"{who}: T is stable (largest pole real part {sc.max_pole_real:.4g} 1/s, roots of its unreduced denominator)")
+                out.append(
+                    f"{who}: T is stable (largest pole real part {sc.max_pole_real:.4g} 1/s, roots of its unreduced "
+                    "denominator)"
+                )
             else:
                 out.append(f"{who}: T is NOT stable (a pole with real part {sc.max_pole_real:.4g} 1/s)")
             if not sc.stable:
@@ -212,17 +217,32 @@ class Certificate:
                 )
             else:
                 xs = ", ".join(f"{c.w:.4g} rad/s (T = {c.value:.4g} m/N)" for c in sc.crossings)
-                walls = ", ".join(f"[{lo:.4g}, {'inf' if not np.isfinite(hi) else f'{hi:.4g}'}]" for lo, hi in sc.unstable_walls) or "none"
-                out.append(f"{who}: T(jw) crosses the negative real axis at {xs}; contact is unstable for walls {walls} N/m (roots of D + k_e N) and stable otherwise")
+                walls = (
+                    ", ".join(
+                        f"[{lo:.4g}, {'inf' if not np.isfinite(hi) else f'{hi:.4g}'}]" for lo, hi in sc.unstable_walls
+                    )
+                    or "none"
+                )
+                out.append(
+                    f"{who}: T(jw) crosses the negative real axis at {xs}; contact is unstable for walls {walls} N/m "
+                    "(roots of D + k_e N) and stable otherwise"
+                )
         for i, sc in enumerate(self.scenarios):
             pv = sc.passivity
             if pv is None or not sc.stable:
                 continue
             who = f"scenario {i}" if n > 1 else "the base model"
             if pv.passive:
-                out.append(f"{who}: Im T(jw) <= 0 for every w > 0 (exact: the sign of Im N(jw)D(-jw) on each of the intervals between its {pv.roots} positive real roots), so contact is stable with any passive environment")
+                out.append(
+                    f"{who}: Im T(jw) <= 0 for every w > 0 (exact: the sign of Im N(jw)D(-jw) on each of the intervals "
+                    f"between its {pv.roots} positive real roots), so contact is stable with any passive environment"
+                )
             else:
-                out.append(f"{who}: Im T(jw) > 0 on " + ", ".join(f"[{lo:.4g}, {hi:.4g}]" for lo, hi in pv.violations) + " rad/s: some passive environment destabilises the contact")
+                out.append(
+                    f"{who}: Im T(jw) > 0 on "
+                    + ", ".join(f"[{lo:.4g}, {hi:.4g}]" for lo, hi in pv.violations)
+                    + " rad/s: some passive environment destabilises the contact"
+                )
         for b in self.blocks:
             what = "stable" if b.stable else f"NOT stable (pole real part {b.max_pole_real:.4g} 1/s)"
             if b.name == "Q":
@@ -233,9 +253,14 @@ class Certificate:
         r = self.ratio
         tag = "" if ratio_required else " (information only: phase known)"
         if r.holds:
-            out.append(f"(3.55) holds for every w > 0{tag}: worst ratio {r.max_ratio:.6g} at {r.at_frequency:.6g} rad/s; {r.method}")
+            out.append(
+                f"(3.55) holds for every w > 0{tag}: worst ratio {r.max_ratio:.6g} at {r.at_frequency:.6g} rad/s; "
+                f"{r.method}"
+            )
         else:
-            out.append(f"(3.55) is NOT proven{tag}: worst ratio {r.max_ratio:.6g} at {r.at_frequency:.6g} rad/s; {r.method}")
+            out.append(
+                f"(3.55) is NOT proven{tag}: worst ratio {r.max_ratio:.6g} at {r.at_frequency:.6g} rad/s; {r.method}"
+            )
         return out
 
     def failures(self) -> list[str]:
@@ -256,11 +281,19 @@ class Certificate:
                 )
             pv = sc.passivity
             if pv is not None and not pv.passive:
-                where = ", ".join(f"[{lo:.4g}, {'inf' if not np.isfinite(hi) else f'{hi:.4g}'}]" for lo, hi in pv.violations)
-                out.append(f"passivity: Im T of scenario {i} > 0 on {where} rad/s (largest Im T/|T| {pv.worst:.3g} at {pv.at_frequency:.4g} rad/s): not stable with every passive environment")
+                where = ", ".join(
+                    f"[{lo:.4g}, {'inf' if not np.isfinite(hi) else f'{hi:.4g}'}]" for lo, hi in pv.violations
+                )
+                out.append(
+                    f"passivity: Im T of scenario {i} > 0 on {where} rad/s (largest Im T/|T| {pv.worst:.3g} at "
+                    f"{pv.at_frequency:.4g} rad/s): not stable with every passive environment"
+                )
         r = self.ratio
         for lo, hi in r.violations:
-            out.append(f"(3.55): ratio >= 1 on [{lo:.4g}, {hi:.4g}] rad/s (worst {r.max_ratio:.4g} at {r.at_frequency:.4g} rad/s)")
+            out.append(
+                f"(3.55): ratio >= 1 on [{lo:.4g}, {hi:.4g}] rad/s (worst {r.max_ratio:.4g} at {r.at_frequency:.4g} "
+                "rad/s)"
+            )
         if r.limit_high >= 1.0:
             out.append(f"(3.55): ratio tends to {r.limit_high:.4g} >= 1 as w -> inf")
         if r.limit_low >= 1.0:
@@ -361,9 +394,12 @@ def crossings(plant: Plant, modes: np.ndarray, design: Design, t_polys: tuple | 
     return tuple(out)
 
 
-def _im_polynomial(plant: Plant, modes: np.ndarray, design: Design,
-                   t_polys: tuple | None = None) -> tuple[np.ndarray, float]:
-    """``Im N(jx w0) D(-jx w0) / x`` as a polynomial in scaled frequency ``x = w/w0`` (descending), and ``w0`` [rad/s]."""
+def _im_polynomial(
+    plant: Plant, modes: np.ndarray, design: Design, t_polys: tuple | None = None
+) -> tuple[np.ndarray, float]:
+    """``Im N(jx w0) D(-jx w0) / x`` as a polynomial in scaled frequency ``x = w/w0`` (descending), and
+    ``w0`` [rad/s].
+    """
     num, den = admittance_polys(plant, modes, design) if t_polys is None else t_polys
     w0 = plant.first_mode
     return _im_of_product(num, den, w0), w0
@@ -400,7 +436,9 @@ def passivity(plant: Plant, modes: np.ndarray, design: Design, t_polys: tuple | 
         splits = np.zeros(0)
     else:
         r = np.roots(im_poly)
-        splits = np.unique(np.concatenate([r.real[r.real > 0], np.abs(r[(r.real > 0) & (np.abs(r.imag) <= 1e-3 * np.abs(r))])]))
+        splits = np.unique(
+            np.concatenate([r.real[r.real > 0], np.abs(r[(r.real > 0) & (np.abs(r.imag) <= 1e-3 * np.abs(r))])])
+        )
         splits = splits[splits > 1e-9]  # roots at w = 0 (Im T vanishes there) split nothing
     edges = np.r_[0.0, splits, np.inf]
     if splits.size:
@@ -417,7 +455,11 @@ def passivity(plant: Plant, modes: np.ndarray, design: Design, t_polys: tuple | 
             else:
                 bad.append((float(lo * w0), float(hi * w0)))
     k = int(np.argmax(rel))
-    n_real = int(np.sum((np.abs(np.roots(im_poly).imag) <= 1e-6 * np.abs(np.roots(im_poly))) & (np.roots(im_poly).real > 0))) if im_poly.size > 1 else 0
+    n_real = (
+        int(np.sum((np.abs(np.roots(im_poly).imag) <= 1e-6 * np.abs(np.roots(im_poly))) & (np.roots(im_poly).real > 0)))
+        if im_poly.size > 1
+        else 0
+    )
     return PassivityCheck(tuple(bad), float(rel[k]), float(tests[k] * w0), n_real)
 
 
@@ -426,8 +468,9 @@ def _t_at(plant: Plant, modes: np.ndarray, design: Design, w: np.ndarray) -> np.
     return frequency_data(single, design, w).T[0]
 
 
-def unstable_walls(plant: Plant, modes: np.ndarray, design: Design, cross: tuple[Crossing, ...],
-                   t_polys: tuple | None = None) -> tuple[tuple[float, float], ...]:
+def unstable_walls(
+    plant: Plant, modes: np.ndarray, design: Design, cross: tuple[Crossing, ...], t_polys: tuple | None = None
+) -> tuple[tuple[float, float], ...]:
     """Intervals of wall stiffness ``k_e`` [N/m] for which ``D + k_e N`` has a root in the right half-plane.
 
     The boundaries are the crossing stiffnesses; each interval between them is
@@ -478,8 +521,15 @@ def _tail_limits(plant: Plant, design: Design, polys: CertificatePolys) -> tuple
     return float(lim_lo), float(lim_hi)
 
 
-def ratio_certificate(plant: Plant, design: Design, *, w_min: float, w_max: float, points_per_decade: int = 400,
-                      polys: CertificatePolys | None = None) -> RatioCertificate:
+def ratio_certificate(
+    plant: Plant,
+    design: Design,
+    *,
+    w_min: float,
+    w_max: float,
+    points_per_decade: int = 400,
+    polys: CertificatePolys | None = None,
+) -> RatioCertificate:
     """Worst (3.55) ratio over all ``w > 0`` [rad/s], with its frequency and how it was established.
 
     Parameters
@@ -508,7 +558,12 @@ def ratio_certificate(plant: Plant, design: Design, *, w_min: float, w_max: floa
         if r[i] < 0.5 * best_r and r[i] < 0.5:
             continue
         peaks += 1
-        found = minimize_scalar(lambda lw: -float(ratio(plant, design, np.array([np.exp(lw)]))[0]), bounds=(np.log(w[i - 1]), np.log(w[i + 1])), method="bounded", options={"xatol": 1e-10})
+        found = minimize_scalar(
+            lambda lw: -float(ratio(plant, design, np.array([np.exp(lw)]))[0]),
+            bounds=(np.log(w[i - 1]), np.log(w[i + 1])),
+            method="bounded",
+            options={"xatol": 1e-10},
+        )
         x, fun = found.x, found.fun
         val = -float(fun)
         if val > best_r:
@@ -531,7 +586,8 @@ def ratio_certificate(plant: Plant, design: Design, *, w_min: float, w_max: floa
     settle = lambda v, lim: abs(v - lim) <= 1e-2 * max(lim, 1e-3) + 1e-6  # noqa: E731
     high = settle(r[-1], lim_hi)
     if not high and isinstance(design, StockDesign) and lim_hi == 0.0:
-        # the stock law's ratio falls like 1/w (delta ~ kd G_b s, c - 1 ~ kd/(m s)): settled once it falls monotonically, far below 1
+        # the stock law's ratio falls like 1/w (delta ~ kd G_b s, c - 1 ~ kd/(m s)): settled once it falls
+        # monotonically, far below 1
         high = r[-1] <= 1e-3 and bool(np.all(np.diff(r[-points_per_decade:]) <= 0.0))
     settled = high and settle(r[0], lim_lo)
     bad = r >= 1.0
@@ -547,7 +603,9 @@ def ratio_certificate(plant: Plant, design: Design, *, w_min: float, w_max: floa
         else:
             viol.append((sp, sp))
     viol = sorted(viol)
-    return RatioCertificate(best_r, best_w, lim_lo, lim_hi, (float(lo), float(hi)), n, peaks, bool(settled), tuple(viol))
+    return RatioCertificate(
+        best_r, best_w, lim_lo, lim_hi, (float(lo), float(hi)), n, peaks, bool(settled), tuple(viol)
+    )
 
 
 def block_checks(plant: Plant, design: Design, q: tuple | None = None) -> tuple[BlockCheck, ...]:
@@ -559,8 +617,10 @@ def block_checks(plant: Plant, design: Design, q: tuple | None = None) -> tuple[
     """
     if isinstance(design, StockDesign):
         ff = np.array([design.tau, 1.0]) if design.tau > 0 else np.array([1.0])
-        return (BlockCheck("F_f", *is_stable(ff), True),
-                BlockCheck("1/Z", *is_stable(np.array([design.mass, design.damping, design.stiffness])), True))
+        return (
+            BlockCheck("F_f", *is_stable(ff), True),
+            BlockCheck("1/Z", *is_stable(np.array([design.mass, design.damping, design.stiffness])), True),
+        )
     nq, dq = filter_polys(design) if q is None else q
     nq, dq = np.trim_zeros(nq, "f"), np.trim_zeros(dq, "f")
     out = [
@@ -568,7 +628,13 @@ def block_checks(plant: Plant, design: Design, q: tuple | None = None) -> tuple[
         BlockCheck("Q^-1", *is_stable(nq), nq.size == dq.size),
     ]
     pn, pd = prefilter_polys(plant, design)
-    out.append(BlockCheck("G_f" if design.scheme == Scheme.POSITION else "force feed-forward", *is_stable(pd), np.trim_zeros(pn, "f").size <= np.trim_zeros(pd, "f").size))
+    out.append(
+        BlockCheck(
+            "G_f" if design.scheme == Scheme.POSITION else "force feed-forward",
+            *is_stable(pd),
+            np.trim_zeros(pn, "f").size <= np.trim_zeros(pd, "f").size,
+        )
+    )
     hn, hd = force_path(plant, design)
     out.append(BlockCheck("H", *is_stable(hd), np.trim_zeros(hn, "f").size <= np.trim_zeros(hd, "f").size))
     return tuple(out)
@@ -582,7 +648,10 @@ def certify(plant: Plant, design: Design, *, w_min: float, w_max: float, points_
     joined: scenarios mass pair outermost, the worst (3.55) ratio, every block at every law mass.
     """
     if plant.mass_models:
-        parts = [certify(p, d, w_min=w_min, w_max=w_max, points_per_decade=points_per_decade) for p, d in mass_groups(plant, design)]
+        parts = [
+            certify(p, d, w_min=w_min, w_max=w_max, points_per_decade=points_per_decade)
+            for p, d in mass_groups(plant, design)
+        ]
         return _joined(parts)
     scen = []
     polys = certificate_polys(plant, design)  # every polynomial of the model, fetched once
@@ -596,7 +665,9 @@ def certify(plant: Plant, design: Design, *, w_min: float, w_max: float, points_
 
 
 def _joined(parts: list[Certificate]) -> Certificate:
-    """One certificate of several mass models: all their scenarios, the worst ratio, each block at its worst law mass."""
+    """One certificate of several mass models: all their scenarios, the worst ratio, each block at its
+    worst law mass.
+    """
     ratio_ = max((c.ratio for c in parts), key=lambda r: (not r.holds, max(r.max_ratio, r.limit_low, r.limit_high)))
     blocks = []
     for i in range(len(parts[0].blocks)):

@@ -72,7 +72,8 @@ class Evidence:
         if criterion.key not in self._found:
             if self.design is None:
                 raise CriterionFormError(
-                    f"criterion '{criterion.key}' examines the design itself; pass the design to judge it")
+                    f"criterion '{criterion.key}' examines the design itself; pass the design to judge it"
+                )
             self._found[criterion.key] = criterion.examine(self)
         return self._found[criterion.key]
 
@@ -84,7 +85,7 @@ class Evidence:
         """The plant of the evidence: :attr:`plant`, or the problem's design models."""
         if self.plant is not None:
             return self.plant
-        from synth.model.loop import plant_of
+        from synth.model.plant import plant_of
 
         return plant_of(self.problem)
 

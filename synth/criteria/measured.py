@@ -24,7 +24,9 @@ from synth.criteria.criterion import Criterion, Evidence
 from synth.criteria.crossing import crossing_point
 from synth.identify.store import load_measured
 from synth.model.cplx import Cplx, jw
-from synth.model.loop import Design, admittance, combine, filter_response, model_designs, phase_radius, plant_of, terms
+from synth.model.design import Design
+from synth.model.loop import admittance, combine, filter_response, model_designs, phase_radius, terms
+from synth.model.plant import plant_of
 from synth.problem.kinds import Phase
 from synth.problem.spec import Problem
 

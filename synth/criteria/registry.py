@@ -30,8 +30,16 @@ from synth.criteria.sampled import SAMPLED
 from synth.criteria.stability import STABILITY
 from synth.problem.kinds import Environment, Phase
 
-__all__ = ["required_criteria", "imposed_criteria", "register", "unregister", "registered", "added", "diagnosis",
-           "BUILT_IN"]
+__all__ = [
+    "required_criteria",
+    "imposed_criteria",
+    "register",
+    "unregister",
+    "registered",
+    "added",
+    "diagnosis",
+    "BUILT_IN",
+]
 
 #: the built-in criteria, in the order :func:`required_criteria` lists them
 BUILT_IN: tuple[Criterion, ...] = (STABILITY, NO_CROSSING, RATIO, REALISABLE, PASSIVITY, SAMPLED, MEASURED)

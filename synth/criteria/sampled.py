@@ -34,9 +34,9 @@ import numpy as np
 
 from synth.criteria.criterion import Criterion, Evidence
 from synth.model.contact_plant import mass_state_spaces, plant_state_space
+from synth.model.design import Design
 from synth.model.law import DiscreteLaw, runtime_law
-from synth.model.loop import Design, Plant
-from synth.model.plant import MASS_CHECKS
+from synth.model.plant import MASS_CHECKS, Plant
 from synth.model.sections import sos_state_space
 from synth.model.stock_law import StockLaw
 from synth.problem.spec import Runtime
@@ -62,10 +62,10 @@ __all__ = [
     "sampled_margins",
 ]
 
-_Z_TOL = 1e-7        # |ln|z|| below this counts as on the unit circle (not asymptotically stable)
-_EDGE_RTOL = 1e-7    # relative width to which the edges of stable intervals are bisected
-_MIN_WIDTH = 1e-3    # stable windows narrower than this (relative) are not counted: no margin on k_e
-_REFINE = 6          # local extremes of the worst sigma refined between grid points, per kind and scenario
+_Z_TOL = 1e-7  # |ln|z|| below this counts as on the unit circle (not asymptotically stable)
+_EDGE_RTOL = 1e-7  # relative width to which the edges of stable intervals are bisected
+_MIN_WIDTH = 1e-3  # stable windows narrower than this (relative) are not counted: no margin on k_e
+_REFINE = 6  # local extremes of the worst sigma refined between grid points, per kind and scenario
 
 
 def sigma_tolerance(sample_time: float) -> float:
@@ -74,7 +74,8 @@ def sigma_tolerance(sample_time: float) -> float:
 
 
 def law_realisation(law: DiscreteLaw | StockLaw) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """State-space ``(A, B, C, D)`` of the force path as the runtime runs it: the sensor's smoothing, then ``H(z)`` as a cascade of second-order sections.
+    """State-space ``(A, B, C, D)`` of the force path as the runtime runs it: the sensor's smoothing, then ``H(z)`` as a
+    cascade of second-order sections.
 
     ``x[k+1] = A x[k] + B F_e[k]``, ``y[k] = C x[k] + D F_e[k]``; shapes
     ``(n, n)``, ``(n, 1)``, ``(1, n)``, ``(1, 1)``; a static ``H`` with no
@@ -97,7 +98,9 @@ def law_realisation(law: DiscreteLaw | StockLaw) -> tuple[np.ndarray, np.ndarray
 
 
 def smoothing_realisation(coefficient: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """State space of the force sensor's smoothing ``f[k] = f[k-1] + c (F_e[k] - f[k-1])``: ``c z/(z - (1 - c))``, state ``f[k-1]``."""
+    """State space of the force sensor's smoothing ``f[k] = f[k-1] + c (F_e[k] - f[k-1])``: ``c z/(z - (1 - c))``, state
+    ``f[k-1]``.
+    """
     c = float(coefficient)
     return np.array([[1.0 - c]]), np.array([[c]]), np.array([[1.0 - c]]), np.array([[c]])
 
@@ -115,7 +118,9 @@ def _series(first, second):
 
 
 def _sos_of_polys(law: DiscreteLaw) -> np.ndarray:
-    """Sections of ``law.num/law.den`` (SciPy ``tf2sos``: ``zpk2sos`` of ``tf2zpk``), for a law built without its own."""
+    """Sections of ``law.num/law.den`` (SciPy ``tf2sos``: ``zpk2sos`` of ``tf2zpk``), for a law built
+    without its own.
+    """
     from scipy.signal import tf2zpk, zpk2sos  # heavy library: imported where it is used
 
     num = np.trim_zeros(np.asarray(law.num, dtype=float), "f")
@@ -144,7 +149,15 @@ def discretise_plant(a: np.ndarray, b: np.ndarray, sample_time: float) -> tuple[
     return ms[..., :n], ms[..., n:]
 
 
-def closed_loop_matrix(plant: Plant, modes: np.ndarray, law: DiscreteLaw, wall_stiffness: float, wall_damping: float = 0.0, *, realisation=None) -> np.ndarray:
+def closed_loop_matrix(
+    plant: Plant,
+    modes: np.ndarray,
+    law: DiscreteLaw,
+    wall_stiffness: float,
+    wall_damping: float = 0.0,
+    *,
+    realisation=None,
+) -> np.ndarray:
     """The sampled closed loop ``xi[k+1] = M xi[k]`` against a wall ``k_e`` [N/m], ``b_e`` [N s/m].
 
     ``xi`` stacks the plant state at the sampling instants, the state of
@@ -155,8 +168,11 @@ def closed_loop_matrix(plant: Plant, modes: np.ndarray, law: DiscreteLaw, wall_s
     return _loop_from_discrete(ad, bd, c, law, realisation)
 
 
-def discretised_walls(plant: Plant, modes: np.ndarray, walls: np.ndarray, sample_time: float) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
-    """``(Phi, Gamma, C)`` of the plant against each wall [N/m], zero-order hold at ``sample_time`` [s] (:func:`plant_state_space`).
+def discretised_walls(
+    plant: Plant, modes: np.ndarray, walls: np.ndarray, sample_time: float
+) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """``(Phi, Gamma, C)`` of the plant against each wall [N/m], zero-order hold at ``sample_time`` [s]
+    (:func:`plant_state_space`).
 
     The discretisation of :func:`discretise_plant`. It does not depend on the design,
     so each is computed once per plant mass, base modes, wall and sample time and
@@ -186,10 +202,19 @@ _HOLDS: dict[tuple, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
 _HOLDS_KEPT = 4096
 
 
-def decay_rates(plant: Plant, modes: np.ndarray, law: DiscreteLaw, walls: np.ndarray, *, realisation=None) -> np.ndarray:
-    """:func:`decay_rate` for many walls [N/m] at once: the discretisations of :func:`discretised_walls`, one stacked eigenvalue call."""
+def decay_rates(
+    plant: Plant, modes: np.ndarray, law: DiscreteLaw, walls: np.ndarray, *, realisation=None
+) -> np.ndarray:
+    """:func:`decay_rate` for many walls [N/m] at once: the discretisations of :func:`discretised_walls`, one stacked
+    eigenvalue call.
+    """
     real = realisation if realisation is not None else law_realisation(law)
-    loops = np.stack([_loop_from_discrete(ad, bd, c, law, real) for ad, bd, c in discretised_walls(plant, modes, walls, law.sample_time)])
+    loops = np.stack(
+        [
+            _loop_from_discrete(ad, bd, c, law, real)
+            for ad, bd, c in discretised_walls(plant, modes, walls, law.sample_time)
+        ]
+    )
     mag = np.abs(np.linalg.eigvals(loops))
     with np.errstate(divide="ignore"):
         return np.max(np.log(mag), axis=1) / law.sample_time
@@ -204,8 +229,11 @@ def discrete_responses(phi: np.ndarray, gamma: np.ndarray, c: np.ndarray, z: np.
     return np.einsum("on,znb->oz", c, x)
 
 
-def loop_responses(phi: np.ndarray, gamma: np.ndarray, c: np.ndarray, z: np.ndarray, force_filter: float | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``(P_x, P_v, P_f)`` at ``z``: from the held force to the sampled ``X - X_b``, ``V - V_b`` and the force ``H`` reads.
+def loop_responses(
+    phi: np.ndarray, gamma: np.ndarray, c: np.ndarray, z: np.ndarray, force_filter: float | None = None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(P_x, P_v, P_f)`` at ``z``: from the held force to the sampled ``X - X_b``, ``V - V_b`` and the force ``H``
+    reads.
 
     ``(phi, gamma, c)`` one entry of :func:`discretised_walls`; ``P_f`` is the
     contact force's response times the sensor's smoothing ``c z/(z - (1 - c))``
@@ -239,20 +267,30 @@ def _loop_from_discrete(ad: np.ndarray, bd: np.ndarray, c: np.ndarray, law: Disc
         m[:n_p, :] += bd @ force[None, :]
     else:
         first = n_p + n_h
-        m[:n_p, first + n_d - 1] = bd[:, 0]   # the oldest stored force is applied now
-        m[first, :] = force                   # the force computed now is stored
+        m[:n_p, first + n_d - 1] = bd[:, 0]  # the oldest stored force is applied now
+        m[first, :] = force  # the force computed now is stored
         for i in range(1, n_d):
             m[first + i, first + i - 1] = 1.0
     return m
 
 
-def decay_rate(plant: Plant, modes: np.ndarray, law: DiscreteLaw, wall_stiffness: float, wall_damping: float = 0.0, *, realisation=None) -> float:
+def decay_rate(
+    plant: Plant,
+    modes: np.ndarray,
+    law: DiscreteLaw,
+    wall_stiffness: float,
+    wall_damping: float = 0.0,
+    *,
+    realisation=None,
+) -> float:
     """Worst ``sigma = ln|z| / Ts`` [1/s] over the closed-loop eigenvalues (negative: stable)."""
     if wall_damping == 0.0:
         ad, bd, c = discretised_walls(plant, modes, np.array([wall_stiffness]), law.sample_time)[0]
         ev = np.linalg.eigvals(_loop_from_discrete(ad, bd, c, law, realisation))
     else:
-        ev = np.linalg.eigvals(closed_loop_matrix(plant, modes, law, wall_stiffness, wall_damping, realisation=realisation))
+        ev = np.linalg.eigvals(
+            closed_loop_matrix(plant, modes, law, wall_stiffness, wall_damping, realisation=realisation)
+        )
     mag = np.abs(ev)
     mag = mag[mag > 0.0]
     return float(np.max(np.log(mag)) / law.sample_time) if mag.size else -math.inf
@@ -338,7 +376,9 @@ class SampledReport:
         return any(a <= r0 * (1 + 1e-12) and b >= r1 * (1 - 1e-12) for a, b in self.stable_walls)
 
     def _held_up_to(self) -> float:
-        """The stiffest wall [N/m] up to which the loop is stable from the required range's low end (that end when it fails there)."""
+        """The stiffest wall [N/m] up to which the loop is stable from the required range's low end (that end when it
+        fails there).
+        """
         assert self.required is not None  # asked only with a requirement
         r0 = self.required[0]
         return next((b for a, b in self.stable_walls if a <= r0 * (1 + 1e-12) <= b), r0)
@@ -348,12 +388,18 @@ class SampledReport:
         if not self.required_holds and self.required is not None:
             bad = [(a, b) for a, b in self.unstable_walls if b >= self.required[0] and a <= self.required[1]]
             where = ", ".join(f"[{a:.4g}, {b:.4g}]" for a, b in bad)
-            verdict = "not proven stable (every eigenvalue decays, within the numerical tolerance)" if self.undecided else "unstable"
+            verdict = (
+                "not proven stable (every eigenvalue decays, within the numerical tolerance)"
+                if self.undecided
+                else "unstable"
+            )
             return [
                 f"sampled loop: {verdict} against walls {where} N/m inside the walls required by {self.required_by} "
-                f"[{self.required[0]:.4g}, {self.required[1]:.4g}] N/m (Ts = {self.sample_time:g} s, {self.delay_samples} sample delay); "
+                f"[{self.required[0]:.4g}, {self.required[1]:.4g}] N/m (Ts = {self.sample_time:g} s, "
+                f"{self.delay_samples} sample delay); "
                 f"held from {self.required[0]:.4g} up to {self._held_up_to():.4g} N/m, worst decay rate "
-                f"{max(sc.worst_sigma for sc in self.scenarios):.3g} 1/s over the checked walls [{self.wall_range[0]:.4g}, {self.wall_range[1]:.4g}] N/m"
+                f"{max(sc.worst_sigma for sc in self.scenarios):.3g} 1/s over the checked walls "
+                f"[{self.wall_range[0]:.4g}, {self.wall_range[1]:.4g}] N/m"
             ]
         return []
 
@@ -367,20 +413,28 @@ class SampledReport:
             body = f"stable against every wall in [{lo:.4g}, {hi:.4g}] N/m"
         elif not self.stable_walls and self.undecided:
             worst = max(s.worst_sigma for s in self.scenarios)
-            body = (f"not proven stable against any wall in [{lo:.4g}, {hi:.4g}] N/m: every eigenvalue decays "
-                    f"(slowest ln|z|/Ts = {worst:.3g} 1/s), but within the tolerance {self.tolerance:.3g} 1/s "
-                    "the eigenvalues are computed to at this sample time")
+            body = (
+                f"not proven stable against any wall in [{lo:.4g}, {hi:.4g}] N/m: every eigenvalue decays "
+                f"(slowest ln|z|/Ts = {worst:.3g} 1/s), but within the tolerance {self.tolerance:.3g} 1/s "
+                "the eigenvalues are computed to at this sample time"
+            )
         elif not self.stable_walls:
             body = f"unstable against every wall in [{lo:.4g}, {hi:.4g}] N/m"
         else:
-            body = "stable for walls " + ", ".join(f"[{a:.4g}, {b:.4g}]" for a, b in self.stable_walls) + " N/m; unstable " + ", ".join(
-                f"[{a:.4g}, {b:.4g}]" for a, b in self.unstable_walls
-            ) + f" N/m (checked [{lo:.4g}, {hi:.4g}])"
+            body = (
+                "stable for walls "
+                + ", ".join(f"[{a:.4g}, {b:.4g}]" for a, b in self.stable_walls)
+                + " N/m; unstable "
+                + ", ".join(f"[{a:.4g}, {b:.4g}]" for a, b in self.unstable_walls)
+                + f" N/m (checked [{lo:.4g}, {hi:.4g}])"
+            )
         if self.required is not None:
-            body += f"; required [{self.required[0]:.4g}, {self.required[1]:.4g}] N/m: {'held' if self.required_holds else 'NOT held'}"
+            held = "held" if self.required_holds else "NOT held"
+            body += f"; required [{self.required[0]:.4g}, {self.required[1]:.4g}] N/m: {held}"
         if self.margins is not None:
             body += "; held for relative changes of " + ", ".join(
-                f"{key.replace('_', ' ')} -{100 * v['decrease']:.3g} %/+{100 * v['increase']:.3g} %" for key, v in self.margins["changes"].items()
+                f"{key.replace('_', ' ')} -{100 * v['decrease']:.3g} %/+{100 * v['increase']:.3g} %"
+                for key, v in self.margins["changes"].items()
             )
         return f"{head}: {body}"
 
@@ -388,11 +442,19 @@ class SampledReport:
         """Plain statement of what was checked and how."""
         lo, hi = self.wall_range
         return (
-            f"sampled loop, {self.summary()}. How: the plant and a linear wall discretised exactly with a zero-order hold, "
+            f"sampled loop, {self.summary()}. How: the plant and a linear wall discretised exactly with a zero-order "
+            "hold, "
             f"the controller as it runs (sampled F_e, X - X_b and its measured velocity, {self.delay_samples} sample "
-            f"computation delay); closed-loop eigenvalues on a log grid of {self.points} walls over [{lo:.4g}, {hi:.4g}] N/m, "
-            + (f"the {self.refined} local extremes of the worst ln|z|/Ts nearest the boundary refined between grid points, " if self.refined else "no local extreme of the worst ln|z|/Ts to refine between grid points, ")
-            + f"edges bisected to {_EDGE_RTOL:g} relative; stable means ln|z|/Ts < -{self.tolerance:.3g} 1/s for every eigenvalue, and stable "
+            f"computation delay); closed-loop eigenvalues on a log grid of {self.points} walls over [{lo:.4g}, "
+            f"{hi:.4g}] N/m, "
+            + (
+                f"the {self.refined} local extremes of the worst ln|z|/Ts nearest the boundary refined between grid "
+                "points, "
+                if self.refined
+                else "no local extreme of the worst ln|z|/Ts to refine between grid points, "
+            )
+            + f"edges bisected to {_EDGE_RTOL:g} relative; stable means ln|z|/Ts < -{self.tolerance:.3g} 1/s for every "
+            "eigenvalue, and stable "
             f"windows narrower than {100 * _MIN_WIDTH:g} % are not counted"
         )
 
@@ -408,17 +470,30 @@ class SampledReport:
             "hold": "zero-order",
             "measurements": "sampled F_e, X - X_b and its measured velocity",
             "wall_model": "linear spring k_e on X (no wall damping)",
-            "wall_grid": {"min": self.wall_range[0], "max": self.wall_range[1], "points": self.points, "spacing": "log", "refined_extremes": self.refined, "edge_rtol": _EDGE_RTOL},
+            "wall_grid": {
+                "min": self.wall_range[0],
+                "max": self.wall_range[1],
+                "points": self.points,
+                "spacing": "log",
+                "refined_extremes": self.refined,
+                "edge_rtol": _EDGE_RTOL,
+            },
             "sigma_tolerance": self.tolerance,
             "stable_wall_range": None if swr is None else {"min": float(swr[0]), "max": float(swr[1])},
             "stable_walls": iv(self.stable_walls),
             "unstable_walls": iv(self.unstable_walls),
             "scenarios": [
-                {"scenario": s.index, "unstable_walls": iv(s.unstable_walls), "worst_sigma": float(s.worst_sigma)} for s in self.scenarios
+                {"scenario": s.index, "unstable_walls": iv(s.unstable_walls), "worst_sigma": float(s.worst_sigma)}
+                for s in self.scenarios
             ],
             "holds_everywhere": self.holds_everywhere,
-            "required": None if self.required is None else {
-                "min": self.required[0], "max": self.required[1], "holds": bool(self.required_holds), "by": self.required_by
+            "required": None
+            if self.required is None
+            else {
+                "min": self.required[0],
+                "max": self.required[1],
+                "holds": bool(self.required_holds),
+                "by": self.required_by,
             },
             "margins": self.margins,
             "statement": self.statement(),
@@ -439,7 +514,9 @@ def _complement(intervals, lo: float, hi: float) -> tuple[tuple[float, float], .
     return tuple(out)
 
 
-def _scan_scenario(f, grid: np.ndarray, tol: float, sig: np.ndarray | None = None) -> tuple[list[tuple[float, bool]], int, float]:
+def _scan_scenario(
+    f, grid: np.ndarray, tol: float, sig: np.ndarray | None = None
+) -> tuple[list[tuple[float, bool]], int, float]:
     """Verdicts on ``grid`` plus refined points between grid points; returns (points, refined count, worst sigma).
 
     Refined: the :data:`_REFINE` local maxima of the worst ``sigma`` nearest the
@@ -455,7 +532,9 @@ def _scan_scenario(f, grid: np.ndarray, tol: float, sig: np.ndarray | None = Non
     inner = np.arange(1, grid.size - 1)
     peaks = [j for j in inner if sig[j] >= sig[j - 1] and sig[j] >= sig[j + 1] and sig[j] < -tol]
     dips = [j for j in inner if sig[j] <= sig[j - 1] and sig[j] <= sig[j + 1] and sig[j] >= -tol]
-    picks = [(j, -1.0) for j in sorted(peaks, key=lambda j: -sig[j])[:_REFINE]] + [(j, 1.0) for j in sorted(dips, key=lambda j: sig[j])[:_REFINE]]
+    picks = [(j, -1.0) for j in sorted(peaks, key=lambda j: -sig[j])[:_REFINE]] + [
+        (j, 1.0) for j in sorted(dips, key=lambda j: sig[j])[:_REFINE]
+    ]
     for j, sign in picks:
 
         def signed(x: float, sign: float = sign) -> float:
@@ -486,7 +565,9 @@ def _bisect(f, a: float, b: float, stable_a: bool, tol: float) -> float:
 MASS_POINTS = MASS_CHECKS
 
 
-def loop_models(plant: Plant, design: Design, mass_points: int = MASS_POINTS, *, pairs=None) -> list[tuple[Plant, Design, Plant, np.ndarray]]:
+def loop_models(
+    plant: Plant, design: Design, mass_points: int = MASS_POINTS, *, pairs=None
+) -> list[tuple[Plant, Design, Plant, np.ndarray]]:
     """The loops the sampled check judges: ``(law plant, design as it runs there, plant of the loop, base modes)``.
 
     Every base scenario at each ``(law mass, plant mass)`` pair of
@@ -503,7 +584,9 @@ def loop_models(plant: Plant, design: Design, mass_points: int = MASS_POINTS, *,
 
 
 def _laws(models, runtime: Runtime) -> dict:
-    """The sampled law and its realisation for each distinct law of ``models`` (:func:`loop_models`), keyed by law mass."""
+    """The sampled law and its realisation for each distinct law of ``models`` (:func:`loop_models`),
+    keyed by law mass.
+    """
     out: dict = {}
     for law_plant, dm, _, _ in models:
         if law_plant.m not in out:
@@ -548,7 +631,10 @@ def check_sampled(plant: Plant, design: Design, runtime: Runtime, *, points_per_
     refined_total = 0
     for i, (law_plant, _, loop, modes) in enumerate(models):
         law_i, real = laws[law_plant.m]
-        f = lambda k, loop=loop, modes=modes, law_i=law_i, real=real: decay_rate(loop, modes, law_i, k, realisation=real)  # noqa: E731
+
+        def f(k, loop=loop, modes=modes, law_i=law_i, real=real):
+            return decay_rate(loop, modes, law_i, k, realisation=real)
+
         pts, refined, worst = _scan_scenario(f, grid, tol, decay_rates(loop, modes, law_i, grid, realisation=real))
         refined_total += refined
         # walk the verdicts, bisecting each change
@@ -581,7 +667,9 @@ def check_sampled(plant: Plant, design: Design, runtime: Runtime, *, points_per_
         tol,
         tuple(scen),
         tuple(sorted(common)),
-        None if runtime.wall_stiffness is None else (float(runtime.wall_stiffness[0]), float(runtime.wall_stiffness[1])),
+        None
+        if runtime.wall_stiffness is None
+        else (float(runtime.wall_stiffness[0]), float(runtime.wall_stiffness[1])),
     )
 
 
@@ -603,7 +691,8 @@ def sampled_margins(plant: Plant, design: Design, runtime: Runtime, *, points_pe
     Returns
     -------
     dict
-        ``{"changes": {"arm_mass" | "base_mass" | "base_stiffness": {"decrease", "increase"}}, "cap", "tolerance", "method"}``,
+        ``{"changes": {"arm_mass" | "base_mass" | "base_stiffness": {"decrease", "increase"}}, "cap", "tolerance",
+        "method"}``,
         changes as fractions.
     """
     assert runtime.wall_stiffness is not None  # margins are of the required walls; callers ask only when they are given
@@ -640,17 +729,25 @@ def sampled_margins(plant: Plant, design: Design, runtime: Runtime, *, points_pe
 
     out = {}
     for kind in ("arm_mass", "base_mass", "base_stiffness"):
-        out[kind] = {"decrease": _largest_change(lambda e, kind=kind: holds(kind, 1.0 - e)), "increase": _largest_change(lambda e, kind=kind: holds(kind, 1.0 + e))}
+        out[kind] = {
+            "decrease": _largest_change(lambda e, kind=kind: holds(kind, 1.0 - e)),
+            "increase": _largest_change(lambda e, kind=kind: holds(kind, 1.0 + e)),
+        }
     return {
         "changes": out,
         "cap": _MARGIN_CAP,
         "tolerance": _MARGIN_TOL,
-        "method": f"bisection on closed-loop eigenvalues against {n} log-spaced walls over [{lo:.4g}, {hi:.4g}] N/m, law unchanged",
+        "method": (
+            f"bisection on closed-loop eigenvalues against {n} log-spaced walls over [{lo:.4g}, {hi:.4g}] N/m, "
+            "law unchanged"
+        ),
     }
 
 
 def _largest_change(holds) -> float:
-    """Largest ``e`` in ``[0, cap]`` with ``holds(e)`` (assuming it holds below it), to :data:`_MARGIN_TOL`; 0 when ``holds(0)`` fails."""
+    """Largest ``e`` in ``[0, cap]`` with ``holds(e)`` (assuming it holds below it), to :data:`_MARGIN_TOL`; 0 when
+    ``holds(0)`` fails.
+    """
     if not holds(0.0):
         return 0.0
     if holds(_MARGIN_CAP):

@@ -23,7 +23,7 @@ from synth.engine.report import KEYS, write_engine_run
 from synth.engine.rig import load_rig
 from synth.engine.run import engine_run
 from synth.errors import ProblemError
-from synth.model.loop import plant_of
+from synth.model.plant import plant_of
 from synth.problem.spec import read_yaml
 from synth.simulate.contact import simulate
 
@@ -39,12 +39,19 @@ def _pose(text: str) -> tuple[float, ...]:
     try:
         angles = tuple(float(v) for v in text.split(","))
     except ValueError:
-        raise ProblemError("--pose", f"{text!r} is not a list of angles", "give the joint angles [rad] separated by commas, e.g. "
-                                                                          "--pose=-1.2042,1.2 (with = when the first is negative)") from None
+        raise ProblemError(
+            "--pose",
+            f"{text!r} is not a list of angles",
+            "give the joint angles [rad] separated by commas, e.g. "
+            "--pose=-1.2042,1.2 (with = when the first is negative)",
+        ) from None
     for i, q in enumerate(angles):
         if not (math.isfinite(q) and abs(q) <= MAX_JOINT_ANGLE):
-            raise ProblemError("--pose", f"joint {i} is {q:g} rad, not a finite angle within +-{MAX_JOINT_ANGLE:g} rad",
-                               "give every joint angle [rad] within that range")
+            raise ProblemError(
+                "--pose",
+                f"joint {i} is {q:g} rad, not a finite angle within +-{MAX_JOINT_ANGLE:g} rad",
+                "give every joint angle [rad] within that range",
+            )
     return angles
 
 
@@ -54,18 +61,26 @@ def rig_for(args, data: dict, problem, modes):
     if getattr(args, "rig", None):
         raw = read_yaml(args.rig)
         if not isinstance(raw, dict) or "rig" not in raw:
-            raise ProblemError("--rig", f"{args.rig} has no rig: block", "give a file like problems/rigs/table-4.1.yaml")
+            raise ProblemError(
+                "--rig", f"{args.rig} has no rig: block", "give a file like problems/rigs/table-4.1.yaml"
+            )
         spec, base_dir = dict(raw["rig"]), Path(args.rig).resolve().parent
     else:
         manipulator = (data.get("problem") or {}).get("manipulator") or {}
         spec = manipulator.get("arm")
         if not isinstance(spec, dict):
-            raise ProblemError("--rig", "is needed: the controller's problem has no manipulator.arm", "give --rig RIG.yaml with a rig: block (e.g. problems/rigs/table-4.1.yaml)")
+            raise ProblemError(
+                "--rig",
+                "is needed: the controller's problem has no manipulator.arm",
+                "give --rig RIG.yaml with a rig: block (e.g. problems/rigs/table-4.1.yaml)",
+            )
         spec = {**spec, **({"normal": manipulator["normal"]} if manipulator.get("normal") is not None else {})}
     if getattr(args, "pose", None):
         spec["pose" if "arm" in spec else "joints"] = list(_pose(args.pose))
     exp = problem.experiment
-    return load_rig(spec, modes=modes, wall_stiffness=exp.wall_stiffness, wall_damping=exp.wall_damping, base_dir=base_dir)
+    return load_rig(
+        spec, modes=modes, wall_stiffness=exp.wall_stiffness, wall_damping=exp.wall_damping, base_dir=base_dir
+    )
 
 
 def run_engine(args, data: dict, problem, design, out: Path) -> int:
@@ -77,11 +92,16 @@ def run_engine(args, data: dict, problem, design, out: Path) -> int:
     try:
         paths, note = write_engine_run(out, run, one_dof, picture=True)
     except OSError as exc:
-        print(f"synth: error: {out}: cannot be written ({exc.strerror or exc}); choose a writable --out folder", file=sys.stderr)
+        print(
+            f"synth: error: {out}: cannot be written ({exc.strerror or exc}); choose a writable --out folder",
+            file=sys.stderr,
+        )
         return 2
     s, e = run.summary, run.summary["engine"]
-    print(f"MuJoCo {e['version']} rig at pose {[round(q, 6) for q in e['pose']]} rad, normal {e['normal']}, "
-          f"mass along it {e['normal_mass_held']:.4g} kg (problem: {e['problem_mass']:.4g} kg)")
+    print(
+        f"MuJoCo {e['version']} rig at pose {[round(q, 6) for q in e['pose']]} rad, normal {e['normal']}, "
+        f"mass along it {e['normal_mass_held']:.4g} kg (problem: {e['problem_mass']:.4g} kg)"
+    )
     print(f"{'':16}{'MuJoCo':>14}{'one-DOF':>14}")
     for key in KEYS:
         a, b = s[key], one_dof.summary[key]

@@ -31,8 +31,9 @@ from synth.criteria.sampled import law_realisation
 from synth.engine.mujoco_rig import build_model
 from synth.engine.rig import Rig
 from synth.extras import require
+from synth.model.design import Design
 from synth.model.law import discrete_law
-from synth.model.loop import Design, plant_of
+from synth.model.plant import plant_of
 from synth.problem.spec import Problem
 
 __all__ = ["multibody_decay_rate", "multibody_limit"]
@@ -86,7 +87,14 @@ def _plant(rig: Rig, wall: float, ts: float):
 def multibody_decay_rate(rig: Rig, problem: Problem, design: Design, wall: float) -> float:
     """Worst ``σ`` [1/s] of the linearised rig's sampled loop against a wall ``wall`` [N/m] (negative: stable)."""
     rt = problem.runtime
-    law = discrete_law(plant_of(problem), design, sample_time=rt.sample_time, delay_samples=rt.delay_samples, method=rt.method, prewarp=rt.prewarp)
+    law = discrete_law(
+        plant_of(problem),
+        design,
+        sample_time=rt.sample_time,
+        delay_samples=rt.delay_samples,
+        method=rt.method,
+        prewarp=rt.prewarp,
+    )
     ah, bh, ch, dh = law_realisation(law)
     ad, bd, y = _plant(rig, wall, law.sample_time)
     k_t, d_t = rig.tangential_gains()
@@ -112,7 +120,9 @@ def multibody_decay_rate(rig: Rig, problem: Problem, design: Design, wall: float
     return float(np.max(np.log(mag[mag > 0])) / law.sample_time)
 
 
-def multibody_limit(rig: Rig, problem: Problem, design: Design, *, lo: float = 1e2, hi: float = 1e7, per_decade: int = 40) -> float | None:
+def multibody_limit(
+    rig: Rig, problem: Problem, design: Design, *, lo: float = 1e2, hi: float = 1e7, per_decade: int = 40
+) -> float | None:
     """[N/m] top of the linearised rig's stable wall interval that starts at ``lo``, on a log grid refined by
     bisection; None when ``lo`` is unstable."""
     tol = -1e-7 / problem.runtime.sample_time

@@ -91,7 +91,12 @@ def _arm_xml(rig: Rig) -> list[str]:
         ]
         close.append("</body>")
         offset = link.length
-    lines += [f'<body name="sensor" pos="{_v([offset, 0, 0])}">', _MASSLESS, '<site name="tip" size="0.008" rgba="0.9 0.2 0.2 1"/>', "</body>"]
+    lines += [
+        f'<body name="sensor" pos="{_v([offset, 0, 0])}">',
+        _MASSLESS,
+        '<site name="tip" size="0.008" rgba="0.9 0.2 0.2 1"/>',
+        "</body>",
+    ]
     return lines + close
 
 
@@ -123,7 +128,11 @@ def _joint_axis(model, data, i: int) -> tuple[str, np.ndarray]:
 
 def _drawn(end) -> str:
     """A capsule from the body's origin to ``end`` [m] (drawn only: the inertias are given, not computed from geoms)."""
-    return f'<geom type="capsule" fromto="{_v([0, 0, 0, *end])}" size="0.012" rgba="0.3 0.5 0.8 1"/>' if np.linalg.norm(end) > 1e-9 else ""
+    return (
+        f'<geom type="capsule" fromto="{_v([0, 0, 0, *end])}" size="0.012" rgba="0.3 0.5 0.8 1"/>'
+        if np.linalg.norm(end) > 1e-9
+        else ""
+    )
 
 
 def _urdf_body(model, data, i: int, tip) -> list[str]:
@@ -131,10 +140,20 @@ def _urdf_body(model, data, i: int, tip) -> list[str]:
     kind, axis = _joint_axis(model, data, i)
     inertia = model.inertias[i]
     children = [c for c in range(i + 1, model.njoints) if model.parents[c] == i]
-    lines = [f'<body name="link{i}" {_placement(model.jointPlacements[i])}>', f'<joint name="q{i}" type="{kind}" axis="{_v(axis)}"/>', _inertial(inertia.mass, inertia.lever, inertia.inertia)]
+    lines = [
+        f'<body name="link{i}" {_placement(model.jointPlacements[i])}>',
+        f'<joint name="q{i}" type="{kind}" axis="{_v(axis)}"/>',
+        _inertial(inertia.mass, inertia.lever, inertia.inertia),
+    ]
     lines += [_drawn(model.jointPlacements[c].translation) for c in children]
     if tip.parentJoint == i:
-        lines += [_drawn(tip.placement.translation), f'<body name="sensor" {_placement(tip.placement)}>', _MASSLESS, '<site name="tip" size="0.008" rgba="0.9 0.2 0.2 1"/>', "</body>"]
+        lines += [
+            _drawn(tip.placement.translation),
+            f'<body name="sensor" {_placement(tip.placement)}>',
+            _MASSLESS,
+            '<site name="tip" size="0.008" rgba="0.9 0.2 0.2 1"/>',
+            "</body>",
+        ]
     for child in children:
         lines += _urdf_body(model, data, child, tip)
     return [line for line in lines if line] + ["</body>"]
@@ -154,7 +173,12 @@ def _urdf_arm_xml(rig: Rig) -> tuple[str, list[str]]:
         if model.parents[child] == 0:
             lines += _urdf_body(model, data, child, tip)
     if tip.parentJoint == 0:
-        lines += [f'<body name="sensor" {_placement(tip.placement)}>', _MASSLESS, '<site name="tip" size="0.008" rgba="0.9 0.2 0.2 1"/>', "</body>"]
+        lines += [
+            f'<body name="sensor" {_placement(tip.placement)}>',
+            _MASSLESS,
+            '<site name="tip" size="0.008" rgba="0.9 0.2 0.2 1"/>',
+            "</body>",
+        ]
     return _inertial(root.mass, root.lever, root.inertia), lines
 
 
@@ -164,8 +188,10 @@ def _wall_geom(rig: Rig) -> str:
     n, t = rig.normal3, rig.tangents[0]
     centre = n * (rig.surface + 0.01)
     across = 0.05 if isinstance(rig.arm, PlanarArm) else 0.3
-    return (f'<geom name="wall" type="box" pos="{_v(centre)}" xyaxes="{_v([*t, *np.cross(n, t)])}" '
-            f'size="0.3 {across!r} 0.01" rgba="0.6 0.6 0.6 0.5"/>')
+    return (
+        f'<geom name="wall" type="box" pos="{_v(centre)}" xyaxes="{_v([*t, *np.cross(n, t)])}" '
+        f'size="0.3 {across!r} 0.01" rgba="0.6 0.6 0.6 0.5"/>'
+    )
 
 
 def rig_mjcf(rig: Rig, *, timestep: float) -> str:
@@ -173,13 +199,24 @@ def rig_mjcf(rig: Rig, *, timestep: float) -> str:
     axis = _v(rig.normal3)
     body, close = [], []
     for i, (mass, damping, stiffness) in enumerate(rig.modes, start=1):
-        body += [f'<body name="base_mode{i}">', f'<joint name="base{i}" type="slide" axis="{axis}" stiffness="{stiffness!r}" '
-                                                f'damping="{damping!r}" armature="{mass!r}"/>', _tiny()]
+        body += [
+            f'<body name="base_mode{i}">',
+            f'<joint name="base{i}" type="slide" axis="{axis}" stiffness="{stiffness!r}" '
+            f'damping="{damping!r}" armature="{mass!r}"/>',
+            _tiny(),
+        ]
         close.append("</body>")
     plate, arm = (_tiny(), _arm_xml(rig)) if isinstance(rig.arm, PlanarArm) else _urdf_arm_xml(rig)
-    body += ['<body name="plate">', plate, '<site name="plate" size="0.01"/>', '<geom type="box" size="0.15 0.15 0.005" pos="0 0 -0.02" rgba="0.5 0.5 0.5 1"/>']
+    body += [
+        '<body name="plate">',
+        plate,
+        '<site name="plate" size="0.01"/>',
+        '<geom type="box" size="0.15 0.15 0.005" pos="0 0 -0.02" rgba="0.5 0.5 0.5 1"/>',
+    ]
     body += arm + ["</body>"] + close[::-1]
-    motors = [f'<motor name="tau{i}" joint="q{i}" gear="1"/>' for i in range(1, rig.arm.dof + 1)]  # Pinocchio's joint i is the arm's coordinate i - 1
+    motors = [
+        f'<motor name="tau{i}" joint="q{i}" gear="1"/>' for i in range(1, rig.arm.dof + 1)
+    ]  # Pinocchio's joint i is the arm's coordinate i - 1
     return "\n".join(
         [
             f"<mujoco model={quoteattr('synth-rig')}>",

@@ -45,7 +45,8 @@ def comparison(engine: dict, one_dof: dict) -> dict:
     return {
         "settled": engine["settled"] == one_dof["settled"],
         "contact_losses": engine["contact_losses"] == one_dof["contact_losses"],
-        "steady_force": abs(engine["steady_force"] - one_dof["steady_force"]) <= 0.01 * max(abs(engine["expected_steady_force"]), 1e-12),
+        "steady_force": abs(engine["steady_force"] - one_dof["steady_force"])
+        <= 0.01 * max(abs(engine["expected_steady_force"]), 1e-12),
         "force_p2p_last_s": abs(p2p_a - p2p_b) <= max(0.01 * step, 0.2 * max(p2p_a, p2p_b)),
     }
 
@@ -71,11 +72,16 @@ def render_rig(run: EngineRun, *, width: int = 640, height: int = 480) -> tuple[
             renderer.update_scene(data, camera="top")
             pixels = renderer.render()
     except Exception as exc:  # noqa: BLE001 - no GL library, display or device (PyOpenGL, GLFW and MuJoCo raise their own types): the picture is optional
-        return None, f"no rig picture: MuJoCo could not open an OpenGL context with MUJOCO_GL={backend} ({type(exc).__name__})"
+        return (
+            None,
+            f"no rig picture: MuJoCo could not open an OpenGL context with MUJOCO_GL={backend} ({type(exc).__name__})",
+        )
     return image_png(pixels), f"rig picture rendered with MUJOCO_GL={backend}"
 
 
-def write_engine_run(out_dir: str | Path, run: EngineRun, one_dof: Simulation | None = None, *, picture: bool = False) -> tuple[list[Path], str | None]:
+def write_engine_run(
+    out_dir: str | Path, run: EngineRun, one_dof: Simulation | None = None, *, picture: bool = False
+) -> tuple[list[Path], str | None]:
     """Write the run's files into ``out_dir`` atomically; returns the paths and the picture's note."""
     out = Path(out_dir)
     summary = dict(run.summary)
@@ -86,7 +92,9 @@ def write_engine_run(out_dir: str | Path, run: EngineRun, one_dof: Simulation | 
     paths = sim.write(out)
     paths.append(write_text_atomic(out / "model.xml", run.model_xml))
     if one_dof is not None:
-        paths.append(write_bytes_atomic(out / "compare.png", compare_figure(run.simulation, one_dof, run.simulation.title)))
+        paths.append(
+            write_bytes_atomic(out / "compare.png", compare_figure(run.simulation, one_dof, run.simulation.title))
+        )
     note = None
     if picture:
         png, note = render_rig(run)

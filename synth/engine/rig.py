@@ -72,24 +72,45 @@ class Rig:
 
     def __post_init__(self):
         if not isinstance(self.arm, (PlanarArm, UrdfArm)):
-            raise ProblemError("rig.arm", f"is a {type(self.arm).__name__}", "give a planar arm as links: [{mass, inertia, length, com}, ...] or urdf: PATH with tip: FRAME")
+            raise ProblemError(
+                "rig.arm",
+                f"is a {type(self.arm).__name__}",
+                "give a planar arm as links: [{mass, inertia, length, com}, ...] or urdf: PATH with tip: FRAME",
+            )
         pose = tuple(float(v) for v in np.ravel(self.pose))
         if len(pose) != self.arm.dof or not all(math.isfinite(v) for v in pose):
-            raise ProblemError("rig.pose", f"{list(pose)} has {len(pose)} angles for {self.arm.dof} joints", f"give {self.arm.dof} finite joint angles [rad]")
+            raise ProblemError(
+                "rig.pose",
+                f"{list(pose)} has {len(pose)} angles for {self.arm.dof} joints",
+                f"give {self.arm.dof} finite joint angles [rad]",
+            )
         n = np.asarray(self.normal, dtype=float).ravel()
         dim = self.arm.task_dim
         size = float(np.linalg.norm(n)) if n.shape == (dim,) else 0.0
         if not (math.isfinite(size) and size > 0):
             example = "[1, 0]" if dim == 2 else "[1, 0, 0]"
-            raise ProblemError("rig.normal", f"{np.asarray(self.normal).tolist()} is not a direction of the arm's {dim}-D task space", f"give {dim} numbers, not all zero, e.g. {example}")
+            raise ProblemError(
+                "rig.normal",
+                f"{np.asarray(self.normal).tolist()} is not a direction of the arm's {dim}-D task space",
+                f"give {dim} numbers, not all zero, e.g. {example}",
+            )
         modes = tuple(tuple(float(v) for v in mode) for mode in self.modes)
         if any(len(m) != 3 or not all(math.isfinite(v) and v > 0 for v in m[::2]) or m[1] < 0 for m in modes):
-            raise ProblemError("rig.modes", f"{list(modes)} are not (mass > 0, damping >= 0, stiffness > 0)", "give each base mode as (kg, N s/m, N/m)")
-        for name, value, ok in (("wall_stiffness", self.wall_stiffness, self.wall_stiffness > 0), ("wall_damping", self.wall_damping, self.wall_damping >= 0),
-                                ("tangential_frequency", self.tangential_frequency, self.tangential_frequency > 0),
-                                ("tangential_damping_ratio", self.tangential_damping_ratio, self.tangential_damping_ratio >= 0)):
+            raise ProblemError(
+                "rig.modes",
+                f"{list(modes)} are not (mass > 0, damping >= 0, stiffness > 0)",
+                "give each base mode as (kg, N s/m, N/m)",
+            )
+        for name, value, ok in (
+            ("wall_stiffness", self.wall_stiffness, self.wall_stiffness > 0),
+            ("wall_damping", self.wall_damping, self.wall_damping >= 0),
+            ("tangential_frequency", self.tangential_frequency, self.tangential_frequency > 0),
+            ("tangential_damping_ratio", self.tangential_damping_ratio, self.tangential_damping_ratio >= 0),
+        ):
             if not (math.isfinite(float(value)) and ok):
-                raise ProblemError(f"rig.{name}", f"is {value!r}", "give a finite number (positive, or >= 0 for damping)")
+                raise ProblemError(
+                    f"rig.{name}", f"is {value!r}", "give a finite number (positive, or >= 0 for damping)"
+                )
         object.__setattr__(self, "pose", pose)
         object.__setattr__(self, "normal", tuple(float(v) for v in n / size))
         object.__setattr__(self, "modes", modes)
@@ -134,13 +155,17 @@ class Rig:
 
         ``m_t`` is the held mass along that tangent (:func:`synth.model.arm.effective_mass`).
         """
-        m_t = np.array([effective_mass(self.arm, self.pose, t[: self.arm.task_dim], tangential="held") for t in self.tangents])
+        m_t = np.array(
+            [effective_mass(self.arm, self.pose, t[: self.arm.task_dim], tangential="held") for t in self.tangents]
+        )
         w = self.tangential_frequency
         return m_t * w * w, 2.0 * self.tangential_damping_ratio * m_t * w
 
     def with_wall(self, stiffness: float, damping: float | None = None) -> Rig:
         """The same rig against another wall [N/m, N s/m]."""
-        return replace(self, wall_stiffness=float(stiffness), wall_damping=self.wall_damping if damping is None else float(damping))
+        return replace(
+            self, wall_stiffness=float(stiffness), wall_damping=self.wall_damping if damping is None else float(damping)
+        )
 
     def joint_angles(self, along_normal: float) -> np.ndarray:
         """[rad] the pose whose tip, relative to the base, is ``along_normal`` [m] further along the normal than at
@@ -158,7 +183,9 @@ class Rig:
         return q
 
 
-def load_rig(spec: dict, *, modes, wall_stiffness: float, wall_damping: float = 0.0, base_dir: Path | None = None) -> Rig:
+def load_rig(
+    spec: dict, *, modes, wall_stiffness: float, wall_damping: float = 0.0, base_dir: Path | None = None
+) -> Rig:
     """A :class:`Rig` from its file form, the base and the wall.
 
     ``spec`` is ``{arm: {links: [...]}, pose: [q1, ...], normal: [nx, ny]}`` (a ``rig:``
@@ -173,14 +200,28 @@ def load_rig(spec: dict, *, modes, wall_stiffness: float, wall_damping: float = 
     pose = spec.get("pose", arm_spec.get("joints") if isinstance(arm_spec, dict) else None)
     if pose is None:
         raise ProblemError("rig.pose", "is missing", "give the contact pose [rad], e.g. pose: [-1.2042, 1.2]")
-    known = {"arm", "pose", "normal", "tangential_frequency", "tangential_damping_ratio"} if "arm" in spec else {"links", "urdf", "tip", "joints", "normal", "tangential_frequency", "tangential_damping_ratio"}
+    known = (
+        {"arm", "pose", "normal", "tangential_frequency", "tangential_damping_ratio"}
+        if "arm" in spec
+        else {"links", "urdf", "tip", "joints", "normal", "tangential_frequency", "tangential_damping_ratio"}
+    )
     unknown = sorted(set(spec) - known)
     if unknown:
         raise ProblemError(f"rig.{unknown[0]}", "unknown key", f"use {', '.join(sorted(known))}")
     given = {k for k, v in arm_spec.items() if v is not None} if isinstance(arm_spec, dict) else set()
     if not ({"links"} <= given or {"urdf", "tip"} <= given):
-        raise ProblemError("rig.arm", "is not an arm", "give links: [{mass, inertia, length, com}, ...] or urdf: PATH with tip: FRAME")
+        raise ProblemError(
+            "rig.arm", "is not an arm", "give links: [{mass, inertia, length, com}, ...] or urdf: PATH with tip: FRAME"
+        )
     arm = load_arm({k: arm_spec[k] for k in ("links", "urdf", "tip") if arm_spec.get(k) is not None}, base_dir=base_dir)
     extra = {k: float(spec[k]) for k in ("tangential_frequency", "tangential_damping_ratio") if k in spec}
     normal = spec.get("normal", (1.0, 0.0) if isinstance(arm, PlanarArm) else (1.0, 0.0, 0.0))
-    return Rig(arm, tuple(np.ravel(pose)), tuple(normal), tuple(tuple(m) for m in modes), float(wall_stiffness), float(wall_damping), **extra)
+    return Rig(
+        arm,
+        tuple(np.ravel(pose)),
+        tuple(normal),
+        tuple(tuple(m) for m in modes),
+        float(wall_stiffness),
+        float(wall_damping),
+        **extra,
+    )

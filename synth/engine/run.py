@@ -39,7 +39,8 @@ from synth.export.runtime import Controller
 from synth.export.stock_runtime import StockServo
 from synth.extras import require
 from synth.model.arm import UrdfArm
-from synth.model.loop import Design, plant_of
+from synth.model.design import Design
+from synth.model.plant import plant_of
 from synth.model.stock_law import StockDesign
 from synth.problem.spec import Experiment, Problem
 from synth.simulate.shared import Simulation, equilibrium, summarise, without_q
@@ -83,7 +84,11 @@ def controllers(problem: Problem, design: Design, data: dict | None = None):
         servo = StockServo(design, output_limit=rt.output_limit, rate_limit=rt.rate_limit)
         return servo, servo, {"sample_time": rt.sample_time, "delay_samples": rt.delay_samples}
     given = (data or {}).get("discrete")
-    keys = {} if not given else {"sample_time": given["sample_time"], "method": given["method"], "prewarp": given.get("prewarp")}
+    keys = (
+        {}
+        if not given
+        else {"sample_time": given["sample_time"], "method": given["method"], "prewarp": given.get("prewarp")}
+    )
 
     def of(d: Design) -> dict:
         return {"problem": {"name": problem.name}, "discrete": discrete_section(discrete_for(problem, d, **keys))}
@@ -121,7 +126,10 @@ class _Rig:
         self.nb = len(rig.modes)
         self.tip = self.model.site("tip").id
         self.body = self.model.body("sensor").id
-        self.sensor = {name: self.model.sensor(name).adr[0] for name in ("tip_force", "tip_rel", "tip_vel", "plate_vel", "plate_pos", "base_acc")}
+        self.sensor = {
+            name: self.model.sensor(name).adr[0]
+            for name in ("tip_force", "tip_rel", "tip_vel", "plate_vel", "plate_pos", "base_acc")
+        }
         self.k, self.b, self.s = rig.wall_stiffness, rig.wall_damping, rig.surface
         self._vel = np.zeros(6)
         self._jac = np.zeros((3, self.model.nv))
@@ -174,8 +182,16 @@ class _Rig:
         rel, vrel = self.read("tip_rel"), self.read("tip_vel") - self.read("plate_vel")
         x_b = float(self.n @ self.read("plate_pos"))
         x_r = float(self.n @ rel) - self.s
-        return {"f_w": float(self.n @ force), "x_r": x_r, "v_r": float(self.n @ vrel), "x_t": self.t @ rel, "v_t": self.t @ vrel,
-                "x_b": x_b, "x": x_r + x_b, "acc": float(self.n @ self.read("base_acc"))}
+        return {
+            "f_w": float(self.n @ force),
+            "x_r": x_r,
+            "v_r": float(self.n @ vrel),
+            "x_t": self.t @ rel,
+            "v_t": self.t @ vrel,
+            "x_b": x_b,
+            "x": x_r + x_b,
+            "acc": float(self.n @ self.read("base_acc")),
+        }
 
     def settle_at(self, f0: float, x_r: float) -> None:
         """Put the rig at rest in the static equilibrium with the wall's push ``f0`` [N] and relative position
@@ -220,7 +236,20 @@ def _variants(design: Design, plain, with_q, use_q: bool, q_time):
     return [without_q(design), design], [plain, with_q]
 
 
-def _run_samples(r: _Rig, ctrls, setpoint, active, *, n_samples: int, ts: float, delay: int, substeps: int, f0: float, tangential, law_mass: str | None) -> list:
+def _run_samples(
+    r: _Rig,
+    ctrls,
+    setpoint,
+    active,
+    *,
+    n_samples: int,
+    ts: float,
+    delay: int,
+    substeps: int,
+    f0: float,
+    tangential,
+    law_mass: str | None,
+) -> list:
     """Step the controllers every ``ts`` [s] on the rig's sensors for ``n_samples`` samples; returns the recorded rows.
 
     ``law_mass`` (``free`` or ``held``) when the law takes its mass: each sample it gets the
@@ -305,7 +334,9 @@ def engine_run(
     law_mass = str(problem.manipulator.tangential) if ctrls[0].mass_range is not None else None
     plant, designs = _law_at_pose(plant, designs, rig, law_mass)
     x0, f0 = equilibrium(plant, modes, designs[0], exp.initial_penetration, rig.wall_stiffness)
-    _, f1 = equilibrium(plant, modes, designs[active(exp.duration)], exp.initial_penetration + exp.step, rig.wall_stiffness)
+    _, f1 = equilibrium(
+        plant, modes, designs[active(exp.duration)], exp.initial_penetration + exp.step, rig.wall_stiffness
+    )
     x_r0 = x0 + f0 * float(np.sum(1.0 / modes[:, 2])) if len(modes) else x0
     r = _Rig(rig, ts / substeps)
     r.settle_at(f0, x_r0)
@@ -315,8 +346,32 @@ def engine_run(
             continue
         _warm_up(ctrl, -f0, x_r0, setpoint(0.0), {} if law_mass is None else {"mass": r.normal_mass(law_mass)})
     tangential = rig.tangential_gains()
-    rows = _run_samples(r, ctrls, setpoint, active, n_samples=round(exp.duration / ts), ts=ts, delay=delay, substeps=substeps, f0=f0, tangential=tangential, law_mass=law_mass)
-    sim = summarise(rows, problem=problem, design=design, experiment=exp, use_q=use_q, q_time=q_time, sampled=True, scenario=0, losses=r.losses, f0=f0, f1=f1)
+    rows = _run_samples(
+        r,
+        ctrls,
+        setpoint,
+        active,
+        n_samples=round(exp.duration / ts),
+        ts=ts,
+        delay=delay,
+        substeps=substeps,
+        f0=f0,
+        tangential=tangential,
+        law_mass=law_mass,
+    )
+    sim = summarise(
+        rows,
+        problem=problem,
+        design=design,
+        experiment=exp,
+        use_q=use_q,
+        q_time=q_time,
+        sampled=True,
+        scenario=0,
+        losses=r.losses,
+        f0=f0,
+        f1=f1,
+    )
     return EngineRun(_engine_summary(sim, rig, problem, ts, delay, substeps, tangential), r.xml)
 
 
@@ -329,7 +384,9 @@ def _law_at_pose(plant, designs, rig: Rig, law_mass: str | None):
     return plant.at_masses(m, m), [d.scaled_gains(plant.gain_scale(m)) for d in designs]
 
 
-def _engine_summary(sim: Simulation, rig: Rig, problem: Problem, ts: float, delay: int, substeps: int, tangential) -> Simulation:
+def _engine_summary(
+    sim: Simulation, rig: Rig, problem: Problem, ts: float, delay: int, substeps: int, tangential
+) -> Simulation:
     mujoco = require("mujoco")  # heavy optional library
 
     summary = dict(sim.summary)
@@ -343,7 +400,9 @@ def _engine_summary(sim: Simulation, rig: Rig, problem: Problem, ts: float, dela
         "substeps": int(substeps),
         "pose": list(rig.pose),
         "normal": list(rig.normal),
-        "arm": {"urdf": str(rig.arm.urdf), "tip": rig.arm.tip} if isinstance(rig.arm, UrdfArm) else {"links": len(rig.arm.links)},
+        "arm": {"urdf": str(rig.arm.urdf), "tip": rig.arm.tip}
+        if isinstance(rig.arm, UrdfArm)
+        else {"links": len(rig.arm.links)},
         "tangents": rig.tangents.tolist(),
         "normal_mass_held": rig.normal_mass("held"),
         "normal_mass_free": rig.normal_mass("free"),
@@ -351,13 +410,19 @@ def _engine_summary(sim: Simulation, rig: Rig, problem: Problem, ts: float, dela
         "base_modes": [list(m) for m in rig.modes],
         "tangential_pd": {"kp": np.asarray(tangential[0]).tolist(), "kd": np.asarray(tangential[1]).tolist()},
         "wall": "applied force max(0, k_e X + b_e X') for X > 0 on the tip body, set every physics step",
-        "gravity": "off (the arm moves in the horizontal plane)" if rig.arm.task_dim == 2 else "off (ideal gravity compensation)",
+        "gravity": "off (the arm moves in the horizontal plane)"
+        if rig.arm.task_dim == 2
+        else "off (ideal gravity compensation)",
     }
-    title = sim.title.split(":", 1)[-1].replace("sampled controller", f"MuJoCo rig at pose {np.round(rig.pose, 4).tolist()} rad")
+    title = sim.title.split(":", 1)[-1].replace(
+        "sampled controller", f"MuJoCo rig at pose {np.round(rig.pose, 4).tolist()} rad"
+    )
     return replace(sim, summary=summary, title=f"{problem.name}:{title}")
 
 
-def static_push(rig: Rig, force: float, *, duration: float = 2.0, sample_time: float = 1e-3, substeps: int = SUBSTEPS) -> dict:
+def static_push(
+    rig: Rig, force: float, *, duration: float = 2.0, sample_time: float = 1e-3, substeps: int = SUBSTEPS
+) -> dict:
     """Push the tip into the wall with a constant ``force`` [N] along the normal and read the sensors at the end.
 
     From rest touching the wall, the torques ``Jᵀ (force n + F_t t)`` (the tangential PD
@@ -374,4 +439,9 @@ def static_push(rig: Rig, force: float, *, duration: float = 2.0, sample_time: f
         r.data.ctrl[:] = r.torques(force, -k_t * (m["x_t"] - x_t0) - d_t * m["v_t"])
         r.advance(substeps)
     m = r.measure()
-    return {"force": m["f_w"], "penetration": m["x"], "base": m["x_b"], "stiffness": m["f_w"] / m["x"] if m["x"] > 0 else 0.0}
+    return {
+        "force": m["f_w"],
+        "penetration": m["x"],
+        "base": m["x_b"],
+        "stiffness": m["f_w"] / m["x"] if m["x"] > 0 else 0.0,
+    }

@@ -42,7 +42,7 @@ from synth.engine.report import KEYS, write_engine_run
 from synth.engine.rig import load_rig
 from synth.engine.run import engine_run
 from synth.engine.wall_limit import measured_limit, predicted_limit
-from synth.model.loop import plant_of
+from synth.model.plant import plant_of
 from synth.problem.spec import load_problem
 from synth.seed.rig import hand_design
 from synth.simulate.contact import simulate
@@ -55,7 +55,12 @@ ROOT = Path(__file__).resolve().parents[2]
 RIG_FILE = ROOT / "problems" / "rigs" / "table-4.1.yaml"
 
 #: problem (``problems/rig-<problem>.yaml``) -> the designs run on it
-PROBLEMS = {"force": ("hand", "no_q", "synth"), "position": ("hand", "no_q", "synth"), "arm-force": ("synth",), "arm-position": ("synth",)}
+PROBLEMS = {
+    "force": ("hand", "no_q", "synth"),
+    "position": ("hand", "no_q", "synth"),
+    "arm-force": ("synth",),
+    "arm-position": ("synth",),
+}
 
 #: run name -> (problem, design, q: "none" | "on at T" | "start", experiment overrides)
 RUNS = {
@@ -108,8 +113,17 @@ def _experiments(designs, out: Path, note) -> dict:
         run = engine_run(_rig(problem, exp.wall_stiffness), problem, design, controller_data=data, experiment=exp, **kw)
         one = simulate(problem, design, sampled=True, runtime=True, experiment=exp, **kw)
         _, picture = write_engine_run(out / name, run, one, picture=name == "fig4_9")
-        rows[name] = {"mujoco": {k: run.summary[k] for k in KEYS}, "one_dof": {k: one.summary[k] for k in KEYS}, "scheme": scheme, "design": which, "q": q}
-        note(f"{name}: MuJoCo settled {run.summary['settled']}, one-DOF settled {one.summary['settled']}" + (f"; {picture}" if picture else ""))
+        rows[name] = {
+            "mujoco": {k: run.summary[k] for k in KEYS},
+            "one_dof": {k: one.summary[k] for k in KEYS},
+            "scheme": scheme,
+            "design": which,
+            "q": q,
+        }
+        note(
+            f"{name}: MuJoCo settled {run.summary['settled']}, one-DOF settled {one.summary['settled']}"
+            + (f"; {picture}" if picture else "")
+        )
     return rows
 
 
@@ -122,12 +136,26 @@ def _limits(designs, note) -> dict:
             design, data = designs[scheme][which]
             pred = predicted_limit(problem, design, problem.runtime.wall_range[0])
             rig = _rig(problem, pred)
-            row = {"predicted": pred, "multibody_linear": multibody_limit(rig, problem, design), "stable_interval_top_at_experiment_wall": predicted_limit(problem, design, problem.experiment.wall_stiffness)}
+            row = {
+                "predicted": pred,
+                "multibody_linear": multibody_limit(rig, problem, design),
+                "stable_interval_top_at_experiment_wall": predicted_limit(
+                    problem, design, problem.experiment.wall_stiffness
+                ),
+            }
             try:
                 lim = measured_limit(rig, problem, design, guess=pred, experiment=exp, controller_data=data, expand=4)
-                row.update(settles=lim.settles, fails=lim.fails, estimate=lim.estimate, ratio=lim.estimate / pred, runs=[list(r) for r in lim.runs])
-                note(f"{scheme} {which}: predicted {pred:.4g} N/m, linearised rig {row['multibody_linear']:.4g}, "
-                     f"MuJoCo holds {lim.settles:.4g}, not {lim.fails:.4g} N/m")
+                row.update(
+                    settles=lim.settles,
+                    fails=lim.fails,
+                    estimate=lim.estimate,
+                    ratio=lim.estimate / pred,
+                    runs=[list(r) for r in lim.runs],
+                )
+                note(
+                    f"{scheme} {which}: predicted {pred:.4g} N/m, linearised rig {row['multibody_linear']:.4g}, "
+                    f"MuJoCo holds {lim.settles:.4g}, not {lim.fails:.4g} N/m"
+                )
             except ValueError as exc:
                 row.update(settles=None, fails=None, estimate=None, ratio=None, note=str(exc))
                 note(f"{scheme} {which}: predicted {pred:.4g} N/m, linearised rig {row['multibody_linear']:.4g}; {exc}")
@@ -135,7 +163,9 @@ def _limits(designs, note) -> dict:
     return rows
 
 
-def seed_runs(out: str | Path = "results/engine", *, parts=("experiments", "limits"), problems=tuple(PROBLEMS), note=print) -> dict:
+def seed_runs(
+    out: str | Path = "results/engine", *, parts=("experiments", "limits"), problems=tuple(PROBLEMS), note=print
+) -> dict:
     """Run ``parts`` (see the module docstring) for ``problems`` (keys of :data:`PROBLEMS`) into ``out``; returns the
     numbers.
 
@@ -163,7 +193,9 @@ def _main(argv) -> None:
     unknown = sorted(set(problems) - set(PROBLEMS))
     if unknown:
         sys.exit(f"--problems: {unknown[0]!r} is not one of {', '.join(PROBLEMS)}")
-    seed_runs(args[0] if args else "results/engine", parts=tuple(args[1:]) or ("experiments", "limits"), problems=problems)
+    seed_runs(
+        args[0] if args else "results/engine", parts=tuple(args[1:]) or ("experiments", "limits"), problems=problems
+    )
 
 
 if __name__ == "__main__":

@@ -23,7 +23,8 @@ import numpy as np
 from synth.criteria.sampled import check_sampled
 from synth.engine.rig import Rig
 from synth.engine.run import engine_run
-from synth.model.loop import Design, plant_of
+from synth.model.design import Design
+from synth.model.plant import plant_of
 from synth.problem.spec import Experiment, Problem
 
 __all__ = ["WallLimit", "holds", "measured_limit", "predicted_limit"]
@@ -45,7 +46,11 @@ def holds(series: dict, summary: dict) -> bool:
 
 def predicted_limit(problem: Problem, design: Design, wall: float) -> float | None:
     """[N/m] top of the sampled loop's stable interval that contains ``wall`` [N/m]; None when ``wall`` is unstable."""
-    rt = problem.runtime.model_copy(update={"wall_range": (min(problem.runtime.wall_range[0], wall), max(problem.runtime.wall_range[1], 100 * wall))})
+    rt = problem.runtime.model_copy(
+        update={
+            "wall_range": (min(problem.runtime.wall_range[0], wall), max(problem.runtime.wall_range[1], 100 * wall))
+        }
+    )
     report = check_sampled(plant_of(problem), design, rt)
     for lo, hi in report.stable_walls:
         if lo <= wall <= hi:
@@ -77,7 +82,17 @@ class WallLimit:
         return math.sqrt(self.settles * self.fails)
 
 
-def measured_limit(rig: Rig, problem: Problem, design: Design, *, guess: float, experiment: Experiment | None = None, bisections: int = 4, expand: int = 3, controller_data: dict | None = None) -> WallLimit:
+def measured_limit(
+    rig: Rig,
+    problem: Problem,
+    design: Design,
+    *,
+    guess: float,
+    experiment: Experiment | None = None,
+    bisections: int = 4,
+    expand: int = 3,
+    controller_data: dict | None = None,
+) -> WallLimit:
     """Bisect the wall stiffness at which the MuJoCo run of ``design`` stops holding the wall (:func:`holds`).
 
     Parameters

@@ -41,7 +41,7 @@ from synth.export.manifest import REPORT_NAME, own_previous_files, sha256
 from synth.export.proof import check_export_set, expected_manifest_flags
 from synth.export.ros2 import ros2_notes
 from synth.export.targets import TARGETS, Ros2Target, is_stock, settings_line
-from synth.model.loop import plant_of
+from synth.model.plant import plant_of
 from synth.problem.spec import load_problem
 from synth.verify import recomputed_content
 
@@ -133,8 +133,10 @@ def reassess(source, *, sample_time: float | None = None, method: str | None = N
     data = recomputed_content(ControllerFile(cf.path, cf.data, problem, plant, cf.design, problem), v)
     notes = []
     if problem is not cf.problem:
-        notes.append("note: problem.runtime in the written controller.json has these settings; "
-                     "status and sampled loop are for them")
+        notes.append(
+            "note: problem.runtime in the written controller.json has these settings; "
+            "status and sampled loop are for them"
+        )
     return data, v, notes
 
 
@@ -174,8 +176,10 @@ def _render(data: dict, targets: list[str], options: dict, report: ExportReport)
             rendered = target.render(data, **(options.get(name) or {}))
         clash = sorted(set(rendered) & set(files))
         if clash:
-            raise DesignError(f"export target {name!r} writes {clash[0]}, which another target of the set writes; "
-                              "give each target its own file names")
+            raise DesignError(
+                f"export target {name!r} writes {clash[0]}, which another target of the set writes; "
+                "give each target its own file names"
+            )
         files.update(rendered)
     return files
 
@@ -192,8 +196,10 @@ def _options(targets: list[str], axis: str, options: dict | None) -> dict:
         given.setdefault("ros2", {})["axis"] = axis
     unknown = sorted(set(given) - set(targets))
     if unknown:
-        raise DesignError(f"options given for {unknown[0]!r}, which is not a format of this set; "
-                          "give options only for the formats written")
+        raise DesignError(
+            f"options given for {unknown[0]!r}, which is not a format of this set; "
+            "give options only for the formats written"
+        )
     out = {}
     for name, opts in given.items():
         TARGETS[name].check_options(opts)
@@ -217,10 +223,17 @@ def _in_the_way(folder: Path, names) -> None:
         except FileNotFoundError:
             continue
         if not stat.S_ISREG(st.st_mode):
-            kind = ("a folder" if stat.S_ISDIR(st.st_mode) else "a symbolic link" if stat.S_ISLNK(st.st_mode)
-                    else "not a regular file")
-            raise DesignError(f"{folder / name}: is {kind}, where the set writes a file; nothing was written; "
-                              "remove it or choose another --out folder")
+            kind = (
+                "a folder"
+                if stat.S_ISDIR(st.st_mode)
+                else "a symbolic link"
+                if stat.S_ISLNK(st.st_mode)
+                else "not a regular file"
+            )
+            raise DesignError(
+                f"{folder / name}: is {kind}, where the set writes a file; nothing was written; "
+                "remove it or choose another --out folder"
+            )
 
 
 def _check_request(data: dict, runtime: list[str], force: bool, extra: dict) -> None:
@@ -236,12 +249,21 @@ def _check_request(data: dict, runtime: list[str], force: bool, extra: dict) -> 
         )
     bad = [n for n in extra if not REPORT_NAME.fullmatch(n)]
     if bad:
-        raise DesignError(f"{bad[0]!r} is no report file name (report.html, report.md, report-NAME.png); "
-                          "only the report joins a set")
+        raise DesignError(
+            f"{bad[0]!r} is no report file name (report.html, report.md, report-NAME.png); only the report joins a set"
+        )
 
 
-def write_exports(data: dict, out_dir: str | Path, *, formats=DEFAULT_FORMATS, axis: str = "z", force: bool = False,
-                  options: dict | None = None, extra: dict[str, bytes] | None = None) -> ExportReport:
+def write_exports(
+    data: dict,
+    out_dir: str | Path,
+    *,
+    formats=DEFAULT_FORMATS,
+    axis: str = "z",
+    force: bool = False,
+    options: dict | None = None,
+    extra: dict[str, bytes] | None = None,
+) -> ExportReport:
     """Write ``controller.json`` and the requested runtime files into ``out_dir`` as one set.
 
     ``c``: ``<ident>_controller.h`` and ``.c``; ``cpp``: those and ``<ident>_controller.hpp``
@@ -272,8 +294,10 @@ def write_exports(data: dict, out_dir: str | Path, *, formats=DEFAULT_FORMATS, a
     opts = _options(targets, axis, options)
     files = _render(data, targets, opts, report) if targets else {}
     data = dict(data)
-    data["manifest"] = {"files": [{"name": n, "sha256": sha256(b)} for n, b in [*files.items(), *extra.items()]],
-                        **expected_manifest_flags(data, bool(files))}
+    data["manifest"] = {
+        "files": [{"name": n, "sha256": sha256(b)} for n, b in [*files.items(), *extra.items()]],
+        **expected_manifest_flags(data, bool(files)),
+    }
     if opts:
         data["manifest"]["options"] = opts
     check_schema(data)  # what is written is what the reader takes

@@ -32,7 +32,14 @@ from synth.atomic import write_text_atomic
 from synth.errors import DesignError
 
 __all__ = [
-    "c_identifier", "comment_text", "c_double", "c_sources", "write_c", "ctrl_macro", "not_verified_text", "SIGN_TEXT",
+    "c_identifier",
+    "comment_text",
+    "c_double",
+    "c_sources",
+    "write_c",
+    "ctrl_macro",
+    "not_verified_text",
+    "SIGN_TEXT",
     "SIGN_CHECK",
 ]
 
@@ -87,8 +94,10 @@ SIGN_TEXT = (
     "environment (m s^2 X = F + f_e): a wall the tool presses into pushes back, so f_e is negative."
 )
 #: The one-line check a user runs on the robot before closing the loop.
-SIGN_CHECK = ("Check on the robot: push the tool back toward the robot by hand; f_e on "
-              "the contact axis must read negative (if positive, negate it).")
+SIGN_CHECK = (
+    "Check on the robot: push the tool back toward the robot by hand; f_e on "
+    "the contact axis must read negative (if positive, negate it)."
+)
 
 
 def _wrap(text: str, width: int = 88) -> list[str]:
@@ -127,33 +136,48 @@ def _about(ctrl, problem_name: str, status: str, reason: str, settings: str) -> 
     if status:
         head += [f"Certificate status: {comment_text(status)}" if verified else "Certificate status: NOT VERIFIED"]
     if status and not verified:
-        head += _wrap(not_verified_text(reason) + ". Building this file needs -D" + ctrl_macro(problem_name)
-                      + "_ALLOW_UNVERIFIED.")
+        head += _wrap(
+            not_verified_text(reason)
+            + ". Building this file needs -D"
+            + ctrl_macro(problem_name)
+            + "_ALLOW_UNVERIFIED."
+        )
     elif reason:
         head += _wrap(reason)
     limit = "none (runtime.output_limit not set)" if ctrl.output_limit is None else f"{ctrl.output_limit!r} N"
     rate = "none (runtime.rate_limit not set)" if ctrl.rate_limit is None else f"{ctrl.rate_limit!r} N/s"
-    filt = "none (f = f_e)" if ctrl.force_filter is None else f"f[k] = f[k-1] + c (f_e[k] - f[k-1]), c = {ctrl.force_filter!r}"
-    return head + ([comment_text(settings)] if settings else []) + [
-        "Law, per sample k (SI units: N, m, m/s" + (", kg):" if ctrl.mass_range else "):"),
-        "  f[k] = force filter of f_e[k]: " + comment_text(filt),
-        "  F[k] = H(z) f[k] + kp (x_set[k] - x_rel[k]) - kd v_rel[k]" + (", with H = m H_a - 1, kp = m kp_a, kd = m kd_a, that is" if ctrl.mass_range else ""),
-        *_mass_about(ctrl),
-        "  then |F[k]| <= output limit " + comment_text(limit) + ",",
-        "  |F[k] - F[k-1]| <= rate limit " + comment_text(rate) + " times the sample time.",
-        *_wrap(SIGN_TEXT),
-        *_wrap(SIGN_CHECK),
-        "x_rel = x - x_b measured relative position, v_rel measured relative velocity,",
-        "x_set set-point. " + ("H_a(z)" if ctrl.mass_range else "H(z)") + " runs as second-order sections [b0 b1 b2 a0 a1 a2] (a0 = 1)",
-        "in direct form II transposed.",
-        "Fail-safe: if an input is NaN or infinite, or a state or the command would not be",
-        "finite, _step changes nothing, sets fault (FAULT_INPUT, FAULT_NUMERIC bits) and",
-        "returns the last good command; it keeps doing so until _reset. Read c.fault every",
-        "sample; c.limited says whether the last command was cut by a limit. _reset keeps the",
-        "last command sent, so the rate limit runs on from it.",
-        f"Apply F[k] {ctrl.delay_samples} sample(s) later through a zero-order hold, as the design assumes.",
-        "Compile without -ffast-math so the arithmetic is that of the reference runtime.",
-    ]
+    filt = (
+        "none (f = f_e)"
+        if ctrl.force_filter is None
+        else f"f[k] = f[k-1] + c (f_e[k] - f[k-1]), c = {ctrl.force_filter!r}"
+    )
+    return (
+        head
+        + ([comment_text(settings)] if settings else [])
+        + [
+            "Law, per sample k (SI units: N, m, m/s" + (", kg):" if ctrl.mass_range else "):"),
+            "  f[k] = force filter of f_e[k]: " + comment_text(filt),
+            "  F[k] = H(z) f[k] + kp (x_set[k] - x_rel[k]) - kd v_rel[k]"
+            + (", with H = m H_a - 1, kp = m kp_a, kd = m kd_a, that is" if ctrl.mass_range else ""),
+            *_mass_about(ctrl),
+            "  then |F[k]| <= output limit " + comment_text(limit) + ",",
+            "  |F[k] - F[k-1]| <= rate limit " + comment_text(rate) + " times the sample time.",
+            *_wrap(SIGN_TEXT),
+            *_wrap(SIGN_CHECK),
+            "x_rel = x - x_b measured relative position, v_rel measured relative velocity,",
+            "x_set set-point. "
+            + ("H_a(z)" if ctrl.mass_range else "H(z)")
+            + " runs as second-order sections [b0 b1 b2 a0 a1 a2] (a0 = 1)",
+            "in direct form II transposed.",
+            "Fail-safe: if an input is NaN or infinite, or a state or the command would not be",
+            "finite, _step changes nothing, sets fault (FAULT_INPUT, FAULT_NUMERIC bits) and",
+            "returns the last good command; it keeps doing so until _reset. Read c.fault every",
+            "sample; c.limited says whether the last command was cut by a limit. _reset keeps the",
+            "last command sent, so the rate limit runs on from it.",
+            f"Apply F[k] {ctrl.delay_samples} sample(s) later through a zero-order hold, as the design assumes.",
+            "Compile without -ffast-math so the arithmetic is that of the reference runtime.",
+        ]
+    )
 
 
 def not_verified_text(reason: str) -> str:
@@ -186,74 +210,105 @@ def _mass_defines(ctrl, P: str) -> str:
 def _header(ctrl, p: str, P: str, about: str, verified: bool) -> str:
     n = len(ctrl.sos)
     free = ctrl.mass_range is not None
-    guard = "" if verified else (f"#ifndef {P}_ALLOW_UNVERIFIED\n"
-                                 f"#error NOT VERIFIED design: see the comment above. Define {P}_ALLOW_UNVERIFIED to build it anyway.\n"
-                                 "#endif\n"
-                                 "\n")
-    limits = "".join([
-        f"/* force filter coefficient c */\n#define {P}_FORCE_FILTER {c_double(ctrl.force_filter)}\n" if ctrl.force_filter is not None else "",
-        f"/* largest |command| [N] */\n#define {P}_OUTPUT_LIMIT {c_double(ctrl.output_limit)}\n" if ctrl.output_limit is not None else "",
-        "/* largest change of the command per sample [N]: rate limit [N/s] times the sample time */\n"
-        f"#define {P}_RATE_STEP {c_double(ctrl.rate_limit * ctrl.sample_time)}\n" if ctrl.rate_limit is not None else "",
-    ])
+    guard = (
+        ""
+        if verified
+        else (
+            f"#ifndef {P}_ALLOW_UNVERIFIED\n"
+            f"#error NOT VERIFIED design: see the comment above. Define {P}_ALLOW_UNVERIFIED to build it anyway.\n"
+            "#endif\n"
+            "\n"
+        )
+    )
+    limits = "".join(
+        [
+            f"/* force filter coefficient c */\n#define {P}_FORCE_FILTER {c_double(ctrl.force_filter)}\n"
+            if ctrl.force_filter is not None
+            else "",
+            f"/* largest |command| [N] */\n#define {P}_OUTPUT_LIMIT {c_double(ctrl.output_limit)}\n"
+            if ctrl.output_limit is not None
+            else "",
+            "/* largest change of the command per sample [N]: rate limit [N/s] times the sample time */\n"
+            f"#define {P}_RATE_STEP {c_double(ctrl.rate_limit * ctrl.sample_time)}\n"
+            if ctrl.rate_limit is not None
+            else "",
+        ]
+    )
     return (
-        about + f"#ifndef {P}_H\n#define {P}_H\n\n" + guard
+        about
+        + f"#ifndef {P}_H\n#define {P}_H\n\n"
+        + guard
         + "/* 1 when the exported design was verified, 0 when it was exported with --force */\n"
-          f"#define {P}_VERIFIED {1 if verified else 0}\n"
+        f"#define {P}_VERIFIED {1 if verified else 0}\n"
         + f"/* number of second-order sections of {'H_a' if free else 'H'}(z) */\n#define {P}_SECTIONS {n}\n"
         + f"/* sample time [s] */\n#define {P}_SAMPLE_TIME {c_double(ctrl.sample_time)}\n"
         + f"/* computation delay the design assumes [samples] */\n#define {P}_DELAY_SAMPLES {int(ctrl.delay_samples)}\n"
         + limits
         + _mass_defines(ctrl, P)
         + "/* fault bits: an input was NaN or infinite; a state or the command would not be finite */\n"
-          f"#define {P}_FAULT_INPUT 1\n"
-          f"#define {P}_FAULT_NUMERIC 2\n"
+        f"#define {P}_FAULT_INPUT 1\n"
+        f"#define {P}_FAULT_NUMERIC 2\n"
         + "/* limited bits: the last command was cut to the output limit; to the rate limit */\n"
-          f"#define {P}_LIMITED_OUTPUT 1\n"
-          f"#define {P}_LIMITED_RATE 2\n"
-          "\n"
-        + "#ifdef __cplusplus\nextern \"C\" {\n#endif\n\n"
+        f"#define {P}_LIMITED_OUTPUT 1\n"
+        f"#define {P}_LIMITED_RATE 2\n"
+        "\n"
+        + '#ifdef __cplusplus\nextern "C" {\n#endif\n\n'
         + "typedef struct {\n"
         + f"    double sos[{P}_SECTIONS][6];   /* {'H_a' if free else 'H'}(z) sections: b0 b1 b2 a0 a1 a2 */\n"
-        + ("    double kp;                       /* kp_a [N/m per kg] */\n" if free else "    double kp;                       /* [N/m] */\n")
-        + ("    double kd;                       /* kd_a [N s/m per kg] */\n" if free else "    double kd;                       /* [N s/m] */\n")
+        + (
+            "    double kp;                       /* kp_a [N/m per kg] */\n"
+            if free
+            else "    double kp;                       /* [N/m] */\n"
+        )
+        + (
+            "    double kd;                       /* kd_a [N s/m per kg] */\n"
+            if free
+            else "    double kd;                       /* [N s/m] */\n"
+        )
         + f"    double state[{P}_SECTIONS][2];  /* direct form II transposed states */\n"
         + "    double filtered_force;           /* force filter state f[k-1] [N] */\n"
         + "    double last_output;              /* last good command [N] */\n"
         + "    int fault;                       /* 0, or fault bits: the command is held until reset */\n"
         + "    int limited;                     /* limited bits of the last command */\n"
-        + ("    double mass;                     /* the mass in use [kg]: the last good one */\n"
-           "    int mass_flag;                   /* 0, or mass bits of the masses refused since reset */\n" if free else "")
+        + (
+            "    double mass;                     /* the mass in use [kg]: the last good one */\n"
+            "    int mass_flag;                   /* 0, or mass bits of the masses refused since reset */\n"
+            if free
+            else ""
+        )
         + f"}} {p};\n\n"
         + f"/* Load the coefficients and zero the state. */\nvoid {p}_init({p} *c);\n"
         + "/* Zero the state and the force filter, clear the fault"
-        + ("; the mass back to NOMINAL_MASS" if free else "") + "; keep the coefficients and\n"
+        + ("; the mass back to NOMINAL_MASS" if free else "")
+        + "; keep the coefficients and\n"
         + "   the last command sent, from which the rate limit runs on. */\n"
         + f"void {p}_reset({p} *c);\n"
         + "/* One sample: returns the force command F[k] [N] (the last good one while c->fault is set)"
         + ("; m [kg] is the arm's mass along the contact normal at the current pose. */\n" if free else ". */\n")
         + f"double {p}_step({p} *c, double f_e, double x_rel, double "
-          f"v_rel, double x_set{', double m' if free else ''});\n"
-          "\n"
-        + "#ifdef __cplusplus\n}\n#endif\n\n"
-        + f"#endif /* {P}_H */\n"
+        f"v_rel, double x_set{', double m' if free else ''});\n"
+        "\n" + "#ifdef __cplusplus\n}\n#endif\n\n" + f"#endif /* {P}_H */\n"
     )
 
 
 def _limit_code(ctrl, P: str) -> str:
     out = "    c->limited = 0;\n"
     if ctrl.output_limit is not None:
-        out += (f"    if (u > {P}_OUTPUT_LIMIT) {{\n"
-                f"        u = {P}_OUTPUT_LIMIT;\n"
-                f"        c->limited |= {P}_LIMITED_OUTPUT;\n"
-                f"    }} else if (u < -{P}_OUTPUT_LIMIT) {{\n"
-                f"        u = -{P}_OUTPUT_LIMIT;\n"
-                f"        c->limited |= {P}_LIMITED_OUTPUT;\n"
-                "    }\n")
+        out += (
+            f"    if (u > {P}_OUTPUT_LIMIT) {{\n"
+            f"        u = {P}_OUTPUT_LIMIT;\n"
+            f"        c->limited |= {P}_LIMITED_OUTPUT;\n"
+            f"    }} else if (u < -{P}_OUTPUT_LIMIT) {{\n"
+            f"        u = -{P}_OUTPUT_LIMIT;\n"
+            f"        c->limited |= {P}_LIMITED_OUTPUT;\n"
+            "    }\n"
+        )
     if ctrl.rate_limit is not None:
-        out += (f"    hi = c->last_output + {P}_RATE_STEP;\n    lo = c->last_output - {P}_RATE_STEP;\n"
-                f"    if (u > hi) {{\n        u = hi;\n        c->limited |= {P}_LIMITED_RATE;\n"
-                f"    }} else if (u < lo) {{\n        u = lo;\n        c->limited |= {P}_LIMITED_RATE;\n    }}\n")
+        out += (
+            f"    hi = c->last_output + {P}_RATE_STEP;\n    lo = c->last_output - {P}_RATE_STEP;\n"
+            f"    if (u > hi) {{\n        u = hi;\n        c->limited |= {P}_LIMITED_RATE;\n"
+            f"    }} else if (u < lo) {{\n        u = lo;\n        c->limited |= {P}_LIMITED_RATE;\n    }}\n"
+        )
     return out
 
 
@@ -270,7 +325,11 @@ def _mass_code(P: str) -> str:
 def _step_code(ctrl, p: str, P: str) -> str:
     filt = "f_e" if ctrl.force_filter is None else f"c->filtered_force + {P}_FORCE_FILTER * (f_e - c->filtered_force)"
     free = ctrl.mass_range is not None
-    law = "    u = m * (x + c->kp * (x_set - x_rel) - c->kd * v_rel) - filtered;\n" if free else "    u = x + c->kp * (x_set - x_rel) - c->kd * v_rel;\n"
+    law = (
+        "    u = m * (x + c->kp * (x_set - x_rel) - c->kd * v_rel) - filtered;\n"
+        if free
+        else "    u = x + c->kp * (x_set - x_rel) - c->kd * v_rel;\n"
+    )
     return (
         f"double {p}_step({p} *c, double f_e, double x_rel, double "
         f"v_rel, double x_set{', double m' if free else ''})\n"
@@ -305,7 +364,9 @@ def _step_code(ctrl, p: str, P: str) -> str:
     )
 
 
-def c_sources(ctrl, *, problem_name: str, status: str = "", settings: str = "", reason: str = "") -> tuple[str, str, str]:
+def c_sources(
+    ctrl, *, problem_name: str, status: str = "", settings: str = "", reason: str = ""
+) -> tuple[str, str, str]:
     """The header and source text of ``ctrl``.
 
     Parameters
@@ -362,7 +423,9 @@ def c_sources(ctrl, *, problem_name: str, status: str = "", settings: str = "", 
     return ident, header, source
 
 
-def write_c(ctrl, out_dir: str | Path, *, problem_name: str, status: str = "", settings: str = "", reason: str = "") -> tuple[Path, Path]:
+def write_c(
+    ctrl, out_dir: str | Path, *, problem_name: str, status: str = "", settings: str = "", reason: str = ""
+) -> tuple[Path, Path]:
     """Write ``<ident>_controller.h`` and ``.c`` into ``out_dir`` atomically; returns both paths."""
     ident, header, source = c_sources(ctrl, problem_name=problem_name, status=status, settings=settings, reason=reason)
     out = Path(out_dir)

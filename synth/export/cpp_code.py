@@ -35,13 +35,21 @@ def cpp_class_name(problem_name: str) -> str:
 
 
 def _about(problem_name: str, status: str, reason: str, p: str) -> str:
-    lines = ["C++17 class around the sampled impedance controller exported by "
-             f"synth for problem: {comment_text(problem_name)}"]
+    lines = [
+        "C++17 class around the sampled impedance controller exported by "
+        f"synth for problem: {comment_text(problem_name)}"
+    ]
     if status:
-        lines.append(f"Certificate status: {comment_text(status)}" if status == "verified" else "Certificate status: NOT VERIFIED")
+        lines.append(
+            f"Certificate status: {comment_text(status)}"
+            if status == "verified"
+            else "Certificate status: NOT VERIFIED"
+        )
     if status and status != "verified":
         why = comment_text(not_verified_text(reason), max_length=2000)
-        lines += textwrap.wrap(why, 88) + [f"Building it needs -D{ctrl_macro(problem_name)}_ALLOW_UNVERIFIED (see {p}.h)."]
+        lines += textwrap.wrap(why, 88) + [
+            f"Building it needs -D{ctrl_macro(problem_name)}_ALLOW_UNVERIFIED (see {p}.h)."
+        ]
     lines += [
         f"The law, its units, the sign of f_e, the limits and the fail-safe are described in {p}.h;",
         "every command is computed by the C code there, unchanged.",
@@ -74,8 +82,14 @@ def _mass_members(P: str) -> tuple[str, str, str]:
 
 def _header(cls: str, p: str, P: str, about: str, mass_input: bool = False) -> str:
     constants, arg, accessors = _mass_members(P) if mass_input else ("", "", "")
-    mass_doc = "\n       m [kg]: the arm's mass along the contact normal at the current pose (see the C header);" if mass_input else ""
-    return about + f"""#ifndef {P}_HPP
+    mass_doc = (
+        "\n       m [kg]: the arm's mass along the contact normal at the current pose (see the C header);"
+        if mass_input
+        else ""
+    )
+    return (
+        about
+        + f"""#ifndef {P}_HPP
 #define {P}_HPP
 
 #include "{p}.h"
@@ -117,6 +131,7 @@ private:
 
 #endif /* {P}_HPP */
 """
+    )
 
 
 def _mass_source(cls: str) -> str:
@@ -135,7 +150,9 @@ int {cls}::mass_flag() const noexcept
 
 def _source(cls: str, p: str, about: str, mass_input: bool = False) -> str:
     arg, call = (", double m", ", m") if mass_input else ("", "")
-    return about + f"""#include "{p}.hpp"
+    return (
+        about
+        + f"""#include "{p}.hpp"
 
 namespace synth {{
 
@@ -171,9 +188,12 @@ double {cls}::last_command() const noexcept
 {_mass_source(cls) if mass_input else ""}
 }}  // namespace synth
 """
+    )
 
 
-def cpp_sources(*, problem_name: str, status: str = "", reason: str = "", mass_input: bool = False) -> tuple[str, str, str]:
+def cpp_sources(
+    *, problem_name: str, status: str = "", reason: str = "", mass_input: bool = False
+) -> tuple[str, str, str]:
     """The C++ header and source around the C controller of ``problem_name``.
 
     Parameters
@@ -199,8 +219,12 @@ def cpp_sources(*, problem_name: str, status: str = "", reason: str = "", mass_i
     return ident, _header(cls, p, ctrl_macro(problem_name), about, mass_input), _source(cls, p, about, mass_input)
 
 
-def write_cpp(out_dir: str | Path, *, problem_name: str, status: str = "", reason: str = "", mass_input: bool = False) -> tuple[Path, Path]:
+def write_cpp(
+    out_dir: str | Path, *, problem_name: str, status: str = "", reason: str = "", mass_input: bool = False
+) -> tuple[Path, Path]:
     """Write ``<ident>_controller.hpp`` and ``.cpp`` into ``out_dir`` atomically; returns both paths."""
     ident, header, source = cpp_sources(problem_name=problem_name, status=status, reason=reason, mass_input=mass_input)
     out = Path(out_dir)
-    return write_text_atomic(out / f"{ident}_controller.hpp", header), write_text_atomic(out / f"{ident}_controller.cpp", source)
+    return write_text_atomic(out / f"{ident}_controller.hpp", header), write_text_atomic(
+        out / f"{ident}_controller.cpp", source
+    )

@@ -55,8 +55,15 @@ from synth.model.discretise import discretise_design
 from synth.model.law import mass_free_law
 
 __all__ = [
-    "Controller", "FAULT_INPUT", "FAULT_NUMERIC", "LIMITED_OUTPUT", "LIMITED_RATE", "MASS_INVALID", "MASS_OUT_OF_RANGE",
-    "limit_command", "usable_mass",
+    "Controller",
+    "FAULT_INPUT",
+    "FAULT_NUMERIC",
+    "LIMITED_OUTPUT",
+    "LIMITED_RATE",
+    "MASS_INVALID",
+    "MASS_OUT_OF_RANGE",
+    "limit_command",
+    "usable_mass",
 ]
 
 #: :attr:`Controller.fault` bit: an input was NaN or infinite.
@@ -113,11 +120,15 @@ def _mass_settings(nominal_mass, mass_range) -> tuple[float | None, tuple[float,
     try:
         m0, lo, hi = float(nominal_mass), float(mass_range[0]), float(mass_range[1])  # type: ignore[arg-type,index]
     except (TypeError, ValueError, IndexError):
-        raise DesignError(f"nominal_mass = {nominal_mass!r}, mass_range = {mass_range!r}: give both, a "
-                          "mass [kg] and (min, max) [kg]; export the controller again") from None
+        raise DesignError(
+            f"nominal_mass = {nominal_mass!r}, mass_range = {mass_range!r}: give both, a "
+            "mass [kg] and (min, max) [kg]; export the controller again"
+        ) from None
     if not (all(math.isfinite(v) for v in (m0, lo, hi)) and 0.0 < lo <= m0 <= hi):
-        raise DesignError(f"nominal_mass = {m0!r} kg is not a positive finite mass inside "
-                          f"mass_range [{lo!r}, {hi!r}] kg; export the controller again")
+        raise DesignError(
+            f"nominal_mass = {m0!r} kg is not a positive finite mass inside "
+            f"mass_range [{lo!r}, {hi!r}] kg; export the controller again"
+        )
     return m0, (lo, hi)
 
 
@@ -215,7 +226,9 @@ class Controller:
             if len(vals) != 6:
                 raise DesignError(f"section {i} of H(z) has {len(vals)} coefficients; give [b0, b1, b2, a0, a1, a2]")
             if not all(math.isfinite(v) for v in vals) or vals[3] == 0.0:
-                raise DesignError(f"section {i} of H(z) has a non-finite coefficient or a0 = 0; export the controller again")
+                raise DesignError(
+                    f"section {i} of H(z) has a non-finite coefficient or a0 = 0; export the controller again"
+                )
             a0 = vals[3]
             rows.append(tuple(v / a0 for v in vals) if a0 != 1.0 else tuple(vals))
         if not rows:
@@ -231,9 +244,17 @@ class Controller:
         self.sample_time = float(sample_time)
         self.delay_samples = int(delay_samples)
         self.name = str(name)
-        for label, v, top in (("force_filter", force_filter, 1.0), ("output_limit", output_limit, math.inf), ("rate_limit", rate_limit, math.inf)):
+        for label, v, top in (
+            ("force_filter", force_filter, 1.0),
+            ("output_limit", output_limit, math.inf),
+            ("rate_limit", rate_limit, math.inf),
+        ):
             if v is not None and not (0.0 < float(v) <= top and math.isfinite(float(v))):
-                raise DesignError(f"{label} = {v!r} is not a positive finite number" + (" at most 1" if top == 1.0 else "") + "; export the controller again")
+                raise DesignError(
+                    f"{label} = {v!r} is not a positive finite number"
+                    + (" at most 1" if top == 1.0 else "")
+                    + "; export the controller again"
+                )
         self.force_filter = None if force_filter is None else float(force_filter)
         self.output_limit = None if output_limit is None else float(output_limit)
         self.rate_limit = None if rate_limit is None else float(rate_limit)
@@ -244,7 +265,9 @@ class Controller:
         self.fault = 0
         self.limited = 0
         # states per section: 2, 1 for a first-order section (w1 stays 0), 0 for a gain (both stay 0)
-        self._orders = tuple(2 if (r[2] != 0.0 or r[5] != 0.0) else (1 if (r[1] != 0.0 or r[4] != 0.0) else 0) for r in rows)
+        self._orders = tuple(
+            2 if (r[2] != 0.0 or r[5] != 0.0) else (1 if (r[1] != 0.0 or r[4] != 0.0) else 0) for r in rows
+        )
 
     @classmethod
     def from_dict(cls, data: dict) -> "Controller":
@@ -277,7 +300,9 @@ class Controller:
                 mass_range=None if free is None else free["mass_range"],
             )
         except (KeyError, TypeError, AttributeError) as exc:
-            raise DesignError(f"controller {name!r}: discrete section is malformed ({exc.__class__.__name__}: {exc}); export it again") from None
+            raise DesignError(
+                f"controller {name!r}: discrete section is malformed ({exc.__class__.__name__}: {exc}); export it again"
+            ) from None
 
     @classmethod
     def from_json(cls, path: str | Path) -> "Controller":
@@ -286,8 +311,17 @@ class Controller:
 
     @classmethod
     def from_design(
-        cls, plant, design, *, sample_time: float, method: str = "tustin", prewarp: float | None = None, delay_samples: int = 1,
-        force_filter: float | None = None, output_limit: float | None = None, rate_limit: float | None = None,
+        cls,
+        plant,
+        design,
+        *,
+        sample_time: float,
+        method: str = "tustin",
+        prewarp: float | None = None,
+        delay_samples: int = 1,
+        force_filter: float | None = None,
+        output_limit: float | None = None,
+        rate_limit: float | None = None,
         mass_range: tuple[float, float] | None = None,
     ) -> "Controller":
         """Discretise ``design`` (see :func:`synth.model.discretise.discretise_design`) and build its runtime.
@@ -295,13 +329,23 @@ class Controller:
         With ``mass_range`` ``(min, max)`` [kg] the runtime takes the law's mass as an
         input (:func:`synth.model.law.mass_free_law`), ``plant.m`` its nominal mass.
         """
-        d = discretise_design(plant, design, sample_time=sample_time, method=method, prewarp=prewarp, delay_samples=delay_samples)
+        d = discretise_design(
+            plant, design, sample_time=sample_time, method=method, prewarp=prewarp, delay_samples=delay_samples
+        )
         limits = {"force_filter": force_filter, "output_limit": output_limit, "rate_limit": rate_limit}
         if mass_range is None:
             return cls(d.force_path.sos, d.kp, d.kd, sample_time=d.sample_time, delay_samples=d.delay_samples, **limits)
         free = mass_free_law(plant, design, d.law, mass_range)
-        return cls(free.sos, free.kp, free.kd, sample_time=d.sample_time, delay_samples=d.delay_samples, **limits,
-                   nominal_mass=free.nominal_mass, mass_range=free.mass_range)
+        return cls(
+            free.sos,
+            free.kp,
+            free.kd,
+            sample_time=d.sample_time,
+            delay_samples=d.delay_samples,
+            **limits,
+            nominal_mass=free.nominal_mass,
+            mass_range=free.mass_range,
+        )
 
     @property
     def sos(self) -> tuple[tuple[float, ...], ...]:
@@ -333,7 +377,9 @@ class Controller:
         vals = [float(v) for v in values]
         extra = [float(v) for v in (output, filtered_force) if v is not None]
         if len(vals) != sum(self._orders) or not all(math.isfinite(v) for v in vals + extra):
-            raise DesignError(f"give {sum(self._orders)} finite state values (got {len(vals)}); see Controller.state for their order")
+            raise DesignError(
+                f"give {sum(self._orders)} finite state values (got {len(vals)}); see Controller.state for their order"
+            )
         i = 0
         for order, w in zip(self._orders, self._w):
             w[0] = vals[i] if order >= 1 else 0.0
@@ -370,11 +416,15 @@ class Controller:
 
     def _check_mass_argument(self, mass) -> None:
         if self.mass_range is not None and mass is None:
-            raise DesignError(f"controller {self.name!r} takes the law's mass as an input: give step(..., "
-                              "mass=m) [kg], the mass along the contact normal at the current pose")
+            raise DesignError(
+                f"controller {self.name!r} takes the law's mass as an input: give step(..., "
+                "mass=m) [kg], the mass along the contact normal at the current pose"
+            )
         if self.mass_range is None and mass is not None:
-            raise DesignError(f"controller {self.name!r} is built for a fixed mass; it takes no mass "
-                              "(export it with the law's mass as a runtime input, or drop mass=)")
+            raise DesignError(
+                f"controller {self.name!r} is built for a fixed mass; it takes no mass "
+                "(export it with the law's mass as a runtime input, or drop mass=)"
+            )
 
     def step(self, f_e: float, x_rel: float, v_rel: float, x_set: float = 0.0, mass: float | None = None) -> float:
         """One sample: the force command ``F[k]`` [N] (the last good one while :attr:`fault` is set).
@@ -416,8 +466,14 @@ class Controller:
             y = b0 * x + w[0]
             new.append((b1 * x - a1 * y + w[1], b2 * x - a2 * y))
             x = y
-        u = x + self.kp * (x_set - x_rel) - self.kd * v_rel if m is None else m * (x + self.kp * (x_set - x_rel) - self.kd * v_rel) - filtered
-        if not (math.isfinite(u) and math.isfinite(filtered) and all(math.isfinite(a) and math.isfinite(b) for a, b in new)):
+        u = (
+            x + self.kp * (x_set - x_rel) - self.kd * v_rel
+            if m is None
+            else m * (x + self.kp * (x_set - x_rel) - self.kd * v_rel) - filtered
+        )
+        if not (
+            math.isfinite(u) and math.isfinite(filtered) and all(math.isfinite(a) and math.isfinite(b) for a, b in new)
+        ):
             self.fault |= FAULT_NUMERIC
             return self._last
         for w, (w0, w1) in zip(self._w, new):
@@ -438,5 +494,7 @@ class Controller:
         ms = [None] * n if mass is None else mass
         lengths = [n, len(x_rel), len(v_rel), len(xs)] + ([] if mass is None else [len(ms)])
         if len(set(lengths)) > 1:
-            raise DesignError(f"input sequences differ in length ({', '.join(map(str, lengths))}); give one value per sample in each")
+            raise DesignError(
+                f"input sequences differ in length ({', '.join(map(str, lengths))}); give one value per sample in each"
+            )
         return [self.step(f_e[k], x_rel[k], v_rel[k], xs[k], ms[k]) for k in range(n)]

@@ -31,9 +31,13 @@ def stock_c_sources(ctrl, *, problem_name: str, status: str) -> tuple[str, str, 
     """``(file stem, header text, source text)`` of the :class:`synth.export.stock_runtime.StockController` ``ctrl``."""
     p = c_identifier(problem_name) + "_stock"
     P = p.upper()
-    guard = "" if status == "verified" else (
-        f"#ifndef {P}_ALLOW_UNVERIFIED\n#error \"{comment_text(problem_name)}: this stock design is NOT VERIFIED "
-        f"(status {comment_text(status)}); define {P}_ALLOW_UNVERIFIED to build it anyway\"\n#endif\n"
+    guard = (
+        ""
+        if status == "verified"
+        else (
+            f'#ifndef {P}_ALLOW_UNVERIFIED\n#error "{comment_text(problem_name)}: this stock design is NOT VERIFIED '
+            f'(status {comment_text(status)}); define {P}_ALLOW_UNVERIFIED to build it anyway"\n#endif\n'
+        )
     )
     header = (
         f"/* {comment_text(problem_name)}: the stock ros2_control admittance_controller update along the "

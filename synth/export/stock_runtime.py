@@ -56,8 +56,12 @@ class StockController:
         Ts [s].
     """
 
-    def __init__(self, mass: float, damping_ratio: float, stiffness: float, filter_coefficient: float, sample_time: float):
-        design = StockDesign(mass, damping_ratio, stiffness, filter_coefficient, sample_time=sample_time, kp=0.0, kd=0.0)
+    def __init__(
+        self, mass: float, damping_ratio: float, stiffness: float, filter_coefficient: float, sample_time: float
+    ):
+        design = StockDesign(
+            mass, damping_ratio, stiffness, filter_coefficient, sample_time=sample_time, kp=0.0, kd=0.0
+        )
         self.mass, self.damping_ratio, self.stiffness = design.mass, design.damping_ratio, design.stiffness
         self.coefficient, self.sample_time = design.filter_coefficient, design.sample_time
         self.damping = design.damping
@@ -74,8 +78,10 @@ class StockController:
             When the file is of another law.
         """
         if data.get("law") != LAW:
-            raise DesignError(f"controller: law is {data.get('law', 'seed')!r}, not {LAW}; use "
-                              "synth.export.runtime.Controller for the seed's law")
+            raise DesignError(
+                f"controller: law is {data.get('law', 'seed')!r}, not {LAW}; use "
+                "synth.export.runtime.Controller for the seed's law"
+            )
         cf = load_controller(data)
         d = cf.design
         return cls(d.mass, d.damping_ratio, d.stiffness, d.filter_coefficient, d.sample_time)
@@ -124,7 +130,9 @@ class StockServo:
     mass_range = None
 
     def __init__(self, design: StockDesign, *, output_limit: float | None = None, rate_limit: float | None = None):
-        self.update = StockController(design.mass, design.damping_ratio, design.stiffness, design.filter_coefficient, design.sample_time)
+        self.update = StockController(
+            design.mass, design.damping_ratio, design.stiffness, design.filter_coefficient, design.sample_time
+        )
         self.kp, self.kd = design.kp, design.kd
         self.output_limit = output_limit
         self.rate_step = None if rate_limit is None else rate_limit * design.sample_time
@@ -142,6 +150,8 @@ class StockServo:
         """One sample: the measured force [N], relative position [m] and velocity [m/s], the set-point [m]; returns F
         [N]."""
         p, v = self.update.step(f_e, x_rel - x_set)
-        force, _ = limit_command(self.kp * (x_set + p - x_rel) + self.kd * (v - v_rel), self.last, self.output_limit, self.rate_step)
+        force, _ = limit_command(
+            self.kp * (x_set + p - x_rel) + self.kd * (v - v_rel), self.last, self.output_limit, self.rate_step
+        )
         self.last = force
         return force

@@ -148,7 +148,9 @@ class CTarget(Target):
             from synth.export.stock_c import stock_c_sources
             from synth.export.stock_runtime import StockController
 
-            _, header, code = stock_c_sources(StockController.from_dict(data), problem_name=name, status=str(data.get("status", "")))
+            _, header, code = stock_c_sources(
+                StockController.from_dict(data), problem_name=name, status=str(data.get("status", ""))
+            )
             return {h: header.encode("utf-8"), c: code.encode("utf-8")}
         disc = _discrete(data)
         _, header, code = c_sources(
@@ -172,8 +174,10 @@ class CppTarget(Target):
         self.check_options(options)
         data = content_of(source)
         if is_stock(data):
-            raise DesignError("the C++ class wraps the seed law's C controller; a law: admittance_controller design "
-                              "exports as C (--format c) and ROS 2 (--format ros2)")
+            raise DesignError(
+                "the C++ class wraps the seed law's C controller; a law: admittance_controller design "
+                "exports as C (--format c) and ROS 2 (--format ros2)"
+            )
         disc = _discrete(data)
         name = str(data["problem"]["name"])
         _, header, code = cpp_sources(

@@ -108,7 +108,9 @@ class Link:
             if not (np.isfinite(value) and ok):
                 raise ProblemError(f"link.{name}", f"is {value!r}", f"give a finite number {need}")
         if not np.isfinite(self.com):
-            raise ProblemError("link.com", f"is {self.com!r}", "give the distance [m] from the joint to the centre of mass")
+            raise ProblemError(
+                "link.com", f"is {self.com!r}", "give the distance [m] from the joint to the centre of mass"
+            )
 
 
 @dataclass(frozen=True)
@@ -206,18 +208,25 @@ class UrdfArm:
 
         object.__setattr__(self, "urdf", Path(self.urdf))
         if (kind := not_regular(self.urdf)) is not None:
-            raise ProblemError("arm.urdf", f"{str(self.urdf)!r} is {kind}, not a regular file",
-                               "give the path of the robot's URDF")
+            raise ProblemError(
+                "arm.urdf", f"{str(self.urdf)!r} is {kind}, not a regular file", "give the path of the robot's URDF"
+            )
         if not self.urdf.is_file():
             raise ProblemError("arm.urdf", f"file {str(self.urdf)!r} not found", "give the path of the robot's URDF")
         listed = check_urdf_numbers(self.urdf)
         try:
             model = pin.buildModelFromUrdf(str(self.urdf))
         except (RuntimeError, ValueError) as exc:
-            raise ProblemError("arm.urdf", f"{str(self.urdf)!r} cannot be read ({str(exc).splitlines()[0]})", "fix the URDF") from None
+            raise ProblemError(
+                "arm.urdf", f"{str(self.urdf)!r} cannot be read ({str(exc).splitlines()[0]})", "fix the URDF"
+            ) from None
         check_masses_kept(model, listed, self.urdf)
         if model.nq != model.nv or model.nv == 0:
-            raise ProblemError("arm.urdf", f"has {model.nq} coordinates for {model.nv} joint velocities", "use revolute or prismatic joints (a continuous joint with limits becomes revolute)")
+            raise ProblemError(
+                "arm.urdf",
+                f"has {model.nq} coordinates for {model.nv} joint velocities",
+                "use revolute or prismatic joints (a continuous joint with limits becomes revolute)",
+            )
         if not model.existFrame(self.tip):
             names = ", ".join(frame.name for frame in model.frames[1:])
             raise ProblemError("arm.tip", f"{self.tip!r} is not a frame of {self.urdf.name}", f"use one of: {names}")
@@ -274,7 +283,9 @@ class UrdfArm:
         pin = require("pinocchio")  # heavy optional library
 
         data = self._model.createData()
-        full = pin.computeFrameJacobian(self._model, data, _pose(self, q), self._frame, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+        full = pin.computeFrameJacobian(
+            self._model, data, _pose(self, q), self._frame, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        )
         return np.array(full[:3])
 
 
@@ -300,16 +311,27 @@ class PoseBox:
         points = self.points
         points = (int(points),) * len(lo) if np.ndim(points) == 0 else tuple(int(p) for p in points)
         if not (len(lo) == len(hi) == len(points)) or not lo:
-            raise ProblemError("joints", f"min, max and points have {len(lo)}, {len(hi)} and {len(points)} entries", "give one entry per joint in each")
+            raise ProblemError(
+                "joints",
+                f"min, max and points have {len(lo)}, {len(hi)} and {len(points)} entries",
+                "give one entry per joint in each",
+            )
         if any(a > b for a, b in zip(lo, hi)) or any(p < 1 for p in points):
-            raise ProblemError("joints", f"box min {list(lo)}, max {list(hi)}, points {list(points)}", "need min <= max and points >= 1 for every joint")
+            raise ProblemError(
+                "joints",
+                f"box min {list(lo)}, max {list(hi)}, points {list(points)}",
+                "need min <= max and points >= 1 for every joint",
+            )
         object.__setattr__(self, "min", lo)
         object.__setattr__(self, "max", hi)
         object.__setattr__(self, "points", points)
 
     def poses(self) -> np.ndarray:
         """The grid's poses [rad], shape (prod(points), joints), the last joint varying fastest."""
-        axes = [np.linspace(a, b, p) if p > 1 else np.array([(a + b) / 2]) for a, b, p in zip(self.min, self.max, self.points)]
+        axes = [
+            np.linspace(a, b, p) if p > 1 else np.array([(a + b) / 2])
+            for a, b, p in zip(self.min, self.max, self.points)
+        ]
         return np.array(list(itertools.product(*axes)), dtype=float)
 
 
@@ -332,18 +354,28 @@ def pose_array(joints) -> np.ndarray:
     try:
         poses = np.array(joints, dtype=float)
     except (TypeError, ValueError):
-        raise ProblemError("joints", f"{joints!r} is not a pose, a list of poses or a box", "give [q1, q2, ...] [rad], a list of them, or {min, max, points}") from None
+        raise ProblemError(
+            "joints",
+            f"{joints!r} is not a pose, a list of poses or a box",
+            "give [q1, q2, ...] [rad], a list of them, or {min, max, points}",
+        ) from None
     if poses.ndim == 1:
         poses = poses[None, :]
     if poses.ndim != 2 or poses.shape[1] == 0 or not np.all(np.isfinite(poses)):
-        raise ProblemError("joints", f"{joints!r} is not a pose, a list of poses or a box", "give [q1, q2, ...] [rad], a list of them, or {min, max, points}")
+        raise ProblemError(
+            "joints",
+            f"{joints!r} is not a pose, a list of poses or a box",
+            "give [q1, q2, ...] [rad], a list of them, or {min, max, points}",
+        )
     return poses
 
 
 def _pose(arm, q) -> np.ndarray:
     q = np.asarray(q, dtype=float)
     if q.shape != (arm.dof,) or not np.all(np.isfinite(q)):
-        raise ProblemError("joints", f"pose {q.tolist()} has shape {q.shape}", f"give {arm.dof} finite joint angles [rad]")
+        raise ProblemError(
+            "joints", f"pose {q.tolist()} has shape {q.shape}", f"give {arm.dof} finite joint angles [rad]"
+        )
     return q
 
 
@@ -352,11 +384,19 @@ def _unit_normal(arm, normal) -> np.ndarray:
     n = np.asarray(normal, dtype=float)
     size = float(np.linalg.norm(n)) if n.shape == (arm.task_dim,) else 0.0
     if not np.isfinite(size) or size == 0.0:
-        raise ProblemError("normal", f"{np.asarray(normal).tolist()} is not a direction in the base frame", f"give {arm.task_dim} numbers, not all zero")
+        raise ProblemError(
+            "normal",
+            f"{np.asarray(normal).tolist()} is not a direction in the base frame",
+            f"give {arm.task_dim} numbers, not all zero",
+        )
     n = n / size
     inside = arm.task_basis.T @ n
     if abs(float(inside @ inside) - 1.0) > 1e-9:
-        raise ProblemError("normal", f"{n.tolist()} points partly where the tip can never move", f"give a normal in the span of {arm.task_basis.T.round(6).tolist()}")
+        raise ProblemError(
+            "normal",
+            f"{n.tolist()} points partly where the tip can never move",
+            f"give a normal in the span of {arm.task_basis.T.round(6).tolist()}",
+        )
     return inside
 
 
@@ -367,14 +407,22 @@ def _mass_at(arm, q, n, tangential, rcond) -> float:
     pose = np.round(q, 6).tolist()
     fix = "move the pose away from the singularity (e.g. bend the elbow) or drop it from the poses"
     if sigma[-1] < rcond * sigma[0]:
-        raise SingularPoseError("joints", f"pose {pose} rad is singular or nearly so (tip Jacobian singular values {sigma.round(6).tolist()})", fix)
+        raise SingularPoseError(
+            "joints",
+            f"pose {pose} rad is singular or nearly so (tip Jacobian singular values {sigma.round(6).tolist()})",
+            fix,
+        )
     if tangential == "free":
         along = float(n @ mobility @ n)
         if along <= rcond**2 * float(np.linalg.norm(mobility, 2)):
             raise SingularPoseError("joints", f"pose {pose} rad cannot move its tip along the normal {n.tolist()}", fix)
         return 1.0 / along
     if np.linalg.cond(mobility) > 1.0 / rcond**2:
-        raise SingularPoseError("joints", f"pose {pose} rad cannot move its tip in every direction, so no tangential impedance can hold it", "use tangential='free', or give an arm with as many joints as task directions, " + fix)
+        raise SingularPoseError(
+            "joints",
+            f"pose {pose} rad cannot move its tip in every direction, so no tangential impedance can hold it",
+            "use tangential='free', or give an arm with as many joints as task directions, " + fix,
+        )
     return float(n @ np.linalg.solve(mobility, n))
 
 
@@ -420,12 +468,16 @@ def load_arm(spec: dict, *, base_dir: Path | None = None) -> PlanarArm | UrdfArm
         try:
             links = tuple(Link(**link) for link in spec["links"])
         except TypeError as exc:
-            raise ProblemError("arm.links", f"entry not understood ({exc})", "give each link as {mass, inertia, length, com}") from None
+            raise ProblemError(
+                "arm.links", f"entry not understood ({exc})", "give each link as {mass, inertia, length, com}"
+            ) from None
         return PlanarArm(links)
     if keys == {"urdf", "tip"}:
         path = Path(spec["urdf"])
         return UrdfArm(path if path.is_absolute() or base_dir is None else Path(base_dir) / path, str(spec["tip"]))
-    raise ProblemError("arm", f"has keys {sorted(spec)}", "give either links: [...] or urdf: PATH with tip: NAME (and joints)")
+    raise ProblemError(
+        "arm", f"has keys {sorted(spec)}", "give either links: [...] or urdf: PATH with tip: NAME (and joints)"
+    )
 
 
 @dataclass(frozen=True, eq=False)
@@ -472,7 +524,11 @@ def _in_problem(err: ProblemError) -> ProblemError:
 @functools.lru_cache(maxsize=8)
 def _arm_of(manipulator: Manipulator) -> PlanarArm | UrdfArm:
     if manipulator.arm is None:
-        raise ProblemError("manipulator.arm", "is not given (the problem gives a mass)", "give manipulator.arm, or use manipulator.mass_range")
+        raise ProblemError(
+            "manipulator.arm",
+            "is not given (the problem gives a mass)",
+            "give manipulator.arm, or use manipulator.mass_range",
+        )
     try:
         return load_arm(manipulator.arm.model_dump(exclude={"joints"}, exclude_none=True))
     except ProblemError as err:
@@ -496,7 +552,14 @@ def pose_masses(manipulator: Manipulator, poses) -> np.ndarray:
     """
     arm = _arm_of(manipulator)
     try:
-        return np.atleast_1d(effective_mass(arm, np.atleast_2d(np.asarray(poses, dtype=float)), manipulator.normal, tangential=manipulator.tangential or "free"))
+        return np.atleast_1d(
+            effective_mass(
+                arm,
+                np.atleast_2d(np.asarray(poses, dtype=float)),
+                manipulator.normal,
+                tangential=manipulator.tangential or "free",
+            )
+        )
     except ProblemError as err:
         raise _in_problem(err) from None
 
@@ -506,7 +569,13 @@ def _extreme(manipulator: Manipulator, box: JointBox, start: np.ndarray, sign: f
     from scipy.optimize import minimize
 
     bounds = list(zip(box.min, box.max))
-    found = minimize(lambda q: sign * float(pose_masses(manipulator, q)[0]), start, method="L-BFGS-B", bounds=bounds, options={"ftol": 1e-15, "gtol": 1e-12})
+    found = minimize(
+        lambda q: sign * float(pose_masses(manipulator, q)[0]),
+        start,
+        method="L-BFGS-B",
+        bounds=bounds,
+        options={"ftol": 1e-15, "gtol": 1e-12},
+    )
     refined = np.clip(found.x, box.min, box.max)
     return refined if sign * pose_masses(manipulator, refined)[0] < sign * pose_masses(manipulator, start)[0] else start
 

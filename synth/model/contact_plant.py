@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from synth.model.loop import Plant
+from synth.model.plant import Plant
 
 __all__ = ["mass_state_space", "mass_state_spaces", "measured", "plant_rates", "plant_state_space", "wall_push"]
 
@@ -50,13 +50,17 @@ def measured(y, n_modes: int):
     return y[0] - xb, y[1] - vb, xb
 
 
-def plant_state_space(plant: Plant, modes: np.ndarray, wall_stiffness: float, wall_damping: float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def plant_state_space(
+    plant: Plant, modes: np.ndarray, wall_stiffness: float, wall_damping: float = 0.0
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The plant of mass ``plant.mp`` [kg] in contact with a linear wall, ``x' = A x + B F``, ``y = C x``
     (:func:`mass_state_space`)."""
     return mass_state_space(plant.mp, modes, wall_stiffness, wall_damping)
 
 
-def mass_state_space(mass: float, modes: np.ndarray, wall_stiffness: float, wall_damping: float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def mass_state_space(
+    mass: float, modes: np.ndarray, wall_stiffness: float, wall_damping: float = 0.0
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The plant of mass ``mass`` [kg] on the base ``modes`` in contact with a linear wall, ``x' = A x + B F``, ``y = C
     x``.
 
@@ -69,7 +73,9 @@ def mass_state_space(mass: float, modes: np.ndarray, wall_stiffness: float, wall
     return a[0], b, c[0]
 
 
-def mass_state_spaces(mass: float, modes: np.ndarray, walls: np.ndarray, wall_damping: float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def mass_state_spaces(
+    mass: float, modes: np.ndarray, walls: np.ndarray, wall_damping: float = 0.0
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """:func:`mass_state_space` against each wall of ``walls`` [N/m] at once: ``A`` ``(k, n, n)``, ``B`` ``(n, 1)``,
     ``C`` ``(k, 3, n)``.
 

@@ -79,12 +79,29 @@ class Design:
     #: the sections' descriptions (read-only mappings), empty when none were given
     described: tuple = field(default=(), compare=False)
 
-    def __init__(self, scheme: str, kp: float = 0.0, kd: float = 0.0, sections=(), alpha: float | None = None,
-                 structure: str = "lag", params: Mapping | None = None, *, described=None):
+    def __init__(
+        self,
+        scheme: str,
+        kp: float = 0.0,
+        kd: float = 0.0,
+        sections=(),
+        alpha: float | None = None,
+        structure: str = "lag",
+        params: Mapping | None = None,
+        *,
+        described=None,
+    ):
         if described is None:
             described = (params or {}).get("sections") or ()
-        for name, value in (("scheme", scheme), ("kp", kp), ("kd", kd), ("sections", tuple(sections)), ("alpha", alpha),
-                            ("structure", structure), ("described", _frozen(tuple(described)))):
+        for name, value in (
+            ("scheme", scheme),
+            ("kp", kp),
+            ("kd", kd),
+            ("sections", tuple(sections)),
+            ("alpha", alpha),
+            ("structure", structure),
+            ("described", _frozen(tuple(described))),
+        ):
             object.__setattr__(self, name, value)
 
     def scaled_gains(self, factor: float) -> "Design":
@@ -92,7 +109,15 @@ class Design:
         mass)."""
         if factor == 1.0:
             return self
-        return Design(self.scheme, self.kp * factor, self.kd * factor, self.sections, self.alpha, self.structure, described=self.described)
+        return Design(
+            self.scheme,
+            self.kp * factor,
+            self.kd * factor,
+            self.sections,
+            self.alpha,
+            self.structure,
+            described=self.described,
+        )
 
     @property
     def params(self) -> dict:
@@ -106,7 +131,9 @@ class Design:
         return Design(scheme, float(kp), float(kd), secs, alpha, "lag")
 
     @staticmethod
-    def of_structure(scheme: str, structure: str, values=(), *, kp: float = 0.0, kd: float = 0.0, alpha: float | None = None) -> "Design":
+    def of_structure(
+        scheme: str, structure: str, values=(), *, kp: float = 0.0, kd: float = 0.0, alpha: float | None = None
+    ) -> "Design":
         """Design with Q of ``structure`` from each section's natural ``values`` (one tuple per section).
 
         ``lag``/``lead_lag`` take ``(tau1, tau2)`` [s] per section (as :meth:`lag`);
@@ -116,8 +143,10 @@ class Design:
         """
         kinds = kinds_of_values(structure, tuple(tuple(v) for v in values))
         secs = tuple(k.natural(v) for k, v in zip(kinds, values))
-        described = () if all(k is FirstOrder for k in kinds) else tuple(
-            {"type": k.name, **{key: float(x) for key, x in zip(k.keys, v)}} for k, v in zip(kinds, values)
+        described = (
+            ()
+            if all(k is FirstOrder for k in kinds)
+            else tuple({"type": k.name, **{key: float(x) for key, x in zip(k.keys, v)}} for k, v in zip(kinds, values))
         )
         return Design(scheme, float(kp), float(kd), secs, alpha, structure_value(structure), described=described)
 

@@ -40,8 +40,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from synth.errors import DesignError
+from synth.model.design import Design
 from synth.model.law import DiscreteLaw, discrete_law, feedback_gains, force_path, prewarp_rule
-from synth.model.loop import Design, Plant, filter_polys, prefilter_polys
+from synth.model.loop import filter_polys, prefilter_polys
+from synth.model.plant import Plant
 from synth.model.sections import discretise, sos_response, sos_state_space, to_sos
 from synth.problem.kinds import Method
 
@@ -133,7 +135,9 @@ def check_settings(sample_time: float, method: str, prewarp: float | None) -> No
             )
 
 
-def discretise_block(num, den, sample_time: float, *, method: str = "tustin", prewarp: float | None = None, sos=None) -> DiscreteBlock:
+def discretise_block(
+    num, den, sample_time: float, *, method: str = "tustin", prewarp: float | None = None, sos=None
+) -> DiscreteBlock:
     """Discretise one continuous block ``num/den`` (descending powers of s).
 
     Parameters
@@ -196,16 +200,32 @@ def discretise_design(
     """
     check_settings(sample_time, method, prewarp if method == Method.TUSTIN else None)
     prewarp = prewarp_rule(plant, sample_time, method, prewarp)
-    law = discrete_law(plant, design, sample_time=sample_time, delay_samples=delay_samples, method=method, prewarp=prewarp)
+    law = discrete_law(
+        plant, design, sample_time=sample_time, delay_samples=delay_samples, method=method, prewarp=prewarp
+    )
     hn, hd = force_path(plant, design)
     h = discretise_block(hn, hd, sample_time, sos=law.sos, method=method, prewarp=prewarp)
     if not (np.array_equal(h.num, law.num) and np.array_equal(h.den, law.den)):  # same route, same numbers
-        raise DesignError("the discretised force path differs from synth.model.law.discrete_law; the two routes must agree")
+        raise DesignError(
+            "the discretised force path differs from synth.model.law.discrete_law; the two routes must agree"
+        )
     q = discretise_block(*filter_polys(design), sample_time, method=method, prewarp=prewarp)
     pf = discretise_block(*prefilter_polys(plant, design), sample_time, method=method, prewarp=prewarp)
     kp, kd = feedback_gains(plant, design)
     opt = lambda v: None if v is None else float(v)  # noqa: E731
     return DiscreteController(
-        float(sample_time), method, opt(prewarp), int(delay_samples), design.scheme, kp, kd, q, pf, h, law,
-        force_filter=opt(force_filter), output_limit=opt(output_limit), rate_limit=opt(rate_limit),
+        float(sample_time),
+        method,
+        opt(prewarp),
+        int(delay_samples),
+        design.scheme,
+        kp,
+        kd,
+        q,
+        pf,
+        h,
+        law,
+        force_filter=opt(force_filter),
+        output_limit=opt(output_limit),
+        rate_limit=opt(rate_limit),
     )

@@ -110,11 +110,15 @@ class FilterStructure:
         return np.array([p[0] for p in parts]), np.array([p[1] for p in parts])
 
     def _ordered(self, kind: type[SectionKind]) -> tuple[int, int] | None:
-        """The pair ``x[a] <= x[b]`` inside a section of ``kind`` where the structure keeps it (a lag's tau1 <= tau2)."""
+        """The pair ``x[a] <= x[b]`` inside a section of ``kind`` where the structure keeps it (a lag's
+        tau1 <= tau2).
+        """
         return kind.ordered if self.ordered else None
 
     def linear_constraints(self) -> np.ndarray:
-        """Rows ``a`` with ``a @ x <= 0``: the structure's order conditions and a symmetry-breaking order of sections."""
+        """Rows ``a`` with ``a @ x <= 0``: the structure's order conditions and a symmetry-breaking order
+        of sections.
+        """
         n = self.n_params
         rows = []
         prev = None
@@ -165,7 +169,10 @@ class FilterStructure:
 
     def numeric_sections(self, x) -> tuple:
         """Sections as tuples of floats."""
-        return tuple((tuple(float(v) for v in n), tuple(float(v) for v in d)) for n, d in self.sections(np.asarray(x, dtype=float)))
+        return tuple(
+            (tuple(float(v) for v in n), tuple(float(v) for v in d))
+            for n, d in self.sections(np.asarray(x, dtype=float))
+        )
 
 
 def structure_of(spec: FilterSpec) -> FilterStructure:

@@ -38,8 +38,9 @@ import numpy as np
 
 from synth.errors import DesignError, ProblemError
 from synth.model.cplx import Cplx
-from synth.model.loop import Design, Plant, force_path_polys, poly_eval
-from synth.model.plant import filter_time_constant
+from synth.model.design import Design
+from synth.model.loop import force_path_polys, poly_eval
+from synth.model.plant import Plant, filter_time_constant
 from synth.model.sections import discretise, to_sos, tustin_gain
 from synth.model.stock_law import StockDesign, StockLaw, stock_law
 from synth.problem.kinds import Method, Scheme
@@ -112,7 +113,9 @@ def prewarp_rule(plant: Plant, sample_time: float, method: str, prewarp: float |
         return float(plant.first_mode) if plant.first_mode < 0.5 * nyquist else None
     if prewarp >= nyquist:
         raise ProblemError(
-            "runtime.prewarp", f"{prewarp:g} rad/s is not below the Nyquist frequency pi/Ts = {nyquist:.6g} rad/s", "give a lower prewarp frequency or a shorter sample_time"
+            "runtime.prewarp",
+            f"{prewarp:g} rad/s is not below the Nyquist frequency pi/Ts = {nyquist:.6g} rad/s",
+            "give a lower prewarp frequency or a shorter sample_time",
         )
     return float(prewarp)
 
@@ -167,7 +170,14 @@ class DiscreteLaw:
 
 
 def discrete_law(
-    plant: Plant, design: Design, *, sample_time: float, delay_samples: int = 1, method: str = "tustin", prewarp: float | None = None, force_filter: float | None = None
+    plant: Plant,
+    design: Design,
+    *,
+    sample_time: float,
+    delay_samples: int = 1,
+    method: str = "tustin",
+    prewarp: float | None = None,
+    force_filter: float | None = None,
 ) -> DiscreteLaw:
     """Discretise the force path of ``design`` (Tustin prewarped at the first base mode by default).
 
@@ -194,7 +204,18 @@ def discrete_law(
     sos = to_sos(num, den, sample_time, method=method, prewarp=prewarp)
     kp, kd = feedback_gains(plant, design)
     ff = None if force_filter is None or force_filter >= 1.0 else float(force_filter)
-    return DiscreteLaw(float(sample_time), int(delay_samples), method, None if prewarp is None else float(prewarp), nz, dz, kp, kd, sos, ff)
+    return DiscreteLaw(
+        float(sample_time),
+        int(delay_samples),
+        method,
+        None if prewarp is None else float(prewarp),
+        nz,
+        dz,
+        kp,
+        kd,
+        sos,
+        ff,
+    )
 
 
 def runtime_law(plant: Plant, design: Design, runtime) -> DiscreteLaw | StockLaw:
@@ -253,7 +274,15 @@ def mass_free_parts(plant: Plant, design: Design) -> tuple[tuple[np.ndarray, np.
     ``H_a = (s^2 + G_s/m) G_d/Q`` (position), ``1/(m_d Q)`` (force).
     """
     unit = replace(plant, m=1.0, m_plant=None, mass_range=None)
-    per_kg = Design(design.scheme, design.kp / plant.m, design.kd / plant.m, design.sections, design.alpha, design.structure, described=design.described)
+    per_kg = Design(
+        design.scheme,
+        design.kp / plant.m,
+        design.kd / plant.m,
+        design.sections,
+        design.alpha,
+        design.structure,
+        described=design.described,
+    )
     num, den = force_path(unit, per_kg)
     return (np.polyadd(num, den), den), feedback_gains(unit, per_kg)
 

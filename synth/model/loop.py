@@ -115,7 +115,8 @@ class Terms:
     ms2: Cplx
     a: Cplx
     gb: Cplx
-    #: the general loop (:attr:`Plant.general`): the force filter's ``L(s)``, the plant's ``m_p s^2`` and ``m/m_d`` of the law; None in the nominal loop
+    #: the general loop (:attr:`Plant.general`): the force filter's ``L(s)``, the plant's ``m_p s^2`` and ``m/m_d`` of
+    #: the law; None in the nominal loop
     lag: Cplx | None = None
     ms2p: Cplx | None = None
     ratio: object = None
@@ -319,8 +320,8 @@ def admittance_from_blocks(plant: Plant, modes: np.ndarray, design: Design, w: n
     gb = base_response(modes, Cplx(0.0 * w, w)).to_complex()
     k = plant.bd * s + plant.kd
     gd = 1.0 / (plant.md * s**2 + k)
-    gm = 1.0 / (plant.m * s**2)       # what the law believes
-    gm_p = 1.0 / (plant.mp * s**2)    # the plant
+    gm = 1.0 / (plant.m * s**2)  # what the law believes
+    gm_p = 1.0 / (plant.mp * s**2)  # the plant
     lag = 1.0 / (plant.tau_f * s + 1.0)  # the force sensor's smoothing
     out = np.empty_like(s)
     for i in range(s.size):
@@ -328,11 +329,11 @@ def admittance_from_blocks(plant: Plant, modes: np.ndarray, design: Design, w: n
         if plant.scheme == Scheme.POSITION:
             gs = design.kd * s[i] + design.kp
             gf = (1 + gs * gm[i]) / (gs * gm[i]) * gd[i] / q[i] - 1 / gs
-            law = [gs, -gs, 1.0]          # F + G_s X - G_s X_b = G_s G_f L F_e
+            law = [gs, -gs, 1.0]  # F + G_s X - G_s X_b = G_s G_f L F_e
             rhs_law = gs * gf * lag[i]
         else:
             gain = plant.m / plant.md * k[i]
-            law = [gain, -gain, 1.0]       # F + (m/m_d) K (X - X_b) = ((m/m_d)/Q - 1) L F_e
+            law = [gain, -gain, 1.0]  # F + (m/m_d) K (X - X_b) = ((m/m_d)/Q - 1) L F_e
             rhs_law = (plant.m / plant.md / q[i] - 1.0) * lag[i]
         mat = np.array([[1.0 / gm_p[i], 0.0, -1.0], [0.0, 1.0, gb[i]], law], dtype=complex)
         rhs = np.array([1.0, 0.0, rhs_law], dtype=complex)
@@ -407,13 +408,16 @@ def ratio(plant: Plant, design: Design, w) -> np.ndarray:
 
 # ---- polynomial forms (descending powers of s), for the exact tests -------------------------
 
+
 def _lead_trimmed(p: np.ndarray) -> np.ndarray:
     nz = np.flatnonzero(p)
     return p[nz[0] :] if nz.size else np.zeros(1)
 
 
 def _pmul(*polys):
-    """Product of polynomials; the same numbers as chained ``np.polymul`` (which trims leading zeros), without its ``poly1d`` objects."""
+    """Product of polynomials; the same numbers as chained ``np.polymul`` (which trims leading zeros), without its
+    ``poly1d`` objects.
+    """
     out = np.array([1.0])
     for p in polys:
         out = np.convolve(_lead_trimmed(out), _lead_trimmed(np.asarray(p, dtype=float)))
@@ -498,7 +502,9 @@ def general_polys(plant: Plant, modes: np.ndarray, design: Design) -> dict:
 
 
 def c_polys(plant: Plant, design: Design) -> tuple[np.ndarray, np.ndarray]:
-    """``c = A Q = Z_d nq/(m s^2 dq)`` as ``(num, den)``; in the general loop :func:`general_polys` (``c`` does not depend on the base)."""
+    """``c = A Q = Z_d nq/(m s^2 dq)`` as ``(num, den)``; in the general loop :func:`general_polys` (``c`` does not
+    depend on the base).
+    """
     if isinstance(design, StockDesign):
         return stock_polys(design, plant.mp, *base_polys(plant.modes[0]))["c"]
     if plant.general:

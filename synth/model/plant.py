@@ -73,7 +73,14 @@ class Plant:
 
     def at_masses(self, law: float, plant_mass: float) -> "Plant":
         """This plant with one mass model: the law built with ``law`` [kg], the plant of mass ``plant_mass`` [kg]."""
-        return replace(self, m=float(law), m_plant=None if plant_mass == law else float(plant_mass), mass_models=(), mass_checks=(), law_follows_mass=False)
+        return replace(
+            self,
+            m=float(law),
+            m_plant=None if plant_mass == law else float(plant_mass),
+            mass_models=(),
+            mass_checks=(),
+            law_follows_mass=False,
+        )
 
     @property
     def nominal(self) -> "Plant":
@@ -153,7 +160,14 @@ def plant_of(problem: Problem, *, box_points: int | None = None, checks: bool = 
         modes = box_models(problem, box_points)
     # the continuous criteria judge the idealised law (no sampling, delay or force smoothing): the runtime's
     # smoothing is judged exactly, with the sampling, by the sampled loop (tau_f stays 0; docs/search.md)
-    common: dict[str, Any] = {"scheme": problem.scheme, "md": d.mass, "bd": d.damping, "kd": d.stiffness, "modes": modes, "gamma": problem.base.uncertainty_factor}
+    common: dict[str, Any] = {
+        "scheme": problem.scheme,
+        "md": d.mass,
+        "bd": d.damping,
+        "kd": d.stiffness,
+        "modes": modes,
+        "gamma": problem.base.uncertainty_factor,
+    }
     man = problem.manipulator
     if getattr(man, "arm", None) is not None:
         return _arm_plant(problem, common, checks)
@@ -176,7 +190,7 @@ def _arm_plant(problem: Problem, common: dict, checks: bool) -> Plant:
 
     am = arm_masses(problem.manipulator)
     design = [float(v) for v in am.masses]
-    extra = [float(v) for v in _check_list(am)[1][len(design):]]
+    extra = [float(v) for v in _check_list(am)[1][len(design) :]]
     follows = am.law_mass is None
     ref = design[0] if am.law_mass is None else float(am.law_mass)
 
@@ -184,7 +198,14 @@ def _arm_plant(problem: Problem, common: dict, checks: bool) -> Plant:
         return tuple((mp if follows else ref, mp) for mp in masses)
 
     lo, hi = min(design + extra), max(design + extra)
-    plant = Plant(m=ref, mass_range=(lo, hi) if lo < hi else None, mass_models=pairs(design), mass_checks=pairs(design + extra), law_follows_mass=follows, **common)
+    plant = Plant(
+        m=ref,
+        mass_range=(lo, hi) if lo < hi else None,
+        mass_models=pairs(design),
+        mass_checks=pairs(design + extra),
+        law_follows_mass=follows,
+        **common,
+    )
     return plant.with_mass_pairs(plant.mass_checks) if checks else plant
 
 

@@ -35,7 +35,9 @@ from synth.problem.kinds import Method
 __all__ = ["discretise", "tustin_gain", "to_sos", "sos_state_space", "sos_response"]
 
 
-def discretise(num, den, sample_time: float, *, method: str = "tustin", prewarp: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+def discretise(
+    num, den, sample_time: float, *, method: str = "tustin", prewarp: float | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """Discretise ``num/den`` at ``sample_time`` [s] as python-control's ``sample_system`` does.
 
     The steps of python-control's ``TransferFunction.sample`` on SciPy's
@@ -57,7 +59,10 @@ def discretise(num, den, sample_time: float, *, method: str = "tustin", prewarp:
 
     num, den = _transfer_function(num, den)
     if num.size > den.size:
-        raise DesignError(f"block of numerator degree {num.size - 1} above its denominator degree {den.size - 1} is improper; it cannot be discretised")
+        raise DesignError(
+            f"block of numerator degree {num.size - 1} above its denominator degree {den.size - 1} is improper; it "
+            "cannot be discretised"
+        )
     period = sample_time
     if method == Method.TUSTIN and prewarp is not None:
         period = 2 * np.tan(prewarp * sample_time / 2) / prewarp
@@ -73,7 +78,9 @@ def discretise(num, den, sample_time: float, *, method: str = "tustin", prewarp:
 
 
 def _transfer_function(num, den) -> tuple[np.ndarray, np.ndarray]:
-    """``(num, den)`` as python-control keeps a transfer function: leading zeros dropped (all zeros: ``[0]``), a zero numerator over ``[1]``."""
+    """``(num, den)`` as python-control keeps a transfer function: leading zeros dropped (all zeros: ``[0]``), a zero
+    numerator over ``[1]``.
+    """
 
     def trimmed(p):
         p = np.array(p, dtype=float).ravel()
@@ -85,7 +92,9 @@ def _transfer_function(num, den) -> tuple[np.ndarray, np.ndarray]:
 
 
 def tustin_gain(sample_time: float, prewarp: float | None) -> float:
-    """``k`` [1/s] of the Tustin map ``s = k (z - 1)/(z + 1)``: ``2/Ts``, or ``w0/tan(w0 Ts/2)`` prewarped at ``w0`` [rad/s]."""
+    """``k`` [1/s] of the Tustin map ``s = k (z - 1)/(z + 1)``: ``2/Ts``, or ``w0/tan(w0 Ts/2)`` prewarped at ``w0``
+    [rad/s].
+    """
     if prewarp is None:
         return 2.0 / sample_time
     return prewarp / math.tan(prewarp * sample_time / 2.0)
@@ -186,7 +195,10 @@ def to_sos(num, den, sample_time: float, *, method: str = "tustin", prewarp: flo
     if num.size == 0:
         return np.array([[0.0, 0.0, 0.0, 1.0, 0.0, 0.0]])
     if num.size > den.size:
-        raise DesignError(f"block of numerator degree {num.size - 1} above its denominator degree {den.size - 1} is improper; it cannot be discretised")
+        raise DesignError(
+            f"block of numerator degree {num.size - 1} above its denominator degree {den.size - 1} is improper; it "
+            "cannot be discretised"
+        )
     if den.size == 1:
         return np.array([[num[0] / den[0], 0.0, 0.0, 1.0, 0.0, 0.0]])
     if method == Method.TUSTIN:
@@ -198,7 +210,11 @@ def to_sos(num, den, sample_time: float, *, method: str = "tustin", prewarp: flo
         zz, pz, kz = _zoh_zpk(num, den, sample_time)
         delay = pz.size - zz.size  # a strictly proper block: z**-delay
         zz = np.concatenate([zz, np.zeros(delay)])
-    sos = zpk2sos(_pair_conjugates(np.asarray(zz, dtype=complex)), _pair_conjugates(np.asarray(pz, dtype=complex)), float(np.real(kz)))
+    sos = zpk2sos(
+        _pair_conjugates(np.asarray(zz, dtype=complex)),
+        _pair_conjugates(np.asarray(pz, dtype=complex)),
+        float(np.real(kz)),
+    )
     for _ in range(delay):  # zpk2sos read the padding as zeros at the origin; shift one numerator per extra pole
         rows = [i for i in range(sos.shape[0]) if sos[i, 2] == 0.0]
         if not rows:
@@ -247,4 +263,6 @@ def sos_response(sos, w, sample_time: float) -> np.ndarray:
     import scipy.signal as sig
 
     w = np.asarray(w, dtype=float)
-    return sig.sosfreqz(np.atleast_2d(np.asarray(sos, dtype=float)), worN=np.atleast_1d(w * sample_time))[1].reshape(w.shape)
+    return sig.sosfreqz(np.atleast_2d(np.asarray(sos, dtype=float)), worN=np.atleast_1d(w * sample_time))[1].reshape(
+        w.shape
+    )

@@ -85,15 +85,35 @@ class StockDesign(Design):
     filter_coefficient: float = math.nan
     sample_time: float = math.nan
 
-    def __init__(self, mass: float, damping_ratio: float, stiffness: float, filter_coefficient: float, *,
-                 sample_time: float, kp: float, kd: float):
+    def __init__(
+        self,
+        mass: float,
+        damping_ratio: float,
+        stiffness: float,
+        filter_coefficient: float,
+        *,
+        sample_time: float,
+        kp: float,
+        kd: float,
+    ):
         super().__init__(Scheme.POSITION, float(kp), float(kd), (), None, LAW)
-        values = (("mass", mass), ("damping_ratio", damping_ratio), ("stiffness", stiffness),
-                  ("filter_coefficient", filter_coefficient), ("sample_time", sample_time))
+        values = (
+            ("mass", mass),
+            ("damping_ratio", damping_ratio),
+            ("stiffness", stiffness),
+            ("filter_coefficient", filter_coefficient),
+            ("sample_time", sample_time),
+        )
         for name, value in values:
             object.__setattr__(self, name, float(value))
-        if not (self.mass > 0 and self.damping_ratio >= 0 and self.stiffness > 0 and 0 < self.filter_coefficient <= 1
-                and self.sample_time > 0 and all(math.isfinite(v) for _, v in values)):
+        if not (
+            self.mass > 0
+            and self.damping_ratio >= 0
+            and self.stiffness > 0
+            and 0 < self.filter_coefficient <= 1
+            and self.sample_time > 0
+            and all(math.isfinite(v) for _, v in values)
+        ):
             raise DesignError(
                 f"admittance mass {mass!r} kg, damping_ratio {damping_ratio!r}, stiffness {stiffness!r} N/m, "
                 f"filter_coefficient {filter_coefficient!r}: give mass > 0, damping_ratio >= 0, stiffness > 0 "
@@ -117,11 +137,18 @@ class StockDesign(Design):
 
     def admittance(self) -> dict:
         """The ``admittance`` block of ``controller.json`` (SI; ``damping`` in N s/m)."""
-        return {"mass": self.mass, "damping_ratio": self.damping_ratio, "stiffness": self.stiffness,
-                "damping": self.damping, "filter_coefficient": self.filter_coefficient}
+        return {
+            "mass": self.mass,
+            "damping_ratio": self.damping_ratio,
+            "stiffness": self.stiffness,
+            "damping": self.damping,
+            "filter_coefficient": self.filter_coefficient,
+        }
 
 
-def stock_c_delta(design: StockDesign, mp: float, gb: Cplx, s: Cplx, *, mass=None, damping=None, stiffness=None, tau=None):
+def stock_c_delta(
+    design: StockDesign, mp: float, gb: Cplx, s: Cplx, *, mass=None, damping=None, stiffness=None, tau=None
+):
     """``(c, delta)`` of the stock law's continuous equivalent at ``s`` (:class:`Cplx`), plant mass ``mp`` [kg].
 
     ``mass``, ``damping`` [N s/m], ``stiffness``, ``tau`` [s] replace the design's
@@ -182,7 +209,9 @@ def stock_update_matrices(design: StockDesign) -> tuple[np.ndarray, np.ndarray, 
     a = np.vstack([f_row[0], v_row[0], p_row[0]])
     b = np.vstack([f_row[1], v_row[1], p_row[1]])
     cm = (design.kp * p_row[0] + design.kd * v_row[0])[None, :]
-    dm = (design.kp * (p_row[1] - np.array([1.0, 0.0, 0.0])) + design.kd * (v_row[1] - np.array([0.0, 1.0, 0.0])))[None, :]
+    dm = (design.kp * (p_row[1] - np.array([1.0, 0.0, 0.0])) + design.kd * (v_row[1] - np.array([0.0, 1.0, 0.0])))[
+        None, :
+    ]
     return a, b, cm, dm
 
 
@@ -207,7 +236,9 @@ class StockLaw:
         """:func:`stock_update_matrices` of the design."""
         return stock_update_matrices(self.design)
 
-    def step(self, state: tuple[float, float, float], x: float, v_rel: float, force: float) -> tuple[tuple[float, float, float], float]:
+    def step(
+        self, state: tuple[float, float, float], x: float, v_rel: float, force: float
+    ) -> tuple[tuple[float, float, float], float]:
         """One update: ``state = (f, v, p)`` of the last one, ``x`` the measured displacement [m], ``v_rel`` [m/s],
         ``force`` F_e [N].
 

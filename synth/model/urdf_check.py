@@ -49,11 +49,13 @@ def _numbers(text: str, where: str, count: int = 1) -> list[float]:
 
 
 def _inertia_is_physical(values: dict[str, float]) -> bool:
-    i = np.array([
-        [values.get("ixx", 0.0), values.get("ixy", 0.0), values.get("ixz", 0.0)],
-        [values.get("ixy", 0.0), values.get("iyy", 0.0), values.get("iyz", 0.0)],
-        [values.get("ixz", 0.0), values.get("iyz", 0.0), values.get("izz", 0.0)],
-    ])
+    i = np.array(
+        [
+            [values.get("ixx", 0.0), values.get("ixy", 0.0), values.get("ixz", 0.0)],
+            [values.get("ixy", 0.0), values.get("iyy", 0.0), values.get("iyz", 0.0)],
+            [values.get("ixz", 0.0), values.get("iyz", 0.0), values.get("izz", 0.0)],
+        ]
+    )
     principal = np.linalg.eigvalsh(i)
     scale = max(1e-300, float(np.max(np.abs(principal))))
     a, b, c = principal
@@ -80,7 +82,9 @@ def check_urdf_numbers(path: Path) -> float:
         for element in link.iter():
             for attr in _NUMERIC.get(element.tag, ()):
                 if element.get(attr) is not None:
-                    _numbers(element.get(attr, ""), f"link {name!r}: <{element.tag} {attr}>", 3 if attr in _TRIPLES else 1)
+                    _numbers(
+                        element.get(attr, ""), f"link {name!r}: <{element.tag} {attr}>", 3 if attr in _TRIPLES else 1
+                    )
         inertial = link.find("inertial")
         if inertial is None:
             continue
@@ -92,7 +96,11 @@ def check_urdf_numbers(path: Path) -> float:
             raise ProblemError("arm.urdf", f"link {name!r}: mass {m:g} kg is negative", _FIX)
         inertia = inertial.find("inertia")
         if inertia is not None:
-            values = {k: _numbers(v, f"link {name!r}: <inertia {k}>")[0] for k, v in inertia.attrib.items() if k in _NUMERIC["inertia"]}
+            values = {
+                k: _numbers(v, f"link {name!r}: <inertia {k}>")[0]
+                for k, v in inertia.attrib.items()
+                if k in _NUMERIC["inertia"]
+            }
             if not _inertia_is_physical(values):
                 raise ProblemError("arm.urdf", f"link {name!r}: the inertia {values} is not that of a rigid body", _FIX)
         total += m
@@ -101,7 +109,9 @@ def check_urdf_numbers(path: Path) -> float:
         for element in joint:
             for attr in _NUMERIC.get(element.tag, ()):
                 if element.get(attr) is not None:
-                    _numbers(element.get(attr, ""), f"joint {name!r}: <{element.tag} {attr}>", 3 if attr in _TRIPLES else 1)
+                    _numbers(
+                        element.get(attr, ""), f"joint {name!r}: <{element.tag} {attr}>", 3 if attr in _TRIPLES else 1
+                    )
     return total
 
 
@@ -115,11 +125,15 @@ def check_masses_kept(model: Any, listed: float, path: Path) -> None:
         the file), or left a non-finite inertia.
     """
     masses = [float(inertia.mass) for inertia in model.inertias]
-    if not all(math.isfinite(v) for inertia in model.inertias for v in np.asarray(inertia.toDynamicParameters()).ravel()):
+    if not all(
+        math.isfinite(v) for inertia in model.inertias for v in np.asarray(inertia.toDynamicParameters()).ravel()
+    ):
         raise ProblemError("arm.urdf", f"{path.name}: the model read has a non-finite inertia", _FIX)
     kept = sum(masses)
     if abs(kept - listed) > 1e-9 * max(1.0, listed):
         raise ProblemError(
-            "arm.urdf", f"{path.name} lists {listed:.6g} kg of links but the model read "
-                        f"carries {kept:.6g} kg (an element was dropped)", _FIX
+            "arm.urdf",
+            f"{path.name} lists {listed:.6g} kg of links but the model read "
+            f"carries {kept:.6g} kg (an element was dropped)",
+            _FIX,
         )

@@ -96,7 +96,9 @@ class Admittance(BaseModel):
 
     mass: Bounds = Bounds(min=LIMITS["mass"][1][0], max=LIMITS["mass"][1][1])
     damping_ratio: Bounds = Bounds(min=LIMITS["damping_ratio"][1][0], max=LIMITS["damping_ratio"][1][1])
-    stiffness: Annotated[Bounds, BeforeValidator(_stiffness)] = Bounds(min=LIMITS["stiffness"][1][0], max=LIMITS["stiffness"][1][1])
+    stiffness: Annotated[Bounds, BeforeValidator(_stiffness)] = Bounds(
+        min=LIMITS["stiffness"][1][0], max=LIMITS["stiffness"][1][1]
+    )
     filter_coefficient: Bounds = Bounds(min=LIMITS["filter_coefficient"][1][0], max=LIMITS["filter_coefficient"][1][1])
 
     @model_validator(mode="after")
@@ -106,7 +108,11 @@ class Admittance(BaseModel):
             open_low = key != "mass"
             if b.min < lo or (open_low and b.min <= lo) or b.max > hi:
                 low = f"above {lo:g}" if open_low else f"at least {lo:g}"
-                raise ProblemError(key, f"[{b.min:g}, {b.max:g}] is outside what the stock controller takes", f"give values {low} and at most {hi:g}")
+                raise ProblemError(
+                    key,
+                    f"[{b.min:g}, {b.max:g}] is outside what the stock controller takes",
+                    f"give values {low} and at most {hi:g}",
+                )
         return self
 
 
@@ -120,14 +126,26 @@ def check_law(problem: Any) -> None:
     """
     if problem.law != "admittance_controller":
         if problem.admittance is not None:
-            raise ProblemError("admittance", "is given but law is seed", "set law: admittance_controller or remove the admittance block")
+            raise ProblemError(
+                "admittance",
+                "is given but law is seed",
+                "set law: admittance_controller or remove the admittance block",
+            )
         return
     if str(problem.scheme) != "position":
-        raise ProblemError("scheme", "is force, but the stock admittance_controller commands a position", "set scheme: position")
+        raise ProblemError(
+            "scheme", "is force, but the stock admittance_controller commands a position", "set scheme: position"
+        )
     sv = problem.servo
     if sv is None or sv.kp is None or not (sv.kp.fixed and sv.kd.fixed):
-        raise ProblemError("servo", "must give the robot's fixed position loop as kp and kd numbers with law: admittance_controller",
-                           "write servo: {kp: N/m, kd: N s/m}, the robot's own gains")
+        raise ProblemError(
+            "servo",
+            "must give the robot's fixed position loop as kp and kd numbers with law: admittance_controller",
+            "write servo: {kp: N/m, kd: N s/m}, the robot's own gains",
+        )
     if problem.runtime.force_filter is not None:
-        raise ProblemError("runtime.force_filter", "is given with law: admittance_controller, whose smoothing is its own",
-                           "remove it and set admittance.filter_coefficient")
+        raise ProblemError(
+            "runtime.force_filter",
+            "is given with law: admittance_controller, whose smoothing is its own",
+            "remove it and set admittance.filter_coefficient",
+        )

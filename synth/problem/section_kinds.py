@@ -40,9 +40,23 @@ from synth.errors import ProblemError
 from synth.problem.kinds import Structure
 
 __all__ = [
-    "SectionKind", "DenominatorMap", "FirstOrder", "Notch", "SecondOrder", "KINDS", "kind_named",
-    "Repeat", "Rational", "Unfiltered", "STRUCTURES", "structure_named", "structure_value", "kinds_of_values",
-    "register", "unregister", "QUANTITIES",
+    "SectionKind",
+    "DenominatorMap",
+    "FirstOrder",
+    "Notch",
+    "SecondOrder",
+    "KINDS",
+    "kind_named",
+    "Repeat",
+    "Rational",
+    "Unfiltered",
+    "STRUCTURES",
+    "structure_named",
+    "structure_value",
+    "kinds_of_values",
+    "register",
+    "unregister",
+    "QUANTITIES",
 ]
 
 #: the quantities a parameter may be: each takes its range from the problem's ``filter`` block
@@ -216,6 +230,7 @@ def kind_named(name: Any) -> type[SectionKind] | None:
 
 # ---- structures ---------------------------------------------------------------------------------
 
+
 @dataclass(frozen=True)
 class Repeat:
     """``sections`` sections of ``kind``; ``ordered``: each keeps its kind's order condition."""
@@ -318,13 +333,15 @@ def kinds_of_values(structure: str, values: tuple = ()) -> tuple[type[SectionKin
         kind = next((k for k in allowed if k.width() == len(v)), None)
         if kind is None:
             expects = " or ".join("(" + ", ".join(k.keys) + ")" for k in allowed) or "no sections"
-            raise ValueError(f"section {i} of a {structure} filter has {len(v)} values; "
-                             f"a {structure} filter takes {expects}")
+            raise ValueError(
+                f"section {i} of a {structure} filter has {len(v)} values; a {structure} filter takes {expects}"
+            )
         out.append(kind)
     return tuple(out)
 
 
 # ---- registering a kind -------------------------------------------------------------------------
+
 
 def _check_kind(kind: type[SectionKind]) -> None:
     """Refuse a kind whose attributes do not fit together, or whose two formulas disagree."""
@@ -334,8 +351,10 @@ def _check_kind(kind: type[SectionKind]) -> None:
     if not kind.name or not kind.name.isidentifier():
         raise ValueError(f"{where} has name {kind.name!r}; give it a name of letters, digits and underscores")
     if not kind.keys or len(kind.quantities) != len(kind.keys) or any(q not in QUANTITIES for q in kind.quantities):
-        raise ValueError(f"{where}: give one quantity of {', '.join(QUANTITIES)} per key "
-                         f"(keys {kind.keys}, quantities {kind.quantities})")
+        raise ValueError(
+            f"{where}: give one quantity of {', '.join(QUANTITIES)} per key "
+            f"(keys {kind.keys}, quantities {kind.quantities})"
+        )
     if {"type", "num", "den"} & set(kind.keys):
         raise ValueError(f"{where}: 'type', 'num' and 'den' are the file's own keys of a section; rename it")
     v = [0.3 * (i + 1) - 1.0 for i in range(kind.width())]
@@ -343,8 +362,9 @@ def _check_kind(kind: type[SectionKind]) -> None:
     back = [np.asarray(p, dtype=float) for p in kind.natural([math.exp(x) for x in v])]
     if num.size > den.size or not math.isclose(float(num[-1]), float(den[-1]), rel_tol=1e-12):
         raise ValueError(f"{where}: a section must be proper with num(0) = den(0) (Q(0) = 1); got num {num}, den {den}")
-    agree = len(back) == 2 and all(a.shape == b.shape and np.allclose(a, b, rtol=1e-12, atol=0.0)
-                                   for a, b in zip((num, den), back))
+    agree = len(back) == 2 and all(
+        a.shape == b.shape and np.allclose(a, b, rtol=1e-12, atol=0.0) for a, b in zip((num, den), back)
+    )
     if not agree:
         raise ValueError(f"{where}: natural() does not give the coefficients coefficients() gives; make them agree")
     width = kind.width()

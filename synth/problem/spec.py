@@ -58,8 +58,11 @@ __all__ = [
 ]
 
 
-_TEXT = ("text is never read as a number: not quoted, not !!str, not digits other than 0-9 (PyYAML reads 1.0e5, without a sign "
-         "in the exponent, as text: read problem files with synth.load_problem(path), which reads YAML 1.2)")
+_TEXT = (
+    "text is never read as a number: not quoted, not !!str, not digits other than 0-9 (PyYAML reads 1.0e5, without a "
+    "sign "
+    "in the exponent, as text: read problem files with synth.load_problem(path), which reads YAML 1.2)"
+)
 
 
 def _real(value: Any) -> Any:
@@ -69,7 +72,9 @@ def _real(value: Any) -> Any:
     if isinstance(value, str):
         raise ValueError(f"must be a number (got {value!r}): {_TEXT}")
     if isinstance(value, int) and abs(value) > limits.MAX_INT:
-        raise ValueError(f"is an integer of {len(str(abs(value)))} digits, out of range; write it as a float such as 1e30")
+        raise ValueError(
+            f"is an integer of {len(str(abs(value)))} digits, out of range; write it as a float such as 1e30"
+        )
     if isinstance(value, (int, float)) and not math.isfinite(float(value)):
         raise ValueError(f"must be a finite number (got {value!r})")
     return value
@@ -114,7 +119,11 @@ NonNegative = Annotated[float, BeforeValidator(_real), Field(ge=0.0), AfterValid
 def _within(value: float, bounds: tuple[float, float], key: str, unit: str) -> None:
     """Raise :class:`ProblemError` at ``key`` when ``value`` is outside ``bounds`` [unit]."""
     if not bounds[0] <= value <= bounds[1]:
-        raise ProblemError(key, f"{value:g} {unit} is outside the allowed [{bounds[0]:g}, {bounds[1]:g}] {unit}", "see the README's 'Problem limits'")
+        raise ProblemError(
+            key,
+            f"{value:g} {unit} is outside the allowed [{bounds[0]:g}, {bounds[1]:g}] {unit}",
+            "see the README's 'Problem limits'",
+        )
 
 
 class _Frozen(BaseModel):
@@ -209,7 +218,9 @@ class Base(_Frozen):
     def _one_form(self) -> "Base":
         if (self.scenarios is None) == (self.ranges is None):
             what = "gives both scenarios and ranges" if self.scenarios is not None else "missing key"
-            raise ProblemError("scenarios", what, "give base.scenarios (a list of mode lists) or base.ranges (intervals per mode)")
+            raise ProblemError(
+                "scenarios", what, "give base.scenarios (a list of mode lists) or base.ranges (intervals per mode)"
+            )
         self._bounded_size()
         return self
 
@@ -217,15 +228,26 @@ class Base(_Frozen):
         free = self.free_parameters
         fix = "fix the parameters that matter least (min = max) or give scenarios"
         if free > limits.MAX_FREE_PARAMETERS:
-            raise ProblemError("ranges", f"has {free} uncertain parameters (min < max); at most {limits.MAX_FREE_PARAMETERS} are allowed", fix)
+            raise ProblemError(
+                "ranges",
+                f"has {free} uncertain parameters (min < max); at most {limits.MAX_FREE_PARAMETERS} are allowed",
+                fix,
+            )
         if self.ranges is not None and len(self.ranges) * 5**free > limits.MAX_BOX_MODE_MODELS:
             raise ProblemError(
-                "ranges", f"{len(self.ranges)} modes with {free} uncertain parameters make {len(self.ranges) * 5**free} mode models "
-                f"to certify (5 points per parameter), more than {limits.MAX_BOX_MODE_MODELS}", fix,
+                "ranges",
+                f"{len(self.ranges)} modes with {free} uncertain parameters make {len(self.ranges) * 5**free} mode "
+                "models "
+                f"to certify (5 points per parameter), more than {limits.MAX_BOX_MODE_MODELS}",
+                fix,
             )
         total = sum(len(sc.modes) for sc in self.scenarios or ())
         if total > limits.MAX_TOTAL_MODES:
-            raise ProblemError("scenarios", f"have {total} modes in all, more than {limits.MAX_TOTAL_MODES}", "give fewer scenarios or fewer modes per scenario")
+            raise ProblemError(
+                "scenarios",
+                f"have {total} modes in all, more than {limits.MAX_TOTAL_MODES}",
+                "give fewer scenarios or fewer modes per scenario",
+            )
 
     @property
     def box_corners(self) -> bool:
@@ -236,13 +258,17 @@ class Base(_Frozen):
 
     @property
     def box_model_count(self) -> int:
-        """Base models the design evaluates with ``ranges``: the centre, then the corners or two per uncertain parameter."""
+        """Base models the design evaluates with ``ranges``: the centre, then the corners or two per uncertain
+        parameter.
+        """
         free = self.free_parameters
         return 1 + (2**free if self.box_corners else 2 * free)
 
     @property
     def design_modes(self) -> int:
-        """Modes summed over the base models the design evaluates (the scenarios, or the box's centre and corners or edges)."""
+        """Modes summed over the base models the design evaluates (the scenarios, or the box's centre and corners or
+        edges).
+        """
         if self.scenarios is not None:
             return sum(len(sc.modes) for sc in self.scenarios)
         assert self.ranges is not None  # _one_form: exactly one of scenarios and ranges is given
@@ -285,7 +311,9 @@ def _mass(value: Any) -> Any:
     value = _real(value)
     if isinstance(value, (int, float)):
         if float(value) <= 0.0:
-            raise ProblemError("", f"Input should be greater than 0 (got {value!r})", "use a value in that range (SI units)")
+            raise ProblemError(
+                "", f"Input should be greater than 0 (got {value!r})", "use a value in that range (SI units)"
+            )
         return _physical(float(value))
     return value
 
@@ -308,7 +336,9 @@ class ArmLink(_Frozen):
     """One link of a planar arm with a revolute joint at its inner end (docs/theory.md section 10)."""
 
     mass: Positive = Field(description="link mass [kg]")
-    inertia: NonNegative = Field(description="moment of inertia about the centre of mass, about the joint axis [kg m^2]")
+    inertia: NonNegative = Field(
+        description="moment of inertia about the centre of mass, about the joint axis [kg m^2]"
+    )
     length: Positive = Field(description="joint to next joint (or tip) [m]")
     com: Real = Field(description="joint to the centre of mass, along the link [m]")
 
@@ -326,16 +356,22 @@ class JointBox(_Frozen):
     @model_validator(mode="after")
     def _ordered(self) -> "JointBox":
         if len(self.min) != len(self.max):
-            raise ProblemError("max", f"has {len(self.max)} angles, min has {len(self.min)}", "give one angle [rad] per joint in both")
+            raise ProblemError(
+                "max", f"has {len(self.max)} angles, min has {len(self.min)}", "give one angle [rad] per joint in both"
+            )
         for joint, (lo, hi) in enumerate(zip(self.min, self.max)):
             if lo > hi:
-                raise ProblemError("min", f"is above max at joint {joint} ({lo:g} > {hi:g} rad)", "swap them or widen the box")
+                raise ProblemError(
+                    "min", f"is above max at joint {joint} ({lo:g} > {hi:g} rad)", "swap them or widen the box"
+                )
         count = math.prod(self.points_per_joint)
         if count > MAX_ARM_GRID_POSES:
             moving = sum(p > 1 for p in self.points_per_joint)
             most = int(math.floor(MAX_ARM_GRID_POSES ** (1.0 / moving) + 1e-9))
             raise ProblemError(
-                "points", f"{self.points} per joint over {moving} moving joints make {count} poses, more than {MAX_ARM_GRID_POSES}",
+                "points",
+                f"{self.points} per joint over {moving} moving joints make {count} poses, more than "
+                f"{MAX_ARM_GRID_POSES}",
                 f"use at most {most} points, or hold some joints (min = max)",
             )
         return self
@@ -360,7 +396,11 @@ def _joints(value: Any) -> Any:
         raise ProblemError("", "mixes angles and lists of angles", _POSE_FORM)
     poses = tuple(tuple(v) for v in value) if all(nested) else (tuple(value),)
     if len(poses) > MAX_ARM_POSES:
-        raise ProblemError("", f"lists {len(poses)} poses, more than {MAX_ARM_POSES}", "give fewer poses, or a box {min, max, points} for a region")
+        raise ProblemError(
+            "",
+            f"lists {len(poses)} poses, more than {MAX_ARM_POSES}",
+            "give fewer poses, or a box {min, max, points} for a region",
+        )
     return tuple(tuple(_angle(q, f"pose {i}, joint {j}") for j, q in enumerate(pose)) for i, pose in enumerate(poses))
 
 
@@ -371,7 +411,9 @@ def _angle(value: Any, where: str) -> float:
     except ValueError as err:
         raise ProblemError("", f"{where} {err}", "give every angle as a number [rad]") from None
     if not isinstance(angle, (int, float)) or abs(angle) > MAX_JOINT_ANGLE:
-        raise ProblemError("", f"{where} is {value!r}", f"give every angle as a number [rad] within +-{MAX_JOINT_ANGLE:g}")
+        raise ProblemError(
+            "", f"{where} is {value!r}", f"give every angle as a number [rad] within +-{MAX_JOINT_ANGLE:g}"
+        )
     return float(angle)
 
 
@@ -399,24 +441,39 @@ class ArmSpec(_Frozen):
         from synth.files import not_regular
 
         if (kind := not_regular(path)) is not None:
-            raise ProblemError("", f"{value!r} is {kind}, not a regular file",
-                               "give the path of the robot's URDF, relative to the problem file's folder")
+            raise ProblemError(
+                "",
+                f"{value!r} is {kind}, not a regular file",
+                "give the path of the robot's URDF, relative to the problem file's folder",
+            )
         if not path.is_file():
-            raise ProblemError("", f"file {value!r} not found (looked for {str(path)!r})", "give the path of the robot's URDF, relative to the problem file's folder")
+            raise ProblemError(
+                "",
+                f"file {value!r} not found (looked for {str(path)!r})",
+                "give the path of the robot's URDF, relative to the problem file's folder",
+            )
         return str(path)
 
     @model_validator(mode="after")
     def _one_form(self) -> "ArmSpec":
         if (self.links is None) == (self.urdf is None):
             what = "gives both links and urdf" if self.links is not None else "needs links or urdf"
-            raise ProblemError("", what, "give links: [{mass, inertia, length, com}, ...] (planar) or urdf: PATH with tip: NAME")
+            raise ProblemError(
+                "", what, "give links: [{mass, inertia, length, com}, ...] (planar) or urdf: PATH with tip: NAME"
+            )
         if (self.urdf is None) != (self.tip is None):
-            raise ProblemError("tip", "missing key" if self.tip is None else "is given without urdf", "give tip: NAME (the URDF's link in contact) together with urdf")
+            raise ProblemError(
+                "tip",
+                "missing key" if self.tip is None else "is given without urdf",
+                "give tip: NAME (the URDF's link in contact) together with urdf",
+            )
         sizes = {len(self.joints.min)} if isinstance(self.joints, JointBox) else {len(pose) for pose in self.joints}
         want = {len(self.links)} if self.links is not None else sizes
         if len(sizes) > 1 or sizes != want:
             told = f"{len(self.links)} links" if self.links is not None else "one URDF"
-            raise ProblemError("joints", f"has poses of {sorted(sizes)} angles for {told}", "give every pose one angle [rad] per joint")
+            raise ProblemError(
+                "joints", f"has poses of {sorted(sizes)} angles for {told}", "give every pose one angle [rad] per joint"
+            )
         return self
 
     @property
@@ -453,13 +510,19 @@ class Manipulator(_Frozen):
     the law uses the mass of the current pose) or a number [kg] the law keeps.
     """
 
-    mass: Annotated[float | Range, BeforeValidator(_mass)] | None = Field(default=None, description="effective mass m [kg], or {min, max}")
+    mass: Annotated[float | Range, BeforeValidator(_mass)] | None = Field(
+        default=None, description="effective mass m [kg], or {min, max}"
+    )
     arm: ArmSpec | None = None
     normal: tuple[Real, ...] | None = Field(default=None, description="contact normal in the base frame [-], with arm")
     law_mass: Annotated[float | Literal["pose"], BeforeValidator(_law_mass)] | None = Field(
-        default=None, description="the mass the law is built with [kg] (default: mass, the geometric mean of its range, or pose with an arm)"
+        default=None,
+        description="the mass the law is built with [kg] (default: mass, the geometric mean of its range, or pose with "
+        "an arm)",
     )
-    tangential: Literal["free", "held"] | None = Field(default=None, description="with arm: free (default) or held tangential directions")
+    tangential: Literal["free", "held"] | None = Field(
+        default=None, description="with arm: free (default) or held tangential directions"
+    )
 
     @model_validator(mode="before")
     @classmethod
@@ -479,14 +542,24 @@ class Manipulator(_Frozen):
         if self.arm is None:
             for key in ("normal", "tangential"):
                 if getattr(self, key) is not None:
-                    raise ProblemError(key, "is given without an arm", "remove it, or give manipulator.arm instead of mass")
+                    raise ProblemError(
+                        key, "is given without an arm", "remove it, or give manipulator.arm instead of mass"
+                    )
             if self.law_mass == "pose":
-                raise ProblemError("law_mass", "is 'pose' but there is no arm to take the pose's mass from", "give a number [kg], or give manipulator.arm instead of mass")
+                raise ProblemError(
+                    "law_mass",
+                    "is 'pose' but there is no arm to take the pose's mass from",
+                    "give a number [kg], or give manipulator.arm instead of mass",
+                )
             return self
         assert self.normal is not None  # _arm_defaults
         want = 2 if self.arm.links is not None else 3
         if len(self.normal) != want or not any(self.normal):
-            raise ProblemError("normal", f"{list(self.normal)} is not a direction of the {'planar arm' if want == 2 else 'URDF'}'s base frame", f"give {want} numbers, not all zero")
+            raise ProblemError(
+                "normal",
+                f"{list(self.normal)} is not a direction of the {'planar arm' if want == 2 else 'URDF'}'s base frame",
+                f"give {want} numbers, not all zero",
+            )
         return self
 
     @model_serializer(mode="wrap")
@@ -503,24 +576,40 @@ class Manipulator(_Frozen):
 
     @property
     def law_mass_value(self) -> float:
-        """The mass [kg] the law is built with (a problem with ``law_mass: pose`` has none: :func:`synth.model.arm.arm_masses`)."""
+        """The mass [kg] the law is built with (a problem with ``law_mass: pose`` has none:
+        :func:`synth.model.arm.arm_masses`).
+        """
         if self.law_mass == "pose":
-            raise ProblemError("manipulator.law_mass", "is 'pose': the law's mass follows the pose", "take the masses from synth.model.arm.arm_masses")
+            raise ProblemError(
+                "manipulator.law_mass",
+                "is 'pose': the law's mass follows the pose",
+                "take the masses from synth.model.arm.arm_masses",
+            )
         if self.law_mass is not None:
             return float(self.law_mass)
         if isinstance(self.mass, Range):
             return math.sqrt(self.mass.min * self.mass.max)
         if self.mass is None:
-            raise ProblemError("manipulator.law_mass", "is not given and there is no mass", "take the masses from synth.model.arm.arm_masses")
+            raise ProblemError(
+                "manipulator.law_mass",
+                "is not given and there is no mass",
+                "take the masses from synth.model.arm.arm_masses",
+            )
         return float(self.mass)
 
     @property
     def mass_range(self) -> tuple[float, float]:
-        """``(min, max)`` of the plant's mass [kg] (equal ends for a single mass); an arm's masses come from :func:`synth.model.arm.arm_masses`."""
+        """``(min, max)`` of the plant's mass [kg] (equal ends for a single mass); an arm's masses come from
+        :func:`synth.model.arm.arm_masses`.
+        """
         if isinstance(self.mass, Range):
             return float(self.mass.min), float(self.mass.max)
         if self.mass is None:
-            raise ProblemError("manipulator.arm", "gives its masses at its poses, not as one range", "take them from synth.model.arm.arm_masses")
+            raise ProblemError(
+                "manipulator.arm",
+                "gives its masses at its poses, not as one range",
+                "take them from synth.model.arm.arm_masses",
+            )
         return float(self.mass), float(self.mass)
 
 
@@ -575,7 +664,9 @@ class FilterSpec(_Frozen):
 
     @property
     def size(self) -> int:
-        """Sections in cascade (half the order of a rational filter, rounded up; 1 for ``none``): the cost measure of the limits."""
+        """Sections in cascade (half the order of a rational filter, rounded up; 1 for ``none``): the cost measure of
+        the limits.
+        """
         return structure_named(self.structure).size(self.sections, self.order)
 
     @model_validator(mode="after")
@@ -601,7 +692,11 @@ class Grid(_Frozen):
         if self.w_min >= self.w_max:
             raise ProblemError("w_min", f"is not below w_max ({self.w_min:g} >= {self.w_max:g})", "make w_min < w_max")
         if self.w_max > self.w_min * 10.0**limits.MAX_GRID_DECADES:
-            raise ProblemError("w_max", f"is more than {limits.MAX_GRID_DECADES} decades above w_min ({self.w_min:g} to {self.w_max:g} rad/s)", "narrow the grid")
+            raise ProblemError(
+                "w_max",
+                f"is more than {limits.MAX_GRID_DECADES} decades above w_min ({self.w_min:g} to {self.w_max:g} rad/s)",
+                "narrow the grid",
+            )
         return self
 
 
@@ -621,7 +716,11 @@ class Objective(_Frozen):
     @model_validator(mode="after")
     def _ordered(self) -> "Objective":
         if self.band[0] >= self.band[1]:
-            raise ProblemError("band", f"lower edge is not below upper edge ({self.band[0]:g} >= {self.band[1]:g})", "give [low, high] in rad/s")
+            raise ProblemError(
+                "band",
+                f"lower edge is not below upper edge ({self.band[0]:g} >= {self.band[1]:g})",
+                "give [low, high] in rad/s",
+            )
         return self
 
 
@@ -681,7 +780,9 @@ class Runtime(_Frozen):
     wall_stiffness: tuple[Positive, Positive] | None = None
     force_filter: ForceFilter | None = None
     output_limit: Positive | None = Field(default=None, description="largest |force command| [N]")
-    rate_limit: Positive | None = Field(default=None, description="largest |change of the force command| per second [N/s]")
+    rate_limit: Positive | None = Field(
+        default=None, description="largest |change of the force command| per second [N/s]"
+    )
 
     @model_validator(mode="after")
     def _prewarp_below_nyquist(self) -> "Runtime":
@@ -691,7 +792,8 @@ class Runtime(_Frozen):
         if self.prewarp is not None and self.prewarp >= math.pi / self.sample_time:
             raise ProblemError(
                 "prewarp",
-                f"{self.prewarp:g} rad/s is not below the Nyquist frequency pi/sample_time = {math.pi / self.sample_time:.6g} rad/s",
+                f"{self.prewarp:g} rad/s is not below the Nyquist frequency pi/sample_time = "
+                f"{math.pi / self.sample_time:.6g} rad/s",
                 "give a lower prewarp frequency or a shorter sample_time",
             )
         for key in ("wall_range", "wall_stiffness"):
@@ -724,10 +826,18 @@ class Experiment(_Frozen):
     @model_validator(mode="after")
     def _inside(self) -> "Experiment":
         if self.step_time >= self.duration:
-            raise ProblemError("step_time", f"is not before the end of the run ({self.step_time:g} >= {self.duration:g} s)", "make step_time < duration")
+            raise ProblemError(
+                "step_time",
+                f"is not before the end of the run ({self.step_time:g} >= {self.duration:g} s)",
+                "make step_time < duration",
+            )
         _within(self.duration, (0.0, limits.MAX_DURATION), "duration", "s")
         if self.q_on_time is not None and self.q_on_time > self.duration:
-            raise ProblemError("q_on_time", f"is after the end of the run ({self.q_on_time:g} > {self.duration:g} s)", "give a time in [0, duration] s")
+            raise ProblemError(
+                "q_on_time",
+                f"is after the end of the run ({self.q_on_time:g} > {self.duration:g} s)",
+                "give a time in [0, duration] s",
+            )
         return self
 
 
@@ -742,14 +852,20 @@ def _ros2_text(value: Any) -> str:
         for key, v in node.items():
             where = f"{path}.{key}" if path else str(key)
             if not isinstance(key, str) or not key:
-                raise ProblemError(where, "key is not a name", "write the robot's admittance_controller parameter names")
+                raise ProblemError(
+                    where, "key is not a name", "write the robot's admittance_controller parameter names"
+                )
             if isinstance(v, dict):
                 check(v, where)
             elif not (scalar(v) or (isinstance(v, list) and all(scalar(x) for x in v))):
-                raise ProblemError(where, f"{v!r} is not a ROS 2 parameter value", "give a string, number, boolean, or a list of them")
+                raise ProblemError(
+                    where, f"{v!r} is not a ROS 2 parameter value", "give a string, number, boolean, or a list of them"
+                )
 
     if not isinstance(value, dict):
-        raise ProblemError("", f"must be a mapping of the robot's admittance_controller parameters (got {value!r})", "see docs/ros2.md")
+        raise ProblemError(
+            "", f"must be a mapping of the robot's admittance_controller parameters (got {value!r})", "see docs/ros2.md"
+        )
     check(value, "")
     return json.dumps(value)
 
@@ -806,9 +922,13 @@ class Problem(_Frozen):
     def _consistent(self) -> "Problem":
         check_law(self)
         if self.scheme is Scheme.FORCE and self.servo is not None:
-            raise ProblemError("servo", "is given for a force-based problem", "remove the servo block or set scheme: position")
+            raise ProblemError(
+                "servo", "is given for a force-based problem", "remove the servo block or set scheme: position"
+            )
         if self.scheme is Scheme.POSITION and self.servo is None:
-            raise ProblemError("servo", "missing key", "a position-based problem needs servo.alpha, or servo.kp and servo.kd")
+            raise ProblemError(
+                "servo", "missing key", "a position-based problem needs servo.alpha, or servo.kp and servo.kd"
+            )
         self._bounded_cost()
         lo, hi = self.objective.band
         if lo < self.grid.w_min * (1 - 1e-12) or hi > self.grid.w_max * (1 + 1e-12):
@@ -825,8 +945,11 @@ class Problem(_Frozen):
         budget = limits.MAX_SAMPLED_DESIGN_COST if sampled else limits.MAX_DESIGN_COST
         if self.grid.points * per_point > budget:
             raise ProblemError(
-                "grid.points", f"{self.grid.points} points times {self.base.design_modes} base modes times {self.filter.size}^2 for the filter's size "
-                f"is {self.grid.points * per_point}, more than {budget}" + (" (the limit with runtime.wall_stiffness)" if sampled else ""),
+                "grid.points",
+                f"{self.grid.points} points times {self.base.design_modes} base modes times {self.filter.size}^2 for "
+                "the filter's size "
+                f"is {self.grid.points * per_point}, more than {budget}"
+                + (" (the limit with runtime.wall_stiffness)" if sampled else ""),
                 f"use at most {budget // per_point} points, fewer base models or a smaller filter",
             )
 
@@ -881,7 +1004,11 @@ def _from_validation_error(err: ValidationError) -> ProblemError:
     if kind in ("too_short", "too_long"):
         n = ctx.get("min_length" if kind == "too_short" else "max_length", 1)
         bound = "at least" if kind == "too_short" else "at most"
-        return ProblemError(path, f"{msg}{shown}", f"give {bound} {n} {'entry' if n == 1 else 'entries'} (see the README's problem format)")
+        return ProblemError(
+            path,
+            f"{msg}{shown}",
+            f"give {bound} {n} {'entry' if n == 1 else 'entries'} (see the README's problem format)",
+        )
     if kind in ("tuple_type", "list_type"):
         return ProblemError(path, f"{msg}{shown}", "give a list (see the README's problem format for its entries)")
     if kind in ("literal_error", "enum"):
@@ -890,7 +1017,9 @@ def _from_validation_error(err: ValidationError) -> ProblemError:
 
 
 def read_yaml(path: str | Path) -> Any:
-    """Read a YAML problem file strictly (:func:`synth.problem.yaml_reader.read_yaml`), raising :class:`ProblemError`."""
+    """Read a YAML problem file strictly (:func:`synth.problem.yaml_reader.read_yaml`), raising
+    :class:`ProblemError`.
+    """
     return _read_yaml_strict(path)
 
 
@@ -921,7 +1050,11 @@ def load_problem(source: str | Path | dict | Problem, *, base_dir: str | Path | 
     if data is None and isinstance(source, (str, Path)):
         raise ProblemError(str(source), "is empty", "write the problem's keys (name:, scheme:, ...)")
     if not isinstance(data, dict):
-        raise ProblemError("", f"the problem must be a mapping of keys, not {type(data).__name__}", "start the file with 'name:', 'scheme:', ...")
+        raise ProblemError(
+            "",
+            f"the problem must be a mapping of keys, not {type(data).__name__}",
+            "start the file with 'name:', 'scheme:', ...",
+        )
     bad = [k for k in data if not isinstance(k, str)]
     if bad:
         raise ProblemError(str(bad[0]), "key is not text", "write keys as names")

@@ -33,11 +33,22 @@ _ODD = (
     (re.compile(r"[-+]?0[oO][0-7_]*\Z"), "is an octal integer"),
     (re.compile(r"[-+]?0[bB][01_]*\Z"), "is a binary integer"),
     (re.compile(r"[-+]?0[0-9_]+\Z"), "is an integer with a leading zero (octal in YAML 1.1)"),
-    (re.compile(r"[-+]?[0-9][0-9_]*(?::[0-5]?[0-9])+(?:\.[0-9_]*)?\Z"), "is a base-60 number (YAML 1.1 reads 1:30 as 90)"),
+    (
+        re.compile(r"[-+]?[0-9][0-9_]*(?::[0-5]?[0-9])+(?:\.[0-9_]*)?\Z"),
+        "is a base-60 number (YAML 1.1 reads 1:30 as 90)",
+    ),
     (re.compile(r"[-+]?[0-9._]*_[0-9._]*(?:[eE][-+]?[0-9]+)?\Z"), "has '_' digit separators"),
 )
-_CORE_TAGS = {"tag:yaml.org,2002:str", "tag:yaml.org,2002:int", "tag:yaml.org,2002:float", "tag:yaml.org,2002:null",
-              "tag:yaml.org,2002:bool", "tag:yaml.org,2002:seq", "tag:yaml.org,2002:map", "!"}
+_CORE_TAGS = {
+    "tag:yaml.org,2002:str",
+    "tag:yaml.org,2002:int",
+    "tag:yaml.org,2002:float",
+    "tag:yaml.org,2002:null",
+    "tag:yaml.org,2002:bool",
+    "tag:yaml.org,2002:seq",
+    "tag:yaml.org,2002:map",
+    "!",
+}
 
 
 def _key_text(path: str, key: Any) -> str:
@@ -53,11 +64,19 @@ def _number(text: str, path: str, event) -> int | float:
     if _INT.match(text):
         value: int | float = int(text) if len(text) <= 40 else limits.MAX_INT + 1
         if abs(value) > limits.MAX_INT:
-            raise ProblemError(path, f"integer of {len(text.lstrip('+-'))} digits is out of range{_line(event)}", "write it as a float such as 1e30, within the README's problem limits")
+            raise ProblemError(
+                path,
+                f"integer of {len(text.lstrip('+-'))} digits is out of range{_line(event)}",
+                "write it as a float such as 1e30, within the README's problem limits",
+            )
         return value
     value = float(text)
     if not math.isfinite(value):
-        raise ProblemError(path, f"{text} is beyond the range of a double (about 1.8e308){_line(event)}", "use a value within the README's problem limits")
+        raise ProblemError(
+            path,
+            f"{text} is beyond the range of a double (about 1.8e308){_line(event)}",
+            "use a value within the README's problem limits",
+        )
     return value
 
 
@@ -76,7 +95,11 @@ def _scalar(event, path: str) -> Any:
         return -math.inf if text.startswith("-") and low == ".inf" else _SPECIAL[low]
     for pattern, what in _ODD:  # before the decimals: 010 is 8 in YAML 1.1
         if pattern.match(text):
-            raise ProblemError(path, f"{text!r} {what}{_line(event)}", "write a decimal number such as 90 or 16.0 (or quote it if text is meant)")
+            raise ProblemError(
+                path,
+                f"{text!r} {what}{_line(event)}",
+                "write a decimal number such as 90 or 16.0 (or quote it if text is meant)",
+            )
     if _INT.match(text) or _FLOAT.match(text):
         return _number(text, path, event)
     return text
@@ -103,12 +126,18 @@ class _Builder:
     def _count(self, size: int, event) -> None:
         self.nodes += size
         if self.nodes > limits.MAX_NODES:
-            raise ProblemError(self._path(), f"the file expands to more than {limits.MAX_NODES} values{_line(event)}", "write a smaller problem (see the README's problem limits)")
+            raise ProblemError(
+                self._path(),
+                f"the file expands to more than {limits.MAX_NODES} values{_line(event)}",
+                "write a smaller problem (see the README's problem limits)",
+            )
 
     def _add(self, value: Any, size: int, event) -> None:
         if not self.stack:
             if self.done:
-                raise ProblemError("", f"holds more than one YAML document{_line(event)}", "keep one document (no second '---')")
+                raise ProblemError(
+                    "", f"holds more than one YAML document{_line(event)}", "keep one document (no second '---')"
+                )
             self.root, self.done = value, True
             return
         frame = self.stack[-1]
@@ -118,9 +147,15 @@ class _Builder:
             container.append(value)
         elif frame[2] is _NO_KEY:
             if isinstance(value, (dict, list)):
-                raise ProblemError(frame[1], f"has a key that is a list or mapping{_line(event)}", "write keys as names")
+                raise ProblemError(
+                    frame[1], f"has a key that is a list or mapping{_line(event)}", "write keys as names"
+                )
             if value in container:
-                raise ProblemError(_key_text(frame[1], value), f"duplicate key{_line(event)}, first given{frame[4][value]}", "keep one of them")
+                raise ProblemError(
+                    _key_text(frame[1], value),
+                    f"duplicate key{_line(event)}, first given{frame[4][value]}",
+                    "keep one of them",
+                )
             frame[2], frame[3] = value, event
         else:
             key = frame[2]
@@ -135,7 +170,9 @@ class _Builder:
             return
         if isinstance(ev, yaml.AliasEvent):
             if ev.anchor not in self.anchors:
-                raise ProblemError(self._path(), f"alias *{ev.anchor} has no anchor{_line(ev)}", f"define &{ev.anchor} first")
+                raise ProblemError(
+                    self._path(), f"alias *{ev.anchor} has no anchor{_line(ev)}", f"define &{ev.anchor} first"
+                )
             value, size = self.anchors[ev.anchor]
             self._count(size, ev)
             self._add(value, size, ev)
@@ -153,7 +190,11 @@ class _Builder:
             if ev.tag not in (None, "!") and ev.tag not in _CORE_TAGS:
                 raise ProblemError(path, f"tag {ev.tag!r} is not supported{_line(ev)}", "remove the tag")
             if len(self.stack) >= limits.MAX_NESTING:
-                raise ProblemError(path, f"is nested more than {limits.MAX_NESTING} levels deep{_line(ev)}", "write a flatter file (see the README for the keys)")
+                raise ProblemError(
+                    path,
+                    f"is nested more than {limits.MAX_NESTING} levels deep{_line(ev)}",
+                    "write a flatter file (see the README for the keys)",
+                )
             self._count(1, ev)
             container: Any = {} if isinstance(ev, yaml.MappingStartEvent) else []
             self.stack.append([container, path, _NO_KEY, None, {}, 1, ev.anchor])
@@ -206,9 +247,13 @@ def read_yaml(path: str | Path, *, max_bytes: int = limits.MAX_PROBLEM_BYTES) ->
     except NotRegularFile as exc:
         raise ProblemError(str(p), f"is {exc.kind}, not a regular file", "give the path of a YAML file") from None
     except OSError as exc:
-        raise ProblemError(str(p), f"cannot be read ({exc.__class__.__name__})", "give a readable UTF-8 YAML file") from None
+        raise ProblemError(
+            str(p), f"cannot be read ({exc.__class__.__name__})", "give a readable UTF-8 YAML file"
+        ) from None
     if len(raw) > max_bytes:
-        raise ProblemError(str(p), f"is larger than {max_bytes} bytes", "a problem file is a few kB; remove what it does not need")
+        raise ProblemError(
+            str(p), f"is larger than {max_bytes} bytes", "a problem file is a few kB; remove what it does not need"
+        )
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError:

@@ -42,7 +42,7 @@ from synth.atomic import write_bytes_atomic, write_text_atomic
 from synth.controller.file import discrete_for
 from synth.criteria.sampled import check_sampled
 from synth.interop import to_control
-from synth.model.loop import plant_of
+from synth.model.plant import plant_of
 from synth.model.stock_law import StockDesign
 from synth.problem.kinds import Scheme
 from synth.report.figures import block_bode, bode, nyquist, ratio, step, wall_marks, walls
@@ -126,8 +126,10 @@ class Report:
                 else:
                     name, png, caption = body
                     data = base64.b64encode(png).decode("ascii")
-                    parts.append(f'<figure><img alt="{e(caption)}" data-name="{e(name)}" '
-                                 f'src="data:image/png;base64,{data}"><figcaption>{e(caption)}</figcaption></figure>')
+                    parts.append(
+                        f'<figure><img alt="{e(caption)}" data-name="{e(name)}" '
+                        f'src="data:image/png;base64,{data}"><figcaption>{e(caption)}</figcaption></figure>'
+                    )
             parts.append("</section>")
         parts.append(
             "<script>window.addEventListener('load',function(){var im=document.images,n=0;"
@@ -154,19 +156,42 @@ def _problem_section(problem, plant):
         ("desired impedance", f"m_d = {d.mass:g} kg, b_d = {d.damping:g} N s/m, k_d = {d.stiffness:g} N/m"),
     ]
     for j, modes in enumerate(plant.modes):
-        rows.append((f"base scenario {j}", "; ".join(f"1/({mb:g} s^2 + {bb:g} s + {kb:g}) ({np.sqrt(kb / mb):.4g} rad/s, "
-                                                     f"zeta {bb / (2 * np.sqrt(kb * mb)):.3g})" for mb, bb, kb in modes)))
+        rows.append(
+            (
+                f"base scenario {j}",
+                "; ".join(
+                    f"1/({mb:g} s^2 + {bb:g} s + {kb:g}) ({np.sqrt(kb / mb):.4g} rad/s, "
+                    f"zeta {bb / (2 * np.sqrt(kb * mb)):.3g})"
+                    for mb, bb, kb in modes
+                ),
+            )
+        )
     rows.append(("uncertainty factor gamma", f"{problem.base.uncertainty_factor:g}"))
     if problem.scheme == Scheme.POSITION:
         s = problem.servo
-        rows.append(("servo", f"alpha in [{s.alpha.min:g}, {s.alpha.max:g}]" if s.alpha is not None else f"kp in [{s.kp.min:g}, {s.kp.max:g}] N/m, kd in [{s.kd.min:g}, {s.kd.max:g}] N s/m"))
+        rows.append(
+            (
+                "servo",
+                f"alpha in [{s.alpha.min:g}, {s.alpha.max:g}]"
+                if s.alpha is not None
+                else f"kp in [{s.kp.min:g}, {s.kp.max:g}] N/m, kd in [{s.kd.min:g}, {s.kd.max:g}] N s/m",
+            )
+        )
     rows.append(("filter", f"{problem.filter.structure}, {problem.filter.sections} section(s)"))
     rows.append(("objective band", f"{problem.objective.band[0]:g}-{problem.objective.band[1]:g} rad/s"))
     rows.append(("robustness", f"phase {problem.robustness.phase}, target ratio {problem.robustness.max_ratio:g}"))
     rt = problem.runtime
-    rows.append(("runtime", f"Ts = {rt.sample_time:g} s, {rt.delay_samples} sample delay, {rt.method}, "
-                            f"walls checked {rt.wall_range[0]:g}-{rt.wall_range[1]:g} N/m"))
-    return ("Problem", [("p", f"Problem '{problem.name}'. Units SI, frequencies in rad/s."), ("table", (("item", "value"), rows))])
+    rows.append(
+        (
+            "runtime",
+            f"Ts = {rt.sample_time:g} s, {rt.delay_samples} sample delay, {rt.method}, "
+            f"walls checked {rt.wall_range[0]:g}-{rt.wall_range[1]:g} N/m",
+        )
+    )
+    return (
+        "Problem",
+        [("p", f"Problem '{problem.name}'. Units SI, frequencies in rad/s."), ("table", (("item", "value"), rows))],
+    )
 
 
 def _design_section(problem, plant, cands, status):
@@ -178,18 +203,32 @@ def _design_section(problem, plant, cands, status):
         cert = v.certificate
         cr = sum(len(sc.crossings) for sc in cert.scenarios)
         unstable = "; ".join(f"[{a:.4g}, {b:.4g}]" for sc in cert.scenarios for a, b in sc.unstable_walls) or "none"
-        rows.append((label, describe_design(d_), f"{objective_value(plant, d_, band_of(problem)):.4g}", f"{cert.ratio.max_ratio:.4g} at {cert.ratio.at_frequency:.4g} rad/s", str(cr), unstable, v.status))
+        rows.append(
+            (
+                label,
+                describe_design(d_),
+                f"{objective_value(plant, d_, band_of(problem)):.4g}",
+                f"{cert.ratio.max_ratio:.4g} at {cert.ratio.at_frequency:.4g} rad/s",
+                str(cr),
+                unstable,
+                v.status,
+            )
+        )
     if isinstance(cands[0][1], StockDesign):
         a = cands[0][1].admittance()
-        text = (f"Status: {ver['design'].headline}. The stock admittance_controller with "
-                f"mass {a['mass']:.6g} kg, damping_ratio "
-                f"{a['damping_ratio']:.6g}, stiffness {a['stiffness']:.6g} N/m "
-                f"(damping {a['damping']:.6g} N s/m), filter_coefficient "
-                f"{a['filter_coefficient']:.6g}; beside it the naive setting: the "
-                "desired impedance put straight into it, c = 0.05.")
+        text = (
+            f"Status: {ver['design'].headline}. The stock admittance_controller with "
+            f"mass {a['mass']:.6g} kg, damping_ratio "
+            f"{a['damping_ratio']:.6g}, stiffness {a['stiffness']:.6g} N/m "
+            f"(damping {a['damping']:.6g} N s/m), filter_coefficient "
+            f"{a['filter_coefficient']:.6g}; beside it the naive setting: the "
+            "desired impedance put straight into it, c = 0.05."
+        )
     else:
-        text = (f"Status: {ver['design'].headline}. The hand design is the seed's rule: Q = "
-                "(0.01 s + 1)/(0.1 s + 1) with the servo at its lowest setting.")
+        text = (
+            f"Status: {ver['design'].headline}. The hand design is the seed's rule: Q = "
+            "(0.01 s + 1)/(0.1 s + 1) with the servo at its lowest setting."
+        )
     if status is not None:
         text += f" The controller file claims status '{status}'; checked here: '{ver['design'].status}'."
     head = ("", "controller", "J", "worst (3.55) ratio", "crossings", "unstable walls (continuous) [N/m]", "status")
@@ -201,28 +240,64 @@ def _block_section(problem, plant, design, w):
     ctrl = discrete_for(problem, design, plant=plant)
     ts = ctrl.sample_time
     how = f"{ctrl.method}" + (f" prewarped at {ctrl.prewarp:.4g} rad/s" if ctrl.prewarp is not None else "")
-    return ("Bode: Q, and H(s) against H(z)", [
-        ("figure", ("bode-q", block_bode("Q", blocks.Q, ctrl.filter.sos, w, ts), f"The filter Q(s), and Q(z) at Ts = {ts:g} s ({how})")),
-        ("figure", ("bode-h", block_bode("H", blocks.H, ctrl.force_path.sos, w, ts), f"The force path H(s) and the H(z) that runs at Ts = {ts:g} s ({how}), up to the Nyquist frequency")),
-    ])
+    return (
+        "Bode: Q, and H(s) against H(z)",
+        [
+            (
+                "figure",
+                (
+                    "bode-q",
+                    block_bode("Q", blocks.Q, ctrl.filter.sos, w, ts),
+                    f"The filter Q(s), and Q(z) at Ts = {ts:g} s ({how})",
+                ),
+            ),
+            (
+                "figure",
+                (
+                    "bode-h",
+                    block_bode("H", blocks.H, ctrl.force_path.sos, w, ts),
+                    f"The force path H(s) and the H(z) that runs at Ts = {ts:g} s ({how}), up to the Nyquist frequency",
+                ),
+            ),
+        ],
+    )
 
 
 def _nyquist_section(plant, design, w, sampled):
     ny, found = nyquist(plant, design, w, sampled)
-    txt = "No crossing of the negative real axis: contact is stable against every wall (continuous time)." if not found else "Crossings: " + "; ".join(
-        f"scenario {j} at {c.w:.4g} rad/s (T = {c.value:.4g} m/N, wall {c.wall_stiffness:.4g} N/m)" for j, c in found
+    txt = (
+        "No crossing of the negative real axis: contact is stable against every wall (continuous time)."
+        if not found
+        else "Crossings: "
+        + "; ".join(
+            f"scenario {j} at {c.w:.4g} rad/s (T = {c.value:.4g} m/N, wall {c.wall_stiffness:.4g} N/m)"
+            for j, c in found
+        )
     )
     marks = wall_marks(sampled)
     if marks:
-        txt += " Marked -1/k_e at the edges of the walls the sampled loop loses: " + ", ".join(f"k_e = {k:.4g} N/m" for k, _ in marks) + "."
-    caption = ("Nyquist plot of the design's T: frequency marks at each decade, arrows along increasing frequency, "
-               "the negative real axis, its crossings and -1/k_e of the walls the sampled loop loses")
+        txt += (
+            " Marked -1/k_e at the edges of the walls the sampled loop loses: "
+            + ", ".join(f"k_e = {k:.4g} N/m" for k, _ in marks)
+            + "."
+        )
+    caption = (
+        "Nyquist plot of the design's T: frequency marks at each decade, arrows along increasing frequency, "
+        "the negative real axis, its crossings and -1/k_e of the walls the sampled loop loses"
+    )
     return ("Nyquist", [("figure", ("nyquist", ny, caption)), ("p", txt)])
 
 
 def _sampled_section(problem, reps):
     rows = [(label, rep.summary()) for label, rep in reps]
-    return ("Sampled loop", [("figure", ("walls", walls(reps, problem.runtime.wall_range), "Walls the sampled loop holds against")), ("table", (("", "sampled loop"), rows)), ("p", reps[0][1].statement())])
+    return (
+        "Sampled loop",
+        [
+            ("figure", ("walls", walls(reps, problem.runtime.wall_range), "Walls the sampled loop holds against")),
+            ("table", (("", "sampled loop"), rows)),
+            ("p", reps[0][1].statement()),
+        ],
+    )
 
 
 def _contact_section(problem, design, simulate_design: bool):
@@ -231,16 +306,32 @@ def _contact_section(problem, design, simulate_design: bool):
     sim = simulate(problem, design)
     s = sim.summary
     e = problem.experiment
-    return ("Contact simulation", [
-        ("figure", ("contact", sim.figure(), f"Contact test: wall {e.wall_stiffness:g} N/m, set-point {e.initial_penetration:g} m "
-                                             f"inside, step {e.step:g} m at {e.step_time:g} s")),
-        ("table", (("quantity", "value"), [
-            ("settled", str(s["settled"])),
-            ("steady force [N]", f"{s['steady_force']:.6g} (expected {s['expected_steady_force']:.6g})"),
-            ("force peak-to-peak over the last second [N]", f"{s['force_p2p_last_s']:.4g}"),
-            ("contact losses", str(s["contact_losses"])),
-        ])),
-    ])
+    return (
+        "Contact simulation",
+        [
+            (
+                "figure",
+                (
+                    "contact",
+                    sim.figure(),
+                    f"Contact test: wall {e.wall_stiffness:g} N/m, set-point {e.initial_penetration:g} m "
+                    f"inside, step {e.step:g} m at {e.step_time:g} s",
+                ),
+            ),
+            (
+                "table",
+                (
+                    ("quantity", "value"),
+                    [
+                        ("settled", str(s["settled"])),
+                        ("steady force [N]", f"{s['steady_force']:.6g} (expected {s['expected_steady_force']:.6g})"),
+                        ("force peak-to-peak over the last second [N]", f"{s['force_p2p_last_s']:.4g}"),
+                        ("contact losses", str(s["contact_losses"])),
+                    ],
+                ),
+            ),
+        ],
+    )
 
 
 def build_report(problem, design, *, status: str | None = None, progress=None, simulate_design: bool = True) -> Report:
@@ -281,17 +372,48 @@ def build_report(problem, design, *, status: str | None = None, progress=None, s
     section, ver = _design_section(problem, plant, cands, status)
     sections.append(section)
     tick("certificates")
-    sections.append(("Bode: T against G_d", [("figure", ("bode", bode(plant, cands[:2], w), "Magnitude and phase of T for the design and the hand design against G_d, per base scenario"))]))
+    sections.append(
+        (
+            "Bode: T against G_d",
+            [
+                (
+                    "figure",
+                    (
+                        "bode",
+                        bode(plant, cands[:2], w),
+                        "Magnitude and phase of T for the design and the hand design against G_d, per base scenario",
+                    ),
+                )
+            ],
+        )
+    )
     if not stock:  # the stock law runs its own update, not a discretised H(z)
         sections.append(_block_section(problem, plant, design, w))
     sampled = check_sampled(plant, design, problem.runtime)
     sections.append(_nyquist_section(plant, design, w, sampled))
     tick("frequency responses")
     caption = "(3.55) ratio over frequency; below 1 is robust; the dashed bound holds for every filter" + (
-        " of the seed's law (not a bound of the stock law's)" if stock else "")
-    sections.append(("Robust phase condition (3.55)", [("figure", ("ratio", ratio(plant, cands, w, design.kp, design.kd), caption)), ("p", ver["design"].certificate.ratio.method)]))
+        " of the seed's law (not a bound of the stock law's)" if stock else ""
+    )
+    sections.append(
+        (
+            "Robust phase condition (3.55)",
+            [
+                ("figure", ("ratio", ratio(plant, cands, w, design.kp, design.kd), caption)),
+                ("p", ver["design"].certificate.ratio.method),
+            ],
+        )
+    )
     png, rows = step(plant, cands[:2])
-    sections.append(("Step response", [("figure", ("step", png, "Step responses of G_d and of T")), ("table", (("", "final [m]", "overshoot", "max |y - y_Gd| / final"), rows))]))
+    sections.append(
+        (
+            "Step response",
+            [
+                ("figure", ("step", png, "Step responses of G_d and of T")),
+                ("table", (("", "final [m]", "overshoot", "max |y - y_Gd| / final"), rows)),
+            ],
+        )
+    )
     tick("step response")
     reps = [(label, sampled if d_ is design else check_sampled(plant, d_, problem.runtime)) for label, d_, _ in cands]
     tick("sampled loop")
@@ -324,7 +446,10 @@ def write_report(source, out: str | Path | None = None, *, progress=None, simula
     problem, design, claimed = read_controller(str(source))
     folder = Path(out) if out is not None else Path(source).resolve().parent
     rep = build_report(problem, design, status=claimed, progress=progress, simulate_design=simulate_design)
-    paths = [write_text_atomic(folder / "report.html", rep.to_html()), write_text_atomic(folder / "report.md", rep.to_markdown())]
+    paths = [
+        write_text_atomic(folder / "report.html", rep.to_html()),
+        write_text_atomic(folder / "report.md", rep.to_markdown()),
+    ]
     for name, png, _ in rep.figures():
         paths.append(write_bytes_atomic(folder / f"report-{name}.png", png))
     return paths
@@ -340,8 +465,10 @@ def _mass_text(man) -> str:
         poses = f"{len(am.check_masses)} poses" if len(am.check_masses) > 1 else "one pose"
         law = "the pose's" if am.law_mass is None else f"{am.law_mass:.6g} kg"
         every = np.r_[am.masses, am.check_masses]
-        return (f"arm at {poses}, {float(every.min()):.4g}-{float(every.max()):.4g} kg "
-                f"along the normal (law built with {law})")
+        return (
+            f"arm at {poses}, {float(every.min()):.4g}-{float(every.max()):.4g} kg "
+            f"along the normal (law built with {law})"
+        )
     lo, hi = man.mass_range
     text = f"{lo:g} kg" if lo == hi else f"{lo:g}-{hi:g} kg"
     return text if man.law_mass is None and lo == hi else f"{text} (law built with {man.law_mass_value:.6g} kg)"

@@ -82,15 +82,33 @@ def nyquist(plant, design, w, sampled) -> tuple[bytes, list]:
         span = max(span, float(np.max(np.abs(hf))))
         (line,) = ax.plot(t.real, t.imag, lw=1, label=f"T(jw), scenario {j}")
         for i in np.linspace(0, w.size - 2, 7).astype(int)[1:-1]:  # the direction of increasing w
-            ax.annotate("", xy=(t[i + 1].real, t[i + 1].imag), xytext=(t[i].real, t[i].imag), arrowprops={"arrowstyle": "-|>", "color": line.get_color(), "lw": 1})
+            ax.annotate(
+                "",
+                xy=(t[i + 1].real, t[i + 1].imag),
+                xytext=(t[i].real, t[i].imag),
+                arrowprops={"arrowstyle": "-|>", "color": line.get_color(), "lw": 1},
+            )
         if j == 0:
             for i in _decade_marks(w):
                 ax.plot([t[i].real], [t[i].imag], ".", color=line.get_color(), ms=6)
-                ax.annotate(f"{w[i]:.3g} rad/s", (t[i].real, t[i].imag), xytext=(4, -10), textcoords="offset points", fontsize=6, color=line.get_color())
+                ax.annotate(
+                    f"{w[i]:.3g} rad/s",
+                    (t[i].real, t[i].imag),
+                    xytext=(4, -10),
+                    textcoords="offset points",
+                    fontsize=6,
+                    color=line.get_color(),
+                )
         for c in crossings(plant, modes, design):
             found.append((j, c))
             ax.plot([c.value], [0.0], "ko", ms=5)
-            ax.annotate(f"{c.w:.4g} rad/s, k_e = {c.wall_stiffness:.4g} N/m", (c.value, 0.0), xytext=(5, 12), textcoords="offset points", fontsize=7)
+            ax.annotate(
+                f"{c.w:.4g} rad/s, k_e = {c.wall_stiffness:.4g} N/m",
+                (c.value, 0.0),
+                xytext=(5, 12),
+                textcoords="offset points",
+                fontsize=7,
+            )
     marks = wall_marks(sampled)
     if marks:
         label = "-1/k_e, sampled loop lost: k_e = " + ", ".join(f"{k:.3g}" for k, _ in marks) + " N/m"
@@ -105,8 +123,11 @@ def nyquist(plant, design, w, sampled) -> tuple[bytes, list]:
     ax.set_ylabel("Im T [m/N]")
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=7)
-    ax.set_title(f"Nyquist of T from {0.5 * plant.first_mode:.3g} rad/s up: {len(found)} "
-                 "crossing(s) of the negative real axis; arrows: increasing w", fontsize=9)
+    ax.set_title(
+        f"Nyquist of T from {0.5 * plant.first_mode:.3g} rad/s up: {len(found)} "
+        "crossing(s) of the negative real axis; arrows: increasing w",
+        fontsize=9,
+    )
     return png(fig, dpi=_DPI), found
 
 
@@ -119,7 +140,9 @@ def _wall_inset(ax, T, marks) -> None:
     ins.plot([-r, 0.0], [0.0, 0.0], "r-", lw=2, alpha=0.5)
     for k, x in marks:
         ins.plot([x], [0.0], "rx", ms=7, mew=2)
-        ins.annotate(f"{k:.3g}", (x, 0.0), xytext=(0, 5), textcoords="offset points", fontsize=6, color="r", ha="center")
+        ins.annotate(
+            f"{k:.3g}", (x, 0.0), xytext=(0, 5), textcoords="offset points", fontsize=6, color="r", ha="center"
+        )
     ins.set_xlim(-r, r)
     ins.set_ylim(-r, r)
     ins.tick_params(labelsize=6)
@@ -183,7 +206,14 @@ def step(plant, designs) -> tuple[bytes, list]:
     for label, d, style in designs:
         _, y = sg.step(admittance_polys(plant, plant.modes[0], d), T=t)
         ax.plot(t, y, style, lw=1, label=f"T, {label}")
-        rows.append((label, f"{y[-1]:.4g}", f"{100 * (np.max(y) - y[-1]) / y[-1]:.3g} %", f"{np.max(np.abs(y - y_gd)) / abs(y_gd[-1]):.3g}"))
+        rows.append(
+            (
+                label,
+                f"{y[-1]:.4g}",
+                f"{100 * (np.max(y) - y[-1]) / y[-1]:.3g} %",
+                f"{np.max(np.abs(y - y_gd)) / abs(y_gd[-1]):.3g}",
+            )
+        )
     ax.set_xlabel("time [s]")
     ax.set_ylabel("X for a unit step of F_e [m]")
     ax.grid(True, alpha=0.3)
@@ -208,7 +238,10 @@ def walls_figure(reports, wall_range):
     ax.set_xlabel("wall stiffness k_e [N/m]  (green stable, red unstable)")
     ax.grid(True, which="both", axis="x", alpha=0.3)
     rep0 = reports[0][1]
-    ax.set_title(f"sampled loop at Ts = {rep0.sample_time:g} s, {rep0.delay_samples} sample delay, H(z) by {rep0.method}", fontsize=9)
+    ax.set_title(
+        f"sampled loop at Ts = {rep0.sample_time:g} s, {rep0.delay_samples} sample delay, H(z) by {rep0.method}",
+        fontsize=9,
+    )
     return fig
 
 

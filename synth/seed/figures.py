@@ -22,7 +22,9 @@ import scipy.signal as sg
 from synth.criteria.bounds import bound_curve
 from synth.criteria.certify import crossings, unstable_walls
 from synth.model.cplx import jw
-from synth.model.loop import Design, admittance_polys, combine, filter_response, frequency_data, plant_of, terms
+from synth.model.design import Design
+from synth.model.loop import admittance_polys, combine, filter_response, frequency_data, terms
+from synth.model.plant import plant_of
 from synth.plots import png, pyplot, wrap
 from synth.seed.numbers import crossing_list, first_above, intervals, rightmost_pole, step_metrics
 from synth.seed.rig import HAND_Q, hand_design
@@ -44,7 +46,7 @@ def fig3_11_12(plant, w):
     for a in ALPHAS:
         d = Design.from_alpha(plant, a)
         _, delta = combine("position", t, one, d.kp, d.kd)
-        val = delta.to_complex() / gb            # delta = B A Q G_b with Q = 1
+        val = delta.to_complex() / gb  # delta = B A Q G_b with Q = 1
         ba[a] = val
         bag = np.abs(val * gb)
         i = int(np.argmax(bag))
@@ -67,8 +69,14 @@ def fig3_11_12(plant, w):
     ax.set_ylabel("magnitude")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
-    ax.set_title(wrap(f"Fig. 3.11: |K| and |BA|; K = {plant.bd:g} s + {plant.kd:g}, m_d = "
-                      f"{plant.md:g}, m = {plant.m:g}, G_s = alpha (m/m_d) K", 90), fontsize=9)
+    ax.set_title(
+        wrap(
+            f"Fig. 3.11: |K| and |BA|; K = {plant.bd:g} s + {plant.kd:g}, m_d = "
+            f"{plant.md:g}, m = {plant.m:g}, G_s = alpha (m/m_d) K",
+            90,
+        ),
+        fontsize=9,
+    )
     png11 = png(fig, dpi=110)
     fig, ax = plt.subplots(figsize=(7, 4.5), constrained_layout=True)
     for a in ALPHAS:
@@ -79,16 +87,28 @@ def fig3_11_12(plant, w):
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
     mb, bb, kb = plant.modes[0][0]
-    ax.set_title(wrap(f"Fig. 3.12: |B A G_b|; K = {plant.bd:g} s + {plant.kd:g}, m_d = "
-                      f"{plant.md:g}, m = {plant.m:g}, G_b = 1/({mb:g} s^2 + {bb:g} s + {kb:g})", 90), fontsize=9)
+    ax.set_title(
+        wrap(
+            f"Fig. 3.12: |B A G_b|; K = {plant.bd:g} s + {plant.kd:g}, m_d = "
+            f"{plant.md:g}, m = {plant.m:g}, G_b = 1/({mb:g} s^2 + {bb:g} s + {kb:g})",
+            90,
+        ),
+        fontsize=9,
+    )
     png12 = png(fig, dpi=110)
     k_ba_alpha1 = float(np.max(np.abs(ba[1.0] / k - 1.0)))
-    numbers11 = {"alphas": list(ALPHAS), "crossover": {f"{a:g}": cross[a] for a in ALPHAS}, "alpha1_max_rel_diff_BA_K": k_ba_alpha1}
+    numbers11 = {
+        "alphas": list(ALPHAS),
+        "crossover": {f"{a:g}": cross[a] for a in ALPHAS},
+        "alpha1_max_rel_diff_BA_K": k_ba_alpha1,
+    }
     numbers12 = {
         "peaks": {f"{a:g}": peaks[a] for a in ALPHAS},
         "base_natural_frequency": float(math.sqrt(kb / mb)),
         "base_damping_ratio": float(bb / (2 * math.sqrt(kb * mb))),
-        "peak_increases_with_alpha": bool(all(peaks[x]["peak"] < peaks[y]["peak"] for x, y in zip(ALPHAS[:-1], ALPHAS[1:]))),
+        "peak_increases_with_alpha": bool(
+            all(peaks[x]["peak"] < peaks[y]["peak"] for x, y in zip(ALPHAS[:-1], ALPHAS[1:]))
+        ),
     }
     return png11, png12, numbers11, numbers12
 
@@ -115,17 +135,28 @@ def fig3_13(plant, hand, w):
     for ax in (ax1, ax2):
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=8)
-    ax1.set_title(wrap(f"Fig. 3.13: alpha = {hand.alpha:g}, Q = ({HAND_Q[0]:g} s + 1)/({HAND_Q[1]:g} s + 1), K = "
-                       f"{plant.bd:g} s + {plant.kd:g}, m = {plant.m:g}, G_b = 1/(15 s^2 + 300 s + 37500)", 100), fontsize=8)
+    ax1.set_title(
+        wrap(
+            f"Fig. 3.13: alpha = {hand.alpha:g}, Q = ({HAND_Q[0]:g} s + 1)/({HAND_Q[1]:g} s + 1), K = "
+            f"{plant.bd:g} s + {plant.kd:g}, m = {plant.m:g}, G_b = 1/(15 s^2 + 300 s + 37500)",
+            100,
+        ),
+        fontsize=8,
+    )
     i0, iq, ib = int(np.argmax(d0)), int(np.argmax(dq)), int(np.argmax(bound))
     j0, jq = int(np.argmax(r0)), int(np.argmax(rq))
     return png(fig, dpi=110), {
-        "delta_peak_no_q": float(d0[i0]), "delta_peak_no_q_at": float(w[i0]),
-        "delta_peak_q": float(dq[iq]), "delta_peak_q_at": float(w[iq]),
+        "delta_peak_no_q": float(d0[i0]),
+        "delta_peak_no_q_at": float(w[i0]),
+        "delta_peak_q": float(dq[iq]),
+        "delta_peak_q_at": float(w[iq]),
         "delta_reduction_factor": float(d0[i0] / dq[iq]),
-        "ratio_peak_no_q_grid": float(r0[j0]), "ratio_peak_no_q_at": float(w[j0]),
-        "ratio_peak_q_grid": float(rq[jq]), "ratio_peak_q_at": float(w[jq]),
-        "bound_peak": float(bound[ib]), "bound_peak_at": float(w[ib]),
+        "ratio_peak_no_q_grid": float(r0[j0]),
+        "ratio_peak_no_q_at": float(w[j0]),
+        "ratio_peak_q_grid": float(rq[jq]),
+        "ratio_peak_q_at": float(w[jq]),
+        "bound_peak": float(bound[ib]),
+        "bound_peak_at": float(w[ib]),
         "ratio_q_first_above_1": first_above(w, rq),
     }
 
@@ -152,12 +183,25 @@ def fig3_14(plant, hand):
     for ax in (ax1, ax2):
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=8)
-    ax1.set_title(wrap(f"Fig. 3.14: A = m_d/m + K/(m s^2) and AQ; K = {plant.bd:g} s + {plant.kd:g}, m_d = "
-                       f"{plant.md:g}, m = {plant.m:g}, tau1 = {HAND_Q[0]:g}, tau2 = {HAND_Q[1]:g}", 100), fontsize=8)
+    ax1.set_title(
+        wrap(
+            f"Fig. 3.14: A = m_d/m + K/(m s^2) and AQ; K = {plant.bd:g} s + {plant.kd:g}, m_d = "
+            f"{plant.md:g}, m = {plant.m:g}, tau1 = {HAND_Q[0]:g}, tau2 = {HAND_Q[1]:g}",
+            100,
+        ),
+        fontsize=8,
+    )
     at = {}
     for wv in (10.0, 50.0, 120.0):
         i = int(np.argmin(np.abs(w - wv)))
-        at[f"{wv:g}"] = {"abs_A": float(abs(a[i])), "abs_AQ": float(abs(aq[i])), "phase_A": float(pa[i]), "phase_AQ": float(paq[i]), "theta_A": float(ta[i]), "theta_AQ": float(taq[i])}
+        at[f"{wv:g}"] = {
+            "abs_A": float(abs(a[i])),
+            "abs_AQ": float(abs(aq[i])),
+            "phase_A": float(pa[i]),
+            "phase_AQ": float(paq[i]),
+            "theta_A": float(ta[i]),
+            "theta_AQ": float(taq[i]),
+        }
     return png(fig, dpi=110), {
         "range": [1.0, 120.0],
         "magnitude_reduced_everywhere": bool(np.all(np.abs(aq) < np.abs(a))),
@@ -188,7 +232,14 @@ def fig3_15(plant, hand):
         ax.plot([-lim, 0.0], [0.0, 0.0], "r-", lw=2, label="negative real axis")
         for n, c in enumerate(cr):
             ax.plot([c.value], [0.0], "ko", ms=5)
-            ax.annotate(f"{c.w:.4g} rad/s\nk_e = {c.wall_stiffness:.4g} N/m", (c.value, 0.0), xytext=(-30, 25 if n % 2 == 0 else -40), textcoords="offset points", fontsize=7, arrowprops={"arrowstyle": "-", "lw": 0.5})
+            ax.annotate(
+                f"{c.w:.4g} rad/s\nk_e = {c.wall_stiffness:.4g} N/m",
+                (c.value, 0.0),
+                xytext=(-30, 25 if n % 2 == 0 else -40),
+                textcoords="offset points",
+                fontsize=7,
+                arrowprops={"arrowstyle": "-", "lw": 0.5},
+            )
         ax.set_xlim(-lim, lim)
         ax.set_ylim(-lim, lim)
         ax.set_xlabel("Re T [m/N]")
@@ -196,8 +247,13 @@ def fig3_15(plant, hand):
         ax.grid(True, alpha=0.3)
         ax.set_title(f"{title}: {len(cr)} crossing(s), w >= 12 rad/s", fontsize=9)
         ax.legend(fontsize=7, loc="upper right")
-    fig.suptitle(wrap(f"Fig. 3.15: Nyquist of T, alpha = {hand.alpha:g}, Q = ({HAND_Q[0]:g} s + 1)/({HAND_Q[1]:g} s + 1), "
-                      f"K = {plant.bd:g} s + {plant.kd:g}, m = {plant.m:g}, G_b = 1/(15 s^2 + 300 s + 37500)"), fontsize=8)
+    fig.suptitle(
+        wrap(
+            f"Fig. 3.15: Nyquist of T, alpha = {hand.alpha:g}, Q = ({HAND_Q[0]:g} s + 1)/({HAND_Q[1]:g} s + 1), "
+            f"K = {plant.bd:g} s + {plant.kd:g}, m = {plant.m:g}, G_b = 1/(15 s^2 + 300 s + 37500)"
+        ),
+        fontsize=8,
+    )
     return png(fig, dpi=110), out
 
 
@@ -220,11 +276,18 @@ def fig3_16(plant, hand, best):
     ax.set_ylabel("X for a unit step of F_e [m]")
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8)
-    ax.set_title(wrap(f"Fig. 3.16: step responses; alpha = {hand.alpha:g}, K = {plant.bd:g} s + {plant.kd:g}, "
-                      f"m_d = {plant.md:g}, m = {plant.m:g}, G_b = 1/(15 s^2 + 300 s + 37500)", 100), fontsize=8)
+    ax.set_title(
+        wrap(
+            f"Fig. 3.16: step responses; alpha = {hand.alpha:g}, K = {plant.bd:g} s + {plant.kd:g}, "
+            f"m_d = {plant.md:g}, m = {plant.m:g}, G_b = 1/(15 s^2 + 300 s + 37500)",
+            100,
+        ),
+        fontsize=8,
+    )
     scale = abs(ys["G_d"][-1])
     return png(fig, dpi=110), {
-        key: {**step_metrics(t, y), "max_deviation_from_G_d_rel": float(np.max(np.abs(y - ys["G_d"])) / scale)} for key, y in ys.items()
+        key: {**step_metrics(t, y), "max_deviation_from_G_d_rel": float(np.max(np.abs(y - ys["G_d"])) / scale)}
+        for key, y in ys.items()
     }
 
 

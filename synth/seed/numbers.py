@@ -24,7 +24,16 @@ from synth.criteria.sampled import check_sampled
 from synth.model.loop import admittance_polys
 from synth.synthesis.objective import band_of, objective_value
 
-__all__ = ["crossing_list", "design_numbers", "first_above", "intervals", "rightmost_pole", "round_numbers", "sampled_numbers", "step_metrics"]
+__all__ = [
+    "crossing_list",
+    "design_numbers",
+    "first_above",
+    "intervals",
+    "rightmost_pole",
+    "round_numbers",
+    "sampled_numbers",
+    "step_metrics",
+]
 
 
 def round_numbers(value, digits: int = 6):
@@ -69,8 +78,17 @@ def step_metrics(t, y):
     final = float(y[-1])
     peak = float(np.max(y))
     outside = np.nonzero(np.abs(y - final) > 0.02 * abs(final))[0]
-    settle = float(t[outside[-1] + 1]) if outside.size and outside[-1] + 1 < t.size else (0.0 if not outside.size else float("inf"))
-    return {"final": final, "peak": peak, "overshoot_percent": 100.0 * (peak - final) / final, "settling_time_2pc": settle}
+    settle = (
+        float(t[outside[-1] + 1])
+        if outside.size and outside[-1] + 1 < t.size
+        else (0.0 if not outside.size else float("inf"))
+    )
+    return {
+        "final": final,
+        "peak": peak,
+        "overshoot_percent": 100.0 * (peak - final) / final,
+        "settling_time_2pc": settle,
+    }
 
 
 def rightmost_pole(plant, modes, design, wall):

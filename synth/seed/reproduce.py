@@ -25,16 +25,36 @@ from pathlib import Path
 import numpy as np
 
 from synth.atomic import write_bytes_atomic, write_text_atomic
-from synth.model.loop import plant_of
+from synth.model.plant import plant_of
 from synth.problem.spec import load_problem
 from synth.seed.contact_runs import force_rig_runs, position_rig_runs, rightmost_poles, seed_example_runs
 from synth.seed.figures import designs_figure, fig3_11_12, fig3_13, fig3_14, fig3_15, fig3_16
 from synth.seed.numbers import design_numbers, round_numbers
-from synth.seed.rig import HAND_Q, RIG, RIG_WALL, SEED_EXAMPLE, hand_design, rig_experiment, rig_numbers, rig_problem, seed_force_example
+from synth.seed.rig import (
+    HAND_Q,
+    RIG,
+    RIG_WALL,
+    SEED_EXAMPLE,
+    hand_design,
+    rig_experiment,
+    rig_numbers,
+    rig_problem,
+    seed_force_example,
+)
 from synth.simulate.shared import without_q
 from synth.synthesis.core import synthesize
 
-__all__ = ["FIGURES", "HAND_Q", "RIG", "RIG_WALL", "SEED_EXAMPLE", "hand_design", "reproduce", "rig_problem", "round_numbers"]
+__all__ = [
+    "FIGURES",
+    "HAND_Q",
+    "RIG",
+    "RIG_WALL",
+    "SEED_EXAMPLE",
+    "hand_design",
+    "reproduce",
+    "rig_problem",
+    "round_numbers",
+]
 
 #: file name -> what the figure is the analogue of
 FIGURES = {
@@ -109,13 +129,22 @@ def reproduce(out: str | Path = "results/seed", *, progress=None) -> dict:
     w = np.geomspace(0.1, 1000.0, 4001)
     files["fig3_11.png"], files["fig3_12.png"], numbers["fig3_11"], numbers["fig3_12"] = fig3_11_12(plant, w)
     tick("figures 3.11-3.12")
-    for name, draw in (("fig3_13", lambda: fig3_13(plant, hand, w)), ("fig3_14", lambda: fig3_14(plant, hand)), ("fig3_15", lambda: fig3_15(plant, hand))):
+    for name, draw in (
+        ("fig3_13", lambda: fig3_13(plant, hand, w)),
+        ("fig3_14", lambda: fig3_14(plant, hand)),
+        ("fig3_15", lambda: fig3_15(plant, hand)),
+    ):
         files[f"{name}.png"], numbers[name] = draw()
         tick(f"figure {name[3]}.{name[5:]}")
 
     # synth's designs beside the hand designs
     rig = {s: load_problem(rig_problem(s, rig_experiment(s))) for s in ("force", "position")}
-    cases = (("seed_example", seed), ("seed_example_force", load_problem(seed_force_example())), ("rig_force", rig["force"]), ("rig_position", rig["position"]))
+    cases = (
+        ("seed_example", seed),
+        ("seed_example_force", load_problem(seed_force_example())),
+        ("rig_force", rig["force"]),
+        ("rig_position", rig["position"]),
+    )
     numbers["designs"], best_of = _designs(cases, tick)
     files["fig3_16.png"], numbers["fig3_16"] = fig3_16(plant, hand, best_of["seed_example"])
     tick("figure 3.16")
@@ -132,7 +161,11 @@ def reproduce(out: str | Path = "results/seed", *, progress=None) -> dict:
     # the linear loop at the chosen walls: growth rate of the rightmost closed-loop pole [1/s]
     hands = {s: hand_design(plant_of(rig[s]), rig[s]) for s in rig}
     contact["rightmost_pole"] = rightmost_poles(
-        (("rig_force", rig["force"], hands["force"], RIG_WALL), ("rig_position", rig["position"], hands["position"], RIG_WALL), ("seed_example", seed, hand, 1e3))
+        (
+            ("rig_force", rig["force"], hands["force"], RIG_WALL),
+            ("rig_position", rig["position"], hands["position"], RIG_WALL),
+            ("seed_example", seed, hand, 1e3),
+        )
     )
     numbers["contact"] = contact
     numbers["rig"] = rig_numbers()

@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import math
 
-from synth.model.loop import Design
+from synth.model.design import Design
 from synth.problem.kinds import Scheme
 
 __all__ = [
@@ -51,7 +51,10 @@ SEED_EXAMPLE = {
     "scheme": "position",
     "manipulator": {"mass": 10.0},
     "desired": {"mass": 1.0, "damping": 1.4, "stiffness": 1.0},
-    "base": {"scenarios": [{"modes": [{"mass": 15.0, "damping": 300.0, "stiffness": 37500.0}]}], "uncertainty_factor": 1.0},
+    "base": {
+        "scenarios": [{"modes": [{"mass": 15.0, "damping": 300.0, "stiffness": 37500.0}]}],
+        "uncertainty_factor": 1.0,
+    },
     "servo": {"alpha": {"min": 20.0, "max": 100.0}},
     "filter": {"structure": "lag", "sections": 1, "tau": {"min": 0.001, "max": 10.0}},
     "grid": {"w_min": 0.1, "w_max": 1000.0, "points": 2000},
@@ -93,7 +96,15 @@ def rig_problem(scheme: str, experiment: dict | None = None) -> dict:
         "scheme": scheme,
         "manipulator": {"mass": RIG["arm_mass"]},
         "desired": dict(RIG[f"{scheme}_desired"]),
-        "base": {"scenarios": [{"modes": [{"mass": RIG["base_mass"], "damping": RIG["base_damping"], "stiffness": RIG["base_stiffness"]}]}]},
+        "base": {
+            "scenarios": [
+                {
+                    "modes": [
+                        {"mass": RIG["base_mass"], "damping": RIG["base_damping"], "stiffness": RIG["base_stiffness"]}
+                    ]
+                }
+            ]
+        },
         "filter": {"structure": "lag", "sections": 1, "tau": {"min": 0.001, "max": 10.0}},
         "grid": {"w_min": 0.1, "w_max": 1000.0, "points": 2000},
         "objective": {"band": [0.1, 12.0]},
@@ -124,9 +135,21 @@ def rig_experiment(scheme: str) -> dict:
     and step."""
     if scheme == Scheme.FORCE:
         # touch the wall with a small set-point inside it; the step at 0.2 s is the disturbance that starts the test
-        return {"wall_stiffness": RIG_WALL, "initial_penetration": 0.002, "step": 0.001, "step_time": 0.2, "duration": 5.0}
+        return {
+            "wall_stiffness": RIG_WALL,
+            "initial_penetration": 0.002,
+            "step": 0.001,
+            "step_time": 0.2,
+            "duration": 5.0,
+        }
     # about 17 N at the start (the seed's "initially ... about 17 N"), the step further in at 1 s
-    return {"wall_stiffness": RIG_WALL, "initial_penetration": 0.0054, "step": 0.004, "step_time": 1.0, "duration": 10.0}
+    return {
+        "wall_stiffness": RIG_WALL,
+        "initial_penetration": 0.0054,
+        "step": 0.004,
+        "step_time": 1.0,
+        "duration": 10.0,
+    }
 
 
 def rig_text(problem) -> str:
@@ -146,13 +169,23 @@ def rig_text(problem) -> str:
 def rig_numbers() -> dict:
     """The seed's stated parameters of section 4.2 and what they imply."""
     out = {"chosen": dict(RIG), "wall_stiffness": RIG_WALL}
-    for key, d in (("force_desired", RIG["force_desired"]), ("position_desired", RIG["position_desired"]), ("position_desired_md20", {**RIG["position_desired"], "mass": 20.0})):
+    for key, d in (
+        ("force_desired", RIG["force_desired"]),
+        ("position_desired", RIG["position_desired"]),
+        ("position_desired_md20", {**RIG["position_desired"], "mass": 20.0}),
+    ):
         wn = math.sqrt(d["stiffness"] / d["mass"])
-        out[key] = {"natural_frequency_hz": wn / (2 * math.pi), "damping_ratio": d["damping"] / (2 * math.sqrt(d["stiffness"] * d["mass"]))}
+        out[key] = {
+            "natural_frequency_hz": wn / (2 * math.pi),
+            "damping_ratio": d["damping"] / (2 * math.sqrt(d["stiffness"] * d["mass"])),
+        }
     kp, kd = RIG["position_servo"]["kp"], RIG["position_servo"]["kd"]
     for md in (25.0, 20.0):
         scale = RIG["arm_mass"] / md
-        out[f"alpha_md{md:g}"] = {"from_kp": kp / (scale * RIG["position_desired"]["stiffness"]), "from_kd": kd / (scale * RIG["position_desired"]["damping"])}
+        out[f"alpha_md{md:g}"] = {
+            "from_kp": kp / (scale * RIG["position_desired"]["stiffness"]),
+            "from_kd": kd / (scale * RIG["position_desired"]["damping"]),
+        }
     out["servo_ratio_kp_over_kd"] = kp / kd
     out["desired_ratio_kd_over_bd"] = RIG["position_desired"]["stiffness"] / RIG["position_desired"]["damping"]
     out["base_natural_frequency_hz"] = math.sqrt(RIG["base_stiffness"] / RIG["base_mass"]) / (2 * math.pi)

@@ -22,7 +22,7 @@ Terms:
 
 from __future__ import annotations
 
-from synth.model.loop import Design
+from synth.model.design import Design
 from synth.model.stock_law import StockDesign
 from synth.problem.spec import Experiment, Problem
 from synth.simulate.continuous import run_continuous
@@ -30,7 +30,6 @@ from synth.simulate.sampled import run_sampled
 from synth.simulate.shared import COLUMNS, Simulation, check_cost, equilibrium, run_setup, summarise, without_q
 
 __all__ = ["COLUMNS", "Simulation", "equilibrium", "simulate", "summarise", "without_q"]
-
 
 
 def simulate(
@@ -92,8 +91,20 @@ def simulate(
     """
     if runtime and not sampled:
         raise ValueError("runtime=True computes the sampled controller's commands; pass sampled=True as well")
-    sampled = sampled or isinstance(design, StockDesign)  # the stock law is its sampled update: it has no continuous run
-    setup = run_setup(problem, design, use_q=use_q, q_on_time=q_on_time, scenario=scenario, experiment=experiment, output_step=output_step)
+    sampled = sampled or isinstance(
+        design, StockDesign
+    )  # the stock law is its sampled update: it has no continuous run
+    setup = run_setup(
+        problem,
+        design,
+        use_q=use_q,
+        q_on_time=q_on_time,
+        scenario=scenario,
+        experiment=experiment,
+        output_step=output_step,
+    )
     check_cost(setup)
-    rows, losses = run_sampled(setup, runtime=runtime, progress=progress) if sampled else run_continuous(setup, progress=progress)
+    rows, losses = (
+        run_sampled(setup, runtime=runtime, progress=progress) if sampled else run_continuous(setup, progress=progress)
+    )
     return setup.summarise(rows, losses, sampled=sampled)

@@ -46,7 +46,12 @@ class _Controlled:
     def initial_state(self) -> tuple[np.ndarray, np.ndarray]:
         """The static start (plant and filters at rest with the wall's push ``f0``) and the absolute tolerances."""
         s, f0 = self.setup, self.setup.f0
-        y = np.concatenate([s.loop.plant_state(s.x0, f0), *[(-np.linalg.solve(a, b[:, 0]) * (-f0)) if a.size else np.zeros(0) for a, b, _, _ in self.blocks]])
+        y = np.concatenate(
+            [
+                s.loop.plant_state(s.x0, f0),
+                *[(-np.linalg.solve(a, b[:, 0]) * (-f0)) if a.size else np.zeros(0) for a, b, _, _ in self.blocks],
+            ]
+        )
         tol = [self.loop.tolerances(s.scale)]
         for i in range(len(self.blocks)):
             tol.append(1e-10 * np.maximum(np.abs(y[self._states(i)]), max(f0, 1e-12) * 1e-3))
@@ -75,7 +80,20 @@ class _Controlled:
             yy = ys[:, j]
             force, fw = self.command(yy, contact)
             xr, _, xb = self.loop.measured(yy)
-            self.rows.append((tt, fw, self.loop.base_acceleration(yy, force, fw), yy[0], xb, xr, self.x0, force, self.setup.q_active(self.i), contact))
+            self.rows.append(
+                (
+                    tt,
+                    fw,
+                    self.loop.base_acceleration(yy, force, fw),
+                    yy[0],
+                    xb,
+                    xr,
+                    self.x0,
+                    force,
+                    self.setup.q_active(self.i),
+                    contact,
+                )
+            )
 
 
 def run_continuous(setup: RunSetup, *, progress=None) -> tuple[list, int]:
@@ -88,15 +106,19 @@ def run_continuous(setup: RunSetup, *, progress=None) -> tuple[list, int]:
     run = _Controlled(setup, rows)
     rhs = run.rhs
     if progress is not None:
+
         def rhs(t, yy, contact):
             progress(t)
             return run.rhs(t, yy, contact)
+
     y, tol = run.initial_state()
     duration = setup.experiment.duration
     contact, losses = True, 0
     breaks = setup.breaks
     for a_t, b_t in zip(breaks[:-1], breaks[1:]):
         run.x0, run.i = setup.setpoint(a_t), setup.active(a_t)
-        y, contact, lost = integrate(setup.loop, rhs, y, a_t, b_t, contact, setup.t_out, run.record, tol, b_t >= duration)
+        y, contact, lost = integrate(
+            setup.loop, rhs, y, a_t, b_t, contact, setup.t_out, run.record, tol, b_t >= duration
+        )
         losses += lost
     return rows, losses

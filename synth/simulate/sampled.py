@@ -67,8 +67,16 @@ class _Runtimes:
         rt = setup.problem.runtime
         coeff = None if rt.force_filter is None else rt.force_filter.coefficient
         self.ctrls = [
-            Controller(law.sos, law.kp, law.kd, sample_time=law.sample_time, delay_samples=law.delay_samples, force_filter=coeff,
-                       output_limit=rt.output_limit, rate_limit=rt.rate_limit)
+            Controller(
+                law.sos,
+                law.kp,
+                law.kd,
+                sample_time=law.sample_time,
+                delay_samples=law.delay_samples,
+                force_filter=coeff,
+                output_limit=rt.output_limit,
+                rate_limit=rt.rate_limit,
+            )
             for law in laws
         ]
         for ctrl, state in zip(self.ctrls, _at_rest([law_realisation(law) for law in laws], setup.f0)):
@@ -106,7 +114,14 @@ def run_sampled(setup: RunSetup, *, runtime: bool = False, progress=None) -> tup
         law, ts, delay = _StockStep(_stock(setup)), rt.sample_time, rt.delay_samples
     else:
         laws = [
-            discrete_law(setup.plant, d, sample_time=rt.sample_time, delay_samples=rt.delay_samples, method=rt.method, prewarp=rt.prewarp)
+            discrete_law(
+                setup.plant,
+                d,
+                sample_time=rt.sample_time,
+                delay_samples=rt.delay_samples,
+                method=rt.method,
+                prewarp=rt.prewarp,
+            )
             for d in setup.variants
         ]
         ts, delay = laws[0].sample_time, laws[0].delay_samples
@@ -124,7 +139,20 @@ def run_sampled(setup: RunSetup, *, runtime: bool = False, progress=None) -> tup
         xr, _, xb = loop.measured(ys)
         acc = loop.base_acceleration(ys, held["F"], fw)
         n = len(tq)
-        rows.extend(zip(tq, np.broadcast_to(fw, (n,)), acc, ys[0], xb, xr, [held["x0"]] * n, [held["F"]] * n, [setup.q_active(held["i"])] * n, [contact] * n))
+        rows.extend(
+            zip(
+                tq,
+                np.broadcast_to(fw, (n,)),
+                acc,
+                ys[0],
+                xb,
+                xr,
+                [held["x0"]] * n,
+                [held["F"]] * n,
+                [setup.q_active(held["i"])] * n,
+                [contact] * n,
+            )
+        )
 
     tol = loop.tolerances(setup.scale)
     n_intervals = int(math.ceil(duration / ts - 1e-9))
@@ -141,6 +169,8 @@ def run_sampled(setup: RunSetup, *, runtime: bool = False, progress=None) -> tup
             held["F"] = buffer.pop(0)
         else:
             held["F"] = force
-        y, contact, lost = integrate(loop, rhs, y, tk, min((k + 1) * ts, duration), contact, setup.t_out, record, tol, k == n_intervals - 1)
+        y, contact, lost = integrate(
+            loop, rhs, y, tk, min((k + 1) * ts, duration), contact, setup.t_out, record, tol, k == n_intervals - 1
+        )
         losses += lost
     return rows, losses

@@ -30,8 +30,9 @@ from synth import limits
 from synth.atomic import write_bytes_atomic, write_text_atomic
 from synth.errors import ProblemError
 from synth.model.contact_plant import measured, plant_rates, wall_push
+from synth.model.design import Design
 from synth.model.law import feedback_gains, force_path
-from synth.model.loop import Design, Plant, plant_of
+from synth.model.plant import Plant, plant_of
 from synth.model.stock_law import StockDesign
 from synth.plots import contact_figure
 from synth.problem.spec import Experiment, Problem
@@ -52,7 +53,18 @@ __all__ = [
 ]
 
 #: columns of ``timeseries.csv`` (SI units)
-COLUMNS = ("t", "contact_force", "base_acceleration", "x", "x_b", "x_r", "setpoint", "command", "q_active", "in_contact")
+COLUMNS = (
+    "t",
+    "contact_force",
+    "base_acceleration",
+    "x",
+    "x_b",
+    "x_r",
+    "setpoint",
+    "command",
+    "q_active",
+    "in_contact",
+)
 
 #: the integrator's relative tolerance (DOP853); the absolute ones scale with the run's positions (``tolerances``)
 _RTOL = 1e-9
@@ -90,7 +102,9 @@ class Simulation:
         np.savetxt(buf, data, delimiter=",", header=",".join(COLUMNS), comments="", fmt="%.10g")
         paths = [write_text_atomic(out / "timeseries.csv", buf.getvalue())]
         paths.append(write_bytes_atomic(out / "contact.png", self.figure()))
-        paths.append(write_text_atomic(out / "summary.json", json.dumps(self.summary, indent=2, allow_nan=False) + "\n"))
+        paths.append(
+            write_text_atomic(out / "summary.json", json.dumps(self.summary, indent=2, allow_nan=False) + "\n")
+        )
         return paths
 
     def figure(self) -> bytes:
@@ -112,7 +126,9 @@ def static_gain(num, den) -> float:
     return float(control.dcgain(control.tf(np.asarray(num, dtype=float), np.asarray(den, dtype=float))))
 
 
-def equilibrium(plant: Plant, modes: np.ndarray, design: Design, setpoint: float, wall_stiffness: float) -> tuple[float, float]:
+def equilibrium(
+    plant: Plant, modes: np.ndarray, design: Design, setpoint: float, wall_stiffness: float
+) -> tuple[float, float]:
     """Static position ``X`` [m] and contact force ``f_w`` [N] with the set-point ``setpoint`` [m].
 
     In contact ``F = k_w X``, ``X_b = -F sum 1/k_i`` and ``F = H(0) F_e + kp (X_0 - X + X_b)``;
@@ -196,12 +212,22 @@ def integrate(loop: ContactLoop, rhs, y0, t0, t1, contact, t_out, record, tol, f
     t, y = t0, np.asarray(y0, dtype=float)
     events = 0
     while t < t1:
+
         def ev(tt, yy, _c=contact):
             return loop.gap(yy)
 
         ev.terminal = True
         ev.direction = -1.0 if contact else 1.0
-        sol = solve_ivp(lambda tt, yy, _c=contact: rhs(tt, yy, _c), (t, t1), y, method="DOP853", rtol=_RTOL, atol=tol, events=ev, dense_output=True)
+        sol = solve_ivp(
+            lambda tt, yy, _c=contact: rhs(tt, yy, _c),
+            (t, t1),
+            y,
+            method="DOP853",
+            rtol=_RTOL,
+            atol=tol,
+            events=ev,
+            dense_output=True,
+        )
         if sol.status < 0:
             raise RuntimeError(f"simulation: the integrator failed at t = {t:.6g} s ({sol.message})")
         t_end = float(sol.t[-1])
@@ -218,8 +244,10 @@ def integrate(loop: ContactLoop, rhs, y0, t0, t1, contact, t_out, record, tol, f
             contact = not contact
             events += 1
             if events > _MAX_EVENTS:
-                raise RuntimeError(f"simulation: more than {_MAX_EVENTS} contact transitions "
-                                   f"before t = {t_end:.6g} s (chattering contact)")
+                raise RuntimeError(
+                    f"simulation: more than {_MAX_EVENTS} contact transitions "
+                    f"before t = {t_end:.6g} s (chattering contact)"
+                )
         else:
             y = np.asarray(sol.y[:, -1], dtype=float)
         t = t_end
@@ -278,8 +306,19 @@ class RunSetup:
 
     def summarise(self, rows: list, losses: int, *, sampled: bool) -> Simulation:
         """The :class:`Simulation` of the recorded ``rows`` (:func:`summarise`)."""
-        return summarise(rows, problem=self.problem, design=self.design, experiment=self.experiment, use_q=self.use_q, q_time=self.q_time,
-                         sampled=sampled, scenario=self.scenario, losses=losses, f0=self.f0, f1=self.f1)
+        return summarise(
+            rows,
+            problem=self.problem,
+            design=self.design,
+            experiment=self.experiment,
+            use_q=self.use_q,
+            q_time=self.q_time,
+            sampled=sampled,
+            scenario=self.scenario,
+            losses=losses,
+            f0=self.f0,
+            f1=self.f1,
+        )
 
 
 def implied_steps(setup: RunSetup) -> tuple[float, float, str]:
@@ -292,8 +331,11 @@ def implied_steps(setup: RunSetup) -> tuple[float, float, str]:
     servo on the manipulator's mass ``m``, and of every base mode.
     """
     m, exp = setup.loop.m, setup.experiment
-    rates = {"wall_stiffness": math.sqrt(exp.wall_stiffness / m), "wall_damping": exp.wall_damping / m,
-             "servo": max(math.sqrt(abs(setup.kp) / m), abs(setup.kd) / m)}
+    rates = {
+        "wall_stiffness": math.sqrt(exp.wall_stiffness / m),
+        "wall_damping": exp.wall_damping / m,
+        "servo": max(math.sqrt(abs(setup.kp) / m), abs(setup.kd) / m),
+    }
     for mass, damping, stiffness in np.asarray(setup.loop.modes, dtype=float):
         rates["base"] = max(rates.get("base", 0.0), math.sqrt(stiffness / mass), damping / mass)
     field_, rate = max(rates.items(), key=lambda kv: kv[1])
@@ -315,7 +357,9 @@ def check_cost(setup: RunSetup) -> None:
     exp = setup.experiment
     longest = exp.duration * limits.MAX_SIM_STEPS / steps
     key = f"experiment.{source}" if source.startswith("wall") else "experiment.duration"
-    value = {"wall_stiffness": f"{exp.wall_stiffness:g} N/m", "wall_damping": f"{exp.wall_damping:g} N s/m"}.get(source, f"{exp.duration:g} s")
+    value = {"wall_stiffness": f"{exp.wall_stiffness:g} N/m", "wall_damping": f"{exp.wall_damping:g} N s/m"}.get(
+        source, f"{exp.duration:g} s"
+    )
     raise ProblemError(
         key,
         f"{value} makes the {exp.duration:g} s contact test need about "
@@ -326,14 +370,25 @@ def check_cost(setup: RunSetup) -> None:
     )
 
 
-def run_setup(problem: Problem, design: Design, *, use_q: bool, q_on_time: float | None, scenario: int, experiment: Experiment | None, output_step: float) -> RunSetup:
+def run_setup(
+    problem: Problem,
+    design: Design,
+    *,
+    use_q: bool,
+    q_on_time: float | None,
+    scenario: int,
+    experiment: Experiment | None,
+    output_step: float,
+) -> RunSetup:
     """The :class:`RunSetup` of a contact test (arguments as :func:`synth.simulate.contact.simulate`)."""
     exp = experiment if experiment is not None else problem.experiment
     plant = plant_of(problem)
     plant = plant.nominal
     if not 0 <= scenario < len(plant.modes):
-        raise ValueError(f"scenario {scenario} does not exist; the problem has "
-                         f"{len(plant.modes)} base model(s) (0 to {len(plant.modes) - 1})")
+        raise ValueError(
+            f"scenario {scenario} does not exist; the problem has "
+            f"{len(plant.modes)} base model(s) (0 to {len(plant.modes) - 1})"
+        )
     modes = plant.modes[scenario]
     q_time = None if not use_q else (q_on_time if q_on_time is not None else exp.q_on_time)
     plain = without_q(design)
@@ -345,7 +400,23 @@ def run_setup(problem: Problem, design: Design, *, use_q: bool, q_on_time: float
     _, f1 = equilibrium(plant, modes, late, exp.initial_penetration + exp.step, exp.wall_stiffness)
     t_out = np.arange(0.0, exp.duration + 0.5 * output_step, output_step)
     t_out = t_out[t_out <= exp.duration + 1e-12]
-    return RunSetup(problem, design, exp, plant, scenario, use_q, q_time, variants, kp, kd, ContactLoop(plant, modes, exp), x0, f0, f1, t_out)
+    return RunSetup(
+        problem,
+        design,
+        exp,
+        plant,
+        scenario,
+        use_q,
+        q_time,
+        variants,
+        kp,
+        kd,
+        ContactLoop(plant, modes, exp),
+        x0,
+        f0,
+        f1,
+        t_out,
+    )
 
 
 def _series(rows: list) -> dict:
@@ -396,8 +467,20 @@ def _q_mode(use_q: bool, q_time: float | None) -> str:
     return "from the start" if q_time is None else f"switched on at {q_time:g} s"
 
 
-def summarise(rows: list, *, problem: Problem, design: Design, experiment: Experiment, use_q: bool, q_time: float | None, sampled: bool,
-              scenario: int, losses: int, f0: float, f1: float) -> Simulation:
+def summarise(
+    rows: list,
+    *,
+    problem: Problem,
+    design: Design,
+    experiment: Experiment,
+    use_q: bool,
+    q_time: float | None,
+    sampled: bool,
+    scenario: int,
+    losses: int,
+    f0: float,
+    f1: float,
+) -> Simulation:
     """The :class:`Simulation` of recorded rows (one tuple per time, the values of :data:`COLUMNS`).
 
     ``losses`` counts the transitions from contact to free; ``f0`` and ``f1`` [N] are the
@@ -419,9 +502,10 @@ def summarise(rows: list, *, problem: Problem, design: Design, experiment: Exper
         "delay_samples": runtime.delay_samples if sampled else None,
         "q": q_mode,
         "limits": (
-            {"output_limit": runtime.output_limit, "rate_limit": runtime.rate_limit} if sampled
+            {"output_limit": runtime.output_limit, "rate_limit": runtime.rate_limit}
+            if sampled
             else "not applied: the continuous law (runtime.output_limit and "
-                 "rate_limit act on the sampled controller, --sampled)"
+            "rate_limit act on the sampled controller, --sampled)"
         ),
         "scenario": int(scenario),
         "experiment": exp.model_dump(mode="json"),
@@ -437,6 +521,8 @@ def summarise(rows: list, *, problem: Problem, design: Design, experiment: Exper
     marks = [(exp.step_time, "step")]
     if q_time is not None:
         marks.append((q_time, "Q on"))
-    title = (f"{problem.name}: wall {exp.wall_stiffness:g} N/m, "
-             f"{'sampled' if sampled else 'continuous'} controller, Q {q_mode}")
+    title = (
+        f"{problem.name}: wall {exp.wall_stiffness:g} N/m, "
+        f"{'sampled' if sampled else 'continuous'} controller, Q {q_mode}"
+    )
     return Simulation(series, summary, title, tuple(marks))

@@ -30,7 +30,7 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
-from synth.model.loop import plant_of
+from synth.model.plant import plant_of
 from synth.problem.spec import Problem, load_problem
 from synth.synthesis.core import synthesize
 from synth.synthesis.objective import score
@@ -72,16 +72,25 @@ def _row(problem: Problem, label: str, design, status: str, objective: float, ve
     margins = None if sampled is None or sampled.margins is None else sampled.margins["changes"]["arm_mass"]
     if hasattr(design, "admittance"):
         a = design.admittance()
-        params = (f"M {a['mass']:.4g} kg, zeta {a['damping_ratio']:.3g}, K {a['stiffness']:.4g} N/m, "
-                  f"D {a['damping']:.4g} N s/m, c {a['filter_coefficient']:.3g}")
+        params = (
+            f"M {a['mass']:.4g} kg, zeta {a['damping_ratio']:.3g}, K {a['stiffness']:.4g} N/m, "
+            f"D {a['damping']:.4g} N s/m, c {a['filter_coefficient']:.3g}"
+        )
     else:
-        params = f"kp {design.kp:.5g}, kd {design.kd:.5g}, Q " + ", ".join(f"({n[0]:.3g} s + 1)/({d[0]:.3g} s + 1)" for n, d in design.sections)
+        params = f"kp {design.kp:.5g}, kd {design.kd:.5g}, Q " + ", ".join(
+            f"({n[0]:.3g} s + 1)/({d[0]:.3g} s + 1)" for n, d in design.sections
+        )
     return Row(
-        problem.name, label, status, float(objective),
+        problem.name,
+        label,
+        status,
+        float(objective),
         None if sampled is None else sampled.stable_wall_range,
         () if sampled is None else sampled.unstable_walls,
-        float(cert.ratio.max_ratio), sum(len(sc.crossings) for sc in cert.scenarios),
-        None if margins is None else (margins["decrease"], margins["increase"]), params,
+        float(cert.ratio.max_ratio),
+        sum(len(sc.crossings) for sc in cert.scenarios),
+        None if margins is None else (margins["decrease"], margins["increase"]),
+        params,
     )
 
 
@@ -106,14 +115,18 @@ def _walls(pairs) -> str:
 
 def table(rows: list[Row]) -> str:
     """The rows as a Markdown table."""
-    head = ("| problem | design | status | J | walls held from the softest [N/m] | unstable walls "
-            "[N/m] | worst (3.55) ratio | crossings | arm mass margin | parameters |")
+    head = (
+        "| problem | design | status | J | walls held from the softest [N/m] | unstable walls "
+        "[N/m] | worst (3.55) ratio | crossings | arm mass margin | parameters |"
+    )
     lines = [head, "|" + "---|" * 10]
     for r in rows:
         held = "none" if r.held is None else f"{r.held[0]:.3g}-{r.held[1]:.3g}"
         margin = "" if r.arm_mass is None else f"-{100 * r.arm_mass[0]:.3g} % / +{100 * r.arm_mass[1]:.3g} %"
-        lines.append(f"| {r.problem} | {r.design} | {r.status} | {r.objective:.3g} | {held} | "
-                     f"{_walls(r.unstable)} | {r.max_ratio:.3g} | {r.crossings} | {margin} | {r.parameters} |")
+        lines.append(
+            f"| {r.problem} | {r.design} | {r.status} | {r.objective:.3g} | {held} | "
+            f"{_walls(r.unstable)} | {r.max_ratio:.3g} | {r.crossings} | {margin} | {r.parameters} |"
+        )
     return "\n".join(lines)
 
 

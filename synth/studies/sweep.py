@@ -121,7 +121,11 @@ def _key_path(key: str) -> tuple[str | int, ...]:
     for part in key.split("."):
         m = _SEGMENT.match(part)
         if m is None:
-            raise ProblemError(f"--set {key}", f"{part!r} is not a key name or name[index]", "write a dotted key such as base.scenarios[0].modes[0].stiffness")
+            raise ProblemError(
+                f"--set {key}",
+                f"{part!r} is not a key name or name[index]",
+                "write a dotted key such as base.scenarios[0].modes[0].stiffness",
+            )
         path.append(m.group(1))
         path += [int(i) for i in re.findall(r"\[(\d+)\]", m.group(2))]
     return tuple(path)
@@ -176,13 +180,21 @@ def _set(data, axis: Axis, value: float) -> None:
         if isinstance(step, int):
             if not isinstance(node, list) or step >= len(node):
                 size = len(node) if isinstance(node, list) else 0
-                raise ProblemError(f"--set {axis.key}", f"{where} does not exist ({_where(axis.path[:i]) or 'the problem'} has {size} entries)", "index an entry the problem file has")
+                raise ProblemError(
+                    f"--set {axis.key}",
+                    f"{where} does not exist ({_where(axis.path[:i]) or 'the problem'} has {size} entries)",
+                    "index an entry the problem file has",
+                )
             if last:
                 node[step] = value
             node = node[step]
             continue
         if not isinstance(node, dict):
-            raise ProblemError(f"--set {axis.key}", f"{_where(axis.path[:i])} is a {type(node).__name__}, not a mapping", "set a key inside a mapping of the problem file")
+            raise ProblemError(
+                f"--set {axis.key}",
+                f"{_where(axis.path[:i])} is a {type(node).__name__}, not a mapping",
+                "set a key inside a mapping of the problem file",
+            )
         if last:
             node[step] = value
         else:
@@ -202,7 +214,9 @@ def point_problem(base: dict, axes: tuple[Axis, ...], values: tuple[float, ...])
 
 
 def _urdf_from(base: dict, folder: Path) -> dict:
-    """``base`` with a relative ``manipulator.arm.urdf`` made absolute from the problem file's ``folder`` (the workers run elsewhere)."""
+    """``base`` with a relative ``manipulator.arm.urdf`` made absolute from the problem file's ``folder`` (the workers
+    run elsewhere).
+    """
     arm = (base.get("manipulator") or {}).get("arm") if isinstance(base.get("manipulator"), dict) else None
     if not isinstance(arm, dict) or not isinstance(arm.get("urdf"), str) or Path(arm["urdf"]).is_absolute():
         return base
@@ -268,10 +282,22 @@ def run_point(data: dict, *, starts: int = 3, backend: str = "ipopt", time_limit
             controller = result.to_json(Path(tmp) / "controller.json").read_bytes()
         held = None if result.design is None else result.sampled_report().stable_wall_range
         ratio = result.margins.get("max_ratio")
-        fields = {"status": result.status, "objective": result.objective, "ratio": ratio, "wall_max": None if held is None else held[1], "error": ""}
+        fields = {
+            "status": result.status,
+            "objective": result.objective,
+            "ratio": ratio,
+            "wall_max": None if held is None else held[1],
+            "error": "",
+        }
     except Exception as exc:  # noqa: BLE001 - a failed point is a row with its error; the sweep goes on
         controller = None
-        fields = {"status": "error", "objective": None, "ratio": None, "wall_max": None, "error": f"{type(exc).__name__}: {exc}".splitlines()[0]}
+        fields = {
+            "status": "error",
+            "objective": None,
+            "ratio": None,
+            "wall_max": None,
+            "error": f"{type(exc).__name__}: {exc}".splitlines()[0],
+        }
     return {**fields, "seconds": time.perf_counter() - t0, "controller": controller}
 
 
@@ -426,7 +452,15 @@ def _outcome_of(row: dict) -> dict:
 
 
 def _row(values, outcome: dict) -> Row:
-    return Row(tuple(values), outcome["status"], outcome["objective"], outcome["ratio"], outcome["wall_max"], outcome["seconds"], outcome["error"])
+    return Row(
+        tuple(values),
+        outcome["status"],
+        outcome["objective"],
+        outcome["ratio"],
+        outcome["wall_max"],
+        outcome["seconds"],
+        outcome["error"],
+    )
 
 
 def _store(folder: Path, digest: str, values, outcome: dict) -> Row:
@@ -541,12 +575,20 @@ def _client(workers: int, scheduler: str | None, note, backend: str = "ipopt"):
         import dask  # heavy optional library
         from distributed import Client, LocalCluster
     except ImportError:
-        raise ProblemError("--workers", "dask.distributed is not installed", "pip install 'synth-impedance[dask]'") from None
+        raise ProblemError(
+            "--workers", "dask.distributed is not installed", "pip install 'synth-impedance[dask]'"
+        ) from None
     if scheduler is not None:
         return _remote(Client, scheduler, note)
     with dask.config.set(_LOCAL_CONFIG):  # read as the scheduler, nannies and client start; passed to each worker
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
-                               silence_logs=logging.CRITICAL, scheduler_kwargs={"allowed_failures": 0})
+        cluster = LocalCluster(
+            n_workers=workers,
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=None,
+            silence_logs=logging.CRITICAL,
+            scheduler_kwargs={"allowed_failures": 0},
+        )
         client = Client(cluster)
     try:
         client.register_plugin(_worker_plugin(backend))  # returns once every worker has run it
@@ -643,8 +685,12 @@ def sweep(
     points = grid(axes)
     problems = _validated(base, axes, points)
     out = Path(out)
-    plan = _Plan(problems, points, [point_dir(out, i, len(points)) for i in range(len(points))],
-                 [_digest(d, starts, backend, time_limit) for d in problems])
+    plan = _Plan(
+        problems,
+        points,
+        [point_dir(out, i, len(points)) for i in range(len(points))],
+        [_digest(d, starts, backend, time_limit) for d in problems],
+    )
     stored = [_stored(f, h) for f, h in zip(plan.folders, plan.digests)]
     rows: list[Row | None] = [None] * len(points)
     csv_path = out / "sweep.csv"
@@ -837,7 +883,11 @@ def plot(path: Path, axes: tuple[Axis, ...], rows) -> Path:
     j, wall = _grid_of(axes, rows, "objective"), _grid_of(axes, rows, "wall_max")
     fig, panels = plt.subplots(1, 2, figsize=(10, 4.2))
     titles = ("J", "stiffest wall held [N/m]")
-    fig.suptitle("verified points" + ("" if len(axes) == 1 else "; grey: none") + ("" if len(axes) < 3 else f"; best over {', '.join(a.key for a in axes[2:])}"))
+    fig.suptitle(
+        "verified points"
+        + ("" if len(axes) == 1 else "; grey: none")
+        + ("" if len(axes) < 3 else f"; best over {', '.join(a.key for a in axes[2:])}")
+    )
     x = np.array(axes[0].values)
     for ax, data, title in zip(panels, (j, wall), titles):
         if len(axes) == 1:
@@ -851,7 +901,10 @@ def plot(path: Path, axes: tuple[Axis, ...], rows) -> Path:
             mesh = ax.imshow(np.log10(data), origin="lower", aspect="auto", interpolation="nearest")
             fig.colorbar(mesh, ax=ax, label="log10", format="%.4g")
             ax.set_facecolor("0.85")  # grey: no verified design
-            for axis, set_ticks, set_labels, label in ((axes[1], ax.set_xticks, ax.set_xticklabels, ax.set_xlabel), (axes[0], ax.set_yticks, ax.set_yticklabels, ax.set_ylabel)):
+            for axis, set_ticks, set_labels, label in (
+                (axes[1], ax.set_xticks, ax.set_xticklabels, ax.set_xlabel),
+                (axes[0], ax.set_yticks, ax.set_yticklabels, ax.set_ylabel),
+            ):
                 ticks = np.unique(np.linspace(0, len(axis.values) - 1, min(8, len(axis.values))).round().astype(int))
                 set_ticks(ticks)
                 set_labels([f"{axis.values[t]:.3g}" for t in ticks])

@@ -81,7 +81,8 @@ class Tradeoff:
             out.append(
                 "continuous optimum (no sampled constraint): J = "
                 f"{c.objective:.4g}, status {c.status}; its sampled loop at "
-                f"Ts = {rep.sample_time:g} s holds walls " + ("none from the softest" if held is None else f"[{held[0]:.3g}, {held[1]:.3g}] N/m")
+                f"Ts = {rep.sample_time:g} s holds walls "
+                + ("none from the softest" if held is None else f"[{held[0]:.3g}, {held[1]:.3g}] N/m")
             )
         out += list(self.notes)
         return "\n".join(out)
@@ -100,7 +101,9 @@ class Tradeoff:
         ax.set_yscale("log")
         ax.set_xlabel("stiffest wall held by the sampled loop [N/m]")
         ax.set_ylabel("J (mean |T/G_d - 1|^2 over the band)" if self.problem.objective.type == "band_l2" else "J")
-        ax.set_title(f"{self.problem.name}: {self.problem.filter.structure} Q, {self.problem.runtime.delay_samples} sample delay")
+        ax.set_title(
+            f"{self.problem.name}: {self.problem.filter.structure} Q, {self.problem.runtime.delay_samples} sample delay"
+        )
         ax.grid(True, which="both", alpha=0.3)
         ax.legend()
         fig.tight_layout()
@@ -126,8 +129,13 @@ def suggestions(problem: Problem, sample_time: float, wall_max: float) -> str:
     shorter sample time, a lower servo scale."""
     f = problem.filter
     rule = structure_named(f.structure)
-    higher = (f"order: {f.order + 1}" if isinstance(rule, Rational)
-              else f"sections: {f.sections + 1}" if isinstance(rule, Repeat) else "structure: rational")
+    higher = (
+        f"order: {f.order + 1}"
+        if isinstance(rule, Rational)
+        else f"sections: {f.sections + 1}"
+        if isinstance(rule, Repeat)
+        else "structure: rational"
+    )
     alpha = ""
     if problem.servo is not None and problem.servo.alpha is not None:
         alpha = f", or a lower servo scale (servo.alpha below {problem.servo.alpha.min:g})"

@@ -34,7 +34,8 @@ import numpy as np
 
 from synth.atomic import write_text_atomic
 from synth.model.arm import pose_masses
-from synth.model.loop import Design, plant_of
+from synth.model.design import Design
+from synth.model.plant import plant_of
 from synth.problem.spec import Problem, load_problem
 from synth.synthesis.core import synthesize
 from synth.verdict import assess
@@ -65,8 +66,8 @@ def tried_at(problem: Problem, design: Design, pose) -> tuple[str, float | None]
 
 
 def _wall_limit(sampled) -> float | None:
-    rng = None if sampled is None else sampled.stable_wall_range
-    return None if rng is None else float(rng[1])
+    walls = None if sampled is None else sampled.stable_wall_range
+    return None if walls is None else float(walls[1])
 
 
 def _grid(problem: Problem) -> np.ndarray:
@@ -85,13 +86,15 @@ def _scheme_rows(scheme: str) -> dict:
     rows = []
     for q, m in zip(poses, masses):
         own = synthesize(at_pose(box, q))
-        rows.append({
-            "pose": [float(v) for v in q],
-            "mass": float(m),
-            "own": {"status": own.status, "J": own.objective, "wall_max": _wall_limit(own.sampled)},
-            "contact_design": dict(zip(("status", "wall_max"), tried_at(contact, at_contact.design, q))),
-            "workspace_design": dict(zip(("status", "wall_max"), tried_at(box, over_box.design, q))),
-        })
+        rows.append(
+            {
+                "pose": [float(v) for v in q],
+                "mass": float(m),
+                "own": {"status": own.status, "J": own.objective, "wall_max": _wall_limit(own.sampled)},
+                "contact_design": dict(zip(("status", "wall_max"), tried_at(contact, at_contact.design, q))),
+                "workspace_design": dict(zip(("status", "wall_max"), tried_at(box, over_box.design, q))),
+            }
+        )
     return {
         "contact": {"problem": contact.name, "status": at_contact.status, "J": at_contact.objective},
         "workspace": {"problem": box.name, "status": over_box.status, "J": over_box.objective},
@@ -112,10 +115,14 @@ def markdown(study: dict) -> str:
     """The tables of ``study`` as Markdown, one a scheme."""
     out = []
     for scheme, s in study.items():
-        out.append(f"### {scheme}-based: contact-pose design J = {s['contact']['J']:.4g} ({s['contact']['status']}), "
-                   f"workspace design J = {s['workspace']['J']:.4g} ({s['workspace']['status']})\n")
-        out.append("| pose q [rad] | m_n [kg] | own design J | own wall limit [N/m] | "
-                   "contact-pose design there | workspace design there |")
+        out.append(
+            f"### {scheme}-based: contact-pose design J = {s['contact']['J']:.4g} ({s['contact']['status']}), "
+            f"workspace design J = {s['workspace']['J']:.4g} ({s['workspace']['status']})\n"
+        )
+        out.append(
+            "| pose q [rad] | m_n [kg] | own design J | own wall limit [N/m] | "
+            "contact-pose design there | workspace design there |"
+        )
         out.append("|---|---|---|---|---|---|")
         for r in s["poses"]:
             c, w = r["contact_design"], r["workspace_design"]

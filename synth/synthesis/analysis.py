@@ -21,7 +21,8 @@ from __future__ import annotations
 from synth.criteria.bounds import no_filter_bound
 from synth.criteria.certify import certify
 from synth.errors import DesignError
-from synth.model.loop import Design, plant_of
+from synth.model.design import Design
+from synth.model.plant import plant_of
 from synth.problem.spec import Problem, load_problem
 from synth.result import Result
 from synth.synthesis.core import check_plant
@@ -49,8 +50,10 @@ def analyze(problem: Problem | dict | str, design: Design) -> Result:
     """
     problem = load_problem(problem)
     if design.scheme != problem.scheme:
-        raise DesignError(f"design is for the {design.scheme} scheme but the problem is "
-                          f"{problem.scheme}-based; use a design of the problem's scheme")
+        raise DesignError(
+            f"design is for the {design.scheme} scheme but the problem is "
+            f"{problem.scheme}-based; use a design of the problem's scheme"
+        )
     plant = plant_of(problem)
     box = check_plant(problem, plant)
     judge = plant if box is None else box

@@ -13,7 +13,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from synth.model.loop import Design, Plant
+from synth.model.design import Design
+from synth.model.plant import Plant
 from synth.problem.spec import Problem
 from synth.synthesis.layout import Layout, design_from_x, layout_of
 from synth.synthesis.objective import objective_value, objective_weights

@@ -18,7 +18,7 @@ import math
 
 import numpy as np
 
-from synth.model.loop import Plant
+from synth.model.plant import Plant
 from synth.problem.spec import Problem
 from synth.synthesis.backends._sampled import SIGMA_MIN, decay_on_walls
 from synth.synthesis.backends.base import Backend, SampledSlots
@@ -27,7 +27,6 @@ from synth.synthesis.budget import expired
 from synth.synthesis.context import context_of
 from synth.synthesis.exchange import (
     Refined,
-    criterion_holds,
     holds,
     initial_slots,
     initial_walls,
@@ -42,6 +41,7 @@ from synth.synthesis.exchange import (
 )
 from synth.synthesis.layout import snap_to_structure
 from synth.synthesis.search import best_of_starts
+from synth.verdict import continuous_holds
 
 __all__ = ["wall_continuation", "filter_continuation"]
 
@@ -57,7 +57,9 @@ def _with_walls(problem: Problem, walls) -> Problem:
     return problem.model_copy(update={"runtime": problem.runtime.model_copy(update={"wall_stiffness": walls})})
 
 
-def wall_continuation(problem: Problem, plant: Plant, grid: np.ndarray, backend: Backend, starts: int, progress=None) -> Refined | None:
+def wall_continuation(
+    problem: Problem, plant: Plant, grid: np.ndarray, backend: Backend, starts: int, progress=None
+) -> Refined | None:
     """The sampled design reached by raising the required wall stiffness step by step (module docstring).
 
     The continuous optimum is found with IPOPT's continuous NLP (the sampled build with
@@ -69,7 +71,7 @@ def wall_continuation(problem: Problem, plant: Plant, grid: np.ndarray, backend:
     """
     free = _with_walls(problem, None)
     x, design, cert, iters = best_of_starts(context_of(free, plant), grid, IpoptBackend(), starts)
-    if not criterion_holds(free, cert, design):
+    if not continuous_holds(free, cert, design):
         return None
     lo, hi = problem.runtime.wall_stiffness
     ctx = context_of(problem, plant)
@@ -111,7 +113,9 @@ def _held_to(ctx, x: np.ndarray) -> float:
     return float(scan[max(bad[0] - 1, 0)] if bad.size else scan[-1])
 
 
-def _stage_step(problem: Problem, plant: Plant, wall_max: float, x: np.ndarray, grid: np.ndarray, backend: Backend) -> np.ndarray:
+def _stage_step(
+    problem: Problem, plant: Plant, wall_max: float, x: np.ndarray, grid: np.ndarray, backend: Backend
+) -> np.ndarray:
     """One intermediate stage: the walls up to ``wall_max`` [N/m], at most two solves, no certificate.
 
     Only a warm start for the next stage; the last stage is refined and certified in full.
@@ -140,10 +144,18 @@ def _stage_step(problem: Problem, plant: Plant, wall_max: float, x: np.ndarray, 
 
 def _with_smoothing(problem: Problem, coefficient: float | None) -> Problem:
     ff = None if coefficient is None else {"coefficient": coefficient}
-    return problem.model_copy(update={"runtime": problem.runtime.model_copy(update={"force_filter": None if ff is None else type(problem.runtime.force_filter)(**ff)})})
+    return problem.model_copy(
+        update={
+            "runtime": problem.runtime.model_copy(
+                update={"force_filter": None if ff is None else type(problem.runtime.force_filter)(**ff)}
+            )
+        }
+    )
 
 
-def filter_continuation(problem: Problem, plant: Plant, grid: np.ndarray, backend: Backend, starts: int, progress=None) -> Refined | None:
+def filter_continuation(
+    problem: Problem, plant: Plant, grid: np.ndarray, backend: Backend, starts: int, progress=None
+) -> Refined | None:
     """The sampled design with the runtime's force smoothing reached by raising the smoothing step by step.
 
     The smoothing ``c z/(z - (1 - c))`` of ``runtime.force_filter`` can put the sampled

@@ -36,7 +36,8 @@ from synth.criteria.certify import certify
 from synth.criteria.criterion import Evidence
 from synth.criteria.registry import imposed_criteria, required_criteria
 from synth.errors import ProblemError
-from synth.model.loop import Design, Plant, plant_of
+from synth.model.design import Design
+from synth.model.plant import Plant, plant_of
 from synth.model.stock_law import LAW
 from synth.problem.kinds import Method
 from synth.problem.spec import Problem, load_problem
@@ -47,13 +48,13 @@ from synth.synthesis.budget import check_seconds, expired
 from synth.synthesis.budget import time_limit as budget_of
 from synth.synthesis.context import Context, context_of
 from synth.synthesis.continuation import filter_continuation, wall_continuation
-from synth.synthesis.exchange import Refined, criterion_holds, holds, initial_walls, on_target, refine
+from synth.synthesis.exchange import Refined, holds, initial_walls, on_target, refine
 from synth.synthesis.layout import Layout, design_from_x, layout_of, x_of_design
 from synth.synthesis.objective import band_of, grid_of, objective_value, objective_weights, score
 from synth.synthesis.search import best_of_starts, better
 from synth.synthesis.stock import synthesize_stock
 from synth.threads import one_blas_thread
-from synth.verdict import VERIFIED, required_walls
+from synth.verdict import VERIFIED, continuous_holds, required_walls
 
 __all__ = [
     "synthesize",
@@ -77,7 +78,15 @@ SAMPLED_BACKEND = "sampled"
 
 
 @one_blas_thread
-def synthesize(problem: Problem | dict | str, *, starts: int = 3, backend: str = "ipopt", progress=None, start: Design | None = None, time_limit: float | None = None) -> Result:
+def synthesize(
+    problem: Problem | dict | str,
+    *,
+    starts: int = 3,
+    backend: str = "ipopt",
+    progress=None,
+    start: Design | None = None,
+    time_limit: float | None = None,
+) -> Result:
     """Design the optimal robust controller of ``problem``.
 
     Parameters
@@ -136,11 +145,16 @@ def _synthesize(problem: Problem, starts: int, backend: str, progress, start: De
 
 
 def _default_walls_failed(result: Result) -> bool:
-    """Whether a design made without ``runtime.wall_stiffness`` meets its continuous criterion but not the default walls."""
+    """Whether a design made without ``runtime.wall_stiffness`` meets its continuous criterion but not the default
+    walls.
+    """
     v = result.verdict
     return (
-        v is not None and result.problem.runtime.wall_stiffness is None and v.continuous
-        and v.sampled is not None and v.sampled.required_holds is False
+        v is not None
+        and result.problem.runtime.wall_stiffness is None
+        and v.continuous
+        and v.sampled is not None
+        and v.sampled.required_holds is False
     )
 
 
@@ -161,15 +175,21 @@ def _with_default_walls(result: Result, starts: int, backend: str, progress, sta
     second = _synthesize_once(walled, starts, backend, progress, start)
     if second.design is None:
         return result
-    again = Result.from_design(problem, second.design, second.objective, second.certificate, result.bound, iterations=second.iterations)
+    again = Result.from_design(
+        problem, second.design, second.objective, second.certificate, result.bound, iterations=second.iterations
+    )
     return again if again.status == VERIFIED or _holds_more(again, result) else result
 
 
 def _holds_more(a: Result, b: Result) -> bool:
-    """Of two unverified results of one problem, whether ``a`` meets the continuous criterion and holds stiffer walls than ``b``."""
+    """Of two unverified results of one problem, whether ``a`` meets the continuous criterion and holds stiffer walls
+    than ``b``.
+    """
+
     def held(r: Result) -> float:
-        rng = r.verdict.sampled.stable_wall_range if r.verdict is not None and r.verdict.sampled is not None else None
-        return 0.0 if rng is None else rng[1]
+        walls = r.verdict.sampled.stable_wall_range if r.verdict is not None and r.verdict.sampled is not None else None
+        return 0.0 if walls is None else walls[1]
+
     return a.verdict is not None and a.verdict.continuous and held(a) > held(b)
 
 
@@ -180,7 +200,8 @@ def _synthesize_once(problem: Problem, starts: int, backend: str, progress, star
     if not bound.feasible and any(crit.filter_bound for crit in required_criteria(problem)):
         return Result.infeasible(problem, bound)
     if problem.runtime.wall_stiffness is not None and problem.runtime.method != Method.TUSTIN and backend == "ipopt":
-        # the exact constraint writes H(z) as H(s) at the Tustin point of z; a zero-order hold on H is no such substitution
+        # the exact constraint writes H(z) as H(s) at the Tustin point of z; a zero-order hold on H is no such
+        # substitution
         backend = SAMPLED_BACKEND
     box = check_plant(problem, plant)
     ctx, best = _box_rounds(first, box, load_backend(backend), starts, progress, start)
@@ -188,8 +209,15 @@ def _synthesize_once(problem: Problem, starts: int, backend: str, progress, star
     if box is not None:
         cert = certify(box, best.design, w_min=problem.grid.w_min, w_max=problem.grid.w_max)
     j = objective_value(ctx.plant if box is None else box, best.design, ctx.w_obj, ctx.scale_obj, ctx.obj_kind)
-    return Result.from_design(problem, best.design, j, cert, bound, iterations=best.iterations,
-                              holds=criterion_holds(problem, cert, best.design))
+    return Result.from_design(
+        problem,
+        best.design,
+        j,
+        cert,
+        bound,
+        iterations=best.iterations,
+        holds=continuous_holds(problem, cert, best.design),
+    )
 
 
 def _first_context(problem: Problem) -> Context:
@@ -210,8 +238,12 @@ def _context_of_problem(problem: Problem) -> Context:
     return context_of(problem, plant_of(problem))
 
 
-def _box_rounds(ctx: Context, box: Plant | None, solver: Backend, starts: int, progress, start: Design | None) -> tuple[Context, Refined]:
-    """The design of the base models in ``ctx``; with a box, its worst model joins them and the design is made again (at most ``_BOX_ROUNDS`` times)."""
+def _box_rounds(
+    ctx: Context, box: Plant | None, solver: Backend, starts: int, progress, start: Design | None
+) -> tuple[Context, Refined]:
+    """The design of the base models in ``ctx``; with a box, its worst model joins them and the design is made again (at
+    most ``_BOX_ROUNDS`` times).
+    """
     problem, plant = ctx.problem, ctx.plant
     grid = grid_of(problem)
     for _round in range(_BOX_ROUNDS if box is not None else 1):
@@ -227,8 +259,12 @@ def _box_rounds(ctx: Context, box: Plant | None, solver: Backend, starts: int, p
     return ctx, best
 
 
-def _design_once(ctx: Context, grid: np.ndarray, solver: Backend, starts: int, progress, start: Design | None, *, continuation: bool) -> Refined:
-    """One design of ``ctx``: refined from ``start``, or the wall continuation and, when it ends outside the feasible set, the scan's starts."""
+def _design_once(
+    ctx: Context, grid: np.ndarray, solver: Backend, starts: int, progress, start: Design | None, *, continuation: bool
+) -> Refined:
+    """One design of ``ctx``: refined from ``start``, or the wall continuation and, when it ends outside the feasible
+    set, the scan's starts.
+    """
     if start is not None and ctx.layout.n > 0:
         return refine(ctx, np.clip(x_of_design(ctx.layout, ctx.plant, start), *ctx.layout.bounds()), grid, solver)
     best = None
@@ -272,16 +308,20 @@ def _from_centre_model(ctx: Context, grid: np.ndarray, solver: Backend, starts: 
 
 
 def check_plant(problem: Problem, plant: Plant) -> Plant | None:
-    """The judge's models when they are more than the design's: a grid over ``base.ranges``, across a mass range or an arm's workspace; else None."""
+    """The judge's models when they are more than the design's: a grid over ``base.ranges``, across a mass range or an
+    arm's workspace; else None.
+    """
     if problem.base.ranges is None and not plant.mass_range and len(plant.mass_checks) <= len(plant.mass_models):
         return None
     return plant_of(problem, box_points=5 if problem.base.ranges is not None else None, checks=True)
 
 
 def _worst_model(ctx: Context, design: Design, box: Plant) -> tuple[tuple[float, float], np.ndarray] | None:
-    """The model of the judge's grid (mass pair, base modes) where the criterion is worst, if it fails there; else None."""
+    """The model of the judge's grid (mass pair, base modes) where the criterion is worst, if it fails
+    there; else None.
+    """
     cert = certify(box, design, w_min=ctx.problem.grid.w_min, w_max=ctx.problem.grid.w_max)
-    if criterion_holds(ctx.problem, cert, design) and on_target(ctx.problem, cert):
+    if continuous_holds(ctx.problem, cert, design) and on_target(ctx.problem, cert):
         return None
     ev = Evidence(ctx.problem, design, cert, plant=box, criteria=required_criteria(ctx.problem))
     i = next((k for k in (crit.worst_model(ev) for crit in imposed_criteria(ctx.problem)) if k is not None), None)
@@ -292,9 +332,15 @@ def _worst_model(ctx: Context, design: Design, box: Plant) -> tuple[tuple[float,
 
 
 def _with_model(plant: Plant, pair: tuple[float, float], modes: np.ndarray) -> Plant | None:
-    """``plant`` with the mass pair and base modes of a failing model joined to its design models; None when both are there already."""
+    """``plant`` with the mass pair and base modes of a failing model joined to its design models; None when both are
+    there already.
+    """
     new_pair = bool(plant.mass_models) and pair not in plant.mass_models
     new_modes = not any(np.array_equal(modes, mo) for mo in plant.modes)
     if not (new_pair or new_modes):
         return None
-    return replace(plant, modes=(*plant.modes, modes) if new_modes else plant.modes, mass_models=(*plant.mass_models, pair) if new_pair else plant.mass_models)
+    return replace(
+        plant,
+        modes=(*plant.modes, modes) if new_modes else plant.modes,
+        mass_models=(*plant.mass_models, pair) if new_pair else plant.mass_models,
+    )

@@ -22,7 +22,7 @@ from synth.criteria.certify import Certificate, certify
 from synth.criteria.criterion import Evidence
 from synth.criteria.registry import imposed_criteria, required_criteria
 from synth.criteria.sampled import SampledReport, check_sampled
-from synth.model.loop import Design
+from synth.model.design import Design
 from synth.problem.spec import Problem
 from synth.synthesis.backends._sampled import SIGMA_MIN, decay_on_walls, remember_angles
 from synth.synthesis.backends.base import NO_WALLS, Backend, SampledSlots
@@ -32,22 +32,42 @@ from synth.synthesis.layout import snap_to_structure
 from synth.synthesis.sides import NO_SIDES, axis_excursions, merge_sided
 from synth.verdict import continuous_holds
 
-__all__ = ["Refined", "refine", "outcome_rank", "walls_short", "slots_to_impose", "criterion_holds", "on_target", "holds", "initial_slots", "initial_walls", "ends_keep_margin", "worst_walls", "wall_scan", "violation_measure", "local_peaks", "sampled_check"]
+__all__ = [
+    "Refined",
+    "refine",
+    "outcome_rank",
+    "walls_short",
+    "slots_to_impose",
+    "on_target",
+    "holds",
+    "initial_slots",
+    "initial_walls",
+    "ends_keep_margin",
+    "worst_walls",
+    "wall_scan",
+    "violation_measure",
+    "local_peaks",
+    "sampled_check",
+]
 
 _MAX_EXCHANGES = 8
 _WALL_SCAN_PER_DECADE = 40
 _NEW_WALLS = 4
-#: with the sampled constraint, a design that holds is re-centred and solved again (at most this often) while J falls by more than _POLISH_RTOL
+#: with the sampled constraint, a design that holds is re-centred and solved again (at most this often) while J falls by
+#: more than _POLISH_RTOL
 _POLISH_ROUNDS = 4
 _POLISH_RTOL = 1e-3
 #: a design that holds but misses the decay margin at an end wall is solved again at most this often
 _MARGIN_ROUNDS = 2
-#: rounds of new frequencies a loop of c over the positive real axis may outlive before it counts as lasting (see :func:`refine`)
+#: rounds of new frequencies a loop of c over the positive real axis may outlive before it counts as lasting (see
+#: :func:`refine`)
 _CROSSED_ROUNDS = 1
 
 
 class Refined(NamedTuple):
-    """The outcome of :func:`refine`: the point (log coordinates), its design and certificate, and the exchange rounds taken."""
+    """The outcome of :func:`refine`: the point (log coordinates), its design and certificate, and the exchange rounds
+    taken.
+    """
 
     x: np.ndarray
     design: Design
@@ -106,11 +126,6 @@ def _new_frequencies(ctx: Context, design: Design, cert: Certificate) -> np.ndar
     return np.unique(np.array(out, dtype=float))
 
 
-def criterion_holds(problem: Problem, cert: Certificate, design: Design | None = None) -> bool:
-    """Whether ``cert`` proves the problem's continuous criterion (:func:`synth.verdict.continuous_holds`)."""
-    return continuous_holds(problem, cert, design)
-
-
 def on_target(problem: Problem, cert: Certificate) -> bool:
     """Whether every required criterion meets the optimiser's target (the (3.55) ratio within rho plus the slack)."""
     ev = _evidence(problem, cert)
@@ -119,13 +134,15 @@ def on_target(problem: Problem, cert: Certificate) -> bool:
 
 def holds(ctx: Context, design: Design, cert: Certificate) -> bool:
     """The problem's criterion, and with ``runtime.wall_stiffness`` the sampled loop over that range."""
-    if not criterion_holds(ctx.problem, cert, design):
+    if not continuous_holds(ctx.problem, cert, design):
         return False
     return ctx.problem.runtime.wall_stiffness is None or bool(sampled_check(ctx, design).required_holds)
 
 
 def initial_walls(problem: Problem) -> np.ndarray:
-    """First walls [N/m] of the sampled constraint: the ends of ``runtime.wall_stiffness`` and one wall per decade between."""
+    """First walls [N/m] of the sampled constraint: the ends of ``runtime.wall_stiffness`` and one wall per decade
+    between.
+    """
     lo, hi = problem.runtime.wall_stiffness
     n = max(2, int(math.ceil(math.log10(hi / lo))) + 1)
     return np.unique(np.r_[np.logspace(math.log10(lo), math.log10(hi), n), lo, hi])
@@ -139,7 +156,9 @@ def wall_scan(problem: Problem) -> np.ndarray:
 
 
 def worst_walls(ctx: Context, design: Design, keep: int = _NEW_WALLS, scan: np.ndarray | None = None) -> np.ndarray:
-    """The walls [N/m] of a fine scan of the required range (:func:`wall_scan`, or ``scan``) where the sampled loop decays slowest (local maxima of sigma above twice the margin)."""
+    """The walls [N/m] of a fine scan of the required range (:func:`wall_scan`, or ``scan``) where the sampled loop
+    decays slowest (local maxima of sigma above twice the margin).
+    """
     k = wall_scan(ctx.problem) if scan is None else scan
     sig = decay_on_walls(ctx, design, k)
     padded = np.r_[-np.inf, sig, -np.inf]
@@ -151,24 +170,34 @@ def sampled_check(ctx: Context, design: Design) -> SampledReport:
     """The sampled certificate on the required range only (what the status needs), once per design and context."""
     rt = ctx.problem.runtime
     key = ("sampled-check", float(design.kp), float(design.kd), design.sections)
-    return ctx.cache(key, lambda: check_sampled(ctx.plant, design, rt.model_copy(update={"wall_range": tuple(rt.wall_stiffness)})))
+    return ctx.cache(
+        key, lambda: check_sampled(ctx.plant, design, rt.model_copy(update={"wall_range": tuple(rt.wall_stiffness)}))
+    )
 
 
 def ends_keep_margin(ctx: Context, design: Design) -> bool:
-    """Whether the sampled loop decays by :data:`SIGMA_MIN` [1/s] against both end walls of ``runtime.wall_stiffness`` (every model)."""
-    return bool(np.all(decay_on_walls(ctx, design, np.asarray(ctx.problem.runtime.wall_stiffness, dtype=float)) <= SIGMA_MIN))
+    """Whether the sampled loop decays by :data:`SIGMA_MIN` [1/s] against both end walls of ``runtime.wall_stiffness``
+    (every model).
+    """
+    return bool(
+        np.all(decay_on_walls(ctx, design, np.asarray(ctx.problem.runtime.wall_stiffness, dtype=float)) <= SIGMA_MIN)
+    )
 
 
-def _start_holds(ctx: Context, x0: np.ndarray, rng: dict):
-    """With a wall requirement: ``((misses the end walls' margin, J), Refined)`` of a start that already holds (never given up for a worse design), else None."""
+def _start_holds(ctx: Context, x0: np.ndarray, grid_band: dict[str, float]):
+    """With a wall requirement: ``((misses the end walls' margin, J), Refined)`` of a start that already holds (never
+    given up for a worse design), else None.
+    """
     design = ctx.design(x0)
-    cert0 = certify(ctx.plant, design, **rng)
+    cert0 = certify(ctx.plant, design, **grid_band)
     if holds(ctx, design, cert0) and on_target(ctx.problem, cert0):
         return (not ends_keep_margin(ctx, design), ctx.objective_of_x(x0)), Refined(x0, design, cert0, 0)
     return None
 
 
-def refine(ctx: Context, x0: np.ndarray, grid: np.ndarray, backend: Backend, *, open_sampled: bool = False, sides: bool = False) -> Refined:
+def refine(
+    ctx: Context, x0: np.ndarray, grid: np.ndarray, backend: Backend, *, open_sampled: bool = False, sides: bool = False
+) -> Refined:
     """Solve and exchange from ``x0`` until the certificate (and the sampled check) holds.
 
     The best design that holds is kept (with a wall requirement, the start
@@ -185,13 +214,13 @@ def refine(ctx: Context, x0: np.ndarray, grid: np.ndarray, backend: Backend, *, 
     frequencies alone find a design that holds, they found it with a lower ``J``. A spent
     time limit (:mod:`synth.synthesis.budget`) ends the exchange after its round.
     """
-    rng = dict(w_min=ctx.problem.grid.w_min, w_max=ctx.problem.grid.w_max)
+    grid_band = dict(w_min=ctx.problem.grid.w_min, w_max=ctx.problem.grid.w_max)
     slots = initial_slots(ctx, ctx.design(x0), grid)
     wall_required = ctx.problem.runtime.wall_stiffness is not None
     sampled = NO_WALLS if open_sampled else None
     if wall_required:
         sampled = SampledSlots(np.unique(np.r_[initial_walls(ctx.problem), worst_walls(ctx, ctx.design(x0))]))
-    best = _start_holds(ctx, x0, rng) if wall_required and ctx.layout.n else None
+    best = _start_holds(ctx, x0, grid_band) if wall_required and ctx.layout.n else None
     # with a wall requirement and nothing that holds it: the lowest-J iterate that meets the continuous criterion
     partial: tuple[float, Refined] | None = None
     x, out, infeasible_rounds, polish, margin_rounds = x0, None, 0, 0, 0
@@ -204,12 +233,14 @@ def refine(ctx: Context, x0: np.ndarray, grid: np.ndarray, backend: Backend, *, 
         infeasible_rounds = infeasible_rounds + 1 if solved.infeasible else 0
         x = snap_to_structure(ctx.layout, solved.x)
         design = ctx.design(x)
-        cert = certify(ctx.plant, design, **rng)
-        done = criterion_holds(ctx.problem, cert, design) and on_target(ctx.problem, cert)
-        sampled, walls_new, walls_held = _exchange_walls(ctx, x, design, sampled) if wall_required else (sampled, np.zeros(0), True)
+        cert = certify(ctx.plant, design, **grid_band)
+        done = continuous_holds(ctx.problem, cert, design) and on_target(ctx.problem, cert)
+        sampled, walls_new, walls_held = (
+            _exchange_walls(ctx, x, design, sampled) if wall_required else (sampled, np.zeros(0), True)
+        )
         done = done and walls_held
         out = Refined(x, design, cert, it)
-        if wall_required and not done and criterion_holds(ctx.problem, cert, design):
+        if wall_required and not done and continuous_holds(ctx.problem, cert, design):
             j = ctx.objective_of_x(x)
             partial = (j, out) if partial is None or j < partial[0] else partial
         if done:
@@ -228,7 +259,7 @@ def refine(ctx: Context, x0: np.ndarray, grid: np.ndarray, backend: Backend, *, 
             break
         new = _new_frequencies(ctx, design, cert)
         sided_helps = backend.max_sided and any(c.sided for c in imposed_criteria(ctx.problem))
-        if sided_helps and not criterion_holds(ctx.problem, cert, design):
+        if sided_helps and not continuous_holds(ctx.problem, cert, design):
             # (3.55) fails where c crosses the positive real axis, which frequencies alone cannot always prevent;
             # with ``sides``, a loop that outlives _CROSSED_ROUNDS rounds of them gets sided slots
             crossing = axis_excursions(ctx, design, cert)
@@ -258,7 +289,9 @@ def _kept(ctx: Context, best, out: Refined, wall_required: bool):
     imposed in the next solve (their angles were remembered).
     """
     rank = (wall_required and not ends_keep_margin(ctx, out.design), ctx.objective_of_x(out.x))
-    improved = best is None or rank[0] < best[0][0] or (rank[0] == best[0][0] and rank[1] < best[0][1] * (1.0 - _POLISH_RTOL))
+    improved = (
+        best is None or rank[0] < best[0][0] or (rank[0] == best[0][0] and rank[1] < best[0][1] * (1.0 - _POLISH_RTOL))
+    )
     return ((rank, out) if best is None or rank <= best[0] else best), rank, improved
 
 
@@ -270,7 +303,7 @@ def outcome_rank(ctx: Context, refined: Refined) -> tuple[bool, bool, float, flo
     so that a search that meets no design returns, and diagnoses, the closest it came; then the lower J.
     """
     held = holds(ctx, refined.design, refined.cert)
-    fails = not criterion_holds(ctx.problem, refined.cert, refined.design)
+    fails = not continuous_holds(ctx.problem, refined.cert, refined.design)
     short = 0.0 if held else walls_short(ctx, refined.design)
     return (not held, fails, short, ctx.objective_of_x(refined.x))
 
@@ -295,8 +328,12 @@ def walls_short(ctx: Context, design: Design) -> float:
     return float(np.log(k_max / min(held, k_max)) / np.log(k_max / k_min)) if k_max > k_min else 1.0
 
 
-def _exchange_walls(ctx: Context, x: np.ndarray, design: Design, sampled: SampledSlots) -> tuple[SampledSlots, np.ndarray, bool]:
-    """After a solve: the circle points it left outside join, and unless the judge finds the range held, the worst walls join."""
+def _exchange_walls(
+    ctx: Context, x: np.ndarray, design: Design, sampled: SampledSlots
+) -> tuple[SampledSlots, np.ndarray, bool]:
+    """After a solve: the circle points it left outside join, and unless the judge finds the range held, the worst walls
+    join.
+    """
     angles = remember_angles(ctx, x, sampled.walls, sampled.angles)
     walls_held = bool(sampled_check(ctx, design).required_holds)
     walls, walls_new = sampled.walls, np.zeros(0)

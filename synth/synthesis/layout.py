@@ -14,13 +14,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from synth.errors import DesignError
+from synth.model.design import Design
 from synth.model.filters import FilterStructure, structure_of
-from synth.model.loop import Design, Plant, servo_gains
+from synth.model.plant import Plant, servo_gains
 from synth.problem.kinds import Scheme
 from synth.problem.section_kinds import FirstOrder
 from synth.problem.spec import Problem
 
 __all__ = ["Layout", "layout_of", "design_from_x", "x_of_design", "snap_to_structure"]
+
 
 @dataclass(frozen=True)
 class Layout:
@@ -92,12 +94,15 @@ def design_from_x(problem: Problem, plant: Plant, layout: Layout, x: np.ndarray)
 
 
 def snap_to_structure(layout: Layout, x: np.ndarray) -> np.ndarray:
-    """``x`` with its filter part put exactly on the order conditions (``tau1 <= tau2``, ...), which a solver meets only to its tolerance."""
+    """``x`` with its filter part put exactly on the order conditions (``tau1 <= tau2``, ...), which a solver meets only
+    to its tolerance.
+    """
     return np.r_[x[: layout.n_servo], layout.filt.project(x[None, layout.n_servo :])[0]]
 
 
 def x_of_design(layout: Layout, plant: Plant, design: Design) -> np.ndarray:
-    """The optimiser point (log coordinates) of ``design``, a design of ``layout``'s structure (inverse of :func:`design_from_x`).
+    """The optimiser point (log coordinates) of ``design``, a design of ``layout``'s structure (inverse of
+    :func:`design_from_x`).
 
     Raises
     ------
@@ -105,16 +110,21 @@ def x_of_design(layout: Layout, plant: Plant, design: Design) -> np.ndarray:
         When the design's filter is not of the layout's structure.
     """
     # a design without descriptions is a cascade of first-order sections (Design.lag)
-    secs = design.params.get("sections") or [{"type": FirstOrder.name, "tau1": n[0], "tau2": d[0]}
-                                             for n, d in design.sections]
+    secs = design.params.get("sections") or [
+        {"type": FirstOrder.name, "tau1": n[0], "tau2": d[0]} for n, d in design.sections
+    ]
     if len(secs) != layout.filt.n_sections:
-        raise DesignError(f"design has {len(secs)} filter sections but the structure {layout.filt.name} has "
-                          f"{layout.filt.n_sections}; give a design of the problem's structure")
+        raise DesignError(
+            f"design has {len(secs)} filter sections but the structure {layout.filt.name} has "
+            f"{layout.filt.n_sections}; give a design of the problem's structure"
+        )
     xf = []
     for kind, sec in zip(layout.filt.kinds, secs):
         if sec.get("type", FirstOrder.name) != kind.name:
-            raise DesignError(f"design section {sec.get('type')!r} does not fit the structure {layout.filt.name} "
-                              f"(expects {kind.name}); give a design of the problem's structure")
+            raise DesignError(
+                f"design section {sec.get('type')!r} does not fit the structure {layout.filt.name} "
+                f"(expects {kind.name}); give a design of the problem's structure"
+            )
         xf += [math.log(float(sec[k])) for k in kind.keys]
     if layout.servo == "alpha":
         xs = [math.log(design.alpha if design.alpha is not None else design.kp / (plant.m / plant.md * plant.kd))]

@@ -12,7 +12,9 @@ import math
 import numpy as np
 
 from synth.model.cplx import jw
-from synth.model.loop import Design, Plant, base_response, combine, fidelity_error, filter_response, model_designs, plant_of, terms
+from synth.model.design import Design
+from synth.model.loop import base_response, combine, fidelity_error, filter_response, model_designs, terms
+from synth.model.plant import Plant, plant_of
 from synth.model.stock_law import StockDesign, stock_c_delta
 from synth.problem.spec import Problem
 
@@ -56,7 +58,9 @@ def objective_weights(problem: Problem, plant: Plant) -> tuple[np.ndarray, np.nd
     return band, trap * gd2 / band**2 / math.pi, "sum"
 
 
-def objective_value(plant: Plant, design: Design, w: np.ndarray, weights: np.ndarray | None = None, kind: str = "sum") -> float:
+def objective_value(
+    plant: Plant, design: Design, w: np.ndarray, weights: np.ndarray | None = None, kind: str = "sum"
+) -> float:
     """``J`` of ``design`` at frequencies ``w`` [rad/s], worst over base models.
 
     With no ``weights`` this is the default objective, the mean of

@@ -102,7 +102,9 @@ class _ScanData:
 
 def _complex_terms(t: Terms) -> Terms:
     """``t`` with every :class:`Cplx` field as a complex NumPy array."""
-    return replace(t, **{f.name: getattr(t, f.name).to_complex() for f in fields(t) if isinstance(getattr(t, f.name), Cplx)})
+    return replace(
+        t, **{f.name: getattr(t, f.name).to_complex() for f in fields(t) if isinstance(getattr(t, f.name), Cplx)}
+    )
 
 
 def _scan_data(ctx: Context, grid: np.ndarray) -> _ScanData:
@@ -220,7 +222,9 @@ def _basin_mates(ctx: Context, grid: np.ndarray, cands: np.ndarray, m_cands: np.
     return np.all(m[1:].reshape(len(cands), t.size) <= m_end[:, None] * (1 + 1e-9), axis=1)
 
 
-def best_of_starts(ctx: Context, grid: np.ndarray, backend: Backend, starts: int, progress=None, *, open_sampled: bool = False) -> Refined:
+def best_of_starts(
+    ctx: Context, grid: np.ndarray, backend: Backend, starts: int, progress=None, *, open_sampled: bool = False
+) -> Refined:
     """Refine the best scan candidates that lie in distinct basins (at most ``starts`` of them).
 
     A candidate whose segment to an already refined optimum shows no hill in the
@@ -233,8 +237,12 @@ def best_of_starts(ctx: Context, grid: np.ndarray, backend: Backend, starts: int
         # nothing to choose (force scheme, no filter): the one design, certified
         x = np.zeros(0)
         design = ctx.design(x)
-        return Refined(x, design, certify(ctx.plant, design, w_min=ctx.problem.grid.w_min, w_max=ctx.problem.grid.w_max), 0)
-    x_scan, j_scan, viol = ctx.cache(("scan", grid.size, float(grid[0]), float(grid[-1])), lambda: _read_only(scan(ctx, grid)))
+        return Refined(
+            x, design, certify(ctx.plant, design, w_min=ctx.problem.grid.w_min, w_max=ctx.problem.grid.w_max), 0
+        )
+    x_scan, j_scan, viol = ctx.cache(
+        ("scan", grid.size, float(grid[0]), float(grid[-1])), lambda: _read_only(scan(ctx, grid))
+    )
     merit = _merit(j_scan, viol)
     order = np.argsort(merit, kind="stable")[:_CANDIDATES]
     open_ = np.ones(order.size, dtype=bool)

@@ -41,7 +41,8 @@ import numpy as np
 
 from synth.criteria.certify import Certificate, c_axis_frequencies
 from synth.model.cplx import jw
-from synth.model.loop import Design, c_and_delta, filter_response, model_designs
+from synth.model.design import Design
+from synth.model.loop import c_and_delta, filter_response, model_designs
 from synth.synthesis.backends.base import SidedSlots
 from synth.synthesis.context import Context
 

@@ -40,7 +40,8 @@ from synth.criteria.criterion import Evidence, NlpSlot
 from synth.criteria.crossing import CROSSING_MARGIN
 from synth.criteria.registry import imposed_criteria, required_criteria
 from synth.model.cplx import Cplx
-from synth.model.loop import Plant, base_response, frequency_data, plant_of
+from synth.model.loop import base_response, frequency_data
+from synth.model.plant import Plant, plant_of
 from synth.model.stock_law import StockDesign, stock_c_delta
 from synth.problem.admittance import Admittance
 from synth.problem.spec import Problem
@@ -68,15 +69,29 @@ def stock_design(problem: Problem, values: dict) -> StockDesign:
     """The :class:`StockDesign` of ``values`` (``mass``, ``damping_ratio``, ``stiffness``, ``filter_coefficient``) on
     ``problem``."""
     sv = problem.servo
-    return StockDesign(values["mass"], values["damping_ratio"], values["stiffness"], values["filter_coefficient"],
-                       sample_time=problem.runtime.sample_time, kp=sv.kp.min, kd=sv.kd.min)
+    return StockDesign(
+        values["mass"],
+        values["damping_ratio"],
+        values["stiffness"],
+        values["filter_coefficient"],
+        sample_time=problem.runtime.sample_time,
+        kp=sv.kp.min,
+        kd=sv.kd.min,
+    )
 
 
 def naive_design(problem: Problem, coefficient: float = 0.05) -> StockDesign:
     """The desired impedance put straight into the stock controller, smoothing ``coefficient``."""
     d = problem.desired
-    return stock_design(problem, {"mass": d.mass, "damping_ratio": d.damping / (2 * math.sqrt(d.mass * d.stiffness)),
-                                  "stiffness": d.stiffness, "filter_coefficient": coefficient})
+    return stock_design(
+        problem,
+        {
+            "mass": d.mass,
+            "damping_ratio": d.damping / (2 * math.sqrt(d.mass * d.stiffness)),
+            "stiffness": d.stiffness,
+            "filter_coefficient": coefficient,
+        },
+    )
 
 
 def _box(problem: Problem) -> tuple[np.ndarray, np.ndarray]:
@@ -141,7 +156,16 @@ _SAMPLED = 384
 def _point_cd(ca, design: StockDesign, sym: dict, v):
     """``(c, delta, s, m_p)`` at one point ``v = (w, Re G_b, Im G_b, m_p)``."""
     s = Cplx(0.0, v[0])
-    c, d = stock_c_delta(design, v[3], Cplx(v[1], v[2]), s, mass=sym["mass"], damping=sym["damping"], stiffness=sym["stiffness"], tau=sym["tau"])
+    c, d = stock_c_delta(
+        design,
+        v[3],
+        Cplx(v[1], v[2]),
+        s,
+        mass=sym["mass"],
+        damping=sym["damping"],
+        stiffness=sym["stiffness"],
+        tau=sym["tau"],
+    )
     return c, d, s, v[3]
 
 
@@ -174,8 +198,18 @@ class _Solver:
         rt = problem.runtime
         from synth.synthesis.stock_sampled import characteristic
 
-        a = characteristic(cp(0), (cp(2), cp(4), cp(6)), mass=sym["mass"], damping=sym["damping"], stiffness=sym["stiffness"], c=sym["c"],
-                           kp=base.kp, kd=base.kd, sample_time=rt.sample_time, delay=rt.delay_samples)
+        a = characteristic(
+            cp(0),
+            (cp(2), cp(4), cp(6)),
+            mass=sym["mass"],
+            damping=sym["damping"],
+            stiffness=sym["stiffness"],
+            c=sym["c"],
+            kp=base.kp,
+            kd=base.kd,
+            sample_time=rt.sample_time,
+            delay=rt.delay_samples,
+        )
         samp = ca.Function("samp", [y, zp], [FLOOR - (a * cp(8)).re])
         n_obj = self.w_obj.size
         yy, tt = ca.MX.sym("y", 4), ca.MX.sym("t")
@@ -189,11 +223,22 @@ class _Solver:
             g_obj = ca.vec(per_model) - tt * tt
         else:
             g_obj = ca.transpose(ca.sum1(per_model)) - tt
-        g = ca.vertcat(g_obj, ca.vec(crit.map(_SLOTS)(yy, p_crit)), ca.vec(samp.map(self.n_sampled)(yy, p_samp)) if self.n_sampled else ca.MX(0, 1))
+        g = ca.vertcat(
+            g_obj,
+            ca.vec(crit.map(_SLOTS)(yy, p_crit)),
+            ca.vec(samp.map(self.n_sampled)(yy, p_samp)) if self.n_sampled else ca.MX(0, 1),
+        )
         self.n_rows = len(rows)
         self.n_g_obj = int(g_obj.shape[0])
         nlp = {"x": ca.vertcat(yy, tt), "f": tt, "g": g, "p": ca.vertcat(ca.vec(p_obj), ca.vec(p_crit), ca.vec(p_samp))}
-        opts = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "ipopt.max_iter": 300, "ipopt.tol": 1e-9, "expand": True}
+        opts = {
+            "ipopt.print_level": 0,
+            "print_time": False,
+            "ipopt.sb": "yes",
+            "ipopt.max_iter": 300,
+            "ipopt.tol": 1e-9,
+            "expand": True,
+        }
         self.solver = ca.nlpsol("stock", "ipopt", nlp, opts)
         self.p_obj = self._points(self.w_obj, np.tile(self.weights, 1))
 
@@ -296,7 +341,7 @@ def _refine(problem: Problem, plant: Plant, solver: "_Solver", y0: np.ndarray, g
         walls += new_walls
         if new_walls and ref is not None:
             y = _y_of(problem, ref)  # start again from the last design that held the walls
-    return (best[:3] if best is not None else last)
+    return best[:3] if best is not None else last
 
 
 def _feasible_continuous(problem: Problem, plant: Plant, y0: np.ndarray, grid: np.ndarray) -> np.ndarray:
@@ -313,7 +358,12 @@ def _feasible_continuous(problem: Problem, plant: Plant, y0: np.ndarray, grid: n
         yc = np.clip(y, lo, hi)
         return _scan_violation(problem, plant, _design_at(problem, yc), w) + 1e3 * float(np.sum((y - yc) ** 2))
 
-    res = minimize(worst, y0, method="Nelder-Mead", options={"xatol": 1e-4, "fatol": 1e-6, "maxfev": 600, "initial_simplex": _simplex(y0, lo, hi)})
+    res = minimize(
+        worst,
+        y0,
+        method="Nelder-Mead",
+        options={"xatol": 1e-4, "fatol": 1e-6, "maxfev": 600, "initial_simplex": _simplex(y0, lo, hi)},
+    )
     y = np.clip(res.x, lo, hi)
     return y if worst(y) < worst(y0) else y0
 
@@ -365,12 +415,23 @@ def synthesize_stock(problem: Problem, *, starts: int = _STARTS, progress=None) 
         design, cert, rounds = _refine(problem, plant, solver, y0, grid)
         ok = _holds(problem, plant, design, cert)
         # a design that holds by its J; one that does not by how far it is from holding
-        rank = objective_value(plant, design, w_obj, weights, kind) if ok else float(np.max(stock_violation(problem, plant, design, grid)))
+        rank = (
+            objective_value(plant, design, w_obj, weights, kind)
+            if ok
+            else float(np.max(stock_violation(problem, plant, design, grid)))
+        )
         outcomes.append((not ok, rank, i, design, cert, rounds))
         if progress is not None:
             progress(i + 1, len(begins), "stock parameters refined")
     outcomes.sort(key=lambda o: o[:3])
     _, _, _, design, cert, rounds = outcomes[0]
     j = objective_value(plant, design, w_obj, weights, kind)
-    return Result.from_design(problem, design, j, cert, no_filter_bound(problem, plant), iterations=rounds,
-                              holds=criterion_holds(problem, cert, design))
+    return Result.from_design(
+        problem,
+        design,
+        j,
+        cert,
+        no_filter_bound(problem, plant),
+        iterations=rounds,
+        holds=criterion_holds(problem, cert, design),
+    )

@@ -37,21 +37,39 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from synth.criteria.sampled import _loop_from_discrete, check_sampled, decay_rates, discretised_walls, loop_responses, sigma_tolerance
+from synth.criteria.sampled import (
+    _loop_from_discrete,
+    check_sampled,
+    decay_rates,
+    discretised_walls,
+    loop_responses,
+    sigma_tolerance,
+)
 from synth.model.cplx import Cplx
-from synth.model.loop import Plant
+from synth.model.plant import Plant
 from synth.model.stock_law import StockDesign, stock_law
 from synth.problem.spec import Problem
 from synth.synthesis.backends._sampled import FLOOR, SIGMA_MIN
 
-__all__ = ["SampledRows", "characteristic", "sampled_rows", "sampled_rows_at", "worst_walls", "sampled_holds", "walls_decay", "feasible_start"]
+__all__ = [
+    "SampledRows",
+    "characteristic",
+    "sampled_rows",
+    "sampled_rows_at",
+    "worst_walls",
+    "sampled_holds",
+    "walls_decay",
+    "feasible_start",
+]
 
 #: fixed angles [rad] of the circle ``|z| = exp(SIGMA_MIN Ts)`` the rows are imposed at, log-spaced up to pi (the
 #: iterate's eigenvalue angles are added to them)
 _ANGLES = 24
 
 
-def characteristic(z: Cplx, responses, *, mass, damping, stiffness, c, kp: float, kd: float, sample_time: float, delay: int) -> Cplx:
+def characteristic(
+    z: Cplx, responses, *, mass, damping, stiffness, c, kp: float, kd: float, sample_time: float, delay: int
+) -> Cplx:
     """``a(z)`` of the module docstring; ``responses = (P_x, P_v, P_f)`` as :class:`Cplx`; parameters numbers or
     CasADi."""
     px, pv, pf = responses
@@ -93,8 +111,18 @@ def _cp(a: np.ndarray) -> Cplx:
 
 
 def _value(d: StockDesign, z: np.ndarray, px, pv, pf, delay: int) -> np.ndarray:
-    v = characteristic(_cp(z), (_cp(px), _cp(pv), _cp(pf)), mass=d.mass, damping=d.damping, stiffness=d.stiffness,
-                       c=d.filter_coefficient, kp=d.kp, kd=d.kd, sample_time=d.sample_time, delay=delay)
+    v = characteristic(
+        _cp(z),
+        (_cp(px), _cp(pv), _cp(pf)),
+        mass=d.mass,
+        damping=d.damping,
+        stiffness=d.stiffness,
+        c=d.filter_coefficient,
+        kp=d.kp,
+        kd=d.kd,
+        sample_time=d.sample_time,
+        delay=delay,
+    )
     return v.to_complex()
 
 
@@ -127,8 +155,18 @@ def sampled_rows_at(problem: Problem, plant: Plant, design: StockDesign, walls: 
 def sampled_rows(ca, rows: SampledRows, sym: dict):
     """``FLOOR - Re{a/a_0} <= 0`` at every point of ``rows``, over the NLP's symbols (``mass``, ``damping``,
     ``stiffness``, ``c``)."""
-    a = characteristic(_cp(rows.z), (_cp(rows.px), _cp(rows.pv), _cp(rows.pf)), mass=sym["mass"], damping=sym["damping"],
-                       stiffness=sym["stiffness"], c=sym["c"], kp=rows.kp, kd=rows.kd, sample_time=rows.sample_time, delay=rows.delay)
+    a = characteristic(
+        _cp(rows.z),
+        (_cp(rows.px), _cp(rows.pv), _cp(rows.pf)),
+        mass=sym["mass"],
+        damping=sym["damping"],
+        stiffness=sym["stiffness"],
+        c=sym["c"],
+        kp=rows.kp,
+        kd=rows.kd,
+        sample_time=rows.sample_time,
+        delay=rows.delay,
+    )
     ratio = a * _cp(rows.inv_a0)
     return FLOOR - ratio.re
 
@@ -152,7 +190,9 @@ def required_walls(problem: Problem, per_decade: int = 4) -> np.ndarray:
 def sampled_holds(problem: Problem, plant: Plant, design: StockDesign) -> bool:
     """Whether the judge finds ``runtime.wall_stiffness`` held."""
     rt = problem.runtime
-    return bool(check_sampled(plant, design, rt.model_copy(update={"wall_range": tuple(rt.wall_stiffness)})).required_holds)
+    return bool(
+        check_sampled(plant, design, rt.model_copy(update={"wall_range": tuple(rt.wall_stiffness)})).required_holds
+    )
 
 
 def worst_walls(problem: Problem, plant: Plant, design: StockDesign, keep: int = 4) -> np.ndarray:
@@ -175,8 +215,13 @@ def feasible_start(problem: Problem, plant: Plant, design_at, y0: np.ndarray, bo
         yc = np.clip(y, lo, hi)
         return float(np.max(walls_decay(problem, plant, design_at(yc), walls))) + 1e3 * float(np.sum((y - yc) ** 2))
 
-    res = minimize(worst, y0, method="Nelder-Mead", callback=None,
-                   options={"xatol": 1e-4, "fatol": 1e-6, "maxfev": 800, "initial_simplex": _simplex(y0, lo, hi)})
+    res = minimize(
+        worst,
+        y0,
+        method="Nelder-Mead",
+        callback=None,
+        options={"xatol": 1e-4, "fatol": 1e-6, "maxfev": 800, "initial_simplex": _simplex(y0, lo, hi)},
+    )
     y = np.clip(res.x, lo, hi)
     return y if worst(y) < min(SIGMA_MIN, -tol) else y0
 

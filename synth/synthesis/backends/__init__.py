@@ -53,5 +53,7 @@ def load(name: str) -> Backend:
     try:
         module, cls = CLASSES[name]
     except (KeyError, TypeError):
-        raise ProblemError("backend", f"is not a known backend (got {name!r})", f"use one of {', '.join(BACKENDS)}") from None
+        raise ProblemError(
+            "backend", f"is not a known backend (got {name!r})", f"use one of {', '.join(BACKENDS)}"
+        ) from None
     return getattr(importlib.import_module(module), cls)()

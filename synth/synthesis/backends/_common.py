@@ -120,7 +120,8 @@ def structure_rows(ctx) -> np.ndarray:
 
 
 def require_continuous(ctx, backend: str) -> None:
-    """Refuse a problem whose sampled-loop constraint (``runtime.wall_stiffness``) or several masses ``backend`` does not impose.
+    """Refuse a problem whose sampled-loop constraint (``runtime.wall_stiffness``) or several masses ``backend`` does
+    not impose.
 
     Raises
     ------

@@ -37,7 +37,18 @@ from synth.criteria.sampled import _loop_from_discrete, decay_rates, discretised
 from synth.model.cplx import Cplx
 from synth.model.law import characteristic_value, prewarp_rule, runtime_law, tustin_gain
 
-__all__ = ["SIGMA_MIN", "FLOOR", "SLOTS", "N_PARAMS", "slot_parameters", "models_of", "remember_angles", "decay_on_walls", "open_slots", "slot_count"]
+__all__ = [
+    "SIGMA_MIN",
+    "FLOOR",
+    "SLOTS",
+    "N_PARAMS",
+    "slot_parameters",
+    "models_of",
+    "remember_angles",
+    "decay_on_walls",
+    "open_slots",
+    "slot_count",
+]
 
 #: the decay rate the constraint imposes on the sampled loop against every constrained wall [1/s]
 SIGMA_MIN = -0.05
@@ -53,7 +64,8 @@ _EIGEN_ANGLES = 6
 
 
 def models_of(ctx):
-    """The plant models the sampled constraint covers: ``(law plant, design factor, plant for the loop, base modes)`` per model.
+    """The plant models the sampled constraint covers: ``(law plant, design factor, plant for the loop, base modes)``
+    per model.
 
     Every base model at each of the design's mass pairs: the plant's mass, both ends and
     the middle of a mass range, an arm's design poses (the judge,
@@ -70,7 +82,9 @@ def models_of(ctx):
 
 
 def _laws(ctx, design):
-    """Per model of :func:`models_of`: ``(law plant, gain scale, plant of the loop, base modes, sampled law, its realisation)``, once per design and context."""
+    """Per model of :func:`models_of`: ``(law plant, gain scale, plant of the loop, base modes, sampled law, its
+    realisation)``, once per design and context.
+    """
     key = ("sampled-laws", float(design.kp), float(design.kd), design.sections)
 
     def make():
@@ -142,11 +156,26 @@ def slot_parameters(ctx, x: np.ndarray, walls: np.ndarray, angles) -> tuple[np.n
             z = r * np.exp(1j * theta)
             px, pv, pf = loop_responses(*disc, z, ff)
             s = k_t * (z - 1.0) / (z + 1.0)
-            zd = z ** rt.delay_samples
-            cur = characteristic_value(law_plant, dm.scheme, dm.sections, dm.kp, dm.kd, _c(s), _c(zd), (_c(px), _c(pv), _c(pf))).to_complex()
+            zd = z**rt.delay_samples
+            cur = characteristic_value(
+                law_plant, dm.scheme, dm.sections, dm.kp, dm.kd, _c(s), _c(zd), (_c(px), _c(pv), _c(pf))
+            ).to_complex()
             central = cur * _reflection(z, ev, r, ts)
             inv = 1.0 / central
-            cols = [s.real, s.imag, zd.real, zd.imag, px.real, px.imag, pv.real, pv.imag, pf.real, pf.imag, inv.real, inv.imag]
+            cols = [
+                s.real,
+                s.imag,
+                zd.real,
+                zd.imag,
+                px.real,
+                px.imag,
+                pv.real,
+                pv.imag,
+                pf.real,
+                pf.imag,
+                inv.real,
+                inv.imag,
+            ]
             if masses:
                 cols += [np.full(z.size, law_plant.m), np.full(z.size, scale)]
             end = any(math.isclose(wall, e, rel_tol=1e-12) for e in ends)
@@ -162,7 +191,9 @@ def slot_parameters(ctx, x: np.ndarray, walls: np.ndarray, angles) -> tuple[np.n
 
 
 def open_slots(n: int, masses: bool = False) -> tuple[np.ndarray, int]:
-    """Parameters of ``n`` unused slots (finite values; their bounds are open) and 0 used; with ``masses`` each also holds a law mass and gain scale of 1."""
+    """Parameters of ``n`` unused slots (finite values; their bounds are open) and 0 used; with ``masses`` each also
+    holds a law mass and gain scale of 1.
+    """
     fill = np.zeros((n, N_PARAMS + (2 if masses else 0)))
     fill[:, 2] = fill[:, 10] = 1.0
     if masses:
@@ -188,7 +219,8 @@ def _c(v: np.ndarray) -> Cplx:
 
 
 def remember_angles(ctx, x: np.ndarray, walls: np.ndarray, angles) -> dict:
-    """After a solve: ``angles`` with those of the eigenvalues outside ``|z| < r`` at ``walls`` [N/m] joined to those walls' (at most 8 a wall).
+    """After a solve: ``angles`` with those of the eigenvalues outside ``|z| < r`` at ``walls`` [N/m] joined to those
+    walls' (at most 8 a wall).
 
     Returns a new mapping; ``angles`` is not changed.
     """
@@ -207,7 +239,9 @@ def remember_angles(ctx, x: np.ndarray, walls: np.ndarray, angles) -> dict:
 
 
 def decay_on_walls(ctx, design, walls: np.ndarray) -> np.ndarray:
-    """Worst ``sigma = ln|z|/Ts`` [1/s] of the sampled loop against each wall [N/m], worst over the models of :func:`models_of` (the judge's eigenvalues)."""
+    """Worst ``sigma = ln|z|/Ts`` [1/s] of the sampled loop against each wall [N/m], worst over the models of
+    :func:`models_of` (the judge's eigenvalues).
+    """
     walls = np.asarray(walls, dtype=float)
 
     def make():

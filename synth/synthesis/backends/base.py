@@ -99,7 +99,16 @@ class Backend(Protocol):
     #: the most sided slots (:class:`SidedSlots`) one solve imposes; 0: none
     max_sided: int
 
-    def solve(self, ctx: Context, x0: np.ndarray, slots: np.ndarray, *, sampled: SampledSlots | None = None, continues: bool = False, sided: SidedSlots | None = None) -> SolveResult:
+    def solve(
+        self,
+        ctx: Context,
+        x0: np.ndarray,
+        slots: np.ndarray,
+        *,
+        sampled: SampledSlots | None = None,
+        continues: bool = False,
+        sided: SidedSlots | None = None,
+    ) -> SolveResult:
         """One solve from ``x0`` with the robustness criterion at ``slots`` [rad/s].
 
         Parameters

@@ -105,7 +105,13 @@ from synth.model.loop import poly_eval
 from synth.synthesis.backends._common import objective_rows, require_continuous, responses, violation_rows
 from synth.synthesis.backends.base import SampledSlots, SidedSlots, SolveResult
 from synth.synthesis.backends.scp_geometry import bad_set, crossing_set, passive_set
-from synth.synthesis.backends.scp_structure import Block, StructureRows, block_structure_rows, blocks_of, structure_linear
+from synth.synthesis.backends.scp_structure import (
+    Block,
+    StructureRows,
+    block_structure_rows,
+    blocks_of,
+    structure_linear,
+)
 from synth.synthesis.context import Context
 from synth.synthesis.objective import grid_of
 
@@ -202,6 +208,7 @@ def _solve_program(prob, solver: str | None):
 
 # ---- evaluation ------------------------------------------------------------------------------
 
+
 def _crossing_sets(ev: "_Eval", r, add) -> None:
     """No crossing: one cone per base model (:func:`~synth.synthesis.backends.scp_geometry.crossing_set`)."""
     tiny = np.finfo(float).tiny
@@ -241,7 +248,8 @@ class _Eval:
         for crit in self.criteria:
             if crit.key not in _SETS:
                 raise CriterionFormError(
-                    f"criterion '{crit.key}' has no convex sets in the cvxpy backend; use the default backend (ipopt)")
+                    f"criterion '{crit.key}' has no convex sets in the cvxpy backend; use the default backend (ipopt)"
+                )
 
     def rows(self, X):
         """Signed distances, unit normals, scales and the mask of frequencies no Q can meet,
@@ -283,6 +291,7 @@ def _section_den(ctx, x: np.ndarray, section: int, w: np.ndarray) -> np.ndarray:
 
 
 # ---- the iteration ----------------------------------------------------------------------------
+
 
 @dataclass(frozen=True)
 class ScpStep:
@@ -423,7 +432,9 @@ def _fill(par, ctx, G, rhs, mask, e0, Ez, J0, rows: StructureRows, x, lo, hi, ca
     mp = np.zeros(cap)
     mp[:m] = mask * slack
     par["G"].value, par["rhs"].value, par["mcap"].value = Gp, rp, mp
-    par["pen"].value = _PENALTY if slack > 0 else 1.0  # a large weight on an idle slack stalls the interior point (CLARABEL)
+    par["pen"].value = (
+        _PENALTY if slack > 0 else 1.0
+    )  # a large weight on an idle slack stalls the interior point (CLARABEL)
     if rows.gamma.shape[0]:
         A_lin, b_lin = structure_linear(rows, x, n_d, np.maximum(np.abs(lo), np.abs(hi)))
         par["A_s"].value = A_lin * half
@@ -472,7 +483,9 @@ class _Stepper:
         cap = _ROW_BLOCK * 2 ** max(0, math.ceil(math.log2(max(1.0, G.shape[0] / _ROW_BLOCK))))
         n_scen = len(ctx.plant.modes)
         prob, v, fit, par = _program(n_d, n, n_scen, ctx.obj_kind, ctx.w_obj.size, cap, 3 * rows.gamma.shape[0])
-        lo = np.concatenate([np.full(n_d, -_R_ZETA), np.where(free, np.minimum(0.0, np.maximum(lb - x, -r_theta)), 0.0)])
+        lo = np.concatenate(
+            [np.full(n_d, -_R_ZETA), np.where(free, np.minimum(0.0, np.maximum(lb - x, -r_theta)), 0.0)]
+        )
         hi = np.concatenate([np.full(n_d, _R_ZETA), np.where(free, np.maximum(0.0, np.minimum(ub - x, r_theta)), 0.0)])
         _fill(par, ctx, G, rhs, mask, e0, Ez, J, rows, x, lo, hi, cap, n_d)
         self.solves += 1
@@ -510,7 +523,11 @@ def _trial(it: _Iterate, step: _Stepper, measure, block: Block | None, hold: boo
     if trial is None:
         return None
     x_new, predicted, moved = trial
-    if it.viol <= _FEAS_TOL and it.J - predicted <= _TOL * it.J and (hold or it.r_theta >= _R_THETA_STATIONARY or block is None):
+    if (
+        it.viol <= _FEAS_TOL
+        and it.J - predicted <= _TOL * it.J
+        and (hold or it.r_theta >= _R_THETA_STATIONARY or block is None)
+    ):
         return "stationary"
     J_new, v_new = measure(x_new)
     if it.viol <= _FEAS_TOL and v_new > _FEAS_TOL and moved > 0 and block is not None:
@@ -530,17 +547,32 @@ def _accept(it: _Iterate, trial, block: Block | None, hold: bool, steps: list) -
     x_new, J_new, v_new, predicted, moved = trial
     gain = (it.J - J_new) / max(it.J, 1e-300)
     was_feasible = it.viol <= _FEAS_TOL
-    if it.r_theta > 0 and it.J - predicted > 0 and (it.J - J_new) >= 0.75 * (it.J - predicted) and moved >= 0.9 * it.r_theta:
+    if (
+        it.r_theta > 0
+        and it.J - predicted > 0
+        and (it.J - J_new) >= 0.75 * (it.J - predicted)
+        and moved >= 0.9 * it.r_theta
+    ):
         it.r_theta = min(2.0 * it.r_theta, _R_THETA_MAX)
     elif it.r_theta == 0.0 and not hold:
         it.r_theta = 4.0 * _R_THETA_MIN
     it.x, it.J, it.viol = x_new, J_new, v_new
-    steps.append(ScpStep(tuple(it.x), it.J, it.viol, None if block is None else block.section, it.r_theta, not was_feasible))
+    steps.append(
+        ScpStep(tuple(it.x), it.J, it.viol, None if block is None else block.section, it.r_theta, not was_feasible)
+    )
     it.bi += 1
     it.quiet = it.quiet + 1 if (was_feasible and gain <= _TOL) else 0
 
 
-def scp(ctx: Context, x0: np.ndarray, slots: np.ndarray, *, hold: bool = False, max_iter: int = _MAX_ITER, solver: str | None = None) -> ScpRun:
+def scp(
+    ctx: Context,
+    x0: np.ndarray,
+    slots: np.ndarray,
+    *,
+    hold: bool = False,
+    max_iter: int = _MAX_ITER,
+    solver: str | None = None,
+) -> ScpRun:
     """Sequential convex programming from ``x0`` with the constraint at ``slots`` and the design grid.
 
     A step that moves the held variables and lands outside the constraint is
@@ -597,7 +629,11 @@ def scp(ctx: Context, x0: np.ndarray, slots: np.ndarray, *, hold: bool = False, 
             if it.quiet >= max(1, len(blocks)):
                 break
             continue
-        accepted = trial is not None and ((trial[2] <= _FEAS_TOL and trial[1] <= it.J) if it.viol <= _FEAS_TOL else (trial[2] < it.viol - 1e-12 or trial[2] <= _FEAS_TOL))
+        accepted = trial is not None and (
+            (trial[2] <= _FEAS_TOL and trial[1] <= it.J)
+            if it.viol <= _FEAS_TOL
+            else (trial[2] < it.viol - 1e-12 or trial[2] <= _FEAS_TOL)
+        )
         if accepted:
             _accept(it, trial, block, hold, steps)
             if it.quiet >= max(1, len(blocks)):
@@ -617,7 +653,16 @@ class CvxpyBackend:
     max_slots = None
     max_sided = 0
 
-    def solve(self, ctx: Context, x0: np.ndarray, slots: np.ndarray, *, sampled: SampledSlots | None = None, continues: bool = False, sided: SidedSlots | None = None) -> SolveResult:
+    def solve(
+        self,
+        ctx: Context,
+        x0: np.ndarray,
+        slots: np.ndarray,
+        *,
+        sampled: SampledSlots | None = None,
+        continues: bool = False,
+        sided: SidedSlots | None = None,
+    ) -> SolveResult:
         """One SCP solve from ``x0`` with the constraint at ``slots`` [rad/s] and every design-grid point.
 
         Returns the last accepted iterate (log coordinates), its sections in the layout's order.
@@ -626,4 +671,6 @@ class CvxpyBackend:
         run = scp(ctx, x0, slots)
         lay = ctx.layout
         x = np.r_[run.x[: lay.n_servo], lay.filt.project(run.x[None, lay.n_servo :])[0]]
-        return SolveResult(x, "feasible" if run.feasible else "infeasible at the constraint frequencies", len(run.steps) - 1)
+        return SolveResult(
+            x, "feasible" if run.feasible else "infeasible at the constraint frequencies", len(run.steps) - 1
+        )

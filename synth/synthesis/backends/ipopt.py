@@ -30,7 +30,6 @@ from synth.model.cplx import Cplx, jw
 from synth.model.filters import FilterStructure
 from synth.model.law import characteristic_value
 from synth.model.loop import (
-    Plant,
     Terms,
     combine,
     error_factors,
@@ -41,6 +40,7 @@ from synth.model.loop import (
     poly_eval,
     terms,
 )
+from synth.model.plant import Plant
 from synth.problem.kinds import Scheme
 from synth.synthesis.backends._sampled import FLOOR, N_PARAMS, open_slots, slot_count, slot_parameters
 from synth.synthesis.backends.base import SampledSlots, SidedSlots, SolveResult
@@ -59,7 +59,8 @@ SIDED = 8
 SIDED_MARGIN = 1e-2
 #: objective frequencies of an exchanged epigraph (``band_max`` over a larger band: :func:`_exchanged_objective`)
 OBJECTIVE_SLOTS = 48
-#: an exchanged epigraph is done when no frequency's error exceeds the imposed bound by more than this (relative, on |e|^2)
+#: an exchanged epigraph is done when no frequency's error exceeds the imposed bound by more than this (relative, on
+#: |e|^2)
 _OBJECTIVE_RTOL = 1e-6
 #: solves of one exchanged-epigraph solve at most
 _OBJECTIVE_ROUNDS = 3
@@ -79,7 +80,9 @@ def _n_terms(general: bool) -> int:
 
 
 def _pack(plant, modes, w: np.ndarray, general: bool | None = None) -> np.ndarray:
-    """The design-independent factors at ``w`` [rad/s] as a (10, n) real array, (13, n) in the general loop (see :func:`_unpack`)."""
+    """The design-independent factors at ``w`` [rad/s] as a (10, n) real array, (13, n) in the general loop (see
+    :func:`_unpack`).
+    """
     t = terms(plant, modes, jw(np.asarray(w, dtype=float)), general=general)
     rows = [w, t.k.re, t.k.im, t.zd.re, t.zd.im, t.ms2.re, t.a.re, t.a.im, t.gb.re, t.gb.im]
     if t.lag is not None:
@@ -89,7 +92,15 @@ def _pack(plant, modes, w: np.ndarray, general: bool | None = None) -> np.ndarra
 
 def _unpack(v, ratio=None) -> Terms:
     general = () if v.numel() == _N_TERMS else (Cplx(v[10], v[11]), Cplx(v[12], 0.0), ratio)
-    return Terms(Cplx(0.0, v[0]), Cplx(v[1], v[2]), Cplx(v[3], v[4]), Cplx(v[5], 0.0), Cplx(v[6], v[7]), Cplx(v[8], v[9]), *general)
+    return Terms(
+        Cplx(0.0, v[0]),
+        Cplx(v[1], v[2]),
+        Cplx(v[3], v[4]),
+        Cplx(v[5], 0.0),
+        Cplx(v[6], v[7]),
+        Cplx(v[8], v[9]),
+        *general,
+    )
 
 
 def _n_obj_terms(scheme: str, general: bool = False) -> int:
@@ -156,7 +167,8 @@ def _objective_functions(ca, scheme: str, sections, kp, kd, xs, head, n_ot: int,
 
 
 def _sampled_function(ca, scheme: str, sections, kp, kdv, xs, hs_, masses: bool = False):
-    """``Re{a(z)/c(z)}`` at one sampled slot as an SX function of (design, scalars, that slot's parameters) (:mod:`synth.synthesis.backends._sampled`).
+    """``Re{a(z)/c(z)}`` at one sampled slot as an SX function of (design, scalars, that slot's parameters)
+    (:mod:`synth.synthesis.backends._sampled`).
 
     With ``masses`` each slot also carries its law's mass [kg] and the scale of the servo gains there.
     """
@@ -248,7 +260,9 @@ class _Shape:
 
 
 def _point_functions(ca, sh: _Shape):
-    """One frequency as SX functions of (decision variables, scalars, that frequency's factors): ``(e2, u, h, sampled)``."""
+    """One frequency as SX functions of (decision variables, scalars, that frequency's factors): ``(e2, u, h,
+    sampled)``.
+    """
     filt = FilterStructure.from_key(sh.filt_key)
     n_servo = sh.n_dec - filt.n_params
     xs, hs_, tv = ca.SX.sym("xs", sh.n_dec), ca.SX.sym("head", sh.n_head), ca.SX.sym("terms", _n_terms(sh.general))
@@ -265,7 +279,9 @@ def _point_functions(ca, sh: _Shape):
 
 
 def _sided_function(ca, c: Cplx, xs, hs_, tv):
-    """``(Re(c conj(u)) + SIDED_MARGIN |c|)/|c|`` at one sided slot, ``<= 0`` holds (:class:`synth.synthesis.backends.base.SidedSlots`)."""
+    """``(Re(c conj(u)) + SIDED_MARGIN |c|)/|c|`` at one sided slot, ``<= 0`` holds
+    (:class:`synth.synthesis.backends.base.SidedSlots`).
+    """
     uv = ca.SX.sym("u", 2)
     mag = ca.sqrt(c.abs2())
     return ca.Function("sided", [xs, hs_, tv, uv], [(c.re * uv[0] + c.im * uv[1] + SIDED_MARGIN * mag) / mag])
@@ -294,7 +310,10 @@ class _OverPoints:
 
     def _block(self, k: int):
         ca = self.ca
-        ins = [x if i in self.shared else ca.SX.sym(self.fn.name_in(i), x.size1(), x.size2() * k) for i, x in enumerate(self.fn.sx_in())]
+        ins = [
+            x if i in self.shared else ca.SX.sym(self.fn.name_in(i), x.size1(), x.size2() * k)
+            for i, x in enumerate(self.fn.sx_in())
+        ]
         outs = self.fn.map(self.fn.name() + f"_{k}", "serial", k, list(self.shared), list(self.summed))(*ins)
         outs = outs if isinstance(outs, (list, tuple)) else [outs]
         return ca.Function(self.fn.name() + f"_block{k}", ins, list(outs))
@@ -430,7 +449,8 @@ def _weighted_gradient(ca, fn, wrt: int = 0):
 
 
 def _objective_gradient(ca, sh: _Shape, fns: _Points):
-    """``(x, p) -> (f, grad f)`` of a one-model NLP without epigraph, summed from the objective frequencies' gradients (through ``u(x)`` by the chain rule).
+    """``(x, p) -> (f, grad f)`` of a one-model NLP without epigraph, summed from the objective frequencies' gradients
+    (through ``u(x)`` by the chain rule).
 
     CasADi's reverse sweep through the mapped graph costs about twice this sum.
     """
@@ -483,11 +503,15 @@ def _lagrangian_hessian(ca, sh: _Shape, fns: _Points, n_lin: int, n_epi: int, n_
         h_sd = fns.over(_weighted_hessian(ca, fns.sd), sh.n_sided, (0, 1), (0, 1))
         hess += h_sd(xd, _first_head(ca, sh, p), *_sided_slots(ca, sh, p), lam_g[row:].T)[0]
     full = ca.diagcat(hess, ca.MX(n_x - sh.n_dec, n_x - sh.n_dec))
-    return ca.Function("hess_lag", [x, p, lam_f, lam_g], [ca.triu(full)], ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
+    return ca.Function(
+        "hess_lag", [x, p, lam_f, lam_g], [ca.triu(full)], ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"]
+    )
 
 
 def _chain_rule(ca, sh: _Shape, fns: _Points):
-    """``(x, head, H_uu, g_u) -> J' H_uu J + sum_i g_u[i] d2u_i/dx2``: the Hessian in ``x`` of a sum over the design values ``u(x, head)``; None when ``u`` is empty."""
+    """``(x, head, H_uu, g_u) -> J' H_uu J + sum_i g_u[i] d2u_i/dx2``: the Hessian in ``x`` of a sum over the design
+    values ``u(x, head)``; None when ``u`` is empty.
+    """
     xs, head = fns.u.sx_in()
     u = fns.u(xs, head)
     if u.numel() == 0:
@@ -528,7 +552,9 @@ def _build(sh: _Shape, stoppable: bool = False):
 
 
 def _compile(sh: _Shape, opts: dict, stoppable: bool = False):
-    """``(solver, {"n_epi": rows})``: the NLP of ``sh`` built and handed to IPOPT (with the deadline callback when ``stoppable``)."""
+    """``(solver, {"n_epi": rows})``: the NLP of ``sh`` built and handed to IPOPT (with the deadline callback when
+    ``stoppable``).
+    """
     import casadi as ca  # heavy optional library: imported where the NLP is built
 
     nlp, derivatives, n_epi = _nlp(ca, sh)
@@ -573,7 +599,8 @@ def _deadline_callback(ca, n_x: int, n_g: int, n_p: int):
 
 
 def _own_hessian(sh: _Shape) -> bool:
-    """Whether the solver of ``sh`` takes the Hessian summed from the points' (:func:`_lagrangian_hessian`) rather than CasADi's of the whole graph.
+    """Whether the solver of ``sh`` takes the Hessian summed from the points' (:func:`_lagrangian_hessian`) rather than
+    CasADi's of the whole graph.
 
     The sampled wall constraint of one model keeps CasADi's: its re-centred solves
     (:mod:`synth.synthesis.exchange`) end, on problems near the edge of
@@ -592,12 +619,17 @@ _SX_MODELS = 4
 
 
 def _mx_graph(sh: _Shape) -> bool:
-    """Whether the NLP of ``sh`` is an MX graph of the mapped point functions rather than one SX graph (whose CasADi Hessian evaluates faster)."""
+    """Whether the NLP of ``sh`` is an MX graph of the mapped point functions rather than one SX graph (whose CasADi
+    Hessian evaluates faster).
+    """
     return _own_hessian(sh)
 
 
 def _nlp(ca, sh: _Shape):
-    """``(nlp, derivatives, n_epi)``: the NLP of ``sh`` (``x``, ``p``, ``f``, ``g``), the ``nlpsol`` options that hand it the Hessian of its Lagrangian and the objective's gradient (empty where CasADi derives them) and its epigraph rows."""
+    """``(nlp, derivatives, n_epi)``: the NLP of ``sh`` (``x``, ``p``, ``f``, ``g``), the ``nlpsol`` options that hand
+    it the Hessian of its Lagrangian and the objective's gradient (empty where CasADi derives them) and its epigraph
+    rows.
+    """
     filt = FilterStructure.from_key(sh.filt_key)
     n_servo = sh.n_dec - filt.n_params
     fns = _point_functions(ca, sh)
@@ -629,19 +661,29 @@ def _nlp(ca, sh: _Shape):
 
 
 def _parameters(ctx: Context, slot_w: np.ndarray, w_obj: np.ndarray | None = None) -> list:
-    """Scalars, then per model (its law mass and gain scale with several masses) the objective factors and the slot factors, then the objective weights.
+    """Scalars, then per model (its law mass and gain scale with several masses) the objective factors and the slot
+    factors, then the objective weights.
 
-    ``w_obj`` [rad/s]: the objective frequencies of an exchanged epigraph (:func:`_exchanged_objective`), else the context's.
+    ``w_obj`` [rad/s]: the objective frequencies of an exchanged epigraph (:func:`_exchanged_objective`), else the
+    context's.
     """
     pl = ctx.plant
     masses = bool(pl.mass_models)
-    parts = [[pl.m, pl.md, pl.bd, pl.kd, pl.gamma, ctx.problem.robustness.max_ratio, CROSSING_MARGIN] + ([1.0] if masses else [])]
+    parts = [
+        [pl.m, pl.md, pl.bd, pl.kd, pl.gamma, ctx.problem.robustness.max_ratio, CROSSING_MARGIN]
+        + ([1.0] if masses else [])
+    ]
     for i, (p, mo) in enumerate(pl.models()):
         pack = _pack_objective
         if masses:
             parts.append([p.m, pl.gain_scale(p.m)])
         if w_obj is None:
-            parts.append(ctx.cache(("ipopt-terms", i, id(mo)), lambda mo=mo, pack=pack, p=p: pack(p, mo, ctx.w_obj, pl.general).ravel(order="F")))
+            parts.append(
+                ctx.cache(
+                    ("ipopt-terms", i, id(mo)),
+                    lambda mo=mo, pack=pack, p=p: pack(p, mo, ctx.w_obj, pl.general).ravel(order="F"),
+                )
+            )
         else:
             parts.append(pack(p, mo, w_obj, pl.general).ravel(order="F"))
         parts.append(_pack(p, mo, slot_w, pl.general).ravel(order="F"))
@@ -650,11 +692,23 @@ def _parameters(ctx: Context, slot_w: np.ndarray, w_obj: np.ndarray | None = Non
 
 
 def _shape_of(ctx: Context, n_sampled: int = 0, n_sided: int = 0, n_obj: int | None = None) -> _Shape:
-    """The NLP shape of ``ctx``'s problem, with ``n_sampled`` sampled slots and ``n_sided`` sided ones (``n_obj`` objective frequencies: the context's by default)."""
+    """The NLP shape of ``ctx``'s problem, with ``n_sampled`` sampled slots and ``n_sided`` sided ones (``n_obj``
+    objective frequencies: the context's by default).
+    """
     n_obj = ctx.w_obj.size if n_obj is None else n_obj
-    return _Shape(ctx.problem.scheme, ctx.layout.servo, ctx.layout.filt.key, ctx.plant.n_models, n_obj, ctx.obj_kind,
-                  imposed_criteria(ctx.problem),
-                  n_sampled, ctx.plant.general, bool(ctx.plant.mass_models), n_sided)
+    return _Shape(
+        ctx.problem.scheme,
+        ctx.layout.servo,
+        ctx.layout.filt.key,
+        ctx.plant.n_models,
+        n_obj,
+        ctx.obj_kind,
+        imposed_criteria(ctx.problem),
+        n_sampled,
+        ctx.plant.general,
+        bool(ctx.plant.mass_models),
+        n_sided,
+    )
 
 
 class IpoptBackend:
@@ -664,7 +718,16 @@ class IpoptBackend:
     max_slots = SLOTS
     max_sided = SIDED
 
-    def solve(self, ctx: Context, x0: np.ndarray, slots: np.ndarray, *, sampled: SampledSlots | None = None, continues: bool = False, sided: SidedSlots | None = None) -> SolveResult:
+    def solve(
+        self,
+        ctx: Context,
+        x0: np.ndarray,
+        slots: np.ndarray,
+        *,
+        sampled: SampledSlots | None = None,
+        continues: bool = False,
+        sided: SidedSlots | None = None,
+    ) -> SolveResult:
         """One IPOPT solve from ``x0`` with the robustness constraint at ``slots`` [rad/s].
 
         With ``sampled`` (``runtime.wall_stiffness``) the sampled loop is constrained
@@ -686,7 +749,9 @@ def _exchanges_objective(ctx: Context) -> bool:
 
 
 def _worst_frequencies(w: np.ndarray, e: np.ndarray, above: float, keep: int) -> np.ndarray:
-    """The ``keep`` frequencies [rad/s] of ``w`` where ``e`` has its highest local maxima (the band's ends count) above ``above``."""
+    """The ``keep`` frequencies [rad/s] of ``w`` where ``e`` has its highest local maxima (the band's ends count) above
+    ``above``.
+    """
     padded = np.r_[-np.inf, e, -np.inf]
     idx = np.flatnonzero((padded[1:-1] >= padded[:-2]) & (padded[1:-1] >= padded[2:]) & (e > above))
     return w[idx[np.argsort(-e[idx])][:keep]]
@@ -726,8 +791,17 @@ def _exchanged_objective(ctx: Context, x0: np.ndarray, slots: np.ndarray, sample
     return SolveResult(x, status, iters, infeasible)
 
 
-def _solve_once(ctx: Context, x0: np.ndarray, slots: np.ndarray, sampled: SampledSlots | None, sided: SidedSlots | None, w_obj: np.ndarray | None = None) -> SolveResult:
-    """One IPOPT solve (:meth:`IpoptBackend.solve`); ``w_obj`` [rad/s] the epigraph's frequencies when it is exchanged."""
+def _solve_once(
+    ctx: Context,
+    x0: np.ndarray,
+    slots: np.ndarray,
+    sampled: SampledSlots | None,
+    sided: SidedSlots | None,
+    w_obj: np.ndarray | None = None,
+) -> SolveResult:
+    """One IPOPT solve (:meth:`IpoptBackend.solve`); ``w_obj`` [rad/s] the epigraph's frequencies when it
+    is exchanged.
+    """
     n_sampled = slot_count(ctx) if sampled is not None else 0
     n_side = 0 if sided is None else sided.w.size
     if n_side > SIDED:
@@ -750,7 +824,11 @@ def _solve_once(ctx: Context, x0: np.ndarray, slots: np.ndarray, sampled: Sample
     lb, ub = ctx.layout.bounds()
     x0 = np.clip(np.asarray(x0, dtype=float), lb, ub)
     if sampled is not None:
-        rows, used = slot_parameters(ctx, x0, sampled.walls, sampled.angles) if len(sampled.walls) else open_slots(n_sampled, shape.masses)
+        rows, used = (
+            slot_parameters(ctx, x0, sampled.walls, sampled.angles)
+            if len(sampled.walls)
+            else open_slots(n_sampled, shape.masses)
+        )
         parts.append(rows.T.ravel(order="F"))
         lbg = np.r_[lbg, np.where(np.arange(n_sampled) < used, FLOOR, -np.inf)]
         ubg = np.r_[ubg, np.full(n_sampled, np.inf)]
@@ -759,7 +837,10 @@ def _solve_once(ctx: Context, x0: np.ndarray, slots: np.ndarray, sampled: Sample
         w_side = np.r_[sided.w, np.full(SIDED - n_side, sided.w[-1])]
         u_side = np.r_[sided.u, np.zeros(SIDED - n_side)]
         p0, mo0 = ctx.plant.models()[0]
-        parts += [_pack(p0, mo0, w_side, ctx.plant.general).ravel(order="F"), np.vstack([u_side.real, u_side.imag]).ravel(order="F")]
+        parts += [
+            _pack(p0, mo0, w_side, ctx.plant.general).ravel(order="F"),
+            np.vstack([u_side.real, u_side.imag]).ravel(order="F"),
+        ]
         lbg = np.r_[lbg, np.full(SIDED, -np.inf)]
         ubg = np.r_[ubg, np.where(np.arange(SIDED) < n_side, 0.0, np.inf)]
     if shape.epigraph:

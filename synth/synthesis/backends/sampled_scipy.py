@@ -68,7 +68,9 @@ def _continuous(ctx, design, w: np.ndarray) -> np.ndarray:
 
 
 def constraint_values(ctx: Context, x: np.ndarray, slots: np.ndarray, walls: np.ndarray | None = None) -> np.ndarray:
-    """Every constraint at ``x`` (>= 0 holds): continuous ones at ``slots`` and the grid, then the sampled loop at ``walls`` [N/m]."""
+    """Every constraint at ``x`` (>= 0 holds): continuous ones at ``slots`` and the grid, then the sampled loop at
+    ``walls`` [N/m].
+    """
     design = ctx.design(x)
     grid = grid_of(ctx.problem)
     w = np.unique(np.r_[np.asarray(slots, dtype=float), grid[::_GRID_STRIDE], grid[-1]])
@@ -100,7 +102,13 @@ def _phase1(g, z0, bounds, lb, ub):
         jac=lambda v: np.r_[np.zeros(v.size - 1), -1.0],
         method="SLSQP",
         bounds=[*bounds, (None, _SURPLUS)],
-        constraints=[{"type": "ineq", "fun": lambda v: g(v[:-1]) - v[-1], "jac": lambda v: np.c_[_forward_differences(g, v[:-1], g(v[:-1])), -np.ones(n_c)]}],
+        constraints=[
+            {
+                "type": "ineq",
+                "fun": lambda v: g(v[:-1]) - v[-1],
+                "jac": lambda v: np.c_[_forward_differences(g, v[:-1], g(v[:-1])), -np.ones(n_c)],
+            }
+        ],
         options={"maxiter": 60, "ftol": 1e-10},
     )
     return np.clip(res1.x[:-1], lb, ub), int(res1.nit)
@@ -113,8 +121,19 @@ class SampledBackend:
     max_slots = None
     max_sided = 0
 
-    def solve(self, ctx: Context, x0: np.ndarray, slots: np.ndarray, *, sampled: SampledSlots | None = None, continues: bool = False, sided: SidedSlots | None = None) -> SolveResult:
-        """One SLSQP solve from ``x0`` with the continuous criterion at ``slots`` [rad/s] and the sampled loop at ``sampled.walls`` [N/m]."""
+    def solve(
+        self,
+        ctx: Context,
+        x0: np.ndarray,
+        slots: np.ndarray,
+        *,
+        sampled: SampledSlots | None = None,
+        continues: bool = False,
+        sided: SidedSlots | None = None,
+    ) -> SolveResult:
+        """One SLSQP solve from ``x0`` with the continuous criterion at ``slots`` [rad/s] and the sampled loop at
+        ``sampled.walls`` [N/m].
+        """
         from scipy.optimize import minimize  # imported when a backend solves, so that import synth stays fast
 
         lb, ub = ctx.layout.bounds()

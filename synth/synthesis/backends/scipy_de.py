@@ -73,7 +73,12 @@ def global_search(ctx: Context) -> np.ndarray:
 
 
 def _global_search(ctx: Context) -> np.ndarray:
-    from scipy.optimize import Bounds, LinearConstraint, NonlinearConstraint, differential_evolution  # imported when a backend solves, so that import synth stays fast
+    from scipy.optimize import (
+        Bounds,
+        LinearConstraint,
+        NonlinearConstraint,
+        differential_evolution,
+    )  # imported when a backend solves, so that import synth stays fast
 
     lb, ub, free = _free(ctx)
     grid = _grid(ctx)
@@ -138,7 +143,9 @@ def _smooth_constraint(ctx, X: np.ndarray, w: np.ndarray) -> np.ndarray:
 
 
 def polish(ctx: Context, x0: np.ndarray, slots: np.ndarray) -> tuple[np.ndarray, str, int]:
-    """SLSQP from ``x0`` with the criterion at ``slots`` [rad/s] and every design-grid point: the point (log coordinates), SciPy's message and its iterations."""
+    """SLSQP from ``x0`` with the criterion at ``slots`` [rad/s] and every design-grid point: the point (log
+    coordinates), SciPy's message and its iterations.
+    """
     from scipy.optimize import minimize  # imported when a backend solves, so that import synth stays fast
 
     lb, ub, free = _free(ctx)
@@ -167,7 +174,12 @@ def polish(ctx: Context, x0: np.ndarray, slots: np.ndarray) -> tuple[np.ndarray,
             H = _smooth_constraint(ctx, X, w)
             h = np.diag(Z[1 : 1 + nf]) - np.diag(Z[1 + nf :])  # actual central widths (the bounds clip)
             memo.clear()
-            memo[key] = (J[0], (J[1 : 1 + nf] - J[1 + nf :]) / h, -H[0], -((H[1 : 1 + nf] - H[1 + nf :]) / h[:, None]).T)
+            memo[key] = (
+                J[0],
+                (J[1 : 1 + nf] - J[1 + nf :]) / h,
+                -H[0],
+                -((H[1 : 1 + nf] - H[1 + nf :]) / h[:, None]).T,
+            )
         return memo[key]
 
     cons = [{"type": "ineq", "fun": lambda z: evaluate(z)[2], "jac": lambda z: evaluate(z)[3]}]
@@ -205,7 +217,16 @@ class ScipyBackend:
     max_slots = None
     max_sided = 0
 
-    def solve(self, ctx: Context, x0: np.ndarray, slots: np.ndarray, *, sampled: SampledSlots | None = None, continues: bool = False, sided: SidedSlots | None = None) -> SolveResult:
+    def solve(
+        self,
+        ctx: Context,
+        x0: np.ndarray,
+        slots: np.ndarray,
+        *,
+        sampled: SampledSlots | None = None,
+        continues: bool = False,
+        sided: SidedSlots | None = None,
+    ) -> SolveResult:
         """Global search (unless ``continues``) and an SLSQP polish with the criterion at ``slots`` [rad/s].
 
         Returns the better of the start and the polished point (log coordinates), one meeting the criterion first.

@@ -1,4 +1,5 @@
-"""The sets of the cvxpy backend in ``P = 1/Q`` coordinates (docs/theory.md sections 2 and 4), with signed distances and normals.
+"""The sets of the cvxpy backend in ``P = 1/Q`` coordinates (docs/theory.md sections 2 and 4), with signed distances and
+normals.
 
 :func:`bad_set` is where the (3.55) ratio reaches its target (two convex pieces),
 :func:`crossing_set` where ``T`` may cross the negative real axis, and
@@ -39,7 +40,9 @@ def bad_set(P, A, R):
         Unit outward normal at the boundary point ``q = P - h n``: the half-plane
         ``Re(conj(n) (X - q)) >= 0`` does not meet the piece.
     """
-    P, A, R = np.broadcast_arrays(np.asarray(P, dtype=complex), np.asarray(A, dtype=complex), np.asarray(R, dtype=float))
+    P, A, R = np.broadcast_arrays(
+        np.asarray(P, dtype=complex), np.asarray(A, dtype=complex), np.asarray(R, dtype=float)
+    )
     a = np.abs(A)
     rot = np.conj(A) / a
     pr = P * rot  # A on the positive real axis

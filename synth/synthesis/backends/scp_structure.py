@@ -34,7 +34,11 @@ class Block:
     const: tuple[float, ...]
 
     def coeffs(self, x: np.ndarray) -> np.ndarray:
-        lx = np.array([x[j] for j in self.idx]) - np.array(self.const) - np.array([sum(v * x[i] for i, v in e) for e in self.E])
+        lx = (
+            np.array([x[j] for j in self.idx])
+            - np.array(self.const)
+            - np.array([sum(v * x[i] for i, v in e) for e in self.E])
+        )
         return np.exp(np.linalg.solve(np.array(self.L), lx))
 
     def x_of(self, x: np.ndarray, d: np.ndarray) -> np.ndarray:
@@ -120,7 +124,9 @@ def block_structure_rows(ctx, block: Block | None) -> StructureRows:
         afull.append(a)
         b.append(rhs)
     shape = (len(gam), n)
-    return StructureRows(np.array(gam).reshape(len(gam), n_d), np.array(ath).reshape(shape), np.array(afull).reshape(shape), np.array(b))
+    return StructureRows(
+        np.array(gam).reshape(len(gam), n_d), np.array(ath).reshape(shape), np.array(afull).reshape(shape), np.array(b)
+    )
 
 
 def structure_linear(rows: StructureRows, x: np.ndarray, n_d: int, reach: np.ndarray):
@@ -176,4 +182,3 @@ def structure_linear(rows: StructureRows, x: np.ndarray, n_d: int, reach: np.nda
             out_a += [zero[0], zero[0]]
             out_b += [1.0, 1.0]
     return np.array(out_a).reshape(-1, nz), np.array(out_b)
-
