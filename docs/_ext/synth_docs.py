@@ -28,6 +28,10 @@ FIXED_PAGES = (
     "theory",
     "performance",
     "problem-limits",
+    "criteria",
+    "sections",
+    "search",
+    "robust-cost",
     "changelog",
 )
 #: the tutorials in reading order; other pages follow in alphabetical order

@@ -47,10 +47,11 @@ from synth.problem.admittance import Admittance
 from synth.problem.spec import Problem
 from synth.result import Result
 from synth.synthesis.backends._sampled import FLOOR
-from synth.synthesis.exchange import criterion_holds, local_peaks
+from synth.synthesis.exchange import local_peaks
 from synth.synthesis.objective import grid_of, objective_value, objective_weights
 from synth.synthesis.search import _sobol
 from synth.synthesis.stock_sampled import SampledRows, feasible_start, sampled_holds, sampled_rows_at, worst_walls
+from synth.verdict import continuous_holds
 
 __all__ = ["KEYS", "naive_design", "stock_design", "synthesize_stock", "stock_violation"]
 
@@ -295,7 +296,7 @@ def _new_frequencies(problem: Problem, plant: Plant, design: StockDesign, cert) 
 
 
 def _holds(problem: Problem, plant: Plant, design: StockDesign, cert) -> bool:
-    if not criterion_holds(problem, cert, design):
+    if not continuous_holds(problem, cert, design):
         return False
     return problem.runtime.wall_stiffness is None or sampled_holds(problem, plant, design)
 
@@ -433,5 +434,5 @@ def synthesize_stock(problem: Problem, *, starts: int = _STARTS, progress=None) 
         cert,
         no_filter_bound(problem, plant),
         iterations=rounds,
-        holds=criterion_holds(problem, cert, design),
+        holds=continuous_holds(problem, cert, design),
     )
