@@ -177,6 +177,35 @@ def _mujoco(args, data, problem, design, out: Path) -> int:
     return code
 
 
+def _summary_rows(s: dict, problem) -> list[tuple[str, str]]:
+    """The ``(label, text)`` rows of a contact test's summary ``s`` (forces in N, times in s, walls in N/m)."""
+    rows = [
+        (
+            "controller",
+            s["controller"]
+            + (
+                f" (Ts = {s['sample_time']:g} s, {s['delay_samples']} sample delay)"
+                if s["controller"] == "sampled"
+                else ""
+            ),
+        ),
+        ("Q", s["q"]),
+        ("wall", f"{problem.experiment.wall_stiffness:g} N/m, {problem.experiment.wall_damping:g} N s/m"),
+        (
+            "force step",
+            f"{s['initial_force']:.6g} N -> {s['expected_steady_force']:.6g} N at {problem.experiment.step_time:g} s",
+        ),
+        (
+            "settled",
+            f"{s['settled']}   (last-second p2p {s['force_p2p_last_s']:.4g} N, "
+            f"tolerance {s['settle_tolerance']:.4g} N)",
+        ),
+        ("steady force", f"{s['steady_force']:.6g} N (mean over the last second)"),
+        ("contact losses", f"{s['contact_losses']}   ({s['time_out_of_contact']:.3g} s out of contact)"),
+    ]
+    return rows
+
+
 def run(args) -> int:
     from synth.simulate.contact import simulate
     from synth.verify import load_controller, read_controller
@@ -243,30 +272,7 @@ def run(args) -> int:
         )
         return 2
     s = sim.summary
-    rows = [
-        (
-            "controller",
-            s["controller"]
-            + (
-                f" (Ts = {s['sample_time']:g} s, {s['delay_samples']} sample delay)"
-                if s["controller"] == "sampled"
-                else ""
-            ),
-        ),
-        ("Q", s["q"]),
-        ("wall", f"{problem.experiment.wall_stiffness:g} N/m, {problem.experiment.wall_damping:g} N s/m"),
-        (
-            "force step",
-            f"{s['initial_force']:.6g} N -> {s['expected_steady_force']:.6g} N at {problem.experiment.step_time:g} s",
-        ),
-        (
-            "settled",
-            f"{s['settled']}   (last-second p2p {s['force_p2p_last_s']:.4g} N, "
-            f"tolerance {s['settle_tolerance']:.4g} N)",
-        ),
-        ("steady force", f"{s['steady_force']:.6g} N (mean over the last second)"),
-        ("contact losses", f"{s['contact_losses']}   ({s['time_out_of_contact']:.3g} s out of contact)"),
-    ]
+    rows = _summary_rows(s, problem)
     width = max(len(k) for k, _ in rows)
     emit_json(
         args, {"controller": args.controller, "engine": args.engine, "summary": s, "files": [str(p) for p in paths]}

@@ -590,6 +590,14 @@ def ratio_certificate(
         # monotonically, far below 1
         high = r[-1] <= 1e-3 and bool(np.all(np.diff(r[-points_per_decade:]) <= 0.0))
     settled = high and settle(r[0], lim_lo)
+    viol = _violations(w, r, best_w, best_r, spikes)
+    return RatioCertificate(
+        best_r, best_w, lim_lo, lim_hi, (float(lo), float(hi)), n, peaks, bool(settled), tuple(viol)
+    )
+
+
+def _violations(w: np.ndarray, r: np.ndarray, best_w: float, best_r: float, spikes: list) -> list:
+    """The frequency intervals [rad/s] where the (3.55) ratio ``r`` on ``w`` is >= 1, the spikes merged into them."""
     bad = r >= 1.0
     viol = []
     if bad.any():
@@ -602,10 +610,7 @@ def ratio_certificate(
             viol = [(min(a, sp), max(b, sp)) if a * (1 - 1e-2) <= sp <= b * (1 + 1e-2) else (a, b) for a, b in viol]
         else:
             viol.append((sp, sp))
-    viol = sorted(viol)
-    return RatioCertificate(
-        best_r, best_w, lim_lo, lim_hi, (float(lo), float(hi)), n, peaks, bool(settled), tuple(viol)
-    )
+    return sorted(viol)
 
 
 def block_checks(plant: Plant, design: Design, q: tuple | None = None) -> tuple[BlockCheck, ...]:

@@ -315,7 +315,6 @@ def engine_run(
     EngineRun
         ``summary`` has the keys of :func:`synth.simulate.contact.simulate` and ``engine``.
     """
-
     exp = experiment if experiment is not None else problem.experiment
     exp = exp.model_copy(update={"wall_stiffness": rig.wall_stiffness, "wall_damping": rig.wall_damping})
     plant = plant_of(problem)
@@ -333,18 +332,7 @@ def engine_run(
 
     law_mass = str(problem.manipulator.tangential) if ctrls[0].mass_range is not None else None
     plant, designs = _law_at_pose(plant, designs, rig, law_mass)
-    x0, f0 = equilibrium(plant, modes, designs[0], exp.initial_penetration, rig.wall_stiffness)
-    _, f1 = equilibrium(
-        plant, modes, designs[active(exp.duration)], exp.initial_penetration + exp.step, rig.wall_stiffness
-    )
-    x_r0 = x0 + f0 * float(np.sum(1.0 / modes[:, 2])) if len(modes) else x0
-    r = _Rig(rig, ts / substeps)
-    r.settle_at(f0, x_r0)
-    for ctrl in ctrls:
-        if isinstance(ctrl, StockServo):  # an integrator: at rest wherever it stops, so put where the rig rests
-            ctrl.settle(-f0, x_r0, setpoint(0.0), f0)
-            continue
-        _warm_up(ctrl, -f0, x_r0, setpoint(0.0), {} if law_mass is None else {"mass": r.normal_mass(law_mass)})
+    r, f0, f1 = _at_rest(rig, ctrls, plant, modes, designs, exp, ts / substeps, law_mass, setpoint(0.0), active)
     tangential = rig.tangential_gains()
     rows = _run_samples(
         r,
@@ -373,6 +361,24 @@ def engine_run(
         f1=f1,
     )
     return EngineRun(_engine_summary(sim, rig, problem, ts, delay, substeps, tangential), r.xml)
+
+
+def _at_rest(rig: Rig, ctrls, plant, modes, designs, exp: Experiment, step: float, law_mass, x_set: float, active):
+    """``(rig, f0, f1)``: the rig (physics step ``step`` [s]) and its controllers at rest in the static equilibrium of
+    the set-point ``x_set`` [m], with the contact force there and after the step [N]."""
+    x0, f0 = equilibrium(plant, modes, designs[0], exp.initial_penetration, rig.wall_stiffness)
+    _, f1 = equilibrium(
+        plant, modes, designs[active(exp.duration)], exp.initial_penetration + exp.step, rig.wall_stiffness
+    )
+    x_r0 = x0 + f0 * float(np.sum(1.0 / modes[:, 2])) if len(modes) else x0
+    r = _Rig(rig, step)
+    r.settle_at(f0, x_r0)
+    for ctrl in ctrls:
+        if isinstance(ctrl, StockServo):  # an integrator: at rest wherever it stops, so put where the rig rests
+            ctrl.settle(-f0, x_r0, x_set, f0)
+            continue
+        _warm_up(ctrl, -f0, x_r0, x_set, {} if law_mass is None else {"mass": r.normal_mass(law_mass)})
+    return r, f0, f1
 
 
 def _law_at_pose(plant, designs, rig: Rig, law_mass: str | None):

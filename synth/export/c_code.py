@@ -207,10 +207,9 @@ def _mass_defines(ctrl, P: str) -> str:
     )
 
 
-def _header(ctrl, p: str, P: str, about: str, verified: bool) -> str:
-    n = len(ctrl.sos)
-    free = ctrl.mass_range is not None
-    guard = (
+def _unverified_guard(P: str, verified: bool) -> str:
+    """The ``#error`` that stops a build of an unverified design unless ``<P>_ALLOW_UNVERIFIED`` is defined."""
+    return (
         ""
         if verified
         else (
@@ -220,7 +219,11 @@ def _header(ctrl, p: str, P: str, about: str, verified: bool) -> str:
             "\n"
         )
     )
-    limits = "".join(
+
+
+def _limit_defines(ctrl, P: str) -> str:
+    """The ``#define`` lines of the force filter, the output limit [N] and the rate step [N] the runtime applies."""
+    return "".join(
         [
             f"/* force filter coefficient c */\n#define {P}_FORCE_FILTER {c_double(ctrl.force_filter)}\n"
             if ctrl.force_filter is not None
@@ -234,6 +237,13 @@ def _header(ctrl, p: str, P: str, about: str, verified: bool) -> str:
             else "",
         ]
     )
+
+
+def _header(ctrl, p: str, P: str, about: str, verified: bool) -> str:
+    n = len(ctrl.sos)
+    free = ctrl.mass_range is not None
+    guard = _unverified_guard(P, verified)
+    limits = _limit_defines(ctrl, P)
     return (
         about
         + f"#ifndef {P}_H\n#define {P}_H\n\n"

@@ -68,7 +68,12 @@ void {p}_step({p}_state *s, double f_e, double x, double *p_out, double *v_out);
 #endif
 """
     )
-    source = f"""/* {comment_text(problem_name)}: the stock admittance_controller update (see {p}.h). */
+    return p, header, _source(ctrl, p, P, problem_name)
+
+
+def _source(ctrl, p: str, P: str, problem_name: str) -> str:
+    """The C source of the stock update ``p`` (its header ``p.h`` holds the constants named ``P_...``)."""
+    return f"""/* {comment_text(problem_name)}: the stock admittance_controller update (see {p}.h). */
 #include <math.h>
 #include "{p}.h"
 
@@ -107,7 +112,6 @@ void {p}_step({p}_state *s, double f_e, double x, double *p_out, double *v_out)
     *v_out = s->v;
 }}
 """
-    return p, header, source
 
 
 def write_stock_c(ctrl, out_dir: str | Path, *, problem_name: str, status: str) -> tuple[Path, Path]:

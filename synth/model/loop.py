@@ -240,12 +240,13 @@ def general_error_factors(scheme: str, t: Terms) -> tuple[Cplx, ...]:
     ``(alpha, gamma, beta)`` with ``alpha = Z_d (1 - L + g G_b) - P - g mu``,
     ``gamma = (m/m_d) Z_d L``, ``beta = P + g mu``.
     """
-    p = t.ms2p
+    lag, p = t.lag, t.ms2p
+    assert lag is not None and p is not None  # set in the general loop
     mu = 1.0 + p * t.gb
     if scheme == Scheme.POSITION:
-        return t.zd * (1.0 - t.lag) - p, t.gb * (t.zd - p) - 1.0, t.lag * t.ms2, t.lag, p, mu
+        return t.zd * (1.0 - lag) - p, t.gb * (t.zd - p) - 1.0, lag * t.ms2, lag, p, mu
     g = t.ratio * t.k
-    return t.zd * (1.0 - t.lag + g * t.gb) - p - g * mu, t.ratio * t.zd * t.lag, p + g * mu
+    return t.zd * (1.0 - lag + g * t.gb) - p - g * mu, t.ratio * t.zd * lag, p + g * mu
 
 
 def general_error_abs2(factors, n: Cplx, d: Cplx, gs: Cplx | None):

@@ -378,6 +378,7 @@ def _check_kind(kind: type[SectionKind]) -> None:
 def _check_denominator(kind: type[SectionKind], v: list[float], den: np.ndarray, where: str) -> None:
     """Refuse a :class:`DenominatorMap` that does not give the denominator's coefficients at the variables ``v``."""
     m = kind.denominator
+    assert m is not None  # called only for a kind with a denominator map
     n = len(m.idx)
     shapes = len(m.powers) == n and len(m.L) == n and len(m.coupling) == n and len(m.const) == n
     if not shapes or any(len(row) != n for row in m.L) or any(not 0 <= i < kind.width() for i in m.idx):

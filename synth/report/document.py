@@ -334,6 +334,24 @@ def _contact_section(problem, design, simulate_design: bool):
     )
 
 
+def _bode_section(plant, cands, w):
+    """The Bode section: ``T`` of the design and the hand design against ``G_d`` on ``w`` [rad/s]."""
+    caption = "Magnitude and phase of T for the design and the hand design against G_d, per base scenario"
+    return ("Bode: T against G_d", [("figure", ("bode", bode(plant, cands[:2], w), caption))])
+
+
+def _step_section(plant, cands):
+    """The step-response section: the figure and the table of final value [m], overshoot and deviation."""
+    png, rows = step(plant, cands[:2])
+    return (
+        "Step response",
+        [
+            ("figure", ("step", png, "Step responses of G_d and of T")),
+            ("table", (("", "final [m]", "overshoot", "max |y - y_Gd| / final"), rows)),
+        ],
+    )
+
+
 def build_report(problem, design, *, status: str | None = None, progress=None, simulate_design: bool = True) -> Report:
     """Compute every section of the report of ``design`` on ``problem``.
 
@@ -372,21 +390,7 @@ def build_report(problem, design, *, status: str | None = None, progress=None, s
     section, ver = _design_section(problem, plant, cands, status)
     sections.append(section)
     tick("certificates")
-    sections.append(
-        (
-            "Bode: T against G_d",
-            [
-                (
-                    "figure",
-                    (
-                        "bode",
-                        bode(plant, cands[:2], w),
-                        "Magnitude and phase of T for the design and the hand design against G_d, per base scenario",
-                    ),
-                )
-            ],
-        )
-    )
+    sections.append(_bode_section(plant, cands, w))
     if not stock:  # the stock law runs its own update, not a discretised H(z)
         sections.append(_block_section(problem, plant, design, w))
     sampled = check_sampled(plant, design, problem.runtime)
@@ -404,16 +408,7 @@ def build_report(problem, design, *, status: str | None = None, progress=None, s
             ],
         )
     )
-    png, rows = step(plant, cands[:2])
-    sections.append(
-        (
-            "Step response",
-            [
-                ("figure", ("step", png, "Step responses of G_d and of T")),
-                ("table", (("", "final [m]", "overshoot", "max |y - y_Gd| / final"), rows)),
-            ],
-        )
-    )
+    sections.append(_step_section(plant, cands))
     tick("step response")
     reps = [(label, sampled if d_ is design else check_sampled(plant, d_, problem.runtime)) for label, d_, _ in cands]
     tick("sampled loop")

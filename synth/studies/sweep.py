@@ -622,6 +622,20 @@ def _remote(Client, scheduler: str, note):
     return client, len(threads)
 
 
+def _checked_base(problem: str | Path | dict, axes: tuple[Axis, ...]) -> dict:
+    """The problem mapping a sweep starts from, its axes and the mapping checked (:class:`ProblemError` if not)."""
+    if not axes or len({a.key for a in axes}) != len(axes):
+        raise ProblemError("--set", "needs at least one key, each key once", _SPEC_FIX)
+    check_size(axes)
+    base = read_yaml(problem) if isinstance(problem, (str, Path)) else problem
+    if not isinstance(base, dict):
+        raise ProblemError(str(problem), "is not a mapping of problem keys", "give a problem file")
+    if isinstance(problem, (str, Path)):
+        base = _urdf_from(base, Path(problem).resolve().parent)
+    load_problem(base)
+    return base
+
+
 def sweep(
     problem: str | Path | dict,
     axes: tuple[Axis, ...],
@@ -673,15 +687,7 @@ def sweep(
         A bad key or value, or a sweep beyond the limits, found before anything runs or is written.
     """
     axes = tuple(axes)
-    if not axes or len({a.key for a in axes}) != len(axes):
-        raise ProblemError("--set", "needs at least one key, each key once", _SPEC_FIX)
-    check_size(axes)
-    base = read_yaml(problem) if isinstance(problem, (str, Path)) else problem
-    if not isinstance(base, dict):
-        raise ProblemError(str(problem), "is not a mapping of problem keys", "give a problem file")
-    if isinstance(problem, (str, Path)):
-        base = _urdf_from(base, Path(problem).resolve().parent)
-    load_problem(base)
+    base = _checked_base(problem, axes)
     points = grid(axes)
     problems = _validated(base, axes, points)
     out = Path(out)

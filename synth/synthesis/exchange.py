@@ -258,17 +258,8 @@ def refine(
         if infeasible_rounds >= 2 or expired():
             break
         new = _new_frequencies(ctx, design, cert)
-        sided_helps = backend.max_sided and any(c.sided for c in imposed_criteria(ctx.problem))
-        if sided_helps and not continuous_holds(ctx.problem, cert, design):
-            # (3.55) fails where c crosses the positive real axis, which frequencies alone cannot always prevent;
-            # with ``sides``, a loop that outlives _CROSSED_ROUNDS rounds of them gets sided slots
-            crossing = axis_excursions(ctx, design, cert)
-            crossed_rounds = crossed_rounds + 1 if crossing.w.size else 0
-            lasting_loop = lasting_loop or crossed_rounds > _CROSSED_ROUNDS
-            if sides and crossed_rounds > _CROSSED_ROUNDS:
-                sided = merge_sided(sided, crossing, backend.max_sided)
-        else:
-            crossed_rounds = 0
+        sided, crossed_rounds = _sided_after(ctx, design, cert, backend, sided, crossed_rounds, sides)
+        lasting_loop = lasting_loop or crossed_rounds > _CROSSED_ROUNDS
         if new.size == 0 and walls_new.size == 0 and not wall_required:
             break
         slots = np.concatenate([slots[~np.isin(slots, new)], new])
@@ -279,6 +270,22 @@ def refine(
         again = refine(ctx, x0, grid, backend, open_sampled=open_sampled, sides=True)
         result = again if outcome_rank(ctx, again) < outcome_rank(ctx, result) else result
     return result
+
+
+def _sided_after(ctx: Context, design: Design, cert: Certificate, backend: Backend, sided, crossed_rounds: int, sides):
+    """``(sided slots, rounds a loop of c over the positive real axis has lasted)`` after a round that did not hold.
+
+    (3.55) fails where ``c`` crosses the positive real axis, which frequencies alone cannot always prevent; with
+    ``sides``, a loop that outlives :data:`_CROSSED_ROUNDS` rounds of them gets sided slots.
+    """
+    sided_helps = backend.max_sided and any(c.sided for c in imposed_criteria(ctx.problem))
+    if not sided_helps or continuous_holds(ctx.problem, cert, design):
+        return sided, 0
+    crossing = axis_excursions(ctx, design, cert)
+    crossed_rounds = crossed_rounds + 1 if crossing.w.size else 0
+    if sides and crossed_rounds > _CROSSED_ROUNDS:
+        sided = merge_sided(sided, crossing, backend.max_sided)
+    return sided, crossed_rounds
 
 
 def _kept(ctx: Context, best, out: Refined, wall_required: bool):
