@@ -23,7 +23,7 @@ and the ratios of both to the same kind's one-model row. Kinds:
 The requirement is ``continuous`` (``problems/seed-fig3-13.yaml``) or ``sampled``
 (``problems/seed-sampled-1e5.yaml``, walls 1e2-1e5 N/m; its grid cut so that the largest
 row keeps within the design-cost limit of a wall requirement, grid points times base
-modes at most 16 000, the same grid for every row of a kind). The targets (issue 30) are
+modes at most 16 000, the same grid for every row of a kind). The targets are
 printed beside their rows: the mass-range sampled problem at most 3 times its
 nominal, the two limits problems at most 60 s each. The machine is shared: the load
 average is printed before and after; CPU time stretches far less than the wall clock

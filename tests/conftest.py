@@ -363,7 +363,7 @@ def force_result():
     return synthesize(load_problem(SEED_FORCE))
 
 
-# ---- bad inputs (issue 2 section 2) -------------------------------------------------------------
+# ---- bad inputs -------------------------------------------------------------------------------
 
 
 def _set(path: str, value):

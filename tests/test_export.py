@@ -1,4 +1,4 @@
-"""Export (issue 4): the discretised blocks are the designed ones, the files are what the schema says.
+"""Export: the discretised blocks are the designed ones, the files are what the schema says.
 
 Tolerances, stated once (``w`` up to a tenth of the Nyquist frequency ``pi/Ts``,
 ``D`` a block's high-frequency gain):

@@ -19,7 +19,7 @@ from synth.model.plant import Plant, plant_of
 from synth.problem.spec import load_problem
 from synth.synthesis.core import synthesize
 
-#: the +-5 % arm-mass range of issue 30 on the seed's sampled problem
+#: the +-5 % arm-mass range on the seed's sampled problem
 _RANGE = {"min": 9.5, "max": 10.5}
 
 

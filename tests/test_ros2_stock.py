@@ -27,7 +27,7 @@ from synth.problem.spec import read_yaml
 EXAMPLES = ROOT / "examples" / "ros2"
 THEIRS = EXAMPLES / "admittance_controller.yaml"
 
-#: The lab rig's desired impedance (issue: 2 kg, 177.7 N s/m, 3947.8 N/m) as stock parameters, c = 0.05, 500 Hz.
+#: The lab rig's desired impedance (2 kg, 177.7 N s/m, 3947.8 N/m) as stock parameters, c = 0.05, 500 Hz.
 M, K, D, C = 2.0, 3947.8, 177.7, 0.05
 ZETA = D / (2.0 * math.sqrt(M * K))
 

@@ -69,7 +69,7 @@ def test_wall_range_agrees_with_an_independent_model(c):
             assert (independent_radius(d, 6.0, MODES[0], wall) < 1.0) == inside, (c, wall)
 
 
-def test_naive_settings_are_unstable_where_the_issue_says():
+def test_naive_settings_lose_walls_near_2e3_and_4e3_n_per_m():
     """c = 1 loses a wall near 2e3 N/m, c = 0.05 one between 3e3 and 6e3 N/m (500 Hz, one sample of delay)."""
     for c, wall in ((1.0, 2.5e3), (0.05, 4.5e3)):
         assert independent_radius(naive(c), 6.0, MODES[0], wall) > 1.0

@@ -76,7 +76,7 @@ def test_stock_design_is_verified_and_holds_in_independent_models(source, tmp_pa
     assert result.status == "verified", result.diagnosis
     d = result.design
     _independent_checks(problem, d)
-    if source != UNSEEN:  # the naive setting does not hold the lab rig's walls (the example)
+    if source != UNSEEN:  # the naive setting does not hold the lab rig's walls
         mode = problem.base.scenarios[0].modes[0]
         base = np.array([mode.mass, mode.damping, mode.stiffness])
         naive = naive_design(problem)
