@@ -48,6 +48,9 @@ class Result:
     stopped_at : float or None
         The time limit [s] that stopped the search (``synthesize(time_limit=...)``);
         None when the search ran to its end.
+    search_note : str or None
+        A step the search could not take, said in :attr:`diagnosis` (a design again with
+        the default walls imposed, refused because the problem is too large for it).
     """
 
     problem: Problem
@@ -57,6 +60,7 @@ class Result:
     bound: BoundReport
     iterations: int = 0
     stopped_at: float | None = None
+    search_note: str | None = None
 
     def __post_init__(self):
         if (self.design is None) != (self.verdict is None):
@@ -103,6 +107,8 @@ class Result:
         """Why the status is not ``verified``; each line names the condition and band (and a time limit that stopped
         the search)."""
         lines = (self.bound.message(),) if self.verdict is None else self.verdict.diagnosis
+        if self.search_note is not None and self.status != VERIFIED:
+            lines += (f"search: {self.search_note}",)
         if self.stopped_at is not None:
             more = "a lower J" if self.status == VERIFIED else "a lower J or a verified design"
             lines += (

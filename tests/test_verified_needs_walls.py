@@ -236,3 +236,20 @@ def test_the_share_of_walls_a_failing_design_misses_is_where_the_independent_loo
     raw["runtime"] = {"wall_stiffness": [1e2, held * 0.9]}
     inside = load_problem(raw)
     assert walls_short(context_of(inside, plant_of(inside)), design) == 0.0
+
+
+def test_a_problem_too_large_to_design_with_the_default_walls_says_so():
+    # 16 100 points of a lag are within the continuous design cost, beyond the 16 000 of a wall requirement
+    raw = seed_dict()
+    raw["grid"] = {**raw["grid"], "points": 16_100}
+    raw["experiment"] = {**raw.get("experiment", {}), "wall_stiffness": 1.0e6}
+    result = synthesize(load_problem(raw))
+    assert result.status == "unverified" and result.verdict.continuous
+    lo, hi = required_walls(result.problem)[0]
+    assert result.sampled.stable_wall_range[1] < hi
+    note = [line for line in result.diagnosis if line.startswith("search: ")]
+    assert note == [
+        f"search: not designed again with the walls {lo:g}-{hi:g} N/m imposed: grid.points: 16100 points times 1 "
+        "base modes times 1^2 for the filter's size is 16100, more than 16000 (the limit with runtime.wall_stiffness); "
+        "use at most 16000 points, fewer base models or a smaller filter"
+    ]

@@ -162,7 +162,7 @@ def _with_default_walls(result: Result, starts: int, backend: str, progress, sta
     """Design again with the default walls of :func:`synth.verdict.required_walls` imposed; the better of the two.
 
     A problem whose design cost is beyond the limit of a sampled design keeps the first
-    result, whose diagnosis says which walls were not held.
+    result, whose diagnosis says which walls were not held and why it was not designed again.
     """
     problem = result.problem
     walls, _ = required_walls(problem)
@@ -170,8 +170,9 @@ def _with_default_walls(result: Result, starts: int, backend: str, progress, sta
     raw["runtime"] = {**raw["runtime"], "wall_stiffness": list(walls)}
     try:
         walled = load_problem(raw)
-    except ProblemError:
-        return result
+    except ProblemError as err:
+        note = f"not designed again with the walls {walls[0]:g}-{walls[1]:g} N/m imposed: {err}"
+        return replace(result, search_note=note)
     second = _synthesize_once(walled, starts, backend, progress, start)
     if second.design is None:
         return result
