@@ -108,3 +108,39 @@ def test_mass_range_sampled_loop_holds_on_a_denser_set_of_masses(mass_range_resu
     for m in np.geomspace(lo, hi, 9):
         assert np.max(independent_sigma(prob, res.design, walls, plant_mass=float(m))) < 0.0, m
     assert math.isclose(dense.m, math.sqrt(lo * hi), rel_tol=1e-12)
+
+
+def _box_problem() -> dict:
+    """The seed's sampled problem on a two-mode base whose first mode's mass is known within +-5 %."""
+    raw = load_problem(SEED_1E5).model_dump(mode="json")
+    raw["grid"] = {**raw["grid"], "points": 470}
+    modes = [{"mass": 15.0, "damping": 300.0, "stiffness": 37500.0}, {"mass": 5.0, "damping": 2000.0, "stiffness": 4e6}]
+    box = [dict(m) for m in modes]
+    box[0]["mass"] = {"min": 14.25, "max": 15.75}
+    raw["base"] = {"ranges": box}
+    return raw
+
+
+@pytest.mark.slow
+def test_a_base_range_with_walls_is_designed_from_its_centre_and_holds_on_a_denser_box():
+    """A box of one uncertain base mass with walls 1e2-1e5 N/m: verified (the scan's starts alone ended unverified);
+    the continuous certificate on a 9-point box and the sampled loop, assembled independently, on 9 base masses."""
+    from synth.criteria.certify import certify
+    from synth.verdict import continuous_holds
+
+    raw = _box_problem()
+    prob = load_problem(raw)
+    res = synthesize(prob)
+    assert res.status == "verified", res.diagnosis
+    dense = plant_of(prob, box_points=9, checks=True)
+    cert = certify(dense, res.design, w_min=prob.grid.w_min, w_max=prob.grid.w_max)
+    assert continuous_holds(prob, cert, res.design) and len(cert.scenarios) == 9
+    walls = np.geomspace(1e2, 1e5, 121)
+    for m in np.linspace(14.25, 15.75, 9):
+        one = {
+            **raw,
+            "base": {
+                "scenarios": [{"modes": [{**raw["base"]["ranges"][0], "mass": float(m)}, raw["base"]["ranges"][1]]}]
+            },
+        }
+        assert np.max(independent_sigma(load_problem(one), res.design, walls)) < 0.0, m

@@ -248,7 +248,9 @@ def _box_rounds(
     problem, plant = ctx.problem, ctx.plant
     grid = grid_of(problem)
     for _round in range(_BOX_ROUNDS if box is not None else 1):
-        best = _design_once(ctx, grid, solver, starts, progress, start, continuation=problem.base.ranges is None)
+        # a box's later rounds add one model each to a design already made: the scan's starts, no continuation
+        continuation = problem.base.ranges is None or _round == 0
+        best = _design_once(ctx, grid, solver, starts, progress, start, continuation=continuation)
         if box is None or expired():
             break
         worst = _worst_model(ctx, best.design, box)
@@ -300,7 +302,9 @@ def _from_centre_model(ctx: Context, grid: np.ndarray, solver: Backend, starts: 
     if plant.mass_models:
         # the judge of the one-model problem checks that model only (no range to draw points from)
         plant = replace(plant.at_masses(*plant.mass_models[len(plant.mass_models) // 2]), mass_range=None)
-    centre = context_of(ctx.problem, replace(plant, modes=(plant.modes[len(plant.modes) // 2],)))
+    # a box's models start with its centre; scenarios are taken in their middle
+    middle = 0 if ctx.problem.base.ranges is not None else len(plant.modes) // 2
+    centre = context_of(ctx.problem, replace(plant, modes=(plant.modes[middle],)))
     first = _design_once(centre, grid, solver, starts, progress, None, continuation=True)
     if expired():
         return None
