@@ -7,7 +7,7 @@ For the seed's runs on the rig (``problems/rig-*.yaml`` at the pose of
 position Q from the start, the hand design ``Q = (0.01 s + 1)/(0.1 s + 1)``; with ``--arm``
 also the ``synth`` designs of ``problems/rig-arm-{force,position}.yaml`` from
 ``results/engine/rig-arm-*/controller.json``, whose law takes the pose's mass) it runs
-``synth.engine.run.engine_run`` at ``--substeps`` physics steps per 1 ms sample and at
+``synth.engine.contact_test.engine_run`` at ``--substeps`` physics steps per 1 ms sample and at
 twice as many, and prints ``settled``, ``contact_losses``, ``steady_force`` and
 ``force_p2p_last_s`` for both, the change of ``steady_force`` relative to it and of
 ``force_p2p_last_s`` relative to the force step, and the wall-clock time of each (their
@@ -23,8 +23,8 @@ from pathlib import Path
 
 import yaml
 
+from synth.engine.contact_test import engine_run
 from synth.engine.rig import load_rig
-from synth.engine.run import engine_run
 from synth.model.plant import plant_of
 from synth.problem.spec import load_problem
 from synth.seed.rig import hand_design

@@ -22,7 +22,7 @@ ROOT = Path(__file__).resolve().parents[1]
 def main(argv=None) -> int:
     import synth
     from synth.criteria.certify import certify
-    from synth.criteria.sampled import check_sampled
+    from synth.criteria.sampled_loop import check_sampled
     from synth.model.plant import filter_time_constant, plant_of
 
     args = sys.argv[1:] if argv is None else argv

@@ -45,8 +45,8 @@ def stages(out: Path) -> dict:
     sys.path.insert(0, str(ROOT))
     t = {}
     t0 = time.perf_counter()
-    from synth.identify.core import identify
     from synth.identify.estimate import h1
+    from synth.identify.pipeline import identify
     from synth.identify.read import read_measurement
     from synth.identify.write import write_identification
 

@@ -73,7 +73,7 @@ STAGES = (
     ("synth.synthesis.exchange", "initial_slots", "exchange bookkeeping"),
     ("synth.synthesis.exchange", "_new_frequencies", "exchange bookkeeping"),
     ("synth.verdict", "assess", "final status (synth.verdict.assess)"),
-    ("synth.verdict", "check_sampled", "sampled-loop check (synth.criteria.sampled)"),
+    ("synth.verdict", "check_sampled", "sampled-loop check (synth.criteria.sampled_loop)"),
 )
 IMPORTS = "imports (lazy, inside the call)"
 

@@ -20,7 +20,7 @@ from pathlib import Path
 from synth.controller.file import SCHEMA_VERSION, controller_dict, write_controller
 from synth.criteria.bounds import BoundReport
 from synth.criteria.certify import Certificate
-from synth.criteria.sampled import SampledReport
+from synth.criteria.sampled_loop import SampledReport
 from synth.model.design import Design
 from synth.problem.spec import Problem
 from synth.verdict import INFEASIBLE, UNVERIFIED, VERIFIED, Verification, assess
@@ -123,7 +123,7 @@ class Result:
 
     @property
     def sampled(self) -> SampledReport | None:
-        """The sampled loop against walls (:mod:`synth.criteria.sampled`); None when infeasible.
+        """The sampled loop against walls (:mod:`synth.criteria.sampled_loop`); None when infeasible.
 
         The verdict's: judged against the required walls (:func:`synth.verdict.required_walls`).
         """

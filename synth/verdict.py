@@ -7,7 +7,7 @@
   model: stability of ``T``, the exact crossing test and the unstable wall
   intervals, the (3.55) ratio over all ``w > 0`` [rad/s] with its tails, and the
   stability of ``Q``, ``Q^-1``, ``G_f`` (or the force feed-forward) and ``H``;
-- the sampled loop of :func:`synth.criteria.sampled.check_sampled` against the walls of
+- the sampled loop of :func:`synth.criteria.sampled_loop.check_sampled` against the walls of
   ``runtime.wall_range`` [N/m].
 - with ``base.measured``, the data check of :func:`synth.criteria.measured.check_measured`
   (the criteria on the measured base FRF); ``verified`` needs it to hold.
@@ -35,7 +35,7 @@ from synth.criteria.certify import Certificate, certify
 from synth.criteria.criterion import Evidence
 from synth.criteria.measured import MEASURED, DataCheck
 from synth.criteria.registry import diagnosis, imposed_criteria, required_criteria
-from synth.criteria.sampled import SampledReport, check_sampled, sampled_margins
+from synth.criteria.sampled_loop import SampledReport, check_sampled, sampled_margins
 from synth.errors import DesignError
 from synth.model.design import Design
 from synth.model.loop import poly_text
@@ -182,7 +182,7 @@ def _sampled_loop(problem: Problem, design: Design) -> SampledReport:
 
 
 def sampled_loop(problem: Problem, design: Design) -> SampledReport:
-    """The sampled loop of ``design`` on ``problem`` (:func:`synth.criteria.sampled.check_sampled` over
+    """The sampled loop of ``design`` on ``problem`` (:func:`synth.criteria.sampled_loop.check_sampled` over
     ``runtime.wall_range`` [N/m]).
 
     Judged against :func:`required_walls` (the checked range is widened to contain them).
@@ -353,7 +353,7 @@ def assess(
         Carried into the result (the status a controller file claimed).
     margins : bool
         When ``runtime.wall_stiffness`` is set and those walls hold, add the sampled
-        loop's parameter margins (:func:`synth.criteria.sampled.sampled_margins`) to its report.
+        loop's parameter margins (:func:`synth.criteria.sampled_loop.sampled_margins`) to its report.
 
     Returns
     -------

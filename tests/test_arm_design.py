@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from synth.criteria.certify import certify
-from synth.criteria.sampled import check_sampled
+from synth.criteria.sampled_loop import check_sampled
 from synth.model.arm import arm_masses, pose_masses
 from synth.model.plant import plant_of
 from synth.problem.spec import load_problem, read_yaml

@@ -448,7 +448,7 @@ def test_design_error_for_a_problem_without_fixed_parts_is_not_raised_for_its_ow
 def test_a_single_wall_is_held_or_not_never_both(designs):
     """``wall_range: [k, k]``: the summary said "stable against every wall" while the headline said "unstable already
     at k"."""
-    from synth.criteria.sampled import check_sampled, decay_rate, runtime_law
+    from synth.criteria.sampled_loop import check_sampled, decay_rate, runtime_law
     from synth.model.plant import plant_of
     from synth.problem.spec import Runtime
 
@@ -477,7 +477,7 @@ def test_a_single_required_wall_is_designed_for():
 
 def test_a_decaying_loop_at_a_tiny_sample_time_is_not_called_unstable(designs):
     """At Ts = 1e-7 s every eigenvalue decays but |z| is within the tolerance of 1: not proven, not unstable."""
-    from synth.criteria.sampled import check_sampled
+    from synth.criteria.sampled_loop import check_sampled
     from synth.model.plant import plant_of
     from synth.problem.spec import Runtime
 

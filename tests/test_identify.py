@@ -94,7 +94,7 @@ def test_gamma_covers_the_residual_where_the_coherence_is_good(identified):
 
 def test_synth_identify_is_callable_and_a_package():
     import synth
-    from synth.identify.core import identify as core_identify
+    from synth.identify.pipeline import identify as core_identify
 
     a = synth.identify(MEASURED / "hammer.uff")
     b = core_identify(MEASURED / "hammer.uff")

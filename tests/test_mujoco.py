@@ -16,9 +16,9 @@ mujoco = pytest.importorskip("mujoco")
 
 from conftest import PROBLEMS
 
+from synth.engine.contact_test import engine_run, static_push
 from synth.engine.mujoco_rig import TINY_MASS, rig_mjcf
 from synth.engine.rig import Rig, load_rig
-from synth.engine.run import engine_run, static_push
 from synth.errors import ProblemError
 from synth.model.arm import Link, PlanarArm, effective_mass
 from synth.model.plant import plant_of
@@ -206,8 +206,8 @@ def test_cli_without_a_rig_says_how_to_give_one(position_synth, tmp_path, capsys
 
 @pytest.mark.parametrize("name, use_q", [("rig-position", True), ("rig-force", False)])
 def test_linearised_rig_with_locked_base_is_the_one_dof_sampled_loop(name, use_q):
-    """An independent route: MuJoCo's M(q) and J(q) at the pose, no base, against synth.criteria.sampled."""
-    from synth.criteria.sampled import decay_rate
+    """An independent route: MuJoCo's M(q) and J(q) at the pose, no base, against synth.criteria.sampled_loop."""
+    from synth.criteria.sampled_loop import decay_rate
     from synth.engine.linear import multibody_decay_rate
     from synth.model.law import discrete_law
 
@@ -225,7 +225,7 @@ def test_linearised_rig_with_locked_base_is_the_one_dof_sampled_loop(name, use_q
 def test_where_the_base_carries_the_arm_the_engine_follows_the_linearised_rig():
     """Force scheme without Q against 4e4 N/m: the one-DOF sampled loop is unstable, the
     linearised rig (the arm's inertia on the base) is stable, and the MuJoCo run's oscillation dies away."""
-    from synth.criteria.sampled import decay_rate
+    from synth.criteria.sampled_loop import decay_rate
     from synth.engine.linear import multibody_decay_rate
     from synth.model.law import discrete_law
 
@@ -246,7 +246,7 @@ def test_where_the_base_carries_the_arm_the_engine_follows_the_linearised_rig():
 def test_mass_the_law_gets_in_the_engine_is_the_arms_mass_along_the_normal(pose):
     """MuJoCo's own joint-space inertia and tip Jacobian give the closed form's ``m_n`` (free and held) at poses off
     the principal directions."""
-    from synth.engine.run import _Rig
+    from synth.engine.contact_test import _Rig
 
     spec = {
         "arm": {

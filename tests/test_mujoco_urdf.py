@@ -16,9 +16,9 @@ pytest.importorskip("pinocchio")
 from conftest import PROBLEMS  # noqa: E402
 from test_arm import SEED, planar_urdf  # noqa: E402
 
+from synth.engine.contact_test import _Rig, engine_run  # noqa: E402
 from synth.engine.mujoco_rig import rig_mjcf  # noqa: E402
 from synth.engine.rig import Rig, load_rig  # noqa: E402
-from synth.engine.run import _Rig, engine_run  # noqa: E402
 from synth.errors import ProblemError  # noqa: E402
 from synth.model.arm import UrdfArm, effective_mass  # noqa: E402
 from synth.model.plant import plant_of  # noqa: E402
@@ -155,7 +155,7 @@ def test_table_4_1_urdf_runs_as_the_planar_rig(seed_urdf):
 def test_static_push_along_a_tilted_normal_measures_the_wall_stiffness(spatial, base):
     """The wall along a 3-D normal, the two tangents held: a 20 N push reads 20 N on the tip's force sensor and
     ``k_e`` from the penetration."""
-    from synth.engine.run import static_push
+    from synth.engine.contact_test import static_push
 
     normal = (0.8, 0.0, -0.6)
     wall = 1e5

@@ -4,7 +4,7 @@ On the seed problem (first base mode 50 rad/s) the default prewarp is the first
 base mode while it lies below half the Nyquist frequency ``pi/Ts`` and no prewarp
 above (plain Tustin). Over ``Ts`` in 1e-4 ... 5e-2 s both sides of that switch are
 crossed (at ``Ts = pi/100 = 31.4 ms``); at every ``Ts`` the law
-:func:`synth.criteria.sampled.check_sampled` certifies and the ``discrete`` section
+:func:`synth.criteria.sampled_loop.check_sampled` certifies and the ``discrete`` section
 written to controller.json (and run by the exported runtime) must be the same ``H(z)``.
 """
 
@@ -17,7 +17,7 @@ import pytest
 from conftest import PROBLEMS
 
 from synth.controller.file import discrete_for, discrete_section
-from synth.criteria.sampled import check_sampled
+from synth.criteria.sampled_loop import check_sampled
 from synth.export.runtime import Controller
 from synth.model.design import Design
 from synth.model.law import force_path, prewarp_rule, runtime_law

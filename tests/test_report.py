@@ -136,7 +136,7 @@ def test_design_table_carries_the_certified_numbers(run_dir):
 
 @pytest.mark.slow
 def test_sampled_section_states_the_wall_range(run_dir):
-    from synth.criteria.sampled import check_sampled
+    from synth.criteria.sampled_loop import check_sampled
     from synth.model.plant import plant_of
     from synth.verify import read_controller
 
@@ -199,7 +199,7 @@ def test_chromium_check_detects_a_broken_page(run_dir, chromium, tmp_path):
 
 @pytest.mark.slow
 def test_walls_axis_is_logarithmic_and_nyquist_marks_the_lost_walls(seed_problem, seed_result):
-    from synth.criteria.sampled import check_sampled
+    from synth.criteria.sampled_loop import check_sampled
     from synth.model.plant import plant_of
     from synth.report.figures import wall_marks, walls_figure
 

@@ -12,7 +12,7 @@ import pytest
 from conftest import SEED_1E5
 from test_sampled_constraint import independent_sigma
 
-from synth.criteria.sampled import check_sampled
+from synth.criteria.sampled_loop import check_sampled
 from synth.model.cplx import jw
 from synth.model.loop import combine, fidelity_error, general_error_abs2, general_error_factors, poly_eval, terms
 from synth.model.plant import Plant, plant_of

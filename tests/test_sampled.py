@@ -14,7 +14,7 @@ from conftest import HAND_ALPHA, HAND_TAUS, seed_dict
 
 from synth import load_problem
 from synth.criteria.certify import certify
-from synth.criteria.sampled import check_sampled, sigma_tolerance
+from synth.criteria.sampled_loop import check_sampled, sigma_tolerance
 from synth.model.design import Design
 from synth.model.loop import admittance_polys
 from synth.problem.spec import Experiment, Runtime

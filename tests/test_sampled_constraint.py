@@ -2,8 +2,8 @@
 loop.
 
 The characteristic value the optimiser constrains is checked against the
-closed-loop eigenvalues of :mod:`synth.criteria.sampled`; designs are checked by a closed
-loop built here, independently of :mod:`synth.criteria.sampled` (SciPy's ``cont2discrete``,
+closed-loop eigenvalues of :mod:`synth.criteria.sampled_loop`; designs are checked by a closed
+loop built here, independently of :mod:`synth.criteria.sampled_loop` (SciPy's ``cont2discrete``,
 the law's sections realised one by one).
 """
 
@@ -16,7 +16,13 @@ import numpy as np
 import pytest
 from conftest import SEED_1E5, math7_reference
 
-from synth.criteria.sampled import _loop_from_discrete, decay_rates, discretised_walls, law_realisation, loop_responses
+from synth.criteria.sampled_loop import (
+    _loop_from_discrete,
+    decay_rates,
+    discretised_walls,
+    law_realisation,
+    loop_responses,
+)
 from synth.errors import ProblemError
 from synth.model.cplx import Cplx
 from synth.model.design import Design
@@ -155,8 +161,8 @@ def independent_sigma(
 
 
 def test_independent_loop_agrees_with_the_judge():
-    """The loop built here and :func:`synth.criteria.sampled.decay_rates` give the same decay rates (with and without
-    smoothing)."""
+    """The loop built here and :func:`synth.criteria.sampled_loop.decay_rates` give the same decay rates (with and
+    without smoothing)."""
     prob = load_problem(SEED_1E5)
     pl = plant_of(prob)
     walls = np.array([1e2, 3e3, 2e4, 1e5])

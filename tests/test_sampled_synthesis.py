@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from conftest import SEED_1E5, math7_reference
 
-from synth.criteria.sampled import closed_loop_matrix, sigma_tolerance
+from synth.criteria.sampled_loop import closed_loop_matrix, sigma_tolerance
 from synth.model.law import discrete_law
 from synth.model.plant import plant_of
 from synth.problem.spec import load_problem
@@ -133,7 +133,7 @@ def _decay_at(prob, design, walls) -> np.ndarray:
 def test_seed_1e5_holds_the_decay_margin_at_both_ends_of_the_range(seed_result):
     """The constraint's margin SIGMA_MIN holds at the required range's end walls (once missed at 1e5 N/m by 2e-5
     1/s)."""
-    from synth.synthesis.backends._sampled import SIGMA_MIN
+    from synth.synthesis.backends._wall_rows import SIGMA_MIN
 
     prob = seed_result.problem
     assert np.all(_decay_at(prob, seed_result.design, prob.runtime.wall_stiffness) <= SIGMA_MIN)
@@ -141,7 +141,7 @@ def test_seed_1e5_holds_the_decay_margin_at_both_ends_of_the_range(seed_result):
 
 @pytest.mark.slow
 def test_shipped_1e5_design_holds_the_decay_margin_at_the_top_wall():
-    from synth.synthesis.backends._sampled import SIGMA_MIN
+    from synth.synthesis.backends._wall_rows import SIGMA_MIN
 
     prob = load_problem(SEED_1E5)
     r = synthesize(prob)
@@ -152,7 +152,7 @@ def test_shipped_1e5_design_holds_the_decay_margin_at_the_top_wall():
 def test_end_walls_take_the_first_sampled_slots_however_many_walls_are_asked():
     """More walls than slots: the rows of the two end walls are those a solve with only them gets, the others fill
     what is left."""
-    from synth.synthesis.backends._sampled import slot_count, slot_parameters
+    from synth.synthesis.backends._wall_rows import slot_count, slot_parameters
     from synth.synthesis.exchange import wall_scan
 
     prob = load_problem(SEED_1E5)

@@ -140,7 +140,7 @@ def test_the_sampled_problem_at_uncertainty_factor_1_2_is_verified():
     """Its exchange used to stall on the loop of ``LOOP_X``'s kind, round after round."""
     from test_sampled_constraint import independent_sigma
 
-    from synth.synthesis.backends._sampled import SIGMA_MIN
+    from synth.synthesis.backends._wall_rows import SIGMA_MIN
 
     res = synthesize(_sampled_at(1.2, walls=True))
     assert res.status == "verified", res.diagnosis

@@ -9,9 +9,9 @@ import pytest
 
 pytest.importorskip("mujoco")
 
-from synth.criteria.sampled import check_sampled
+from synth.criteria.sampled_loop import check_sampled
+from synth.engine.contact_test import engine_run
 from synth.engine.rig import load_rig
-from synth.engine.run import engine_run
 from synth.model.plant import plant_of
 from synth.problem.spec import Experiment, load_problem
 from synth.synthesis.stock import naive_design

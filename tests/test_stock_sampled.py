@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from scipy.linalg import expm
 
-from synth.criteria.sampled import check_sampled
+from synth.criteria.sampled_loop import check_sampled
 from synth.model.plant import Plant
 from synth.model.stock_law import StockDesign
 from synth.problem.spec import Runtime
@@ -80,7 +80,7 @@ def test_naive_settings_lose_walls_near_2e3_and_4e3_n_per_m():
 @pytest.mark.parametrize("c, wall, delay", [(0.05, 3e3, 1), (1.0, 2e4, 1), (0.3, 1e5, 2), (0.3, 1e3, 0)])
 def test_characteristic_value_vanishes_at_the_loop_eigenvalues(c, wall, delay):
     """a(z) of the optimiser's sampled constraint is zero at every eigenvalue of the loop that is not a plant pole."""
-    from synth.criteria.sampled import _loop_from_discrete, discretised_walls, loop_responses
+    from synth.criteria.sampled_loop import _loop_from_discrete, discretised_walls, loop_responses
     from synth.model.stock_law import stock_law
     from synth.synthesis.stock_sampled import _value
 

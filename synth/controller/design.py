@@ -24,7 +24,7 @@ import math
 
 import numpy as np
 
-from synth.controller.limits import check_controller
+from synth.controller.file_bounds import check_controller
 from synth.errors import DesignError
 from synth.model.design import Design
 from synth.model.loop import filter_polys, prefilter_polys

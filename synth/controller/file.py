@@ -9,7 +9,7 @@ are written as ``null``.
 
 - :func:`controller_dict` / :func:`write_controller` write a synthesis result;
 - :func:`load_controller` reads a file (or its content) back into a
-  :class:`ControllerFile`: bounded JSON (:mod:`synth.controller.limits`), the
+  :class:`ControllerFile`: bounded JSON (:mod:`synth.controller.file_bounds`), the
   problem, the design rebuilt and checked against its own polynomials, the
   ``schema_version`` and the shipped JSON Schema.
 """
@@ -27,7 +27,7 @@ from synth.controller.arm_section import manipulator_section
 from synth.controller.design import design_from_controller, design_sections, json_number, json_numbers
 from synth.controller.differences import discrete_differences, file_differences, servo_differences
 from synth.controller.discrete import LAW, REALISATION, SIGN, discrete_for, discrete_section
-from synth.controller.limits import read_bounded_json
+from synth.controller.file_bounds import read_bounded_json
 from synth.criteria.bounds import BoundReport
 from synth.criteria.certify import Certificate
 from synth.errors import DesignError, ProblemError
@@ -213,7 +213,7 @@ class ControllerFile:
 
 
 def read_json(path: str | Path) -> dict:
-    """The JSON object of the file ``path``, read within the bounds of :mod:`synth.controller.limits`;
+    """The JSON object of the file ``path``, read within the bounds of :mod:`synth.controller.file_bounds`;
     :class:`DesignError` otherwise."""
     p = Path(path)
     data = read_bounded_json(p)

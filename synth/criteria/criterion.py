@@ -3,7 +3,7 @@
 A *criterion* is one class (one module each: :mod:`synth.criteria.stability`,
 :mod:`~synth.criteria.crossing`, :mod:`~synth.criteria.ratio`,
 :mod:`~synth.criteria.realisable`, :mod:`~synth.criteria.passivity`,
-:mod:`~synth.criteria.sampled`, :mod:`~synth.criteria.measured`); which ones a problem
+:mod:`~synth.criteria.sampled_loop`, :mod:`~synth.criteria.measured`); which ones a problem
 requires is decided by :func:`synth.criteria.registry.required_criteria` alone. The
 forms of a criterion:
 
@@ -51,7 +51,7 @@ class Evidence:
         None where only the certificate is at hand (then criteria that examine the design
         themselves cannot be judged and :meth:`Criterion.holds` of them raises).
     certificate : synth.criteria.certify.Certificate
-    sampled : synth.criteria.sampled.SampledReport or None
+    sampled : synth.criteria.sampled_loop.SampledReport or None
         The sampled loop against the required walls, when it was checked.
     plant : synth.model.plant.Plant or None
         The models the certificate covers; :func:`synth.model.loop.plant_of` when None.

@@ -26,7 +26,7 @@ from synth.criteria.measured import MEASURED
 from synth.criteria.passivity import PASSIVITY
 from synth.criteria.ratio import RATIO
 from synth.criteria.realisable import REALISABLE
-from synth.criteria.sampled import SAMPLED
+from synth.criteria.sampled_loop import SAMPLED
 from synth.criteria.stability import STABILITY
 from synth.problem.kinds import Environment, Phase
 

@@ -19,9 +19,9 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from synth.engine.report import KEYS, write_engine_run
+from synth.engine.contact_test import engine_run
 from synth.engine.rig import load_rig
-from synth.engine.run import engine_run
+from synth.engine.run_files import KEYS, write_engine_run
 from synth.errors import ProblemError
 from synth.model.plant import plant_of
 from synth.problem.spec import read_yaml

@@ -1,4 +1,4 @@
-"""The rig's sampled loop linearised in MuJoCo: the multibody counterpart of :mod:`synth.criteria.sampled`.
+"""The rig's sampled loop linearised in MuJoCo: the multibody counterpart of :mod:`synth.criteria.sampled_loop`.
 
 At the contact pose (base at rest) MuJoCo gives the joint-space inertia ``M`` and the tip
 Jacobian ``J`` (all joints, base slides included). In contact with a linear wall the
@@ -6,9 +6,9 @@ linearised rig is ``M δq'' + D δq' + K δq = B_F F + B_t F_t`` with ``K`` the 
 plus ``k_e jₙᵀ jₙ`` (``jₙ = nᵀ J``), ``D`` the base dampers plus ``b_e jₙᵀ jₙ``, and
 ``B_F = J_armᵀ n``, ``B_t = J_armᵀ t`` (one column per tangent) on the arm's joints. It is discretised exactly with
 a zero-order hold at ``Ts`` and closed with the controller as it runs: ``H(z)`` as its
-sections (:func:`synth.criteria.sampled.law_realisation`), ``F = H F_e − kp X_r − kd V_r``, the
+sections (:func:`synth.criteria.sampled_loop.law_realisation`), ``F = H F_e − kp X_r − kd V_r``, the
 tangential PD, both applied ``delay_samples`` later. Stability is judged as in
-:mod:`synth.criteria.sampled`: ``σ = max ln|z| / Ts`` [1/s] below ``−1e−7/Ts``.
+:mod:`synth.criteria.sampled_loop`: ``σ = max ln|z| / Ts`` [1/s] below ``−1e−7/Ts``.
 
 The preload's geometric stiffness (``∂(Jᵀ f_0)/∂q``) is left out: the wall's push and the
 commanded ``Jᵀ f_0 n`` carry it with opposite signs at the equilibrium.
@@ -27,7 +27,7 @@ import math
 import numpy as np
 from scipy.linalg import expm
 
-from synth.criteria.sampled import law_realisation
+from synth.criteria.sampled_loop import law_realisation
 from synth.engine.mujoco_rig import build_model
 from synth.engine.rig import Rig
 from synth.extras import require

@@ -27,7 +27,7 @@ What is in the model (SI units, angles in rad):
 - **Wall**: not a MuJoCo contact. Contacts are disabled; the wall is the force
   ``max(0, k_e X + b_e X')`` for ``X > 0`` along ``-normal``, applied to the tip body
   (``xfrc_applied``) at every physics step from the tip's penetration by
-  :mod:`synth.engine.run`. A MuJoCo contact with a negative ``solref`` sets stiffness and
+  :mod:`synth.engine.contact_test`. A MuJoCo contact with a negative ``solref`` sets stiffness and
   damping of its reference acceleration, but the force it produces is scaled by the
   constraint impedance and regularised through the effective mass at the pose, so it
   would need calibrating pose by pose; the applied force is the one-DOF simulator's wall

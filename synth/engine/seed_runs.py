@@ -15,7 +15,7 @@ design ``synth run`` wrote for each problem (``OUT/rig-*/controller.json``):
   :func:`synth.engine.wall_limit.measured_limit`) against the sampled loop's
   ``stable_wall_range``.
 
-Each run writes ``OUT/<run>/`` (:func:`synth.engine.report.write_engine_run`);
+Each run writes ``OUT/<run>/`` (:func:`synth.engine.run_files.write_engine_run`);
 ``OUT/engine-experiments.json`` and ``OUT/engine-limits.json`` hold every number
 (``python -m synth.engine.seed_runs OUT experiments`` or ``... OUT limits`` runs one part;
 ``--problems arm-force,arm-position`` only those problems' rows, the others kept from the files).
@@ -37,10 +37,10 @@ import yaml
 
 from synth.atomic import write_text_atomic
 from synth.controller.file import read_json
+from synth.engine.contact_test import engine_run
 from synth.engine.linear import multibody_limit
-from synth.engine.report import KEYS, write_engine_run
 from synth.engine.rig import load_rig
-from synth.engine.run import engine_run
+from synth.engine.run_files import KEYS, write_engine_run
 from synth.engine.wall_limit import measured_limit, predicted_limit
 from synth.model.plant import plant_of
 from synth.problem.spec import load_problem

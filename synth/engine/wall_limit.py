@@ -1,9 +1,9 @@
 """The stiffest wall the rig holds in MuJoCo, against the sampled loop's prediction.
 
-:func:`predicted_limit` reads :func:`synth.criteria.sampled.check_sampled`: the top of the stable
+:func:`predicted_limit` reads :func:`synth.criteria.sampled_loop.check_sampled`: the top of the stable
 interval of walls [N/m] that contains a given wall. :func:`measured_limit` bisects the wall
 stiffness in log coordinates between a wall at which the MuJoCo run settles (``settled`` of
-:func:`synth.engine.run.engine_run`) and one at which it does not, from a bracket around
+:func:`synth.engine.contact_test.engine_run`) and one at which it does not, from a bracket around
 a starting guess, in a fixed number of runs.
 
 Terms:
@@ -20,9 +20,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from synth.criteria.sampled import check_sampled
+from synth.criteria.sampled_loop import check_sampled
+from synth.engine.contact_test import engine_run
 from synth.engine.rig import Rig
-from synth.engine.run import engine_run
 from synth.model.design import Design
 from synth.model.plant import plant_of
 from synth.problem.spec import Experiment, Problem

@@ -21,7 +21,7 @@ import re
 import stat
 from pathlib import Path
 
-from synth.controller.limits import read_bounded_json
+from synth.controller.file_bounds import read_bounded_json
 from synth.errors import DesignError
 from synth.export.targets import TARGETS, Target
 

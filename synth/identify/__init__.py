@@ -10,9 +10,9 @@ Frequencies in rad/s, SI units.
 import sys as _sys
 import types as _types
 
-from synth.identify.core import Identification as Identification
-from synth.identify.core import identify as identify
 from synth.identify.fit import ORDERS as _ORDERS
+from synth.identify.pipeline import Identification as Identification
+from synth.identify.pipeline import identify as identify
 from synth.identify.store import MeasuredFrf as MeasuredFrf
 from synth.identify.store import load_measured as load_measured
 
@@ -20,7 +20,7 @@ __all__ = ["Identification", "MeasuredFrf", "identify", "load_measured"]
 
 
 class _CallableModule(_types.ModuleType):
-    """This package, callable: ``synth.identify(measurement, ...)`` is :func:`synth.identify.core.identify`."""
+    """This package, callable: ``synth.identify(measurement, ...)`` is :func:`synth.identify.pipeline.identify`."""
 
     def __call__(self, measurement, *, kind=None, modes=None, band=None, exponential=None, orders=_ORDERS):
         return identify(measurement, kind=kind, modes=modes, band=band, exponential=exponential, orders=orders)

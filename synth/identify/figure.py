@@ -13,7 +13,7 @@ __all__ = ["identify_figure"]
 
 
 def identify_figure(ident) -> bytes:
-    """The figure of an :class:`synth.identify.core.Identification` as PNG bytes."""
+    """The figure of an :class:`synth.identify.pipeline.Identification` as PNG bytes."""
     plt = pyplot()
     d = ident.data
     fig, ax = plt.subplots(2, 2, figsize=(10, 7), sharex=True)

@@ -17,8 +17,8 @@ import numpy as np
 from synth.atomic import write_set_atomic
 from synth.identify import fit as fit_rules
 from synth.identify.convert import to_receptance
-from synth.identify.core import GOOD_FRACTION, Identification
 from synth.identify.figure import identify_figure
+from synth.identify.pipeline import GOOD_FRACTION, Identification
 from synth.identify.uncertainty import COHERENCE_GOOD, GAMMA_LEVEL
 
 __all__ = ["FILES", "FORMAT", "summary", "write_identification"]

@@ -40,7 +40,7 @@ import numpy as np
 
 from synth.atomic import write_bytes_atomic, write_text_atomic
 from synth.controller.file import discrete_for
-from synth.criteria.sampled import check_sampled
+from synth.criteria.sampled_loop import check_sampled
 from synth.interop import to_control
 from synth.model.plant import plant_of
 from synth.model.stock_law import StockDesign

@@ -57,7 +57,7 @@ def bode(plant, designs, w) -> bytes:
 
 def wall_marks(report) -> list[tuple[float, float]]:
     """``(k_e, -1/k_e)`` [N/m, m/N] at the edges of every wall interval the sampled loop loses (``report``: a
-    :class:`synth.criteria.sampled.SampledReport`)."""
+    :class:`synth.criteria.sampled_loop.SampledReport`)."""
     edges = sorted({float(k) for pair in report.unstable_walls for k in pair})
     return [(k, -1.0 / k) for k in edges]
 

@@ -20,7 +20,7 @@ import math
 import numpy as np
 
 from synth.criteria.certify import certify
-from synth.criteria.sampled import check_sampled
+from synth.criteria.sampled_loop import check_sampled
 from synth.model.loop import admittance_polys
 from synth.synthesis.objective import band_of, objective_value
 
@@ -98,7 +98,7 @@ def rightmost_pole(plant, modes, design, wall):
 
 
 def sampled_numbers(plant, design, runtime):
-    """The sampled loop's walls (:func:`synth.criteria.sampled.check_sampled`): its stable range, intervals and
+    """The sampled loop's walls (:func:`synth.criteria.sampled_loop.check_sampled`): its stable range, intervals and
     summary."""
     rep = check_sampled(plant, design, runtime)
     swr = rep.stable_wall_range

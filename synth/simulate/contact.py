@@ -3,7 +3,7 @@
 :func:`simulate` is the entry: the plant, the wall and the summary are
 :mod:`synth.simulate.shared`'s; the controller is continuous
 (:mod:`synth.simulate.continuous`, ``H(s)`` integrated with the plant) or sampled
-(:mod:`synth.simulate.sampled`, ``H(z)`` updated at every sample, its force applied
+(:mod:`synth.simulate.stepped`, ``H(z)`` updated at every sample, its force applied
 ``delay_samples`` samples later through a zero-order hold, the plant integrated
 between samples).
 
@@ -26,8 +26,8 @@ from synth.model.design import Design
 from synth.model.stock_law import StockDesign
 from synth.problem.spec import Experiment, Problem
 from synth.simulate.continuous import run_continuous
-from synth.simulate.sampled import run_sampled
 from synth.simulate.shared import COLUMNS, Simulation, check_cost, equilibrium, run_setup, summarise, without_q
+from synth.simulate.stepped import run_sampled
 
 __all__ = ["COLUMNS", "Simulation", "equilibrium", "simulate", "summarise", "without_q"]
 

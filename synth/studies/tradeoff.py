@@ -3,7 +3,7 @@
 For the problem's filter structure and each sample time ``Ts`` [s], the walls
 required are ``[runtime.wall_range[0], k_max]`` [N/m] for ``k_max`` on a log grid;
 each point is a synthesis with ``runtime.wall_stiffness`` set
-(the exact-derivative constraint of :mod:`synth.synthesis.backends._sampled`), continued from the point before it
+(the exact-derivative constraint of :mod:`synth.synthesis.backends._wall_rows`), continued from the point before it
 (the first from the continuous optimum; when that fails, from the continuous
 optimum, then from the full scan and multi-start, and last with the SLSQP
 backend :mod:`synth.synthesis.backends.sampled_scipy`; each verified design is refined

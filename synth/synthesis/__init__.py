@@ -13,7 +13,7 @@ sampled loop's stability. Terms used across the modules:
 - *exchange*: solve, check the design exactly, put the frequencies and walls where the check fails
   into slots, solve again (:mod:`.exchange`);
 - *certificate*: the exact check of the continuous loop (:func:`synth.criteria.certify.certify`, no
-  grid); the sampled loop's *judge* is its eigenvalue check (:func:`synth.criteria.sampled.check_sampled`).
+  grid); the sampled loop's *judge* is its eigenvalue check (:func:`synth.criteria.sampled_loop.check_sampled`).
   These two decide a design's status, never the optimiser's rows;
 - *search*: the quasi-random scan and the starts it gives (:mod:`.search`); *continuation*: the
   required wall raised in stages (:mod:`.continuation`).

@@ -20,7 +20,7 @@ import numpy as np
 
 from synth.model.plant import Plant
 from synth.problem.spec import Problem
-from synth.synthesis.backends._sampled import SIGMA_MIN, decay_on_walls
+from synth.synthesis.backends._wall_rows import SIGMA_MIN, decay_on_walls
 from synth.synthesis.backends.base import Backend, SampledSlots
 from synth.synthesis.backends.ipopt import IpoptBackend
 from synth.synthesis.budget import expired

@@ -13,8 +13,8 @@ arm's workspace.
 
 With ``runtime.wall_stiffness`` [N/m] the sampled contact loop is a constraint
 too, inside the same IPOPT problem with exact derivatives
-(:mod:`synth.synthesis.backends._sampled`), against walls chosen by exchange
-like the frequencies, until :func:`synth.criteria.sampled.check_sampled` finds
+(:mod:`synth.synthesis.backends._wall_rows`), against walls chosen by exchange
+like the frequencies, until :func:`synth.criteria.sampled_loop.check_sampled` finds
 the range held. The start is a continuation from the continuous optimum
 (:mod:`synth.synthesis.continuation`); the scan's starts follow only when it
 ends outside the feasible set. ``backend="sampled"`` (SLSQP with

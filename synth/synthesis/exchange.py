@@ -4,7 +4,7 @@ A local solve imposes the robustness criterion at a small set of frequencies
 (the slots) and, with ``runtime.wall_stiffness``, the sampled loop against a
 small set of walls. After each solve the exact certificate
 (:func:`synth.criteria.certify.certify`) and the sampled judge
-(:func:`synth.criteria.sampled.check_sampled`) look at every frequency and the
+(:func:`synth.criteria.sampled_loop.check_sampled`) look at every frequency and the
 whole wall range; their worst frequencies and walls join the sets, until both
 hold. The sampled constraint is centred at each solve's start, so a design
 that holds is solved again from its own centre while ``J`` keeps falling.
@@ -21,10 +21,10 @@ import numpy as np
 from synth.criteria.certify import Certificate, certify
 from synth.criteria.criterion import Evidence
 from synth.criteria.registry import imposed_criteria, required_criteria
-from synth.criteria.sampled import SampledReport, check_sampled
+from synth.criteria.sampled_loop import SampledReport, check_sampled
 from synth.model.design import Design
 from synth.problem.spec import Problem
-from synth.synthesis.backends._sampled import SIGMA_MIN, decay_on_walls, remember_angles
+from synth.synthesis.backends._wall_rows import SIGMA_MIN, decay_on_walls, remember_angles
 from synth.synthesis.backends.base import NO_WALLS, Backend, SampledSlots
 from synth.synthesis.budget import expired
 from synth.synthesis.context import Context

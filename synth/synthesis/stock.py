@@ -46,7 +46,7 @@ from synth.model.stock_law import StockDesign, stock_c_delta
 from synth.problem.admittance import Admittance
 from synth.problem.spec import Problem
 from synth.result import Result
-from synth.synthesis.backends._sampled import FLOOR
+from synth.synthesis.backends._wall_rows import FLOOR
 from synth.synthesis.exchange import local_peaks
 from synth.synthesis.objective import grid_of, objective_value, objective_weights
 from synth.synthesis.search import _sobol

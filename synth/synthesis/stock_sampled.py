@@ -14,7 +14,7 @@ and the loop's characteristic value is ``a(z) = z^d D_L - N_f P_f - N_x P_x - N_
 ``Re{a(z)/a_0(z)} >= FLOOR`` on the circle ``|z| = exp(SIGMA_MIN Ts)``, ``a_0`` the iterate's
 (whose loop is stable there), has its roots inside that circle (Henrion, Sebek, Kucera 2003);
 the rows are imposed at angles of a fixed grid and at the iterate's eigenvalues, against
-exchanged walls. The eigenvalue check (:func:`synth.criteria.sampled.check_sampled`) stays the
+exchanged walls. The eigenvalue check (:func:`synth.criteria.sampled_loop.check_sampled`) stays the
 judge. When the start holds no wall a Nelder-Mead phase on the worst decay rate over the
 required walls looks for a point that does (:func:`feasible_start`). Walls in N/m, rates in 1/s.
 
@@ -37,7 +37,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from synth.criteria.sampled import (
+from synth.criteria.sampled_loop import (
     _loop_from_discrete,
     check_sampled,
     decay_rates,
@@ -49,7 +49,7 @@ from synth.model.cplx import Cplx
 from synth.model.plant import Plant
 from synth.model.stock_law import StockDesign, stock_law
 from synth.problem.spec import Problem
-from synth.synthesis.backends._sampled import FLOOR, SIGMA_MIN
+from synth.synthesis.backends._wall_rows import FLOOR, SIGMA_MIN
 
 __all__ = [
     "SampledRows",

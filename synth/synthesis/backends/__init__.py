@@ -10,7 +10,7 @@ frequencies (and walls) until the certificate holds.
 
 - ``ipopt``: IPOPT through CasADi, exact derivatives (default); with
   ``runtime.wall_stiffness`` the sampled loop is a constraint of the same NLP
-  (:mod:`synth.synthesis.backends._sampled`).
+  (:mod:`synth.synthesis.backends._wall_rows`).
 - ``scipy``: differential evolution over the whole box (once per synthesis),
   then an SLSQP polish with the constraint at the slots and the design grid.
 - ``cvxpy``: sequential convex programming: each step a second-order cone

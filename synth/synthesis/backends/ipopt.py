@@ -42,7 +42,7 @@ from synth.model.loop import (
 )
 from synth.model.plant import Plant
 from synth.problem.kinds import Scheme
-from synth.synthesis.backends._sampled import FLOOR, N_PARAMS, open_slots, slot_count, slot_parameters
+from synth.synthesis.backends._wall_rows import FLOOR, N_PARAMS, open_slots, slot_count, slot_parameters
 from synth.synthesis.backends.base import SampledSlots, SidedSlots, SolveResult
 from synth.synthesis.budget import active as active_budget
 from synth.synthesis.budget import expired
@@ -168,7 +168,7 @@ def _objective_functions(ca, scheme: str, sections, kp, kd, xs, head, n_ot: int,
 
 def _sampled_function(ca, scheme: str, sections, kp, kdv, xs, hs_, masses: bool = False):
     """``Re{a(z)/c(z)}`` at one sampled slot as an SX function of (design, scalars, that slot's parameters)
-    (:mod:`synth.synthesis.backends._sampled`).
+    (:mod:`synth.synthesis.backends._wall_rows`).
 
     With ``masses`` each slot also carries its law's mass [kg] and the scale of the servo gains there.
     """
@@ -731,7 +731,7 @@ class IpoptBackend:
         """One IPOPT solve from ``x0`` with the robustness constraint at ``slots`` [rad/s].
 
         With ``sampled`` (``runtime.wall_stiffness``) the sampled loop is constrained
-        against its walls [N/m] too (:mod:`synth.synthesis.backends._sampled`), its
+        against its walls [N/m] too (:mod:`synth.synthesis.backends._wall_rows`), its
         central polynomial taken at ``x0``; an empty wall set still uses that build
         (all its slots open), one compiled solver for a whole wall continuation.
         With ``sided`` (at most :data:`SIDED`) the solve is that of the NLP with sided slots.

@@ -2,7 +2,7 @@
 
 Backend name ``sampled``, kept for comparison (``--backend sampled``): the
 default ``ipopt`` imposes ``runtime.wall_stiffness`` with exact derivatives
-(:mod:`synth.synthesis.backends._sampled`).
+(:mod:`synth.synthesis.backends._wall_rows`).
 Frequencies are in rad/s, wall stiffnesses in N/m, rates in 1/s; the variables
 are the layout's log coordinates (:class:`synth.synthesis.layout.Layout`).
 
@@ -12,7 +12,7 @@ as
 
     sigma(x, k_e) = max ln|z| / Ts  <=  -SIGMA_MARGIN     for each wall k_e of the set,
 
-with ``z`` the eigenvalues of the sampled loop (:func:`synth.criteria.sampled.decay_rates`,
+with ``z`` the eigenvalues of the sampled loop (:func:`synth.criteria.sampled_loop.decay_rates`,
 the controller discretised exactly as it runs, :func:`synth.model.law.discrete_law`)
 against the walls of a small set that :mod:`synth.synthesis.exchange`
 chooses by exchange and passes in: the ends of the range, a few log-spaced walls and, after
@@ -34,7 +34,7 @@ from __future__ import annotations
 import numpy as np
 
 from synth.criteria.registry import imposed_criteria
-from synth.synthesis.backends._sampled import decay_on_walls
+from synth.synthesis.backends._wall_rows import decay_on_walls
 from synth.synthesis.backends.base import SampledSlots, SidedSlots, SolveResult
 from synth.synthesis.context import Context
 from synth.synthesis.objective import grid_of

@@ -1,7 +1,7 @@
 """The sampled loop as smooth constraints with exact derivatives (docs/theory.md section 7), for the IPOPT backend.
 
 For a plant model and a wall ``k_e`` [N/m] the zero-order-hold discretisation of
-plant and wall does not depend on the design (:func:`synth.criteria.sampled.discretised_walls`,
+plant and wall does not depend on the design (:func:`synth.criteria.sampled_loop.discretised_walls`,
 computed once per model and wall). At a point ``z`` of the circle
 ``|z| = r = exp(SIGMA_MIN Ts)`` the closed-loop characteristic polynomial
 ``a(z)`` is, up to the design-independent factor ``(z + 1)^n A(z)`` and a
@@ -9,7 +9,7 @@ positive constant, the value :func:`synth.model.law.characteristic_value`: the
 continuous ``H`` polynomials at the Tustin point ``s = k (z - 1)/(z + 1)`` (the
 same map and prewarp as the certified ``H(z)``, :func:`synth.model.law.tustin_gain`,
 :func:`synth.model.law.prewarp_rule`) and the plant's responses at ``z``
-(:func:`synth.criteria.sampled.loop_responses`, the sensor's smoothing included).
+(:func:`synth.criteria.sampled_loop.loop_responses`, the sensor's smoothing included).
 
 The constraint at each slot ``(model, wall, theta)`` is
 
@@ -24,7 +24,7 @@ constraint O(1) (it is 1 at the iterate). The angles are a fixed log grid of
 ``theta = w Ts`` (``w`` in rad/s, ``0`` and ``pi`` included) and the angles of the
 iterate's slowest closed-loop eigenvalues and those the exchange passes in
 (:class:`synth.synthesis.backends.base.SampledSlots`); walls are exchanged by
-:mod:`synth.synthesis.exchange`. The eigenvalue check of :mod:`synth.criteria.sampled` stays the judge.
+:mod:`synth.synthesis.exchange`. The eigenvalue check of :mod:`synth.criteria.sampled_loop` stays the judge.
 """
 
 from __future__ import annotations
@@ -33,7 +33,13 @@ import math
 
 import numpy as np
 
-from synth.criteria.sampled import _loop_from_discrete, decay_rates, discretised_walls, law_realisation, loop_responses
+from synth.criteria.sampled_loop import (
+    _loop_from_discrete,
+    decay_rates,
+    discretised_walls,
+    law_realisation,
+    loop_responses,
+)
 from synth.model.cplx import Cplx
 from synth.model.law import characteristic_value, prewarp_rule, runtime_law, tustin_gain
 
@@ -69,7 +75,7 @@ def models_of(ctx):
 
     Every base model at each of the design's mass pairs: the plant's mass, both ends and
     the middle of a mass range, an arm's design poses (the judge,
-    :func:`synth.criteria.sampled.check_sampled`, also checks points between; one that
+    :func:`synth.criteria.sampled_loop.check_sampled`, also checks points between; one that
     fails there joins through the wall exchange). The design factor scales the servo
     gains where the law follows the mass.
     """

@@ -22,7 +22,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from synth.atomic import write_bytes_atomic, write_text_atomic
-from synth.engine.run import EngineRun
+from synth.engine.contact_test import EngineRun
 from synth.extras import require
 from synth.plots import compare_figure, image_png
 from synth.simulate.shared import Simulation
