@@ -25,16 +25,13 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from synth.model.design import Design
-from synth.model.law import force_path
 from synth.model.loop import (
     CertificatePolys,
     admittance_polys,
     c_polys,
     certificate_polys,
-    filter_polys,
     frequency_data,
     mass_groups,
-    prefilter_polys,
     ratio,
 )
 from synth.model.plant import Plant
@@ -613,12 +610,12 @@ def _violations(w: np.ndarray, r: np.ndarray, best_w: float, best_r: float, spik
     return sorted(viol)
 
 
-def block_checks(plant: Plant, design: Design, q: tuple | None = None) -> tuple[BlockCheck, ...]:
+def block_checks(design: Design, polys: CertificatePolys) -> tuple[BlockCheck, ...]:
     """Stability (and properness) of ``Q``, ``Q^-1``, ``G_f`` or the force feed-forward, and ``H``.
 
     A stock design (:class:`synth.model.stock_law.StockDesign`) has two blocks instead: the
     smoothing's equivalent ``F_f = 1/(tau s + 1)`` and the admittance ``1/(M s^2 + D s + K)``.
-    ``q``: :func:`synth.model.loop.filter_polys` of ``design`` when already at hand.
+    ``polys``: :func:`synth.model.loop.certificate_polys` of ``design``.
     """
     if isinstance(design, StockDesign):
         ff = np.array([design.tau, 1.0]) if design.tau > 0 else np.array([1.0])
@@ -626,13 +623,13 @@ def block_checks(plant: Plant, design: Design, q: tuple | None = None) -> tuple[
             BlockCheck("F_f", *is_stable(ff), True),
             BlockCheck("1/Z", *is_stable(np.array([design.mass, design.damping, design.stiffness])), True),
         )
-    nq, dq = filter_polys(design) if q is None else q
+    nq, dq = polys.q
     nq, dq = np.trim_zeros(nq, "f"), np.trim_zeros(dq, "f")
     out = [
         BlockCheck("Q", *is_stable(dq), nq.size == dq.size),
         BlockCheck("Q^-1", *is_stable(nq), nq.size == dq.size),
     ]
-    pn, pd = prefilter_polys(plant, design)
+    pn, pd = polys.prefilter
     out.append(
         BlockCheck(
             "G_f" if design.scheme == Scheme.POSITION else "force feed-forward",
@@ -640,7 +637,7 @@ def block_checks(plant: Plant, design: Design, q: tuple | None = None) -> tuple[
             np.trim_zeros(pn, "f").size <= np.trim_zeros(pd, "f").size,
         )
     )
-    hn, hd = force_path(plant, design)
+    hn, hd = polys.force_path
     out.append(BlockCheck("H", *is_stable(hd), np.trim_zeros(hn, "f").size <= np.trim_zeros(hd, "f").size))
     return tuple(out)
 
@@ -666,7 +663,7 @@ def certify(plant: Plant, design: Design, *, w_min: float, w_max: float, points_
         walls = unstable_walls(plant, modes, design, cr, t_polys) if stable else ((0.0, float("inf")),)
         scen.append(ScenarioCertificate(stable, worst, cr, walls, passivity(plant, modes, design, t_polys)))
     rc = ratio_certificate(plant, design, w_min=w_min, w_max=w_max, points_per_decade=points_per_decade, polys=polys)
-    return Certificate(tuple(scen), rc, blocks=block_checks(plant, design, polys.q))
+    return Certificate(tuple(scen), rc, blocks=block_checks(design, polys))
 
 
 def _joined(parts: list[Certificate]) -> Certificate:

@@ -595,6 +595,9 @@ class CertificatePolys:
         ``c`` (:func:`c_polys`), the same for every base model.
     q : (num, den)
         ``Q`` (:func:`filter_polys`).
+    prefilter, force_path : (num, den) or None
+        ``G_f`` or the force feed-forward (:func:`prefilter_polys`) and the law's ``H``
+        (:func:`force_path_polys`); None for a stock design, which has neither block.
     """
 
     admittance: tuple
@@ -602,14 +605,19 @@ class CertificatePolys:
     delta: tuple
     c: tuple
     q: tuple
+    prefilter: tuple | None
+    force_path: tuple | None
 
 
 def certificate_polys(plant: Plant, design: Design) -> CertificatePolys:
     """Every polynomial :func:`synth.criteria.certify.certify` needs of ``design`` on ``plant`` (one mass model)."""
+    stock = isinstance(design, StockDesign)
     return CertificatePolys(
         tuple(admittance_polys(plant, modes, design) for modes in plant.modes),
         tuple(base_polys(modes) for modes in plant.modes),
         tuple(delta_polys(plant, modes, design) for modes in plant.modes),
         c_polys(plant, design),
         filter_polys(design),
+        None if stock else prefilter_polys(plant, design),
+        None if stock else force_path_polys(plant, design),
     )
