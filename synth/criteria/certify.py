@@ -623,6 +623,8 @@ def block_checks(design: Design, polys: CertificatePolys) -> tuple[BlockCheck, .
             BlockCheck("F_f", *is_stable(ff), True),
             BlockCheck("1/Z", *is_stable(np.array([design.mass, design.damping, design.stiffness])), True),
         )
+    if polys.prefilter is None or polys.force_path is None:
+        raise ValueError("block_checks: the polynomials were made for a stock design, not for this design's law")
     nq, dq = polys.q
     nq, dq = np.trim_zeros(nq, "f"), np.trim_zeros(dq, "f")
     out = [
