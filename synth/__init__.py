@@ -1,6 +1,27 @@
 """synth: robust impedance controllers for manipulators on flexible bases.
 
 Units are SI throughout; frequencies are in rad/s.
+
+Terms used throughout the package (a module's docstring defines its own):
+
+- *seed*: the research report this project implements (:mod:`synth.seed`); equation and figure
+  numbers such as (3.55) are its;
+- *(3.55)*: the seed's robust contact condition: with the base's phase unknown and only a bound on
+  its magnitude trusted, no admissible base makes the Nyquist curve of ``T`` cross the negative real
+  axis; its ratio (the base's magnitude bound over the largest the design tolerates, at each
+  frequency) must stay below 1, and the synthesis aims at ``robustness.max_ratio`` (default 0.99);
+- *criterion*: the continuous robustness condition a design must meet: (3.55), or, with the base's
+  phase known (``robustness.phase: known``), no crossing of the negative real axis
+  (:mod:`synth.criteria.registry` decides which a problem requires);
+- *certificate*: the exact check of the continuous loop (:func:`synth.criteria.certify.certify`, no
+  grid): stability of ``T``, crossings of the negative real axis, the (3.55) ratio at every
+  frequency;
+- *exchange*: solve, check the design exactly, add the frequencies (and walls) where the check fails
+  to those imposed, solve again (:mod:`synth.synthesis.exchange`);
+- *scheme*: position-based or force-based impedance control (the seed's chapter 3);
+- *rig*: the seed's lab set-up (chapter 4), an arm on a flexible base pressed against a wall;
+- *stock*: ros2_control's ``admittance_controller`` as shipped (``law: admittance_controller``), as
+  opposed to the seed's law with its filter ``Q`` (``law: seed``).
 """
 
 from synth import identify as identify  # the subpackage, callable as synth.identify(...)

@@ -6,10 +6,7 @@ the bytes depend on the pixels alone. The contact-test figures show the base
 acceleration [m/s^2] above the contact force [N] over time [s], with the run's marks
 (the set-point step, Q switched on) as dashed lines.
 
-Terms:
-
-- *seed*: the research report this project implements (:mod:`synth.seed`); equation and figure
-  numbers such as (3.55) are its.
+Terms: *seed*: defined once in :mod:`synth`.
 """
 
 from __future__ import annotations

@@ -5,11 +5,7 @@ that :func:`synth.verdict.assess` returned for its design (status, certificate,
 sampled loop, diagnosis) and decides nothing itself. Its ``controller.json`` is
 written by :mod:`synth.controller.file`.
 
-Terms:
-
-- *certificate*: the exact check of the continuous loop (:func:`synth.criteria.certify.certify`, no
-  grid): stability of ``T``, crossings of the negative real axis, the (3.55) ratio at every
-  frequency.
+Terms: *certificate*: defined once in :mod:`synth`.
 """
 
 from __future__ import annotations

@@ -12,11 +12,7 @@ would run anything but its design is ``unverified``.
 The names of the verdict (:func:`assess`, :class:`Verification`, :func:`headline`,
 ...) and of the reader are importable from here as before.
 
-Terms:
-
-- *certificate*: the exact check of the continuous loop (:func:`synth.criteria.certify.certify`, no
-  grid): stability of ``T``, crossings of the negative real axis, the (3.55) ratio at every
-  frequency.
+Terms: *certificate*: defined once in :mod:`synth`.
 """
 
 from __future__ import annotations

@@ -12,12 +12,7 @@ one set (``--ros2-params THEIRS.yaml``: the ROS 2 file of a stock-law design is 
 docs/ros2.md). A design that is not verified gets no runtime file (exit 3) unless
 ``--force``, which writes them stamped NOT VERIFIED (exit 3 too).
 
-Terms:
-
-- *seed*: the research report this project implements (:mod:`synth.seed`); equation and figure
-  numbers such as (3.55) are its;
-- *stock*: ros2_control's ``admittance_controller`` as shipped (``law: admittance_controller``), as
-  opposed to the seed's law with its filter ``Q`` (``law: seed``).
+Terms: *seed*, *stock*: defined once in :mod:`synth`.
 """
 
 from __future__ import annotations

@@ -8,12 +8,7 @@ negative real axis, the robust condition (3.55)), the sampled loop at the runtim
 the contact test in the time domain. ``report.html`` embeds its figures; ``report.md`` has them as
 PNG files beside it. ``DIR`` defaults to the folder of the controller file.
 
-Terms:
-
-- *(3.55)*: the seed's robust contact condition: with the base's phase unknown and only a bound on
-  its magnitude trusted, no admissible base makes the Nyquist curve of ``T`` cross the negative real
-  axis; its ratio (the base's magnitude bound over the largest the design tolerates, at each
-  frequency) must stay below 1, and the synthesis aims at ``robustness.max_ratio`` (default 0.99).
+Terms: *(3.55)*: defined once in :mod:`synth`.
 """
 
 from __future__ import annotations

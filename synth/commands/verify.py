@@ -10,13 +10,7 @@ with what the writer gives this design. ``--problem`` checks the same controller
 problem (other base models or walls). Exit 0 when the file is verified and its export set whole, 3
 otherwise.
 
-Terms:
-
-- *certificate*: the exact check of the continuous loop (:func:`synth.criteria.certify.certify`, no
-  grid): stability of ``T``, crossings of the negative real axis, the (3.55) ratio at every
-  frequency;
-- *criterion*: the continuous robustness condition a design must meet: (3.55), or, with the base's
-  phase known (``robustness.phase: known``), no crossing of the negative real axis.
+Terms: *certificate*, *criterion*: defined once in :mod:`synth`.
 """
 
 from __future__ import annotations

@@ -8,12 +8,7 @@ model is worst in the *certificate*, the exact check of the continuous loop (lar
 of ``T``; largest (3.55) ratio, the seed's robust contact condition, at the certificate's worst
 frequency) and in the sampled check (slowest decay).
 
-Terms:
-
-- *seed*: the research report this project implements (:mod:`synth.seed`); equation and figure
-  numbers such as (3.55) are its;
-- *criterion*: the continuous robustness condition a design must meet: (3.55), or, with the base's
-  phase known (``robustness.phase: known``), no crossing of the negative real axis.
+Terms: *seed*, *criterion*: defined once in :mod:`synth`.
 """
 
 from __future__ import annotations

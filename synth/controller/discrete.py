@@ -18,10 +18,7 @@ space (``A``, ``B``, ``C``, ``D``, the sections in cascade, direct form II trans
   ``kp_a``, ``kd_a``, the nominal mass and the range of masses [kg] a runtime may use;
   ``force_path`` and ``servo`` are then the law at the nominal mass.
 
-Terms:
-
-- *seed*: the research report this project implements (:mod:`synth.seed`); equation and figure
-  numbers such as (3.55) are its.
+Terms: *seed*: defined once in :mod:`synth`.
 """
 
 from __future__ import annotations

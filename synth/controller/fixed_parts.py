@@ -8,11 +8,7 @@ mass ``m`` the law is built with) differs, or whose ``runtime.sample_time`` diff
 one the controller's ``discrete`` section runs at, describes another controller: its
 verdict would not be about the file. Units: N/m, N s/m, kg, s.
 
-Terms:
-
-- *seed*: the research report this project implements (:mod:`synth.seed`); equation and figure
-  numbers such as (3.55) are its;
-- *scheme*: position-based or force-based impedance control (the seed's chapter 3).
+Terms: *seed*, *scheme*: defined once in :mod:`synth`.
 """
 
 from __future__ import annotations

@@ -5,11 +5,7 @@
 controller on it and :mod:`synth.engine.wall_limit` bisects the stiffest wall it holds.
 MuJoCo is imported only inside the functions that need it.
 
-Terms:
-
-- *seed*: the research report this project implements (:mod:`synth.seed`); equation and figure
-  numbers such as (3.55) are its;
-- *rig*: the seed's lab set-up (chapter 4), an arm on a flexible base pressed against a wall.
+Terms: *seed*, *rig*: defined once in :mod:`synth`.
 """
 
 from synth.engine.rig import Rig as Rig

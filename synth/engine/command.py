@@ -7,11 +7,7 @@ replaces its contact pose. The base is the problem's
 scenario, the wall the experiment's (after ``--wall-stiffness``). Beside the MuJoCo run
 the one-DOF sampled simulation of the same controller runs for ``compare.png``.
 
-Terms:
-
-- *seed*: the research report this project implements (:mod:`synth.seed`); equation and figure
-  numbers such as (3.55) are its;
-- *rig*: the seed's lab set-up (chapter 4), an arm on a flexible base pressed against a wall.
+Terms: *seed*, *rig*: defined once in :mod:`synth`.
 """
 
 from __future__ import annotations

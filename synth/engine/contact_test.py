@@ -19,11 +19,7 @@ constant measurements. With Q switched on late, the controllers without and with
 side by side on the same measurements, as in :func:`synth.simulate.contact.simulate`. Times in s,
 forces in N, positions in m.
 
-Terms:
-
-- *seed*: the research report this project implements (:mod:`synth.seed`); equation and figure
-  numbers such as (3.55) are its;
-- *rig*: the seed's lab set-up (chapter 4), an arm on a flexible base pressed against a wall.
+Terms: *seed*, *rig*: defined once in :mod:`synth`.
 """
 
 from __future__ import annotations

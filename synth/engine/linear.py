@@ -13,11 +13,7 @@ tangential PD, both applied ``delay_samples`` later. Stability is judged as in
 The preload's geometric stiffness (``∂(Jᵀ f_0)/∂q``) is left out: the wall's push and the
 commanded ``Jᵀ f_0 n`` carry it with opposite signs at the equilibrium.
 
-Terms:
-
-- *seed*: the research report this project implements (:mod:`synth.seed`); equation and figure
-  numbers such as (3.55) are its;
-- *rig*: the seed's lab set-up (chapter 4), an arm on a flexible base pressed against a wall.
+Terms: *seed*, *rig*: defined once in :mod:`synth`.
 """
 
 from __future__ import annotations

@@ -43,11 +43,7 @@ Sensors: ``tip_force`` (force, in the tip site's frame), ``tip_rel`` (tip positi
 the plate's frame), ``tip_vel`` and ``plate_vel`` (world linear velocities),
 ``plate_pos`` (world) and ``base_acc`` (accelerometer on the plate).
 
-Terms:
-
-- *seed*: the research report this project implements (:mod:`synth.seed`); equation and figure
-  numbers such as (3.55) are its;
-- *rig*: the seed's lab set-up (chapter 4), an arm on a flexible base pressed against a wall.
+Terms: *seed*, *rig*: defined once in :mod:`synth`.
 """
 
 from __future__ import annotations

@@ -16,10 +16,7 @@ The base is ``modes``: each ``(m_i, b_i, k_i)`` [kg, N s/m, N/m] a compliance
 ``1/(m_i s² + b_i s + k_i)`` along the normal; their sum is the base compliance ``G_b``
 of docs/theory.md §1 (no modes: the base is locked).
 
-Terms:
-
-- *seed*: the research report this project implements (:mod:`synth.seed`); equation and figure
-  numbers such as (3.55) are its.
+Terms: *seed*: defined once in :mod:`synth`.
 """
 
 from __future__ import annotations

@@ -8,11 +8,7 @@ OpenGL context (``MUJOCO_GL=egl`` or ``osmesa``), ``DIR/rig.png``: the rig at th
 contact pose. ``summary.json`` gains ``one_dof`` (the same keys for the one-DOF run)
 and ``agree`` (whether each verdict and figure agrees within the stated tolerance).
 
-Terms:
-
-- *seed*: the research report this project implements (:mod:`synth.seed`); equation and figure
-  numbers such as (3.55) are its;
-- *rig*: the seed's lab set-up (chapter 4), an arm on a flexible base pressed against a wall.
+Terms: *seed*, *rig*: defined once in :mod:`synth`.
 """
 
 from __future__ import annotations

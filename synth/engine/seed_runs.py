@@ -20,11 +20,7 @@ Each run writes ``OUT/<run>/`` (:func:`synth.engine.run_files.write_engine_run`)
 (``python -m synth.engine.seed_runs OUT experiments`` or ``... OUT limits`` runs one part;
 ``--problems arm-force,arm-position`` only those problems' rows, the others kept from the files).
 
-Terms:
-
-- *seed*: the research report this project implements (:mod:`synth.seed`); equation and figure
-  numbers such as (3.55) are its;
-- *rig*: the seed's lab set-up (chapter 4), an arm on a flexible base pressed against a wall.
+Terms: *seed*, *rig*: defined once in :mod:`synth`.
 """
 
 from __future__ import annotations

@@ -6,11 +6,7 @@ stiffness in log coordinates between a wall at which the MuJoCo run settles (``s
 :func:`synth.engine.contact_test.engine_run`) and one at which it does not, from a bracket around
 a starting guess, in a fixed number of runs.
 
-Terms:
-
-- *seed*: the research report this project implements (:mod:`synth.seed`); equation and figure
-  numbers such as (3.55) are its;
-- *rig*: the seed's lab set-up (chapter 4), an arm on a flexible base pressed against a wall.
+Terms: *seed*, *rig*: defined once in :mod:`synth`.
 """
 
 from __future__ import annotations

@@ -34,13 +34,7 @@ under ``synth_controller.mass_input``, with the range of masses it was verified 
 Floats are written with a decimal point (``1.0``, ``1.0e-05``) and read back exactly, as
 ROS 2 parameter files need for ``double`` parameters; rates [Hz] are integers.
 
-Terms:
-
-- *seed*: the research report this project implements (:mod:`synth.seed`); equation and figure
-  numbers such as (3.55) are its;
-- *certificate*: the exact check of the continuous loop (:func:`synth.criteria.certify.certify`, no
-  grid): stability of ``T``, crossings of the negative real axis, the (3.55) ratio at every
-  frequency.
+Terms: *seed*, *certificate*: defined once in :mod:`synth`.
 """
 
 from __future__ import annotations

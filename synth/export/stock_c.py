@@ -8,12 +8,7 @@ parameters as double literals that read back to the bit (``M_inv = 1/M`` and
 Python runtime's bit for bit; with contraction they agree to rounding. A design that is not
 verified gets a header that refuses to compile unless ``<P>_ALLOW_UNVERIFIED`` is defined.
 
-Terms:
-
-- *seed*: the research report this project implements (:mod:`synth.seed`); equation and figure
-  numbers such as (3.55) are its;
-- *stock*: ros2_control's ``admittance_controller`` as shipped (``law: admittance_controller``), as
-  opposed to the seed's law with its filter ``Q`` (``law: seed``).
+Terms: *seed*, *stock*: defined once in :mod:`synth`.
 """
 
 from __future__ import annotations

@@ -20,10 +20,7 @@ Fail-safe: a sample with a non-finite input, or whose state would not be finite,
 nothing: the runtime returns the last good ``(p, v)``, sets :attr:`StockController.fault`
 and keeps returning them until :meth:`StockController.reset`.
 
-Terms:
-
-- *seed*: the research report this project implements (:mod:`synth.seed`); equation and figure
-  numbers such as (3.55) are its.
+Terms: *seed*: defined once in :mod:`synth`.
 """
 
 from __future__ import annotations

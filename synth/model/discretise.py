@@ -25,11 +25,7 @@ or by a zero-order hold, with :mod:`synth.model.sections`:
 
 Units: ``sample_time`` [s], ``prewarp`` [rad/s].
 
-Terms:
-
-- *certificate*: the exact check of the continuous loop (:func:`synth.criteria.certify.certify`, no
-  grid): stability of ``T``, crossings of the negative real axis, the (3.55) ratio at every
-  frequency.
+Terms: *certificate*: defined once in :mod:`synth`.
 """
 
 from __future__ import annotations

@@ -22,11 +22,7 @@ sampled certificate, the runtimes and every export follow.
 
 Polynomials are in descending powers of s (continuous) or of z (discrete).
 
-Terms:
-
-- *certificate*: the exact check of the continuous loop (:func:`synth.criteria.certify.certify`, no
-  grid): stability of ``T``, crossings of the negative real axis, the (3.55) ratio at every
-  frequency.
+Terms: *certificate*: defined once in :mod:`synth`.
 """
 
 from __future__ import annotations

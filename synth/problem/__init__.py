@@ -7,10 +7,5 @@ bad values refused with one line naming the key path), :mod:`.yaml_reader` the r
 value one meaning, :mod:`.limits` the bound on every size and magnitude, :mod:`.kinds` the choices as
 enums and :mod:`.admittance` the stock controller's keys. Units SI, frequencies in rad/s.
 
-Terms:
-
-- *seed*: the research report this project implements (:mod:`synth.seed`); equation and figure
-  numbers such as (3.55) are its;
-- *stock*: ros2_control's ``admittance_controller`` as shipped (``law: admittance_controller``), as
-  opposed to the seed's law with its filter ``Q`` (``law: seed``).
+Terms: *seed*, *stock*: defined once in :mod:`synth`.
 """

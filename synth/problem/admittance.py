@@ -11,10 +11,7 @@ allows 0, but 0 gives the law no damping), the coefficient in (0, 1] (1e-3 to 1 
 smoothing ``c F_e + (1 - c) f`` is an average only there; the definition gives no bound);
 the damping ratio, unbounded there, from 0.05 to 10.
 
-Terms:
-
-- *seed*: the research report this project implements (:mod:`synth.seed`); equation and figure
-  numbers such as (3.55) are its.
+Terms: *seed*: defined once in :mod:`synth`.
 """
 
 from __future__ import annotations

@@ -7,12 +7,5 @@ implements); the *sampled loop* is the controller as it runs at its sample time 
 (springs of stiffness [N/m]); the *contact test* is the seed's time-domain experiment against one wall.
 :mod:`.document` writes the report, :mod:`.figures` draws its figures.
 
-Terms:
-
-- *(3.55)*: the seed's robust contact condition: with the base's phase unknown and only a bound on
-  its magnitude trusted, no admissible base makes the Nyquist curve of ``T`` cross the negative real
-  axis; its ratio (the base's magnitude bound over the largest the design tolerates, at each
-  frequency) must stay below 1, and the synthesis aims at ``robustness.max_ratio`` (default 0.99);
-- *stock*: ros2_control's ``admittance_controller`` as shipped (``law: admittance_controller``), as
-  opposed to the seed's law with its filter ``Q`` (``law: seed``).
+Terms: *(3.55)*, *stock*: defined once in :mod:`synth`.
 """

@@ -18,15 +18,7 @@ its crossings and ``-1/k_e`` of the walls the sampled loop loses; the (3.55) rat
 bound no filter can beat; the step response; the sampled loop's wall ranges (log axis);
 the contact simulation. Frequencies in rad/s, walls in N/m, forces in N.
 
-Terms:
-
-- *seed*: the research report this project implements (:mod:`synth.seed`); equation and figure
-  numbers such as (3.55) are its;
-- *(3.55)*: the seed's robust contact condition: with the base's phase unknown and only a bound on
-  its magnitude trusted, no admissible base makes the Nyquist curve of ``T`` cross the negative real
-  axis; its ratio (the base's magnitude bound over the largest the design tolerates, at each
-  frequency) must stay below 1, and the synthesis aims at ``robustness.max_ratio`` (default 0.99);
-- *rig*: the seed's lab set-up (chapter 4), an arm on a flexible base pressed against a wall.
+Terms: *seed*, *(3.55)*, *rig*: defined once in :mod:`synth`.
 """
 
 from __future__ import annotations

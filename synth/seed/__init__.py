@@ -7,7 +7,5 @@ their example (figures 3.11-3.16), chapter 4 a two-link lab *rig* on a flexible 
 :mod:`.contact_runs` draw the figures, :mod:`.numbers` the values each claim rests on, and
 :mod:`.reproduce` writes them all (``synth reproduce``). Units SI, frequencies in rad/s.
 
-Terms:
-
-- *scheme*: position-based or force-based impedance control (the seed's chapter 3).
+Terms: *scheme*: defined once in :mod:`synth`.
 """

@@ -5,11 +5,7 @@ numbers are the summary's and the peak-to-peak contact force [N] and base accele
 [m/s^2] over the stated windows [s]. The rig is :mod:`synth.seed.rig`'s, against the
 wall :data:`synth.seed.rig.RIG_WALL` [N/m].
 
-Terms:
-
-- *seed*: the research report this project implements (:mod:`synth.seed`); equation and figure
-  numbers such as (3.55) are its;
-- *rig*: the seed's lab set-up (chapter 4), an arm on a flexible base pressed against a wall.
+Terms: *seed*, *rig*: defined once in :mod:`synth`.
 """
 
 from __future__ import annotations

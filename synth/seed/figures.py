@@ -5,11 +5,7 @@ Each function returns the PNG bytes and a dictionary of the figure's numbers (fo
 ``numbers.json``). The example is :data:`synth.seed.rig.SEED_EXAMPLE`; frequencies in
 rad/s, walls in N/m, times in s.
 
-Terms:
-
-- *seed*: the research report this project implements (:mod:`synth.seed`); equation and figure
-  numbers such as (3.55) are its;
-- *rig*: the seed's lab set-up (chapter 4), an arm on a flexible base pressed against a wall.
+Terms: *seed*, *rig*: defined once in :mod:`synth`.
 """
 
 from __future__ import annotations

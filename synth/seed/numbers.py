@@ -4,13 +4,7 @@ Every number of ``numbers.json`` is rounded by :func:`round_numbers` to six
 significant digits (infinite values are ``null``). Frequencies in rad/s, walls in
 N/m, times in s.
 
-Terms:
-
-- *seed*: the research report this project implements (:mod:`synth.seed`); equation and figure
-  numbers such as (3.55) are its;
-- *certificate*: the exact check of the continuous loop (:func:`synth.criteria.certify.certify`, no
-  grid): stability of ``T``, crossings of the negative real axis, the (3.55) ratio at every
-  frequency.
+Terms: *seed*, *certificate*: defined once in :mod:`synth`.
 """
 
 from __future__ import annotations

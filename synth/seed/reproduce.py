@@ -10,11 +10,7 @@ The problems and the rig are :mod:`synth.seed.rig`'s, the chapter-3 figures
 :mod:`synth.seed.figures`', the contact tests :mod:`synth.seed.contact_runs`'; the
 numbers of a design are :func:`synth.seed.numbers.design_numbers`.
 
-Terms:
-
-- *seed*: the research report this project implements (:mod:`synth.seed`); equation and figure
-  numbers such as (3.55) are its;
-- *rig*: the seed's lab set-up (chapter 4), an arm on a flexible base pressed against a wall.
+Terms: *seed*, *rig*: defined once in :mod:`synth`.
 """
 
 from __future__ import annotations

@@ -16,10 +16,7 @@ stability without Q (their no-Q loops are unstable above about 2.1e4 and
 2.2e4 N/m), soft enough that both sampled loops with the hand Q hold it at 1 ms.
 Masses in kg, damping in N s/m, stiffness in N/m, times in s.
 
-Terms:
-
-- *seed*: the research report this project implements (:mod:`synth.seed`); equation and figure
-  numbers such as (3.55) are its.
+Terms: *seed*: defined once in :mod:`synth`.
 """
 
 from __future__ import annotations

@@ -14,10 +14,7 @@ Q run side by side from the start (both driven by the measured force) and the
 force switches from the first to the second at ``q_on_time``. Times in s,
 forces in N, positions in m.
 
-Terms:
-
-- *seed*: the research report this project implements (:mod:`synth.seed`); equation and figure
-  numbers such as (3.55) are its.
+Terms: *seed*: defined once in :mod:`synth`.
 """
 
 from __future__ import annotations

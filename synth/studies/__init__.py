@@ -6,9 +6,5 @@ objective ``J`` against the stiffest *wall* (a spring [N/m] the sampled loop mus
 stock ros2_control admittance_controller costs against the seed's law with its filter ``Q``, and
 :mod:`.workspace` the seed's rig over its workspace of poses.
 
-Terms:
-
-- *seed*: the research report this project implements (:mod:`synth.seed`); equation and figure
-  numbers such as (3.55) are its;
-- *rig*: the seed's lab set-up (chapter 4), an arm on a flexible base pressed against a wall.
+Terms: *seed*, *rig*: defined once in :mod:`synth`.
 """

@@ -12,16 +12,7 @@ crossings of the negative real axis, and the sampled loop's margins on the arm's
 Run ``python -m synth.studies.stock_cost [PROBLEM.yaml ...]`` (default: the shipped
 ``problems/stock-*.yaml``); it prints a Markdown table.
 
-Terms:
-
-- *seed*: the research report this project implements (:mod:`synth.seed`); equation and figure
-  numbers such as (3.55) are its;
-- *(3.55)*: the seed's robust contact condition: with the base's phase unknown and only a bound on
-  its magnitude trusted, no admissible base makes the Nyquist curve of ``T`` cross the negative real
-  axis; its ratio (the base's magnitude bound over the largest the design tolerates, at each
-  frequency) must stay below 1, and the synthesis aims at ``robustness.max_ratio`` (default 0.99);
-- *stock*: ros2_control's ``admittance_controller`` as shipped (``law: admittance_controller``), as
-  opposed to the seed's law with its filter ``Q`` (``law: seed``).
+Terms: *seed*, *(3.55)*, *stock*: defined once in :mod:`synth`.
 """
 
 from __future__ import annotations

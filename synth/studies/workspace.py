@@ -16,12 +16,7 @@ two designs tried at every pose.
 It writes ``workspace.json`` and ``workspace.md`` (the tables of ``results/README.md``).
 Masses in kg, walls in N/m, joint angles in rad.
 
-Terms:
-
-- *seed*: the research report this project implements (:mod:`synth.seed`); equation and figure
-  numbers such as (3.55) are its;
-- *rig*: the seed's lab set-up (chapter 4), an arm on a flexible base pressed against a wall;
-- *scheme*: position-based or force-based impedance control (the seed's chapter 3).
+Terms: *seed*, *rig*, *scheme*: defined once in :mod:`synth`.
 """
 
 from __future__ import annotations

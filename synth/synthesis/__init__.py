@@ -20,12 +20,5 @@ sampled loop's stability. Terms used across the modules:
 
 Frequencies in rad/s, walls in N/m, time constants in s.
 
-Terms:
-
-- *seed*: the research report this project implements (:mod:`synth.seed`); equation and figure
-  numbers such as (3.55) are its;
-- *(3.55)*: the seed's robust contact condition: with the base's phase unknown and only a bound on
-  its magnitude trusted, no admissible base makes the Nyquist curve of ``T`` cross the negative real
-  axis; its ratio (the base's magnitude bound over the largest the design tolerates, at each
-  frequency) must stay below 1, and the synthesis aims at ``robustness.max_ratio`` (default 0.99).
+Terms: *seed*, *(3.55)*: defined once in :mod:`synth`.
 """

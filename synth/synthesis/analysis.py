@@ -8,12 +8,7 @@ desired one over the problem's band, and its *certificate*, the exact check of t
 the status is decided on (the *judge*'s: with ``base.ranges`` a grid of the box of base parameters);
 the status follows as for a synthesised design. Frequencies in rad/s.
 
-Terms:
-
-- *(3.55)*: the seed's robust contact condition: with the base's phase unknown and only a bound on
-  its magnitude trusted, no admissible base makes the Nyquist curve of ``T`` cross the negative real
-  axis; its ratio (the base's magnitude bound over the largest the design tolerates, at each
-  frequency) must stay below 1, and the synthesis aims at ``robustness.max_ratio`` (default 0.99).
+Terms: *(3.55)*: defined once in :mod:`synth`.
 """
 
 from __future__ import annotations

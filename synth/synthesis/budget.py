@@ -11,13 +11,7 @@ Without a limit nothing here runs, and the same problem gives the same controlle
 for bit. A limit that stops the search makes the design depend on the machine's speed;
 :attr:`Budget.stopped` says that it did. Seconds throughout.
 
-Terms:
-
-- *certificate*: the exact check of the continuous loop (:func:`synth.criteria.certify.certify`, no
-  grid): stability of ``T``, crossings of the negative real axis, the (3.55) ratio at every
-  frequency;
-- *exchange*: solve, check the design exactly, add the frequencies (and walls) where the check fails
-  to those imposed, solve again (:mod:`synth.synthesis.exchange`).
+Terms: *certificate*, *exchange*: defined once in :mod:`synth`.
 """
 
 from __future__ import annotations

@@ -8,12 +8,7 @@ refined (:func:`synth.synthesis.exchange.refine`) one by one, skipping those
 that a hill-valley test places in the basin of an optimum already found.
 Frequencies are in rad/s; points in the layout's log coordinates.
 
-Terms:
-
-- *exchange*: solve, check the design exactly, add the frequencies (and walls) where the check fails
-  to those imposed, solve again (:mod:`synth.synthesis.exchange`);
-- *criterion*: the continuous robustness condition a design must meet: (3.55), or, with the base's
-  phase known (``robustness.phase: known``), no crossing of the negative real axis.
+Terms: *exchange*, *criterion*: defined once in :mod:`synth`.
 """
 
 from __future__ import annotations

@@ -19,18 +19,9 @@ Frequencies are in rad/s.
 
 Terms:
 
-- *seed*: the research report this project implements (:mod:`synth.seed`); equation and figure
-  numbers such as (3.55) are its;
-- *(3.55)*: the seed's robust contact condition: with the base's phase unknown and only a bound on
-  its magnitude trusted, no admissible base makes the Nyquist curve of ``T`` cross the negative real
-  axis; its ratio (the base's magnitude bound over the largest the design tolerates, at each
-  frequency) must stay below 1, and the synthesis aims at ``robustness.max_ratio`` (default 0.99);
 - *slot*: one row of the compiled NLP that imposes the criterion at one frequency [rad/s] (or the
   sampled loop at one wall [N/m]) passed in as a parameter; unused slots are left open;
-- *exchange*: solve, check the design exactly, add the frequencies (and walls) where the check fails
-  to those imposed, solve again (:mod:`synth.synthesis.exchange`);
-- *criterion*: the continuous robustness condition a design must meet: (3.55), or, with the base's
-  phase known (``robustness.phase: known``), no crossing of the negative real axis.
+- *seed*, *(3.55)*, *exchange*, *criterion*: defined once in :mod:`synth`.
 """
 
 from __future__ import annotations

@@ -13,19 +13,7 @@ constraint at exchanged walls (:mod:`synth.synthesis.stock_sampled`). Starts: th
 impedance (M = m_d, zeta = b_d/(2 sqrt(m_d k_d)), K = k_d) and a deterministic scan.
 Frequencies in rad/s.
 
-Terms:
-
-- *seed*: the research report this project implements (:mod:`synth.seed`); equation and figure
-  numbers such as (3.55) are its;
-- *(3.55)*: the seed's robust contact condition: with the base's phase unknown and only a bound on
-  its magnitude trusted, no admissible base makes the Nyquist curve of ``T`` cross the negative real
-  axis; its ratio (the base's magnitude bound over the largest the design tolerates, at each
-  frequency) must stay below 1, and the synthesis aims at ``robustness.max_ratio`` (default 0.99);
-- *certificate*: the exact check of the continuous loop (:func:`synth.criteria.certify.certify`, no
-  grid): stability of ``T``, crossings of the negative real axis, the (3.55) ratio at every
-  frequency;
-- *stock*: ros2_control's ``admittance_controller`` as shipped (``law: admittance_controller``), as
-  opposed to the seed's law with its filter ``Q`` (``law: seed``).
+Terms: *seed*, *(3.55)*, *certificate*, *stock*: defined once in :mod:`synth`.
 """
 
 from __future__ import annotations

@@ -20,14 +20,9 @@ required walls looks for a point that does (:func:`feasible_start`). Walls in N/
 
 Terms:
 
-- *seed*: the research report this project implements (:mod:`synth.seed`); equation and figure
-  numbers such as (3.55) are its;
 - *judge*: the exact checks that decide a design's status (the certificate and the sampled loop's
   eigenvalues), as opposed to the optimiser's rows;
-- *stock*: ros2_control's ``admittance_controller`` as shipped (``law: admittance_controller``), as
-  opposed to the seed's law with its filter ``Q`` (``law: seed``);
-- *exchange*: solve, check the design exactly, add the frequencies (and walls) where the check fails
-  to those imposed, solve again (:mod:`synth.synthesis.exchange`).
+- *seed*, *stock*, *exchange*: defined once in :mod:`synth`.
 """
 
 from __future__ import annotations
