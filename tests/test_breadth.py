@@ -117,7 +117,7 @@ def test_higher_order_q_beats_the_best_single_lag_on_two_modes(two_mode_results)
         plant = plant_of(res.problem)
         for modes in plant.modes:
             assert is_stable(admittance_polys(plant, modes, res.design)[1])[0]
-            assert crossings(plant, modes, res.design) == ()
+            assert crossings(plant, modes, res.design, admittance_polys(plant, modes, res.design)) == ()
 
 
 # ---- servo gains ---------------------------------------------------------------------------------
@@ -209,7 +209,7 @@ def test_lab_rig_is_ruled_out_by_355_but_designed_exactly_with_known_phase(tmp_p
     assert res.status == "verified"
     plant = plant_of(res.problem)
     assert is_stable(admittance_polys(plant, plant.modes[0], res.design)[1])[0]
-    assert crossings(plant, plant.modes[0], res.design) == ()
+    assert crossings(plant, plant.modes[0], res.design, admittance_polys(plant, plant.modes[0], res.design)) == ()
     assert _no_crossing_dense(plant, res.design, np.logspace(-2, 5, 200_000))
     # the same experimental servo without Q is unstable against stiff walls
     bare = Design.lag("position", (), kp=25148.0, kd=560.3)

@@ -136,7 +136,7 @@ def test_seed_without_q_crosses_at_stated_frequencies(seed_no_q):
     _, den = model.admittance_polys(plant, plant.modes[0], design)
     assert certify.is_stable(den)[0]
     assert np.max(np.roots(den).real) < 0
-    cr = certify.crossings(plant, plant.modes[0], design)
+    cr = certify.crossings(plant, plant.modes[0], design, model.admittance_polys(plant, plant.modes[0], design))
     assert len(cr) == 2
     assert_close([c.w for c in cr], [19.78, 54.40], rtol=5e-4, what="crossing frequencies [rad/s]")
     assert_close([c.value for c in cr], [-2.72e-3, -2.06e-4], rtol=5e-3, what="T at the crossings [m/N]")
@@ -154,8 +154,8 @@ def test_seed_without_q_crosses_at_stated_frequencies(seed_no_q):
 
 def test_seed_without_q_unstable_wall_band(seed_no_q):
     plant, design = seed_no_q
-    cr = certify.crossings(plant, plant.modes[0], design)
-    walls = certify.unstable_walls(plant, plant.modes[0], design, cr)
+    cr = certify.crossings(plant, plant.modes[0], design, model.admittance_polys(plant, plant.modes[0], design))
+    walls = certify.unstable_walls(cr, model.admittance_polys(plant, plant.modes[0], design))
     assert len(walls) == 1
     lo, hi = walls[0]
     assert_close([lo, hi], [368.0, 4860.0], rtol=3e-3, what="unstable wall band [N/m]")
@@ -170,7 +170,7 @@ def test_seed_without_q_unstable_wall_band(seed_no_q):
 
 def test_seed_q_removes_the_crossings(seed_hand):
     plant, design = seed_hand
-    assert certify.crossings(plant, plant.modes[0], design) == ()
+    assert certify.crossings(plant, plant.modes[0], design, model.admittance_polys(plant, plant.modes[0], design)) == ()
     _, den = model.admittance_polys(plant, plant.modes[0], design)
     assert np.max(np.roots(den).real) < 0
     ref = ref_of(plant)
@@ -185,7 +185,7 @@ def test_seed_q_removes_the_crossings(seed_hand):
 def test_seed_hand_design_ratio(seed_hand):
     """The seed's hand design: (3.55) ratio peaks at about 1.007 near 51 rad/s."""
     plant, design = seed_hand
-    rc = certify.ratio_certificate(plant, design, w_min=0.1, w_max=1000.0)
+    rc = certify.ratio_certificate(plant, design, w_min=0.1, w_max=1000.0, polys=model.certificate_polys(plant, design))
     assert_close(rc.max_ratio, 1.007, rtol=1e-3, what="peak ratio")
     assert 49.0 < rc.at_frequency < 53.0
     assert not rc.holds
@@ -199,7 +199,7 @@ def test_seed_hand_design_ratio(seed_hand):
 
 def test_seed_without_q_ratio_and_tail(seed_no_q):
     plant, design = seed_no_q
-    rc = certify.ratio_certificate(plant, design, w_min=0.1, w_max=1000.0)
+    rc = certify.ratio_certificate(plant, design, w_min=0.1, w_max=1000.0, polys=model.certificate_polys(plant, design))
     assert_close(rc.max_ratio, 27.0, rtol=2e-2, what="peak ratio without Q")
     assert_close(rc.limit_high, 12.0, rtol=1e-6, what="ratio limit as w -> inf")
     far = model.ratio(plant, design, np.array([1e6, 1e8]))

@@ -12,7 +12,7 @@ from conftest import SEED
 from synth.criteria.certify import passivity
 from synth.errors import ProblemError
 from synth.model.design import Design
-from synth.model.loop import frequency_data
+from synth.model.loop import admittance_polys, frequency_data
 from synth.model.plant import plant_of, servo_gains
 from synth.problem.spec import load_problem, read_yaml
 from synth.synthesis.core import synthesize
@@ -43,7 +43,7 @@ def _dense_im(pl, design, w):
 def test_exact_test_agrees_with_dense_sampling(extra):
     pl = plant_of(_problem())
     d = _design(pl, extra)
-    pv = passivity(pl, pl.modes[0], d)
+    pv = passivity(pl, pl.modes[0], d, admittance_polys(pl, pl.modes[0], d))
     w = np.logspace(-3, 5, 400_001)
     rel = _dense_im(pl, d, w)
     positive = rel > 1e-9
@@ -61,7 +61,7 @@ def test_narrow_band_between_grid_points_is_rejected():
     d = _design(pl, (_notch(0.5, 1e-5, 1e-3),))
     grid = np.logspace(np.log10(prob.grid.w_min), np.log10(prob.grid.w_max), prob.grid.points)
     assert _dense_im(pl, d, grid).max() < 0, "the design grid should miss the band"
-    pv = passivity(pl, pl.modes[0], d)
+    pv = passivity(pl, pl.modes[0], d, admittance_polys(pl, pl.modes[0], d))
     assert not pv.passive
     ((lo, hi),) = pv.violations
     assert 0.499 < lo < hi < 0.5001 and hi / lo - 1 < 2e-3

@@ -17,7 +17,6 @@ from synth.synthesis.backends import load
 from synth.synthesis.context import context_of
 from synth.synthesis.continuation import wall_continuation
 from synth.synthesis.core import synthesize
-from synth.synthesis.exchange import holds
 from synth.synthesis.objective import grid_of
 from synth.verify import assess
 
@@ -94,7 +93,7 @@ def test_wall_continuation_reaches_a_verified_design():
     assert out is not None
     x, design, cert, _ = out
     ctx = context_of(prob, pl)
-    assert holds(ctx, design, cert)
+    assert ctx.holds(design, cert)
     assert cert.ratio.max_ratio < 1.0 and not any(sc.crossings for sc in cert.scenarios)
     rt = prob.runtime
     law = discrete_law(

@@ -35,7 +35,7 @@ from synth.model import loop as model
 from synth.model.design import Design
 from synth.synthesis.backends.ipopt import IpoptBackend
 from synth.synthesis.context import context_of
-from synth.synthesis.exchange import on_target, refine
+from synth.synthesis.exchange import refine
 from synth.synthesis.objective import grid_of
 from synth.synthesis.search import scan
 
@@ -321,7 +321,7 @@ def test_exchange_stops_when_ipopt_finds_the_constraints_locally_infeasible():
     first_pair = next(i for i in range(1, len(flags)) if flags[i - 1] and flags[i])
     assert len(flags) == first_pair + 1 == out.iterations
     # the target is out of reach: the design returned misses it
-    assert out.cert.ratio.max_ratio > 0.1 and not on_target(problem, out.cert)
+    assert out.cert.ratio.max_ratio > 0.1 and not ctx.on_target(out.cert)
 
 
 @pytest.mark.slow

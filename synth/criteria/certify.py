@@ -27,8 +27,6 @@ import numpy as np
 from synth.model.design import Design
 from synth.model.loop import (
     CertificatePolys,
-    admittance_polys,
-    c_polys,
     certificate_polys,
     frequency_data,
     mass_groups,
@@ -317,7 +315,7 @@ def _scaled(p: np.ndarray, w0: float) -> np.ndarray:
     return q / np.max(np.abs(q))
 
 
-def c_axis_frequencies(plant: Plant, design: Design, c: tuple | None = None) -> np.ndarray:
+def c_axis_frequencies(plant: Plant, c: tuple) -> np.ndarray:
     """Frequencies [rad/s] where ``c(jw) = A Q`` meets the real axis, or passes near it.
 
     ``d(c)`` vanishes where ``c`` is real and positive, so the (3.55) ratio has a
@@ -325,10 +323,10 @@ def c_axis_frequencies(plant: Plant, design: Design, c: tuple | None = None) -> 
     ``Im N_c(jw) N_d(-jw)`` (``c = N_c/N_d``); the positive real roots of that
     polynomial are where ``c`` is real, and its complex roots near the positive real
     axis are near misses. Returned: the real parts of the roots with positive real
-    part and an imaginary part below 5 % of their magnitude. ``c``: :func:`synth.model.loop.c_polys`
-    when already at hand.
+    part and an imaginary part below 5 % of their magnitude. ``c``: :func:`synth.model.loop.c_polys` of the
+    design on ``plant``.
     """
-    cn, cd = c_polys(plant, design) if c is None else c
+    cn, cd = c
     cn, cd = np.trim_zeros(cn, "f"), np.trim_zeros(cd, "f")
     w0 = plant.first_mode
     im_poly = _im_of_product(cn, cd, w0)
@@ -355,16 +353,16 @@ def _characteristic_frequencies(polys: CertificatePolys) -> np.ndarray:
     return values[np.isfinite(values) & (values > 0)]
 
 
-def crossings(plant: Plant, modes: np.ndarray, design: Design, t_polys: tuple | None = None) -> tuple[Crossing, ...]:
+def crossings(plant: Plant, modes: np.ndarray, design: Design, t_polys: tuple) -> tuple[Crossing, ...]:
     """All crossings of the negative real axis by ``T(j w)``, ``w > 0``, found exactly.
 
     ``T(jw)`` is real where ``Im N(jw) D(-jw) = 0``: the positive roots of an even
     polynomial in ``w`` (after dividing by ``w``), formed in scaled frequency.
     Each root is polished on the closed-form ``T``; those with ``Re T < 0`` and a
     sign change of ``Im T`` are crossings. ``t_polys``: :func:`synth.model.loop.admittance_polys`
-    of this model when already at hand.
+    of this model.
     """
-    im_poly, w0 = _im_polynomial(plant, modes, design, t_polys)
+    im_poly, w0 = _im_polynomial(plant, t_polys)
     if im_poly.size <= 1:
         return ()
     roots = np.roots(im_poly)
@@ -391,13 +389,11 @@ def crossings(plant: Plant, modes: np.ndarray, design: Design, t_polys: tuple | 
     return tuple(out)
 
 
-def _im_polynomial(
-    plant: Plant, modes: np.ndarray, design: Design, t_polys: tuple | None = None
-) -> tuple[np.ndarray, float]:
+def _im_polynomial(plant: Plant, t_polys: tuple) -> tuple[np.ndarray, float]:
     """``Im N(jx w0) D(-jx w0) / x`` as a polynomial in scaled frequency ``x = w/w0`` (descending), and
     ``w0`` [rad/s].
     """
-    num, den = admittance_polys(plant, modes, design) if t_polys is None else t_polys
+    num, den = t_polys
     w0 = plant.first_mode
     return _im_of_product(num, den, w0), w0
 
@@ -416,7 +412,7 @@ def _im_of_product(num: np.ndarray, den: np.ndarray, w0: float) -> np.ndarray:
     return np.trim_zeros(im_poly[:-1], "f")  # divided by w (its constant term is zero)
 
 
-def passivity(plant: Plant, modes: np.ndarray, design: Design, t_polys: tuple | None = None) -> PassivityCheck:
+def passivity(plant: Plant, modes: np.ndarray, design: Design, t_polys: tuple) -> PassivityCheck:
     """Where ``Im T(jw) > 0`` for ``w > 0`` [rad/s], exactly: no grid.
 
     ``Im T(jw) = Im(N(jw) D(-jw)) / |D(jw)|^2`` has the sign of the odd
@@ -426,9 +422,9 @@ def passivity(plant: Plant, modes: np.ndarray, design: Design, t_polys: tuple | 
     double root split into a complex pair) splits ``(0, inf)``; on each piece the
     sign is read at its geometric midpoint (beyond the ends: a decade out) from
     the closed-form ``T``. Pieces with ``Im T > 0`` are reported, adjacent ones merged.
-    ``t_polys``: :func:`synth.model.loop.admittance_polys` of this model when already at hand.
+    ``t_polys``: :func:`synth.model.loop.admittance_polys` of this model.
     """
-    im_poly, w0 = _im_polynomial(plant, modes, design, t_polys)
+    im_poly, w0 = _im_polynomial(plant, t_polys)
     if im_poly.size <= 1:
         splits = np.zeros(0)
     else:
@@ -465,15 +461,14 @@ def _t_at(plant: Plant, modes: np.ndarray, design: Design, w: np.ndarray) -> np.
     return frequency_data(single, design, w).T[0]
 
 
-def unstable_walls(
-    plant: Plant, modes: np.ndarray, design: Design, cross: tuple[Crossing, ...], t_polys: tuple | None = None
-) -> tuple[tuple[float, float], ...]:
+def unstable_walls(cross: tuple[Crossing, ...], t_polys: tuple) -> tuple[tuple[float, float], ...]:
     """Intervals of wall stiffness ``k_e`` [N/m] for which ``D + k_e N`` has a root in the right half-plane.
 
     The boundaries are the crossing stiffnesses; each interval between them is
-    tested at its geometric midpoint from the roots of ``D + k_e N`` (``t_polys``: ``(N, D)`` when at hand).
+    tested at its geometric midpoint from the roots of ``D + k_e N`` (``t_polys``: ``(N, D)``,
+    :func:`synth.model.loop.admittance_polys`).
     """
-    num, den = admittance_polys(plant, modes, design) if t_polys is None else t_polys
+    num, den = t_polys
     edges = sorted({c.wall_stiffness for c in cross if c.wall_stiffness > 0})
     bounds = [0.0, *edges, np.inf]
     out: list[tuple[float, float]] = []
@@ -525,7 +520,7 @@ def ratio_certificate(
     w_min: float,
     w_max: float,
     points_per_decade: int = 400,
-    polys: CertificatePolys | None = None,
+    polys: CertificatePolys,
 ) -> RatioCertificate:
     """Worst (3.55) ratio over all ``w > 0`` [rad/s], with its frequency and how it was established.
 
@@ -535,12 +530,11 @@ def ratio_certificate(
         The design grid's range [rad/s]; the check always reaches beyond it.
     points_per_decade : int
         Density of the dense log grid before refinement.
-    polys : CertificatePolys, optional
-        :func:`synth.model.loop.certificate_polys` of ``design`` on ``plant`` when already at hand.
+    polys : CertificatePolys
+        :func:`synth.model.loop.certificate_polys` of ``design`` on ``plant``.
     """
     from scipy.optimize import minimize_scalar  # heavy library: imported where it is used
 
-    polys = certificate_polys(plant, design) if polys is None else polys
     char = _characteristic_frequencies(polys)
     lo = min(w_min, char.min() if char.size else w_min) / 1e3
     hi = max(w_max, char.max() if char.size else w_max) * 1e3
@@ -567,7 +561,7 @@ def ratio_certificate(
             best_r, best_w = val, float(np.exp(x))
     # d(c) = 0 where c is real and positive: spikes of the ratio narrower than any grid
     spikes = []
-    for wc in c_axis_frequencies(plant, design, polys.c):
+    for wc in c_axis_frequencies(plant, polys.c):
         if not lo <= wc <= hi:
             continue
         wl = np.exp(np.log(wc) + np.linspace(-1e-3, 1e-3, 201))
@@ -662,7 +656,7 @@ def certify(plant: Plant, design: Design, *, w_min: float, w_max: float, points_
     for modes, t_polys in zip(plant.modes, polys.admittance):
         stable, worst = is_stable(t_polys[1])
         cr = crossings(plant, modes, design, t_polys)
-        walls = unstable_walls(plant, modes, design, cr, t_polys) if stable else ((0.0, float("inf")),)
+        walls = unstable_walls(cr, t_polys) if stable else ((0.0, float("inf")),)
         scen.append(ScenarioCertificate(stable, worst, cr, walls, passivity(plant, modes, design, t_polys)))
     rc = ratio_certificate(plant, design, w_min=w_min, w_max=w_max, points_per_decade=points_per_decade, polys=polys)
     return Certificate(tuple(scen), rc, blocks=block_checks(design, polys))

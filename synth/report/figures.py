@@ -92,7 +92,7 @@ def nyquist(plant, design, w, sampled) -> tuple[bytes, list]:
                     fontsize=6,
                     color=line.get_color(),
                 )
-        for c in crossings(plant, modes, design):
+        for c in crossings(plant, modes, design, admittance_polys(plant, modes, design)):
             found.append((j, c))
             ax.plot([c.value], [0.0], "ko", ms=5)
             ax.annotate(

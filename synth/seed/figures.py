@@ -212,8 +212,9 @@ def fig3_15(plant, hand):
     out, curves = {}, {}
     w = np.geomspace(12.0, 1e4, 6000)
     for key, d in (("no_q", without_q(hand)), ("q", hand)):
-        cr = crossings(plant, modes, d)
-        out[key] = {"crossings": crossing_list(cr), "unstable_walls": intervals(unstable_walls(plant, modes, d, cr))}
+        t_polys = admittance_polys(plant, modes, d)
+        cr = crossings(plant, modes, d, t_polys)
+        out[key] = {"crossings": crossing_list(cr), "unstable_walls": intervals(unstable_walls(cr, t_polys))}
         curves[key] = (frequency_data(plant, d, w).T[0], cr)
     out["no_q"]["rightmost_pole_at_1e3"] = rightmost_pole(plant, modes, without_q(hand), 1e3)
     plt = pyplot()

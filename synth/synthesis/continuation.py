@@ -27,21 +27,16 @@ from synth.synthesis.budget import expired
 from synth.synthesis.context import context_of
 from synth.synthesis.exchange import (
     Refined,
-    holds,
     initial_slots,
     initial_walls,
     local_peaks,
-    on_target,
     refine,
-    sampled_check,
     slots_to_impose,
-    violation_measure,
     wall_scan,
     worst_walls,
 )
 from synth.synthesis.layout import snap_to_structure
 from synth.synthesis.search import best_of_starts
-from synth.verdict import continuous_holds
 
 __all__ = ["wall_continuation", "filter_continuation"]
 
@@ -69,13 +64,13 @@ def wall_continuation(
     stage's :class:`~synth.synthesis.exchange.Refined`, or None when the continuous problem has no verified design to
     start from.
     """
-    free = _with_walls(problem, None)
-    x, design, cert, iters = best_of_starts(context_of(free, plant), grid, IpoptBackend(), starts)
-    if not continuous_holds(free, cert, design):
+    free = context_of(_with_walls(problem, None), plant)
+    x, design, cert, iters = best_of_starts(free, grid, IpoptBackend(), starts)
+    if not free.continuous_holds(design, cert):
         return None
     lo, hi = problem.runtime.wall_stiffness
     ctx = context_of(problem, plant)
-    report = sampled_check(ctx, design)
+    report = ctx.sampled_check(design)
     if report.required_holds:
         return Refined(x, design, cert, iters)
     first_bad = min(a for a, b in report.unstable_walls if b >= lo and a <= hi)
@@ -102,7 +97,7 @@ def wall_continuation(
 
 def _verified(ctx, refined: Refined) -> bool:
     """Whether a refined design meets the problem's criterion on target and holds its sampled wall range."""
-    return holds(ctx, refined.design, refined.cert) and on_target(ctx.problem, refined.cert)
+    return ctx.holds(refined.design, refined.cert) and ctx.on_target(refined.cert)
 
 
 def _held_to(ctx, x: np.ndarray) -> float:
@@ -138,7 +133,7 @@ def _stage_step(
         if float(np.max(decay_on_walls(ctx, design, scan))) < SIGMA_MIN * 0.5:
             break
         walls = np.unique(np.r_[walls, worst_walls(ctx, design, scan=scan)])
-        slots = np.unique(np.r_[slots, local_peaks(grid, violation_measure(ctx, design, grid), 0.0, 6)])
+        slots = np.unique(np.r_[slots, local_peaks(grid, ctx.violation(design, grid), 0.0, 6)])
     return x
 
 

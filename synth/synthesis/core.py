@@ -32,9 +32,7 @@ from dataclasses import replace
 import numpy as np
 
 from synth.criteria.bounds import no_filter_bound
-from synth.criteria.certify import certify
-from synth.criteria.criterion import Evidence
-from synth.criteria.registry import imposed_criteria, required_criteria
+from synth.criteria.registry import registered
 from synth.errors import ProblemError
 from synth.model.design import Design
 from synth.model.plant import Plant, plant_of
@@ -48,13 +46,13 @@ from synth.synthesis.budget import check_seconds, expired
 from synth.synthesis.budget import time_limit as budget_of
 from synth.synthesis.context import Context, context_of
 from synth.synthesis.continuation import filter_continuation, wall_continuation
-from synth.synthesis.exchange import Refined, holds, initial_walls, on_target, refine
+from synth.synthesis.exchange import Refined, initial_walls, refine
 from synth.synthesis.layout import Layout, design_from_x, layout_of, x_of_design
 from synth.synthesis.objective import band_of, grid_of, objective_value, objective_weights, score
 from synth.synthesis.search import best_of_starts, better
 from synth.synthesis.stock import synthesize_stock
 from synth.threads import one_blas_thread
-from synth.verdict import VERIFIED, continuous_holds, required_walls
+from synth.verdict import VERIFIED, required_walls
 
 __all__ = [
     "synthesize",
@@ -198,7 +196,7 @@ def _synthesize_once(problem: Problem, starts: int, backend: str, progress, star
     first = _first_context(problem)
     plant = first.plant
     bound = first.cache(("no-filter-bound",), lambda: no_filter_bound(problem, plant))
-    if not bound.feasible and any(crit.filter_bound for crit in required_criteria(problem)):
+    if not bound.feasible and any(crit.filter_bound for crit in first.required):
         return Result.infeasible(problem, bound)
     if problem.runtime.wall_stiffness is not None and problem.runtime.method != Method.TUSTIN and backend == "ipopt":
         # the exact constraint writes H(z) as H(s) at the Tustin point of z; a zero-order hold on H is no such
@@ -208,7 +206,7 @@ def _synthesize_once(problem: Problem, starts: int, backend: str, progress, star
     ctx, best = _box_rounds(first, box, load_backend(backend), starts, progress, start)
     cert = best.cert
     if box is not None:
-        cert = certify(box, best.design, w_min=problem.grid.w_min, w_max=problem.grid.w_max)
+        cert = ctx.certificate(best.design, box)
     j = objective_value(ctx.plant if box is None else box, best.design, ctx.w_obj, ctx.scale_obj, ctx.obj_kind)
     return Result.from_design(
         problem,
@@ -217,7 +215,7 @@ def _synthesize_once(problem: Problem, starts: int, backend: str, progress, star
         cert,
         bound,
         iterations=best.iterations,
-        holds=continuous_holds(problem, cert, best.design),
+        holds=ctx.continuous_holds(best.design, cert),
     )
 
 
@@ -229,13 +227,14 @@ def _first_context(problem: Problem) -> Context:
     hash gets a new context.
     """
     try:
-        return _context_of_problem(problem)
+        return _context_of_problem(problem, registered())
     except TypeError:
         return context_of(problem, plant_of(problem))
 
 
 @functools.lru_cache(maxsize=4)
-def _context_of_problem(problem: Problem) -> Context:
+def _context_of_problem(problem: Problem, added: tuple) -> Context:
+    """``added``: the registered criteria, part of the key because the context holds the required ones."""
     return context_of(problem, plant_of(problem))
 
 
@@ -276,10 +275,10 @@ def _design_once(
     if best is None and ctx.problem.runtime.wall_stiffness is not None and continuation:
         # with the runtime's force smoothing, first from the unsmoothed design; then from the continuous optimum
         best = filter_continuation(ctx.problem, ctx.plant, grid, solver, starts, progress)
-        if best is None or not (holds(ctx, best.design, best.cert) or expired()):
+        if best is None or not (ctx.holds(best.design, best.cert) or expired()):
             walls = wall_continuation(ctx.problem, ctx.plant, grid, solver, starts, progress)
             best = walls if best is None else better(ctx, best, walls)
-    if best is None or not (holds(ctx, best.design, best.cert) or expired()):
+    if best is None or not (ctx.holds(best.design, best.cert) or expired()):
         # no continuation, or one that ended outside the feasible set (with time left): the scan's starts
         best = better(ctx, best_of_starts(ctx, grid, solver, starts, progress), best)
     return best
@@ -309,7 +308,7 @@ def _from_centre_model(ctx: Context, grid: np.ndarray, solver: Backend, starts: 
     if expired():
         return None
     out = refine(ctx, first.x, grid, solver)
-    return out if holds(ctx, out.design, out.cert) and on_target(ctx.problem, out.cert) else None
+    return out if ctx.holds(out.design, out.cert) and ctx.on_target(out.cert) else None
 
 
 def check_plant(problem: Problem, plant: Plant) -> Plant | None:
@@ -325,11 +324,11 @@ def _worst_model(ctx: Context, design: Design, box: Plant) -> tuple[tuple[float,
     """The model of the judge's grid (mass pair, base modes) where the criterion is worst, if it fails
     there; else None.
     """
-    cert = certify(box, design, w_min=ctx.problem.grid.w_min, w_max=ctx.problem.grid.w_max)
-    if continuous_holds(ctx.problem, cert, design) and on_target(ctx.problem, cert):
+    cert = ctx.certificate(design, box)
+    if ctx.continuous_holds(design, cert) and ctx.on_target(cert):
         return None
-    ev = Evidence(ctx.problem, design, cert, plant=box, criteria=required_criteria(ctx.problem))
-    i = next((k for k in (crit.worst_model(ev) for crit in imposed_criteria(ctx.problem)) if k is not None), None)
+    ev = ctx.evidence(cert, design, box)
+    i = next((k for k in (crit.worst_model(ev) for crit in ctx.imposed) if k is not None), None)
     if i is None:
         return None
     p, modes = box.models()[i]

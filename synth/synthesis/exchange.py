@@ -18,10 +18,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from synth.criteria.certify import Certificate, certify
-from synth.criteria.criterion import Evidence
-from synth.criteria.registry import imposed_criteria, required_criteria
-from synth.criteria.sampled_loop import SampledReport, check_sampled
+from synth.criteria.certify import Certificate
 from synth.model.design import Design
 from synth.problem.spec import Problem
 from synth.synthesis.backends._wall_rows import SIGMA_MIN, decay_on_walls, remember_angles
@@ -30,7 +27,6 @@ from synth.synthesis.budget import expired
 from synth.synthesis.context import Context
 from synth.synthesis.layout import snap_to_structure
 from synth.synthesis.sides import NO_SIDES, axis_excursions, merge_sided
-from synth.verdict import continuous_holds
 
 __all__ = [
     "Refined",
@@ -38,16 +34,12 @@ __all__ = [
     "outcome_rank",
     "walls_short",
     "slots_to_impose",
-    "on_target",
-    "holds",
     "initial_slots",
     "initial_walls",
     "ends_keep_margin",
     "worst_walls",
     "wall_scan",
-    "violation_measure",
     "local_peaks",
-    "sampled_check",
 ]
 
 _MAX_EXCHANGES = 8
@@ -81,20 +73,12 @@ def local_peaks(w: np.ndarray, v: np.ndarray, above: float, keep: int) -> np.nda
     return w[idx[np.argsort(-v[idx])][:keep]]
 
 
-def violation_measure(ctx: Context, design: Design, w: np.ndarray) -> np.ndarray:
-    """The imposed criteria's violation on ``w`` (positive fails), the largest of them (:meth:`Criterion.violation`)."""
-    out = np.full(w.size, -np.inf)
-    for crit in imposed_criteria(ctx.problem):
-        out = np.maximum(out, crit.violation(ctx.problem, ctx.plant, design, w))
-    return out
-
-
 def initial_slots(ctx: Context, design: Design, grid: np.ndarray) -> np.ndarray:
     """First constraint frequencies: the grid points nearest each base mode and the start's worst grid points."""
     nat = np.concatenate([np.sqrt(mo[:, 2] / mo[:, 0]) for mo in ctx.plant.modes])
     nat = grid[np.unique(np.abs(np.log(grid)[None, :] - np.log(nat)[:, None]).argmin(axis=1))]
-    v = violation_measure(ctx, design, grid)
-    extra = [f for crit in required_criteria(ctx.problem) for f in crit.first_frequencies(ctx.problem, grid)]
+    v = ctx.violation(design, grid)
+    extra = [f for crit in ctx.required for f in crit.first_frequencies(ctx.problem, grid)]
     return np.unique(np.concatenate([nat, local_peaks(grid, v, -np.inf, 6), extra]))
 
 
@@ -111,32 +95,15 @@ def slots_to_impose(slots: np.ndarray, limit: int | None) -> np.ndarray:
     return slots if limit is None or slots.size <= limit else slots[-limit:]
 
 
-def _evidence(problem: Problem, cert: Certificate, design: Design | None = None) -> Evidence:
-    return Evidence(problem, design, cert, criteria=required_criteria(problem))
-
-
 def _new_frequencies(ctx: Context, design: Design, cert: Certificate) -> np.ndarray:
     """Frequencies to add to the constraint set after a solve: the grid's peaks of violation, each criterion's own."""
     lo, hi = cert.ratio.checked_range
     w = np.logspace(np.log10(lo), np.log10(hi), cert.ratio.points)
-    out = list(local_peaks(w, violation_measure(ctx, design, w), 0.0, 6))
-    ev = _evidence(ctx.problem, cert, design)
-    for crit in ev.criteria:
+    out = list(local_peaks(w, ctx.violation(design, w), 0.0, 6))
+    ev = ctx.evidence(cert, design)
+    for crit in ctx.required:
         out += crit.new_frequencies(ev)
     return np.unique(np.array(out, dtype=float))
-
-
-def on_target(problem: Problem, cert: Certificate) -> bool:
-    """Whether every required criterion meets the optimiser's target (the (3.55) ratio within rho plus the slack)."""
-    ev = _evidence(problem, cert)
-    return all(crit.on_target(ev) for crit in ev.criteria)
-
-
-def holds(ctx: Context, design: Design, cert: Certificate) -> bool:
-    """The problem's criterion, and with ``runtime.wall_stiffness`` the sampled loop over that range."""
-    if not continuous_holds(ctx.problem, cert, design):
-        return False
-    return ctx.problem.runtime.wall_stiffness is None or bool(sampled_check(ctx, design).required_holds)
 
 
 def initial_walls(problem: Problem) -> np.ndarray:
@@ -166,15 +133,6 @@ def worst_walls(ctx: Context, design: Design, keep: int = _NEW_WALLS, scan: np.n
     return k[idx[np.argsort(-sig[idx])][:keep]]
 
 
-def sampled_check(ctx: Context, design: Design) -> SampledReport:
-    """The sampled certificate on the required range only (what the status needs), once per design and context."""
-    rt = ctx.problem.runtime
-    key = ("sampled-check", float(design.kp), float(design.kd), design.sections)
-    return ctx.cache(
-        key, lambda: check_sampled(ctx.plant, design, rt.model_copy(update={"wall_range": tuple(rt.wall_stiffness)}))
-    )
-
-
 def ends_keep_margin(ctx: Context, design: Design) -> bool:
     """Whether the sampled loop decays by :data:`SIGMA_MIN` [1/s] against both end walls of ``runtime.wall_stiffness``
     (every model).
@@ -184,13 +142,13 @@ def ends_keep_margin(ctx: Context, design: Design) -> bool:
     )
 
 
-def _start_holds(ctx: Context, x0: np.ndarray, grid_band: dict[str, float]):
+def _start_holds(ctx: Context, x0: np.ndarray):
     """With a wall requirement: ``((misses the end walls' margin, J), Refined)`` of a start that already holds (never
     given up for a worse design), else None.
     """
     design = ctx.design(x0)
-    cert0 = certify(ctx.plant, design, **grid_band)
-    if holds(ctx, design, cert0) and on_target(ctx.problem, cert0):
+    cert0 = ctx.certificate(design)
+    if ctx.holds(design, cert0) and ctx.on_target(cert0):
         return (not ends_keep_margin(ctx, design), ctx.objective_of_x(x0)), Refined(x0, design, cert0, 0)
     return None
 
@@ -214,13 +172,12 @@ def refine(
     frequencies alone find a design that holds, they found it with a lower ``J``. A spent
     time limit (:mod:`synth.synthesis.budget`) ends the exchange after its round.
     """
-    grid_band = dict(w_min=ctx.problem.grid.w_min, w_max=ctx.problem.grid.w_max)
     slots = initial_slots(ctx, ctx.design(x0), grid)
     wall_required = ctx.problem.runtime.wall_stiffness is not None
     sampled = NO_WALLS if open_sampled else None
     if wall_required:
         sampled = SampledSlots(np.unique(np.r_[initial_walls(ctx.problem), worst_walls(ctx, ctx.design(x0))]))
-    best = _start_holds(ctx, x0, grid_band) if wall_required and ctx.layout.n else None
+    best = _start_holds(ctx, x0) if wall_required and ctx.layout.n else None
     # with a wall requirement and nothing that holds it: the lowest-J iterate that meets the continuous criterion
     partial: tuple[float, Refined] | None = None
     x, out, infeasible_rounds, polish, margin_rounds = x0, None, 0, 0, 0
@@ -233,14 +190,14 @@ def refine(
         infeasible_rounds = infeasible_rounds + 1 if solved.infeasible else 0
         x = snap_to_structure(ctx.layout, solved.x)
         design = ctx.design(x)
-        cert = certify(ctx.plant, design, **grid_band)
-        done = continuous_holds(ctx.problem, cert, design) and on_target(ctx.problem, cert)
+        cert = ctx.certificate(design)
+        done = ctx.continuous_holds(design, cert) and ctx.on_target(cert)
         sampled, walls_new, walls_held = (
             _exchange_walls(ctx, x, design, sampled) if wall_required else (sampled, np.zeros(0), True)
         )
         done = done and walls_held
         out = Refined(x, design, cert, it)
-        if wall_required and not done and continuous_holds(ctx.problem, cert, design):
+        if wall_required and not done and ctx.continuous_holds(design, cert):
             j = ctx.objective_of_x(x)
             partial = (j, out) if partial is None or j < partial[0] else partial
         if done:
@@ -278,8 +235,8 @@ def _sided_after(ctx: Context, design: Design, cert: Certificate, backend: Backe
     (3.55) fails where ``c`` crosses the positive real axis, which frequencies alone cannot always prevent; with
     ``sides``, a loop that outlives :data:`_CROSSED_ROUNDS` rounds of them gets sided slots.
     """
-    sided_helps = backend.max_sided and any(c.sided for c in imposed_criteria(ctx.problem))
-    if not sided_helps or continuous_holds(ctx.problem, cert, design):
+    sided_helps = backend.max_sided and any(c.sided for c in ctx.imposed)
+    if not sided_helps or ctx.continuous_holds(design, cert):
         return sided, 0
     crossing = axis_excursions(ctx, design, cert)
     crossed_rounds = crossed_rounds + 1 if crossing.w.size else 0
@@ -309,8 +266,8 @@ def outcome_rank(ctx: Context, refined: Refined) -> tuple[bool, bool, float, flo
     ``runtime.wall_stiffness``, the one that holds more of the required walls (:func:`walls_short`),
     so that a search that meets no design returns, and diagnoses, the closest it came; then the lower J.
     """
-    held = holds(ctx, refined.design, refined.cert)
-    fails = not continuous_holds(ctx.problem, refined.cert, refined.design)
+    held = ctx.holds(refined.design, refined.cert)
+    fails = not ctx.continuous_holds(refined.design, refined.cert)
     short = 0.0 if held else walls_short(ctx, refined.design)
     return (not held, fails, short, ctx.objective_of_x(refined.x))
 
@@ -325,7 +282,7 @@ def walls_short(ctx: Context, design: Design) -> float:
     walls = ctx.problem.runtime.wall_stiffness
     if walls is None:
         return 0.0
-    report = sampled_check(ctx, design)
+    report = ctx.sampled_check(design)
     if report.required_holds:
         return 0.0
     k_min, k_max = walls
@@ -342,7 +299,7 @@ def _exchange_walls(
     join.
     """
     angles = remember_angles(ctx, x, sampled.walls, sampled.angles)
-    walls_held = bool(sampled_check(ctx, design).required_holds)
+    walls_held = bool(ctx.sampled_check(design).required_holds)
     walls, walls_new = sampled.walls, np.zeros(0)
     if not walls_held:
         walls_new = worst_walls(ctx, design)

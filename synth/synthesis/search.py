@@ -19,15 +19,13 @@ from pathlib import Path
 
 import numpy as np
 
-from synth.criteria.certify import certify
-from synth.criteria.registry import imposed_criteria
 from synth.model.cplx import Cplx, jw
 from synth.model.loop import Terms, combine, error_factors, fidelity_error, fidelity_error_abs2, terms
 from synth.problem.kinds import Scheme
 from synth.synthesis.backends.base import Backend
 from synth.synthesis.budget import expired
 from synth.synthesis.context import Context
-from synth.synthesis.exchange import Refined, holds, outcome_rank, refine
+from synth.synthesis.exchange import Refined, outcome_rank, refine
 
 __all__ = ["scan", "evaluate", "best_of_starts", "better"]
 
@@ -150,7 +148,7 @@ def _violation(ctx: Context, t: Terms, c: np.ndarray, d: np.ndarray, pl) -> np.n
     Each criterion's :meth:`synth.criteria.criterion.Criterion.scan_violation`.
     """
     v = None
-    for crit in imposed_criteria(ctx.problem):
+    for crit in ctx.imposed:
         part = crit.scan_violation(ctx.problem, pl, t, c, d)
         v = part if v is None else np.maximum(v, part)
     return v
@@ -232,9 +230,7 @@ def best_of_starts(
         # nothing to choose (force scheme, no filter): the one design, certified
         x = np.zeros(0)
         design = ctx.design(x)
-        return Refined(
-            x, design, certify(ctx.plant, design, w_min=ctx.problem.grid.w_min, w_max=ctx.problem.grid.w_max), 0
-        )
+        return Refined(x, design, ctx.certificate(design), 0)
     x_scan, j_scan, viol = ctx.cache(
         ("scan", grid.size, float(grid[0]), float(grid[-1])), lambda: _read_only(scan(ctx, grid))
     )
@@ -251,7 +247,7 @@ def best_of_starts(
         out = refine(ctx, x_scan[order[i]], grid, backend, open_sampled=open_sampled)
         if progress is not None:
             progress(refined, starts, "starts refined")
-        key = (not holds(ctx, out.design, out.cert), ctx.objective_of_x(out.x))
+        key = (not ctx.holds(out.design, out.cert), ctx.objective_of_x(out.x))
         if best is None or key < best[0]:
             best = (key, out)
         rest = np.flatnonzero(open_)

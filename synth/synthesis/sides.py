@@ -33,7 +33,7 @@ import numpy as np
 from synth.criteria.certify import Certificate, c_axis_frequencies
 from synth.model.cplx import jw
 from synth.model.design import Design
-from synth.model.loop import c_and_delta, filter_response, model_designs
+from synth.model.loop import c_and_delta, c_polys, filter_response, model_designs
 from synth.synthesis.backends.base import SidedSlots
 from synth.synthesis.context import Context
 
@@ -64,7 +64,7 @@ def axis_excursions(ctx: Context, design: Design, cert: Certificate) -> SidedSlo
     """
     lo, hi = cert.ratio.checked_range
     w = np.logspace(math.log10(lo), math.log10(hi), cert.ratio.points)
-    wc = c_axis_frequencies(ctx.plant, design)
+    wc = c_axis_frequencies(ctx.plant, c_polys(ctx.plant, design))
     wc = wc[(wc > lo) & (wc < hi)]
     w = np.unique(np.r_[w, wc * (1.0 - 1e-7), wc, wc * (1.0 + 1e-7)])
     c = _c_of_first_model(ctx, design, w)

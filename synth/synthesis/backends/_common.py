@@ -11,7 +11,6 @@ from __future__ import annotations
 import numpy as np
 
 from synth.criteria.ratio import ratio_smooth
-from synth.criteria.registry import imposed_criteria
 from synth.errors import ProblemError
 from synth.model.cplx import Cplx, jw
 from synth.model.loop import c_and_delta, filter_response
@@ -104,7 +103,7 @@ def violation_rows(ctx, X: np.ndarray, w: np.ndarray) -> np.ndarray:
     with ``environment: passive`` also the passivity measure).
     """
     v = None
-    for crit in imposed_criteria(ctx.problem):
+    for crit in ctx.imposed:
         part = crit.candidate_violation(ctx.problem, ctx.plant.gamma, responses(ctx, X, w))
         v = part if v is None else np.maximum(v, part)
     return v

@@ -98,7 +98,6 @@ import numpy as np
 from synth.criteria.criterion import CriterionFormError
 from synth.criteria.crossing import CROSSING_MARGIN
 from synth.criteria.passivity import PASSIVE_MARGIN
-from synth.criteria.registry import imposed_criteria
 from synth.extras import require
 from synth.model.cplx import jw
 from synth.model.loop import poly_eval
@@ -244,7 +243,7 @@ class _Eval:
         self.ctx = ctx
         self.w_con = w_con
         self.rho = ctx.problem.robustness.max_ratio
-        self.criteria = imposed_criteria(ctx.problem)
+        self.criteria = ctx.imposed
         for crit in self.criteria:
             if crit.key not in _SETS:
                 raise CriterionFormError(

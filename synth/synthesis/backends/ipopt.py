@@ -25,7 +25,6 @@ import numpy as np
 
 from synth.criteria.criterion import NlpSlot
 from synth.criteria.crossing import CROSSING_MARGIN
-from synth.criteria.registry import imposed_criteria
 from synth.model.cplx import Cplx, jw
 from synth.model.filters import FilterStructure
 from synth.model.law import characteristic_value
@@ -703,7 +702,7 @@ def _shape_of(ctx: Context, n_sampled: int = 0, n_sided: int = 0, n_obj: int | N
         ctx.plant.n_models,
         n_obj,
         ctx.obj_kind,
-        imposed_criteria(ctx.problem),
+        ctx.imposed,
         n_sampled,
         ctx.plant.general,
         bool(ctx.plant.mass_models),

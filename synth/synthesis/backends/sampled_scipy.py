@@ -33,7 +33,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from synth.criteria.registry import imposed_criteria
 from synth.synthesis.backends._wall_rows import decay_on_walls
 from synth.synthesis.backends.base import SampledSlots, SidedSlots, SolveResult
 from synth.synthesis.context import Context
@@ -62,7 +61,7 @@ def _continuous(ctx, design, w: np.ndarray) -> np.ndarray:
     :meth:`synth.criteria.criterion.Criterion.constraint`, in the order of the imposed criteria.
     """
     parts = []
-    for crit in imposed_criteria(ctx.problem):
+    for crit in ctx.imposed:
         parts += [-row for row in crit.constraint(ctx.problem, ctx.plant, design, w)]
     return np.concatenate(parts)
 

@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from synth.criteria.registry import imposed_criteria
 from synth.synthesis.backends._common import (
     objective_rows,
     require_continuous,
@@ -137,7 +136,7 @@ def _smooth_constraint(ctx, X: np.ndarray, w: np.ndarray) -> np.ndarray:
     """
     S = X.shape[0]
     parts = []
-    for crit in imposed_criteria(ctx.problem):
+    for crit in ctx.imposed:
         parts += crit.candidate_rows(ctx.problem, ctx.plant.gamma, responses(ctx, X, w))
     return np.concatenate([np.moveaxis(p, 1, 0).reshape(S, -1) for p in parts], axis=1)
 
