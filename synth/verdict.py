@@ -39,7 +39,7 @@ from synth.criteria.sampled_loop import SampledReport, check_sampled, sampled_ma
 from synth.errors import DesignError
 from synth.model.design import Design
 from synth.model.loop import poly_text
-from synth.model.plant import Plant, plant_of
+from synth.model.plant import certificate_plant, plant_of
 from synth.problem.kinds import Scheme
 from synth.problem.spec import Problem
 
@@ -164,16 +164,9 @@ def headline(problem: Problem, status: str, continuous: bool, sampled: SampledRe
     return f"{status}: {cont}; {_sampled_text(problem, sampled)}"
 
 
-def certificate_plant(problem: Problem) -> Plant:
-    """The base models the continuous certificate covers: the scenarios, or a grid of 5 points per uncertain parameter
-    of ``base.ranges``.
-    """
-    return plant_of(problem, box_points=5 if problem.base.ranges is not None else None, checks=True)
-
-
 def _check_required(problem: Problem, design: Design) -> SampledReport:
-    report = check_sampled(plant_of(problem), design, judged_runtime(problem))
-    return replace(report, required_by=required_walls(problem)[1])
+    runtime, (_, required_by) = judged_runtime(problem), required_walls(problem)
+    return replace(check_sampled(plant_of(problem), design, runtime), required_by=required_by)
 
 
 @functools.lru_cache(maxsize=64)
@@ -369,11 +362,11 @@ def assess(
             f"design is for the {design.scheme} scheme but the problem is {problem.scheme}-based; use a design of the "
             "problem's scheme"
         )
+    report = sampled_loop(problem, design)
+    crit = required_criteria(problem)
     cert = certificate
     if cert is None:
         cert = certify(certificate_plant(problem), design, w_min=problem.grid.w_min, w_max=problem.grid.w_max)
-    crit = required_criteria(problem)
-    report = sampled_loop(problem, design)
     if margins and report.required_holds and problem.runtime.wall_stiffness is not None:
         report = replace(report, margins=sampled_margins(plant_of(problem), design, problem.runtime))
     ev = Evidence(problem, design, cert, report, criteria=crit)

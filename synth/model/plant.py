@@ -21,7 +21,15 @@ import numpy as np
 
 from synth.problem.spec import Problem
 
-__all__ = ["Plant", "plant_of", "arm_check_list", "box_models", "servo_gains", "filter_time_constant"]
+__all__ = [
+    "Plant",
+    "plant_of",
+    "certificate_plant",
+    "arm_check_list",
+    "box_models",
+    "servo_gains",
+    "filter_time_constant",
+]
 
 
 @dataclass(frozen=True)
@@ -181,6 +189,13 @@ def plant_of(problem: Problem, *, box_points: int | None = None, checks: bool = 
 
 #: plant masses the judge checks across ``manipulator.mass: {min, max}`` (log-spaced, ends included)
 MASS_CHECKS = 5
+
+
+def certificate_plant(problem: Problem) -> Plant:
+    """The base models the continuous certificate covers (the judge's): the scenarios, or a 5-point grid per
+    uncertain parameter of ``base.ranges``; across a mass range or an arm's workspace, the check pairs.
+    """
+    return plant_of(problem, box_points=5 if problem.base.ranges is not None else None, checks=True)
 
 
 def _arm_plant(problem: Problem, common: dict, checks: bool) -> Plant:

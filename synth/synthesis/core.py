@@ -35,7 +35,7 @@ from synth.criteria.bounds import no_filter_bound
 from synth.criteria.registry import registered
 from synth.errors import ProblemError
 from synth.model.design import Design
-from synth.model.plant import Plant, plant_of
+from synth.model.plant import Plant, certificate_plant, plant_of
 from synth.model.stock_law import LAW
 from synth.problem.kinds import Method
 from synth.problem.spec import Problem, load_problem
@@ -317,7 +317,7 @@ def check_plant(problem: Problem, plant: Plant) -> Plant | None:
     """
     if problem.base.ranges is None and not plant.mass_range and len(plant.mass_checks) <= len(plant.mass_models):
         return None
-    return plant_of(problem, box_points=5 if problem.base.ranges is not None else None, checks=True)
+    return certificate_plant(problem)
 
 
 def _worst_model(ctx: Context, design: Design, box: Plant) -> tuple[tuple[float, float], np.ndarray] | None:
