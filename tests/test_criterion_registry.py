@@ -149,6 +149,19 @@ def test_required_criteria_lists_a_registered_criterion_only_when_its_condition_
     assert required_criteria(seed) == before
 
 
+def test_a_context_holds_the_criteria_registered_when_it_was_made(seed):
+    """The synthesis's context (remembered per problem) is made again when the registered criteria change."""
+    from synth.synthesis.core import _first_context
+
+    crit = _criterion(seed)
+    before = _first_context(seed)
+    assert crit not in before.required
+    with added(crit):
+        ctx = _first_context(seed)
+        assert ctx.required == required_criteria(seed) and crit in ctx.imposed
+    assert _first_context(seed) is before
+
+
 def test_a_key_is_registered_once(seed):
     crit = _criterion(seed)
     with added(crit):

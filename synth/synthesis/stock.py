@@ -42,7 +42,7 @@ from synth.synthesis.search import _sobol
 from synth.synthesis.stock_sampled import SampledRows, feasible_start, sampled_holds, sampled_rows_at, worst_walls
 from synth.verdict import continuous_holds
 
-__all__ = ["KEYS", "StockContext", "naive_design", "stock_design", "synthesize_stock"]
+__all__ = ["KEYS", "StockContext", "stock_context", "naive_design", "stock_design", "synthesize_stock"]
 
 #: the designed parameters in the layout's order
 KEYS = ("mass", "damping_ratio", "stiffness", "filter_coefficient")
