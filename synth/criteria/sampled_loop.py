@@ -46,6 +46,7 @@ __all__ = [
     "SampledReport",
     "SampledScenario",
     "check_sampled",
+    "check_required_walls",
     "law_realisation",
     "plant_state_space",
     "discretise_plant",
@@ -671,6 +672,11 @@ def check_sampled(plant: Plant, design: Design, runtime: Runtime, *, points_per_
         if runtime.wall_stiffness is None
         else (float(runtime.wall_stiffness[0]), float(runtime.wall_stiffness[1])),
     )
+
+
+def check_required_walls(plant: Plant, design: Design, runtime: Runtime) -> SampledReport:
+    """:func:`check_sampled` over exactly the required walls ``runtime.wall_stiffness`` [N/m] (what a status needs)."""
+    return check_sampled(plant, design, runtime.model_copy(update={"wall_range": tuple(runtime.wall_stiffness)}))
 
 
 #: largest relative change :func:`sampled_margins` looks for, and the width it bisects to

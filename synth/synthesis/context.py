@@ -26,7 +26,7 @@ import numpy as np
 from synth.criteria.certify import Certificate, certify
 from synth.criteria.criterion import Criterion, Evidence
 from synth.criteria.registry import imposed_criteria, required_criteria
-from synth.criteria.sampled_loop import SampledReport, check_sampled
+from synth.criteria.sampled_loop import SampledReport, check_required_walls
 from synth.model.design import Design
 from synth.model.plant import Plant
 from synth.problem.spec import Problem
@@ -90,12 +90,8 @@ class Context:
 
     def sampled_check(self, design: Design) -> SampledReport:
         """The sampled certificate on the required walls only (what the status needs), once per design."""
-        rt = self.problem.runtime
         key = ("sampled-check", float(design.kp), float(design.kd), design.sections)
-        return self.cache(
-            key,
-            lambda: check_sampled(self.plant, design, rt.model_copy(update={"wall_range": tuple(rt.wall_stiffness)})),
-        )
+        return self.cache(key, lambda: check_required_walls(self.plant, design, self.problem.runtime))
 
     def holds(self, design: Design, cert: Certificate) -> bool:
         """The problem's criterion, and with ``runtime.wall_stiffness`` the sampled loop over that range."""

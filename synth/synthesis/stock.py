@@ -19,7 +19,7 @@ Terms: *seed*, *(3.55)*, *certificate*, *stock*: defined once in :mod:`synth`.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -117,6 +117,8 @@ class StockContext:
     kind: str
     required: tuple[Criterion, ...]
     imposed: tuple[Criterion, ...]
+    #: the sampled verdict of each design judged so far, by its four parameters
+    held: dict = field(default_factory=dict, compare=False, repr=False)
 
     def design_at(self, y: np.ndarray) -> StockDesign:
         """The design of the log variables ``y`` (clipped to the box; fixed parameters at their value)."""
@@ -150,7 +152,14 @@ class StockContext:
         """The continuous criterion, and with ``runtime.wall_stiffness`` the sampled loop over that range."""
         if not continuous_holds(self.problem, cert, design):
             return False
-        return self.problem.runtime.wall_stiffness is None or sampled_holds(self.problem, self.plant, design)
+        return self.problem.runtime.wall_stiffness is None or self.sampled_holds(design)
+
+    def sampled_holds(self, design: StockDesign) -> bool:
+        """Whether the judge finds ``runtime.wall_stiffness`` held (once per design)."""
+        key = (design.mass, design.damping_ratio, design.stiffness, design.filter_coefficient)
+        if key not in self.held:
+            self.held[key] = sampled_holds(self.problem, self.plant, design)
+        return self.held[key]
 
     def violation(self, design: StockDesign, w: np.ndarray) -> np.ndarray:
         """The imposed criteria's violation at ``w`` [rad/s], worst over models (``<= 0`` holds).
@@ -342,11 +351,11 @@ def _refine(st: StockContext, solver: "_Solver", y0: np.ndarray, grid: np.ndarra
     if st.scan_violation(st.design_at(y0), grid) > 0.0:
         y0 = _feasible_continuous(st, y0, grid)
     start = st.design_at(y0)
-    if wall_req and not sampled_holds(problem, plant, start):
+    if wall_req and not st.sampled_holds(start):
         y0 = feasible_start(problem, plant, st.design_at, y0, st.box)
         start = st.design_at(y0)
     slots = list(local_peaks(grid, st.violation(start, grid), 0.0, 8))
-    ref = start if wall_req and sampled_holds(problem, plant, start) else None
+    ref = start if wall_req and st.sampled_holds(start) else None
     walls: list[float] = list(worst_walls(problem, plant, start)) if ref is not None else []
     y, best, last = y0, None, None
     cert0 = st.certificate(start)

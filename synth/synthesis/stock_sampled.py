@@ -34,7 +34,7 @@ import numpy as np
 
 from synth.criteria.sampled_loop import (
     _loop_from_discrete,
-    check_sampled,
+    check_required_walls,
     decay_rates,
     discretised_walls,
     loop_responses,
@@ -184,10 +184,7 @@ def required_walls(problem: Problem, per_decade: int = 4) -> np.ndarray:
 
 def sampled_holds(problem: Problem, plant: Plant, design: StockDesign) -> bool:
     """Whether the judge finds ``runtime.wall_stiffness`` held."""
-    rt = problem.runtime
-    return bool(
-        check_sampled(plant, design, rt.model_copy(update={"wall_range": tuple(rt.wall_stiffness)})).required_holds
-    )
+    return bool(check_required_walls(plant, design, problem.runtime).required_holds)
 
 
 def worst_walls(problem: Problem, plant: Plant, design: StockDesign, keep: int = 4) -> np.ndarray:
