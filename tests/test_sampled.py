@@ -14,7 +14,7 @@ from conftest import HAND_ALPHA, HAND_TAUS, seed_dict
 
 from synth import load_problem
 from synth.criteria.certify import certify
-from synth.criteria.sampled_loop import check_sampled, sigma_tolerance
+from synth.criteria.sampled_loop import check_required_walls, check_sampled, sigma_tolerance
 from synth.model.design import Design
 from synth.model.loop import admittance_polys
 from synth.problem.spec import Experiment, Runtime
@@ -261,3 +261,11 @@ def test_required_range_beyond_the_checked_range_is_checked(seed_plant, seed_res
     rep = check_sampled(seed_plant, seed_result.design, Runtime(wall_range=(1e2, 1e3), wall_stiffness=(1e2, 1e5)))
     assert rep.wall_range == (1e2, 1e5)
     assert rep.required_holds is False
+
+
+def test_the_required_walls_check_needs_the_walls_and_checks_exactly_them(seed_plant):
+    design = Design.from_alpha(seed_plant, HAND_ALPHA, HAND_TAUS)
+    with pytest.raises(ValueError, match="runtime.wall_stiffness is not set"):
+        check_required_walls(seed_plant, design, Runtime())
+    rep = check_required_walls(seed_plant, design, Runtime(wall_stiffness=(1e3, 2e3)))
+    assert rep.wall_range == (1e3, 2e3) and rep.required == (1e3, 2e3)

@@ -676,7 +676,10 @@ def check_sampled(plant: Plant, design: Design, runtime: Runtime, *, points_per_
 
 def check_required_walls(plant: Plant, design: Design, runtime: Runtime) -> SampledReport:
     """:func:`check_sampled` over exactly the required walls ``runtime.wall_stiffness`` [N/m] (what a status needs)."""
-    return check_sampled(plant, design, runtime.model_copy(update={"wall_range": tuple(runtime.wall_stiffness)}))
+    walls = runtime.wall_stiffness
+    if walls is None:
+        raise ValueError("check_required_walls: runtime.wall_stiffness is not set; set the walls the loop must hold")
+    return check_sampled(plant, design, runtime.model_copy(update={"wall_range": tuple(walls)}))
 
 
 #: largest relative change :func:`sampled_margins` looks for, and the width it bisects to
