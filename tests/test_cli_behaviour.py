@@ -448,7 +448,9 @@ def test_design_error_for_a_problem_without_fixed_parts_is_not_raised_for_its_ow
 def test_a_single_wall_is_held_or_not_never_both(designs):
     """``wall_range: [k, k]``: the summary said "stable against every wall" while the headline said "unstable already
     at k"."""
-    from synth.criteria.sampled_loop import check_sampled, decay_rate, runtime_law
+    from synth.criteria.sampled_loop import check_sampled
+    from synth.model.closed_loop import decay_rate
+    from synth.model.law import runtime_law
     from synth.model.plant import plant_of
     from synth.problem.spec import Runtime
 

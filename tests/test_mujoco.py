@@ -207,8 +207,8 @@ def test_cli_without_a_rig_says_how_to_give_one(position_synth, tmp_path, capsys
 @pytest.mark.parametrize("name, use_q", [("rig-position", True), ("rig-force", False)])
 def test_linearised_rig_with_locked_base_is_the_one_dof_sampled_loop(name, use_q):
     """An independent route: MuJoCo's M(q) and J(q) at the pose, no base, against synth.criteria.sampled_loop."""
-    from synth.criteria.sampled_loop import decay_rate
     from synth.engine.linear import multibody_decay_rate
+    from synth.model.closed_loop import decay_rate
     from synth.model.law import discrete_law
 
     problem = rig_problem(name)
@@ -225,8 +225,8 @@ def test_linearised_rig_with_locked_base_is_the_one_dof_sampled_loop(name, use_q
 def test_where_the_base_carries_the_arm_the_engine_follows_the_linearised_rig():
     """Force scheme without Q against 4e4 N/m: the one-DOF sampled loop is unstable, the
     linearised rig (the arm's inertia on the base) is stable, and the MuJoCo run's oscillation dies away."""
-    from synth.criteria.sampled_loop import decay_rate
     from synth.engine.linear import multibody_decay_rate
+    from synth.model.closed_loop import decay_rate
     from synth.model.law import discrete_law
 
     problem = rig_problem("rig-force", step_time=0.2, duration=2.5)

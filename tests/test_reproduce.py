@@ -331,7 +331,7 @@ def test_optimised_designs_beside_the_hand_designs(numbers):
 def test_sampled_wall_ranges_at_1ms(numbers):
     """The reported ranges agree with single evaluations of the sampled loop inside and outside them, and every edge
     between them is where the verdict changes (single evaluations 0.2 % either side)."""
-    from synth.criteria.sampled_loop import decay_rate, sigma_tolerance
+    from synth.model.closed_loop import decay_rate, sigma_tolerance
     from synth.model.design import Design
     from synth.model.law import discrete_law
     from synth.model.plant import plant_of

@@ -14,7 +14,8 @@ from conftest import HAND_ALPHA, HAND_TAUS, seed_dict
 
 from synth import load_problem
 from synth.criteria.certify import certify
-from synth.criteria.sampled_loop import check_required_walls, check_sampled, sigma_tolerance
+from synth.criteria.sampled_loop import check_required_walls, check_sampled
+from synth.model.closed_loop import sigma_tolerance
 from synth.model.design import Design
 from synth.model.loop import admittance_polys
 from synth.problem.spec import Experiment, Runtime

@@ -16,14 +16,14 @@ import numpy as np
 import pytest
 from conftest import SEED_1E5, math7_reference
 
-from synth.criteria.sampled_loop import (
-    _loop_from_discrete,
+from synth.errors import ProblemError
+from synth.model.closed_loop import (
     decay_rates,
     discretised_walls,
     law_realisation,
+    loop_from_discrete,
     loop_responses,
 )
-from synth.errors import ProblemError
 from synth.model.cplx import Cplx
 from synth.model.design import Design
 from synth.model.law import characteristic_value, force_path, prewarp_rule, runtime_law, tustin_gain
@@ -59,7 +59,7 @@ def test_characteristic_value_is_the_loop_polynomial(scheme, coefficient):
     law = runtime_law(pl, design, prob.runtime)
     ts = prob.runtime.sample_time
     phi, gamma, c = discretised_walls(pl, pl.modes[0], np.array([3e4]), ts)[0]
-    ev = np.linalg.eigvals(_loop_from_discrete(phi, gamma, c, law, law_realisation(law)))
+    ev = np.linalg.eigvals(loop_from_discrete(phi, gamma, c, law, law_realisation(law)))
     z = np.array([0.3 + 0.2j, 0.99 * np.exp(0.3j), -0.5 + 0.1j, 1.2j, 0.9999 * np.exp(2.9j)])
     resp = loop_responses(phi, gamma, c, z, coefficient)
     k = tustin_gain(ts, prewarp_rule(pl, ts, "tustin", None))
@@ -161,7 +161,7 @@ def independent_sigma(
 
 
 def test_independent_loop_agrees_with_the_judge():
-    """The loop built here and :func:`synth.criteria.sampled_loop.decay_rates` give the same decay rates (with and
+    """The loop built here and :func:`synth.model.closed_loop.decay_rates` give the same decay rates (with and
     without smoothing)."""
     prob = load_problem(SEED_1E5)
     pl = plant_of(prob)

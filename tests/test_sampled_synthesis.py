@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from conftest import SEED_1E5, math7_reference
 
-from synth.criteria.sampled_loop import closed_loop_matrix, sigma_tolerance
+from synth.model.closed_loop import closed_loop_matrix, sigma_tolerance
 from synth.model.law import discrete_law
 from synth.model.plant import plant_of
 from synth.problem.spec import load_problem

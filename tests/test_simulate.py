@@ -229,7 +229,7 @@ def test_the_simulated_plant_is_newtons_law_on_the_base_modes(contact):
 def test_the_linear_model_is_the_simulated_plant_in_contact():
     """``plant_state_space`` (the sampled criterion's plant) is the simulator's plant with the wall in contact: ``A y
     + B F`` equals its rates."""
-    from synth.criteria.sampled_loop import plant_state_space
+    from synth.model.contact_plant import plant_state_space
     from synth.simulate.shared import ContactLoop
 
     plant = _two_mode_plant()

@@ -80,14 +80,14 @@ def test_naive_settings_lose_walls_near_2e3_and_4e3_n_per_m():
 @pytest.mark.parametrize("c, wall, delay", [(0.05, 3e3, 1), (1.0, 2e4, 1), (0.3, 1e5, 2), (0.3, 1e3, 0)])
 def test_characteristic_value_vanishes_at_the_loop_eigenvalues(c, wall, delay):
     """a(z) of the optimiser's sampled constraint is zero at every eigenvalue of the loop that is not a plant pole."""
-    from synth.criteria.sampled_loop import _loop_from_discrete, discretised_walls, loop_responses
+    from synth.model.closed_loop import discretised_walls, loop_from_discrete, loop_responses
     from synth.model.stock_law import stock_law
     from synth.synthesis.stock_sampled import _value
 
     d = naive(c)
     law = stock_law(d, delay_samples=delay)
     phi, gam, cm = discretised_walls(PLANT, MODES, np.array([wall]), TS)[0]
-    ev = np.linalg.eigvals(_loop_from_discrete(phi, gam, cm, law, law.realisation))
+    ev = np.linalg.eigvals(loop_from_discrete(phi, gam, cm, law, law.realisation))
     plant_poles = np.linalg.eigvals(phi)
     ev = np.array([z for z in ev if np.min(np.abs(plant_poles - z)) > 1e-6 and abs(z) > 1e-9])
     # scaled by the same value at points of the same modulus and no root: relative smallness

@@ -6,7 +6,7 @@ linearised rig is ``M δq'' + D δq' + K δq = B_F F + B_t F_t`` with ``K`` the 
 plus ``k_e jₙᵀ jₙ`` (``jₙ = nᵀ J``), ``D`` the base dampers plus ``b_e jₙᵀ jₙ``, and
 ``B_F = J_armᵀ n``, ``B_t = J_armᵀ t`` (one column per tangent) on the arm's joints. It is discretised exactly with
 a zero-order hold at ``Ts`` and closed with the controller as it runs: ``H(z)`` as its
-sections (:func:`synth.criteria.sampled_loop.law_realisation`), ``F = H F_e − kp X_r − kd V_r``, the
+sections (:func:`synth.model.closed_loop.law_realisation`), ``F = H F_e − kp X_r − kd V_r``, the
 tangential PD, both applied ``delay_samples`` later. Stability is judged as in
 :mod:`synth.criteria.sampled_loop`: ``σ = max ln|z| / Ts`` [1/s] below ``−1e−7/Ts``.
 
@@ -23,10 +23,10 @@ import math
 import numpy as np
 from scipy.linalg import expm
 
-from synth.criteria.sampled_loop import law_realisation
 from synth.engine.mujoco_rig import build_model
 from synth.engine.rig import Rig
 from synth.extras import require
+from synth.model.closed_loop import law_realisation
 from synth.model.design import Design
 from synth.model.law import discrete_law
 from synth.model.plant import plant_of

@@ -123,7 +123,7 @@ def characteristic_value(plant: Plant, scheme: str, sections, kp, kd, s: Cplx, z
     Tustin point of ``z``), ``zd_pow = z^d`` (``d`` samples of delay) and
     ``responses = (P_x, P_v, P_f)`` the plant-and-wall responses at ``z`` from the
     held force to the sampled relative position, relative velocity and the force
-    H reads (:func:`synth.criteria.sampled_loop.loop_responses`),
+    H reads (:func:`synth.model.closed_loop.loop_responses`),
 
         ``D (z^d + kp P_x + kd P_v) - N P_f = a(z) / ((z + 1)^n A(z) c0)``,
 

@@ -7,7 +7,7 @@ force ``F_e`` [N], ``X_r`` [m] and ``V_r`` [m/s] and computes
 [N] and ``rate_limit`` [N/s] (:func:`synth.export.runtime.limit_command`), applied
 ``delay_samples`` samples later through a zero-order hold; the plant is integrated
 between samples (:func:`synth.simulate.shared.integrate`). The force path runs either
-as the state space of :func:`synth.criteria.sampled_loop.law_realisation` or, with
+as the state space of :func:`synth.model.closed_loop.law_realisation` or, with
 ``runtime=True``, through :class:`synth.export.runtime.Controller` (the arithmetic of
 the exported C code). With Q switched on late, the laws without and with Q run side
 by side from the start. Times in s, forces in N, positions in m.
@@ -19,9 +19,9 @@ import math
 
 import numpy as np
 
-from synth.criteria.sampled_loop import law_realisation
 from synth.export.runtime import Controller, limit_command
 from synth.export.stock_runtime import StockServo
+from synth.model.closed_loop import law_realisation
 from synth.model.law import discrete_law
 from synth.model.stock_law import StockDesign
 from synth.simulate.shared import RunSetup, integrate
@@ -39,7 +39,7 @@ def _at_rest(reals, f0: float) -> list[np.ndarray]:
 
 
 class _Realised:
-    """The force paths as the state spaces of :func:`synth.criteria.sampled_loop.law_realisation`, the active command
+    """The force paths as the state spaces of :func:`synth.model.closed_loop.law_realisation`, the active command
     limited."""
 
     def __init__(self, laws, setup: RunSetup):

@@ -32,14 +32,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from synth.criteria.sampled_loop import (
-    _loop_from_discrete,
-    check_required_walls,
-    decay_rates,
-    discretised_walls,
-    loop_responses,
-    sigma_tolerance,
-)
+from synth.criteria.sampled_loop import check_required_walls
+from synth.model.closed_loop import decay_rates, discretised_walls, loop_from_discrete, loop_responses, sigma_tolerance
 from synth.model.cplx import Cplx
 from synth.model.plant import Plant
 from synth.model.stock_law import StockDesign, stock_law
@@ -133,7 +127,7 @@ def sampled_rows_at(problem: Problem, plant: Plant, design: StockDesign, walls: 
     base = np.r_[0.0, np.geomspace(0.1 * ts, math.pi, _ANGLES - 2), math.pi]
     for p, modes in plant.models():
         for phi, gam, cm in discretised_walls(p, modes, walls, ts):
-            ev = np.linalg.eigvals(_loop_from_discrete(phi, gam, cm, law, law.realisation))
+            ev = np.linalg.eigvals(loop_from_discrete(phi, gam, cm, law, law.realisation))
             angles = np.unique(np.r_[base, np.abs(np.angle(ev))])
             z = r * np.exp(1j * angles)
             px, pv, pf = loop_responses(phi, gam, cm, z)

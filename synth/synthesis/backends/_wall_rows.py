@@ -1,7 +1,7 @@
 """The sampled loop as smooth constraints with exact derivatives (docs/theory.md section 7), for the IPOPT backend.
 
 For a plant model and a wall ``k_e`` [N/m] the zero-order-hold discretisation of
-plant and wall does not depend on the design (:func:`synth.criteria.sampled_loop.discretised_walls`,
+plant and wall does not depend on the design (:func:`synth.model.closed_loop.discretised_walls`,
 computed once per model and wall). At a point ``z`` of the circle
 ``|z| = r = exp(SIGMA_MIN Ts)`` the closed-loop characteristic polynomial
 ``a(z)`` is, up to the design-independent factor ``(z + 1)^n A(z)`` and a
@@ -9,7 +9,7 @@ positive constant, the value :func:`synth.model.law.characteristic_value`: the
 continuous ``H`` polynomials at the Tustin point ``s = k (z - 1)/(z + 1)`` (the
 same map and prewarp as the certified ``H(z)``, :func:`synth.model.law.tustin_gain`,
 :func:`synth.model.law.prewarp_rule`) and the plant's responses at ``z``
-(:func:`synth.criteria.sampled_loop.loop_responses`, the sensor's smoothing included).
+(:func:`synth.model.closed_loop.loop_responses`, the sensor's smoothing included).
 
 The constraint at each slot ``(model, wall, theta)`` is
 
@@ -33,11 +33,11 @@ import math
 
 import numpy as np
 
-from synth.criteria.sampled_loop import (
-    _loop_from_discrete,
+from synth.model.closed_loop import (
     decay_rates,
     discretised_walls,
     law_realisation,
+    loop_from_discrete,
     loop_responses,
 )
 from synth.model.cplx import Cplx
@@ -118,7 +118,7 @@ def _points(ctx, law, real, loop_plant, modes, wall, angles):
     """Angles of one (model, wall) pair (with the exchange's ``angles``) and the iterate's eigenvalues of that loop."""
     rt = ctx.problem.runtime
     phi, gamma, c = _discrete(ctx, loop_plant, modes, wall)
-    ev = np.linalg.eigvals(_loop_from_discrete(phi, gamma, c, law, real))
+    ev = np.linalg.eigvals(loop_from_discrete(phi, gamma, c, law, real))
     upper = ev[ev.imag >= 0.0]
     slow = upper[np.argsort(-np.abs(upper))][:_EIGEN_ANGLES]
     extra = angles.get(_angle_key(loop_plant, modes, wall), ())

@@ -12,7 +12,7 @@ as
 
     sigma(x, k_e) = max ln|z| / Ts  <=  -SIGMA_MARGIN     for each wall k_e of the set,
 
-with ``z`` the eigenvalues of the sampled loop (:func:`synth.criteria.sampled_loop.decay_rates`,
+with ``z`` the eigenvalues of the sampled loop (:func:`synth.model.closed_loop.decay_rates`,
 the controller discretised exactly as it runs, :func:`synth.model.law.discrete_law`)
 against the walls of a small set that :mod:`synth.synthesis.exchange`
 chooses by exchange and passes in: the ends of the range, a few log-spaced walls and, after
