@@ -15,7 +15,7 @@ from conftest import HAND_ALPHA, HAND_TAUS, seed_dict
 from synth import load_problem
 from synth.criteria.certify import certify
 from synth.criteria.sampled_loop import check_required_walls, check_sampled
-from synth.model.closed_loop import sigma_tolerance
+from synth.model.closed_loop import loop_laws, loop_models, sigma_tolerance, wall_intervals
 from synth.model.design import Design
 from synth.model.loop import admittance_polys
 from synth.problem.spec import Experiment, Runtime
@@ -173,6 +173,23 @@ def test_without_q_unstable_band_and_stiff_walls(seed_plant, seed_problem):
     assert _same_intervals(rep.unstable_walls, _reference_unstable_walls(seed_plant, design, Runtime()))
     assert stiff[1] == 1e7
     assert rep.stable_wall_range == (1e2, pytest.approx(band[0]))
+
+
+def test_the_walls_one_loop_holds_tile_the_range_and_match_an_independent_loop(seed_plant):
+    """:func:`synth.model.closed_loop.wall_intervals` on one loop: its stable and unstable intervals tile the checked
+    walls, alternate, and the unstable ones are the reference loop's (written out from docs/theory.md section 7)."""
+    design = _design(seed_plant, "none")
+    runtime = Runtime()
+    ((law_plant, dm, loop, modes),) = loop_models(seed_plant, design)
+    ((law, real),) = loop_laws([(law_plant, dm, loop, modes)], runtime).values()
+    lo, hi = runtime.wall_range
+    walls = wall_intervals(loop, modes, law, real, np.geomspace(lo, hi, 201), sigma_tolerance(law.sample_time))
+    pieces = sorted(walls.stable + walls.unstable)
+    assert pieces[0][0] == lo and pieces[-1][1] == hi
+    assert all(a[1] == b[0] for a, b in zip(pieces[:-1], pieces[1:]))
+    assert len(walls.unstable) == 2 and len(walls.stable) == 2
+    assert _same_intervals(list(walls.unstable), _reference_unstable_walls(seed_plant, design, runtime))
+    assert walls.worst > 0.0  # the stiff walls' loop grows
 
 
 @pytest.mark.parametrize("which", ["hand", "none", "optimised"])
