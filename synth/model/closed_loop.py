@@ -348,7 +348,7 @@ class WallIntervals:
 
 
 def wall_intervals(
-    loop: Plant, modes: np.ndarray, law: DiscreteLaw | StockLaw, realisation, grid: np.ndarray, tol: float
+    loop: Plant, modes: np.ndarray, law: DiscreteLaw, realisation, grid: np.ndarray, tol: float
 ) -> WallIntervals:
     """The stable and unstable walls of the loop of ``law`` (its ``realisation``) on ``loop`` with base ``modes``,
     over the log ``grid`` of walls [N/m]: stable where ``sigma < -tol`` [1/s].
