@@ -32,7 +32,7 @@ import math
 from dataclasses import dataclass, replace
 
 from synth.criteria.certify import Certificate, certify
-from synth.criteria.criterion import Evidence
+from synth.criteria.criterion import Criterion, Evidence
 from synth.criteria.measured import MEASURED, DataCheck
 from synth.criteria.registry import diagnosis, imposed_criteria, required_criteria
 from synth.criteria.sampled_loop import SampledReport, check_sampled, sampled_margins
@@ -65,16 +65,23 @@ INFEASIBLE = "infeasible"
 UNVERIFIED = "unverified"
 
 
-def continuous_holds(problem: Problem, cert: Certificate, design: Design | None = None) -> bool:
+def continuous_holds(
+    problem: Problem,
+    cert: Certificate,
+    design: Design | None = None,
+    *,
+    criteria: tuple[Criterion, ...] | None = None,
+) -> bool:
     """Whether ``cert`` proves the problem's continuous criterion: every continuous one of :func:`required_criteria`.
 
     ``robustness.phase: unknown``: stability, no crossing, realisable blocks and
     (3.55) over all frequencies; ``phase: known``: the same without (3.55).
     ``robustness.environment: passive`` also needs ``Im T(jw) <= 0`` for all
     ``w > 0`` in every base model (:func:`synth.criteria.certify.passivity`).
-    ``design`` is needed only by registered criteria that examine the design themselves.
+    ``design`` is needed only by registered criteria that examine the design themselves. ``criteria``: the
+    problem's required criteria when already computed (a synthesis context's), else :func:`required_criteria`.
     """
-    crit = required_criteria(problem)
+    crit = required_criteria(problem) if criteria is None else criteria
     ev = Evidence(problem, design, cert, criteria=crit)
     return all(c.holds(ev) for c in crit if c.continuous)
 

@@ -162,6 +162,21 @@ def test_a_context_holds_the_criteria_registered_when_it_was_made(seed):
     assert _first_context(seed) is before
 
 
+def test_a_context_judges_with_the_criteria_it_holds(seed, plain):
+    """``Context.continuous_holds`` asks the criteria the context holds, not the registry again: the plain design,
+    which breaks the added criterion, fails in a context made with it and holds in one made without it."""
+    from synth.synthesis.core import _first_context
+
+    crit = _criterion(seed)
+    cert = plain.certificate
+    without = _first_context(seed)
+    with added(crit):
+        with_it = _first_context(seed)
+        assert without.continuous_holds(plain.design, cert)
+        assert not with_it.continuous_holds(plain.design, cert)
+    assert not with_it.continuous_holds(plain.design, cert)
+
+
 def test_a_key_is_registered_once(seed):
     crit = _criterion(seed)
     with added(crit):

@@ -77,7 +77,7 @@ class Context:
 
     def continuous_holds(self, design: Design, cert: Certificate) -> bool:
         """Whether ``cert`` proves every continuous criterion the problem requires."""
-        return continuous_holds(self.problem, cert, design)
+        return continuous_holds(self.problem, cert, design, criteria=self.required)
 
     def evidence(self, cert: Certificate, design: Design | None = None, plant: Plant | None = None) -> Evidence:
         """What the criteria judge: ``cert`` (of ``design`` on ``plant``) under the required criteria."""

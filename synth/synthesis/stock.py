@@ -150,7 +150,7 @@ class StockContext:
 
     def holds(self, design: StockDesign, cert: Certificate) -> bool:
         """The continuous criterion, and with ``runtime.wall_stiffness`` the sampled loop over that range."""
-        if not continuous_holds(self.problem, cert, design):
+        if not continuous_holds(self.problem, cert, design, criteria=self.required):
             return False
         return self.problem.runtime.wall_stiffness is None or self.sampled_holds(design)
 
@@ -459,5 +459,5 @@ def synthesize_stock(problem: Problem, *, starts: int = _STARTS, progress=None) 
         cert,
         no_filter_bound(problem, st.plant),
         iterations=rounds,
-        holds=continuous_holds(problem, cert, design),
+        holds=continuous_holds(problem, cert, design, criteria=st.required),
     )
