@@ -114,6 +114,32 @@ class Result:
         return lines
 
     @property
+    def misses_default_walls(self) -> bool:
+        """Whether a design made without ``runtime.wall_stiffness`` meets its continuous criterion but not the walls
+        the status needs by default (:func:`synth.verdict.required_walls`).
+        """
+        v = self.verdict
+        return (
+            v is not None
+            and self.problem.runtime.wall_stiffness is None
+            and v.continuous
+            and v.sampled is not None
+            and v.sampled.required_holds is False
+        )
+
+    def holds_stiffer_walls(self, other: "Result") -> bool:
+        """Of two unverified results of one problem, whether this one meets the continuous criterion and its sampled
+        loop holds stiffer walls [N/m] than ``other``'s.
+        """
+
+        def held(r: Result) -> float:
+            v = r.verdict
+            walls = v.sampled.stable_wall_range if v is not None and v.sampled is not None else None
+            return 0.0 if walls is None else walls[1]
+
+        return self.verdict is not None and self.verdict.continuous and held(self) > held(other)
+
+    @property
     def certificate(self) -> Certificate | None:
         return None if self.verdict is None else self.verdict.certificate
 

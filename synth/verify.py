@@ -126,8 +126,8 @@ def recomputed_content(cf: ControllerFile, verification: Verification | None = N
         An assessment of that design on that problem with margins, reused when given.
     """
     from synth.criteria.bounds import no_filter_bound
+    from synth.model.plant import check_plant
     from synth.result import Result
-    from synth.synthesis.core import check_plant
     from synth.synthesis.objective import objective_value, objective_weights
 
     if cf.design is None:

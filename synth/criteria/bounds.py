@@ -1,10 +1,11 @@
-"""The limit no filter can beat (docs/theory.md section 4).
+"""The limit no filter can beat (docs/theory.md section 4), judged before any optimisation.
 
 Since ``d(c) <= |c|``, (3.55) needs ``gamma |delta/c| < 1`` at every frequency,
 and ``delta/c`` does not depend on Q: ``B G_b`` for the position scheme,
 ``K G_b / A`` for the force scheme. Where that bound reaches 1 no filter helps.
 For the position scheme with the servo of eq. 3.57 the bound grows with alpha;
-the report says how small alpha must be for it to drop below 1.
+the report says how small alpha must be for it to drop below 1. The curve itself is the
+model's (:mod:`synth.model.bound_curve`).
 
 Frequencies in rad/s.
 """
@@ -16,13 +17,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from synth.model.cplx import jw
-from synth.model.loop import delta_over_c
+from synth.model.bound_curve import bound_peak
 from synth.model.plant import Plant, servo_gains
 from synth.problem.kinds import Scheme
 from synth.problem.spec import Problem
 
-__all__ = ["BoundReport", "no_filter_bound", "bound_curve"]
+__all__ = ["BoundReport", "no_filter_bound"]
 
 
 @dataclass(frozen=True)
@@ -74,42 +74,6 @@ class BoundReport:
         return msg
 
 
-def bound_curve(plant: Plant, w: np.ndarray, kp: float = 0.0, kd: float = 0.0) -> np.ndarray:
-    """``gamma max_i |delta_i/c|`` at ``w`` [rad/s] for the given servo gains (Q-independent,
-    :func:`synth.model.loop.delta_over_c`).
-    """
-    s = jw(np.asarray(w, dtype=float))
-    worst = np.zeros(np.shape(w))
-    for p, modes in plant.models():
-        g = plant.gain_scale(p.m)
-        worst = np.maximum(worst, np.sqrt(delta_over_c(p, modes, s, kp * g, kd * g).abs2()))
-    return plant.gamma * worst
-
-
-def _peak(
-    plant: Plant, kp: float, kd: float, lo: float, hi: float, nat: np.ndarray
-) -> tuple[float, float, np.ndarray, np.ndarray]:
-    from scipy.optimize import minimize_scalar  # heavy library: imported where it is used
-
-    w = np.unique(np.concatenate([np.logspace(np.log10(lo), np.log10(hi), int(np.log10(hi / lo) * 400) + 1), nat]))
-    with np.errstate(divide="ignore", invalid="ignore"):
-        b = bound_curve(plant, w, kp, kd)
-    b = np.where(np.isnan(b), np.inf, b)
-    i = int(np.argmax(b))
-    peak, at = float(b[i]), float(w[i])
-    if np.isfinite(peak) and 0 < i < w.size - 1:
-        found = minimize_scalar(
-            lambda lw: -float(bound_curve(plant, np.array([np.exp(lw)]), kp, kd)[0]),
-            bounds=(np.log(w[i - 1]), np.log(w[i + 1])),
-            method="bounded",
-            options={"xatol": 1e-10},
-        )
-        x, fun = found.x, found.fun
-        if -fun > peak:
-            peak, at = float(-fun), float(np.exp(x))
-    return peak, at, w, b
-
-
 def no_filter_bound(problem: Problem, plant: Plant) -> BoundReport:
     """Check the limits no filter can beat before any optimisation.
 
@@ -134,7 +98,7 @@ def no_filter_bound(problem: Problem, plant: Plant) -> BoundReport:
             candidates = [(a, *servo_gains(plant, a)) for a in alphas]
     best: tuple[float | None, float, float, np.ndarray, np.ndarray] | None = None
     for alpha, kp, kd in candidates:
-        peak, at, w, b = _peak(plant, kp, kd, lo, hi, nat)
+        peak, at, w, b = bound_peak(plant, kp, kd, lo, hi, nat)
         if best is None or peak < best[1]:
             best = (alpha, peak, at, w, b)
         if peak < 1.0:
@@ -155,7 +119,7 @@ def no_filter_bound(problem: Problem, plant: Plant) -> BoundReport:
 
 def _alpha_below(plant: Plant, lo: float, hi: float, nat: np.ndarray, alpha_hi: float) -> float | None:
     """Largest alpha <= alpha_hi at which the bound peaks below 1, by bisection on log alpha."""
-    peak = lambda a: _peak(plant, *servo_gains(plant, a), lo, hi, nat)[0]  # noqa: E731
+    peak = lambda a: bound_peak(plant, *servo_gains(plant, a), lo, hi, nat)[0]  # noqa: E731
     a_lo = alpha_hi
     for _ in range(40):
         a_lo /= 4.0

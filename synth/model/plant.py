@@ -25,6 +25,7 @@ __all__ = [
     "Plant",
     "plant_of",
     "certificate_plant",
+    "check_plant",
     "arm_check_list",
     "box_models",
     "servo_gains",
@@ -127,6 +128,20 @@ class Plant:
         """The same law and base models against a plant of mass ``mass`` [kg]."""
         return replace(self, m_plant=None if mass == self.m else float(mass))
 
+    def with_model(self, pair: tuple[float, float], modes: np.ndarray) -> "Plant | None":
+        """The same plant with the mass pair ``pair`` [kg] and the base modes ``modes`` joined to its design models
+        (each only when new); None when both are there already.
+        """
+        new_pair = bool(self.mass_models) and pair not in self.mass_models
+        new_modes = not any(np.array_equal(modes, mo) for mo in self.modes)
+        if not (new_pair or new_modes):
+            return None
+        return replace(
+            self,
+            modes=(*self.modes, modes) if new_modes else self.modes,
+            mass_models=(*self.mass_models, pair) if new_pair else self.mass_models,
+        )
+
     def check_pairs(self, points: int = 2) -> tuple[tuple[float, float], ...]:
         """The ``(law mass, plant mass)`` pairs [kg] the judge checks: :attr:`mass_checks`; or ``points`` log-spaced
         plant masses across ``mass_range`` (its ends included); else :attr:`mass_pairs`."""
@@ -196,6 +211,15 @@ def certificate_plant(problem: Problem) -> Plant:
     uncertain parameter of ``base.ranges``; across a mass range or an arm's workspace, the check pairs.
     """
     return plant_of(problem, box_points=5 if problem.base.ranges is not None else None, checks=True)
+
+
+def check_plant(problem: Problem, plant: Plant) -> Plant | None:
+    """The judge's models (:func:`certificate_plant`) when they are more than ``plant``'s, the design's: a grid over
+    ``base.ranges``, across a mass range or an arm's workspace; else None (the design's models are the judge's).
+    """
+    if problem.base.ranges is None and not plant.mass_range and len(plant.mass_checks) <= len(plant.mass_models):
+        return None
+    return certificate_plant(problem)
 
 
 def _arm_plant(problem: Problem, common: dict, checks: bool) -> Plant:

@@ -12,8 +12,8 @@ from __future__ import annotations
 import numpy as np
 import scipy.signal as sg
 
-from synth.criteria.bounds import bound_curve
 from synth.criteria.certify import crossings
+from synth.model.bound_curve import bound_curve
 from synth.model.discretise import sos_response
 from synth.model.loop import admittance_polys, frequency_data
 from synth.plots import png, pyplot

@@ -15,8 +15,8 @@ import math
 import numpy as np
 import scipy.signal as sg
 
-from synth.criteria.bounds import bound_curve
 from synth.criteria.certify import crossings, unstable_walls
+from synth.model.bound_curve import bound_curve
 from synth.model.cplx import jw
 from synth.model.design import Design
 from synth.model.loop import admittance_polys, combine, filter_response, frequency_data, terms

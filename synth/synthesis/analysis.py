@@ -17,10 +17,9 @@ from synth.criteria.bounds import no_filter_bound
 from synth.criteria.certify import certify
 from synth.errors import DesignError
 from synth.model.design import Design
-from synth.model.plant import plant_of
+from synth.model.plant import check_plant, plant_of
 from synth.problem.spec import Problem, load_problem
 from synth.result import Result
-from synth.synthesis.core import check_plant
 from synth.synthesis.objective import band_of, objective_value
 
 __all__ = ["analyze"]

@@ -35,7 +35,7 @@ from synth.criteria.bounds import no_filter_bound
 from synth.criteria.registry import registered
 from synth.errors import ProblemError
 from synth.model.design import Design
-from synth.model.plant import Plant, certificate_plant, plant_of
+from synth.model.plant import Plant, check_plant, plant_of
 from synth.model.stock_law import LAW
 from synth.problem.kinds import Method
 from synth.problem.spec import Problem, load_problem
@@ -137,23 +137,9 @@ def _synthesize(problem: Problem, starts: int, backend: str, progress, start: De
         progress(steps[0] + done, steps[0] + total, note)
 
     result = _synthesize_once(problem, starts, backend, progress and first, start)
-    if _default_walls_failed(result) and not expired():
+    if result.misses_default_walls and not expired():
         return _with_default_walls(result, starts, backend, progress and then, start)
     return result
-
-
-def _default_walls_failed(result: Result) -> bool:
-    """Whether a design made without ``runtime.wall_stiffness`` meets its continuous criterion but not the default
-    walls.
-    """
-    v = result.verdict
-    return (
-        v is not None
-        and result.problem.runtime.wall_stiffness is None
-        and v.continuous
-        and v.sampled is not None
-        and v.sampled.required_holds is False
-    )
 
 
 def _with_default_walls(result: Result, starts: int, backend: str, progress, start: Design | None) -> Result:
@@ -177,19 +163,7 @@ def _with_default_walls(result: Result, starts: int, backend: str, progress, sta
     again = Result.from_design(
         problem, second.design, second.objective, second.certificate, result.bound, iterations=second.iterations
     )
-    return again if again.status == VERIFIED or _holds_more(again, result) else result
-
-
-def _holds_more(a: Result, b: Result) -> bool:
-    """Of two unverified results of one problem, whether ``a`` meets the continuous criterion and holds stiffer walls
-    than ``b``.
-    """
-
-    def held(r: Result) -> float:
-        walls = r.verdict.sampled.stable_wall_range if r.verdict is not None and r.verdict.sampled is not None else None
-        return 0.0 if walls is None else walls[1]
-
-    return a.verdict is not None and a.verdict.continuous and held(a) > held(b)
+    return again if again.status == VERIFIED or again.holds_stiffer_walls(result) else result
 
 
 def _synthesize_once(problem: Problem, starts: int, backend: str, progress, start: Design | None) -> Result:
@@ -253,7 +227,7 @@ def _box_rounds(
         if box is None or expired():
             break
         worst = _worst_model(ctx, best.design, box)
-        grown = None if worst is None else _with_model(plant, *worst)
+        grown = None if worst is None else plant.with_model(*worst)
         if grown is None:
             break
         plant = grown
@@ -311,15 +285,6 @@ def _from_centre_model(ctx: Context, grid: np.ndarray, solver: Backend, starts: 
     return out if ctx.holds(out.design, out.cert) and ctx.on_target(out.cert) else None
 
 
-def check_plant(problem: Problem, plant: Plant) -> Plant | None:
-    """The judge's models when they are more than the design's: a grid over ``base.ranges``, across a mass range or an
-    arm's workspace; else None.
-    """
-    if problem.base.ranges is None and not plant.mass_range and len(plant.mass_checks) <= len(plant.mass_models):
-        return None
-    return certificate_plant(problem)
-
-
 def _worst_model(ctx: Context, design: Design, box: Plant) -> tuple[tuple[float, float], np.ndarray] | None:
     """The model of the judge's grid (mass pair, base modes) where the criterion is worst, if it fails
     there; else None.
@@ -333,18 +298,3 @@ def _worst_model(ctx: Context, design: Design, box: Plant) -> tuple[tuple[float,
         return None
     p, modes = box.models()[i]
     return (p.m, p.mp), modes
-
-
-def _with_model(plant: Plant, pair: tuple[float, float], modes: np.ndarray) -> Plant | None:
-    """``plant`` with the mass pair and base modes of a failing model joined to its design models; None when both are
-    there already.
-    """
-    new_pair = bool(plant.mass_models) and pair not in plant.mass_models
-    new_modes = not any(np.array_equal(modes, mo) for mo in plant.modes)
-    if not (new_pair or new_modes):
-        return None
-    return replace(
-        plant,
-        modes=(*plant.modes, modes) if new_modes else plant.modes,
-        mass_models=(*plant.mass_models, pair) if new_pair else plant.mass_models,
-    )
