@@ -15,7 +15,7 @@ arrays and on CasADi expressions.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
@@ -32,8 +32,10 @@ __all__ = [
     "poly_eval",
     "poly_text",
     "filter_response",
+    "cascade_response",
     "base_response",
     "c_and_delta",
+    "first_model_c",
     "general_error_factors",
     "general_error_abs2",
     "delta_over_c",
@@ -93,6 +95,37 @@ def filter_response(sections, s: Cplx) -> Cplx:
     return out
 
 
+def cascade_response(sections, w: np.ndarray, rows: int) -> tuple[np.ndarray, np.ndarray]:
+    """Numerator and denominator of the cascade ``sections`` at ``s = j w`` [rad/s], complex arrays (candidate,
+    frequency).
+
+    The coefficients of each section are numbers or columns of ``rows`` candidates (one candidate a row); a cascade of
+    no section is 1.
+    """
+    s = 1j * w[None, :]
+    n = d = None
+    for num, den in sections:
+        pn, pd = _horner(num, s), _horner(den, s)
+        n, d = (pn, pd) if n is None else (n * pn, d * pd)
+    if n is None:
+        n = d = np.ones((rows, w.size), dtype=complex)
+    return np.broadcast_to(n, (rows, w.size)), np.broadcast_to(d, (rows, w.size))
+
+
+def _horner(coeffs, s: np.ndarray) -> np.ndarray:
+    """A polynomial (descending coefficients, numbers or candidate columns) at complex ``s`` by Horner's rule.
+
+    The NumPy complex form of :func:`poly_eval` (which works on :class:`~synth.model.cplx.Cplx` pairs for CasADi): a
+    dozen times faster over all candidates than the pair form or :func:`numpy.polyval` on stacked columns.
+    """
+    if len(coeffs) == 1:
+        return coeffs[0] + 0.0 * s
+    out = coeffs[0] * s + coeffs[1]
+    for c in coeffs[2:]:
+        out = out * s + c
+    return out
+
+
 def base_response(modes: np.ndarray, s: Cplx) -> Cplx:
     """Base compliance ``G_b(s) = sum_i 1/(m_i s^2 + b_i s + k_i)`` [m/N]."""
     out = Cplx(0.0 * s.im, 0.0 * s.im)
@@ -120,6 +153,18 @@ class Terms:
     lag: Cplx | None = None
     ms2p: Cplx | None = None
     ratio: object = None
+
+    def to_complex(self) -> "Terms":
+        """The same terms with every :class:`Cplx` field as a complex NumPy array (NumPy's complex arithmetic then runs
+        the model's functions on them, over many candidates at once)."""
+        return replace(
+            self,
+            **{
+                f.name: getattr(self, f.name).to_complex()
+                for f in fields(self)
+                if isinstance(getattr(self, f.name), Cplx)
+            },
+        )
 
 
 def mass_groups(plant: Plant, design: Design) -> list[tuple[Plant, Design]]:
@@ -281,6 +326,13 @@ def c_and_delta(plant: Plant, modes: np.ndarray, s: Cplx, q: Cplx, kp, kd) -> tu
     ``q`` is ``Q(s)``; ``kp``, ``kd`` are the servo gains (ignored by the force scheme).
     """
     return combine(plant.scheme, terms(plant, modes, s), q, kp, kd)
+
+
+def first_model_c(plant: Plant, design: Design, w: np.ndarray) -> np.ndarray:
+    """``c(jw)`` of ``design`` in the first design model of ``plant`` at ``w`` [rad/s] (complex array)."""
+    p, modes, dm = model_designs(plant, design)[0]
+    s = jw(w)
+    return c_and_delta(p, modes, s, filter_response(design.sections, s), dm.kp, dm.kd)[0].to_complex()
 
 
 def delta_over_c(plant: Plant, modes: np.ndarray, s: Cplx, kp, kd) -> Cplx:

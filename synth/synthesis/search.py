@@ -14,13 +14,21 @@ Terms: *exchange*, *criterion*: defined once in :mod:`synth`.
 from __future__ import annotations
 
 import functools
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from synth.model.cplx import Cplx, jw
-from synth.model.loop import Terms, combine, error_factors, fidelity_error, fidelity_error_abs2, terms
+from synth.model.cplx import jw
+from synth.model.loop import (
+    Terms,
+    cascade_response,
+    combine,
+    error_factors,
+    fidelity_error,
+    fidelity_error_abs2,
+    terms,
+)
 from synth.problem.kinds import Scheme
 from synth.synthesis.backends.base import Backend
 from synth.synthesis.budget import expired
@@ -93,13 +101,6 @@ class _ScanData:
     models: tuple = ()
 
 
-def _complex_terms(t: Terms) -> Terms:
-    """``t`` with every :class:`Cplx` field as a complex NumPy array."""
-    return replace(
-        t, **{f.name: getattr(t, f.name).to_complex() for f in fields(t) if isinstance(getattr(t, f.name), Cplx)}
-    )
-
-
 def _scan_data(ctx: Context, grid: np.ndarray) -> _ScanData:
     # the scan only ranks candidates, so it takes subsamples (about 150 objective and 300 criterion
     # frequencies) to stay cheap; the starts it picks are refined and certified on the full grids
@@ -108,38 +109,10 @@ def _scan_data(ctx: Context, grid: np.ndarray) -> _ScanData:
     wr = grid[:: max(1, grid.size // 300)]
     pl = ctx.plant
     models = pl.models()
-    tb = tuple(_complex_terms(terms(p, modes, jw(wb[None, :]), general=pl.general)) for p, modes in models)
-    tr = tuple(_complex_terms(terms(p, modes, jw(wr[None, :]), general=pl.general)) for p, modes in models)
+    tb = tuple(terms(p, modes, jw(wb[None, :]), general=pl.general).to_complex() for p, modes in models)
+    tr = tuple(terms(p, modes, jw(wr[None, :]), general=pl.general).to_complex() for p, modes in models)
     factors = tuple(None if pl.general else error_factors(pl.scheme, t) for t in tb)
     return _ScanData(wb, weights, wr, tb, tr, factors, tuple((p, pl.gain_scale(p.m)) for p, _ in models))
-
-
-def _cascade(sections, w: np.ndarray, rows: int) -> tuple[np.ndarray, np.ndarray]:
-    """Numerator and denominator of the cascade ``sections`` (coefficient columns of ``rows`` candidates) at ``s = j
-    w``, complex arrays (candidate, frequency)."""
-    s = 1j * w[None, :]
-    n = d = None
-    for num, den in sections:
-        pn, pd = _horner(num, s), _horner(den, s)
-        n, d = (pn, pd) if n is None else (n * pn, d * pd)
-    if n is None:
-        n = d = np.ones((rows, w.size), dtype=complex)
-    return np.broadcast_to(n, (rows, w.size)), np.broadcast_to(d, (rows, w.size))
-
-
-def _horner(coeffs, s: np.ndarray) -> np.ndarray:
-    """A polynomial (descending coefficients, numbers or candidate columns) at complex ``s`` by Horner's rule.
-
-    The NumPy complex form of :func:`synth.model.loop.poly_eval` (which works on
-    :class:`~synth.model.cplx.Cplx` pairs for CasADi): a dozen times faster over
-    all candidates than the pair form or :func:`numpy.polyval` on stacked columns.
-    """
-    if len(coeffs) == 1:
-        return coeffs[0] + 0.0 * s
-    out = coeffs[0] * s + coeffs[1]
-    for c in coeffs[2:]:
-        out = out * s + c
-    return out
 
 
 def _violation(ctx: Context, t: Terms, c: np.ndarray, d: np.ndarray, pl) -> np.ndarray:
@@ -169,8 +142,8 @@ def evaluate(ctx: Context, x: np.ndarray, grid: np.ndarray):
     kp, kd, _ = ctx.layout.gains(ctx.plant, cols)
     sections = ctx.layout.filt.sections(cols[ctx.layout.n_servo :])
     pl = ctx.plant
-    nb, db = _cascade(sections, data.wb, len(x))
-    nr, dr = _cascade(sections, data.wr, len(x))
+    nb, db = cascade_response(sections, data.wb, len(x))
+    nr, dr = cascade_response(sections, data.wr, len(x))
     qr = nr / dr
     j = np.zeros(len(x))
     viol = np.zeros(len(x))

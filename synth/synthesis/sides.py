@@ -31,9 +31,8 @@ import math
 import numpy as np
 
 from synth.criteria.certify import Certificate, c_axis_frequencies
-from synth.model.cplx import jw
 from synth.model.design import Design
-from synth.model.loop import c_and_delta, c_polys, filter_response, model_designs
+from synth.model.loop import c_polys, first_model_c
 from synth.synthesis.backends.base import SidedSlots
 from synth.synthesis.context import Context
 
@@ -44,13 +43,6 @@ NO_SIDES = SidedSlots(np.zeros(0), np.zeros(0, dtype=complex))
 
 #: where inside a loop (fractions of its log-frequency span) its sided slots go
 _INSIDE = (0.25, 0.5, 0.75)
-
-
-def _c_of_first_model(ctx: Context, design: Design, w: np.ndarray) -> np.ndarray:
-    """``c(jw)`` of the first model of ``ctx``'s plant (complex array)."""
-    p, modes, dm = model_designs(ctx.plant, design)[0]
-    s = jw(w)
-    return c_and_delta(p, modes, s, filter_response(design.sections, s), dm.kp, dm.kd)[0].to_complex()
 
 
 def axis_excursions(ctx: Context, design: Design, cert: Certificate) -> SidedSlots:
@@ -67,7 +59,7 @@ def axis_excursions(ctx: Context, design: Design, cert: Certificate) -> SidedSlo
     wc = c_axis_frequencies(ctx.plant, c_polys(ctx.plant, design))
     wc = wc[(wc > lo) & (wc < hi)]
     w = np.unique(np.r_[w, wc * (1.0 - 1e-7), wc, wc * (1.0 + 1e-7)])
-    c = _c_of_first_model(ctx, design, w)
+    c = first_model_c(ctx.plant, design, w)
     # points where Im c rounds to zero carry no side: the sign changes are those between the others
     keep = c.imag != 0.0
     w, c = w[keep], c[keep]
