@@ -475,3 +475,36 @@ def test_design_is_immutable_and_its_params_are_a_copy():
     assert pickle.loads(pickle.dumps(d)).params == d.params
     assert dataclasses.replace(d, kp=2.0).params == d.params
     assert Design("force").params == {}
+
+
+@pytest.mark.parametrize(("scheme", "scenario"), [(s, sc) for s in ("position", "force") for sc in SCENARIOS])
+def test_the_scans_complex_route_is_the_reference_c_and_delta(scheme, scenario):
+    """The scan's NumPy-complex route (``Terms.to_complex``, ``cascade_response`` over candidate rows, ``combine``)
+    and ``first_model_c`` give the reference closed form's ``c`` and ``delta`` of every candidate."""
+    plant = seed_plant_of(scheme, SCENARIOS[scenario])
+    kp, kd = model.servo_gains(plant, 20.0) if scheme == "position" else (0.0, 0.0)
+    taus = (((0.3, 0.002), (0.05, 0.07)), ((0.01, 0.1), (0.2, 0.004)), ((1.0, 1.0), (0.02, 0.3)))
+    candidates = [Design.lag(scheme, t, kp=kp, kd=kd) for t in taus]
+    # each coefficient of a section as a column over the candidates (one candidate a row)
+    columns = [
+        tuple(tuple(np.array([[d.sections[i][k][j]] for d in candidates]) for j in range(2)) for k in (0, 1))
+        for i in range(2)
+    ]
+    w = np.logspace(-2, 4.5, 97)
+    n, d = model.cascade_response(columns, w, len(candidates))
+    one_n, one_d = model.cascade_response([], w, len(candidates))
+    assert one_n.shape == (len(candidates), w.size) and np.all(one_n == 1.0) and np.all(one_d == 1.0)
+    ref = ref_of(plant)
+    for i, modes in enumerate(plant.modes):
+        t = model.terms(plant, modes, jw(w[None, :])).to_complex()
+        assert all(np.iscomplexobj(v) and isinstance(v, np.ndarray) for v in (t.s, t.k, t.zd, t.ms2, t.a, t.gb))
+        c, delta = model.combine(plant.scheme, t, n / d, kp, kd)
+        for row, design in enumerate(candidates):
+            want_c, want_delta, _ = ref_closed_form(ref, ref.scenarios[i], design, w)
+            assert_close(np.broadcast_to(c, n.shape)[row], want_c, rtol=1e-10, what=f"c, candidate {row}, model {i}")
+            assert_close(
+                np.broadcast_to(delta, n.shape)[row], want_delta, rtol=1e-10, what=f"delta, candidate {row}, model {i}"
+            )
+    for design in [*candidates, *designs_for(plant).values()]:
+        want_c = ref_closed_form(ref, ref.scenarios[0], design, w)[0]
+        assert_close(model.first_model_c(plant, design, w), want_c, rtol=1e-10, what="c of the first model")

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from synth.model.bound_curve import bound_peak
+from synth.model.bound_curve import alpha_below_one, bound_peak
 from synth.model.plant import Plant, servo_gains
 from synth.problem.kinds import Scheme
 from synth.problem.spec import Problem
@@ -113,27 +113,5 @@ def no_filter_bound(problem: Problem, plant: Plant) -> BoundReport:
     band = (float(w[over[0]]), float(w[over[-1]]))
     below = None
     if alpha is not None:
-        below = _alpha_below(plant, lo, hi, nat, min(a for a, _, _ in candidates if a is not None))
+        below = alpha_below_one(plant, lo, hi, nat, min(a for a, _, _ in candidates if a is not None))
     return BoundReport(False, peak, at, band, alpha, below, low)
-
-
-def _alpha_below(plant: Plant, lo: float, hi: float, nat: np.ndarray, alpha_hi: float) -> float | None:
-    """Largest alpha <= alpha_hi at which the bound peaks below 1, by bisection on log alpha."""
-    peak = lambda a: bound_peak(plant, *servo_gains(plant, a), lo, hi, nat)[0]  # noqa: E731
-    a_lo = alpha_hi
-    for _ in range(40):
-        a_lo /= 4.0
-        if peak(a_lo) < 1.0:
-            break
-    else:
-        return None
-    a_hi = a_lo * 4.0
-    for _ in range(40):
-        mid = np.sqrt(a_lo * a_hi)
-        if peak(mid) < 1.0:
-            a_lo = mid
-        else:
-            a_hi = mid
-        if a_hi / a_lo < 1.0 + 1e-4:
-            break
-    return float(a_lo)

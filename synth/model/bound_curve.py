@@ -2,7 +2,9 @@
 
 ``delta/c`` does not depend on the filter Q: it is ``B G_b`` for the position scheme
 and ``K G_b / A`` for the force scheme, so the curve is a property of the plant and
-the servo alone. :mod:`synth.criteria.bounds` judges it against 1; the figures draw it.
+the servo alone. This module gives the curve, its peak, and the largest servo scale at
+which the peak stays below 1; :mod:`synth.criteria.bounds` says what they mean for a
+problem (the report and its diagnosis); the figures draw the curve.
 
 Frequencies in rad/s; servo gains in N/m and N s/m.
 """
@@ -13,9 +15,9 @@ import numpy as np
 
 from synth.model.cplx import jw
 from synth.model.loop import delta_over_c
-from synth.model.plant import Plant
+from synth.model.plant import Plant, servo_gains
 
-__all__ = ["bound_curve", "bound_peak"]
+__all__ = ["bound_curve", "bound_peak", "alpha_below_one"]
 
 
 def bound_curve(plant: Plant, w: np.ndarray, kp: float = 0.0, kd: float = 0.0) -> np.ndarray:
@@ -58,3 +60,28 @@ def bound_peak(
         if -fun > peak:
             peak, at = float(-fun), float(np.exp(x))
     return peak, at, w, b
+
+
+def alpha_below_one(plant: Plant, lo: float, hi: float, nat: np.ndarray, alpha_hi: float) -> float | None:
+    """The largest servo scale alpha ``<= alpha_hi`` (eq. 3.57's servo) at which :func:`bound_peak` on ``[lo, hi]``
+    [rad/s] is below 1, by bisection on log alpha to a relative width of 1e-4; None when none is found within
+    forty quarterings of ``alpha_hi``.
+    """
+    peak = lambda a: bound_peak(plant, *servo_gains(plant, a), lo, hi, nat)[0]  # noqa: E731
+    a_lo = alpha_hi
+    for _ in range(40):
+        a_lo /= 4.0
+        if peak(a_lo) < 1.0:
+            break
+    else:
+        return None
+    a_hi = a_lo * 4.0
+    for _ in range(40):
+        mid = np.sqrt(a_lo * a_hi)
+        if peak(mid) < 1.0:
+            a_lo = mid
+        else:
+            a_hi = mid
+        if a_hi / a_lo < 1.0 + 1e-4:
+            break
+    return float(a_lo)
