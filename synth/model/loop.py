@@ -103,11 +103,12 @@ def cascade_response(sections, w: np.ndarray, rows: int) -> tuple[np.ndarray, np
     no section is 1.
     """
     s = 1j * w[None, :]
-    n = d = None
+    n: np.ndarray | None = None
+    d: np.ndarray | None = None
     for num, den in sections:
         pn, pd = _horner(num, s), _horner(den, s)
-        n, d = (pn, pd) if n is None else (n * pn, d * pd)
-    if n is None:
+        n, d = (pn, pd) if n is None or d is None else (n * pn, d * pd)
+    if n is None or d is None:
         n = d = np.ones((rows, w.size), dtype=complex)
     return np.broadcast_to(n, (rows, w.size)), np.broadcast_to(d, (rows, w.size))
 
