@@ -27,6 +27,7 @@ from synth.controller.file import ControllerFile, check_schema, read_json
 from synth.controller.file import load_controller as load_controller_file
 from synth.errors import DesignError
 from synth.model.design import Design
+from synth.model.plant import check_plant
 from synth.problem.spec import Problem, load_problem
 from synth.verdict import (
     UNVERIFIED,
@@ -126,7 +127,6 @@ def recomputed_content(cf: ControllerFile, verification: Verification | None = N
         An assessment of that design on that problem with margins, reused when given.
     """
     from synth.criteria.bounds import no_filter_bound
-    from synth.model.plant import check_plant
     from synth.result import Result
     from synth.synthesis.objective import objective_value, objective_weights
 
