@@ -123,6 +123,23 @@ def test_mobility_and_accelerance_convert_to_the_same_modes(kind):
         assert abs(w_i / w_t - 1) < 1e-4 and abs(z_i / z_t - 1) < 1e-2 and abs(m_i / m_t - 1) < 1e-2
 
 
+@pytest.mark.parametrize("rate", [512.0, 5120.0])
+def test_a_rate_uff_rounds_is_read_as_the_whole_rate(tmp_path, rate):
+    """UFF 58 keeps the sampling interval to six digits: 512 Hz is written 1.95312e-3 s (512.0013 Hz)."""
+    from synth.identify.read import read_measurement
+
+    modes = BASES["seed-plate"][0]
+    test = HammerTest(rate=rate, duration=1.0, hits=2, seed=1)
+    path = write_time_uff(tmp_path / "h.uff", simulate(modes, test))
+    assert 1.0 / rate != float(f"{1.0 / rate:.5e}")  # the file does not hold the interval exactly
+    data = read_measurement(path)
+    assert data.rate == rate
+    if rate == 512.0:
+        ((w, zeta, _),) = _truth(modes)
+        ident = identify(path)
+        assert abs(ident.natural_frequencies[0] / w - 1) < 1e-3 and abs(ident.damping_ratios[0] / zeta - 1) < 2e-2
+
+
 def test_exponential_window_is_corrected(tmp_path):
     modes = BASES["one-mode"][0]
     path = write_time_uff(tmp_path / "h.uff", simulate(modes, HammerTest(duration=16.0, hits=5, seed=3)))

@@ -154,11 +154,27 @@ def _uff_time(sets: list[dict], kind: str | None, where: str) -> TimeData:
         raise ProblemError(where, f"has a sampling interval of {inc!r} s", "give the records' sampling interval")
     rkind = _kind_of(responses[0].get("ordinate_spec_data_type", 0), kind, where)
     return TimeData(
-        1.0 / inc,
+        _uff_rate(inc),
         np.array([np.asarray(s["data"], dtype=float) for s in forces]),
         np.array([np.asarray(s["data"], dtype=float) for s in responses]),
         RESPONSE_OF_KIND[rkind],
     )
+
+
+#: relative precision of a UFF 58 abscissa increment: written as E13.5, six significant digits
+_UFF_INC_PRECISION = 5e-6
+
+
+def _uff_rate(inc: float) -> float:
+    """The sampling rate [Hz] of a UFF 58 sampling interval ``inc`` [s].
+
+    UFF keeps the interval to six significant digits, so 512 Hz (1.953125e-3 s) reads back as
+    1.95312e-3 s, 512.0013 Hz. A rate that is a whole number of hertz within that precision is
+    that whole number; any other is returned as read (and refused by the time-history check).
+    """
+    rate = 1.0 / inc
+    whole = round(rate)
+    return float(whole) if whole > 0 and abs(rate - whole) <= _UFF_INC_PRECISION * rate else rate
 
 
 _UNIT = re.compile(r"\[([^\]]*)\]")
