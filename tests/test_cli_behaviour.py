@@ -101,6 +101,21 @@ def test_short_options_q_and_v(designs):
     assert code == 2 and "not allowed with" in err
 
 
+def test_a_folder_synth_run_wrote_stands_for_its_controller_json(designs, tmp_path):
+    """``synth verify results/NAME`` is ``synth verify results/NAME/controller.json``; a folder without one is refused."""
+    folder = designs["seed"].parent
+    code, out, err = run_cli("verify", folder, "--json")
+    assert code == 0, err
+    body = json.loads(out)
+    assert body["controller"] == str(designs["seed"]) and body["status"] == "verified"
+    assert body["export_set"]["whole"] and body["export_set"]["beside"]
+    code, out, err = run_cli("simulate", folder, "--out", tmp_path / "sim", "--quiet")
+    assert code == 0, err
+    code, out, err = run_cli("verify", tmp_path)
+    assert code == 2 and out == ""
+    assert_one_line_error(err, r"is a folder, not a regular file; give the path of a controller\.json")
+
+
 def test_a_note_is_said_once_and_quiet_silences_it(designs, state, tmp_path):
     """The ROS 2 note needs no action: said on the first run, not on the next; -v every time; -q never."""
     robot = ROOT / "examples" / "ros2" / "admittance_controller.yaml"

@@ -21,6 +21,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from synth.commands.controller_arg import add_controller_argument
 from synth.commands.output import add_output_options, emit_json, result, warn
 
 __all__ = ["add_arguments", "run", "export_summary"]
@@ -50,7 +51,7 @@ def _positive(text: str) -> float:
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("controller", help="controller.json written by synth run")
+    add_controller_argument(p)
     p.add_argument(
         "--format",
         type=_formats,

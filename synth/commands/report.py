@@ -17,6 +17,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from synth.commands.controller_arg import add_controller_argument
 from synth.commands.output import add_output_options, emit_json, quiet, result
 from synth.progress import bar, callback
 
@@ -24,7 +25,7 @@ __all__ = ["add_arguments", "run"]
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("controller", help="controller.json written by synth run")
+    add_controller_argument(p)
     p.add_argument("--out", metavar="DIR", help="output folder (default: the folder of the controller file)")
 
     add_output_options(p)

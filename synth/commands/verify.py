@@ -20,6 +20,7 @@ import os
 import sys
 from pathlib import Path
 
+from synth.commands.controller_arg import add_controller_argument
 from synth.commands.output import add_output_options, emit_json
 from synth.commands.output import result as print_result
 
@@ -27,7 +28,7 @@ __all__ = ["add_arguments", "run"]
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("controller", help="controller.json written by synth run")
+    add_controller_argument(p)
     p.add_argument(
         "--problem",
         metavar="PROBLEM.yaml",
