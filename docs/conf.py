@@ -35,5 +35,8 @@ autodoc_typehints = "none"
 
 html_theme = "alabaster"
 html_title = f"synth {release}"
-html_theme_options = {"description": "Robust impedance controllers for manipulators on flexible bases", "fixed_sidebar": True}
+html_theme_options = {
+    "description": "Robust impedance controllers for manipulators on flexible bases",
+    "fixed_sidebar": True,
+}
 

@@ -102,7 +102,10 @@ def test_short_options_q_and_v(designs):
 
 
 def test_a_folder_synth_run_wrote_stands_for_its_controller_json(designs, tmp_path):
-    """``synth verify results/NAME`` is ``synth verify results/NAME/controller.json``; a folder without one is refused."""
+    """``synth verify results/NAME`` is ``synth verify results/NAME/controller.json``.
+
+    A folder without a ``controller.json`` is refused.
+    """
     folder = designs["seed"].parent
     code, out, err = run_cli("verify", folder, "--json")
     assert code == 0, err
