@@ -226,6 +226,55 @@ def test_the_simulated_plant_is_newtons_law_on_the_base_modes(contact):
         assert loop.base_acceleration(y, force, fw) == pytest.approx(expected[3] + expected[5], rel=1e-12)
 
 
+@pytest.mark.parametrize(
+    "x0, v0",
+    [(1e-15, 1e-4), (1e-19, -1e-4)],
+    ids=["starts-a-rounding-error-inside", "bounce-shorter-than-a-step"],
+)
+def test_a_free_segment_that_meets_the_wall_within_one_step_goes_into_contact(x0, v0):
+    """Out of contact on the wall's surface, pushed into it by 50 N: the arm must not pass through the wall.
+
+    Starting a rounding error inside it (as a contact-loss event leaves it), moving in, or moving out at
+    0.1 mm/s and turned back by the force within about 24 us (far less than one integrator step), the
+    event search sees no sign change of the gap at the step ends; the segment (one sample of 0.5 ms)
+    must still end in contact with the wall pushing back.
+    """
+    from synth.simulate.shared import ContactLoop, integrate
+
+    plant = _two_mode_plant()
+    loop = ContactLoop(plant, plant.modes[0], Experiment(wall_stiffness=4.0e4, wall_damping=0.0))
+    y0 = loop.plant_state(x0, 50.0)  # the base at rest under the force, as in the contact tests
+    y0[1] = v0
+
+    def rhs(t, y, contact):
+        return loop.rhs(y, 50.0, loop.wall(y, contact))
+
+    y, contact, losses = integrate(
+        loop, rhs, y0, 0.0, 5e-4, False, np.zeros(0), lambda *a: None, loop.tolerances(1e-3), True
+    )
+    assert contact and losses == 0
+    assert 0.0 < y[0] < 2 * 50.0 / 4.0e4 and loop.wall(y, contact) > 0.0  # held by the wall, within its overshoot
+
+
+def test_a_contact_segment_that_starts_a_rounding_error_outside_the_wall_lets_go():
+    """In contact a rounding error outside the wall, pulled away by 50 N: the wall never pulls, the arm leaves."""
+    from synth.simulate.shared import ContactLoop, integrate
+
+    plant = _two_mode_plant()
+    loop = ContactLoop(plant, plant.modes[0], Experiment(wall_stiffness=4.0e4, wall_damping=0.0))
+    y0 = loop.plant_state(-1e-19, -50.0)
+    y0[1] = -1e-4
+
+    def rhs(t, y, contact):
+        return loop.rhs(y, -50.0, loop.wall(y, contact))
+
+    y, contact, losses = integrate(
+        loop, rhs, y0, 0.0, 5e-4, True, np.zeros(0), lambda *a: None, loop.tolerances(1e-3), True
+    )
+    assert not contact and losses == 1
+    assert y[0] < -1e-4 * 5e-4  # in free flight: at least as far out as its starting speed takes it
+
+
 def test_the_linear_model_is_the_simulated_plant_in_contact():
     """``plant_state_space`` (the sampled criterion's plant) is the simulator's plant with the wall in contact: ``A y
     + B F`` equals its rates."""

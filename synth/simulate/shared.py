@@ -12,7 +12,9 @@ modes of one scenario, ``m_i x_bi'' + b_i x_bi' + k_i x_bi = -F``,
 contact the wall is the linear one of that module, out of contact there is none.
 The run switches between the two at every contact transition
 (``min(X, k_w X + b_w X')`` crossing zero), located by the terminal events of
-:func:`scipy.integrate.solve_ivp`. Times in s, forces in N, positions in m.
+:func:`scipy.integrate.solve_ivp` and, for a bounce shorter than one step that the events
+cannot see, on the dense output (:func:`_missed_transition`). Times in s, forces in N,
+positions in m.
 """
 
 from __future__ import annotations
@@ -70,6 +72,8 @@ COLUMNS = (
 _RTOL = 1e-9
 #: contact transitions at most in one run: a contact that chatters would otherwise never reach the end time
 _MAX_EVENTS = 200_000
+#: points a step at which a segment's dense output is searched for a contact transition the event search missed
+_SCAN_POINTS = 8
 
 
 @dataclass(frozen=True)
@@ -172,8 +176,9 @@ class ContactLoop:
         return plant_rates(y, force, fw, self.m, self.modes)
 
     def gap(self, y):
-        """Event function: positive exactly when the wall pushes."""
-        return min(y[0], wall_push(y, self.k, self.b))
+        """Event function ``min(X, k_w X + b_w X')``: positive exactly when the wall pushes (columns of states
+        allowed)."""
+        return np.minimum(y[0], wall_push(y, self.k, self.b))
 
     def measured(self, y):
         """``(X_r, V_r, X_b)``: the sensor's relative position [m] and velocity [m/s], and the base's position [m]."""
@@ -234,11 +239,14 @@ def integrate(loop: ContactLoop, rhs, y0, t0, t1, contact, t_out, record, tol, f
         hit = sol.status == 1 and sol.t_events[0].size > 0
         if hit:
             t_end = float(sol.t_events[0][0])
+        missed = _missed_transition(loop, sol, t, t_end, contact)
+        if missed is not None:
+            t_end, hit = missed, True
         sel = (t_out >= t) & ((t_out < t_end) | (final and not hit and (t_out <= t1)))
         if np.any(sel):
             record(t_out[sel], sol.sol(t_out[sel]), contact)
         if hit:
-            y = np.asarray(sol.y_events[0][0], dtype=float)
+            y = np.asarray(sol.sol(t_end) if missed is not None else sol.y_events[0][0], dtype=float)
             if contact:
                 losses += 1
             contact = not contact
@@ -252,6 +260,35 @@ def integrate(loop: ContactLoop, rhs, y0, t0, t1, contact, t_out, record, tol, f
             y = np.asarray(sol.y[:, -1], dtype=float)
         t = t_end
     return y, contact, losses
+
+
+def _missed_transition(loop: ContactLoop, sol, t0: float, t1: float, contact: bool) -> float | None:
+    """The first contact transition in ``(t0, t1]`` [s] that the integrator's event search stepped over, or None.
+
+    The event search compares the gap ``min(X, k_w X + b_w X')`` at the integrator's step ends
+    only. A segment starts on the contact boundary, and when its first step leaves the boundary
+    and comes back (a bounce shorter than one step), or starts a rounding error on the wrong
+    side of it, no sign change is seen and the wall would stay in the wrong mode: the arm would
+    pass through it, or be pulled by it. So the gap is also read on the dense output,
+    :data:`_SCAN_POINTS` points a step, and the first point across the wall from the segment's
+    mode is located by bisection (at ``t0`` itself when the segment starts across it).
+    """
+    from scipy.optimize import brentq
+
+    ends = sol.t[(sol.t > t0) & (sol.t < t1)]
+    knots = np.r_[t0, ends, t1]
+    times = np.unique(np.concatenate([np.linspace(a, b, _SCAN_POINTS + 1) for a, b in zip(knots[:-1], knots[1:])]))
+    if times.size < 2:
+        return None
+    gap = loop.gap(sol.sol(times))
+    across = gap < 0.0 if contact else gap > 0.0
+    later = np.flatnonzero(across[1:]) + 1
+    if not later.size:
+        return None
+    j = int(later[0])
+    if across[j - 1]:
+        return float(times[j - 1])
+    return float(brentq(lambda tt: float(loop.gap(sol.sol(tt))), times[j - 1], times[j], xtol=1e-15, rtol=1e-12))
 
 
 @dataclass(frozen=True)
