@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 
 import pytest
-from conftest import PROBLEMS, run_cli
+from conftest import PROBLEMS, assert_one_line_error, run_cli
 
 from synth.studies.tradeoff import point_dir, tradeoff
 from synth.verify import verify
@@ -44,6 +44,25 @@ def test_table_names_every_point_and_the_continuous_optimum(small):
 def test_cli_rejects_a_bad_range():
     code, _, err = run_cli("tradeoff", str(SEED_1E5), "--wall-max", "1e5:1e3")
     assert code == 2 and "--wall-max" in err and "LO:HI" in err
+
+
+def test_a_point_the_problem_cannot_be_is_refused_before_any_synthesis(tmp_path, monkeypatch):
+    """The uncertain base's 9 models at 2000 points are too many for the sampled constraint every point imposes."""
+    import synth.studies.tradeoff as study
+    from synth.errors import ProblemError
+
+    def no_synthesis(*args, **kwargs):
+        raise AssertionError("a synthesis ran before every trade-off point was checked")
+
+    monkeypatch.setattr(study, "synthesize", no_synthesis)
+    with pytest.raises(ProblemError, match=r"^grid\.points: .* at the trade-off point Ts = 0\.001 s"):
+        study.tradeoff(PROBLEMS / "seed-uncertain-base.yaml", wall_max=(1e3, 1e4), sample_times=(1e-3,), points=2)
+    monkeypatch.undo()
+    code, out, err = run_cli(
+        "tradeoff", PROBLEMS / "seed-uncertain-base.yaml", "--wall-max", "1e3:1e4", "--out", tmp_path / "t"
+    )
+    assert code == 2 and out == "" and not (tmp_path / "t").exists()
+    assert_one_line_error(err, r"grid\.points: .*runtime\.wall_stiffness \[100, 1e\+03\] N/m; use at most")
 
 
 def test_suggestion_names_higher_order_shorter_sample_time_and_alpha():

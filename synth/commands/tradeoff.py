@@ -121,9 +121,11 @@ def run(args) -> int:
         points=check_points(args.points),
         out=out,
     )
+    from synth.atomic import write_text_atomic
+
     text = res.table()
     out.mkdir(parents=True, exist_ok=True)
-    (out / "tradeoff.txt").write_text(text + "\n", encoding="utf-8")
+    write_text_atomic(out / "tradeoff.txt", text + "\n")
     rows = ["sample_time_s,wall_max_N_per_m,J,status,seconds,controller"]
     for p in res.points:
         rows.append(
@@ -131,7 +133,7 @@ def run(args) -> int:
             f"{p.result.status if p.result is not None else 'none'},{p.seconds:.2f},"
             f"{'' if p.path is None else p.path.relative_to(out).as_posix()}"
         )
-    (out / "tradeoff.csv").write_text("\n".join(rows) + "\n", encoding="utf-8")
+    write_text_atomic(out / "tradeoff.csv", "\n".join(rows) + "\n")
     png = res.plot(out / "tradeoff.png")
     verified = sum(p.verified for p in res.points)
     emit_json(

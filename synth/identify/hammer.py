@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from synth.atomic import write_bytes_atomic
 from synth.identify.measurement import KINDS, TimeData
 
 __all__ = ["HammerTest", "simulate", "write_time_uff", "write_frf_uff", "UFF_TYPES"]
@@ -116,8 +117,6 @@ def _set58(func_type: int, data, *, inc: float, ordinate: int, denominator: int,
 
 def write_time_uff(path: str | Path, data: TimeData) -> Path:
     """Write the hits of ``data`` to ``path`` as UFF 58 type-1 sets (force, response per hit), ASCII."""
-    import pyuff  # optional library (extra 'identify')
-
     sets = []
     t = np.arange(data.force.shape[1]) / data.rate
     for i in range(data.force.shape[0]):
@@ -135,18 +134,13 @@ def write_time_uff(path: str | Path, data: TimeData) -> Path:
                 x=t,
             )
         )
-    path = Path(path)
-    path.unlink(missing_ok=True)
-    pyuff.UFF(str(path)).write_sets(sets, mode="add")
-    return path
+    return _write_uff(path, sets)
 
 
 def write_frf_uff(
     path: str | Path, w: np.ndarray, frf: np.ndarray, kind: str, coherence: np.ndarray | None = None
 ) -> Path:
     """Write one FRF (``w`` [rad/s], complex ``frf`` of ``kind``) as a UFF 58 type-4 set, its coherence as type 6."""
-    import pyuff  # optional library (extra 'identify')
-
     if kind not in KINDS:
         raise ValueError(f"kind {kind!r} is not one of {', '.join(KINDS)}")
     code = {v: UFF_TYPES[k] for k, v in _KIND_OF_RESPONSE.items()}[kind]
@@ -157,7 +151,18 @@ def write_frf_uff(
     ]
     if coherence is not None:
         sets.append(_set58(6, np.asarray(coherence, dtype=float), inc=inc, ordinate=0, denominator=0, case=1, x=f))
-    path = Path(path)
-    path.unlink(missing_ok=True)
-    pyuff.UFF(str(path)).write_sets(sets, mode="add")
-    return path
+    return _write_uff(path, sets)
+
+
+def _write_uff(path: str | Path, sets: list[dict]) -> Path:
+    """Write ``sets`` to ``path`` as one UFF file: pyuff writes them into a scratch folder, and the bytes replace
+    ``path`` atomically (:func:`synth.atomic.write_bytes_atomic`), so an earlier file is never half-overwritten."""
+    import tempfile
+
+    import pyuff  # optional library (extra 'identify')
+
+    with tempfile.TemporaryDirectory() as scratch:
+        written = Path(scratch) / "sets.uff"
+        pyuff.UFF(str(written)).write_sets(sets, mode="add")
+        data = written.read_bytes()
+    return write_bytes_atomic(path, data)

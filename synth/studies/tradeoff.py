@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from synth.atomic import write_bytes_atomic
+from synth.errors import ProblemError
 from synth.plots import png, pyplot
 from synth.problem.section_kinds import Rational, Repeat, structure_named
 from synth.problem.spec import Problem, load_problem
@@ -116,12 +117,24 @@ def point_dir(out: str | Path, sample_time: float, wall_max: float) -> Path:
 
 
 def _at(problem: Problem, sample_time: float, wall_max: float) -> Problem:
+    """``problem`` at one point: ``runtime.sample_time`` [s] and ``runtime.wall_stiffness`` up to ``wall_max`` [N/m].
+
+    Raises
+    ------
+    ProblemError
+        When the problem cannot be a trade-off point (e.g. a grid too large for the sampled
+        constraint), naming the point.
+    """
     data = problem.model_dump(mode="python")
     lo = problem.runtime.wall_range[0]
     data["runtime"] = {**data["runtime"], "sample_time": sample_time, "wall_stiffness": [lo, wall_max]}
     if data["runtime"].get("prewarp") is not None and data["runtime"]["prewarp"] >= math.pi / sample_time:
         data["runtime"]["prewarp"] = None
-    return load_problem(data)
+    try:
+        return load_problem(data)
+    except ProblemError as err:
+        point = f"at the trade-off point Ts = {sample_time:g} s, runtime.wall_stiffness [{lo:g}, {wall_max:.3g}] N/m"
+        raise ProblemError(err.path, f"{err.what} {point}", err.fix) from None
 
 
 def suggestions(problem: Problem, sample_time: float, wall_max: float) -> str:
@@ -177,6 +190,7 @@ def tradeoff(
     """
     problem = load_problem(problem)
     walls = np.logspace(math.log10(wall_max[0]), math.log10(wall_max[1]), max(1, int(points)))
+    at = {(float(ts), float(k)): _at(problem, float(ts), float(k)) for ts in sample_times for k in walls}
     base = problem.model_dump(mode="python")
     base["runtime"] = {**base["runtime"], "wall_stiffness": None}
     continuous = synthesize(load_problem(base))
@@ -188,7 +202,7 @@ def tradeoff(
         start = continuous.design if continuous.design is not None else None
         for k in walls:
             t0 = time.perf_counter()
-            res = _point(_at(problem, float(ts), float(k)), start, continuous)
+            res = _point(at[float(ts), float(k)], start, continuous)
             if res.status == "verified":
                 start = res.design
             row.append(TradeoffPoint(float(ts), float(k), res, time.perf_counter() - t0))
