@@ -22,6 +22,7 @@ from tests.conftest import PROBLEMS, assert_close, assert_one_line_error, dense_
 pytest.importorskip("pyuff")
 pytest.importorskip("sdypy.EMA")
 
+from synth.errors import ProblemError  # noqa: E402
 from synth.identify import identify  # noqa: E402
 from synth.identify.convert import base_mode, from_receptance, to_receptance, window_corrected  # noqa: E402
 from synth.identify.hammer import HammerTest, simulate, write_frf_uff, write_time_uff  # noqa: E402
@@ -138,6 +139,49 @@ def test_a_rate_uff_rounds_is_read_as_the_whole_rate(tmp_path, rate):
         ((w, zeta, _),) = _truth(modes)
         ident = identify(path)
         assert abs(ident.natural_frequencies[0] / w - 1) < 1e-3 and abs(ident.damping_ratios[0] / zeta - 1) < 2e-2
+
+
+#: two modes on lines 0.149123 Hz apart (40 rad/s, zeta 0.1; 160 rad/s, zeta 0.08)
+OFF_GRID = [(20.0, 160.0, 32000.0), (8.0, 204.8, 204800.0)]
+OFF_DF = 0.149123
+
+
+def _lines_from(start: float, n: int = 400):
+    w = 2 * math.pi * (start + np.arange(n) * OFF_DF)
+    return w, _receptance(OFF_GRID, w)
+
+
+@pytest.mark.parametrize("spacings", [1, 3, 4, 7])
+def test_an_frf_from_a_whole_number_of_spacings_above_zero_is_fitted_on_its_own_lines(spacings):
+    """An FFT's lines with the lowest ones left out: sdypy-EMA's own padding counted one line too many from 3, 4 or 7
+    spacings (29 % residual, modes 2 % off); on exact data the modes must come out exact."""
+    w, g = _lines_from(spacings * OFF_DF)
+    ident = identify(FrfData(w, g, "receptance"))
+    assert_close(ident.natural_frequencies, [40.0, 160.0], rtol=1e-6)
+    assert_close(ident.damping_ratios, [0.1, 0.08], rtol=1e-5)
+
+
+def test_a_csv_that_rounds_its_lines_is_read_on_their_even_grid(tmp_path):
+    """Lines printed to 6 decimals [Hz] are uneven by 7e-6 of a spacing: read as the even grid they were."""
+    w, g = _lines_from(3 * OFF_DF)
+    path = tmp_path / "frf.csv"
+    rows = [f"{wi / (2 * math.pi):.6f},{gi.real!r},{gi.imag!r}" for wi, gi in zip(w.tolist(), g.tolist())]
+    path.write_text("frequency [Hz],real [m/N],imag [m/N]\n" + "\n".join(rows) + "\n")
+    ident = identify(path)
+    assert_close(ident.natural_frequencies, [40.0, 160.0], rtol=1e-5)
+
+
+def test_lines_that_start_between_two_multiples_of_their_spacing_are_refused(tmp_path):
+    """0.5 Hz is 3.35 spacings: no FFT gives such lines, and the fit would read them as other frequencies."""
+    w, g = _lines_from(0.5)
+    with pytest.raises(ProblemError, match=r"first line at 3\.14159 rad/s, 3\.353 of its line spacings"):
+        identify(FrfData(w, g, "receptance"))
+    path = tmp_path / "frf.csv"
+    rows = [f"{wi / (2 * math.pi)!r},{gi.real!r},{gi.imag!r}" for wi, gi in zip(w.tolist(), g.tolist())]
+    path.write_text("frequency [Hz],real [m/N],imag [m/N]\n" + "\n".join(rows) + "\n")
+    code, out, err = run_cli("identify", path, "--out", tmp_path / "o")
+    assert code == 2 and out == "" and not (tmp_path / "o").exists()
+    assert_one_line_error(err, r"frf\.csv: has its first line at .*; give the FRF on the lines an FFT gives")
 
 
 def test_exponential_window_is_corrected(tmp_path):

@@ -121,12 +121,29 @@ def _groups(poles: list[np.ndarray], masks: list[np.ndarray], orders: np.ndarray
     return out
 
 
+def _from_zero(freq: np.ndarray, frf: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The lines ``freq`` [Hz] of an FFT, ``f_k = k df``, with the missing ones from 0 added (FRF zero there).
+
+    sdypy-EMA's LSCF pads them itself with ``np.arange(0, freq[0], df)``, whose count depends on
+    rounding when ``freq[0]`` is a whole number of spacings: one line too many shifts every line by
+    one (on exact data at 0.149123 Hz lines from 3 spacings, a 29 % residual). The count here is
+    ``round(freq[0] / df)``; the values are those ``arange`` gives.
+    """
+    df = float(freq[1] - freq[0])
+    missing = int(round(float(freq[0]) / df))
+    if missing <= 0:
+        return freq, frf
+    pad = np.arange(missing) * df
+    return np.concatenate([pad, freq]), np.concatenate([np.zeros(missing, dtype=complex), frf])
+
+
 def _lscf(w: np.ndarray, frf: np.ndarray, kind: str, band: tuple[float, float], orders: int):
     from sdypy import EMA  # optional library (extra 'identify')
 
     hz = 2 * np.pi
+    freq, frf = _from_zero(w / hz, frf)
     model = EMA.Model(
-        frf=frf[None, :], freq=w / hz, lower=band[0] / hz, upper=band[1] / hz, pol_order_high=orders, frf_form=kind
+        frf=frf[None, :], freq=freq, lower=band[0] / hz, upper=band[1] / hz, pol_order_high=orders, frf_form=kind
     )
     with (
         warnings.catch_warnings(),

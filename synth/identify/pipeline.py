@@ -106,14 +106,33 @@ def _checked_band(data: FrfData, band: tuple[float, float] | None, where: str) -
             f"of the band {lo:.4g}-{hi:.4g} rad/s",
             "measure with more hits, a better force signal or less noise, or narrow the band (--band LO:HI)",
         )
-    steps = np.diff(data.w[inside])
-    if np.max(np.abs(steps / np.mean(steps) - 1.0)) > 1e-6:
+    _check_fft_lines(data.w[data.w <= hi], where)
+    return float(lo), float(hi)
+
+
+def _check_fft_lines(w: np.ndarray, where: str) -> None:
+    """Refuse lines ``w`` [rad/s] (every line the fit is given) that are not an FFT's, ``w_k = k dw``.
+
+    sdypy-EMA's LSCF maps the lines onto the unit circle as an FFT's and pads them from 0 with
+    their own spacing: lines that are uneven, or that start between two multiples of their
+    spacing, would be fitted as the wrong frequencies (on exact data from 0.5 Hz at 0.149 Hz
+    lines, a 24 % residual and the modes 1.3 % off).
+    """
+    steps = np.diff(w)
+    step = float(np.mean(steps))
+    if np.max(np.abs(steps / step - 1.0)) > 1e-6:
         raise ProblemError(
             where,
-            "has frequency lines that are not equally spaced in the band",
+            "has frequency lines that are not equally spaced up to the band's top",
             "give the FRF on equally spaced lines (as an FFT gives them)",
         )
-    return float(lo), float(hi)
+    first = float(w[0]) / step
+    if abs(first - round(first)) > 1e-2:
+        raise ProblemError(
+            where,
+            f"has its first line at {w[0]:.6g} rad/s, {first:.4g} of its line spacings ({step:.6g} rad/s) above 0",
+            "give the FRF on the lines an FFT gives, w_k = k dw, from a whole number of spacings above 0",
+        )
 
 
 def identify(

@@ -177,6 +177,26 @@ def _uff_rate(inc: float) -> float:
     return float(whole) if whole > 0 and abs(rate - whole) <= _UFF_INC_PRECISION * rate else rate
 
 
+#: a CSV's frequency lines within this fraction of a line spacing of an even grid are that grid
+_LINE_ROUNDING = 0.01
+
+
+def _even_lines(w: np.ndarray) -> np.ndarray:
+    """``w`` [rad/s] as the even grid from its first line to its last, when every line lies within
+    :data:`_LINE_ROUNDING` of a spacing of that grid; ``w`` as read otherwise.
+
+    An FFT gives its lines on an even grid, and a CSV keeps them to the digits it was written with:
+    0.149123 Hz lines printed to 6 decimals are uneven by 7e-6 of a spacing, and the fit needs them even.
+    A grid that is really uneven (a missing line, log spacing) is kept, to be refused where even lines
+    are needed.
+    """
+    if w.size < 3:
+        return w
+    grid = np.linspace(w[0], w[-1], w.size)
+    step = (w[-1] - w[0]) / (w.size - 1)
+    return grid if step > 0 and np.max(np.abs(w - grid)) <= _LINE_ROUNDING * step else w
+
+
 _UNIT = re.compile(r"\[([^\]]*)\]")
 _FRF_UNITS = {
     "m/n": "receptance",
@@ -244,7 +264,7 @@ def _read_csv(path: Path, kind: str | None, where: str) -> FrfData | TimeData:
             "nor 'time [s], force, response'",
             "write the header as frequency [Hz], real [m/N], imag [m/N]",
         )
-    w = v[:, 0] * (2.0 * math.pi if unit == "hz" else 1.0)
+    w = _even_lines(v[:, 0] * (2.0 * math.pi if unit == "hz" else 1.0))
     fkind = kind or _FRF_UNITS.get(_unit(header[1]) or "")
     if fkind is None:
         raise ProblemError(where, f"does not give the FRF's unit in its header ({header[1]!r})", _FIX_KIND)
